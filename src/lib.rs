@@ -6,6 +6,8 @@
 //!
 //! Module map (domain code never imports the UI):
 //! - [`timeline`]: what an observer sees happen, shared by every task.
+//! - [`reactions`]: OpenFace CSVs (recorded, live, simulated) to model input windows.
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod cli;
+pub mod reactions;
 pub mod timeline;

@@ -1,0 +1,546 @@
+//! OpenFace 2.x FeatureExtraction CSV: the header's column map, one-line parsing, whole
+//! files, and the writer the simulated observer uses.
+//!
+//! Columns are found by name after trimming spaces, never by position, so full 714-column
+//! files, `-aus -pose` runs and files rewritten by other tools (`","` instead of `", "`,
+//! CRLF line endings, no `face_id`) all read the same. Only the columns the feature
+//! pipeline needs are parsed; the others are counted, so a row with the wrong number of
+//! fields is still caught.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use super::error::{LineProblem, ReactionsError};
+
+/// Presence (classifier) columns in feature order.
+pub const AU_C: [&str; 18] = [
+    "AU01_c", "AU02_c", "AU04_c", "AU05_c", "AU06_c", "AU07_c", "AU09_c", "AU10_c", "AU12_c",
+    "AU14_c", "AU15_c", "AU17_c", "AU20_c", "AU23_c", "AU25_c", "AU26_c", "AU28_c", "AU45_c",
+];
+
+/// Intensity (regression) columns in feature order; OpenFace has no `AU28_r`.
+pub const AU_R: [&str; 17] = [
+    "AU01_r", "AU02_r", "AU04_r", "AU05_r", "AU06_r", "AU07_r", "AU09_r", "AU10_r", "AU12_r",
+    "AU14_r", "AU15_r", "AU17_r", "AU20_r", "AU23_r", "AU25_r", "AU26_r", "AU45_r",
+];
+
+/// Head pose: translation in mm, then rotation in radians.
+pub const POSE: [&str; 6] = [
+    "pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz",
+];
+
+const FRAME: usize = 0;
+const TIMESTAMP: usize = 1;
+const CONFIDENCE: usize = 2;
+const SUCCESS: usize = 3;
+const FIRST_AU_C: usize = 4;
+const FIRST_AU_R: usize = FIRST_AU_C + AU_C.len();
+const FIRST_POSE: usize = FIRST_AU_R + AU_R.len();
+/// How many columns the pipeline reads.
+const NEEDED: usize = FIRST_POSE + POSE.len();
+/// Marks a field the pipeline does not read.
+const UNUSED: u8 = u8::MAX;
+
+/// The name of needed column `slot` (slots follow the order of [`Frame`]'s fields).
+fn needed_name(slot: usize) -> &'static str {
+    match slot {
+        FRAME => "frame",
+        TIMESTAMP => "timestamp",
+        CONFIDENCE => "confidence",
+        SUCCESS => "success",
+        s if s < FIRST_AU_R => AU_C[s - FIRST_AU_C],
+        s if s < FIRST_POSE => AU_R[s - FIRST_AU_R],
+        s => POSE[s - FIRST_POSE],
+    }
+}
+
+/// One OpenFace row, reduced to the values the feature pipeline uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// OpenFace's frame number (1-based in its output).
+    pub frame: u64,
+    /// Seconds since capture start.
+    pub timestamp: f64,
+    pub confidence: f64,
+    /// Whether the face was tracked; untracked rows carry garbage values.
+    pub success: bool,
+    pub au_c: [f64; 18],
+    pub au_r: [f64; 17],
+    pub pose: [f64; 6],
+}
+
+/// Where the needed columns sit in the rows of one CSV, found from its header.
+#[derive(Debug, Clone)]
+pub struct Columns {
+    source: Arc<str>,
+    /// For every field of a row, the needed slot it fills, or [`UNUSED`].
+    slots: Vec<u8>,
+}
+
+impl Columns {
+    /// Reads a header line; `source` names the file in errors (a path, or `<stdin>`).
+    pub fn from_header(line: &str, source: &str) -> Result<Self, ReactionsError> {
+        let line = line.strip_prefix('\u{feff}').unwrap_or(line);
+        let line = line.trim_end_matches(['\r', '\n']);
+        let mut slots = Vec::new();
+        let mut found = [false; NEEDED];
+        for name in line.split(',') {
+            let name = name.trim_matches([' ', '\t']);
+            let slot = (0..NEEDED).find(|&s| needed_name(s) == name);
+            match slot {
+                Some(s) if found[s] => {
+                    return Err(ReactionsError::DuplicateColumn {
+                        file: source.to_owned(),
+                        column: needed_name(s),
+                    });
+                }
+                Some(s) => {
+                    found[s] = true;
+                    slots.push(s as u8);
+                }
+                None => slots.push(UNUSED),
+            }
+        }
+        if let Some(missing) = (0..NEEDED).find(|&s| !found[s]) {
+            return Err(ReactionsError::MissingColumn {
+                file: source.to_owned(),
+                column: needed_name(missing),
+            });
+        }
+        Ok(Self {
+            source: source.into(),
+            slots,
+        })
+    }
+
+    /// The name of the file these columns came from, as used in errors.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
+    /// How many fields every row must have.
+    pub fn field_count(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Parses one data line (with or without its line ending); `line_number` is 1-based
+    /// in the file, the header being line 1.
+    pub fn parse(&self, line: &str, line_number: usize) -> Result<Frame, ReactionsError> {
+        self.parse_fields(line.trim_end_matches(['\r', '\n']))
+            .map_err(|problem| self.malformed(line_number, problem))
+    }
+
+    /// Parses one data line given as bytes, which need not be UTF-8.
+    pub fn parse_bytes(&self, line: &[u8], line_number: usize) -> Result<Frame, ReactionsError> {
+        let text = std::str::from_utf8(line)
+            .map_err(|_| self.malformed(line_number, LineProblem::NotUtf8))?;
+        self.parse(text, line_number)
+    }
+
+    fn malformed(&self, line: usize, problem: LineProblem) -> ReactionsError {
+        ReactionsError::Malformed {
+            file: self.source.to_string(),
+            line,
+            problem,
+        }
+    }
+
+    fn parse_fields(&self, line: &str) -> Result<Frame, LineProblem> {
+        let mut values = [0.0; NEEDED];
+        let mut frame_text = "";
+        let mut count = 0;
+        for field in line.split(',') {
+            if let Some(&slot) = self.slots.get(count) {
+                if slot != UNUSED {
+                    let slot = usize::from(slot);
+                    let text = field.trim_matches([' ', '\t']);
+                    if slot == FRAME {
+                        frame_text = text;
+                    }
+                    values[slot] = parse_number(text, needed_name(slot))?;
+                }
+            }
+            count += 1;
+        }
+        if count != self.slots.len() {
+            return Err(LineProblem::FieldCount {
+                expected: self.slots.len(),
+                found: count,
+            });
+        }
+        let frame = frame_number(values[FRAME]).ok_or_else(|| LineProblem::BadFrameNumber {
+            text: frame_text.to_owned(),
+        })?;
+        let mut au_c = [0.0; 18];
+        au_c.copy_from_slice(&values[FIRST_AU_C..FIRST_AU_R]);
+        let mut au_r = [0.0; 17];
+        au_r.copy_from_slice(&values[FIRST_AU_R..FIRST_POSE]);
+        let mut pose = [0.0; 6];
+        pose.copy_from_slice(&values[FIRST_POSE..NEEDED]);
+        Ok(Frame {
+            frame,
+            timestamp: values[TIMESTAMP],
+            confidence: values[CONFIDENCE],
+            // OpenFace writes 0 or 1; the midpoint keeps `1.0`-style rewrites working.
+            success: values[SUCCESS] >= 0.5,
+            au_c,
+            au_r,
+            pose,
+        })
+    }
+}
+
+fn parse_number(text: &str, column: &'static str) -> Result<f64, LineProblem> {
+    let value: f64 = text.parse().map_err(|_| LineProblem::NotANumber {
+        column,
+        text: text.chars().take(40).collect(),
+    })?;
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(LineProblem::NotFinite { column, value })
+    }
+}
+
+/// A frame number written as an integer (or an integral float by rewriting tools).
+fn frame_number(value: f64) -> Option<u64> {
+    // Beyond 2^53 integers are not exact in f64; no video has that many frames.
+    let exact_limit = 9_007_199_254_740_992.0;
+    (value >= 0.0 && value.fract() == 0.0 && value < exact_limit).then_some(value as u64)
+}
+
+/// A whole CSV read into frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    pub frames: Vec<Frame>,
+    /// Set when the last line was cut off mid-row (the writer was stopped); the rows
+    /// before it are kept.
+    pub torn_final_line: Option<TornLine>,
+}
+
+/// A final line that was cut off mid-row and dropped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TornLine {
+    pub file: String,
+    /// 1-based line number of the dropped line.
+    pub line: usize,
+    /// How many data rows before it were kept.
+    pub rows_kept: usize,
+    pub problem: LineProblem,
+}
+
+impl std::fmt::Display for TornLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}:{}: final line cut off mid-row ({}); dropped it and kept the {} rows before it",
+            self.file, self.line, self.problem, self.rows_kept
+        )
+    }
+}
+
+/// Reads an OpenFace CSV file.
+pub fn read_csv(path: &Path) -> Result<Recording, ReactionsError> {
+    let bytes = std::fs::read(path).map_err(|source| ReactionsError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_csv(&bytes, &path.display().to_string())
+}
+
+/// Parses a whole OpenFace CSV held in memory; `source` names it in errors.
+///
+/// Blank lines are skipped. A malformed line is an error, except a malformed last line
+/// without a line ending, which is what a stopped writer leaves: it is dropped and
+/// reported in [`Recording::torn_final_line`].
+pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError> {
+    let mut lines = bytes.split(|&b| b == b'\n').enumerate();
+    let header = lines
+        .by_ref()
+        .find(|(_, line)| !line.trim_ascii().is_empty())
+        .ok_or_else(|| ReactionsError::NoHeader {
+            file: source.to_owned(),
+        })?;
+    let header_text = std::str::from_utf8(header.1).map_err(|_| ReactionsError::Malformed {
+        file: source.to_owned(),
+        line: header.0 + 1,
+        problem: LineProblem::NotUtf8,
+    })?;
+    let columns = Columns::from_header(header_text, source)?;
+    let ends_with_newline = bytes.last() == Some(&b'\n');
+    let line_count = bytes.split(|&b| b == b'\n').count();
+    let mut frames = Vec::with_capacity(bytes.len() / (columns.field_count() * 4).max(1));
+    for (index, line) in lines {
+        if line.trim_ascii().is_empty() {
+            continue;
+        }
+        let line_number = index + 1;
+        match columns.parse_bytes(line, line_number) {
+            Ok(frame) => frames.push(frame),
+            Err(ReactionsError::Malformed { problem, .. })
+                if !ends_with_newline && line_number == line_count =>
+            {
+                let rows_kept = frames.len();
+                return Ok(Recording {
+                    frames,
+                    torn_final_line: Some(TornLine {
+                        file: source.to_owned(),
+                        line: line_number,
+                        rows_kept,
+                        problem,
+                    }),
+                });
+            }
+            Err(error) => return Err(error),
+        }
+    }
+    Ok(Recording {
+        frames,
+        torn_final_line: None,
+    })
+}
+
+/// Writes frames as OpenFace's FeatureExtraction does with `-aus -pose`: `", "` between
+/// fields and OpenFace's own precision for each column.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CsvWriter;
+
+impl CsvWriter {
+    /// Appends the header line (with its line ending).
+    pub fn write_header(self, out: &mut String) {
+        let names = ["frame", "face_id", "timestamp", "confidence", "success"]
+            .into_iter()
+            .chain(POSE)
+            .chain(AU_R)
+            .chain(AU_C);
+        for (i, name) in names.enumerate() {
+            if i > 0 {
+                out.push_str(", ");
+            }
+            out.push_str(name);
+        }
+        out.push('\n');
+    }
+
+    /// Appends one row (with its line ending).
+    pub fn write_row(self, out: &mut String, frame: &Frame) {
+        // Writing to a String cannot fail.
+        let _ = write!(out, "{}, 0, ", frame.frame);
+        push_fixed(out, frame.timestamp, 3);
+        out.push_str(", ");
+        push_fixed(out, frame.confidence, 2);
+        out.push_str(if frame.success { ", 1" } else { ", 0" });
+        for (i, &value) in frame.pose.iter().enumerate() {
+            out.push_str(", ");
+            push_fixed(out, value, if i < 3 { 1 } else { 3 });
+        }
+        for &value in frame.au_r.iter().chain(&frame.au_c) {
+            out.push_str(", ");
+            push_fixed(out, value, 2);
+        }
+        out.push('\n');
+    }
+}
+
+/// Appends `value` rounded to `decimals` places, as C's `%.Nf` prints it.
+///
+/// Integer arithmetic instead of `format!` because the observer writes millions of
+/// numbers; values beyond what an i64 holds at that scale fall back to `format!`.
+fn push_fixed(out: &mut String, value: f64, decimals: u32) {
+    let scale = 10_i64.pow(decimals);
+    let scaled = (value * scale as f64).round();
+    if !scaled.is_finite() || scaled.abs() >= 9.0e15 {
+        let _ = write!(out, "{value:.prec$}", prec = decimals as usize);
+        return;
+    }
+    let scaled = scaled as i64;
+    // C prints the sign of small negatives that round to zero ("-0.000").
+    if value < 0.0 {
+        out.push('-');
+    }
+    let magnitude = scaled.unsigned_abs();
+    let scale = scale.unsigned_abs();
+    let _ = write!(out, "{}", magnitude / scale);
+    if decimals > 0 {
+        let _ = write!(
+            out,
+            ".{:0width$}",
+            magnitude % scale,
+            width = decimals as usize
+        );
+    }
+}
+
+#[cfg(test)]
+#[expect(
+    clippy::float_cmp,
+    reason = "parsed decimals compare exactly with the same literals"
+)]
+mod tests {
+    use super::*;
+
+    fn header(sep: &str, face_id: bool) -> String {
+        let mut names = vec!["frame"];
+        if face_id {
+            names.push("face_id");
+        }
+        names.extend(["timestamp", "confidence", "success", "gaze_0_x"]);
+        names.extend(POSE);
+        names.extend(AU_R);
+        names.extend(AU_C);
+        names.join(sep)
+    }
+
+    fn row(sep: &str, face_id: bool, frame: u32, success: u8, rx: f64) -> String {
+        let mut fields = vec![frame.to_string()];
+        if face_id {
+            fields.push("0".into());
+        }
+        fields.push(format!("{:.3}", f64::from(frame - 1) / 30.0));
+        fields.push("0.98".into());
+        fields.push(success.to_string());
+        fields.push("0.1".into());
+        fields.extend(["10.5", "-3.2", "600.0"].map(String::from));
+        fields.extend([format!("{rx}"), "0.02".into(), "-0.01".into()]);
+        fields.extend((0..17).map(|i| format!("{:.2}", f64::from(i) * 0.25)));
+        fields.extend((0..18).map(|i| if i % 2 == 0 { "1.00" } else { "0.00" }.to_owned()));
+        fields.join(sep)
+    }
+
+    #[test]
+    fn reads_columns_by_name_in_any_separator_style() {
+        for (header_sep, row_sep) in [(", ", ", "), (", ", ","), (", ", ",  "), (",", ",")] {
+            for face_id in [true, false] {
+                let text = format!(
+                    "{}\n{}\n",
+                    header(header_sep, face_id),
+                    row(row_sep, face_id, 7, 1, 0.125)
+                );
+                let recording = parse_csv(text.as_bytes(), "t.csv").unwrap();
+                let frame = recording.frames[0];
+                assert_eq!(frame.frame, 7, "{header_sep:?} {row_sep:?} {face_id}");
+                assert!((frame.timestamp - 0.2).abs() < 1e-12);
+                assert!(frame.success);
+                assert_eq!(frame.pose, [10.5, -3.2, 600.0, 0.125, 0.02, -0.01]);
+                assert_eq!(frame.au_r[16], 4.0);
+                assert_eq!(frame.au_c[0], 1.0);
+                assert_eq!(frame.au_c[1], 0.0);
+                assert_eq!(recording.torn_final_line, None);
+            }
+        }
+    }
+
+    #[test]
+    fn reads_crlf_files_and_a_final_line_without_ending() {
+        let text = format!(
+            "{}\r\n{}\r\n{}",
+            header(", ", true),
+            row(",", true, 1, 1, 0.0),
+            row(",", true, 2, 0, 0.0)
+        );
+        let recording = parse_csv(text.as_bytes(), "t.csv").unwrap();
+        assert_eq!(recording.frames.len(), 2);
+        assert!(!recording.frames[1].success);
+        assert_eq!(recording.torn_final_line, None);
+    }
+
+    #[test]
+    fn keeps_rows_before_a_torn_final_line() {
+        let full = row(", ", true, 3, 1, 0.0);
+        let text = format!(
+            "{}\n{}\n{}\n{}",
+            header(", ", true),
+            row(", ", true, 1, 1, 0.0),
+            row(", ", true, 2, 1, 0.0),
+            &full[..full.len() / 2]
+        );
+        let recording = parse_csv(text.as_bytes(), "cam.csv").unwrap();
+        assert_eq!(recording.frames.len(), 2);
+        let torn = recording.torn_final_line.unwrap();
+        assert_eq!((torn.line, torn.rows_kept), (4, 2));
+        let message = torn.to_string();
+        assert!(
+            message.starts_with("cam.csv:4: final line cut off"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn a_malformed_line_inside_the_file_is_an_error_naming_file_and_line() {
+        let good = row(", ", true, 1, 1, 0.0);
+        let bad = good.replacen("0.98", "high", 1);
+        let text = format!("{}\n{good}\n{bad}\n{good}\n", header(", ", true));
+        let error = parse_csv(text.as_bytes(), "s.csv").unwrap_err().to_string();
+        assert_eq!(
+            error,
+            "s.csv:3: column `confidence`: `high` is not a number"
+        );
+
+        let short = format!("{}\n{}\n", header(", ", true), &good[..20]);
+        let error = parse_csv(short.as_bytes(), "s.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(error.starts_with("s.csv:2: expected 47 fields"), "{error}");
+    }
+
+    #[test]
+    fn nan_and_infinity_are_rejected() {
+        for bad in ["nan", "NaN", "inf", "-infinity"] {
+            let line = row(", ", true, 1, 1, 0.0).replacen("600.0", bad, 1);
+            let text = format!("{}\n{line}\n", header(", ", true));
+            let error = parse_csv(text.as_bytes(), "n.csv").unwrap_err().to_string();
+            assert!(error.starts_with("n.csv:2: column `pose_Tz`"), "{error}");
+        }
+    }
+
+    #[test]
+    fn a_missing_column_is_named_with_the_file() {
+        let text = header(", ", true).replace("AU12_r, ", "");
+        let error = Columns::from_header(&text, "trimmed.csv").unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "trimmed.csv: missing column `AU12_r` (OpenFace's FeatureExtraction writes it with -aus -pose)"
+        );
+        let error = parse_csv(b"", "empty.csv").unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "empty.csv: no header line (the file is empty)"
+        );
+    }
+
+    #[test]
+    fn frame_numbers_must_be_non_negative_integers() {
+        for (text, ok) in [("12", true), ("12.0", true), ("12.5", false), ("-1", false)] {
+            let line = row(", ", true, 12, 1, 0.0).replacen("12", text, 1);
+            let columns = Columns::from_header(&header(", ", true), "f.csv").unwrap();
+            assert_eq!(columns.parse(&line, 2).is_ok(), ok, "{text}");
+        }
+    }
+
+    #[test]
+    fn the_writer_round_trips_through_the_reader() {
+        let frame = Frame {
+            frame: 42,
+            timestamp: 1.366_666,
+            confidence: 0.976,
+            success: true,
+            au_c: [1.0; 18],
+            au_r: [2.346; 17],
+            pose: [-12.34, 5.0, 612.06, -0.0004, 0.1236, -0.05],
+        };
+        let mut text = String::new();
+        CsvWriter.write_header(&mut text);
+        CsvWriter.write_row(&mut text, &frame);
+        assert!(text.starts_with("frame, face_id, timestamp, confidence, success, pose_Tx"));
+        assert!(
+            text.contains(
+                "\n42, 0, 1.367, 0.98, 1, -12.3, 5.0, 612.1, -0.000, 0.124, -0.050, 2.35"
+            )
+        );
+        let back = parse_csv(text.as_bytes(), "w.csv").unwrap().frames[0];
+        assert_eq!(back.frame, 42);
+        assert_eq!(back.pose, [-12.3, 5.0, 612.1, -0.0, 0.124, -0.05]);
+        assert_eq!(back.au_r[0], 2.35);
+    }
+}
