@@ -9,7 +9,7 @@
 
 pub mod annotations;
 pub mod features;
-
+pub mod observer;
 pub mod openface;
 pub mod windows;
 

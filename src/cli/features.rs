@@ -1,0 +1,47 @@
+//! `empathic features`: an OpenFace CSV's pooled feature frames as CSV on stdout.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+
+use crate::reactions::features::{FeatureExtractor, Stride, feature_names};
+use crate::reactions::openface::read_csv;
+
+/// Arguments of `empathic features`.
+#[derive(Debug, Args)]
+pub struct FeaturesArgs {
+    /// OpenFace FeatureExtraction CSV (full output or a `-aus -pose` run).
+    pub file: PathBuf,
+    /// Emit a pooled frame every S data rows (1 = the reference live detector).
+    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
+    pub stride: usize,
+}
+
+/// Writes a header, then per pooled frame the raw `frame` number and the 89 values at
+/// full precision.
+pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
+    let FeaturesArgs { file, stride } = args;
+    let stride = Stride::new(stride)?;
+    let recording = read_csv(&file)?;
+    if let Some(torn) = &recording.torn_final_line {
+        eprintln!("warning: {torn}");
+    }
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let mut write = || -> std::io::Result<()> {
+        writeln!(out, "frame,{}", feature_names().join(","))?;
+        let mut extractor = FeatureExtractor::new(stride);
+        for pooled in recording.frames.iter().filter_map(|f| extractor.push(f)) {
+            write!(out, "{}", pooled.frame)?;
+            for value in pooled.values {
+                write!(out, ",{value}")?;
+            }
+            writeln!(out)?;
+        }
+        out.flush()
+    };
+    write().context("cannot write the features to standard output")?;
+    Ok(ExitCode::SUCCESS)
+}
