@@ -9,6 +9,7 @@
 
 pub mod annotations;
 pub mod features;
+pub mod live;
 pub mod observer;
 pub mod openface;
 pub mod windows;
