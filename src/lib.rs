@@ -6,6 +6,8 @@
 //!
 //! Module map (domain code never imports the UI):
 //! - [`timeline`]: what an observer sees happen, shared by every task.
+//! - [`robotaxi`]: the training task, its agents and the legacy recordings.
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod cli;
+pub mod robotaxi;
 pub mod timeline;

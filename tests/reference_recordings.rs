@@ -1,0 +1,86 @@
+//! The authors' 50 study episodes against our environment's rules.
+
+use std::path::{Path, PathBuf};
+
+use empathic::robotaxi::verify::{Rule, verify};
+use empathic::robotaxi::{EpisodeConfig, ObjectKind, Point, Recording};
+
+fn recordings_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/recordings")
+}
+
+fn reference_files() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(recordings_dir())
+        .expect("the reference recordings are beside the project")
+        .map(|entry| entry.expect("a readable directory entry").path())
+        .filter(|path| path.extension().is_some_and(|e| e == "record"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn all_reference_episodes_obey_the_rules() {
+    let files = reference_files();
+    assert_eq!(files.len(), 50);
+    let mut transitions = 0;
+    for path in &files {
+        let recording = Recording::read(path).unwrap();
+        assert_eq!(
+            recording.episode_config(),
+            EpisodeConfig::STUDY,
+            "{}",
+            path.display()
+        );
+        let report = verify(&recording, recording.episode_config());
+        assert_eq!(report.violations, vec![], "{}", path.display());
+        transitions += report.transitions;
+    }
+    assert_eq!(transitions, 10_000);
+}
+
+#[test]
+fn the_watched_episodes_have_the_documented_returns() {
+    let expected = [(2, -3), (37, -13), (41, 22), (31, 7), (30, -25), (46, 24)];
+    for (episode, total) in expected {
+        let path = recordings_dir().join(format!("episode_{episode}.record"));
+        let recording = Recording::read(&path).unwrap();
+        let sum: i64 = recording.steps.iter().map(|s| i64::from(s.reward)).sum();
+        assert_eq!(sum, total, "episode {episode}");
+    }
+}
+
+#[test]
+fn a_corrupted_copy_is_caught_at_the_corrupted_step() {
+    let original = std::fs::read_to_string(recordings_dir().join("episode_2.record")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+
+    // Step 13 takes a passenger (+6); claim it paid +2.
+    let wrong_reward = original.replacen("R=6", "R=2", 1);
+    let path = dir.path().join("wrong_reward.record");
+    std::fs::write(&path, wrong_reward).unwrap();
+    let recording = Recording::read(&path).unwrap();
+    let report = verify(&recording, EpisodeConfig::STUDY);
+    assert_eq!(
+        report.violations.first().map(|v| (v.step, v.rule)),
+        Some((13, Rule::Reward))
+    );
+
+    // Block 21: move an object nobody touched to an empty cell.
+    let mut recording = Recording::parse(&original).unwrap();
+    let field = &mut recording.steps[21].field;
+    let (kind, from) = ObjectKind::ALL
+        .into_iter()
+        .find_map(|kind| field.positions(kind).next().map(|p| (kind, p)))
+        .unwrap();
+    let to: Point = field.empty_cells().next().unwrap();
+    field.set_object(from, None);
+    field.set_object(to, Some(kind));
+    let path = dir.path().join("teleported.record");
+    std::fs::write(&path, recording.to_legacy_text()).unwrap();
+    let recording = Recording::read(&path).unwrap();
+    let report = verify(&recording, EpisodeConfig::STUDY);
+    let first = report.violations.first().unwrap();
+    assert_eq!((first.step, first.rule), (21, Rule::Objects), "{first}");
+    assert_eq!(first.line, 3 + 21 * 15, "{first}");
+}
