@@ -1,16 +1,82 @@
-//! The command line: parses arguments and runs the chosen job.
+//! The command line: parses arguments and runs the chosen job. The only place that
+//! uses `anyhow`; domain modules return their own errors.
 
+mod robotaxi;
+
+use std::io::Write as _;
+use std::path::Path;
 use std::process::ExitCode;
 
-use clap::Parser;
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+
+use crate::ui::theme::{ColorMode, Theme};
 
 /// Learning from implicit human feedback: Robotaxi, reactions, reward inference.
+///
+/// Without a command, opens the application (for now: a Robotaxi replay of the study
+/// agent).
 #[derive(Debug, Parser)]
-#[command(name = "empathic", version, about)]
-pub struct Cli {}
+#[command(name = "empathic", version, about, long_about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    theme: ThemeArgs,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The Robotaxi task: verify recordings, run agents, replay episodes.
+    Robotaxi(robotaxi::RobotaxiArgs),
+}
+
+/// How the terminal views look.
+#[derive(Debug, Args)]
+pub struct ThemeArgs {
+    /// A built-in theme name or a theme .toml file (over the default theme).
+    #[arg(long, value_name = "NAME|FILE", global = true)]
+    theme: Option<String>,
+}
+
+impl ThemeArgs {
+    fn load(&self) -> Result<Theme> {
+        let mode = ColorMode::from_env(
+            std::env::var("NO_COLOR").ok().as_deref(),
+            std::env::var("COLORTERM").ok().as_deref(),
+        );
+        Ok(Theme::load(self.theme.as_deref(), mode)?)
+    }
+}
+
+/// Writes a file that must not exist yet: results are never overwritten.
+fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .with_context(|| {
+            format!(
+                "creating {} (existing files are never overwritten)",
+                path.display()
+            )
+        })?;
+    file.write_all(contents)
+        .with_context(|| format!("writing {}", path.display()))
+}
 
 /// Runs the command line and returns the process's exit status.
 pub fn main() -> ExitCode {
-    let _cli = Cli::parse();
-    ExitCode::SUCCESS
+    let cli = Cli::parse();
+    let outcome = match cli.command {
+        Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
+        None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
+    };
+    match outcome {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
 }

@@ -1,5 +1,7 @@
 //! The authors' 50 study episodes against our environment's rules.
 
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
 use std::path::{Path, PathBuf};
 
 use empathic::robotaxi::verify::{Rule, verify};
@@ -65,6 +67,16 @@ fn a_corrupted_copy_is_caught_at_the_corrupted_step() {
         report.violations.first().map(|v| (v.step, v.rule)),
         Some((13, Rule::Reward))
     );
+
+    // Step 10 punches the wall at (7, 6); claim it did not.
+    let unpunched = original.replacen("punch:True", "punch:False", 1);
+    let recording = Recording::parse(&unpunched).unwrap();
+    let first = verify(&recording, EpisodeConfig::STUDY)
+        .violations
+        .into_iter()
+        .next()
+        .unwrap();
+    assert_eq!((first.step, first.rule), (10, Rule::WallRecord), "{first}");
 
     // Block 21: move an object nobody touched to an empty cell.
     let mut recording = Recording::parse(&original).unwrap();

@@ -1,6 +1,8 @@
 //! Playing an agent through an episode, summarising it, and turning a recorded
 //! episode into the timeline an observer sees.
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::agents::Agent;
@@ -13,6 +15,17 @@ use crate::timeline::{EventKind, TimedEvent, Timeline};
 pub const STUDY_STEPS_PER_SECOND: f64 = 1.2;
 /// How close (in cells) an approaching bus must be for observers to anticipate.
 pub const ANTICIPATION_CELLS: i32 = 3;
+
+/// The environment's and the agent's random streams for episode `index` of a seeded
+/// run: independent, so an agent's draws never shift where objects spawn.
+pub fn seeded_rngs(seed: u64, index: u64) -> (ChaCha8Rng, ChaCha8Rng) {
+    let stream = |n: u64| {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(n);
+        rng
+    };
+    (stream(2 * index), stream(2 * index + 1))
+}
 
 /// Plays `agent` in `env` to the end and records every step in the legacy form.
 pub fn play(mut env: Env, agent: &mut dyn Agent) -> Recording {
@@ -210,9 +223,6 @@ fn anticipation_start(
 
 #[cfg(test)]
 mod tests {
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
-
     use super::*;
     use crate::robotaxi::agents::MixedAgent;
     use crate::robotaxi::dynamics::EpisodeConfig;

@@ -134,51 +134,55 @@ impl Checker {
                 bus.head.step(mv.heading) == moved.head && mv.heading == moved.heading
             })
             .collect();
-        match explaining.first() {
-            None => {
-                let detail = format!(
-                    "the bus went from {} heading {:?} to {} heading {:?}, which no action allows",
-                    bus.head, bus.heading, moved.head, moved.heading
-                );
-                self.flag(step, line, Rule::Movement, detail);
-            }
-            Some(&action) => {
-                self.wall_record(step, before, after, resolve_move(bus, action).punched);
-            }
+        if explaining.is_empty() {
+            let detail = format!(
+                "the bus went from {} heading {:?} to {} heading {:?}, which no action allows",
+                bus.head, bus.heading, moved.head, moved.heading
+            );
+            self.flag(step, line, Rule::Movement, detail);
+        } else {
+            let punches: Vec<Option<Point>> = explaining
+                .iter()
+                .map(|&a| resolve_move(bus, a).punched)
+                .collect();
+            self.wall_record(step, before, after, &punches);
         }
         self.direction(step, after);
         self.objects(step, before, after);
         explaining
     }
 
+    /// Checks `punch` and `pwall_pos` against what the actions that explain the move
+    /// would have recorded (several actions can lead to the same cell at a wall).
     fn wall_record(
         &mut self,
         step: usize,
         before: &RecordedStep,
         after: &RecordedStep,
-        punched: Option<Point>,
+        punches: &[Option<Point>],
     ) {
-        let line = after.line;
-        if after.punch != punched.is_some() {
-            let detail = format!(
-                "punch is {} but the wall rule {}",
-                after.punch,
-                if punched.is_some() {
-                    "fired"
-                } else {
-                    "did not fire"
-                }
-            );
-            self.flag(step, line, Rule::WallRecord, detail);
+        let recorded =
+            |punched: Option<Point>| (punched.is_some(), punched.or(before.last_punched));
+        if punches
+            .iter()
+            .any(|&p| recorded(p) == (after.punch, after.last_punched))
+        {
+            return;
         }
-        let expected = punched.or(before.last_punched);
-        if after.last_punched != expected {
-            let detail = format!(
-                "pwall_pos is {:?}, expected {expected:?}",
-                after.last_punched
-            );
-            self.flag(step, line, Rule::WallRecord, detail);
-        }
+        let expected: Vec<String> = punches
+            .iter()
+            .map(|&p| {
+                let (punch, wall) = recorded(p);
+                format!("punch {punch} at {wall:?}")
+            })
+            .collect();
+        let detail = format!(
+            "punch is {} with pwall_pos {:?}, but the move allows only {}",
+            after.punch,
+            after.last_punched,
+            expected.join(" or ")
+        );
+        self.flag(step, after.line, Rule::WallRecord, detail);
     }
 
     fn objects(&mut self, step: usize, before: &RecordedStep, after: &RecordedStep) {

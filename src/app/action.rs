@@ -1,0 +1,19 @@
+//! The one way application state changes.
+
+use std::time::Duration;
+
+/// Everything a view can be asked to do; keys map to these through the key map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Action {
+    Quit,
+    ToggleHelp,
+    TogglePlay,
+    StepForward,
+    StepBack,
+    Faster,
+    Slower,
+    First,
+    Last,
+    /// Time passed (measured by the event loop, so updates stay deterministic).
+    Tick(Duration),
+}

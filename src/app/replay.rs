@@ -1,0 +1,225 @@
+//! The state of a Robotaxi replay: which step is shown, playing or paused, how fast.
+
+use std::time::Duration;
+
+use super::action::Action;
+use crate::robotaxi::planner::RewardMapping;
+use crate::robotaxi::record::{RecordedStep, Recording};
+use crate::robotaxi::{EpisodeConfig, ObjectKind};
+
+/// Playback speeds in steps per second; the study played at 1.2.
+pub const SPEEDS: [f64; 7] = [0.3, 0.6, 1.2, 2.4, 4.8, 9.6, 19.2];
+const STUDY_SPEED: usize = 2;
+
+/// A recorded episode being replayed.
+#[derive(Debug, Clone)]
+pub struct ReplayState {
+    title: String,
+    recording: Recording,
+    config: EpisodeConfig,
+    returns: Vec<i64>,
+    cursor: usize,
+    playing: bool,
+    speed: usize,
+    since_step: Duration,
+    help: bool,
+    quit: bool,
+}
+
+impl ReplayState {
+    /// Starts paused on the initial field at the study's pace.
+    pub fn new(title: impl Into<String>, recording: Recording) -> Self {
+        let config = recording.episode_config();
+        let returns = recording
+            .steps
+            .iter()
+            .scan(0_i64, |total, step| {
+                *total += i64::from(step.reward);
+                Some(*total)
+            })
+            .collect();
+        Self {
+            title: title.into(),
+            recording,
+            config,
+            returns,
+            cursor: 0,
+            playing: false,
+            speed: STUDY_SPEED,
+            since_step: Duration::ZERO,
+            help: false,
+            quit: false,
+        }
+    }
+
+    pub fn update(&mut self, action: Action) {
+        match action {
+            Action::Quit => self.quit = true,
+            Action::ToggleHelp => self.help = !self.help,
+            Action::TogglePlay => {
+                if self.cursor == self.last() {
+                    self.cursor = 0;
+                }
+                self.playing = !self.playing;
+                self.since_step = Duration::ZERO;
+            }
+            Action::StepForward => self.seek(self.cursor + 1),
+            Action::StepBack => self.seek(self.cursor.saturating_sub(1)),
+            Action::First => self.seek(0),
+            Action::Last => self.seek(self.last()),
+            Action::Faster => self.speed = (self.speed + 1).min(SPEEDS.len() - 1),
+            Action::Slower => self.speed = self.speed.saturating_sub(1),
+            Action::Tick(elapsed) => self.advance(elapsed),
+        }
+    }
+
+    fn advance(&mut self, elapsed: Duration) {
+        if !self.playing {
+            return;
+        }
+        let period = Duration::from_secs_f64(1.0 / self.steps_per_second());
+        self.since_step += elapsed;
+        while self.since_step >= period && self.cursor < self.last() {
+            self.since_step -= period;
+            self.cursor += 1;
+        }
+        if self.cursor == self.last() {
+            self.playing = false;
+        }
+    }
+
+    /// Shows block `step`, pausing playback (clamped to the episode).
+    pub fn seek(&mut self, step: usize) {
+        self.cursor = step.min(self.last());
+        self.since_step = Duration::ZERO;
+        self.playing = false;
+    }
+
+    fn last(&self) -> usize {
+        self.recording.steps.len().saturating_sub(1)
+    }
+
+    pub fn title(&self) -> &str {
+        &self.title
+    }
+
+    /// The block on screen.
+    pub fn current(&self) -> &RecordedStep {
+        &self.recording.steps[self.cursor.min(self.last())]
+    }
+
+    /// Step number on screen (0: the initial field) and the episode's length.
+    pub fn position(&self) -> (usize, usize) {
+        (self.cursor, self.last())
+    }
+
+    pub fn return_so_far(&self) -> i64 {
+        self.returns.get(self.cursor).copied().unwrap_or_default()
+    }
+
+    /// The object the step on screen reached, told apart by its reward.
+    pub fn taken(&self) -> Option<ObjectKind> {
+        let reward = self.current().reward;
+        (reward != 0)
+            .then(|| {
+                ObjectKind::ALL
+                    .into_iter()
+                    .find(|&k| self.config.rewards.reward(k) == reward)
+            })
+            .flatten()
+    }
+
+    /// The active policy's favourite object, when the recording names the policy.
+    pub fn policy_target(&self) -> Option<ObjectKind> {
+        let policy = usize::from(self.current().policy?);
+        RewardMapping::PSEUDO_OPTIMAL
+            .get(policy)
+            .map(|m| m.favourite())
+    }
+
+    pub fn config(&self) -> EpisodeConfig {
+        self.config
+    }
+
+    pub fn is_playing(&self) -> bool {
+        self.playing
+    }
+
+    pub fn steps_per_second(&self) -> f64 {
+        SPEEDS[self.speed]
+    }
+
+    pub fn help_shown(&self) -> bool {
+        self.help
+    }
+
+    pub fn should_quit(&self) -> bool {
+        self.quit
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::robotaxi::{Env, MixedAgent, episode::play};
+
+    fn state() -> ReplayState {
+        let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1));
+        let recording = play(env, &mut MixedAgent::new(ChaCha8Rng::seed_from_u64(2)));
+        ReplayState::new("test", recording)
+    }
+
+    #[test]
+    fn plays_at_the_chosen_pace_and_stops_at_the_end() {
+        let mut replay = state();
+        replay.update(Action::TogglePlay);
+        replay.update(Action::Tick(Duration::from_millis(2500)));
+        assert_eq!(replay.position().0, 3, "1.2 steps/s for 2.5 s");
+        replay.update(Action::Faster);
+        replay.update(Action::Tick(Duration::from_secs(1000)));
+        assert_eq!(replay.position(), (200, 200));
+        assert!(!replay.is_playing());
+        replay.update(Action::TogglePlay);
+        assert_eq!(replay.position().0, 0, "playing from the end starts over");
+    }
+
+    #[test]
+    fn stepping_pauses_and_clamps() {
+        let mut replay = state();
+        replay.update(Action::TogglePlay);
+        replay.update(Action::StepBack);
+        assert_eq!(replay.position().0, 0);
+        assert!(!replay.is_playing());
+        replay.update(Action::Last);
+        replay.update(Action::StepForward);
+        assert_eq!(replay.position().0, 200);
+    }
+
+    #[test]
+    fn return_so_far_adds_the_rewards_shown() {
+        let mut replay = state();
+        let mut total = 0;
+        for step in 0..=200 {
+            replay.seek(step);
+            total += i64::from(replay.current().reward);
+            assert_eq!(replay.return_so_far(), total);
+            assert_eq!(replay.taken().is_some(), replay.current().reward != 0);
+        }
+    }
+
+    #[test]
+    fn speed_stays_within_its_range() {
+        let mut replay = state();
+        for _ in 0..20 {
+            replay.update(Action::Slower);
+        }
+        assert!((replay.steps_per_second() - SPEEDS[0]).abs() < 1e-12);
+        for _ in 0..20 {
+            replay.update(Action::Faster);
+        }
+        assert!((replay.steps_per_second() - SPEEDS[6]).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,416 @@
+//! `empathic robotaxi`: verify recordings, play agents headless, replay episodes.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use crossterm::event::KeyEvent;
+use ratatui::Frame;
+use serde::Serialize;
+
+use super::{ThemeArgs, write_new_file};
+use crate::app::action::Action;
+use crate::app::keymap::{self, REPLAY};
+use crate::app::replay::ReplayState;
+use crate::robotaxi::episode::{self, Summary};
+use crate::robotaxi::verify::{self, Report};
+use crate::robotaxi::{
+    Agent, Env, EpisodeConfig, MixedAgent, PseudoOptimalAgent, RandomAgent, Recording,
+};
+use crate::terminal::{self, Screen};
+use crate::ui::replay::ReplayView;
+use crate::ui::theme::Theme;
+
+#[derive(Debug, Args)]
+pub struct RobotaxiArgs {
+    #[command(subcommand)]
+    command: RobotaxiCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum RobotaxiCommand {
+    /// Check every transition of recorded episodes against the environment's rules.
+    Verify(VerifyArgs),
+    /// Play agents headless and summarise (optionally export legacy recordings).
+    Run(RunArgs),
+    /// Replay an episode in the terminal.
+    Replay(ReplayArgs),
+}
+
+#[derive(Debug, Args)]
+struct VerifyArgs {
+    /// Legacy `.record` files.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Reward settings: inferred from each file (a +2 reward or 400 steps mark the pilot).
+    #[arg(long, value_enum, default_value_t = RewardsChoice::Auto)]
+    rewards: RewardsChoice,
+    /// One JSON object per file and a total, instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum RewardsChoice {
+    Auto,
+    Study,
+    Pilot,
+}
+
+/// Which agent drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AgentChoice {
+    /// The study agent: a pseudo-optimal policy re-picked at pickups and with p = 0.1.
+    Mixed,
+    /// Always go for passengers.
+    Passenger,
+    /// Always go for roadblocks.
+    Roadblock,
+    /// Always go for parked cars.
+    ParkedCar,
+    /// A uniformly random action each step.
+    Random,
+}
+
+#[derive(Debug, Args)]
+struct EpisodeSource {
+    /// Who drives.
+    #[arg(long, value_enum, default_value_t = AgentChoice::Mixed)]
+    agent: AgentChoice,
+    /// The random seed: the same seed gives the same episodes.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
+    #[arg(long)]
+    pilot: bool,
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    #[command(flatten)]
+    source: EpisodeSource,
+    /// How many episodes to play.
+    #[arg(long, default_value_t = 1)]
+    episodes: u32,
+    /// Write each episode as `<agent>-seed<S>-<i>.record` into this folder.
+    #[arg(long, value_name = "DIR")]
+    export_record: Option<PathBuf>,
+    /// JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// A legacy `.record` file; without one, an agent plays a fresh episode.
+    file: Option<PathBuf>,
+    #[command(flatten)]
+    source: EpisodeSource,
+    /// Print the frame at this step as text instead of opening the terminal view.
+    #[arg(long, value_name = "STEP")]
+    render_step: Option<usize>,
+    /// Size of the printed frame.
+    #[arg(long, value_name = "WxH", default_value = "80x24", value_parser = parse_size)]
+    size: (u16, u16),
+}
+
+impl Default for ReplayArgs {
+    /// The study agent on seed 0, in the terminal.
+    fn default() -> Self {
+        Self {
+            file: None,
+            source: EpisodeSource {
+                agent: AgentChoice::Mixed,
+                seed: 0,
+                pilot: false,
+            },
+            render_step: None,
+            size: (80, 24),
+        }
+    }
+}
+
+pub fn run(args: RobotaxiArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    match args.command {
+        RobotaxiCommand::Verify(args) => verify_files(&args),
+        RobotaxiCommand::Run(args) => run_episodes(&args),
+        RobotaxiCommand::Replay(args) => replay(&args, theme),
+    }
+}
+
+/// Parses `80x24`.
+pub fn parse_size(text: &str) -> Result<(u16, u16), String> {
+    let (w, h) = text
+        .split_once('x')
+        .ok_or_else(|| format!("{text:?} is not WIDTHxHEIGHT, e.g. 80x24"))?;
+    let number = |s: &str| {
+        s.parse::<u16>()
+            .map_err(|_| format!("{s:?} in {text:?} is not a size"))
+    };
+    Ok((number(w)?, number(h)?))
+}
+
+#[derive(Serialize)]
+struct FileReport<'a> {
+    file: &'a Path,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    transitions: usize,
+    violations: &'a [verify::Violation],
+}
+
+fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
+    let (mut transitions, mut violations, mut unreadable) = (0, 0, 0);
+    for path in &args.files {
+        let (report, error) = match Recording::read(path) {
+            Ok(recording) => {
+                let config = match args.rewards {
+                    RewardsChoice::Auto => recording.episode_config(),
+                    RewardsChoice::Study => EpisodeConfig {
+                        steps: recording.step_limit,
+                        ..EpisodeConfig::STUDY
+                    },
+                    RewardsChoice::Pilot => EpisodeConfig {
+                        steps: recording.step_limit,
+                        ..EpisodeConfig::PILOT
+                    },
+                };
+                (verify::verify(&recording, config), None)
+            }
+            Err(e) => (Report::default(), Some(e.to_string())),
+        };
+        transitions += report.transitions;
+        violations += report.violations.len();
+        unreadable += usize::from(error.is_some());
+        if args.json {
+            let line = FileReport {
+                file: path,
+                error,
+                transitions: report.transitions,
+                violations: &report.violations,
+            };
+            println!("{}", serde_json::to_string(&line)?);
+        } else {
+            print!("{}", verify_text(path, &report, error.as_deref()));
+        }
+    }
+    let files = args.files.len();
+    if args.json {
+        let total = serde_json::json!({"total": {"files": files, "unreadable": unreadable, "transitions": transitions, "violations": violations}});
+        println!("{total}");
+    } else {
+        println!(
+            "total: {files} files, {transitions} transitions, {violations} violations, {unreadable} unreadable"
+        );
+    }
+    Ok(if violations + unreadable == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn verify_text(path: &Path, report: &Report, error: Option<&str>) -> String {
+    let mut out = String::new();
+    if let Some(error) = error {
+        let _ = writeln!(out, "{}: unreadable: {error}", path.display());
+        return out;
+    }
+    let _ = writeln!(
+        out,
+        "{}: {} transitions, {} violations",
+        path.display(),
+        report.transitions,
+        report.violations.len()
+    );
+    for violation in &report.violations {
+        let _ = writeln!(out, "  {violation}");
+    }
+    out
+}
+
+fn config_for(source: &EpisodeSource) -> EpisodeConfig {
+    if source.pilot {
+        EpisodeConfig::PILOT
+    } else {
+        EpisodeConfig::STUDY
+    }
+}
+
+fn agent_for(choice: AgentChoice, rng: rand_chacha::ChaCha8Rng) -> Box<dyn Agent> {
+    match choice {
+        AgentChoice::Mixed => Box::new(MixedAgent::new(rng)),
+        AgentChoice::Passenger => Box::new(PseudoOptimalAgent::new(0)),
+        AgentChoice::Roadblock => Box::new(PseudoOptimalAgent::new(1)),
+        AgentChoice::ParkedCar => Box::new(PseudoOptimalAgent::new(2)),
+        AgentChoice::Random => Box::new(RandomAgent::new(rng)),
+    }
+}
+
+fn play_one(source: &EpisodeSource, index: u64) -> Recording {
+    let (env_rng, agent_rng) = episode::seeded_rngs(source.seed, index);
+    let env = Env::new(config_for(source), env_rng);
+    let mut agent = agent_for(source.agent, agent_rng);
+    episode::play(env, agent.as_mut())
+}
+
+#[derive(Serialize)]
+struct EpisodeLine {
+    episode: u32,
+    agent: AgentChoice,
+    seed: u64,
+    #[serde(flatten)]
+    summary: Summary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    file: Option<PathBuf>,
+}
+
+fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
+    if let Some(dir) = &args.export_record {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let rewards = config_for(&args.source).rewards;
+    let mut totals = Vec::new();
+    let mut pickups = [0; 3];
+    for index in 0..args.episodes {
+        let recording = play_one(&args.source, u64::from(index));
+        let summary = Summary::of(&recording, rewards);
+        let file = match &args.export_record {
+            Some(dir) => {
+                let agent = args
+                    .source
+                    .agent
+                    .to_possible_value()
+                    .map_or_else(String::new, |v| v.get_name().to_owned());
+                let path = dir.join(format!(
+                    "{agent}-seed{}-{index:03}.record",
+                    args.source.seed
+                ));
+                write_new_file(&path, recording.to_legacy_text().as_bytes())?;
+                Some(path)
+            }
+            None => None,
+        };
+        totals.push(summary.total);
+        for (sum, n) in pickups.iter_mut().zip(summary.pickups) {
+            *sum += n;
+        }
+        let line = EpisodeLine {
+            episode: index,
+            agent: args.source.agent,
+            seed: args.source.seed,
+            summary,
+            file,
+        };
+        if args.json {
+            println!("{}", serde_json::to_string(&line)?);
+        } else {
+            let [p, r, c] = line.summary.pickups;
+            let written = line
+                .file
+                .as_ref()
+                .map_or_else(String::new, |f| format!("  -> {}", f.display()));
+            println!(
+                "episode {index:>3}: return {:+4}  passengers {p:>2}  roadblocks {r:>2}  parked cars {c:>2}{written}",
+                line.summary.total
+            );
+        }
+    }
+    let mean = totals.iter().sum::<i64>() as f64 / totals.len().max(1) as f64;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({"episodes": totals.len(), "mean_return": mean, "pickups": pickups})
+        );
+    } else {
+        let [p, r, c] = pickups;
+        println!(
+            "{} episodes: mean return {mean:+.2}; pickups: {p} passengers, {r} roadblocks, {c} parked cars",
+            totals.len()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A replay in the terminal.
+struct ReplayScreen {
+    state: ReplayState,
+    theme: Theme,
+}
+
+impl Screen for ReplayScreen {
+    fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        keymap::action_for(REPLAY, key)
+    }
+
+    fn update(&mut self, action: Action) {
+        self.state.update(action);
+    }
+
+    fn draw(&self, frame: &mut Frame) {
+        frame.render_widget(
+            ReplayView {
+                state: &self.state,
+                theme: &self.theme,
+            },
+            frame.area(),
+        );
+    }
+
+    fn should_quit(&self) -> bool {
+        self.state.should_quit()
+    }
+
+    fn animating(&self) -> bool {
+        self.state.is_playing()
+    }
+}
+
+/// Opens (or prints) a replay; the default command uses it too.
+pub fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    let theme = theme.load()?;
+    let (title, recording) = if let Some(path) = &args.file {
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        (name, Recording::read(path)?)
+    } else {
+        let agent = args
+            .source
+            .agent
+            .to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_owned());
+        (
+            format!("{agent} agent, seed {}", args.source.seed),
+            play_one(&args.source, 0),
+        )
+    };
+    let mut state = ReplayState::new(title, recording);
+    if let Some(step) = args.render_step {
+        let (_, last) = state.position();
+        if step > last {
+            bail!("--render-step {step} is past the episode's last step {last}");
+        }
+        state.seek(step);
+        let (width, height) = args.size;
+        print!(
+            "{}",
+            crate::ui::render_to_text(
+                ReplayView {
+                    state: &state,
+                    theme: &theme
+                },
+                width,
+                height
+            )
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    state.update(Action::TogglePlay);
+    terminal::run(&mut ReplayScreen { state, theme }).context("running the terminal view")?;
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,126 @@
+//! The views: each draws state it is given (never the clock, never a mutation).
+//!
+//! - [`theme`]: styles by role from `themes/*.toml`.
+//! - [`robotaxi`]: the Robotaxi field.
+//! - [`replay`]: the replay view.
+//!
+//! Shared pieces live here: the hint line and help overlay built from a key table,
+//! the "terminal too small" notice, and rendering any widget to text for tests and
+//! bug reports.
+
+pub mod replay;
+pub mod robotaxi;
+pub mod theme;
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Flex, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
+
+use crate::app::keymap::{Binding, key_label};
+use theme::Theme;
+
+/// One line of the most useful keys of a view.
+pub struct HintLine<'a> {
+    pub table: &'a [Binding],
+    pub theme: &'a Theme,
+}
+
+impl Widget for HintLine<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let mut spans = vec![Span::raw(" ")];
+        for binding in self.table.iter().filter(|b| b.hint) {
+            let keys: Vec<String> = binding.keys.iter().take(1).map(|&k| key_label(k)).collect();
+            spans.push(Span::styled(keys.join("/"), self.theme.key));
+            spans.push(Span::styled(format!(" {}  ", binding.help), self.theme.dim));
+        }
+        Paragraph::new(Line::from(spans)).render(area, buf);
+    }
+}
+
+/// Every key of a view, centred over it.
+pub struct HelpOverlay<'a> {
+    pub title: &'a str,
+    pub table: &'a [Binding],
+    pub theme: &'a Theme,
+}
+
+impl Widget for HelpOverlay<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let lines: Vec<Line> = self
+            .table
+            .iter()
+            .map(|binding| {
+                let keys: Vec<String> = binding.keys.iter().map(|&k| key_label(k)).collect();
+                Line::from(vec![
+                    Span::styled(format!(" {:<18}", keys.join(" ")), self.theme.key),
+                    Span::styled(binding.help, self.theme.text),
+                ])
+            })
+            .collect();
+        let height = (lines.len() as u16 + 2).min(area.height);
+        let width = 44.min(area.width);
+        let [row] = Layout::vertical([Constraint::Length(height)])
+            .flex(Flex::Center)
+            .areas(area);
+        let [popup] = Layout::horizontal([Constraint::Length(width)])
+            .flex(Flex::Center)
+            .areas(row);
+        Clear.render(popup, buf);
+        let title = Span::styled(format!(" {} ", self.title), self.theme.title);
+        let block = Block::bordered()
+            .border_style(self.theme.border)
+            .title(title);
+        Paragraph::new(lines).block(block).render(popup, buf);
+    }
+}
+
+/// Shown instead of a view whose minimum size the terminal does not reach.
+pub struct TooSmall<'a> {
+    pub needed: (u16, u16),
+    pub theme: &'a Theme,
+}
+
+impl Widget for TooSmall<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let text = format!(
+            "Terminal too small: {}x{}, needs {}x{}. Enlarge it or press q.",
+            area.width, area.height, self.needed.0, self.needed.1
+        );
+        Paragraph::new(Span::styled(text, self.theme.warning))
+            .wrap(Wrap { trim: true })
+            .render(area, buf);
+    }
+}
+
+/// Renders a widget into a buffer of the given size and returns it as text lines.
+pub fn render_to_text(widget: impl Widget, width: u16, height: u16) -> String {
+    let area = Rect::new(0, 0, width, height);
+    let mut buf = Buffer::empty(area);
+    widget.render(area, &mut buf);
+    buffer_text(&buf)
+}
+
+/// The characters of a buffer, one line per row, trailing spaces kept.
+pub fn buffer_text(buf: &Buffer) -> String {
+    let area = buf.area;
+    let mut text = String::new();
+    for y in area.top()..area.bottom() {
+        let mut skip = 0;
+        for x in area.left()..area.right() {
+            if skip > 0 {
+                skip -= 1;
+                continue;
+            }
+            let symbol = buf[(x, y)].symbol();
+            skip = unicode_width(symbol).saturating_sub(1);
+            text.push_str(symbol);
+        }
+        text.push('\n');
+    }
+    text
+}
+
+fn unicode_width(symbol: &str) -> usize {
+    ratatui::text::Span::raw(symbol).width()
+}
