@@ -1,38 +1,91 @@
-//! The command line: parses arguments and runs the chosen job.
+//! The command line: parses arguments and runs the chosen job. The only place that
+//! uses `anyhow`; domain modules return their own errors.
 
+mod features;
+mod robotaxi;
+mod simulate;
+
+use std::io::Write as _;
+use std::path::Path;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
 
-pub mod features;
-pub mod simulate;
+use crate::ui::theme::{ColorMode, Theme};
 
 /// Learning from implicit human feedback: Robotaxi, reactions, reward inference.
+///
+/// Without a command, opens the application (for now: a Robotaxi replay of the study
+/// agent).
 #[derive(Debug, Parser)]
-#[command(name = "empathic", version, about)]
+#[command(name = "empathic", version, about, long_about)]
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    theme: ThemeArgs,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The Robotaxi task: verify recordings, run agents, replay episodes.
+    Robotaxi(robotaxi::RobotaxiArgs),
     /// Compute the model's pooled feature frames from an OpenFace CSV.
     Features(features::FeaturesArgs),
     /// Generate data from simulated participants.
     Simulate(simulate::SimulateArgs),
 }
 
+/// How the terminal views look.
+#[derive(Debug, Args)]
+pub struct ThemeArgs {
+    /// A built-in theme name or a theme .toml file (over the default theme).
+    // Listed last in every subcommand's help, however many subcommands precede it.
+    #[arg(long, value_name = "NAME|FILE", global = true, display_order = 1000)]
+    theme: Option<String>,
+}
+
+impl ThemeArgs {
+    fn load(&self) -> Result<Theme> {
+        let mode = ColorMode::from_env(
+            std::env::var("NO_COLOR").ok().as_deref(),
+            std::env::var("COLORTERM").ok().as_deref(),
+        );
+        Ok(Theme::load(self.theme.as_deref(), mode)?)
+    }
+}
+
+/// Writes a file that must not exist yet: results are never overwritten.
+fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .with_context(|| {
+            format!(
+                "creating {} (existing files are never overwritten)",
+                path.display()
+            )
+        })?;
+    file.write_all(contents)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 /// Runs the command line and returns the process's exit status.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
-        None => Ok(ExitCode::SUCCESS),
+    let outcome = match cli.command {
+        Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
-    result.unwrap_or_else(|error| {
-        eprintln!("error: {error:#}");
-        ExitCode::from(2)
-    })
+    match outcome {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
 }

@@ -42,6 +42,12 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
         }
         out.flush()
     };
-    write().context("cannot write the features to standard output")?;
-    Ok(ExitCode::SUCCESS)
+    match write() {
+        // A reader that stops early (`| head`) is not an error.
+        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        other => {
+            other.context("cannot write the features to standard output")?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
 }

@@ -1,14 +1,17 @@
 //! `empathic simulate`: data from simulated participants.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::{Args, Subcommand};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::reactions::observer::{Difficulty, FPS, Person, Population, simulate};
+use super::write_new_file;
+use crate::reactions::observer::{Difficulty, FPS, Population, simulate};
+use crate::robotaxi::episode::{STUDY_STEPS_PER_SECOND, observer_timeline, steady_step_times};
+use crate::robotaxi::record::Recording;
 use crate::timeline::Timeline;
 
 /// Arguments of `empathic simulate`.
@@ -27,9 +30,11 @@ pub enum SimulateCommand {
 /// Arguments of `empathic simulate observer`.
 #[derive(Debug, Args)]
 pub struct ObserverArgs {
-    /// The episode as a timeline of events (JSON, `empathic::timeline::Timeline`).
-    #[arg(long, value_name = "FILE.json")]
-    pub timeline: PathBuf,
+    #[command(flatten)]
+    pub source: EpisodeSource,
+    /// Pace of the shown episode, for `--episode`.
+    #[arg(long, value_name = "RATE", default_value_t = STUDY_STEPS_PER_SECOND)]
+    pub steps_per_second: f64,
     /// Seed of the population the persons are drawn from.
     #[arg(long, value_name = "S")]
     pub seed: u64,
@@ -45,6 +50,18 @@ pub struct ObserverArgs {
     /// Output folder (created; must not already hold a cohort).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+}
+
+/// What the persons watch.
+#[derive(Debug, Args)]
+#[group(required = true, multiple = false)]
+pub struct EpisodeSource {
+    /// A Robotaxi episode in the legacy `.record` format, shown at a steady pace.
+    #[arg(long, value_name = "FILE.record")]
+    pub episode: Option<PathBuf>,
+    /// Any task's episode as a timeline of events (JSON, `empathic::timeline::Timeline`).
+    #[arg(long, value_name = "FILE.json")]
+    pub timeline: Option<PathBuf>,
 }
 
 /// What the output folder holds, so results on it always say they are simulated.
@@ -65,17 +82,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
-    let text = std::fs::read_to_string(&args.timeline)
-        .with_context(|| format!("cannot read {}", args.timeline.display()))?;
-    let timeline: Timeline = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a valid timeline", args.timeline.display()))?;
-    let cohort_file = args.out.join("cohort.json");
-    if cohort_file.exists() {
-        bail!(
-            "{} already holds a simulated cohort; choose another --out",
-            args.out.display()
-        );
-    }
+    let timeline = episode_timeline(args)?;
     let population = Population::new(args.seed, args.difficulty);
     let persons = population.persons(args.persons);
     let simulations: Vec<_> = persons
@@ -84,18 +91,6 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
         .collect();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    for (person, simulation) in persons.iter().zip(&simulations) {
-        let folder = args.out.join(format!("person-{:02}", person.index));
-        std::fs::create_dir_all(&folder)
-            .with_context(|| format!("cannot create {}", folder.display()))?;
-        write(&folder.join("openface.csv"), &simulation.csv)?;
-        write(
-            &folder.join("annotations.json"),
-            &simulation.annotations.to_json(),
-        )?;
-        write(&folder.join("person.json"), &to_json(person)?)?;
-    }
-    write(&args.out.join("timeline.json"), &text)?;
     let cohort = Cohort {
         simulated: true,
         population_seed: args.seed,
@@ -104,7 +99,29 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
         session: args.session,
         fps: FPS,
     };
-    write(&cohort_file, &serde_json::to_string_pretty(&cohort)?)?;
+    // The cohort file first: it is what refuses a folder that already holds one.
+    write_new_file(
+        &args.out.join("cohort.json"),
+        serde_json::to_string_pretty(&cohort)?.as_bytes(),
+    )?;
+    write_new_file(
+        &args.out.join("timeline.json"),
+        serde_json::to_string_pretty(&timeline)?.as_bytes(),
+    )?;
+    for (person, simulation) in persons.iter().zip(&simulations) {
+        let folder = args.out.join(format!("person-{:02}", person.index));
+        std::fs::create_dir_all(&folder)
+            .with_context(|| format!("cannot create {}", folder.display()))?;
+        write_new_file(&folder.join("openface.csv"), simulation.csv.as_bytes())?;
+        write_new_file(
+            &folder.join("annotations.json"),
+            simulation.annotations.to_json().as_bytes(),
+        )?;
+        write_new_file(
+            &folder.join("person.json"),
+            serde_json::to_string_pretty(person)?.as_bytes(),
+        )?;
+    }
     eprintln!(
         "simulated {} {} person(s) (population seed {}) watching {:.0} s: {}",
         args.persons,
@@ -116,10 +133,24 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn to_json(person: &Person) -> anyhow::Result<String> {
-    Ok(serde_json::to_string_pretty(person)?)
-}
-
-fn write(path: &Path, text: &str) -> anyhow::Result<()> {
-    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+/// The timeline the persons watch, from a `.record` episode or a timeline file.
+fn episode_timeline(args: &ObserverArgs) -> anyhow::Result<Timeline> {
+    if let Some(path) = &args.source.episode {
+        anyhow::ensure!(
+            args.steps_per_second.is_finite() && args.steps_per_second > 0.0,
+            "--steps-per-second must be a positive number (got {})",
+            args.steps_per_second
+        );
+        let recording = Recording::read(path)?;
+        let times = steady_step_times(recording.steps.len(), args.steps_per_second);
+        return Ok(observer_timeline(&recording, &times));
+    }
+    let path = args
+        .source
+        .timeline
+        .as_ref()
+        .context("give the episode with --episode or --timeline")?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a valid timeline", path.display()))
 }
