@@ -5,27 +5,14 @@
 mod support;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use empathic::reactions::annotations::Annotations;
 use empathic::reactions::features::FRAME_LEN;
 use empathic::reactions::observer::{Difficulty, Person, Population};
 use empathic::reactions::openface::read_csv;
 
-fn empathic(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_empathic"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
+use support::{empathic, stderr, stdout};
 
 fn rows(csv: &str) -> Vec<Vec<f64>> {
     csv.lines()
@@ -142,17 +129,20 @@ fn simulate_observer_reads_a_timeline_file() {
         r#"{"duration_s": 12.0, "events": [{"time_s": 4.0, "kind": {"kind": "reward", "value": 2.0}}]}"#,
     )
     .unwrap();
+    let run = |out: &Path| {
+        empathic(&[
+            "simulate",
+            "observer",
+            "--timeline",
+            timeline.to_str().unwrap(),
+            "--seed",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
     let out = dir.path().join("out");
-    let output = empathic(&[
-        "simulate",
-        "observer",
-        "--timeline",
-        timeline.to_str().unwrap(),
-        "--seed",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let output = run(&out);
     assert!(output.status.success(), "{}", stderr(&output));
     assert_eq!(
         read_csv(&out.join("person-00/openface.csv"))
@@ -163,16 +153,7 @@ fn simulate_observer_reads_a_timeline_file() {
     );
 
     std::fs::write(&timeline, "{").unwrap();
-    let output = empathic(&[
-        "simulate",
-        "observer",
-        "--timeline",
-        timeline.to_str().unwrap(),
-        "--seed",
-        "1",
-        "--out",
-        dir.path().join("bad").to_str().unwrap(),
-    ]);
+    let output = run(&dir.path().join("bad"));
     assert_eq!(output.status.code(), Some(2));
     assert!(
         stderr(&output).contains("robot.json: not a valid timeline"),

@@ -4,18 +4,7 @@
 
 mod support;
 
-use std::process::{Command, Output};
-
-fn empathic(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_empathic"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
+use support::{empathic, stdout};
 
 #[test]
 fn verify_passes_all_reference_episodes() {

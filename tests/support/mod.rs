@@ -33,6 +33,24 @@ fn roles_of(theme: &Theme, style: Style) -> String {
     }
 }
 
+/// Runs the built binary with `args`.
+pub fn empathic(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_empathic"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// A finished command's standard output as text.
+pub fn stdout(output: &std::process::Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// A finished command's standard error as text.
+pub fn stderr(output: &std::process::Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
 /// A file of the authors' reference data.
 pub fn reference(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
