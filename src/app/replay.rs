@@ -54,6 +54,7 @@ impl ReplayState {
 
     pub fn update(&mut self, action: Action) {
         match action {
+            Action::Quit if self.help => self.help = false,
             Action::Quit => self.quit = true,
             Action::ToggleHelp => self.help = !self.help,
             Action::TogglePlay => {
@@ -184,6 +185,16 @@ mod tests {
         assert!(!replay.is_playing());
         replay.update(Action::TogglePlay);
         assert_eq!(replay.position().0, 0, "playing from the end starts over");
+    }
+
+    #[test]
+    fn quitting_closes_the_help_first() {
+        let mut replay = state();
+        replay.update(Action::ToggleHelp);
+        replay.update(Action::Quit);
+        assert!(!replay.help_shown() && !replay.should_quit());
+        replay.update(Action::Quit);
+        assert!(replay.should_quit());
     }
 
     #[test]
