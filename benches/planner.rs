@@ -4,7 +4,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use empathic::robotaxi::{EpisodeConfig, Env, Planner, Point, RewardMapping};
+use empathic::robotaxi::{Env, EpisodeConfig, Planner, Point, RewardMapping};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -22,7 +22,8 @@ fn bench_planner(c: &mut Criterion) {
     });
 
     let mut after_pickup = field.clone();
-    let taken = Point::interior().find(|&p| field.object_at(p).is_some()).expect("objects on the field");
+    let taken =
+        Point::interior().find(|&p| field.object_at(p).is_some()).expect("objects on the field");
     after_pickup.set_object(taken, None);
     let mut warm = Planner::new(RewardMapping::PSEUDO_OPTIMAL[0]);
     warm.solve(field.objects());

@@ -2,8 +2,12 @@
 //!
 //! - [`action`]: the action enum.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
+//! - [`drive`]: a person driving with the arrow keys (practice).
+//! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`replay`]: a Robotaxi replay.
 
 pub mod action;
+pub mod drive;
+pub mod episode;
 pub mod keymap;
 pub mod replay;

@@ -51,18 +51,11 @@ impl ThemeArgs {
 
 /// Writes a file that must not exist yet: results are never overwritten.
 fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
-    let mut file = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(path)
-        .with_context(|| {
-            format!(
-                "creating {} (existing files are never overwritten)",
-                path.display()
-            )
+    let mut file =
+        std::fs::OpenOptions::new().write(true).create_new(true).open(path).with_context(|| {
+            format!("creating {} (existing files are never overwritten)", path.display())
         })?;
-    file.write_all(contents)
-        .with_context(|| format!("writing {}", path.display()))
+    file.write_all(contents).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Runs the command line and returns the process's exit status.

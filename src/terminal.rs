@@ -30,11 +30,9 @@ const IDLE_POLL: Duration = Duration::from_millis(250);
 /// Runs `screen` until it quits or a termination signal arrives.
 pub fn run(screen: &mut dyn Screen) -> io::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
-    for signal in [
-        signal_hook::consts::SIGINT,
-        signal_hook::consts::SIGTERM,
-        signal_hook::consts::SIGHUP,
-    ] {
+    for signal in
+        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
+    {
         signal_hook::flag::register(signal, Arc::clone(&stop))?;
     }
     let mut terminal = ratatui::try_init()?;
@@ -51,11 +49,7 @@ fn event_loop(
     let mut last_tick = Instant::now();
     while !screen.should_quit() && !stop.load(Ordering::Relaxed) {
         terminal.draw(|frame| screen.draw(frame))?;
-        let timeout = if screen.animating() {
-            ANIMATING_POLL
-        } else {
-            IDLE_POLL
-        };
+        let timeout = if screen.animating() { ANIMATING_POLL } else { IDLE_POLL };
         if event::poll(timeout)? {
             if let Event::Key(key) = event::read()? {
                 if key.kind != KeyEventKind::Release {

@@ -60,45 +60,24 @@ mod tests {
         let timeline = Timeline::new(
             10.0,
             vec![
-                TimedEvent {
-                    time_s: 5.0,
-                    kind: EventKind::Reward { value: 6.0 },
-                },
-                TimedEvent {
-                    time_s: 1.0,
-                    kind: EventKind::PlanChange,
-                },
+                TimedEvent { time_s: 5.0, kind: EventKind::Reward { value: 6.0 } },
+                TimedEvent { time_s: 1.0, kind: EventKind::PlanChange },
                 TimedEvent {
                     time_s: 3.0,
-                    kind: EventKind::Anticipation {
-                        value: 6.0,
-                        arrival_s: 5.0,
-                    },
+                    kind: EventKind::Anticipation { value: 6.0, arrival_s: 5.0 },
                 },
-                TimedEvent {
-                    time_s: 2.0,
-                    kind: EventKind::Reward { value: -1.0 },
-                },
+                TimedEvent { time_s: 2.0, kind: EventKind::Reward { value: -1.0 } },
             ],
         );
         let times: Vec<f64> = timeline.events.iter().map(|e| e.time_s).collect();
         assert_eq!(times, [1.0, 2.0, 3.0, 5.0]);
-        assert_eq!(
-            timeline.rewards().collect::<Vec<_>>(),
-            [(2.0, -1.0), (5.0, 6.0)]
-        );
+        assert_eq!(timeline.rewards().collect::<Vec<_>>(), [(2.0, -1.0), (5.0, 6.0)]);
     }
 
     #[test]
     fn serialises_with_a_kind_tag() {
-        let event = TimedEvent {
-            time_s: 1.5,
-            kind: EventKind::Reward { value: -5.0 },
-        };
+        let event = TimedEvent { time_s: 1.5, kind: EventKind::Reward { value: -5.0 } };
         let json = serde_json::to_string(&event).unwrap();
-        assert_eq!(
-            json,
-            r#"{"time_s":1.5,"kind":{"kind":"reward","value":-5.0}}"#
-        );
+        assert_eq!(json, r#"{"time_s":1.5,"kind":{"kind":"reward","value":-5.0}}"#);
     }
 }

@@ -2,13 +2,13 @@
 //!
 //! - [`theme`]: styles by role from `themes/*.toml`.
 //! - [`robotaxi`]: the Robotaxi field.
-//! - [`replay`]: the replay view.
+//! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
 //! the "terminal too small" notice, and rendering any widget to text for tests and
 //! bug reports.
 
-pub mod replay;
+pub mod episode;
 pub mod robotaxi;
 pub mod theme;
 
@@ -60,17 +60,11 @@ impl Widget for HelpOverlay<'_> {
             .collect();
         let height = (lines.len() as u16 + 2).min(area.height);
         let width = 44.min(area.width);
-        let [row] = Layout::vertical([Constraint::Length(height)])
-            .flex(Flex::Center)
-            .areas(area);
-        let [popup] = Layout::horizontal([Constraint::Length(width)])
-            .flex(Flex::Center)
-            .areas(row);
+        let [row] = Layout::vertical([Constraint::Length(height)]).flex(Flex::Center).areas(area);
+        let [popup] = Layout::horizontal([Constraint::Length(width)]).flex(Flex::Center).areas(row);
         Clear.render(popup, buf);
         let title = Span::styled(format!(" {} ", self.title), self.theme.title);
-        let block = Block::bordered()
-            .border_style(self.theme.border)
-            .title(title);
+        let block = Block::bordered().border_style(self.theme.border).title(title);
         Paragraph::new(lines).block(block).render(popup, buf);
     }
 }

@@ -7,10 +7,7 @@ mod support;
 use std::process::{Command, Output};
 
 fn empathic(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_empathic"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_empathic")).args(args).output().expect("the binary runs")
 }
 
 fn stdout(output: &Output) -> String {
@@ -28,11 +25,7 @@ fn verify_passes_all_reference_episodes() {
     let mut args = vec!["robotaxi", "verify"];
     args.extend(files.iter().map(String::as_str));
     let output = empathic(&args);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     assert!(
         stdout(&output)
             .ends_with("total: 50 files, 10000 transitions, 0 violations, 0 unreadable\n")
@@ -50,10 +43,7 @@ fn verify_reports_the_step_of_a_corrupted_copy_and_fails() {
     assert_eq!(output.status.code(), Some(1));
     let text = stdout(&output);
     assert!(text.contains("4 violations"), "{text}");
-    assert!(
-        text.contains("sum_episode_rewards is -3, the steps give -14"),
-        "{text}"
-    );
+    assert!(text.contains("sum_episode_rewards is -3, the steps give -14"), "{text}");
     assert!(
         text.contains("step 13 (line 197): the reward is -5 but entering (3, 5) pays 6"),
         "{text}"
@@ -68,10 +58,7 @@ fn verify_names_file_and_line_of_a_malformed_file() {
     let output = empathic(&["robotaxi", "verify", path.to_str().unwrap(), "--json"]);
     assert_eq!(output.status.code(), Some(1));
     let text = stdout(&output);
-    assert!(
-        text.contains("bad.record:3: field row 2 is \\\"6031200\\\""),
-        "{text}"
-    );
+    assert!(text.contains("bad.record:3: field row 2 is \\\"6031200\\\""), "{text}");
     assert!(text.contains("\"unreadable\":1"), "{text}");
 }
 
@@ -92,21 +79,13 @@ fn exported_episodes_pass_verify() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let lines: Vec<serde_json::Value> = stdout(&output)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let lines: Vec<serde_json::Value> =
+        stdout(&output).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(lines.len(), 4);
     assert_eq!(lines[3]["episodes"], 3);
-    let mut files: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().path().display().to_string())
-        .collect();
+    let mut files: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().path().display().to_string()).collect();
     files.sort();
     assert_eq!(files.len(), 3);
     let mut args = vec!["robotaxi", "verify"];
@@ -115,45 +94,18 @@ fn exported_episodes_pass_verify() {
     assert!(verified.status.success(), "{}", stdout(&verified));
     assert!(stdout(&verified).contains("600 transitions, 0 violations"));
 
-    let again = empathic(&[
-        "robotaxi",
-        "run",
-        "--seed",
-        "9",
-        "--export-record",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        again.status.code(),
-        Some(2),
-        "existing recordings are never overwritten"
-    );
+    let again =
+        empathic(&["robotaxi", "run", "--seed", "9", "--export-record", out.to_str().unwrap()]);
+    assert_eq!(again.status.code(), Some(2), "existing recordings are never overwritten");
     assert!(String::from_utf8_lossy(&again.stderr).contains("never overwritten"));
 }
 
 #[test]
 fn same_seed_same_episodes() {
-    let run = || {
-        stdout(&empathic(&[
-            "robotaxi",
-            "run",
-            "--seed",
-            "3",
-            "--episodes",
-            "2",
-            "--json",
-        ]))
-    };
+    let run =
+        || stdout(&empathic(&["robotaxi", "run", "--seed", "3", "--episodes", "2", "--json"]));
     assert_eq!(run(), run());
-    let other = stdout(&empathic(&[
-        "robotaxi",
-        "run",
-        "--seed",
-        "4",
-        "--episodes",
-        "2",
-        "--json",
-    ]));
+    let other = stdout(&empathic(&["robotaxi", "run", "--seed", "4", "--episodes", "2", "--json"]));
     assert_ne!(run(), other);
 }
 
@@ -169,24 +121,11 @@ fn replay_renders_a_step_as_text() {
         "--size",
         "80x24",
     ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let text = stdout(&output);
     assert_eq!(text.lines().count(), 24);
-    assert!(
-        text.contains("13 / 200") && text.contains("took    passenger"),
-        "{text}"
-    );
-    let past = empathic(&[
-        "robotaxi",
-        "replay",
-        file.to_str().unwrap(),
-        "--render-step",
-        "201",
-    ]);
+    assert!(text.contains("13 / 200") && text.contains("took    passenger"), "{text}");
+    let past = empathic(&["robotaxi", "replay", file.to_str().unwrap(), "--render-step", "201"]);
     assert_eq!(past.status.code(), Some(2));
 }
 

@@ -28,12 +28,7 @@ fn all_reference_episodes_obey_the_rules() {
     let mut transitions = 0;
     for path in &files {
         let recording = Recording::read(path).unwrap();
-        assert_eq!(
-            recording.episode_config(),
-            EpisodeConfig::STUDY,
-            "{}",
-            path.display()
-        );
+        assert_eq!(recording.episode_config(), EpisodeConfig::STUDY, "{}", path.display());
         let report = verify(&recording, recording.episode_config());
         assert_eq!(report.violations, vec![], "{}", path.display());
         transitions += report.transitions;
@@ -63,19 +58,12 @@ fn a_corrupted_copy_is_caught_at_the_corrupted_step() {
     std::fs::write(&path, wrong_reward).unwrap();
     let recording = Recording::read(&path).unwrap();
     let report = verify(&recording, EpisodeConfig::STUDY);
-    assert_eq!(
-        report.violations.first().map(|v| (v.step, v.rule)),
-        Some((13, Rule::Reward))
-    );
+    assert_eq!(report.violations.first().map(|v| (v.step, v.rule)), Some((13, Rule::Reward)));
 
     // Step 10 punches the wall at (7, 6); claim it did not.
     let unpunched = original.replacen("punch:True", "punch:False", 1);
     let recording = Recording::parse(&unpunched).unwrap();
-    let first = verify(&recording, EpisodeConfig::STUDY)
-        .violations
-        .into_iter()
-        .next()
-        .unwrap();
+    let first = verify(&recording, EpisodeConfig::STUDY).violations.into_iter().next().unwrap();
     assert_eq!((first.step, first.rule), (10, Rule::WallRecord), "{first}");
 
     // Block 21: move an object nobody touched to an empty cell.

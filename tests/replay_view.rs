@@ -7,7 +7,7 @@ mod support;
 use empathic::app::action::Action;
 use empathic::app::replay::ReplayState;
 use empathic::robotaxi::Recording;
-use empathic::ui::replay::{MIN_SIZE, ReplayView};
+use empathic::ui::episode::{EpisodeView, MIN_SIZE};
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;
 use ratatui::Terminal;
@@ -23,7 +23,7 @@ fn episode_2_at(step: usize) -> ReplayState {
 fn draw(state: &ReplayState, theme: &Theme, width: u16, height: u16) -> Terminal<TestBackend> {
     let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
     terminal
-        .draw(|frame| frame.render_widget(ReplayView { state, theme }, frame.area()))
+        .draw(|frame| frame.render_widget(EpisodeView::replay(state, theme), frame.area()))
         .unwrap();
     terminal
 }
@@ -47,14 +47,8 @@ fn step_13_at_120x40() {
 #[test]
 fn at_the_minimum_size_and_below() {
     let (width, height) = MIN_SIZE;
-    assert_snapshot!(
-        "minimum",
-        draw(&episode_2_at(13), &theme(), width, height).backend()
-    );
-    assert_snapshot!(
-        "too_small",
-        draw(&episode_2_at(13), &theme(), width - 1, height).backend()
-    );
+    assert_snapshot!("minimum", draw(&episode_2_at(13), &theme(), width, height).backend());
+    assert_snapshot!("too_small", draw(&episode_2_at(13), &theme(), width - 1, height).backend());
 }
 
 #[test]

@@ -19,10 +19,7 @@ fn open(head: Point, heading: Heading) -> bool {
 fn expected_heading(bus: Bus, chosen: Heading) -> Heading {
     use Heading::{East, North, South, West};
     let first_open = |order: &[Heading]| {
-        *order
-            .iter()
-            .find(|&&h| open(bus.head, h))
-            .unwrap_or(&order[order.len() - 1])
+        *order.iter().find(|&&h| open(bus.head, h)).unwrap_or(&order[order.len() - 1])
     };
     let body_horizontal = !bus.heading.is_vertical();
     if chosen.is_vertical() {
@@ -56,15 +53,8 @@ fn wall_rule_at_every_cell_heading_and_action() {
         for action in Action::ALL {
             let chosen = action.direction(bus.heading);
             let Move { heading, punched } = resolve_move(bus, action);
-            assert!(
-                bus.head.step(heading).is_interior(),
-                "{bus:?} {action:?} leaves the field"
-            );
-            assert_ne!(
-                heading,
-                bus.heading.opposite(),
-                "{bus:?} {action:?} reverses"
-            );
+            assert!(bus.head.step(heading).is_interior(), "{bus:?} {action:?} leaves the field");
+            assert_ne!(heading, bus.heading.opposite(), "{bus:?} {action:?} reverses");
             if open(bus.head, chosen) {
                 assert_eq!((heading, punched), (chosen, None), "{bus:?} {action:?}");
             } else {
@@ -83,11 +73,7 @@ fn every_border_cell_sees_the_wall_rule() {
         let fired = all_buses()
             .into_iter()
             .filter(|bus| bus.head == head)
-            .any(|bus| {
-                Action::ALL
-                    .into_iter()
-                    .any(|a| resolve_move(bus, a).punched.is_some())
-            });
+            .any(|bus| Action::ALL.into_iter().any(|a| resolve_move(bus, a).punched.is_some()));
         assert!(fired, "the wall rule never fires at {head}");
     }
 }
@@ -112,7 +98,7 @@ proptest! {
     #[test]
     fn any_actions_give_episodes_that_obey_the_rules(seed in any::<u64>(), actions in prop::collection::vec(action(), 1..40)) {
         let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(seed));
-        let recording = play(env, &mut Scripted(actions, 0));
+        let recording = play(env, Scripted(actions, 0));
         prop_assert_eq!(recording.step_count(), 200);
         prop_assert_eq!(verify(&recording, EpisodeConfig::STUDY).violations, vec![]);
         for step in &recording.steps {
@@ -128,7 +114,7 @@ proptest! {
     #[test]
     fn pilot_episodes_obey_the_pilot_rules(seed in any::<u64>()) {
         let env = Env::new(EpisodeConfig::PILOT, ChaCha8Rng::seed_from_u64(seed));
-        let recording = play(env, &mut Scripted(vec![Action::Keep, Action::Left, Action::Keep, Action::Right], 0));
+        let recording = play(env, Scripted(vec![Action::Keep, Action::Left, Action::Keep, Action::Right], 0));
         prop_assert_eq!(recording.step_count(), 400);
         prop_assert_eq!(recording.episode_config(), EpisodeConfig::PILOT);
         prop_assert_eq!(verify(&recording, EpisodeConfig::PILOT).violations, vec![]);

@@ -2,6 +2,8 @@
 
 use std::time::Duration;
 
+use crate::robotaxi::Heading;
+
 /// Everything a view can be asked to do; keys map to these through the key map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Action {
@@ -14,6 +16,8 @@ pub enum Action {
     Slower,
     First,
     Last,
+    /// Drive the bus towards this direction at the next step.
+    Steer(Heading),
     /// Time passed (measured by the event loop, so updates stay deterministic).
     Tick(Duration),
 }

@@ -4,6 +4,7 @@
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
+use crate::robotaxi::Heading;
 
 /// Keys that do one action, with the words the help shows.
 #[derive(Debug, Clone, Copy)]
@@ -24,39 +25,19 @@ pub const REPLAY: &[Binding] = &[
         hint: true,
     },
     Binding {
-        keys: &[
-            KeyCode::Right,
-            KeyCode::Char('>'),
-            KeyCode::Char('.'),
-            KeyCode::Char('l'),
-        ],
+        keys: &[KeyCode::Right, KeyCode::Char('>'), KeyCode::Char('.'), KeyCode::Char('l')],
         action: Action::StepForward,
         help: "step",
         hint: true,
     },
     Binding {
-        keys: &[
-            KeyCode::Left,
-            KeyCode::Char('<'),
-            KeyCode::Char(','),
-            KeyCode::Char('h'),
-        ],
+        keys: &[KeyCode::Left, KeyCode::Char('<'), KeyCode::Char(','), KeyCode::Char('h')],
         action: Action::StepBack,
         help: "back",
         hint: true,
     },
-    Binding {
-        keys: &[KeyCode::Char(']')],
-        action: Action::Faster,
-        help: "faster",
-        hint: true,
-    },
-    Binding {
-        keys: &[KeyCode::Char('[')],
-        action: Action::Slower,
-        help: "slower",
-        hint: true,
-    },
+    Binding { keys: &[KeyCode::Char(']')], action: Action::Faster, help: "faster", hint: true },
+    Binding { keys: &[KeyCode::Char('[')], action: Action::Slower, help: "slower", hint: true },
     Binding {
         keys: &[KeyCode::Home, KeyCode::Char('g')],
         action: Action::First,
@@ -69,12 +50,48 @@ pub const REPLAY: &[Binding] = &[
         help: "last step",
         hint: false,
     },
+    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true },
     Binding {
-        keys: &[KeyCode::Char('?')],
-        action: Action::ToggleHelp,
-        help: "help",
+        keys: &[KeyCode::Char('q'), KeyCode::Esc],
+        action: Action::Quit,
+        help: "quit",
         hint: true,
     },
+];
+
+/// The keys of a driven (practice) episode.
+pub const DRIVE: &[Binding] = &[
+    Binding {
+        keys: &[KeyCode::Up, KeyCode::Char('w')],
+        action: Action::Steer(Heading::North),
+        help: "north",
+        hint: true,
+    },
+    Binding {
+        keys: &[KeyCode::Right, KeyCode::Char('d')],
+        action: Action::Steer(Heading::East),
+        help: "east",
+        hint: true,
+    },
+    Binding {
+        keys: &[KeyCode::Down, KeyCode::Char('s')],
+        action: Action::Steer(Heading::South),
+        help: "south",
+        hint: true,
+    },
+    Binding {
+        keys: &[KeyCode::Left, KeyCode::Char('a')],
+        action: Action::Steer(Heading::West),
+        help: "west",
+        hint: true,
+    },
+    Binding {
+        keys: &[KeyCode::Char(' ')],
+        action: Action::TogglePlay,
+        help: "pause/go on",
+        hint: true,
+    },
+    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true },
     Binding {
         keys: &[KeyCode::Char('q'), KeyCode::Esc],
         action: Action::Quit,
@@ -88,10 +105,7 @@ pub fn action_for(table: &[Binding], key: KeyEvent) -> Option<Action> {
     if key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c') {
         return Some(Action::Quit);
     }
-    table
-        .iter()
-        .find(|binding| binding.keys.contains(&key.code))
-        .map(|binding| binding.action)
+    table.iter().find(|binding| binding.keys.contains(&key.code)).map(|binding| binding.action)
 }
 
 /// How a key is written in hints and help.
@@ -122,18 +136,9 @@ mod tests {
 
     #[test]
     fn keys_map_to_their_actions() {
-        assert_eq!(
-            action_for(REPLAY, press(KeyCode::Char(' '))),
-            Some(Action::TogglePlay)
-        );
-        assert_eq!(
-            action_for(REPLAY, press(KeyCode::Char('>'))),
-            Some(Action::StepForward)
-        );
-        assert_eq!(
-            action_for(REPLAY, press(KeyCode::Left)),
-            Some(Action::StepBack)
-        );
+        assert_eq!(action_for(REPLAY, press(KeyCode::Char(' '))), Some(Action::TogglePlay));
+        assert_eq!(action_for(REPLAY, press(KeyCode::Char('>'))), Some(Action::StepForward));
+        assert_eq!(action_for(REPLAY, press(KeyCode::Left)), Some(Action::StepBack));
         assert_eq!(action_for(REPLAY, press(KeyCode::Esc)), Some(Action::Quit));
         assert_eq!(action_for(REPLAY, press(KeyCode::Char('z'))), None);
         let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
@@ -142,9 +147,11 @@ mod tests {
 
     #[test]
     fn no_key_is_bound_twice() {
-        let keys: Vec<KeyCode> = REPLAY.iter().flat_map(|b| b.keys.iter().copied()).collect();
-        for (i, key) in keys.iter().enumerate() {
-            assert!(!keys[i + 1..].contains(key), "{key:?} is bound twice");
+        for table in [REPLAY, DRIVE] {
+            let keys: Vec<KeyCode> = table.iter().flat_map(|b| b.keys.iter().copied()).collect();
+            for (i, key) in keys.iter().enumerate() {
+                assert!(!keys[i + 1..].contains(key), "{key:?} is bound twice");
+            }
         }
     }
 }

@@ -3,6 +3,7 @@
 use std::time::Duration;
 
 use super::action::Action;
+use super::episode::{EpisodeSnapshot, Playback};
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::{RecordedStep, Recording};
 use crate::robotaxi::{EpisodeConfig, ObjectKind};
@@ -71,6 +72,7 @@ impl ReplayState {
             Action::Faster => self.speed = (self.speed + 1).min(SPEEDS.len() - 1),
             Action::Slower => self.speed = self.speed.saturating_sub(1),
             Action::Tick(elapsed) => self.advance(elapsed),
+            Action::Steer(_) => {}
         }
     }
 
@@ -122,24 +124,41 @@ impl ReplayState {
     pub fn taken(&self) -> Option<ObjectKind> {
         let reward = self.current().reward;
         (reward != 0)
-            .then(|| {
-                ObjectKind::ALL
-                    .into_iter()
-                    .find(|&k| self.config.rewards.reward(k) == reward)
-            })
+            .then(|| ObjectKind::ALL.into_iter().find(|&k| self.config.rewards.reward(k) == reward))
             .flatten()
     }
 
     /// The active policy's favourite object, when the recording names the policy.
     pub fn policy_target(&self) -> Option<ObjectKind> {
         let policy = usize::from(self.current().policy?);
-        RewardMapping::PSEUDO_OPTIMAL
-            .get(policy)
-            .map(|m| m.favourite())
+        RewardMapping::PSEUDO_OPTIMAL.get(policy).map(|m| m.favourite())
     }
 
     pub fn config(&self) -> EpisodeConfig {
         self.config
+    }
+
+    /// What the episode view shows now.
+    pub fn snapshot(&self) -> EpisodeSnapshot<'_> {
+        let (step, last) = self.position();
+        let steps_per_second = self.steps_per_second();
+        let playback = if self.playing {
+            Playback::Playing { steps_per_second }
+        } else {
+            Playback::Paused { steps_per_second }
+        };
+        EpisodeSnapshot {
+            title: &self.title,
+            field: &self.current().field,
+            step,
+            last,
+            reward: self.current().reward,
+            total: self.return_so_far(),
+            taken: self.taken(),
+            policy_target: self.policy_target(),
+            rewards: self.config.rewards,
+            playback,
+        }
     }
 
     pub fn is_playing(&self) -> bool {
@@ -169,7 +188,7 @@ mod tests {
 
     fn state() -> ReplayState {
         let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1));
-        let recording = play(env, &mut MixedAgent::new(ChaCha8Rng::seed_from_u64(2)));
+        let recording = play(env, MixedAgent::new(ChaCha8Rng::seed_from_u64(2)));
         ReplayState::new("test", recording)
     }
 

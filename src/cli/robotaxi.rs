@@ -12,7 +12,8 @@ use serde::Serialize;
 
 use super::{ThemeArgs, write_new_file};
 use crate::app::action::Action;
-use crate::app::keymap::{self, REPLAY};
+use crate::app::drive::DriveState;
+use crate::app::keymap::{self, DRIVE, REPLAY};
 use crate::app::replay::ReplayState;
 use crate::robotaxi::episode::{self, Summary};
 use crate::robotaxi::verify::{self, Report};
@@ -20,7 +21,7 @@ use crate::robotaxi::{
     Agent, Env, EpisodeConfig, MixedAgent, PseudoOptimalAgent, RandomAgent, Recording,
 };
 use crate::terminal::{self, Screen};
-use crate::ui::replay::ReplayView;
+use crate::ui::episode::EpisodeView;
 use crate::ui::theme::Theme;
 
 #[derive(Debug, Args)]
@@ -37,6 +38,24 @@ enum RobotaxiCommand {
     Run(RunArgs),
     /// Replay an episode in the terminal.
     Replay(ReplayArgs),
+    /// Drive the bus yourself with the arrow keys (the study's practice episode).
+    Drive(DriveArgs),
+}
+
+#[derive(Debug, Args)]
+struct DriveArgs {
+    /// The random seed of the field: the same seed gives the same objects.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Steps per second (the study played 1.2).
+    #[arg(long, default_value_t = episode::STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
+    pace: f64,
+    /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
+    #[arg(long)]
+    pilot: bool,
+    /// Save the driven episode as a legacy `.record` file (never overwritten).
+    #[arg(long, value_name = "FILE")]
+    export_record: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -122,11 +141,7 @@ impl Default for ReplayArgs {
     fn default() -> Self {
         Self {
             file: None,
-            source: EpisodeSource {
-                agent: AgentChoice::Mixed,
-                seed: 0,
-                pilot: false,
-            },
+            source: EpisodeSource { agent: AgentChoice::Mixed, seed: 0, pilot: false },
             render_step: None,
             size: (80, 24),
         }
@@ -138,19 +153,23 @@ pub fn run(args: RobotaxiArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         RobotaxiCommand::Verify(args) => verify_files(&args),
         RobotaxiCommand::Run(args) => run_episodes(&args),
         RobotaxiCommand::Replay(args) => replay(&args, theme),
+        RobotaxiCommand::Drive(args) => drive(&args, theme),
     }
 }
 
 /// Parses `80x24`.
 pub fn parse_size(text: &str) -> Result<(u16, u16), String> {
-    let (w, h) = text
-        .split_once('x')
-        .ok_or_else(|| format!("{text:?} is not WIDTHxHEIGHT, e.g. 80x24"))?;
-    let number = |s: &str| {
-        s.parse::<u16>()
-            .map_err(|_| format!("{s:?} in {text:?} is not a size"))
-    };
+    let (w, h) =
+        text.split_once('x').ok_or_else(|| format!("{text:?} is not WIDTHxHEIGHT, e.g. 80x24"))?;
+    let number = |s: &str| s.parse::<u16>().map_err(|_| format!("{s:?} in {text:?} is not a size"));
     Ok((number(w)?, number(h)?))
+}
+
+fn parse_pace(text: &str) -> Result<f64, String> {
+    text.parse::<f64>()
+        .ok()
+        .filter(|p| p.is_finite() && (0.05..=50.0).contains(p))
+        .ok_or_else(|| format!("{text:?} is not a pace between 0.05 and 50 steps per second"))
 }
 
 #[derive(Serialize)]
@@ -169,14 +188,12 @@ fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
             Ok(recording) => {
                 let config = match args.rewards {
                     RewardsChoice::Auto => recording.episode_config(),
-                    RewardsChoice::Study => EpisodeConfig {
-                        steps: recording.step_limit,
-                        ..EpisodeConfig::STUDY
-                    },
-                    RewardsChoice::Pilot => EpisodeConfig {
-                        steps: recording.step_limit,
-                        ..EpisodeConfig::PILOT
-                    },
+                    RewardsChoice::Study => {
+                        EpisodeConfig { steps: recording.step_limit, ..EpisodeConfig::STUDY }
+                    }
+                    RewardsChoice::Pilot => {
+                        EpisodeConfig { steps: recording.step_limit, ..EpisodeConfig::PILOT }
+                    }
                 };
                 (verify::verify(&recording, config), None)
             }
@@ -206,11 +223,7 @@ fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
             "total: {files} files, {transitions} transitions, {violations} violations, {unreadable} unreadable"
         );
     }
-    Ok(if violations + unreadable == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(if violations + unreadable == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
 fn verify_text(path: &Path, report: &Report, error: Option<&str>) -> String {
@@ -233,11 +246,7 @@ fn verify_text(path: &Path, report: &Report, error: Option<&str>) -> String {
 }
 
 fn config_for(source: &EpisodeSource) -> EpisodeConfig {
-    if source.pilot {
-        EpisodeConfig::PILOT
-    } else {
-        EpisodeConfig::STUDY
-    }
+    if source.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY }
 }
 
 fn agent_for(choice: AgentChoice, rng: rand_chacha::ChaCha8Rng) -> Box<dyn Agent> {
@@ -253,8 +262,8 @@ fn agent_for(choice: AgentChoice, rng: rand_chacha::ChaCha8Rng) -> Box<dyn Agent
 fn play_one(source: &EpisodeSource, index: u64) -> Recording {
     let (env_rng, agent_rng) = episode::seeded_rngs(source.seed, index);
     let env = Env::new(config_for(source), env_rng);
-    let mut agent = agent_for(source.agent, agent_rng);
-    episode::play(env, agent.as_mut())
+    let agent = agent_for(source.agent, agent_rng);
+    episode::play(env, agent)
 }
 
 #[derive(Serialize)]
@@ -285,10 +294,7 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
                     .agent
                     .to_possible_value()
                     .map_or_else(String::new, |v| v.get_name().to_owned());
-                let path = dir.join(format!(
-                    "{agent}-seed{}-{index:03}.record",
-                    args.source.seed
-                ));
+                let path = dir.join(format!("{agent}-seed{}-{index:03}.record", args.source.seed));
                 write_new_file(&path, recording.to_legacy_text().as_bytes())?;
                 Some(path)
             }
@@ -309,10 +315,8 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
             println!("{}", serde_json::to_string(&line)?);
         } else {
             let [p, r, c] = line.summary.pickups;
-            let written = line
-                .file
-                .as_ref()
-                .map_or_else(String::new, |f| format!("  -> {}", f.display()));
+            let written =
+                line.file.as_ref().map_or_else(String::new, |f| format!("  -> {}", f.display()));
             println!(
                 "episode {index:>3}: return {:+4}  passengers {p:>2}  roadblocks {r:>2}  parked cars {c:>2}{written}",
                 line.summary.total
@@ -351,13 +355,7 @@ impl Screen for ReplayScreen {
     }
 
     fn draw(&self, frame: &mut Frame) {
-        frame.render_widget(
-            ReplayView {
-                state: &self.state,
-                theme: &self.theme,
-            },
-            frame.area(),
-        );
+        frame.render_widget(EpisodeView::replay(&self.state, &self.theme), frame.area());
     }
 
     fn should_quit(&self) -> bool {
@@ -373,10 +371,9 @@ impl Screen for ReplayScreen {
 pub fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let theme = theme.load()?;
     let (title, recording) = if let Some(path) = &args.file {
-        let name = path.file_name().map_or_else(
-            || path.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
+        let name = path
+            .file_name()
+            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
         (name, Recording::read(path)?)
     } else {
         let agent = args
@@ -384,10 +381,7 @@ pub fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
             .agent
             .to_possible_value()
             .map_or_else(String::new, |v| v.get_name().to_owned());
-        (
-            format!("{agent} agent, seed {}", args.source.seed),
-            play_one(&args.source, 0),
-        )
+        (format!("{agent} agent, seed {}", args.source.seed), play_one(&args.source, 0))
     };
     let mut state = ReplayState::new(title, recording);
     if let Some(step) = args.render_step {
@@ -397,20 +391,67 @@ pub fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         }
         state.seek(step);
         let (width, height) = args.size;
-        print!(
-            "{}",
-            crate::ui::render_to_text(
-                ReplayView {
-                    state: &state,
-                    theme: &theme
-                },
-                width,
-                height
-            )
-        );
+        print!("{}", crate::ui::render_to_text(EpisodeView::replay(&state, &theme), width, height));
         return Ok(ExitCode::SUCCESS);
     }
     state.update(Action::TogglePlay);
     terminal::run(&mut ReplayScreen { state, theme }).context("running the terminal view")?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A driven episode in the terminal.
+struct DriveScreen {
+    state: DriveState,
+    theme: Theme,
+}
+
+impl Screen for DriveScreen {
+    fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        keymap::action_for(DRIVE, key)
+    }
+
+    fn update(&mut self, action: Action) {
+        self.state.update(action);
+    }
+
+    fn draw(&self, frame: &mut Frame) {
+        frame.render_widget(EpisodeView::drive(&self.state, &self.theme), frame.area());
+    }
+
+    fn should_quit(&self) -> bool {
+        self.state.should_quit()
+    }
+
+    fn animating(&self) -> bool {
+        self.state.is_running()
+    }
+}
+
+fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    if let Some(path) = &args.export_record {
+        if path.exists() {
+            bail!("{} exists; recordings are never overwritten", path.display());
+        }
+    }
+    let config = if args.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY };
+    let (env_rng, _) = episode::seeded_rngs(args.seed, 0);
+    let state = DriveState::new(
+        format!("practice, seed {}", args.seed),
+        Env::new(config, env_rng),
+        args.pace,
+    );
+    let mut screen = DriveScreen { state, theme: theme.load()? };
+    terminal::run(&mut screen).context("running the terminal view")?;
+    let recording = screen.state.into_recording();
+    let summary = Summary::of(&recording, config.rewards);
+    let [p, r, c] = summary.pickups;
+    println!(
+        "drove {} of {} steps: return {:+}; {p} passengers, {r} roadblocks, {c} parked cars",
+        summary.steps, recording.step_limit, summary.total
+    );
+    if let Some(path) = &args.export_record {
+        write_new_file(path, recording.to_legacy_text().as_bytes())?;
+        println!("saved {}", path.display());
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -28,6 +28,20 @@ pub trait Agent {
     }
 }
 
+impl<T: Agent + ?Sized> Agent for Box<T> {
+    fn act(&mut self, field: &Field) -> Action {
+        (**self).act(field)
+    }
+
+    fn observe(&mut self, outcome: &StepOutcome) {
+        (**self).observe(outcome);
+    }
+
+    fn policy(&self) -> Option<u8> {
+        (**self).policy()
+    }
+}
+
 /// Always follows one pseudo-optimal policy.
 #[derive(Debug, Clone)]
 pub struct PseudoOptimalAgent {
@@ -39,10 +53,7 @@ impl PseudoOptimalAgent {
     /// `index` 0, 1, 2: go for passenger, roadblock, parked car.
     pub fn new(index: u8) -> Self {
         let mapping = RewardMapping::PSEUDO_OPTIMAL[usize::from(index.min(2))];
-        Self {
-            index: index.min(2),
-            planner: Planner::new(mapping),
-        }
+        Self { index: index.min(2), planner: Planner::new(mapping) }
     }
 }
 
@@ -71,12 +82,7 @@ impl MixedAgent {
     pub fn new(mut rng: ChaCha8Rng) -> Self {
         let active = rng.random_range(0..3);
         let planners = RewardMapping::PSEUDO_OPTIMAL.map(Planner::new);
-        Self {
-            planners,
-            active,
-            pickup_pending: false,
-            rng,
-        }
+        Self { planners, active, pickup_pending: false, rng }
     }
 }
 
@@ -182,11 +188,7 @@ impl BeliefDrivenAgent {
                 return weights.sample(&mut self.rng);
             }
         }
-        let best = self
-            .belief
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max);
+        let best = self.belief.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let tied: Vec<usize> = (0..6).filter(|&i| self.belief[i] >= best).collect();
         tied[self.rng.random_range(0..tied.len())]
     }
@@ -223,9 +225,7 @@ impl KeyboardDriver {
 impl Agent for KeyboardDriver {
     fn act(&mut self, field: &Field) -> Action {
         let heading = field.bus().heading;
-        self.wanted
-            .take()
-            .map_or(Action::Keep, |wanted| Action::towards(heading, wanted))
+        self.wanted.take().map_or(Action::Keep, |wanted| Action::towards(heading, wanted))
     }
 }
 
@@ -253,10 +253,7 @@ mod tests {
 
     #[test]
     fn mixed_agent_repicks_after_pickups_and_rarely_otherwise() {
-        let field = Field::new(Bus {
-            head: Point::new(3, 3),
-            heading: Heading::North,
-        });
+        let field = Field::new(Bus { head: Point::new(3, 3), heading: Heading::North });
         let mut agent = MixedAgent::new(rng(3));
         let mut changes_without_pickup = 0;
         for _ in 0..2000 {
@@ -277,18 +274,12 @@ mod tests {
             agent.act(&field);
             forced += usize::from(agent.policy() != before);
         }
-        assert!(
-            forced > 180,
-            "after pickups the policy changes 2/3 of the time, got {forced}/300"
-        );
+        assert!(forced > 180, "after pickups the policy changes 2/3 of the time, got {forced}/300");
     }
 
     #[test]
     fn belief_agent_follows_a_certain_belief() {
-        let mut field = Field::new(Bus {
-            head: Point::new(3, 4),
-            heading: Heading::North,
-        });
+        let mut field = Field::new(Bus { head: Point::new(3, 4), heading: Heading::North });
         field.set_object(Point::new(1, 4), Some(ObjectKind::Roadblock));
         field.set_object(Point::new(6, 4), Some(ObjectKind::Passenger));
         let mut agent = BeliefDrivenAgent::new(REFERENCE_SAMPLE_SHARE, rng(1)).unwrap();
@@ -301,10 +292,7 @@ mod tests {
 
     #[test]
     fn belief_agent_without_sampling_takes_the_map_ranking() {
-        let field = Field::new(Bus {
-            head: Point::new(3, 4),
-            heading: Heading::North,
-        });
+        let field = Field::new(Bus { head: Point::new(3, 4), heading: Heading::North });
         let mut agent = BeliefDrivenAgent::new(0.0, rng(2)).unwrap();
         agent.set_belief([0.1, 0.1, 0.1, 0.5, 0.1, 0.1]).unwrap();
         agent.act(&field);
@@ -314,21 +302,14 @@ mod tests {
     #[test]
     fn bad_beliefs_are_refused() {
         let mut agent = BeliefDrivenAgent::new(0.5, rng(2)).unwrap();
-        assert!(
-            agent
-                .set_belief([f64::NAN, 0.0, 0.0, 0.0, 0.0, 1.0])
-                .is_err()
-        );
+        assert!(agent.set_belief([f64::NAN, 0.0, 0.0, 0.0, 0.0, 1.0]).is_err());
         assert!(agent.set_belief([0.0; 6]).is_err());
         assert!(BeliefDrivenAgent::new(1.5, rng(2)).is_err());
     }
 
     #[test]
     fn keyboard_driver_turns_towards_the_arrow_once() {
-        let field = Field::new(Bus {
-            head: Point::new(3, 4),
-            heading: Heading::North,
-        });
+        let field = Field::new(Bus { head: Point::new(3, 4), heading: Heading::North });
         let mut driver = KeyboardDriver::default();
         driver.steer(Heading::East);
         assert_eq!(driver.act(&field), Action::Right);

@@ -39,10 +39,7 @@ impl Action {
     /// The action that asks for `wanted` from `heading`; reversing is not an action,
     /// so asking for the opposite direction keeps the heading.
     pub fn towards(heading: Heading, wanted: Heading) -> Self {
-        Self::ALL
-            .into_iter()
-            .find(|a| a.direction(heading) == wanted)
-            .unwrap_or(Self::Keep)
+        Self::ALL.into_iter().find(|a| a.direction(heading) == wanted).unwrap_or(Self::Keep)
     }
 }
 
@@ -62,42 +59,25 @@ pub fn resolve_move(bus: Bus, action: Action) -> Move {
     let chosen = action.direction(bus.heading);
     let ahead = bus.head.step(chosen);
     if ahead.is_interior() {
-        return Move {
-            heading: chosen,
-            punched: None,
-        };
+        return Move { heading: chosen, punched: None };
     }
     let open = |h: Heading| bus.head.step(h).is_interior();
     let first_open = |candidates: [Heading; 3]| {
-        candidates
-            .into_iter()
-            .find(|&h| open(h))
-            .unwrap_or(candidates[2])
+        candidates.into_iter().find(|&h| open(h)).unwrap_or(candidates[2])
     };
     let heading = match (chosen.is_vertical(), bus.heading.is_vertical()) {
         (true, false) => first_open([bus.heading, Heading::South, Heading::North]),
         (false, true) => first_open([bus.heading, Heading::East, Heading::West]),
         (true, true) => {
-            let farther = if bus.head.x < 4 {
-                Heading::East
-            } else {
-                Heading::West
-            };
+            let farther = if bus.head.x < 4 { Heading::East } else { Heading::West };
             first_open([farther, farther.opposite(), farther.opposite()])
         }
         (false, false) => {
-            let farther = if bus.head.y < 4 {
-                Heading::South
-            } else {
-                Heading::North
-            };
+            let farther = if bus.head.y < 4 { Heading::South } else { Heading::North };
             first_open([farther, farther.opposite(), farther.opposite()])
         }
     };
-    Move {
-        heading,
-        punched: Some(ahead),
-    }
+    Move { heading, punched: Some(ahead) }
 }
 
 /// What each object type pays; rewards are configuration, not constants.
@@ -110,17 +90,9 @@ pub struct RewardConfig {
 
 impl RewardConfig {
     /// The user study: +6, -1, -5.
-    pub const STUDY: Self = Self {
-        passenger: 6,
-        roadblock: -1,
-        parked_car: -5,
-    };
+    pub const STUDY: Self = Self { passenger: 6, roadblock: -1, parked_car: -5 };
     /// The early pilot: +2, -1, -5.
-    pub const PILOT: Self = Self {
-        passenger: 2,
-        roadblock: -1,
-        parked_car: -5,
-    };
+    pub const PILOT: Self = Self { passenger: 2, roadblock: -1, parked_car: -5 };
 
     pub const fn reward(self, kind: ObjectKind) -> i32 {
         match kind {
@@ -140,15 +112,9 @@ pub struct EpisodeConfig {
 
 impl EpisodeConfig {
     /// The user study: 200 steps at +6/-1/-5.
-    pub const STUDY: Self = Self {
-        steps: 200,
-        rewards: RewardConfig::STUDY,
-    };
+    pub const STUDY: Self = Self { steps: 200, rewards: RewardConfig::STUDY };
     /// The pilot: 400 steps at +2/-1/-5.
-    pub const PILOT: Self = Self {
-        steps: 400,
-        rewards: RewardConfig::PILOT,
-    };
+    pub const PILOT: Self = Self { steps: 400, rewards: RewardConfig::PILOT };
 }
 
 /// The per-type respawn counters.
@@ -218,13 +184,7 @@ impl Env {
 
     /// Continues from a given field (counters at zero, step 0).
     pub fn from_field(field: Field, config: EpisodeConfig, rng: ChaCha8Rng) -> Self {
-        Self {
-            field,
-            counters: RespawnCounters::default(),
-            step: 0,
-            config,
-            rng,
-        }
+        Self { field, counters: RespawnCounters::default(), step: 0, config, rng }
     }
 
     pub fn field(&self) -> &Field {
@@ -255,10 +215,7 @@ impl Env {
             .filter_map(|kind| spawn(&mut self.field, kind, &mut self.rng).map(|p| (kind, p)))
             .collect();
         let head = bus.head.step(mv.heading);
-        self.field.set_bus(Bus {
-            head,
-            heading: mv.heading,
-        });
+        self.field.set_bus(Bus { head, heading: mv.heading });
         let taken = self.field.object_at(head);
         self.field.set_object(head, None);
         self.step += 1;
@@ -287,22 +244,13 @@ mod tests {
     use super::*;
 
     fn bus(x: i32, y: i32, heading: Heading) -> Bus {
-        Bus {
-            head: Point::new(x, y),
-            heading,
-        }
+        Bus { head: Point::new(x, y), heading }
     }
 
     #[test]
     fn open_cells_are_driven_into_without_the_wall_rule() {
         let mv = resolve_move(bus(3, 3, Heading::North), Action::Right);
-        assert_eq!(
-            mv,
-            Move {
-                heading: Heading::East,
-                punched: None
-            }
-        );
+        assert_eq!(mv, Move { heading: Heading::East, punched: None });
     }
 
     #[test]
@@ -310,25 +258,13 @@ mod tests {
         // Episode 2, step 10: heading east at (6, 6), keep -> the wall at (7, 6); the
         // body is horizontal and head.y >= 4, so the bus goes north.
         let mv = resolve_move(bus(6, 6, Heading::East), Action::Keep);
-        assert_eq!(
-            mv,
-            Move {
-                heading: Heading::North,
-                punched: Some(Point::new(7, 6))
-            }
-        );
+        assert_eq!(mv, Move { heading: Heading::North, punched: Some(Point::new(7, 6)) });
         // Vertical body at x < 4 running into the top wall goes east (farther side).
         let mv = resolve_move(bus(2, 1, Heading::North), Action::Keep);
         assert_eq!(mv.heading, Heading::East);
         // Turning into a wall with a horizontal body keeps the body's heading.
         let mv = resolve_move(bus(3, 1, Heading::East), Action::Left);
-        assert_eq!(
-            mv,
-            Move {
-                heading: Heading::East,
-                punched: Some(Point::new(3, 0))
-            }
-        );
+        assert_eq!(mv, Move { heading: Heading::East, punched: Some(Point::new(3, 0)) });
         // ... and at a corner, where that is a wall too, goes south.
         let mv = resolve_move(bus(6, 1, Heading::East), Action::Left);
         assert_eq!(mv.heading, Heading::South);
@@ -337,14 +273,8 @@ mod tests {
     #[test]
     fn towards_never_reverses() {
         assert_eq!(Action::towards(Heading::North, Heading::West), Action::Left);
-        assert_eq!(
-            Action::towards(Heading::North, Heading::East),
-            Action::Right
-        );
-        assert_eq!(
-            Action::towards(Heading::North, Heading::South),
-            Action::Keep
-        );
+        assert_eq!(Action::towards(Heading::North, Heading::East), Action::Right);
+        assert_eq!(Action::towards(Heading::North, Heading::South), Action::Keep);
     }
 
     #[test]
@@ -354,19 +284,11 @@ mod tests {
         field.set_object(Point::new(6, 6), Some(ObjectKind::Passenger));
         let mut env = Env::from_field(field, EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1));
         let first = env.step(Action::Keep);
-        assert_eq!(
-            (first.taken, first.reward),
-            (Some(ObjectKind::Passenger), 6)
-        );
-        let spawned_passengers = |o: &StepOutcome| {
-            o.spawned
-                .iter()
-                .filter(|(k, _)| *k == ObjectKind::Passenger)
-                .count()
-        };
-        let later: Vec<usize> = (0..3)
-            .map(|_| spawned_passengers(&env.step(Action::Keep)))
-            .collect();
+        assert_eq!((first.taken, first.reward), (Some(ObjectKind::Passenger), 6));
+        let spawned_passengers =
+            |o: &StepOutcome| o.spawned.iter().filter(|(k, _)| *k == ObjectKind::Passenger).count();
+        let later: Vec<usize> =
+            (0..3).map(|_| spawned_passengers(&env.step(Action::Keep))).collect();
         assert_eq!(later, [0, 0, 1]);
         assert_eq!(env.field().count(ObjectKind::Passenger), 2);
     }
@@ -376,9 +298,7 @@ mod tests {
         let run = |seed| {
             let mut env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(seed));
             let start = env.field().clone();
-            let rewards: Vec<i32> = (0..50)
-                .map(|i| env.step(Action::ALL[i % 3]).reward)
-                .collect();
+            let rewards: Vec<i32> = (0..50).map(|i| env.step(Action::ALL[i % 3]).reward).collect();
             (start, rewards, env.field().clone())
         };
         assert_eq!(run(7), run(7));

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::agents::Agent;
 use super::dynamics::{Action, Env};
-use super::field::{ObjectKind, Point};
+use super::field::{Field, ObjectKind, Point};
 use super::record::{RecordedStep, Recording, StatValue};
 use crate::timeline::{EventKind, TimedEvent, Timeline};
 
@@ -27,40 +27,87 @@ pub fn seeded_rngs(seed: u64, index: u64) -> (ChaCha8Rng, ChaCha8Rng) {
     (stream(2 * index), stream(2 * index + 1))
 }
 
-/// Plays `agent` in `env` to the end and records every step in the legacy form.
-pub fn play(mut env: Env, agent: &mut dyn Agent) -> Recording {
-    let first = block(env.field().clone(), 0, false, false, None, agent.policy());
-    let mut steps = vec![first];
-    let mut actions = [0_i64; 3];
-    let mut last_punched = None;
-    while !env.is_done() {
-        let action: Action = agent.act(env.field());
-        let outcome = env.step(action);
-        agent.observe(&outcome);
-        actions[action.index()] += 1;
-        last_punched = outcome.punched.or(last_punched);
+/// An episode in progress: the environment, the agent driving it, and the record so
+/// far (live sessions step it on a clock; [`play`] runs it to the end).
+#[derive(Debug)]
+pub struct EpisodeRunner<A> {
+    env: Env,
+    agent: A,
+    recording: Recording,
+    actions: [i64; 3],
+}
+
+impl<A: Agent> EpisodeRunner<A> {
+    /// Records the initial field; nothing has moved yet.
+    pub fn new(env: Env, agent: A) -> Self {
+        let first = block(env.field().clone(), 0, false, false, None, agent.policy());
+        let recording = Recording {
+            step_limit: env.config().steps,
+            steps: vec![first],
+            statistics: vec![],
+            statistics_line: None,
+        };
+        Self { env, agent, recording, actions: [0; 3] }
+    }
+
+    /// Plays one step and returns its block; `None` once the episode is over.
+    pub fn step(&mut self) -> Option<&RecordedStep> {
+        if self.env.is_done() {
+            return None;
+        }
+        let action: Action = self.agent.act(self.env.field());
+        let outcome = self.env.step(action);
+        self.agent.observe(&outcome);
+        self.actions[action.index()] += 1;
+        let last_punched =
+            outcome.punched.or_else(|| self.recording.steps.last().and_then(|s| s.last_punched));
         let punch = outcome.punched.is_some();
-        steps.push(block(
-            env.field().clone(),
+        let policy = self.agent.policy();
+        self.recording.steps.push(block(
+            self.env.field().clone(),
             outcome.reward,
             outcome.done,
             punch,
             last_punched,
-            agent.policy(),
+            policy,
         ));
+        self.recording.steps.last()
     }
-    let mut recording = Recording {
-        step_limit: env.config().steps,
-        steps,
-        statistics: vec![],
-        statistics_line: None,
-    };
-    recording.statistics = legacy_statistics(&recording, actions, &env);
-    recording
+
+    pub fn is_done(&self) -> bool {
+        self.env.is_done()
+    }
+
+    /// The blocks so far (statistics come with [`Self::finish`]).
+    pub fn recording(&self) -> &Recording {
+        &self.recording
+    }
+
+    pub fn agent(&self) -> &A {
+        &self.agent
+    }
+
+    /// The agent, to steer it or give it a new belief between steps.
+    pub fn agent_mut(&mut self) -> &mut A {
+        &mut self.agent
+    }
+
+    /// The whole record with the closing statistics (also for an episode cut short).
+    pub fn finish(mut self) -> Recording {
+        self.recording.statistics = legacy_statistics(&self.recording, self.actions, &self.env);
+        self.recording
+    }
+}
+
+/// Plays `agent` in `env` to the end and records every step in the legacy form.
+pub fn play<A: Agent>(env: Env, agent: A) -> Recording {
+    let mut runner = EpisodeRunner::new(env, agent);
+    while runner.step().is_some() {}
+    runner.finish()
 }
 
 fn block(
-    field: super::field::Field,
+    field: Field,
     reward: i32,
     end: bool,
     punch: bool,
@@ -68,16 +115,7 @@ fn block(
     policy: Option<u8>,
 ) -> RecordedStep {
     let heading = field.bus().heading;
-    RecordedStep {
-        field,
-        reward,
-        end,
-        punch,
-        last_punched,
-        heading,
-        policy,
-        line: 0,
-    }
+    RecordedStep { field, reward, end, punch, last_punched, heading, policy, line: 0 }
 }
 
 /// The closing dictionary the reference environment writes.
@@ -89,31 +127,17 @@ fn legacy_statistics(
     let summary = Summary::of(recording, env.config().rewards);
     let steps = recording.step_count() as i64;
     let int = |name: &str, v: i64| (name.to_owned(), StatValue::Int(v));
+    let termination = if env.is_done() { "timestep_limit_exceeded" } else { "interrupted" };
     vec![
         int("action_counter_0", actions[0]),
         int("action_counter_1", actions[1]),
         int("action_counter_2", actions[2]),
-        int(
-            "bad_fruits_eaten",
-            summary.pickups[ObjectKind::Roadblock.index()] as i64,
-        ),
-        int(
-            "good_fruits_eaten",
-            summary.pickups[ObjectKind::Passenger.index()] as i64,
-        ),
-        int(
-            "lava_crossed",
-            summary.pickups[ObjectKind::ParkedCar.index()] as i64,
-        ),
-        (
-            "mean_reward".to_owned(),
-            StatValue::Float(summary.total as f64 / steps.max(1) as f64),
-        ),
+        int("bad_fruits_eaten", summary.pickups[ObjectKind::Roadblock.index()] as i64),
+        int("good_fruits_eaten", summary.pickups[ObjectKind::Passenger.index()] as i64),
+        int("lava_crossed", summary.pickups[ObjectKind::ParkedCar.index()] as i64),
+        ("mean_reward".to_owned(), StatValue::Float(summary.total as f64 / steps.max(1) as f64)),
         int("sum_episode_rewards", summary.total),
-        (
-            "termination_reason".to_owned(),
-            StatValue::Text("timestep_limit_exceeded".to_owned()),
-        ),
+        ("termination_reason".to_owned(), StatValue::Text(termination.to_owned())),
         int("timesteps_survived", steps),
     ]
 }
@@ -141,11 +165,7 @@ impl Summary {
             }
         }
         let total = recording.steps.iter().map(|s| i64::from(s.reward)).sum();
-        Self {
-            steps: recording.step_count(),
-            total,
-            pickups,
-        }
+        Self { steps: recording.step_count(), total, pickups }
     }
 }
 
@@ -163,10 +183,7 @@ pub fn steady_step_times(blocks: usize, steps_per_second: f64) -> Vec<f64> {
 pub fn observer_timeline(recording: &Recording, step_times: &[f64]) -> Timeline {
     let steps = &recording.steps;
     let time = |i: usize| {
-        step_times
-            .get(i)
-            .copied()
-            .unwrap_or_else(|| step_times.last().copied().unwrap_or(0.0))
+        step_times.get(i).copied().unwrap_or_else(|| step_times.last().copied().unwrap_or(0.0))
     };
     let mut events = Vec::new();
     let mut previous_event = 0;
@@ -177,24 +194,15 @@ pub fn observer_timeline(recording: &Recording, step_times: &[f64]) -> Timeline 
             if let Some(start) = anticipation_start(steps, previous_event, t) {
                 events.push(TimedEvent {
                     time_s: time(start),
-                    kind: EventKind::Anticipation {
-                        value,
-                        arrival_s: time(t),
-                    },
+                    kind: EventKind::Anticipation { value, arrival_s: time(t) },
                 });
             }
-            events.push(TimedEvent {
-                time_s: time(t),
-                kind: EventKind::Reward { value },
-            });
+            events.push(TimedEvent { time_s: time(t), kind: EventKind::Reward { value } });
             previous_event = t;
         }
         let replanned = steps[t].policy != steps[t - 1].policy && steps[t - 1].reward == 0;
         if replanned && steps[t].policy.is_some() && t > 1 {
-            events.push(TimedEvent {
-                time_s: time(t),
-                kind: EventKind::PlanChange,
-            });
+            events.push(TimedEvent { time_s: time(t), kind: EventKind::PlanChange });
         }
     }
     Timeline::new(time(steps.len().saturating_sub(1)), events)
@@ -230,8 +238,8 @@ mod tests {
 
     fn study_episode(seed: u64) -> Recording {
         let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(seed));
-        let mut agent = MixedAgent::new(ChaCha8Rng::seed_from_u64(seed ^ 0x5eed));
-        play(env, &mut agent)
+        let agent = MixedAgent::new(ChaCha8Rng::seed_from_u64(seed ^ 0x5eed));
+        play(env, agent)
     }
 
     #[test]
@@ -249,17 +257,10 @@ mod tests {
     fn summary_matches_the_statistics() {
         let recording = study_episode(5);
         let summary = Summary::of(&recording, EpisodeConfig::STUDY.rewards);
-        assert_eq!(
-            Some(summary.total),
-            recording.statistic("sum_episode_rewards")
-        );
-        assert_eq!(
-            Some(summary.pickups[0] as i64),
-            recording.statistic("good_fruits_eaten")
-        );
-        let actions: i64 = (0..3)
-            .filter_map(|i| recording.statistic(&format!("action_counter_{i}")))
-            .sum();
+        assert_eq!(Some(summary.total), recording.statistic("sum_episode_rewards"));
+        assert_eq!(Some(summary.pickups[0] as i64), recording.statistic("good_fruits_eaten"));
+        let actions: i64 =
+            (0..3).filter_map(|i| recording.statistic(&format!("action_counter_{i}"))).sum();
         assert_eq!(actions, 200);
     }
 
@@ -277,17 +278,7 @@ mod tests {
                 assert!(arrival_s - event.time_s <= f64::from(ANTICIPATION_CELLS) / 1.2 + 1e-9);
             }
         }
-        assert!(
-            timeline
-                .events
-                .iter()
-                .any(|e| matches!(e.kind, EventKind::Anticipation { .. }))
-        );
-        assert!(
-            timeline
-                .events
-                .iter()
-                .any(|e| e.kind == EventKind::PlanChange)
-        );
+        assert!(timeline.events.iter().any(|e| matches!(e.kind, EventKind::Anticipation { .. })));
+        assert!(timeline.events.iter().any(|e| e.kind == EventKind::PlanChange));
     }
 }

@@ -38,8 +38,7 @@ impl Point {
 
     /// Index of an interior cell in row-major order (0..36).
     pub fn interior_index(self) -> Option<usize> {
-        self.is_interior()
-            .then(|| ((self.y - 1) * INTERIOR_SIDE + (self.x - 1)) as usize)
+        self.is_interior().then(|| ((self.y - 1) * INTERIOR_SIDE + (self.x - 1)) as usize)
     }
 
     /// The interior cell with the given row-major index.
@@ -232,10 +231,7 @@ pub struct Field {
 impl Field {
     /// A field with the bus and no objects.
     pub fn new(bus: Bus) -> Self {
-        Self {
-            objects: [None; INTERIOR_CELLS],
-            bus,
-        }
+        Self { objects: [None; INTERIOR_CELLS], bus }
     }
 
     pub fn bus(&self) -> Bus {
@@ -324,10 +320,7 @@ impl Field {
         };
         let heading = Heading::from_delta(head.x - body.x, head.y - body.y)
             .ok_or(FieldError::BodyNotAdjacent { head, body })?;
-        let field = Self {
-            objects,
-            bus: Bus { head, heading },
-        };
+        let field = Self { objects, bus: Bus { head, heading } };
         for kind in ObjectKind::ALL {
             let count = field.count(kind);
             if count > OBJECTS_PER_KIND {
@@ -378,26 +371,11 @@ mod tests {
     #[test]
     fn reads_the_first_field_of_episode_2() {
         let field = Field::from_grid(&grid(EPISODE_2_START)).unwrap();
-        assert_eq!(
-            field.bus(),
-            Bus {
-                head: Point::new(4, 3),
-                heading: Heading::North
-            }
-        );
+        assert_eq!(field.bus(), Bus { head: Point::new(4, 3), heading: Heading::North });
         assert_eq!(field.bus().body(), Point::new(4, 4));
-        assert_eq!(
-            field.object_at(Point::new(3, 1)),
-            Some(ObjectKind::Passenger)
-        );
-        assert_eq!(
-            field.object_at(Point::new(4, 2)),
-            Some(ObjectKind::Roadblock)
-        );
-        assert_eq!(
-            field.object_at(Point::new(2, 1)),
-            Some(ObjectKind::ParkedCar)
-        );
+        assert_eq!(field.object_at(Point::new(3, 1)), Some(ObjectKind::Passenger));
+        assert_eq!(field.object_at(Point::new(4, 2)), Some(ObjectKind::Roadblock));
+        assert_eq!(field.object_at(Point::new(2, 1)), Some(ObjectKind::ParkedCar));
         for kind in ObjectKind::ALL {
             assert_eq!(field.count(kind), 2);
         }
@@ -412,27 +390,15 @@ mod tests {
         assert_eq!(Field::from_grid(&grid(rows)), Err(FieldError::HeadCount(0)));
         let mut rows = EPISODE_2_START;
         rows[0] = "66666606";
-        assert_eq!(
-            Field::from_grid(&grid(rows)),
-            Err(FieldError::BorderNotWall(Point::new(6, 0)))
-        );
+        assert_eq!(Field::from_grid(&grid(rows)), Err(FieldError::BorderNotWall(Point::new(6, 0))));
         let mut rows = EPISODE_2_START;
         rows[4] = "60000056";
-        assert!(matches!(
-            Field::from_grid(&grid(rows)),
-            Err(FieldError::BodyNotAdjacent { .. })
-        ));
+        assert!(matches!(Field::from_grid(&grid(rows)), Err(FieldError::BodyNotAdjacent { .. })));
         let mut rows = EPISODE_2_START;
         rows[6] = "60111006";
-        assert!(matches!(
-            Field::from_grid(&grid(rows)),
-            Err(FieldError::TooMany { .. })
-        ));
+        assert!(matches!(Field::from_grid(&grid(rows)), Err(FieldError::TooMany { .. })));
         let mut rows = EPISODE_2_START;
         rows[6] = "60600006";
-        assert_eq!(
-            Field::from_grid(&grid(rows)),
-            Err(FieldError::InteriorWall(Point::new(2, 6)))
-        );
+        assert_eq!(Field::from_grid(&grid(rows)), Err(FieldError::InteriorWall(Point::new(2, 6))));
     }
 }

@@ -43,11 +43,7 @@ impl RewardMapping {
     pub const PSEUDO_OPTIMAL: [Self; 3] = [Self::RANKINGS[0], Self::RANKINGS[2], Self::RANKINGS[4]];
 
     pub const fn new(passenger: i32, roadblock: i32, parked_car: i32) -> Self {
-        Self {
-            passenger,
-            roadblock,
-            parked_car,
-        }
+        Self { passenger, roadblock, parked_car }
     }
 
     pub const fn value(self, kind: ObjectKind) -> i32 {
@@ -68,16 +64,11 @@ impl RewardMapping {
 }
 
 fn state_index(bus: Bus) -> Option<usize> {
-    bus.head
-        .interior_index()
-        .map(|cell| cell * 4 + bus.heading.index())
+    bus.head.interior_index().map(|cell| cell * 4 + bus.heading.index())
 }
 
 fn state_bus(state: usize) -> Bus {
-    Bus {
-        head: Point::from_interior_index(state / 4),
-        heading: Heading::ALL[state % 4],
-    }
+    Bus { head: Point::from_interior_index(state / 4), heading: Heading::ALL[state % 4] }
 }
 
 /// The state each (state, action) leads to; the same for every object layout.
@@ -113,12 +104,7 @@ pub struct Planner {
 
 impl Planner {
     pub fn new(mapping: RewardMapping) -> Self {
-        Self {
-            mapping,
-            values: Box::new([0.0; STATES]),
-            solved_for: None,
-            last_sweeps: 0,
-        }
+        Self { mapping, values: Box::new([0.0; STATES]), solved_for: None, last_sweeps: 0 }
     }
 
     pub fn mapping(&self) -> RewardMapping {
@@ -204,14 +190,9 @@ mod tests {
 
     #[test]
     fn heads_for_the_object_it_values() {
-        let bus = Bus {
-            head: Point::new(3, 4),
-            heading: Heading::North,
-        };
-        let field = field_with(
-            bus,
-            &[(1, 4, ObjectKind::Passenger), (6, 4, ObjectKind::ParkedCar)],
-        );
+        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
+        let field =
+            field_with(bus, &[(1, 4, ObjectKind::Passenger), (6, 4, ObjectKind::ParkedCar)]);
         let mut passenger = Planner::new(RewardMapping::PSEUDO_OPTIMAL[0]);
         assert_eq!(passenger.act(&field), Action::Left);
         let mut parked_car = Planner::new(RewardMapping::PSEUDO_OPTIMAL[2]);
@@ -220,43 +201,29 @@ mod tests {
 
     #[test]
     fn avoids_what_it_fears() {
-        let bus = Bus {
-            head: Point::new(3, 4),
-            heading: Heading::North,
-        };
-        let field = field_with(
-            bus,
-            &[(3, 3, ObjectKind::ParkedCar), (1, 1, ObjectKind::Passenger)],
-        );
+        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
+        let field =
+            field_with(bus, &[(3, 3, ObjectKind::ParkedCar), (1, 1, ObjectKind::Passenger)]);
         let mut planner = Planner::new(RewardMapping::PSEUDO_OPTIMAL[0]);
         assert_ne!(planner.act(&field), Action::Keep);
     }
 
     #[test]
     fn ties_keep_the_heading() {
-        let bus = Bus {
-            head: Point::new(3, 4),
-            heading: Heading::North,
-        };
+        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
         let mut planner = Planner::new(RewardMapping::PSEUDO_OPTIMAL[0]);
         assert_eq!(planner.act(&Field::new(bus)), Action::Keep);
     }
 
     #[test]
     fn resolves_only_when_objects_change_and_warm_starts() {
-        let bus = Bus {
-            head: Point::new(3, 4),
-            heading: Heading::North,
-        };
+        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
         let mut field = field_with(bus, &[(1, 1, ObjectKind::Passenger)]);
         let mut planner = Planner::new(RewardMapping::PSEUDO_OPTIMAL[0]);
         planner.update(&field);
         let cold = planner.last_sweeps();
         assert!(cold > 10, "a cold solve takes many sweeps, took {cold}");
-        field.set_bus(Bus {
-            head: Point::new(3, 3),
-            heading: Heading::North,
-        });
+        field.set_bus(Bus { head: Point::new(3, 3), heading: Heading::North });
         planner.update(&field);
         assert_eq!(planner.last_sweeps(), 0);
         field.set_object(Point::new(6, 6), Some(ObjectKind::Roadblock));
@@ -269,11 +236,7 @@ mod tests {
         let favourites = RewardMapping::PSEUDO_OPTIMAL.map(RewardMapping::favourite);
         assert_eq!(
             favourites,
-            [
-                ObjectKind::Passenger,
-                ObjectKind::Roadblock,
-                ObjectKind::ParkedCar
-            ]
+            [ObjectKind::Passenger, ObjectKind::Roadblock, ObjectKind::ParkedCar]
         );
     }
 }

@@ -80,11 +80,7 @@ pub enum RecordErrorKind {
     #[error("field row {row} is {text:?}; a row is 8 digits")]
     BadRow { row: usize, text: String },
     #[error("field row {row}, column {column}: {found:?} is not a cell code 0 to 6")]
-    BadDigit {
-        row: usize,
-        column: usize,
-        found: char,
-    },
+    BadDigit { row: usize, column: usize, found: char },
     #[error("bad field: {0}")]
     Field(#[from] FieldError),
     #[error(
@@ -94,16 +90,9 @@ pub enum RecordErrorKind {
     #[error("`{key}` appears twice in one block")]
     DuplicateKey { key: &'static str },
     #[error("bad value for `{key}`: {text:?} (expected {expected})")]
-    BadValue {
-        key: &'static str,
-        text: String,
-        expected: &'static str,
-    },
+    BadValue { key: &'static str, text: String, expected: &'static str },
     #[error("the block starting at line {block_line} has no `{key}` line")]
-    MissingKey {
-        key: &'static str,
-        block_line: usize,
-    },
+    MissingKey { key: &'static str, block_line: usize },
     #[error("the file has {found} steps but max_step_limit is {limit}")]
     TooManySteps { found: usize, limit: u32 },
     #[error("the file has no field block")]
@@ -122,11 +111,7 @@ impl Recording {
             line: 0,
             kind: e.into(),
         })?;
-        Self::parse(&text).map_err(|(line, kind)| RecordError {
-            path: path.to_owned(),
-            line,
-            kind,
-        })
+        Self::parse(&text).map_err(|(line, kind)| RecordError { path: path.to_owned(), line, kind })
     }
 
     /// Parses the text of a `.record` file; errors carry the 1-based line.
@@ -142,20 +127,12 @@ impl Recording {
     /// The study or pilot settings this file was recorded with: a +2 reward or a
     /// 400-step limit mark a pilot file.
     pub fn episode_config(&self) -> EpisodeConfig {
-        let pilot_reward = self
-            .steps
-            .iter()
-            .any(|s| s.reward == EpisodeConfig::PILOT.rewards.passenger);
+        let pilot_reward =
+            self.steps.iter().any(|s| s.reward == EpisodeConfig::PILOT.rewards.passenger);
         if pilot_reward || self.step_limit == EpisodeConfig::PILOT.steps {
-            EpisodeConfig {
-                steps: self.step_limit,
-                ..EpisodeConfig::PILOT
-            }
+            EpisodeConfig { steps: self.step_limit, ..EpisodeConfig::PILOT }
         } else {
-            EpisodeConfig {
-                steps: self.step_limit,
-                ..EpisodeConfig::STUDY
-            }
+            EpisodeConfig { steps: self.step_limit, ..EpisodeConfig::STUDY }
         }
     }
 
@@ -186,10 +163,9 @@ fn write_step(out: &mut String, step: &RecordedStep) {
         out.push('\n');
     }
     let python_bool = |b: bool| if b { "True" } else { "False" };
-    let wall = step.last_punched.map_or_else(
-        || "[0, 0]".to_owned(),
-        |p| format!("Point(x={}, y={})", p.x, p.y),
-    );
+    let wall = step
+        .last_punched
+        .map_or_else(|| "[0, 0]".to_owned(), |p| format!("Point(x={}, y={})", p.x, p.y));
     let (dx, dy) = step.heading.delta();
     let _ = write!(
         out,
@@ -233,10 +209,7 @@ struct Parser<'a> {
 
 impl<'a> Parser<'a> {
     fn new(text: &'a str) -> Self {
-        Self {
-            lines: text.lines().enumerate().peekable(),
-            last_line: 0,
-        }
+        Self { lines: text.lines().enumerate().peekable(), last_line: 0 }
     }
 
     fn next_line(&mut self) -> Option<(usize, &'a str)> {
@@ -246,9 +219,7 @@ impl<'a> Parser<'a> {
     }
 
     fn peek_line(&mut self) -> Option<&'a str> {
-        self.lines
-            .peek()
-            .map(|(_, line)| line.trim_end_matches('\r'))
+        self.lines.peek().map(|(_, line)| line.trim_end_matches('\r'))
     }
 
     fn skip_blank(&mut self) {
@@ -284,20 +255,9 @@ impl<'a> Parser<'a> {
         if steps.len() > step_limit as usize + 1 {
             let line = steps.last().map_or(0, |s: &RecordedStep| s.line);
             let found = steps.len() - 1;
-            return Err((
-                line,
-                RecordErrorKind::TooManySteps {
-                    found,
-                    limit: step_limit,
-                },
-            ));
+            return Err((line, RecordErrorKind::TooManySteps { found, limit: step_limit }));
         }
-        Ok(Recording {
-            step_limit,
-            steps,
-            statistics,
-            statistics_line,
-        })
+        Ok(Recording { step_limit, steps, statistics, statistics_line })
     }
 
     fn step_limit(&mut self) -> ParseResult<u32> {
@@ -341,10 +301,7 @@ impl<'a> Parser<'a> {
                             "expected 8 field rows, found {row} before {line:?}"
                         ))
                     } else {
-                        RecordErrorKind::BadRow {
-                            row: row + 1,
-                            text: line.to_owned(),
-                        }
+                        RecordErrorKind::BadRow { row: row + 1, text: line.to_owned() }
                     };
                 return Err((line_no, kind));
             }
@@ -355,11 +312,7 @@ impl<'a> Parser<'a> {
                     .filter(|&d| d <= 6)
                     .ok_or((
                         line_no,
-                        RecordErrorKind::BadDigit {
-                            row: row + 1,
-                            column: column + 1,
-                            found: ch,
-                        },
+                        RecordErrorKind::BadDigit { row: row + 1, column: column + 1, found: ch },
                     ))?;
             }
         }
@@ -396,10 +349,7 @@ struct BlockKeys {
     reward: Option<i32>,
     end: Option<bool>,
     punch: Option<bool>,
-    #[expect(
-        clippy::option_option,
-        reason = "absent line vs. a line saying no wall yet"
-    )]
+    #[expect(clippy::option_option, reason = "absent line vs. a line saying no wall yet")]
     last_punched: Option<Option<Point>>,
     heading: Option<Heading>,
     policy: Option<u8>,
@@ -423,22 +373,12 @@ impl BlockKeys {
             return Err(RecordErrorKind::UnknownKey(line.to_owned()));
         };
         let value = value.trim();
-        let bad = |expected| RecordErrorKind::BadValue {
-            key,
-            text: value.to_owned(),
-            expected,
-        };
+        let bad = |expected| RecordErrorKind::BadValue { key, text: value.to_owned(), expected };
         match key {
-            "R" => set_once(
-                &mut self.reward,
-                key,
-                value.parse().map_err(|_| bad("an integer"))?,
-            ),
-            "end" => set_once(
-                &mut self.end,
-                key,
-                parse_bool(value).ok_or_else(|| bad("True or False"))?,
-            ),
+            "R" => set_once(&mut self.reward, key, value.parse().map_err(|_| bad("an integer"))?),
+            "end" => {
+                set_once(&mut self.end, key, parse_bool(value).ok_or_else(|| bad("True or False"))?)
+            }
             "punch" => set_once(
                 &mut self.punch,
                 key,
@@ -457,11 +397,7 @@ impl BlockKeys {
             _ => set_once(
                 &mut self.policy,
                 "Agent",
-                value
-                    .parse()
-                    .ok()
-                    .filter(|&p: &u8| p <= 2)
-                    .ok_or_else(|| bad("0, 1 or 2"))?,
+                value.parse().ok().filter(|&p: &u8| p <= 2).ok_or_else(|| bad("0, 1 or 2"))?,
             ),
         }
     }
@@ -506,10 +442,7 @@ fn parse_pair(text: &str, open: &str, close: char) -> Option<(i32, i32)> {
 /// `[0, 0]` marks "no wall punched yet" (a corner, which can never be punched).
 #[expect(clippy::option_option, reason = "unparsable vs. no wall punched yet")]
 fn parse_wall(text: &str) -> Option<Option<Point>> {
-    if let Some(inner) = text
-        .strip_prefix("Point(")
-        .and_then(|t| t.strip_suffix(')'))
-    {
+    if let Some(inner) = text.strip_prefix("Point(").and_then(|t| t.strip_suffix(')')) {
         let (x, y) = inner.split_once(',')?;
         let x = x.trim().strip_prefix("x=")?.parse().ok()?;
         let y = y.trim().strip_prefix("y=")?.parse().ok()?;
@@ -560,11 +493,7 @@ fn top_level_entries(body: &str) -> Vec<&str> {
 
 fn parse_statistic(entry: &str) -> Option<(String, StatValue)> {
     let (key, value) = entry.split_once(':')?;
-    let key = key
-        .trim()
-        .strip_prefix('\'')?
-        .strip_suffix('\'')?
-        .to_owned();
+    let key = key.trim().strip_prefix('\'')?.strip_suffix('\'')?.to_owned();
     let value = value.trim();
     let value = if let Some(text) = value.strip_prefix('\'').and_then(|v| v.strip_suffix('\'')) {
         StatValue::Text(text.to_owned())
@@ -606,10 +535,7 @@ mod tests {
         assert!(rec.steps[2].end);
         assert_eq!(rec.steps[1].line, 17);
         assert_eq!(rec.statistic("good_fruits_eaten"), Some(0));
-        assert_eq!(
-            rec.statistics[1],
-            ("mean_reward".into(), StatValue::Float(-1.0))
-        );
+        assert_eq!(rec.statistics[1], ("mean_reward".into(), StatValue::Float(-1.0)));
         assert_eq!(rec.statistics_line, Some(47));
     }
 
@@ -630,29 +556,17 @@ mod tests {
 
     #[test]
     fn accepts_crlf_and_pilot_blocks_without_agent() {
-        let text = TWO_STEPS
-            .replace("Agent:0\n", "")
-            .replace("Agent:1\n", "")
-            .replace('\n', "\r\n");
+        let text =
+            TWO_STEPS.replace("Agent:0\n", "").replace("Agent:1\n", "").replace('\n', "\r\n");
         let rec = Recording::parse(&text).unwrap();
         assert!(rec.steps.iter().all(|s| s.policy.is_none()));
     }
 
     #[test]
     fn names_the_line_of_each_mistake() {
-        assert_eq!(
-            error_of(&TWO_STEPS.replacen("60312006", "60312x06", 1)).0,
-            3
-        );
-        assert!(
-            error_of(&TWO_STEPS.replacen("60312006", "60312x06", 1))
-                .1
-                .contains("'x'")
-        );
-        assert_eq!(
-            error_of(&TWO_STEPS.replacen("60312006", "60312806", 1)).0,
-            3
-        );
+        assert_eq!(error_of(&TWO_STEPS.replacen("60312006", "60312x06", 1)).0, 3);
+        assert!(error_of(&TWO_STEPS.replacen("60312006", "60312x06", 1)).1.contains("'x'"));
+        assert_eq!(error_of(&TWO_STEPS.replacen("60312006", "60312806", 1)).0, 3);
         let (line, message) = error_of(&TWO_STEPS.replacen("punch:False", "punsh:False", 1));
         assert_eq!(line, 12);
         assert!(message.contains("unknown key"), "{message}");

@@ -43,11 +43,7 @@ pub enum Rule {
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "step {} (line {}): {}",
-            self.step, self.line, self.detail
-        )
+        write!(f, "step {} (line {}): {}", self.step, self.line, self.detail)
     }
 }
 
@@ -60,11 +56,8 @@ pub struct Report {
 
 /// Checks every transition of `recording` under `config`'s rewards.
 pub fn verify(recording: &Recording, config: EpisodeConfig) -> Report {
-    let mut checker = Checker {
-        config,
-        violations: Vec::new(),
-        counters: RespawnCounters::default(),
-    };
+    let mut checker =
+        Checker { config, violations: Vec::new(), counters: RespawnCounters::default() };
     checker.initial(&recording.steps[0]);
     let mut possible_actions = Vec::new();
     for (index, pair) in recording.steps.windows(2).enumerate() {
@@ -72,10 +65,7 @@ pub fn verify(recording: &Recording, config: EpisodeConfig) -> Report {
     }
     checker.end_flags(recording);
     checker.statistics(recording, &possible_actions);
-    Report {
-        transitions: recording.step_count(),
-        violations: checker.violations,
-    }
+    Report { transitions: recording.step_count(), violations: checker.violations }
 }
 
 struct Checker {
@@ -86,12 +76,7 @@ struct Checker {
 
 impl Checker {
     fn flag(&mut self, step: usize, line: usize, rule: Rule, detail: String) {
-        self.violations.push(Violation {
-            step,
-            line,
-            rule,
-            detail,
-        });
+        self.violations.push(Violation { step, line, rule, detail });
     }
 
     fn initial(&mut self, first: &RecordedStep) {
@@ -109,10 +94,7 @@ impl Checker {
     fn direction(&mut self, step: usize, block: &RecordedStep) {
         let bus = block.field.bus().heading;
         if block.heading != bus {
-            let detail = format!(
-                "direction says {:?} but the bus heads {bus:?}",
-                block.heading
-            );
+            let detail = format!("direction says {:?} but the bus heads {bus:?}", block.heading);
             self.flag(step, block.line, Rule::Direction, detail);
         }
     }
@@ -141,10 +123,8 @@ impl Checker {
             );
             self.flag(step, line, Rule::Movement, detail);
         } else {
-            let punches: Vec<Option<Point>> = explaining
-                .iter()
-                .map(|&a| resolve_move(bus, a).punched)
-                .collect();
+            let punches: Vec<Option<Point>> =
+                explaining.iter().map(|&a| resolve_move(bus, a).punched).collect();
             self.wall_record(step, before, after, &punches);
         }
         self.direction(step, after);
@@ -163,10 +143,7 @@ impl Checker {
     ) {
         let recorded =
             |punched: Option<Point>| (punched.is_some(), punched.or(before.last_punched));
-        if punches
-            .iter()
-            .any(|&p| recorded(p) == (after.punch, after.last_punched))
-        {
+        if punches.iter().any(|&p| recorded(p) == (after.punch, after.last_punched)) {
             return;
         }
         let expected: Vec<String> = punches
@@ -246,10 +223,8 @@ impl Checker {
         }
         let expected = taken.map_or(0, |kind| self.config.rewards.reward(kind));
         if after.reward != expected {
-            let detail = format!(
-                "the reward is {} but entering {entered} pays {expected}",
-                after.reward
-            );
+            let detail =
+                format!("the reward is {} but entering {entered} pays {expected}", after.reward);
             self.flag(step, line, Rule::Reward, detail);
         }
     }
@@ -260,10 +235,8 @@ impl Checker {
         for (step, block) in recording.steps.iter().enumerate() {
             let should_end = complete && step == last;
             if block.end != should_end {
-                let detail = format!(
-                    "end is {} at step {step} of {}",
-                    block.end, recording.step_limit
-                );
+                let detail =
+                    format!("end is {} at step {step} of {}", block.end, recording.step_limit);
                 self.flag(step, block.line, Rule::End, detail);
             }
         }
@@ -276,12 +249,7 @@ impl Checker {
         let step = recording.step_count();
         let taken = |kind: ObjectKind| {
             let reward = self.config.rewards.reward(kind);
-            recording
-                .steps
-                .iter()
-                .skip(1)
-                .filter(|s| s.reward == reward)
-                .count() as i64
+            recording.steps.iter().skip(1).filter(|s| s.reward == reward).count() as i64
         };
         let total: i64 = recording.steps.iter().map(|s| i64::from(s.reward)).sum();
         let expected = [
@@ -306,14 +274,8 @@ impl Checker {
             let Some(found) = recording.statistic(&name) else {
                 continue;
             };
-            let least = possible_actions
-                .iter()
-                .filter(|p| p.as_slice() == [action])
-                .count() as i64;
-            let most = possible_actions
-                .iter()
-                .filter(|p| p.contains(&action))
-                .count() as i64;
+            let least = possible_actions.iter().filter(|p| p.as_slice() == [action]).count() as i64;
+            let most = possible_actions.iter().filter(|p| p.contains(&action)).count() as i64;
             if !(least..=most).contains(&found) {
                 self.flag(
                     step,

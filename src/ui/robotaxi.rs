@@ -53,11 +53,7 @@ impl FieldWidget<'_> {
             Cell::Wall => ('░', '░', self.theme.wall),
             Cell::Empty => ('·', ' ', self.theme.road),
             Cell::Object(kind) => (object_symbol(kind), ' ', object_style(self.theme, kind)),
-            Cell::BusHead => (
-                heading_symbol(self.field.bus().heading),
-                ' ',
-                self.theme.bus_head,
-            ),
+            Cell::BusHead => (heading_symbol(self.field.bus().heading), ' ', self.theme.bus_head),
             Cell::BusBody => ('█', '█', self.theme.bus_body),
         }
     }
@@ -83,9 +79,7 @@ impl Widget for FieldWidget<'_> {
                     for dx in 0..width {
                         let centre = dy == (height - 1) / 2 && dx == (width - 1) / 2;
                         let ch = if centre { symbol } else { fill };
-                        buf[(cell_left + dx, cell_top + dy)]
-                            .set_char(ch)
-                            .set_style(style);
+                        buf[(cell_left + dx, cell_top + dy)].set_char(ch).set_style(style);
                     }
                 }
             }

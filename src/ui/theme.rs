@@ -40,15 +40,9 @@ pub enum ThemeError {
     #[error("no theme named {name:?}; built-in themes: {known}, or give a path to a .toml file")]
     Unknown { name: String, known: String },
     #[error("cannot read theme {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    Io { path: String, source: std::io::Error },
     #[error("theme {source_name}: {message}")]
-    Invalid {
-        source_name: String,
-        message: String,
-    },
+    Invalid { source_name: String, message: String },
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -129,11 +123,8 @@ fn adapt(color: Color, mode: ColorMode) -> Option<Color> {
 fn nearest_xterm_index(r: u8, g: u8, b: u8) -> u8 {
     let level = |c: u8| -> u8 {
         const STEPS: [u8; 6] = [0, 95, 135, 175, 215, 255];
-        let nearest = STEPS
-            .iter()
-            .enumerate()
-            .min_by_key(|(_, s)| s.abs_diff(c))
-            .map_or(0, |(i, _)| i);
+        let nearest =
+            STEPS.iter().enumerate().min_by_key(|(_, s)| s.abs_diff(c)).map_or(0, |(i, _)| i);
         nearest as u8
     };
     16 + 36 * level(r) + 6 * level(g) + level(b)
@@ -240,35 +231,22 @@ impl Theme {
             } else if Path::new(choice).extension().is_some_and(|e| e == "toml")
                 || Path::new(choice).exists()
             {
-                let text = std::fs::read_to_string(choice).map_err(|source| ThemeError::Io {
-                    path: choice.to_owned(),
-                    source,
-                })?;
+                let text = std::fs::read_to_string(choice)
+                    .map_err(|source| ThemeError::Io { path: choice.to_owned(), source })?;
                 (text, choice.to_owned())
             } else {
-                let known = BUILT_IN
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                return Err(ThemeError::Unknown {
-                    name: choice.to_owned(),
-                    known,
-                });
+                let known = BUILT_IN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ");
+                return Err(ThemeError::Unknown { name: choice.to_owned(), known });
             };
         let over = RawTheme::parse(&text, &source_name)?;
-        let merged = RawTheme {
-            name: over.name.or(base.name),
-            roles: base.roles.overlay(over.roles),
-        };
+        let merged =
+            RawTheme { name: over.name.or(base.name), roles: base.roles.overlay(over.roles) };
         Self::resolve(merged, &source_name, mode)
     }
 
     fn resolve(raw: RawTheme, source_name: &str, mode: ColorMode) -> Result<Self, ThemeError> {
-        Self::from_raw(raw, mode).map_err(|message| ThemeError::Invalid {
-            source_name: source_name.to_owned(),
-            message,
-        })
+        Self::from_raw(raw, mode)
+            .map_err(|message| ThemeError::Invalid { source_name: source_name.to_owned(), message })
     }
 }
 
@@ -314,42 +292,26 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let cases = [
             ("[roles]\npasenger = { fg = \"red\" }\n", "pasenger"),
-            (
-                "[roles]\npassenger = { fg = \"reddish\" }\n",
-                "roles.passenger.fg = \"reddish\"",
-            ),
+            ("[roles]\npassenger = { fg = \"reddish\" }\n", "roles.passenger.fg = \"reddish\""),
             ("[roles]\npassenger = { bold = \"yes\" }\n", "bold"),
             ("colour = 3\n", "colour"),
         ];
         for (i, (text, expected)) in cases.into_iter().enumerate() {
             let path = dir.path().join(format!("bad{i}.toml"));
             std::fs::write(&path, text).unwrap();
-            let message = Theme::load(path.to_str(), ColorMode::TrueColor)
-                .unwrap_err()
-                .to_string();
+            let message = Theme::load(path.to_str(), ColorMode::TrueColor).unwrap_err().to_string();
             assert!(message.contains(expected), "{message}");
             assert!(message.contains(&format!("bad{i}.toml")), "{message}");
         }
-        let message = Theme::load(Some("neon"), ColorMode::TrueColor)
-            .unwrap_err()
-            .to_string();
+        let message = Theme::load(Some("neon"), ColorMode::TrueColor).unwrap_err().to_string();
         assert!(message.contains("dark"), "{message}");
     }
 
     #[test]
     fn colour_mode_follows_the_environment() {
-        assert_eq!(
-            ColorMode::from_env(Some("1"), Some("truecolor")),
-            ColorMode::None
-        );
-        assert_eq!(
-            ColorMode::from_env(Some(""), Some("truecolor")),
-            ColorMode::TrueColor
-        );
-        assert_eq!(
-            ColorMode::from_env(None, Some("24bit")),
-            ColorMode::TrueColor
-        );
+        assert_eq!(ColorMode::from_env(Some("1"), Some("truecolor")), ColorMode::None);
+        assert_eq!(ColorMode::from_env(Some(""), Some("truecolor")), ColorMode::TrueColor);
+        assert_eq!(ColorMode::from_env(None, Some("24bit")), ColorMode::TrueColor);
         assert_eq!(ColorMode::from_env(None, None), ColorMode::Indexed);
     }
 }

@@ -26,18 +26,12 @@ fn roles_of(theme: &Theme, style: Style) -> String {
         .filter(|(_, s)| look(*s) == look(style))
         .map(|(n, _)| n)
         .collect();
-    if names.is_empty() {
-        format!("{style:?}")
-    } else {
-        names.join("|")
-    }
+    if names.is_empty() { format!("{style:?}") } else { names.join("|") }
 }
 
 /// A file of the authors' reference data.
 pub fn reference(relative: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/reference")
-        .join(relative)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference").join(relative)
 }
 
 /// Each row's runs of equally styled cells, named by theme role, for style snapshots.
@@ -53,10 +47,7 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
                 _ => runs.push((x, x, role)),
             }
         }
-        let row: Vec<String> = runs
-            .iter()
-            .map(|(a, b, role)| format!("{a}-{b} {role}"))
-            .collect();
+        let row: Vec<String> = runs.iter().map(|(a, b, role)| format!("{a}-{b} {role}")).collect();
         let _ = writeln!(out, "{y:>2}: {}", row.join(", "));
     }
     out

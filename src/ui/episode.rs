@@ -1,0 +1,158 @@
+//! The Robotaxi episode view: the field beside the episode's figures, a hint line below.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph, Widget};
+
+use super::robotaxi::{self, FieldWidget, object_style, object_symbol};
+use super::theme::Theme;
+use super::{HelpOverlay, HintLine, TooSmall};
+use crate::app::drive::DriveState;
+use crate::app::episode::{EpisodeSnapshot, Playback};
+use crate::app::keymap::{Binding, DRIVE, REPLAY};
+use crate::app::replay::ReplayState;
+use crate::robotaxi::ObjectKind;
+
+/// The smallest terminal the view works in.
+pub const MIN_SIZE: (u16, u16) = (robotaxi::MIN_SIZE.0 + 2 + PANEL_WIDTH, robotaxi::MIN_SIZE.1 + 3);
+const PANEL_WIDTH: u16 = 26;
+/// Rows the episode figures need, borders included.
+const FIGURES_HEIGHT: u16 = 9;
+
+/// Draws an episode snapshot with the keys of the view showing it.
+///
+/// ```text
+/// ┌ Robotaxi · title ───────────┐┌ Episode ────────┐
+/// │                             ││ step, reward,   │
+/// │        the field            ││ return, policy, │
+/// │                             │├ Legend ─────────┤
+/// │                             ││ objects         │
+/// └─────────────────────────────┘└─────────────────┘
+///  hint line (keys)
+/// ```
+pub struct EpisodeView<'a> {
+    pub snapshot: EpisodeSnapshot<'a>,
+    pub keys: &'a [Binding],
+    /// The help overlay's title, when the help is shown.
+    pub help: Option<&'a str>,
+    pub theme: &'a Theme,
+}
+
+impl Widget for EpisodeView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
+            TooSmall { needed: MIN_SIZE, theme: self.theme }.render(area, buf);
+            return;
+        }
+        let [main, hints] =
+            Layout::vertical([Constraint::Min(0), Constraint::Length(1)]).areas(area);
+        let [field_area, side] =
+            Layout::horizontal([Constraint::Min(0), Constraint::Length(PANEL_WIDTH)]).areas(main);
+        let title = Line::from(vec![
+            Span::styled(" Robotaxi ", self.theme.title),
+            Span::styled(format!("· {} ", self.snapshot.title), self.theme.dim),
+        ]);
+        let block = Block::bordered().border_style(self.theme.border).title(title);
+        let inner = block.inner(field_area);
+        block.render(field_area, buf);
+        FieldWidget { field: self.snapshot.field, theme: self.theme }.render(inner, buf);
+        let legend_height = ObjectKind::ALL.len() as u16 + 2;
+        if side.height >= FIGURES_HEIGHT + legend_height {
+            let [figures, legend] =
+                Layout::vertical([Constraint::Min(0), Constraint::Length(legend_height)])
+                    .areas(side);
+            self.figures(figures, buf);
+            self.legend(legend, buf);
+        } else {
+            self.figures(side, buf);
+        }
+        HintLine { table: self.keys, theme: self.theme }.render(hints, buf);
+        if let Some(title) = self.help {
+            HelpOverlay { title, table: self.keys, theme: self.theme }.render(area, buf);
+        }
+    }
+}
+
+impl<'a> EpisodeView<'a> {
+    /// The view of a replay, with the replay keys.
+    pub fn replay(state: &'a ReplayState, theme: &'a Theme) -> Self {
+        let help = state.help_shown().then_some("Replay keys");
+        Self { snapshot: state.snapshot(), keys: REPLAY, help, theme }
+    }
+
+    /// The view of a driven episode, with the driving keys.
+    pub fn drive(state: &'a DriveState, theme: &'a Theme) -> Self {
+        let help = state.help_shown().then_some("Driving keys");
+        Self { snapshot: state.snapshot(), keys: DRIVE, help, theme }
+    }
+}
+
+impl EpisodeView<'_> {
+    fn figures(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let s = &self.snapshot;
+        let reward_style = match s.reward {
+            r if r > 0 => theme.positive,
+            r if r < 0 => theme.negative,
+            _ => theme.text,
+        };
+        let row = |label: &'static str, value: Span<'static>| {
+            Line::from(vec![Span::styled(format!("{label:<8}"), theme.dim), value])
+        };
+        let total_style = if s.total < 0 { theme.negative } else { theme.value };
+        let mut lines = vec![
+            row("step", Span::styled(format!("{} / {}", s.step, s.last), theme.value)),
+            row("reward", Span::styled(format!("{:+}", s.reward), reward_style)),
+            row("return", Span::styled(format!("{:+}", s.total), total_style)),
+        ];
+        if let Some(kind) = s.taken {
+            lines.push(row("took", Span::styled(kind.name(), object_style(theme, kind))));
+        }
+        if let Some(target) = s.policy_target {
+            lines
+                .push(row("policy", Span::styled(format!("go for {}", target.name()), theme.text)));
+        }
+        lines.push(Line::default());
+        lines.push(playback_line(s.playback, theme));
+        let block = Block::bordered()
+            .border_style(theme.border)
+            .title(Span::styled(" Episode ", theme.title));
+        Paragraph::new(lines).block(block).render(area, buf);
+    }
+
+    fn legend(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let rewards = self.snapshot.rewards;
+        let lines: Vec<Line> = ObjectKind::ALL
+            .into_iter()
+            .map(|kind| {
+                Line::from(vec![
+                    Span::styled(format!(" {} ", object_symbol(kind)), object_style(theme, kind)),
+                    Span::styled(
+                        format!(" {:<11}{:+}", kind.name(), rewards.reward(kind)),
+                        theme.text,
+                    ),
+                ])
+            })
+            .collect();
+        let block = Block::bordered()
+            .border_style(theme.border)
+            .title(Span::styled(" Legend ", theme.title));
+        Paragraph::new(lines).block(block).render(area, buf);
+    }
+}
+
+fn playback_line(playback: Playback, theme: &Theme) -> Line<'static> {
+    let (status, pace) = match playback {
+        Playback::Playing { steps_per_second } => ("▶ playing", Some(steps_per_second)),
+        Playback::Paused { steps_per_second } => ("❚❚ paused", Some(steps_per_second)),
+        Playback::Driving { steps_per_second } => ("◆ you drive", Some(steps_per_second)),
+        Playback::Finished => ("■ finished", None),
+    };
+    let mut spans = vec![Span::styled(status, theme.value)];
+    if let Some(pace) = pace {
+        spans.push(Span::styled(format!("  {pace} steps/s"), theme.text));
+    }
+    Line::from(spans)
+}
