@@ -26,11 +26,7 @@ fn roles_of(theme: &Theme, style: Style) -> String {
         .filter(|(_, s)| look(*s) == look(style))
         .map(|(n, _)| n)
         .collect();
-    if names.is_empty() {
-        format!("{style:?}")
-    } else {
-        names.join("|")
-    }
+    if names.is_empty() { format!("{style:?}") } else { names.join("|") }
 }
 
 /// Runs the built binary with `args`.
@@ -53,9 +49,7 @@ pub fn stderr(output: &std::process::Output) -> String {
 
 /// A file of the authors' reference data.
 pub fn reference(relative: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/reference")
-        .join(relative)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference").join(relative)
 }
 
 /// Each row's runs of equally styled cells, named by theme role, for style snapshots.
@@ -71,10 +65,7 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
                 _ => runs.push((x, x, role)),
             }
         }
-        let row: Vec<String> = runs
-            .iter()
-            .map(|(a, b, role)| format!("{a}-{b} {role}"))
-            .collect();
+        let row: Vec<String> = runs.iter().map(|(a, b, role)| format!("{a}-{b} {role}")).collect();
         let _ = writeln!(out, "{y:>2}: {}", row.join(", "));
     }
     out
