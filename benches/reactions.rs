@@ -16,9 +16,8 @@ use rand_chacha::ChaCha8Rng;
 
 /// OpenFace 2.x's full FeatureExtraction header (714 columns), in its order.
 fn full_header() -> Vec<String> {
-    let mut names: Vec<String> = ["frame", "face_id", "timestamp", "confidence", "success"]
-        .map(String::from)
-        .into();
+    let mut names: Vec<String> =
+        ["frame", "face_id", "timestamp", "confidence", "success"].map(String::from).into();
     for eye in 0..2 {
         names.extend(["x", "y", "z"].map(|a| format!("gaze_{eye}_{a}")));
     }
@@ -60,12 +59,8 @@ fn full_csv(rows: usize) -> Vec<u8> {
         for _ in 0..6 {
             let _ = write!(out, ", {:.6}", rng.random_range(-1.0..1.0));
         }
-        let _ = write!(
-            out,
-            ", {:.3}, {:.3}",
-            rng.random_range(-0.5..0.5),
-            rng.random_range(-0.5..0.5)
-        );
+        let _ =
+            write!(out, ", {:.3}, {:.3}", rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
         for _ in 0..112 {
             let _ = write!(out, ", {:.1}", rng.random_range(200.0..900.0));
         }
@@ -107,9 +102,7 @@ fn parsing(c: &mut Criterion) {
 }
 
 fn pooling(c: &mut Criterion) {
-    let frames = parse_csv(&full_csv(20_000), "bench.csv")
-        .expect("generated CSV parses")
-        .frames;
+    let frames = parse_csv(&full_csv(20_000), "bench.csv").expect("generated CSV parses").frames;
     let mut group = c.benchmark_group("features");
     group.throughput(Throughput::Elements(frames.len() as u64));
     for stride in [1, 5] {
@@ -122,10 +115,8 @@ fn pooling(c: &mut Criterion) {
 }
 
 fn observer(c: &mut Criterion) {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/recordings/episode_0.record"
-    );
+    let path =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/recordings/episode_0.record");
     let recording = Recording::read(std::path::Path::new(path)).expect("study recording reads");
     let times = steady_step_times(recording.steps.len(), STUDY_STEPS_PER_SECOND);
     let timeline = observer_timeline(&recording, &times);
@@ -134,10 +125,7 @@ fn observer(c: &mut Criterion) {
     group.sample_size(20);
     group.bench_function("17_persons_200_steps_one_core", |b| {
         b.iter(|| {
-            persons
-                .iter()
-                .map(|p| simulate(p, black_box(&timeline), 0).csv.len())
-                .sum::<usize>()
+            persons.iter().map(|p| simulate(p, black_box(&timeline), 0).csv.len()).sum::<usize>()
         });
     });
     group.finish();

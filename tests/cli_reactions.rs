@@ -38,10 +38,7 @@ fn features_prints_the_fixture_values() {
         let (got, want) = (rows(body), rows(&expected));
         assert_eq!(got.len(), want.len());
         for (g, w) in got.iter().flatten().zip(want.iter().flatten()) {
-            assert!(
-                (g - w).abs() <= 1e-6 * g.abs().max(w.abs()) + 1e-12,
-                "{g} vs {w}"
-            );
+            assert!((g - w).abs() <= 1e-6 * g.abs().max(w.abs()) + 1e-12, "{g} vs {w}");
         }
     }
 }
@@ -53,11 +50,7 @@ fn features_errors_name_the_file() {
     assert!(stderr(&output).starts_with("error: cannot read /nonexistent/webcam.csv: "));
     let output = empathic(&["features", "x.csv", "--stride", "0"]);
     assert_eq!(output.status.code(), Some(2));
-    assert!(
-        stderr(&output).contains("stride must be at least 1"),
-        "{}",
-        stderr(&output)
-    );
+    assert!(stderr(&output).contains("stride must be at least 1"), "{}", stderr(&output));
 }
 
 fn simulate(out: &Path, extra: &[&str]) -> Output {
@@ -83,16 +76,10 @@ fn simulate_observer_writes_csvs_annotations_and_parameters() {
         let output = simulate(out, &args);
         assert!(output.status.success(), "{}", stderr(&output));
     }
-    for file in [
-        "cohort.json",
-        "timeline.json",
-        "person-00/openface.csv",
-        "person-01/annotations.json",
-    ] {
-        let (x, y) = (
-            std::fs::read(a.join(file)).unwrap(),
-            std::fs::read(b.join(file)).unwrap(),
-        );
+    for file in
+        ["cohort.json", "timeline.json", "person-00/openface.csv", "person-01/annotations.json"]
+    {
+        let (x, y) = (std::fs::read(a.join(file)).unwrap(), std::fs::read(b.join(file)).unwrap());
         assert!(x == y, "{file} differs between runs with the same seed");
     }
     let recording = read_csv(&a.join("person-01/openface.csv")).unwrap();
@@ -113,11 +100,7 @@ fn simulate_observer_writes_csvs_annotations_and_parameters() {
 
     let again = simulate(&a, &args);
     assert_eq!(again.status.code(), Some(2));
-    assert!(
-        stderr(&again).contains("existing files are never overwritten"),
-        "{}",
-        stderr(&again)
-    );
+    assert!(stderr(&again).contains("existing files are never overwritten"), "{}", stderr(&again));
 }
 
 #[test]
@@ -144,22 +127,12 @@ fn simulate_observer_reads_a_timeline_file() {
     let out = dir.path().join("out");
     let output = run(&out);
     assert!(output.status.success(), "{}", stderr(&output));
-    assert_eq!(
-        read_csv(&out.join("person-00/openface.csv"))
-            .unwrap()
-            .frames
-            .len(),
-        361
-    );
+    assert_eq!(read_csv(&out.join("person-00/openface.csv")).unwrap().frames.len(), 361);
 
     std::fs::write(&timeline, "{").unwrap();
     let output = run(&dir.path().join("bad"));
     assert_eq!(output.status.code(), Some(2));
-    assert!(
-        stderr(&output).contains("robot.json: not a valid timeline"),
-        "{}",
-        stderr(&output)
-    );
+    assert!(stderr(&output).contains("robot.json: not a valid timeline"), "{}", stderr(&output));
 }
 
 #[test]

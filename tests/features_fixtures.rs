@@ -7,11 +7,7 @@ use empathic::reactions::features::{FRAME_LEN, PooledFrame, Stride, extract};
 use empathic::reactions::openface::read_csv;
 
 fn reference(name: &str) -> PathBuf {
-    PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/openface"
-    ))
-    .join(name)
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/openface")).join(name)
 }
 
 /// The expected rows: `frame` then the 89 values, no header.
@@ -21,13 +17,9 @@ fn expected(name: &str) -> Vec<(u64, Vec<f64>)> {
         .filter(|l| !l.trim().is_empty())
         .map(|line| {
             let mut fields = line.trim_end().split(',');
-            let frame = fields
-                .next()
-                .and_then(|f| f.parse().ok())
-                .expect("frame number");
-            let values: Vec<f64> = fields
-                .map(|v| v.trim().parse().expect("fixture value"))
-                .collect();
+            let frame = fields.next().and_then(|f| f.parse().ok()).expect("frame number");
+            let values: Vec<f64> =
+                fields.map(|v| v.trim().parse().expect("fixture value")).collect();
             assert_eq!(values.len(), FRAME_LEN, "{name}");
             (frame, values)
         })
@@ -43,10 +35,8 @@ fn close(got: f64, want: f64) -> bool {
 fn check(csv: &str, stride: usize, fixture: &str) {
     let recording = read_csv(&reference(csv)).expect("fixture CSV reads");
     assert_eq!(recording.torn_final_line, None);
-    let pooled: Vec<PooledFrame> = extract(
-        &recording.frames,
-        Stride::new(stride).expect("stride is positive"),
-    );
+    let pooled: Vec<PooledFrame> =
+        extract(&recording.frames, Stride::new(stride).expect("stride is positive"));
     let want = expected(fixture);
     assert_eq!(pooled.len(), want.len(), "{fixture}: pooled frame count");
     let mut worst = 0.0_f64;
@@ -64,20 +54,12 @@ fn check(csv: &str, stride: usize, fixture: &str) {
 
 #[test]
 fn facsvatar_stride_1() {
-    check(
-        "facsvatar_demo.csv",
-        1,
-        "facsvatar_demo.features.stride1.csv",
-    );
+    check("facsvatar_demo.csv", 1, "facsvatar_demo.features.stride1.csv");
 }
 
 #[test]
 fn facsvatar_stride_5() {
-    check(
-        "facsvatar_demo.csv",
-        5,
-        "facsvatar_demo.features.stride5.csv",
-    );
+    check("facsvatar_demo.csv", 5, "facsvatar_demo.features.stride5.csv");
 }
 
 #[test]

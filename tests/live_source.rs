@@ -102,14 +102,9 @@ fn follows_a_file_appended_by_another_thread_and_holds_back_torn_lines() {
         })
         .collect();
     assert_eq!(bad.len(), 1);
-    assert!(
-        bad[0].contains("webcam.csv:8: column `frame`: `not` is not a number"),
-        "{bad:?}"
-    );
+    assert!(bad[0].contains("webcam.csv:8: column `frame`: `not` is not a number"), "{bad:?}");
     match &events[0] {
-        LiveEvent::Frame {
-            line, line_number, ..
-        } => {
+        LiveEvent::Frame { line, line_number, .. } => {
             assert_eq!(line, row(6).trim_end());
             assert_eq!(*line_number, 7);
         }
@@ -125,18 +120,14 @@ fn a_stream_that_ends_mid_line_reports_the_torn_line() {
     let third = row(3);
     text.push_str(&third[..third.len() - 30]);
     let mut source = LiveSource::from_reader(std::io::Cursor::new(text.into_bytes()), "<stdin>");
-    let events = collect_until(&mut source, |e| {
-        e.iter().any(|e| matches!(e, LiveEvent::Ended { .. }))
-    });
+    let events =
+        collect_until(&mut source, |e| e.iter().any(|e| matches!(e, LiveEvent::Ended { .. })));
     assert_eq!(frame_numbers(&events), [1, 2]);
     let Some(LiveEvent::Ended { torn: Some(torn) }) = events.last() else {
         panic!("expected a torn line, got {events:?}");
     };
     assert_eq!((torn.line, torn.rows_kept), (4, 2));
-    assert!(
-        torn.to_string()
-            .starts_with("<stdin>:4: final line cut off")
-    );
+    assert!(torn.to_string().starts_with("<stdin>:4: final line cut off"));
     let deadline = Instant::now() + Duration::from_secs(20);
     while !source.is_finished() {
         assert!(Instant::now() < deadline, "the reader thread did not stop");
@@ -150,14 +141,10 @@ fn a_complete_last_row_without_line_ending_is_kept() {
     let mut text = header();
     text.push_str(row(1).trim_end());
     let mut source = LiveSource::from_reader(std::io::Cursor::new(text.into_bytes()), "<stdin>");
-    let events = collect_until(&mut source, |e| {
-        e.iter().any(|e| matches!(e, LiveEvent::Ended { .. }))
-    });
+    let events =
+        collect_until(&mut source, |e| e.iter().any(|e| matches!(e, LiveEvent::Ended { .. })));
     assert_eq!(frame_numbers(&events), [1]);
-    assert!(matches!(
-        events.last(),
-        Some(LiveEvent::Ended { torn: None })
-    ));
+    assert!(matches!(events.last(), Some(LiveEvent::Ended { torn: None })));
 }
 
 #[test]
@@ -166,11 +153,9 @@ fn a_header_without_needed_columns_fails_the_source() {
     let mut source = LiveSource::from_reader(std::io::Cursor::new(text.as_bytes().to_vec()), "cam");
     let events = collect_until(&mut source, |e| !e.is_empty());
     match &events[0] {
-        LiveEvent::Failed(error) => assert!(
-            error
-                .to_string()
-                .starts_with("cam: missing column `AU01_c`")
-        ),
+        LiveEvent::Failed(error) => {
+            assert!(error.to_string().starts_with("cam: missing column `AU01_c`"));
+        }
         other => panic!("expected a failure, got {other:?}"),
     }
 }
@@ -180,16 +165,11 @@ fn the_simulated_observer_goes_through_the_same_parser() {
     let person = Population::new(1, Difficulty::Easy).person(0);
     let (_events, receiver) = channel();
     let mut source = LiveSource::simulated(&person, 0, receiver, Some(Duration::from_millis(200)));
-    let events = collect_until(&mut source, |e| {
-        e.iter().any(|e| matches!(e, LiveEvent::Ended { .. }))
-    });
+    let events =
+        collect_until(&mut source, |e| e.iter().any(|e| matches!(e, LiveEvent::Ended { .. })));
     assert!(matches!(events[0], LiveEvent::Header { .. }));
     let numbers = frame_numbers(&events);
-    assert_eq!(
-        numbers,
-        (1..=7).collect::<Vec<u64>>(),
-        "frames at 0, 1/30, ... 0.2 s"
-    );
+    assert_eq!(numbers, (1..=7).collect::<Vec<u64>>(), "frames at 0, 1/30, ... 0.2 s");
 }
 
 #[test]
@@ -209,10 +189,7 @@ fn stats_report_rate_staleness_and_tracking() {
     }
     let now = start + Duration::from_millis(59 * 50 + 500);
     assert_eq!(stats.frames(), 60);
-    assert_eq!(
-        stats.since_last_frame(now),
-        Some(Duration::from_millis(500))
-    );
+    assert_eq!(stats.since_last_frame(now), Some(Duration::from_millis(500)));
     // The last 2 s hold frames 30..=59 arriving 1.45-2.95 s.
     let in_window = (0..60).filter(|i| 2950 + 500 - i * 50 <= 2000).count();
     assert!((stats.fps(now) - in_window as f64 / 2.0).abs() < 1e-9);

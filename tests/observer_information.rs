@@ -29,10 +29,7 @@ fn episode(seed: u64) -> Timeline {
             2 => -1.0,
             _ => -5.0,
         };
-        events.push(TimedEvent {
-            time_s: t,
-            kind: EventKind::Reward { value },
-        });
+        events.push(TimedEvent { time_s: t, kind: EventKind::Reward { value } });
         t += rng.random_range(3.5..5.5);
     }
     Timeline::new(t + 3.0, events)
@@ -48,9 +45,8 @@ fn samples(difficulty: Difficulty) -> (Vec<Sample>, Vec<Sample>) {
     for index in 0..PERSONS {
         let timeline = episode(100 + index as u64);
         let simulation = simulate(&population.person(index), &timeline, 0);
-        let frames = parse_csv(simulation.csv.as_bytes(), "sim.csv")
-            .expect("simulated CSV parses")
-            .frames;
+        let frames =
+            parse_csv(simulation.csv.as_bytes(), "sim.csv").expect("simulated CSV parses").frames;
         let pooled = extract(&frames, Stride::DEFAULT);
         for (i, (time, value)) in timeline.rewards().enumerate() {
             let anchor = event_frame(&pooled, time).expect("events lie inside the recording");
@@ -79,26 +75,17 @@ fn samples(difficulty: Difficulty) -> (Vec<Sample>, Vec<Sample>) {
 fn nearest_centroid_accuracy(train: &[Sample], test: &[Sample]) -> (f64, usize) {
     let dims = train[0].0.len();
     let n = train.len() as f64;
-    let mean: Vec<f64> = (0..dims)
-        .map(|d| train.iter().map(|s| s.0[d]).sum::<f64>() / n)
-        .collect();
+    let mean: Vec<f64> = (0..dims).map(|d| train.iter().map(|s| s.0[d]).sum::<f64>() / n).collect();
     let sd: Vec<f64> = (0..dims)
         .map(|d| {
-            let var = train
-                .iter()
-                .map(|s| (s.0[d] - mean[d]).powi(2))
-                .sum::<f64>()
-                / n;
+            let var = train.iter().map(|s| (s.0[d] - mean[d]).powi(2)).sum::<f64>() / n;
             var.sqrt().max(1e-9)
         })
         .collect();
     let z = |x: &[f64]| -> Vec<f64> { (0..dims).map(|d| (x[d] - mean[d]) / sd[d]).collect() };
     let centroid = |label: bool| -> Vec<f64> {
-        let members: Vec<Vec<f64>> = train
-            .iter()
-            .filter(|s| s.1 == label)
-            .map(|s| z(&s.0))
-            .collect();
+        let members: Vec<Vec<f64>> =
+            train.iter().filter(|s| s.1 == label).map(|s| z(&s.0)).collect();
         (0..dims)
             .map(|d| members.iter().map(|m| m[d]).sum::<f64>() / members.len() as f64)
             .collect()
@@ -125,10 +112,7 @@ fn easy_windows_tell_positive_from_negative_events() {
     let (train, test) = samples(Difficulty::Easy);
     let (accuracy, n) = nearest_centroid_accuracy(&train, &test);
     eprintln!("easy: accuracy {accuracy:.3} on {n} held-out events");
-    assert!(
-        accuracy > 0.5 + chance_margin(n),
-        "easy accuracy {accuracy:.3} (n = {n})"
-    );
+    assert!(accuracy > 0.5 + chance_margin(n), "easy accuracy {accuracy:.3} (n = {n})");
 }
 
 #[test]
@@ -136,8 +120,5 @@ fn null_windows_carry_no_information_about_events() {
     let (train, test) = samples(Difficulty::Null);
     let (accuracy, n) = nearest_centroid_accuracy(&train, &test);
     eprintln!("null: accuracy {accuracy:.3} on {n} held-out events");
-    assert!(
-        (accuracy - 0.5).abs() < chance_margin(n),
-        "null accuracy {accuracy:.3} (n = {n})"
-    );
+    assert!((accuracy - 0.5).abs() < chance_margin(n), "null accuracy {accuracy:.3} (n = {n})");
 }

@@ -49,11 +49,7 @@ fn csv(style: Style, rows: usize, lost: &[usize]) -> String {
         AU_R.map(String::from).into(),
         AU_C.map(String::from).into(),
     ];
-    let order: [usize; 3] = if style.reordered {
-        [2, 1, 0]
-    } else {
-        [0, 1, 2]
-    };
+    let order: [usize; 3] = if style.reordered { [2, 1, 0] } else { [0, 1, 2] };
     for g in order {
         names.extend(groups[g].iter().cloned());
     }
@@ -82,23 +78,14 @@ fn csv(style: Style, rows: usize, lost: &[usize]) -> String {
                 "-0.010".into(),
             ]
         } else {
-            ["-2371.9", "8841.0", "-1.0e5", "3.140", "-3.141", "2.718"]
-                .map(String::from)
-                .into()
+            ["-2371.9", "8841.0", "-1.0e5", "3.140", "-3.141", "2.718"].map(String::from).into()
         };
         let smile = if (20..50).contains(&i) { 2.4 } else { 0.3 };
         let au_r: Vec<String> = (0..17)
             .map(|k| format!("{:.2}", if k == 8 { smile } else { 0.1 * f64::from(k) }))
             .collect();
         let au_c: Vec<String> = (0..18)
-            .map(|k| {
-                if (k == 8 && smile > 1.0) || k == 17 {
-                    "1.00"
-                } else {
-                    "0.00"
-                }
-                .to_owned()
-            })
+            .map(|k| if (k == 8 && smile > 1.0) || k == 17 { "1.00" } else { "0.00" }.to_owned())
             .collect();
         let groups = [pose, au_r, au_c];
         for g in order {
@@ -121,61 +108,30 @@ fn separator_styles_give_the_same_features() {
     let reference = pooled(&csv(OPENFACE, 120, &[]));
     assert_eq!(reference.len(), 24);
     for (header_sep, row_sep) in [(", ", ","), (", ", ",  "), (",", ","), (",", ", ")] {
-        let style = Style {
-            header_sep,
-            row_sep,
-            ..OPENFACE
-        };
-        assert_eq!(
-            pooled(&csv(style, 120, &[])),
-            reference,
-            "{header_sep:?} / {row_sep:?}"
-        );
+        let style = Style { header_sep, row_sep, ..OPENFACE };
+        assert_eq!(pooled(&csv(style, 120, &[])), reference, "{header_sep:?} / {row_sep:?}");
     }
 }
 
 #[test]
 fn crlf_line_endings_give_the_same_features() {
-    let style = Style {
-        newline: "\r\n",
-        ..OPENFACE
-    };
-    assert_eq!(
-        pooled(&csv(style, 120, &[])),
-        pooled(&csv(OPENFACE, 120, &[]))
-    );
+    let style = Style { newline: "\r\n", ..OPENFACE };
+    assert_eq!(pooled(&csv(style, 120, &[])), pooled(&csv(OPENFACE, 120, &[])));
 }
 
 #[test]
 fn files_without_face_id_give_the_same_features() {
-    let style = Style {
-        face_id: false,
-        ..OPENFACE
-    };
-    assert_eq!(
-        pooled(&csv(style, 120, &[])),
-        pooled(&csv(OPENFACE, 120, &[]))
-    );
+    let style = Style { face_id: false, ..OPENFACE };
+    assert_eq!(pooled(&csv(style, 120, &[])), pooled(&csv(OPENFACE, 120, &[])));
 }
 
 #[test]
 fn trimmed_and_reordered_column_groups_give_the_same_features() {
     let reference = pooled(&csv(OPENFACE, 120, &[]));
-    let trimmed = Style {
-        extra: false,
-        ..OPENFACE
-    };
+    let trimmed = Style { extra: false, ..OPENFACE };
     assert_eq!(pooled(&csv(trimmed, 120, &[])), reference, "-aus -pose run");
-    let reordered = Style {
-        extra: false,
-        reordered: true,
-        ..OPENFACE
-    };
-    assert_eq!(
-        pooled(&csv(reordered, 120, &[])),
-        reference,
-        "rewritten column order"
-    );
+    let reordered = Style { extra: false, reordered: true, ..OPENFACE };
+    assert_eq!(pooled(&csv(reordered, 120, &[])), reference, "rewritten column order");
 }
 
 #[test]
@@ -184,18 +140,11 @@ fn a_final_row_cut_off_mid_line_is_dropped_with_a_warning() {
     let cut = &full[..full.len() - 40];
     let recording = parse_csv(cut.as_bytes(), "cam.csv").expect("torn file still reads");
     assert_eq!(recording.frames.len(), 29);
-    let torn = recording
-        .torn_final_line
-        .expect("the torn line is reported");
+    let torn = recording.torn_final_line.expect("the torn line is reported");
     assert_eq!((torn.line, torn.rows_kept), (31, 29));
     assert_eq!(
         extract(&recording.frames, Stride::DEFAULT),
-        pooled(
-            &full
-                .lines()
-                .take(30)
-                .fold(String::new(), |text, l| text + l + "\n")
-        )
+        pooled(&full.lines().take(30).fold(String::new(), |text, l| text + l + "\n"))
     );
 }
 
@@ -205,27 +154,19 @@ fn untracked_runs_with_absurd_poses_do_not_reach_the_features() {
     let with_garbage = pooled(&csv(OPENFACE, 120, &lost));
     // The same file with sane numbers in the untracked rows gives the same features:
     // untracked rows only repeat the newest tracked vector.
-    let sane = csv(OPENFACE, 120, &lost).replace(
-        "-2371.9, 8841.0, -1.0e5, 3.140, -3.141, 2.718",
-        "0.0, 0.0, 0.0, 0.0, 0.0, 0.0",
-    );
+    let sane = csv(OPENFACE, 120, &lost)
+        .replace("-2371.9, 8841.0, -1.0e5, 3.140, -3.141, 2.718", "0.0, 0.0, 0.0, 0.0, 0.0, 0.0");
     assert_eq!(with_garbage, pooled(&sane));
     // During the run the pooled frames freeze at the last tracked vector.
-    let during: Vec<&PooledFrame> = with_garbage
-        .iter()
-        .filter(|p| (66..=75).contains(&p.frame))
-        .collect();
+    let during: Vec<&PooledFrame> =
+        with_garbage.iter().filter(|p| (66..=75).contains(&p.frame)).collect();
     assert_eq!(during.len(), 2);
     assert_eq!(
         during[0].values.map(f64::to_bits),
         during[1].values.map(f64::to_bits),
         "frozen during the run"
     );
-    assert!(
-        with_garbage
-            .iter()
-            .all(|p| p.values.iter().all(|v| v.abs() < 10.0))
-    );
+    assert!(with_garbage.iter().all(|p| p.values.iter().all(|v| v.abs() < 10.0)));
 }
 
 #[test]
@@ -244,13 +185,8 @@ fn time_comes_from_timestamps_at_25_and_30_fps() {
 #[test]
 fn a_missing_column_names_it_and_the_file() {
     let text = csv(OPENFACE, 3, &[]).replacen(", AU45_c", "", 1);
-    let error = parse_csv(text.as_bytes(), "trimmed.csv")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        error.starts_with("trimmed.csv: missing column `AU45_c`"),
-        "{error}"
-    );
+    let error = parse_csv(text.as_bytes(), "trimmed.csv").unwrap_err().to_string();
+    assert!(error.starts_with("trimmed.csv: missing column `AU45_c`"), "{error}");
 }
 
 /// Mutates a valid file the ways real files break and random bytes do.
@@ -264,12 +200,7 @@ fn mutate(rng: &mut ChaCha8Rng, base: &[u8]) -> Vec<u8> {
         let at = rng.random_range(0..bytes.len());
         match rng.random_range(0..8) {
             0 => bytes[at] = rng.random(),
-            1 => bytes.insert(
-                at,
-                *b",\n\r \"-.e0"
-                    .get(rng.random_range(0..10))
-                    .unwrap_or(&b','),
-            ),
+            1 => bytes.insert(at, *b",\n\r \"-.e0".get(rng.random_range(0..10)).unwrap_or(&b',')),
             2 => {
                 bytes.remove(at);
             }
@@ -281,9 +212,7 @@ fn mutate(rng: &mut ChaCha8Rng, base: &[u8]) -> Vec<u8> {
                 bytes.splice(to..to, chunk);
             }
             5 => bytes.splice(at..at, b"nan".iter().copied()).for_each(drop),
-            6 => bytes
-                .splice(at..at, b"1e308".iter().copied())
-                .for_each(drop),
+            6 => bytes.splice(at..at, b"1e308".iter().copied()).for_each(drop),
             _ => bytes.splice(at..at, [0xff, 0xfe, 0x00]).for_each(drop),
         }
     }
@@ -293,10 +222,8 @@ fn mutate(rng: &mut ChaCha8Rng, base: &[u8]) -> Vec<u8> {
 #[test]
 fn mutated_inputs_never_panic() {
     let small = csv(OPENFACE, 12, &[3, 4]).into_bytes();
-    let real_path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/openface/facsvatar_demo.csv"
-    );
+    let real_path =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/openface/facsvatar_demo.csv");
     let real = std::fs::read(real_path).expect("fixture reads");
     let real: Vec<u8> = real
         .split(|&b| b == b'\n')
@@ -337,17 +264,12 @@ fn mutated_live_streams_never_panic() {
         let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
         loop {
             let events = source.poll();
-            if events
-                .iter()
-                .any(|e| matches!(e, LiveEvent::Ended { .. } | LiveEvent::Failed(_)))
+            if events.iter().any(|e| matches!(e, LiveEvent::Ended { .. } | LiveEvent::Failed(_)))
                 || source.is_finished()
             {
                 break;
             }
-            assert!(
-                std::time::Instant::now() < deadline,
-                "the reader neither ended nor failed"
-            );
+            assert!(std::time::Instant::now() < deadline, "the reader neither ended nor failed");
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
     }

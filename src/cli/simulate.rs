@@ -85,10 +85,8 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
     let timeline = episode_timeline(args)?;
     let population = Population::new(args.seed, args.difficulty);
     let persons = population.persons(args.persons);
-    let simulations: Vec<_> = persons
-        .par_iter()
-        .map(|person| simulate(person, &timeline, args.session))
-        .collect();
+    let simulations: Vec<_> =
+        persons.par_iter().map(|person| simulate(person, &timeline, args.session)).collect();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let cohort = Cohort {
@@ -145,11 +143,8 @@ fn episode_timeline(args: &ObserverArgs) -> anyhow::Result<Timeline> {
         let times = steady_step_times(recording.steps.len(), args.steps_per_second);
         return Ok(observer_timeline(&recording, &times));
     }
-    let path = args
-        .source
-        .timeline
-        .as_ref()
-        .context("give the episode with --episode or --timeline")?;
+    let path =
+        args.source.timeline.as_ref().context("give the episode with --episode or --timeline")?;
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("{}: not a valid timeline", path.display()))

@@ -102,19 +102,13 @@ impl Annotations {
     /// Annotations from intervals, sorted by onset (stable).
     pub fn new(mut intervals: Vec<Interval>) -> Self {
         intervals.sort_by(|a, b| a.onset_s.total_cmp(&b.onset_s));
-        Self {
-            format_version: FORMAT_VERSION,
-            intervals,
-        }
+        Self { format_version: FORMAT_VERSION, intervals }
     }
 
     /// Reads the JSON format, checking version and intervals; `source` names the file.
     pub fn from_json(text: &str, source: &str) -> Result<Self, ReactionsError> {
-        let annotations: Self =
-            serde_json::from_str(text).map_err(|e| ReactionsError::AnnotationsJson {
-                file: source.to_owned(),
-                source: e,
-            })?;
+        let annotations: Self = serde_json::from_str(text)
+            .map_err(|e| ReactionsError::AnnotationsJson { file: source.to_owned(), source: e })?;
         if annotations.format_version != FORMAT_VERSION {
             return Err(ReactionsError::AnnotationsVersion {
                 file: source.to_owned(),
@@ -174,12 +168,7 @@ pub fn window_channels(channels: &[Channels], anchor: usize, spec: WindowSpec) -
     }
     let mut out = Vec::with_capacity(CHANNELS * spec.frames());
     for index in spec.indices(anchor, channels.len()) {
-        out.extend(
-            channels
-                .get(index)?
-                .iter()
-                .map(|&on| f64::from(u8::from(on))),
-        );
+        out.extend(channels.get(index)?.iter().map(|&on| f64::from(u8::from(on))));
     }
     Some(out)
 }
@@ -201,47 +190,22 @@ mod tests {
     }
 
     fn on(channels: &[Channels], channel: Channel) -> Vec<usize> {
-        channels
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| c[channel.index()])
-            .map(|(i, _)| i)
-            .collect()
+        channels.iter().enumerate().filter(|(_, c)| c[channel.index()]).map(|(i, _)| i).collect()
     }
 
     #[test]
     fn intervals_light_the_frames_they_overlap() {
         let annotations = Annotations::new(vec![
-            Interval {
-                channel: Channel::HeadNod,
-                onset_s: 0.25,
-                offset_s: 0.65,
-            },
-            Interval {
-                channel: Channel::Positive,
-                onset_s: 0.4,
-                offset_s: 0.4,
-            },
-            Interval {
-                channel: Channel::Smile,
-                onset_s: 5.0,
-                offset_s: 6.0,
-            },
+            Interval { channel: Channel::HeadNod, onset_s: 0.25, offset_s: 0.65 },
+            Interval { channel: Channel::Positive, onset_s: 0.4, offset_s: 0.4 },
+            Interval { channel: Channel::Smile, onset_s: 5.0, offset_s: 6.0 },
         ]);
         // Frames at 0.0, 0.2, ..., 1.0: frame i spans (0.2 (i-1), 0.2 i].
         let channels = annotations.channels(&frames(6, 0.2));
         assert_eq!(on(&channels, Channel::HeadNod), [2, 3, 4]);
         assert_eq!(on(&channels, Channel::Positive), [2]);
         assert_eq!(on(&channels, Channel::Smile), Vec::<usize>::new());
-        let target = window_channels(
-            &channels,
-            2,
-            WindowSpec {
-                before: 1,
-                after: 1,
-            },
-        )
-        .unwrap();
+        let target = window_channels(&channels, 2, WindowSpec { before: 1, after: 1 }).unwrap();
         assert_eq!(target.len(), 30);
         assert_eq!(target[Channel::HeadNod.index()], 0.0);
         assert_eq!(target[10 + Channel::HeadNod.index()], 1.0);
@@ -258,10 +222,7 @@ mod tests {
         }]);
         let json = annotations.to_json();
         assert!(json.contains("\"channel\": \"eyebrow_frown\""), "{json}");
-        assert_eq!(
-            Annotations::from_json(&json, "a.json").unwrap(),
-            annotations
-        );
+        assert_eq!(Annotations::from_json(&json, "a.json").unwrap(), annotations);
 
         let backwards = json.replace("2.25", "1.0");
         let error = Annotations::from_json(&backwards, "a.json").unwrap_err();

@@ -26,11 +26,7 @@ pub enum ReactionsError {
     #[error("{file}: column `{column}` appears twice in the header")]
     DuplicateColumn { file: String, column: &'static str },
     #[error("{file}:{line}: {problem}")]
-    Malformed {
-        file: String,
-        line: usize,
-        problem: LineProblem,
-    },
+    Malformed { file: String, line: usize, problem: LineProblem },
     #[error("{file}: not a valid annotations file")]
     AnnotationsJson {
         file: String,
@@ -38,20 +34,11 @@ pub enum ReactionsError {
         source: serde_json::Error,
     },
     #[error("{file}: annotation {index} ({channel}): {problem}")]
-    BadInterval {
-        file: String,
-        index: usize,
-        channel: &'static str,
-        problem: &'static str,
-    },
+    BadInterval { file: String, index: usize, channel: &'static str, problem: &'static str },
     #[error(
         "{file}: unsupported annotations format version {found} (this build reads {supported})"
     )]
-    AnnotationsVersion {
-        file: String,
-        found: u32,
-        supported: u32,
-    },
+    AnnotationsVersion { file: String, found: u32, supported: u32 },
     #[error("stride must be at least 1 (got {0})")]
     ZeroStride(usize),
 }

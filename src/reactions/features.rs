@@ -45,11 +45,7 @@ impl Stride {
     pub const DEFAULT: Self = Self(5);
 
     pub fn new(rows: usize) -> Result<Self, ReactionsError> {
-        if rows == 0 {
-            Err(ReactionsError::ZeroStride(rows))
-        } else {
-            Ok(Self(rows))
-        }
+        if rows == 0 { Err(ReactionsError::ZeroStride(rows)) } else { Ok(Self(rows)) }
     }
 
     pub fn rows(self) -> usize {
@@ -185,11 +181,7 @@ impl FeatureExtractor {
         for v in &mut values[AU_R_RANGE] {
             *v = if *v >= 1.0 { 1.0 } else { 0.0 };
         }
-        PooledFrame {
-            frame: frame.frame,
-            timestamp: frame.timestamp,
-            values,
-        }
+        PooledFrame { frame: frame.frame, timestamp: frame.timestamp, values }
     }
 }
 
@@ -223,11 +215,7 @@ impl HeadMotion {
         let mut planner = FftPlanner::new();
         let plans: Vec<Arc<dyn Fft<f64>>> =
             (1..=HISTORY).map(|n| planner.plan_fft_forward(n)).collect();
-        let scratch_len = plans
-            .iter()
-            .map(|p| p.get_inplace_scratch_len())
-            .max()
-            .unwrap_or(0);
+        let scratch_len = plans.iter().map(|p| p.get_inplace_scratch_len()).max().unwrap_or(0);
         Self {
             tracked: 0,
             baseline_sum: [0.0; 6],
@@ -249,11 +237,8 @@ impl HeadMotion {
         self.tracked += 1;
         if n < BASELINE_FRAMES {
             let count = (n + 1) as f64;
-            for ((sum, mean), &value) in self
-                .baseline_sum
-                .iter_mut()
-                .zip(&mut self.baseline)
-                .zip(pose)
+            for ((sum, mean), &value) in
+                self.baseline_sum.iter_mut().zip(&mut self.baseline).zip(pose)
             {
                 *sum += value;
                 *mean = *sum / count;
@@ -315,10 +300,7 @@ fn mean(values: &[f64; HISTORY]) -> f64 {
 }
 
 #[cfg(test)]
-#[expect(
-    clippy::float_cmp,
-    reason = "flags and baselines checked here are exact in binary"
-)]
+#[expect(clippy::float_cmp, reason = "flags and baselines checked here are exact in binary")]
 mod tests {
     use super::*;
 
@@ -354,30 +336,19 @@ mod tests {
         for n in 0..120_u32 {
             let t = f64::from(n);
             head.push(
-                &[
-                    0.0,
-                    0.0,
-                    0.0,
-                    (t * 0.7).sin() * 0.1,
-                    (t * 0.3).cos() * 0.05,
-                    0.0,
-                ],
+                &[0.0, 0.0, 0.0, (t * 0.7).sin() * 0.1, (t * 0.3).cos() * 0.05, 0.0],
                 &mut out,
             );
             let len = head.history_len;
-            let ordered: Vec<Complex<f64>> = (0..len)
-                .map(|i| head.history[(head.history_start + i) % len])
-                .collect();
+            let ordered: Vec<Complex<f64>> =
+                (0..len).map(|i| head.history[(head.history_start + i) % len]).collect();
             let nod: Vec<f64> = ordered.iter().map(|c| c.re).collect();
             let shake: Vec<f64> = ordered.iter().map(|c| c.im).collect();
             let (want_nod, want_shake) = (naive_real_dft(&nod), naive_real_dft(&shake));
             for k in 0..SPECTRUM {
                 let (a, b) = (want_nod.get(k).copied().unwrap_or(0.0), out[2 + k]);
                 assert!((a - b).abs() < 1e-12, "n {n} k {k}: {a} vs {b}");
-                let (a, b) = (
-                    want_shake.get(k).copied().unwrap_or(0.0),
-                    out[2 + SPECTRUM + k],
-                );
+                let (a, b) = (want_shake.get(k).copied().unwrap_or(0.0), out[2 + SPECTRUM + k]);
                 assert!((a - b).abs() < 1e-12, "n {n} k {k}: {a} vs {b}");
             }
         }
@@ -451,9 +422,6 @@ mod tests {
     fn zero_stride_is_refused() {
         assert!(Stride::new(0).is_err());
         assert!(serde_json::from_str::<Stride>("0").is_err());
-        assert_eq!(
-            serde_json::from_str::<Stride>("5").unwrap(),
-            Stride::DEFAULT
-        );
+        assert_eq!(serde_json::from_str::<Stride>("5").unwrap(), Stride::DEFAULT);
     }
 }

@@ -37,18 +37,9 @@ pub enum LiveEvent {
     Header { line: String, arrived: Instant },
     /// A data line and the frame parsed from it; `line` is the text exactly as
     /// received, without its line ending, for recording.
-    Frame {
-        line: String,
-        line_number: usize,
-        frame: Frame,
-        arrived: Instant,
-    },
+    Frame { line: String, line_number: usize, frame: Frame, arrived: Instant },
     /// A line that could not be used; it is skipped.
-    BadLine {
-        line: String,
-        error: ReactionsError,
-        arrived: Instant,
-    },
+    BadLine { line: String, error: ReactionsError, arrived: Instant },
     /// The followed file shrank (a new OpenFace run): reading starts over.
     Restarted { arrived: Instant },
     /// The input ended (standard input closed, or the simulation's duration passed);
@@ -121,12 +112,7 @@ impl LiveSource {
         let thread_stop = Arc::clone(&stop);
         let mut lines = LineReader::new(name.clone(), sender);
         std::thread::spawn(move || body(&mut lines, thread_stop));
-        Self {
-            name,
-            events,
-            stop,
-            finished: false,
-        }
+        Self { name, events, stop, finished: false }
     }
 
     /// The source's name, as used in errors.
@@ -218,9 +204,7 @@ impl LineReader {
     fn line(&mut self, bytes: &[u8]) {
         self.line_number += 1;
         let arrived = Instant::now();
-        let text = String::from_utf8_lossy(bytes)
-            .trim_end_matches('\r')
-            .to_owned();
+        let text = String::from_utf8_lossy(bytes).trim_end_matches('\r').to_owned();
         if text.trim().is_empty() {
             return;
         }
@@ -233,10 +217,7 @@ impl LineReader {
                 Ok(header) => match Columns::from_header(header, &self.name) {
                     Ok(columns) => {
                         self.columns = Some(columns);
-                        self.send(LiveEvent::Header {
-                            line: text,
-                            arrived,
-                        });
+                        self.send(LiveEvent::Header { line: text, arrived });
                     }
                     Err(error) => self.fail(error),
                 },
@@ -253,11 +234,7 @@ impl LineReader {
                             arrived,
                         }
                     }
-                    Err(error) => LiveEvent::BadLine {
-                        line: text,
-                        error,
-                        arrived,
-                    },
+                    Err(error) => LiveEvent::BadLine { line: text, error, arrived },
                 };
                 self.send(event);
             }
@@ -278,17 +255,8 @@ impl LineReader {
             match &self.columns {
                 Some(columns) => match columns.parse_bytes(&rest, self.line_number + 1) {
                     Ok(_) => self.line(&rest),
-                    Err(ReactionsError::Malformed {
-                        file,
-                        line,
-                        problem,
-                    }) => {
-                        torn = Some(TornLine {
-                            file,
-                            line,
-                            rows_kept: self.frames,
-                            problem,
-                        });
+                    Err(ReactionsError::Malformed { file, line, problem }) => {
+                        torn = Some(TornLine { file, line, rows_kept: self.frames, problem });
                     }
                     Err(error) => self.fail(error),
                 },
@@ -306,9 +274,7 @@ impl LineReader {
         self.columns = None;
         self.line_number = 0;
         self.frames = 0;
-        self.send(LiveEvent::Restarted {
-            arrived: Instant::now(),
-        });
+        self.send(LiveEvent::Restarted { arrived: Instant::now() });
     }
 }
 
@@ -323,10 +289,7 @@ fn follow_file(path: &std::path::Path, poll: Duration, lines: &mut LineReader, s
                 Err(error) if error.kind() == std::io::ErrorKind::NotFound => {
                     std::thread::sleep(poll);
                 }
-                Err(source) => lines.fail(ReactionsError::Read {
-                    path: path.to_owned(),
-                    source,
-                }),
+                Err(source) => lines.fail(ReactionsError::Read { path: path.to_owned(), source }),
             }
             continue;
         };
@@ -335,10 +298,7 @@ fn follow_file(path: &std::path::Path, poll: Duration, lines: &mut LineReader, s
                 lines.restart();
                 position = 0;
                 if let Err(source) = open.seek(SeekFrom::Start(0)) {
-                    lines.fail(ReactionsError::Read {
-                        path: path.to_owned(),
-                        source,
-                    });
+                    lines.fail(ReactionsError::Read { path: path.to_owned(), source });
                 }
             }
             Ok(0) => std::thread::sleep(poll),
@@ -347,10 +307,7 @@ fn follow_file(path: &std::path::Path, poll: Duration, lines: &mut LineReader, s
                 lines.feed(&chunk[..n]);
             }
             Err(error) if error.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(source) => lines.fail(ReactionsError::Read {
-                path: path.to_owned(),
-                source,
-            }),
+            Err(source) => lines.fail(ReactionsError::Read { path: path.to_owned(), source }),
         }
     }
 }
@@ -363,10 +320,7 @@ fn read_stream<R: Read>(mut reader: R, lines: &mut LineReader, stop: &AtomicBool
             Ok(n) => lines.feed(&chunk[..n]),
             Err(error) if error.kind() == std::io::ErrorKind::Interrupted => {}
             Err(source) => {
-                lines.fail(ReactionsError::Read {
-                    path: PathBuf::from(&lines.name),
-                    source,
-                });
+                lines.fail(ReactionsError::Read { path: PathBuf::from(&lines.name), source });
                 return;
             }
         }
@@ -459,15 +413,11 @@ impl LiveStats {
     pub fn success_rate(&self, now: Instant) -> Option<f64> {
         let (total, tracked) = self
             .in_window(now)
-            .fold((0_usize, 0_usize), |(n, k), &(_, ok)| {
-                (n + 1, k + usize::from(ok))
-            });
+            .fold((0_usize, 0_usize), |(n, k), &(_, ok)| (n + 1, k + usize::from(ok)));
         (total > 0).then(|| tracked as f64 / total as f64)
     }
 
     fn in_window(&self, now: Instant) -> impl Iterator<Item = &(Instant, bool)> {
-        self.recent
-            .iter()
-            .filter(move |(t, _)| now.saturating_duration_since(*t) <= RATE_WINDOW)
+        self.recent.iter().filter(move |(t, _)| now.saturating_duration_since(*t) <= RATE_WINDOW)
     }
 }

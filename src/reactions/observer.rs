@@ -69,10 +69,7 @@ impl Gesture {
 
     /// How an annotator reads the gesture's sentiment, without seeing the agent.
     fn looks_negative(self) -> bool {
-        matches!(
-            self,
-            Self::Pout | Self::EyebrowFrown | Self::HeadShake | Self::EyeRoll
-        )
+        matches!(self, Self::Pout | Self::EyebrowFrown | Self::HeadShake | Self::EyeRoll)
     }
 }
 
@@ -120,9 +117,7 @@ impl Observer {
     /// The person at the start of a session; `session` tells apart the episodes one
     /// person watches (same person, fresh randomness).
     pub fn new(person: &Person, session: u64) -> Self {
-        let seed = person
-            .seed
-            .wrapping_add(session.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let seed = person.seed.wrapping_add(session.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let stream = |s: Stream| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(s as u64);
@@ -171,7 +166,7 @@ impl Observer {
                 self.anticipate(t, value, arrival_s);
             }
             EventKind::PlanChange => {
-                if self.reactions.random_bool(self.person.surprise) {
+                if chance(&mut self.reactions, self.person.surprise) {
                     let onset = t + 0.6 * self.latency();
                     let performance =
                         self.perform(Gesture::EyebrowRaise, onset, 0.8, Role::Reactions);
@@ -186,13 +181,9 @@ impl Observer {
             return;
         }
         let log_magnitude = value.abs().ln().max(0.0);
-        let base = if value > 0.0 {
-            self.person.react_positive
-        } else {
-            self.person.react_negative
-        };
-        let chance = (base * (1.0 + 0.1 * log_magnitude)).clamp(0.0, 1.0);
-        if !self.reactions.random_bool(chance) {
+        let base =
+            if value > 0.0 { self.person.react_positive } else { self.person.react_negative };
+        if !chance(&mut self.reactions, base * (1.0 + 0.1 * log_magnitude)) {
             return;
         }
         let strength = (1.0 + self.person.magnitude_effect * log_magnitude).clamp(0.5, 3.0);
@@ -202,15 +193,12 @@ impl Observer {
     }
 
     fn anticipate(&mut self, t: f64, value: f64, arrival_s: f64) {
-        if value == 0.0 || !self.reactions.random_bool(self.person.anticipation) {
+        if value == 0.0 || !chance(&mut self.reactions, self.person.anticipation) {
             return;
         }
         let earliest = t.max(arrival_s - MAX_ANTICIPATION_S);
-        let onset = if arrival_s > earliest {
-            self.reactions.random_range(earliest..arrival_s)
-        } else {
-            t
-        };
+        let onset =
+            if arrival_s > earliest { self.reactions.random_range(earliest..arrival_s) } else { t };
         let reaction = self.compose(value > 0.0, 0.7, onset, Role::Reactions);
         self.schedule(reaction);
     }
@@ -241,11 +229,8 @@ impl Observer {
         let mut chosen = Vec::with_capacity(3);
         chosen.extend(pick(self.rng(role), &preferences));
         if preferences.len() > 1 && self.rng(role).random_bool(0.35) {
-            let rest: Vec<Preference> = preferences
-                .iter()
-                .copied()
-                .filter(|p| !chosen.contains(&p.gesture))
-                .collect();
+            let rest: Vec<Preference> =
+                preferences.iter().copied().filter(|p| !chosen.contains(&p.gesture)).collect();
             chosen.extend(pick(self.rng(role), &rest));
         }
         let smile = if positive {
@@ -253,16 +238,12 @@ impl Observer {
         } else {
             self.person.smile_when_negative
         };
-        if !chosen.contains(&Gesture::Smile) && self.rng(role).random_bool(smile) {
+        if !chosen.contains(&Gesture::Smile) && chance(self.rng(role), smile) {
             chosen.push(Gesture::Smile);
         }
         let mut performances = Vec::with_capacity(chosen.len());
         for (i, gesture) in chosen.into_iter().enumerate() {
-            let delay = if i == 0 {
-                0.0
-            } else {
-                self.rng(role).random_range(0.0..0.4)
-            };
+            let delay = if i == 0 { 0.0 } else { self.rng(role).random_range(0.0..0.4) };
             performances.push(self.perform(gesture, onset + delay, strength, role));
         }
         performances
@@ -279,7 +260,7 @@ impl Observer {
         let micro = self.person.micro_expressions;
         let expressiveness = self.person.expressiveness;
         let rng = self.rng(role);
-        let duration_s = if rng.random_bool(micro) {
+        let duration_s = if chance(rng, micro) {
             rng.random_range(0.2..0.45)
         } else {
             (rng.random_range(0.5..1.4) * strength.sqrt()).clamp(0.3, 2.0)
@@ -302,11 +283,8 @@ impl Observer {
 
     /// Starts a reaction's gestures and records what an annotator would mark of them.
     fn schedule(&mut self, reaction: Vec<Performance>) {
-        let visible: Vec<Performance> = reaction
-            .iter()
-            .copied()
-            .filter(|p| self.annotator_sees(p))
-            .collect();
+        let visible: Vec<Performance> =
+            reaction.iter().copied().filter(|p| self.annotator_sees(p)).collect();
         let mut span: Option<(f64, f64)> = None;
         for performance in &visible {
             let (onset, offset) = self.mark(performance.onset_s, performance.end_s());
@@ -319,19 +297,14 @@ impl Observer {
         }
         if let Some((onset, offset)) = span {
             let negative = visible.iter().any(|p| p.gesture.looks_negative());
-            let positive = visible
-                .iter()
-                .any(|p| matches!(p.gesture, Gesture::Smile | Gesture::HeadNod));
+            let positive =
+                visible.iter().any(|p| matches!(p.gesture, Gesture::Smile | Gesture::HeadNod));
             let channel = match (negative, positive) {
                 (true, _) => Channel::Negative,
                 (false, true) => Channel::Positive,
                 (false, false) => Channel::Neutral,
             };
-            self.marks.push(Interval {
-                channel,
-                onset_s: onset,
-                offset_s: offset,
-            });
+            self.marks.push(Interval { channel, onset_s: onset, offset_s: offset });
         }
         self.gestures.extend(reaction);
     }
@@ -383,9 +356,7 @@ impl Observer {
         let nominal = self.next_time();
         self.start_background(nominal);
         self.gestures.retain(|g| g.end_s() >= nominal);
-        let jitter = self
-            .face_rng
-            .random_range(-TIMESTAMP_JITTER_S..TIMESTAMP_JITTER_S);
+        let jitter = self.face_rng.random_range(-TIMESTAMP_JITTER_S..TIMESTAMP_JITTER_S);
         let t = (nominal + jitter).max(self.last_time_s);
         self.frames += 1;
         let frame = self.face.frame(
@@ -407,10 +378,7 @@ impl Observer {
             self.marks
                 .iter()
                 .filter(|m| m.onset_s <= end)
-                .map(|m| Interval {
-                    offset_s: m.offset_s.min(end),
-                    ..*m
-                })
+                .map(|m| Interval { offset_s: m.offset_s.min(end), ..*m })
                 .collect(),
         )
     }
@@ -423,10 +391,15 @@ enum Role {
     Background,
 }
 
+/// True with probability `p`; parameters read from a file may lie outside [0, 1].
+fn chance(rng: &mut ChaCha8Rng, p: f64) -> bool {
+    rng.random_bool(if p.is_nan() { 0.0 } else { p.clamp(0.0, 1.0) })
+}
+
 /// A gesture chosen with probability proportional to its weight.
 fn pick(rng: &mut ChaCha8Rng, preferences: &[Preference]) -> Option<Gesture> {
     let total: f64 = preferences.iter().map(|p| p.weight.max(0.0)).sum();
-    if total <= 0.0 {
+    if !(total > 0.0 && total.is_finite()) {
         return None;
     }
     let mut draw = rng.random_range(0.0..total);
@@ -463,10 +436,7 @@ pub fn simulate(person: &Person, timeline: &Timeline, session: u64) -> Simulatio
         }
         CsvWriter.write_row(&mut csv, &observer.next_frame());
     }
-    Simulation {
-        csv,
-        annotations: observer.annotations(),
-    }
+    Simulation { csv, annotations: observer.annotations() }
 }
 
 #[cfg(test)]
@@ -479,10 +449,7 @@ mod tests {
             duration_s,
             events
                 .iter()
-                .map(|&(time_s, value)| TimedEvent {
-                    time_s,
-                    kind: EventKind::Reward { value },
-                })
+                .map(|&(time_s, value)| TimedEvent { time_s, kind: EventKind::Reward { value } })
                 .collect(),
         )
     }
@@ -502,9 +469,7 @@ mod tests {
         let person = Population::new(5, Difficulty::Easy).person(0);
         let simulation = simulate(&person, &timeline(10.0, &[(2.0, 6.0)]), 0);
         assert!(
-            simulation
-                .csv
-                .starts_with("frame, face_id, timestamp, confidence, success, pose_Tx")
+            simulation.csv.starts_with("frame, face_id, timestamp, confidence, success, pose_Tx")
         );
         let recording = parse_csv(simulation.csv.as_bytes(), "sim.csv").unwrap();
         assert_eq!(recording.frames.len(), 301);
@@ -527,10 +492,7 @@ mod tests {
         let b = simulate(&person, &quiet, 0);
         assert_eq!(a.csv, b.csv);
         assert_eq!(a.annotations, b.annotations);
-        assert!(
-            !a.annotations.intervals.is_empty(),
-            "null persons still gesture"
-        );
+        assert!(!a.annotations.intervals.is_empty(), "null persons still gesture");
     }
 
     #[test]
@@ -538,31 +500,18 @@ mod tests {
         let person = Population::new(9, Difficulty::Easy).person(3);
         let mut observer = Observer::new(&person, 0);
         let events = [
-            TimedEvent {
-                time_s: 4.0,
-                kind: EventKind::Reward { value: -5.0 },
-            },
+            TimedEvent { time_s: 4.0, kind: EventKind::Reward { value: -5.0 } },
             TimedEvent {
                 time_s: 5.0,
-                kind: EventKind::Anticipation {
-                    value: 6.0,
-                    arrival_s: 9.0,
-                },
+                kind: EventKind::Anticipation { value: 6.0, arrival_s: 9.0 },
             },
-            TimedEvent {
-                time_s: 6.0,
-                kind: EventKind::PlanChange,
-            },
+            TimedEvent { time_s: 6.0, kind: EventKind::PlanChange },
         ];
         for event in &events {
             for _ in 0..20 {
                 let before = observer.gestures.len();
                 observer.observe(event);
-                assert!(
-                    observer.gestures[before..]
-                        .iter()
-                        .all(|g| g.onset_s >= event.time_s)
-                );
+                assert!(observer.gestures[before..].iter().all(|g| g.onset_s >= event.time_s));
                 if let EventKind::Anticipation { arrival_s, .. } = event.kind {
                     assert!(
                         observer.gestures[before..]
@@ -572,6 +521,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn out_of_range_parameters_from_a_file_do_not_panic() {
+        let mut person = Population::new(1, Difficulty::PaperLike).person(0);
+        person.react_positive = 7.0;
+        person.react_negative = -2.0;
+        person.micro_expressions = 1e300;
+        person.latency_sd_s = -1.0;
+        person.dropout_mean_s = 0.0;
+        person.dropouts_per_min = 1e6;
+        person.drift_time_s = -5.0;
+        person.positive_gestures[0].weight = f64::MAX;
+        person.positive_gestures[1].weight = f64::MAX;
+        let episode = timeline(3.0, &[(1.0, 6.0), (1.5, -1.0)]);
+        let simulation = simulate(&person, &episode, 0);
+        assert!(parse_csv(simulation.csv.as_bytes(), "odd.csv").is_ok());
     }
 
     #[test]
@@ -585,10 +551,8 @@ mod tests {
                 time_s: f64::from(i) * 5.0,
                 kind: EventKind::Reward { value: -5.0 },
             });
-            negative += observer.gestures[before..]
-                .iter()
-                .filter(|g| g.gesture.looks_negative())
-                .count();
+            negative +=
+                observer.gestures[before..].iter().filter(|g| g.gesture.looks_negative()).count();
         }
         assert!(negative >= 40, "{negative}");
     }

@@ -26,9 +26,7 @@ pub const AU_R: [&str; 17] = [
 ];
 
 /// Head pose: translation in mm, then rotation in radians.
-pub const POSE: [&str; 6] = [
-    "pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz",
-];
+pub const POSE: [&str; 6] = ["pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz"];
 
 const FRAME: usize = 0;
 const TIMESTAMP: usize = 1;
@@ -108,10 +106,7 @@ impl Columns {
                 column: needed_name(missing),
             });
         }
-        Ok(Self {
-            source: source.into(),
-            slots,
-        })
+        Ok(Self { source: source.into(), slots })
     }
 
     /// The name of the file these columns came from, as used in errors.
@@ -139,11 +134,7 @@ impl Columns {
     }
 
     fn malformed(&self, line: usize, problem: LineProblem) -> ReactionsError {
-        ReactionsError::Malformed {
-            file: self.source.to_string(),
-            line,
-            problem,
-        }
+        ReactionsError::Malformed { file: self.source.to_string(), line, problem }
     }
 
     fn parse_fields(&self, line: &str) -> Result<Frame, LineProblem> {
@@ -164,14 +155,10 @@ impl Columns {
             count += 1;
         }
         if count != self.slots.len() {
-            return Err(LineProblem::FieldCount {
-                expected: self.slots.len(),
-                found: count,
-            });
+            return Err(LineProblem::FieldCount { expected: self.slots.len(), found: count });
         }
-        let frame = frame_number(values[FRAME]).ok_or_else(|| LineProblem::BadFrameNumber {
-            text: frame_text.to_owned(),
-        })?;
+        let frame = frame_number(values[FRAME])
+            .ok_or_else(|| LineProblem::BadFrameNumber { text: frame_text.to_owned() })?;
         let mut au_c = [0.0; 18];
         au_c.copy_from_slice(&values[FIRST_AU_C..FIRST_AU_R]);
         let mut au_r = [0.0; 17];
@@ -192,15 +179,10 @@ impl Columns {
 }
 
 fn parse_number(text: &str, column: &'static str) -> Result<f64, LineProblem> {
-    let value: f64 = text.parse().map_err(|_| LineProblem::NotANumber {
-        column,
-        text: text.chars().take(40).collect(),
-    })?;
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(LineProblem::NotFinite { column, value })
-    }
+    let value: f64 = text
+        .parse()
+        .map_err(|_| LineProblem::NotANumber { column, text: text.chars().take(40).collect() })?;
+    if value.is_finite() { Ok(value) } else { Err(LineProblem::NotFinite { column, value }) }
 }
 
 /// A frame number written as an integer (or an integral float by rewriting tools).
@@ -242,10 +224,8 @@ impl std::fmt::Display for TornLine {
 
 /// Reads an OpenFace CSV file.
 pub fn read_csv(path: &Path) -> Result<Recording, ReactionsError> {
-    let bytes = std::fs::read(path).map_err(|source| ReactionsError::Read {
-        path: path.to_owned(),
-        source,
-    })?;
+    let bytes = std::fs::read(path)
+        .map_err(|source| ReactionsError::Read { path: path.to_owned(), source })?;
     parse_csv(&bytes, &path.display().to_string())
 }
 
@@ -259,9 +239,7 @@ pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError
     let header = lines
         .by_ref()
         .find(|(_, line)| !line.trim_ascii().is_empty())
-        .ok_or_else(|| ReactionsError::NoHeader {
-            file: source.to_owned(),
-        })?;
+        .ok_or_else(|| ReactionsError::NoHeader { file: source.to_owned() })?;
     let header_text = std::str::from_utf8(header.1).map_err(|_| ReactionsError::Malformed {
         file: source.to_owned(),
         line: header.0 + 1,
@@ -295,10 +273,7 @@ pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError
             Err(error) => return Err(error),
         }
     }
-    Ok(Recording {
-        frames,
-        torn_final_line: None,
-    })
+    Ok(Recording { frames, torn_final_line: None })
 }
 
 /// Writes frames as OpenFace's FeatureExtraction does with `-aus -pose`: `", "` between
@@ -363,20 +338,12 @@ fn push_fixed(out: &mut String, value: f64, decimals: u32) {
     let scale = scale.unsigned_abs();
     let _ = write!(out, "{}", magnitude / scale);
     if decimals > 0 {
-        let _ = write!(
-            out,
-            ".{:0width$}",
-            magnitude % scale,
-            width = decimals as usize
-        );
+        let _ = write!(out, ".{:0width$}", magnitude % scale, width = decimals as usize);
     }
 }
 
 #[cfg(test)]
-#[expect(
-    clippy::float_cmp,
-    reason = "parsed decimals compare exactly with the same literals"
-)]
+#[expect(clippy::float_cmp, reason = "parsed decimals compare exactly with the same literals")]
 mod tests {
     use super::*;
 
@@ -460,10 +427,7 @@ mod tests {
         let torn = recording.torn_final_line.unwrap();
         assert_eq!((torn.line, torn.rows_kept), (4, 2));
         let message = torn.to_string();
-        assert!(
-            message.starts_with("cam.csv:4: final line cut off"),
-            "{message}"
-        );
+        assert!(message.starts_with("cam.csv:4: final line cut off"), "{message}");
     }
 
     #[test]
@@ -472,15 +436,10 @@ mod tests {
         let bad = good.replacen("0.98", "high", 1);
         let text = format!("{}\n{good}\n{bad}\n{good}\n", header(", ", true));
         let error = parse_csv(text.as_bytes(), "s.csv").unwrap_err().to_string();
-        assert_eq!(
-            error,
-            "s.csv:3: column `confidence`: `high` is not a number"
-        );
+        assert_eq!(error, "s.csv:3: column `confidence`: `high` is not a number");
 
         let short = format!("{}\n{}\n", header(", ", true), &good[..20]);
-        let error = parse_csv(short.as_bytes(), "s.csv")
-            .unwrap_err()
-            .to_string();
+        let error = parse_csv(short.as_bytes(), "s.csv").unwrap_err().to_string();
         assert!(error.starts_with("s.csv:2: expected 47 fields"), "{error}");
     }
 
@@ -503,10 +462,7 @@ mod tests {
             "trimmed.csv: missing column `AU12_r` (OpenFace's FeatureExtraction writes it with -aus -pose)"
         );
         let error = parse_csv(b"", "empty.csv").unwrap_err();
-        assert_eq!(
-            error.to_string(),
-            "empty.csv: no header line (the file is empty)"
-        );
+        assert_eq!(error.to_string(), "empty.csv: no header line (the file is empty)");
     }
 
     #[test]

@@ -21,10 +21,7 @@ pub struct WindowSpec {
 
 impl WindowSpec {
     /// The reference checkpoint's window: `k = 0`, `l = 12` (13 frames).
-    pub const REFERENCE: Self = Self {
-        before: 0,
-        after: 12,
-    };
+    pub const REFERENCE: Self = Self { before: 0, after: 12 };
 
     /// Frames in a window, `k + l + 1` (never zero).
     pub fn frames(self) -> usize {
@@ -85,11 +82,7 @@ pub fn frame_span(frames: &[PooledFrame], index: usize) -> Option<(f64, f64)> {
     } else {
         let step = frames.get(1).map_or(0.0, |next| next.timestamp - end);
         // A lone frame stands for its instant only, yet the open start must exclude it.
-        if step > 0.0 {
-            end - step
-        } else {
-            end - f64::EPSILON.max(end.abs() * 1e-12)
-        }
+        if step > 0.0 { end - step } else { end - f64::EPSILON.max(end.abs() * 1e-12) }
     };
     Some((start, end))
 }
@@ -115,21 +108,14 @@ mod tests {
             .map(|(i, &timestamp)| {
                 let mut values = [0.0; FRAME_LEN];
                 values.fill(i as f64);
-                PooledFrame {
-                    frame: i as u64 + 1,
-                    timestamp,
-                    values,
-                }
+                PooledFrame { frame: i as u64 + 1, timestamp, values }
             })
             .collect()
     }
 
     #[test]
     fn edge_windows_repeat_the_first_and_last_frames() {
-        let spec = WindowSpec {
-            before: 2,
-            after: 3,
-        };
+        let spec = WindowSpec { before: 2, after: 3 };
         assert_eq!(spec.indices(0, 10).collect::<Vec<_>>(), [0, 0, 0, 1, 2, 3]);
         assert_eq!(spec.indices(5, 10).collect::<Vec<_>>(), [3, 4, 5, 6, 7, 8]);
         assert_eq!(spec.indices(8, 10).collect::<Vec<_>>(), [6, 7, 8, 9, 9, 9]);
@@ -139,15 +125,7 @@ mod tests {
     #[test]
     fn windows_flatten_each_part_in_frame_order() {
         let frames = frames(&[0.0, 0.2, 0.4]);
-        let window = window(
-            &frames,
-            1,
-            WindowSpec {
-                before: 1,
-                after: 2,
-            },
-        )
-        .unwrap();
+        let window = window(&frames, 1, WindowSpec { before: 1, after: 2 }).unwrap();
         assert_eq!(window.fau.len(), 4 * FAU_LEN);
         assert_eq!(window.head.len(), 4 * HEAD_LEN);
         let firsts: Vec<f64> = window.fau.chunks(FAU_LEN).map(|c| c[0]).collect();

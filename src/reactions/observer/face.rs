@@ -45,19 +45,11 @@ mod au {
 /// are AU06 + AU12, frowns AU04, raised brows AU01 + AU02, pouts AU17 + AU23 + AU15).
 fn action_units(gesture: Gesture) -> &'static [(usize, f64)] {
     match gesture {
-        Gesture::Smile => &[
-            (au::AU06, 0.7),
-            (au::AU12, 1.0),
-            (au::AU25, 0.35),
-            (au::AU10, 0.2),
-        ],
+        Gesture::Smile => &[(au::AU06, 0.7), (au::AU12, 1.0), (au::AU25, 0.35), (au::AU10, 0.2)],
         Gesture::Pout => &[(au::AU17, 0.9), (au::AU23, 0.6), (au::AU15, 0.5)],
-        Gesture::EyebrowRaise => &[
-            (au::AU01, 0.9),
-            (au::AU02, 0.8),
-            (au::AU05, 0.4),
-            (au::AU26, 0.2),
-        ],
+        Gesture::EyebrowRaise => {
+            &[(au::AU01, 0.9), (au::AU02, 0.8), (au::AU05, 0.4), (au::AU26, 0.2)]
+        }
         Gesture::EyebrowFrown => &[(au::AU04, 1.0), (au::AU07, 0.5), (au::AU09, 0.15)],
         Gesture::EyeRoll => &[(au::AU01, 0.35), (au::AU05, 0.3), (au::AU14, 0.4)],
         Gesture::HeadNod | Gesture::HeadShake => &[],
@@ -215,11 +207,7 @@ impl Face {
                 17 => au_r[au::AU45],
                 _ => au_r[j],
             };
-            *c = if level + person.presence_noise * normal(rng) >= 1.0 {
-                1.0
-            } else {
-                0.0
-            };
+            *c = if level + person.presence_noise * normal(rng) >= 1.0 { 1.0 } else { 0.0 };
         }
         for (i, p) in pose.iter_mut().enumerate() {
             *p += normal(rng) * if i < 3 { TREMOR_MM } else { TREMOR_RAD };
@@ -254,11 +242,7 @@ impl Face {
         let decay = (-dt / person.drift_time_s.max(0.1)).exp();
         let spread = (1.0 - decay * decay).sqrt();
         for (i, d) in self.drift.iter_mut().enumerate() {
-            let sd = if i < 3 {
-                person.drift_mm
-            } else {
-                person.drift_rad
-            };
+            let sd = if i < 3 { person.drift_mm } else { person.drift_rad };
             *d = decay * *d + spread * sd * normal(rng);
         }
     }

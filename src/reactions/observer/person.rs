@@ -167,11 +167,7 @@ struct Span(f64, f64);
 
 impl Span {
     fn draw(self, rng: &mut ChaCha8Rng) -> f64 {
-        if self.1 > self.0 {
-            rng.random_range(self.0..=self.1)
-        } else {
-            self.0
-        }
+        if self.1 > self.0 { rng.random_range(self.0..=self.1) } else { self.0 }
     }
 }
 
@@ -223,10 +219,7 @@ impl Ranges {
         };
         match difficulty {
             Difficulty::PaperLike => paper_like,
-            Difficulty::Null => Self {
-                null_reactions_per_min: Span(3.0, 8.0),
-                ..paper_like
-            },
+            Difficulty::Null => Self { null_reactions_per_min: Span(3.0, 8.0), ..paper_like },
             Difficulty::Easy => Self {
                 unreadable: 0.0,
                 faint: Span(1.0, 1.0),
@@ -258,11 +251,7 @@ impl Ranges {
             self.expressiveness.draw(rng)
         };
         let au_rest = std::array::from_fn(|_| {
-            if rng.random_bool(0.3) {
-                rng.random_range(0.0..0.4)
-            } else {
-                0.0
-            }
+            if rng.random_bool(0.3) { rng.random_range(0.0..0.4) } else { 0.0 }
         });
         Person {
             simulated: true,
@@ -284,12 +273,7 @@ impl Ranges {
             ),
             negative_gestures: subset(
                 rng,
-                &[
-                    Gesture::EyebrowFrown,
-                    Gesture::HeadShake,
-                    Gesture::Pout,
-                    Gesture::EyeRoll,
-                ],
+                &[Gesture::EyebrowFrown, Gesture::HeadShake, Gesture::Pout, Gesture::EyeRoll],
                 2,
             ),
             smile_when_positive: self.smile_when_positive.draw(rng),
@@ -338,10 +322,7 @@ fn subset(rng: &mut ChaCha8Rng, gestures: &[Gesture], min: usize) -> Vec<Prefere
     let mut chosen = Vec::with_capacity(count);
     for _ in 0..count {
         let gesture = pool.swap_remove(rng.random_range(0..pool.len()));
-        chosen.push(Preference {
-            gesture,
-            weight: rng.random_range(0.3..1.0),
-        });
+        chosen.push(Preference { gesture, weight: rng.random_range(0.3..1.0) });
     }
     chosen.sort_by_key(|p| p.gesture);
     chosen
@@ -357,15 +338,8 @@ mod tests {
         let cohort = population.persons(5);
         assert_eq!(cohort[3], population.person(3));
         assert_ne!(cohort[3], cohort[4]);
-        assert_ne!(
-            cohort[3],
-            Population::new(8, Difficulty::PaperLike).person(3)
-        );
-        assert!(
-            cohort
-                .iter()
-                .all(|p| p.simulated && p.positive_gestures.len() >= 2)
-        );
+        assert_ne!(cohort[3], Population::new(8, Difficulty::PaperLike).person(3));
+        assert!(cohort.iter().all(|p| p.simulated && p.positive_gestures.len() >= 2));
     }
 
     #[test]
@@ -393,10 +367,7 @@ mod tests {
     fn only_the_null_level_has_event_free_reactions() {
         for difficulty in Difficulty::ALL {
             let person = Population::new(3, difficulty).person(0);
-            assert_eq!(
-                person.null_reactions_per_min > 0.0,
-                difficulty == Difficulty::Null
-            );
+            assert_eq!(person.null_reactions_per_min > 0.0, difficulty == Difficulty::Null);
         }
     }
 }
