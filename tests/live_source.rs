@@ -196,3 +196,24 @@ fn stats_report_rate_staleness_and_tracking() {
     let rate = stats.success_rate(now).unwrap();
     assert!((rate - 0.75).abs() < 0.05, "{rate}");
 }
+
+#[test]
+fn a_rewritten_file_is_read_again_from_its_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("webcam.csv");
+    std::fs::write(&path, header() + &row(1) + &row(2) + &row(3)).unwrap();
+    let mut source = LiveSource::follow_every(&path, Duration::from_millis(2));
+    let events = collect_until(&mut source, |e| frame_numbers(e).len() == 3);
+    assert_eq!(frame_numbers(&events), [1, 2, 3]);
+    // A new OpenFace run replaces the file with a shorter one.
+    let replacement = dir.path().join("new.csv");
+    std::fs::write(&replacement, header() + &row(1)).unwrap();
+    std::fs::rename(&replacement, &path).unwrap();
+    let events = collect_until(&mut source, |e| frame_numbers(e).len() == 1);
+    assert!(matches!(events[0], LiveEvent::Restarted { .. }), "{events:?}");
+    assert!(matches!(events[1], LiveEvent::Header { .. }), "{events:?}");
+    match &events[2] {
+        LiveEvent::Frame { line_number, .. } => assert_eq!(*line_number, 2),
+        other => panic!("expected the new run's first row, got {other:?}"),
+    }
+}

@@ -9,7 +9,7 @@
 
 use std::collections::VecDeque;
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom};
+use std::io::Read;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -294,12 +294,12 @@ fn follow_file(path: &std::path::Path, poll: Duration, lines: &mut LineReader, s
             continue;
         };
         match open.read(&mut chunk) {
-            Ok(0) if open.metadata().is_ok_and(|m| m.len() < position) => {
+            // Shorter on disk than what was read: truncated in place or replaced by a
+            // new file (a new OpenFace run). Reopening the path covers both.
+            Ok(0) if std::fs::metadata(path).is_ok_and(|m| m.len() < position) => {
                 lines.restart();
                 position = 0;
-                if let Err(source) = open.seek(SeekFrom::Start(0)) {
-                    lines.fail(ReactionsError::Read { path: path.to_owned(), source });
-                }
+                file = None;
             }
             Ok(0) => std::thread::sleep(poll),
             Ok(n) => {
