@@ -7,12 +7,14 @@
 //! Module map (domain code never imports the UI):
 //! - [`timeline`]: what an observer sees happen, shared by every task.
 //! - [`robotaxi`]: the training task, its agents and the legacy recordings.
+//! - [`study`]: the study protocol (TOML) and the payout ledger.
 //! - [`app`]: application state, actions and key maps (no drawing).
 //! - [`ui`]: the views, drawn from state (no science).
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod app;
 pub mod cli;
 pub mod robotaxi;
+pub mod study;
 pub mod terminal;
 pub mod timeline;
 pub mod ui;
