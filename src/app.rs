@@ -4,10 +4,12 @@
 //! - [`keymap`]: key tables per view (also the source of help and hints).
 //! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`episode`]: the snapshot the Robotaxi views draw.
+//! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`replay`]: a Robotaxi replay.
 
 pub mod action;
 pub mod drive;
 pub mod episode;
 pub mod keymap;
+pub mod live;
 pub mod replay;

@@ -3,6 +3,7 @@
 
 mod features;
 mod robotaxi;
+mod session;
 mod simulate;
 
 use std::io::Write as _;
@@ -35,6 +36,10 @@ enum Command {
     Features(features::FeaturesArgs),
     /// Generate data from simulated participants.
     Simulate(simulate::SimulateArgs),
+    /// Record one observed episode as a session (reactions live or simulated).
+    Record(session::RecordArgs),
+    /// Import, export and check sessions.
+    Session(session::SessionArgs),
 }
 
 /// How the terminal views look.
@@ -72,6 +77,8 @@ pub fn main() -> ExitCode {
         Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Record(args)) => session::record(&args, &cli.theme),
+        Some(Command::Session(args)) => session::run(args),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {

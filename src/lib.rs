@@ -8,6 +8,7 @@
 //! - [`timeline`]: what an observer sees happen, shared by every task.
 //! - [`robotaxi`]: the training task, its agents and the legacy recordings.
 //! - [`reactions`]: OpenFace CSVs (recorded, live, simulated) to model input windows.
+//! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.
 //! - [`study`]: the study protocol (TOML) and the payout ledger.
 //! - [`app`]: application state, actions and key maps (no drawing).
 //! - [`ui`]: the views, drawn from state (no science).
@@ -16,6 +17,7 @@ pub mod app;
 pub mod cli;
 pub mod reactions;
 pub mod robotaxi;
+pub mod session;
 pub mod study;
 pub mod terminal;
 pub mod timeline;

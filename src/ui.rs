@@ -3,12 +3,14 @@
 //! - [`theme`]: styles by role from `themes/*.toml`.
 //! - [`robotaxi`]: the Robotaxi field.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
+//! - [`live`]: a live session: the episode and the status of source and recording.
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
 //! the "terminal too small" notice, and rendering any widget to text for tests and
 //! bug reports.
 
 pub mod episode;
+pub mod live;
 pub mod robotaxi;
 pub mod theme;
 

@@ -100,6 +100,23 @@ pub const DRIVE: &[Binding] = &[
     },
 ];
 
+/// The keys of a live session (recording).
+pub const LIVE: &[Binding] = &[
+    Binding {
+        keys: &[KeyCode::Char(' ')],
+        action: Action::TogglePlay,
+        help: "pause/go on",
+        hint: true,
+    },
+    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true },
+    Binding {
+        keys: &[KeyCode::Char('q'), KeyCode::Esc],
+        action: Action::Quit,
+        help: "stop and save",
+        hint: true,
+    },
+];
+
 /// The action a key press asks for in `table`; Ctrl-C always quits.
 pub fn action_for(table: &[Binding], key: KeyEvent) -> Option<Action> {
     if key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c') {
@@ -147,7 +164,7 @@ mod tests {
 
     #[test]
     fn no_key_is_bound_twice() {
-        for table in [REPLAY, DRIVE] {
+        for table in [REPLAY, DRIVE, LIVE] {
             let keys: Vec<KeyCode> = table.iter().flat_map(|b| b.keys.iter().copied()).collect();
             for (i, key) in keys.iter().enumerate() {
                 assert!(!keys[i + 1..].contains(key), "{key:?} is bound twice");

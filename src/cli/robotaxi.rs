@@ -165,7 +165,7 @@ pub fn parse_size(text: &str) -> Result<(u16, u16), String> {
     Ok((number(w)?, number(h)?))
 }
 
-fn parse_pace(text: &str) -> Result<f64, String> {
+pub(super) fn parse_pace(text: &str) -> Result<f64, String> {
     text.parse::<f64>()
         .ok()
         .filter(|p| p.is_finite() && (0.05..=50.0).contains(p))

@@ -25,6 +25,8 @@ pub struct SimulateArgs {
 pub enum SimulateCommand {
     /// Simulated persons watching an episode: OpenFace CSVs, annotations, parameters.
     Observer(ObserverArgs),
+    /// A cohort of simulated persons watching episodes, written as ordinary sessions.
+    Cohort(super::session::CohortArgs),
 }
 
 /// Arguments of `empathic simulate observer`.
@@ -78,6 +80,7 @@ struct Cohort {
 pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     match args.command {
         SimulateCommand::Observer(args) => observer(&args),
+        SimulateCommand::Cohort(args) => super::session::cohort(&args),
     }
 }
 

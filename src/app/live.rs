@@ -1,0 +1,543 @@
+//! A live session: an episode shown step by step at the study's pace while reactions
+//! stream in and everything is recorded as it happens.
+//!
+//! [`LiveSession`] is driven by [`Action`]s like every state: `Tick`s advance the
+//! episode and poll the reaction source (never blocking), space pauses, `q` quits. The
+//! simulated observer is told each event as it is shown (rewards, plan changes, and an
+//! approach before the object is reached), so it reacts to what it sees. The view draws
+//! [`LiveSession::snapshot`]; the caller ends with [`LiveSession::finish`].
+
+use std::path::PathBuf;
+use std::sync::mpsc::{Sender, channel};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use super::action::Action;
+use super::episode::{EpisodeSnapshot, Playback};
+use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
+use crate::reactions::observer::Population;
+use crate::robotaxi::episode::{Summary, observer_timeline};
+use crate::robotaxi::planner::RewardMapping;
+use crate::robotaxi::{ObjectKind, Recording};
+use crate::session::clock::{ClockEstimate, ClockEstimator};
+use crate::session::format::{
+    ClockSample, ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, rfc3339, round_us,
+};
+use crate::session::plan::ShownEpisode;
+use crate::session::{Recorder, SessionError, name};
+use crate::timeline::{EventKind, TimedEvent};
+
+/// How often a clock-alignment sample is written.
+const CLOCK_SAMPLE_EVERY_S: f64 = 1.0;
+/// Reactions last up to about 3.6 s after an event (paper Appx. D).
+pub const DEFAULT_TAIL: Duration = Duration::from_secs(4);
+
+/// Where the reactions come from.
+#[derive(Debug, Clone)]
+pub enum ReactionPlan {
+    /// A CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
+    Follow(PathBuf),
+    /// OpenFace lines on standard input.
+    Stdin,
+    /// The simulated observer, paced in real time.
+    Simulated { population: Population, person: usize, session: u64 },
+}
+
+/// What a live session needs to start.
+#[derive(Debug, Clone)]
+pub struct LiveSetup {
+    /// The sessions folder the session is written into.
+    pub sessions_dir: PathBuf,
+    /// The session's name; by default `<participant>-<episode>`.
+    pub name: Option<String>,
+    pub participant: String,
+    pub condition: String,
+    pub notes: String,
+    pub episode: ShownEpisode,
+    pub steps_per_second: f64,
+    pub reactions: ReactionPlan,
+    /// How long reactions are still recorded after the last step.
+    pub tail: Duration,
+}
+
+/// How the reaction source is doing, for the status line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SourceStatus<'a> {
+    pub label: &'a str,
+    pub simulated: bool,
+    pub frames: u64,
+    pub fps: f64,
+    pub since_last_frame: Option<Duration>,
+    pub tracking: Option<f64>,
+    pub bad_lines: u64,
+    pub clock: Option<ClockEstimate>,
+    /// Times the OpenFace output started over.
+    pub restarts: usize,
+    /// The source ended or failed: why.
+    pub problem: Option<&'a str>,
+}
+
+/// Where the recording stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RecordingState<'a> {
+    Recording,
+    /// The episode is over; reactions are recorded a little longer.
+    Tail {
+        remaining: Duration,
+    },
+    /// Everything is recorded; the session can be finished.
+    Done,
+    /// Writing failed; the episode is paused.
+    Failed(&'a str),
+}
+
+/// What the live view shows.
+#[derive(Debug, Clone, Copy)]
+pub struct LiveSnapshot<'a> {
+    pub episode: EpisodeSnapshot<'a>,
+    pub session: &'a str,
+    pub source: SourceStatus<'a>,
+    pub recording: RecordingState<'a>,
+    pub help: bool,
+}
+
+/// How a finished session turned out.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub dir: PathBuf,
+    pub status: Status,
+    pub summary: Summary,
+    pub frames: u64,
+    pub clock: Option<ClockEstimate>,
+}
+
+/// A session being shown and recorded.
+#[derive(Debug)]
+pub struct LiveSession {
+    title: String,
+    recorder: Recorder,
+    episode: ShownEpisode,
+    /// Per block: what the observer is told when it is shown (times in blocks).
+    cues: Vec<Vec<EventKind>>,
+    /// The block on screen.
+    shown: usize,
+    total: i64,
+    steps_per_second: f64,
+    running: bool,
+    /// The session clock: the sum of the ticks.
+    elapsed: Duration,
+    since_step: Duration,
+    finished_at: Option<Duration>,
+    tail: Duration,
+    start: Instant,
+    started_unix_ms: u64,
+    source: Option<LiveSource>,
+    observer: Option<Sender<TimedEvent>>,
+    stats: LiveStats,
+    clock: ClockEstimator,
+    source_label: String,
+    restarts: usize,
+    source_problem: Option<String>,
+    last_pair: Option<(f64, f64)>,
+    next_clock_sample_s: f64,
+    failure: Option<String>,
+    help: bool,
+    quit: bool,
+}
+
+impl LiveSession {
+    /// Creates the session folder, starts the reaction source and shows the initial
+    /// field; `start` is the moment the session clock reads 0.
+    pub fn start(setup: LiveSetup, start: Instant) -> Result<Self, SessionError> {
+        name::check("participant", &setup.participant)?;
+        let base = match &setup.name {
+            Some(custom) => {
+                name::check("session name", custom)?;
+                custom.clone()
+            }
+            None => name::derived(&[&setup.participant, &setup.episode.id]),
+        };
+        let started_unix_ms = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX));
+        let origin = reaction_origin(&setup.reactions);
+        let meta = session_meta(&setup, origin.clone(), started_unix_ms);
+        let mut recorder = Recorder::create(&setup.sessions_dir, &base, meta)?;
+        let (source, observer) = start_source(&setup.reactions);
+        let first = setup.episode.timeline_step_at(0, 0.0, Some(started_unix_ms));
+        if let Some(step) = &first {
+            recorder.step(step)?;
+        }
+        recorder.flush()?;
+        let cues = cues(&setup.episode.recording);
+        let title = format!("{} · {}", setup.participant, setup.episode.id);
+        let mut session = Self {
+            title,
+            recorder,
+            episode: setup.episode,
+            cues,
+            shown: 0,
+            total: 0,
+            steps_per_second: setup.steps_per_second,
+            running: true,
+            elapsed: Duration::ZERO,
+            since_step: Duration::ZERO,
+            finished_at: None,
+            tail: setup.tail,
+            start,
+            started_unix_ms,
+            source: Some(source),
+            observer,
+            stats: LiveStats::default(),
+            clock: ClockEstimator::default(),
+            source_label: origin.label(),
+            restarts: 0,
+            source_problem: None,
+            last_pair: None,
+            next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
+            failure: None,
+            help: false,
+            quit: false,
+        };
+        session.tell_observer(0);
+        Ok(session)
+    }
+
+    pub fn update(&mut self, action: Action) {
+        match action {
+            Action::Quit if self.help => self.help = false,
+            Action::Quit => self.quit = true,
+            Action::ToggleHelp => self.help = !self.help,
+            Action::TogglePlay => {
+                self.running = !self.running && !self.episode_over() && self.failure.is_none();
+            }
+            Action::Tick(elapsed) => self.tick(elapsed),
+            Action::StepForward
+            | Action::StepBack
+            | Action::Faster
+            | Action::Slower
+            | Action::First
+            | Action::Last
+            | Action::Steer(_) => {}
+        }
+    }
+
+    fn tick(&mut self, elapsed: Duration) {
+        self.elapsed += elapsed;
+        if self.running {
+            self.since_step += elapsed;
+            let period = Duration::from_secs_f64(1.0 / self.steps_per_second);
+            while self.since_step >= period && !self.episode_over() && self.failure.is_none() {
+                self.since_step -= period;
+                self.show(self.shown + 1);
+            }
+        }
+        self.poll_source();
+        self.sample_clock();
+        let flushed = self.recorder.flush();
+        self.check(flushed);
+    }
+
+    fn last_block(&self) -> usize {
+        self.episode.recording.steps.len().saturating_sub(1)
+    }
+
+    fn episode_over(&self) -> bool {
+        self.shown >= self.last_block()
+    }
+
+    fn show(&mut self, index: usize) {
+        let t = self.elapsed.as_secs_f64();
+        let Some(step) = self.episode.timeline_step_at(index, t, Some(self.started_unix_ms)) else {
+            return;
+        };
+        let written = self.recorder.step(&step);
+        self.check(written);
+        self.shown = index;
+        self.total += i64::from(step.reward);
+        self.tell_observer(index);
+        if self.episode_over() {
+            self.running = false;
+            self.finished_at = Some(self.elapsed);
+        }
+    }
+
+    /// Sends the simulated observer what block `index` shows, timed now.
+    fn tell_observer(&mut self, index: usize) {
+        let Some(observer) = &self.observer else {
+            return;
+        };
+        let now = self.elapsed.as_secs_f64();
+        for kind in self.cues.get(index).into_iter().flatten() {
+            let kind = match *kind {
+                EventKind::Anticipation { value, arrival_s } => EventKind::Anticipation {
+                    value,
+                    arrival_s: now + (arrival_s - index as f64) / self.steps_per_second,
+                },
+                ref other => other.clone(),
+            };
+            // A simulated source that has stopped no longer needs to know.
+            let _ = observer.send(TimedEvent { time_s: now, kind });
+        }
+    }
+
+    fn poll_source(&mut self) {
+        let Some(source) = &mut self.source else {
+            return;
+        };
+        for event in source.poll() {
+            self.stats.record(&event);
+            let arrival = |at: Instant| at.saturating_duration_since(self.start).as_secs_f64();
+            let written = match event {
+                LiveEvent::Header { line, arrived } => {
+                    self.recorder.header(&line, arrival(arrived))
+                }
+                LiveEvent::Frame { line, frame, arrived, .. } => {
+                    let a = arrival(arrived);
+                    self.clock.push(a, frame.timestamp);
+                    self.last_pair = Some((a, frame.timestamp));
+                    self.recorder.frame(&line, a, frame.timestamp)
+                }
+                LiveEvent::BadLine { line, arrived, .. } => {
+                    self.recorder.bad_line(&line, arrival(arrived))
+                }
+                LiveEvent::Restarted { .. } => {
+                    self.clock.reset();
+                    self.restarts += 1;
+                    self.recorder.restart_reactions()
+                }
+                LiveEvent::Ended { torn } => {
+                    self.source_problem = Some(match torn {
+                        Some(torn) => format!("the source ended; {torn}"),
+                        None => "the source ended".to_owned(),
+                    });
+                    Ok(())
+                }
+                LiveEvent::Failed(error) => {
+                    self.source_problem = Some(format!("the source failed: {error}"));
+                    Ok(())
+                }
+            };
+            self.check(written);
+        }
+    }
+
+    fn sample_clock(&mut self) {
+        let now = self.elapsed.as_secs_f64();
+        if now < self.next_clock_sample_s {
+            return;
+        }
+        self.next_clock_sample_s = now + CLOCK_SAMPLE_EVERY_S;
+        let (Some(estimate), Some((arrival_s, timestamp_s))) =
+            (self.clock.estimate(), self.last_pair)
+        else {
+            return;
+        };
+        let sample = ClockSample {
+            segment: self.recorder.segment(),
+            arrival_s: round_us(arrival_s),
+            timestamp_s,
+            offset_s: estimate.offset_s,
+            spread_s: estimate.spread_s,
+        };
+        let written = self.recorder.clock_sample(&sample);
+        self.check(written);
+    }
+
+    /// Keeps the first write error and pauses: nothing more can be recorded.
+    fn check(&mut self, outcome: Result<(), SessionError>) {
+        if let Err(error) = outcome {
+            if self.failure.is_none() {
+                self.failure = Some(crate::session::check::chain(&error));
+            }
+            self.running = false;
+        }
+    }
+
+    /// The session's folder.
+    pub fn dir(&self) -> &std::path::Path {
+        self.recorder.dir()
+    }
+
+    /// The session clock.
+    pub fn elapsed(&self) -> Duration {
+        self.elapsed
+    }
+
+    /// The block on screen and the last block.
+    pub fn position(&self) -> (usize, usize) {
+        (self.shown, self.last_block())
+    }
+
+    pub fn total(&self) -> i64 {
+        self.total
+    }
+
+    /// Why recording stopped, if writing failed.
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
+    }
+
+    pub fn should_quit(&self) -> bool {
+        self.quit
+    }
+
+    pub fn help_shown(&self) -> bool {
+        self.help
+    }
+
+    pub fn is_running(&self) -> bool {
+        self.running
+    }
+
+    /// The episode is over and the reactions after it are recorded.
+    pub fn is_complete(&self) -> bool {
+        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
+    }
+
+    /// How the reaction source is doing now (on the session clock).
+    pub fn source_status(&self) -> SourceStatus<'_> {
+        let now = self.start + self.elapsed;
+        SourceStatus {
+            label: &self.source_label,
+            simulated: self.recorder.meta().simulated,
+            frames: self.stats.frames(),
+            fps: self.stats.fps(now),
+            since_last_frame: self.stats.since_last_frame(now),
+            tracking: self.stats.success_rate(now),
+            bad_lines: self.stats.bad_lines(),
+            clock: self.clock.estimate(),
+            restarts: self.restarts,
+            problem: self.source_problem.as_deref(),
+        }
+    }
+
+    /// What the live view shows now.
+    pub fn snapshot(&self) -> LiveSnapshot<'_> {
+        let recording = if let Some(failure) = &self.failure {
+            RecordingState::Failed(failure)
+        } else if let Some(at) = self.finished_at {
+            let remaining = (at + self.tail).saturating_sub(self.elapsed);
+            if remaining.is_zero() {
+                RecordingState::Done
+            } else {
+                RecordingState::Tail { remaining }
+            }
+        } else {
+            RecordingState::Recording
+        };
+        let episode = self.episode_snapshot();
+        LiveSnapshot {
+            episode,
+            session: self.recorder.meta().id.as_str(),
+            source: self.source_status(),
+            recording,
+            help: self.help,
+        }
+    }
+
+    fn episode_snapshot(&self) -> EpisodeSnapshot<'_> {
+        let recording = &self.episode.recording;
+        let block = &recording.steps[self.shown.min(self.last_block())];
+        let rewards = recording.episode_config().rewards;
+        let taken = ObjectKind::ALL
+            .into_iter()
+            .find(|&k| block.reward != 0 && rewards.reward(k) == block.reward);
+        let policy_target = block
+            .policy
+            .and_then(|p| RewardMapping::PSEUDO_OPTIMAL.get(usize::from(p)))
+            .map(|m| m.favourite());
+        let steps_per_second = self.steps_per_second;
+        let playback = if self.episode_over() {
+            Playback::Finished
+        } else if self.running {
+            Playback::Playing { steps_per_second }
+        } else {
+            Playback::Paused { steps_per_second }
+        };
+        EpisodeSnapshot {
+            title: &self.title,
+            field: &block.field,
+            step: self.shown,
+            last: self.last_block(),
+            reward: block.reward,
+            total: self.total,
+            taken,
+            policy_target,
+            rewards,
+            playback,
+        }
+    }
+
+    /// Stops the source and finalises the session: `complete` when the whole episode
+    /// was shown, else `aborted` with `reason`.
+    pub fn finish(mut self, reason: &str) -> Result<Finished, SessionError> {
+        self.poll_source();
+        self.source = None;
+        self.observer = None;
+        let status = if self.episode_over() { Status::Complete } else { Status::Aborted };
+        let shown = Recording {
+            steps: self.episode.recording.steps[..=self.shown.min(self.last_block())].to_vec(),
+            ..self.episode.recording.clone()
+        };
+        let summary = Summary::of(&shown, shown.episode_config().rewards);
+        let end = EndNote { reason: reason.to_owned(), steps: summary.steps, total: summary.total };
+        let frames = self.stats.frames();
+        let clock = self.clock.estimate();
+        let dir = self.recorder.finish(status, end, None)?;
+        Ok(Finished { dir, status, summary, frames, clock })
+    }
+}
+
+/// What the observer is told at each block: the study timeline computed with block
+/// numbers as times, so each cue lands on the block it belongs to.
+fn cues(recording: &Recording) -> Vec<Vec<EventKind>> {
+    let blocks = recording.steps.len();
+    let index_times: Vec<f64> = (0..blocks).map(|i| i as f64).collect();
+    let mut cues = vec![Vec::new(); blocks];
+    for event in observer_timeline(recording, &index_times).events {
+        let index = event.time_s.round().max(0.0) as usize;
+        if let Some(slot) = cues.get_mut(index) {
+            slot.push(event.kind);
+        }
+    }
+    cues
+}
+
+fn start_source(plan: &ReactionPlan) -> (LiveSource, Option<Sender<TimedEvent>>) {
+    match plan {
+        ReactionPlan::Follow(path) => (LiveSource::follow(path.clone()), None),
+        ReactionPlan::Stdin => (LiveSource::stdin(), None),
+        ReactionPlan::Simulated { population, person, session } => {
+            let (sender, receiver) = channel();
+            let person = population.person(*person);
+            (LiveSource::simulated(&person, *session, receiver, None), Some(sender))
+        }
+    }
+}
+
+fn reaction_origin(plan: &ReactionPlan) -> ReactionOrigin {
+    match plan {
+        ReactionPlan::Follow(path) => ReactionOrigin::Followed { file: path.display().to_string() },
+        ReactionPlan::Stdin => ReactionOrigin::Stdin,
+        ReactionPlan::Simulated { population, person, session } => ReactionOrigin::Simulated {
+            live: true,
+            population_seed: population.seed,
+            difficulty: population.difficulty,
+            person: *person,
+            session: *session,
+            parameters: Box::new(population.person(*person)),
+        },
+    }
+}
+
+fn session_meta(setup: &LiveSetup, reactions: ReactionOrigin, started_unix_ms: u64) -> SessionMeta {
+    let clock = ClockSetting::Estimated { segments: Vec::new() };
+    SessionMeta {
+        condition: setup.condition.clone(),
+        started_at: Some(rfc3339(started_unix_ms)),
+        started_unix_ms: Some(started_unix_ms),
+        steps_per_second: Some(setup.steps_per_second),
+        notes: setup.notes.clone(),
+        ..SessionMeta::new(&setup.participant, &setup.episode, reactions, clock)
+    }
+}

@@ -1,0 +1,530 @@
+//! `empathic record`, `empathic session import|export|check` and
+//! `empathic simulate cohort`: recording, bringing in, exporting and checking sessions.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use crossterm::event::KeyEvent;
+use ratatui::Frame;
+
+use super::robotaxi::{AgentChoice, parse_pace};
+use super::{ThemeArgs, write_new_file};
+use crate::app::action::Action;
+use crate::app::keymap::{self, LIVE};
+use crate::app::live::{DEFAULT_TAIL, Finished, LiveSession, LiveSetup, ReactionPlan};
+use crate::reactions::features::Stride;
+use crate::reactions::observer::{Difficulty, Population};
+use crate::reactions::windows::WindowSpec;
+use crate::robotaxi::EpisodeConfig;
+use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
+use crate::session::check::check;
+use crate::session::import::{ImportSpec, StepTimes, import, read_step_times};
+use crate::session::plan::ShownEpisode;
+use crate::session::simulated::{
+    CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, PAPER_EPISODES, generate,
+};
+use crate::session::{Session, export};
+use crate::study::protocol::StudyAgent;
+use crate::terminal::{self, Screen};
+use crate::ui::live::LiveView;
+use crate::ui::theme::Theme;
+
+/// Arguments of `empathic session`.
+#[derive(Debug, Args)]
+pub struct SessionArgs {
+    #[command(subcommand)]
+    command: SessionCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum SessionCommand {
+    /// Make a session from a `.record` episode and a separately recorded OpenFace CSV.
+    Import(ImportArgs),
+    /// Write a session's episode as `.record`, or its features or windows as CSV.
+    Export(ExportArgs),
+    /// Check sessions (session folders or sessions folders) and say what they hold.
+    Check(CheckArgs),
+}
+
+#[derive(Debug, Args)]
+struct ImportArgs {
+    /// The episode shown, in the legacy `.record` format.
+    #[arg(long, value_name = "FILE.record")]
+    record: PathBuf,
+    /// The OpenFace CSV of the person watching it.
+    #[arg(long, value_name = "FILE.csv")]
+    openface: PathBuf,
+    /// OpenFace's timestamp, in ms, when the episode's first step was shown (how far
+    /// into the video the episode starts; negative if the video started later).
+    #[arg(long, value_name = "N", default_value_t = 0.0, allow_negative_numbers = true)]
+    offset_ms: f64,
+    #[command(flatten)]
+    times: StepTimesArgs,
+    /// The participant's id (letters, digits, `-`, `_`, `.`).
+    #[arg(long, value_name = "ID")]
+    participant: String,
+    /// Gesture annotations of the reactions (`annotations.json` format).
+    #[arg(long, value_name = "FILE.json")]
+    annotations: Option<PathBuf>,
+    /// The study condition.
+    #[arg(long, default_value = "observe")]
+    condition: String,
+    /// Free-text notes stored with the session.
+    #[arg(long, default_value = "")]
+    notes: String,
+    /// The sessions folder to add the session to (created if needed).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+#[group(multiple = false)]
+struct StepTimesArgs {
+    /// The steady pace the episode was shown at [default: 1.2].
+    #[arg(long, value_name = "R", value_parser = parse_pace)]
+    steps_per_second: Option<f64>,
+    /// When each step was shown: one time in seconds per line, the initial field first.
+    #[arg(long, value_name = "FILE")]
+    step_times: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct ExportArgs {
+    /// The session folder.
+    session: PathBuf,
+    #[command(flatten)]
+    outputs: ExportOutputs,
+    /// Emit a pooled frame every S data rows (features and windows).
+    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
+    stride: usize,
+    /// Pooled frames before the anchor in each window (k).
+    #[arg(long, value_name = "K", default_value_t = WindowSpec::REFERENCE.before)]
+    window_before: usize,
+    /// Pooled frames after the anchor in each window (l).
+    #[arg(long, value_name = "L", default_value_t = WindowSpec::REFERENCE.after)]
+    window_after: usize,
+}
+
+#[derive(Debug, Args)]
+#[group(required = true, multiple = true)]
+struct ExportOutputs {
+    /// The episode as a legacy `.record` file.
+    #[arg(long, value_name = "FILE.record")]
+    record: Option<PathBuf>,
+    /// The pooled feature frames as CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    features: Option<PathBuf>,
+    /// The model input window around each reward event as CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    windows: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct CheckArgs {
+    /// Session folders or sessions folders.
+    #[arg(required = true, value_name = "DIR")]
+    dirs: Vec<PathBuf>,
+    /// JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: SessionArgs) -> Result<ExitCode> {
+    match args.command {
+        SessionCommand::Import(args) => import_session(&args),
+        SessionCommand::Export(args) => export_session(&args),
+        SessionCommand::Check(args) => check_sessions(&args),
+    }
+}
+
+fn import_session(args: &ImportArgs) -> Result<ExitCode> {
+    anyhow::ensure!(args.offset_ms.is_finite(), "--offset-ms must be a number of milliseconds");
+    let step_times = match (&args.times.step_times, args.times.steps_per_second) {
+        (Some(path), _) => StepTimes::Given(read_step_times(path)?),
+        (None, rate) => {
+            StepTimes::Steady { steps_per_second: rate.unwrap_or(STUDY_STEPS_PER_SECOND) }
+        }
+    };
+    let spec = ImportSpec {
+        record: args.record.clone(),
+        openface: args.openface.clone(),
+        episode_start_s: args.offset_ms / 1000.0,
+        step_times,
+        participant: args.participant.clone(),
+        annotations: args.annotations.clone(),
+        condition: args.condition.clone(),
+        notes: args.notes.clone(),
+    };
+    let imported = import(&spec, &args.out).with_context(|| {
+        format!("importing {} into {}", args.record.display(), args.out.display())
+    })?;
+    for warning in &imported.warnings {
+        eprintln!("warning: {warning}");
+    }
+    println!("imported {}", imported.dir.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn export_session(args: &ExportArgs) -> Result<ExitCode> {
+    let session = Session::open(&args.session)?;
+    for note in &session.recovered {
+        eprintln!("note: {note}");
+    }
+    let stride = Stride::new(args.stride)?;
+    if let Some(path) = &args.outputs.record {
+        write_new_file(path, export::record_text(&session).as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.outputs.features {
+        write_new_file(path, export::features_csv(&session, stride).as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.outputs.windows {
+        let spec = WindowSpec { before: args.window_before, after: args.window_after };
+        write_new_file(path, export::windows_csv(&session, stride, spec).as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn check_sessions(args: &CheckArgs) -> Result<ExitCode> {
+    let report = check(&args.dirs)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{report}");
+    }
+    Ok(if report.all_usable() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Arguments of `empathic record`.
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// The participant's id (letters, digits, `-`, `_`, `.`).
+    #[arg(long, value_name = "ID")]
+    participant: String,
+    /// The sessions folder to record into (created if needed).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// The session's name [default: <participant>-<episode>]; `-2`, ... when taken.
+    #[arg(long)]
+    name: Option<String>,
+    /// Steps per second (the study showed about 1.2).
+    #[arg(long, value_name = "R", default_value_t = STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
+    pace: f64,
+    /// Seconds reactions are still recorded after the last step.
+    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TAIL.as_secs_f64())]
+    tail: f64,
+    /// The study condition.
+    #[arg(long, default_value = "observe")]
+    condition: String,
+    /// Free-text notes stored with the session.
+    #[arg(long, default_value = "")]
+    notes: String,
+    /// No terminal view: progress lines on standard output (for scripts and tests).
+    #[arg(long)]
+    headless: bool,
+    #[command(flatten)]
+    episode: RecordEpisode,
+    #[command(flatten)]
+    reactions: RecordReactions,
+}
+
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Episode")]
+struct RecordEpisode {
+    /// Play back a legacy `.record` episode instead of an agent.
+    #[arg(long, value_name = "FILE.record", conflicts_with_all = ["agent", "seed", "steps", "pilot"])]
+    record: Option<PathBuf>,
+    /// Who drives.
+    #[arg(long, value_enum, default_value_t = AgentChoice::Mixed)]
+    agent: AgentChoice,
+    /// The agent's seed (the same as `robotaxi run --seed S`'s first episode).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Steps of the agent's episode [default: 200, the study's].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    steps: Option<u32>,
+    /// The pilot's settings (400 steps, +2 per passenger).
+    #[arg(long)]
+    pilot: bool,
+}
+
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Reactions (default: the simulated observer)")]
+struct RecordReactions {
+    /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "stdin")]
+    follow: Option<PathBuf>,
+    /// Read OpenFace lines from standard input.
+    #[arg(long)]
+    stdin: bool,
+    /// Seed of the simulated population.
+    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    population_seed: u64,
+    /// easy, paper-like, or null (gestures independent of events).
+    #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with_all = ["follow", "stdin"])]
+    difficulty: Difficulty,
+    /// Which person of the population watches.
+    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    person: usize,
+    /// Which of the person's sessions this is (fresh randomness, same person).
+    #[arg(long, value_name = "K", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    observer_session: u64,
+}
+
+fn study_agent(choice: AgentChoice) -> StudyAgent {
+    match choice {
+        AgentChoice::Mixed => StudyAgent::Mixed,
+        AgentChoice::Passenger => StudyAgent::Passenger,
+        AgentChoice::Roadblock => StudyAgent::Roadblock,
+        AgentChoice::ParkedCar => StudyAgent::ParkedCar,
+        AgentChoice::Random => StudyAgent::Random,
+    }
+}
+
+/// Records one observed episode.
+pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    anyhow::ensure!(
+        args.tail.is_finite() && (0.0..=600.0).contains(&args.tail),
+        "--tail must be between 0 and 600 seconds (got {})",
+        args.tail
+    );
+    let episode = if let Some(path) = &args.episode.record {
+        ShownEpisode::load(path)?
+    } else {
+        let base = if args.episode.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY };
+        let config = EpisodeConfig { steps: args.episode.steps.unwrap_or(base.steps), ..base };
+        ShownEpisode::play(study_agent(args.episode.agent), args.episode.seed, config)
+    };
+    let reactions = match (&args.reactions.follow, args.reactions.stdin) {
+        (Some(path), _) => ReactionPlan::Follow(path.clone()),
+        (None, true) => ReactionPlan::Stdin,
+        (None, false) => ReactionPlan::Simulated {
+            population: Population::new(args.reactions.population_seed, args.reactions.difficulty),
+            person: args.reactions.person,
+            session: args.reactions.observer_session,
+        },
+    };
+    let setup = LiveSetup {
+        sessions_dir: args.out.clone(),
+        name: args.name.clone(),
+        participant: args.participant.clone(),
+        condition: args.condition.clone(),
+        notes: args.notes.clone(),
+        episode,
+        steps_per_second: args.pace,
+        reactions,
+        tail: Duration::from_secs_f64(args.tail),
+    };
+    // The flag is registered before the session starts, so no signal is missed; in the
+    // terminal view, the event loop registers its own and stops on the same signals.
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in
+        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
+    {
+        signal_hook::flag::register(signal, Arc::clone(&stop))
+            .context("installing the signal handlers")?;
+    }
+    let mut live = LiveSession::start(setup, Instant::now())
+        .with_context(|| format!("starting a session in {}", args.out.display()))?;
+    say(&format!("recording {}", live.dir().display()));
+    say(&format!("reactions: {}", live.source_status().label));
+    let finished = if args.headless {
+        let reason = headless(&mut live, &stop);
+        live.finish(reason)?
+    } else {
+        let mut screen = LiveScreen { live, theme: theme.load()? };
+        let outcome = terminal::run(&mut screen);
+        let reason = if screen.live.is_complete() {
+            "completed"
+        } else if screen.live.should_quit() {
+            "stopped by the user"
+        } else if screen.live.failure().is_some() {
+            "recording failed"
+        } else {
+            "stopped by a signal"
+        };
+        let finished = screen.live.finish(reason)?;
+        outcome.context("running the terminal view")?;
+        finished
+    };
+    say(&saved_line(&finished));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Prints a line, ignoring a closed standard output (the SSH connection dropped).
+fn say(text: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{text}");
+    let _ = out.flush();
+}
+
+fn saved_line(finished: &Finished) -> String {
+    let clock = finished.clock.map_or_else(
+        || "no clock estimate".to_owned(),
+        |c| format!("clock offset {:+.3} s ± {:.3} s", c.offset_s, c.spread_s),
+    );
+    format!(
+        "saved {}: {}, {} steps, return {:+}, {} reaction frames, {clock}",
+        finished.dir.display(),
+        finished.status.name(),
+        finished.summary.steps,
+        finished.summary.total,
+        finished.frames
+    )
+}
+
+/// Runs the session without a terminal, a progress line per second; returns why it
+/// ended.
+fn headless(live: &mut LiveSession, stop: &AtomicBool) -> &'static str {
+    let mut last = Instant::now();
+    let mut next_report = 1.0;
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return "stopped by a signal";
+        }
+        if live.is_complete() {
+            return "completed";
+        }
+        if live.failure().is_some() {
+            return "recording failed";
+        }
+        std::thread::sleep(Duration::from_millis(20));
+        let now = Instant::now();
+        live.update(Action::Tick(now - last));
+        last = now;
+        let t = live.elapsed().as_secs_f64();
+        if t >= next_report {
+            next_report = t.floor() + 1.0;
+            say(&progress_line(live));
+        }
+    }
+}
+
+fn progress_line(live: &LiveSession) -> String {
+    let (step, last) = live.position();
+    let source = live.source_status();
+    let clock = source.clock.map_or_else(
+        || "clock -".to_owned(),
+        |c| format!("clock {:+.3}±{:.3} s", c.offset_s, c.spread_s),
+    );
+    format!(
+        "t={:.1}s step {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}",
+        live.elapsed().as_secs_f64(),
+        live.total(),
+        source.frames,
+        source.fps,
+        source.bad_lines
+    )
+}
+
+/// A live session in the terminal.
+struct LiveScreen {
+    live: LiveSession,
+    theme: Theme,
+}
+
+impl Screen for LiveScreen {
+    fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        keymap::action_for(LIVE, key)
+    }
+
+    fn update(&mut self, action: Action) {
+        self.live.update(action);
+    }
+
+    fn draw(&self, frame: &mut Frame) {
+        let view = LiveView { snapshot: self.live.snapshot(), theme: &self.theme };
+        frame.render_widget(view, frame.area());
+    }
+
+    fn should_quit(&self) -> bool {
+        self.live.should_quit() || self.live.is_complete()
+    }
+
+    fn animating(&self) -> bool {
+        true
+    }
+}
+
+/// Arguments of `empathic simulate cohort`.
+#[derive(Debug, Args)]
+pub struct CohortArgs {
+    /// How many simulated persons (persons 0..N of the population).
+    #[arg(long, value_name = "N")]
+    subjects: usize,
+    /// Reference episodes by number [default: 2,37,41,31,30,46, the paper's].
+    #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "played")]
+    episodes: Vec<u32>,
+    /// Where the reference recordings `episode_<n>.record` are.
+    #[arg(long, value_name = "DIR", default_value = "../shared/reference/recordings")]
+    recordings: PathBuf,
+    /// Instead of reference episodes: E fresh episodes of the study agent, episode e
+    /// played from seed `--agent-seed + e`.
+    #[arg(long, value_name = "E")]
+    played: Option<usize>,
+    /// The first seed of the played episodes.
+    #[arg(long, value_name = "S", default_value_t = 0, requires = "played")]
+    agent_seed: u64,
+    /// Steps of each played episode.
+    #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps, requires = "played")]
+    steps: u32,
+    /// Episodes each person watches: person i watches list entries i, i+1, ... (cyclic).
+    #[arg(long, value_name = "K", default_value_t = EPISODES_PER_PERSON)]
+    per_person: usize,
+    /// Seed of the population the persons are drawn from.
+    #[arg(long, value_name = "S")]
+    seed: u64,
+    /// easy, paper-like, or null (gestures independent of events).
+    #[arg(long, value_name = "D", default_value = "paper-like")]
+    difficulty: Difficulty,
+    /// The pace the episodes are shown at.
+    #[arg(long, value_name = "R", default_value_t = STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
+    steps_per_second: f64,
+    /// The sessions folder to write (created if needed).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+/// Generates a simulated cohort as ordinary sessions.
+pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
+    anyhow::ensure!(args.subjects > 0, "--subjects must be at least 1");
+    anyhow::ensure!(args.per_person > 0, "--per-person must be at least 1");
+    let episodes = match args.played {
+        Some(0) => bail!("--played must be at least 1"),
+        Some(count) => EpisodeChoice::Played { count, seed: args.agent_seed, steps: args.steps },
+        None => {
+            let numbers = if args.episodes.is_empty() {
+                PAPER_EPISODES.to_vec()
+            } else {
+                args.episodes.clone()
+            };
+            EpisodeChoice::Reference { numbers, recordings: args.recordings.clone() }
+        }
+    };
+    let spec = CohortSpec {
+        subjects: args.subjects,
+        episodes,
+        per_person: args.per_person,
+        population: Population::new(args.seed, args.difficulty),
+        steps_per_second: args.steps_per_second,
+    };
+    let written = generate(&spec, &args.out)
+        .with_context(|| format!("generating the cohort into {}", args.out.display()))?;
+    println!(
+        "wrote {} SIMULATED sessions of {} persons (population seed {}, {}) into {}",
+        written.len(),
+        args.subjects,
+        args.seed,
+        args.difficulty,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

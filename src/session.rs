@@ -1,0 +1,37 @@
+//! Sessions: one person observing one episode, recorded live, imported from separately
+//! recorded parts, or generated from the simulated observer; read back for replay,
+//! training and evaluation (SESSIONS.md).
+//!
+//! - [`format`]: the files of a session folder and their serde types.
+//! - [`name`]: session and participant names; new folders, never overwriting.
+//! - [`recorder`]: appending and syncing while recording; writing whole sessions.
+//! - [`open`]: reading a session back, recovering what a crash cut off.
+//! - [`plan`]: the episode shown: a seeded agent played ahead, or a recording.
+//! - [`data`]: what replay, training and export read from a session.
+//! - [`cohort`]: many sessions at once, grouped by participant.
+//! - [`clock`]: aligning OpenFace's clock with the session clock.
+//! - [`import`]: a session from a `.record` episode and an OpenFace CSV.
+//! - [`simulated`]: cohorts of simulated persons watching episodes.
+//! - [`export`]: legacy `.record`, feature and window CSVs.
+//! - [`check`]: what a set of sessions holds and whether it is usable.
+
+pub mod check;
+pub mod clock;
+pub mod cohort;
+pub mod data;
+pub mod export;
+pub mod format;
+pub mod import;
+pub mod name;
+pub mod open;
+pub mod plan;
+pub mod recorder;
+pub mod simulated;
+
+mod error;
+
+pub use cohort::SessionSet;
+pub use data::{RewardEvent, TrainingEpisode};
+pub use error::{Recovery, SessionError};
+pub use open::{Alignment, ReactionSegment, Session};
+pub use recorder::Recorder;

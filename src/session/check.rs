@@ -1,0 +1,193 @@
+//! What a set of sessions holds, session by session, and whether each is usable.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::cohort::SessionSet;
+use super::error::SessionError;
+use super::open::{Alignment, Session};
+
+/// What one readable session holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Found {
+    pub dir: PathBuf,
+    pub id: String,
+    pub participant: String,
+    pub episode: String,
+    pub status: &'static str,
+    pub simulated: bool,
+    pub reactions: String,
+    pub steps: usize,
+    pub step_limit: u32,
+    /// Seconds from the first step shown to the last.
+    pub duration_s: f64,
+    #[serde(rename = "return")]
+    pub total: i64,
+    pub frames: usize,
+    pub bad_lines: usize,
+    pub segments: Vec<SegmentClock>,
+    pub annotations: Option<usize>,
+    pub proxy_answers: usize,
+    pub recovered: Vec<String>,
+    /// Why training cannot use it, if it cannot.
+    pub untrainable: Option<String>,
+}
+
+/// How one reaction segment is placed in time.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SegmentClock {
+    pub frames: usize,
+    pub method: &'static str,
+    pub offset_s: Option<f64>,
+    pub spread_s: Option<f64>,
+}
+
+/// The outcome of checking sessions.
+#[derive(Debug, Default, Serialize)]
+pub struct CheckReport {
+    pub found: Vec<Found>,
+    pub unusable: Vec<(PathBuf, String)>,
+    pub participants: usize,
+}
+
+impl CheckReport {
+    /// Whether every session could be read (and there was at least one).
+    pub fn all_usable(&self) -> bool {
+        self.unusable.is_empty() && !self.found.is_empty()
+    }
+}
+
+/// Opens every session under `paths` (session folders or sessions folders).
+pub fn check(paths: &[PathBuf]) -> Result<CheckReport, SessionError> {
+    let set = SessionSet::open(paths)?;
+    let participants = set.by_participant().len();
+    Ok(CheckReport {
+        found: set.sessions.iter().map(found).collect(),
+        unusable: set.unusable.iter().map(|u| (u.dir.clone(), chain(&u.error))).collect(),
+        participants,
+    })
+}
+
+fn found(session: &Session) -> Found {
+    let summary = session.summary();
+    let first = session.steps.first().map_or(0.0, |s| s.t_s);
+    let last = session.steps.last().map_or(0.0, |s| s.t_s);
+    Found {
+        dir: session.dir.clone(),
+        id: session.meta.id.clone(),
+        participant: session.meta.participant.clone(),
+        episode: session.meta.episode.clone(),
+        status: session.meta.status.name(),
+        simulated: session.meta.simulated,
+        reactions: session.meta.reactions.label(),
+        steps: session.step_count(),
+        step_limit: session.meta.step_limit,
+        duration_s: last - first,
+        total: summary.total,
+        frames: session.frame_count(),
+        bad_lines: session.segments.iter().map(|s| s.bad_lines).sum(),
+        segments: session
+            .segments
+            .iter()
+            .map(|s| {
+                let (method, spread_s) = match s.alignment {
+                    Alignment::Given { .. } => ("given", None),
+                    Alignment::Estimated(estimate) => ("estimated", Some(estimate.spread_s)),
+                    Alignment::Unknown => ("unknown", None),
+                };
+                SegmentClock {
+                    frames: s.frames.len(),
+                    method,
+                    offset_s: s.alignment.offset_s(),
+                    spread_s,
+                }
+            })
+            .collect(),
+        annotations: session.annotations.as_ref().map(|a| a.intervals.len()),
+        proxy_answers: session.proxy_answers.len(),
+        recovered: session.recovered.iter().map(ToString::to_string).collect(),
+        untrainable: session.untrainable(),
+    }
+}
+
+/// An error and its causes on one line.
+pub fn chain(error: &SessionError) -> String {
+    let mut text = error.to_string();
+    let mut source = std::error::Error::source(error);
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
+}
+
+fn short(dir: &Path) -> String {
+    dir.display().to_string()
+}
+
+impl fmt::Display for Found {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let simulated = if self.simulated { "SIMULATED " } else { "" };
+        writeln!(
+            f,
+            "{}: participant {}, episode {}, {}; {simulated}reactions from {}",
+            short(&self.dir),
+            self.participant,
+            self.episode,
+            self.status,
+            self.reactions
+        )?;
+        writeln!(
+            f,
+            "  steps {}/{} over {:.1} s, return {:+}; {} reaction frames, {} bad lines",
+            self.steps, self.step_limit, self.duration_s, self.total, self.frames, self.bad_lines
+        )?;
+        for (i, segment) in self.segments.iter().enumerate() {
+            let offset =
+                segment.offset_s.map_or_else(|| "unknown".to_owned(), |o| format!("{o:+.3} s"));
+            let spread = segment.spread_s.map_or_else(String::new, |s| format!(" ± {s:.3} s"));
+            writeln!(
+                f,
+                "  segment {}: {} frames, clock offset {offset}{spread} ({})",
+                i + 1,
+                segment.frames,
+                segment.method
+            )?;
+        }
+        let annotations =
+            self.annotations.map_or_else(|| "none".to_owned(), |n| format!("{n} intervals"));
+        writeln!(f, "  annotations: {annotations}; proxy answers: {}", self.proxy_answers)?;
+        for note in &self.recovered {
+            writeln!(f, "  recovered: {note}")?;
+        }
+        if let Some(reason) = &self.untrainable {
+            writeln!(f, "  not usable for training: {reason}")?;
+        }
+        Ok(())
+    }
+}
+
+impl fmt::Display for CheckReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for found in &self.found {
+            write!(f, "{found}")?;
+        }
+        for (dir, error) in &self.unusable {
+            writeln!(f, "{}: UNUSABLE: {error}", short(dir))?;
+        }
+        let total = self.found.len() + self.unusable.len();
+        if total == 0 {
+            return writeln!(f, "no sessions found");
+        }
+        writeln!(
+            f,
+            "{total} sessions of {} participants: {} usable, {} unusable",
+            self.participants,
+            self.found.len(),
+            self.unusable.len()
+        )
+    }
+}

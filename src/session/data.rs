@@ -1,0 +1,197 @@
+//! What replay, training, evaluation and export read from an opened session: the
+//! episode as a legacy recording, the observer's timeline, the reward events placed on
+//! the reaction clock, and pooled feature frames.
+//!
+//! The reaction clock is the first segment's OpenFace `timestamp`; events shown at
+//! session time `t` happened at reaction time `t - offset`. Frames of later segments
+//! (OpenFace restarted) are moved onto it by the difference of the offsets.
+
+use serde::Serialize;
+
+use super::open::Session;
+use crate::reactions::annotations::Annotations;
+use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
+use crate::robotaxi::episode::{Summary, observer_timeline};
+use crate::robotaxi::record::{RecordedStep, Recording, StatValue};
+use crate::robotaxi::{Action, ObjectKind};
+use crate::timeline::Timeline;
+
+/// A non-zero reward the observer was shown.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RewardEvent {
+    pub step: usize,
+    /// When it was shown, on the session clock.
+    pub session_s: f64,
+    /// The same moment on the reaction clock; `None` when the reactions cannot be placed.
+    pub reaction_s: Option<f64>,
+    pub value: i32,
+    /// The object the bus reached.
+    pub object: Option<ObjectKind>,
+}
+
+/// Everything training needs of one session.
+#[derive(Debug, Clone)]
+pub struct TrainingEpisode {
+    pub participant: String,
+    /// The session's name: unique within its sessions folder.
+    pub session: String,
+    /// The episode shown (several sessions may show the same one).
+    pub episode: String,
+    /// Whether the reactions are simulated (results must say so).
+    pub simulated: bool,
+    pub stride: Stride,
+    /// Pooled frames in time order, timestamps on the reaction clock.
+    pub frames: Vec<PooledFrame>,
+    /// The reward events; every one has its `reaction_s`.
+    pub events: Vec<RewardEvent>,
+    /// Gesture intervals on the reaction clock, if the session was annotated.
+    pub annotations: Option<Annotations>,
+}
+
+impl Session {
+    /// When each step was shown, seconds on the session clock (the initial field first).
+    pub fn step_times(&self) -> Vec<f64> {
+        self.steps.iter().map(|s| s.t_s).collect()
+    }
+
+    /// The legacy blocks of the steps (checked when the session was opened).
+    pub fn blocks(&self) -> Vec<RecordedStep> {
+        self.steps.iter().filter_map(|s| s.to_block().ok()).collect()
+    }
+
+    /// The episode as a legacy recording, with the closing statistics the reference
+    /// environment writes (action counts only when every action is known).
+    pub fn recording(&self) -> Recording {
+        let mut recording = Recording {
+            step_limit: self.meta.step_limit,
+            steps: self.blocks(),
+            statistics: Vec::new(),
+            statistics_line: None,
+        };
+        let actions: Option<Vec<Action>> = self.steps.iter().skip(1).map(|s| s.action).collect();
+        recording.statistics = self.legacy_statistics(&recording, actions.as_deref());
+        recording
+    }
+
+    fn legacy_statistics(
+        &self,
+        recording: &Recording,
+        actions: Option<&[Action]>,
+    ) -> Vec<(String, StatValue)> {
+        let summary = Summary::of(recording, self.meta.rewards);
+        let steps = recording.step_count() as i64;
+        let int = |name: &str, v: i64| (name.to_owned(), StatValue::Int(v));
+        let mut statistics = Vec::new();
+        if let Some(actions) = actions {
+            for action in Action::ALL {
+                let count = actions.iter().filter(|&&a| a == action).count() as i64;
+                statistics.push(int(&format!("action_counter_{}", action.index()), count));
+            }
+        }
+        let [passengers, roadblocks, parked_cars] = summary.pickups.map(|n| n as i64);
+        let complete = recording.step_count() == self.meta.step_limit as usize;
+        let termination = if complete { "timestep_limit_exceeded" } else { "interrupted" };
+        statistics.extend([
+            int("bad_fruits_eaten", roadblocks),
+            int("good_fruits_eaten", passengers),
+            int("lava_crossed", parked_cars),
+            (
+                "mean_reward".to_owned(),
+                StatValue::Float(summary.total as f64 / steps.max(1) as f64),
+            ),
+            int("sum_episode_rewards", summary.total),
+            ("termination_reason".to_owned(), StatValue::Text(termination.to_owned())),
+            int("timesteps_survived", steps),
+        ]);
+        statistics
+    }
+
+    /// Returns and pickups of the steps shown.
+    pub fn summary(&self) -> Summary {
+        Summary::of(&self.recording(), self.meta.rewards)
+    }
+
+    /// What the observer saw happen, on the session clock.
+    pub fn observer_timeline(&self) -> Timeline {
+        observer_timeline(&self.recording(), &self.step_times())
+    }
+
+    /// The non-zero rewards shown, placed on the reaction clock when possible.
+    pub fn reward_events(&self) -> Vec<RewardEvent> {
+        let offset = self.offset_s();
+        let blocks = self.blocks();
+        self.steps
+            .iter()
+            .enumerate()
+            .skip(1)
+            .filter(|(_, step)| step.reward != 0)
+            .map(|(index, step)| {
+                let object = blocks
+                    .get(index)
+                    .zip(blocks.get(index - 1))
+                    .and_then(|(now, before)| before.field.object_at(now.field.bus().head));
+                let object = object.or_else(|| {
+                    ObjectKind::ALL
+                        .into_iter()
+                        .find(|&k| self.meta.rewards.reward(k) == step.reward)
+                });
+                RewardEvent {
+                    step: index,
+                    session_s: step.t_s,
+                    reaction_s: offset.map(|o| step.t_s - o),
+                    value: step.reward,
+                    object,
+                }
+            })
+            .collect()
+    }
+
+    /// Pooled feature frames of every placed segment, on the reaction clock. Each
+    /// segment is a fresh OpenFace run, so it gets a fresh extractor.
+    pub fn pooled_frames(&self, stride: Stride) -> Vec<PooledFrame> {
+        let Some(first) = self.offset_s() else {
+            return Vec::new();
+        };
+        let mut pooled = Vec::new();
+        for segment in &self.segments {
+            let Some(offset) = segment.alignment.offset_s() else {
+                continue;
+            };
+            let shift = offset - first;
+            let mut extractor = FeatureExtractor::new(stride);
+            pooled.extend(segment.frames.iter().filter_map(|f| extractor.push(f)).map(|mut p| {
+                p.timestamp += shift;
+                p
+            }));
+        }
+        pooled
+    }
+
+    /// Why the session cannot be trained on, if it cannot.
+    pub fn untrainable(&self) -> Option<String> {
+        if self.frame_count() == 0 {
+            Some("it has no reaction frames".to_owned())
+        } else if self.offset_s().is_none() {
+            Some("its reactions cannot be placed in time (no arrival times, no offset)".to_owned())
+        } else {
+            None
+        }
+    }
+
+    /// The pooled frames, placed reward events and annotations training needs.
+    pub fn training_episode(&self, stride: Stride) -> Result<TrainingEpisode, String> {
+        if let Some(reason) = self.untrainable() {
+            return Err(format!("{}: {reason}", self.dir.display()));
+        }
+        Ok(TrainingEpisode {
+            participant: self.meta.participant.clone(),
+            session: self.meta.id.clone(),
+            episode: self.meta.episode.clone(),
+            simulated: self.meta.simulated,
+            stride,
+            frames: self.pooled_frames(stride),
+            events: self.reward_events(),
+            annotations: self.annotations.clone(),
+        })
+    }
+}

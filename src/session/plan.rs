@@ -1,0 +1,198 @@
+//! The episode a session shows: an agent played from a seed (its actions logged) or a
+//! legacy recording played back, and its steps as timeline lines.
+
+use std::path::Path;
+
+use super::error::SessionError;
+use super::format::{EpisodeOrigin, TimelineStep};
+use crate::robotaxi::dynamics::resolve_move;
+use crate::robotaxi::episode::{self, EpisodeRunner};
+use crate::robotaxi::{
+    Action, Agent, Env, EpisodeConfig, Field, MixedAgent, PseudoOptimalAgent, RandomAgent,
+    Recording, StepOutcome,
+};
+use crate::study::protocol::{EpisodePlan, StudyAgent};
+
+/// An episode ready to be shown.
+#[derive(Debug, Clone)]
+pub struct ShownEpisode {
+    /// How sessions name it: a recording's file stem, or `<agent>-seed<S>`.
+    pub id: String,
+    pub origin: EpisodeOrigin,
+    pub recording: Recording,
+    /// The action of each block (none for the initial field, and none where a
+    /// recording's move does not tell which action was chosen).
+    pub actions: Vec<Option<Action>>,
+}
+
+impl ShownEpisode {
+    /// The episode a study plan names, under the study's episode settings.
+    pub fn from_plan(plan: &EpisodePlan, config: EpisodeConfig) -> Result<Self, SessionError> {
+        match plan {
+            EpisodePlan::Agent { agent, seed } => Ok(Self::play(*agent, *seed, config)),
+            EpisodePlan::Recorded { path } => Self::load(path),
+        }
+    }
+
+    /// `agent` plays a fresh episode from `seed` (`episode::seeded_rngs(seed, 0)`).
+    ///
+    /// Seeded agents do not depend on what they are shown to, so playing the episode
+    /// ahead gives exactly the steps a live run would, and lets the simulated observer
+    /// be told of an approach before the object is reached.
+    pub fn play(agent: StudyAgent, seed: u64, config: EpisodeConfig) -> Self {
+        let (env_rng, agent_rng) = episode::seeded_rngs(seed, 0);
+        let agent_box: Box<dyn Agent> = match agent {
+            StudyAgent::Mixed => Box::new(MixedAgent::new(agent_rng)),
+            StudyAgent::Passenger => Box::new(PseudoOptimalAgent::new(0)),
+            StudyAgent::Roadblock => Box::new(PseudoOptimalAgent::new(1)),
+            StudyAgent::ParkedCar => Box::new(PseudoOptimalAgent::new(2)),
+            StudyAgent::Random => Box::new(RandomAgent::new(agent_rng)),
+        };
+        let mut runner = EpisodeRunner::new(
+            Env::new(config, env_rng),
+            ActionLog { agent: agent_box, actions: vec![None] },
+        );
+        while runner.step().is_some() {}
+        let actions = runner.agent().actions.clone();
+        Self {
+            id: format!("{}-seed{seed}", agent_name(agent)),
+            origin: EpisodeOrigin::Agent { agent, seed, steps: config.steps },
+            recording: runner.finish(),
+            actions,
+        }
+    }
+
+    /// A legacy `.record` file; actions are read off the moves where only one fits.
+    pub fn load(path: &Path) -> Result<Self, SessionError> {
+        let recording = Recording::read(path)?;
+        let id = path
+            .file_stem()
+            .map_or_else(|| "episode".to_owned(), |s| s.to_string_lossy().into_owned());
+        let mut actions = vec![None];
+        actions.extend(
+            recording.steps.windows(2).map(|pair| inferred_action(&pair[0].field, &pair[1].field)),
+        );
+        Ok(Self {
+            id,
+            origin: EpisodeOrigin::Recorded { file: path.display().to_string() },
+            recording,
+            actions,
+        })
+    }
+
+    /// The timeline lines of the first `count` blocks shown at `times` (seconds on the
+    /// session clock), with wall-clock times when the start is known.
+    pub fn timeline_steps(&self, times: &[f64], started_unix_ms: Option<u64>) -> Vec<TimelineStep> {
+        self.recording
+            .steps
+            .iter()
+            .zip(times)
+            .enumerate()
+            .map(|(i, (block, &t))| self.timeline_step(i, block, t, started_unix_ms))
+            .collect()
+    }
+
+    /// The timeline line of block `index` shown at `t_s`.
+    pub fn timeline_step_at(
+        &self,
+        index: usize,
+        t_s: f64,
+        started_unix_ms: Option<u64>,
+    ) -> Option<TimelineStep> {
+        let block = self.recording.steps.get(index)?;
+        Some(self.timeline_step(index, block, t_s, started_unix_ms))
+    }
+
+    fn timeline_step(
+        &self,
+        index: usize,
+        block: &crate::robotaxi::record::RecordedStep,
+        t_s: f64,
+        started_unix_ms: Option<u64>,
+    ) -> TimelineStep {
+        let unix_ms = started_unix_ms.map(|start| start + (t_s.max(0.0) * 1000.0).round() as u64);
+        let action = self.actions.get(index).copied().flatten();
+        TimelineStep::from_block(index, block, action, t_s, unix_ms)
+    }
+}
+
+/// The command-line and file name of an agent.
+pub fn agent_name(agent: StudyAgent) -> &'static str {
+    match agent {
+        StudyAgent::Mixed => "mixed",
+        StudyAgent::Passenger => "passenger",
+        StudyAgent::Roadblock => "roadblock",
+        StudyAgent::ParkedCar => "parked-car",
+        StudyAgent::Random => "random",
+    }
+}
+
+/// The only action that moves the bus from `before` to `after`, if only one does (at
+/// a wall several can).
+fn inferred_action(before: &Field, after: &Field) -> Option<Action> {
+    let bus = before.bus();
+    let moved = after.bus();
+    let mut fitting = Action::ALL.into_iter().filter(|&a| {
+        let mv = resolve_move(bus, a);
+        bus.head.step(mv.heading) == moved.head && mv.heading == moved.heading
+    });
+    let first = fitting.next()?;
+    fitting.next().is_none().then_some(first)
+}
+
+/// Passes an agent through, noting the action of every step.
+struct ActionLog {
+    agent: Box<dyn Agent>,
+    actions: Vec<Option<Action>>,
+}
+
+impl Agent for ActionLog {
+    fn act(&mut self, field: &Field) -> Action {
+        self.agent.act(field)
+    }
+
+    fn observe(&mut self, outcome: &StepOutcome) {
+        self.actions.push(Some(outcome.action));
+        self.agent.observe(outcome);
+    }
+
+    fn policy(&self) -> Option<u8> {
+        self.agent.policy()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robotaxi::verify::verify;
+
+    #[test]
+    fn a_played_episode_is_what_the_cli_plays_and_logs_every_action() {
+        let shown = ShownEpisode::play(StudyAgent::Mixed, 7, EpisodeConfig::STUDY);
+        let (env_rng, agent_rng) = episode::seeded_rngs(7, 0);
+        let direct =
+            episode::play(Env::new(EpisodeConfig::STUDY, env_rng), MixedAgent::new(agent_rng));
+        assert_eq!(shown.recording, direct);
+        assert_eq!(shown.actions.len(), 201);
+        assert!(shown.actions[1..].iter().all(Option::is_some));
+        assert_eq!(shown.id, "mixed-seed7");
+        let counted = shown.actions.iter().flatten().filter(|&&a| a == Action::Keep).count() as i64;
+        assert_eq!(direct.statistic("action_counter_0"), Some(counted));
+    }
+
+    #[test]
+    fn inferred_actions_agree_with_the_logged_ones() {
+        let shown = ShownEpisode::play(StudyAgent::Random, 3, EpisodeConfig::STUDY);
+        assert!(verify(&shown.recording, EpisodeConfig::STUDY).violations.is_empty());
+        let mut known = 0;
+        for (i, pair) in shown.recording.steps.windows(2).enumerate() {
+            if let Some(action) = inferred_action(&pair[0].field, &pair[1].field) {
+                known += 1;
+                let logged = shown.actions[i + 1].unwrap();
+                let bus = pair[0].field.bus();
+                assert_eq!(resolve_move(bus, action), resolve_move(bus, logged));
+            }
+        }
+        assert!(known > 100, "{known}");
+    }
+}

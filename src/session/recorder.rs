@@ -1,0 +1,302 @@
+//! Writing sessions: live, appending and syncing as it goes ([`Recorder`]), or whole
+//! from parts known in advance ([`write_session`], for imports and simulated cohorts).
+//!
+//! Data files are only ever created new and appended to; `session.json` is the one file
+//! rewritten, atomically (a temporary file renamed over it), when the session ends.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use super::clock;
+use super::error::SessionError;
+use super::format::{
+    ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting, EndNote,
+    LineKind, META_FILE, SessionMeta, Status, TIMELINE_FILE, TimelineStep, arrivals_file,
+    openface_file, round_us,
+};
+use super::name;
+use crate::reactions::annotations::Annotations;
+
+/// Data is synced to disk at least this often while recording.
+pub const SYNC_INTERVAL: Duration = Duration::from_millis(500);
+
+/// A session being recorded.
+#[derive(Debug)]
+pub struct Recorder {
+    dir: PathBuf,
+    meta: SessionMeta,
+    timeline: Appender,
+    clock: Appender,
+    /// The reaction segment being written, created with its first line.
+    segment: Option<Segment>,
+    /// Segments begun so far.
+    segments: usize,
+    /// `(arrival, timestamp)` of every frame, per segment, for the final estimate.
+    pairs: Vec<Vec<(f64, f64)>>,
+    last_sync: Instant,
+}
+
+#[derive(Debug)]
+struct Segment {
+    csv: Appender,
+    arrivals: Appender,
+    lines: usize,
+}
+
+/// A data file opened for appending that was created new.
+#[derive(Debug)]
+struct Appender {
+    path: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl Appender {
+    fn create(path: PathBuf) -> Result<Self, SessionError> {
+        let file = create_new(&path)?;
+        Ok(Self { path, out: BufWriter::new(file) })
+    }
+
+    fn write(&mut self, text: &[u8]) -> Result<(), SessionError> {
+        self.out.write_all(text).map_err(|source| self.error(source))
+    }
+
+    fn flush(&mut self, sync: bool) -> Result<(), SessionError> {
+        self.out.flush().map_err(|source| self.error(source))?;
+        if sync {
+            self.out.get_ref().sync_data().map_err(|source| self.error(source))?;
+        }
+        Ok(())
+    }
+
+    fn error(&self, source: std::io::Error) -> SessionError {
+        SessionError::Write { path: self.path.clone(), source }
+    }
+}
+
+impl Recorder {
+    /// Starts a session named `base` (or `base-2`, ... when taken) inside the sessions
+    /// folder `parent`, with `meta` as its metadata (`id` and `status` are set here).
+    pub fn create(parent: &Path, base: &str, mut meta: SessionMeta) -> Result<Self, SessionError> {
+        let (id, dir) = name::claim(parent, base)?;
+        meta.id = id;
+        meta.status = Status::Recording;
+        write_meta(&dir, &meta)?;
+        let timeline = Appender::create(dir.join(TIMELINE_FILE))?;
+        let clock = Appender::create(dir.join(CLOCK_FILE))?;
+        sync_dir(&dir);
+        Ok(Self {
+            dir,
+            meta,
+            timeline,
+            clock,
+            segment: None,
+            segments: 0,
+            pairs: Vec::new(),
+            last_sync: Instant::now(),
+        })
+    }
+
+    /// The session's folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    pub fn meta(&self) -> &SessionMeta {
+        &self.meta
+    }
+
+    /// Appends one step of the timeline.
+    pub fn step(&mut self, step: &TimelineStep) -> Result<(), SessionError> {
+        let mut line = serde_json::to_vec(step).map_err(|e| self.timeline.error(e.into()))?;
+        line.push(b'\n');
+        self.timeline.write(&line)
+    }
+
+    /// Appends the header line of the reaction stream.
+    pub fn header(&mut self, text: &str, arrival_s: f64) -> Result<(), SessionError> {
+        self.line(text, arrival_s, LineKind::Header)
+    }
+
+    /// Appends a data line and notes its timestamp for the clock estimate.
+    pub fn frame(
+        &mut self,
+        text: &str,
+        arrival_s: f64,
+        timestamp_s: f64,
+    ) -> Result<(), SessionError> {
+        self.line(text, arrival_s, LineKind::Frame)?;
+        if let Some(pairs) = self.pairs.last_mut() {
+            // As stored in arrivals.csv, so readers recompute the same estimate.
+            pairs.push((round_us(arrival_s), timestamp_s));
+        }
+        Ok(())
+    }
+
+    /// Appends a line that could not be used, marked as such.
+    pub fn bad_line(&mut self, text: &str, arrival_s: f64) -> Result<(), SessionError> {
+        self.line(text, arrival_s, LineKind::Bad)
+    }
+
+    /// The OpenFace output started over: later lines go to a new segment.
+    pub fn restart_reactions(&mut self) -> Result<(), SessionError> {
+        if let Some(mut segment) = self.segment.take() {
+            segment.csv.flush(true)?;
+            segment.arrivals.flush(true)?;
+        }
+        Ok(())
+    }
+
+    fn line(&mut self, text: &str, arrival_s: f64, kind: LineKind) -> Result<(), SessionError> {
+        let segment = if let Some(segment) = &mut self.segment {
+            segment
+        } else {
+            self.segments += 1;
+            self.pairs.push(Vec::new());
+            let csv = Appender::create(self.dir.join(openface_file(self.segments)))?;
+            let mut arrivals = Appender::create(self.dir.join(arrivals_file(self.segments)))?;
+            arrivals.write(format!("{ARRIVALS_HEADER}\n").as_bytes())?;
+            self.segment.insert(Segment { csv, arrivals, lines: 0 })
+        };
+        segment.lines += 1;
+        let mut bytes = Vec::with_capacity(text.len() + 1);
+        bytes.extend_from_slice(text.as_bytes());
+        bytes.push(b'\n');
+        segment.csv.write(&bytes)?;
+        let row = Arrival { line: segment.lines, arrival_s, kind }.to_row();
+        segment.arrivals.write(row.as_bytes())
+    }
+
+    /// The segment the next clock sample belongs to (1-based; 0 before any line).
+    pub fn segment(&self) -> usize {
+        self.segments
+    }
+
+    /// Appends a clock-alignment sample.
+    pub fn clock_sample(&mut self, sample: &ClockSample) -> Result<(), SessionError> {
+        let mut line = serde_json::to_vec(sample).map_err(|e| self.clock.error(e.into()))?;
+        line.push(b'\n');
+        self.clock.write(&line)
+    }
+
+    /// Hands everything written to the system, and syncs it to disk when the last sync
+    /// is [`SYNC_INTERVAL`] ago.
+    pub fn flush(&mut self) -> Result<(), SessionError> {
+        let sync = self.last_sync.elapsed() >= SYNC_INTERVAL;
+        self.flush_all(sync)?;
+        if sync {
+            self.last_sync = Instant::now();
+        }
+        Ok(())
+    }
+
+    fn flush_all(&mut self, sync: bool) -> Result<(), SessionError> {
+        self.timeline.flush(sync)?;
+        self.clock.flush(sync)?;
+        if let Some(segment) = &mut self.segment {
+            segment.csv.flush(sync)?;
+            segment.arrivals.flush(sync)?;
+        }
+        Ok(())
+    }
+
+    /// Finalises the session: syncs the data, adds the annotations if any, and rewrites
+    /// `session.json` with the status, how it ended and the clock estimates.
+    pub fn finish(
+        mut self,
+        status: Status,
+        end: EndNote,
+        annotations: Option<&Annotations>,
+    ) -> Result<PathBuf, SessionError> {
+        self.flush_all(true)?;
+        if let Some(annotations) = annotations {
+            write_new(&self.dir.join(ANNOTATIONS_FILE), annotations.to_json().as_bytes())?;
+        }
+        if matches!(self.meta.clock, ClockSetting::Estimated { .. }) {
+            let segments =
+                self.pairs.iter().filter_map(|p| clock::estimate(p.iter().copied())).collect();
+            self.meta.clock = ClockSetting::Estimated { segments };
+        }
+        self.meta.status = status;
+        self.meta.end = Some(end);
+        write_meta(&self.dir, &self.meta)?;
+        Ok(self.dir)
+    }
+}
+
+/// A whole session's contents, for [`write_session`].
+#[derive(Debug, Clone, Copy)]
+pub struct SessionParts<'a> {
+    pub steps: &'a [TimelineStep],
+    /// The reaction CSV, written byte for byte.
+    pub openface: Option<&'a [u8]>,
+    pub annotations: Option<&'a Annotations>,
+}
+
+/// Writes a complete session named `base` (or `base-2`, ...) inside `parent`; returns
+/// its folder. `session.json` comes last, so a folder without it was cut short.
+pub fn write_session(
+    parent: &Path,
+    base: &str,
+    mut meta: SessionMeta,
+    parts: SessionParts<'_>,
+) -> Result<PathBuf, SessionError> {
+    let (id, dir) = name::claim(parent, base)?;
+    meta.id = id;
+    let mut timeline = Vec::new();
+    for step in parts.steps {
+        serde_json::to_writer(&mut timeline, step)
+            .map_err(|e| SessionError::Write { path: dir.join(TIMELINE_FILE), source: e.into() })?;
+        timeline.push(b'\n');
+    }
+    write_new(&dir.join(TIMELINE_FILE), &timeline)?;
+    if let Some(csv) = parts.openface {
+        write_new(&dir.join(openface_file(1)), csv)?;
+    }
+    if let Some(annotations) = parts.annotations {
+        write_new(&dir.join(ANNOTATIONS_FILE), annotations.to_json().as_bytes())?;
+    }
+    write_meta(&dir, &meta)?;
+    Ok(dir)
+}
+
+/// Writes `session.json` atomically: a temporary file, synced, renamed over it.
+fn write_meta(dir: &Path, meta: &SessionMeta) -> Result<(), SessionError> {
+    let path = dir.join(META_FILE);
+    let temporary = dir.join(format!("{META_FILE}.tmp"));
+    let write_error = |source| SessionError::Write { path: path.clone(), source };
+    let mut text = serde_json::to_string_pretty(meta).map_err(|e| write_error(e.into()))?;
+    text.push('\n');
+    let mut file = File::create(&temporary).map_err(write_error)?;
+    file.write_all(text.as_bytes()).map_err(write_error)?;
+    file.sync_data().map_err(write_error)?;
+    std::fs::rename(&temporary, &path).map_err(write_error)?;
+    sync_dir(dir);
+    Ok(())
+}
+
+/// Creates a file that must not exist yet.
+fn create_new(path: &Path) -> Result<File, SessionError> {
+    File::options()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .map_err(|source| SessionError::Create { path: path.to_owned(), source })
+}
+
+/// Writes a new file whole and syncs it.
+fn write_new(path: &Path, contents: &[u8]) -> Result<(), SessionError> {
+    let mut file = create_new(path)?;
+    let error = |source| SessionError::Write { path: path.to_owned(), source };
+    file.write_all(contents).map_err(error)?;
+    file.sync_data().map_err(error)
+}
+
+/// Makes a folder's new entries durable (their names, not only their data).
+fn sync_dir(dir: &Path) {
+    // Some file systems cannot sync a folder; the files' own data is synced regardless.
+    if let Ok(folder) = File::open(dir) {
+        let _ = folder.sync_all();
+    }
+}

@@ -1,0 +1,113 @@
+//! The live-session view: the episode view with a status panel of the reaction source
+//! and the recording below it.
+
+use std::time::Duration;
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Paragraph, Widget};
+
+use super::TooSmall;
+use super::episode::{self, EpisodeView};
+use super::theme::Theme;
+use crate::app::keymap::LIVE;
+use crate::app::live::{LiveSnapshot, RecordingState, SourceStatus};
+
+/// The smallest terminal the view works in.
+pub const MIN_SIZE: (u16, u16) = (episode::MIN_SIZE.0, episode::MIN_SIZE.1 + STATUS_HEIGHT);
+const STATUS_HEIGHT: u16 = 2;
+/// A source silent for this long is flagged.
+const STALL: Duration = Duration::from_secs(1);
+
+/// Draws a live session.
+///
+/// ```text
+/// ┌ Robotaxi · participant · episode ┐┌ Episode ──┐
+/// │            the field             ││ figures   │
+/// └──────────────────────────────────┘└───────────┘
+///  hint line (keys)
+///  ● REC session · source (SIMULATED)
+///  fps · last frame · tracked · bad lines · clock offset ± spread
+/// ```
+pub struct LiveView<'a> {
+    pub snapshot: LiveSnapshot<'a>,
+    pub theme: &'a Theme,
+}
+
+impl Widget for LiveView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
+            TooSmall { needed: MIN_SIZE, theme: self.theme }.render(area, buf);
+            return;
+        }
+        let [episode_area, status_area] =
+            Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_HEIGHT)]).areas(area);
+        let help = self.snapshot.help.then_some("Live session keys");
+        EpisodeView { snapshot: self.snapshot.episode, keys: LIVE, help, theme: self.theme }
+            .render(episode_area, buf);
+        let lines = vec![self.recording_line(), self.source_line(self.snapshot.source)];
+        Paragraph::new(lines).render(status_area, buf);
+    }
+}
+
+impl LiveView<'_> {
+    fn recording_line(&self) -> Line<'static> {
+        let theme = self.theme;
+        let (mark, style) = match self.snapshot.recording {
+            RecordingState::Recording => ("● REC".to_owned(), theme.negative),
+            RecordingState::Tail { remaining } => {
+                (format!("● REC +{:.0} s", remaining.as_secs_f64().ceil()), theme.negative)
+            }
+            RecordingState::Done => ("■ saved".to_owned(), theme.positive),
+            RecordingState::Failed(error) => (format!("✖ NOT RECORDING: {error}"), theme.warning),
+        };
+        let source = self.snapshot.source;
+        let mut spans = vec![
+            Span::raw(" "),
+            Span::styled(mark, style),
+            Span::styled(format!(" {} ", self.snapshot.session), theme.value),
+            Span::styled("· ", theme.dim),
+        ];
+        if source.simulated {
+            spans.push(Span::styled("SIMULATED ", theme.simulated));
+        }
+        spans.push(Span::styled(source.label.to_owned(), theme.text));
+        Line::from(spans)
+    }
+
+    fn source_line(&self, source: SourceStatus<'_>) -> Line<'static> {
+        let theme = self.theme;
+        let mut spans = vec![Span::raw(" ")];
+        let stalled = match source.since_last_frame {
+            None => Some("waiting for the first frame".to_owned()),
+            Some(since) if since >= STALL => {
+                Some(format!("no frames for {:.1} s", since.as_secs_f64()))
+            }
+            Some(_) => None,
+        };
+        if let Some(stalled) = stalled {
+            spans.push(Span::styled(stalled, theme.warning));
+        } else {
+            spans.push(Span::styled(format!("{:.1} fps", source.fps), theme.value));
+        }
+        let tracked =
+            source.tracking.map_or_else(|| "-".to_owned(), |r| format!("{:.0}%", r * 100.0));
+        spans.push(Span::styled(format!(" · tracked {tracked}"), theme.text));
+        let bad_style = if source.bad_lines > 0 { theme.warning } else { theme.text };
+        spans.push(Span::styled(" · ", theme.text));
+        spans.push(Span::styled(format!("bad lines {}", source.bad_lines), bad_style));
+        let clock = source.clock.map_or_else(
+            || "clock -".to_owned(),
+            |c| format!("clock {:+.3} ± {:.3} s", c.offset_s, c.spread_s),
+        );
+        spans.push(Span::styled(format!(" · {clock}"), theme.text));
+        if source.restarts > 0 {
+            spans.push(Span::styled(format!(" · restarted {}x", source.restarts), theme.warning));
+        }
+        if let Some(problem) = source.problem {
+            spans.push(Span::styled(format!(" · {problem}"), theme.warning));
+        }
+        Line::from(spans)
+    }
+}

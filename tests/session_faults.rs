@@ -1,0 +1,310 @@
+//! Sessions survive faults: a recording killed with SIGKILL keeps everything up to the
+//! last second, SIGTERM and SIGHUP finalise it, torn last lines are recovered with a
+//! note, corrupt lines are reported with their line, names cannot escape the folder.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::Duration;
+
+use empathic::reactions::observer::{Difficulty, Population, simulate};
+use empathic::reactions::openface::parse_csv;
+use empathic::robotaxi::EpisodeConfig;
+use empathic::robotaxi::episode::{observer_timeline, steady_step_times};
+use empathic::session::format::{ClockSetting, ReactionOrigin, SessionMeta, Status};
+use empathic::session::plan::ShownEpisode;
+use empathic::session::{Recorder, Session};
+use empathic::study::protocol::StudyAgent;
+use support::{empathic, stderr};
+
+/// Capture started 3 s before the session clock's zero; lines arrive 20 ms late.
+const OFFSET_S: f64 = -3.0;
+const LATENCY_S: f64 = 0.02;
+
+/// A session recorded in-process and dropped without finishing, as a killed process
+/// leaves it: 10 steps at 2 steps/s and the simulated reactions to them.
+fn cut_off_session(parent: &Path) -> PathBuf {
+    let config = EpisodeConfig { steps: 10, ..EpisodeConfig::STUDY };
+    let shown = ShownEpisode::play(StudyAgent::Mixed, 1, config);
+    let clock = ClockSetting::Estimated { segments: Vec::new() };
+    let meta = SessionMeta::new("p1", &shown, ReactionOrigin::Stdin, clock);
+    let mut recorder = Recorder::create(parent, "p1-e1", meta).unwrap();
+    let times = steady_step_times(shown.recording.steps.len(), 2.0);
+    for step in shown.timeline_steps(&times, None) {
+        recorder.step(&step).unwrap();
+    }
+    let person = Population::new(1, Difficulty::Easy).person(0);
+    let csv = simulate(&person, &observer_timeline(&shown.recording, &times), 0).csv;
+    let frames = parse_csv(csv.as_bytes(), "sim").unwrap().frames;
+    let mut lines = csv.lines();
+    recorder.header(lines.next().unwrap(), 0.0).unwrap();
+    for (line, frame) in lines.zip(&frames) {
+        let arrival = frame.timestamp + OFFSET_S + LATENCY_S;
+        recorder.frame(line, arrival, frame.timestamp).unwrap();
+    }
+    recorder.flush().unwrap();
+    recorder.dir().to_owned()
+}
+
+fn append(path: &Path, bytes: &[u8]) {
+    std::fs::OpenOptions::new().append(true).open(path).unwrap().write_all(bytes).unwrap();
+}
+
+fn replace_line(path: &Path, line: usize, text: &str) {
+    let content = std::fs::read_to_string(path).unwrap();
+    let mut lines: Vec<&str> = content.lines().collect();
+    lines[line - 1] = text;
+    std::fs::write(path, lines.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn a_session_that_was_never_finalised_opens_with_a_note() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = cut_off_session(dir.path());
+    let session = Session::open(&path).unwrap();
+    assert_eq!(session.meta.status, Status::Recording);
+    assert_eq!(session.step_count(), 10);
+    assert_eq!(session.frame_count(), 151);
+    let offset = session.offset_s().unwrap();
+    assert!((offset - (OFFSET_S + LATENCY_S)).abs() < 1e-6, "{offset}");
+    let notes: Vec<String> = session.recovered.iter().map(ToString::to_string).collect();
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(notes[0].contains("session.json: the recording was not finalised"), "{notes:?}");
+}
+
+#[test]
+fn torn_last_lines_are_dropped_with_a_note_naming_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = cut_off_session(dir.path());
+    let timeline = std::fs::read_to_string(path.join("timeline.jsonl")).unwrap();
+    let last = timeline.lines().last().unwrap();
+    append(&path.join("timeline.jsonl"), &last.as_bytes()[..last.len() / 2]);
+    let csv = std::fs::read_to_string(path.join("openface.csv")).unwrap();
+    let row = csv.lines().last().unwrap();
+    append(&path.join("openface.csv"), &row.as_bytes()[..row.len() / 3]);
+    append(&path.join("arrivals.csv"), b"153,2.9");
+
+    let session = Session::open(&path).unwrap();
+    assert_eq!(session.step_count(), 10, "the torn step is dropped, the others kept");
+    assert_eq!(session.frame_count(), 151);
+    let notes: Vec<String> = session.recovered.iter().map(ToString::to_string).collect();
+    let has = |needle: &str| notes.iter().any(|n| n.contains(needle));
+    assert!(has("timeline.jsonl:12: the last line was cut off mid-write"), "{notes:?}");
+    assert!(has("kept the 11 steps before it"), "{notes:?}");
+    assert!(has("openface.csv:153: the last line was cut off"), "{notes:?}");
+    assert!(has("arrivals.csv:154: the last line was cut off"), "{notes:?}");
+
+    let output = empathic(&["session", "check", path.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = support::stdout(&output);
+    assert!(text.contains("recovered: ") && text.contains("timeline.jsonl:12"), "{text}");
+}
+
+#[test]
+fn a_corrupt_line_inside_a_file_is_reported_with_its_number() {
+    let cases: [(&str, usize, &str, &str); 4] = [
+        (
+            "timeline.jsonl",
+            5,
+            "{\"step\":4,\"t_s\":",
+            "timeline.jsonl:5: not a valid line of steps",
+        ),
+        ("openface.csv", 10, "10, 0, 0.3, oops", "openface.csv:10: column `confidence`"),
+        ("arrivals.csv", 7, "6,0.5,maybe", "arrivals.csv:7: `maybe` is not header, frame or bad"),
+        ("timeline.jsonl", 3, "{\"step\":7}", "timeline.jsonl:3: not a valid line of steps"),
+    ];
+    for (file, line, text, expected) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let path = cut_off_session(dir.path());
+        replace_line(&path.join(file), line, text);
+        let error = Session::open(&path).unwrap_err().to_string();
+        assert!(error.contains(expected), "{file}: {error}");
+        let output = empathic(&["session", "check", dir.path().to_str().unwrap()]);
+        assert_eq!(output.status.code(), Some(1), "{file}");
+        assert!(support::stdout(&output).contains("UNUSABLE"), "{file}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = cut_off_session(dir.path());
+    let steps = std::fs::read_to_string(path.join("timeline.jsonl")).unwrap();
+    let swapped = steps.replacen("{\"step\":3,", "{\"step\":4,", 1);
+    std::fs::write(path.join("timeline.jsonl"), swapped).unwrap();
+    let error = Session::open(&path).unwrap_err().to_string();
+    assert!(error.contains("timeline.jsonl:4: step 4 where step 3 was due"), "{error}");
+}
+
+#[test]
+fn session_json_mistakes_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = cut_off_session(dir.path());
+    let meta = std::fs::read_to_string(path.join("session.json")).unwrap();
+    std::fs::write(
+        path.join("session.json"),
+        meta.replace("\"format_version\": 1", "\"format_version\": 9"),
+    )
+    .unwrap();
+    let error = Session::open(&path).unwrap_err().to_string();
+    assert!(error.contains("session.json: session format version 9 is not supported"), "{error}");
+    std::fs::write(path.join("session.json"), &meta[..meta.len() / 2]).unwrap();
+    let error = Session::open(&path).unwrap_err().to_string();
+    assert!(error.contains("session.json:"), "{error}");
+    std::fs::remove_file(path.join("session.json")).unwrap();
+    let error = Session::open(&path).unwrap_err().to_string();
+    assert!(error.contains("is not a session folder"), "{error}");
+}
+
+/// A headless recording at 10 steps/s with the simulated observer.
+fn start_recording(out: &Path) -> (Child, Receiver<String>) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_empathic"))
+        .args(["record", "--headless", "--pace", "10", "--participant", "p1", "--tail", "0"])
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (sender, lines) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            if sender.send(line.unwrap()).is_err() {
+                break;
+            }
+        }
+    });
+    (child, lines)
+}
+
+/// The next line starting with `prefix`, within a generous timeout.
+fn line_starting(lines: &Receiver<String>, prefix: &str) -> String {
+    loop {
+        let line = lines.recv_timeout(Duration::from_secs(60)).expect("the recording reports");
+        if line.starts_with(prefix) {
+            return line;
+        }
+    }
+}
+
+/// The number after `key ` in a progress line.
+fn figure(line: &str, key: &str) -> f64 {
+    let rest = &line[line.find(key).unwrap() + key.len()..];
+    let number: String = rest.chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+    number.parse().unwrap()
+}
+
+#[test]
+fn a_recording_killed_with_sigkill_keeps_everything_up_to_the_last_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut child, lines) = start_recording(dir.path());
+    let folder =
+        PathBuf::from(line_starting(&lines, "recording ").trim_start_matches("recording "));
+    let progress = line_starting(&lines, "t=3.");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let reported_step = figure(&progress, "step ") as usize;
+    let reported_frames = figure(&progress, "frames ") as usize;
+    let t = figure(&progress, "t=");
+
+    let session = Session::open(&folder).unwrap();
+    assert_eq!(session.meta.status, Status::Recording);
+    assert!(session.step_count() >= reported_step, "{} < {reported_step}", session.step_count());
+    assert!(
+        session.frame_count() >= reported_frames,
+        "{} < {reported_frames}",
+        session.frame_count()
+    );
+    let last_arrival = session.segments[0].arrivals.iter().flatten().copied().fold(0.0, f64::max);
+    assert!(last_arrival >= t - 1.0, "reactions up to {last_arrival} s of {t} s");
+    let last_step = session.steps.last().unwrap().t_s;
+    assert!(last_step >= t - 1.0, "steps up to {last_step} s of {t} s");
+    let offset = session.offset_s().unwrap();
+    assert!(offset.abs() < 0.2, "the simulated observer starts with the session: {offset}");
+    assert!(session.recovered.iter().any(|r| r.message.contains("not finalised")));
+    assert!(session.untrainable().is_none());
+}
+
+#[test]
+fn sigterm_and_sighup_finalise_the_session() {
+    let runs: Vec<_> = ["TERM", "HUP"]
+        .into_iter()
+        .map(|signal| {
+            let dir = tempfile::tempdir().unwrap();
+            let (child, lines) = start_recording(dir.path());
+            (signal, dir, child, lines)
+        })
+        .collect();
+    for (signal, _dir, mut child, lines) in runs {
+        let folder =
+            PathBuf::from(line_starting(&lines, "recording ").trim_start_matches("recording "));
+        line_starting(&lines, "t=1.");
+        let status =
+            Command::new("kill").arg(format!("-{signal}")).arg(child.id().to_string()).status();
+        assert!(status.unwrap().success());
+        assert!(child.wait().unwrap().success(), "SIG{signal}");
+        let saved = line_starting(&lines, "saved ");
+        assert!(saved.contains(": aborted,"), "{saved}");
+        let session = Session::open(&folder).unwrap();
+        assert_eq!(session.meta.status, Status::Aborted, "SIG{signal}");
+        assert_eq!(session.meta.end.as_ref().unwrap().reason, "stopped by a signal");
+        assert!(session.recovered.is_empty(), "{:?}", session.recovered);
+        let ClockSetting::Estimated { segments } = &session.meta.clock else {
+            panic!("a live session estimates its clock");
+        };
+        assert_eq!(segments.len(), 1);
+        assert!((segments[0].offset_s - session.offset_s().unwrap()).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn names_are_checked_and_sessions_never_overwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sessions");
+    let out_arg = out.to_str().unwrap();
+    for (participant, reason) in [("../evil", "`..`"), ("/abs", "absolute"), ("a/b", "separator")] {
+        let output =
+            empathic(&["record", "--headless", "--participant", participant, "--out", out_arg]);
+        assert_eq!(output.status.code(), Some(2), "{participant}");
+        let message = stderr(&output);
+        assert!(message.contains("bad participant") && message.contains(reason), "{message}");
+    }
+    assert!(!dir.path().join("evil").exists());
+    let args = [
+        "record",
+        "--headless",
+        "--participant",
+        "p2",
+        "--steps",
+        "3",
+        "--pace",
+        "50",
+        "--tail",
+        "0",
+    ];
+    for _ in 0..2 {
+        let mut all = args.to_vec();
+        all.extend(["--out", out_arg]);
+        let output = empathic(&all);
+        assert!(output.status.success(), "{}", stderr(&output));
+    }
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["p2-mixed-seed0", "p2-mixed-seed0-2"]);
+    let output = empathic(&[
+        "record",
+        "--headless",
+        "--participant",
+        "p2",
+        "--name",
+        "x/y",
+        "--out",
+        out_arg,
+    ]);
+    assert!(stderr(&output).contains("bad session name \"x/y\""), "{}", stderr(&output));
+}
