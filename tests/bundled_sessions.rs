@@ -1,0 +1,80 @@
+//! The bundled cohort in `sessions/` regenerates byte for byte with the command its
+//! README gives, and is usable as it is.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use empathic::reactions::features::Stride;
+use empathic::session::SessionSet;
+use support::{empathic, stderr, stdout};
+
+fn bundled() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions")
+}
+
+/// Every file under `root` but the README, by relative path.
+fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut folders = vec![root.to_owned()];
+    while let Some(folder) = folders.pop() {
+        for entry in std::fs::read_dir(&folder).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                folders.push(path);
+            } else if path.file_name().is_some_and(|n| n != "README.md") {
+                let relative = path.strip_prefix(root).unwrap().to_owned();
+                out.insert(relative, std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_bundled_cohort_regenerates_byte_for_byte() {
+    let readme = std::fs::read_to_string(bundled().join("README.md")).unwrap();
+    let args = "simulate cohort --subjects 3 --played 3 --agent-seed 2020 \\\n    --steps 40 --seed 2020 --difficulty easy --out sessions";
+    assert!(readme.contains(args), "the README gives the command this test runs");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sessions");
+    let mut command: Vec<&str> = args.split_whitespace().filter(|w| *w != "\\").collect();
+    command.pop();
+    command.push(out.to_str().unwrap());
+    let output = empathic(&command);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let (committed, regenerated) = (files(&bundled()), files(&out));
+    assert_eq!(committed.keys().collect::<Vec<_>>(), regenerated.keys().collect::<Vec<_>>());
+    for (path, bytes) in &committed {
+        assert!(
+            regenerated[path] == *bytes,
+            "{} differs from a fresh run; regenerate sessions/ as its README says",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn the_bundled_cohort_checks_clean_and_has_training_data() {
+    let output = empathic(&["session", "check", bundled().to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stdout(&output));
+    assert!(stdout(&output).ends_with("9 sessions of 3 participants: 9 usable, 0 unusable\n"));
+    let set = SessionSet::open(&[bundled()]).unwrap();
+    let groups = set.by_participant();
+    assert_eq!(groups.keys().copied().collect::<Vec<_>>(), ["sim-00", "sim-01", "sim-02"]);
+    assert!(groups.values().all(|sessions| sessions.len() == 3));
+    let (episodes, skipped) = set.training_episodes(Stride::DEFAULT);
+    assert!(skipped.is_empty(), "{skipped:?}");
+    assert_eq!(episodes.len(), 9);
+    for episode in &episodes {
+        assert!(episode.simulated);
+        assert!(episode.events.len() >= 5, "{}", episode.session);
+        assert!(episode.events.iter().all(|e| e.reaction_s.is_some() && e.object.is_some()));
+        assert!(episode.annotations.as_ref().is_some_and(|a| !a.intervals.is_empty()));
+        // 1001 rows at stride 5.
+        assert_eq!(episode.frames.len(), 201, "{}", episode.session);
+    }
+}

@@ -1,0 +1,248 @@
+//! Importing separately recorded parts: a reference episode and an OpenFace CSV with a
+//! known offset line up within a frame; exports go back to `.record` and CSV.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+use std::path::{Path, PathBuf};
+
+use empathic::reactions::features::Stride;
+use empathic::reactions::observer::{Difficulty, FPS, Population, simulate};
+use empathic::reactions::windows::event_frame;
+use empathic::robotaxi::Recording;
+use empathic::robotaxi::episode::{observer_timeline, steady_step_times};
+use empathic::session::Session;
+use empathic::timeline::{EventKind, TimedEvent, Timeline};
+use support::{empathic, stderr, stdout};
+
+/// The video started this long before the episode.
+const VIDEO_LEAD_S: f64 = 7.3;
+
+/// A simulated person watching reference episode 2 in a video that started
+/// [`VIDEO_LEAD_S`] before it: the CSV and annotations, written into `dir`.
+fn simulated_video(dir: &Path, step_times: &[f64]) -> (PathBuf, PathBuf) {
+    let recording = Recording::read(&support::reference("recordings/episode_2.record")).unwrap();
+    let timeline = observer_timeline(&recording, step_times);
+    let shifted = Timeline::new(
+        timeline.duration_s + VIDEO_LEAD_S + 4.0,
+        timeline
+            .events
+            .iter()
+            .map(|e| TimedEvent {
+                time_s: e.time_s + VIDEO_LEAD_S,
+                kind: match e.kind {
+                    EventKind::Anticipation { value, arrival_s } => {
+                        EventKind::Anticipation { value, arrival_s: arrival_s + VIDEO_LEAD_S }
+                    }
+                    ref other => other.clone(),
+                },
+            })
+            .collect(),
+    );
+    let person = Population::new(5, Difficulty::Easy).person(0);
+    let simulation = simulate(&person, &shifted, 0);
+    let csv = dir.join("video.csv");
+    let annotations = dir.join("annotations.json");
+    std::fs::write(&csv, simulation.csv).unwrap();
+    std::fs::write(&annotations, simulation.annotations.to_json()).unwrap();
+    (csv, annotations)
+}
+
+fn import(dir: &Path, offset_ms: &str, extra: &[&str]) -> Session {
+    let (csv, annotations) = simulated_video(dir, &steady_step_times(201, 1.2));
+    let out = dir.join(format!("sessions-{offset_ms}"));
+    let record = support::reference("recordings/episode_2.record");
+    let mut args = vec!["session", "import", "--participant", "p07", "--offset-ms", offset_ms];
+    args.extend(["--record", record.to_str().unwrap(), "--openface", csv.to_str().unwrap()]);
+    args.extend(["--annotations", annotations.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    args.extend(extra);
+    let output = empathic(&args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let dir = out.join("p07-episode_2");
+    assert_eq!(stdout(&output), format!("imported {}\n", dir.display()));
+    Session::open(&dir).unwrap()
+}
+
+/// How far, in seconds and in pooled frames (stride 1), the session places the rewards
+/// on the reaction clock from when the simulated person actually saw them, at worst.
+fn worst_misplacement(session: &Session) -> (f64, usize) {
+    let truth = steady_step_times(201, 1.2);
+    let frames = session.pooled_frames(Stride::LIVE);
+    let (mut seconds, mut off_by): (f64, usize) = (0.0, 0);
+    for event in session.reward_events() {
+        let placed = event.reaction_s.unwrap();
+        let actual = truth[event.step] + VIDEO_LEAD_S;
+        seconds = seconds.max((placed - actual).abs());
+        let frame = |t: f64| event_frame(&frames, t).unwrap_or(usize::MAX / 2);
+        off_by = off_by.max(frame(placed).abs_diff(frame(actual)));
+    }
+    (seconds, off_by)
+}
+
+#[test]
+fn an_import_with_a_known_offset_places_events_within_one_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = import(dir.path(), "7300", &[]);
+    assert_eq!(session.step_count(), 200);
+    assert_eq!(session.offset_s(), Some(-VIDEO_LEAD_S));
+    assert!(session.reward_events().len() > 10);
+    let (seconds, frames) = worst_misplacement(&session);
+    assert!(
+        seconds <= 1.0 / FPS && frames <= 1,
+        "events misplaced by {seconds} s, {frames} frames"
+    );
+    assert!(session.annotations.as_ref().is_some_and(|a| !a.intervals.is_empty()));
+    assert!(!session.meta.simulated, "an import says where the CSV came from, not what made it");
+
+    // The same parts imported without the offset are visibly out of line.
+    let wrong = import(dir.path(), "0", &[]);
+    let (seconds, frames) = worst_misplacement(&wrong);
+    assert!(seconds > 7.0 && frames > 200, "{seconds} s, {frames} frames");
+}
+
+#[test]
+fn given_step_times_are_kept_and_bad_ones_name_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    // Reward steps stay on screen half a second longer, as in the study's playback.
+    let recording = Recording::read(&support::reference("recordings/episode_2.record")).unwrap();
+    let mut times = vec![0.0];
+    for step in &recording.steps[1..] {
+        let hold = if step.reward != 0 { 0.5 } else { 0.0 };
+        times.push(times.last().unwrap() + 1.0 / 1.2 + hold);
+    }
+    let file = dir.path().join("times.txt");
+    let text = times.iter().map(f64::to_string).collect::<Vec<_>>().join("\n");
+    std::fs::write(&file, format!("# shown at\n{text}\n")).unwrap();
+    let (csv, _) = simulated_video(dir.path(), &times);
+    let record = support::reference("recordings/episode_2.record");
+    let out = dir.path().join("sessions");
+    let args = |times: &Path| {
+        let mut args = vec!["session", "import", "--participant", "p1", "--offset-ms", "7300"];
+        args.extend(["--record", record.to_str().unwrap(), "--openface", csv.to_str().unwrap()]);
+        args.extend(["--step-times", times.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        args.iter().map(|s| (*s).to_owned()).collect::<Vec<String>>()
+    };
+    let run = |args: Vec<String>| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        empathic(&args)
+    };
+    let output = run(args(&file));
+    assert!(output.status.success(), "{}", stderr(&output));
+    let session = Session::open(&out.join("p1-episode_2")).unwrap();
+    let stored = session.step_times();
+    assert!(stored.iter().zip(&times).all(|(a, b)| (a - b).abs() < 1e-6));
+    assert_eq!(session.meta.steps_per_second, None);
+
+    std::fs::write(&file, "0\n0.8\nsoon\n").unwrap();
+    let output = run(args(&file));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("times.txt:3: `soon` is not a time in seconds"),
+        "{}",
+        stderr(&output)
+    );
+    std::fs::write(&file, "0\n0.8\n0.5\n").unwrap();
+    assert!(stderr(&run(args(&file))).contains("times.txt:3: 0.5 s is before the step before it"));
+    std::fs::write(&file, "0\n0.8\n").unwrap();
+    assert!(
+        stderr(&run(args(&file)))
+            .contains("201 blocks (the initial field and each step) but 2 step times")
+    );
+}
+
+#[test]
+fn exports_round_trip_to_record_and_write_features_and_windows() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = import(dir.path(), "7300", &[]);
+    let folder = session.dir.to_str().unwrap().to_owned();
+    let record = dir.path().join("back.record");
+    let features = dir.path().join("features.csv");
+    let windows = dir.path().join("windows.csv");
+    let output = empathic(&[
+        "session",
+        "export",
+        &folder,
+        "--record",
+        record.to_str().unwrap(),
+        "--features",
+        features.to_str().unwrap(),
+        "--windows",
+        windows.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let verified = empathic(&["robotaxi", "verify", record.to_str().unwrap()]);
+    assert!(verified.status.success(), "{}", stdout(&verified));
+    assert!(stdout(&verified).contains("200 transitions, 0 violations"));
+    let original = Recording::read(&support::reference("recordings/episode_2.record")).unwrap();
+    let back = Recording::read(&record).unwrap();
+    let blocks = |r: &Recording| {
+        r.steps
+            .iter()
+            .map(|s| {
+                (s.field.clone(), s.reward, s.end, s.punch, s.last_punched, s.heading, s.policy)
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(blocks(&back), blocks(&original));
+    for name in [
+        "sum_episode_rewards",
+        "good_fruits_eaten",
+        "bad_fruits_eaten",
+        "lava_crossed",
+        "timesteps_survived",
+    ] {
+        assert_eq!(back.statistic(name), original.statistic(name), "{name}");
+    }
+
+    let features = std::fs::read_to_string(features).unwrap();
+    let header = features.lines().next().unwrap();
+    assert!(header.starts_with("frame,reaction_s,session_s,AU01_c,"));
+    assert_eq!(header.split(',').count(), 3 + 89);
+    assert_eq!(features.lines().count() - 1, session.pooled_frames(Stride::DEFAULT).len());
+    let windows = std::fs::read_to_string(windows).unwrap();
+    let header = windows.lines().next().unwrap();
+    assert_eq!(header.split(',').count(), 6 + 13 * 89);
+    let events = session.reward_events().len();
+    assert_eq!(windows.lines().count() - 1, events, "every event lies inside the video");
+    let again = empathic(&["session", "export", &folder, "--record", record.to_str().unwrap()]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(stderr(&again).contains("never overwritten"), "{}", stderr(&again));
+}
+
+#[test]
+fn import_mistakes_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("short.csv");
+    std::fs::write(&csv, "frame, timestamp, confidence\n1, 0.0, 0.9\n").unwrap();
+    let record = support::reference("recordings/episode_2.record");
+    let out = dir.path().join("out");
+    let output = empathic(&[
+        "session",
+        "import",
+        "--participant",
+        "p1",
+        "--record",
+        record.to_str().unwrap(),
+        "--openface",
+        csv.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("short.csv: missing column `success`"), "{}", stderr(&output));
+    assert!(!out.join("p1-episode_2").exists(), "nothing is written for a failed import");
+    let output = empathic(&[
+        "session",
+        "import",
+        "--participant",
+        "p 1",
+        "--record",
+        record.to_str().unwrap(),
+        "--openface",
+        csv.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(stderr(&output).contains("bad participant \"p 1\""), "{}", stderr(&output));
+}
