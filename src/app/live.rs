@@ -266,17 +266,11 @@ impl LiveSession {
         let Some(observer) = &self.observer else {
             return;
         };
+        let kinds = self.cues.get(index).map_or(&[][..], Vec::as_slice);
         let now = self.elapsed.as_secs_f64();
-        for kind in self.cues.get(index).into_iter().flatten() {
-            let kind = match *kind {
-                EventKind::Anticipation { value, arrival_s } => EventKind::Anticipation {
-                    value,
-                    arrival_s: now + (arrival_s - index as f64) / self.steps_per_second,
-                },
-                ref other => other.clone(),
-            };
+        for event in shown_events(kinds, index, now, self.steps_per_second) {
             // A simulated source that has stopped no longer needs to know.
-            let _ = observer.send(TimedEvent { time_s: now, kind });
+            let _ = observer.send(event);
         }
     }
 
@@ -503,6 +497,26 @@ fn cues(recording: &Recording) -> Vec<Vec<EventKind>> {
     cues
 }
 
+/// The events block `index` shows at session time `now`; an approach names when the
+/// object will be reached at the pace.
+fn shown_events(
+    kinds: &[EventKind],
+    index: usize,
+    now: f64,
+    steps_per_second: f64,
+) -> impl Iterator<Item = TimedEvent> + '_ {
+    kinds.iter().map(move |kind| {
+        let kind = match *kind {
+            EventKind::Anticipation { value, arrival_s } => EventKind::Anticipation {
+                value,
+                arrival_s: now + (arrival_s - index as f64) / steps_per_second,
+            },
+            ref other => other.clone(),
+        };
+        TimedEvent { time_s: now, kind }
+    })
+}
+
 fn start_source(plan: &ReactionPlan) -> (LiveSource, Option<Sender<TimedEvent>>) {
     match plan {
         ReactionPlan::Follow(path) => (LiveSource::follow(path.clone()), None),
@@ -539,5 +553,38 @@ fn session_meta(setup: &LiveSetup, reactions: ReactionOrigin, started_unix_ms: u
         steps_per_second: Some(setup.steps_per_second),
         notes: setup.notes.clone(),
         ..SessionMeta::new(&setup.participant, &setup.episode, reactions, clock)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robotaxi::EpisodeConfig;
+    use crate::robotaxi::episode::steady_step_times;
+    use crate::study::protocol::StudyAgent;
+
+    #[test]
+    fn the_observer_is_told_what_the_study_timeline_holds_when_each_block_is_shown() {
+        let shown = ShownEpisode::play(StudyAgent::Mixed, 5, EpisodeConfig::STUDY);
+        let pace = 1.2;
+        let times = steady_step_times(shown.recording.steps.len(), pace);
+        let expected = observer_timeline(&shown.recording, &times);
+        let cues = cues(&shown.recording);
+        let mut told = Vec::new();
+        for (index, &now) in times.iter().enumerate() {
+            told.extend(shown_events(&cues[index], index, now, pace));
+        }
+        assert_eq!(told.len(), expected.events.len());
+        for (a, b) in told.iter().zip(&expected.events) {
+            assert!((a.time_s - b.time_s).abs() < 1e-9, "{a:?} {b:?}");
+            match (&a.kind, &b.kind) {
+                (
+                    EventKind::Anticipation { value: va, arrival_s: aa },
+                    EventKind::Anticipation { value: vb, arrival_s: ab },
+                ) => assert!((va - vb).abs() < 1e-12 && (aa - ab).abs() < 1e-9, "{a:?} {b:?}"),
+                (ka, kb) => assert_eq!(ka, kb),
+            }
+        }
+        assert!(told.iter().any(|e| matches!(e.kind, EventKind::Anticipation { .. })));
     }
 }

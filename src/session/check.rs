@@ -130,10 +130,9 @@ fn short(dir: &Path) -> String {
 
 impl fmt::Display for Found {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let simulated = if self.simulated { "SIMULATED " } else { "" };
         writeln!(
             f,
-            "{}: participant {}, episode {}, {}; {simulated}reactions from {}",
+            "{}: participant {}, episode {}, {}; reactions: {}",
             short(&self.dir),
             self.participant,
             self.episode,

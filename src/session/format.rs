@@ -159,7 +159,9 @@ impl ReactionOrigin {
             Self::Followed { file } => format!("OpenFace {file}"),
             Self::Stdin => "OpenFace on standard input".to_owned(),
             Self::Simulated { population_seed, difficulty, person, .. } => {
-                format!("simulated person {person} (seed {population_seed}, {difficulty})")
+                format!(
+                    "simulated observer, person {person} (seed {population_seed}, {difficulty})"
+                )
             }
             Self::Imported { file } => format!("imported {file}"),
         }

@@ -27,8 +27,8 @@ pub enum StepTimes {
 pub struct ImportSpec {
     pub record: PathBuf,
     pub openface: PathBuf,
-    /// OpenFace's `timestamp` at the moment the episode's clock was 0 (how far into the
-    /// video the episode starts), in seconds.
+    /// OpenFace's `timestamp` when the episode's first step (the initial field) was
+    /// shown (how far into the video the episode starts), in seconds.
     pub episode_start_s: f64,
     pub step_times: StepTimes,
     pub participant: String,
@@ -82,7 +82,8 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     };
     let summary = Summary::of(&episode.recording, episode.recording.episode_config().rewards);
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
-    let clock = ClockSetting::Given { offset_s: -spec.episode_start_s };
+    let first_shown = times.first().copied().unwrap_or(0.0);
+    let clock = ClockSetting::Given { offset_s: first_shown - spec.episode_start_s };
     let meta = SessionMeta {
         condition: spec.condition.clone(),
         steps_per_second,

@@ -27,8 +27,8 @@ const STALL: Duration = Duration::from_secs(1);
 /// │            the field             ││ figures   │
 /// └──────────────────────────────────┘└───────────┘
 ///  hint line (keys)
-///  ● REC session · source (SIMULATED)
-///  fps · last frame · tracked · bad lines · clock offset ± spread
+///  ● REC session · source (in the simulated style when simulated)
+///  fps · last frame · tracked · bad lines · clock offset ± spread (or the error)
 /// ```
 pub struct LiveView<'a> {
     pub snapshot: LiveSnapshot<'a>,
@@ -46,7 +46,13 @@ impl Widget for LiveView<'_> {
         let help = self.snapshot.help.then_some("Live session keys");
         EpisodeView { snapshot: self.snapshot.episode, keys: LIVE, help, theme: self.theme }
             .render(episode_area, buf);
-        let lines = vec![self.recording_line(), self.source_line(self.snapshot.source)];
+        let second = match self.snapshot.recording {
+            RecordingState::Failed(error) => {
+                Line::from(Span::styled(format!(" {error}"), self.theme.warning))
+            }
+            _ => self.source_line(self.snapshot.source),
+        };
+        let lines = vec![self.recording_line(), second];
         Paragraph::new(lines).render(status_area, buf);
     }
 }
@@ -60,20 +66,17 @@ impl LiveView<'_> {
                 (format!("● REC +{:.0} s", remaining.as_secs_f64().ceil()), theme.negative)
             }
             RecordingState::Done => ("■ saved".to_owned(), theme.positive),
-            RecordingState::Failed(error) => (format!("✖ NOT RECORDING: {error}"), theme.warning),
+            RecordingState::Failed(_) => ("✖ NOT RECORDING".to_owned(), theme.warning),
         };
         let source = self.snapshot.source;
-        let mut spans = vec![
+        let label_style = if source.simulated { theme.simulated } else { theme.text };
+        Line::from(vec![
             Span::raw(" "),
             Span::styled(mark, style),
             Span::styled(format!(" {} ", self.snapshot.session), theme.value),
             Span::styled("· ", theme.dim),
-        ];
-        if source.simulated {
-            spans.push(Span::styled("SIMULATED ", theme.simulated));
-        }
-        spans.push(Span::styled(source.label.to_owned(), theme.text));
-        Line::from(spans)
+            Span::styled(source.label.to_owned(), label_style),
+        ])
     }
 
     fn source_line(&self, source: SourceStatus<'_>) -> Line<'static> {
@@ -86,10 +89,13 @@ impl LiveView<'_> {
             }
             Some(_) => None,
         };
-        if let Some(stalled) = stalled {
-            spans.push(Span::styled(stalled, theme.warning));
-        } else {
-            spans.push(Span::styled(format!("{:.1} fps", source.fps), theme.value));
+        match (stalled, source.since_last_frame) {
+            (Some(stalled), _) => spans.push(Span::styled(stalled, theme.warning)),
+            (None, since) => {
+                spans.push(Span::styled(format!("{:.1} fps", source.fps), theme.value));
+                let since = since.unwrap_or_default().as_secs_f64();
+                spans.push(Span::styled(format!(" · last {since:.2} s"), theme.text));
+            }
         }
         let tracked =
             source.tracking.map_or_else(|| "-".to_owned(), |r| format!("{:.0}%", r * 100.0));

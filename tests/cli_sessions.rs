@@ -1,0 +1,118 @@
+//! `empathic simulate cohort`, `session check` and the help of the session commands,
+//! as a user runs them.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+use empathic::session::format::{ReactionOrigin, SessionMeta};
+use empathic::session::{Session, SessionSet};
+use insta::assert_snapshot;
+use support::{empathic, stderr, stdout};
+
+#[test]
+fn help_is_stable() {
+    assert_snapshot!("record", stdout(&empathic(&["record", "--help"])));
+    assert_snapshot!("session", stdout(&empathic(&["session", "--help"])));
+    assert_snapshot!("import", stdout(&empathic(&["session", "import", "--help"])));
+    assert_snapshot!("export", stdout(&empathic(&["session", "export", "--help"])));
+    assert_snapshot!("cohort", stdout(&empathic(&["simulate", "cohort", "--help"])));
+}
+
+#[test]
+fn a_default_cohort_watches_the_papers_episodes_three_per_person() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cohort");
+    let recordings = support::reference("recordings");
+    let output = empathic(&[
+        "simulate",
+        "cohort",
+        "--subjects",
+        "2",
+        "--seed",
+        "4",
+        "--difficulty",
+        "null",
+        "--recordings",
+        recordings.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stdout(&output)
+            .starts_with("wrote 6 SIMULATED sessions of 2 persons (population seed 4, null)")
+    );
+    let set = SessionSet::open(&[out]).unwrap();
+    assert!(set.unusable.is_empty());
+    let watched: Vec<(String, String)> =
+        set.sessions.iter().map(|s| (s.meta.participant.clone(), s.meta.episode.clone())).collect();
+    let expected = [
+        ("sim-00", "episode_2"),
+        ("sim-00", "episode_37"),
+        ("sim-00", "episode_41"),
+        ("sim-01", "episode_31"),
+        ("sim-01", "episode_37"),
+        ("sim-01", "episode_41"),
+    ];
+    let expected: Vec<(String, String)> =
+        expected.iter().map(|(p, e)| ((*p).to_owned(), (*e).to_owned())).collect();
+    assert_eq!(watched, expected);
+    let session: &Session = &set.sessions[0];
+    assert_eq!(session.step_count(), 200);
+    assert_eq!(session.frame_count(), 5001);
+    let SessionMeta { simulated, reactions, .. } = &session.meta;
+    assert!(simulated);
+    let ReactionOrigin::Simulated {
+        population_seed, difficulty, person, session: slot, live, ..
+    } = reactions
+    else {
+        panic!("{reactions:?}");
+    };
+    assert_eq!(
+        (*population_seed, difficulty.name(), *person, *slot, *live),
+        (4, "null", 0, 0, false)
+    );
+    let check = empathic(&["session", "check", dir.path().join("cohort").to_str().unwrap()]);
+    assert!(check.status.success());
+    assert!(stdout(&check).contains("reactions: simulated observer, person 1 (seed 4, null)"));
+}
+
+#[test]
+fn cohort_mistakes_are_explained() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let out = out.to_str().unwrap();
+    let output = empathic(&[
+        "simulate",
+        "cohort",
+        "--subjects",
+        "1",
+        "--seed",
+        "1",
+        "--played",
+        "0",
+        "--out",
+        out,
+    ]);
+    assert!(stderr(&output).contains("--played must be at least 1"), "{}", stderr(&output));
+    let output = empathic(&[
+        "simulate",
+        "cohort",
+        "--subjects",
+        "1",
+        "--seed",
+        "1",
+        "--episodes",
+        "99",
+        "--recordings",
+        dir.path().to_str().unwrap(),
+        "--out",
+        out,
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("episode_99.record"), "{}", stderr(&output));
+    let output = empathic(&["session", "check", dir.path().to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(1));
+    assert_eq!(stdout(&output), "no sessions found\n");
+}

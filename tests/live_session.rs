@@ -1,0 +1,180 @@
+//! A live session following a CSV that another thread writes as OpenFace would: every
+//! line recorded with its arrival, the clock offset recovered, the episode stepped at
+//! its pace, and the session complete when opened.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+use empathic::app::action::Action;
+use empathic::app::live::{LiveSession, LiveSetup, ReactionPlan, RecordingState};
+use empathic::reactions::observer::{Difficulty, Population};
+use empathic::reactions::openface::{CsvWriter, Frame};
+use empathic::robotaxi::EpisodeConfig;
+use empathic::session::format::Status;
+use empathic::session::plan::ShownEpisode;
+use empathic::session::{Alignment, Session};
+use empathic::study::protocol::StudyAgent;
+
+/// OpenFace started capturing this long before the session.
+const CAPTURE_LEAD_S: f64 = 5.0;
+
+fn frame(number: u64, timestamp: f64) -> Frame {
+    Frame {
+        frame: number,
+        timestamp,
+        confidence: 0.97,
+        success: true,
+        au_c: [0.0; 18],
+        au_r: [0.2; 17],
+        pose: [1.0, 2.0, 600.0, 0.1, 0.0, 0.0],
+    }
+}
+
+fn setup(dir: &std::path::Path, reactions: ReactionPlan) -> LiveSetup {
+    LiveSetup {
+        sessions_dir: dir.join("sessions"),
+        name: None,
+        participant: "p1".to_owned(),
+        condition: "observe".to_owned(),
+        notes: "test".to_owned(),
+        episode: ShownEpisode::play(
+            StudyAgent::Mixed,
+            3,
+            EpisodeConfig { steps: 20, ..EpisodeConfig::STUDY },
+        ),
+        steps_per_second: 20.0,
+        reactions,
+        tail: Duration::from_millis(300),
+    }
+}
+
+/// Ticks with real time until the session is complete.
+fn run(live: &mut LiveSession) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut last = Instant::now();
+    while !live.is_complete() {
+        assert!(Instant::now() < deadline, "the session never completed");
+        std::thread::sleep(Duration::from_millis(10));
+        let now = Instant::now();
+        live.update(Action::Tick(now - last));
+        last = now;
+    }
+}
+
+#[test]
+fn a_followed_csv_is_recorded_line_by_line_and_its_clock_recovered() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("webcam.csv");
+    let start = Instant::now();
+    let mut live =
+        LiveSession::start(setup(dir.path(), ReactionPlan::Follow(csv.clone())), start).unwrap();
+    let writer = std::thread::spawn(move || {
+        let mut file = std::fs::File::create(&csv).unwrap();
+        let mut text = String::new();
+        CsvWriter.write_header(&mut text);
+        file.write_all(text.as_bytes()).unwrap();
+        for n in 1..=45 {
+            text.clear();
+            CsvWriter
+                .write_row(&mut text, &frame(n, start.elapsed().as_secs_f64() + CAPTURE_LEAD_S));
+            if n == 20 {
+                text.push_str("20, 0, garbage\n");
+            }
+            file.write_all(text.as_bytes()).unwrap();
+            file.flush().unwrap();
+            std::thread::sleep(Duration::from_millis(33));
+        }
+    });
+    run(&mut live);
+    writer.join().unwrap();
+    // Lines written before the end are picked up by the last poll.
+    std::thread::sleep(Duration::from_millis(100));
+    live.update(Action::Tick(Duration::from_millis(100)));
+    let snapshot = live.snapshot();
+    assert_eq!(snapshot.recording, RecordingState::Done);
+    assert!(!snapshot.source.simulated);
+    assert!(snapshot.source.label.ends_with("webcam.csv"), "{}", snapshot.source.label);
+    assert_eq!(snapshot.source.bad_lines, 1);
+    let estimate = snapshot.source.clock.unwrap();
+    assert!((estimate.offset_s + CAPTURE_LEAD_S).abs() < 0.25, "{estimate:?}");
+    let finished = live.finish("completed").unwrap();
+    assert_eq!(finished.status, Status::Complete);
+    assert_eq!(finished.summary.steps, 20);
+
+    let session = Session::open(&finished.dir).unwrap();
+    assert!(session.recovered.is_empty(), "{:?}", session.recovered);
+    assert_eq!(session.meta.status, Status::Complete);
+    assert_eq!(session.meta.notes, "test");
+    assert_eq!(session.step_count(), 20);
+    assert_eq!(session.frame_count(), 45);
+    assert_eq!(session.segments[0].bad_lines, 1);
+    let Alignment::Estimated(stored) = session.segments[0].alignment else {
+        panic!("a followed file's clock is estimated");
+    };
+    assert!((stored.offset_s + CAPTURE_LEAD_S).abs() < 0.25, "{stored:?}");
+    assert_eq!(stored.samples, 45);
+    // The pace: 20 steps at 20 steps/s take a second (ticks on a busy machine may
+    // come late, but the schedule catches up).
+    let times = session.step_times();
+    assert!(times.windows(2).all(|w| w[0] <= w[1]));
+    assert!((times[20] - 1.0).abs() < 0.3, "{times:?}");
+    let text = std::fs::read_to_string(session.segments[0].file.clone()).unwrap();
+    assert!(text.lines().any(|l| l == "20, 0, garbage"), "bad lines are kept verbatim");
+    assert!(session.reward_events().iter().all(|e| e.reaction_s.is_some()));
+}
+
+#[test]
+fn pausing_holds_the_episode_while_reactions_keep_arriving() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = ReactionPlan::Simulated {
+        population: Population::new(1, Difficulty::Easy),
+        person: 0,
+        session: 0,
+    };
+    let mut live = LiveSession::start(setup(dir.path(), plan), Instant::now()).unwrap();
+    live.update(Action::TogglePlay);
+    let mut last = Instant::now();
+    for _ in 0..30 {
+        std::thread::sleep(Duration::from_millis(10));
+        let now = Instant::now();
+        live.update(Action::Tick(now - last));
+        last = now;
+    }
+    assert_eq!(live.position().0, 0, "paused on the initial field");
+    assert!(live.source_status().frames > 0, "the simulated observer keeps writing");
+    assert!(live.source_status().simulated);
+    live.update(Action::TogglePlay);
+    run(&mut live);
+    let finished = live.finish("completed").unwrap();
+    let session = Session::open(&finished.dir).unwrap();
+    assert!(session.meta.simulated);
+    assert!(session.step_times()[1] > 0.25, "the first step came after the pause");
+    let offset = session.offset_s().unwrap();
+    assert!(offset.abs() < 0.2, "{offset}");
+}
+
+#[test]
+fn quitting_early_saves_an_aborted_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("never-written.csv");
+    let mut live =
+        LiveSession::start(setup(dir.path(), ReactionPlan::Follow(csv)), Instant::now()).unwrap();
+    live.update(Action::Tick(Duration::from_millis(120)));
+    live.update(Action::ToggleHelp);
+    live.update(Action::Quit);
+    assert!(!live.should_quit(), "q closes the help first");
+    live.update(Action::Quit);
+    assert!(live.should_quit());
+    assert_eq!(live.source_status().since_last_frame, None);
+    let finished = live.finish("stopped by the user").unwrap();
+    assert_eq!(finished.status, Status::Aborted);
+    assert_eq!(finished.summary.steps, 2);
+    let session = Session::open(&finished.dir).unwrap();
+    assert_eq!(session.step_count(), 2);
+    assert_eq!(session.frame_count(), 0);
+    assert!(session.untrainable().unwrap().contains("no reaction frames"));
+    let end = session.meta.end.unwrap();
+    assert_eq!((end.reason.as_str(), end.steps), ("stopped by the user", 2));
+}

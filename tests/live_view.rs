@@ -1,0 +1,158 @@
+//! Snapshots of the live-session view: the episode with the status of the reaction
+//! source and the recording, simulated sources labelled, stalls flagged.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+use std::time::Duration;
+
+use empathic::app::episode::{EpisodeSnapshot, Playback};
+use empathic::app::live::{LiveSnapshot, RecordingState, SourceStatus};
+use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
+use empathic::session::clock::ClockEstimate;
+use empathic::ui::live::{LiveView, MIN_SIZE};
+use empathic::ui::theme::{ColorMode, Theme};
+use insta::assert_snapshot;
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+
+fn recording() -> Recording {
+    Recording::read(&support::reference("recordings/episode_2.record")).unwrap()
+}
+
+fn simulated_source() -> SourceStatus<'static> {
+    SourceStatus {
+        label: "simulated observer, person 3 (seed 1, easy)",
+        simulated: true,
+        frames: 402,
+        fps: 30.0,
+        since_last_frame: Some(Duration::from_millis(33)),
+        tracking: Some(0.97),
+        bad_lines: 0,
+        clock: Some(ClockEstimate { offset_s: 0.004, spread_s: 0.002, samples: 300 }),
+        restarts: 0,
+        problem: None,
+    }
+}
+
+fn stalled_source() -> SourceStatus<'static> {
+    SourceStatus {
+        label: "OpenFace webcam.csv",
+        simulated: false,
+        frames: 4020,
+        fps: 0.0,
+        since_last_frame: Some(Duration::from_millis(3200)),
+        tracking: None,
+        bad_lines: 2,
+        clock: Some(ClockEstimate { offset_s: -12.503, spread_s: 0.018, samples: 300 }),
+        restarts: 1,
+        problem: None,
+    }
+}
+
+fn snapshot<'a>(
+    recording: &'a Recording,
+    source: SourceStatus<'a>,
+    state: RecordingState<'a>,
+    help: bool,
+) -> LiveSnapshot<'a> {
+    let step = &recording.steps[13];
+    let episode = EpisodeSnapshot {
+        title: "p07 · episode_2",
+        field: &step.field,
+        step: 13,
+        last: 200,
+        reward: step.reward,
+        total: 5,
+        taken: Some(ObjectKind::Passenger),
+        policy_target: Some(ObjectKind::Passenger),
+        rewards: RewardConfig::STUDY,
+        playback: Playback::Playing { steps_per_second: 1.2 },
+    };
+    LiveSnapshot { episode, session: "p07-episode_2", source, recording: state, help }
+}
+
+fn draw(view: LiveView<'_>, width: u16, height: u16) -> Terminal<TestBackend> {
+    let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
+    terminal.draw(|frame| frame.render_widget(view, frame.area())).unwrap();
+    terminal
+}
+
+fn theme() -> Theme {
+    Theme::load(None, ColorMode::TrueColor).unwrap()
+}
+
+#[test]
+fn a_simulated_source_recording_at_80x24() {
+    let (recording, theme) = (recording(), theme());
+    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, false);
+    assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
+}
+
+#[test]
+fn a_stalled_source_in_the_tail_at_120x40() {
+    let (recording, theme) = (recording(), theme());
+    let tail = RecordingState::Tail { remaining: Duration::from_millis(2500) };
+    let s = snapshot(&recording, stalled_source(), tail, false);
+    assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 120, 40).backend());
+}
+
+#[test]
+fn waiting_failed_and_saved_states() {
+    let (recording, theme) = (recording(), theme());
+    let waiting = SourceStatus {
+        since_last_frame: None,
+        frames: 0,
+        clock: None,
+        problem: Some("the source failed: cannot read webcam.csv"),
+        ..stalled_source()
+    };
+    let failed = RecordingState::Failed("cannot write sessions/p07/timeline.jsonl: No space left");
+    let s = snapshot(&recording, waiting, failed, false);
+    assert_snapshot!("failed", draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
+    let s = snapshot(&recording, simulated_source(), RecordingState::Done, false);
+    assert_snapshot!("saved", draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
+}
+
+#[test]
+fn at_the_minimum_size_below_it_and_in_tiny_areas() {
+    let (recording, theme) = (recording(), theme());
+    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, false);
+    let (width, height) = MIN_SIZE;
+    assert_snapshot!(
+        "minimum",
+        draw(LiveView { snapshot: s, theme: &theme }, width, height).backend()
+    );
+    assert_snapshot!(
+        "too_small",
+        draw(LiveView { snapshot: s, theme: &theme }, width, height - 1).backend()
+    );
+    for (w, h) in [(1, 1), (0, 0), (3, 40), (200, 2)] {
+        draw(LiveView { snapshot: s, theme: &theme }, w, h);
+    }
+}
+
+#[test]
+fn the_help_lists_the_live_keys() {
+    let (recording, theme) = (recording(), theme());
+    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, true);
+    assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
+}
+
+#[test]
+fn styles_mark_simulated_sources_and_stalls() {
+    let (recording, theme) = (recording(), theme());
+    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, false);
+    let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
+    let runs = support::style_runs(terminal.backend().buffer(), &theme);
+    let status: Vec<&str> = runs.lines().skip(22).collect();
+    assert_snapshot!("simulated_styles", status.join("\n"));
+    assert!(status[0].contains("simulated"), "{status:?}");
+    let s = snapshot(&recording, stalled_source(), RecordingState::Recording, false);
+    let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
+    let runs = support::style_runs(terminal.backend().buffer(), &theme);
+    let status: Vec<&str> = runs.lines().skip(22).collect();
+    assert!(status[1].contains("warning"), "a stall is a warning: {status:?}");
+    assert!(!status[0].contains("simulated"), "{status:?}");
+}
