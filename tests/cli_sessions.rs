@@ -116,3 +116,26 @@ fn cohort_mistakes_are_explained() {
     assert_eq!(output.status.code(), Some(1));
     assert_eq!(stdout(&output), "no sessions found\n");
 }
+
+/// The JSON examples of the README's session format, in order.
+fn readme_json_examples() -> Vec<String> {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let section = &readme[readme.find("### The session format").unwrap()..];
+    section
+        .split("```json\n")
+        .skip(1)
+        .map(|block| block[..block.find("```").unwrap()].to_owned())
+        .collect()
+}
+
+#[test]
+fn the_readme_examples_are_valid_session_files() {
+    let examples = readme_json_examples();
+    assert_eq!(examples.len(), 2);
+    let meta: SessionMeta = serde_json::from_str(&examples[0]).unwrap();
+    assert_eq!(meta.id, "p07-episode_2");
+    let step: empathic::session::format::TimelineStep =
+        serde_json::from_str(examples[1].trim()).unwrap();
+    step.to_block().unwrap();
+}

@@ -13,8 +13,8 @@ use super::clock;
 use super::error::SessionError;
 use super::format::{
     ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting, EndNote,
-    LineKind, META_FILE, SessionMeta, Status, TIMELINE_FILE, TimelineStep, arrivals_file,
-    openface_file, round_us,
+    LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, Status, TIMELINE_FILE, TimelineStep,
+    arrivals_file, openface_file, round_us,
 };
 use super::name;
 use crate::reactions::annotations::Annotations;
@@ -261,15 +261,48 @@ pub fn write_session(
     Ok(dir)
 }
 
+/// Appends a proxy-test answer to a session's `proxy.jsonl`.
+pub fn append_proxy_answer(dir: &Path, answer: &ProxyAnswer) -> Result<(), SessionError> {
+    let path = dir.join(PROXY_FILE);
+    let error = |source| SessionError::Write { path: path.clone(), source };
+    if !answer.is_valid() {
+        return Err(SessionError::Invalid {
+            file: path,
+            problem: "a ranking must name each object once".to_owned(),
+        });
+    }
+    let mut line = serde_json::to_vec(answer).map_err(|e| error(e.into()))?;
+    line.push(b'\n');
+    let mut file = File::options().append(true).create(true).open(&path).map_err(error)?;
+    file.write_all(&line).map_err(error)?;
+    file.sync_data().map_err(error)
+}
+
+/// Saves a session's annotations (made after the recording, so replacing earlier
+/// ones, atomically).
+pub fn save_annotations(dir: &Path, annotations: &Annotations) -> Result<(), SessionError> {
+    if !dir.join(META_FILE).exists() {
+        return Err(SessionError::NotASession { dir: dir.to_owned() });
+    }
+    replace_atomically(dir, ANNOTATIONS_FILE, annotations.to_json().as_bytes())
+}
+
 /// Writes `session.json` atomically: a temporary file, synced, renamed over it.
 fn write_meta(dir: &Path, meta: &SessionMeta) -> Result<(), SessionError> {
-    let path = dir.join(META_FILE);
-    let temporary = dir.join(format!("{META_FILE}.tmp"));
-    let write_error = |source| SessionError::Write { path: path.clone(), source };
-    let mut text = serde_json::to_string_pretty(meta).map_err(|e| write_error(e.into()))?;
+    let mut text = serde_json::to_string_pretty(meta)
+        .map_err(|e| SessionError::Write { path: dir.join(META_FILE), source: e.into() })?;
     text.push('\n');
+    replace_atomically(dir, META_FILE, text.as_bytes())
+}
+
+/// Replaces `dir/name` by `contents` through a synced temporary file renamed over it,
+/// so a crash leaves the old file or the new one, never a mix.
+fn replace_atomically(dir: &Path, name: &str, contents: &[u8]) -> Result<(), SessionError> {
+    let path = dir.join(name);
+    let temporary = dir.join(format!("{name}.tmp"));
+    let write_error = |source| SessionError::Write { path: path.clone(), source };
     let mut file = File::create(&temporary).map_err(write_error)?;
-    file.write_all(text.as_bytes()).map_err(write_error)?;
+    file.write_all(contents).map_err(write_error)?;
     file.sync_data().map_err(write_error)?;
     std::fs::rename(&temporary, &path).map_err(write_error)?;
     sync_dir(dir);
@@ -298,5 +331,69 @@ fn sync_dir(dir: &Path) {
     // Some file systems cannot sync a folder; the files' own data is synced regardless.
     if let Ok(folder) = File::open(dir) {
         let _ = folder.sync_all();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reactions::annotations::{Channel, Interval};
+    use crate::robotaxi::{EpisodeConfig, ObjectKind};
+    use crate::session::format::ReactionOrigin;
+    use crate::session::open::Session;
+    use crate::session::plan::ShownEpisode;
+    use crate::study::protocol::StudyAgent;
+
+    fn written(parent: &Path) -> PathBuf {
+        let shown = ShownEpisode::play(
+            StudyAgent::Passenger,
+            1,
+            EpisodeConfig { steps: 5, ..EpisodeConfig::STUDY },
+        );
+        let meta = SessionMeta {
+            status: Status::Complete,
+            ..SessionMeta::new(
+                "p1",
+                &shown,
+                ReactionOrigin::Stdin,
+                ClockSetting::Given { offset_s: 0.0 },
+            )
+        };
+        let steps = shown.timeline_steps(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0], None);
+        let parts = SessionParts { steps: &steps, openface: None, annotations: None };
+        write_session(parent, "p1-x", meta, parts).unwrap()
+    }
+
+    #[test]
+    fn proxy_answers_append_and_annotations_replace() {
+        let dir = tempfile::tempdir().unwrap();
+        let session = written(dir.path());
+        let ranking = [ObjectKind::Roadblock, ObjectKind::Passenger, ObjectKind::ParkedCar];
+        for proxy in ["a", "b"] {
+            append_proxy_answer(
+                &session,
+                &ProxyAnswer { proxy: proxy.into(), ranking, unix_ms: None },
+            )
+            .unwrap();
+        }
+        let twice = [ObjectKind::Roadblock, ObjectKind::Roadblock, ObjectKind::ParkedCar];
+        let bad = ProxyAnswer { proxy: "c".into(), ranking: twice, unix_ms: None };
+        assert!(
+            append_proxy_answer(&session, &bad)
+                .unwrap_err()
+                .to_string()
+                .contains("each object once")
+        );
+        for offset_s in [1.0, 2.0] {
+            let interval = Interval { channel: Channel::Smile, onset_s: 0.5, offset_s };
+            save_annotations(&session, &Annotations::new(vec![interval])).unwrap();
+        }
+        let opened = Session::open(&session).unwrap();
+        let names: Vec<&str> = opened.proxy_answers.iter().map(|a| a.proxy.as_str()).collect();
+        assert_eq!(names, ["a", "b"]);
+        let intervals = &opened.annotations.unwrap().intervals;
+        assert_eq!(intervals.len(), 1);
+        assert!((intervals[0].offset_s - 2.0).abs() < 1e-12);
+        assert!(save_annotations(dir.path(), &Annotations::default()).is_err(), "not a session");
     }
 }
