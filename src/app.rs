@@ -2,11 +2,13 @@
 //!
 //! - [`action`]: the action enum.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
+//! - [`controls`]: help and quit, the same in every view.
 //! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`replay`]: a Robotaxi replay.
 
 pub mod action;
+pub mod controls;
 pub mod drive;
 pub mod episode;
 pub mod keymap;

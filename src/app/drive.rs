@@ -4,6 +4,7 @@
 use std::time::Duration;
 
 use super::action::Action;
+use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
 use crate::robotaxi::episode::EpisodeRunner;
 use crate::robotaxi::{Env, KeyboardDriver, ObjectKind, Recording};
@@ -19,8 +20,7 @@ pub struct DriveState {
     elapsed: Duration,
     step_times: Vec<Duration>,
     total: i64,
-    help: bool,
-    quit: bool,
+    controls: Controls,
 }
 
 impl DriveState {
@@ -35,28 +35,22 @@ impl DriveState {
             elapsed: Duration::ZERO,
             step_times: vec![Duration::ZERO],
             total: 0,
-            help: false,
-            quit: false,
+            controls: Controls::default(),
         }
     }
 
     pub fn update(&mut self, action: Action) {
+        if self.controls.apply(action) {
+            return;
+        }
         match action {
-            Action::Quit if self.help => self.help = false,
-            Action::Quit => self.quit = true,
-            Action::ToggleHelp => self.help = !self.help,
             Action::TogglePlay => self.running = !self.running && !self.runner.is_done(),
             Action::Steer(heading) => {
                 self.runner.agent_mut().steer(heading);
                 self.running = !self.runner.is_done();
             }
             Action::Tick(elapsed) => self.advance(elapsed),
-            Action::StepForward
-            | Action::StepBack
-            | Action::Faster
-            | Action::Slower
-            | Action::First
-            | Action::Last => {}
+            _ => {}
         }
     }
 
@@ -88,11 +82,11 @@ impl DriveState {
     }
 
     pub fn help_shown(&self) -> bool {
-        self.help
+        self.controls.help_shown()
     }
 
     pub fn should_quit(&self) -> bool {
-        self.quit
+        self.controls.should_quit()
     }
 
     /// When each block was shown, from the first step's start.

@@ -16,6 +16,17 @@ pub struct Binding {
     pub hint: bool,
 }
 
+/// `?` shows every key of the current view.
+const HELP: Binding =
+    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true };
+/// `q` or Esc closes the help, or else leaves the view.
+const QUIT: Binding = Binding {
+    keys: &[KeyCode::Char('q'), KeyCode::Esc],
+    action: Action::Quit,
+    help: "quit",
+    hint: true,
+};
+
 /// The replay view's keys.
 pub const REPLAY: &[Binding] = &[
     Binding {
@@ -50,13 +61,8 @@ pub const REPLAY: &[Binding] = &[
         help: "last step",
         hint: false,
     },
-    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true },
-    Binding {
-        keys: &[KeyCode::Char('q'), KeyCode::Esc],
-        action: Action::Quit,
-        help: "quit",
-        hint: true,
-    },
+    HELP,
+    QUIT,
 ];
 
 /// The keys of a driven (practice) episode.
@@ -91,13 +97,8 @@ pub const DRIVE: &[Binding] = &[
         help: "pause/go on",
         hint: true,
     },
-    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true },
-    Binding {
-        keys: &[KeyCode::Char('q'), KeyCode::Esc],
-        action: Action::Quit,
-        help: "quit",
-        hint: true,
-    },
+    HELP,
+    QUIT,
 ];
 
 /// The action a key press asks for in `table`; Ctrl-C always quits.

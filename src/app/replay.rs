@@ -3,6 +3,7 @@
 use std::time::Duration;
 
 use super::action::Action;
+use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::{RecordedStep, Recording};
@@ -23,8 +24,7 @@ pub struct ReplayState {
     playing: bool,
     speed: usize,
     since_step: Duration,
-    help: bool,
-    quit: bool,
+    controls: Controls,
 }
 
 impl ReplayState {
@@ -48,16 +48,15 @@ impl ReplayState {
             playing: false,
             speed: STUDY_SPEED,
             since_step: Duration::ZERO,
-            help: false,
-            quit: false,
+            controls: Controls::default(),
         }
     }
 
     pub fn update(&mut self, action: Action) {
+        if self.controls.apply(action) {
+            return;
+        }
         match action {
-            Action::Quit if self.help => self.help = false,
-            Action::Quit => self.quit = true,
-            Action::ToggleHelp => self.help = !self.help,
             Action::TogglePlay => {
                 if self.cursor == self.last() {
                     self.cursor = 0;
@@ -72,7 +71,7 @@ impl ReplayState {
             Action::Faster => self.speed = (self.speed + 1).min(SPEEDS.len() - 1),
             Action::Slower => self.speed = self.speed.saturating_sub(1),
             Action::Tick(elapsed) => self.advance(elapsed),
-            Action::Steer(_) => {}
+            _ => {}
         }
     }
 
@@ -170,11 +169,11 @@ impl ReplayState {
     }
 
     pub fn help_shown(&self) -> bool {
-        self.help
+        self.controls.help_shown()
     }
 
     pub fn should_quit(&self) -> bool {
-        self.quit
+        self.controls.should_quit()
     }
 }
 

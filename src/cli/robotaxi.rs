@@ -13,7 +13,7 @@ use serde::Serialize;
 use super::{ThemeArgs, write_new_file};
 use crate::app::action::Action;
 use crate::app::drive::DriveState;
-use crate::app::keymap::{self, DRIVE, REPLAY};
+use crate::app::keymap::{self, Binding, DRIVE, REPLAY};
 use crate::app::replay::ReplayState;
 use crate::robotaxi::episode::{self, Summary};
 use crate::robotaxi::verify::{self, Report};
@@ -339,15 +339,60 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A replay in the terminal.
-struct ReplayScreen {
-    state: ReplayState,
+/// A state the episode view shows in the terminal.
+trait EpisodeScreen {
+    fn keys(&self) -> &'static [Binding];
+    fn update(&mut self, action: Action);
+    fn should_quit(&self) -> bool;
+    fn animating(&self) -> bool;
+    fn view<'a>(&'a self, theme: &'a Theme) -> EpisodeView<'a>;
+}
+
+impl EpisodeScreen for ReplayState {
+    fn keys(&self) -> &'static [Binding] {
+        REPLAY
+    }
+    fn update(&mut self, action: Action) {
+        ReplayState::update(self, action);
+    }
+    fn should_quit(&self) -> bool {
+        ReplayState::should_quit(self)
+    }
+    fn animating(&self) -> bool {
+        self.is_playing()
+    }
+    fn view<'a>(&'a self, theme: &'a Theme) -> EpisodeView<'a> {
+        EpisodeView::replay(self, theme)
+    }
+}
+
+impl EpisodeScreen for DriveState {
+    fn keys(&self) -> &'static [Binding] {
+        DRIVE
+    }
+    fn update(&mut self, action: Action) {
+        DriveState::update(self, action);
+    }
+    fn should_quit(&self) -> bool {
+        DriveState::should_quit(self)
+    }
+    fn animating(&self) -> bool {
+        self.is_running()
+    }
+    fn view<'a>(&'a self, theme: &'a Theme) -> EpisodeView<'a> {
+        EpisodeView::drive(self, theme)
+    }
+}
+
+/// An episode state with the theme it is drawn in.
+struct Themed<S> {
+    state: S,
     theme: Theme,
 }
 
-impl Screen for ReplayScreen {
+impl<S: EpisodeScreen> Screen for Themed<S> {
     fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        keymap::action_for(REPLAY, key)
+        keymap::action_for(self.state.keys(), key)
     }
 
     fn update(&mut self, action: Action) {
@@ -355,7 +400,7 @@ impl Screen for ReplayScreen {
     }
 
     fn draw(&self, frame: &mut Frame) {
-        frame.render_widget(EpisodeView::replay(&self.state, &self.theme), frame.area());
+        frame.render_widget(self.state.view(&self.theme), frame.area());
     }
 
     fn should_quit(&self) -> bool {
@@ -363,7 +408,7 @@ impl Screen for ReplayScreen {
     }
 
     fn animating(&self) -> bool {
-        self.state.is_playing()
+        self.state.animating()
     }
 }
 
@@ -395,36 +440,8 @@ pub fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     state.update(Action::TogglePlay);
-    terminal::run(&mut ReplayScreen { state, theme }).context("running the terminal view")?;
+    terminal::run(&mut Themed { state, theme }).context("running the terminal view")?;
     Ok(ExitCode::SUCCESS)
-}
-
-/// A driven episode in the terminal.
-struct DriveScreen {
-    state: DriveState,
-    theme: Theme,
-}
-
-impl Screen for DriveScreen {
-    fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        keymap::action_for(DRIVE, key)
-    }
-
-    fn update(&mut self, action: Action) {
-        self.state.update(action);
-    }
-
-    fn draw(&self, frame: &mut Frame) {
-        frame.render_widget(EpisodeView::drive(&self.state, &self.theme), frame.area());
-    }
-
-    fn should_quit(&self) -> bool {
-        self.state.should_quit()
-    }
-
-    fn animating(&self) -> bool {
-        self.state.is_running()
-    }
 }
 
 fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
@@ -440,7 +457,7 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         Env::new(config, env_rng),
         args.pace,
     );
-    let mut screen = DriveScreen { state, theme: theme.load()? };
+    let mut screen = Themed { state, theme: theme.load()? };
     terminal::run(&mut screen).context("running the terminal view")?;
     let recording = screen.state.into_recording();
     let summary = Summary::of(&recording, config.rewards);
