@@ -2,12 +2,14 @@
 //!
 //! - [`action`]: the action enum.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
+//! - [`controls`]: help and quit, the same in every view.
 //! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`replay`]: a Robotaxi replay.
 
 pub mod action;
+pub mod controls;
 pub mod drive;
 pub mod episode;
 pub mod keymap;
