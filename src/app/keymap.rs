@@ -109,13 +109,8 @@ pub const LIVE: &[Binding] = &[
         help: "pause/go on",
         hint: true,
     },
-    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true },
-    Binding {
-        keys: &[KeyCode::Char('q'), KeyCode::Esc],
-        action: Action::Quit,
-        help: "stop and save",
-        hint: true,
-    },
+    HELP,
+    Binding { help: "stop and save", ..QUIT },
 ];
 
 /// The action a key press asks for in `table`; Ctrl-C always quits.

@@ -12,6 +12,7 @@ use std::sync::mpsc::{Sender, channel};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use super::action::Action;
+use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
 use crate::reactions::observer::Population;
@@ -140,8 +141,7 @@ pub struct LiveSession {
     last_pair: Option<(f64, f64)>,
     next_clock_sample_s: f64,
     failure: Option<String>,
-    help: bool,
-    quit: bool,
+    controls: Controls,
 }
 
 impl LiveSession {
@@ -195,29 +195,22 @@ impl LiveSession {
             last_pair: None,
             next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
             failure: None,
-            help: false,
-            quit: false,
+            controls: Controls::default(),
         };
         session.tell_observer(0);
         Ok(session)
     }
 
     pub fn update(&mut self, action: Action) {
+        if self.controls.apply(action) {
+            return;
+        }
         match action {
-            Action::Quit if self.help => self.help = false,
-            Action::Quit => self.quit = true,
-            Action::ToggleHelp => self.help = !self.help,
             Action::TogglePlay => {
                 self.running = !self.running && !self.episode_over() && self.failure.is_none();
             }
             Action::Tick(elapsed) => self.tick(elapsed),
-            Action::StepForward
-            | Action::StepBack
-            | Action::Faster
-            | Action::Slower
-            | Action::First
-            | Action::Last
-            | Action::Steer(_) => {}
+            _ => {}
         }
     }
 
@@ -372,11 +365,11 @@ impl LiveSession {
     }
 
     pub fn should_quit(&self) -> bool {
-        self.quit
+        self.controls.should_quit()
     }
 
     pub fn help_shown(&self) -> bool {
-        self.help
+        self.controls.help_shown()
     }
 
     pub fn is_running(&self) -> bool {
@@ -425,7 +418,7 @@ impl LiveSession {
             session: self.recorder.meta().id.as_str(),
             source: self.source_status(),
             recording,
-            help: self.help,
+            help: self.controls.help_shown(),
         }
     }
 
