@@ -82,34 +82,15 @@ fn a_default_cohort_watches_the_papers_episodes_three_per_person() {
 fn cohort_mistakes_are_explained() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x");
-    let out = out.to_str().unwrap();
-    let output = empathic(&[
-        "simulate",
-        "cohort",
-        "--subjects",
-        "1",
-        "--seed",
-        "1",
-        "--played",
-        "0",
-        "--out",
-        out,
-    ]);
+    let cohort = |extra: &[&str]| {
+        let mut args = vec!["simulate", "cohort", "--subjects", "1", "--seed", "1"];
+        args.extend(extra);
+        args.extend(["--out", out.to_str().unwrap()]);
+        empathic(&args)
+    };
+    let output = cohort(&["--played", "0"]);
     assert!(stderr(&output).contains("--played must be at least 1"), "{}", stderr(&output));
-    let output = empathic(&[
-        "simulate",
-        "cohort",
-        "--subjects",
-        "1",
-        "--seed",
-        "1",
-        "--episodes",
-        "99",
-        "--recordings",
-        dir.path().to_str().unwrap(),
-        "--out",
-        out,
-    ]);
+    let output = cohort(&["--episodes", "99", "--recordings", dir.path().to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("episode_99.record"), "{}", stderr(&output));
     let output = empathic(&["session", "check", dir.path().to_str().unwrap()]);

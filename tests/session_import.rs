@@ -217,32 +217,24 @@ fn import_mistakes_name_the_file() {
     std::fs::write(&csv, "frame, timestamp, confidence\n1, 0.0, 0.9\n").unwrap();
     let record = support::reference("recordings/episode_2.record");
     let out = dir.path().join("out");
-    let output = empathic(&[
-        "session",
-        "import",
-        "--participant",
-        "p1",
-        "--record",
-        record.to_str().unwrap(),
-        "--openface",
-        csv.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let import_as = |participant: &str| {
+        empathic(&[
+            "session",
+            "import",
+            "--participant",
+            participant,
+            "--record",
+            record.to_str().unwrap(),
+            "--openface",
+            csv.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let output = import_as("p1");
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("short.csv: missing column `success`"), "{}", stderr(&output));
     assert!(!out.join("p1-episode_2").exists(), "nothing is written for a failed import");
-    let output = empathic(&[
-        "session",
-        "import",
-        "--participant",
-        "p 1",
-        "--record",
-        record.to_str().unwrap(),
-        "--openface",
-        csv.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let output = import_as("p 1");
     assert!(stderr(&output).contains("bad participant \"p 1\""), "{}", stderr(&output));
 }

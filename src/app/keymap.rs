@@ -27,6 +27,14 @@ const QUIT: Binding = Binding {
     hint: true,
 };
 
+/// Space holds a running episode and lets it go on.
+const PAUSE: Binding = Binding {
+    keys: &[KeyCode::Char(' ')],
+    action: Action::TogglePlay,
+    help: "pause/go on",
+    hint: true,
+};
+
 /// The replay view's keys.
 pub const REPLAY: &[Binding] = &[
     Binding {
@@ -91,27 +99,13 @@ pub const DRIVE: &[Binding] = &[
         help: "west",
         hint: true,
     },
-    Binding {
-        keys: &[KeyCode::Char(' ')],
-        action: Action::TogglePlay,
-        help: "pause/go on",
-        hint: true,
-    },
+    PAUSE,
     HELP,
     QUIT,
 ];
 
 /// The keys of a live session (recording).
-pub const LIVE: &[Binding] = &[
-    Binding {
-        keys: &[KeyCode::Char(' ')],
-        action: Action::TogglePlay,
-        help: "pause/go on",
-        hint: true,
-    },
-    HELP,
-    Binding { help: "stop and save", ..QUIT },
-];
+pub const LIVE: &[Binding] = &[PAUSE, HELP, Binding { help: "stop and save", ..QUIT }];
 
 /// The action a key press asks for in `table`; Ctrl-C always quits.
 pub fn action_for(table: &[Binding], key: KeyEvent) -> Option<Action> {
