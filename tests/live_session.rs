@@ -178,3 +178,15 @@ fn quitting_early_saves_an_aborted_session() {
     let end = session.meta.end.unwrap();
     assert_eq!((end.reason.as_str(), end.steps), ("stopped by the user", 2));
 }
+
+#[test]
+fn a_pace_that_cannot_step_is_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    for pace in [0.0, -1.0, f64::NAN, 1e-300] {
+        let mut bad = setup(dir.path(), ReactionPlan::Stdin);
+        bad.steps_per_second = pace;
+        let error = LiveSession::start(bad, Instant::now()).unwrap_err().to_string();
+        assert!(error.contains("pace must be a positive number"), "{pace}: {error}");
+    }
+    assert!(!dir.path().join("sessions").exists());
+}

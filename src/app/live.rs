@@ -123,6 +123,8 @@ pub struct LiveSession {
     shown: usize,
     total: i64,
     steps_per_second: f64,
+    /// Time between steps at that pace.
+    period: Duration,
     running: bool,
     /// The session clock: the sum of the ticks.
     elapsed: Duration,
@@ -149,6 +151,16 @@ impl LiveSession {
     /// field; `start` is the moment the session clock reads 0.
     pub fn start(setup: LiveSetup, start: Instant) -> Result<Self, SessionError> {
         name::check("participant", &setup.participant)?;
+        let period = Duration::try_from_secs_f64(1.0 / setup.steps_per_second)
+            .ok()
+            .filter(|p| !p.is_zero())
+            .ok_or(SessionError::BadPace(setup.steps_per_second))?;
+        if setup.episode.recording.steps.is_empty() {
+            return Err(SessionError::Invalid {
+                file: setup.episode.id.clone().into(),
+                problem: "the episode has no field to show".to_owned(),
+            });
+        }
         let base = match &setup.name {
             Some(custom) => {
                 name::check("session name", custom)?;
@@ -178,6 +190,7 @@ impl LiveSession {
             shown: 0,
             total: 0,
             steps_per_second: setup.steps_per_second,
+            period,
             running: true,
             elapsed: Duration::ZERO,
             since_step: Duration::ZERO,
@@ -218,9 +231,8 @@ impl LiveSession {
         self.elapsed += elapsed;
         if self.running {
             self.since_step += elapsed;
-            let period = Duration::from_secs_f64(1.0 / self.steps_per_second);
-            while self.since_step >= period && !self.episode_over() && self.failure.is_none() {
-                self.since_step -= period;
+            while self.since_step >= self.period && !self.episode_over() && self.failure.is_none() {
+                self.since_step -= self.period;
                 self.show(self.shown + 1);
             }
         }
@@ -424,6 +436,7 @@ impl LiveSession {
 
     fn episode_snapshot(&self) -> EpisodeSnapshot<'_> {
         let recording = &self.episode.recording;
+        // `start` refused episodes without blocks, and `shown` never passes the last.
         let block = &recording.steps[self.shown.min(self.last_block())];
         let rewards = recording.episode_config().rewards;
         let taken = ObjectKind::ALL

@@ -41,6 +41,8 @@ pub enum SessionError {
     Version { file: PathBuf, found: u32, supported: u32 },
     #[error("{}: {problem}", file.display())]
     Invalid { file: PathBuf, problem: String },
+    #[error("the pace must be a positive number of steps per second (got {0})")]
+    BadPace(f64),
     #[error(transparent)]
     Reactions(#[from] ReactionsError),
     #[error(transparent)]

@@ -43,8 +43,8 @@ pub fn windows_csv(session: &Session, stride: Stride, spec: WindowSpec) -> Strin
         let Some(reaction_s) = event.reaction_s else {
             continue;
         };
-        let Some((anchor, values)) =
-            event_frame(&frames, reaction_s).and_then(|a| Some((a, window(&frames, a, spec)?)))
+        let Some((anchor, values)) = event_frame(&frames, reaction_s)
+            .and_then(|a| Some((frames.get(a)?, window(&frames, a, spec)?)))
         else {
             continue;
         };
@@ -52,7 +52,7 @@ pub fn windows_csv(session: &Session, stride: Stride, spec: WindowSpec) -> Strin
         let _ = write!(
             out,
             "{},{},{reaction_s},{},{object},{}",
-            event.step, event.session_s, event.value, frames[anchor].frame
+            event.step, event.session_s, event.value, anchor.frame
         );
         for value in values.fau.iter().chain(&values.head) {
             let _ = write!(out, ",{value}");

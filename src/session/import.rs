@@ -52,6 +52,9 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     let blocks = episode.recording.steps.len();
     let (times, steps_per_second) = match &spec.step_times {
         StepTimes::Steady { steps_per_second } => {
+            if !(steps_per_second.is_finite() && *steps_per_second > 0.0) {
+                return Err(SessionError::BadPace(*steps_per_second));
+            }
             (steady_step_times(blocks, *steps_per_second), Some(*steps_per_second))
         }
         StepTimes::Given(times) => (times.clone(), None),

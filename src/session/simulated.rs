@@ -70,6 +70,9 @@ pub fn episodes(choice: &EpisodeChoice) -> Result<Vec<ShownEpisode>, SessionErro
 /// Generates the cohort into the sessions folder `out`; returns the session folders in
 /// the order written (person by person).
 pub fn generate(spec: &CohortSpec, out: &Path) -> Result<Vec<PathBuf>, SessionError> {
+    if !(spec.steps_per_second.is_finite() && spec.steps_per_second > 0.0) {
+        return Err(SessionError::BadPace(spec.steps_per_second));
+    }
     let shown = episodes(&spec.episodes)?;
     let plan = assignment(spec.subjects, shown.len(), spec.per_person);
     let jobs: Vec<(usize, usize, usize)> = plan
