@@ -190,3 +190,57 @@ fn a_pace_that_cannot_step_is_refused_before_anything_is_written() {
     }
     assert!(!dir.path().join("sessions").exists());
 }
+
+#[test]
+fn an_openface_restart_starts_a_new_segment_with_its_own_clock() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("webcam.csv");
+    let start = Instant::now();
+    let mut plan = setup(dir.path(), ReactionPlan::Follow(csv.clone()));
+    plan.steps_per_second = 10.0;
+    let mut live = LiveSession::start(plan, start).unwrap();
+    let writer = std::thread::spawn(move || {
+        // The first run stamps from 5 s before the session; the second starts at 0.
+        for (run, lead, count) in [(1, CAPTURE_LEAD_S, 15), (2, 0.0, 15)] {
+            let began = start.elapsed().as_secs_f64();
+            let mut file = std::fs::File::create(&csv).unwrap();
+            let mut text = String::new();
+            CsvWriter.write_header(&mut text);
+            file.write_all(text.as_bytes()).unwrap();
+            for n in 1..=count {
+                text.clear();
+                let stamp = if run == 1 {
+                    start.elapsed().as_secs_f64() + lead
+                } else {
+                    start.elapsed().as_secs_f64() - began
+                };
+                CsvWriter.write_row(&mut text, &frame(n, stamp));
+                file.write_all(text.as_bytes()).unwrap();
+                file.flush().unwrap();
+                std::thread::sleep(Duration::from_millis(33));
+            }
+            // Long enough for the follower to have read everything before the rewrite.
+            std::thread::sleep(Duration::from_millis(150));
+        }
+    });
+    run(&mut live);
+    writer.join().unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    live.update(Action::Tick(Duration::from_millis(100)));
+    assert_eq!(live.source_status().restarts, 1);
+    let finished = live.finish("completed").unwrap();
+    let session = Session::open(&finished.dir).unwrap();
+    assert_eq!(session.segments.len(), 2, "{:?}", session.recovered);
+    assert!(session.segments.iter().all(|s| s.frames.len() == 15));
+    let first = session.segments[0].alignment.offset_s().unwrap();
+    let second = session.segments[1].alignment.offset_s().unwrap();
+    assert!((first + CAPTURE_LEAD_S).abs() < 0.25, "{first}");
+    assert!(second > 0.3, "the second run started after the session did: {second}");
+    let pooled = session.pooled_frames(empathic::reactions::features::Stride::LIVE);
+    assert_eq!(pooled.len(), 30);
+    assert!(pooled.windows(2).all(|w| w[0].timestamp < w[1].timestamp), "one reaction clock");
+    assert!(
+        finished.dir.join("openface-2.csv").exists()
+            && finished.dir.join("arrivals-2.csv").exists()
+    );
+}
