@@ -76,18 +76,11 @@ fn the_bundled_cohort_checks_clean_and_has_training_data() {
         assert!(episode.annotations.as_ref().is_some_and(|a| !a.intervals.is_empty()));
         // 1001 rows at stride 5.
         assert_eq!(episode.frames.len(), 201, "{}", episode.session);
-        let times = episode.frame_times();
+        let times: Vec<f64> = episode.frames.iter().map(|f| f.timestamp).collect();
         assert!(times.windows(2).all(|w| w[0] < w[1]));
-        assert_eq!(episode.frames_f32().len(), times.len());
         let rewards = episode.placed_rewards();
         assert_eq!(rewards.len(), episode.events.len());
-        assert!(rewards.iter().all(|&(t, v)| t >= 0.0 && t <= times[times.len() - 1] && v != 0.0));
-        assert!(
-            episode
-                .annotation_spans()
-                .unwrap()
-                .iter()
-                .all(|&(channel, a, b)| channel < 10 && a <= b)
-        );
+        let last = times[times.len() - 1];
+        assert!(rewards.iter().all(|&(t, v)| (0.0..=last).contains(&t) && v != 0.0));
     }
 }

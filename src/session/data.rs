@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use super::open::Session;
 use crate::reactions::annotations::Annotations;
-use crate::reactions::features::{FRAME_LEN, FeatureExtractor, PooledFrame, Stride};
+use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::record::{RecordedStep, Recording, StatValue};
 use crate::robotaxi::{Action, ObjectKind};
@@ -49,32 +49,9 @@ pub struct TrainingEpisode {
 }
 
 impl TrainingEpisode {
-    /// Each pooled frame's 89 values as `f32`, the network's precision.
-    pub fn frames_f32(&self) -> Vec<[f32; FRAME_LEN]> {
-        self.frames.iter().map(|f| f.values.map(|v| v as f32)).collect()
-    }
-
-    /// Each pooled frame's time on the reaction clock, ascending.
-    pub fn frame_times(&self) -> Vec<f64> {
-        self.frames.iter().map(|f| f.timestamp).collect()
-    }
-
     /// `(time on the reaction clock, reward value)` of each event.
     pub fn placed_rewards(&self) -> Vec<(f64, f64)> {
         self.events.iter().filter_map(|e| Some((e.reaction_s?, f64::from(e.value)))).collect()
-    }
-
-    /// `(channel index, onset, offset)` of each annotation interval (channels in
-    /// [`crate::reactions::annotations::Channel::ALL`] order), if annotated.
-    pub fn annotation_spans(&self) -> Option<Vec<(usize, f64, f64)>> {
-        let annotations = self.annotations.as_ref()?;
-        Some(
-            annotations
-                .intervals
-                .iter()
-                .map(|i| (i.channel.index(), i.onset_s, i.offset_s))
-                .collect(),
-        )
     }
 }
 
