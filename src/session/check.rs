@@ -1,7 +1,7 @@
 //! What a set of sessions holds, session by session, and whether each is usable.
 
 use std::fmt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use serde::Serialize;
 
@@ -48,8 +48,15 @@ pub struct SegmentClock {
 #[derive(Debug, Default, Serialize)]
 pub struct CheckReport {
     pub found: Vec<Found>,
-    pub unusable: Vec<(PathBuf, String)>,
+    pub unusable: Vec<Unreadable>,
     pub participants: usize,
+}
+
+/// A session folder that could not be read, and why.
+#[derive(Debug, Clone, Serialize)]
+pub struct Unreadable {
+    pub dir: PathBuf,
+    pub error: String,
 }
 
 impl CheckReport {
@@ -65,7 +72,11 @@ pub fn check(paths: &[PathBuf]) -> Result<CheckReport, SessionError> {
     let participants = set.by_participant().len();
     Ok(CheckReport {
         found: set.sessions.iter().map(found).collect(),
-        unusable: set.unusable.iter().map(|u| (u.dir.clone(), chain(&u.error))).collect(),
+        unusable: set
+            .unusable
+            .iter()
+            .map(|u| Unreadable { dir: u.dir.clone(), error: chain(&u.error) })
+            .collect(),
         participants,
     })
 }
@@ -124,16 +135,12 @@ pub fn chain(error: &SessionError) -> String {
     text
 }
 
-fn short(dir: &Path) -> String {
-    dir.display().to_string()
-}
-
 impl fmt::Display for Found {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
             "{}: participant {}, episode {}, {}; reactions: {}",
-            short(&self.dir),
+            self.dir.display(),
             self.participant,
             self.episode,
             self.status,
@@ -174,8 +181,8 @@ impl fmt::Display for CheckReport {
         for found in &self.found {
             write!(f, "{found}")?;
         }
-        for (dir, error) in &self.unusable {
-            writeln!(f, "{}: UNUSABLE: {error}", short(dir))?;
+        for unreadable in &self.unusable {
+            writeln!(f, "{}: UNUSABLE: {}", unreadable.dir.display(), unreadable.error)?;
         }
         let total = self.found.len() + self.unusable.len();
         if total == 0 {

@@ -110,7 +110,8 @@ impl ShownEpisode {
         t_s: f64,
         started_unix_ms: Option<u64>,
     ) -> TimelineStep {
-        let unix_ms = started_unix_ms.map(|start| start + (t_s.max(0.0) * 1000.0).round() as u64);
+        let unix_ms = started_unix_ms
+            .map(|start| start.saturating_add((t_s.max(0.0) * 1000.0).round() as u64));
         let action = self.actions.get(index).copied().flatten();
         TimelineStep::from_block(index, block, action, t_s, unix_ms)
     }
