@@ -108,6 +108,7 @@ pub struct Finished {
     pub status: Status,
     pub summary: Summary,
     pub frames: u64,
+    /// The first segment's clock offset over all its lines, as stored.
     pub clock: Option<ClockEstimate>,
 }
 
@@ -148,7 +149,8 @@ pub struct LiveSession {
 
 impl LiveSession {
     /// Creates the session folder, starts the reaction source and shows the initial
-    /// field; `start` is the moment the session clock reads 0.
+    /// field; `start` is the moment the session clock reads 0. The ticks must add up to
+    /// the time since `start`, so steps and reaction arrivals share one clock.
     pub fn start(setup: LiveSetup, start: Instant) -> Result<Self, SessionError> {
         name::check("participant", &setup.participant)?;
         let period = Duration::try_from_secs_f64(1.0 / setup.steps_per_second)
@@ -301,6 +303,7 @@ impl LiveSession {
                 }
                 LiveEvent::Restarted { .. } => {
                     self.clock.reset();
+                    self.last_pair = None;
                     self.restarts += 1;
                     self.recorder.restart_reactions()
                 }
@@ -482,7 +485,7 @@ impl LiveSession {
         let summary = Summary::of(&shown, shown.episode_config().rewards);
         let end = EndNote { reason: reason.to_owned(), steps: summary.steps, total: summary.total };
         let frames = self.stats.frames();
-        let clock = self.clock.estimate();
+        let clock = self.recorder.clock_estimates().first().copied();
         let dir = self.recorder.finish(status, end, None)?;
         Ok(Finished { dir, status, summary, frames, clock })
     }

@@ -332,15 +332,16 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("installing the signal handlers")?;
     }
-    let mut live = LiveSession::start(setup, Instant::now())
+    let start = Instant::now();
+    let mut live = LiveSession::start(setup, start)
         .with_context(|| format!("starting a session in {}", args.out.display()))?;
     say(&format!("recording {}", live.dir().display()));
     say(&format!("reactions: {}", live.source_status().label));
     let finished = if args.headless {
-        let reason = headless(&mut live, &stop);
+        let reason = headless(&mut live, start, &stop);
         live.finish(reason)?
     } else {
-        let mut screen = LiveScreen { live, theme: theme.load()? };
+        let mut screen = LiveScreen { live, theme: theme.load()?, last_tick: start };
         let outcome = terminal::run(&mut screen);
         let reason = if screen.live.is_complete() {
             "completed"
@@ -383,8 +384,8 @@ fn saved_line(finished: &Finished) -> String {
 
 /// Runs the session without a terminal, a progress line per second; returns why it
 /// ended.
-fn headless(live: &mut LiveSession, stop: &AtomicBool) -> &'static str {
-    let mut last = Instant::now();
+fn headless(live: &mut LiveSession, start: Instant, stop: &AtomicBool) -> &'static str {
+    let mut last = start;
     let mut next_report = 1.0;
     loop {
         if stop.load(Ordering::Relaxed) {
@@ -429,6 +430,9 @@ fn progress_line(live: &LiveSession) -> String {
 struct LiveScreen {
     live: LiveSession,
     theme: Theme,
+    /// Ticks are measured from the session's start, not from when the terminal was
+    /// ready, so the session clock is the clock reaction arrivals are timed on.
+    last_tick: Instant,
 }
 
 impl Screen for LiveScreen {
@@ -437,7 +441,13 @@ impl Screen for LiveScreen {
     }
 
     fn update(&mut self, action: Action) {
-        self.live.update(action);
+        if let Action::Tick(_) = action {
+            let now = Instant::now();
+            self.live.update(Action::Tick(now - self.last_tick));
+            self.last_tick = now;
+        } else {
+            self.live.update(action);
+        }
     }
 
     fn draw(&self, frame: &mut Frame) {

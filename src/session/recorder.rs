@@ -201,6 +201,11 @@ impl Recorder {
         Ok(())
     }
 
+    /// The clock offset of each reaction segment so far, over all its lines.
+    pub fn clock_estimates(&self) -> Vec<clock::ClockEstimate> {
+        self.pairs.iter().filter_map(|p| clock::estimate(p.iter().copied())).collect()
+    }
+
     /// Finalises the session: syncs the data, adds the annotations if any, and rewrites
     /// `session.json` with the status, how it ended and the clock estimates.
     pub fn finish(
@@ -214,9 +219,7 @@ impl Recorder {
             write_new(&self.dir.join(ANNOTATIONS_FILE), annotations.to_json().as_bytes())?;
         }
         if matches!(self.meta.clock, ClockSetting::Estimated { .. }) {
-            let segments =
-                self.pairs.iter().filter_map(|p| clock::estimate(p.iter().copied())).collect();
-            self.meta.clock = ClockSetting::Estimated { segments };
+            self.meta.clock = ClockSetting::Estimated { segments: self.clock_estimates() };
         }
         self.meta.status = status;
         self.meta.end = Some(end);
