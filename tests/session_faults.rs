@@ -228,8 +228,8 @@ fn a_recording_killed_with_sigkill_keeps_everything_up_to_the_last_second() {
 }
 
 #[test]
-fn sigterm_and_sighup_finalise_the_session() {
-    let runs: Vec<_> = ["TERM", "HUP"]
+fn sigint_sigterm_and_sighup_finalise_the_session() {
+    let runs: Vec<_> = ["INT", "TERM", "HUP"]
         .into_iter()
         .map(|signal| {
             let dir = tempfile::tempdir().unwrap();
