@@ -6,6 +6,8 @@
 //!
 //! Module map (domain code never imports the UI):
 //! - [`timeline`]: what an observer sees happen, shared by every task.
+//! - [`mapping`]: the candle reaction mapping: network, loss, training protocol, checkpoints.
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod cli;
+pub mod mapping;
 pub mod timeline;

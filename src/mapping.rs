@@ -1,0 +1,57 @@
+//! The reaction mapping (stage 1, MAPPING.md): a candle network from windows of pooled
+//! OpenFace frames to the reward class of the event they follow, its loss, training
+//! protocol, random search and checkpoints.
+//!
+//! - [`config`]: hyper-parameters (`RawHyperParams::check` gives `HyperParams`).
+//! - [`model`]: the network, built from a `VarBuilder` with the reference's names.
+//! - [`loss`]: the objective of Sec. 5.
+//! - [`dataset`]: samples from what a session provides, grouped by (subject, episode).
+//! - [`protocol`]: the holdout episode, per-subject folds and the final split (Appx. F.1).
+//! - [`train`]: the training loop with early stopping, progress as [`train::TrainEvent`]s.
+//! - [`search`]: random search over hyper-parameters, parallel, streamed and resumable.
+//! - [`checkpoint`]: safetensors + JSON sidecar, and the reference's PyTorch import.
+
+pub mod checkpoint;
+pub mod config;
+pub mod dataset;
+pub mod loss;
+pub mod model;
+pub mod protocol;
+pub mod search;
+pub mod train;
+
+use std::path::PathBuf;
+
+/// What can go wrong building, training, saving or loading a reaction mapping.
+#[derive(Debug, thiserror::Error)]
+pub enum MappingError {
+    #[error("hyper-parameter `{setting}` is {value}, expected {expected}")]
+    BadSetting {
+        setting: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("a window has {found} values, expected {expected} (frames x 89)")]
+    WindowSize { expected: usize, found: usize },
+    #[error("{path}: {message}")]
+    Checkpoint { path: PathBuf, message: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("subject {subject}, episode {episode}: {message}")]
+    Episode {
+        subject: String,
+        episode: String,
+        message: String,
+    },
+    #[error("{0}")]
+    Protocol(String),
+    #[error("training was cancelled")]
+    Cancelled,
+    #[error("a lock was poisoned by a panicking thread")]
+    Poisoned,
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+}

@@ -1,0 +1,446 @@
+//! Runs of the protocol: the random search over hyper-parameters (per-subject folds,
+//! trials in parallel, results streamed to a JSON Lines file and resumable from it) and
+//! the final models (holdout kept out, repeated with different seeds).
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use rand::seq::IndexedRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::MappingError;
+use super::checkpoint::{Checkpoint, CheckpointMeta, FORMAT_VERSION};
+use super::config::{HyperParams, RawHyperParams, Window};
+use super::dataset::{Cohort, EpisodeKey};
+use super::protocol::{Split, draw_holdout, final_split, search_folds};
+use super::train::{JobId, Monitor, TrainEvent, Trained, TrainingRecord, train};
+
+/// Reactions start up to 2.8 s before an event and end up to 3.6 s after it (Appx. D).
+const REACTION_BEFORE_S: f64 = 2.8;
+const REACTION_AFTER_S: f64 = 3.6;
+
+/// Independent random streams of one seed, so each draw is the same whatever runs first.
+#[derive(Debug, Clone, Copy)]
+enum Stream {
+    /// Holdout and folds.
+    Protocol,
+    /// A search trial's hyper-parameters and training seeds.
+    Trial(usize),
+    /// A final model's split and training seed.
+    Repetition(usize),
+}
+
+fn stream_rng(seed: u64, stream: Stream) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(match stream {
+        Stream::Protocol => 0,
+        Stream::Trial(i) => 2 * i as u64 + 1,
+        Stream::Repetition(r) => 2 * r as u64 + 2,
+    });
+    rng
+}
+
+/// Where the random search draws hyper-parameters from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSpace {
+    /// Most pooled frames before the anchor (`k` is drawn from 0 to this).
+    pub max_before: usize,
+    /// Most pooled frames after the anchor (`l` is drawn from 0 to this).
+    pub max_after: usize,
+    /// Log-uniform range of the learning rate.
+    pub learning_rate: (f64, f64),
+    /// Uniform range of the dropout probability.
+    pub dropout: (f64, f64),
+    pub lambda1: Vec<f64>,
+    pub lambda2: Vec<f64>,
+    /// Inclusive range of the number of hidden blocks.
+    pub depth: (usize, usize),
+    /// Candidate widths; a draw's widths never increase with depth.
+    pub widths: Vec<usize>,
+    pub fau_embed: Vec<usize>,
+    pub head_embed: Vec<usize>,
+    pub batch_size: Vec<usize>,
+    pub max_epochs: usize,
+    pub patience: Option<usize>,
+}
+
+impl SearchSpace {
+    /// The space around the paper's best set, with windows covering the reaction timing
+    /// (2.8 s before to 3.6 s after an event) at `fps / stride` pooled frames per second.
+    pub fn for_stride(stride: usize, fps: f64) -> Self {
+        let pooled_hz = fps / stride.max(1) as f64;
+        Self {
+            max_before: (REACTION_BEFORE_S * pooled_hz).ceil() as usize,
+            max_after: (REACTION_AFTER_S * pooled_hz).ceil() as usize,
+            learning_rate: (1e-4, 1e-2),
+            dropout: (0.0, 0.7),
+            lambda1: vec![0.0, 0.5, 1.0, 2.0, 4.0],
+            lambda2: vec![0.0, 0.5, 1.0, 2.0],
+            depth: (1, 4),
+            widths: vec![8, 16, 32, 64, 128, 256],
+            fau_embed: vec![16, 32, 64, 128],
+            head_embed: vec![16, 32, 64],
+            batch_size: vec![8, 16, 32],
+            max_epochs: 100,
+            patience: Some(20),
+        }
+    }
+
+    /// Draws one set and checks it (a space whose lists are empty is an error).
+    pub fn draw(&self, rng: &mut ChaCha8Rng) -> Result<HyperParams, MappingError> {
+        let pick_usize = |rng: &mut ChaCha8Rng, list: &[usize], name: &str| {
+            list.choose(rng).copied().ok_or_else(|| empty_list(name))
+        };
+        let pick_f64 = |rng: &mut ChaCha8Rng, list: &[f64], name: &str| {
+            list.choose(rng).copied().ok_or_else(|| empty_list(name))
+        };
+        let window = Window {
+            before: rng.random_range(0..=self.max_before),
+            after: rng.random_range(0..=self.max_after),
+        };
+        let (lo, hi) = self.learning_rate;
+        let learning_rate = if lo < hi {
+            (rng.random_range(lo.ln()..hi.ln())).exp()
+        } else {
+            lo
+        };
+        let (lo, hi) = self.dropout;
+        let dropout = if lo < hi {
+            rng.random_range(lo..hi)
+        } else {
+            lo
+        };
+        let (shallow, deep) = self.depth;
+        let depth = rng.random_range(shallow.min(deep)..=deep.max(shallow));
+        let mut widths = (0..depth)
+            .map(|_| pick_usize(rng, &self.widths, "widths"))
+            .collect::<Result<Vec<_>, _>>()?;
+        widths.sort_unstable_by(|a, b| b.cmp(a));
+        RawHyperParams {
+            window,
+            fau_embed: pick_usize(rng, &self.fau_embed, "fau_embed")?,
+            head_embed: pick_usize(rng, &self.head_embed, "head_embed")?,
+            widths,
+            dropout,
+            lambda1: pick_f64(rng, &self.lambda1, "lambda1")?,
+            lambda2: pick_f64(rng, &self.lambda2, "lambda2")?,
+            learning_rate,
+            batch_size: pick_usize(rng, &self.batch_size, "batch_size")?,
+            max_epochs: self.max_epochs,
+            patience: self.patience,
+        }
+        .check()
+    }
+}
+
+fn empty_list(name: &str) -> MappingError {
+    MappingError::Protocol(format!("search space `{name}` has no candidates"))
+}
+
+/// The first line of a results file: what the search is, so a resume can check it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SearchHeader {
+    pub format_version: u32,
+    pub seed: u64,
+    pub stride: usize,
+    pub space: SearchSpace,
+    pub holdout: Vec<EpisodeKey>,
+    pub folds: Vec<Split>,
+}
+
+/// One fold of a trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FoldResult {
+    /// Validation cross-entropy of the early-stopped model.
+    pub validation: f64,
+    pub record: TrainingRecord,
+}
+
+/// A finished trial: its set, every fold's curves, and its score.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialResult {
+    pub trial: usize,
+    pub hyper_params: HyperParams,
+    pub folds: Vec<FoldResult>,
+    /// Mean validation loss over the folds: the score (lower is better).
+    pub mean_validation: f64,
+}
+
+/// What a search found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchOutcome {
+    pub header: SearchHeader,
+    /// Every trial, by trial number.
+    pub trials: Vec<TrialResult>,
+    /// Position in `trials` of the lowest mean validation loss (ties: lowest trial number).
+    pub best: usize,
+}
+
+impl SearchOutcome {
+    pub fn best_trial(&self) -> Option<&TrialResult> {
+        self.trials.get(self.best)
+    }
+}
+
+/// Settings of a random search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchSettings {
+    pub trials: usize,
+    pub seed: u64,
+    pub space: SearchSpace,
+}
+
+/// Runs (or resumes) a random search, appending each finished trial to `results`.
+///
+/// Trials run in parallel on rayon's pool; each trial trains one model per subject fold.
+/// A `results` file that already exists must belong to the same search (seed, stride,
+/// space, holdout and folds); its finished trials are kept and skipped.
+pub fn search(
+    cohort: &Cohort,
+    settings: &SearchSettings,
+    results: &Path,
+    monitor: &Monitor<'_>,
+) -> Result<SearchOutcome, MappingError> {
+    let keys = cohort.keys();
+    let mut protocol = stream_rng(settings.seed, Stream::Protocol);
+    let holdout = draw_holdout(&keys, &mut protocol)?;
+    let folds = search_folds(&keys, &holdout, &mut protocol)?;
+    let header = SearchHeader {
+        format_version: FORMAT_VERSION,
+        seed: settings.seed,
+        stride: cohort.stride,
+        space: settings.space.clone(),
+        holdout,
+        folds,
+    };
+    let mut done = read_results(results, &header)?;
+    done.retain(|result| result.trial < settings.trials);
+    for result in &done {
+        let drawn = settings
+            .space
+            .draw(&mut stream_rng(settings.seed, Stream::Trial(result.trial)))?;
+        if drawn != result.hyper_params {
+            return Err(results_error(
+                results,
+                format!(
+                    "trial {} was run with other hyper-parameters than this search draws",
+                    result.trial
+                ),
+            ));
+        }
+    }
+    if !done.is_empty() {
+        monitor.send(TrainEvent::Resumed {
+            done: done.iter().map(|r| r.trial).collect(),
+        });
+    }
+    let writer = Mutex::new(open_results(results, &header)?);
+    let pending: Vec<usize> = (0..settings.trials)
+        .filter(|i| done.iter().all(|r| r.trial != *i))
+        .collect();
+    let fresh: Vec<TrialResult> = pending
+        .par_iter()
+        .map(|&trial| {
+            let result = run_trial(cohort, &header, settings, trial, monitor)?;
+            append(&writer, results, &result)?;
+            monitor.send(TrainEvent::TrialDone(result.clone()));
+            Ok(result)
+        })
+        .collect::<Result<_, MappingError>>()?;
+    let mut trials = done;
+    trials.extend(fresh);
+    trials.sort_by_key(|r| r.trial);
+    let best = trials
+        .iter()
+        .enumerate()
+        .min_by(|(_, a), (_, b)| a.mean_validation.total_cmp(&b.mean_validation))
+        .map(|(i, _)| i)
+        .ok_or_else(|| MappingError::Protocol("the search ran no trial".to_owned()))?;
+    Ok(SearchOutcome {
+        header,
+        trials,
+        best,
+    })
+}
+
+fn run_trial(
+    cohort: &Cohort,
+    header: &SearchHeader,
+    settings: &SearchSettings,
+    trial: usize,
+    monitor: &Monitor<'_>,
+) -> Result<TrialResult, MappingError> {
+    let mut rng = stream_rng(settings.seed, Stream::Trial(trial));
+    let hp = settings.space.draw(&mut rng)?;
+    let set = cohort.samples(hp.window())?;
+    let mut folds = Vec::with_capacity(header.folds.len());
+    for split in &header.folds {
+        let seed = rng.random();
+        let data = split.apply(&set)?;
+        let job = JobId {
+            trial: Some(trial),
+            fold: split.target.clone(),
+            repetition: None,
+        };
+        let trained = train(&hp, &data, split.clone(), seed, job, monitor)?;
+        let validation = trained
+            .record
+            .best()
+            .and_then(|best| best.validation)
+            .unwrap_or(f64::NAN);
+        folds.push(FoldResult {
+            validation,
+            record: trained.record,
+        });
+    }
+    let mean_validation =
+        folds.iter().map(|f| f.validation).sum::<f64>() / folds.len().max(1) as f64;
+    Ok(TrialResult {
+        trial,
+        hyper_params: hp,
+        folds,
+        mean_validation,
+    })
+}
+
+fn results_error(path: &Path, message: String) -> MappingError {
+    MappingError::Checkpoint {
+        path: path.to_owned(),
+        message,
+    }
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> MappingError + '_ {
+    move |source| MappingError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// The finished trials of an existing results file (none if it does not exist). A torn
+/// last line (an interrupted write) is dropped; any other bad line is an error.
+fn read_results(path: &Path, header: &SearchHeader) -> Result<Vec<TrialResult>, MappingError> {
+    let file = match File::open(path) {
+        Ok(file) => file,
+        Err(err) if err.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(err) => return Err(io_error(path)(err)),
+    };
+    let lines: Vec<String> = BufReader::new(file)
+        .lines()
+        .collect::<Result<_, _>>()
+        .map_err(io_error(path))?;
+    let Some(first) = lines.first() else {
+        return Ok(Vec::new());
+    };
+    let found: SearchHeader = serde_json::from_str(first)
+        .map_err(|err| results_error(path, format!("line 1: not a search header: {err}")))?;
+    if found != *header {
+        return Err(results_error(path, "line 1: the file belongs to another search (seed, stride, space or cohort differ); choose another --out".to_owned()));
+    }
+    let mut trials = Vec::new();
+    for (index, line) in lines.iter().enumerate().skip(1) {
+        match serde_json::from_str::<TrialResult>(line) {
+            Ok(result) => trials.push(result),
+            Err(_) if index + 1 == lines.len() => {}
+            Err(err) => return Err(results_error(path, format!("line {}: {err}", index + 1))),
+        }
+    }
+    Ok(trials)
+}
+
+/// Opens `path` for appending, writing the header into a new file, and drops a torn
+/// last line so the next record starts on its own line.
+fn open_results(path: &Path, header: &SearchHeader) -> Result<File, MappingError> {
+    let existing = std::fs::read_to_string(path).unwrap_or_default();
+    let mut text = String::new();
+    if existing.is_empty() {
+        text = serde_json::to_string(header).map_err(|err| results_error(path, err.to_string()))?
+            + "\n";
+    } else {
+        for line in existing.lines() {
+            if serde_json::from_str::<serde_json::Value>(line).is_ok() {
+                text.push_str(line);
+                text.push('\n');
+            }
+        }
+    }
+    if text != existing {
+        std::fs::write(path, &text).map_err(io_error(path))?;
+    }
+    OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(io_error(path))
+}
+
+/// Appends one result and syncs it, so an interrupt loses at most the trials running.
+fn append(writer: &Mutex<File>, path: &Path, result: &TrialResult) -> Result<(), MappingError> {
+    let line =
+        serde_json::to_string(result).map_err(|err| results_error(path, err.to_string()))? + "\n";
+    let mut file = writer.lock().map_err(|_| MappingError::Poisoned)?;
+    file.write_all(line.as_bytes()).map_err(io_error(path))?;
+    file.sync_data().map_err(io_error(path))
+}
+
+/// A final model of the protocol: the checkpoint and where it was saved.
+#[derive(Debug, Clone)]
+pub struct FinalModel {
+    pub checkpoint: Checkpoint,
+    pub path: PathBuf,
+}
+
+/// Trains `repetitions` final models in parallel: the holdout drawn from `seed` as the
+/// search with that seed draws it, half an episode per subject as test set for early
+/// stopping (drawn per repetition), the rest for training. Each is saved in `out` as
+/// `final_R.safetensors` with its sidecar.
+pub fn train_final(
+    cohort: &Cohort,
+    hp: &HyperParams,
+    seed: u64,
+    repetitions: usize,
+    out: &Path,
+    monitor: &Monitor<'_>,
+) -> Result<Vec<FinalModel>, MappingError> {
+    let keys = cohort.keys();
+    let holdout = draw_holdout(&keys, &mut stream_rng(seed, Stream::Protocol))?;
+    let set = cohort.samples(hp.window())?;
+    (0..repetitions)
+        .into_par_iter()
+        .map(|repetition| {
+            let mut rng = stream_rng(seed, Stream::Repetition(repetition));
+            let split = final_split(&keys, &holdout, &mut rng)?;
+            let data = split.apply(&set)?;
+            let job = JobId {
+                trial: None,
+                fold: None,
+                repetition: Some(repetition),
+            };
+            let trained = train(hp, &data, split.clone(), rng.random(), job, monitor)?;
+            let checkpoint = checkpoint_of(trained, hp, cohort.stride);
+            let path = out.join(format!("final_{repetition}.safetensors"));
+            checkpoint.save(&path)?;
+            Ok(FinalModel { checkpoint, path })
+        })
+        .collect()
+}
+
+/// The checkpoint of a trained model.
+pub fn checkpoint_of(trained: Trained, hp: &HyperParams, stride: usize) -> Checkpoint {
+    Checkpoint {
+        meta: CheckpointMeta {
+            format_version: FORMAT_VERSION,
+            tool_version: env!("CARGO_PKG_VERSION").to_owned(),
+            hyper_params: hp.clone(),
+            feature_stride: Some(stride),
+            origin: "trained by empathic".to_owned(),
+            training: Some(trained.record),
+        },
+        varmap: trained.varmap,
+    }
+}

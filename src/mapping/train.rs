@@ -1,0 +1,376 @@
+//! The training loop: Adam on the Sec. 5 objective over class-balanced resampled batches,
+//! early stopping at the epoch of lowest test cross-entropy, progress sent as events.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use candle_core::{Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use rand::SeedableRng;
+use rand::seq::{IndexedRandom, SliceRandom};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::MappingError;
+use super::config::{CLASSES, HyperParams};
+use super::dataset::Sample;
+use super::loss::{LossWeights, Targets, loss};
+use super::model::{Mode, NetInput, ReactionNet, init_varmap};
+use super::protocol::{Split, SplitData};
+
+/// Windows per forward pass when scoring a set (no gradients, so larger than a batch).
+const EVAL_CHUNK: usize = 512;
+
+/// The losses after one epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EpochLosses {
+    /// 1-based epoch number.
+    pub epoch: usize,
+    /// Mean training objective over the epoch's batches (all terms, training mode).
+    pub train: f64,
+    /// Cross-entropy on the test set (eval mode): the early-stopping criterion.
+    pub test: f64,
+    /// Cross-entropy on the validation set (eval mode), when the split has one.
+    pub validation: Option<f64>,
+}
+
+/// How a model was trained: enough to trace any result to what produced it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingRecord {
+    pub seed: u64,
+    pub split: Split,
+    pub curves: Vec<EpochLosses>,
+    /// The epoch whose weights were kept (lowest test loss).
+    pub best_epoch: usize,
+    /// Validation cross-entropy of always predicting the training set's class frequencies.
+    pub class_prior_baseline: Option<f64>,
+}
+
+impl TrainingRecord {
+    /// The losses of the kept epoch.
+    pub fn best(&self) -> Option<&EpochLosses> {
+        self.curves
+            .iter()
+            .find(|losses| losses.epoch == self.best_epoch)
+    }
+}
+
+/// Which model of a run an event is about.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct JobId {
+    /// Random-search trial number.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trial: Option<usize>,
+    /// Target subject of a cross-validation fold.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fold: Option<String>,
+    /// Repetition of the final model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub repetition: Option<usize>,
+}
+
+/// Progress of training and search, one stream for the TUI and `--json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum TrainEvent {
+    /// An epoch finished.
+    Epoch {
+        job: JobId,
+        max_epochs: usize,
+        losses: EpochLosses,
+    },
+    /// A model finished training (early-stopped or out of epochs).
+    ModelDone {
+        job: JobId,
+        best: EpochLosses,
+        class_prior_baseline: Option<f64>,
+    },
+    /// A random-search trial finished all its folds.
+    TrialDone(super::search::TrialResult),
+    /// A resumed search found these trials already done.
+    Resumed { done: Vec<usize> },
+}
+
+/// Where progress goes and how a run is cancelled.
+#[derive(Clone, Copy)]
+pub struct Monitor<'a> {
+    sink: &'a (dyn Fn(TrainEvent) + Sync),
+    cancel: Option<&'a AtomicBool>,
+}
+
+impl<'a> Monitor<'a> {
+    /// Sends every event to `sink`; `cancel`, once set, stops training at the next epoch.
+    pub fn new(sink: &'a (dyn Fn(TrainEvent) + Sync), cancel: Option<&'a AtomicBool>) -> Self {
+        Self { sink, cancel }
+    }
+
+    pub fn send(&self, event: TrainEvent) {
+        (self.sink)(event);
+    }
+
+    /// An error if the run was cancelled.
+    pub fn check_cancel(&self) -> Result<(), MappingError> {
+        match self.cancel {
+            Some(flag) if flag.load(Ordering::Relaxed) => Err(MappingError::Cancelled),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A trained model: its tensors, the network over them, and how it was made.
+pub struct Trained {
+    pub varmap: VarMap,
+    pub net: ReactionNet,
+    pub record: TrainingRecord,
+}
+
+/// Trains one model on `data` (drawn by `split`) from `seed`: initialisation, resampling,
+/// shuffling and dropout all draw from one `ChaCha8Rng` seeded with it, so the same seed
+/// gives the same curves.
+pub fn train(
+    hp: &HyperParams,
+    data: &SplitData<'_>,
+    split: Split,
+    seed: u64,
+    job: JobId,
+    monitor: &Monitor<'_>,
+) -> Result<Trained, MappingError> {
+    if data.train.len() < 2 || data.test.is_empty() {
+        return Err(MappingError::Protocol(format!(
+            "split {} has {} training and {} test samples; training needs at least 2 and 1",
+            split.target.as_deref().unwrap_or("final"),
+            data.train.len(),
+            data.test.len()
+        )));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let varmap = init_varmap(hp, &mut rng)?;
+    let net = ReactionNet::from_varmap(hp, &varmap)?;
+    let trainable = trainable_vars(&varmap)?;
+    let every_var = all_vars(&varmap)?;
+    let mut optimizer = AdamW::new(
+        trainable,
+        ParamsAdamW {
+            lr: hp.learning_rate,
+            weight_decay: 0.0,
+            ..ParamsAdamW::default()
+        },
+    )?;
+    let weights = LossWeights {
+        lambda1: hp.lambda1,
+        lambda2: hp.lambda2,
+    };
+    let mut curves = Vec::new();
+    let mut best: Option<(EpochLosses, Vec<Tensor>)> = None;
+    for epoch in 1..=hp.max_epochs {
+        monitor.check_cancel()?;
+        let train_loss = run_epoch(&net, hp, &data.train, &mut optimizer, weights, &mut rng)?;
+        let losses = EpochLosses {
+            epoch,
+            train: train_loss,
+            test: cross_entropy(&net, &data.test)?,
+            validation: (!data.validation.is_empty())
+                .then(|| cross_entropy(&net, &data.validation))
+                .transpose()?,
+        };
+        curves.push(losses);
+        monitor.send(TrainEvent::Epoch {
+            job: job.clone(),
+            max_epochs: hp.max_epochs,
+            losses,
+        });
+        if best
+            .as_ref()
+            .is_none_or(|(kept, _)| losses.test < kept.test)
+        {
+            best = Some((losses, snapshot(&every_var)?));
+        }
+        let since_best = best.as_ref().map_or(0, |(kept, _)| epoch - kept.epoch);
+        if hp.patience.is_some_and(|patience| since_best >= patience) {
+            break;
+        }
+    }
+    let (kept, tensors) = best.expect("max_epochs >= 1 runs at least one epoch");
+    for (var, tensor) in every_var.iter().zip(&tensors) {
+        var.set(tensor)?;
+    }
+    let class_prior_baseline =
+        (!data.validation.is_empty()).then(|| prior_baseline(&data.train, &data.validation));
+    monitor.send(TrainEvent::ModelDone {
+        job,
+        best: kept,
+        class_prior_baseline,
+    });
+    let record = TrainingRecord {
+        seed,
+        split,
+        curves,
+        best_epoch: kept.epoch,
+        class_prior_baseline,
+    };
+    Ok(Trained {
+        varmap,
+        net,
+        record,
+    })
+}
+
+/// Every variable in name order, so snapshots line up.
+fn all_vars(varmap: &VarMap) -> Result<Vec<Var>, MappingError> {
+    let data = varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
+    let mut named: Vec<(&String, &Var)> = data.iter().collect();
+    named.sort_by_key(|(name, _)| *name);
+    Ok(named.into_iter().map(|(_, var)| var.clone()).collect())
+}
+
+/// The variables Adam updates (BatchNorm's running statistics are not parameters).
+fn trainable_vars(varmap: &VarMap) -> Result<Vec<Var>, MappingError> {
+    let data = varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
+    let mut named: Vec<(&String, &Var)> = data
+        .iter()
+        .filter(|(name, _)| !name.contains(".running_"))
+        .collect();
+    named.sort_by_key(|(name, _)| *name);
+    Ok(named.into_iter().map(|(_, var)| var.clone()).collect())
+}
+
+/// Deep copies of the variables' values (a `Var` is updated in place).
+fn snapshot(vars: &[Var]) -> Result<Vec<Tensor>, MappingError> {
+    Ok(vars
+        .iter()
+        .map(|var| var.as_tensor().copy())
+        .collect::<Result<_, _>>()?)
+}
+
+/// Indices of one epoch's samples: as many as the training set, each drawn by picking a
+/// class uniformly among those present and then a sample of it (balancing by resampling).
+fn balanced_order(samples: &[&Sample], rng: &mut ChaCha8Rng) -> Vec<usize> {
+    let mut by_class: [Vec<usize>; CLASSES] = Default::default();
+    for (i, sample) in samples.iter().enumerate() {
+        by_class[sample.class.index()].push(i);
+    }
+    let present: Vec<&Vec<usize>> = by_class
+        .iter()
+        .filter(|members| !members.is_empty())
+        .collect();
+    let mut order: Vec<usize> = (0..samples.len())
+        .filter_map(|_| {
+            present
+                .choose(rng)
+                .and_then(|members| members.choose(rng))
+                .copied()
+        })
+        .collect();
+    order.shuffle(rng);
+    order
+}
+
+fn targets(batch: &[&Sample], device: &Device) -> Result<Targets, MappingError> {
+    let classes: Vec<u32> = batch.iter().map(|s| s.class.index() as u32).collect();
+    let classes = Tensor::from_vec(classes, batch.len(), device)?;
+    let width = batch
+        .iter()
+        .find_map(|s| s.annotations.as_ref().map(Vec::len));
+    let annotations = match width {
+        None => None,
+        Some(width) => {
+            let mut bits = Vec::with_capacity(batch.len() * width);
+            let mut mask = Vec::with_capacity(batch.len());
+            for sample in batch {
+                match &sample.annotations {
+                    Some(values) if values.len() == width => {
+                        bits.extend_from_slice(values);
+                        mask.push(1.0f32);
+                    }
+                    _ => {
+                        bits.extend(std::iter::repeat_n(0.0f32, width));
+                        mask.push(0.0);
+                    }
+                }
+            }
+            Some((
+                Tensor::from_vec(bits, (batch.len(), width), device)?,
+                Tensor::from_vec(mask, batch.len(), device)?,
+            ))
+        }
+    };
+    Ok(Targets {
+        classes,
+        annotations,
+    })
+}
+
+fn input(batch: &[&Sample], net: &ReactionNet) -> Result<NetInput, MappingError> {
+    NetInput::from_windows(
+        batch.iter().map(|s| s.window.as_slice()),
+        net.window(),
+        &Device::Cpu,
+    )
+}
+
+/// One pass over a balanced resample of `samples`; returns the mean objective.
+fn run_epoch(
+    net: &ReactionNet,
+    hp: &HyperParams,
+    samples: &[&Sample],
+    optimizer: &mut AdamW,
+    weights: LossWeights,
+    rng: &mut ChaCha8Rng,
+) -> Result<f64, MappingError> {
+    let order = balanced_order(samples, rng);
+    let (mut sum, mut count) = (0.0, 0usize);
+    // BatchNorm cannot normalise a batch of one, so a last lone sample is left out.
+    for chunk in order.chunks(hp.batch_size).filter(|chunk| chunk.len() >= 2) {
+        let batch: Vec<&Sample> = chunk
+            .iter()
+            .filter_map(|&i| samples.get(i).copied())
+            .collect();
+        let output = net.forward_t(&input(&batch, net)?, Mode::Train(rng))?;
+        let batch_loss = loss(
+            &output.logits,
+            &output.aux,
+            &targets(&batch, &Device::Cpu)?,
+            weights,
+        )?;
+        optimizer.backward_step(&batch_loss.total)?;
+        sum += f64::from(batch_loss.total.to_scalar::<f32>()?) * batch.len() as f64;
+        count += batch.len();
+    }
+    Ok(sum / count.max(1) as f64)
+}
+
+/// Mean cross-entropy of the network (eval mode) on `samples`.
+pub fn cross_entropy(net: &ReactionNet, samples: &[&Sample]) -> Result<f64, MappingError> {
+    let mut sum = 0.0;
+    for chunk in samples.chunks(EVAL_CHUNK) {
+        let output = net.forward_t(&input(chunk, net)?, Mode::Eval)?;
+        let classes = Tensor::from_vec(
+            chunk
+                .iter()
+                .map(|s| s.class.index() as u32)
+                .collect::<Vec<_>>(),
+            chunk.len(),
+            &Device::Cpu,
+        )?;
+        let log_probs = candle_nn::ops::log_softmax(&output.logits, 1)?;
+        let ce = candle_nn::loss::nll(&log_probs, &classes)?.to_scalar::<f32>()?;
+        sum += f64::from(ce) * chunk.len() as f64;
+    }
+    Ok(sum / samples.len().max(1) as f64)
+}
+
+/// Cross-entropy on `evaluated` of predicting the class frequencies of `train`.
+pub fn prior_baseline(train: &[&Sample], evaluated: &[&Sample]) -> f64 {
+    let mut counts = [0usize; CLASSES];
+    for sample in train {
+        counts[sample.class.index()] += 1;
+    }
+    let total = train.len().max(1) as f64;
+    let loss: f64 = evaluated
+        .iter()
+        .map(|sample| {
+            let p = counts[sample.class.index()] as f64 / total;
+            -p.max(f64::MIN_POSITIVE).ln()
+        })
+        .sum();
+    loss / evaluated.len().max(1) as f64
+}

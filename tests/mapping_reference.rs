@@ -1,0 +1,131 @@
+//! The authors' checkpoint imported into our network reproduces their outputs.
+//!
+//! `best_model_fixtures.json` (shared reference data) holds five windows and the outputs
+//! of `best_model.pth` in PyTorch eval mode; its stated tolerance is 1e-5.
+
+use std::path::{Path, PathBuf};
+
+use candle_core::Device;
+use empathic::mapping::checkpoint::Checkpoint;
+use empathic::mapping::model::{Mode, NetInput, probabilities};
+use serde::Deserialize;
+
+const REFERENCE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference");
+
+#[derive(Deserialize)]
+struct Fixtures {
+    tolerance: f64,
+    cases: Vec<Case>,
+}
+
+#[derive(Deserialize)]
+struct Case {
+    window: Vec<Vec<f32>>,
+    logits: Vec<f32>,
+    probs: Vec<f32>,
+    aux: Vec<f32>,
+}
+
+fn reference(name: &str) -> PathBuf {
+    Path::new(REFERENCE).join(name)
+}
+
+fn assert_close(what: &str, case: usize, got: &[f32], want: &[f32], tolerance: f64) {
+    assert_eq!(got.len(), want.len(), "{what} length, case {case}");
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        let diff = f64::from((g - w).abs());
+        assert!(
+            diff <= tolerance,
+            "{what}[{i}] of case {case}: got {g}, want {w} (diff {diff:e})"
+        );
+    }
+}
+
+#[test]
+fn imported_reference_checkpoint_reproduces_the_fixtures() {
+    let fixtures: Fixtures = serde_json::from_str(
+        &std::fs::read_to_string(reference("best_model_fixtures.json")).unwrap(),
+    )
+    .unwrap();
+    let checkpoint = Checkpoint::import_pth(&reference("best_model.pth"), 0).unwrap();
+    let hp = &checkpoint.meta.hyper_params;
+    assert_eq!(hp.widths(), [128, 128, 64, 8]);
+    assert_eq!((hp.window().before, hp.window().after), (0, 12));
+    let net = checkpoint.net().unwrap();
+    let windows: Vec<Vec<f32>> = fixtures.cases.iter().map(|c| c.window.concat()).collect();
+    let input = NetInput::from_windows(
+        windows.iter().map(Vec::as_slice),
+        net.window(),
+        &Device::Cpu,
+    )
+    .unwrap();
+    let output = net.forward_t(&input, Mode::Eval).unwrap();
+    let logits = output.logits.to_vec2::<f32>().unwrap();
+    let aux = output.aux.to_vec2::<f32>().unwrap();
+    let probs = probabilities(&output.logits).unwrap();
+    for (i, case) in fixtures.cases.iter().enumerate() {
+        assert_close("logits", i, &logits[i], &case.logits, fixtures.tolerance);
+        assert_close("probs", i, &probs[i], &case.probs, fixtures.tolerance);
+        assert_close("aux", i, &aux[i], &case.aux, fixtures.tolerance);
+    }
+}
+
+#[test]
+fn native_checkpoint_round_trips_and_mismatches_name_the_tensor_or_setting() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("model.safetensors");
+    let checkpoint = Checkpoint::import_pth(&reference("best_model.pth"), 0).unwrap();
+    checkpoint.save(&path).unwrap();
+    let loaded = Checkpoint::load(&path).unwrap();
+    let probe = vec![0.3f32; loaded.meta.hyper_params.window().values()];
+    let run = |c: &Checkpoint| {
+        let net = c.net().unwrap();
+        let input =
+            NetInput::from_windows([probe.as_slice()].into_iter(), net.window(), &Device::Cpu)
+                .unwrap();
+        net.forward_t(&input, Mode::Eval)
+            .unwrap()
+            .logits
+            .to_vec2::<f32>()
+            .unwrap()
+    };
+    assert_eq!(run(&checkpoint), run(&loaded));
+
+    // A sidecar whose window disagrees with the tensors names the tensor and both shapes.
+    let sidecar = path.with_extension("json");
+    let text = std::fs::read_to_string(&sidecar).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["hyper_params"]["window"]["after"] = serde_json::json!(10);
+    std::fs::write(&sidecar, serde_json::to_string(&json).unwrap()).unwrap();
+    let err = Checkpoint::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("facs_input.weight") && err.contains("[64, 455]") && err.contains("[64, 385]"),
+        "{err}"
+    );
+
+    // A sidecar with a bad setting names it.
+    json["hyper_params"]["window"]["after"] = serde_json::json!(12);
+    json["hyper_params"]["dropout"] = serde_json::json!(1.5);
+    std::fs::write(&sidecar, serde_json::to_string(&json).unwrap()).unwrap();
+    let err = Checkpoint::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("dropout") && err.contains("model.json"),
+        "{err}"
+    );
+
+    // Widths that do not match name the first tensor that differs.
+    json["hyper_params"]["dropout"] = serde_json::json!(0.5);
+    json["hyper_params"]["widths"] = serde_json::json!([128, 64, 64, 8]);
+    std::fs::write(&sidecar, serde_json::to_string(&json).unwrap()).unwrap();
+    let err = Checkpoint::load(&path).unwrap_err().to_string();
+    assert!(err.contains("hidden.4.weight"), "{err}");
+
+    // Depth 3 leaves the last block's tensors unexplained.
+    json["hyper_params"]["widths"] = serde_json::json!([128, 128, 64]);
+    std::fs::write(&sidecar, serde_json::to_string(&json).unwrap()).unwrap();
+    let err = Checkpoint::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("out.weight") || err.contains("hidden.12"),
+        "{err}"
+    );
+}
