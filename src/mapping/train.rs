@@ -142,34 +142,20 @@ pub fn train(
             data.test.len()
         )));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let varmap = init_varmap(hp, &mut rng)?;
-    let net = ReactionNet::from_varmap(hp, &varmap)?;
-    let trainable = trainable_vars(&varmap)?;
-    let every_var = all_vars(&varmap)?;
-    let mut optimizer = AdamW::new(
-        trainable,
-        ParamsAdamW {
-            lr: hp.learning_rate,
-            weight_decay: 0.0,
-            ..ParamsAdamW::default()
-        },
-    )?;
-    let weights = LossWeights {
-        lambda1: hp.lambda1,
-        lambda2: hp.lambda2,
-    };
+    let mut trainer = Trainer::new(hp, seed)?;
+    let every_var = all_vars(&trainer.varmap)?;
     let mut curves = Vec::new();
     let mut best: Option<(EpochLosses, Vec<Tensor>)> = None;
     for epoch in 1..=hp.max_epochs {
         monitor.check_cancel()?;
-        let train_loss = run_epoch(&net, hp, &data.train, &mut optimizer, weights, &mut rng)?;
+        let train_loss = trainer.epoch(&data.train)?;
+        let net = &trainer.net;
         let losses = EpochLosses {
             epoch,
             train: train_loss,
-            test: cross_entropy(&net, &data.test)?,
+            test: cross_entropy(net, &data.test)?,
             validation: (!data.validation.is_empty())
-                .then(|| cross_entropy(&net, &data.validation))
+                .then(|| cross_entropy(net, &data.validation))
                 .transpose()?,
         };
         curves.push(losses);
@@ -208,10 +194,85 @@ pub fn train(
         class_prior_baseline,
     };
     Ok(Trained {
-        varmap,
-        net,
+        varmap: trainer.varmap,
+        net: trainer.net,
         record,
     })
+}
+
+/// A network with its optimiser and random stream: one Adam step per batch.
+pub struct Trainer {
+    varmap: VarMap,
+    net: ReactionNet,
+    optimizer: AdamW,
+    weights: LossWeights,
+    batch_size: usize,
+    rng: ChaCha8Rng,
+}
+
+impl Trainer {
+    /// A freshly initialised network (weights drawn from `seed`) and Adam (`AdamW` without
+    /// weight decay) at the set's learning rate.
+    pub fn new(hp: &HyperParams, seed: u64) -> Result<Self, MappingError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let varmap = init_varmap(hp, &mut rng)?;
+        let net = ReactionNet::from_varmap(hp, &varmap)?;
+        let params = ParamsAdamW {
+            lr: hp.learning_rate,
+            weight_decay: 0.0,
+            ..ParamsAdamW::default()
+        };
+        let optimizer = AdamW::new(trainable_vars(&varmap)?, params)?;
+        let weights = LossWeights {
+            lambda1: hp.lambda1,
+            lambda2: hp.lambda2,
+        };
+        Ok(Self {
+            varmap,
+            net,
+            optimizer,
+            weights,
+            batch_size: hp.batch_size,
+            rng,
+        })
+    }
+
+    /// One optimisation step on `batch` (two or more samples); returns its loss.
+    pub fn step(&mut self, batch: &[&Sample]) -> Result<f32, MappingError> {
+        let input = input(batch, &self.net)?;
+        let output = self.net.forward_t(&input, Mode::Train(&mut self.rng))?;
+        let batch_loss = loss(
+            &output.logits,
+            &output.aux,
+            &targets(batch, &Device::Cpu)?,
+            self.weights,
+        )?;
+        self.optimizer.backward_step(&batch_loss.total)?;
+        Ok(batch_loss.total.to_scalar::<f32>()?)
+    }
+
+    /// One pass over a balanced resample of `samples`; returns the mean objective.
+    pub fn epoch(&mut self, samples: &[&Sample]) -> Result<f64, MappingError> {
+        let order = balanced_order(samples, &mut self.rng);
+        let (mut sum, mut count) = (0.0, 0usize);
+        // BatchNorm cannot normalise a batch of one, so a last lone sample is left out.
+        for chunk in order
+            .chunks(self.batch_size)
+            .filter(|chunk| chunk.len() >= 2)
+        {
+            let batch: Vec<&Sample> = chunk
+                .iter()
+                .filter_map(|&i| samples.get(i).copied())
+                .collect();
+            sum += f64::from(self.step(&batch)?) * batch.len() as f64;
+            count += batch.len();
+        }
+        Ok(sum / count.max(1) as f64)
+    }
+
+    pub fn net(&self) -> &ReactionNet {
+        &self.net
+    }
 }
 
 /// Every variable in name order, so snapshots line up.
@@ -305,37 +366,6 @@ fn input(batch: &[&Sample], net: &ReactionNet) -> Result<NetInput, MappingError>
         net.window(),
         &Device::Cpu,
     )
-}
-
-/// One pass over a balanced resample of `samples`; returns the mean objective.
-fn run_epoch(
-    net: &ReactionNet,
-    hp: &HyperParams,
-    samples: &[&Sample],
-    optimizer: &mut AdamW,
-    weights: LossWeights,
-    rng: &mut ChaCha8Rng,
-) -> Result<f64, MappingError> {
-    let order = balanced_order(samples, rng);
-    let (mut sum, mut count) = (0.0, 0usize);
-    // BatchNorm cannot normalise a batch of one, so a last lone sample is left out.
-    for chunk in order.chunks(hp.batch_size).filter(|chunk| chunk.len() >= 2) {
-        let batch: Vec<&Sample> = chunk
-            .iter()
-            .filter_map(|&i| samples.get(i).copied())
-            .collect();
-        let output = net.forward_t(&input(&batch, net)?, Mode::Train(rng))?;
-        let batch_loss = loss(
-            &output.logits,
-            &output.aux,
-            &targets(&batch, &Device::Cpu)?,
-            weights,
-        )?;
-        optimizer.backward_step(&batch_loss.total)?;
-        sum += f64::from(batch_loss.total.to_scalar::<f32>()?) * batch.len() as f64;
-        count += batch.len();
-    }
-    Ok(sum / count.max(1) as f64)
 }
 
 /// Mean cross-entropy of the network (eval mode) on `samples`.

@@ -1,0 +1,78 @@
+//! Speed of the reaction mapping: training throughput at batch 8 (the paper's network and
+//! batch) and the latency of one window's inference. `bench/torch_mapping.py` measures
+//! PyTorch on the same network and batch for comparison.
+
+use std::hint::black_box;
+
+use candle_core::Device;
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use empathic::mapping::config::{HyperParams, Window};
+use empathic::mapping::dataset::{RewardClass, Sample};
+use empathic::mapping::model::{Mode, NetInput, probabilities};
+use empathic::mapping::train::Trainer;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn samples(count: usize, window: Window) -> Vec<Sample> {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    (0..count)
+        .map(|i| Sample {
+            window: (0..window.values())
+                .map(|_| rng.random_range(0.0..1.0))
+                .collect(),
+            class: RewardClass::ALL[i % 3],
+            annotations: Some(
+                (0..window.aux_outputs())
+                    .map(|_| f32::from(u8::from(rng.random_bool(0.2))))
+                    .collect(),
+            ),
+        })
+        .collect()
+}
+
+fn training(c: &mut Criterion) {
+    let hp = HyperParams::paper();
+    let pool = samples(8, hp.window());
+    let batch: Vec<&Sample> = pool.iter().collect();
+    let mut group = c.benchmark_group("mapping_train");
+    group.throughput(Throughput::Elements(8));
+    let mut trainer = Trainer::new(&hp, 1).expect("the paper's set builds");
+    group.bench_function("step_batch8", |b| {
+        b.iter(|| trainer.step(black_box(&batch)).expect("a step runs"));
+    });
+    // Two trials at once, one per core: the search's way of using both cores.
+    group.throughput(Throughput::Elements(16));
+    let mut first = Trainer::new(&hp, 2).expect("the paper's set builds");
+    let mut second = Trainer::new(&hp, 3).expect("the paper's set builds");
+    group.bench_function("two_trials_in_parallel_batch8", |b| {
+        b.iter(|| {
+            rayon::join(
+                || first.step(black_box(&batch)).expect("a step runs"),
+                || second.step(black_box(&batch)).expect("a step runs"),
+            )
+        });
+    });
+    group.finish();
+}
+
+fn inference(c: &mut Criterion) {
+    let hp = HyperParams::paper();
+    let trainer = Trainer::new(&hp, 1).expect("the paper's set builds");
+    let net = trainer.net();
+    let window = samples(1, hp.window()).remove(0).window;
+    c.bench_function("mapping_infer_single_window", |b| {
+        b.iter(|| {
+            let input = NetInput::from_windows(
+                [black_box(window.as_slice())].into_iter(),
+                net.window(),
+                &Device::Cpu,
+            )
+            .expect("the window fits");
+            let output = net.forward_t(&input, Mode::Eval).expect("inference runs");
+            probabilities(&output.logits).expect("softmax runs")
+        });
+    });
+}
+
+criterion_group!(benches, training, inference);
+criterion_main!(benches);

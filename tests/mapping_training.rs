@@ -1,0 +1,307 @@
+//! Training on small synthetic cohorts: it learns a separable signal, a seed reproduces
+//! its curves, and the random search streams, uses the pool and resumes.
+
+use std::sync::Mutex;
+
+use empathic::mapping::config::{FRAME_FEATURES, RawHyperParams, Window};
+use empathic::mapping::dataset::{
+    AnnotationSpan, Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent,
+};
+use empathic::mapping::protocol::{draw_holdout, search_folds};
+use empathic::mapping::search::{SearchSettings, SearchSpace, search, train_final};
+use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Pooled frames at 6 Hz with noise; after each event, frames 1..3 carry a class-specific
+/// bump in AU intensities (index 18 + class) and head motion (index 40 + class), with a
+/// smile-like distractor (index 20) at random; `signal` scales the bump (0: no signal).
+fn cohort(subjects: usize, seed: u64, signal: f32) -> Cohort {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut episodes = Vec::new();
+    for subject in 0..subjects {
+        for episode in 0..3 {
+            let n = 240;
+            let mut frames: Vec<[f32; FRAME_FEATURES]> = (0..n)
+                .map(|_| std::array::from_fn(|_| rng.random_range(0.0..0.3)))
+                .collect();
+            let times_s: Vec<f64> = (0..n).map(|i| i as f64 / 6.0).collect();
+            let mut events = Vec::new();
+            let mut spans = Vec::new();
+            for slot in 0..(n / 8 - 1) {
+                let anchor = slot * 8 + 2;
+                let class = RewardClass::ALL[rng.random_range(0..3)];
+                for offset in 1..=3 {
+                    let frame = &mut frames[anchor + offset];
+                    frame[18 + class.index()] += signal;
+                    frame[40 + class.index()] += signal;
+                    if rng.random_bool(0.5) {
+                        frame[20] += 1.0;
+                    }
+                }
+                events.push(RewardEvent {
+                    time_s: times_s[anchor] + 0.05,
+                    class,
+                });
+                spans.push(AnnotationSpan {
+                    channel: class.index(),
+                    start_s: times_s[anchor + 1],
+                    end_s: times_s[anchor + 3],
+                });
+            }
+            episodes.push(EpisodeFrames {
+                key: EpisodeKey {
+                    subject: format!("s{subject}"),
+                    episode: format!("e{episode}"),
+                },
+                frames,
+                times_s,
+                events,
+                annotations: (subject % 2 == 0).then_some(spans),
+            });
+        }
+    }
+    Cohort {
+        stride: 5,
+        episodes,
+    }
+}
+
+fn small_params() -> RawHyperParams {
+    RawHyperParams {
+        window: Window {
+            before: 0,
+            after: 4,
+        },
+        fau_embed: 8,
+        head_embed: 8,
+        widths: vec![16, 8],
+        dropout: 0.1,
+        lambda1: 1.0,
+        lambda2: 0.5,
+        learning_rate: 0.01,
+        batch_size: 8,
+        max_epochs: 8,
+        patience: None,
+    }
+}
+
+fn quiet() -> impl Fn(TrainEvent) + Sync {
+    |_| {}
+}
+
+#[test]
+fn learns_a_separable_signal_and_a_seed_reproduces_its_curves() {
+    let cohort = cohort(3, 1, 1.5);
+    let hp = small_params().check().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let keys = cohort.keys();
+    let holdout = draw_holdout(&keys, &mut rng).unwrap();
+    let split = search_folds(&keys, &holdout, &mut rng).unwrap().remove(0);
+    let set = cohort.samples(hp.window()).unwrap();
+    let data = split.apply(&set).unwrap();
+    let sink = quiet();
+    let monitor = Monitor::new(&sink, None);
+    let first = train(&hp, &data, split.clone(), 11, JobId::default(), &monitor).unwrap();
+    let record = &first.record;
+    let best = record.best().unwrap();
+    let baseline = record.class_prior_baseline.unwrap();
+    assert!(
+        best.validation.unwrap() < 0.7 * baseline,
+        "validation {:?} vs prior baseline {baseline}",
+        best.validation
+    );
+    let again = train(&hp, &data, split.clone(), 11, JobId::default(), &monitor).unwrap();
+    assert_eq!(
+        record.curves, again.record.curves,
+        "same seed, same curves bit for bit"
+    );
+    let other = train(&hp, &data, split, 12, JobId::default(), &monitor).unwrap();
+    assert_ne!(
+        record.curves, other.record.curves,
+        "another seed gives other curves"
+    );
+}
+
+#[test]
+fn without_a_signal_validation_does_not_beat_the_prior() {
+    let cohort = cohort(3, 2, 0.0);
+    let hp = small_params().check().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let keys = cohort.keys();
+    let holdout = draw_holdout(&keys, &mut rng).unwrap();
+    let split = search_folds(&keys, &holdout, &mut rng).unwrap().remove(1);
+    let set = cohort.samples(hp.window()).unwrap();
+    let data = split.apply(&set).unwrap();
+    let sink = quiet();
+    let trained = train(
+        &hp,
+        &data,
+        split,
+        3,
+        JobId::default(),
+        &Monitor::new(&sink, None),
+    )
+    .unwrap();
+    let best = trained.record.best().unwrap().validation.unwrap();
+    assert!(
+        best > 0.9 * trained.record.class_prior_baseline.unwrap(),
+        "no signal, yet validation {best}"
+    );
+}
+
+fn tiny_space() -> SearchSpace {
+    SearchSpace {
+        max_before: 1,
+        max_after: 4,
+        learning_rate: (0.003, 0.03),
+        dropout: (0.0, 0.3),
+        lambda1: vec![0.0, 1.0],
+        lambda2: vec![0.0, 1.0],
+        depth: (1, 2),
+        widths: vec![8, 16],
+        fau_embed: vec![8],
+        head_embed: vec![8],
+        batch_size: vec![8, 16],
+        max_epochs: 3,
+        patience: None,
+    }
+}
+
+#[test]
+fn search_streams_trials_and_a_resumed_search_skips_finished_ones() {
+    let cohort = cohort(3, 3, 1.5);
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("search.jsonl");
+    let events = Mutex::new(Vec::new());
+    let sink = |event: TrainEvent| events.lock().unwrap().push(event);
+    let monitor = Monitor::new(&sink, None);
+    let settings = SearchSettings {
+        trials: 2,
+        seed: 9,
+        space: tiny_space(),
+    };
+    let partial = search(&cohort, &settings, &results, &monitor).unwrap();
+    assert_eq!(partial.trials.len(), 2);
+    let streamed = events
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|e| matches!(e, TrainEvent::TrialDone(_)))
+        .count();
+    assert_eq!(streamed, 2);
+    // Simulate an interrupt mid-write: a torn line after the finished trials.
+    let mut text = std::fs::read_to_string(&results).unwrap();
+    text.push_str("{\"trial\":7,\"hyper_");
+    std::fs::write(&results, text).unwrap();
+
+    events.lock().unwrap().clear();
+    let settings = SearchSettings {
+        trials: 3,
+        ..settings
+    };
+    let resumed = search(&cohort, &settings, &results, &monitor).unwrap();
+    let log = std::mem::take(&mut *events.lock().unwrap());
+    assert!(
+        log.iter()
+            .any(|e| *e == TrainEvent::Resumed { done: vec![0, 1] })
+    );
+    let trained: Vec<usize> = log
+        .iter()
+        .filter_map(|e| match e {
+            TrainEvent::TrialDone(r) => Some(r.trial),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(trained, [2], "only the new trial runs");
+    assert_eq!(resumed.trials[..2], partial.trials[..]);
+
+    let fresh_path = dir.path().join("fresh.jsonl");
+    let fresh = search(&cohort, &settings, &fresh_path, &monitor).unwrap();
+    assert_eq!(
+        fresh.trials, resumed.trials,
+        "resumed and uninterrupted searches agree"
+    );
+    assert_eq!(fresh.best, resumed.best);
+    let best = &fresh.trials[fresh.best];
+    assert!(
+        fresh
+            .trials
+            .iter()
+            .all(|t| t.mean_validation >= best.mean_validation)
+    );
+    assert_eq!(
+        std::fs::read_to_string(&fresh_path)
+            .unwrap()
+            .lines()
+            .count(),
+        4
+    );
+}
+
+#[test]
+fn a_results_file_of_another_search_is_refused() {
+    let cohort = cohort(3, 3, 1.5);
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("search.jsonl");
+    let sink = quiet();
+    let monitor = Monitor::new(&sink, None);
+    let mut space = tiny_space();
+    space.max_epochs = 1;
+    search(
+        &cohort,
+        &SearchSettings {
+            trials: 1,
+            seed: 1,
+            space: space.clone(),
+        },
+        &results,
+        &monitor,
+    )
+    .unwrap();
+    let err = search(
+        &cohort,
+        &SearchSettings {
+            trials: 1,
+            seed: 2,
+            space,
+        },
+        &results,
+        &monitor,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("search.jsonl") && err.contains("another search"),
+        "{err}"
+    );
+}
+
+#[test]
+fn final_models_keep_the_holdout_out_and_save_checkpoints() {
+    let cohort = cohort(3, 5, 1.5);
+    let dir = tempfile::tempdir().unwrap();
+    let mut raw = small_params();
+    raw.max_epochs = 2;
+    let hp = raw.check().unwrap();
+    let sink = quiet();
+    let models = train_final(&cohort, &hp, 5, 2, dir.path(), &Monitor::new(&sink, None)).unwrap();
+    assert_eq!(models.len(), 2);
+    for model in &models {
+        let loaded = empathic::mapping::checkpoint::Checkpoint::load(&model.path).unwrap();
+        let record = loaded.meta.training.unwrap();
+        let holdouts = record
+            .split
+            .assignments
+            .iter()
+            .filter(|a| a.role == empathic::mapping::protocol::Role::Holdout)
+            .count();
+        assert_eq!(holdouts, 3);
+        assert_eq!(record.curves.len(), 2);
+        assert_eq!(loaded.meta.feature_stride, Some(5));
+    }
+    assert_ne!(
+        models[0].checkpoint.meta.training,
+        models[1].checkpoint.meta.training
+    );
+}
