@@ -4,12 +4,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use empathic::robotaxi::{EpisodeConfig, Env, Planner, Point, RewardMapping};
+use empathic::robotaxi::{Env, EpisodeConfig, Planner, Point, RewardMapping};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 fn study_field() -> empathic::robotaxi::Field {
-    Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1)).field().clone()
+    Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1))
+        .field()
+        .clone()
 }
 
 fn bench_planner(c: &mut Criterion) {
@@ -22,7 +24,9 @@ fn bench_planner(c: &mut Criterion) {
     });
 
     let mut after_pickup = field.clone();
-    let taken = Point::interior().find(|&p| field.object_at(p).is_some()).expect("objects on the field");
+    let taken = Point::interior()
+        .find(|&p| field.object_at(p).is_some())
+        .expect("objects on the field");
     after_pickup.set_object(taken, None);
     let mut warm = Planner::new(RewardMapping::PSEUDO_OPTIMAL[0]);
     warm.solve(field.objects());
@@ -42,14 +46,17 @@ fn bench_planner(c: &mut Criterion) {
             p
         })
         .collect();
-    c.bench_function("value iteration: six rankings re-solve after a pickup", |b| {
-        b.iter(|| {
-            let mut planners = planners.clone();
-            for planner in &mut planners {
-                black_box(planner.solve(black_box(after_pickup.objects())));
-            }
-        });
-    });
+    c.bench_function(
+        "value iteration: six rankings re-solve after a pickup",
+        |b| {
+            b.iter(|| {
+                let mut planners = planners.clone();
+                for planner in &mut planners {
+                    black_box(planner.solve(black_box(after_pickup.objects())));
+                }
+            });
+        },
+    );
 }
 
 criterion_group!(benches, bench_planner);

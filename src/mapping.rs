@@ -5,6 +5,7 @@
 //! - [`config`]: hyper-parameters (`RawHyperParams::check` gives `HyperParams`).
 //! - [`model`]: the network, built from a `VarBuilder` with the reference's names.
 //! - [`loss`]: the objective of Sec. 5.
+//! - [`optim`]: Adam, as PyTorch computes it.
 //! - [`dataset`]: samples from what a session provides, grouped by (subject, episode).
 //! - [`protocol`]: the holdout episode, per-subject folds and the final split (Appx. F.1).
 //! - [`train`]: the training loop with early stopping, progress as [`train::TrainEvent`]s.
@@ -16,6 +17,7 @@ pub mod config;
 pub mod dataset;
 pub mod loss;
 pub mod model;
+pub mod optim;
 pub mod protocol;
 pub mod search;
 pub mod train;

@@ -2,8 +2,9 @@
 //! Linear/BatchNorm/LeakyReLU/Dropout blocks, a class head and an auxiliary annotation
 //! head on the first BatchNorm's output.
 
+use candle_core::Var;
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{BatchNorm, BatchNormConfig, Linear, Module, ModuleT, VarBuilder, VarMap};
+use candle_nn::{Linear, Module, VarBuilder, VarMap};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -81,7 +82,72 @@ pub enum Mode<'a> {
 #[derive(Debug, Clone)]
 struct Block {
     linear: Linear,
-    norm: BatchNorm,
+    norm: Norm,
+}
+
+/// PyTorch's `BatchNorm1d` on `(batch, features)` inputs: in training, batch statistics
+/// (biased variance) normalise and the running ones move by the momentum (unbiased
+/// variance); in eval mode the running ones normalise.
+///
+/// candle-nn's `BatchNorm` computes the same (a test checks it) through the transposes
+/// and copies that spatial inputs need, about twice the operations of this 2-D case,
+/// which matters at batch 8.
+#[derive(Debug, Clone)]
+struct Norm {
+    weight: Tensor,
+    bias: Tensor,
+    running_mean: Var,
+    running_var: Var,
+}
+
+impl Norm {
+    fn new(width: usize, vb: &VarBuilder) -> Result<Self, MappingError> {
+        let get =
+            |name: &str, value: f64| vb.get_with_hints(width, name, candle_nn::Init::Const(value));
+        Ok(Self {
+            weight: get("weight", 1.0)?,
+            bias: get("bias", 0.0)?,
+            running_mean: Var::from_tensor(&get("running_mean", 0.0)?)?,
+            running_var: Var::from_tensor(&get("running_var", 1.0)?)?,
+        })
+    }
+
+    fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor, MappingError> {
+        if !train {
+            let scale = self
+                .weight
+                .div(&(self.running_var.as_detached_tensor() + BN_EPS)?.sqrt()?)?;
+            let shift = self
+                .bias
+                .sub(&self.running_mean.as_detached_tensor().mul(&scale)?)?;
+            return Ok(x.broadcast_mul(&scale)?.broadcast_add(&shift)?);
+        }
+        let mean = x.mean_keepdim(0)?;
+        let centred = x.broadcast_sub(&mean)?;
+        let variance = centred.sqr()?.mean_keepdim(0)?;
+        self.update_running(&mean, &variance, x.dim(0)?)?;
+        let scale = self.weight.broadcast_div(&(variance + BN_EPS)?.sqrt()?)?;
+        Ok(centred.broadcast_mul(&scale)?.broadcast_add(&self.bias)?)
+    }
+
+    /// Moves the running statistics towards the batch's (outside the autograd graph).
+    fn update_running(
+        &self,
+        mean: &Tensor,
+        variance: &Tensor,
+        batch: usize,
+    ) -> Result<(), MappingError> {
+        let unbiased = batch as f64 / (batch.max(2) - 1) as f64;
+        let keep = 1.0 - BN_MOMENTUM;
+        let mean = mean.detach().squeeze(0)?;
+        let variance = variance.detach().squeeze(0)?;
+        let next_mean = ((self.running_mean.as_detached_tensor() * keep)? + (mean * BN_MOMENTUM)?)?;
+        let next_var = ((self.running_var.as_detached_tensor() * keep)?
+            + (variance * (BN_MOMENTUM * unbiased))?)?;
+        self.running_mean.set(&next_mean)?;
+        self.running_var.set(&next_var)?;
+        Ok(())
+    }
 }
 
 /// The reaction mapping network, built from a [`VarBuilder`] with the reference's names.
@@ -203,16 +269,11 @@ impl ReactionNet {
         let pose_input = linear(window.head_inputs(), hp.head_embed, "pose_input")?;
         let mut hidden = Vec::with_capacity(hp.widths().len());
         let mut inputs = hp.fau_embed + hp.head_embed;
-        let norm_config = BatchNormConfig {
-            eps: BN_EPS,
-            momentum: BN_MOMENTUM,
-            ..BatchNormConfig::default()
-        };
         for (i, &width) in hp.widths().iter().enumerate() {
             let block = vb.pp("hidden");
             hidden.push(Block {
                 linear: candle_nn::linear(inputs, width, block.pp(4 * i))?,
-                norm: candle_nn::batch_norm(width, norm_config, block.pp(4 * i + 1))?,
+                norm: Norm::new(width, &block.pp(4 * i + 1))?,
             });
             inputs = width;
         }
@@ -371,6 +432,50 @@ mod tests {
         assert_eq!(out.aux.dims(), [3, 40]);
         let probs = probabilities(&net.forward_t(&input, Mode::Eval).unwrap().logits).unwrap();
         assert!((probs[0].iter().sum::<f32>() - 1.0).abs() < 1e-6);
+    }
+
+    /// Our BatchNorm against candle-nn's in both modes, running statistics included.
+    #[test]
+    fn norm_matches_candle_nn_batch_norm() {
+        let dev = Device::Cpu;
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let values: Vec<f32> = (0..8 * 6).map(|_| rng.random_range(-2.0..3.0)).collect();
+        let x = Tensor::from_vec(values, (8, 6), &dev).unwrap();
+        let ours_map = VarMap::new();
+        let ours = Norm::new(6, &VarBuilder::from_varmap(&ours_map, DType::F32, &dev)).unwrap();
+        let theirs_map = VarMap::new();
+        let config = candle_nn::BatchNormConfig {
+            eps: BN_EPS,
+            momentum: BN_MOMENTUM,
+            ..Default::default()
+        };
+        let theirs = candle_nn::batch_norm(
+            6,
+            config,
+            VarBuilder::from_varmap(&theirs_map, DType::F32, &dev),
+        )
+        .unwrap();
+        let flat = |t: Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for train in [true, true, false] {
+            let a = flat(ours.forward_t(&x, train).unwrap());
+            let b = flat(candle_nn::ModuleT::forward_t(&theirs, &x, train).unwrap());
+            for (p, q) in a.iter().zip(&b) {
+                assert!((p - q).abs() < 1e-5, "train {train}: {p} vs {q}");
+            }
+        }
+        let stats = |t: &Tensor| t.to_vec1::<f32>().unwrap();
+        for (p, q) in stats(ours.running_var.as_tensor())
+            .iter()
+            .zip(stats(theirs.running_var()))
+        {
+            assert!((p - q).abs() < 1e-6 && (p - 1.0).abs() > 1e-3);
+        }
+        for (p, q) in stats(ours.running_mean.as_tensor())
+            .iter()
+            .zip(stats(theirs.running_mean()))
+        {
+            assert!((p - q).abs() < 1e-6);
+        }
     }
 
     #[test]

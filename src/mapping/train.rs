@@ -4,7 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use candle_core::{Device, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use candle_nn::{Optimizer, VarMap};
 use rand::SeedableRng;
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand_chacha::ChaCha8Rng;
@@ -15,6 +15,7 @@ use super::config::{CLASSES, HyperParams};
 use super::dataset::Sample;
 use super::loss::{LossWeights, Targets, loss};
 use super::model::{Mode, NetInput, ReactionNet, init_varmap};
+use super::optim::{Adam, AdamConfig};
 use super::protocol::{Split, SplitData};
 
 /// Windows per forward pass when scoring a set (no gradients, so larger than a batch).
@@ -204,25 +205,23 @@ pub fn train(
 pub struct Trainer {
     varmap: VarMap,
     net: ReactionNet,
-    optimizer: AdamW,
+    optimizer: Adam,
     weights: LossWeights,
     batch_size: usize,
     rng: ChaCha8Rng,
 }
 
 impl Trainer {
-    /// A freshly initialised network (weights drawn from `seed`) and Adam (`AdamW` without
-    /// weight decay) at the set's learning rate.
+    /// A freshly initialised network (weights drawn from `seed`) and Adam at the set's
+    /// learning rate.
     pub fn new(hp: &HyperParams, seed: u64) -> Result<Self, MappingError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let varmap = init_varmap(hp, &mut rng)?;
         let net = ReactionNet::from_varmap(hp, &varmap)?;
-        let params = ParamsAdamW {
-            lr: hp.learning_rate,
-            weight_decay: 0.0,
-            ..ParamsAdamW::default()
-        };
-        let optimizer = AdamW::new(trainable_vars(&varmap)?, params)?;
+        let optimizer = Adam::new(
+            trainable_vars(&varmap)?,
+            AdamConfig::with_lr(hp.learning_rate),
+        )?;
         let weights = LossWeights {
             lambda1: hp.lambda1,
             lambda2: hp.lambda2,
