@@ -17,9 +17,7 @@ fn samples(count: usize, window: Window) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     (0..count)
         .map(|i| Sample {
-            window: (0..window.values())
-                .map(|_| rng.random_range(0.0..1.0))
-                .collect(),
+            window: (0..window.values()).map(|_| rng.random_range(0.0..1.0)).collect(),
             class: RewardClass::ALL[i % 3],
             annotations: Some(
                 (0..window.aux_outputs())

@@ -1,7 +1,9 @@
 //! The command line: parses arguments and runs the chosen job. The only place that
 //! uses `anyhow`; domain modules return their own errors.
 
+mod features;
 mod robotaxi;
+mod simulate;
 
 use std::io::Write as _;
 use std::path::Path;
@@ -29,13 +31,18 @@ pub struct Cli {
 enum Command {
     /// The Robotaxi task: verify recordings, run agents, replay episodes.
     Robotaxi(robotaxi::RobotaxiArgs),
+    /// Compute the model's pooled feature frames from an OpenFace CSV.
+    Features(features::FeaturesArgs),
+    /// Generate data from simulated participants.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// How the terminal views look.
 #[derive(Debug, Args)]
 pub struct ThemeArgs {
     /// A built-in theme name or a theme .toml file (over the default theme).
-    #[arg(long, value_name = "NAME|FILE", global = true)]
+    // Listed last in every subcommand's help, however many subcommands precede it.
+    #[arg(long, value_name = "NAME|FILE", global = true, display_order = 1000)]
     theme: Option<String>,
 }
 
@@ -51,18 +58,11 @@ impl ThemeArgs {
 
 /// Writes a file that must not exist yet: results are never overwritten.
 fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
-    let mut file = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(path)
-        .with_context(|| {
-            format!(
-                "creating {} (existing files are never overwritten)",
-                path.display()
-            )
+    let mut file =
+        std::fs::OpenOptions::new().write(true).create_new(true).open(path).with_context(|| {
+            format!("creating {} (existing files are never overwritten)", path.display())
         })?;
-    file.write_all(contents)
-        .with_context(|| format!("writing {}", path.display()))
+    file.write_all(contents).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Runs the command line and returns the process's exit status.
@@ -70,6 +70,8 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
+        Some(Command::Features(args)) => features::run(args),
+        Some(Command::Simulate(args)) => simulate::run(args),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {

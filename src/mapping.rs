@@ -28,26 +28,15 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum MappingError {
     #[error("hyper-parameter `{setting}` is {value}, expected {expected}")]
-    BadSetting {
-        setting: &'static str,
-        value: String,
-        expected: &'static str,
-    },
+    BadSetting { setting: &'static str, value: String, expected: &'static str },
     #[error("a window has {found} values, expected {expected} (frames x 89)")]
     WindowSize { expected: usize, found: usize },
     #[error("{path}: {message}")]
     Checkpoint { path: PathBuf, message: String },
     #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("subject {subject}, episode {episode}: {message}")]
-    Episode {
-        subject: String,
-        episode: String,
-        message: String,
-    },
+    Episode { subject: String, episode: String, message: String },
     #[error("{0}")]
     Protocol(String),
     #[error("training was cancelled")]

@@ -34,10 +34,7 @@ fn assert_close(what: &str, case: usize, got: &[f32], want: &[f32], tolerance: f
     assert_eq!(got.len(), want.len(), "{what} length, case {case}");
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
         let diff = f64::from((g - w).abs());
-        assert!(
-            diff <= tolerance,
-            "{what}[{i}] of case {case}: got {g}, want {w} (diff {diff:e})"
-        );
+        assert!(diff <= tolerance, "{what}[{i}] of case {case}: got {g}, want {w} (diff {diff:e})");
     }
 }
 
@@ -53,12 +50,9 @@ fn imported_reference_checkpoint_reproduces_the_fixtures() {
     assert_eq!((hp.window().before, hp.window().after), (0, 12));
     let net = checkpoint.net().unwrap();
     let windows: Vec<Vec<f32>> = fixtures.cases.iter().map(|c| c.window.concat()).collect();
-    let input = NetInput::from_windows(
-        windows.iter().map(Vec::as_slice),
-        net.window(),
-        &Device::Cpu,
-    )
-    .unwrap();
+    let input =
+        NetInput::from_windows(windows.iter().map(Vec::as_slice), net.window(), &Device::Cpu)
+            .unwrap();
     let output = net.forward_t(&input, Mode::Eval).unwrap();
     let logits = output.logits.to_vec2::<f32>().unwrap();
     let aux = output.aux.to_vec2::<f32>().unwrap();
@@ -83,11 +77,7 @@ fn native_checkpoint_round_trips_and_mismatches_name_the_tensor_or_setting() {
         let input =
             NetInput::from_windows([probe.as_slice()].into_iter(), net.window(), &Device::Cpu)
                 .unwrap();
-        net.forward_t(&input, Mode::Eval)
-            .unwrap()
-            .logits
-            .to_vec2::<f32>()
-            .unwrap()
+        net.forward_t(&input, Mode::Eval).unwrap().logits.to_vec2::<f32>().unwrap()
     };
     assert_eq!(run(&checkpoint), run(&loaded));
 
@@ -108,10 +98,7 @@ fn native_checkpoint_round_trips_and_mismatches_name_the_tensor_or_setting() {
     json["hyper_params"]["dropout"] = serde_json::json!(1.5);
     std::fs::write(&sidecar, serde_json::to_string(&json).unwrap()).unwrap();
     let err = Checkpoint::load(&path).unwrap_err().to_string();
-    assert!(
-        err.contains("dropout") && err.contains("model.json"),
-        "{err}"
-    );
+    assert!(err.contains("dropout") && err.contains("model.json"), "{err}");
 
     // Widths that do not match name the first tensor that differs.
     json["hyper_params"]["dropout"] = serde_json::json!(0.5);
@@ -124,8 +111,5 @@ fn native_checkpoint_round_trips_and_mismatches_name_the_tensor_or_setting() {
     json["hyper_params"]["widths"] = serde_json::json!([128, 128, 64]);
     std::fs::write(&sidecar, serde_json::to_string(&json).unwrap()).unwrap();
     let err = Checkpoint::load(&path).unwrap_err().to_string();
-    assert!(
-        err.contains("out.weight") || err.contains("hidden.12"),
-        "{err}"
-    );
+    assert!(err.contains("out.weight") || err.contains("hidden.12"), "{err}");
 }

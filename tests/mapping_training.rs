@@ -22,9 +22,8 @@ fn cohort(subjects: usize, seed: u64, signal: f32) -> Cohort {
     for subject in 0..subjects {
         for episode in 0..3 {
             let n = 240;
-            let mut frames: Vec<[f32; FRAME_FEATURES]> = (0..n)
-                .map(|_| std::array::from_fn(|_| rng.random_range(0.0..0.3)))
-                .collect();
+            let mut frames: Vec<[f32; FRAME_FEATURES]> =
+                (0..n).map(|_| std::array::from_fn(|_| rng.random_range(0.0..0.3))).collect();
             let times_s: Vec<f64> = (0..n).map(|i| i as f64 / 6.0).collect();
             let mut events = Vec::new();
             let mut spans = Vec::new();
@@ -39,10 +38,7 @@ fn cohort(subjects: usize, seed: u64, signal: f32) -> Cohort {
                         frame[20] += 1.0;
                     }
                 }
-                events.push(RewardEvent {
-                    time_s: times_s[anchor] + 0.05,
-                    class,
-                });
+                events.push(RewardEvent { time_s: times_s[anchor] + 0.05, class });
                 spans.push(AnnotationSpan {
                     channel: class.index(),
                     start_s: times_s[anchor + 1],
@@ -50,10 +46,7 @@ fn cohort(subjects: usize, seed: u64, signal: f32) -> Cohort {
                 });
             }
             episodes.push(EpisodeFrames {
-                key: EpisodeKey {
-                    subject: format!("s{subject}"),
-                    episode: format!("e{episode}"),
-                },
+                key: EpisodeKey { subject: format!("s{subject}"), episode: format!("e{episode}") },
                 frames,
                 times_s,
                 events,
@@ -61,18 +54,12 @@ fn cohort(subjects: usize, seed: u64, signal: f32) -> Cohort {
             });
         }
     }
-    Cohort {
-        stride: 5,
-        episodes,
-    }
+    Cohort { stride: 5, episodes }
 }
 
 fn small_params() -> RawHyperParams {
     RawHyperParams {
-        window: Window {
-            before: 0,
-            after: 4,
-        },
+        window: Window { before: 0, after: 4 },
         fau_embed: 8,
         head_embed: 8,
         widths: vec![16, 8],
@@ -112,15 +99,9 @@ fn learns_a_separable_signal_and_a_seed_reproduces_its_curves() {
         best.validation
     );
     let again = train(&hp, &data, split.clone(), 11, JobId::default(), &monitor).unwrap();
-    assert_eq!(
-        record.curves, again.record.curves,
-        "same seed, same curves bit for bit"
-    );
+    assert_eq!(record.curves, again.record.curves, "same seed, same curves bit for bit");
     let other = train(&hp, &data, split, 12, JobId::default(), &monitor).unwrap();
-    assert_ne!(
-        record.curves, other.record.curves,
-        "another seed gives other curves"
-    );
+    assert_ne!(record.curves, other.record.curves, "another seed gives other curves");
 }
 
 #[test]
@@ -134,15 +115,8 @@ fn without_a_signal_validation_does_not_beat_the_prior() {
     let set = cohort.samples(hp.window()).unwrap();
     let data = split.apply(&set).unwrap();
     let sink = quiet();
-    let trained = train(
-        &hp,
-        &data,
-        split,
-        3,
-        JobId::default(),
-        &Monitor::new(&sink, None),
-    )
-    .unwrap();
+    let trained =
+        train(&hp, &data, split, 3, JobId::default(), &Monitor::new(&sink, None)).unwrap();
     let best = trained.record.best().unwrap().validation.unwrap();
     assert!(
         best > 0.9 * trained.record.class_prior_baseline.unwrap(),
@@ -176,19 +150,11 @@ fn search_streams_trials_and_a_resumed_search_skips_finished_ones() {
     let events = Mutex::new(Vec::new());
     let sink = |event: TrainEvent| events.lock().unwrap().push(event);
     let monitor = Monitor::new(&sink, None);
-    let settings = SearchSettings {
-        trials: 2,
-        seed: 9,
-        space: tiny_space(),
-    };
+    let settings = SearchSettings { trials: 2, seed: 9, space: tiny_space() };
     let partial = search(&cohort, &settings, &results, &monitor).unwrap();
     assert_eq!(partial.trials.len(), 2);
-    let streamed = events
-        .lock()
-        .unwrap()
-        .iter()
-        .filter(|e| matches!(e, TrainEvent::TrialDone(_)))
-        .count();
+    let streamed =
+        events.lock().unwrap().iter().filter(|e| matches!(e, TrainEvent::TrialDone(_))).count();
     assert_eq!(streamed, 2);
     // Simulate an interrupt mid-write: a torn line after the finished trials.
     let mut text = std::fs::read_to_string(&results).unwrap();
@@ -196,16 +162,10 @@ fn search_streams_trials_and_a_resumed_search_skips_finished_ones() {
     std::fs::write(&results, text).unwrap();
 
     events.lock().unwrap().clear();
-    let settings = SearchSettings {
-        trials: 3,
-        ..settings
-    };
+    let settings = SearchSettings { trials: 3, ..settings };
     let resumed = search(&cohort, &settings, &results, &monitor).unwrap();
     let log = std::mem::take(&mut *events.lock().unwrap());
-    assert!(
-        log.iter()
-            .any(|e| *e == TrainEvent::Resumed { done: vec![0, 1] })
-    );
+    assert!(log.iter().any(|e| *e == TrainEvent::Resumed { done: vec![0, 1] }));
     let trained: Vec<usize> = log
         .iter()
         .filter_map(|e| match e {
@@ -218,25 +178,11 @@ fn search_streams_trials_and_a_resumed_search_skips_finished_ones() {
 
     let fresh_path = dir.path().join("fresh.jsonl");
     let fresh = search(&cohort, &settings, &fresh_path, &monitor).unwrap();
-    assert_eq!(
-        fresh.trials, resumed.trials,
-        "resumed and uninterrupted searches agree"
-    );
+    assert_eq!(fresh.trials, resumed.trials, "resumed and uninterrupted searches agree");
     assert_eq!(fresh.best, resumed.best);
     let best = &fresh.trials[fresh.best];
-    assert!(
-        fresh
-            .trials
-            .iter()
-            .all(|t| t.mean_validation >= best.mean_validation)
-    );
-    assert_eq!(
-        std::fs::read_to_string(&fresh_path)
-            .unwrap()
-            .lines()
-            .count(),
-        4
-    );
+    assert!(fresh.trials.iter().all(|t| t.mean_validation >= best.mean_validation));
+    assert_eq!(std::fs::read_to_string(&fresh_path).unwrap().lines().count(), 4);
 }
 
 #[test]
@@ -250,31 +196,15 @@ fn a_results_file_of_another_search_is_refused() {
     space.max_epochs = 1;
     search(
         &cohort,
-        &SearchSettings {
-            trials: 1,
-            seed: 1,
-            space: space.clone(),
-        },
+        &SearchSettings { trials: 1, seed: 1, space: space.clone() },
         &results,
         &monitor,
     )
     .unwrap();
-    let err = search(
-        &cohort,
-        &SearchSettings {
-            trials: 1,
-            seed: 2,
-            space,
-        },
-        &results,
-        &monitor,
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(
-        err.contains("search.jsonl") && err.contains("another search"),
-        "{err}"
-    );
+    let err = search(&cohort, &SearchSettings { trials: 1, seed: 2, space }, &results, &monitor)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("search.jsonl") && err.contains("another search"), "{err}");
 }
 
 #[test]
@@ -300,8 +230,5 @@ fn final_models_keep_the_holdout_out_and_save_checkpoints() {
         assert_eq!(record.curves.len(), 2);
         assert_eq!(loaded.meta.feature_stride, Some(5));
     }
-    assert_ne!(
-        models[0].checkpoint.meta.training,
-        models[1].checkpoint.meta.training
-    );
+    assert_ne!(models[0].checkpoint.meta.training, models[1].checkpoint.meta.training);
 }

@@ -44,9 +44,7 @@ pub struct Checkpoint {
 
 impl std::fmt::Debug for Checkpoint {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Checkpoint")
-            .field("meta", &self.meta)
-            .finish_non_exhaustive()
+        f.debug_struct("Checkpoint").field("meta", &self.meta).finish_non_exhaustive()
     }
 }
 
@@ -64,34 +62,24 @@ impl Checkpoint {
     /// Writes `path` (safetensors) and its JSON sidecar.
     pub fn save(&self, path: &Path) -> Result<(), MappingError> {
         let tensors: HashMap<String, Tensor> = {
-            let data = self
-                .varmap
-                .data()
-                .lock()
-                .map_err(|_| MappingError::Poisoned)?;
-            data.iter()
-                .map(|(name, var)| (name.clone(), var.as_tensor().clone()))
-                .collect()
+            let data = self.varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
+            data.iter().map(|(name, var)| (name.clone(), var.as_tensor().clone())).collect()
         };
         candle_core::safetensors::save(&tensors, path)
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
         let json = serde_json::to_string_pretty(&self.meta)
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
         let sidecar = sidecar_path(path);
-        std::fs::write(&sidecar, json + "\n").map_err(|source| MappingError::Io {
-            path: sidecar,
-            source,
-        })
+        std::fs::write(&sidecar, json + "\n")
+            .map_err(|source| MappingError::Io { path: sidecar, source })
     }
 
     /// Reads `path` (safetensors) and its sidecar, checking every tensor against the
     /// shapes the sidecar's hyper-parameters need.
     pub fn load(path: &Path) -> Result<Self, MappingError> {
         let sidecar = sidecar_path(path);
-        let text = std::fs::read_to_string(&sidecar).map_err(|source| MappingError::Io {
-            path: sidecar.clone(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(&sidecar)
+            .map_err(|source| MappingError::Io { path: sidecar.clone(), source })?;
         let meta: CheckpointMeta = serde_json::from_str(&text)
             .map_err(|err| checkpoint_error(&sidecar, err.to_string()))?;
         if meta.format_version != FORMAT_VERSION {
@@ -103,10 +91,8 @@ impl Checkpoint {
                 ),
             ));
         }
-        let bytes = std::fs::read(path).map_err(|source| MappingError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let bytes = std::fs::read(path)
+            .map_err(|source| MappingError::Io { path: path.to_owned(), source })?;
         let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
         let varmap = checked_varmap(&meta.hyper_params, tensors, false)
@@ -143,10 +129,7 @@ impl Checkpoint {
 
     /// Loads a native checkpoint, or imports a `.pth` file (with `k = 0`).
     pub fn open(path: &Path) -> Result<Self, MappingError> {
-        if path
-            .extension()
-            .is_some_and(|ext| ext == "pth" || ext == "pt")
-        {
+        if path.extension().is_some_and(|ext| ext == "pth" || ext == "pt") {
             Self::import_pth(path, 0)
         } else {
             Self::load(path)
@@ -155,18 +138,12 @@ impl Checkpoint {
 }
 
 fn checkpoint_error(path: &Path, message: String) -> MappingError {
-    MappingError::Checkpoint {
-        path: path.to_owned(),
-        message,
-    }
+    MappingError::Checkpoint { path: path.to_owned(), message }
 }
 
 /// The shape of `name`, or a message saying it is missing.
 fn dims<'a>(tensors: &'a HashMap<String, Tensor>, name: &str) -> Result<&'a [usize], String> {
-    tensors
-        .get(name)
-        .map(Tensor::dims)
-        .ok_or_else(|| format!("tensor `{name}` is missing"))
+    tensors.get(name).map(Tensor::dims).ok_or_else(|| format!("tensor `{name}` is missing"))
 }
 
 /// Reads widths and window length from the reference's tensor shapes.
@@ -176,9 +153,7 @@ fn infer_hyper_params(
 ) -> Result<HyperParams, String> {
     let matrix = |name: &str| match dims(tensors, name)? {
         &[outputs, inputs] => Ok((outputs, inputs)),
-        other => Err(format!(
-            "tensor `{name}` has shape {other:?}, expected a matrix"
-        )),
+        other => Err(format!("tensor `{name}` has shape {other:?}, expected a matrix")),
     };
     let (fau_embed, fau_inputs) = matrix("facs_input.weight")?;
     let (head_embed, _) = matrix("pose_input.weight")?;
@@ -193,10 +168,7 @@ fn infer_hyper_params(
         widths.push(width);
     }
     let raw = RawHyperParams {
-        window: Window {
-            before,
-            after: frames - 1 - before,
-        },
+        window: Window { before, after: frames - 1 - before },
         fau_embed,
         head_embed,
         widths,
@@ -235,11 +207,7 @@ fn checked_varmap(
             ));
         }
         if tensor.dtype() != DType::F32 && !lenient_dtype {
-            return Err(format!(
-                "tensor `{}` is {:?}, expected f32",
-                spec.name,
-                tensor.dtype()
-            ));
+            return Err(format!("tensor `{}` is {:?}, expected f32", spec.name, tensor.dtype()));
         }
         let flat = tensor
             .to_dtype(DType::F32)

@@ -27,10 +27,7 @@ pub struct Window {
 
 impl Window {
     /// The reference checkpoint's window: `k = 0`, `l = 12`.
-    pub const PAPER: Self = Self {
-        before: 0,
-        after: 12,
-    };
+    pub const PAPER: Self = Self { before: 0, after: 12 };
 
     /// Frames in the window: `k + 1 + l`.
     pub fn frames(self) -> usize {
@@ -110,19 +107,13 @@ impl HyperParams {
 
     /// Width of the first hidden block, whose BatchNorm output feeds the auxiliary head.
     pub fn first_width(&self) -> usize {
-        self.0
-            .widths
-            .first()
-            .copied()
-            .expect("check() requires at least one hidden block")
+        self.0.widths.first().copied().expect("check() requires at least one hidden block")
     }
 }
 
 impl<'de> Deserialize<'de> for HyperParams {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        RawHyperParams::deserialize(deserializer)?
-            .check()
-            .map_err(serde::de::Error::custom)
+        RawHyperParams::deserialize(deserializer)?.check().map_err(serde::de::Error::custom)
     }
 }
 
@@ -147,11 +138,7 @@ impl RawHyperParams {
     /// Validates every field, naming the first one that is out of range.
     pub fn check(self) -> Result<HyperParams, MappingError> {
         let bad = |setting: &'static str, value: String, expected: &'static str| {
-            Err(MappingError::BadSetting {
-                setting,
-                value,
-                expected,
-            })
+            Err(MappingError::BadSetting { setting, value, expected })
         };
         if self.fau_embed == 0 {
             return bad("fau_embed", self.fau_embed.to_string(), "at least 1");
@@ -167,11 +154,7 @@ impl RawHyperParams {
             );
         }
         if !(0.0..1.0).contains(&self.dropout) {
-            return bad(
-                "dropout",
-                self.dropout.to_string(),
-                "a probability in [0, 1)",
-            );
+            return bad("dropout", self.dropout.to_string(), "a probability in [0, 1)");
         }
         for (setting, value) in [("lambda1", self.lambda1), ("lambda2", self.lambda2)] {
             if !(value.is_finite() && value >= 0.0) {
@@ -179,11 +162,7 @@ impl RawHyperParams {
             }
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad(
-                "learning_rate",
-                self.learning_rate.to_string(),
-                "a finite rate > 0",
-            );
+            return bad("learning_rate", self.learning_rate.to_string(), "a finite rate > 0");
         }
         if self.batch_size < 2 {
             return bad(

@@ -19,9 +19,7 @@ impl RewardClass {
 
     /// The class of a reward value, `None` for zero or any other value.
     pub fn from_reward(value: f64) -> Option<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|class| class.reward().total_cmp(&value).is_eq())
+        Self::ALL.into_iter().find(|class| class.reward().total_cmp(&value).is_eq())
     }
 
     /// Index of the class in the network's output.
@@ -114,21 +112,13 @@ impl EpisodeFrames {
         if self.frames.is_empty() {
             return bad("no pooled frames".to_owned());
         }
-        if let Some(i) = self
-            .times_s
-            .windows(2)
-            .position(|pair| pair[0].total_cmp(&pair[1]).is_ge())
+        if let Some(i) =
+            self.times_s.windows(2).position(|pair| pair[0].total_cmp(&pair[1]).is_ge())
         {
-            return bad(format!(
-                "frame times do not ascend at pooled frame {}",
-                i + 1
-            ));
+            return bad(format!("frame times do not ascend at pooled frame {}", i + 1));
         }
         let spans = self.annotations.iter().flatten();
-        if let Some(span) = spans
-            .clone()
-            .find(|span| span.channel >= ANNOTATION_CHANNELS)
-        {
+        if let Some(span) = spans.clone().find(|span| span.channel >= ANNOTATION_CHANNELS) {
             return bad(format!(
                 "annotation channel {} (there are {ANNOTATION_CHANNELS})",
                 span.channel
@@ -140,9 +130,7 @@ impl EpisodeFrames {
     /// Index of the pooled frame containing time `t`: the last one at or before `t`
     /// (the first frame for events before it).
     fn frame_at(&self, t: f64) -> usize {
-        self.times_s
-            .partition_point(|&time| time <= t)
-            .saturating_sub(1)
+        self.times_s.partition_point(|&time| time <= t).saturating_sub(1)
     }
 
     /// The annotation bits of pooled frame `index` (a channel is on when its span covers
@@ -188,17 +176,10 @@ impl EpisodeFrames {
                         .flat_map(|index| self.annotation_bits(spans, index))
                         .collect()
                 });
-                Sample {
-                    window: values,
-                    class: event.class,
-                    annotations,
-                }
+                Sample { window: values, class: event.class, annotations }
             })
             .collect();
-        Ok(EpisodeSamples {
-            key: self.key.clone(),
-            samples,
-        })
+        Ok(EpisodeSamples { key: self.key.clone(), samples })
     }
 }
 
@@ -223,10 +204,7 @@ impl Cohort {
 
     /// The (subject, episode) keys, in cohort order.
     pub fn keys(&self) -> Vec<EpisodeKey> {
-        self.episodes
-            .iter()
-            .map(|episode| episode.key.clone())
-            .collect()
+        self.episodes.iter().map(|episode| episode.key.clone()).collect()
     }
 }
 
@@ -237,50 +215,26 @@ mod tests {
     fn episode() -> EpisodeFrames {
         let frames = (0..6).map(|i| [i as f32; FRAME_FEATURES]).collect();
         EpisodeFrames {
-            key: EpisodeKey {
-                subject: "s1".into(),
-                episode: "e1".into(),
-            },
+            key: EpisodeKey { subject: "s1".into(), episode: "e1".into() },
             frames,
             times_s: (0..6).map(|i| f64::from(i) * 0.5).collect(),
             events: vec![
-                RewardEvent {
-                    time_s: 0.7,
-                    class: RewardClass::Plus6,
-                },
-                RewardEvent {
-                    time_s: 2.9,
-                    class: RewardClass::Minus5,
-                },
+                RewardEvent { time_s: 0.7, class: RewardClass::Plus6 },
+                RewardEvent { time_s: 2.9, class: RewardClass::Minus5 },
             ],
-            annotations: Some(vec![AnnotationSpan {
-                channel: 3,
-                start_s: 0.4,
-                end_s: 1.0,
-            }]),
+            annotations: Some(vec![AnnotationSpan { channel: 3, start_s: 0.4, end_s: 1.0 }]),
         }
     }
 
     #[test]
     fn windows_anchor_on_the_containing_frame_and_repeat_edges() {
-        let set = episode()
-            .samples(Window {
-                before: 1,
-                after: 2,
-            })
-            .unwrap();
-        let first_values: Vec<f32> = set.samples[0]
-            .window
-            .chunks(FRAME_FEATURES)
-            .map(|f| f[0])
-            .collect();
+        let set = episode().samples(Window { before: 1, after: 2 }).unwrap();
+        let first_values: Vec<f32> =
+            set.samples[0].window.chunks(FRAME_FEATURES).map(|f| f[0]).collect();
         // 0.7 s lies in frame 1 (0.5 s); window frames 0, 1, 2, 3.
         assert_eq!(first_values, [0.0, 1.0, 2.0, 3.0]);
-        let last_values: Vec<f32> = set.samples[1]
-            .window
-            .chunks(FRAME_FEATURES)
-            .map(|f| f[0])
-            .collect();
+        let last_values: Vec<f32> =
+            set.samples[1].window.chunks(FRAME_FEATURES).map(|f| f[0]).collect();
         // 2.9 s lies in frame 5; frames 4, 5, 5, 5.
         assert_eq!(last_values, [4.0, 5.0, 5.0, 5.0]);
         let bits = set.samples[0].annotations.as_ref().unwrap();
@@ -295,22 +249,10 @@ mod tests {
         let mut bad = episode();
         bad.times_s[3] = 0.1;
         let err = bad.samples(Window::PAPER).unwrap_err().to_string();
-        assert!(
-            err.contains("s1") && err.contains("e1") && err.contains("frame 3"),
-            "{err}"
-        );
+        assert!(err.contains("s1") && err.contains("e1") && err.contains("frame 3"), "{err}");
         let mut bad = episode();
-        bad.annotations = Some(vec![AnnotationSpan {
-            channel: 10,
-            start_s: 0.0,
-            end_s: 1.0,
-        }]);
-        assert!(
-            bad.samples(Window::PAPER)
-                .unwrap_err()
-                .to_string()
-                .contains("channel 10")
-        );
+        bad.annotations = Some(vec![AnnotationSpan { channel: 10, start_s: 0.0, end_s: 1.0 }]);
+        assert!(bad.samples(Window::PAPER).unwrap_err().to_string().contains("channel 10"));
     }
 
     #[test]

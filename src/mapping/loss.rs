@@ -60,10 +60,7 @@ pub fn loss(
         let aux_term = (norms * mask)?.mean_all()?;
         total = (total + (aux_term * weights.lambda2)?)?;
     }
-    Ok(Loss {
-        total,
-        cross_entropy,
-    })
+    Ok(Loss { total, cross_entropy })
 }
 
 #[cfg(test)]
@@ -79,11 +76,9 @@ mod tests {
     #[test]
     fn terms_match_a_hand_computation() {
         let dev = Device::Cpu;
-        let logits = Tensor::new(
-            &[[0.0f32, 2f32.ln(), 3f32.ln()], [0.0, 2f32.ln(), 3f32.ln()]],
-            &dev,
-        )
-        .unwrap();
+        let logits =
+            Tensor::new(&[[0.0f32, 2f32.ln(), 3f32.ln()], [0.0, 2f32.ln(), 3f32.ln()]], &dev)
+                .unwrap();
         let aux = Tensor::new(&[[0.0f32, 0.0], [1.0, 1.0]], &dev).unwrap();
         let targets = Targets {
             classes: Tensor::new(&[0u32, 2], &dev).unwrap(),
@@ -92,10 +87,7 @@ mod tests {
                 Tensor::new(&[1.0f32, 0.0], &dev).unwrap(),
             )),
         };
-        let weights = LossWeights {
-            lambda1: 2.0,
-            lambda2: 1.0,
-        };
+        let weights = LossWeights { lambda1: 2.0, lambda2: 1.0 };
         let got = loss(&logits, &aux, &targets, weights).unwrap();
         let ce = (-(1f32 / 6.0).ln() - (0.5f32).ln()) / 2.0;
         // Binary: sample 0 is negative, P = 1/6 + 2/6; sample 1 positive, P = 1/2.
@@ -104,10 +96,7 @@ mod tests {
         let aux_term = 5.0 / 2.0;
         assert!((scalar(&got.cross_entropy) - ce).abs() < 1e-6);
         assert!((scalar(&got.total) - (ce + 2.0 * binary + aux_term)).abs() < 1e-5);
-        let no_aux = Targets {
-            annotations: None,
-            ..targets
-        };
+        let no_aux = Targets { annotations: None, ..targets };
         let got = loss(&logits, &aux, &no_aux, weights).unwrap();
         assert!((scalar(&got.total) - (ce + 2.0 * binary)).abs() < 1e-5);
     }

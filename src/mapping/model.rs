@@ -114,12 +114,9 @@ impl Norm {
 
     fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor, MappingError> {
         if !train {
-            let scale = self
-                .weight
-                .div(&(self.running_var.as_detached_tensor() + BN_EPS)?.sqrt()?)?;
-            let shift = self
-                .bias
-                .sub(&self.running_mean.as_detached_tensor().mul(&scale)?)?;
+            let scale =
+                self.weight.div(&(self.running_var.as_detached_tensor() + BN_EPS)?.sqrt()?)?;
+            let shift = self.bias.sub(&self.running_mean.as_detached_tensor().mul(&scale)?)?;
             return Ok(x.broadcast_mul(&scale)?.broadcast_add(&shift)?);
         }
         let mean = x.mean_keepdim(0)?;
@@ -191,28 +188,16 @@ pub fn tensor_specs(hp: &HyperParams) -> Vec<TensorSpec> {
             shape: vec![outputs, inputs],
             init,
         });
-        specs.push(TensorSpec {
-            name: format!("{name}.bias"),
-            shape: vec![outputs],
-            init,
-        });
+        specs.push(TensorSpec { name: format!("{name}.bias"), shape: vec![outputs], init });
     };
     linear(&mut specs, "facs_input", window.fau_inputs(), hp.fau_embed);
-    linear(
-        &mut specs,
-        "pose_input",
-        window.head_inputs(),
-        hp.head_embed,
-    );
+    linear(&mut specs, "pose_input", window.head_inputs(), hp.head_embed);
     let mut inputs = hp.fau_embed + hp.head_embed;
     for (i, &width) in hp.widths().iter().enumerate() {
         linear(&mut specs, &format!("hidden.{}", 4 * i), inputs, width);
-        for (field, value) in [
-            ("weight", 1.0),
-            ("bias", 0.0),
-            ("running_mean", 0.0),
-            ("running_var", 1.0),
-        ] {
+        for (field, value) in
+            [("weight", 1.0), ("bias", 0.0), ("running_mean", 0.0), ("running_var", 1.0)]
+        {
             specs.push(TensorSpec {
                 name: format!("hidden.{}.{field}", 4 * i + 1),
                 shape: vec![width],
@@ -235,9 +220,7 @@ pub fn init_varmap(hp: &HyperParams, rng: &mut ChaCha8Rng) -> Result<VarMap, Map
             Init::Const(value) => vec![value; count],
             Init::Uniform { fan_in } => {
                 let bound = 1.0 / (fan_in as f32).sqrt();
-                (0..count)
-                    .map(|_| rng.random_range(-bound..bound))
-                    .collect()
+                (0..count).map(|_| rng.random_range(-bound..bound)).collect()
             }
         };
         (spec.name, values, spec.shape)
@@ -290,10 +273,7 @@ impl ReactionNet {
 
     /// Builds the network over the tensors of `varmap` (shapes already checked).
     pub fn from_varmap(hp: &HyperParams, varmap: &VarMap) -> Result<Self, MappingError> {
-        Self::new(
-            hp,
-            &VarBuilder::from_varmap(varmap, DType::F32, &Device::Cpu),
-        )
+        Self::new(hp, &VarBuilder::from_varmap(varmap, DType::F32, &Device::Cpu))
     }
 
     pub fn window(&self) -> Window {
@@ -335,9 +315,8 @@ impl ReactionNet {
         }
         let keep = 1.0 - self.dropout;
         let scale = (1.0 / keep) as f32;
-        let mask: Vec<f32> = (0..h.elem_count())
-            .map(|_| if rng.random_bool(keep) { scale } else { 0.0 })
-            .collect();
+        let mask: Vec<f32> =
+            (0..h.elem_count()).map(|_| if rng.random_bool(keep) { scale } else { 0.0 }).collect();
         Ok((h * Tensor::from_vec(mask, h.shape(), h.device())?)?)
     }
 }
@@ -364,10 +343,7 @@ mod tests {
 
     fn small() -> HyperParams {
         let mut raw = super::super::config::RawHyperParams::paper();
-        raw.window = Window {
-            before: 1,
-            after: 2,
-        };
+        raw.window = Window { before: 1, after: 2 };
         raw.widths = vec![16, 8];
         raw.fau_embed = 8;
         raw.head_embed = 4;
@@ -376,10 +352,8 @@ mod tests {
 
     #[test]
     fn shapes_follow_the_reference_order_and_names() {
-        let names: Vec<String> = tensor_specs(&HyperParams::paper())
-            .into_iter()
-            .map(|spec| spec.name)
-            .collect();
+        let names: Vec<String> =
+            tensor_specs(&HyperParams::paper()).into_iter().map(|spec| spec.name).collect();
         assert_eq!(names.len(), 32);
         assert_eq!(
             names[..6],
@@ -394,17 +368,9 @@ mod tests {
         );
         assert_eq!(
             names[6..10],
-            [
-                "hidden.1.weight",
-                "hidden.1.bias",
-                "hidden.1.running_mean",
-                "hidden.1.running_var"
-            ]
+            ["hidden.1.weight", "hidden.1.bias", "hidden.1.running_mean", "hidden.1.running_var"]
         );
-        assert_eq!(
-            names[28..],
-            ["out.weight", "out.bias", "fc_rec.weight", "fc_rec.bias"]
-        );
+        assert_eq!(names[28..], ["out.weight", "out.bias", "fc_rec.weight", "fc_rec.bias"]);
     }
 
     #[test]
@@ -425,9 +391,7 @@ mod tests {
         let window = vec![0.5f32; hp.window().values()];
         let windows = [window.as_slice(), window.as_slice(), window.as_slice()];
         let input = NetInput::from_windows(windows.into_iter(), hp.window(), &Device::Cpu).unwrap();
-        let out = net
-            .forward_t(&input, Mode::Train(&mut ChaCha8Rng::seed_from_u64(1)))
-            .unwrap();
+        let out = net.forward_t(&input, Mode::Train(&mut ChaCha8Rng::seed_from_u64(1))).unwrap();
         assert_eq!(out.logits.dims(), [3, 3]);
         assert_eq!(out.aux.dims(), [3, 40]);
         let probs = probabilities(&net.forward_t(&input, Mode::Eval).unwrap().logits).unwrap();
@@ -444,11 +408,8 @@ mod tests {
         let ours_map = VarMap::new();
         let ours = Norm::new(6, &VarBuilder::from_varmap(&ours_map, DType::F32, &dev)).unwrap();
         let theirs_map = VarMap::new();
-        let config = candle_nn::BatchNormConfig {
-            eps: BN_EPS,
-            momentum: BN_MOMENTUM,
-            ..Default::default()
-        };
+        let config =
+            candle_nn::BatchNormConfig { eps: BN_EPS, momentum: BN_MOMENTUM, ..Default::default() };
         let theirs = candle_nn::batch_norm(
             6,
             config,
@@ -464,15 +425,10 @@ mod tests {
             }
         }
         let stats = |t: &Tensor| t.to_vec1::<f32>().unwrap();
-        for (p, q) in stats(ours.running_var.as_tensor())
-            .iter()
-            .zip(stats(theirs.running_var()))
-        {
+        for (p, q) in stats(ours.running_var.as_tensor()).iter().zip(stats(theirs.running_var())) {
             assert!((p - q).abs() < 1e-6 && (p - 1.0).abs() > 1e-3);
         }
-        for (p, q) in stats(ours.running_mean.as_tensor())
-            .iter()
-            .zip(stats(theirs.running_mean()))
+        for (p, q) in stats(ours.running_mean.as_tensor()).iter().zip(stats(theirs.running_mean()))
         {
             assert!((p - q).abs() < 1e-6);
         }

@@ -21,12 +21,7 @@ pub struct AdamConfig {
 impl AdamConfig {
     /// PyTorch's betas (0.9, 0.999) and eps 1e-8 at learning rate `lr`.
     pub fn with_lr(lr: f64) -> Self {
-        Self {
-            lr,
-            beta1: 0.9,
-            beta2: 0.999,
-            eps: 1e-8,
-        }
+        Self { lr, beta1: 0.9, beta2: 0.999, eps: 1e-8 }
     }
 }
 
@@ -52,28 +47,15 @@ impl Optimizer for Adam {
             .into_iter()
             .map(|var| {
                 let count = var.elem_count();
-                Slot {
-                    var,
-                    first: vec![0.0; count],
-                    second: vec![0.0; count],
-                }
+                Slot { var, first: vec![0.0; count], second: vec![0.0; count] }
             })
             .collect();
-        Ok(Self {
-            slots,
-            step: 0,
-            config,
-        })
+        Ok(Self { slots, step: 0, config })
     }
 
     fn step(&mut self, grads: &GradStore) -> Result<()> {
         self.step = self.step.saturating_add(1);
-        let AdamConfig {
-            lr,
-            beta1,
-            beta2,
-            eps,
-        } = self.config;
+        let AdamConfig { lr, beta1, beta2, eps } = self.config;
         let correction1 = 1.0 - beta1.powi(self.step);
         let correction2 = 1.0 - beta2.powi(self.step);
         let step_size = (lr / correction1) as f32;
@@ -85,21 +67,14 @@ impl Optimizer for Adam {
             };
             let grad = grad.flatten_all()?.to_vec1::<f32>()?;
             let mut theta = slot.var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            for (((value, g), m), v) in theta
-                .iter_mut()
-                .zip(&grad)
-                .zip(&mut slot.first)
-                .zip(&mut slot.second)
+            for (((value, g), m), v) in
+                theta.iter_mut().zip(&grad).zip(&mut slot.first).zip(&mut slot.second)
             {
                 *m = beta1 * *m + (1.0 - beta1) * g;
                 *v = beta2 * *v + (1.0 - beta2) * g * g;
                 *value -= step_size * *m / (v.sqrt() / root2 + eps);
             }
-            slot.var.set(&Tensor::from_vec(
-                theta,
-                slot.var.shape(),
-                slot.var.device(),
-            )?)?;
+            slot.var.set(&Tensor::from_vec(theta, slot.var.shape(), slot.var.device())?)?;
         }
         Ok(())
     }
@@ -126,22 +101,12 @@ mod tests {
         let ours = Var::new(&start, &Device::Cpu).unwrap();
         let theirs = Var::new(&start, &Device::Cpu).unwrap();
         let mut adam = Adam::new(vec![ours.clone()], AdamConfig::with_lr(0.05)).unwrap();
-        let params = ParamsAdamW {
-            lr: 0.05,
-            weight_decay: 0.0,
-            ..ParamsAdamW::default()
-        };
+        let params = ParamsAdamW { lr: 0.05, weight_decay: 0.0, ..ParamsAdamW::default() };
         let mut adamw = AdamW::new(vec![theirs.clone()], params).unwrap();
         let target = Tensor::new(&[1.0f32, 2.0, -3.0, 0.5], &Device::Cpu).unwrap();
         for _ in 0..20 {
-            let loss = |v: &Var| {
-                (v.as_tensor() - &target)
-                    .unwrap()
-                    .sqr()
-                    .unwrap()
-                    .sum_all()
-                    .unwrap()
-            };
+            let loss =
+                |v: &Var| (v.as_tensor() - &target).unwrap().sqr().unwrap().sum_all().unwrap();
             adam.backward_step(&loss(&ours)).unwrap();
             adamw.backward_step(&loss(&theirs)).unwrap();
         }

@@ -64,13 +64,11 @@ impl Split {
             self.assignments.iter().map(|a| (&a.key, a.role)).collect();
         let mut data = SplitData::default();
         for episode in &set.episodes {
-            let role = roles
-                .get(&episode.key)
-                .ok_or_else(|| MappingError::Episode {
-                    subject: episode.key.subject.clone(),
-                    episode: episode.key.episode.clone(),
-                    message: "not part of the data split".to_owned(),
-                })?;
+            let role = roles.get(&episode.key).ok_or_else(|| MappingError::Episode {
+                subject: episode.key.subject.clone(),
+                episode: episode.key.episode.clone(),
+                message: "not part of the data split".to_owned(),
+            })?;
             let samples = &episode.samples;
             let middle = samples.len() / 2;
             let (first, second) = samples.split_at(middle);
@@ -108,11 +106,7 @@ fn too_few(subject: &str, episodes: usize, needed: usize) -> MappingError {
 }
 
 fn random_half(rng: &mut ChaCha8Rng) -> Half {
-    if rng.random_bool(0.5) {
-        Half::First
-    } else {
-        Half::Second
-    }
+    if rng.random_bool(0.5) { Half::First } else { Half::Second }
 }
 
 /// Draws one holdout episode per subject.
@@ -123,10 +117,7 @@ pub fn draw_holdout(
     by_subject(keys)
         .into_iter()
         .map(|(subject, episodes)| {
-            episodes
-                .choose(rng)
-                .map(|key| (*key).clone())
-                .ok_or_else(|| too_few(subject, 0, 1))
+            episodes.choose(rng).map(|key| (*key).clone()).ok_or_else(|| too_few(subject, 0, 1))
         })
         .collect()
 }
@@ -141,11 +132,7 @@ pub fn search_folds(
 ) -> Result<Vec<Split>, MappingError> {
     let subjects = by_subject(keys);
     let remaining = |episodes: &[&EpisodeKey]| -> Vec<EpisodeKey> {
-        episodes
-            .iter()
-            .filter(|key| !holdout.contains(key))
-            .map(|key| (*key).clone())
-            .collect()
+        episodes.iter().filter(|key| !holdout.contains(key)).map(|key| (*key).clone()).collect()
     };
     for (subject, episodes) in &subjects {
         let left = remaining(episodes).len();
@@ -155,25 +142,17 @@ pub fn search_folds(
     }
     let mut folds = Vec::with_capacity(subjects.len());
     for target in subjects.keys() {
-        let mut roles: BTreeMap<EpisodeKey, Role> = holdout
-            .iter()
-            .map(|key| (key.clone(), Role::Holdout))
-            .collect();
+        let mut roles: BTreeMap<EpisodeKey, Role> =
+            holdout.iter().map(|key| (key.clone(), Role::Holdout)).collect();
         let target_left = remaining(&subjects[target]);
-        let validation = target_left
-            .choose(rng)
-            .cloned()
-            .expect("every subject has two or more episodes left");
+        let validation =
+            target_left.choose(rng).cloned().expect("every subject has two or more episodes left");
         roles.insert(validation.clone(), Role::Validation);
         for (subject, episodes) in &subjects {
-            let unused: Vec<EpisodeKey> = remaining(episodes)
-                .into_iter()
-                .filter(|key| *key != validation)
-                .collect();
-            let test = unused
-                .choose(rng)
-                .cloned()
-                .ok_or_else(|| too_few(subject, episodes.len(), 3))?;
+            let unused: Vec<EpisodeKey> =
+                remaining(episodes).into_iter().filter(|key| *key != validation).collect();
+            let test =
+                unused.choose(rng).cloned().ok_or_else(|| too_few(subject, episodes.len(), 3))?;
             roles.insert(test, Role::Test(random_half(rng)));
         }
         folds.push(assemble(keys, Some((*target).to_owned()), &roles));
@@ -188,19 +167,12 @@ pub fn final_split(
     holdout: &[EpisodeKey],
     rng: &mut ChaCha8Rng,
 ) -> Result<Split, MappingError> {
-    let mut roles: BTreeMap<EpisodeKey, Role> = holdout
-        .iter()
-        .map(|key| (key.clone(), Role::Holdout))
-        .collect();
+    let mut roles: BTreeMap<EpisodeKey, Role> =
+        holdout.iter().map(|key| (key.clone(), Role::Holdout)).collect();
     for (subject, episodes) in by_subject(keys) {
-        let left: Vec<&EpisodeKey> = episodes
-            .iter()
-            .copied()
-            .filter(|key| !holdout.contains(key))
-            .collect();
-        let test = left
-            .choose(rng)
-            .ok_or_else(|| too_few(subject, episodes.len(), 2))?;
+        let left: Vec<&EpisodeKey> =
+            episodes.iter().copied().filter(|key| !holdout.contains(key)).collect();
+        let test = left.choose(rng).ok_or_else(|| too_few(subject, episodes.len(), 2))?;
         roles.insert((*test).clone(), Role::Test(random_half(rng)));
     }
     Ok(assemble(keys, None, &roles))
@@ -218,10 +190,7 @@ fn assemble(
             role: roles.get(key).copied().unwrap_or(Role::Train),
         })
         .collect();
-    Split {
-        target,
-        assignments,
-    }
+    Split { target, assignments }
 }
 
 #[cfg(test)]
@@ -232,20 +201,14 @@ mod tests {
     fn keys(subjects: usize, episodes: usize) -> Vec<EpisodeKey> {
         (0..subjects)
             .flat_map(|s| {
-                (0..episodes).map(move |e| EpisodeKey {
-                    subject: format!("s{s}"),
-                    episode: format!("e{e}"),
-                })
+                (0..episodes)
+                    .map(move |e| EpisodeKey { subject: format!("s{s}"), episode: format!("e{e}") })
             })
             .collect()
     }
 
     fn role_count(split: &Split, subject: &str, want: fn(Role) -> bool) -> usize {
-        split
-            .assignments
-            .iter()
-            .filter(|a| a.key.subject == subject && want(a.role))
-            .count()
+        split.assignments.iter().filter(|a| a.key.subject == subject && want(a.role)).count()
     }
 
     #[test]
@@ -264,10 +227,7 @@ mod tests {
                 let validation = role_count(fold, subject, |r| r == Role::Validation);
                 let train = role_count(fold, subject, |r| r == Role::Train);
                 // The target's three episodes: holdout, validation, test; others: holdout, test, train.
-                assert_eq!(
-                    (validation, train),
-                    if subject == target { (1, 0) } else { (0, 1) }
-                );
+                assert_eq!((validation, train), if subject == target { (1, 0) } else { (0, 1) });
             }
         }
     }
@@ -279,10 +239,7 @@ mod tests {
         let holdout = draw_holdout(&keys, &mut rng).unwrap();
         let split = final_split(&keys, &holdout, &mut rng).unwrap();
         for subject in ["s0", "s1", "s2"] {
-            assert_eq!(
-                role_count(&split, subject, |r| matches!(r, Role::Test(_))),
-                1
-            );
+            assert_eq!(role_count(&split, subject, |r| matches!(r, Role::Test(_))), 1);
             assert_eq!(role_count(&split, subject, |r| r == Role::Train), 1);
         }
     }
@@ -293,9 +250,7 @@ mod tests {
         keys.retain(|k| !(k.subject == "s1" && k.episode != "e0"));
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let holdout = draw_holdout(&keys, &mut rng).unwrap();
-        let err = search_folds(&keys, &holdout, &mut rng)
-            .unwrap_err()
-            .to_string();
+        let err = search_folds(&keys, &holdout, &mut rng).unwrap_err().to_string();
         assert!(err.contains("subject s1 has 1 episode"), "{err}");
     }
 }

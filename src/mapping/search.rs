@@ -105,17 +105,9 @@ impl SearchSpace {
             after: rng.random_range(0..=self.max_after),
         };
         let (lo, hi) = self.learning_rate;
-        let learning_rate = if lo < hi {
-            (rng.random_range(lo.ln()..hi.ln())).exp()
-        } else {
-            lo
-        };
+        let learning_rate = if lo < hi { (rng.random_range(lo.ln()..hi.ln())).exp() } else { lo };
         let (lo, hi) = self.dropout;
-        let dropout = if lo < hi {
-            rng.random_range(lo..hi)
-        } else {
-            lo
-        };
+        let dropout = if lo < hi { rng.random_range(lo..hi) } else { lo };
         let (shallow, deep) = self.depth;
         let depth = rng.random_range(shallow.min(deep)..=deep.max(shallow));
         let mut widths = (0..depth)
@@ -222,9 +214,8 @@ pub fn search(
     let mut done = read_results(results, &header)?;
     done.retain(|result| result.trial < settings.trials);
     for result in &done {
-        let drawn = settings
-            .space
-            .draw(&mut stream_rng(settings.seed, Stream::Trial(result.trial)))?;
+        let drawn =
+            settings.space.draw(&mut stream_rng(settings.seed, Stream::Trial(result.trial)))?;
         if drawn != result.hyper_params {
             return Err(results_error(
                 results,
@@ -236,14 +227,11 @@ pub fn search(
         }
     }
     if !done.is_empty() {
-        monitor.send(TrainEvent::Resumed {
-            done: done.iter().map(|r| r.trial).collect(),
-        });
+        monitor.send(TrainEvent::Resumed { done: done.iter().map(|r| r.trial).collect() });
     }
     let writer = Mutex::new(open_results(results, &header)?);
-    let pending: Vec<usize> = (0..settings.trials)
-        .filter(|i| done.iter().all(|r| r.trial != *i))
-        .collect();
+    let pending: Vec<usize> =
+        (0..settings.trials).filter(|i| done.iter().all(|r| r.trial != *i)).collect();
     let fresh: Vec<TrialResult> = pending
         .par_iter()
         .map(|&trial| {
@@ -262,11 +250,7 @@ pub fn search(
         .min_by(|(_, a), (_, b)| a.mean_validation.total_cmp(&b.mean_validation))
         .map(|(i, _)| i)
         .ok_or_else(|| MappingError::Protocol("the search ran no trial".to_owned()))?;
-    Ok(SearchOutcome {
-        header,
-        trials,
-        best,
-    })
+    Ok(SearchOutcome { header, trials, best })
 }
 
 fn run_trial(
@@ -283,44 +267,22 @@ fn run_trial(
     for split in &header.folds {
         let seed = rng.random();
         let data = split.apply(&set)?;
-        let job = JobId {
-            trial: Some(trial),
-            fold: split.target.clone(),
-            repetition: None,
-        };
+        let job = JobId { trial: Some(trial), fold: split.target.clone(), repetition: None };
         let trained = train(&hp, &data, split.clone(), seed, job, monitor)?;
-        let validation = trained
-            .record
-            .best()
-            .and_then(|best| best.validation)
-            .unwrap_or(f64::NAN);
-        folds.push(FoldResult {
-            validation,
-            record: trained.record,
-        });
+        let validation = trained.record.best().and_then(|best| best.validation).unwrap_or(f64::NAN);
+        folds.push(FoldResult { validation, record: trained.record });
     }
     let mean_validation =
         folds.iter().map(|f| f.validation).sum::<f64>() / folds.len().max(1) as f64;
-    Ok(TrialResult {
-        trial,
-        hyper_params: hp,
-        folds,
-        mean_validation,
-    })
+    Ok(TrialResult { trial, hyper_params: hp, folds, mean_validation })
 }
 
 fn results_error(path: &Path, message: String) -> MappingError {
-    MappingError::Checkpoint {
-        path: path.to_owned(),
-        message,
-    }
+    MappingError::Checkpoint { path: path.to_owned(), message }
 }
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> MappingError + '_ {
-    move |source| MappingError::Io {
-        path: path.to_owned(),
-        source,
-    }
+    move |source| MappingError::Io { path: path.to_owned(), source }
 }
 
 /// The finished trials of an existing results file (none if it does not exist). A torn
@@ -331,10 +293,8 @@ fn read_results(path: &Path, header: &SearchHeader) -> Result<Vec<TrialResult>, 
         Err(err) if err.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(err) => return Err(io_error(path)(err)),
     };
-    let lines: Vec<String> = BufReader::new(file)
-        .lines()
-        .collect::<Result<_, _>>()
-        .map_err(io_error(path))?;
+    let lines: Vec<String> =
+        BufReader::new(file).lines().collect::<Result<_, _>>().map_err(io_error(path))?;
     let Some(first) = lines.first() else {
         return Ok(Vec::new());
     };
@@ -373,10 +333,7 @@ fn open_results(path: &Path, header: &SearchHeader) -> Result<File, MappingError
     if text != existing {
         std::fs::write(path, &text).map_err(io_error(path))?;
     }
-    OpenOptions::new()
-        .append(true)
-        .open(path)
-        .map_err(io_error(path))
+    OpenOptions::new().append(true).open(path).map_err(io_error(path))
 }
 
 /// Appends one result and syncs it, so an interrupt loses at most the trials running.
@@ -416,11 +373,7 @@ pub fn train_final(
             let mut rng = stream_rng(seed, Stream::Repetition(repetition));
             let split = final_split(&keys, &holdout, &mut rng)?;
             let data = split.apply(&set)?;
-            let job = JobId {
-                trial: None,
-                fold: None,
-                repetition: Some(repetition),
-            };
+            let job = JobId { trial: None, fold: None, repetition: Some(repetition) };
             let trained = train(hp, &data, split.clone(), rng.random(), job, monitor)?;
             let checkpoint = checkpoint_of(trained, hp, cohort.stride);
             let path = out.join(format!("final_{repetition}.safetensors"));

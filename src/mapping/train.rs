@@ -49,9 +49,7 @@ pub struct TrainingRecord {
 impl TrainingRecord {
     /// The losses of the kept epoch.
     pub fn best(&self) -> Option<&EpochLosses> {
-        self.curves
-            .iter()
-            .find(|losses| losses.epoch == self.best_epoch)
+        self.curves.iter().find(|losses| losses.epoch == self.best_epoch)
     }
 }
 
@@ -74,17 +72,9 @@ pub struct JobId {
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum TrainEvent {
     /// An epoch finished.
-    Epoch {
-        job: JobId,
-        max_epochs: usize,
-        losses: EpochLosses,
-    },
+    Epoch { job: JobId, max_epochs: usize, losses: EpochLosses },
     /// A model finished training (early-stopped or out of epochs).
-    ModelDone {
-        job: JobId,
-        best: EpochLosses,
-        class_prior_baseline: Option<f64>,
-    },
+    ModelDone { job: JobId, best: EpochLosses, class_prior_baseline: Option<f64> },
     /// A random-search trial finished all its folds.
     TrialDone(super::search::TrialResult),
     /// A resumed search found these trials already done.
@@ -160,15 +150,8 @@ pub fn train(
                 .transpose()?,
         };
         curves.push(losses);
-        monitor.send(TrainEvent::Epoch {
-            job: job.clone(),
-            max_epochs: hp.max_epochs,
-            losses,
-        });
-        if best
-            .as_ref()
-            .is_none_or(|(kept, _)| losses.test < kept.test)
-        {
+        monitor.send(TrainEvent::Epoch { job: job.clone(), max_epochs: hp.max_epochs, losses });
+        if best.as_ref().is_none_or(|(kept, _)| losses.test < kept.test) {
             best = Some((losses, snapshot(&every_var)?));
         }
         let since_best = best.as_ref().map_or(0, |(kept, _)| epoch - kept.epoch);
@@ -182,23 +165,10 @@ pub fn train(
     }
     let class_prior_baseline =
         (!data.validation.is_empty()).then(|| prior_baseline(&data.train, &data.validation));
-    monitor.send(TrainEvent::ModelDone {
-        job,
-        best: kept,
-        class_prior_baseline,
-    });
-    let record = TrainingRecord {
-        seed,
-        split,
-        curves,
-        best_epoch: kept.epoch,
-        class_prior_baseline,
-    };
-    Ok(Trained {
-        varmap: trainer.varmap,
-        net: trainer.net,
-        record,
-    })
+    monitor.send(TrainEvent::ModelDone { job, best: kept, class_prior_baseline });
+    let record =
+        TrainingRecord { seed, split, curves, best_epoch: kept.epoch, class_prior_baseline };
+    Ok(Trained { varmap: trainer.varmap, net: trainer.net, record })
 }
 
 /// A network with its optimiser and random stream: one Adam step per batch.
@@ -218,34 +188,17 @@ impl Trainer {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let varmap = init_varmap(hp, &mut rng)?;
         let net = ReactionNet::from_varmap(hp, &varmap)?;
-        let optimizer = Adam::new(
-            trainable_vars(&varmap)?,
-            AdamConfig::with_lr(hp.learning_rate),
-        )?;
-        let weights = LossWeights {
-            lambda1: hp.lambda1,
-            lambda2: hp.lambda2,
-        };
-        Ok(Self {
-            varmap,
-            net,
-            optimizer,
-            weights,
-            batch_size: hp.batch_size,
-            rng,
-        })
+        let optimizer = Adam::new(trainable_vars(&varmap)?, AdamConfig::with_lr(hp.learning_rate))?;
+        let weights = LossWeights { lambda1: hp.lambda1, lambda2: hp.lambda2 };
+        Ok(Self { varmap, net, optimizer, weights, batch_size: hp.batch_size, rng })
     }
 
     /// One optimisation step on `batch` (two or more samples); returns its loss.
     pub fn step(&mut self, batch: &[&Sample]) -> Result<f32, MappingError> {
         let input = input(batch, &self.net)?;
         let output = self.net.forward_t(&input, Mode::Train(&mut self.rng))?;
-        let batch_loss = loss(
-            &output.logits,
-            &output.aux,
-            &targets(batch, &Device::Cpu)?,
-            self.weights,
-        )?;
+        let batch_loss =
+            loss(&output.logits, &output.aux, &targets(batch, &Device::Cpu)?, self.weights)?;
         self.optimizer.backward_step(&batch_loss.total)?;
         Ok(batch_loss.total.to_scalar::<f32>()?)
     }
@@ -255,14 +208,9 @@ impl Trainer {
         let order = balanced_order(samples, &mut self.rng);
         let (mut sum, mut count) = (0.0, 0usize);
         // BatchNorm cannot normalise a batch of one, so a last lone sample is left out.
-        for chunk in order
-            .chunks(self.batch_size)
-            .filter(|chunk| chunk.len() >= 2)
-        {
-            let batch: Vec<&Sample> = chunk
-                .iter()
-                .filter_map(|&i| samples.get(i).copied())
-                .collect();
+        for chunk in order.chunks(self.batch_size).filter(|chunk| chunk.len() >= 2) {
+            let batch: Vec<&Sample> =
+                chunk.iter().filter_map(|&i| samples.get(i).copied()).collect();
             sum += f64::from(self.step(&batch)?) * batch.len() as f64;
             count += batch.len();
         }
@@ -285,20 +233,15 @@ fn all_vars(varmap: &VarMap) -> Result<Vec<Var>, MappingError> {
 /// The variables Adam updates (BatchNorm's running statistics are not parameters).
 fn trainable_vars(varmap: &VarMap) -> Result<Vec<Var>, MappingError> {
     let data = varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
-    let mut named: Vec<(&String, &Var)> = data
-        .iter()
-        .filter(|(name, _)| !name.contains(".running_"))
-        .collect();
+    let mut named: Vec<(&String, &Var)> =
+        data.iter().filter(|(name, _)| !name.contains(".running_")).collect();
     named.sort_by_key(|(name, _)| *name);
     Ok(named.into_iter().map(|(_, var)| var.clone()).collect())
 }
 
 /// Deep copies of the variables' values (a `Var` is updated in place).
 fn snapshot(vars: &[Var]) -> Result<Vec<Tensor>, MappingError> {
-    Ok(vars
-        .iter()
-        .map(|var| var.as_tensor().copy())
-        .collect::<Result<_, _>>()?)
+    Ok(vars.iter().map(|var| var.as_tensor().copy()).collect::<Result<_, _>>()?)
 }
 
 /// Indices of one epoch's samples: as many as the training set, each drawn by picking a
@@ -308,17 +251,9 @@ fn balanced_order(samples: &[&Sample], rng: &mut ChaCha8Rng) -> Vec<usize> {
     for (i, sample) in samples.iter().enumerate() {
         by_class[sample.class.index()].push(i);
     }
-    let present: Vec<&Vec<usize>> = by_class
-        .iter()
-        .filter(|members| !members.is_empty())
-        .collect();
+    let present: Vec<&Vec<usize>> = by_class.iter().filter(|members| !members.is_empty()).collect();
     let mut order: Vec<usize> = (0..samples.len())
-        .filter_map(|_| {
-            present
-                .choose(rng)
-                .and_then(|members| members.choose(rng))
-                .copied()
-        })
+        .filter_map(|_| present.choose(rng).and_then(|members| members.choose(rng)).copied())
         .collect();
     order.shuffle(rng);
     order
@@ -327,9 +262,7 @@ fn balanced_order(samples: &[&Sample], rng: &mut ChaCha8Rng) -> Vec<usize> {
 fn targets(batch: &[&Sample], device: &Device) -> Result<Targets, MappingError> {
     let classes: Vec<u32> = batch.iter().map(|s| s.class.index() as u32).collect();
     let classes = Tensor::from_vec(classes, batch.len(), device)?;
-    let width = batch
-        .iter()
-        .find_map(|s| s.annotations.as_ref().map(Vec::len));
+    let width = batch.iter().find_map(|s| s.annotations.as_ref().map(Vec::len));
     let annotations = match width {
         None => None,
         Some(width) => {
@@ -353,18 +286,11 @@ fn targets(batch: &[&Sample], device: &Device) -> Result<Targets, MappingError> 
             ))
         }
     };
-    Ok(Targets {
-        classes,
-        annotations,
-    })
+    Ok(Targets { classes, annotations })
 }
 
 fn input(batch: &[&Sample], net: &ReactionNet) -> Result<NetInput, MappingError> {
-    NetInput::from_windows(
-        batch.iter().map(|s| s.window.as_slice()),
-        net.window(),
-        &Device::Cpu,
-    )
+    NetInput::from_windows(batch.iter().map(|s| s.window.as_slice()), net.window(), &Device::Cpu)
 }
 
 /// Mean cross-entropy of the network (eval mode) on `samples`.
@@ -373,10 +299,7 @@ pub fn cross_entropy(net: &ReactionNet, samples: &[&Sample]) -> Result<f64, Mapp
     for chunk in samples.chunks(EVAL_CHUNK) {
         let output = net.forward_t(&input(chunk, net)?, Mode::Eval)?;
         let classes = Tensor::from_vec(
-            chunk
-                .iter()
-                .map(|s| s.class.index() as u32)
-                .collect::<Vec<_>>(),
+            chunk.iter().map(|s| s.class.index() as u32).collect::<Vec<_>>(),
             chunk.len(),
             &Device::Cpu,
         )?;

@@ -26,18 +26,30 @@ fn roles_of(theme: &Theme, style: Style) -> String {
         .filter(|(_, s)| look(*s) == look(style))
         .map(|(n, _)| n)
         .collect();
-    if names.is_empty() {
-        format!("{style:?}")
-    } else {
-        names.join("|")
-    }
+    if names.is_empty() { format!("{style:?}") } else { names.join("|") }
+}
+
+/// Runs the built binary with `args`.
+pub fn empathic(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_empathic"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// A finished command's standard output as text.
+pub fn stdout(output: &std::process::Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// A finished command's standard error as text.
+pub fn stderr(output: &std::process::Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
 }
 
 /// A file of the authors' reference data.
 pub fn reference(relative: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/reference")
-        .join(relative)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference").join(relative)
 }
 
 /// Each row's runs of equally styled cells, named by theme role, for style snapshots.
@@ -53,10 +65,7 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
                 _ => runs.push((x, x, role)),
             }
         }
-        let row: Vec<String> = runs
-            .iter()
-            .map(|(a, b, role)| format!("{a}-{b} {role}"))
-            .collect();
+        let row: Vec<String> = runs.iter().map(|(a, b, role)| format!("{a}-{b} {role}")).collect();
         let _ = writeln!(out, "{y:>2}: {}", row.join(", "));
     }
     out

@@ -1,0 +1,151 @@
+//! `empathic simulate`: data from simulated participants.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::write_new_file;
+use crate::reactions::observer::{Difficulty, FPS, Population, simulate};
+use crate::robotaxi::episode::{STUDY_STEPS_PER_SECOND, observer_timeline, steady_step_times};
+use crate::robotaxi::record::Recording;
+use crate::timeline::Timeline;
+
+/// Arguments of `empathic simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    #[command(subcommand)]
+    pub command: SimulateCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum SimulateCommand {
+    /// Simulated persons watching an episode: OpenFace CSVs, annotations, parameters.
+    Observer(ObserverArgs),
+}
+
+/// Arguments of `empathic simulate observer`.
+#[derive(Debug, Args)]
+pub struct ObserverArgs {
+    #[command(flatten)]
+    pub source: EpisodeSource,
+    /// Pace of the shown episode, for `--episode`.
+    #[arg(long, value_name = "RATE", default_value_t = STUDY_STEPS_PER_SECOND)]
+    pub steps_per_second: f64,
+    /// Seed of the population the persons are drawn from.
+    #[arg(long, value_name = "S")]
+    pub seed: u64,
+    /// easy, paper-like, or null (gestures independent of events).
+    #[arg(long, value_name = "D", default_value = "paper-like")]
+    pub difficulty: Difficulty,
+    /// How many persons of the population watch (persons 0..N).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub persons: usize,
+    /// Which of each person's sessions this is (fresh randomness, same person).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub session: u64,
+    /// Output folder (created; must not already hold a cohort).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// What the persons watch.
+#[derive(Debug, Args)]
+#[group(required = true, multiple = false)]
+pub struct EpisodeSource {
+    /// A Robotaxi episode in the legacy `.record` format, shown at a steady pace.
+    #[arg(long, value_name = "FILE.record")]
+    pub episode: Option<PathBuf>,
+    /// Any task's episode as a timeline of events (JSON, `empathic::timeline::Timeline`).
+    #[arg(long, value_name = "FILE.json")]
+    pub timeline: Option<PathBuf>,
+}
+
+/// What the output folder holds, so results on it always say they are simulated.
+#[derive(Debug, Serialize)]
+struct Cohort {
+    simulated: bool,
+    population_seed: u64,
+    difficulty: Difficulty,
+    persons: usize,
+    session: u64,
+    fps: f64,
+}
+
+pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
+    match args.command {
+        SimulateCommand::Observer(args) => observer(&args),
+    }
+}
+
+fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
+    let timeline = episode_timeline(args)?;
+    let population = Population::new(args.seed, args.difficulty);
+    let persons = population.persons(args.persons);
+    let simulations: Vec<_> =
+        persons.par_iter().map(|person| simulate(person, &timeline, args.session)).collect();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let cohort = Cohort {
+        simulated: true,
+        population_seed: args.seed,
+        difficulty: args.difficulty,
+        persons: args.persons,
+        session: args.session,
+        fps: FPS,
+    };
+    // The cohort file first: it is what refuses a folder that already holds one.
+    write_new_file(
+        &args.out.join("cohort.json"),
+        serde_json::to_string_pretty(&cohort)?.as_bytes(),
+    )?;
+    write_new_file(
+        &args.out.join("timeline.json"),
+        serde_json::to_string_pretty(&timeline)?.as_bytes(),
+    )?;
+    for (person, simulation) in persons.iter().zip(&simulations) {
+        let folder = args.out.join(format!("person-{:02}", person.index));
+        std::fs::create_dir_all(&folder)
+            .with_context(|| format!("cannot create {}", folder.display()))?;
+        write_new_file(&folder.join("openface.csv"), simulation.csv.as_bytes())?;
+        write_new_file(
+            &folder.join("annotations.json"),
+            simulation.annotations.to_json().as_bytes(),
+        )?;
+        write_new_file(
+            &folder.join("person.json"),
+            serde_json::to_string_pretty(person)?.as_bytes(),
+        )?;
+    }
+    eprintln!(
+        "simulated {} {} person(s) (population seed {}) watching {:.0} s: {}",
+        args.persons,
+        args.difficulty,
+        args.seed,
+        timeline.duration_s,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The timeline the persons watch, from a `.record` episode or a timeline file.
+fn episode_timeline(args: &ObserverArgs) -> anyhow::Result<Timeline> {
+    if let Some(path) = &args.source.episode {
+        anyhow::ensure!(
+            args.steps_per_second.is_finite() && args.steps_per_second > 0.0,
+            "--steps-per-second must be a positive number (got {})",
+            args.steps_per_second
+        );
+        let recording = Recording::read(path)?;
+        let times = steady_step_times(recording.steps.len(), args.steps_per_second);
+        return Ok(observer_timeline(&recording, &times));
+    }
+    let path =
+        args.source.timeline.as_ref().context("give the episode with --episode or --timeline")?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a valid timeline", path.display()))
+}
