@@ -4,6 +4,7 @@
 //!
 //! - [`config`]: hyper-parameters (`RawHyperParams::check` gives `HyperParams`).
 //! - [`model`]: the network, built from a `VarBuilder` with the reference's names.
+//! - [`dense`]: its fully connected layer, as a candle custom op.
 //! - [`loss`]: the objective of Sec. 5.
 //! - [`optim`]: Adam, as PyTorch computes it.
 //! - [`dataset`]: samples from what a session provides, grouped by (subject, episode).
@@ -15,6 +16,7 @@
 pub mod checkpoint;
 pub mod config;
 pub mod dataset;
+pub mod dense;
 pub mod loss;
 pub mod model;
 pub mod optim;

@@ -4,12 +4,13 @@
 
 use candle_core::Var;
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{Linear, Module, VarBuilder, VarMap};
+use candle_nn::{VarBuilder, VarMap};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::MappingError;
 use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Window};
+use super::dense::Dense;
 
 /// Slope of the LeakyReLU for negative inputs (PyTorch's default).
 const LEAKY_SLOPE: f64 = 0.01;
@@ -81,7 +82,7 @@ pub enum Mode<'a> {
 /// One hidden block: Linear, BatchNorm, then LeakyReLU and Dropout.
 #[derive(Debug, Clone)]
 struct Block {
-    linear: Linear,
+    linear: Dense,
     norm: Norm,
 }
 
@@ -150,11 +151,11 @@ impl Norm {
 /// The reaction mapping network, built from a [`VarBuilder`] with the reference's names.
 #[derive(Debug, Clone)]
 pub struct ReactionNet {
-    facs_input: Linear,
-    pose_input: Linear,
+    facs_input: Dense,
+    pose_input: Dense,
     hidden: Vec<Block>,
-    out: Linear,
-    fc_rec: Linear,
+    out: Dense,
+    fc_rec: Dense,
     dropout: f64,
     window: Window,
 }
@@ -247,7 +248,7 @@ impl ReactionNet {
     /// Builds the network from a [`VarBuilder`] (its tensors named as in MAPPING.md).
     pub fn new(hp: &HyperParams, vb: &VarBuilder) -> Result<Self, MappingError> {
         let window = hp.window();
-        let linear = |inputs, outputs, name: &str| candle_nn::linear(inputs, outputs, vb.pp(name));
+        let linear = |inputs, outputs, name: &str| Dense::new(inputs, outputs, &vb.pp(name));
         let facs_input = linear(window.fau_inputs(), hp.fau_embed, "facs_input")?;
         let pose_input = linear(window.head_inputs(), hp.head_embed, "pose_input")?;
         let mut hidden = Vec::with_capacity(hp.widths().len());
@@ -255,7 +256,7 @@ impl ReactionNet {
         for (i, &width) in hp.widths().iter().enumerate() {
             let block = vb.pp("hidden");
             hidden.push(Block {
-                linear: candle_nn::linear(inputs, width, block.pp(4 * i))?,
+                linear: Dense::new(inputs, width, &block.pp(4 * i))?,
                 norm: Norm::new(width, &block.pp(4 * i + 1))?,
             });
             inputs = width;
