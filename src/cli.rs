@@ -2,6 +2,7 @@
 //! uses `anyhow`; domain modules return their own errors.
 
 mod features;
+mod mapping;
 mod robotaxi;
 mod simulate;
 
@@ -35,6 +36,8 @@ enum Command {
     Features(features::FeaturesArgs),
     /// Generate data from simulated participants.
     Simulate(simulate::SimulateArgs),
+    /// Run a reaction mapping over an OpenFace CSV: class probabilities per window.
+    Predict(mapping::PredictArgs),
 }
 
 /// How the terminal views look.
@@ -72,6 +75,7 @@ pub fn main() -> ExitCode {
         Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Predict(args)) => mapping::run(args),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {

@@ -11,6 +11,7 @@
 //! - [`protocol`]: the holdout episode, per-subject folds and the final split (Appx. F.1).
 //! - [`train`]: the training loop with early stopping, progress as [`train::TrainEvent`]s.
 //! - [`search`]: random search over hyper-parameters, parallel, streamed and resumable.
+//! - [`predict`]: class probabilities for every full window of a recording.
 //! - [`checkpoint`]: safetensors + JSON sidecar, and the reference's PyTorch import.
 
 pub mod checkpoint;
@@ -20,6 +21,7 @@ pub mod dense;
 pub mod loss;
 pub mod model;
 pub mod optim;
+pub mod predict;
 pub mod protocol;
 pub mod search;
 pub mod train;

@@ -1,0 +1,91 @@
+//! `empathic predict` with the authors' checkpoint on real OpenFace recordings.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+use candle_core::{Device, Tensor};
+use empathic::mapping::checkpoint::Checkpoint;
+use empathic::mapping::model::{Mode, NetInput, probabilities};
+use support::{empathic, stderr, stdout};
+
+/// The features fixtures have no header line.
+fn values(csv: &str) -> Vec<Vec<f64>> {
+    csv.lines().map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect()
+}
+
+fn parse(csv: &str) -> (String, Vec<Vec<f64>>) {
+    let (header, body) = csv.split_once('\n').unwrap();
+    let rows = body.lines().map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    (header.to_owned(), rows)
+}
+
+#[test]
+fn predict_runs_the_reference_checkpoint_on_real_recordings() {
+    let pth = support::reference("best_model.pth");
+    for name in ["pyfeat_test", "facsvatar_demo"] {
+        let csv = support::reference(&format!("openface/{name}.csv"));
+        let output =
+            empathic(&["predict", "--checkpoint", pth.to_str().unwrap(), csv.to_str().unwrap()]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        let (header, rows) = parse(&stdout(&output));
+        assert_eq!(header, "frame,p_minus5,p_minus1,p_plus6");
+        // Stride 1 (the reference's): one pooled frame per row, 12 frames of look-ahead.
+        let features = std::fs::read_to_string(support::reference(&format!(
+            "openface/{name}.features.stride1.csv"
+        )))
+        .unwrap();
+        let pooled = values(&features);
+        assert_eq!(rows.len(), pooled.len() - 12, "{name}");
+        for (row, frame) in rows.iter().zip(&pooled) {
+            assert!((row[0] - frame[0]).abs() < 1e-9, "anchor frame numbers of {name}");
+            assert!((row[1] + row[2] + row[3] - 1.0).abs() < 1e-5);
+        }
+        // The first row is the network on the first 13 pooled frames of the features fixture.
+        let checkpoint = Checkpoint::import_pth(&pth, 0).unwrap();
+        let net = checkpoint.net().unwrap();
+        let window: Vec<f32> =
+            pooled[..13].iter().flat_map(|f| f[1..].iter().map(|&v| v as f32)).collect();
+        let input =
+            NetInput::from_windows([window.as_slice()].into_iter(), net.window(), &Device::Cpu)
+                .unwrap();
+        let logits: Tensor = net.forward_t(&input, Mode::Eval).unwrap().logits;
+        let want = probabilities(&logits).unwrap()[0];
+        for (got, want) in rows[0][1..].iter().zip(want) {
+            assert!((got - f64::from(want)).abs() < 1e-5, "{name}: {got} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn predict_refuses_a_stride_the_checkpoint_was_not_trained_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("strided.safetensors");
+    let mut checkpoint = Checkpoint::import_pth(&support::reference("best_model.pth"), 0).unwrap();
+    checkpoint.meta.feature_stride = Some(5);
+    checkpoint.save(&path).unwrap();
+    let csv = support::reference("openface/pyfeat_test.csv");
+    let output = empathic(&[
+        "predict",
+        "--checkpoint",
+        path.to_str().unwrap(),
+        csv.to_str().unwrap(),
+        "--stride",
+        "3",
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(
+        message.contains("feature_stride") && message.contains("strided.safetensors"),
+        "{message}"
+    );
+    let output =
+        empathic(&["predict", "--checkpoint", path.to_str().unwrap(), csv.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let (_, rows) = parse(&stdout(&output));
+    let pooled = values(
+        &std::fs::read_to_string(support::reference("openface/pyfeat_test.features.stride5.csv"))
+            .unwrap(),
+    );
+    assert_eq!(rows.len(), pooled.len() - 12);
+}
