@@ -17,7 +17,8 @@ fn samples(count: usize, window: Window) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     (0..count)
         .map(|i| Sample {
-            window: (0..window.values()).map(|_| rng.random_range(0.0..1.0)).collect(),
+            fau: (0..window.fau_inputs()).map(|_| rng.random_range(0.0..1.0)).collect(),
+            head: (0..window.head_inputs()).map(|_| rng.random_range(-1.0..1.0)).collect(),
             class: RewardClass::ALL[i % 3],
             annotations: Some(
                 (0..window.aux_outputs())
@@ -57,15 +58,11 @@ fn inference(c: &mut Criterion) {
     let hp = HyperParams::paper();
     let trainer = Trainer::new(&hp, 1).expect("the paper's set builds");
     let net = trainer.net();
-    let window = samples(1, hp.window()).remove(0).window;
+    let sample = samples(1, hp.window()).remove(0);
     c.bench_function("mapping_infer_single_window", |b| {
         b.iter(|| {
-            let input = NetInput::from_windows(
-                [black_box(window.as_slice())].into_iter(),
-                net.window(),
-                &Device::Cpu,
-            )
-            .expect("the window fits");
+            let input = NetInput::from_samples(&[black_box(&sample)], net.window(), &Device::Cpu)
+                .expect("the window fits");
             let output = net.forward_t(&input, Mode::Eval).expect("inference runs");
             probabilities(&output.logits).expect("softmax runs")
         });

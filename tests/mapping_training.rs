@@ -3,54 +3,59 @@
 
 use std::sync::Mutex;
 
-use empathic::mapping::config::{FRAME_FEATURES, RawHyperParams, Window};
-use empathic::mapping::dataset::{
-    AnnotationSpan, Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent,
-};
+use empathic::mapping::config::{RawHyperParams, Window};
+use empathic::mapping::dataset::{Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent};
 use empathic::mapping::protocol::{draw_holdout, search_folds};
 use empathic::mapping::search::{SearchSettings, SearchSpace, search, train_final};
 use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
+use empathic::reactions::annotations::{Annotations, Channel, Interval};
+use empathic::reactions::features::PooledFrame;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Pooled frames at 6 Hz with noise; after each event, frames 1..3 carry a class-specific
 /// bump in AU intensities (index 18 + class) and head motion (index 40 + class), with a
 /// smile-like distractor (index 20) at random; `signal` scales the bump (0: no signal).
-fn cohort(subjects: usize, seed: u64, signal: f32) -> Cohort {
+/// Even-numbered subjects are annotated (the class's gesture channel during the bump).
+fn cohort(subjects: usize, seed: u64, signal: f64) -> Cohort {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut episodes = Vec::new();
     for subject in 0..subjects {
         for episode in 0..3 {
             let n = 240;
-            let mut frames: Vec<[f32; FRAME_FEATURES]> =
-                (0..n).map(|_| std::array::from_fn(|_| rng.random_range(0.0..0.3))).collect();
-            let times_s: Vec<f64> = (0..n).map(|i| i as f64 / 6.0).collect();
+            let mut frames: Vec<PooledFrame> = (0..n)
+                .map(|i| PooledFrame {
+                    frame: 5 * i as u64 + 1,
+                    timestamp: i as f64 / 6.0,
+                    values: std::array::from_fn(|_| rng.random_range(0.0..0.3)),
+                })
+                .collect();
             let mut events = Vec::new();
-            let mut spans = Vec::new();
+            let mut intervals = Vec::new();
             for slot in 0..(n / 8 - 1) {
                 let anchor = slot * 8 + 2;
                 let class = RewardClass::ALL[rng.random_range(0..3)];
                 for offset in 1..=3 {
-                    let frame = &mut frames[anchor + offset];
-                    frame[18 + class.index()] += signal;
-                    frame[40 + class.index()] += signal;
+                    let values = &mut frames[anchor + offset].values;
+                    values[18 + class.index()] += signal;
+                    values[40 + class.index()] += signal;
                     if rng.random_bool(0.5) {
-                        frame[20] += 1.0;
+                        values[20] += 1.0;
                     }
                 }
-                events.push(RewardEvent { time_s: times_s[anchor] + 0.05, class });
-                spans.push(AnnotationSpan {
-                    channel: class.index(),
-                    start_s: times_s[anchor + 1],
-                    end_s: times_s[anchor + 3],
+                events.push(RewardEvent { time_s: frames[anchor].timestamp - 0.05, class });
+                intervals.push(Interval {
+                    channel: [Channel::EyebrowFrown, Channel::HeadShake, Channel::HeadNod]
+                        [class.index()],
+                    onset_s: frames[anchor].timestamp + 0.01,
+                    offset_s: frames[anchor + 3].timestamp,
                 });
             }
             episodes.push(EpisodeFrames {
                 key: EpisodeKey { subject: format!("s{subject}"), episode: format!("e{episode}") },
                 frames,
-                times_s,
                 events,
-                annotations: (subject % 2 == 0).then_some(spans),
+                annotations: (subject % 2 == 0).then(|| Annotations::new(intervals)),
             });
         }
     }
@@ -85,7 +90,7 @@ fn learns_a_separable_signal_and_a_seed_reproduces_its_curves() {
     let keys = cohort.keys();
     let holdout = draw_holdout(&keys, &mut rng).unwrap();
     let split = search_folds(&keys, &holdout, &mut rng).unwrap().remove(0);
-    let set = cohort.samples(hp.window()).unwrap();
+    let set = cohort.samples(hp.window());
     let data = split.apply(&set).unwrap();
     let sink = quiet();
     let monitor = Monitor::new(&sink, None);
@@ -112,7 +117,7 @@ fn without_a_signal_validation_does_not_beat_the_prior() {
     let keys = cohort.keys();
     let holdout = draw_holdout(&keys, &mut rng).unwrap();
     let split = search_folds(&keys, &holdout, &mut rng).unwrap().remove(1);
-    let set = cohort.samples(hp.window()).unwrap();
+    let set = cohort.samples(hp.window());
     let data = split.apply(&set).unwrap();
     let sink = quiet();
     let trained =

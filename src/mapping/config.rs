@@ -5,35 +5,18 @@ use serde::{Deserialize, Serialize};
 
 use super::MappingError;
 
-/// Values per pooled frame (FEATURES.md): 18 AU presences, 17 AU intensities, 54 head-motion.
-pub const FRAME_FEATURES: usize = 89;
-/// Facial-action-unit values at the start of each pooled frame.
-pub const FAU_FEATURES: usize = 35;
-/// Head-motion values after the FAU block of each pooled frame.
-pub const HEAD_FEATURES: usize = FRAME_FEATURES - FAU_FEATURES;
-/// Annotation channels per pooled frame: 7 gestures then 3 sentiments.
-pub const ANNOTATION_CHANNELS: usize = 10;
+pub use crate::reactions::annotations::CHANNELS as ANNOTATION_CHANNELS;
+pub use crate::reactions::features::{
+    FAU_LEN as FAU_FEATURES, FRAME_LEN as FRAME_FEATURES, HEAD_LEN as HEAD_FEATURES,
+};
+/// The pooled frames a window spans around its anchor (`k` before, `l` after).
+pub use crate::reactions::windows::WindowSpec as Window;
+
 /// Reward classes, in the order -5, -1, +6.
 pub const CLASSES: usize = 3;
 
-/// The pooled frames a window spans around its anchor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub struct Window {
-    /// Pooled frames before the anchor (`k`).
-    pub before: usize,
-    /// Pooled frames after the anchor (`l`).
-    pub after: usize,
-}
-
+/// The network's input and output sizes for a window.
 impl Window {
-    /// The reference checkpoint's window: `k = 0`, `l = 12`.
-    pub const PAPER: Self = Self { before: 0, after: 12 };
-
-    /// Frames in the window: `k + 1 + l`.
-    pub fn frames(self) -> usize {
-        self.before + 1 + self.after
-    }
-
     /// Length of the FAU input vector.
     pub fn fau_inputs(self) -> usize {
         self.frames() * FAU_FEATURES
@@ -121,7 +104,7 @@ impl RawHyperParams {
     /// The paper's best set, unchecked (see [`HyperParams::paper`]).
     pub fn paper() -> Self {
         Self {
-            window: Window::PAPER,
+            window: Window::REFERENCE,
             fau_embed: 64,
             head_embed: 32,
             widths: vec![128, 128, 64, 8],

@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::MappingError;
 use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Window};
+use super::dataset::Sample;
 use super::dense::Dense;
 
 /// Slope of the LeakyReLU for negative inputs (PyTorch's default).
@@ -53,6 +54,31 @@ impl NetInput {
         Ok(Self {
             fau: Tensor::from_vec(fau, (batch, window.fau_inputs()), device)?,
             head: Tensor::from_vec(head, (batch, window.head_inputs()), device)?,
+        })
+    }
+
+    /// The inputs of a batch of samples.
+    pub fn from_samples(
+        samples: &[&Sample],
+        window: Window,
+        device: &Device,
+    ) -> Result<Self, MappingError> {
+        let mut fau = Vec::with_capacity(samples.len() * window.fau_inputs());
+        let mut head = Vec::with_capacity(samples.len() * window.head_inputs());
+        for sample in samples {
+            if sample.fau.len() != window.fau_inputs() || sample.head.len() != window.head_inputs()
+            {
+                return Err(MappingError::WindowSize {
+                    expected: window.values(),
+                    found: sample.fau.len() + sample.head.len(),
+                });
+            }
+            fau.extend_from_slice(&sample.fau);
+            head.extend_from_slice(&sample.head);
+        }
+        Ok(Self {
+            fau: Tensor::from_vec(fau, (samples.len(), window.fau_inputs()), device)?,
+            head: Tensor::from_vec(head, (samples.len(), window.head_inputs()), device)?,
         })
     }
 

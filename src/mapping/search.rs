@@ -262,7 +262,7 @@ fn run_trial(
 ) -> Result<TrialResult, MappingError> {
     let mut rng = stream_rng(settings.seed, Stream::Trial(trial));
     let hp = settings.space.draw(&mut rng)?;
-    let set = cohort.samples(hp.window())?;
+    let set = cohort.samples(hp.window());
     let mut folds = Vec::with_capacity(header.folds.len());
     for split in &header.folds {
         let seed = rng.random();
@@ -366,7 +366,7 @@ pub fn train_final(
 ) -> Result<Vec<FinalModel>, MappingError> {
     let keys = cohort.keys();
     let holdout = draw_holdout(&keys, &mut stream_rng(seed, Stream::Protocol))?;
-    let set = cohort.samples(hp.window())?;
+    let set = cohort.samples(hp.window());
     (0..repetitions)
         .into_par_iter()
         .map(|repetition| {

@@ -290,7 +290,7 @@ fn targets(batch: &[&Sample], device: &Device) -> Result<Targets, MappingError> 
 }
 
 fn input(batch: &[&Sample], net: &ReactionNet) -> Result<NetInput, MappingError> {
-    NetInput::from_windows(batch.iter().map(|s| s.window.as_slice()), net.window(), &Device::Cpu)
+    NetInput::from_samples(batch, net.window(), &Device::Cpu)
 }
 
 /// Mean cross-entropy of the network (eval mode) on `samples`.
