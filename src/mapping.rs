@@ -36,7 +36,8 @@ pub enum MappingError {
     #[error("a window has {found} values, expected {expected} (frames x 89)")]
     WindowSize { expected: usize, found: usize },
     #[error("{path}: {message}")]
-    Checkpoint { path: PathBuf, message: String },
+    /// A checkpoint, sidecar or search results file that cannot be used.
+    File { path: PathBuf, message: String },
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
     #[error("subject {subject}, episode {episode}: {message}")]

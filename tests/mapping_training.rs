@@ -237,3 +237,27 @@ fn final_models_keep_the_holdout_out_and_save_checkpoints() {
     }
     assert_ne!(models[0].checkpoint.meta.training, models[1].checkpoint.meta.training);
 }
+
+#[test]
+fn a_cancelled_run_stops_with_an_error() {
+    let cohort = cohort(3, 6, 1.5);
+    let hp = small_params().check().unwrap();
+    let keys = cohort.keys();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let holdout = draw_holdout(&keys, &mut rng).unwrap();
+    let split = search_folds(&keys, &holdout, &mut rng).unwrap().remove(0);
+    let set = cohort.samples(hp.window());
+    let data = split.apply(&set).unwrap();
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let epochs = Mutex::new(0);
+    let sink = |event: TrainEvent| {
+        if matches!(event, TrainEvent::Epoch { .. }) {
+            *epochs.lock().unwrap() += 1;
+            cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    };
+    let monitor = Monitor::new(&sink, Some(&cancel));
+    let err = train(&hp, &data, split, 1, JobId::default(), &monitor).err().unwrap();
+    assert_eq!(err.to_string(), "training was cancelled");
+    assert_eq!(*epochs.lock().unwrap(), 1, "it stops at the next epoch");
+}

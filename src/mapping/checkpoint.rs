@@ -138,7 +138,7 @@ impl Checkpoint {
 }
 
 fn checkpoint_error(path: &Path, message: String) -> MappingError {
-    MappingError::Checkpoint { path: path.to_owned(), message }
+    MappingError::File { path: path.to_owned(), message }
 }
 
 /// The shape of `name`, or a message saying it is missing.

@@ -278,7 +278,7 @@ fn run_trial(
 }
 
 fn results_error(path: &Path, message: String) -> MappingError {
-    MappingError::Checkpoint { path: path.to_owned(), message }
+    MappingError::File { path: path.to_owned(), message }
 }
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> MappingError + '_ {
