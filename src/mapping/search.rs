@@ -213,6 +213,7 @@ pub fn search(
     };
     let mut done = read_results(results, &header)?;
     done.retain(|result| result.trial < settings.trials);
+    done.sort_by_key(|result| result.trial);
     for result in &done {
         let drawn =
             settings.space.draw(&mut stream_rng(settings.seed, Stream::Trial(result.trial)))?;
