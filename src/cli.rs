@@ -68,6 +68,22 @@ fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
     file.write_all(contents).with_context(|| format!("writing {}", path.display()))
 }
 
+/// Writes a command's output to standard output through a buffer; a reader that stops
+/// early (`| head`) is not an error. `what` names the output in error messages.
+fn print_stdout(
+    what: &str,
+    write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> Result<ExitCode> {
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    match write(&mut out).and_then(|()| out.flush()) {
+        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        other => {
+            other.with_context(|| format!("cannot write the {what} to standard output"))?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
 /// Runs the command line and returns the process's exit status.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();

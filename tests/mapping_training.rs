@@ -1,6 +1,8 @@
 //! Training on small synthetic cohorts: it learns a separable signal, a seed reproduces
 //! its curves, and the random search streams, uses the pool and resumes.
 
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
 use std::sync::Mutex;
 
 use empathic::mapping::config::{RawHyperParams, Window};
@@ -82,14 +84,19 @@ fn quiet() -> impl Fn(TrainEvent) + Sync {
     |_| {}
 }
 
+/// Fold `fold` of the search protocol drawn with seed 4.
+fn fold(cohort: &Cohort, fold: usize) -> empathic::mapping::protocol::Split {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let keys = cohort.keys();
+    let holdout = draw_holdout(&keys, &mut rng).unwrap();
+    search_folds(&keys, &holdout, &mut rng).unwrap().remove(fold)
+}
+
 #[test]
 fn learns_a_separable_signal_and_a_seed_reproduces_its_curves() {
     let cohort = cohort(3, 1, 1.5);
     let hp = small_params().check().unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let keys = cohort.keys();
-    let holdout = draw_holdout(&keys, &mut rng).unwrap();
-    let split = search_folds(&keys, &holdout, &mut rng).unwrap().remove(0);
+    let split = fold(&cohort, 0);
     let set = cohort.samples(hp.window());
     let data = split.apply(&set).unwrap();
     let sink = quiet();
@@ -113,10 +120,7 @@ fn learns_a_separable_signal_and_a_seed_reproduces_its_curves() {
 fn without_a_signal_validation_does_not_beat_the_prior() {
     let cohort = cohort(3, 2, 0.0);
     let hp = small_params().check().unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let keys = cohort.keys();
-    let holdout = draw_holdout(&keys, &mut rng).unwrap();
-    let split = search_folds(&keys, &holdout, &mut rng).unwrap().remove(1);
+    let split = fold(&cohort, 1);
     let set = cohort.samples(hp.window());
     let data = split.apply(&set).unwrap();
     let sink = quiet();

@@ -1,10 +1,8 @@
 //! `empathic features`: an OpenFace CSV's pooled feature frames as CSV on stdout.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::Args;
 
 use crate::reactions::features::{FeatureExtractor, Stride, feature_names};
@@ -29,8 +27,7 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
     if let Some(torn) = &recording.torn_final_line {
         eprintln!("warning: {torn}");
     }
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let mut write = || -> std::io::Result<()> {
+    super::print_stdout("features", |out| {
         writeln!(out, "frame,{}", feature_names().join(","))?;
         let mut extractor = FeatureExtractor::new(stride);
         for pooled in recording.frames.iter().filter_map(|f| extractor.push(f)) {
@@ -40,14 +37,6 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
             }
             writeln!(out)?;
         }
-        out.flush()
-    };
-    match write() {
-        // A reader that stops early (`| head`) is not an error.
-        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
-        other => {
-            other.context("cannot write the features to standard output")?;
-            Ok(ExitCode::SUCCESS)
-        }
-    }
+        Ok(())
+    })
 }

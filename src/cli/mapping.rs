@@ -1,6 +1,5 @@
 //! `empathic predict`: a reaction mapping run over an OpenFace CSV.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -53,21 +52,12 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     }
     let net = checkpoint.net()?;
     let predictions = predict(&net, &extract(&recording.frames, stride))?;
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let mut write = || -> std::io::Result<()> {
+    super::print_stdout("predictions", |out| {
         writeln!(out, "frame,p_minus5,p_minus1,p_plus6")?;
         for p in &predictions {
             let [a, b, c] = p.probabilities;
             writeln!(out, "{},{a},{b},{c}", p.frame)?;
         }
-        out.flush()
-    };
-    match write() {
-        // A reader that stops early (`| head`) is not an error.
-        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
-        other => {
-            other.context("cannot write the predictions to standard output")?;
-            Ok(ExitCode::SUCCESS)
-        }
-    }
+        Ok(())
+    })
 }
