@@ -89,3 +89,8 @@ fn predict_refuses_a_stride_the_checkpoint_was_not_trained_on() {
     );
     assert_eq!(rows.len(), pooled.len() - 12);
 }
+
+#[test]
+fn help_is_stable() {
+    insta::assert_snapshot!(stdout(&empathic(&["predict", "--help"])));
+}

@@ -23,6 +23,7 @@ pub struct PredictArgs {
     #[arg(long, value_name = "FILE")]
     pub checkpoint: PathBuf,
     /// OpenFace FeatureExtraction CSV.
+    #[arg(value_name = "OPENFACE.csv")]
     pub file: PathBuf,
     /// Pool every S data rows; must match the checkpoint's stride when it records one
     /// (default: the checkpoint's, or 1 for the reference checkpoint).
