@@ -2,6 +2,7 @@
 //! uses `anyhow`; domain modules return their own errors.
 
 mod features;
+mod mapping;
 mod robotaxi;
 mod simulate;
 
@@ -35,6 +36,8 @@ enum Command {
     Features(features::FeaturesArgs),
     /// Generate data from simulated participants.
     Simulate(simulate::SimulateArgs),
+    /// Run a reaction mapping over an OpenFace CSV: class probabilities per window.
+    Predict(mapping::PredictArgs),
 }
 
 /// How the terminal views look.
@@ -65,6 +68,22 @@ fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
     file.write_all(contents).with_context(|| format!("writing {}", path.display()))
 }
 
+/// Writes a command's output to standard output through a buffer; a reader that stops
+/// early (`| head`) is not an error. `what` names the output in error messages.
+fn print_stdout(
+    what: &str,
+    write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> Result<ExitCode> {
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    match write(&mut out).and_then(|()| out.flush()) {
+        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        other => {
+            other.with_context(|| format!("cannot write the {what} to standard output"))?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
 /// Runs the command line and returns the process's exit status.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -72,6 +91,7 @@ pub fn main() -> ExitCode {
         Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Predict(args)) => mapping::run(args),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {
