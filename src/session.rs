@@ -8,7 +8,7 @@
 //! - [`open`]: reading a session back, recovering what a crash cut off.
 //! - [`plan`]: the episode shown: a seeded agent played ahead, or a recording.
 //! - [`data`]: what replay, training and export read from a session.
-//! - [`cohort`]: many sessions at once, grouped by participant.
+//! - [`cohort`]: many sessions at once, grouped by participant; the mapping's cohort.
 //! - [`clock`]: aligning OpenFace's clock with the session clock.
 //! - [`import`]: a session from a `.record` episode and an OpenFace CSV.
 //! - [`simulated`]: cohorts of simulated persons watching episodes.

@@ -84,3 +84,22 @@ fn the_bundled_cohort_checks_clean_and_has_training_data() {
         assert!(rewards.iter().all(|&(t, v)| (0.0..=last).contains(&t) && v != 0.0));
     }
 }
+
+#[test]
+fn the_bundled_cohort_feeds_the_mapping() {
+    let set = SessionSet::open(&[bundled()]).unwrap();
+    let (cohort, skipped) = set.mapping_cohort(Stride::DEFAULT);
+    assert!(skipped.is_empty(), "{skipped:?}");
+    assert_eq!(cohort.stride, 5);
+    assert_eq!(cohort.episodes.len(), 9);
+    let keys = cohort.keys();
+    assert_eq!(keys[0].subject, "sim-00");
+    assert_eq!(keys[0].episode, "sim-00-mixed-seed2020");
+    let samples = cohort.samples(empathic::mapping::config::Window::REFERENCE);
+    for episode in &samples.episodes {
+        assert_eq!(episode.dropped_events, 0, "{:?}", episode.key);
+        assert!(episode.samples.iter().all(|s| s.fau.len() == 13 * 35 && s.annotations.is_some()));
+    }
+    let total: usize = samples.episodes.iter().map(|e| e.samples.len()).sum();
+    assert_eq!(total, 3 * (14 + 11 + 8), "every reward of the three episodes, for each person");
+}

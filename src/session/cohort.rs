@@ -10,6 +10,7 @@ use super::data::TrainingEpisode;
 use super::error::SessionError;
 use super::format::{META_FILE, TIMELINE_FILE};
 use super::open::Session;
+use crate::mapping::dataset::{Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent};
 use crate::reactions::features::Stride;
 
 /// The sessions found, and those that could not be read.
@@ -78,6 +79,42 @@ impl SessionSet {
         }
         skipped.extend(self.unusable.iter().map(|u| super::check::chain(&u.error)));
         (episodes, skipped)
+    }
+}
+
+impl SessionSet {
+    /// The mapping's training cohort: every trainable session as one episode keyed by
+    /// participant and session name (participants in name order), its pooled frames at
+    /// `stride`, its rewards placed on the reaction clock, its annotations. Returns too
+    /// why sessions or events were left out (rewards outside -5, -1, +6 have no class).
+    pub fn mapping_cohort(&self, stride: Stride) -> (Cohort, Vec<String>) {
+        let (episodes, mut skipped) = self.training_episodes(stride);
+        let episodes = episodes
+            .into_iter()
+            .map(|episode| {
+                let rewards = episode.placed_rewards();
+                let events: Vec<RewardEvent> = rewards
+                    .iter()
+                    .filter_map(|&(time_s, value)| {
+                        Some(RewardEvent { time_s, class: RewardClass::from_reward(value)? })
+                    })
+                    .collect();
+                if events.len() < rewards.len() {
+                    skipped.push(format!(
+                        "{}: {} reward events with values other than -5, -1, +6 left out",
+                        episode.session,
+                        rewards.len() - events.len()
+                    ));
+                }
+                EpisodeFrames {
+                    key: EpisodeKey { subject: episode.participant, episode: episode.session },
+                    frames: episode.frames,
+                    events,
+                    annotations: episode.annotations,
+                }
+            })
+            .collect();
+        (Cohort { stride: stride.rows(), episodes }, skipped)
     }
 }
 
