@@ -2,7 +2,7 @@
 //! recorded parts, or generated from the simulated observer; read back for replay,
 //! training and evaluation (SESSIONS.md).
 //!
-//! - [`format`]: the files of a session folder and their serde types.
+//! - [`format`](mod@format): the files of a session folder and their serde types.
 //! - [`name`]: session and participant names; new folders, never overwriting.
 //! - [`recorder`]: appending and syncing while recording; writing whole sessions.
 //! - [`open`]: reading a session back, recovering what a crash cut off.
