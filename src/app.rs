@@ -5,6 +5,7 @@
 //! - [`controls`]: help and quit, the same in every view.
 //! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`episode`]: the snapshot the Robotaxi views draw.
+//! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`replay`]: a Robotaxi replay.
 
 pub mod action;
@@ -12,4 +13,5 @@ pub mod controls;
 pub mod drive;
 pub mod episode;
 pub mod keymap;
+pub mod live;
 pub mod replay;

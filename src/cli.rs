@@ -4,6 +4,7 @@
 mod features;
 mod mapping;
 mod robotaxi;
+mod session;
 mod simulate;
 
 use std::io::Write as _;
@@ -38,6 +39,10 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Run a reaction mapping over an OpenFace CSV: class probabilities per window.
     Predict(mapping::PredictArgs),
+    /// Record one observed episode as a session (reactions live or simulated).
+    Record(session::RecordArgs),
+    /// Import, export and check sessions.
+    Session(session::SessionArgs),
 }
 
 /// How the terminal views look.
@@ -92,6 +97,8 @@ pub fn main() -> ExitCode {
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Predict(args)) => mapping::run(args),
+        Some(Command::Record(args)) => session::record(&args, &cli.theme),
+        Some(Command::Session(args)) => session::run(args),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {

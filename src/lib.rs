@@ -9,6 +9,7 @@
 //! - [`robotaxi`]: the training task, its agents and the legacy recordings.
 //! - [`reactions`]: OpenFace CSVs (recorded, live, simulated) to model input windows.
 //! - [`mapping`]: the candle reaction mapping: network, loss, training protocol, checkpoints.
+//! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.
 //! - [`study`]: the study protocol (TOML) and the payout ledger.
 //! - [`app`]: application state, actions and key maps (no drawing).
 //! - [`ui`]: the views, drawn from state (no science).
@@ -18,6 +19,7 @@ pub mod cli;
 pub mod mapping;
 pub mod reactions;
 pub mod robotaxi;
+pub mod session;
 pub mod study;
 pub mod terminal;
 pub mod timeline;

@@ -27,6 +27,14 @@ const QUIT: Binding = Binding {
     hint: true,
 };
 
+/// Space holds a running episode and lets it go on.
+const PAUSE: Binding = Binding {
+    keys: &[KeyCode::Char(' ')],
+    action: Action::TogglePlay,
+    help: "pause/go on",
+    hint: true,
+};
+
 /// The replay view's keys.
 pub const REPLAY: &[Binding] = &[
     Binding {
@@ -91,15 +99,13 @@ pub const DRIVE: &[Binding] = &[
         help: "west",
         hint: true,
     },
-    Binding {
-        keys: &[KeyCode::Char(' ')],
-        action: Action::TogglePlay,
-        help: "pause/go on",
-        hint: true,
-    },
+    PAUSE,
     HELP,
     QUIT,
 ];
+
+/// The keys of a live session (recording).
+pub const LIVE: &[Binding] = &[PAUSE, HELP, Binding { help: "stop and save", ..QUIT }];
 
 /// The action a key press asks for in `table`; Ctrl-C always quits.
 pub fn action_for(table: &[Binding], key: KeyEvent) -> Option<Action> {
@@ -148,7 +154,7 @@ mod tests {
 
     #[test]
     fn no_key_is_bound_twice() {
-        for table in [REPLAY, DRIVE] {
+        for table in [REPLAY, DRIVE, LIVE] {
             let keys: Vec<KeyCode> = table.iter().flat_map(|b| b.keys.iter().copied()).collect();
             for (i, key) in keys.iter().enumerate() {
                 assert!(!keys[i + 1..].contains(key), "{key:?} is bound twice");
