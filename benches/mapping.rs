@@ -7,7 +7,7 @@ use std::hint::black_box;
 use candle_core::Device;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use empathic::mapping::config::{HyperParams, Window};
-use empathic::mapping::dataset::{RewardClass, Sample};
+use empathic::mapping::dataset::{Label, RewardClass, Sample};
 use empathic::mapping::model::{Mode, NetInput, probabilities};
 use empathic::mapping::train::Trainer;
 use rand::{Rng, SeedableRng};
@@ -19,7 +19,7 @@ fn samples(count: usize, window: Window) -> Vec<Sample> {
         .map(|i| Sample {
             fau: (0..window.fau_inputs()).map(|_| rng.random_range(0.0..1.0)).collect(),
             head: (0..window.head_inputs()).map(|_| rng.random_range(-1.0..1.0)).collect(),
-            class: RewardClass::ALL[i % 3],
+            label: Label::Reward(RewardClass::ALL[i % 3]),
             annotations: Some(
                 (0..window.aux_outputs())
                     .map(|_| f32::from(u8::from(rng.random_bool(0.2))))

@@ -8,6 +8,8 @@
 //! - [`record`]: the legacy format, read and written.
 //! - [`verify`]: checks a recording transition by transition against the rules.
 //! - [`episode`]: playing agents in the environment, and episodes as observer timelines.
+//! - [`statistics`]: per-step task statistics of a recorded episode (`Q*`, optimality,
+//!   `Q^pi_b`, advantages, surprise) by Monte Carlo rollouts.
 
 pub mod agents;
 pub mod dynamics;
@@ -15,6 +17,7 @@ pub mod episode;
 pub mod field;
 pub mod planner;
 pub mod record;
+pub mod statistics;
 pub mod verify;
 
 pub use agents::{

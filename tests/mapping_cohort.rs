@@ -9,8 +9,10 @@
 
 use std::path::Path;
 
-use empathic::mapping::config::{RawHyperParams, Window};
-use empathic::mapping::dataset::{Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent};
+use empathic::mapping::config::{RawHyperParams, Target, Window};
+use empathic::mapping::dataset::{
+    Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
+};
 use empathic::mapping::protocol::{draw_holdout, search_folds};
 use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
 use empathic::reactions::features::{Stride, extract};
@@ -42,7 +44,8 @@ fn simulated_cohort(persons: usize, seed: u64) -> Cohort {
             let events = timeline
                 .rewards()
                 .filter_map(|(time_s, value)| {
-                    RewardClass::from_reward(value).map(|class| RewardEvent { time_s, class })
+                    RewardClass::from_reward(value)
+                        .map(|class| LabelledEvent { time_s, label: Label::Reward(class) })
                 })
                 .collect();
             episodes.push(EpisodeFrames {
@@ -53,7 +56,7 @@ fn simulated_cohort(persons: usize, seed: u64) -> Cohort {
             });
         }
     }
-    Cohort { stride: stride.rows(), episodes }
+    Cohort { stride: stride.rows(), episodes, provenance: Provenance::default() }
 }
 
 #[test]
@@ -71,6 +74,7 @@ fn a_small_run_on_a_simulated_cohort_beats_the_class_prior() {
         batch_size: 8,
         max_epochs: 12,
         patience: None,
+        target: Target::Reward,
     }
     .check()
     .unwrap();
@@ -88,7 +92,7 @@ fn a_small_run_on_a_simulated_cohort_beats_the_class_prior() {
         let data = split.apply(&set).unwrap();
         let trained = train(&hp, &data, split.clone(), 1, JobId::default(), &monitor).unwrap();
         validation += trained.record.best().unwrap().validation.unwrap();
-        baseline += trained.record.class_prior_baseline.unwrap();
+        baseline += trained.record.baseline.unwrap();
     }
     let folds = folds.len() as f64;
     let (validation, baseline) = (validation / folds, baseline / folds);

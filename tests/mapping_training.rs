@@ -5,8 +5,10 @@
 
 use std::sync::Mutex;
 
-use empathic::mapping::config::{RawHyperParams, Window};
-use empathic::mapping::dataset::{Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent};
+use empathic::mapping::config::{RawHyperParams, Target, Window};
+use empathic::mapping::dataset::{
+    Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
+};
 use empathic::mapping::protocol::{draw_holdout, search_folds};
 use empathic::mapping::search::{SearchSettings, SearchSpace, search, train_final};
 use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
@@ -45,7 +47,10 @@ fn cohort(subjects: usize, seed: u64, signal: f64) -> Cohort {
                         values[20] += 1.0;
                     }
                 }
-                events.push(RewardEvent { time_s: frames[anchor].timestamp - 0.05, class });
+                events.push(LabelledEvent {
+                    time_s: frames[anchor].timestamp - 0.05,
+                    label: Label::Reward(class),
+                });
                 intervals.push(Interval {
                     channel: [Channel::EyebrowFrown, Channel::HeadShake, Channel::HeadNod]
                         [class.index()],
@@ -61,7 +66,7 @@ fn cohort(subjects: usize, seed: u64, signal: f64) -> Cohort {
             });
         }
     }
-    Cohort { stride: 5, episodes }
+    Cohort { stride: 5, episodes, provenance: Provenance::default() }
 }
 
 fn small_params() -> RawHyperParams {
@@ -77,6 +82,7 @@ fn small_params() -> RawHyperParams {
         batch_size: 8,
         max_epochs: 8,
         patience: None,
+        target: Target::Reward,
     }
 }
 
@@ -104,7 +110,7 @@ fn learns_a_separable_signal_and_a_seed_reproduces_its_curves() {
     let first = train(&hp, &data, split.clone(), 11, JobId::default(), &monitor).unwrap();
     let record = &first.record;
     let best = record.best().unwrap();
-    let baseline = record.class_prior_baseline.unwrap();
+    let baseline = record.baseline.unwrap();
     assert!(
         best.validation.unwrap() < 0.7 * baseline,
         "validation {:?} vs prior baseline {baseline}",
@@ -127,10 +133,7 @@ fn without_a_signal_validation_does_not_beat_the_prior() {
     let trained =
         train(&hp, &data, split, 3, JobId::default(), &Monitor::new(&sink, None)).unwrap();
     let best = trained.record.best().unwrap().validation.unwrap();
-    assert!(
-        best > 0.9 * trained.record.class_prior_baseline.unwrap(),
-        "no signal, yet validation {best}"
-    );
+    assert!(best > 0.9 * trained.record.baseline.unwrap(), "no signal, yet validation {best}");
 }
 
 fn tiny_space() -> SearchSpace {
@@ -148,6 +151,7 @@ fn tiny_space() -> SearchSpace {
         batch_size: vec![8, 16],
         max_epochs: 3,
         patience: None,
+        target: Target::Reward,
     }
 }
 

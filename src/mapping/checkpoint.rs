@@ -12,6 +12,7 @@ use super::MappingError;
 use super::config::{
     ANNOTATION_CHANNELS, FAU_FEATURES, HEAD_FEATURES, HyperParams, RawHyperParams, Window,
 };
+use super::dataset::Provenance;
 use super::model::{ReactionNet, tensor_specs, varmap_from};
 use super::train::TrainingRecord;
 
@@ -33,6 +34,10 @@ pub struct CheckpointMeta {
     pub origin: String,
     /// Seed, data split and loss curves of the training run (`None` when imported).
     pub training: Option<TrainingRecord>,
+    /// The data trained on: sessions, whether and how they were simulated, the target
+    /// and how its labels were computed (`None` when imported).
+    #[serde(default)]
+    pub data: Option<Provenance>,
 }
 
 /// A reaction mapping ready to run or to train further.
@@ -123,6 +128,7 @@ impl Checkpoint {
             feature_stride: None,
             origin: format!("imported from {}", path.display()),
             training: None,
+            data: None,
         };
         Ok(Self { meta, varmap })
     }

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::MappingError;
+use crate::robotaxi::statistics::TaskStatistic;
 
 pub use crate::reactions::annotations::CHANNELS as ANNOTATION_CHANNELS;
 pub use crate::reactions::features::{
@@ -14,6 +15,86 @@ pub use crate::reactions::windows::WindowSpec as Window;
 
 /// Reward classes, in the order -5, -1, +6.
 pub const CLASSES: usize = 3;
+
+/// What the mapping learns to predict: the reward class of an event (the paper's
+/// mapping, Sec. 5), or a task statistic of every step (Appx. J, preliminary; the paper
+/// found these overfit).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Target {
+    /// The class of each non-zero reward (-5, -1, +6): cross-entropy.
+    #[default]
+    Reward,
+    /// `Q*(s, a)` of every step: mean squared error.
+    QStar,
+    /// `O(s, a)`, whether every step's action was optimal: two-class cross-entropy.
+    Optimality,
+    /// `Q^pi_b(s, a)`: mean squared error.
+    QBehaviour,
+    /// `A*(s, a)`: mean squared error.
+    AdvantageStar,
+    /// `A^pi_b(s, a)`: mean squared error.
+    AdvantageBehaviour,
+    /// Surprise `S(s, a) = Q^pi_b(s, a) - Q*(s, a)`: mean squared error.
+    Surprise,
+}
+
+impl Target {
+    pub const ALL: [Self; 7] = [
+        Self::Reward,
+        Self::QStar,
+        Self::Optimality,
+        Self::QBehaviour,
+        Self::AdvantageStar,
+        Self::AdvantageBehaviour,
+        Self::Surprise,
+    ];
+
+    /// The task statistic of a per-step target; `None` for the reward class.
+    pub fn statistic(self) -> Option<TaskStatistic> {
+        match self {
+            Self::Reward => None,
+            Self::QStar => Some(TaskStatistic::QStar),
+            Self::Optimality => Some(TaskStatistic::Optimality),
+            Self::QBehaviour => Some(TaskStatistic::QBehaviour),
+            Self::AdvantageStar => Some(TaskStatistic::AdvantageStar),
+            Self::AdvantageBehaviour => Some(TaskStatistic::AdvantageBehaviour),
+            Self::Surprise => Some(TaskStatistic::Surprise),
+        }
+    }
+
+    /// Classes of a classification target; `None` for a value (regression) target.
+    pub fn classes(self) -> Option<usize> {
+        match self {
+            Self::Reward => Some(CLASSES),
+            Self::Optimality => Some(2),
+            _ => None,
+        }
+    }
+
+    /// Width of the network's output layer (`out`): one logit per class, or the value.
+    pub fn outputs(self) -> usize {
+        self.classes().unwrap_or(1)
+    }
+
+    /// The name in files and on the command line (`q_star`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reward => "reward",
+            Self::QStar => "q_star",
+            Self::Optimality => "optimality",
+            Self::QBehaviour => "q_behaviour",
+            Self::AdvantageStar => "advantage_star",
+            Self::AdvantageBehaviour => "advantage_behaviour",
+            Self::Surprise => "surprise",
+        }
+    }
+
+    /// What the test and validation losses measure.
+    pub fn score_name(self) -> &'static str {
+        if self.classes().is_some() { "cross-entropy" } else { "mean squared error" }
+    }
+}
 
 /// The network's input and output sizes for a window.
 impl Window {
@@ -61,6 +142,9 @@ pub struct RawHyperParams {
     pub max_epochs: usize,
     /// Stop after this many epochs without a lower test loss (`None`: run all epochs).
     pub patience: Option<usize>,
+    /// What the network predicts; it sets the output layer and the loss.
+    #[serde(default)]
+    pub target: Target,
 }
 
 /// Hyper-parameters that passed [`RawHyperParams::check`]; the only form training takes.
@@ -115,6 +199,7 @@ impl RawHyperParams {
             batch_size: 8,
             max_epochs: 100,
             patience: Some(20),
+            target: Target::Reward,
         }
     }
 

@@ -1,12 +1,15 @@
-//! Samples for the mapping: windows of pooled frames around non-zero-reward events,
-//! grouped by (subject, episode), built from what a recorded session provides.
+//! Samples for the mapping: windows of pooled frames around labelled moments (the
+//! non-zero-reward events, or every step for a task statistic), grouped by (subject,
+//! episode), built from what a recorded session provides, with where the data came from.
 
 use serde::{Deserialize, Serialize};
 
-use super::config::Window;
+use super::config::{Target, Window};
 use crate::reactions::annotations::{Annotations, window_channels};
 use crate::reactions::features::PooledFrame;
+use crate::reactions::observer::Difficulty;
 use crate::reactions::windows::{self, event_frame};
+use crate::robotaxi::statistics::RolloutSettings;
 
 /// The reward classes, in the network's output order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -35,6 +38,45 @@ impl RewardClass {
     }
 }
 
+/// What a sample is labelled with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Label {
+    /// The reward class of an event.
+    Reward(RewardClass),
+    /// Whether the step's action was optimal (the optimality statistic).
+    Optimal(bool),
+    /// The value of a real-valued task statistic of the step.
+    Value(f32),
+}
+
+impl Label {
+    /// The class index for a classification label, `None` for a value.
+    pub fn class(self) -> Option<usize> {
+        match self {
+            Self::Reward(class) => Some(class.index()),
+            Self::Optimal(optimal) => Some(usize::from(optimal)),
+            Self::Value(_) => None,
+        }
+    }
+
+    /// The number a value label carries, `None` for a class.
+    pub fn value(self) -> Option<f32> {
+        match self {
+            Self::Value(value) => Some(value),
+            _ => None,
+        }
+    }
+
+    /// Whether a network for `target` can learn this label.
+    pub fn fits(self, target: Target) -> bool {
+        match self {
+            Self::Reward(_) => target == Target::Reward,
+            Self::Optimal(_) => target == Target::Optimality,
+            Self::Value(_) => target.classes().is_none(),
+        }
+    }
+}
+
 /// One training sample: a window and its targets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
@@ -42,7 +84,7 @@ pub struct Sample {
     pub fau: Vec<f32>,
     /// `frames x 54` head-motion values, frame by frame.
     pub head: Vec<f32>,
-    pub class: RewardClass,
+    pub label: Label,
     /// `frames x 10` annotation bits (0/1), frame by frame; `None` for unannotated sessions.
     pub annotations: Option<Vec<f32>>,
 }
@@ -70,20 +112,21 @@ pub struct SampleSet {
     pub episodes: Vec<EpisodeSamples>,
 }
 
-/// A non-zero reward the observer saw, on the reaction stream's (OpenFace) clock.
+/// A labelled moment the observer saw (a non-zero reward, or a step with its task
+/// statistic), on the reaction stream's (OpenFace) clock.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RewardEvent {
+pub struct LabelledEvent {
     pub time_s: f64,
-    pub class: RewardClass,
+    pub label: Label,
 }
 
 /// What a session provides for training: the pooled frames of its reaction stream, the
-/// reward events placed on the same clock, and its annotations if it was annotated.
+/// labelled events placed on the same clock, and its annotations if it was annotated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeFrames {
     pub key: EpisodeKey,
     pub frames: Vec<PooledFrame>,
-    pub events: Vec<RewardEvent>,
+    pub events: Vec<LabelledEvent>,
     pub annotations: Option<Annotations>,
 }
 
@@ -107,7 +150,7 @@ impl EpisodeFrames {
             samples.push(Sample {
                 fau: to_f32(&cut.fau),
                 head: to_f32(&cut.head),
-                class: event.class,
+                label: event.label,
                 annotations,
             });
         }
@@ -122,6 +165,80 @@ pub struct Cohort {
     /// Raw OpenFace rows per pooled frame of every episode's features.
     pub stride: usize,
     pub episodes: Vec<EpisodeFrames>,
+    pub provenance: Provenance,
+}
+
+/// Where a cohort's data came from. Every result trained on it carries this, so results
+/// on simulated reactions always say so, with the population's seed and difficulty.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// Sessions whose reactions come from the simulated observer.
+    pub simulated_sessions: usize,
+    pub sessions: usize,
+    /// The simulated populations of those sessions, in first-seen order.
+    pub populations: Vec<SimulatedPopulation>,
+    /// What the labels are.
+    pub target: Target,
+    /// How the per-step task statistics were estimated (statistic targets only).
+    pub rollouts: Option<RolloutSettings>,
+    /// Every session used, in cohort order.
+    pub sources: Vec<SessionSource>,
+}
+
+/// A population of simulated persons (OBSERVER.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulatedPopulation {
+    pub seed: u64,
+    pub difficulty: Difficulty,
+}
+
+/// One session of a cohort.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionSource {
+    pub participant: String,
+    pub session: String,
+    /// The episode shown.
+    pub episode: String,
+    /// Who or what produced the reactions (simulated sources say so).
+    pub reactions: String,
+    pub simulated: bool,
+}
+
+impl Provenance {
+    /// Whether any of the reactions are simulated.
+    pub fn simulated(&self) -> bool {
+        self.simulated_sessions > 0
+    }
+
+    /// One line on what the data is, for summaries; simulated data always says so.
+    pub fn statement(&self) -> String {
+        let populations: Vec<String> = self
+            .populations
+            .iter()
+            .map(|p| format!("population seed {}, difficulty {}", p.seed, p.difficulty))
+            .collect();
+        let populations = populations.join("; ");
+        if self.sessions == 0 {
+            "a cohort built in code, not read from sessions".to_owned()
+        } else if self.simulated_sessions == self.sessions {
+            format!(
+                "SIMULATED reactions: all {} sessions come from the simulated observer \
+                 ({populations}); these are not human results",
+                self.sessions
+            )
+        } else if self.simulated() {
+            format!(
+                "SIMULATED reactions in {} of {} sessions ({populations}); results mix \
+                 simulated and recorded reactions",
+                self.simulated_sessions, self.sessions
+            )
+        } else {
+            format!("recorded reactions ({} sessions, none simulated)", self.sessions)
+        }
+    }
 }
 
 impl Cohort {
@@ -157,9 +274,9 @@ mod tests {
             key: EpisodeKey { subject: "s1".into(), episode: "e1".into() },
             frames,
             events: vec![
-                RewardEvent { time_s: 0.7, class: RewardClass::Plus6 },
-                RewardEvent { time_s: 2.4, class: RewardClass::Minus5 },
-                RewardEvent { time_s: 9.0, class: RewardClass::Minus1 },
+                LabelledEvent { time_s: 0.7, label: Label::Reward(RewardClass::Plus6) },
+                LabelledEvent { time_s: 2.4, label: Label::Reward(RewardClass::Minus5) },
+                LabelledEvent { time_s: 9.0, label: Label::Reward(RewardClass::Minus1) },
             ],
             annotations: Some(Annotations::new(vec![Interval {
                 channel: Channel::EyebrowFrown,

@@ -1,6 +1,7 @@
 //! The reaction network (MAPPING.md): separate FAU and head-motion encoders, an MLP of
-//! Linear/BatchNorm/LeakyReLU/Dropout blocks, a class head and an auxiliary annotation
-//! head on the first BatchNorm's output.
+//! Linear/BatchNorm/LeakyReLU/Dropout blocks, an output head sized by the target (the
+//! three reward classes, two optimality classes, or one value) and an auxiliary
+//! annotation head on the first BatchNorm's output.
 
 use candle_core::Var;
 use candle_core::{DType, Device, Tensor};
@@ -9,7 +10,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::MappingError;
-use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Window};
+use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Target, Window};
 use super::dataset::Sample;
 use super::dense::Dense;
 
@@ -90,7 +91,8 @@ impl NetInput {
 /// What the network returns for a batch.
 #[derive(Debug, Clone)]
 pub struct NetOutput {
-    /// `(batch, 3)` logits of the classes -5, -1, +6.
+    /// `(batch, outputs)`: logits of the target's classes (-5, -1, +6 for the reward;
+    /// not optimal, optimal), or the predicted value in one column for a value target.
     pub logits: Tensor,
     /// `(batch, 10 x frames)` auxiliary annotation outputs.
     pub aux: Tensor,
@@ -184,6 +186,7 @@ pub struct ReactionNet {
     fc_rec: Dense,
     dropout: f64,
     window: Window,
+    target: Target,
 }
 
 /// How a tensor starts before training.
@@ -233,7 +236,7 @@ pub fn tensor_specs(hp: &HyperParams) -> Vec<TensorSpec> {
         }
         inputs = width;
     }
-    linear(&mut specs, "out", inputs, CLASSES);
+    linear(&mut specs, "out", inputs, hp.target.outputs());
     linear(&mut specs, "fc_rec", hp.first_width(), window.aux_outputs());
     specs
 }
@@ -291,10 +294,11 @@ impl ReactionNet {
             facs_input,
             pose_input,
             hidden,
-            out: linear(inputs, CLASSES, "out")?,
+            out: linear(inputs, hp.target.outputs(), "out")?,
             fc_rec: linear(hp.first_width(), window.aux_outputs(), "fc_rec")?,
             dropout: hp.dropout,
             window,
+            target: hp.target,
         })
     }
 
@@ -305,6 +309,10 @@ impl ReactionNet {
 
     pub fn window(&self) -> Window {
         self.window
+    }
+
+    pub fn target(&self) -> Target {
+        self.target
     }
 
     /// Runs the network: logits and auxiliary outputs for a batch.

@@ -1,17 +1,17 @@
-//! The mapping run over a recording's pooled frames: class probabilities for every full
-//! window (the anchor, `k` frames before it and `l` after it all inside the recording).
+//! The mapping run over a recording's pooled frames: its output for every full window
+//! (the anchor, `k` frames before it and `l` after it all inside the recording).
 
 use candle_core::{Device, Tensor};
 
 use super::MappingError;
-use super::config::CLASSES;
-use super::model::{Mode, NetInput, ReactionNet, probabilities};
+use super::config::{CLASSES, Target};
+use super::model::{Mode, NetInput, ReactionNet};
 use crate::reactions::features::PooledFrame;
 
 /// Windows per forward pass.
 const CHUNK: usize = 1024;
 
-/// The mapping's output for one anchor frame.
+/// The reward mapping's output for one anchor frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prediction {
     /// The anchor's raw OpenFace `frame` number.
@@ -20,14 +20,57 @@ pub struct Prediction {
     pub probabilities: [f32; CLASSES],
 }
 
-/// Predictions for every anchor whose whole window lies inside `frames`, in order.
+/// Any mapping's output for one anchor frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// The anchor's raw OpenFace `frame` number.
+    pub frame: u64,
+    /// Class probabilities of a class target, or the one predicted value.
+    pub values: Vec<f32>,
+}
+
+/// The names of an output's values, as CSV columns.
+pub fn output_columns(target: Target) -> Vec<String> {
+    match target {
+        Target::Reward => ["p_minus5", "p_minus1", "p_plus6"].map(str::to_owned).to_vec(),
+        Target::Optimality => ["p_not_optimal", "p_optimal"].map(str::to_owned).to_vec(),
+        other => vec![other.name().to_owned()],
+    }
+}
+
+/// Reward-class probabilities for every anchor whose whole window lies inside `frames`,
+/// in order; an error for a network trained on another target.
 pub fn predict(net: &ReactionNet, frames: &[PooledFrame]) -> Result<Vec<Prediction>, MappingError> {
+    if net.target() != Target::Reward {
+        return Err(MappingError::Protocol(format!(
+            "the network predicts `{}`, not reward classes",
+            net.target().name()
+        )));
+    }
+    Ok(predict_outputs(net, frames)?
+        .into_iter()
+        .map(|output| {
+            let mut probabilities = [0.0; CLASSES];
+            for (slot, value) in probabilities.iter_mut().zip(output.values) {
+                *slot = value;
+            }
+            Prediction { frame: output.frame, probabilities }
+        })
+        .collect())
+}
+
+/// The network's output (softmax for class targets) for every anchor whose whole window
+/// lies inside `frames`, in order.
+pub fn predict_outputs(
+    net: &ReactionNet,
+    frames: &[PooledFrame],
+) -> Result<Vec<Output>, MappingError> {
     let window = net.window();
     let Some(last_anchor) = frames.len().checked_sub(window.after + 1) else {
         return Ok(Vec::new());
     };
     let anchors: Vec<usize> = (window.before..=last_anchor).collect();
-    let mut predictions = Vec::with_capacity(anchors.len());
+    let mut outputs = Vec::with_capacity(anchors.len());
     for chunk in anchors.chunks(CHUNK) {
         let mut fau = Vec::with_capacity(chunk.len() * window.fau_inputs());
         let mut head = Vec::with_capacity(chunk.len() * window.head_inputs());
@@ -41,10 +84,15 @@ pub fn predict(net: &ReactionNet, frames: &[PooledFrame]) -> Result<Vec<Predicti
             fau: Tensor::from_vec(fau, (chunk.len(), window.fau_inputs()), &Device::Cpu)?,
             head: Tensor::from_vec(head, (chunk.len(), window.head_inputs()), &Device::Cpu)?,
         };
-        let output = net.forward_t(&input, Mode::Eval)?;
-        for (&anchor, probabilities) in chunk.iter().zip(probabilities(&output.logits)?) {
-            predictions.push(Prediction { frame: frames[anchor].frame, probabilities });
+        let logits = net.forward_t(&input, Mode::Eval)?.logits;
+        let rows = if net.target().classes().is_some() {
+            candle_nn::ops::softmax(&logits, 1)?.to_vec2::<f32>()?
+        } else {
+            logits.to_vec2::<f32>()?
+        };
+        for (&anchor, values) in chunk.iter().zip(rows) {
+            outputs.push(Output { frame: frames[anchor].frame, values });
         }
     }
-    Ok(predictions)
+    Ok(outputs)
 }

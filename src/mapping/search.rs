@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 
 use super::MappingError;
 use super::checkpoint::{Checkpoint, CheckpointMeta, FORMAT_VERSION};
-use super::config::{HyperParams, RawHyperParams, Window};
-use super::dataset::{Cohort, EpisodeKey};
+use super::config::{HyperParams, RawHyperParams, Target, Window};
+use super::dataset::{Cohort, EpisodeKey, Provenance};
 use super::protocol::{Split, draw_holdout, final_split, search_folds};
 use super::train::{JobId, Monitor, TrainEvent, Trained, TrainingRecord, train};
 
@@ -68,6 +68,9 @@ pub struct SearchSpace {
     pub batch_size: Vec<usize>,
     pub max_epochs: usize,
     pub patience: Option<usize>,
+    /// What every drawn set predicts (not searched over).
+    #[serde(default)]
+    pub target: Target,
 }
 
 impl SearchSpace {
@@ -89,6 +92,7 @@ impl SearchSpace {
             batch_size: vec![8, 16, 32],
             max_epochs: 100,
             patience: Some(20),
+            target: Target::Reward,
         }
     }
 
@@ -126,6 +130,7 @@ impl SearchSpace {
             batch_size: pick_usize(rng, &self.batch_size, "batch_size")?,
             max_epochs: self.max_epochs,
             patience: self.patience,
+            target: self.target,
         }
         .check()
     }
@@ -144,6 +149,9 @@ pub struct SearchHeader {
     pub space: SearchSpace,
     pub holdout: Vec<EpisodeKey>,
     pub folds: Vec<Split>,
+    /// Where the cohort's data came from (simulated reactions say so).
+    #[serde(default)]
+    pub data: Provenance,
 }
 
 /// One fold of a trial.
@@ -210,6 +218,7 @@ pub fn search(
         space: settings.space.clone(),
         holdout,
         folds,
+        data: cohort.provenance.clone(),
     };
     let mut done = read_results(results, &header)?;
     done.retain(|result| result.trial < settings.trials);
@@ -353,10 +362,20 @@ pub struct FinalModel {
     pub path: PathBuf,
 }
 
+/// Where repetition `repetition`'s checkpoint is saved in `out`.
+pub fn final_path(out: &Path, repetition: usize) -> PathBuf {
+    out.join(format!("final_{repetition}.safetensors"))
+}
+
 /// Trains `repetitions` final models in parallel: the holdout drawn from `seed` as the
 /// search with that seed draws it, half an episode per subject as test set for early
-/// stopping (drawn per repetition), the rest for training. Each is saved in `out` as
-/// `final_R.safetensors` with its sidecar.
+/// stopping (drawn per repetition), the rest for training. The holdout is scored every
+/// epoch for the curves (the paper's final-model profile), never to choose the epoch.
+/// Each is saved in `out` as `final_R.safetensors` with its sidecar.
+///
+/// Resumable per repetition: a repetition whose sidecar (written last) exists is loaded
+/// instead of trained, if it was trained with these settings on this cohort; a checkpoint
+/// of anything else is an error, never overwritten.
 pub fn train_final(
     cohort: &Cohort,
     hp: &HyperParams,
@@ -368,32 +387,77 @@ pub fn train_final(
     let keys = cohort.keys();
     let holdout = draw_holdout(&keys, &mut stream_rng(seed, Stream::Protocol))?;
     let set = cohort.samples(hp.window());
-    (0..repetitions)
-        .into_par_iter()
+    let plans = (0..repetitions)
         .map(|repetition| {
             let mut rng = stream_rng(seed, Stream::Repetition(repetition));
             let split = final_split(&keys, &holdout, &mut rng)?;
-            let data = split.apply(&set)?;
+            let train_seed: u64 = rng.random();
+            let path = final_path(out, repetition);
+            let saved = saved_repetition(&path, hp, cohort, &split, train_seed)?;
+            Ok((repetition, split, train_seed, path, saved))
+        })
+        .collect::<Result<Vec<_>, MappingError>>()?;
+    let done: Vec<usize> =
+        plans.iter().filter(|plan| plan.4.is_some()).map(|plan| plan.0).collect();
+    if !done.is_empty() {
+        monitor.send(TrainEvent::RepetitionsResumed { done });
+    }
+    plans
+        .into_par_iter()
+        .map(|(repetition, split, train_seed, path, saved)| {
+            if let Some(checkpoint) = saved {
+                return Ok(FinalModel { checkpoint, path });
+            }
+            let mut data = split.apply(&set)?;
+            data.validation = std::mem::take(&mut data.holdout);
             let job = JobId { trial: None, fold: None, repetition: Some(repetition) };
-            let trained = train(hp, &data, split.clone(), rng.random(), job, monitor)?;
-            let checkpoint = checkpoint_of(trained, hp, cohort.stride);
-            let path = out.join(format!("final_{repetition}.safetensors"));
+            let trained = train(hp, &data, split.clone(), train_seed, job, monitor)?;
+            let checkpoint = checkpoint_of(trained, hp, cohort);
             checkpoint.save(&path)?;
             Ok(FinalModel { checkpoint, path })
         })
         .collect()
 }
 
-/// The checkpoint of a trained model.
-pub fn checkpoint_of(trained: Trained, hp: &HyperParams, stride: usize) -> Checkpoint {
+/// The checkpoint already saved at `path` for this repetition, `None` if there is none.
+fn saved_repetition(
+    path: &Path,
+    hp: &HyperParams,
+    cohort: &Cohort,
+    split: &Split,
+    seed: u64,
+) -> Result<Option<Checkpoint>, MappingError> {
+    if !super::checkpoint::sidecar_path(path).exists() {
+        return Ok(None);
+    }
+    let checkpoint = Checkpoint::load(path)?;
+    let meta = &checkpoint.meta;
+    let same_run = meta.hyper_params == *hp
+        && meta.feature_stride == Some(cohort.stride)
+        && meta.data.as_ref() == Some(&cohort.provenance)
+        && meta.training.as_ref().is_some_and(|t| t.seed == seed && t.split == *split);
+    if !same_run {
+        return Err(results_error(
+            path,
+            "a model of another run (hyper-parameters, seed, stride or cohort differ) is \
+             saved here; it is never overwritten: choose another output folder"
+                .to_owned(),
+        ));
+    }
+    Ok(Some(checkpoint))
+}
+
+/// The checkpoint of a model trained on `cohort`.
+pub fn checkpoint_of(trained: Trained, hp: &HyperParams, cohort: &Cohort) -> Checkpoint {
     Checkpoint {
         meta: CheckpointMeta {
             format_version: FORMAT_VERSION,
             tool_version: env!("CARGO_PKG_VERSION").to_owned(),
             hyper_params: hp.clone(),
-            feature_stride: Some(stride),
+            feature_stride: Some(cohort.stride),
             origin: "trained by empathic".to_owned(),
             training: Some(trained.record),
+            data: Some(cohort.provenance.clone()),
         },
         varmap: trained.varmap,
     }

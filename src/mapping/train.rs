@@ -1,5 +1,6 @@
-//! The training loop: Adam on the Sec. 5 objective over class-balanced resampled batches,
-//! early stopping at the epoch of lowest test cross-entropy, progress sent as events.
+//! The training loop: Adam on the Sec. 5 objective over class-balanced resampled batches
+//! (plain shuffled epochs for value targets), early stopping at the epoch of lowest test
+//! score (cross-entropy, or mean squared error for values), progress sent as events.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -11,9 +12,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::MappingError;
-use super::config::{CLASSES, HyperParams};
+use super::config::{HyperParams, Target};
 use super::dataset::Sample;
-use super::loss::{LossWeights, Targets, loss};
+use super::loss::{Labels, LossWeights, Targets, loss};
 use super::model::{Mode, NetInput, ReactionNet, init_varmap};
 use super::optim::{Adam, AdamConfig};
 use super::protocol::{Split, SplitData};
@@ -28,9 +29,11 @@ pub struct EpochLosses {
     pub epoch: usize,
     /// Mean training objective over the epoch's batches (all terms, training mode).
     pub train: f64,
-    /// Cross-entropy on the test set (eval mode): the early-stopping criterion.
+    /// Score on the test set (eval mode; cross-entropy, or mean squared error for a
+    /// value target): the early-stopping criterion.
     pub test: f64,
-    /// Cross-entropy on the validation set (eval mode), when the split has one.
+    /// The same score on the validation set (for a final model: the holdout), when
+    /// there is one; it never chooses the epoch kept.
     pub validation: Option<f64>,
 }
 
@@ -42,8 +45,13 @@ pub struct TrainingRecord {
     pub curves: Vec<EpochLosses>,
     /// The epoch whose weights were kept (lowest test loss).
     pub best_epoch: usize,
-    /// Validation cross-entropy of always predicting the training set's class frequencies.
-    pub class_prior_baseline: Option<f64>,
+    /// Validation (final models: holdout) score of always predicting the training set's
+    /// class frequencies, or its mean value for a value target: what a mapping must beat.
+    #[serde(alias = "class_prior_baseline")]
+    pub baseline: Option<f64>,
+    /// The same baseline on the test set.
+    #[serde(default)]
+    pub test_baseline: Option<f64>,
 }
 
 impl TrainingRecord {
@@ -74,11 +82,13 @@ pub enum TrainEvent {
     /// An epoch finished.
     Epoch { job: JobId, max_epochs: usize, losses: EpochLosses },
     /// A model finished training (early-stopped or out of epochs).
-    ModelDone { job: JobId, best: EpochLosses, class_prior_baseline: Option<f64> },
+    ModelDone { job: JobId, best: EpochLosses, baseline: Option<f64>, test_baseline: Option<f64> },
     /// A random-search trial finished all its folds.
     TrialDone(super::search::TrialResult),
     /// A resumed search found these trials already done.
     Resumed { done: Vec<usize> },
+    /// A resumed final-model run found these repetitions already saved.
+    RepetitionsResumed { done: Vec<usize> },
 }
 
 /// Where progress goes and how a run is cancelled.
@@ -144,9 +154,9 @@ pub fn train(
         let losses = EpochLosses {
             epoch,
             train: train_loss,
-            test: cross_entropy(net, &data.test)?,
+            test: score(net, &data.test)?,
             validation: (!data.validation.is_empty())
-                .then(|| cross_entropy(net, &data.validation))
+                .then(|| score(net, &data.validation))
                 .transpose()?,
         };
         curves.push(losses);
@@ -163,11 +173,13 @@ pub fn train(
     for (var, tensor) in every_var.iter().zip(&tensors) {
         var.set(tensor)?;
     }
-    let class_prior_baseline =
-        (!data.validation.is_empty()).then(|| prior_baseline(&data.train, &data.validation));
-    monitor.send(TrainEvent::ModelDone { job, best: kept, class_prior_baseline });
+    let target = hp.target;
+    let baseline = (!data.validation.is_empty())
+        .then(|| label_baseline(target, &data.train, &data.validation));
+    let test_baseline = Some(label_baseline(target, &data.train, &data.test));
+    monitor.send(TrainEvent::ModelDone { job, best: kept, baseline, test_baseline });
     let record =
-        TrainingRecord { seed, split, curves, best_epoch: kept.epoch, class_prior_baseline };
+        TrainingRecord { seed, split, curves, best_epoch: kept.epoch, baseline, test_baseline };
     Ok(Trained { varmap: trainer.varmap, net: trainer.net, record })
 }
 
@@ -178,6 +190,7 @@ pub struct Trainer {
     optimizer: Adam,
     weights: LossWeights,
     batch_size: usize,
+    target: Target,
     rng: ChaCha8Rng,
 }
 
@@ -190,22 +203,37 @@ impl Trainer {
         let net = ReactionNet::from_varmap(hp, &varmap)?;
         let optimizer = Adam::new(trainable_vars(&varmap)?, AdamConfig::with_lr(hp.learning_rate))?;
         let weights = LossWeights { lambda1: hp.lambda1, lambda2: hp.lambda2 };
-        Ok(Self { varmap, net, optimizer, weights, batch_size: hp.batch_size, rng })
+        Ok(Self {
+            varmap,
+            net,
+            optimizer,
+            weights,
+            batch_size: hp.batch_size,
+            target: hp.target,
+            rng,
+        })
     }
 
     /// One optimisation step on `batch` (two or more samples); returns its loss.
     pub fn step(&mut self, batch: &[&Sample]) -> Result<f32, MappingError> {
         let input = input(batch, &self.net)?;
         let output = self.net.forward_t(&input, Mode::Train(&mut self.rng))?;
-        let batch_loss =
-            loss(&output.logits, &output.aux, &targets(batch, &Device::Cpu)?, self.weights)?;
+        let targets = targets(batch, self.target, &Device::Cpu)?;
+        let batch_loss = loss(&output.logits, &output.aux, &targets, self.weights, self.target)?;
         self.optimizer.backward_step(&batch_loss.total)?;
         Ok(batch_loss.total.to_scalar::<f32>()?)
     }
 
-    /// One pass over a balanced resample of `samples`; returns the mean objective.
+    /// One pass over a balanced resample of `samples` (each once, shuffled, for a value
+    /// target); returns the mean objective.
     pub fn epoch(&mut self, samples: &[&Sample]) -> Result<f64, MappingError> {
-        let order = balanced_order(samples, &mut self.rng);
+        let order = if let Some(classes) = self.target.classes() {
+            balanced_order(samples, classes, &mut self.rng)
+        } else {
+            let mut order: Vec<usize> = (0..samples.len()).collect();
+            order.shuffle(&mut self.rng);
+            order
+        };
         let (mut sum, mut count) = (0.0, 0usize);
         // BatchNorm cannot normalise a batch of one, so a last lone sample is left out.
         for chunk in order.chunks(self.batch_size).filter(|chunk| chunk.len() >= 2) {
@@ -246,10 +274,12 @@ fn snapshot(vars: &[Var]) -> Result<Vec<Tensor>, MappingError> {
 
 /// Indices of one epoch's samples: as many as the training set, each drawn by picking a
 /// class uniformly among those present and then a sample of it (balancing by resampling).
-fn balanced_order(samples: &[&Sample], rng: &mut ChaCha8Rng) -> Vec<usize> {
-    let mut by_class: [Vec<usize>; CLASSES] = Default::default();
+fn balanced_order(samples: &[&Sample], classes: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    let mut by_class: Vec<Vec<usize>> = vec![Vec::new(); classes];
     for (i, sample) in samples.iter().enumerate() {
-        by_class[sample.class.index()].push(i);
+        if let Some(members) = sample.label.class().and_then(|c| by_class.get_mut(c)) {
+            members.push(i);
+        }
     }
     let present: Vec<&Vec<usize>> = by_class.iter().filter(|members| !members.is_empty()).collect();
     let mut order: Vec<usize> = (0..samples.len())
@@ -259,9 +289,28 @@ fn balanced_order(samples: &[&Sample], rng: &mut ChaCha8Rng) -> Vec<usize> {
     order
 }
 
-fn targets(batch: &[&Sample], device: &Device) -> Result<Targets, MappingError> {
-    let classes: Vec<u32> = batch.iter().map(|s| s.class.index() as u32).collect();
-    let classes = Tensor::from_vec(classes, batch.len(), device)?;
+/// The labels of `samples` as a tensor for `target`; a label the target cannot learn is
+/// an error (the samples were cut for another target).
+fn labels(samples: &[&Sample], target: Target, device: &Device) -> Result<Labels, MappingError> {
+    if let Some(sample) = samples.iter().find(|s| !s.label.fits(target)) {
+        return Err(MappingError::Protocol(format!(
+            "a sample labelled {:?} cannot train a network for the target `{}`",
+            sample.label,
+            target.name()
+        )));
+    }
+    Ok(if target.classes().is_some() {
+        let classes: Vec<u32> =
+            samples.iter().filter_map(|s| s.label.class()).map(|c| c as u32).collect();
+        Labels::Classes(Tensor::from_vec(classes, samples.len(), device)?)
+    } else {
+        let values: Vec<f32> = samples.iter().filter_map(|s| s.label.value()).collect();
+        Labels::Values(Tensor::from_vec(values, samples.len(), device)?)
+    })
+}
+
+fn targets(batch: &[&Sample], target: Target, device: &Device) -> Result<Targets, MappingError> {
+    let labels = labels(batch, target, device)?;
     let width = batch.iter().find_map(|s| s.annotations.as_ref().map(Vec::len));
     let annotations = match width {
         None => None,
@@ -286,43 +335,58 @@ fn targets(batch: &[&Sample], device: &Device) -> Result<Targets, MappingError> 
             ))
         }
     };
-    Ok(Targets { classes, annotations })
+    Ok(Targets { labels, annotations })
 }
 
 fn input(batch: &[&Sample], net: &ReactionNet) -> Result<NetInput, MappingError> {
     NetInput::from_samples(batch, net.window(), &Device::Cpu)
 }
 
-/// Mean cross-entropy of the network (eval mode) on `samples`.
-pub fn cross_entropy(net: &ReactionNet, samples: &[&Sample]) -> Result<f64, MappingError> {
+/// The network's mean score (eval mode) on `samples`: cross-entropy for a class
+/// target, mean squared error for a value target.
+pub fn score(net: &ReactionNet, samples: &[&Sample]) -> Result<f64, MappingError> {
+    let target = net.target();
     let mut sum = 0.0;
     for chunk in samples.chunks(EVAL_CHUNK) {
         let output = net.forward_t(&input(chunk, net)?, Mode::Eval)?;
-        let classes = Tensor::from_vec(
-            chunk.iter().map(|s| s.class.index() as u32).collect::<Vec<_>>(),
-            chunk.len(),
-            &Device::Cpu,
-        )?;
-        let log_probs = candle_nn::ops::log_softmax(&output.logits, 1)?;
-        let ce = candle_nn::loss::nll(&log_probs, &classes)?.to_scalar::<f32>()?;
-        sum += f64::from(ce) * chunk.len() as f64;
+        let chunk_score = match labels(chunk, target, &Device::Cpu)? {
+            Labels::Classes(classes) => {
+                let log_probs = candle_nn::ops::log_softmax(&output.logits, 1)?;
+                candle_nn::loss::nll(&log_probs, &classes)?
+            }
+            Labels::Values(values) => (output.logits.squeeze(1)? - values)?.sqr()?.mean_all()?,
+        };
+        sum += f64::from(chunk_score.to_scalar::<f32>()?) * chunk.len() as f64;
     }
     Ok(sum / samples.len().max(1) as f64)
 }
 
-/// Cross-entropy on `evaluated` of predicting the class frequencies of `train`.
-pub fn prior_baseline(train: &[&Sample], evaluated: &[&Sample]) -> f64 {
-    let mut counts = [0usize; CLASSES];
-    for sample in train {
-        counts[sample.class.index()] += 1;
+/// The score on `evaluated` of a mapping that ignores its input: it predicts the class
+/// frequencies of `train` (cross-entropy), or the mean value of `train` (squared error).
+pub fn label_baseline(target: Target, train: &[&Sample], evaluated: &[&Sample]) -> f64 {
+    let count = evaluated.len().max(1) as f64;
+    let Some(classes) = target.classes() else {
+        let values = |set: &[&Sample]| -> Vec<f64> {
+            set.iter().filter_map(|s| s.label.value()).map(f64::from).collect()
+        };
+        let train = values(train);
+        let mean = train.iter().sum::<f64>() / train.len().max(1) as f64;
+        return values(evaluated).iter().map(|v| (v - mean).powi(2)).sum::<f64>() / count;
+    };
+    let mut counts = vec![0usize; classes];
+    for class in train.iter().filter_map(|s| s.label.class()) {
+        if let Some(slot) = counts.get_mut(class) {
+            *slot += 1;
+        }
     }
     let total = train.len().max(1) as f64;
     let loss: f64 = evaluated
         .iter()
-        .map(|sample| {
-            let p = counts[sample.class.index()] as f64 / total;
+        .filter_map(|s| s.label.class())
+        .map(|class| {
+            let p = counts.get(class).copied().unwrap_or(0) as f64 / total;
             -p.max(f64::MIN_POSITIVE).ln()
         })
         .sum();
-    loss / evaluated.len().max(1) as f64
+    loss / count
 }

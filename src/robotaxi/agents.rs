@@ -84,6 +84,19 @@ impl MixedAgent {
         let planners = RewardMapping::PSEUDO_OPTIMAL.map(Planner::new);
         Self { planners, active, pickup_pending: false, rng }
     }
+
+    /// The agent as it stands mid-episode: following policy `active` (0, 1, 2), a re-pick
+    /// due before its next action if it has just picked something up, drawing from
+    /// `rng`. The planners are copied, values and all, so nothing is solved again.
+    pub fn resumed(&self, active: u8, pickup_pending: bool, rng: ChaCha8Rng) -> Self {
+        let active = usize::from(active.min(2));
+        Self { planners: self.planners.clone(), active, pickup_pending, rng }
+    }
+
+    /// The greedy action of each pseudo-optimal policy on `field`, in policy order.
+    pub fn policy_actions(&mut self, field: &Field) -> [Action; 3] {
+        [0, 1, 2].map(|i| self.planners[i].act(field))
+    }
 }
 
 impl Agent for MixedAgent {

@@ -139,6 +139,17 @@ impl RespawnCounters {
         }
         due
     }
+
+    /// The counters an episode has reached after steps from each of `fields` in turn
+    /// (the field before each step, the initial field first): they depend only on how
+    /// many objects of each type each field held.
+    pub fn after<'a>(fields: impl IntoIterator<Item = &'a Field>) -> Self {
+        let mut counters = Self::default();
+        for field in fields {
+            counters.advance(field);
+        }
+        counters
+    }
 }
 
 /// What one step did.
@@ -185,6 +196,13 @@ impl Env {
     /// Continues from a given field (counters at zero, step 0).
     pub fn from_field(field: Field, config: EpisodeConfig, rng: ChaCha8Rng) -> Self {
         Self { field, counters: RespawnCounters::default(), step: 0, config, rng }
+    }
+
+    /// Continues with the respawn counters an episode had reached, so objects reappear
+    /// when they would have in it (see [`RespawnCounters::after`]).
+    pub fn with_counters(mut self, counters: RespawnCounters) -> Self {
+        self.counters = counters;
+        self
     }
 
     pub fn field(&self) -> &Field {

@@ -8,10 +8,18 @@ use rayon::prelude::*;
 
 use super::data::TrainingEpisode;
 use super::error::SessionError;
+use super::format::ReactionOrigin;
 use super::format::{META_FILE, TIMELINE_FILE};
 use super::open::Session;
-use crate::mapping::dataset::{Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent};
+use crate::mapping::config::Target;
+use crate::mapping::dataset::{
+    Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
+    SessionSource, SimulatedPopulation,
+};
 use crate::reactions::features::Stride;
+use crate::robotaxi::record::RecordedStep;
+use crate::robotaxi::statistics::{Behaviour, RolloutSettings, StepStatistics, episode_statistics};
+use crate::robotaxi::{Action, RewardConfig};
 
 /// The sessions found, and those that could not be read.
 #[derive(Debug, Default)]
@@ -67,12 +75,18 @@ impl SessionSet {
     /// The training data of every session that has placed reactions, grouped by
     /// participant (participants in name order), with the reasons others were left out.
     pub fn training_episodes(&self, stride: Stride) -> (Vec<TrainingEpisode>, Vec<String>) {
+        let (trainable, skipped) = self.trainable(stride);
+        (trainable.into_iter().map(|(_, episode)| episode).collect(), skipped)
+    }
+
+    /// [`Self::training_episodes`] with the session each came from.
+    fn trainable(&self, stride: Stride) -> (Vec<(&Session, TrainingEpisode)>, Vec<String>) {
         let mut episodes = Vec::new();
         let mut skipped = Vec::new();
         for sessions in self.by_participant().into_values() {
             for session in sessions {
                 match session.training_episode(stride) {
-                    Ok(episode) => episodes.push(episode),
+                    Ok(episode) => episodes.push((session, episode)),
                     Err(reason) => skipped.push(reason),
                 }
             }
@@ -88,15 +102,17 @@ impl SessionSet {
     /// `stride`, its rewards placed on the reaction clock, its annotations. Returns too
     /// why sessions or events were left out (rewards outside -5, -1, +6 have no class).
     pub fn mapping_cohort(&self, stride: Stride) -> (Cohort, Vec<String>) {
-        let (episodes, mut skipped) = self.training_episodes(stride);
-        let episodes = episodes
+        let (trainable, mut skipped) = self.trainable(stride);
+        let used: Vec<&Session> = trainable.iter().map(|(session, _)| *session).collect();
+        let episodes = trainable
             .into_iter()
-            .map(|episode| {
+            .map(|(_, episode)| {
                 let rewards = episode.placed_rewards();
-                let events: Vec<RewardEvent> = rewards
+                let events: Vec<LabelledEvent> = rewards
                     .iter()
                     .filter_map(|&(time_s, value)| {
-                        Some(RewardEvent { time_s, class: RewardClass::from_reward(value)? })
+                        let class = RewardClass::from_reward(value)?;
+                        Some(LabelledEvent { time_s, label: Label::Reward(class) })
                     })
                     .collect();
                 if events.len() < rewards.len() {
@@ -106,15 +122,138 @@ impl SessionSet {
                         rewards.len() - events.len()
                     ));
                 }
-                EpisodeFrames {
-                    key: EpisodeKey { subject: episode.participant, episode: episode.session },
-                    frames: episode.frames,
-                    events,
-                    annotations: episode.annotations,
-                }
+                episode_frames(episode, events)
             })
             .collect();
-        (Cohort { stride: stride.rows(), episodes }, skipped)
+        let provenance = provenance(&used, Target::Reward, None);
+        (Cohort { stride: stride.rows(), episodes, provenance }, skipped)
+    }
+
+    /// The cohort for a per-step task statistic (Appx. J): every step of every trainable
+    /// session is a sample, anchored when the step was shown, labelled with the statistic
+    /// of the action taken (see [`crate::robotaxi::statistics`]) under the session's
+    /// rewards, with the episode's agent as the behaviour policy. Sessions that show the
+    /// same episode share one computation. For [`Target::Reward`] this is
+    /// [`Self::mapping_cohort`].
+    pub fn statistics_cohort(
+        &self,
+        stride: Stride,
+        target: Target,
+        rollouts: &RolloutSettings,
+    ) -> (Cohort, Vec<String>) {
+        let Some(statistic) = target.statistic() else {
+            return self.mapping_cohort(stride);
+        };
+        let (trainable, mut skipped) = self.trainable(stride);
+        let sessions: Vec<&Session> = trainable.iter().map(|(session, _)| *session).collect();
+        let statistics = shared_statistics(&sessions, rollouts);
+        let mut used = Vec::new();
+        let mut kept = Vec::new();
+        for ((session, episode), stats) in trainable.into_iter().zip(statistics) {
+            let stats = match stats {
+                Ok(stats) => stats,
+                Err(reason) => {
+                    skipped.push(format!("{}: {reason}", session.dir.display()));
+                    continue;
+                }
+            };
+            let offset = session.offset_s().unwrap_or(0.0);
+            let events = stats
+                .iter()
+                .filter_map(|step| {
+                    let shown = session.steps.get(step.step)?;
+                    let label = if target == Target::Optimality {
+                        Label::Optimal(step.optimal)
+                    } else {
+                        Label::Value(statistic.value(step) as f32)
+                    };
+                    Some(LabelledEvent { time_s: shown.t_s - offset, label })
+                })
+                .collect();
+            kept.push(episode_frames(episode, events));
+            used.push(session);
+        }
+        let provenance = provenance(&used, target, Some(*rollouts));
+        (Cohort { stride: stride.rows(), episodes: kept, provenance }, skipped)
+    }
+}
+
+fn episode_frames(episode: TrainingEpisode, events: Vec<LabelledEvent>) -> EpisodeFrames {
+    EpisodeFrames {
+        key: EpisodeKey { subject: episode.participant, episode: episode.session },
+        frames: episode.frames,
+        events,
+        annotations: episode.annotations,
+    }
+}
+
+/// The task statistics of each session's episode, computed once per distinct episode
+/// (the same blocks, rewards and agent), the distinct ones in parallel.
+fn shared_statistics(
+    sessions: &[&Session],
+    rollouts: &RolloutSettings,
+) -> Vec<Result<Vec<StepStatistics>, String>> {
+    type Key = (Vec<RecordedStep>, RewardConfig, Result<Behaviour, String>);
+    let keys: Vec<Key> =
+        sessions.iter().map(|s| (s.blocks(), s.meta.rewards, s.behaviour())).collect();
+    let mut distinct: Vec<usize> = Vec::new();
+    let owner: Vec<usize> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, key)| {
+            distinct.iter().position(|&d| keys[d] == *key).unwrap_or_else(|| {
+                distinct.push(i);
+                distinct.len() - 1
+            })
+        })
+        .collect();
+    let computed: Vec<Result<Vec<StepStatistics>, String>> = distinct
+        .par_iter()
+        .map(|&i| {
+            let session = sessions[i];
+            let (blocks, rewards, behaviour) = &keys[i];
+            let actions: Vec<Option<Action>> = session.steps.iter().map(|s| s.action).collect();
+            episode_statistics(blocks, &actions, *rewards, behaviour.clone()?, rollouts)
+                .map_err(|error| error.to_string())
+        })
+        .collect();
+    owner.into_iter().map(|d| computed[d].clone()).collect()
+}
+
+/// Where the data of `sessions` came from.
+fn provenance(
+    sessions: &[&Session],
+    target: Target,
+    rollouts: Option<RolloutSettings>,
+) -> Provenance {
+    let mut populations = Vec::new();
+    for session in sessions {
+        if let ReactionOrigin::Simulated { population_seed, difficulty, .. } =
+            &session.meta.reactions
+        {
+            let population =
+                SimulatedPopulation { seed: *population_seed, difficulty: *difficulty };
+            if !populations.contains(&population) {
+                populations.push(population);
+            }
+        }
+    }
+    Provenance {
+        simulated_sessions: sessions.iter().filter(|s| s.meta.simulated).count(),
+        sessions: sessions.len(),
+        populations,
+        target,
+        rollouts,
+        sources: sessions
+            .iter()
+            .map(|s| SessionSource {
+                participant: s.meta.participant.clone(),
+                session: s.meta.id.clone(),
+                episode: s.meta.episode.clone(),
+                reactions: s.meta.reactions.label(),
+                simulated: s.meta.simulated,
+            })
+            .collect(),
     }
 }
 

@@ -8,12 +8,15 @@
 
 use serde::Serialize;
 
+use super::format::EpisodeOrigin;
 use super::open::Session;
 use crate::reactions::annotations::Annotations;
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::record::{RecordedStep, Recording, StatValue};
+use crate::robotaxi::statistics::Behaviour;
 use crate::robotaxi::{Action, ObjectKind};
+use crate::study::protocol::StudyAgent;
 use crate::timeline::Timeline;
 
 /// A non-zero reward the observer was shown.
@@ -172,6 +175,28 @@ impl Session {
             }));
         }
         pooled
+    }
+
+    /// The agent that drove the episode, as task-statistic rollouts simulate it: the
+    /// seeded agent that played it, or for a recording whose every block names its active
+    /// policy (`Agent:`), the study's mixed agent.
+    pub fn behaviour(&self) -> Result<Behaviour, String> {
+        match &self.meta.episode_origin {
+            EpisodeOrigin::Agent { agent, .. } => Ok(match agent {
+                StudyAgent::Mixed => Behaviour::Mixed,
+                StudyAgent::Passenger => Behaviour::Fixed { policy: 0 },
+                StudyAgent::Roadblock => Behaviour::Fixed { policy: 1 },
+                StudyAgent::ParkedCar => Behaviour::Fixed { policy: 2 },
+                StudyAgent::Random => Behaviour::Random,
+            }),
+            EpisodeOrigin::Recorded { .. } if self.steps.iter().all(|s| s.policy.is_some()) => {
+                Ok(Behaviour::Mixed)
+            }
+            EpisodeOrigin::Recorded { file } => Err(format!(
+                "its episode ({file}) does not record the active policy of every step \
+                 (`Agent:` lines), so the behaviour policy cannot be simulated"
+            )),
+        }
     }
 
     /// Why the session cannot be trained on, if it cannot.
