@@ -39,6 +39,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Run a reaction mapping over an OpenFace CSV: class probabilities per window.
     Predict(mapping::PredictArgs),
+    /// Train a reaction mapping on sessions: search, final models, curves, summary.
+    Train(mapping::TrainArgs),
     /// Record one observed episode as a session (reactions live or simulated).
     Record(session::RecordArgs),
     /// Import, export and check sessions.
@@ -97,6 +99,7 @@ pub fn main() -> ExitCode {
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Predict(args)) => mapping::run(args),
+        Some(Command::Train(args)) => mapping::train(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),

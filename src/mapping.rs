@@ -11,6 +11,7 @@
 //! - [`protocol`]: the holdout episode, per-subject folds and the final split (Appx. F.1).
 //! - [`train`]: the training loop with early stopping, progress as [`train::TrainEvent`]s.
 //! - [`search`]: random search over hyper-parameters, parallel, streamed and resumable.
+//! - [`run`]: a whole run (search, final models, curves, summary) in one output folder.
 //! - [`predict`]: class probabilities for every full window of a recording.
 //! - [`checkpoint`]: safetensors + JSON sidecar, and the reference's PyTorch import.
 
@@ -23,6 +24,7 @@ pub mod model;
 pub mod optim;
 pub mod predict;
 pub mod protocol;
+pub mod run;
 pub mod search;
 pub mod train;
 

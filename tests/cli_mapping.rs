@@ -94,3 +94,8 @@ fn predict_refuses_a_stride_the_checkpoint_was_not_trained_on() {
 fn help_is_stable() {
     insta::assert_snapshot!(stdout(&empathic(&["predict", "--help"])));
 }
+
+#[test]
+fn train_help_is_stable() {
+    insta::assert_snapshot!(stdout(&empathic(&["train", "--help"])));
+}

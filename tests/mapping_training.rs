@@ -244,6 +244,20 @@ fn final_models_keep_the_holdout_out_and_save_checkpoints() {
         assert_eq!(loaded.meta.feature_stride, Some(5));
     }
     assert_ne!(models[0].checkpoint.meta.training, models[1].checkpoint.meta.training);
+
+    // Saved repetitions are kept when the run continues; another run's are refused.
+    let events = Mutex::new(Vec::new());
+    let sink = |event: TrainEvent| events.lock().unwrap().push(event);
+    let more = train_final(&cohort, &hp, 5, 3, dir.path(), &Monitor::new(&sink, None)).unwrap();
+    assert_eq!(more[1].checkpoint.meta.training, models[1].checkpoint.meta.training);
+    let log = events.into_inner().unwrap();
+    assert!(log.contains(&TrainEvent::RepetitionsResumed { done: vec![0, 1] }));
+    let trained_again = log.iter().filter(|e| matches!(e, TrainEvent::ModelDone { .. })).count();
+    assert_eq!(trained_again, 1, "only the new repetition trains");
+    let err = train_final(&cohort, &hp, 6, 1, dir.path(), &Monitor::new(&quiet(), None))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("final_0.safetensors") && err.contains("another run"), "{err}");
 }
 
 #[test]
@@ -268,4 +282,24 @@ fn a_cancelled_run_stops_with_an_error() {
     let err = train(&hp, &data, split, 1, JobId::default(), &monitor).err().unwrap();
     assert_eq!(err.to_string(), "training was cancelled");
     assert_eq!(*epochs.lock().unwrap(), 1, "it stops at the next epoch");
+}
+
+#[test]
+fn baselines_predict_the_training_frequencies_or_mean() {
+    use empathic::mapping::dataset::Sample;
+    use empathic::mapping::train::label_baseline;
+    let sample = |label| Sample { fau: vec![], head: vec![], label, annotations: None };
+    let values: Vec<Sample> =
+        [1.0, 2.0, 6.0].into_iter().map(|v| sample(Label::Value(v))).collect();
+    let train: Vec<&Sample> = values.iter().collect();
+    let evaluated = [sample(Label::Value(3.0)), sample(Label::Value(5.0))];
+    let evaluated: Vec<&Sample> = evaluated.iter().collect();
+    // Mean 3: squared errors 0 and 4.
+    assert!((label_baseline(Target::QStar, &train, &evaluated) - 2.0).abs() < 1e-12);
+    let classes: Vec<Sample> = [true, true, false, true].map(|o| sample(Label::Optimal(o))).into();
+    let train: Vec<&Sample> = classes.iter().collect();
+    let evaluated: Vec<&Sample> = classes[2..].iter().collect();
+    // Frequencies 1/4 and 3/4: (ln 4 + ln 4/3) / 2.
+    let expected = f64::midpoint(4f64.ln(), (4.0f64 / 3.0).ln());
+    assert!((label_baseline(Target::Optimality, &train, &evaluated) - expected).abs() < 1e-12);
 }

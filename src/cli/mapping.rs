@@ -1,4 +1,9 @@
-//! `empathic predict`: a reaction mapping run over an OpenFace CSV.
+//! `empathic predict` and `empathic train`: a reaction mapping run over an OpenFace CSV,
+//! and trained on sessions.
+
+mod train;
+
+pub use train::{TrainArgs, train};
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,7 +12,7 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use crate::mapping::checkpoint::Checkpoint;
-use crate::mapping::predict::predict;
+use crate::mapping::predict::{output_columns, predict_outputs};
 use crate::reactions::features::{Stride, extract};
 use crate::reactions::openface::read_csv;
 
@@ -32,7 +37,8 @@ pub struct PredictArgs {
 }
 
 /// Prints `frame,p_minus5,p_minus1,p_plus6`, then one line per full window: the anchor's
-/// raw frame number and the three class probabilities.
+/// raw frame number and the three class probabilities (for a checkpoint of another
+/// target: its class probabilities, or its value, under its own column names).
 pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     let PredictArgs { checkpoint: path, file, stride } = args;
     let checkpoint = Checkpoint::open(&path)
@@ -52,12 +58,12 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
         eprintln!("warning: {torn}");
     }
     let net = checkpoint.net()?;
-    let predictions = predict(&net, &extract(&recording.frames, stride))?;
+    let outputs = predict_outputs(&net, &extract(&recording.frames, stride))?;
     super::print_stdout("predictions", |out| {
-        writeln!(out, "frame,p_minus5,p_minus1,p_plus6")?;
-        for p in &predictions {
-            let [a, b, c] = p.probabilities;
-            writeln!(out, "{},{a},{b},{c}", p.frame)?;
+        writeln!(out, "frame,{}", output_columns(net.target()).join(","))?;
+        for output in &outputs {
+            let values: Vec<String> = output.values.iter().map(f32::to_string).collect();
+            writeln!(out, "{},{}", output.frame, values.join(","))?;
         }
         Ok(())
     })

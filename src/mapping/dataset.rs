@@ -205,9 +205,33 @@ pub struct SessionSource {
     /// Who or what produced the reactions (simulated sources say so).
     pub reactions: String,
     pub simulated: bool,
+    /// The simulated population, for simulated reactions.
+    pub population: Option<SimulatedPopulation>,
 }
 
 impl Provenance {
+    /// The provenance of the sessions `sources`, labelled for `target`.
+    pub fn of(
+        sources: Vec<SessionSource>,
+        target: Target,
+        rollouts: Option<RolloutSettings>,
+    ) -> Self {
+        let mut populations = Vec::new();
+        for population in sources.iter().filter_map(|s| s.population) {
+            if !populations.contains(&population) {
+                populations.push(population);
+            }
+        }
+        Self {
+            simulated_sessions: sources.iter().filter(|s| s.simulated).count(),
+            sessions: sources.len(),
+            populations,
+            target,
+            rollouts,
+            sources,
+        }
+    }
+
     /// Whether any of the reactions are simulated.
     pub fn simulated(&self) -> bool {
         self.simulated_sessions > 0
@@ -254,6 +278,28 @@ impl Cohort {
     pub fn keys(&self) -> Vec<EpisodeKey> {
         self.episodes.iter().map(|episode| episode.key.clone()).collect()
     }
+
+    /// Keeps only the subjects for which `keep` holds, provenance included.
+    pub fn retain_subjects(&mut self, keep: impl Fn(&str) -> bool) {
+        self.episodes.retain(|episode| keep(&episode.key.subject));
+        let provenance = std::mem::take(&mut self.provenance);
+        let sources =
+            provenance.sources.into_iter().filter(|source| keep(&source.participant)).collect();
+        self.provenance = Provenance::of(sources, provenance.target, provenance.rollouts);
+    }
+
+    /// Pooled frames per second, from the episodes' first and last timestamps.
+    pub fn pooled_rate(&self) -> Option<f64> {
+        let (frames, seconds) = self
+            .episodes
+            .iter()
+            .filter_map(|e| {
+                let span = e.frames.last()?.timestamp - e.frames.first()?.timestamp;
+                Some((e.frames.len().checked_sub(1)?, span))
+            })
+            .fold((0usize, 0.0), |(n, t), (frames, seconds)| (n + frames, t + seconds));
+        (seconds > 0.0).then(|| frames as f64 / seconds)
+    }
 }
 
 #[cfg(test)]
@@ -299,6 +345,51 @@ mod tests {
         let bits = set.samples[0].annotations.as_ref().unwrap();
         let frown: Vec<f32> = bits.chunks(10).map(|f| f[Channel::EyebrowFrown.index()]).collect();
         assert_eq!(frown, [0.0, 1.0, 1.0, 0.0]);
+    }
+
+    fn source(participant: &str, population: Option<SimulatedPopulation>) -> SessionSource {
+        SessionSource {
+            participant: participant.into(),
+            session: format!("{participant}-e1"),
+            episode: "e1".into(),
+            reactions: "test".into(),
+            simulated: population.is_some(),
+            population,
+        }
+    }
+
+    #[test]
+    fn the_provenance_says_when_reactions_are_simulated() {
+        let easy = SimulatedPopulation { seed: 7, difficulty: Difficulty::Easy };
+        let all = Provenance::of(
+            vec![source("a", Some(easy)), source("b", Some(easy))],
+            Target::Reward,
+            None,
+        );
+        assert_eq!(all.populations, [easy]);
+        let text = all.statement();
+        assert!(text.starts_with("SIMULATED reactions: all 2 sessions"), "{text}");
+        assert!(text.contains("population seed 7, difficulty easy"), "{text}");
+        let mixed =
+            Provenance::of(vec![source("a", Some(easy)), source("b", None)], Target::Reward, None);
+        assert!(mixed.statement().starts_with("SIMULATED reactions in 1 of 2 sessions"));
+        let human = Provenance::of(vec![source("a", None)], Target::Reward, None);
+        assert!(!human.simulated());
+        assert_eq!(human.statement(), "recorded reactions (1 sessions, none simulated)");
+        let mut cohort = Cohort {
+            stride: 5,
+            episodes: vec![episode()],
+            provenance: Provenance::of(
+                vec![source("s1", None), source("s2", Some(easy))],
+                Target::Reward,
+                None,
+            ),
+        };
+        cohort.retain_subjects(|subject| subject == "s1");
+        assert_eq!((cohort.episodes.len(), cohort.provenance.sessions), (1, 1));
+        assert!(!cohort.provenance.simulated() && cohort.provenance.populations.is_empty());
+        // Six frames half a second apart: two per second.
+        assert!((cohort.pooled_rate().unwrap() - 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -144,6 +144,9 @@ pub fn train(
         )));
     }
     let mut trainer = Trainer::new(hp, seed)?;
+    if hp.target.classes().is_none() {
+        trainer.start_at_mean(&data.train)?;
+    }
     let every_var = all_vars(&trainer.varmap)?;
     let mut curves = Vec::new();
     let mut best: Option<(EpochLosses, Vec<Tensor>)> = None;
@@ -247,6 +250,22 @@ impl Trainer {
 
     pub fn net(&self) -> &ReactionNet {
         &self.net
+    }
+
+    /// Sets the value head's bias to the mean label of `samples`, so a value target starts
+    /// at the label-mean baseline: its values can sit far from 0 (a mean surprise of -15),
+    /// which Adam's small steps would take hundreds of epochs to reach, and the curves are
+    /// meant to show whether the reactions tell more than the mean.
+    pub fn start_at_mean(&mut self, samples: &[&Sample]) -> Result<(), MappingError> {
+        let values: Vec<f64> =
+            samples.iter().filter_map(|s| s.label.value()).map(f64::from).collect();
+        let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+        let data = self.varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
+        let bias = data.get("out.bias").ok_or_else(|| {
+            MappingError::Protocol("the network has no `out.bias` tensor".to_owned())
+        })?;
+        bias.set(&Tensor::new(&[mean as f32], &Device::Cpu)?)?;
+        Ok(())
     }
 }
 

@@ -226,35 +226,23 @@ fn provenance(
     target: Target,
     rollouts: Option<RolloutSettings>,
 ) -> Provenance {
-    let mut populations = Vec::new();
-    for session in sessions {
-        if let ReactionOrigin::Simulated { population_seed, difficulty, .. } =
-            &session.meta.reactions
-        {
-            let population =
-                SimulatedPopulation { seed: *population_seed, difficulty: *difficulty };
-            if !populations.contains(&population) {
-                populations.push(population);
-            }
-        }
-    }
-    Provenance {
-        simulated_sessions: sessions.iter().filter(|s| s.meta.simulated).count(),
-        sessions: sessions.len(),
-        populations,
-        target,
-        rollouts,
-        sources: sessions
-            .iter()
-            .map(|s| SessionSource {
-                participant: s.meta.participant.clone(),
-                session: s.meta.id.clone(),
-                episode: s.meta.episode.clone(),
-                reactions: s.meta.reactions.label(),
-                simulated: s.meta.simulated,
-            })
-            .collect(),
-    }
+    let sources = sessions
+        .iter()
+        .map(|s| SessionSource {
+            participant: s.meta.participant.clone(),
+            session: s.meta.id.clone(),
+            episode: s.meta.episode.clone(),
+            reactions: s.meta.reactions.label(),
+            simulated: s.meta.simulated,
+            population: match &s.meta.reactions {
+                ReactionOrigin::Simulated { population_seed, difficulty, .. } => {
+                    Some(SimulatedPopulation { seed: *population_seed, difficulty: *difficulty })
+                }
+                _ => None,
+            },
+        })
+        .collect();
+    Provenance::of(sources, target, rollouts)
 }
 
 /// The session folders at `path`: itself, or its subfolders that hold session files.

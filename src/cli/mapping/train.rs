@@ -1,0 +1,471 @@
+//! `empathic train`: a reaction mapping trained on sessions, headless, into one output
+//! folder (see [`crate::mapping::run`] for its layout).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::{IsTerminal as _, Write as _};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, LazyLock};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::mapping::MappingError;
+use crate::mapping::config::Target;
+use crate::mapping::dataset::Cohort;
+use crate::mapping::run::{Prepared, RunSettings, RunSpec, RunSummary, execute, prepare};
+use crate::mapping::train::{EpochLosses, JobId, Monitor, TrainEvent};
+use crate::reactions::features::Stride;
+use crate::robotaxi::statistics::{DEFAULT_HORIZON, DEFAULT_ROLLOUTS, RolloutSettings};
+use crate::session::SessionSet;
+
+/// Episodes each participant needs: one holdout, one for validation or the test half,
+/// one for training (Appx. F.1).
+const EPISODES_PER_PARTICIPANT: usize = 3;
+/// Exit status of a run stopped by a signal (as a shell reports SIGINT).
+const CANCELLED: u8 = 130;
+
+/// Arguments of `empathic train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub protocol: ProtocolArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// Where results and progress go.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Output")]
+pub struct OutputArgs {
+    /// The output folder: created, or continued when it holds the same run; results
+    /// are never overwritten.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Progress as JSON lines on standard output (one event per line, the summary last).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What the mapping learns from.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Data")]
+pub struct DataArgs {
+    /// Session folders or sessions folders (any number), grouped by participant.
+    #[arg(long, value_name = "DIR", num_args = 1.., required = true)]
+    pub sessions: Vec<PathBuf>,
+    /// Pool every S raw OpenFace rows into one model frame.
+    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
+    pub stride: usize,
+    /// What to predict: the reward class of each event (the paper's mapping), or a task
+    /// statistic of every step (Appx. J, preliminary: the paper found them to overfit).
+    #[arg(long, value_enum, default_value_t = TargetArg::Reward)]
+    pub target: TargetArg,
+    /// Monte Carlo rollouts per task-statistic value.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_ROLLOUTS)]
+    pub rollouts: usize,
+    /// Steps per rollout (discount 0.95).
+    #[arg(long, value_name = "STEPS", default_value_t = DEFAULT_HORIZON)]
+    pub horizon: usize,
+}
+
+/// How models are chosen and trained.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Protocol")]
+pub struct ProtocolArgs {
+    /// Random search over N hyper-parameter sets (per-participant folds) before the
+    /// final models; without it, the paper's best set.
+    #[arg(long, value_name = "N")]
+    pub search: Option<usize>,
+    /// Seed of the holdout, the splits, every initialisation, the search and the rollouts.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Final models, each with its own test half and seed.
+    #[arg(long, value_name = "R", default_value_t = 4)]
+    pub repetitions: usize,
+    /// Most epochs per model [default: 100].
+    #[arg(long, value_name = "N")]
+    pub epochs: Option<usize>,
+    /// Stop after N epochs without a lower test loss; 0 trains every epoch [default: 20].
+    #[arg(long, value_name = "N")]
+    pub patience: Option<usize>,
+}
+
+/// The targets on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TargetArg {
+    /// Reward class of each non-zero reward (-5, -1, +6).
+    Reward,
+    /// Q*(s, a) of every step.
+    QStar,
+    /// Whether every step's action was optimal.
+    Optimality,
+    /// Q of the behaviour policy.
+    QBehaviour,
+    /// Advantage under the optimal policy.
+    AdvantageStar,
+    /// Advantage under the behaviour policy.
+    AdvantageBehaviour,
+    /// Q of the behaviour policy minus Q*.
+    Surprise,
+}
+
+impl From<TargetArg> for Target {
+    fn from(arg: TargetArg) -> Self {
+        match arg {
+            TargetArg::Reward => Self::Reward,
+            TargetArg::QStar => Self::QStar,
+            TargetArg::Optimality => Self::Optimality,
+            TargetArg::QBehaviour => Self::QBehaviour,
+            TargetArg::AdvantageStar => Self::AdvantageStar,
+            TargetArg::AdvantageBehaviour => Self::AdvantageBehaviour,
+            TargetArg::Surprise => Self::Surprise,
+        }
+    }
+}
+
+/// Trains under the protocol: opens the sessions, builds the cohort (reporting what is
+/// left out and why), then searches and trains the final models into `--out`,
+/// continuing an interrupted run of the same settings.
+pub fn train(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    let TrainArgs { data, protocol, output } = args;
+    let target = Target::from(data.target);
+    let settings = run_settings(&protocol, target)?;
+    let stride = Stride::new(data.stride)?;
+    let rollouts =
+        RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
+    let mut cohort = load_cohort(&data.sessions, stride, target, &rollouts)?;
+    keep_complete_participants(&mut cohort)?;
+    let spec = RunSpec::new(&cohort, settings);
+    // Registered only now: until here nothing is written, so a signal may simply end it.
+    let cancel = Arc::new(AtomicBool::new(false));
+    for signal in
+        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
+    {
+        signal_hook::flag::register(signal, Arc::clone(&cancel))
+            .context("installing the signal handlers")?;
+    }
+    let out = &output.out;
+    let prepared = prepare(out, &spec)
+        .with_context(|| format!("preparing the output folder {}", out.display()))?;
+    let participants: BTreeSet<&String> = spec.episodes.iter().map(|k| &k.subject).collect();
+    note(&format!(
+        "training on {} sessions of {} participants: {}",
+        spec.episodes.len(),
+        participants.len(),
+        cohort.provenance.statement()
+    ));
+    match prepared {
+        Prepared::Finished(summary) => {
+            note(&format!("{} holds this run, finished already", out.display()));
+            report(&summary, out, output.json);
+            return Ok(ExitCode::SUCCESS);
+        }
+        Prepared::Continued => note(&format!("continuing the run in {}", out.display())),
+        Prepared::Fresh => {}
+    }
+    let progress = Progress::new(&spec, output.json);
+    let sink = |event: TrainEvent| progress.event(&event);
+    let monitor = Monitor::new(&sink, Some(&cancel));
+    match execute(&cohort, &spec, out, &monitor) {
+        Ok(summary) => {
+            progress.finish();
+            report(&summary, out, output.json);
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(MappingError::Cancelled) => {
+            progress.finish();
+            note(&format!(
+                "cancelled: finished trials and models are saved in {}; run the same command \
+                 again to continue",
+                out.display()
+            ));
+            Ok(ExitCode::from(CANCELLED))
+        }
+        Err(error) => {
+            progress.finish();
+            Err(error).with_context(|| format!("training into {}", out.display()))
+        }
+    }
+}
+
+fn run_settings(protocol: &ProtocolArgs, target: Target) -> anyhow::Result<RunSettings> {
+    let paper = RunSettings::paper(target, protocol.seed);
+    if protocol.repetitions == 0 {
+        bail!("--repetitions 0 trains nothing; the paper trains 4 final models");
+    }
+    if protocol.search == Some(0) {
+        bail!("--search 0 searches nothing; leave it out to train the paper's best set");
+    }
+    Ok(RunSettings {
+        search_trials: protocol.search,
+        repetitions: protocol.repetitions,
+        max_epochs: protocol.epochs.unwrap_or(paper.max_epochs),
+        patience: match protocol.patience {
+            Some(0) => None,
+            Some(patience) => Some(patience),
+            None => paper.patience,
+        },
+        ..paper
+    })
+}
+
+/// Reads the sessions and builds the cohort for `target`, saying what was left out.
+fn load_cohort(
+    paths: &[PathBuf],
+    stride: Stride,
+    target: Target,
+    rollouts: &RolloutSettings,
+) -> anyhow::Result<Cohort> {
+    let set = SessionSet::open(paths).context("reading the sessions")?;
+    let (cohort, skipped) = if target.statistic().is_some() {
+        let spinner = spinner(&format!(
+            "task statistics: {} rollouts of {} steps per value",
+            rollouts.rollouts, rollouts.horizon
+        ));
+        let built = set.statistics_cohort(stride, target, rollouts);
+        spinner.finish_and_clear();
+        built
+    } else {
+        set.mapping_cohort(stride)
+    };
+    for reason in &skipped {
+        note(&format!("left out: {reason}"));
+    }
+    Ok(cohort)
+}
+
+/// Leaves out participants with too few usable sessions for the protocol, naming them;
+/// an error when none is left.
+fn keep_complete_participants(cohort: &mut Cohort) -> anyhow::Result<()> {
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for episode in &cohort.episodes {
+        *counts.entry(episode.key.subject.clone()).or_default() += 1;
+    }
+    let short: Vec<(&String, &usize)> =
+        counts.iter().filter(|(_, n)| **n < EPISODES_PER_PARTICIPANT).collect();
+    for (participant, sessions) in &short {
+        note(&format!(
+            "left out: participant {participant} has {sessions} usable session(s); the \
+             protocol needs {EPISODES_PER_PARTICIPANT} per participant (one holdout, one for \
+             validation or the test half, one for training)"
+        ));
+    }
+    if short.len() == counts.len() {
+        let found: Vec<String> = counts.iter().map(|(p, n)| format!("{p}: {n}")).collect();
+        bail!(
+            "no participant has the {EPISODES_PER_PARTICIPANT} usable sessions the protocol \
+             needs (one holdout, one for validation or the test half, one for training); \
+             usable sessions per participant: {}",
+            if found.is_empty() { "none".to_owned() } else { found.join(", ") }
+        );
+    }
+    let short: Vec<String> = short.into_iter().map(|(p, _)| p.clone()).collect();
+    cohort.retain_subjects(|subject| !short.iter().any(|s| s == subject));
+    Ok(())
+}
+
+/// A message for the person running the command (standard error).
+fn note(text: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "{text}");
+}
+
+fn spinner(message: &str) -> ProgressBar {
+    let spinner = ProgressBar::with_draw_target(None, draw_target());
+    spinner.set_message(message.to_owned());
+    spinner.enable_steady_tick(Duration::from_millis(120));
+    spinner
+}
+
+/// A bar on standard error when it is a terminal, nothing otherwise.
+fn draw_target() -> ProgressDrawTarget {
+    if std::io::stderr().is_terminal() {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    }
+}
+
+static BAR_STYLE: LazyLock<ProgressStyle> = LazyLock::new(|| {
+    ProgressStyle::with_template(
+        "[{elapsed_precise}] {bar:30} {pos}/{len} epochs (eta {eta}) {msg}",
+    )
+    .unwrap_or_else(|_| ProgressStyle::default_bar())
+});
+
+/// Where the events go: a progress bar of epochs, a line per finished model, and with
+/// `--json` every event as a JSON line on standard output.
+struct Progress {
+    bar: ProgressBar,
+    json: bool,
+    max_epochs: u64,
+    /// Subjects: a search trial trains one model per subject.
+    folds: u64,
+    /// The last epoch seen of each model still training.
+    running: Mutex<Vec<(JobId, usize)>>,
+}
+
+impl Progress {
+    fn new(spec: &RunSpec, json: bool) -> Self {
+        let max_epochs = spec.settings.max_epochs as u64;
+        let mut subjects: Vec<&str> = spec.episodes.iter().map(|k| k.subject.as_str()).collect();
+        subjects.dedup();
+        let folds = subjects.len() as u64;
+        let models = spec.settings.search_trials.unwrap_or(0) as u64 * folds
+            + spec.settings.repetitions as u64;
+        let bar = ProgressBar::with_draw_target(Some(models * max_epochs), draw_target());
+        bar.set_style(BAR_STYLE.clone());
+        Self { bar, json, max_epochs, folds, running: Mutex::new(Vec::new()) }
+    }
+
+    fn event(&self, event: &TrainEvent) {
+        if self.json {
+            if let Ok(line) = serde_json::to_string(event) {
+                let mut out = std::io::stdout().lock();
+                let _ = writeln!(out, "{line}");
+                let _ = out.flush();
+            }
+        }
+        match event {
+            TrainEvent::Epoch { job, losses, .. } => {
+                self.bar.inc(1);
+                self.bar.set_message(format!(
+                    "{} epoch {}: {}",
+                    job_name(job),
+                    losses.epoch,
+                    losses_text(job, losses)
+                ));
+                if let Ok(mut running) = self.running.lock() {
+                    match running.iter_mut().find(|(j, _)| j == job) {
+                        Some(entry) => entry.1 = losses.epoch,
+                        None => running.push((job.clone(), losses.epoch)),
+                    }
+                }
+            }
+            TrainEvent::ModelDone { job, best, baseline, .. } => {
+                let last = self.running.lock().ok().and_then(|mut running| {
+                    let at = running.iter().position(|(j, _)| j == job)?;
+                    Some(running.swap_remove(at).1)
+                });
+                self.bar.inc(self.max_epochs.saturating_sub(last.unwrap_or(0) as u64));
+                let baseline =
+                    baseline.map_or_else(String::new, |b| format!(" (label baseline {b:.4})"));
+                self.line(&format!(
+                    "{}: kept epoch {}: {}{baseline}",
+                    job_name(job),
+                    best.epoch,
+                    losses_text(job, best)
+                ));
+            }
+            TrainEvent::TrialDone(trial) => self.line(&format!(
+                "trial {}: mean validation {:.4}",
+                trial.trial, trial.mean_validation
+            )),
+            TrainEvent::Resumed { done } => {
+                self.bar.inc(done.len() as u64 * self.folds * self.max_epochs);
+                self.line(&format!("search trials already done: {done:?}"));
+            }
+            TrainEvent::RepetitionsResumed { done } => {
+                self.bar.inc(done.len() as u64 * self.max_epochs);
+                self.line(&format!("final models already saved: {done:?}"));
+            }
+        }
+    }
+
+    /// A line above the bar, or on standard error when there is no bar.
+    fn line(&self, text: &str) {
+        if self.bar.is_hidden() {
+            note(text);
+        } else {
+            self.bar.println(text);
+        }
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+fn job_name(job: &JobId) -> String {
+    match (job.trial, &job.fold, job.repetition) {
+        (Some(trial), Some(fold), _) => format!("trial {trial} fold {fold}"),
+        (Some(trial), None, _) => format!("trial {trial}"),
+        (None, _, Some(repetition)) => format!("final model {repetition}"),
+        _ => "model".to_owned(),
+    }
+}
+
+/// An epoch's losses; a final model's validation set is the holdout.
+fn losses_text(job: &JobId, losses: &EpochLosses) -> String {
+    let set = if job.repetition.is_some() { "holdout" } else { "validation" };
+    let validation = losses.validation.map_or_else(String::new, |v| format!(" {set} {v:.4}"));
+    format!("train {:.4} test {:.4}{validation}", losses.train, losses.test)
+}
+
+/// Prints the summary: JSON with `--json`, readable lines otherwise.
+fn report(summary: &RunSummary, out: &std::path::Path, json: bool) {
+    let mut stdout = std::io::stdout().lock();
+    if json {
+        let line = serde_json::json!({ "event": "summary", "summary": summary });
+        let _ = writeln!(stdout, "{line}");
+        return;
+    }
+    let _ = writeln!(stdout, "{}", summary_text(summary, out));
+}
+
+/// The summary as text.
+fn summary_text(summary: &RunSummary, out: &std::path::Path) -> String {
+    let number = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.4}"));
+    let mut lines = vec![
+        format!("data: {}", summary.data_statement),
+        format!("target: {} ({}, lower is better)", summary.target.name(), summary.score),
+    ];
+    if let Some(search) = &summary.search {
+        lines.push(format!(
+            "search: {} trials; best trial {}: mean validation {:.4} (label baseline {})",
+            search.trials,
+            search.best_trial,
+            search.best_mean_validation,
+            number(search.best_mean_baseline)
+        ));
+    }
+    lines.push(
+        "final models (holdout kept out; epoch chosen on the test half of an episode per \
+         participant):"
+            .to_owned(),
+    );
+    for model in &summary.final_models {
+        lines.push(format!(
+            "  {}: epoch {} of {}, test {:.4} (baseline {}), holdout {} (baseline {})",
+            model.checkpoint,
+            model.best_epoch,
+            model.epochs,
+            model.test,
+            number(model.test_baseline),
+            number(model.holdout),
+            number(model.holdout_baseline)
+        ));
+    }
+    lines.push(format!(
+        "mean over {} models: holdout {} against the label baseline {}",
+        summary.final_models.len(),
+        number(summary.mean_holdout),
+        number(summary.mean_holdout_baseline)
+    ));
+    if let Some(caveat) = &summary.caveat {
+        lines.push(format!("note: {caveat}"));
+    }
+    lines.push(format!(
+        "saved in {}: run.json, summary.json, curves.csv, final_R.safetensors + .json{}",
+        out.display(),
+        if summary.search.is_some() { ", search.jsonl" } else { "" }
+    ));
+    lines.join("\n")
+}

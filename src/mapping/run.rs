@@ -1,0 +1,411 @@
+//! A whole training run into one output folder: the optional random search, the final
+//! models, every model's loss curves and a summary. A run can be interrupted and
+//! continued; results are never overwritten.
+//!
+//! ```text
+//! OUT/run.json                      what the run is (checked when it is continued)
+//! OUT/search.jsonl                  with a search: header, then one line per trial
+//! OUT/final_R.safetensors, .json    final model R and its sidecar
+//! OUT/curves.csv                    every model's losses per epoch
+//! OUT/summary.json                  written last: the run is finished
+//! ```
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::MappingError;
+use super::checkpoint::FORMAT_VERSION;
+use super::config::{HyperParams, RawHyperParams, Target};
+use super::dataset::{Cohort, EpisodeKey, Provenance};
+use super::search::{FinalModel, SearchOutcome, SearchSettings, SearchSpace, search, train_final};
+use super::train::{Monitor, TrainingRecord};
+
+pub const RUN_FILE: &str = "run.json";
+pub const SEARCH_FILE: &str = "search.jsonl";
+pub const CURVES_FILE: &str = "curves.csv";
+pub const SUMMARY_FILE: &str = "summary.json";
+
+/// What a run does; with the cohort's episodes and provenance, what `run.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSettings {
+    pub target: Target,
+    /// Seeds the holdout, the splits, every initialisation and the search's draws.
+    pub seed: u64,
+    /// Random-search trials before the final models; `None`: the paper's best set.
+    pub search_trials: Option<usize>,
+    /// Final models, each with its own test half and seed (the paper: 4).
+    pub repetitions: usize,
+    pub max_epochs: usize,
+    pub patience: Option<usize>,
+}
+
+impl RunSettings {
+    /// The paper's protocol for `target`: no search, 4 repetitions, its epochs and patience.
+    pub fn paper(target: Target, seed: u64) -> Self {
+        let paper = RawHyperParams::paper();
+        Self {
+            target,
+            seed,
+            search_trials: None,
+            repetitions: 4,
+            max_epochs: paper.max_epochs,
+            patience: paper.patience,
+        }
+    }
+}
+
+/// The identity of a run: a folder holding another run is never written to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    pub format_version: u32,
+    pub tool_version: String,
+    pub settings: RunSettings,
+    pub stride: usize,
+    pub episodes: Vec<EpisodeKey>,
+    pub data: Provenance,
+}
+
+impl RunSpec {
+    pub fn new(cohort: &Cohort, settings: RunSettings) -> Self {
+        Self {
+            format_version: FORMAT_VERSION,
+            tool_version: env!("CARGO_PKG_VERSION").to_owned(),
+            settings,
+            stride: cohort.stride,
+            episodes: cohort.keys(),
+            data: cohort.provenance.clone(),
+        }
+    }
+}
+
+/// The state an output folder was found in.
+#[derive(Debug)]
+pub enum Prepared {
+    /// A new run (the folder was created or empty; `run.json` is now written).
+    Fresh,
+    /// The same run, interrupted: finished trials and models are kept.
+    Continued,
+    /// The same run, already finished.
+    Finished(Box<RunSummary>),
+}
+
+/// One final model in the summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalSummary {
+    pub repetition: usize,
+    /// The checkpoint's file name in the output folder.
+    pub checkpoint: String,
+    pub seed: u64,
+    /// The epoch kept (lowest test loss) and the epochs run.
+    pub best_epoch: usize,
+    pub epochs: usize,
+    pub test: f64,
+    pub test_baseline: Option<f64>,
+    /// The score on the holdout episodes at the kept epoch.
+    pub holdout: Option<f64>,
+    pub holdout_baseline: Option<f64>,
+}
+
+/// The search in the summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SearchSummary {
+    pub trials: usize,
+    pub best_trial: usize,
+    pub best_mean_validation: f64,
+    /// Mean over the best trial's folds of the validation baselines.
+    pub best_mean_baseline: Option<f64>,
+}
+
+/// What `summary.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub tool_version: String,
+    /// What the data is; for simulated reactions it says so, with seed and difficulty.
+    pub data_statement: String,
+    pub data: Provenance,
+    pub target: Target,
+    /// What the losses measure (lower is better).
+    pub score: String,
+    /// For task-statistic targets: what the paper found, to read the numbers against.
+    pub caveat: Option<String>,
+    pub search: Option<SearchSummary>,
+    /// The set the final models were trained with.
+    pub hyper_params: HyperParams,
+    pub final_models: Vec<FinalSummary>,
+    pub mean_test: f64,
+    pub mean_holdout: Option<f64>,
+    pub mean_holdout_baseline: Option<f64>,
+}
+
+/// What the paper reports for the task statistics (Appx. J).
+pub const STATISTICS_CAVEAT: &str = "preliminary (paper Appx. J): the paper's models of \
+    task statistics all overfit: test and validation losses rose as soon as the training \
+    loss fell and never went below the baseline of predicting the label mean (time \
+    aliasing: neighbouring steps have near-identical windows and different labels); \
+    compare the holdout loss with its baseline";
+
+fn file_error(path: &Path, message: impl Into<String>) -> MappingError {
+    MappingError::File { path: path.to_owned(), message: message.into() }
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> MappingError + '_ {
+    move |source| MappingError::Io { path: path.to_owned(), source }
+}
+
+/// Writes `bytes` to a new file `path` through a temporary file and a rename, so a
+/// reader never sees half of it; an existing `path` is an error.
+fn write_new(path: &Path, bytes: &[u8]) -> Result<(), MappingError> {
+    if path.exists() {
+        return Err(file_error(path, "exists already; results are never overwritten"));
+    }
+    let name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let temporary = path.with_file_name(format!(".{name}.partial"));
+    let mut file = std::fs::File::create(&temporary).map_err(io_error(&temporary))?;
+    file.write_all(bytes).map_err(io_error(&temporary))?;
+    file.sync_all().map_err(io_error(&temporary))?;
+    std::fs::rename(&temporary, path).map_err(io_error(path))
+}
+
+fn to_json<T: Serialize>(value: &T, path: &Path) -> Result<Vec<u8>, MappingError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| file_error(path, e.to_string()))?;
+    Ok((text + "\n").into_bytes())
+}
+
+/// The path of the first field in which two JSON values differ (`settings.max_epochs`).
+fn first_difference(found: &serde_json::Value, wanted: &serde_json::Value) -> Option<String> {
+    if found == wanted {
+        return None;
+    }
+    let (Some(found), Some(wanted)) = (found.as_object(), wanted.as_object()) else {
+        return Some(String::new());
+    };
+    let keys = wanted.keys().chain(found.keys().filter(|key| !wanted.contains_key(*key)));
+    for key in keys {
+        let null = serde_json::Value::Null;
+        let (a, b) = (found.get(key).unwrap_or(&null), wanted.get(key).unwrap_or(&null));
+        if let Some(inner) = first_difference(a, b) {
+            return Some(if inner.is_empty() { key.clone() } else { format!("{key}.{inner}") });
+        }
+    }
+    Some(String::new())
+}
+
+/// Makes `out` ready for the run `spec`: creates it (or takes it empty) and writes
+/// `run.json`, or finds the same run there to continue or already finished. A folder
+/// holding anything else is refused.
+pub fn prepare(out: &Path, spec: &RunSpec) -> Result<Prepared, MappingError> {
+    let run_file = out.join(RUN_FILE);
+    if run_file.exists() {
+        let text = std::fs::read_to_string(&run_file).map_err(io_error(&run_file))?;
+        let found: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| file_error(&run_file, e.to_string()))?;
+        let wanted =
+            serde_json::to_value(spec).map_err(|e| file_error(&run_file, e.to_string()))?;
+        if found != wanted {
+            return Err(file_error(
+                &run_file,
+                format!(
+                    "this folder holds another run (`{}` differs); results are never \
+                     overwritten: choose another output folder",
+                    first_difference(&found, &wanted).unwrap_or_default()
+                ),
+            ));
+        }
+        let summary_file = out.join(SUMMARY_FILE);
+        if !summary_file.exists() {
+            return Ok(Prepared::Continued);
+        }
+        let text = std::fs::read_to_string(&summary_file).map_err(io_error(&summary_file))?;
+        let summary =
+            serde_json::from_str(&text).map_err(|e| file_error(&summary_file, e.to_string()))?;
+        return Ok(Prepared::Finished(Box::new(summary)));
+    }
+    if out.exists() {
+        let mut entries = std::fs::read_dir(out).map_err(io_error(out))?;
+        if entries.next().is_some() {
+            return Err(file_error(
+                out,
+                "the folder exists and holds no training run (no run.json); results are \
+                 never overwritten: choose another output folder",
+            ));
+        }
+    } else {
+        std::fs::create_dir_all(out).map_err(io_error(out))?;
+    }
+    write_new(&run_file, &to_json(spec, &run_file)?)?;
+    Ok(Prepared::Fresh)
+}
+
+/// The hyper-parameters of the paper's best set for these settings.
+pub fn paper_hyper_params(settings: &RunSettings) -> Result<HyperParams, MappingError> {
+    RawHyperParams {
+        max_epochs: settings.max_epochs,
+        patience: settings.patience,
+        target: settings.target,
+        ..RawHyperParams::paper()
+    }
+    .check()
+}
+
+/// The search space for a cohort: windows over the reaction timing at its frame rate.
+pub fn search_space(cohort: &Cohort, settings: &RunSettings) -> SearchSpace {
+    let pooled_hz = cohort.pooled_rate().unwrap_or(crate::reactions::observer::FPS);
+    let fps = pooled_hz * cohort.stride.max(1) as f64;
+    SearchSpace {
+        max_epochs: settings.max_epochs,
+        patience: settings.patience,
+        target: settings.target,
+        ..SearchSpace::for_stride(cohort.stride, fps)
+    }
+}
+
+/// Runs (or continues) the run of `spec` in `out` (after [`prepare`]): the search if
+/// asked, the final models with the best set (or the paper's), then `curves.csv` and
+/// `summary.json`.
+pub fn execute(
+    cohort: &Cohort,
+    spec: &RunSpec,
+    out: &Path,
+    monitor: &Monitor<'_>,
+) -> Result<RunSummary, MappingError> {
+    let settings = &spec.settings;
+    let outcome = match settings.search_trials {
+        Some(trials) => {
+            let search_settings = SearchSettings {
+                trials,
+                seed: settings.seed,
+                space: search_space(cohort, settings),
+            };
+            Some(search(cohort, &search_settings, &out.join(SEARCH_FILE), monitor)?)
+        }
+        None => None,
+    };
+    let hp = match outcome.as_ref().and_then(SearchOutcome::best_trial) {
+        Some(best) => best.hyper_params.clone(),
+        None => paper_hyper_params(settings)?,
+    };
+    let models = train_final(cohort, &hp, settings.seed, settings.repetitions, out, monitor)?;
+    let curves = curves_csv(outcome.as_ref(), &models);
+    let curves_path = out.join(CURVES_FILE);
+    // Only a run stopped between this file and the summary leaves one behind; it is
+    // derived from the saved results, so it is written again from them.
+    if curves_path.exists() {
+        std::fs::remove_file(&curves_path).map_err(io_error(&curves_path))?;
+    }
+    write_new(&curves_path, curves.as_bytes())?;
+    let summary = summarise(cohort, settings, outcome.as_ref(), hp, &models);
+    let summary_path = out.join(SUMMARY_FILE);
+    write_new(&summary_path, &to_json(&summary, &summary_path)?)?;
+    Ok(summary)
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, count) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    (count > 0).then(|| sum / count as f64)
+}
+
+fn summarise(
+    cohort: &Cohort,
+    settings: &RunSettings,
+    outcome: Option<&SearchOutcome>,
+    hyper_params: HyperParams,
+    models: &[FinalModel],
+) -> RunSummary {
+    let final_models: Vec<FinalSummary> = models
+        .iter()
+        .enumerate()
+        .filter_map(|(repetition, model)| {
+            let record = model.checkpoint.meta.training.as_ref()?;
+            let best = record.best()?;
+            Some(FinalSummary {
+                repetition,
+                checkpoint: file_name(&model.path),
+                seed: record.seed,
+                best_epoch: record.best_epoch,
+                epochs: record.curves.len(),
+                test: best.test,
+                test_baseline: record.test_baseline,
+                holdout: best.validation,
+                holdout_baseline: record.baseline,
+            })
+        })
+        .collect();
+    let search = outcome.and_then(|outcome| {
+        let best = outcome.best_trial()?;
+        Some(SearchSummary {
+            trials: outcome.trials.len(),
+            best_trial: best.trial,
+            best_mean_validation: best.mean_validation,
+            best_mean_baseline: mean(best.folds.iter().filter_map(|f| f.record.baseline)),
+        })
+    });
+    RunSummary {
+        tool_version: env!("CARGO_PKG_VERSION").to_owned(),
+        data_statement: cohort.provenance.statement(),
+        data: cohort.provenance.clone(),
+        target: settings.target,
+        score: settings.target.score_name().to_owned(),
+        caveat: settings.target.statistic().map(|_| STATISTICS_CAVEAT.to_owned()),
+        search,
+        hyper_params,
+        mean_test: mean(final_models.iter().map(|m| m.test)).unwrap_or(f64::NAN),
+        mean_holdout: mean(final_models.iter().filter_map(|m| m.holdout)),
+        mean_holdout_baseline: mean(final_models.iter().filter_map(|m| m.holdout_baseline)),
+        final_models,
+    }
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into())
+}
+
+/// Header of `curves.csv`. `validation` is the validation episode for search folds and
+/// the holdout for final models; `baseline` is the label baseline on that same set.
+pub const CURVES_HEADER: &str =
+    "phase,trial,fold,repetition,epoch,train,test,validation,baseline,test_baseline,kept";
+
+/// Every model's losses per epoch: the search's folds, then the final models.
+fn curves_csv(outcome: Option<&SearchOutcome>, models: &[FinalModel]) -> String {
+    let mut out = String::from(CURVES_HEADER);
+    out.push('\n');
+    let number = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
+    let mut rows = |phase: &str,
+                    trial: Option<usize>,
+                    fold: &str,
+                    rep: Option<usize>,
+                    record: &TrainingRecord| {
+        for losses in &record.curves {
+            // Writing to a String cannot fail.
+            let _ = writeln!(
+                out,
+                "{phase},{},{fold},{},{},{},{},{},{},{},{}",
+                trial.map_or_else(String::new, |t| t.to_string()),
+                rep.map_or_else(String::new, |r| r.to_string()),
+                losses.epoch,
+                losses.train,
+                losses.test,
+                number(losses.validation),
+                number(record.baseline),
+                number(record.test_baseline),
+                u8::from(losses.epoch == record.best_epoch),
+            );
+        }
+    };
+    for trial in outcome.map_or(&[][..], |o| &o.trials[..]) {
+        for fold in &trial.folds {
+            let subject = fold.record.split.target.as_deref().unwrap_or("");
+            rows("search", Some(trial.trial), subject, None, &fold.record);
+        }
+    }
+    for (repetition, model) in models.iter().enumerate() {
+        if let Some(record) = &model.checkpoint.meta.training {
+            rows("final", None, "", Some(repetition), record);
+        }
+    }
+    out
+}

@@ -1,0 +1,270 @@
+//! `empathic train` end to end on the bundled sessions (3 simulated persons x 3 episodes
+//! of 40 steps): the output folder, honesty about simulated data, continuing and
+//! refusing runs, unusable sessions, task-statistic targets and cancellation. Epochs,
+//! repetitions and rollouts are kept tiny so the suite stays fast.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use empathic::mapping::checkpoint::Checkpoint;
+use empathic::mapping::protocol::Role;
+use serde_json::Value;
+use support::{empathic, stderr, stdout};
+
+fn bundled() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions")
+}
+
+fn train(out: &Path, extra: &[&str]) -> std::process::Output {
+    let sessions = bundled();
+    let mut args = vec!["train", "--sessions", sessions.to_str().unwrap()];
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend(extra);
+    empathic(&args)
+}
+
+fn json_lines(output: &std::process::Output) -> Vec<Value> {
+    stdout(output).lines().map(|line| serde_json::from_str(line).unwrap()).collect()
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn trains_the_paper_set_on_the_bundled_sessions_and_says_they_are_simulated() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let output = train(&out, &["--epochs", "2", "--repetitions", "2", "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let lines = json_lines(&output);
+    let epochs = lines.iter().filter(|l| l["event"] == "epoch").count();
+    assert_eq!(epochs, 4, "2 final models x 2 epochs");
+    let summary = &lines.last().unwrap()["summary"];
+    assert_eq!(lines.last().unwrap()["event"], "summary");
+    assert!(summary["data_statement"].as_str().unwrap().starts_with("SIMULATED"));
+    assert_eq!(summary["data"]["simulated_sessions"], 9);
+    assert_eq!(summary["data"]["populations"][0]["seed"], 2020);
+    assert_eq!(summary["data"]["populations"][0]["difficulty"], "easy");
+    assert_eq!(summary["final_models"].as_array().unwrap().len(), 2);
+    assert!(summary["mean_holdout"].as_f64().is_some());
+    assert!(summary["mean_holdout_baseline"].as_f64().is_some());
+    assert!(summary["caveat"].is_null());
+    assert_eq!(read_json(&out.join("summary.json")), *summary);
+    assert!(stderr(&output).contains("SIMULATED reactions"), "{}", stderr(&output));
+
+    for repetition in 0..2 {
+        let weights = out.join(format!("final_{repetition}.safetensors"));
+        let checkpoint = Checkpoint::load(&weights).unwrap();
+        let meta = &checkpoint.meta;
+        assert_eq!(meta.feature_stride, Some(5));
+        let data = meta.data.as_ref().unwrap();
+        assert!(data.simulated() && data.sources.len() == 9);
+        let record = meta.training.as_ref().unwrap();
+        assert_eq!(record.curves.len(), 2);
+        let holdouts = record.split.assignments.iter().filter(|a| a.role == Role::Holdout);
+        assert_eq!(holdouts.count(), 3, "one holdout episode per participant");
+        assert!(record.curves.iter().all(|c| c.validation.is_some()), "holdout scored");
+    }
+    let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
+    let rows: Vec<&str> = curves.lines().collect();
+    assert!(rows[0].starts_with("phase,trial,fold,repetition,epoch,train,test,validation"));
+    assert_eq!(rows.len(), 1 + 4);
+    assert!(rows[1..].iter().all(|r| r.starts_with("final,")));
+
+    // The checkpoint runs on a session's reactions.
+    let csv = bundled().join("sim-00-mixed-seed2020/openface.csv");
+    let weights = out.join("final_0.safetensors");
+    let predicted =
+        empathic(&["predict", "--checkpoint", weights.to_str().unwrap(), csv.to_str().unwrap()]);
+    assert!(predicted.status.success(), "{}", stderr(&predicted));
+    assert!(stdout(&predicted).starts_with("frame,p_minus5,p_minus1,p_plus6\n"));
+
+    // The same command again finds the finished run; other settings are refused.
+    let again = train(&out, &["--epochs", "2", "--repetitions", "2"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert!(stderr(&again).contains("finished already"), "{}", stderr(&again));
+    assert!(stdout(&again).contains("mean over 2 models: holdout"), "{}", stdout(&again));
+    let other = train(&out, &["--epochs", "3", "--repetitions", "2"]);
+    assert_eq!(other.status.code(), Some(2));
+    assert!(stderr(&other).contains("`settings.max_epochs` differs"), "{}", stderr(&other));
+}
+
+#[test]
+fn an_interrupted_run_continues_where_it_stopped_with_the_same_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let args = ["--epochs", "2", "--repetitions", "2", "--search", "2", "--seed", "3"];
+    let output = train(&out, &args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let search = std::fs::read_to_string(out.join("search.jsonl")).unwrap();
+    assert_eq!(search.lines().count(), 3, "a header and two trials");
+    let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
+    let search_rows = curves.lines().filter(|r| r.starts_with("search,")).count();
+    assert_eq!(search_rows, 2 * 3 * 2, "2 trials x 3 folds x 2 epochs");
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["search"]["trials"], 2);
+
+    // As if stopped during the second final model and the second trial.
+    let final_1 = std::fs::read_to_string(out.join("final_1.json")).unwrap();
+    for file in ["summary.json", "curves.csv", "final_1.json"] {
+        std::fs::remove_file(out.join(file)).unwrap();
+    }
+    // Trials run in parallel, so their lines may come in either order.
+    let header = search.lines().next().unwrap();
+    let trial_0 = search.lines().find(|l| l.starts_with("{\"trial\":0,")).unwrap();
+    std::fs::write(out.join("search.jsonl"), format!("{header}\n{trial_0}\n")).unwrap();
+    let continued = train(&out, &[&args[..], &["--json"]].concat());
+    assert!(continued.status.success(), "{}", stderr(&continued));
+    assert!(stderr(&continued).contains("continuing the run"), "{}", stderr(&continued));
+    let lines = json_lines(&continued);
+    assert!(lines.iter().any(|l| l["event"] == "resumed" && l["done"] == serde_json::json!([0])));
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["event"] == "repetitions_resumed" && l["done"] == serde_json::json!([0]))
+    );
+    assert_eq!(std::fs::read_to_string(out.join("final_1.json")).unwrap(), final_1);
+    let sorted = |text: &str| {
+        let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+        lines.sort();
+        lines
+    };
+    let resumed = std::fs::read_to_string(out.join("search.jsonl")).unwrap();
+    assert_eq!(sorted(&resumed), sorted(&search));
+    assert_eq!(std::fs::read_to_string(out.join("curves.csv")).unwrap(), curves);
+    assert_eq!(read_json(&out.join("summary.json")), summary);
+}
+
+#[test]
+fn a_task_statistic_target_trains_against_the_label_mean_and_says_it_overfits_in_the_paper() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("surprise");
+    let args = ["--target", "surprise", "--rollouts", "2", "--horizon", "12"];
+    let output = train(&out, &[&args[..], &["--epochs", "2", "--repetitions", "1"]].concat());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["target"], "surprise");
+    assert_eq!(summary["score"], "mean squared error");
+    assert!(summary["caveat"].as_str().unwrap().contains("overfit"));
+    assert_eq!(summary["data"]["rollouts"]["horizon"], 12);
+    let model = &summary["final_models"][0];
+    let (holdout, baseline) =
+        (model["holdout"].as_f64().unwrap(), model["holdout_baseline"].as_f64().unwrap());
+    // The value head starts at the training mean, so it is near the baseline, not far off.
+    assert!(holdout < 3.0 * baseline, "holdout {holdout} vs baseline {baseline}");
+    let csv = bundled().join("sim-01-mixed-seed2021/openface.csv");
+    let weights = out.join("final_0.safetensors");
+    let predicted =
+        empathic(&["predict", "--checkpoint", weights.to_str().unwrap(), csv.to_str().unwrap()]);
+    assert!(predicted.status.success(), "{}", stderr(&predicted));
+    assert!(stdout(&predicted).starts_with("frame,surprise\n"));
+
+    let optimality = dir.path().join("optimality");
+    let output = train(
+        &optimality,
+        &["--target", "optimality", "--rollouts", "1", "--horizon", "2", "--epochs", "1"],
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(read_json(&optimality.join("summary.json"))["score"], "cross-entropy");
+}
+
+/// A copy of the bundled sessions in `dir`, with `broken` sessions' timelines cut.
+fn copy_with_broken(dir: &Path, broken: &[&str]) -> PathBuf {
+    let copy = dir.join("sessions");
+    for entry in std::fs::read_dir(bundled()).unwrap() {
+        let path = entry.unwrap().path();
+        if !path.is_dir() {
+            continue;
+        }
+        let target = copy.join(path.file_name().unwrap());
+        std::fs::create_dir_all(&target).unwrap();
+        for file in std::fs::read_dir(&path).unwrap() {
+            let file = file.unwrap().path();
+            std::fs::copy(&file, target.join(file.file_name().unwrap())).unwrap();
+        }
+    }
+    for name in broken {
+        let timeline = copy.join(name).join("timeline.jsonl");
+        let text = std::fs::read_to_string(&timeline).unwrap();
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines[5] = "{\"step\": 5, \"t_s\": oops}";
+        std::fs::write(&timeline, lines.join("\n") + "\n").unwrap();
+    }
+    copy
+}
+
+#[test]
+fn unusable_sessions_are_named_and_too_few_left_is_an_error_saying_what_is_needed() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_with_broken(dir.path(), &["sim-01-mixed-seed2021"]);
+    let out = dir.path().join("run");
+    let output = empathic(&[
+        "train",
+        "--sessions",
+        sessions.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--epochs",
+        "1",
+        "--repetitions",
+        "1",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("sim-01-mixed-seed2021/timeline.jsonl:6: not a valid line"),
+        "{message}"
+    );
+    assert!(message.contains("participant sim-01 has 2 usable session(s)"), "{message}");
+    assert!(message.contains("training on 6 sessions of 2 participants"), "{message}");
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["data"]["sessions"], 6);
+
+    let dir = tempfile::tempdir().unwrap();
+    let broken = ["sim-00-mixed-seed2020", "sim-01-mixed-seed2020", "sim-02-mixed-seed2020"];
+    let sessions = copy_with_broken(dir.path(), &broken);
+    let out = dir.path().join("run");
+    let output = empathic(&[
+        "train",
+        "--sessions",
+        sessions.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(message.contains("no participant has the 3 usable sessions"), "{message}");
+    assert!(message.contains("sim-00: 2, sim-01: 2, sim-02: 2"), "{message}");
+    assert!(!out.exists(), "nothing is written when nothing can be trained");
+}
+
+#[test]
+fn sigint_stops_training_cleanly_and_says_how_to_continue() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let sessions = bundled();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_empathic"))
+        .args(["train", "--sessions", sessions.to_str().unwrap()])
+        .args(["--out", out.to_str().unwrap(), "--epochs", "100000", "--patience", "0"])
+        .args(["--repetitions", "1", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let first: Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
+    assert_eq!(first["event"], "epoch");
+    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(output.status.code(), Some(130));
+    let message = stderr(&output);
+    assert!(message.contains("cancelled") && message.contains("run the same command again"));
+    assert!(out.join("run.json").exists());
+    assert!(!out.join("summary.json").exists() && !out.join("final_0.json").exists());
+}
