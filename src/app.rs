@@ -6,6 +6,7 @@
 //! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`replay`]: a Robotaxi replay.
+//! - [`study`]: a participant going through a study.
 
 pub mod action;
 pub mod controls;
@@ -13,3 +14,4 @@ pub mod drive;
 pub mod episode;
 pub mod keymap;
 pub mod replay;
+pub mod study;

@@ -3,6 +3,8 @@
 //!
 //! - [`protocol`]: the study TOML, checked.
 //! - [`ledger`]: stake, leases and earnings.
+//! - [`progress`]: where a participant is, saved so a study resumes.
 
 pub mod ledger;
+pub mod progress;
 pub mod protocol;

@@ -2,6 +2,7 @@
 //!
 //! - [`theme`]: styles by role from `themes/*.toml`.
 //! - [`robotaxi`]: the Robotaxi field.
+//! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
@@ -10,6 +11,7 @@
 
 pub mod episode;
 pub mod robotaxi;
+pub mod study;
 pub mod theme;
 
 use ratatui::buffer::Buffer;

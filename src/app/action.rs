@@ -18,6 +18,15 @@ pub enum Action {
     Last,
     /// Drive the bus towards this direction at the next step.
     Steer(Heading),
+    /// Go on / accept what is shown (Enter).
+    Confirm,
+    /// Refuse what is asked (n).
+    Decline,
+    /// Move a selection up or down a list.
+    SelectPrevious,
+    SelectNext,
+    /// Stop the study (the experimenter's key; asks first).
+    Abort,
     /// Time passed (measured by the event loop, so updates stay deterministic).
     Tick(Duration),
 }

@@ -16,89 +16,77 @@ pub struct Binding {
     pub hint: bool,
 }
 
+const fn bind(keys: &'static [KeyCode], action: Action, help: &'static str, hint: bool) -> Binding {
+    Binding { keys, action, help, hint }
+}
+
 /// `?` shows every key of the current view.
-const HELP: Binding =
-    Binding { keys: &[KeyCode::Char('?')], action: Action::ToggleHelp, help: "help", hint: true };
+const HELP: Binding = bind(&[KeyCode::Char('?')], Action::ToggleHelp, "help", true);
 /// `q` or Esc closes the help, or else leaves the view.
-const QUIT: Binding = Binding {
-    keys: &[KeyCode::Char('q'), KeyCode::Esc],
-    action: Action::Quit,
-    help: "quit",
-    hint: true,
-};
+const QUIT: Binding = bind(&[KeyCode::Char('q'), KeyCode::Esc], Action::Quit, "quit", true);
+
+const NORTH: Binding =
+    bind(&[KeyCode::Up, KeyCode::Char('w')], Action::Steer(Heading::North), "north", true);
+const EAST: Binding =
+    bind(&[KeyCode::Right, KeyCode::Char('d')], Action::Steer(Heading::East), "east", true);
+const SOUTH: Binding =
+    bind(&[KeyCode::Down, KeyCode::Char('s')], Action::Steer(Heading::South), "south", true);
+const WEST: Binding =
+    bind(&[KeyCode::Left, KeyCode::Char('a')], Action::Steer(Heading::West), "west", true);
+const PAUSE: Binding = bind(&[KeyCode::Char(' ')], Action::TogglePlay, "pause/go on", true);
+/// The experimenter's key to stop a study (it asks first).
+const ABORT: Binding = bind(&[KeyCode::Char('X')], Action::Abort, "abort the study", true);
 
 /// The replay view's keys.
 pub const REPLAY: &[Binding] = &[
-    Binding {
-        keys: &[KeyCode::Char(' ')],
-        action: Action::TogglePlay,
-        help: "play/pause",
-        hint: true,
-    },
-    Binding {
-        keys: &[KeyCode::Right, KeyCode::Char('>'), KeyCode::Char('.'), KeyCode::Char('l')],
-        action: Action::StepForward,
-        help: "step",
-        hint: true,
-    },
-    Binding {
-        keys: &[KeyCode::Left, KeyCode::Char('<'), KeyCode::Char(','), KeyCode::Char('h')],
-        action: Action::StepBack,
-        help: "back",
-        hint: true,
-    },
-    Binding { keys: &[KeyCode::Char(']')], action: Action::Faster, help: "faster", hint: true },
-    Binding { keys: &[KeyCode::Char('[')], action: Action::Slower, help: "slower", hint: true },
-    Binding {
-        keys: &[KeyCode::Home, KeyCode::Char('g')],
-        action: Action::First,
-        help: "first step",
-        hint: false,
-    },
-    Binding {
-        keys: &[KeyCode::End, KeyCode::Char('G')],
-        action: Action::Last,
-        help: "last step",
-        hint: false,
-    },
+    bind(&[KeyCode::Char(' ')], Action::TogglePlay, "play/pause", true),
+    bind(
+        &[KeyCode::Right, KeyCode::Char('>'), KeyCode::Char('.'), KeyCode::Char('l')],
+        Action::StepForward,
+        "step",
+        true,
+    ),
+    bind(
+        &[KeyCode::Left, KeyCode::Char('<'), KeyCode::Char(','), KeyCode::Char('h')],
+        Action::StepBack,
+        "back",
+        true,
+    ),
+    bind(&[KeyCode::Char(']')], Action::Faster, "faster", true),
+    bind(&[KeyCode::Char('[')], Action::Slower, "slower", true),
+    bind(&[KeyCode::Home, KeyCode::Char('g')], Action::First, "first step", false),
+    bind(&[KeyCode::End, KeyCode::Char('G')], Action::Last, "last step", false),
     HELP,
     QUIT,
 ];
 
 /// The keys of a driven (practice) episode.
-pub const DRIVE: &[Binding] = &[
-    Binding {
-        keys: &[KeyCode::Up, KeyCode::Char('w')],
-        action: Action::Steer(Heading::North),
-        help: "north",
-        hint: true,
-    },
-    Binding {
-        keys: &[KeyCode::Right, KeyCode::Char('d')],
-        action: Action::Steer(Heading::East),
-        help: "east",
-        hint: true,
-    },
-    Binding {
-        keys: &[KeyCode::Down, KeyCode::Char('s')],
-        action: Action::Steer(Heading::South),
-        help: "south",
-        hint: true,
-    },
-    Binding {
-        keys: &[KeyCode::Left, KeyCode::Char('a')],
-        action: Action::Steer(Heading::West),
-        help: "west",
-        hint: true,
-    },
-    Binding {
-        keys: &[KeyCode::Char(' ')],
-        action: Action::TogglePlay,
-        help: "pause/go on",
-        hint: true,
-    },
+pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE, HELP, QUIT];
+
+/// The study's text screens (instructions, settlements, summary).
+pub const STUDY_TEXT: &[Binding] =
+    &[bind(&[KeyCode::Enter], Action::Confirm, "continue", true), ABORT, HELP, QUIT];
+
+/// Choosing the vehicle to lease.
+pub const STUDY_LEASE: &[Binding] = &[
+    bind(&[KeyCode::Up, KeyCode::Char('k')], Action::SelectPrevious, "previous", true),
+    bind(&[KeyCode::Down, KeyCode::Char('j')], Action::SelectNext, "next", true),
+    bind(&[KeyCode::Enter], Action::Confirm, "lease it", true),
+    ABORT,
     HELP,
     QUIT,
+];
+
+/// Watching an observed episode.
+pub const STUDY_WATCH: &[Binding] = &[PAUSE, ABORT, HELP, QUIT];
+
+/// Driving the practice episode.
+pub const STUDY_PRACTICE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE, ABORT, HELP, QUIT];
+
+/// Answering "abort the study?".
+pub const CONFIRM: &[Binding] = &[
+    bind(&[KeyCode::Char('y'), KeyCode::Enter], Action::Confirm, "yes", true),
+    bind(&[KeyCode::Char('n'), KeyCode::Esc], Action::Decline, "no", true),
 ];
 
 /// The action a key press asks for in `table`; Ctrl-C always quits.
@@ -148,7 +136,8 @@ mod tests {
 
     #[test]
     fn no_key_is_bound_twice() {
-        for table in [REPLAY, DRIVE] {
+        for table in [REPLAY, DRIVE, STUDY_TEXT, STUDY_LEASE, STUDY_WATCH, STUDY_PRACTICE, CONFIRM]
+        {
             let keys: Vec<KeyCode> = table.iter().flat_map(|b| b.keys.iter().copied()).collect();
             for (i, key) in keys.iter().enumerate() {
                 assert!(!keys[i + 1..].contains(key), "{key:?} is bound twice");

@@ -1,0 +1,516 @@
+//! A participant going through a study (the paper's protocol, Appx. B.3): the
+//! instructions, a practice drive, then for each observed episode a (cosmetic) vehicle
+//! lease, the episode, and its settlement on the payout ledger; a summary at the end.
+//!
+//! Progress is saved after every episode, so an aborted or interrupted study resumes at
+//! the next episode with its ledger. Episodes themselves (and their sessions) come from
+//! an [`EpisodeStarter`], so this flow does not know how reactions are recorded.
+
+use std::path::PathBuf;
+
+use super::action::Action;
+use super::controls::Controls;
+use super::episode::EpisodeSnapshot;
+use super::keymap::{Binding, CONFIRM, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH};
+use crate::study::ledger::Entry;
+use crate::study::progress::{Done, Progress, ProgressError, Status};
+use crate::study::protocol::{EpisodePlan, Protocol};
+
+/// Why an episode could not start or be saved.
+pub type EpisodeError = Box<dyn std::error::Error + Send + Sync>;
+
+/// An episode shown during the study (practice or observed), recorded as a session.
+pub trait StudyEpisode {
+    fn update(&mut self, action: Action);
+    fn snapshot(&self) -> EpisodeSnapshot<'_>;
+    /// A line about the reaction source and recording, for the experimenter.
+    fn status(&self) -> String;
+    fn is_finished(&self) -> bool;
+    /// Finalises the session: complete if the episode ran to its end, else aborted.
+    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError>;
+}
+
+/// A finalised episode.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Recorded {
+    pub session: String,
+    pub points: i64,
+}
+
+/// Starts the study's episodes, each as a new session.
+pub trait EpisodeStarter {
+    fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError>;
+    fn observed(
+        &mut self,
+        index: usize,
+        plan: &EpisodePlan,
+        vehicle: &str,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError>;
+}
+
+/// Where the participant is.
+pub enum Stage {
+    Instructions,
+    PracticeIntro,
+    Practice(Box<dyn StudyEpisode>),
+    PracticeDone { points: i64 },
+    Lease { episode: usize, selected: usize },
+    Watching { episode: usize, vehicle: String, run: Box<dyn StudyEpisode> },
+    Settled { entry: Entry },
+    Summary,
+    Aborted,
+}
+
+/// The study flow for one participant.
+pub struct StudyState {
+    protocol: Protocol,
+    progress: Progress,
+    progress_path: PathBuf,
+    starter: Box<dyn EpisodeStarter>,
+    stage: Stage,
+    confirming_abort: bool,
+    /// The last problem (an episode that failed to start or save), shown until the next step.
+    problem: Option<String>,
+    controls: Controls,
+}
+
+impl StudyState {
+    /// Loads the participant's progress (resuming at the next episode) and begins.
+    pub fn new(
+        protocol: Protocol,
+        participant: &str,
+        progress_path: PathBuf,
+        starter: Box<dyn EpisodeStarter>,
+    ) -> Result<Self, ProgressError> {
+        let mut progress = Progress::load_or_new(&progress_path, &protocol.name, participant)?;
+        progress.status = Status::InProgress;
+        let resuming = !progress.episodes.is_empty() || progress.practice.is_some();
+        let stage = if progress.next_episode() >= protocol.episodes.len() {
+            Stage::Summary
+        } else if resuming {
+            Stage::Lease { episode: progress.next_episode(), selected: 0 }
+        } else {
+            Stage::Instructions
+        };
+        Ok(Self {
+            protocol,
+            progress,
+            progress_path,
+            starter,
+            stage,
+            confirming_abort: false,
+            problem: None,
+            controls: Controls::default(),
+        })
+    }
+
+    pub fn update(&mut self, action: Action) {
+        if self.confirming_abort {
+            self.answer_abort(action);
+            return;
+        }
+        if matches!(action, Action::Abort) && self.is_running_study() {
+            self.confirming_abort = true;
+            return;
+        }
+        if matches!(action, Action::Quit) && self.episode_running() && !self.controls.help_shown() {
+            self.confirming_abort = true;
+            return;
+        }
+        if self.controls.apply(action) {
+            return;
+        }
+        let stage = std::mem::replace(&mut self.stage, Stage::Summary);
+        self.stage = self.advance(stage, action);
+    }
+
+    fn advance(&mut self, stage: Stage, action: Action) -> Stage {
+        match (stage, action) {
+            (Stage::Instructions, Action::Confirm) => match self.protocol.practice_seed {
+                Some(_) => Stage::PracticeIntro,
+                None => self.lease(0),
+            },
+            (Stage::PracticeIntro, Action::Confirm) => self.start_practice(),
+            (Stage::Practice(mut run), action) => {
+                run.update(action);
+                if run.is_finished() { self.end_practice(run) } else { Stage::Practice(run) }
+            }
+            (Stage::PracticeDone { .. }, Action::Confirm) => {
+                self.lease(self.progress.next_episode())
+            }
+            (Stage::Lease { episode, selected }, Action::SelectPrevious) => {
+                Stage::Lease { episode, selected: selected.saturating_sub(1) }
+            }
+            (Stage::Lease { episode, selected }, Action::SelectNext) => {
+                let last = self.protocol.vehicles.len().saturating_sub(1);
+                Stage::Lease { episode, selected: (selected + 1).min(last) }
+            }
+            (Stage::Lease { episode, selected }, Action::Confirm) => {
+                self.start_episode(episode, selected)
+            }
+            (Stage::Watching { episode, vehicle, mut run }, action) => {
+                run.update(action);
+                if run.is_finished() {
+                    self.end_episode(episode, vehicle, run)
+                } else {
+                    Stage::Watching { episode, vehicle, run }
+                }
+            }
+            (Stage::Settled { .. }, Action::Confirm) => self.lease(self.progress.next_episode()),
+            (Stage::Summary | Stage::Aborted, Action::Confirm) => {
+                self.controls.apply(Action::Quit);
+                Stage::Summary
+            }
+            (stage, _) => stage,
+        }
+    }
+
+    fn answer_abort(&mut self, action: Action) {
+        match action {
+            Action::Confirm => {
+                self.confirming_abort = false;
+                self.abort();
+            }
+            Action::Decline | Action::Quit | Action::Abort => self.confirming_abort = false,
+            Action::Tick(_) => {
+                let stage = std::mem::replace(&mut self.stage, Stage::Summary);
+                self.stage = self.advance(stage, action);
+            }
+            _ => {}
+        }
+    }
+
+    /// Ends the study now: the running episode's session is finalised as aborted,
+    /// progress is saved, and a later run resumes at the next episode. Also what a
+    /// termination signal does.
+    pub fn abort(&mut self) {
+        let stage = std::mem::replace(&mut self.stage, Stage::Aborted);
+        match stage {
+            Stage::Practice(run) | Stage::Watching { run, .. } => {
+                if let Err(e) = run.finish() {
+                    self.problem =
+                        Some(format!("the aborted episode's session could not be finalised: {e}"));
+                }
+            }
+            Stage::Summary => {
+                self.stage = Stage::Summary;
+                return;
+            }
+            _ => {}
+        }
+        self.progress.status = Status::Aborted;
+        self.save();
+    }
+
+    fn lease(&mut self, episode: usize) -> Stage {
+        if episode >= self.protocol.episodes.len() {
+            self.progress.status = Status::Complete;
+            self.save();
+            Stage::Summary
+        } else {
+            Stage::Lease { episode, selected: 0 }
+        }
+    }
+
+    fn start_practice(&mut self) -> Stage {
+        let seed = self.protocol.practice_seed.unwrap_or_default();
+        match self.starter.practice(seed) {
+            Ok(run) => {
+                self.problem = None;
+                Stage::Practice(run)
+            }
+            Err(e) => {
+                self.problem = Some(format!("the practice episode could not start: {e}"));
+                Stage::PracticeIntro
+            }
+        }
+    }
+
+    fn end_practice(&mut self, run: Box<dyn StudyEpisode>) -> Stage {
+        match run.finish() {
+            Ok(recorded) => {
+                self.progress.practice = Some(recorded.session);
+                self.save();
+                Stage::PracticeDone { points: recorded.points }
+            }
+            Err(e) => {
+                self.problem = Some(format!("the practice session could not be saved: {e}"));
+                Stage::PracticeDone { points: 0 }
+            }
+        }
+    }
+
+    fn start_episode(&mut self, episode: usize, selected: usize) -> Stage {
+        let vehicle = self.protocol.vehicles.get(selected).cloned().unwrap_or_default();
+        let Some(plan) = self.protocol.episodes.get(episode).cloned() else {
+            return self.lease(episode);
+        };
+        match self.starter.observed(episode, &plan, &vehicle) {
+            Ok(run) => {
+                self.problem = None;
+                Stage::Watching { episode, vehicle, run }
+            }
+            Err(e) => {
+                self.problem = Some(format!("episode {} could not start: {e}", episode + 1));
+                Stage::Lease { episode, selected }
+            }
+        }
+    }
+
+    fn end_episode(
+        &mut self,
+        episode: usize,
+        vehicle: String,
+        run: Box<dyn StudyEpisode>,
+    ) -> Stage {
+        match run.finish() {
+            Ok(recorded) => {
+                let done =
+                    Done { episode, session: recorded.session, vehicle, points: recorded.points };
+                let entry = self.progress.settle(done, self.protocol.payout);
+                self.save();
+                Stage::Settled { entry }
+            }
+            Err(e) => {
+                self.problem =
+                    Some(format!("episode {}'s session could not be saved: {e}", episode + 1));
+                self.progress.status = Status::Aborted;
+                self.save();
+                Stage::Aborted
+            }
+        }
+    }
+
+    fn save(&mut self) {
+        if let Err(e) = self.progress.save(&self.progress_path) {
+            self.problem = Some(e.to_string());
+        }
+    }
+
+    fn episode_running(&self) -> bool {
+        matches!(self.stage, Stage::Practice(_) | Stage::Watching { .. })
+    }
+
+    fn is_running_study(&self) -> bool {
+        !matches!(self.stage, Stage::Summary | Stage::Aborted)
+    }
+
+    pub fn stage(&self) -> &Stage {
+        &self.stage
+    }
+
+    pub fn protocol(&self) -> &Protocol {
+        &self.protocol
+    }
+
+    pub fn progress(&self) -> &Progress {
+        &self.progress
+    }
+
+    pub fn balance(&self) -> f64 {
+        self.progress.ledger(self.protocol.payout).balance()
+    }
+
+    pub fn confirming_abort(&self) -> bool {
+        self.confirming_abort
+    }
+
+    pub fn problem(&self) -> Option<&str> {
+        self.problem.as_deref()
+    }
+
+    pub fn help_shown(&self) -> bool {
+        self.controls.help_shown()
+    }
+
+    pub fn should_quit(&self) -> bool {
+        self.controls.should_quit()
+    }
+
+    /// The keys that work now.
+    pub fn keys(&self) -> &'static [Binding] {
+        if self.confirming_abort {
+            return CONFIRM;
+        }
+        match self.stage {
+            Stage::Practice(_) => STUDY_PRACTICE,
+            Stage::Watching { .. } => STUDY_WATCH,
+            Stage::Lease { .. } => STUDY_LEASE,
+            _ => STUDY_TEXT,
+        }
+    }
+
+    /// Whether time matters now (an episode is running).
+    pub fn animating(&self) -> bool {
+        self.episode_running()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::cell::RefCell;
+    use std::path::Path;
+    use std::rc::Rc;
+    use std::time::Duration;
+
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::app::drive::DriveState;
+    use crate::robotaxi::{Env, EpisodeConfig, Heading};
+
+    /// Drives every episode (practice and observed) with the keyboard state and logs
+    /// what the flow asked for, standing in for the session recorder in these tests.
+    struct Driven {
+        state: DriveState,
+        name: String,
+        log: Rc<RefCell<Vec<String>>>,
+    }
+
+    impl StudyEpisode for Driven {
+        fn update(&mut self, action: Action) {
+            self.state.update(action);
+        }
+        fn snapshot(&self) -> EpisodeSnapshot<'_> {
+            self.state.snapshot()
+        }
+        fn status(&self) -> String {
+            "test episode".into()
+        }
+        fn is_finished(&self) -> bool {
+            self.state.is_finished()
+        }
+        fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
+            let finished = self.state.is_finished();
+            let points = self.state.snapshot().total;
+            self.log.borrow_mut().push(format!("finish {} complete={finished}", self.name));
+            Ok(Recorded { session: self.name, points })
+        }
+    }
+
+    struct Starter(Rc<RefCell<Vec<String>>>);
+
+    impl Starter {
+        fn episode(&self, name: String, seed: u64) -> Box<dyn StudyEpisode> {
+            self.0.borrow_mut().push(format!("start {name}"));
+            let env = Env::new(
+                EpisodeConfig { steps: 20, ..EpisodeConfig::STUDY },
+                ChaCha8Rng::seed_from_u64(seed),
+            );
+            Box::new(Driven {
+                state: DriveState::new(name.clone(), env, 10.0),
+                name,
+                log: Rc::clone(&self.0),
+            })
+        }
+    }
+
+    impl EpisodeStarter for Starter {
+        fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+            Ok(self.episode("practice".into(), seed))
+        }
+        fn observed(
+            &mut self,
+            index: usize,
+            _plan: &EpisodePlan,
+            vehicle: &str,
+        ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+            Ok(self.episode(format!("episode{index}-{vehicle}"), index as u64))
+        }
+    }
+
+    const STUDY: &str = "name = \"test study\"\nvehicles = [\"bus\", \"van\"]\n\
+        [[episode]]\nagent = \"mixed\"\n[[episode]]\nagent = \"random\"\n";
+
+    fn study(dir: &Path) -> (StudyState, Rc<RefCell<Vec<String>>>) {
+        let log = Rc::new(RefCell::new(Vec::new()));
+        let protocol = Protocol::parse(STUDY, Path::new(".")).unwrap();
+        let path = Progress::path(dir, "p7");
+        let state =
+            StudyState::new(protocol, "p7", path, Box::new(Starter(Rc::clone(&log)))).unwrap();
+        (state, log)
+    }
+
+    /// Runs the current episode to its end (it waits for a first key to start).
+    fn run_to_end(state: &mut StudyState) {
+        state.update(Action::Steer(Heading::North));
+        for _ in 0..30 {
+            state.update(Action::Tick(Duration::from_millis(100)));
+        }
+    }
+
+    #[test]
+    fn walks_through_practice_leases_episodes_and_the_summary() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut state, log) = study(dir.path());
+        assert!(matches!(state.stage(), Stage::Instructions));
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        assert!(matches!(state.stage(), Stage::Practice(_)));
+        run_to_end(&mut state);
+        assert!(matches!(state.stage(), Stage::PracticeDone { .. }));
+        state.update(Action::Confirm);
+        state.update(Action::SelectNext);
+        state.update(Action::SelectNext);
+        assert!(matches!(state.stage(), Stage::Lease { episode: 0, selected: 1 }));
+        state.update(Action::Confirm);
+        run_to_end(&mut state);
+        let Stage::Settled { entry } = state.stage() else { panic!("settled after the episode") };
+        assert_eq!(entry.vehicle, "van");
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        run_to_end(&mut state);
+        state.update(Action::Confirm);
+        assert!(matches!(state.stage(), Stage::Summary));
+        assert_eq!(state.progress().status, Status::Complete);
+        assert_eq!(
+            *log.borrow(),
+            [
+                "start practice",
+                "finish practice complete=true",
+                "start episode0-van",
+                "finish episode0-van complete=true",
+                "start episode1-bus",
+                "finish episode1-bus complete=true",
+            ]
+        );
+        let expected =
+            12.0 + state.progress().episodes.iter().map(|d| d.points as f64 - 4.0).sum::<f64>();
+        assert!((state.balance() - expected).abs() < 1e-9);
+    }
+
+    #[test]
+    fn abort_keeps_the_session_and_a_new_run_resumes_at_the_next_episode() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut state, log) = study(dir.path());
+        for _ in 0..2 {
+            state.update(Action::Confirm);
+        }
+        run_to_end(&mut state);
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        run_to_end(&mut state);
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        state.update(Action::Steer(Heading::East));
+        state.update(Action::Tick(Duration::from_millis(250)));
+        state.update(Action::Quit);
+        assert!(state.confirming_abort(), "quitting mid-episode asks first");
+        state.update(Action::Decline);
+        assert!(matches!(state.stage(), Stage::Watching { .. }));
+        state.update(Action::Abort);
+        state.update(Action::Confirm);
+        assert!(matches!(state.stage(), Stage::Aborted));
+        assert_eq!(
+            log.borrow().last().map(String::as_str),
+            Some("finish episode1-bus complete=false")
+        );
+        assert_eq!(state.progress().status, Status::Aborted);
+
+        let (resumed, _) = study(dir.path());
+        assert!(matches!(resumed.stage(), Stage::Lease { episode: 1, .. }));
+        assert_eq!(resumed.progress().episodes.len(), 1);
+        assert!((resumed.balance() - state.balance()).abs() < 1e-12);
+    }
+}
