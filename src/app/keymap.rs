@@ -89,6 +89,9 @@ pub const CONFIRM: &[Binding] = &[
     bind(&[KeyCode::Char('n'), KeyCode::Esc], Action::Decline, "no", true),
 ];
 
+/// The keys of a live session (recording).
+pub const LIVE: &[Binding] = &[PAUSE, HELP, Binding { help: "stop and save", ..QUIT }];
+
 /// The action a key press asks for in `table`; Ctrl-C always quits.
 pub fn action_for(table: &[Binding], key: KeyEvent) -> Option<Action> {
     if key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c') {
@@ -136,8 +139,9 @@ mod tests {
 
     #[test]
     fn no_key_is_bound_twice() {
-        for table in [REPLAY, DRIVE, STUDY_TEXT, STUDY_LEASE, STUDY_WATCH, STUDY_PRACTICE, CONFIRM]
-        {
+        let tables =
+            [REPLAY, DRIVE, LIVE, STUDY_TEXT, STUDY_LEASE, STUDY_WATCH, STUDY_PRACTICE, CONFIRM];
+        for table in tables {
             let keys: Vec<KeyCode> = table.iter().flat_map(|b| b.keys.iter().copied()).collect();
             for (i, key) in keys.iter().enumerate() {
                 assert!(!keys[i + 1..].contains(key), "{key:?} is bound twice");
