@@ -6,6 +6,7 @@ mod mapping;
 mod robotaxi;
 mod session;
 mod simulate;
+mod study;
 
 use std::io::Write as _;
 use std::path::Path;
@@ -43,6 +44,8 @@ enum Command {
     Record(session::RecordArgs),
     /// Import, export and check sessions.
     Session(session::SessionArgs),
+    /// Run a study protocol with a participant.
+    Study(study::StudyArgs),
 }
 
 /// How the terminal views look.
@@ -99,6 +102,7 @@ pub fn main() -> ExitCode {
         Some(Command::Predict(args)) => mapping::run(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),
+        Some(Command::Study(args)) => study::run(args, &cli.theme),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {

@@ -43,7 +43,8 @@ fn setup(dir: &std::path::Path, reactions: ReactionPlan) -> LiveSetup {
             StudyAgent::Mixed,
             3,
             EpisodeConfig { steps: 20, ..EpisodeConfig::STUDY },
-        ),
+        )
+        .into(),
         steps_per_second: 20.0,
         reactions,
         tail: Duration::from_millis(300),
@@ -242,5 +243,50 @@ fn an_openface_restart_starts_a_new_segment_with_its_own_clock() {
     assert!(
         finished.dir.join("openface-2.csv").exists()
             && finished.dir.join("arrivals-2.csv").exists()
+    );
+}
+
+#[test]
+fn a_driven_session_waits_for_the_first_arrow_then_records_every_step() {
+    use empathic::robotaxi::Heading;
+    use empathic::robotaxi::verify::verify;
+    use empathic::session::format::EpisodeOrigin;
+    use empathic::session::plan::Feed;
+
+    let dir = tempfile::tempdir().unwrap();
+    let population = Population::new(4, Difficulty::Easy);
+    let reactions = ReactionPlan::Simulated { population, person: 0, session: 0 };
+    let config = EpisodeConfig { steps: 20, ..EpisodeConfig::STUDY };
+    let setup = LiveSetup { episode: Feed::drive(9, config), ..setup(dir.path(), reactions) };
+    let mut live = LiveSession::start(setup, Instant::now()).unwrap();
+    live.update(Action::Tick(Duration::from_secs(1)));
+    assert_eq!(live.position(), (0, 20), "nothing moves before the first arrow key");
+    assert!(!live.is_running());
+    live.update(Action::Steer(Heading::East));
+    assert!(live.is_running());
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut last = Instant::now();
+    let mut turns = Heading::ALL.iter().cycle();
+    while !live.is_complete() {
+        assert!(Instant::now() < deadline, "the session never completed");
+        std::thread::sleep(Duration::from_millis(10));
+        if let Some(&heading) = turns.next() {
+            live.update(Action::Steer(heading));
+        }
+        let now = Instant::now();
+        live.update(Action::Tick(now - last));
+        last = now;
+    }
+    let finished = live.finish("completed").unwrap();
+    assert_eq!((finished.status, finished.summary.steps), (Status::Complete, 20));
+    let session = Session::open(&finished.dir).unwrap();
+    assert_eq!(session.meta.episode_origin, EpisodeOrigin::Driven { seed: 9, steps: 20 });
+    assert_eq!(session.step_count(), 20);
+    assert!(session.frame_count() > 0, "the simulated observer watched the drive");
+    let recording = session.recording();
+    assert_eq!(verify(&recording, config).violations, vec![]);
+    assert_eq!(
+        recording.steps.iter().map(|s| i64::from(s.reward)).sum::<i64>(),
+        finished.summary.total
     );
 }

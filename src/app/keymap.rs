@@ -67,6 +67,10 @@ pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE, HELP, QUIT];
 pub const STUDY_TEXT: &[Binding] =
     &[bind(&[KeyCode::Enter], Action::Confirm, "continue", true), ABORT, HELP, QUIT];
 
+/// The end of a study.
+pub const STUDY_DONE: &[Binding] =
+    &[bind(&[KeyCode::Enter], Action::Confirm, "leave", true), HELP, QUIT];
+
 /// Choosing the vehicle to lease.
 pub const STUDY_LEASE: &[Binding] = &[
     bind(&[KeyCode::Up, KeyCode::Char('k')], Action::SelectPrevious, "previous", true),
@@ -139,8 +143,17 @@ mod tests {
 
     #[test]
     fn no_key_is_bound_twice() {
-        let tables =
-            [REPLAY, DRIVE, LIVE, STUDY_TEXT, STUDY_LEASE, STUDY_WATCH, STUDY_PRACTICE, CONFIRM];
+        let tables = [
+            REPLAY,
+            DRIVE,
+            LIVE,
+            STUDY_TEXT,
+            STUDY_DONE,
+            STUDY_LEASE,
+            STUDY_WATCH,
+            STUDY_PRACTICE,
+            CONFIRM,
+        ];
         for table in tables {
             let keys: Vec<KeyCode> = table.iter().flat_map(|b| b.keys.iter().copied()).collect();
             for (i, key) in keys.iter().enumerate() {

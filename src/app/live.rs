@@ -18,12 +18,13 @@ use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
 use crate::reactions::observer::Population;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;
+use crate::robotaxi::record::RecordedStep;
 use crate::robotaxi::{ObjectKind, Recording};
 use crate::session::clock::{ClockEstimate, ClockEstimator};
 use crate::session::format::{
     ClockSample, ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, rfc3339, round_us,
 };
-use crate::session::plan::ShownEpisode;
+use crate::session::plan::Feed;
 use crate::session::{Recorder, SessionError, name};
 use crate::timeline::{EventKind, TimedEvent};
 
@@ -53,7 +54,7 @@ pub struct LiveSetup {
     pub participant: String,
     pub condition: String,
     pub notes: String,
-    pub episode: ShownEpisode,
+    pub episode: Feed,
     pub steps_per_second: f64,
     pub reactions: ReactionPlan,
     /// How long reactions are still recorded after the last step.
@@ -117,8 +118,9 @@ pub struct Finished {
 pub struct LiveSession {
     title: String,
     recorder: Recorder,
-    episode: ShownEpisode,
+    episode: Feed,
     /// Per block: what the observer is told when it is shown (times in blocks).
+    /// A driven episode's cues are added as its steps are taken.
     cues: Vec<Vec<EventKind>>,
     /// The block on screen.
     shown: usize,
@@ -157,9 +159,10 @@ impl LiveSession {
             .ok()
             .filter(|p| !p.is_zero())
             .ok_or(SessionError::BadPace(setup.steps_per_second))?;
-        if setup.episode.recording.steps.is_empty() {
+        let shown = setup.episode.shown();
+        if shown.recording.steps.is_empty() {
             return Err(SessionError::Invalid {
-                file: setup.episode.id.clone().into(),
+                file: shown.id.clone().into(),
                 problem: "the episode has no field to show".to_owned(),
             });
         }
@@ -168,7 +171,7 @@ impl LiveSession {
                 name::check("session name", custom)?;
                 custom.clone()
             }
-            None => name::derived(&[&setup.participant, &setup.episode.id]),
+            None => name::derived(&[&setup.participant, &shown.id]),
         };
         let started_unix_ms = SystemTime::now()
             .duration_since(UNIX_EPOCH)
@@ -177,13 +180,15 @@ impl LiveSession {
         let meta = session_meta(&setup, origin.clone(), started_unix_ms);
         let mut recorder = Recorder::create(&setup.sessions_dir, &base, meta)?;
         let (source, observer) = start_source(&setup.reactions);
-        let first = setup.episode.timeline_step_at(0, 0.0, Some(started_unix_ms));
+        let first = shown.timeline_step_at(0, 0.0, Some(started_unix_ms));
         if let Some(step) = &first {
             recorder.step(step)?;
         }
         recorder.flush()?;
-        let cues = cues(&setup.episode.recording);
-        let title = format!("{} · {}", setup.participant, setup.episode.id);
+        let cues =
+            if setup.episode.is_driven() { vec![Vec::new()] } else { cues(&shown.recording) };
+        let title = format!("{} · {}", setup.participant, shown.id);
+        let running = !setup.episode.is_driven();
         let mut session = Self {
             title,
             recorder,
@@ -193,7 +198,7 @@ impl LiveSession {
             total: 0,
             steps_per_second: setup.steps_per_second,
             period,
-            running: true,
+            running,
             elapsed: Duration::ZERO,
             since_step: Duration::ZERO,
             finished_at: None,
@@ -224,6 +229,10 @@ impl LiveSession {
             Action::TogglePlay => {
                 self.running = !self.running && !self.episode_over() && self.failure.is_none();
             }
+            Action::Steer(heading) if self.episode.is_driven() => {
+                self.episode.steer(heading);
+                self.running = !self.episode_over() && self.failure.is_none();
+            }
             Action::Tick(elapsed) => self.tick(elapsed),
             _ => {}
         }
@@ -245,7 +254,7 @@ impl LiveSession {
     }
 
     fn last_block(&self) -> usize {
-        self.episode.recording.steps.len().saturating_sub(1)
+        self.episode.last_block()
     }
 
     fn episode_over(&self) -> bool {
@@ -254,7 +263,15 @@ impl LiveSession {
 
     fn show(&mut self, index: usize) {
         let t = self.elapsed.as_secs_f64();
-        let Some(step) = self.episode.timeline_step_at(index, t, Some(self.started_unix_ms)) else {
+        if self.episode.is_driven() {
+            self.episode.reach(index);
+            let recording = &self.episode.shown().recording;
+            if let [.., before, after] = recording.steps.as_slice() {
+                self.cues.push(driven_cues(before, after));
+            }
+        }
+        let shown = self.episode.shown();
+        let Some(step) = shown.timeline_step_at(index, t, Some(self.started_unix_ms)) else {
             return;
         };
         let written = self.recorder.step(&step);
@@ -438,9 +455,9 @@ impl LiveSession {
     }
 
     fn episode_snapshot(&self) -> EpisodeSnapshot<'_> {
-        let recording = &self.episode.recording;
-        // `start` refused episodes without blocks, and `shown` never passes the last.
-        let block = &recording.steps[self.shown.min(self.last_block())];
+        let recording = &self.episode.shown().recording;
+        // `start` refused episodes without blocks, and `shown` never passes the blocks known.
+        let block = &recording.steps[self.shown.min(recording.steps.len() - 1)];
         let rewards = recording.episode_config().rewards;
         let taken = ObjectKind::ALL
             .into_iter()
@@ -452,6 +469,8 @@ impl LiveSession {
         let steps_per_second = self.steps_per_second;
         let playback = if self.episode_over() {
             Playback::Finished
+        } else if self.running && self.episode.is_driven() {
+            Playback::Driving { steps_per_second }
         } else if self.running {
             Playback::Playing { steps_per_second }
         } else {
@@ -478,9 +497,10 @@ impl LiveSession {
         self.source = None;
         self.observer = None;
         let status = if self.episode_over() { Status::Complete } else { Status::Aborted };
+        let recording = &self.episode.shown().recording;
         let shown = Recording {
-            steps: self.episode.recording.steps[..=self.shown.min(self.last_block())].to_vec(),
-            ..self.episode.recording.clone()
+            steps: recording.steps[..=self.shown.min(recording.steps.len() - 1)].to_vec(),
+            ..recording.clone()
         };
         let summary = Summary::of(&shown, shown.episode_config().rewards);
         let end = EndNote { reason: reason.to_owned(), steps: summary.steps, total: summary.total };
@@ -504,6 +524,14 @@ fn cues(recording: &Recording) -> Vec<Vec<EventKind>> {
         }
     }
     cues
+}
+
+/// What a person sees happen in a step of a driven episode: its reward (nobody
+/// knows ahead where a person will steer, so there are no approach cues).
+fn driven_cues(before: &RecordedStep, after: &RecordedStep) -> Vec<EventKind> {
+    let reward = (after.reward != 0).then(|| EventKind::Reward { value: f64::from(after.reward) });
+    let replanned = after.policy != before.policy && before.reward == 0 && after.policy.is_some();
+    reward.into_iter().chain(replanned.then_some(EventKind::PlanChange)).collect()
 }
 
 /// The events block `index` shows at session time `now`; an approach names when the
@@ -561,7 +589,7 @@ fn session_meta(setup: &LiveSetup, reactions: ReactionOrigin, started_unix_ms: u
         started_unix_ms: Some(started_unix_ms),
         steps_per_second: Some(setup.steps_per_second),
         notes: setup.notes.clone(),
-        ..SessionMeta::new(&setup.participant, &setup.episode, reactions, clock)
+        ..SessionMeta::new(&setup.participant, setup.episode.shown(), reactions, clock)
     }
 }
 
@@ -570,6 +598,7 @@ mod tests {
     use super::*;
     use crate::robotaxi::EpisodeConfig;
     use crate::robotaxi::episode::steady_step_times;
+    use crate::session::plan::ShownEpisode;
     use crate::study::protocol::StudyAgent;
 
     #[test]

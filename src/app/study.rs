@@ -10,8 +10,10 @@ use std::path::PathBuf;
 
 use super::action::Action;
 use super::controls::Controls;
-use super::episode::EpisodeSnapshot;
-use super::keymap::{Binding, CONFIRM, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH};
+use super::keymap::{
+    Binding, CONFIRM, STUDY_DONE, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH,
+};
+use super::live::{LiveSession, LiveSnapshot};
 use crate::study::ledger::Entry;
 use crate::study::progress::{Done, Progress, ProgressError, Status};
 use crate::study::protocol::{EpisodePlan, Protocol};
@@ -22,12 +24,34 @@ pub type EpisodeError = Box<dyn std::error::Error + Send + Sync>;
 /// An episode shown during the study (practice or observed), recorded as a session.
 pub trait StudyEpisode {
     fn update(&mut self, action: Action);
-    fn snapshot(&self) -> EpisodeSnapshot<'_>;
-    /// A line about the reaction source and recording, for the experimenter.
-    fn status(&self) -> String;
+    /// The episode, the reaction source and the recording, for the view.
+    fn snapshot(&self) -> LiveSnapshot<'_>;
+    /// The episode is over and its session recorded to the end.
     fn is_finished(&self) -> bool;
     /// Finalises the session: complete if the episode ran to its end, else aborted.
     fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError>;
+}
+
+impl StudyEpisode for LiveSession {
+    fn update(&mut self, action: Action) {
+        LiveSession::update(self, action);
+    }
+
+    fn snapshot(&self) -> LiveSnapshot<'_> {
+        LiveSession::snapshot(self)
+    }
+
+    fn is_finished(&self) -> bool {
+        self.is_complete()
+    }
+
+    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
+        let reason = if self.is_complete() { "completed" } else { "the study was aborted" };
+        let finished = LiveSession::finish(*self, reason)?;
+        let session =
+            finished.dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        Ok(Recorded { session, points: finished.summary.total })
+    }
 }
 
 /// A finalised episode.
@@ -336,6 +360,7 @@ impl StudyState {
             Stage::Practice(_) => STUDY_PRACTICE,
             Stage::Watching { .. } => STUDY_WATCH,
             Stage::Lease { .. } => STUDY_LEASE,
+            Stage::Summary | Stage::Aborted => STUDY_DONE,
             _ => STUDY_TEXT,
         }
     }
@@ -353,71 +378,68 @@ mod tests {
     use std::rc::Rc;
     use std::time::Duration;
 
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
+    use std::time::Instant;
 
     use super::*;
-    use crate::app::drive::DriveState;
-    use crate::robotaxi::{Env, EpisodeConfig, Heading};
+    use crate::app::live::{LiveSetup, ReactionPlan};
+    use crate::reactions::observer::{Difficulty, Population};
+    use crate::robotaxi::{EpisodeConfig, Heading};
+    use crate::session::Session;
+    use crate::session::format::Status as SessionStatus;
+    use crate::session::plan::{Feed, ShownEpisode};
 
-    /// Drives every episode (practice and observed) with the keyboard state and logs
-    /// what the flow asked for, standing in for the session recorder in these tests.
-    struct Driven {
-        state: DriveState,
-        name: String,
+    /// Starts real live sessions (simulated observer) in a temporary folder, logging
+    /// what the flow asked for.
+    struct Starter {
+        dir: PathBuf,
         log: Rc<RefCell<Vec<String>>>,
     }
 
-    impl StudyEpisode for Driven {
-        fn update(&mut self, action: Action) {
-            self.state.update(action);
-        }
-        fn snapshot(&self) -> EpisodeSnapshot<'_> {
-            self.state.snapshot()
-        }
-        fn status(&self) -> String {
-            "test episode".into()
-        }
-        fn is_finished(&self) -> bool {
-            self.state.is_finished()
-        }
-        fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
-            let finished = self.state.is_finished();
-            let points = self.state.snapshot().total;
-            self.log.borrow_mut().push(format!("finish {} complete={finished}", self.name));
-            Ok(Recorded { session: self.name, points })
-        }
-    }
-
-    struct Starter(Rc<RefCell<Vec<String>>>);
-
     impl Starter {
-        fn episode(&self, name: String, seed: u64) -> Box<dyn StudyEpisode> {
-            self.0.borrow_mut().push(format!("start {name}"));
-            let env = Env::new(
-                EpisodeConfig { steps: 20, ..EpisodeConfig::STUDY },
-                ChaCha8Rng::seed_from_u64(seed),
-            );
-            Box::new(Driven {
-                state: DriveState::new(name.clone(), env, 10.0),
-                name,
-                log: Rc::clone(&self.0),
-            })
+        fn start(
+            &self,
+            name: String,
+            episode: Feed,
+        ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+            self.log.borrow_mut().push(format!("start {name}"));
+            let population = Population::new(1, Difficulty::Easy);
+            let setup = LiveSetup {
+                sessions_dir: self.dir.clone(),
+                name: Some(name),
+                participant: "p7".into(),
+                condition: "observe".into(),
+                notes: String::new(),
+                episode,
+                steps_per_second: 10.0,
+                reactions: ReactionPlan::Simulated { population, person: 0, session: 0 },
+                tail: Duration::from_millis(200),
+            };
+            Ok(Box::new(LiveSession::start(setup, Instant::now())?))
         }
     }
 
     impl EpisodeStarter for Starter {
         fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-            Ok(self.episode("practice".into(), seed))
+            self.start("p7-practice".into(), Feed::drive(seed, config()))
         }
         fn observed(
             &mut self,
             index: usize,
-            _plan: &EpisodePlan,
+            plan: &EpisodePlan,
             vehicle: &str,
         ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-            Ok(self.episode(format!("episode{index}-{vehicle}"), index as u64))
+            let EpisodePlan::Agent { agent, seed } = plan else {
+                panic!("the test study plays agents")
+            };
+            self.start(
+                format!("p7-episode{index}-{vehicle}"),
+                ShownEpisode::play(*agent, *seed, config()).into(),
+            )
         }
+    }
+
+    fn config() -> EpisodeConfig {
+        EpisodeConfig { steps: 12, ..EpisodeConfig::STUDY }
     }
 
     const STUDY: &str = "name = \"test study\"\nvehicles = [\"bus\", \"van\"]\n\
@@ -427,15 +449,15 @@ mod tests {
         let log = Rc::new(RefCell::new(Vec::new()));
         let protocol = Protocol::parse(STUDY, Path::new(".")).unwrap();
         let path = Progress::path(dir, "p7");
-        let state =
-            StudyState::new(protocol, "p7", path, Box::new(Starter(Rc::clone(&log)))).unwrap();
+        let starter = Starter { dir: dir.to_owned(), log: Rc::clone(&log) };
+        let state = StudyState::new(protocol, "p7", path, Box::new(starter)).unwrap();
         (state, log)
     }
 
-    /// Runs the current episode to its end (it waits for a first key to start).
+    /// Runs the current episode to its end (a driven one waits for a first key).
     fn run_to_end(state: &mut StudyState) {
         state.update(Action::Steer(Heading::North));
-        for _ in 0..30 {
+        for _ in 0..20 {
             state.update(Action::Tick(Duration::from_millis(100)));
         }
     }
@@ -466,15 +488,13 @@ mod tests {
         assert_eq!(state.progress().status, Status::Complete);
         assert_eq!(
             *log.borrow(),
-            [
-                "start practice",
-                "finish practice complete=true",
-                "start episode0-van",
-                "finish episode0-van complete=true",
-                "start episode1-bus",
-                "finish episode1-bus complete=true",
-            ]
+            ["start p7-practice", "start p7-episode0-van", "start p7-episode1-bus"]
         );
+        for name in ["p7-practice", "p7-episode0-van", "p7-episode1-bus"] {
+            let session = Session::open(&dir.path().join(name)).unwrap();
+            assert_eq!(session.meta.status, SessionStatus::Complete, "{name}");
+            assert_eq!(session.step_count(), 12, "{name}");
+        }
         let expected =
             12.0 + state.progress().episodes.iter().map(|d| d.points as f64 - 4.0).sum::<f64>();
         assert!((state.balance() - expected).abs() < 1e-9);
@@ -502,10 +522,9 @@ mod tests {
         state.update(Action::Abort);
         state.update(Action::Confirm);
         assert!(matches!(state.stage(), Stage::Aborted));
-        assert_eq!(
-            log.borrow().last().map(String::as_str),
-            Some("finish episode1-bus complete=false")
-        );
+        assert_eq!(log.borrow().last().map(String::as_str), Some("start p7-episode1-bus"));
+        let aborted = Session::open(&dir.path().join("p7-episode1-bus")).unwrap();
+        assert_eq!(aborted.meta.status, SessionStatus::Aborted);
         assert_eq!(state.progress().status, Status::Aborted);
 
         let (resumed, _) = study(dir.path());

@@ -318,7 +318,7 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         participant: args.participant.clone(),
         condition: args.condition.clone(),
         notes: args.notes.clone(),
-        episode,
+        episode: episode.into(),
         steps_per_second: args.pace,
         reactions,
         tail: Duration::from_secs_f64(args.tail),
@@ -341,18 +341,19 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         let reason = headless(&mut live, start, &stop);
         live.finish(reason)?
     } else {
-        let mut screen = LiveScreen { live, theme: theme.load()?, last_tick: start };
+        let mut screen =
+            LiveScreen { clocked: WallClocked::new(live, start), theme: theme.load()? };
         let outcome = terminal::run(&mut screen);
-        let reason = if screen.live.is_complete() {
+        let reason = if screen.clocked.live.is_complete() {
             "completed"
-        } else if screen.live.should_quit() {
+        } else if screen.clocked.live.should_quit() {
             "stopped by the user"
-        } else if screen.live.failure().is_some() {
+        } else if screen.clocked.live.failure().is_some() {
             "recording failed"
         } else {
             "stopped by a signal"
         };
-        let finished = screen.live.finish(reason)?;
+        let finished = screen.clocked.live.finish(reason)?;
         outcome.context("running the terminal view")?;
         finished
     };
@@ -426,21 +427,20 @@ fn progress_line(live: &LiveSession) -> String {
     )
 }
 
-/// A live session in the terminal.
-struct LiveScreen {
-    live: LiveSession,
-    theme: Theme,
-    /// Ticks are measured from the session's start, not from when the terminal was
-    /// ready, so the session clock is the clock reaction arrivals are timed on.
+/// A live session ticked by the wall clock since its own start, so its steps and the
+/// reaction arrivals share one clock whenever in the event loop it began.
+pub(super) struct WallClocked {
+    pub(super) live: LiveSession,
     last_tick: Instant,
 }
 
-impl Screen for LiveScreen {
-    fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        keymap::action_for(LIVE, key)
+impl WallClocked {
+    /// `start` is the instant the session was started with.
+    pub(super) fn new(live: LiveSession, start: Instant) -> Self {
+        Self { live, last_tick: start }
     }
 
-    fn update(&mut self, action: Action) {
+    pub(super) fn update(&mut self, action: Action) {
         if let Action::Tick(_) = action {
             let now = Instant::now();
             self.live.update(Action::Tick(now - self.last_tick));
@@ -449,14 +449,30 @@ impl Screen for LiveScreen {
             self.live.update(action);
         }
     }
+}
+
+/// A live session in the terminal.
+struct LiveScreen {
+    clocked: WallClocked,
+    theme: Theme,
+}
+
+impl Screen for LiveScreen {
+    fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        keymap::action_for(LIVE, key)
+    }
+
+    fn update(&mut self, action: Action) {
+        self.clocked.update(action);
+    }
 
     fn draw(&self, frame: &mut Frame) {
-        let view = LiveView { snapshot: self.live.snapshot(), theme: &self.theme };
+        let view = LiveView { snapshot: self.clocked.live.snapshot(), theme: &self.theme };
         frame.render_widget(view, frame.area());
     }
 
     fn should_quit(&self) -> bool {
-        self.live.should_quit() || self.live.is_complete()
+        self.clocked.live.should_quit() || self.clocked.live.is_complete()
     }
 
     fn animating(&self) -> bool {

@@ -29,7 +29,7 @@ pub fn seeded_rngs(seed: u64, index: u64) -> (ChaCha8Rng, ChaCha8Rng) {
 
 /// An episode in progress: the environment, the agent driving it, and the record so
 /// far (live sessions step it on a clock; [`play`] runs it to the end).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct EpisodeRunner<A> {
     env: Env,
     agent: A,

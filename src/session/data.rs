@@ -8,6 +8,7 @@
 
 use serde::Serialize;
 
+use super::format::EpisodeOrigin;
 use super::open::Session;
 use crate::reactions::annotations::Annotations;
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
@@ -176,7 +177,12 @@ impl Session {
 
     /// Why the session cannot be trained on, if it cannot.
     pub fn untrainable(&self) -> Option<String> {
-        if self.frame_count() == 0 {
+        if matches!(self.meta.episode_origin, EpisodeOrigin::Driven { .. }) {
+            Some(
+                "it is a practice drive: reactions to one's own driving are not training data"
+                    .to_owned(),
+            )
+        } else if self.frame_count() == 0 {
             Some("it has no reaction frames".to_owned())
         } else if self.offset_s().is_none() {
             Some("its reactions cannot be placed in time (no arrival times, no offset)".to_owned())

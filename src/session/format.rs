@@ -128,6 +128,8 @@ pub enum EpisodeOrigin {
     Agent { agent: StudyAgent, seed: u64, steps: u32 },
     /// A legacy `.record` file was played back.
     Recorded { file: String },
+    /// A person drove it with the arrow keys on the field of this seed (practice).
+    Driven { seed: u64, steps: u32 },
 }
 
 /// Who or what produced the reactions.

@@ -8,8 +8,8 @@ use super::format::{EpisodeOrigin, TimelineStep};
 use crate::robotaxi::dynamics::resolve_move;
 use crate::robotaxi::episode::{self, EpisodeRunner};
 use crate::robotaxi::{
-    Action, Agent, Env, EpisodeConfig, Field, MixedAgent, PseudoOptimalAgent, RandomAgent,
-    Recording, StepOutcome,
+    Action, Agent, Env, EpisodeConfig, Field, Heading, KeyboardDriver, MixedAgent,
+    PseudoOptimalAgent, RandomAgent, Recording, StepOutcome,
 };
 use crate::study::protocol::{EpisodePlan, StudyAgent};
 
@@ -48,10 +48,7 @@ impl ShownEpisode {
             StudyAgent::ParkedCar => Box::new(PseudoOptimalAgent::new(2)),
             StudyAgent::Random => Box::new(RandomAgent::new(agent_rng)),
         };
-        let mut runner = EpisodeRunner::new(
-            Env::new(config, env_rng),
-            ActionLog { agent: agent_box, actions: vec![None] },
-        );
+        let mut runner = EpisodeRunner::new(Env::new(config, env_rng), ActionLog::new(agent_box));
         while runner.step().is_some() {}
         let actions = runner.agent().actions.clone();
         Self {
@@ -117,6 +114,83 @@ impl ShownEpisode {
     }
 }
 
+/// The episode of a live session: shown from a finished episode, or stepped as it is
+/// shown because someone decides while watching (a person at the keyboard).
+#[derive(Debug, Clone)]
+pub struct Feed(Inner);
+
+#[derive(Debug, Clone)]
+enum Inner {
+    Shown(ShownEpisode),
+    Driven {
+        /// The blocks and actions so far (the episode grows as it is driven).
+        shown: ShownEpisode,
+        runner: Box<EpisodeRunner<ActionLog<KeyboardDriver>>>,
+    },
+}
+
+impl From<ShownEpisode> for Feed {
+    fn from(shown: ShownEpisode) -> Self {
+        Self(Inner::Shown(shown))
+    }
+}
+
+impl Feed {
+    /// A practice episode driven with the arrow keys, on the field of `seed`.
+    pub fn drive(seed: u64, config: EpisodeConfig) -> Self {
+        let (env_rng, _) = episode::seeded_rngs(seed, 0);
+        let runner = Box::new(EpisodeRunner::new(
+            Env::new(config, env_rng),
+            ActionLog::new(KeyboardDriver::default()),
+        ));
+        let shown = ShownEpisode {
+            id: format!("practice-seed{seed}"),
+            origin: EpisodeOrigin::Driven { seed, steps: config.steps },
+            recording: runner.recording().clone(),
+            actions: vec![None],
+        };
+        Self(Inner::Driven { shown, runner })
+    }
+
+    /// The episode's name, origin and the blocks known so far.
+    pub fn shown(&self) -> &ShownEpisode {
+        match &self.0 {
+            Inner::Shown(shown) | Inner::Driven { shown, .. } => shown,
+        }
+    }
+
+    /// Whether someone at the keyboard decides the steps.
+    pub fn is_driven(&self) -> bool {
+        matches!(self.0, Inner::Driven { .. })
+    }
+
+    /// The last block the episode will have.
+    pub fn last_block(&self) -> usize {
+        match &self.0 {
+            Inner::Shown(shown) => shown.recording.steps.len().saturating_sub(1),
+            Inner::Driven { shown, .. } => shown.recording.step_limit as usize,
+        }
+    }
+
+    /// Makes block `index` known: a driven episode takes its next step.
+    pub fn reach(&mut self, index: usize) {
+        if let Inner::Driven { shown, runner } = &mut self.0 {
+            while shown.recording.steps.len() <= index {
+                let Some(block) = runner.step() else { break };
+                shown.recording.steps.push(block.clone());
+                shown.actions.push(runner.agent().actions.last().copied().flatten());
+            }
+        }
+    }
+
+    /// Steers a driven episode; the last arrow before a step decides it.
+    pub fn steer(&mut self, heading: Heading) {
+        if let Inner::Driven { runner, .. } = &mut self.0 {
+            runner.agent_mut().agent.steer(heading);
+        }
+    }
+}
+
 /// The command-line and file name of an agent.
 pub fn agent_name(agent: StudyAgent) -> &'static str {
     match agent {
@@ -142,12 +216,19 @@ fn inferred_action(before: &Field, after: &Field) -> Option<Action> {
 }
 
 /// Passes an agent through, noting the action of every step.
-struct ActionLog {
-    agent: Box<dyn Agent>,
+#[derive(Debug, Clone)]
+struct ActionLog<A> {
+    agent: A,
     actions: Vec<Option<Action>>,
 }
 
-impl Agent for ActionLog {
+impl<A> ActionLog<A> {
+    fn new(agent: A) -> Self {
+        Self { agent, actions: vec![None] }
+    }
+}
+
+impl<A: Agent> Agent for ActionLog<A> {
     fn act(&mut self, field: &Field) -> Action {
         self.agent.act(field)
     }

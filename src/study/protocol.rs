@@ -30,6 +30,7 @@ struct RawProtocol {
     #[serde(default, rename = "episode")]
     episodes: Vec<RawEpisode>,
     steps_per_second: Option<f64>,
+    steps: Option<u32>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -191,6 +192,10 @@ impl RawProtocol {
                 "steps_per_second = {steps_per_second} must be between 0.05 and 50"
             ));
         }
+        let steps = self.steps.unwrap_or(EpisodeConfig::STUDY.steps);
+        if !(1..=10_000).contains(&steps) {
+            return Err(format!("steps = {steps} must be between 1 and 10000"));
+        }
         let practice = self.practice.unwrap_or(RawPractice { seed: None, enabled: None });
         let practice_seed = practice.enabled.unwrap_or(true).then_some(practice.seed.unwrap_or(0));
         Ok(Protocol {
@@ -201,7 +206,7 @@ impl RawProtocol {
             practice_seed,
             episodes,
             steps_per_second,
-            config: EpisodeConfig::STUDY,
+            config: EpisodeConfig { steps, ..EpisodeConfig::STUDY },
         })
     }
 }
@@ -273,6 +278,7 @@ mod tests {
             ),
             ("name = \"x\"\n", "no [[episode]]"),
             ("steps_per_second = 0\n[[episode]]\nagent = \"mixed\"\n", "steps_per_second = 0"),
+            ("steps = 0\n[[episode]]\nagent = \"mixed\"\n", "steps = 0"),
             ("vehicles = []\n[[episode]]\nagent = \"mixed\"\n", "vehicles"),
         ];
         for (text, expected) in cases {

@@ -45,8 +45,10 @@ impl Widget for EpisodeView<'_> {
             TooSmall { needed: MIN_SIZE, theme: self.theme }.render(area, buf);
             return;
         }
+        // Views that draw their own hints (a study) pass no keys and get the row back.
+        let hint_rows = u16::from(!self.keys.is_empty());
         let [main, hints] =
-            Layout::vertical([Constraint::Min(0), Constraint::Length(1)]).areas(area);
+            Layout::vertical([Constraint::Min(0), Constraint::Length(hint_rows)]).areas(area);
         let [field_area, side] =
             Layout::horizontal([Constraint::Min(0), Constraint::Length(PANEL_WIDTH)]).areas(main);
         let title = Line::from(vec![

@@ -46,6 +46,22 @@ impl Widget for LiveView<'_> {
         let help = self.snapshot.help.then_some("Live session keys");
         EpisodeView { snapshot: self.snapshot.episode, keys: LIVE, help, theme: self.theme }
             .render(episode_area, buf);
+        LiveStatus { snapshot: self.snapshot, theme: self.theme }.render(status_area, buf);
+    }
+}
+
+/// The two status lines of a live session: recording state and session, then how the
+/// reaction source is doing (or why recording failed).
+pub struct LiveStatus<'a> {
+    pub snapshot: LiveSnapshot<'a>,
+    pub theme: &'a Theme,
+}
+
+/// Rows the status takes.
+pub const STATUS_ROWS: u16 = STATUS_HEIGHT;
+
+impl Widget for LiveStatus<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
         let second = match self.snapshot.recording {
             RecordingState::Failed(error) => {
                 Line::from(Span::styled(format!(" {error}"), self.theme.warning))
@@ -53,11 +69,11 @@ impl Widget for LiveView<'_> {
             _ => self.source_line(self.snapshot.source),
         };
         let lines = vec![self.recording_line(), second];
-        Paragraph::new(lines).render(status_area, buf);
+        Paragraph::new(lines).render(area, buf);
     }
 }
 
-impl LiveView<'_> {
+impl LiveStatus<'_> {
     fn recording_line(&self) -> Line<'static> {
         let theme = self.theme;
         let (mark, style) = match self.snapshot.recording {

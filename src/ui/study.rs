@@ -7,13 +7,14 @@ use ratatui::text::{Line, Span, Text};
 use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 
 use super::episode::{EpisodeView, MIN_SIZE as EPISODE_MIN_SIZE};
+use super::live::{LiveStatus, STATUS_ROWS};
 use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::study::{Stage, StudyEpisode, StudyState};
 use crate::study::ledger::Entry;
 
 /// The smallest terminal the study works in.
-pub const MIN_SIZE: (u16, u16) = (EPISODE_MIN_SIZE.0, EPISODE_MIN_SIZE.1 + 3);
+pub const MIN_SIZE: (u16, u16) = (EPISODE_MIN_SIZE.0, EPISODE_MIN_SIZE.1 + STATUS_ROWS + 2);
 
 /// Draws a [`StudyState`].
 ///
@@ -21,7 +22,8 @@ pub const MIN_SIZE: (u16, u16) = (EPISODE_MIN_SIZE.0, EPISODE_MIN_SIZE.1 + 3);
 /// ┌ Study name · participant ───────────── balance $12.00 ┐
 /// │  the stage: text, a vehicle list, or the episode view  │
 /// └────────────────────────────────────────────────────────┘
-///  status of the reaction source (during episodes)
+///  recording and reaction-source status (during episodes, 2 rows)
+///  a problem, if any
 ///  hint line (keys)
 /// ```
 pub struct StudyView<'a> {
@@ -35,9 +37,13 @@ impl Widget for StudyView<'_> {
             TooSmall { needed: MIN_SIZE, theme: self.theme }.render(area, buf);
             return;
         }
-        let [main, problem, hints] =
-            Layout::vertical([Constraint::Min(0), Constraint::Length(1), Constraint::Length(1)])
-                .areas(area);
+        let problem_rows = u16::from(self.state.problem().is_some());
+        let [main, problem, hints] = Layout::vertical([
+            Constraint::Min(0),
+            Constraint::Length(problem_rows),
+            Constraint::Length(1),
+        ])
+        .areas(area);
         match self.state.stage() {
             Stage::Practice(run) | Stage::Watching { run, .. } => {
                 self.episode(run.as_ref(), main, buf);
@@ -61,15 +67,12 @@ impl Widget for StudyView<'_> {
 impl StudyView<'_> {
     fn episode(&self, run: &dyn StudyEpisode, area: Rect, buf: &mut Buffer) {
         let [view, status] =
-            Layout::vertical([Constraint::Min(0), Constraint::Length(1)]).areas(area);
+            Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
+        let snapshot = run.snapshot();
         // The episode view's own hint line is replaced by the study's below.
-        EpisodeView { snapshot: run.snapshot(), keys: &[], help: None, theme: self.theme }
+        EpisodeView { snapshot: snapshot.episode, keys: &[], help: None, theme: self.theme }
             .render(view, buf);
-        let status_line = Line::from(vec![
-            Span::styled(format!(" balance ${:.2}  ", self.state.balance()), self.theme.value),
-            Span::styled(run.status(), self.theme.dim),
-        ]);
-        Paragraph::new(status_line).render(status, buf);
+        LiveStatus { snapshot, theme: self.theme }.render(status, buf);
     }
 
     fn text_screen(&self, stage: &Stage, area: Rect, buf: &mut Buffer) {
@@ -181,14 +184,17 @@ impl StudyView<'_> {
         )));
         lines.push(Line::default());
         lines.push(Line::from(Span::styled(
-            format!("Your {} earned ${earned:+.2}.", entry.vehicle),
+            format!("Your {} earned {}.", entry.vehicle, signed_dollars(earned)),
             theme.text,
         )));
         lines.push(Line::from(Span::styled(
             format!("Lease: -${:.2}", payout.lease_cost),
             theme.text,
         )));
-        lines.push(Line::from(Span::styled(format!("This session: ${:+.2}", entry.net), style)));
+        lines.push(Line::from(Span::styled(
+            format!("This session: {}", signed_dollars(entry.net)),
+            style,
+        )));
         lines.push(Line::from(Span::styled(
             format!("Your balance: ${:.2}", entry.balance),
             theme.value,
@@ -201,7 +207,11 @@ impl StudyView<'_> {
         let theme = self.theme;
         let progress = self.state.progress();
         let ledger = progress.ledger(self.state.protocol().payout);
-        let title = if aborted { "The study was stopped" } else { "Thank you! The study is over" };
+        let (title, balance) = if aborted {
+            ("The study was stopped", "Balance so far")
+        } else {
+            ("Thank you! The study is over", "Final payout")
+        };
         lines.push(Line::from(Span::styled(title, theme.title)));
         lines.push(Line::default());
         lines.push(Line::from(Span::styled(
@@ -218,11 +228,11 @@ impl StudyView<'_> {
                     ),
                     theme.text,
                 ),
-                Span::styled(format!("${:+.2}", entry.net), style),
+                Span::styled(signed_dollars(entry.net), style),
             ]));
         }
         lines.push(Line::from(Span::styled(
-            format!("Final payout: ${:.2}", ledger.balance()),
+            format!("{balance}: ${:.2}", ledger.balance()),
             theme.value,
         )));
         lines.push(Line::default());
@@ -255,4 +265,10 @@ impl StudyView<'_> {
         let block = Block::bordered().border_style(self.theme.warning);
         Paragraph::new(lines).block(block).render(popup, buf);
     }
+}
+
+/// `+$18.00`, `-$4.00`.
+fn signed_dollars(amount: f64) -> String {
+    let sign = if amount < 0.0 { '-' } else { '+' };
+    format!("{sign}${:.2}", amount.abs())
 }

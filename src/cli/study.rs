@@ -1,0 +1,266 @@
+//! `empathic study run`: a participant through a study (the paper's protocol).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
+use crossterm::event::KeyEvent;
+use ratatui::Frame;
+
+use super::ThemeArgs;
+use super::session::WallClocked;
+use crate::app::action::Action;
+use crate::app::keymap;
+use crate::app::live::{DEFAULT_TAIL, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
+use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpisode, StudyState};
+use crate::reactions::observer::{Difficulty, Population};
+use crate::robotaxi::EpisodeConfig;
+use crate::session::plan::{Feed, ShownEpisode};
+use crate::study::progress::Progress;
+use crate::study::protocol::{EpisodePlan, Protocol};
+use crate::terminal::{self, Screen};
+use crate::ui::study::StudyView;
+use crate::ui::theme::Theme;
+
+/// Arguments of `empathic study`.
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    #[command(subcommand)]
+    command: StudyCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum StudyCommand {
+    /// Walk a participant through a study file: instructions, practice, leases,
+    /// observed episodes (each recorded as a session) and the payout ledger.
+    Run(RunArgs),
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    /// The study file (TOML; see the README).
+    study: PathBuf,
+    /// The participant's id (letters, digits, `-`, `_`, `.`); running again with the
+    /// same id resumes at the next episode.
+    #[arg(long, value_name = "ID")]
+    participant: String,
+    /// The sessions folder the study is recorded into (created if needed).
+    #[arg(long, value_name = "DIR", default_value = "study-sessions")]
+    sessions: PathBuf,
+    /// Seconds reactions are still recorded after each episode's last step.
+    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TAIL.as_secs_f64())]
+    tail: f64,
+    #[command(flatten)]
+    reactions: StudyReactions,
+}
+
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Reactions (default: the simulated observer)")]
+struct StudyReactions {
+    /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`);
+    /// each episode's session records the file from its start, and the clock offset
+    /// is estimated from the lines that arrive during the episode.
+    #[arg(long, value_name = "FILE.csv")]
+    follow: Option<PathBuf>,
+    /// Seed of the simulated population.
+    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with = "follow")]
+    population_seed: u64,
+    /// easy, paper-like, or null (gestures independent of events).
+    #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with = "follow")]
+    difficulty: Difficulty,
+    /// Which person of the population watches.
+    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with = "follow")]
+    person: usize,
+}
+
+pub fn run(args: StudyArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    match args.command {
+        StudyCommand::Run(args) => run_study(&args, theme),
+    }
+}
+
+fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    anyhow::ensure!(
+        args.tail.is_finite() && (0.0..=600.0).contains(&args.tail),
+        "--tail must be between 0 and 600 seconds (got {})",
+        args.tail
+    );
+    let protocol = Protocol::read(&args.study)?;
+    crate::session::name::check("participant", &args.participant)?;
+    std::fs::create_dir_all(&args.sessions)
+        .with_context(|| format!("creating the sessions folder {}", args.sessions.display()))?;
+    let progress_path = Progress::path(&args.sessions, &args.participant);
+    let starter = SessionStarter {
+        sessions_dir: args.sessions.clone(),
+        participant: args.participant.clone(),
+        study: protocol.name.clone(),
+        episodes: protocol.episodes.len(),
+        config: protocol.config,
+        pace: protocol.steps_per_second,
+        tail: Duration::from_secs_f64(args.tail),
+        reactions: reaction_plan(&args.reactions),
+    };
+    let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
+    let mut screen = StudyScreen { state, theme: theme.load()? };
+    let outcome = terminal::run(&mut screen).context("running the terminal view");
+    // Leaving early (q, a signal, a dropped connection) keeps what was recorded.
+    if !matches!(screen.state.stage(), Stage::Summary | Stage::Aborted) {
+        screen.state.abort();
+    }
+    outcome?;
+    print_summary(&screen.state, args);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn reaction_plan(reactions: &StudyReactions) -> ReactionPlan {
+    match &reactions.follow {
+        Some(path) => ReactionPlan::Follow(path.clone()),
+        None => ReactionPlan::Simulated {
+            population: Population::new(reactions.population_seed, reactions.difficulty),
+            person: reactions.person,
+            session: 0,
+        },
+    }
+}
+
+fn print_summary(state: &StudyState, args: &RunArgs) {
+    let progress = state.progress();
+    let ledger = progress.ledger(state.protocol().payout);
+    for (entry, done) in ledger.entries.iter().zip(&progress.episodes) {
+        println!(
+            "session {} ({}): {:+} points, ${:+.2} -> ${:.2}  [{}]",
+            entry.episode, entry.vehicle, entry.points, entry.net, entry.balance, done.session
+        );
+    }
+    let left = state.protocol().episodes.len().saturating_sub(progress.next_episode());
+    println!(
+        "participant {}: balance ${:.2}; {} of {} episodes done{}; sessions in {}",
+        progress.participant,
+        ledger.balance(),
+        progress.episodes.len(),
+        state.protocol().episodes.len(),
+        if left > 0 { " (run again to resume)" } else { "" },
+        args.sessions.display()
+    );
+    if let Some(problem) = state.problem() {
+        eprintln!("warning: {problem}");
+    }
+}
+
+/// Starts each episode of the study as a live session.
+struct SessionStarter {
+    sessions_dir: PathBuf,
+    participant: String,
+    study: String,
+    episodes: usize,
+    config: EpisodeConfig,
+    pace: f64,
+    tail: Duration,
+    reactions: ReactionPlan,
+}
+
+impl SessionStarter {
+    fn start(
+        &self,
+        name: String,
+        condition: &str,
+        notes: String,
+        episode: Feed,
+        observer_session: u64,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+        let reactions = match &self.reactions {
+            ReactionPlan::Simulated { population, person, .. } => ReactionPlan::Simulated {
+                population: *population,
+                person: *person,
+                session: observer_session,
+            },
+            other => other.clone(),
+        };
+        let setup = LiveSetup {
+            sessions_dir: self.sessions_dir.clone(),
+            name: Some(name),
+            participant: self.participant.clone(),
+            condition: condition.to_owned(),
+            notes,
+            episode,
+            steps_per_second: self.pace,
+            reactions,
+            tail: self.tail,
+        };
+        let start = Instant::now();
+        Ok(Box::new(WallClocked::new(LiveSession::start(setup, start)?, start)))
+    }
+}
+
+impl EpisodeStarter for SessionStarter {
+    fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+        let name = format!("{}-practice", self.participant);
+        let notes = format!("study {:?}: the practice drive", self.study);
+        self.start(name, "practice", notes, Feed::drive(seed, self.config), 0)
+    }
+
+    fn observed(
+        &mut self,
+        index: usize,
+        plan: &EpisodePlan,
+        vehicle: &str,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+        let shown = ShownEpisode::from_plan(plan, self.config)?;
+        let name = format!("{}-{:02}-{}", self.participant, index + 1, shown.id);
+        let notes = format!(
+            "study {:?}: session {} of {}, vehicle {vehicle}",
+            self.study,
+            index + 1,
+            self.episodes
+        );
+        self.start(name, "observe", notes, shown.into(), index as u64 + 1)
+    }
+}
+
+impl StudyEpisode for WallClocked {
+    fn update(&mut self, action: Action) {
+        WallClocked::update(self, action);
+    }
+
+    fn snapshot(&self) -> LiveSnapshot<'_> {
+        self.live.snapshot()
+    }
+
+    fn is_finished(&self) -> bool {
+        self.live.is_complete()
+    }
+
+    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
+        Box::new(self.live).finish()
+    }
+}
+
+/// The study in the terminal.
+struct StudyScreen {
+    state: StudyState,
+    theme: Theme,
+}
+
+impl Screen for StudyScreen {
+    fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        keymap::action_for(self.state.keys(), key)
+    }
+
+    fn update(&mut self, action: Action) {
+        self.state.update(action);
+    }
+
+    fn draw(&self, frame: &mut Frame) {
+        frame.render_widget(StudyView { state: &self.state, theme: &self.theme }, frame.area());
+    }
+
+    fn should_quit(&self) -> bool {
+        self.state.should_quit()
+    }
+
+    fn animating(&self) -> bool {
+        self.state.animating()
+    }
+}
