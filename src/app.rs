@@ -7,6 +7,7 @@
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`replay`]: a Robotaxi replay.
+//! - [`study`]: a participant going through a study.
 
 pub mod action;
 pub mod controls;
@@ -15,3 +16,4 @@ pub mod episode;
 pub mod keymap;
 pub mod live;
 pub mod replay;
+pub mod study;

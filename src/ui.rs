@@ -2,6 +2,7 @@
 //!
 //! - [`theme`]: styles by role from `themes/*.toml`.
 //! - [`robotaxi`]: the Robotaxi field.
+//! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
 //! - [`live`]: a live session: the episode and the status of source and recording.
 //!
@@ -12,6 +13,7 @@
 pub mod episode;
 pub mod live;
 pub mod robotaxi;
+pub mod study;
 pub mod theme;
 
 use ratatui::buffer::Buffer;
