@@ -283,6 +283,7 @@ fn a_driven_session_waits_for_the_first_arrow_then_records_every_step() {
     assert_eq!(session.meta.episode_origin, EpisodeOrigin::Driven { seed: 9, steps: 20 });
     assert_eq!(session.step_count(), 20);
     assert!(session.frame_count() > 0, "the simulated observer watched the drive");
+    assert!(session.annotations.is_some(), "the simulated observer's marks are saved");
     let recording = session.recording();
     assert_eq!(verify(&recording, config).violations, vec![]);
     assert_eq!(

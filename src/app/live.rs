@@ -14,6 +14,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use super::action::Action;
 use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
+use crate::reactions::annotations::Annotations;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
 use crate::reactions::observer::Population;
 use crate::robotaxi::episode::{Summary, observer_timeline};
@@ -25,11 +26,14 @@ use crate::session::format::{
     ClockSample, ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, rfc3339, round_us,
 };
 use crate::session::plan::Feed;
+use crate::session::recorder::save_annotations;
 use crate::session::{Recorder, SessionError, name};
 use crate::timeline::{EventKind, TimedEvent};
 
 /// How often a clock-alignment sample is written.
 const CLOCK_SAMPLE_EVERY_S: f64 = 1.0;
+/// How long finishing waits for the reaction source's last words.
+const CLOSE_WAIT: Duration = Duration::from_millis(200);
 /// Reactions last up to about 3.6 s after an event (paper Appx. D).
 pub const DEFAULT_TAIL: Duration = Duration::from_secs(4);
 
@@ -146,6 +150,8 @@ pub struct LiveSession {
     last_pair: Option<(f64, f64)>,
     next_clock_sample_s: f64,
     failure: Option<String>,
+    /// The simulated observer's latest gesture marks, saved with the session.
+    annotations: Option<Annotations>,
     controls: Controls,
 }
 
@@ -215,6 +221,7 @@ impl LiveSession {
             last_pair: None,
             next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
             failure: None,
+            annotations: None,
             controls: Controls::default(),
         };
         session.tell_observer(0);
@@ -302,7 +309,13 @@ impl LiveSession {
         let Some(source) = &mut self.source else {
             return;
         };
-        for event in source.poll() {
+        let events = source.poll();
+        self.take_events(events);
+    }
+
+    /// Records what the reaction source reported.
+    fn take_events(&mut self, events: Vec<LiveEvent>) {
+        for event in events {
             self.stats.record(&event);
             let arrival = |at: Instant| at.saturating_duration_since(self.start).as_secs_f64();
             let written = match event {
@@ -329,6 +342,10 @@ impl LiveSession {
                         Some(torn) => format!("the source ended; {torn}"),
                         None => "the source ended".to_owned(),
                     });
+                    Ok(())
+                }
+                LiveEvent::Annotations(marks) => {
+                    self.annotations = Some(marks);
                     Ok(())
                 }
                 LiveEvent::Failed(error) => {
@@ -494,8 +511,11 @@ impl LiveSession {
     /// was shown, else `aborted` with `reason`.
     pub fn finish(mut self, reason: &str) -> Result<Finished, SessionError> {
         self.poll_source();
-        self.source = None;
         self.observer = None;
+        if let Some(source) = self.source.take() {
+            let last = source.close(CLOSE_WAIT);
+            self.take_events(last);
+        }
         let status = if self.episode_over() { Status::Complete } else { Status::Aborted };
         let recording = &self.episode.shown().recording;
         let shown = Recording {
@@ -507,6 +527,9 @@ impl LiveSession {
         let frames = self.stats.frames();
         let clock = self.recorder.clock_estimates().first().copied();
         let dir = self.recorder.finish(status, end, None)?;
+        if let Some(annotations) = &self.annotations {
+            save_annotations(&dir, annotations)?;
+        }
         Ok(Finished { dir, status, summary, frames, clock })
     }
 }

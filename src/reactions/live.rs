@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::time::{Duration, Instant};
 
+use super::annotations::Annotations;
 use super::error::{LineProblem, ReactionsError};
 use super::observer::{Observer, Person};
 use super::openface::{Columns, CsvWriter, Frame, TornLine};
@@ -23,6 +24,8 @@ use crate::timeline::TimedEvent;
 
 /// How often a followed file is checked for new data.
 pub const DEFAULT_POLL: Duration = Duration::from_millis(20);
+/// How often (in observer seconds) the simulated source reports its annotations.
+const ANNOTATIONS_EVERY_S: f64 = 1.0;
 /// The span [`LiveStats`] measures rates over.
 const RATE_WINDOW: Duration = Duration::from_secs(2);
 
@@ -47,6 +50,9 @@ pub enum LiveEvent {
     Ended { torn: Option<TornLine> },
     /// The source cannot go on (unreadable file, a header without a needed column).
     Failed(ReactionsError),
+    /// The simulated observer's gestures so far, as an annotator would mark them (on
+    /// the OpenFace clock); sent about once a second and when the simulation ends.
+    Annotations(Annotations),
 }
 
 /// A running live source; dropping it stops the reader.
@@ -139,6 +145,21 @@ impl LiveSource {
     /// Whether the reader has stopped and everything it sent has been polled.
     pub fn is_finished(&self) -> bool {
         self.finished
+    }
+
+    /// Stops the reader and returns what it still reports within `wait` (the
+    /// simulated observer's last annotations, lines read meanwhile).
+    pub fn close(self, wait: Duration) -> Vec<LiveEvent> {
+        self.stop.store(true, Ordering::Relaxed);
+        let deadline = Instant::now() + wait;
+        let mut out = Vec::new();
+        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+            match self.events.recv_timeout(left) {
+                Ok(event) => out.push(event),
+                Err(_) => break,
+            }
+        }
+        out
     }
 }
 
@@ -340,7 +361,12 @@ fn pace_observer(
     CsvWriter.write_header(&mut text);
     lines.feed(text.as_bytes());
     let end_s = duration.map_or(f64::INFINITY, |d| d.as_secs_f64());
+    let mut next_marks_s = ANNOTATIONS_EVERY_S;
     while !stop.load(Ordering::Relaxed) && !lines.closed && observer.next_time() <= end_s {
+        if observer.next_time() >= next_marks_s {
+            next_marks_s += ANNOTATIONS_EVERY_S;
+            lines.send(LiveEvent::Annotations(observer.annotations()));
+        }
         let due = start + Duration::from_secs_f64(observer.next_time());
         if let Some(wait) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(wait.min(Duration::from_millis(50)));
@@ -353,6 +379,7 @@ fn pace_observer(
         CsvWriter.write_row(&mut text, &observer.next_frame());
         lines.feed(text.as_bytes());
     }
+    lines.send(LiveEvent::Annotations(observer.annotations()));
     lines.end();
 }
 
