@@ -17,7 +17,7 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::ui::theme::{ColorMode, Theme};
 
-/// Learning from implicit human feedback: Robotaxi, reactions, reward inference.
+/// Learning from implicit human feedback: Robotaxi, reactions, the reaction mapping, sessions.
 ///
 /// Without a command, opens the application (for now: a Robotaxi replay of the study
 /// agent).
