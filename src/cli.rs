@@ -6,6 +6,7 @@ mod mapping;
 mod robotaxi;
 mod session;
 mod simulate;
+mod study;
 
 use std::io::Write as _;
 use std::path::Path;
@@ -16,7 +17,7 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::ui::theme::{ColorMode, Theme};
 
-/// Learning from implicit human feedback: Robotaxi, reactions, reward inference.
+/// Learning from implicit human feedback: Robotaxi, reactions, the reaction mapping, sessions.
 ///
 /// Without a command, opens the application (for now: a Robotaxi replay of the study
 /// agent).
@@ -45,6 +46,8 @@ enum Command {
     Record(session::RecordArgs),
     /// Import, export and check sessions.
     Session(session::SessionArgs),
+    /// Run a study protocol with a participant.
+    Study(study::StudyArgs),
 }
 
 /// How the terminal views look.
@@ -102,6 +105,7 @@ pub fn main() -> ExitCode {
         Some(Command::Train(args)) => mapping::train(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),
+        Some(Command::Study(args)) => study::run(args, &cli.theme),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {

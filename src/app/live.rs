@@ -14,21 +14,26 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use super::action::Action;
 use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
+use crate::reactions::annotations::Annotations;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
 use crate::reactions::observer::Population;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;
+use crate::robotaxi::record::RecordedStep;
 use crate::robotaxi::{ObjectKind, Recording};
 use crate::session::clock::{ClockEstimate, ClockEstimator};
 use crate::session::format::{
     ClockSample, ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, rfc3339, round_us,
 };
-use crate::session::plan::ShownEpisode;
+use crate::session::plan::Feed;
+use crate::session::recorder::save_annotations;
 use crate::session::{Recorder, SessionError, name};
 use crate::timeline::{EventKind, TimedEvent};
 
 /// How often a clock-alignment sample is written.
 const CLOCK_SAMPLE_EVERY_S: f64 = 1.0;
+/// How long finishing waits for the reaction source's last words.
+const CLOSE_WAIT: Duration = Duration::from_millis(200);
 /// Reactions last up to about 3.6 s after an event (paper Appx. D).
 pub const DEFAULT_TAIL: Duration = Duration::from_secs(4);
 
@@ -53,7 +58,7 @@ pub struct LiveSetup {
     pub participant: String,
     pub condition: String,
     pub notes: String,
-    pub episode: ShownEpisode,
+    pub episode: Feed,
     pub steps_per_second: f64,
     pub reactions: ReactionPlan,
     /// How long reactions are still recorded after the last step.
@@ -117,8 +122,9 @@ pub struct Finished {
 pub struct LiveSession {
     title: String,
     recorder: Recorder,
-    episode: ShownEpisode,
+    episode: Feed,
     /// Per block: what the observer is told when it is shown (times in blocks).
+    /// A driven episode's cues are added as its steps are taken.
     cues: Vec<Vec<EventKind>>,
     /// The block on screen.
     shown: usize,
@@ -144,6 +150,8 @@ pub struct LiveSession {
     last_pair: Option<(f64, f64)>,
     next_clock_sample_s: f64,
     failure: Option<String>,
+    /// The simulated observer's latest gesture marks, saved with the session.
+    annotations: Option<Annotations>,
     controls: Controls,
 }
 
@@ -157,9 +165,10 @@ impl LiveSession {
             .ok()
             .filter(|p| !p.is_zero())
             .ok_or(SessionError::BadPace(setup.steps_per_second))?;
-        if setup.episode.recording.steps.is_empty() {
+        let shown = setup.episode.shown();
+        if shown.recording.steps.is_empty() {
             return Err(SessionError::Invalid {
-                file: setup.episode.id.clone().into(),
+                file: shown.id.clone().into(),
                 problem: "the episode has no field to show".to_owned(),
             });
         }
@@ -168,7 +177,7 @@ impl LiveSession {
                 name::check("session name", custom)?;
                 custom.clone()
             }
-            None => name::derived(&[&setup.participant, &setup.episode.id]),
+            None => name::derived(&[&setup.participant, &shown.id]),
         };
         let started_unix_ms = SystemTime::now()
             .duration_since(UNIX_EPOCH)
@@ -177,13 +186,15 @@ impl LiveSession {
         let meta = session_meta(&setup, origin.clone(), started_unix_ms);
         let mut recorder = Recorder::create(&setup.sessions_dir, &base, meta)?;
         let (source, observer) = start_source(&setup.reactions);
-        let first = setup.episode.timeline_step_at(0, 0.0, Some(started_unix_ms));
+        let first = shown.timeline_step_at(0, 0.0, Some(started_unix_ms));
         if let Some(step) = &first {
             recorder.step(step)?;
         }
         recorder.flush()?;
-        let cues = cues(&setup.episode.recording);
-        let title = format!("{} · {}", setup.participant, setup.episode.id);
+        let cues =
+            if setup.episode.is_driven() { vec![Vec::new()] } else { cues(&shown.recording) };
+        let title = format!("{} · {}", setup.participant, shown.id);
+        let running = !setup.episode.is_driven();
         let mut session = Self {
             title,
             recorder,
@@ -193,7 +204,7 @@ impl LiveSession {
             total: 0,
             steps_per_second: setup.steps_per_second,
             period,
-            running: true,
+            running,
             elapsed: Duration::ZERO,
             since_step: Duration::ZERO,
             finished_at: None,
@@ -210,6 +221,7 @@ impl LiveSession {
             last_pair: None,
             next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
             failure: None,
+            annotations: None,
             controls: Controls::default(),
         };
         session.tell_observer(0);
@@ -223,6 +235,10 @@ impl LiveSession {
         match action {
             Action::TogglePlay => {
                 self.running = !self.running && !self.episode_over() && self.failure.is_none();
+            }
+            Action::Steer(heading) if self.episode.is_driven() => {
+                self.episode.steer(heading);
+                self.running = !self.episode_over() && self.failure.is_none();
             }
             Action::Tick(elapsed) => self.tick(elapsed),
             _ => {}
@@ -245,7 +261,7 @@ impl LiveSession {
     }
 
     fn last_block(&self) -> usize {
-        self.episode.recording.steps.len().saturating_sub(1)
+        self.episode.last_block()
     }
 
     fn episode_over(&self) -> bool {
@@ -254,7 +270,15 @@ impl LiveSession {
 
     fn show(&mut self, index: usize) {
         let t = self.elapsed.as_secs_f64();
-        let Some(step) = self.episode.timeline_step_at(index, t, Some(self.started_unix_ms)) else {
+        if self.episode.is_driven() {
+            self.episode.reach(index);
+            let recording = &self.episode.shown().recording;
+            if let [.., before, after] = recording.steps.as_slice() {
+                self.cues.push(driven_cues(before, after));
+            }
+        }
+        let shown = self.episode.shown();
+        let Some(step) = shown.timeline_step_at(index, t, Some(self.started_unix_ms)) else {
             return;
         };
         let written = self.recorder.step(&step);
@@ -285,7 +309,13 @@ impl LiveSession {
         let Some(source) = &mut self.source else {
             return;
         };
-        for event in source.poll() {
+        let events = source.poll();
+        self.take_events(events);
+    }
+
+    /// Records what the reaction source reported.
+    fn take_events(&mut self, events: Vec<LiveEvent>) {
+        for event in events {
             self.stats.record(&event);
             let arrival = |at: Instant| at.saturating_duration_since(self.start).as_secs_f64();
             let written = match event {
@@ -312,6 +342,10 @@ impl LiveSession {
                         Some(torn) => format!("the source ended; {torn}"),
                         None => "the source ended".to_owned(),
                     });
+                    Ok(())
+                }
+                LiveEvent::Annotations(marks) => {
+                    self.annotations = Some(marks);
                     Ok(())
                 }
                 LiveEvent::Failed(error) => {
@@ -438,9 +472,9 @@ impl LiveSession {
     }
 
     fn episode_snapshot(&self) -> EpisodeSnapshot<'_> {
-        let recording = &self.episode.recording;
-        // `start` refused episodes without blocks, and `shown` never passes the last.
-        let block = &recording.steps[self.shown.min(self.last_block())];
+        let recording = &self.episode.shown().recording;
+        // `start` refused episodes without blocks, and `shown` never passes the blocks known.
+        let block = &recording.steps[self.shown.min(recording.steps.len() - 1)];
         let rewards = recording.episode_config().rewards;
         let taken = ObjectKind::ALL
             .into_iter()
@@ -452,6 +486,8 @@ impl LiveSession {
         let steps_per_second = self.steps_per_second;
         let playback = if self.episode_over() {
             Playback::Finished
+        } else if self.running && self.episode.is_driven() {
+            Playback::Driving { steps_per_second }
         } else if self.running {
             Playback::Playing { steps_per_second }
         } else {
@@ -475,18 +511,25 @@ impl LiveSession {
     /// was shown, else `aborted` with `reason`.
     pub fn finish(mut self, reason: &str) -> Result<Finished, SessionError> {
         self.poll_source();
-        self.source = None;
         self.observer = None;
+        if let Some(source) = self.source.take() {
+            let last = source.close(CLOSE_WAIT);
+            self.take_events(last);
+        }
         let status = if self.episode_over() { Status::Complete } else { Status::Aborted };
+        let recording = &self.episode.shown().recording;
         let shown = Recording {
-            steps: self.episode.recording.steps[..=self.shown.min(self.last_block())].to_vec(),
-            ..self.episode.recording.clone()
+            steps: recording.steps[..=self.shown.min(recording.steps.len() - 1)].to_vec(),
+            ..recording.clone()
         };
         let summary = Summary::of(&shown, shown.episode_config().rewards);
         let end = EndNote { reason: reason.to_owned(), steps: summary.steps, total: summary.total };
         let frames = self.stats.frames();
         let clock = self.recorder.clock_estimates().first().copied();
         let dir = self.recorder.finish(status, end, None)?;
+        if let Some(annotations) = &self.annotations {
+            save_annotations(&dir, annotations)?;
+        }
         Ok(Finished { dir, status, summary, frames, clock })
     }
 }
@@ -504,6 +547,14 @@ fn cues(recording: &Recording) -> Vec<Vec<EventKind>> {
         }
     }
     cues
+}
+
+/// What a person sees happen in a step of a driven episode: its reward (nobody
+/// knows ahead where a person will steer, so there are no approach cues).
+fn driven_cues(before: &RecordedStep, after: &RecordedStep) -> Vec<EventKind> {
+    let reward = (after.reward != 0).then(|| EventKind::Reward { value: f64::from(after.reward) });
+    let replanned = after.policy != before.policy && before.reward == 0 && after.policy.is_some();
+    reward.into_iter().chain(replanned.then_some(EventKind::PlanChange)).collect()
 }
 
 /// The events block `index` shows at session time `now`; an approach names when the
@@ -561,7 +612,7 @@ fn session_meta(setup: &LiveSetup, reactions: ReactionOrigin, started_unix_ms: u
         started_unix_ms: Some(started_unix_ms),
         steps_per_second: Some(setup.steps_per_second),
         notes: setup.notes.clone(),
-        ..SessionMeta::new(&setup.participant, &setup.episode, reactions, clock)
+        ..SessionMeta::new(&setup.participant, setup.episode.shown(), reactions, clock)
     }
 }
 
@@ -570,6 +621,7 @@ mod tests {
     use super::*;
     use crate::robotaxi::EpisodeConfig;
     use crate::robotaxi::episode::steady_step_times;
+    use crate::session::plan::ShownEpisode;
     use crate::study::protocol::StudyAgent;
 
     #[test]

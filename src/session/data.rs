@@ -179,7 +179,7 @@ impl Session {
 
     /// The agent that drove the episode, as task-statistic rollouts simulate it: the
     /// seeded agent that played it, or for a recording whose every block names its active
-    /// policy (`Agent:`), the study's mixed agent.
+    /// policy (`Agent:`), the study's mixed agent; none for an episode a person drove.
     pub fn behaviour(&self) -> Result<Behaviour, String> {
         match &self.meta.episode_origin {
             EpisodeOrigin::Agent { agent, .. } => Ok(match agent {
@@ -196,12 +196,21 @@ impl Session {
                 "its episode ({file}) does not record the active policy of every step \
                  (`Agent:` lines), so the behaviour policy cannot be simulated"
             )),
+            EpisodeOrigin::Driven { .. } => {
+                Err("a person drove this episode, so there is no behaviour policy to simulate"
+                    .to_owned())
+            }
         }
     }
 
     /// Why the session cannot be trained on, if it cannot.
     pub fn untrainable(&self) -> Option<String> {
-        if self.frame_count() == 0 {
+        if matches!(self.meta.episode_origin, EpisodeOrigin::Driven { .. }) {
+            Some(
+                "it is a practice drive: reactions to one's own driving are not training data"
+                    .to_owned(),
+            )
+        } else if self.frame_count() == 0 {
             Some("it has no reaction frames".to_owned())
         } else if self.offset_s().is_none() {
             Some("its reactions cannot be placed in time (no arrival times, no offset)".to_owned())
