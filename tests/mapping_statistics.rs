@@ -12,6 +12,7 @@ use empathic::mapping::protocol::{draw_holdout, final_split};
 use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
 use empathic::reactions::features::Stride;
 use empathic::robotaxi::statistics::RolloutSettings;
+use empathic::robotaxi::statistics::TaskStatistic;
 use empathic::session::SessionSet;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -25,10 +26,11 @@ const ROLLOUTS: RolloutSettings = RolloutSettings { rollouts: 2, horizon: 10, se
 #[test]
 fn every_step_is_a_sample_labelled_alike_for_everyone_who_saw_the_episode() {
     let set = SessionSet::open(&[bundled()]).unwrap();
-    let (cohort, skipped) = set.statistics_cohort(Stride::DEFAULT, Target::QStar, &ROLLOUTS);
+    let (cohort, skipped) =
+        set.statistics_cohort(Stride::DEFAULT, Target::Statistic(TaskStatistic::QStar), &ROLLOUTS);
     assert!(skipped.is_empty(), "{skipped:?}");
     assert_eq!(cohort.episodes.len(), 9);
-    assert_eq!(cohort.provenance.target, Target::QStar);
+    assert_eq!(cohort.provenance.target, Target::Statistic(TaskStatistic::QStar));
     assert_eq!(cohort.provenance.rollouts, Some(ROLLOUTS));
     assert_eq!(cohort.provenance.simulated_sessions, 9);
     let session = set.sessions.iter().find(|s| s.meta.id == "sim-00-mixed-seed2021").unwrap();
@@ -47,7 +49,11 @@ fn every_step_is_a_sample_labelled_alike_for_everyone_who_saw_the_episode() {
     assert_eq!(labels("sim-00-mixed-seed2021"), labels("sim-02-mixed-seed2021"));
     assert_ne!(labels("sim-00-mixed-seed2021"), labels("sim-00-mixed-seed2020"));
 
-    let (optimality, _) = set.statistics_cohort(Stride::DEFAULT, Target::Optimality, &ROLLOUTS);
+    let (optimality, _) = set.statistics_cohort(
+        Stride::DEFAULT,
+        Target::Statistic(TaskStatistic::Optimality),
+        &ROLLOUTS,
+    );
     let optimal: Vec<bool> = optimality.episodes[0]
         .events
         .iter()
@@ -63,7 +69,8 @@ fn every_step_is_a_sample_labelled_alike_for_everyone_who_saw_the_episode() {
 fn a_value_target_starts_at_the_label_mean_and_reports_it_as_the_baseline() {
     let set = SessionSet::open(&[bundled()]).unwrap();
     // Q* of the bundled episodes at horizon 10 averages about 10, spread about 3.4.
-    let (cohort, _) = set.statistics_cohort(Stride::DEFAULT, Target::QStar, &ROLLOUTS);
+    let (cohort, _) =
+        set.statistics_cohort(Stride::DEFAULT, Target::Statistic(TaskStatistic::QStar), &ROLLOUTS);
     let hp = RawHyperParams {
         window: Window { before: 0, after: 6 },
         fau_embed: 8,
@@ -71,7 +78,7 @@ fn a_value_target_starts_at_the_label_mean_and_reports_it_as_the_baseline() {
         widths: vec![16, 8],
         learning_rate: 1e-6,
         max_epochs: 1,
-        target: Target::QStar,
+        target: Target::Statistic(TaskStatistic::QStar),
         ..RawHyperParams::paper()
     }
     .check()

@@ -14,6 +14,7 @@ use empathic::mapping::search::{SearchSettings, SearchSpace, search, train_final
 use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
 use empathic::reactions::annotations::{Annotations, Channel, Interval};
 use empathic::reactions::features::PooledFrame;
+use empathic::robotaxi::statistics::TaskStatistic;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -295,11 +296,19 @@ fn baselines_predict_the_training_frequencies_or_mean() {
     let evaluated = [sample(Label::Value(3.0)), sample(Label::Value(5.0))];
     let evaluated: Vec<&Sample> = evaluated.iter().collect();
     // Mean 3: squared errors 0 and 4.
-    assert!((label_baseline(Target::QStar, &train, &evaluated) - 2.0).abs() < 1e-12);
+    assert!(
+        (label_baseline(Target::Statistic(TaskStatistic::QStar), &train, &evaluated) - 2.0).abs()
+            < 1e-12
+    );
     let classes: Vec<Sample> = [true, true, false, true].map(|o| sample(Label::Optimal(o))).into();
     let train: Vec<&Sample> = classes.iter().collect();
     let evaluated: Vec<&Sample> = classes[2..].iter().collect();
     // Frequencies 1/4 and 3/4: (ln 4 + ln 4/3) / 2.
     let expected = f64::midpoint(4f64.ln(), (4.0f64 / 3.0).ln());
-    assert!((label_baseline(Target::Optimality, &train, &evaluated) - expected).abs() < 1e-12);
+    assert!(
+        (label_baseline(Target::Statistic(TaskStatistic::Optimality), &train, &evaluated)
+            - expected)
+            .abs()
+            < 1e-12
+    );
 }

@@ -18,48 +18,24 @@ pub const CLASSES: usize = 3;
 
 /// What the mapping learns to predict: the reward class of an event (the paper's
 /// mapping, Sec. 5), or a task statistic of every step (Appx. J, preliminary; the paper
-/// found these overfit).
+/// found these overfit). Written by name: `reward`, `q_star`, `optimality`, ...
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(into = "String", try_from = "String")]
 pub enum Target {
     /// The class of each non-zero reward (-5, -1, +6): cross-entropy.
     #[default]
     Reward,
-    /// `Q*(s, a)` of every step: mean squared error.
-    QStar,
-    /// `O(s, a)`, whether every step's action was optimal: two-class cross-entropy.
-    Optimality,
-    /// `Q^pi_b(s, a)`: mean squared error.
-    QBehaviour,
-    /// `A*(s, a)`: mean squared error.
-    AdvantageStar,
-    /// `A^pi_b(s, a)`: mean squared error.
-    AdvantageBehaviour,
-    /// Surprise `S(s, a) = Q^pi_b(s, a) - Q*(s, a)`: mean squared error.
-    Surprise,
+    /// A statistic of every step: two-class cross-entropy for optimality, mean squared
+    /// error for the values.
+    Statistic(TaskStatistic),
 }
 
 impl Target {
-    pub const ALL: [Self; 7] = [
-        Self::Reward,
-        Self::QStar,
-        Self::Optimality,
-        Self::QBehaviour,
-        Self::AdvantageStar,
-        Self::AdvantageBehaviour,
-        Self::Surprise,
-    ];
-
     /// The task statistic of a per-step target; `None` for the reward class.
     pub fn statistic(self) -> Option<TaskStatistic> {
         match self {
             Self::Reward => None,
-            Self::QStar => Some(TaskStatistic::QStar),
-            Self::Optimality => Some(TaskStatistic::Optimality),
-            Self::QBehaviour => Some(TaskStatistic::QBehaviour),
-            Self::AdvantageStar => Some(TaskStatistic::AdvantageStar),
-            Self::AdvantageBehaviour => Some(TaskStatistic::AdvantageBehaviour),
-            Self::Surprise => Some(TaskStatistic::Surprise),
+            Self::Statistic(statistic) => Some(statistic),
         }
     }
 
@@ -67,8 +43,8 @@ impl Target {
     pub fn classes(self) -> Option<usize> {
         match self {
             Self::Reward => Some(CLASSES),
-            Self::Optimality => Some(2),
-            _ => None,
+            Self::Statistic(TaskStatistic::Optimality) => Some(2),
+            Self::Statistic(_) => None,
         }
     }
 
@@ -77,22 +53,36 @@ impl Target {
         self.classes().unwrap_or(1)
     }
 
-    /// The name in files and on the command line (`q_star`, ...).
+    /// The name in files and on the command line.
     pub fn name(self) -> &'static str {
-        match self {
-            Self::Reward => "reward",
-            Self::QStar => "q_star",
-            Self::Optimality => "optimality",
-            Self::QBehaviour => "q_behaviour",
-            Self::AdvantageStar => "advantage_star",
-            Self::AdvantageBehaviour => "advantage_behaviour",
-            Self::Surprise => "surprise",
-        }
+        self.statistic().map_or("reward", TaskStatistic::name)
     }
 
     /// What the test and validation losses measure.
     pub fn score_name(self) -> &'static str {
         if self.classes().is_some() { "cross-entropy" } else { "mean squared error" }
+    }
+}
+
+impl From<Target> for String {
+    fn from(target: Target) -> Self {
+        target.name().to_owned()
+    }
+}
+
+impl TryFrom<String> for Target {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Self, String> {
+        if name == "reward" {
+            return Ok(Self::Reward);
+        }
+        TaskStatistic::ALL.into_iter().find(|s| s.name() == name).map(Self::Statistic).ok_or_else(
+            || {
+                let names: Vec<&str> = TaskStatistic::ALL.iter().map(|s| s.name()).collect();
+                format!("unknown target `{name}`, expected reward, {}", names.join(", "))
+            },
+        )
     }
 }
 
@@ -283,6 +273,22 @@ mod tests {
         let mut raw = RawHyperParams::paper();
         raw.batch_size = 1;
         assert!(raw.check().unwrap_err().to_string().contains("batch_size"));
+    }
+
+    #[test]
+    fn targets_are_written_by_name_and_size_the_head() {
+        let surprise = Target::Statistic(TaskStatistic::Surprise);
+        assert_eq!(serde_json::to_string(&surprise).unwrap(), "\"surprise\"");
+        let back: Target = serde_json::from_str("\"optimality\"").unwrap();
+        assert_eq!(back, Target::Statistic(TaskStatistic::Optimality));
+        assert_eq!((back.outputs(), surprise.outputs(), Target::Reward.outputs()), (2, 1, 3));
+        let err = serde_json::from_str::<Target>("\"q\"").unwrap_err().to_string();
+        assert!(err.contains("unknown target `q`, expected reward, q_star"), "{err}");
+        // Sidecars written before targets existed are reward mappings.
+        let mut json = serde_json::to_value(RawHyperParams::paper()).unwrap();
+        json.as_object_mut().unwrap().remove("target");
+        let hp: HyperParams = serde_json::from_value(json).unwrap();
+        assert_eq!(hp.target, Target::Reward);
     }
 
     #[test]

@@ -9,7 +9,7 @@ use crate::reactions::annotations::{Annotations, window_channels};
 use crate::reactions::features::PooledFrame;
 use crate::reactions::observer::Difficulty;
 use crate::reactions::windows::{self, event_frame};
-use crate::robotaxi::statistics::RolloutSettings;
+use crate::robotaxi::statistics::{RolloutSettings, TaskStatistic};
 
 /// The reward classes, in the network's output order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -71,7 +71,7 @@ impl Label {
     pub fn fits(self, target: Target) -> bool {
         match self {
             Self::Reward(_) => target == Target::Reward,
-            Self::Optimal(_) => target == Target::Optimality,
+            Self::Optimal(_) => target == Target::Statistic(TaskStatistic::Optimality),
             Self::Value(_) => target.classes().is_none(),
         }
     }

@@ -90,6 +90,7 @@ pub fn loss(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robotaxi::statistics::TaskStatistic;
     use candle_core::Device;
 
     fn scalar(t: &Tensor) -> f32 {
@@ -129,7 +130,8 @@ mod tests {
             labels: Labels::Classes(Tensor::new(&[1u32, 0], &dev).unwrap()),
             ..targets.clone()
         };
-        let got = loss(&two, &aux, &optimal, weights, Target::Optimality).unwrap();
+        let got = loss(&two, &aux, &optimal, weights, Target::Statistic(TaskStatistic::Optimality))
+            .unwrap();
         // Softmax of [ln 2, ln 3]: [2/5, 3/5].
         let ce = (-(0.6f32).ln() - (0.4f32).ln()) / 2.0;
         assert!((scalar(&got.score) - ce).abs() < 1e-6);
@@ -150,7 +152,9 @@ mod tests {
             )),
         };
         let weights = LossWeights { lambda1: 2.0, lambda2: 0.5 };
-        let got = loss(&predicted, &aux, &targets, weights, Target::Surprise).unwrap();
+        let got =
+            loss(&predicted, &aux, &targets, weights, Target::Statistic(TaskStatistic::Surprise))
+                .unwrap();
         // ((1 - 4)^2 + (-2 + 1)^2) / 2 = 5; aux (2 + 0) / 2 = 1, weighted 0.5.
         assert!((scalar(&got.score) - 5.0).abs() < 1e-6);
         assert!((scalar(&got.total) - 5.5).abs() < 1e-6);

@@ -7,6 +7,7 @@ use super::MappingError;
 use super::config::{CLASSES, Target};
 use super::model::{Mode, NetInput, ReactionNet};
 use crate::reactions::features::PooledFrame;
+use crate::robotaxi::statistics::TaskStatistic;
 
 /// Windows per forward pass.
 const CHUNK: usize = 1024;
@@ -33,8 +34,10 @@ pub struct Output {
 pub fn output_columns(target: Target) -> Vec<String> {
     match target {
         Target::Reward => ["p_minus5", "p_minus1", "p_plus6"].map(str::to_owned).to_vec(),
-        Target::Optimality => ["p_not_optimal", "p_optimal"].map(str::to_owned).to_vec(),
-        other => vec![other.name().to_owned()],
+        Target::Statistic(TaskStatistic::Optimality) => {
+            ["p_not_optimal", "p_optimal"].map(str::to_owned).to_vec()
+        }
+        other @ Target::Statistic(_) => vec![other.name().to_owned()],
     }
 }
 

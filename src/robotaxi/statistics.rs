@@ -110,7 +110,7 @@ pub struct StepStatistics {
 }
 
 /// One of the statistics of Appx. J.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TaskStatistic {
     /// `Q*(s, a)`.
@@ -136,6 +136,18 @@ impl TaskStatistic {
         Self::AdvantageBehaviour,
         Self::Surprise,
     ];
+
+    /// The name in files (`q_star`, ...), as serde writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::QStar => "q_star",
+            Self::Optimality => "optimality",
+            Self::QBehaviour => "q_behaviour",
+            Self::AdvantageStar => "advantage_star",
+            Self::AdvantageBehaviour => "advantage_behaviour",
+            Self::Surprise => "surprise",
+        }
+    }
 
     /// The statistic's value for a step (optimality as 0 or 1).
     pub fn value(self, step: &StepStatistics) -> f64 {

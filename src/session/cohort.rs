@@ -18,7 +18,9 @@ use crate::mapping::dataset::{
 };
 use crate::reactions::features::Stride;
 use crate::robotaxi::record::RecordedStep;
-use crate::robotaxi::statistics::{Behaviour, RolloutSettings, StepStatistics, episode_statistics};
+use crate::robotaxi::statistics::{
+    Behaviour, RolloutSettings, StepStatistics, TaskStatistic, episode_statistics,
+};
 use crate::robotaxi::{Action, RewardConfig};
 
 /// The sessions found, and those that could not be read.
@@ -162,7 +164,7 @@ impl SessionSet {
                 .iter()
                 .filter_map(|step| {
                     let shown = session.steps.get(step.step)?;
-                    let label = if target == Target::Optimality {
+                    let label = if statistic == TaskStatistic::Optimality {
                         Label::Optimal(step.optimal)
                     } else {
                         Label::Value(statistic.value(step) as f32)

@@ -20,7 +20,9 @@ use crate::mapping::dataset::Cohort;
 use crate::mapping::run::{Prepared, RunSettings, RunSpec, RunSummary, execute, prepare};
 use crate::mapping::train::{EpochLosses, JobId, Monitor, TrainEvent};
 use crate::reactions::features::Stride;
-use crate::robotaxi::statistics::{DEFAULT_HORIZON, DEFAULT_ROLLOUTS, RolloutSettings};
+use crate::robotaxi::statistics::{
+    DEFAULT_HORIZON, DEFAULT_ROLLOUTS, RolloutSettings, TaskStatistic,
+};
 use crate::session::SessionSet;
 
 /// Episodes each participant needs: one holdout, one for validation or the test half,
@@ -120,12 +122,12 @@ impl From<TargetArg> for Target {
     fn from(arg: TargetArg) -> Self {
         match arg {
             TargetArg::Reward => Self::Reward,
-            TargetArg::QStar => Self::QStar,
-            TargetArg::Optimality => Self::Optimality,
-            TargetArg::QBehaviour => Self::QBehaviour,
-            TargetArg::AdvantageStar => Self::AdvantageStar,
-            TargetArg::AdvantageBehaviour => Self::AdvantageBehaviour,
-            TargetArg::Surprise => Self::Surprise,
+            TargetArg::QStar => Self::Statistic(TaskStatistic::QStar),
+            TargetArg::Optimality => Self::Statistic(TaskStatistic::Optimality),
+            TargetArg::QBehaviour => Self::Statistic(TaskStatistic::QBehaviour),
+            TargetArg::AdvantageStar => Self::Statistic(TaskStatistic::AdvantageStar),
+            TargetArg::AdvantageBehaviour => Self::Statistic(TaskStatistic::AdvantageBehaviour),
+            TargetArg::Surprise => Self::Statistic(TaskStatistic::Surprise),
         }
     }
 }
