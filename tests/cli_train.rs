@@ -20,12 +20,15 @@ fn bundled() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions")
 }
 
-fn train(out: &Path, extra: &[&str]) -> std::process::Output {
-    let sessions = bundled();
+fn train_on(sessions: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec!["train", "--sessions", sessions.to_str().unwrap()];
     args.extend(["--out", out.to_str().unwrap()]);
     args.extend(extra);
     empathic(&args)
+}
+
+fn train(out: &Path, extra: &[&str]) -> std::process::Output {
+    train_on(&bundled(), out, extra)
 }
 
 fn json_lines(output: &std::process::Output) -> Vec<Value> {
@@ -204,17 +207,7 @@ fn unusable_sessions_are_named_and_too_few_left_is_an_error_saying_what_is_neede
     let dir = tempfile::tempdir().unwrap();
     let sessions = copy_with_broken(dir.path(), &["sim-01-mixed-seed2021"]);
     let out = dir.path().join("run");
-    let output = empathic(&[
-        "train",
-        "--sessions",
-        sessions.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--epochs",
-        "1",
-        "--repetitions",
-        "1",
-    ]);
+    let output = train_on(&sessions, &out, &["--epochs", "1", "--repetitions", "1"]);
     assert!(output.status.success(), "{}", stderr(&output));
     let message = stderr(&output);
     assert!(
@@ -230,13 +223,7 @@ fn unusable_sessions_are_named_and_too_few_left_is_an_error_saying_what_is_neede
     let broken = ["sim-00-mixed-seed2020", "sim-01-mixed-seed2020", "sim-02-mixed-seed2020"];
     let sessions = copy_with_broken(dir.path(), &broken);
     let out = dir.path().join("run");
-    let output = empathic(&[
-        "train",
-        "--sessions",
-        sessions.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let output = train_on(&sessions, &out, &[]);
     assert_eq!(output.status.code(), Some(2));
     let message = stderr(&output);
     assert!(message.contains("no participant has the 3 usable sessions"), "{message}");

@@ -492,6 +492,15 @@ mod tests {
         }
     }
 
+    fn study_statistics(
+        recording: &Recording,
+        actions: &[Option<Action>],
+        behaviour: Behaviour,
+        settings: RolloutSettings,
+    ) -> Result<Vec<StepStatistics>, StatisticsError> {
+        episode_statistics(&recording.steps, actions, RewardConfig::STUDY, behaviour, &settings)
+    }
+
     fn settings(rollouts: usize, horizon: usize) -> RolloutSettings {
         RolloutSettings { rollouts, horizon, seed: 5 }
     }
@@ -526,13 +535,7 @@ mod tests {
     fn one_step_values_are_the_step_rewards_and_optimal_actions_have_no_advantage() {
         let (recording, actions) = played(MixedAgent::new(ChaCha8Rng::seed_from_u64(3)), 4, 40);
         let compute = |settings: RolloutSettings| {
-            let stats = episode_statistics(
-                &recording.steps,
-                &actions,
-                RewardConfig::STUDY,
-                Behaviour::Mixed,
-                &settings,
-            );
+            let stats = study_statistics(&recording, &actions, Behaviour::Mixed, settings);
             stats.unwrap()
         };
         let one_step = compute(settings(2, 1));
@@ -569,14 +572,9 @@ mod tests {
     fn an_agent_following_the_true_rewards_is_never_surprising() {
         // Pseudo-optimal policy 0 values objects as the study does, so it is pi*.
         let (recording, actions) = played(PseudoOptimalAgent::new(0), 6, 30);
-        let stats = episode_statistics(
-            &recording.steps,
-            &actions,
-            RewardConfig::STUDY,
-            Behaviour::Fixed { policy: 0 },
-            &settings(3, 40),
-        )
-        .unwrap();
+        let stats =
+            study_statistics(&recording, &actions, Behaviour::Fixed { policy: 0 }, settings(3, 40))
+                .unwrap();
         for step in &stats {
             assert!(step.optimal);
             assert!(TaskStatistic::Surprise.value(step).abs() < 1e-12, "{step:?}");
@@ -591,14 +589,7 @@ mod tests {
         let (recording, actions) = played(RandomAgent::new(ChaCha8Rng::seed_from_u64(1)), 8, 12);
         let run = |seed| {
             let settings = RolloutSettings { seed, ..settings(6, 25) };
-            episode_statistics(
-                &recording.steps,
-                &actions,
-                RewardConfig::STUDY,
-                Behaviour::Random,
-                &settings,
-            )
-            .unwrap()
+            study_statistics(&recording, &actions, Behaviour::Random, settings).unwrap()
         };
         let stats = run(1);
         assert_eq!(stats, run(1));
@@ -620,33 +611,15 @@ mod tests {
             let h = resolve_move(bus, a).heading;
             h != recording.steps[5].field.bus().heading
         });
-        let err = episode_statistics(
-            &recording.steps,
-            &wrong,
-            RewardConfig::STUDY,
-            Behaviour::Mixed,
-            &settings(1, 1),
-        )
-        .unwrap_err();
+        let err =
+            study_statistics(&recording, &wrong, Behaviour::Mixed, settings(1, 1)).unwrap_err();
         assert!(err.to_string().starts_with("step 5: the recorded action"), "{err}");
         recording.steps[3].policy = None;
-        let err = episode_statistics(
-            &recording.steps,
-            &actions,
-            RewardConfig::STUDY,
-            Behaviour::Mixed,
-            &settings(1, 1),
-        )
-        .unwrap_err();
+        let err =
+            study_statistics(&recording, &actions, Behaviour::Mixed, settings(1, 1)).unwrap_err();
         assert!(err.to_string().contains("step 4: no active policy"), "{err}");
-        let err = episode_statistics(
-            &recording.steps,
-            &actions,
-            RewardConfig::STUDY,
-            Behaviour::Random,
-            &settings(0, 1),
-        )
-        .unwrap_err();
+        let err =
+            study_statistics(&recording, &actions, Behaviour::Random, settings(0, 1)).unwrap_err();
         assert!(err.to_string().contains("`rollouts` is 0"), "{err}");
     }
 }
