@@ -1,10 +1,14 @@
 //! Value iteration: one full solve, a warm re-solve after a pickup, and the live
-//! session's worst case (all six ranking planners re-solving after a change).
+//! session's worst case (all six ranking planners re-solving after a change); and the
+//! task statistics of a short study episode (Monte Carlo rollouts, both cores).
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use empathic::robotaxi::statistics::{Behaviour, RolloutSettings, episode_statistics};
 use empathic::robotaxi::{Env, EpisodeConfig, Planner, Point, RewardMapping};
+use empathic::session::plan::ShownEpisode;
+use empathic::study::protocol::StudyAgent;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -53,5 +57,27 @@ fn bench_planner(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_planner);
+fn bench_statistics(c: &mut Criterion) {
+    let config = EpisodeConfig { steps: 40, ..EpisodeConfig::STUDY };
+    let shown = ShownEpisode::play(StudyAgent::Mixed, 2020, config);
+    let settings = RolloutSettings::new(1);
+    let mut group = c.benchmark_group("task statistics");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(40));
+    group.bench_function("40-step study episode, 32 rollouts x 150 steps", |b| {
+        b.iter(|| {
+            episode_statistics(
+                &shown.recording.steps,
+                &shown.actions,
+                config.rewards,
+                Behaviour::Mixed,
+                black_box(&settings),
+            )
+            .expect("a played episode has every policy")
+        });
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_planner, bench_statistics);
 criterion_main!(benches);
