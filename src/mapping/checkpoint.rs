@@ -74,8 +74,14 @@ impl Checkpoint {
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
         let json = serde_json::to_string_pretty(&self.meta)
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
+        // The sidecar goes last and whole (a temporary file renamed), so a sidecar that
+        // exists belongs to complete weights: an interrupted run trusts what it finds.
         let sidecar = sidecar_path(path);
-        std::fs::write(&sidecar, json + "\n")
+        let name = sidecar.file_name().map(|n| n.to_string_lossy().into_owned());
+        let partial = sidecar.with_file_name(format!(".{}.partial", name.unwrap_or_default()));
+        std::fs::write(&partial, json + "\n")
+            .map_err(|source| MappingError::Io { path: partial.clone(), source })?;
+        std::fs::rename(&partial, &sidecar)
             .map_err(|source| MappingError::Io { path: sidecar, source })
     }
 

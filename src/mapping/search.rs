@@ -391,32 +391,43 @@ pub fn train_final(
         .map(|repetition| {
             let mut rng = stream_rng(seed, Stream::Repetition(repetition));
             let split = final_split(&keys, &holdout, &mut rng)?;
-            let train_seed: u64 = rng.random();
+            let seed: u64 = rng.random();
             let path = final_path(out, repetition);
-            let saved = saved_repetition(&path, hp, cohort, &split, train_seed)?;
-            Ok((repetition, split, train_seed, path, saved))
+            let saved = saved_repetition(&path, hp, cohort, &split, seed)?;
+            Ok(Repetition { index: repetition, split, seed, path, saved })
         })
         .collect::<Result<Vec<_>, MappingError>>()?;
     let done: Vec<usize> =
-        plans.iter().filter(|plan| plan.4.is_some()).map(|plan| plan.0).collect();
+        plans.iter().filter(|plan| plan.saved.is_some()).map(|plan| plan.index).collect();
     if !done.is_empty() {
         monitor.send(TrainEvent::RepetitionsResumed { done });
     }
     plans
         .into_par_iter()
-        .map(|(repetition, split, train_seed, path, saved)| {
+        .map(|plan| {
+            let Repetition { index, split, seed, path, saved } = plan;
             if let Some(checkpoint) = saved {
                 return Ok(FinalModel { checkpoint, path });
             }
             let mut data = split.apply(&set)?;
             data.validation = std::mem::take(&mut data.holdout);
-            let job = JobId { trial: None, fold: None, repetition: Some(repetition) };
-            let trained = train(hp, &data, split.clone(), train_seed, job, monitor)?;
+            let job = JobId { trial: None, fold: None, repetition: Some(index) };
+            let trained = train(hp, &data, split.clone(), seed, job, monitor)?;
             let checkpoint = checkpoint_of(trained, hp, cohort);
             checkpoint.save(&path)?;
             Ok(FinalModel { checkpoint, path })
         })
         .collect()
+}
+
+/// One final model to train, or found saved.
+struct Repetition {
+    index: usize,
+    split: Split,
+    /// The training seed.
+    seed: u64,
+    path: PathBuf,
+    saved: Option<Checkpoint>,
 }
 
 /// The checkpoint already saved at `path` for this repetition, `None` if there is none.
