@@ -5,13 +5,16 @@
 
 use std::sync::Mutex;
 
-use empathic::mapping::config::{RawHyperParams, Window};
-use empathic::mapping::dataset::{Cohort, EpisodeFrames, EpisodeKey, RewardClass, RewardEvent};
+use empathic::mapping::config::{RawHyperParams, Target, Window};
+use empathic::mapping::dataset::{
+    Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
+};
 use empathic::mapping::protocol::{draw_holdout, search_folds};
 use empathic::mapping::search::{SearchSettings, SearchSpace, search, train_final};
 use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
 use empathic::reactions::annotations::{Annotations, Channel, Interval};
 use empathic::reactions::features::PooledFrame;
+use empathic::robotaxi::statistics::TaskStatistic;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -45,7 +48,10 @@ fn cohort(subjects: usize, seed: u64, signal: f64) -> Cohort {
                         values[20] += 1.0;
                     }
                 }
-                events.push(RewardEvent { time_s: frames[anchor].timestamp - 0.05, class });
+                events.push(LabelledEvent {
+                    time_s: frames[anchor].timestamp - 0.05,
+                    label: Label::Reward(class),
+                });
                 intervals.push(Interval {
                     channel: [Channel::EyebrowFrown, Channel::HeadShake, Channel::HeadNod]
                         [class.index()],
@@ -61,7 +67,7 @@ fn cohort(subjects: usize, seed: u64, signal: f64) -> Cohort {
             });
         }
     }
-    Cohort { stride: 5, episodes }
+    Cohort { stride: 5, episodes, provenance: Provenance::default() }
 }
 
 fn small_params() -> RawHyperParams {
@@ -77,6 +83,7 @@ fn small_params() -> RawHyperParams {
         batch_size: 8,
         max_epochs: 8,
         patience: None,
+        target: Target::Reward,
     }
 }
 
@@ -104,7 +111,7 @@ fn learns_a_separable_signal_and_a_seed_reproduces_its_curves() {
     let first = train(&hp, &data, split.clone(), 11, JobId::default(), &monitor).unwrap();
     let record = &first.record;
     let best = record.best().unwrap();
-    let baseline = record.class_prior_baseline.unwrap();
+    let baseline = record.baseline.unwrap();
     assert!(
         best.validation.unwrap() < 0.7 * baseline,
         "validation {:?} vs prior baseline {baseline}",
@@ -127,10 +134,7 @@ fn without_a_signal_validation_does_not_beat_the_prior() {
     let trained =
         train(&hp, &data, split, 3, JobId::default(), &Monitor::new(&sink, None)).unwrap();
     let best = trained.record.best().unwrap().validation.unwrap();
-    assert!(
-        best > 0.9 * trained.record.class_prior_baseline.unwrap(),
-        "no signal, yet validation {best}"
-    );
+    assert!(best > 0.9 * trained.record.baseline.unwrap(), "no signal, yet validation {best}");
 }
 
 fn tiny_space() -> SearchSpace {
@@ -148,6 +152,7 @@ fn tiny_space() -> SearchSpace {
         batch_size: vec![8, 16],
         max_epochs: 3,
         patience: None,
+        target: Target::Reward,
     }
 }
 
@@ -240,6 +245,20 @@ fn final_models_keep_the_holdout_out_and_save_checkpoints() {
         assert_eq!(loaded.meta.feature_stride, Some(5));
     }
     assert_ne!(models[0].checkpoint.meta.training, models[1].checkpoint.meta.training);
+
+    // Saved repetitions are kept when the run continues; another run's are refused.
+    let events = Mutex::new(Vec::new());
+    let sink = |event: TrainEvent| events.lock().unwrap().push(event);
+    let more = train_final(&cohort, &hp, 5, 3, dir.path(), &Monitor::new(&sink, None)).unwrap();
+    assert_eq!(more[1].checkpoint.meta.training, models[1].checkpoint.meta.training);
+    let log = events.into_inner().unwrap();
+    assert!(log.contains(&TrainEvent::RepetitionsResumed { done: vec![0, 1] }));
+    let trained_again = log.iter().filter(|e| matches!(e, TrainEvent::ModelDone { .. })).count();
+    assert_eq!(trained_again, 1, "only the new repetition trains");
+    let err = train_final(&cohort, &hp, 6, 1, dir.path(), &Monitor::new(&quiet(), None))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("final_0.safetensors") && err.contains("another run"), "{err}");
 }
 
 #[test]
@@ -264,4 +283,32 @@ fn a_cancelled_run_stops_with_an_error() {
     let err = train(&hp, &data, split, 1, JobId::default(), &monitor).err().unwrap();
     assert_eq!(err.to_string(), "training was cancelled");
     assert_eq!(*epochs.lock().unwrap(), 1, "it stops at the next epoch");
+}
+
+#[test]
+fn baselines_predict_the_training_frequencies_or_mean() {
+    use empathic::mapping::dataset::Sample;
+    use empathic::mapping::train::label_baseline;
+    let sample = |label| Sample { fau: vec![], head: vec![], label, annotations: None };
+    let values: Vec<Sample> =
+        [1.0, 2.0, 6.0].into_iter().map(|v| sample(Label::Value(v))).collect();
+    let train: Vec<&Sample> = values.iter().collect();
+    let evaluated = [sample(Label::Value(3.0)), sample(Label::Value(5.0))];
+    let evaluated: Vec<&Sample> = evaluated.iter().collect();
+    // Mean 3: squared errors 0 and 4.
+    assert!(
+        (label_baseline(Target::Statistic(TaskStatistic::QStar), &train, &evaluated) - 2.0).abs()
+            < 1e-12
+    );
+    let classes: Vec<Sample> = [true, true, false, true].map(|o| sample(Label::Optimal(o))).into();
+    let train: Vec<&Sample> = classes.iter().collect();
+    let evaluated: Vec<&Sample> = classes[2..].iter().collect();
+    // Frequencies 1/4 and 3/4: (ln 4 + ln 4/3) / 2.
+    let expected = f64::midpoint(4f64.ln(), (4.0f64 / 3.0).ln());
+    assert!(
+        (label_baseline(Target::Statistic(TaskStatistic::Optimality), &train, &evaluated)
+            - expected)
+            .abs()
+            < 1e-12
+    );
 }

@@ -12,6 +12,7 @@ use super::MappingError;
 use super::config::{
     ANNOTATION_CHANNELS, FAU_FEATURES, HEAD_FEATURES, HyperParams, RawHyperParams, Window,
 };
+use super::dataset::Provenance;
 use super::model::{ReactionNet, tensor_specs, varmap_from};
 use super::train::TrainingRecord;
 
@@ -33,6 +34,10 @@ pub struct CheckpointMeta {
     pub origin: String,
     /// Seed, data split and loss curves of the training run (`None` when imported).
     pub training: Option<TrainingRecord>,
+    /// The data trained on: sessions, whether and how they were simulated, the target
+    /// and how its labels were computed (`None` when imported).
+    #[serde(default)]
+    pub data: Option<Provenance>,
 }
 
 /// A reaction mapping ready to run or to train further.
@@ -69,8 +74,14 @@ impl Checkpoint {
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
         let json = serde_json::to_string_pretty(&self.meta)
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
+        // The sidecar goes last and whole (a temporary file renamed), so a sidecar that
+        // exists belongs to complete weights: an interrupted run trusts what it finds.
         let sidecar = sidecar_path(path);
-        std::fs::write(&sidecar, json + "\n")
+        let name = sidecar.file_name().map(|n| n.to_string_lossy().into_owned());
+        let partial = sidecar.with_file_name(format!(".{}.partial", name.unwrap_or_default()));
+        std::fs::write(&partial, json + "\n")
+            .map_err(|source| MappingError::Io { path: partial.clone(), source })?;
+        std::fs::rename(&partial, &sidecar)
             .map_err(|source| MappingError::Io { path: sidecar, source })
     }
 
@@ -123,6 +134,7 @@ impl Checkpoint {
             feature_stride: None,
             origin: format!("imported from {}", path.display()),
             training: None,
+            data: None,
         };
         Ok(Self { meta, varmap })
     }

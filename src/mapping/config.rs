@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::MappingError;
+use crate::robotaxi::statistics::TaskStatistic;
 
 pub use crate::reactions::annotations::CHANNELS as ANNOTATION_CHANNELS;
 pub use crate::reactions::features::{
@@ -14,6 +15,76 @@ pub use crate::reactions::windows::WindowSpec as Window;
 
 /// Reward classes, in the order -5, -1, +6.
 pub const CLASSES: usize = 3;
+
+/// What the mapping learns to predict: the reward class of an event (the paper's
+/// mapping, Sec. 5), or a task statistic of every step (Appx. J, preliminary; the paper
+/// found these overfit). Written by name: `reward`, `q_star`, `optimality`, ...
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(into = "String", try_from = "String")]
+pub enum Target {
+    /// The class of each non-zero reward (-5, -1, +6): cross-entropy.
+    #[default]
+    Reward,
+    /// A statistic of every step: two-class cross-entropy for optimality, mean squared
+    /// error for the values.
+    Statistic(TaskStatistic),
+}
+
+impl Target {
+    /// The task statistic of a per-step target; `None` for the reward class.
+    pub fn statistic(self) -> Option<TaskStatistic> {
+        match self {
+            Self::Reward => None,
+            Self::Statistic(statistic) => Some(statistic),
+        }
+    }
+
+    /// Classes of a classification target; `None` for a value (regression) target.
+    pub fn classes(self) -> Option<usize> {
+        match self {
+            Self::Reward => Some(CLASSES),
+            Self::Statistic(TaskStatistic::Optimality) => Some(2),
+            Self::Statistic(_) => None,
+        }
+    }
+
+    /// Width of the network's output layer (`out`): one logit per class, or the value.
+    pub fn outputs(self) -> usize {
+        self.classes().unwrap_or(1)
+    }
+
+    /// The name in files and on the command line.
+    pub fn name(self) -> &'static str {
+        self.statistic().map_or("reward", TaskStatistic::name)
+    }
+
+    /// What the test and validation losses measure.
+    pub fn score_name(self) -> &'static str {
+        if self.classes().is_some() { "cross-entropy" } else { "mean squared error" }
+    }
+}
+
+impl From<Target> for String {
+    fn from(target: Target) -> Self {
+        target.name().to_owned()
+    }
+}
+
+impl TryFrom<String> for Target {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Self, String> {
+        if name == "reward" {
+            return Ok(Self::Reward);
+        }
+        TaskStatistic::ALL.into_iter().find(|s| s.name() == name).map(Self::Statistic).ok_or_else(
+            || {
+                let names: Vec<&str> = TaskStatistic::ALL.iter().map(|s| s.name()).collect();
+                format!("unknown target `{name}`, expected reward, {}", names.join(", "))
+            },
+        )
+    }
+}
 
 /// The network's input and output sizes for a window.
 impl Window {
@@ -61,6 +132,9 @@ pub struct RawHyperParams {
     pub max_epochs: usize,
     /// Stop after this many epochs without a lower test loss (`None`: run all epochs).
     pub patience: Option<usize>,
+    /// What the network predicts; it sets the output layer and the loss.
+    #[serde(default)]
+    pub target: Target,
 }
 
 /// Hyper-parameters that passed [`RawHyperParams::check`]; the only form training takes.
@@ -115,6 +189,7 @@ impl RawHyperParams {
             batch_size: 8,
             max_epochs: 100,
             patience: Some(20),
+            target: Target::Reward,
         }
     }
 
@@ -198,6 +273,22 @@ mod tests {
         let mut raw = RawHyperParams::paper();
         raw.batch_size = 1;
         assert!(raw.check().unwrap_err().to_string().contains("batch_size"));
+    }
+
+    #[test]
+    fn targets_are_written_by_name_and_size_the_head() {
+        let surprise = Target::Statistic(TaskStatistic::Surprise);
+        assert_eq!(serde_json::to_string(&surprise).unwrap(), "\"surprise\"");
+        let back: Target = serde_json::from_str("\"optimality\"").unwrap();
+        assert_eq!(back, Target::Statistic(TaskStatistic::Optimality));
+        assert_eq!((back.outputs(), surprise.outputs(), Target::Reward.outputs()), (2, 1, 3));
+        let err = serde_json::from_str::<Target>("\"q\"").unwrap_err().to_string();
+        assert!(err.contains("unknown target `q`, expected reward, q_star"), "{err}");
+        // Sidecars written before targets existed are reward mappings.
+        let mut json = serde_json::to_value(RawHyperParams::paper()).unwrap();
+        json.as_object_mut().unwrap().remove("target");
+        let hp: HyperParams = serde_json::from_value(json).unwrap();
+        assert_eq!(hp.target, Target::Reward);
     }
 
     #[test]
