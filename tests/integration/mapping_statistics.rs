@@ -2,8 +2,6 @@
 //! sample anchored when it was shown, labelled with its statistic, the same for every
 //! person who watched the same episode; and a value target trains from the label mean.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
 use std::path::{Path, PathBuf};
 
 use empathic::mapping::config::{RawHyperParams, Target, Window};

@@ -1,7 +1,5 @@
 //! The authors' 50 study episodes against our environment's rules.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
 use std::path::{Path, PathBuf};
 
 use empathic::robotaxi::verify::{Rule, verify};

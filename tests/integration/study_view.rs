@@ -1,8 +1,6 @@
 //! Snapshots of the study's screens, from a study run with real live sessions (the
 //! simulated observer) and fixed ticks.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
 use std::path::Path;
 use std::time::{Duration, Instant};
 

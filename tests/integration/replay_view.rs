@@ -1,8 +1,6 @@
 //! Snapshots of the Robotaxi replay view drawn from a reference episode.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use empathic::app::action::Action;
 use empathic::app::replay::ReplayState;

@@ -1,8 +1,6 @@
 //! Training on small synthetic cohorts: it learns a separable signal, a seed reproduces
 //! its curves, and the random search streams, uses the pool and resumes.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
 use std::sync::Mutex;
 
 use empathic::mapping::config::{RawHyperParams, Target, Window};

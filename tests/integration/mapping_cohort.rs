@@ -5,8 +5,6 @@
 //!
 //! Results here are on a simulated cohort (seed 3, difficulty easy), not the paper's.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
 use std::path::Path;
 
 use empathic::mapping::config::{RawHyperParams, Target, Window};

@@ -1,8 +1,6 @@
 //! `empathic study run` as a user runs it (the interactive part is in `study_view`).
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 #[test]
 fn a_bad_study_file_is_refused_naming_the_file_and_field() {

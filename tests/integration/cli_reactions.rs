@@ -1,8 +1,6 @@
 //! `empathic features` and `empathic simulate observer` as a user runs them.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use std::path::Path;
 use std::process::Output;

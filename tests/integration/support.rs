@@ -1,7 +1,5 @@
 //! Helpers shared by the integration tests.
 
-#![allow(dead_code, reason = "each test binary uses a different subset")]
-
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -1,9 +1,7 @@
 //! Snapshots of the live-session view: the episode with the status of the reaction
 //! source and the recording, simulated sources labelled, stalls flagged.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use std::time::Duration;
 

@@ -2,9 +2,7 @@
 //! last second, SIGTERM and SIGHUP finalise it, torn last lines are recovered with a
 //! note, corrupt lines are reported with their line, names cannot escape the folder.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};

@@ -2,8 +2,6 @@
 //! line recorded with its arrival, the clock offset recovered, the episode stepped at
 //! its pace, and the session complete when opened.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
 use std::io::Write;
 use std::time::{Duration, Instant};
 

@@ -1,8 +1,6 @@
 //! `empathic robotaxi` as a user runs it.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use support::{empathic, stdout};
 

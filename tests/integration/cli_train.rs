@@ -3,9 +3,7 @@
 //! refusing runs, unusable sessions, task-statistic targets and cancellation. Epochs,
 //! repetitions and rollouts are kept tiny so the suite stays fast.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

@@ -1,8 +1,6 @@
 //! `empathic predict` with the authors' checkpoint on real OpenFace recordings.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use candle_core::{Device, Tensor};
 use empathic::mapping::checkpoint::Checkpoint;

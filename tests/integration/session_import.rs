@@ -1,9 +1,7 @@
 //! Importing separately recorded parts: a reference episode and an OpenFace CSV with a
 //! known offset line up within a frame; exports go back to `.record` and CSV.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use std::path::{Path, PathBuf};
 

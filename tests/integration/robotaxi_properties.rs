@@ -1,8 +1,6 @@
 //! Properties of the Robotaxi dynamics: the wall rule at every border cell and
 //! heading, and invariants of whole episodes under any actions.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
 use empathic::robotaxi::dynamics::{Move, resolve_move};
 use empathic::robotaxi::episode::play;
 use empathic::robotaxi::verify::verify;

@@ -1,9 +1,7 @@
 //! `empathic simulate cohort`, `session check` and the help of the session commands,
 //! as a user runs them.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use empathic::session::format::{ReactionOrigin, SessionMeta};
 use empathic::session::{Session, SessionSet};

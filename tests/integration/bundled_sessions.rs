@@ -1,9 +1,7 @@
 //! The bundled cohort in `sessions/` regenerates byte for byte with the command its
 //! README gives, and is usable as it is.
 
-#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
-
-mod support;
+use crate::support;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

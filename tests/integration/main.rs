@@ -1,0 +1,31 @@
+//! The integration tests, linked as one binary: each test file linked on its own
+//! carried its own copy of candle and the crate (about 270 MB each with debug info),
+//! which filled the CI machine's disk.
+
+#![allow(clippy::unwrap_used, reason = "test helpers may unwrap")]
+
+mod support;
+
+mod bundled_sessions;
+mod cli_mapping;
+mod cli_reactions;
+mod cli_robotaxi;
+mod cli_sessions;
+mod cli_study;
+mod cli_train;
+mod features_fixtures;
+mod live_session;
+mod live_source;
+mod live_view;
+mod mapping_cohort;
+mod mapping_reference;
+mod mapping_statistics;
+mod mapping_training;
+mod observer_information;
+mod openface_variants;
+mod reference_recordings;
+mod replay_view;
+mod robotaxi_properties;
+mod session_faults;
+mod session_import;
+mod study_view;
