@@ -111,8 +111,38 @@ pub fn main() -> ExitCode {
     match outcome {
         Ok(code) => code,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", error_report(&error));
             ExitCode::from(2)
         }
+    }
+}
+
+/// The error and its causes joined by ": ", leaving out a cause whose text the message
+/// before it already ends with (errors that quote their source in their own message).
+fn error_report(error: &anyhow::Error) -> String {
+    let mut text = error.to_string();
+    for cause in error.chain().skip(1).map(ToString::to_string) {
+        if !text.ends_with(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_already_quoted_is_not_repeated() {
+        let io = std::io::Error::other("disk full");
+        let quoting = anyhow::Error::new(crate::mapping::MappingError::Io {
+            path: "a.json".into(),
+            source: io,
+        });
+        assert_eq!(error_report(&quoting.context("saving")), "saving: a.json: disk full");
+        let plain = anyhow::anyhow!("bad digit").context("reading x.record");
+        assert_eq!(error_report(&plain), "reading x.record: bad digit");
     }
 }

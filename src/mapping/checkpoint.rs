@@ -89,8 +89,20 @@ impl Checkpoint {
     /// shapes the sidecar's hyper-parameters need.
     pub fn load(path: &Path) -> Result<Self, MappingError> {
         let sidecar = sidecar_path(path);
-        let text = std::fs::read_to_string(&sidecar)
-            .map_err(|source| MappingError::Io { path: sidecar.clone(), source })?;
+        let text = std::fs::read_to_string(&sidecar).map_err(|source| {
+            if source.kind() == std::io::ErrorKind::NotFound {
+                checkpoint_error(
+                    path,
+                    format!(
+                        "its sidecar {} is missing (a native checkpoint is NAME.safetensors \
+                         plus NAME.json; a PyTorch checkpoint must end in .pth or .pt)",
+                        sidecar.display()
+                    ),
+                )
+            } else {
+                MappingError::Io { path: sidecar.clone(), source }
+            }
+        })?;
         let meta: CheckpointMeta = serde_json::from_str(&text)
             .map_err(|err| checkpoint_error(&sidecar, err.to_string()))?;
         if meta.format_version != FORMAT_VERSION {

@@ -62,7 +62,7 @@ pub struct Recording {
 
 /// A `.record` file that cannot be read; names the file and line.
 #[derive(Debug, thiserror::Error)]
-#[error("{}:{line}: {kind}", path.display())]
+#[error("{}: {kind}", location(.path, *.line))]
 pub struct RecordError {
     pub path: PathBuf,
     pub line: usize,
@@ -101,6 +101,20 @@ pub enum RecordErrorKind {
     BadStatistic(String),
     #[error("unexpected text after the statistics: {0:?}")]
     TrailingText(String),
+}
+
+/// `file:line`, or the file alone for errors about the whole file (line 0).
+fn location(path: &Path, line: usize) -> String {
+    if line == 0 { path.display().to_string() } else { format!("{}:{line}", path.display()) }
+}
+
+/// The start of a line quoted in an error, so a wrong file does not flood the terminal.
+fn excerpt(text: &str) -> String {
+    const LONGEST: usize = 60;
+    match text.char_indices().nth(LONGEST) {
+        Some((end, _)) => format!("{}...", &text[..end]),
+        None => text.to_owned(),
+    }
 }
 
 impl Recording {
@@ -242,7 +256,7 @@ impl<'a> Parser<'a> {
                     statistics = self.statistics()?;
                     self.skip_blank();
                     if let Some((line_no, text)) = self.next_line() {
-                        return Err((line_no, RecordErrorKind::TrailingText(text.to_owned())));
+                        return Err((line_no, RecordErrorKind::TrailingText(excerpt(text))));
                     }
                     break;
                 }
@@ -265,7 +279,7 @@ impl<'a> Parser<'a> {
         let (line_no, line) = self.next_line().ok_or((1, RecordErrorKind::Empty))?;
         line.strip_prefix("max_step_limit:")
             .and_then(|v| v.trim().parse().ok())
-            .ok_or_else(|| (line_no, RecordErrorKind::MissingStepLimit(line.to_owned())))
+            .ok_or_else(|| (line_no, RecordErrorKind::MissingStepLimit(excerpt(line))))
     }
 
     fn block(&mut self) -> ParseResult<RecordedStep> {
@@ -301,7 +315,7 @@ impl<'a> Parser<'a> {
                             "expected 8 field rows, found {row} before {line:?}"
                         ))
                     } else {
-                        RecordErrorKind::BadRow { row: row + 1, text: line.to_owned() }
+                        RecordErrorKind::BadRow { row: row + 1, text: excerpt(line) }
                     };
                 return Err((line_no, kind));
             }
@@ -367,13 +381,13 @@ impl BlockKeys {
                 "pwall_pos" => ("pwall_pos", v),
                 "direction" => ("direction", v),
                 "Agent" => ("Agent", v),
-                _ => return Err(RecordErrorKind::UnknownKey(line.to_owned())),
+                _ => return Err(RecordErrorKind::UnknownKey(excerpt(line))),
             }
         } else {
-            return Err(RecordErrorKind::UnknownKey(line.to_owned()));
+            return Err(RecordErrorKind::UnknownKey(excerpt(line)));
         };
         let value = value.trim();
-        let bad = |expected| RecordErrorKind::BadValue { key, text: value.to_owned(), expected };
+        let bad = |expected| RecordErrorKind::BadValue { key, text: excerpt(value), expected };
         match key {
             "R" => set_once(&mut self.reward, key, value.parse().map_err(|_| bad("an integer"))?),
             "end" => {
@@ -462,13 +476,13 @@ fn parse_statistics(text: &str) -> Result<Vec<(String, StatValue)>, RecordErrorK
     let body = trimmed
         .strip_prefix('{')
         .and_then(|t| t.strip_suffix('}'))
-        .ok_or_else(|| RecordErrorKind::BadStatistic(trimmed.to_owned()))?;
+        .ok_or_else(|| RecordErrorKind::BadStatistic(excerpt(trimmed)))?;
     top_level_entries(body)
         .into_iter()
         .map(str::trim)
         .filter(|entry| !entry.is_empty())
         .map(|entry| {
-            parse_statistic(entry).ok_or_else(|| RecordErrorKind::BadStatistic(entry.to_owned()))
+            parse_statistic(entry).ok_or_else(|| RecordErrorKind::BadStatistic(excerpt(entry)))
         })
         .collect()
 }
@@ -521,6 +535,22 @@ mod tests {
     fn error_of(text: &str) -> (usize, String) {
         let (line, kind) = Recording::parse(text).unwrap_err();
         (line, kind.to_string())
+    }
+
+    #[test]
+    fn a_wrong_file_is_quoted_briefly_and_an_unreadable_one_has_no_line() {
+        let (line, message) = error_of(&format!("frame, timestamp, {}\n", "x, ".repeat(200)));
+        assert_eq!(line, 1);
+        assert!(
+            message
+                .ends_with("\"frame, timestamp, x, x, x, x, x, x, x, x, x, x, x, x, x, x, ...\""),
+            "{message}"
+        );
+        let missing = Recording::read(Path::new("no/such.record")).unwrap_err();
+        assert!(
+            missing.to_string().starts_with("no/such.record: cannot read the file"),
+            "{missing}"
+        );
     }
 
     #[test]

@@ -186,7 +186,7 @@ impl fmt::Display for CheckReport {
         }
         let total = self.found.len() + self.unusable.len();
         if total == 0 {
-            return writeln!(f, "no sessions found");
+            return writeln!(f, "no sessions found (a session is a folder holding session.json)");
         }
         writeln!(
             f,

@@ -97,3 +97,20 @@ fn help_is_stable() {
 fn train_help_is_stable() {
     insta::assert_snapshot!(stdout(&empathic(&["train", "--help"])));
 }
+
+#[test]
+fn a_checkpoint_without_its_sidecar_says_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let weights = dir.path().join("model.bin");
+    std::fs::write(&weights, b"not weights").unwrap();
+    let csv = support::reference("openface/pyfeat_test.csv");
+    let output =
+        empathic(&["predict", "--checkpoint", weights.to_str().unwrap(), csv.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(
+        message.contains("its sidecar") && message.contains("model.json is missing"),
+        "{message}"
+    );
+    assert_eq!(message.matches("model.json").count(), 1, "{message}");
+}

@@ -93,7 +93,7 @@ fn cohort_mistakes_are_explained() {
     assert!(stderr(&output).contains("episode_99.record"), "{}", stderr(&output));
     let output = empathic(&["session", "check", dir.path().to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(1));
-    assert_eq!(stdout(&output), "no sessions found\n");
+    assert_eq!(stdout(&output), "no sessions found (a session is a folder holding session.json)\n");
 }
 
 /// The JSON examples of the README's session format, in order.
