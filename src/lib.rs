@@ -20,6 +20,7 @@ pub mod mapping;
 pub mod reactions;
 pub mod robotaxi;
 pub mod session;
+pub mod sorting;
 pub mod study;
 pub mod terminal;
 pub mod timeline;
