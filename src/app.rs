@@ -17,3 +17,4 @@ pub mod keymap;
 pub mod live;
 pub mod replay;
 pub mod study;
+pub mod trajectory;

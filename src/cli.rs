@@ -6,6 +6,7 @@ mod mapping;
 mod robotaxi;
 mod session;
 mod simulate;
+mod sorting;
 mod study;
 
 use std::io::Write as _;
@@ -48,6 +49,8 @@ enum Command {
     Session(session::SessionArgs),
     /// Run a study protocol with a participant.
     Study(study::StudyArgs),
+    /// The robot sorting task: built-in trajectories, checks, playback.
+    Sorting(sorting::SortingArgs),
 }
 
 /// How the terminal views look.
@@ -106,6 +109,7 @@ pub fn main() -> ExitCode {
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),
         Some(Command::Study(args)) => study::run(args, &cli.theme),
+        Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
         None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
     };
     match outcome {
@@ -119,7 +123,7 @@ pub fn main() -> ExitCode {
 
 /// The error and its causes joined by ": ", leaving out a cause whose text the message
 /// before it already ends with (errors that quote their source in their own message).
-fn error_report(error: &anyhow::Error) -> String {
+pub(crate) fn error_report(error: &anyhow::Error) -> String {
     let mut text = error.to_string();
     for cause in error.chain().skip(1).map(ToString::to_string) {
         if !text.ends_with(&cause) {

@@ -15,6 +15,7 @@ pub mod live;
 pub mod robotaxi;
 pub mod study;
 pub mod theme;
+pub mod trajectory;
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Flex, Layout, Rect};

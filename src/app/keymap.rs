@@ -60,6 +60,29 @@ pub const REPLAY: &[Binding] = &[
     QUIT,
 ];
 
+/// The robot-trajectory playback's keys (steps of half a second).
+pub const TRAJECTORY: &[Binding] = &[
+    bind(&[KeyCode::Char(' ')], Action::TogglePlay, "play/pause", true),
+    bind(
+        &[KeyCode::Right, KeyCode::Char('>'), KeyCode::Char('.'), KeyCode::Char('l')],
+        Action::StepForward,
+        "+0.5 s",
+        true,
+    ),
+    bind(
+        &[KeyCode::Left, KeyCode::Char('<'), KeyCode::Char(','), KeyCode::Char('h')],
+        Action::StepBack,
+        "-0.5 s",
+        true,
+    ),
+    bind(&[KeyCode::Char(']')], Action::Faster, "faster", true),
+    bind(&[KeyCode::Char('[')], Action::Slower, "slower", true),
+    bind(&[KeyCode::Home, KeyCode::Char('g')], Action::First, "start", false),
+    bind(&[KeyCode::End, KeyCode::Char('G')], Action::Last, "end", false),
+    HELP,
+    QUIT,
+];
+
 /// The keys of a driven (practice) episode.
 pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE, HELP, QUIT];
 

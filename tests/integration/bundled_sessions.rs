@@ -14,7 +14,7 @@ fn bundled() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions")
 }
 
-/// Every file under `root` but the README, by relative path.
+/// Every file under `root` but the README and the sorting task's folder, by relative path.
 fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     let mut out = BTreeMap::new();
     let mut folders = vec![root.to_owned()];
@@ -22,7 +22,9 @@ fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
         for entry in std::fs::read_dir(&folder).unwrap() {
             let path = entry.unwrap().path();
             if path.is_dir() {
-                folders.push(path);
+                if path != root.join("sorting") {
+                    folders.push(path);
+                }
             } else if path.file_name().is_some_and(|n| n != "README.md") {
                 let relative = path.strip_prefix(root).unwrap().to_owned();
                 out.insert(relative, std::fs::read(&path).unwrap());

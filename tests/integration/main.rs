@@ -28,4 +28,5 @@ mod replay_view;
 mod robotaxi_properties;
 mod session_faults;
 mod session_import;
+mod sorting_task;
 mod study_view;

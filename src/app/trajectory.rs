@@ -1,0 +1,183 @@
+//! The state of a robot-trajectory playback: the time shown, playing or paused, how fast.
+
+use std::time::Duration;
+
+use super::action::Action;
+use super::controls::Controls;
+use crate::sorting::arm::{self, Pose, Vec3};
+use crate::sorting::table::Table;
+use crate::sorting::trajectory::{Placement, SAMPLE_HZ, Sample, Trajectory};
+
+/// Playback speeds as multiples of real time.
+pub const SPEEDS: [f64; 5] = [0.25, 0.5, 1.0, 2.0, 4.0];
+const REAL_TIME: usize = 2;
+/// How far one step key moves (seconds).
+const STEP_S: f64 = 0.5;
+
+/// A trajectory being played back on its table.
+#[derive(Debug, Clone)]
+pub struct TrajectoryPlayback {
+    title: String,
+    trajectory: Trajectory,
+    table: Table,
+    cursor: usize,
+    playing: bool,
+    speed: usize,
+    /// Time played since the sample on screen was reached.
+    since_sample: Duration,
+    controls: Controls,
+}
+
+/// What the trajectory view shows.
+#[derive(Debug, Clone)]
+pub struct TrajectorySnapshot<'a> {
+    pub title: &'a str,
+    pub table: &'a Table,
+    pub sample: &'a Sample,
+    pub pose: Pose,
+    /// Every object's id, position and placement.
+    pub scene: Vec<(String, Vec3, Placement)>,
+    pub time_s: f64,
+    pub duration_s: f64,
+    pub total: i32,
+    pub playing: bool,
+    pub speed: f64,
+}
+
+impl TrajectoryPlayback {
+    /// Starts paused at time 0, at real time.
+    pub fn new(title: impl Into<String>, trajectory: Trajectory, table: Table) -> Self {
+        Self {
+            title: title.into(),
+            trajectory,
+            table,
+            cursor: 0,
+            playing: false,
+            speed: REAL_TIME,
+            since_sample: Duration::ZERO,
+            controls: Controls::default(),
+        }
+    }
+
+    pub fn update(&mut self, action: Action) {
+        if self.controls.apply(action) {
+            return;
+        }
+        let step = (STEP_S * SAMPLE_HZ) as usize;
+        match action {
+            Action::TogglePlay => {
+                if self.cursor == self.last() {
+                    self.cursor = 0;
+                }
+                self.playing = !self.playing;
+                self.since_sample = Duration::ZERO;
+            }
+            Action::StepForward => self.seek(self.cursor + step),
+            Action::StepBack => self.seek(self.cursor.saturating_sub(step)),
+            Action::First => self.seek(0),
+            Action::Last => self.seek(self.last()),
+            Action::Faster => self.speed = (self.speed + 1).min(SPEEDS.len() - 1),
+            Action::Slower => self.speed = self.speed.saturating_sub(1),
+            Action::Tick(elapsed) => self.advance(elapsed),
+            _ => {}
+        }
+    }
+
+    fn advance(&mut self, elapsed: Duration) {
+        if !self.playing {
+            return;
+        }
+        let period = Duration::from_secs_f64(1.0 / (SAMPLE_HZ * SPEEDS[self.speed]));
+        self.since_sample += elapsed;
+        while self.since_sample >= period && self.cursor < self.last() {
+            self.since_sample -= period;
+            self.cursor += 1;
+        }
+        if self.cursor == self.last() {
+            self.playing = false;
+        }
+    }
+
+    /// Shows the sample at `time_s`, pausing (clamped to the trajectory).
+    pub fn seek_time(&mut self, time_s: f64) {
+        self.seek((time_s.max(0.0) * SAMPLE_HZ).round() as usize);
+    }
+
+    fn seek(&mut self, sample: usize) {
+        self.cursor = sample.min(self.last());
+        self.since_sample = Duration::ZERO;
+        self.playing = false;
+    }
+
+    fn last(&self) -> usize {
+        self.trajectory.samples.len().saturating_sub(1)
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.trajectory.duration_s()
+    }
+
+    pub fn snapshot(&self) -> TrajectorySnapshot<'_> {
+        let sample = &self.trajectory.samples[self.cursor.min(self.last())];
+        TrajectorySnapshot {
+            title: &self.title,
+            table: &self.table,
+            sample,
+            pose: arm::pose(&sample.joints),
+            scene: self.trajectory.scene_at(&self.table, sample.time_s),
+            time_s: sample.time_s,
+            duration_s: self.trajectory.duration_s(),
+            total: self.trajectory.return_at(sample.time_s),
+            playing: self.playing,
+            speed: SPEEDS[self.speed],
+        }
+    }
+
+    pub fn is_playing(&self) -> bool {
+        self.playing
+    }
+
+    pub fn help_shown(&self) -> bool {
+        self.controls.help_shown()
+    }
+
+    pub fn should_quit(&self) -> bool {
+        self.controls.should_quit()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sorting::builtin::builtin;
+
+    fn playback() -> TrajectoryPlayback {
+        let trajectory = builtin().unwrap().remove(0);
+        TrajectoryPlayback::new("test", trajectory, Table::standard())
+    }
+
+    #[test]
+    fn plays_in_real_time_and_stops_at_the_end() {
+        let mut playback = playback();
+        playback.update(Action::TogglePlay);
+        playback.update(Action::Tick(Duration::from_secs(1)));
+        assert!((playback.snapshot().time_s - 1.0).abs() < 1e-9);
+        playback.update(Action::Faster);
+        playback.update(Action::Tick(Duration::from_secs(60)));
+        assert!(!playback.is_playing());
+        assert!((playback.snapshot().time_s - playback.duration_s()).abs() < 1e-9);
+        assert_eq!(playback.snapshot().total, 2);
+    }
+
+    #[test]
+    fn steps_by_half_seconds_and_seeks_within_the_trajectory() {
+        let mut playback = playback();
+        playback.update(Action::StepForward);
+        assert!((playback.snapshot().time_s - 0.5).abs() < 1e-9);
+        playback.update(Action::StepBack);
+        playback.update(Action::StepBack);
+        assert!(playback.snapshot().time_s.abs() < 1e-9);
+        playback.seek_time(1e6);
+        assert!((playback.snapshot().time_s - playback.duration_s()).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,203 @@
+//! `empathic sorting`: the robot sorting task's trajectories: write the built-in ones,
+//! check trajectory files, play one back.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use crossterm::event::KeyEvent;
+use ratatui::Frame;
+
+use super::robotaxi::parse_size;
+use super::{ThemeArgs, write_new_file};
+use crate::app::action::Action;
+use crate::app::keymap::{self, TRAJECTORY};
+use crate::app::trajectory::TrajectoryPlayback;
+use crate::sorting::builtin::builtin;
+use crate::sorting::table::Table;
+use crate::sorting::trajectory::{RobotEvent, Trajectory, TrajectoryError};
+use crate::terminal::{self, Screen};
+use crate::ui::theme::Theme;
+use crate::ui::trajectory::TrajectoryView;
+
+/// The layout file trajectories are read with unless `--table` names another.
+pub const TABLE_FILE: &str = "table.json";
+
+#[derive(Debug, Args)]
+pub struct SortingArgs {
+    #[command(subcommand)]
+    command: SortingCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum SortingCommand {
+    /// Write the table layout and the eight built-in trajectories into a folder.
+    Generate(GenerateArgs),
+    /// Check trajectory files against the rules and their table.
+    Check(CheckArgs),
+    /// Play a trajectory back in the terminal.
+    Play(PlayArgs),
+}
+
+#[derive(Debug, Args)]
+struct GenerateArgs {
+    /// The folder to write `table.json` and `<trajectory>.csv` into (created if
+    /// needed; existing files are never overwritten).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+/// Which table a trajectory is on.
+#[derive(Debug, Args)]
+struct TableArg {
+    /// The table layout [default: `table.json` beside the trajectory file].
+    #[arg(long, value_name = "FILE")]
+    table: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct CheckArgs {
+    /// Trajectory files (`.csv`, 40 Hz samples).
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    #[command(flatten)]
+    table: TableArg,
+}
+
+#[derive(Debug, Args)]
+struct PlayArgs {
+    /// A trajectory file.
+    file: PathBuf,
+    #[command(flatten)]
+    table: TableArg,
+    /// Print the frame at this time (seconds) as text instead of opening the view.
+    #[arg(long, value_name = "SECONDS")]
+    render_at: Option<f64>,
+    /// Size of the printed frame.
+    #[arg(long, value_name = "WxH", default_value = "80x24", value_parser = parse_size)]
+    size: (u16, u16),
+}
+
+pub fn run(args: SortingArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    match args.command {
+        SortingCommand::Generate(args) => generate(&args.out),
+        SortingCommand::Check(args) => Ok(check(&args)),
+        SortingCommand::Play(args) => play(&args, theme),
+    }
+}
+
+fn generate(out: &Path) -> Result<ExitCode> {
+    let trajectories = builtin()?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    write_new_file(&out.join(TABLE_FILE), Table::standard().to_json().as_bytes())?;
+    for trajectory in &trajectories {
+        write_new_file(
+            &out.join(format!("{}.csv", trajectory.id)),
+            trajectory.to_csv().as_bytes(),
+        )?;
+        println!(
+            "{}.csv: {:.2} s, return {:+}",
+            trajectory.id,
+            trajectory.duration_s(),
+            trajectory.total_return()
+        );
+    }
+    println!("wrote {TABLE_FILE} and {} trajectories into {}", trajectories.len(), out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Reads a trajectory and its table, and checks one against the other.
+pub fn load_checked(file: &Path, table: Option<&Path>) -> Result<(Trajectory, Table)> {
+    let table_path = match table {
+        Some(path) => path.to_owned(),
+        None => file.with_file_name(TABLE_FILE),
+    };
+    if table.is_none() && !table_path.exists() {
+        bail!("{}: no {TABLE_FILE} beside it; name the table with --table FILE", file.display());
+    }
+    let table = Table::read(&table_path)?;
+    let trajectory = Trajectory::read(file)?;
+    trajectory.check(&table).map_err(|(line, message)| match line {
+        0 => TrajectoryError::File { path: file.to_owned(), message },
+        line => TrajectoryError::Line { path: file.to_owned(), line, message },
+    })?;
+    Ok((trajectory, table))
+}
+
+fn check(args: &CheckArgs) -> ExitCode {
+    let mut failed = 0;
+    for file in &args.files {
+        match load_checked(file, args.table.table.as_deref()) {
+            Ok((trajectory, table)) => {
+                let events = trajectory.events(&table);
+                let changes = events.iter().filter(|(_, e)| *e == RobotEvent::ChangesPlan).count();
+                println!(
+                    "{}: {} samples, {:.2} s, return {:+}, {} plan changes",
+                    file.display(),
+                    trajectory.samples.len(),
+                    trajectory.duration_s(),
+                    trajectory.total_return(),
+                    changes
+                );
+            }
+            Err(error) => {
+                failed += 1;
+                println!("{}: UNUSABLE: {}", file.display(), super::error_report(&error));
+            }
+        }
+    }
+    println!("total: {} files, {failed} unusable", args.files.len());
+    if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) }
+}
+
+fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    let theme = theme.load()?;
+    let (trajectory, table) = load_checked(&args.file, args.table.table.as_deref())?;
+    let mut state = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
+    if let Some(time_s) = args.render_at {
+        if !(0.0..=state.duration_s()).contains(&time_s) {
+            bail!(
+                "--render-at {time_s} is outside the trajectory's 0 to {:.2} s",
+                state.duration_s()
+            );
+        }
+        state.seek_time(time_s);
+        let (width, height) = args.size;
+        print!(
+            "{}",
+            crate::ui::render_to_text(TrajectoryView::playback(&state, &theme), width, height)
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    state.update(Action::TogglePlay);
+    terminal::run(&mut PlaybackScreen { state, theme }).context("running the terminal view")?;
+    Ok(ExitCode::SUCCESS)
+}
+
+struct PlaybackScreen {
+    state: TrajectoryPlayback,
+    theme: Theme,
+}
+
+impl Screen for PlaybackScreen {
+    fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        keymap::action_for(TRAJECTORY, key)
+    }
+
+    fn update(&mut self, action: Action) {
+        self.state.update(action);
+    }
+
+    fn draw(&self, frame: &mut Frame) {
+        frame.render_widget(TrajectoryView::playback(&self.state, &self.theme), frame.area());
+    }
+
+    fn should_quit(&self) -> bool {
+        self.state.should_quit()
+    }
+
+    fn animating(&self) -> bool {
+        self.state.is_playing()
+    }
+}
