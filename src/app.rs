@@ -10,6 +10,7 @@
 //! - [`study`]: a participant going through a study.
 
 pub mod action;
+pub mod capture;
 pub mod controls;
 pub mod drive;
 pub mod episode;

@@ -8,32 +8,23 @@
 //! [`LiveSession::snapshot`]; the caller ends with [`LiveSession::finish`].
 
 use std::path::PathBuf;
-use std::sync::mpsc::{Sender, channel};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use super::action::Action;
+use super::capture::{Capture, Captured, reaction_origin};
 use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
-use crate::reactions::annotations::Annotations;
-use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
 use crate::reactions::observer::Population;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::RecordedStep;
 use crate::robotaxi::{ObjectKind, Recording};
-use crate::session::clock::{ClockEstimate, ClockEstimator};
-use crate::session::format::{
-    ClockSample, ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, rfc3339, round_us,
-};
+use crate::session::clock::ClockEstimate;
+use crate::session::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, rfc3339};
 use crate::session::plan::Feed;
-use crate::session::recorder::save_annotations;
-use crate::session::{Recorder, SessionError, name};
+use crate::session::{SessionError, name};
 use crate::timeline::{EventKind, TimedEvent};
 
-/// How often a clock-alignment sample is written.
-const CLOCK_SAMPLE_EVERY_S: f64 = 1.0;
-/// How long finishing waits for the reaction source's last words.
-const CLOSE_WAIT: Duration = Duration::from_millis(200);
 /// Reactions last up to about 3.6 s after an event (paper Appx. D).
 pub const DEFAULT_TAIL: Duration = Duration::from_secs(4);
 
@@ -121,7 +112,7 @@ pub struct Finished {
 #[derive(Debug)]
 pub struct LiveSession {
     title: String,
-    recorder: Recorder,
+    capture: Capture,
     episode: Feed,
     /// Per block: what the observer is told when it is shown (times in blocks).
     /// A driven episode's cues are added as its steps are taken.
@@ -138,20 +129,7 @@ pub struct LiveSession {
     since_step: Duration,
     finished_at: Option<Duration>,
     tail: Duration,
-    start: Instant,
     started_unix_ms: u64,
-    source: Option<LiveSource>,
-    observer: Option<Sender<TimedEvent>>,
-    stats: LiveStats,
-    clock: ClockEstimator,
-    source_label: String,
-    restarts: usize,
-    source_problem: Option<String>,
-    last_pair: Option<(f64, f64)>,
-    next_clock_sample_s: f64,
-    failure: Option<String>,
-    /// The simulated observer's latest gesture marks, saved with the session.
-    annotations: Option<Annotations>,
     controls: Controls,
 }
 
@@ -172,32 +150,22 @@ impl LiveSession {
                 problem: "the episode has no field to show".to_owned(),
             });
         }
-        let base = match &setup.name {
-            Some(custom) => {
-                name::check("session name", custom)?;
-                custom.clone()
-            }
-            None => name::derived(&[&setup.participant, &shown.id]),
-        };
-        let started_unix_ms = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX));
-        let origin = reaction_origin(&setup.reactions);
-        let meta = session_meta(&setup, origin.clone(), started_unix_ms);
-        let mut recorder = Recorder::create(&setup.sessions_dir, &base, meta)?;
-        let (source, observer) = start_source(&setup.reactions);
-        let first = shown.timeline_step_at(0, 0.0, Some(started_unix_ms));
-        if let Some(step) = &first {
-            recorder.step(step)?;
+        let base = session_base(setup.name.as_deref(), &setup.participant, &shown.id)?;
+        let started_unix_ms = unix_ms_now();
+        let meta = session_meta(&setup, reaction_origin(&setup.reactions), started_unix_ms);
+        let mut capture =
+            Capture::start(&setup.sessions_dir, &base, meta, &setup.reactions, start)?;
+        if let Some(step) = shown.timeline_step_at(0, 0.0, Some(started_unix_ms)) {
+            capture.recorder().step(&step)?;
         }
-        recorder.flush()?;
+        capture.recorder().flush()?;
         let cues =
             if setup.episode.is_driven() { vec![Vec::new()] } else { cues(&shown.recording) };
         let title = format!("{} · {}", setup.participant, shown.id);
         let running = !setup.episode.is_driven();
-        let mut session = Self {
+        let session = Self {
             title,
-            recorder,
+            capture,
             episode: setup.episode,
             cues,
             shown: 0,
@@ -209,19 +177,7 @@ impl LiveSession {
             since_step: Duration::ZERO,
             finished_at: None,
             tail: setup.tail,
-            start,
             started_unix_ms,
-            source: Some(source),
-            observer,
-            stats: LiveStats::default(),
-            clock: ClockEstimator::default(),
-            source_label: origin.label(),
-            restarts: 0,
-            source_problem: None,
-            last_pair: None,
-            next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
-            failure: None,
-            annotations: None,
             controls: Controls::default(),
         };
         session.tell_observer(0);
@@ -234,11 +190,11 @@ impl LiveSession {
         }
         match action {
             Action::TogglePlay => {
-                self.running = !self.running && !self.episode_over() && self.failure.is_none();
+                self.running = !self.running && !self.episode_over() && self.failure().is_none();
             }
             Action::Steer(heading) if self.episode.is_driven() => {
                 self.episode.steer(heading);
-                self.running = !self.episode_over() && self.failure.is_none();
+                self.running = !self.episode_over() && self.failure().is_none();
             }
             Action::Tick(elapsed) => self.tick(elapsed),
             _ => {}
@@ -249,15 +205,14 @@ impl LiveSession {
         self.elapsed += elapsed;
         if self.running {
             self.since_step += elapsed;
-            while self.since_step >= self.period && !self.episode_over() && self.failure.is_none() {
+            while self.since_step >= self.period && !self.episode_over() && self.failure().is_none()
+            {
                 self.since_step -= self.period;
                 self.show(self.shown + 1);
             }
         }
-        self.poll_source();
-        self.sample_clock();
-        let flushed = self.recorder.flush();
-        self.check(flushed);
+        self.capture.poll(self.elapsed.as_secs_f64());
+        self.stop_on_failure();
     }
 
     fn last_block(&self) -> usize {
@@ -281,8 +236,9 @@ impl LiveSession {
         let Some(step) = shown.timeline_step_at(index, t, Some(self.started_unix_ms)) else {
             return;
         };
-        let written = self.recorder.step(&step);
-        self.check(written);
+        let written = self.capture.recorder().step(&step);
+        self.capture.record(written);
+        self.stop_on_failure();
         self.shown = index;
         self.total += i64::from(step.reward);
         self.tell_observer(index);
@@ -293,105 +249,24 @@ impl LiveSession {
     }
 
     /// Sends the simulated observer what block `index` shows, timed now.
-    fn tell_observer(&mut self, index: usize) {
-        let Some(observer) = &self.observer else {
-            return;
-        };
+    fn tell_observer(&self, index: usize) {
         let kinds = self.cues.get(index).map_or(&[][..], Vec::as_slice);
         let now = self.elapsed.as_secs_f64();
         for event in shown_events(kinds, index, now, self.steps_per_second) {
-            // A simulated source that has stopped no longer needs to know.
-            let _ = observer.send(event);
+            self.capture.tell(event);
         }
     }
 
-    fn poll_source(&mut self) {
-        let Some(source) = &mut self.source else {
-            return;
-        };
-        let events = source.poll();
-        self.take_events(events);
-    }
-
-    /// Records what the reaction source reported.
-    fn take_events(&mut self, events: Vec<LiveEvent>) {
-        for event in events {
-            self.stats.record(&event);
-            let arrival = |at: Instant| at.saturating_duration_since(self.start).as_secs_f64();
-            let written = match event {
-                LiveEvent::Header { line, arrived } => {
-                    self.recorder.header(&line, arrival(arrived))
-                }
-                LiveEvent::Frame { line, frame, arrived, .. } => {
-                    let a = arrival(arrived);
-                    self.clock.push(a, frame.timestamp);
-                    self.last_pair = Some((a, frame.timestamp));
-                    self.recorder.frame(&line, a, frame.timestamp)
-                }
-                LiveEvent::BadLine { line, arrived, .. } => {
-                    self.recorder.bad_line(&line, arrival(arrived))
-                }
-                LiveEvent::Restarted { .. } => {
-                    self.clock.reset();
-                    self.last_pair = None;
-                    self.restarts += 1;
-                    self.recorder.restart_reactions()
-                }
-                LiveEvent::Ended { torn } => {
-                    self.source_problem = Some(match torn {
-                        Some(torn) => format!("the source ended; {torn}"),
-                        None => "the source ended".to_owned(),
-                    });
-                    Ok(())
-                }
-                LiveEvent::Annotations(marks) => {
-                    self.annotations = Some(marks);
-                    Ok(())
-                }
-                LiveEvent::Failed(error) => {
-                    self.source_problem = Some(format!("the source failed: {error}"));
-                    Ok(())
-                }
-            };
-            self.check(written);
-        }
-    }
-
-    fn sample_clock(&mut self) {
-        let now = self.elapsed.as_secs_f64();
-        if now < self.next_clock_sample_s {
-            return;
-        }
-        self.next_clock_sample_s = now + CLOCK_SAMPLE_EVERY_S;
-        let (Some(estimate), Some((arrival_s, timestamp_s))) =
-            (self.clock.estimate(), self.last_pair)
-        else {
-            return;
-        };
-        let sample = ClockSample {
-            segment: self.recorder.segment(),
-            arrival_s: round_us(arrival_s),
-            timestamp_s,
-            offset_s: estimate.offset_s,
-            spread_s: estimate.spread_s,
-        };
-        let written = self.recorder.clock_sample(&sample);
-        self.check(written);
-    }
-
-    /// Keeps the first write error and pauses: nothing more can be recorded.
-    fn check(&mut self, outcome: Result<(), SessionError>) {
-        if let Err(error) = outcome {
-            if self.failure.is_none() {
-                self.failure = Some(crate::session::check::chain(&error));
-            }
+    /// A write error pauses the episode: nothing more can be recorded.
+    fn stop_on_failure(&mut self) {
+        if self.failure().is_some() {
             self.running = false;
         }
     }
 
     /// The session's folder.
     pub fn dir(&self) -> &std::path::Path {
-        self.recorder.dir()
+        self.capture.dir()
     }
 
     /// The session clock.
@@ -410,7 +285,7 @@ impl LiveSession {
 
     /// Why recording stopped, if writing failed.
     pub fn failure(&self) -> Option<&str> {
-        self.failure.as_deref()
+        self.capture.failure()
     }
 
     pub fn should_quit(&self) -> bool {
@@ -432,41 +307,16 @@ impl LiveSession {
 
     /// How the reaction source is doing now (on the session clock).
     pub fn source_status(&self) -> SourceStatus<'_> {
-        let now = self.start + self.elapsed;
-        SourceStatus {
-            label: &self.source_label,
-            simulated: self.recorder.meta().simulated,
-            frames: self.stats.frames(),
-            fps: self.stats.fps(now),
-            since_last_frame: self.stats.since_last_frame(now),
-            tracking: self.stats.success_rate(now),
-            bad_lines: self.stats.bad_lines(),
-            clock: self.clock.estimate(),
-            restarts: self.restarts,
-            problem: self.source_problem.as_deref(),
-        }
+        self.capture.source_status(self.elapsed)
     }
 
     /// What the live view shows now.
     pub fn snapshot(&self) -> LiveSnapshot<'_> {
-        let recording = if let Some(failure) = &self.failure {
-            RecordingState::Failed(failure)
-        } else if let Some(at) = self.finished_at {
-            let remaining = (at + self.tail).saturating_sub(self.elapsed);
-            if remaining.is_zero() {
-                RecordingState::Done
-            } else {
-                RecordingState::Tail { remaining }
-            }
-        } else {
-            RecordingState::Recording
-        };
-        let episode = self.episode_snapshot();
         LiveSnapshot {
-            episode,
-            session: self.recorder.meta().id.as_str(),
+            episode: self.episode_snapshot(),
+            session: self.capture.meta().id.as_str(),
             source: self.source_status(),
-            recording,
+            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
             help: self.controls.help_shown(),
         }
     }
@@ -509,13 +359,7 @@ impl LiveSession {
 
     /// Stops the source and finalises the session: `complete` when the whole episode
     /// was shown, else `aborted` with `reason`.
-    pub fn finish(mut self, reason: &str) -> Result<Finished, SessionError> {
-        self.poll_source();
-        self.observer = None;
-        if let Some(source) = self.source.take() {
-            let last = source.close(CLOSE_WAIT);
-            self.take_events(last);
-        }
+    pub fn finish(self, reason: &str) -> Result<Finished, SessionError> {
         let status = if self.episode_over() { Status::Complete } else { Status::Aborted };
         let recording = &self.episode.shown().recording;
         let shown = Recording {
@@ -524,14 +368,48 @@ impl LiveSession {
         };
         let summary = Summary::of(&shown, shown.episode_config().rewards);
         let end = EndNote { reason: reason.to_owned(), steps: summary.steps, total: summary.total };
-        let frames = self.stats.frames();
-        let clock = self.recorder.clock_estimates().first().copied();
-        let dir = self.recorder.finish(status, end, None)?;
-        if let Some(annotations) = &self.annotations {
-            save_annotations(&dir, annotations)?;
-        }
+        let Captured { dir, frames, clock } = self.capture.finish(status, end)?;
         Ok(Finished { dir, status, summary, frames, clock })
     }
+}
+
+/// Where a recording stands: failed, in the tail after the episode, done, or going.
+pub fn recording_state(
+    failure: Option<&str>,
+    finished_at: Option<Duration>,
+    tail: Duration,
+    elapsed: Duration,
+) -> RecordingState<'_> {
+    if let Some(failure) = failure {
+        RecordingState::Failed(failure)
+    } else if let Some(at) = finished_at {
+        let remaining = (at + tail).saturating_sub(elapsed);
+        if remaining.is_zero() { RecordingState::Done } else { RecordingState::Tail { remaining } }
+    } else {
+        RecordingState::Recording
+    }
+}
+
+/// The session's folder name: `custom` (checked), or `<participant>-<episode>`.
+pub fn session_base(
+    custom: Option<&str>,
+    participant: &str,
+    episode: &str,
+) -> Result<String, SessionError> {
+    match custom {
+        Some(custom) => {
+            name::check("session name", custom)?;
+            Ok(custom.to_owned())
+        }
+        None => Ok(name::derived(&[participant, episode])),
+    }
+}
+
+/// Milliseconds since the Unix epoch, now.
+pub fn unix_ms_now() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
 }
 
 /// What the observer is told at each block: the study timeline computed with block
@@ -575,33 +453,6 @@ fn shown_events(
         };
         TimedEvent { time_s: now, kind }
     })
-}
-
-fn start_source(plan: &ReactionPlan) -> (LiveSource, Option<Sender<TimedEvent>>) {
-    match plan {
-        ReactionPlan::Follow(path) => (LiveSource::follow(path.clone()), None),
-        ReactionPlan::Stdin => (LiveSource::stdin(), None),
-        ReactionPlan::Simulated { population, person, session } => {
-            let (sender, receiver) = channel();
-            let person = population.person(*person);
-            (LiveSource::simulated(&person, *session, receiver, None), Some(sender))
-        }
-    }
-}
-
-fn reaction_origin(plan: &ReactionPlan) -> ReactionOrigin {
-    match plan {
-        ReactionPlan::Follow(path) => ReactionOrigin::Followed { file: path.display().to_string() },
-        ReactionPlan::Stdin => ReactionOrigin::Stdin,
-        ReactionPlan::Simulated { population, person, session } => ReactionOrigin::Simulated {
-            live: true,
-            population_seed: population.seed,
-            difficulty: population.difficulty,
-            person: *person,
-            session: *session,
-            parameters: Box::new(population.person(*person)),
-        },
-    }
 }
 
 fn session_meta(setup: &LiveSetup, reactions: ReactionOrigin, started_unix_ms: u64) -> SessionMeta {

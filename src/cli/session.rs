@@ -178,6 +178,14 @@ fn export_session(args: &ExportArgs) -> Result<ExitCode> {
     }
     let stride = Stride::new(args.stride)?;
     if let Some(path) = &args.outputs.record {
+        if session.sorting.is_some() {
+            bail!(
+                "{} is a robot sorting session: it has no Robotaxi episode to write as .record \
+                 (its trajectory is {} inside it)",
+                session.dir.display(),
+                crate::session::format::TRAJECTORY_FILE
+            );
+        }
         write_new_file(path, export::record_text(&session).as_bytes())?;
         println!("wrote {}", path.display());
     }

@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use super::cohort::SessionSet;
 use super::error::SessionError;
+use super::format::{ShownSample, Task, TimelineStep};
 use super::open::{Alignment, Session};
 
 /// What one readable session holds.
@@ -15,6 +16,7 @@ pub struct Found {
     pub dir: PathBuf,
     pub id: String,
     pub participant: String,
+    pub task: Task,
     pub episode: String,
     pub status: &'static str,
     pub simulated: bool,
@@ -82,13 +84,18 @@ pub fn check(paths: &[PathBuf]) -> Result<CheckReport, SessionError> {
 }
 
 fn found(session: &Session) -> Found {
-    let summary = session.summary();
-    let first = session.steps.first().map_or(0.0, |s| s.t_s);
-    let last = session.steps.last().map_or(0.0, |s| s.t_s);
+    let (first, last, total) = if let Some(sorting) = &session.sorting {
+        let time = |s: Option<&ShownSample>| s.map_or(0.0, |s| s.t_s);
+        (time(sorting.shown.first()), time(sorting.shown.last()), i64::from(sorting.total()))
+    } else {
+        let time = |s: Option<&TimelineStep>| s.map_or(0.0, |s| s.t_s);
+        (time(session.steps.first()), time(session.steps.last()), session.summary().total)
+    };
     Found {
         dir: session.dir.clone(),
         id: session.meta.id.clone(),
         participant: session.meta.participant.clone(),
+        task: session.meta.task,
         episode: session.meta.episode.clone(),
         status: session.meta.status.name(),
         simulated: session.meta.simulated,
@@ -96,7 +103,7 @@ fn found(session: &Session) -> Found {
         steps: session.step_count(),
         step_limit: session.meta.step_limit,
         duration_s: last - first,
-        total: summary.total,
+        total,
         frames: session.frame_count(),
         bad_lines: session.segments.iter().map(|s| s.bad_lines).sum(),
         segments: session
@@ -146,9 +153,13 @@ impl fmt::Display for Found {
             self.status,
             self.reactions
         )?;
+        let (task, steps) = match self.task {
+            Task::Robotaxi => ("", "steps"),
+            Task::Sorting => ("robot sorting, ", "samples"),
+        };
         writeln!(
             f,
-            "  steps {}/{} over {:.1} s, return {:+}; {} reaction frames, {} bad lines",
+            "  {task}{steps} {}/{} over {:.1} s, return {:+}; {} reaction frames, {} bad lines",
             self.steps, self.step_limit, self.duration_s, self.total, self.frames, self.bad_lines
         )?;
         for (i, segment) in self.segments.iter().enumerate() {

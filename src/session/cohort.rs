@@ -197,7 +197,7 @@ fn shared_statistics(
 ) -> Vec<Result<Vec<StepStatistics>, String>> {
     type Key = (Vec<RecordedStep>, RewardConfig, Result<Behaviour, String>);
     let keys: Vec<Key> =
-        sessions.iter().map(|s| (s.blocks(), s.meta.rewards, s.behaviour())).collect();
+        sessions.iter().map(|s| (s.blocks(), s.meta.robotaxi_rewards(), s.behaviour())).collect();
     let mut distinct: Vec<usize> = Vec::new();
     let owner: Vec<usize> = keys
         .iter()

@@ -8,7 +8,7 @@
 
 use serde::Serialize;
 
-use super::format::EpisodeOrigin;
+use super::format::{EpisodeOrigin, Task};
 use super::open::Session;
 use crate::reactions::annotations::Annotations;
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
@@ -18,6 +18,10 @@ use crate::robotaxi::statistics::Behaviour;
 use crate::robotaxi::{Action, ObjectKind};
 use crate::study::protocol::StudyAgent;
 use crate::timeline::Timeline;
+
+/// Why robot sorting sessions are not training data.
+const SORTING_UNTRAINABLE: &str = "it is a robot sorting session: the mapping trains on Robotaxi \
+     sessions (the paper tests it on the robot task)";
 
 /// A non-zero reward the observer was shown.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -88,7 +92,7 @@ impl Session {
         recording: &Recording,
         actions: Option<&[Action]>,
     ) -> Vec<(String, StatValue)> {
-        let summary = Summary::of(recording, self.meta.rewards);
+        let summary = Summary::of(recording, self.meta.robotaxi_rewards());
         let steps = recording.step_count() as i64;
         let int = |name: &str, v: i64| (name.to_owned(), StatValue::Int(v));
         let mut statistics = Vec::new();
@@ -118,7 +122,7 @@ impl Session {
 
     /// Returns and pickups of the steps shown.
     pub fn summary(&self) -> Summary {
-        Summary::of(&self.recording(), self.meta.rewards)
+        Summary::of(&self.recording(), self.meta.robotaxi_rewards())
     }
 
     /// What the observer saw happen, on the session clock.
@@ -143,7 +147,7 @@ impl Session {
                 let object = object.or_else(|| {
                     ObjectKind::ALL
                         .into_iter()
-                        .find(|&k| self.meta.rewards.reward(k) == step.reward)
+                        .find(|&k| self.meta.robotaxi_rewards().reward(k) == step.reward)
                 });
                 RewardEvent {
                     step: index,
@@ -200,12 +204,15 @@ impl Session {
                 Err("a person drove this episode, so there is no behaviour policy to simulate"
                     .to_owned())
             }
+            EpisodeOrigin::Trajectory { .. } => Err(SORTING_UNTRAINABLE.to_owned()),
         }
     }
 
     /// Why the session cannot be trained on, if it cannot.
     pub fn untrainable(&self) -> Option<String> {
-        if matches!(self.meta.episode_origin, EpisodeOrigin::Driven { .. }) {
+        if self.meta.task == Task::Sorting {
+            Some(SORTING_UNTRAINABLE.to_owned())
+        } else if matches!(self.meta.episode_origin, EpisodeOrigin::Driven { .. }) {
             Some(
                 "it is a practice drive: reactions to one's own driving are not training data"
                     .to_owned(),

@@ -9,7 +9,12 @@
 //! clock.jsonl         clock-alignment samples, about one per second (live only)
 //! annotations.json    gesture intervals (the reactions module's format), optional
 //! proxy.jsonl         proxy-test answers, one per line, optional
+//! trajectory.csv      robot sorting sessions: the trajectory shown, as its file was
+//! table.json          robot sorting sessions: the table it was shown on
 //! ```
+//!
+//! In a robot sorting session `timeline.jsonl` holds one [`ShownSample`] per 40 Hz
+//! sample of the trajectory as it was shown, and "steps" are those samples.
 //!
 //! Times: `t_s` and `arrival_s` are seconds on the session clock (monotonic, 0 when the
 //! session started); OpenFace's `timestamp` is seconds on the reaction clock. The
@@ -22,6 +27,8 @@ use crate::reactions::observer::{Difficulty, Person};
 use crate::robotaxi::field::SIDE;
 use crate::robotaxi::record::RecordedStep;
 use crate::robotaxi::{Action, Field, Heading, ObjectKind, Point, RewardConfig};
+use crate::sorting::Trajectory;
+use crate::sorting::trajectory::SAMPLE_HZ;
 use crate::study::protocol::StudyAgent;
 
 use super::clock::ClockEstimate;
@@ -34,6 +41,8 @@ pub const TIMELINE_FILE: &str = "timeline.jsonl";
 pub const CLOCK_FILE: &str = "clock.jsonl";
 pub const ANNOTATIONS_FILE: &str = "annotations.json";
 pub const PROXY_FILE: &str = "proxy.jsonl";
+pub const TRAJECTORY_FILE: &str = "trajectory.csv";
+pub const TABLE_FILE: &str = "table.json";
 /// The tool that wrote a session, as stored in it.
 pub const TOOL_VERSION: &str = concat!("empathic ", env!("CARGO_PKG_VERSION"));
 
@@ -69,7 +78,10 @@ pub struct SessionMeta {
     /// When the session started (RFC 3339, UTC); absent for generated sessions.
     pub started_at: Option<String>,
     pub started_unix_ms: Option<u64>,
-    pub rewards: RewardConfig,
+    /// The Robotaxi rewards (absent for robot sorting, whose rewards are its table's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rewards: Option<RewardConfig>,
+    /// Steps of the episode (robot sorting: samples of the trajectory).
     pub step_limit: u32,
     /// The steady pace the episode was shown at, when it was steady.
     pub steps_per_second: Option<f64>,
@@ -102,7 +114,7 @@ impl SessionMeta {
             tool_version: TOOL_VERSION.to_owned(),
             started_at: None,
             started_unix_ms: None,
-            rewards: episode.recording.episode_config().rewards,
+            rewards: Some(episode.recording.episode_config().rewards),
             step_limit: episode.recording.step_limit,
             steps_per_second: None,
             notes: String::new(),
@@ -111,6 +123,44 @@ impl SessionMeta {
             clock,
         }
     }
+
+    /// The metadata of a new session of `participant` watching the robot trajectory
+    /// `trajectory` (read from `file`), like [`SessionMeta::new`].
+    pub fn for_trajectory(
+        participant: &str,
+        trajectory: &Trajectory,
+        file: &str,
+        reactions: ReactionOrigin,
+        clock: ClockSetting,
+    ) -> Self {
+        Self {
+            format_version: FORMAT_VERSION,
+            id: String::new(),
+            participant: participant.to_owned(),
+            task: Task::Sorting,
+            episode: trajectory.id.clone(),
+            condition: "observe".to_owned(),
+            simulated: matches!(reactions, ReactionOrigin::Simulated { .. }),
+            episode_origin: EpisodeOrigin::Trajectory { file: file.to_owned() },
+            reactions,
+            tool_version: TOOL_VERSION.to_owned(),
+            started_at: None,
+            started_unix_ms: None,
+            rewards: None,
+            step_limit: u32::try_from(trajectory.samples.len()).unwrap_or(u32::MAX),
+            steps_per_second: Some(SAMPLE_HZ),
+            notes: String::new(),
+            status: Status::Recording,
+            end: None,
+            clock,
+        }
+    }
+
+    /// The Robotaxi rewards; opening a Robotaxi session without them fails, so the
+    /// study's are only a fallback for robot sorting sessions, which have none.
+    pub fn robotaxi_rewards(&self) -> RewardConfig {
+        self.rewards.unwrap_or(RewardConfig::STUDY)
+    }
 }
 
 /// The task observed.
@@ -118,6 +168,8 @@ impl SessionMeta {
 #[serde(rename_all = "snake_case")]
 pub enum Task {
     Robotaxi,
+    /// The robot sorting task (SORTING.md).
+    Sorting,
 }
 
 /// Where the episode shown came from.
@@ -130,6 +182,8 @@ pub enum EpisodeOrigin {
     Recorded { file: String },
     /// A person drove it with the arrow keys on the field of this seed (practice).
     Driven { seed: u64, steps: u32 },
+    /// A robot trajectory file was played back (a copy is in the session).
+    Trajectory { file: String },
 }
 
 /// Who or what produced the reactions.
@@ -307,6 +361,19 @@ impl TimelineStep {
             line: 0,
         })
     }
+}
+
+/// One line of a robot sorting session's `timeline.jsonl`: a trajectory sample as it
+/// was shown.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShownSample {
+    /// The sample's index in the trajectory.
+    pub sample: usize,
+    /// When it was shown, seconds on the session clock.
+    pub t_s: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unix_ms: Option<u64>,
 }
 
 /// What a line of the reaction stream was.

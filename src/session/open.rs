@@ -9,12 +9,13 @@ use super::clock::{self, ClockEstimate};
 use super::error::{Recovery, SessionError};
 use super::format::{
     ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting,
-    FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, Status,
-    TIMELINE_FILE, TimelineStep, arrivals_file, openface_file,
+    FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample, Status,
+    TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, Task, TimelineStep, arrivals_file, openface_file,
 };
 use crate::reactions::ReactionsError;
 use crate::reactions::annotations::Annotations;
 use crate::reactions::openface::{Columns, Frame};
+use crate::sorting::{Table, Trajectory};
 
 /// A session read from its folder.
 #[derive(Debug, Clone)]
@@ -28,8 +29,29 @@ pub struct Session {
     pub clock_samples: Vec<ClockSample>,
     pub annotations: Option<Annotations>,
     pub proxy_answers: Vec<ProxyAnswer>,
+    /// A robot sorting session's trajectory, table and samples shown (`steps` is then
+    /// empty).
+    pub sorting: Option<ShownTrajectory>,
     /// What had to be repaired or left out, for the user to see.
     pub recovered: Vec<Recovery>,
+}
+
+/// What a robot sorting session showed.
+#[derive(Debug, Clone)]
+pub struct ShownTrajectory {
+    pub trajectory: Trajectory,
+    pub table: Table,
+    /// One per sample shown, in order.
+    pub shown: Vec<ShownSample>,
+}
+
+impl ShownTrajectory {
+    /// The return of the samples shown.
+    pub fn total(&self) -> i32 {
+        self.shown.last().map_or(0, |last| {
+            self.trajectory.samples[..=last.sample].iter().map(|s| s.reward).sum()
+        })
+    }
 }
 
 /// The reaction lines of one OpenFace run.
@@ -80,7 +102,18 @@ impl Session {
                     .to_owned(),
             });
         }
-        let steps = read_steps(&dir.join(TIMELINE_FILE), &mut recovered)?;
+        let (steps, sorting) = match meta.task {
+            Task::Robotaxi => {
+                if meta.rewards.is_none() {
+                    return Err(SessionError::Invalid {
+                        file: dir.join(META_FILE),
+                        problem: "a Robotaxi session needs `rewards`".to_owned(),
+                    });
+                }
+                (read_steps(&dir.join(TIMELINE_FILE), &mut recovered)?, None)
+            }
+            Task::Sorting => (Vec::new(), Some(read_trajectory(dir, &mut recovered)?)),
+        };
         let mut segments = Vec::new();
         while let Some(segment) = read_segment(dir, segments.len() + 1, &meta, &mut recovered)? {
             segments.push(segment);
@@ -106,6 +139,7 @@ impl Session {
             clock_samples,
             annotations,
             proxy_answers,
+            sorting,
             recovered,
         })
     }
@@ -115,9 +149,12 @@ impl Session {
         &self.meta.id
     }
 
-    /// Steps shown, the initial field not counted.
+    /// Steps shown, the initial field not counted (robot sorting: samples shown).
     pub fn step_count(&self) -> usize {
-        self.steps.len().saturating_sub(1)
+        match &self.sorting {
+            Some(sorting) => sorting.shown.len(),
+            None => self.steps.len().saturating_sub(1),
+        }
     }
 
     /// All frames received, over every segment.
@@ -185,6 +222,48 @@ fn read_steps(
         step.to_block().map_err(|problem| corrupt(*line, problem))?;
     }
     Ok(steps.into_iter().map(|(_, step)| step).collect())
+}
+
+/// A robot sorting session's trajectory (checked against its table) and the samples
+/// shown, in order and each within the trajectory.
+fn read_trajectory(
+    dir: &Path,
+    recovered: &mut Vec<Recovery>,
+) -> Result<ShownTrajectory, SessionError> {
+    let invalid = |file: PathBuf, problem: String| SessionError::Invalid { file, problem };
+    let table_path = dir.join(TABLE_FILE);
+    let table = Table::read(&table_path).map_err(|e| invalid(table_path.clone(), e.to_string()))?;
+    let path = dir.join(TRAJECTORY_FILE);
+    let trajectory = Trajectory::read(&path).map_err(|e| invalid(path.clone(), e.to_string()))?;
+    trajectory.check(&table).map_err(|(line, problem)| SessionError::Corrupt {
+        file: path.clone(),
+        line,
+        problem,
+    })?;
+    let timeline = dir.join(TIMELINE_FILE);
+    let lines: Vec<(usize, ShownSample)> = read_jsonl(&timeline, "samples", recovered)?;
+    let mut previous: Option<ShownSample> = None;
+    for &(line, shown) in &lines {
+        let corrupt =
+            |problem: String| SessionError::Corrupt { file: timeline.clone(), line, problem };
+        if shown.sample >= trajectory.samples.len() {
+            return Err(corrupt(format!(
+                "sample {} is past the trajectory's {}",
+                shown.sample,
+                trajectory.samples.len()
+            )));
+        }
+        if !shown.t_s.is_finite()
+            || previous.is_some_and(|p| shown.t_s < p.t_s || shown.sample <= p.sample)
+        {
+            return Err(corrupt(format!(
+                "sample {} at {} s does not follow the line before",
+                shown.sample, shown.t_s
+            )));
+        }
+        previous = Some(shown);
+    }
+    Ok(ShownTrajectory { trajectory, table, shown: lines.into_iter().map(|(_, s)| s).collect() })
 }
 
 /// The lines of a JSON Lines file with their 1-based numbers. A last line without its

@@ -1,0 +1,256 @@
+//! The recording half of a live session, whatever it shows: the session folder, the
+//! reaction source (polled, never blocking), the clock alignment and the simulated
+//! observer's ear.
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Sender, channel};
+use std::time::{Duration, Instant};
+
+use super::live::{ReactionPlan, SourceStatus};
+use crate::reactions::annotations::Annotations;
+use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
+use crate::session::clock::{ClockEstimate, ClockEstimator};
+use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, Status, round_us};
+use crate::session::recorder::save_annotations;
+use crate::session::{Recorder, SessionError};
+use crate::timeline::TimedEvent;
+
+/// How often a clock-alignment sample is written.
+const CLOCK_SAMPLE_EVERY_S: f64 = 1.0;
+/// How long finishing waits for the reaction source's last words.
+const CLOSE_WAIT: Duration = Duration::from_millis(200);
+
+/// A session folder being written while reactions stream in.
+#[derive(Debug)]
+pub struct Capture {
+    recorder: Recorder,
+    start: Instant,
+    source: Option<LiveSource>,
+    observer: Option<Sender<TimedEvent>>,
+    stats: LiveStats,
+    clock: ClockEstimator,
+    source_label: String,
+    restarts: usize,
+    source_problem: Option<String>,
+    last_pair: Option<(f64, f64)>,
+    next_clock_sample_s: f64,
+    failure: Option<String>,
+    /// The simulated observer's latest gesture marks, saved with the session.
+    annotations: Option<Annotations>,
+}
+
+/// What finishing a capture leaves.
+#[derive(Debug, Clone)]
+pub struct Captured {
+    pub dir: PathBuf,
+    pub frames: u64,
+    /// The first segment's clock offset over all its lines, as stored.
+    pub clock: Option<ClockEstimate>,
+}
+
+impl Capture {
+    /// Creates the session `base` (or `base-2`, ...) in `sessions_dir` and starts the
+    /// reaction source; `start` is the moment the session clock reads 0.
+    pub fn start(
+        sessions_dir: &Path,
+        base: &str,
+        meta: SessionMeta,
+        plan: &ReactionPlan,
+        start: Instant,
+    ) -> Result<Self, SessionError> {
+        let source_label = meta.reactions.label();
+        let recorder = Recorder::create(sessions_dir, base, meta)?;
+        let (source, observer) = start_source(plan);
+        Ok(Self {
+            recorder,
+            start,
+            source: Some(source),
+            observer,
+            stats: LiveStats::default(),
+            clock: ClockEstimator::default(),
+            source_label,
+            restarts: 0,
+            source_problem: None,
+            last_pair: None,
+            next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
+            failure: None,
+            annotations: None,
+        })
+    }
+
+    /// Where the timeline and the copies of what is shown are written.
+    pub fn recorder(&mut self) -> &mut Recorder {
+        &mut self.recorder
+    }
+
+    pub fn meta(&self) -> &SessionMeta {
+        self.recorder.meta()
+    }
+
+    pub fn dir(&self) -> &Path {
+        self.recorder.dir()
+    }
+
+    /// Keeps the first write error: nothing more can be recorded after it.
+    pub fn record(&mut self, outcome: Result<(), SessionError>) {
+        if let Err(error) = outcome {
+            if self.failure.is_none() {
+                self.failure = Some(crate::session::check::chain(&error));
+            }
+        }
+    }
+
+    /// Why recording stopped, if writing failed.
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
+    }
+
+    /// Tells the simulated observer (if it is the source) what it sees happen.
+    pub fn tell(&self, event: TimedEvent) {
+        if let Some(observer) = &self.observer {
+            // A simulated source that has stopped no longer needs to know.
+            let _ = observer.send(event);
+        }
+    }
+
+    /// Records what the source has sent, a clock sample when one is due, and flushes;
+    /// `now_s` is the session clock.
+    pub fn poll(&mut self, now_s: f64) {
+        if let Some(source) = &mut self.source {
+            let events = source.poll();
+            self.take_events(events);
+        }
+        self.sample_clock(now_s);
+        let flushed = self.recorder.flush();
+        self.record(flushed);
+    }
+
+    fn take_events(&mut self, events: Vec<LiveEvent>) {
+        for event in events {
+            self.stats.record(&event);
+            let arrival = |at: Instant| at.saturating_duration_since(self.start).as_secs_f64();
+            let written = match event {
+                LiveEvent::Header { line, arrived } => {
+                    self.recorder.header(&line, arrival(arrived))
+                }
+                LiveEvent::Frame { line, frame, arrived, .. } => {
+                    let a = arrival(arrived);
+                    self.clock.push(a, frame.timestamp);
+                    self.last_pair = Some((a, frame.timestamp));
+                    self.recorder.frame(&line, a, frame.timestamp)
+                }
+                LiveEvent::BadLine { line, arrived, .. } => {
+                    self.recorder.bad_line(&line, arrival(arrived))
+                }
+                LiveEvent::Restarted { .. } => {
+                    self.clock.reset();
+                    self.last_pair = None;
+                    self.restarts += 1;
+                    self.recorder.restart_reactions()
+                }
+                LiveEvent::Ended { torn } => {
+                    self.source_problem = Some(match torn {
+                        Some(torn) => format!("the source ended; {torn}"),
+                        None => "the source ended".to_owned(),
+                    });
+                    Ok(())
+                }
+                LiveEvent::Annotations(marks) => {
+                    self.annotations = Some(marks);
+                    Ok(())
+                }
+                LiveEvent::Failed(error) => {
+                    self.source_problem = Some(format!("the source failed: {error}"));
+                    Ok(())
+                }
+            };
+            self.record(written);
+        }
+    }
+
+    fn sample_clock(&mut self, now_s: f64) {
+        if now_s < self.next_clock_sample_s {
+            return;
+        }
+        self.next_clock_sample_s = now_s + CLOCK_SAMPLE_EVERY_S;
+        let (Some(estimate), Some((arrival_s, timestamp_s))) =
+            (self.clock.estimate(), self.last_pair)
+        else {
+            return;
+        };
+        let sample = ClockSample {
+            segment: self.recorder.segment(),
+            arrival_s: round_us(arrival_s),
+            timestamp_s,
+            offset_s: estimate.offset_s,
+            spread_s: estimate.spread_s,
+        };
+        let written = self.recorder.clock_sample(&sample);
+        self.record(written);
+    }
+
+    /// How the reaction source is doing at `elapsed` on the session clock.
+    pub fn source_status(&self, elapsed: Duration) -> SourceStatus<'_> {
+        let now = self.start + elapsed;
+        SourceStatus {
+            label: &self.source_label,
+            simulated: self.recorder.meta().simulated,
+            frames: self.stats.frames(),
+            fps: self.stats.fps(now),
+            since_last_frame: self.stats.since_last_frame(now),
+            tracking: self.stats.success_rate(now),
+            bad_lines: self.stats.bad_lines(),
+            clock: self.clock.estimate(),
+            restarts: self.restarts,
+            problem: self.source_problem.as_deref(),
+        }
+    }
+
+    /// Stops the source, takes its last lines and finalises the session.
+    pub fn finish(mut self, status: Status, end: EndNote) -> Result<Captured, SessionError> {
+        if let Some(source) = &mut self.source {
+            let events = source.poll();
+            self.take_events(events);
+        }
+        self.observer = None;
+        if let Some(source) = self.source.take() {
+            let last = source.close(CLOSE_WAIT);
+            self.take_events(last);
+        }
+        let frames = self.stats.frames();
+        let clock = self.recorder.clock_estimates().first().copied();
+        let dir = self.recorder.finish(status, end, None)?;
+        if let Some(annotations) = &self.annotations {
+            save_annotations(&dir, annotations)?;
+        }
+        Ok(Captured { dir, frames, clock })
+    }
+}
+
+fn start_source(plan: &ReactionPlan) -> (LiveSource, Option<Sender<TimedEvent>>) {
+    match plan {
+        ReactionPlan::Follow(path) => (LiveSource::follow(path.clone()), None),
+        ReactionPlan::Stdin => (LiveSource::stdin(), None),
+        ReactionPlan::Simulated { population, person, session } => {
+            let (sender, receiver) = channel();
+            let person = population.person(*person);
+            (LiveSource::simulated(&person, *session, receiver, None), Some(sender))
+        }
+    }
+}
+
+/// How a plan's reactions are named in the session.
+pub fn reaction_origin(plan: &ReactionPlan) -> ReactionOrigin {
+    match plan {
+        ReactionPlan::Follow(path) => ReactionOrigin::Followed { file: path.display().to_string() },
+        ReactionPlan::Stdin => ReactionOrigin::Stdin,
+        ReactionPlan::Simulated { population, person, session } => ReactionOrigin::Simulated {
+            live: true,
+            population_seed: population.seed,
+            difficulty: population.difficulty,
+            person: *person,
+            session: *session,
+            parameters: Box::new(population.person(*person)),
+        },
+    }
+}
