@@ -14,6 +14,7 @@ use super::action::Action;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
+use super::trajectory::TrajectorySnapshot;
 use crate::reactions::observer::Population;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;
@@ -87,10 +88,17 @@ pub enum RecordingState<'a> {
     Failed(&'a str),
 }
 
+/// What a live session shows: a Robotaxi episode or a robot trajectory.
+#[derive(Debug, Clone)]
+pub enum ShownSnapshot<'a> {
+    Robotaxi(EpisodeSnapshot<'a>),
+    Sorting(TrajectorySnapshot<'a>),
+}
+
 /// What the live view shows.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct LiveSnapshot<'a> {
-    pub episode: EpisodeSnapshot<'a>,
+    pub episode: ShownSnapshot<'a>,
     pub session: &'a str,
     pub source: SourceStatus<'a>,
     pub recording: RecordingState<'a>,
@@ -313,7 +321,7 @@ impl LiveSession {
     /// What the live view shows now.
     pub fn snapshot(&self) -> LiveSnapshot<'_> {
         LiveSnapshot {
-            episode: self.episode_snapshot(),
+            episode: ShownSnapshot::Robotaxi(self.episode_snapshot()),
             session: self.capture.meta().id.as_str(),
             source: self.source_status(),
             recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),

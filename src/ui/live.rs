@@ -11,10 +11,12 @@ use ratatui::widgets::{Paragraph, Widget};
 use super::TooSmall;
 use super::episode::{self, EpisodeView};
 use super::theme::Theme;
-use crate::app::keymap::LIVE;
-use crate::app::live::{LiveSnapshot, RecordingState, SourceStatus};
+use super::trajectory::TrajectoryView;
+use crate::app::keymap::{Binding, LIVE};
+use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
 
-/// The smallest terminal the view works in.
+/// The smallest terminal the view works in (a robot trajectory needs
+/// [`super::trajectory::MIN_SIZE`] above the status, and says so when it has less).
 pub const MIN_SIZE: (u16, u16) = (episode::MIN_SIZE.0, episode::MIN_SIZE.1 + STATUS_HEIGHT);
 const STATUS_HEIGHT: u16 = 2;
 /// A source silent for this long is flagged.
@@ -43,17 +45,41 @@ impl Widget for LiveView<'_> {
         }
         let [episode_area, status_area] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_HEIGHT)]).areas(area);
-        let help = self.snapshot.help.then_some("Live session keys");
-        EpisodeView { snapshot: self.snapshot.episode, keys: LIVE, help, theme: self.theme }
-            .render(episode_area, buf);
-        LiveStatus { snapshot: self.snapshot, theme: self.theme }.render(status_area, buf);
+        let LiveSnapshot { episode, session, source, recording, help } = self.snapshot;
+        let help = help.then_some("Live session keys");
+        ShownView { shown: episode, keys: LIVE, help, theme: self.theme }.render(episode_area, buf);
+        LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
+    }
+}
+
+/// A Robotaxi episode or a robot trajectory, drawn by its own view.
+pub struct ShownView<'a> {
+    pub shown: ShownSnapshot<'a>,
+    pub keys: &'a [Binding],
+    pub help: Option<&'a str>,
+    pub theme: &'a Theme,
+}
+
+impl Widget for ShownView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let Self { shown, keys, help, theme } = self;
+        match shown {
+            ShownSnapshot::Robotaxi(snapshot) => {
+                EpisodeView { snapshot, keys, help, theme }.render(area, buf);
+            }
+            ShownSnapshot::Sorting(snapshot) => {
+                TrajectoryView { snapshot, keys, help, theme }.render(area, buf);
+            }
+        }
     }
 }
 
 /// The two status lines of a live session: recording state and session, then how the
 /// reaction source is doing (or why recording failed).
 pub struct LiveStatus<'a> {
-    pub snapshot: LiveSnapshot<'a>,
+    pub session: &'a str,
+    pub source: SourceStatus<'a>,
+    pub recording: RecordingState<'a>,
     pub theme: &'a Theme,
 }
 
@@ -62,11 +88,11 @@ pub const STATUS_ROWS: u16 = STATUS_HEIGHT;
 
 impl Widget for LiveStatus<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let second = match self.snapshot.recording {
+        let second = match self.recording {
             RecordingState::Failed(error) => {
                 Line::from(Span::styled(format!(" {error}"), self.theme.warning))
             }
-            _ => self.source_line(self.snapshot.source),
+            _ => self.source_line(self.source),
         };
         let lines = vec![self.recording_line(), second];
         Paragraph::new(lines).render(area, buf);
@@ -76,7 +102,7 @@ impl Widget for LiveStatus<'_> {
 impl LiveStatus<'_> {
     fn recording_line(&self) -> Line<'static> {
         let theme = self.theme;
-        let (mark, style) = match self.snapshot.recording {
+        let (mark, style) = match self.recording {
             RecordingState::Recording => ("● REC".to_owned(), theme.negative),
             RecordingState::Tail { remaining } => {
                 (format!("● REC +{:.0} s", remaining.as_secs_f64().ceil()), theme.negative)
@@ -84,12 +110,12 @@ impl LiveStatus<'_> {
             RecordingState::Done => ("■ saved".to_owned(), theme.positive),
             RecordingState::Failed(_) => ("✖ NOT RECORDING".to_owned(), theme.warning),
         };
-        let source = self.snapshot.source;
+        let source = self.source;
         let label_style = if source.simulated { theme.simulated } else { theme.text };
         Line::from(vec![
             Span::raw(" "),
             Span::styled(mark, style),
-            Span::styled(format!(" {} ", self.snapshot.session), theme.value),
+            Span::styled(format!(" {} ", self.session), theme.value),
             Span::styled("· ", theme.dim),
             Span::styled(source.label.to_owned(), label_style),
         ])

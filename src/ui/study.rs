@@ -6,10 +6,11 @@ use ratatui::layout::{Constraint, Flex, Layout, Rect};
 use ratatui::text::{Line, Span, Text};
 use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 
-use super::episode::{EpisodeView, MIN_SIZE as EPISODE_MIN_SIZE};
-use super::live::{LiveStatus, STATUS_ROWS};
+use super::episode::MIN_SIZE as EPISODE_MIN_SIZE;
+use super::live::{LiveStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
+use crate::app::live::LiveSnapshot;
 use crate::app::study::{Stage, StudyEpisode, StudyState};
 use crate::study::ledger::Entry;
 
@@ -68,11 +69,10 @@ impl StudyView<'_> {
     fn episode(&self, run: &dyn StudyEpisode, area: Rect, buf: &mut Buffer) {
         let [view, status] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
-        let snapshot = run.snapshot();
+        let LiveSnapshot { episode, session, source, recording, .. } = run.snapshot();
         // The episode view's own hint line is replaced by the study's below.
-        EpisodeView { snapshot: snapshot.episode, keys: &[], help: None, theme: self.theme }
-            .render(view, buf);
-        LiveStatus { snapshot, theme: self.theme }.render(status, buf);
+        ShownView { shown: episode, keys: &[], help: None, theme: self.theme }.render(view, buf);
+        LiveStatus { session, source, recording, theme: self.theme }.render(status, buf);
     }
 
     fn text_screen(&self, stage: &Stage, area: Rect, buf: &mut Buffer) {

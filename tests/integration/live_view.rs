@@ -6,7 +6,7 @@ use crate::support;
 use std::time::Duration;
 
 use empathic::app::episode::{EpisodeSnapshot, Playback};
-use empathic::app::live::{LiveSnapshot, RecordingState, SourceStatus};
+use empathic::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
 use empathic::session::clock::ClockEstimate;
 use empathic::ui::live::{LiveView, MIN_SIZE};
@@ -68,6 +68,7 @@ fn snapshot<'a>(
         rewards: RewardConfig::STUDY,
         playback: Playback::Playing { steps_per_second: 1.2 },
     };
+    let episode = ShownSnapshot::Robotaxi(episode);
     LiveSnapshot { episode, session: "p07-episode_2", source, recording: state, help }
 }
 
@@ -120,14 +121,14 @@ fn at_the_minimum_size_below_it_and_in_tiny_areas() {
     let (width, height) = MIN_SIZE;
     assert_snapshot!(
         "minimum",
-        draw(LiveView { snapshot: s, theme: &theme }, width, height).backend()
+        draw(LiveView { snapshot: s.clone(), theme: &theme }, width, height).backend()
     );
     assert_snapshot!(
         "too_small",
-        draw(LiveView { snapshot: s, theme: &theme }, width, height - 1).backend()
+        draw(LiveView { snapshot: s.clone(), theme: &theme }, width, height - 1).backend()
     );
     for (w, h) in [(1, 1), (0, 0), (3, 40), (200, 2)] {
-        draw(LiveView { snapshot: s, theme: &theme }, w, h);
+        draw(LiveView { snapshot: s.clone(), theme: &theme }, w, h);
     }
 }
 
