@@ -16,6 +16,7 @@ pub mod drive;
 pub mod episode;
 pub mod keymap;
 pub mod live;
+pub mod live_trajectory;
 pub mod replay;
 pub mod study;
 pub mod trajectory;

@@ -116,6 +116,63 @@ pub struct Finished {
     pub clock: Option<ClockEstimate>,
 }
 
+/// What recording a session asks of it, whatever it shows: the record command's loop
+/// and the study drive Robotaxi and robot sessions alike through this.
+pub trait LiveRun {
+    fn update(&mut self, action: Action);
+    fn snapshot(&self) -> LiveSnapshot<'_>;
+    /// The session clock.
+    fn elapsed(&self) -> Duration;
+    /// The step (or sample) on screen and the last one.
+    fn position(&self) -> (usize, usize);
+    /// What [`LiveRun::position`] counts.
+    fn unit(&self) -> &'static str {
+        "step"
+    }
+    /// The return so far.
+    fn total(&self) -> i64;
+    /// Shown to the end and the reactions after it recorded.
+    fn is_complete(&self) -> bool;
+    fn should_quit(&self) -> bool;
+    /// Why recording stopped, if writing failed.
+    fn failure(&self) -> Option<&str>;
+    fn source_status(&self) -> SourceStatus<'_>;
+    fn dir(&self) -> &std::path::Path;
+}
+
+impl LiveRun for LiveSession {
+    fn update(&mut self, action: Action) {
+        LiveSession::update(self, action);
+    }
+    fn snapshot(&self) -> LiveSnapshot<'_> {
+        LiveSession::snapshot(self)
+    }
+    fn elapsed(&self) -> Duration {
+        self.elapsed
+    }
+    fn position(&self) -> (usize, usize) {
+        LiveSession::position(self)
+    }
+    fn total(&self) -> i64 {
+        self.total
+    }
+    fn is_complete(&self) -> bool {
+        LiveSession::is_complete(self)
+    }
+    fn should_quit(&self) -> bool {
+        self.controls.should_quit()
+    }
+    fn failure(&self) -> Option<&str> {
+        self.capture.failure()
+    }
+    fn source_status(&self) -> SourceStatus<'_> {
+        LiveSession::source_status(self)
+    }
+    fn dir(&self) -> &std::path::Path {
+        self.capture.dir()
+    }
+}
+
 /// A session being shown and recorded.
 #[derive(Debug)]
 pub struct LiveSession {

@@ -13,7 +13,8 @@ use super::controls::Controls;
 use super::keymap::{
     Binding, CONFIRM, STUDY_DONE, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH,
 };
-use super::live::{LiveSession, LiveSnapshot};
+use super::live::{LiveRun, LiveSession, LiveSnapshot};
+use super::live_trajectory::TrajectorySession;
 use crate::study::ledger::Entry;
 use crate::study::progress::{Done, Progress, ProgressError, Status};
 use crate::study::protocol::{EpisodePlan, Protocol};
@@ -51,6 +52,28 @@ impl StudyEpisode for LiveSession {
         let session =
             finished.dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
         Ok(Recorded { session, points: finished.summary.total })
+    }
+}
+
+impl StudyEpisode for TrajectorySession {
+    fn update(&mut self, action: Action) {
+        LiveRun::update(self, action);
+    }
+
+    fn snapshot(&self) -> LiveSnapshot<'_> {
+        TrajectorySession::snapshot(self)
+    }
+
+    fn is_finished(&self) -> bool {
+        self.is_complete()
+    }
+
+    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
+        let reason = if self.is_complete() { "completed" } else { "the study was aborted" };
+        let finished = TrajectorySession::finish(*self, reason)?;
+        let session =
+            finished.dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        Ok(Recorded { session, points: i64::from(finished.total) })
     }
 }
 

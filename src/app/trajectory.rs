@@ -44,6 +44,34 @@ pub struct TrajectorySnapshot<'a> {
     pub speed: f64,
 }
 
+/// A trajectory on its table, under a title: what the view draws a moment of.
+#[derive(Debug, Clone, Copy)]
+pub struct Shown<'a> {
+    pub title: &'a str,
+    pub trajectory: &'a Trajectory,
+    pub table: &'a Table,
+}
+
+impl<'a> Shown<'a> {
+    /// The view of sample `index` (clamped), playing or not at `speed` x real time.
+    pub fn at(self, index: usize, playing: bool, speed: f64) -> TrajectorySnapshot<'a> {
+        let samples = &self.trajectory.samples;
+        let sample = &samples[index.min(samples.len().saturating_sub(1))];
+        TrajectorySnapshot {
+            title: self.title,
+            table: self.table,
+            sample,
+            pose: arm::pose(&sample.joints),
+            scene: self.trajectory.scene_at(self.table, sample.time_s),
+            time_s: sample.time_s,
+            duration_s: self.trajectory.duration_s(),
+            total: self.trajectory.return_at(sample.time_s),
+            playing,
+            speed,
+        }
+    }
+}
+
 impl TrajectoryPlayback {
     /// Starts paused at time 0, at real time.
     pub fn new(title: impl Into<String>, trajectory: Trajectory, table: Table) -> Self {
@@ -118,19 +146,8 @@ impl TrajectoryPlayback {
     }
 
     pub fn snapshot(&self) -> TrajectorySnapshot<'_> {
-        let sample = &self.trajectory.samples[self.cursor.min(self.last())];
-        TrajectorySnapshot {
-            title: &self.title,
-            table: &self.table,
-            sample,
-            pose: arm::pose(&sample.joints),
-            scene: self.trajectory.scene_at(&self.table, sample.time_s),
-            time_s: sample.time_s,
-            duration_s: self.trajectory.duration_s(),
-            total: self.trajectory.return_at(sample.time_s),
-            playing: self.playing,
-            speed: SPEEDS[self.speed],
-        }
+        let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
+        shown.at(self.cursor, self.playing, SPEEDS[self.speed])
     }
 
     pub fn is_playing(&self) -> bool {

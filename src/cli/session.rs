@@ -17,7 +17,8 @@ use super::robotaxi::{AgentChoice, parse_pace};
 use super::{ThemeArgs, write_new_file};
 use crate::app::action::Action;
 use crate::app::keymap::{self, LIVE};
-use crate::app::live::{DEFAULT_TAIL, Finished, LiveSession, LiveSetup, ReactionPlan};
+use crate::app::live::{DEFAULT_TAIL, Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan};
+use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use crate::reactions::features::Stride;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::reactions::windows::WindowSpec;
@@ -250,6 +251,12 @@ struct RecordEpisode {
     /// Play back a legacy `.record` episode instead of an agent.
     #[arg(long, value_name = "FILE.record", conflicts_with_all = ["agent", "seed", "steps", "pilot"])]
     record: Option<PathBuf>,
+    /// Show a robot sorting trajectory (at its own 40 Hz) instead of Robotaxi.
+    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["record", "agent", "seed", "steps", "pilot", "pace"])]
+    trajectory: Option<PathBuf>,
+    /// The trajectory's table [default: `table.json` beside it].
+    #[arg(long, value_name = "FILE", requires = "trajectory")]
+    table: Option<PathBuf>,
     /// Who drives.
     #[arg(long, value_enum, default_value_t = AgentChoice::Mixed)]
     agent: AgentChoice,
@@ -304,13 +311,6 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         "--tail must be between 0 and 600 seconds (got {})",
         args.tail
     );
-    let episode = if let Some(path) = &args.episode.record {
-        ShownEpisode::load(path)?
-    } else {
-        let base = if args.episode.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY };
-        let config = EpisodeConfig { steps: args.episode.steps.unwrap_or(base.steps), ..base };
-        ShownEpisode::play(study_agent(args.episode.agent), args.episode.seed, config)
-    };
     let reactions = match (&args.reactions.follow, args.reactions.stdin) {
         (Some(path), _) => ReactionPlan::Follow(path.clone()),
         (None, true) => ReactionPlan::Stdin,
@@ -319,6 +319,54 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
             person: args.reactions.person,
             session: args.reactions.observer_session,
         },
+    };
+    let tail = Duration::from_secs_f64(args.tail);
+    // The flag is registered before the session starts, so no signal is missed; in the
+    // terminal view, the event loop registers its own and stops on the same signals.
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in
+        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
+    {
+        signal_hook::flag::register(signal, Arc::clone(&stop))
+            .context("installing the signal handlers")?;
+    }
+    let starting = || format!("starting a session in {}", args.out.display());
+    let start = Instant::now();
+    if let Some(file) = &args.episode.trajectory {
+        let (trajectory, table) =
+            super::sorting::load_checked(file, args.episode.table.as_deref())?;
+        let setup = TrajectorySetup {
+            sessions_dir: args.out.clone(),
+            name: args.name.clone(),
+            participant: args.participant.clone(),
+            condition: args.condition.clone(),
+            notes: args.notes.clone(),
+            trajectory,
+            table,
+            file: file.clone(),
+            reactions,
+            tail,
+        };
+        let live = TrajectorySession::start(setup, start).with_context(starting)?;
+        let (live, reason, outcome) = run_live(live, start, &stop, args.headless, theme)?;
+        let finished = live.finish(reason)?;
+        outcome.context("running the terminal view")?;
+        say(&format!(
+            "saved {}: {}, {} samples, return {:+}, {} reaction frames",
+            finished.dir.display(),
+            finished.status.name(),
+            finished.samples,
+            finished.total,
+            finished.frames
+        ));
+        return Ok(ExitCode::SUCCESS);
+    }
+    let episode = if let Some(path) = &args.episode.record {
+        ShownEpisode::load(path)?
+    } else {
+        let base = if args.episode.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY };
+        let config = EpisodeConfig { steps: args.episode.steps.unwrap_or(base.steps), ..base };
+        ShownEpisode::play(study_agent(args.episode.agent), args.episode.seed, config)
     };
     let setup = LiveSetup {
         sessions_dir: args.out.clone(),
@@ -329,44 +377,47 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         episode: episode.into(),
         steps_per_second: args.pace,
         reactions,
-        tail: Duration::from_secs_f64(args.tail),
+        tail,
     };
-    // The flag is registered before the session starts, so no signal is missed; in the
-    // terminal view, the event loop registers its own and stops on the same signals.
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in
-        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
-    {
-        signal_hook::flag::register(signal, Arc::clone(&stop))
-            .context("installing the signal handlers")?;
-    }
-    let start = Instant::now();
-    let mut live = LiveSession::start(setup, start)
-        .with_context(|| format!("starting a session in {}", args.out.display()))?;
-    say(&format!("recording {}", live.dir().display()));
-    say(&format!("reactions: {}", live.source_status().label));
-    let finished = if args.headless {
-        let reason = headless(&mut live, start, &stop);
-        live.finish(reason)?
-    } else {
-        let mut screen =
-            LiveScreen { clocked: WallClocked::new(live, start), theme: theme.load()? };
-        let outcome = terminal::run(&mut screen);
-        let reason = if screen.clocked.live.is_complete() {
-            "completed"
-        } else if screen.clocked.live.should_quit() {
-            "stopped by the user"
-        } else if screen.clocked.live.failure().is_some() {
-            "recording failed"
-        } else {
-            "stopped by a signal"
-        };
-        let finished = screen.clocked.live.finish(reason)?;
-        outcome.context("running the terminal view")?;
-        finished
-    };
+    let live = LiveSession::start(setup, start).with_context(starting)?;
+    let (live, reason, outcome) = run_live(live, start, &stop, args.headless, theme)?;
+    let finished = live.finish(reason)?;
+    outcome.context("running the terminal view")?;
     say(&saved_line(&finished));
     Ok(ExitCode::SUCCESS)
+}
+
+/// A session shown to its end (or stopped), why it ended, and how the terminal view
+/// fared: the session is finalised before a terminal error is reported.
+type Ran<L> = (L, &'static str, std::io::Result<()>);
+
+/// Shows and records a started session to its end, headless or in the terminal.
+fn run_live<L: LiveRun>(
+    mut live: L,
+    start: Instant,
+    stop: &AtomicBool,
+    headless: bool,
+    theme: &ThemeArgs,
+) -> Result<Ran<L>> {
+    say(&format!("recording {}", live.dir().display()));
+    say(&format!("reactions: {}", live.source_status().label));
+    if headless {
+        let reason = run_headless(&mut live, start, stop);
+        return Ok((live, reason, Ok(())));
+    }
+    let mut screen = LiveScreen { clocked: WallClocked::new(live, start), theme: theme.load()? };
+    let outcome = terminal::run(&mut screen);
+    let live = screen.clocked.live;
+    let reason = if live.is_complete() {
+        "completed"
+    } else if live.should_quit() {
+        "stopped by the user"
+    } else if live.failure().is_some() {
+        "recording failed"
+    } else {
+        "stopped by a signal"
+    };
+    Ok((live, reason, outcome))
 }
 
 /// Prints a line, ignoring a closed standard output (the SSH connection dropped).
@@ -393,7 +444,7 @@ fn saved_line(finished: &Finished) -> String {
 
 /// Runs the session without a terminal, a progress line per second; returns why it
 /// ended.
-fn headless(live: &mut LiveSession, start: Instant, stop: &AtomicBool) -> &'static str {
+fn run_headless(live: &mut impl LiveRun, start: Instant, stop: &AtomicBool) -> &'static str {
     let mut last = start;
     let mut next_report = 1.0;
     loop {
@@ -418,7 +469,7 @@ fn headless(live: &mut LiveSession, start: Instant, stop: &AtomicBool) -> &'stat
     }
 }
 
-fn progress_line(live: &LiveSession) -> String {
+fn progress_line(live: &impl LiveRun) -> String {
     let (step, last) = live.position();
     let source = live.source_status();
     let clock = source.clock.map_or_else(
@@ -426,8 +477,9 @@ fn progress_line(live: &LiveSession) -> String {
         |c| format!("clock {:+.3}±{:.3} s", c.offset_s, c.spread_s),
     );
     format!(
-        "t={:.1}s step {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}",
+        "t={:.1}s {} {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}",
         live.elapsed().as_secs_f64(),
+        live.unit(),
         live.total(),
         source.frames,
         source.fps,
@@ -437,14 +489,14 @@ fn progress_line(live: &LiveSession) -> String {
 
 /// A live session ticked by the wall clock since its own start, so its steps and the
 /// reaction arrivals share one clock whenever in the event loop it began.
-pub(super) struct WallClocked {
-    pub(super) live: LiveSession,
+pub(super) struct WallClocked<L> {
+    pub(super) live: L,
     last_tick: Instant,
 }
 
-impl WallClocked {
+impl<L: LiveRun> WallClocked<L> {
     /// `start` is the instant the session was started with.
-    pub(super) fn new(live: LiveSession, start: Instant) -> Self {
+    pub(super) fn new(live: L, start: Instant) -> Self {
         Self { live, last_tick: start }
     }
 
@@ -460,12 +512,12 @@ impl WallClocked {
 }
 
 /// A live session in the terminal.
-struct LiveScreen {
-    clocked: WallClocked,
+struct LiveScreen<L> {
+    clocked: WallClocked<L>,
     theme: Theme,
 }
 
-impl Screen for LiveScreen {
+impl<L: LiveRun> Screen for LiveScreen<L> {
     fn action_for(&self, key: KeyEvent) -> Option<Action> {
         keymap::action_for(LIVE, key)
     }

@@ -108,7 +108,7 @@ fn generate(out: &Path) -> Result<ExitCode> {
 }
 
 /// Reads a trajectory and its table, and checks one against the other.
-pub fn load_checked(file: &Path, table: Option<&Path>) -> Result<(Trajectory, Table)> {
+pub(super) fn load_checked(file: &Path, table: Option<&Path>) -> Result<(Trajectory, Table)> {
     let table_path = match table {
         Some(path) => path.to_owned(),
         None => file.with_file_name(TABLE_FILE),

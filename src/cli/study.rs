@@ -13,7 +13,7 @@ use super::ThemeArgs;
 use super::session::WallClocked;
 use crate::app::action::Action;
 use crate::app::keymap;
-use crate::app::live::{DEFAULT_TAIL, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
+use crate::app::live::{DEFAULT_TAIL, LiveRun, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
 use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpisode, StudyState};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
@@ -219,17 +219,17 @@ impl EpisodeStarter for SessionStarter {
     }
 }
 
-impl StudyEpisode for WallClocked {
+impl<L: StudyEpisode + LiveRun + 'static> StudyEpisode for WallClocked<L> {
     fn update(&mut self, action: Action) {
         WallClocked::update(self, action);
     }
 
     fn snapshot(&self) -> LiveSnapshot<'_> {
-        self.live.snapshot()
+        LiveRun::snapshot(&self.live)
     }
 
     fn is_finished(&self) -> bool {
-        self.live.is_complete()
+        LiveRun::is_complete(&self.live)
     }
 
     fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {

@@ -13,8 +13,8 @@ use super::clock;
 use super::error::SessionError;
 use super::format::{
     ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting, EndNote,
-    LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, Status, TIMELINE_FILE, TimelineStep,
-    arrivals_file, openface_file, round_us,
+    LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample, Status, TIMELINE_FILE,
+    TimelineStep, arrivals_file, openface_file, round_us,
 };
 use super::name;
 use crate::reactions::annotations::Annotations;
@@ -109,9 +109,23 @@ impl Recorder {
 
     /// Appends one step of the timeline.
     pub fn step(&mut self, step: &TimelineStep) -> Result<(), SessionError> {
-        let mut line = serde_json::to_vec(step).map_err(|e| self.timeline.error(e.into()))?;
+        self.timeline_line(step)
+    }
+
+    /// Appends one sample of a robot trajectory as it was shown.
+    pub fn shown_sample(&mut self, sample: &ShownSample) -> Result<(), SessionError> {
+        self.timeline_line(sample)
+    }
+
+    fn timeline_line(&mut self, item: &impl serde::Serialize) -> Result<(), SessionError> {
+        let mut line = serde_json::to_vec(item).map_err(|e| self.timeline.error(e.into()))?;
         line.push(b'\n');
         self.timeline.write(&line)
+    }
+
+    /// Writes a whole file of the session, created new (a copy of what is shown).
+    pub fn add_file(&mut self, name: &str, contents: &[u8]) -> Result<(), SessionError> {
+        write_new(&self.dir.join(name), contents)
     }
 
     /// Appends the header line of the reaction stream.

@@ -1,0 +1,267 @@
+//! A live robot sorting session: a trajectory played at its 40 Hz while reactions
+//! stream in, everything recorded as it happens (the robot counterpart of
+//! [`super::live::LiveSession`]).
+//!
+//! The simulated observer is told each event of the trajectory's timeline (an arm
+//! heading for an object, an object landing in the bin, a change of plan) when the
+//! sample it belongs to is shown.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use super::action::Action;
+use super::capture::{Capture, Captured, reaction_origin};
+use super::controls::Controls;
+use super::live::{
+    LiveRun, LiveSnapshot, ReactionPlan, ShownSnapshot, SourceStatus, recording_state,
+    session_base, unix_ms_now,
+};
+use super::trajectory::Shown;
+use crate::session::format::{
+    ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,
+    round_us,
+};
+use crate::session::{SessionError, name};
+use crate::sorting::trajectory::SAMPLE_HZ;
+use crate::sorting::{Table, Trajectory};
+use crate::timeline::{EventKind, TimedEvent, Timeline};
+
+/// What a live robot sorting session needs to start.
+#[derive(Debug, Clone)]
+pub struct TrajectorySetup {
+    pub sessions_dir: PathBuf,
+    /// The session's name; by default `<participant>-<trajectory>`.
+    pub name: Option<String>,
+    pub participant: String,
+    pub condition: String,
+    pub notes: String,
+    /// The trajectory (checked against its table) and the file it came from.
+    pub trajectory: Trajectory,
+    pub table: Table,
+    pub file: PathBuf,
+    pub reactions: ReactionPlan,
+    /// How long reactions are still recorded after the last sample.
+    pub tail: Duration,
+}
+
+/// How a finished robot sorting session turned out.
+#[derive(Debug, Clone)]
+pub struct TrajectoryFinished {
+    pub dir: PathBuf,
+    pub status: Status,
+    /// Samples shown and their return.
+    pub samples: usize,
+    pub total: i32,
+    pub frames: u64,
+}
+
+/// A robot trajectory being shown and recorded.
+#[derive(Debug)]
+pub struct TrajectorySession {
+    title: String,
+    capture: Capture,
+    trajectory: Trajectory,
+    table: Table,
+    /// What the observer perceives, on the trajectory's clock.
+    timeline: Timeline,
+    /// The observer events told so far.
+    told: usize,
+    /// The sample on screen.
+    shown: usize,
+    running: bool,
+    elapsed: Duration,
+    since_sample: Duration,
+    finished_at: Option<Duration>,
+    tail: Duration,
+    started_unix_ms: u64,
+    controls: Controls,
+}
+
+/// Time between samples.
+const PERIOD: Duration = Duration::from_millis(25);
+
+impl TrajectorySession {
+    /// Creates the session folder (with copies of the trajectory and its table), starts
+    /// the reaction source and shows the first sample; `start` is when the session
+    /// clock reads 0, and the ticks must add up to the time since then.
+    pub fn start(setup: TrajectorySetup, start: Instant) -> Result<Self, SessionError> {
+        name::check("participant", &setup.participant)?;
+        let trajectory = setup.trajectory;
+        let base = session_base(setup.name.as_deref(), &setup.participant, &trajectory.id)?;
+        let started_unix_ms = unix_ms_now();
+        let clock = ClockSetting::Estimated { segments: Vec::new() };
+        let meta = SessionMeta {
+            condition: setup.condition,
+            started_at: Some(rfc3339(started_unix_ms)),
+            started_unix_ms: Some(started_unix_ms),
+            notes: setup.notes,
+            ..SessionMeta::for_trajectory(
+                &setup.participant,
+                &trajectory,
+                &setup.file.display().to_string(),
+                reaction_origin(&setup.reactions),
+                clock,
+            )
+        };
+        let mut capture =
+            Capture::start(&setup.sessions_dir, &base, meta, &setup.reactions, start)?;
+        capture.recorder().add_file(TRAJECTORY_FILE, trajectory.to_csv().as_bytes())?;
+        capture.recorder().add_file(TABLE_FILE, setup.table.to_json().as_bytes())?;
+        let first = ShownSample { sample: 0, t_s: 0.0, unix_ms: Some(started_unix_ms) };
+        capture.recorder().shown_sample(&first)?;
+        capture.recorder().flush()?;
+        let timeline = trajectory.timeline(&setup.table);
+        let mut session = Self {
+            title: format!("{} · {}", setup.participant, trajectory.id),
+            capture,
+            trajectory,
+            table: setup.table,
+            timeline,
+            told: 0,
+            shown: 0,
+            running: true,
+            elapsed: Duration::ZERO,
+            since_sample: Duration::ZERO,
+            finished_at: None,
+            tail: setup.tail,
+            started_unix_ms,
+            controls: Controls::default(),
+        };
+        session.tell_observer();
+        Ok(session)
+    }
+
+    fn apply(&mut self, action: Action) {
+        if self.controls.apply(action) {
+            return;
+        }
+        match action {
+            Action::TogglePlay => {
+                self.running = !self.running && !self.over() && self.failure().is_none();
+            }
+            Action::Tick(elapsed) => self.tick(elapsed),
+            _ => {}
+        }
+    }
+
+    fn tick(&mut self, elapsed: Duration) {
+        self.elapsed += elapsed;
+        if self.running {
+            self.since_sample += elapsed;
+            while self.since_sample >= PERIOD && !self.over() && self.failure().is_none() {
+                self.since_sample -= PERIOD;
+                self.show(self.shown + 1);
+            }
+        }
+        self.capture.poll(self.elapsed.as_secs_f64());
+        if self.failure().is_some() {
+            self.running = false;
+        }
+    }
+
+    fn last(&self) -> usize {
+        self.trajectory.samples.len() - 1
+    }
+
+    fn over(&self) -> bool {
+        self.shown >= self.last()
+    }
+
+    fn show(&mut self, index: usize) {
+        let t_s = round_us(self.elapsed.as_secs_f64());
+        let line = ShownSample {
+            sample: index,
+            t_s,
+            unix_ms: Some(self.started_unix_ms + (t_s * 1000.0) as u64),
+        };
+        let written = self.capture.recorder().shown_sample(&line);
+        self.capture.record(written);
+        self.shown = index;
+        self.tell_observer();
+        if self.over() {
+            self.running = false;
+            self.finished_at = Some(self.elapsed);
+        }
+    }
+
+    /// Tells the observer the timeline's events up to the sample on screen, timed now.
+    fn tell_observer(&mut self) {
+        let shown_s = self.trajectory.samples[self.shown].time_s;
+        let now = self.elapsed.as_secs_f64();
+        while let Some(event) = self.timeline.events.get(self.told) {
+            if event.time_s > shown_s + 0.5 / SAMPLE_HZ {
+                break;
+            }
+            let kind = match event.kind {
+                EventKind::Anticipation { value, arrival_s } => {
+                    EventKind::Anticipation { value, arrival_s: now + (arrival_s - event.time_s) }
+                }
+                ref other => other.clone(),
+            };
+            self.capture.tell(TimedEvent { time_s: now, kind });
+            self.told += 1;
+        }
+    }
+
+    pub fn is_running(&self) -> bool {
+        self.running
+    }
+
+    pub fn snapshot(&self) -> LiveSnapshot<'_> {
+        let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
+        LiveSnapshot {
+            episode: ShownSnapshot::Sorting(shown.at(self.shown, self.running, 1.0)),
+            session: self.capture.meta().id.as_str(),
+            source: self.source_status(),
+            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
+            help: self.controls.help_shown(),
+        }
+    }
+
+    /// Stops the source and finalises the session: `complete` when the whole
+    /// trajectory was shown, else `aborted` with `reason`.
+    pub fn finish(self, reason: &str) -> Result<TrajectoryFinished, SessionError> {
+        let status = if self.over() { Status::Complete } else { Status::Aborted };
+        let total = self.trajectory.return_at(self.trajectory.samples[self.shown].time_s);
+        let samples = self.shown + 1;
+        let end = EndNote { reason: reason.to_owned(), steps: samples, total: i64::from(total) };
+        let Captured { dir, frames, .. } = self.capture.finish(status, end)?;
+        Ok(TrajectoryFinished { dir, status, samples, total, frames })
+    }
+}
+
+impl LiveRun for TrajectorySession {
+    fn update(&mut self, action: Action) {
+        self.apply(action);
+    }
+    fn snapshot(&self) -> LiveSnapshot<'_> {
+        TrajectorySession::snapshot(self)
+    }
+    fn elapsed(&self) -> Duration {
+        self.elapsed
+    }
+    fn position(&self) -> (usize, usize) {
+        (self.shown, self.last())
+    }
+    fn unit(&self) -> &'static str {
+        "sample"
+    }
+    fn total(&self) -> i64 {
+        i64::from(self.trajectory.return_at(self.trajectory.samples[self.shown].time_s))
+    }
+    fn is_complete(&self) -> bool {
+        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
+    }
+    fn should_quit(&self) -> bool {
+        self.controls.should_quit()
+    }
+    fn failure(&self) -> Option<&str> {
+        self.capture.failure()
+    }
+    fn source_status(&self) -> SourceStatus<'_> {
+        self.capture.source_status(self.elapsed)
+    }
+    fn dir(&self) -> &std::path::Path {
+        self.capture.dir()
+    }
+}
