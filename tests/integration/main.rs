@@ -28,5 +28,6 @@ mod replay_view;
 mod robotaxi_properties;
 mod session_faults;
 mod session_import;
+mod sorting_sessions;
 mod sorting_task;
 mod study_view;
