@@ -90,7 +90,7 @@ fn a_damaged_timeline_is_named_by_its_line_and_a_torn_one_recovered() {
     let error = Session::open(&session_dir).unwrap_err().to_string();
     assert!(error.contains("timeline.jsonl:6: sample 4"), "{error}");
 
-    std::fs::write(&timeline, format!("{}{{\"sample\":40,\"t_s\"", text)).unwrap();
+    std::fs::write(&timeline, format!("{text}{{\"sample\":40,\"t_s\"")).unwrap();
     let session = Session::open(&session_dir).unwrap();
     assert_eq!(session.sorting.unwrap().shown.len(), 40);
     assert!(session.recovered.iter().any(|r| r.to_string().contains("cut off")));
