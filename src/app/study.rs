@@ -17,7 +17,7 @@ use super::live::{LiveRun, LiveSession, LiveSnapshot};
 use super::live_trajectory::TrajectorySession;
 use crate::study::ledger::Entry;
 use crate::study::progress::{Done, Progress, ProgressError, Status};
-use crate::study::protocol::{EpisodePlan, Protocol};
+use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
 
 /// Why an episode could not start or be saved.
 pub type EpisodeError = Box<dyn std::error::Error + Send + Sync>;
@@ -93,6 +93,12 @@ pub trait EpisodeStarter {
         plan: &EpisodePlan,
         vehicle: &str,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError>;
+    /// Robot trajectory `index` of the study.
+    fn trajectory(
+        &mut self,
+        index: usize,
+        plan: &TrajectoryPlan,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError>;
 }
 
 /// Where the participant is.
@@ -100,10 +106,29 @@ pub enum Stage {
     Instructions,
     PracticeIntro,
     Practice(Box<dyn StudyEpisode>),
-    PracticeDone { points: i64 },
-    Lease { episode: usize, selected: usize },
-    Watching { episode: usize, vehicle: String, run: Box<dyn StudyEpisode> },
-    Settled { entry: Entry },
+    PracticeDone {
+        points: i64,
+    },
+    Lease {
+        episode: usize,
+        selected: usize,
+    },
+    Watching {
+        episode: usize,
+        vehicle: String,
+        run: Box<dyn StudyEpisode>,
+    },
+    Settled {
+        entry: Entry,
+    },
+    /// Before robot trajectory `trajectory` (after the Robotaxi episodes).
+    RobotIntro {
+        trajectory: usize,
+    },
+    WatchingRobot {
+        trajectory: usize,
+        run: Box<dyn StudyEpisode>,
+    },
     Summary,
     Aborted,
 }
@@ -133,7 +158,11 @@ impl StudyState {
         progress.status = Status::InProgress;
         let resuming = !progress.episodes.is_empty() || progress.practice.is_some();
         let stage = if progress.next_episode() >= protocol.episodes.len() {
-            Stage::Summary
+            if progress.trajectories.len() < protocol.trajectories.len() {
+                Stage::RobotIntro { trajectory: progress.trajectories.len() }
+            } else {
+                Stage::Summary
+            }
         } else if resuming {
             Stage::Lease { episode: progress.next_episode(), selected: 0 }
         } else {
@@ -204,6 +233,17 @@ impl StudyState {
                 }
             }
             (Stage::Settled { .. }, Action::Confirm) => self.lease(self.progress.next_episode()),
+            (Stage::RobotIntro { trajectory }, Action::Confirm) => {
+                self.start_trajectory(trajectory)
+            }
+            (Stage::WatchingRobot { trajectory, mut run }, action) => {
+                run.update(action);
+                if run.is_finished() {
+                    self.end_trajectory(trajectory, run)
+                } else {
+                    Stage::WatchingRobot { trajectory, run }
+                }
+            }
             (Stage::Summary | Stage::Aborted, Action::Confirm) => {
                 self.controls.apply(Action::Quit);
                 Stage::Summary
@@ -233,7 +273,9 @@ impl StudyState {
     pub fn abort(&mut self) {
         let stage = std::mem::replace(&mut self.stage, Stage::Aborted);
         match stage {
-            Stage::Practice(run) | Stage::Watching { run, .. } => {
+            Stage::Practice(run)
+            | Stage::Watching { run, .. }
+            | Stage::WatchingRobot { run, .. } => {
                 if let Err(e) = run.finish() {
                     self.problem =
                         Some(format!("the aborted episode's session could not be finalised: {e}"));
@@ -251,11 +293,57 @@ impl StudyState {
 
     fn lease(&mut self, episode: usize) -> Stage {
         if episode >= self.protocol.episodes.len() {
+            self.next_trajectory()
+        } else {
+            Stage::Lease { episode, selected: 0 }
+        }
+    }
+
+    /// The next robot trajectory, or the end of the study.
+    fn next_trajectory(&mut self) -> Stage {
+        let trajectory = self.progress.trajectories.len();
+        if trajectory < self.protocol.trajectories.len() {
+            Stage::RobotIntro { trajectory }
+        } else {
             self.progress.status = Status::Complete;
             self.save();
             Stage::Summary
-        } else {
-            Stage::Lease { episode, selected: 0 }
+        }
+    }
+
+    fn start_trajectory(&mut self, trajectory: usize) -> Stage {
+        let Some(plan) = self.protocol.trajectories.get(trajectory).cloned() else {
+            return self.next_trajectory();
+        };
+        match self.starter.trajectory(trajectory, &plan) {
+            Ok(run) => {
+                self.problem = None;
+                Stage::WatchingRobot { trajectory, run }
+            }
+            Err(e) => {
+                self.problem =
+                    Some(format!("robot trajectory {} could not start: {e}", trajectory + 1));
+                Stage::RobotIntro { trajectory }
+            }
+        }
+    }
+
+    fn end_trajectory(&mut self, trajectory: usize, run: Box<dyn StudyEpisode>) -> Stage {
+        match run.finish() {
+            Ok(recorded) => {
+                self.progress.trajectories.push(recorded.session);
+                self.save();
+                self.next_trajectory()
+            }
+            Err(e) => {
+                self.problem = Some(format!(
+                    "robot trajectory {}'s session could not be saved: {e}",
+                    trajectory + 1
+                ));
+                self.progress.status = Status::Aborted;
+                self.save();
+                Stage::Aborted
+            }
         }
     }
 
@@ -335,7 +423,10 @@ impl StudyState {
     }
 
     fn episode_running(&self) -> bool {
-        matches!(self.stage, Stage::Practice(_) | Stage::Watching { .. })
+        matches!(
+            self.stage,
+            Stage::Practice(_) | Stage::Watching { .. } | Stage::WatchingRobot { .. }
+        )
     }
 
     fn is_running_study(&self) -> bool {
@@ -381,7 +472,7 @@ impl StudyState {
         }
         match self.stage {
             Stage::Practice(_) => STUDY_PRACTICE,
-            Stage::Watching { .. } => STUDY_WATCH,
+            Stage::Watching { .. } | Stage::WatchingRobot { .. } => STUDY_WATCH,
             Stage::Lease { .. } => STUDY_LEASE,
             Stage::Summary | Stage::Aborted => STUDY_DONE,
             _ => STUDY_TEXT,
@@ -405,6 +496,7 @@ mod tests {
 
     use super::*;
     use crate::app::live::{LiveSetup, ReactionPlan};
+    use crate::app::live_trajectory::TrajectorySetup;
     use crate::reactions::observer::{Difficulty, Population};
     use crate::robotaxi::{EpisodeConfig, Heading};
     use crate::session::Session;
@@ -459,6 +551,89 @@ mod tests {
                 ShownEpisode::play(*agent, *seed, config()).into(),
             )
         }
+        fn trajectory(
+            &mut self,
+            index: usize,
+            plan: &TrajectoryPlan,
+        ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+            let name = format!("p7-robot{index}");
+            self.log.borrow_mut().push(format!("start {name}"));
+            let (trajectory, table) = crate::sorting::load_checked(&plan.file, &plan.table)?;
+            let setup = TrajectorySetup {
+                sessions_dir: self.dir.clone(),
+                name: Some(name),
+                participant: "p7".into(),
+                condition: "observe".into(),
+                notes: String::new(),
+                trajectory,
+                table,
+                file: plan.file.clone(),
+                reactions: ReactionPlan::Simulated {
+                    population: Population::new(1, Difficulty::Easy),
+                    person: 0,
+                    session: 9,
+                },
+                tail: Duration::from_millis(200),
+            };
+            Ok(Box::new(TrajectorySession::start(setup, Instant::now())?))
+        }
+    }
+
+    /// A half-second robot trajectory (the start of a reach) and its table in `dir`.
+    fn short_trajectory(dir: &Path) -> PathBuf {
+        let mut trajectory = crate::sorting::builtin::builtin().unwrap().remove(0);
+        trajectory.samples.truncate(20);
+        let file = dir.join("reach.csv");
+        std::fs::write(&file, trajectory.to_csv()).unwrap();
+        std::fs::write(dir.join("table.json"), crate::sorting::Table::standard().to_json())
+            .unwrap();
+        file
+    }
+
+    #[test]
+    fn robot_trajectories_follow_the_episodes_without_payout_and_resume() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = short_trajectory(dir.path());
+        let text = format!(
+            "name = \"robots\"\nvehicles = [\"bus\"]\n[practice]\nenabled = false\n[[episode]]\nagent = \"mixed\"\n\
+             [[trajectory]]\nfile = {file:?}\n[[trajectory]]\nfile = {file:?}\n"
+        );
+        let protocol = Protocol::parse(&text, Path::new(".")).unwrap();
+        let path = Progress::path(dir.path(), "p7");
+        let log = Rc::new(RefCell::new(Vec::new()));
+        let starter = Starter { dir: dir.path().to_owned(), log: Rc::clone(&log) };
+        let mut state =
+            StudyState::new(protocol.clone(), "p7", path.clone(), Box::new(starter)).unwrap();
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        run_to_end(&mut state);
+        let balance = state.balance();
+        state.update(Action::Confirm);
+        assert!(
+            matches!(state.stage(), Stage::RobotIntro { trajectory: 0 }),
+            "{:?}",
+            state.problem()
+        );
+        state.update(Action::Confirm);
+        assert!(matches!(state.stage(), Stage::WatchingRobot { trajectory: 0, .. }));
+        assert_eq!(state.keys().len(), STUDY_WATCH.len());
+        run_to_end(&mut state);
+        assert!(matches!(state.stage(), Stage::RobotIntro { trajectory: 1 }));
+        assert_eq!(state.progress().trajectories, ["p7-robot0"]);
+        assert!((state.balance() - balance).abs() < 1e-12, "robots do not pay");
+        let session = Session::open(&dir.path().join("p7-robot0")).unwrap();
+        assert_eq!(session.meta.status, SessionStatus::Complete);
+        assert_eq!(session.sorting.map(|s| s.shown.len()), Some(20));
+        drop(state);
+
+        let starter = Starter { dir: dir.path().to_owned(), log: Rc::clone(&log) };
+        let mut resumed = StudyState::new(protocol, "p7", path, Box::new(starter)).unwrap();
+        assert!(matches!(resumed.stage(), Stage::RobotIntro { trajectory: 1 }));
+        resumed.update(Action::Confirm);
+        run_to_end(&mut resumed);
+        assert!(matches!(resumed.stage(), Stage::Summary));
+        assert_eq!(resumed.progress().status, Status::Complete);
+        assert_eq!(resumed.progress().trajectories, ["p7-robot0", "p7-robot1"]);
     }
 
     fn config() -> EpisodeConfig {

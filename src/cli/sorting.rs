@@ -16,7 +16,7 @@ use crate::app::keymap::{self, TRAJECTORY};
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::sorting::builtin::builtin;
 use crate::sorting::table::Table;
-use crate::sorting::trajectory::{RobotEvent, Trajectory, TrajectoryError};
+use crate::sorting::trajectory::{RobotEvent, Trajectory};
 use crate::terminal::{self, Screen};
 use crate::ui::theme::Theme;
 use crate::ui::trajectory::TrajectoryView;
@@ -116,13 +116,7 @@ pub(super) fn load_checked(file: &Path, table: Option<&Path>) -> Result<(Traject
     if table.is_none() && !table_path.exists() {
         bail!("{}: no {TABLE_FILE} beside it; name the table with --table FILE", file.display());
     }
-    let table = Table::read(&table_path)?;
-    let trajectory = Trajectory::read(file)?;
-    trajectory.check(&table).map_err(|(line, message)| match line {
-        0 => TrajectoryError::File { path: file.to_owned(), message },
-        line => TrajectoryError::Line { path: file.to_owned(), line, message },
-    })?;
-    Ok((trajectory, table))
+    Ok(crate::sorting::load_checked(file, &table_path)?)
 }
 
 fn check(args: &CheckArgs) -> ExitCode {

@@ -14,12 +14,13 @@ use super::session::WallClocked;
 use crate::app::action::Action;
 use crate::app::keymap;
 use crate::app::live::{DEFAULT_TAIL, LiveRun, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
+use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpisode, StudyState};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
 use crate::session::plan::{Feed, ShownEpisode};
 use crate::study::progress::Progress;
-use crate::study::protocol::{EpisodePlan, Protocol};
+use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
 use crate::terminal::{self, Screen};
 use crate::ui::study::StudyView;
 use crate::ui::theme::Theme;
@@ -134,13 +135,19 @@ fn print_summary(state: &StudyState, args: &RunArgs) {
             entry.episode, entry.vehicle, entry.points, entry.net, entry.balance, done.session
         );
     }
-    let left = state.protocol().episodes.len().saturating_sub(progress.next_episode());
+    for (index, session) in progress.trajectories.iter().enumerate() {
+        println!("robot trajectory {}: [{session}]", index + 1);
+    }
+    let robots = state.protocol().trajectories.len();
+    let left = state.protocol().episodes.len().saturating_sub(progress.next_episode())
+        + robots.saturating_sub(progress.trajectories.len());
     println!(
-        "participant {}: balance ${:.2}; {} of {} episodes done{}; sessions in {}",
+        "participant {}: balance ${:.2}; {} of {} episodes and {} of {robots} robot trajectories done{}; sessions in {}",
         progress.participant,
         ledger.balance(),
         progress.episodes.len(),
         state.protocol().episodes.len(),
+        progress.trajectories.len(),
         if left > 0 { " (run again to resume)" } else { "" },
         args.sessions.display()
     );
@@ -162,6 +169,18 @@ struct SessionStarter {
 }
 
 impl SessionStarter {
+    /// The study's reactions; the simulated observer's `observer_session`-th session.
+    fn reactions_for(&self, observer_session: u64) -> ReactionPlan {
+        match &self.reactions {
+            ReactionPlan::Simulated { population, person, .. } => ReactionPlan::Simulated {
+                population: *population,
+                person: *person,
+                session: observer_session,
+            },
+            other => other.clone(),
+        }
+    }
+
     fn start(
         &self,
         name: String,
@@ -170,14 +189,7 @@ impl SessionStarter {
         episode: Feed,
         observer_session: u64,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-        let reactions = match &self.reactions {
-            ReactionPlan::Simulated { population, person, .. } => ReactionPlan::Simulated {
-                population: *population,
-                person: *person,
-                session: observer_session,
-            },
-            other => other.clone(),
-        };
+        let reactions = self.reactions_for(observer_session);
         let setup = LiveSetup {
             sessions_dir: self.sessions_dir.clone(),
             name: Some(name),
@@ -216,6 +228,31 @@ impl EpisodeStarter for SessionStarter {
             self.episodes
         );
         self.start(name, "observe", notes, shown.into(), index as u64 + 1)
+    }
+
+    fn trajectory(
+        &mut self,
+        index: usize,
+        plan: &TrajectoryPlan,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+        let (trajectory, table) = crate::sorting::load_checked(&plan.file, &plan.table)?;
+        let name = format!("{}-robot-{:02}-{}", self.participant, index + 1, trajectory.id);
+        let notes =
+            format!("study {:?}: robot trajectory {} after the episodes", self.study, index + 1);
+        let setup = TrajectorySetup {
+            sessions_dir: self.sessions_dir.clone(),
+            name: Some(name),
+            participant: self.participant.clone(),
+            condition: "observe".to_owned(),
+            notes,
+            trajectory,
+            table,
+            file: plan.file.clone(),
+            reactions: self.reactions_for(self.episodes as u64 + 1 + index as u64),
+            tail: self.tail,
+        };
+        let start = Instant::now();
+        Ok(Box::new(WallClocked::new(TrajectorySession::start(setup, start)?, start)))
     }
 }
 

@@ -41,6 +41,9 @@ pub struct Progress {
     /// The practice episode's session, once driven.
     pub practice: Option<String>,
     pub episodes: Vec<Done>,
+    /// The sessions of the robot trajectories watched, in the study's order.
+    #[serde(default)]
+    pub trajectories: Vec<String>,
 }
 
 /// A progress file that cannot be used.
@@ -67,6 +70,7 @@ impl Progress {
             status: Status::InProgress,
             practice: None,
             episodes: Vec::new(),
+            trajectories: Vec::new(),
         }
     }
 

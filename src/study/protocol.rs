@@ -29,6 +29,8 @@ struct RawProtocol {
     practice: Option<RawPractice>,
     #[serde(default, rename = "episode")]
     episodes: Vec<RawEpisode>,
+    #[serde(default, rename = "trajectory")]
+    trajectories: Vec<RawTrajectory>,
     steps_per_second: Option<f64>,
     steps: Option<u32>,
 }
@@ -54,6 +56,21 @@ struct RawEpisode {
     record: Option<PathBuf>,
     agent: Option<StudyAgent>,
     seed: Option<u64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTrajectory {
+    file: PathBuf,
+    table: Option<PathBuf>,
+}
+
+/// A robot trajectory shown after the Robotaxi episodes (no lease, no payout).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrajectoryPlan {
+    pub file: PathBuf,
+    /// The table it is shown on: `table.json` beside the file unless the study names one.
+    pub table: PathBuf,
 }
 
 /// What the participant's money does: the paper's $12 stake and $4 lease per episode,
@@ -87,6 +104,8 @@ pub struct Protocol {
     /// The practice episode's seed, if the study has one.
     pub practice_seed: Option<u64>,
     pub episodes: Vec<EpisodePlan>,
+    /// Robot sorting trajectories watched after the episodes, in order.
+    pub trajectories: Vec<TrajectoryPlan>,
     pub steps_per_second: f64,
     pub config: EpisodeConfig,
 }
@@ -179,6 +198,12 @@ impl RawProtocol {
             .enumerate()
             .map(|(i, e)| e.check(i + 1, base))
             .collect::<Result<Vec<_>, _>>()?;
+        let trajectories = self
+            .trajectories
+            .into_iter()
+            .enumerate()
+            .map(|(i, t)| t.check(i + 1, base))
+            .collect::<Result<Vec<_>, _>>()?;
         let vehicles = self
             .vehicles
             .unwrap_or_else(|| vec!["yellow bus".into(), "green van".into(), "blue cab".into()]);
@@ -205,9 +230,25 @@ impl RawProtocol {
             vehicles,
             practice_seed,
             episodes,
+            trajectories,
             steps_per_second,
             config: EpisodeConfig { steps, ..EpisodeConfig::STUDY },
         })
+    }
+}
+
+impl RawTrajectory {
+    /// The plan, its trajectory read and checked against its table now, so a study
+    /// does not stop at a bad file midway.
+    fn check(self, number: usize, base: &Path) -> Result<TrajectoryPlan, String> {
+        let file = base.join(self.file);
+        let table = match self.table {
+            Some(table) => base.join(table),
+            None => file.with_file_name("table.json"),
+        };
+        crate::sorting::load_checked(&file, &table)
+            .map_err(|e| format!("trajectory {number}: {e}"))?;
+        Ok(TrajectoryPlan { file, table })
     }
 }
 

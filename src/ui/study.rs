@@ -46,7 +46,9 @@ impl Widget for StudyView<'_> {
         ])
         .areas(area);
         match self.state.stage() {
-            Stage::Practice(run) | Stage::Watching { run, .. } => {
+            Stage::Practice(run)
+            | Stage::Watching { run, .. }
+            | Stage::WatchingRobot { run, .. } => {
                 self.episode(run.as_ref(), main, buf);
             }
             stage => self.text_screen(stage, main, buf),
@@ -141,10 +143,26 @@ impl StudyView<'_> {
             }
             Stage::Lease { episode, selected } => self.lease_lines(*episode, *selected, &mut lines),
             Stage::Settled { entry } => self.settled_lines(entry, &mut lines),
+            Stage::RobotIntro { trajectory } => {
+                lines.push(heading(format!(
+                    "Robot {} of {}",
+                    trajectory + 1,
+                    protocol.trajectories.len()
+                )));
+                lines.push(Line::default());
+                lines.push(plain(
+                    "Now watch a robot arm sort rubbish: a can in the bin earns +2, anything \
+                     else in the bin -1."
+                        .into(),
+                ));
+                lines.push(plain("These robot sessions do not change your payout.".into()));
+                lines.push(Line::default());
+                lines.push(plain("Press Enter to start.".into()));
+            }
             Stage::Summary | Stage::Aborted => {
                 self.summary_lines(matches!(stage, Stage::Aborted), &mut lines);
             }
-            Stage::Practice(_) | Stage::Watching { .. } => {}
+            Stage::Practice(_) | Stage::Watching { .. } | Stage::WatchingRobot { .. } => {}
         }
         Text::from(lines)
     }

@@ -6,12 +6,14 @@ use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
 use empathic::app::live::{LiveSession, LiveSetup, ReactionPlan};
+use empathic::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use empathic::app::study::{EpisodeError, EpisodeStarter, StudyEpisode, StudyState};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
 use empathic::session::plan::{Feed, ShownEpisode};
+use empathic::sorting::load_checked;
 use empathic::study::progress::Progress;
-use empathic::study::protocol::{EpisodePlan, Protocol};
+use empathic::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
 use empathic::ui::study::{MIN_SIZE, StudyView};
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;
@@ -68,6 +70,30 @@ impl EpisodeStarter for Starter {
         let config = EpisodeConfig { steps: 10, ..EpisodeConfig::STUDY };
         self.start(ShownEpisode::from_plan(plan, config)?.into())
     }
+    fn trajectory(
+        &mut self,
+        _index: usize,
+        plan: &TrajectoryPlan,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+        let (trajectory, table) = load_checked(&plan.file, &plan.table)?;
+        let setup = TrajectorySetup {
+            sessions_dir: self.0.clone(),
+            name: None,
+            participant: "p1".into(),
+            condition: "observe".into(),
+            notes: String::new(),
+            trajectory,
+            table,
+            file: plan.file.clone(),
+            reactions: ReactionPlan::Simulated {
+                population: Population::new(0, Difficulty::Easy),
+                person: 0,
+                session: 3,
+            },
+            tail: Duration::from_millis(100),
+        };
+        Ok(Box::new(TrajectorySession::start(setup, Instant::now())?))
+    }
 }
 
 fn study(dir: &Path) -> StudyState {
@@ -108,6 +134,33 @@ fn the_screens_of_a_study() {
     watch_to_the_end(&mut state);
     state.update(Action::Confirm);
     assert_snapshot!("summary", draw(&state, 80, 24).backend());
+}
+
+#[test]
+fn a_robot_trajectory_after_the_episodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sorting/recycle-can.csv");
+    let text = format!(
+        "name = \"Robot study\"\nvehicles = [\"bus\"]\n[practice]\nenabled = false\n\
+         [[episode]]\nagent = \"passenger\"\n[[trajectory]]\nfile = {bundled:?}\n"
+    );
+    let protocol = Protocol::parse(&text, Path::new(".")).unwrap();
+    let progress = Progress::path(dir.path(), "p1");
+    let starter = Box::new(Starter(dir.path().to_owned()));
+    let mut state = StudyState::new(protocol, "p1", progress, starter).unwrap();
+    state.update(Action::Confirm);
+    state.update(Action::Confirm);
+    watch_to_the_end(&mut state);
+    state.update(Action::Confirm);
+    assert_snapshot!("robot_intro", draw(&state, 80, 24).backend());
+    state.update(Action::Confirm);
+    for _ in 0..30 {
+        state.update(Action::Tick(Duration::from_millis(100)));
+    }
+    let screen = draw(&state, 80, 24).backend().to_string();
+    for shown in ["Robot sorting", "From above", "From the side", "time 3.00 / 8.38 s", "REC"] {
+        assert!(screen.contains(shown), "{shown}: {screen}");
+    }
 }
 
 #[test]
