@@ -12,6 +12,7 @@
 pub mod action;
 pub mod capture;
 pub mod controls;
+pub mod cursor;
 pub mod drive;
 pub mod episode;
 pub mod keymap;

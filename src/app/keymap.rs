@@ -37,48 +37,38 @@ const PAUSE: Binding = bind(&[KeyCode::Char(' ')], Action::TogglePlay, "pause/go
 /// The experimenter's key to stop a study (it asks first).
 const ABORT: Binding = bind(&[KeyCode::Char('X')], Action::Abort, "abort the study", true);
 
+const PLAY: Binding = bind(&[KeyCode::Char(' ')], Action::TogglePlay, "play/pause", true);
+const FORWARD_KEYS: &[KeyCode] =
+    &[KeyCode::Right, KeyCode::Char('>'), KeyCode::Char('.'), KeyCode::Char('l')];
+const BACK_KEYS: &[KeyCode] =
+    &[KeyCode::Left, KeyCode::Char('<'), KeyCode::Char(','), KeyCode::Char('h')];
+const FASTER: Binding = bind(&[KeyCode::Char(']')], Action::Faster, "faster", true);
+const SLOWER: Binding = bind(&[KeyCode::Char('[')], Action::Slower, "slower", true);
+const FIRST_KEYS: &[KeyCode] = &[KeyCode::Home, KeyCode::Char('g')];
+const LAST_KEYS: &[KeyCode] = &[KeyCode::End, KeyCode::Char('G')];
+
 /// The replay view's keys.
 pub const REPLAY: &[Binding] = &[
-    bind(&[KeyCode::Char(' ')], Action::TogglePlay, "play/pause", true),
-    bind(
-        &[KeyCode::Right, KeyCode::Char('>'), KeyCode::Char('.'), KeyCode::Char('l')],
-        Action::StepForward,
-        "step",
-        true,
-    ),
-    bind(
-        &[KeyCode::Left, KeyCode::Char('<'), KeyCode::Char(','), KeyCode::Char('h')],
-        Action::StepBack,
-        "back",
-        true,
-    ),
-    bind(&[KeyCode::Char(']')], Action::Faster, "faster", true),
-    bind(&[KeyCode::Char('[')], Action::Slower, "slower", true),
-    bind(&[KeyCode::Home, KeyCode::Char('g')], Action::First, "first step", false),
-    bind(&[KeyCode::End, KeyCode::Char('G')], Action::Last, "last step", false),
+    PLAY,
+    bind(FORWARD_KEYS, Action::StepForward, "step", true),
+    bind(BACK_KEYS, Action::StepBack, "back", true),
+    FASTER,
+    SLOWER,
+    bind(FIRST_KEYS, Action::First, "first step", false),
+    bind(LAST_KEYS, Action::Last, "last step", false),
     HELP,
     QUIT,
 ];
 
 /// The robot-trajectory playback's keys (steps of half a second).
 pub const TRAJECTORY: &[Binding] = &[
-    bind(&[KeyCode::Char(' ')], Action::TogglePlay, "play/pause", true),
-    bind(
-        &[KeyCode::Right, KeyCode::Char('>'), KeyCode::Char('.'), KeyCode::Char('l')],
-        Action::StepForward,
-        "+0.5 s",
-        true,
-    ),
-    bind(
-        &[KeyCode::Left, KeyCode::Char('<'), KeyCode::Char(','), KeyCode::Char('h')],
-        Action::StepBack,
-        "-0.5 s",
-        true,
-    ),
-    bind(&[KeyCode::Char(']')], Action::Faster, "faster", true),
-    bind(&[KeyCode::Char('[')], Action::Slower, "slower", true),
-    bind(&[KeyCode::Home, KeyCode::Char('g')], Action::First, "start", false),
-    bind(&[KeyCode::End, KeyCode::Char('G')], Action::Last, "end", false),
+    PLAY,
+    bind(FORWARD_KEYS, Action::StepForward, "+0.5 s", true),
+    bind(BACK_KEYS, Action::StepBack, "-0.5 s", true),
+    FASTER,
+    SLOWER,
+    bind(FIRST_KEYS, Action::First, "start", false),
+    bind(LAST_KEYS, Action::Last, "end", false),
     HELP,
     QUIT,
 ];

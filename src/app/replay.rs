@@ -1,9 +1,8 @@
 //! The state of a Robotaxi replay: which step is shown, playing or paused, how fast.
 
-use std::time::Duration;
-
 use super::action::Action;
 use super::controls::Controls;
+use super::cursor::Cursor;
 use super::episode::{EpisodeSnapshot, Playback};
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::{RecordedStep, Recording};
@@ -20,10 +19,7 @@ pub struct ReplayState {
     recording: Recording,
     config: EpisodeConfig,
     returns: Vec<i64>,
-    cursor: usize,
-    playing: bool,
-    speed: usize,
-    since_step: Duration,
+    cursor: Cursor,
     controls: Controls,
 }
 
@@ -31,6 +27,7 @@ impl ReplayState {
     /// Starts paused on the initial field at the study's pace.
     pub fn new(title: impl Into<String>, recording: Recording) -> Self {
         let config = recording.episode_config();
+        let last = recording.steps.len().saturating_sub(1);
         let returns = recording
             .steps
             .iter()
@@ -44,61 +41,20 @@ impl ReplayState {
             recording,
             config,
             returns,
-            cursor: 0,
-            playing: false,
-            speed: STUDY_SPEED,
-            since_step: Duration::ZERO,
+            cursor: Cursor::new(last, &SPEEDS, STUDY_SPEED, 1.0),
             controls: Controls::default(),
         }
     }
 
     pub fn update(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
-        match action {
-            Action::TogglePlay => {
-                if self.cursor == self.last() {
-                    self.cursor = 0;
-                }
-                self.playing = !self.playing;
-                self.since_step = Duration::ZERO;
-            }
-            Action::StepForward => self.seek(self.cursor + 1),
-            Action::StepBack => self.seek(self.cursor.saturating_sub(1)),
-            Action::First => self.seek(0),
-            Action::Last => self.seek(self.last()),
-            Action::Faster => self.speed = (self.speed + 1).min(SPEEDS.len() - 1),
-            Action::Slower => self.speed = self.speed.saturating_sub(1),
-            Action::Tick(elapsed) => self.advance(elapsed),
-            _ => {}
-        }
-    }
-
-    fn advance(&mut self, elapsed: Duration) {
-        if !self.playing {
-            return;
-        }
-        let period = Duration::from_secs_f64(1.0 / self.steps_per_second());
-        self.since_step += elapsed;
-        while self.since_step >= period && self.cursor < self.last() {
-            self.since_step -= period;
-            self.cursor += 1;
-        }
-        if self.cursor == self.last() {
-            self.playing = false;
+        if !self.controls.apply(action) {
+            self.cursor.apply(action, 1);
         }
     }
 
     /// Shows block `step`, pausing playback (clamped to the episode).
     pub fn seek(&mut self, step: usize) {
-        self.cursor = step.min(self.last());
-        self.since_step = Duration::ZERO;
-        self.playing = false;
-    }
-
-    fn last(&self) -> usize {
-        self.recording.steps.len().saturating_sub(1)
+        self.cursor.seek(step);
     }
 
     pub fn title(&self) -> &str {
@@ -107,16 +63,16 @@ impl ReplayState {
 
     /// The block on screen.
     pub fn current(&self) -> &RecordedStep {
-        &self.recording.steps[self.cursor.min(self.last())]
+        &self.recording.steps[self.cursor.index()]
     }
 
     /// Step number on screen (0: the initial field) and the episode's length.
     pub fn position(&self) -> (usize, usize) {
-        (self.cursor, self.last())
+        (self.cursor.index(), self.cursor.last())
     }
 
     pub fn return_so_far(&self) -> i64 {
-        self.returns.get(self.cursor).copied().unwrap_or_default()
+        self.returns.get(self.cursor.index()).copied().unwrap_or_default()
     }
 
     /// The object the step on screen reached, told apart by its reward.
@@ -141,7 +97,7 @@ impl ReplayState {
     pub fn snapshot(&self) -> EpisodeSnapshot<'_> {
         let (step, last) = self.position();
         let steps_per_second = self.steps_per_second();
-        let playback = if self.playing {
+        let playback = if self.cursor.is_playing() {
             Playback::Playing { steps_per_second }
         } else {
             Playback::Paused { steps_per_second }
@@ -161,11 +117,11 @@ impl ReplayState {
     }
 
     pub fn is_playing(&self) -> bool {
-        self.playing
+        self.cursor.is_playing()
     }
 
     pub fn steps_per_second(&self) -> f64 {
-        SPEEDS[self.speed]
+        self.cursor.speed()
     }
 
     pub fn help_shown(&self) -> bool {
@@ -179,6 +135,8 @@ impl ReplayState {
 
 #[cfg(test)]
 mod tests {
+    use std::time::Duration;
+
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

@@ -1,9 +1,8 @@
 //! The state of a robot-trajectory playback: the time shown, playing or paused, how fast.
 
-use std::time::Duration;
-
 use super::action::Action;
 use super::controls::Controls;
+use super::cursor::Cursor;
 use crate::sorting::arm::{self, Pose, Vec3};
 use crate::sorting::table::Table;
 use crate::sorting::trajectory::{Placement, SAMPLE_HZ, Sample, Trajectory};
@@ -20,11 +19,7 @@ pub struct TrajectoryPlayback {
     title: String,
     trajectory: Trajectory,
     table: Table,
-    cursor: usize,
-    playing: bool,
-    speed: usize,
-    /// Time played since the sample on screen was reached.
-    since_sample: Duration,
+    cursor: Cursor,
     controls: Controls,
 }
 
@@ -75,70 +70,25 @@ impl<'a> Shown<'a> {
 impl TrajectoryPlayback {
     /// Starts paused at time 0, at real time.
     pub fn new(title: impl Into<String>, trajectory: Trajectory, table: Table) -> Self {
+        let last = trajectory.samples.len().saturating_sub(1);
         Self {
             title: title.into(),
             trajectory,
             table,
-            cursor: 0,
-            playing: false,
-            speed: REAL_TIME,
-            since_sample: Duration::ZERO,
+            cursor: Cursor::new(last, &SPEEDS, REAL_TIME, SAMPLE_HZ),
             controls: Controls::default(),
         }
     }
 
     pub fn update(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
-        let step = (STEP_S * SAMPLE_HZ) as usize;
-        match action {
-            Action::TogglePlay => {
-                if self.cursor == self.last() {
-                    self.cursor = 0;
-                }
-                self.playing = !self.playing;
-                self.since_sample = Duration::ZERO;
-            }
-            Action::StepForward => self.seek(self.cursor + step),
-            Action::StepBack => self.seek(self.cursor.saturating_sub(step)),
-            Action::First => self.seek(0),
-            Action::Last => self.seek(self.last()),
-            Action::Faster => self.speed = (self.speed + 1).min(SPEEDS.len() - 1),
-            Action::Slower => self.speed = self.speed.saturating_sub(1),
-            Action::Tick(elapsed) => self.advance(elapsed),
-            _ => {}
-        }
-    }
-
-    fn advance(&mut self, elapsed: Duration) {
-        if !self.playing {
-            return;
-        }
-        let period = Duration::from_secs_f64(1.0 / (SAMPLE_HZ * SPEEDS[self.speed]));
-        self.since_sample += elapsed;
-        while self.since_sample >= period && self.cursor < self.last() {
-            self.since_sample -= period;
-            self.cursor += 1;
-        }
-        if self.cursor == self.last() {
-            self.playing = false;
+        if !self.controls.apply(action) {
+            self.cursor.apply(action, (STEP_S * SAMPLE_HZ) as usize);
         }
     }
 
     /// Shows the sample at `time_s`, pausing (clamped to the trajectory).
     pub fn seek_time(&mut self, time_s: f64) {
-        self.seek((time_s.max(0.0) * SAMPLE_HZ).round() as usize);
-    }
-
-    fn seek(&mut self, sample: usize) {
-        self.cursor = sample.min(self.last());
-        self.since_sample = Duration::ZERO;
-        self.playing = false;
-    }
-
-    fn last(&self) -> usize {
-        self.trajectory.samples.len().saturating_sub(1)
+        self.cursor.seek((time_s.max(0.0) * SAMPLE_HZ).round() as usize);
     }
 
     pub fn duration_s(&self) -> f64 {
@@ -147,11 +97,11 @@ impl TrajectoryPlayback {
 
     pub fn snapshot(&self) -> TrajectorySnapshot<'_> {
         let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
-        shown.at(self.cursor, self.playing, SPEEDS[self.speed])
+        shown.at(self.cursor.index(), self.cursor.is_playing(), self.cursor.speed())
     }
 
     pub fn is_playing(&self) -> bool {
-        self.playing
+        self.cursor.is_playing()
     }
 
     pub fn help_shown(&self) -> bool {
@@ -165,6 +115,8 @@ impl TrajectoryPlayback {
 
 #[cfg(test)]
 mod tests {
+    use std::time::Duration;
+
     use super::*;
     use crate::sorting::builtin::builtin;
 
