@@ -47,11 +47,9 @@ impl StudyEpisode for LiveSession {
     }
 
     fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
-        let reason = if self.is_complete() { "completed" } else { "the study was aborted" };
+        let reason = ending(self.is_complete());
         let finished = LiveSession::finish(*self, reason)?;
-        let session =
-            finished.dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        Ok(Recorded { session, points: finished.summary.total })
+        Ok(Recorded::of(&finished.dir, finished.summary.total))
     }
 }
 
@@ -69,12 +67,15 @@ impl StudyEpisode for TrajectorySession {
     }
 
     fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
-        let reason = if self.is_complete() { "completed" } else { "the study was aborted" };
+        let reason = ending(self.is_complete());
         let finished = TrajectorySession::finish(*self, reason)?;
-        let session =
-            finished.dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        Ok(Recorded { session, points: i64::from(finished.total) })
+        Ok(Recorded::of(&finished.dir, i64::from(finished.total)))
     }
+}
+
+/// Why a study episode's session ends.
+fn ending(complete: bool) -> &'static str {
+    if complete { "completed" } else { "the study was aborted" }
 }
 
 /// A finalised episode.
@@ -82,6 +83,15 @@ impl StudyEpisode for TrajectorySession {
 pub struct Recorded {
     pub session: String,
     pub points: i64,
+}
+
+impl Recorded {
+    /// The session in `dir` (named by its folder), earning `points`.
+    fn of(dir: &std::path::Path, points: i64) -> Self {
+        let session =
+            dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        Self { session, points }
+    }
 }
 
 /// Starts the study's episodes, each as a new session.

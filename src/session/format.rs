@@ -92,6 +92,16 @@ pub struct SessionMeta {
     pub clock: ClockSetting,
 }
 
+/// What a new session shows, for [`SessionMeta::watching`].
+struct Watched {
+    task: Task,
+    episode: String,
+    origin: EpisodeOrigin,
+    rewards: Option<RewardConfig>,
+    step_limit: u32,
+    steps_per_second: Option<f64>,
+}
+
 impl SessionMeta {
     /// The metadata of a new session of `participant` watching `episode`: condition
     /// `observe`, status `recording`, no start time, pace or notes yet.
@@ -101,27 +111,15 @@ impl SessionMeta {
         reactions: ReactionOrigin,
         clock: ClockSetting,
     ) -> Self {
-        Self {
-            format_version: FORMAT_VERSION,
-            id: String::new(),
-            participant: participant.to_owned(),
+        let watched = Watched {
             task: Task::Robotaxi,
             episode: episode.id.clone(),
-            condition: "observe".to_owned(),
-            simulated: matches!(reactions, ReactionOrigin::Simulated { .. }),
-            episode_origin: episode.origin.clone(),
-            reactions,
-            tool_version: TOOL_VERSION.to_owned(),
-            started_at: None,
-            started_unix_ms: None,
+            origin: episode.origin.clone(),
             rewards: Some(episode.recording.episode_config().rewards),
             step_limit: episode.recording.step_limit,
             steps_per_second: None,
-            notes: String::new(),
-            status: Status::Recording,
-            end: None,
-            clock,
-        }
+        };
+        Self::watching(participant, watched, reactions, clock)
     }
 
     /// The metadata of a new session of `participant` watching the robot trajectory
@@ -133,22 +131,39 @@ impl SessionMeta {
         reactions: ReactionOrigin,
         clock: ClockSetting,
     ) -> Self {
+        let watched = Watched {
+            task: Task::Sorting,
+            episode: trajectory.id.clone(),
+            origin: EpisodeOrigin::Trajectory { file: file.to_owned() },
+            rewards: None,
+            step_limit: u32::try_from(trajectory.samples.len()).unwrap_or(u32::MAX),
+            steps_per_second: Some(SAMPLE_HZ),
+        };
+        Self::watching(participant, watched, reactions, clock)
+    }
+
+    fn watching(
+        participant: &str,
+        watched: Watched,
+        reactions: ReactionOrigin,
+        clock: ClockSetting,
+    ) -> Self {
         Self {
             format_version: FORMAT_VERSION,
             id: String::new(),
             participant: participant.to_owned(),
-            task: Task::Sorting,
-            episode: trajectory.id.clone(),
+            task: watched.task,
+            episode: watched.episode,
             condition: "observe".to_owned(),
             simulated: matches!(reactions, ReactionOrigin::Simulated { .. }),
-            episode_origin: EpisodeOrigin::Trajectory { file: file.to_owned() },
+            episode_origin: watched.origin,
             reactions,
             tool_version: TOOL_VERSION.to_owned(),
             started_at: None,
             started_unix_ms: None,
-            rewards: None,
-            step_limit: u32::try_from(trajectory.samples.len()).unwrap_or(u32::MAX),
-            steps_per_second: Some(SAMPLE_HZ),
+            rewards: watched.rewards,
+            step_limit: watched.step_limit,
+            steps_per_second: watched.steps_per_second,
             notes: String::new(),
             status: Status::Recording,
             end: None,
