@@ -87,6 +87,12 @@ impl TrajectorySession {
     pub fn start(setup: TrajectorySetup, start: Instant) -> Result<Self, SessionError> {
         name::check("participant", &setup.participant)?;
         let trajectory = setup.trajectory;
+        if trajectory.samples.is_empty() {
+            return Err(SessionError::Invalid {
+                file: setup.file,
+                problem: "the trajectory has no samples to show".to_owned(),
+            });
+        }
         let base = session_base(setup.name.as_deref(), &setup.participant, &trajectory.id)?;
         let started_unix_ms = unix_ms_now();
         let clock = ClockSetting::Estimated { segments: Vec::new() };
