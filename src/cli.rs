@@ -18,7 +18,8 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::ui::theme::{ColorMode, Theme};
 
-/// Learning from implicit human feedback: Robotaxi, reactions, the reaction mapping, sessions.
+/// Learning from implicit human feedback: Robotaxi, robot sorting, reactions, the reaction
+/// mapping, sessions.
 ///
 /// Without a command, opens the application (for now: a Robotaxi replay of the study
 /// agent).
@@ -47,10 +48,10 @@ enum Command {
     Record(session::RecordArgs),
     /// Import, export and check sessions.
     Session(session::SessionArgs),
-    /// Run a study protocol with a participant.
-    Study(study::StudyArgs),
     /// The robot sorting task: built-in trajectories, checks, playback.
     Sorting(sorting::SortingArgs),
+    /// Run a study protocol with a participant.
+    Study(study::StudyArgs),
 }
 
 /// How the terminal views look.

@@ -122,3 +122,9 @@ fn below_the_minimum_size_it_says_so() {
     let small = draw(&state, &theme, MIN_SIZE.0 - 1, MIN_SIZE.1);
     assert!(format!("{:?}", small.backend()).contains("too small"));
 }
+
+#[test]
+fn help_is_stable() {
+    assert_snapshot!(stdout(&empathic(&["sorting", "--help"])));
+    assert_snapshot!(stdout(&empathic(&["sorting", "play", "--help"])));
+}
