@@ -511,4 +511,27 @@ mod tests {
         skipped.samples.remove(5);
         assert_eq!(skipped.check(&table).unwrap_err().0, 7);
     }
+
+    #[test]
+    fn never_panics_on_mutated_text() {
+        let mut trajectory = named("recycle-can");
+        trajectory.samples.truncate(6);
+        let text = trajectory.to_csv();
+        let table = Table::standard();
+        let bytes = text.as_bytes();
+        for i in 0..bytes.len() {
+            for replacement in [b'9', b'\n', b',', b'-', b'e', b' '] {
+                let mut mutated = bytes.to_vec();
+                mutated[i] = replacement;
+                if let Ok(parsed) =
+                    Trajectory::parse("t".into(), &String::from_utf8_lossy(&mutated))
+                {
+                    let _ = parsed.check(&table);
+                    let _ = parsed.timeline(&table);
+                    let _ = parsed.scene_at(&table, 0.1);
+                }
+            }
+            let _ = Trajectory::parse("t".into(), &String::from_utf8_lossy(&bytes[..i]));
+        }
+    }
 }
