@@ -155,3 +155,30 @@ fn styles_mark_simulated_sources_and_stalls() {
     assert!(status[1].contains("warning"), "a stall is a warning: {status:?}");
     assert!(!status[0].contains("simulated"), "{status:?}");
 }
+
+#[test]
+fn a_robot_trajectory_recording_at_80x24() {
+    let bundled = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sorting");
+    let (trajectory, table) = empathic::sorting::load_checked(
+        &bundled.join("wrong-then-can.csv"),
+        &bundled.join("table.json"),
+    )
+    .unwrap();
+    let shown = empathic::app::trajectory::Shown {
+        title: "p07 · wrong-then-can",
+        trajectory: &trajectory,
+        table: &table,
+    };
+    let s = LiveSnapshot {
+        episode: ShownSnapshot::Sorting(shown.at(160, true, 1.0)),
+        session: "p07-wrong-then-can",
+        source: simulated_source(),
+        recording: RecordingState::Recording,
+        help: false,
+    };
+    let theme = theme();
+    let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
+    let text = format!("{:?}", terminal.backend());
+    assert!(text.contains("simulated observer"), "{text}");
+    assert_snapshot!(terminal.backend());
+}
