@@ -112,7 +112,8 @@ pub enum Placement {
 /// Something the observer can see happen.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RobotEvent {
-    /// The arm starts heading for `target` (an object or the bin), arriving at `until_s`.
+    /// The arm starts heading for `object`, or carrying it to the bin when `bin`,
+    /// arriving at `until_s`.
     Heads {
         object: String,
         bin: bool,
@@ -191,12 +192,6 @@ impl Trajectory {
     /// The sum of the rewards.
     pub fn total_return(&self) -> i32 {
         self.samples.iter().map(|s| s.reward).sum()
-    }
-
-    /// The sample shown at `time_s` (the last one at or before it).
-    pub fn sample_at(&self, time_s: f64) -> &Sample {
-        let index = self.samples.partition_point(|s| s.time_s <= time_s + 1e-9);
-        &self.samples[index.saturating_sub(1).min(self.samples.len() - 1)]
     }
 
     /// The return earned up to and including `time_s`.
@@ -296,53 +291,55 @@ impl Trajectory {
     /// What the observer sees happen, in order, with times.
     pub fn events(&self, table: &Table) -> Vec<(f64, RobotEvent)> {
         let mut events = Vec::new();
-        for (index, sample) in self.samples.iter().enumerate() {
-            let previous = index.checked_sub(1).map(|i| &self.samples[i]);
-            let time = sample.time_s;
-            if let Some(object) = self.released_at(index) {
-                let into_bin = table.bin.covers(arm::pose(&sample.joints).tip());
-                events.push((
-                    time,
-                    RobotEvent::Releases {
-                        object: object.to_owned(),
-                        into_bin,
-                        reward: sample.reward,
-                    },
-                ));
-                if !into_bin {
-                    events.push((time, RobotEvent::ChangesPlan));
-                }
-            }
-            if let Some(object) = &sample.attached {
-                if previous.is_none_or(|p| p.attached.as_ref() != Some(object)) {
-                    events.push((time, RobotEvent::Grasps { object: object.clone() }));
-                }
-            }
-            let starts_segment =
-                previous.is_none_or(|p| p.segment != sample.segment || p.target != sample.target);
-            if !starts_segment {
-                continue;
-            }
-            let abandoned = previous.is_some_and(|p| {
-                p.segment == Segment::Reach
-                    && p.target.is_some()
-                    && sample.segment != Segment::Grasp
-            });
-            if abandoned {
-                events.push((time, RobotEvent::ChangesPlan));
-            }
-            if let (Segment::Reach | Segment::Transfer, Some(target)) =
-                (sample.segment, &sample.target)
-            {
-                let until_s = self.segment_end(index);
-                let (object, bin) = match (target.as_str(), &sample.attached) {
-                    ("bin", Some(held)) => (held.clone(), true),
-                    (id, _) => (id.to_owned(), false),
-                };
-                events.push((time, RobotEvent::Heads { object, bin, until_s }));
-            }
+        for index in 0..self.samples.len() {
+            let time = self.samples[index].time_s;
+            let mut push = |event| events.push((time, event));
+            self.hand_events(index, table, &mut push);
+            self.segment_events(index, &mut push);
         }
         events
+    }
+
+    /// What the gripper does at sample `index`: let an object go (a plan change when not
+    /// into the bin), or take one.
+    fn hand_events(&self, index: usize, table: &Table, push: &mut impl FnMut(RobotEvent)) {
+        let sample = &self.samples[index];
+        if let Some(object) = self.released_at(index) {
+            let into_bin = table.bin.covers(arm::pose(&sample.joints).tip());
+            let reward = sample.reward;
+            push(RobotEvent::Releases { object: object.to_owned(), into_bin, reward });
+            if !into_bin {
+                push(RobotEvent::ChangesPlan);
+            }
+        }
+        let before = index.checked_sub(1).and_then(|i| self.samples[i].attached.as_ref());
+        if let Some(object) = sample.attached.as_ref().filter(|&held| before != Some(held)) {
+            push(RobotEvent::Grasps { object: object.clone() });
+        }
+    }
+
+    /// A segment starting at sample `index`: a reach given up (a plan change), and where
+    /// the arm now heads.
+    fn segment_events(&self, index: usize, push: &mut impl FnMut(RobotEvent)) {
+        let sample = &self.samples[index];
+        let previous = index.checked_sub(1).map(|i| &self.samples[i]);
+        if previous.is_some_and(|p| p.segment == sample.segment && p.target == sample.target) {
+            return;
+        }
+        let abandoned = previous.is_some_and(|p| {
+            p.segment == Segment::Reach && p.target.is_some() && sample.segment != Segment::Grasp
+        });
+        if abandoned {
+            push(RobotEvent::ChangesPlan);
+        }
+        if let (Segment::Reach | Segment::Transfer, Some(target)) = (sample.segment, &sample.target)
+        {
+            let (object, bin) = match (target.as_str(), &sample.attached) {
+                ("bin", Some(held)) => (held.clone(), true),
+                (id, _) => (id.to_owned(), false),
+            };
+            push(RobotEvent::Heads { object, bin, until_s: self.segment_end(index) });
+        }
     }
 
     /// When the segment running at sample `index` ends.
