@@ -2,7 +2,7 @@
 //! `empathic simulate cohort`: recording, bringing in, exporting and checking sessions.
 
 use std::io::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -311,16 +311,6 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         "--tail must be between 0 and 600 seconds (got {})",
         args.tail
     );
-    let reactions = match (&args.reactions.follow, args.reactions.stdin) {
-        (Some(path), _) => ReactionPlan::Follow(path.clone()),
-        (None, true) => ReactionPlan::Stdin,
-        (None, false) => ReactionPlan::Simulated {
-            population: Population::new(args.reactions.population_seed, args.reactions.difficulty),
-            person: args.reactions.person,
-            session: args.reactions.observer_session,
-        },
-    };
-    let tail = Duration::from_secs_f64(args.tail);
     // The flag is registered before the session starts, so no signal is missed; in the
     // terminal view, the event loop registers its own and stops on the same signals.
     let stop = Arc::new(AtomicBool::new(false));
@@ -330,37 +320,32 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("installing the signal handlers")?;
     }
-    let starting = || format!("starting a session in {}", args.out.display());
-    let start = Instant::now();
-    if let Some(file) = &args.episode.trajectory {
-        let (trajectory, table) =
-            super::sorting::load_checked(file, args.episode.table.as_deref())?;
-        let setup = TrajectorySetup {
-            sessions_dir: args.out.clone(),
-            name: args.name.clone(),
-            participant: args.participant.clone(),
-            condition: args.condition.clone(),
-            notes: args.notes.clone(),
-            trajectory,
-            table,
-            file: file.clone(),
-            reactions,
-            tail,
-        };
-        let live = TrajectorySession::start(setup, start).with_context(starting)?;
-        let (live, reason, outcome) = run_live(live, start, &stop, args.headless, theme)?;
-        let finished = live.finish(reason)?;
-        outcome.context("running the terminal view")?;
-        say(&format!(
-            "saved {}: {}, {} samples, return {:+}, {} reaction frames",
-            finished.dir.display(),
-            finished.status.name(),
-            finished.samples,
-            finished.total,
-            finished.frames
-        ));
-        return Ok(ExitCode::SUCCESS);
+    let saved = match &args.episode.trajectory {
+        Some(file) => record_trajectory(args, file, &stop, theme)?,
+        None => record_episode(args, &stop, theme)?,
+    };
+    say(&saved);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
+    match (&reactions.follow, reactions.stdin) {
+        (Some(path), _) => ReactionPlan::Follow(path.clone()),
+        (None, true) => ReactionPlan::Stdin,
+        (None, false) => ReactionPlan::Simulated {
+            population: Population::new(reactions.population_seed, reactions.difficulty),
+            person: reactions.person,
+            session: reactions.observer_session,
+        },
     }
+}
+
+fn starting(args: &RecordArgs) -> String {
+    format!("starting a session in {}", args.out.display())
+}
+
+/// Records a Robotaxi episode; returns the line saying what was saved.
+fn record_episode(args: &RecordArgs, stop: &AtomicBool, theme: &ThemeArgs) -> Result<String> {
     let episode = if let Some(path) = &args.episode.record {
         ShownEpisode::load(path)?
     } else {
@@ -376,15 +361,50 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         notes: args.notes.clone(),
         episode: episode.into(),
         steps_per_second: args.pace,
-        reactions,
-        tail,
+        reactions: reaction_plan(&args.reactions),
+        tail: Duration::from_secs_f64(args.tail),
     };
-    let live = LiveSession::start(setup, start).with_context(starting)?;
-    let (live, reason, outcome) = run_live(live, start, &stop, args.headless, theme)?;
+    let start = Instant::now();
+    let live = LiveSession::start(setup, start).with_context(|| starting(args))?;
+    let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
     let finished = live.finish(reason)?;
     outcome.context("running the terminal view")?;
-    say(&saved_line(&finished));
-    Ok(ExitCode::SUCCESS)
+    Ok(saved_line(&finished))
+}
+
+/// Records a robot trajectory; returns the line saying what was saved.
+fn record_trajectory(
+    args: &RecordArgs,
+    file: &Path,
+    stop: &AtomicBool,
+    theme: &ThemeArgs,
+) -> Result<String> {
+    let (trajectory, table) = super::sorting::load_checked(file, args.episode.table.as_deref())?;
+    let setup = TrajectorySetup {
+        sessions_dir: args.out.clone(),
+        name: args.name.clone(),
+        participant: args.participant.clone(),
+        condition: args.condition.clone(),
+        notes: args.notes.clone(),
+        trajectory,
+        table,
+        file: file.to_owned(),
+        reactions: reaction_plan(&args.reactions),
+        tail: Duration::from_secs_f64(args.tail),
+    };
+    let start = Instant::now();
+    let live = TrajectorySession::start(setup, start).with_context(|| starting(args))?;
+    let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
+    let finished = live.finish(reason)?;
+    outcome.context("running the terminal view")?;
+    Ok(format!(
+        "saved {}: {}, {} samples, return {:+}, {} reaction frames",
+        finished.dir.display(),
+        finished.status.name(),
+        finished.samples,
+        finished.total,
+        finished.frames
+    ))
 }
 
 /// A session shown to its end (or stopped), why it ended, and how the terminal view
