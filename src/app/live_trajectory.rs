@@ -271,3 +271,59 @@ impl LiveRun for TrajectorySession {
         self.capture.dir()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reactions::observer::{Difficulty, Population};
+    use crate::sorting::builtin::builtin;
+
+    fn started(dir: &std::path::Path) -> TrajectorySession {
+        let setup = TrajectorySetup {
+            sessions_dir: dir.to_owned(),
+            name: None,
+            participant: "p1".to_owned(),
+            condition: "observe".to_owned(),
+            notes: String::new(),
+            trajectory: builtin().unwrap().remove(0),
+            table: Table::standard(),
+            file: "recycle-can.csv".into(),
+            reactions: ReactionPlan::Simulated {
+                population: Population::new(0, Difficulty::Easy),
+                person: 0,
+                session: 0,
+            },
+            tail: Duration::from_millis(100),
+        };
+        TrajectorySession::start(setup, Instant::now()).unwrap()
+    }
+
+    #[test]
+    fn shows_forty_samples_a_second_and_pauses() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut live = started(dir.path());
+        live.apply(Action::Tick(Duration::from_millis(500)));
+        assert_eq!(live.position().0, 20);
+        live.apply(Action::TogglePlay);
+        assert!(!live.is_running());
+        live.apply(Action::Tick(Duration::from_secs(2)));
+        assert_eq!(live.position().0, 20, "paused: no samples shown");
+        live.apply(Action::TogglePlay);
+        live.apply(Action::Tick(Duration::from_millis(250)));
+        assert_eq!(live.position().0, 30);
+        let finished = live.finish("stopped by the user").unwrap();
+        assert_eq!((finished.status, finished.samples), (Status::Aborted, 31));
+    }
+
+    #[test]
+    fn the_whole_trajectory_completes_with_its_return() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut live = started(dir.path());
+        for _ in 0..100 {
+            live.apply(Action::Tick(Duration::from_millis(100)));
+        }
+        assert!(live.is_complete());
+        let finished = live.finish("completed").unwrap();
+        assert_eq!((finished.status, finished.total), (Status::Complete, 2));
+    }
+}
