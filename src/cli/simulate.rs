@@ -64,6 +64,9 @@ pub struct EpisodeSource {
     /// Any task's episode as a timeline of events (JSON, `empathic::timeline::Timeline`).
     #[arg(long, value_name = "FILE.json")]
     pub timeline: Option<PathBuf>,
+    /// A robot sorting trajectory (with `table.json` beside it), shown at its 40 Hz.
+    #[arg(long, value_name = "FILE.csv")]
+    pub trajectory: Option<PathBuf>,
 }
 
 /// What the output folder holds, so results on it always say they are simulated.
@@ -134,8 +137,13 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The timeline the persons watch, from a `.record` episode or a timeline file.
+/// The timeline the persons watch, from a `.record` episode, a robot trajectory or a
+/// timeline file.
 fn episode_timeline(args: &ObserverArgs) -> anyhow::Result<Timeline> {
+    if let Some(path) = &args.source.trajectory {
+        let (trajectory, table) = super::sorting::load_checked(path, None)?;
+        return Ok(trajectory.timeline(&table));
+    }
     if let Some(path) = &args.source.episode {
         anyhow::ensure!(
             args.steps_per_second.is_finite() && args.steps_per_second > 0.0,

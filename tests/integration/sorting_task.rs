@@ -128,3 +128,33 @@ fn help_is_stable() {
     assert_snapshot!(stdout(&empathic(&["sorting", "--help"])));
     assert_snapshot!(stdout(&empathic(&["sorting", "play", "--help"])));
 }
+
+#[test]
+fn simulated_persons_watch_a_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("robot");
+    let file = bundled().join("wrong-then-can.csv");
+    let output = empathic(&[
+        "simulate",
+        "observer",
+        "--trajectory",
+        file.to_str().unwrap(),
+        "--seed",
+        "3",
+        "--persons",
+        "2",
+        "--difficulty",
+        "easy",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let timeline: empathic::timeline::Timeline =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timeline.json")).unwrap()).unwrap();
+    assert_eq!(timeline.rewards().map(|(_, v)| v).collect::<Vec<_>>(), [2.0]);
+    for person in ["person-00", "person-01"] {
+        let csv = std::fs::read_to_string(out.join(person).join("openface.csv")).unwrap();
+        // 30 fps over the trajectory's 11.8 s, and the header.
+        assert!(csv.lines().count() > 300, "{person}");
+    }
+}
