@@ -15,6 +15,8 @@ use super::format::{
 use crate::reactions::ReactionsError;
 use crate::reactions::annotations::Annotations;
 use crate::reactions::openface::{Columns, Frame};
+use crate::sorting::table::TableError;
+use crate::sorting::trajectory::TrajectoryError;
 use crate::sorting::{Table, Trajectory};
 
 /// A session read from its folder.
@@ -230,11 +232,22 @@ fn read_trajectory(
     dir: &Path,
     recovered: &mut Vec<Recovery>,
 ) -> Result<ShownTrajectory, SessionError> {
-    let invalid = |file: PathBuf, problem: String| SessionError::Invalid { file, problem };
-    let table_path = dir.join(TABLE_FILE);
-    let table = Table::read(&table_path).map_err(|e| invalid(table_path.clone(), e.to_string()))?;
+    let table = Table::read(&dir.join(TABLE_FILE)).map_err(|error| match error {
+        TableError::Io { path, source } => SessionError::Read { path, source },
+        TableError::Invalid { path, message } => {
+            SessionError::Invalid { file: path, problem: message }
+        }
+    })?;
     let path = dir.join(TRAJECTORY_FILE);
-    let trajectory = Trajectory::read(&path).map_err(|e| invalid(path.clone(), e.to_string()))?;
+    let trajectory = Trajectory::read(&path).map_err(|error| match error {
+        TrajectoryError::Io { path, source } => SessionError::Read { path, source },
+        TrajectoryError::Line { path, line, message } => {
+            SessionError::Corrupt { file: path, line, problem: message }
+        }
+        TrajectoryError::File { path, message } => {
+            SessionError::Invalid { file: path, problem: message }
+        }
+    })?;
     trajectory.check(&table).map_err(|(line, problem)| SessionError::Corrupt {
         file: path.clone(),
         line,
