@@ -94,4 +94,14 @@ fn a_damaged_timeline_is_named_by_its_line_and_a_torn_one_recovered() {
     let session = Session::open(&session_dir).unwrap();
     assert_eq!(session.sorting.unwrap().shown.len(), 40);
     assert!(session.recovered.iter().any(|r| r.to_string().contains("cut off")));
+
+    let copy = session_dir.join("trajectory.csv");
+    let csv = std::fs::read_to_string(&copy).unwrap().replacen("0.025000,", "0.0x5000,", 1);
+    std::fs::write(&copy, csv).unwrap();
+    let error = Session::open(&session_dir).unwrap_err().to_string();
+    assert!(
+        error.ends_with("trajectory.csv:3: column `time_s`: \"0.0x5000\" is not a finite number"),
+        "{error}"
+    );
+    assert_eq!(error.matches("trajectory.csv").count(), 1, "{error}");
 }
