@@ -196,7 +196,7 @@ impl Trajectory {
 
     /// The return earned up to and including `time_s`.
     pub fn return_at(&self, time_s: f64) -> i32 {
-        self.samples.iter().take_while(|s| s.time_s <= time_s + 1e-9).map(|s| s.reward).sum()
+        self.samples[..self.shown_by(time_s)].iter().map(|s| s.reward).sum()
     }
 
     /// Checks the trajectory against the rules and `table`: a steady 40 Hz clock from 0,
@@ -260,32 +260,40 @@ impl Trajectory {
         (self.samples[index].attached.as_deref() != Some(before)).then_some(before)
     }
 
-    /// Every object's position and placement at `time_s`.
+    /// Every object's position and placement at `time_s`: where it started, in the
+    /// gripper, or where it was last let go (only those samples' poses are computed).
     pub fn scene_at(&self, table: &Table, time_s: f64) -> Vec<(String, Vec3, Placement)> {
+        let shown = &self.samples[..self.shown_by(time_s)];
+        let tip = |sample: &Sample| arm::pose(&sample.joints).tip();
         table
             .objects
             .iter()
             .map(|object| {
-                let mut state = (object.position(), Placement::OnTable);
-                for sample in self.samples.iter().take_while(|s| s.time_s <= time_s + 1e-9) {
-                    let tip = arm::pose(&sample.joints).tip();
-                    if sample.attached.as_deref() == Some(&object.id) {
-                        state = (
-                            [tip[0], tip[1], (tip[2] - object.height / 2.0).max(0.0)],
-                            Placement::InGripper,
-                        );
-                    } else if state.1 == Placement::InGripper {
-                        let placement = if table.bin.covers(tip) {
+                let held = |s: &Sample| s.attached.as_deref() == Some(object.id.as_str());
+                let (position, placement) = match shown.iter().rposition(held) {
+                    None => (object.position(), Placement::OnTable),
+                    Some(last) if last + 1 == shown.len() => {
+                        let [x, y, z] = tip(&shown[last]);
+                        ([x, y, (z - object.height / 2.0).max(0.0)], Placement::InGripper)
+                    }
+                    Some(last) => {
+                        let at = tip(&shown[last + 1]);
+                        let placement = if table.bin.covers(at) {
                             Placement::InBin
                         } else {
                             Placement::OnTable
                         };
-                        state = ([tip[0], tip[1], 0.0], placement);
+                        ([at[0], at[1], 0.0], placement)
                     }
-                }
-                (object.id.clone(), state.0, state.1)
+                };
+                (object.id.clone(), position, placement)
             })
             .collect()
+    }
+
+    /// How many samples have been shown by `time_s`.
+    fn shown_by(&self, time_s: f64) -> usize {
+        self.samples.iter().take_while(|s| s.time_s <= time_s + 1e-9).count()
     }
 
     /// What the observer sees happen, in order, with times.
