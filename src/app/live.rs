@@ -142,22 +142,42 @@ pub trait LiveRun {
 
 impl LiveRun for LiveSession {
     fn update(&mut self, action: Action) {
-        LiveSession::update(self, action);
+        if self.controls.apply(action) {
+            return;
+        }
+        match action {
+            Action::TogglePlay => {
+                self.running = !self.running && !self.episode_over() && self.failure().is_none();
+            }
+            Action::Steer(heading) if self.episode.is_driven() => {
+                self.episode.steer(heading);
+                self.running = !self.episode_over() && self.failure().is_none();
+            }
+            Action::Tick(elapsed) => self.tick(elapsed),
+            _ => {}
+        }
     }
+    /// What the live view shows now.
     fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveSession::snapshot(self)
+        LiveSnapshot {
+            episode: ShownSnapshot::Robotaxi(self.episode_snapshot()),
+            session: self.capture.meta().id.as_str(),
+            source: self.source_status(),
+            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
+            help: self.controls.help_shown(),
+        }
     }
     fn elapsed(&self) -> Duration {
         self.elapsed
     }
     fn position(&self) -> (usize, usize) {
-        LiveSession::position(self)
+        (self.shown, self.last_block())
     }
     fn total(&self) -> i64 {
         self.total
     }
     fn is_complete(&self) -> bool {
-        LiveSession::is_complete(self)
+        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
     }
     fn should_quit(&self) -> bool {
         self.controls.should_quit()
@@ -166,7 +186,7 @@ impl LiveRun for LiveSession {
         self.capture.failure()
     }
     fn source_status(&self) -> SourceStatus<'_> {
-        LiveSession::source_status(self)
+        self.capture.source_status(self.elapsed)
     }
     fn dir(&self) -> &std::path::Path {
         self.capture.dir()
@@ -249,23 +269,6 @@ impl LiveSession {
         Ok(session)
     }
 
-    pub fn update(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
-        match action {
-            Action::TogglePlay => {
-                self.running = !self.running && !self.episode_over() && self.failure().is_none();
-            }
-            Action::Steer(heading) if self.episode.is_driven() => {
-                self.episode.steer(heading);
-                self.running = !self.episode_over() && self.failure().is_none();
-            }
-            Action::Tick(elapsed) => self.tick(elapsed),
-            _ => {}
-        }
-    }
-
     fn tick(&mut self, elapsed: Duration) {
         self.elapsed += elapsed;
         if self.running {
@@ -329,61 +332,12 @@ impl LiveSession {
         }
     }
 
-    /// The session's folder.
-    pub fn dir(&self) -> &std::path::Path {
-        self.capture.dir()
-    }
-
-    /// The session clock.
-    pub fn elapsed(&self) -> Duration {
-        self.elapsed
-    }
-
-    /// The block on screen and the last block.
-    pub fn position(&self) -> (usize, usize) {
-        (self.shown, self.last_block())
-    }
-
-    pub fn total(&self) -> i64 {
-        self.total
-    }
-
-    /// Why recording stopped, if writing failed.
-    pub fn failure(&self) -> Option<&str> {
-        self.capture.failure()
-    }
-
-    pub fn should_quit(&self) -> bool {
-        self.controls.should_quit()
-    }
-
     pub fn help_shown(&self) -> bool {
         self.controls.help_shown()
     }
 
     pub fn is_running(&self) -> bool {
         self.running
-    }
-
-    /// The episode is over and the reactions after it are recorded.
-    pub fn is_complete(&self) -> bool {
-        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
-    }
-
-    /// How the reaction source is doing now (on the session clock).
-    pub fn source_status(&self) -> SourceStatus<'_> {
-        self.capture.source_status(self.elapsed)
-    }
-
-    /// What the live view shows now.
-    pub fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveSnapshot {
-            episode: ShownSnapshot::Robotaxi(self.episode_snapshot()),
-            session: self.capture.meta().id.as_str(),
-            source: self.source_status(),
-            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
-            help: self.controls.help_shown(),
-        }
     }
 
     fn episode_snapshot(&self) -> EpisodeSnapshot<'_> {

@@ -137,19 +137,6 @@ impl TrajectorySession {
         Ok(session)
     }
 
-    fn apply(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
-        match action {
-            Action::TogglePlay => {
-                self.running = !self.running && !self.over() && self.failure().is_none();
-            }
-            Action::Tick(elapsed) => self.tick(elapsed),
-            _ => {}
-        }
-    }
-
     fn tick(&mut self, elapsed: Duration) {
         self.elapsed += elapsed;
         if self.running {
@@ -213,17 +200,6 @@ impl TrajectorySession {
         self.running
     }
 
-    pub fn snapshot(&self) -> LiveSnapshot<'_> {
-        let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
-        LiveSnapshot {
-            episode: ShownSnapshot::Sorting(shown.at(self.shown, self.running, 1.0)),
-            session: self.capture.meta().id.as_str(),
-            source: self.source_status(),
-            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
-            help: self.controls.help_shown(),
-        }
-    }
-
     /// Stops the source and finalises the session: `complete` when the whole
     /// trajectory was shown, else `aborted` with `reason`.
     pub fn finish(self, reason: &str) -> Result<TrajectoryFinished, SessionError> {
@@ -238,10 +214,26 @@ impl TrajectorySession {
 
 impl LiveRun for TrajectorySession {
     fn update(&mut self, action: Action) {
-        self.apply(action);
+        if self.controls.apply(action) {
+            return;
+        }
+        match action {
+            Action::TogglePlay => {
+                self.running = !self.running && !self.over() && self.failure().is_none();
+            }
+            Action::Tick(elapsed) => self.tick(elapsed),
+            _ => {}
+        }
     }
     fn snapshot(&self) -> LiveSnapshot<'_> {
-        TrajectorySession::snapshot(self)
+        let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
+        LiveSnapshot {
+            episode: ShownSnapshot::Sorting(shown.at(self.shown, self.running, 1.0)),
+            session: self.capture.meta().id.as_str(),
+            source: self.source_status(),
+            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
+            help: self.controls.help_shown(),
+        }
     }
     fn elapsed(&self) -> Duration {
         self.elapsed
@@ -302,14 +294,14 @@ mod tests {
     fn shows_forty_samples_a_second_and_pauses() {
         let dir = tempfile::tempdir().unwrap();
         let mut live = started(dir.path());
-        live.apply(Action::Tick(Duration::from_millis(500)));
+        live.update(Action::Tick(Duration::from_millis(500)));
         assert_eq!(live.position().0, 20);
-        live.apply(Action::TogglePlay);
+        live.update(Action::TogglePlay);
         assert!(!live.is_running());
-        live.apply(Action::Tick(Duration::from_secs(2)));
+        live.update(Action::Tick(Duration::from_secs(2)));
         assert_eq!(live.position().0, 20, "paused: no samples shown");
-        live.apply(Action::TogglePlay);
-        live.apply(Action::Tick(Duration::from_millis(250)));
+        live.update(Action::TogglePlay);
+        live.update(Action::Tick(Duration::from_millis(250)));
         assert_eq!(live.position().0, 30);
         let finished = live.finish("stopped by the user").unwrap();
         assert_eq!((finished.status, finished.samples), (Status::Aborted, 31));
@@ -320,7 +312,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut live = started(dir.path());
         for _ in 0..100 {
-            live.apply(Action::Tick(Duration::from_millis(100)));
+            live.update(Action::Tick(Duration::from_millis(100)));
         }
         assert!(live.is_complete());
         let finished = live.finish("completed").unwrap();

@@ -35,11 +35,11 @@ pub trait StudyEpisode {
 
 impl StudyEpisode for LiveSession {
     fn update(&mut self, action: Action) {
-        LiveSession::update(self, action);
+        LiveRun::update(self, action);
     }
 
     fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveSession::snapshot(self)
+        LiveRun::snapshot(self)
     }
 
     fn is_finished(&self) -> bool {
@@ -59,7 +59,7 @@ impl StudyEpisode for TrajectorySession {
     }
 
     fn snapshot(&self) -> LiveSnapshot<'_> {
-        TrajectorySession::snapshot(self)
+        LiveRun::snapshot(self)
     }
 
     fn is_finished(&self) -> bool {

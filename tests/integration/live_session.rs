@@ -6,7 +6,7 @@ use std::io::Write;
 use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
-use empathic::app::live::{LiveSession, LiveSetup, ReactionPlan, RecordingState};
+use empathic::app::live::{LiveRun, LiveSession, LiveSetup, ReactionPlan, RecordingState};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::reactions::openface::{CsvWriter, Frame};
 use empathic::robotaxi::EpisodeConfig;
