@@ -54,17 +54,10 @@ impl Gesture {
         Self::EyeRoll,
     ];
 
-    /// The annotation channel that marks this gesture.
+    /// The annotation channel that marks this gesture: gestures are the first channels,
+    /// in the same order.
     pub fn channel(self) -> Channel {
-        match self {
-            Self::Smile => Channel::Smile,
-            Self::Pout => Channel::Pout,
-            Self::EyebrowRaise => Channel::EyebrowRaise,
-            Self::EyebrowFrown => Channel::EyebrowFrown,
-            Self::HeadNod => Channel::HeadNod,
-            Self::HeadShake => Channel::HeadShake,
-            Self::EyeRoll => Channel::EyeRoll,
-        }
+        Channel::ALL[self as usize]
     }
 
     /// How an annotator reads the gesture's sentiment, without seeing the agent.
@@ -443,6 +436,14 @@ pub fn simulate(person: &Person, timeline: &Timeline, session: u64) -> Simulatio
 mod tests {
     use super::*;
     use crate::reactions::openface::parse_csv;
+
+    #[test]
+    fn each_gesture_is_marked_by_the_channel_of_its_name() {
+        for gesture in Gesture::ALL {
+            let name = serde_json::to_value(gesture).unwrap();
+            assert_eq!(name, gesture.channel().name(), "{gesture:?}");
+        }
+    }
 
     fn timeline(duration_s: f64, events: &[(f64, f64)]) -> Timeline {
         Timeline::new(
