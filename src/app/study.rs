@@ -568,7 +568,7 @@ mod tests {
         ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
             let name = format!("p7-robot{index}");
             self.log.borrow_mut().push(format!("start {name}"));
-            let (trajectory, table) = crate::sorting::load_checked(&plan.file, &plan.table)?;
+            let TrajectoryPlan { file, trajectory, table } = plan.clone();
             let setup = TrajectorySetup {
                 sessions_dir: self.dir.clone(),
                 name: Some(name),
@@ -577,7 +577,7 @@ mod tests {
                 notes: String::new(),
                 trajectory,
                 table,
-                file: plan.file.clone(),
+                file,
                 reactions: ReactionPlan::Simulated {
                     population: Population::new(1, Difficulty::Easy),
                     person: 0,

@@ -235,7 +235,7 @@ impl EpisodeStarter for SessionStarter {
         index: usize,
         plan: &TrajectoryPlan,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-        let (trajectory, table) = crate::sorting::load_checked(&plan.file, &plan.table)?;
+        let TrajectoryPlan { file, trajectory, table } = plan.clone();
         let name = format!("{}-robot-{:02}-{}", self.participant, index + 1, trajectory.id);
         let notes =
             format!("study {:?}: robot trajectory {} after the episodes", self.study, index + 1);
@@ -247,7 +247,7 @@ impl EpisodeStarter for SessionStarter {
             notes,
             trajectory,
             table,
-            file: plan.file.clone(),
+            file,
             reactions: self.reactions_for(self.episodes as u64 + 1 + index as u64),
             tail: self.tail,
         };

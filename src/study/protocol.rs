@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::robotaxi::EpisodeConfig;
+use crate::sorting::{Table, Trajectory};
 
 /// The agents a study can show (besides recorded episodes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -65,12 +66,16 @@ struct RawTrajectory {
     table: Option<PathBuf>,
 }
 
-/// A robot trajectory shown after the Robotaxi episodes (no lease, no payout).
+/// A robot trajectory shown after the Robotaxi episodes (no lease, no payout), read
+/// and checked against its table when the study is read.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrajectoryPlan {
     pub file: PathBuf,
+    #[serde(skip_serializing)]
+    pub trajectory: Trajectory,
     /// The table it is shown on: `table.json` beside the file unless the study names one.
-    pub table: PathBuf,
+    #[serde(skip_serializing)]
+    pub table: Table,
 }
 
 /// What the participant's money does: the paper's $12 stake and $4 lease per episode,
@@ -239,16 +244,16 @@ impl RawProtocol {
 
 impl RawTrajectory {
     /// The plan, its trajectory read and checked against its table now, so a study
-    /// does not stop at a bad file midway.
+    /// does not stop at a bad file midway and each file is read once.
     fn check(self, number: usize, base: &Path) -> Result<TrajectoryPlan, String> {
         let file = base.join(self.file);
         let table = match self.table {
             Some(table) => base.join(table),
             None => file.with_file_name("table.json"),
         };
-        crate::sorting::load_checked(&file, &table)
+        let (trajectory, table) = crate::sorting::load_checked(&file, &table)
             .map_err(|e| format!("trajectory {number}: {e}"))?;
-        Ok(TrajectoryPlan { file, table })
+        Ok(TrajectoryPlan { file, trajectory, table })
     }
 }
 

@@ -11,7 +11,6 @@ use empathic::app::study::{EpisodeError, EpisodeStarter, StudyEpisode, StudyStat
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
 use empathic::session::plan::{Feed, ShownEpisode};
-use empathic::sorting::load_checked;
 use empathic::study::progress::Progress;
 use empathic::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
 use empathic::ui::study::{MIN_SIZE, StudyView};
@@ -75,7 +74,7 @@ impl EpisodeStarter for Starter {
         _index: usize,
         plan: &TrajectoryPlan,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-        let (trajectory, table) = load_checked(&plan.file, &plan.table)?;
+        let TrajectoryPlan { file, trajectory, table } = plan.clone();
         let setup = TrajectorySetup {
             sessions_dir: self.0.clone(),
             name: None,
@@ -84,7 +83,7 @@ impl EpisodeStarter for Starter {
             notes: String::new(),
             trajectory,
             table,
-            file: plan.file.clone(),
+            file,
             reactions: ReactionPlan::Simulated {
                 population: Population::new(0, Difficulty::Easy),
                 person: 0,
