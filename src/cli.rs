@@ -122,17 +122,9 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// The error and its causes joined by ": ", leaving out a cause whose text the message
-/// before it already ends with (errors that quote their source in their own message).
+/// The error and its causes on one line (see [`crate::report::one_line`]).
 pub(crate) fn error_report(error: &anyhow::Error) -> String {
-    let mut text = error.to_string();
-    for cause in error.chain().skip(1).map(ToString::to_string) {
-        if !text.ends_with(&cause) {
-            text.push_str(": ");
-            text.push_str(&cause);
-        }
-    }
-    text
+    crate::report::one_line(error.as_ref())
 }
 
 #[cfg(test)]

@@ -18,6 +18,7 @@ pub mod app;
 pub mod cli;
 pub mod mapping;
 pub mod reactions;
+pub mod report;
 pub mod robotaxi;
 pub mod session;
 pub mod sorting;

@@ -95,7 +95,7 @@ impl Capture {
     pub fn record(&mut self, outcome: Result<(), SessionError>) {
         if let Err(error) = outcome {
             if self.failure.is_none() {
-                self.failure = Some(crate::session::check::chain(&error));
+                self.failure = Some(crate::report::one_line(&error));
             }
         }
     }

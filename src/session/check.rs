@@ -77,7 +77,7 @@ pub fn check(paths: &[PathBuf]) -> Result<CheckReport, SessionError> {
         unusable: set
             .unusable
             .iter()
-            .map(|u| Unreadable { dir: u.dir.clone(), error: chain(&u.error) })
+            .map(|u| Unreadable { dir: u.dir.clone(), error: crate::report::one_line(&u.error) })
             .collect(),
         participants,
     })
@@ -128,18 +128,6 @@ fn found(session: &Session) -> Found {
         recovered: session.recovered.iter().map(ToString::to_string).collect(),
         untrainable: session.untrainable(),
     }
-}
-
-/// An error and its causes on one line.
-pub fn chain(error: &SessionError) -> String {
-    let mut text = error.to_string();
-    let mut source = std::error::Error::source(error);
-    while let Some(cause) = source {
-        text.push_str(": ");
-        text.push_str(&cause.to_string());
-        source = cause.source();
-    }
-    text
 }
 
 impl fmt::Display for Found {

@@ -93,7 +93,7 @@ impl SessionSet {
                 }
             }
         }
-        skipped.extend(self.unusable.iter().map(|u| super::check::chain(&u.error)));
+        skipped.extend(self.unusable.iter().map(|u| crate::report::one_line(&u.error)));
         (episodes, skipped)
     }
 }

@@ -1,0 +1,19 @@
+//! Errors for people: an error and its causes on one line.
+
+use std::error::Error;
+
+/// The error and its causes joined by ": ", leaving out a cause whose text the message
+/// before it already ends with (errors that quote their source in their own message).
+pub fn one_line(error: &(dyn Error + 'static)) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        let cause_text = cause.to_string();
+        if !text.ends_with(&cause_text) {
+            text.push_str(": ");
+            text.push_str(&cause_text);
+        }
+        source = cause.source();
+    }
+    text
+}
