@@ -9,6 +9,8 @@
 //! - [`robotaxi`]: the training task, its agents and the legacy recordings.
 //! - [`reactions`]: OpenFace CSVs (recorded, live, simulated) to model input windows.
 //! - [`mapping`]: the candle reaction mapping: network, loss, training protocol, checkpoints.
+//! - [`inference`]: beliefs over the six reward rankings, updated event by event.
+//! - [`stats`]: the significance tests of the experiments (Wilcoxon, sign, Kendall tau-b).
 //! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.
 //! - [`study`]: the study protocol (TOML) and the payout ledger.
 //! - [`app`]: application state, actions and key maps (no drawing).
@@ -16,12 +18,14 @@
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod app;
 pub mod cli;
+pub mod inference;
 pub mod mapping;
 pub mod reactions;
 pub mod report;
 pub mod robotaxi;
 pub mod session;
 pub mod sorting;
+pub mod stats;
 pub mod study;
 pub mod terminal;
 pub mod timeline;
