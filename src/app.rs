@@ -7,7 +7,9 @@
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`replay`]: a Robotaxi replay.
+//! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
+//! - [`view`]: the views ([`view::ViewId`]) and what the shell needs of each ([`view::View`]).
 
 pub mod action;
 pub mod capture;
@@ -19,5 +21,7 @@ pub mod keymap;
 pub mod live;
 pub mod live_trajectory;
 pub mod replay;
+pub mod shell;
 pub mod study;
 pub mod trajectory;
+pub mod view;

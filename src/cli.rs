@@ -1,6 +1,7 @@
 //! The command line: parses arguments and runs the chosen job. The only place that
 //! uses `anyhow`; domain modules return their own errors.
 
+mod app;
 mod features;
 mod mapping;
 mod robotaxi;
@@ -21,8 +22,8 @@ use crate::ui::theme::{ColorMode, Theme};
 /// Learning from implicit human feedback: Robotaxi, robot sorting, reactions, the reaction
 /// mapping, sessions.
 ///
-/// Without a command, opens the application (for now: a Robotaxi replay of the study
-/// agent).
+/// Without a command, opens the application: a Robotaxi replay of the study agent, a
+/// robot trajectory and a practice drive, one view each (`?` lists the keys).
 #[derive(Debug, Parser)]
 #[command(name = "empathic", version, about, long_about)]
 pub struct Cli {
@@ -98,6 +99,12 @@ fn print_stdout(
     }
 }
 
+/// Opens the application as it starts without arguments.
+fn open_app(theme: &ThemeArgs) -> Result<ExitCode> {
+    app::open(app::start()?, crate::app::view::ViewId::ALL[0], theme.load()?)?;
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs the command line and returns the process's exit status.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -111,7 +118,7 @@ pub fn main() -> ExitCode {
         Some(Command::Session(args)) => session::run(args),
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
-        None => robotaxi::replay(&robotaxi::ReplayArgs::default(), &cli.theme),
+        None => open_app(&cli.theme),
     };
     match outcome {
         Ok(code) => code,

@@ -5,6 +5,7 @@
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
 //! - [`live`]: a live session: the episode and the status of source and recording.
+//! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
 //! the "terminal too small" notice, and rendering any widget to text for tests and
@@ -13,6 +14,7 @@
 pub mod episode;
 pub mod live;
 pub mod robotaxi;
+pub mod shell;
 pub mod study;
 pub mod theme;
 pub mod trajectory;
@@ -36,7 +38,8 @@ impl Widget for HintLine<'_> {
         let mut spans = vec![Span::raw(" ")];
         for binding in self.table.iter().filter(|b| b.hint) {
             let keys: Vec<String> = binding.keys.iter().take(1).map(|&k| key_label(k)).collect();
-            spans.push(Span::styled(keys.join("/"), self.theme.key));
+            let key_style = if binding.enabled { self.theme.key } else { self.theme.dim };
+            spans.push(Span::styled(keys.join("/"), key_style));
             spans.push(Span::styled(format!(" {}  ", binding.help), self.theme.dim));
         }
         Paragraph::new(Line::from(spans)).render(area, buf);
@@ -57,9 +60,14 @@ impl Widget for HelpOverlay<'_> {
             .iter()
             .map(|binding| {
                 let keys: Vec<String> = binding.keys.iter().map(|&k| key_label(k)).collect();
+                let (key_style, help_style) = if binding.enabled {
+                    (self.theme.key, self.theme.text)
+                } else {
+                    (self.theme.dim, self.theme.dim)
+                };
                 Line::from(vec![
-                    Span::styled(format!(" {:<18}", keys.join(" ")), self.theme.key),
-                    Span::styled(binding.help, self.theme.text),
+                    Span::styled(format!(" {:<18}", keys.join(" ")), key_style),
+                    Span::styled(binding.help, help_style),
                 ])
             })
             .collect();

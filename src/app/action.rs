@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use super::view::ViewId;
 use crate::robotaxi::Heading;
 
 /// Everything a view can be asked to do; keys map to these through the key map.
@@ -9,6 +10,10 @@ use crate::robotaxi::Heading;
 pub enum Action {
     Quit,
     ToggleHelp,
+    /// Switch the application to a view, or to the next or previous one.
+    ShowView(ViewId),
+    NextView,
+    PreviousView,
     TogglePlay,
     StepForward,
     StepBack,

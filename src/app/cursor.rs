@@ -4,6 +4,7 @@
 use std::time::Duration;
 
 use super::action::Action;
+use super::view::Outcome;
 
 /// A position in something played back index by index (steps, samples).
 #[derive(Debug, Clone)]
@@ -29,7 +30,7 @@ impl Cursor {
 
     /// Handles the playback keys (the step keys move `step` indices) and time passing;
     /// other actions are left to the caller.
-    pub fn apply(&mut self, action: Action, step: usize) {
+    pub fn apply(&mut self, action: Action, step: usize) -> Outcome {
         match action {
             Action::TogglePlay => {
                 if self.index == self.last {
@@ -45,7 +46,19 @@ impl Cursor {
             Action::Faster => self.speed = (self.speed + 1).min(self.speeds.len() - 1),
             Action::Slower => self.speed = self.speed.saturating_sub(1),
             Action::Tick(elapsed) => self.advance(elapsed),
-            _ => {}
+            _ => return Outcome::Ignored,
+        }
+        Outcome::Used
+    }
+
+    /// Whether a playback action would change anything now (disabled keys are dimmed).
+    pub fn can(&self, action: Action) -> bool {
+        match action {
+            Action::StepForward | Action::Last => self.index < self.last,
+            Action::StepBack | Action::First => self.index > 0,
+            Action::Faster => self.speed + 1 < self.speeds.len(),
+            Action::Slower => self.speed > 0,
+            _ => true,
         }
     }
 

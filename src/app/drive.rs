@@ -4,8 +4,9 @@
 use std::time::Duration;
 
 use super::action::Action;
-use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
+use super::keymap::{Binding, DRIVE};
+use super::view::{Outcome, View};
 use crate::robotaxi::episode::EpisodeRunner;
 use crate::robotaxi::{Env, KeyboardDriver, ObjectKind, Recording};
 
@@ -20,7 +21,6 @@ pub struct DriveState {
     elapsed: Duration,
     step_times: Vec<Duration>,
     total: i64,
-    controls: Controls,
 }
 
 impl DriveState {
@@ -35,14 +35,10 @@ impl DriveState {
             elapsed: Duration::ZERO,
             step_times: vec![Duration::ZERO],
             total: 0,
-            controls: Controls::default(),
         }
     }
 
-    pub fn update(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
+    fn apply(&mut self, action: Action) -> Outcome {
         match action {
             Action::TogglePlay => self.running = !self.running && !self.runner.is_done(),
             Action::Steer(heading) => {
@@ -50,8 +46,9 @@ impl DriveState {
                 self.running = !self.runner.is_done();
             }
             Action::Tick(elapsed) => self.advance(elapsed),
-            _ => {}
+            _ => return Outcome::Ignored,
         }
+        Outcome::Used
     }
 
     fn advance(&mut self, elapsed: Duration) {
@@ -79,14 +76,6 @@ impl DriveState {
 
     pub fn is_finished(&self) -> bool {
         self.runner.is_done()
-    }
-
-    pub fn help_shown(&self) -> bool {
-        self.controls.help_shown()
-    }
-
-    pub fn should_quit(&self) -> bool {
-        self.controls.should_quit()
     }
 
     /// When each block was shown, from the first step's start.
@@ -126,6 +115,21 @@ impl DriveState {
             rewards,
             playback,
         }
+    }
+}
+
+impl View for DriveState {
+    fn keys(&self) -> Vec<Binding> {
+        let finished = self.runner.is_done();
+        DRIVE.iter().map(|&binding| binding.when(!finished)).collect()
+    }
+
+    fn update(&mut self, action: Action) -> Outcome {
+        self.apply(action)
+    }
+
+    fn animating(&self) -> bool {
+        self.running
     }
 }
 

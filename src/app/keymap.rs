@@ -4,6 +4,7 @@
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
+use super::view::ViewId;
 use crate::robotaxi::Heading;
 
 /// Keys that do one action, with the words the help shows.
@@ -14,10 +15,19 @@ pub struct Binding {
     pub help: &'static str,
     /// Shown in the one-line hint under the view, not only in the help.
     pub hint: bool,
+    /// Whether the key does something now; disabled keys are shown dimmed and ignored.
+    pub enabled: bool,
+}
+
+impl Binding {
+    /// This binding, enabled only when `enabled` holds.
+    pub const fn when(self, enabled: bool) -> Self {
+        Self { enabled, ..self }
+    }
 }
 
 const fn bind(keys: &'static [KeyCode], action: Action, help: &'static str, hint: bool) -> Binding {
-    Binding { keys, action, help, hint }
+    Binding { keys, action, help, hint, enabled: true }
 }
 
 /// `?` shows every key of the current view.
@@ -47,7 +57,7 @@ const SLOWER: Binding = bind(&[KeyCode::Char('[')], Action::Slower, "slower", tr
 const FIRST_KEYS: &[KeyCode] = &[KeyCode::Home, KeyCode::Char('g')];
 const LAST_KEYS: &[KeyCode] = &[KeyCode::End, KeyCode::Char('G')];
 
-/// The replay view's keys.
+/// The replay view's keys (help, quit and the view keys are the application's).
 pub const REPLAY: &[Binding] = &[
     PLAY,
     bind(FORWARD_KEYS, Action::StepForward, "step", true),
@@ -56,8 +66,6 @@ pub const REPLAY: &[Binding] = &[
     SLOWER,
     bind(FIRST_KEYS, Action::First, "first step", false),
     bind(LAST_KEYS, Action::Last, "last step", false),
-    HELP,
-    QUIT,
 ];
 
 /// The robot-trajectory playback's keys (steps of half a second).
@@ -69,12 +77,48 @@ pub const TRAJECTORY: &[Binding] = &[
     SLOWER,
     bind(FIRST_KEYS, Action::First, "start", false),
     bind(LAST_KEYS, Action::Last, "end", false),
+];
+
+/// The keys of a driven (practice) episode.
+pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE];
+
+/// The application's keys in every view, after the view's own; the view digits are
+/// added from [`ViewId::ALL`] by [`global`].
+const GLOBAL: &[Binding] = &[
+    bind(&[KeyCode::Tab], Action::NextView, "next view", false),
+    bind(&[KeyCode::BackTab], Action::PreviousView, "previous view", false),
     HELP,
     QUIT,
 ];
 
-/// The keys of a driven (practice) episode.
-pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE, HELP, QUIT];
+/// The keys that choose a view, `1` for the first.
+const VIEW_DIGITS: [KeyCode; 9] = [
+    KeyCode::Char('1'),
+    KeyCode::Char('2'),
+    KeyCode::Char('3'),
+    KeyCode::Char('4'),
+    KeyCode::Char('5'),
+    KeyCode::Char('6'),
+    KeyCode::Char('7'),
+    KeyCode::Char('8'),
+    KeyCode::Char('9'),
+];
+
+/// The application's keys: a digit per view, next and previous view, help and quit.
+pub fn global() -> Vec<Binding> {
+    let views = ViewId::ALL.iter().zip(&VIEW_DIGITS).map(|(&view, digit)| {
+        bind(std::slice::from_ref(digit), Action::ShowView(view), view.title(), false)
+    });
+    views.chain(GLOBAL.iter().copied()).collect()
+}
+
+/// What closes the help overlay (every other key is ignored while it is shown).
+pub const HELP_SHOWN: &[Binding] = &[bind(
+    &[KeyCode::Char('?'), KeyCode::Char('q'), KeyCode::Esc],
+    Action::ToggleHelp,
+    "close",
+    true,
+)];
 
 /// The study's text screens (instructions, settlements, summary).
 pub const STUDY_TEXT: &[Binding] =
@@ -114,7 +158,10 @@ pub fn action_for(table: &[Binding], key: KeyEvent) -> Option<Action> {
     if key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c') {
         return Some(Action::Quit);
     }
-    table.iter().find(|binding| binding.keys.contains(&key.code)).map(|binding| binding.action)
+    table
+        .iter()
+        .find(|binding| binding.enabled && binding.keys.contains(&key.code))
+        .map(|binding| binding.action)
 }
 
 /// How a key is written in hints and help.
@@ -130,6 +177,7 @@ pub fn key_label(code: KeyCode) -> String {
         KeyCode::End => "End".to_owned(),
         KeyCode::Esc => "Esc".to_owned(),
         KeyCode::Tab => "Tab".to_owned(),
+        KeyCode::BackTab => "S-Tab".to_owned(),
         KeyCode::Enter => "Enter".to_owned(),
         other => format!("{other:?}"),
     }
@@ -148,16 +196,40 @@ mod tests {
         assert_eq!(action_for(REPLAY, press(KeyCode::Char(' '))), Some(Action::TogglePlay));
         assert_eq!(action_for(REPLAY, press(KeyCode::Char('>'))), Some(Action::StepForward));
         assert_eq!(action_for(REPLAY, press(KeyCode::Left)), Some(Action::StepBack));
-        assert_eq!(action_for(REPLAY, press(KeyCode::Esc)), Some(Action::Quit));
+        assert_eq!(action_for(&global(), press(KeyCode::Esc)), Some(Action::Quit));
+        assert_eq!(
+            action_for(&global(), press(KeyCode::Char('1'))),
+            Some(Action::ShowView(ViewId::ALL[0]))
+        );
         assert_eq!(action_for(REPLAY, press(KeyCode::Char('z'))), None);
         let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
         assert_eq!(action_for(REPLAY, ctrl_c), Some(Action::Quit));
     }
 
     #[test]
+    fn disabled_keys_do_nothing() {
+        let table = [PLAY.when(false)];
+        assert_eq!(action_for(&table, press(KeyCode::Char(' '))), None);
+    }
+
+    #[test]
+    fn view_keys_leave_the_application_keys_alone() {
+        let global = global();
+        for table in [REPLAY, TRAJECTORY, DRIVE] {
+            for key in table.iter().flat_map(|b| b.keys) {
+                assert!(!global.iter().any(|g| g.keys.contains(key)), "{key:?} is global");
+            }
+        }
+    }
+
+    #[test]
     fn no_key_is_bound_twice() {
+        let global = global();
         let tables = [
+            &global[..],
+            HELP_SHOWN,
             REPLAY,
+            TRAJECTORY,
             DRIVE,
             LIVE,
             STUDY_TEXT,

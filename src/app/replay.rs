@@ -1,9 +1,10 @@
 //! The state of a Robotaxi replay: which step is shown, playing or paused, how fast.
 
 use super::action::Action;
-use super::controls::Controls;
 use super::cursor::Cursor;
 use super::episode::{EpisodeSnapshot, Playback};
+use super::keymap::{Binding, REPLAY};
+use super::view::{Outcome, View};
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::{RecordedStep, Recording};
 use crate::robotaxi::{EpisodeConfig, ObjectKind};
@@ -20,7 +21,6 @@ pub struct ReplayState {
     config: EpisodeConfig,
     returns: Vec<i64>,
     cursor: Cursor,
-    controls: Controls,
 }
 
 impl ReplayState {
@@ -42,13 +42,6 @@ impl ReplayState {
             config,
             returns,
             cursor: Cursor::new(last, &SPEEDS, STUDY_SPEED, 1.0),
-            controls: Controls::default(),
-        }
-    }
-
-    pub fn update(&mut self, action: Action) {
-        if !self.controls.apply(action) {
-            self.cursor.apply(action, 1);
         }
     }
 
@@ -123,13 +116,19 @@ impl ReplayState {
     pub fn steps_per_second(&self) -> f64 {
         self.cursor.speed()
     }
+}
 
-    pub fn help_shown(&self) -> bool {
-        self.controls.help_shown()
+impl View for ReplayState {
+    fn keys(&self) -> Vec<Binding> {
+        REPLAY.iter().map(|&binding| binding.when(self.cursor.can(binding.action))).collect()
     }
 
-    pub fn should_quit(&self) -> bool {
-        self.controls.should_quit()
+    fn update(&mut self, action: Action) -> Outcome {
+        self.cursor.apply(action, 1)
+    }
+
+    fn animating(&self) -> bool {
+        self.is_playing()
     }
 }
 
@@ -164,13 +163,15 @@ mod tests {
     }
 
     #[test]
-    fn quitting_closes_the_help_first() {
+    fn keys_that_would_do_nothing_are_disabled() {
         let mut replay = state();
-        replay.update(Action::ToggleHelp);
-        replay.update(Action::Quit);
-        assert!(!replay.help_shown() && !replay.should_quit());
-        replay.update(Action::Quit);
-        assert!(replay.should_quit());
+        let enabled = |replay: &ReplayState, action| {
+            replay.keys().iter().any(|b| b.action == action && b.enabled)
+        };
+        assert!(!enabled(&replay, Action::StepBack) && enabled(&replay, Action::StepForward));
+        replay.update(Action::Last);
+        assert!(enabled(&replay, Action::StepBack) && !enabled(&replay, Action::StepForward));
+        assert_eq!(replay.update(Action::Confirm), Outcome::Ignored);
     }
 
     #[test]

@@ -1,8 +1,9 @@
 //! The state of a robot-trajectory playback: the time shown, playing or paused, how fast.
 
 use super::action::Action;
-use super::controls::Controls;
 use super::cursor::Cursor;
+use super::keymap::{Binding, TRAJECTORY};
+use super::view::{Outcome, View};
 use crate::sorting::arm::{self, Pose, Vec3};
 use crate::sorting::table::Table;
 use crate::sorting::trajectory::{Placement, SAMPLE_HZ, Sample, Trajectory};
@@ -20,7 +21,6 @@ pub struct TrajectoryPlayback {
     trajectory: Trajectory,
     table: Table,
     cursor: Cursor,
-    controls: Controls,
 }
 
 /// What the trajectory view shows.
@@ -76,13 +76,6 @@ impl TrajectoryPlayback {
             trajectory,
             table,
             cursor: Cursor::new(last, &SPEEDS, REAL_TIME, SAMPLE_HZ),
-            controls: Controls::default(),
-        }
-    }
-
-    pub fn update(&mut self, action: Action) {
-        if !self.controls.apply(action) {
-            self.cursor.apply(action, (STEP_S * SAMPLE_HZ) as usize);
         }
     }
 
@@ -103,13 +96,19 @@ impl TrajectoryPlayback {
     pub fn is_playing(&self) -> bool {
         self.cursor.is_playing()
     }
+}
 
-    pub fn help_shown(&self) -> bool {
-        self.controls.help_shown()
+impl View for TrajectoryPlayback {
+    fn keys(&self) -> Vec<Binding> {
+        TRAJECTORY.iter().map(|&binding| binding.when(self.cursor.can(binding.action))).collect()
     }
 
-    pub fn should_quit(&self) -> bool {
-        self.controls.should_quit()
+    fn update(&mut self, action: Action) -> Outcome {
+        self.cursor.apply(action, (STEP_S * SAMPLE_HZ) as usize)
+    }
+
+    fn animating(&self) -> bool {
+        self.is_playing()
     }
 }
 

@@ -6,23 +6,19 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use crossterm::event::KeyEvent;
-use ratatui::Frame;
 use serde::Serialize;
 
 use super::{ThemeArgs, write_new_file};
 use crate::app::action::Action;
 use crate::app::drive::DriveState;
-use crate::app::keymap::{self, Binding, DRIVE, REPLAY};
 use crate::app::replay::ReplayState;
+use crate::app::view::{View as _, ViewId};
 use crate::robotaxi::episode::{self, Summary};
 use crate::robotaxi::verify::{self, Report};
 use crate::robotaxi::{
     Agent, Env, EpisodeConfig, MixedAgent, PseudoOptimalAgent, RandomAgent, Recording,
 };
-use crate::terminal::{self, Screen};
 use crate::ui::episode::EpisodeView;
-use crate::ui::theme::Theme;
 
 #[derive(Debug, Args)]
 pub struct RobotaxiArgs {
@@ -134,18 +130,6 @@ pub struct ReplayArgs {
     /// Size of the printed frame.
     #[arg(long, value_name = "WxH", default_value = "80x24", value_parser = parse_size)]
     size: (u16, u16),
-}
-
-impl Default for ReplayArgs {
-    /// The study agent on seed 0, in the terminal.
-    fn default() -> Self {
-        Self {
-            file: None,
-            source: EpisodeSource { agent: AgentChoice::Mixed, seed: 0, pilot: false },
-            render_step: None,
-            size: (80, 24),
-        }
-    }
 }
 
 pub fn run(args: RobotaxiArgs, theme: &ThemeArgs) -> Result<ExitCode> {
@@ -339,81 +323,8 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A state the episode view shows in the terminal.
-trait EpisodeScreen {
-    fn keys(&self) -> &'static [Binding];
-    fn update(&mut self, action: Action);
-    fn should_quit(&self) -> bool;
-    fn animating(&self) -> bool;
-    fn view<'a>(&'a self, theme: &'a Theme) -> EpisodeView<'a>;
-}
-
-impl EpisodeScreen for ReplayState {
-    fn keys(&self) -> &'static [Binding] {
-        REPLAY
-    }
-    fn update(&mut self, action: Action) {
-        ReplayState::update(self, action);
-    }
-    fn should_quit(&self) -> bool {
-        ReplayState::should_quit(self)
-    }
-    fn animating(&self) -> bool {
-        self.is_playing()
-    }
-    fn view<'a>(&'a self, theme: &'a Theme) -> EpisodeView<'a> {
-        EpisodeView::replay(self, theme)
-    }
-}
-
-impl EpisodeScreen for DriveState {
-    fn keys(&self) -> &'static [Binding] {
-        DRIVE
-    }
-    fn update(&mut self, action: Action) {
-        DriveState::update(self, action);
-    }
-    fn should_quit(&self) -> bool {
-        DriveState::should_quit(self)
-    }
-    fn animating(&self) -> bool {
-        self.is_running()
-    }
-    fn view<'a>(&'a self, theme: &'a Theme) -> EpisodeView<'a> {
-        EpisodeView::drive(self, theme)
-    }
-}
-
-/// An episode state with the theme it is drawn in.
-struct Themed<S> {
-    state: S,
-    theme: Theme,
-}
-
-impl<S: EpisodeScreen> Screen for Themed<S> {
-    fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        keymap::action_for(self.state.keys(), key)
-    }
-
-    fn update(&mut self, action: Action) {
-        self.state.update(action);
-    }
-
-    fn draw(&self, frame: &mut Frame) {
-        frame.render_widget(self.state.view(&self.theme), frame.area());
-    }
-
-    fn should_quit(&self) -> bool {
-        self.state.should_quit()
-    }
-
-    fn animating(&self) -> bool {
-        self.state.animating()
-    }
-}
-
-/// Opens (or prints) a replay; the default command uses it too.
-pub fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+/// Opens the application on a replay, or prints one frame.
+fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let theme = theme.load()?;
     let (title, recording) = if let Some(path) = &args.file {
         let name = path
@@ -439,8 +350,10 @@ pub fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         print!("{}", crate::ui::render_to_text(EpisodeView::replay(&state, &theme), width, height));
         return Ok(ExitCode::SUCCESS);
     }
-    state.update(Action::TogglePlay);
-    terminal::run(&mut Themed { state, theme }).context("running the terminal view")?;
+    let _ = state.update(Action::TogglePlay);
+    let mut app = super::app::start()?;
+    app.replay = state;
+    super::app::open(app, ViewId::Replay, theme)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -457,9 +370,10 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         Env::new(config, env_rng),
         args.pace,
     );
-    let mut screen = Themed { state, theme: theme.load()? };
-    terminal::run(&mut screen).context("running the terminal view")?;
-    let recording = screen.state.into_recording();
+    let mut app = super::app::start()?;
+    app.practice = state;
+    let app = super::app::open(app, ViewId::Practice, theme.load()?)?;
+    let recording = app.into_practice().into_recording();
     let summary = Summary::of(&recording, config.rewards);
     let [p, r, c] = summary.pickups;
     println!(

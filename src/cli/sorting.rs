@@ -6,19 +6,15 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use crossterm::event::KeyEvent;
-use ratatui::Frame;
 
 use super::robotaxi::parse_size;
 use super::{ThemeArgs, write_new_file};
 use crate::app::action::Action;
-use crate::app::keymap::{self, TRAJECTORY};
 use crate::app::trajectory::TrajectoryPlayback;
+use crate::app::view::{View as _, ViewId};
 use crate::sorting::builtin::builtin;
 use crate::sorting::table::Table;
 use crate::sorting::trajectory::{RobotEvent, Trajectory};
-use crate::terminal::{self, Screen};
-use crate::ui::theme::Theme;
 use crate::ui::trajectory::TrajectoryView;
 
 /// The layout file trajectories are read with unless `--table` names another.
@@ -164,34 +160,9 @@ fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    state.update(Action::TogglePlay);
-    terminal::run(&mut PlaybackScreen { state, theme }).context("running the terminal view")?;
+    let _ = state.update(Action::TogglePlay);
+    let mut app = super::app::start()?;
+    app.sorting = state;
+    super::app::open(app, ViewId::Sorting, theme)?;
     Ok(ExitCode::SUCCESS)
-}
-
-struct PlaybackScreen {
-    state: TrajectoryPlayback,
-    theme: Theme,
-}
-
-impl Screen for PlaybackScreen {
-    fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        keymap::action_for(TRAJECTORY, key)
-    }
-
-    fn update(&mut self, action: Action) {
-        self.state.update(action);
-    }
-
-    fn draw(&self, frame: &mut Frame) {
-        frame.render_widget(TrajectoryView::playback(&self.state, &self.theme), frame.area());
-    }
-
-    fn should_quit(&self) -> bool {
-        self.state.should_quit()
-    }
-
-    fn animating(&self) -> bool {
-        self.state.is_playing()
-    }
 }

@@ -10,7 +10,7 @@ use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::drive::DriveState;
 use crate::app::episode::{EpisodeSnapshot, Playback};
-use crate::app::keymap::{Binding, DRIVE, REPLAY};
+use crate::app::keymap::Binding;
 use crate::app::replay::ReplayState;
 use crate::robotaxi::ObjectKind;
 
@@ -77,16 +77,14 @@ impl Widget for EpisodeView<'_> {
 }
 
 impl<'a> EpisodeView<'a> {
-    /// The view of a replay, with the replay keys.
+    /// The view of a replay (the application draws its keys).
     pub fn replay(state: &'a ReplayState, theme: &'a Theme) -> Self {
-        let help = state.help_shown().then_some("Replay keys");
-        Self { snapshot: state.snapshot(), keys: REPLAY, help, theme }
+        Self { snapshot: state.snapshot(), keys: &[], help: None, theme }
     }
 
-    /// The view of a driven episode, with the driving keys.
+    /// The view of a driven episode (the application draws its keys).
     pub fn drive(state: &'a DriveState, theme: &'a Theme) -> Self {
-        let help = state.help_shown().then_some("Driving keys");
-        Self { snapshot: state.snapshot(), keys: DRIVE, help, theme }
+        Self { snapshot: state.snapshot(), keys: &[], help: None, theme }
     }
 }
 

@@ -11,7 +11,7 @@ use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
-use crate::app::keymap::{Binding, TRAJECTORY};
+use crate::app::keymap::Binding;
 use crate::app::trajectory::{TrajectoryPlayback, TrajectorySnapshot};
 use crate::sorting::arm::Vec3;
 use crate::sorting::table::{ObjectKind, Table};
@@ -40,10 +40,9 @@ pub struct TrajectoryView<'a> {
 }
 
 impl<'a> TrajectoryView<'a> {
-    /// The view of a playback, with the playback keys.
+    /// The view of a playback (the application draws its keys).
     pub fn playback(state: &'a TrajectoryPlayback, theme: &'a Theme) -> Self {
-        let help = state.help_shown().then_some("Playback keys");
-        Self { snapshot: state.snapshot(), keys: TRAJECTORY, help, theme }
+        Self { snapshot: state.snapshot(), keys: &[], help: None, theme }
     }
 }
 

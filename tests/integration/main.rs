@@ -6,6 +6,7 @@
 
 mod support;
 
+mod app_shell;
 mod bundled_sessions;
 mod cli_mapping;
 mod cli_reactions;

@@ -68,3 +68,48 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
     }
     out
 }
+
+/// The application at fixed states: the reference episode 2 at step 13, the bundled
+/// `can-then-cup` trajectory at 5.5 s, a practice field on seed 0; on `view`.
+pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
+    use empathic::app::action::Action;
+    use empathic::app::drive::DriveState;
+    use empathic::app::replay::ReplayState;
+    use empathic::app::shell::App;
+    use empathic::app::trajectory::TrajectoryPlayback;
+    use empathic::robotaxi::{Env, EpisodeConfig, Recording, episode};
+    use empathic::sorting::table::Table;
+    use empathic::sorting::trajectory::Trajectory;
+
+    let recording = Recording::read(&reference("recordings/episode_2.record")).unwrap();
+    let mut replay = ReplayState::new("episode_2.record", recording);
+    replay.seek(13);
+    let sorting_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sorting");
+    let trajectory = Trajectory::read(&sorting_dir.join("can-then-cup.csv")).unwrap();
+    let table = Table::read(&sorting_dir.join("table.json")).unwrap();
+    let mut sorting = TrajectoryPlayback::new("can-then-cup", trajectory, table);
+    sorting.seek_time(5.5);
+    let (env_rng, _) = episode::seeded_rngs(0, 0);
+    let env = Env::new(EpisodeConfig::STUDY, env_rng);
+    let practice = DriveState::new("practice, seed 0", env, 1.2);
+    let mut app = App::new(replay, sorting, practice);
+    app.update(Action::ShowView(view));
+    app
+}
+
+/// The application drawn into a test terminal of the given size.
+pub fn draw_app(
+    app: &empathic::app::shell::App,
+    theme: &Theme,
+    width: u16,
+    height: u16,
+) -> ratatui::Terminal<ratatui::backend::TestBackend> {
+    let backend = ratatui::backend::TestBackend::new(width, height);
+    let mut terminal = ratatui::Terminal::new(backend).unwrap();
+    terminal
+        .draw(|frame| {
+            frame.render_widget(empathic::ui::shell::AppView { app, theme }, frame.area());
+        })
+        .unwrap();
+    terminal
+}

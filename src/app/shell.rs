@@ -1,0 +1,187 @@
+//! The application: one state per view, the view on screen, and the help modal.
+//!
+//! Keys go to the modal first (the help, while shown), then to the view on screen,
+//! then to the application's own table (views, help, quit); time passes only for the
+//! view on screen, so a practice drive waits while the person looks elsewhere.
+
+use crossterm::event::KeyEvent;
+
+use super::action::Action;
+use super::drive::DriveState;
+use super::keymap::{self, Binding, HELP_SHOWN};
+use super::replay::ReplayState;
+use super::trajectory::TrajectoryPlayback;
+use super::view::{Outcome, View, ViewId};
+
+/// The whole application's state.
+#[derive(Debug)]
+pub struct App {
+    active: ViewId,
+    help: bool,
+    quit: bool,
+    pub replay: ReplayState,
+    pub sorting: TrajectoryPlayback,
+    pub practice: DriveState,
+}
+
+impl App {
+    /// The application on its first view.
+    pub fn new(replay: ReplayState, sorting: TrajectoryPlayback, practice: DriveState) -> Self {
+        Self { active: ViewId::ALL[0], help: false, quit: false, replay, sorting, practice }
+    }
+
+    /// The view on screen.
+    pub fn active(&self) -> ViewId {
+        self.active
+    }
+
+    /// The state of a view.
+    pub fn view(&self, id: ViewId) -> &dyn View {
+        match id {
+            ViewId::Replay => &self.replay,
+            ViewId::Sorting => &self.sorting,
+            ViewId::Practice => &self.practice,
+        }
+    }
+
+    fn view_mut(&mut self, id: ViewId) -> &mut dyn View {
+        match id {
+            ViewId::Replay => &mut self.replay,
+            ViewId::Sorting => &mut self.sorting,
+            ViewId::Practice => &mut self.practice,
+        }
+    }
+
+    /// The keys that work now, in the order they are looked up.
+    pub fn keys(&self) -> Vec<Binding> {
+        if self.help {
+            return HELP_SHOWN.to_vec();
+        }
+        let mut keys = self.view(self.active).keys();
+        keys.extend(keymap::global());
+        keys
+    }
+
+    /// The action a key asks for now, if any.
+    pub fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        keymap::action_for(&self.keys(), key)
+    }
+
+    /// Handles a key press.
+    pub fn press(&mut self, key: KeyEvent) {
+        if let Some(action) = self.action_for(key) {
+            self.update(action);
+        }
+    }
+
+    /// Changes the state: the view on screen first, then the application.
+    pub fn update(&mut self, action: Action) {
+        if self.help && action != Action::ToggleHelp && !matches!(action, Action::Tick(_)) {
+            return;
+        }
+        if self.view_mut(self.active).update(action) == Outcome::Used {
+            return;
+        }
+        match action {
+            Action::ToggleHelp => self.help = !self.help,
+            Action::Quit => self.quit = true,
+            Action::ShowView(view) => self.active = view,
+            Action::NextView => self.active = self.active.next(),
+            Action::PreviousView => self.active = self.active.previous(),
+            _ => {}
+        }
+    }
+
+    pub fn help_shown(&self) -> bool {
+        self.help
+    }
+
+    pub fn should_quit(&self) -> bool {
+        self.quit
+    }
+
+    /// Whether the view on screen moves on its own.
+    pub fn animating(&self) -> bool {
+        self.view(self.active).animating()
+    }
+
+    /// The practice drive, for saving once the application has closed.
+    pub fn into_practice(self) -> DriveState {
+        self.practice
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use crossterm::event::{KeyCode, KeyModifiers};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::robotaxi::{Env, EpisodeConfig, MixedAgent, episode::play};
+    use crate::sorting::builtin::builtin;
+    use crate::sorting::table::Table;
+
+    fn app() -> App {
+        let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1));
+        let replay =
+            ReplayState::new("test", play(env, MixedAgent::new(ChaCha8Rng::seed_from_u64(2))));
+        let trajectory = builtin().unwrap().remove(0);
+        let sorting = TrajectoryPlayback::new("test", trajectory, Table::standard());
+        let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(3));
+        App::new(replay, sorting, DriveState::new("practice", env, 1.2))
+    }
+
+    fn press(app: &mut App, code: KeyCode) {
+        app.press(KeyEvent::new(code, KeyModifiers::NONE));
+    }
+
+    #[test]
+    fn digits_and_tab_switch_views() {
+        let mut app = app();
+        press(&mut app, KeyCode::Char('3'));
+        assert_eq!(app.active(), ViewId::ALL[2]);
+        press(&mut app, KeyCode::Tab);
+        assert_eq!(app.active(), ViewId::ALL[0]);
+        press(&mut app, KeyCode::BackTab);
+        assert_eq!(app.active(), ViewId::ALL[2]);
+    }
+
+    #[test]
+    fn the_help_takes_keys_first_and_quit_closes_it() {
+        let mut app = app();
+        press(&mut app, KeyCode::Char('?'));
+        assert!(app.help_shown());
+        press(&mut app, KeyCode::Char('2'));
+        press(&mut app, KeyCode::Char(' '));
+        assert_eq!(app.active(), ViewId::ALL[0], "keys under the help do nothing");
+        assert!(!app.replay.is_playing());
+        press(&mut app, KeyCode::Char('q'));
+        assert!(!app.help_shown() && !app.should_quit());
+        press(&mut app, KeyCode::Char('q'));
+        assert!(app.should_quit());
+    }
+
+    #[test]
+    fn time_passes_only_in_the_view_on_screen() {
+        let mut app = app();
+        press(&mut app, KeyCode::Char(' '));
+        app.update(Action::Tick(Duration::from_secs(5)));
+        assert_eq!(app.replay.position().0, 6, "1.2 steps a second");
+        app.update(Action::ShowView(ViewId::Practice));
+        press(&mut app, KeyCode::Up);
+        app.update(Action::Tick(Duration::from_secs(5)));
+        assert_eq!(app.replay.position().0, 6);
+        assert_eq!(app.practice.snapshot().step, 6);
+    }
+
+    #[test]
+    fn a_disabled_key_falls_through_to_nothing() {
+        let mut app = app();
+        press(&mut app, KeyCode::Left);
+        assert_eq!(app.replay.position().0, 0);
+        assert!(!app.should_quit());
+    }
+}

@@ -1,0 +1,95 @@
+//! The views of the application: which exist, and what the shell needs of each.
+
+use super::action::Action;
+use super::keymap::Binding;
+
+/// The application's views, in the order of their keys (`1` is the first).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ViewId {
+    /// A recorded Robotaxi episode played back.
+    Replay,
+    /// A robot sorting trajectory played back.
+    Sorting,
+    /// The person drives Robotaxi with the arrow keys.
+    Practice,
+}
+
+impl ViewId {
+    pub const ALL: [Self; 3] = [Self::Replay, Self::Sorting, Self::Practice];
+
+    /// The name in the tab bar and the help.
+    pub fn title(self) -> &'static str {
+        match self {
+            Self::Replay => "Replay",
+            Self::Sorting => "Robot sorting",
+            Self::Practice => "Practice",
+        }
+    }
+
+    fn position(self) -> usize {
+        Self::ALL.iter().position(|&v| v == self).unwrap_or_default()
+    }
+
+    /// The view after this one, the last wrapping round to the first.
+    pub fn next(self) -> Self {
+        Self::ALL[(self.position() + 1) % Self::ALL.len()]
+    }
+
+    /// The view before this one, the first wrapping round to the last.
+    pub fn previous(self) -> Self {
+        Self::ALL[(self.position() + Self::ALL.len() - 1) % Self::ALL.len()]
+    }
+
+    /// The view's name on the command line (`render --view NAME`).
+    pub fn slug(self) -> &'static str {
+        match self {
+            Self::Replay => "replay",
+            Self::Sorting => "sorting",
+            Self::Practice => "practice",
+        }
+    }
+}
+
+/// What a view did with an action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// The view changed (or chose to stay as it is): the action is spent.
+    Used,
+    /// Not the view's action; the application may handle it.
+    Ignored,
+}
+
+/// What the application shell needs of a view's state (drawing is the UI's).
+pub trait View {
+    /// The view's keys now, those that would do nothing disabled.
+    fn keys(&self) -> Vec<Binding>;
+    /// Changes the state; the only way it changes.
+    fn update(&mut self, action: Action) -> Outcome;
+    /// Whether something moves on its own now (the loop then wakes more often).
+    fn animating(&self) -> bool;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn next_and_previous_go_round_every_view() {
+        let mut view = ViewId::ALL[0];
+        for expected in ViewId::ALL.iter().cycle().skip(1).take(ViewId::ALL.len()) {
+            view = view.next();
+            assert_eq!(view, *expected);
+            assert_eq!(view.previous().next(), view);
+        }
+    }
+
+    #[test]
+    fn views_have_distinct_names() {
+        for (i, a) in ViewId::ALL.iter().enumerate() {
+            for b in &ViewId::ALL[i + 1..] {
+                assert_ne!(a.title(), b.title());
+                assert_ne!(a.slug(), b.slug());
+            }
+        }
+    }
+}

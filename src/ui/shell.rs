@@ -1,0 +1,85 @@
+//! The application's frame: the tab bar, the view on screen, the hint line, and the
+//! help overlay or the "terminal too small" notice, drawn once for every view.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Paragraph, Widget};
+
+use super::episode::{self, EpisodeView};
+use super::theme::Theme;
+use super::trajectory::{self, TrajectoryView};
+use super::{HelpOverlay, HintLine, TooSmall};
+use crate::app::shell::App;
+use crate::app::view::ViewId;
+
+/// Rows the shell takes from every view: the tab bar and the hint line.
+const CHROME_ROWS: u16 = 2;
+
+/// The smallest terminal a view is drawn in (smaller shows the notice).
+pub fn min_size(view: ViewId) -> (u16, u16) {
+    let (width, height) = match view {
+        ViewId::Replay | ViewId::Practice => episode::MIN_SIZE,
+        ViewId::Sorting => trajectory::MIN_SIZE,
+    };
+    (width, height + CHROME_ROWS)
+}
+
+/// The application drawn from its state.
+///
+/// ```text
+///  1 Replay  2 Robot sorting  3 Practice           <- tab bar, the view on screen marked
+/// ┌─────────────────────────────────────────────┐
+/// │ the view on screen (its panels only)        │
+/// └─────────────────────────────────────────────┘
+///  space play/pause  → step  ...  ? help  q quit   <- hint line, disabled keys dimmed
+/// ```
+pub struct AppView<'a> {
+    pub app: &'a App,
+    pub theme: &'a Theme,
+}
+
+impl Widget for AppView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let active = self.app.active();
+        let needed = min_size(active);
+        if area.width < needed.0 || area.height < needed.1 {
+            TooSmall { needed, theme: self.theme }.render(area, buf);
+            return;
+        }
+        let [tabs, body, hints] =
+            Layout::vertical([Constraint::Length(1), Constraint::Min(0), Constraint::Length(1)])
+                .areas(area);
+        self.tab_bar(tabs, buf);
+        self.view(active, body, buf);
+        let mut keys = self.app.view(active).keys();
+        keys.extend(crate::app::keymap::global());
+        HintLine { table: &keys, theme: self.theme }.render(hints, buf);
+        if self.app.help_shown() {
+            let title = format!("{} keys", active.title());
+            HelpOverlay { title: &title, table: &keys, theme: self.theme }.render(body, buf);
+        }
+    }
+}
+
+impl AppView<'_> {
+    fn tab_bar(&self, area: Rect, buf: &mut Buffer) {
+        let mut spans = vec![Span::raw(" ")];
+        for (digit, view) in (1..).zip(ViewId::ALL) {
+            let style =
+                if view == self.app.active() { self.theme.highlight } else { self.theme.dim };
+            spans.push(Span::styled(format!(" {digit} {} ", view.title()), style));
+            spans.push(Span::raw(" "));
+        }
+        Paragraph::new(Line::from(spans)).render(area, buf);
+    }
+
+    fn view(&self, view: ViewId, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        match view {
+            ViewId::Replay => EpisodeView::replay(&self.app.replay, theme).render(area, buf),
+            ViewId::Practice => EpisodeView::drive(&self.app.practice, theme).render(area, buf),
+            ViewId::Sorting => TrajectoryView::playback(&self.app.sorting, theme).render(area, buf),
+        }
+    }
+}

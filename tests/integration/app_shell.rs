@@ -1,0 +1,77 @@
+//! The application shell over every view: a snapshot matrix of sizes, switching, the
+//! help, and tiny terminals.
+
+use crate::support::{app_on, draw_app};
+
+use empathic::app::action::Action;
+use empathic::app::view::ViewId;
+use empathic::ui::shell::min_size;
+use empathic::ui::theme::{ColorMode, Theme};
+use insta::assert_snapshot;
+
+fn theme() -> Theme {
+    Theme::load(None, ColorMode::TrueColor).unwrap()
+}
+
+/// Every view at 80x24, 160x48, its minimum and one column below it; a view added to
+/// `ViewId::ALL` without snapshots fails here.
+#[test]
+fn every_view_at_every_size() {
+    let theme = theme();
+    for view in ViewId::ALL {
+        let app = app_on(view);
+        let (width, height) = min_size(view);
+        let sizes = [
+            ("80x24", 80, 24),
+            ("160x48", 160, 48),
+            ("minimum", width, height),
+            ("too_small", width - 1, height),
+        ];
+        for (suffix, width, height) in sizes {
+            let name = format!("{}_{suffix}", view.slug());
+            assert_snapshot!(name, draw_app(&app, &theme, width, height).backend());
+        }
+    }
+}
+
+#[test]
+fn the_tab_bar_marks_the_view_on_screen() {
+    let theme = theme();
+    for view in ViewId::ALL {
+        let terminal = draw_app(&app_on(view), &theme, 80, 24);
+        let buffer = terminal.backend().buffer();
+        let marked: String = (0..80)
+            .filter(|&x| buffer[(x, 0)].style().bg == theme.highlight.bg)
+            .map(|x| buffer[(x, 0)].symbol().to_owned())
+            .collect();
+        assert!(marked.contains(view.title()), "{view:?}: {marked:?}");
+    }
+}
+
+#[test]
+fn the_help_lists_the_view_keys_and_the_application_keys() {
+    for view in ViewId::ALL {
+        let mut app = app_on(view);
+        app.update(Action::ToggleHelp);
+        let text = draw_app(&app, &theme(), 80, 30).backend().to_string();
+        assert!(text.contains(&format!("{} keys", view.title())), "{text}");
+        for other in ViewId::ALL {
+            assert!(text.contains(other.title()), "{other:?} missing in {text}");
+        }
+        assert!(text.contains("quit"), "{text}");
+    }
+}
+
+#[test]
+fn every_size_down_to_nothing_renders_without_panicking() {
+    let theme = theme();
+    for view in ViewId::ALL {
+        let app = app_on(view);
+        let (width, height) = min_size(view);
+        for w in (0..=width + 2).step_by(3) {
+            for h in 0..=height + 2 {
+                draw_app(&app, &theme, w, h);
+            }
+        }
+    }
+}
