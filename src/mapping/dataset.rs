@@ -135,6 +135,39 @@ fn to_f32(values: &[f64]) -> Vec<f32> {
 }
 
 impl EpisodeFrames {
+    /// SHA-256 (hex) of everything a model learns from the episode: its frames, its
+    /// labelled events and its annotations. Another clock offset or other reactions give
+    /// another digest.
+    pub fn digest(&self) -> String {
+        use sha2::{Digest as _, Sha256};
+        use std::fmt::Write as _;
+        let mut hasher = Sha256::new();
+        for frame in &self.frames {
+            hasher.update(frame.frame.to_le_bytes());
+            hasher.update(frame.timestamp.to_le_bytes());
+            for value in frame.values {
+                hasher.update(value.to_le_bytes());
+            }
+        }
+        for event in &self.events {
+            hasher.update(event.time_s.to_le_bytes());
+            let (kind, number) = match event.label {
+                Label::Reward(class) => (0u8, class.reward()),
+                Label::Optimal(optimal) => (1, f64::from(u8::from(optimal))),
+                Label::Value(value) => (2, f64::from(value)),
+            };
+            hasher.update([kind]);
+            hasher.update(number.to_le_bytes());
+        }
+        if let Some(annotations) = &self.annotations {
+            hasher.update(serde_json::to_vec(annotations).unwrap_or_default());
+        }
+        hasher.finalize().iter().fold(String::with_capacity(64), |mut hex, byte| {
+            let _ = write!(hex, "{byte:02x}");
+            hex
+        })
+    }
+
     /// One sample per event: the window around the pooled frame containing the event
     /// (FEATURES.md; edge windows repeat the first or last frame).
     pub fn samples(&self, window: Window) -> EpisodeSamples {
@@ -207,6 +240,14 @@ pub struct SessionSource {
     pub simulated: bool,
     /// The simulated population, for simulated reactions.
     pub population: Option<SimulatedPopulation>,
+    /// Why the session is incomplete (aborted, never finalised), when it was trained on
+    /// anyway (`--include-aborted`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub incomplete: Option<String>,
+    /// SHA-256 of the training data taken from the session ([`EpisodeFrames::digest`]):
+    /// a continued run checks that its sessions did not change.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub data_digest: String,
 }
 
 impl Provenance {
@@ -355,6 +396,8 @@ mod tests {
             reactions: "test".into(),
             simulated: population.is_some(),
             population,
+            incomplete: None,
+            data_digest: String::new(),
         }
     }
 

@@ -3,9 +3,11 @@
 //! or mean squared error (values) plus the same auxiliary term, as the paper did.
 
 use candle_core::{D, Tensor};
+use serde::{Deserialize, Serialize};
 
 use super::MappingError;
 use super::config::Target;
+use super::dataset::Sample;
 
 /// Index of the +6 class, the only positive one.
 const POSITIVE: u32 = 2;
@@ -42,6 +44,64 @@ pub struct Loss {
 pub struct LossWeights {
     pub lambda1: f64,
     pub lambda2: f64,
+}
+
+/// The objective a model was really trained with: the set's weights as its training data
+/// lets them act. Without annotations the auxiliary term is off (the paper's
+/// no-auxiliary ablation); `lambda1` weighs only the reward's sign.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LossUsed {
+    pub lambda1: f64,
+    pub lambda2: f64,
+    /// Training samples with annotations, of all training samples.
+    pub annotated_samples: usize,
+    pub samples: usize,
+}
+
+impl LossUsed {
+    /// What `weights` amount to for `target` on the training samples `train`.
+    pub fn of(weights: LossWeights, target: Target, train: &[&Sample]) -> Self {
+        let annotated_samples = train.iter().filter(|s| s.annotations.is_some()).count();
+        Self {
+            lambda1: if target == Target::Reward { weights.lambda1 } else { 0.0 },
+            lambda2: if annotated_samples > 0 { weights.lambda2 } else { 0.0 },
+            annotated_samples,
+            samples: train.len(),
+        }
+    }
+
+    /// What differs from the set's `weights`, said plainly; `None` when nothing does
+    /// (`lambda1` for another target than the reward is not an override: it has no term).
+    pub fn overrides(&self, weights: LossWeights) -> Option<String> {
+        let switched_off = weights.lambda2 > 0.0 && self.lambda2 == 0.0;
+        switched_off.then(|| {
+            format!(
+                "lambda2 = {} switched off: no training sample is annotated, so the auxiliary \
+                 term was not trained (the paper's no-auxiliary ablation)",
+                weights.lambda2
+            )
+        })
+    }
+}
+
+impl std::fmt::Display for LossUsed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "main term")?;
+        if self.lambda1 > 0.0 {
+            write!(f, " + {} * binary CE", self.lambda1)?;
+        }
+        if self.lambda2 > 0.0 {
+            write!(
+                f,
+                " + {} * L2(aux) (annotations on {} of {} training samples)",
+                self.lambda2, self.annotated_samples, self.samples
+            )?;
+        } else {
+            write!(f, ", no auxiliary term")?;
+        }
+        Ok(())
+    }
 }
 
 /// Computes the loss of the network's outputs `logits` and `aux` against `targets`.

@@ -20,6 +20,7 @@ use super::MappingError;
 use super::checkpoint::FORMAT_VERSION;
 use super::config::{HyperParams, RawHyperParams, Target};
 use super::dataset::{Cohort, EpisodeKey, Provenance};
+use super::loss::{LossUsed, LossWeights};
 use super::search::{FinalModel, SearchOutcome, SearchSettings, SearchSpace, search, train_final};
 use super::train::{Monitor, TrainingRecord};
 
@@ -109,6 +110,12 @@ pub struct FinalSummary {
     /// The score on the holdout episodes at the kept epoch.
     pub holdout: Option<f64>,
     pub holdout_baseline: Option<f64>,
+    /// The objective really trained.
+    #[serde(default)]
+    pub loss: Option<LossUsed>,
+    /// Classes of the test half or holdout that its training set lacks.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unseen_classes: Vec<String>,
 }
 
 /// The search in the summary.
@@ -140,6 +147,13 @@ pub struct RunSummary {
     pub mean_test: f64,
     pub mean_holdout: Option<f64>,
     pub mean_holdout_baseline: Option<f64>,
+    /// The objective the final models really trained (first lines of the summary).
+    #[serde(default)]
+    pub loss_statement: String,
+    /// What the numbers must be read with: settings the data overrode, classes missing
+    /// from training, incomplete sessions trained on.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// What the paper reports for the task statistics (Appx. J).
@@ -195,6 +209,34 @@ fn first_difference(found: &serde_json::Value, wanted: &serde_json::Value) -> Op
     Some(String::new())
 }
 
+/// Which session differs between the run found in `run.json` and `spec`: one whose
+/// training data changed since the run began (a re-import, another clock offset), one
+/// the run did not have, or one it had that is gone.
+fn changed_session(found: &serde_json::Value, spec: &RunSpec) -> Option<String> {
+    let before = found.get("data")?.get("sources")?.as_array()?;
+    let field = |source: &serde_json::Value, name: &str| {
+        source.get(name).and_then(serde_json::Value::as_str).unwrap_or_default().to_owned()
+    };
+    for source in &spec.data.sources {
+        match before.iter().find(|old| field(old, "session") == source.session) {
+            None => return Some(format!("session {} is not part of it", source.session)),
+            Some(old) if field(old, "data_digest") != source.data_digest => {
+                return Some(format!(
+                    "session {} changed since the run began: its frames, events or annotations \
+                     differ (re-imported, or another clock offset)",
+                    source.session
+                ));
+            }
+            Some(_) => {}
+        }
+    }
+    before
+        .iter()
+        .map(|old| field(old, "session"))
+        .find(|name| !spec.data.sources.iter().any(|source| source.session == *name))
+        .map(|name| format!("its session {name} is not among the sessions given"))
+}
+
 /// Makes `out` ready for the run `spec`: creates it (or takes it empty) and writes
 /// `run.json`, or finds the same run there to continue or already finished. A folder
 /// holding anything else is refused.
@@ -207,12 +249,14 @@ pub fn prepare(out: &Path, spec: &RunSpec) -> Result<Prepared, MappingError> {
         let wanted =
             serde_json::to_value(spec).map_err(|e| file_error(&run_file, e.to_string()))?;
         if found != wanted {
+            let difference = changed_session(&found, spec).unwrap_or_else(|| {
+                format!("`{}` differs", first_difference(&found, &wanted).unwrap_or_default())
+            });
             return Err(file_error(
                 &run_file,
                 format!(
-                    "this folder holds another run (`{}` differs); results are never \
-                     overwritten: choose another output folder",
-                    first_difference(&found, &wanted).unwrap_or_default()
+                    "this folder holds another run ({difference}); results are never \
+                     overwritten: choose another output folder"
                 ),
             ));
         }
@@ -332,6 +376,8 @@ fn summarise(
                 test_baseline: record.test_baseline,
                 holdout: best.validation,
                 holdout_baseline: record.baseline,
+                loss: record.loss.clone(),
+                unseen_classes: record.unseen_classes.clone(),
             })
         })
         .collect();
@@ -344,7 +390,35 @@ fn summarise(
             best_mean_baseline: mean(best.folds.iter().filter_map(|f| f.record.baseline)),
         })
     });
+    let weights = LossWeights { lambda1: hyper_params.lambda1, lambda2: hyper_params.lambda2 };
+    let mut losses: Vec<String> =
+        final_models.iter().filter_map(|m| m.loss.as_ref()).map(ToString::to_string).collect();
+    losses.dedup();
+    let loss_statement = match losses.as_slice() {
+        [one] => one.clone(),
+        _ => losses.join("; "),
+    };
+    let mut warnings: Vec<String> =
+        final_models.iter().filter_map(|m| m.loss.as_ref()?.overrides(weights)).take(1).collect();
+    for model in final_models.iter().filter(|m| !m.unseen_classes.is_empty()) {
+        warnings.push(format!(
+            "{}: its test half or holdout has {} events but its training set has none, so \
+             those losses say little (the baselines leave them out)",
+            model.checkpoint,
+            model.unseen_classes.join(", ")
+        ));
+    }
+    for source in &cohort.provenance.sources {
+        if let Some(reason) = &source.incomplete {
+            warnings.push(format!(
+                "session {} was trained on though incomplete (--include-aborted): {reason}",
+                source.session
+            ));
+        }
+    }
     RunSummary {
+        loss_statement,
+        warnings,
         tool_version: env!("CARGO_PKG_VERSION").to_owned(),
         data_statement: cohort.provenance.statement(),
         data: cohort.provenance.clone(),

@@ -13,8 +13,10 @@ use serde::{Deserialize, Serialize};
 
 use super::MappingError;
 use super::config::{HyperParams, Target};
-use super::dataset::Sample;
-use super::loss::{Labels, LossWeights, Targets, loss};
+#[cfg(test)]
+use super::dataset::Label;
+use super::dataset::{RewardClass, Sample};
+use super::loss::{Labels, LossUsed, LossWeights, Targets, loss};
 use super::model::{Mode, NetInput, ReactionNet, init_varmap};
 use super::optim::{Adam, AdamConfig};
 use super::protocol::{Split, SplitData};
@@ -52,6 +54,14 @@ pub struct TrainingRecord {
     /// The same baseline on the test set.
     #[serde(default)]
     pub test_baseline: Option<f64>,
+    /// The objective really trained (the data can switch a term off).
+    #[serde(default)]
+    pub loss: Option<LossUsed>,
+    /// Classes of the test or validation (holdout) set that the training set has no
+    /// sample of: the model never saw them, so its scores there mean little and the
+    /// baselines leave those samples out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unseen_classes: Vec<String>,
 }
 
 impl TrainingRecord {
@@ -178,11 +188,21 @@ pub fn train(
     }
     let target = hp.target;
     let baseline = (!data.validation.is_empty())
-        .then(|| label_baseline(target, &data.train, &data.validation));
-    let test_baseline = Some(label_baseline(target, &data.train, &data.test));
+        .then(|| label_baseline(target, &data.train, &data.validation))
+        .flatten();
+    let test_baseline = label_baseline(target, &data.train, &data.test);
     monitor.send(TrainEvent::ModelDone { job, best: kept, baseline, test_baseline });
-    let record =
-        TrainingRecord { seed, split, curves, best_epoch: kept.epoch, baseline, test_baseline };
+    let weights = LossWeights { lambda1: hp.lambda1, lambda2: hp.lambda2 };
+    let record = TrainingRecord {
+        seed,
+        split,
+        curves,
+        best_epoch: kept.epoch,
+        baseline,
+        test_baseline,
+        loss: Some(LossUsed::of(weights, target, &data.train)),
+        unseen_classes: unseen_classes(target, &data.train, &[&data.test, &data.validation]),
+    };
     Ok(Trained { varmap: trainer.varmap, net: trainer.net, record })
 }
 
@@ -380,32 +400,110 @@ pub fn score(net: &ReactionNet, samples: &[&Sample]) -> Result<f64, MappingError
     Ok(sum / samples.len().max(1) as f64)
 }
 
+/// The classes of `evaluated` sets that `train` has no sample of, named by their labels
+/// (`+6`, or `optimal` / `not optimal`).
+fn unseen_classes(target: Target, train: &[&Sample], evaluated: &[&Vec<&Sample>]) -> Vec<String> {
+    let Some(classes) = target.classes() else {
+        return Vec::new();
+    };
+    let trained = class_counts(classes, train);
+    let mut unseen: Vec<usize> = evaluated
+        .iter()
+        .flat_map(|set| set.iter().filter_map(|s| s.label.class()))
+        .filter(|&class| trained.get(class).copied().unwrap_or(0) == 0)
+        .collect();
+    unseen.sort_unstable();
+    unseen.dedup();
+    unseen.into_iter().map(|class| class_name(target, class)).collect()
+}
+
+fn class_name(target: Target, class: usize) -> String {
+    if target == Target::Reward {
+        RewardClass::ALL
+            .get(class)
+            .map_or_else(|| class.to_string(), |c| format!("{:+}", c.reward()))
+    } else if class == 1 {
+        "optimal".to_owned()
+    } else {
+        "not optimal".to_owned()
+    }
+}
+
+fn class_counts(classes: usize, samples: &[&Sample]) -> Vec<usize> {
+    let mut counts = vec![0usize; classes];
+    for class in samples.iter().filter_map(|s| s.label.class()) {
+        if let Some(slot) = counts.get_mut(class) {
+            *slot += 1;
+        }
+    }
+    counts
+}
+
 /// The score on `evaluated` of a mapping that ignores its input: it predicts the class
 /// frequencies of `train` (cross-entropy), or the mean value of `train` (squared error).
-pub fn label_baseline(target: Target, train: &[&Sample], evaluated: &[&Sample]) -> f64 {
-    let count = evaluated.len().max(1) as f64;
+/// For classes it is taken only over the samples of classes `train` has (a class it
+/// lacks would cost an unbounded loss; [`TrainingRecord::unseen_classes`] flags them);
+/// `None` when no sample is left to score.
+pub fn label_baseline(target: Target, train: &[&Sample], evaluated: &[&Sample]) -> Option<f64> {
     let Some(classes) = target.classes() else {
         let values = |set: &[&Sample]| -> Vec<f64> {
             set.iter().filter_map(|s| s.label.value()).map(f64::from).collect()
         };
         let train = values(train);
-        let mean = train.iter().sum::<f64>() / train.len().max(1) as f64;
-        return values(evaluated).iter().map(|v| (v - mean).powi(2)).sum::<f64>() / count;
-    };
-    let mut counts = vec![0usize; classes];
-    for class in train.iter().filter_map(|s| s.label.class()) {
-        if let Some(slot) = counts.get_mut(class) {
-            *slot += 1;
+        let evaluated = values(evaluated);
+        if evaluated.is_empty() {
+            return None;
         }
-    }
+        let mean = train.iter().sum::<f64>() / train.len().max(1) as f64;
+        let squares: f64 = evaluated.iter().map(|v| (v - mean).powi(2)).sum();
+        return Some(squares / evaluated.len() as f64);
+    };
+    let counts = class_counts(classes, train);
     let total = train.len().max(1) as f64;
-    let loss: f64 = evaluated
+    let losses: Vec<f64> = evaluated
         .iter()
         .filter_map(|s| s.label.class())
-        .map(|class| {
-            let p = counts.get(class).copied().unwrap_or(0) as f64 / total;
-            -p.max(f64::MIN_POSITIVE).ln()
+        .filter_map(|class| {
+            let count = counts.get(class).copied().filter(|&n| n > 0)?;
+            Some(-(count as f64 / total).ln())
         })
-        .sum();
-    loss / count
+        .collect();
+    (!losses.is_empty()).then(|| losses.iter().sum::<f64>() / losses.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(class: RewardClass) -> Sample {
+        Sample { fau: vec![], head: vec![], label: Label::Reward(class), annotations: None }
+    }
+
+    #[test]
+    fn classes_the_training_set_lacks_are_named() {
+        let samples = [RewardClass::Minus5, RewardClass::Minus1, RewardClass::Plus6].map(sample);
+        let train: Vec<&Sample> = samples[..2].iter().collect();
+        let test: Vec<&Sample> = samples[1..].iter().collect();
+        let holdout: Vec<&Sample> = samples[..1].iter().collect();
+        assert_eq!(unseen_classes(Target::Reward, &train, &[&test, &holdout]), ["+6"]);
+        assert!(unseen_classes(Target::Reward, &test, &[&test]).is_empty());
+    }
+
+    #[test]
+    fn the_loss_used_says_when_the_auxiliary_term_was_off() {
+        let weights = LossWeights { lambda1: 2.0, lambda2: 1.0 };
+        let plain = [sample(RewardClass::Plus6), sample(RewardClass::Minus1)];
+        let train: Vec<&Sample> = plain.iter().collect();
+        let used = LossUsed::of(weights, Target::Reward, &train);
+        assert_eq!((used.lambda1, used.lambda2, used.annotated_samples), (2.0, 0.0, 0));
+        assert!(used.overrides(weights).unwrap().contains("lambda2 = 1 switched off"));
+        assert_eq!(used.to_string(), "main term + 2 * binary CE, no auxiliary term");
+        let annotated = Sample { annotations: Some(vec![0.0; 10]), ..sample(RewardClass::Minus5) };
+        let train: Vec<&Sample> = plain.iter().chain([&annotated]).collect();
+        let used = LossUsed::of(weights, Target::Reward, &train);
+        assert_eq!(used.overrides(weights), None);
+        assert!(
+            used.to_string().ends_with("+ 1 * L2(aux) (annotations on 1 of 3 training samples)")
+        );
+    }
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use super::cohort::SessionSet;
+use super::cohort::{Selection, SessionSet};
 use super::error::SessionError;
 use super::format::{ShownSample, Task, TimelineStep};
 use super::open::{Alignment, Session};
@@ -33,7 +33,7 @@ pub struct Found {
     pub annotations: Option<usize>,
     pub proxy_answers: usize,
     pub recovered: Vec<String>,
-    /// Why training cannot use it, if it cannot.
+    /// Why training does not use it, if it does not (see [`SessionSet::selection`]).
     pub untrainable: Option<String>,
 }
 
@@ -62,9 +62,14 @@ pub struct Unreadable {
 }
 
 impl CheckReport {
-    /// Whether every session could be read (and there was at least one).
+    /// Whether every session could be read and trained on (and there was at least one).
     pub fn all_usable(&self) -> bool {
-        self.unusable.is_empty() && !self.found.is_empty()
+        self.unusable.is_empty() && !self.found.is_empty() && self.trainable() == self.found.len()
+    }
+
+    /// Readable sessions training would use.
+    pub fn trainable(&self) -> usize {
+        self.found.iter().filter(|found| found.untrainable.is_none()).count()
     }
 }
 
@@ -72,8 +77,20 @@ impl CheckReport {
 pub fn check(paths: &[PathBuf]) -> Result<CheckReport, SessionError> {
     let set = SessionSet::open(paths)?;
     let participants = set.by_participant().len();
+    let selection = set.selection();
     Ok(CheckReport {
-        found: set.sessions.iter().map(found).collect(),
+        found: set
+            .sessions
+            .iter()
+            .zip(selection)
+            .map(|(session, selection)| Found {
+                untrainable: match selection {
+                    Selection::Used { .. } => None,
+                    Selection::LeftOut(reason) => Some(reason),
+                },
+                ..found(session)
+            })
+            .collect(),
         unusable: set
             .unusable
             .iter()
@@ -126,7 +143,7 @@ fn found(session: &Session) -> Found {
         annotations: session.annotations.as_ref().map(|a| a.intervals.len()),
         proxy_answers: session.proxy_answers.len(),
         recovered: session.recovered.iter().map(ToString::to_string).collect(),
-        untrainable: session.untrainable(),
+        untrainable: None,
     }
 }
 
@@ -181,18 +198,27 @@ impl fmt::Display for CheckReport {
             write!(f, "{found}")?;
         }
         for unreadable in &self.unusable {
-            writeln!(f, "{}: UNUSABLE: {}", unreadable.dir.display(), unreadable.error)?;
+            writeln!(f, "{}: UNREADABLE: {}", unreadable.dir.display(), unreadable.error)?;
         }
         let total = self.found.len() + self.unusable.len();
         if total == 0 {
             return writeln!(f, "no sessions found (a session is a folder holding session.json)");
         }
+        let trainable = self.trainable();
         writeln!(
             f,
-            "{total} sessions of {} participants: {} usable, {} unusable",
-            self.participants,
+            "{}: {} readable ({trainable} usable for training, {} not), {} unreadable",
+            counted(total, "session", "sessions")
+                + " of "
+                + &counted(self.participants, "participant", "participants"),
             self.found.len(),
+            self.found.len() - trainable,
             self.unusable.len()
         )
     }
+}
+
+/// `n` and the noun, singular for one.
+fn counted(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 
 use super::data::TrainingEpisode;
 use super::error::SessionError;
-use super::format::ReactionOrigin;
 use super::format::{META_FILE, TIMELINE_FILE};
+use super::format::{ReactionOrigin, Status};
 use super::open::Session;
 use crate::mapping::config::Target;
 use crate::mapping::dataset::{
@@ -29,6 +29,18 @@ pub struct SessionSet {
     /// In folder-name order within each given path, paths in the order given.
     pub sessions: Vec<Session>,
     pub unusable: Vec<Unusable>,
+    /// Whether training takes aborted and never-finalised sessions too (each is then
+    /// flagged in the provenance); by default they are left out.
+    pub include_incomplete: bool,
+}
+
+/// What training makes of one readable session.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Selection {
+    /// Trained on; `incomplete` says why it is flagged when it is aborted or partial.
+    Used { incomplete: Option<String> },
+    /// Left out, and why.
+    LeftOut(String),
 }
 
 /// A folder that looked like a session but could not be read.
@@ -74,28 +86,95 @@ impl SessionSet {
         groups
     }
 
-    /// The training data of every session that has placed reactions, grouped by
+    /// For each session (in [`Self::sessions`] order) whether training uses it: not when
+    /// it cannot ([`Session::untrainable`]), not when it is aborted or never finalised
+    /// (unless [`Self::include_incomplete`]), and of two sessions of the same participant
+    /// and episode only one (the complete one, else the one with more steps, else the
+    /// first), so the same person watching the same episode never lands in two roles of
+    /// a split.
+    pub fn selection(&self) -> Vec<Selection> {
+        let mut selection: Vec<Selection> = self
+            .sessions
+            .iter()
+            .map(|session| {
+                if let Some(reason) = session.untrainable() {
+                    return Selection::LeftOut(reason);
+                }
+                match session.incomplete() {
+                    Some(reason) if !self.include_incomplete => Selection::LeftOut(format!(
+                        "{reason}; only whole sessions are trained on (--include-aborted \
+                         takes it too)"
+                    )),
+                    incomplete => Selection::Used { incomplete },
+                }
+            })
+            .collect();
+        let mut kept: BTreeMap<(&str, &str), usize> = BTreeMap::new();
+        for (index, session) in self.sessions.iter().enumerate() {
+            if !matches!(selection[index], Selection::Used { .. }) {
+                continue;
+            }
+            let key = (session.meta.participant.as_str(), session.meta.episode.as_str());
+            let Some(&other) = kept.get(&key) else {
+                kept.insert(key, index);
+                continue;
+            };
+            let rank = |s: &Session| (s.meta.status == Status::Complete, s.step_count());
+            let (used, dropped) = if rank(session) > rank(&self.sessions[other]) {
+                kept.insert(key, index);
+                (index, other)
+            } else {
+                (other, index)
+            };
+            selection[dropped] = Selection::LeftOut(format!(
+                "participant {} watched episode {} in session {} too, which is used: the same \
+                 person and episode never go to two roles of a split",
+                key.0, key.1, self.sessions[used].meta.id
+            ));
+        }
+        selection
+    }
+
+    /// The training data of every session [`Self::selection`] uses, grouped by
     /// participant (participants in name order), with the reasons others were left out.
     pub fn training_episodes(&self, stride: Stride) -> (Vec<TrainingEpisode>, Vec<String>) {
         let (trainable, skipped) = self.trainable(stride);
-        (trainable.into_iter().map(|(_, episode)| episode).collect(), skipped)
+        (trainable.into_iter().map(|used| used.episode).collect(), skipped)
     }
 
     /// [`Self::training_episodes`] with the session each came from.
-    fn trainable(&self, stride: Stride) -> (Vec<(&Session, TrainingEpisode)>, Vec<String>) {
+    fn trainable(&self, stride: Stride) -> (Vec<Used<'_>>, Vec<String>) {
+        let selection = self.selection();
+        let mut order: Vec<usize> = (0..self.sessions.len()).collect();
+        order.sort_by(|&a, &b| {
+            self.sessions[a].meta.participant.cmp(&self.sessions[b].meta.participant)
+        });
         let mut episodes = Vec::new();
         let mut skipped = Vec::new();
-        for sessions in self.by_participant().into_values() {
-            for session in sessions {
-                match session.training_episode(stride) {
-                    Ok(episode) => episodes.push((session, episode)),
-                    Err(reason) => skipped.push(reason),
+        for index in order {
+            let session = &self.sessions[index];
+            match &selection[index] {
+                Selection::LeftOut(reason) => {
+                    skipped.push(format!("{}: {reason}", session.dir.display()));
                 }
+                Selection::Used { incomplete } => match session.training_episode(stride) {
+                    Ok(episode) => {
+                        episodes.push(Used { session, episode, incomplete: incomplete.clone() });
+                    }
+                    Err(reason) => skipped.push(reason),
+                },
             }
         }
         skipped.extend(self.unusable.iter().map(|u| crate::report::one_line(&u.error)));
         (episodes, skipped)
     }
+}
+
+/// A session training uses, its data, and why it is flagged if it is incomplete.
+struct Used<'a> {
+    session: &'a Session,
+    episode: TrainingEpisode,
+    incomplete: Option<String>,
 }
 
 impl SessionSet {
@@ -105,10 +184,11 @@ impl SessionSet {
     /// why sessions or events were left out (rewards outside -5, -1, +6 have no class).
     pub fn mapping_cohort(&self, stride: Stride) -> (Cohort, Vec<String>) {
         let (trainable, mut skipped) = self.trainable(stride);
-        let used: Vec<&Session> = trainable.iter().map(|(session, _)| *session).collect();
-        let episodes = trainable
+        let mut used = Vec::new();
+        let episodes: Vec<EpisodeFrames> = trainable
             .into_iter()
-            .map(|(_, episode)| {
+            .map(|Used { session, episode, incomplete }| {
+                used.push((session, incomplete));
                 let rewards = episode.placed_rewards();
                 let events: Vec<LabelledEvent> = rewards
                     .iter()
@@ -127,7 +207,7 @@ impl SessionSet {
                 episode_frames(episode, events)
             })
             .collect();
-        let provenance = provenance(&used, Target::Reward, None);
+        let provenance = provenance(&used, &episodes, Target::Reward, None);
         (Cohort { stride: stride.rows(), episodes, provenance }, skipped)
     }
 
@@ -147,11 +227,12 @@ impl SessionSet {
             return self.mapping_cohort(stride);
         };
         let (trainable, mut skipped) = self.trainable(stride);
-        let sessions: Vec<&Session> = trainable.iter().map(|(session, _)| *session).collect();
+        let sessions: Vec<&Session> = trainable.iter().map(|used| used.session).collect();
         let statistics = shared_statistics(&sessions, rollouts);
         let mut used = Vec::new();
         let mut kept = Vec::new();
-        for ((session, episode), stats) in trainable.into_iter().zip(statistics) {
+        for (Used { session, episode, incomplete }, stats) in trainable.into_iter().zip(statistics)
+        {
             let stats = match stats {
                 Ok(stats) => stats,
                 Err(reason) => {
@@ -173,9 +254,9 @@ impl SessionSet {
                 })
                 .collect();
             kept.push(episode_frames(episode, events));
-            used.push(session);
+            used.push((session, incomplete));
         }
-        let provenance = provenance(&used, target, Some(*rollouts));
+        let provenance = provenance(&used, &kept, target, Some(*rollouts));
         (Cohort { stride: stride.rows(), episodes: kept, provenance }, skipped)
     }
 }
@@ -222,15 +303,17 @@ fn shared_statistics(
     owner.into_iter().map(|d| computed[d].clone()).collect()
 }
 
-/// Where the data of `sessions` came from.
+/// Where the data of `sessions` came from (`episodes`: what each gave, in the same order).
 fn provenance(
-    sessions: &[&Session],
+    sessions: &[(&Session, Option<String>)],
+    episodes: &[EpisodeFrames],
     target: Target,
     rollouts: Option<RolloutSettings>,
 ) -> Provenance {
     let sources = sessions
         .iter()
-        .map(|s| SessionSource {
+        .zip(episodes)
+        .map(|((s, incomplete), episode)| SessionSource {
             participant: s.meta.participant.clone(),
             session: s.meta.id.clone(),
             episode: s.meta.episode.clone(),
@@ -242,6 +325,8 @@ fn provenance(
                 }
                 _ => None,
             },
+            incomplete: incomplete.clone(),
+            data_digest: episode.digest(),
         })
         .collect();
     Provenance::of(sources, target, rollouts)

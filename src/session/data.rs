@@ -8,7 +8,7 @@
 
 use serde::Serialize;
 
-use super::format::{EpisodeOrigin, Task};
+use super::format::{EpisodeOrigin, Status, Task};
 use super::open::Session;
 use crate::reactions::annotations::Annotations;
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
@@ -53,6 +53,63 @@ pub struct TrainingEpisode {
     pub events: Vec<RewardEvent>,
     /// Gesture intervals on the reaction clock, if the session was annotated.
     pub annotations: Option<Annotations>,
+}
+
+/// How much of an episode its reactions cover: the steps and the reward events shown
+/// while a reaction segment was running.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Coverage {
+    pub steps: usize,
+    pub steps_covered: usize,
+    pub rewards: usize,
+    pub rewards_covered: usize,
+}
+
+impl Coverage {
+    /// The coverage of `shown` (each step after the initial field: when it was shown on
+    /// the reaction clock, and its reward) by the reaction time `spans` (first and last
+    /// frame of each segment, on the same clock).
+    pub fn of(shown: impl IntoIterator<Item = (f64, i32)>, spans: &[(f64, f64)]) -> Self {
+        let mut coverage = Self { steps: 0, steps_covered: 0, rewards: 0, rewards_covered: 0 };
+        for (time_s, reward) in shown {
+            let covered = spans.iter().any(|&(first, last)| (first..=last).contains(&time_s));
+            coverage.steps += 1;
+            coverage.steps_covered += usize::from(covered);
+            if reward != 0 {
+                coverage.rewards += 1;
+                coverage.rewards_covered += usize::from(covered);
+            }
+        }
+        coverage
+    }
+
+    /// Whether no step at all was shown while reactions were recorded.
+    pub fn is_none(&self) -> bool {
+        self.steps > 0 && self.steps_covered == 0
+    }
+
+    /// Whether some steps or reward events were shown outside the reactions.
+    pub fn is_partial(&self) -> bool {
+        self.steps_covered < self.steps || self.rewards_covered < self.rewards
+    }
+}
+
+impl std::fmt::Display for Coverage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let share = |part: usize, whole: usize| {
+            if whole == 0 { 100.0 } else { 100.0 * part as f64 / whole as f64 }
+        };
+        write!(
+            f,
+            "the reactions cover {} of {} steps ({:.0} %) and {} of {} reward events ({:.0} %)",
+            self.steps_covered,
+            self.steps,
+            share(self.steps_covered, self.steps),
+            self.rewards_covered,
+            self.rewards,
+            share(self.rewards_covered, self.rewards)
+        )
+    }
 }
 
 impl TrainingEpisode {
@@ -160,6 +217,37 @@ impl Session {
             .collect()
     }
 
+    /// How much of the episode the placed reaction segments cover; `None` when the
+    /// reactions cannot be placed in time.
+    pub fn coverage(&self) -> Option<Coverage> {
+        let first = self.offset_s()?;
+        let spans: Vec<(f64, f64)> = self
+            .segments
+            .iter()
+            .filter_map(|segment| {
+                let shift = segment.alignment.offset_s()? - first;
+                let start = segment.frames.first()?.timestamp + shift;
+                let end = segment.frames.last()?.timestamp + shift;
+                Some((start, end))
+            })
+            .collect();
+        let shown = self.steps.iter().skip(1).map(|step| (step.t_s - first, step.reward));
+        Some(Coverage::of(shown, &spans))
+    }
+
+    /// Why training leaves the session out by default though it could use it: it was
+    /// aborted, or never finalised.
+    pub fn incomplete(&self) -> Option<String> {
+        let shown = format!("{} of {} steps shown", self.step_count(), self.meta.step_limit);
+        match self.meta.status {
+            Status::Complete => None,
+            Status::Aborted => Some(format!("it was aborted ({shown})")),
+            Status::Recording => Some(format!(
+                "it was never finalised (status `recording`: the recording was killed; {shown})"
+            )),
+        }
+    }
+
     /// Pooled feature frames of every placed segment, on the reaction clock. Each
     /// segment is a fresh OpenFace run, so it gets a fresh extractor.
     pub fn pooled_frames(&self, stride: Stride) -> Vec<PooledFrame> {
@@ -219,10 +307,20 @@ impl Session {
             )
         } else if self.frame_count() == 0 {
             Some("it has no reaction frames".to_owned())
-        } else if self.offset_s().is_none() {
-            Some("its reactions cannot be placed in time (no arrival times, no offset)".to_owned())
         } else {
-            None
+            match self.coverage() {
+                None => Some(
+                    "its reactions cannot be placed in time (no arrival times, no offset)"
+                        .to_owned(),
+                ),
+                Some(coverage) if coverage.rewards > 0 && coverage.rewards_covered == 0 => {
+                    Some(format!(
+                        "none of its reward events falls within its reactions ({coverage}); \
+                         check the clock offset"
+                    ))
+                }
+                Some(_) => None,
+            }
         }
     }
 
@@ -241,5 +339,28 @@ impl Session {
             events: self.reward_events(),
             annotations: self.annotations.clone(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coverage_counts_the_steps_and_rewards_inside_the_reactions() {
+        let shown = [(1.0, 0), (2.0, 6), (3.0, 0), (4.0, -1), (9.0, -5)];
+        let partial = Coverage::of(shown, &[(0.5, 2.5), (3.5, 4.5)]);
+        assert_eq!(
+            partial,
+            Coverage { steps: 5, steps_covered: 3, rewards: 3, rewards_covered: 2 }
+        );
+        assert!(partial.is_partial() && !partial.is_none());
+        assert_eq!(
+            partial.to_string(),
+            "the reactions cover 3 of 5 steps (60 %) and 2 of 3 reward events (67 %)"
+        );
+        assert!(Coverage::of(shown, &[(20.0, 30.0)]).is_none());
+        assert!(Coverage::of(shown, &[]).is_none());
+        assert!(!Coverage::of(shown, &[(0.0, 10.0)]).is_partial());
     }
 }

@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::data::Coverage;
 use super::error::SessionError;
 use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status};
 use super::name;
@@ -72,8 +73,38 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
         .map_err(|source| SessionError::Read { path: spec.openface.clone(), source })?;
     let parsed = parse_csv(&csv, &spec.openface.display().to_string())?;
     let mut warnings = Vec::new();
-    if let Some(torn) = parsed.torn_final_line {
+    if let Some(torn) = &parsed.torn_final_line {
         warnings.push(torn.to_string());
+    }
+    let first_shown = times.first().copied().unwrap_or(0.0);
+    let on_reaction_clock = |t: f64| t - first_shown + spec.episode_start_s;
+    let shown = times
+        .iter()
+        .zip(&episode.recording.steps)
+        .skip(1)
+        .map(|(&t, block)| (on_reaction_clock(t), block.reward));
+    let span =
+        parsed.frames.first().zip(parsed.frames.last()).map(|(a, b)| (a.timestamp, b.timestamp));
+    let coverage = Coverage::of(shown, span.as_slice());
+    if coverage.is_none() {
+        let (start, end) = span.unwrap_or((0.0, 0.0));
+        return Err(SessionError::Invalid {
+            file: spec.openface.clone(),
+            problem: format!(
+                "its frames ({start:.1} s to {end:.1} s on OpenFace's clock) do not overlap the \
+                 episode, shown from {:.1} s to {:.1} s with an offset of {:.0} ms: check \
+                 --offset-ms (OpenFace's timestamp, in ms, when the first step was shown)",
+                on_reaction_clock(first_shown),
+                on_reaction_clock(times.last().copied().unwrap_or(first_shown)),
+                spec.episode_start_s * 1000.0
+            ),
+        });
+    }
+    if coverage.is_partial() {
+        warnings.push(format!(
+            "{}: {coverage}; the rest was shown outside the reactions (check --offset-ms)",
+            spec.openface.display()
+        ));
     }
     let annotations = match &spec.annotations {
         Some(path) => {
@@ -85,7 +116,6 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     };
     let summary = Summary::of(&episode.recording, episode.recording.episode_config().rewards);
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
-    let first_shown = times.first().copied().unwrap_or(0.0);
     let clock = ClockSetting::Given { offset_s: first_shown - spec.episode_start_s };
     let meta = SessionMeta {
         condition: spec.condition.clone(),

@@ -61,7 +61,9 @@ fn the_bundled_cohort_regenerates_byte_for_byte() {
 fn the_bundled_cohort_checks_clean_and_has_training_data() {
     let output = empathic(&["session", "check", bundled().to_str().unwrap()]);
     assert!(output.status.success(), "{}", stdout(&output));
-    assert!(stdout(&output).ends_with("9 sessions of 3 participants: 9 usable, 0 unusable\n"));
+    assert!(stdout(&output).ends_with(
+        "9 sessions of 3 participants: 9 readable (9 usable for training, 0 not), 0 unreadable\n"
+    ));
     let set = SessionSet::open(&[bundled()]).unwrap();
     let groups = set.by_participant();
     assert_eq!(groups.keys().copied().collect::<Vec<_>>(), ["sim-00", "sim-01", "sim-02"]);

@@ -118,3 +118,28 @@ fn the_readme_examples_are_valid_session_files() {
         serde_json::from_str(examples[1].trim()).unwrap();
     step.to_block().unwrap();
 }
+
+#[test]
+fn check_counts_a_readable_session_without_reactions_as_not_usable_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let session = dir.path().join("sim-00-mixed-seed2020");
+    std::fs::create_dir(&session).unwrap();
+    for name in ["session.json", "timeline.jsonl"] {
+        std::fs::copy(bundled.join("sim-00-mixed-seed2020").join(name), session.join(name))
+            .unwrap();
+    }
+    let csv = std::fs::read_to_string(bundled.join("sim-00-mixed-seed2020/openface.csv")).unwrap();
+    std::fs::write(session.join("openface.csv"), csv.lines().next().unwrap().to_owned() + "\n")
+        .unwrap();
+    let output = empathic(&["session", "check", dir.path().to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(1), "{}", stdout(&output));
+    let text = stdout(&output);
+    assert!(text.contains("not usable for training: it has no reaction frames"), "{text}");
+    assert!(
+        text.ends_with(
+            "1 session of 1 participant: 1 readable (0 usable for training, 1 not), 0 unreadable\n"
+        ),
+        "{text}"
+    );
+}

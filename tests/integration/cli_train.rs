@@ -175,21 +175,38 @@ fn a_task_statistic_target_trains_against_the_label_mean_and_says_it_overfits_in
     assert_eq!(read_json(&optimality.join("summary.json"))["score"], "cross-entropy");
 }
 
-/// A copy of the bundled sessions in `dir`, with `broken` sessions' timelines cut.
-fn copy_with_broken(dir: &Path, broken: &[&str]) -> PathBuf {
+/// Copies the session folder `from` to `to`.
+fn copy_session(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for file in std::fs::read_dir(from).unwrap() {
+        let file = file.unwrap().path();
+        std::fs::copy(&file, to.join(file.file_name().unwrap())).unwrap();
+    }
+}
+
+/// A copy of the bundled sessions in `dir`.
+fn copy_bundled(dir: &Path) -> PathBuf {
     let copy = dir.join("sessions");
     for entry in std::fs::read_dir(bundled()).unwrap() {
         let path = entry.unwrap().path();
-        if !path.is_dir() {
-            continue;
-        }
-        let target = copy.join(path.file_name().unwrap());
-        std::fs::create_dir_all(&target).unwrap();
-        for file in std::fs::read_dir(&path).unwrap() {
-            let file = file.unwrap().path();
-            std::fs::copy(&file, target.join(file.file_name().unwrap())).unwrap();
+        if path.is_dir() {
+            copy_session(&path, &copy.join(path.file_name().unwrap()));
         }
     }
+    copy
+}
+
+/// Rewrites a session's `session.json` through `edit`.
+fn edit_meta(session: &Path, edit: impl FnOnce(&mut Value)) {
+    let path = session.join("session.json");
+    let mut meta = read_json(&path);
+    edit(&mut meta);
+    std::fs::write(&path, serde_json::to_string_pretty(&meta).unwrap()).unwrap();
+}
+
+/// A copy of the bundled sessions in `dir`, with `broken` sessions' timelines cut.
+fn copy_with_broken(dir: &Path, broken: &[&str]) -> PathBuf {
+    let copy = copy_bundled(dir);
     for name in broken {
         let timeline = copy.join(name).join("timeline.jsonl");
         let text = std::fs::read_to_string(&timeline).unwrap();
@@ -252,4 +269,135 @@ fn sigint_stops_training_cleanly_and_says_how_to_continue() {
     assert!(message.contains("cancelled") && message.contains("run the same command again"));
     assert!(out.join("run.json").exists());
     assert!(!out.join("summary.json").exists() && !out.join("final_0.json").exists());
+}
+
+const QUICK: [&str; 4] = ["--epochs", "1", "--repetitions", "1"];
+
+#[test]
+fn aborted_sessions_are_left_out_by_default_and_flagged_when_included() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_bundled(dir.path());
+    edit_meta(&sessions.join("sim-01-mixed-seed2021"), |meta| {
+        meta["status"] = "aborted".into();
+    });
+    let out = dir.path().join("run");
+    let output = train_on(&sessions, &out, &QUICK);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("sim-01-mixed-seed2021: it was aborted (40 of 40 steps shown); only whole sessions are trained on (--include-aborted"),
+        "{message}"
+    );
+    assert!(message.contains("training on 6 sessions of 2 participants"), "{message}");
+
+    let out = dir.path().join("with-aborted");
+    let output = train_on(&sessions, &out, &[&QUICK[..], &["--include-aborted"]].concat());
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("included (--include-aborted): session sim-01-mixed-seed2021")
+    );
+    let run = read_json(&out.join("run.json"));
+    let flagged: Vec<&Value> = run["data"]["sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|source| source.get("incomplete").is_some())
+        .collect();
+    assert_eq!(flagged.len(), 1);
+    assert_eq!(flagged[0]["session"], "sim-01-mixed-seed2021");
+    assert!(
+        stdout(&output)
+            .contains("warning: session sim-01-mixed-seed2021 was trained on though incomplete")
+    );
+}
+
+#[test]
+fn the_same_participant_and_episode_twice_is_used_once_and_the_other_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_bundled(dir.path());
+    let rerun = sessions.join("sim-01-mixed-seed2021-2");
+    copy_session(&sessions.join("sim-01-mixed-seed2021"), &rerun);
+    edit_meta(&rerun, |meta| meta["id"] = "sim-01-mixed-seed2021-2".into());
+    let out = dir.path().join("run");
+    let output = train_on(&sessions, &out, &QUICK);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("sim-01-mixed-seed2021-2: participant sim-01 watched episode mixed-seed2021 in session sim-01-mixed-seed2021 too, which is used"),
+        "{message}"
+    );
+    assert!(message.contains("training on 9 sessions of 3 participants"), "{message}");
+    let check = empathic(&["session", "check", sessions.to_str().unwrap()]);
+    assert_eq!(check.status.code(), Some(1));
+    assert!(stdout(&check).ends_with("10 sessions of 3 participants: 10 readable (9 usable for training, 1 not), 0 unreadable\n"), "{}", stdout(&check));
+}
+
+#[test]
+fn a_run_whose_sessions_changed_is_refused_naming_the_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_bundled(dir.path());
+    let out = dir.path().join("run");
+    assert!(train_on(&sessions, &out, &QUICK).status.success());
+    edit_meta(&sessions.join("sim-02-mixed-seed2022"), |meta| {
+        meta["clock"]["offset_s"] = 0.5.into();
+    });
+    let output = train_on(&sessions, &out, &QUICK);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(
+        message.contains("session sim-02-mixed-seed2022 changed since the run began"),
+        "{message}"
+    );
+    assert!(!message.contains("continuing"), "{message}");
+}
+
+#[test]
+fn without_annotations_the_loss_trained_says_the_auxiliary_term_was_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_bundled(dir.path());
+    for entry in std::fs::read_dir(&sessions).unwrap() {
+        let annotations = entry.unwrap().path().join("annotations.json");
+        if annotations.exists() {
+            std::fs::remove_file(annotations).unwrap();
+        }
+    }
+    let out = dir.path().join("run");
+    let output = train_on(&sessions, &out, &QUICK);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    let first: Vec<&str> = text.lines().take(3).collect();
+    assert!(
+        first[1].starts_with("loss trained: main term + 2 * binary CE, no auxiliary term"),
+        "{text}"
+    );
+    assert!(first[2].contains("lambda2 = 1 switched off"), "{text}");
+    let sidecar = read_json(&out.join("final_0.json"));
+    let loss = &sidecar["training"]["loss"];
+    assert_eq!(
+        (loss["lambda2"].as_f64(), loss["annotated_samples"].as_u64()),
+        (Some(0.0), Some(0))
+    );
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["final_models"][0]["loss"]["lambda2"], 0.0);
+
+    let annotated = dir.path().join("annotated");
+    let output = train_on(&bundled(), &annotated, &QUICK);
+    assert!(
+        stdout(&output).lines().nth(1).unwrap().contains("+ 1 * L2(aux)"),
+        "{}",
+        stdout(&output)
+    );
+}
+
+#[test]
+fn no_sessions_at_all_is_said_so_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    std::fs::write(empty.join("notes.txt"), "not a session").unwrap();
+    let out = dir.path().join("run");
+    let output = train_on(&empty, &out, &QUICK);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("no sessions found in"), "{}", stderr(&output));
+    assert!(!out.exists());
 }

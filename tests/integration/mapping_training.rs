@@ -295,7 +295,9 @@ fn baselines_predict_the_training_frequencies_or_mean() {
     let evaluated: Vec<&Sample> = evaluated.iter().collect();
     // Mean 3: squared errors 0 and 4.
     assert!(
-        (label_baseline(Target::Statistic(TaskStatistic::QStar), &train, &evaluated) - 2.0).abs()
+        (label_baseline(Target::Statistic(TaskStatistic::QStar), &train, &evaluated).unwrap()
+            - 2.0)
+            .abs()
             < 1e-12
     );
     let classes: Vec<Sample> = [true, true, false, true].map(|o| sample(Label::Optimal(o))).into();
@@ -304,9 +306,19 @@ fn baselines_predict_the_training_frequencies_or_mean() {
     // Frequencies 1/4 and 3/4: (ln 4 + ln 4/3) / 2.
     let expected = f64::midpoint(4f64.ln(), (4.0f64 / 3.0).ln());
     assert!(
-        (label_baseline(Target::Statistic(TaskStatistic::Optimality), &train, &evaluated)
+        (label_baseline(Target::Statistic(TaskStatistic::Optimality), &train, &evaluated).unwrap()
             - expected)
             .abs()
             < 1e-12
     );
+    // A class training lacks (+6) is left out of the baseline instead of costing
+    // -ln(MIN_POSITIVE) = 708 a sample: only the -1 sample is scored, ln 2.
+    let rewards: Vec<Sample> = [RewardClass::Minus5, RewardClass::Minus1, RewardClass::Plus6]
+        .map(|class| sample(Label::Reward(class)))
+        .into();
+    let train: Vec<&Sample> = rewards[..2].iter().collect();
+    let evaluated: Vec<&Sample> = rewards[1..].iter().collect();
+    let baseline = label_baseline(Target::Reward, &train, &evaluated).unwrap();
+    assert!((baseline - 2f64.ln()).abs() < 1e-12, "{baseline}");
+    assert_eq!(label_baseline(Target::Reward, &train, &evaluated[1..]), None);
 }

@@ -98,9 +98,12 @@ fn torn_last_lines_are_dropped_with_a_note_naming_file_and_line() {
     assert!(has("arrivals.csv:154: the last line was cut off"), "{notes:?}");
 
     let output = empathic(&["session", "check", path.to_str().unwrap()]);
-    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
     let text = support::stdout(&output);
     assert!(text.contains("recovered: ") && text.contains("timeline.jsonl:12"), "{text}");
+    // Readable, but a session killed mid-episode is not whole: training leaves it out.
+    assert!(text.contains("not usable for training: it was never finalised"), "{text}");
+    assert!(text.ends_with("1 readable (0 usable for training, 1 not), 0 unreadable\n"), "{text}");
 }
 
 #[test]
@@ -124,7 +127,7 @@ fn a_corrupt_line_inside_a_file_is_reported_with_its_number() {
         assert!(error.contains(expected), "{file}: {error}");
         let output = empathic(&["session", "check", dir.path().to_str().unwrap()]);
         assert_eq!(output.status.code(), Some(1), "{file}");
-        assert!(support::stdout(&output).contains("UNUSABLE"), "{file}");
+        assert!(support::stdout(&output).contains("UNREADABLE"), "{file}");
     }
     let dir = tempfile::tempdir().unwrap();
     let path = cut_off_session(dir.path());

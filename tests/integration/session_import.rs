@@ -236,3 +236,45 @@ fn import_mistakes_name_the_file() {
     let output = import_as("p 1");
     assert!(stderr(&output).contains("bad participant \"p 1\""), "{}", stderr(&output));
 }
+
+#[test]
+fn reactions_that_miss_the_episode_are_refused_and_a_partial_overlap_is_stated() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, _) = simulated_video(dir.path(), &steady_step_times(201, 1.2));
+    let record = support::reference("recordings/episode_2.record");
+    let out = dir.path().join("out");
+    let import_at = |offset_ms: &str| {
+        empathic(&[
+            "session",
+            "import",
+            "--participant",
+            "p07",
+            "--offset-ms",
+            offset_ms,
+            "--record",
+            record.to_str().unwrap(),
+            "--openface",
+            csv.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let output = import_at("500000");
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(message.contains("video.csv: its frames (0.0 s to "), "{message}");
+    assert!(message.contains("do not overlap the episode, shown from 500.0 s"), "{message}");
+    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(), "nothing written");
+
+    // The video ends 4 s after the episode; started 40 s late, it misses the last 36 s.
+    let output = import_at("47300");
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains(
+            "video.csv: the reactions cover 156 of 200 steps (78 %) and 37 of 49 reward events \
+             (76 %); the rest was shown outside the reactions (check --offset-ms)"
+        ),
+        "{message}"
+    );
+}

@@ -75,6 +75,10 @@ pub struct DataArgs {
     /// Steps per rollout (discount 0.95).
     #[arg(long, value_name = "STEPS", default_value_t = DEFAULT_HORIZON)]
     pub horizon: usize,
+    /// Train on aborted and never-finalised sessions too (each is flagged in `run.json`
+    /// and the summary); by default only whole sessions are.
+    #[arg(long)]
+    pub include_aborted: bool,
 }
 
 /// How models are chosen and trained.
@@ -142,7 +146,7 @@ pub fn train(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let stride = Stride::new(data.stride)?;
     let rollouts =
         RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
-    let mut cohort = load_cohort(&data.sessions, stride, target, &rollouts)?;
+    let mut cohort = load_cohort(&data, stride, target, &rollouts)?;
     keep_complete_participants(&mut cohort)?;
     let spec = RunSpec::new(&cohort, settings);
     // Registered only now: until here nothing is written, so a signal may simply end it.
@@ -220,12 +224,22 @@ fn run_settings(protocol: &ProtocolArgs, target: Target) -> anyhow::Result<RunSe
 
 /// Reads the sessions and builds the cohort for `target`, saying what was left out.
 fn load_cohort(
-    paths: &[PathBuf],
+    data: &DataArgs,
     stride: Stride,
     target: Target,
     rollouts: &RolloutSettings,
 ) -> anyhow::Result<Cohort> {
-    let set = SessionSet::open(paths).context("reading the sessions")?;
+    let paths = &data.sessions;
+    let mut set = SessionSet::open(paths).context("reading the sessions")?;
+    if set.sessions.is_empty() && set.unusable.is_empty() {
+        let given: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+        bail!(
+            "no sessions found in {} (a session is a folder holding session.json; a sessions \
+             folder holds such folders)",
+            given.join(", ")
+        );
+    }
+    set.include_incomplete = data.include_aborted;
     let (cohort, skipped) = if target.statistic().is_some() {
         let spinner = spinner(&format!(
             "task statistics: {} rollouts of {} steps per value",
@@ -239,6 +253,17 @@ fn load_cohort(
     };
     for reason in &skipped {
         note(&format!("left out: {reason}"));
+    }
+    for source in &cohort.provenance.sources {
+        if let Some(reason) = &source.incomplete {
+            note(&format!("included (--include-aborted): session {}: {reason}", source.session));
+        }
+    }
+    if cohort.episodes.is_empty() {
+        bail!(
+            "no session is usable for training ({} left out, each named above with why)",
+            skipped.len()
+        );
     }
     Ok(cohort)
 }
@@ -425,10 +450,12 @@ fn report(summary: &RunSummary, out: &std::path::Path, json: bool) {
 /// The summary as text.
 fn summary_text(summary: &RunSummary, out: &std::path::Path) -> String {
     let number = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.4}"));
-    let mut lines = vec![
-        format!("data: {}", summary.data_statement),
-        format!("target: {} ({}, lower is better)", summary.target.name(), summary.score),
-    ];
+    let mut lines = vec![format!("data: {}", summary.data_statement)];
+    if !summary.loss_statement.is_empty() {
+        lines.push(format!("loss trained: {}", summary.loss_statement));
+    }
+    lines.extend(summary.warnings.iter().map(|warning| format!("warning: {warning}")));
+    lines.push(format!("target: {} ({}, lower is better)", summary.target.name(), summary.score));
     if let Some(search) = &summary.search {
         lines.push(format!(
             "search: {} trials; best trial {}: mean validation {:.4} (label baseline {})",
