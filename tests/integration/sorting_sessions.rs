@@ -63,7 +63,9 @@ fn a_recorded_trajectory_opens_as_a_robot_sorting_session() {
     assert!(reason.contains("robot sorting"), "{reason}");
 
     let check = empathic(&["session", "check", session_dir.to_str().unwrap()]);
-    assert!(check.status.success(), "{}", stdout(&check));
+    // Readable, but not training data: the count and the exit status say so.
+    assert_eq!(check.status.code(), Some(1), "{}", stdout(&check));
+    assert!(stdout(&check).ends_with("1 readable (0 usable for training, 1 not), 0 unreadable\n"));
     assert!(stdout(&check).contains("robot sorting, samples 40/40"), "{}", stdout(&check));
     let record = dir.path().join("out.record");
     let export = empathic(&[
