@@ -74,6 +74,27 @@ impl ThemeArgs {
     }
 }
 
+/// Reads the rows of one face of an OpenFace CSV for a command, warning about a torn last
+/// line and the rows of other faces left out; a Robotaxi `.record` given instead is
+/// named for what it is.
+fn read_openface(file: &Path, face: u32) -> Result<crate::reactions::openface::Recording> {
+    if file.extension().is_some_and(|ext| ext == "record") {
+        anyhow::bail!(
+            "{} is a Robotaxi episode (.record), not an OpenFace CSV: this command reads \
+             OpenFace FeatureExtraction output (frame, timestamp, AU and pose columns)",
+            file.display()
+        );
+    }
+    let recording = crate::reactions::openface::read_csv(file, face)?;
+    if let Some(torn) = &recording.torn_final_line {
+        eprintln!("warning: {torn}");
+    }
+    if let Some(note) = recording.other_faces_note(&file.display().to_string()) {
+        eprintln!("note: {note}");
+    }
+    Ok(recording)
+}
+
 /// Writes a file that must not exist yet: results are never overwritten.
 fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
     let mut file =

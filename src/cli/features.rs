@@ -6,7 +6,6 @@ use std::process::ExitCode;
 use clap::Args;
 
 use crate::reactions::features::{FeatureExtractor, Stride, feature_names};
-use crate::reactions::openface::read_csv;
 
 /// Arguments of `empathic features`.
 #[derive(Debug, Args)]
@@ -16,17 +15,17 @@ pub struct FeaturesArgs {
     /// Emit a pooled frame every S data rows (1 = the reference live detector).
     #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
     pub stride: usize,
+    /// The face to read in files of several faces (`face_id`; 0 is the first).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub face: u32,
 }
 
 /// Writes a header, then per pooled frame the raw `frame` number and the 89 values at
 /// full precision.
 pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
-    let FeaturesArgs { file, stride } = args;
+    let FeaturesArgs { file, stride, face } = args;
     let stride = Stride::new(stride)?;
-    let recording = read_csv(&file)?;
-    if let Some(torn) = &recording.torn_final_line {
-        eprintln!("warning: {torn}");
-    }
+    let recording = super::read_openface(&file, face)?;
     super::print_stdout("features", |out| {
         writeln!(out, "frame,{}", feature_names().join(","))?;
         let mut extractor = FeatureExtractor::new(stride);

@@ -14,7 +14,6 @@ use clap::Args;
 use crate::mapping::checkpoint::Checkpoint;
 use crate::mapping::predict::{output_columns, predict_outputs};
 use crate::reactions::features::{Stride, extract};
-use crate::reactions::openface::read_csv;
 
 /// The reference's live detector pooled at every row; imported checkpoints record no
 /// stride, so theirs is assumed.
@@ -34,13 +33,27 @@ pub struct PredictArgs {
     /// (default: the checkpoint's, or 1 for the reference checkpoint).
     #[arg(long, value_name = "S")]
     pub stride: Option<usize>,
+    /// The face to read in files of several faces (`face_id`; 0 is the first).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub face: u32,
 }
 
 /// Prints `frame,p_minus5,p_minus1,p_plus6`, then one line per full window: the anchor's
 /// raw frame number and the three class probabilities (for a checkpoint of another
 /// target: its class probabilities, or its value, under its own column names).
 pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
-    let PredictArgs { checkpoint: path, file, stride } = args;
+    let PredictArgs { checkpoint: path, file, stride, face } = args;
+    if let Some(asked) = stride {
+        Stride::new(asked)?;
+    }
+    if path.extension().is_some_and(|ext| ext == "json") {
+        bail!(
+            "{} is a checkpoint's sidecar (its settings); give the weights, {}, and the \
+             sidecar is read beside them",
+            path.display(),
+            path.with_extension("safetensors").display()
+        );
+    }
     let checkpoint = Checkpoint::open(&path)
         .with_context(|| format!("loading the checkpoint {}", path.display()))?;
     let stride = match (checkpoint.meta.feature_stride, stride) {
@@ -49,16 +62,30 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
              (its windows span {trained}-row pooled frames)",
             path.display()
         ),
+        (None, Some(asked)) if asked != REFERENCE_STRIDE => bail!(
+            "--stride {asked} does not fit {}: the authors' checkpoint was trained on the live \
+             detector's pooled frames, one per row (stride {REFERENCE_STRIDE}); leave --stride out",
+            path.display()
+        ),
         (Some(trained), _) => trained,
-        (None, asked) => asked.unwrap_or(REFERENCE_STRIDE),
+        (None, _) => REFERENCE_STRIDE,
     };
     let stride = Stride::new(stride)?;
-    let recording = read_csv(&file)?;
-    if let Some(torn) = &recording.torn_final_line {
-        eprintln!("warning: {torn}");
-    }
+    let recording = super::read_openface(&file, face)?;
     let net = checkpoint.net()?;
-    let outputs = predict_outputs(&net, &extract(&recording.frames, stride))?;
+    let frames = extract(&recording.frames, stride);
+    let window = net.window().frames();
+    if frames.len() < window {
+        bail!(
+            "{}: {} pooled frames at stride {} ({} rows of face {face}), fewer than the {window} \
+             frames of the checkpoint's window: no full window to predict",
+            file.display(),
+            frames.len(),
+            stride.rows(),
+            recording.frames.len()
+        );
+    }
+    let outputs = predict_outputs(&net, &frames)?;
     super::print_stdout("predictions", |out| {
         writeln!(out, "frame,{}", output_columns(net.target()).join(","))?;
         for output in &outputs {

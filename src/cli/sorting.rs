@@ -105,6 +105,14 @@ fn generate(out: &Path) -> Result<ExitCode> {
 
 /// Reads a trajectory and its table, and checks one against the other.
 pub(super) fn load_checked(file: &Path, table: Option<&Path>) -> Result<(Trajectory, Table)> {
+    if file.extension().is_some_and(|ext| ext == "record") {
+        bail!(
+            "{} is a Robotaxi episode (.record), not a robot trajectory: the sorting commands \
+             read trajectory CSVs (time_s, q1..q7, gripper_m, attached, segment, ...), like \
+             those in sessions/sorting/",
+            file.display()
+        );
+    }
     let table_path = match table {
         Some(path) => path.to_owned(),
         None => file.with_file_name(TABLE_FILE),

@@ -307,6 +307,7 @@ mod tests {
     fn tracked(frame: u64, rx: f64, ry: f64) -> Frame {
         Frame {
             frame,
+            face_id: 0,
             timestamp: frame as f64 / 30.0,
             confidence: 0.9,
             success: true,

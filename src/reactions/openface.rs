@@ -58,6 +58,9 @@ fn needed_name(slot: usize) -> &'static str {
 pub struct Frame {
     /// OpenFace's frame number (1-based in its output).
     pub frame: u64,
+    /// Which tracked face the row is of (`face_id`; 0 in files without the column).
+    /// `FaceLandmarkVidMulti` writes a row per face per frame.
+    pub face_id: u32,
     /// Seconds since capture start.
     pub timestamp: f64,
     pub confidence: f64,
@@ -74,6 +77,8 @@ pub struct Columns {
     source: Arc<str>,
     /// For every field of a row, the needed slot it fills, or [`UNUSED`].
     slots: Vec<u8>,
+    /// The position of `face_id` in a row, if the file has it.
+    face_field: Option<usize>,
 }
 
 impl Columns {
@@ -83,8 +88,12 @@ impl Columns {
         let line = line.trim_end_matches(['\r', '\n']);
         let mut slots = Vec::new();
         let mut found = [false; NEEDED];
-        for name in line.split(',') {
+        let mut face_field = None;
+        for (position, name) in line.split(',').enumerate() {
             let name = name.trim_matches([' ', '\t']);
+            if name == "face_id" {
+                face_field = Some(position);
+            }
             let slot = (0..NEEDED).find(|&s| needed_name(s) == name);
             match slot {
                 Some(s) if found[s] => {
@@ -106,7 +115,7 @@ impl Columns {
                 column: needed_name(missing),
             });
         }
-        Ok(Self { source: source.into(), slots })
+        Ok(Self { source: source.into(), slots, face_field })
     }
 
     /// The name of the file these columns came from, as used in errors.
@@ -140,8 +149,16 @@ impl Columns {
     fn parse_fields(&self, line: &str) -> Result<Frame, LineProblem> {
         let mut values = [0.0; NEEDED];
         let mut frame_text = "";
+        let mut face_id = 0;
         let mut count = 0;
         for field in line.split(',') {
+            if Some(count) == self.face_field {
+                let text = field.trim_matches([' ', '\t']);
+                face_id = text.parse().map_err(|_| LineProblem::NotANumber {
+                    column: "face_id",
+                    text: text.chars().take(40).collect(),
+                })?;
+            }
             if let Some(&slot) = self.slots.get(count) {
                 if slot != UNUSED {
                     let slot = usize::from(slot);
@@ -167,6 +184,7 @@ impl Columns {
         pose.copy_from_slice(&values[FIRST_POSE..NEEDED]);
         Ok(Frame {
             frame,
+            face_id,
             timestamp: values[TIMESTAMP],
             confidence: values[CONFIDENCE],
             // OpenFace writes 0 or 1; the midpoint keeps `1.0`-style rewrites working.
@@ -192,10 +210,13 @@ fn frame_number(value: f64) -> Option<u64> {
     (value >= 0.0 && value.fract() == 0.0 && value < exact_limit).then_some(value as u64)
 }
 
-/// A whole CSV read into frames.
+/// A whole CSV read into frames: the rows of one face.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
     pub frames: Vec<Frame>,
+    /// The face kept (`face_id`) and how many rows of other faces were left out.
+    pub face: u32,
+    pub other_faces: usize,
     /// Set when the last line was cut off mid-row (the writer was stopped); the rows
     /// before it are kept.
     pub torn_final_line: Option<TornLine>,
@@ -222,11 +243,26 @@ impl std::fmt::Display for TornLine {
     }
 }
 
-/// Reads an OpenFace CSV file.
-pub fn read_csv(path: &Path) -> Result<Recording, ReactionsError> {
+impl Recording {
+    /// What was left out of a file of several faces, for the user; `None` for one face.
+    pub fn other_faces_note(&self, source: &str) -> Option<String> {
+        (self.other_faces > 0).then(|| {
+            format!(
+                "{source}: several faces (face_id): kept face {} ({} rows), left out {} rows \
+                 of other faces",
+                self.face,
+                self.frames.len(),
+                self.other_faces
+            )
+        })
+    }
+}
+
+/// Reads the rows of face `face` (`face_id`; 0 is the first face) of an OpenFace CSV.
+pub fn read_csv(path: &Path, face: u32) -> Result<Recording, ReactionsError> {
     let bytes = std::fs::read(path)
         .map_err(|source| ReactionsError::Read { path: path.to_owned(), source })?;
-    parse_csv(&bytes, &path.display().to_string())
+    parse_face_csv(&bytes, &path.display().to_string(), face)
 }
 
 /// Parses a whole OpenFace CSV held in memory; `source` names it in errors.
@@ -235,6 +271,13 @@ pub fn read_csv(path: &Path) -> Result<Recording, ReactionsError> {
 /// without a line ending, which is what a stopped writer leaves: it is dropped and
 /// reported in [`Recording::torn_final_line`].
 pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError> {
+    parse_face_csv(bytes, source, 0)
+}
+
+/// [`parse_csv`] keeping the rows of face `face`: one person's rows are the model's
+/// input, never two faces' rows read as consecutive frames (FEATURES.md).
+pub fn parse_face_csv(bytes: &[u8], source: &str, face: u32) -> Result<Recording, ReactionsError> {
+    let mut other_faces = 0;
     let mut lines = bytes.split(|&b| b == b'\n').enumerate();
     let header = lines
         .by_ref()
@@ -255,6 +298,7 @@ pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError
         }
         let line_number = index + 1;
         match columns.parse_bytes(line, line_number) {
+            Ok(frame) if frame.face_id != face => other_faces += 1,
             Ok(frame) => frames.push(frame),
             Err(ReactionsError::Malformed { problem, .. })
                 if !ends_with_newline && line_number == line_count =>
@@ -262,6 +306,8 @@ pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError
                 let rows_kept = frames.len();
                 return Ok(Recording {
                     frames,
+                    face,
+                    other_faces,
                     torn_final_line: Some(TornLine {
                         file: source.to_owned(),
                         line: line_number,
@@ -273,7 +319,7 @@ pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError
             Err(error) => return Err(error),
         }
     }
-    Ok(Recording { frames, torn_final_line: None })
+    Ok(Recording { frames, face, other_faces, torn_final_line: None })
 }
 
 /// Writes frames as OpenFace's FeatureExtraction does with `-aus -pose`: `", "` between
@@ -301,7 +347,7 @@ impl CsvWriter {
     /// Appends one row (with its line ending).
     pub fn write_row(self, out: &mut String, frame: &Frame) {
         // Writing to a String cannot fail.
-        let _ = write!(out, "{}, 0, ", frame.frame);
+        let _ = write!(out, "{}, {}, ", frame.frame, frame.face_id);
         push_fixed(out, frame.timestamp, 3);
         out.push_str(", ");
         push_fixed(out, frame.confidence, 2);
@@ -478,6 +524,7 @@ mod tests {
     fn the_writer_round_trips_through_the_reader() {
         let frame = Frame {
             frame: 42,
+            face_id: 0,
             timestamp: 1.366_666,
             confidence: 0.976,
             success: true,

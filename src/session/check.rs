@@ -41,6 +41,8 @@ pub struct Found {
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct SegmentClock {
     pub frames: usize,
+    /// Rows of other faces than face 0, left out.
+    pub other_faces: usize,
     pub method: &'static str,
     pub offset_s: Option<f64>,
     pub spread_s: Option<f64>,
@@ -134,6 +136,7 @@ fn found(session: &Session) -> Found {
                 };
                 SegmentClock {
                     frames: s.frames.len(),
+                    other_faces: s.other_faces,
                     method,
                     offset_s: s.alignment.offset_s(),
                     spread_s,
@@ -171,9 +174,13 @@ impl fmt::Display for Found {
             let offset =
                 segment.offset_s.map_or_else(|| "unknown".to_owned(), |o| format!("{o:+.3} s"));
             let spread = segment.spread_s.map_or_else(String::new, |s| format!(" ± {s:.3} s"));
+            let faces = match segment.other_faces {
+                0 => String::new(),
+                n => format!(" of face 0 ({n} rows of other faces left out)"),
+            };
             writeln!(
                 f,
-                "  segment {}: {} frames, clock offset {offset}{spread} ({})",
+                "  segment {}: {} frames{faces}, clock offset {offset}{spread} ({})",
                 i + 1,
                 segment.frames,
                 segment.method

@@ -76,6 +76,7 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     if let Some(torn) = &parsed.torn_final_line {
         warnings.push(torn.to_string());
     }
+    warnings.extend(parsed.other_faces_note(&spec.openface.display().to_string()));
     let first_shown = times.first().copied().unwrap_or(0.0);
     let on_reaction_clock = |t: f64| t - first_shown + spec.episode_start_s;
     let shown = times

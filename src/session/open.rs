@@ -65,6 +65,8 @@ pub struct ReactionSegment {
     pub arrivals: Vec<Option<f64>>,
     /// Lines marked unusable when they arrived.
     pub bad_lines: usize,
+    /// Rows of faces other than face 0 (`face_id`), kept in the file, left out here.
+    pub other_faces: usize,
     pub alignment: Alignment,
 }
 
@@ -375,6 +377,7 @@ fn read_segment(
         frames: Vec::new(),
         arrivals: Vec::new(),
         bad_lines: 0,
+        other_faces: 0,
         alignment: Alignment::Unknown,
     };
     let mut last_line = 0;
@@ -406,6 +409,7 @@ fn read_segment(
             continue;
         };
         match columns.parse_bytes(text, line) {
+            Ok(frame) if frame.face_id != 0 => segment.other_faces += 1,
             Ok(frame) => {
                 segment.frames.push(frame);
                 segment.arrivals.push(arrival.map(|a| a.arrival_s));

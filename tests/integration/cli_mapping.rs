@@ -114,3 +114,43 @@ fn a_checkpoint_without_its_sidecar_says_what_is_missing() {
     );
     assert_eq!(message.matches("model.json").count(), 1, "{message}");
 }
+
+#[test]
+fn predict_mistakes_say_what_the_file_is_and_print_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let pth = support::reference("best_model.pth");
+    let csv = support::reference("openface/pyfeat_test.csv");
+    let sidecar = dir.path().join("final_0.json");
+    std::fs::write(&sidecar, "{}").unwrap();
+    let short = dir.path().join("short.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let first_rows: Vec<&str> = text.lines().take(6).collect();
+    std::fs::write(&short, first_rows.join("\n") + "\n").unwrap();
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["--checkpoint", sidecar.to_str().unwrap(), csv.to_str().unwrap()],
+            "final_0.json is a checkpoint's sidecar (its settings); give the weights",
+        ),
+        (
+            &["--checkpoint", pth.to_str().unwrap(), csv.to_str().unwrap(), "--stride", "0"],
+            "stride",
+        ),
+        (
+            &["--checkpoint", pth.to_str().unwrap(), csv.to_str().unwrap(), "--stride", "5"],
+            "the authors' checkpoint was trained on the live detector's pooled frames, one per row (stride 1)",
+        ),
+        (
+            &["--checkpoint", pth.to_str().unwrap(), short.to_str().unwrap()],
+            "short.csv: 5 pooled frames at stride 1 (5 rows of face 0), fewer than the 13 frames",
+        ),
+    ];
+    for (args, expected) in cases {
+        let output = empathic(&[&["predict"], args].concat());
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&output).contains(expected), "{args:?}: {}", stderr(&output));
+        assert!(stdout(&output).is_empty(), "{args:?}: nothing is printed");
+    }
+    let zero = empathic(&[&["predict"], cases[1].0].concat());
+    assert!(!stderr(&zero).contains("does not fit"), "{}", stderr(&zero));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "nothing is written");
+}

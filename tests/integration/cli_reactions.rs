@@ -80,7 +80,7 @@ fn simulate_observer_writes_csvs_annotations_and_parameters() {
         let (x, y) = (std::fs::read(a.join(file)).unwrap(), std::fs::read(b.join(file)).unwrap());
         assert!(x == y, "{file} differs between runs with the same seed");
     }
-    let recording = read_csv(&a.join("person-01/openface.csv")).unwrap();
+    let recording = read_csv(&a.join("person-01/openface.csv"), 0).unwrap();
     // 200 steps at 1.2 steps/s: 166.7 s at 30 Hz.
     assert_eq!(recording.frames.len(), 5001);
     let person: Person =
@@ -125,7 +125,7 @@ fn simulate_observer_reads_a_timeline_file() {
     let out = dir.path().join("out");
     let output = run(&out);
     assert!(output.status.success(), "{}", stderr(&output));
-    assert_eq!(read_csv(&out.join("person-00/openface.csv")).unwrap().frames.len(), 361);
+    assert_eq!(read_csv(&out.join("person-00/openface.csv"), 0).unwrap().frames.len(), 361);
 
     std::fs::write(&timeline, "{").unwrap();
     let output = run(&dir.path().join("bad"));
@@ -137,4 +137,59 @@ fn simulate_observer_reads_a_timeline_file() {
 fn help_is_stable() {
     insta::assert_snapshot!(stdout(&empathic(&["features", "--help"])));
     insta::assert_snapshot!(stdout(&empathic(&["simulate", "observer", "--help"])));
+}
+
+/// `csv` with a `face_id` column after `frame`, every row twice, as face 0 and face 1 (the
+/// layout `FaceLandmarkVidMulti` writes when someone walks behind the participant).
+fn two_faces(csv: &str) -> String {
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap().replacen("frame, ", "frame, face_id, ", 1);
+    let mut out = header + "\n";
+    for line in lines {
+        let (frame, rest) = line.split_once(',').unwrap();
+        for face in [0, 1] {
+            out.extend([frame, ",", if face == 0 { "0," } else { "1," }, rest, "\n"]);
+        }
+    }
+    out
+}
+
+#[test]
+fn a_file_of_two_faces_reads_one_face_and_says_how_many_rows_were_left_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = support::reference("openface/pyfeat_test.csv");
+    let doubled = dir.path().join("two-faces.csv");
+    std::fs::write(&doubled, two_faces(&std::fs::read_to_string(&csv).unwrap())).unwrap();
+    let one = empathic(&["features", csv.to_str().unwrap(), "--stride", "1"]);
+    let two = empathic(&["features", doubled.to_str().unwrap(), "--stride", "1"]);
+    assert!(two.status.success(), "{}", stderr(&two));
+    assert_eq!(stdout(&two), stdout(&one), "face 0's rows are the single face's rows");
+    assert!(
+        stderr(&two).contains("two-faces.csv: several faces (face_id): kept face 0 (100 rows), left out 100 rows of other faces"),
+        "{}",
+        stderr(&two)
+    );
+    let second = empathic(&["features", doubled.to_str().unwrap(), "--face", "1"]);
+    assert!(stderr(&second).contains("kept face 1 (100 rows)"), "{}", stderr(&second));
+}
+
+#[test]
+fn features_on_a_record_says_it_is_an_episode_not_an_openface_csv() {
+    let record = support::reference("recordings/episode_2.record");
+    let output = empathic(&["features", record.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output)
+            .contains("episode_2.record is a Robotaxi episode (.record), not an OpenFace CSV"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(stdout(&output).is_empty());
+    let output = empathic(&["sorting", "check", record.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        stdout(&output).contains("is a Robotaxi episode (.record), not a robot trajectory"),
+        "{}",
+        stdout(&output)
+    );
 }

@@ -143,3 +143,33 @@ fn check_counts_a_readable_session_without_reactions_as_not_usable_and_exits_1()
         "{text}"
     );
 }
+
+#[test]
+fn a_session_of_two_faces_reads_face_0_and_check_says_what_was_left_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let original = bundled.join("sim-00-mixed-seed2020");
+    let session = dir.path().join("sim-00-mixed-seed2020");
+    std::fs::create_dir(&session).unwrap();
+    for name in ["session.json", "timeline.jsonl"] {
+        std::fs::copy(original.join(name), session.join(name)).unwrap();
+    }
+    let csv = std::fs::read_to_string(original.join("openface.csv")).unwrap();
+    let mut lines = csv.lines();
+    let mut doubled = lines.next().unwrap().to_owned() + "\n";
+    let mut rows = 0;
+    for line in lines {
+        doubled.extend([line, "\n", &line.replacen(",0,", ",1,", 1), "\n"]);
+        rows += 1;
+    }
+    std::fs::write(session.join("openface.csv"), doubled).unwrap();
+    let opened = Session::open(&session).unwrap();
+    assert_eq!(opened.frame_count(), Session::open(&original).unwrap().frame_count());
+    assert_eq!(opened.segments[0].other_faces, rows);
+    let output = empathic(&["session", "check", session.to_str().unwrap()]);
+    let text = stdout(&output);
+    assert!(
+        text.contains(&format!("{rows} frames of face 0 ({rows} rows of other faces left out)")),
+        "{text}"
+    );
+}

@@ -33,7 +33,7 @@ fn close(got: f64, want: f64) -> bool {
 }
 
 fn check(csv: &str, stride: usize, fixture: &str) {
-    let recording = read_csv(&reference(csv)).expect("fixture CSV reads");
+    let recording = read_csv(&reference(csv), 0).expect("fixture CSV reads");
     assert_eq!(recording.torn_final_line, None);
     let pooled: Vec<PooledFrame> =
         extract(&recording.frames, Stride::new(stride).expect("stride is positive"));

@@ -21,6 +21,7 @@ const CAPTURE_LEAD_S: f64 = 5.0;
 fn frame(number: u64, timestamp: f64) -> Frame {
     Frame {
         frame: number,
+        face_id: 0,
         timestamp,
         confidence: 0.97,
         success: true,

@@ -12,6 +12,7 @@ use empathic::reactions::openface::{CsvWriter, Frame};
 fn frame(number: u64, success: bool) -> Frame {
     Frame {
         frame: number,
+        face_id: 0,
         timestamp: number as f64 / 30.0,
         confidence: 0.95,
         success,

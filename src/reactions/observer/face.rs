@@ -214,6 +214,7 @@ impl Face {
         }
         Frame {
             frame: 0,
+            face_id: 0,
             timestamp: t,
             confidence: (0.93 + 0.02 * normal(rng)).clamp(0.8, 0.98),
             success: true,
