@@ -74,6 +74,22 @@ impl ThemeArgs {
     }
 }
 
+/// Refuses to open a terminal view without a terminal (under a script, cron or a pipe),
+/// before anything is created; `instead` says how to run without one, where there is a
+/// way.
+fn require_terminal(instead: Option<&str>) -> Result<()> {
+    use std::io::IsTerminal as _;
+    let input = std::io::stdin().is_terminal()
+        || std::fs::OpenOptions::new().read(true).write(true).open("/dev/tty").is_ok();
+    if input && std::io::stdout().is_terminal() {
+        return Ok(());
+    }
+    match instead {
+        Some(instead) => anyhow::bail!("needs a terminal; use {instead}"),
+        None => anyhow::bail!("needs a terminal (standard output is not one)"),
+    }
+}
+
 /// Reads the rows of one face of an OpenFace CSV for a command, warning about a torn last
 /// line and the rows of other faces left out; a Robotaxi `.record` given instead is
 /// named for what it is.

@@ -41,6 +41,7 @@ pub fn start() -> Result<App> {
 
 /// Runs the application on `view` until the person leaves; returns its final state.
 pub fn open(mut app: App, view: ViewId, theme: Theme) -> Result<App> {
+    super::require_terminal(None)?;
     app.update(Action::ShowView(view));
     let mut screen = AppScreen { app, theme };
     terminal::run(&mut screen).context("running the terminal application")?;

@@ -277,6 +277,10 @@ struct RecordReactions {
     /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
     #[arg(long, value_name = "FILE.csv", conflicts_with = "stdin")]
     follow: Option<PathBuf>,
+    /// With --follow: record even though the file does not exist yet (OpenFace is
+    /// about to create it); without it, a missing file is an error.
+    #[arg(long, requires = "follow")]
+    wait_for_file: bool,
     /// Read OpenFace lines from standard input.
     #[arg(long)]
     stdin: bool,
@@ -311,6 +315,18 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         "--tail must be between 0 and 600 seconds (got {})",
         args.tail
     );
+    if let Some(path) = &args.reactions.follow {
+        if !args.reactions.wait_for_file && !path.exists() {
+            bail!(
+                "--follow {}: the file does not exist; start OpenFace first (FeatureExtraction \
+                 -device 0 -of FILE), or give --wait-for-file to wait for it",
+                path.display()
+            );
+        }
+    }
+    if !args.headless {
+        super::require_terminal(Some("--headless"))?;
+    }
     // The flag is registered before the session starts, so no signal is missed; in the
     // terminal view, the event loop registers its own and stops on the same signals.
     let stop = Arc::new(AtomicBool::new(false));
@@ -320,11 +336,16 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("installing the signal handlers")?;
     }
-    let saved = match &args.episode.trajectory {
+    let (saved, frames) = match &args.episode.trajectory {
         Some(file) => record_trajectory(args, file, &stop, theme)?,
         None => record_episode(args, &stop, theme)?,
     };
     say(&saved);
+    if frames == 0 {
+        say("NO REACTIONS: not one reaction frame arrived, so this session is not usable for \
+             training (check that the reaction source was running)");
+        return Ok(ExitCode::from(1));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -344,8 +365,13 @@ fn starting(args: &RecordArgs) -> String {
     format!("starting a session in {}", args.out.display())
 }
 
-/// Records a Robotaxi episode; returns the line saying what was saved.
-fn record_episode(args: &RecordArgs, stop: &AtomicBool, theme: &ThemeArgs) -> Result<String> {
+/// Records a Robotaxi episode; returns the line saying what was saved, and the reaction
+/// frames recorded.
+fn record_episode(
+    args: &RecordArgs,
+    stop: &AtomicBool,
+    theme: &ThemeArgs,
+) -> Result<(String, u64)> {
     let episode = if let Some(path) = &args.episode.record {
         ShownEpisode::load(path)?
     } else {
@@ -369,16 +395,17 @@ fn record_episode(args: &RecordArgs, stop: &AtomicBool, theme: &ThemeArgs) -> Re
     let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
     let finished = live.finish(reason)?;
     outcome.context("running the terminal view")?;
-    Ok(saved_line(&finished))
+    Ok((saved_line(&finished), finished.frames))
 }
 
-/// Records a robot trajectory; returns the line saying what was saved.
+/// Records a robot trajectory; returns the line saying what was saved, and the reaction
+/// frames recorded.
 fn record_trajectory(
     args: &RecordArgs,
     file: &Path,
     stop: &AtomicBool,
     theme: &ThemeArgs,
-) -> Result<String> {
+) -> Result<(String, u64)> {
     let (trajectory, table) = super::sorting::load_checked(file, args.episode.table.as_deref())?;
     let setup = TrajectorySetup {
         sessions_dir: args.out.clone(),
@@ -397,14 +424,15 @@ fn record_trajectory(
     let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
     let finished = live.finish(reason)?;
     outcome.context("running the terminal view")?;
-    Ok(format!(
+    let line = format!(
         "saved {}: {}, {} samples, return {:+}, {} reaction frames",
         finished.dir.display(),
         finished.status.name(),
         finished.samples,
         finished.total,
         finished.frames
-    ))
+    );
+    Ok((line, finished.frames))
 }
 
 /// A session shown to its end (or stopped), why it ended, and how the terminal view

@@ -90,6 +90,7 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     );
     let protocol = Protocol::read(&args.study)?;
     crate::session::name::check("participant", &args.participant)?;
+    super::require_terminal(None)?;
     std::fs::create_dir_all(&args.sessions)
         .with_context(|| format!("creating the sessions folder {}", args.sessions.display()))?;
     let progress_path = Progress::path(&args.sessions, &args.participant);

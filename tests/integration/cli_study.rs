@@ -33,3 +33,42 @@ fn a_bad_participant_id_is_refused() {
     assert_eq!(output.status.code(), Some(2));
     assert!(support::stderr(&output).contains("participant"), "{}", support::stderr(&output));
 }
+
+/// The test harness captures standard output: no terminal, as under a script or cron.
+#[test]
+fn without_a_terminal_the_views_say_so_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("study.toml");
+    std::fs::write(&study, "[[episode]]\nagent = \"mixed\"\n").unwrap();
+    let sessions = dir.path().join("sessions");
+    let sessions_arg = sessions.to_str().unwrap();
+    let record = support::reference("recordings/episode_2.record");
+    let runs: [(&[&str], &str); 4] = [
+        (
+            &[
+                "study",
+                "run",
+                study.to_str().unwrap(),
+                "--participant",
+                "p1",
+                "--sessions",
+                sessions_arg,
+            ],
+            "needs a terminal",
+        ),
+        (
+            &["record", "--participant", "p1", "--out", sessions_arg],
+            "needs a terminal; use --headless",
+        ),
+        (&["robotaxi", "replay", record.to_str().unwrap()], "needs a terminal"),
+        (&[], "needs a terminal"),
+    ];
+    for (args, expected) in runs {
+        let output = support::empathic(args);
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
+        let stderr = support::stderr(&output);
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+        assert!(!stderr.contains("os error 6"), "{args:?}: {stderr}");
+        assert!(!sessions.exists(), "{args:?}: nothing is written");
+    }
+}

@@ -309,3 +309,26 @@ fn names_are_checked_and_sessions_never_overwritten() {
     ]);
     assert!(stderr(&output).contains("bad session name \"x/y\""), "{}", stderr(&output));
 }
+
+#[test]
+fn following_a_missing_file_is_an_error_unless_waiting_and_no_frames_is_said_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sessions");
+    let missing = dir.path().join("nosuch.csv");
+    let mut args = vec!["record", "--headless", "--participant", "p1", "--steps", "3"];
+    args.extend(["--pace", "50", "--tail", "0", "--out", out.to_str().unwrap()]);
+    args.extend(["--follow", missing.to_str().unwrap()]);
+    let output = empathic(&args);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("nosuch.csv: the file does not exist; start OpenFace first"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!out.exists(), "nothing is recorded");
+    args.push("--wait-for-file");
+    let output = empathic(&args);
+    assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
+    let text = support::stdout(&output);
+    assert!(text.contains("0 reaction frames") && text.contains("NO REACTIONS"), "{text}");
+}
