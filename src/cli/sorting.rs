@@ -131,12 +131,12 @@ fn check(args: &CheckArgs) -> ExitCode {
                 let events = trajectory.events(&table);
                 let changes = events.iter().filter(|(_, e)| *e == RobotEvent::ChangesPlan).count();
                 println!(
-                    "{}: {} samples, {:.2} s, return {:+}, {} plan changes",
+                    "{}: {} samples, {:.2} s, return {:+}, {changes} plan {}",
                     file.display(),
                     trajectory.samples.len(),
                     trajectory.duration_s(),
                     trajectory.total_return(),
-                    changes
+                    if changes == 1 { "change" } else { "changes" }
                 );
             }
             Err(error) => {

@@ -2,11 +2,20 @@
 
 use crate::support;
 
+use std::path::{Path, PathBuf};
+
+/// A study file in `dir` holding `toml`.
+fn study_file(dir: &Path, toml: &str) -> PathBuf {
+    let study = dir.join("study.toml");
+    std::fs::write(&study, toml).unwrap();
+    study
+}
+
 #[test]
 fn a_bad_study_file_is_refused_naming_the_file_and_field() {
     let dir = tempfile::tempdir().unwrap();
-    let study = dir.path().join("study.toml");
-    std::fs::write(&study, "[payout]\nlease_cost = -4\n[[episode]]\nagent = \"mixed\"\n").unwrap();
+    let study =
+        study_file(dir.path(), "[payout]\nlease_cost = -4\n[[episode]]\nagent = \"mixed\"\n");
     let sessions = dir.path().join("sessions");
     let output = support::empathic(&[
         "study",
@@ -26,8 +35,7 @@ fn a_bad_study_file_is_refused_naming_the_file_and_field() {
 #[test]
 fn a_bad_participant_id_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let study = dir.path().join("study.toml");
-    std::fs::write(&study, "[[episode]]\nagent = \"mixed\"\n").unwrap();
+    let study = study_file(dir.path(), "[[episode]]\nagent = \"mixed\"\n");
     let output =
         support::empathic(&["study", "run", study.to_str().unwrap(), "--participant", "../p1"]);
     assert_eq!(output.status.code(), Some(2));
@@ -38,8 +46,7 @@ fn a_bad_participant_id_is_refused() {
 #[test]
 fn without_a_terminal_the_views_say_so_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let study = dir.path().join("study.toml");
-    std::fs::write(&study, "[[episode]]\nagent = \"mixed\"\n").unwrap();
+    let study = study_file(dir.path(), "[[episode]]\nagent = \"mixed\"\n");
     let sessions = dir.path().join("sessions");
     let sessions_arg = sessions.to_str().unwrap();
     let record = support::reference("recordings/episode_2.record");
