@@ -4,6 +4,12 @@ use crate::support;
 
 use std::path::{Path, PathBuf};
 
+/// `study run STUDY --participant p1 --sessions SESSIONS`.
+fn run_p1<'a>(study: &'a Path, sessions: &'a Path) -> [&'a str; 7] {
+    let (study, sessions) = (study.to_str().unwrap(), sessions.to_str().unwrap());
+    ["study", "run", study, "--participant", "p1", "--sessions", sessions]
+}
+
 /// A study file in `dir` holding `toml`.
 fn study_file(dir: &Path, toml: &str) -> PathBuf {
     let study = dir.join("study.toml");
@@ -17,15 +23,7 @@ fn a_bad_study_file_is_refused_naming_the_file_and_field() {
     let study =
         study_file(dir.path(), "[payout]\nlease_cost = -4\n[[episode]]\nagent = \"mixed\"\n");
     let sessions = dir.path().join("sessions");
-    let output = support::empathic(&[
-        "study",
-        "run",
-        study.to_str().unwrap(),
-        "--participant",
-        "p1",
-        "--sessions",
-        sessions.to_str().unwrap(),
-    ]);
+    let output = support::empathic(&run_p1(&study, &sessions));
     assert_eq!(output.status.code(), Some(2));
     let stderr = support::stderr(&output);
     assert!(stderr.contains("study.toml") && stderr.contains("payout.lease_cost = -4"), "{stderr}");
@@ -51,18 +49,7 @@ fn without_a_terminal_the_views_say_so_and_write_nothing() {
     let sessions_arg = sessions.to_str().unwrap();
     let record = support::reference("recordings/episode_2.record");
     let runs: [(&[&str], &str); 4] = [
-        (
-            &[
-                "study",
-                "run",
-                study.to_str().unwrap(),
-                "--participant",
-                "p1",
-                "--sessions",
-                sessions_arg,
-            ],
-            "needs a terminal",
-        ),
+        (&run_p1(&study, &sessions), "needs a terminal"),
         (
             &["record", "--participant", "p1", "--out", sessions_arg],
             "needs a terminal; use --headless",
