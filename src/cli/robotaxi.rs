@@ -14,6 +14,9 @@ use crate::app::drive::DriveState;
 use crate::app::replay::ReplayState;
 use crate::app::view::{View as _, ViewId};
 use crate::robotaxi::episode::{self, Summary};
+use crate::robotaxi::study_agent::{
+    NoPolicy, Reproduction, STUDY_EPISODES, StudyAgentCheck, study_episodes,
+};
 use crate::robotaxi::verify::{self, Report};
 use crate::robotaxi::{
     Agent, Env, EpisodeConfig, MixedAgent, PseudoOptimalAgent, RandomAgent, Recording,
@@ -62,9 +65,21 @@ struct VerifyArgs {
     /// Reward settings: inferred from each file (a +2 reward or 400 steps mark the pilot).
     #[arg(long, value_enum, default_value_t = RewardsChoice::Auto)]
     rewards: RewardsChoice,
+    /// Also feed the files, in the order given, to one study agent (its planners
+    /// persisting from file to file) and count the recorded moves that the policy named
+    /// by each step's `Agent:` reproduces.
+    #[arg(long, value_enum)]
+    agent: Option<CheckedAgent>,
     /// One JSON object per file and a total, instead of text.
     #[arg(long)]
     json: bool,
+}
+
+/// An agent whose recorded moves `verify` can check.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum CheckedAgent {
+    /// The study agent, as it ran.
+    Mixed,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -78,7 +93,7 @@ enum RewardsChoice {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AgentChoice {
-    /// The study agent: a pseudo-optimal policy re-picked at pickups and with p = 0.1.
+    /// The study agent: three pseudo-optimal policies, switching with p = 0.1.
     Mixed,
     /// Always go for passengers.
     Passenger,
@@ -107,9 +122,13 @@ struct EpisodeSource {
 struct RunArgs {
     #[command(flatten)]
     source: EpisodeSource,
-    /// How many episodes to play.
-    #[arg(long, default_value_t = 1)]
-    episodes: u32,
+    /// How many episodes one agent plays, in a row [default: 1, or 50 with --study].
+    #[arg(long)]
+    episodes: Option<u32>,
+    /// The authors' study run, draw for draw from their seed: its first 50 episodes are
+    /// the study's recordings (with --export-record: `episode_<i>.record`).
+    #[arg(long, conflicts_with_all = ["seed", "pilot"])]
+    study: bool,
     /// Write each episode as `<agent>-seed<S>-<i>.record` into this folder.
     #[arg(long, value_name = "DIR")]
     export_record: Option<PathBuf>,
@@ -163,12 +182,19 @@ struct FileReport<'a> {
     error: Option<String>,
     transitions: usize,
     violations: &'a [verify::Violation],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    agent: Option<Result<&'a Reproduction, String>>,
 }
+
+/// Misses shown per file.
+const MISSES_SHOWN: usize = 5;
 
 fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
     let (mut transitions, mut violations, mut unreadable) = (0, 0, 0);
+    let (mut moves, mut reproduced) = (0, 0);
+    let mut study_agent = args.agent.map(|CheckedAgent::Mixed| StudyAgentCheck::new());
     for path in &args.files {
-        let (report, error) = match Recording::read(path) {
+        let (report, agent, error) = match Recording::read(path) {
             Ok(recording) => {
                 let config = match args.rewards {
                     RewardsChoice::Auto => recording.episode_config(),
@@ -179,38 +205,70 @@ fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
                         EpisodeConfig { steps: recording.step_limit, ..EpisodeConfig::PILOT }
                     }
                 };
-                (verify::verify(&recording, config), None)
+                let agent = study_agent.as_mut().map(|check| check.check(&recording));
+                (verify::verify(&recording, config), agent, None)
             }
-            Err(e) => (Report::default(), Some(e.to_string())),
+            Err(e) => (Report::default(), None, Some(e.to_string())),
         };
         transitions += report.transitions;
         violations += report.violations.len();
         unreadable += usize::from(error.is_some());
+        if let Some(Ok(agent)) = &agent {
+            moves += agent.moves;
+            reproduced += agent.reproduced;
+        }
+        // A file the agent cannot follow counts all its moves as not reproduced.
+        if let Some(Err(_)) = &agent {
+            moves += report.transitions;
+        }
+        let agent = agent.map(|result| {
+            result.map(|r| Reproduction {
+                misses: r.misses.into_iter().take(MISSES_SHOWN).collect(),
+                ..r
+            })
+        });
         if args.json {
             let line = FileReport {
                 file: path,
                 error,
                 transitions: report.transitions,
                 violations: &report.violations,
+                agent: agent.as_ref().map(|r| r.as_ref().map_err(ToString::to_string)),
             };
             println!("{}", serde_json::to_string(&line)?);
         } else {
-            print!("{}", verify_text(path, &report, error.as_deref()));
+            print!("{}", verify_text(path, &report, agent.as_ref(), error.as_deref()));
         }
     }
     let files = args.files.len();
+    let agent_total = study_agent.is_some().then_some(AgentTotal { moves, reproduced });
     if args.json {
-        let total = serde_json::json!({"total": {"files": files, "unreadable": unreadable, "transitions": transitions, "violations": violations}});
+        let total = serde_json::json!({"total": {"files": files, "unreadable": unreadable, "transitions": transitions, "violations": violations, "agent": agent_total}});
         println!("{total}");
     } else {
         println!(
             "total: {files} files, {transitions} transitions, {violations} violations, {unreadable} unreadable"
         );
+        if let Some(AgentTotal { moves, reproduced }) = agent_total {
+            println!("study agent: reproduced {reproduced} of {moves} recorded moves");
+        }
     }
-    Ok(if violations + unreadable == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    let missed = moves - reproduced;
+    Ok(if violations + unreadable + missed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-fn verify_text(path: &Path, report: &Report, error: Option<&str>) -> String {
+#[derive(Serialize)]
+struct AgentTotal {
+    moves: usize,
+    reproduced: usize,
+}
+
+fn verify_text(
+    path: &Path,
+    report: &Report,
+    agent: Option<&Result<Reproduction, NoPolicy>>,
+    error: Option<&str>,
+) -> String {
     let mut out = String::new();
     if let Some(error) = error {
         let _ = writeln!(out, "{}: unreadable: {error}", path.display());
@@ -225,6 +283,27 @@ fn verify_text(path: &Path, report: &Report, error: Option<&str>) -> String {
     );
     for violation in &report.violations {
         let _ = writeln!(out, "  {violation}");
+    }
+    match agent {
+        Some(Ok(agent)) => {
+            let _ = writeln!(
+                out,
+                "  study agent: reproduced {} of {} moves",
+                agent.reproduced, agent.moves
+            );
+            for miss in &agent.misses {
+                let [keep, left, right] = miss.q;
+                let _ = writeln!(
+                    out,
+                    "  step {} (line {}): policy {} chose {:?} (Q keep {keep:.3}, left {left:.3}, right {right:.3}), the recording moved as {:?}",
+                    miss.step, miss.line, miss.policy, miss.chosen, miss.recorded
+                );
+            }
+        }
+        Some(Err(e)) => {
+            let _ = writeln!(out, "  study agent: cannot follow this file: {e}");
+        }
+        None => {}
     }
     out
 }
@@ -250,6 +329,19 @@ fn play_one(source: &EpisodeSource, index: u64) -> Recording {
     episode::play(env, agent)
 }
 
+/// `count` episodes played in a row by one agent: episode `i` on the environment stream
+/// of index `i`, the agent drawing from the stream of episode 0 throughout.
+fn play_run(source: &EpisodeSource, count: u32) -> Vec<Recording> {
+    let (_, agent_rng) = episode::seeded_rngs(source.seed, 0);
+    let mut agent = agent_for(source.agent, agent_rng);
+    (0..u64::from(count))
+        .map(|index| {
+            let (env_rng, _) = episode::seeded_rngs(source.seed, index);
+            episode::play(Env::new(config_for(source), env_rng), &mut agent)
+        })
+        .collect()
+}
+
 #[derive(Serialize)]
 struct EpisodeLine {
     episode: u32,
@@ -265,11 +357,18 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
     if let Some(dir) = &args.export_record {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
+    if args.study && args.source.agent != AgentChoice::Mixed {
+        bail!("--study replays the study agent: use it with --agent mixed");
+    }
     let rewards = config_for(&args.source).rewards;
+    let recordings = if args.study {
+        study_episodes(args.episodes.map_or(STUDY_EPISODES, |n| n as usize))
+    } else {
+        play_run(&args.source, args.episodes.unwrap_or(1))
+    };
     let mut totals = Vec::new();
     let mut pickups = [0; 3];
-    for index in 0..args.episodes {
-        let recording = play_one(&args.source, u64::from(index));
+    for (index, recording) in (0u32..).zip(recordings) {
         let summary = Summary::of(&recording, rewards);
         let file = match &args.export_record {
             Some(dir) => {
@@ -278,7 +377,12 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
                     .agent
                     .to_possible_value()
                     .map_or_else(String::new, |v| v.get_name().to_owned());
-                let path = dir.join(format!("{agent}-seed{}-{index:03}.record", args.source.seed));
+                let name = if args.study {
+                    format!("episode_{index}.record")
+                } else {
+                    format!("{agent}-seed{}-{index:03}.record", args.source.seed)
+                };
+                let path = dir.join(name);
                 write_new_file(&path, recording.to_legacy_text().as_bytes())?;
                 Some(path)
             }
