@@ -19,7 +19,8 @@ use crate::robotaxi::study_agent::{
 };
 use crate::robotaxi::verify::{self, Report};
 use crate::robotaxi::{
-    Agent, Env, EpisodeConfig, MixedAgent, PseudoOptimalAgent, RandomAgent, Recording,
+    Agent, Env, EpisodeConfig, MixedAgent, ObjectKind, PseudoOptimalAgent, RandomAgent, Recording,
+    RewardConfig,
 };
 use crate::ui::episode::EpisodeView;
 
@@ -62,9 +63,11 @@ struct VerifyArgs {
     /// Legacy `.record` files.
     #[arg(required = true)]
     files: Vec<PathBuf>,
-    /// Reward settings: inferred from each file (a +2 reward or 400 steps mark the pilot).
-    #[arg(long, value_enum, default_value_t = RewardsChoice::Auto)]
-    rewards: RewardsChoice,
+    /// The reward table, e.g. `passenger=6,roadblock=-1,parked-car=-5` (or `study`,
+    /// `pilot`); types not given are read from each file: what the steps entering
+    /// them pay.
+    #[arg(long, value_name = "TABLE", value_parser = parse_rewards)]
+    rewards: Option<RewardOverride>,
     /// Also feed the files, in the order given, to one study agent (its planners
     /// persisting from file to file) and count the recorded moves that the policy named
     /// by each step's `Agent:` reproduces.
@@ -82,11 +85,81 @@ enum CheckedAgent {
     Mixed,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum RewardsChoice {
-    Auto,
-    Study,
-    Pilot,
+/// Rewards given on the command line, per type ([`ObjectKind::index`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct RewardOverride([Option<i32>; 3]);
+
+fn parse_rewards(text: &str) -> Result<RewardOverride, String> {
+    let whole = |r: RewardConfig| RewardOverride(ObjectKind::ALL.map(|k| Some(r.reward(k))));
+    match text {
+        "study" => return Ok(whole(RewardConfig::STUDY)),
+        "pilot" => return Ok(whole(RewardConfig::PILOT)),
+        _ => {}
+    }
+    let mut table = [None; 3];
+    for entry in text.split(',') {
+        let expected = "TYPE=VALUE with TYPE passenger, roadblock or parked-car, e.g. passenger=6";
+        let (name, value) =
+            entry.split_once('=').ok_or_else(|| format!("{entry:?} is not {expected}"))?;
+        let kind = ObjectKind::ALL
+            .into_iter()
+            .find(|k| k.name().replace(' ', "-") == name.trim())
+            .ok_or_else(|| format!("{name:?} is not an object type; expected {expected}"))?;
+        let value = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("{value:?} for {name} is not a whole number"))?;
+        table[kind.index()] = Some(value);
+    }
+    Ok(RewardOverride(table))
+}
+
+/// The reward table used for a file and where each value came from.
+#[derive(Debug, Clone, Serialize)]
+struct RewardsUsed {
+    passenger: i32,
+    roadblock: i32,
+    parked_car: i32,
+    /// Per type: `option`, `file line N`, or `study value (never entered)`.
+    source: [String; 3],
+}
+
+impl RewardsUsed {
+    fn new(recording: &Recording, given: Option<RewardOverride>) -> Self {
+        let read = recording.rewards_read();
+        let given = given.map_or([None; 3], |g| g.0);
+        let value = |kind: ObjectKind| given[kind.index()].unwrap_or(read.rewards.reward(kind));
+        let source =
+            ObjectKind::ALL.map(|kind| match (given[kind.index()], read.read_at[kind.index()]) {
+                (Some(_), _) => "option".to_owned(),
+                (None, Some(line)) => format!("file line {line}"),
+                (None, None) => "study value (never entered)".to_owned(),
+            });
+        Self {
+            passenger: value(ObjectKind::Passenger),
+            roadblock: value(ObjectKind::Roadblock),
+            parked_car: value(ObjectKind::ParkedCar),
+            source,
+        }
+    }
+
+    fn config(&self) -> RewardConfig {
+        RewardConfig {
+            passenger: self.passenger,
+            roadblock: self.roadblock,
+            parked_car: self.parked_car,
+        }
+    }
+
+    /// `passenger +6 (file line 120), roadblock -1 (option), ...`.
+    fn describe(&self) -> String {
+        let rewards = self.config();
+        ObjectKind::ALL
+            .map(|kind| {
+                format!("{kind} {:+} ({})", rewards.reward(kind), self.source[kind.index()])
+            })
+            .join(", ")
+    }
 }
 
 /// Which agent drives.
@@ -181,6 +254,8 @@ struct FileReport<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
     transitions: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rewards: Option<&'a RewardsUsed>,
     violations: &'a [verify::Violation],
     #[serde(skip_serializing_if = "Option::is_none")]
     agent: Option<Result<&'a Reproduction, String>>,
@@ -194,21 +269,15 @@ fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
     let (mut moves, mut reproduced) = (0, 0);
     let mut study_agent = args.agent.map(|CheckedAgent::Mixed| StudyAgentCheck::new());
     for path in &args.files {
-        let (report, agent, error) = match Recording::read(path) {
+        let (report, rewards, agent, error) = match Recording::read(path) {
             Ok(recording) => {
-                let config = match args.rewards {
-                    RewardsChoice::Auto => recording.episode_config(),
-                    RewardsChoice::Study => {
-                        EpisodeConfig { steps: recording.step_limit, ..EpisodeConfig::STUDY }
-                    }
-                    RewardsChoice::Pilot => {
-                        EpisodeConfig { steps: recording.step_limit, ..EpisodeConfig::PILOT }
-                    }
-                };
+                let rewards = RewardsUsed::new(&recording, args.rewards);
+                let config =
+                    EpisodeConfig { steps: recording.step_limit, rewards: rewards.config() };
                 let agent = study_agent.as_mut().map(|check| check.check(&recording));
-                (verify::verify(&recording, config), agent, None)
+                (verify::verify(&recording, config), Some(rewards), agent, None)
             }
-            Err(e) => (Report::default(), None, Some(e.to_string())),
+            Err(e) => (Report::default(), None, None, Some(e.to_string())),
         };
         transitions += report.transitions;
         violations += report.violations.len();
@@ -232,12 +301,16 @@ fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
                 file: path,
                 error,
                 transitions: report.transitions,
+                rewards: rewards.as_ref(),
                 violations: &report.violations,
                 agent: agent.as_ref().map(|r| r.as_ref().map_err(ToString::to_string)),
             };
             println!("{}", serde_json::to_string(&line)?);
         } else {
-            print!("{}", verify_text(path, &report, agent.as_ref(), error.as_deref()));
+            print!(
+                "{}",
+                verify_text(path, &report, rewards.as_ref(), agent.as_ref(), error.as_deref())
+            );
         }
     }
     let files = args.files.len();
@@ -266,6 +339,7 @@ struct AgentTotal {
 fn verify_text(
     path: &Path,
     report: &Report,
+    rewards: Option<&RewardsUsed>,
     agent: Option<&Result<Reproduction, NoPolicy>>,
     error: Option<&str>,
 ) -> String {
@@ -281,6 +355,9 @@ fn verify_text(
         report.transitions,
         report.violations.len()
     );
+    if let Some(rewards) = rewards {
+        let _ = writeln!(out, "  rewards: {}", rewards.describe());
+    }
     for violation in &report.violations {
         let _ = writeln!(out, "  {violation}");
     }

@@ -501,6 +501,9 @@ mod tests {
             self.1.push(Some(outcome.action));
             self.0.observe(outcome);
         }
+        fn begin_episode(&mut self) {
+            self.0.begin_episode();
+        }
         fn policy(&self) -> Option<u8> {
             self.0.policy()
         }

@@ -281,6 +281,7 @@ impl Session {
                 StudyAgent::ParkedCar => Behaviour::Fixed { policy: 2 },
                 StudyAgent::Random => Behaviour::Random,
             }),
+            EpisodeOrigin::StudyRun { .. } => Ok(Behaviour::Mixed),
             EpisodeOrigin::Recorded { .. } if self.steps.iter().all(|s| s.policy.is_some()) => {
                 Ok(Behaviour::Mixed)
             }

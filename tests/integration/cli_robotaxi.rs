@@ -1,5 +1,7 @@
 //! `empathic robotaxi` as a user runs it.
 
+use empathic::robotaxi::Recording;
+
 use crate::support;
 
 use support::{empathic, stdout};
@@ -32,7 +34,8 @@ fn verify_reports_the_step_of_a_corrupted_copy_and_fails() {
     let output = empathic(&["robotaxi", "verify", path.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(1));
     let text = stdout(&output);
-    assert!(text.contains("4 violations"), "{text}");
+    assert!(text.contains("5 violations"), "{text}");
+    assert!(text.contains("entering a passenger pays 6 at line 332 but -5 at line 197"), "{text}");
     assert!(text.contains("sum_episode_rewards is -3, the steps give -14"), "{text}");
     assert!(
         text.contains("step 13 (line 197): the reward is -5 but entering (3, 5) pays 6"),
@@ -123,4 +126,46 @@ fn replay_renders_a_step_as_text() {
 fn help_is_stable() {
     insta::assert_snapshot!(stdout(&empathic(&["robotaxi", "--help"])));
     insta::assert_snapshot!(stdout(&empathic(&["robotaxi", "run", "--help"])));
+}
+
+#[test]
+fn one_mixed_agent_over_many_episodes_switches_one_step_in_ten_and_its_episodes_verify() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let output = empathic(&[
+        "robotaxi",
+        "run",
+        "--agent",
+        "mixed",
+        "--seed",
+        "11",
+        "--episodes",
+        "25",
+        "--export-record",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", support::stderr(&output));
+    let mut files: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().path().display().to_string()).collect();
+    files.sort();
+    assert_eq!(files.len(), 25);
+    let (mut changes, mut steps) = (0usize, 0usize);
+    for file in &files {
+        let recording = Recording::read(std::path::Path::new(file)).unwrap();
+        assert_eq!(recording.steps[0].policy, Some(0), "the initial block says Agent:0");
+        // From step 2 on: the initial block's label is not the active policy.
+        for pair in recording.steps[1..].windows(2) {
+            changes += usize::from(pair[0].policy != pair[1].policy);
+            steps += 1;
+        }
+    }
+    // Binomial(4975, 0.1): standard deviation 0.0043; allow four.
+    let rate = changes as f64 / steps as f64;
+    assert!((rate - 0.1).abs() < 0.017, "policy changes at {rate:.4} of {steps} steps");
+    let mut args = vec!["robotaxi", "verify", "--agent", "mixed"];
+    args.extend(files.iter().map(String::as_str));
+    let verified = empathic(&args);
+    let text = stdout(&verified);
+    assert!(verified.status.success(), "{text}");
+    assert!(text.ends_with("study agent: reproduced 5000 of 5000 recorded moves\n"), "{text}");
 }

@@ -24,6 +24,7 @@ mod mapping_statistics;
 mod mapping_training;
 mod observer_information;
 mod openface_variants;
+mod recording_variants;
 mod reference_recordings;
 mod replay_view;
 mod robotaxi_properties;

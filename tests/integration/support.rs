@@ -35,6 +35,15 @@ pub fn empathic(args: &[&str]) -> std::process::Output {
         .expect("the binary runs")
 }
 
+/// Runs the built binary with `args` in the folder `dir`.
+pub fn empathic_in(dir: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_empathic"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
 /// A finished command's standard output as text.
 pub fn stdout(output: &std::process::Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
