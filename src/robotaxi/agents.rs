@@ -32,41 +32,31 @@ pub trait Agent {
     }
 }
 
-impl<T: Agent + ?Sized> Agent for Box<T> {
-    fn act(&mut self, field: &Field) -> Action {
-        (**self).act(field)
-    }
+/// Agents behind a box or a borrow drive as the agent itself (one agent can so play a
+/// whole run of episodes).
+macro_rules! forward_agent {
+    ($($wrapper:ty),*) => {$(
+        impl<T: Agent + ?Sized> Agent for $wrapper {
+            fn act(&mut self, field: &Field) -> Action {
+                (**self).act(field)
+            }
 
-    fn observe(&mut self, outcome: &StepOutcome) {
-        (**self).observe(outcome);
-    }
+            fn observe(&mut self, outcome: &StepOutcome) {
+                (**self).observe(outcome);
+            }
 
-    fn begin_episode(&mut self) {
-        (**self).begin_episode();
-    }
+            fn begin_episode(&mut self) {
+                (**self).begin_episode();
+            }
 
-    fn policy(&self) -> Option<u8> {
-        (**self).policy()
-    }
+            fn policy(&self) -> Option<u8> {
+                (**self).policy()
+            }
+        }
+    )*};
 }
 
-impl<T: Agent + ?Sized> Agent for &mut T {
-    fn act(&mut self, field: &Field) -> Action {
-        (**self).act(field)
-    }
-
-    fn observe(&mut self, outcome: &StepOutcome) {
-        (**self).observe(outcome);
-    }
-
-    fn begin_episode(&mut self) {
-        (**self).begin_episode();
-    }
-
-    fn policy(&self) -> Option<u8> {
-        (**self).policy()
-    }
-}
+forward_agent!(Box<T>, &mut T);
 
 /// The draws of the study agent, from whichever stream drives it.
 pub trait StudyRandom {
