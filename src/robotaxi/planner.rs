@@ -280,6 +280,27 @@ mod tests {
     }
 
     #[test]
+    fn the_study_agents_planner_ignores_pickups_but_not_respawns() {
+        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
+        let mut field = field_with(bus, &[(3, 3, ObjectKind::Passenger)]);
+        let mut planner =
+            Planner::with_replanning(RewardMapping::PSEUDO_OPTIMAL[0], Replanning::AsTheStudyAgent);
+        planner.update(&field);
+        assert!(planner.last_sweeps() > 0);
+        // The bus takes the passenger: the only change is under its head.
+        field.set_bus(Bus { head: Point::new(3, 3), heading: Heading::North });
+        field.set_object(Point::new(3, 3), None);
+        planner.update(&field);
+        assert_eq!(planner.last_sweeps(), 0, "a pickup is no reason to re-solve");
+        field.set_bus(Bus { head: Point::new(3, 2), heading: Heading::North });
+        planner.update(&field);
+        assert_eq!(planner.last_sweeps(), 0, "the cells the bus left are body or were head");
+        field.set_object(Point::new(6, 6), Some(ObjectKind::Passenger));
+        planner.update(&field);
+        assert!(planner.last_sweeps() > 0, "a respawn is");
+    }
+
+    #[test]
     fn favourites_follow_the_mapping() {
         let favourites = RewardMapping::PSEUDO_OPTIMAL.map(RewardMapping::favourite);
         assert_eq!(
