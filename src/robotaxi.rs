@@ -8,10 +8,6 @@
 //! - [`record`]: the legacy format, read and written.
 //! - [`verify`]: checks a recording transition by transition against the rules.
 //! - [`episode`]: playing agents in the environment, and episodes as observer timelines.
-//! - [`python`]: the authors' Python randomness (MT19937 `random`, CPython 3.6 set
-//!   order), to regenerate their study run.
-//! - [`study_agent`]: the study's run regenerated from the authors' seed, and recordings
-//!   checked move by move against the study agent.
 //! - [`statistics`]: per-step task statistics of a recorded episode (`Q*`, optimality,
 //!   `Q^pi_b`, advantages, surprise) by Monte Carlo rollouts.
 
@@ -20,10 +16,8 @@ pub mod dynamics;
 pub mod episode;
 pub mod field;
 pub mod planner;
-pub mod python;
 pub mod record;
 pub mod statistics;
-pub mod study_agent;
 pub mod verify;
 
 pub use agents::{

@@ -14,13 +14,9 @@ use crate::app::drive::DriveState;
 use crate::app::replay::ReplayState;
 use crate::app::view::{View as _, ViewId};
 use crate::robotaxi::episode::{self, Summary};
-use crate::robotaxi::study_agent::{
-    NoPolicy, Reproduction, STUDY_EPISODES, StudyAgentCheck, study_episodes,
-};
 use crate::robotaxi::verify::{self, Report};
 use crate::robotaxi::{
-    Agent, Env, EpisodeConfig, MixedAgent, ObjectKind, PseudoOptimalAgent, RandomAgent, Recording,
-    RewardConfig,
+    Agent, Env, EpisodeConfig, MixedAgent, PseudoOptimalAgent, RandomAgent, Recording,
 };
 use crate::ui::episode::EpisodeView;
 
@@ -63,110 +59,26 @@ struct VerifyArgs {
     /// Legacy `.record` files.
     #[arg(required = true)]
     files: Vec<PathBuf>,
-    /// The reward table, e.g. `passenger=6,roadblock=-1,parked-car=-5` (or `study`,
-    /// `pilot`); types not given are read from each file: what the steps entering
-    /// them pay.
-    #[arg(long, value_name = "TABLE", value_parser = parse_rewards)]
-    rewards: Option<RewardOverride>,
-    /// Also feed the files, in the order given, to one study agent (its planners
-    /// persisting from file to file) and count the recorded moves that the policy named
-    /// by each step's `Agent:` reproduces.
-    #[arg(long, value_enum)]
-    agent: Option<CheckedAgent>,
+    /// Reward settings: inferred from each file (a +2 reward or 400 steps mark the pilot).
+    #[arg(long, value_enum, default_value_t = RewardsChoice::Auto)]
+    rewards: RewardsChoice,
     /// One JSON object per file and a total, instead of text.
     #[arg(long)]
     json: bool,
 }
 
-/// An agent whose recorded moves `verify` can check.
 #[derive(Debug, Clone, Copy, ValueEnum)]
-enum CheckedAgent {
-    /// The study agent, as it ran.
-    Mixed,
-}
-
-/// Rewards given on the command line, per type ([`ObjectKind::index`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct RewardOverride([Option<i32>; 3]);
-
-fn parse_rewards(text: &str) -> Result<RewardOverride, String> {
-    let whole = |r: RewardConfig| RewardOverride(ObjectKind::ALL.map(|k| Some(r.reward(k))));
-    match text {
-        "study" => return Ok(whole(RewardConfig::STUDY)),
-        "pilot" => return Ok(whole(RewardConfig::PILOT)),
-        _ => {}
-    }
-    let mut table = [None; 3];
-    for entry in text.split(',') {
-        let expected = "TYPE=VALUE with TYPE passenger, roadblock or parked-car, e.g. passenger=6";
-        let (name, value) =
-            entry.split_once('=').ok_or_else(|| format!("{entry:?} is not {expected}"))?;
-        let kind = ObjectKind::ALL
-            .into_iter()
-            .find(|k| k.name().replace(' ', "-") == name.trim())
-            .ok_or_else(|| format!("{name:?} is not an object type; expected {expected}"))?;
-        let value = value
-            .trim()
-            .parse()
-            .map_err(|_| format!("{value:?} for {name} is not a whole number"))?;
-        table[kind.index()] = Some(value);
-    }
-    Ok(RewardOverride(table))
-}
-
-/// The reward table used for a file and where each value came from.
-#[derive(Debug, Clone, Serialize)]
-struct RewardsUsed {
-    passenger: i32,
-    roadblock: i32,
-    parked_car: i32,
-    /// Per type: `option`, `file line N`, or `study value (never entered)`.
-    source: [String; 3],
-}
-
-impl RewardsUsed {
-    fn new(recording: &Recording, given: Option<RewardOverride>) -> Self {
-        let read = recording.rewards_read();
-        let given = given.map_or([None; 3], |g| g.0);
-        let value = |kind: ObjectKind| given[kind.index()].unwrap_or(read.rewards.reward(kind));
-        let source =
-            ObjectKind::ALL.map(|kind| match (given[kind.index()], read.read_at[kind.index()]) {
-                (Some(_), _) => "option".to_owned(),
-                (None, Some(line)) => format!("file line {line}"),
-                (None, None) => "study value (never entered)".to_owned(),
-            });
-        Self {
-            passenger: value(ObjectKind::Passenger),
-            roadblock: value(ObjectKind::Roadblock),
-            parked_car: value(ObjectKind::ParkedCar),
-            source,
-        }
-    }
-
-    fn config(&self) -> RewardConfig {
-        RewardConfig {
-            passenger: self.passenger,
-            roadblock: self.roadblock,
-            parked_car: self.parked_car,
-        }
-    }
-
-    /// `passenger +6 (file line 120), roadblock -1 (option), ...`.
-    fn describe(&self) -> String {
-        let rewards = self.config();
-        ObjectKind::ALL
-            .map(|kind| {
-                format!("{kind} {:+} ({})", rewards.reward(kind), self.source[kind.index()])
-            })
-            .join(", ")
-    }
+enum RewardsChoice {
+    Auto,
+    Study,
+    Pilot,
 }
 
 /// Which agent drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AgentChoice {
-    /// The study agent: three pseudo-optimal policies, switching with p = 0.1.
+    /// The study agent: a pseudo-optimal policy re-picked at pickups and with p = 0.1.
     Mixed,
     /// Always go for passengers.
     Passenger,
@@ -195,13 +107,9 @@ struct EpisodeSource {
 struct RunArgs {
     #[command(flatten)]
     source: EpisodeSource,
-    /// How many episodes one agent plays, in a row [default: 1, or 50 with --study].
-    #[arg(long)]
-    episodes: Option<u32>,
-    /// The authors' study run, draw for draw from their seed: its first 50 episodes are
-    /// the study's recordings (with --export-record: `episode_<i>.record`).
-    #[arg(long, conflicts_with_all = ["seed", "pilot"])]
-    study: bool,
+    /// How many episodes to play.
+    #[arg(long, default_value_t = 1)]
+    episodes: u32,
     /// Write each episode as `<agent>-seed<S>-<i>.record` into this folder.
     #[arg(long, value_name = "DIR")]
     export_record: Option<PathBuf>,
@@ -254,95 +162,55 @@ struct FileReport<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
     transitions: usize,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    rewards: Option<&'a RewardsUsed>,
     violations: &'a [verify::Violation],
-    #[serde(skip_serializing_if = "Option::is_none")]
-    agent: Option<Result<&'a Reproduction, String>>,
 }
-
-/// Misses shown per file.
-const MISSES_SHOWN: usize = 5;
 
 fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
     let (mut transitions, mut violations, mut unreadable) = (0, 0, 0);
-    let (mut moves, mut reproduced) = (0, 0);
-    let mut study_agent = args.agent.map(|CheckedAgent::Mixed| StudyAgentCheck::new());
     for path in &args.files {
-        let (report, rewards, agent, error) = match Recording::read(path) {
+        let (report, error) = match Recording::read(path) {
             Ok(recording) => {
-                let rewards = RewardsUsed::new(&recording, args.rewards);
-                let config =
-                    EpisodeConfig { steps: recording.step_limit, rewards: rewards.config() };
-                let agent = study_agent.as_mut().map(|check| check.check(&recording));
-                (verify::verify(&recording, config), Some(rewards), agent, None)
+                let config = match args.rewards {
+                    RewardsChoice::Auto => recording.episode_config(),
+                    RewardsChoice::Study => {
+                        EpisodeConfig { steps: recording.step_limit, ..EpisodeConfig::STUDY }
+                    }
+                    RewardsChoice::Pilot => {
+                        EpisodeConfig { steps: recording.step_limit, ..EpisodeConfig::PILOT }
+                    }
+                };
+                (verify::verify(&recording, config), None)
             }
-            Err(e) => (Report::default(), None, None, Some(e.to_string())),
+            Err(e) => (Report::default(), Some(e.to_string())),
         };
         transitions += report.transitions;
         violations += report.violations.len();
         unreadable += usize::from(error.is_some());
-        if let Some(Ok(agent)) = &agent {
-            moves += agent.moves;
-            reproduced += agent.reproduced;
-        }
-        // A file the agent cannot follow counts all its moves as not reproduced.
-        if let Some(Err(_)) = &agent {
-            moves += report.transitions;
-        }
-        let agent = agent.map(|result| {
-            result.map(|r| Reproduction {
-                misses: r.misses.into_iter().take(MISSES_SHOWN).collect(),
-                ..r
-            })
-        });
         if args.json {
             let line = FileReport {
                 file: path,
                 error,
                 transitions: report.transitions,
-                rewards: rewards.as_ref(),
                 violations: &report.violations,
-                agent: agent.as_ref().map(|r| r.as_ref().map_err(ToString::to_string)),
             };
             println!("{}", serde_json::to_string(&line)?);
         } else {
-            print!(
-                "{}",
-                verify_text(path, &report, rewards.as_ref(), agent.as_ref(), error.as_deref())
-            );
+            print!("{}", verify_text(path, &report, error.as_deref()));
         }
     }
     let files = args.files.len();
-    let agent_total = study_agent.is_some().then_some(AgentTotal { moves, reproduced });
     if args.json {
-        let total = serde_json::json!({"total": {"files": files, "unreadable": unreadable, "transitions": transitions, "violations": violations, "agent": agent_total}});
+        let total = serde_json::json!({"total": {"files": files, "unreadable": unreadable, "transitions": transitions, "violations": violations}});
         println!("{total}");
     } else {
         println!(
             "total: {files} files, {transitions} transitions, {violations} violations, {unreadable} unreadable"
         );
-        if let Some(AgentTotal { moves, reproduced }) = agent_total {
-            println!("study agent: reproduced {reproduced} of {moves} recorded moves");
-        }
     }
-    let missed = moves - reproduced;
-    Ok(if violations + unreadable + missed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if violations + unreadable == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-#[derive(Serialize)]
-struct AgentTotal {
-    moves: usize,
-    reproduced: usize,
-}
-
-fn verify_text(
-    path: &Path,
-    report: &Report,
-    rewards: Option<&RewardsUsed>,
-    agent: Option<&Result<Reproduction, NoPolicy>>,
-    error: Option<&str>,
-) -> String {
+fn verify_text(path: &Path, report: &Report, error: Option<&str>) -> String {
     let mut out = String::new();
     if let Some(error) = error {
         let _ = writeln!(out, "{}: unreadable: {error}", path.display());
@@ -355,32 +223,8 @@ fn verify_text(
         report.transitions,
         report.violations.len()
     );
-    if let Some(rewards) = rewards {
-        let _ = writeln!(out, "  rewards: {}", rewards.describe());
-    }
     for violation in &report.violations {
         let _ = writeln!(out, "  {violation}");
-    }
-    match agent {
-        Some(Ok(agent)) => {
-            let _ = writeln!(
-                out,
-                "  study agent: reproduced {} of {} moves",
-                agent.reproduced, agent.moves
-            );
-            for miss in &agent.misses {
-                let [keep, left, right] = miss.q;
-                let _ = writeln!(
-                    out,
-                    "  step {} (line {}): policy {} chose {:?} (Q keep {keep:.3}, left {left:.3}, right {right:.3}), the recording moved as {:?}",
-                    miss.step, miss.line, miss.policy, miss.chosen, miss.recorded
-                );
-            }
-        }
-        Some(Err(e)) => {
-            let _ = writeln!(out, "  study agent: cannot follow this file: {e}");
-        }
-        None => {}
     }
     out
 }
@@ -406,19 +250,6 @@ fn play_one(source: &EpisodeSource, index: u64) -> Recording {
     episode::play(env, agent)
 }
 
-/// `count` episodes played in a row by one agent: episode `i` on the environment stream
-/// of index `i`, the agent drawing from the stream of episode 0 throughout.
-fn play_run(source: &EpisodeSource, count: u32) -> Vec<Recording> {
-    let (_, agent_rng) = episode::seeded_rngs(source.seed, 0);
-    let mut agent = agent_for(source.agent, agent_rng);
-    (0..u64::from(count))
-        .map(|index| {
-            let (env_rng, _) = episode::seeded_rngs(source.seed, index);
-            episode::play(Env::new(config_for(source), env_rng), &mut agent)
-        })
-        .collect()
-}
-
 #[derive(Serialize)]
 struct EpisodeLine {
     episode: u32,
@@ -434,18 +265,11 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
     if let Some(dir) = &args.export_record {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    if args.study && args.source.agent != AgentChoice::Mixed {
-        bail!("--study replays the study agent: use it with --agent mixed");
-    }
     let rewards = config_for(&args.source).rewards;
-    let recordings = if args.study {
-        study_episodes(args.episodes.map_or(STUDY_EPISODES, |n| n as usize))
-    } else {
-        play_run(&args.source, args.episodes.unwrap_or(1))
-    };
     let mut totals = Vec::new();
     let mut pickups = [0; 3];
-    for (index, recording) in (0u32..).zip(recordings) {
+    for index in 0..args.episodes {
+        let recording = play_one(&args.source, u64::from(index));
         let summary = Summary::of(&recording, rewards);
         let file = match &args.export_record {
             Some(dir) => {
@@ -454,12 +278,7 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
                     .agent
                     .to_possible_value()
                     .map_or_else(String::new, |v| v.get_name().to_owned());
-                let name = if args.study {
-                    format!("episode_{index}.record")
-                } else {
-                    format!("{agent}-seed{}-{index:03}.record", args.source.seed)
-                };
-                let path = dir.join(name);
+                let path = dir.join(format!("{agent}-seed{}-{index:03}.record", args.source.seed));
                 write_new_file(&path, recording.to_legacy_text().as_bytes())?;
                 Some(path)
             }
@@ -533,7 +352,7 @@ fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     }
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
-    app.replay = state;
+    app.views.replay = state;
     super::app::open(app, ViewId::Replay, theme)?;
     Ok(ExitCode::SUCCESS)
 }
@@ -552,7 +371,7 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         args.pace,
     );
     let mut app = super::app::start()?;
-    app.practice = state;
+    app.views.practice = state;
     let app = super::app::open(app, ViewId::Practice, theme.load()?)?;
     let recording = app.into_practice().into_recording();
     let summary = Summary::of(&recording, config.rewards);

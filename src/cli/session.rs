@@ -24,7 +24,6 @@ use crate::reactions::observer::{Difficulty, Population};
 use crate::reactions::windows::WindowSpec;
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
-use crate::robotaxi::study_agent::STUDY_EPISODES;
 use crate::session::check::check;
 use crate::session::import::{ImportSpec, StepTimes, import, read_step_times};
 use crate::session::plan::ShownEpisode;
@@ -595,13 +594,12 @@ pub struct CohortArgs {
     /// How many simulated persons (persons 0..N of the population).
     #[arg(long, value_name = "N")]
     subjects: usize,
-    /// Study episodes by number [default: 2,37,41,31,30,46, the paper's], regenerated
-    /// from the authors' seed (`robotaxi run --agent mixed --study`).
+    /// Reference episodes by number [default: 2,37,41,31,30,46, the paper's].
     #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "played")]
     episodes: Vec<u32>,
-    /// Read the episodes from `episode_<n>.record` files in this folder instead.
-    #[arg(long, value_name = "DIR", conflicts_with = "played")]
-    recordings: Option<PathBuf>,
+    /// Where the reference recordings `episode_<n>.record` are.
+    #[arg(long, value_name = "DIR", default_value = "../shared/reference/recordings")]
+    recordings: PathBuf,
     /// Instead of reference episodes: E fresh episodes of the study agent, episode e
     /// played from seed `--agent-seed + e`.
     #[arg(long, value_name = "E")]
@@ -642,17 +640,7 @@ pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
             } else {
                 args.episodes.clone()
             };
-            if let Some(recordings) = &args.recordings {
-                EpisodeChoice::Recorded { numbers, recordings: recordings.clone() }
-            } else {
-                if let Some(n) = numbers.iter().find(|&&n| n as usize >= STUDY_EPISODES) {
-                    bail!(
-                        "episode {n} is not one of the study's {STUDY_EPISODES} (0 to {})",
-                        STUDY_EPISODES - 1
-                    );
-                }
-                EpisodeChoice::Study { numbers }
-            }
+            EpisodeChoice::Reference { numbers, recordings: args.recordings.clone() }
         }
     };
     let spec = CohortSpec {

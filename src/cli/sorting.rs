@@ -131,12 +131,12 @@ fn check(args: &CheckArgs) -> ExitCode {
                 let events = trajectory.events(&table);
                 let changes = events.iter().filter(|(_, e)| *e == RobotEvent::ChangesPlan).count();
                 println!(
-                    "{}: {} samples, {:.2} s, return {:+}, {changes} plan {}",
+                    "{}: {} samples, {:.2} s, return {:+}, {} plan changes",
                     file.display(),
                     trajectory.samples.len(),
                     trajectory.duration_s(),
                     trajectory.total_return(),
-                    if changes == 1 { "change" } else { "changes" }
+                    changes
                 );
             }
             Err(error) => {
@@ -170,7 +170,7 @@ fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     }
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
-    app.sorting = state;
+    app.views.sorting = state;
     super::app::open(app, ViewId::Sorting, theme)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -19,7 +19,6 @@ use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpis
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
 use crate::session::plan::{Feed, ShownEpisode};
-use crate::study::ledger::{dollars, signed_dollars};
 use crate::study::progress::Progress;
 use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
 use crate::terminal::{self, Screen};
@@ -133,13 +132,8 @@ fn print_summary(state: &StudyState, args: &RunArgs) {
     let ledger = progress.ledger(state.protocol().payout);
     for (entry, done) in ledger.entries.iter().zip(&progress.episodes) {
         println!(
-            "session {} ({}): {:+} points, {} -> {}  [{}]",
-            entry.episode,
-            entry.vehicle,
-            entry.points,
-            signed_dollars(entry.net),
-            dollars(entry.balance),
-            done.session
+            "session {} ({}): {:+} points, ${:+.2} -> ${:.2}  [{}]",
+            entry.episode, entry.vehicle, entry.points, entry.net, entry.balance, done.session
         );
     }
     for (index, session) in progress.trajectories.iter().enumerate() {
@@ -149,9 +143,9 @@ fn print_summary(state: &StudyState, args: &RunArgs) {
     let left = state.protocol().episodes.len().saturating_sub(progress.next_episode())
         + robots.saturating_sub(progress.trajectories.len());
     println!(
-        "participant {}: balance {}; {} of {} episodes and {} of {robots} robot trajectories done{}; sessions in {}",
+        "participant {}: balance ${:.2}; {} of {} episodes and {} of {robots} robot trajectories done{}; sessions in {}",
         progress.participant,
-        dollars(ledger.balance()),
+        ledger.balance(),
         progress.episodes.len(),
         state.protocol().episodes.len(),
         progress.trajectories.len(),

@@ -7,11 +7,10 @@ use rand_chacha::ChaCha8Rng;
 
 use super::dynamics::{Action, StepOutcome};
 use super::field::{Field, Heading};
-use super::planner::{Planner, Replanning, RewardMapping, greedy};
-use super::python::{PyRandom, SharedPyRandom};
+use super::planner::{Planner, RewardMapping};
 
-/// Chance per step that the study agent switches to one of its two other policies.
-pub const SWITCH_PROBABILITY: f64 = 0.1;
+/// Chance per step that the study agent re-picks its policy mid-course.
+pub const REPICK_PROBABILITY: f64 = 0.1;
 /// Share of the belief-driven agent's choices that sample the belief (the reference's).
 pub const REFERENCE_SAMPLE_SHARE: f64 = 0.8;
 
@@ -20,11 +19,8 @@ pub trait Agent {
     /// Chooses the action for the next step on `field`.
     fn act(&mut self, field: &Field) -> Action;
 
-    /// Learns what the step did.
+    /// Learns what the step did; pickups make the study agents re-plan.
     fn observe(&mut self, _outcome: &StepOutcome) {}
-
-    /// A new episode starts (agents persist across the episodes of a run).
-    fn begin_episode(&mut self) {}
 
     /// The active pseudo-optimal policy (the legacy `Agent:` number), if the agent has one.
     fn policy(&self) -> Option<u8> {
@@ -32,67 +28,21 @@ pub trait Agent {
     }
 }
 
-/// Agents behind a box or a borrow drive as the agent itself (one agent can so play a
-/// whole run of episodes).
-macro_rules! forward_agent {
-    ($($wrapper:ty),*) => {$(
-        impl<T: Agent + ?Sized> Agent for $wrapper {
-            fn act(&mut self, field: &Field) -> Action {
-                (**self).act(field)
-            }
-
-            fn observe(&mut self, outcome: &StepOutcome) {
-                (**self).observe(outcome);
-            }
-
-            fn begin_episode(&mut self) {
-                (**self).begin_episode();
-            }
-
-            fn policy(&self) -> Option<u8> {
-                (**self).policy()
-            }
-        }
-    )*};
-}
-
-forward_agent!(Box<T>, &mut T);
-
-/// The draws of the study agent, from whichever stream drives it.
-pub trait StudyRandom {
-    /// Uniform in [0, 1).
-    fn random(&mut self) -> f64;
-    /// Uniform in 0..n.
-    fn below(&mut self, n: u32) -> u32;
-}
-
-impl StudyRandom for ChaCha8Rng {
-    fn random(&mut self) -> f64 {
-        Rng::random(self)
+impl<T: Agent + ?Sized> Agent for Box<T> {
+    fn act(&mut self, field: &Field) -> Action {
+        (**self).act(field)
     }
 
-    fn below(&mut self, n: u32) -> u32 {
-        self.random_range(0..n.max(1))
+    fn observe(&mut self, outcome: &StepOutcome) {
+        (**self).observe(outcome);
+    }
+
+    fn policy(&self) -> Option<u8> {
+        (**self).policy()
     }
 }
 
-impl StudyRandom for SharedPyRandom {
-    fn random(&mut self) -> f64 {
-        self.with(PyRandom::random)
-    }
-
-    fn below(&mut self, n: u32) -> u32 {
-        self.with(|random| random.below(n))
-    }
-}
-
-/// The planners of the three pseudo-optimal policies, replanning as the study agent's.
-fn study_planners() -> [Planner; 3] {
-    RewardMapping::PSEUDO_OPTIMAL.map(|m| Planner::with_replanning(m, Replanning::AsTheStudyAgent))
-}
-
-/// Always follows one pseudo-optimal policy, replanning whenever the objects change (so
-/// the passenger policy is the optimal one under the study's rewards).
+/// Always follows one pseudo-optimal policy.
 #[derive(Debug, Clone)]
 pub struct PseudoOptimalAgent {
     index: u8,
@@ -102,8 +52,8 @@ pub struct PseudoOptimalAgent {
 impl PseudoOptimalAgent {
     /// `index` 0, 1, 2: go for passenger, roadblock, parked car.
     pub fn new(index: u8) -> Self {
-        let index = index.min(2);
-        Self { index, planner: Planner::new(RewardMapping::PSEUDO_OPTIMAL[usize::from(index)]) }
+        let mapping = RewardMapping::PSEUDO_OPTIMAL[usize::from(index.min(2))];
+        Self { index: index.min(2), planner: Planner::new(mapping) }
     }
 }
 
@@ -117,67 +67,50 @@ impl Agent for PseudoOptimalAgent {
     }
 }
 
-/// The user study's agent, exactly as it ran (`../shared/spec/ROBOTAXI.md`, Agents):
-/// three pseudo-optimal planners that live for the whole run; a policy picked uniformly
-/// at each episode's start; before every step a switch, with probability 0.1, to one of
-/// the two other policies (and always while the active planner has never acted); only
-/// the active planner acts. Pickups do not make it re-pick.
-///
-/// Its draws, in the authors' order: one unused `random()`, the switch test, a redrawn
-/// `randint(0, 2)` on a switch, and the planner's unused random fallback action.
+/// The user study's agent: one of the three pseudo-optimal policies, picked uniformly
+/// at the start and after every pickup, and again with probability 0.1 at other steps.
 #[derive(Debug, Clone)]
-pub struct MixedAgent<R = ChaCha8Rng> {
+pub struct MixedAgent {
     planners: [Planner; 3],
     active: usize,
-    random: R,
+    pickup_pending: bool,
+    rng: ChaCha8Rng,
 }
 
-impl<R: StudyRandom> MixedAgent<R> {
-    /// Draws an initial policy, as the authors' constructor did (each episode re-picks).
-    pub fn new(mut random: R) -> Self {
-        let active = random.below(3) as usize;
-        Self { planners: study_planners(), active, random }
+impl MixedAgent {
+    /// Picks the first policy at once, so the initial field's record can name it.
+    pub fn new(mut rng: ChaCha8Rng) -> Self {
+        let active = rng.random_range(0..3);
+        let planners = RewardMapping::PSEUDO_OPTIMAL.map(Planner::new);
+        Self { planners, active, pickup_pending: false, rng }
     }
 
-    /// The planners of the three policies, in policy order.
-    pub fn planners(&self) -> &[Planner; 3] {
-        &self.planners
+    /// The agent as it stands mid-episode: following policy `active` (0, 1, 2), a re-pick
+    /// due before its next action if it has just picked something up, drawing from
+    /// `rng`. The planners are copied, values and all, so nothing is solved again.
+    pub fn resumed(&self, active: u8, pickup_pending: bool, rng: ChaCha8Rng) -> Self {
+        let active = usize::from(active.min(2));
+        Self { planners: self.planners.clone(), active, pickup_pending, rng }
     }
 
-    /// The agent with the same planners (values and memory) following policy `active`
-    /// (0, 1, 2) and drawing from `random`.
-    pub fn resumed<S: StudyRandom>(&self, active: u8, random: S) -> MixedAgent<S> {
-        MixedAgent { planners: self.planners.clone(), active: usize::from(active.min(2)), random }
-    }
-
-    /// Lets policy `policy`'s planner act on `field`, as the mixer does once it has
-    /// chosen that policy; returns the action and its Q values.
-    pub fn act_as(&mut self, policy: u8, field: &Field) -> (Action, [f64; 3]) {
-        let planner = &mut self.planners[usize::from(policy.min(2))];
-        let q = planner.action_values(field);
-        (greedy(q), q)
-    }
-
-    fn switch(&mut self) {
-        let current = self.active;
-        while self.active == current {
-            self.active = self.random.below(3) as usize;
-        }
+    /// The greedy action of each pseudo-optimal policy on `field`, in policy order.
+    pub fn policy_actions(&mut self, field: &Field) -> [Action; 3] {
+        [0, 1, 2].map(|i| self.planners[i].act(field))
     }
 }
 
-impl<R: StudyRandom> Agent for MixedAgent<R> {
+impl Agent for MixedAgent {
     fn act(&mut self, field: &Field) -> Action {
-        self.random.random();
-        if !self.planners[self.active].has_acted() || self.random.random() < SWITCH_PROBABILITY {
-            self.switch();
+        let repick = self.rng.random_bool(REPICK_PROBABILITY);
+        if self.pickup_pending || repick {
+            self.active = self.rng.random_range(0..3);
+            self.pickup_pending = false;
         }
-        self.random.below(3);
         self.planners[self.active].act(field)
     }
 
-    fn begin_episode(&mut self) {
-        self.active = self.random.below(3) as usize;
+    fn observe(&mut self, outcome: &StepOutcome) {
+        self.pickup_pending |= outcome.taken.is_some();
     }
 
     fn policy(&self) -> Option<u8> {
@@ -332,38 +265,29 @@ mod tests {
     }
 
     #[test]
-    fn mixed_agent_switches_to_another_policy_one_step_in_ten_pickups_or_not() {
+    fn mixed_agent_repicks_after_pickups_and_rarely_otherwise() {
         let field = Field::new(Bus { head: Point::new(3, 3), heading: Heading::North });
         let mut agent = MixedAgent::new(rng(3));
-        // Until each planner it lands on has acted, the mixer moves on at once.
-        for _ in 0..3 {
-            agent.act(&field);
-        }
-        let mut changes = 0;
-        for step in 0..4000 {
+        let mut changes_without_pickup = 0;
+        for _ in 0..2000 {
             let before = agent.policy();
-            if step % 2 == 0 {
-                agent.observe(&outcome(Some(ObjectKind::Passenger)));
-            }
             agent.act(&field);
-            changes += usize::from(agent.policy() != before);
+            changes_without_pickup += usize::from(agent.policy() != before);
         }
-        // Binomial(4000, 0.1): mean 400, standard deviation 19.
-        assert!((changes as f64 - 400.0).abs() < 80.0, "{changes} changes in 4000 steps");
-    }
-
-    #[test]
-    fn an_idle_planner_replans_when_it_acts_again() {
-        let mut field = Field::new(Bus { head: Point::new(3, 4), heading: Heading::North });
-        field.set_object(Point::new(1, 1), Some(ObjectKind::Passenger));
-        let mut agent = MixedAgent::new(rng(1));
-        agent.act_as(0, &field);
-        assert!(agent.planners()[0].last_sweeps() > 0);
-        agent.act_as(0, &field);
-        assert_eq!(agent.planners()[0].last_sweeps(), 0);
-        field.set_bus(Bus { head: Point::new(3, 2), heading: Heading::North });
-        agent.act_as(0, &field);
-        assert!(agent.planners()[0].last_sweeps() > 0, "its old head cell is empty now");
+        // A re-pick happens with p = 0.1 and lands on a new policy 2/3 of the time.
+        let expected = 2000.0 * 0.1 * 2.0 / 3.0;
+        assert!(
+            (changes_without_pickup as f64 - expected).abs() < 40.0,
+            "{changes_without_pickup}"
+        );
+        let mut forced = 0;
+        for _ in 0..300 {
+            let before = agent.policy();
+            agent.observe(&outcome(Some(ObjectKind::Passenger)));
+            agent.act(&field);
+            forced += usize::from(agent.policy() != before);
+        }
+        assert!(forced > 180, "after pickups the policy changes 2/3 of the time, got {forced}/300");
     }
 
     #[test]

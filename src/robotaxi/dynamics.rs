@@ -5,8 +5,7 @@ use rand::seq::IteratorRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::field::{Bus, Field, Heading, OBJECTS_PER_KIND, ObjectKind, Point, SIDE};
-use super::python::{CellSet, SharedPyRandom};
+use super::field::{Bus, Field, Heading, OBJECTS_PER_KIND, ObjectKind, Point};
 
 /// Steps an object type must be missing before one reappears.
 pub const RESPAWN_DELAY: u32 = 3;
@@ -166,46 +165,6 @@ pub struct StepOutcome {
     pub done: bool,
 }
 
-/// Where objects spawn.
-#[derive(Debug, Clone)]
-#[expect(
-    clippy::large_enum_variant,
-    reason = "the large variant is the common one; boxing it would allocate per rollout"
-)]
-enum Spawner {
-    /// A uniformly random empty cell.
-    Uniform(ChaCha8Rng),
-    /// As the authors' environment chose: `random.choice(list(empty_cells))`, with the
-    /// empty cells kept in a CPython 3.6 set.
-    AsTheAuthors { random: SharedPyRandom, empty: CellSet },
-}
-
-impl Spawner {
-    /// Puts one `kind` on an empty cell; none when the field is full.
-    fn spawn(&mut self, field: &mut Field, kind: ObjectKind) -> Option<Point> {
-        let cell = match self {
-            Self::Uniform(rng) => field.empty_cells().choose(rng)?,
-            Self::AsTheAuthors { random, empty } => {
-                let length = u32::try_from(empty.len()).ok().filter(|&n| n > 0)?;
-                let cell = empty.iter().nth(random.with(|r| r.below(length)) as usize)?;
-                empty.remove(cell);
-                cell
-            }
-        };
-        field.set_object(cell, Some(kind));
-        Some(cell)
-    }
-
-    /// The bus left `vacated` and entered `entered`, in the order the authors' field
-    /// updated its cells.
-    fn bus_moved(&mut self, vacated: Point, entered: Point) {
-        if let Self::AsTheAuthors { empty, .. } = self {
-            empty.insert(vacated);
-            empty.remove(entered);
-        }
-    }
-}
-
 /// A running Robotaxi episode.
 #[derive(Debug, Clone)]
 pub struct Env {
@@ -213,7 +172,7 @@ pub struct Env {
     counters: RespawnCounters,
     step: u32,
     config: EpisodeConfig,
-    spawner: Spawner,
+    rng: ChaCha8Rng,
 }
 
 impl Env {
@@ -225,43 +184,18 @@ impl Env {
             .filter(|bus| bus.body().is_interior())
             .collect();
         let bus = buses[rng.random_range(0..buses.len())];
-        Self::spawning(Field::new(bus), config, Spawner::Uniform(rng))
-    }
-
-    /// Starts an episode as the authors' environment did: it reseeds the shared stream
-    /// with `randint(12345, 99999)` drawn from it, puts the bus at (4, 3) heading north,
-    /// and spawns the objects (`../shared/spec/ROBOTAXI.md`, "Regenerating the study's
-    /// 50 episodes").
-    pub fn as_the_authors(config: EpisodeConfig, random: SharedPyRandom) -> Self {
-        random.with(|r| {
-            let seed = r.randint(12_345, 99_999);
-            r.seed(u64::from(seed));
-        });
-        let bus = Bus { head: Point::new(4, 3), heading: Heading::North };
-        // The authors' level has the bus's head in place; its body is then drawn over an
-        // empty cell.
-        let mut empty = CellSet::new(
-            (0..SIDE)
-                .flat_map(|y| (0..SIDE).map(move |x| Point::new(x, y)))
-                .filter(|&p| p.is_interior() && p != bus.head),
-        );
-        empty.remove(bus.body());
-        Self::spawning(Field::new(bus), config, Spawner::AsTheAuthors { random, empty })
-    }
-
-    fn spawning(mut field: Field, config: EpisodeConfig, mut spawner: Spawner) -> Self {
+        let mut field = Field::new(bus);
         for kind in ObjectKind::ALL {
             for _ in 0..OBJECTS_PER_KIND {
-                spawner.spawn(&mut field, kind);
+                spawn(&mut field, kind, &mut rng);
             }
         }
-        Self { field, counters: RespawnCounters::default(), step: 0, config, spawner }
+        Self::from_field(field, config, rng)
     }
 
     /// Continues from a given field (counters at zero, step 0).
     pub fn from_field(field: Field, config: EpisodeConfig, rng: ChaCha8Rng) -> Self {
-        let spawner = Spawner::Uniform(rng);
-        Self { field, counters: RespawnCounters::default(), step: 0, config, spawner }
+        Self { field, counters: RespawnCounters::default(), step: 0, config, rng }
     }
 
     /// Continues with the respawn counters an episode had reached, so objects reappear
@@ -296,10 +230,9 @@ impl Env {
             .counters
             .advance(&self.field)
             .into_iter()
-            .filter_map(|kind| self.spawner.spawn(&mut self.field, kind).map(|p| (kind, p)))
+            .filter_map(|kind| spawn(&mut self.field, kind, &mut self.rng).map(|p| (kind, p)))
             .collect();
         let head = bus.head.step(mv.heading);
-        self.spawner.bus_moved(bus.body(), head);
         self.field.set_bus(Bus { head, heading: mv.heading });
         let taken = self.field.object_at(head);
         self.field.set_object(head, None);
@@ -313,6 +246,13 @@ impl Env {
             done: self.is_done(),
         }
     }
+}
+
+/// Puts one `kind` on a uniformly random empty cell; none when the field is full.
+fn spawn(field: &mut Field, kind: ObjectKind, rng: &mut impl Rng) -> Option<Point> {
+    let cell = field.empty_cells().choose(rng)?;
+    field.set_object(cell, Some(kind));
+    Some(cell)
 }
 
 #[cfg(test)]

@@ -38,12 +38,9 @@ pub struct EpisodeRunner<A> {
 }
 
 impl<A: Agent> EpisodeRunner<A> {
-    /// Starts the agent's episode and records the initial field; nothing has moved yet.
-    /// The authors' recorder wrote `Agent:0` there whatever policy was active.
-    pub fn new(env: Env, mut agent: A) -> Self {
-        agent.begin_episode();
-        let policy = agent.policy().map(|_| 0);
-        let first = block(env.field().clone(), 0, false, false, None, policy);
+    /// Records the initial field; nothing has moved yet.
+    pub fn new(env: Env, agent: A) -> Self {
+        let first = block(env.field().clone(), 0, false, false, None, agent.policy());
         let recording = Recording {
             step_limit: env.config().steps,
             steps: vec![first],

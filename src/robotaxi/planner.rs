@@ -8,7 +8,7 @@ use std::sync::LazyLock;
 use serde::{Deserialize, Serialize};
 
 use super::dynamics::{Action, resolve_move};
-use super::field::{Bus, Cell, Field, Heading, INTERIOR_CELLS, ObjectKind, ObjectMap, Point, SIDE};
+use super::field::{Bus, Field, Heading, INTERIOR_CELLS, ObjectKind, ObjectMap, Point};
 
 /// States of the static map.
 pub const STATES: usize = INTERIOR_CELLS * 4;
@@ -92,63 +92,26 @@ fn q_value(rewards: &[f64; INTERIOR_CELLS], values: &[f64; STATES], next: usize)
     rewards[next / 4] + DISCOUNT * values[next]
 }
 
-/// When a planner solves again (always warm-started from its current values).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Replanning {
-    /// Whenever the objects differ from those of the last solve.
-    OnObjectChange,
-    /// As the authors' study agent: when a cell other than the bus's differs from the
-    /// field the planner last acted on (ignoring the cell now under the head and any
-    /// cell that is bus body in either field), so never because of a pickup, but after
-    /// a respawn or when the planner acts again after sitting idle.
-    AsTheStudyAgent,
-}
-
 /// One pseudo-optimal policy: value iteration for a mapping, re-solved (warm-started)
-/// when [`Replanning`] says so.
+/// whenever the objects on the field change.
 #[derive(Debug, Clone)]
 pub struct Planner {
     mapping: RewardMapping,
-    replanning: Replanning,
     values: Box<[f64; STATES]>,
-    /// The objects of the last solve, or the field last acted on ([`Replanning`]).
-    last_seen: Option<Field>,
+    solved_for: Option<ObjectMap>,
     last_sweeps: usize,
 }
 
-/// Whether `now` differs from `before` anywhere but under the bus, as the study agent
-/// compared its observations.
-fn changed_beside_the_bus(before: &Field, now: &Field) -> bool {
-    let (old, new) = (before.grid(), now.grid());
-    let head = now.bus().head;
-    let body = Cell::BusBody.code();
-    old.iter().flatten().zip(new.iter().flatten()).enumerate().any(|(index, (&was, &is))| {
-        let under_head = index == (head.y * SIDE + head.x) as usize;
-        !under_head && was != body && is != body && was != is
-    })
-}
-
 impl Planner {
-    /// A planner that re-solves when the objects change.
     pub fn new(mapping: RewardMapping) -> Self {
-        Self::with_replanning(mapping, Replanning::OnObjectChange)
-    }
-
-    pub fn with_replanning(mapping: RewardMapping, replanning: Replanning) -> Self {
-        Self {
-            mapping,
-            replanning,
-            values: Box::new([0.0; STATES]),
-            last_seen: None,
-            last_sweeps: 0,
-        }
+        Self { mapping, values: Box::new([0.0; STATES]), solved_for: None, last_sweeps: 0 }
     }
 
     pub fn mapping(&self) -> RewardMapping {
         self.mapping
     }
 
-    /// Sweeps the last solve needed (0 when nothing asked for one).
+    /// Sweeps the last solve needed (0 when the layout had not changed).
     pub fn last_sweeps(&self) -> usize {
         self.last_sweeps
     }
@@ -158,21 +121,14 @@ impl Planner {
         &self.values
     }
 
-    /// Whether the planner has seen a field yet.
-    pub fn has_acted(&self) -> bool {
-        self.last_seen.is_some()
-    }
-
-    /// Solves for the field's objects if [`Replanning`] asks for it.
+    /// Solves for the field's objects unless they are those of the last solve.
     pub fn update(&mut self, field: &Field) {
-        let stale = self.last_seen.as_ref().is_none_or(|seen| match self.replanning {
-            Replanning::OnObjectChange => seen.objects() != field.objects(),
-            Replanning::AsTheStudyAgent => changed_beside_the_bus(seen, field),
-        });
-        self.last_sweeps = if stale { self.solve(field.objects()) } else { 0 };
-        if stale || self.replanning == Replanning::AsTheStudyAgent {
-            self.last_seen = Some(field.clone());
+        if self.solved_for.as_ref() == Some(field.objects()) {
+            self.last_sweeps = 0;
+            return;
         }
+        self.last_sweeps = self.solve(field.objects());
+        self.solved_for = Some(*field.objects());
     }
 
     /// Runs value iteration from the current values; returns the sweeps it took.
@@ -209,19 +165,15 @@ impl Planner {
 
     /// The greedy action; ties go to keep, then left, then right.
     pub fn act(&mut self, field: &Field) -> Action {
-        greedy(self.action_values(field))
-    }
-}
-
-/// The action with the highest Q value; ties go to keep, then left, then right.
-pub fn greedy(q: [f64; 3]) -> Action {
-    let mut best = Action::Keep;
-    for action in [Action::Left, Action::Right] {
-        if q[action.index()] > q[best.index()] {
-            best = action;
+        let q = self.action_values(field);
+        let mut best = Action::Keep;
+        for action in [Action::Left, Action::Right] {
+            if q[action.index()] > q[best.index()] {
+                best = action;
+            }
         }
+        best
     }
-    best
 }
 
 #[cfg(test)]
@@ -277,27 +229,6 @@ mod tests {
         field.set_object(Point::new(6, 6), Some(ObjectKind::Roadblock));
         planner.update(&field);
         assert!(planner.last_sweeps() < cold);
-    }
-
-    #[test]
-    fn the_study_agents_planner_ignores_pickups_but_not_respawns() {
-        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
-        let mut field = field_with(bus, &[(3, 3, ObjectKind::Passenger)]);
-        let mut planner =
-            Planner::with_replanning(RewardMapping::PSEUDO_OPTIMAL[0], Replanning::AsTheStudyAgent);
-        planner.update(&field);
-        assert!(planner.last_sweeps() > 0);
-        // The bus takes the passenger: the only change is under its head.
-        field.set_bus(Bus { head: Point::new(3, 3), heading: Heading::North });
-        field.set_object(Point::new(3, 3), None);
-        planner.update(&field);
-        assert_eq!(planner.last_sweeps(), 0, "a pickup is no reason to re-solve");
-        field.set_bus(Bus { head: Point::new(3, 2), heading: Heading::North });
-        planner.update(&field);
-        assert_eq!(planner.last_sweeps(), 0, "the cells the bus left are body or were head");
-        field.set_object(Point::new(6, 6), Some(ObjectKind::Passenger));
-        planner.update(&field);
-        assert!(planner.last_sweeps() > 0, "a respawn is");
     }
 
     #[test]

@@ -19,8 +19,8 @@ use std::fmt::Write as _;
 use std::io;
 use std::path::{Path, PathBuf};
 
-use super::dynamics::{EpisodeConfig, RewardConfig};
-use super::field::{Field, FieldError, Heading, ObjectKind, Point, SIDE};
+use super::dynamics::EpisodeConfig;
+use super::field::{Field, FieldError, Heading, Point, SIDE};
 
 /// One block of a recording: the field after a step and what the step did.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,26 +38,6 @@ pub struct RecordedStep {
     pub policy: Option<u8>,
     /// The 1-based line where this block's field starts.
     pub line: usize,
-}
-
-/// The reward table of a recording, as read from its steps.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RewardsRead {
-    pub rewards: RewardConfig,
-    /// Per type ([`ObjectKind::index`]), the first line paying the amount used, or none
-    /// when the bus never entered one (the study's value is used).
-    pub read_at: [Option<usize>; 3],
-    pub conflicts: Vec<RewardConflict>,
-}
-
-/// An object type the file pays two different amounts for.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RewardConflict {
-    pub kind: ObjectKind,
-    /// The type's usual amount and the first line paying it, then another amount and
-    /// the first line paying that.
-    pub first: (i32, usize),
-    pub second: (i32, usize),
 }
 
 /// A value of the episode-statistics dictionary.
@@ -158,53 +138,15 @@ impl Recording {
         self.steps.len().saturating_sub(1)
     }
 
-    /// The settings this file was recorded with: its step limit and the reward table it
-    /// records ([`Self::rewards_read`]).
+    /// The study or pilot settings this file was recorded with: a +2 reward or a
+    /// 400-step limit mark a pilot file.
     pub fn episode_config(&self) -> EpisodeConfig {
-        EpisodeConfig { steps: self.step_limit, rewards: self.rewards_read().rewards }
-    }
-
-    /// The reward table the file records: what the steps that enter each object type
-    /// pay (the step limit does not tell: 400-step files pay +6 or +2 per passenger). A
-    /// type the bus never entered keeps the study's value; a type paid different amounts
-    /// takes its most frequent one, and each other amount is a conflict.
-    pub fn rewards_read(&self) -> RewardsRead {
-        // Per type: each amount paid, with how often and the first line paying it.
-        let mut paid: [Vec<(i32, usize, usize)>; 3] = Default::default();
-        for pair in self.steps.windows(2) {
-            let (before, after) = (&pair[0], &pair[1]);
-            let Some(kind) = before.field.object_at(after.field.bus().head) else {
-                continue;
-            };
-            let amounts = &mut paid[kind.index()];
-            match amounts.iter_mut().find(|(amount, _, _)| *amount == after.reward) {
-                Some((_, count, _)) => *count += 1,
-                None => amounts.push((after.reward, 1, after.line)),
-            }
-        }
-        let usual = |amounts: &[(i32, usize, usize)]| {
-            amounts.iter().copied().reduce(|best, next| if next.1 > best.1 { next } else { best })
-        };
-        let mut conflicts = Vec::new();
-        for kind in ObjectKind::ALL {
-            let amounts = &paid[kind.index()];
-            if let Some((amount, _, line)) = usual(amounts) {
-                conflicts.extend(amounts.iter().filter(|a| a.0 != amount).map(|other| {
-                    RewardConflict { kind, first: (amount, line), second: (other.0, other.2) }
-                }));
-            }
-        }
-        let value = |kind: ObjectKind| {
-            usual(&paid[kind.index()]).map_or(RewardConfig::STUDY.reward(kind), |a| a.0)
-        };
-        RewardsRead {
-            rewards: RewardConfig {
-                passenger: value(ObjectKind::Passenger),
-                roadblock: value(ObjectKind::Roadblock),
-                parked_car: value(ObjectKind::ParkedCar),
-            },
-            read_at: ObjectKind::ALL.map(|kind| usual(&paid[kind.index()]).map(|a| a.2)),
-            conflicts,
+        let pilot_reward =
+            self.steps.iter().any(|s| s.reward == EpisodeConfig::PILOT.rewards.passenger);
+        if pilot_reward || self.step_limit == EpisodeConfig::PILOT.steps {
+            EpisodeConfig { steps: self.step_limit, ..EpisodeConfig::PILOT }
+        } else {
+            EpisodeConfig { steps: self.step_limit, ..EpisodeConfig::STUDY }
         }
     }
 

@@ -29,7 +29,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::agents::{Agent, MixedAgent, PseudoOptimalAgent, RandomAgent, SWITCH_PROBABILITY};
+use super::agents::{Agent, MixedAgent, PseudoOptimalAgent, REPICK_PROBABILITY, RandomAgent};
 use super::dynamics::{
     Action, Env, EpisodeConfig, RespawnCounters, RewardConfig, StepOutcome, resolve_move,
 };
@@ -79,15 +79,12 @@ impl RolloutSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Behaviour {
-    /// The study agent. Its planners are replayed through the episode as they ran (the
-    /// planner named by block `t`'s `Agent:` acts on block `t - 1`), starting as new
-    /// planners: exact for an episode of a new agent; for a later episode of a run the
-    /// values carried over from earlier episodes are not in the file.
-    /// Before step `t` its active policy is the one recorded for block `t - 1` (unknown,
-    /// so uniform, before step 1): it keeps it with probability 0.9 and switches to each
-    /// other one with 0.05, and that policy's planner acts greedily. A rollout that
-    /// forces action `a` continues with a policy drawn from `P(k | a)`, among the policies
-    /// that choose `a` (from `P(k)` when none does), mixing as the agent does from then on.
+    /// The study agent. Before step `t` its active policy is the one recorded for the
+    /// block before, and a re-pick is due if that block's step took an object; so it
+    /// follows policy `k` with `P(k) = (1 - rho) [k = active] + rho / 3` (`rho` 1 after a
+    /// pickup, else 0.1) and acts greedily for it. A rollout that forces action `a`
+    /// continues with a policy drawn from `P(k | a)`, among the policies that choose
+    /// `a` (from `P(k)` when none does), re-picking as the agent does from then on.
     Mixed,
     /// Always the pseudo-optimal policy with this index (0, 1, 2).
     Fixed { policy: u8 },
@@ -202,8 +199,9 @@ struct Transition<'a> {
     action: Action,
     reward: i32,
     counters: RespawnCounters,
-    /// The study agent before the step: its active policy, if known, and its planners.
-    study_agent: Option<(Option<u8>, MixedAgent)>,
+    /// The recorded active policy before the step, and whether a re-pick was due.
+    policy: Option<u8>,
+    pickup_pending: bool,
 }
 
 fn transitions<'a>(
@@ -212,8 +210,6 @@ fn transitions<'a>(
     behaviour: Behaviour,
 ) -> Result<Vec<Transition<'a>>, StatisticsError> {
     let mut counters = RespawnCounters::default();
-    let mut study_agent =
-        (behaviour == Behaviour::Mixed).then(|| MixedAgent::new(ChaCha8Rng::seed_from_u64(0)));
     let mut out = Vec::with_capacity(steps.len().saturating_sub(1));
     for (index, pair) in steps.windows(2).enumerate() {
         let (before, after) = (&pair[0], &pair[1]);
@@ -221,32 +217,31 @@ fn transitions<'a>(
         let problem = |problem: String| StatisticsError::Step { step, problem };
         let action = step_action(before.field.bus(), after, actions.get(step).copied().flatten())
             .map_err(problem)?;
-        let snapshot = match &mut study_agent {
-            Some(agent) => {
-                let Some(policy) = after.policy else {
-                    return Err(problem(
-                        "no `Agent:` policy is recorded for it, so the study agent cannot be replayed"
-                            .to_owned(),
-                    ));
-                };
-                let active = (index > 0).then_some(before.policy).flatten();
-                let snapshot = (active, agent.clone());
-                agent.act_as(policy, &before.field);
-                Some(snapshot)
-            }
-            None => None,
-        };
+        if behaviour == Behaviour::Mixed && before.policy.is_none() {
+            return Err(problem(
+                "no active policy is recorded before it, so the study agent cannot be simulated"
+                    .to_owned(),
+            ));
+        }
+        let pickup_pending = index > 0 && took_object(&steps[index - 1], before);
         out.push(Transition {
             step,
             before: &before.field,
             action,
             reward: after.reward,
             counters,
-            study_agent: snapshot,
+            policy: before.policy,
+            pickup_pending,
         });
         counters.advance(&before.field);
     }
     Ok(out)
+}
+
+/// Whether the step that led to `after` took an object (a new object can appear on the
+/// cell the bus enters and be taken at once, so the reward tells too).
+fn took_object(before: &RecordedStep, after: &RecordedStep) -> bool {
+    after.reward != 0 || before.field.object_at(after.field.bus().head).is_some()
 }
 
 /// The recorded action if it makes the recorded move, or the first action that does.
@@ -302,18 +297,15 @@ impl BehaviourModel {
         let field = transition.before;
         match behaviour {
             Behaviour::Mixed => {
-                let (active, agent) = transition
-                    .study_agent
-                    .clone()
-                    .unwrap_or_else(|| (None, MixedAgent::new(ChaCha8Rng::seed_from_u64(0))));
-                let choices = (0..3u8)
+                // Only the planners are used: each rollout resumes with its own stream.
+                let mut agent = MixedAgent::new(ChaCha8Rng::seed_from_u64(0));
+                let actions = agent.policy_actions(field);
+                let rho = if transition.pickup_pending { 1.0 } else { REPICK_PROBABILITY };
+                let active = transition.policy.map_or(0, usize::from);
+                let choices = (0..3)
                     .map(|k| {
-                        let p = match active {
-                            None => 1.0 / 3.0,
-                            Some(a) if a == k => 1.0 - SWITCH_PROBABILITY,
-                            Some(_) => SWITCH_PROBABILITY / 2.0,
-                        };
-                        (p, agent.clone().act_as(k, field).0)
+                        let stay = if k == active { 1.0 - rho } else { 0.0 };
+                        (stay + rho / 3.0, actions[k])
                     })
                     .collect();
                 Self { choices, template: Template::Mixed(Box::new(agent)) }
@@ -342,7 +334,6 @@ impl BehaviourModel {
     /// The agent that carries on after `forced` was taken.
     fn continuation(
         &self,
-        field: &Field,
         forced: Heading,
         heading_of: impl Fn(Action) -> Heading,
         mut rng: ChaCha8Rng,
@@ -356,12 +347,8 @@ impl BehaviourModel {
                     .map(|&(p, a)| if heading_of(a) == forced { p } else { 0.0 })
                     .collect();
                 let weights = if fitting.iter().sum::<f64>() > 0.0 { fitting } else { prior };
-                let policy = WeightedIndex::new(&weights)
-                    .map_or(0, |w| u8::try_from(w.sample(&mut rng)).unwrap_or(0));
-                // Its planner acted on the field the rollout starts from, as it did.
-                let mut agent = agent.resumed(policy, rng);
-                agent.act_as(policy, field);
-                Box::new(agent)
+                let policy = WeightedIndex::new(&weights).map_or(0, |w| w.sample(&mut rng));
+                Box::new(agent.resumed(u8::try_from(policy).unwrap_or(0), false, rng))
             }
             Template::Fixed(agent) => Box::new(agent.clone()),
             Template::Random => Box::new(RandomAgent::new(rng)),
@@ -416,7 +403,6 @@ fn step_statistics(
     let behaviour_value = |heading: Heading| {
         run(heading, &|i| {
             model.continuation(
-                field,
                 heading,
                 heading_of,
                 rollout_rng(settings.seed, transition.step, i, 1),
@@ -500,9 +486,6 @@ mod tests {
         fn observe(&mut self, outcome: &StepOutcome) {
             self.1.push(Some(outcome.action));
             self.0.observe(outcome);
-        }
-        fn begin_episode(&mut self) {
-            self.0.begin_episode();
         }
         fn policy(&self) -> Option<u8> {
             self.0.policy()
@@ -634,7 +617,7 @@ mod tests {
         recording.steps[3].policy = None;
         let err =
             study_statistics(&recording, &actions, Behaviour::Mixed, settings(1, 1)).unwrap_err();
-        assert!(err.to_string().contains("step 3: no `Agent:` policy"), "{err}");
+        assert!(err.to_string().contains("step 4: no active policy"), "{err}");
         let err =
             study_statistics(&recording, &actions, Behaviour::Random, settings(0, 1)).unwrap_err();
         assert!(err.to_string().contains("`rollouts` is 0"), "{err}");

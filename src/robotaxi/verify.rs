@@ -58,15 +58,6 @@ pub struct Report {
 pub fn verify(recording: &Recording, config: EpisodeConfig) -> Report {
     let mut checker =
         Checker { config, violations: Vec::new(), counters: RespawnCounters::default() };
-    for conflict in recording.rewards_read().conflicts {
-        let ((first, first_line), (second, second_line)) = (conflict.first, conflict.second);
-        let detail = format!(
-            "entering a {} pays {first} at line {first_line} but {second} at line {second_line}",
-            conflict.kind
-        );
-        let step = recording.steps.iter().position(|s| s.line == second_line).unwrap_or(0);
-        checker.flag(step, second_line, Rule::Reward, detail);
-    }
     checker.initial(&recording.steps[0]);
     let mut possible_actions = Vec::new();
     for (index, pair) in recording.steps.windows(2).enumerate() {

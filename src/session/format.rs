@@ -195,8 +195,6 @@ pub enum EpisodeOrigin {
     Agent { agent: StudyAgent, seed: u64, steps: u32 },
     /// A legacy `.record` file was played back.
     Recorded { file: String },
-    /// Episode `episode` of the study's run, regenerated from the authors' seed.
-    StudyRun { episode: u32 },
     /// A person drove it with the arrow keys on the field of this seed (practice).
     Driven { seed: u64, steps: u32 },
     /// A robot trajectory file was played back (a copy is in the session).

@@ -65,22 +65,16 @@ impl ShownEpisode {
         let id = path
             .file_stem()
             .map_or_else(|| "episode".to_owned(), |s| s.to_string_lossy().into_owned());
-        let origin = EpisodeOrigin::Recorded { file: path.display().to_string() };
-        Ok(Self::recorded(id, origin, recording))
-    }
-
-    /// Episode `episode` of the study's run, regenerated
-    /// ([`crate::robotaxi::study_agent::study_episodes`]); named as the authors' file.
-    pub fn study_run(episode: u32, recording: Recording) -> Self {
-        Self::recorded(format!("episode_{episode}"), EpisodeOrigin::StudyRun { episode }, recording)
-    }
-
-    fn recorded(id: String, origin: EpisodeOrigin, recording: Recording) -> Self {
         let mut actions = vec![None];
         actions.extend(
             recording.steps.windows(2).map(|pair| inferred_action(&pair[0].field, &pair[1].field)),
         );
-        Self { id, origin, recording, actions }
+        Ok(Self {
+            id,
+            origin: EpisodeOrigin::Recorded { file: path.display().to_string() },
+            recording,
+            actions,
+        })
     }
 
     /// The timeline lines of the first `count` blocks shown at `times` (seconds on the
@@ -242,10 +236,6 @@ impl<A: Agent> Agent for ActionLog<A> {
     fn observe(&mut self, outcome: &StepOutcome) {
         self.actions.push(Some(outcome.action));
         self.agent.observe(outcome);
-    }
-
-    fn begin_episode(&mut self) {
-        self.agent.begin_episode();
     }
 
     fn policy(&self) -> Option<u8> {

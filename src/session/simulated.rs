@@ -18,7 +18,6 @@ use super::recorder::{SessionParts, write_session};
 use crate::reactions::observer::{Population, simulate};
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::{Summary, observer_timeline, steady_step_times};
-use crate::robotaxi::study_agent::study_episodes;
 use crate::study::protocol::StudyAgent;
 
 /// The reference episodes the paper's participants watched.
@@ -29,10 +28,8 @@ pub const EPISODES_PER_PERSON: usize = 3;
 /// Which episodes the cohort watches.
 #[derive(Debug, Clone, PartialEq)]
 pub enum EpisodeChoice {
-    /// Episodes `numbers` of the study's run, regenerated from the authors' seed.
-    Study { numbers: Vec<u32> },
-    /// Recordings `episode_<n>.record` in `recordings`.
-    Recorded { numbers: Vec<u32>, recordings: PathBuf },
+    /// Reference recordings `episode_<n>.record` in `recordings`.
+    Reference { numbers: Vec<u32>, recordings: PathBuf },
     /// `count` fresh episodes of the study agent, episode `e` from seed `seed + e`.
     Played { count: usize, seed: u64, steps: u32 },
 }
@@ -57,15 +54,7 @@ pub fn assignment(subjects: usize, episodes: usize, per_person: usize) -> Vec<Ve
 /// Loads or plays the cohort's episodes.
 pub fn episodes(choice: &EpisodeChoice) -> Result<Vec<ShownEpisode>, SessionError> {
     match choice {
-        EpisodeChoice::Study { numbers } => {
-            let count = numbers.iter().max().map_or(0, |&n| n as usize + 1);
-            let run = study_episodes(count);
-            Ok(numbers
-                .iter()
-                .map(|&n| ShownEpisode::study_run(n, run[n as usize].clone()))
-                .collect())
-        }
-        EpisodeChoice::Recorded { numbers, recordings } => numbers
+        EpisodeChoice::Reference { numbers, recordings } => numbers
             .iter()
             .map(|n| ShownEpisode::load(&recordings.join(format!("episode_{n}.record"))))
             .collect(),

@@ -44,29 +44,9 @@ impl Ledger {
     }
 }
 
-/// An amount of money as the participant reads it: `$12.00`, `-$3.00`.
-pub fn dollars(amount: f64) -> String {
-    let sign = if amount < 0.0 { "-" } else { "" };
-    format!("{sign}${:.2}", amount.abs())
-}
-
-/// A change of money, always signed: `+$18.00`, `-$4.00`.
-pub fn signed_dollars(amount: f64) -> String {
-    let sign = if amount < 0.0 { '-' } else { '+' };
-    format!("{sign}${:.2}", amount.abs())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn money_puts_the_sign_before_the_dollar() {
-        assert_eq!(dollars(12.0), "$12.00");
-        assert_eq!(dollars(-3.0), "-$3.00");
-        assert_eq!(signed_dollars(-2.0), "-$2.00");
-        assert_eq!(signed_dollars(18.0), "+$18.00");
-    }
 
     #[test]
     fn the_papers_stake_and_lease() {

@@ -12,7 +12,7 @@ use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::live::LiveSnapshot;
 use crate::app::study::{Stage, StudyEpisode, StudyState};
-use crate::study::ledger::{Entry, dollars, signed_dollars};
+use crate::study::ledger::Entry;
 
 /// The smallest terminal the study works in.
 pub const MIN_SIZE: (u16, u16) = (EPISODE_MIN_SIZE.0, EPISODE_MIN_SIZE.1 + STATUS_ROWS + 2);
@@ -88,7 +88,7 @@ impl StudyView<'_> {
             ),
         ]);
         let balance = Line::from(Span::styled(
-            format!(" balance {} ", dollars(self.state.balance())),
+            format!(" balance ${:.2} ", self.state.balance()),
             theme.value,
         ));
         let block = Block::bordered()
@@ -214,7 +214,7 @@ impl StudyView<'_> {
             style,
         )));
         lines.push(Line::from(Span::styled(
-            format!("Your balance: {}", dollars(entry.balance)),
+            format!("Your balance: ${:.2}", entry.balance),
             theme.value,
         )));
         lines.push(Line::default());
@@ -250,7 +250,7 @@ impl StudyView<'_> {
             ]));
         }
         lines.push(Line::from(Span::styled(
-            format!("{balance}: {}", dollars(ledger.balance())),
+            format!("{balance}: ${:.2}", ledger.balance()),
             theme.value,
         )));
         lines.push(Line::default());
@@ -283,4 +283,10 @@ impl StudyView<'_> {
         let block = Block::bordered().border_style(self.theme.warning);
         Paragraph::new(lines).block(block).render(popup, buf);
     }
+}
+
+/// `+$18.00`, `-$4.00`.
+fn signed_dollars(amount: f64) -> String {
+    let sign = if amount < 0.0 { '-' } else { '+' };
+    format!("{sign}${:.2}", amount.abs())
 }

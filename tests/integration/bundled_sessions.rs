@@ -82,10 +82,8 @@ fn the_bundled_cohort_checks_clean_and_has_training_data() {
         assert!(times.windows(2).all(|w| w[0] < w[1]));
         let rewards = episode.placed_rewards();
         assert_eq!(rewards.len(), episode.events.len());
-        assert!(rewards.iter().all(|&(t, v)| t >= 0.0 && v != 0.0));
-        // Only the reaction to a pickup at the very last step can fall after the frames.
         let last = times[times.len() - 1];
-        assert!(rewards.iter().filter(|&&(t, _)| t > last).count() <= 1, "{}", episode.session);
+        assert!(rewards.iter().all(|&(t, v)| (0.0..=last).contains(&t) && v != 0.0));
     }
 }
 
@@ -101,11 +99,9 @@ fn the_bundled_cohort_feeds_the_mapping() {
     assert_eq!(keys[0].episode, "sim-00-mixed-seed2020");
     let samples = cohort.samples(empathic::mapping::config::Window::REFERENCE);
     for episode in &samples.episodes {
-        // Episode 2021 ends on a pickup: a late reaction to it has no frames.
-        let ends_on_a_pickup = episode.key.episode.ends_with("seed2021");
-        assert!(episode.dropped_events <= usize::from(ends_on_a_pickup), "{:?}", episode.key);
+        assert_eq!(episode.dropped_events, 0, "{:?}", episode.key);
         assert!(episode.samples.iter().all(|s| s.fau.len() == 13 * 35 && s.annotations.is_some()));
     }
-    let total: usize = samples.episodes.iter().map(|e| e.samples.len() + e.dropped_events).sum();
-    assert_eq!(total, 3 * 27, "every reward of the three episodes (27), for each person");
+    let total: usize = samples.episodes.iter().map(|e| e.samples.len()).sum();
+    assert_eq!(total, 3 * (14 + 11 + 8), "every reward of the three episodes, for each person");
 }

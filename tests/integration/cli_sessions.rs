@@ -3,7 +3,7 @@
 
 use crate::support;
 
-use empathic::session::format::{EpisodeOrigin, ReactionOrigin, SessionMeta};
+use empathic::session::format::{ReactionOrigin, SessionMeta};
 use empathic::session::{Session, SessionSet};
 use insta::assert_snapshot;
 use support::{empathic, stderr, stdout};
@@ -19,24 +19,23 @@ fn help_is_stable() {
 
 #[test]
 fn a_default_cohort_watches_the_papers_episodes_three_per_person() {
-    // From a folder with no ../shared beside it: the study's episodes are regenerated.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cohort");
-    let output = support::empathic_in(
-        dir.path(),
-        &[
-            "simulate",
-            "cohort",
-            "--subjects",
-            "2",
-            "--seed",
-            "4",
-            "--difficulty",
-            "null",
-            "--out",
-            "cohort",
-        ],
-    );
+    let recordings = support::reference("recordings");
+    let output = empathic(&[
+        "simulate",
+        "cohort",
+        "--subjects",
+        "2",
+        "--seed",
+        "4",
+        "--difficulty",
+        "null",
+        "--recordings",
+        recordings.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(
         stdout(&output)
@@ -58,7 +57,6 @@ fn a_default_cohort_watches_the_papers_episodes_three_per_person() {
         expected.iter().map(|(p, e)| ((*p).to_owned(), (*e).to_owned())).collect();
     assert_eq!(watched, expected);
     let session: &Session = &set.sessions[0];
-    assert_eq!(session.meta.episode_origin, EpisodeOrigin::StudyRun { episode: 2 });
     assert_eq!(session.step_count(), 200);
     assert_eq!(session.frame_count(), 5001);
     let SessionMeta { simulated, reactions, .. } = &session.meta;
@@ -93,8 +91,6 @@ fn cohort_mistakes_are_explained() {
     let output = cohort(&["--episodes", "99", "--recordings", dir.path().to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("episode_99.record"), "{}", stderr(&output));
-    let output = cohort(&["--episodes", "2,50"]);
-    assert!(stderr(&output).contains("episode 50 is not one of the study's 50 (0 to 49)"));
     let output = empathic(&["session", "check", dir.path().to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(1));
     assert_eq!(stdout(&output), "no sessions found (a session is a folder holding session.json)\n");

@@ -2,28 +2,21 @@
 
 use crate::support;
 
-use std::path::{Path, PathBuf};
-
-/// `study run STUDY --participant p1 --sessions SESSIONS`.
-fn run_p1<'a>(study: &'a Path, sessions: &'a Path) -> [&'a str; 7] {
-    let (study, sessions) = (study.to_str().unwrap(), sessions.to_str().unwrap());
-    ["study", "run", study, "--participant", "p1", "--sessions", sessions]
-}
-
-/// A study file in `dir` holding `toml`.
-fn study_file(dir: &Path, toml: &str) -> PathBuf {
-    let study = dir.join("study.toml");
-    std::fs::write(&study, toml).unwrap();
-    study
-}
-
 #[test]
 fn a_bad_study_file_is_refused_naming_the_file_and_field() {
     let dir = tempfile::tempdir().unwrap();
-    let study =
-        study_file(dir.path(), "[payout]\nlease_cost = -4\n[[episode]]\nagent = \"mixed\"\n");
+    let study = dir.path().join("study.toml");
+    std::fs::write(&study, "[payout]\nlease_cost = -4\n[[episode]]\nagent = \"mixed\"\n").unwrap();
     let sessions = dir.path().join("sessions");
-    let output = support::empathic(&run_p1(&study, &sessions));
+    let output = support::empathic(&[
+        "study",
+        "run",
+        study.to_str().unwrap(),
+        "--participant",
+        "p1",
+        "--sessions",
+        sessions.to_str().unwrap(),
+    ]);
     assert_eq!(output.status.code(), Some(2));
     let stderr = support::stderr(&output);
     assert!(stderr.contains("study.toml") && stderr.contains("payout.lease_cost = -4"), "{stderr}");
@@ -33,7 +26,8 @@ fn a_bad_study_file_is_refused_naming_the_file_and_field() {
 #[test]
 fn a_bad_participant_id_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let study = study_file(dir.path(), "[[episode]]\nagent = \"mixed\"\n");
+    let study = dir.path().join("study.toml");
+    std::fs::write(&study, "[[episode]]\nagent = \"mixed\"\n").unwrap();
     let output =
         support::empathic(&["study", "run", study.to_str().unwrap(), "--participant", "../p1"]);
     assert_eq!(output.status.code(), Some(2));
@@ -44,12 +38,24 @@ fn a_bad_participant_id_is_refused() {
 #[test]
 fn without_a_terminal_the_views_say_so_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let study = study_file(dir.path(), "[[episode]]\nagent = \"mixed\"\n");
+    let study = dir.path().join("study.toml");
+    std::fs::write(&study, "[[episode]]\nagent = \"mixed\"\n").unwrap();
     let sessions = dir.path().join("sessions");
     let sessions_arg = sessions.to_str().unwrap();
     let record = support::reference("recordings/episode_2.record");
     let runs: [(&[&str], &str); 4] = [
-        (&run_p1(&study, &sessions), "needs a terminal"),
+        (
+            &[
+                "study",
+                "run",
+                study.to_str().unwrap(),
+                "--participant",
+                "p1",
+                "--sessions",
+                sessions_arg,
+            ],
+            "needs a terminal",
+        ),
         (
             &["record", "--participant", "p1", "--out", sessions_arg],
             "needs a terminal; use --headless",

@@ -7,6 +7,7 @@
 mod support;
 
 mod app_shell;
+mod app_tmux;
 mod bundled_sessions;
 mod cli_mapping;
 mod cli_reactions;
@@ -24,7 +25,6 @@ mod mapping_statistics;
 mod mapping_training;
 mod observer_information;
 mod openface_variants;
-mod recording_variants;
 mod reference_recordings;
 mod replay_view;
 mod robotaxi_properties;

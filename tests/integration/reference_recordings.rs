@@ -2,7 +2,6 @@
 
 use std::path::{Path, PathBuf};
 
-use empathic::robotaxi::study_agent::{STUDY_EPISODES, StudyAgentCheck, study_episodes};
 use empathic::robotaxi::verify::{Rule, verify};
 use empathic::robotaxi::{EpisodeConfig, ObjectKind, Point, Recording};
 
@@ -82,42 +81,4 @@ fn a_corrupted_copy_is_caught_at_the_corrupted_step() {
     let first = report.violations.first().unwrap();
     assert_eq!((first.step, first.rule), (21, Rule::Objects), "{first}");
     assert_eq!(first.line, 3 + 21 * 15, "{first}");
-}
-
-fn study_episode(n: usize) -> Recording {
-    Recording::read(&recordings_dir().join(format!("episode_{n}.record"))).unwrap()
-}
-
-#[test]
-fn one_study_agent_fed_the_episodes_in_order_reproduces_every_move() {
-    let mut check = StudyAgentCheck::new();
-    let (mut reproduced, mut moves) = (0, 0);
-    for n in 0..STUDY_EPISODES {
-        let report = check.check(&study_episode(n)).unwrap();
-        assert_eq!(report.misses, vec![], "episode {n}");
-        reproduced += report.reproduced;
-        moves += report.moves;
-    }
-    assert_eq!((reproduced, moves), (10_000, 10_000));
-}
-
-#[test]
-fn the_regenerated_study_run_is_the_recorded_one_block_for_block() {
-    let ours = study_episodes(STUDY_EPISODES);
-    for (n, episode) in ours.iter().enumerate() {
-        let theirs = study_episode(n);
-        assert_eq!(episode.step_limit, theirs.step_limit);
-        assert_eq!(episode.steps.len(), theirs.steps.len(), "episode {n}");
-        for (t, (a, b)) in episode.steps.iter().zip(&theirs.steps).enumerate() {
-            let without_line = |s: &empathic::robotaxi::record::RecordedStep| {
-                empathic::robotaxi::record::RecordedStep { line: 0, ..s.clone() }
-            };
-            assert_eq!(without_line(a), without_line(b), "episode {n}, block {t}");
-        }
-        let mut expected = theirs.statistics.clone();
-        let mut found = episode.statistics.clone();
-        expected.sort_by(|x, y| x.0.cmp(&y.0));
-        found.sort_by(|x, y| x.0.cmp(&y.0));
-        assert_eq!(found, expected, "episode {n} statistics");
-    }
 }

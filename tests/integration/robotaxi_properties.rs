@@ -114,14 +114,7 @@ proptest! {
         let env = Env::new(EpisodeConfig::PILOT, ChaCha8Rng::seed_from_u64(seed));
         let recording = play(env, Scripted(vec![Action::Keep, Action::Left, Action::Keep, Action::Right], 0));
         prop_assert_eq!(recording.step_count(), 400);
-        // The table read from the file is the pilot's for every type the bus entered.
-        let read = recording.rewards_read();
-        for kind in empathic::robotaxi::ObjectKind::ALL {
-            if read.read_at[kind.index()].is_some() {
-                prop_assert_eq!(read.rewards.reward(kind), EpisodeConfig::PILOT.rewards.reward(kind));
-            }
-        }
-        prop_assert_eq!(verify(&recording, recording.episode_config()).violations, vec![]);
+        prop_assert_eq!(recording.episode_config(), EpisodeConfig::PILOT);
         prop_assert_eq!(verify(&recording, EpisodeConfig::PILOT).violations, vec![]);
     }
 }

@@ -208,23 +208,27 @@ fn exports_round_trip_to_record_and_write_features_and_windows() {
     assert!(stderr(&again).contains("never overwritten"), "{}", stderr(&again));
 }
 
-/// `session import` of reference episode 2 with the reactions `csv` into `out`.
-fn import_episode_2(csv: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let record = support::reference("recordings/episode_2.record");
-    let mut args = vec!["session", "import", "--record", record.to_str().unwrap()];
-    args.extend(["--openface", csv.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    args.extend(extra);
-    empathic(&args)
-}
-
 #[test]
 fn import_mistakes_name_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("short.csv");
     std::fs::write(&csv, "frame, timestamp, confidence\n1, 0.0, 0.9\n").unwrap();
+    let record = support::reference("recordings/episode_2.record");
     let out = dir.path().join("out");
-    let import_as =
-        |participant: &str| import_episode_2(&csv, &out, &["--participant", participant]);
+    let import_as = |participant: &str| {
+        empathic(&[
+            "session",
+            "import",
+            "--participant",
+            participant,
+            "--record",
+            record.to_str().unwrap(),
+            "--openface",
+            csv.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
     let output = import_as("p1");
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("short.csv: missing column `success`"), "{}", stderr(&output));
@@ -237,9 +241,23 @@ fn import_mistakes_name_the_file() {
 fn reactions_that_miss_the_episode_are_refused_and_a_partial_overlap_is_stated() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, _) = simulated_video(dir.path(), &steady_step_times(201, 1.2));
+    let record = support::reference("recordings/episode_2.record");
     let out = dir.path().join("out");
     let import_at = |offset_ms: &str| {
-        import_episode_2(&csv, &out, &["--participant", "p07", "--offset-ms", offset_ms])
+        empathic(&[
+            "session",
+            "import",
+            "--participant",
+            "p07",
+            "--offset-ms",
+            offset_ms,
+            "--record",
+            record.to_str().unwrap(),
+            "--openface",
+            csv.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
     };
     let output = import_at("500000");
     assert_eq!(output.status.code(), Some(2));

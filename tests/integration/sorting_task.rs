@@ -56,8 +56,6 @@ fn the_bundled_trajectories_regenerate_byte_for_byte_and_check_clean() {
     let output = empathic(&args);
     assert!(output.status.success(), "{}", stdout(&output));
     assert!(stdout(&output).ends_with("total: 8 files, 0 unusable\n"), "{}", stdout(&output));
-    assert!(stdout(&output).contains("return -1, 1 plan change\n"), "{}", stdout(&output));
-    assert!(stdout(&output).contains("return +2, 0 plan changes\n"), "{}", stdout(&output));
 }
 
 #[test]
