@@ -3,6 +3,7 @@
 
 pub mod app;
 mod features;
+mod live;
 mod mapping;
 mod render;
 mod robotaxi;
@@ -48,6 +49,9 @@ enum Command {
     Train(mapping::TrainArgs),
     /// Record one observed episode as a session (reactions live or simulated).
     Record(session::RecordArgs),
+    /// Online learning: the belief-driven agent drives Robotaxi and learns the reward
+    /// ranking from the reactions as they come, recorded as a session.
+    Live(live::LiveArgs),
     /// Import, export and check sessions.
     Session(session::SessionArgs),
     /// The robot sorting task: built-in trajectories, checks, playback.
@@ -155,6 +159,7 @@ pub fn main() -> ExitCode {
         Some(Command::Predict(args)) => mapping::run(args),
         Some(Command::Train(args)) => mapping::train(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
+        Some(Command::Live(args)) => live::run(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
