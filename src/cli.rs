@@ -2,6 +2,7 @@
 //! uses `anyhow`; domain modules return their own errors.
 
 pub mod app;
+mod eval;
 mod features;
 mod live;
 mod mapping;
@@ -47,6 +48,9 @@ enum Command {
     Predict(mapping::PredictArgs),
     /// Train a reaction mapping on sessions: search, final models, curves, summary.
     Train(mapping::TrainArgs),
+    /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control)
+    /// on trained mappings and sessions, with a Markdown report and SVG figures.
+    Eval(eval::EvalArgs),
     /// Record one observed episode as a session (reactions live or simulated).
     Record(session::RecordArgs),
     /// Online learning: the belief-driven agent drives Robotaxi and learns the reward
@@ -158,6 +162,7 @@ pub fn main() -> ExitCode {
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Predict(args)) => mapping::run(args),
         Some(Command::Train(args)) => mapping::train(args),
+        Some(Command::Eval(args)) => eval::run(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Live(args)) => live::run(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),

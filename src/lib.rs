@@ -11,6 +11,7 @@
 //! - [`mapping`]: the candle reaction mapping: network, loss, training protocol, checkpoints.
 //! - [`inference`]: beliefs over the six reward rankings, updated event by event.
 //! - [`online`]: online learning: the belief-driven agent learning from reactions (H2).
+//! - [`experiments`]: the paper's experiments (H1, priors, proxies, null control) and their reports.
 //! - [`stats`]: the significance tests of the experiments (Wilcoxon, sign, Kendall tau-b).
 //! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.
 //! - [`study`]: the study protocol (TOML) and the payout ledger.
@@ -19,6 +20,7 @@
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod app;
 pub mod cli;
+pub mod experiments;
 pub mod inference;
 pub mod mapping;
 pub mod online;
