@@ -6,6 +6,7 @@
 //! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
+//! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`replay`]: a Robotaxi replay.
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
@@ -20,6 +21,7 @@ pub mod episode;
 pub mod keymap;
 pub mod live;
 pub mod live_trajectory;
+pub mod observe;
 pub mod replay;
 pub mod shell;
 pub mod study;

@@ -4,6 +4,7 @@
 mod app;
 mod features;
 mod mapping;
+mod render;
 mod robotaxi;
 mod session;
 mod simulate;
@@ -53,6 +54,8 @@ enum Command {
     Sorting(sorting::SortingArgs),
     /// Run a study protocol with a participant.
     Study(study::StudyArgs),
+    /// Print one frame of a view as text (for bug reports and tests).
+    Render(render::RenderArgs),
 }
 
 /// How the terminal views look.
@@ -155,6 +158,7 @@ pub fn main() -> ExitCode {
         Some(Command::Session(args)) => session::run(args),
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
+        Some(Command::Render(args)) => render::run(&args, &cli.theme),
         None => open_app(&cli.theme),
     };
     match outcome {

@@ -5,13 +5,15 @@
 //! [`openface::Frame`] goes through one [`features::FeatureExtractor`], and the pooled
 //! frames it emits are cut into model [`windows`] around events. [`annotations`] turn
 //! gesture intervals into the 10 auxiliary channels; [`observer`] is a seeded model of a
-//! person that writes what OpenFace would; [`live`] follows a CSV as it is written.
+//! person that writes what OpenFace would; [`live`] follows a CSV as it is written;
+//! [`trace`] picks the channels the views plot.
 
 pub mod annotations;
 pub mod features;
 pub mod live;
 pub mod observer;
 pub mod openface;
+pub mod trace;
 pub mod windows;
 
 mod error;

@@ -5,6 +5,8 @@
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
 //! - [`live`]: a live session: the episode and the status of source and recording.
+//! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
+//! - [`series`]: reusable panels: a time series and labelled bars.
 //! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
@@ -13,7 +15,9 @@
 
 pub mod episode;
 pub mod live;
+pub mod observe;
 pub mod robotaxi;
+pub mod series;
 pub mod shell;
 pub mod study;
 pub mod theme;

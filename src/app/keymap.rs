@@ -79,6 +79,17 @@ pub const TRAJECTORY: &[Binding] = &[
     bind(LAST_KEYS, Action::Last, "end", false),
 ];
 
+/// The Observe view's keys: a session on its own clock, stepped by seconds.
+pub const OBSERVE: &[Binding] = &[
+    PLAY,
+    bind(FORWARD_KEYS, Action::StepForward, "+1 s", true),
+    bind(BACK_KEYS, Action::StepBack, "-1 s", true),
+    FASTER,
+    SLOWER,
+    bind(FIRST_KEYS, Action::First, "start", false),
+    bind(LAST_KEYS, Action::Last, "end", false),
+];
+
 /// The keys of a driven (practice) episode.
 pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE];
 
@@ -215,7 +226,7 @@ mod tests {
     #[test]
     fn view_keys_leave_the_application_keys_alone() {
         let global = global();
-        for table in [REPLAY, TRAJECTORY, DRIVE] {
+        for table in [OBSERVE, REPLAY, TRAJECTORY, DRIVE] {
             for key in table.iter().flat_map(|b| b.keys) {
                 assert!(!global.iter().any(|g| g.keys.contains(key)), "{key:?} is global");
             }
@@ -228,6 +239,7 @@ mod tests {
         let tables = [
             &global[..],
             HELP_SHOWN,
+            OBSERVE,
             REPLAY,
             TRAJECTORY,
             DRIVE,

@@ -9,9 +9,19 @@ use crossterm::event::KeyEvent;
 use super::action::Action;
 use super::drive::DriveState;
 use super::keymap::{self, Binding, HELP_SHOWN};
+use super::observe::ObserveState;
 use super::replay::ReplayState;
 use super::trajectory::TrajectoryPlayback;
 use super::view::{Outcome, View, ViewId};
+
+/// The state of every view.
+#[derive(Debug)]
+pub struct Views {
+    pub observe: ObserveState,
+    pub replay: ReplayState,
+    pub sorting: TrajectoryPlayback,
+    pub practice: DriveState,
+}
 
 /// The whole application's state.
 #[derive(Debug)]
@@ -19,15 +29,13 @@ pub struct App {
     active: ViewId,
     help: bool,
     quit: bool,
-    pub replay: ReplayState,
-    pub sorting: TrajectoryPlayback,
-    pub practice: DriveState,
+    pub views: Views,
 }
 
 impl App {
     /// The application on its first view.
-    pub fn new(replay: ReplayState, sorting: TrajectoryPlayback, practice: DriveState) -> Self {
-        Self { active: ViewId::ALL[0], help: false, quit: false, replay, sorting, practice }
+    pub fn new(views: Views) -> Self {
+        Self { active: ViewId::ALL[0], help: false, quit: false, views }
     }
 
     /// The view on screen.
@@ -37,18 +45,22 @@ impl App {
 
     /// The state of a view.
     pub fn view(&self, id: ViewId) -> &dyn View {
+        let views = &self.views;
         match id {
-            ViewId::Replay => &self.replay,
-            ViewId::Sorting => &self.sorting,
-            ViewId::Practice => &self.practice,
+            ViewId::Observe => &views.observe,
+            ViewId::Replay => &views.replay,
+            ViewId::Sorting => &views.sorting,
+            ViewId::Practice => &views.practice,
         }
     }
 
     fn view_mut(&mut self, id: ViewId) -> &mut dyn View {
+        let views = &mut self.views;
         match id {
-            ViewId::Replay => &mut self.replay,
-            ViewId::Sorting => &mut self.sorting,
-            ViewId::Practice => &mut self.practice,
+            ViewId::Observe => &mut views.observe,
+            ViewId::Replay => &mut views.replay,
+            ViewId::Sorting => &mut views.sorting,
+            ViewId::Practice => &mut views.practice,
         }
     }
 
@@ -107,12 +119,13 @@ impl App {
 
     /// The practice drive, for saving once the application has closed.
     pub fn into_practice(self) -> DriveState {
-        self.practice
+        self.views.practice
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use std::path::Path;
     use std::time::Duration;
 
     use crossterm::event::{KeyCode, KeyModifiers};
@@ -120,7 +133,9 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+    use crate::reactions::features::Stride;
     use crate::robotaxi::{Env, EpisodeConfig, MixedAgent, episode::play};
+    use crate::session::Session;
     use crate::sorting::builtin::builtin;
     use crate::sorting::table::Table;
 
@@ -129,35 +144,47 @@ mod tests {
         let replay =
             ReplayState::new("test", play(env, MixedAgent::new(ChaCha8Rng::seed_from_u64(2))));
         let trajectory = builtin().unwrap().remove(0);
-        let sorting = TrajectoryPlayback::new("test", trajectory, Table::standard());
+        let sorting = TrajectoryPlayback::new("test", trajectory.clone(), Table::standard());
         let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(3));
-        App::new(replay, sorting, DriveState::new("practice", env, 1.2))
+        let practice = DriveState::new("practice", env, 1.2);
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
+        let session = Session::open(&dir).unwrap();
+        let observe =
+            ObserveState::new(&session, None, trajectory, Table::standard(), Stride::DEFAULT);
+        App::new(Views { observe, replay, sorting, practice })
     }
 
     fn press(app: &mut App, code: KeyCode) {
         app.press(KeyEvent::new(code, KeyModifiers::NONE));
     }
 
+    fn digit(view: ViewId) -> KeyCode {
+        let position = ViewId::ALL.iter().position(|&v| v == view).unwrap();
+        KeyCode::Char(char::from(b'1' + position as u8))
+    }
+
     #[test]
     fn digits_and_tab_switch_views() {
         let mut app = app();
-        press(&mut app, KeyCode::Char('3'));
-        assert_eq!(app.active(), ViewId::ALL[2]);
+        let last = ViewId::ALL[ViewId::ALL.len() - 1];
+        press(&mut app, digit(last));
+        assert_eq!(app.active(), last);
         press(&mut app, KeyCode::Tab);
         assert_eq!(app.active(), ViewId::ALL[0]);
         press(&mut app, KeyCode::BackTab);
-        assert_eq!(app.active(), ViewId::ALL[2]);
+        assert_eq!(app.active(), last);
     }
 
     #[test]
     fn the_help_takes_keys_first_and_quit_closes_it() {
         let mut app = app();
+        press(&mut app, digit(ViewId::Replay));
         press(&mut app, KeyCode::Char('?'));
         assert!(app.help_shown());
-        press(&mut app, KeyCode::Char('2'));
+        press(&mut app, digit(ViewId::Practice));
         press(&mut app, KeyCode::Char(' '));
-        assert_eq!(app.active(), ViewId::ALL[0], "keys under the help do nothing");
-        assert!(!app.replay.is_playing());
+        assert_eq!(app.active(), ViewId::Replay, "keys under the help do nothing");
+        assert!(!app.views.replay.is_playing());
         press(&mut app, KeyCode::Char('q'));
         assert!(!app.help_shown() && !app.should_quit());
         press(&mut app, KeyCode::Char('q'));
@@ -167,21 +194,24 @@ mod tests {
     #[test]
     fn time_passes_only_in_the_view_on_screen() {
         let mut app = app();
+        press(&mut app, digit(ViewId::Replay));
         press(&mut app, KeyCode::Char(' '));
         app.update(Action::Tick(Duration::from_secs(5)));
-        assert_eq!(app.replay.position().0, 6, "1.2 steps a second");
+        assert_eq!(app.views.replay.position().0, 6, "1.2 steps a second");
         app.update(Action::ShowView(ViewId::Practice));
         press(&mut app, KeyCode::Up);
         app.update(Action::Tick(Duration::from_secs(5)));
-        assert_eq!(app.replay.position().0, 6);
-        assert_eq!(app.practice.snapshot().step, 6);
+        assert_eq!(app.views.replay.position().0, 6);
+        assert_eq!(app.views.practice.snapshot().step, 6);
+        assert!(app.views.observe.time_s().abs() < 1e-12);
     }
 
     #[test]
     fn a_disabled_key_falls_through_to_nothing() {
         let mut app = app();
+        press(&mut app, digit(ViewId::Replay));
         press(&mut app, KeyCode::Left);
-        assert_eq!(app.replay.position().0, 0);
+        assert_eq!(app.views.replay.position().0, 0);
         assert!(!app.should_quit());
     }
 }

@@ -6,6 +6,8 @@ use super::keymap::Binding;
 /// The application's views, in the order of their keys (`1` is the first).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ViewId {
+    /// A recorded session: both playbacks, the reactions, the mapping and the belief.
+    Observe,
     /// A recorded Robotaxi episode played back.
     Replay,
     /// A robot sorting trajectory played back.
@@ -15,11 +17,12 @@ pub enum ViewId {
 }
 
 impl ViewId {
-    pub const ALL: [Self; 3] = [Self::Replay, Self::Sorting, Self::Practice];
+    pub const ALL: [Self; 4] = [Self::Observe, Self::Replay, Self::Sorting, Self::Practice];
 
     /// The name in the tab bar and the help.
     pub fn title(self) -> &'static str {
         match self {
+            Self::Observe => "Observe",
             Self::Replay => "Replay",
             Self::Sorting => "Robot sorting",
             Self::Practice => "Practice",
@@ -43,6 +46,7 @@ impl ViewId {
     /// The view's name on the command line (`render --view NAME`).
     pub fn slug(self) -> &'static str {
         match self {
+            Self::Observe => "observe",
             Self::Replay => "replay",
             Self::Sorting => "sorting",
             Self::Practice => "practice",

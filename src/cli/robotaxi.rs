@@ -533,7 +533,7 @@ fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     }
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
-    app.replay = state;
+    app.views.replay = state;
     super::app::open(app, ViewId::Replay, theme)?;
     Ok(ExitCode::SUCCESS)
 }
@@ -552,7 +552,7 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         args.pace,
     );
     let mut app = super::app::start()?;
-    app.practice = state;
+    app.views.practice = state;
     let app = super::app::open(app, ViewId::Practice, theme.load()?)?;
     let recording = app.into_practice().into_recording();
     let summary = Summary::of(&recording, config.rewards);

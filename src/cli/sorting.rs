@@ -170,7 +170,7 @@ fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     }
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
-    app.sorting = state;
+    app.views.sorting = state;
     super::app::open(app, ViewId::Sorting, theme)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -7,6 +7,7 @@ use super::MappingError;
 use super::config::{CLASSES, Target};
 use super::model::{Mode, NetInput, ReactionNet};
 use crate::reactions::features::PooledFrame;
+use crate::reactions::windows::event_frame;
 use crate::robotaxi::statistics::TaskStatistic;
 
 /// Windows per forward pass.
@@ -58,6 +59,39 @@ pub fn predict(net: &ReactionNet, frames: &[PooledFrame]) -> Result<Vec<Predicti
                 *slot = value;
             }
             Prediction { frame: output.frame, probabilities }
+        })
+        .collect())
+}
+
+/// The mapping's reading of one event: its reward-class probabilities, and when the
+/// whole window after it has been seen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventPrediction {
+    /// The event, seconds on the reaction clock.
+    pub time_s: f64,
+    /// Probabilities of the classes -5, -1, +6.
+    pub probabilities: [f32; CLASSES],
+    /// The timestamp of the window's last frame: before it, a live mapping could not know.
+    pub ready_s: f64,
+}
+
+/// Reward-class probabilities of the window anchored at each event (seconds on the
+/// reaction clock); events without a whole window inside `frames` are left out.
+pub fn predict_events(
+    net: &ReactionNet,
+    frames: &[PooledFrame],
+    event_times: &[f64],
+) -> Result<Vec<EventPrediction>, MappingError> {
+    let after = net.window().after;
+    let by_frame: std::collections::HashMap<u64, [f32; CLASSES]> =
+        predict(net, frames)?.into_iter().map(|p| (p.frame, p.probabilities)).collect();
+    Ok(event_times
+        .iter()
+        .filter_map(|&time_s| {
+            let anchor = event_frame(frames, time_s)?;
+            let probabilities = *by_frame.get(&frames[anchor].frame)?;
+            let ready_s = frames.get(anchor + after)?.timestamp;
+            Some(EventPrediction { time_s, probabilities, ready_s })
         })
         .collect())
 }

@@ -30,7 +30,7 @@ const BASELINE_FRAMES: usize = 25;
 /// Length of the rotation windows and the nod/shake histories.
 const HISTORY: usize = 50;
 /// Real spectrum values kept per history (`HISTORY / 2 + 1`).
-const SPECTRUM: usize = HISTORY / 2 + 1;
+pub const SPECTRUM: usize = HISTORY / 2 + 1;
 
 /// Emit a pooled frame every `stride` data rows (1 = the reference live detector,
 /// 5 = one pooled frame per 1/6 s at 30 Hz, the default for training).

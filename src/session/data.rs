@@ -9,9 +9,10 @@
 use serde::Serialize;
 
 use super::format::{EpisodeOrigin, Status, Task};
-use super::open::Session;
+use super::open::{ReactionSegment, Session};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
+use crate::reactions::openface::Frame;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::record::{RecordedStep, Recording, StatValue};
 use crate::robotaxi::statistics::Behaviour;
@@ -222,10 +223,8 @@ impl Session {
     pub fn coverage(&self) -> Option<Coverage> {
         let first = self.offset_s()?;
         let spans: Vec<(f64, f64)> = self
-            .segments
-            .iter()
-            .filter_map(|segment| {
-                let shift = segment.alignment.offset_s()? - first;
+            .placed_segments()
+            .filter_map(|(segment, shift)| {
                 let start = segment.frames.first()?.timestamp + shift;
                 let end = segment.frames.last()?.timestamp + shift;
                 Some((start, end))
@@ -248,18 +247,20 @@ impl Session {
         }
     }
 
+    /// The segments that can be placed in time, each with the shift that puts its
+    /// timestamps on the first segment's reaction clock.
+    fn placed_segments(&self) -> impl Iterator<Item = (&ReactionSegment, f64)> {
+        let first = self.offset_s();
+        self.segments
+            .iter()
+            .filter_map(move |segment| Some((segment, segment.alignment.offset_s()? - first?)))
+    }
+
     /// Pooled feature frames of every placed segment, on the reaction clock. Each
     /// segment is a fresh OpenFace run, so it gets a fresh extractor.
     pub fn pooled_frames(&self, stride: Stride) -> Vec<PooledFrame> {
-        let Some(first) = self.offset_s() else {
-            return Vec::new();
-        };
         let mut pooled = Vec::new();
-        for segment in &self.segments {
-            let Some(offset) = segment.alignment.offset_s() else {
-                continue;
-            };
-            let shift = offset - first;
+        for (segment, shift) in self.placed_segments() {
             let mut extractor = FeatureExtractor::new(stride);
             pooled.extend(segment.frames.iter().filter_map(|f| extractor.push(f)).map(|mut p| {
                 p.timestamp += shift;
@@ -267,6 +268,18 @@ impl Session {
             }));
         }
         pooled
+    }
+
+    /// The OpenFace frames of every placed segment, on the reaction clock.
+    pub fn placed_frames(&self) -> Vec<Frame> {
+        self.placed_segments()
+            .flat_map(|(segment, shift)| {
+                segment
+                    .frames
+                    .iter()
+                    .map(move |&frame| Frame { timestamp: frame.timestamp + shift, ..frame })
+            })
+            .collect()
     }
 
     /// The agent that drove the episode, as task-statistic rollouts simulate it: the

@@ -7,6 +7,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget};
 
 use super::episode::{self, EpisodeView};
+use super::observe::{self, ObserveView};
 use super::theme::Theme;
 use super::trajectory::{self, TrajectoryView};
 use super::{HelpOverlay, HintLine, TooSmall};
@@ -19,6 +20,7 @@ const CHROME_ROWS: u16 = 2;
 /// The smallest terminal a view is drawn in (smaller shows the notice).
 pub fn min_size(view: ViewId) -> (u16, u16) {
     let (width, height) = match view {
+        ViewId::Observe => observe::MIN_SIZE,
         ViewId::Replay | ViewId::Practice => episode::MIN_SIZE,
         ViewId::Sorting => trajectory::MIN_SIZE,
     };
@@ -28,7 +30,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
 /// The application drawn from its state.
 ///
 /// ```text
-///  1 Replay  2 Robot sorting  3 Practice           <- tab bar, the view on screen marked
+///  1 Observe  2 Replay  3 Robot sorting  4 Practice  <- tab bar, the view on screen marked
 /// ┌─────────────────────────────────────────────┐
 /// │ the view on screen (its panels only)        │
 /// └─────────────────────────────────────────────┘
@@ -76,10 +78,14 @@ impl AppView<'_> {
 
     fn view(&self, view: ViewId, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
+        let views = &self.app.views;
         match view {
-            ViewId::Replay => EpisodeView::replay(&self.app.replay, theme).render(area, buf),
-            ViewId::Practice => EpisodeView::drive(&self.app.practice, theme).render(area, buf),
-            ViewId::Sorting => TrajectoryView::playback(&self.app.sorting, theme).render(area, buf),
+            ViewId::Observe => {
+                ObserveView { snapshot: views.observe.snapshot(), theme }.render(area, buf);
+            }
+            ViewId::Replay => EpisodeView::replay(&views.replay, theme).render(area, buf),
+            ViewId::Practice => EpisodeView::drive(&views.practice, theme).render(area, buf),
+            ViewId::Sorting => TrajectoryView::playback(&views.sorting, theme).render(area, buf),
         }
     }
 }

@@ -10,7 +10,13 @@ use ratatui::style::{Color, Modifier, Style};
 use serde::Deserialize;
 
 /// The themes shipped in the binary, by name.
-pub const BUILT_IN: [(&str, &str); 1] = [("dark", include_str!("../../themes/dark.toml"))];
+pub const BUILT_IN: [(&str, &str); 5] = [
+    ("dark", include_str!("../../themes/dark.toml")),
+    ("light", include_str!("../../themes/light.toml")),
+    ("high-contrast", include_str!("../../themes/high-contrast.toml")),
+    ("colour-blind", include_str!("../../themes/colour-blind.toml")),
+    ("16-colour", include_str!("../../themes/16-colour.toml")),
+];
 
 /// What colours the terminal can show.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -179,6 +185,10 @@ roles! {
     warning: "Something needs attention (stalled source, too small).",
     highlight: "The selected or most probable item.",
     simulated: "Marks data from the simulated observer.",
+    posterior_map: "The most probable ranking (MAP) and class: label and marker.",
+    plot_a: "The first line of a plot.",
+    plot_b: "The second line of a plot.",
+    plot_c: "The third line of a plot.",
     wall: "The field's border.",
     road: "Empty cells.",
     passenger: "Passengers.",

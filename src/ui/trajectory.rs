@@ -64,11 +64,7 @@ impl Widget for TrajectoryView<'_> {
         block.render(main, buf);
         let [views, figures] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(FIGURES_HEIGHT)]).areas(inner);
-        let [above, side] =
-            Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)])
-                .areas(views);
-        self.projection(Projection::Above, above, buf);
-        self.projection(Projection::Side, side, buf);
+        self.render_scene(views, buf);
         self.figures(figures, buf);
         HintLine { table: self.keys, theme: self.theme }.render(hints, buf);
         if let Some(title) = self.help {
@@ -122,6 +118,15 @@ fn object_style(theme: &Theme, kind: ObjectKind) -> Style {
 }
 
 impl TrajectoryView<'_> {
+    /// The arm and the table from above and from the side, halves of `area`.
+    pub fn render_scene(&self, area: Rect, buf: &mut Buffer) {
+        let [above, side] =
+            Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)])
+                .areas(area);
+        self.projection(Projection::Above, above, buf);
+        self.projection(Projection::Side, side, buf);
+    }
+
     fn projection(&self, projection: Projection, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let snapshot = &self.snapshot;

@@ -75,3 +75,40 @@ fn every_size_down_to_nothing_renders_without_panicking() {
         }
     }
 }
+
+#[test]
+fn every_shipped_theme_draws_every_view() {
+    for (name, _) in empathic::ui::theme::BUILT_IN {
+        for mode in [ColorMode::TrueColor, ColorMode::Indexed, ColorMode::None] {
+            let theme = Theme::load(Some(name), mode).unwrap();
+            for view in ViewId::ALL {
+                let text = draw_app(&app_on(view), &theme, 80, 24).backend().to_string();
+                assert!(text.contains(view.title()), "{name} {mode:?} {view:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_map_ranking_is_marked_in_its_theme_role() {
+    let theme = theme();
+    let terminal = draw_app(&app_on(ViewId::Observe), &theme, 160, 48);
+    let buffer = terminal.backend().buffer();
+    let text = terminal.backend().to_string();
+    let markers: Vec<_> = (0..buffer.area.height)
+        .flat_map(|y| (0..buffer.area.width).map(move |x| (x, y)))
+        .filter(|&(x, y)| buffer[(x, y)].symbol() == "◀")
+        .collect();
+    assert_eq!(markers.len(), 2, "the likeliest class and the MAP ranking: {text}");
+    for (x, y) in markers {
+        assert_eq!(buffer[(x, y)].style().fg, theme.posterior_map.fg);
+    }
+}
+
+#[test]
+fn observe_marks_simulated_reactions() {
+    let theme = theme();
+    let terminal = draw_app(&app_on(ViewId::Observe), &theme, 160, 48);
+    let text = terminal.backend().to_string();
+    assert!(text.contains("simulated observer") && text.contains("SIMULATED"), "{text}");
+}

@@ -35,7 +35,7 @@ fn at_the_minimum_size_and_below() {
 #[test]
 fn help_overlay_lists_every_key() {
     let mut app = app_on(ViewId::Replay);
-    app.replay.seek(0);
+    app.views.replay.seek(0);
     app.update(Action::ToggleHelp);
     assert_snapshot!(draw_app(&app, &theme(), 80, 24).backend());
 }
@@ -50,7 +50,7 @@ fn styles_follow_theme_roles() {
 #[test]
 fn playing_changes_the_frame() {
     let mut app = app_on(ViewId::Replay);
-    app.replay.seek(0);
+    app.views.replay.seek(0);
     let before = draw_app(&app, &theme(), 80, 24).backend().to_string();
     app.update(Action::TogglePlay);
     app.update(Action::Tick(std::time::Duration::from_secs(2)));

@@ -78,30 +78,51 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
     out
 }
 
-/// The application at fixed states: the reference episode 2 at step 13, the bundled
-/// `can-then-cup` trajectory at 5.5 s, a practice field on seed 0; on `view`.
+/// The checkpoint trained on the bundled cohort (in the repository).
+pub fn bundled_checkpoint() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bundled-cohort/final_0.safetensors")
+}
+
+/// The application at fixed states: the bundled session `sim-00-mixed-seed2020` observed
+/// at 20 s with the bundled checkpoint beside `recycle-can`, the reference episode 2 at
+/// step 13, the bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0;
+/// on `view`.
 pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     use empathic::app::action::Action;
     use empathic::app::drive::DriveState;
+    use empathic::app::observe::{MappingTrace, ObserveState};
     use empathic::app::replay::ReplayState;
-    use empathic::app::shell::App;
+    use empathic::app::shell::{App, Views};
     use empathic::app::trajectory::TrajectoryPlayback;
+    use empathic::inference::UpdateRule;
+    use empathic::mapping::checkpoint::Checkpoint;
+    use empathic::reactions::features::Stride;
     use empathic::robotaxi::{Env, EpisodeConfig, Recording, episode};
+    use empathic::session::Session;
     use empathic::sorting::table::Table;
     use empathic::sorting::trajectory::Trajectory;
 
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let session = Session::open(&root.join("sessions/sim-00-mixed-seed2020")).unwrap();
+    let net = Checkpoint::open(&bundled_checkpoint()).unwrap().net().unwrap();
+    let mapping =
+        MappingTrace::of("final_0", &net, &session, Stride::DEFAULT, UpdateRule::BAYES).unwrap();
+    let sorting_dir = root.join("sessions/sorting");
+    let table = Table::read(&sorting_dir.join("table.json")).unwrap();
+    let robot = Trajectory::read(&sorting_dir.join("recycle-can.csv")).unwrap();
+    let mut observe =
+        ObserveState::new(&session, Some(mapping), robot, table.clone(), Stride::DEFAULT);
+    observe.seek_time(20.0);
     let recording = Recording::read(&reference("recordings/episode_2.record")).unwrap();
     let mut replay = ReplayState::new("episode_2.record", recording);
     replay.seek(13);
-    let sorting_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sorting");
     let trajectory = Trajectory::read(&sorting_dir.join("can-then-cup.csv")).unwrap();
-    let table = Table::read(&sorting_dir.join("table.json")).unwrap();
     let mut sorting = TrajectoryPlayback::new("can-then-cup", trajectory, table);
     sorting.seek_time(5.5);
     let (env_rng, _) = episode::seeded_rngs(0, 0);
     let env = Env::new(EpisodeConfig::STUDY, env_rng);
     let practice = DriveState::new("practice, seed 0", env, 1.2);
-    let mut app = App::new(replay, sorting, practice);
+    let mut app = App::new(Views { observe, replay, sorting, practice });
     app.update(Action::ShowView(view));
     app
 }

@@ -1,0 +1,327 @@
+//! The Observe view's state: a recorded session played on its own clock (the Robotaxi
+//! episode, the reactions recorded while it was watched, what the mapping read in them
+//! and the belief it led to) beside a robot trajectory played on the same clock.
+
+use std::ops::Range;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::action::Action;
+use super::cursor::Cursor;
+use super::keymap::{Binding, OBSERVE};
+use super::replay::ReplayState;
+use super::trajectory::{Shown, TrajectorySnapshot};
+use super::view::{Outcome, View};
+use crate::inference::{Belief, RANKING_COUNT, UpdateRule};
+use crate::mapping::MappingError;
+use crate::mapping::model::ReactionNet;
+use crate::mapping::predict::predict_events;
+use crate::reactions::features::Stride;
+use crate::reactions::trace::{PLOTTED_AUS, Points, ReactionTrace, Spectrum};
+use crate::robotaxi::field::Field;
+use crate::session::Session;
+use crate::session::data::RewardEvent;
+use crate::sorting::table::Table;
+use crate::sorting::trajectory::{SAMPLE_HZ, Trajectory};
+
+/// Playback speeds, times real time.
+pub const SPEEDS: [f64; 5] = [0.25, 0.5, 1.0, 2.0, 4.0];
+const REAL_TIME: usize = 2;
+/// The clock moves in tenths of a second; the step keys move one second.
+const TICKS_PER_S: f64 = 10.0;
+const STEP_TICKS: usize = 10;
+/// Seconds of reactions the plots show, up to the moment on screen.
+pub const PLOT_SPAN_S: f64 = 8.0;
+
+/// One event as the belief took it in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeliefPoint {
+    pub event: RewardEvent,
+    /// The mapping's `[P(-5), P(-1), P(+6)]` for the event's window.
+    pub probabilities: [f32; 3],
+    /// When the window after the event had been seen (reaction clock).
+    pub ready_s: f64,
+    /// The posterior over the six rankings after this event, its entropy and MAP.
+    pub posterior: [f64; RANKING_COUNT],
+    pub entropy: f64,
+    pub map: usize,
+}
+
+/// What the mapping and the belief made of the session's events.
+#[derive(Debug, Clone)]
+pub struct MappingTrace {
+    /// Names the checkpoint, for the panels' titles.
+    pub name: String,
+    pub rule: UpdateRule,
+    pub points: Vec<BeliefPoint>,
+}
+
+impl MappingTrace {
+    /// Runs `net` over the session's reactions and takes each event it reads into a
+    /// belief under `rule`, in the order the windows complete.
+    pub fn of(
+        name: impl Into<String>,
+        net: &ReactionNet,
+        session: &Session,
+        stride: Stride,
+        rule: UpdateRule,
+    ) -> Result<Self, MappingError> {
+        let frames = session.pooled_frames(stride);
+        let events: Vec<RewardEvent> =
+            session.reward_events().into_iter().filter(|e| e.reaction_s.is_some()).collect();
+        let times: Vec<f64> = events.iter().filter_map(|e| e.reaction_s).collect();
+        let predictions = predict_events(net, &frames, &times)?;
+        let mut belief = Belief::uniform(rule);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let mut points = Vec::new();
+        for prediction in predictions {
+            let Some(event) = events.iter().find(|e| e.reaction_s == Some(prediction.time_s))
+            else {
+                continue;
+            };
+            let Some(kind) = event.object else { continue };
+            let probabilities = prediction.probabilities.map(f64::from);
+            let sum: f64 = probabilities.iter().sum();
+            belief
+                .update(kind, probabilities.map(|p| p / sum))
+                .map_err(|error| MappingError::Protocol(error.to_string()))?;
+            points.push(BeliefPoint {
+                event: *event,
+                probabilities: prediction.probabilities,
+                ready_s: prediction.ready_s,
+                posterior: belief.probabilities(),
+                entropy: belief.entropy(),
+                map: belief.map_ranking(&mut rng),
+            });
+        }
+        Ok(Self { name: name.into(), rule, points })
+    }
+}
+
+/// Where the reactions on screen come from.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// How the session names its reactions (simulated sources say so).
+    pub label: String,
+    pub simulated: bool,
+    /// Session time minus reaction time.
+    pub offset_s: Option<f64>,
+    /// Reaction frames per second over the whole stream.
+    pub fps: f64,
+    /// Lines dropped as unusable when they arrived.
+    pub dropped: usize,
+    /// Whether this view records (a recorded session never does).
+    pub recording: bool,
+}
+
+/// A recorded session observed.
+#[derive(Debug, Clone)]
+pub struct ObserveState {
+    replay: ReplayState,
+    step_times: Vec<f64>,
+    trace: ReactionTrace,
+    source: Source,
+    mapping: Option<MappingTrace>,
+    robot_title: String,
+    robot: Trajectory,
+    table: Table,
+    cursor: Cursor,
+}
+
+/// What the Observe view shows at the moment on screen.
+#[derive(Debug, Clone)]
+pub struct ObserveSnapshot<'a> {
+    pub title: &'a str,
+    pub session_s: f64,
+    /// The reaction-clock span the plots show, ending now.
+    pub span: Range<f64>,
+    pub field: &'a Field,
+    pub step: usize,
+    pub last: usize,
+    pub total: i64,
+    pub robot: TrajectorySnapshot<'a>,
+    pub aus: Vec<(&'static str, Points)>,
+    pub energy: [Points; 2],
+    pub spectrum: Option<Spectrum>,
+    pub confidence: Points,
+    pub source: &'a Source,
+    pub mapping: Option<&'a MappingTrace>,
+    /// Events the belief has taken by now.
+    pub taken: &'a [BeliefPoint],
+    pub playing: bool,
+    pub speed: f64,
+}
+
+impl ObserveState {
+    /// The session `session` (a Robotaxi one) with its mapping's reading, beside `robot`.
+    pub fn new(
+        session: &Session,
+        mapping: Option<MappingTrace>,
+        robot: Trajectory,
+        table: Table,
+        stride: Stride,
+    ) -> Self {
+        let recording = session.recording();
+        let step_times = session.step_times();
+        let frames = session.placed_frames();
+        let fps = match (frames.first(), frames.last()) {
+            (Some(first), Some(last)) if last.timestamp > first.timestamp => {
+                (frames.len() - 1) as f64 / (last.timestamp - first.timestamp)
+            }
+            _ => 0.0,
+        };
+        let source = Source {
+            label: session.meta.reactions.label(),
+            simulated: session.meta.simulated,
+            offset_s: session.offset_s(),
+            fps,
+            dropped: session.segments.iter().map(|s| s.bad_lines).sum(),
+            recording: false,
+        };
+        let trace = ReactionTrace::new(frames, session.pooled_frames(stride));
+        let end_s = step_times.last().copied().unwrap_or_default();
+        let last_tick = (end_s * TICKS_PER_S).ceil() as usize;
+        Self {
+            replay: ReplayState::new(session.meta.id.clone(), recording),
+            step_times,
+            trace,
+            source,
+            mapping,
+            robot_title: robot.id.clone(),
+            robot,
+            table,
+            cursor: Cursor::new(last_tick, &SPEEDS, REAL_TIME, TICKS_PER_S),
+        }
+    }
+
+    /// Session seconds on screen.
+    pub fn time_s(&self) -> f64 {
+        self.cursor.index() as f64 / TICKS_PER_S
+    }
+
+    /// When step `step` was shown, session seconds.
+    pub fn step_time(&self, step: usize) -> Option<f64> {
+        self.step_times.get(step).copied()
+    }
+
+    /// Shows session second `time_s` (clamped), pausing.
+    pub fn seek_time(&mut self, time_s: f64) {
+        self.cursor.seek((time_s.max(0.0) * TICKS_PER_S).round() as usize);
+        self.follow();
+    }
+
+    /// Puts the episode on the step shown at the time on screen.
+    fn follow(&mut self) {
+        let time = self.time_s();
+        let step = self.step_times.partition_point(|&t| t <= time).saturating_sub(1);
+        self.replay.seek(step);
+    }
+
+    pub fn snapshot(&self) -> ObserveSnapshot<'_> {
+        let session_s = self.time_s();
+        let now = session_s - self.source.offset_s.unwrap_or_default();
+        let span = now - PLOT_SPAN_S..now;
+        let taken = self
+            .mapping
+            .as_ref()
+            .map_or(&[][..], |m| &m.points[..m.points.partition_point(|p| p.ready_s <= now)]);
+        let duration = self.robot.duration_s();
+        let robot_s = if duration > 0.0 { session_s % duration } else { 0.0 };
+        let shown = Shown { title: &self.robot_title, trajectory: &self.robot, table: &self.table };
+        let robot = shown.at(
+            (robot_s * SAMPLE_HZ).round() as usize,
+            self.cursor.is_playing(),
+            self.cursor.speed(),
+        );
+        let (step, last) = self.replay.position();
+        ObserveSnapshot {
+            title: self.replay.title(),
+            session_s,
+            span: span.clone(),
+            field: &self.replay.current().field,
+            step,
+            last,
+            total: self.replay.return_so_far(),
+            robot,
+            aus: PLOTTED_AUS
+                .iter()
+                .map(|&(name, au)| (name, self.trace.au_intensity(au, span.clone())))
+                .collect(),
+            energy: self.trace.head_energy(span.clone()),
+            spectrum: self.trace.spectrum_at(now),
+            confidence: self.trace.confidence(span),
+            source: &self.source,
+            mapping: self.mapping.as_ref(),
+            taken,
+            playing: self.cursor.is_playing(),
+            speed: self.cursor.speed(),
+        }
+    }
+}
+
+impl View for ObserveState {
+    fn keys(&self) -> Vec<Binding> {
+        OBSERVE.iter().map(|&binding| binding.when(self.cursor.can(binding.action))).collect()
+    }
+
+    fn update(&mut self, action: Action) -> Outcome {
+        let outcome = self.cursor.apply(action, STEP_TICKS);
+        self.follow();
+        outcome
+    }
+
+    fn animating(&self) -> bool {
+        self.cursor.is_playing()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::sorting::builtin::builtin;
+
+    fn observe() -> ObserveState {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
+        let session = Session::open(&dir).unwrap();
+        let robot = builtin().unwrap().remove(0);
+        ObserveState::new(&session, None, robot, Table::standard(), Stride::DEFAULT)
+    }
+
+    #[test]
+    fn the_episode_follows_the_clock() {
+        let mut state = observe();
+        assert_eq!(state.snapshot().step, 0);
+        let time = state.step_time(12).unwrap();
+        state.seek_time(time + 0.01);
+        assert_eq!(state.snapshot().step, 12);
+        state.update(Action::TogglePlay);
+        state.update(Action::Tick(std::time::Duration::from_secs(5)));
+        assert!((state.time_s() - (time + 5.0)).abs() < 0.11, "{}", state.time_s());
+        assert!(state.snapshot().step > 12);
+    }
+
+    #[test]
+    fn the_plots_end_at_the_moment_on_screen() {
+        let mut state = observe();
+        state.seek_time(20.0);
+        let snapshot = state.snapshot();
+        assert!((snapshot.span.end - snapshot.span.start - PLOT_SPAN_S).abs() < 1e-9);
+        let (_, points) = &snapshot.aus[0];
+        assert!(!points.is_empty());
+        let span = snapshot.span.start..=snapshot.span.end;
+        assert!(points.iter().all(|(t, _)| span.contains(t)));
+        assert!(snapshot.spectrum.is_some() && !snapshot.confidence.is_empty());
+    }
+
+    #[test]
+    fn at_the_end_the_forward_keys_are_disabled() {
+        let mut state = observe();
+        state.update(Action::Last);
+        let enabled =
+            |s: &ObserveState, action| s.keys().iter().any(|b| b.action == action && b.enabled);
+        assert!(!enabled(&state, Action::StepForward) && enabled(&state, Action::StepBack));
+    }
+}
