@@ -7,6 +7,7 @@
 mod support;
 
 mod app_shell;
+mod app_tmux;
 mod bundled_sessions;
 mod cli_mapping;
 mod cli_reactions;

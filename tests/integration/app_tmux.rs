@@ -1,0 +1,112 @@
+//! The application in a real terminal: tmux runs it, the test types keys, resizes the
+//! window and reads the screen back (`capture-pane`). Skipped with a note when tmux is
+//! missing, unless `EMPATHIC_REQUIRE_TMUX` is set (`.ci/run` sets it after installing it).
+
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+/// A tmux server of its own, killed when the test ends however it ends.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn run(&self, args: &[&str]) -> Output {
+        Command::new("tmux")
+            .args(["-L", &self.socket, "-f", "/dev/null"])
+            .args(args)
+            .output()
+            .expect("tmux runs")
+    }
+
+    fn screen(&self) -> String {
+        String::from_utf8_lossy(&self.run(&["capture-pane", "-p", "-t", "app"]).stdout).into_owned()
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        let mut args = vec!["send-keys", "-t", "app"];
+        args.extend(keys);
+        assert!(self.run(&args).status.success());
+    }
+
+    /// Waits until the screen shows `text` (the application draws on its own thread of
+    /// time; the outcome is fixed, only the wait varies).
+    fn wait_for(&self, text: &str) -> String {
+        let start = Instant::now();
+        loop {
+            let screen = self.screen();
+            if screen.contains(text) {
+                return screen;
+            }
+            assert!(start.elapsed() < Duration::from_secs(20), "no {text:?} on screen:\n{screen}");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    fn pane(&self, format: &str) -> String {
+        let out = self.run(&["display-message", "-p", "-t", "app", format]);
+        String::from_utf8_lossy(&out.stdout).trim().to_owned()
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = self.run(&["kill-server"]);
+    }
+}
+
+fn tmux_present() -> bool {
+    Command::new("tmux").arg("-V").output().is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn switch_every_view_help_resize_storm_and_quit() {
+    if !tmux_present() {
+        assert!(std::env::var_os("EMPATHIC_REQUIRE_TMUX").is_none(), "tmux is required here");
+        eprintln!("skipped: no tmux (install it to run the terminal test)");
+        return;
+    }
+    let tmux = Tmux { socket: format!("empathic-test-{}", std::process::id()) };
+    let binary = env!("CARGO_BIN_EXE_empathic");
+    let started = tmux.run(&[
+        "new-session",
+        "-d",
+        "-s",
+        "app",
+        "-x",
+        "160",
+        "-y",
+        "48",
+        "-e",
+        "NO_COLOR=1",
+        binary,
+    ]);
+    assert!(started.status.success(), "{}", String::from_utf8_lossy(&started.stderr));
+    tmux.run(&["set-option", "-t", "app", "remain-on-exit", "on"]);
+    tmux.wait_for("Posterior");
+    let views =
+        [("2", "Episode"), ("3", "From above"), ("4", "practice, seed 0"), ("1", "Posterior")];
+    for (key, shown) in views {
+        tmux.keys(&[key]);
+        tmux.wait_for(shown);
+    }
+    tmux.keys(&["?"]);
+    tmux.wait_for("Observe keys");
+    tmux.keys(&["?"]);
+    for (width, height) in [(200, 60), (20, 6), (1, 1), (79, 21), (120, 40), (5, 30), (80, 24)] {
+        let (w, h) = (width.to_string(), height.to_string());
+        assert!(tmux.run(&["resize-window", "-t", "app", "-x", &w, "-y", &h]).status.success());
+    }
+    tmux.run(&["resize-window", "-t", "app", "-x", "40", "-y", "10"]);
+    tmux.wait_for("too small");
+    tmux.run(&["resize-window", "-t", "app", "-x", "160", "-y", "48"]);
+    tmux.wait_for("Posterior");
+    assert_eq!(tmux.pane("#{pane_dead}"), "0", "the storm left it running");
+    tmux.keys(&["q"]);
+    let start = Instant::now();
+    while tmux.pane("#{pane_dead}") != "1" {
+        assert!(start.elapsed() < Duration::from_secs(5), "q did not end it:\n{}", tmux.screen());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(tmux.pane("#{pane_dead_status}"), "0");
+}
