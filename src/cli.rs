@@ -1,7 +1,7 @@
 //! The command line: parses arguments and runs the chosen job. The only place that
 //! uses `anyhow`; domain modules return their own errors.
 
-mod app;
+pub mod app;
 mod features;
 mod mapping;
 mod render;

@@ -57,38 +57,32 @@ const SLOWER: Binding = bind(&[KeyCode::Char('[')], Action::Slower, "slower", tr
 const FIRST_KEYS: &[KeyCode] = &[KeyCode::Home, KeyCode::Char('g')];
 const LAST_KEYS: &[KeyCode] = &[KeyCode::End, KeyCode::Char('G')];
 
+/// A playback's keys, the step and seek keys named in its own units.
+const fn playback(
+    forward: &'static str,
+    back: &'static str,
+    first: &'static str,
+    last: &'static str,
+) -> [Binding; 7] {
+    [
+        PLAY,
+        bind(FORWARD_KEYS, Action::StepForward, forward, true),
+        bind(BACK_KEYS, Action::StepBack, back, true),
+        FASTER,
+        SLOWER,
+        bind(FIRST_KEYS, Action::First, first, false),
+        bind(LAST_KEYS, Action::Last, last, false),
+    ]
+}
+
 /// The replay view's keys (help, quit and the view keys are the application's).
-pub const REPLAY: &[Binding] = &[
-    PLAY,
-    bind(FORWARD_KEYS, Action::StepForward, "step", true),
-    bind(BACK_KEYS, Action::StepBack, "back", true),
-    FASTER,
-    SLOWER,
-    bind(FIRST_KEYS, Action::First, "first step", false),
-    bind(LAST_KEYS, Action::Last, "last step", false),
-];
+pub const REPLAY: &[Binding] = &playback("step", "back", "first step", "last step");
 
 /// The robot-trajectory playback's keys (steps of half a second).
-pub const TRAJECTORY: &[Binding] = &[
-    PLAY,
-    bind(FORWARD_KEYS, Action::StepForward, "+0.5 s", true),
-    bind(BACK_KEYS, Action::StepBack, "-0.5 s", true),
-    FASTER,
-    SLOWER,
-    bind(FIRST_KEYS, Action::First, "start", false),
-    bind(LAST_KEYS, Action::Last, "end", false),
-];
+pub const TRAJECTORY: &[Binding] = &playback("+0.5 s", "-0.5 s", "start", "end");
 
 /// The Observe view's keys: a session on its own clock, stepped by seconds.
-pub const OBSERVE: &[Binding] = &[
-    PLAY,
-    bind(FORWARD_KEYS, Action::StepForward, "+1 s", true),
-    bind(BACK_KEYS, Action::StepBack, "-1 s", true),
-    FASTER,
-    SLOWER,
-    bind(FIRST_KEYS, Action::First, "start", false),
-    bind(LAST_KEYS, Action::Last, "end", false),
-];
+pub const OBSERVE: &[Binding] = &playback("+1 s", "-1 s", "start", "end");
 
 /// The keys of a driven (practice) episode.
 pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE];

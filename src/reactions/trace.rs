@@ -94,6 +94,7 @@ mod tests {
         let pose = [0.0, 0.0, 0.0, (t * 12.0).sin() * 0.2, 0.0, 0.0];
         Frame {
             frame: n + 1,
+            face_id: 0,
             timestamp: t,
             confidence: 0.9,
             success: n % 10 != 0,
