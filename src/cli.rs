@@ -2,6 +2,7 @@
 //! uses `anyhow`; domain modules return their own errors.
 
 mod app;
+mod eval;
 mod features;
 mod mapping;
 mod robotaxi;
@@ -53,6 +54,8 @@ enum Command {
     Sorting(sorting::SortingArgs),
     /// Run a study protocol with a participant.
     Study(study::StudyArgs),
+    /// The paper's experiments on sessions and trained mappings, as reports.
+    Eval(eval::EvalArgs),
 }
 
 /// How the terminal views look.
@@ -155,6 +158,7 @@ pub fn main() -> ExitCode {
         Some(Command::Session(args)) => session::run(args),
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
+        Some(Command::Eval(args)) => eval::run(args),
         None => open_app(&cli.theme),
     };
     match outcome {

@@ -13,11 +13,13 @@
 //! - [`stats`]: the significance tests of the experiments (Wilcoxon, sign, Kendall tau-b).
 //! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.
 //! - [`study`]: the study protocol (TOML) and the payout ledger.
+//! - [`experiments`]: the paper's experiments (H3, the robot trajectory ranking).
 //! - [`app`]: application state, actions and key maps (no drawing).
 //! - [`ui`]: the views, drawn from state (no science).
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod app;
 pub mod cli;
+pub mod experiments;
 pub mod inference;
 pub mod mapping;
 pub mod reactions;

@@ -26,11 +26,16 @@ use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::robotaxi::study_agent::STUDY_EPISODES;
 use crate::session::check::check;
-use crate::session::import::{ImportSpec, StepTimes, import, read_step_times};
+use crate::session::import::{
+    ImportSpec, Imported, StepTimes, TrajectoryImportSpec, import, import_trajectory,
+    read_step_times,
+};
 use crate::session::plan::ShownEpisode;
 use crate::session::simulated::{
-    CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, PAPER_EPISODES, generate,
+    CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, PAPER_EPISODES, RobotCohortSpec,
+    TRAJECTORIES_PER_PERSON, generate, generate_robot,
 };
+use crate::sorting::{Table, Trajectory};
 use crate::session::{Session, export};
 use crate::study::protocol::StudyAgent;
 use crate::terminal::{self, Screen};
@@ -46,7 +51,8 @@ pub struct SessionArgs {
 
 #[derive(Debug, Subcommand)]
 enum SessionCommand {
-    /// Make a session from a `.record` episode and a separately recorded OpenFace CSV.
+    /// Make a session from a `.record` episode (or a robot trajectory) and a separately
+    /// recorded OpenFace CSV.
     Import(ImportArgs),
     /// Write a session's episode as `.record`, or its features or windows as CSV.
     Export(ExportArgs),
@@ -56,14 +62,17 @@ enum SessionCommand {
 
 #[derive(Debug, Args)]
 struct ImportArgs {
-    /// The episode shown, in the legacy `.record` format.
-    #[arg(long, value_name = "FILE.record")]
-    record: PathBuf,
+    #[command(flatten)]
+    shown: ImportedEpisode,
+    /// The trajectory's table [default: `table.json` beside it].
+    #[arg(long, value_name = "FILE", requires = "trajectory")]
+    table: Option<PathBuf>,
     /// The OpenFace CSV of the person watching it.
     #[arg(long, value_name = "FILE.csv")]
     openface: PathBuf,
-    /// OpenFace's timestamp, in ms, when the episode's first step was shown (how far
-    /// into the video the episode starts; negative if the video started later).
+    /// OpenFace's timestamp, in ms, when the episode's first step (or the trajectory's
+    /// first sample) was shown: how far into the video it starts; negative if the video
+    /// started later.
     #[arg(long, value_name = "N", default_value_t = 0.0, allow_negative_numbers = true)]
     offset_ms: f64,
     #[command(flatten)]
@@ -85,8 +94,20 @@ struct ImportArgs {
     out: PathBuf,
 }
 
+/// What the imported reactions watched.
 #[derive(Debug, Args)]
-#[group(multiple = false)]
+#[group(required = true, multiple = false)]
+struct ImportedEpisode {
+    /// A Robotaxi episode, in the legacy `.record` format.
+    #[arg(long, value_name = "FILE.record")]
+    record: Option<PathBuf>,
+    /// A robot sorting trajectory, shown at its 40 Hz from its first sample.
+    #[arg(long, value_name = "FILE.csv")]
+    trajectory: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+#[group(multiple = false, conflicts_with = "trajectory")]
 struct StepTimesArgs {
     /// The steady pace the episode was shown at [default: 1.2].
     #[arg(long, value_name = "R", value_parser = parse_pace)]
@@ -147,6 +168,19 @@ pub fn run(args: SessionArgs) -> Result<ExitCode> {
 
 fn import_session(args: &ImportArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.offset_ms.is_finite(), "--offset-ms must be a number of milliseconds");
+    let imported = match (&args.shown.record, &args.shown.trajectory) {
+        (_, Some(file)) => import_robot_session(args, file)?,
+        (Some(record), None) => import_robotaxi_session(args, record)?,
+        (None, None) => bail!("give the episode with --record or --trajectory"),
+    };
+    for warning in &imported.warnings {
+        eprintln!("warning: {warning}");
+    }
+    println!("imported {}", imported.dir.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn import_robotaxi_session(args: &ImportArgs, record: &Path) -> Result<Imported> {
     let step_times = match (&args.times.step_times, args.times.steps_per_second) {
         (Some(path), _) => StepTimes::Given(read_step_times(path)?),
         (None, rate) => {
@@ -154,7 +188,7 @@ fn import_session(args: &ImportArgs) -> Result<ExitCode> {
         }
     };
     let spec = ImportSpec {
-        record: args.record.clone(),
+        record: record.to_owned(),
         openface: args.openface.clone(),
         episode_start_s: args.offset_ms / 1000.0,
         step_times,
@@ -163,14 +197,25 @@ fn import_session(args: &ImportArgs) -> Result<ExitCode> {
         condition: args.condition.clone(),
         notes: args.notes.clone(),
     };
-    let imported = import(&spec, &args.out).with_context(|| {
-        format!("importing {} into {}", args.record.display(), args.out.display())
-    })?;
-    for warning in &imported.warnings {
-        eprintln!("warning: {warning}");
-    }
-    println!("imported {}", imported.dir.display());
-    Ok(ExitCode::SUCCESS)
+    import(&spec, &args.out)
+        .with_context(|| format!("importing {} into {}", record.display(), args.out.display()))
+}
+
+fn import_robot_session(args: &ImportArgs, file: &Path) -> Result<Imported> {
+    let (trajectory, table) = super::sorting::load_checked(file, args.table.as_deref())?;
+    let spec = TrajectoryImportSpec {
+        trajectory,
+        table,
+        file: file.to_owned(),
+        openface: args.openface.clone(),
+        trajectory_start_s: args.offset_ms / 1000.0,
+        participant: args.participant.clone(),
+        annotations: args.annotations.clone(),
+        condition: args.condition.clone(),
+        notes: args.notes.clone(),
+    };
+    import_trajectory(&spec, &args.out)
+        .with_context(|| format!("importing {} into {}", file.display(), args.out.display()))
 }
 
 fn export_session(args: &ExportArgs) -> Result<ExitCode> {
@@ -592,9 +637,16 @@ impl<L: LiveRun> Screen for LiveScreen<L> {
 /// Arguments of `empathic simulate cohort`.
 #[derive(Debug, Args)]
 pub struct CohortArgs {
+    /// What the persons watch: Robotaxi episodes, or robot sorting trajectories.
+    #[arg(long, value_enum, default_value_t = CohortTask::Robotaxi)]
+    task: CohortTask,
     /// How many simulated persons (persons 0..N of the population).
     #[arg(long, value_name = "N")]
     subjects: usize,
+    /// With `--task sorting`: a folder of trajectory files (`*.csv`, with its
+    /// `table.json`) [default: the eight built-in trajectories, as in sessions/sorting/].
+    #[arg(long, value_name = "DIR")]
+    trajectories: Option<PathBuf>,
     /// Study episodes by number [default: 2,37,41,31,30,46, the paper's], regenerated
     /// from the authors' seed (`robotaxi run --agent mixed --study`).
     #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "played")]
@@ -612,9 +664,10 @@ pub struct CohortArgs {
     /// Steps of each played episode.
     #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps, requires = "played")]
     steps: u32,
-    /// Episodes each person watches: person i watches list entries i, i+1, ... (cyclic).
-    #[arg(long, value_name = "K", default_value_t = EPISODES_PER_PERSON)]
-    per_person: usize,
+    /// Episodes (or trajectories) each person watches: person i watches list entries
+    /// i, i+1, ... (cyclic) [default: 3 episodes, or 7 trajectories, as in the study].
+    #[arg(long, value_name = "K")]
+    per_person: Option<usize>,
     /// Seed of the population the persons are drawn from.
     #[arg(long, value_name = "S")]
     seed: u64,
@@ -629,10 +682,35 @@ pub struct CohortArgs {
     out: PathBuf,
 }
 
+/// What a simulated cohort watches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum CohortTask {
+    Robotaxi,
+    Sorting,
+}
+
 /// Generates a simulated cohort as ordinary sessions.
 pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.subjects > 0, "--subjects must be at least 1");
-    anyhow::ensure!(args.per_person > 0, "--per-person must be at least 1");
+    anyhow::ensure!(args.per_person != Some(0), "--per-person must be at least 1");
+    let population = Population::new(args.seed, args.difficulty);
+    let written = match args.task {
+        CohortTask::Robotaxi => robotaxi_cohort(args, population)?,
+        CohortTask::Sorting => robot_cohort(args, population)?,
+    };
+    println!(
+        "wrote {} SIMULATED sessions of {} persons (population seed {}, {}) into {}",
+        written.len(),
+        args.subjects,
+        args.seed,
+        args.difficulty,
+        args.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn robotaxi_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
+    anyhow::ensure!(args.trajectories.is_none(), "--trajectories needs --task sorting");
     let episodes = match args.played {
         Some(0) => bail!("--played must be at least 1"),
         Some(count) => EpisodeChoice::Played { count, seed: args.agent_seed, steps: args.steps },
@@ -658,19 +736,59 @@ pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
     let spec = CohortSpec {
         subjects: args.subjects,
         episodes,
-        per_person: args.per_person,
-        population: Population::new(args.seed, args.difficulty),
+        per_person: args.per_person.unwrap_or(EPISODES_PER_PERSON),
+        population,
         steps_per_second: args.steps_per_second,
     };
-    let written = generate(&spec, &args.out)
-        .with_context(|| format!("generating the cohort into {}", args.out.display()))?;
-    println!(
-        "wrote {} SIMULATED sessions of {} persons (population seed {}, {}) into {}",
-        written.len(),
-        args.subjects,
-        args.seed,
-        args.difficulty,
-        args.out.display()
+    generate(&spec, &args.out)
+        .with_context(|| format!("generating the cohort into {}", args.out.display()))
+}
+
+fn robot_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
+    anyhow::ensure!(
+        args.played.is_none() && args.episodes.is_empty(),
+        "--task sorting shows trajectories (--trajectories DIR), not Robotaxi episodes"
     );
-    Ok(ExitCode::SUCCESS)
+    let (trajectories, table) = match &args.trajectories {
+        Some(dir) => trajectory_folder(dir)?,
+        None => {
+            let builtin = crate::sorting::builtin::builtin()?;
+            let named = builtin.into_iter().map(|t| {
+                let file = format!("built-in {}.csv", t.id);
+                (t, file)
+            });
+            (named.collect(), Table::standard())
+        }
+    };
+    let spec = RobotCohortSpec {
+        subjects: args.subjects,
+        trajectories,
+        table,
+        per_person: args.per_person.unwrap_or(TRAJECTORIES_PER_PERSON),
+        population,
+        tail_s: DEFAULT_TAIL.as_secs_f64(),
+    };
+    generate_robot(&spec, &args.out)
+        .with_context(|| format!("generating the robot cohort into {}", args.out.display()))
+}
+
+/// Every trajectory file (`*.csv`) of `dir`, in name order, checked against the folder's
+/// `table.json`.
+fn trajectory_folder(dir: &Path) -> Result<(Vec<(Trajectory, String)>, Table)> {
+    let entries = std::fs::read_dir(dir).with_context(|| format!("listing {}", dir.display()))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .map(|entry| entry.path())
+        .filter(|path| path.extension().is_some_and(|ext| ext == "csv"))
+        .collect();
+    files.sort();
+    anyhow::ensure!(!files.is_empty(), "{} holds no trajectory files (*.csv)", dir.display());
+    let mut table = None;
+    let mut trajectories = Vec::new();
+    for file in files {
+        let (trajectory, checked) = super::sorting::load_checked(&file, None)?;
+        table = Some(checked);
+        trajectories.push((trajectory, file.display().to_string()));
+    }
+    Ok((trajectories, table.context("no table")?))
 }

@@ -19,6 +19,14 @@ use super::train::TrainingRecord;
 /// Version of the sidecar's layout; bumped when a field changes meaning.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// Where the bundled checkpoint lives in the repository: a `train` output folder.
+pub const BUNDLED_PATH: &str = "sessions/model";
+/// The command that made it (see `sessions/README.md`).
+pub const BUNDLED_COMMAND: &str = "empathic train --sessions sessions --epochs 100 --patience 0 \
+    --repetitions 1 --seed 1 --out sessions/model";
+const BUNDLED_WEIGHTS: &[u8] = include_bytes!("../../sessions/model/final_0.safetensors");
+const BUNDLED_SIDECAR: &str = include_str!("../../sessions/model/final_0.json");
+
 /// Everything a checkpoint records besides its tensors (the JSON sidecar).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -103,24 +111,43 @@ impl Checkpoint {
                 MappingError::Io { path: sidecar.clone(), source }
             }
         })?;
-        let meta: CheckpointMeta = serde_json::from_str(&text)
-            .map_err(|err| checkpoint_error(&sidecar, err.to_string()))?;
+        let bytes = std::fs::read(path)
+            .map_err(|source| MappingError::Io { path: path.to_owned(), source })?;
+        Self::from_parts(&text, &sidecar, &bytes, path)
+    }
+
+    /// The checkpoint from its sidecar's text and its safetensors bytes; the paths name
+    /// them in errors.
+    fn from_parts(
+        sidecar_text: &str,
+        sidecar: &Path,
+        weights: &[u8],
+        path: &Path,
+    ) -> Result<Self, MappingError> {
+        let meta: CheckpointMeta = serde_json::from_str(sidecar_text)
+            .map_err(|err| checkpoint_error(sidecar, err.to_string()))?;
         if meta.format_version != FORMAT_VERSION {
             return Err(checkpoint_error(
-                &sidecar,
+                sidecar,
                 format!(
                     "setting `format_version` is {}, this tool reads {FORMAT_VERSION}",
                     meta.format_version
                 ),
             ));
         }
-        let bytes = std::fs::read(path)
-            .map_err(|source| MappingError::Io { path: path.to_owned(), source })?;
-        let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
+        let tensors = candle_core::safetensors::load_buffer(weights, &Device::Cpu)
             .map_err(|err| checkpoint_error(path, err.to_string()))?;
         let varmap = checked_varmap(&meta.hyper_params, tensors, false)
             .map_err(|message| checkpoint_error(path, message))?;
         Ok(Self { meta, varmap })
+    }
+
+    /// The checkpoint bundled with the project ([`BUNDLED_PATH`]), built into the
+    /// binary so it works from any folder.
+    pub fn bundled() -> Result<Self, MappingError> {
+        let weights = Path::new(BUNDLED_PATH).join("final_0.safetensors");
+        let sidecar = sidecar_path(&weights);
+        Self::from_parts(BUNDLED_SIDECAR, &sidecar, BUNDLED_WEIGHTS, &weights)
     }
 
     /// Imports the reference's PyTorch checkpoint (a zip with a pickled state dict).
@@ -248,4 +275,24 @@ fn checked_varmap(
         ));
     }
     varmap_from(values.into_iter()).map_err(|err| err.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bundled_checkpoint_is_the_one_in_the_repository() {
+        let bundled = Checkpoint::bundled().unwrap();
+        let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join(BUNDLED_PATH);
+        let on_disk = Checkpoint::load(&folder.join("final_0.safetensors")).unwrap();
+        assert_eq!(bundled.meta.feature_stride, Some(5));
+        assert_eq!(
+            serde_json::to_value(&bundled.meta).unwrap(),
+            serde_json::to_value(&on_disk.meta).unwrap()
+        );
+        let provenance = bundled.meta.data.as_ref().unwrap();
+        assert!(provenance.statement().starts_with("SIMULATED"), "{}", provenance.statement());
+        bundled.net().unwrap();
+    }
 }

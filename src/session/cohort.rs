@@ -314,22 +314,32 @@ fn provenance(
         .iter()
         .zip(episodes)
         .map(|((s, incomplete), episode)| SessionSource {
-            participant: s.meta.participant.clone(),
-            session: s.meta.id.clone(),
-            episode: s.meta.episode.clone(),
-            reactions: s.meta.reactions.label(),
-            simulated: s.meta.simulated,
-            population: match &s.meta.reactions {
-                ReactionOrigin::Simulated { population_seed, difficulty, .. } => {
-                    Some(SimulatedPopulation { seed: *population_seed, difficulty: *difficulty })
-                }
-                _ => None,
-            },
             incomplete: incomplete.clone(),
             data_digest: episode.digest(),
+            ..session_source(s)
         })
         .collect();
     Provenance::of(sources, target, rollouts)
+}
+
+/// Who watched what in `session`, and where its reactions came from.
+pub(crate) fn session_source(session: &Session) -> SessionSource {
+    let meta = &session.meta;
+    SessionSource {
+        participant: meta.participant.clone(),
+        session: meta.id.clone(),
+        episode: meta.episode.clone(),
+        reactions: meta.reactions.label(),
+        simulated: meta.simulated,
+        population: match &meta.reactions {
+            ReactionOrigin::Simulated { population_seed, difficulty, .. } => {
+                Some(SimulatedPopulation { seed: *population_seed, difficulty: *difficulty })
+            }
+            _ => None,
+        },
+        incomplete: None,
+        data_digest: String::new(),
+    }
 }
 
 /// The session folders at `path`: itself, or its subfolders that hold session files.

@@ -393,6 +393,15 @@ pub struct ShownSample {
     pub unix_ms: Option<u64>,
 }
 
+impl ShownSample {
+    /// Every sample of `trajectory` shown at its own time, the session clock starting
+    /// with the first sample (generated and imported sessions).
+    pub fn steady(trajectory: &Trajectory) -> Vec<Self> {
+        let samples = trajectory.samples.iter().enumerate();
+        samples.map(|(sample, s)| Self { sample, t_s: s.time_s, unix_ms: None }).collect()
+    }
+}
+
 /// What a line of the reaction stream was.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LineKind {

@@ -1,18 +1,20 @@
-//! A session from separately recorded parts: a `.record` episode, the OpenFace CSV of
-//! the person who watched it, when each step was shown, and where the episode starts in
-//! the OpenFace recording (how labs with existing recordings come in).
+//! A session from separately recorded parts: a `.record` episode (or a robot
+//! trajectory), the OpenFace CSV of the person who watched it, when each step was shown,
+//! and where the episode starts in the OpenFace recording (how labs with existing
+//! recordings come in).
 
 use std::path::{Path, PathBuf};
 
 use super::data::Coverage;
 use super::error::SessionError;
-use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status};
+use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, ShownSample, Status};
 use super::name;
 use super::plan::ShownEpisode;
-use super::recorder::{SessionParts, write_session};
+use super::recorder::{SessionParts, Shown, write_session};
 use crate::reactions::annotations::Annotations;
-use crate::reactions::openface::parse_csv;
+use crate::reactions::openface::{Recording, parse_csv};
 use crate::robotaxi::episode::{Summary, steady_step_times};
+use crate::sorting::{Table, Trajectory};
 
 /// When each step was shown.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,14 +71,7 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
             ),
         });
     }
-    let csv = std::fs::read(&spec.openface)
-        .map_err(|source| SessionError::Read { path: spec.openface.clone(), source })?;
-    let parsed = parse_csv(&csv, &spec.openface.display().to_string())?;
-    let mut warnings = Vec::new();
-    if let Some(torn) = &parsed.torn_final_line {
-        warnings.push(torn.to_string());
-    }
-    warnings.extend(parsed.other_faces_note(&spec.openface.display().to_string()));
+    let (csv, parsed, mut warnings) = read_reactions(&spec.openface)?;
     let first_shown = times.first().copied().unwrap_or(0.0);
     let on_reaction_clock = |t: f64| t - first_shown + spec.episode_start_s;
     let shown = times
@@ -84,37 +79,10 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
         .zip(&episode.recording.steps)
         .skip(1)
         .map(|(&t, block)| (on_reaction_clock(t), block.reward));
-    let span =
-        parsed.frames.first().zip(parsed.frames.last()).map(|(a, b)| (a.timestamp, b.timestamp));
-    let coverage = Coverage::of(shown, span.as_slice());
-    if coverage.is_none() {
-        let (start, end) = span.unwrap_or((0.0, 0.0));
-        return Err(SessionError::Invalid {
-            file: spec.openface.clone(),
-            problem: format!(
-                "its frames ({start:.1} s to {end:.1} s on OpenFace's clock) do not overlap the \
-                 episode, shown from {:.1} s to {:.1} s with an offset of {:.0} ms: check \
-                 --offset-ms (OpenFace's timestamp, in ms, when the first step was shown)",
-                on_reaction_clock(first_shown),
-                on_reaction_clock(times.last().copied().unwrap_or(first_shown)),
-                spec.episode_start_s * 1000.0
-            ),
-        });
-    }
-    if coverage.is_partial() {
-        warnings.push(format!(
-            "{}: {coverage}; the rest was shown outside the reactions (check --offset-ms)",
-            spec.openface.display()
-        ));
-    }
-    let annotations = match &spec.annotations {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|source| SessionError::Read { path: path.clone(), source })?;
-            Some(Annotations::from_json(&text, &path.display().to_string())?)
-        }
-        None => None,
-    };
+    let last_shown = on_reaction_clock(times.last().copied().unwrap_or(first_shown));
+    let span = (on_reaction_clock(first_shown), last_shown);
+    warnings.extend(check_coverage(&spec.openface, &parsed, shown, span, "first step")?);
+    let annotations = read_annotations(spec.annotations.as_deref())?;
     let summary = Summary::of(&episode.recording, episode.recording.episode_config().rewards);
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
     let clock = ClockSetting::Given { offset_s: first_shown - spec.episode_start_s };
@@ -132,10 +100,125 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     };
     let steps = episode.timeline_steps(&times, None);
     let base = name::derived(&[&spec.participant, &episode.id]);
-    let parts =
-        SessionParts { steps: &steps, openface: Some(&csv), annotations: annotations.as_ref() };
+    let parts = SessionParts {
+        shown: Shown::Steps(&steps),
+        openface: Some(&csv),
+        annotations: annotations.as_ref(),
+    };
     let dir = write_session(out, &base, meta, parts)?;
     Ok(Imported { dir, warnings })
+}
+
+/// A robot sorting trajectory and the reactions of a person who watched it, to import.
+#[derive(Debug, Clone)]
+pub struct TrajectoryImportSpec {
+    /// The trajectory, checked against `table`, and the file it was read from.
+    pub trajectory: Trajectory,
+    pub table: Table,
+    pub file: PathBuf,
+    pub openface: PathBuf,
+    /// OpenFace's `timestamp` when the trajectory's first sample was shown, in seconds.
+    pub trajectory_start_s: f64,
+    pub participant: String,
+    pub annotations: Option<PathBuf>,
+    pub condition: String,
+    pub notes: String,
+}
+
+/// Imports a robot sorting session into the sessions folder `out`: the trajectory shown
+/// at its 40 Hz from its first sample, the reactions placed by the given start (named
+/// `<participant>-<trajectory>`, `-2`, ... when taken).
+pub fn import_trajectory(
+    spec: &TrajectoryImportSpec,
+    out: &Path,
+) -> Result<Imported, SessionError> {
+    name::check("participant", &spec.participant)?;
+    let (csv, parsed, mut warnings) = read_reactions(&spec.openface)?;
+    let trajectory = &spec.trajectory;
+    let start = spec.trajectory_start_s;
+    let shown = trajectory.samples.iter().skip(1).map(|s| (s.time_s + start, s.reward));
+    let span = (start, start + trajectory.duration_s());
+    warnings.extend(check_coverage(&spec.openface, &parsed, shown, span, "first sample")?);
+    let annotations = read_annotations(spec.annotations.as_deref())?;
+    let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
+    let clock = ClockSetting::Given { offset_s: -spec.trajectory_start_s };
+    let meta = SessionMeta {
+        condition: spec.condition.clone(),
+        notes: spec.notes.clone(),
+        status: Status::Complete,
+        end: Some(EndNote {
+            reason: "imported".to_owned(),
+            steps: trajectory.samples.len(),
+            total: i64::from(trajectory.total_return()),
+        }),
+        ..SessionMeta::for_trajectory(
+            &spec.participant,
+            trajectory,
+            &spec.file.display().to_string(),
+            reactions,
+            clock,
+        )
+    };
+    let samples = ShownSample::steady(trajectory);
+    let shown = Shown::Trajectory { samples: &samples, trajectory, table: &spec.table };
+    let parts = SessionParts { shown, openface: Some(&csv), annotations: annotations.as_ref() };
+    let base = name::derived(&[&spec.participant, &trajectory.id]);
+    let dir = write_session(out, &base, meta, parts)?;
+    Ok(Imported { dir, warnings })
+}
+
+/// The OpenFace CSV's bytes, parsed, and the warnings for a torn last line and for rows
+/// of other faces left out.
+fn read_reactions(path: &Path) -> Result<(Vec<u8>, Recording, Vec<String>), SessionError> {
+    let csv = std::fs::read(path)
+        .map_err(|source| SessionError::Read { path: path.to_owned(), source })?;
+    let parsed = parse_csv(&csv, &path.display().to_string())?;
+    let mut warnings: Vec<String> =
+        parsed.torn_final_line.iter().map(ToString::to_string).collect();
+    warnings.extend(parsed.other_faces_note(&path.display().to_string()));
+    Ok((csv, parsed, warnings))
+}
+
+/// Refuses reactions that overlap none of what was `shown` (each step or sample on the
+/// reaction clock, with its reward; `span` from the first to the last), and warns when
+/// only part of it is covered. `first` names what `--offset-ms` places.
+fn check_coverage(
+    openface: &Path,
+    parsed: &Recording,
+    shown: impl IntoIterator<Item = (f64, i32)>,
+    span: (f64, f64),
+    first: &str,
+) -> Result<Option<String>, SessionError> {
+    let frames =
+        parsed.frames.first().zip(parsed.frames.last()).map(|(a, b)| (a.timestamp, b.timestamp));
+    let coverage = Coverage::of(shown, frames.as_slice());
+    if coverage.is_none() {
+        let (start, end) = frames.unwrap_or((0.0, 0.0));
+        return Err(SessionError::Invalid {
+            file: openface.to_owned(),
+            problem: format!(
+                "its frames ({start:.1} s to {end:.1} s on OpenFace's clock) do not overlap the \
+                 episode, shown from {:.1} s to {:.1} s with an offset of {:.0} ms: check \
+                 --offset-ms (OpenFace's timestamp, in ms, when the {first} was shown)",
+                span.0,
+                span.1,
+                span.0 * 1000.0
+            ),
+        });
+    }
+    Ok(coverage.is_partial().then(|| {
+        format!(
+            "{}: {coverage}; the rest was shown outside the reactions (check --offset-ms)",
+            openface.display()
+        )
+    }))
+}
+
+fn read_annotations(path: Option<&Path>) -> Result<Option<Annotations>, SessionError> {
+    let Some(path) = path else { return Ok(None) };
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| SessionError::Read { path: path.to_owned(), source })?;
+    Ok(Some(Annotations::from_json(&text, &path.display().to_string())?))
 }
 
 /// Reads a step-times file: one time in seconds per line (blank lines and lines

@@ -13,11 +13,12 @@ use super::clock;
 use super::error::SessionError;
 use super::format::{
     ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting, EndNote,
-    LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample, Status, TIMELINE_FILE,
-    TimelineStep, arrivals_file, openface_file, round_us,
+    LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample, Status, TABLE_FILE,
+    TIMELINE_FILE, TRAJECTORY_FILE, TimelineStep, arrivals_file, openface_file, round_us,
 };
 use super::name;
 use crate::reactions::annotations::Annotations;
+use crate::sorting::{Table, Trajectory};
 
 /// Data is synced to disk at least this often while recording.
 pub const SYNC_INTERVAL: Duration = Duration::from_millis(500);
@@ -245,10 +246,19 @@ impl Recorder {
 /// A whole session's contents, for [`write_session`].
 #[derive(Debug, Clone, Copy)]
 pub struct SessionParts<'a> {
-    pub steps: &'a [TimelineStep],
+    pub shown: Shown<'a>,
     /// The reaction CSV, written byte for byte.
     pub openface: Option<&'a [u8]>,
     pub annotations: Option<&'a Annotations>,
+}
+
+/// What a whole session showed, for [`SessionParts`].
+#[derive(Debug, Clone, Copy)]
+pub enum Shown<'a> {
+    /// Robotaxi: the timeline's steps.
+    Steps(&'a [TimelineStep]),
+    /// Robot sorting: the samples as shown, and copies of the trajectory and its table.
+    Trajectory { samples: &'a [ShownSample], trajectory: &'a Trajectory, table: &'a Table },
 }
 
 /// Writes a complete session named `base` (or `base-2`, ...) inside `parent`; returns
@@ -261,12 +271,14 @@ pub fn write_session(
 ) -> Result<PathBuf, SessionError> {
     let (id, dir) = name::claim(parent, base)?;
     meta.id = id;
-    let mut timeline = Vec::new();
-    for step in parts.steps {
-        serde_json::to_writer(&mut timeline, step)
-            .map_err(|e| SessionError::Write { path: dir.join(TIMELINE_FILE), source: e.into() })?;
-        timeline.push(b'\n');
-    }
+    let timeline = match parts.shown {
+        Shown::Steps(steps) => jsonl(steps, &dir)?,
+        Shown::Trajectory { samples, trajectory, table } => {
+            write_new(&dir.join(TRAJECTORY_FILE), trajectory.to_csv().as_bytes())?;
+            write_new(&dir.join(TABLE_FILE), table.to_json().as_bytes())?;
+            jsonl(samples, &dir)?
+        }
+    };
     write_new(&dir.join(TIMELINE_FILE), &timeline)?;
     if let Some(csv) = parts.openface {
         write_new(&dir.join(openface_file(1)), csv)?;
@@ -276,6 +288,17 @@ pub fn write_session(
     }
     write_meta(&dir, &meta)?;
     Ok(dir)
+}
+
+/// The timeline lines of `items`, one JSON object each.
+fn jsonl(items: &[impl serde::Serialize], dir: &Path) -> Result<Vec<u8>, SessionError> {
+    let mut timeline = Vec::new();
+    for item in items {
+        serde_json::to_writer(&mut timeline, item)
+            .map_err(|e| SessionError::Write { path: dir.join(TIMELINE_FILE), source: e.into() })?;
+        timeline.push(b'\n');
+    }
+    Ok(timeline)
 }
 
 /// Appends a proxy-test answer to a session's `proxy.jsonl`.
@@ -377,7 +400,7 @@ mod tests {
             )
         };
         let steps = shown.timeline_steps(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0], None);
-        let parts = SessionParts { steps: &steps, openface: None, annotations: None };
+        let parts = SessionParts { shown: Shown::Steps(&steps), openface: None, annotations: None };
         write_session(parent, "p1-x", meta, parts).unwrap()
     }
 

@@ -27,6 +27,7 @@ mod openface_variants;
 mod recording_variants;
 mod reference_recordings;
 mod replay_view;
+mod robot_cohorts;
 mod robotaxi_properties;
 mod session_faults;
 mod session_import;
