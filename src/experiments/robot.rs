@@ -159,7 +159,7 @@ impl Scorer<'_> {
         Ok(Ok(SessionScore {
             session: session.meta.id.clone(),
             participant: session.meta.participant.clone(),
-            trajectory: sorting.trajectory.id.clone(),
+            trajectory: session.meta.episode.clone(),
             total: sorting.trajectory.total_return(),
             score,
             positivity,

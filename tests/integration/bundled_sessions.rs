@@ -14,7 +14,8 @@ fn bundled() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions")
 }
 
-/// Every file under `root` but the README and the sorting task's folder, by relative path.
+/// Every file under `root` but the README, the sorting task's folder and the bundled
+/// checkpoint's (`model/`, trained from these sessions), by relative path.
 fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     let mut out = BTreeMap::new();
     let mut folders = vec![root.to_owned()];
@@ -22,7 +23,7 @@ fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
         for entry in std::fs::read_dir(&folder).unwrap() {
             let path = entry.unwrap().path();
             if path.is_dir() {
-                if path != root.join("sorting") {
+                if path != root.join("sorting") && path != root.join("model") {
                     folders.push(path);
                 }
             } else if path.file_name().is_some_and(|n| n != "README.md") {
