@@ -117,7 +117,7 @@ fn reasons(skipped: &[String]) -> String {
 }
 
 impl Scorer<'_> {
-    /// Scores one session; `Ok(None)` with the reason when it cannot be scored.
+    /// Scores one session; `Ok(Err(reason))` when it cannot be scored.
     pub fn score(&self, session: &Session) -> Result<Result<SessionScore, String>, MappingError> {
         let name = session.dir.display();
         let Some(sorting) = &session.sorting else {

@@ -29,8 +29,8 @@ pub struct RobotArgs {
     /// JSON on standard output instead of the Markdown report.
     #[arg(long)]
     json: bool,
-    /// Also write the report, its JSON and its figures into this folder (created; files
-    /// are never overwritten).
+    /// Also write the report and its JSON into this folder (created; files are never
+    /// overwritten).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
 }
@@ -150,19 +150,17 @@ pub fn run(args: &RobotArgs) -> Result<ExitCode> {
     let json_text = serde_json::to_string_pretty(&json)? + "\n";
     let markdown = markdown(&json);
     if let Some(out) = &args.out {
-        write_report(out, &markdown, &json_text, &evaluation)?;
+        write_report(out, &markdown, &json_text)?;
     }
     let text = if args.json { json_text } else { markdown };
     super::super::print_stdout("report", |out| out.write_all(text.as_bytes()))
 }
 
-/// Writes `robot.md`, `robot.json` and the figures into `out`.
-fn write_report(out: &Path, markdown: &str, json: &str, evaluation: &RobotEvaluation) -> Result<()> {
+/// Writes `robot.md` and `robot.json` into `out`.
+fn write_report(out: &Path, markdown: &str, json: &str) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     super::super::write_new_file(&out.join("robot.md"), markdown.as_bytes())?;
-    super::super::write_new_file(&out.join("robot.json"), json.as_bytes())?;
-    let _ = evaluation;
-    Ok(())
+    super::super::write_new_file(&out.join("robot.json"), json.as_bytes())
 }
 
 fn markdown(json: &RobotJson) -> String {
