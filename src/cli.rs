@@ -2,6 +2,7 @@
 //! uses `anyhow`; domain modules return their own errors.
 
 pub mod app;
+mod eval;
 mod features;
 mod mapping;
 mod render;
@@ -56,6 +57,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Print one frame of a view as text (for bug reports and tests).
     Render(render::RenderArgs),
+    /// The paper's experiments on sessions and trained mappings, as reports.
+    Eval(eval::EvalArgs),
 }
 
 /// How the terminal views look.
@@ -159,6 +162,7 @@ pub fn main() -> ExitCode {
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
         Some(Command::Render(args)) => render::run(&args, &cli.theme),
+        Some(Command::Eval(args)) => eval::run(args),
         None => open_app(&cli.theme),
     };
     match outcome {
