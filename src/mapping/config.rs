@@ -109,6 +109,86 @@ impl Window {
     }
 }
 
+/// Which reaction features the network sees (the input ablations of Appx. F.3).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Inputs {
+    /// Facial action units and head motion, as the paper's best model.
+    #[default]
+    Both,
+    /// Facial action units only: the head-motion embedding is held at zero.
+    FauOnly,
+    /// Head motion only: the FAU embedding is held at zero.
+    HeadOnly,
+}
+
+impl Inputs {
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Both => "FAU and head motion",
+            Self::FauOnly => "FAU only",
+            Self::HeadOnly => "head motion only",
+        }
+    }
+}
+
+/// The ablations of Appx. F.3, each a change to the paper's set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Ablation {
+    /// lambda2 = 0: no auxiliary annotation loss.
+    NoAuxiliaryLoss,
+    FauOnly,
+    HeadOnly,
+}
+
+impl Ablation {
+    /// These hyper-parameters with the ablation applied.
+    pub fn apply(self, mut raw: RawHyperParams) -> RawHyperParams {
+        match self {
+            Self::NoAuxiliaryLoss => raw.lambda2 = 0.0,
+            Self::FauOnly => raw.inputs = Inputs::FauOnly,
+            Self::HeadOnly => raw.inputs = Inputs::HeadOnly,
+        }
+        raw
+    }
+}
+
+/// The authors' learning-rate decay and test cadence (`train_mlp_net_facsall.py`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Schedule {
+    /// Epochs (counted from 1) after which the learning rate is multiplied by `decay`.
+    pub decay_after: Vec<usize>,
+    pub decay: f64,
+    /// The test set is scored before the epochs numbered 0, n, 2n, ... from 0 (so
+    /// before any training, never after the last epoch); n = 1 scores before every one.
+    pub test_every: usize,
+}
+
+impl Schedule {
+    /// The authors': x0.8 after epochs 25, 50 and 75, scored before epochs 0, 2, ..., 98.
+    pub fn authors() -> Self {
+        Self { decay_after: vec![25, 50, 75], decay: 0.8, test_every: 2 }
+    }
+
+    /// A constant learning rate, scored before every epoch.
+    pub fn constant() -> Self {
+        Self { decay_after: Vec::new(), decay: 1.0, test_every: 1 }
+    }
+
+    /// The learning-rate factor for epoch `epoch` (counted from 1).
+    pub fn rate_factor(&self, epoch: usize) -> f64 {
+        let decays = self.decay_after.iter().filter(|&&after| after < epoch).count();
+        self.decay.powi(decays as i32)
+    }
+
+    /// Whether the test set is scored once `trained` epochs are done (before the next).
+    pub fn scores_after(&self, trained: usize, max_epochs: usize) -> bool {
+        trained < max_epochs && trained % self.test_every == 0
+    }
+}
+
 /// Hyper-parameters as written by a person or drawn by the search, not yet validated.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -128,10 +208,18 @@ pub struct RawHyperParams {
     pub lambda2: f64,
     pub learning_rate: f64,
     pub batch_size: usize,
-    /// Most epochs trained; the model kept is the one of the lowest test loss.
+    /// Epochs trained; the model kept is the one of the lowest test loss.
     pub max_epochs: usize,
-    /// Stop after this many epochs without a lower test loss (`None`: run all epochs).
+    /// Stop after this many epochs without a lower test loss (`None`: run all epochs,
+    /// as the authors did).
     pub patience: Option<usize>,
+    /// When the learning rate decays and the test set is scored. Sidecars written
+    /// before the schedule existed read as a constant rate, scored every epoch.
+    #[serde(default = "Schedule::constant")]
+    pub schedule: Schedule,
+    /// The features the network sees (input ablations).
+    #[serde(default)]
+    pub inputs: Inputs,
     /// What the network predicts; it sets the output layer and the loss.
     #[serde(default)]
     pub target: Target,
@@ -162,6 +250,41 @@ impl HyperParams {
         &self.0.widths
     }
 
+    /// The inputs and loss terms, as the ablations of Appx. F.3 name them.
+    pub fn ablation(&self) -> String {
+        let loss = if self.0.lambda2 > 0.0 {
+            "with the auxiliary loss"
+        } else {
+            "no auxiliary loss (lambda2 = 0)"
+        };
+        format!("{}, {loss}", self.0.inputs.name())
+    }
+
+    /// How training ran: epochs, learning-rate decay, test cadence, early stopping.
+    pub fn training_statement(&self) -> String {
+        let raw = &self.0;
+        let schedule = &raw.schedule;
+        let decay = if schedule.decay_after.is_empty() {
+            "constant learning rate".to_owned()
+        } else {
+            format!("lr x{} after epochs {:?}", schedule.decay, schedule.decay_after)
+        };
+        let stopping = raw.patience.map_or_else(
+            || "no early stopping".to_owned(),
+            |patience| {
+                format!(
+                    "early stopping after {patience} epochs without a lower test loss (an \
+                     option: the authors never stopped early)"
+                )
+            },
+        );
+        format!(
+            "{} epochs, Adam lr {}, {decay}, test loss every {} epochs from epoch 0, lowest \
+             kept, {stopping}",
+            raw.max_epochs, raw.learning_rate, schedule.test_every
+        )
+    }
+
     /// Width of the first hidden block, whose BatchNorm output feeds the auxiliary head.
     pub fn first_width(&self) -> usize {
         self.0.widths.first().copied().expect("check() requires at least one hidden block")
@@ -188,7 +311,9 @@ impl RawHyperParams {
             learning_rate: 0.001,
             batch_size: 8,
             max_epochs: 100,
-            patience: Some(20),
+            patience: None,
+            schedule: Schedule::authors(),
+            inputs: Inputs::Both,
             target: Target::Reward,
         }
     }
@@ -235,6 +360,12 @@ impl RawHyperParams {
         if self.patience == Some(0) {
             return bad("patience", "0".to_owned(), "at least 1, or absent");
         }
+        if !(self.schedule.decay.is_finite() && self.schedule.decay > 0.0) {
+            return bad("schedule.decay", self.schedule.decay.to_string(), "a finite factor > 0");
+        }
+        if self.schedule.test_every == 0 {
+            return bad("schedule.test_every", "0".to_owned(), "at least 1");
+        }
         Ok(HyperParams(self))
     }
 }
@@ -258,6 +389,52 @@ mod tests {
         assert_eq!(hp.window().head_inputs(), 702);
         assert_eq!(hp.window().aux_outputs(), 130);
         assert_eq!(hp.first_width(), 128);
+    }
+
+    #[test]
+    fn the_authors_schedule_decays_three_times_and_scores_fifty_times() {
+        let hp = HyperParams::paper();
+        assert_eq!(hp.patience, None);
+        let schedule = &hp.schedule;
+        let factors: Vec<f64> =
+            [1, 25, 26, 50, 51, 75, 76, 100].map(|e| schedule.rate_factor(e)).into();
+        let want = [1.0, 1.0, 0.8, 0.8, 0.64, 0.64, 0.512, 0.512];
+        for (got, want) in factors.iter().zip(want) {
+            assert!((got - want).abs() < 1e-12, "{factors:?}");
+        }
+        let scored: Vec<usize> =
+            (0..=hp.max_epochs).filter(|&t| schedule.scores_after(t, hp.max_epochs)).collect();
+        assert_eq!(scored, (0..=98).step_by(2).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn ablations_change_only_their_setting_and_say_so() {
+        let paper = HyperParams::paper();
+        assert_eq!(paper.ablation(), "FAU and head motion, with the auxiliary loss");
+        assert!(
+            paper.training_statement().contains("no early stopping"),
+            "{}",
+            paper.training_statement()
+        );
+        let no_aux = Ablation::NoAuxiliaryLoss.apply(RawHyperParams::paper()).check().unwrap();
+        assert_eq!(no_aux.ablation(), "FAU and head motion, no auxiliary loss (lambda2 = 0)");
+        let fau = Ablation::FauOnly.apply(RawHyperParams::paper());
+        assert_eq!(RawHyperParams { inputs: Inputs::Both, ..fau.clone() }, RawHyperParams::paper());
+        assert_eq!(fau.check().unwrap().ablation(), "FAU only, with the auxiliary loss");
+        let mut raw = RawHyperParams::paper();
+        raw.patience = Some(20);
+        assert!(raw.check().unwrap().training_statement().contains("an option"));
+    }
+
+    #[test]
+    fn sidecars_without_a_schedule_read_as_a_constant_rate() {
+        let mut json = serde_json::to_value(RawHyperParams::paper()).unwrap();
+        json.as_object_mut().unwrap().remove("schedule");
+        let hp: HyperParams = serde_json::from_value(json).unwrap();
+        assert_eq!(hp.schedule, Schedule::constant());
+        let mut raw = RawHyperParams::paper();
+        raw.schedule.test_every = 0;
+        assert!(raw.check().unwrap_err().to_string().contains("schedule.test_every"));
     }
 
     #[test]

@@ -10,7 +10,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::MappingError;
-use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Target, Window};
+use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Inputs, Target, Window};
 use super::dataset::Sample;
 use super::dense::Dense;
 
@@ -187,6 +187,7 @@ pub struct ReactionNet {
     dropout: f64,
     window: Window,
     target: Target,
+    inputs: Inputs,
 }
 
 /// How a tensor starts before training.
@@ -299,6 +300,7 @@ impl ReactionNet {
             dropout: hp.dropout,
             window,
             target: hp.target,
+            inputs: hp.inputs,
         })
     }
 
@@ -323,8 +325,14 @@ impl ReactionNet {
     ) -> Result<NetOutput, MappingError> {
         let train = matches!(mode, Mode::Train(_));
         let fau = (input.fau.clamp(0f32, 1f32)? - 0.5)?;
-        let fau = self.facs_input.forward(&fau)?;
-        let head = self.pose_input.forward(&input.head)?;
+        let mut fau = self.facs_input.forward(&fau)?;
+        let mut head = self.pose_input.forward(&input.head)?;
+        // An ablated input's embedding is a constant zero, so no gradient reaches it.
+        match self.inputs {
+            Inputs::Both => {}
+            Inputs::FauOnly => head = head.zeros_like()?,
+            Inputs::HeadOnly => fau = fau.zeros_like()?,
+        }
         let mut h = Tensor::cat(&[&fau, &head], 1)?;
         let mut aux = None;
         for block in &self.hidden {

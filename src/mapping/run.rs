@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use super::MappingError;
 use super::checkpoint::FORMAT_VERSION;
-use super::config::{HyperParams, RawHyperParams, Target};
+use super::config::{Ablation, HyperParams, RawHyperParams, Target};
 use super::dataset::{Cohort, EpisodeKey, Provenance};
 use super::loss::{LossUsed, LossWeights};
 use super::search::{FinalModel, SearchOutcome, SearchSettings, SearchSpace, search, train_final};
@@ -42,6 +42,9 @@ pub struct RunSettings {
     pub repetitions: usize,
     pub max_epochs: usize,
     pub patience: Option<usize>,
+    /// An ablation of Appx. F.3 applied to the paper's set (runs without search only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ablation: Option<Ablation>,
 }
 
 impl RunSettings {
@@ -55,6 +58,7 @@ impl RunSettings {
             repetitions: 4,
             max_epochs: paper.max_epochs,
             patience: paper.patience,
+            ablation: None,
         }
     }
 }
@@ -285,15 +289,15 @@ pub fn prepare(out: &Path, spec: &RunSpec) -> Result<Prepared, MappingError> {
     Ok(Prepared::Fresh)
 }
 
-/// The hyper-parameters of the paper's best set for these settings.
+/// The hyper-parameters of the paper's best set for these settings, ablated if asked.
 pub fn paper_hyper_params(settings: &RunSettings) -> Result<HyperParams, MappingError> {
-    RawHyperParams {
+    let raw = RawHyperParams {
         max_epochs: settings.max_epochs,
         patience: settings.patience,
         target: settings.target,
         ..RawHyperParams::paper()
-    }
-    .check()
+    };
+    settings.ablation.map_or(raw.clone(), |ablation| ablation.apply(raw)).check()
 }
 
 /// The search space for a cohort: windows over the reaction timing at its frame rate.
@@ -371,8 +375,8 @@ fn summarise(
                 checkpoint: file_name(&model.path),
                 seed: record.seed,
                 best_epoch: record.best_epoch,
-                epochs: record.curves.len(),
-                test: best.test,
+                epochs: record.curves.last().map_or(0, |losses| losses.epoch),
+                test: best.test.unwrap_or(f64::NAN),
                 test_baseline: record.test_baseline,
                 holdout: best.validation,
                 holdout_baseline: record.baseline,
@@ -461,8 +465,8 @@ fn curves_csv(outcome: Option<&SearchOutcome>, models: &[FinalModel]) -> String 
                 trial.map_or_else(String::new, |t| t.to_string()),
                 rep.map_or_else(String::new, |r| r.to_string()),
                 losses.epoch,
-                losses.train,
-                losses.test,
+                number(losses.train),
+                number(losses.test),
                 number(losses.validation),
                 number(record.baseline),
                 number(record.test_baseline),

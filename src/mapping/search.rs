@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::MappingError;
 use super::checkpoint::{Checkpoint, CheckpointMeta, FORMAT_VERSION};
-use super::config::{HyperParams, RawHyperParams, Target, Window};
+use super::config::{HyperParams, Inputs, RawHyperParams, Schedule, Target, Window};
 use super::dataset::{Cohort, EpisodeKey, Provenance};
 use super::protocol::{Split, draw_holdout, final_split, search_folds};
 use super::train::{JobId, Monitor, TrainEvent, Trained, TrainingRecord, train};
@@ -130,6 +130,8 @@ impl SearchSpace {
             batch_size: pick_usize(rng, &self.batch_size, "batch_size")?,
             max_epochs: self.max_epochs,
             patience: self.patience,
+            schedule: Schedule::authors(),
+            inputs: Inputs::Both,
             target: self.target,
         }
         .check()

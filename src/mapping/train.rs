@@ -24,18 +24,20 @@ use super::protocol::{Split, SplitData};
 /// Windows per forward pass when scoring a set (no gradients, so larger than a batch).
 const EVAL_CHUNK: usize = 512;
 
-/// The losses after one epoch.
+/// The losses once some epochs are trained.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpochLosses {
-    /// 1-based epoch number.
+    /// Epochs trained so far (0: the initialised network).
     pub epoch: usize,
-    /// Mean training objective over the epoch's batches (all terms, training mode).
-    pub train: f64,
+    /// Mean training objective over the last epoch's batches (all terms, training
+    /// mode); none before training.
+    pub train: Option<f64>,
     /// Score on the test set (eval mode; cross-entropy, or mean squared error for a
-    /// value target): the early-stopping criterion.
-    pub test: f64,
+    /// value target), when the schedule scores it before the next epoch: the criterion
+    /// of the weights kept.
+    pub test: Option<f64>,
     /// The same score on the validation set (for a final model: the holdout), when
-    /// there is one; it never chooses the epoch kept.
+    /// there is one and the test set was scored; it never chooses the weights kept.
     pub validation: Option<f64>,
 }
 
@@ -45,7 +47,7 @@ pub struct TrainingRecord {
     pub seed: u64,
     pub split: Split,
     pub curves: Vec<EpochLosses>,
-    /// The epoch whose weights were kept (lowest test loss).
+    /// The epochs trained when the weights kept were scored (lowest test loss).
     pub best_epoch: usize,
     /// Validation (final models: holdout) score of always predicting the training set's
     /// class frequencies, or its mean value for a value target: what a mapping must beat.
@@ -158,31 +160,39 @@ pub fn train(
         trainer.start_at_mean(&data.train)?;
     }
     let every_var = all_vars(&trainer.varmap)?;
+    let schedule = &hp.schedule;
     let mut curves = Vec::new();
-    let mut best: Option<(EpochLosses, Vec<Tensor>)> = None;
-    for epoch in 1..=hp.max_epochs {
-        monitor.check_cancel()?;
-        let train_loss = trainer.epoch(&data.train)?;
-        let net = &trainer.net;
-        let losses = EpochLosses {
-            epoch,
-            train: train_loss,
-            test: score(net, &data.test)?,
-            validation: (!data.validation.is_empty())
-                .then(|| score(net, &data.validation))
-                .transpose()?,
+    let mut best: Option<(EpochLosses, f64, Vec<Tensor>)> = None;
+    for trained in 0..=hp.max_epochs {
+        let train = if trained == 0 {
+            None
+        } else {
+            monitor.check_cancel()?;
+            trainer.set_rate_factor(schedule.rate_factor(trained));
+            Some(trainer.epoch(&data.train)?)
         };
+        let net = &trainer.net;
+        let (test, validation) = if schedule.scores_after(trained, hp.max_epochs) {
+            let validation =
+                (!data.validation.is_empty()).then(|| score(net, &data.validation)).transpose()?;
+            (Some(score(net, &data.test)?), validation)
+        } else {
+            (None, None)
+        };
+        let losses = EpochLosses { epoch: trained, train, test, validation };
         curves.push(losses);
         monitor.send(TrainEvent::Epoch { job: job.clone(), max_epochs: hp.max_epochs, losses });
-        if best.as_ref().is_none_or(|(kept, _)| losses.test < kept.test) {
-            best = Some((losses, snapshot(&every_var)?));
+        if let Some(test) = test
+            && best.as_ref().is_none_or(|(_, kept, _)| test < *kept)
+        {
+            best = Some((losses, test, snapshot(&every_var)?));
         }
-        let since_best = best.as_ref().map_or(0, |(kept, _)| epoch - kept.epoch);
+        let since_best = best.as_ref().map_or(0, |(kept, _, _)| trained - kept.epoch);
         if hp.patience.is_some_and(|patience| since_best >= patience) {
             break;
         }
     }
-    let (kept, tensors) = best.expect("max_epochs >= 1 runs at least one epoch");
+    let (kept, _, tensors) = best.expect("the untrained network is always scored");
     for (var, tensor) in every_var.iter().zip(&tensors) {
         var.set(tensor)?;
     }
@@ -214,6 +224,7 @@ pub struct Trainer {
     weights: LossWeights,
     batch_size: usize,
     target: Target,
+    base_rate: f64,
     rng: ChaCha8Rng,
 }
 
@@ -233,8 +244,14 @@ impl Trainer {
             weights,
             batch_size: hp.batch_size,
             target: hp.target,
+            base_rate: hp.learning_rate,
             rng,
         })
+    }
+
+    /// Sets the learning rate to the set's rate times `factor` (the schedule's decay).
+    pub fn set_rate_factor(&mut self, factor: f64) {
+        self.optimizer.set_learning_rate(self.base_rate * factor);
     }
 
     /// One optimisation step on `batch` (two or more samples); returns its loss.
@@ -258,8 +275,11 @@ impl Trainer {
             order
         };
         let (mut sum, mut count) = (0.0, 0usize);
-        // BatchNorm cannot normalise a batch of one, so a last lone sample is left out.
-        for chunk in order.chunks(self.batch_size).filter(|chunk| chunk.len() >= 2) {
+        // The authors drop the last incomplete batch; a set smaller than one batch is
+        // one batch, unless it is a lone sample, which BatchNorm cannot normalise.
+        let full = order.len() / self.batch_size * self.batch_size;
+        let used = if full == 0 { order.len() } else { full };
+        for chunk in order[..used].chunks(self.batch_size).filter(|chunk| chunk.len() >= 2) {
             let batch: Vec<&Sample> =
                 chunk.iter().filter_map(|&i| samples.get(i).copied()).collect();
             sum += f64::from(self.step(&batch)?) * batch.len() as f64;

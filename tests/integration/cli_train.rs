@@ -45,7 +45,7 @@ fn trains_the_paper_set_on_the_bundled_sessions_and_says_they_are_simulated() {
     assert!(output.status.success(), "{}", stderr(&output));
     let lines = json_lines(&output);
     let epochs = lines.iter().filter(|l| l["event"] == "epoch").count();
-    assert_eq!(epochs, 4, "2 final models x 2 epochs");
+    assert_eq!(epochs, 6, "2 final models x (the untrained network, then 2 epochs)");
     let summary = &lines.last().unwrap()["summary"];
     assert_eq!(lines.last().unwrap()["event"], "summary");
     assert!(summary["data_statement"].as_str().unwrap().starts_with("SIMULATED"));
@@ -67,15 +67,19 @@ fn trains_the_paper_set_on_the_bundled_sessions_and_says_they_are_simulated() {
         let data = meta.data.as_ref().unwrap();
         assert!(data.simulated() && data.sources.len() == 9);
         let record = meta.training.as_ref().unwrap();
-        assert_eq!(record.curves.len(), 2);
+        // The authors' schedule scores before epochs 0, 2, ...: of 2 epochs, only the
+        // untrained network is scored.
+        let scored: Vec<usize> =
+            record.curves.iter().filter(|c| c.test.is_some()).map(|c| c.epoch).collect();
+        assert_eq!((record.curves.len(), scored), (3, vec![0]));
         let holdouts = record.split.assignments.iter().filter(|a| a.role == Role::Holdout);
         assert_eq!(holdouts.count(), 3, "one holdout episode per participant");
-        assert!(record.curves.iter().all(|c| c.validation.is_some()), "holdout scored");
+        assert!(record.curves.iter().all(|c| c.validation.is_some() == c.test.is_some()));
     }
     let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
     let rows: Vec<&str> = curves.lines().collect();
     assert!(rows[0].starts_with("phase,trial,fold,repetition,epoch,train,test,validation"));
-    assert_eq!(rows.len(), 1 + 4);
+    assert_eq!(rows.len(), 1 + 6);
     assert!(rows[1..].iter().all(|r| r.starts_with("final,")));
 
     // The checkpoint runs on a session's reactions.
@@ -107,7 +111,7 @@ fn an_interrupted_run_continues_where_it_stopped_with_the_same_results() {
     assert_eq!(search.lines().count(), 3, "a header and two trials");
     let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
     let search_rows = curves.lines().filter(|r| r.starts_with("search,")).count();
-    assert_eq!(search_rows, 2 * 3 * 2, "2 trials x 3 folds x 2 epochs");
+    assert_eq!(search_rows, 2 * 3 * 3, "2 trials x 3 folds x (epoch 0 and 2 epochs)");
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["search"]["trials"], 2);
 

@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use empathic::mapping::config::{RawHyperParams, Target, Window};
+use empathic::mapping::config::{Inputs, RawHyperParams, Schedule, Target, Window};
 use empathic::mapping::dataset::{
     Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
 };
@@ -72,6 +72,8 @@ fn a_small_run_on_a_simulated_cohort_beats_the_class_prior() {
         batch_size: 8,
         max_epochs: 12,
         patience: None,
+        schedule: Schedule::constant(),
+        inputs: Inputs::Both,
         target: Target::Reward,
     }
     .check()

@@ -92,7 +92,7 @@ fn a_value_target_starts_at_the_label_mean_and_reports_it_as_the_baseline() {
     let trained =
         train(&hp, &data, split, 4, JobId::default(), &Monitor::new(&sink, None)).unwrap();
     let record = &trained.record;
-    let (test, baseline) = (record.curves[0].test, record.test_baseline.unwrap());
+    let (test, baseline) = (record.curves[0].test.unwrap(), record.test_baseline.unwrap());
     // Barely trained (a tiny rate), the mapping predicts about the training mean, so its
     // test loss is close to the baseline's, the spread around that mean, and far below
     // the mean's square (what a head starting near 0 would score).

@@ -3,7 +3,7 @@
 
 use std::sync::Mutex;
 
-use empathic::mapping::config::{RawHyperParams, Target, Window};
+use empathic::mapping::config::{Inputs, RawHyperParams, Schedule, Target, Window};
 use empathic::mapping::dataset::{
     Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
 };
@@ -81,6 +81,8 @@ fn small_params() -> RawHyperParams {
         batch_size: 8,
         max_epochs: 8,
         patience: None,
+        schedule: Schedule::constant(),
+        inputs: Inputs::Both,
         target: Target::Reward,
     }
 }
@@ -239,7 +241,7 @@ fn final_models_keep_the_holdout_out_and_save_checkpoints() {
             .filter(|a| a.role == empathic::mapping::protocol::Role::Holdout)
             .count();
         assert_eq!(holdouts, 3);
-        assert_eq!(record.curves.len(), 2);
+        assert_eq!(record.curves.len(), 3, "the untrained network, then 2 epochs");
         assert_eq!(loaded.meta.feature_stride, Some(5));
     }
     assert_ne!(models[0].checkpoint.meta.training, models[1].checkpoint.meta.training);

@@ -15,7 +15,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::mapping::MappingError;
-use crate::mapping::config::Target;
+use crate::mapping::config::{Ablation, Target};
 use crate::mapping::dataset::Cohort;
 use crate::mapping::run::{Prepared, RunSettings, RunSpec, RunSummary, execute, prepare};
 use crate::mapping::train::{EpochLosses, JobId, Monitor, TrainEvent};
@@ -98,9 +98,34 @@ pub struct ProtocolArgs {
     /// Most epochs per model [default: 100].
     #[arg(long, value_name = "N")]
     pub epochs: Option<usize>,
-    /// Stop after N epochs without a lower test loss; 0 trains every epoch [default: 20].
+    /// Stop after N epochs without a lower test loss, an option: the authors trained
+    /// every epoch, as the default does.
     #[arg(long, value_name = "N")]
     pub patience: Option<usize>,
+    /// Train an ablation of Appx. F.3 of the paper's set (not with --search).
+    #[arg(long, value_enum, conflicts_with = "search")]
+    pub ablation: Option<AblationArg>,
+}
+
+/// The ablations of Appx. F.3 on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AblationArg {
+    /// No auxiliary annotation loss (lambda2 = 0).
+    NoAux,
+    /// Facial action units only (no head motion).
+    FauOnly,
+    /// Head motion only (no facial action units).
+    HeadOnly,
+}
+
+impl From<AblationArg> for Ablation {
+    fn from(arg: AblationArg) -> Self {
+        match arg {
+            AblationArg::NoAux => Self::NoAuxiliaryLoss,
+            AblationArg::FauOnly => Self::FauOnly,
+            AblationArg::HeadOnly => Self::HeadOnly,
+        }
+    }
 }
 
 /// The targets on the command line.
@@ -218,6 +243,7 @@ fn run_settings(protocol: &ProtocolArgs, target: Target) -> anyhow::Result<RunSe
             Some(patience) => Some(patience),
             None => paper.patience,
         },
+        ablation: protocol.ablation.map(Ablation::from),
         ..paper
     })
 }
@@ -362,7 +388,7 @@ impl Progress {
         }
         match event {
             TrainEvent::Epoch { job, losses, .. } => {
-                self.bar.inc(1);
+                self.bar.inc(u64::from(losses.train.is_some()));
                 self.bar.set_message(format!(
                     "{} epoch {}: {}",
                     job_name(job),
@@ -433,7 +459,9 @@ fn job_name(job: &JobId) -> String {
 fn losses_text(job: &JobId, losses: &EpochLosses) -> String {
     let set = if job.repetition.is_some() { "holdout" } else { "validation" };
     let validation = losses.validation.map_or_else(String::new, |v| format!(" {set} {v:.4}"));
-    format!("train {:.4} test {:.4}{validation}", losses.train, losses.test)
+    let train = losses.train.map_or_else(|| "untrained".to_owned(), |t| format!("train {t:.4}"));
+    let test = losses.test.map_or_else(String::new, |t| format!(" test {t:.4}"));
+    format!("{train}{test}{validation}")
 }
 
 /// Prints the summary: JSON with `--json`, readable lines otherwise.
@@ -456,6 +484,8 @@ fn summary_text(summary: &RunSummary, out: &std::path::Path) -> String {
     }
     lines.extend(summary.warnings.iter().map(|warning| format!("warning: {warning}")));
     lines.push(format!("target: {} ({}, lower is better)", summary.target.name(), summary.score));
+    lines.push(format!("training: {}", summary.hyper_params.training_statement()));
+    lines.push(format!("inputs and loss: {}", summary.hyper_params.ablation()));
     if let Some(search) = &summary.search {
         lines.push(format!(
             "search: {} trials; best trial {}: mean validation {:.4} (label baseline {})",
