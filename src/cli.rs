@@ -47,6 +47,9 @@ enum Command {
     Predict(mapping::PredictArgs),
     /// Train a reaction mapping on sessions: search, final models, curves, summary.
     Train(mapping::TrainArgs),
+    /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control)
+    /// on trained mappings and sessions, with a Markdown report and SVG figures.
+    Eval(eval::EvalArgs),
     /// Record one observed episode as a session (reactions live or simulated).
     Record(session::RecordArgs),
     /// Import, export and check sessions.
@@ -157,6 +160,7 @@ pub fn main() -> ExitCode {
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Predict(args)) => mapping::run(args),
         Some(Command::Train(args)) => mapping::train(args),
+        Some(Command::Eval(args)) => eval::run(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),
         Some(Command::Study(args)) => study::run(args, &cli.theme),

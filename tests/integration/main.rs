@@ -9,6 +9,7 @@ mod support;
 mod app_shell;
 mod app_tmux;
 mod bundled_sessions;
+mod cli_eval;
 mod cli_mapping;
 mod cli_reactions;
 mod cli_robotaxi;

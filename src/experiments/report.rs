@@ -1,0 +1,268 @@
+//! The experiments' reports: Markdown beside the SVG figures and CSV it links, written
+//! into a folder without overwriting anything.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::ExperimentError;
+use super::figure::{self, Series};
+use super::priors::{PriorCurve, PriorSettings, curves_csv};
+use super::proxy::ProxyOutcome;
+use super::ranking::RankingOutcome;
+use crate::stats::WilcoxonMethod;
+
+/// The Markdown file of every report.
+pub const REPORT_FILE: &str = "report.md";
+
+/// A report ready to write: its Markdown and the files it links.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    pub markdown: String,
+    /// (file name, contents).
+    pub files: Vec<(String, String)>,
+}
+
+impl Report {
+    /// Writes the files, then `report.md`, into `dir` (created if needed); a file already
+    /// there is an error, never overwritten. Returns the report's path.
+    pub fn write(&self, dir: &Path) -> Result<PathBuf, ExperimentError> {
+        let io = |path: &Path| {
+            let path = path.to_owned();
+            move |source| ExperimentError::Io { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let names = self.files.iter().map(|(name, _)| name.as_str()).chain([REPORT_FILE]);
+        if let Some(taken) = names.map(|name| dir.join(name)).find(|path| path.exists()) {
+            return Err(ExperimentError::Run {
+                path: taken,
+                message: "a report is already here; reports are never overwritten: choose \
+                          another --out"
+                    .to_owned(),
+            });
+        }
+        let contents = self.files.iter().map(|(name, text)| (name.as_str(), text.as_str()));
+        for (name, text) in contents.chain([(REPORT_FILE, self.markdown.as_str())]) {
+            let path = dir.join(name);
+            let mut file = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+                .map_err(io(&path))?;
+            file.write_all(text.as_bytes()).map_err(io(&path))?;
+        }
+        Ok(dir.join(REPORT_FILE))
+    }
+}
+
+/// What `eval ranking` and `eval null` report (and print with `--json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RankingReport {
+    #[serde(flatten)]
+    pub outcome: RankingOutcome,
+    /// The tempering exponent (`None` for the authors' online rule).
+    pub beta: Option<f64>,
+    pub rule: String,
+    /// Of the MAP tie-breaks.
+    pub seed: u64,
+    /// Whether any reaction came from the simulated observer.
+    pub simulated: bool,
+    /// What the data is, in words.
+    pub data: String,
+    /// The inputs and loss terms the models were trained with (Appx. F.3 ablations).
+    pub ablation: String,
+    /// How the models were trained (schedule, early stopping).
+    pub training: String,
+    /// The training run evaluated.
+    pub run: String,
+    pub repetitions: usize,
+    /// What the result means, where the experiment has a verdict (the null control).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub conclusion: Option<String>,
+}
+
+/// H1's report: per-subject tau bars (Fig. 5, sorted), tau against events.
+pub fn ranking_report(report: &RankingReport, title: &str) -> Result<Report, ExperimentError> {
+    let outcome = &report.outcome;
+    let mut sorted: Vec<(&str, f64)> =
+        outcome.subjects.iter().map(|s| (s.id.as_str(), s.tau)).collect();
+    sorted.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(b.0)));
+    let labels: Vec<String> = sorted.iter().map(|(id, _)| (*id).to_owned()).collect();
+    let taus: Vec<f64> = sorted.iter().map(|(_, tau)| *tau).collect();
+    let bars =
+        figure::bars("Kendall tau per subject (holdout)", "tau", &labels, &taus, (-1.0, 1.0))?;
+    let curve = Series {
+        name: "mean tau".to_owned(),
+        points: outcome.tau_by_events.iter().map(|p| (p.events as f64, p.mean_tau)).collect(),
+    };
+    let by_events = figure::lines("Tau against events used", "events", "mean tau", &[curve])?;
+    let mut md = String::new();
+    let _ = writeln!(md, "# {title}\n");
+    if let Some(conclusion) = &report.conclusion {
+        let _ = writeln!(md, "**{conclusion}**\n");
+    }
+    let _ = writeln!(md, "- Data: {}", report.data);
+    let _ = writeln!(md, "- Models: {} final models of `{}`", report.repetitions, report.run);
+    let _ = writeln!(md, "- Training: {}", report.training);
+    let _ = writeln!(md, "- Ablation: {}", report.ablation);
+    let _ =
+        writeln!(md, "- Update rule: {} (MAP ties broken with seed {})", report.rule, report.seed);
+    let _ =
+        writeln!(md, "- Subjects: {}, mean tau {:.4}", outcome.subjects.len(), outcome.mean_tau);
+    let _ =
+        writeln!(md, "- Wilcoxon signed-rank, one-sided (tau > 0): {}\n", wilcoxon_text(outcome));
+    if !outcome.without_events.is_empty() {
+        let _ = writeln!(
+            md,
+            "Left out (holdout episode without events): {}\n",
+            outcome.without_events.join(", ")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "![tau per subject](tau_per_subject.svg)\n\n![tau against events](tau_by_events.svg)\n"
+    );
+    let _ =
+        writeln!(md, "| subject | tau (mean) | tau per repetition | events |\n|---|---|---|---|");
+    for subject in &outcome.subjects {
+        let taus: Vec<String> = subject.repetition_taus.iter().map(|t| format!("{t:.3}")).collect();
+        let events: Vec<String> = subject.events.iter().map(ToString::to_string).collect();
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {} | {} |",
+            subject.id,
+            subject.tau,
+            taus.join(", "),
+            events.join(", ")
+        );
+    }
+    Ok(Report {
+        markdown: md,
+        files: vec![
+            ("tau_per_subject.svg".to_owned(), bars),
+            ("tau_by_events.svg".to_owned(), by_events),
+        ],
+    })
+}
+
+fn wilcoxon_text(outcome: &RankingOutcome) -> String {
+    match outcome.wilcoxon {
+        None => "not computable (every tau is 0)".to_owned(),
+        Some(test) => {
+            let method = match test.method {
+                WilcoxonMethod::Exact => "exact".to_owned(),
+                WilcoxonMethod::Normal { z } => format!("normal approximation, z = {z:.3}"),
+            };
+            format!(
+                "W+ = {}, p = {:.4} ({method}, {} zero taus)",
+                test.statistic, test.p, test.zeros
+            )
+        }
+    }
+}
+
+/// Appx. I's report: the curves as CSV and two figures.
+pub fn priors_report(
+    curves: &[PriorCurve],
+    settings: &PriorSettings,
+    data: &str,
+    pool: usize,
+) -> Result<Report, ExperimentError> {
+    let series = |value: fn(&super::priors::CurvePoint) -> f64| -> Vec<Series> {
+        curves
+            .iter()
+            .map(|curve| Series {
+                name: curve.prior.name.clone(),
+                points: curve.points.iter().map(|p| (p.events as f64, value(p))).collect(),
+            })
+            .collect()
+    };
+    let tau = figure::lines(
+        "MAP tau against events, by prior",
+        "events",
+        "mean tau",
+        &series(|p| p.mean_tau),
+    )?;
+    let kl = figure::lines(
+        "KL(soft truth || belief) against events",
+        "events",
+        "mean KL (nats)",
+        &series(|p| p.mean_kl),
+    )?;
+    let mut md = String::from("# Prior robustness (Appx. I)\n\n");
+    let _ = writeln!(md, "- Data: {data}");
+    let _ = writeln!(
+        md,
+        "- Pool: {pool} holdout events of every final model and subject, drawn without replacement"
+    );
+    let _ =
+        writeln!(md, "- Update rule: {}; soft truth exp({} tau)/Z", settings.rule, settings.lambda);
+    let _ = writeln!(
+        md,
+        "- {} repetitions, up to {} events each, seed {}\n",
+        settings.repetitions, settings.max_events, settings.seed
+    );
+    let _ = writeln!(
+        md,
+        "![tau](prior_tau.svg)\n\n![KL](prior_kl.svg)\n\nCurves: [priors.csv](priors.csv)\n"
+    );
+    let _ = writeln!(
+        md,
+        "| prior | tau at 0 | tau at the end | KL at 0 | KL at the end |\n|---|---|---|---|---|"
+    );
+    for curve in curves {
+        if let (Some(first), Some(last)) = (curve.points.first(), curve.points.last()) {
+            let _ = writeln!(
+                md,
+                "| {} | {:.3} | {:.3} | {:.3} | {:.3} |",
+                curve.prior.name, first.mean_tau, last.mean_tau, first.mean_kl, last.mean_kl
+            );
+        }
+    }
+    Ok(Report {
+        markdown: md,
+        files: vec![
+            ("priors.csv".to_owned(), curves_csv(curves)),
+            ("prior_tau.svg".to_owned(), tau),
+            ("prior_kl.svg".to_owned(), kl),
+        ],
+    })
+}
+
+/// The proxy test's report: mean tau per proxy.
+pub fn proxy_report(outcome: &ProxyOutcome, sessions: usize) -> Report {
+    let mut md = String::from("# Human proxy test (Sec. 5)\n\n");
+    let _ = writeln!(
+        md,
+        "{} answers of {} proxies from {sessions} sessions; mean over proxies of their mean tau: {:.4} (the paper: 6 proxies, 0.209)\n",
+        outcome.answers,
+        outcome.proxies.len(),
+        outcome.mean_tau
+    );
+    let _ = writeln!(md, "| proxy | answers | mean tau |\n|---|---|---|");
+    for proxy in &outcome.proxies {
+        let _ = writeln!(md, "| {} | {} | {:.4} |", proxy.proxy, proxy.taus.len(), proxy.mean_tau);
+    }
+    Report { markdown: md, files: Vec::new() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reports_are_written_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let report = Report {
+            markdown: "# r\n".to_owned(),
+            files: vec![("a.csv".to_owned(), "x\n".to_owned())],
+        };
+        let path = report.write(dir.path()).unwrap();
+        assert_eq!(std::fs::read_to_string(path).unwrap(), "# r\n");
+        assert_eq!(std::fs::read_to_string(dir.path().join("a.csv")).unwrap(), "x\n");
+        let err = report.write(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("a.csv") && err.contains("never overwritten"), "{err}");
+    }
+}

@@ -1,0 +1,146 @@
+//! `empathic eval` end to end on tiny runs: H1 on the bundled sessions (with an
+//! ablation), the prior curves, proxy answers and the null control. Epochs and
+//! repetitions are kept tiny so the suite stays fast; the numbers are not the point,
+//! their shape, provenance and the reports are.
+
+use crate::support;
+
+use std::path::{Path, PathBuf};
+
+use empathic::robotaxi::field::ObjectKind::{ParkedCar, Passenger, Roadblock};
+use empathic::session::format::ProxyAnswer;
+use serde_json::Value;
+use support::{empathic, stderr, stdout};
+
+fn bundled() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions")
+}
+
+const BUNDLED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sessions");
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn run_json(args: &[&str]) -> Value {
+    let output = empathic(args);
+    assert!(output.status.success(), "{}", stderr(&output));
+    serde_json::from_str(stdout(&output).trim()).unwrap()
+}
+
+fn train(out: &Path, extra: &[&str]) {
+    let sessions = bundled();
+    let mut args = vec!["train", "--sessions", path(&sessions), "--out", path(out)];
+    args.extend(["--repetitions", "2", "--seed", "1"]);
+    args.extend(extra);
+    let output = empathic(&args);
+    assert!(output.status.success(), "{}", stderr(&output));
+}
+
+#[test]
+fn ranking_scores_every_subject_on_its_holdout_and_writes_a_report_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    train(&run, &["--epochs", "4", "--ablation", "fau-only"]);
+    let report = dir.path().join("h1");
+    let args = ["eval", "ranking", "--model", path(&run), "--sessions", BUNDLED];
+    let json = run_json(&[&args[..], &["--out", path(&report), "--json"]].concat());
+    let subjects = json["subjects"].as_array().unwrap();
+    assert_eq!(subjects.len(), 3, "three bundled persons, one holdout episode each");
+    let taus: Vec<f64> = subjects.iter().map(|s| s["tau"].as_f64().unwrap()).collect();
+    assert!(taus.iter().all(|t| (-1.0..=1.0).contains(t)), "{taus:?}");
+    assert!(subjects.iter().all(|s| s["repetition_taus"].as_array().unwrap().len() == 2));
+    let mean = taus.iter().sum::<f64>() / 3.0;
+    assert!((json["mean_tau"].as_f64().unwrap() - mean).abs() < 1e-12);
+    assert!(json["wilcoxon_p"].is_f64() || taus.iter().all(|t| *t == 0.0));
+    assert_eq!(json["beta"], 1.0);
+    assert_eq!(json["simulated"], true);
+    assert!(json["data"].as_str().unwrap().starts_with("SIMULATED"));
+    assert!(json["ablation"].as_str().unwrap().starts_with("FAU only"));
+    assert!(json["training"].as_str().unwrap().contains("no early stopping"));
+    assert!(!json["tau_by_events"].as_array().unwrap().is_empty());
+    let markdown = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(markdown.contains("SIMULATED") && markdown.contains("tau_per_subject.svg"));
+    for figure in ["tau_per_subject.svg", "tau_by_events.svg"] {
+        assert!(std::fs::read_to_string(report.join(figure)).unwrap().starts_with("<svg"));
+    }
+    let again =
+        empathic(&[&args[..], &["--out", path(&report), "--rule", "authors-offline"]].concat());
+    assert_eq!(again.status.code(), Some(2));
+    assert!(stderr(&again).contains("never overwritten"), "{}", stderr(&again));
+    let offline = dir.path().join("offline");
+    let json = run_json(
+        &[&args[..], &["--out", path(&offline), "--rule", "authors-offline", "--json"]].concat(),
+    );
+    assert_eq!(json["beta"], 0.01);
+
+    let priors = dir.path().join("priors");
+    let args = ["eval", "priors", "--model", path(&run), "--sessions", BUNDLED];
+    let extra = ["--repetitions", "3", "--max-events", "10", "--out", path(&priors), "--json"];
+    let json = run_json(&[&args[..], &extra[..]].concat());
+    assert_eq!(json["curves"].as_array().unwrap().len(), 7);
+    let csv = std::fs::read_to_string(priors.join("priors.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 7 * 11, "7 priors x 0..=10 events");
+    assert!(csv.lines().nth(1).unwrap().starts_with("uniform,0,"));
+}
+
+#[test]
+fn ranking_needs_a_finished_run_and_its_sessions() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("report");
+    let args = ["eval", "ranking", "--model", path(dir.path()), "--sessions", BUNDLED];
+    let output = empathic(&[&args[..], &["--out", path(&out)]].concat());
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("run.json"), "{}", stderr(&output));
+    assert!(!out.exists(), "no report without a result");
+}
+
+#[test]
+fn proxy_answers_are_scored_per_proxy() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("sim-00");
+    std::fs::create_dir(&session).unwrap();
+    for entry in std::fs::read_dir(bundled().join("sim-00-mixed-seed2020")).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), session.join(entry.file_name())).unwrap();
+    }
+    for (proxy, ranking) in
+        [("ann", [Passenger, Roadblock, ParkedCar]), ("bob", [Roadblock, Passenger, ParkedCar])]
+    {
+        let answer = ProxyAnswer { proxy: proxy.to_owned(), ranking, unix_ms: None };
+        empathic::session::recorder::append_proxy_answer(&session, &answer).unwrap();
+    }
+    let out = dir.path().join("report");
+    let json =
+        run_json(&["eval", "proxy", "--sessions", path(&session), "--out", path(&out), "--json"]);
+    assert_eq!(json["answers"], 2);
+    // ann: the truth (1); bob: passenger and roadblock swapped (1/3).
+    assert!((json["mean_tau"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12);
+    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| bob | 1 |"));
+    let none = empathic(&[
+        "eval",
+        "proxy",
+        "--sessions",
+        path(&bundled()),
+        "--out",
+        path(&dir.path().join("x")),
+    ]);
+    assert_eq!(none.status.code(), Some(2));
+    assert!(stderr(&none).contains("proxy"), "{}", stderr(&none));
+}
+
+#[test]
+fn the_null_control_trains_on_simulated_null_reactions_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("null");
+    let args = ["eval", "null", "--subjects", "3", "--episodes", "3", "--steps", "40"];
+    let extra = ["--epochs", "2", "--repetitions", "1", "--out", path(&out), "--json"];
+    let json = run_json(&[&args[..], &extra[..]].concat());
+    assert_eq!(json["subjects"].as_array().unwrap().len(), 3);
+    assert_eq!(json["simulated"], true);
+    assert!(json["data"].as_str().unwrap().contains("difficulty null"), "{}", json["data"]);
+    let conclusion = json["conclusion"].as_str().unwrap();
+    assert!(conclusion.starts_with("passed") || conclusion.starts_with("FAILED"), "{conclusion}");
+    assert!(out.join("sessions").is_dir() && out.join("run/summary.json").is_file());
+    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains(conclusion));
+}
