@@ -34,11 +34,7 @@ pub fn bars(
 ) -> Result<String, ExperimentError> {
     let mut svg = String::new();
     draw(title, &mut svg, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
+        let mut chart = framed(root, title)
             .build_cartesian_2d((0..labels.len().max(1)).into_segmented(), y_range.0..y_range.1)?;
         chart
             .configure_mesh()
@@ -78,12 +74,8 @@ pub fn lines(
     let pad = ((y_max - y_min) * 0.05).max(0.05);
     let mut svg = String::new();
     draw(title, &mut svg, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(50)
-            .build_cartesian_2d(0.0..x_max, (y_min - pad)..(y_max + pad))?;
+        let mut chart =
+            framed(root, title).build_cartesian_2d(0.0..x_max, (y_min - pad)..(y_max + pad))?;
         chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
         for (index, line) in series.iter().enumerate() {
             let colour = COLOURS[index % COLOURS.len()];
@@ -107,6 +99,17 @@ pub fn lines(
 }
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+
+/// Every figure's caption, margin and axis-label room.
+fn framed<'a, 'b>(root: &'a Area<'b>, title: &str) -> ChartBuilder<'a, 'b, SVGBackend<'b>> {
+    let mut builder = ChartBuilder::on(root);
+    builder
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50);
+    builder
+}
 type DrawResult = Result<(), DrawingAreaErrorKind<std::io::Error>>;
 
 fn draw(
