@@ -1,0 +1,256 @@
+//! Reaction frames in, belief updates out: each pickup waits until the window around
+//! the pooled frame it falls in is complete, then the mapping's class probabilities on
+//! that window update the belief in O(6).
+
+use std::collections::VecDeque;
+
+use candle_core::{Device, Tensor};
+
+use super::OnlineError;
+use crate::inference::{Belief, UpdateRule};
+use crate::mapping::MappingError;
+use crate::mapping::config::Target;
+use crate::mapping::model::{Mode, NetInput, ReactionNet, probabilities};
+use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
+use crate::reactions::openface::Frame;
+use crate::reactions::windows::{self, WindowSpec, event_frame};
+use crate::robotaxi::ObjectKind;
+
+/// A pickup whose reaction window is not complete yet.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    step: usize,
+    kind: ObjectKind,
+    /// When it was shown, seconds on the reaction (OpenFace) clock.
+    time_s: f64,
+}
+
+/// One pickup taken into the belief.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeliefUpdate {
+    /// The step at which the object was taken.
+    pub step: usize,
+    pub kind: ObjectKind,
+    /// The mapping's `[P(-5), P(-1), P(+6)]` on the pickup's window.
+    pub probabilities: [f64; 3],
+    /// The OpenFace frame number of the window's anchor.
+    pub anchor_frame: u64,
+}
+
+/// The reaction side of online learning: pooled frames, the pickups waiting for their
+/// window, the mapping and the belief.
+#[derive(Debug)]
+pub struct Learner {
+    net: ReactionNet,
+    window: WindowSpec,
+    extractor: FeatureExtractor,
+    frames: Vec<PooledFrame>,
+    pending: VecDeque<Pending>,
+    belief: Belief,
+    /// Pickups shown before the first pooled frame: no window can hold them.
+    unplaced: usize,
+}
+
+impl Learner {
+    /// A learner over `net` (a reward-class mapping) with frames pooled every `stride`
+    /// rows, starting from a uniform belief updated by `rule`.
+    pub fn new(net: ReactionNet, stride: Stride, rule: UpdateRule) -> Result<Self, OnlineError> {
+        if net.target() != Target::Reward {
+            return Err(MappingError::Protocol(format!(
+                "online learning needs a mapping to reward classes; this one predicts `{}`",
+                net.target().name()
+            ))
+            .into());
+        }
+        Ok(Self {
+            window: net.window(),
+            net,
+            extractor: FeatureExtractor::new(stride),
+            frames: Vec::new(),
+            pending: VecDeque::new(),
+            belief: Belief::uniform(rule),
+            unplaced: 0,
+        })
+    }
+
+    /// Notes a pickup of `kind` at `step`, shown at `time_s` on the reaction clock;
+    /// pickups must come in the order they were shown.
+    pub fn pickup(&mut self, step: usize, kind: ObjectKind, time_s: f64) {
+        self.pending.push_back(Pending { step, kind, time_s });
+    }
+
+    /// Takes the next OpenFace row; returns the updates whose window it completed.
+    pub fn push_frame(&mut self, frame: &Frame) -> Result<Vec<BeliefUpdate>, OnlineError> {
+        if let Some(pooled) = self.extractor.push(frame) {
+            self.frames.push(pooled);
+        }
+        self.take_ready()
+    }
+
+    /// The updates of every pending pickup whose window is complete, oldest first.
+    fn take_ready(&mut self) -> Result<Vec<BeliefUpdate>, OnlineError> {
+        let mut updates = Vec::new();
+        while let Some(&pending) = self.pending.front() {
+            let reached = self.frames.last().is_some_and(|last| last.timestamp >= pending.time_s);
+            if !reached {
+                break;
+            }
+            let Some(anchor) = event_frame(&self.frames, pending.time_s) else {
+                self.pending.pop_front();
+                self.unplaced += 1;
+                continue;
+            };
+            if anchor + self.window.after >= self.frames.len() {
+                break;
+            }
+            self.pending.pop_front();
+            updates.push(self.update(pending, anchor)?);
+        }
+        Ok(updates)
+    }
+
+    fn update(&mut self, pending: Pending, anchor: usize) -> Result<BeliefUpdate, OnlineError> {
+        let probabilities = self.classify(anchor)?;
+        self.belief.update(pending.kind, probabilities)?;
+        Ok(BeliefUpdate {
+            step: pending.step,
+            kind: pending.kind,
+            probabilities,
+            anchor_frame: self.frames[anchor].frame,
+        })
+    }
+
+    /// The mapping's class probabilities on the window around `anchor`, cut as training
+    /// cuts it (edge windows repeat the first frame).
+    fn classify(&self, anchor: usize) -> Result<[f64; 3], OnlineError> {
+        let cut = windows::window(&self.frames, anchor, self.window).ok_or_else(|| {
+            MappingError::Protocol(format!("no window around pooled frame {anchor}"))
+        })?;
+        let to_tensor = |values: &[f64]| {
+            let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+            let len = values.len();
+            Tensor::from_vec(values, (1, len), &Device::Cpu)
+        };
+        let input = NetInput {
+            fau: to_tensor(&cut.fau).map_err(MappingError::from)?,
+            head: to_tensor(&cut.head).map_err(MappingError::from)?,
+        };
+        let logits = self.net.forward_t(&input, Mode::Eval)?.logits;
+        let [row] = probabilities(&logits)?[..] else {
+            return Err(MappingError::Protocol("one window gave several outputs".into()).into());
+        };
+        Ok(normalised(row))
+    }
+
+    pub fn belief(&self) -> &Belief {
+        &self.belief
+    }
+
+    /// Pickups still waiting for the end of their window.
+    pub fn waiting(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Pickups shown before the first pooled frame, which no window holds.
+    pub fn unplaced(&self) -> usize {
+        self.unplaced
+    }
+
+    /// Pooled frames so far.
+    pub fn frames(&self) -> &[PooledFrame] {
+        &self.frames
+    }
+
+    /// The mapping's window: its look-ahead is what each pickup waits for.
+    pub fn window(&self) -> WindowSpec {
+        self.window
+    }
+}
+
+/// Single-precision softmax outputs in double precision, summing to 1 again.
+fn normalised(row: [f32; 3]) -> [f64; 3] {
+    let row = row.map(f64::from);
+    let total: f64 = row.iter().sum();
+    row.map(|p| p / total)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::mapping::config::HyperParams;
+    use crate::mapping::model::init_varmap;
+
+    /// The paper's network with seeded random weights: untrained, but its outputs
+    /// depend on the window, which is all these tests need.
+    pub(crate) fn untrained_net(seed: u64) -> ReactionNet {
+        let hp = HyperParams::paper();
+        let varmap = init_varmap(&hp, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+        ReactionNet::from_varmap(&hp, &varmap).unwrap()
+    }
+
+    pub(crate) fn frame(index: u64, timestamp: f64, smile: f64) -> Frame {
+        Frame {
+            frame: index,
+            timestamp,
+            confidence: 0.98,
+            success: true,
+            au_c: [smile.min(1.0); 18],
+            au_r: [smile; 17],
+            pose: [0.0, 0.0, 500.0, 0.1 * smile, 0.0, 0.0],
+        }
+    }
+
+    #[test]
+    fn a_pickup_waits_for_its_windows_look_ahead() {
+        let net = untrained_net(1);
+        let after = net.window().after;
+        let mut learner = Learner::new(net, Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
+        // Frames every 0.1 s from 0.1; the pickup at 0.45 falls in the frame at 0.5.
+        learner.pickup(3, ObjectKind::Passenger, 0.45);
+        let mut updated_at = None;
+        for i in 1..=40_u64 {
+            let updates = learner.push_frame(&frame(i, i as f64 / 10.0, (i % 3) as f64)).unwrap();
+            if let Some(update) = updates.first() {
+                updated_at = Some(i);
+                assert_eq!(update.step, 3);
+                assert_eq!(update.anchor_frame, 5);
+                assert!((update.probabilities.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            }
+        }
+        // The anchor is frame 5; the window is complete with frame 5 + l.
+        assert_eq!(updated_at, Some(5 + after as u64));
+        assert_eq!(learner.belief().events(), 1);
+        assert_eq!(learner.waiting(), 0);
+        assert!(learner.belief().entropy() < 6_f64.ln());
+    }
+
+    #[test]
+    fn pickups_before_the_first_frame_are_counted_not_used() {
+        let mut learner =
+            Learner::new(untrained_net(2), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
+        learner.pickup(1, ObjectKind::Roadblock, 0.0);
+        for i in 1..=20_u64 {
+            learner.push_frame(&frame(i, 0.5 + i as f64 / 10.0, 0.0)).unwrap();
+        }
+        assert_eq!(learner.unplaced(), 1);
+        assert_eq!(learner.belief().events(), 0);
+    }
+
+    #[test]
+    fn the_update_is_the_belief_rule_on_the_windows_probabilities() {
+        let mut learner =
+            Learner::new(untrained_net(3), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
+        learner.pickup(2, ObjectKind::ParkedCar, 0.2);
+        let mut updates = Vec::new();
+        for i in 1..=30_u64 {
+            updates.extend(learner.push_frame(&frame(i, i as f64 / 10.0, 1.5)).unwrap());
+        }
+        let [update] = updates[..] else { panic!("one update, got {updates:?}") };
+        let mut expected = Belief::uniform(UpdateRule::BAYES);
+        expected.update(ObjectKind::ParkedCar, update.probabilities).unwrap();
+        assert_eq!(learner.belief(), &expected);
+    }
+}

@@ -1,0 +1,191 @@
+//! One episode of online learning: the belief-driven agent steps Robotaxi, its pickups
+//! go to the [`Learner`], and every belief update re-plans the agent.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use super::OnlineError;
+use super::learner::{BeliefUpdate, Learner};
+use crate::inference::{RANKING_COUNT, TRUE_RANKING, ranking_tau};
+use crate::reactions::openface::Frame;
+use crate::robotaxi::agents::BeliefDrivenAgent;
+use crate::robotaxi::episode::{EpisodeRunner, seeded_rngs};
+use crate::robotaxi::record::RecordedStep;
+use crate::robotaxi::{Env, EpisodeConfig, RewardMapping};
+
+/// What one step showed and what the agent believed when it was shown.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OnlineStep {
+    /// 0 for the initial field.
+    pub step: usize,
+    /// When it was shown, seconds on the session clock.
+    pub t_s: f64,
+    pub reward: i32,
+    /// The return so far.
+    pub total: i64,
+    /// The belief over [`RewardMapping::RANKINGS`] with every update that had arrived.
+    pub belief: [f64; RANKING_COUNT],
+    pub entropy: f64,
+    /// The most probable ranking (ties broken with the run's seeded RNG).
+    pub map: usize,
+    /// Kendall's tau of the MAP ranking against the truth.
+    pub map_tau: f64,
+    /// Pickups taken into the belief so far.
+    pub events: usize,
+}
+
+/// The belief-driven agent on one episode, learning from the reactions it is given.
+#[derive(Debug)]
+pub struct OnlineRun {
+    runner: EpisodeRunner<BeliefDrivenAgent>,
+    learner: Learner,
+    log: Vec<OnlineStep>,
+    updates: Vec<BeliefUpdate>,
+    map_rng: ChaCha8Rng,
+}
+
+impl OnlineRun {
+    /// Episode `seed` (`seeded_rngs(seed, 0)`: the fields the random baseline of the
+    /// same seed sees), the agent sampling the belief for `sample_share` of its choices;
+    /// logs the initial field as shown at `t_s`.
+    pub fn new(
+        config: EpisodeConfig,
+        seed: u64,
+        sample_share: f64,
+        learner: Learner,
+        t_s: f64,
+    ) -> Result<Self, OnlineError> {
+        let (env_rng, agent_rng) = seeded_rngs(seed, 0);
+        let agent = BeliefDrivenAgent::new(sample_share, agent_rng)?;
+        let runner = EpisodeRunner::new(Env::new(config, env_rng), agent);
+        let mut map_rng = ChaCha8Rng::seed_from_u64(seed);
+        map_rng.set_stream(RANKING_COUNT as u64);
+        let mut run = Self { runner, learner, log: Vec::new(), updates: Vec::new(), map_rng };
+        run.log_step(0, t_s);
+        Ok(run)
+    }
+
+    /// Takes the next step, shown at `t_s` on the session clock, its pickup placed at
+    /// `reaction_t_s` on the reaction clock; `None` once the episode is over.
+    pub fn step(&mut self, t_s: f64, reaction_t_s: f64) -> Option<&RecordedStep> {
+        let block = self.runner.step()?;
+        let reward = block.reward;
+        let index = self.runner.recording().steps.len() - 1;
+        let rewards = self.runner.recording().episode_config().rewards;
+        if let Some(kind) = crate::robotaxi::ObjectKind::ALL
+            .into_iter()
+            .find(|&kind| reward != 0 && rewards.reward(kind) == reward)
+        {
+            self.learner.pickup(index, kind, reaction_t_s);
+        }
+        self.log_step(index, t_s);
+        self.runner.recording().steps.last()
+    }
+
+    /// Takes the next OpenFace row; a completed window updates the belief and the agent
+    /// re-plans before its next step.
+    pub fn push_frame(&mut self, frame: &Frame) -> Result<&[BeliefUpdate], OnlineError> {
+        let new = self.learner.push_frame(frame)?;
+        let first = self.updates.len();
+        if !new.is_empty() {
+            self.runner.agent_mut().set_belief(self.learner.belief().probabilities())?;
+        }
+        self.updates.extend(new);
+        Ok(&self.updates[first..])
+    }
+
+    fn log_step(&mut self, step: usize, t_s: f64) {
+        let belief = self.learner.belief();
+        let map = belief.map_ranking(&mut self.map_rng);
+        let reward = self.runner.recording().steps.last().map_or(0, |block| block.reward);
+        let total = self.log.last().map_or(0, |last| last.total) + i64::from(reward);
+        self.log.push(OnlineStep {
+            step,
+            t_s,
+            reward,
+            total,
+            belief: belief.probabilities(),
+            entropy: belief.entropy(),
+            map,
+            map_tau: ranking_tau(
+                RewardMapping::RANKINGS[map],
+                RewardMapping::RANKINGS[TRUE_RANKING],
+            ),
+            events: belief.events(),
+        });
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.runner.is_done()
+    }
+
+    /// The steps so far, each with the belief it was shown under.
+    pub fn log(&self) -> &[OnlineStep] {
+        &self.log
+    }
+
+    /// Every update so far, in the order they arrived.
+    pub fn updates(&self) -> &[BeliefUpdate] {
+        &self.updates
+    }
+
+    pub fn learner(&self) -> &Learner {
+        &self.learner
+    }
+
+    /// The ranking the agent follows.
+    pub fn active_ranking(&self) -> usize {
+        self.runner.agent().active_ranking()
+    }
+
+    /// The blocks so far, in the legacy form.
+    pub fn blocks(&self) -> &[RecordedStep] {
+        &self.runner.recording().steps
+    }
+
+    pub fn total(&self) -> i64 {
+        self.log.last().map_or(0, |last| last.total)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::inference::UpdateRule;
+    use crate::online::learner::tests::{frame, untrained_net};
+    use crate::reactions::features::Stride;
+    use crate::robotaxi::agents::REFERENCE_SAMPLE_SHARE;
+
+    #[test]
+    fn updates_reach_the_log_and_the_agent_replans() {
+        let learner =
+            Learner::new(untrained_net(4), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
+        let config = EpisodeConfig { steps: 60, ..EpisodeConfig::STUDY };
+        let mut run = OnlineRun::new(config, 9, REFERENCE_SAMPLE_SHARE, learner, 0.0).unwrap();
+        let mut frames = 0_u64;
+        let mut step = 0;
+        while !run.is_done() {
+            step += 1;
+            let t = f64::from(step) / 1.2;
+            run.step(t, t);
+            while (frames as f64) / 30.0 < t + 1.0 / 1.2 {
+                frames += 1;
+                run.push_frame(&frame(frames, frames as f64 / 30.0, (frames % 7) as f64 / 2.0))
+                    .unwrap();
+            }
+        }
+        let log = run.log();
+        assert_eq!(log.len(), 61);
+        let pickups = log.iter().filter(|s| s.reward != 0).count();
+        assert!(pickups > 0, "60 steps take something");
+        assert_eq!(run.updates().len() + run.learner().waiting(), pickups);
+        assert_eq!(log.last().unwrap().total, log.iter().map(|s| i64::from(s.reward)).sum::<i64>());
+        // The belief a step shows holds exactly the updates that had arrived.
+        for pair in log.windows(2) {
+            assert!(pair[1].events >= pair[0].events);
+        }
+        let moved = log.iter().any(|s| (s.entropy - 6_f64.ln()).abs() > 1e-6);
+        assert!(moved, "the belief moved");
+    }
+}
