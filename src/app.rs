@@ -5,6 +5,8 @@
 //! - [`controls`]: help and quit, the same in every view.
 //! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`episode`]: the snapshot the Robotaxi views draw.
+//! - [`learning`]: a live online-learning session: the belief-driven agent learning from
+//!   reactions as they stream in.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`replay`]: a Robotaxi replay.
@@ -19,6 +21,7 @@ pub mod cursor;
 pub mod drive;
 pub mod episode;
 pub mod keymap;
+pub mod learning;
 pub mod live;
 pub mod live_trajectory;
 pub mod observe;

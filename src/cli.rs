@@ -4,6 +4,7 @@
 pub mod app;
 mod eval;
 mod features;
+mod live;
 mod mapping;
 mod render;
 mod robotaxi;
@@ -52,6 +53,9 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Record one observed episode as a session (reactions live or simulated).
     Record(session::RecordArgs),
+    /// Online learning: the belief-driven agent drives Robotaxi and learns the reward
+    /// ranking from the reactions as they come, recorded as a session.
+    Live(live::LiveArgs),
     /// Import, export and check sessions.
     Session(session::SessionArgs),
     /// The robot sorting task: built-in trajectories, checks, playback.
@@ -162,6 +166,7 @@ pub fn main() -> ExitCode {
         Some(Command::Train(args)) => mapping::train(args),
         Some(Command::Eval(args)) => eval::run(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
+        Some(Command::Live(args)) => live::run(&args, &cli.theme),
         Some(Command::Session(args)) => session::run(args),
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use super::live::{ReactionPlan, SourceStatus};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
+use crate::reactions::openface::Frame;
 use crate::session::clock::{ClockEstimate, ClockEstimator};
 use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, Status, round_us};
 use crate::session::recorder::save_annotations;
@@ -114,18 +115,24 @@ impl Capture {
     }
 
     /// Records what the source has sent, a clock sample when one is due, and flushes;
-    /// `now_s` is the session clock.
-    pub fn poll(&mut self, now_s: f64) {
-        if let Some(source) = &mut self.source {
-            let events = source.poll();
-            self.take_events(events);
-        }
+    /// `now_s` is the session clock. Returns the frames that arrived, for a learner.
+    pub fn poll(&mut self, now_s: f64) -> Vec<Frame> {
+        let frames = match &mut self.source {
+            Some(source) => {
+                let events = source.poll();
+                self.take_events(events)
+            }
+            None => Vec::new(),
+        };
         self.sample_clock(now_s);
         let flushed = self.recorder.flush();
         self.record(flushed);
+        frames
     }
 
-    fn take_events(&mut self, events: Vec<LiveEvent>) {
+    /// Records the events; returns their frames.
+    fn take_events(&mut self, events: Vec<LiveEvent>) -> Vec<Frame> {
+        let mut frames = Vec::new();
         for event in events {
             self.stats.record(&event);
             let arrival = |at: Instant| at.saturating_duration_since(self.start).as_secs_f64();
@@ -137,12 +144,16 @@ impl Capture {
                     let a = arrival(arrived);
                     self.clock.push(a, frame.timestamp);
                     self.last_pair = Some((a, frame.timestamp));
-                    self.recorder.frame(&line, a, frame.timestamp)
+                    let written = self.recorder.frame(&line, a, frame.timestamp);
+                    frames.push(frame);
+                    written
                 }
                 LiveEvent::BadLine { line, arrived, .. } => {
                     self.recorder.bad_line(&line, arrival(arrived))
                 }
                 LiveEvent::Restarted { .. } => {
+                    // The frames before a restart belong to the old OpenFace run.
+                    frames.clear();
                     self.clock.reset();
                     self.last_pair = None;
                     self.restarts += 1;
@@ -166,6 +177,7 @@ impl Capture {
             };
             self.record(written);
         }
+        frames
     }
 
     fn sample_clock(&mut self, now_s: f64) {
@@ -210,12 +222,13 @@ impl Capture {
     pub fn finish(mut self, status: Status, end: EndNote) -> Result<Captured, SessionError> {
         if let Some(source) = &mut self.source {
             let events = source.poll();
-            self.take_events(events);
+            // The session is ending: its last frames are recorded, not learned from.
+            let _ = self.take_events(events);
         }
         self.observer = None;
         if let Some(source) = self.source.take() {
             let last = source.close(CLOSE_WAIT);
-            self.take_events(last);
+            let _ = self.take_events(last);
         }
         let frames = self.stats.frames();
         let clock = self.recorder.clock_estimates().first().copied();

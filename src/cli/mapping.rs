@@ -38,12 +38,13 @@ pub struct PredictArgs {
     pub face: u32,
 }
 
-/// Prints `frame,p_minus5,p_minus1,p_plus6`, then one line per full window: the anchor's
-/// raw frame number and the three class probabilities (for a checkpoint of another
-/// target: its class probabilities, or its value, under its own column names).
-pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
-    let PredictArgs { checkpoint: path, file, stride, face } = args;
-    if let Some(asked) = stride {
+/// Loads a checkpoint (native or the reference's `.pth`) and the stride its windows
+/// need: the one it records, which `asked` must match, or the reference's 1.
+pub(super) fn open_checkpoint(
+    path: &std::path::Path,
+    asked: Option<usize>,
+) -> anyhow::Result<(Checkpoint, Stride)> {
+    if let Some(asked) = asked {
         Stride::new(asked)?;
     }
     if path.extension().is_some_and(|ext| ext == "json") {
@@ -54,9 +55,9 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
             path.with_extension("safetensors").display()
         );
     }
-    let checkpoint = Checkpoint::open(&path)
+    let checkpoint = Checkpoint::open(path)
         .with_context(|| format!("loading the checkpoint {}", path.display()))?;
-    let stride = match (checkpoint.meta.feature_stride, stride) {
+    let stride = match (checkpoint.meta.feature_stride, asked) {
         (Some(trained), Some(asked)) if trained != asked => bail!(
             "--stride {asked} does not fit the checkpoint: setting `feature_stride` is {trained} in {} \
              (its windows span {trained}-row pooled frames)",
@@ -70,7 +71,15 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
         (Some(trained), _) => trained,
         (None, _) => REFERENCE_STRIDE,
     };
-    let stride = Stride::new(stride)?;
+    Ok((checkpoint, Stride::new(stride)?))
+}
+
+/// Prints `frame,p_minus5,p_minus1,p_plus6`, then one line per full window: the anchor's
+/// raw frame number and the three class probabilities (for a checkpoint of another
+/// target: its class probabilities, or its value, under its own column names).
+pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
+    let PredictArgs { checkpoint: path, file, stride, face } = args;
+    let (checkpoint, stride) = open_checkpoint(&path, stride)?;
     let recording = super::read_openface(&file, face)?;
     let net = checkpoint.net()?;
     let frames = extract(&recording.frames, stride);

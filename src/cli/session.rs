@@ -319,7 +319,7 @@ struct RecordEpisode {
 
 #[derive(Debug, Args)]
 #[command(next_help_heading = "Reactions (default: the simulated observer)")]
-struct RecordReactions {
+pub(super) struct RecordReactions {
     /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
     #[arg(long, value_name = "FILE.csv", conflicts_with = "stdin")]
     follow: Option<PathBuf>,
@@ -361,27 +361,11 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         "--tail must be between 0 and 600 seconds (got {})",
         args.tail
     );
-    if let Some(path) = &args.reactions.follow {
-        if !args.reactions.wait_for_file && !path.exists() {
-            bail!(
-                "--follow {}: the file does not exist; start OpenFace first (FeatureExtraction \
-                 -device 0 -of FILE), or give --wait-for-file to wait for it",
-                path.display()
-            );
-        }
-    }
+    check_follow(&args.reactions)?;
     if !args.headless {
         super::require_terminal(Some("--headless"))?;
     }
-    // The flag is registered before the session starts, so no signal is missed; in the
-    // terminal view, the event loop registers its own and stops on the same signals.
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in
-        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
-    {
-        signal_hook::flag::register(signal, Arc::clone(&stop))
-            .context("installing the signal handlers")?;
-    }
+    let stop = stop_flag()?;
     let (saved, frames) = match &args.episode.trajectory {
         Some(file) => record_trajectory(args, file, &stop, theme)?,
         None => record_episode(args, &stop, theme)?,
@@ -395,7 +379,35 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
+/// A followed file must exist unless waiting for it was asked.
+pub(super) fn check_follow(reactions: &RecordReactions) -> Result<()> {
+    if let Some(path) = &reactions.follow {
+        if !reactions.wait_for_file && !path.exists() {
+            bail!(
+                "--follow {}: the file does not exist; start OpenFace first (FeatureExtraction \
+                 -device 0 -of FILE), or give --wait-for-file to wait for it",
+                path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// A flag raised by SIGINT, SIGTERM or SIGHUP. Registered before a session starts, so
+/// no signal is missed; in the terminal view, the event loop registers its own and
+/// stops on the same signals.
+pub(super) fn stop_flag() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in
+        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
+    {
+        signal_hook::flag::register(signal, Arc::clone(&stop))
+            .context("installing the signal handlers")?;
+    }
+    Ok(stop)
+}
+
+pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
     match (&reactions.follow, reactions.stdin) {
         (Some(path), _) => ReactionPlan::Follow(path.clone()),
         (None, true) => ReactionPlan::Stdin,
@@ -483,10 +495,10 @@ fn record_trajectory(
 
 /// A session shown to its end (or stopped), why it ended, and how the terminal view
 /// fared: the session is finalised before a terminal error is reported.
-type Ran<L> = (L, &'static str, std::io::Result<()>);
+pub(super) type Ran<L> = (L, &'static str, std::io::Result<()>);
 
 /// Shows and records a started session to its end, headless or in the terminal.
-fn run_live<L: LiveRun>(
+pub(super) fn run_live<L: LiveRun>(
     mut live: L,
     start: Instant,
     stop: &AtomicBool,
@@ -515,7 +527,7 @@ fn run_live<L: LiveRun>(
 }
 
 /// Prints a line, ignoring a closed standard output (the SSH connection dropped).
-fn say(text: &str) {
+pub(super) fn say(text: &str) {
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "{text}");
     let _ = out.flush();

@@ -21,8 +21,8 @@ use crate::robotaxi::ObjectKind;
 struct Pending {
     step: usize,
     kind: ObjectKind,
-    /// When it was shown, seconds on the reaction (OpenFace) clock.
-    time_s: f64,
+    /// When it was shown, seconds on the session clock.
+    shown_s: f64,
 }
 
 /// One pickup taken into the belief.
@@ -47,6 +47,8 @@ pub struct Learner {
     frames: Vec<PooledFrame>,
     pending: VecDeque<Pending>,
     belief: Belief,
+    /// Session clock minus reaction clock, once known.
+    offset_s: Option<f64>,
     /// Pickups shown before the first pooled frame: no window can hold them.
     unplaced: usize,
 }
@@ -69,14 +71,33 @@ impl Learner {
             frames: Vec::new(),
             pending: VecDeque::new(),
             belief: Belief::uniform(rule),
+            offset_s: None,
             unplaced: 0,
         })
     }
 
-    /// Notes a pickup of `kind` at `step`, shown at `time_s` on the reaction clock;
+    /// Notes a pickup of `kind` at `step`, shown at `shown_s` on the session clock;
     /// pickups must come in the order they were shown.
-    pub fn pickup(&mut self, step: usize, kind: ObjectKind, time_s: f64) {
-        self.pending.push_back(Pending { step, kind, time_s });
+    pub fn pickup(&mut self, step: usize, kind: ObjectKind, shown_s: f64) {
+        self.pending.push_back(Pending { step, kind, shown_s });
+    }
+
+    /// How the reaction clock relates to the session clock: session time minus OpenFace
+    /// time (0 when both start together, as the simulated clock does). Pickups wait
+    /// until it is known; the estimate at the next frame places them. A non-finite
+    /// offset is ignored.
+    pub fn set_clock_offset(&mut self, offset_s: f64) {
+        if offset_s.is_finite() {
+            self.offset_s = Some(offset_s);
+        }
+    }
+
+    /// OpenFace started over: its new frames count from a new clock, so the pooled
+    /// frames so far are let go and pickups wait for the new clock's offset.
+    pub fn restart(&mut self) {
+        self.extractor = FeatureExtractor::new(self.extractor.stride());
+        self.frames.clear();
+        self.offset_s = None;
     }
 
     /// Takes the next OpenFace row; returns the updates whose window it completed.
@@ -90,12 +111,14 @@ impl Learner {
     /// The updates of every pending pickup whose window is complete, oldest first.
     fn take_ready(&mut self) -> Result<Vec<BeliefUpdate>, OnlineError> {
         let mut updates = Vec::new();
+        let Some(offset_s) = self.offset_s else { return Ok(updates) };
         while let Some(&pending) = self.pending.front() {
-            let reached = self.frames.last().is_some_and(|last| last.timestamp >= pending.time_s);
+            let time_s = pending.shown_s - offset_s;
+            let reached = self.frames.last().is_some_and(|last| last.timestamp >= time_s);
             if !reached {
                 break;
             }
-            let Some(anchor) = event_frame(&self.frames, pending.time_s) else {
+            let Some(anchor) = event_frame(&self.frames, time_s) else {
                 self.pending.pop_front();
                 self.unplaced += 1;
                 continue;
@@ -208,10 +231,14 @@ pub(crate) mod tests {
         let net = untrained_net(1);
         let after = net.window().after;
         let mut learner = Learner::new(net, Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
-        // Frames every 0.1 s from 0.1; the pickup at 0.45 falls in the frame at 0.5.
-        learner.pickup(3, ObjectKind::Passenger, 0.45);
+        // Frames every 0.1 s from 0.1; the pickup at 10.45 on the session clock, 10 s
+        // after OpenFace started, falls in the frame at 0.5.
+        learner.pickup(3, ObjectKind::Passenger, 10.45);
+        learner.push_frame(&frame(1, 0.1, 0.0)).unwrap();
+        assert_eq!(learner.waiting(), 1, "no offset, no placing");
+        learner.set_clock_offset(10.0);
         let mut updated_at = None;
-        for i in 1..=40_u64 {
+        for i in 2..=40_u64 {
             let updates = learner.push_frame(&frame(i, i as f64 / 10.0, (i % 3) as f64)).unwrap();
             if let Some(update) = updates.first() {
                 updated_at = Some(i);
@@ -231,6 +258,7 @@ pub(crate) mod tests {
     fn pickups_before_the_first_frame_are_counted_not_used() {
         let mut learner =
             Learner::new(untrained_net(2), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
+        learner.set_clock_offset(0.0);
         learner.pickup(1, ObjectKind::Roadblock, 0.0);
         for i in 1..=20_u64 {
             learner.push_frame(&frame(i, 0.5 + i as f64 / 10.0, 0.0)).unwrap();
@@ -243,6 +271,7 @@ pub(crate) mod tests {
     fn the_update_is_the_belief_rule_on_the_windows_probabilities() {
         let mut learner =
             Learner::new(untrained_net(3), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
+        learner.set_clock_offset(0.0);
         learner.pickup(2, ObjectKind::ParkedCar, 0.2);
         let mut updates = Vec::new();
         for i in 1..=30_u64 {

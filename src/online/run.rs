@@ -12,7 +12,10 @@ use crate::reactions::openface::Frame;
 use crate::robotaxi::agents::BeliefDrivenAgent;
 use crate::robotaxi::episode::{EpisodeRunner, seeded_rngs};
 use crate::robotaxi::record::RecordedStep;
-use crate::robotaxi::{Env, EpisodeConfig, RewardMapping};
+use crate::robotaxi::{Env, EpisodeConfig, ObjectKind, RewardMapping};
+use crate::session::format::TimelineStep;
+use crate::session::plan::ActionLog;
+use crate::timeline::{EventKind, TimedEvent};
 
 /// What one step showed and what the agent believed when it was shown.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -38,7 +41,7 @@ pub struct OnlineStep {
 /// The belief-driven agent on one episode, learning from the reactions it is given.
 #[derive(Debug)]
 pub struct OnlineRun {
-    runner: EpisodeRunner<BeliefDrivenAgent>,
+    runner: EpisodeRunner<ActionLog<BeliefDrivenAgent>>,
     learner: Learner,
     log: Vec<OnlineStep>,
     updates: Vec<BeliefUpdate>,
@@ -58,7 +61,7 @@ impl OnlineRun {
     ) -> Result<Self, OnlineError> {
         let (env_rng, agent_rng) = seeded_rngs(seed, 0);
         let agent = BeliefDrivenAgent::new(sample_share, agent_rng)?;
-        let runner = EpisodeRunner::new(Env::new(config, env_rng), agent);
+        let runner = EpisodeRunner::new(Env::new(config, env_rng), ActionLog::new(agent));
         let mut map_rng = ChaCha8Rng::seed_from_u64(seed);
         map_rng.set_stream(RANKING_COUNT as u64);
         let mut run = Self { runner, learner, log: Vec::new(), updates: Vec::new(), map_rng };
@@ -66,21 +69,26 @@ impl OnlineRun {
         Ok(run)
     }
 
-    /// Takes the next step, shown at `t_s` on the session clock, its pickup placed at
-    /// `reaction_t_s` on the reaction clock; `None` once the episode is over.
-    pub fn step(&mut self, t_s: f64, reaction_t_s: f64) -> Option<&RecordedStep> {
-        let block = self.runner.step()?;
-        let reward = block.reward;
+    /// Takes the next step, shown at `t_s` on the session clock; returns what the
+    /// observer sees happen (a reward, or a change of plan without one), `None` once
+    /// the episode is over.
+    pub fn step(&mut self, t_s: f64) -> Option<Vec<TimedEvent>> {
+        let before = self.active_ranking();
+        let reward = self.runner.step()?.reward;
         let index = self.runner.recording().steps.len() - 1;
         let rewards = self.runner.recording().episode_config().rewards;
-        if let Some(kind) = crate::robotaxi::ObjectKind::ALL
-            .into_iter()
-            .find(|&kind| reward != 0 && rewards.reward(kind) == reward)
-        {
-            self.learner.pickup(index, kind, reaction_t_s);
+        let taken =
+            ObjectKind::ALL.into_iter().find(|&kind| reward != 0 && rewards.reward(kind) == reward);
+        if let Some(kind) = taken {
+            self.learner.pickup(index, kind, t_s);
         }
         self.log_step(index, t_s);
-        self.runner.recording().steps.last()
+        let kind = if reward != 0 {
+            Some(EventKind::Reward { value: f64::from(reward) })
+        } else {
+            (self.active_ranking() != before).then_some(EventKind::PlanChange)
+        };
+        Some(kind.into_iter().map(|kind| TimedEvent { time_s: t_s, kind }).collect())
     }
 
     /// Takes the next OpenFace row; a completed window updates the belief and the agent
@@ -89,10 +97,32 @@ impl OnlineRun {
         let new = self.learner.push_frame(frame)?;
         let first = self.updates.len();
         if !new.is_empty() {
-            self.runner.agent_mut().set_belief(self.learner.belief().probabilities())?;
+            self.runner.agent_mut().agent.set_belief(self.learner.belief().probabilities())?;
         }
         self.updates.extend(new);
         Ok(&self.updates[first..])
+    }
+
+    /// See [`Learner::restart`].
+    pub fn restart_reactions(&mut self) {
+        self.learner.restart();
+    }
+
+    /// See [`Learner::set_clock_offset`].
+    pub fn set_clock_offset(&mut self, offset_s: f64) {
+        self.learner.set_clock_offset(offset_s);
+    }
+
+    /// Block `index` as a session timeline line, with the belief it was shown under.
+    pub fn timeline_step(&self, index: usize, unix_ms: Option<u64>) -> Option<TimelineStep> {
+        let block = self.runner.recording().steps.get(index)?;
+        let logged = self.log.get(index)?;
+        let action = self.runner.agent().actions.get(index).copied().flatten();
+        Some(TimelineStep {
+            belief: Some(logged.belief),
+            entropy: Some(logged.entropy),
+            ..TimelineStep::from_block(index, block, action, logged.t_s, unix_ms)
+        })
     }
 
     fn log_step(&mut self, step: usize, t_s: f64) {
@@ -136,7 +166,7 @@ impl OnlineRun {
 
     /// The ranking the agent follows.
     pub fn active_ranking(&self) -> usize {
-        self.runner.agent().active_ranking()
+        self.runner.agent().agent.active_ranking()
     }
 
     /// The blocks so far, in the legacy form.
@@ -163,12 +193,13 @@ mod tests {
             Learner::new(untrained_net(4), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
         let config = EpisodeConfig { steps: 60, ..EpisodeConfig::STUDY };
         let mut run = OnlineRun::new(config, 9, REFERENCE_SAMPLE_SHARE, learner, 0.0).unwrap();
+        run.set_clock_offset(0.0);
         let mut frames = 0_u64;
         let mut step = 0;
         while !run.is_done() {
             step += 1;
             let t = f64::from(step) / 1.2;
-            run.step(t, t);
+            run.step(t);
             while (frames as f64) / 30.0 < t + 1.0 / 1.2 {
                 frames += 1;
                 run.push_frame(&frame(frames, frames as f64 / 30.0, (frames % 7) as f64 / 2.0))

@@ -16,7 +16,6 @@ use crate::reactions::observer::{Observer, Population};
 use crate::robotaxi::episode::{play, seeded_rngs};
 use crate::robotaxi::{Env, EpisodeConfig, RandomAgent};
 use crate::stats::sign_test_greater;
-use crate::timeline::{EventKind, TimedEvent};
 
 /// Rankings 0 and 1 put the passenger first (INFERENCE.md): following either is optimal.
 const PASSENGER_FIRST: [usize; 2] = [0, 1];
@@ -131,6 +130,8 @@ fn run_trial(
     let learner = Learner::new(net.clone(), stride, settings.rule)?;
     let mut run =
         OnlineRun::new(settings.config, episode_seed, settings.sample_share, learner, 0.0)?;
+    // The simulated observer's clock starts with the episode.
+    run.set_clock_offset(0.0);
     let person = settings.population.person(index);
     let mut observer = Observer::new(&person, episode_seed);
     let period = 1.0 / settings.steps_per_second;
@@ -139,16 +140,9 @@ fn run_trial(
         step += 1;
         let t = f64::from(step) * period;
         watch_until(&mut observer, &mut run, t)?;
-        let active = run.active_ranking();
-        let Some(block) = run.step(t, t) else { break };
-        let reward = block.reward;
-        if reward != 0 {
-            observer.observe(&TimedEvent {
-                time_s: t,
-                kind: EventKind::Reward { value: reward.into() },
-            });
-        } else if run.active_ranking() != active {
-            observer.observe(&TimedEvent { time_s: t, kind: EventKind::PlanChange });
+        let Some(seen) = run.step(t) else { break };
+        for event in &seen {
+            observer.observe(event);
         }
     }
     let end = f64::from(step) * period + settings.tail_s;

@@ -307,6 +307,9 @@ impl Session {
                     .to_owned())
             }
             EpisodeOrigin::Trajectory { .. } => Err(SORTING_UNTRAINABLE.to_owned()),
+            EpisodeOrigin::Online { .. } => Err("the belief-driven agent changed its ranking as \
+                 it learned from the reactions, so there is no behaviour policy to simulate"
+                .to_owned()),
         }
     }
 

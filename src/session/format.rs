@@ -201,6 +201,10 @@ pub enum EpisodeOrigin {
     Driven { seed: u64, steps: u32 },
     /// A robot trajectory file was played back (a copy is in the session).
     Trajectory { file: String },
+    /// The belief-driven agent learned online on the field of this seed from the
+    /// reactions, with the mapping `model`; `learning` states the update rule and the
+    /// agent's share of sampled choices.
+    Online { seed: u64, steps: u32, model: String, learning: String },
 }
 
 /// Who or what produced the reactions.

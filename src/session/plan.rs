@@ -223,13 +223,14 @@ fn inferred_action(before: &Field, after: &Field) -> Option<Action> {
 
 /// Passes an agent through, noting the action of every step.
 #[derive(Debug, Clone)]
-struct ActionLog<A> {
-    agent: A,
-    actions: Vec<Option<Action>>,
+pub(crate) struct ActionLog<A> {
+    pub(crate) agent: A,
+    /// One per block: none for the initial field.
+    pub(crate) actions: Vec<Option<Action>>,
 }
 
 impl<A> ActionLog<A> {
-    fn new(agent: A) -> Self {
+    pub(crate) fn new(agent: A) -> Self {
         Self { agent, actions: vec![None] }
     }
 }

@@ -25,6 +25,7 @@ mod mapping_reference;
 mod mapping_statistics;
 mod mapping_training;
 mod observer_information;
+mod online_learning;
 mod openface_variants;
 mod recording_variants;
 mod reference_recordings;

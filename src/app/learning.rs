@@ -1,0 +1,340 @@
+//! A live online-learning session: the belief-driven agent drives Robotaxi at the
+//! study's pace while reactions stream in; every completed reaction window updates its
+//! belief before the next step, and each step is recorded with the belief it was shown
+//! under (the Robotaxi counterpart of [`super::live::LiveSession`] for stage 2).
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use super::action::Action;
+use super::capture::{Capture, Captured, reaction_origin};
+use super::controls::Controls;
+use super::episode::{EpisodeSnapshot, Playback};
+use super::live::{
+    LiveRun, LiveSnapshot, ReactionPlan, ShownSnapshot, SourceStatus, recording_state,
+    session_base, unix_ms_now,
+};
+use crate::online::{Learner, OnlineRun, OnlineStep};
+use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
+use crate::session::format::{ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339};
+use crate::session::plan::ShownEpisode;
+use crate::session::{SessionError, name};
+
+/// What a live learning session needs to start.
+#[derive(Debug)]
+pub struct LearningSetup {
+    pub sessions_dir: PathBuf,
+    /// The session's name; by default `<participant>-online-seed<S>`.
+    pub name: Option<String>,
+    pub participant: String,
+    pub condition: String,
+    pub notes: String,
+    /// The fields of episode `seed` (`seeded_rngs(seed, 0)`).
+    pub seed: u64,
+    pub config: EpisodeConfig,
+    pub steps_per_second: f64,
+    pub reactions: ReactionPlan,
+    /// The mapping and belief, ready to learn.
+    pub learner: Learner,
+    /// Where the mapping came from, as the session states it.
+    pub model: String,
+    /// Share of the agent's choices that sample the belief.
+    pub sample_share: f64,
+    /// How long reactions are still taken (and recorded) after the last step.
+    pub tail: Duration,
+}
+
+/// How a finished learning session turned out.
+#[derive(Debug, Clone)]
+pub struct LearningFinished {
+    pub dir: PathBuf,
+    pub status: Status,
+    pub steps: usize,
+    pub total: i64,
+    pub frames: u64,
+    /// The last step's line: the belief it was shown under, its entropy, MAP and tau.
+    pub last: OnlineStep,
+    /// Pickups taken into the belief, the tail's included.
+    pub updates: usize,
+    pub final_belief: [f64; 6],
+}
+
+/// An online-learning episode being shown and recorded.
+#[derive(Debug)]
+pub struct LearningSession {
+    title: String,
+    capture: Capture,
+    run: OnlineRun,
+    period: Duration,
+    steps_per_second: f64,
+    running: bool,
+    elapsed: Duration,
+    since_step: Duration,
+    finished_at: Option<Duration>,
+    tail: Duration,
+    started_unix_ms: u64,
+    controls: Controls,
+    /// Restarts of the OpenFace output seen so far.
+    restarts: usize,
+}
+
+impl LearningSession {
+    /// Creates the session folder, starts the reaction source and shows the initial
+    /// field; `start` is when the session clock reads 0, and the ticks must add up to
+    /// the time since then.
+    pub fn start(setup: LearningSetup, start: Instant) -> Result<Self, SessionError> {
+        name::check("participant", &setup.participant)?;
+        let period = Duration::try_from_secs_f64(1.0 / setup.steps_per_second)
+            .ok()
+            .filter(|p| !p.is_zero())
+            .ok_or(SessionError::BadPace(setup.steps_per_second))?;
+        let learning = format!(
+            "{}; {:.0}% of choices sample the belief",
+            setup.learner.belief().rule(),
+            setup.sample_share * 100.0
+        );
+        let run = OnlineRun::new(setup.config, setup.seed, setup.sample_share, setup.learner, 0.0)
+            .map_err(|error| SessionError::Invalid {
+                file: setup.model.clone().into(),
+                problem: crate::report::one_line(&error),
+            })?;
+        let shown = ShownEpisode {
+            id: format!("online-seed{}", setup.seed),
+            origin: EpisodeOrigin::Online {
+                seed: setup.seed,
+                steps: setup.config.steps,
+                model: setup.model,
+                learning,
+            },
+            recording: crate::robotaxi::Recording {
+                step_limit: setup.config.steps,
+                steps: run.blocks().to_vec(),
+                statistics: Vec::new(),
+                statistics_line: None,
+            },
+            actions: vec![None],
+        };
+        let base = session_base(setup.name.as_deref(), &setup.participant, &shown.id)?;
+        let started_unix_ms = unix_ms_now();
+        let meta = SessionMeta {
+            condition: setup.condition,
+            started_at: Some(rfc3339(started_unix_ms)),
+            started_unix_ms: Some(started_unix_ms),
+            steps_per_second: Some(setup.steps_per_second),
+            notes: setup.notes,
+            ..SessionMeta::new(
+                &setup.participant,
+                &shown,
+                reaction_origin(&setup.reactions),
+                ClockSetting::Estimated { segments: Vec::new() },
+            )
+        };
+        let mut capture =
+            Capture::start(&setup.sessions_dir, &base, meta, &setup.reactions, start)?;
+        if let Some(step) = run.timeline_step(0, Some(started_unix_ms)) {
+            capture.recorder().step(&step)?;
+        }
+        capture.recorder().flush()?;
+        let title = format!("{} · {} · learning online", setup.participant, shown.id);
+        Ok(Self {
+            title,
+            capture,
+            run,
+            period,
+            steps_per_second: setup.steps_per_second,
+            running: true,
+            elapsed: Duration::ZERO,
+            since_step: Duration::ZERO,
+            finished_at: None,
+            tail: setup.tail,
+            started_unix_ms,
+            controls: Controls::default(),
+            restarts: 0,
+        })
+    }
+
+    fn tick(&mut self, elapsed: Duration) {
+        self.elapsed += elapsed;
+        // Frames first: a window completed by now re-plans the agent before it steps.
+        self.take_reactions();
+        if self.running {
+            self.since_step += elapsed;
+            while self.since_step >= self.period && !self.run.is_done() && self.failure().is_none()
+            {
+                self.since_step -= self.period;
+                self.show_next();
+            }
+        }
+        self.stop_on_failure();
+    }
+
+    fn take_reactions(&mut self) {
+        let frames = self.capture.poll(self.elapsed.as_secs_f64());
+        let restarts = self.capture.source_status(self.elapsed).restarts;
+        if restarts != self.restarts {
+            self.restarts = restarts;
+            self.run.restart_reactions();
+        }
+        if let Some(clock) = self.capture.source_status(self.elapsed).clock {
+            self.run.set_clock_offset(clock.offset_s);
+        }
+        for frame in &frames {
+            if let Err(error) = self.run.push_frame(frame) {
+                self.capture.record(Err(SessionError::Invalid {
+                    file: self.capture.dir().to_owned(),
+                    problem: format!(
+                        "online learning stopped: {}",
+                        crate::report::one_line(&error)
+                    ),
+                }));
+                return;
+            }
+        }
+    }
+
+    fn show_next(&mut self) {
+        let t = self.elapsed.as_secs_f64();
+        let Some(seen) = self.run.step(t) else { return };
+        let index = self.run.blocks().len() - 1;
+        if let Some(step) = self.run.timeline_step(index, Some(self.started_unix_ms)) {
+            let written = self.capture.recorder().step(&step);
+            self.capture.record(written);
+        }
+        for event in seen {
+            self.capture.tell(event);
+        }
+        if self.run.is_done() {
+            self.running = false;
+            self.finished_at = Some(self.elapsed);
+        }
+    }
+
+    fn stop_on_failure(&mut self) {
+        if self.failure().is_some() {
+            self.running = false;
+        }
+    }
+
+    /// The step on screen, with the belief it is shown under.
+    pub fn current(&self) -> Option<&OnlineStep> {
+        self.run.log().last()
+    }
+
+    fn episode_snapshot(&self) -> EpisodeSnapshot<'_> {
+        let blocks = self.run.blocks();
+        // The run always holds the initial field.
+        let block = &blocks[blocks.len() - 1];
+        let rewards = self.capture.meta().rewards.unwrap_or(EpisodeConfig::STUDY.rewards);
+        let taken = ObjectKind::ALL
+            .into_iter()
+            .find(|&k| block.reward != 0 && rewards.reward(k) == block.reward);
+        let steps_per_second = self.steps_per_second;
+        let playback = if self.run.is_done() {
+            Playback::Finished
+        } else if self.running {
+            Playback::Playing { steps_per_second }
+        } else {
+            Playback::Paused { steps_per_second }
+        };
+        EpisodeSnapshot {
+            title: &self.title,
+            field: &block.field,
+            step: blocks.len() - 1,
+            last: self.last_block(),
+            reward: block.reward,
+            total: self.run.total(),
+            taken,
+            policy_target: Some(RewardMapping::RANKINGS[self.run.active_ranking()].favourite()),
+            rewards,
+            playback,
+        }
+    }
+
+    fn last_block(&self) -> usize {
+        self.capture.meta().step_limit as usize
+    }
+
+    /// Stops the source and finalises the session: `complete` when the whole episode
+    /// was shown, else `aborted` with `reason`.
+    pub fn finish(mut self, reason: &str) -> Result<LearningFinished, SessionError> {
+        self.take_reactions();
+        let status = if self.run.is_done() { Status::Complete } else { Status::Aborted };
+        let steps = self.run.blocks().len() - 1;
+        let total = self.run.total();
+        let end = EndNote { reason: reason.to_owned(), steps, total };
+        let last = self.run.log().last().cloned();
+        let updates = self.run.updates().len();
+        let final_belief = self.run.learner().belief().probabilities();
+        let Captured { dir, frames, .. } = self.capture.finish(status, end)?;
+        Ok(LearningFinished {
+            dir: dir.clone(),
+            status,
+            steps,
+            total,
+            frames,
+            last: last.ok_or_else(|| SessionError::Invalid {
+                file: dir,
+                problem: "the session logged no step".to_owned(),
+            })?,
+            updates,
+            final_belief,
+        })
+    }
+}
+
+impl LiveRun for LearningSession {
+    fn update(&mut self, action: Action) {
+        if self.controls.apply(action) {
+            return;
+        }
+        match action {
+            Action::TogglePlay => {
+                self.running = !self.running && !self.run.is_done() && self.failure().is_none();
+            }
+            Action::Tick(elapsed) => self.tick(elapsed),
+            _ => {}
+        }
+    }
+
+    fn snapshot(&self) -> LiveSnapshot<'_> {
+        LiveSnapshot {
+            episode: ShownSnapshot::Robotaxi(self.episode_snapshot()),
+            session: self.capture.meta().id.as_str(),
+            source: self.source_status(),
+            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
+            help: self.controls.help_shown(),
+        }
+    }
+
+    fn elapsed(&self) -> Duration {
+        self.elapsed
+    }
+
+    fn position(&self) -> (usize, usize) {
+        (self.run.blocks().len() - 1, self.last_block())
+    }
+
+    fn total(&self) -> i64 {
+        self.run.total()
+    }
+
+    fn is_complete(&self) -> bool {
+        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
+    }
+
+    fn should_quit(&self) -> bool {
+        self.controls.should_quit()
+    }
+
+    fn failure(&self) -> Option<&str> {
+        self.capture.failure()
+    }
+
+    fn source_status(&self) -> SourceStatus<'_> {
+        self.capture.source_status(self.elapsed)
+    }
+
+    fn dir(&self) -> &std::path::Path {
+        self.capture.dir()
+    }
+}

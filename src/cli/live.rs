@@ -1,0 +1,150 @@
+//! `empathic live`: the belief-driven agent learning online from a person's reactions
+//! (OpenFace followed or on standard input, or the simulated observer), recorded as a
+//! session whose timeline carries the belief and its entropy at every step.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use super::ThemeArgs;
+use super::mapping::open_checkpoint;
+use super::robotaxi::parse_pace;
+use super::session::{RecordReactions, check_follow, reaction_plan, run_live, say, stop_flag};
+use crate::app::learning::{LearningFinished, LearningSession, LearningSetup};
+use crate::app::live::DEFAULT_TAIL;
+use crate::inference::{TRUE_RANKING, UpdateRule};
+use crate::online::Learner;
+use crate::robotaxi::agents::REFERENCE_SAMPLE_SHARE;
+use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
+use crate::robotaxi::{EpisodeConfig, RewardMapping};
+
+/// Arguments of `empathic live`.
+#[derive(Debug, Args)]
+pub struct LiveArgs {
+    /// The participant's id (letters, digits, `-`, `_`, `.`).
+    #[arg(long, value_name = "ID")]
+    participant: String,
+    /// The sessions folder to record into (created if needed).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// The reaction mapping: a native checkpoint (`.safetensors` with its `.json`
+    /// sidecar) or the reference's PyTorch `.pth` file.
+    #[arg(long, value_name = "FILE")]
+    model: PathBuf,
+    /// Pool every S OpenFace rows [default: the checkpoint's, 1 for the reference's].
+    #[arg(long, value_name = "S")]
+    stride: Option<usize>,
+    /// Tempering exponent of the belief update: P(m) ∝ P(m) · P(m(q) | x)^beta.
+    #[arg(long, value_name = "B", default_value_t = 1.0)]
+    beta: f64,
+    /// Share of the agent's choices that sample a ranking from the belief (the rest
+    /// follow the most probable one); the reference sampled 80%.
+    #[arg(long, value_name = "P", default_value_t = REFERENCE_SAMPLE_SHARE)]
+    sample_share: f64,
+    /// The episode's fields: those of `robotaxi run --seed S`'s first episode.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Steps of the episode.
+    #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    steps: u32,
+    /// Steps per second (the study showed about 1.2).
+    #[arg(long, value_name = "R", default_value_t = STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
+    pace: f64,
+    /// Seconds reactions are still taken after the last step (late windows complete).
+    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TAIL.as_secs_f64())]
+    tail: f64,
+    /// The session's name [default: <participant>-online-seed<S>]; `-2`, ... when taken.
+    #[arg(long)]
+    name: Option<String>,
+    /// The study condition.
+    #[arg(long, default_value = "online")]
+    condition: String,
+    /// Free-text notes stored with the session.
+    #[arg(long, default_value = "")]
+    notes: String,
+    /// No terminal view: progress lines on standard output (for scripts and tests).
+    #[arg(long)]
+    headless: bool,
+    #[command(flatten)]
+    reactions: RecordReactions,
+}
+
+/// Runs one online-learning episode and says what was saved.
+pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    anyhow::ensure!(
+        args.tail.is_finite() && (0.0..=600.0).contains(&args.tail),
+        "--tail must be between 0 and 600 seconds (got {})",
+        args.tail
+    );
+    check_follow(&args.reactions)?;
+    if !args.headless {
+        super::require_terminal(Some("--headless"))?;
+    }
+    let (checkpoint, stride) = open_checkpoint(&args.model, args.stride)?;
+    let rule = UpdateRule::tempered(args.beta).context("--beta")?;
+    let learner = Learner::new(checkpoint.net()?, stride, rule)
+        .with_context(|| format!("using {}", args.model.display()))?;
+    let stop = stop_flag()?;
+    let setup = LearningSetup {
+        sessions_dir: args.out.clone(),
+        name: args.name.clone(),
+        participant: args.participant.clone(),
+        condition: args.condition.clone(),
+        notes: args.notes.clone(),
+        seed: args.seed,
+        config: EpisodeConfig { steps: args.steps, ..EpisodeConfig::STUDY },
+        steps_per_second: args.pace,
+        reactions: reaction_plan(&args.reactions),
+        learner,
+        model: args.model.display().to_string(),
+        sample_share: args.sample_share,
+        tail: Duration::from_secs_f64(args.tail),
+    };
+    say(&format!("mapping: {}; belief update: {rule}", checkpoint.meta.origin));
+    let start = Instant::now();
+    let live = LearningSession::start(setup, start)
+        .with_context(|| format!("starting a session in {}", args.out.display()))?;
+    let (live, reason, outcome) = run_live(live, start, &stop, args.headless, theme)?;
+    let finished = live.finish(reason)?;
+    outcome.context("running the terminal view")?;
+    say(&saved_line(&finished));
+    Ok(ExitCode::SUCCESS)
+}
+
+fn saved_line(finished: &LearningFinished) -> String {
+    let belief: Vec<String> = finished.final_belief.iter().map(|p| format!("{p:.3}")).collect();
+    let map = finished.last.map;
+    format!(
+        "saved {}: {}, {} steps, return {:+}, {} reaction frames, {} pickups learned from; \
+         at the last step entropy {:.3}, MAP ranking {map} (tau {:+.2} against the truth, \
+         ranking {TRUE_RANKING}); belief after the tail [{}] over rankings {}",
+        finished.dir.display(),
+        finished.status.name(),
+        finished.steps,
+        finished.total,
+        finished.frames,
+        finished.updates,
+        finished.last.entropy,
+        finished.last.map_tau,
+        belief.join(", "),
+        rankings(),
+    )
+}
+
+/// The rankings' values in order, e.g. `0 = (+6, -1, -5)` for (passenger, roadblock,
+/// parked car).
+fn rankings() -> String {
+    let names: Vec<String> = RewardMapping::RANKINGS
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let [p, r, c] = crate::robotaxi::ObjectKind::ALL.map(|k| m.value(k));
+            format!("{i} = ({p:+}, {r:+}, {c:+})")
+        })
+        .collect();
+    format!("{} (passenger, roadblock, parked car)", names.join("; "))
+}
