@@ -212,7 +212,8 @@ struct RunArgs {
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
-    /// A legacy `.record` file; without one, an agent plays a fresh episode.
+    /// A legacy `.record` file or a Robotaxi session folder; without one, an agent
+    /// plays a fresh episode.
     file: Option<PathBuf>,
     #[command(flatten)]
     source: EpisodeSource,
@@ -511,7 +512,19 @@ fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         let name = path
             .file_name()
             .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-        (name, Recording::read(path)?)
+        let recording = if path.is_dir() {
+            let session = crate::session::Session::open(path)?;
+            for note in &session.recovered {
+                eprintln!("note: {note}");
+            }
+            if session.sorting.is_some() {
+                bail!("{} is a robot sorting session: it has no Robotaxi episode", path.display());
+            }
+            session.recording()
+        } else {
+            Recording::read(path)?
+        };
+        (name, recording)
     } else {
         let agent = args
             .source

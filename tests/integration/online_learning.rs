@@ -59,4 +59,8 @@ fn a_live_session_learns_and_replays_with_its_beliefs() {
     assert!(learned, "{said}");
     // The last pickup's window may complete in the tail, after the last step is shown.
     assert!(moved || pickups == 1, "{said}");
+    let dir = out.join("p7-online-seed3");
+    let replay = empathic(&["robotaxi", "replay", dir.to_str().unwrap(), "--render-step", "40"]);
+    assert!(replay.status.success(), "{}", stderr(&replay));
+    assert!(stdout(&replay).contains("40"), "{}", stdout(&replay));
 }
