@@ -24,6 +24,7 @@ fn frame(index: u64) -> Frame {
     Frame {
         frame: index,
         timestamp: index as f64 / 30.0,
+        face_id: 0,
         confidence: 0.98,
         success: true,
         au_c: [f64::from(u8::from(level >= 2.0)); 18],

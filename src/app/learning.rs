@@ -178,7 +178,8 @@ impl LearningSession {
         if let Some(clock) = self.capture.source_status(self.elapsed).clock {
             self.run.set_clock_offset(clock.offset_s);
         }
-        for frame in &frames {
+        // The observer is OpenFace's first face; rows of anyone else in view are not theirs.
+        for frame in frames.iter().filter(|frame| frame.face_id == 0) {
             if let Err(error) = self.run.push_frame(frame) {
                 self.capture.record(Err(SessionError::Invalid {
                     file: self.capture.dir().to_owned(),

@@ -218,6 +218,7 @@ pub(crate) mod tests {
         Frame {
             frame: index,
             timestamp,
+            face_id: 0,
             confidence: 0.98,
             success: true,
             au_c: [smile.min(1.0); 18],
