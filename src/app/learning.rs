@@ -12,7 +12,7 @@ use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::live::{
     LiveRun, LiveSnapshot, ReactionPlan, ShownSnapshot, SourceStatus, recording_state,
-    session_base, unix_ms_now,
+    session_base, step_period, unix_ms_now,
 };
 use crate::online::{Learner, OnlineRun, OnlineStep};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
@@ -84,10 +84,7 @@ impl LearningSession {
     /// the time since then.
     pub fn start(setup: LearningSetup, start: Instant) -> Result<Self, SessionError> {
         name::check("participant", &setup.participant)?;
-        let period = Duration::try_from_secs_f64(1.0 / setup.steps_per_second)
-            .ok()
-            .filter(|p| !p.is_zero())
-            .ok_or(SessionError::BadPace(setup.steps_per_second))?;
+        let period = step_period(setup.steps_per_second)?;
         let learning = format!(
             "{}; {:.0}% of choices sample the belief",
             setup.learner.belief().rule(),

@@ -224,10 +224,7 @@ impl LiveSession {
     /// the time since `start`, so steps and reaction arrivals share one clock.
     pub fn start(setup: LiveSetup, start: Instant) -> Result<Self, SessionError> {
         name::check("participant", &setup.participant)?;
-        let period = Duration::try_from_secs_f64(1.0 / setup.steps_per_second)
-            .ok()
-            .filter(|p| !p.is_zero())
-            .ok_or(SessionError::BadPace(setup.steps_per_second))?;
+        let period = step_period(setup.steps_per_second)?;
         let shown = setup.episode.shown();
         if shown.recording.steps.is_empty() {
             return Err(SessionError::Invalid {
@@ -390,6 +387,14 @@ impl LiveSession {
         let Captured { dir, frames, clock } = self.capture.finish(status, end)?;
         Ok(Finished { dir, status, summary, frames, clock })
     }
+}
+
+/// The time between steps at `steps_per_second`; an error for a pace that has none.
+pub fn step_period(steps_per_second: f64) -> Result<Duration, SessionError> {
+    Duration::try_from_secs_f64(1.0 / steps_per_second)
+        .ok()
+        .filter(|p| !p.is_zero())
+        .ok_or(SessionError::BadPace(steps_per_second))
 }
 
 /// Where a recording stands: failed, in the tail after the episode, done, or going.

@@ -12,7 +12,7 @@ use clap::Args;
 use super::ThemeArgs;
 use super::mapping::open_checkpoint;
 use super::robotaxi::parse_pace;
-use super::session::{RecordReactions, check_follow, reaction_plan, run_live, say, stop_flag};
+use super::session::{RecordReactions, check_recording, reaction_plan, run_live, say, stop_flag};
 use crate::app::learning::{LearningFinished, LearningSession, LearningSetup};
 use crate::app::live::DEFAULT_TAIL;
 use crate::inference::{TRUE_RANKING, UpdateRule};
@@ -75,15 +75,7 @@ pub struct LiveArgs {
 
 /// Runs one online-learning episode and says what was saved.
 pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
-    anyhow::ensure!(
-        args.tail.is_finite() && (0.0..=600.0).contains(&args.tail),
-        "--tail must be between 0 and 600 seconds (got {})",
-        args.tail
-    );
-    check_follow(&args.reactions)?;
-    if !args.headless {
-        super::require_terminal(Some("--headless"))?;
-    }
+    check_recording(args.tail, &args.reactions, args.headless)?;
     let (checkpoint, stride) = open_checkpoint(&args.model, args.stride)?;
     let rule = UpdateRule::tempered(args.beta).context("--beta")?;
     let learner = Learner::new(checkpoint.net()?, stride, rule)

@@ -356,15 +356,7 @@ fn study_agent(choice: AgentChoice) -> StudyAgent {
 
 /// Records one observed episode.
 pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
-    anyhow::ensure!(
-        args.tail.is_finite() && (0.0..=600.0).contains(&args.tail),
-        "--tail must be between 0 and 600 seconds (got {})",
-        args.tail
-    );
-    check_follow(&args.reactions)?;
-    if !args.headless {
-        super::require_terminal(Some("--headless"))?;
-    }
+    check_recording(args.tail, &args.reactions, args.headless)?;
     let stop = stop_flag()?;
     let (saved, frames) = match &args.episode.trajectory {
         Some(file) => record_trajectory(args, file, &stop, theme)?,
@@ -379,8 +371,20 @@ pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A followed file must exist unless waiting for it was asked.
-pub(super) fn check_follow(reactions: &RecordReactions) -> Result<()> {
+/// What a recording needs before it starts: a tail of 0 to 600 s, a followed file that
+/// exists (unless waiting for it was asked), and a terminal unless `headless`.
+pub(super) fn check_recording(
+    tail: f64,
+    reactions: &RecordReactions,
+    headless: bool,
+) -> Result<()> {
+    anyhow::ensure!(
+        tail.is_finite() && (0.0..=600.0).contains(&tail),
+        "--tail must be between 0 and 600 seconds (got {tail})"
+    );
+    if !headless {
+        super::require_terminal(Some("--headless"))?;
+    }
     if let Some(path) = &reactions.follow {
         if !reactions.wait_for_file && !path.exists() {
             bail!(
