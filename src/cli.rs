@@ -48,7 +48,7 @@ enum Command {
     Predict(mapping::PredictArgs),
     /// Train a reaction mapping on sessions: search, final models, curves, summary.
     Train(mapping::TrainArgs),
-    /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control)
+    /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control, H3)
     /// on trained mappings and sessions, with a Markdown report and SVG figures.
     Eval(eval::EvalArgs),
     /// Record one observed episode as a session (reactions live or simulated).
@@ -64,8 +64,6 @@ enum Command {
     Study(study::StudyArgs),
     /// Print one frame of a view as text (for bug reports and tests).
     Render(render::RenderArgs),
-    /// The paper's experiments on sessions and trained mappings, as reports.
-    Eval(eval::EvalArgs),
 }
 
 /// How the terminal views look.
@@ -171,7 +169,6 @@ pub fn main() -> ExitCode {
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
         Some(Command::Render(args)) => render::run(&args, &cli.theme),
-        Some(Command::Eval(args)) => eval::run(args),
         None => open_app(&cli.theme),
     };
     match outcome {
