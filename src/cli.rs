@@ -149,8 +149,8 @@ fn print_stdout(
 
 /// Opens the application as it starts without arguments.
 fn open_app(theme: &ThemeArgs) -> Result<ExitCode> {
-    app::open(app::start()?, crate::app::view::ViewId::ALL[0], theme.load()?)?;
-    Ok(ExitCode::SUCCESS)
+    let (_, ending) = app::open(app::start()?, crate::app::view::ViewId::ALL[0], theme.load()?)?;
+    Ok(ending.exit_code())
 }
 
 /// Runs the command line and returns the process's exit status.
@@ -174,10 +174,22 @@ pub fn main() -> ExitCode {
     match outcome {
         Ok(code) => code,
         Err(error) => {
-            eprintln!("error: {}", error_report(&error));
+            warn(&format!("error: {}", error_report(&error)));
             ExitCode::from(2)
         }
     }
+}
+
+/// Prints a line on standard output, ignoring a closed one (the terminal is gone).
+fn say(text: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{text}");
+    let _ = out.flush();
+}
+
+/// Prints a line on standard error, ignoring a closed one (the terminal is gone).
+fn warn(text: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
 }
 
 /// The error and its causes on one line (see [`crate::report::one_line`]).

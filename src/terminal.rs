@@ -1,10 +1,20 @@
 //! Running a view in the terminal: raw mode and the alternate screen, restored on
-//! exit, on panic (ratatui's hook) and on SIGINT, SIGTERM and SIGHUP (a dropped SSH
-//! connection); the clock is read here and handed to state as ticks.
+//! exit and on panic (ratatui's hook); the clock is read here and handed to state as
+//! ticks.
 //!
 //! Input and background work arrive on one channel ([`Event`]): a thread reads the
 //! terminal and sends what it reads; the loop waits on the channel, so it sleeps
 //! while nothing happens and wakes at once for a key.
+//!
+//! Every terminal command goes through [`run`], and so ends the same way: when the
+//! view quits, when SIGINT, SIGTERM or SIGHUP arrives, or when the terminal goes away
+//! (a closed pseudo-terminal or a dropped SSH connection: input that hangs up, fails
+//! or ends, output that fails). The loop then returns at once with the [`Ending`],
+//! the input thread stopped and the terminal restored once without waiting on it, and
+//! the command finalises what it records and exits with [`Ending::exit_code`].
+
+mod ending;
+mod input;
 
 use std::io;
 use std::sync::Arc;
@@ -16,6 +26,8 @@ use std::time::{Duration, Instant};
 use crossterm::event::{self, KeyEvent, KeyEventKind};
 use ratatui::Frame;
 
+pub use self::ending::{Ending, Signals};
+use self::input::{TerminalInput, Wait};
 use crate::app::action::Action;
 
 /// What the event loop needs of a view.
@@ -35,8 +47,9 @@ pub enum Event {
     Key(KeyEvent),
     /// The terminal changed size (the next frame is drawn at the new size).
     Resize,
-    /// Reading the terminal failed; the loop ends with this error.
-    InputFailed(io::Error),
+    /// The terminal went away (hung up, end of input) or reading it failed; the loop
+    /// ends with [`Ending::Hangup`].
+    InputFailed,
 }
 
 /// How often the loop wakes while animating, and while idle.
@@ -44,60 +57,93 @@ const ANIMATING_POLL: Duration = Duration::from_millis(40);
 const IDLE_POLL: Duration = Duration::from_millis(250);
 /// How long the input thread waits for the terminal before checking it should stop.
 const INPUT_POLL: Duration = Duration::from_millis(100);
+/// How long crossterm may take to turn bytes already waiting into events.
+const READ_WAIT: Duration = Duration::from_millis(1);
+/// How long the input thread, and restoring the terminal, may take to finish before
+/// the command goes on without them.
+const STOP_WAIT: Duration = Duration::from_millis(300);
 
-/// Runs `screen` until it quits or a termination signal arrives.
-pub fn run(screen: &mut dyn Screen) -> io::Result<()> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in
-        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
-    {
-        signal_hook::flag::register(signal, Arc::clone(&stop))?;
-    }
+/// Runs `screen` until it quits, a termination signal arrives or the terminal goes
+/// away, and says which. Fails only when the terminal cannot be set up.
+pub fn run(screen: &mut dyn Screen) -> io::Result<Ending> {
+    let signals = Signals::watch()?;
+    let input = TerminalInput::open()?;
     let mut terminal = ratatui::try_init()?;
     let (sender, events) = mpsc::channel();
-    let input = spawn_input(sender, Arc::clone(&stop));
-    let outcome = event_loop(&mut terminal, screen, &events, &stop);
+    let stop = Arc::new(AtomicBool::new(false));
+    let reader = Worker::spawn("terminal input", read_input(input, sender, Arc::clone(&stop)))?;
+    let ending = event_loop(&mut terminal, screen, &events, &signals);
     stop.store(true, Ordering::Relaxed);
-    // The reader sees the flag within one poll; a reader that failed has ended already.
-    let _ = input.join();
-    ratatui::try_restore()?;
-    outcome
+    reader.finish_within(STOP_WAIT);
+    if let Ok(restoring) = Worker::spawn("terminal restore", move || restore(terminal)) {
+        restoring.finish_within(STOP_WAIT);
+    }
+    Ok(ending)
 }
 
-/// Reads the terminal on its own thread until `stop` is set, the loop has gone, or a
-/// read fails (sent once, so a dead terminal cannot spin the loop).
-fn spawn_input(sender: Sender<Event>, stop: Arc<AtomicBool>) -> thread::JoinHandle<()> {
-    thread::spawn(move || {
+/// Reads the terminal (on its own thread) until `stop` is set, the loop has gone, or
+/// the terminal went away (sent once, so a dead terminal cannot spin the loop).
+fn read_input(
+    input: TerminalInput,
+    sender: Sender<Event>,
+    stop: Arc<AtomicBool>,
+) -> impl FnOnce() + Send + 'static {
+    move || {
         while !stop.load(Ordering::Relaxed) {
-            let event = match event::poll(INPUT_POLL) {
-                Ok(false) => continue,
-                Ok(true) => match event::read() {
-                    Ok(event::Event::Key(key)) if key.kind != KeyEventKind::Release => {
-                        Event::Key(key)
-                    }
-                    Ok(event::Event::Resize(..)) => Event::Resize,
-                    Ok(_) => continue,
-                    Err(error) => Event::InputFailed(error),
-                },
-                Err(error) => Event::InputFailed(error),
+            let events = match input.wait(INPUT_POLL) {
+                Wait::Ready => read_events(),
+                Wait::Timeout | Wait::Interrupted => continue,
+                Wait::Gone => vec![Event::InputFailed],
             };
-            let failed = matches!(event, Event::InputFailed(_));
-            if sender.send(event).is_err() || failed {
-                return;
+            for event in events {
+                let failed = matches!(event, Event::InputFailed);
+                if sender.send(event).is_err() || failed {
+                    return;
+                }
             }
         }
-    })
+    }
+}
+
+/// The events in what the terminal sent; a failed read ends them.
+fn read_events() -> Vec<Event> {
+    let mut events = Vec::new();
+    loop {
+        let event =
+            match event::poll(READ_WAIT).and_then(|ready| ready.then(event::read).transpose()) {
+                Ok(None) => return events,
+                Ok(Some(event::Event::Key(key))) if key.kind != KeyEventKind::Release => {
+                    Event::Key(key)
+                }
+                Ok(Some(event::Event::Resize(..))) => Event::Resize,
+                Ok(Some(_)) => continue,
+                Err(_) => Event::InputFailed,
+            };
+        let failed = matches!(event, Event::InputFailed);
+        events.push(event);
+        if failed {
+            return events;
+        }
+    }
 }
 
 fn event_loop(
     terminal: &mut ratatui::DefaultTerminal,
     screen: &mut dyn Screen,
     events: &Receiver<Event>,
-    stop: &AtomicBool,
-) -> io::Result<()> {
+    signals: &Signals,
+) -> Ending {
     let mut last_tick = Instant::now();
-    while !screen.should_quit() && !stop.load(Ordering::Relaxed) {
-        terminal.draw(|frame| screen.draw(frame))?;
+    loop {
+        if let Some(ending) = signals.received() {
+            return ending;
+        }
+        if screen.should_quit() {
+            return Ending::Quit;
+        }
+        if terminal.draw(|frame| screen.draw(frame)).is_err() {
+            return Ending::Hangup;
+        }
         let timeout = if screen.animating() { ANIMATING_POLL } else { IDLE_POLL };
         match events.recv_timeout(timeout) {
             Ok(Event::Key(key)) => {
@@ -106,14 +152,51 @@ fn event_loop(
                 }
             }
             Ok(Event::Resize) | Err(RecvTimeoutError::Timeout) => {}
-            Ok(Event::InputFailed(error)) => return Err(error),
-            Err(RecvTimeoutError::Disconnected) => {
-                return Err(io::Error::other("the terminal input reader stopped"));
+            Ok(Event::InputFailed) | Err(RecvTimeoutError::Disconnected) => {
+                return Ending::Hangup;
             }
         }
         let now = Instant::now();
         screen.update(Action::Tick(now - last_tick));
         last_tick = now;
     }
-    Ok(())
+}
+
+/// Shows the cursor and leaves raw mode and the alternate screen.
+fn restore(mut terminal: ratatui::DefaultTerminal) {
+    if terminal.show_cursor().is_ok() {
+        drop(terminal);
+    } else {
+        // Dropping it would try again and print the failure on standard error, which
+        // panics when standard error is the terminal that went away.
+        std::mem::forget(terminal);
+    }
+    let _ = ratatui::try_restore();
+}
+
+/// A thread whose end can be waited for with a time limit.
+struct Worker {
+    handle: thread::JoinHandle<()>,
+    /// Disconnected when the thread ends.
+    done: Receiver<()>,
+}
+
+impl Worker {
+    fn spawn(name: &str, work: impl FnOnce() + Send + 'static) -> io::Result<Self> {
+        let (ended, done) = mpsc::channel();
+        let handle = thread::Builder::new().name(name.to_owned()).spawn(move || {
+            work();
+            drop(ended);
+        })?;
+        Ok(Self { handle, done })
+    }
+
+    /// Joins the thread if it ends within `wait`: a terminal that stopped reading (a
+    /// stalled connection) must not keep the command from finishing what it records.
+    /// A thread still going then ends with the process.
+    fn finish_within(self, wait: Duration) {
+        if self.done.recv_timeout(wait) == Err(RecvTimeoutError::Disconnected) {
+            let _ = self.handle.join();
+        }
+    }
 }

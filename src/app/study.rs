@@ -29,8 +29,9 @@ pub trait StudyEpisode {
     fn snapshot(&self) -> LiveSnapshot<'_>;
     /// The episode is over and its session recorded to the end.
     fn is_finished(&self) -> bool;
-    /// Finalises the session: complete if the episode ran to its end, else aborted.
-    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError>;
+    /// Finalises the session: complete if the episode ran to its end, else aborted
+    /// because of `stopped`.
+    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError>;
 }
 
 impl StudyEpisode for LiveSession {
@@ -46,8 +47,8 @@ impl StudyEpisode for LiveSession {
         self.is_complete()
     }
 
-    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
-        let reason = ending(self.is_complete());
+    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
+        let reason = ending(self.is_complete(), stopped);
         let finished = LiveSession::finish(*self, reason)?;
         Ok(Recorded::of(&finished.dir, finished.summary.total))
     }
@@ -66,17 +67,20 @@ impl StudyEpisode for TrajectorySession {
         self.is_complete()
     }
 
-    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
-        let reason = ending(self.is_complete());
+    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
+        let reason = ending(self.is_complete(), stopped);
         let finished = TrajectorySession::finish(*self, reason)?;
         Ok(Recorded::of(&finished.dir, i64::from(finished.total)))
     }
 }
 
 /// Why a study episode's session ends.
-fn ending(complete: bool) -> &'static str {
-    if complete { "completed" } else { "the study was aborted" }
+fn ending(complete: bool, stopped: &str) -> &str {
+    if complete { "completed" } else { stopped }
 }
+
+/// Why an episode stopped when the participant or experimenter aborted the study.
+const ABORTED: &str = "the study was aborted";
 
 /// A finalised episode.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -266,7 +270,7 @@ impl StudyState {
         match action {
             Action::Confirm => {
                 self.confirming_abort = false;
-                self.abort();
+                self.abort(ABORTED);
             }
             Action::Decline | Action::Quit | Action::Abort => self.confirming_abort = false,
             Action::Tick(_) => {
@@ -277,16 +281,16 @@ impl StudyState {
         }
     }
 
-    /// Ends the study now: the running episode's session is finalised as aborted,
-    /// progress is saved, and a later run resumes at the next episode. Also what a
-    /// termination signal does.
-    pub fn abort(&mut self) {
+    /// Ends the study now: the running episode's session is finalised as aborted
+    /// because of `reason`, progress is saved, and a later run resumes at the next
+    /// episode. Also what a termination signal or a hangup does.
+    pub fn abort(&mut self, reason: &str) {
         let stage = std::mem::replace(&mut self.stage, Stage::Aborted);
         match stage {
             Stage::Practice(run)
             | Stage::Watching { run, .. }
             | Stage::WatchingRobot { run, .. } => {
-                if let Err(e) = run.finish() {
+                if let Err(e) = run.finish(reason) {
                     self.problem =
                         Some(format!("the aborted episode's session could not be finalised: {e}"));
                 }
@@ -339,7 +343,7 @@ impl StudyState {
     }
 
     fn end_trajectory(&mut self, trajectory: usize, run: Box<dyn StudyEpisode>) -> Stage {
-        match run.finish() {
+        match run.finish(ABORTED) {
             Ok(recorded) => {
                 self.progress.trajectories.push(recorded.session);
                 self.save();
@@ -372,7 +376,7 @@ impl StudyState {
     }
 
     fn end_practice(&mut self, run: Box<dyn StudyEpisode>) -> Stage {
-        match run.finish() {
+        match run.finish(ABORTED) {
             Ok(recorded) => {
                 self.progress.practice = Some(recorded.session);
                 self.save();
@@ -408,7 +412,7 @@ impl StudyState {
         vehicle: String,
         run: Box<dyn StudyEpisode>,
     ) -> Stage {
-        match run.finish() {
+        match run.finish(ABORTED) {
             Ok(recorded) => {
                 let done =
                     Done { episode, session: recorded.session, vehicle, points: recorded.points };

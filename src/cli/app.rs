@@ -19,7 +19,7 @@ use crate::robotaxi::{Env, EpisodeConfig, MixedAgent};
 use crate::session::Session;
 use crate::sorting::builtin::builtin;
 use crate::sorting::table::Table;
-use crate::terminal::{self, Screen};
+use crate::terminal::{self, Ending, Screen};
 use crate::ui::shell::AppView;
 use crate::ui::theme::Theme;
 
@@ -92,13 +92,14 @@ pub fn start() -> Result<App> {
     Ok(App::new(Views { observe, replay, sorting, practice }))
 }
 
-/// Runs the application on `view` until the person leaves; returns its final state.
-pub fn open(mut app: App, view: ViewId, theme: Theme) -> Result<App> {
+/// Runs the application on `view` until the person leaves or the terminal goes away;
+/// returns its final state and how it ended.
+pub fn open(mut app: App, view: ViewId, theme: Theme) -> Result<(App, Ending)> {
     super::require_terminal(None)?;
     app.update(Action::ShowView(view));
     let mut screen = AppScreen { app, theme };
-    terminal::run(&mut screen).context("running the terminal application")?;
-    Ok(screen.app)
+    let ending = terminal::run(&mut screen).context("running the terminal application")?;
+    Ok((screen.app, ending))
 }
 
 struct AppScreen {

@@ -12,7 +12,8 @@ use clap::Args;
 use super::ThemeArgs;
 use super::mapping::open_checkpoint;
 use super::robotaxi::parse_pace;
-use super::session::{RecordReactions, check_recording, reaction_plan, run_live, say, stop_flag};
+use super::say;
+use super::session::{RecordReactions, check_recording, end_reason, reaction_plan, run_live};
 use crate::app::learning::{LearningFinished, LearningSession, LearningSetup};
 use crate::app::live::DEFAULT_TAIL;
 use crate::inference::{TRUE_RANKING, UpdateRule};
@@ -20,6 +21,7 @@ use crate::online::Learner;
 use crate::robotaxi::agents::REFERENCE_SAMPLE_SHARE;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::robotaxi::{EpisodeConfig, RewardMapping};
+use crate::terminal::Signals;
 
 /// Arguments of `empathic live`.
 #[derive(Debug, Args)]
@@ -80,7 +82,8 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let rule = UpdateRule::tempered(args.beta).context("--beta")?;
     let learner = Learner::new(checkpoint.net()?, stride, rule)
         .with_context(|| format!("using {}", args.model.display()))?;
-    let stop = stop_flag()?;
+    // Watched before the session starts, so no signal is missed.
+    let signals = Signals::watch().context("installing the signal handlers")?;
     let setup = LearningSetup {
         sessions_dir: args.out.clone(),
         name: args.name.clone(),
@@ -100,11 +103,12 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let start = Instant::now();
     let live = LearningSession::start(setup, start)
         .with_context(|| format!("starting a session in {}", args.out.display()))?;
-    let (live, reason, outcome) = run_live(live, start, &stop, args.headless, theme)?;
+    let (live, ended) = run_live(live, start, &signals, args.headless, theme)?;
+    let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
-    outcome.context("running the terminal view")?;
+    let ending = ended.context("running the terminal view")?;
     say(&saved_line(&finished));
-    Ok(ExitCode::SUCCESS)
+    Ok(ending.exit_code())
 }
 
 fn saved_line(finished: &LearningFinished) -> String {

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
 
-use super::{ThemeArgs, write_new_file};
+use super::{ThemeArgs, say, write_new_file};
 use crate::app::action::Action;
 use crate::app::drive::DriveState;
 use crate::app::replay::ReplayState;
@@ -547,8 +547,8 @@ fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
     app.views.replay = state;
-    super::app::open(app, ViewId::Replay, theme)?;
-    Ok(ExitCode::SUCCESS)
+    let (_, ending) = super::app::open(app, ViewId::Replay, theme)?;
+    Ok(ending.exit_code())
 }
 
 fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
@@ -566,17 +566,18 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     );
     let mut app = super::app::start()?;
     app.views.practice = state;
-    let app = super::app::open(app, ViewId::Practice, theme.load()?)?;
+    let (app, ending) = super::app::open(app, ViewId::Practice, theme.load()?)?;
     let recording = app.into_practice().into_recording();
     let summary = Summary::of(&recording, config.rewards);
     let [p, r, c] = summary.pickups;
-    println!(
+    // Printed with `say`: after a hangup there is no terminal to print to.
+    say(&format!(
         "drove {} of {} steps: return {:+}; {p} passengers, {r} roadblocks, {c} parked cars",
         summary.steps, recording.step_limit, summary.total
-    );
+    ));
     if let Some(path) = &args.export_record {
         write_new_file(path, recording.to_legacy_text().as_bytes())?;
-        println!("saved {}", path.display());
+        say(&format!("saved {}", path.display()));
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(ending.exit_code())
 }

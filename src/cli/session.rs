@@ -1,11 +1,8 @@
 //! `empathic record`, `empathic session import|export|check` and
 //! `empathic simulate cohort`: recording, bringing in, exporting and checking sessions.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -14,7 +11,7 @@ use crossterm::event::KeyEvent;
 use ratatui::Frame;
 
 use super::robotaxi::{AgentChoice, parse_pace};
-use super::{ThemeArgs, write_new_file};
+use super::{ThemeArgs, say, write_new_file};
 use crate::app::action::Action;
 use crate::app::keymap::{self, LIVE};
 use crate::app::live::{DEFAULT_TAIL, Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan};
@@ -38,7 +35,7 @@ use crate::session::simulated::{
 use crate::sorting::{Table, Trajectory};
 use crate::session::{Session, export};
 use crate::study::protocol::StudyAgent;
-use crate::terminal::{self, Screen};
+use crate::terminal::{self, Ending, Screen, Signals};
 use crate::ui::live::LiveView;
 use crate::ui::theme::Theme;
 
@@ -357,18 +354,27 @@ fn study_agent(choice: AgentChoice) -> StudyAgent {
 /// Records one observed episode.
 pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     check_recording(args.tail, &args.reactions, args.headless)?;
-    let stop = stop_flag()?;
-    let (saved, frames) = match &args.episode.trajectory {
-        Some(file) => record_trajectory(args, file, &stop, theme)?,
-        None => record_episode(args, &stop, theme)?,
+    // Watched before the session starts, so no signal is missed.
+    let signals = Signals::watch().context("installing the signal handlers")?;
+    let (saved, ending) = match &args.episode.trajectory {
+        Some(file) => record_trajectory(args, file, &signals, theme)?,
+        None => record_episode(args, &signals, theme)?,
     };
-    say(&saved);
-    if frames == 0 {
+    say(&saved.line);
+    if saved.frames == 0 {
         say("NO REACTIONS: not one reaction frame arrived, so this session is not usable for \
              training (check that the reaction source was running)");
-        return Ok(ExitCode::from(1));
+        if ending == Ending::Quit {
+            return Ok(ExitCode::from(1));
+        }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(ending.exit_code())
+}
+
+/// What a recording saved: the line saying so, and the reaction frames recorded.
+struct Saved {
+    line: String,
+    frames: u64,
 }
 
 /// What a recording needs before it starts: a tail of 0 to 600 s, a followed file that
@@ -397,20 +403,6 @@ pub(super) fn check_recording(
     Ok(())
 }
 
-/// A flag raised by SIGINT, SIGTERM or SIGHUP. Registered before a session starts, so
-/// no signal is missed; in the terminal view, the event loop registers its own and
-/// stops on the same signals.
-pub(super) fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in
-        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
-    {
-        signal_hook::flag::register(signal, Arc::clone(&stop))
-            .context("installing the signal handlers")?;
-    }
-    Ok(stop)
-}
-
 pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
     match (&reactions.follow, reactions.stdin) {
         (Some(path), _) => ReactionPlan::Follow(path.clone()),
@@ -427,13 +419,12 @@ fn starting(args: &RecordArgs) -> String {
     format!("starting a session in {}", args.out.display())
 }
 
-/// Records a Robotaxi episode; returns the line saying what was saved, and the reaction
-/// frames recorded.
+/// Records a Robotaxi episode; returns what was saved, and how it ended.
 fn record_episode(
     args: &RecordArgs,
-    stop: &AtomicBool,
+    signals: &Signals,
     theme: &ThemeArgs,
-) -> Result<(String, u64)> {
+) -> Result<(Saved, Ending)> {
     let episode = if let Some(path) = &args.episode.record {
         ShownEpisode::load(path)?
     } else {
@@ -454,20 +445,20 @@ fn record_episode(
     };
     let start = Instant::now();
     let live = LiveSession::start(setup, start).with_context(|| starting(args))?;
-    let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
+    let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
+    let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
-    outcome.context("running the terminal view")?;
-    Ok((saved_line(&finished), finished.frames))
+    let saved = Saved { line: saved_line(&finished), frames: finished.frames };
+    Ok((saved, ended.context("running the terminal view")?))
 }
 
-/// Records a robot trajectory; returns the line saying what was saved, and the reaction
-/// frames recorded.
+/// Records a robot trajectory; returns what was saved, and how it ended.
 fn record_trajectory(
     args: &RecordArgs,
     file: &Path,
-    stop: &AtomicBool,
+    signals: &Signals,
     theme: &ThemeArgs,
-) -> Result<(String, u64)> {
+) -> Result<(Saved, Ending)> {
     let (trajectory, table) = super::sorting::load_checked(file, args.episode.table.as_deref())?;
     let setup = TrajectorySetup {
         sessions_dir: args.out.clone(),
@@ -483,9 +474,9 @@ fn record_trajectory(
     };
     let start = Instant::now();
     let live = TrajectorySession::start(setup, start).with_context(|| starting(args))?;
-    let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
+    let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
+    let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
-    outcome.context("running the terminal view")?;
     let line = format!(
         "saved {}: {}, {} samples, return {:+}, {} reaction frames",
         finished.dir.display(),
@@ -494,47 +485,42 @@ fn record_trajectory(
         finished.total,
         finished.frames
     );
-    Ok((line, finished.frames))
+    let saved = Saved { line, frames: finished.frames };
+    Ok((saved, ended.context("running the terminal view")?))
 }
 
-/// A session shown to its end (or stopped), why it ended, and how the terminal view
-/// fared: the session is finalised before a terminal error is reported.
-pub(super) type Ran<L> = (L, &'static str, std::io::Result<()>);
+/// A session shown to its end (or stopped) and how its run ended; a terminal view that
+/// could not start is reported after the session is finalised.
+pub(super) type Ran<L> = (L, std::io::Result<Ending>);
 
 /// Shows and records a started session to its end, headless or in the terminal.
 pub(super) fn run_live<L: LiveRun>(
     mut live: L,
     start: Instant,
-    stop: &AtomicBool,
+    signals: &Signals,
     headless: bool,
     theme: &ThemeArgs,
 ) -> Result<Ran<L>> {
     say(&format!("recording {}", live.dir().display()));
     say(&format!("reactions: {}", live.source_status().label));
     if headless {
-        let reason = run_headless(&mut live, start, stop);
-        return Ok((live, reason, Ok(())));
+        let ending = run_headless(&mut live, start, signals);
+        return Ok((live, Ok(ending)));
     }
     let mut screen = LiveScreen { clocked: WallClocked::new(live, start), theme: theme.load()? };
-    let outcome = terminal::run(&mut screen);
-    let live = screen.clocked.live;
-    let reason = if live.is_complete() {
+    let ended = terminal::run(&mut screen);
+    Ok((screen.clocked.live, ended))
+}
+
+/// Why a session's recording ended, as stored in it.
+pub(super) fn end_reason(live: &impl LiveRun, ended: &std::io::Result<Ending>) -> &'static str {
+    if live.is_complete() {
         "completed"
-    } else if live.should_quit() {
-        "stopped by the user"
     } else if live.failure().is_some() {
         "recording failed"
     } else {
-        "stopped by a signal"
-    };
-    Ok((live, reason, outcome))
-}
-
-/// Prints a line, ignoring a closed standard output (the SSH connection dropped).
-pub(super) fn say(text: &str) {
-    let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{text}");
-    let _ = out.flush();
+        ended.as_ref().map_or("the terminal view failed", |ending| ending.reason())
+    }
 }
 
 fn saved_line(finished: &Finished) -> String {
@@ -552,20 +538,17 @@ fn saved_line(finished: &Finished) -> String {
     )
 }
 
-/// Runs the session without a terminal, a progress line per second; returns why it
-/// ended.
-fn run_headless(live: &mut impl LiveRun, start: Instant, stop: &AtomicBool) -> &'static str {
+/// Runs the session without a terminal, a progress line per second, until it is
+/// complete, recording fails or a signal arrives.
+fn run_headless(live: &mut impl LiveRun, start: Instant, signals: &Signals) -> Ending {
     let mut last = start;
     let mut next_report = 1.0;
     loop {
-        if stop.load(Ordering::Relaxed) {
-            return "stopped by a signal";
+        if let Some(ending) = signals.received() {
+            return ending;
         }
-        if live.is_complete() {
-            return "completed";
-        }
-        if live.failure().is_some() {
-            return "recording failed";
+        if live.is_complete() || live.failure().is_some() {
+            return Ending::Quit;
         }
         std::thread::sleep(Duration::from_millis(20));
         let now = Instant::now();

@@ -171,6 +171,6 @@ fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
     app.views.sorting = state;
-    super::app::open(app, ViewId::Sorting, theme)?;
-    Ok(ExitCode::SUCCESS)
+    let (_, ending) = super::app::open(app, ViewId::Sorting, theme)?;
+    Ok(ending.exit_code())
 }

@@ -9,8 +9,8 @@ use clap::{Args, Subcommand};
 use crossterm::event::KeyEvent;
 use ratatui::Frame;
 
-use super::ThemeArgs;
 use super::session::WallClocked;
+use super::{ThemeArgs, say, warn};
 use crate::app::action::Action;
 use crate::app::keymap;
 use crate::app::live::{DEFAULT_TAIL, LiveRun, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
@@ -107,14 +107,16 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     };
     let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
     let mut screen = StudyScreen { state, theme: theme.load()? };
-    let outcome = terminal::run(&mut screen).context("running the terminal view");
-    // Leaving early (q, a signal, a dropped connection) keeps what was recorded.
+    let ended = terminal::run(&mut screen);
+    // Leaving early (q, a signal, a dropped connection) keeps what was recorded and
+    // saves the progress, so the same command resumes.
     if !matches!(screen.state.stage(), Stage::Summary | Stage::Aborted) {
-        screen.state.abort();
+        let reason = ended.as_ref().map_or("the terminal view failed", |e| e.reason());
+        screen.state.abort(reason);
     }
-    outcome?;
+    let ending = ended.context("running the terminal view")?;
     print_summary(&screen.state, args);
-    Ok(ExitCode::SUCCESS)
+    Ok(ending.exit_code())
 }
 
 fn reaction_plan(reactions: &StudyReactions) -> ReactionPlan {
@@ -132,7 +134,7 @@ fn print_summary(state: &StudyState, args: &RunArgs) {
     let progress = state.progress();
     let ledger = progress.ledger(state.protocol().payout);
     for (entry, done) in ledger.entries.iter().zip(&progress.episodes) {
-        println!(
+        say(&format!(
             "session {} ({}): {:+} points, {} -> {}  [{}]",
             entry.episode,
             entry.vehicle,
@@ -140,15 +142,15 @@ fn print_summary(state: &StudyState, args: &RunArgs) {
             signed_dollars(entry.net),
             dollars(entry.balance),
             done.session
-        );
+        ));
     }
     for (index, session) in progress.trajectories.iter().enumerate() {
-        println!("robot trajectory {}: [{session}]", index + 1);
+        say(&format!("robot trajectory {}: [{session}]", index + 1));
     }
     let robots = state.protocol().trajectories.len();
     let left = state.protocol().episodes.len().saturating_sub(progress.next_episode())
         + robots.saturating_sub(progress.trajectories.len());
-    println!(
+    say(&format!(
         "participant {}: balance {}; {} of {} episodes and {} of {robots} robot trajectories done{}; sessions in {}",
         progress.participant,
         dollars(ledger.balance()),
@@ -157,9 +159,9 @@ fn print_summary(state: &StudyState, args: &RunArgs) {
         progress.trajectories.len(),
         if left > 0 { " (run again to resume)" } else { "" },
         args.sessions.display()
-    );
+    ));
     if let Some(problem) = state.problem() {
-        eprintln!("warning: {problem}");
+        warn(&format!("warning: {problem}"));
     }
 }
 
@@ -276,8 +278,8 @@ impl<L: StudyEpisode + LiveRun + 'static> StudyEpisode for WallClocked<L> {
         LiveRun::is_complete(&self.live)
     }
 
-    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
-        Box::new(self.live).finish()
+    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
+        Box::new(self.live).finish(stopped)
     }
 }
 

@@ -37,3 +37,4 @@ mod session_import;
 mod sorting_sessions;
 mod sorting_task;
 mod study_view;
+mod terminal_hangup;

@@ -230,27 +230,31 @@ fn a_recording_killed_with_sigkill_keeps_everything_up_to_the_last_second() {
 
 #[test]
 fn sigint_sigterm_and_sighup_finalise_the_session() {
-    let runs: Vec<_> = ["INT", "TERM", "HUP"]
-        .into_iter()
-        .map(|signal| {
-            let dir = tempfile::tempdir().unwrap();
-            let (child, lines) = start_recording(dir.path());
-            (signal, dir, child, lines)
-        })
-        .collect();
-    for (signal, _dir, mut child, lines) in runs {
+    let runs: Vec<_> = [
+        ("INT", 130, "stopped by a signal"),
+        ("TERM", 143, "stopped by a signal"),
+        ("HUP", 129, "hangup"),
+    ]
+    .into_iter()
+    .map(|(signal, status, reason)| {
+        let dir = tempfile::tempdir().unwrap();
+        let (child, lines) = start_recording(dir.path());
+        (signal, status, reason, dir, child, lines)
+    })
+    .collect();
+    for (signal, code, reason, _dir, mut child, lines) in runs {
         let folder =
             PathBuf::from(line_starting(&lines, "recording ").trim_start_matches("recording "));
         line_starting(&lines, "t=1.");
         let status =
             Command::new("kill").arg(format!("-{signal}")).arg(child.id().to_string()).status();
         assert!(status.unwrap().success());
-        assert!(child.wait().unwrap().success(), "SIG{signal}");
+        assert_eq!(child.wait().unwrap().code(), Some(code), "SIG{signal}: 128 + its number");
         let saved = line_starting(&lines, "saved ");
         assert!(saved.contains(": aborted,"), "{saved}");
         let session = Session::open(&folder).unwrap();
         assert_eq!(session.meta.status, Status::Aborted, "SIG{signal}");
-        assert_eq!(session.meta.end.as_ref().unwrap().reason, "stopped by a signal");
+        assert_eq!(session.meta.end.as_ref().unwrap().reason, reason, "SIG{signal}");
         assert!(session.recovered.is_empty(), "{:?}", session.recovered);
         let ClockSetting::Estimated { segments } = &session.meta.clock else {
             panic!("a live session estimates its clock");

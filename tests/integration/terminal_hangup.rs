@@ -1,0 +1,293 @@
+//! A closed terminal ends every terminal command. Each runs on a real pseudo-terminal
+//! that is its controlling terminal (as over SSH or in tmux); the terminal is then
+//! closed (its master side), or the command is sent SIGHUP with the terminal still
+//! there, or SIGTERM after the terminal is gone.
+
+use std::fs::File;
+use std::os::fd::OwnedFd;
+use std::os::unix::process::ExitStatusExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus};
+use std::time::{Duration, Instant};
+
+use empathic::session::Session;
+use empathic::session::format::Status;
+use rustix::fs::{OFlags, fcntl_setfl};
+use rustix::pty::{OpenptFlags, grantpt, openpt, ptsname, unlockpt};
+use rustix::termios::{Winsize, tcsetwinsize};
+
+use crate::support;
+
+/// How long a command may take to start doing what a test waits for (a loaded CI
+/// machine builds and runs other tests meanwhile).
+const START_TIMEOUT: Duration = Duration::from_secs(30);
+/// How long a command may take to exit once its terminal is gone (the issue's 1 s,
+/// with room for a loaded machine).
+const EXIT_TIMEOUT: Duration = Duration::from_secs(2);
+const POLL: Duration = Duration::from_millis(10);
+
+/// A command running on a pseudo-terminal of its own.
+struct OnPty {
+    master: Option<OwnedFd>,
+    child: Child,
+    /// Everything the command drew.
+    screen: Vec<u8>,
+}
+
+impl OnPty {
+    /// Starts the binary with `args` in a new session whose controlling terminal is a
+    /// fresh 100x40 pseudo-terminal.
+    fn start(args: &[&str]) -> Self {
+        let master = openpt(OpenptFlags::RDWR | OpenptFlags::NOCTTY | OpenptFlags::CLOEXEC)
+            .expect("a pseudo-terminal");
+        grantpt(&master).unwrap();
+        unlockpt(&master).unwrap();
+        let name = ptsname(&master, Vec::new()).unwrap();
+        let size = Winsize { ws_row: 40, ws_col: 100, ws_xpixel: 0, ws_ypixel: 0 };
+        tcsetwinsize(&master, size).unwrap();
+        fcntl_setfl(&master, OFlags::NONBLOCK).unwrap();
+        let terminal = File::options().read(true).write(true).open(name.to_str().unwrap()).unwrap();
+        // `setsid --ctty` makes the terminal the controlling one, so closing it sends
+        // SIGHUP as a dropped connection does; it execs the binary, same process.
+        let child = Command::new("setsid")
+            .arg("--ctty")
+            .arg(env!("CARGO_BIN_EXE_empathic"))
+            .args(args)
+            .env("TERM", "xterm-256color")
+            .stdin(terminal.try_clone().unwrap())
+            .stdout(terminal.try_clone().unwrap())
+            .stderr(terminal)
+            .spawn()
+            .expect("setsid (util-linux) runs");
+        Self { master: Some(master), child, screen: Vec::new() }
+    }
+
+    /// Reads what the command drew, so it never waits on a full terminal.
+    fn drain(&mut self) {
+        let Some(master) = &self.master else { return };
+        let mut buffer = [0u8; 16 * 1024];
+        while let Ok(read @ 1..) = rustix::io::read(master, &mut buffer) {
+            self.screen.extend_from_slice(&buffer[..read]);
+        }
+    }
+
+    /// Types `keys` on the terminal.
+    fn type_keys(&mut self, keys: &str) {
+        let master = self.master.as_ref().expect("the terminal is open");
+        rustix::io::write(master, keys.as_bytes()).unwrap();
+    }
+
+    /// Waits until `ready` holds, reading the terminal meanwhile.
+    fn wait_for(&mut self, what: &str, mut ready: impl FnMut(&Self) -> bool) {
+        let deadline = Instant::now() + START_TIMEOUT;
+        loop {
+            self.drain();
+            if ready(self) {
+                return;
+            }
+            assert!(self.child.try_wait().unwrap().is_none(), "the command ended before {what}");
+            assert!(Instant::now() < deadline, "{what} did not happen");
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// Whether the command has drawn `text`.
+    fn shows(&self, text: &str) -> bool {
+        String::from_utf8_lossy(&self.screen).contains(text)
+    }
+
+    /// Closes the terminal, as a dropped SSH connection or `tmux kill-session` does.
+    fn close(&mut self) {
+        self.master = None;
+    }
+
+    fn signal(&self, name: &str) {
+        let mut kill = Command::new("kill");
+        kill.arg(format!("-{name}")).arg(self.child.id().to_string());
+        assert!(kill.status().unwrap().success());
+    }
+
+    /// The command's exit status, which must come within [`EXIT_TIMEOUT`].
+    fn exit_status(&mut self) -> ExitStatus {
+        let deadline = Instant::now() + EXIT_TIMEOUT;
+        loop {
+            self.drain();
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(Instant::now() < deadline, "still running {EXIT_TIMEOUT:?} later");
+            std::thread::sleep(POLL);
+        }
+    }
+}
+
+impl Drop for OnPty {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The session folders inside `sessions`, by name.
+fn session_dirs(sessions: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(sessions) else { return Vec::new() };
+    let mut dirs: Vec<PathBuf> =
+        entries.map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
+    dirs.sort();
+    dirs
+}
+
+/// Lines in a session's timeline so far.
+fn timeline_lines(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("timeline.jsonl")).map_or(0, |t| t.lines().count())
+}
+
+/// Checks `dir` was finalised as stopped by `reason`, readable by `session check`,
+/// with nothing to recover, holding at least `steps` steps; returns the session.
+fn finalised(dir: &Path, reason: &str, steps: usize) -> Session {
+    let session = Session::open(dir).unwrap();
+    assert_eq!(session.meta.status, Status::Aborted, "{}", dir.display());
+    assert_eq!(session.meta.end.as_ref().unwrap().reason, reason);
+    assert!(session.recovered.is_empty(), "{:?}", session.recovered);
+    assert!(session.step_count() >= steps, "{} < {steps}", session.step_count());
+    // Readable; an aborted session is kept out of training, so the check exits 1.
+    let check = support::empathic(&["session", "check", dir.to_str().unwrap()]);
+    let report = support::stdout(&check);
+    assert_eq!(check.status.code(), Some(1), "{report}");
+    assert!(report.contains("aborted") && report.contains("1 readable"), "{report}");
+    assert!(report.contains(", 0 unreadable"), "{report}");
+    session
+}
+
+/// Starts `record` into `sessions` and waits for a few recorded steps; returns the
+/// session folder and the lines its timeline had then.
+fn recording(sessions: &Path) -> (OnPty, PathBuf, usize) {
+    let out = sessions.to_str().unwrap();
+    let mut pty = OnPty::start(&["record", "--participant", "p1", "--out", out, "--pace", "10"]);
+    pty.wait_for("three steps recorded", |_| {
+        session_dirs(sessions).first().is_some_and(|dir| timeline_lines(dir) >= 4)
+    });
+    let dir = session_dirs(sessions).remove(0);
+    let lines = timeline_lines(&dir);
+    (pty, dir, lines)
+}
+
+#[test]
+fn a_recording_whose_terminal_closes_is_finalised_as_a_hangup() {
+    let sessions = tempfile::tempdir().unwrap();
+    let (mut pty, dir, lines) = recording(sessions.path());
+    pty.close();
+    assert_eq!(pty.exit_status().code(), Some(129));
+    let session = finalised(&dir, "hangup", lines - 1);
+    assert!(session.frame_count() > 0, "the simulated observer's reactions are kept");
+}
+
+#[test]
+fn sighup_with_the_terminal_still_open_finalises_and_restores_it() {
+    let sessions = tempfile::tempdir().unwrap();
+    let (mut pty, dir, lines) = recording(sessions.path());
+    let drawn = pty.screen.len();
+    pty.signal("HUP");
+    assert_eq!(pty.exit_status().code(), Some(129));
+    finalised(&dir, "hangup", lines - 1);
+    let after = String::from_utf8_lossy(&pty.screen[drawn..]).into_owned();
+    assert!(after.contains("\x1b[?1049l"), "the alternate screen is left: {after:?}");
+    assert!(after.contains("saved "), "{after:?}");
+}
+
+#[test]
+fn sigterm_after_the_terminal_is_gone_still_ends_it() {
+    let sessions = tempfile::tempdir().unwrap();
+    let (mut pty, dir, lines) = recording(sessions.path());
+    pty.close();
+    pty.signal("TERM");
+    let status = pty.exit_status();
+    assert!(matches!(status.code(), Some(129 | 143)), "{status:?}");
+    let reason = if status.code() == Some(129) { "hangup" } else { "stopped by a signal" };
+    finalised(&dir, reason, lines - 1);
+}
+
+#[test]
+fn every_view_ends_when_its_terminal_closes() {
+    let bundled = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sorting/recycle-can.csv");
+    let views: [(&[&str], &str); 4] = [
+        (&[], "Robotaxi"),
+        (&["robotaxi", "replay", "--agent", "passenger"], "Robotaxi"),
+        (&["robotaxi", "drive"], "practice"),
+        (&["sorting", "play", bundled.to_str().unwrap()], "recycle-can"),
+    ];
+    let mut running: Vec<_> = views
+        .into_iter()
+        .map(|(args, title)| {
+            let mut pty = OnPty::start(args);
+            pty.wait_for(title, |pty| pty.shows(title));
+            (args, pty)
+        })
+        .collect();
+    for (_, pty) in &mut running {
+        pty.close();
+    }
+    for (args, pty) in &mut running {
+        let status = pty.exit_status();
+        assert_eq!(status.code(), Some(129), "{args:?}: {status:?} (signal {:?})", status.signal());
+    }
+}
+
+const STUDY: &str = "name = \"Hangup study\"\nsteps = 3\nsteps_per_second = 20\n\
+                     vehicles = [\"bus\"]\n[practice]\nenabled = false\n\
+                     [[episode]]\nagent = \"passenger\"\n[[episode]]\nagent = \"mixed\"\n";
+
+/// Starts `study run` for p1 and waits for `screen` to show.
+fn study_run(study: &Path, sessions: &Path, screen: &str) -> OnPty {
+    let args = [
+        "study",
+        "run",
+        study.to_str().unwrap(),
+        "--participant",
+        "p1",
+        "--sessions",
+        sessions.to_str().unwrap(),
+        "--tail",
+        "0",
+    ];
+    let mut pty = OnPty::start(&args);
+    pty.wait_for(screen, |pty| pty.shows(screen));
+    pty
+}
+
+fn study_sessions(sessions: &Path, prefix: &str) -> Vec<PathBuf> {
+    let named = |dir: &PathBuf| dir.file_name().unwrap().to_string_lossy().starts_with(prefix);
+    session_dirs(sessions).into_iter().filter(named).collect()
+}
+
+#[test]
+fn a_study_whose_terminal_closes_saves_its_progress_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("study.toml");
+    std::fs::write(&study, STUDY).unwrap();
+    let sessions = dir.path().join("sessions");
+    // Keys are taken in order: past the instructions, then lease the first vehicle.
+    let mut pty = study_run(&study, &sessions, "Instructions");
+    pty.type_keys("\r\r");
+    pty.wait_for("the first episode recorded", |_| {
+        study_sessions(&sessions, "p1-01-")
+            .first()
+            .is_some_and(|dir| Session::open(dir).is_ok_and(|s| s.meta.status == Status::Complete))
+    });
+    // Its session is finalised as the study settles it: on to the second lease.
+    pty.type_keys("\r\r");
+    pty.wait_for("the second episode started", |_| !study_sessions(&sessions, "p1-02-").is_empty());
+    pty.close();
+    assert_eq!(pty.exit_status().code(), Some(129));
+    finalised(&study_sessions(&sessions, "p1-02-")[0], "hangup", 0);
+    let progress = std::fs::read_to_string(sessions.join("p1.study.json")).unwrap();
+    assert!(progress.contains("\"aborted\""), "{progress}");
+
+    let mut again = study_run(&study, &sessions, "Session 2 of 2");
+    again.type_keys("\r");
+    again.wait_for("the second episode again", |_| study_sessions(&sessions, "p1-02-").len() == 2);
+    assert_eq!(study_sessions(&sessions, "p1-01-").len(), 1, "the first episode is not redone");
+    again.signal("HUP");
+    assert_eq!(again.exit_status().code(), Some(129));
+    finalised(&study_sessions(&sessions, "p1-02-")[1], "hangup", 0);
+}
