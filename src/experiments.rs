@@ -1,7 +1,8 @@
 //! The paper's experiments on trained mappings and recorded sessions (spec:
 //! INFERENCE.md): H1 (reward ranking from holdout reactions), the prior-robustness curves
-//! of Appx. I, the human-proxy scores, and the null control. Each computes a result the
-//! command line prints and writes as a Markdown report with SVG figures.
+//! of Appx. I, the human-proxy scores, the null control, and H3 ([`robot`]: robot sorting
+//! trajectories ranked by the positivity of reactions). Each computes a result the
+//! command line prints and writes as a Markdown report.
 
 mod figure;
 mod holdout;
@@ -10,6 +11,7 @@ mod priors;
 mod proxy;
 mod ranking;
 mod report;
+pub mod robot;
 
 use std::path::{Path, PathBuf};
 

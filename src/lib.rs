@@ -10,11 +10,12 @@
 //! - [`reactions`]: OpenFace CSVs (recorded, live, simulated) to model input windows.
 //! - [`mapping`]: the candle reaction mapping: network, loss, training protocol, checkpoints.
 //! - [`inference`]: beliefs over the six reward rankings, updated event by event.
+//! - [`experiments`]: the paper's experiments (H1, priors, proxies, null control, H3) and their reports.
 //! - [`online`]: online learning: the belief-driven agent learning from reactions (H2).
-//! - [`experiments`]: the paper's experiments (H1, priors, proxies, null control) and their reports.
 //! - [`stats`]: the significance tests of the experiments (Wilcoxon, sign, Kendall tau-b).
 //! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.
 //! - [`study`]: the study protocol (TOML) and the payout ledger.
+//! - [`experiments`]: the paper's experiments (H3, the robot trajectory ranking).
 //! - [`app`]: application state, actions and key maps (no drawing).
 //! - [`ui`]: the views, drawn from state (no science).
 //! - [`cli`]: the command line (the only place that uses `anyhow`).

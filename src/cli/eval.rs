@@ -2,6 +2,8 @@
 //! arguments, runs the experiment in [`crate::experiments`], prints the result (one JSON
 //! object with `--json`) and writes its Markdown report.
 
+mod robot;
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -39,6 +41,8 @@ pub enum EvalCommand {
     /// The null control: H1 on simulated persons whose reactions ignore events; its tau
     /// must be indistinguishable from 0.
     Null(NullArgs),
+    /// H3: rank robot sorting trajectories by the positivity of the reactions to them.
+    Robot(robot::RobotArgs),
 }
 
 /// A trained run and the sessions it was trained on.
@@ -179,6 +183,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         EvalCommand::Priors(args) => priors(&args),
         EvalCommand::Proxy(args) => proxy(&args),
         EvalCommand::Null(args) => null(&args),
+        EvalCommand::Robot(args) => robot::run(&args),
     }
 }
 

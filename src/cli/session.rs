@@ -1,11 +1,8 @@
 //! `empathic record`, `empathic session import|export|check` and
 //! `empathic simulate cohort`: recording, bringing in, exporting and checking sessions.
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -14,7 +11,7 @@ use crossterm::event::KeyEvent;
 use ratatui::Frame;
 
 use super::robotaxi::{AgentChoice, parse_pace};
-use super::{ThemeArgs, write_new_file};
+use super::{ThemeArgs, say, write_new_file};
 use crate::app::action::Action;
 use crate::app::keymap::{self, LIVE};
 use crate::app::live::{DEFAULT_TAIL, Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan};
@@ -24,15 +21,21 @@ use crate::reactions::observer::{Difficulty, Population};
 use crate::reactions::windows::WindowSpec;
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
+use crate::robotaxi::study_agent::STUDY_EPISODES;
 use crate::session::check::check;
-use crate::session::import::{ImportSpec, StepTimes, import, read_step_times};
+use crate::session::import::{
+    ImportSpec, Imported, StepTimes, TrajectoryImportSpec, import, import_trajectory,
+    read_step_times,
+};
 use crate::session::plan::ShownEpisode;
 use crate::session::simulated::{
-    CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, PAPER_EPISODES, generate,
+    CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, PAPER_EPISODES, RobotCohortSpec,
+    TRAJECTORIES_PER_PERSON, generate, generate_robot,
 };
+use crate::sorting::{Table, Trajectory};
 use crate::session::{Session, export};
 use crate::study::protocol::StudyAgent;
-use crate::terminal::{self, Screen};
+use crate::terminal::{self, Ending, Screen, Signals};
 use crate::ui::live::LiveView;
 use crate::ui::theme::Theme;
 
@@ -45,7 +48,8 @@ pub struct SessionArgs {
 
 #[derive(Debug, Subcommand)]
 enum SessionCommand {
-    /// Make a session from a `.record` episode and a separately recorded OpenFace CSV.
+    /// Make a session from a `.record` episode (or a robot trajectory) and a separately
+    /// recorded OpenFace CSV.
     Import(ImportArgs),
     /// Write a session's episode as `.record`, or its features or windows as CSV.
     Export(ExportArgs),
@@ -55,14 +59,17 @@ enum SessionCommand {
 
 #[derive(Debug, Args)]
 struct ImportArgs {
-    /// The episode shown, in the legacy `.record` format.
-    #[arg(long, value_name = "FILE.record")]
-    record: PathBuf,
+    #[command(flatten)]
+    shown: ImportedEpisode,
+    /// The trajectory's table [default: `table.json` beside it].
+    #[arg(long, value_name = "FILE", requires = "trajectory")]
+    table: Option<PathBuf>,
     /// The OpenFace CSV of the person watching it.
     #[arg(long, value_name = "FILE.csv")]
     openface: PathBuf,
-    /// OpenFace's timestamp, in ms, when the episode's first step was shown (how far
-    /// into the video the episode starts; negative if the video started later).
+    /// OpenFace's timestamp, in ms, when the episode's first step (or the trajectory's
+    /// first sample) was shown: how far into the video it starts; negative if the video
+    /// started later.
     #[arg(long, value_name = "N", default_value_t = 0.0, allow_negative_numbers = true)]
     offset_ms: f64,
     #[command(flatten)]
@@ -84,8 +91,20 @@ struct ImportArgs {
     out: PathBuf,
 }
 
+/// What the imported reactions watched.
 #[derive(Debug, Args)]
-#[group(multiple = false)]
+#[group(required = true, multiple = false)]
+struct ImportedEpisode {
+    /// A Robotaxi episode, in the legacy `.record` format.
+    #[arg(long, value_name = "FILE.record")]
+    record: Option<PathBuf>,
+    /// A robot sorting trajectory, shown at its 40 Hz from its first sample.
+    #[arg(long, value_name = "FILE.csv")]
+    trajectory: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+#[group(multiple = false, conflicts_with = "trajectory")]
 struct StepTimesArgs {
     /// The steady pace the episode was shown at [default: 1.2].
     #[arg(long, value_name = "R", value_parser = parse_pace)]
@@ -146,6 +165,19 @@ pub fn run(args: SessionArgs) -> Result<ExitCode> {
 
 fn import_session(args: &ImportArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.offset_ms.is_finite(), "--offset-ms must be a number of milliseconds");
+    let imported = match (&args.shown.record, &args.shown.trajectory) {
+        (_, Some(file)) => import_robot_session(args, file)?,
+        (Some(record), None) => import_robotaxi_session(args, record)?,
+        (None, None) => bail!("give the episode with --record or --trajectory"),
+    };
+    for warning in &imported.warnings {
+        eprintln!("warning: {warning}");
+    }
+    println!("imported {}", imported.dir.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn import_robotaxi_session(args: &ImportArgs, record: &Path) -> Result<Imported> {
     let step_times = match (&args.times.step_times, args.times.steps_per_second) {
         (Some(path), _) => StepTimes::Given(read_step_times(path)?),
         (None, rate) => {
@@ -153,7 +185,7 @@ fn import_session(args: &ImportArgs) -> Result<ExitCode> {
         }
     };
     let spec = ImportSpec {
-        record: args.record.clone(),
+        record: record.to_owned(),
         openface: args.openface.clone(),
         episode_start_s: args.offset_ms / 1000.0,
         step_times,
@@ -162,14 +194,25 @@ fn import_session(args: &ImportArgs) -> Result<ExitCode> {
         condition: args.condition.clone(),
         notes: args.notes.clone(),
     };
-    let imported = import(&spec, &args.out).with_context(|| {
-        format!("importing {} into {}", args.record.display(), args.out.display())
-    })?;
-    for warning in &imported.warnings {
-        eprintln!("warning: {warning}");
-    }
-    println!("imported {}", imported.dir.display());
-    Ok(ExitCode::SUCCESS)
+    import(&spec, &args.out)
+        .with_context(|| format!("importing {} into {}", record.display(), args.out.display()))
+}
+
+fn import_robot_session(args: &ImportArgs, file: &Path) -> Result<Imported> {
+    let (trajectory, table) = super::sorting::load_checked(file, args.table.as_deref())?;
+    let spec = TrajectoryImportSpec {
+        trajectory,
+        table,
+        file: file.to_owned(),
+        openface: args.openface.clone(),
+        trajectory_start_s: args.offset_ms / 1000.0,
+        participant: args.participant.clone(),
+        annotations: args.annotations.clone(),
+        condition: args.condition.clone(),
+        notes: args.notes.clone(),
+    };
+    import_trajectory(&spec, &args.out)
+        .with_context(|| format!("importing {} into {}", file.display(), args.out.display()))
 }
 
 fn export_session(args: &ExportArgs) -> Result<ExitCode> {
@@ -311,18 +354,27 @@ fn study_agent(choice: AgentChoice) -> StudyAgent {
 /// Records one observed episode.
 pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     check_recording(args.tail, &args.reactions, args.headless)?;
-    let stop = stop_flag()?;
-    let (saved, frames) = match &args.episode.trajectory {
-        Some(file) => record_trajectory(args, file, &stop, theme)?,
-        None => record_episode(args, &stop, theme)?,
+    // Watched before the session starts, so no signal is missed.
+    let signals = Signals::watch().context("installing the signal handlers")?;
+    let (saved, ending) = match &args.episode.trajectory {
+        Some(file) => record_trajectory(args, file, &signals, theme)?,
+        None => record_episode(args, &signals, theme)?,
     };
-    say(&saved);
-    if frames == 0 {
+    say(&saved.line);
+    if saved.frames == 0 {
         say("NO REACTIONS: not one reaction frame arrived, so this session is not usable for \
              training (check that the reaction source was running)");
-        return Ok(ExitCode::from(1));
+        if ending == Ending::Quit {
+            return Ok(ExitCode::from(1));
+        }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(ending.exit_code())
+}
+
+/// What a recording saved: the line saying so, and the reaction frames recorded.
+struct Saved {
+    line: String,
+    frames: u64,
 }
 
 /// What a recording needs before it starts: a tail of 0 to 600 s, a followed file that
@@ -351,20 +403,6 @@ pub(super) fn check_recording(
     Ok(())
 }
 
-/// A flag raised by SIGINT, SIGTERM or SIGHUP. Registered before a session starts, so
-/// no signal is missed; in the terminal view, the event loop registers its own and
-/// stops on the same signals.
-pub(super) fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in
-        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
-    {
-        signal_hook::flag::register(signal, Arc::clone(&stop))
-            .context("installing the signal handlers")?;
-    }
-    Ok(stop)
-}
-
 pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
     match (&reactions.follow, reactions.stdin) {
         (Some(path), _) => ReactionPlan::Follow(path.clone()),
@@ -381,13 +419,12 @@ fn starting(args: &RecordArgs) -> String {
     format!("starting a session in {}", args.out.display())
 }
 
-/// Records a Robotaxi episode; returns the line saying what was saved, and the reaction
-/// frames recorded.
+/// Records a Robotaxi episode; returns what was saved, and how it ended.
 fn record_episode(
     args: &RecordArgs,
-    stop: &AtomicBool,
+    signals: &Signals,
     theme: &ThemeArgs,
-) -> Result<(String, u64)> {
+) -> Result<(Saved, Ending)> {
     let episode = if let Some(path) = &args.episode.record {
         ShownEpisode::load(path)?
     } else {
@@ -408,20 +445,20 @@ fn record_episode(
     };
     let start = Instant::now();
     let live = LiveSession::start(setup, start).with_context(|| starting(args))?;
-    let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
+    let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
+    let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
-    outcome.context("running the terminal view")?;
-    Ok((saved_line(&finished), finished.frames))
+    let saved = Saved { line: saved_line(&finished), frames: finished.frames };
+    Ok((saved, ended.context("running the terminal view")?))
 }
 
-/// Records a robot trajectory; returns the line saying what was saved, and the reaction
-/// frames recorded.
+/// Records a robot trajectory; returns what was saved, and how it ended.
 fn record_trajectory(
     args: &RecordArgs,
     file: &Path,
-    stop: &AtomicBool,
+    signals: &Signals,
     theme: &ThemeArgs,
-) -> Result<(String, u64)> {
+) -> Result<(Saved, Ending)> {
     let (trajectory, table) = super::sorting::load_checked(file, args.episode.table.as_deref())?;
     let setup = TrajectorySetup {
         sessions_dir: args.out.clone(),
@@ -437,9 +474,9 @@ fn record_trajectory(
     };
     let start = Instant::now();
     let live = TrajectorySession::start(setup, start).with_context(|| starting(args))?;
-    let (live, reason, outcome) = run_live(live, start, stop, args.headless, theme)?;
+    let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
+    let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
-    outcome.context("running the terminal view")?;
     let line = format!(
         "saved {}: {}, {} samples, return {:+}, {} reaction frames",
         finished.dir.display(),
@@ -448,47 +485,42 @@ fn record_trajectory(
         finished.total,
         finished.frames
     );
-    Ok((line, finished.frames))
+    let saved = Saved { line, frames: finished.frames };
+    Ok((saved, ended.context("running the terminal view")?))
 }
 
-/// A session shown to its end (or stopped), why it ended, and how the terminal view
-/// fared: the session is finalised before a terminal error is reported.
-pub(super) type Ran<L> = (L, &'static str, std::io::Result<()>);
+/// A session shown to its end (or stopped) and how its run ended; a terminal view that
+/// could not start is reported after the session is finalised.
+pub(super) type Ran<L> = (L, std::io::Result<Ending>);
 
 /// Shows and records a started session to its end, headless or in the terminal.
 pub(super) fn run_live<L: LiveRun>(
     mut live: L,
     start: Instant,
-    stop: &AtomicBool,
+    signals: &Signals,
     headless: bool,
     theme: &ThemeArgs,
 ) -> Result<Ran<L>> {
     say(&format!("recording {}", live.dir().display()));
     say(&format!("reactions: {}", live.source_status().label));
     if headless {
-        let reason = run_headless(&mut live, start, stop);
-        return Ok((live, reason, Ok(())));
+        let ending = run_headless(&mut live, start, signals);
+        return Ok((live, Ok(ending)));
     }
     let mut screen = LiveScreen { clocked: WallClocked::new(live, start), theme: theme.load()? };
-    let outcome = terminal::run(&mut screen);
-    let live = screen.clocked.live;
-    let reason = if live.is_complete() {
+    let ended = terminal::run(&mut screen);
+    Ok((screen.clocked.live, ended))
+}
+
+/// Why a session's recording ended, as stored in it.
+pub(super) fn end_reason(live: &impl LiveRun, ended: &std::io::Result<Ending>) -> &'static str {
+    if live.is_complete() {
         "completed"
-    } else if live.should_quit() {
-        "stopped by the user"
     } else if live.failure().is_some() {
         "recording failed"
     } else {
-        "stopped by a signal"
-    };
-    Ok((live, reason, outcome))
-}
-
-/// Prints a line, ignoring a closed standard output (the SSH connection dropped).
-pub(super) fn say(text: &str) {
-    let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{text}");
-    let _ = out.flush();
+        ended.as_ref().map_or("the terminal view failed", |ending| ending.reason())
+    }
 }
 
 fn saved_line(finished: &Finished) -> String {
@@ -506,20 +538,17 @@ fn saved_line(finished: &Finished) -> String {
     )
 }
 
-/// Runs the session without a terminal, a progress line per second; returns why it
-/// ended.
-fn run_headless(live: &mut impl LiveRun, start: Instant, stop: &AtomicBool) -> &'static str {
+/// Runs the session without a terminal, a progress line per second, until it is
+/// complete, recording fails or a signal arrives.
+fn run_headless(live: &mut impl LiveRun, start: Instant, signals: &Signals) -> Ending {
     let mut last = start;
     let mut next_report = 1.0;
     loop {
-        if stop.load(Ordering::Relaxed) {
-            return "stopped by a signal";
+        if let Some(ending) = signals.received() {
+            return ending;
         }
-        if live.is_complete() {
-            return "completed";
-        }
-        if live.failure().is_some() {
-            return "recording failed";
+        if live.is_complete() || live.failure().is_some() {
+            return Ending::Quit;
         }
         std::thread::sleep(Duration::from_millis(20));
         let now = Instant::now();
@@ -607,15 +636,23 @@ impl<L: LiveRun> Screen for LiveScreen<L> {
 /// Arguments of `empathic simulate cohort`.
 #[derive(Debug, Args)]
 pub struct CohortArgs {
+    /// What the persons watch: Robotaxi episodes, or robot sorting trajectories.
+    #[arg(long, value_enum, default_value_t = CohortTask::Robotaxi)]
+    task: CohortTask,
     /// How many simulated persons (persons 0..N of the population).
     #[arg(long, value_name = "N")]
     subjects: usize,
-    /// Reference episodes by number [default: 2,37,41,31,30,46, the paper's].
+    /// With `--task sorting`: a folder of trajectory files (`*.csv`, with its
+    /// `table.json`) [default: the eight built-in trajectories, as in sessions/sorting/].
+    #[arg(long, value_name = "DIR")]
+    trajectories: Option<PathBuf>,
+    /// Study episodes by number [default: 2,37,41,31,30,46, the paper's], regenerated
+    /// from the authors' seed (`robotaxi run --agent mixed --study`).
     #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "played")]
     episodes: Vec<u32>,
-    /// Where the reference recordings `episode_<n>.record` are.
-    #[arg(long, value_name = "DIR", default_value = "../shared/reference/recordings")]
-    recordings: PathBuf,
+    /// Read the episodes from `episode_<n>.record` files in this folder instead.
+    #[arg(long, value_name = "DIR", conflicts_with = "played")]
+    recordings: Option<PathBuf>,
     /// Instead of reference episodes: E fresh episodes of the study agent, episode e
     /// played from seed `--agent-seed + e`.
     #[arg(long, value_name = "E")]
@@ -626,9 +663,10 @@ pub struct CohortArgs {
     /// Steps of each played episode.
     #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps, requires = "played")]
     steps: u32,
-    /// Episodes each person watches: person i watches list entries i, i+1, ... (cyclic).
-    #[arg(long, value_name = "K", default_value_t = EPISODES_PER_PERSON)]
-    per_person: usize,
+    /// Episodes (or trajectories) each person watches: person i watches list entries
+    /// i, i+1, ... (cyclic) [default: 3 episodes, or 7 trajectories, as in the study].
+    #[arg(long, value_name = "K")]
+    per_person: Option<usize>,
     /// Seed of the population the persons are drawn from.
     #[arg(long, value_name = "S")]
     seed: u64,
@@ -643,31 +681,22 @@ pub struct CohortArgs {
     out: PathBuf,
 }
 
+/// What a simulated cohort watches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum CohortTask {
+    Robotaxi,
+    Sorting,
+}
+
 /// Generates a simulated cohort as ordinary sessions.
 pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.subjects > 0, "--subjects must be at least 1");
-    anyhow::ensure!(args.per_person > 0, "--per-person must be at least 1");
-    let episodes = match args.played {
-        Some(0) => bail!("--played must be at least 1"),
-        Some(count) => EpisodeChoice::Played { count, seed: args.agent_seed, steps: args.steps },
-        None => {
-            let numbers = if args.episodes.is_empty() {
-                PAPER_EPISODES.to_vec()
-            } else {
-                args.episodes.clone()
-            };
-            EpisodeChoice::Reference { numbers, recordings: args.recordings.clone() }
-        }
+    anyhow::ensure!(args.per_person != Some(0), "--per-person must be at least 1");
+    let population = Population::new(args.seed, args.difficulty);
+    let written = match args.task {
+        CohortTask::Robotaxi => robotaxi_cohort(args, population)?,
+        CohortTask::Sorting => robot_cohort(args, population)?,
     };
-    let spec = CohortSpec {
-        subjects: args.subjects,
-        episodes,
-        per_person: args.per_person,
-        population: Population::new(args.seed, args.difficulty),
-        steps_per_second: args.steps_per_second,
-    };
-    let written = generate(&spec, &args.out)
-        .with_context(|| format!("generating the cohort into {}", args.out.display()))?;
     println!(
         "wrote {} SIMULATED sessions of {} persons (population seed {}, {}) into {}",
         written.len(),
@@ -677,4 +706,88 @@ pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
         args.out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+fn robotaxi_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
+    anyhow::ensure!(args.trajectories.is_none(), "--trajectories needs --task sorting");
+    let episodes = match args.played {
+        Some(0) => bail!("--played must be at least 1"),
+        Some(count) => EpisodeChoice::Played { count, seed: args.agent_seed, steps: args.steps },
+        None => {
+            let numbers = if args.episodes.is_empty() {
+                PAPER_EPISODES.to_vec()
+            } else {
+                args.episodes.clone()
+            };
+            if let Some(recordings) = &args.recordings {
+                EpisodeChoice::Recorded { numbers, recordings: recordings.clone() }
+            } else {
+                if let Some(n) = numbers.iter().find(|&&n| n as usize >= STUDY_EPISODES) {
+                    bail!(
+                        "episode {n} is not one of the study's {STUDY_EPISODES} (0 to {})",
+                        STUDY_EPISODES - 1
+                    );
+                }
+                EpisodeChoice::Study { numbers }
+            }
+        }
+    };
+    let spec = CohortSpec {
+        subjects: args.subjects,
+        episodes,
+        per_person: args.per_person.unwrap_or(EPISODES_PER_PERSON),
+        population,
+        steps_per_second: args.steps_per_second,
+    };
+    generate(&spec, &args.out)
+        .with_context(|| format!("generating the cohort into {}", args.out.display()))
+}
+
+fn robot_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
+    anyhow::ensure!(
+        args.played.is_none() && args.episodes.is_empty(),
+        "--task sorting shows trajectories (--trajectories DIR), not Robotaxi episodes"
+    );
+    let (trajectories, table) = match &args.trajectories {
+        Some(dir) => trajectory_folder(dir)?,
+        None => {
+            let builtin = crate::sorting::builtin::builtin()?;
+            let named = builtin.into_iter().map(|t| {
+                let file = format!("built-in {}.csv", t.id);
+                (t, file)
+            });
+            (named.collect(), Table::standard())
+        }
+    };
+    let spec = RobotCohortSpec {
+        subjects: args.subjects,
+        trajectories,
+        table,
+        per_person: args.per_person.unwrap_or(TRAJECTORIES_PER_PERSON),
+        population,
+        tail_s: DEFAULT_TAIL.as_secs_f64(),
+    };
+    generate_robot(&spec, &args.out)
+        .with_context(|| format!("generating the robot cohort into {}", args.out.display()))
+}
+
+/// Every trajectory file (`*.csv`) of `dir`, in name order, checked against the folder's
+/// `table.json`.
+fn trajectory_folder(dir: &Path) -> Result<(Vec<(Trajectory, String)>, Table)> {
+    let entries = std::fs::read_dir(dir).with_context(|| format!("listing {}", dir.display()))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .map(|entry| entry.path())
+        .filter(|path| path.extension().is_some_and(|ext| ext == "csv"))
+        .collect();
+    files.sort();
+    anyhow::ensure!(!files.is_empty(), "{} holds no trajectory files (*.csv)", dir.display());
+    let mut table = None;
+    let mut trajectories = Vec::new();
+    for file in files {
+        let (trajectory, checked) = super::sorting::load_checked(&file, None)?;
+        table = Some(checked);
+        trajectories.push((trajectory, file.display().to_string()));
+    }
+    Ok((trajectories, table.context("no table")?))
 }

@@ -9,8 +9,8 @@ use clap::{Args, Subcommand};
 use crossterm::event::KeyEvent;
 use ratatui::Frame;
 
-use super::ThemeArgs;
 use super::session::WallClocked;
+use super::{ThemeArgs, say, warn};
 use crate::app::action::Action;
 use crate::app::keymap;
 use crate::app::live::{DEFAULT_TAIL, LiveRun, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
@@ -19,6 +19,7 @@ use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpis
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
 use crate::session::plan::{Feed, ShownEpisode};
+use crate::study::ledger::{dollars, signed_dollars};
 use crate::study::progress::Progress;
 use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
 use crate::terminal::{self, Screen};
@@ -106,14 +107,16 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     };
     let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
     let mut screen = StudyScreen { state, theme: theme.load()? };
-    let outcome = terminal::run(&mut screen).context("running the terminal view");
-    // Leaving early (q, a signal, a dropped connection) keeps what was recorded.
+    let ended = terminal::run(&mut screen);
+    // Leaving early (q, a signal, a dropped connection) keeps what was recorded and
+    // saves the progress, so the same command resumes.
     if !matches!(screen.state.stage(), Stage::Summary | Stage::Aborted) {
-        screen.state.abort();
+        let reason = ended.as_ref().map_or("the terminal view failed", |e| e.reason());
+        screen.state.abort(reason);
     }
-    outcome?;
+    let ending = ended.context("running the terminal view")?;
     print_summary(&screen.state, args);
-    Ok(ExitCode::SUCCESS)
+    Ok(ending.exit_code())
 }
 
 fn reaction_plan(reactions: &StudyReactions) -> ReactionPlan {
@@ -131,29 +134,34 @@ fn print_summary(state: &StudyState, args: &RunArgs) {
     let progress = state.progress();
     let ledger = progress.ledger(state.protocol().payout);
     for (entry, done) in ledger.entries.iter().zip(&progress.episodes) {
-        println!(
-            "session {} ({}): {:+} points, ${:+.2} -> ${:.2}  [{}]",
-            entry.episode, entry.vehicle, entry.points, entry.net, entry.balance, done.session
-        );
+        say(&format!(
+            "session {} ({}): {:+} points, {} -> {}  [{}]",
+            entry.episode,
+            entry.vehicle,
+            entry.points,
+            signed_dollars(entry.net),
+            dollars(entry.balance),
+            done.session
+        ));
     }
     for (index, session) in progress.trajectories.iter().enumerate() {
-        println!("robot trajectory {}: [{session}]", index + 1);
+        say(&format!("robot trajectory {}: [{session}]", index + 1));
     }
     let robots = state.protocol().trajectories.len();
     let left = state.protocol().episodes.len().saturating_sub(progress.next_episode())
         + robots.saturating_sub(progress.trajectories.len());
-    println!(
-        "participant {}: balance ${:.2}; {} of {} episodes and {} of {robots} robot trajectories done{}; sessions in {}",
+    say(&format!(
+        "participant {}: balance {}; {} of {} episodes and {} of {robots} robot trajectories done{}; sessions in {}",
         progress.participant,
-        ledger.balance(),
+        dollars(ledger.balance()),
         progress.episodes.len(),
         state.protocol().episodes.len(),
         progress.trajectories.len(),
         if left > 0 { " (run again to resume)" } else { "" },
         args.sessions.display()
-    );
+    ));
     if let Some(problem) = state.problem() {
-        eprintln!("warning: {problem}");
+        warn(&format!("warning: {problem}"));
     }
 }
 
@@ -270,8 +278,8 @@ impl<L: StudyEpisode + LiveRun + 'static> StudyEpisode for WallClocked<L> {
         LiveRun::is_complete(&self.live)
     }
 
-    fn finish(self: Box<Self>) -> Result<Recorded, EpisodeError> {
-        Box::new(self.live).finish()
+    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
+        Box::new(self.live).finish(stopped)
     }
 }
 

@@ -195,6 +195,8 @@ pub enum EpisodeOrigin {
     Agent { agent: StudyAgent, seed: u64, steps: u32 },
     /// A legacy `.record` file was played back.
     Recorded { file: String },
+    /// Episode `episode` of the study's run, regenerated from the authors' seed.
+    StudyRun { episode: u32 },
     /// A person drove it with the arrow keys on the field of this seed (practice).
     Driven { seed: u64, steps: u32 },
     /// A robot trajectory file was played back (a copy is in the session).
@@ -393,6 +395,15 @@ pub struct ShownSample {
     pub t_s: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unix_ms: Option<u64>,
+}
+
+impl ShownSample {
+    /// Every sample of `trajectory` shown at its own time, the session clock starting
+    /// with the first sample (generated and imported sessions).
+    pub fn steady(trajectory: &Trajectory) -> Vec<Self> {
+        let samples = trajectory.samples.iter().enumerate();
+        samples.map(|(sample, s)| Self { sample, t_s: s.time_s, unix_ms: None }).collect()
+    }
 }
 
 /// What a line of the reaction stream was.
