@@ -32,8 +32,8 @@ use crate::session::simulated::{
     CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, PAPER_EPISODES, RobotCohortSpec,
     TRAJECTORIES_PER_PERSON, generate, generate_robot,
 };
-use crate::sorting::{Table, Trajectory};
 use crate::session::{Session, export};
+use crate::sorting::{Table, Trajectory};
 use crate::study::protocol::StudyAgent;
 use crate::terminal::{self, Ending, Screen, Signals};
 use crate::ui::live::LiveView;

@@ -186,8 +186,7 @@ pub fn evaluate(scorer: &Scorer, sessions: &[Session]) -> Result<RobotEvaluation
     let trajectories = cross_subject(&subjects, &returns);
     let test = rank_test(&trajectories)?;
     let taus: Vec<f64> = subjects.iter().filter_map(|s| s.tau).collect();
-    let mean_subject_tau =
-        (!taus.is_empty()).then(|| taus.iter().sum::<f64>() / taus.len() as f64);
+    let mean_subject_tau = (!taus.is_empty()).then(|| taus.iter().sum::<f64>() / taus.len() as f64);
     Ok(RobotEvaluation {
         trajectories,
         tau: test.tau,
@@ -262,7 +261,12 @@ fn cross_subject(
                 .iter()
                 .filter_map(|s| s.trajectories.iter().find(|t| t.0 == *name).map(|t| t.2))
                 .collect();
-            TrajectoryScore { name: name.clone(), total, score: mean(&scores), subjects: scores.len() }
+            TrajectoryScore {
+                name: name.clone(),
+                total,
+                score: mean(&scores),
+                subjects: scores.len(),
+            }
         })
         .collect();
     trajectories.sort_by(|a, b| b.score.total_cmp(&a.score).then_with(|| a.name.cmp(&b.name)));
@@ -360,6 +364,9 @@ mod tests {
     fn one_name_with_two_returns_is_an_error() {
         let sessions = [scored("a", "can", 2, 0.8), scored("b", "can", 0, 0.4)];
         let error = trajectory_returns(&sessions).unwrap_err();
-        assert_eq!(error.to_string(), "trajectory can has return 2 in one session and 0 in another");
+        assert_eq!(
+            error.to_string(),
+            "trajectory can has return 2 in one session and 0 in another"
+        );
     }
 }

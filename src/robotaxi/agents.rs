@@ -117,7 +117,7 @@ impl Agent for PseudoOptimalAgent {
     }
 }
 
-/// The user study's agent, exactly as it ran (`../shared/spec/ROBOTAXI.md`, Agents):
+/// The user study's agent, exactly as it ran (spec ROBOTAXI.md, Agents):
 /// three pseudo-optimal planners that live for the whole run; a policy picked uniformly
 /// at each episode's start; before every step a switch, with probability 0.1, to one of
 /// the two other policies (and always while the active planner has never acted); only

@@ -230,7 +230,7 @@ impl Env {
 
     /// Starts an episode as the authors' environment did: it reseeds the shared stream
     /// with `randint(12345, 99999)` drawn from it, puts the bus at (4, 3) heading north,
-    /// and spawns the objects (`../shared/spec/ROBOTAXI.md`, "Regenerating the study's
+    /// and spawns the objects (spec ROBOTAXI.md, "Regenerating the study's
     /// 50 episodes").
     pub fn as_the_authors(config: EpisodeConfig, random: SharedPyRandom) -> Self {
         random.with(|r| {

@@ -260,7 +260,7 @@ mod tests {
     }
 
     // The order a CPython 3.6 set gives, from the authors' Py36Set (checked there against
-    // CPython 3.6.15): in ../shared/reference/study_agent.py's namespace,
+    // CPython 3.6.15): in the reference study_agent.py's namespace,
     //   s = Py36Set(Point(x, y) for y in range(8) for x in range(8)
     //               if 1 <= x <= 6 and 1 <= y <= 6 and (x, y) != (4, 3))
     //   s.remove(Point(4, 4)); s.remove(Point(1, 1)); s.add(Point(4, 4)); print(list(s))

@@ -227,8 +227,11 @@ pub fn generate_robot(spec: &RobotCohortSpec, out: &Path) -> Result<Vec<PathBuf>
             let (trajectory, _) = &spec.trajectories[e];
             let samples = ShownSample::steady(trajectory);
             let shown = Shown::Trajectory { samples: &samples, trajectory, table: &spec.table };
-            let parts =
-                SessionParts { shown, openface: Some(csv.as_bytes()), annotations: Some(annotations) };
+            let parts = SessionParts {
+                shown,
+                openface: Some(csv.as_bytes()),
+                annotations: Some(annotations),
+            };
             write_session(out, base, meta.clone(), parts)
         })
         .collect()

@@ -164,8 +164,7 @@ fn a_trajectory_import_refuses_step_times_and_names_a_bad_line() {
         out.to_str().unwrap(),
     ];
     let output = empathic(
-        &[&base[..], &["--trajectory", file.to_str().unwrap(), "--steps-per-second", "2"]]
-            .concat(),
+        &[&base[..], &["--trajectory", file.to_str().unwrap(), "--steps-per-second", "2"]].concat(),
     );
     assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
     let broken = dir.path().join("broken.csv");
@@ -242,8 +241,7 @@ fn eval_robot_ranks_the_eight_trajectories_with_the_bundled_model() {
     let markdown = std::fs::read_to_string(report.join("robot.md")).unwrap();
     assert!(markdown.contains("SIMULATED") && markdown.contains("tau = "), "{markdown}");
     let written: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("robot.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(report.join("robot.json")).unwrap()).unwrap();
     assert_eq!(written, json);
 }
 

@@ -70,10 +70,8 @@ impl Models {
                 Checkpoint::open(file).with_context(|| format!("loading {}", file.display()))
             })
             .collect::<Result<Vec<_>>>()?;
-        let strides: Vec<usize> = checkpoints
-            .iter()
-            .map(|c| c.meta.feature_stride.unwrap_or(REFERENCE_STRIDE))
-            .collect();
+        let strides: Vec<usize> =
+            checkpoints.iter().map(|c| c.meta.feature_stride.unwrap_or(REFERENCE_STRIDE)).collect();
         if strides.iter().any(|&s| s != strides[0]) {
             bail!("{}: its models were trained at different strides {strides:?}", path.display());
         }
