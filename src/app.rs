@@ -12,7 +12,9 @@
 //! - [`replay`]: a Robotaxi replay.
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
+//! - [`train`]: a mapping trained in the background, its progress as messages.
 //! - [`view`]: the views ([`view::ViewId`]) and what the shell needs of each ([`view::View`]).
+//! - [`work`]: background work as values: effects asked for, messages reported.
 
 pub mod action;
 pub mod capture;
@@ -28,5 +30,7 @@ pub mod observe;
 pub mod replay;
 pub mod shell;
 pub mod study;
+pub mod train;
 pub mod trajectory;
 pub mod view;
+pub mod work;

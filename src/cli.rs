@@ -161,7 +161,7 @@ pub fn main() -> ExitCode {
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Predict(args)) => mapping::run(args),
-        Some(Command::Train(args)) => mapping::train(args),
+        Some(Command::Train(args)) => mapping::train(args, &cli.theme),
         Some(Command::Eval(args)) => eval::run(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Live(args)) => live::run(&args, &cli.theme),

@@ -29,6 +29,7 @@ use ratatui::Frame;
 pub use self::ending::{Ending, Signals};
 use self::input::{TerminalInput, Wait};
 use crate::app::action::Action;
+use crate::app::work::Message;
 
 /// What the event loop needs of a view.
 pub trait Screen {
@@ -39,6 +40,10 @@ pub trait Screen {
     fn should_quit(&self) -> bool;
     /// Whether time matters now (playback running): ticks come faster then.
     fn animating(&self) -> bool;
+    /// Takes in what background work reported.
+    fn receive(&mut self, _message: Message) {}
+    /// Performs the work the last updates asked for; the work reports on `events`.
+    fn perform(&mut self, _events: &Sender<Event>) {}
 }
 
 /// Everything the loop wakes for.
@@ -50,6 +55,8 @@ pub enum Event {
     /// The terminal went away (hung up, end of input) or reading it failed; the loop
     /// ends with [`Ending::Hangup`].
     InputFailed,
+    /// Background work (a training) reported.
+    Message(Message),
 }
 
 /// How often the loop wakes while animating, and while idle.
@@ -71,8 +78,9 @@ pub fn run(screen: &mut dyn Screen) -> io::Result<Ending> {
     let mut terminal = ratatui::try_init()?;
     let (sender, events) = mpsc::channel();
     let stop = Arc::new(AtomicBool::new(false));
+    let work = sender.clone();
     let reader = Worker::spawn("terminal input", read_input(input, sender, Arc::clone(&stop)))?;
-    let ending = event_loop(&mut terminal, screen, &events, &signals);
+    let ending = event_loop(&mut terminal, screen, (&work, &events), &signals);
     stop.store(true, Ordering::Relaxed);
     reader.finish_within(STOP_WAIT);
     if let Ok(restoring) = Worker::spawn("terminal restore", move || restore(terminal)) {
@@ -130,11 +138,12 @@ fn read_events() -> Vec<Event> {
 fn event_loop(
     terminal: &mut ratatui::DefaultTerminal,
     screen: &mut dyn Screen,
-    events: &Receiver<Event>,
+    (work, events): (&Sender<Event>, &Receiver<Event>),
     signals: &Signals,
 ) -> Ending {
     let mut last_tick = Instant::now();
     loop {
+        screen.perform(work);
         if let Some(ending) = signals.received() {
             return ending;
         }
@@ -151,6 +160,7 @@ fn event_loop(
                     screen.update(action);
                 }
             }
+            Ok(Event::Message(message)) => screen.receive(message),
             Ok(Event::Resize) | Err(RecvTimeoutError::Timeout) => {}
             Ok(Event::InputFailed) | Err(RecvTimeoutError::Disconnected) => {
                 return Ending::Hangup;

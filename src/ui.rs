@@ -8,6 +8,7 @@
 //! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
 //! - [`series`]: reusable panels: a time series and labelled bars.
 //! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
+//! - [`train`]: the Train view (loss curves, the run, trials, progress).
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
 //! the "terminal too small" notice, and rendering any widget to text for tests and
@@ -21,6 +22,7 @@ pub mod series;
 pub mod shell;
 pub mod study;
 pub mod theme;
+pub mod train;
 pub mod trajectory;
 
 use ratatui::buffer::Buffer;

@@ -32,6 +32,12 @@ pub enum Action {
     SelectNext,
     /// Stop the study (the experimenter's key; asks first).
     Abort,
+    /// Start the view's background work (training, an evaluation).
+    Start,
+    /// Start a random search instead of training the paper's set.
+    StartSearch,
+    /// Stop the view's background work at its next checkpoint.
+    Cancel,
     /// Time passed (measured by the event loop, so updates stay deterministic).
     Tick(Duration),
 }

@@ -84,6 +84,15 @@ pub const TRAJECTORY: &[Binding] = &playback("+0.5 s", "-0.5 s", "start", "end")
 /// The Observe view's keys: a session on its own clock, stepped by seconds.
 pub const OBSERVE: &[Binding] = &playback("+1 s", "-1 s", "start", "end");
 
+/// The Train view's keys.
+pub const TRAIN: &[Binding] = &[
+    bind(&[KeyCode::Enter], Action::Start, "train", true),
+    bind(&[KeyCode::Char('r')], Action::StartSearch, "random search", true),
+    bind(&[KeyCode::Char('c')], Action::Cancel, "cancel", true),
+    bind(&[KeyCode::Down, KeyCode::Char('j')], Action::SelectNext, "next model", false),
+    bind(&[KeyCode::Up, KeyCode::Char('k')], Action::SelectPrevious, "previous model", false),
+];
+
 /// The keys of a driven (practice) episode.
 pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE];
 

@@ -11,8 +11,10 @@ use super::drive::DriveState;
 use super::keymap::{self, Binding, HELP_SHOWN};
 use super::observe::ObserveState;
 use super::replay::ReplayState;
+use super::train::TrainState;
 use super::trajectory::TrajectoryPlayback;
 use super::view::{Outcome, View, ViewId};
+use super::work::{Effect, Message};
 
 /// The state of every view.
 #[derive(Debug)]
@@ -21,6 +23,7 @@ pub struct Views {
     pub replay: ReplayState,
     pub sorting: TrajectoryPlayback,
     pub practice: DriveState,
+    pub train: TrainState,
 }
 
 /// The whole application's state.
@@ -51,6 +54,7 @@ impl App {
             ViewId::Replay => &views.replay,
             ViewId::Sorting => &views.sorting,
             ViewId::Practice => &views.practice,
+            ViewId::Train => &views.train,
         }
     }
 
@@ -61,6 +65,7 @@ impl App {
             ViewId::Replay => &mut views.replay,
             ViewId::Sorting => &mut views.sorting,
             ViewId::Practice => &mut views.practice,
+            ViewId::Train => &mut views.train,
         }
     }
 
@@ -102,6 +107,18 @@ impl App {
             Action::PreviousView => self.active = self.active.previous(),
             _ => {}
         }
+    }
+
+    /// Takes in what background work reported (whichever view is on screen).
+    pub fn receive(&mut self, message: Message) {
+        match message {
+            Message::Train(message) => self.views.train.receive(message),
+        }
+    }
+
+    /// The work the views asked for since the last call, for the runtime to perform.
+    pub fn take_effects(&mut self) -> Vec<Effect> {
+        ViewId::ALL.into_iter().flat_map(|id| self.view_mut(id).take_effects()).collect()
     }
 
     pub fn help_shown(&self) -> bool {
@@ -151,7 +168,8 @@ mod tests {
         let session = Session::open(&dir).unwrap();
         let observe =
             ObserveState::new(&session, None, trajectory, Table::standard(), Stride::DEFAULT);
-        App::new(Views { observe, replay, sorting, practice })
+        let train = TrainState::new(crate::cli::app::bundled_training(), 2);
+        App::new(Views { observe, replay, sorting, practice, train })
     }
 
     fn press(app: &mut App, code: KeyCode) {

@@ -2,6 +2,7 @@
 
 use super::action::Action;
 use super::keymap::Binding;
+use super::work::Effect;
 
 /// The application's views, in the order of their keys (`1` is the first).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -14,10 +15,13 @@ pub enum ViewId {
     Sorting,
     /// The person drives Robotaxi with the arrow keys.
     Practice,
+    /// A reaction mapping trained in the background, its curves as they come.
+    Train,
 }
 
 impl ViewId {
-    pub const ALL: [Self; 4] = [Self::Observe, Self::Replay, Self::Sorting, Self::Practice];
+    pub const ALL: [Self; 5] =
+        [Self::Observe, Self::Replay, Self::Sorting, Self::Practice, Self::Train];
 
     /// The name in the tab bar and the help.
     pub fn title(self) -> &'static str {
@@ -26,6 +30,7 @@ impl ViewId {
             Self::Replay => "Replay",
             Self::Sorting => "Robot sorting",
             Self::Practice => "Practice",
+            Self::Train => "Train",
         }
     }
 
@@ -50,6 +55,7 @@ impl ViewId {
             Self::Replay => "replay",
             Self::Sorting => "sorting",
             Self::Practice => "practice",
+            Self::Train => "train",
         }
     }
 }
@@ -71,6 +77,10 @@ pub trait View {
     fn update(&mut self, action: Action) -> Outcome;
     /// Whether something moves on its own now (the loop then wakes more often).
     fn animating(&self) -> bool;
+    /// The work the last updates asked for, for the runtime to perform.
+    fn take_effects(&mut self) -> Vec<Effect> {
+        Vec::new()
+    }
 }
 
 #[cfg(test)]

@@ -1,5 +1,9 @@
 //! The application in the terminal: every view's starting state, one screen for all.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Sender;
+
 use anyhow::{Context, Result};
 use crossterm::event::KeyEvent;
 use ratatui::Frame;
@@ -9,17 +13,21 @@ use crate::app::drive::DriveState;
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::replay::ReplayState;
 use crate::app::shell::{App, Views};
+use crate::app::train::{self, OutFolder, TrainPlan, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::ViewId;
+use crate::app::work::{Effect, Message};
 use crate::inference::UpdateRule;
 use crate::mapping::checkpoint::Checkpoint;
+use crate::mapping::config::Target;
+use crate::mapping::run::RunSettings;
 use crate::reactions::features::Stride;
 use crate::robotaxi::episode::{self, STUDY_STEPS_PER_SECOND};
 use crate::robotaxi::{Env, EpisodeConfig, MixedAgent};
 use crate::session::Session;
 use crate::sorting::builtin::builtin;
 use crate::sorting::table::Table;
-use crate::terminal::{self, Ending, Screen};
+use crate::terminal::{self, Ending, Event, Screen};
 use crate::ui::shell::AppView;
 use crate::ui::theme::Theme;
 
@@ -28,6 +36,9 @@ const START_SEED: u64 = 0;
 /// The bundled session Observe opens on, and the checkpoint trained on the bundled
 /// cohort (README, "The bundled mapping"), both inside the repository.
 const BUNDLED_SESSION: &str = "sessions/sim-00-mixed-seed2020";
+const BUNDLED_SESSIONS: &str = "sessions";
+/// Where the Train view writes its runs (`runs/train-1`, ...), beside where it is run.
+const VIEW_RUNS: &str = "runs";
 const BUNDLED_CHECKPOINT: &str = "models/bundled-cohort/final_0.safetensors";
 
 fn in_repository(relative: &str) -> std::path::PathBuf {
@@ -89,7 +100,23 @@ pub fn start() -> Result<App> {
         Env::new(EpisodeConfig::STUDY, env_rng),
         STUDY_STEPS_PER_SECOND,
     );
-    Ok(App::new(Views { observe, replay, sorting, practice }))
+    let train = TrainState::new(bundled_training(), train::VIEW_SEARCH_TRIALS);
+    Ok(App::new(Views { observe, replay, sorting, practice, train }))
+}
+
+/// What the Train view trains by default: the bundled sessions, the paper's set, a few
+/// epochs and one final model, into the first free `runs/train-N`.
+pub fn bundled_training() -> TrainPlan {
+    TrainPlan {
+        sessions: vec![in_repository(BUNDLED_SESSIONS)],
+        stride: Stride::DEFAULT,
+        settings: RunSettings {
+            repetitions: 1,
+            max_epochs: train::VIEW_EPOCHS,
+            ..RunSettings::paper(Target::Reward, 0)
+        },
+        out: OutFolder::FirstFreeIn(std::path::PathBuf::from(VIEW_RUNS)),
+    }
 }
 
 /// Runs the application on `view` until the person leaves or the terminal goes away;
@@ -97,14 +124,48 @@ pub fn start() -> Result<App> {
 pub fn open(mut app: App, view: ViewId, theme: Theme) -> Result<(App, Ending)> {
     super::require_terminal(None)?;
     app.update(Action::ShowView(view));
-    let mut screen = AppScreen { app, theme };
+    let mut screen = AppScreen { app, theme, training: None };
     let ending = terminal::run(&mut screen).context("running the terminal application")?;
+    // A training still going stops at its next epoch; what it finished stays saved.
+    if let Some(cancel) = &screen.training {
+        cancel.store(true, Ordering::Relaxed);
+    }
     Ok((screen.app, ending))
 }
 
 struct AppScreen {
     app: App,
     theme: Theme,
+    /// The cancel flag of the training running in the background.
+    training: Option<Arc<AtomicBool>>,
+}
+
+impl AppScreen {
+    fn perform_effect(&mut self, effect: Effect, events: &Sender<Event>) {
+        match effect {
+            Effect::Train(plan) => {
+                let cancel = Arc::new(AtomicBool::new(false));
+                self.training = Some(Arc::clone(&cancel));
+                let events = events.clone();
+                let spawned =
+                    std::thread::Builder::new().name("training".to_owned()).spawn(move || {
+                        let send = |message| {
+                            let _ = events.send(Event::Message(Message::Train(message)));
+                        };
+                        train::run_training(&plan, &send, &cancel);
+                    });
+                if let Err(error) = spawned {
+                    let failed = train::TrainMessage::Failed(format!("starting a thread: {error}"));
+                    self.app.receive(Message::Train(failed));
+                }
+            }
+            Effect::CancelTraining => {
+                if let Some(cancel) = &self.training {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            }
+        }
+    }
 }
 
 impl Screen for AppScreen {
@@ -126,5 +187,15 @@ impl Screen for AppScreen {
 
     fn animating(&self) -> bool {
         self.app.animating()
+    }
+
+    fn receive(&mut self, message: Message) {
+        self.app.receive(message);
+    }
+
+    fn perform(&mut self, events: &Sender<Event>) {
+        for effect in self.app.take_effects() {
+            self.perform_effect(effect, events);
+        }
     }
 }

@@ -20,7 +20,7 @@ use crate::ui::shell::AppView;
 /// Arguments of `empathic render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// The view: observe, replay, sorting or practice.
+    /// The view: observe, replay, sorting, practice or train (as it opens, before a run).
     #[arg(long, value_name = "VIEW", value_parser = parse_view)]
     view: ViewId,
     /// A session folder to show (observe and replay: a Robotaxi session; sorting: a
@@ -96,6 +96,10 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
             app.views.sorting = TrajectoryPlayback::new(name, shown.trajectory, shown.table);
         }
         (ViewId::Practice, _) => bail!("--session: the practice view drives a new episode"),
+        (ViewId::Train, _) => bail!(
+            "--session: the Train view trains on sessions folders (empathic train --view \
+             --sessions DIR --out RUN)"
+        ),
         (view, task) => {
             bail!("--session {}: a {task:?} session has no {} view", dir.display(), view.slug())
         }

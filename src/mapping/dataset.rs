@@ -5,6 +5,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::config::{Target, Window};
+
+/// Episodes each participant needs: one holdout, one for validation or the test half,
+/// one for training (Appx. F.1).
+pub const EPISODES_PER_PARTICIPANT: usize = 3;
 use crate::reactions::annotations::{Annotations, window_channels};
 use crate::reactions::features::PooledFrame;
 use crate::reactions::observer::Difficulty;
@@ -318,6 +322,39 @@ impl Cohort {
     /// The (subject, episode) keys, in cohort order.
     pub fn keys(&self) -> Vec<EpisodeKey> {
         self.episodes.iter().map(|episode| episode.key.clone()).collect()
+    }
+
+    /// Leaves out participants with fewer usable episodes than the protocol needs
+    /// ([`EPISODES_PER_PARTICIPANT`]) and says why for each; an error when none is left.
+    pub fn keep_complete_participants(&mut self) -> Result<Vec<String>, super::MappingError> {
+        let mut counts = std::collections::BTreeMap::<String, usize>::new();
+        for episode in &self.episodes {
+            *counts.entry(episode.key.subject.clone()).or_default() += 1;
+        }
+        let short: Vec<(&String, &usize)> =
+            counts.iter().filter(|(_, n)| **n < EPISODES_PER_PARTICIPANT).collect();
+        let notes = short
+            .iter()
+            .map(|(participant, sessions)| {
+                format!(
+                    "left out: participant {participant} has {sessions} usable session(s); the \
+                     protocol needs {EPISODES_PER_PARTICIPANT} per participant (one holdout, one \
+                     for validation or the test half, one for training)"
+                )
+            })
+            .collect();
+        if short.len() == counts.len() {
+            let found: Vec<String> = counts.iter().map(|(p, n)| format!("{p}: {n}")).collect();
+            return Err(super::MappingError::Protocol(format!(
+                "no participant has the {EPISODES_PER_PARTICIPANT} usable sessions the protocol \
+                 needs (one holdout, one for validation or the test half, one for training); \
+                 usable sessions per participant: {}",
+                if found.is_empty() { "none".to_owned() } else { found.join(", ") }
+            )));
+        }
+        let short: Vec<String> = short.into_iter().map(|(p, _)| p.clone()).collect();
+        self.retain_subjects(|subject| !short.iter().any(|s| s == subject));
+        Ok(notes)
     }
 
     /// Keeps only the subjects for which `keep` holds, provenance included.

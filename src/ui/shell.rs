@@ -9,6 +9,7 @@ use ratatui::widgets::{Paragraph, Widget};
 use super::episode::{self, EpisodeView};
 use super::observe::{self, ObserveView};
 use super::theme::Theme;
+use super::train::{self, TrainView};
 use super::trajectory::{self, TrajectoryView};
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::shell::App;
@@ -23,6 +24,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
         ViewId::Observe => observe::MIN_SIZE,
         ViewId::Replay | ViewId::Practice => episode::MIN_SIZE,
         ViewId::Sorting => trajectory::MIN_SIZE,
+        ViewId::Train => train::MIN_SIZE,
     };
     (width, height + CHROME_ROWS)
 }
@@ -86,6 +88,7 @@ impl AppView<'_> {
             ViewId::Replay => EpisodeView::replay(&views.replay, theme).render(area, buf),
             ViewId::Practice => EpisodeView::drive(&views.practice, theme).render(area, buf),
             ViewId::Sorting => TrajectoryView::playback(&views.sorting, theme).render(area, buf),
+            ViewId::Train => TrainView { state: &views.train, theme }.render(area, buf),
         }
     }
 }

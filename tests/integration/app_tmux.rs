@@ -84,8 +84,13 @@ fn switch_every_view_help_resize_storm_and_quit() {
     assert!(started.status.success(), "{}", String::from_utf8_lossy(&started.stderr));
     tmux.run(&["set-option", "-t", "app", "remain-on-exit", "on"]);
     tmux.wait_for("Posterior");
-    let views =
-        [("2", "Episode"), ("3", "From above"), ("4", "practice, seed 0"), ("1", "Posterior")];
+    let views = [
+        ("2", "Episode"),
+        ("3", "From above"),
+        ("4", "practice, seed 0"),
+        ("5", "Enter trains"),
+        ("1", "Posterior"),
+    ];
     for (key, shown) in views {
         tmux.keys(&[key]);
         tmux.wait_for(shown);

@@ -38,3 +38,4 @@ mod sorting_sessions;
 mod sorting_task;
 mod study_view;
 mod terminal_hangup;
+mod train_view;

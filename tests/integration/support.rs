@@ -122,7 +122,8 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     let (env_rng, _) = episode::seeded_rngs(0, 0);
     let env = Env::new(EpisodeConfig::STUDY, env_rng);
     let practice = DriveState::new("practice, seed 0", env, 1.2);
-    let mut app = App::new(Views { observe, replay, sorting, practice });
+    let train = empathic::app::train::TrainState::new(training_plan(), 4);
+    let mut app = App::new(Views { observe, replay, sorting, practice, train });
     app.update(Action::ShowView(view));
     app
 }
@@ -142,4 +143,13 @@ pub fn draw_app(
         })
         .unwrap();
     terminal
+}
+
+/// The Train view's default plan with paths that draw the same on every machine.
+pub fn training_plan() -> empathic::app::train::TrainPlan {
+    use empathic::app::train::OutFolder;
+    let mut plan = empathic::cli::app::bundled_training();
+    plan.sessions = vec![std::path::PathBuf::from("sessions")];
+    plan.out = OutFolder::FirstFreeIn(std::path::PathBuf::from("runs"));
+    plan
 }

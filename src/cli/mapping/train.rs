@@ -1,7 +1,7 @@
 //! `empathic train`: a reaction mapping trained on sessions, headless, into one output
 //! folder (see [`crate::mapping::run`] for its layout).
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::io::{IsTerminal as _, Write as _};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,6 +14,8 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use crate::app::train::{OutFolder, TrainPlan, TrainState};
+use crate::app::view::ViewId;
 use crate::mapping::MappingError;
 use crate::mapping::config::{Ablation, Target};
 use crate::mapping::dataset::Cohort;
@@ -25,9 +27,6 @@ use crate::robotaxi::statistics::{
 };
 use crate::session::SessionSet;
 
-/// Episodes each participant needs: one holdout, one for validation or the test half,
-/// one for training (Appx. F.1).
-const EPISODES_PER_PARTICIPANT: usize = 3;
 /// Exit status of a run stopped by a signal (as a shell reports SIGINT).
 const CANCELLED: u8 = 130;
 
@@ -51,8 +50,12 @@ pub struct OutputArgs {
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Progress as JSON lines on standard output (one event per line, the summary last).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "view")]
     pub json: bool,
+    /// Train in the application's Train view (loss curves as they come, `c` cancels);
+    /// the reward target only.
+    #[arg(long)]
+    pub view: bool,
 }
 
 /// What the mapping learns from.
@@ -164,11 +167,14 @@ impl From<TargetArg> for Target {
 /// Trains under the protocol: opens the sessions, builds the cohort (reporting what is
 /// left out and why), then searches and trains the final models into `--out`,
 /// continuing an interrupted run of the same settings.
-pub fn train(args: TrainArgs) -> anyhow::Result<ExitCode> {
+pub fn train(args: TrainArgs, theme: &crate::cli::ThemeArgs) -> anyhow::Result<ExitCode> {
     let TrainArgs { data, protocol, output } = args;
     let target = Target::from(data.target);
     let settings = run_settings(&protocol, target)?;
     let stride = Stride::new(data.stride)?;
+    if output.view {
+        return train_in_view(&data, settings, stride, output.out, theme);
+    }
     let rollouts =
         RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
     let mut cohort = load_cohort(&data, stride, target, &rollouts)?;
@@ -224,6 +230,34 @@ pub fn train(args: TrainArgs) -> anyhow::Result<ExitCode> {
             Err(error).with_context(|| format!("training into {}", out.display()))
         }
     }
+}
+
+/// Opens the application on the Train view, training the run at once.
+fn train_in_view(
+    data: &DataArgs,
+    settings: RunSettings,
+    stride: Stride,
+    out: PathBuf,
+    theme: &crate::cli::ThemeArgs,
+) -> anyhow::Result<ExitCode> {
+    if settings.target != Target::Reward {
+        bail!("--view trains the reward target only; leave out --view for task statistics");
+    }
+    if data.include_aborted {
+        bail!("--view trains whole sessions only; leave out --view for --include-aborted");
+    }
+    let plan =
+        TrainPlan { sessions: data.sessions.clone(), stride, settings, out: OutFolder::Given(out) };
+    let mut app = crate::cli::app::start()?;
+    let search_trials =
+        plan.settings.search_trials.unwrap_or(crate::app::train::VIEW_SEARCH_TRIALS);
+    app.views.train = TrainState::new(plan.clone(), search_trials);
+    app.views.train.begin(plan);
+    let (app, ending) = crate::cli::app::open(app, ViewId::Train, theme.load()?)?;
+    if let Some(dir) = app.views.train.finished_run() {
+        note(&format!("saved in {}", dir.display()));
+    }
+    Ok(ending.exit_code())
 }
 
 fn run_settings(protocol: &ProtocolArgs, target: Target) -> anyhow::Result<RunSettings> {
@@ -294,33 +328,11 @@ fn load_cohort(
     Ok(cohort)
 }
 
-/// Leaves out participants with too few usable sessions for the protocol, naming them;
-/// an error when none is left.
+/// Leaves out participants with too few usable sessions for the protocol, naming them.
 fn keep_complete_participants(cohort: &mut Cohort) -> anyhow::Result<()> {
-    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
-    for episode in &cohort.episodes {
-        *counts.entry(episode.key.subject.clone()).or_default() += 1;
+    for line in cohort.keep_complete_participants()? {
+        note(&line);
     }
-    let short: Vec<(&String, &usize)> =
-        counts.iter().filter(|(_, n)| **n < EPISODES_PER_PARTICIPANT).collect();
-    for (participant, sessions) in &short {
-        note(&format!(
-            "left out: participant {participant} has {sessions} usable session(s); the \
-             protocol needs {EPISODES_PER_PARTICIPANT} per participant (one holdout, one for \
-             validation or the test half, one for training)"
-        ));
-    }
-    if short.len() == counts.len() {
-        let found: Vec<String> = counts.iter().map(|(p, n)| format!("{p}: {n}")).collect();
-        bail!(
-            "no participant has the {EPISODES_PER_PARTICIPANT} usable sessions the protocol \
-             needs (one holdout, one for validation or the test half, one for training); \
-             usable sessions per participant: {}",
-            if found.is_empty() { "none".to_owned() } else { found.join(", ") }
-        );
-    }
-    let short: Vec<String> = short.into_iter().map(|(p, _)| p.clone()).collect();
-    cohort.retain_subjects(|subject| !short.iter().any(|s| s == subject));
     Ok(())
 }
 

@@ -1,0 +1,503 @@
+//! The Train view's state: a mapping trained (or searched for) in the background, its
+//! progress taken in as [`TrainMessage`]s, and [`run_training`], the work itself, which
+//! writes a normal run folder (`mapping::run`) and reports every epoch.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use super::action::Action;
+use super::keymap::{Binding, TRAIN};
+use super::view::{Outcome, View};
+use super::work::Effect;
+use crate::mapping::MappingError;
+use crate::mapping::config::HyperParams;
+use crate::mapping::run::{
+    Prepared, RunSettings, RunSpec, RunSummary, execute, paper_hyper_params, prepare,
+};
+use crate::mapping::search::TrialResult;
+use crate::mapping::train::{EpochLosses, JobId, Monitor, TrainEvent};
+use crate::reactions::features::Stride;
+use crate::session::SessionSet;
+
+/// Epochs of a training started from the view by default: a few, so it ends in seconds.
+pub const VIEW_EPOCHS: usize = 5;
+/// Trials of a random search started from the view.
+pub const VIEW_SEARCH_TRIALS: usize = 4;
+
+/// Where a run is written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OutFolder {
+    /// This folder (continued when it holds the same run, as `empathic train` does).
+    Given(PathBuf),
+    /// The first of `DIR/train-1`, `DIR/train-2`, ... that does not exist yet.
+    FirstFreeIn(PathBuf),
+}
+
+/// What a training run trains on and how.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainPlan {
+    /// Session folders or sessions folders.
+    pub sessions: Vec<PathBuf>,
+    pub stride: Stride,
+    pub settings: RunSettings,
+    pub out: OutFolder,
+}
+
+impl TrainPlan {
+    /// The same plan as a random search over `trials` sets first.
+    pub fn with_search(&self, trials: usize) -> Self {
+        let mut plan = self.clone();
+        plan.settings.search_trials = Some(trials);
+        plan.settings.ablation = None;
+        plan
+    }
+}
+
+/// What the background training reports.
+#[derive(Debug, Clone)]
+pub enum TrainMessage {
+    /// The cohort is built and the run folder prepared.
+    Started(Box<RunStart>),
+    /// An epoch, a model or a trial finished.
+    Progress(TrainEvent),
+    Finished(Box<RunSummary>),
+    /// Stopped by the cancel key; what finished is saved in the folder.
+    Cancelled,
+    Failed(String),
+}
+
+/// A run as it starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunStart {
+    pub out: PathBuf,
+    /// What the data is (simulated reactions say so).
+    pub data: String,
+    pub simulated: bool,
+    pub sessions: usize,
+    pub participants: usize,
+    pub settings: RunSettings,
+    /// The set the final models train with; `None` while a search chooses it.
+    pub hyper_params: Option<HyperParams>,
+    /// Models the run trains: a model per trial and participant fold, then the finals.
+    pub models: usize,
+    /// Lines about sessions and participants left out.
+    pub notes: Vec<String>,
+}
+
+/// One model's losses so far.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelCurves {
+    pub job: JobId,
+    pub max_epochs: usize,
+    pub curves: Vec<EpochLosses>,
+    /// The kept epoch once the model is done.
+    pub kept: Option<EpochLosses>,
+}
+
+impl ModelCurves {
+    /// "final 0", "trial 3 · fold sim-01".
+    pub fn name(&self) -> String {
+        job_name(&self.job)
+    }
+
+    /// The epoch whose weights are kept: announced when done, else the lowest test loss
+    /// so far (the training loop's rule).
+    pub fn best_epoch(&self) -> Option<usize> {
+        self.kept.map(|kept| kept.epoch).or_else(|| {
+            self.curves
+                .iter()
+                .filter_map(|losses| Some((losses.epoch, losses.test?)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(epoch, _)| epoch)
+        })
+    }
+
+    /// Epochs trained, all of them once done (an early stop leaves none to wait for).
+    fn epochs_done(&self) -> usize {
+        if self.kept.is_some() {
+            self.max_epochs
+        } else {
+            self.curves.last().map_or(0, |losses| losses.epoch)
+        }
+    }
+}
+
+/// How a model of a run is named.
+pub fn job_name(job: &JobId) -> String {
+    match (&job.trial, &job.fold, &job.repetition) {
+        (Some(trial), Some(fold), _) => format!("trial {trial} · fold {fold}"),
+        (Some(trial), None, _) => format!("trial {trial}"),
+        (None, _, Some(repetition)) => format!("final {repetition}"),
+        (None, Some(fold), None) => format!("fold {fold}"),
+        (None, None, None) => "model".to_owned(),
+    }
+}
+
+/// Where the training stands.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Phase {
+    /// Nothing started yet.
+    Ready,
+    /// Asked for; the cohort is being built.
+    Starting,
+    Running {
+        cancelling: bool,
+    },
+    Finished,
+    Cancelled,
+    Failed(String),
+}
+
+/// The Train view's state.
+#[derive(Debug, Clone)]
+pub struct TrainState {
+    plan: TrainPlan,
+    search_trials: usize,
+    phase: Phase,
+    start: Option<RunStart>,
+    models: Vec<ModelCurves>,
+    /// The model on screen (the one that last reported, unless chosen with the keys).
+    shown: usize,
+    chosen: bool,
+    trials: Vec<TrialResult>,
+    summary: Option<RunSummary>,
+    effects: Vec<Effect>,
+}
+
+impl TrainState {
+    /// Ready to train `plan` (Enter), or search `search_trials` sets first (`r`).
+    pub fn new(plan: TrainPlan, search_trials: usize) -> Self {
+        Self {
+            plan,
+            search_trials,
+            phase: Phase::Ready,
+            start: None,
+            models: Vec::new(),
+            shown: 0,
+            chosen: false,
+            trials: Vec::new(),
+            summary: None,
+            effects: Vec::new(),
+        }
+    }
+
+    pub fn plan(&self) -> &TrainPlan {
+        &self.plan
+    }
+
+    pub fn search_trials(&self) -> usize {
+        self.search_trials
+    }
+
+    pub fn phase(&self) -> &Phase {
+        &self.phase
+    }
+
+    pub fn start(&self) -> Option<&RunStart> {
+        self.start.as_ref()
+    }
+
+    pub fn models(&self) -> &[ModelCurves] {
+        &self.models
+    }
+
+    /// The model whose curves are on screen.
+    pub fn shown(&self) -> Option<&ModelCurves> {
+        self.models.get(self.shown)
+    }
+
+    /// Finished trials in the order they finished.
+    pub fn trials(&self) -> &[TrialResult] {
+        &self.trials
+    }
+
+    pub fn summary(&self) -> Option<&RunSummary> {
+        self.summary.as_ref()
+    }
+
+    /// The run folder of a finished run (to evaluate).
+    pub fn finished_run(&self) -> Option<&Path> {
+        match self.phase {
+            Phase::Finished => self.start.as_ref().map(|start| start.out.as_path()),
+            _ => None,
+        }
+    }
+
+    /// Epochs trained and epochs the run trains (`None` until it has started).
+    pub fn progress(&self) -> Option<(usize, usize)> {
+        let start = self.start.as_ref()?;
+        let total = start.models * start.settings.max_epochs;
+        let done = self.models.iter().map(ModelCurves::epochs_done).sum::<usize>();
+        Some((done.min(total), total))
+    }
+
+    fn running(&self) -> bool {
+        matches!(self.phase, Phase::Starting | Phase::Running { .. })
+    }
+
+    /// Starts `plan`, forgetting the last run's curves.
+    pub fn begin(&mut self, plan: TrainPlan) {
+        *self = Self::new(self.plan.clone(), self.search_trials);
+        self.phase = Phase::Starting;
+        self.effects.push(Effect::Train(plan));
+    }
+
+    /// Takes in what the background training reported.
+    pub fn receive(&mut self, message: TrainMessage) {
+        match message {
+            TrainMessage::Started(start) => {
+                self.start = Some(*start);
+                if self.phase == Phase::Starting {
+                    self.phase = Phase::Running { cancelling: false };
+                }
+            }
+            TrainMessage::Progress(event) => self.progress_event(event),
+            TrainMessage::Finished(summary) => {
+                self.summary = Some(*summary);
+                self.phase = Phase::Finished;
+            }
+            TrainMessage::Cancelled => self.phase = Phase::Cancelled,
+            TrainMessage::Failed(error) => self.phase = Phase::Failed(error),
+        }
+    }
+
+    fn progress_event(&mut self, event: TrainEvent) {
+        match event {
+            TrainEvent::Epoch { job, max_epochs, losses } => {
+                let index = self.model_index(job, max_epochs);
+                self.models[index].curves.push(losses);
+                if !self.chosen {
+                    self.shown = index;
+                }
+            }
+            TrainEvent::ModelDone { job, best, .. } => {
+                let max_epochs = self.start.as_ref().map_or(0, |s| s.settings.max_epochs);
+                let index = self.model_index(job, max_epochs);
+                self.models[index].kept = Some(best);
+            }
+            TrainEvent::TrialDone(trial) => self.trials.push(trial),
+            TrainEvent::Resumed { .. } | TrainEvent::RepetitionsResumed { .. } => {}
+        }
+    }
+
+    fn model_index(&mut self, job: JobId, max_epochs: usize) -> usize {
+        if let Some(index) = self.models.iter().position(|m| m.job == job) {
+            return index;
+        }
+        self.models.push(ModelCurves { job, max_epochs, curves: Vec::new(), kept: None });
+        self.models.len() - 1
+    }
+
+    fn choose(&mut self, forward: bool) {
+        let count = self.models.len();
+        if count == 0 {
+            return;
+        }
+        self.chosen = true;
+        self.shown =
+            if forward { (self.shown + 1) % count } else { (self.shown + count - 1) % count };
+    }
+
+    fn can(&self, action: Action) -> bool {
+        match action {
+            Action::Start | Action::StartSearch => !self.running(),
+            Action::Cancel => matches!(self.phase, Phase::Running { cancelling: false }),
+            Action::SelectNext | Action::SelectPrevious => self.models.len() > 1,
+            _ => false,
+        }
+    }
+}
+
+impl View for TrainState {
+    fn keys(&self) -> Vec<Binding> {
+        TRAIN.iter().map(|&binding| binding.when(self.can(binding.action))).collect()
+    }
+
+    fn update(&mut self, action: Action) -> Outcome {
+        if !self.can(action) {
+            return Outcome::Ignored;
+        }
+        match action {
+            Action::Start => self.begin(self.plan.clone()),
+            Action::StartSearch => self.begin(self.plan.with_search(self.search_trials)),
+            Action::Cancel => {
+                self.phase = Phase::Running { cancelling: true };
+                self.effects.push(Effect::CancelTraining);
+            }
+            Action::SelectNext => self.choose(true),
+            Action::SelectPrevious => self.choose(false),
+            _ => return Outcome::Ignored,
+        }
+        Outcome::Used
+    }
+
+    fn animating(&self) -> bool {
+        false
+    }
+
+    fn take_effects(&mut self) -> Vec<Effect> {
+        std::mem::take(&mut self.effects)
+    }
+}
+
+/// Trains `plan` as `empathic train` does, reporting to `send`: the cohort from the
+/// sessions (participants short of sessions left out, each said), the run folder
+/// prepared (a finished one of the same run is reported as it is), every epoch, model
+/// and trial, then the summary; `cancel` stops it at the next epoch.
+pub fn run_training(plan: &TrainPlan, send: &(dyn Fn(TrainMessage) + Sync), cancel: &AtomicBool) {
+    let message = match train_plan(plan, send, cancel) {
+        Ok(summary) => TrainMessage::Finished(Box::new(summary)),
+        Err(MappingError::Cancelled) => TrainMessage::Cancelled,
+        Err(error) => TrainMessage::Failed(crate::report::one_line(&error)),
+    };
+    send(message);
+}
+
+fn train_plan(
+    plan: &TrainPlan,
+    send: &(dyn Fn(TrainMessage) + Sync),
+    cancel: &AtomicBool,
+) -> Result<RunSummary, MappingError> {
+    let set = SessionSet::open(&plan.sessions)
+        .map_err(|error| MappingError::Protocol(crate::report::one_line(&error)))?;
+    let (mut cohort, skipped) = set.mapping_cohort(plan.stride);
+    let mut notes: Vec<String> =
+        skipped.iter().map(|reason| format!("left out: {reason}")).collect();
+    if cohort.episodes.is_empty() {
+        return Err(MappingError::Protocol(format!(
+            "no session in {} is usable for training",
+            paths_text(&plan.sessions)
+        )));
+    }
+    notes.extend(cohort.keep_complete_participants()?);
+    let spec = RunSpec::new(&cohort, plan.settings.clone());
+    let out = match &plan.out {
+        OutFolder::Given(dir) => dir.clone(),
+        OutFolder::FirstFreeIn(dir) => first_free(dir),
+    };
+    let prepared = prepare(&out, &spec)?;
+    let subjects: std::collections::BTreeSet<&str> =
+        spec.episodes.iter().map(|key| key.subject.as_str()).collect();
+    let settings = &spec.settings;
+    let hyper_params =
+        if settings.search_trials.is_some() { None } else { Some(paper_hyper_params(settings)?) };
+    send(TrainMessage::Started(Box::new(RunStart {
+        out: out.clone(),
+        data: cohort.provenance.statement(),
+        simulated: cohort.provenance.simulated(),
+        sessions: spec.episodes.len(),
+        participants: subjects.len(),
+        settings: settings.clone(),
+        hyper_params,
+        models: settings.search_trials.unwrap_or(0) * subjects.len() + settings.repetitions,
+        notes,
+    })));
+    if let Prepared::Finished(summary) = prepared {
+        return Ok(*summary);
+    }
+    let sink = |event: TrainEvent| send(TrainMessage::Progress(event));
+    let monitor = Monitor::new(&sink, Some(cancel));
+    execute(&cohort, &spec, &out, &monitor)
+}
+
+/// `dir/train-N` for the first N from 1 that is not taken.
+fn first_free(dir: &Path) -> PathBuf {
+    (1..usize::MAX)
+        .map(|n| dir.join(format!("train-{n}")))
+        .find(|candidate| !candidate.exists())
+        .unwrap_or_else(|| dir.join("train"))
+}
+
+fn paths_text(paths: &[PathBuf]) -> String {
+    paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapping::config::Target;
+
+    fn plan() -> TrainPlan {
+        TrainPlan {
+            sessions: vec![PathBuf::from("sessions")],
+            stride: Stride::DEFAULT,
+            settings: RunSettings {
+                repetitions: 1,
+                max_epochs: 4,
+                ..RunSettings::paper(Target::Reward, 0)
+            },
+            out: OutFolder::FirstFreeIn(PathBuf::from("runs")),
+        }
+    }
+
+    fn epoch(job: &JobId, epoch: usize, test: f64) -> TrainMessage {
+        let losses = EpochLosses {
+            epoch,
+            train: (epoch > 0).then_some(1.0),
+            test: Some(test),
+            validation: None,
+        };
+        TrainMessage::Progress(TrainEvent::Epoch { job: job.clone(), max_epochs: 4, losses })
+    }
+
+    fn started(state: &mut TrainState) {
+        state.receive(TrainMessage::Started(Box::new(RunStart {
+            out: PathBuf::from("runs/train-1"),
+            data: "simulated".to_owned(),
+            simulated: true,
+            sessions: 9,
+            participants: 3,
+            settings: plan().settings,
+            hyper_params: Some(HyperParams::paper()),
+            models: 1,
+            notes: Vec::new(),
+        })));
+    }
+
+    #[test]
+    fn enter_asks_for_the_training_and_cancel_only_while_it_runs() {
+        let mut state = TrainState::new(plan(), 3);
+        assert_eq!(state.update(Action::Cancel), Outcome::Ignored);
+        assert_eq!(state.update(Action::Start), Outcome::Used);
+        assert_eq!(state.take_effects(), vec![Effect::Train(plan())]);
+        assert_eq!(state.update(Action::Start), Outcome::Ignored, "one run at a time");
+        started(&mut state);
+        assert_eq!(state.update(Action::Cancel), Outcome::Used);
+        assert_eq!(state.take_effects(), vec![Effect::CancelTraining]);
+        state.receive(TrainMessage::Cancelled);
+        assert_eq!(state.phase(), &Phase::Cancelled);
+        assert!(state.finished_run().is_none());
+    }
+
+    #[test]
+    fn a_search_asks_for_the_same_plan_with_trials() {
+        let mut state = TrainState::new(plan(), 3);
+        state.update(Action::StartSearch);
+        let effects = state.take_effects();
+        let [Effect::Train(asked)] = effects.as_slice() else { panic!("{effects:?}") };
+        assert_eq!(asked.settings.search_trials, Some(3));
+        assert_eq!(asked.sessions, plan().sessions);
+    }
+
+    #[test]
+    fn epochs_make_curves_and_progress_and_the_best_epoch_is_the_lowest_test_loss() {
+        let mut state = TrainState::new(plan(), 3);
+        state.update(Action::Start);
+        started(&mut state);
+        let job = JobId { repetition: Some(0), ..JobId::default() };
+        for (e, test) in [(0, 1.2), (1, 0.9), (2, 1.0)] {
+            state.receive(epoch(&job, e, test));
+        }
+        let shown = state.shown().unwrap();
+        assert_eq!((shown.curves.len(), shown.best_epoch()), (3, Some(1)));
+        assert_eq!(state.progress(), Some((2, 4)));
+        let best = shown.curves[1];
+        state.receive(TrainMessage::Progress(TrainEvent::ModelDone {
+            job,
+            best,
+            baseline: None,
+            test_baseline: None,
+        }));
+        assert_eq!(state.progress(), Some((4, 4)), "an early stop leaves nothing to wait for");
+    }
+}

@@ -1,0 +1,21 @@
+//! Background work as values: what views ask the runtime to do ([`Effect`]) and what
+//! the work reports back ([`Message`]), one message at a time on the application's
+//! event channel, so state changes only in `update`/`receive` and tests can feed any
+//! sequence of messages.
+
+use super::train::{TrainMessage, TrainPlan};
+
+/// Work a view asks for; the runtime performs it (threads, files), never the state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Effect {
+    /// Train (or search) in the background, reporting [`Message::Train`].
+    Train(TrainPlan),
+    /// Set the running training's cancel flag.
+    CancelTraining,
+}
+
+/// What background work reports.
+#[derive(Debug, Clone)]
+pub enum Message {
+    Train(TrainMessage),
+}

@@ -1,0 +1,311 @@
+//! The Train view: the loss curves of the model on screen (the kept epoch marked), the
+//! run and its hyper-parameters, the random search's trials as they finish, and a
+//! progress line.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
+
+use super::series::{Series, TimeSeries};
+use super::theme::Theme;
+use crate::app::train::{ModelCurves, OutFolder, Phase, TrainState};
+use crate::mapping::config::HyperParams;
+use crate::mapping::run::RunSettings;
+use crate::mapping::train::EpochLosses;
+
+/// The smallest area the view is drawn in.
+pub const MIN_SIZE: (u16, u16) = (60, 14);
+/// Width of the run panel beside the curves, from 120 columns on the wider one.
+const RUN_WIDTH: (u16, u16) = (34, 52);
+const WIDE_FROM: u16 = 120;
+/// Most rows the trials table takes.
+const TRIAL_ROWS: u16 = 12;
+
+/// Draws the Train view.
+///
+/// ```text
+/// ┌ Loss · final model 0 · kept epoch 3 ───────┐┌ Run ─────────────────┐
+/// │ train, test, validation per epoch          ││ state, data, settings │
+/// └────────────────────────────────────────────┘└──────────────────────┘
+/// ┌ Trials (random search) ──────────────────────────────────────────────┐  (a search)
+/// └─────────────────────────────────────────────────────────────────────┘
+///  ████████······ 12/25 epochs · 2 of 5 models · training
+/// ```
+pub struct TrainView<'a> {
+    pub state: &'a TrainState,
+    pub theme: &'a Theme,
+}
+
+impl Widget for TrainView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let searching = self.settings().search_trials.is_some();
+        let trial_rows = if searching {
+            (self.state.trials().len() as u16 + 3).clamp(4, TRIAL_ROWS).min(area.height / 3)
+        } else {
+            0
+        };
+        let [top, trials, progress] = Layout::vertical([
+            Constraint::Min(0),
+            Constraint::Length(trial_rows),
+            Constraint::Length(1),
+        ])
+        .areas(area);
+        let run_width = if area.width >= WIDE_FROM { RUN_WIDTH.1 } else { RUN_WIDTH.0 };
+        let [curves, run] =
+            Layout::horizontal([Constraint::Min(0), Constraint::Length(run_width)]).areas(top);
+        self.curves(curves, buf);
+        self.run(run, buf);
+        if searching {
+            self.trials(trials, buf);
+        }
+        self.progress(progress, buf);
+    }
+}
+
+impl TrainView<'_> {
+    /// The settings of the run on screen, or of the one Enter starts.
+    fn settings(&self) -> &RunSettings {
+        self.state.start().map_or(&self.state.plan().settings, |start| &start.settings)
+    }
+
+    fn curves(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let Some(model) = self.state.shown() else {
+            let text = match self.state.phase() {
+                Phase::Ready => "Enter trains a mapping; its losses are drawn here per epoch",
+                _ => "waiting for the first epoch",
+            };
+            let block = Block::bordered()
+                .border_style(theme.border)
+                .title(Span::styled(" Loss ", theme.title));
+            Paragraph::new(Span::styled(text, theme.dim))
+                .wrap(Wrap { trim: true })
+                .block(block)
+                .render(area, buf);
+            return;
+        };
+        let pick = |f: fn(&EpochLosses) -> Option<f64>| -> Vec<(f64, f64)> {
+            model.curves.iter().filter_map(|l| Some((l.epoch as f64, f(l)?))).collect()
+        };
+        let train = pick(|l| l.train);
+        let test = pick(|l| l.test);
+        let validation = pick(|l| l.validation);
+        let high =
+            train.iter().chain(&test).chain(&validation).map(|p| p.1).fold(0.1, f64::max) * 1.1;
+        let best = model.best_epoch();
+        let marker: Vec<(f64, f64)> =
+            best.map_or_else(Vec::new, |epoch| vec![(epoch as f64, 0.0), (epoch as f64, high)]);
+        let mut series = vec![
+            Series { name: "train", points: &train, style: theme.plot_a },
+            Series { name: "test", points: &test, style: theme.plot_b },
+        ];
+        if !validation.is_empty() {
+            series.push(Series { name: "validation", points: &validation, style: theme.plot_c });
+        }
+        let marker_name = best.map_or_else(String::new, |epoch| format!("kept {epoch}"));
+        if !marker.is_empty() {
+            series.push(Series { name: &marker_name, points: &marker, style: theme.posterior_map });
+        }
+        let title = curves_title(model);
+        TimeSeries {
+            title: &title,
+            series,
+            x_bounds: [0.0, model.max_epochs.max(1) as f64],
+            y_bounds: [0.0, high],
+            theme,
+        }
+        .render(area, buf);
+    }
+
+    fn run(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let state = self.state;
+        let mut lines = vec![self.phase_line()];
+        if let Some(start) = state.start() {
+            let mut data = vec![Span::styled("data ", theme.dim)];
+            if start.simulated {
+                data.push(Span::styled("SIMULATED ", theme.simulated));
+            }
+            data.push(Span::styled(start.data.clone(), theme.text));
+            lines.push(Line::from(data));
+            lines.push(pair(
+                "sessions",
+                &format!("{} of {} participants", start.sessions, start.participants),
+                theme.value,
+                theme,
+            ));
+            lines.push(pair("folder", &start.out.display().to_string(), theme.value, theme));
+        } else {
+            let plan = state.plan();
+            let sessions: Vec<String> =
+                plan.sessions.iter().map(|p| p.display().to_string()).collect();
+            lines.push(pair("sessions", &sessions.join(", "), theme.value, theme));
+            let out = match &plan.out {
+                OutFolder::Given(dir) => dir.display().to_string(),
+                OutFolder::FirstFreeIn(dir) => {
+                    format!("{}/train-N (first free)", dir.display())
+                }
+            };
+            lines.push(pair("folder", &out, theme.value, theme));
+        }
+        lines.push(pair("protocol", &protocol_text(self.settings()), theme.value, theme));
+        let hyper_params = state.start().and_then(|start| start.hyper_params.as_ref());
+        if let Some(hp) = hyper_params {
+            lines.extend(hyper_param_lines(hp).into_iter().map(|text| {
+                Line::from(vec![Span::styled("  ", theme.dim), Span::styled(text, theme.text)])
+            }));
+        } else if self.settings().search_trials.is_some() {
+            lines.push(Line::from(Span::styled("  the search chooses the final set", theme.dim)));
+        }
+        if let Some(summary) = state.summary() {
+            for model in &summary.final_models {
+                let baseline =
+                    model.holdout_baseline.map_or_else(String::new, |b| format!(" / {b:.4}"));
+                let holdout = model.holdout.map_or_else(|| "-".to_owned(), |h| format!("{h:.4}"));
+                lines.push(pair(
+                    &format!("final {}", model.repetition),
+                    &format!(
+                        "kept epoch {}, test {:.4}, holdout {holdout}{baseline}",
+                        model.best_epoch, model.test
+                    ),
+                    theme.positive,
+                    theme,
+                ));
+            }
+            for warning in &summary.warnings {
+                lines.push(Line::from(Span::styled(warning.clone(), theme.warning)));
+            }
+        }
+        for note in state.start().map_or(&[][..], |start| &start.notes[..]) {
+            lines.push(Line::from(Span::styled(note.clone(), theme.dim)));
+        }
+        let block =
+            Block::bordered().border_style(theme.border).title(Span::styled(" Run ", theme.title));
+        Paragraph::new(lines).wrap(Wrap { trim: true }).block(block).render(area, buf);
+    }
+
+    fn phase_line(&self) -> Line<'static> {
+        let theme = self.theme;
+        let (text, style) = match self.state.phase() {
+            Phase::Ready => ("ready: Enter trains, r searches first".to_owned(), theme.text),
+            Phase::Starting => ("reading the sessions".to_owned(), theme.text),
+            Phase::Running { cancelling: false } => ("training".to_owned(), theme.value),
+            Phase::Running { cancelling: true } => {
+                ("cancelling at the next epoch".to_owned(), theme.warning)
+            }
+            Phase::Finished => ("finished".to_owned(), theme.positive),
+            Phase::Cancelled => {
+                ("cancelled: finished models are kept; Enter continues".to_owned(), theme.warning)
+            }
+            Phase::Failed(error) => (format!("failed: {error}"), theme.warning),
+        };
+        Line::from(Span::styled(text, style))
+    }
+
+    fn trials(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let trials = self.state.trials();
+        let best = trials
+            .iter()
+            .min_by(|a, b| a.mean_validation.total_cmp(&b.mean_validation))
+            .map(|trial| trial.trial);
+        let mut lines = vec![Line::from(Span::styled(
+            format!(
+                "{:>5} {:>9}  {:<6} {:>7} {:>5} {:>7} {:>3} {:>3}  widths",
+                "trial", "mean val", "window", "lr", "batch", "dropout", "λ1", "λ2"
+            ),
+            theme.dim,
+        ))];
+        let visible = usize::from(area.height.saturating_sub(3));
+        for trial in trials.iter().rev().take(visible).rev() {
+            let raw = trial.hyper_params.raw();
+            let marked = Some(trial.trial) == best;
+            let widths: Vec<String> = raw.widths.iter().map(ToString::to_string).collect();
+            let text = format!(
+                "{:>5} {:>9.4}  k{:<2}l{:<2} {:>7.5} {:>5} {:>7.3} {:>3} {:>3}  {}",
+                trial.trial,
+                trial.mean_validation,
+                raw.window.before,
+                raw.window.after,
+                raw.learning_rate,
+                raw.batch_size,
+                raw.dropout,
+                raw.lambda1,
+                raw.lambda2,
+                widths.join(",")
+            );
+            let style = if marked { theme.posterior_map } else { theme.text };
+            let mut spans = vec![Span::styled(text, style)];
+            if marked {
+                spans.push(Span::styled(" ◀ best", theme.posterior_map));
+            }
+            lines.push(Line::from(spans));
+        }
+        let total = self.settings().search_trials.unwrap_or(0);
+        let title = format!(" Trials · {} of {total} done ", trials.len());
+        let block =
+            Block::bordered().border_style(theme.border).title(Span::styled(title, theme.title));
+        Paragraph::new(lines).block(block).render(area, buf);
+    }
+
+    fn progress(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let Some((done, total)) = self.state.progress() else {
+            return;
+        };
+        let width = usize::from(area.width / 4);
+        let filled = (done * width).checked_div(total).unwrap_or(0);
+        let models = self.state.models();
+        let finished = models.iter().filter(|m| m.kept.is_some()).count();
+        let planned = self.state.start().map_or(0, |start| start.models);
+        Paragraph::new(Line::from(vec![
+            Span::raw(" "),
+            Span::styled("█".repeat(filled), theme.plot_a),
+            Span::styled("·".repeat(width - filled), theme.dim),
+            Span::styled(
+                format!(" {done}/{total} epochs · {finished} of {planned} models done"),
+                theme.text,
+            ),
+        ]))
+        .render(area, buf);
+    }
+}
+
+fn curves_title(model: &ModelCurves) -> String {
+    let epoch = model.curves.last().map_or(0, |losses| losses.epoch);
+    let state = if model.kept.is_some() { " done" } else { "" };
+    format!("{} · {epoch}/{}{state}", model.name(), model.max_epochs)
+}
+
+fn protocol_text(settings: &RunSettings) -> String {
+    let search = settings
+        .search_trials
+        .map_or_else(|| "the paper's set".to_owned(), |n| format!("search {n} sets"));
+    let patience =
+        settings.patience.map_or_else(|| "no early stop".to_owned(), |p| format!("patience {p}"));
+    format!(
+        "{search}, {} epochs, {} final model(s), seed {}, {patience}",
+        settings.max_epochs, settings.repetitions, settings.seed
+    )
+}
+
+fn hyper_param_lines(hp: &HyperParams) -> Vec<String> {
+    let raw = hp.raw();
+    let widths: Vec<String> = raw.widths.iter().map(ToString::to_string).collect();
+    vec![
+        format!(
+            "window k {} l {} · lr {} · batch {}",
+            raw.window.before, raw.window.after, raw.learning_rate, raw.batch_size
+        ),
+        format!("dropout {:.4} · λ1 {} · λ2 {}", raw.dropout, raw.lambda1, raw.lambda2),
+        format!("widths {} · {}", widths.join(","), hp.ablation()),
+    ]
+}
+
+fn pair(name: &str, value: &str, style: ratatui::style::Style, theme: &Theme) -> Line<'static> {
+    Line::from(vec![
+        Span::styled(format!("{name} "), theme.dim),
+        Span::styled(value.to_owned(), style),
+    ])
+}
