@@ -18,7 +18,7 @@ use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::ViewId;
 use crate::app::work::{Effect, Message};
 use crate::inference::UpdateRule;
-use crate::mapping::checkpoint::Checkpoint;
+use crate::mapping::checkpoint::{BUNDLED_NAME, BUNDLED_PATH, Checkpoint};
 use crate::mapping::config::Target;
 use crate::mapping::run::RunSettings;
 use crate::reactions::features::Stride;
@@ -33,21 +33,14 @@ use crate::ui::theme::Theme;
 
 /// The seed of the episodes the application starts with.
 const START_SEED: u64 = 0;
-/// The bundled session Observe opens on, and the checkpoint trained on the bundled
-/// cohort (README, "The bundled mapping"), both inside the repository.
+/// The bundled session Observe opens on, inside the repository.
 const BUNDLED_SESSION: &str = "sessions/sim-00-mixed-seed2020";
 const BUNDLED_SESSIONS: &str = "sessions";
 /// Where the Train view writes its runs (`runs/train-1`, ...), beside where it is run.
 const VIEW_RUNS: &str = "runs";
-const BUNDLED_CHECKPOINT: &str = "models/bundled-cohort/final_0.safetensors";
 
 fn in_repository(relative: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
-}
-
-/// The checkpoint trained on the bundled cohort.
-pub fn bundled_checkpoint() -> std::path::PathBuf {
-    in_repository(BUNDLED_CHECKPOINT)
 }
 
 /// The first built-in robot trajectory on the standard table.
@@ -56,24 +49,20 @@ pub fn first_trajectory() -> Result<(crate::sorting::trajectory::Trajectory, Tab
     Ok((trajectory, Table::standard()))
 }
 
-/// A Robotaxi session observed with a checkpoint's reading of it, beside `robot`.
+/// A Robotaxi session observed with the bundled checkpoint's reading of it, beside `robot`.
 pub fn observe(
     session_dir: &std::path::Path,
-    checkpoint: &std::path::Path,
     robot: crate::sorting::trajectory::Trajectory,
     table: Table,
 ) -> Result<ObserveState> {
     let session = Session::open(session_dir)
         .with_context(|| format!("opening the session {}", session_dir.display()))?;
-    let loaded = Checkpoint::open(checkpoint)
-        .with_context(|| format!("loading the checkpoint {}", checkpoint.display()))?;
-    let stride = Stride::new(loaded.meta.feature_stride.unwrap_or(Stride::DEFAULT.rows()))?;
-    let net = loaded.net()?;
-    let name =
-        checkpoint.file_stem().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let mapping =
-        MappingTrace::of(name, &net, &session, stride, UpdateRule::BAYES).with_context(|| {
-            format!("reading {} with {}", session_dir.display(), checkpoint.display())
+    let checkpoint = Checkpoint::bundled()?;
+    let stride = Stride::new(checkpoint.meta.feature_stride.unwrap_or(Stride::DEFAULT.rows()))?;
+    let net = checkpoint.net()?;
+    let mapping = MappingTrace::of(BUNDLED_NAME, &net, &session, stride, UpdateRule::BAYES)
+        .with_context(|| {
+            format!("reading {} with the bundled checkpoint {BUNDLED_PATH}", session_dir.display())
         })?;
     Ok(ObserveState::new(&session, Some(mapping), robot, table, stride))
 }
@@ -87,12 +76,7 @@ pub fn start() -> Result<App> {
     let recording = episode::play(env, MixedAgent::new(agent_rng));
     let replay = ReplayState::new(format!("mixed agent, seed {START_SEED}"), recording);
     let (trajectory, table) = first_trajectory()?;
-    let observe = observe(
-        &in_repository(BUNDLED_SESSION),
-        &bundled_checkpoint(),
-        trajectory.clone(),
-        table.clone(),
-    )?;
+    let observe = observe(&in_repository(BUNDLED_SESSION), trajectory.clone(), table.clone())?;
     let sorting = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
     let (env_rng, _) = episode::seeded_rngs(START_SEED, 0);
     let practice = DriveState::new(

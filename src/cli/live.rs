@@ -17,6 +17,7 @@ use super::session::{RecordReactions, check_recording, end_reason, reaction_plan
 use crate::app::learning::{LearningFinished, LearningSession, LearningSetup};
 use crate::app::live::DEFAULT_TAIL;
 use crate::inference::{TRUE_RANKING, UpdateRule};
+use crate::mapping::checkpoint::BUNDLED_PATH;
 use crate::online::Learner;
 use crate::robotaxi::agents::REFERENCE_SAMPLE_SHARE;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
@@ -33,9 +34,10 @@ pub struct LiveArgs {
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// The reaction mapping: a native checkpoint (`.safetensors` with its `.json`
-    /// sidecar) or the reference's PyTorch `.pth` file.
+    /// sidecar) or the reference's PyTorch `.pth` file [default: the checkpoint bundled
+    /// with empathic, trained on the bundled simulated cohort].
     #[arg(long, value_name = "FILE")]
-    model: PathBuf,
+    model: Option<PathBuf>,
     /// Pool every S OpenFace rows [default: the checkpoint's, 1 for the reference's].
     #[arg(long, value_name = "S")]
     stride: Option<usize>,
@@ -78,10 +80,14 @@ pub struct LiveArgs {
 /// Runs one online-learning episode and says what was saved.
 pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     check_recording(args.tail, &args.reactions, args.headless)?;
-    let (checkpoint, stride) = open_checkpoint(&args.model, args.stride)?;
+    let (checkpoint, stride) = open_checkpoint(args.model.as_deref(), args.stride)?;
+    let model = args.model.as_ref().map_or_else(
+        || format!("{BUNDLED_PATH} (bundled with empathic)"),
+        |path| path.display().to_string(),
+    );
     let rule = UpdateRule::tempered(args.beta).context("--beta")?;
-    let learner = Learner::new(checkpoint.net()?, stride, rule)
-        .with_context(|| format!("using {}", args.model.display()))?;
+    let learner =
+        Learner::new(checkpoint.net()?, stride, rule).with_context(|| format!("using {model}"))?;
     // Watched before the session starts, so no signal is missed.
     let signals = Signals::watch().context("installing the signal handlers")?;
     let setup = LearningSetup {
@@ -95,7 +101,7 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         steps_per_second: args.pace,
         reactions: reaction_plan(&args.reactions),
         learner,
-        model: args.model.display().to_string(),
+        model,
         sample_share: args.sample_share,
         tail: Duration::from_secs_f64(args.tail),
     };

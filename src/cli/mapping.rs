@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::Args;
 
-use crate::mapping::checkpoint::Checkpoint;
+use crate::mapping::checkpoint::{BUNDLED_PATH, Checkpoint};
 use crate::mapping::predict::{output_columns, predict_outputs};
 use crate::reactions::features::{Stride, extract};
 
@@ -38,15 +38,36 @@ pub struct PredictArgs {
     pub face: u32,
 }
 
-/// Loads a checkpoint (native or the reference's `.pth`) and the stride its windows
-/// need: the one it records, which `asked` must match, or the reference's 1.
+/// Loads a checkpoint (native or the reference's `.pth`; `None`: the bundled one) and
+/// the stride its windows need: the one it records, which `asked` must match, or the
+/// reference's 1.
 pub(super) fn open_checkpoint(
-    path: &std::path::Path,
+    path: Option<&std::path::Path>,
     asked: Option<usize>,
 ) -> anyhow::Result<(Checkpoint, Stride)> {
     if let Some(asked) = asked {
         Stride::new(asked)?;
     }
+    let (checkpoint, name) = match path {
+        Some(path) => (load_checkpoint(path)?, path.display().to_string()),
+        None => (Checkpoint::bundled()?, format!("the bundled checkpoint {BUNDLED_PATH}")),
+    };
+    let stride = match (checkpoint.meta.feature_stride, asked) {
+        (Some(trained), Some(asked)) if trained != asked => bail!(
+            "--stride {asked} does not fit the checkpoint: setting `feature_stride` is {trained} in {name} \
+             (its windows span {trained}-row pooled frames)"
+        ),
+        (None, Some(asked)) if asked != REFERENCE_STRIDE => bail!(
+            "--stride {asked} does not fit {name}: the authors' checkpoint was trained on the live \
+             detector's pooled frames, one per row (stride {REFERENCE_STRIDE}); leave --stride out"
+        ),
+        (Some(trained), _) => trained,
+        (None, _) => REFERENCE_STRIDE,
+    };
+    Ok((checkpoint, Stride::new(stride)?))
+}
+
+fn load_checkpoint(path: &std::path::Path) -> anyhow::Result<Checkpoint> {
     if path.extension().is_some_and(|ext| ext == "json") {
         bail!(
             "{} is a checkpoint's sidecar (its settings); give the weights, {}, and the \
@@ -55,23 +76,7 @@ pub(super) fn open_checkpoint(
             path.with_extension("safetensors").display()
         );
     }
-    let checkpoint = Checkpoint::open(path)
-        .with_context(|| format!("loading the checkpoint {}", path.display()))?;
-    let stride = match (checkpoint.meta.feature_stride, asked) {
-        (Some(trained), Some(asked)) if trained != asked => bail!(
-            "--stride {asked} does not fit the checkpoint: setting `feature_stride` is {trained} in {} \
-             (its windows span {trained}-row pooled frames)",
-            path.display()
-        ),
-        (None, Some(asked)) if asked != REFERENCE_STRIDE => bail!(
-            "--stride {asked} does not fit {}: the authors' checkpoint was trained on the live \
-             detector's pooled frames, one per row (stride {REFERENCE_STRIDE}); leave --stride out",
-            path.display()
-        ),
-        (Some(trained), _) => trained,
-        (None, _) => REFERENCE_STRIDE,
-    };
-    Ok((checkpoint, Stride::new(stride)?))
+    Checkpoint::open(path).with_context(|| format!("loading the checkpoint {}", path.display()))
 }
 
 /// Prints `frame,p_minus5,p_minus1,p_plus6`, then one line per full window: the anchor's
@@ -79,7 +84,7 @@ pub(super) fn open_checkpoint(
 /// target: its class probabilities, or its value, under its own column names).
 pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     let PredictArgs { checkpoint: path, file, stride, face } = args;
-    let (checkpoint, stride) = open_checkpoint(&path, stride)?;
+    let (checkpoint, stride) = open_checkpoint(Some(&path), stride)?;
     let recording = super::read_openface(&file, face)?;
     let net = checkpoint.net()?;
     let frames = extract(&recording.frames, stride);

@@ -85,8 +85,7 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
     match (view, session.meta.task) {
         (ViewId::Observe, Task::Robotaxi) => {
             let (robot, table) = super::app::first_trajectory()?;
-            app.views.observe =
-                super::app::observe(dir, &super::app::bundled_checkpoint(), robot, table)?;
+            app.views.observe = super::app::observe(dir, robot, table)?;
         }
         (ViewId::Replay, Task::Robotaxi) => {
             app.views.replay = ReplayState::new(name, session.recording());

@@ -19,13 +19,16 @@ use super::train::TrainingRecord;
 /// Version of the sidecar's layout; bumped when a field changes meaning.
 pub const FORMAT_VERSION: u32 = 1;
 
-/// Where the bundled checkpoint lives in the repository: a `train` output folder.
-pub const BUNDLED_PATH: &str = "sessions/model";
-/// The command that made it (see `sessions/README.md`).
-pub const BUNDLED_COMMAND: &str = "empathic train --sessions sessions --epochs 100 --patience 0 \
-    --repetitions 1 --seed 1 --out sessions/model";
-const BUNDLED_WEIGHTS: &[u8] = include_bytes!("../../sessions/model/final_0.safetensors");
-const BUNDLED_SIDECAR: &str = include_str!("../../sessions/model/final_0.json");
+/// Where the bundled checkpoint lives in the repository: a `train` output folder holding
+/// one final model, trained on the bundled simulated cohort (`models/README.md`).
+pub const BUNDLED_PATH: &str = "models/bundled-cohort";
+/// How reports and views name the bundled checkpoint.
+pub const BUNDLED_NAME: &str = "bundled";
+/// The command that made it, run in the repository after removing the folder.
+pub const BUNDLED_COMMAND: &str = "empathic train --sessions sessions --epochs 100 \
+    --repetitions 1 --seed 1 --stride 5 --out models/bundled-cohort";
+const BUNDLED_WEIGHTS: &[u8] = include_bytes!("../../models/bundled-cohort/final_0.safetensors");
+const BUNDLED_SIDECAR: &str = include_str!("../../models/bundled-cohort/final_0.json");
 
 /// Everything a checkpoint records besides its tensors (the JSON sidecar).
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -14,8 +14,7 @@ fn bundled() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions")
 }
 
-/// Every file under `root` but the README, the sorting task's folder and the bundled
-/// checkpoint's (`model/`, trained from these sessions), by relative path.
+/// Every file under `root` but the README and the sorting task's folder, by relative path.
 fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     let mut out = BTreeMap::new();
     let mut folders = vec![root.to_owned()];
@@ -23,7 +22,7 @@ fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
         for entry in std::fs::read_dir(&folder).unwrap() {
             let path = entry.unwrap().path();
             if path.is_dir() {
-                if path != root.join("sorting") && path != root.join("model") {
+                if path != root.join("sorting") {
                     folders.push(path);
                 }
             } else if path.file_name().is_some_and(|n| n != "README.md") {
@@ -109,4 +108,27 @@ fn the_bundled_cohort_feeds_the_mapping() {
     }
     let total: usize = samples.episodes.iter().map(|e| e.samples.len() + e.dropped_events).sum();
     assert_eq!(total, 3 * 27, "every reward of the three episodes (27), for each person");
+}
+
+#[test]
+fn the_bundled_checkpoint_was_trained_on_these_sessions_as_they_are() {
+    use empathic::mapping::checkpoint::{BUNDLED_PATH, Checkpoint};
+    use empathic::mapping::run::RunSpec;
+
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join(BUNDLED_PATH);
+    let recorded: RunSpec =
+        serde_json::from_str(&std::fs::read_to_string(folder.join("run.json")).unwrap()).unwrap();
+    let (cohort, _) = SessionSet::open(&[bundled()]).unwrap().mapping_cohort(Stride::DEFAULT);
+    let current = RunSpec::new(&cohort, recorded.settings.clone());
+    assert_eq!(
+        serde_json::to_value(&current).unwrap(),
+        serde_json::to_value(&recorded).unwrap(),
+        "retrain {BUNDLED_PATH} with the command in models/README.md"
+    );
+    assert_eq!(recorded.settings.max_epochs, 100);
+    assert_eq!(recorded.settings.patience, None);
+    let readme = std::fs::read_to_string(folder.join("../README.md")).unwrap();
+    assert!(readme.contains(&format!("rm -r {BUNDLED_PATH}")), "{readme}");
+    let bundled = Checkpoint::bundled().unwrap();
+    assert_eq!(bundled.meta.data.as_ref(), Some(&recorded.data));
 }

@@ -78,11 +78,6 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
     out
 }
 
-/// The checkpoint trained on the bundled cohort (in the repository).
-pub fn bundled_checkpoint() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bundled-cohort/final_0.safetensors")
-}
-
 /// The application at fixed states: the bundled session `sim-00-mixed-seed2020` observed
 /// at 20 s with the bundled checkpoint beside `recycle-can`, the reference episode 2 at
 /// step 13, the bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0;
@@ -104,7 +99,7 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
 
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let session = Session::open(&root.join("sessions/sim-00-mixed-seed2020")).unwrap();
-    let net = Checkpoint::open(&bundled_checkpoint()).unwrap().net().unwrap();
+    let net = Checkpoint::bundled().unwrap().net().unwrap();
     let mapping =
         MappingTrace::of("final_0", &net, &session, Stride::DEFAULT, UpdateRule::BAYES).unwrap();
     let sorting_dir = root.join("sessions/sorting");
