@@ -10,6 +10,7 @@
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`replay`]: a Robotaxi replay.
+//! - [`session_replay`]: any recorded session replayed, with its event timeline.
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
 //! - [`train`]: a mapping trained in the background, its progress as messages.
@@ -28,6 +29,7 @@ pub mod live;
 pub mod live_trajectory;
 pub mod observe;
 pub mod replay;
+pub mod session_replay;
 pub mod shell;
 pub mod study;
 pub mod train;

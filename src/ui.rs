@@ -6,6 +6,8 @@
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
 //! - [`live`]: a live session: the episode and the status of source and recording.
 //! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
+//! - [`panels`]: a recorded session's reaction, mapping and belief panels.
+//! - [`replay`]: the Replay view (any session, with its event timeline).
 //! - [`series`]: reusable panels: a time series and labelled bars.
 //! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
 //! - [`train`]: the Train view (loss curves, the run, trials, progress).
@@ -17,6 +19,8 @@
 pub mod episode;
 pub mod live;
 pub mod observe;
+pub mod panels;
+pub mod replay;
 pub mod robotaxi;
 pub mod series;
 pub mod shell;

@@ -21,6 +21,9 @@ pub enum Action {
     Slower,
     First,
     Last,
+    /// Seek to the next or the previous event of a timeline.
+    NextEvent,
+    PreviousEvent,
     /// Drive the bus towards this direction at the next step.
     Steer(Heading),
     /// Go on / accept what is shown (Enter).

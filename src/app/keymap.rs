@@ -78,6 +78,12 @@ const fn playback(
 /// The replay view's keys (help, quit and the view keys are the application's).
 pub const REPLAY: &[Binding] = &playback("step", "back", "first step", "last step");
 
+/// Seeking a replay's timeline from event to event.
+pub const REPLAY_EVENTS: &[Binding] = &[
+    bind(&[KeyCode::Char('n')], Action::NextEvent, "next event", true),
+    bind(&[KeyCode::Char('N')], Action::PreviousEvent, "previous event", false),
+];
+
 /// The robot-trajectory playback's keys (steps of half a second).
 pub const TRAJECTORY: &[Binding] = &playback("+0.5 s", "-0.5 s", "start", "end");
 
@@ -229,7 +235,7 @@ mod tests {
     #[test]
     fn view_keys_leave_the_application_keys_alone() {
         let global = global();
-        for table in [OBSERVE, REPLAY, TRAJECTORY, DRIVE] {
+        for table in [OBSERVE, REPLAY, REPLAY_EVENTS, TRAJECTORY, DRIVE] {
             for key in table.iter().flat_map(|b| b.keys) {
                 assert!(!global.iter().any(|g| g.keys.contains(key)), "{key:?} is global");
             }
@@ -244,6 +250,7 @@ mod tests {
             HELP_SHOWN,
             OBSERVE,
             REPLAY,
+            REPLAY_EVENTS,
             TRAJECTORY,
             DRIVE,
             LIVE,

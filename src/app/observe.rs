@@ -115,55 +115,47 @@ pub struct Source {
     pub recording: bool,
 }
 
-/// A recorded session observed.
+/// The panels every view of a recorded session shows beside its playback: the
+/// reactions around the moment on screen, what the mapping read in the events so far
+/// and the belief it led to, and where the reactions come from.
 #[derive(Debug, Clone)]
-pub struct ObserveState {
-    replay: ReplayState,
-    step_times: Vec<f64>,
+pub struct ReactionPanels {
     trace: ReactionTrace,
     source: Source,
     mapping: Option<MappingTrace>,
-    robot_title: String,
-    robot: Trajectory,
-    table: Table,
-    cursor: Cursor,
+    /// Why there is no mapping, shown in its place.
+    unmapped: &'static str,
 }
 
-/// What the Observe view shows at the moment on screen.
+/// The panels at one moment.
 #[derive(Debug, Clone)]
-pub struct ObserveSnapshot<'a> {
-    pub title: &'a str,
-    pub session_s: f64,
+pub struct PanelsSnapshot<'a> {
     /// The reaction-clock span the plots show, ending now.
     pub span: Range<f64>,
-    pub field: &'a Field,
-    pub step: usize,
-    pub last: usize,
-    pub total: i64,
-    pub robot: TrajectorySnapshot<'a>,
     pub aus: Vec<(&'static str, Points)>,
     pub energy: [Points; 2],
     pub spectrum: Option<Spectrum>,
     pub confidence: Points,
     pub source: &'a Source,
     pub mapping: Option<&'a MappingTrace>,
+    /// Why `mapping` is `None`.
+    pub unmapped: &'static str,
     /// Events the belief has taken by now.
     pub taken: &'a [BeliefPoint],
-    pub playing: bool,
-    pub speed: f64,
 }
 
-impl ObserveState {
-    /// The session `session` (a Robotaxi one) with its mapping's reading, beside `robot`.
-    pub fn new(
+/// Why a panel has no mapping when no checkpoint was given.
+pub const NO_CHECKPOINT: &str = "no checkpoint loaded";
+
+impl ReactionPanels {
+    /// The reactions `session` recorded, with the mapping's reading of them if any;
+    /// `unmapped` says why there is none.
+    pub fn of(
         session: &Session,
         mapping: Option<MappingTrace>,
-        robot: Trajectory,
-        table: Table,
+        unmapped: &'static str,
         stride: Stride,
     ) -> Self {
-        let recording = session.recording();
-        let step_times = session.step_times();
         let frames = session.placed_frames();
         let fps = match (frames.first(), frames.last()) {
             (Some(first), Some(last)) if last.timestamp > first.timestamp => {
@@ -180,14 +172,96 @@ impl ObserveState {
             recording: false,
         };
         let trace = ReactionTrace::new(frames, session.pooled_frames(stride));
+        Self { trace, source, mapping, unmapped }
+    }
+
+    /// No reactions at all (a bare episode recording), `label` and `unmapped` saying so.
+    pub fn none(label: impl Into<String>, unmapped: &'static str) -> Self {
+        let source = Source {
+            label: label.into(),
+            simulated: false,
+            offset_s: None,
+            fps: 0.0,
+            dropped: 0,
+            recording: false,
+        };
+        Self { trace: ReactionTrace::default(), source, mapping: None, unmapped }
+    }
+
+    pub fn source(&self) -> &Source {
+        &self.source
+    }
+
+    /// The panels when session second `session_s` is on screen.
+    pub fn at(&self, session_s: f64) -> PanelsSnapshot<'_> {
+        let now = session_s - self.source.offset_s.unwrap_or_default();
+        let span = now - PLOT_SPAN_S..now;
+        let taken = self
+            .mapping
+            .as_ref()
+            .map_or(&[][..], |m| &m.points[..m.points.partition_point(|p| p.ready_s <= now)]);
+        PanelsSnapshot {
+            aus: PLOTTED_AUS
+                .iter()
+                .map(|&(name, au)| (name, self.trace.au_intensity(au, span.clone())))
+                .collect(),
+            energy: self.trace.head_energy(span.clone()),
+            spectrum: self.trace.spectrum_at(now),
+            confidence: self.trace.confidence(span.clone()),
+            span,
+            source: &self.source,
+            mapping: self.mapping.as_ref(),
+            unmapped: self.unmapped,
+            taken,
+        }
+    }
+}
+
+/// A recorded session observed.
+#[derive(Debug, Clone)]
+pub struct ObserveState {
+    replay: ReplayState,
+    step_times: Vec<f64>,
+    panels: ReactionPanels,
+    robot_title: String,
+    robot: Trajectory,
+    table: Table,
+    cursor: Cursor,
+}
+
+/// What the Observe view shows at the moment on screen.
+#[derive(Debug, Clone)]
+pub struct ObserveSnapshot<'a> {
+    pub title: &'a str,
+    pub session_s: f64,
+    pub field: &'a Field,
+    pub step: usize,
+    pub last: usize,
+    pub total: i64,
+    pub robot: TrajectorySnapshot<'a>,
+    pub panels: PanelsSnapshot<'a>,
+    pub playing: bool,
+    pub speed: f64,
+}
+
+impl ObserveState {
+    /// The session `session` (a Robotaxi one) with its mapping's reading, beside `robot`.
+    pub fn new(
+        session: &Session,
+        mapping: Option<MappingTrace>,
+        robot: Trajectory,
+        table: Table,
+        stride: Stride,
+    ) -> Self {
+        let recording = session.recording();
+        let step_times = session.step_times();
+        let panels = ReactionPanels::of(session, mapping, NO_CHECKPOINT, stride);
         let end_s = step_times.last().copied().unwrap_or_default();
         let last_tick = (end_s * TICKS_PER_S).ceil() as usize;
         Self {
             replay: ReplayState::new(session.meta.id.clone(), recording),
             step_times,
-            trace,
-            source,
-            mapping,
+            panels,
             robot_title: robot.id.clone(),
             robot,
             table,
@@ -213,19 +287,12 @@ impl ObserveState {
 
     /// Puts the episode on the step shown at the time on screen.
     fn follow(&mut self) {
-        let time = self.time_s();
-        let step = self.step_times.partition_point(|&t| t <= time).saturating_sub(1);
+        let step = shown_at(&self.step_times, self.time_s());
         self.replay.seek(step);
     }
 
     pub fn snapshot(&self) -> ObserveSnapshot<'_> {
         let session_s = self.time_s();
-        let now = session_s - self.source.offset_s.unwrap_or_default();
-        let span = now - PLOT_SPAN_S..now;
-        let taken = self
-            .mapping
-            .as_ref()
-            .map_or(&[][..], |m| &m.points[..m.points.partition_point(|p| p.ready_s <= now)]);
         let duration = self.robot.duration_s();
         let robot_s = if duration > 0.0 { session_s % duration } else { 0.0 };
         let shown = Shown { title: &self.robot_title, trajectory: &self.robot, table: &self.table };
@@ -238,26 +305,21 @@ impl ObserveState {
         ObserveSnapshot {
             title: self.replay.title(),
             session_s,
-            span: span.clone(),
             field: &self.replay.current().field,
             step,
             last,
             total: self.replay.return_so_far(),
             robot,
-            aus: PLOTTED_AUS
-                .iter()
-                .map(|&(name, au)| (name, self.trace.au_intensity(au, span.clone())))
-                .collect(),
-            energy: self.trace.head_energy(span.clone()),
-            spectrum: self.trace.spectrum_at(now),
-            confidence: self.trace.confidence(span),
-            source: &self.source,
-            mapping: self.mapping.as_ref(),
-            taken,
+            panels: self.panels.at(session_s),
             playing: self.cursor.is_playing(),
             speed: self.cursor.speed(),
         }
     }
+}
+
+/// The index of what was on screen at `time_s`, given when each index was shown.
+pub fn shown_at(times: &[f64], time_s: f64) -> usize {
+    times.partition_point(|&t| t <= time_s).saturating_sub(1)
 }
 
 impl View for ObserveState {
@@ -307,7 +369,7 @@ mod tests {
     fn the_plots_end_at_the_moment_on_screen() {
         let mut state = observe();
         state.seek_time(20.0);
-        let snapshot = state.snapshot();
+        let snapshot = state.snapshot().panels;
         assert!((snapshot.span.end - snapshot.span.start - PLOT_SPAN_S).abs() < 1e-9);
         let (_, points) = &snapshot.aus[0];
         assert!(!points.is_empty());

@@ -10,7 +10,7 @@ use super::action::Action;
 use super::drive::DriveState;
 use super::keymap::{self, Binding, HELP_SHOWN};
 use super::observe::ObserveState;
-use super::replay::ReplayState;
+use super::session_replay::SessionReplay;
 use super::train::TrainState;
 use super::trajectory::TrajectoryPlayback;
 use super::view::{Outcome, View, ViewId};
@@ -20,7 +20,7 @@ use super::work::{Effect, Message};
 #[derive(Debug)]
 pub struct Views {
     pub observe: ObserveState,
-    pub replay: ReplayState,
+    pub replay: SessionReplay,
     pub sorting: TrajectoryPlayback,
     pub practice: DriveState,
     pub train: TrainState,
@@ -158,8 +158,8 @@ mod tests {
 
     fn app() -> App {
         let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1));
-        let replay =
-            ReplayState::new("test", play(env, MixedAgent::new(ChaCha8Rng::seed_from_u64(2))));
+        let recording = play(env, MixedAgent::new(ChaCha8Rng::seed_from_u64(2)));
+        let replay = SessionReplay::recording("test", recording);
         let trajectory = builtin().unwrap().remove(0);
         let sorting = TrajectoryPlayback::new("test", trajectory.clone(), Table::standard());
         let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(3));

@@ -84,6 +84,24 @@ impl TrajectoryPlayback {
         self.cursor.seek((time_s.max(0.0) * SAMPLE_HZ).round() as usize);
     }
 
+    /// Shows sample `index` (clamped), pausing.
+    pub fn seek(&mut self, index: usize) {
+        self.cursor.seek(index);
+    }
+
+    /// The sample on screen.
+    pub fn index(&self) -> usize {
+        self.cursor.index()
+    }
+
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    pub fn table(&self) -> &Table {
+        &self.table
+    }
+
     pub fn duration_s(&self) -> f64 {
         self.trajectory.duration_s()
     }

@@ -11,7 +11,7 @@ use ratatui::Frame;
 use crate::app::action::Action;
 use crate::app::drive::DriveState;
 use crate::app::observe::{MappingTrace, ObserveState};
-use crate::app::replay::ReplayState;
+use crate::app::session_replay::SessionReplay;
 use crate::app::shell::{App, Views};
 use crate::app::train::{self, OutFolder, TrainPlan, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
@@ -23,8 +23,9 @@ use crate::mapping::config::Target;
 use crate::mapping::run::RunSettings;
 use crate::reactions::features::Stride;
 use crate::robotaxi::episode::{self, STUDY_STEPS_PER_SECOND};
-use crate::robotaxi::{Env, EpisodeConfig, MixedAgent};
+use crate::robotaxi::{Env, EpisodeConfig};
 use crate::session::Session;
+use crate::session::format::Task;
 use crate::sorting::builtin::builtin;
 use crate::sorting::table::Table;
 use crate::terminal::{self, Ending, Event, Screen};
@@ -49,34 +50,58 @@ pub fn first_trajectory() -> Result<(crate::sorting::trajectory::Trajectory, Tab
     Ok((trajectory, Table::standard()))
 }
 
+fn open_session(dir: &std::path::Path) -> Result<Session> {
+    Session::open(dir).with_context(|| format!("opening the session {}", dir.display()))
+}
+
+/// What the bundled checkpoint reads in a Robotaxi session's reactions, and the stride
+/// it pools them with.
+fn mapping_of(session: &Session) -> Result<(MappingTrace, Stride)> {
+    let checkpoint = Checkpoint::bundled()?;
+    let stride = Stride::new(checkpoint.meta.feature_stride.unwrap_or(Stride::DEFAULT.rows()))?;
+    let net = checkpoint.net()?;
+    let mapping = MappingTrace::of(BUNDLED_NAME, &net, session, stride, UpdateRule::BAYES)
+        .with_context(|| {
+            format!("reading {} with the bundled checkpoint {BUNDLED_PATH}", session.dir.display())
+        })?;
+    Ok((mapping, stride))
+}
+
 /// A Robotaxi session observed with the bundled checkpoint's reading of it, beside `robot`.
 pub fn observe(
     session_dir: &std::path::Path,
     robot: crate::sorting::trajectory::Trajectory,
     table: Table,
 ) -> Result<ObserveState> {
-    let session = Session::open(session_dir)
-        .with_context(|| format!("opening the session {}", session_dir.display()))?;
-    let checkpoint = Checkpoint::bundled()?;
-    let stride = Stride::new(checkpoint.meta.feature_stride.unwrap_or(Stride::DEFAULT.rows()))?;
-    let net = checkpoint.net()?;
-    let mapping = MappingTrace::of(BUNDLED_NAME, &net, &session, stride, UpdateRule::BAYES)
-        .with_context(|| {
-            format!("reading {} with the bundled checkpoint {BUNDLED_PATH}", session_dir.display())
-        })?;
+    let session = open_session(session_dir)?;
+    let (mapping, stride) = mapping_of(&session)?;
     Ok(ObserveState::new(&session, Some(mapping), robot, table, stride))
 }
 
-/// The application as it opens without arguments: a bundled session observed with the
-/// bundled checkpoint, the study agent's episode on seed 0 replayed, the first
-/// built-in robot trajectory, a practice field on seed 0.
+/// Any session replayed: a Robotaxi one with the bundled checkpoint's reading of it, a
+/// robot one with its reactions.
+pub fn replay(session_dir: &std::path::Path) -> Result<SessionReplay> {
+    let session = open_session(session_dir)?;
+    for note in &session.recovered {
+        eprintln!("note: {note}");
+    }
+    if session.meta.task == Task::Sorting || session.frame_count() == 0 {
+        return Ok(SessionReplay::of(&session, None, Stride::DEFAULT));
+    }
+    let (mapping, stride) = mapping_of(&session)?;
+    Ok(SessionReplay::of(&session, Some(mapping), stride))
+}
+
+/// The application as it opens without arguments: a bundled session observed and
+/// replayed with the bundled checkpoint, the first built-in robot trajectory, a
+/// practice field on seed 0.
 pub fn start() -> Result<App> {
-    let (env_rng, agent_rng) = episode::seeded_rngs(START_SEED, 0);
-    let env = Env::new(EpisodeConfig::STUDY, env_rng);
-    let recording = episode::play(env, MixedAgent::new(agent_rng));
-    let replay = ReplayState::new(format!("mixed agent, seed {START_SEED}"), recording);
     let (trajectory, table) = first_trajectory()?;
-    let observe = observe(&in_repository(BUNDLED_SESSION), trajectory.clone(), table.clone())?;
+    let session = open_session(&in_repository(BUNDLED_SESSION))?;
+    let (mapping, stride) = mapping_of(&session)?;
+    let replay = SessionReplay::of(&session, Some(mapping.clone()), stride);
+    let observe =
+        ObserveState::new(&session, Some(mapping), trajectory.clone(), table.clone(), stride);
     let sorting = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
     let (env_rng, _) = episode::seeded_rngs(START_SEED, 0);
     let practice = DriveState::new(

@@ -9,7 +9,6 @@ use clap::Args;
 use super::ThemeArgs;
 use super::robotaxi::parse_size;
 use crate::app::action::Action;
-use crate::app::replay::ReplayState;
 use crate::app::shell::App;
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::ViewId;
@@ -23,8 +22,8 @@ pub struct RenderArgs {
     /// The view: observe, replay, sorting, practice or train (as it opens, before a run).
     #[arg(long, value_name = "VIEW", value_parser = parse_view)]
     view: ViewId,
-    /// A session folder to show (observe and replay: a Robotaxi session; sorting: a
-    /// robot sorting session) [default: what the application opens with].
+    /// A session folder to show (observe: a Robotaxi session; replay: any session;
+    /// sorting: a robot sorting session) [default: what the application opens with].
     #[arg(long, value_name = "DIR")]
     session: Option<PathBuf>,
     /// The moment shown: a step (`12`) or seconds (`7.5s`) [default: the start].
@@ -87,8 +86,8 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
             let (robot, table) = super::app::first_trajectory()?;
             app.views.observe = super::app::observe(dir, robot, table)?;
         }
-        (ViewId::Replay, Task::Robotaxi) => {
-            app.views.replay = ReplayState::new(name, session.recording());
+        (ViewId::Replay, _) => {
+            app.views.replay = super::app::replay(dir)?;
         }
         (ViewId::Sorting, Task::Sorting) => {
             let shown = session.sorting.context("the sorting session shows no trajectory")?;
@@ -120,10 +119,11 @@ fn seek(app: &mut App, view: ViewId, moment: Moment) -> Result<()> {
         (ViewId::Replay, Moment::Step(step)) => {
             let (_, last) = views.replay.position();
             if step > last {
-                bail!("--at {step} is past the episode's last step {last}");
+                bail!("--at {step} is past the replay's last index {last}");
             }
             views.replay.seek(step);
         }
+        (ViewId::Replay, Moment::Seconds(s)) => views.replay.seek_time(s),
         (ViewId::Sorting, Moment::Seconds(s)) => views.sorting.seek_time(s),
         (view, moment) => bail!("--at {moment:?} does not apply to the {} view", view.slug()),
     }

@@ -11,7 +11,7 @@ use serde::Serialize;
 use super::{ThemeArgs, say, write_new_file};
 use crate::app::action::Action;
 use crate::app::drive::DriveState;
-use crate::app::replay::ReplayState;
+use crate::app::session_replay::SessionReplay;
 use crate::app::view::{View as _, ViewId};
 use crate::robotaxi::episode::{self, Summary};
 use crate::robotaxi::study_agent::{
@@ -22,7 +22,7 @@ use crate::robotaxi::{
     Agent, Env, EpisodeConfig, MixedAgent, ObjectKind, PseudoOptimalAgent, RandomAgent, Recording,
     RewardConfig,
 };
-use crate::ui::episode::EpisodeView;
+use crate::ui::replay::ReplayView;
 
 #[derive(Debug, Args)]
 pub struct RobotaxiArgs {
@@ -508,40 +508,33 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
 /// Opens the application on a replay, or prints one frame.
 fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let theme = theme.load()?;
-    let (title, recording) = if let Some(path) = &args.file {
-        let name = path
-            .file_name()
-            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-        let recording = if path.is_dir() {
-            let session = crate::session::Session::open(path)?;
-            for note in &session.recovered {
-                eprintln!("note: {note}");
-            }
-            if session.sorting.is_some() {
-                bail!("{} is a robot sorting session: it has no Robotaxi episode", path.display());
-            }
-            session.recording()
+    let mut state = if let Some(path) = &args.file {
+        if path.is_dir() {
+            super::app::replay(path)?
         } else {
-            Recording::read(path)?
-        };
-        (name, recording)
+            let name = path
+                .file_name()
+                .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+            SessionReplay::recording(name, Recording::read(path)?)
+        }
     } else {
         let agent = args
             .source
             .agent
             .to_possible_value()
             .map_or_else(String::new, |v| v.get_name().to_owned());
-        (format!("{agent} agent, seed {}", args.source.seed), play_one(&args.source, 0))
+        let title = format!("{agent} agent, seed {}", args.source.seed);
+        SessionReplay::recording(title, play_one(&args.source, 0))
     };
-    let mut state = ReplayState::new(title, recording);
     if let Some(step) = args.render_step {
         let (_, last) = state.position();
         if step > last {
-            bail!("--render-step {step} is past the episode's last step {last}");
+            bail!("--render-step {step} is past the replay's last step {last}");
         }
         state.seek(step);
         let (width, height) = args.size;
-        print!("{}", crate::ui::render_to_text(EpisodeView::replay(&state, &theme), width, height));
+        let view = ReplayView { snapshot: state.snapshot(), theme: &theme };
+        print!("{}", crate::ui::render_to_text(view, width, height));
         return Ok(ExitCode::SUCCESS);
     }
     let _ = state.update(Action::TogglePlay);

@@ -8,6 +8,7 @@ use ratatui::widgets::{Paragraph, Widget};
 
 use super::episode::{self, EpisodeView};
 use super::observe::{self, ObserveView};
+use super::replay::{self, ReplayView};
 use super::theme::Theme;
 use super::train::{self, TrainView};
 use super::trajectory::{self, TrajectoryView};
@@ -22,7 +23,8 @@ const CHROME_ROWS: u16 = 2;
 pub fn min_size(view: ViewId) -> (u16, u16) {
     let (width, height) = match view {
         ViewId::Observe => observe::MIN_SIZE,
-        ViewId::Replay | ViewId::Practice => episode::MIN_SIZE,
+        ViewId::Replay => replay::MIN_SIZE,
+        ViewId::Practice => episode::MIN_SIZE,
         ViewId::Sorting => trajectory::MIN_SIZE,
         ViewId::Train => train::MIN_SIZE,
     };
@@ -85,7 +87,9 @@ impl AppView<'_> {
             ViewId::Observe => {
                 ObserveView { snapshot: views.observe.snapshot(), theme }.render(area, buf);
             }
-            ViewId::Replay => EpisodeView::replay(&views.replay, theme).render(area, buf),
+            ViewId::Replay => {
+                ReplayView { snapshot: views.replay.snapshot(), theme }.render(area, buf);
+            }
             ViewId::Practice => EpisodeView::drive(&views.practice, theme).render(area, buf),
             ViewId::Sorting => TrajectoryView::playback(&views.sorting, theme).render(area, buf),
             ViewId::Train => TrainView { state: &views.train, theme }.render(area, buf),

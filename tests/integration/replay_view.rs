@@ -1,4 +1,5 @@
-//! Snapshots of the Robotaxi replay view drawn from a reference episode.
+//! The Replay view: snapshots of a bundled Robotaxi session with its panels and timeline,
+//! a robot sorting session replayed, and `render --view replay`.
 
 use crate::support::{self, app_on, draw_app};
 
@@ -56,6 +57,55 @@ fn playing_changes_the_frame() {
     app.update(Action::Tick(std::time::Duration::from_secs(2)));
     let after = draw_app(&app, &theme(), 80, 24).backend().to_string();
     assert_ne!(before, after);
-    assert!(after.contains("2 / 200"), "{after}");
+    assert!(after.contains("2 / 40"), "{after}");
     assert!(after.contains("playing"), "{after}");
+}
+
+#[test]
+fn the_timeline_marks_every_pickup_and_n_seeks_to_the_next() {
+    let mut app = app_on(ViewId::Replay);
+    app.views.replay.seek(0);
+    let marks: Vec<usize> = app.views.replay.marks().iter().map(|m| m.index).collect();
+    assert!(marks.len() >= 3, "{marks:?}");
+    app.press(crossterm::event::KeyEvent::from(crossterm::event::KeyCode::Char('n')));
+    assert_eq!(app.views.replay.position().0, marks[0]);
+    let text = draw_app(&app, &theme(), 160, 48).backend().to_string();
+    assert!(text.contains("1/") && text.contains("by now"), "{text}");
+    assert!(text.contains("Posterior") && text.contains("AU intensity"), "{text}");
+}
+
+#[test]
+fn a_robot_sorting_session_replays_with_its_reactions_and_events() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = support::robot_session(dir.path());
+    let output = support::empathic(&[
+        "render",
+        "--view",
+        "replay",
+        "--session",
+        session.to_str().unwrap(),
+        "--at",
+        "6s",
+        "--size",
+        "160x48",
+    ]);
+    assert!(output.status.success(), "{}", support::stderr(&output));
+    let text = support::stdout(&output);
+    assert!(text.contains("Robot sorting") && text.contains("6.0 / "), "{text}");
+    assert!(text.contains("▲ grasp") && text.contains('▼'), "{text}");
+    assert!(
+        text.contains("a robot session: the belief") && text.contains("Robotaxi objects"),
+        "{text}"
+    );
+    assert!(text.contains("SIMULATED"), "{text}");
+    let past = support::empathic(&[
+        "render",
+        "--view",
+        "replay",
+        "--session",
+        session.to_str().unwrap(),
+        "--at",
+        "100000",
+    ]);
+    assert_eq!(past.status.code(), Some(2), "{}", support::stderr(&past));
 }

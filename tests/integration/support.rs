@@ -79,20 +79,19 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
 }
 
 /// The application at fixed states: the bundled session `sim-00-mixed-seed2020` observed
-/// at 20 s with the bundled checkpoint beside `recycle-can`, the reference episode 2 at
-/// step 13, the bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0;
-/// on `view`.
+/// at 20 s with the bundled checkpoint beside `recycle-can`, and replayed at step 13, the
+/// bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0; on `view`.
 pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     use empathic::app::action::Action;
     use empathic::app::drive::DriveState;
     use empathic::app::observe::{MappingTrace, ObserveState};
-    use empathic::app::replay::ReplayState;
+    use empathic::app::session_replay::SessionReplay;
     use empathic::app::shell::{App, Views};
     use empathic::app::trajectory::TrajectoryPlayback;
     use empathic::inference::UpdateRule;
     use empathic::mapping::checkpoint::Checkpoint;
     use empathic::reactions::features::Stride;
-    use empathic::robotaxi::{Env, EpisodeConfig, Recording, episode};
+    use empathic::robotaxi::{Env, EpisodeConfig, episode};
     use empathic::session::Session;
     use empathic::sorting::table::Table;
     use empathic::sorting::trajectory::Trajectory;
@@ -105,12 +104,11 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     let sorting_dir = root.join("sessions/sorting");
     let table = Table::read(&sorting_dir.join("table.json")).unwrap();
     let robot = Trajectory::read(&sorting_dir.join("recycle-can.csv")).unwrap();
+    let mut replay = SessionReplay::of(&session, Some(mapping.clone()), Stride::DEFAULT);
+    replay.seek(13);
     let mut observe =
         ObserveState::new(&session, Some(mapping), robot, table.clone(), Stride::DEFAULT);
     observe.seek_time(20.0);
-    let recording = Recording::read(&reference("recordings/episode_2.record")).unwrap();
-    let mut replay = ReplayState::new("episode_2.record", recording);
-    replay.seek(13);
     let trajectory = Trajectory::read(&sorting_dir.join("can-then-cup.csv")).unwrap();
     let mut sorting = TrajectoryPlayback::new("can-then-cup", trajectory, table);
     sorting.seek_time(5.5);
@@ -147,4 +145,24 @@ pub fn training_plan() -> empathic::app::train::TrainPlan {
     plan.sessions = vec![std::path::PathBuf::from("sessions")];
     plan.out = OutFolder::FirstFreeIn(std::path::PathBuf::from("runs"));
     plan
+}
+
+/// A robot sorting session in `out`: one simulated person (seed 9, easy) watching the
+/// bundled `can-then-cup` trajectory; returns its folder.
+pub fn robot_session(out: &Path) -> PathBuf {
+    use empathic::reactions::observer::{Difficulty, Population};
+    use empathic::session::simulated::{RobotCohortSpec, generate_robot};
+    use empathic::sorting::{Table, Trajectory};
+
+    let sorting = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sorting");
+    let trajectory = Trajectory::read(&sorting.join("can-then-cup.csv")).unwrap();
+    let spec = RobotCohortSpec {
+        subjects: 1,
+        trajectories: vec![(trajectory, "can-then-cup.csv".to_owned())],
+        table: Table::read(&sorting.join("table.json")).unwrap(),
+        per_person: 1,
+        population: Population::new(9, Difficulty::Easy),
+        tail_s: 1.0,
+    };
+    generate_robot(&spec, out).unwrap().remove(0)
 }

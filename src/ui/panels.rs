@@ -1,0 +1,212 @@
+//! The panels of a recorded session beside its playback (Observe, Replay): reaction
+//! plots, the mapping's class probabilities for the latest event, the posterior over
+//! the six rankings and its entropy.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::text::Span;
+use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
+
+use super::robotaxi::object_symbol;
+use super::series::{Bar, Bars, Series, TimeSeries};
+use super::theme::Theme;
+use crate::app::observe::{PLOT_SPAN_S, PanelsSnapshot};
+use crate::inference::UpdateRule;
+use crate::reactions::trace::Points;
+use crate::robotaxi::ObjectKind;
+use crate::robotaxi::planner::RewardMapping;
+
+/// The reward classes the mapping tells apart, in its output order.
+const CLASSES: [&str; 3] = ["-5", "-1", "+6"];
+
+/// The panels at one moment, drawn in one or two rows.
+///
+/// ```text
+/// ┌ AU intensity ┐┌ Head motion ┐┌ Mapping ──┐┌ Posterior ──┐   first row
+/// ┌ Head spectrum ┐┌ Tracking confidence ┐┌ Entropy ────────┐   second row
+/// ```
+pub struct Panels<'a> {
+    pub snapshot: &'a PanelsSnapshot<'a>,
+    pub theme: &'a Theme,
+}
+
+impl Panels<'_> {
+    pub fn first_row(&self, area: Rect, buf: &mut Buffer) {
+        let [aus, head, mapping, posterior] =
+            Layout::horizontal([Constraint::Fill(1); 4]).areas(area);
+        let theme = self.theme;
+        let s = self.snapshot;
+        let x_bounds = [s.span.start, s.span.end];
+        let styles = [theme.plot_a, theme.plot_b, theme.plot_c];
+        let series = s
+            .aus
+            .iter()
+            .zip(styles)
+            .map(|((name, points), style)| Series { name, points, style })
+            .collect();
+        let title = format!("AU intensity · last {PLOT_SPAN_S:.0} s");
+        TimeSeries { title: &title, series, x_bounds, y_bounds: [0.0, 5.0], theme }
+            .render(aus, buf);
+        let [nod, shake] = &s.energy;
+        let series = vec![
+            Series { name: "nod", points: nod, style: theme.plot_a },
+            Series { name: "shake", points: shake, style: theme.plot_b },
+        ];
+        let high = nod.iter().chain(shake).map(|p| p.1).fold(0.1, f64::max);
+        TimeSeries { title: "Nod / shake energy", series, x_bounds, y_bounds: [0.0, high], theme }
+            .render(head, buf);
+        self.mapping(mapping, buf);
+        self.posterior(posterior, buf);
+    }
+
+    pub fn second_row(&self, area: Rect, buf: &mut Buffer) {
+        let [spectrum, confidence, entropy] =
+            Layout::horizontal([Constraint::Fill(1); 3]).areas(area);
+        let theme = self.theme;
+        let s = self.snapshot;
+        let (nod, shake): (Points, Points) =
+            s.spectrum.as_ref().map_or_else(Default::default, |spectrum| {
+                let points = |values: &[f64]| -> Points {
+                    values.iter().enumerate().skip(1).map(|(k, &v)| (k as f64, v)).collect()
+                };
+                (points(&spectrum.nod), points(&spectrum.shake))
+            });
+        let bins = nod.len().max(1) as f64;
+        let low = nod.iter().chain(&shake).map(|p| p.1).fold(-0.1, f64::min);
+        let high = nod.iter().chain(&shake).map(|p| p.1).fold(0.1, f64::max);
+        let series = vec![
+            Series { name: "nod", points: &nod, style: theme.plot_a },
+            Series { name: "shake", points: &shake, style: theme.plot_b },
+        ];
+        TimeSeries {
+            title: "Head-motion spectrum (bin)",
+            series,
+            x_bounds: [1.0, bins],
+            y_bounds: [low, high],
+            theme,
+        }
+        .render(spectrum, buf);
+        let series =
+            vec![Series { name: "confidence", points: &s.confidence, style: theme.plot_c }];
+        TimeSeries {
+            title: "Tracking confidence",
+            series,
+            x_bounds: [s.span.start, s.span.end],
+            y_bounds: [0.0, 1.0],
+            theme,
+        }
+        .render(confidence, buf);
+        let max_entropy = (RewardMapping::RANKINGS.len() as f64).ln();
+        let mut points = vec![(s.span.end.min(0.0), max_entropy)];
+        points.extend(s.taken.iter().map(|p| (p.ready_s, p.entropy)));
+        points.push((s.span.end, points.last().map_or(max_entropy, |p| p.1)));
+        let series = vec![Series { name: "entropy", points: &points, style: theme.plot_a }];
+        TimeSeries {
+            title: "Belief entropy (nats)",
+            series,
+            x_bounds: [points[0].0, s.span.end.max(points[0].0 + 1.0)],
+            y_bounds: [0.0, max_entropy],
+            theme,
+        }
+        .render(entropy, buf);
+    }
+
+    fn mapping(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let s = self.snapshot;
+        let Some(mapping) = s.mapping else {
+            return self.note("Mapping", s.unmapped, area, buf);
+        };
+        let Some(latest) = s.taken.last() else {
+            return self.note(
+                &format!("Mapping · {}", mapping.name),
+                "no event read yet",
+                area,
+                buf,
+            );
+        };
+        let best = argmax(&latest.probabilities.map(f64::from));
+        let bars = CLASSES
+            .iter()
+            .zip(latest.probabilities)
+            .enumerate()
+            .map(|(class, (label, p))| Bar {
+                label: (*label).to_owned(),
+                value: f64::from(p),
+                style: if class == 2 { theme.positive } else { theme.negative },
+                marked: class == best,
+            })
+            .collect();
+        let object = latest.event.object.map_or("?", ObjectKind::name);
+        let title = format!("Mapping · {object} {:+}", latest.event.value);
+        Bars { title: &title, bars, theme }.render(area, buf);
+    }
+
+    fn posterior(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let s = self.snapshot;
+        let Some(mapping) = s.mapping else {
+            return self.note("Posterior", s.unmapped, area, buf);
+        };
+        let latest = s.taken.last();
+        let uniform = 1.0 / RewardMapping::RANKINGS.len() as f64;
+        let bars = RewardMapping::RANKINGS
+            .iter()
+            .enumerate()
+            .map(|(index, &ranking)| Bar {
+                label: ranking_label(ranking),
+                value: latest.map_or(uniform, |p| p.posterior[index]),
+                style: theme.value,
+                marked: latest.is_some_and(|p| p.map == index),
+            })
+            .collect();
+        let rule = match mapping.rule {
+            UpdateRule::Tempered { beta } => format!("beta {beta}"),
+            UpdateRule::AuthorsOnline => "exp(P)".to_owned(),
+        };
+        let events = latest.map_or(0, |_| s.taken.len());
+        let title = format!("Posterior · {events} events · {rule}");
+        Bars { title: &title, bars, theme }.render(area, buf);
+    }
+
+    /// Where the reactions come from: source, fps, lines dropped, recording, offset.
+    pub fn source_spans(&self) -> Vec<Span<'static>> {
+        let theme = self.theme;
+        let source = self.snapshot.source;
+        let mut spans = vec![Span::styled(format!(" {}", source.label), theme.text)];
+        if source.simulated {
+            spans.push(Span::styled(" SIMULATED ", theme.simulated));
+        }
+        let offset = source.offset_s.map_or_else(|| "unknown".to_owned(), |o| format!("{o:+.2} s"));
+        let recording = if source.recording { "recording" } else { "not recording" };
+        spans.push(Span::styled(
+            format!(
+                " · {:.1} fps · {} dropped · {recording} · clock offset {offset}",
+                source.fps, source.dropped
+            ),
+            theme.dim,
+        ));
+        spans
+    }
+
+    fn note(&self, title: &str, text: &str, area: Rect, buf: &mut Buffer) {
+        let block = Block::bordered()
+            .border_style(self.theme.border)
+            .title(Span::styled(format!(" {title} "), self.theme.title));
+        Paragraph::new(Span::styled(text.to_owned(), self.theme.dim))
+            .block(block)
+            .wrap(Wrap { trim: true })
+            .render(area, buf);
+    }
+}
+
+/// The three object symbols, most rewarded first.
+fn ranking_label(ranking: RewardMapping) -> String {
+    let mut kinds = ObjectKind::ALL;
+    kinds.sort_by_key(|&kind| std::cmp::Reverse(ranking.value(kind)));
+    kinds.iter().map(|&kind| object_symbol(kind)).collect()
+}
+
+fn argmax(values: &[f64]) -> usize {
+    values.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(index, _)| index)
+}
