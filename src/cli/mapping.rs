@@ -1,6 +1,7 @@
 //! `empathic predict` and `empathic train`: a reaction mapping run over an OpenFace CSV,
 //! and trained on sessions.
 
+mod slurm;
 mod train;
 
 pub use train::{TrainArgs, train};

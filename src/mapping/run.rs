@@ -5,6 +5,8 @@
 //! ```text
 //! OUT/run.json                      what the run is (checked when it is continued)
 //! OUT/search.jsonl                  with a search: header, then one line per trial
+//! OUT/trials/trial-NNNN.json        a trial run alone by a job-array task (`--trial`)
+//! OUT/slurm/                        job scripts, the recorded command and logs (`--slurm`)
 //! OUT/final_R.safetensors, .json    final model R and its sidecar
 //! OUT/curves.csv                    every model's losses per epoch
 //! OUT/summary.json                  written last: the run is finished
@@ -28,6 +30,10 @@ pub const RUN_FILE: &str = "run.json";
 pub const SEARCH_FILE: &str = "search.jsonl";
 pub const CURVES_FILE: &str = "curves.csv";
 pub const SUMMARY_FILE: &str = "summary.json";
+/// Trials saved one per file by job-array tasks, before a merge takes them.
+pub const TRIALS_DIR: &str = "trials";
+/// Job scripts, the recorded command and the tasks' logs of a run spread over Slurm.
+pub const SLURM_DIR: &str = "slurm";
 
 /// What a run does; with the cohort's episodes and provenance, what `run.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -312,6 +318,15 @@ pub fn search_space(cohort: &Cohort, settings: &RunSettings) -> SearchSpace {
     }
 }
 
+/// The run's random search, `None` when it trains the paper's set without one.
+pub fn search_settings(cohort: &Cohort, settings: &RunSettings) -> Option<SearchSettings> {
+    settings.search_trials.map(|trials| SearchSettings {
+        trials,
+        seed: settings.seed,
+        space: search_space(cohort, settings),
+    })
+}
+
 /// Runs (or continues) the run of `spec` in `out` (after [`prepare`]): the search if
 /// asked, the final models with the best set (or the paper's), then `curves.csv` and
 /// `summary.json`.
@@ -322,13 +337,8 @@ pub fn execute(
     monitor: &Monitor<'_>,
 ) -> Result<RunSummary, MappingError> {
     let settings = &spec.settings;
-    let outcome = match settings.search_trials {
-        Some(trials) => {
-            let search_settings = SearchSettings {
-                trials,
-                seed: settings.seed,
-                space: search_space(cohort, settings),
-            };
+    let outcome = match search_settings(cohort, settings) {
+        Some(search_settings) => {
             Some(search(cohort, &search_settings, &out.join(SEARCH_FILE), monitor)?)
         }
         None => None,

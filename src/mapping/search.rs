@@ -209,35 +209,8 @@ pub fn search(
     results: &Path,
     monitor: &Monitor<'_>,
 ) -> Result<SearchOutcome, MappingError> {
-    let keys = cohort.keys();
-    let mut protocol = stream_rng(settings.seed, Stream::Protocol);
-    let holdout = draw_holdout(&keys, &mut protocol)?;
-    let folds = search_folds(&keys, &holdout, &mut protocol)?;
-    let header = SearchHeader {
-        format_version: FORMAT_VERSION,
-        seed: settings.seed,
-        stride: cohort.stride,
-        space: settings.space.clone(),
-        holdout,
-        folds,
-        data: cohort.provenance.clone(),
-    };
-    let mut done = read_results(results, &header)?;
-    done.retain(|result| result.trial < settings.trials);
-    done.sort_by_key(|result| result.trial);
-    for result in &done {
-        let drawn =
-            settings.space.draw(&mut stream_rng(settings.seed, Stream::Trial(result.trial)))?;
-        if drawn != result.hyper_params {
-            return Err(results_error(
-                results,
-                format!(
-                    "trial {} was run with other hyper-parameters than this search draws",
-                    result.trial
-                ),
-            ));
-        }
-    }
+    let header = search_header(cohort, settings)?;
+    let done = finished_trials(results, &header, settings)?;
     if !done.is_empty() {
         monitor.send(TrainEvent::Resumed { done: done.iter().map(|r| r.trial).collect() });
     }
@@ -263,6 +236,169 @@ pub fn search(
         .map(|(i, _)| i)
         .ok_or_else(|| MappingError::Protocol("the search ran no trial".to_owned()))?;
     Ok(SearchOutcome { header, trials, best })
+}
+
+/// What a search of `settings` on `cohort` is: its holdout and folds, drawn from its seed.
+pub fn search_header(
+    cohort: &Cohort,
+    settings: &SearchSettings,
+) -> Result<SearchHeader, MappingError> {
+    let keys = cohort.keys();
+    let mut protocol = stream_rng(settings.seed, Stream::Protocol);
+    let holdout = draw_holdout(&keys, &mut protocol)?;
+    let folds = search_folds(&keys, &holdout, &mut protocol)?;
+    Ok(SearchHeader {
+        format_version: FORMAT_VERSION,
+        seed: settings.seed,
+        stride: cohort.stride,
+        space: settings.space.clone(),
+        holdout,
+        folds,
+        data: cohort.provenance.clone(),
+    })
+}
+
+/// The trials of `results` that belong to this search, by trial number; a trial run with
+/// other hyper-parameters than the search draws is an error.
+fn finished_trials(
+    results: &Path,
+    header: &SearchHeader,
+    settings: &SearchSettings,
+) -> Result<Vec<TrialResult>, MappingError> {
+    let mut done = read_results(results, header)?;
+    done.retain(|result| result.trial < settings.trials);
+    done.sort_by_key(|result| result.trial);
+    for result in &done {
+        check_drawn(settings, result).map_err(|message| results_error(results, message))?;
+    }
+    Ok(done)
+}
+
+fn check_drawn(settings: &SearchSettings, result: &TrialResult) -> Result<(), String> {
+    let drawn = settings
+        .space
+        .draw(&mut stream_rng(settings.seed, Stream::Trial(result.trial)))
+        .map_err(|err| err.to_string())?;
+    if drawn == result.hyper_params {
+        Ok(())
+    } else {
+        Err(format!(
+            "trial {} was run with other hyper-parameters than this search draws",
+            result.trial
+        ))
+    }
+}
+
+/// Where a job-array task saves trial `trial` in the folder `dir`.
+pub fn trial_path(dir: &Path, trial: usize) -> PathBuf {
+    dir.join(format!("trial-{trial:04}.json"))
+}
+
+/// One trial saved by itself, with the search it belongs to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct TrialFile {
+    header: SearchHeader,
+    result: TrialResult,
+}
+
+/// Runs trial `trial` of the search alone, as one task of a job array does, and saves it
+/// in `dir` (see [`trial_path`]) through a temporary file and a rename, so a task killed
+/// half-way leaves nothing a merge could take for a result. A trial already saved there
+/// for this search is returned as it is.
+pub fn run_single_trial(
+    cohort: &Cohort,
+    settings: &SearchSettings,
+    trial: usize,
+    dir: &Path,
+    monitor: &Monitor<'_>,
+) -> Result<TrialResult, MappingError> {
+    if trial >= settings.trials {
+        return Err(MappingError::Protocol(format!(
+            "trial {trial} is not in a search of {} trials (0 to {})",
+            settings.trials,
+            settings.trials.saturating_sub(1)
+        )));
+    }
+    let header = search_header(cohort, settings)?;
+    let path = trial_path(dir, trial);
+    if let Some(saved) = read_trial_file(&path, &header, settings)? {
+        return Ok(saved);
+    }
+    let result = run_trial(cohort, &header, settings, trial, monitor)?;
+    std::fs::create_dir_all(dir).map_err(io_error(dir))?;
+    let file = TrialFile { header, result };
+    let text = serde_json::to_string(&file).map_err(|err| results_error(&path, err.to_string()))?;
+    write_atomically(&path, text.as_bytes())?;
+    Ok(file.result)
+}
+
+/// The trial saved at `path`, `None` when there is no file; a file of another search, or
+/// one that cannot be read, is an error naming it.
+fn read_trial_file(
+    path: &Path,
+    header: &SearchHeader,
+    settings: &SearchSettings,
+) -> Result<Option<TrialResult>, MappingError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(err) if err.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(err) => return Err(io_error(path)(err)),
+    };
+    let file: TrialFile = serde_json::from_str(&text)
+        .map_err(|err| results_error(path, format!("not a saved search trial: {err}")))?;
+    if file.header != *header {
+        return Err(results_error(
+            path,
+            "this trial belongs to another search (seed, stride, space or cohort differ)"
+                .to_owned(),
+        ));
+    }
+    check_drawn(settings, &file.result).map_err(|message| results_error(path, message))?;
+    Ok(Some(file.result))
+}
+
+/// Writes `bytes` to `path` through a temporary file of this process and a rename.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), MappingError> {
+    let name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let temporary = path.with_file_name(format!(".{name}.{}.partial", std::process::id()));
+    let mut file = File::create(&temporary).map_err(io_error(&temporary))?;
+    file.write_all(bytes).map_err(io_error(&temporary))?;
+    file.sync_all().map_err(io_error(&temporary))?;
+    std::fs::rename(&temporary, path).map_err(io_error(path))
+}
+
+/// What merging a job array's trial files found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Merged {
+    /// Trials taken from their files into the results file now.
+    pub merged: Vec<usize>,
+    /// Trials neither in the results file nor saved by a task.
+    pub missing: Vec<usize>,
+}
+
+/// Appends the trials that job-array tasks saved in `dir` to the results file `results`
+/// (in trial order, each once), so the search continues from them as from its own.
+pub fn merge_trials(
+    cohort: &Cohort,
+    settings: &SearchSettings,
+    results: &Path,
+    dir: &Path,
+) -> Result<Merged, MappingError> {
+    let header = search_header(cohort, settings)?;
+    let done = finished_trials(results, &header, settings)?;
+    let writer = Mutex::new(open_results(results, &header)?);
+    let mut merged = Vec::new();
+    let mut missing = Vec::new();
+    for trial in (0..settings.trials).filter(|i| done.iter().all(|r| r.trial != *i)) {
+        match read_trial_file(&trial_path(dir, trial), &header, settings)? {
+            Some(result) => {
+                append(&writer, results, &result)?;
+                merged.push(trial);
+            }
+            None => missing.push(trial),
+        }
+    }
+    Ok(Merged { merged, missing })
 }
 
 fn run_trial(

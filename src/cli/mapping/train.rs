@@ -14,6 +14,7 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use super::slurm::{self, ClusterArgs};
 use crate::app::train::{OutFolder, TrainPlan, TrainState};
 use crate::app::view::ViewId;
 use crate::mapping::MappingError;
@@ -33,12 +34,18 @@ const CANCELLED: u8 = 130;
 /// Arguments of `empathic train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
+    /// Continue the Slurm run in RUN: merge the trials its array tasks saved and train
+    /// the final models (what its final job runs; the other options come from the run).
+    #[arg(long, value_name = "RUN", exclusive = true)]
+    pub resume: Option<PathBuf>,
     #[command(flatten)]
     pub data: DataArgs,
     #[command(flatten)]
     pub protocol: ProtocolArgs,
     #[command(flatten)]
     pub output: OutputArgs,
+    #[command(flatten)]
+    pub cluster: ClusterArgs,
 }
 
 /// Where results and progress go.
@@ -47,8 +54,8 @@ pub struct TrainArgs {
 pub struct OutputArgs {
     /// The output folder: created, or continued when it holds the same run; results
     /// are never overwritten.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
+    #[arg(long, value_name = "DIR", required_unless_present = "resume")]
+    pub out: Option<PathBuf>,
     /// Progress as JSON lines on standard output (one event per line, the summary last).
     #[arg(long, conflicts_with = "view")]
     pub json: bool,
@@ -63,7 +70,7 @@ pub struct OutputArgs {
 #[command(next_help_heading = "Data")]
 pub struct DataArgs {
     /// Session folders or sessions folders (any number), grouped by participant.
-    #[arg(long, value_name = "DIR", num_args = 1.., required = true)]
+    #[arg(long, value_name = "DIR", num_args = 1.., required_unless_present = "resume")]
     pub sessions: Vec<PathBuf>,
     /// Pool every S raw OpenFace rows into one model frame.
     #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
@@ -166,70 +173,112 @@ impl From<TargetArg> for Target {
 
 /// Trains under the protocol: opens the sessions, builds the cohort (reporting what is
 /// left out and why), then searches and trains the final models into `--out`,
-/// continuing an interrupted run of the same settings.
+/// continuing an interrupted run of the same settings. With `--slurm` it writes the
+/// search as a job array instead, with `--trial` runs one trial of it, and `--resume`
+/// finishes such a run; `--view` trains in the application's Train view.
 pub fn train(args: TrainArgs, theme: &crate::cli::ThemeArgs) -> anyhow::Result<ExitCode> {
-    let TrainArgs { data, protocol, output } = args;
-    let target = Target::from(data.target);
-    let settings = run_settings(&protocol, target)?;
-    let stride = Stride::new(data.stride)?;
-    if output.view {
-        return train_in_view(&data, settings, stride, output.out, theme);
+    if let Some(run) = &args.resume {
+        return slurm::resume(run);
     }
-    let rollouts =
-        RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
-    let mut cohort = load_cohort(&data, stride, target, &rollouts)?;
-    keep_complete_participants(&mut cohort)?;
-    let spec = RunSpec::new(&cohort, settings);
-    // Registered only now: until here nothing is written, so a signal may simply end it.
-    let cancel = Arc::new(AtomicBool::new(false));
-    for signal in
-        [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
-    {
-        signal_hook::flag::register(signal, Arc::clone(&cancel))
-            .context("installing the signal handlers")?;
+    if args.output.view {
+        let settings = run_settings(&args.protocol, Target::from(args.data.target))?;
+        let stride = Stride::new(args.data.stride)?;
+        let out = args.output.out.clone().context("--out DIR is needed")?;
+        return train_in_view(&args.data, settings, stride, out, theme);
     }
-    let out = &output.out;
-    let prepared = prepare(out, &spec)
-        .with_context(|| format!("preparing the output folder {}", out.display()))?;
-    let participants: BTreeSet<&String> = spec.episodes.iter().map(|k| &k.subject).collect();
+    if let (Some(trial), Some(trials)) = (args.cluster.trial, args.protocol.search) {
+        if trial >= trials {
+            bail!("--trial {trial} is not in a search of {trials} trials (0 to {})", trials - 1);
+        }
+    }
+    let run = OpenRun::open(&args)?;
+    if args.cluster.slurm {
+        return slurm::write_jobs(&args, &run);
+    }
+    if let Some(trial) = args.cluster.trial {
+        return slurm::run_task(&run, trial);
+    }
+    run.train(args.output.json)
+}
+
+/// A run's cohort and identity, its output folder prepared.
+pub(super) struct OpenRun {
+    pub cohort: Cohort,
+    pub spec: RunSpec,
+    pub out: PathBuf,
+    pub prepared: Prepared,
+    /// Set by SIGINT, SIGTERM or SIGHUP: training stops at the next epoch.
+    pub cancel: Arc<AtomicBool>,
+}
+
+impl OpenRun {
+    pub fn open(args: &TrainArgs) -> anyhow::Result<Self> {
+        let TrainArgs { data, protocol, output, .. } = args;
+        let out = output.out.clone().context("--out DIR is needed")?;
+        let target = Target::from(data.target);
+        let settings = run_settings(protocol, target)?;
+        let stride = Stride::new(data.stride)?;
+        let rollouts =
+            RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
+        let mut cohort = load_cohort(data, stride, target, &rollouts)?;
+        keep_complete_participants(&mut cohort)?;
+        let spec = RunSpec::new(&cohort, settings);
+        // Registered only now: until here nothing is written, so a signal may simply end it.
+        let cancel = Arc::new(AtomicBool::new(false));
+        for signal in
+            [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP]
+        {
+            signal_hook::flag::register(signal, Arc::clone(&cancel))
+                .context("installing the signal handlers")?;
+        }
+        let prepared = prepare(&out, &spec)
+            .with_context(|| format!("preparing the output folder {}", out.display()))?;
+        let participants: BTreeSet<&String> = spec.episodes.iter().map(|k| &k.subject).collect();
+        note(&format!(
+            "training on {} sessions of {} participants: {}",
+            spec.episodes.len(),
+            participants.len(),
+            cohort.provenance.statement()
+        ));
+        Ok(Self { cohort, spec, out, prepared, cancel })
+    }
+
+    /// The search and the final models, continuing what the folder holds.
+    pub fn train(&self, json: bool) -> anyhow::Result<ExitCode> {
+        let out = &self.out;
+        match &self.prepared {
+            Prepared::Finished(summary) => {
+                note(&format!("{} holds this run, finished already", out.display()));
+                report(summary, out, json);
+                return Ok(ExitCode::SUCCESS);
+            }
+            Prepared::Continued => note(&format!("continuing the run in {}", out.display())),
+            Prepared::Fresh => {}
+        }
+        let progress = Progress::new(&self.spec, json);
+        let sink = |event: TrainEvent| progress.event(&event);
+        let monitor = Monitor::new(&sink, Some(&self.cancel));
+        let outcome = execute(&self.cohort, &self.spec, out, &monitor);
+        progress.finish();
+        match outcome {
+            Ok(summary) => {
+                report(&summary, out, json);
+                Ok(ExitCode::SUCCESS)
+            }
+            Err(MappingError::Cancelled) => Ok(cancelled(out)),
+            Err(error) => Err(error).with_context(|| format!("training into {}", out.display())),
+        }
+    }
+}
+
+/// Says what a cancelled run kept; the exit status of a run stopped by a signal.
+pub(super) fn cancelled(out: &std::path::Path) -> ExitCode {
     note(&format!(
-        "training on {} sessions of {} participants: {}",
-        spec.episodes.len(),
-        participants.len(),
-        cohort.provenance.statement()
+        "cancelled: finished trials and models are saved in {}; run the same command again \
+         to continue",
+        out.display()
     ));
-    match prepared {
-        Prepared::Finished(summary) => {
-            note(&format!("{} holds this run, finished already", out.display()));
-            report(&summary, out, output.json);
-            return Ok(ExitCode::SUCCESS);
-        }
-        Prepared::Continued => note(&format!("continuing the run in {}", out.display())),
-        Prepared::Fresh => {}
-    }
-    let progress = Progress::new(&spec, output.json);
-    let sink = |event: TrainEvent| progress.event(&event);
-    let monitor = Monitor::new(&sink, Some(&cancel));
-    match execute(&cohort, &spec, out, &monitor) {
-        Ok(summary) => {
-            progress.finish();
-            report(&summary, out, output.json);
-            Ok(ExitCode::SUCCESS)
-        }
-        Err(MappingError::Cancelled) => {
-            progress.finish();
-            note(&format!(
-                "cancelled: finished trials and models are saved in {}; run the same command \
-                 again to continue",
-                out.display()
-            ));
-            Ok(ExitCode::from(CANCELLED))
-        }
-        Err(error) => {
-            progress.finish();
-            Err(error).with_context(|| format!("training into {}", out.display()))
-        }
-    }
+    ExitCode::from(CANCELLED)
 }
 
 /// Opens the application on the Train view, training the run at once.
@@ -337,7 +386,7 @@ fn keep_complete_participants(cohort: &mut Cohort) -> anyhow::Result<()> {
 }
 
 /// A message for the person running the command (standard error).
-fn note(text: &str) {
+pub(super) fn note(text: &str) {
     let mut err = std::io::stderr().lock();
     let _ = writeln!(err, "{text}");
 }

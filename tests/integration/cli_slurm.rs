@@ -1,0 +1,102 @@
+//! `empathic train --slurm`, `--trial I` and `--resume RUN` without a cluster: the array
+//! tasks run by hand, in another order than a local run finishes them, must give the
+//! same search, final models, curves and summary as the one-machine run of the same
+//! seed; a missing task is named with the command that reruns it. (A real one-node
+//! Slurm cluster runs the same in `tests/slurm/run.sh`.)
+
+use crate::support;
+
+use std::path::{Path, PathBuf};
+
+use support::{empathic, stderr};
+
+const SEARCH: &[&str] = &["--search", "2", "--epochs", "1", "--repetitions", "1", "--seed", "5"];
+
+fn train(out: &Path, extra: &[&str]) -> std::process::Output {
+    let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let mut args = vec!["train", "--sessions", sessions.to_str().unwrap()];
+    args.extend(SEARCH);
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend(extra);
+    empathic(&args)
+}
+
+fn resume(run: &Path) -> std::process::Output {
+    empathic(&["train", "--resume", run.to_str().unwrap()])
+}
+
+fn read(path: PathBuf) -> Vec<u8> {
+    std::fs::read(&path).unwrap_or_else(|err| panic!("{}: {err}", path.display()))
+}
+
+fn sorted_lines(path: PathBuf) -> Vec<String> {
+    let mut lines: Vec<String> =
+        String::from_utf8(read(path)).unwrap().lines().map(str::to_owned).collect();
+    lines.sort();
+    lines
+}
+
+#[test]
+fn a_search_run_as_array_tasks_equals_the_local_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
+    assert!(train(&local, &[]).status.success());
+
+    let written = train(&cluster, &["--slurm", "--parallel", "1"]);
+    assert!(written.status.success(), "{}", stderr(&written));
+    let script = String::from_utf8(read(cluster.join("slurm/search.sbatch"))).unwrap();
+    assert!(script.contains("#SBATCH --array=0-1%1\n"), "{script}");
+    assert!(script.contains("--mem=") && script.contains("--time="), "{script}");
+    assert!(script.trim_end().ends_with("--trial \"$SLURM_ARRAY_TASK_ID\""), "{script}");
+    let final_script = String::from_utf8(read(cluster.join("slurm/final.sbatch"))).unwrap();
+    assert!(final_script.contains(&format!("train --resume {}", cluster.display())));
+
+    let early = resume(&cluster);
+    assert!(!early.status.success());
+    let message = stderr(&early);
+    assert!(message.contains("2 of the search's 2 trials are missing (0-1)"), "{message}");
+    assert!(message.contains("sbatch --array=0-1"), "{message}");
+
+    for trial in ["1", "0"] {
+        let task = train(&cluster, &["--trial", trial]);
+        assert!(task.status.success(), "{}", stderr(&task));
+    }
+    let merged = resume(&cluster);
+    assert!(merged.status.success(), "{}", stderr(&merged));
+    assert!(stderr(&merged).contains("merged 2 trials"), "{}", stderr(&merged));
+
+    for file in ["summary.json", "curves.csv", "final_0.safetensors"] {
+        assert_eq!(read(local.join(file)), read(cluster.join(file)), "{file} differs");
+    }
+    assert_eq!(
+        sorted_lines(local.join("search.jsonl")),
+        sorted_lines(cluster.join("search.jsonl"))
+    );
+}
+
+#[test]
+fn a_missing_task_is_named_with_the_command_that_reruns_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    assert!(train(&run, &["--slurm"]).status.success());
+    assert!(train(&run, &["--trial", "0"]).status.success());
+    let output = resume(&run);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(message.contains("1 of the search's 2 trials is missing (1)"), "{message}");
+    assert!(message.contains("sbatch --array=1 "), "{message}");
+    assert!(!run.join("summary.json").exists());
+}
+
+#[test]
+fn a_trial_outside_the_search_and_a_folder_without_a_slurm_run_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let outside = train(&run, &["--trial", "2"]);
+    assert!(!outside.status.success());
+    assert!(stderr(&outside).contains("--trial 2 is not in a search of 2 trials (0 to 1)"));
+    assert!(!run.exists(), "nothing is written for a trial outside the search");
+    let plain = resume(dir.path());
+    assert!(!plain.status.success());
+    assert!(stderr(&plain).contains("holds no Slurm run (no slurm/command.json)"));
+}
