@@ -47,6 +47,8 @@ enum Command {
     /// Run a reaction mapping over an OpenFace CSV: class probabilities per window.
     Predict(mapping::PredictArgs),
     /// Train a reaction mapping on sessions: search, final models, curves, summary.
+    #[command(override_usage = "empathic train [OPTIONS] --sessions <DIR>... --out <DIR>\n       \
+                                empathic train --resume <RUN>")]
     Train(mapping::TrainArgs),
     /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control, H3)
     /// on trained mappings and sessions, with a Markdown report and SVG figures.
@@ -161,7 +163,7 @@ pub fn main() -> ExitCode {
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Predict(args)) => mapping::run(args),
-        Some(Command::Train(args)) => mapping::train(args, &cli.theme),
+        Some(Command::Train(args)) => mapping::train(&args, &cli.theme),
         Some(Command::Eval(args)) => eval::run(args),
         Some(Command::Record(args)) => session::record(&args, &cli.theme),
         Some(Command::Live(args)) => live::run(&args, &cli.theme),

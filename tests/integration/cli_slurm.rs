@@ -6,7 +6,7 @@
 
 use crate::support;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use support::{empathic, stderr};
 
@@ -25,11 +25,11 @@ fn resume(run: &Path) -> std::process::Output {
     empathic(&["train", "--resume", run.to_str().unwrap()])
 }
 
-fn read(path: PathBuf) -> Vec<u8> {
-    std::fs::read(&path).unwrap_or_else(|err| panic!("{}: {err}", path.display()))
+fn read(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|err| panic!("{}: {err}", path.display()))
 }
 
-fn sorted_lines(path: PathBuf) -> Vec<String> {
+fn sorted_lines(path: &Path) -> Vec<String> {
     let mut lines: Vec<String> =
         String::from_utf8(read(path)).unwrap().lines().map(str::to_owned).collect();
     lines.sort();
@@ -44,11 +44,11 @@ fn a_search_run_as_array_tasks_equals_the_local_run() {
 
     let written = train(&cluster, &["--slurm", "--parallel", "1"]);
     assert!(written.status.success(), "{}", stderr(&written));
-    let script = String::from_utf8(read(cluster.join("slurm/search.sbatch"))).unwrap();
+    let script = String::from_utf8(read(&cluster.join("slurm/search.sbatch"))).unwrap();
     assert!(script.contains("#SBATCH --array=0-1%1\n"), "{script}");
     assert!(script.contains("--mem=") && script.contains("--time="), "{script}");
     assert!(script.trim_end().ends_with("--trial \"$SLURM_ARRAY_TASK_ID\""), "{script}");
-    let final_script = String::from_utf8(read(cluster.join("slurm/final.sbatch"))).unwrap();
+    let final_script = String::from_utf8(read(&cluster.join("slurm/final.sbatch"))).unwrap();
     assert!(final_script.contains(&format!("train --resume {}", cluster.display())));
 
     let early = resume(&cluster);
@@ -66,11 +66,11 @@ fn a_search_run_as_array_tasks_equals_the_local_run() {
     assert!(stderr(&merged).contains("merged 2 trials"), "{}", stderr(&merged));
 
     for file in ["summary.json", "curves.csv", "final_0.safetensors"] {
-        assert_eq!(read(local.join(file)), read(cluster.join(file)), "{file} differs");
+        assert_eq!(read(&local.join(file)), read(&cluster.join(file)), "{file} differs");
     }
     assert_eq!(
-        sorted_lines(local.join("search.jsonl")),
-        sorted_lines(cluster.join("search.jsonl"))
+        sorted_lines(&local.join("search.jsonl")),
+        sorted_lines(&cluster.join("search.jsonl"))
     );
 }
 

@@ -253,7 +253,7 @@ fn recorded_options(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
         words.push(value);
     };
     option("stride", data.stride.to_string());
-    option("target", value_name(data.target));
+    option("target", value_name(&data.target));
     option("rollouts", data.rollouts.to_string());
     option("horizon", data.horizon.to_string());
     option("seed", protocol.seed.to_string());
@@ -268,7 +268,7 @@ fn recorded_options(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
         option("patience", patience.to_string());
     }
     if let Some(ablation) = protocol.ablation {
-        option("ablation", value_name(ablation));
+        option("ablation", value_name(&ablation));
     }
     let out = args.output.out.as_ref().context("--out DIR is needed")?;
     option("out", absolute(out)?);
@@ -278,6 +278,6 @@ fn recorded_options(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
     Ok(words)
 }
 
-fn value_name(value: impl ValueEnum) -> String {
+fn value_name(value: &impl ValueEnum) -> String {
     value.to_possible_value().map(|v| v.get_name().to_owned()).unwrap_or_default()
 }

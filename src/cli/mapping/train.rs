@@ -176,7 +176,7 @@ impl From<TargetArg> for Target {
 /// continuing an interrupted run of the same settings. With `--slurm` it writes the
 /// search as a job array instead, with `--trial` runs one trial of it, and `--resume`
 /// finishes such a run; `--view` trains in the application's Train view.
-pub fn train(args: TrainArgs, theme: &crate::cli::ThemeArgs) -> anyhow::Result<ExitCode> {
+pub fn train(args: &TrainArgs, theme: &crate::cli::ThemeArgs) -> anyhow::Result<ExitCode> {
     if let Some(run) = &args.resume {
         return slurm::resume(run);
     }
@@ -191,9 +191,9 @@ pub fn train(args: TrainArgs, theme: &crate::cli::ThemeArgs) -> anyhow::Result<E
             bail!("--trial {trial} is not in a search of {trials} trials (0 to {})", trials - 1);
         }
     }
-    let run = OpenRun::open(&args)?;
+    let run = OpenRun::open(args)?;
     if args.cluster.slurm {
-        return slurm::write_jobs(&args, &run);
+        return slurm::write_jobs(args, &run);
     }
     if let Some(trial) = args.cluster.trial {
         return slurm::run_task(&run, trial);
