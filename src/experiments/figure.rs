@@ -98,6 +98,40 @@ pub fn lines(
     Ok(svg)
 }
 
+/// Labelled points, each drawn as a dot with its label beside it.
+pub fn labelled_points(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    points: &[(String, f64, f64)],
+) -> Result<String, ExperimentError> {
+    let span = |values: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) =
+            values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        if lo.is_finite() {
+            let pad = ((hi - lo) * 0.1).max(0.05);
+            (lo - pad, hi + pad)
+        } else {
+            (0.0, 1.0)
+        }
+    };
+    let x_range = span(&mut points.iter().map(|p| p.1));
+    let y_range = span(&mut points.iter().map(|p| p.2));
+    let mut svg = String::new();
+    draw(title, &mut svg, |root| {
+        let mut chart =
+            framed(root, title).build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
+        chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw()?;
+        chart.draw_series(points.iter().map(|(label, x, y)| {
+            EmptyElement::at((*x, *y))
+                + Circle::new((0, 0), 4, COLOURS[0].filled())
+                + Text::new(label.clone(), (6, -6), ("sans-serif", 12))
+        }))?;
+        Ok(())
+    })?;
+    Ok(svg)
+}
+
 type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 
 /// Every figure's caption, margin and axis-label room.
@@ -147,8 +181,18 @@ mod tests {
     }
 
     #[test]
+    fn labelled_points_draw_one_dot_and_label_each() {
+        let points =
+            [("recycle-can".to_owned(), 2.0, 0.6), ("drop-beside-bin".to_owned(), 0.0, 0.4)];
+        let svg = labelled_points("score against return", "return", "score", &points).unwrap();
+        assert_eq!(svg.matches("<circle").count(), 2, "{svg}");
+        assert!(svg.contains("recycle-can") && svg.contains("drop-beside-bin"), "{svg}");
+    }
+
+    #[test]
     fn empty_figures_still_draw() {
         assert!(bars("none", "tau", &[], &[], (-1.0, 1.0)).unwrap().starts_with("<svg"));
         assert!(lines("none", "x", "y", &[]).unwrap().starts_with("<svg"));
+        assert!(labelled_points("none", "x", "y", &[]).unwrap().starts_with("<svg"));
     }
 }

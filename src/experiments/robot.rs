@@ -14,6 +14,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use super::{ExperimentError, figure};
 use crate::mapping::MappingError;
 use crate::mapping::model::ReactionNet;
 use crate::mapping::predict::predict;
@@ -90,6 +91,30 @@ pub struct RobotEvaluation {
     /// Sessions left out, each with why.
     pub skipped: Vec<String>,
 }
+
+/// The report's figures as (file name, SVG): each trajectory's cross-subject score
+/// against its return (the H3 ranking), and the per-subject tau-b bars, highest first
+/// (subjects whose tau is undefined are left out of the bars).
+pub fn figures(evaluation: &RobotEvaluation) -> Result<Vec<(String, String)>, ExperimentError> {
+    let points: Vec<(String, f64, f64)> = evaluation
+        .trajectories
+        .iter()
+        .map(|t| (t.name.clone(), f64::from(t.total), t.score))
+        .collect();
+    let title = format!("Trajectory score against return (tau-b {:.2})", evaluation.tau);
+    let ranking = figure::labelled_points(&title, "return", "mean positivity", &points)?;
+    let mut taus: Vec<(&str, f64)> =
+        evaluation.subjects.iter().filter_map(|s| Some((s.id.as_str(), s.tau?))).collect();
+    taus.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(b.0)));
+    let labels: Vec<String> = taus.iter().map(|(id, _)| (*id).to_owned()).collect();
+    let values: Vec<f64> = taus.iter().map(|(_, tau)| *tau).collect();
+    let bars = figure::bars("Kendall tau-b per subject", "tau-b", &labels, &values, (-1.0, 1.0))?;
+    Ok(vec![(RANKING_FIGURE.to_owned(), ranking), (SUBJECTS_FIGURE.to_owned(), bars)])
+}
+
+/// The figures' file names in a report folder.
+pub const RANKING_FIGURE: &str = "robot-ranking.svg";
+pub const SUBJECTS_FIGURE: &str = "robot-subjects.svg";
 
 /// Why the evaluation cannot be made.
 #[derive(Debug, thiserror::Error)]

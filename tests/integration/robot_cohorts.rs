@@ -240,6 +240,15 @@ fn eval_robot_ranks_the_eight_trajectories_with_the_bundled_model() {
     assert!(json["data_statement"].as_str().unwrap().starts_with("SIMULATED"));
     let markdown = std::fs::read_to_string(report.join("robot.md")).unwrap();
     assert!(markdown.contains("SIMULATED") && markdown.contains("tau = "), "{markdown}");
+    let ranking = std::fs::read_to_string(report.join("robot-ranking.svg")).unwrap();
+    assert!(ranking.starts_with("<svg") && ranking.contains("recycle-can"), "{ranking}");
+    assert_eq!(ranking.matches("<circle").count(), 8, "one dot per trajectory");
+    let bars = std::fs::read_to_string(report.join("robot-subjects.svg")).unwrap();
+    assert!(bars.starts_with("<svg") && bars.contains("tau-b"), "{bars}");
+    assert!(
+        markdown.contains("(robot-ranking.svg)") && markdown.contains("(robot-subjects.svg)"),
+        "{markdown}"
+    );
     let written: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(report.join("robot.json")).unwrap()).unwrap();
     assert_eq!(written, json);

@@ -9,7 +9,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 
-use crate::experiments::robot::{PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
+use crate::experiments::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
 use crate::mapping::checkpoint::Checkpoint;
 use crate::mapping::config::Target;
 use crate::mapping::dataset::Provenance;
@@ -146,22 +146,32 @@ pub fn run(args: &RobotArgs) -> Result<ExitCode> {
         paper: Paper { tau: PAPER_TAU, p: PAPER_P },
     };
     let json_text = serde_json::to_string_pretty(&json)? + "\n";
-    let markdown = markdown(&json);
+    let figures = if args.out.is_some() { robot::figures(&evaluation)? } else { Vec::new() };
+    let markdown = markdown(&json, &figures);
     if let Some(out) = &args.out {
-        write_report(out, &markdown, &json_text)?;
+        write_report(out, &markdown, &json_text, &figures)?;
     }
     let text = if args.json { json_text } else { markdown };
     super::super::print_stdout("report", |out| out.write_all(text.as_bytes()))
 }
 
-/// Writes `robot.md` and `robot.json` into `out`.
-fn write_report(out: &Path, markdown: &str, json: &str) -> Result<()> {
+/// Writes `robot.md`, `robot.json` and the figures into `out`.
+fn write_report(
+    out: &Path,
+    markdown: &str,
+    json: &str,
+    figures: &[(String, String)],
+) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    for (name, svg) in figures {
+        super::super::write_new_file(&out.join(name), svg.as_bytes())?;
+    }
     super::super::write_new_file(&out.join("robot.md"), markdown.as_bytes())?;
     super::super::write_new_file(&out.join("robot.json"), json.as_bytes())
 }
 
-fn markdown(json: &RobotJson) -> String {
+/// The report; `figures` (file name, SVG) are linked from it, written beside it.
+fn markdown(json: &RobotJson, figures: &[(String, String)]) -> String {
     let e = json.evaluation;
     let mut md = String::from("# H3: robot sorting trajectories ranked by reactions\n\n");
     let _ = writeln!(md, "- Data: {}", json.data_statement);
@@ -193,6 +203,9 @@ fn markdown(json: &RobotJson) -> String {
          one-sided p = {:.4}). The paper (14 persons, 8 trajectories): tau = {}, p = {}.\n",
         e.tau, e.p, e.p_greater, json.paper.tau, json.paper.p
     );
+    for (name, _) in figures {
+        let _ = writeln!(md, "![{name}]({name})\n");
+    }
     md.push_str("## Per-subject tau-b\n\n| subject | trajectories | tau |\n|---|---:|---:|\n");
     for s in &e.subjects {
         let tau = s.tau.map_or_else(|| "-".to_owned(), |t| format!("{t:.3}"));
