@@ -7,6 +7,7 @@
 mod figure;
 mod holdout;
 mod null;
+pub mod paper;
 mod priors;
 mod proxy;
 mod ranking;
@@ -23,7 +24,7 @@ pub use priors::{
 };
 pub use proxy::{ProxyOutcome, ProxyScore, answer_ranking, score_proxies};
 pub use ranking::{RankingOutcome, SubjectTau, TauAtEvents, rank_holdouts};
-pub use report::{RankingReport, Report, priors_report, proxy_report, ranking_report};
+pub use report::{RankingReport, Report, priors_report, proxy_report, rank_run, ranking_report};
 
 use crate::inference::InferenceError;
 use crate::mapping::MappingError;
@@ -58,6 +59,8 @@ pub enum ExperimentError {
     Inference(#[from] InferenceError),
     #[error(transparent)]
     Session(#[from] SessionError),
+    #[error(transparent)]
+    Robot(#[from] robot::RobotError),
 }
 
 /// A finished `train` output folder: what it trained on and its final models.

@@ -2,6 +2,7 @@
 //! arguments, runs the experiment in [`crate::experiments`], prints the result (one JSON
 //! object with `--json`) and writes its Markdown report.
 
+mod paper;
 mod robot;
 
 use std::path::{Path, PathBuf};
@@ -12,10 +13,10 @@ use clap::{Args, Subcommand, ValueEnum};
 
 use crate::experiments::{
     self, NullSettings, PriorSettings, RankingReport, TrainedRun, holdout_evidence, prior_curves,
-    priors_report, proxy_report, rank_holdouts, ranking_report, score_proxies,
+    priors_report, proxy_report, ranking_report, score_proxies,
 };
 use crate::inference::UpdateRule;
-use crate::mapping::config::{HyperParams, Target};
+use crate::mapping::config::Target;
 use crate::mapping::dataset::Cohort;
 use crate::mapping::run::RunSettings;
 use crate::mapping::train::Monitor;
@@ -43,6 +44,10 @@ pub enum EvalCommand {
     Null(NullArgs),
     /// H3: rank robot sorting trajectories by the positivity of the reactions to them.
     Robot(robot::RobotArgs),
+    /// Every experiment on SIMULATED cohorts shaped like the study (17 persons, 3 study
+    /// episodes each; 14 robot observers; the null control), one report beside the
+    /// paper's numbers.
+    Paper(paper::PaperArgs),
 }
 
 /// A trained run and the sessions it was trained on.
@@ -184,13 +189,14 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         EvalCommand::Proxy(args) => proxy(&args),
         EvalCommand::Null(args) => null(&args),
         EvalCommand::Robot(args) => robot::run(&args),
+        EvalCommand::Paper(args) => paper::run(&args),
     }
 }
 
 fn ranking(args: &RankingArgs) -> Result<ExitCode> {
     let rule = args.belief.rule()?;
     let (run, cohort) = open_run(&args.model)?;
-    let report = rank_run(&run, &cohort, rule, args.belief.seed)?;
+    let report = experiments::rank_run(&run, &cohort, rule, args.belief.seed)?;
     let title = "H1: reward ranking on holdout episodes";
     write_ranking(&report, title, &args.report.out, args.report.json)
 }
@@ -300,7 +306,7 @@ fn null(args: &NullArgs) -> Result<ExitCode> {
     );
     let (run, cohort) = experiments::null_control(&settings, &args.out, &monitor)
         .with_context(|| format!("running the null control in {}", args.out.display()))?;
-    let mut report = rank_run(&run, &cohort, rule, args.belief.seed)?;
+    let mut report = experiments::rank_run(&run, &cohort, rule, args.belief.seed)?;
     report.conclusion = Some(experiments::null_verdict(&report.outcome));
     let title = "Null control: H1 on reactions independent of events";
     write_ranking(&report, title, &args.out, args.json)
@@ -317,30 +323,6 @@ fn open_run(args: &ModelArgs) -> Result<(TrainedRun, Cohort)> {
         eprintln!("left out: {reason}");
     }
     Ok((run, cohort))
-}
-
-fn rank_run(
-    run: &TrainedRun,
-    cohort: &Cohort,
-    rule: UpdateRule,
-    seed: u64,
-) -> Result<RankingReport> {
-    let evidence = holdout_evidence(&run.models, cohort).context("running the final models")?;
-    let outcome = rank_holdouts(&evidence, rule, seed)?;
-    let hp = run.models.first().map(|model| &model.meta.hyper_params);
-    Ok(RankingReport {
-        outcome,
-        beta: rule.beta(),
-        rule: rule.to_string(),
-        seed,
-        simulated: cohort.provenance.simulated(),
-        data: cohort.provenance.statement(),
-        ablation: hp.map_or_else(String::new, HyperParams::ablation),
-        training: hp.map_or_else(String::new, HyperParams::training_statement),
-        run: run.dir.display().to_string(),
-        repetitions: run.models.len(),
-        conclusion: None,
-    })
 }
 
 fn write_ranking(report: &RankingReport, title: &str, out: &Path, json: bool) -> Result<ExitCode> {

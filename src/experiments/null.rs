@@ -57,24 +57,37 @@ pub fn null_control(
     out: &Path,
     monitor: &Monitor<'_>,
 ) -> Result<(TrainedRun, Cohort), ExperimentError> {
+    let spec = CohortSpec {
+        subjects: settings.subjects,
+        episodes: EpisodeChoice::Played {
+            count: settings.episodes,
+            seed: settings.seed,
+            steps: settings.steps,
+        },
+        per_person: EPISODES_PER_PERSON,
+        population: Population::new(settings.seed, Difficulty::Null),
+        steps_per_second: STUDY_STEPS_PER_SECOND,
+    };
+    simulate_and_train(&spec, settings.stride, &settings.training, out, monitor)
+}
+
+/// Generates the simulated cohort `spec` into `out/sessions` (kept if already there),
+/// trains `training` on it into `out/run` (continuing an interrupted run), and returns
+/// the run with its cohort.
+pub fn simulate_and_train(
+    spec: &CohortSpec,
+    stride: Stride,
+    training: &RunSettings,
+    out: &Path,
+    monitor: &Monitor<'_>,
+) -> Result<(TrainedRun, Cohort), ExperimentError> {
     let sessions = out.join("sessions");
     if !sessions.exists() {
-        let spec = CohortSpec {
-            subjects: settings.subjects,
-            episodes: EpisodeChoice::Played {
-                count: settings.episodes,
-                seed: settings.seed,
-                steps: settings.steps,
-            },
-            per_person: EPISODES_PER_PERSON,
-            population: Population::new(settings.seed, Difficulty::Null),
-            steps_per_second: STUDY_STEPS_PER_SECOND,
-        };
-        generate(&spec, &sessions)?;
+        generate(spec, &sessions)?;
     }
-    let (cohort, _) = SessionSet::open(&[sessions])?.mapping_cohort(settings.stride);
+    let (cohort, _) = SessionSet::open(&[sessions])?.mapping_cohort(stride);
     let run_dir = out.join("run");
-    let spec = RunSpec::new(&cohort, settings.training.clone());
+    let spec = RunSpec::new(&cohort, training.clone());
     if !matches!(prepare(&run_dir, &spec)?, Prepared::Finished(_)) {
         execute(&cohort, &spec, &run_dir, monitor)?;
     }

@@ -7,11 +7,16 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::ExperimentError;
 use super::figure::{self, Series};
+use super::holdout::holdout_evidence;
 use super::priors::{PriorCurve, PriorSettings, curves_csv};
 use super::proxy::ProxyOutcome;
 use super::ranking::RankingOutcome;
+use super::ranking::rank_holdouts;
+use super::{ExperimentError, TrainedRun};
+use crate::inference::UpdateRule;
+use crate::mapping::config::HyperParams;
+use crate::mapping::dataset::Cohort;
 use crate::stats::WilcoxonMethod;
 
 /// The Markdown file of every report.
@@ -81,6 +86,31 @@ pub struct RankingReport {
     /// What the result means, where the experiment has a verdict (the null control).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub conclusion: Option<String>,
+}
+
+/// H1 on a trained run: its final models on each subject's holdout episode.
+pub fn rank_run(
+    run: &TrainedRun,
+    cohort: &Cohort,
+    rule: UpdateRule,
+    seed: u64,
+) -> Result<RankingReport, ExperimentError> {
+    let evidence = holdout_evidence(&run.models, cohort)?;
+    let outcome = rank_holdouts(&evidence, rule, seed)?;
+    let hp = run.models.first().map(|model| &model.meta.hyper_params);
+    Ok(RankingReport {
+        outcome,
+        beta: rule.beta(),
+        rule: rule.to_string(),
+        seed,
+        simulated: cohort.provenance.simulated(),
+        data: cohort.provenance.statement(),
+        ablation: hp.map_or_else(String::new, HyperParams::ablation),
+        training: hp.map_or_else(String::new, HyperParams::training_statement),
+        run: run.dir.display().to_string(),
+        repetitions: run.models.len(),
+        conclusion: None,
+    })
 }
 
 /// H1's report: per-subject tau bars (Fig. 5, sorted), tau against events.

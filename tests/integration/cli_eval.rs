@@ -144,3 +144,71 @@ fn the_null_control_trains_on_simulated_null_reactions_and_says_so() {
     assert!(out.join("sessions").is_dir() && out.join("run/summary.json").is_file());
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains(conclusion));
 }
+
+#[test]
+fn paper_runs_every_experiment_in_a_tiny_configuration_and_marks_it_simulated() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    let args = [
+        "eval",
+        "paper",
+        "--out",
+        path(&out),
+        "--seed",
+        "3",
+        "--subjects",
+        "3",
+        "--episodes",
+        "3",
+        "--robot-subjects",
+        "2",
+        "--epochs",
+        "2",
+        "--prior-repetitions",
+        "2",
+        "--json",
+    ];
+    let json = run_json(&args);
+    assert_eq!(json["simulated"], true);
+    assert_eq!(json["settings"]["seed"], 3);
+    assert_eq!(json["settings"]["training"]["max_epochs"], 2);
+    for part in ["h1", "null"] {
+        assert_eq!(json[part]["subjects"].as_array().unwrap().len(), 3, "{part}");
+        assert_eq!(json[part]["simulated"], true, "{part}");
+        assert!(json[part]["mean_tau"].is_f64(), "{part}");
+        assert!(json[part]["data"].as_str().unwrap().starts_with("SIMULATED"), "{part}");
+    }
+    assert!(json["h1"]["data"].as_str().unwrap().contains("paper-like"));
+    assert!(json["null"]["data"].as_str().unwrap().contains("difficulty null"));
+    assert!(json["null"]["conclusion"].is_string());
+    assert!(json["h1_in_band"].is_boolean());
+    assert_eq!(json["priors"].as_array().unwrap().len(), 7);
+    assert_eq!(json["robot"]["trajectories"].as_array().unwrap().len(), 8);
+    assert_eq!(json["robot"]["subjects"].as_array().unwrap().len(), 2);
+    assert!(json["robot_data"].as_str().unwrap().starts_with("SIMULATED"));
+    assert!(json["proxy"].as_str().unwrap().starts_with("none"));
+    let command = json["command"].as_str().unwrap();
+    assert!(command.starts_with("empathic eval paper") && command.contains("--seed 3"));
+
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("SIMULATED") && report.contains(command), "{report}");
+    for paper_number in ["p = 0.0024", "tau = 0.7, p = 0.034", "mean tau 0.209"] {
+        assert!(report.contains(paper_number), "{paper_number} missing: {report}");
+    }
+    for file in [
+        "paper.json",
+        "h1/report.md",
+        "h1/tau_per_subject.svg",
+        "null/report.md",
+        "priors/report.md",
+        "priors/priors.csv",
+        "robot/report.md",
+        "robot/robot-ranking.svg",
+        "robot/robot-subjects.svg",
+    ] {
+        assert!(out.join(file).is_file(), "{file}");
+    }
+    let again = empathic(&args);
+    assert!(!again.status.success(), "a second run must not overwrite the reports");
+    assert!(stderr(&again).contains("never overwritten"), "{}", stderr(&again));
+}

@@ -1,0 +1,134 @@
+//! `empathic eval paper`: every experiment on simulated cohorts shaped like the study,
+//! one report beside the paper's numbers.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::experiments::Report;
+use crate::experiments::paper::{PaperSettings, paper_report, run_paper};
+use crate::mapping::config::Target;
+use crate::mapping::run::RunSettings;
+use crate::mapping::train::{Monitor, TrainEvent};
+use crate::reactions::features::Stride;
+
+/// Arguments of `empathic eval paper`. The defaults are the sizes that run in under 10
+/// minutes on 2 cores (README, "eval paper").
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// Folder for the sessions, runs and reports (an interrupted run there is continued;
+    /// reports already there are never overwritten).
+    #[arg(long, value_name = "DIR", default_value = "paper-report")]
+    out: PathBuf,
+    /// Seeds the populations, the trainings, the tie-breaks and the draws.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Persons of each Robotaxi cohort (the study: 17).
+    #[arg(long, value_name = "N", default_value_t = 17)]
+    subjects: usize,
+    /// Study episodes the persons watch, 3 each (person i: episodes i, i+1, i+2).
+    #[arg(long, value_name = "E", default_value_t = 20,
+          value_parser = clap::value_parser!(u32).range(3..=50))]
+    episodes: u32,
+    /// Robot observers (the study: 14).
+    #[arg(long, value_name = "N", default_value_t = 14)]
+    robot_subjects: usize,
+    /// Epochs per model, under the authors' schedule (theirs: 100).
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    epochs: usize,
+    /// Final models per cohort (the paper: 4).
+    #[arg(long, value_name = "R", default_value_t = 1)]
+    repetitions: usize,
+    /// Repetitions of each prior's draws (the paper: 100).
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    prior_repetitions: usize,
+}
+
+pub fn run(args: &PaperArgs) -> Result<ExitCode> {
+    if args.subjects < 2 || args.robot_subjects == 0 || args.repetitions == 0 || args.epochs == 0 {
+        bail!(
+            "--subjects must be at least 2, and --robot-subjects, --repetitions and --epochs \
+             at least 1"
+        );
+    }
+    if args.prior_repetitions == 0 {
+        bail!("--prior-repetitions 0 draws nothing; the paper repeats 100 times");
+    }
+    let training = RunSettings {
+        repetitions: args.repetitions,
+        max_epochs: args.epochs,
+        ..RunSettings::paper(Target::Reward, args.seed)
+    };
+    let settings = PaperSettings {
+        seed: args.seed,
+        subjects: args.subjects,
+        episodes: args.episodes,
+        robot_subjects: args.robot_subjects,
+        stride: Stride::DEFAULT,
+        training,
+        prior_repetitions: args.prior_repetitions,
+        rule: crate::inference::UpdateRule::BAYES,
+    };
+    let bar = ProgressBar::new(2 * (args.repetitions * args.epochs) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} epochs {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let sink = |event: TrainEvent| {
+        if matches!(event, TrainEvent::Epoch { .. }) {
+            bar.inc(1);
+        }
+    };
+    let stage = |what: &str| bar.set_message(what.to_owned());
+    let monitor = Monitor::new(&sink, None);
+    let outcome = run_paper(&settings, &args.out, &stage, &monitor)
+        .with_context(|| format!("running the paper's experiments in {}", args.out.display()))?;
+    bar.finish_and_clear();
+    let command = command_line(args);
+    let json = serde_json::to_string_pretty(&outcome)? + "\n";
+    let report = Report {
+        markdown: paper_report(&outcome, &command),
+        files: vec![("paper.json".to_owned(), json.clone())],
+    };
+    let path = report.write(&args.out)?;
+    if args.json {
+        let mut value: serde_json::Value = serde_json::from_str(&json)?;
+        value["report"] = serde_json::json!(path);
+        value["command"] = serde_json::json!(command);
+        println!("{value}");
+    } else {
+        eprintln!("SIMULATED cohorts; these are not human results");
+        println!(
+            "H1 mean tau {:.3} (Wilcoxon p {}); null mean tau {:.3}; H3 tau-b {:.3} (p {:.4})",
+            outcome.h1.outcome.mean_tau,
+            outcome.h1.outcome.wilcoxon_p.map_or_else(|| "-".to_owned(), |p| format!("{p:.4}")),
+            outcome.null.outcome.mean_tau,
+            outcome.robot.tau,
+            outcome.robot.p
+        );
+        println!("report: {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The command that reproduces this run, every size spelt out.
+fn command_line(args: &PaperArgs) -> String {
+    format!(
+        "empathic eval paper --out {} --seed {} --subjects {} --episodes {} --robot-subjects {} \
+         --epochs {} --repetitions {} --prior-repetitions {}",
+        args.out.display(),
+        args.seed,
+        args.subjects,
+        args.episodes,
+        args.robot_subjects,
+        args.epochs,
+        args.repetitions,
+        args.prior_repetitions
+    )
+}

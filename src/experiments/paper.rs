@@ -1,0 +1,325 @@
+//! `eval paper`: every experiment of the paper on simulated cohorts shaped like the
+//! study (INFERENCE.md), in one report with each result beside the paper's number.
+//!
+//! Persons watch the study's own episodes (regenerated from the authors' seed); one
+//! mapping run is trained on a `paper-like` cohort (H1, the Appx. I priors, and the
+//! scorer of H3's robot observers) and one on a `null` cohort of the same shape (the
+//! null control). The two trainings are independent and run side by side on rayon's
+//! pool. Everything here is SIMULATED and every output says so.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::null::{NULL_ALPHA, null_verdict, simulate_and_train};
+use super::priors::{PriorCurve, PriorSettings, prior_curves};
+use super::report::{RankingReport, Report, priors_report, rank_run, ranking_report};
+use super::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
+use super::{Evidence, ExperimentError, TrainedRun, holdout_evidence};
+use crate::inference::UpdateRule;
+use crate::mapping::dataset::Cohort;
+use crate::mapping::run::RunSettings;
+use crate::mapping::train::Monitor;
+use crate::reactions::features::Stride;
+use crate::reactions::observer::{Difficulty, Population};
+use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
+use crate::session::SessionSet;
+use crate::session::simulated::{
+    CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, RobotCohortSpec, TRAJECTORIES_PER_PERSON,
+    generate_robot,
+};
+use crate::sorting::table::Table;
+
+/// The paper's one-sided Wilcoxon p of the holdout taus (n = 17, with the auxiliary task).
+pub const PAPER_H1_P: f64 = 0.0024;
+/// The band OBSERVER.md sets for a good mapping's mean holdout tau on a paper-like cohort.
+pub const PAPER_LIKE_TAU_BAND: (f64, f64) = (0.2, 0.4);
+/// Seconds of reactions kept after a robot trajectory ends, as a live recording keeps.
+const ROBOT_TAIL_S: f64 = 4.0;
+
+/// The shape and sizes of the simulated study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperSettings {
+    /// Seeds the populations (H1: `seed`, null: `seed + 1`, robot: `seed + 2`), the
+    /// training runs, the MAP tie-breaks and the prior draws.
+    pub seed: u64,
+    /// Persons of the Robotaxi cohorts, each watching 3 study episodes.
+    pub subjects: usize,
+    /// Study episodes `0..episodes` the persons watch (person i: i, i+1, i+2, cyclically).
+    pub episodes: u32,
+    /// Robot observers, each watching 7 of the 8 built-in trajectories.
+    pub robot_subjects: usize,
+    pub stride: Stride,
+    pub training: RunSettings,
+    /// Repetitions of each prior's draws (the paper: 100).
+    pub prior_repetitions: usize,
+    #[serde(skip)]
+    pub rule: UpdateRule,
+}
+
+/// Every result of the simulated study.
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperOutcome {
+    pub simulated: bool,
+    pub settings: PaperSettings,
+    pub rule: String,
+    pub h1: RankingReport,
+    /// Whether H1's mean tau lies in [`PAPER_LIKE_TAU_BAND`].
+    pub h1_in_band: bool,
+    pub null: RankingReport,
+    pub priors: Vec<PriorCurve>,
+    /// Pooled holdout events the prior curves draw from.
+    pub prior_pool: usize,
+    pub robot: RobotEvaluation,
+    pub robot_data: String,
+    /// Why there is no proxy result: simulated cohorts hold no human-proxy answers.
+    pub proxy: String,
+    /// Why there is no online (H2) result.
+    pub online: String,
+}
+
+/// Where each part goes inside the output folder.
+pub const H1_DIR: &str = "h1";
+pub const NULL_DIR: &str = "null";
+pub const PRIORS_DIR: &str = "priors";
+pub const ROBOT_DIR: &str = "robot";
+
+/// Simulates, trains and evaluates everything into `out`: `out/h1` and `out/null`
+/// (sessions, run, report), `out/priors`, `out/robot` (sessions, figures). `stage` is
+/// told what starts; `monitor` gets both trainings' events.
+pub fn run_paper(
+    settings: &PaperSettings,
+    out: &Path,
+    stage: &(dyn Fn(&str) + Sync),
+    monitor: &Monitor<'_>,
+) -> Result<PaperOutcome, ExperimentError> {
+    let cohort = |seed, difficulty| CohortSpec {
+        subjects: settings.subjects,
+        episodes: EpisodeChoice::Study { numbers: (0..settings.episodes).collect() },
+        per_person: EPISODES_PER_PERSON,
+        population: Population::new(seed, difficulty),
+        steps_per_second: STUDY_STEPS_PER_SECOND,
+    };
+    let train = |spec: CohortSpec, dir: &str| {
+        simulate_and_train(&spec, settings.stride, &settings.training, &out.join(dir), monitor)
+    };
+    stage("simulating and training the paper-like and null cohorts");
+    let (paper_like, null) = rayon::join(
+        || train(cohort(settings.seed, Difficulty::PaperLike), H1_DIR),
+        || train(cohort(settings.seed + 1, Difficulty::Null), NULL_DIR),
+    );
+    let ((run, cohort), (null_run, null_cohort)) = (paper_like?, null?);
+    stage("H1 and the null control on the holdout episodes");
+    let h1 = rank_run(&run, &cohort, settings.rule, settings.seed)?;
+    ranking_report(&h1, "H1 (SIMULATED): reward ranking on holdout episodes")?
+        .write(&out.join(H1_DIR))?;
+    let mut null = rank_run(&null_run, &null_cohort, settings.rule, settings.seed)?;
+    null.conclusion = Some(null_verdict(&null.outcome));
+    ranking_report(&null, "Null control (SIMULATED): H1 on reactions independent of events")?
+        .write(&out.join(NULL_DIR))?;
+    stage("the prior-robustness curves");
+    let (priors, prior_pool) = priors(settings, &run, &cohort, &out.join(PRIORS_DIR))?;
+    stage("H3: the robot observers");
+    let (robot, robot_data) = robot_ranking(settings, &run, &out.join(ROBOT_DIR))?;
+    let (low, high) = PAPER_LIKE_TAU_BAND;
+    Ok(PaperOutcome {
+        simulated: true,
+        settings: settings.clone(),
+        rule: settings.rule.to_string(),
+        h1_in_band: (low..=high).contains(&h1.outcome.mean_tau),
+        h1,
+        null,
+        priors,
+        prior_pool,
+        robot,
+        robot_data,
+        proxy: "none: the simulated cohorts hold no human-proxy answers (proxy.jsonl); \
+                `eval proxy` scores real ones"
+            .to_owned(),
+        online: "not run: `eval online` (H2) is not part of this tool yet".to_owned(),
+    })
+}
+
+fn priors(
+    settings: &PaperSettings,
+    run: &TrainedRun,
+    cohort: &Cohort,
+    out: &Path,
+) -> Result<(Vec<PriorCurve>, usize), ExperimentError> {
+    let evidence = holdout_evidence(&run.models, cohort)?;
+    let pool: Vec<Evidence> = evidence.iter().flat_map(|e| e.events.iter().copied()).collect();
+    let prior_settings = PriorSettings {
+        rule: settings.rule,
+        lambda: 1.0,
+        repetitions: settings.prior_repetitions,
+        max_events: pool.len(),
+        seed: settings.seed,
+    };
+    let curves = prior_curves(&pool, &prior_settings)?;
+    let data = cohort.provenance.statement();
+    priors_report(&curves, &prior_settings, &data, pool.len())?.write(out)?;
+    Ok((curves, pool.len()))
+}
+
+/// H3: a paper-like population watches the built-in trajectories; the H1 run's final
+/// models score them.
+fn robot_ranking(
+    settings: &PaperSettings,
+    run: &TrainedRun,
+    out: &Path,
+) -> Result<(RobotEvaluation, String), ExperimentError> {
+    let sessions = out.join("sessions");
+    if !sessions.exists() {
+        let trajectories = crate::sorting::builtin::builtin()
+            .map_err(|e| ExperimentError::Run { path: sessions.clone(), message: e.to_string() })?
+            .into_iter()
+            .map(|t| {
+                let file = format!("built-in {}.csv", t.id);
+                (t, file)
+            })
+            .collect();
+        let spec = RobotCohortSpec {
+            subjects: settings.robot_subjects,
+            trajectories,
+            table: Table::standard(),
+            per_person: TRAJECTORIES_PER_PERSON,
+            population: Population::new(settings.seed + 2, Difficulty::PaperLike),
+            tail_s: ROBOT_TAIL_S,
+        };
+        generate_robot(&spec, &sessions)?;
+    }
+    let set = SessionSet::open(&[sessions])?;
+    let nets = run.models.iter().map(|m| m.net()).collect::<Result<Vec<_>, _>>()?;
+    let evaluation = evaluate(&Scorer { nets: &nets, stride: settings.stride }, &set.sessions)?;
+    let figures =
+        Report { markdown: robot_markdown(&evaluation), files: robot::figures(&evaluation)? };
+    figures.write(out)?;
+    let sources = set.sessions.iter().map(crate::session::cohort::session_source).collect();
+    let data = crate::mapping::dataset::Provenance::of(
+        sources,
+        crate::mapping::config::Target::Reward,
+        None,
+    );
+    Ok((evaluation, data.statement()))
+}
+
+fn robot_markdown(evaluation: &RobotEvaluation) -> String {
+    let mut md = String::from("# H3 (SIMULATED): robot trajectories ranked by reactions\n\n");
+    md.push_str("| rank | trajectory | return | score |\n|---:|---|---:|---:|\n");
+    for (rank, t) in evaluation.trajectories.iter().enumerate() {
+        let _ = writeln!(md, "| {} | {} | {:+} | {:.4} |", rank + 1, t.name, t.total, t.score);
+    }
+    let _ = writeln!(
+        md,
+        "\ntau-b {:.3}, p {:.4} (two-sided); the paper: tau {PAPER_TAU}, p {PAPER_P}.\n",
+        evaluation.tau, evaluation.p
+    );
+    let _ = writeln!(
+        md,
+        "![ranking]({})\n\n![subjects]({})",
+        robot::RANKING_FIGURE,
+        robot::SUBJECTS_FIGURE
+    );
+    md
+}
+
+/// The one report of `eval paper`: each result beside the paper's, with the settings,
+/// the seeds and the command that made it.
+pub fn paper_report(outcome: &PaperOutcome, command: &str) -> String {
+    let s = &outcome.settings;
+    let mut md = String::from("# The paper's experiments on SIMULATED cohorts\n\n");
+    let _ = writeln!(
+        md,
+        "**SIMULATED: every reaction here comes from the simulated observer (OBSERVER.md); \
+         these are not the paper's human results.**\n"
+    );
+    let _ = writeln!(md, "Made by `{command}`.\n");
+    let _ = writeln!(md, "## Settings\n");
+    let _ = writeln!(
+        md,
+        "- Robotaxi cohorts: {} persons, each watching 3 of the study's episodes 0..{} \
+         (regenerated from the authors' seed), shown at {STUDY_STEPS_PER_SECOND} steps/s; \
+         population seeds {} (paper-like) and {} (null)",
+        s.subjects,
+        s.episodes,
+        s.seed,
+        s.seed + 1
+    );
+    let _ = writeln!(
+        md,
+        "- Training (both cohorts): the paper's network and hyper-parameters, the authors' \
+         protocol, {} final model(s) of {} epochs each (seed {}), stride {}",
+        s.training.repetitions,
+        s.training.max_epochs,
+        s.training.seed,
+        s.stride.rows()
+    );
+    let _ = writeln!(md, "- Belief update: {}; MAP ties broken with seed {}", outcome.rule, s.seed);
+    let _ = writeln!(
+        md,
+        "- Robot observers: {} persons of population seed {} (paper-like), each watching 7 of \
+         the 8 built-in trajectories\n",
+        s.robot_subjects,
+        s.seed + 2
+    );
+    md.push_str(
+        "## Results beside the paper\n\n| experiment | SIMULATED result | paper |\n|---|---|---|\n",
+    );
+    let h1 = &outcome.h1.outcome;
+    let (low, high) = PAPER_LIKE_TAU_BAND;
+    let _ = writeln!(
+        md,
+        "| H1: holdout tau, {} subjects ([report]({H1_DIR}/report.md)) | mean tau {:.3} ({} the \
+         band {low}-{high}), Wilcoxon p {} | p = {PAPER_H1_P} (n = 17, with the auxiliary task) |",
+        h1.subjects.len(),
+        h1.mean_tau,
+        if outcome.h1_in_band { "inside" } else { "outside" },
+        p_text(h1.wilcoxon_p)
+    );
+    let null = &outcome.null.outcome;
+    let _ = writeln!(
+        md,
+        "| Null control ([report]({NULL_DIR}/report.md)) | mean tau {:.3}, Wilcoxon p {}: {} | \
+         at chance (p >= {NULL_ALPHA}) |",
+        null.mean_tau,
+        p_text(null.wilcoxon_p),
+        outcome.null.conclusion.as_deref().unwrap_or_default()
+    );
+    for curve in &outcome.priors {
+        if let Some(last) = curve.points.last() {
+            let _ = writeln!(
+                md,
+                "| Appx. I, prior {} ([report]({PRIORS_DIR}/report.md)) | after {} events: MAP \
+                 tau {:.3}, KL {:.3} | the belief recovers from misleading priors as events \
+                 accumulate |",
+                curve.prior.name, last.events, last.mean_tau, last.mean_kl
+            );
+        }
+    }
+    let r = &outcome.robot;
+    let _ = writeln!(
+        md,
+        "| H3: robot trajectory ranking, {} observers ([report]({ROBOT_DIR}/report.md)) | tau-b \
+         {:.3}, p {:.4} | tau = {PAPER_TAU}, p = {PAPER_P} |",
+        r.subjects.len(),
+        r.tau,
+        r.p
+    );
+    let _ = writeln!(md, "| Human proxies | {} | 6 proxies, mean tau 0.209 |", outcome.proxy);
+    let _ = writeln!(
+        md,
+        "| H2: online learning | {} | 9/10 above random, 8/10 significantly, 3/10 converged |",
+        outcome.online
+    );
+    let _ = writeln!(
+        md,
+        "\n## Data\n\n- H1: {}\n- Null: {}\n- H3: {}",
+        outcome.h1.data, outcome.null.data, outcome.robot_data
+    );
+    md
+}
+
+fn p_text(p: Option<f64>) -> String {
+    p.map_or_else(|| "not computable (every tau is 0)".to_owned(), |p| format!("{p:.4}"))
+}
