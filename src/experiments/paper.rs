@@ -18,7 +18,9 @@ use super::report::{RankingReport, Report, priors_report, rank_run, ranking_repo
 use super::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
 use super::{Evidence, ExperimentError, TrainedRun, holdout_evidence};
 use crate::inference::UpdateRule;
-use crate::mapping::dataset::Cohort;
+use crate::mapping::checkpoint::Checkpoint;
+use crate::mapping::config::Target;
+use crate::mapping::dataset::{Cohort, Provenance};
 use crate::mapping::run::RunSettings;
 use crate::mapping::train::Monitor;
 use crate::reactions::features::Stride;
@@ -190,17 +192,13 @@ fn robot_ranking(
         generate_robot(&spec, &sessions)?;
     }
     let set = SessionSet::open(&[sessions])?;
-    let nets = run.models.iter().map(|m| m.net()).collect::<Result<Vec<_>, _>>()?;
+    let nets = run.models.iter().map(Checkpoint::net).collect::<Result<Vec<_>, _>>()?;
     let evaluation = evaluate(&Scorer { nets: &nets, stride: settings.stride }, &set.sessions)?;
     let figures =
         Report { markdown: robot_markdown(&evaluation), files: robot::figures(&evaluation)? };
     figures.write(out)?;
     let sources = set.sessions.iter().map(crate::session::cohort::session_source).collect();
-    let data = crate::mapping::dataset::Provenance::of(
-        sources,
-        crate::mapping::config::Target::Reward,
-        None,
-    );
+    let data = Provenance::of(sources, Target::Reward, None);
     Ok((evaluation, data.statement()))
 }
 
