@@ -29,12 +29,27 @@ BIN=${EMPATHIC_BIN:-$ROOT/target/debug/empathic}
 WORK=$(mktemp -d /tmp/empathic-slurm.XXXXXX)
 started=()
 cleanup() {
+    local status=$?
+    set +e
     # Only this script's own cluster: never another controller's jobs.
     if [ "${SLURM_CONF:-}" = "$WORK/slurm.conf" ]; then scancel --quiet --user=root 2>/dev/null || true; fi
+    local pids=()
     for pid_file in "${started[@]}"; do
-        [ -f "$pid_file" ] && kill "$(cat "$pid_file")" 2>/dev/null || true
+        [ -f "$pid_file" ] && pids+=("$(cat "$pid_file")")
     done
-    rm -rf "$WORK"
+    [ ${#pids[@]} -gt 0 ] && kill "${pids[@]}" 2>/dev/null
+    # The daemons write their state while stopping: remove the folder once they are gone.
+    for _ in $(seq 50); do
+        alive=0
+        for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+        [ $alive = 0 ] && break
+        sleep 0.1
+    done
+    for _ in 1 2 3; do
+        rm -rf "$WORK" 2>/dev/null && break
+        sleep 0.5
+    done
+    exit "$status"
 }
 trap cleanup EXIT
 
@@ -58,14 +73,16 @@ munge -n | unmunge >/dev/null || fail "munge cannot encode and decode a credenti
 
 # One node, this host, 2 CPUs; no cgroups to manage here, hence linuxproc and task/none.
 HOST=$(hostname -s)
+# Ports of this run only, so no other cluster (or a stale one) answers in its place.
+PORT=$(( 20000 + (RANDOM % 10000) * 2 ))
 MEMORY_MB=$(( $(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 - 1024 ))
 mkdir -p "$WORK/state" "$WORK/spool"
 export SLURM_CONF=$WORK/slurm.conf
 cat > "$SLURM_CONF" <<CONF
 ClusterName=empathic-test
 SlurmctldHost=$HOST(127.0.0.1)
-SlurmctldPort=16817
-SlurmdPort=16818
+SlurmctldPort=$PORT
+SlurmdPort=$((PORT + 1))
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
