@@ -4,6 +4,7 @@
 //! - [`keymap`]: key tables per view (also the source of help and hints).
 //! - [`controls`]: help and quit, the same in every view.
 //! - [`drive`]: a person driving with the arrow keys (practice).
+//! - [`evaluate`]: the paper's experiments on a run, computed in the background.
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`learning`]: a live online-learning session: the belief-driven agent learning from
 //!   reactions as they stream in.
@@ -23,6 +24,7 @@ pub mod controls;
 pub mod cursor;
 pub mod drive;
 pub mod episode;
+pub mod evaluate;
 pub mod keymap;
 pub mod learning;
 pub mod live;

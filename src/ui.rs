@@ -10,6 +10,7 @@
 //! - [`replay`]: the Replay view (any session, with its event timeline).
 //! - [`series`]: reusable panels: a time series and labelled bars.
 //! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
+//! - [`evaluate`]: the Evaluate view (H1, priors, H3, online learning).
 //! - [`train`]: the Train view (loss curves, the run, trials, progress).
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
@@ -17,6 +18,7 @@
 //! bug reports.
 
 pub mod episode;
+pub mod evaluate;
 pub mod live;
 pub mod observe;
 pub mod panels;

@@ -41,6 +41,8 @@ pub enum Action {
     StartSearch,
     /// Stop the view's background work at its next checkpoint.
     Cancel,
+    /// Evaluate the run the Train view produced.
+    OpenInEvaluate,
     /// Time passed (measured by the event loop, so updates stay deterministic).
     Tick(Duration),
 }

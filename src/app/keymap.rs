@@ -95,8 +95,15 @@ pub const TRAIN: &[Binding] = &[
     bind(&[KeyCode::Enter], Action::Start, "train", true),
     bind(&[KeyCode::Char('r')], Action::StartSearch, "random search", true),
     bind(&[KeyCode::Char('c')], Action::Cancel, "cancel", true),
+    bind(&[KeyCode::Char('e')], Action::OpenInEvaluate, "evaluate the run", true),
     bind(&[KeyCode::Down, KeyCode::Char('j')], Action::SelectNext, "next model", false),
     bind(&[KeyCode::Up, KeyCode::Char('k')], Action::SelectPrevious, "previous model", false),
+];
+
+/// The Evaluate view's keys.
+pub const EVALUATE: &[Binding] = &[
+    bind(&[KeyCode::Enter], Action::Start, "evaluate", true),
+    bind(&[KeyCode::Char('c')], Action::Cancel, "cancel", true),
 ];
 
 /// The keys of a driven (practice) episode.
@@ -172,6 +179,11 @@ pub const CONFIRM: &[Binding] = &[
 
 /// The keys of a live session (recording).
 pub const LIVE: &[Binding] = &[PAUSE, HELP, Binding { help: "stop and save", ..QUIT }];
+
+/// `table` with each binding enabled when `can` allows its action.
+pub fn enabled_by(table: &[Binding], can: impl Fn(Action) -> bool) -> Vec<Binding> {
+    table.iter().map(|&binding| binding.when(can(binding.action))).collect()
+}
 
 /// The action a key press asks for in `table`; Ctrl-C always quits.
 pub fn action_for(table: &[Binding], key: KeyEvent) -> Option<Action> {

@@ -8,6 +8,7 @@ use crossterm::event::KeyEvent;
 
 use super::action::Action;
 use super::drive::DriveState;
+use super::evaluate::EvaluateState;
 use super::keymap::{self, Binding, HELP_SHOWN};
 use super::observe::ObserveState;
 use super::session_replay::SessionReplay;
@@ -24,6 +25,7 @@ pub struct Views {
     pub sorting: TrajectoryPlayback,
     pub practice: DriveState,
     pub train: TrainState,
+    pub evaluate: EvaluateState,
 }
 
 /// The whole application's state.
@@ -55,6 +57,7 @@ impl App {
             ViewId::Sorting => &views.sorting,
             ViewId::Practice => &views.practice,
             ViewId::Train => &views.train,
+            ViewId::Evaluate => &views.evaluate,
         }
     }
 
@@ -66,6 +69,7 @@ impl App {
             ViewId::Sorting => &mut views.sorting,
             ViewId::Practice => &mut views.practice,
             ViewId::Train => &mut views.train,
+            ViewId::Evaluate => &mut views.evaluate,
         }
     }
 
@@ -105,7 +109,21 @@ impl App {
             Action::ShowView(view) => self.active = view,
             Action::NextView => self.active = self.active.next(),
             Action::PreviousView => self.active = self.active.previous(),
+            Action::OpenInEvaluate => self.evaluate_training(),
             _ => {}
+        }
+    }
+
+    /// Evaluates the run the Train view finished, on the sessions it trained on (unless
+    /// an evaluation is still going: its messages would mix with the new one's).
+    fn evaluate_training(&mut self) {
+        let views = &mut self.views;
+        if let Some(run) = views.train.finished_run() {
+            if !views.evaluate.is_running() {
+                let plan = views.evaluate.plan().of_run(run, &views.train.plan().sessions);
+                views.evaluate.begin(plan);
+            }
+            self.active = ViewId::Evaluate;
         }
     }
 
@@ -113,6 +131,7 @@ impl App {
     pub fn receive(&mut self, message: Message) {
         match message {
             Message::Train(message) => self.views.train.receive(message),
+            Message::Evaluate(message) => self.views.evaluate.receive(message),
         }
     }
 
@@ -169,7 +188,8 @@ mod tests {
         let observe =
             ObserveState::new(&session, None, trajectory, Table::standard(), Stride::DEFAULT);
         let train = TrainState::new(crate::cli::app::bundled_training(), 2);
-        App::new(Views { observe, replay, sorting, practice, train })
+        let evaluate = EvaluateState::new(crate::cli::app::bundled_evaluation());
+        App::new(Views { observe, replay, sorting, practice, train, evaluate })
     }
 
     fn press(app: &mut App, code: KeyCode) {

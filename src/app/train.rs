@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use super::action::Action;
-use super::keymap::{Binding, TRAIN};
+use super::keymap::{self, Binding, TRAIN};
 use super::view::{Outcome, View};
 use super::work::Effect;
 use crate::mapping::MappingError;
@@ -302,6 +302,7 @@ impl TrainState {
         match action {
             Action::Start | Action::StartSearch => !self.running(),
             Action::Cancel => matches!(self.phase, Phase::Running { cancelling: false }),
+            Action::OpenInEvaluate => self.finished_run().is_some(),
             Action::SelectNext | Action::SelectPrevious => self.models.len() > 1,
             _ => false,
         }
@@ -310,7 +311,7 @@ impl TrainState {
 
 impl View for TrainState {
     fn keys(&self) -> Vec<Binding> {
-        TRAIN.iter().map(|&binding| binding.when(self.can(binding.action))).collect()
+        keymap::enabled_by(TRAIN, |action| self.can(action))
     }
 
     fn update(&mut self, action: Action) -> Outcome {
@@ -326,6 +327,7 @@ impl View for TrainState {
             }
             Action::SelectNext => self.choose(true),
             Action::SelectPrevious => self.choose(false),
+            // The application opens the Evaluate view on the run.
             _ => return Outcome::Ignored,
         }
         Outcome::Used

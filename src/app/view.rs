@@ -17,11 +17,13 @@ pub enum ViewId {
     Practice,
     /// A reaction mapping trained in the background, its curves as they come.
     Train,
+    /// The paper's experiments on a trained run.
+    Evaluate,
 }
 
 impl ViewId {
-    pub const ALL: [Self; 5] =
-        [Self::Observe, Self::Replay, Self::Sorting, Self::Practice, Self::Train];
+    pub const ALL: [Self; 6] =
+        [Self::Observe, Self::Replay, Self::Sorting, Self::Practice, Self::Train, Self::Evaluate];
 
     /// The name in the tab bar and the help.
     pub fn title(self) -> &'static str {
@@ -31,6 +33,7 @@ impl ViewId {
             Self::Sorting => "Robot sorting",
             Self::Practice => "Practice",
             Self::Train => "Train",
+            Self::Evaluate => "Evaluate",
         }
     }
 
@@ -56,6 +59,7 @@ impl ViewId {
             Self::Sorting => "sorting",
             Self::Practice => "practice",
             Self::Train => "train",
+            Self::Evaluate => "evaluate",
         }
     }
 }

@@ -3,6 +3,7 @@
 //! event channel, so state changes only in `update`/`receive` and tests can feed any
 //! sequence of messages.
 
+use super::evaluate::{EvaluateMessage, EvaluatePlan};
 use super::train::{TrainMessage, TrainPlan};
 
 /// Work a view asks for; the runtime performs it (threads, files), never the state.
@@ -12,10 +13,15 @@ pub enum Effect {
     Train(TrainPlan),
     /// Set the running training's cancel flag.
     CancelTraining,
+    /// Run the experiments in the background, reporting [`Message::Evaluate`].
+    Evaluate(EvaluatePlan),
+    /// Set the running evaluation's cancel flag.
+    CancelEvaluation,
 }
 
 /// What background work reports.
 #[derive(Debug, Clone)]
 pub enum Message {
     Train(TrainMessage),
+    Evaluate(EvaluateMessage),
 }

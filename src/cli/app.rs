@@ -10,6 +10,7 @@ use ratatui::Frame;
 
 use crate::app::action::Action;
 use crate::app::drive::DriveState;
+use crate::app::evaluate::{self, EvaluatePlan, EvaluateState, RobotSessions};
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::session_replay::SessionReplay;
 use crate::app::shell::{App, Views};
@@ -39,6 +40,8 @@ const BUNDLED_SESSION: &str = "sessions/sim-00-mixed-seed2020";
 const BUNDLED_SESSIONS: &str = "sessions";
 /// Where the Train view writes its runs (`runs/train-1`, ...), beside where it is run.
 const VIEW_RUNS: &str = "runs";
+/// Where the Evaluate view keeps the SIMULATED robot cohort it ranks (written once).
+const VIEW_ROBOT_COHORT: &str = "runs/robot-cohort-seed0";
 
 fn in_repository(relative: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
@@ -110,7 +113,26 @@ pub fn start() -> Result<App> {
         STUDY_STEPS_PER_SECOND,
     );
     let train = TrainState::new(bundled_training(), train::VIEW_SEARCH_TRIALS);
-    Ok(App::new(Views { observe, replay, sorting, practice, train }))
+    let evaluate = EvaluateState::new(bundled_evaluation());
+    Ok(App::new(Views { observe, replay, sorting, practice, train, evaluate }))
+}
+
+/// What the Evaluate view evaluates by default: the bundled run on the bundled sessions,
+/// plain Bayes, H3 on a small SIMULATED robot cohort, H2 with a few SIMULATED persons.
+pub fn bundled_evaluation() -> EvaluatePlan {
+    EvaluatePlan {
+        run: in_repository(BUNDLED_PATH),
+        sessions: vec![in_repository(BUNDLED_SESSIONS)],
+        rule: UpdateRule::BAYES,
+        seed: 0,
+        prior_repetitions: evaluate::PRIOR_REPETITIONS,
+        robot: RobotSessions::Simulated {
+            subjects: evaluate::ROBOT_SUBJECTS,
+            dir: std::path::PathBuf::from(VIEW_ROBOT_COHORT),
+        },
+        online_trials: evaluate::ONLINE_TRIALS,
+        online_steps: EpisodeConfig::STUDY.steps,
+    }
 }
 
 /// What the Train view trains by default: the bundled sessions, the paper's set, a few
@@ -133,10 +155,10 @@ pub fn bundled_training() -> TrainPlan {
 pub fn open(mut app: App, view: ViewId, theme: Theme) -> Result<(App, Ending)> {
     super::require_terminal(None)?;
     app.update(Action::ShowView(view));
-    let mut screen = AppScreen { app, theme, training: None };
+    let mut screen = AppScreen { app, theme, training: None, evaluation: None };
     let ending = terminal::run(&mut screen).context("running the terminal application")?;
     // A training still going stops at its next epoch; what it finished stays saved.
-    if let Some(cancel) = &screen.training {
+    for cancel in screen.training.iter().chain(&screen.evaluation) {
         cancel.store(true, Ordering::Relaxed);
     }
     Ok((screen.app, ending))
@@ -147,33 +169,64 @@ struct AppScreen {
     theme: Theme,
     /// The cancel flag of the training running in the background.
     training: Option<Arc<AtomicBool>>,
+    /// The cancel flag of the evaluation running in the background.
+    evaluation: Option<Arc<AtomicBool>>,
 }
 
 impl AppScreen {
     fn perform_effect(&mut self, effect: Effect, events: &Sender<Event>) {
         match effect {
             Effect::Train(plan) => {
-                let cancel = Arc::new(AtomicBool::new(false));
-                self.training = Some(Arc::clone(&cancel));
-                let events = events.clone();
-                let spawned =
-                    std::thread::Builder::new().name("training".to_owned()).spawn(move || {
-                        let send = |message| {
-                            let _ = events.send(Event::Message(Message::Train(message)));
-                        };
-                        train::run_training(&plan, &send, &cancel);
-                    });
-                if let Err(error) = spawned {
-                    let failed = train::TrainMessage::Failed(format!("starting a thread: {error}"));
-                    self.app.receive(Message::Train(failed));
+                let started = spawn_work("training", events, move |send, cancel| {
+                    train::run_training(&plan, &|message| send(Message::Train(message)), cancel);
+                });
+                match started {
+                    Ok(cancel) => self.training = Some(cancel),
+                    Err(error) => self.app.receive(Message::Train(train::TrainMessage::Failed(
+                        format!("starting a thread: {error}"),
+                    ))),
                 }
             }
-            Effect::CancelTraining => {
-                if let Some(cancel) = &self.training {
-                    cancel.store(true, Ordering::Relaxed);
+            Effect::Evaluate(plan) => {
+                let started = spawn_work("evaluation", events, move |send, cancel| {
+                    let send = |message| send(Message::Evaluate(message));
+                    evaluate::run_evaluation(&plan, &send, cancel);
+                });
+                match started {
+                    Ok(cancel) => self.evaluation = Some(cancel),
+                    Err(error) => self.app.receive(Message::Evaluate(
+                        evaluate::EvaluateMessage::Failed(format!("starting a thread: {error}")),
+                    )),
                 }
             }
+            Effect::CancelTraining => cancel(self.training.as_deref()),
+            Effect::CancelEvaluation => cancel(self.evaluation.as_deref()),
         }
+    }
+}
+
+/// Runs `work` on a thread of its own, what it reports sent on the event channel;
+/// returns the flag that cancels it.
+fn spawn_work(
+    name: &str,
+    events: &Sender<Event>,
+    work: impl FnOnce(&(dyn Fn(Message) + Sync), &AtomicBool) + Send + 'static,
+) -> std::io::Result<Arc<AtomicBool>> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&cancel);
+    let events = events.clone();
+    std::thread::Builder::new().name(name.to_owned()).spawn(move || {
+        let send = |message| {
+            let _ = events.send(Event::Message(message));
+        };
+        work(&send, &flag);
+    })?;
+    Ok(cancel)
+}
+
+fn cancel(flag: Option<&AtomicBool>) {
+    if let Some(flag) = flag {
+        flag.store(true, Ordering::Relaxed);
     }
 }
 

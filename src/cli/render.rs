@@ -19,7 +19,8 @@ use crate::ui::shell::AppView;
 /// Arguments of `empathic render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// The view: observe, replay, sorting, practice or train (as it opens, before a run).
+    /// The view: observe, replay, sorting, practice, train or evaluate (as they open,
+    /// before a run).
     #[arg(long, value_name = "VIEW", value_parser = parse_view)]
     view: ViewId,
     /// A session folder to show (observe: a Robotaxi session; replay: any session;
@@ -94,6 +95,9 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
             app.views.sorting = TrajectoryPlayback::new(name, shown.trajectory, shown.table);
         }
         (ViewId::Practice, _) => bail!("--session: the practice view drives a new episode"),
+        (ViewId::Evaluate, _) => {
+            bail!("--session: the Evaluate view evaluates a train run (Enter in the application)")
+        }
         (ViewId::Train, _) => bail!(
             "--session: the Train view trains on sessions folders (empathic train --view \
              --sessions DIR --out RUN)"

@@ -7,6 +7,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget};
 
 use super::episode::{self, EpisodeView};
+use super::evaluate::{self, EvaluateView};
 use super::observe::{self, ObserveView};
 use super::replay::{self, ReplayView};
 use super::theme::Theme;
@@ -27,6 +28,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
         ViewId::Practice => episode::MIN_SIZE,
         ViewId::Sorting => trajectory::MIN_SIZE,
         ViewId::Train => train::MIN_SIZE,
+        ViewId::Evaluate => evaluate::MIN_SIZE,
     };
     (width, height + CHROME_ROWS)
 }
@@ -93,6 +95,7 @@ impl AppView<'_> {
             ViewId::Practice => EpisodeView::drive(&views.practice, theme).render(area, buf),
             ViewId::Sorting => TrajectoryView::playback(&views.sorting, theme).render(area, buf),
             ViewId::Train => TrainView { state: &views.train, theme }.render(area, buf),
+            ViewId::Evaluate => EvaluateView { state: &views.evaluate, theme }.render(area, buf),
         }
     }
 }

@@ -89,6 +89,7 @@ fn switch_every_view_help_resize_storm_and_quit() {
         ("3", "From above"),
         ("4", "practice, seed 0"),
         ("5", "Enter trains"),
+        ("6", "Enter evaluates"),
         ("1", "Posterior"),
     ];
     for (key, shown) in views {

@@ -17,6 +17,7 @@ mod cli_sessions;
 mod cli_slurm;
 mod cli_study;
 mod cli_train;
+mod evaluate_view;
 mod features_fixtures;
 mod live_session;
 mod live_source;

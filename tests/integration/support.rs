@@ -116,7 +116,8 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     let env = Env::new(EpisodeConfig::STUDY, env_rng);
     let practice = DriveState::new("practice, seed 0", env, 1.2);
     let train = empathic::app::train::TrainState::new(training_plan(), 4);
-    let mut app = App::new(Views { observe, replay, sorting, practice, train });
+    let evaluate = empathic::app::evaluate::EvaluateState::new(evaluation_plan());
+    let mut app = App::new(Views { observe, replay, sorting, practice, train, evaluate });
     app.update(Action::ShowView(view));
     app
 }
@@ -165,4 +166,15 @@ pub fn robot_session(out: &Path) -> PathBuf {
         tail_s: 1.0,
     };
     generate_robot(&spec, out).unwrap().remove(0)
+}
+
+/// The Evaluate view's default plan with paths that draw the same on every machine.
+pub fn evaluation_plan() -> empathic::app::evaluate::EvaluatePlan {
+    use empathic::app::evaluate::RobotSessions;
+    let mut plan = empathic::cli::app::bundled_evaluation();
+    plan.run = PathBuf::from("models/bundled-cohort");
+    plan.sessions = vec![PathBuf::from("sessions")];
+    plan.robot =
+        RobotSessions::Simulated { subjects: 4, dir: PathBuf::from("runs/robot-cohort-seed0") };
+    plan
 }

@@ -1,0 +1,113 @@
+//! The Evaluate view: parts drawn as they arrive (or why they are missing), one real
+//! evaluation of the bundled run through the view's worker, and Train opening Evaluate
+//! on its finished run.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc;
+
+use crate::support::{app_on, draw_app, evaluation_plan};
+use empathic::app::action::Action;
+use empathic::app::evaluate::{
+    EvaluateMessage, EvaluateState, Part, RobotSessions, Stage, run_evaluation,
+};
+use empathic::app::train::TrainMessage;
+use empathic::app::view::ViewId;
+use empathic::app::work::{Effect, Message};
+use empathic::ui::theme::{ColorMode, Theme};
+use insta::assert_snapshot;
+
+fn theme() -> Theme {
+    Theme::load(None, ColorMode::TrueColor).unwrap()
+}
+
+#[test]
+fn a_part_that_fails_says_why_and_the_others_wait() {
+    let mut app = app_on(ViewId::Evaluate);
+    app.update(Action::Start);
+    assert!(matches!(app.take_effects().as_slice(), [Effect::Evaluate(_)]));
+    let error = "no robot sorting session could be scored".to_owned();
+    app.receive(Message::Evaluate(EvaluateMessage::PartFailed { part: Part::Robot, error }));
+    let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
+    assert!(text.contains("H3 failed: no robot") && text.contains("computing"), "{text}");
+    app.update(Action::Cancel);
+    assert_eq!(app.take_effects(), vec![Effect::CancelEvaluation]);
+}
+
+#[test]
+fn the_bundled_run_evaluated_through_the_worker() {
+    let dir = tempfile::tempdir().unwrap();
+    // Relative to the package root, where tests run, so the frames do not name the clone.
+    let mut plan = evaluation_plan();
+    plan.robot = RobotSessions::Simulated { subjects: 2, dir: dir.path().join("robot") };
+    plan.online_trials = 2;
+    plan.online_steps = 40;
+    plan.prior_repetitions = 10;
+    let (sender, messages) = mpsc::channel();
+    let send = move |message| sender.send(message).unwrap();
+    run_evaluation(&plan, &send, &AtomicBool::new(false));
+    let mut app = app_on(ViewId::Evaluate);
+    app.views.evaluate = EvaluateState::new(evaluation_plan());
+    app.update(Action::Start);
+    for message in messages.try_iter() {
+        app.receive(Message::Evaluate(message));
+    }
+    let state = &app.views.evaluate;
+    assert_eq!(state.stage(), &Stage::Finished);
+    for part in [Part::Ranking, Part::Priors, Part::Robot, Part::Online] {
+        assert_eq!(state.failure(part), None, "{part:?}");
+    }
+    assert_eq!(state.ranking().unwrap().subjects.len(), 3);
+    assert_eq!(state.priors().len(), 7);
+    assert_eq!(state.robot().unwrap().trajectories.len(), 8);
+    assert_eq!(state.online().unwrap().trials.len(), 2);
+    let theme = theme();
+    let text = draw_app(&app, &theme, 160, 48).backend().to_string();
+    for shown in ["Wilcoxon p", "sim-00", "Priors", "H3 · tau", "recycle-can", "H2", "SIMULATED"] {
+        assert!(text.contains(shown), "{shown} missing: {text}");
+    }
+    assert_snapshot!("bundled_80x24", draw_app(&app, &theme, 80, 24).backend());
+    assert_snapshot!("bundled_160x48", text);
+}
+
+#[test]
+fn train_opens_evaluate_on_its_finished_run() {
+    let mut app = app_on(ViewId::Train);
+    assert_eq!(app.action_for(key('e')), None, "nothing to evaluate yet");
+    app.update(Action::Start);
+    let start = empathic::app::train::RunStart {
+        out: PathBuf::from("runs/train-3"),
+        data: "simulated".to_owned(),
+        simulated: true,
+        sessions: 9,
+        participants: 3,
+        settings: app.views.train.plan().settings.clone(),
+        hyper_params: None,
+        models: 1,
+        notes: Vec::new(),
+    };
+    app.receive(Message::Train(TrainMessage::Started(Box::new(start))));
+    let summary: empathic::mapping::run::RunSummary = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("models/bundled-cohort/summary.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    app.receive(Message::Train(TrainMessage::Finished(Box::new(summary))));
+    let _ = app.take_effects();
+    app.press(key('e'));
+    assert_eq!(app.active(), ViewId::Evaluate);
+    let effects = app.take_effects();
+    let [Effect::Evaluate(plan)] = effects.as_slice() else { panic!("{effects:?}") };
+    assert_eq!(plan.run, PathBuf::from("runs/train-3"));
+    assert_eq!(plan.sessions, app.views.train.plan().sessions);
+}
+
+fn key(c: char) -> crossterm::event::KeyEvent {
+    crossterm::event::KeyEvent::new(
+        crossterm::event::KeyCode::Char(c),
+        crossterm::event::KeyModifiers::NONE,
+    )
+}
