@@ -352,14 +352,8 @@ fn robot_part(
         RobotSessions::Given(dirs) => dirs.clone(),
         RobotSessions::Simulated { subjects, dir } => {
             if !dir.exists() {
-                let trajectories = crate::sorting::builtin::builtin()
-                    .map_err(|e| one_line(&e))?
-                    .into_iter()
-                    .map(|t| {
-                        let file = format!("built-in {}.csv", t.id);
-                        (t, file)
-                    })
-                    .collect();
+                let trajectories =
+                    crate::sorting::builtin::builtin_named().map_err(|e| one_line(&e))?;
                 let spec = RobotCohortSpec {
                     subjects: *subjects,
                     trajectories,

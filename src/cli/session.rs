@@ -750,14 +750,7 @@ fn robot_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf
     );
     let (trajectories, table) = match &args.trajectories {
         Some(dir) => trajectory_folder(dir)?,
-        None => {
-            let builtin = crate::sorting::builtin::builtin()?;
-            let named = builtin.into_iter().map(|t| {
-                let file = format!("built-in {}.csv", t.id);
-                (t, file)
-            });
-            (named.collect(), Table::standard())
-        }
+        None => (crate::sorting::builtin::builtin_named()?, Table::standard()),
     };
     let spec = RobotCohortSpec {
         subjects: args.subjects,

@@ -173,14 +173,8 @@ fn robot_ranking(
 ) -> Result<(RobotEvaluation, String), ExperimentError> {
     let sessions = out.join("sessions");
     if !sessions.exists() {
-        let trajectories = crate::sorting::builtin::builtin()
-            .map_err(|e| ExperimentError::Run { path: sessions.clone(), message: e.to_string() })?
-            .into_iter()
-            .map(|t| {
-                let file = format!("built-in {}.csv", t.id);
-                (t, file)
-            })
-            .collect();
+        let trajectories = crate::sorting::builtin::builtin_named()
+            .map_err(|e| ExperimentError::Run { path: sessions.clone(), message: e.to_string() })?;
         let spec = RobotCohortSpec {
             subjects: settings.robot_subjects,
             trajectories,

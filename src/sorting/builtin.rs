@@ -184,6 +184,18 @@ fn minimum_jerk(t: f64) -> f64 {
 /// Writes one trajectory's moves.
 type Scripted = fn(&mut Script);
 
+/// The built-in trajectories, each with the name a session states it was read from
+/// (`built-in ID.csv`).
+pub fn builtin_named() -> Result<Vec<(Trajectory, String)>, Unreachable> {
+    Ok(builtin()?
+        .into_iter()
+        .map(|trajectory| {
+            let file = format!("built-in {}.csv", trajectory.id);
+            (trajectory, file)
+        })
+        .collect())
+}
+
 /// The eight trajectories on [`Table::standard`], covering the paper's outcomes.
 pub fn builtin() -> Result<Vec<Trajectory>, Unreachable> {
     let table = &Table::standard();
