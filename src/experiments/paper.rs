@@ -114,16 +114,25 @@ pub fn run_paper(
     let ((run, cohort), (null_run, null_cohort)) = (paper_like?, null?);
     stage("H1 and the null control on the holdout episodes");
     let h1 = rank_run(&run, &cohort, settings.rule, settings.seed)?;
-    ranking_report(&h1, "H1 (SIMULATED): reward ranking on holdout episodes")?
-        .write(&out.join(H1_DIR))?;
+    let h1_report = ranking_report(&h1, "H1 (SIMULATED): reward ranking on holdout episodes")?;
     let mut null = rank_run(&null_run, &null_cohort, settings.rule, settings.seed)?;
     null.conclusion = Some(null_verdict(&null.outcome));
-    ranking_report(&null, "Null control (SIMULATED): H1 on reactions independent of events")?
-        .write(&out.join(NULL_DIR))?;
+    let null_report =
+        ranking_report(&null, "Null control (SIMULATED): H1 on reactions independent of events")?;
     stage("the prior-robustness curves");
-    let (priors, prior_pool) = priors(settings, &run, &cohort, &out.join(PRIORS_DIR))?;
+    let (priors, prior_pool, priors_report) = priors(settings, &run, &cohort)?;
     stage("H3: the robot observers");
-    let (robot, robot_data) = robot_ranking(settings, &run, &out.join(ROBOT_DIR))?;
+    let (robot, robot_data, robot_report) = robot_ranking(settings, &run, &out.join(ROBOT_DIR))?;
+    // Written only once every part is computed, so an interrupted run leaves no report
+    // behind and the same command continues it.
+    for (dir, report) in [
+        (H1_DIR, h1_report),
+        (NULL_DIR, null_report),
+        (PRIORS_DIR, priors_report),
+        (ROBOT_DIR, robot_report),
+    ] {
+        report.write(&out.join(dir))?;
+    }
     let (low, high) = PAPER_LIKE_TAU_BAND;
     Ok(PaperOutcome {
         simulated: true,
@@ -147,8 +156,7 @@ fn priors(
     settings: &PaperSettings,
     run: &TrainedRun,
     cohort: &Cohort,
-    out: &Path,
-) -> Result<(Vec<PriorCurve>, usize), ExperimentError> {
+) -> Result<(Vec<PriorCurve>, usize, Report), ExperimentError> {
     let evidence = holdout_evidence(&run.models, cohort)?;
     let pool: Vec<Evidence> = evidence.iter().flat_map(|e| e.events.iter().copied()).collect();
     let prior_settings = PriorSettings {
@@ -160,8 +168,8 @@ fn priors(
     };
     let curves = prior_curves(&pool, &prior_settings)?;
     let data = cohort.provenance.statement();
-    priors_report(&curves, &prior_settings, &data, pool.len())?.write(out)?;
-    Ok((curves, pool.len()))
+    let report = priors_report(&curves, &prior_settings, &data, pool.len())?;
+    Ok((curves, pool.len(), report))
 }
 
 /// H3: a paper-like population watches the built-in trajectories; the H1 run's final
@@ -170,7 +178,7 @@ fn robot_ranking(
     settings: &PaperSettings,
     run: &TrainedRun,
     out: &Path,
-) -> Result<(RobotEvaluation, String), ExperimentError> {
+) -> Result<(RobotEvaluation, String, Report), ExperimentError> {
     let sessions = out.join("sessions");
     if !sessions.exists() {
         let trajectories = crate::sorting::builtin::builtin_named()
@@ -188,12 +196,11 @@ fn robot_ranking(
     let set = SessionSet::open(&[sessions])?;
     let nets = run.models.iter().map(Checkpoint::net).collect::<Result<Vec<_>, _>>()?;
     let evaluation = evaluate(&Scorer { nets: &nets, stride: settings.stride }, &set.sessions)?;
-    let figures =
+    let report =
         Report { markdown: robot_markdown(&evaluation), files: robot::figures(&evaluation)? };
-    figures.write(out)?;
     let sources = set.sessions.iter().map(crate::session::cohort::session_source).collect();
     let data = Provenance::of(sources, Target::Reward, None);
-    Ok((evaluation, data.statement()))
+    Ok((evaluation, data.statement(), report))
 }
 
 fn robot_markdown(evaluation: &RobotEvaluation) -> String {
