@@ -50,7 +50,7 @@ enum Command {
     #[command(override_usage = "empathic train [OPTIONS] --sessions <DIR>... --out <DIR>\n       \
                                 empathic train --resume <RUN>")]
     Train(mapping::TrainArgs),
-    /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control, H3)
+    /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control, H2, H3)
     /// on trained mappings and sessions, with a Markdown report and SVG figures.
     Eval(eval::EvalArgs),
     /// Record one observed episode as a session (reactions live or simulated).

@@ -1,12 +1,14 @@
 //! The paper's experiments on trained mappings and recorded sessions (spec:
 //! INFERENCE.md): H1 (reward ranking from holdout reactions), the prior-robustness curves
-//! of Appx. I, the human-proxy scores, the null control, and H3 ([`robot`]: robot sorting
-//! trajectories ranked by the positivity of reactions). Each computes a result the
-//! command line prints and writes as a Markdown report.
+//! of Appx. I, the human-proxy scores, the null control, H2 (online learning from novel
+//! simulated observers) and H3 ([`robot`]: robot sorting trajectories ranked by the
+//! positivity of reactions). Each computes a result the command line prints and writes
+//! as a Markdown report.
 
 mod figure;
 mod holdout;
 mod null;
+mod online;
 pub mod paper;
 mod priors;
 mod proxy;
@@ -18,6 +20,10 @@ use std::path::{Path, PathBuf};
 
 pub use holdout::{Evidence, HoldoutEvidence, holdout_evidence};
 pub use null::{NULL_ALPHA, NullSettings, null_control, null_verdict};
+pub use online::{
+    AgentOutcome, Observers, OnlineEvaluation, OnlineSpec, PAPER_ONLINE, PaperOnline,
+    novel_observers, online_experiment, online_report, trial_csv,
+};
 pub use priors::{
     CurvePoint, Prior, PriorCurve, PriorSettings, curves_csv, paper_priors, prior_curves,
     soft_truth,
@@ -61,6 +67,10 @@ pub enum ExperimentError {
     Session(#[from] SessionError),
     #[error(transparent)]
     Robot(#[from] robot::RobotError),
+    #[error("the observers: {0}")]
+    Observers(String),
+    #[error(transparent)]
+    Online(#[from] crate::online::OnlineError),
 }
 
 /// A finished `train` output folder: what it trained on and its final models.

@@ -10,7 +10,7 @@
 //! - [`reactions`]: OpenFace CSVs (recorded, live, simulated) to model input windows.
 //! - [`mapping`]: the candle reaction mapping: network, loss, training protocol, checkpoints.
 //! - [`inference`]: beliefs over the six reward rankings, updated event by event.
-//! - [`experiments`]: the paper's experiments (H1, priors, proxies, null control, H3) and their reports.
+//! - [`experiments`]: the paper's experiments (H1, priors, proxies, null control, H2, H3) and their reports.
 //! - [`online`]: online learning: the belief-driven agent learning from reactions (H2).
 //! - [`stats`]: the significance tests of the experiments (Wilcoxon, sign, Kendall tau-b).
 //! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.

@@ -3,6 +3,7 @@
 //! object with `--json`) and writes its Markdown report.
 
 mod paper;
+mod online;
 mod robot;
 
 use std::path::{Path, PathBuf};
@@ -48,6 +49,9 @@ pub enum EvalCommand {
     /// episodes each; 14 robot observers; the null control), one report beside the
     /// paper's numbers.
     Paper(paper::PaperArgs),
+    /// H2: novel simulated observers watch the belief-driven agent learn online, one
+    /// episode each on a simulated clock, beside the random policy; the paper's counts.
+    Online(online::OnlineArgs),
 }
 
 /// A trained run and the sessions it was trained on.
@@ -190,6 +194,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         EvalCommand::Null(args) => null(&args),
         EvalCommand::Robot(args) => robot::run(&args),
         EvalCommand::Paper(args) => paper::run(&args),
+        EvalCommand::Online(args) => online::run(&args),
     }
 }
 

@@ -53,7 +53,9 @@ pub struct Trial {
     /// The person's index in the population.
     pub person: usize,
     pub episode_seed: u64,
-    /// Per step: belief, entropy, return so far, MAP tau.
+    /// Per step: belief, entropy, return so far, MAP tau (written as the trial's CSV
+    /// rather than in its JSON).
+    #[serde(skip)]
     pub steps: Vec<OnlineStep>,
     /// The belief after the last update, the tail's included.
     pub final_belief: [f64; RANKING_COUNT],
@@ -65,6 +67,9 @@ pub struct Trial {
     pub total: i64,
     /// The random policy's return on the same fields (its seed's agent stream).
     pub random_return: i64,
+    /// That random episode's return so far at each step (0 for the initial field).
+    #[serde(skip)]
+    pub random_totals: Vec<i64>,
     /// The mean over `random_episodes` random episodes on the same fields.
     pub random_mean: f64,
     /// Share of those episodes returning at least `total` (with the trial counted in).
@@ -147,8 +152,7 @@ fn run_trial(
     }
     let end = f64::from(step) * period + settings.tail_s;
     watch_until(&mut observer, &mut run, end)?;
-    let (random_return, random_mean, random_p) =
-        random_baseline(settings, episode_seed, run.total());
+    let baseline = random_baseline(settings, episode_seed, run.total());
     let belief = run.learner().belief();
     Ok(Trial {
         person: person.index,
@@ -158,9 +162,10 @@ fn run_trial(
         pickups: run.log().iter().filter(|s| s.reward != 0).count(),
         updates: run.updates().len(),
         total: run.total(),
-        random_return,
-        random_mean,
-        random_p,
+        random_return: baseline.totals.last().copied().unwrap_or(0),
+        random_totals: baseline.totals,
+        random_mean: baseline.mean,
+        random_p: baseline.p,
         steps: run.log().to_vec(),
     })
 }
@@ -173,27 +178,43 @@ fn watch_until(observer: &mut Observer, run: &mut OnlineRun, t: f64) -> Result<(
     Ok(())
 }
 
-/// The random policy on episode `seed`'s fields: its return with the seed's own agent
-/// stream, the mean over `random_episodes` streams, and the share returning at least
-/// `total` (the trial counted as one of them, so never 0).
-fn random_baseline(settings: &OnlineSettings, seed: u64, total: i64) -> (i64, f64, f64) {
-    let random_return = |agent_rng: ChaCha8Rng| {
+/// The random policy on the fields of one trial.
+struct RandomBaseline {
+    /// Its return so far at each step, with the seed's own agent stream.
+    totals: Vec<i64>,
+    /// The mean return over `random_episodes` other streams.
+    mean: f64,
+    /// The share of those returning at least the trial's return (the trial counted as
+    /// one of them, so never 0).
+    p: f64,
+}
+
+/// The random policy on episode `seed`'s fields, against the trial's return `total`.
+fn random_baseline(settings: &OnlineSettings, seed: u64, total: i64) -> RandomBaseline {
+    let random_totals = |agent_rng: ChaCha8Rng| -> Vec<i64> {
         let (env_rng, _) = seeded_rngs(seed, 0);
         let recording = play(Env::new(settings.config, env_rng), RandomAgent::new(agent_rng));
-        recording.steps.iter().map(|s| i64::from(s.reward)).sum::<i64>()
+        recording
+            .steps
+            .iter()
+            .scan(0_i64, |sum, s| {
+                *sum += i64::from(s.reward);
+                Some(*sum)
+            })
+            .collect()
     };
-    let own = random_return(seeded_rngs(seed, 0).1);
+    let totals = random_totals(seeded_rngs(seed, 0).1);
     let returns: Vec<i64> = (0..settings.random_episodes)
         .map(|k| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(1000 + k as u64);
-            random_return(rng)
+            random_totals(rng).last().copied().unwrap_or(0)
         })
         .collect();
     let mean = returns.iter().sum::<i64>() as f64 / returns.len() as f64;
     let at_least = returns.iter().filter(|&&r| r >= total).count();
     let p = (at_least + 1) as f64 / (returns.len() + 1) as f64;
-    (own, mean, p)
+    RandomBaseline { totals, mean, p }
 }
 
 /// Every count the paper reports for H2, and the tests behind its p-values.
@@ -220,6 +241,10 @@ pub struct OnlineSummary {
     pub mean_tau_by_step: Vec<f64>,
     /// Mean entropy over trials at each step.
     pub mean_entropy_by_step: Vec<f64>,
+    /// Mean return so far over trials at each step.
+    pub mean_return_by_step: Vec<f64>,
+    /// The same for the random policy on the trials' fields.
+    pub mean_random_return_by_step: Vec<f64>,
 }
 
 /// The H2 counts over `trials` (at least one).
@@ -231,7 +256,7 @@ pub fn summarise(trials: &[Trial]) -> Result<OnlineSummary, OnlineError> {
     let count = |test: fn(&Trial) -> bool| trials.iter().filter(|t| test(t)).count();
     let beat_random = count(Trial::beats_random);
     let significantly = count(Trial::significantly_above_random);
-    let steps = trials.iter().map(|t| t.steps.len()).min().unwrap_or(0);
+    let steps = trials.iter().map(|t| t.steps.len().min(t.random_totals.len())).min().unwrap_or(0);
     let mean_by_step = |value: fn(&OnlineStep) -> f64| -> Vec<f64> {
         (0..steps)
             .map(|i| trials.iter().map(|t| value(&t.steps[i])).sum::<f64>() / n as f64)
@@ -250,6 +275,10 @@ pub fn summarise(trials: &[Trial]) -> Result<OnlineSummary, OnlineError> {
         mean_random_return: trials.iter().map(|t| t.random_return as f64).sum::<f64>() / n as f64,
         mean_tau_by_step: mean_by_step(|s| s.map_tau),
         mean_entropy_by_step: mean_by_step(|s| s.entropy),
+        mean_return_by_step: mean_by_step(|s| s.total as f64),
+        mean_random_return_by_step: (0..steps)
+            .map(|i| trials.iter().map(|t| t.random_totals[i] as f64).sum::<f64>() / n as f64)
+            .collect(),
     })
 }
 
@@ -286,6 +315,8 @@ mod tests {
             assert_eq!(trial.updates, trial.pickups);
             assert_eq!(trial.steps.last().unwrap().total, trial.total);
             assert!(trial.random_p > 0.0 && trial.random_p <= 1.0);
+            assert_eq!(trial.random_totals.len(), trial.steps.len());
+            assert_eq!(trial.random_totals.last(), Some(&trial.random_return));
         }
         assert_ne!(first[0].episode_seed, first[1].episode_seed);
     }

@@ -212,3 +212,52 @@ fn paper_runs_every_experiment_in_a_tiny_configuration_and_marks_it_simulated() 
     assert!(!again.status.success(), "a second run must not overwrite the reports");
     assert!(stderr(&again).contains("never overwritten"), "{}", stderr(&again));
 }
+
+#[test]
+fn online_trials_of_novel_observers_are_counted_logged_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("online");
+    let args = ["eval", "online", "--trials", "3", "--steps", "60", "--seed", "5"];
+    let json = run_json(&[&args[..], &["--out", path(&out), "--json"]].concat());
+    assert_eq!(json["simulated"], true);
+    assert_eq!(json["beta"], 1.0);
+    assert_eq!(json["seed"], 5);
+    let observers = &json["observers"];
+    assert_eq!(observers["population"]["seed"], 2021, "one above the bundled cohort's 2020");
+    assert!(observers["statement"].as_str().unwrap().starts_with("SIMULATED"));
+    let [run] = &json["runs"].as_array().unwrap()[..] else { panic!("one agent") };
+    let trials = run["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 3);
+    let beat = trials
+        .iter()
+        .filter(|t| t["return"].as_i64().unwrap() > t["random_return"].as_i64().unwrap())
+        .count();
+    let summary = &run["summary"];
+    assert_eq!(summary["beat_random"], beat);
+    let p = empathic::stats::sign_test_greater(beat as u64, 3).unwrap();
+    assert!((summary["beat_random_p"].as_f64().unwrap() - p).abs() < 1e-12);
+    assert_eq!(summary["mean_entropy_by_step"].as_array().unwrap().len(), 61);
+    for (i, trial) in trials.iter().enumerate() {
+        assert_eq!(trial["episode_seed"], 5 + i);
+        assert_eq!(trial["person"], i);
+        let csv = std::fs::read_to_string(out.join(format!("trial_{i:02}.csv"))).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 62, "header and steps 0..=60");
+        assert!(lines[0].starts_with("step,t_s,reward,return,random_return,belief_0"));
+        let last: Vec<&str> = lines[61].split(',').collect();
+        assert_eq!(last[3], trial["return"].to_string());
+        assert_eq!(last[4], trial["random_return"].to_string());
+    }
+    let markdown = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(markdown.contains("SIMULATED") && markdown.contains("9/10 (Sec. 6)"), "{markdown}");
+    for figure in ["online_entropy.svg", "online_tau.svg", "online_return.svg"] {
+        assert!(std::fs::read_to_string(out.join(figure)).unwrap().starts_with("<svg"));
+    }
+    // Seeded: the same trials again, printed rather than written.
+    let again = run_json(&[&args[..], &["--json"]].concat());
+    assert_eq!(again["report"], Value::Null);
+    assert_eq!(again["runs"], json["runs"]);
+    let trained = empathic(&[&args[..], &["--observer-seed", "2020"]].concat());
+    assert_eq!(trained.status.code(), Some(2));
+    assert!(stderr(&trained).contains("not novel"), "{}", stderr(&trained));
+}

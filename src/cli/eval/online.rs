@@ -1,0 +1,136 @@
+//! `empathic eval online` (H2): novel simulated observers watch the belief-driven agent
+//! for one episode each on a simulated clock, beside the random policy.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use super::robot::Models;
+use crate::experiments::{
+    OnlineEvaluation, OnlineSpec, novel_observers, online_experiment, online_report,
+};
+use crate::inference::UpdateRule;
+use crate::reactions::observer::Difficulty;
+use crate::robotaxi::EpisodeConfig;
+
+/// Arguments of `empathic eval online`.
+#[derive(Debug, Args)]
+pub struct OnlineArgs {
+    /// A `train` output folder (its first final model: the paper trained one mapping for
+    /// H2) or one checkpoint file (ours or the authors' `.pth`) [default: the checkpoint
+    /// bundled with empathic].
+    #[arg(long, value_name = "RUN_DIR|CHECKPOINT")]
+    model: Option<PathBuf>,
+    /// Trials: person i of the observers watches trial i.
+    #[arg(long, value_name = "N", default_value_t = 10,
+          value_parser = clap::value_parser!(u32).range(1..=1000))]
+    trials: u32,
+    /// Trial i plays the fields of episode seed S + i (those of `robotaxi run --seed`).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    /// Seed of the observers' simulated population [default: one above the largest seed
+    /// of the populations the mapping was trained on]; a training population is refused.
+    #[arg(long, value_name = "P")]
+    observer_seed: Option<u64>,
+    /// The observers' difficulty [default: the training data's, else paper-like].
+    #[arg(long, value_name = "D")]
+    difficulty: Option<Difficulty>,
+    /// Tempering exponent of the belief update: P(m) ∝ P(m) · P(m(q) | x)^beta.
+    #[arg(long, value_name = "B", default_value_t = 1.0)]
+    beta: f64,
+    /// Steps per episode.
+    #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    steps: u32,
+    /// Print the result as one JSON object (counts, per-trial results, settings).
+    #[arg(long)]
+    json: bool,
+    /// Folder for report.md, its figures (SVG) and one CSV per trial (created; existing
+    /// reports are never overwritten). Without it nothing is written.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
+    let models = Models::load(args.model.as_deref())?;
+    let Some(checkpoint) = models.checkpoints.first() else {
+        anyhow::bail!("{}: no model to run", models.description);
+    };
+    let model = if models.checkpoints.len() > 1 {
+        format!("the first of {}", models.description)
+    } else {
+        models.description.clone()
+    };
+    let observers =
+        novel_observers(checkpoint.meta.data.as_ref(), args.observer_seed, args.difficulty)?;
+    let spec = OnlineSpec {
+        rule: UpdateRule::tempered(args.beta).context("--beta")?,
+        steps: args.steps,
+        ..OnlineSpec::paper(args.trials as usize, args.seed, observers)
+    };
+    let evaluation = online_experiment(checkpoint, models.stride.rows(), &model, &spec)
+        .context("running the online trials")?;
+    let report = match &args.out {
+        Some(out) => Some(online_report(&evaluation)?.write(out)?),
+        None => None,
+    };
+    let text = if args.json {
+        let mut value = serde_json::to_value(&evaluation).context("writing the result as JSON")?;
+        value["report"] = serde_json::json!(report);
+        format!("{value}\n")
+    } else {
+        let mut text = summary(&evaluation);
+        if let Some(path) = &report {
+            let _ = writeln!(text, "report: {}", path.display());
+        }
+        text
+    };
+    super::super::print_stdout("result", |out| out.write_all(text.as_bytes()))
+}
+
+/// The counts, one line per agent, after who watched.
+fn summary(evaluation: &OnlineEvaluation) -> String {
+    let mut text = format!("{}\n", evaluation.observers.statement);
+    for run in &evaluation.runs {
+        let s = &run.summary;
+        let _ = writeln!(
+            text,
+            "{}: {}\n  above random {}/{} (sign test p = {:.4}), positive {}/{}, significantly above \
+             random {}/{} (p = {:.4}), passenger-first highest {}/{}, converged {}/{}; mean \
+             return {:.1} against random {:.1}",
+            run.agent,
+            run.description,
+            s.beat_random,
+            s.trials,
+            s.beat_random_p,
+            s.positive_return,
+            s.trials,
+            s.significantly_above_random,
+            s.trials,
+            s.significantly_above_random_p,
+            s.passenger_first_highest,
+            s.trials,
+            s.converged,
+            s.trials,
+            s.mean_return,
+            s.mean_random_return
+        );
+    }
+    let paper = &evaluation.paper;
+    let _ = writeln!(
+        text,
+        "the paper ({} human trials): above random {}, positive {}, significantly above {} \
+         (p = {}), passenger-first highest {}, converged {}",
+        paper.trials,
+        paper.beat_random,
+        paper.positive_return,
+        paper.significantly_above_random,
+        paper.p,
+        paper.passenger_first_highest,
+        paper.converged
+    );
+    text
+}
