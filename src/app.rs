@@ -10,6 +10,7 @@
 //!   reactions as they stream in.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
+//! - [`proxy`]: the human proxy test: a masked replay, a ranking of its colours.
 //! - [`replay`]: a Robotaxi replay.
 //! - [`session_replay`]: any recorded session replayed, with its event timeline.
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
@@ -30,6 +31,7 @@ pub mod learning;
 pub mod live;
 pub mod live_trajectory;
 pub mod observe;
+pub mod proxy;
 pub mod replay;
 pub mod session_replay;
 pub mod shell;

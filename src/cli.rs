@@ -6,6 +6,7 @@ mod eval;
 mod features;
 mod live;
 mod mapping;
+mod proxy;
 mod render;
 mod robotaxi;
 mod session;
@@ -64,6 +65,9 @@ enum Command {
     Sorting(sorting::SortingArgs),
     /// Run a study protocol with a participant.
     Study(study::StudyArgs),
+    /// The human proxy test on a session: a masked replay whose colours you rank; the
+    /// answer is scored and appended to the session's proxy.jsonl.
+    ProxyTest(proxy::ProxyTestArgs),
     /// Print one frame of a view as text (for bug reports and tests).
     Render(render::RenderArgs),
 }
@@ -171,6 +175,7 @@ pub fn main() -> ExitCode {
         Some(Command::Study(args)) => study::run(args, &cli.theme),
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
         Some(Command::Render(args)) => render::run(&args, &cli.theme),
+        Some(Command::ProxyTest(args)) => proxy::run(&args, &cli.theme),
         None => open_app(&cli.theme),
     };
     match outcome {

@@ -28,7 +28,7 @@ pub use priors::{
     CurvePoint, Prior, PriorCurve, PriorSettings, curves_csv, paper_priors, prior_curves,
     soft_truth,
 };
-pub use proxy::{ProxyOutcome, ProxyScore, answer_ranking, score_proxies};
+pub use proxy::{Masking, ProxyOutcome, ProxyScore, answer_ranking, answer_tau, score_proxies};
 pub use ranking::{RankingOutcome, SubjectTau, TauAtEvents, rank_holdouts};
 pub use report::{RankingReport, Report, priors_report, proxy_report, rank_run, ranking_report};
 

@@ -7,6 +7,7 @@
 //! - [`live`]: a live session: the episode and the status of source and recording.
 //! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
 //! - [`panels`]: a recorded session's reaction, mapping and belief panels.
+//! - [`proxy`]: the proxy test (masked field, ranking, reaction stream).
 //! - [`replay`]: the Replay view (any session, with its event timeline).
 //! - [`series`]: reusable panels: a time series and labelled bars.
 //! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
@@ -22,6 +23,7 @@ pub mod evaluate;
 pub mod live;
 pub mod observe;
 pub mod panels;
+pub mod proxy;
 pub mod replay;
 pub mod robotaxi;
 pub mod series;

@@ -4,6 +4,7 @@ use std::time::Duration;
 
 use super::view::ViewId;
 use crate::robotaxi::Heading;
+use crate::session::format::MaskColour;
 
 /// Everything a view can be asked to do; keys map to these through the key map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,6 +44,12 @@ pub enum Action {
     Cancel,
     /// Evaluate the run the Train view produced.
     OpenInEvaluate,
+    /// A character typed into a text field (a proxy id), and erasing the last one
+    /// (also a ranking's last colour).
+    Type(char),
+    Erase,
+    /// Put this colour next in the proxy test's ranking.
+    Rank(MaskColour),
     /// Time passed (measured by the event loop, so updates stay deterministic).
     Tick(Duration),
 }

@@ -6,6 +6,7 @@ use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use super::action::Action;
 use super::view::ViewId;
 use crate::robotaxi::Heading;
+use crate::session::format::MaskColour;
 
 /// Keys that do one action, with the words the help shows.
 #[derive(Debug, Clone, Copy)]
@@ -82,6 +83,21 @@ pub const REPLAY: &[Binding] = &playback("step", "back", "first step", "last ste
 pub const REPLAY_EVENTS: &[Binding] = &[
     bind(&[KeyCode::Char('n')], Action::NextEvent, "next event", true),
     bind(&[KeyCode::Char('N')], Action::PreviousEvent, "previous event", false),
+];
+
+/// Typing a proxy id (letters and digits are typed, not looked up).
+pub const PROXY_NAME: &[Binding] = &[
+    bind(&[KeyCode::Enter], Action::Confirm, "start the test", true),
+    bind(&[KeyCode::Backspace], Action::Erase, "erase", true),
+];
+
+/// Ranking the proxy test's colours, most rewarding first.
+pub const PROXY_RANK: &[Binding] = &[
+    bind(&[KeyCode::Char('b')], Action::Rank(MaskColour::Blue), "rank blue next", true),
+    bind(&[KeyCode::Char('o')], Action::Rank(MaskColour::Orange), "rank orange next", true),
+    bind(&[KeyCode::Char('v')], Action::Rank(MaskColour::Violet), "rank violet next", true),
+    bind(&[KeyCode::Backspace], Action::Erase, "take back the last", true),
+    bind(&[KeyCode::Enter], Action::Confirm, "submit the ranking", true),
 ];
 
 /// The robot-trajectory playback's keys (steps of half a second).
@@ -211,6 +227,7 @@ pub fn key_label(code: KeyCode) -> String {
         KeyCode::Tab => "Tab".to_owned(),
         KeyCode::BackTab => "S-Tab".to_owned(),
         KeyCode::Enter => "Enter".to_owned(),
+        KeyCode::Backspace => "Backspace".to_owned(),
         other => format!("{other:?}"),
     }
 }
@@ -247,7 +264,7 @@ mod tests {
     #[test]
     fn view_keys_leave_the_application_keys_alone() {
         let global = global();
-        for table in [OBSERVE, REPLAY, REPLAY_EVENTS, TRAJECTORY, DRIVE] {
+        for table in [OBSERVE, REPLAY, REPLAY_EVENTS, TRAJECTORY, DRIVE, PROXY_RANK, PROXY_NAME] {
             for key in table.iter().flat_map(|b| b.keys) {
                 assert!(!global.iter().any(|g| g.keys.contains(key)), "{key:?} is global");
             }
@@ -263,6 +280,8 @@ mod tests {
             OBSERVE,
             REPLAY,
             REPLAY_EVENTS,
+            PROXY_NAME,
+            PROXY_RANK,
             TRAJECTORY,
             DRIVE,
             LIVE,

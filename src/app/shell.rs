@@ -4,13 +4,14 @@
 //! then to the application's own table (views, help, quit); time passes only for the
 //! view on screen, so a practice drive waits while the person looks elsewhere.
 
-use crossterm::event::KeyEvent;
+use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
 use super::drive::DriveState;
 use super::evaluate::EvaluateState;
 use super::keymap::{self, Binding, HELP_SHOWN};
 use super::observe::ObserveState;
+use super::proxy::ProxyTest;
 use super::session_replay::SessionReplay;
 use super::train::TrainState;
 use super::trajectory::TrajectoryPlayback;
@@ -26,6 +27,7 @@ pub struct Views {
     pub practice: DriveState,
     pub train: TrainState,
     pub evaluate: EvaluateState,
+    pub proxy: ProxyTest,
 }
 
 /// The whole application's state.
@@ -58,6 +60,7 @@ impl App {
             ViewId::Practice => &views.practice,
             ViewId::Train => &views.train,
             ViewId::Evaluate => &views.evaluate,
+            ViewId::Proxy => &views.proxy,
         }
     }
 
@@ -70,6 +73,7 @@ impl App {
             ViewId::Practice => &mut views.practice,
             ViewId::Train => &mut views.train,
             ViewId::Evaluate => &mut views.evaluate,
+            ViewId::Proxy => &mut views.proxy,
         }
     }
 
@@ -83,8 +87,21 @@ impl App {
         keys
     }
 
-    /// The action a key asks for now, if any.
+    /// The action a key asks for now, if any; a view taking text gets letters and
+    /// digits as typed characters.
     pub fn action_for(&self, key: KeyEvent) -> Option<Action> {
+        let typed = match key.code {
+            KeyCode::Char(c) if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') => {
+                Some(c)
+            }
+            _ => None,
+        };
+        let plain = !key.modifiers.intersects(KeyModifiers::CONTROL | KeyModifiers::ALT);
+        if let Some(c) =
+            typed.filter(|_| plain && !self.help && self.view(self.active).accepts_text())
+        {
+            return Some(Action::Type(c));
+        }
         keymap::action_for(&self.keys(), key)
     }
 
@@ -132,6 +149,7 @@ impl App {
         match message {
             Message::Train(message) => self.views.train.receive(message),
             Message::Evaluate(message) => self.views.evaluate.receive(message),
+            Message::ProxySaved(outcome) => self.views.proxy.saved(outcome),
         }
     }
 
@@ -189,7 +207,14 @@ mod tests {
             ObserveState::new(&session, None, trajectory, Table::standard(), Stride::DEFAULT);
         let train = TrainState::new(crate::cli::app::bundled_training(), 2);
         let evaluate = EvaluateState::new(crate::cli::app::bundled_evaluation());
-        App::new(Views { observe, replay, sorting, practice, train, evaluate })
+        let proxy = ProxyTest::new(
+            &session,
+            crate::experiments::Masking::seeded(1),
+            None,
+            false,
+            Stride::DEFAULT,
+        );
+        App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy })
     }
 
     fn press(app: &mut App, code: KeyCode) {

@@ -7,6 +7,8 @@ use super::work::Effect;
 /// The application's views, in the order of their keys (`1` is the first).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ViewId {
+    /// A masked replay whose colours a proxy ranks (Sec. 5's human proxy test).
+    Proxy,
     /// A recorded session: both playbacks, the reactions, the mapping and the belief.
     Observe,
     /// A recorded Robotaxi episode played back.
@@ -22,14 +24,22 @@ pub enum ViewId {
 }
 
 impl ViewId {
-    pub const ALL: [Self; 6] =
-        [Self::Observe, Self::Replay, Self::Sorting, Self::Practice, Self::Train, Self::Evaluate];
+    pub const ALL: [Self; 7] = [
+        Self::Observe,
+        Self::Replay,
+        Self::Sorting,
+        Self::Practice,
+        Self::Train,
+        Self::Evaluate,
+        Self::Proxy,
+    ];
 
     /// The name in the tab bar and the help.
     pub fn title(self) -> &'static str {
         match self {
             Self::Observe => "Observe",
             Self::Replay => "Replay",
+            Self::Proxy => "Proxy test",
             Self::Sorting => "Robot sorting",
             Self::Practice => "Practice",
             Self::Train => "Train",
@@ -56,6 +66,7 @@ impl ViewId {
         match self {
             Self::Observe => "observe",
             Self::Replay => "replay",
+            Self::Proxy => "proxy",
             Self::Sorting => "sorting",
             Self::Practice => "practice",
             Self::Train => "train",
@@ -81,6 +92,10 @@ pub trait View {
     fn update(&mut self, action: Action) -> Outcome;
     /// Whether something moves on its own now (the loop then wakes more often).
     fn animating(&self) -> bool;
+    /// Whether letters and digits typed are text now (a name being entered), not keys.
+    fn accepts_text(&self) -> bool {
+        false
+    }
     /// The work the last updates asked for, for the runtime to perform.
     fn take_effects(&mut self) -> Vec<Effect> {
         Vec::new()

@@ -3,8 +3,11 @@
 //! event channel, so state changes only in `update`/`receive` and tests can feed any
 //! sequence of messages.
 
+use std::path::PathBuf;
+
 use super::evaluate::{EvaluateMessage, EvaluatePlan};
 use super::train::{TrainMessage, TrainPlan};
+use crate::session::format::ProxyAnswer;
 
 /// Work a view asks for; the runtime performs it (threads, files), never the state.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,6 +20,9 @@ pub enum Effect {
     Evaluate(EvaluatePlan),
     /// Set the running evaluation's cancel flag.
     CancelEvaluation,
+    /// Append a proxy-test answer to the session's `proxy.jsonl`, reporting
+    /// [`Message::ProxySaved`].
+    SaveProxyAnswer { dir: PathBuf, answer: ProxyAnswer },
 }
 
 /// What background work reports.
@@ -24,4 +30,6 @@ pub enum Effect {
 pub enum Message {
     Train(TrainMessage),
     Evaluate(EvaluateMessage),
+    /// The proxy answer was stored (the file) or not (why).
+    ProxySaved(Result<String, String>),
 }

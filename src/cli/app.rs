@@ -12,12 +12,14 @@ use crate::app::action::Action;
 use crate::app::drive::DriveState;
 use crate::app::evaluate::{self, EvaluatePlan, EvaluateState, RobotSessions};
 use crate::app::observe::{MappingTrace, ObserveState};
+use crate::app::proxy::ProxyTest;
 use crate::app::session_replay::SessionReplay;
 use crate::app::shell::{App, Views};
 use crate::app::train::{self, OutFolder, TrainPlan, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::ViewId;
 use crate::app::work::{Effect, Message};
+use crate::experiments::Masking;
 use crate::inference::UpdateRule;
 use crate::mapping::checkpoint::{BUNDLED_NAME, BUNDLED_PATH, Checkpoint};
 use crate::mapping::config::Target;
@@ -103,6 +105,7 @@ pub fn start() -> Result<App> {
     let session = open_session(&in_repository(BUNDLED_SESSION))?;
     let (mapping, stride) = mapping_of(&session)?;
     let replay = SessionReplay::of(&session, Some(mapping.clone()), stride);
+    let proxy = ProxyTest::new(&session, Masking::seeded(START_SEED), None, false, stride);
     let observe =
         ObserveState::new(&session, Some(mapping), trajectory.clone(), table.clone(), stride);
     let sorting = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
@@ -114,7 +117,7 @@ pub fn start() -> Result<App> {
     );
     let train = TrainState::new(bundled_training(), train::VIEW_SEARCH_TRIALS);
     let evaluate = EvaluateState::new(bundled_evaluation());
-    Ok(App::new(Views { observe, replay, sorting, practice, train, evaluate }))
+    Ok(App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy }))
 }
 
 /// What the Evaluate view evaluates by default: the bundled run on the bundled sessions,
@@ -164,6 +167,29 @@ pub fn open(mut app: App, view: ViewId, theme: Theme) -> Result<(App, Ending)> {
     Ok((screen.app, ending))
 }
 
+/// Appends a proxy-test answer entered at `unix_ms` to the session in `dir`; says where,
+/// or why not.
+pub fn save_proxy_answer(
+    dir: &std::path::Path,
+    answer: crate::session::format::ProxyAnswer,
+    unix_ms: u64,
+) -> Result<String, String> {
+    let answer = crate::session::format::ProxyAnswer { unix_ms: Some(unix_ms), ..answer };
+    crate::session::recorder::append_proxy_answer(dir, &answer)
+        .map(|()| dir.join(crate::session::format::PROXY_FILE).display().to_string())
+        .map_err(|error| format!("not stored: {}", crate::report::one_line(&error)))
+}
+
+fn unix_ms() -> u64 {
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
+    now.map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
+}
+
+/// A seed from the clock, for what must differ from run to run (a proxy test's colours).
+pub fn clock_seed() -> u64 {
+    unix_ms()
+}
+
 struct AppScreen {
     app: App,
     theme: Theme,
@@ -198,6 +224,10 @@ impl AppScreen {
                         evaluate::EvaluateMessage::Failed(format!("starting a thread: {error}")),
                     )),
                 }
+            }
+            Effect::SaveProxyAnswer { dir, answer } => {
+                let outcome = save_proxy_answer(&dir, answer, unix_ms());
+                self.app.receive(Message::ProxySaved(outcome));
             }
             Effect::CancelTraining => cancel(self.training.as_deref()),
             Effect::CancelEvaluation => cancel(self.evaluation.as_deref()),

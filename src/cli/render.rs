@@ -9,9 +9,12 @@ use clap::Args;
 use super::ThemeArgs;
 use super::robotaxi::parse_size;
 use crate::app::action::Action;
+use crate::app::proxy::ProxyTest;
 use crate::app::shell::App;
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::ViewId;
+use crate::experiments::Masking;
+use crate::reactions::features::Stride;
 use crate::session::Session;
 use crate::session::format::Task;
 use crate::ui::shell::AppView;
@@ -20,7 +23,8 @@ use crate::ui::shell::AppView;
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// The view: observe, replay, sorting, practice, train or evaluate (as they open,
-    /// before a run).
+    /// before a run), or proxy (the masked replay, colours from seed 0, asking for the
+    /// proxy id).
     #[arg(long, value_name = "VIEW", value_parser = parse_view)]
     view: ViewId,
     /// A session folder to show (observe: a Robotaxi session; replay: any session;
@@ -86,6 +90,10 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
         (ViewId::Observe, Task::Robotaxi) => {
             let (robot, table) = super::app::first_trajectory()?;
             app.views.observe = super::app::observe(dir, robot, table)?;
+        }
+        (ViewId::Proxy, Task::Robotaxi) => {
+            app.views.proxy =
+                ProxyTest::new(&session, Masking::seeded(0), None, false, Stride::DEFAULT);
         }
         (ViewId::Replay, _) => {
             app.views.replay = super::app::replay(dir)?;

@@ -3,12 +3,16 @@
 
 use std::collections::BTreeMap;
 
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::ranking::mean;
 use crate::inference::{TRUE_RANKING, ranking_tau};
+use crate::robotaxi::ObjectKind;
 use crate::robotaxi::planner::RewardMapping;
-use crate::session::format::ProxyAnswer;
+use crate::session::format::{MaskColour, ProxyAnswer};
 
 /// One proxy's answers.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -39,11 +43,10 @@ pub fn answer_ranking(answer: &ProxyAnswer) -> RewardMapping {
 
 /// Scores every answer and averages per proxy (proxies in name order).
 pub fn score_proxies<'a>(answers: impl IntoIterator<Item = &'a ProxyAnswer>) -> ProxyOutcome {
-    let truth = RewardMapping::RANKINGS[TRUE_RANKING];
     let mut by_proxy: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
     let mut count = 0;
     for answer in answers {
-        by_proxy.entry(&answer.proxy).or_default().push(ranking_tau(answer_ranking(answer), truth));
+        by_proxy.entry(&answer.proxy).or_default().push(answer_tau(answer));
         count += 1;
     }
     let proxies: Vec<ProxyScore> = by_proxy
@@ -54,13 +57,55 @@ pub fn score_proxies<'a>(answers: impl IntoIterator<Item = &'a ProxyAnswer>) -> 
     ProxyOutcome { mean_tau: mean(&means), proxies, answers: count }
 }
 
+/// Which anonymous colour shows which object type in one proxy test: drawn once per
+/// test and stored with the answer, so no colour means the same object twice running.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Masking {
+    /// By [`ObjectKind::index`].
+    colours: [MaskColour; 3],
+}
+
+impl Masking {
+    /// The masking drawn from `seed`.
+    pub fn seeded(seed: u64) -> Self {
+        let mut colours = MaskColour::ALL;
+        colours.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+        Self { colours }
+    }
+
+    pub fn colour(self, kind: ObjectKind) -> MaskColour {
+        self.colours[kind.index()]
+    }
+
+    /// The object type shown in `colour`.
+    pub fn kind(self, colour: MaskColour) -> ObjectKind {
+        let index = self.colours.iter().position(|&c| c == colour).unwrap_or_default();
+        ObjectKind::ALL[index]
+    }
+
+    /// The answer of a proxy who ranked the colours `ranked`, most rewarding first.
+    pub fn answer(self, proxy: &str, ranked: [MaskColour; 3]) -> ProxyAnswer {
+        ProxyAnswer {
+            proxy: proxy.to_owned(),
+            ranking: ranked.map(|colour| self.kind(colour)),
+            unix_ms: None,
+            colours: Some(self.colours),
+        }
+    }
+}
+
+/// Kendall's tau of an answer's ranking against the truth.
+pub fn answer_tau(answer: &ProxyAnswer) -> f64 {
+    ranking_tau(answer_ranking(answer), RewardMapping::RANKINGS[TRUE_RANKING])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::robotaxi::field::ObjectKind::{ParkedCar, Passenger, Roadblock};
 
     fn answer(proxy: &str, ranking: [crate::robotaxi::field::ObjectKind; 3]) -> ProxyAnswer {
-        ProxyAnswer { proxy: proxy.to_owned(), ranking, unix_ms: None }
+        ProxyAnswer { proxy: proxy.to_owned(), ranking, unix_ms: None, colours: None }
     }
 
     #[test]
@@ -78,5 +123,26 @@ mod tests {
         assert!((outcome.proxies[0].mean_tau - 2.0 / 3.0).abs() < 1e-12);
         assert!((outcome.proxies[1].mean_tau + 1.0).abs() < 1e-12);
         assert!((outcome.mean_tau + 1.0 / 6.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_masking_is_a_permutation_and_answers_in_colours_name_the_objects() {
+        let mut seen = Vec::new();
+        for seed in 0..40 {
+            let masking = Masking::seeded(seed);
+            let colours = ObjectKind::ALL.map(|kind| masking.colour(kind));
+            assert!(MaskColour::ALL.iter().all(|c| colours.contains(c)), "{colours:?}");
+            assert!(ObjectKind::ALL.iter().all(|&k| masking.kind(masking.colour(k)) == k));
+            if !seen.contains(&colours) {
+                seen.push(colours);
+            }
+            let truth = [Passenger, Roadblock, ParkedCar].map(|k| masking.colour(k));
+            let answer = masking.answer("ann", truth);
+            assert_eq!(answer.ranking, [Passenger, Roadblock, ParkedCar]);
+            assert_eq!(answer.colours, Some(colours));
+            assert!((answer_tau(&answer) - 1.0).abs() < 1e-12);
+        }
+        assert_eq!(seen.len(), 6, "every assignment of colours is drawn");
+        assert_eq!(Masking::seeded(3), Masking::seeded(3));
     }
 }

@@ -488,6 +488,40 @@ pub struct ProxyAnswer {
     pub ranking: [ObjectKind; 3],
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unix_ms: Option<u64>,
+    /// The colour each object type was shown in (passenger, roadblock, parked car),
+    /// when the answer was entered in the masked replay.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colours: Option<[MaskColour; 3]>,
+}
+
+/// An anonymous colour a proxy test shows an object type in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MaskColour {
+    Blue,
+    Orange,
+    Violet,
+}
+
+impl MaskColour {
+    pub const ALL: [Self; 3] = [Self::Blue, Self::Orange, Self::Violet];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Blue => "blue",
+            Self::Orange => "orange",
+            Self::Violet => "violet",
+        }
+    }
+
+    /// The colour's initial: its key, and its symbol where colour cannot be shown.
+    pub fn initial(self) -> char {
+        match self {
+            Self::Blue => 'b',
+            Self::Orange => 'o',
+            Self::Violet => 'v',
+        }
+    }
 }
 
 impl ProxyAnswer {

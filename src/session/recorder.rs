@@ -412,12 +412,12 @@ mod tests {
         for proxy in ["a", "b"] {
             append_proxy_answer(
                 &session,
-                &ProxyAnswer { proxy: proxy.into(), ranking, unix_ms: None },
+                &ProxyAnswer { proxy: proxy.into(), ranking, unix_ms: None, colours: None },
             )
             .unwrap();
         }
         let twice = [ObjectKind::Roadblock, ObjectKind::Roadblock, ObjectKind::ParkedCar];
-        let bad = ProxyAnswer { proxy: "c".into(), ranking: twice, unix_ms: None };
+        let bad = ProxyAnswer { proxy: "c".into(), ranking: twice, unix_ms: None, colours: None };
         assert!(
             append_proxy_answer(&session, &bad)
                 .unwrap_err()

@@ -58,7 +58,8 @@ impl Widget for EpisodeView<'_> {
         let block = Block::bordered().border_style(self.theme.border).title(title);
         let inner = block.inner(field_area);
         block.render(field_area, buf);
-        FieldWidget { field: self.snapshot.field, theme: self.theme }.render(inner, buf);
+        FieldWidget { field: self.snapshot.field, theme: self.theme, mask: None }
+            .render(inner, buf);
         let legend_height = ObjectKind::ALL.len() as u16 + 2;
         if side.height >= FIGURES_HEIGHT + legend_height {
             let [figures, legend] =

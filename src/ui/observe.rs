@@ -47,15 +47,7 @@ impl Widget for ObserveView<'_> {
         ])
         .areas(area);
         self.playbacks(playbacks, buf, two_rows);
-        if two_rows {
-            let [first, second] =
-                Layout::vertical([Constraint::Percentage(50), Constraint::Percentage(50)])
-                    .areas(plots);
-            self.panels().first_row(first, buf);
-            self.panels().second_row(second, buf);
-        } else {
-            self.panels().first_row(plots, buf);
-        }
+        self.panels().rows(plots, buf, two_rows);
         self.status(status, buf);
     }
 }
@@ -79,7 +71,7 @@ impl ObserveView<'_> {
         let block = Block::bordered().border_style(theme.border).title(title);
         let inner = block.inner(taxi);
         block.render(taxi, buf);
-        FieldWidget { field: s.field, theme }.render(inner, buf);
+        FieldWidget { field: s.field, theme, mask: None }.render(inner, buf);
         let title = Line::from(vec![
             Span::styled(" Robot sorting ", theme.title),
             Span::styled(format!("· {} ", s.robot.title), theme.dim),

@@ -31,12 +31,31 @@ pub struct Panels<'a> {
 }
 
 impl Panels<'_> {
+    /// The first row of panels, and below it the second when `two` holds.
+    pub fn rows(&self, area: Rect, buf: &mut Buffer, two: bool) {
+        if two {
+            let [first, second] =
+                Layout::vertical([Constraint::Percentage(50), Constraint::Percentage(50)])
+                    .areas(area);
+            self.first_row(first, buf);
+            self.second_row(second, buf);
+        } else {
+            self.first_row(area, buf);
+        }
+    }
+
     pub fn first_row(&self, area: Rect, buf: &mut Buffer) {
         let [aus, head, mapping, posterior] =
             Layout::horizontal([Constraint::Fill(1); 4]).areas(area);
+        self.au_plot(aus, buf);
+        self.head_plot(head, buf);
+        self.mapping(mapping, buf);
+        self.posterior(posterior, buf);
+    }
+
+    fn au_plot(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let s = self.snapshot;
-        let x_bounds = [s.span.start, s.span.end];
         let styles = [theme.plot_a, theme.plot_b, theme.plot_c];
         let series = s
             .aus
@@ -45,18 +64,37 @@ impl Panels<'_> {
             .map(|((name, points), style)| Series { name, points, style })
             .collect();
         let title = format!("AU intensity · last {PLOT_SPAN_S:.0} s");
+        let x_bounds = [s.span.start, s.span.end];
         TimeSeries { title: &title, series, x_bounds, y_bounds: [0.0, 5.0], theme }
-            .render(aus, buf);
+            .render(area, buf);
+    }
+
+    fn head_plot(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let s = self.snapshot;
         let [nod, shake] = &s.energy;
         let series = vec![
             Series { name: "nod", points: nod, style: theme.plot_a },
             Series { name: "shake", points: shake, style: theme.plot_b },
         ];
         let high = nod.iter().chain(shake).map(|p| p.1).fold(0.1, f64::max);
+        let x_bounds = [s.span.start, s.span.end];
         TimeSeries { title: "Nod / shake energy", series, x_bounds, y_bounds: [0.0, high], theme }
-            .render(head, buf);
-        self.mapping(mapping, buf);
-        self.posterior(posterior, buf);
+            .render(area, buf);
+    }
+
+    fn confidence_plot(&self, area: Rect, buf: &mut Buffer) {
+        let s = self.snapshot;
+        let series =
+            vec![Series { name: "confidence", points: &s.confidence, style: self.theme.plot_c }];
+        TimeSeries {
+            title: "Tracking confidence",
+            series,
+            x_bounds: [s.span.start, s.span.end],
+            y_bounds: [0.0, 1.0],
+            theme: self.theme,
+        }
+        .render(area, buf);
     }
 
     pub fn second_row(&self, area: Rect, buf: &mut Buffer) {
@@ -86,16 +124,7 @@ impl Panels<'_> {
             theme,
         }
         .render(spectrum, buf);
-        let series =
-            vec![Series { name: "confidence", points: &s.confidence, style: theme.plot_c }];
-        TimeSeries {
-            title: "Tracking confidence",
-            series,
-            x_bounds: [s.span.start, s.span.end],
-            y_bounds: [0.0, 1.0],
-            theme,
-        }
-        .render(confidence, buf);
+        self.confidence_plot(confidence, buf);
         let max_entropy = (RewardMapping::RANKINGS.len() as f64).ln();
         let mut points = vec![(s.span.end.min(0.0), max_entropy)];
         points.extend(s.taken.iter().map(|p| (p.ready_s, p.entropy)));
@@ -167,6 +196,15 @@ impl Panels<'_> {
         let events = latest.map_or(0, |_| s.taken.len());
         let title = format!("Posterior · {events} events · {rule}");
         Bars { title: &title, bars, theme }.render(area, buf);
+    }
+
+    /// The reaction stream alone (AU intensity, nod and shake energy, tracking
+    /// confidence): what a proxy test shows, the mapping and the belief left out.
+    pub fn reactions_row(&self, area: Rect, buf: &mut Buffer) {
+        let [aus, head, confidence] = Layout::horizontal([Constraint::Fill(1); 3]).areas(area);
+        self.au_plot(aus, buf);
+        self.head_plot(head, buf);
+        self.confidence_plot(confidence, buf);
     }
 
     /// Where the reactions come from: source, fps, lines dropped, recording, offset.

@@ -61,15 +61,7 @@ impl Widget for ReplayView<'_> {
         }
         .render(timeline, buf);
         let panels = Panels { snapshot: &self.snapshot.panels, theme: self.theme };
-        if two_rows {
-            let [first, second] =
-                Layout::vertical([Constraint::Percentage(50), Constraint::Percentage(50)])
-                    .areas(plots);
-            panels.first_row(first, buf);
-            panels.second_row(second, buf);
-        } else {
-            panels.first_row(plots, buf);
-        }
+        panels.rows(plots, buf, two_rows);
         let mut spans = panels.source_spans();
         spans.push(Span::styled(format!(" · {:.1} s", self.snapshot.session_s), self.theme.dim));
         Paragraph::new(Line::from(spans)).render(status, buf);

@@ -14,10 +14,15 @@ pub const MIN_SIZE: (u16, u16) = (SIDE as u16 * 2, SIDE as u16);
 /// The area for the large field (cells of 4 x 2 characters).
 pub const LARGE_SIZE: (u16, u16) = (SIDE as u16 * 4, SIDE as u16 * 2);
 
+/// How each object type is drawn instead of its own look (by [`ObjectKind::index`]):
+/// a proxy test's anonymous colours.
+pub type Mask = [(char, Style); 3];
+
 /// The field at one moment.
 pub struct FieldWidget<'a> {
     pub field: &'a Field,
     pub theme: &'a Theme,
+    pub mask: Option<Mask>,
 }
 
 /// The symbol shown for an object type (also used by legends).
@@ -52,7 +57,13 @@ impl FieldWidget<'_> {
         match cell {
             Cell::Wall => ('░', '░', self.theme.wall),
             Cell::Empty => ('·', ' ', self.theme.road),
-            Cell::Object(kind) => (object_symbol(kind), ' ', object_style(self.theme, kind)),
+            Cell::Object(kind) => match self.mask {
+                Some(mask) => {
+                    let (symbol, style) = mask[kind.index()];
+                    (symbol, ' ', style)
+                }
+                None => (object_symbol(kind), ' ', object_style(self.theme, kind)),
+            },
             Cell::BusHead => (heading_symbol(self.field.bus().heading), ' ', self.theme.bus_head),
             Cell::BusBody => ('█', '█', self.theme.bus_body),
         }

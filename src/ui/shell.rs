@@ -9,6 +9,7 @@ use ratatui::widgets::{Paragraph, Widget};
 use super::episode::{self, EpisodeView};
 use super::evaluate::{self, EvaluateView};
 use super::observe::{self, ObserveView};
+use super::proxy::{self, ProxyView};
 use super::replay::{self, ReplayView};
 use super::theme::Theme;
 use super::train::{self, TrainView};
@@ -25,6 +26,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
     let (width, height) = match view {
         ViewId::Observe => observe::MIN_SIZE,
         ViewId::Replay => replay::MIN_SIZE,
+        ViewId::Proxy => proxy::MIN_SIZE,
         ViewId::Practice => episode::MIN_SIZE,
         ViewId::Sorting => trajectory::MIN_SIZE,
         ViewId::Train => train::MIN_SIZE,
@@ -71,15 +73,27 @@ impl Widget for AppView<'_> {
 }
 
 impl AppView<'_> {
+    /// Every view's digit and title; when they do not all fit, the other views show
+    /// their digit only, so the view on screen is always named.
     fn tab_bar(&self, area: Rect, buf: &mut Buffer) {
-        let mut spans = vec![Span::raw(" ")];
-        for (digit, view) in (1..).zip(ViewId::ALL) {
-            let style =
-                if view == self.app.active() { self.theme.highlight } else { self.theme.dim };
-            spans.push(Span::styled(format!(" {digit} {} ", view.title()), style));
-            spans.push(Span::raw(" "));
-        }
-        Paragraph::new(Line::from(spans)).render(area, buf);
+        let tabs = |all_named: bool| {
+            let mut spans = vec![Span::raw(" ")];
+            for (digit, view) in (1..).zip(ViewId::ALL) {
+                let active = view == self.app.active();
+                let style = if active { self.theme.highlight } else { self.theme.dim };
+                let text = if active || all_named {
+                    format!(" {digit} {} ", view.title())
+                } else {
+                    format!(" {digit} ")
+                };
+                spans.push(Span::styled(text, style));
+                spans.push(Span::raw(" "));
+            }
+            Line::from(spans)
+        };
+        let named = tabs(true);
+        let line = if named.width() <= usize::from(area.width) { named } else { tabs(false) };
+        Paragraph::new(line).render(area, buf);
     }
 
     fn view(&self, view: ViewId, area: Rect, buf: &mut Buffer) {
@@ -89,6 +103,7 @@ impl AppView<'_> {
             ViewId::Observe => {
                 ObserveView { snapshot: views.observe.snapshot(), theme }.render(area, buf);
             }
+            ViewId::Proxy => ProxyView { state: &views.proxy, theme }.render(area, buf),
             ViewId::Replay => {
                 ReplayView { snapshot: views.replay.snapshot(), theme }.render(area, buf);
             }

@@ -196,6 +196,9 @@ roles! {
     parked_car: "Parked cars.",
     bus_head: "The bus's front.",
     bus_body: "The bus's rear.",
+    mask_blue: "A proxy test's anonymous colour named blue.",
+    mask_orange: "A proxy test's anonymous colour named orange.",
+    mask_violet: "A proxy test's anonymous colour named violet.",
 }
 
 fn merge(base: Option<RawStyle>, over: Option<RawStyle>) -> Option<RawStyle> {

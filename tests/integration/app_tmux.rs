@@ -90,6 +90,10 @@ fn switch_every_view_help_resize_storm_and_quit() {
         ("4", "practice, seed 0"),
         ("5", "Enter trains"),
         ("6", "Enter evaluates"),
+        // The proxy test asks for an id first: letters and digits are typed, not keys.
+        ("7", "Type your proxy id"),
+        ("p", "proxy  p"),
+        ("Enter", "Which colour pays most?"),
         ("1", "Posterior"),
     ];
     for (key, shown) in views {

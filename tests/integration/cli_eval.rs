@@ -107,7 +107,7 @@ fn proxy_answers_are_scored_per_proxy() {
     for (proxy, ranking) in
         [("ann", [Passenger, Roadblock, ParkedCar]), ("bob", [Roadblock, Passenger, ParkedCar])]
     {
-        let answer = ProxyAnswer { proxy: proxy.to_owned(), ranking, unix_ms: None };
+        let answer = ProxyAnswer { proxy: proxy.to_owned(), ranking, unix_ms: None, colours: None };
         empathic::session::recorder::append_proxy_answer(&session, &answer).unwrap();
     }
     let out = dir.path().join("report");

@@ -29,6 +29,7 @@ mod mapping_training;
 mod observer_information;
 mod online_learning;
 mod openface_variants;
+mod proxy_view;
 mod recording_variants;
 mod reference_recordings;
 mod replay_view;

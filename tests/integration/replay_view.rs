@@ -74,21 +74,18 @@ fn the_timeline_marks_every_pickup_and_n_seeks_to_the_next() {
     assert!(text.contains("Posterior") && text.contains("AU intensity"), "{text}");
 }
 
+/// `render --view replay` of `session` at `at`.
+fn render(session: &std::path::Path, at: &str) -> std::process::Output {
+    let session = session.to_str().unwrap();
+    let args = ["render", "--view", "replay", "--session", session, "--at", at, "--size", "160x48"];
+    support::empathic(&args)
+}
+
 #[test]
 fn a_robot_sorting_session_replays_with_its_reactions_and_events() {
     let dir = tempfile::tempdir().unwrap();
     let session = support::robot_session(dir.path());
-    let output = support::empathic(&[
-        "render",
-        "--view",
-        "replay",
-        "--session",
-        session.to_str().unwrap(),
-        "--at",
-        "6s",
-        "--size",
-        "160x48",
-    ]);
+    let output = render(&session, "6s");
     assert!(output.status.success(), "{}", support::stderr(&output));
     let text = support::stdout(&output);
     assert!(text.contains("Robot sorting") && text.contains("6.0 / "), "{text}");
@@ -98,14 +95,6 @@ fn a_robot_sorting_session_replays_with_its_reactions_and_events() {
         "{text}"
     );
     assert!(text.contains("SIMULATED"), "{text}");
-    let past = support::empathic(&[
-        "render",
-        "--view",
-        "replay",
-        "--session",
-        session.to_str().unwrap(),
-        "--at",
-        "100000",
-    ]);
+    let past = render(&session, "100000");
     assert_eq!(past.status.code(), Some(2), "{}", support::stderr(&past));
 }

@@ -80,7 +80,8 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
 
 /// The application at fixed states: the bundled session `sim-00-mixed-seed2020` observed
 /// at 20 s with the bundled checkpoint beside `recycle-can`, and replayed at step 13, the
-/// bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0; on `view`.
+/// bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0, its proxy test
+/// at step 13 (colours from seed 5, proxy `ann`, violet ranked first); on `view`.
 pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     use empathic::app::action::Action;
     use empathic::app::drive::DriveState;
@@ -88,6 +89,7 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     use empathic::app::session_replay::SessionReplay;
     use empathic::app::shell::{App, Views};
     use empathic::app::trajectory::TrajectoryPlayback;
+    use empathic::app::view::View as _;
     use empathic::inference::UpdateRule;
     use empathic::mapping::checkpoint::Checkpoint;
     use empathic::reactions::features::Stride;
@@ -116,8 +118,19 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     let env = Env::new(EpisodeConfig::STUDY, env_rng);
     let practice = DriveState::new("practice, seed 0", env, 1.2);
     let train = empathic::app::train::TrainState::new(training_plan(), 4);
+    let mut proxy = empathic::app::proxy::ProxyTest::new(
+        &session,
+        empathic::experiments::Masking::seeded(5),
+        Some("ann".to_owned()),
+        false,
+        Stride::DEFAULT,
+    );
+    proxy.update(Action::Rank(empathic::session::format::MaskColour::Violet));
+    for _ in 0..13 {
+        proxy.update(Action::StepForward);
+    }
     let evaluate = empathic::app::evaluate::EvaluateState::new(evaluation_plan());
-    let mut app = App::new(Views { observe, replay, sorting, practice, train, evaluate });
+    let mut app = App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy });
     app.update(Action::ShowView(view));
     app
 }
