@@ -187,10 +187,16 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// Prints a line on standard output, ignoring a closed one (the terminal is gone).
+/// Prints a line on standard output (see [`show`]).
 fn say(text: &str) {
+    show(&format!("{text}\n"));
+}
+
+/// Prints text on standard output, ignoring a closed one: a reader that stopped early
+/// (`| head -1`) or a terminal that is gone is no reason to panic or to stop the work.
+fn show(text: &str) {
     let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{text}");
+    let _ = out.write_all(text.as_bytes());
     let _ = out.flush();
 }
 

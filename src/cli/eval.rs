@@ -12,6 +12,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 
+use super::say;
 use crate::experiments::{
     self, NullSettings, PriorSettings, RankingReport, TrainedRun, holdout_evidence, prior_curves,
     priors_report, proxy_report, ranking_report, score_proxies,
@@ -235,18 +236,18 @@ fn priors(args: &PriorsArgs) -> Result<ExitCode> {
             "pool": pool.len(), "simulated": cohort.provenance.simulated(), "data": data,
             "report": path,
         });
-        println!("{json}");
+        say(&json.to_string());
     } else {
         eprintln!("{data}");
         for curve in &curves {
             if let Some(last) = curve.points.last() {
-                println!(
+                say(&format!(
                     "{}: after {} events mean tau {:.3}, KL {:.3}",
                     curve.prior.name, last.events, last.mean_tau, last.mean_kl
-                );
+                ));
             }
         }
-        println!("report: {}", path.display());
+        say(&format!("report: {}", path.display()));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -267,20 +268,17 @@ fn proxy(args: &ProxyArgs) -> Result<ExitCode> {
     }
     let path = proxy_report(&outcome, sessions.len()).write(&args.report.out)?;
     if args.report.json {
-        println!(
-            "{}",
-            serde_json::json!({ "proxies": outcome.proxies, "mean_tau": outcome.mean_tau, "answers": outcome.answers, "report": path })
-        );
+        say(&serde_json::json!({ "proxies": outcome.proxies, "mean_tau": outcome.mean_tau, "answers": outcome.answers, "report": path }).to_string());
     } else {
         for proxy in &outcome.proxies {
-            println!(
+            say(&format!(
                 "{}: {} answers, mean tau {:.3}",
                 proxy.proxy,
                 proxy.taus.len(),
                 proxy.mean_tau
-            );
+            ));
         }
-        println!("mean over proxies: {:.3}\nreport: {}", outcome.mean_tau, path.display());
+        say(&format!("mean over proxies: {:.3}\nreport: {}", outcome.mean_tau, path.display()));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -335,24 +333,24 @@ fn write_ranking(report: &RankingReport, title: &str, out: &Path, json: bool) ->
     if json {
         let mut value = serde_json::to_value(report).context("writing the result as JSON")?;
         value["report"] = serde_json::json!(path);
-        println!("{value}");
+        say(&value.to_string());
         return Ok(ExitCode::SUCCESS);
     }
     eprintln!("{}", report.data);
     for subject in &report.outcome.subjects {
-        println!("{}: tau {:.3}", subject.id, subject.tau);
+        say(&format!("{}: tau {:.3}", subject.id, subject.tau));
     }
     let p = report
         .outcome
         .wilcoxon_p
         .map_or_else(|| "not computable".to_owned(), |p| format!("{p:.4}"));
-    println!(
+    say(&format!(
         "mean tau {:.3}, Wilcoxon p (one-sided) {p}; {}",
         report.outcome.mean_tau, report.rule
-    );
+    ));
     if let Some(conclusion) = &report.conclusion {
-        println!("{conclusion}");
+        say(conclusion);
     }
-    println!("report: {}", path.display());
+    say(&format!("report: {}", path.display()));
     Ok(ExitCode::SUCCESS)
 }

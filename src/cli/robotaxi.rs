@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
 
-use super::{ThemeArgs, say, write_new_file};
+use super::{ThemeArgs, say, show, write_new_file};
 use crate::app::action::Action;
 use crate::app::drive::DriveState;
 use crate::app::session_replay::SessionReplay;
@@ -306,25 +306,22 @@ fn verify_files(args: &VerifyArgs) -> Result<ExitCode> {
                 violations: &report.violations,
                 agent: agent.as_ref().map(|r| r.as_ref().map_err(ToString::to_string)),
             };
-            println!("{}", serde_json::to_string(&line)?);
+            say(&serde_json::to_string(&line)?);
         } else {
-            print!(
-                "{}",
-                verify_text(path, &report, rewards.as_ref(), agent.as_ref(), error.as_deref())
-            );
+            show(&verify_text(path, &report, rewards.as_ref(), agent.as_ref(), error.as_deref()));
         }
     }
     let files = args.files.len();
     let agent_total = study_agent.is_some().then_some(AgentTotal { moves, reproduced });
     if args.json {
         let total = serde_json::json!({"total": {"files": files, "unreadable": unreadable, "transitions": transitions, "violations": violations, "agent": agent_total}});
-        println!("{total}");
+        say(&total.to_string());
     } else {
-        println!(
+        say(&format!(
             "total: {files} files, {transitions} transitions, {violations} violations, {unreadable} unreadable"
-        );
+        ));
         if let Some(AgentTotal { moves, reproduced }) = agent_total {
-            println!("study agent: reproduced {reproduced} of {moves} recorded moves");
+            say(&format!("study agent: reproduced {reproduced} of {moves} recorded moves"));
         }
     }
     let missed = moves - reproduced;
@@ -478,29 +475,29 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
             file,
         };
         if args.json {
-            println!("{}", serde_json::to_string(&line)?);
+            say(&serde_json::to_string(&line)?);
         } else {
             let [p, r, c] = line.summary.pickups;
             let written =
                 line.file.as_ref().map_or_else(String::new, |f| format!("  -> {}", f.display()));
-            println!(
+            say(&format!(
                 "episode {index:>3}: return {:+4}  passengers {p:>2}  roadblocks {r:>2}  parked cars {c:>2}{written}",
                 line.summary.total
-            );
+            ));
         }
     }
     let mean = totals.iter().sum::<i64>() as f64 / totals.len().max(1) as f64;
     if args.json {
-        println!(
-            "{}",
-            serde_json::json!({"episodes": totals.len(), "mean_return": mean, "pickups": pickups})
+        say(
+            &serde_json::json!({"episodes": totals.len(), "mean_return": mean, "pickups": pickups})
+                .to_string(),
         );
     } else {
         let [p, r, c] = pickups;
-        println!(
+        say(&format!(
             "{} episodes: mean return {mean:+.2}; pickups: {p} passengers, {r} roadblocks, {c} parked cars",
             totals.len()
-        );
+        ));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -534,7 +531,7 @@ fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         state.seek(step);
         let (width, height) = args.size;
         let view = ReplayView { snapshot: state.snapshot(), theme: &theme };
-        print!("{}", crate::ui::render_to_text(view, width, height));
+        show(&crate::ui::render_to_text(view, width, height));
         return Ok(ExitCode::SUCCESS);
     }
     let _ = state.update(Action::TogglePlay);

@@ -11,7 +11,7 @@ use crossterm::event::KeyEvent;
 use ratatui::Frame;
 
 use super::robotaxi::{AgentChoice, parse_pace};
-use super::{ThemeArgs, say, write_new_file};
+use super::{ThemeArgs, say, show, write_new_file};
 use crate::app::action::Action;
 use crate::app::keymap::{self, LIVE};
 use crate::app::live::{DEFAULT_TAIL, Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan};
@@ -173,7 +173,7 @@ fn import_session(args: &ImportArgs) -> Result<ExitCode> {
     for warning in &imported.warnings {
         eprintln!("warning: {warning}");
     }
-    println!("imported {}", imported.dir.display());
+    say(&format!("imported {}", imported.dir.display()));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -231,16 +231,16 @@ fn export_session(args: &ExportArgs) -> Result<ExitCode> {
             );
         }
         write_new_file(path, export::record_text(&session).as_bytes())?;
-        println!("wrote {}", path.display());
+        say(&format!("wrote {}", path.display()));
     }
     if let Some(path) = &args.outputs.features {
         write_new_file(path, export::features_csv(&session, stride).as_bytes())?;
-        println!("wrote {}", path.display());
+        say(&format!("wrote {}", path.display()));
     }
     if let Some(path) = &args.outputs.windows {
         let spec = WindowSpec { before: args.window_before, after: args.window_after };
         write_new_file(path, export::windows_csv(&session, stride, spec).as_bytes())?;
-        println!("wrote {}", path.display());
+        say(&format!("wrote {}", path.display()));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -248,9 +248,9 @@ fn export_session(args: &ExportArgs) -> Result<ExitCode> {
 fn check_sessions(args: &CheckArgs) -> Result<ExitCode> {
     let report = check(&args.dirs)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        say(&serde_json::to_string_pretty(&report)?);
     } else {
-        print!("{report}");
+        show(&report.to_string());
     }
     Ok(if report.all_usable() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
@@ -697,14 +697,14 @@ pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
         CohortTask::Robotaxi => robotaxi_cohort(args, population)?,
         CohortTask::Sorting => robot_cohort(args, population)?,
     };
-    println!(
+    say(&format!(
         "wrote {} SIMULATED sessions of {} persons (population seed {}, {}) into {}",
         written.len(),
         args.subjects,
         args.seed,
         args.difficulty,
         args.out.display()
-    );
+    ));
     Ok(ExitCode::SUCCESS)
 }
 

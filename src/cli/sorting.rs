@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
 use super::robotaxi::parse_size;
-use super::{ThemeArgs, write_new_file};
+use super::{ThemeArgs, say, show, write_new_file};
 use crate::app::action::Action;
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::{View as _, ViewId};
@@ -92,14 +92,18 @@ fn generate(out: &Path) -> Result<ExitCode> {
             &out.join(format!("{}.csv", trajectory.id)),
             trajectory.to_csv().as_bytes(),
         )?;
-        println!(
+        say(&format!(
             "{}.csv: {:.2} s, return {:+}",
             trajectory.id,
             trajectory.duration_s(),
             trajectory.total_return()
-        );
+        ));
     }
-    println!("wrote {TABLE_FILE} and {} trajectories into {}", trajectories.len(), out.display());
+    say(&format!(
+        "wrote {TABLE_FILE} and {} trajectories into {}",
+        trajectories.len(),
+        out.display()
+    ));
     Ok(ExitCode::SUCCESS)
 }
 
@@ -130,22 +134,22 @@ fn check(args: &CheckArgs) -> ExitCode {
             Ok((trajectory, table)) => {
                 let events = trajectory.events(&table);
                 let changes = events.iter().filter(|(_, e)| *e == RobotEvent::ChangesPlan).count();
-                println!(
+                say(&format!(
                     "{}: {} samples, {:.2} s, return {:+}, {changes} plan {}",
                     file.display(),
                     trajectory.samples.len(),
                     trajectory.duration_s(),
                     trajectory.total_return(),
                     if changes == 1 { "change" } else { "changes" }
-                );
+                ));
             }
             Err(error) => {
                 failed += 1;
-                println!("{}: UNUSABLE: {}", file.display(), super::error_report(&error));
+                say(&format!("{}: UNUSABLE: {}", file.display(), super::error_report(&error)));
             }
         }
     }
-    println!("total: {} files, {failed} unusable", args.files.len());
+    say(&format!("total: {} files, {failed} unusable", args.files.len()));
     if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) }
 }
 
@@ -162,10 +166,7 @@ fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         }
         state.seek_time(time_s);
         let (width, height) = args.size;
-        print!(
-            "{}",
-            crate::ui::render_to_text(TrajectoryView::playback(&state, &theme), width, height)
-        );
+        show(&crate::ui::render_to_text(TrajectoryView::playback(&state, &theme), width, height));
         return Ok(ExitCode::SUCCESS);
     }
     let _ = state.update(Action::TogglePlay);

@@ -11,6 +11,7 @@ mod app_tmux;
 mod bundled_sessions;
 mod cli_eval;
 mod cli_mapping;
+mod cli_output;
 mod cli_reactions;
 mod cli_robotaxi;
 mod cli_sessions;

@@ -1,0 +1,48 @@
+//! Commands writing into a reader that has already gone (`| head -1`): no panic, and
+//! the exit status the command has when its output is read whole.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+use crate::support::{empathic, reference, stderr};
+
+/// Runs the binary with its standard output a pipe whose reading end is already closed,
+/// so its first write meets a broken pipe whatever the timing.
+fn into_closed_pipe(args: &[&str]) -> Output {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    Command::new(env!("CARGO_BIN_EXE_empathic"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap()
+}
+
+fn bundled(relative: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative).display().to_string()
+}
+
+#[test]
+fn commands_printing_into_a_closed_pipe_do_not_panic() {
+    let record = reference("recordings/episode_2.record").display().to_string();
+    let trajectory = bundled("sessions/sorting/recycle-can.csv");
+    let sessions = bundled("sessions");
+    let commands: [&[&str]; 6] = [
+        &["sorting", "check", &trajectory],
+        &["robotaxi", "verify", &record],
+        &["robotaxi", "verify", &record, "--json"],
+        &["robotaxi", "run", "--agent", "random", "--episodes", "3"],
+        &["robotaxi", "replay", &record, "--render-step", "3", "--size", "80x24"],
+        &["session", "check", &sessions],
+    ];
+    for args in commands {
+        let closed = into_closed_pipe(args);
+        let whole = empathic(args);
+        let message = stderr(&closed);
+        assert!(!message.contains("panicked"), "{args:?} panicked: {message}");
+        assert!(!message.contains("Broken pipe"), "{args:?}: {message}");
+        assert_eq!(closed.status.code(), whole.status.code(), "{args:?}: {message}");
+    }
+}
