@@ -377,6 +377,11 @@ impl LiveSession {
     /// was shown, else `aborted` with `reason`.
     pub fn finish(self, reason: &str) -> Result<Finished, SessionError> {
         let status = if self.episode_over() { Status::Complete } else { Status::Aborted };
+        self.finish_as(status, reason)
+    }
+
+    /// Stops the source and finalises the session as `status`, ended for `reason`.
+    pub fn finish_as(self, status: Status, reason: &str) -> Result<Finished, SessionError> {
         let recording = &self.episode.shown().recording;
         let shown = Recording {
             steps: recording.steps[..=self.shown.min(recording.steps.len() - 1)].to_vec(),

@@ -204,6 +204,15 @@ impl TrajectorySession {
     /// trajectory was shown, else `aborted` with `reason`.
     pub fn finish(self, reason: &str) -> Result<TrajectoryFinished, SessionError> {
         let status = if self.over() { Status::Complete } else { Status::Aborted };
+        self.finish_as(status, reason)
+    }
+
+    /// Stops the source and finalises the session as `status`, ended for `reason`.
+    pub fn finish_as(
+        self,
+        status: Status,
+        reason: &str,
+    ) -> Result<TrajectoryFinished, SessionError> {
         let total = self.trajectory.return_at(self.trajectory.samples[self.shown].time_s);
         let samples = self.shown + 1;
         let end = EndNote { reason: reason.to_owned(), steps: samples, total: i64::from(total) };

@@ -10,11 +10,13 @@ use std::path::PathBuf;
 
 use super::action::Action;
 use super::controls::Controls;
+use super::episode::Playback;
 use super::keymap::{
     Binding, CONFIRM, STUDY_DONE, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH,
 };
-use super::live::{LiveRun, LiveSession, LiveSnapshot};
+use super::live::{LiveRun, LiveSession, LiveSnapshot, ShownSnapshot};
 use super::live_trajectory::TrajectorySession;
+use crate::session::format::Status as SessionStatus;
 use crate::study::ledger::Entry;
 use crate::study::progress::{Done, Progress, ProgressError, Status};
 use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
@@ -48,8 +50,8 @@ impl StudyEpisode for LiveSession {
     }
 
     fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
-        let reason = ending(self.is_complete(), stopped);
-        let finished = LiveSession::finish(*self, reason)?;
+        let (status, reason) = ending(self.is_complete(), stopped);
+        let finished = self.finish_as(status, reason)?;
         Ok(Recorded::of(&finished.dir, finished.summary.total))
     }
 }
@@ -68,15 +70,21 @@ impl StudyEpisode for TrajectorySession {
     }
 
     fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
-        let reason = ending(self.is_complete(), stopped);
-        let finished = TrajectorySession::finish(*self, reason)?;
+        let (status, reason) = ending(self.is_complete(), stopped);
+        let finished = self.finish_as(status, reason)?;
         Ok(Recorded::of(&finished.dir, i64::from(finished.total)))
     }
 }
 
-/// Why a study episode's session ends.
-fn ending(complete: bool, stopped: &str) -> &str {
-    if complete { "completed" } else { stopped }
+/// How a study episode's session ends: complete only when recorded to the end of its
+/// tail, since a study run again repeats any episode it did not finish (an episode cut
+/// in its tail saved as complete would be a second complete session of it).
+fn ending(complete: bool, stopped: &str) -> (SessionStatus, &str) {
+    if complete {
+        (SessionStatus::Complete, "completed")
+    } else {
+        (SessionStatus::Aborted, stopped)
+    }
 }
 
 /// Why an episode stopped when the participant or experimenter aborted the study.
@@ -147,6 +155,46 @@ pub enum Stage {
     Aborted,
 }
 
+/// Where a run of the study starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Resume {
+    /// Nothing was recorded yet: from the instructions.
+    Instructions,
+    /// At the lease of observed episode `n` (from 0).
+    Episode(usize),
+    /// At robot trajectory `n` (from 0), the episodes done.
+    Trajectory(usize),
+    /// Everything is done: the summary.
+    Summary,
+}
+
+/// Where a run starts given the progress saved: the practice or an episode recorded
+/// means the instructions and practice were seen.
+fn resume_point(protocol: &Protocol, progress: &Progress) -> Resume {
+    let next = progress.next_episode();
+    if next >= protocol.episodes.len() {
+        if progress.trajectories.len() < protocol.trajectories.len() {
+            Resume::Trajectory(progress.trajectories.len())
+        } else {
+            Resume::Summary
+        }
+    } else if !progress.episodes.is_empty() || progress.practice.is_some() {
+        Resume::Episode(next)
+    } else {
+        Resume::Instructions
+    }
+}
+
+/// Whether an episode is playing (not paused, not over).
+fn is_playing(run: &dyn StudyEpisode) -> bool {
+    match run.snapshot().episode {
+        ShownSnapshot::Robotaxi(episode) => {
+            matches!(episode.playback, Playback::Playing { .. } | Playback::Driving { .. })
+        }
+        ShownSnapshot::Sorting(trajectory) => trajectory.playing,
+    }
+}
+
 /// The study flow for one participant.
 pub struct StudyState {
     protocol: Protocol,
@@ -155,6 +203,8 @@ pub struct StudyState {
     starter: Box<dyn EpisodeStarter>,
     stage: Stage,
     confirming_abort: bool,
+    /// The abort prompt paused the running episode, so declining plays it on.
+    paused_for_prompt: bool,
     /// The last problem (an episode that failed to start or save), shown until the next step.
     problem: Option<String>,
     controls: Controls,
@@ -170,17 +220,11 @@ impl StudyState {
     ) -> Result<Self, ProgressError> {
         let mut progress = Progress::load_or_new(&progress_path, &protocol.name, participant)?;
         progress.status = Status::InProgress;
-        let resuming = !progress.episodes.is_empty() || progress.practice.is_some();
-        let stage = if progress.next_episode() >= protocol.episodes.len() {
-            if progress.trajectories.len() < protocol.trajectories.len() {
-                Stage::RobotIntro { trajectory: progress.trajectories.len() }
-            } else {
-                Stage::Summary
-            }
-        } else if resuming {
-            Stage::Lease { episode: progress.next_episode(), selected: 0 }
-        } else {
-            Stage::Instructions
+        let stage = match resume_point(&protocol, &progress) {
+            Resume::Instructions => Stage::Instructions,
+            Resume::Episode(episode) => Stage::Lease { episode, selected: 0 },
+            Resume::Trajectory(trajectory) => Stage::RobotIntro { trajectory },
+            Resume::Summary => Stage::Summary,
         };
         Ok(Self {
             protocol,
@@ -189,6 +233,7 @@ impl StudyState {
             starter,
             stage,
             confirming_abort: false,
+            paused_for_prompt: false,
             problem: None,
             controls: Controls::default(),
         })
@@ -200,11 +245,11 @@ impl StudyState {
             return;
         }
         if matches!(action, Action::Abort) && self.is_running_study() {
-            self.confirming_abort = true;
+            self.ask_abort();
             return;
         }
         if matches!(action, Action::Quit) && self.episode_running() && !self.controls.help_shown() {
-            self.confirming_abort = true;
+            self.ask_abort();
             return;
         }
         if self.controls.apply(action) {
@@ -266,19 +311,54 @@ impl StudyState {
         }
     }
 
+    /// Asks whether to abort, the running episode paused meanwhile (its reactions are
+    /// still recorded): nothing is shown that the participant cannot watch.
+    fn ask_abort(&mut self) {
+        self.confirming_abort = true;
+        self.paused_for_prompt = false;
+        if let Some(run) = self.running_episode() {
+            if is_playing(run.as_ref()) {
+                run.update(Action::TogglePlay);
+                self.paused_for_prompt = true;
+            }
+        }
+    }
+
     fn answer_abort(&mut self, action: Action) {
         match action {
             Action::Confirm => {
                 self.confirming_abort = false;
                 self.abort(ABORTED);
             }
-            Action::Decline | Action::Quit | Action::Abort => self.confirming_abort = false,
+            Action::Decline | Action::Quit | Action::Abort => {
+                self.confirming_abort = false;
+                if std::mem::take(&mut self.paused_for_prompt) {
+                    if let Some(run) = self.running_episode() {
+                        run.update(Action::TogglePlay);
+                    }
+                }
+            }
             Action::Tick(_) => {
                 let stage = std::mem::replace(&mut self.stage, Stage::Summary);
                 self.stage = self.advance(stage, action);
             }
             _ => {}
         }
+    }
+
+    /// The episode being shown, if one is.
+    fn running_episode(&mut self) -> Option<&mut Box<dyn StudyEpisode>> {
+        match &mut self.stage {
+            Stage::Practice(run)
+            | Stage::Watching { run, .. }
+            | Stage::WatchingRobot { run, .. } => Some(run),
+            _ => None,
+        }
+    }
+
+    /// Where running the study again starts, from the progress saved so far.
+    pub fn resumes_at(&self) -> Resume {
+        resume_point(&self.protocol, &self.progress)
     }
 
     /// Ends the study now: the running episode's session is finalised as aborted
@@ -743,5 +823,71 @@ mod tests {
         assert!(matches!(resumed.stage(), Stage::Lease { episode: 1, .. }));
         assert_eq!(resumed.progress().episodes.len(), 1);
         assert!((resumed.balance() - state.balance()).abs() < 1e-12);
+    }
+
+    /// The step the running episode shows.
+    fn shown_step(state: &StudyState) -> usize {
+        let (Stage::Watching { run, .. } | Stage::Practice(run)) = state.stage() else {
+            panic!("an episode runs")
+        };
+        let ShownSnapshot::Robotaxi(episode) = run.snapshot().episode else { panic!("Robotaxi") };
+        episode.step
+    }
+
+    #[test]
+    fn the_episode_stands_still_under_the_abort_prompt_and_plays_on_when_declined() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut state, _) = study(dir.path());
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        run_to_end(&mut state);
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        state.update(Action::Tick(Duration::from_millis(250)));
+        let before = shown_step(&state);
+        assert!(before > 0);
+        state.update(Action::Abort);
+        for _ in 0..5 {
+            state.update(Action::Tick(Duration::from_millis(100)));
+        }
+        assert_eq!(shown_step(&state), before, "the prompt pauses the episode");
+        state.update(Action::Decline);
+        state.update(Action::Tick(Duration::from_millis(250)));
+        assert!(shown_step(&state) > before, "declining plays it on");
+    }
+
+    #[test]
+    fn a_practice_stopped_in_its_tail_is_aborted_and_a_rerun_starts_at_the_instructions() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut state, _) = study(dir.path());
+        assert_eq!(state.resumes_at(), Resume::Instructions);
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        state.update(Action::Steer(Heading::North));
+        for _ in 0..12 {
+            state.update(Action::Tick(Duration::from_millis(100)));
+        }
+        assert_eq!(shown_step(&state), 12, "every step shown, the tail still recording");
+        assert!(matches!(state.stage(), Stage::Practice(_)));
+        state.abort("stopped by a signal");
+        let practice = Session::open(&dir.path().join("p7-practice")).unwrap();
+        assert_eq!(practice.meta.status, SessionStatus::Aborted);
+        assert_eq!(state.resumes_at(), Resume::Instructions);
+        let (rerun, _) = study(dir.path());
+        assert!(matches!(rerun.stage(), Stage::Instructions));
+    }
+
+    #[test]
+    fn the_resume_point_follows_the_progress() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut state, _) = study(dir.path());
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        run_to_end(&mut state);
+        assert_eq!(state.resumes_at(), Resume::Episode(0), "the practice was recorded");
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        run_to_end(&mut state);
+        assert_eq!(state.resumes_at(), Resume::Episode(1));
     }
 }

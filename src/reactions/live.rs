@@ -225,7 +225,8 @@ impl LineReader {
     fn line(&mut self, bytes: &[u8]) {
         self.line_number += 1;
         let arrived = Instant::now();
-        let text = String::from_utf8_lossy(bytes).trim_end_matches('\r').to_owned();
+        // Kept as received, a CRLF's `\r` included: the recorded copy is the file.
+        let text = String::from_utf8_lossy(bytes).into_owned();
         if text.trim().is_empty() {
             return;
         }

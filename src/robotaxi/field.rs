@@ -221,6 +221,19 @@ pub enum FieldError {
     TooMany { kind: ObjectKind, count: usize },
 }
 
+impl FieldError {
+    /// The cell the mistake is in, when it is in one.
+    pub fn cell(&self) -> Option<Point> {
+        match *self {
+            Self::BadCode { cell, .. } | Self::BorderNotWall(cell) | Self::InteriorWall(cell) => {
+                Some(cell)
+            }
+            Self::BodyNotAdjacent { body, .. } => Some(body),
+            Self::HeadCount(_) | Self::BodyCount(_) | Self::TooMany { .. } => None,
+        }
+    }
+}
+
 /// A full field: objects and the bus.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Field {

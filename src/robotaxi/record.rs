@@ -388,7 +388,11 @@ impl<'a> Parser<'a> {
                     ))?;
             }
         }
-        Field::from_grid(&grid).map_err(|e| (first_line, e.into()))
+        Field::from_grid(&grid).map_err(|e| {
+            // The row of the cell at fault, else the field's first row.
+            let row = e.cell().and_then(|cell| usize::try_from(cell.y).ok()).unwrap_or(0);
+            (first_line + row, e.into())
+        })
     }
 
     fn statistics(&mut self) -> ParseResult<Vec<(String, StatValue)>> {
@@ -661,6 +665,13 @@ mod tests {
         let (line, message) = error_of(&TWO_STEPS.replacen("60034006", "60030006", 1));
         assert_eq!(line, 2);
         assert!(message.contains("bus heads"), "{message}");
+        let (line, message) = error_of(&TWO_STEPS.replacen(
+            "60010006\n60000006\n66666666\nR=-1\nend=False",
+            "60010006\n60000006\n66066666\nR=-1\nend=False",
+            1,
+        ));
+        assert_eq!(line, 24, "the row of the bad cell, not the field's first");
+        assert!(message.contains("border"), "{message}");
         let (line, message) = error_of(&TWO_STEPS.replacen("end=True", "end=maybe", 1));
         assert_eq!(line, 41);
         assert!(message.contains("True or False"), "{message}");

@@ -11,7 +11,7 @@ use super::live::{LiveStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::live::LiveSnapshot;
-use crate::app::study::{Stage, StudyEpisode, StudyState};
+use crate::app::study::{Resume, Stage, StudyEpisode, StudyState};
 use crate::study::ledger::{Entry, dollars, signed_dollars};
 
 /// The smallest terminal the study works in.
@@ -255,9 +255,11 @@ impl StudyView<'_> {
         )));
         lines.push(Line::default());
         if aborted {
-            let next = progress.next_episode() + 1;
             lines.push(Line::from(Span::styled(
-                format!("Everything recorded is kept; running the study again resumes at session {next}."),
+                format!(
+                    "Everything recorded is kept; running the study again {}.",
+                    resume_text(self.state.resumes_at())
+                ),
                 theme.text,
             )));
         }
@@ -265,12 +267,11 @@ impl StudyView<'_> {
     }
 
     fn confirm_abort(&self, area: Rect, buf: &mut Buffer) {
-        let next = self.state.progress().next_episode() + 1;
         let lines = vec![
             Line::from(Span::styled("Abort the study?", self.theme.title)),
             Line::from(Span::styled("Everything recorded so far is kept.", self.theme.text)),
             Line::from(Span::styled(
-                format!("Running it again resumes at session {next}."),
+                format!("Running it again {}.", resume_text(self.state.resumes_at())),
                 self.theme.text,
             )),
             Line::from(Span::styled("y: abort    n: go on", self.theme.key)),
@@ -282,5 +283,16 @@ impl StudyView<'_> {
         Clear.render(popup, buf);
         let block = Block::bordered().border_style(self.theme.warning);
         Paragraph::new(lines).block(block).render(popup, buf);
+    }
+}
+/// What running the study again does, said to the experimenter.
+fn resume_text(resume: Resume) -> String {
+    match resume {
+        Resume::Instructions => "starts again at the instructions".to_owned(),
+        Resume::Episode(episode) => format!("resumes at session {}", episode + 1),
+        Resume::Trajectory(trajectory) => {
+            format!("resumes at robot trajectory {}", trajectory + 1)
+        }
+        Resume::Summary => "shows the summary: nothing is left to run".to_owned(),
     }
 }

@@ -9,7 +9,7 @@ use crate::support::{empathic, reference, stderr};
 /// Runs the binary with its standard output a pipe whose reading end is already closed,
 /// so its first write meets a broken pipe whatever the timing.
 fn into_closed_pipe(args: &[&str]) -> Output {
-    let (reader, writer) = std::io::pipe().unwrap();
+    let (reader, writer) = rustix::pipe::pipe().unwrap();
     drop(reader);
     Command::new(env!("CARGO_BIN_EXE_empathic"))
         .args(args)

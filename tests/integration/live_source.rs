@@ -218,3 +218,22 @@ fn a_rewritten_file_is_read_again_from_its_start() {
         other => panic!("expected the new run's first row, got {other:?}"),
     }
 }
+
+#[test]
+fn crlf_lines_are_passed_on_as_received() {
+    let text = [header(), row(1), row(2)].concat().replace('\n', "\r\n");
+    let mut source = LiveSource::from_reader(std::io::Cursor::new(text.clone()), "<stdin>");
+    let events =
+        collect_until(&mut source, |e| e.iter().any(|e| matches!(e, LiveEvent::Ended { .. })));
+    assert_eq!(frame_numbers(&events), [1, 2]);
+    let received: String = events
+        .iter()
+        .filter_map(|e| match e {
+            LiveEvent::Header { line, .. } | LiveEvent::Frame { line, .. } => {
+                Some(format!("{line}\n"))
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(received, text, "the recorder appends each line and a \\n, as the file had");
+}

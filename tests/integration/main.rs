@@ -31,6 +31,7 @@ mod observer_information;
 mod online_learning;
 mod openface_variants;
 mod proxy_view;
+mod readme_examples;
 mod recording_variants;
 mod reference_recordings;
 mod replay_view;

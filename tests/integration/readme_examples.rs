@@ -1,0 +1,279 @@
+//! The README's examples, run in order as a new user would on a fresh clone, so the README
+//! cannot drift from the tool. The rule, stated in the README above its examples: every
+//! ```` ```sh ```` block after the line [`START`] is run, command by command, in one
+//! scratch folder holding the clone's bundled data, with `../shared/reference` beside it
+//! and `webcam.csv` a copy of a real OpenFace CSV; `cargo run --release --` and `empathic`
+//! are the built binary. A block marked just before with `<!-- readme-test: skip (why) -->`
+//! is not run; one marked `<!-- readme-test: append ARGS (why) -->` runs its commands with
+//! ARGS added. A ```` ```toml ```` block whose first line is `# NAME: ...` is written to
+//! NAME (a study file is checked as `study run` reads it). Anything else fails the test.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::support::reference;
+
+/// The line after which the README's blocks are examples.
+const START: &str = "<!-- readme-test: the examples below run in order -->";
+/// A command running longer than this is reported as hanging.
+const PATIENCE: Duration = Duration::from_secs(300);
+
+/// What the marker before a block asks for.
+#[derive(Debug, Clone, PartialEq)]
+enum Directive {
+    Run,
+    Skip,
+    Append(String),
+}
+
+/// One fenced block of the README after [`START`].
+#[derive(Debug)]
+enum Block {
+    Shell { directive: Directive, commands: Vec<(usize, String)> },
+    File { name: String, text: String },
+}
+
+/// The marker on `line` (1-based, for messages), if it is one.
+fn directive(text: &str, line: usize) -> Option<Directive> {
+    let body = text.trim().strip_prefix("<!-- readme-test:")?.strip_suffix("-->")?.trim();
+    let (what, _) = body
+        .split_once('(')
+        .filter(|(_, reason)| reason.trim_end().strip_suffix(')').is_some_and(|r| !r.is_empty()))
+        .unwrap_or_else(|| panic!("README line {line}: a readme-test marker needs a (reason)"));
+    Some(match what.trim().split_once(' ') {
+        None if what.trim() == "skip" => Directive::Skip,
+        Some(("append", args)) => Directive::Append(args.trim().to_owned()),
+        _ => panic!("README line {line}: unknown readme-test marker {text:?}"),
+    })
+}
+
+/// The commands of a shell block: continuation lines joined, comments dropped, each
+/// naming the binary as `empathic`.
+fn commands(lines: &[(usize, &str)]) -> Vec<(usize, String)> {
+    let mut commands = Vec::new();
+    let mut pending: Option<(usize, String)> = None;
+    for &(number, line) in lines {
+        let (first, mut text) = pending.take().unwrap_or((number, String::new()));
+        let code = line.split(" #").next().unwrap_or_default().trim();
+        if text.is_empty() && (code.is_empty() || code.starts_with('#')) {
+            continue;
+        }
+        let continued = code.strip_suffix('\\');
+        text.push_str(continued.unwrap_or(code).trim());
+        text.push(' ');
+        if continued.is_some() {
+            pending = Some((first, text));
+            continue;
+        }
+        let text = text.trim();
+        let command = text
+            .strip_prefix("cargo run --release --")
+            .map(|rest| format!("empathic{rest}"))
+            .or_else(|| text.starts_with("empathic ").then(|| text.to_owned()))
+            .unwrap_or_else(|| {
+                panic!(
+                    "README line {first}: {text:?} is not an empathic command; mark its block \
+                     <!-- readme-test: skip (why) -->"
+                )
+            });
+        commands.push((first, command));
+    }
+    assert!(pending.is_none(), "README: a shell block ends with a continued line");
+    commands
+}
+
+/// The README's blocks after [`START`], in order.
+fn blocks(readme: &str) -> Vec<Block> {
+    let lines: Vec<(usize, &str)> = readme.lines().enumerate().map(|(i, l)| (i + 1, l)).collect();
+    let start = lines
+        .iter()
+        .position(|(_, l)| l.trim() == START)
+        .unwrap_or_else(|| panic!("README: no line {START:?} before the examples"));
+    let mut blocks = Vec::new();
+    let mut marker = None;
+    let mut index = start + 1;
+    while index < lines.len() {
+        let (number, line) = lines[index];
+        index += 1;
+        if let Some(found) = directive(line, number) {
+            marker = Some((number, found));
+            continue;
+        }
+        let Some(language) = line.strip_prefix("```") else {
+            if let Some((marked, _)) = marker.as_ref().filter(|_| !line.trim().is_empty()) {
+                panic!("README line {marked}: a readme-test marker belongs just before a block");
+            }
+            continue;
+        };
+        let end = lines[index..]
+            .iter()
+            .position(|(_, l)| l.starts_with("```"))
+            .unwrap_or_else(|| panic!("README line {number}: the block is never closed"))
+            + index;
+        let body = &lines[index..end];
+        index = end + 1;
+        let directive = marker.take().map(|(_, d)| d);
+        match language.trim() {
+            "sh" => blocks.push(Block::Shell {
+                directive: directive.unwrap_or(Directive::Run),
+                commands: commands(body),
+            }),
+            "toml" => {
+                assert!(directive.is_none(), "README line {number}: toml blocks are not marked");
+                let name = body
+                    .first()
+                    .and_then(|(_, l)| l.strip_prefix("# "))
+                    .and_then(|l| l.split_once(':'))
+                    .map_or_else(
+                        || panic!("README line {number}: a toml block starts `# NAME: ...`"),
+                        |(name, _)| name.trim().to_owned(),
+                    );
+                let text = body.iter().flat_map(|(_, l)| [*l, "\n"]).collect();
+                blocks.push(Block::File { name, text });
+            }
+            _ => assert!(
+                directive.is_none(),
+                "README line {number}: only sh blocks take a readme-test marker"
+            ),
+        }
+    }
+    blocks
+}
+
+/// Copies a folder of the clone (files and folders only).
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
+}
+
+/// A scratch folder shaped like a fresh clone with `../shared/reference` beside it, and a
+/// folder holding the binary under its name.
+fn fresh_clone(root: &Path) -> (PathBuf, PathBuf) {
+    let repository = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let clone = root.join("empathic");
+    for folder in ["sessions", "models", "themes"] {
+        copy_tree(&repository.join(folder), &clone.join(folder));
+    }
+    std::fs::copy(reference("openface/facsvatar_demo.csv"), clone.join("webcam.csv")).unwrap();
+    std::fs::create_dir(root.join("shared")).unwrap();
+    std::os::unix::fs::symlink(reference(""), root.join("shared/reference")).unwrap();
+    let bin = root.join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_empathic"), bin.join("empathic")).unwrap();
+    (clone, bin)
+}
+
+/// Runs one README command in the clone with bash (globs, braces, redirections) and
+/// fails the test naming its README line unless it succeeds in time.
+fn run(clone: &Path, bin: &Path, line: usize, command: &str) {
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+    let log_path = clone.parent().unwrap().join("command.log");
+    let log = std::fs::File::create(&log_path).unwrap();
+    let mut child = Command::new("bash")
+        .args(["-c", command])
+        .current_dir(clone)
+        .env("PATH", path)
+        .env("NO_COLOR", "1")
+        .stdin(Stdio::null())
+        .stdout(log.try_clone().unwrap())
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > PATIENCE {
+            let _ = child.kill();
+            panic!("README line {line}: `{command}` still runs after {PATIENCE:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let said = std::fs::read_to_string(&log_path).unwrap_or_default();
+    let tail: Vec<&str> = said.lines().rev().take(20).collect();
+    assert!(
+        status.success(),
+        "README line {line}: `{command}` failed ({status}) in a fresh clone; fix the example or \
+         mark its block <!-- readme-test: skip (why) -->:\n{}",
+        tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+    );
+}
+
+#[test]
+fn the_readme_examples_run_in_order_in_a_fresh_clone() {
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let root = tempfile::tempdir().unwrap();
+    let (clone, bin) = fresh_clone(root.path());
+    let mut ran = 0;
+    for block in blocks(&readme) {
+        match block {
+            Block::File { name, text } => {
+                let path = clone.join(&name);
+                std::fs::write(&path, text).unwrap();
+                if name.starts_with("study") {
+                    empathic::study::protocol::Protocol::read(&path)
+                        .unwrap_or_else(|e| panic!("README's {name} as written: {e}"));
+                }
+            }
+            Block::Shell { directive: Directive::Skip, .. } => {}
+            Block::Shell { directive, commands } => {
+                for (line, command) in commands {
+                    let command = match &directive {
+                        Directive::Append(args) => format!("{command} {args}"),
+                        _ => command,
+                    };
+                    run(&clone, &bin, line, &command);
+                    ran += 1;
+                }
+            }
+        }
+    }
+    assert!(ran > 10, "only {ran} README commands ran");
+}
+
+#[test]
+fn markers_and_commands_are_read_as_documented() {
+    let readme = format!(
+        "```sh\nnot-run\n```\n{START}\n<!-- readme-test: skip (a terminal view) -->\n```sh\n\
+         cargo run --release -- record --out x/\n```\n\
+         <!-- readme-test: append --epochs 1 (minutes) -->\n\n```sh\n# a comment\n\
+         cargo run --release -- train --sessions s \\\n    --out r   # trailing\n\
+         empathic features webcam.csv > f.csv\n```\n```toml\n# study.toml: a study\nname = \"x\"\n```\n"
+    );
+    let blocks = blocks(&readme);
+    assert_eq!(blocks.len(), 3);
+    assert!(matches!(&blocks[0], Block::Shell { directive: Directive::Skip, .. }));
+    let Block::Shell { directive, commands } = &blocks[1] else { panic!("{blocks:?}") };
+    assert_eq!(directive, &Directive::Append("--epochs 1".to_owned()));
+    assert_eq!(
+        commands,
+        &[
+            (13, "empathic train --sessions s --out r".to_owned()),
+            (15, "empathic features webcam.csv > f.csv".to_owned())
+        ]
+    );
+    assert!(matches!(&blocks[2], Block::File { name, .. } if name == "study.toml"));
+}
+
+#[test]
+#[should_panic(expected = "is not an empathic command")]
+fn an_unmarked_block_of_other_commands_fails() {
+    blocks(&format!("{START}\n```sh\ncargo bench\n```\n"));
+}
+
+#[test]
+#[should_panic(expected = "needs a (reason)")]
+fn a_marker_without_a_reason_fails() {
+    blocks(&format!("{START}\n<!-- readme-test: skip -->\n```sh\nempathic x\n```\n"));
+}
