@@ -1,4 +1,4 @@
-//! Errors for people: an error and its causes on one line.
+//! Text for people: an error and its causes on one line, counts with their nouns.
 
 use std::error::Error;
 
@@ -16,4 +16,9 @@ pub fn one_line(error: &(dyn Error + 'static)) -> String {
         source = cause.source();
     }
     text
+}
+
+/// `n` and the noun, singular for one.
+pub fn counted(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }

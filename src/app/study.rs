@@ -834,13 +834,18 @@ mod tests {
         episode.step
     }
 
+    /// From the instructions through the practice drive, to its end.
+    fn through_practice(state: &mut StudyState) {
+        state.update(Action::Confirm);
+        state.update(Action::Confirm);
+        run_to_end(state);
+    }
+
     #[test]
     fn the_episode_stands_still_under_the_abort_prompt_and_plays_on_when_declined() {
         let dir = tempfile::tempdir().unwrap();
         let (mut state, _) = study(dir.path());
-        state.update(Action::Confirm);
-        state.update(Action::Confirm);
-        run_to_end(&mut state);
+        through_practice(&mut state);
         state.update(Action::Confirm);
         state.update(Action::Confirm);
         state.update(Action::Tick(Duration::from_millis(250)));
@@ -881,9 +886,7 @@ mod tests {
     fn the_resume_point_follows_the_progress() {
         let dir = tempfile::tempdir().unwrap();
         let (mut state, _) = study(dir.path());
-        state.update(Action::Confirm);
-        state.update(Action::Confirm);
-        run_to_end(&mut state);
+        through_practice(&mut state);
         assert_eq!(state.resumes_at(), Resume::Episode(0), "the practice was recorded");
         state.update(Action::Confirm);
         state.update(Action::Confirm);

@@ -19,6 +19,7 @@ use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use crate::reactions::features::Stride;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::reactions::windows::WindowSpec;
+use crate::report::counted;
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::robotaxi::study_agent::STUDY_EPISODES;
@@ -698,9 +699,9 @@ pub fn cohort(args: &CohortArgs) -> Result<ExitCode> {
         CohortTask::Sorting => robot_cohort(args, population)?,
     };
     say(&format!(
-        "wrote {} SIMULATED sessions of {} persons (population seed {}, {}) into {}",
-        written.len(),
-        args.subjects,
+        "wrote {} of {} (population seed {}, {}) into {}",
+        counted(written.len(), "SIMULATED session", "SIMULATED sessions"),
+        counted(args.subjects, "person", "persons"),
         args.seed,
         args.difficulty,
         args.out.display()

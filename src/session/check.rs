@@ -9,6 +9,7 @@ use super::cohort::{Selection, SessionSet};
 use super::error::SessionError;
 use super::format::{ShownSample, Task, TimelineStep};
 use super::open::{Alignment, Session};
+use crate::report::counted;
 
 /// What one readable session holds.
 #[derive(Debug, Clone, Serialize)]
@@ -223,9 +224,4 @@ impl fmt::Display for CheckReport {
             self.unusable.len()
         )
     }
-}
-
-/// `n` and the noun, singular for one.
-fn counted(n: usize, one: &str, many: &str) -> String {
-    format!("{n} {}", if n == 1 { one } else { many })
 }

@@ -279,3 +279,27 @@ fn eval_robot_names_what_it_cannot_use() {
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("holds no final models"), "{}", stderr(&output));
 }
+
+#[test]
+fn one_simulated_person_is_one_person() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("robot");
+    let output = empathic(&[
+        "simulate",
+        "cohort",
+        "--task",
+        "sorting",
+        "--subjects",
+        "1",
+        "--seed",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stdout(&output).starts_with("wrote 7 SIMULATED sessions of 1 person ("),
+        "{}",
+        stdout(&output)
+    );
+}
