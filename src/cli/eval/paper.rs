@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::cli::say;
 use crate::experiments::Report;
 use crate::experiments::paper::{PaperSettings, paper_report, run_paper};
 use crate::mapping::config::Target;
@@ -101,18 +102,18 @@ pub fn run(args: &PaperArgs) -> Result<ExitCode> {
         let mut value: serde_json::Value = serde_json::from_str(&json)?;
         value["report"] = serde_json::json!(path);
         value["command"] = serde_json::json!(command);
-        println!("{value}");
+        say(&value.to_string());
     } else {
         eprintln!("SIMULATED cohorts; these are not human results");
-        println!(
+        say(&format!(
             "H1 mean tau {:.3} (Wilcoxon p {}); null mean tau {:.3}; H3 tau-b {:.3} (p {:.4})",
             outcome.h1.outcome.mean_tau,
             outcome.h1.outcome.wilcoxon_p.map_or_else(|| "-".to_owned(), |p| format!("{p:.4}")),
             outcome.null.outcome.mean_tau,
             outcome.robot.tau,
             outcome.robot.p
-        );
-        println!("report: {}", path.display());
+        ));
+        say(&format!("report: {}", path.display()));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -18,6 +18,7 @@ use clap::{Args, Parser, ValueEnum};
 use serde::{Deserialize, Serialize};
 
 use super::train::{OpenRun, TrainArgs, cancelled, note};
+use crate::cli::say;
 use crate::cluster::{self, Job, TrainingWork};
 use crate::mapping::MappingError;
 use crate::mapping::dataset::Cohort;
@@ -133,8 +134,8 @@ pub(super) fn write_jobs(args: &TrainArgs, run: &OpenRun) -> anyhow::Result<Exit
     }
     let search_id = cluster::submit(&search_script, None)?;
     let final_id = cluster::submit(&final_script, Some(&search_id))?;
-    println!("search job {search_id}");
-    println!("final job {final_id}");
+    say(&format!("search job {search_id}"));
+    say(&format!("final job {final_id}"));
     note(&format!(
         "submitted: the search as job array {search_id}, the merge and final models as job \
          {final_id} after it; results in {}",
