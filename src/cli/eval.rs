@@ -2,8 +2,8 @@
 //! arguments, runs the experiment in [`crate::experiments`], prints the result (one JSON
 //! object with `--json`) and writes its Markdown report.
 
-mod paper;
 mod online;
+mod paper;
 mod robot;
 
 use std::path::{Path, PathBuf};
