@@ -16,24 +16,24 @@ fn bundled(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sorting").join(name)
 }
 
+/// `simulate cohort --task sorting` of `subjects` persons from population `seed` into `out`.
+fn simulate_robot_cohort(
+    out: &Path,
+    subjects: &str,
+    seed: &str,
+    extra: &[&str],
+) -> std::process::Output {
+    let mut args = vec!["simulate", "cohort", "--task", "sorting", "--subjects", subjects];
+    args.extend(["--seed", seed, "--out", out.to_str().unwrap()]);
+    args.extend(extra);
+    empathic(&args)
+}
+
 #[test]
 fn each_simulated_person_watches_seven_of_the_eight_trajectories() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("robot");
-    let output = empathic(&[
-        "simulate",
-        "cohort",
-        "--task",
-        "sorting",
-        "--subjects",
-        "2",
-        "--seed",
-        "3",
-        "--difficulty",
-        "easy",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let output = simulate_robot_cohort(&out, "2", "3", &["--difficulty", "easy"]);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(stdout(&output).starts_with("wrote 14 SIMULATED sessions of 2 persons"));
     let set = SessionSet::open(&[out]).unwrap();
@@ -187,20 +187,7 @@ fn a_trajectory_import_refuses_step_times_and_names_a_bad_line() {
 
 fn robot_cohort(dir: &Path, subjects: &str) -> PathBuf {
     let out = dir.join("robot");
-    let output = empathic(&[
-        "simulate",
-        "cohort",
-        "--task",
-        "sorting",
-        "--subjects",
-        subjects,
-        "--seed",
-        "8",
-        "--difficulty",
-        "easy",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let output = simulate_robot_cohort(&out, subjects, "8", &["--difficulty", "easy"]);
     assert!(output.status.success(), "{}", stderr(&output));
     out
 }
@@ -284,18 +271,7 @@ fn eval_robot_names_what_it_cannot_use() {
 fn one_simulated_person_is_one_person() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("robot");
-    let output = empathic(&[
-        "simulate",
-        "cohort",
-        "--task",
-        "sorting",
-        "--subjects",
-        "1",
-        "--seed",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let output = simulate_robot_cohort(&out, "1", "1", &[]);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(
         stdout(&output).starts_with("wrote 7 SIMULATED sessions of 1 person ("),
