@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use super::live::{ReactionPlan, SourceStatus};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
-use crate::reactions::openface::Frame;
+use crate::reactions::openface::{Frame, other_faces_note};
 use crate::session::clock::{ClockEstimate, ClockEstimator};
 use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, Status, round_us};
 use crate::session::recorder::save_annotations;
@@ -32,6 +32,11 @@ pub struct Capture {
     clock: ClockEstimator,
     source_label: String,
     restarts: usize,
+    /// The face whose rows are the reactions, and the rows of other faces seen.
+    face: u32,
+    other_faces: u64,
+    /// The followed file, while it does not exist.
+    missing_file: Option<String>,
     source_problem: Option<String>,
     last_pair: Option<(f64, f64)>,
     next_clock_sample_s: f64,
@@ -47,6 +52,8 @@ pub struct Captured {
     pub frames: u64,
     /// The first segment's clock offset over all its lines, as stored.
     pub clock: Option<ClockEstimate>,
+    /// What was left out of output of several faces, for the user.
+    pub faces_note: Option<String>,
 }
 
 impl Capture {
@@ -55,10 +62,11 @@ impl Capture {
     pub fn start(
         sessions_dir: &Path,
         base: &str,
-        meta: SessionMeta,
+        mut meta: SessionMeta,
         plan: &ReactionPlan,
         start: Instant,
     ) -> Result<Self, SessionError> {
+        meta.face = plan.face();
         let source_label = meta.reactions.label();
         let recorder = Recorder::create(sessions_dir, base, meta)?;
         let (source, observer) = start_source(plan);
@@ -71,6 +79,9 @@ impl Capture {
             clock: ClockEstimator::default(),
             source_label,
             restarts: 0,
+            face: plan.face(),
+            other_faces: 0,
+            missing_file: None,
             source_problem: None,
             last_pair: None,
             next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
@@ -134,11 +145,26 @@ impl Capture {
     fn take_events(&mut self, events: Vec<LiveEvent>) -> Vec<Frame> {
         let mut frames = Vec::new();
         for event in events {
+            if let LiveEvent::Frame { line, frame, arrived, .. } = &event {
+                if frame.face_id != self.face {
+                    // Recorded as received, but not this person's reactions.
+                    self.other_faces += 1;
+                    let a = arrived.saturating_duration_since(self.start).as_secs_f64();
+                    let written = self.recorder.other_face(line, a);
+                    self.record(written);
+                    continue;
+                }
+            }
             self.stats.record(&event);
             let arrival = |at: Instant| at.saturating_duration_since(self.start).as_secs_f64();
             let written = match event {
                 LiveEvent::Header { line, arrived } => {
+                    self.missing_file = None;
                     self.recorder.header(&line, arrival(arrived))
+                }
+                LiveEvent::Missing { path } => {
+                    self.missing_file = Some(path.display().to_string());
+                    Ok(())
                 }
                 LiveEvent::Frame { line, frame, arrived, .. } => {
                     let a = arrival(arrived);
@@ -214,6 +240,9 @@ impl Capture {
             bad_lines: self.stats.bad_lines(),
             clock: self.clock.estimate(),
             restarts: self.restarts,
+            face: self.face,
+            other_faces: self.other_faces,
+            missing_file: self.missing_file.as_deref(),
             problem: self.source_problem.as_deref(),
         }
     }
@@ -231,19 +260,25 @@ impl Capture {
             let _ = self.take_events(last);
         }
         let frames = self.stats.frames();
+        let faces_note = other_faces_note(
+            &self.source_label,
+            self.face,
+            usize::try_from(frames).unwrap_or(usize::MAX),
+            usize::try_from(self.other_faces).unwrap_or(usize::MAX),
+        );
         let clock = self.recorder.clock_estimates().first().copied();
         let dir = self.recorder.finish(status, end, None)?;
         if let Some(annotations) = &self.annotations {
             save_annotations(&dir, annotations)?;
         }
-        Ok(Captured { dir, frames, clock })
+        Ok(Captured { dir, frames, clock, faces_note })
     }
 }
 
 fn start_source(plan: &ReactionPlan) -> (LiveSource, Option<Sender<TimedEvent>>) {
     match plan {
-        ReactionPlan::Follow(path) => (LiveSource::follow(path.clone()), None),
-        ReactionPlan::Stdin => (LiveSource::stdin(), None),
+        ReactionPlan::Follow { path, .. } => (LiveSource::follow(path.clone()), None),
+        ReactionPlan::Stdin { .. } => (LiveSource::stdin(), None),
         ReactionPlan::Simulated { population, person, session } => {
             let (sender, receiver) = channel();
             let person = population.person(*person);
@@ -255,8 +290,10 @@ fn start_source(plan: &ReactionPlan) -> (LiveSource, Option<Sender<TimedEvent>>)
 /// How a plan's reactions are named in the session.
 pub fn reaction_origin(plan: &ReactionPlan) -> ReactionOrigin {
     match plan {
-        ReactionPlan::Follow(path) => ReactionOrigin::Followed { file: path.display().to_string() },
-        ReactionPlan::Stdin => ReactionOrigin::Stdin,
+        ReactionPlan::Follow { path, .. } => {
+            ReactionOrigin::Followed { file: path.display().to_string() }
+        }
+        ReactionPlan::Stdin { .. } => ReactionOrigin::Stdin,
         ReactionPlan::Simulated { population, person, session } => ReactionOrigin::Simulated {
             live: true,
             population_seed: population.seed,

@@ -52,6 +52,8 @@ pub struct LearningFinished {
     pub steps: usize,
     pub total: i64,
     pub frames: u64,
+    /// What was left out of output of several faces.
+    pub faces_note: Option<String>,
     /// The last step's line: the belief it was shown under, its entropy, MAP and tau.
     pub last: OnlineStep,
     /// Pickups taken into the belief, the tail's included.
@@ -263,13 +265,14 @@ impl LearningSession {
         let last = self.run.log().last().cloned();
         let updates = self.run.updates().len();
         let final_belief = self.run.learner().belief().probabilities();
-        let Captured { dir, frames, .. } = self.capture.finish(status, end)?;
+        let Captured { dir, frames, faces_note, .. } = self.capture.finish(status, end)?;
         Ok(LearningFinished {
             dir: dir.clone(),
             status,
             steps,
             total,
             frames,
+            faces_note,
             last: last.ok_or_else(|| SessionError::Invalid {
                 file: dir,
                 problem: "the session logged no step".to_owned(),

@@ -32,12 +32,23 @@ pub const DEFAULT_TAIL: Duration = Duration::from_secs(4);
 /// Where the reactions come from.
 #[derive(Debug, Clone)]
 pub enum ReactionPlan {
-    /// A CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
-    Follow(PathBuf),
-    /// OpenFace lines on standard input.
-    Stdin,
+    /// A CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`); the rows of
+    /// `face` (`face_id`) are the reactions.
+    Follow { path: PathBuf, face: u32 },
+    /// OpenFace lines on standard input, the rows of `face` used.
+    Stdin { face: u32 },
     /// The simulated observer, paced in real time.
     Simulated { population: Population, person: usize, session: u64 },
+}
+
+impl ReactionPlan {
+    /// The face whose rows are the reactions (the simulated observer has one).
+    pub fn face(&self) -> u32 {
+        match self {
+            Self::Follow { face, .. } | Self::Stdin { face } => *face,
+            Self::Simulated { .. } => 0,
+        }
+    }
 }
 
 /// What a live session needs to start.
@@ -70,6 +81,11 @@ pub struct SourceStatus<'a> {
     pub clock: Option<ClockEstimate>,
     /// Times the OpenFace output started over.
     pub restarts: usize,
+    /// The face read and the rows of other faces left out (recorded, not used).
+    pub face: u32,
+    pub other_faces: u64,
+    /// The followed file, while it does not exist (waiting for OpenFace to create it).
+    pub missing_file: Option<&'a str>,
     /// The source ended or failed: why.
     pub problem: Option<&'a str>,
 }
@@ -114,6 +130,8 @@ pub struct Finished {
     pub frames: u64,
     /// The first segment's clock offset over all its lines, as stored.
     pub clock: Option<ClockEstimate>,
+    /// What was left out of output of several faces.
+    pub faces_note: Option<String>,
 }
 
 /// What recording a session asks of it, whatever it shows: the record command's loop
@@ -389,8 +407,8 @@ impl LiveSession {
         };
         let summary = Summary::of(&shown, shown.episode_config().rewards);
         let end = EndNote { reason: reason.to_owned(), steps: summary.steps, total: summary.total };
-        let Captured { dir, frames, clock } = self.capture.finish(status, end)?;
-        Ok(Finished { dir, status, summary, frames, clock })
+        let Captured { dir, frames, clock, faces_note } = self.capture.finish(status, end)?;
+        Ok(Finished { dir, status, summary, frames, clock, faces_note })
     }
 }
 

@@ -53,6 +53,8 @@ pub struct TrajectoryFinished {
     pub samples: usize,
     pub total: i32,
     pub frames: u64,
+    /// What was left out of output of several faces.
+    pub faces_note: Option<String>,
 }
 
 /// A robot trajectory being shown and recorded.
@@ -216,8 +218,8 @@ impl TrajectorySession {
         let total = self.trajectory.return_at(self.trajectory.samples[self.shown].time_s);
         let samples = self.shown + 1;
         let end = EndNote { reason: reason.to_owned(), steps: samples, total: i64::from(total) };
-        let Captured { dir, frames, .. } = self.capture.finish(status, end)?;
-        Ok(TrajectoryFinished { dir, status, samples, total, frames })
+        let Captured { dir, frames, faces_note, .. } = self.capture.finish(status, end)?;
+        Ok(TrajectoryFinished { dir, status, samples, total, frames, faces_note })
     }
 }
 

@@ -13,7 +13,9 @@ use super::ThemeArgs;
 use super::mapping::open_checkpoint;
 use super::robotaxi::parse_pace;
 use super::say;
-use super::session::{RecordReactions, check_recording, end_reason, reaction_plan, run_live};
+use super::session::{
+    RecordReactions, check_recording, end_reason, note_other_faces, reaction_plan, run_live,
+};
 use crate::app::learning::{LearningFinished, LearningSession, LearningSetup};
 use crate::app::live::DEFAULT_TAIL;
 use crate::inference::{TRUE_RANKING, UpdateRule};
@@ -112,6 +114,7 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let (live, ended) = run_live(live, start, &signals, args.headless, theme)?;
     let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
+    note_other_faces(finished.faces_note.as_deref());
     let ending = ended.context("running the terminal view")?;
     say(&saved_line(&finished));
     Ok(ending.exit_code())

@@ -73,6 +73,9 @@ struct ImportArgs {
     /// started later.
     #[arg(long, value_name = "N", default_value_t = 0.0, allow_negative_numbers = true)]
     offset_ms: f64,
+    /// The face to read in files of several faces (`face_id`; 0 is the first).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    face: u32,
     #[command(flatten)]
     times: StepTimesArgs,
     /// The participant's id (letters, digits, `-`, `_`, `.`).
@@ -188,6 +191,7 @@ fn import_robotaxi_session(args: &ImportArgs, record: &Path) -> Result<Imported>
     let spec = ImportSpec {
         record: record.to_owned(),
         openface: args.openface.clone(),
+        face: args.face,
         episode_start_s: args.offset_ms / 1000.0,
         step_times,
         participant: args.participant.clone(),
@@ -206,6 +210,7 @@ fn import_robot_session(args: &ImportArgs, file: &Path) -> Result<Imported> {
         table,
         file: file.to_owned(),
         openface: args.openface.clone(),
+        face: args.face,
         trajectory_start_s: args.offset_ms / 1000.0,
         participant: args.participant.clone(),
         annotations: args.annotations.clone(),
@@ -317,6 +322,7 @@ struct RecordEpisode {
 
 #[derive(Debug, Args)]
 #[command(next_help_heading = "Reactions (default: the simulated observer)")]
+#[command(group(clap::ArgGroup::new("openface").args(["follow", "stdin"])))]
 pub(super) struct RecordReactions {
     /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
     #[arg(long, value_name = "FILE.csv", conflicts_with = "stdin")]
@@ -328,6 +334,10 @@ pub(super) struct RecordReactions {
     /// Read OpenFace lines from standard input.
     #[arg(long)]
     stdin: bool,
+    /// With --follow or --stdin: the face to read in output of several faces
+    /// (`face_id`; 0 is the first); the other faces' rows are recorded, not used.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "openface")]
+    face: u32,
     /// Seed of the simulated population.
     #[arg(long, value_name = "S", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
     population_seed: u64,
@@ -406,8 +416,8 @@ pub(super) fn check_recording(
 
 pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
     match (&reactions.follow, reactions.stdin) {
-        (Some(path), _) => ReactionPlan::Follow(path.clone()),
-        (None, true) => ReactionPlan::Stdin,
+        (Some(path), _) => ReactionPlan::Follow { path: path.clone(), face: reactions.face },
+        (None, true) => ReactionPlan::Stdin { face: reactions.face },
         (None, false) => ReactionPlan::Simulated {
             population: Population::new(reactions.population_seed, reactions.difficulty),
             person: reactions.person,
@@ -449,6 +459,7 @@ fn record_episode(
     let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
     let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
+    note_other_faces(finished.faces_note.as_deref());
     let saved = Saved { line: saved_line(&finished), frames: finished.frames };
     Ok((saved, ended.context("running the terminal view")?))
 }
@@ -478,6 +489,7 @@ fn record_trajectory(
     let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
     let reason = end_reason(&live, &ended);
     let finished = live.finish(reason)?;
+    note_other_faces(finished.faces_note.as_deref());
     let line = format!(
         "saved {}: {}, {} samples, return {:+}, {} reaction frames",
         finished.dir.display(),
@@ -570,8 +582,15 @@ fn progress_line(live: &impl LiveRun) -> String {
         || "clock -".to_owned(),
         |c| format!("clock {:+.3}±{:.3} s", c.offset_s, c.spread_s),
     );
+    let missing = source
+        .missing_file
+        .map_or_else(String::new, |path| format!(" FILE MISSING: {path} (waiting for OpenFace)"));
+    let faces = match source.other_faces {
+        0 => String::new(),
+        n => format!(" face {} ({n} rows of other faces left out)", source.face),
+    };
     format!(
-        "t={:.1}s {} {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}",
+        "t={:.1}s {} {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}{faces}{missing}",
         live.elapsed().as_secs_f64(),
         live.unit(),
         live.total(),
@@ -579,6 +598,13 @@ fn progress_line(live: &impl LiveRun) -> String {
         source.fps,
         source.bad_lines
     )
+}
+
+/// Says what a recording left out of output of several faces, once it ended.
+pub(super) fn note_other_faces(note: Option<&str>) {
+    if let Some(note) = note {
+        super::warn(&format!("note: {note}"));
+    }
 }
 
 /// A live session ticked by the wall clock since its own start, so its steps and the

@@ -66,6 +66,10 @@ struct StudyReactions {
     /// is estimated from the lines that arrive during the episode.
     #[arg(long, value_name = "FILE.csv")]
     follow: Option<PathBuf>,
+    /// With --follow: the face to read in output of several faces (`face_id`; 0 is
+    /// the first); the other faces' rows are recorded, not used.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "follow")]
+    face: u32,
     /// Seed of the simulated population.
     #[arg(long, value_name = "S", default_value_t = 0, conflicts_with = "follow")]
     population_seed: u64,
@@ -121,7 +125,7 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
 
 fn reaction_plan(reactions: &StudyReactions) -> ReactionPlan {
     match &reactions.follow {
-        Some(path) => ReactionPlan::Follow(path.clone()),
+        Some(path) => ReactionPlan::Follow { path: path.clone(), face: reactions.face },
         None => ReactionPlan::Simulated {
             population: Population::new(reactions.population_seed, reactions.difficulty),
             person: reactions.person,

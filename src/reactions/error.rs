@@ -39,6 +39,12 @@ pub enum ReactionsError {
         "{file}: unsupported annotations format version {found} (this build reads {supported})"
     )]
     AnnotationsVersion { file: String, found: u32, supported: u32 },
+    #[error(
+        "{file}: no rows of face {face} (`face_id`), only {} of other faces (--face picks the \
+         face; 0 is the first)",
+        crate::report::counted(*.other_rows, "row", "rows")
+    )]
+    NoSuchFace { file: String, face: u32, other_rows: usize },
     #[error("stride must be at least 1 (got {0})")]
     ZeroStride(usize),
 }

@@ -36,6 +36,8 @@ const RATE_WINDOW: Duration = Duration::from_secs(2);
     reason = "frames are nearly every event; boxing them would allocate per frame for nothing"
 )]
 pub enum LiveEvent {
+    /// The followed file does not exist (yet): OpenFace has not created it.
+    Missing { path: PathBuf },
     /// The header line was read (again, after the file was restarted).
     Header { line: String, arrived: Instant },
     /// A data line and the frame parsed from it; `line` is the text exactly as
@@ -304,11 +306,18 @@ fn follow_file(path: &std::path::Path, poll: Duration, lines: &mut LineReader, s
     let mut file: Option<File> = None;
     let mut position = 0_u64;
     let mut chunk = vec![0_u8; 1 << 16];
+    let mut said_missing = false;
     while !stop.load(Ordering::Relaxed) && !lines.closed {
         let Some(open) = file.as_mut() else {
             match File::open(path) {
-                Ok(opened) => file = Some(opened),
+                Ok(opened) => {
+                    file = Some(opened);
+                    said_missing = false;
+                }
                 Err(error) if error.kind() == std::io::ErrorKind::NotFound => {
+                    if !std::mem::replace(&mut said_missing, true) {
+                        lines.send(LiveEvent::Missing { path: path.to_owned() });
+                    }
                     std::thread::sleep(poll);
                 }
                 Err(source) => lines.fail(ReactionsError::Read { path: path.to_owned(), source }),

@@ -12,6 +12,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::error::{LineProblem, ReactionsError};
+use crate::report::counted;
 
 /// Presence (classifier) columns in feature order.
 pub const AU_C: [&str; 18] = [
@@ -246,16 +247,20 @@ impl std::fmt::Display for TornLine {
 impl Recording {
     /// What was left out of a file of several faces, for the user; `None` for one face.
     pub fn other_faces_note(&self, source: &str) -> Option<String> {
-        (self.other_faces > 0).then(|| {
-            format!(
-                "{source}: several faces (face_id): kept face {} ({} rows), left out {} rows \
-                 of other faces",
-                self.face,
-                self.frames.len(),
-                self.other_faces
-            )
-        })
+        other_faces_note(source, self.face, self.frames.len(), self.other_faces)
     }
+}
+
+/// What reading `source` kept of several faces (`kept` rows of `face`) and left out
+/// (`other` rows of other faces); `None` when it held one face.
+pub fn other_faces_note(source: &str, face: u32, kept: usize, other: usize) -> Option<String> {
+    (other > 0).then(|| {
+        format!(
+            "{source}: several faces (face_id): kept face {face} ({}), left out {} of other faces",
+            counted(kept, "row", "rows"),
+            counted(other, "row", "rows")
+        )
+    })
 }
 
 /// Reads the rows of face `face` (`face_id`; 0 is the first face) of an OpenFace CSV.
@@ -318,6 +323,13 @@ pub fn parse_face_csv(bytes: &[u8], source: &str, face: u32) -> Result<Recording
             }
             Err(error) => return Err(error),
         }
+    }
+    if frames.is_empty() && other_faces > 0 {
+        return Err(ReactionsError::NoSuchFace {
+            file: source.to_owned(),
+            face,
+            other_rows: other_faces,
+        });
     }
     Ok(Recording { frames, face, other_faces, torn_final_line: None })
 }
@@ -487,6 +499,19 @@ mod tests {
         let short = format!("{}\n{}\n", header(", ", true), &good[..20]);
         let error = parse_csv(short.as_bytes(), "s.csv").unwrap_err().to_string();
         assert!(error.starts_with("s.csv:2: expected 47 fields"), "{error}");
+    }
+
+    #[test]
+    fn a_face_with_no_rows_is_an_error_saying_what_the_rows_are() {
+        let text = format!("{}\n{}\n", header(", ", true), row(", ", true, 1, 1, 0.0));
+        let error = parse_face_csv(text.as_bytes(), "w.csv", 2).unwrap_err().to_string();
+        assert_eq!(
+            error,
+            "w.csv: no rows of face 2 (`face_id`), only 1 row of other faces (--face picks the \
+             face; 0 is the first)"
+        );
+        let header_only = format!("{}\n", header(", ", true));
+        assert!(parse_face_csv(header_only.as_bytes(), "w.csv", 2).unwrap().frames.is_empty());
     }
 
     #[test]

@@ -42,7 +42,8 @@ pub struct Found {
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct SegmentClock {
     pub frames: usize,
-    /// Rows of other faces than face 0, left out.
+    /// The face read (`face_id`) and the rows of other faces left out.
+    pub face: u32,
     pub other_faces: usize,
     pub method: &'static str,
     pub offset_s: Option<f64>,
@@ -137,6 +138,7 @@ fn found(session: &Session) -> Found {
                 };
                 SegmentClock {
                     frames: s.frames.len(),
+                    face: session.meta.face,
                     other_faces: s.other_faces,
                     method,
                     offset_s: s.alignment.offset_s(),
@@ -177,7 +179,7 @@ impl fmt::Display for Found {
             let spread = segment.spread_s.map_or_else(String::new, |s| format!(" ± {s:.3} s"));
             let faces = match segment.other_faces {
                 0 => String::new(),
-                n => format!(" of face 0 ({n} rows of other faces left out)"),
+                n => format!(" of face {} ({n} rows of other faces left out)", segment.face),
             };
             writeln!(
                 f,

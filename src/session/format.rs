@@ -74,6 +74,10 @@ pub struct SessionMeta {
     pub simulated: bool,
     pub episode_origin: EpisodeOrigin,
     pub reactions: ReactionOrigin,
+    /// The face (`face_id`) whose rows are the reactions, in files of several faces;
+    /// the other faces' rows stay in the file as received. Absent: face 0.
+    #[serde(default, skip_serializing_if = "is_first_face")]
+    pub face: u32,
     pub tool_version: String,
     /// When the session started (RFC 3339, UTC); absent for generated sessions.
     pub started_at: Option<String>,
@@ -90,6 +94,14 @@ pub struct SessionMeta {
     /// How the session ended, once it has.
     pub end: Option<EndNote>,
     pub clock: ClockSetting,
+}
+
+#[expect(
+    clippy::trivially_copy_pass_by_ref,
+    reason = "serde's skip_serializing_if passes a reference"
+)]
+fn is_first_face(face: &u32) -> bool {
+    *face == 0
 }
 
 /// What a new session shows, for [`SessionMeta::watching`].
@@ -158,6 +170,7 @@ impl SessionMeta {
             simulated: matches!(reactions, ReactionOrigin::Simulated { .. }),
             episode_origin: watched.origin,
             reactions,
+            face: 0,
             tool_version: TOOL_VERSION.to_owned(),
             started_at: None,
             started_unix_ms: None,

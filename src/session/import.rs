@@ -12,7 +12,7 @@ use super::name;
 use super::plan::ShownEpisode;
 use super::recorder::{SessionParts, Shown, write_session};
 use crate::reactions::annotations::Annotations;
-use crate::reactions::openface::{Recording, parse_csv};
+use crate::reactions::openface::{Recording, parse_face_csv};
 use crate::robotaxi::episode::{Summary, steady_step_times};
 use crate::sorting::{Table, Trajectory};
 
@@ -30,6 +30,8 @@ pub enum StepTimes {
 pub struct ImportSpec {
     pub record: PathBuf,
     pub openface: PathBuf,
+    /// The face (`face_id`) of the person watching, in a file of several faces.
+    pub face: u32,
     /// OpenFace's `timestamp` when the episode's first step (the initial field) was
     /// shown (how far into the video the episode starts), in seconds.
     pub episode_start_s: f64,
@@ -71,7 +73,7 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
             ),
         });
     }
-    let (csv, parsed, mut warnings) = read_reactions(&spec.openface)?;
+    let (csv, parsed, mut warnings) = read_reactions(&spec.openface, spec.face)?;
     let first_shown = times.first().copied().unwrap_or(0.0);
     let on_reaction_clock = |t: f64| t - first_shown + spec.episode_start_s;
     let shown = times
@@ -88,6 +90,7 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     let clock = ClockSetting::Given { offset_s: first_shown - spec.episode_start_s };
     let meta = SessionMeta {
         condition: spec.condition.clone(),
+        face: spec.face,
         steps_per_second,
         notes: spec.notes.clone(),
         status: Status::Complete,
@@ -117,6 +120,8 @@ pub struct TrajectoryImportSpec {
     pub table: Table,
     pub file: PathBuf,
     pub openface: PathBuf,
+    /// The face (`face_id`) of the person watching, in a file of several faces.
+    pub face: u32,
     /// OpenFace's `timestamp` when the trajectory's first sample was shown, in seconds.
     pub trajectory_start_s: f64,
     pub participant: String,
@@ -133,7 +138,7 @@ pub fn import_trajectory(
     out: &Path,
 ) -> Result<Imported, SessionError> {
     name::check("participant", &spec.participant)?;
-    let (csv, parsed, mut warnings) = read_reactions(&spec.openface)?;
+    let (csv, parsed, mut warnings) = read_reactions(&spec.openface, spec.face)?;
     let trajectory = &spec.trajectory;
     let start = spec.trajectory_start_s;
     let shown = trajectory.samples.iter().skip(1).map(|s| (s.time_s + start, s.reward));
@@ -144,6 +149,7 @@ pub fn import_trajectory(
     let clock = ClockSetting::Given { offset_s: -spec.trajectory_start_s };
     let meta = SessionMeta {
         condition: spec.condition.clone(),
+        face: spec.face,
         notes: spec.notes.clone(),
         status: Status::Complete,
         end: Some(EndNote {
@@ -169,10 +175,13 @@ pub fn import_trajectory(
 
 /// The OpenFace CSV's bytes, parsed, and the warnings for a torn last line and for rows
 /// of other faces left out.
-fn read_reactions(path: &Path) -> Result<(Vec<u8>, Recording, Vec<String>), SessionError> {
+fn read_reactions(
+    path: &Path,
+    face: u32,
+) -> Result<(Vec<u8>, Recording, Vec<String>), SessionError> {
     let csv = std::fs::read(path)
         .map_err(|source| SessionError::Read { path: path.to_owned(), source })?;
-    let parsed = parse_csv(&csv, &path.display().to_string())?;
+    let parsed = parse_face_csv(&csv, &path.display().to_string(), face)?;
     let mut warnings: Vec<String> =
         parsed.torn_final_line.iter().map(ToString::to_string).collect();
     warnings.extend(parsed.other_faces_note(&path.display().to_string()));

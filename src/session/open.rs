@@ -65,7 +65,7 @@ pub struct ReactionSegment {
     pub arrivals: Vec<Option<f64>>,
     /// Lines marked unusable when they arrived.
     pub bad_lines: usize,
-    /// Rows of faces other than face 0 (`face_id`), kept in the file, left out here.
+    /// Rows of faces other than the session's (`face_id`), kept in the file, left out here.
     pub other_faces: usize,
     pub alignment: Alignment,
 }
@@ -409,7 +409,7 @@ fn read_segment(
             continue;
         };
         match columns.parse_bytes(text, line) {
-            Ok(frame) if frame.face_id != 0 => segment.other_faces += 1,
+            Ok(frame) if frame.face_id != meta.face => segment.other_faces += 1,
             Ok(frame) => {
                 segment.frames.push(frame);
                 segment.arrivals.push(arrival.map(|a| a.arrival_s));

@@ -154,6 +154,12 @@ impl Recorder {
         self.line(text, arrival_s, LineKind::Bad)
     }
 
+    /// Appends a data line of a face other than the session's: kept as received,
+    /// not used for the clock estimate.
+    pub fn other_face(&mut self, text: &str, arrival_s: f64) -> Result<(), SessionError> {
+        self.line(text, arrival_s, LineKind::Frame)
+    }
+
     /// The OpenFace output started over: later lines go to a new segment.
     pub fn restart_reactions(&mut self) -> Result<(), SessionError> {
         if let Some(mut segment) = self.segment.take() {

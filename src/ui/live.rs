@@ -124,12 +124,13 @@ impl LiveStatus<'_> {
     fn source_line(&self, source: SourceStatus<'_>) -> Line<'static> {
         let theme = self.theme;
         let mut spans = vec![Span::raw(" ")];
-        let stalled = match source.since_last_frame {
-            None => Some("waiting for the first frame".to_owned()),
-            Some(since) if since >= STALL => {
+        let stalled = match (source.missing_file, source.since_last_frame) {
+            (Some(path), _) => Some(format!("FILE MISSING: {path} (waiting for OpenFace)")),
+            (None, None) => Some("waiting for the first frame".to_owned()),
+            (None, Some(since)) if since >= STALL => {
                 Some(format!("no frames for {:.1} s", since.as_secs_f64()))
             }
-            Some(_) => None,
+            (None, Some(_)) => None,
         };
         match (stalled, source.since_last_frame) {
             (Some(stalled), _) => spans.push(Span::styled(stalled, theme.warning)),
@@ -150,6 +151,15 @@ impl LiveStatus<'_> {
             |c| format!("clock {:+.3} ± {:.3} s", c.offset_s, c.spread_s),
         );
         spans.push(Span::styled(format!(" · {clock}"), theme.text));
+        if source.other_faces > 0 {
+            spans.push(Span::styled(
+                format!(
+                    " · face {} ({} rows of other faces left out)",
+                    source.face, source.other_faces
+                ),
+                theme.warning,
+            ));
+        }
         if source.restarts > 0 {
             spans.push(Span::styled(format!(" · restarted {}x", source.restarts), theme.warning));
         }

@@ -13,6 +13,7 @@ use crate::app::train::{ModelCurves, OutFolder, Phase, TrainState};
 use crate::mapping::config::HyperParams;
 use crate::mapping::run::RunSettings;
 use crate::mapping::train::EpochLosses;
+use crate::report::counted;
 
 /// The smallest area the view is drawn in.
 pub const MIN_SIZE: (u16, u16) = (60, 14);
@@ -131,7 +132,11 @@ impl TrainView<'_> {
             lines.push(Line::from(data));
             lines.push(pair(
                 "sessions",
-                &format!("{} of {} participants", start.sessions, start.participants),
+                &format!(
+                    "{} of {}",
+                    start.sessions,
+                    counted(start.participants, "participant", "participants")
+                ),
                 theme.value,
                 theme,
             ));

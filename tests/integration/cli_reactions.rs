@@ -139,27 +139,12 @@ fn help_is_stable() {
     insta::assert_snapshot!(stdout(&empathic(&["simulate", "observer", "--help"])));
 }
 
-/// `csv` with a `face_id` column after `frame`, every row twice, as face 0 and face 1 (the
-/// layout `FaceLandmarkVidMulti` writes when someone walks behind the participant).
-fn two_faces(csv: &str) -> String {
-    let mut lines = csv.lines();
-    let header = lines.next().unwrap().replacen("frame, ", "frame, face_id, ", 1);
-    let mut out = header + "\n";
-    for line in lines {
-        let (frame, rest) = line.split_once(',').unwrap();
-        for face in [0, 1] {
-            out.extend([frame, ",", if face == 0 { "0," } else { "1," }, rest, "\n"]);
-        }
-    }
-    out
-}
-
 #[test]
 fn a_file_of_two_faces_reads_one_face_and_says_how_many_rows_were_left_out() {
     let dir = tempfile::tempdir().unwrap();
     let csv = support::reference("openface/pyfeat_test.csv");
     let doubled = dir.path().join("two-faces.csv");
-    std::fs::write(&doubled, two_faces(&std::fs::read_to_string(&csv).unwrap())).unwrap();
+    std::fs::write(&doubled, support::two_faces(&std::fs::read_to_string(&csv).unwrap())).unwrap();
     let one = empathic(&["features", csv.to_str().unwrap(), "--stride", "1"]);
     let two = empathic(&["features", doubled.to_str().unwrap(), "--stride", "1"]);
     assert!(two.status.success(), "{}", stderr(&two));

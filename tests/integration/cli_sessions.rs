@@ -177,3 +177,48 @@ fn a_session_of_two_faces_reads_face_0_and_check_says_what_was_left_out() {
         "{text}"
     );
 }
+
+#[test]
+fn record_reads_the_face_asked_for_and_keeps_every_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let single = std::fs::read_to_string(support::reference("openface/pyfeat_test.csv")).unwrap();
+    let doubled_text = support::two_faces(&single);
+    let out = dir.path().join("recorded");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_empathic"))
+        .args(["record", "--headless", "--stdin", "--face", "1", "--participant", "p1"])
+        .args(["--steps", "12", "--pace", "10", "--tail", "0.5", "--out"])
+        .arg(&out)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::io::Write::write_all(&mut child.stdin.take().unwrap(), doubled_text.as_bytes()).unwrap();
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("kept face 1 (100 rows), left out 100 rows of other faces"),
+        "{}",
+        stderr(&output)
+    );
+    let recorded = Session::open(&out.join("p1-mixed-seed0")).unwrap();
+    assert_eq!(recorded.meta.face, 1);
+    assert_eq!((recorded.frame_count(), recorded.segments[0].other_faces), (100, 100));
+    let copy = std::fs::read_to_string(out.join("p1-mixed-seed0/openface.csv")).unwrap();
+    assert_eq!(copy, doubled_text, "every line is recorded as received");
+
+    let simulated = dir.path().join("simulated");
+    let output = empathic(&[
+        "record",
+        "--headless",
+        "--face",
+        "1",
+        "--participant",
+        "p1",
+        "--out",
+        simulated.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2), "--face needs --follow or --stdin");
+    assert!(stderr(&output).contains("<--follow <FILE.csv>|--stdin>"), "{}", stderr(&output));
+    assert!(!simulated.exists(), "nothing written");
+}

@@ -68,8 +68,11 @@ fn a_followed_csv_is_recorded_line_by_line_and_its_clock_recovered() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("webcam.csv");
     let start = Instant::now();
-    let mut live =
-        LiveSession::start(setup(dir.path(), ReactionPlan::Follow(csv.clone())), start).unwrap();
+    let mut live = LiveSession::start(
+        setup(dir.path(), ReactionPlan::Follow { path: csv.clone(), face: 0 }),
+        start,
+    )
+    .unwrap();
     let writer = std::thread::spawn(move || {
         let mut file = std::fs::File::create(&csv).unwrap();
         let mut text = String::new();
@@ -159,8 +162,11 @@ fn pausing_holds_the_episode_while_reactions_keep_arriving() {
 fn quitting_early_saves_an_aborted_session() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("never-written.csv");
-    let mut live =
-        LiveSession::start(setup(dir.path(), ReactionPlan::Follow(csv)), Instant::now()).unwrap();
+    let mut live = LiveSession::start(
+        setup(dir.path(), ReactionPlan::Follow { path: csv, face: 0 }),
+        Instant::now(),
+    )
+    .unwrap();
     live.update(Action::Tick(Duration::from_millis(120)));
     live.update(Action::ToggleHelp);
     live.update(Action::Quit);
@@ -183,7 +189,7 @@ fn quitting_early_saves_an_aborted_session() {
 fn a_pace_that_cannot_step_is_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
     for pace in [0.0, -1.0, f64::NAN, 1e-300] {
-        let mut bad = setup(dir.path(), ReactionPlan::Stdin);
+        let mut bad = setup(dir.path(), ReactionPlan::Stdin { face: 0 });
         bad.steps_per_second = pace;
         let error = LiveSession::start(bad, Instant::now()).unwrap_err().to_string();
         assert!(error.contains("pace must be a positive number"), "{pace}: {error}");
@@ -196,7 +202,7 @@ fn an_openface_restart_starts_a_new_segment_with_its_own_clock() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("webcam.csv");
     let start = Instant::now();
-    let mut plan = setup(dir.path(), ReactionPlan::Follow(csv.clone()));
+    let mut plan = setup(dir.path(), ReactionPlan::Follow { path: csv.clone(), face: 0 });
     plan.steps_per_second = 10.0;
     let mut live = LiveSession::start(plan, start).unwrap();
     let writer = std::thread::spawn(move || {

@@ -62,8 +62,8 @@ fn follows_a_file_appended_by_another_thread_and_holds_back_torn_lines() {
     let path = dir.path().join("webcam.csv");
     let mut source = LiveSource::follow_every(&path, Duration::from_millis(2));
     // The file does not exist yet: OpenFace has not started.
-    std::thread::sleep(Duration::from_millis(20));
-    assert!(source.poll().is_empty());
+    let events = collect_until(&mut source, |e| !e.is_empty());
+    assert!(matches!(events.as_slice(), [LiveEvent::Missing { .. }]), "{events:?}");
 
     let (step_tx, step_rx) = channel::<()>();
     let writer_path = path.clone();
@@ -217,6 +217,20 @@ fn a_rewritten_file_is_read_again_from_its_start() {
         LiveEvent::Frame { line_number, .. } => assert_eq!(*line_number, 2),
         other => panic!("expected the new run's first row, got {other:?}"),
     }
+}
+
+#[test]
+fn a_followed_file_is_said_missing_until_it_appears() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("webcam.csv");
+    let mut source = LiveSource::follow_every(&path, Duration::from_millis(2));
+    let events = collect_until(&mut source, |e| !e.is_empty());
+    assert!(matches!(&events[0], LiveEvent::Missing { path: p } if *p == path), "{events:?}");
+    std::thread::sleep(Duration::from_millis(20));
+    assert!(source.poll().is_empty(), "said once");
+    std::fs::write(&path, [header(), row(1)].concat()).unwrap();
+    let events = collect_until(&mut source, |e| frame_numbers(e) == [1]);
+    assert!(matches!(events[0], LiveEvent::Header { .. }), "{events:?}");
 }
 
 #[test]

@@ -30,6 +30,9 @@ fn simulated_source() -> SourceStatus<'static> {
         bad_lines: 0,
         clock: Some(ClockEstimate { offset_s: 0.004, spread_s: 0.002, samples: 300 }),
         restarts: 0,
+        face: 0,
+        other_faces: 0,
+        missing_file: None,
         problem: None,
     }
 }
@@ -45,6 +48,9 @@ fn stalled_source() -> SourceStatus<'static> {
         bad_lines: 2,
         clock: Some(ClockEstimate { offset_s: -12.503, spread_s: 0.018, samples: 300 }),
         restarts: 1,
+        face: 0,
+        other_faces: 0,
+        missing_file: None,
         problem: None,
     }
 }
@@ -181,4 +187,23 @@ fn a_robot_trajectory_recording_at_80x24() {
     let text = format!("{:?}", terminal.backend());
     assert!(text.contains("simulated observer"), "{text}");
     assert_snapshot!(terminal.backend());
+}
+
+#[test]
+fn a_missing_followed_file_and_other_faces_are_said() {
+    let (recording, theme) = (recording(), theme());
+    let missing = SourceStatus {
+        since_last_frame: None,
+        frames: 0,
+        clock: None,
+        missing_file: Some("webcam.csv"),
+        ..stalled_source()
+    };
+    let s = snapshot(&recording, missing, RecordingState::Recording, false);
+    let text = format!("{}", draw(LiveView { snapshot: s, theme: &theme }, 160, 40).backend());
+    assert!(text.contains("FILE MISSING: webcam.csv (waiting for OpenFace)"), "{text}");
+    let two_faces = SourceStatus { face: 1, other_faces: 310, ..stalled_source() };
+    let s = snapshot(&recording, two_faces, RecordingState::Recording, false);
+    let text = format!("{}", draw(LiveView { snapshot: s, theme: &theme }, 160, 40).backend());
+    assert!(text.contains("face 1 (310 rows of other faces left out)"), "{text}");
 }

@@ -335,4 +335,14 @@ fn following_a_missing_file_is_an_error_unless_waiting_and_no_frames_is_said_and
     assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
     let text = support::stdout(&output);
     assert!(text.contains("0 reaction frames") && text.contains("NO REACTIONS"), "{text}");
+
+    let mut waiting = vec!["record", "--headless", "--participant", "p1", "--steps", "15"];
+    waiting.extend(["--pace", "10", "--tail", "0", "--out", out.to_str().unwrap()]);
+    waiting.extend(["--follow", missing.to_str().unwrap(), "--wait-for-file"]);
+    let output = empathic(&waiting);
+    assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
+    let text = support::stdout(&output);
+    let progress = text.lines().find(|l| l.starts_with("t=")).unwrap_or_else(|| panic!("{text}"));
+    let said = format!("FILE MISSING: {} (waiting for OpenFace)", missing.display());
+    assert!(progress.contains(&said), "{text}");
 }

@@ -260,3 +260,28 @@ fn reactions_that_miss_the_episode_are_refused_and_a_partial_overlap_is_stated()
         "{message}"
     );
 }
+
+#[test]
+fn import_reads_the_face_asked_for_and_keeps_every_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, _) = simulated_video(dir.path(), &steady_step_times(201, 1.2));
+    let single = std::fs::read_to_string(&csv).unwrap();
+    let doubled = dir.path().join("two-faces.csv");
+    std::fs::write(&doubled, support::two_faces(&single)).unwrap();
+    let out = dir.path().join("out");
+    let output = import_episode_2(
+        &doubled,
+        &out,
+        &["--participant", "p1", "--offset-ms", "7300", "--face", "1"],
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rows = single.lines().count() - 1;
+    let said = format!("kept face 1 ({rows} rows), left out {rows} rows of other faces");
+    assert!(stderr(&output).contains(&said), "{}", stderr(&output));
+    let imported = Session::open(&out.join("p1-episode_2")).unwrap();
+    assert_eq!(imported.meta.face, 1);
+    assert_eq!((imported.frame_count(), imported.segments[0].other_faces), (rows, rows));
+    assert!(imported.segments[0].frames.iter().all(|f| f.face_id == 1));
+    let copy = std::fs::read(out.join("p1-episode_2/openface.csv")).unwrap();
+    assert_eq!(copy, std::fs::read(&doubled).unwrap(), "both faces' rows are kept in the copy");
+}

@@ -191,3 +191,29 @@ pub fn evaluation_plan() -> empathic::app::evaluate::EvaluatePlan {
         RobotSessions::Simulated { subjects: 4, dir: PathBuf::from("runs/robot-cohort-seed0") };
     plan
 }
+
+/// `csv` with every row twice, as face 0 and face 1 (the layout `FaceLandmarkVidMulti`
+/// writes when someone walks behind the participant); a `face_id` column is added after
+/// `frame` when the file has none.
+pub fn two_faces(csv: &str) -> String {
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let face_column = names.iter().position(|&name| name == "face_id");
+    let mut out = match face_column {
+        Some(_) => header.to_owned(),
+        None => header.replacen("frame, ", "frame, face_id, ", 1),
+    } + "\n";
+    for line in lines {
+        for face in ["0", "1"] {
+            let mut fields: Vec<&str> = line.split(',').collect();
+            match face_column {
+                Some(column) => fields[column] = face,
+                None => fields.insert(1, face),
+            }
+            out.push_str(&fields.join(","));
+            out.push('\n');
+        }
+    }
+    out
+}

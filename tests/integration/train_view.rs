@@ -74,6 +74,19 @@ fn started_app(search_trials: Option<usize>, models: usize) -> App {
 }
 
 #[test]
+fn one_participant_is_said_in_the_singular() {
+    let mut app = app_on(ViewId::Train);
+    app.update(Action::Start);
+    let Message::Train(TrainMessage::Started(mut start)) = started(None, 1) else {
+        panic!("started() makes a Started message")
+    };
+    (start.sessions, start.participants) = (2, 1);
+    app.receive(Message::Train(TrainMessage::Started(start)));
+    let text = draw_app(&app, &theme(), 160, 48).backend().to_string();
+    assert!(text.contains("sessions 2 of 1 participant "), "{text}");
+}
+
+#[test]
 fn a_final_model_training_draws_its_curves_and_the_kept_epoch() {
     let mut app = started_app(None, 1);
     let job = JobId { repetition: Some(0), ..JobId::default() };
