@@ -9,6 +9,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use crate::mapping::dataset::Cohort;
+use crate::reactions::features::PooledFrame;
+
 /// Training samples per second of one core, measured by `cargo bench --bench mapping`
 /// (`mapping_train/step_batch8`, release build, the paper's network at batch 8; README).
 pub const MEASURED_SAMPLES_PER_SECOND: f64 = 6_800.0;
@@ -54,6 +57,19 @@ pub struct TrainingWork {
 }
 
 impl TrainingWork {
+    /// `models` trained one after the other on `cohort`, each seeing every sample once
+    /// per epoch for up to `epochs`.
+    pub fn of_cohort(cohort: &Cohort, models: usize, epochs: usize) -> Self {
+        let samples = cohort.episodes.iter().map(|episode| episode.events.len()).sum();
+        let frames: usize = cohort.episodes.iter().map(|episode| episode.frames.len()).sum();
+        Self {
+            models,
+            epochs,
+            samples_per_epoch: samples,
+            cohort_bytes: (frames * std::mem::size_of::<PooledFrame>()) as u64,
+        }
+    }
+
     /// A request of `cpus` cores for this work, with the margins above.
     pub fn request(&self, cpus: usize) -> Request {
         let samples = (self.models * self.epochs * self.samples_per_epoch) as f64;
@@ -122,6 +138,63 @@ impl Job {
         std::fs::write(path, self.script()).map_err(io(path))?;
         set_executable(path).map_err(io(path))
     }
+}
+
+/// A job array and the job that gathers its tasks' results once the array has ended,
+/// their scripts side by side.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ArrayAndGather {
+    pub array: Job,
+    pub array_script: PathBuf,
+    pub gather: Job,
+    pub gather_script: PathBuf,
+}
+
+/// The ids sbatch gave the two jobs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Submitted {
+    pub array: String,
+    pub gather: String,
+}
+
+impl ArrayAndGather {
+    /// Writes both scripts; what was written, for the user.
+    pub fn write(&self) -> Result<String, ClusterError> {
+        self.array.write(&self.array_script)?;
+        self.gather.write(&self.gather_script)?;
+        let (tasks, at_once) = self.array.array.unwrap_or((1, 1));
+        let request = self.array.request;
+        Ok(format!(
+            "wrote {} ({tasks} tasks, at most {at_once} at once, each {} CPU, {} MB, {} min) \
+             and {}",
+            self.array_script.display(),
+            request.cpus,
+            request.memory_mb,
+            request.minutes,
+            self.gather_script.display()
+        ))
+    }
+
+    /// The shell command that submits both by hand.
+    pub fn submit_command(&self) -> String {
+        format!(
+            "jid=$(sbatch --parsable {}) && sbatch --dependency=afterany:$jid {}",
+            shell_quote(&self.array_script.display().to_string()),
+            shell_quote(&self.gather_script.display().to_string())
+        )
+    }
+
+    /// Submits the array, then the gathering job to start once the array has ended.
+    pub fn submit(&self) -> Result<Submitted, ClusterError> {
+        let array = submit(&self.array_script, None)?;
+        let gather = submit(&self.gather_script, Some(&array))?;
+        Ok(Submitted { array, gather })
+    }
+}
+
+/// The command that reruns just the tasks `tasks` of the array job `script`.
+pub fn rerun_tasks(script: &Path, tasks: &[usize]) -> String {
+    format!("sbatch --array={} {}", array_list(tasks), shell_quote(&script.display().to_string()))
 }
 
 #[cfg(unix)]

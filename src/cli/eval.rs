@@ -5,6 +5,7 @@
 mod online;
 mod paper;
 mod robot;
+mod slurm;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -81,15 +81,35 @@ pub fn simulate_and_train(
     out: &Path,
     monitor: &Monitor<'_>,
 ) -> Result<(TrainedRun, Cohort), ExperimentError> {
-    let sessions = out.join("sessions");
-    if !sessions.exists() {
-        generate(spec, &sessions)?;
-    }
-    let (cohort, _) = SessionSet::open(&[sessions])?.mapping_cohort(stride);
+    let cohort = simulate_cohort(spec, stride, out)?;
     let run_dir = out.join("run");
     let spec = RunSpec::new(&cohort, training.clone());
     if !matches!(prepare(&run_dir, &spec)?, Prepared::Finished(_)) {
         execute(&cohort, &spec, &run_dir, monitor)?;
     }
     Ok((TrainedRun::open(&run_dir)?, cohort))
+}
+
+/// The simulated cohort `spec` in `out/sessions`, generated first when not there. It is
+/// generated beside and renamed into place, so an interrupted generation (a killed
+/// cluster task) never leaves a partial cohort that a later run would train on.
+pub fn simulate_cohort(
+    spec: &CohortSpec,
+    stride: Stride,
+    out: &Path,
+) -> Result<Cohort, ExperimentError> {
+    let sessions = out.join("sessions");
+    if !sessions.exists() {
+        let partial = out.join("sessions.partial");
+        let io = |path: &Path| {
+            let path = path.to_owned();
+            move |source| ExperimentError::Io { path, source }
+        };
+        if partial.exists() {
+            std::fs::remove_dir_all(&partial).map_err(io(&partial))?;
+        }
+        generate(spec, &partial)?;
+        std::fs::rename(&partial, &sessions).map_err(io(&sessions))?;
+    }
+    Ok(SessionSet::open(&[sessions])?.mapping_cohort(stride).0)
 }

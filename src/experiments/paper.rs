@@ -12,7 +12,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::null::{NULL_ALPHA, null_verdict, simulate_and_train};
+use super::null::{NULL_ALPHA, null_verdict, simulate_and_train, simulate_cohort};
 use super::priors::{PriorCurve, PriorSettings, prior_curves};
 use super::report::{RankingReport, Report, priors_report, rank_run, ranking_report};
 use super::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
@@ -87,6 +87,73 @@ pub const NULL_DIR: &str = "null";
 pub const PRIORS_DIR: &str = "priors";
 pub const ROBOT_DIR: &str = "robot";
 
+/// The Robotaxi cohorts trained, independent of each other (a cluster runs one per
+/// task): the paper-like one of H1 and the null control's, by their folders.
+pub const COHORTS: [&str; 2] = [H1_DIR, NULL_DIR];
+
+/// The simulated cohort [`COHORTS`]`[index]` (`None` past the last).
+pub fn cohort_spec(settings: &PaperSettings, index: usize) -> Option<CohortSpec> {
+    let (seed, difficulty) = match index {
+        0 => (settings.seed, Difficulty::PaperLike),
+        1 => (settings.seed + 1, Difficulty::Null),
+        _ => return None,
+    };
+    Some(CohortSpec {
+        subjects: settings.subjects,
+        episodes: EpisodeChoice::Study { numbers: (0..settings.episodes).collect() },
+        per_person: EPISODES_PER_PERSON,
+        population: Population::new(seed, difficulty),
+        steps_per_second: STUDY_STEPS_PER_SECOND,
+    })
+}
+
+/// Simulates cohort `index` into `out/<COHORTS[index]>/sessions` (kept if there).
+pub fn simulate_paper_cohort(
+    settings: &PaperSettings,
+    out: &Path,
+    index: usize,
+) -> Result<Cohort, ExperimentError> {
+    simulate_cohort(
+        &known_cohort(settings, out, index)?,
+        settings.stride,
+        &out.join(COHORTS[index]),
+    )
+}
+
+/// Simulates and trains cohort `index` into `out/<COHORTS[index]>` (continuing an
+/// interrupted run; a finished one is only opened).
+pub fn train_paper_cohort(
+    settings: &PaperSettings,
+    out: &Path,
+    index: usize,
+    monitor: &Monitor<'_>,
+) -> Result<(TrainedRun, Cohort), ExperimentError> {
+    let spec = known_cohort(settings, out, index)?;
+    simulate_and_train(
+        &spec,
+        settings.stride,
+        &settings.training,
+        &out.join(COHORTS[index]),
+        monitor,
+    )
+}
+
+fn known_cohort(
+    settings: &PaperSettings,
+    out: &Path,
+    index: usize,
+) -> Result<CohortSpec, ExperimentError> {
+    cohort_spec(settings, index).ok_or_else(|| ExperimentError::Run {
+        path: out.to_owned(),
+        message: format!(
+            "cohort {index} is not one of eval paper's {} (0 to {}: {})",
+            COHORTS.len(),
+            COHORTS.len() - 1,
+            COHORTS.join(", ")
+        ),
+    })
+}
+
 /// Simulates, trains and evaluates everything into `out`: `out/h1` and `out/null`
 /// (sessions, run, report), `out/priors`, `out/robot` (sessions, figures). `stage` is
 /// told what starts; `monitor` gets both trainings' events.
@@ -96,20 +163,10 @@ pub fn run_paper(
     stage: &(dyn Fn(&str) + Sync),
     monitor: &Monitor<'_>,
 ) -> Result<PaperOutcome, ExperimentError> {
-    let cohort = |seed, difficulty| CohortSpec {
-        subjects: settings.subjects,
-        episodes: EpisodeChoice::Study { numbers: (0..settings.episodes).collect() },
-        per_person: EPISODES_PER_PERSON,
-        population: Population::new(seed, difficulty),
-        steps_per_second: STUDY_STEPS_PER_SECOND,
-    };
-    let train = |spec: CohortSpec, dir: &str| {
-        simulate_and_train(&spec, settings.stride, &settings.training, &out.join(dir), monitor)
-    };
     stage("simulating and training the paper-like and null cohorts");
     let (paper_like, null) = rayon::join(
-        || train(cohort(settings.seed, Difficulty::PaperLike), H1_DIR),
-        || train(cohort(settings.seed + 1, Difficulty::Null), NULL_DIR),
+        || train_paper_cohort(settings, out, 0, monitor),
+        || train_paper_cohort(settings, out, 1, monitor),
     );
     let ((run, cohort), (null_run, null_cohort)) = (paper_like?, null?);
     stage("H1 and the null control on the holdout episodes");

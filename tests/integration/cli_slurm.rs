@@ -1,7 +1,8 @@
 //! `empathic train --slurm`, `--trial I` and `--resume RUN` without a cluster: the array
 //! tasks run by hand, in another order than a local run finishes them, must give the
 //! same search, final models, curves and summary as the one-machine run of the same
-//! seed; a missing task is named with the command that reruns it. (A real one-node
+//! seed; a missing task is named with the command that reruns it. `eval paper --slurm`,
+//! one task per cohort, likewise gives the local report. (A real one-node
 //! Slurm cluster runs the same in `tests/slurm/run.sh`.)
 
 use crate::support;
@@ -99,4 +100,106 @@ fn a_trial_outside_the_search_and_a_folder_without_a_slurm_run_are_refused() {
     let plain = resume(dir.path());
     assert!(!plain.status.success());
     assert!(stderr(&plain).contains("holds no Slurm run (no slurm/command.json)"));
+}
+
+const PAPER: &[&str] = &[
+    "--seed",
+    "3",
+    "--subjects",
+    "2",
+    "--episodes",
+    "3",
+    "--robot-subjects",
+    "1",
+    "--epochs",
+    "1",
+    "--prior-repetitions",
+    "1",
+];
+
+fn eval_paper(extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["eval", "paper"];
+    args.extend(extra);
+    empathic(&args)
+}
+
+/// `path`'s text with the folder `from` named `to`: the report names its own folder.
+fn text_in(path: &Path, from: &Path, to: &Path) -> String {
+    String::from_utf8(read(path)).unwrap().replace(from.to_str().unwrap(), to.to_str().unwrap())
+}
+
+#[test]
+fn eval_paper_as_one_task_per_cohort_equals_the_local_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
+    let here = eval_paper(&[&["--out", local.to_str().unwrap()], PAPER].concat());
+    assert!(here.status.success(), "{}", stderr(&here));
+
+    let out = cluster.to_str().unwrap();
+    let written = eval_paper(&[&["--out", out], PAPER, &["--slurm", "--parallel", "1"]].concat());
+    assert!(written.status.success(), "{}", stderr(&written));
+    let script = String::from_utf8(read(&cluster.join("slurm/cohorts.sbatch"))).unwrap();
+    assert!(script.contains("#SBATCH --array=0-1%1\n"), "{script}");
+    assert!(script.contains("--mem=") && script.contains("--time="), "{script}");
+    let task = format!("eval paper --resume {out} --cohort \"$SLURM_ARRAY_TASK_ID\"");
+    assert!(script.trim_end().ends_with(&task), "{script}");
+    let final_script = String::from_utf8(read(&cluster.join("slurm/final.sbatch"))).unwrap();
+    assert!(final_script.trim_end().ends_with(&format!("eval paper --resume {out}")));
+    assert!(!cluster.join("h1/run").exists(), "nothing is trained before the tasks run");
+
+    let early = eval_paper(&["--resume", out]);
+    assert_eq!(early.status.code(), Some(2));
+    let message = stderr(&early);
+    assert!(
+        message.contains("2 of eval paper's 2 cohort trainings are not finished (0-1: h1, null)")
+    );
+    assert!(message.contains("sbatch --array=0-1 "), "{message}");
+    assert!(!cluster.join("report.md").exists());
+
+    for cohort in ["1", "0"] {
+        let task = eval_paper(&["--resume", out, "--cohort", cohort]);
+        assert!(task.status.success(), "{}", stderr(&task));
+    }
+    let merged = eval_paper(&["--resume", out]);
+    assert!(merged.status.success(), "{}", stderr(&merged));
+    for file in [
+        "paper.json",
+        "report.md",
+        "h1/report.md",
+        "null/report.md",
+        "priors/priors.csv",
+        "robot/report.md",
+        "h1/run/summary.json",
+        "null/run/final_0.safetensors",
+    ] {
+        let (ours, theirs) = (cluster.join(file), local.join(file));
+        if file.ends_with(".safetensors") {
+            assert_eq!(read(&ours), read(&theirs), "{file} differs");
+        } else {
+            assert_eq!(
+                text_in(&ours, &cluster, &local),
+                text_in(&theirs, &local, &local),
+                "{file}"
+            );
+        }
+    }
+}
+
+#[test]
+fn an_eval_paper_task_outside_the_cohorts_and_a_folder_without_its_slurm_run_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let plain = eval_paper(&["--resume", dir.path().to_str().unwrap()]);
+    assert_eq!(plain.status.code(), Some(2));
+    assert!(stderr(&plain).contains("holds no Slurm run of eval paper (no slurm/command.json)"));
+    let out = dir.path().join("run");
+    let written = eval_paper(&[&["--out", out.to_str().unwrap()], PAPER, &["--slurm"]].concat());
+    assert!(written.status.success(), "{}", stderr(&written));
+    let outside = eval_paper(&["--resume", out.to_str().unwrap(), "--cohort", "2"]);
+    assert_eq!(outside.status.code(), Some(2));
+    assert!(
+        stderr(&outside)
+            .contains("--cohort 2 is not one of eval paper's 2 cohorts (0 to 1: h1, null)")
+    );
+    let sizes = eval_paper(&["--resume", out.to_str().unwrap(), "--seed", "4"]);
+    assert_eq!(sizes.status.code(), Some(2), "the recorded options are the run's");
 }

@@ -1,7 +1,7 @@
-//! A real one-node Slurm cluster (`tests/slurm/run.sh`): a 4-trial search submitted as a
-//! job array with a dependent final job gives the local run's results. Skipped, saying
-//! why, without root or without Slurm and munge installed, unless
-//! `EMPATHIC_REQUIRE_SLURM` is set (`.ci/run` sets it after installing them).
+//! A real one-node Slurm cluster (`tests/slurm/run.sh`): a 4-trial search and a tiny
+//! `eval paper`, each submitted as a job array with a dependent final job, give the local
+//! runs' results. Skipped, saying why, without root or without Slurm and munge installed,
+//! unless `EMPATHIC_REQUIRE_SLURM` is set (`.ci/run` sets it after installing them).
 
 use std::path::Path;
 use std::process::Command;

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # A real Slurm, not a mock: starts a one-node cluster on localhost (slurmctld + slurmd,
 # 2 CPUs, a generated slurm.conf), submits a 4-trial search as a job array with `empathic
-# train --slurm --submit`, waits for its final job, and checks that the merged results
-# equal a local run's with the same seed. It needs root (the daemons run as root) and
+# train --slurm --submit` and a tiny `eval paper --slurm --submit` (a task per cohort),
+# waits for their final jobs, and checks that the results equal local runs' with the
+# same seed. It needs root (the daemons run as root) and
 # Debian's slurm-wlm and munge: `--install` installs them when missing. It says when it
 # skips, and why. The test suite runs it (tests/integration/slurm_cluster.rs) with the
 # binary cargo built; .ci/run installs the packages first.
@@ -140,4 +141,26 @@ diff <(sort "$WORK/local/search.jsonl") <(sort "$WORK/cluster/search.jsonl") >/d
     || fail "search.jsonl holds other trials than the local run's"
 tasks=$(find "$WORK/cluster/trials" -name 'trial-*.json' | wc -l)
 [ "$tasks" = 4 ] || fail "expected 4 saved trials, found $tasks"
-echo "$NAME: PASSED: 4 array tasks and the final job on a one-node cluster give the local run's search, final model, curves and summary"
+echo "$NAME: the search: 4 array tasks and the final job give the local run's search, final model, curves and summary"
+
+# eval paper likewise: one array task per cohort, then the evaluation and report.
+PAPER=(--seed 3 --subjects 2 --episodes 3 --robot-subjects 1 --epochs 1 --prior-repetitions 1)
+"$BIN" eval paper "${PAPER[@]}" --out "$WORK/paper-local" >/dev/null 2>"$WORK/paper-local.err" || { cat "$WORK/paper-local.err" >&2; fail "the local eval paper failed"; }
+"$BIN" eval paper "${PAPER[@]}" --out "$WORK/paper-cluster" --slurm --submit >"$WORK/paper-submit.out" 2>"$WORK/paper-submit.err" \
+    || { cat "$WORK/paper-submit.err" >&2; fail "submitting eval paper failed"; }
+FINAL=$(awk '/^final job/ {print $3}' "$WORK/paper-submit.out")
+[ -n "$FINAL" ] || fail "no final job id in: $(cat "$WORK/paper-submit.out")"
+for _ in $(seq 600); do
+    [ -z "$(squeue -h -j "$FINAL" 2>/dev/null)" ] && break
+    sleep 0.5
+done
+[ -s "$WORK/paper-cluster/report.md" ] || {
+    squeue >&2 || true
+    tail -n +1 "$WORK"/paper-cluster/slurm/logs/* >&2 || true
+    fail "eval paper's final job did not write its report within 5 minutes"
+}
+for file in paper.json report.md h1/report.md null/report.md priors/priors.csv robot/report.md; do
+    diff <(sed "s#$WORK/paper-cluster#$WORK/paper-local#g" "$WORK/paper-cluster/$file") "$WORK/paper-local/$file" >/dev/null \
+        || fail "eval paper's $file differs from the local run's"
+done
+echo "$NAME: PASSED: on a one-node cluster, a 4-trial search (4 array tasks and a final job) and eval paper (a task per cohort and a final job) give the local runs' results"

@@ -7,6 +7,9 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+
+use super::slurm::PaperCluster;
 
 use crate::cli::say;
 use crate::experiments::Report;
@@ -17,13 +20,14 @@ use crate::mapping::train::{Monitor, TrainEvent};
 use crate::reactions::features::Stride;
 
 /// Arguments of `empathic eval paper`. The defaults are the sizes that run in under 10
-/// minutes on 2 cores (README, "eval paper").
-#[derive(Debug, Args)]
+/// minutes on 2 cores (README, "eval paper"). Recorded (`OUT/slurm/command.json`) for
+/// the cluster's tasks, without the cluster's own options.
+#[derive(Debug, Clone, Args, Serialize, Deserialize)]
 pub struct PaperArgs {
     /// Folder for the sessions, runs and reports (an interrupted run there is continued;
     /// reports already there are never overwritten).
     #[arg(long, value_name = "DIR", default_value = "paper-report")]
-    out: PathBuf,
+    pub(super) out: PathBuf,
     /// Seeds the populations, the trainings, the tie-breaks and the draws.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
@@ -49,9 +53,24 @@ pub struct PaperArgs {
     /// Repetitions of each prior's draws (the paper: 100).
     #[arg(long, value_name = "N", default_value_t = 100)]
     prior_repetitions: usize,
+    #[command(flatten)]
+    #[serde(skip)]
+    cluster: PaperCluster,
 }
 
 pub fn run(args: &PaperArgs) -> Result<ExitCode> {
+    if let Some(dir) = &args.cluster.resume {
+        return super::slurm::resume(dir, args.cluster.cohort);
+    }
+    let settings = settings_of(args)?;
+    if args.cluster.slurm {
+        return super::slurm::write_jobs(args, &args.cluster, &settings);
+    }
+    run_here(args, &settings)
+}
+
+/// The experiments' settings the arguments give, checked.
+pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
     if args.subjects < 2 || args.robot_subjects == 0 || args.repetitions == 0 || args.epochs == 0 {
         bail!(
             "--subjects must be at least 2, and --robot-subjects, --repetitions and --epochs \
@@ -76,6 +95,12 @@ pub fn run(args: &PaperArgs) -> Result<ExitCode> {
         prior_repetitions: args.prior_repetitions,
         rule: crate::inference::UpdateRule::BAYES,
     };
+    Ok(settings)
+}
+
+/// Runs every experiment here (the cohorts a cluster trained already are only opened)
+/// and writes the report.
+pub(super) fn run_here(args: &PaperArgs, settings: &PaperSettings) -> Result<ExitCode> {
     let bar = ProgressBar::new(2 * (args.repetitions * args.epochs) as u64);
     bar.set_style(
         ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} epochs {msg}")
@@ -88,7 +113,7 @@ pub fn run(args: &PaperArgs) -> Result<ExitCode> {
     };
     let stage = |what: &str| bar.set_message(what.to_owned());
     let monitor = Monitor::new(&sink, None);
-    let outcome = run_paper(&settings, &args.out, &stage, &monitor)
+    let outcome = run_paper(settings, &args.out, &stage, &monitor)
         .with_context(|| format!("running the paper's experiments in {}", args.out.display()))?;
     bar.finish_and_clear();
     let command = command_line(args);

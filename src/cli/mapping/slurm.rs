@@ -19,13 +19,11 @@ use serde::{Deserialize, Serialize};
 
 use super::train::{OpenRun, TrainArgs, cancelled, note};
 use crate::cli::say;
-use crate::cluster::{self, Job, TrainingWork};
+use crate::cluster::{self, ArrayAndGather, Job, TrainingWork};
 use crate::mapping::MappingError;
-use crate::mapping::dataset::Cohort;
 use crate::mapping::run::{Prepared, SEARCH_FILE, SLURM_DIR, TRIALS_DIR, search_settings};
 use crate::mapping::search::{SearchSettings, merge_trials, run_single_trial, search_header};
 use crate::mapping::train::{Monitor, TrainEvent};
-use crate::reactions::features::PooledFrame;
 
 const COMMAND_FILE: &str = "command.json";
 const SEARCH_SCRIPT: &str = "search.sbatch";
@@ -89,7 +87,8 @@ pub(super) fn write_jobs(args: &TrainArgs, run: &OpenRun) -> anyhow::Result<Exit
     std::fs::write(&command_path, text)
         .with_context(|| format!("writing {}", command_path.display()))?;
     let folds = search_header(&run.cohort, &settings)?.folds.len();
-    let work = work_of(&run.cohort, folds, run.spec.settings.max_epochs);
+    // A trial trains a model per fold.
+    let work = TrainingWork::of_cohort(&run.cohort, folds, run.spec.settings.max_epochs);
     let binary = recorded.binary.display().to_string();
     let mut task = vec![binary.clone(), "train".to_owned()];
     task.extend(recorded.train.iter().cloned());
@@ -111,34 +110,25 @@ pub(super) fn write_jobs(args: &TrainArgs, run: &OpenRun) -> anyhow::Result<Exit
         logs: dir.join("logs"),
         command: vec![binary, "train".to_owned(), "--resume".to_owned(), out.display().to_string()],
     };
-    let (search_script, final_script) = (dir.join(SEARCH_SCRIPT), dir.join(FINAL_SCRIPT));
-    search.write(&search_script)?;
-    final_job.write(&final_script)?;
-    note(&format!(
-        "wrote {} ({} tasks, at most {} at once, each {} CPU, {} MB, {} min) and {}",
-        search_script.display(),
-        settings.trials,
-        search.array.map_or(1, |(_, at_once)| at_once),
-        search.request.cpus,
-        search.request.memory_mb,
-        search.request.minutes,
-        final_script.display()
-    ));
+    let jobs = ArrayAndGather {
+        array: search,
+        array_script: dir.join(SEARCH_SCRIPT),
+        gather: final_job,
+        gather_script: dir.join(FINAL_SCRIPT),
+    };
+    note(&jobs.write()?);
     if !args.cluster.submit {
-        note(&format!(
-            "submit with: jid=$(sbatch --parsable {}) && sbatch --dependency=afterany:$jid {}",
-            cluster::shell_quote(&search_script.display().to_string()),
-            cluster::shell_quote(&final_script.display().to_string())
-        ));
+        note(&format!("submit with: {}", jobs.submit_command()));
         return Ok(ExitCode::SUCCESS);
     }
-    let search_id = cluster::submit(&search_script, None)?;
-    let final_id = cluster::submit(&final_script, Some(&search_id))?;
-    say(&format!("search job {search_id}"));
-    say(&format!("final job {final_id}"));
+    let ids = jobs.submit()?;
+    say(&format!("search job {}", ids.array));
+    say(&format!("final job {}", ids.gather));
     note(&format!(
-        "submitted: the search as job array {search_id}, the merge and final models as job \
-         {final_id} after it; results in {}",
+        "submitted: the search as job array {}, the merge and final models as job {} after \
+         it; results in {}",
+        ids.array,
+        ids.gather,
         out.display()
     ));
     Ok(ExitCode::SUCCESS)
@@ -210,11 +200,11 @@ fn missing_trials(run_dir: &Path, missing: &[usize], trials: usize) -> String {
     let verb = if missing.len() == 1 { "is" } else { "are" };
     format!(
         "{} of the search's {trials} trials {verb} missing ({list}): their tasks failed or \
-         have not run (logs: {}/{SEARCH_JOB}-I.err). Rerun just them with `sbatch \
-         --array={list} {}`, then `empathic train --resume {}`",
+         have not run (logs: {}/{SEARCH_JOB}-I.err). Rerun just them with `{}`, then \
+         `empathic train --resume {}`",
         missing.len(),
         run_dir.join(SLURM_DIR).join("logs").display(),
-        cluster::shell_quote(&script.display().to_string()),
+        cluster::rerun_tasks(&script, missing),
         cluster::shell_quote(&run_dir.display().to_string())
     )
 }
@@ -222,18 +212,6 @@ fn missing_trials(run_dir: &Path, missing: &[usize], trials: usize) -> String {
 fn search_of(run: &OpenRun) -> anyhow::Result<SearchSettings> {
     search_settings(&run.cohort, &run.spec.settings)
         .context("this run has no search (--search N): there are no trials to spread")
-}
-
-/// What one trial trains: a model per fold, each seeing every sample once per epoch.
-fn work_of(cohort: &Cohort, folds: usize, epochs: usize) -> TrainingWork {
-    let samples = cohort.episodes.iter().map(|episode| episode.events.len()).sum();
-    let frames: usize = cohort.episodes.iter().map(|episode| episode.frames.len()).sum();
-    TrainingWork {
-        models: folds,
-        epochs,
-        samples_per_epoch: samples,
-        cohort_bytes: (frames * std::mem::size_of::<PooledFrame>()) as u64,
-    }
 }
 
 /// The run's options as arguments of `train`, paths absolute, without the cluster's.
