@@ -20,9 +20,9 @@ use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
 use crate::session::plan::{Feed, ShownEpisode};
 use crate::study::ledger::{dollars, signed_dollars};
-use crate::study::progress::Progress;
+use crate::study::progress::{Progress, Status};
 use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
-use crate::terminal::{self, Screen};
+use crate::terminal::{self, Ending, Screen};
 use crate::ui::study::StudyView;
 use crate::ui::theme::Theme;
 
@@ -120,6 +120,10 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     }
     let ending = ended.context("running the terminal view")?;
     print_summary(&screen.state, args);
+    // A study stopped before its end is no success to a script, however it was left.
+    if ending == Ending::Quit && screen.state.progress().status != Status::Complete {
+        return Ok(ExitCode::from(1));
+    }
     Ok(ending.exit_code())
 }
 

@@ -405,3 +405,25 @@ fn no_sessions_at_all_is_said_so_and_nothing_is_written() {
     assert!(stderr(&output).contains("no sessions found in"), "{}", stderr(&output));
     assert!(!out.exists());
 }
+
+#[test]
+fn a_session_whose_reactions_miss_its_rewards_is_left_out_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_bundled(dir.path());
+    // An import with a wrong offset: the reactions are placed 500 s after the episode.
+    edit_meta(&sessions.join("sim-01-mixed-seed2021"), |meta| {
+        meta["clock"] = serde_json::json!({ "method": "given", "offset_s": 500.0 });
+    });
+    let out = dir.path().join("run");
+    let output = train_on(&sessions, &out, &QUICK);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains(
+            "sim-01-mixed-seed2021: none of its reward events falls within its reactions"
+        ),
+        "{message}"
+    );
+    assert!(message.contains("check the clock offset"), "{message}");
+    assert!(message.contains("training on 6 sessions of 2 participants"), "{message}");
+}

@@ -220,10 +220,14 @@ fn the_readme_examples_run_in_order_in_a_fresh_clone() {
         match block {
             Block::File { name, text } => {
                 let path = clone.join(&name);
-                std::fs::write(&path, text).unwrap();
+                std::fs::write(&path, &text).unwrap();
                 if name.starts_with("study") {
                     empathic::study::protocol::Protocol::read(&path)
                         .unwrap_or_else(|e| panic!("README's {name} as written: {e}"));
+                    let placeholder = text.lines().find(|line| {
+                        !line.trim_start().starts_with('#') && line.contains("\"...\"")
+                    });
+                    assert_eq!(placeholder, None, "README's {name} sets a literal \"...\"");
                 }
             }
             Block::Shell { directive: Directive::Skip, .. } => {}

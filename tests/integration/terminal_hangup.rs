@@ -291,3 +291,18 @@ fn a_study_whose_terminal_closes_saves_its_progress_and_resumes() {
     assert_eq!(again.exit_status().code(), Some(129));
     finalised(&study_sessions(&sessions, "p1-02-")[1], "hangup", 0);
 }
+
+#[test]
+fn a_study_aborted_by_the_experimenter_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("study.toml");
+    std::fs::write(&study, STUDY).unwrap();
+    let sessions = dir.path().join("sessions");
+    let mut pty = study_run(&study, &sessions, "Instructions");
+    pty.type_keys("X");
+    pty.wait_for("the abort prompt", |pty| pty.shows("Abort the study?"));
+    pty.type_keys("y");
+    pty.wait_for("the stopped study", |pty| pty.shows("The study was stopped"));
+    pty.type_keys("\r");
+    assert_eq!(pty.exit_status().code(), Some(1));
+}
