@@ -134,7 +134,8 @@ pub fn ranking_report(report: &RankingReport, title: &str) -> Result<Report, Exp
         let _ = writeln!(md, "**{conclusion}**\n");
     }
     let _ = writeln!(md, "- Data: {}", report.data);
-    let _ = writeln!(md, "- Models: {} final models of `{}`", report.repetitions, report.run);
+    let models = crate::report::counted(report.repetitions, "final model", "final models");
+    let _ = writeln!(md, "- Models: {models} of `{}`", report.run);
     let _ = writeln!(md, "- Training: {}", report.training);
     let _ = writeln!(md, "- Ablation: {}", report.ablation);
     let _ =

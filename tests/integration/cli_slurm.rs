@@ -162,6 +162,8 @@ fn eval_paper_as_one_task_per_cohort_equals_the_local_run() {
     }
     let merged = eval_paper(&["--resume", out]);
     assert!(merged.status.success(), "{}", stderr(&merged));
+    let h1 = String::from_utf8(read(&cluster.join("h1/report.md"))).unwrap();
+    assert!(h1.contains("- Models: 1 final model of "), "{h1}");
     for file in [
         "paper.json",
         "report.md",

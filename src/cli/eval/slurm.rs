@@ -19,7 +19,6 @@ use clap::Args;
 use serde::{Deserialize, Serialize};
 
 use super::paper::{PaperArgs, run_here, settings_of};
-use crate::cli::say;
 use crate::cluster::{self, ArrayAndGather, Job, TrainingWork};
 use crate::experiments::paper::{
     COHORTS, PaperSettings, simulate_paper_cohort, train_paper_cohort,
@@ -127,22 +126,8 @@ pub(super) fn write_jobs(
         gather,
         gather_script: dir.join(FINAL_SCRIPT),
     };
-    note(&jobs.write()?);
-    if !cluster.submit {
-        note(&format!("submit with: {}", jobs.submit_command()));
-        return Ok(ExitCode::SUCCESS);
-    }
-    let ids = jobs.submit()?;
-    say(&format!("cohorts job {}", ids.array));
-    say(&format!("final job {}", ids.gather));
-    note(&format!(
-        "submitted: the cohorts as job array {}, the evaluation and report as job {} after \
-         it; results in {}",
-        ids.array,
-        ids.gather,
-        out.display()
-    ));
-    Ok(ExitCode::SUCCESS)
+    let labels = ("cohorts", "the evaluation and report");
+    crate::cli::hand_to_slurm(&jobs, cluster.submit, labels, &out)
 }
 
 /// Trains cohort `cohort` (an array task), or evaluates the trained cohorts and writes

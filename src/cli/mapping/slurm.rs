@@ -18,7 +18,6 @@ use clap::{Args, Parser, ValueEnum};
 use serde::{Deserialize, Serialize};
 
 use super::train::{OpenRun, TrainArgs, cancelled, note};
-use crate::cli::say;
 use crate::cluster::{self, ArrayAndGather, Job, TrainingWork};
 use crate::mapping::MappingError;
 use crate::mapping::run::{Prepared, SEARCH_FILE, SLURM_DIR, TRIALS_DIR, search_settings};
@@ -116,22 +115,8 @@ pub(super) fn write_jobs(args: &TrainArgs, run: &OpenRun) -> anyhow::Result<Exit
         gather: final_job,
         gather_script: dir.join(FINAL_SCRIPT),
     };
-    note(&jobs.write()?);
-    if !args.cluster.submit {
-        note(&format!("submit with: {}", jobs.submit_command()));
-        return Ok(ExitCode::SUCCESS);
-    }
-    let ids = jobs.submit()?;
-    say(&format!("search job {}", ids.array));
-    say(&format!("final job {}", ids.gather));
-    note(&format!(
-        "submitted: the search as job array {}, the merge and final models as job {} after \
-         it; results in {}",
-        ids.array,
-        ids.gather,
-        out.display()
-    ));
-    Ok(ExitCode::SUCCESS)
+    let labels = ("search", "the merge and final models");
+    crate::cli::hand_to_slurm(&jobs, args.cluster.submit, labels, &out)
 }
 
 /// Runs one trial alone and saves it (an array task).
