@@ -427,3 +427,37 @@ fn a_session_whose_reactions_miss_its_rewards_is_left_out_and_named() {
     assert!(message.contains("check the clock offset"), "{message}");
     assert!(message.contains("training on 6 sessions of 2 participants"), "{message}");
 }
+
+#[test]
+fn practice_drives_and_never_finalised_sessions_are_left_out_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_bundled(dir.path());
+    edit_meta(&sessions.join("sim-01-mixed-seed2021"), |meta| {
+        meta["episode_origin"] = serde_json::json!({ "kind": "driven", "seed": 9, "steps": 40 });
+    });
+    edit_meta(&sessions.join("sim-02-mixed-seed2021"), |meta| {
+        meta["status"] = "recording".into();
+    });
+    let out = dir.path().join("run");
+    let output = train_on(&sessions, &out, &QUICK);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("sim-01-mixed-seed2021: it is a practice drive: reactions to one's own driving are not training data"),
+        "{message}"
+    );
+    assert!(
+        message.contains("sim-02-mixed-seed2021: it was never finalised (status `recording`"),
+        "{message}"
+    );
+    // Each of the two participants is left with 2 sessions, too few for the protocol.
+    assert!(message.contains("training on 3 sessions of 1 participant: "), "{message}");
+    let run = read_json(&out.join("run.json"));
+    let used: Vec<&str> = run["data"]["sources"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|source| source["session"].as_str().unwrap())
+        .collect();
+    assert!(!used.contains(&"sim-01-mixed-seed2021") && !used.contains(&"sim-02-mixed-seed2021"));
+}

@@ -235,9 +235,9 @@ impl OpenRun {
             .with_context(|| format!("preparing the output folder {}", out.display()))?;
         let participants: BTreeSet<&String> = spec.episodes.iter().map(|k| &k.subject).collect();
         note(&format!(
-            "training on {} sessions of {} participants: {}",
-            spec.episodes.len(),
-            participants.len(),
+            "training on {} of {}: {}",
+            crate::report::counted(spec.episodes.len(), "session", "sessions"),
+            crate::report::counted(participants.len(), "participant", "participants"),
             cohort.provenance.statement()
         ));
         Ok(Self { cohort, spec, out, prepared, cancel })
