@@ -1,6 +1,7 @@
 //! Application state: what the views show, changed only through [`action::Action`].
 //!
 //! - [`action`]: the action enum.
+//! - [`annotate`]: gestures and sentiments marked on a session's reaction stream.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
 //! - [`controls`]: help and quit, the same in every view.
 //! - [`drive`]: a person driving with the arrow keys (practice).
@@ -20,6 +21,7 @@
 //! - [`work`]: background work as values: effects asked for, messages reported.
 
 pub mod action;
+pub mod annotate;
 pub mod capture;
 pub mod controls;
 pub mod cursor;

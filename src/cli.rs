@@ -1,6 +1,7 @@
 //! The command line: parses arguments and runs the chosen job. The only place that
 //! uses `anyhow`; domain modules return their own errors.
 
+mod annotate;
 pub mod app;
 mod eval;
 mod features;
@@ -68,6 +69,9 @@ enum Command {
     /// The human proxy test on a session: a masked replay whose colours you rank; the
     /// answer is scored and appended to the session's proxy.jsonl.
     ProxyTest(proxy::ProxyTestArgs),
+    /// Mark onsets and offsets of the 7 gestures and the 3 sentiments on a session's
+    /// reaction stream (the episode is not shown); saved to its annotations.json.
+    Annotate(annotate::AnnotateArgs),
     /// Print one frame of a view as text (for bug reports and tests).
     Render(render::RenderArgs),
 }
@@ -176,6 +180,7 @@ pub fn main() -> ExitCode {
         Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
         Some(Command::Render(args)) => render::run(&args, &cli.theme),
         Some(Command::ProxyTest(args)) => proxy::run(&args, &cli.theme),
+        Some(Command::Annotate(args)) => annotate::run(&args, &cli.theme),
         None => open_app(&cli.theme),
     };
     match outcome {

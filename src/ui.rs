@@ -1,6 +1,7 @@
 //! The views: each draws state it is given (never the clock, never a mutation).
 //!
 //! - [`theme`]: styles by role from `themes/*.toml`.
+//! - [`annotate`]: the Annotate view (channel marks over the reaction stream).
 //! - [`robotaxi`]: the Robotaxi field.
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
@@ -18,6 +19,7 @@
 //! the "terminal too small" notice, and rendering any widget to text for tests and
 //! bug reports.
 
+pub mod annotate;
 pub mod episode;
 pub mod evaluate;
 pub mod live;
@@ -67,28 +69,46 @@ pub struct HelpOverlay<'a> {
     pub theme: &'a Theme,
 }
 
+/// Width of the help in one column, and of each of its two columns when the keys do not
+/// fit one below the other.
+const HELP_WIDTH: u16 = 44;
+const HELP_COLUMN: (usize, usize) = (38, 12);
+
 impl Widget for HelpOverlay<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let lines: Vec<Line> = self
-            .table
-            .iter()
-            .map(|binding| {
-                let keys: Vec<String> = binding.keys.iter().map(|&k| key_label(k)).collect();
-                let (key_style, help_style) = if binding.enabled {
-                    (self.theme.key, self.theme.text)
-                } else {
-                    (self.theme.dim, self.theme.dim)
-                };
-                Line::from(vec![
-                    Span::styled(format!(" {:<18}", keys.join(" ")), key_style),
-                    Span::styled(binding.help, help_style),
-                ])
+        let rows = usize::from(area.height.saturating_sub(2));
+        let two = self.table.len() > rows;
+        let (column, key_width) = if two { HELP_COLUMN } else { (usize::from(HELP_WIDTH), 18) };
+        let entry = |binding: &Binding| {
+            let keys: Vec<String> = binding.keys.iter().map(|&k| key_label(k)).collect();
+            let (key_style, help_style) = if binding.enabled {
+                (self.theme.key, self.theme.text)
+            } else {
+                (self.theme.dim, self.theme.dim)
+            };
+            // Only a left column needs its help padded to where the right one starts.
+            let help_width = if two { column.saturating_sub(key_width + 1) } else { 0 };
+            vec![
+                Span::styled(format!(" {:<key_width$}", keys.join(" ")), key_style),
+                Span::styled(format!("{:<help_width$}", binding.help), help_style),
+            ]
+        };
+        let height = if two { self.table.len().div_ceil(2) } else { self.table.len() };
+        let lines: Vec<Line> = (0..height)
+            .map(|row| {
+                let mut spans = entry(&self.table[row]);
+                if let Some(right) = self.table.get(row + height).filter(|_| two) {
+                    spans.extend(entry(right));
+                }
+                Line::from(spans)
             })
             .collect();
-        let height = (lines.len() as u16 + 2).min(area.height);
-        let width = 44.min(area.width);
+        let width = if two { 2 * column as u16 + 2 } else { HELP_WIDTH };
+        let height = (height as u16 + 2).min(area.height);
         let [row] = Layout::vertical([Constraint::Length(height)]).flex(Flex::Center).areas(area);
-        let [popup] = Layout::horizontal([Constraint::Length(width)]).flex(Flex::Center).areas(row);
+        let [popup] = Layout::horizontal([Constraint::Length(width.min(area.width))])
+            .flex(Flex::Center)
+            .areas(row);
         Clear.render(popup, buf);
         let title = Span::styled(format!(" {} ", self.title), self.theme.title);
         let block = Block::bordered().border_style(self.theme.border).title(title);

@@ -3,6 +3,7 @@
 use std::time::Duration;
 
 use super::view::ViewId;
+use crate::reactions::annotations::Channel;
 use crate::robotaxi::Heading;
 use crate::session::format::MaskColour;
 
@@ -50,6 +51,13 @@ pub enum Action {
     Erase,
     /// Put this colour next in the proxy test's ranking.
     Rank(MaskColour),
+    /// Mark an onset of this channel at the cursor, or its offset when one is open.
+    Mark(Channel),
+    /// Delete the selected item (an annotation mark).
+    Delete,
+    /// Move the selected mark's onset, or its offset, to the cursor.
+    SetOnset,
+    SetOffset,
     /// Time passed (measured by the event loop, so updates stay deterministic).
     Tick(Duration),
 }

@@ -5,6 +5,7 @@ use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
 use super::view::ViewId;
+use crate::reactions::annotations::Channel;
 use crate::robotaxi::Heading;
 use crate::session::format::MaskColour;
 
@@ -106,6 +107,30 @@ pub const TRAJECTORY: &[Binding] = &playback("+0.5 s", "-0.5 s", "start", "end")
 /// The Observe view's keys: a session on its own clock, stepped by seconds.
 pub const OBSERVE: &[Binding] = &playback("+1 s", "-1 s", "start", "end");
 
+/// The Annotate view's playback: a tenth of a second a step, to place marks finely.
+pub const ANNOTATE_PLAYBACK: &[Binding] = &playback("+0.1 s", "-0.1 s", "start", "end");
+
+/// Marking the 7 gestures and the 3 sentiments (a key marks the onset at the cursor,
+/// again the offset), and the list of marks.
+pub const ANNOTATE: &[Binding] = &[
+    bind(&[KeyCode::Char('s')], Action::Mark(Channel::Smile), "smile on/off", false),
+    bind(&[KeyCode::Char('p')], Action::Mark(Channel::Pout), "pout on/off", false),
+    bind(&[KeyCode::Char('r')], Action::Mark(Channel::EyebrowRaise), "eyebrow raise on/off", false),
+    bind(&[KeyCode::Char('f')], Action::Mark(Channel::EyebrowFrown), "eyebrow frown on/off", false),
+    bind(&[KeyCode::Char('y')], Action::Mark(Channel::HeadNod), "head nod on/off", false),
+    bind(&[KeyCode::Char('n')], Action::Mark(Channel::HeadShake), "head shake on/off", false),
+    bind(&[KeyCode::Char('e')], Action::Mark(Channel::EyeRoll), "eye roll on/off", false),
+    bind(&[KeyCode::Char('+')], Action::Mark(Channel::Positive), "positive on/off", false),
+    bind(&[KeyCode::Char('-')], Action::Mark(Channel::Negative), "negative on/off", false),
+    bind(&[KeyCode::Char('=')], Action::Mark(Channel::Neutral), "neutral on/off", false),
+    bind(&[KeyCode::Down, KeyCode::Char('j')], Action::SelectNext, "next mark", false),
+    bind(&[KeyCode::Up, KeyCode::Char('k')], Action::SelectPrevious, "previous mark", false),
+    bind(&[KeyCode::Enter], Action::Confirm, "go to the mark", false),
+    bind(&[KeyCode::Char('{')], Action::SetOnset, "mark's onset here", true),
+    bind(&[KeyCode::Char('}')], Action::SetOffset, "mark's offset here", true),
+    bind(&[KeyCode::Char('x'), KeyCode::Delete], Action::Delete, "delete the mark", true),
+];
+
 /// The Train view's keys.
 pub const TRAIN: &[Binding] = &[
     bind(&[KeyCode::Enter], Action::Start, "train", true),
@@ -134,24 +159,26 @@ const GLOBAL: &[Binding] = &[
     QUIT,
 ];
 
-/// The keys that choose a view, `1` for the first.
-const VIEW_DIGITS: [KeyCode; 9] = [
-    KeyCode::Char('1'),
-    KeyCode::Char('2'),
-    KeyCode::Char('3'),
-    KeyCode::Char('4'),
-    KeyCode::Char('5'),
-    KeyCode::Char('6'),
-    KeyCode::Char('7'),
-    KeyCode::Char('8'),
-    KeyCode::Char('9'),
-];
+/// The keys that choose each view of [`ViewId::ALL`]: its digit (`1` for the first) and
+/// its letter.
+static VIEW_KEYS: [[KeyCode; 2]; ViewId::ALL.len()] = {
+    let mut keys = [[KeyCode::Null; 2]; ViewId::ALL.len()];
+    let mut index = 0;
+    while index < keys.len() {
+        let digit = (b'1' + index as u8) as char;
+        keys[index] = [KeyCode::Char(digit), KeyCode::Char(ViewId::ALL[index].letter())];
+        index += 1;
+    }
+    keys
+};
 
-/// The application's keys: a digit per view, next and previous view, help and quit.
+/// The application's keys: a digit and a letter per view, next and previous view, help
+/// and quit.
 pub fn global() -> Vec<Binding> {
-    let views = ViewId::ALL.iter().zip(&VIEW_DIGITS).map(|(&view, digit)| {
-        bind(std::slice::from_ref(digit), Action::ShowView(view), view.title(), false)
-    });
+    let views = ViewId::ALL
+        .iter()
+        .zip(&VIEW_KEYS)
+        .map(|(&view, keys)| bind(keys, Action::ShowView(view), view.title(), false));
     views.chain(GLOBAL.iter().copied()).collect()
 }
 
@@ -228,6 +255,7 @@ pub fn key_label(code: KeyCode) -> String {
         KeyCode::BackTab => "S-Tab".to_owned(),
         KeyCode::Enter => "Enter".to_owned(),
         KeyCode::Backspace => "Backspace".to_owned(),
+        KeyCode::Delete => "Del".to_owned(),
         other => format!("{other:?}"),
     }
 }
@@ -250,6 +278,10 @@ mod tests {
             action_for(&global(), press(KeyCode::Char('1'))),
             Some(Action::ShowView(ViewId::ALL[0]))
         );
+        assert_eq!(
+            action_for(&global(), press(KeyCode::Char('A'))),
+            Some(Action::ShowView(ViewId::Annotate))
+        );
         assert_eq!(action_for(REPLAY, press(KeyCode::Char('z'))), None);
         let ctrl_c = KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL);
         assert_eq!(action_for(REPLAY, ctrl_c), Some(Action::Quit));
@@ -264,7 +296,19 @@ mod tests {
     #[test]
     fn view_keys_leave_the_application_keys_alone() {
         let global = global();
-        for table in [OBSERVE, REPLAY, REPLAY_EVENTS, TRAJECTORY, DRIVE, PROXY_RANK, PROXY_NAME] {
+        for table in [
+            OBSERVE,
+            REPLAY,
+            REPLAY_EVENTS,
+            TRAJECTORY,
+            DRIVE,
+            PROXY_RANK,
+            PROXY_NAME,
+            ANNOTATE_PLAYBACK,
+            ANNOTATE,
+            TRAIN,
+            EVALUATE,
+        ] {
             for key in table.iter().flat_map(|b| b.keys) {
                 assert!(!global.iter().any(|g| g.keys.contains(key)), "{key:?} is global");
             }
@@ -285,6 +329,7 @@ mod tests {
             TRAJECTORY,
             DRIVE,
             LIVE,
+            &[ANNOTATE_PLAYBACK, ANNOTATE].concat(),
             STUDY_TEXT,
             STUDY_DONE,
             STUDY_LEASE,

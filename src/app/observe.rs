@@ -192,9 +192,18 @@ impl ReactionPanels {
         &self.source
     }
 
+    /// The reaction-clock seconds the stream spans, if it has frames.
+    pub fn time_range(&self) -> Option<(f64, f64)> {
+        self.trace.time_range()
+    }
+
     /// The panels when session second `session_s` is on screen.
     pub fn at(&self, session_s: f64) -> PanelsSnapshot<'_> {
-        let now = session_s - self.source.offset_s.unwrap_or_default();
+        self.at_reaction_time(session_s - self.source.offset_s.unwrap_or_default())
+    }
+
+    /// The panels when reaction-clock second `now` is on screen.
+    pub fn at_reaction_time(&self, now: f64) -> PanelsSnapshot<'_> {
         let span = now - PLOT_SPAN_S..now;
         let taken = self
             .mapping

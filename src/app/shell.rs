@@ -7,6 +7,7 @@
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
+use super::annotate::AnnotateState;
 use super::drive::DriveState;
 use super::evaluate::EvaluateState;
 use super::keymap::{self, Binding, HELP_SHOWN};
@@ -28,6 +29,7 @@ pub struct Views {
     pub train: TrainState,
     pub evaluate: EvaluateState,
     pub proxy: ProxyTest,
+    pub annotate: AnnotateState,
 }
 
 /// The whole application's state.
@@ -61,6 +63,7 @@ impl App {
             ViewId::Train => &views.train,
             ViewId::Evaluate => &views.evaluate,
             ViewId::Proxy => &views.proxy,
+            ViewId::Annotate => &views.annotate,
         }
     }
 
@@ -74,6 +77,7 @@ impl App {
             ViewId::Train => &mut views.train,
             ViewId::Evaluate => &mut views.evaluate,
             ViewId::Proxy => &mut views.proxy,
+            ViewId::Annotate => &mut views.annotate,
         }
     }
 
@@ -150,6 +154,7 @@ impl App {
             Message::Train(message) => self.views.train.receive(message),
             Message::Evaluate(message) => self.views.evaluate.receive(message),
             Message::ProxySaved(outcome) => self.views.proxy.saved(outcome),
+            Message::AnnotationsSaved(outcome) => self.views.annotate.saved(outcome),
         }
     }
 
@@ -214,7 +219,8 @@ mod tests {
             false,
             Stride::DEFAULT,
         );
-        App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy })
+        let annotate = AnnotateState::new(&session, false, Stride::DEFAULT);
+        App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy, annotate })
     }
 
     fn press(app: &mut App, code: KeyCode) {

@@ -21,10 +21,12 @@ pub enum ViewId {
     Train,
     /// The paper's experiments on a trained run.
     Evaluate,
+    /// Gestures and sentiments marked on a session's reaction stream.
+    Annotate,
 }
 
 impl ViewId {
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::Observe,
         Self::Replay,
         Self::Sorting,
@@ -32,6 +34,7 @@ impl ViewId {
         Self::Train,
         Self::Evaluate,
         Self::Proxy,
+        Self::Annotate,
     ];
 
     /// The name in the tab bar and the help.
@@ -44,6 +47,7 @@ impl ViewId {
             Self::Practice => "Practice",
             Self::Train => "Train",
             Self::Evaluate => "Evaluate",
+            Self::Annotate => "Annotate",
         }
     }
 
@@ -61,6 +65,21 @@ impl ViewId {
         Self::ALL[(self.position() + Self::ALL.len() - 1) % Self::ALL.len()]
     }
 
+    /// The capital letter that shows the view, as its digit does (capitals, because the
+    /// views' own keys are small letters; `?` lists them).
+    pub const fn letter(self) -> char {
+        match self {
+            Self::Observe => 'O',
+            Self::Replay => 'R',
+            Self::Sorting => 'S',
+            Self::Practice => 'P',
+            Self::Train => 'T',
+            Self::Evaluate => 'E',
+            Self::Proxy => 'X',
+            Self::Annotate => 'A',
+        }
+    }
+
     /// The view's name on the command line (`render --view NAME`).
     pub fn slug(self) -> &'static str {
         match self {
@@ -71,6 +90,7 @@ impl ViewId {
             Self::Practice => "practice",
             Self::Train => "train",
             Self::Evaluate => "evaluate",
+            Self::Annotate => "annotate",
         }
     }
 }
@@ -122,6 +142,7 @@ mod tests {
             for b in &ViewId::ALL[i + 1..] {
                 assert_ne!(a.title(), b.title());
                 assert_ne!(a.slug(), b.slug());
+                assert_ne!(a.letter(), b.letter());
             }
         }
     }

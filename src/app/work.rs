@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 use super::evaluate::{EvaluateMessage, EvaluatePlan};
 use super::train::{TrainMessage, TrainPlan};
+use crate::reactions::annotations::Annotations;
 use crate::session::format::ProxyAnswer;
 
 /// Work a view asks for; the runtime performs it (threads, files), never the state.
@@ -23,6 +24,9 @@ pub enum Effect {
     /// Append a proxy-test answer to the session's `proxy.jsonl`, reporting
     /// [`Message::ProxySaved`].
     SaveProxyAnswer { dir: PathBuf, answer: ProxyAnswer },
+    /// Replace the session's `annotations.json` (atomically), reporting
+    /// [`Message::AnnotationsSaved`].
+    SaveAnnotations { dir: PathBuf, annotations: Annotations },
 }
 
 /// What background work reports.
@@ -32,4 +36,6 @@ pub enum Message {
     Evaluate(EvaluateMessage),
     /// The proxy answer was stored (the file) or not (why).
     ProxySaved(Result<String, String>),
+    /// The annotations were written (the file) or not (why).
+    AnnotationsSaved(Result<String, String>),
 }

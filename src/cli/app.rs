@@ -9,6 +9,7 @@ use crossterm::event::KeyEvent;
 use ratatui::Frame;
 
 use crate::app::action::Action;
+use crate::app::annotate::AnnotateState;
 use crate::app::drive::DriveState;
 use crate::app::evaluate::{self, EvaluatePlan, EvaluateState, RobotSessions};
 use crate::app::observe::{MappingTrace, ObserveState};
@@ -106,6 +107,7 @@ pub fn start() -> Result<App> {
     let (mapping, stride) = mapping_of(&session)?;
     let replay = SessionReplay::of(&session, Some(mapping.clone()), stride);
     let proxy = ProxyTest::new(&session, Masking::seeded(START_SEED), None, false, stride);
+    let annotate = AnnotateState::new(&session, false, stride);
     let observe =
         ObserveState::new(&session, Some(mapping), trajectory.clone(), table.clone(), stride);
     let sorting = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
@@ -117,7 +119,7 @@ pub fn start() -> Result<App> {
     );
     let train = TrainState::new(bundled_training(), train::VIEW_SEARCH_TRIALS);
     let evaluate = EvaluateState::new(bundled_evaluation());
-    Ok(App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy }))
+    Ok(App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy, annotate }))
 }
 
 /// What the Evaluate view evaluates by default: the bundled run on the bundled sessions,
@@ -180,6 +182,16 @@ pub fn save_proxy_answer(
         .map_err(|error| format!("not stored: {}", crate::report::one_line(&error)))
 }
 
+/// Replaces the annotations of the session in `dir`; says where, or why not.
+pub fn save_annotations(
+    dir: &std::path::Path,
+    annotations: &crate::reactions::annotations::Annotations,
+) -> Result<String, String> {
+    crate::session::recorder::save_annotations(dir, annotations)
+        .map(|()| dir.join(crate::session::format::ANNOTATIONS_FILE).display().to_string())
+        .map_err(|error| format!("not saved: {}", crate::report::one_line(&error)))
+}
+
 fn unix_ms() -> u64 {
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
     now.map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
@@ -228,6 +240,10 @@ impl AppScreen {
             Effect::SaveProxyAnswer { dir, answer } => {
                 let outcome = save_proxy_answer(&dir, answer, unix_ms());
                 self.app.receive(Message::ProxySaved(outcome));
+            }
+            Effect::SaveAnnotations { dir, annotations } => {
+                let outcome = save_annotations(&dir, &annotations);
+                self.app.receive(Message::AnnotationsSaved(outcome));
             }
             Effect::CancelTraining => cancel(self.training.as_deref()),
             Effect::CancelEvaluation => cancel(self.evaluation.as_deref()),

@@ -9,6 +9,7 @@ use clap::Args;
 use super::ThemeArgs;
 use super::robotaxi::parse_size;
 use crate::app::action::Action;
+use crate::app::annotate::AnnotateState;
 use crate::app::proxy::ProxyTest;
 use crate::app::shell::App;
 use crate::app::trajectory::TrajectoryPlayback;
@@ -23,15 +24,17 @@ use crate::ui::shell::AppView;
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// The view: observe, replay, sorting, practice, train or evaluate (as they open,
-    /// before a run), or proxy (the masked replay, colours from seed 0, asking for the
-    /// proxy id).
+    /// before a run), proxy (the masked replay, colours from seed 0, asking for the
+    /// proxy id), or annotate (a session's reaction stream and its marks).
     #[arg(long, value_name = "VIEW", value_parser = parse_view)]
     view: ViewId,
     /// A session folder to show (observe: a Robotaxi session; replay: any session;
-    /// sorting: a robot sorting session) [default: what the application opens with].
+    /// sorting: a robot sorting session; annotate: any session with reactions)
+    /// [default: what the application opens with].
     #[arg(long, value_name = "DIR")]
     session: Option<PathBuf>,
-    /// The moment shown: a step (`12`) or seconds (`7.5s`) [default: the start].
+    /// The moment shown: a step (`12`) or seconds (`7.5s`; annotate: seconds on the
+    /// reaction clock) [default: the start].
     #[arg(long, value_name = "STEP|SECONDSs", value_parser = parse_moment)]
     at: Option<Moment>,
     /// Size of the frame.
@@ -95,6 +98,12 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
             app.views.proxy =
                 ProxyTest::new(&session, Masking::seeded(0), None, false, Stride::DEFAULT);
         }
+        (ViewId::Annotate, _) => {
+            if session.frame_count() == 0 {
+                bail!("--session {}: the session recorded no reactions", dir.display());
+            }
+            app.views.annotate = AnnotateState::new(&session, false, Stride::DEFAULT);
+        }
         (ViewId::Replay, _) => {
             app.views.replay = super::app::replay(dir)?;
         }
@@ -137,6 +146,10 @@ fn seek(app: &mut App, view: ViewId, moment: Moment) -> Result<()> {
         }
         (ViewId::Replay, Moment::Seconds(s)) => views.replay.seek_time(s),
         (ViewId::Sorting, Moment::Seconds(s)) => views.sorting.seek_time(s),
+        (ViewId::Annotate, Moment::Seconds(s)) => views.annotate.seek_time(s),
+        (ViewId::Annotate, Moment::Step(step)) => bail!(
+            "--at {step}: the Annotate view has no steps; give reaction-clock seconds ({step}s)"
+        ),
         (view, moment) => bail!("--at {moment:?} does not apply to the {} view", view.slug()),
     }
     Ok(())

@@ -37,6 +37,11 @@ impl ReactionTrace {
         self.frames.is_empty()
     }
 
+    /// The first and last raw frame's reaction-clock seconds.
+    pub fn time_range(&self) -> Option<(f64, f64)> {
+        Some((self.frames.first()?.timestamp, self.frames.last()?.timestamp))
+    }
+
     fn raw_in(&self, span: Range<f64>) -> &[Frame] {
         let start = self.frames.partition_point(|f| f.timestamp < span.start);
         let end = self.frames.partition_point(|f| f.timestamp <= span.end);

@@ -6,6 +6,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget};
 
+use super::annotate::{self, AnnotateView};
 use super::episode::{self, EpisodeView};
 use super::evaluate::{self, EvaluateView};
 use super::observe::{self, ObserveView};
@@ -31,6 +32,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
         ViewId::Sorting => trajectory::MIN_SIZE,
         ViewId::Train => train::MIN_SIZE,
         ViewId::Evaluate => evaluate::MIN_SIZE,
+        ViewId::Annotate => annotate::MIN_SIZE,
     };
     (width, height + CHROME_ROWS)
 }
@@ -111,6 +113,9 @@ impl AppView<'_> {
             ViewId::Sorting => TrajectoryView::playback(&views.sorting, theme).render(area, buf),
             ViewId::Train => TrainView { state: &views.train, theme }.render(area, buf),
             ViewId::Evaluate => EvaluateView { state: &views.evaluate, theme }.render(area, buf),
+            ViewId::Annotate => {
+                AnnotateView { snapshot: views.annotate.snapshot(), theme }.render(area, buf);
+            }
         }
     }
 }

@@ -94,6 +94,7 @@ fn switch_every_view_help_resize_storm_and_quit() {
         ("7", "Type your proxy id"),
         ("p", "proxy  p"),
         ("Enter", "Which colour pays most?"),
+        ("8", "reactions only"),
         ("1", "Posterior"),
     ];
     for (key, shown) in views {

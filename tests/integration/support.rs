@@ -81,7 +81,8 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
 /// The application at fixed states: the bundled session `sim-00-mixed-seed2020` observed
 /// at 20 s with the bundled checkpoint beside `recycle-can`, and replayed at step 13, the
 /// bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0, its proxy test
-/// at step 13 (colours from seed 5, proxy `ann`, violet ranked first); on `view`.
+/// at step 13 (colours from seed 5, proxy `ann`, violet ranked first), annotated at 20 s
+/// (a smile from 14 s to 16.5 s, a nod opened at 18 s, not stored); on `view`.
 pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     use empathic::app::action::Action;
     use empathic::app::drive::DriveState;
@@ -130,9 +131,32 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
         proxy.update(Action::StepForward);
     }
     let evaluate = empathic::app::evaluate::EvaluateState::new(evaluation_plan());
-    let mut app = App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy });
+    let annotate = annotated(&session);
+    let mut app =
+        App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy, annotate });
     app.update(Action::ShowView(view));
     app
+}
+
+/// `session` annotated as [`app_on`] shows it.
+fn annotated(session: &empathic::session::Session) -> empathic::app::annotate::AnnotateState {
+    use empathic::app::action::Action;
+    use empathic::app::view::View as _;
+    use empathic::reactions::annotations::Channel;
+
+    let mut annotate = empathic::app::annotate::AnnotateState::new(
+        session,
+        false,
+        empathic::reactions::features::Stride::DEFAULT,
+    );
+    for (time, channel) in
+        [(14.0, Channel::Smile), (16.5, Channel::Smile), (18.0, Channel::HeadNod)]
+    {
+        annotate.seek_time(time);
+        annotate.update(Action::Mark(channel));
+    }
+    annotate.seek_time(20.0);
+    annotate
 }
 
 /// The application drawn into a test terminal of the given size.

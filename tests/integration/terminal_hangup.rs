@@ -306,3 +306,35 @@ fn a_study_aborted_by_the_experimenter_exits_1() {
     pty.type_keys("\r");
     assert_eq!(pty.exit_status().code(), Some(1));
 }
+
+#[test]
+fn annotations_marked_before_the_terminal_closes_are_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-02-mixed-seed2022");
+    let session = dir.path().join("sim-02-mixed-seed2022");
+    std::fs::create_dir(&session).unwrap();
+    for entry in std::fs::read_dir(&from).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), session.join(entry.file_name())).unwrap();
+    }
+    let had = Session::open(&session).unwrap().annotations.unwrap().intervals.len();
+    let mut pty = OnPty::start(&["annotate", session.to_str().unwrap()]);
+    pty.wait_for("the Annotate view", |pty| pty.shows("reactions only"));
+    // A smile from 0.0 s to 0.5 s (five steps of a tenth), then a nod left open.
+    pty.type_keys("s.....sy");
+    let intervals = || {
+        Session::open(&session).ok().and_then(|s| s.annotations).map_or(0, |a| a.intervals.len())
+    };
+    pty.wait_for("the smile saved", |_| intervals() == had + 1);
+    pty.close();
+    assert_eq!(pty.exit_status().code(), Some(129));
+    let kept = Session::open(&session).unwrap().annotations.unwrap();
+    assert_eq!(kept.intervals.len(), had + 1, "the old marks and the smile: {kept:?}");
+    assert!(
+        kept.intervals
+            .iter()
+            .any(|i| i.channel == empathic::reactions::annotations::Channel::Smile
+                && i.onset_s.abs() < 1e-9
+                && (i.offset_s - 0.5).abs() < 1e-9)
+    );
+}

@@ -1,0 +1,34 @@
+//! `empathic annotate`: the application opened on the Annotate view of one session.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use super::ThemeArgs;
+use crate::app::annotate::AnnotateState;
+use crate::app::view::ViewId;
+use crate::reactions::features::Stride;
+use crate::session::Session;
+
+/// Arguments of `empathic annotate`.
+#[derive(Debug, Args)]
+pub struct AnnotateArgs {
+    /// The session whose reaction stream is annotated; marks are saved to its
+    /// annotations.json as they are made (those it has are loaded and kept).
+    session: PathBuf,
+}
+
+pub fn run(args: &AnnotateArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+    let theme = theme.load()?;
+    let session = Session::open(&args.session)
+        .with_context(|| format!("opening the session {}", args.session.display()))?;
+    if session.frame_count() == 0 {
+        bail!("{}: the session recorded no reactions to annotate", args.session.display());
+    }
+    let mut app = super::app::start()?;
+    app.views.annotate = AnnotateState::new(&session, true, Stride::DEFAULT);
+    let (_, ending) = super::app::open(app, ViewId::Annotate, theme)?;
+    Ok(ending.exit_code())
+}
