@@ -76,13 +76,17 @@ enum Command {
     Render(render::RenderArgs),
 }
 
-/// How the terminal views look.
+/// How the terminal views look, and whether they take the mouse.
 #[derive(Debug, Args)]
 pub struct ThemeArgs {
     /// A built-in theme name or a theme .toml file (over the default theme).
     // Listed last in every subcommand's help, however many subcommands precede it.
     #[arg(long, value_name = "NAME|FILE", global = true, display_order = 1000)]
     theme: Option<String>,
+    /// Take the mouse in the terminal views: a click on the tab bar switches views, the
+    /// wheel moves the cursor (off by default, so the terminal's own selection works).
+    #[arg(long, global = true, display_order = 1001)]
+    mouse: bool,
 }
 
 impl ThemeArgs {
@@ -159,7 +163,7 @@ fn print_stdout(
 
 /// Opens the application as it starts without arguments.
 fn open_app(theme: &ThemeArgs) -> Result<ExitCode> {
-    let (_, ending) = app::open(app::start()?, crate::app::view::ViewId::ALL[0], theme.load()?)?;
+    let (_, ending) = app::open(app::start()?, crate::app::view::ViewId::ALL[0], theme)?;
     Ok(ending.exit_code())
 }
 

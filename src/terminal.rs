@@ -23,8 +23,11 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crossterm::event::{self, KeyEvent, KeyEventKind};
+use crossterm::event::{
+    self, DisableMouseCapture, EnableMouseCapture, KeyEvent, KeyEventKind, MouseEvent,
+};
 use ratatui::Frame;
+use ratatui::layout::Rect;
 
 pub use self::ending::{Ending, Signals};
 use self::input::{TerminalInput, Wait};
@@ -44,12 +47,22 @@ pub trait Screen {
     fn receive(&mut self, _message: Message) {}
     /// Performs the work the last updates asked for; the work reports on `events`.
     fn perform(&mut self, _events: &Sender<Event>) {}
+    /// Whether the terminal should report the mouse to this screen.
+    fn mouse(&self) -> bool {
+        false
+    }
+    /// The action a mouse event asks for on a screen of size `area`, if any.
+    fn action_for_mouse(&self, _mouse: MouseEvent, _area: Rect) -> Option<Action> {
+        None
+    }
 }
 
 /// Everything the loop wakes for.
 #[derive(Debug)]
 pub enum Event {
     Key(KeyEvent),
+    /// A click or the wheel (only when the screen takes the mouse).
+    Mouse(MouseEvent),
     /// The terminal changed size (the next frame is drawn at the new size).
     Resize,
     /// The terminal went away (hung up, end of input) or reading it failed; the loop
@@ -76,6 +89,10 @@ pub fn run(screen: &mut dyn Screen) -> io::Result<Ending> {
     let signals = Signals::watch()?;
     let input = TerminalInput::open()?;
     let mut terminal = ratatui::try_init()?;
+    let mouse = screen.mouse();
+    if mouse {
+        crossterm::execute!(io::stdout(), EnableMouseCapture)?;
+    }
     let (sender, events) = mpsc::channel();
     let stop = Arc::new(AtomicBool::new(false));
     let work = sender.clone();
@@ -83,7 +100,7 @@ pub fn run(screen: &mut dyn Screen) -> io::Result<Ending> {
     let ending = event_loop(&mut terminal, screen, (&work, &events), &signals);
     stop.store(true, Ordering::Relaxed);
     reader.finish_within(STOP_WAIT);
-    if let Ok(restoring) = Worker::spawn("terminal restore", move || restore(terminal)) {
+    if let Ok(restoring) = Worker::spawn("terminal restore", move || restore(terminal, mouse)) {
         restoring.finish_within(STOP_WAIT);
     }
     Ok(ending)
@@ -124,6 +141,7 @@ fn read_events() -> Vec<Event> {
                     Event::Key(key)
                 }
                 Ok(Some(event::Event::Resize(..))) => Event::Resize,
+                Ok(Some(event::Event::Mouse(mouse))) => Event::Mouse(mouse),
                 Ok(Some(_)) => continue,
                 Err(_) => Event::InputFailed,
             };
@@ -160,6 +178,14 @@ fn event_loop(
                     screen.update(action);
                 }
             }
+            Ok(Event::Mouse(mouse)) => {
+                let area = terminal.size().map(|size| Rect::new(0, 0, size.width, size.height));
+                if let Some(action) =
+                    area.ok().and_then(|area| screen.action_for_mouse(mouse, area))
+                {
+                    screen.update(action);
+                }
+            }
             Ok(Event::Message(message)) => screen.receive(message),
             Ok(Event::Resize) | Err(RecvTimeoutError::Timeout) => {}
             Ok(Event::InputFailed) | Err(RecvTimeoutError::Disconnected) => {
@@ -172,8 +198,12 @@ fn event_loop(
     }
 }
 
-/// Shows the cursor and leaves raw mode and the alternate screen.
-fn restore(mut terminal: ratatui::DefaultTerminal) {
+/// Shows the cursor, stops the mouse reports if they were asked for, and leaves raw mode
+/// and the alternate screen.
+fn restore(mut terminal: ratatui::DefaultTerminal, mouse: bool) {
+    if mouse {
+        let _ = crossterm::execute!(io::stdout(), DisableMouseCapture);
+    }
     if terminal.show_cursor().is_ok() {
         drop(terminal);
     } else {

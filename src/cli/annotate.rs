@@ -21,7 +21,6 @@ pub struct AnnotateArgs {
 }
 
 pub fn run(args: &AnnotateArgs, theme: &ThemeArgs) -> Result<ExitCode> {
-    let theme = theme.load()?;
     let session = Session::open(&args.session)
         .with_context(|| format!("opening the session {}", args.session.display()))?;
     if session.frame_count() == 0 {

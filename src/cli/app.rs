@@ -5,8 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 
 use anyhow::{Context, Result};
-use crossterm::event::KeyEvent;
+use crossterm::event::{KeyEvent, MouseEvent};
 use ratatui::Frame;
+use ratatui::layout::Rect;
 
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
@@ -155,12 +156,13 @@ pub fn bundled_training() -> TrainPlan {
     }
 }
 
-/// Runs the application on `view` until the person leaves or the terminal goes away;
-/// returns its final state and how it ended.
-pub fn open(mut app: App, view: ViewId, theme: Theme) -> Result<(App, Ending)> {
+/// Runs the application on `view`, looking and taking the mouse as `look` says, until
+/// the person leaves or the terminal goes away; returns its final state and how it ended.
+pub fn open(mut app: App, view: ViewId, look: &super::ThemeArgs) -> Result<(App, Ending)> {
+    let theme = look.load()?;
     super::require_terminal(None)?;
     app.update(Action::ShowView(view));
-    let mut screen = AppScreen { app, theme, training: None, evaluation: None };
+    let mut screen = AppScreen { app, theme, mouse: look.mouse, training: None, evaluation: None };
     let ending = terminal::run(&mut screen).context("running the terminal application")?;
     // A training still going stops at its next epoch; what it finished stays saved.
     for cancel in screen.training.iter().chain(&screen.evaluation) {
@@ -205,6 +207,8 @@ pub fn clock_seed() -> u64 {
 struct AppScreen {
     app: App,
     theme: Theme,
+    /// Whether the terminal reports the mouse (`--mouse`).
+    mouse: bool,
     /// The cancel flag of the training running in the background.
     training: Option<Arc<AtomicBool>>,
     /// The cancel flag of the evaluation running in the background.
@@ -283,6 +287,14 @@ impl Screen for AppScreen {
 
     fn update(&mut self, action: Action) {
         self.app.update(action);
+    }
+
+    fn mouse(&self) -> bool {
+        self.mouse
+    }
+
+    fn action_for_mouse(&self, mouse: MouseEvent, area: Rect) -> Option<Action> {
+        crate::ui::shell::mouse_action(&self.app, &self.theme, mouse, area)
     }
 
     fn draw(&self, frame: &mut Frame) {

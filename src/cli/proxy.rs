@@ -31,7 +31,6 @@ pub struct ProxyTestArgs {
 }
 
 pub fn run(args: &ProxyTestArgs, theme: &ThemeArgs) -> Result<ExitCode> {
-    let theme = theme.load()?;
     if let Some(proxy) = &args.proxy {
         name::check("proxy id", proxy)?;
     }

@@ -503,8 +503,8 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
 }
 
 /// Opens the application on a replay, or prints one frame.
-fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
-    let theme = theme.load()?;
+fn replay(args: &ReplayArgs, look: &ThemeArgs) -> Result<ExitCode> {
+    let theme = look.load()?;
     let mut state = if let Some(path) = &args.file {
         if path.is_dir() {
             super::app::replay(path)?
@@ -537,7 +537,7 @@ fn replay(args: &ReplayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
     app.views.replay = state;
-    let (_, ending) = super::app::open(app, ViewId::Replay, theme)?;
+    let (_, ending) = super::app::open(app, ViewId::Replay, look)?;
     Ok(ending.exit_code())
 }
 
@@ -556,7 +556,7 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     );
     let mut app = super::app::start()?;
     app.views.practice = state;
-    let (app, ending) = super::app::open(app, ViewId::Practice, theme.load()?)?;
+    let (app, ending) = super::app::open(app, ViewId::Practice, theme)?;
     let recording = app.into_practice().into_recording();
     let summary = Summary::of(&recording, config.rewards);
     let [p, r, c] = summary.pickups;

@@ -153,8 +153,8 @@ fn check(args: &CheckArgs) -> ExitCode {
     if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) }
 }
 
-fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
-    let theme = theme.load()?;
+fn play(args: &PlayArgs, look: &ThemeArgs) -> Result<ExitCode> {
+    let theme = look.load()?;
     let (trajectory, table) = load_checked(&args.file, args.table.table.as_deref())?;
     let mut state = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
     if let Some(time_s) = args.render_at {
@@ -172,6 +172,6 @@ fn play(args: &PlayArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
     app.views.sorting = state;
-    let (_, ending) = super::app::open(app, ViewId::Sorting, theme)?;
+    let (_, ending) = super::app::open(app, ViewId::Sorting, look)?;
     Ok(ending.exit_code())
 }

@@ -1,6 +1,9 @@
 //! The application's frame: the tab bar, the view on screen, the hint line, and the
 //! help overlay or the "terminal too small" notice, drawn once for every view.
 
+use std::ops::Range;
+
+use crossterm::event::{MouseButton, MouseEvent, MouseEventKind};
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
@@ -16,6 +19,7 @@ use super::theme::Theme;
 use super::train::{self, TrainView};
 use super::trajectory::{self, TrajectoryView};
 use super::{HelpOverlay, HintLine, TooSmall};
+use crate::app::action::Action;
 use crate::app::shell::App;
 use crate::app::view::ViewId;
 
@@ -35,6 +39,56 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
         ViewId::Annotate => annotate::MIN_SIZE,
     };
     (width, height + CHROME_ROWS)
+}
+
+/// The tab bar: every view's digit and title, and the columns each tab takes; when they
+/// do not all fit, the other views show their digit only, so the view on screen is
+/// always named.
+fn tabs(app: &App, theme: &Theme, width: u16) -> (Line<'static>, Vec<(ViewId, Range<u16>)>) {
+    let build = |all_named: bool| {
+        let mut spans = vec![Span::raw(" ")];
+        let mut places = Vec::new();
+        let mut column: u16 = 1;
+        for (digit, view) in (1..).zip(ViewId::ALL) {
+            let active = view == app.active();
+            let style = if active { theme.highlight } else { theme.dim };
+            let text = if active || all_named {
+                format!(" {digit} {} ", view.title())
+            } else {
+                format!(" {digit} ")
+            };
+            let end = column.saturating_add(text.chars().count() as u16);
+            places.push((view, column..end));
+            column = end.saturating_add(1);
+            spans.push(Span::styled(text, style));
+            spans.push(Span::raw(" "));
+        }
+        (Line::from(spans), places)
+    };
+    let named = build(true);
+    if named.0.width() <= usize::from(width) { named } else { build(false) }
+}
+
+/// What a mouse event on the application drawn in `area` asks for: a left click on a
+/// tab shows its view, the wheel steps the cursor (nothing while the view does not fit).
+pub fn mouse_action(app: &App, theme: &Theme, mouse: MouseEvent, area: Rect) -> Option<Action> {
+    let needed = min_size(app.active());
+    if area.width < needed.0 || area.height < needed.1 {
+        return None;
+    }
+    match mouse.kind {
+        MouseEventKind::Down(MouseButton::Left) if mouse.row == area.y => {
+            let (_, places) = tabs(app, theme, area.width);
+            let column = mouse.column.saturating_sub(area.x);
+            places
+                .into_iter()
+                .find(|(_, span)| span.contains(&column))
+                .map(|(v, _)| Action::ShowView(v))
+        }
+        MouseEventKind::ScrollDown => Some(Action::StepForward),
+        MouseEventKind::ScrollUp => Some(Action::StepBack),
+        _ => None,
+    }
 }
 
 /// The application drawn from its state.
@@ -75,26 +129,8 @@ impl Widget for AppView<'_> {
 }
 
 impl AppView<'_> {
-    /// Every view's digit and title; when they do not all fit, the other views show
-    /// their digit only, so the view on screen is always named.
     fn tab_bar(&self, area: Rect, buf: &mut Buffer) {
-        let tabs = |all_named: bool| {
-            let mut spans = vec![Span::raw(" ")];
-            for (digit, view) in (1..).zip(ViewId::ALL) {
-                let active = view == self.app.active();
-                let style = if active { self.theme.highlight } else { self.theme.dim };
-                let text = if active || all_named {
-                    format!(" {digit} {} ", view.title())
-                } else {
-                    format!(" {digit} ")
-                };
-                spans.push(Span::styled(text, style));
-                spans.push(Span::raw(" "));
-            }
-            Line::from(spans)
-        };
-        let named = tabs(true);
-        let line = if named.width() <= usize::from(area.width) { named } else { tabs(false) };
+        let (line, _) = tabs(self.app, self.theme, area.width);
         Paragraph::new(line).render(area, buf);
     }
 

@@ -112,3 +112,39 @@ fn observe_marks_simulated_reactions() {
     let text = terminal.backend().to_string();
     assert!(text.contains("simulated observer") && text.contains("SIMULATED"), "{text}");
 }
+
+#[test]
+fn with_the_mouse_a_tab_click_shows_its_view_and_the_wheel_steps() {
+    use crossterm::event::{KeyModifiers, MouseButton, MouseEvent, MouseEventKind};
+    use empathic::ui::shell::mouse_action;
+    use ratatui::layout::Rect;
+
+    let theme = theme();
+    let at = |kind, column, row| MouseEvent { kind, column, row, modifiers: KeyModifiers::NONE };
+    let click = |column| at(MouseEventKind::Down(MouseButton::Left), column, 0);
+    for (width, height) in [(160, 48), (80, 24)] {
+        let area = Rect::new(0, 0, width, height);
+        let app = app_on(ViewId::Observe);
+        let bar = draw_app(&app, &theme, width, height).backend().buffer().clone();
+        let row: String = (0..width).map(|x| bar[(x, 0)].symbol().to_owned()).collect();
+        for (digit, view) in (1..).zip(ViewId::ALL) {
+            let label = if width >= 160 {
+                format!("{digit} {}", view.title())
+            } else {
+                format!(" {digit} ")
+            };
+            let column = row.find(&label).unwrap_or_else(|| panic!("{label:?} in {row:?}"));
+            let shown = mouse_action(&app, &theme, click(column as u16 + 1), area);
+            assert_eq!(shown, Some(Action::ShowView(view)), "{width}x{height} {label:?}");
+        }
+        assert_eq!(mouse_action(&app, &theme, click(0), area), None, "the margin");
+        let below = at(MouseEventKind::Down(MouseButton::Left), 10, 5);
+        assert_eq!(mouse_action(&app, &theme, below, area), None);
+        let wheel = at(MouseEventKind::ScrollDown, 40, 20);
+        assert_eq!(mouse_action(&app, &theme, wheel, area), Some(Action::StepForward));
+        let wheel = at(MouseEventKind::ScrollUp, 40, 20);
+        assert_eq!(mouse_action(&app, &theme, wheel, area), Some(Action::StepBack));
+    }
+    let tiny = Rect::new(0, 0, 20, 6);
+    assert_eq!(mouse_action(&app_on(ViewId::Observe), &theme, click(3), tiny), None);
+}

@@ -302,7 +302,7 @@ fn train_in_view(
         plan.settings.search_trials.unwrap_or(crate::app::train::VIEW_SEARCH_TRIALS);
     app.views.train = TrainState::new(plan.clone(), search_trials);
     app.views.train.begin(plan);
-    let (app, ending) = crate::cli::app::open(app, ViewId::Train, theme.load()?)?;
+    let (app, ending) = crate::cli::app::open(app, ViewId::Train, theme)?;
     if let Some(dir) = app.views.train.finished_run() {
         note(&format!("saved in {}", dir.display()));
     }
