@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::support::{app_on, draw_app};
+use crate::support::{self, app_on, draw_app};
 
 use crossterm::event::{KeyCode, KeyEvent};
 use empathic::app::annotate::{AnnotateState, Saving};
@@ -31,16 +31,7 @@ fn press(app: &mut App, code: KeyCode) {
 /// A copy of a bundled session in `out` without the simulated observer's own marks, to
 /// be annotated.
 fn copied_session(out: &Path) -> PathBuf {
-    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-01-mixed-seed2021");
-    let to = out.join("sim-01-mixed-seed2021");
-    std::fs::create_dir(&to).unwrap();
-    for entry in std::fs::read_dir(&from).unwrap() {
-        let entry = entry.unwrap();
-        if entry.file_name() != "annotations.json" {
-            std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
-        }
-    }
-    to
+    support::copied_session("sim-01-mixed-seed2021", out, &["annotations.json"])
 }
 
 /// Performs the saves the application asked for, as the runtime does.

@@ -1,7 +1,7 @@
 //! The proxy test view: nothing on screen names an object or a reward, a ranking typed
 //! in the view is stored where `eval proxy` scores it, and earlier answers are kept.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::support::{self, app_on, draw_app};
 
@@ -23,18 +23,6 @@ fn theme() -> Theme {
 
 fn press(app: &mut App, code: KeyCode) {
     app.press(KeyEvent::from(code));
-}
-
-/// A copy of a bundled session in `out`, answers to be appended to it.
-fn copied_session(out: &Path) -> PathBuf {
-    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
-    let to = out.join("sim-00-mixed-seed2020");
-    std::fs::create_dir(&to).unwrap();
-    for entry in std::fs::read_dir(&from).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
-    }
-    to
 }
 
 /// Types `id`, ranks the colours of `order` and submits, then stores what the view
@@ -68,7 +56,7 @@ fn test_app(dir: &Path, seed: u64) -> App {
 fn an_answer_entered_in_the_view_is_scored_by_eval_proxy() {
     use ObjectKind::{ParkedCar, Passenger, Roadblock};
     let out = tempfile::tempdir().unwrap();
-    let dir = copied_session(out.path());
+    let dir = support::copied_session("sim-00-mixed-seed2020", out.path(), &[]);
     let mut app = test_app(&dir, 11);
     take_the_test(&mut app, "ann", [Passenger, Roadblock, ParkedCar]);
     assert!(matches!(app.views.proxy.stage(), Stage::Done(Ok(_))), "{:?}", app.views.proxy.stage());
@@ -132,7 +120,7 @@ fn nothing_on_screen_names_an_object_or_a_reward() {
 #[test]
 fn a_bad_proxy_id_is_refused_with_the_reason() {
     let out = tempfile::tempdir().unwrap();
-    let mut app = test_app(&copied_session(out.path()), 1);
+    let mut app = test_app(&support::copied_session("sim-00-mixed-seed2020", out.path(), &[]), 1);
     press(&mut app, KeyCode::Enter);
     assert_eq!(*app.views.proxy.stage(), Stage::Naming);
     let text = draw_app(&app, &theme(), 80, 24).backend().to_string();

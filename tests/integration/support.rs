@@ -54,6 +54,21 @@ pub fn stderr(output: &std::process::Output) -> String {
     String::from_utf8_lossy(&output.stderr).into_owned()
 }
 
+/// A copy of the bundled session `name` in `out` without the files `left_out`, for a
+/// test to change.
+pub fn copied_session(name: &str, out: &Path, left_out: &[&str]) -> PathBuf {
+    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions").join(name);
+    let to = out.join(name);
+    std::fs::create_dir(&to).unwrap();
+    for entry in std::fs::read_dir(&from).unwrap() {
+        let entry = entry.unwrap();
+        if !left_out.iter().any(|file| entry.file_name() == *file) {
+            std::fs::copy(entry.path(), to.join(entry.file_name())).unwrap();
+        }
+    }
+    to
+}
+
 /// A file of the authors' reference data.
 pub fn reference(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference").join(relative)

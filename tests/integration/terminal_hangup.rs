@@ -310,13 +310,7 @@ fn a_study_aborted_by_the_experimenter_exits_1() {
 #[test]
 fn annotations_marked_before_the_terminal_closes_are_kept() {
     let dir = tempfile::tempdir().unwrap();
-    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-02-mixed-seed2022");
-    let session = dir.path().join("sim-02-mixed-seed2022");
-    std::fs::create_dir(&session).unwrap();
-    for entry in std::fs::read_dir(&from).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), session.join(entry.file_name())).unwrap();
-    }
+    let session = support::copied_session("sim-02-mixed-seed2022", dir.path(), &[]);
     let had = Session::open(&session).unwrap().annotations.unwrap().intervals.len();
     let mut pty = OnPty::start(&["annotate", session.to_str().unwrap()]);
     pty.wait_for("the Annotate view", |pty| pty.shows("reactions only"));
