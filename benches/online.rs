@@ -1,8 +1,10 @@
 //! Online learning's latency: from the arrival of the last reaction frame a pickup's
 //! window needs to the updated belief and the agent's new plan (target: p99 under
 //! 2 ms). The agent's planners start cold, so every plan includes a full value-iteration
-//! solve: the worst case. Criterion reports the mean; the p99 over 1000 timed runs is
-//! printed after it.
+//! solve: the worst case. Criterion reports the mean; after it, 1000 timed runs print
+//! their median and tail, each split into the time the thread ran and the time it
+//! waited for a CPU (Linux's per-thread scheduler statistics), which tells work from a
+//! loaded machine's scheduling.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -64,6 +66,50 @@ fn update_and_replan(
     black_box(agent.act(field));
 }
 
+/// This thread's time on a CPU and time waiting for one so far, from
+/// `/proc/thread-self/schedstat` (`None` where the kernel does not keep them).
+fn scheduler_times() -> Option<(Duration, Duration)> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let mut fields = text.split_whitespace().map(str::parse::<u64>);
+    let running = fields.next()?.ok()?;
+    let waiting = fields.next()?.ok()?;
+    Some((Duration::from_nanos(running), Duration::from_nanos(waiting)))
+}
+
+/// One timed run: wall time, and (where known) the time this thread ran and waited
+/// for a CPU meanwhile.
+struct Run {
+    wall: Duration,
+    running: Option<Duration>,
+    waiting: Option<Duration>,
+}
+
+fn timed_run(net: &ReactionNet) -> Run {
+    let (mut learner, mut agent, field, last) = one_frame_short(net);
+    let before = scheduler_times();
+    let start = Instant::now();
+    update_and_replan(&mut learner, &mut agent, &field, &last);
+    let wall = start.elapsed();
+    let after = scheduler_times();
+    let delta = before.zip(after).map(|((r0, w0), (r1, w1))| (r1 - r0, w1 - w0));
+    Run { wall, running: delta.map(|d| d.0), waiting: delta.map(|d| d.1) }
+}
+
+fn quantiles(mut times: Vec<Duration>) -> String {
+    if times.is_empty() {
+        return "not known here".to_owned();
+    }
+    times.sort();
+    let at = |share: f64| times[((times.len() - 1) as f64 * share).round() as usize];
+    format!(
+        "median {:?}, p90 {:?}, p99 {:?}, max {:?}",
+        at(0.5),
+        at(0.9),
+        at(0.99),
+        times[times.len() - 1]
+    )
+}
+
 fn latency(c: &mut Criterion) {
     let hp = HyperParams::paper();
     let varmap = init_varmap(&hp, &mut ChaCha8Rng::seed_from_u64(1)).expect("the paper's set");
@@ -77,24 +123,21 @@ fn latency(c: &mut Criterion) {
             BatchSize::SmallInput,
         );
     });
-    let mut times: Vec<Duration> = (0..1000)
-        .map(|_| {
-            let (mut learner, mut agent, field, last) = one_frame_short(&net);
-            let start = Instant::now();
-            update_and_replan(&mut learner, &mut agent, &field, &last);
-            start.elapsed()
-        })
-        .collect();
-    times.sort();
-    let at = |share: f64| times[((times.len() - 1) as f64 * share).round() as usize];
-    let over = times.iter().filter(|t| **t > Duration::from_millis(2)).count();
+    let runs: Vec<Run> = (0..1000).map(|_| timed_run(&net)).collect();
+    let limit = Duration::from_millis(2);
+    let slow: Vec<&Run> = runs.iter().filter(|r| r.wall > limit).collect();
+    let slow_waited = slow.iter().filter(|r| r.waiting.is_some_and(|w| w > r.wall / 2)).count();
     println!(
-        "online latency over {} runs: median {:?}, p90 {:?}, p99 {:?}, max {:?}; {over} over 2 ms",
-        times.len(),
-        at(0.5),
-        at(0.9),
-        at(0.99),
-        times[times.len() - 1]
+        "online latency over {} runs: {}; {} over 2 ms, {slow_waited} of them waiting for a \
+         CPU more than half their time",
+        runs.len(),
+        quantiles(runs.iter().map(|r| r.wall).collect()),
+        slow.len()
+    );
+    println!(
+        "  running on a CPU: {}\n  waiting for a CPU: {}",
+        quantiles(runs.iter().filter_map(|r| r.running).collect()),
+        quantiles(runs.iter().filter_map(|r| r.waiting).collect())
     );
 }
 

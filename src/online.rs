@@ -13,9 +13,29 @@ pub mod learner;
 pub mod run;
 pub mod trial;
 
-pub use learner::{BeliefUpdate, Learner};
-pub use run::{OnlineRun, OnlineStep};
+pub use learner::{AUTHORS_OUTPUTS, BeliefUpdate, Learner};
+pub use run::{AUTHORS_PAUSE_S, OnlineRun, OnlineStep};
 pub use trial::{OnlineSettings, OnlineSummary, Trial, run_trials, summarise};
+
+/// Which agent learns online.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnlineAgent {
+    /// The principled loop: each pickup's complete window updates the belief, and the
+    /// agent re-chooses its ranking at once.
+    Principled,
+    /// The authors' online agent ([`OnlineRun::authors`], [`Learner::authors`]).
+    Authors,
+}
+
+impl OnlineAgent {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Principled => "principled",
+            Self::Authors => "authors",
+        }
+    }
+}
 
 /// What can stop online learning.
 #[derive(Debug, thiserror::Error)]

@@ -18,7 +18,7 @@ use crate::experiments::{
 };
 use crate::inference::UpdateRule;
 use crate::mapping::model::ReactionNet;
-use crate::online::{OnlineSettings, OnlineSummary, Trial, run_trials, summarise};
+use crate::online::{OnlineAgent, OnlineSettings, OnlineSummary, Trial, run_trials, summarise};
 use crate::reactions::features::Stride;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::report::one_line;
@@ -381,6 +381,7 @@ fn online_part(
 ) -> Result<EvaluateMessage, String> {
     let net = nets.first().ok_or("the run has no final model")?;
     let settings = OnlineSettings {
+        agent: OnlineAgent::Principled,
         trials: plan.online_trials,
         seed: plan.seed,
         population: Population::new(plan.seed, Difficulty::Easy),

@@ -13,7 +13,10 @@ use super::report::Report;
 use crate::inference::{RANKING_COUNT, UpdateRule};
 use crate::mapping::checkpoint::Checkpoint;
 use crate::mapping::dataset::Provenance;
-use crate::online::{OnlineSettings, OnlineSummary, Trial, run_trials, summarise};
+use crate::online::{
+    AUTHORS_OUTPUTS, AUTHORS_PAUSE_S, OnlineAgent, OnlineSettings, OnlineSummary, Trial,
+    run_trials, summarise,
+};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::agents::REFERENCE_SAMPLE_SHARE;
@@ -119,6 +122,8 @@ pub fn novel_observers(
 /// How an online experiment runs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OnlineSpec {
+    /// Each runs every trial, on the same observers and fields.
+    pub agents: Vec<OnlineAgent>,
     pub trials: usize,
     /// Trial `i` plays the fields of episode seed `seed + i`.
     pub seed: u64,
@@ -128,9 +133,17 @@ pub struct OnlineSpec {
 }
 
 impl OnlineSpec {
-    /// The paper's setting: 200-step episodes at the study's pace, the Bayesian update.
+    /// The paper's setting for the principled loop: 200-step episodes at the study's
+    /// pace, the Bayesian update.
     pub fn paper(trials: usize, seed: u64, observers: Observers) -> Self {
-        Self { trials, seed, observers, rule: UpdateRule::BAYES, steps: EpisodeConfig::STUDY.steps }
+        Self {
+            agents: vec![OnlineAgent::Principled],
+            trials,
+            seed,
+            observers,
+            rule: UpdateRule::BAYES,
+            steps: EpisodeConfig::STUDY.steps,
+        }
     }
 }
 
@@ -141,6 +154,9 @@ pub struct AgentOutcome {
     pub agent: &'static str,
     /// How it learns and acts, in words.
     pub description: String,
+    /// Its update's tempering exponent (`None` for the authors' exp(P) rule).
+    pub beta: Option<f64>,
+    pub rule: String,
     pub summary: OnlineSummary,
     pub trials: Vec<Trial>,
 }
@@ -153,10 +169,11 @@ pub struct OnlineEvaluation {
     pub training_data: String,
     pub observers: Observers,
     pub simulated: bool,
-    /// The tempering exponent (`None` for the authors' online rule).
+    /// The principled loop's tempering exponent (each run states its own).
     pub beta: Option<f64>,
     pub rule: String,
     pub seed: u64,
+    /// The settings of the first run (the others differ only in their agent).
     pub settings: OnlineSettings,
     pub runs: Vec<AgentOutcome>,
     pub tests: &'static str,
@@ -172,6 +189,7 @@ pub fn online_experiment(
     spec: &OnlineSpec,
 ) -> Result<OnlineEvaluation, ExperimentError> {
     let settings = OnlineSettings {
+        agent: OnlineAgent::Principled,
         trials: spec.trials,
         seed: spec.seed,
         population: spec.observers.population,
@@ -183,20 +201,31 @@ pub fn online_experiment(
         random_episodes: RANDOM_EPISODES,
         tail_s: TAIL_S,
     };
+    if spec.agents.is_empty() {
+        return Err(ExperimentError::Observers("no agent to watch".to_owned()));
+    }
     let net = checkpoint.net()?;
-    let trials = run_trials(&net, &settings)?;
-    let principled = AgentOutcome {
-        agent: "principled",
-        description: format!(
-            "the belief-driven agent: each pickup's window, once complete, updates the belief \
-             ({}); it follows the MAP ranking, sampling one from the belief for {:.0}% of its \
-             choices",
-            spec.rule,
-            100.0 * settings.sample_share
-        ),
-        summary: summarise(&trials)?,
-        trials,
-    };
+    let runs = spec
+        .agents
+        .iter()
+        .map(|&agent| {
+            let settings = OnlineSettings { agent, ..settings };
+            let trials = run_trials(&net, &settings)?;
+            let rule = match agent {
+                OnlineAgent::Principled => spec.rule,
+                OnlineAgent::Authors => UpdateRule::AuthorsOnline,
+            };
+            Ok(AgentOutcome {
+                agent: agent.name(),
+                description: describe(agent, rule, settings.sample_share),
+                beta: rule.beta(),
+                rule: rule.to_string(),
+                summary: summarise(&trials)?,
+                trials,
+            })
+        })
+        .collect::<Result<Vec<_>, ExperimentError>>()?;
+    let settings = OnlineSettings { agent: spec.agents[0], ..settings };
     Ok(OnlineEvaluation {
         model: model.to_owned(),
         training_data: checkpoint.meta.data.as_ref().map_or_else(
@@ -209,10 +238,32 @@ pub fn online_experiment(
         rule: spec.rule.to_string(),
         seed: spec.seed,
         settings,
-        runs: vec![principled],
+        runs,
         tests: TESTS,
         paper: PAPER_ONLINE,
     })
+}
+
+/// How `agent` learns and acts, in words.
+fn describe(agent: OnlineAgent, rule: UpdateRule, sample_share: f64) -> String {
+    let share = 100.0 * sample_share;
+    match agent {
+        OnlineAgent::Principled => format!(
+            "the belief-driven agent: each pickup's window, once complete, updates the belief \
+             ({rule}); it re-chooses its ranking at once, the MAP one or, for {share:.0}% of \
+             its choices, one sampled from the belief"
+        ),
+        OnlineAgent::Authors => format!(
+            "the authors' online agent: a pickup is noticed one step later, the game then \
+             stands still {AUTHORS_PAUSE_S} s (0.5 s freeze, 1.6 s wait) and the mean of the \
+             detector's {AUTHORS_OUTPUTS} newest outputs (windows ending at the newest pooled \
+             frames) updates the belief ({rule}); the ranking is re-chosen ({share:.0}% \
+             sampled from the belief, else the MAP) only when its planner's change flag is \
+             set (step 1, pickups, respawns: at a pickup from the belief before its update); \
+             its planners value the ranked objects 60 / -10 / -50 and a step -1, and -10 is a \
+             wall's value, so the middle-ranked object is impassable"
+        ),
+    }
 }
 
 /// The per-step log of a trial as CSV: belief, entropy, return (and the random
@@ -263,11 +314,7 @@ pub fn online_report(evaluation: &OnlineEvaluation) -> Result<Report, Experiment
          empirical p",
         settings.random_episodes
     );
-    let _ = writeln!(
-        md,
-        "- Update rule: {}; pooled frames every {} rows",
-        evaluation.rule, settings.stride
-    );
+    let _ = writeln!(md, "- Reactions pooled every {} rows", settings.stride);
     let _ = writeln!(md, "- Tests: {}\n", evaluation.tests);
     for run in &evaluation.runs {
         let _ = writeln!(md, "- Agent `{}`: {}", run.agent, run.description);

@@ -16,14 +16,28 @@ use crate::reactions::openface::Frame;
 use crate::reactions::windows::{self, WindowSpec, event_frame};
 use crate::robotaxi::ObjectKind;
 
-/// A pickup whose reaction window is not complete yet.
+/// A pickup whose evidence is not complete yet.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Pending {
     step: usize,
     kind: ObjectKind,
-    /// When it was shown, seconds on the session clock.
-    shown_s: f64,
+    /// When it was shown (window evidence) or when the detector is read (the authors'),
+    /// seconds on the session clock.
+    at_s: f64,
 }
+
+/// What reactions a pickup's update is computed from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Evidence {
+    /// The window around the pooled frame the pickup falls in, once complete.
+    Window,
+    /// The authors' live detector: the mean of its `outputs` newest outputs at the time
+    /// it is read, each on the window ending at one pooled frame.
+    LatestOutputs { outputs: usize },
+}
+
+/// Outputs the authors' online agent averaged.
+pub const AUTHORS_OUTPUTS: usize = 4;
 
 /// One pickup taken into the belief.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +56,7 @@ pub struct BeliefUpdate {
 #[derive(Debug)]
 pub struct Learner {
     net: ReactionNet,
+    evidence: Evidence,
     window: WindowSpec,
     extractor: FeatureExtractor,
     frames: Vec<PooledFrame>,
@@ -65,6 +80,7 @@ impl Learner {
             .into());
         }
         Ok(Self {
+            evidence: Evidence::Window,
             window: net.window(),
             net,
             extractor: FeatureExtractor::new(stride),
@@ -76,10 +92,21 @@ impl Learner {
         })
     }
 
-    /// Notes a pickup of `kind` at `step`, shown at `shown_s` on the session clock;
-    /// pickups must come in the order they were shown.
-    pub fn pickup(&mut self, step: usize, kind: ObjectKind, shown_s: f64) {
-        self.pending.push_back(Pending { step, kind, shown_s });
+    /// The authors' online learner (INFERENCE.md): each update reads their live
+    /// detector, the mean of its [`AUTHORS_OUTPUTS`] newest outputs (one per pooled frame,
+    /// on the window ending there), and multiplies the belief by `exp(P)`.
+    pub fn authors(net: ReactionNet, stride: Stride) -> Result<Self, OnlineError> {
+        Ok(Self {
+            evidence: Evidence::LatestOutputs { outputs: AUTHORS_OUTPUTS },
+            ..Self::new(net, stride, UpdateRule::AuthorsOnline)?
+        })
+    }
+
+    /// Notes a pickup of `kind` at `step`, at `at_s` on the session clock: when it was
+    /// shown, or for [`Learner::authors`] when the detector is read. Pickups must come in
+    /// that time's order.
+    pub fn pickup(&mut self, step: usize, kind: ObjectKind, at_s: f64) {
+        self.pending.push_back(Pending { step, kind, at_s });
     }
 
     /// How the reaction clock relates to the session clock: session time minus OpenFace
@@ -108,12 +135,19 @@ impl Learner {
         self.take_ready()
     }
 
-    /// The updates of every pending pickup whose window is complete, oldest first.
+    /// The updates of every pending pickup whose evidence is complete, oldest first.
     fn take_ready(&mut self) -> Result<Vec<BeliefUpdate>, OnlineError> {
+        match self.evidence {
+            Evidence::Window => self.take_windows(),
+            Evidence::LatestOutputs { outputs } => self.take_latest_outputs(outputs),
+        }
+    }
+
+    fn take_windows(&mut self) -> Result<Vec<BeliefUpdate>, OnlineError> {
         let mut updates = Vec::new();
         let Some(offset_s) = self.offset_s else { return Ok(updates) };
         while let Some(&pending) = self.pending.front() {
-            let time_s = pending.shown_s - offset_s;
+            let time_s = pending.at_s - offset_s;
             let reached = self.frames.last().is_some_and(|last| last.timestamp >= time_s);
             if !reached {
                 break;
@@ -127,13 +161,48 @@ impl Learner {
                 break;
             }
             self.pending.pop_front();
-            updates.push(self.update(pending, anchor)?);
+            let probabilities = self.classify(anchor)?;
+            updates.push(self.update(pending, probabilities, anchor)?);
         }
         Ok(updates)
     }
 
-    fn update(&mut self, pending: Pending, anchor: usize) -> Result<BeliefUpdate, OnlineError> {
-        let probabilities = self.classify(anchor)?;
+    /// Reads the detector for every pending pickup whose reading time a later pooled
+    /// frame has passed: its outputs are those of the newest frames up to that time.
+    fn take_latest_outputs(&mut self, outputs: usize) -> Result<Vec<BeliefUpdate>, OnlineError> {
+        let mut updates = Vec::new();
+        let Some(offset_s) = self.offset_s else { return Ok(updates) };
+        while let Some(&pending) = self.pending.front() {
+            let time_s = pending.at_s - offset_s;
+            if !self.frames.last().is_some_and(|last| last.timestamp > time_s) {
+                break;
+            }
+            self.pending.pop_front();
+            let newest = self.frames.partition_point(|f| f.timestamp <= time_s);
+            let anchors: Vec<usize> = (newest.saturating_sub(outputs)..newest)
+                .filter_map(|last| last.checked_sub(self.window.after))
+                .collect();
+            let Some(&anchor) = anchors.last() else {
+                self.unplaced += 1;
+                continue;
+            };
+            let mut mean = [0.0; 3];
+            for &a in &anchors {
+                for (sum, p) in mean.iter_mut().zip(self.classify(a)?) {
+                    *sum += p / anchors.len() as f64;
+                }
+            }
+            updates.push(self.update(pending, normalised_sum(mean), anchor)?);
+        }
+        Ok(updates)
+    }
+
+    fn update(
+        &mut self,
+        pending: Pending,
+        probabilities: [f64; 3],
+        anchor: usize,
+    ) -> Result<BeliefUpdate, OnlineError> {
         self.belief.update(pending.kind, probabilities)?;
         Ok(BeliefUpdate {
             step: pending.step,
@@ -174,7 +243,8 @@ impl Learner {
         self.pending.len()
     }
 
-    /// Pickups shown before the first pooled frame, which no window holds.
+    /// Pickups no reactions could be found for: shown before the first pooled frame, or
+    /// read before the detector had any output.
     pub fn unplaced(&self) -> usize {
         self.unplaced
     }
@@ -192,7 +262,10 @@ impl Learner {
 
 /// Single-precision softmax outputs in double precision, summing to 1 again.
 fn normalised(row: [f32; 3]) -> [f64; 3] {
-    let row = row.map(f64::from);
+    normalised_sum(row.map(f64::from))
+}
+
+fn normalised_sum(row: [f64; 3]) -> [f64; 3] {
     let total: f64 = row.iter().sum();
     row.map(|p| p / total)
 }
@@ -266,6 +339,37 @@ pub(crate) mod tests {
         }
         assert_eq!(learner.unplaced(), 1);
         assert_eq!(learner.belief().events(), 0);
+    }
+
+    #[test]
+    fn the_authors_learner_reads_the_mean_of_the_detectors_newest_outputs() {
+        let mut learner = Learner::authors(untrained_net(8), Stride::new(1).unwrap()).unwrap();
+        let after = learner.window().after as u64;
+        learner.set_clock_offset(10.0);
+        // Read at 10 + 3.05 s on the session clock: frame 30 (3.0 s) is the newest then.
+        learner.pickup(4, ObjectKind::Roadblock, 13.05);
+        let mut updates = Vec::new();
+        for i in 1..=30_u64 {
+            updates.extend(learner.push_frame(&frame(i, i as f64 / 10.0, (i % 4) as f64)).unwrap());
+        }
+        assert!(updates.is_empty(), "nothing later than the reading time yet");
+        updates.extend(learner.push_frame(&frame(31, 3.1, 0.0)).unwrap());
+        let [update] = updates[..] else { panic!("one update, got {updates:?}") };
+        // The 4 outputs are those of the windows ending at frames 27..=30.
+        let anchors = (26 - after as usize)..(30 - after as usize);
+        let mut mean = [0.0; 3];
+        for anchor in anchors {
+            for (sum, p) in mean.iter_mut().zip(learner.classify(anchor).unwrap()) {
+                *sum += p / 4.0;
+            }
+        }
+        for (got, want) in update.probabilities.iter().zip(mean) {
+            assert!((got - want).abs() < 1e-12, "{:?} vs {mean:?}", update.probabilities);
+        }
+        assert_eq!(update.anchor_frame, 30 - after);
+        let mut expected = Belief::uniform(UpdateRule::AuthorsOnline);
+        expected.update(ObjectKind::Roadblock, update.probabilities).unwrap();
+        assert_eq!(learner.belief(), &expected);
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! One episode of online learning: the belief-driven agent steps Robotaxi, its pickups
-//! go to the [`Learner`], and every belief update re-plans the agent.
+//! go to the [`Learner`], and every belief update re-plans the agent. The authors'
+//! online agent runs in the same loop with its own timing (INFERENCE.md).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -9,8 +10,10 @@ use super::OnlineError;
 use super::learner::{BeliefUpdate, Learner};
 use crate::inference::{RANKING_COUNT, TRUE_RANKING, ranking_tau};
 use crate::reactions::openface::Frame;
-use crate::robotaxi::agents::BeliefDrivenAgent;
+use crate::robotaxi::agents::{Agent, AuthorsOnlineAgent, BeliefDrivenAgent, BeliefError};
+use crate::robotaxi::dynamics::{Action, StepOutcome};
 use crate::robotaxi::episode::{EpisodeRunner, seeded_rngs};
+use crate::robotaxi::field::Field;
 use crate::robotaxi::record::RecordedStep;
 use crate::robotaxi::{Env, EpisodeConfig, ObjectKind, RewardMapping};
 use crate::session::format::TimelineStep;
@@ -38,14 +41,61 @@ pub struct OnlineStep {
     pub events: usize,
 }
 
+/// How long the authors' game stood still once their agent noticed a pickup: a 0.5 s
+/// freeze, then a 1.6 s wait before it read the detector.
+pub const AUTHORS_PAUSE_S: f64 = 2.1;
+
+/// The agent that learns.
+#[derive(Debug)]
+enum Driver {
+    Principled(BeliefDrivenAgent),
+    Authors(AuthorsOnlineAgent),
+}
+
+impl Driver {
+    fn set_belief(&mut self, belief: [f64; RANKING_COUNT]) -> Result<(), BeliefError> {
+        match self {
+            Self::Principled(agent) => agent.set_belief(belief),
+            Self::Authors(agent) => agent.set_belief(belief),
+        }
+    }
+
+    fn active_ranking(&self) -> usize {
+        match self {
+            Self::Principled(agent) => agent.active_ranking(),
+            Self::Authors(agent) => agent.active_ranking(),
+        }
+    }
+}
+
+impl Agent for Driver {
+    fn act(&mut self, field: &Field) -> Action {
+        match self {
+            Self::Principled(agent) => agent.act(field),
+            Self::Authors(agent) => agent.act(field),
+        }
+    }
+
+    fn observe(&mut self, outcome: &StepOutcome) {
+        match self {
+            Self::Principled(agent) => agent.observe(outcome),
+            Self::Authors(agent) => agent.observe(outcome),
+        }
+    }
+}
+
 /// The belief-driven agent on one episode, learning from the reactions it is given.
 #[derive(Debug)]
 pub struct OnlineRun {
-    runner: EpisodeRunner<ActionLog<BeliefDrivenAgent>>,
+    runner: EpisodeRunner<ActionLog<Driver>>,
     learner: Learner,
     log: Vec<OnlineStep>,
     updates: Vec<BeliefUpdate>,
     map_rng: ChaCha8Rng,
+    /// The authors' agent: the last step's pickup, which it notices a step late.
+    unnoticed: Option<(usize, ObjectKind)>,
+    /// Seconds the game stands still before the next step.
+    pause_s: f64,
 }
 
 impl OnlineRun {
@@ -59,14 +109,49 @@ impl OnlineRun {
         learner: Learner,
         t_s: f64,
     ) -> Result<Self, OnlineError> {
-        let (env_rng, agent_rng) = seeded_rngs(seed, 0);
-        let agent = BeliefDrivenAgent::new(sample_share, agent_rng)?;
+        let agent_rng = seeded_rngs(seed, 0).1;
+        let agent = Driver::Principled(BeliefDrivenAgent::new(sample_share, agent_rng)?);
+        Ok(Self::start(config, seed, agent, learner, t_s))
+    }
+
+    /// As [`OnlineRun::new`], driven by the authors' online agent with
+    /// [`Learner::authors`]: each pickup is noticed one step late, the game then stands
+    /// still [`AUTHORS_PAUSE_S`] (see [`OnlineRun::take_pause`]) and the detector is read
+    /// at its end.
+    pub fn authors(
+        config: EpisodeConfig,
+        seed: u64,
+        sample_share: f64,
+        learner: Learner,
+        t_s: f64,
+    ) -> Result<Self, OnlineError> {
+        let agent_rng = seeded_rngs(seed, 0).1;
+        let agent = Driver::Authors(AuthorsOnlineAgent::new(sample_share, agent_rng)?);
+        Ok(Self::start(config, seed, agent, learner, t_s))
+    }
+
+    fn start(config: EpisodeConfig, seed: u64, agent: Driver, learner: Learner, t_s: f64) -> Self {
+        let env_rng = seeded_rngs(seed, 0).0;
         let runner = EpisodeRunner::new(Env::new(config, env_rng), ActionLog::new(agent));
         let mut map_rng = ChaCha8Rng::seed_from_u64(seed);
         map_rng.set_stream(RANKING_COUNT as u64);
-        let mut run = Self { runner, learner, log: Vec::new(), updates: Vec::new(), map_rng };
+        let mut run = Self {
+            runner,
+            learner,
+            log: Vec::new(),
+            updates: Vec::new(),
+            map_rng,
+            unnoticed: None,
+            pause_s: 0.0,
+        };
         run.log_step(0, t_s);
-        Ok(run)
+        run
+    }
+
+    /// Seconds the game stands still before the next step (taken once): the authors'
+    /// agent's pause after noticing a pickup, 0 otherwise.
+    pub fn take_pause(&mut self) -> f64 {
+        std::mem::take(&mut self.pause_s)
     }
 
     /// Takes the next step, shown at `t_s` on the session clock; returns what the
@@ -79,8 +164,19 @@ impl OnlineRun {
         let rewards = self.runner.recording().episode_config().rewards;
         let taken =
             ObjectKind::ALL.into_iter().find(|&kind| reward != 0 && rewards.reward(kind) == reward);
-        if let Some(kind) = taken {
-            self.learner.pickup(index, kind, t_s);
+        match self.runner.agent().agent {
+            Driver::Principled(_) => {
+                if let Some(kind) = taken {
+                    self.learner.pickup(index, kind, t_s);
+                }
+            }
+            Driver::Authors(_) => {
+                if let Some((step, kind)) = self.unnoticed.take() {
+                    self.learner.pickup(step, kind, t_s + AUTHORS_PAUSE_S);
+                    self.pause_s = AUTHORS_PAUSE_S;
+                }
+                self.unnoticed = taken.map(|kind| (index, kind));
+            }
         }
         self.log_step(index, t_s);
         let kind = if reward != 0 {
@@ -218,5 +314,44 @@ mod tests {
         }
         let moved = log.iter().any(|s| (s.entropy - 6_f64.ln()).abs() > 1e-6);
         assert!(moved, "the belief moved");
+    }
+
+    #[test]
+    fn the_authors_agent_notices_a_pickup_a_step_late_and_pauses() {
+        let learner = Learner::authors(untrained_net(5), Stride::new(1).unwrap()).unwrap();
+        let config = EpisodeConfig { steps: 80, ..EpisodeConfig::STUDY };
+        let mut run = OnlineRun::authors(config, 9, REFERENCE_SAMPLE_SHARE, learner, 0.0).unwrap();
+        run.set_clock_offset(0.0);
+        let (mut t, mut frames) = (0.0, 0_u64);
+        let mut pauses = Vec::new();
+        while !run.is_done() {
+            let pause = run.take_pause();
+            if pause > 0.0 {
+                pauses.push(run.log().len() - 1);
+            }
+            t += 1.0 / 1.2 + pause;
+            while (frames as f64) / 30.0 < t {
+                frames += 1;
+                run.push_frame(&frame(frames, frames as f64 / 30.0, (frames % 5) as f64)).unwrap();
+            }
+            run.step(t);
+        }
+        let log = run.log();
+        let pickups: Vec<usize> = log.iter().filter(|s| s.reward != 0).map(|s| s.step).collect();
+        // Every pickup but one on the last step is noticed at the next step, which the
+        // pause follows.
+        let noticed: Vec<usize> =
+            pickups.iter().map(|p| p + 1).filter(|&p| p < log.len() - 1).collect();
+        assert!(!noticed.is_empty());
+        assert_eq!(pauses, noticed);
+        for update in run.updates() {
+            assert!(pickups.contains(&update.step));
+        }
+        assert_eq!(run.updates().len(), noticed.len(), "each read before the next step");
+        let mut expected = crate::inference::Belief::uniform(UpdateRule::AuthorsOnline);
+        for update in run.updates() {
+            expected.update(update.kind, update.probabilities).unwrap();
+        }
+        assert_eq!(run.learner().belief(), &expected);
     }
 }

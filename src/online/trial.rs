@@ -6,9 +6,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::OnlineError;
 use super::learner::Learner;
 use super::run::{OnlineRun, OnlineStep};
+use super::{OnlineAgent, OnlineError};
 use crate::inference::{RANKING_COUNT, UpdateRule};
 use crate::mapping::model::ReactionNet;
 use crate::reactions::features::Stride;
@@ -29,6 +29,7 @@ pub const SIGNIFICANCE: f64 = 0.05;
 /// How the trials are run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct OnlineSettings {
+    pub agent: OnlineAgent,
     pub trials: usize,
     /// Trial `i` plays the fields of episode seed `seed + i`.
     pub seed: u64,
@@ -37,6 +38,7 @@ pub struct OnlineSettings {
     pub steps_per_second: f64,
     /// Share of the agent's choices that sample the belief (the rest take the MAP).
     pub sample_share: f64,
+    /// The principled loop's update (the authors' agent always multiplies by exp(P)).
     pub rule: UpdateRule,
     /// Raw OpenFace rows per pooled frame, as the mapping was trained.
     pub stride: usize,
@@ -132,25 +134,34 @@ fn run_trial(
 ) -> Result<Trial, OnlineError> {
     let episode_seed = settings.seed.wrapping_add(index as u64);
     let stride = Stride::new(settings.stride).map_err(|e| OnlineError::Settings(e.to_string()))?;
-    let learner = Learner::new(net.clone(), stride, settings.rule)?;
-    let mut run =
-        OnlineRun::new(settings.config, episode_seed, settings.sample_share, learner, 0.0)?;
+    let (config, share) = (settings.config, settings.sample_share);
+    let mut run = match settings.agent {
+        OnlineAgent::Principled => {
+            let learner = Learner::new(net.clone(), stride, settings.rule)?;
+            OnlineRun::new(config, episode_seed, share, learner, 0.0)?
+        }
+        OnlineAgent::Authors => {
+            let learner = Learner::authors(net.clone(), stride)?;
+            OnlineRun::authors(config, episode_seed, share, learner, 0.0)?
+        }
+    };
     // The simulated observer's clock starts with the episode.
     run.set_clock_offset(0.0);
     let person = settings.population.person(index);
     let mut observer = Observer::new(&person, episode_seed);
     let period = 1.0 / settings.steps_per_second;
-    let mut step = 0_u32;
+    let (mut step, mut paused_s) = (0_u32, 0.0);
     while !run.is_done() {
         step += 1;
-        let t = f64::from(step) * period;
+        paused_s += run.take_pause();
+        let t = f64::from(step) * period + paused_s;
         watch_until(&mut observer, &mut run, t)?;
         let Some(seen) = run.step(t) else { break };
         for event in &seen {
             observer.observe(event);
         }
     }
-    let end = f64::from(step) * period + settings.tail_s;
+    let end = f64::from(step) * period + paused_s + settings.tail_s;
     watch_until(&mut observer, &mut run, end)?;
     let baseline = random_baseline(settings, episode_seed, run.total());
     let belief = run.learner().belief();
@@ -291,6 +302,7 @@ mod tests {
 
     fn settings(trials: usize) -> OnlineSettings {
         OnlineSettings {
+            agent: OnlineAgent::Principled,
             trials,
             seed: 40,
             population: Population::new(77, Difficulty::Easy),
@@ -319,6 +331,23 @@ mod tests {
             assert_eq!(trial.random_totals.last(), Some(&trial.random_return));
         }
         assert_ne!(first[0].episode_seed, first[1].episode_seed);
+    }
+
+    #[test]
+    fn the_authors_agent_plays_the_same_fields_with_its_pauses() {
+        let net = untrained_net(5);
+        let authors = OnlineSettings { agent: OnlineAgent::Authors, ..settings(1) };
+        let [ours] = &run_trials(&net, &settings(1)).unwrap()[..] else { panic!("one") };
+        let [theirs] = &run_trials(&net, &authors).unwrap()[..] else { panic!("one") };
+        assert_eq!(ours.steps[0], theirs.steps[0], "the same initial field and belief");
+        assert_eq!(ours.random_totals, theirs.random_totals);
+        // Each pickup noticed before the last step stands the game still 2.1 s.
+        let last = |t: &Trial| t.steps.last().unwrap().t_s;
+        let noticed =
+            theirs.steps[..theirs.steps.len() - 2].iter().filter(|s| s.reward != 0).count();
+        let expected = last(ours) + noticed as f64 * crate::online::AUTHORS_PAUSE_S;
+        assert!((last(theirs) - expected).abs() < 1e-9, "{} vs {expected}", last(theirs));
+        assert!(theirs.updates <= noticed);
     }
 
     #[test]

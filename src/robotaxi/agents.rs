@@ -231,13 +231,10 @@ pub enum BeliefError {
 impl BeliefDrivenAgent {
     /// Starts from a uniform belief.
     pub fn new(sample_share: f64, rng: ChaCha8Rng) -> Result<Self, BeliefError> {
-        if !(0.0..=1.0).contains(&sample_share) {
-            return Err(BeliefError::SampleShare(sample_share));
-        }
         Ok(Self {
             planners: RewardMapping::RANKINGS.map(Planner::new),
             belief: [1.0 / 6.0; 6],
-            sample_share,
+            sample_share: checked_sample_share(sample_share)?,
             active: 0,
             choice_pending: true,
             rng,
@@ -247,12 +244,7 @@ impl BeliefDrivenAgent {
     /// Replaces the belief (probabilities over [`RewardMapping::RANKINGS`]); the agent
     /// re-chooses its ranking before its next action.
     pub fn set_belief(&mut self, belief: [f64; 6]) -> Result<(), BeliefError> {
-        let valid =
-            belief.iter().all(|p| p.is_finite() && *p >= 0.0) && belief.iter().sum::<f64>() > 0.0;
-        if !valid {
-            return Err(BeliefError::NotADistribution(belief));
-        }
-        self.belief = belief;
+        self.belief = checked_belief(belief)?;
         self.choice_pending = true;
         Ok(())
     }
@@ -261,23 +253,39 @@ impl BeliefDrivenAgent {
     pub fn active_ranking(&self) -> usize {
         self.active
     }
+}
 
-    fn choose(&mut self) -> usize {
-        if self.rng.random_bool(self.sample_share) {
-            if let Ok(weights) = WeightedIndex::new(self.belief) {
-                return weights.sample(&mut self.rng);
-            }
-        }
-        let best = self.belief.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let tied: Vec<usize> = (0..6).filter(|&i| self.belief[i] >= best).collect();
-        tied[self.rng.random_range(0..tied.len())]
+fn checked_sample_share(sample_share: f64) -> Result<f64, BeliefError> {
+    if (0.0..=1.0).contains(&sample_share) {
+        Ok(sample_share)
+    } else {
+        Err(BeliefError::SampleShare(sample_share))
     }
+}
+
+fn checked_belief(belief: [f64; 6]) -> Result<[f64; 6], BeliefError> {
+    let valid =
+        belief.iter().all(|p| p.is_finite() && *p >= 0.0) && belief.iter().sum::<f64>() > 0.0;
+    if valid { Ok(belief) } else { Err(BeliefError::NotADistribution(belief)) }
+}
+
+/// A ranking sampled from `belief` for `sample_share` of the choices, else the most
+/// probable one (ties broken at random).
+fn choose_ranking(belief: &[f64; 6], sample_share: f64, rng: &mut ChaCha8Rng) -> usize {
+    if rng.random_bool(sample_share) {
+        if let Ok(weights) = WeightedIndex::new(belief) {
+            return weights.sample(rng);
+        }
+    }
+    let best = belief.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let tied: Vec<usize> = (0..6).filter(|&i| belief[i] >= best).collect();
+    tied[rng.random_range(0..tied.len())]
 }
 
 impl Agent for BeliefDrivenAgent {
     fn act(&mut self, field: &Field) -> Action {
         if self.choice_pending {
-            self.active = self.choose();
+            self.active = choose_ranking(&self.belief, self.sample_share, &mut self.rng);
             self.choice_pending = false;
         }
         self.planners[self.active].act(field)
@@ -285,6 +293,59 @@ impl Agent for BeliefDrivenAgent {
 
     fn observe(&mut self, outcome: &StepOutcome) {
         self.choice_pending |= outcome.taken.is_some();
+    }
+}
+
+/// The authors' online agent (INFERENCE.md), kept for comparison with
+/// [`BeliefDrivenAgent`]: six [`Planner::authors_online`] planners, one per ranking; the
+/// ranking is re-chosen only when the active planner's change flag is set (its first
+/// step, a pickup, a respawn), from the belief as it stands then, so a new belief waits
+/// for the next such step. When every action is impassable it drives at random, as
+/// their planner's random fallback did.
+#[derive(Debug, Clone)]
+pub struct AuthorsOnlineAgent {
+    planners: [Planner; 6],
+    belief: [f64; 6],
+    sample_share: f64,
+    active: usize,
+    rng: ChaCha8Rng,
+}
+
+impl AuthorsOnlineAgent {
+    /// Starts from a uniform belief.
+    pub fn new(sample_share: f64, rng: ChaCha8Rng) -> Result<Self, BeliefError> {
+        Ok(Self {
+            planners: RewardMapping::RANKINGS.map(Planner::authors_online),
+            belief: [1.0 / 6.0; 6],
+            sample_share: checked_sample_share(sample_share)?,
+            active: 0,
+            rng,
+        })
+    }
+
+    /// Replaces the belief; the ranking stays until the next change flag.
+    pub fn set_belief(&mut self, belief: [f64; 6]) -> Result<(), BeliefError> {
+        self.belief = checked_belief(belief)?;
+        Ok(())
+    }
+
+    /// The index of the ranking being followed.
+    pub fn active_ranking(&self) -> usize {
+        self.active
+    }
+}
+
+impl Agent for AuthorsOnlineAgent {
+    fn act(&mut self, field: &Field) -> Action {
+        if self.planners[self.active].is_stale(field) {
+            self.active = choose_ranking(&self.belief, self.sample_share, &mut self.rng);
+        }
+        let q = self.planners[self.active].action_values(field);
+        if q.iter().all(|&value| value == f64::NEG_INFINITY) {
+            Action::ALL[self.rng.random_range(0..3)]
+        } else {
+            greedy(q)
+        }
     }
 }
 
@@ -386,6 +447,31 @@ mod tests {
         agent.set_belief([0.1, 0.1, 0.1, 0.5, 0.1, 0.1]).unwrap();
         agent.act(&field);
         assert_eq!(agent.active_ranking(), 3);
+    }
+
+    #[test]
+    fn the_authors_agent_rechooses_only_on_its_change_flag() {
+        let mut field = Field::new(Bus { head: Point::new(3, 4), heading: Heading::North });
+        field.set_object(Point::new(3, 3), Some(ObjectKind::Passenger));
+        field.set_object(Point::new(1, 1), Some(ObjectKind::ParkedCar));
+        let mut agent = AuthorsOnlineAgent::new(0.0, rng(4)).unwrap();
+        agent.set_belief([0.0, 0.0, 0.0, 0.0, 1.0, 0.0]).unwrap();
+        agent.act(&field);
+        assert_eq!(agent.active_ranking(), 4, "step 1 sets the flag");
+        agent.set_belief([0.0, 0.0, 0.0, 1.0, 0.0, 0.0]).unwrap();
+        let mut moved = field.clone();
+        moved.set_bus(Bus { head: Point::new(2, 4), heading: Heading::West });
+        agent.act(&moved);
+        assert_eq!(agent.active_ranking(), 4, "a new belief alone changes nothing");
+        let mut taken = moved.clone();
+        taken.set_bus(Bus { head: Point::new(1, 4), heading: Heading::West });
+        taken.set_object(Point::new(1, 4), None);
+        moved.set_object(Point::new(1, 4), Some(ObjectKind::Roadblock));
+        agent.act(&moved);
+        assert_eq!(agent.active_ranking(), 3, "a respawn sets the flag");
+        agent.set_belief([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        agent.act(&taken);
+        assert_eq!(agent.active_ranking(), 1, "so does a pickup");
     }
 
     #[test]

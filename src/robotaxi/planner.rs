@@ -83,9 +83,40 @@ static NEXT_STATE: LazyLock<[[usize; 3]; STATES]> = LazyLock::new(|| {
     })
 });
 
-/// What entering each interior cell pays under `mapping`.
-fn cell_rewards(objects: &ObjectMap, mapping: RewardMapping) -> [f64; INTERIOR_CELLS] {
-    objects.map(|object| object.map_or(0.0, |kind| f64::from(mapping.value(kind))))
+/// What entering a cell is worth to a planner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Valuation {
+    /// The object's value under the mapping, 0 for an empty cell (the study agent's).
+    ObjectValues,
+    /// The authors' online planners (INFERENCE.md): the mapping's best object 60, its
+    /// worst -50, any other cell -1 (the step's cost); its middle object is worth -10, a
+    /// wall's value, which their value iteration makes impassable (-inf).
+    AuthorsOnline,
+}
+
+/// The authors' online planners' values of the mapping's best and worst objects and of
+/// a step onto any other cell.
+const AUTHORS_BEST: f64 = 60.0;
+const AUTHORS_WORST: f64 = -50.0;
+const AUTHORS_STEP: f64 = -1.0;
+
+/// What entering each interior cell pays under `mapping` valued as `valuation`.
+fn cell_rewards(
+    objects: &ObjectMap,
+    mapping: RewardMapping,
+    valuation: Valuation,
+) -> [f64; INTERIOR_CELLS] {
+    let best = mapping.favourite();
+    let worst = ObjectKind::ALL.into_iter().min_by_key(|&kind| mapping.value(kind));
+    objects.map(|object| match (valuation, object) {
+        (Valuation::ObjectValues, object) => {
+            object.map_or(0.0, |kind| f64::from(mapping.value(kind)))
+        }
+        (Valuation::AuthorsOnline, None) => AUTHORS_STEP,
+        (Valuation::AuthorsOnline, Some(kind)) if kind == best => AUTHORS_BEST,
+        (Valuation::AuthorsOnline, Some(kind)) if Some(kind) == worst => AUTHORS_WORST,
+        (Valuation::AuthorsOnline, Some(_)) => f64::NEG_INFINITY,
+    })
 }
 
 fn q_value(rewards: &[f64; INTERIOR_CELLS], values: &[f64; STATES], next: usize) -> f64 {
@@ -102,6 +133,9 @@ pub enum Replanning {
     /// cell that is bus body in either field), so never because of a pickup, but after
     /// a respawn or when the planner acts again after sitting idle.
     AsTheStudyAgent,
+    /// As the authors' online agent: as the study agent, and also when the bus has just
+    /// taken an object (the cell under its head held one in the field last acted on).
+    AsTheOnlineAgent,
 }
 
 /// One pseudo-optimal policy: value iteration for a mapping, re-solved (warm-started)
@@ -110,6 +144,7 @@ pub enum Replanning {
 pub struct Planner {
     mapping: RewardMapping,
     replanning: Replanning,
+    valuation: Valuation,
     values: Box<[f64; STATES]>,
     /// The objects of the last solve, or the field last acted on ([`Replanning`]).
     last_seen: Option<Field>,
@@ -138,9 +173,19 @@ impl Planner {
         Self {
             mapping,
             replanning,
+            valuation: Valuation::ObjectValues,
             values: Box::new([0.0; STATES]),
             last_seen: None,
             last_sweeps: 0,
+        }
+    }
+
+    /// A planner of the authors' online agent: [`Valuation::AuthorsOnline`], re-solving
+    /// [`Replanning::AsTheOnlineAgent`].
+    pub fn authors_online(mapping: RewardMapping) -> Self {
+        Self {
+            valuation: Valuation::AuthorsOnline,
+            ..Self::with_replanning(mapping, Replanning::AsTheOnlineAgent)
         }
     }
 
@@ -163,14 +208,22 @@ impl Planner {
         self.last_seen.is_some()
     }
 
-    /// Solves for the field's objects if [`Replanning`] asks for it.
-    pub fn update(&mut self, field: &Field) {
-        let stale = self.last_seen.as_ref().is_none_or(|seen| match self.replanning {
+    /// Whether [`Replanning`] asks for a solve on `field` (the authors' change flag).
+    pub fn is_stale(&self, field: &Field) -> bool {
+        self.last_seen.as_ref().is_none_or(|seen| match self.replanning {
             Replanning::OnObjectChange => seen.objects() != field.objects(),
             Replanning::AsTheStudyAgent => changed_beside_the_bus(seen, field),
-        });
+            Replanning::AsTheOnlineAgent => {
+                seen.object_at(field.bus().head).is_some() || changed_beside_the_bus(seen, field)
+            }
+        })
+    }
+
+    /// Solves for the field's objects if [`Replanning`] asks for it.
+    pub fn update(&mut self, field: &Field) {
+        let stale = self.is_stale(field);
         self.last_sweeps = if stale { self.solve(field.objects()) } else { 0 };
-        if stale || self.replanning == Replanning::AsTheStudyAgent {
+        if stale || self.replanning != Replanning::OnObjectChange {
             self.last_seen = Some(field.clone());
         }
     }
@@ -179,13 +232,18 @@ impl Planner {
     ///
     /// Values are updated in place, row by row and N, E, S, W within a cell, as the
     /// reference agent does; the order matters only through where iteration stops.
+    /// States on an impassable cell are worth -inf and do not count as changes.
     pub fn solve(&mut self, objects: &ObjectMap) -> usize {
-        let rewards = cell_rewards(objects, self.mapping);
+        let rewards = cell_rewards(objects, self.mapping, self.valuation);
         let mut sweeps = 0;
         loop {
             sweeps += 1;
             let mut largest_change: f64 = 0.0;
             for state in 0..STATES {
+                if rewards[state / 4] == f64::NEG_INFINITY {
+                    self.values[state] = f64::NEG_INFINITY;
+                    continue;
+                }
                 let best = NEXT_STATE[state]
                     .map(|next| q_value(&rewards, &self.values, next))
                     .into_iter()
@@ -202,7 +260,7 @@ impl Planner {
     /// Q values of the three actions from the bus's state, after updating for `field`.
     pub fn action_values(&mut self, field: &Field) -> [f64; 3] {
         self.update(field);
-        let rewards = cell_rewards(field.objects(), self.mapping);
+        let rewards = cell_rewards(field.objects(), self.mapping, self.valuation);
         let state = state_index(field.bus()).unwrap_or_default();
         NEXT_STATE[state].map(|next| q_value(&rewards, &self.values, next))
     }
@@ -298,6 +356,70 @@ mod tests {
         field.set_object(Point::new(6, 6), Some(ObjectKind::Passenger));
         planner.update(&field);
         assert!(planner.last_sweeps() > 0, "a respawn is");
+    }
+
+    #[test]
+    fn the_authors_online_planner_never_enters_its_middle_ranked_object() {
+        // Ranking 0 puts the roadblock in the middle: impassable; ranking 1 makes it the
+        // worst object: merely costly.
+        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
+        let field =
+            field_with(bus, &[(3, 3, ObjectKind::Roadblock), (3, 1, ObjectKind::Passenger)]);
+        let mut middle = Planner::authors_online(RewardMapping::RANKINGS[0]);
+        let q = middle.action_values(&field);
+        assert_eq!(q[Action::Keep.index()], f64::NEG_INFINITY);
+        assert!(q[Action::Left.index()].is_finite() && q[Action::Right.index()].is_finite());
+        assert_eq!(
+            middle.values()
+                [state_index(Bus { head: Point::new(3, 3), heading: Heading::North }).unwrap()],
+            f64::NEG_INFINITY
+        );
+        let mut worst = Planner::authors_online(RewardMapping::RANKINGS[1]);
+        assert!(worst.action_values(&field)[Action::Keep.index()].is_finite());
+    }
+
+    #[test]
+    fn the_authors_online_planner_matches_the_reference_value_iteration() {
+        // The reference's planner (study_agent.py, Planner) with the online agent's values,
+        // {EMPTY: -1, GOOD: 60, BAD: -10, LAVA: -50, HEAD: -1, BODY: -1, WALL: -10}, on
+        // its level with HEAD at row 3 column 4 heading north (BODY below), BAD at row 2
+        // column 4, GOOD at row 1 column 2, LAVA at row 5 column 6: `act` solves in 71
+        // sweeps, q_values() = [-inf, 261.78657015135286, 234.31237956159595].
+        let bus = Bus { head: Point::new(4, 3), heading: Heading::North };
+        let field = field_with(
+            bus,
+            &[
+                (4, 2, ObjectKind::Roadblock),
+                (2, 1, ObjectKind::Passenger),
+                (6, 5, ObjectKind::ParkedCar),
+            ],
+        );
+        let mut planner = Planner::authors_online(RewardMapping::RANKINGS[0]);
+        let q = planner.action_values(&field);
+        assert_eq!(planner.last_sweeps(), 71);
+        assert_eq!(q[0], f64::NEG_INFINITY);
+        assert!((q[1] - 261.786_570_151_352_86).abs() < 1e-9, "{q:?}");
+        assert!((q[2] - 234.312_379_561_595_95).abs() < 1e-9, "{q:?}");
+    }
+
+    #[test]
+    fn the_authors_online_planner_is_stale_after_a_pickup() {
+        let bus = Bus { head: Point::new(3, 4), heading: Heading::North };
+        let mut field =
+            field_with(bus, &[(3, 3, ObjectKind::Passenger), (1, 1, ObjectKind::ParkedCar)]);
+        let mut planner = Planner::authors_online(RewardMapping::RANKINGS[0]);
+        assert!(planner.is_stale(&field), "it has not acted yet");
+        planner.update(&field);
+        field.set_bus(Bus { head: Point::new(3, 3), heading: Heading::North });
+        field.set_object(Point::new(3, 3), None);
+        assert!(planner.is_stale(&field), "the bus took the passenger");
+        planner.update(&field);
+        assert!(planner.last_sweeps() > 0);
+        field.set_bus(Bus { head: Point::new(3, 2), heading: Heading::North });
+        assert!(!planner.is_stale(&field), "only the bus moved");
+        let study =
+            Planner::with_replanning(RewardMapping::RANKINGS[0], Replanning::AsTheStudyAgent);
+        assert!(study.is_stale(&field), "a planner that never acted");
     }
 
     #[test]

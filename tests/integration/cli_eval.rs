@@ -261,3 +261,31 @@ fn online_trials_of_novel_observers_are_counted_logged_and_reported() {
     assert_eq!(trained.status.code(), Some(2));
     assert!(stderr(&trained).contains("not novel"), "{}", stderr(&trained));
 }
+
+#[test]
+fn the_authors_online_agent_runs_beside_the_principled_one_on_the_same_observers() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("both");
+    let args = ["eval", "online", "--trials", "2", "--steps", "40", "--seed", "5", "--agent"];
+    let json = run_json(&[&args[..], &["both", "--out", path(&out), "--json"]].concat());
+    let [principled, authors] = &json["runs"].as_array().unwrap()[..] else { panic!("two runs") };
+    assert_eq!(principled["agent"], "principled");
+    assert_eq!(principled["beta"], 1.0);
+    assert_eq!(authors["agent"], "authors");
+    assert_eq!(authors["beta"], Value::Null, "the exp(P) rule has no tempering exponent");
+    assert!(authors["description"].as_str().unwrap().contains("impassable"));
+    for (p, a) in
+        principled["trials"].as_array().unwrap().iter().zip(authors["trials"].as_array().unwrap())
+    {
+        assert_eq!(p["person"], a["person"]);
+        assert_eq!(p["episode_seed"], a["episode_seed"]);
+        assert_eq!(p["random_return"], a["random_return"], "the same fields");
+    }
+    let alone = run_json(&[&args[..], &["authors", "--json"]].concat());
+    assert_eq!(alone["runs"][0], json["runs"][1], "an agent's trials do not depend on the other's");
+    let markdown = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(markdown.contains("| count | `principled` | `authors` |"), "{markdown}");
+    for file in ["principled_trial_01.csv", "authors_trial_01.csv"] {
+        assert!(out.join(file).is_file(), "{file}");
+    }
+}

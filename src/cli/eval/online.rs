@@ -6,13 +6,14 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::Args;
+use clap::{Args, ValueEnum};
 
 use super::robot::Models;
 use crate::experiments::{
     OnlineEvaluation, OnlineSpec, novel_observers, online_experiment, online_report,
 };
 use crate::inference::UpdateRule;
+use crate::online::OnlineAgent;
 use crate::reactions::observer::Difficulty;
 use crate::robotaxi::EpisodeConfig;
 
@@ -38,7 +39,12 @@ pub struct OnlineArgs {
     /// The observers' difficulty [default: the training data's, else paper-like].
     #[arg(long, value_name = "D")]
     difficulty: Option<Difficulty>,
-    /// Tempering exponent of the belief update: P(m) ∝ P(m) · P(m(q) | x)^beta.
+    /// Who learns: the principled loop, the authors' online agent (its timing, exp(P)
+    /// update, re-choice and planners), or both on the same observers and fields, side by
+    /// side in one report.
+    #[arg(long, value_enum, default_value_t = AgentArg::Principled)]
+    agent: AgentArg,
+    /// Tempering exponent of the principled loop's update: P(m) ∝ P(m) · P(m(q) | x)^beta.
     #[arg(long, value_name = "B", default_value_t = 1.0)]
     beta: f64,
     /// Steps per episode.
@@ -54,6 +60,24 @@ pub struct OnlineArgs {
     out: Option<PathBuf>,
 }
 
+/// The agents of `--agent`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum AgentArg {
+    Principled,
+    Authors,
+    Both,
+}
+
+impl AgentArg {
+    fn agents(self) -> Vec<OnlineAgent> {
+        match self {
+            Self::Principled => vec![OnlineAgent::Principled],
+            Self::Authors => vec![OnlineAgent::Authors],
+            Self::Both => vec![OnlineAgent::Principled, OnlineAgent::Authors],
+        }
+    }
+}
+
 pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
     let models = Models::load(args.model.as_deref())?;
     let Some(checkpoint) = models.checkpoints.first() else {
@@ -67,6 +91,7 @@ pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
     let observers =
         novel_observers(checkpoint.meta.data.as_ref(), args.observer_seed, args.difficulty)?;
     let spec = OnlineSpec {
+        agents: args.agent.agents(),
         rule: UpdateRule::tempered(args.beta).context("--beta")?,
         steps: args.steps,
         ..OnlineSpec::paper(args.trials as usize, args.seed, observers)
