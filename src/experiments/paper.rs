@@ -3,9 +3,10 @@
 //!
 //! Persons watch the study's own episodes (regenerated from the authors' seed); one
 //! mapping run is trained on a `paper-like` cohort (H1, the Appx. I priors, and the
-//! scorer of H3's robot observers) and one on a `null` cohort of the same shape (the
-//! null control). The two trainings are independent and run side by side on rayon's
-//! pool. Everything here is SIMULATED and every output says so.
+//! scorer of H3's robot observers, and the model novel observers watch learn online in
+//! H2, beside the authors' online agent) and one on a `null` cohort of the same shape
+//! (the null control). The two trainings are independent and run side by side on
+//! rayon's pool. Everything here is SIMULATED and every output says so.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -13,6 +14,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::null::{NULL_ALPHA, null_verdict, simulate_and_train, simulate_cohort};
+use super::online::{OnlineSpec, PAPER_ONLINE, novel_observers, online_experiment, online_report};
 use super::priors::{PriorCurve, PriorSettings, prior_curves};
 use super::report::{RankingReport, Report, priors_report, rank_run, ranking_report};
 use super::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
@@ -23,6 +25,7 @@ use crate::mapping::config::Target;
 use crate::mapping::dataset::{Cohort, Provenance};
 use crate::mapping::run::RunSettings;
 use crate::mapping::train::Monitor;
+use crate::online::{OnlineAgent, OnlineSummary};
 use crate::reactions::features::Stride;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
@@ -43,8 +46,9 @@ const ROBOT_TAIL_S: f64 = 4.0;
 /// The shape and sizes of the simulated study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PaperSettings {
-    /// Seeds the populations (H1: `seed`, null: `seed + 1`, robot: `seed + 2`), the
-    /// training runs, the MAP tie-breaks and the prior draws.
+    /// Seeds the populations (H1: `seed`, null: `seed + 1`, robot: `seed + 2`, H2's
+    /// novel observers: `seed + 3`), the training runs, the MAP tie-breaks, the prior
+    /// draws and the online trials' fields.
     pub seed: u64,
     /// Persons of the Robotaxi cohorts, each watching 3 study episodes.
     pub subjects: usize,
@@ -56,6 +60,8 @@ pub struct PaperSettings {
     pub training: RunSettings,
     /// Repetitions of each prior's draws (the paper: 100).
     pub prior_repetitions: usize,
+    /// H2's trials per agent, one novel observer each (the paper: 10).
+    pub online_trials: usize,
     #[serde(skip)]
     pub rule: UpdateRule,
 }
@@ -77,8 +83,21 @@ pub struct PaperOutcome {
     pub robot_data: String,
     /// Why there is no proxy result: simulated cohorts hold no human-proxy answers.
     pub proxy: String,
-    /// Why there is no online (H2) result.
-    pub online: String,
+    /// Who H2's observers are.
+    pub online_observers: String,
+    /// H2's counts per agent (the principled loop, then the authors' online agent); the
+    /// per-step traces and trial logs are in [`ONLINE_DIR`].
+    pub online: Vec<OnlineCounts>,
+}
+
+/// One agent's H2 result.
+#[derive(Debug, Clone, Serialize)]
+pub struct OnlineCounts {
+    pub agent: &'static str,
+    /// How it learns and acts, in words.
+    pub description: String,
+    pub rule: String,
+    pub summary: OnlineSummary,
 }
 
 /// Where each part goes inside the output folder.
@@ -86,6 +105,7 @@ pub const H1_DIR: &str = "h1";
 pub const NULL_DIR: &str = "null";
 pub const PRIORS_DIR: &str = "priors";
 pub const ROBOT_DIR: &str = "robot";
+pub const ONLINE_DIR: &str = "online";
 
 /// The Robotaxi cohorts trained, independent of each other (a cluster runs one per
 /// task): the paper-like one of H1 and the null control's, by their folders.
@@ -155,7 +175,8 @@ fn known_cohort(
 }
 
 /// Simulates, trains and evaluates everything into `out`: `out/h1` and `out/null`
-/// (sessions, run, report), `out/priors`, `out/robot` (sessions, figures). `stage` is
+/// (sessions, run, report), `out/priors`, `out/robot` (sessions, figures), `out/online`
+/// (traces, trial logs). `stage` is
 /// told what starts; `monitor` gets both trainings' events.
 pub fn run_paper(
     settings: &PaperSettings,
@@ -180,6 +201,8 @@ pub fn run_paper(
     let (priors, prior_pool, priors_report) = priors(settings, &run, &cohort)?;
     stage("H3: the robot observers");
     let (robot, robot_data, robot_report) = robot_ranking(settings, &run, &out.join(ROBOT_DIR))?;
+    stage("H2: novel observers watch the online agents learn");
+    let (online, online_observers, online_report) = online_learning(settings, &run)?;
     // Written only once every part is computed, so an interrupted run leaves no report
     // behind and the same command continues it.
     for (dir, report) in [
@@ -187,6 +210,7 @@ pub fn run_paper(
         (NULL_DIR, null_report),
         (PRIORS_DIR, priors_report),
         (ROBOT_DIR, robot_report),
+        (ONLINE_DIR, online_report),
     ] {
         report.write(&out.join(dir))?;
     }
@@ -205,8 +229,47 @@ pub fn run_paper(
         proxy: "none: the simulated cohorts hold no human-proxy answers (proxy.jsonl); \
                 `eval proxy` scores real ones"
             .to_owned(),
-        online: "not run: `eval online` (H2) is not part of this tool yet".to_owned(),
+        online_observers,
+        online,
     })
+}
+
+/// H2: novel paper-like observers (a population no cohort here was drawn from) watch the
+/// H1 run's first final model drive the principled loop and the authors' online agent,
+/// on the same fields.
+fn online_learning(
+    settings: &PaperSettings,
+    run: &TrainedRun,
+) -> Result<(Vec<OnlineCounts>, String, Report), ExperimentError> {
+    let checkpoint = run.models.first().ok_or(ExperimentError::Model {
+        repetition: 0,
+        message: "the H1 run has no final model".to_owned(),
+    })?;
+    let observers = novel_observers(
+        checkpoint.meta.data.as_ref(),
+        Some(settings.seed + 3),
+        Some(Difficulty::PaperLike),
+    )?;
+    let statement = observers.statement.clone();
+    let spec = OnlineSpec {
+        agents: vec![OnlineAgent::Principled, OnlineAgent::Authors],
+        rule: settings.rule,
+        ..OnlineSpec::paper(settings.online_trials, settings.seed, observers)
+    };
+    let model = format!("the H1 run's first final model ({H1_DIR}/run)");
+    let evaluation = online_experiment(checkpoint, settings.stride.rows(), &model, &spec)?;
+    let report = online_report(&evaluation)?;
+    let counts = evaluation
+        .runs
+        .into_iter()
+        .map(|run| OnlineCounts {
+            agent: run.agent,
+            description: run.description,
+            rule: run.rule,
+            summary: run.summary,
+        })
+        .collect();
+    Ok((counts, statement, report))
 }
 
 fn priors(
@@ -363,17 +426,51 @@ pub fn paper_report(outcome: &PaperOutcome, command: &str) -> String {
         r.p
     );
     let _ = writeln!(md, "| Human proxies | {} | 6 proxies, mean tau 0.209 |", outcome.proxy);
+    for counts in &outcome.online {
+        let _ = writeln!(
+            md,
+            "| H2: online learning, the {} agent ([report]({ONLINE_DIR}/report.md)) | {} | {} |",
+            counts.agent,
+            online_text(&counts.summary),
+            paper_online_text()
+        );
+    }
     let _ = writeln!(
         md,
-        "| H2: online learning | {} | 9/10 above random, 8/10 significantly, 3/10 converged |",
-        outcome.online
-    );
-    let _ = writeln!(
-        md,
-        "\n## Data\n\n- H1: {}\n- Null: {}\n- H3: {}",
-        outcome.h1.data, outcome.null.data, outcome.robot_data
+        "\n## Data\n\n- H1: {}\n- Null: {}\n- H3: {}\n- H2: {}",
+        outcome.h1.data, outcome.null.data, outcome.robot_data, outcome.online_observers
     );
     md
+}
+
+fn online_text(s: &OnlineSummary) -> String {
+    let n = s.trials;
+    format!(
+        "{}/{n} above random (sign test p {:.4}), {}/{n} positive, {}/{n} significantly above \
+         random (p {:.4}), {}/{n} passenger-first highest, {}/{n} converged",
+        s.beat_random,
+        s.beat_random_p,
+        s.positive_return,
+        s.significantly_above_random,
+        s.significantly_above_random_p,
+        s.passenger_first_highest,
+        s.converged
+    )
+}
+
+fn paper_online_text() -> String {
+    let p = PAPER_ONLINE;
+    let n = p.trials;
+    format!(
+        "{}/{n} above random, {}/{n} positive, {}/{n} significantly (p = {}), {}/{n} \
+         passenger-first highest, {}/{n} converged",
+        p.beat_random,
+        p.positive_return,
+        p.significantly_above_random,
+        p.p,
+        p.passenger_first_highest,
+        p.converged
+    )
 }
 
 fn p_text(p: Option<f64>) -> String {

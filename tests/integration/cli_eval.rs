@@ -166,6 +166,8 @@ fn paper_runs_every_experiment_in_a_tiny_configuration_and_marks_it_simulated() 
         "2",
         "--prior-repetitions",
         "2",
+        "--online-trials",
+        "2",
         "--json",
     ];
     let json = run_json(&args);
@@ -187,12 +189,20 @@ fn paper_runs_every_experiment_in_a_tiny_configuration_and_marks_it_simulated() 
     assert_eq!(json["robot"]["subjects"].as_array().unwrap().len(), 2);
     assert!(json["robot_data"].as_str().unwrap().starts_with("SIMULATED"));
     assert!(json["proxy"].as_str().unwrap().starts_with("none"));
+    let agents: Vec<&str> =
+        json["online"].as_array().unwrap().iter().map(|c| c["agent"].as_str().unwrap()).collect();
+    assert_eq!(agents, ["principled", "authors"]);
+    assert_eq!(json["online"][0]["summary"]["trials"], 2);
+    let observers = json["online_observers"].as_str().unwrap();
+    assert!(observers.starts_with("SIMULATED") && observers.contains("population seed 6"));
     let command = json["command"].as_str().unwrap();
     assert!(command.starts_with("empathic eval paper") && command.contains("--seed 3"));
 
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("SIMULATED") && report.contains(command), "{report}");
-    for paper_number in ["p = 0.0024", "tau = 0.7, p = 0.034", "mean tau 0.209"] {
+    for paper_number in
+        ["p = 0.0024", "tau = 0.7, p = 0.034", "mean tau 0.209", "8/10 significantly (p = 0.0134)"]
+    {
         assert!(report.contains(paper_number), "{paper_number} missing: {report}");
     }
     for file in [
@@ -205,6 +215,9 @@ fn paper_runs_every_experiment_in_a_tiny_configuration_and_marks_it_simulated() 
         "robot/report.md",
         "robot/robot-ranking.svg",
         "robot/robot-subjects.svg",
+        "online/report.md",
+        "online/principled_trial_01.csv",
+        "online/authors_trial_01.csv",
     ] {
         assert!(out.join(file).is_file(), "{file}");
     }

@@ -53,6 +53,10 @@ pub struct PaperArgs {
     /// Repetitions of each prior's draws (the paper: 100).
     #[arg(long, value_name = "N", default_value_t = 100)]
     prior_repetitions: usize,
+    /// H2's online trials per agent, one novel observer each (the paper: 10).
+    #[arg(long, value_name = "N", default_value_t = 10,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    online_trials: u32,
     #[command(flatten)]
     #[serde(skip)]
     cluster: PaperCluster,
@@ -93,6 +97,7 @@ pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
         stride: Stride::DEFAULT,
         training,
         prior_repetitions: args.prior_repetitions,
+        online_trials: args.online_trials as usize,
         rule: crate::inference::UpdateRule::BAYES,
     };
     Ok(settings)
@@ -138,6 +143,13 @@ pub(super) fn run_here(args: &PaperArgs, settings: &PaperSettings) -> Result<Exi
             outcome.robot.tau,
             outcome.robot.p
         ));
+        for counts in &outcome.online {
+            let s = &counts.summary;
+            say(&format!(
+                "H2 {}: {}/{} above random (sign test p {:.4}), {} converged",
+                counts.agent, s.beat_random, s.trials, s.beat_random_p, s.converged
+            ));
+        }
         say(&format!("report: {}", path.display()));
     }
     Ok(ExitCode::SUCCESS)
@@ -147,7 +159,7 @@ pub(super) fn run_here(args: &PaperArgs, settings: &PaperSettings) -> Result<Exi
 fn command_line(args: &PaperArgs) -> String {
     format!(
         "empathic eval paper --out {} --seed {} --subjects {} --episodes {} --robot-subjects {} \
-         --epochs {} --repetitions {} --prior-repetitions {}",
+         --epochs {} --repetitions {} --prior-repetitions {} --online-trials {}",
         args.out.display(),
         args.seed,
         args.subjects,
@@ -155,6 +167,7 @@ fn command_line(args: &PaperArgs) -> String {
         args.robot_subjects,
         args.epochs,
         args.repetitions,
-        args.prior_repetitions
+        args.prior_repetitions,
+        args.online_trials
     )
 }

@@ -53,7 +53,7 @@ pub struct PaperCluster {
     /// cohorts and write the report (what the final job runs).
     #[arg(long, value_name = "DIR", conflicts_with_all = [
         "seed", "json", "subjects", "episodes", "robot_subjects", "epochs", "repetitions",
-        "prior_repetitions",
+        "prior_repetitions", "online_trials",
     ])]
     pub resume: Option<PathBuf>,
     /// With --resume: simulate and train cohort I alone (0: paper-like, 1: null), what
