@@ -91,7 +91,9 @@ fn timed_run(net: &ReactionNet) -> Run {
     update_and_replan(&mut learner, &mut agent, &field, &last);
     let wall = start.elapsed();
     let after = scheduler_times();
-    let delta = before.zip(after).map(|((r0, w0), (r1, w1))| (r1 - r0, w1 - w0));
+    let delta = before
+        .zip(after)
+        .map(|((r0, w0), (r1, w1))| (r1.saturating_sub(r0), w1.saturating_sub(w0)));
     Run { wall, running: delta.map(|d| d.0), waiting: delta.map(|d| d.1) }
 }
 

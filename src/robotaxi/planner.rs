@@ -358,6 +358,10 @@ mod tests {
         assert!(planner.last_sweeps() > 0, "a respawn is");
     }
 
+    fn impassable(value: f64) -> bool {
+        value.is_infinite() && value.is_sign_negative()
+    }
+
     #[test]
     fn the_authors_online_planner_never_enters_its_middle_ranked_object() {
         // Ranking 0 puts the roadblock in the middle: impassable; ranking 1 makes it the
@@ -367,13 +371,10 @@ mod tests {
             field_with(bus, &[(3, 3, ObjectKind::Roadblock), (3, 1, ObjectKind::Passenger)]);
         let mut middle = Planner::authors_online(RewardMapping::RANKINGS[0]);
         let q = middle.action_values(&field);
-        assert_eq!(q[Action::Keep.index()], f64::NEG_INFINITY);
+        assert!(impassable(q[Action::Keep.index()]));
         assert!(q[Action::Left.index()].is_finite() && q[Action::Right.index()].is_finite());
-        assert_eq!(
-            middle.values()
-                [state_index(Bus { head: Point::new(3, 3), heading: Heading::North }).unwrap()],
-            f64::NEG_INFINITY
-        );
+        let inside = state_index(Bus { head: Point::new(3, 3), heading: Heading::North });
+        assert!(impassable(middle.values()[inside.unwrap()]));
         let mut worst = Planner::authors_online(RewardMapping::RANKINGS[1]);
         assert!(worst.action_values(&field)[Action::Keep.index()].is_finite());
     }
@@ -397,7 +398,7 @@ mod tests {
         let mut planner = Planner::authors_online(RewardMapping::RANKINGS[0]);
         let q = planner.action_values(&field);
         assert_eq!(planner.last_sweeps(), 71);
-        assert_eq!(q[0], f64::NEG_INFINITY);
+        assert!(impassable(q[0]));
         assert!((q[1] - 261.786_570_151_352_86).abs() < 1e-9, "{q:?}");
         assert!((q[2] - 234.312_379_561_595_95).abs() < 1e-9, "{q:?}");
     }
