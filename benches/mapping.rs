@@ -4,11 +4,10 @@
 
 use std::hint::black_box;
 
-use candle_core::Device;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use empathic::mapping::config::{HyperParams, Window};
 use empathic::mapping::dataset::{Label, RewardClass, Sample};
-use empathic::mapping::model::{Mode, NetInput, probabilities};
+use empathic::mapping::model::{NetInput, probabilities};
 use empathic::mapping::train::Trainer;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -61,10 +60,9 @@ fn inference(c: &mut Criterion) {
     let sample = samples(1, hp.window()).remove(0);
     c.bench_function("mapping_infer_single_window", |b| {
         b.iter(|| {
-            let input = NetInput::from_samples(&[black_box(&sample)], net.window(), &Device::Cpu)
+            let input = NetInput::from_samples(&[black_box(&sample)], net.window())
                 .expect("the window fits");
-            let output = net.forward_t(&input, Mode::Eval).expect("inference runs");
-            probabilities(&output.logits).expect("softmax runs")
+            probabilities(&net.classify(&input).expect("inference runs"))
         });
     });
 }

@@ -1,11 +1,13 @@
-//! The reaction mapping (stage 1, MAPPING.md): a candle network from windows of pooled
-//! OpenFace frames to the reward class of the event they follow, its loss, training
-//! protocol, random search and checkpoints.
+//! The reaction mapping (stage 1, MAPPING.md): a network from windows of pooled OpenFace
+//! frames to the reward class of the event they follow, its loss, training protocol,
+//! random search and checkpoints. The network's passes are written by hand over `f32`
+//! buffers; candle serves checkpoint I/O (safetensors, the reference's PyTorch file).
 //!
 //! - [`config`]: hyper-parameters (`RawHyperParams::check` gives `HyperParams`).
-//! - [`model`]: the network, built from a `VarBuilder` with the reference's names.
-//! - [`dense`]: its fully connected layer, as a candle custom op.
-//! - [`loss`]: the objective of Sec. 5.
+//! - [`model`]: the network with the reference's tensor names: eval mode, and training
+//!   mode's forward and backward passes.
+//! - [`dense`]: its fully connected layers' products, vectorised at run time.
+//! - [`loss`]: the objective of Sec. 5 and its gradient.
 //! - [`optim`]: Adam, as PyTorch computes it.
 //! - [`dataset`]: samples from what a session provides, grouped by (subject, episode).
 //! - [`protocol`]: the holdout episode, per-subject folds and the final split (Appx. F.1).

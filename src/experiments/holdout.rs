@@ -1,16 +1,14 @@
 //! The trained mappings' class probabilities for every event of each subject's holdout
 //! episode: the evidence the H1 and prior-robustness experiments infer from.
 
-use candle_core::Device;
 use serde::Serialize;
 
 use super::ExperimentError;
 use crate::inference::{TRUE_RANKING, class_of_value};
-use crate::mapping::MappingError;
 use crate::mapping::checkpoint::Checkpoint;
 use crate::mapping::config::Target;
 use crate::mapping::dataset::{Cohort, EpisodeKey, Label, Sample};
-use crate::mapping::model::{Mode, NetInput};
+use crate::mapping::model::NetInput;
 use crate::mapping::protocol::Role;
 use crate::robotaxi::field::ObjectKind;
 use crate::robotaxi::planner::RewardMapping;
@@ -78,11 +76,8 @@ pub fn holdout_evidence(
             let events = if refs.is_empty() {
                 Vec::new()
             } else {
-                let input = NetInput::from_samples(&refs, net.window(), &Device::Cpu)?;
-                let logits = net.forward_t(&input, Mode::Eval)?.logits;
-                let rows = candle_nn::ops::softmax(&logits, 1)
-                    .and_then(|p| p.to_vec2::<f32>())
-                    .map_err(MappingError::from)?;
+                let input = NetInput::from_samples(&refs, net.window())?;
+                let rows = net.classify(&input)?.softmax_rows();
                 samples
                     .iter()
                     .zip(rows)

@@ -1,175 +1,188 @@
-//! The network's fully connected layer, `y = x W^T + b`, with its products computed by
-//! plain loops inside one candle custom op (forward and backward).
+//! The products of the network's fully connected layers, `y = x W^T + b` and its
+//! gradients, over plain row-major `f32` slices.
 //!
-//! candle 0.11's CPU matmul looks up the thread count on every call, and unless
-//! `RAYON_NUM_THREADS` is set that lookup re-reads the CPU topology: about 25
-//! microseconds per product, more than the product itself at these sizes (8 x 455 x 64),
-//! and a training step has two dozen of them. The loops here are laid out so the inner
-//! loop runs over contiguous memory and vectorises.
+//! They are generic over a [`pulp::Simd`] instruction set so that one
+//! [`pulp::Arch::dispatch`] per forward or training step runs them with the best vector
+//! instructions the CPU has (AVX2 and FMA on x86-64), chosen at run time: the crate is
+//! built for the baseline CPU, which has neither. Every function here is
+//! `#[inline(always)]` so that it is compiled inside the dispatched caller.
+//!
+//! At batch 8 these products (8 x 455 x 64 at most) are too small for a general matrix
+//! multiply to pay for packing its operands; these loops read each weight row once per
+//! batch, with four sample rows in flight.
 
-use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
-use candle_nn::VarBuilder;
+use pulp::Simd;
 
-/// A Linear layer with the reference's tensor names (`weight` `(out, in)`, `bias` `(out)`).
-#[derive(Debug, Clone)]
-pub struct Dense {
-    weight: Tensor,
-    bias: Tensor,
+/// Rows processed together against one weight row.
+const ROW_BLOCK: usize = 4;
+
+/// `sum(a * b)`.
+#[inline(always)]
+pub fn dot<S: Simd>(simd: S, a: &[f32], b: &[f32]) -> f32 {
+    let (a_head, a_tail) = S::as_simd_f32s(a);
+    let (b_head, b_tail) = S::as_simd_f32s(b);
+    let mut sum = simd.splat_f32s(0.0);
+    for (&x, &y) in a_head.iter().zip(b_head) {
+        sum = simd.mul_add_f32s(x, y, sum);
+    }
+    simd.reduce_sum_f32s(sum) + a_tail.iter().zip(b_tail).map(|(x, y)| x * y).sum::<f32>()
 }
 
-impl Dense {
-    pub fn new(inputs: usize, outputs: usize, vb: &VarBuilder) -> Result<Self> {
-        Ok(Self { weight: vb.get((outputs, inputs), "weight")?, bias: vb.get(outputs, "bias")? })
+/// The dot products of four rows of `rows` (`4 x w.len()`) with `w`.
+#[inline(always)]
+fn dot4<S: Simd>(simd: S, rows: &[f32], w: &[f32]) -> [f32; ROW_BLOCK] {
+    let n = w.len();
+    let (r0, rest) = rows.split_at(n);
+    let (r1, rest) = rest.split_at(n);
+    let (r2, r3) = rest.split_at(n);
+    let (w_head, w_tail) = S::as_simd_f32s(w);
+    let heads = [r0, r1, r2, r3].map(|row| S::as_simd_f32s(row));
+    let zero = simd.splat_f32s(0.0);
+    let mut sums = [zero; ROW_BLOCK];
+    let lanes = heads[0].0.iter().zip(heads[1].0).zip(heads[2].0).zip(heads[3].0);
+    for (&w, (((&x0, &x1), &x2), &x3)) in w_head.iter().zip(lanes) {
+        sums[0] = simd.mul_add_f32s(x0, w, sums[0]);
+        sums[1] = simd.mul_add_f32s(x1, w, sums[1]);
+        sums[2] = simd.mul_add_f32s(x2, w, sums[2]);
+        sums[3] = simd.mul_add_f32s(x3, w, sums[3]);
     }
-
-    /// `(batch, in)` to `(batch, out)`.
-    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        x.contiguous()?.apply_op3(&self.weight, &self.bias, Affine)
+    let mut out = [0.0; ROW_BLOCK];
+    for ((slot, sum), (_, tail)) in out.iter_mut().zip(sums).zip(heads) {
+        *slot =
+            simd.reduce_sum_f32s(sum) + tail.iter().zip(w_tail).map(|(x, y)| x * y).sum::<f32>();
     }
-}
-
-/// The custom op: inputs `x (rows, in)`, `W (out, in)`, `b (out)`.
-struct Affine;
-
-/// The contiguous `f32` values of a storage, or an error naming the operand.
-fn values<'a>(storage: &'a CpuStorage, layout: &Layout, operand: &str) -> Result<&'a [f32]> {
-    let (start, end) = layout
-        .contiguous_offsets()
-        .ok_or_else(|| candle_core::Error::Msg(format!("dense: {operand} is not contiguous")))?;
-    storage
-        .as_slice::<f32>()?
-        .get(start..end)
-        .ok_or_else(|| candle_core::Error::Msg(format!("dense: {operand} is out of bounds")))
-}
-
-/// Dot product with eight running sums, so the compiler keeps them in vector lanes.
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut sums = [0.0f32; 8];
-    let (chunks_a, chunks_b) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f32 = chunks_a.remainder().iter().zip(chunks_b.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in chunks_a.zip(chunks_b) {
-        for lane in 0..8 {
-            sums[lane] += x[lane] * y[lane];
-        }
-    }
-    sums.iter().sum::<f32>() + tail
+    out
 }
 
 /// `out += scale * row`.
-fn axpy(out: &mut [f32], scale: f32, row: &[f32]) {
-    for (o, r) in out.iter_mut().zip(row) {
+#[inline(always)]
+pub fn axpy<S: Simd>(simd: S, out: &mut [f32], scale: f32, row: &[f32]) {
+    let (out_head, out_tail) = S::as_mut_simd_f32s(out);
+    let (row_head, row_tail) = S::as_simd_f32s(row);
+    let factor = simd.splat_f32s(scale);
+    for (o, &r) in out_head.iter_mut().zip(row_head) {
+        *o = simd.mul_add_f32s(factor, r, *o);
+    }
+    for (o, r) in out_tail.iter_mut().zip(row_tail) {
         *o += scale * r;
     }
 }
 
-impl CustomOp3 for Affine {
-    fn name(&self) -> &'static str {
-        "dense"
-    }
-
-    fn cpu_fwd(
-        &self,
-        xs: &CpuStorage,
-        x_layout: &Layout,
-        ws: &CpuStorage,
-        w_layout: &Layout,
-        bs: &CpuStorage,
-        b_layout: &Layout,
-    ) -> Result<(CpuStorage, Shape)> {
-        let (rows, inputs) = x_layout.shape().dims2()?;
-        let (outputs, w_inputs) = w_layout.shape().dims2()?;
-        if inputs != w_inputs || b_layout.shape().dims1()? != outputs {
-            candle_core::bail!(
-                "dense: input {:?}, weight {:?}, bias {:?}",
-                x_layout.shape(),
-                w_layout.shape(),
-                b_layout.shape()
-            );
-        }
-        let (x, w, b) = (
-            values(xs, x_layout, "input")?,
-            values(ws, w_layout, "weight")?,
-            values(bs, b_layout, "bias")?,
-        );
-        let mut y = Vec::with_capacity(rows * outputs);
-        for row in x.chunks_exact(inputs) {
-            y.extend(w.chunks_exact(inputs).zip(b).map(|(weights, bias)| bias + dot(row, weights)));
-        }
-        Ok((CpuStorage::F32(y), Shape::from((rows, outputs))))
-    }
-
-    fn bwd(
-        &self,
-        x: &Tensor,
-        w: &Tensor,
-        _b: &Tensor,
-        _y: &Tensor,
-        grad: &Tensor,
-    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let (rows, inputs) = x.dims2()?;
-        let outputs = w.dim(0)?;
-        let flat = |t: &Tensor| t.flatten_all().and_then(|t| t.to_vec1::<f32>());
-        let (xv, wv, gv) = (flat(x)?, flat(w)?, flat(grad)?);
-        let grad_x = if x.track_op() {
-            let mut dx = vec![0.0f32; rows * inputs];
-            for (dx_row, g_row) in dx.chunks_exact_mut(inputs).zip(gv.chunks_exact(outputs)) {
-                for (&g, w_row) in g_row.iter().zip(wv.chunks_exact(inputs)) {
-                    axpy(dx_row, g, w_row);
-                }
-            }
-            Some(Tensor::from_vec(dx, (rows, inputs), x.device())?)
-        } else {
-            None
-        };
-        let mut dw = vec![0.0f32; outputs * inputs];
-        let mut db = vec![0.0f32; outputs];
-        for (g_row, x_row) in gv.chunks_exact(outputs).zip(xv.chunks_exact(inputs)) {
-            for ((dw_row, &g), db) in dw.chunks_exact_mut(inputs).zip(g_row).zip(db.iter_mut()) {
-                axpy(dw_row, g, x_row);
-                *db += g;
+/// `y = x W^T + b` for `x (rows x inputs)`, `W (outputs x inputs)`, `b (outputs)` and
+/// `y (rows x outputs)`.
+#[inline(always)]
+pub fn affine<S: Simd>(simd: S, x: &[f32], weight: &[f32], bias: &[f32], y: &mut [f32]) {
+    let outputs = bias.len();
+    let inputs = weight.len() / outputs.max(1);
+    let blocked = x.len() / (ROW_BLOCK * inputs).max(1) * ROW_BLOCK;
+    for (o, (w, &b)) in weight.chunks_exact(inputs.max(1)).zip(bias).enumerate() {
+        for (block, rows) in x.chunks_exact(ROW_BLOCK * inputs).enumerate() {
+            for (k, value) in dot4(simd, rows, w).into_iter().enumerate() {
+                y[(ROW_BLOCK * block + k) * outputs + o] = b + value;
             }
         }
-        Ok((
-            grad_x,
-            Some(Tensor::from_vec(dw, (outputs, inputs), w.device())?),
-            Some(Tensor::from_vec(db, outputs, w.device())?),
-        ))
+        for (r, row) in x.chunks_exact(inputs).enumerate().skip(blocked) {
+            y[r * outputs + o] = b + dot(simd, row, w);
+        }
+    }
+}
+
+/// The gradients of [`affine`] given `grad = dL/dy (rows x outputs)`: sets `dW` and `db`,
+/// and adds `dL/dx` to `dx` when asked (the network's inputs need none).
+#[inline(always)]
+pub fn affine_backward<S: Simd>(
+    simd: S,
+    x: &[f32],
+    weight: &[f32],
+    grad: &[f32],
+    (d_weight, d_bias): (&mut [f32], &mut [f32]),
+    mut dx: Option<&mut [f32]>,
+) {
+    let outputs = d_bias.len();
+    let inputs = weight.len() / outputs.max(1);
+    let rows = grad.len() / outputs.max(1);
+    let column = d_weight.chunks_exact_mut(inputs.max(1)).zip(weight.chunks_exact(inputs.max(1)));
+    for (o, ((dw, w), db)) in column.zip(d_bias.iter_mut()).enumerate() {
+        dw.fill(0.0);
+        *db = 0.0;
+        for r in 0..rows {
+            let g = grad[r * outputs + o];
+            *db += g;
+            axpy(simd, dw, g, &x[r * inputs..(r + 1) * inputs]);
+            if let Some(dx) = dx.as_deref_mut() {
+                axpy(simd, &mut dx[r * inputs..(r + 1) * inputs], g, w);
+            }
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::{Device, Var};
-    use candle_nn::Module;
+    use pulp::{Arch, WithSimd};
 
-    /// Values and gradients agree with candle-nn's `Linear` (matmul based).
+    const ROWS: usize = 7;
+    const INPUTS: usize = 19;
+    const OUTPUTS: usize = 5;
+
+    fn data(n: usize, k: f32) -> Vec<f32> {
+        (0..n).map(|i| (i as f32 * k).sin()).collect()
+    }
+
+    /// `y`, `dW`, `db` and `dx` (from 1s) of the kernels on fixed operands.
+    struct Run;
+
+    impl WithSimd for Run {
+        type Output = [Vec<f32>; 4];
+
+        #[inline(always)]
+        fn with_simd<S: Simd>(self, simd: S) -> [Vec<f32>; 4] {
+            let (x, w, b, g) = operands();
+            let mut y = vec![0.0; ROWS * OUTPUTS];
+            let (mut dw, mut db) = (vec![9.0; OUTPUTS * INPUTS], vec![9.0; OUTPUTS]);
+            let mut dx = vec![1.0; ROWS * INPUTS];
+            affine(simd, &x, &w, &b, &mut y);
+            affine_backward(simd, &x, &w, &g, (&mut dw, &mut db), Some(&mut dx));
+            [y, dw, db, dx]
+        }
+    }
+
+    fn operands() -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) {
+        (
+            data(ROWS * INPUTS, 0.37),
+            data(OUTPUTS * INPUTS, 0.11),
+            data(OUTPUTS, 0.9),
+            data(ROWS * OUTPUTS, 0.23),
+        )
+    }
+
+    /// Plain sums over the definition, for the scalar fallback and the CPU's vector
+    /// instructions alike (seven rows: one block of four and three left over).
     #[test]
-    fn matches_candle_linear_forward_and_backward() {
-        let dev = Device::Cpu;
-        let data = |n: usize, k: f32| (0..n).map(|i| (i as f32 * k).sin()).collect::<Vec<f32>>();
-        let x = Var::from_vec(data(5 * 19, 0.37), (5, 19), &dev).unwrap();
-        let w = Var::from_vec(data(7 * 19, 0.11), (7, 19), &dev).unwrap();
-        let b = Var::from_vec(data(7, 0.9), 7, &dev).unwrap();
-        let ours = Dense { weight: w.as_tensor().clone(), bias: b.as_tensor().clone() };
-        let theirs = candle_nn::Linear::new(w.as_tensor().clone(), Some(b.as_tensor().clone()));
-        let y1 = ours.forward(x.as_tensor()).unwrap();
-        let y2 = theirs.forward(x.as_tensor()).unwrap();
-        let close = |a: &Tensor, b: &Tensor| {
-            let (a, b) = (
-                a.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
-                b.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
-            );
-            assert_eq!(a.len(), b.len());
-            for (p, q) in a.iter().zip(&b) {
-                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+    fn affine_and_its_gradients_match_the_definition() {
+        let (x, w, b, g) = operands();
+        for [y, dw, db, dx] in [Run.with_simd(pulp::Scalar), Arch::new().dispatch(Run)] {
+            for r in 0..ROWS {
+                for o in 0..OUTPUTS {
+                    let want: f32 = b[o]
+                        + (0..INPUTS).map(|i| x[r * INPUTS + i] * w[o * INPUTS + i]).sum::<f32>();
+                    assert!((y[r * OUTPUTS + o] - want).abs() < 1e-5);
+                }
+                for i in 0..INPUTS {
+                    let want: f32 = 1.0
+                        + (0..OUTPUTS).map(|o| g[r * OUTPUTS + o] * w[o * INPUTS + i]).sum::<f32>();
+                    assert!((dx[r * INPUTS + i] - want).abs() < 1e-5);
+                }
             }
-        };
-        close(&y1, &y2);
-        let g1 = y1.sqr().unwrap().sum_all().unwrap().backward().unwrap();
-        let g2 = y2.sqr().unwrap().sum_all().unwrap().backward().unwrap();
-        for var in [&x, &w, &b] {
-            close(g1.get(var.as_tensor()).unwrap(), g2.get(var.as_tensor()).unwrap());
+            for o in 0..OUTPUTS {
+                let want: f32 = (0..ROWS).map(|r| g[r * OUTPUTS + o]).sum();
+                assert!((db[o] - want).abs() < 1e-5);
+                for i in 0..INPUTS {
+                    let want: f32 =
+                        (0..ROWS).map(|r| g[r * OUTPUTS + o] * x[r * INPUTS + i]).sum::<f32>();
+                    assert!((dw[o * INPUTS + i] - want).abs() < 1e-5);
+                }
+            }
         }
     }
 }

@@ -2,39 +2,74 @@
 //! Linear/BatchNorm/LeakyReLU/Dropout blocks, an output head sized by the target (the
 //! three reward classes, two optimality classes, or one value) and an auxiliary
 //! annotation head on the first BatchNorm's output.
+//!
+//! The network is two plain `f32` buffers (the parameters, and BatchNorm's running
+//! statistics) laid out tensor by tensor in the reference's order, with its passes
+//! written out by hand: the forward pass in eval mode (inference), and for training the
+//! forward pass in training mode, the backward pass through every layer and the Adam
+//! update, all in one [`pulp::Arch::dispatch`] so the products ([`super::dense`]) run
+//! with the CPU's vector instructions. candle serves only checkpoint I/O here: a
+//! [`VarMap`] of the reference's tensor names is what checkpoints save and load
+//! ([`ReactionNet::from_varmap`], [`ReactionNet::to_varmap`]).
+//!
+//! Why not candle's autograd: a training step at batch 8 is about 5 MFLOP spread over
+//! some 150 small tensor operations, and building the graph, allocating every
+//! intermediate and walking it back cost several times the arithmetic (the candle path
+//! trained 6,800 samples/s on one core here, this one several times that; README,
+//! Performance). The integration test `mapping_gradients` checks outputs, objective,
+//! every gradient and the running statistics against candle's autograd on the same
+//! network.
 
-use candle_core::Var;
-use candle_core::{DType, Device, Tensor};
-use candle_nn::{VarBuilder, VarMap};
+use std::ops::Range;
+
+use candle_core::{Device, Tensor};
+use candle_nn::VarMap;
+use pulp::{Arch, Simd, WithSimd};
 use rand::Rng;
+use rand::distr::Bernoulli;
 use rand_chacha::ChaCha8Rng;
 
 use super::MappingError;
 use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Inputs, Target, Window};
 use super::dataset::Sample;
-use super::dense::Dense;
+use super::dense::{affine, affine_backward};
+use super::loss::{LossWeights, Objective, Targets, objective, softmax};
+use super::optim::Adam;
 
 /// Slope of the LeakyReLU for negative inputs (PyTorch's default).
-const LEAKY_SLOPE: f64 = 0.01;
+const LEAKY_SLOPE: f32 = 0.01;
 /// BatchNorm epsilon and momentum, as in the reference (PyTorch defaults).
-const BN_EPS: f64 = 1e-5;
+const BN_EPS: f32 = 1e-5;
 const BN_MOMENTUM: f64 = 0.1;
 
 /// A batch of windows split into the network's two inputs.
 #[derive(Debug, Clone)]
 pub struct NetInput {
-    /// `(batch, frames x 35)` FAU values, frame 0 first, before clamping.
-    pub fau: Tensor,
-    /// `(batch, frames x 54)` head-motion values, frame 0 first.
-    pub head: Tensor,
+    batch: usize,
+    /// `(batch, frames x 35)` FAU values, row-major, frame 0 first, before clamping.
+    fau: Vec<f32>,
+    /// `(batch, frames x 54)` head-motion values, row-major, frame 0 first.
+    head: Vec<f32>,
 }
 
 impl NetInput {
+    /// The inputs of `batch` windows of `window`'s size from their FAU and head-motion
+    /// values (row-major, frame 0 first); lengths that do not fit are an error.
+    pub fn new(fau: Vec<f32>, head: Vec<f32>, window: Window) -> Result<Self, MappingError> {
+        let batch = fau.len() / window.fau_inputs().max(1);
+        if fau.len() != batch * window.fau_inputs() || head.len() != batch * window.head_inputs() {
+            return Err(MappingError::WindowSize {
+                expected: batch.max(1) * window.values(),
+                found: fau.len() + head.len(),
+            });
+        }
+        Ok(Self { batch, fau, head })
+    }
+
     /// Splits flattened windows (`frames x 89` values each, frame-major) into the two inputs.
     pub fn from_windows<'a>(
         windows: impl ExactSizeIterator<Item = &'a [f32]>,
         window: Window,
-        device: &Device,
     ) -> Result<Self, MappingError> {
         let batch = windows.len();
         let mut fau = Vec::with_capacity(batch * window.fau_inputs());
@@ -52,18 +87,11 @@ impl NetInput {
                 head.extend_from_slice(motion);
             }
         }
-        Ok(Self {
-            fau: Tensor::from_vec(fau, (batch, window.fau_inputs()), device)?,
-            head: Tensor::from_vec(head, (batch, window.head_inputs()), device)?,
-        })
+        Ok(Self { batch, fau, head })
     }
 
     /// The inputs of a batch of samples.
-    pub fn from_samples(
-        samples: &[&Sample],
-        window: Window,
-        device: &Device,
-    ) -> Result<Self, MappingError> {
+    pub fn from_samples(samples: &[&Sample], window: Window) -> Result<Self, MappingError> {
         let mut fau = Vec::with_capacity(samples.len() * window.fau_inputs());
         let mut head = Vec::with_capacity(samples.len() * window.head_inputs());
         for sample in samples {
@@ -77,117 +105,174 @@ impl NetInput {
             fau.extend_from_slice(&sample.fau);
             head.extend_from_slice(&sample.head);
         }
-        Ok(Self {
-            fau: Tensor::from_vec(fau, (samples.len(), window.fau_inputs()), device)?,
-            head: Tensor::from_vec(head, (samples.len(), window.head_inputs()), device)?,
-        })
+        Ok(Self { batch: samples.len(), fau, head })
     }
 
     pub fn batch_size(&self) -> usize {
-        self.fau.dims().first().copied().unwrap_or(0)
+        self.batch
     }
 }
 
 /// What the network returns for a batch.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct NetOutput {
-    /// `(batch, outputs)`: logits of the target's classes (-5, -1, +6 for the reward;
-    /// not optimal, optimal), or the predicted value in one column for a value target.
-    pub logits: Tensor,
-    /// `(batch, 10 x frames)` auxiliary annotation outputs.
-    pub aux: Tensor,
+    /// `(batch, outputs)`, row-major: logits of the target's classes (-5, -1, +6 for the
+    /// reward; not optimal, optimal), or the predicted value in one column for a value
+    /// target.
+    pub logits: Vec<f32>,
+    pub outputs: usize,
+    /// `(batch, 10 x frames)` auxiliary annotation outputs, row-major; empty from
+    /// [`ReactionNet::classify`].
+    pub aux: Vec<f32>,
+    pub aux_width: usize,
 }
 
-/// How a forward pass treats BatchNorm and Dropout.
-#[derive(Debug)]
-pub enum Mode<'a> {
-    /// Running statistics, no dropout.
-    Eval,
-    /// Batch statistics (updating the running ones) and dropout masks drawn from the RNG.
-    Train(&'a mut ChaCha8Rng),
+impl NetOutput {
+    /// The logits, one row per window.
+    pub fn logit_rows(&self) -> std::slice::ChunksExact<'_, f32> {
+        self.logits.chunks_exact(self.outputs.max(1))
+    }
+
+    /// The auxiliary outputs, one row per window.
+    pub fn aux_rows(&self) -> std::slice::ChunksExact<'_, f32> {
+        self.aux.chunks_exact(self.aux_width.max(1))
+    }
+
+    /// The softmax of every row of logits (class probabilities of a class target).
+    pub fn softmax_rows(&self) -> Vec<Vec<f32>> {
+        self.logit_rows().map(softmax).collect()
+    }
 }
 
-/// One hidden block: Linear, BatchNorm, then LeakyReLU and Dropout.
+/// Class probabilities (softmax of the logits), one row per window.
+pub fn probabilities(output: &NetOutput) -> Vec<[f32; CLASSES]> {
+    output
+        .softmax_rows()
+        .into_iter()
+        .map(|row| {
+            let mut out = [0.0; CLASSES];
+            for (slot, value) in out.iter_mut().zip(row) {
+                *slot = value;
+            }
+            out
+        })
+        .collect()
+}
+
+/// How training mode treats a batch: its targets, the objective's weights, and the
+/// random stream the dropout masks are drawn from.
+struct TrainingBatch<'a> {
+    input: &'a NetInput,
+    targets: &'a Targets,
+    weights: LossWeights,
+    rng: &'a mut ChaCha8Rng,
+}
+
+/// One pass of training mode over a batch: the outputs, the objective and the gradient
+/// of every parameter that has one.
+#[derive(Debug, Clone)]
+pub struct Backprop {
+    pub output: NetOutput,
+    pub objective: Objective,
+    /// Laid out as the parameters.
+    grads: Vec<f32>,
+    /// The parameter ranges that got a gradient: not the auxiliary head when the
+    /// auxiliary term is off, nor the encoder of an ablated input. Adam leaves the others
+    /// untouched, moments included, as PyTorch does for a parameter without a gradient.
+    trained: Vec<Range<usize>>,
+}
+
+/// A fully connected layer: where its weight `(outputs, inputs)` and bias lie in the
+/// parameters (next to each other).
+#[derive(Debug, Clone)]
+struct Linear {
+    weight: Range<usize>,
+    bias: Range<usize>,
+}
+
+impl Linear {
+    fn weight<'a>(&self, params: &'a [f32]) -> &'a [f32] {
+        &params[self.weight.clone()]
+    }
+
+    fn bias<'a>(&self, params: &'a [f32]) -> &'a [f32] {
+        &params[self.bias.clone()]
+    }
+
+    fn inputs(&self) -> usize {
+        self.weight.len() / self.bias.len().max(1)
+    }
+
+    fn outputs(&self) -> usize {
+        self.bias.len()
+    }
+
+    /// Its parameters, weight and bias in one range.
+    fn all(&self) -> Range<usize> {
+        self.weight.start..self.bias.end
+    }
+
+    /// `y = x W^T + b` for a batch `x`.
+    #[inline(always)]
+    fn forward<S: Simd>(&self, simd: S, params: &[f32], x: &[f32]) -> Vec<f32> {
+        let mut y = vec![0.0; x.len() / self.inputs().max(1) * self.outputs()];
+        affine(simd, x, self.weight(params), self.bias(params), &mut y);
+        y
+    }
+
+    /// Sets this layer's gradients in `grads` from `dL/dy`, adding `dL/dx` to `dx` if given.
+    #[inline(always)]
+    fn backward<S: Simd>(
+        &self,
+        simd: S,
+        params: &[f32],
+        x: &[f32],
+        grad: &[f32],
+        grads: &mut [f32],
+        dx: Option<&mut [f32]>,
+    ) {
+        let (d_weight, d_bias) = grads[self.all()].split_at_mut(self.weight.len());
+        affine_backward(simd, x, self.weight(params), grad, (d_weight, d_bias), dx);
+    }
+}
+
+/// One hidden block: Linear, BatchNorm (its scale and shift next to each other in the
+/// parameters, its running statistics in the other buffer), then LeakyReLU and Dropout.
 #[derive(Debug, Clone)]
 struct Block {
-    linear: Dense,
-    norm: Norm,
+    linear: Linear,
+    scale: Range<usize>,
+    shift: Range<usize>,
+    running_mean: Range<usize>,
+    running_var: Range<usize>,
 }
 
-/// PyTorch's `BatchNorm1d` on `(batch, features)` inputs: in training, batch statistics
-/// (biased variance) normalise and the running ones move by the momentum (unbiased
-/// variance); in eval mode the running ones normalise.
-///
-/// candle-nn's `BatchNorm` computes the same (a test checks it) through the transposes
-/// and copies that spatial inputs need, about twice the operations of this 2-D case,
-/// which matters at batch 8.
+/// One tensor of the network and where its values lie.
 #[derive(Debug, Clone)]
-struct Norm {
-    weight: Tensor,
-    bias: Tensor,
-    running_mean: Var,
-    running_var: Var,
+struct Slot {
+    name: String,
+    shape: Vec<usize>,
+    /// In the running statistics rather than the parameters.
+    running: bool,
+    range: Range<usize>,
 }
 
-impl Norm {
-    fn new(width: usize, vb: &VarBuilder) -> Result<Self, MappingError> {
-        let get =
-            |name: &str, value: f64| vb.get_with_hints(width, name, candle_nn::Init::Const(value));
-        Ok(Self {
-            weight: get("weight", 1.0)?,
-            bias: get("bias", 0.0)?,
-            running_mean: Var::from_tensor(&get("running_mean", 0.0)?)?,
-            running_var: Var::from_tensor(&get("running_var", 1.0)?)?,
-        })
-    }
-
-    fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor, MappingError> {
-        if !train {
-            let scale =
-                self.weight.div(&(self.running_var.as_detached_tensor() + BN_EPS)?.sqrt()?)?;
-            let shift = self.bias.sub(&self.running_mean.as_detached_tensor().mul(&scale)?)?;
-            return Ok(x.broadcast_mul(&scale)?.broadcast_add(&shift)?);
-        }
-        let mean = x.mean_keepdim(0)?;
-        let centred = x.broadcast_sub(&mean)?;
-        let variance = centred.sqr()?.mean_keepdim(0)?;
-        self.update_running(&mean, &variance, x.dim(0)?)?;
-        let scale = self.weight.broadcast_div(&(variance + BN_EPS)?.sqrt()?)?;
-        Ok(centred.broadcast_mul(&scale)?.broadcast_add(&self.bias)?)
-    }
-
-    /// Moves the running statistics towards the batch's (outside the autograd graph).
-    fn update_running(
-        &self,
-        mean: &Tensor,
-        variance: &Tensor,
-        batch: usize,
-    ) -> Result<(), MappingError> {
-        let unbiased = batch as f64 / (batch.max(2) - 1) as f64;
-        let keep = 1.0 - BN_MOMENTUM;
-        let mean = mean.detach().squeeze(0)?;
-        let variance = variance.detach().squeeze(0)?;
-        let next_mean = ((self.running_mean.as_detached_tensor() * keep)? + (mean * BN_MOMENTUM)?)?;
-        let next_var = ((self.running_var.as_detached_tensor() * keep)?
-            + (variance * (BN_MOMENTUM * unbiased))?)?;
-        self.running_mean.set(&next_mean)?;
-        self.running_var.set(&next_var)?;
-        Ok(())
-    }
-}
-
-/// The reaction mapping network, built from a [`VarBuilder`] with the reference's names.
+/// The reaction mapping network.
 #[derive(Debug, Clone)]
 pub struct ReactionNet {
-    facs_input: Dense,
-    pose_input: Dense,
+    params: Vec<f32>,
+    running: Vec<f32>,
+    slots: Vec<Slot>,
+    facs_input: Linear,
+    pose_input: Linear,
     hidden: Vec<Block>,
-    out: Dense,
-    fc_rec: Dense,
+    out: Linear,
+    fc_rec: Linear,
     dropout: f64,
     window: Window,
     target: Target,
     inputs: Inputs,
+    arch: Arch,
 }
 
 /// How a tensor starts before training.
@@ -274,39 +359,109 @@ pub(crate) fn varmap_from(
     Ok(varmap)
 }
 
+/// What a block's training-mode forward pass keeps for the backward pass.
+struct Kept {
+    /// The block's input.
+    input: Vec<f32>,
+    /// The normalised pre-activations `(z - mean) / sqrt(var + eps)`.
+    normalised: Vec<f32>,
+    /// `1 / sqrt(var + eps)` per feature.
+    inv_std: Vec<f32>,
+    /// BatchNorm's output (the LeakyReLU's input, and the auxiliary head's for the first).
+    normed: Vec<f32>,
+    /// The dropout mask (0 or `1 / keep`); empty without dropout.
+    mask: Vec<f32>,
+}
+
 impl ReactionNet {
-    /// Builds the network from a [`VarBuilder`] (its tensors named as in MAPPING.md).
-    pub fn new(hp: &HyperParams, vb: &VarBuilder) -> Result<Self, MappingError> {
-        let window = hp.window();
-        let linear = |inputs, outputs, name: &str| Dense::new(inputs, outputs, &vb.pp(name));
-        let facs_input = linear(window.fau_inputs(), hp.fau_embed, "facs_input")?;
-        let pose_input = linear(window.head_inputs(), hp.head_embed, "pose_input")?;
-        let mut hidden = Vec::with_capacity(hp.widths().len());
-        let mut inputs = hp.fau_embed + hp.head_embed;
-        for (i, &width) in hp.widths().iter().enumerate() {
-            let block = vb.pp("hidden");
-            hidden.push(Block {
-                linear: Dense::new(inputs, width, &block.pp(4 * i))?,
-                norm: Norm::new(width, &block.pp(4 * i + 1))?,
-            });
-            inputs = width;
-        }
+    /// The network of `hp` with every value 0.
+    fn zeroed(hp: &HyperParams) -> Result<Self, MappingError> {
+        let (mut params, mut running) = (0, 0);
+        let slots: Vec<Slot> = tensor_specs(hp)
+            .into_iter()
+            .map(|spec| {
+                let len: usize = spec.shape.iter().product();
+                let is_running = spec.name.contains(".running_");
+                let end = if is_running { &mut running } else { &mut params };
+                let range = *end..*end + len;
+                *end += len;
+                Slot { name: spec.name, shape: spec.shape, running: is_running, range }
+            })
+            .collect();
+        let find = |name: String| {
+            slots
+                .iter()
+                .find(|slot| slot.name == name)
+                .map(|slot| slot.range.clone())
+                .ok_or_else(|| MappingError::Protocol(format!("the network has no `{name}`")))
+        };
+        let linear = |name: &str| -> Result<Linear, MappingError> {
+            Ok(Linear {
+                weight: find(format!("{name}.weight"))?,
+                bias: find(format!("{name}.bias"))?,
+            })
+        };
+        let hidden = (0..hp.widths().len())
+            .map(|i| {
+                let norm = |field: &str| find(format!("hidden.{}.{field}", 4 * i + 1));
+                Ok(Block {
+                    linear: linear(&format!("hidden.{}", 4 * i))?,
+                    scale: norm("weight")?,
+                    shift: norm("bias")?,
+                    running_mean: norm("running_mean")?,
+                    running_var: norm("running_var")?,
+                })
+            })
+            .collect::<Result<_, MappingError>>()?;
         Ok(Self {
-            facs_input,
-            pose_input,
+            facs_input: linear("facs_input")?,
+            pose_input: linear("pose_input")?,
             hidden,
-            out: linear(inputs, hp.target.outputs(), "out")?,
-            fc_rec: linear(hp.first_width(), window.aux_outputs(), "fc_rec")?,
+            out: linear("out")?,
+            fc_rec: linear("fc_rec")?,
+            params: vec![0.0; params],
+            running: vec![0.0; running],
+            slots,
             dropout: hp.dropout,
-            window,
+            window: hp.window(),
             target: hp.target,
             inputs: hp.inputs,
+            arch: Arch::new(),
         })
     }
 
-    /// Builds the network over the tensors of `varmap` (shapes already checked).
+    /// The network over the tensors of `varmap` (named as in MAPPING.md; a missing tensor
+    /// or one of another size is an error).
     pub fn from_varmap(hp: &HyperParams, varmap: &VarMap) -> Result<Self, MappingError> {
-        Self::new(hp, &VarBuilder::from_varmap(varmap, DType::F32, &Device::Cpu))
+        let mut net = Self::zeroed(hp)?;
+        let data = varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
+        for slot in &net.slots {
+            let var = data.get(&slot.name).ok_or_else(|| {
+                MappingError::Protocol(format!("the tensors have no `{}`", slot.name))
+            })?;
+            let values = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            let buffer = if slot.running { &mut net.running } else { &mut net.params };
+            let target = &mut buffer[slot.range.clone()];
+            if values.len() != target.len() {
+                return Err(MappingError::Protocol(format!(
+                    "tensor `{}` has {} values, the network needs {:?}",
+                    slot.name,
+                    values.len(),
+                    slot.shape
+                )));
+            }
+            target.copy_from_slice(&values);
+        }
+        drop(data);
+        Ok(net)
+    }
+
+    /// The network's tensors, named and shaped as in MAPPING.md (what checkpoints save).
+    pub fn to_varmap(&self) -> Result<VarMap, MappingError> {
+        varmap_from(self.slots.iter().map(|slot| {
+            let buffer = if slot.running { &self.running } else { &self.params };
+            (slot.name.clone(), buffer[slot.range.clone()].to_vec(), slot.shape.clone())
+        }))
     }
 
     pub fn window(&self) -> Window {
@@ -317,80 +472,397 @@ impl ReactionNet {
         self.target
     }
 
-    /// Runs the network: logits and auxiliary outputs for a batch.
-    pub fn forward_t(
-        &self,
-        input: &NetInput,
-        mut mode: Mode<'_>,
-    ) -> Result<NetOutput, MappingError> {
-        let train = matches!(mode, Mode::Train(_));
-        let fau = (input.fau.clamp(0f32, 1f32)? - 0.5)?;
-        let mut fau = self.facs_input.forward(&fau)?;
-        let mut head = self.pose_input.forward(&input.head)?;
-        // An ablated input's embedding is a constant zero, so no gradient reaches it.
-        match self.inputs {
-            Inputs::Both => {}
-            Inputs::FauOnly => head = head.zeros_like()?,
-            Inputs::HeadOnly => fau = fau.zeros_like()?,
-        }
-        let mut h = Tensor::cat(&[&fau, &head], 1)?;
-        let mut aux = None;
-        for block in &self.hidden {
-            let normed = block.norm.forward_t(&block.linear.forward(&h)?, train)?;
-            if aux.is_none() {
-                aux = Some(self.fc_rec.forward(&normed)?);
-            }
-            h = normed.maximum(&(&normed * LEAKY_SLOPE)?)?;
-            if let Mode::Train(rng) = &mut mode {
-                h = self.drop(&h, rng)?;
-            }
-        }
-        Ok(NetOutput {
-            logits: self.out.forward(&h)?,
-            aux: aux.expect("check() requires at least one hidden block"),
-        })
+    /// How many values Adam trains (BatchNorm's running statistics are not parameters).
+    pub fn parameter_count(&self) -> usize {
+        self.params.len()
     }
 
-    /// Inverted dropout with a mask drawn from our RNG (candle's CPU seed is not usable).
-    fn drop(&self, h: &Tensor, rng: &mut ChaCha8Rng) -> Result<Tensor, MappingError> {
-        if self.dropout <= 0.0 {
-            return Ok(h.clone());
+    /// Sets the output head's bias (one value per output).
+    pub(super) fn set_output_bias(&mut self, value: f32) {
+        self.params[self.out.bias.clone()].fill(value);
+    }
+
+    /// Runs the network in eval mode (running statistics, no dropout): logits and
+    /// auxiliary outputs for a batch.
+    pub fn forward(&self, input: &NetInput) -> Result<NetOutput, MappingError> {
+        self.check(input)?;
+        Ok(self.arch.dispatch(EvalPass { net: self, input, aux: true }))
+    }
+
+    /// The logits alone in eval mode: the auxiliary head, which only training uses, is
+    /// not run (`aux` is empty).
+    pub fn classify(&self, input: &NetInput) -> Result<NetOutput, MappingError> {
+        self.check(input)?;
+        Ok(self.arch.dispatch(EvalPass { net: self, input, aux: false }))
+    }
+
+    /// One pass of training mode over `batch` (batch statistics, which move the running
+    /// ones, and dropout masks drawn from `rng` row by row, block by block): outputs,
+    /// objective and gradients, the parameters unchanged.
+    pub fn backprop(
+        &mut self,
+        batch: &[&Sample],
+        weights: LossWeights,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Backprop, MappingError> {
+        let input = NetInput::from_samples(batch, self.window)?;
+        let targets = Targets::of(batch, self.target, self.window.aux_outputs())?;
+        let arch = self.arch;
+        let batch = TrainingBatch { input: &input, targets: &targets, weights, rng };
+        Ok(arch.dispatch(TrainPass { net: self, batch, adam: None }))
+    }
+
+    /// One Adam step on `batch` (as [`Self::backprop`], then the update in the same
+    /// pass); returns the objective.
+    pub(super) fn train_step(
+        &mut self,
+        batch: &[&Sample],
+        weights: LossWeights,
+        rng: &mut ChaCha8Rng,
+        adam: &mut Adam,
+    ) -> Result<f32, MappingError> {
+        let input = NetInput::from_samples(batch, self.window)?;
+        let targets = Targets::of(batch, self.target, self.window.aux_outputs())?;
+        let arch = self.arch;
+        let batch = TrainingBatch { input: &input, targets: &targets, weights, rng };
+        Ok(arch.dispatch(TrainPass { net: self, batch, adam: Some(adam) }).objective.total)
+    }
+
+    /// The gradient of tensor `name` in `pass`; `None` for a tensor that got none (see
+    /// [`Backprop`]) or that is not a parameter.
+    pub fn gradient<'a>(&self, pass: &'a Backprop, name: &str) -> Option<&'a [f32]> {
+        let slot = self.slots.iter().find(|slot| slot.name == name && !slot.running)?;
+        pass.trained
+            .iter()
+            .any(|range| range.start <= slot.range.start && slot.range.end <= range.end)
+            .then(|| &pass.grads[slot.range.clone()])
+    }
+
+    /// The values of tensor `name` (parameters and running statistics alike).
+    pub fn tensor(&self, name: &str) -> Option<&[f32]> {
+        let slot = self.slots.iter().find(|slot| slot.name == name)?;
+        let buffer = if slot.running { &self.running } else { &self.params };
+        Some(&buffer[slot.range.clone()])
+    }
+
+    /// The names of the network's tensors in the reference's order.
+    pub fn tensor_names(&self) -> impl Iterator<Item = &str> {
+        self.slots.iter().map(|slot| slot.name.as_str())
+    }
+
+    fn check(&self, input: &NetInput) -> Result<(), MappingError> {
+        if input.fau.len() == input.batch * self.window.fau_inputs()
+            && input.head.len() == input.batch * self.window.head_inputs()
+        {
+            Ok(())
+        } else {
+            Err(MappingError::WindowSize {
+                expected: self.window.values(),
+                found: (input.fau.len() + input.head.len()) / input.batch.max(1),
+            })
         }
+    }
+
+    /// The clamped and centred FAU values and the two encoders' outputs side by side; an
+    /// ablated input's embedding is a constant zero.
+    #[inline(always)]
+    fn embed<S: Simd>(&self, simd: S, input: &NetInput) -> (Vec<f32>, Vec<f32>) {
+        let fau: Vec<f32> = input.fau.iter().map(|v| v.clamp(0.0, 1.0) - 0.5).collect();
+        let (fau_width, head_width) = (self.facs_input.outputs(), self.pose_input.outputs());
+        let encode = |layer: &Linear, x: &[f32], used: bool| {
+            if used {
+                layer.forward(simd, &self.params, x)
+            } else {
+                vec![0.0; input.batch * layer.outputs()]
+            }
+        };
+        let fau_embedding = encode(&self.facs_input, &fau, self.inputs != Inputs::HeadOnly);
+        let head_embedding = encode(&self.pose_input, &input.head, self.inputs != Inputs::FauOnly);
+        let mut joined = Vec::with_capacity(input.batch * (fau_width + head_width));
+        for (f, h) in fau_embedding
+            .chunks_exact(fau_width.max(1))
+            .zip(head_embedding.chunks_exact(head_width.max(1)))
+        {
+            joined.extend_from_slice(f);
+            joined.extend_from_slice(h);
+        }
+        (fau, joined)
+    }
+
+    #[inline(always)]
+    fn eval<S: Simd>(&self, simd: S, input: &NetInput, with_aux: bool) -> NetOutput {
+        let (_, mut h) = self.embed(simd, input);
+        let mut aux = Vec::new();
+        for (i, block) in self.hidden.iter().enumerate() {
+            let mut z = block.linear.forward(simd, &self.params, &h);
+            let (mean, var) = (
+                &self.running[block.running_mean.clone()],
+                &self.running[block.running_var.clone()],
+            );
+            let (scale, shift) =
+                (&self.params[block.scale.clone()], &self.params[block.shift.clone()]);
+            let scale: Vec<f32> =
+                scale.iter().zip(var).map(|(w, v)| w / (v + BN_EPS).sqrt()).collect();
+            let shift: Vec<f32> =
+                shift.iter().zip(mean).zip(&scale).map(|((b, m), s)| b - m * s).collect();
+            for row in z.chunks_exact_mut(scale.len().max(1)) {
+                for ((value, s), b) in row.iter_mut().zip(&scale).zip(&shift) {
+                    *value = *value * s + b;
+                }
+            }
+            if i == 0 && with_aux {
+                aux = self.fc_rec.forward(simd, &self.params, &z);
+            }
+            for value in &mut z {
+                *value = value.max(*value * LEAKY_SLOPE);
+            }
+            h = z;
+        }
+        NetOutput {
+            logits: self.out.forward(simd, &self.params, &h),
+            outputs: self.out.outputs(),
+            aux_width: if with_aux { self.fc_rec.outputs() } else { 0 },
+            aux,
+        }
+    }
+
+    /// Training mode, forward then backward; with `adam`, the update as well.
+    #[inline(always)]
+    fn train_pass<S: Simd>(
+        &mut self,
+        simd: S,
+        batch: TrainingBatch<'_>,
+        adam: Option<&mut Adam>,
+    ) -> Backprop {
+        let TrainingBatch { input, targets, weights, rng } = batch;
+        let rows = input.batch;
+        let (fau, mut h) = self.embed(simd, input);
+        let mut kept = Vec::with_capacity(self.hidden.len());
+        let mut aux = Vec::new();
         let keep = 1.0 - self.dropout;
-        let scale = (1.0 / keep) as f32;
-        let mask: Vec<f32> =
-            (0..h.elem_count()).map(|_| if rng.random_bool(keep) { scale } else { 0.0 }).collect();
-        Ok((h * Tensor::from_vec(mask, h.shape(), h.device())?)?)
+        let dropout = (self.dropout > 0.0).then(|| Bernoulli::new(keep).ok()).flatten();
+        let unbiased = rows as f64 / (rows.max(2) - 1) as f64;
+        for (i, block) in self.hidden.iter().enumerate() {
+            let z = block.linear.forward(simd, &self.params, &h);
+            let width = block.scale.len();
+            let (mean, var) = batch_statistics(&z, width);
+            let running_mean = &mut self.running[block.running_mean.clone()];
+            for (r, m) in running_mean.iter_mut().zip(&mean) {
+                *r = *r * (1.0 - BN_MOMENTUM) as f32 + m * BN_MOMENTUM as f32;
+            }
+            let running_var = &mut self.running[block.running_var.clone()];
+            for (r, v) in running_var.iter_mut().zip(&var) {
+                *r = *r * (1.0 - BN_MOMENTUM) as f32 + v * (BN_MOMENTUM * unbiased) as f32;
+            }
+            let inv_std: Vec<f32> = var.iter().map(|v| 1.0 / (v + BN_EPS).sqrt()).collect();
+            let (scale, shift) =
+                (&self.params[block.scale.clone()], &self.params[block.shift.clone()]);
+            let mut normalised = z;
+            let mut normed = vec![0.0; normalised.len()];
+            for (x_row, n_row) in
+                normalised.chunks_exact_mut(width.max(1)).zip(normed.chunks_exact_mut(width.max(1)))
+            {
+                for j in 0..width {
+                    x_row[j] = (x_row[j] - mean[j]) * inv_std[j];
+                    n_row[j] = x_row[j] * scale[j] + shift[j];
+                }
+            }
+            if i == 0 {
+                aux = self.fc_rec.forward(simd, &self.params, &normed);
+            }
+            let mut next: Vec<f32> = normed.iter().map(|v| v.max(v * LEAKY_SLOPE)).collect();
+            let mask: Vec<f32> = match dropout {
+                Some(draw) => {
+                    let kept_scale = (1.0 / keep) as f32;
+                    next.iter().map(|_| if rng.sample(draw) { kept_scale } else { 0.0 }).collect()
+                }
+                None => Vec::new(),
+            };
+            for (value, m) in next.iter_mut().zip(&mask) {
+                *value *= m;
+            }
+            kept.push(Kept {
+                input: std::mem::replace(&mut h, next),
+                normalised,
+                inv_std,
+                normed,
+                mask,
+            });
+        }
+        let logits = self.out.forward(simd, &self.params, &h);
+        let objective = objective(&logits, &aux, targets, weights, self.target);
+
+        let params = &self.params;
+        let mut grads = vec![0.0f32; params.len()];
+        let mut trained = vec![self.out.all()];
+        let mut d_h = vec![0.0f32; h.len()];
+        self.out.backward(simd, params, &h, &objective.d_logits, &mut grads, Some(&mut d_h));
+        for (i, (block, kept)) in self.hidden.iter().zip(&kept).enumerate().rev() {
+            for (d, n) in d_h.iter_mut().zip(&kept.normed) {
+                *d *= if *n > 0.0 { 1.0 } else { LEAKY_SLOPE };
+            }
+            for (d, m) in d_h.iter_mut().zip(&kept.mask) {
+                *d *= m;
+            }
+            if i == 0
+                && let Some(d_aux) = &objective.d_aux
+            {
+                self.fc_rec.backward(simd, params, &kept.normed, d_aux, &mut grads, Some(&mut d_h));
+                trained.push(self.fc_rec.all());
+            }
+            norm_backward(block, params, kept, &mut d_h, &mut grads);
+            trained.push(block.scale.start..block.shift.end);
+            let mut d_input = vec![0.0f32; kept.input.len()];
+            block.linear.backward(simd, params, &kept.input, &d_h, &mut grads, Some(&mut d_input));
+            trained.push(block.linear.all());
+            d_h = d_input;
+        }
+        let fau_width = self.facs_input.outputs();
+        let joined = fau_width + self.pose_input.outputs();
+        let columns = |range: Range<usize>| -> Vec<f32> {
+            d_h.chunks_exact(joined.max(1)).flat_map(|row| row[range.clone()].to_vec()).collect()
+        };
+        if self.inputs != Inputs::HeadOnly {
+            let grad = columns(0..fau_width);
+            self.facs_input.backward(simd, params, &fau, &grad, &mut grads, None);
+            trained.push(self.facs_input.all());
+        }
+        if self.inputs != Inputs::FauOnly {
+            let grad = columns(fau_width..joined);
+            self.pose_input.backward(simd, params, &input.head, &grad, &mut grads, None);
+            trained.push(self.pose_input.all());
+        }
+        if let Some(adam) = adam {
+            adam.step(&mut self.params, &grads, &trained);
+        }
+        let output = NetOutput {
+            logits,
+            outputs: self.out.outputs(),
+            aux,
+            aux_width: self.fc_rec.outputs(),
+        };
+        Backprop { output, objective, grads, trained }
     }
 }
 
-/// Class probabilities (softmax of the logits), one row per window.
-pub fn probabilities(logits: &Tensor) -> Result<Vec<[f32; CLASSES]>, MappingError> {
-    let probs = candle_nn::ops::softmax(logits, 1)?.to_vec2::<f32>()?;
-    Ok(probs
-        .into_iter()
-        .map(|row| {
-            let mut out = [0.0; CLASSES];
-            for (slot, value) in out.iter_mut().zip(row) {
-                *slot = value;
-            }
-            out
-        })
-        .collect())
+/// The batch mean and biased variance of every column of `z` (`rows x width`).
+#[inline(always)]
+fn batch_statistics(z: &[f32], width: usize) -> (Vec<f32>, Vec<f32>) {
+    let rows = (z.len() / width.max(1)).max(1) as f32;
+    let mut mean = vec![0.0f32; width];
+    for row in z.chunks_exact(width.max(1)) {
+        for (m, v) in mean.iter_mut().zip(row) {
+            *m += v;
+        }
+    }
+    for m in &mut mean {
+        *m /= rows;
+    }
+    let mut var = vec![0.0f32; width];
+    for row in z.chunks_exact(width.max(1)) {
+        for ((s, v), m) in var.iter_mut().zip(row).zip(&mean) {
+            *s += (v - m) * (v - m);
+        }
+    }
+    for s in &mut var {
+        *s /= rows;
+    }
+    (mean, var)
+}
+
+/// BatchNorm's backward pass in training mode: sets the scale's and shift's gradients
+/// and turns `d` from `dL/dn` into `dL/dz`. With `x = (z - mean) inv_std` and
+/// `n = scale x + shift` over a batch of `B`:
+/// `dz = scale inv_std / B (B dn - sum(dn) - x sum(dn x))`, `dscale = sum(dn x)`,
+/// `dshift = sum(dn)`.
+#[inline(always)]
+fn norm_backward(block: &Block, params: &[f32], kept: &Kept, d: &mut [f32], grads: &mut [f32]) {
+    let width = block.scale.len().max(1);
+    let rows = (d.len() / width) as f32;
+    let (d_scale, d_shift) = grads[block.scale.start..block.shift.end].split_at_mut(width);
+    d_scale.fill(0.0);
+    d_shift.fill(0.0);
+    for (d_row, x_row) in d.chunks_exact(width).zip(kept.normalised.chunks_exact(width)) {
+        for j in 0..width {
+            d_scale[j] += d_row[j] * x_row[j];
+            d_shift[j] += d_row[j];
+        }
+    }
+    let scale = &params[block.scale.clone()];
+    for (d_row, x_row) in d.chunks_exact_mut(width).zip(kept.normalised.chunks_exact(width)) {
+        for j in 0..width {
+            let factor = scale[j] * kept.inv_std[j] / rows;
+            d_row[j] = factor * (rows * d_row[j] - d_shift[j] - x_row[j] * d_scale[j]);
+        }
+    }
+}
+
+/// An eval-mode pass, run by [`Arch::dispatch`].
+struct EvalPass<'a> {
+    net: &'a ReactionNet,
+    input: &'a NetInput,
+    aux: bool,
+}
+
+impl WithSimd for EvalPass<'_> {
+    type Output = NetOutput;
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) -> NetOutput {
+        self.net.eval(simd, self.input, self.aux)
+    }
+}
+
+/// A training-mode pass, run by [`Arch::dispatch`].
+struct TrainPass<'a> {
+    net: &'a mut ReactionNet,
+    batch: TrainingBatch<'a>,
+    adam: Option<&'a mut Adam>,
+}
+
+impl WithSimd for TrainPass<'_> {
+    type Output = Backprop;
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) -> Backprop {
+        self.net.train_pass(simd, self.batch, self.adam)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mapping::dataset::{Label, RewardClass};
     use rand::SeedableRng;
 
-    fn small() -> HyperParams {
+    fn small(inputs: Inputs) -> HyperParams {
         let mut raw = super::super::config::RawHyperParams::paper();
         raw.window = Window { before: 1, after: 2 };
         raw.widths = vec![16, 8];
         raw.fau_embed = 8;
         raw.head_embed = 4;
+        raw.inputs = inputs;
         raw.check().unwrap()
+    }
+
+    fn net(hp: &HyperParams, seed: u64) -> ReactionNet {
+        ReactionNet::from_varmap(
+            hp,
+            &init_varmap(hp, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap(),
+        )
+        .unwrap()
+    }
+
+    fn samples(window: Window, annotated: bool) -> Vec<Sample> {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        (0..4)
+            .map(|i| Sample {
+                fau: (0..window.fau_inputs()).map(|_| rng.random_range(-0.2..1.2)).collect(),
+                head: (0..window.head_inputs()).map(|_| rng.random_range(-1.0..1.0)).collect(),
+                label: Label::Reward(RewardClass::ALL[i % 3]),
+                annotations: annotated.then(|| vec![1.0; window.aux_outputs()]),
+            })
+            .collect()
     }
 
     #[test]
@@ -414,75 +886,87 @@ mod tests {
             ["hidden.1.weight", "hidden.1.bias", "hidden.1.running_mean", "hidden.1.running_var"]
         );
         assert_eq!(names[28..], ["out.weight", "out.bias", "fc_rec.weight", "fc_rec.bias"]);
+        let paper = net(&HyperParams::paper(), 1);
+        assert_eq!(paper.tensor_names().collect::<Vec<_>>(), names);
     }
 
     #[test]
     fn forward_gives_batch_shaped_outputs_and_same_seed_same_init() {
-        let hp = small();
-        let a = init_varmap(&hp, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
-        let b = init_varmap(&hp, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
-        let get = |m: &VarMap| {
-            m.data().lock().unwrap()["hidden.4.weight"]
-                .as_tensor()
-                .flatten_all()
-                .unwrap()
-                .to_vec1::<f32>()
-                .unwrap()
-        };
-        assert_eq!(get(&a), get(&b));
-        let net = ReactionNet::from_varmap(&hp, &a).unwrap();
+        let hp = small(Inputs::Both);
+        let (a, b) = (net(&hp, 3), net(&hp, 3));
+        assert_eq!(a.tensor("hidden.4.weight"), b.tensor("hidden.4.weight"));
+        assert_ne!(a.tensor("hidden.4.weight"), net(&hp, 4).tensor("hidden.4.weight"));
         let window = vec![0.5f32; hp.window().values()];
         let windows = [window.as_slice(), window.as_slice(), window.as_slice()];
-        let input = NetInput::from_windows(windows.into_iter(), hp.window(), &Device::Cpu).unwrap();
-        let out = net.forward_t(&input, Mode::Train(&mut ChaCha8Rng::seed_from_u64(1))).unwrap();
-        assert_eq!(out.logits.dims(), [3, 3]);
-        assert_eq!(out.aux.dims(), [3, 40]);
-        let probs = probabilities(&net.forward_t(&input, Mode::Eval).unwrap().logits).unwrap();
+        let input = NetInput::from_windows(windows.into_iter(), hp.window()).unwrap();
+        let out = a.forward(&input).unwrap();
+        assert_eq!((out.logit_rows().len(), out.outputs), (3, 3));
+        assert_eq!((out.aux_rows().len(), out.aux_width), (3, 40));
+        let classified = a.classify(&input).unwrap();
+        assert_eq!(classified.logits, out.logits);
+        assert!(classified.aux.is_empty());
+        let probs = probabilities(&out);
         assert!((probs[0].iter().sum::<f32>() - 1.0).abs() < 1e-6);
     }
 
-    /// Our BatchNorm against candle-nn's in both modes, running statistics included.
     #[test]
-    fn norm_matches_candle_nn_batch_norm() {
-        let dev = Device::Cpu;
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let values: Vec<f32> = (0..8 * 6).map(|_| rng.random_range(-2.0..3.0)).collect();
-        let x = Tensor::from_vec(values, (8, 6), &dev).unwrap();
-        let ours_map = VarMap::new();
-        let ours = Norm::new(6, &VarBuilder::from_varmap(&ours_map, DType::F32, &dev)).unwrap();
-        let theirs_map = VarMap::new();
-        let config =
-            candle_nn::BatchNormConfig { eps: BN_EPS, momentum: BN_MOMENTUM, ..Default::default() };
-        let theirs = candle_nn::batch_norm(
-            6,
-            config,
-            VarBuilder::from_varmap(&theirs_map, DType::F32, &dev),
-        )
-        .unwrap();
-        let flat = |t: Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        for train in [true, true, false] {
-            let a = flat(ours.forward_t(&x, train).unwrap());
-            let b = flat(candle_nn::ModuleT::forward_t(&theirs, &x, train).unwrap());
-            for (p, q) in a.iter().zip(&b) {
-                assert!((p - q).abs() < 1e-5, "train {train}: {p} vs {q}");
-            }
+    fn tensors_round_trip_through_a_varmap() {
+        let hp = small(Inputs::Both);
+        let mut trained = net(&hp, 5);
+        let batch = samples(hp.window(), true);
+        let refs: Vec<&Sample> = batch.iter().collect();
+        let weights = LossWeights { lambda1: 2.0, lambda2: 1.0 };
+        let mut adam =
+            Adam::new(trained.parameter_count(), super::super::optim::AdamConfig::with_lr(0.01));
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        trained.train_step(&refs, weights, &mut rng, &mut adam).unwrap();
+        let copy = ReactionNet::from_varmap(&hp, &trained.to_varmap().unwrap()).unwrap();
+        for name in trained.tensor_names() {
+            assert_eq!(trained.tensor(name), copy.tensor(name), "{name}");
         }
-        let stats = |t: &Tensor| t.to_vec1::<f32>().unwrap();
-        for (p, q) in stats(ours.running_var.as_tensor()).iter().zip(stats(theirs.running_var())) {
-            assert!((p - q).abs() < 1e-6 && (p - 1.0).abs() > 1e-3);
-        }
-        for (p, q) in stats(ours.running_mean.as_tensor()).iter().zip(stats(theirs.running_mean()))
+        assert_ne!(
+            trained.tensor("hidden.1.running_var"),
+            net(&hp, 5).tensor("hidden.1.running_var")
+        );
+    }
+
+    /// An ablated input's encoder and, without annotations, the auxiliary head get no
+    /// gradient, so Adam leaves them as they are.
+    #[test]
+    fn parameters_without_a_gradient_are_not_moved() {
+        let hp = small(Inputs::FauOnly);
+        let mut net = net(&hp, 7);
+        let before = net.clone();
+        let batch = samples(hp.window(), false);
+        let refs: Vec<&Sample> = batch.iter().collect();
+        let weights = LossWeights { lambda1: 2.0, lambda2: 1.0 };
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let pass = net.backprop(&refs, weights, &mut rng).unwrap();
+        assert!(net.gradient(&pass, "pose_input.weight").is_none());
+        assert!(net.gradient(&pass, "fc_rec.bias").is_none());
+        assert!(
+            net.gradient(&pass, "facs_input.weight").is_some_and(|g| g.iter().any(|v| *v != 0.0))
+        );
+        let mut adam =
+            Adam::new(net.parameter_count(), super::super::optim::AdamConfig::with_lr(0.01));
+        net.train_step(&refs, weights, &mut rng, &mut adam).unwrap();
+        for (name, moved) in
+            [("pose_input.weight", false), ("fc_rec.weight", false), ("out.weight", true)]
         {
-            assert!((p - q).abs() < 1e-6);
+            assert_eq!(net.tensor(name) != before.tensor(name), moved, "{name}");
         }
     }
 
     #[test]
     fn a_window_of_the_wrong_length_is_an_error() {
-        let hp = small();
+        let hp = small(Inputs::Both);
         let short = vec![0.0f32; 10];
-        let err = NetInput::from_windows([short.as_slice()].into_iter(), hp.window(), &Device::Cpu)
-            .unwrap_err();
+        let err = NetInput::from_windows([short.as_slice()].into_iter(), hp.window()).unwrap_err();
         assert!(err.to_string().contains("356"), "{err}");
+        let paper = net(&HyperParams::paper(), 1);
+        let input = NetInput::from_windows([vec![0.0f32; 356].as_slice()].into_iter(), hp.window())
+            .unwrap();
+        let err = paper.forward(&input).unwrap_err();
+        assert!(err.to_string().contains("1157"), "{err}");
     }
 }

@@ -1,13 +1,7 @@
-//! Adam (Kingma and Ba; PyTorch's `torch.optim.Adam` without weight decay) over candle
-//! variables, with the moment updates done in one pass per tensor on the host.
-//!
-//! candle-nn's `AdamW` with weight decay 0 computes the same update, but as about ten
-//! tensor operations per variable; for this small network those dominate a training
-//! step, so the arithmetic runs here as a plain loop over the values.
+//! Adam (Kingma and Ba; PyTorch's `torch.optim.Adam` without weight decay) over the
+//! network's flat parameter buffer, one pass over the values per step.
 
-use candle_core::backprop::GradStore;
-use candle_core::{Result, Tensor, Var};
-use candle_nn::Optimizer;
+use std::ops::Range;
 
 /// Settings of [`Adam`] (PyTorch's defaults but the learning rate).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,35 +19,34 @@ impl AdamConfig {
     }
 }
 
-/// One variable with its first and second moments.
-struct Slot {
-    var: Var,
+/// The Adam optimiser: first and second moments laid out as the parameters.
+#[derive(Debug, Clone)]
+pub struct Adam {
     first: Vec<f32>,
     second: Vec<f32>,
-}
-
-/// The Adam optimiser.
-pub struct Adam {
-    slots: Vec<Slot>,
     step: i32,
     config: AdamConfig,
 }
 
-impl Optimizer for Adam {
-    type Config = AdamConfig;
-
-    fn new(vars: Vec<Var>, config: AdamConfig) -> Result<Self> {
-        let slots = vars
-            .into_iter()
-            .map(|var| {
-                let count = var.elem_count();
-                Slot { var, first: vec![0.0; count], second: vec![0.0; count] }
-            })
-            .collect();
-        Ok(Self { slots, step: 0, config })
+impl Adam {
+    /// Adam for `parameters` values, its moments at 0.
+    pub fn new(parameters: usize, config: AdamConfig) -> Self {
+        Self { first: vec![0.0; parameters], second: vec![0.0; parameters], step: 0, config }
     }
 
-    fn step(&mut self, grads: &GradStore) -> Result<()> {
+    pub fn learning_rate(&self) -> f64 {
+        self.config.lr
+    }
+
+    pub fn set_learning_rate(&mut self, lr: f64) {
+        self.config.lr = lr;
+    }
+
+    /// One step: moves the parameters in `trained` (those that have a gradient) against
+    /// `grads`; the others and their moments stay as they are, as PyTorch leaves a
+    /// parameter whose gradient is `None`.
+    #[inline(always)]
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32], trained: &[Range<usize>]) {
         self.step = self.step.saturating_add(1);
         let AdamConfig { lr, beta1, beta2, eps } = self.config;
         let correction1 = 1.0 - beta1.powi(self.step);
@@ -61,60 +54,47 @@ impl Optimizer for Adam {
         let step_size = (lr / correction1) as f32;
         let root2 = correction2.sqrt() as f32;
         let (beta1, beta2, eps) = (beta1 as f32, beta2 as f32, eps as f32);
-        for slot in &mut self.slots {
-            let Some(grad) = grads.get(slot.var.as_tensor()) else {
-                continue;
-            };
-            let grad = grad.flatten_all()?.to_vec1::<f32>()?;
-            let mut theta = slot.var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            for (((value, g), m), v) in
-                theta.iter_mut().zip(&grad).zip(&mut slot.first).zip(&mut slot.second)
-            {
+        for range in trained {
+            let values = params[range.clone()].iter_mut().zip(&grads[range.clone()]);
+            let moments = self.first[range.clone()].iter_mut().zip(&mut self.second[range.clone()]);
+            for ((value, g), (m, v)) in values.zip(moments) {
                 *m = beta1 * *m + (1.0 - beta1) * g;
                 *v = beta2 * *v + (1.0 - beta2) * g * g;
                 *value -= step_size * *m / (v.sqrt() / root2 + eps);
             }
-            slot.var.set(&Tensor::from_vec(theta, slot.var.shape(), slot.var.device())?)?;
         }
-        Ok(())
-    }
-
-    fn learning_rate(&self) -> f64 {
-        self.config.lr
-    }
-
-    fn set_learning_rate(&mut self, lr: f64) {
-        self.config.lr = lr;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::Device;
-    use candle_nn::{AdamW, ParamsAdamW};
+    use candle_core::{Device, Tensor, Var};
+    use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 
-    /// Same trajectory as candle-nn's `AdamW` with weight decay 0 (which follows PyTorch).
+    /// Same trajectory as candle-nn's `AdamW` with weight decay 0 (which follows PyTorch),
+    /// on `sum((x - target)^2)`; the last value has no gradient here and stays.
     #[test]
     fn matches_candle_adamw_without_weight_decay() {
         let start = [0.5f32, -1.5, 2.0, 0.0];
-        let ours = Var::new(&start, &Device::Cpu).unwrap();
-        let theirs = Var::new(&start, &Device::Cpu).unwrap();
-        let mut adam = Adam::new(vec![ours.clone()], AdamConfig::with_lr(0.05)).unwrap();
+        let target = [1.0f32, 2.0, -3.0, 0.5];
+        let mut ours = start.to_vec();
+        let theirs = Var::new(&start[..3], &Device::Cpu).unwrap();
+        let mut adam = Adam::new(4, AdamConfig::with_lr(0.05));
         let params = ParamsAdamW { lr: 0.05, weight_decay: 0.0, ..ParamsAdamW::default() };
         let mut adamw = AdamW::new(vec![theirs.clone()], params).unwrap();
-        let target = Tensor::new(&[1.0f32, 2.0, -3.0, 0.5], &Device::Cpu).unwrap();
+        let goal = Tensor::new(&target[..3], &Device::Cpu).unwrap();
         for _ in 0..20 {
-            let loss =
-                |v: &Var| (v.as_tensor() - &target).unwrap().sqr().unwrap().sum_all().unwrap();
-            adam.backward_step(&loss(&ours)).unwrap();
-            adamw.backward_step(&loss(&theirs)).unwrap();
+            let grads: Vec<f32> = ours.iter().zip(&target).map(|(x, t)| 2.0 * (x - t)).collect();
+            adam.step(&mut ours, &grads, &[0..3]);
+            let loss = (theirs.as_tensor() - &goal).unwrap().sqr().unwrap().sum_all().unwrap();
+            adamw.backward_step(&loss).unwrap();
         }
-        let a = ours.as_tensor().to_vec1::<f32>().unwrap();
         let b = theirs.as_tensor().to_vec1::<f32>().unwrap();
-        for (x, y) in a.iter().zip(&b) {
-            assert!((x - y).abs() < 1e-5, "{a:?} vs {b:?}");
+        for (x, y) in ours.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-5, "{ours:?} vs {b:?}");
         }
-        assert!((a[0] - 0.5).abs() > 0.5, "the optimiser moved the values");
+        assert!((ours[0] - 0.5).abs() > 0.5, "the optimiser moved the values");
+        assert_eq!(ours[3], 0.0);
     }
 }

@@ -1,11 +1,9 @@
 //! The mapping run over a recording's pooled frames: its output for every full window
 //! (the anchor, `k` frames before it and `l` after it all inside the recording).
 
-use candle_core::{Device, Tensor};
-
 use super::MappingError;
 use super::config::{CLASSES, Target};
-use super::model::{Mode, NetInput, ReactionNet};
+use super::model::{NetInput, ReactionNet};
 use crate::reactions::features::PooledFrame;
 use crate::reactions::windows::event_frame;
 use crate::robotaxi::statistics::TaskStatistic;
@@ -117,15 +115,11 @@ pub fn predict_outputs(
                 head.extend(frame.head().iter().map(|&v| v as f32));
             }
         }
-        let input = NetInput {
-            fau: Tensor::from_vec(fau, (chunk.len(), window.fau_inputs()), &Device::Cpu)?,
-            head: Tensor::from_vec(head, (chunk.len(), window.head_inputs()), &Device::Cpu)?,
-        };
-        let logits = net.forward_t(&input, Mode::Eval)?.logits;
+        let output = net.classify(&NetInput::new(fau, head, window)?)?;
         let rows = if net.target().classes().is_some() {
-            candle_nn::ops::softmax(&logits, 1)?.to_vec2::<f32>()?
+            output.softmax_rows()
         } else {
-            logits.to_vec2::<f32>()?
+            output.logit_rows().map(<[f32]>::to_vec).collect()
         };
         for (&anchor, values) in chunk.iter().zip(rows) {
             outputs.push(Output { frame: frames[anchor].frame, values });

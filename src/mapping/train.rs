@@ -4,8 +4,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use candle_core::{Device, Tensor, Var};
-use candle_nn::{Optimizer, VarMap};
+use candle_nn::VarMap;
 use rand::SeedableRng;
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand_chacha::ChaCha8Rng;
@@ -16,8 +15,8 @@ use super::config::{HyperParams, Target};
 #[cfg(test)]
 use super::dataset::Label;
 use super::dataset::{RewardClass, Sample};
-use super::loss::{Labels, LossUsed, LossWeights, Targets, loss};
-use super::model::{Mode, NetInput, ReactionNet, init_varmap};
+use super::loss::{Labels, LossUsed, LossWeights, main_term_sum};
+use super::model::{NetInput, ReactionNet, init_varmap};
 use super::optim::{Adam, AdamConfig};
 use super::protocol::{Split, SplitData};
 
@@ -157,12 +156,11 @@ pub fn train(
     }
     let mut trainer = Trainer::new(hp, seed)?;
     if hp.target.classes().is_none() {
-        trainer.start_at_mean(&data.train)?;
+        trainer.start_at_mean(&data.train);
     }
-    let every_var = all_vars(&trainer.varmap)?;
     let schedule = &hp.schedule;
     let mut curves = Vec::new();
-    let mut best: Option<(EpochLosses, f64, Vec<Tensor>)> = None;
+    let mut best: Option<(EpochLosses, f64, ReactionNet)> = None;
     for trained in 0..=hp.max_epochs {
         let train = if trained == 0 {
             None
@@ -185,17 +183,14 @@ pub fn train(
         if let Some(test) = test
             && best.as_ref().is_none_or(|(_, kept, _)| test < *kept)
         {
-            best = Some((losses, test, snapshot(&every_var)?));
+            best = Some((losses, test, trainer.net.clone()));
         }
         let since_best = best.as_ref().map_or(0, |(kept, _, _)| trained - kept.epoch);
         if hp.patience.is_some_and(|patience| since_best >= patience) {
             break;
         }
     }
-    let (kept, _, tensors) = best.expect("the untrained network is always scored");
-    for (var, tensor) in every_var.iter().zip(&tensors) {
-        var.set(tensor)?;
-    }
+    let (kept, _, net) = best.expect("the untrained network is always scored");
     let target = hp.target;
     let baseline = (!data.validation.is_empty())
         .then(|| label_baseline(target, &data.train, &data.validation))
@@ -213,12 +208,11 @@ pub fn train(
         loss: Some(LossUsed::of(weights, target, &data.train)),
         unseen_classes: unseen_classes(target, &data.train, &[&data.test, &data.validation]),
     };
-    Ok(Trained { varmap: trainer.varmap, net: trainer.net, record })
+    Ok(Trained { varmap: net.to_varmap()?, net, record })
 }
 
 /// A network with its optimiser and random stream: one Adam step per batch.
 pub struct Trainer {
-    varmap: VarMap,
     net: ReactionNet,
     optimizer: Adam,
     weights: LossWeights,
@@ -233,12 +227,10 @@ impl Trainer {
     /// learning rate.
     pub fn new(hp: &HyperParams, seed: u64) -> Result<Self, MappingError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let varmap = init_varmap(hp, &mut rng)?;
-        let net = ReactionNet::from_varmap(hp, &varmap)?;
-        let optimizer = Adam::new(trainable_vars(&varmap)?, AdamConfig::with_lr(hp.learning_rate))?;
+        let net = ReactionNet::from_varmap(hp, &init_varmap(hp, &mut rng)?)?;
+        let optimizer = Adam::new(net.parameter_count(), AdamConfig::with_lr(hp.learning_rate));
         let weights = LossWeights { lambda1: hp.lambda1, lambda2: hp.lambda2 };
         Ok(Self {
-            varmap,
             net,
             optimizer,
             weights,
@@ -256,12 +248,7 @@ impl Trainer {
 
     /// One optimisation step on `batch` (two or more samples); returns its loss.
     pub fn step(&mut self, batch: &[&Sample]) -> Result<f32, MappingError> {
-        let input = input(batch, &self.net)?;
-        let output = self.net.forward_t(&input, Mode::Train(&mut self.rng))?;
-        let targets = targets(batch, self.target, &Device::Cpu)?;
-        let batch_loss = loss(&output.logits, &output.aux, &targets, self.weights, self.target)?;
-        self.optimizer.backward_step(&batch_loss.total)?;
-        Ok(batch_loss.total.to_scalar::<f32>()?)
+        self.net.train_step(batch, self.weights, &mut self.rng, &mut self.optimizer)
     }
 
     /// One pass over a balanced resample of `samples` (each once, shuffled, for a value
@@ -296,39 +283,12 @@ impl Trainer {
     /// at the label-mean baseline: its values can sit far from 0 (a mean surprise of -15),
     /// which Adam's small steps would take hundreds of epochs to reach, and the curves are
     /// meant to show whether the reactions tell more than the mean.
-    pub fn start_at_mean(&mut self, samples: &[&Sample]) -> Result<(), MappingError> {
+    pub fn start_at_mean(&mut self, samples: &[&Sample]) {
         let values: Vec<f64> =
             samples.iter().filter_map(|s| s.label.value()).map(f64::from).collect();
         let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
-        let data = self.varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
-        let bias = data.get("out.bias").ok_or_else(|| {
-            MappingError::Protocol("the network has no `out.bias` tensor".to_owned())
-        })?;
-        bias.set(&Tensor::new(&[mean as f32], &Device::Cpu)?)?;
-        Ok(())
+        self.net.set_output_bias(mean as f32);
     }
-}
-
-/// Every variable in name order, so snapshots line up.
-fn all_vars(varmap: &VarMap) -> Result<Vec<Var>, MappingError> {
-    let data = varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
-    let mut named: Vec<(&String, &Var)> = data.iter().collect();
-    named.sort_by_key(|(name, _)| *name);
-    Ok(named.into_iter().map(|(_, var)| var.clone()).collect())
-}
-
-/// The variables Adam updates (BatchNorm's running statistics are not parameters).
-fn trainable_vars(varmap: &VarMap) -> Result<Vec<Var>, MappingError> {
-    let data = varmap.data().lock().map_err(|_| MappingError::Poisoned)?;
-    let mut named: Vec<(&String, &Var)> =
-        data.iter().filter(|(name, _)| !name.contains(".running_")).collect();
-    named.sort_by_key(|(name, _)| *name);
-    Ok(named.into_iter().map(|(_, var)| var.clone()).collect())
-}
-
-/// Deep copies of the variables' values (a `Var` is updated in place).
-fn snapshot(vars: &[Var]) -> Result<Vec<Tensor>, MappingError> {
-    Ok(vars.iter().map(|var| var.as_tensor().copy()).collect::<Result<_, _>>()?)
 }
 
 /// Indices of one epoch's samples: as many as the training set, each drawn by picking a
@@ -348,74 +308,13 @@ fn balanced_order(samples: &[&Sample], classes: usize, rng: &mut ChaCha8Rng) -> 
     order
 }
 
-/// The labels of `samples` as a tensor for `target`; a label the target cannot learn is
-/// an error (the samples were cut for another target).
-fn labels(samples: &[&Sample], target: Target, device: &Device) -> Result<Labels, MappingError> {
-    if let Some(sample) = samples.iter().find(|s| !s.label.fits(target)) {
-        return Err(MappingError::Protocol(format!(
-            "a sample labelled {:?} cannot train a network for the target `{}`",
-            sample.label,
-            target.name()
-        )));
-    }
-    Ok(if target.classes().is_some() {
-        let classes: Vec<u32> =
-            samples.iter().filter_map(|s| s.label.class()).map(|c| c as u32).collect();
-        Labels::Classes(Tensor::from_vec(classes, samples.len(), device)?)
-    } else {
-        let values: Vec<f32> = samples.iter().filter_map(|s| s.label.value()).collect();
-        Labels::Values(Tensor::from_vec(values, samples.len(), device)?)
-    })
-}
-
-fn targets(batch: &[&Sample], target: Target, device: &Device) -> Result<Targets, MappingError> {
-    let labels = labels(batch, target, device)?;
-    let width = batch.iter().find_map(|s| s.annotations.as_ref().map(Vec::len));
-    let annotations = match width {
-        None => None,
-        Some(width) => {
-            let mut bits = Vec::with_capacity(batch.len() * width);
-            let mut mask = Vec::with_capacity(batch.len());
-            for sample in batch {
-                match &sample.annotations {
-                    Some(values) if values.len() == width => {
-                        bits.extend_from_slice(values);
-                        mask.push(1.0f32);
-                    }
-                    _ => {
-                        bits.extend(std::iter::repeat_n(0.0f32, width));
-                        mask.push(0.0);
-                    }
-                }
-            }
-            Some((
-                Tensor::from_vec(bits, (batch.len(), width), device)?,
-                Tensor::from_vec(mask, batch.len(), device)?,
-            ))
-        }
-    };
-    Ok(Targets { labels, annotations })
-}
-
-fn input(batch: &[&Sample], net: &ReactionNet) -> Result<NetInput, MappingError> {
-    NetInput::from_samples(batch, net.window(), &Device::Cpu)
-}
-
 /// The network's mean score (eval mode) on `samples`: cross-entropy for a class
 /// target, mean squared error for a value target.
 pub fn score(net: &ReactionNet, samples: &[&Sample]) -> Result<f64, MappingError> {
-    let target = net.target();
     let mut sum = 0.0;
     for chunk in samples.chunks(EVAL_CHUNK) {
-        let output = net.forward_t(&input(chunk, net)?, Mode::Eval)?;
-        let chunk_score = match labels(chunk, target, &Device::Cpu)? {
-            Labels::Classes(classes) => {
-                let log_probs = candle_nn::ops::log_softmax(&output.logits, 1)?;
-                candle_nn::loss::nll(&log_probs, &classes)?
-            }
-            Labels::Values(values) => (output.logits.squeeze(1)? - values)?.sqr()?.mean_all()?,
-        };
-        sum += f64::from(chunk_score.to_scalar::<f32>()?) * chunk.len() as f64;
+        let output = net.classify(&NetInput::from_samples(chunk, net.window())?)?;
+        sum += main_term_sum(&output.logits, &Labels::of(chunk, net.target())?);
     }
     Ok(sum / samples.len().max(1) as f64)
 }

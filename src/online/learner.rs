@@ -4,13 +4,11 @@
 
 use std::collections::VecDeque;
 
-use candle_core::{Device, Tensor};
-
 use super::OnlineError;
 use crate::inference::{Belief, UpdateRule};
 use crate::mapping::MappingError;
 use crate::mapping::config::Target;
-use crate::mapping::model::{Mode, NetInput, ReactionNet, probabilities};
+use crate::mapping::model::{NetInput, ReactionNet, probabilities};
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
 use crate::reactions::openface::Frame;
 use crate::reactions::windows::{self, WindowSpec, event_frame};
@@ -218,17 +216,10 @@ impl Learner {
         let cut = windows::window(&self.frames, anchor, self.window).ok_or_else(|| {
             MappingError::Protocol(format!("no window around pooled frame {anchor}"))
         })?;
-        let to_tensor = |values: &[f64]| {
-            let values: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-            let len = values.len();
-            Tensor::from_vec(values, (1, len), &Device::Cpu)
-        };
-        let input = NetInput {
-            fau: to_tensor(&cut.fau).map_err(MappingError::from)?,
-            head: to_tensor(&cut.head).map_err(MappingError::from)?,
-        };
-        let logits = self.net.forward_t(&input, Mode::Eval)?.logits;
-        let [row] = probabilities(&logits)?[..] else {
+        let to_f32 = |values: &[f64]| values.iter().map(|&v| v as f32).collect();
+        let input = NetInput::new(to_f32(&cut.fau), to_f32(&cut.head), self.net.window())?;
+        let output = self.net.classify(&input)?;
+        let [row] = probabilities(&output)[..] else {
             return Err(MappingError::Protocol("one window gave several outputs".into()).into());
         };
         Ok(normalised(row))

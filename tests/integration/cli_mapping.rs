@@ -2,9 +2,8 @@
 
 use crate::support;
 
-use candle_core::{Device, Tensor};
 use empathic::mapping::checkpoint::Checkpoint;
-use empathic::mapping::model::{Mode, NetInput, probabilities};
+use empathic::mapping::model::{NetInput, probabilities};
 use support::{empathic, stderr, stdout};
 
 /// The features fixtures have no header line.
@@ -44,11 +43,8 @@ fn predict_runs_the_reference_checkpoint_on_real_recordings() {
         let net = checkpoint.net().unwrap();
         let window: Vec<f32> =
             pooled[..13].iter().flat_map(|f| f[1..].iter().map(|&v| v as f32)).collect();
-        let input =
-            NetInput::from_windows([window.as_slice()].into_iter(), net.window(), &Device::Cpu)
-                .unwrap();
-        let logits: Tensor = net.forward_t(&input, Mode::Eval).unwrap().logits;
-        let want = probabilities(&logits).unwrap()[0];
+        let input = NetInput::from_windows([window.as_slice()].into_iter(), net.window()).unwrap();
+        let want = probabilities(&net.classify(&input).unwrap())[0];
         for (got, want) in rows[0][1..].iter().zip(want) {
             assert!((got - f64::from(want)).abs() < 1e-5, "{name}: {got} vs {want}");
         }

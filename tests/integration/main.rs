@@ -25,6 +25,7 @@ mod live_session;
 mod live_source;
 mod live_view;
 mod mapping_cohort;
+mod mapping_gradients;
 mod mapping_reference;
 mod mapping_statistics;
 mod mapping_training;

@@ -5,9 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use candle_core::Device;
 use empathic::mapping::checkpoint::Checkpoint;
-use empathic::mapping::model::{Mode, NetInput, probabilities};
+use empathic::mapping::model::{NetInput, probabilities};
 use serde::Deserialize;
 
 const REFERENCE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference");
@@ -50,18 +49,18 @@ fn imported_reference_checkpoint_reproduces_the_fixtures() {
     assert_eq!((hp.window().before, hp.window().after), (0, 12));
     let net = checkpoint.net().unwrap();
     let windows: Vec<Vec<f32>> = fixtures.cases.iter().map(|c| c.window.concat()).collect();
-    let input =
-        NetInput::from_windows(windows.iter().map(Vec::as_slice), net.window(), &Device::Cpu)
-            .unwrap();
-    let output = net.forward_t(&input, Mode::Eval).unwrap();
-    let logits = output.logits.to_vec2::<f32>().unwrap();
-    let aux = output.aux.to_vec2::<f32>().unwrap();
-    let probs = probabilities(&output.logits).unwrap();
-    for (i, case) in fixtures.cases.iter().enumerate() {
-        assert_close("logits", i, &logits[i], &case.logits, fixtures.tolerance);
-        assert_close("probs", i, &probs[i], &case.probs, fixtures.tolerance);
-        assert_close("aux", i, &aux[i], &case.aux, fixtures.tolerance);
+    let input = NetInput::from_windows(windows.iter().map(Vec::as_slice), net.window()).unwrap();
+    let output = net.forward(&input).unwrap();
+    let probs = probabilities(&output);
+    let rows = output.logit_rows().zip(output.aux_rows()).zip(&probs);
+    for (i, (case, ((logits, aux), probs))) in fixtures.cases.iter().zip(rows).enumerate() {
+        assert_close("logits", i, logits, &case.logits, fixtures.tolerance);
+        assert_close("probs", i, probs, &case.probs, fixtures.tolerance);
+        assert_close("aux", i, aux, &case.aux, fixtures.tolerance);
     }
+    assert_eq!(probs.len(), fixtures.cases.len());
+    let classified = net.classify(&input).unwrap();
+    assert_eq!(classified.logits, output.logits);
 }
 
 #[test]
@@ -74,10 +73,8 @@ fn native_checkpoint_round_trips_and_mismatches_name_the_tensor_or_setting() {
     let probe = vec![0.3f32; loaded.meta.hyper_params.window().values()];
     let run = |c: &Checkpoint| {
         let net = c.net().unwrap();
-        let input =
-            NetInput::from_windows([probe.as_slice()].into_iter(), net.window(), &Device::Cpu)
-                .unwrap();
-        net.forward_t(&input, Mode::Eval).unwrap().logits.to_vec2::<f32>().unwrap()
+        let input = NetInput::from_windows([probe.as_slice()].into_iter(), net.window()).unwrap();
+        net.forward(&input).unwrap().logits
     };
     assert_eq!(run(&checkpoint), run(&loaded));
 
