@@ -505,11 +505,7 @@ impl ReactionNet {
         weights: LossWeights,
         rng: &mut ChaCha8Rng,
     ) -> Result<Backprop, MappingError> {
-        let input = NetInput::from_samples(batch, self.window)?;
-        let targets = Targets::of(batch, self.target, self.window.aux_outputs())?;
-        let arch = self.arch;
-        let batch = TrainingBatch { input: &input, targets: &targets, weights, rng };
-        Ok(arch.dispatch(TrainPass { net: self, batch, adam: None }))
+        self.training_pass(batch, weights, rng, None)
     }
 
     /// One Adam step on `batch` (as [`Self::backprop`], then the update in the same
@@ -521,11 +517,21 @@ impl ReactionNet {
         rng: &mut ChaCha8Rng,
         adam: &mut Adam,
     ) -> Result<f32, MappingError> {
+        Ok(self.training_pass(batch, weights, rng, Some(adam))?.objective.total)
+    }
+
+    fn training_pass(
+        &mut self,
+        batch: &[&Sample],
+        weights: LossWeights,
+        rng: &mut ChaCha8Rng,
+        adam: Option<&mut Adam>,
+    ) -> Result<Backprop, MappingError> {
         let input = NetInput::from_samples(batch, self.window)?;
         let targets = Targets::of(batch, self.target, self.window.aux_outputs())?;
         let arch = self.arch;
         let batch = TrainingBatch { input: &input, targets: &targets, weights, rng };
-        Ok(arch.dispatch(TrainPass { net: self, batch, adam: Some(adam) }).objective.total)
+        Ok(arch.dispatch(TrainPass { net: self, batch, adam }))
     }
 
     /// The gradient of tensor `name` in `pass`; `None` for a tensor that got none (see
@@ -569,15 +575,18 @@ impl ReactionNet {
     fn embed<S: Simd>(&self, simd: S, input: &NetInput) -> (Vec<f32>, Vec<f32>) {
         let fau: Vec<f32> = input.fau.iter().map(|v| v.clamp(0.0, 1.0) - 0.5).collect();
         let (fau_width, head_width) = (self.facs_input.outputs(), self.pose_input.outputs());
-        let encode = |layer: &Linear, x: &[f32], used: bool| {
-            if used {
-                layer.forward(simd, &self.params, x)
-            } else {
-                vec![0.0; input.batch * layer.outputs()]
-            }
+        // Plain branches, not a closure: a closure may not be inlined into the dispatched
+        // pass, and outside it the vector instructions are not enabled.
+        let fau_embedding = if self.inputs == Inputs::HeadOnly {
+            vec![0.0; input.batch * fau_width]
+        } else {
+            self.facs_input.forward(simd, &self.params, &fau)
         };
-        let fau_embedding = encode(&self.facs_input, &fau, self.inputs != Inputs::HeadOnly);
-        let head_embedding = encode(&self.pose_input, &input.head, self.inputs != Inputs::FauOnly);
+        let head_embedding = if self.inputs == Inputs::FauOnly {
+            vec![0.0; input.batch * head_width]
+        } else {
+            self.pose_input.forward(simd, &self.params, &input.head)
+        };
         let mut joined = Vec::with_capacity(input.batch * (fau_width + head_width));
         for (f, h) in fau_embedding
             .chunks_exact(fau_width.max(1))
