@@ -10,6 +10,10 @@
 //! At batch 8 these products (8 x 455 x 64 at most) are too small for a general matrix
 //! multiply to pay for packing its operands; these loops read each weight row once per
 //! batch, with four sample rows in flight.
+#![expect(
+    clippy::inline_always,
+    reason = "pulp enables the vector instructions only in code inlined into its dispatched pass"
+)]
 
 use pulp::Simd;
 
@@ -137,13 +141,14 @@ mod tests {
 
         #[inline(always)]
         fn with_simd<S: Simd>(self, simd: S) -> [Vec<f32>; 4] {
-            let (x, w, b, g) = operands();
-            let mut y = vec![0.0; ROWS * OUTPUTS];
-            let (mut dw, mut db) = (vec![9.0; OUTPUTS * INPUTS], vec![9.0; OUTPUTS]);
-            let mut dx = vec![1.0; ROWS * INPUTS];
-            affine(simd, &x, &w, &b, &mut y);
-            affine_backward(simd, &x, &w, &g, (&mut dw, &mut db), Some(&mut dx));
-            [y, dw, db, dx]
+            let (input, weight, bias, grad) = operands();
+            let mut output = vec![0.0; ROWS * OUTPUTS];
+            let (mut d_weight, mut d_bias) = (vec![9.0; OUTPUTS * INPUTS], vec![9.0; OUTPUTS]);
+            let mut d_input = vec![1.0; ROWS * INPUTS];
+            affine(simd, &input, &weight, &bias, &mut output);
+            let d_params = (d_weight.as_mut_slice(), d_bias.as_mut_slice());
+            affine_backward(simd, &input, &weight, &grad, d_params, Some(&mut d_input));
+            [output, d_weight, d_bias, d_input]
         }
     }
 

@@ -19,6 +19,10 @@
 //! Performance). The integration test `mapping_gradients` checks outputs, objective,
 //! every gradient and the running statistics against candle's autograd on the same
 //! network.
+#![expect(
+    clippy::inline_always,
+    reason = "pulp enables the vector instructions only in code inlined into its dispatched pass"
+)]
 
 use std::ops::Range;
 
@@ -637,6 +641,10 @@ impl ReactionNet {
 
     /// Training mode, forward then backward; with `adam`, the update as well.
     #[inline(always)]
+    #[expect(
+        clippy::too_many_lines,
+        reason = "one pass through the layers and back, each step beside the one it undoes"
+    )]
     fn train_pass<S: Simd>(
         &mut self,
         simd: S,

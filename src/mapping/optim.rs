@@ -46,6 +46,10 @@ impl Adam {
     /// `grads`; the others and their moments stay as they are, as PyTorch leaves a
     /// parameter whose gradient is `None`.
     #[inline(always)]
+    #[expect(
+        clippy::inline_always,
+        reason = "run inside the network's dispatched training pass, with its vector instructions"
+    )]
     pub fn step(&mut self, params: &mut [f32], grads: &[f32], trained: &[Range<usize>]) {
         self.step = self.step.saturating_add(1);
         let AdamConfig { lr, beta1, beta2, eps } = self.config;
@@ -86,7 +90,7 @@ mod tests {
         let goal = Tensor::new(&target[..3], &Device::Cpu).unwrap();
         for _ in 0..20 {
             let grads: Vec<f32> = ours.iter().zip(&target).map(|(x, t)| 2.0 * (x - t)).collect();
-            adam.step(&mut ours, &grads, &[0..3]);
+            adam.step(&mut ours, &grads, std::slice::from_ref(&(0..3)));
             let loss = (theirs.as_tensor() - &goal).unwrap().sqr().unwrap().sum_all().unwrap();
             adamw.backward_step(&loss).unwrap();
         }
@@ -95,6 +99,6 @@ mod tests {
             assert!((x - y).abs() < 1e-5, "{ours:?} vs {b:?}");
         }
         assert!((ours[0] - 0.5).abs() > 0.5, "the optimiser moved the values");
-        assert_eq!(ours[3], 0.0);
+        assert!(ours[3].abs() < f32::MIN_POSITIVE, "{ours:?}");
     }
 }

@@ -114,47 +114,7 @@ fn autograd(
     }
     let logits = linear(&h, "out");
     let aux = aux.unwrap();
-    let mut total = match hp.target.classes() {
-        Some(_) => {
-            let classes: Vec<u32> = batch.iter().map(|s| s.label.class().unwrap() as u32).collect();
-            let classes = Tensor::new(classes.as_slice(), &dev).unwrap();
-            let log_probs = candle_nn::ops::log_softmax(&logits, D::Minus1).unwrap();
-            let mut total = candle_nn::loss::nll(&log_probs, &classes).unwrap();
-            if hp.target == Target::Reward && weights.lambda1 > 0.0 {
-                let negative = log_probs.narrow(1, 0, 2).unwrap().log_sum_exp(D::Minus1).unwrap();
-                let positive = log_probs.narrow(1, 2, 1).unwrap().squeeze(1).unwrap();
-                let picked = classes.eq(2u32).unwrap().where_cond(&positive, &negative).unwrap();
-                let binary = (picked.mean_all().unwrap() * -weights.lambda1).unwrap();
-                total = (total + binary).unwrap();
-            }
-            total
-        }
-        None => {
-            let values: Vec<f32> = batch.iter().map(|s| s.label.value().unwrap()).collect();
-            let values = Tensor::new(values.as_slice(), &dev).unwrap();
-            (logits.squeeze(1).unwrap() - values).unwrap().sqr().unwrap().mean_all().unwrap()
-        }
-    };
-    if weights.lambda2 > 0.0 && batch.iter().any(|s| s.annotations.is_some()) {
-        let width = window.aux_outputs();
-        let bits: Vec<f32> = batch
-            .iter()
-            .flat_map(|s| s.annotations.clone().unwrap_or_else(|| vec![0.0; width]))
-            .collect();
-        let mask: Vec<f32> =
-            batch.iter().map(|s| f32::from(u8::from(s.annotations.is_some()))).collect();
-        let norms = (stack(bits, width) - &aux)
-            .unwrap()
-            .sqr()
-            .unwrap()
-            .sum(D::Minus1)
-            .unwrap()
-            .sqrt()
-            .unwrap();
-        let term =
-            (norms * Tensor::new(mask.as_slice(), &dev).unwrap()).unwrap().mean_all().unwrap();
-        total = (total + (term * weights.lambda2).unwrap()).unwrap();
-    }
+    let total = objective(hp, batch, &logits, &aux, weights);
     let store = total.backward().unwrap();
     let grads = data
         .iter()
@@ -167,6 +127,59 @@ fn autograd(
         grads,
         running,
     }
+}
+
+/// The objective of Sec. 5 with candle operations, as the network's objective was
+/// written before it was derived by hand.
+fn objective(
+    hp: &HyperParams,
+    batch: &[&Sample],
+    logits: &Tensor,
+    aux: &Tensor,
+    weights: LossWeights,
+) -> Tensor {
+    let dev = Device::Cpu;
+    let rows = batch.len();
+    let window = hp.window();
+    let mut total = if hp.target.classes().is_some() {
+        let classes: Vec<u32> = batch.iter().map(|s| s.label.class().unwrap() as u32).collect();
+        let classes = Tensor::new(classes.as_slice(), &dev).unwrap();
+        let log_probs = candle_nn::ops::log_softmax(&logits, D::Minus1).unwrap();
+        let mut total = candle_nn::loss::nll(&log_probs, &classes).unwrap();
+        if hp.target == Target::Reward && weights.lambda1 > 0.0 {
+            let negative = log_probs.narrow(1, 0, 2).unwrap().log_sum_exp(D::Minus1).unwrap();
+            let positive = log_probs.narrow(1, 2, 1).unwrap().squeeze(1).unwrap();
+            let picked = classes.eq(2u32).unwrap().where_cond(&positive, &negative).unwrap();
+            let binary = (picked.mean_all().unwrap() * -weights.lambda1).unwrap();
+            total = (total + binary).unwrap();
+        }
+        total
+    } else {
+        let values: Vec<f32> = batch.iter().map(|s| s.label.value().unwrap()).collect();
+        let values = Tensor::new(values.as_slice(), &dev).unwrap();
+        (logits.squeeze(1).unwrap() - values).unwrap().sqr().unwrap().mean_all().unwrap()
+    };
+    if weights.lambda2 > 0.0 && batch.iter().any(|s| s.annotations.is_some()) {
+        let width = window.aux_outputs();
+        let bits: Vec<f32> = batch
+            .iter()
+            .flat_map(|s| s.annotations.clone().unwrap_or_else(|| vec![0.0; width]))
+            .collect();
+        let mask: Vec<f32> =
+            batch.iter().map(|s| f32::from(u8::from(s.annotations.is_some()))).collect();
+        let norms = (Tensor::from_vec(bits, (rows, width), &dev).unwrap() - aux)
+            .unwrap()
+            .sqr()
+            .unwrap()
+            .sum(D::Minus1)
+            .unwrap()
+            .sqrt()
+            .unwrap();
+        let term =
+            (norms * Tensor::new(mask.as_slice(), &dev).unwrap()).unwrap().mean_all().unwrap();
+        total = (total + (term * weights.lambda2).unwrap()).unwrap();
+    }
+    total
 }
 
 fn assert_close(what: &str, got: &[f32], want: &[f32]) {
