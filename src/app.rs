@@ -10,6 +10,7 @@
 //! - [`learning`]: a live online-learning session: the belief-driven agent learning from
 //!   reactions as they stream in.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
+//! - [`live_view`]: the Live view: a live learning session started, running, saved.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`proxy`]: the human proxy test: a masked replay, a ranking of its colours.
 //! - [`replay`]: a Robotaxi replay.
@@ -32,6 +33,7 @@ pub mod keymap;
 pub mod learning;
 pub mod live;
 pub mod live_trajectory;
+pub mod live_view;
 pub mod observe;
 pub mod proxy;
 pub mod replay;

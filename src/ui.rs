@@ -5,6 +5,7 @@
 //! - [`robotaxi`]: the Robotaxi field.
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
+//! - [`learning`]: the Live view (the belief-driven agent, its belief, entropy, mapping).
 //! - [`live`]: a live session: the episode and the status of source and recording.
 //! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
 //! - [`panels`]: a recorded session's reaction, mapping and belief panels.
@@ -22,6 +23,7 @@
 pub mod annotate;
 pub mod episode;
 pub mod evaluate;
+pub mod learning;
 pub mod live;
 pub mod observe;
 pub mod panels;

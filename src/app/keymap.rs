@@ -223,6 +223,13 @@ pub const CONFIRM: &[Binding] = &[
 /// The keys of a live session (recording).
 pub const LIVE: &[Binding] = &[PAUSE, HELP, Binding { help: "stop and save", ..QUIT }];
 
+/// The Live view's keys: start the session, pause it, stop and save it.
+pub const LIVE_VIEW: &[Binding] = &[
+    bind(&[KeyCode::Enter], Action::Start, "start the live session", true),
+    PAUSE,
+    bind(&[KeyCode::Char('c')], Action::Cancel, "stop and save", true),
+];
+
 /// `table` with each binding enabled when `can` allows its action.
 pub fn enabled_by(table: &[Binding], can: impl Fn(Action) -> bool) -> Vec<Binding> {
     table.iter().map(|&binding| binding.when(can(binding.action))).collect()

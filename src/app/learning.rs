@@ -8,13 +8,13 @@ use std::time::{Duration, Instant};
 
 use super::action::Action;
 use super::capture::{Capture, Captured, reaction_origin};
-use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::live::{
-    LiveRun, LiveSnapshot, ReactionPlan, ShownSnapshot, SourceStatus, recording_state,
-    session_base, step_period, unix_ms_now,
+    LiveCore, LiveRun, LiveSnapshot, ReactionPlan, ShownSnapshot, session_base, step_period,
+    unix_ms_now,
 };
-use crate::online::{Learner, OnlineRun, OnlineStep};
+use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
+use crate::online::{BeliefUpdate, Learner, OnlineRun, OnlineStep};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
 use crate::session::format::{ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339};
 use crate::session::plan::ShownEpisode;
@@ -61,21 +61,60 @@ pub struct LearningFinished {
     pub final_belief: [f64; 6],
 }
 
+impl LearningFinished {
+    /// Where it was saved and how it went: its status, steps, return, frames, pickups
+    /// learned from, and the last step's entropy and MAP ranking against the truth.
+    pub fn summary(&self) -> String {
+        let last = &self.last;
+        format!(
+            "{}: {}, {} steps, return {:+}, {} reaction frames, {} pickups learned from; at \
+             the last step entropy {:.3}, MAP ranking {} (tau {:+.2} against the truth, \
+             ranking {TRUE_RANKING})",
+            self.dir.display(),
+            self.status.name(),
+            self.steps,
+            self.total,
+            self.frames,
+            self.updates,
+            last.entropy,
+            last.map,
+            last.map_tau,
+        )
+    }
+}
+
+/// What the Live view draws of a learning session now.
+#[derive(Debug, Clone)]
+pub struct LearningSnapshot<'a> {
+    /// The field, the session's name, the reaction source and the recording.
+    pub live: LiveSnapshot<'a>,
+    /// The belief with every update that has arrived (the tail's included).
+    pub belief: [f64; RANKING_COUNT],
+    /// The most probable ranking, when one is (a tie marks none).
+    pub map: Option<usize>,
+    /// The belief's entropy as each step was shown: `(session seconds, nats)`.
+    pub entropy: Vec<(f64, f64)>,
+    /// The latest pickup taken into the belief, with its window's class probabilities.
+    pub latest: Option<BeliefUpdate>,
+    /// Pickups taken into the belief so far.
+    pub updates: usize,
+    pub rule: UpdateRule,
+    /// The session clock.
+    pub elapsed_s: f64,
+    /// Where the session is written.
+    pub dir: &'a std::path::Path,
+}
+
 /// An online-learning episode being shown and recorded.
 #[derive(Debug)]
 pub struct LearningSession {
     title: String,
-    capture: Capture,
     run: OnlineRun,
     period: Duration,
     steps_per_second: f64,
     running: bool,
-    elapsed: Duration,
     since_step: Duration,
-    finished_at: Option<Duration>,
-    tail: Duration,
-    started_unix_ms: u64,
-    controls: Controls,
+    core: LiveCore,
     /// Restarts of the OpenFace output seen so far.
     restarts: usize,
 }
@@ -137,23 +176,18 @@ impl LearningSession {
         let title = format!("{} · {} · learning online", setup.participant, shown.id);
         Ok(Self {
             title,
-            capture,
             run,
             period,
             steps_per_second: setup.steps_per_second,
             running: true,
-            elapsed: Duration::ZERO,
             since_step: Duration::ZERO,
-            finished_at: None,
-            tail: setup.tail,
-            started_unix_ms,
-            controls: Controls::default(),
+            core: LiveCore::new(capture, setup.tail, started_unix_ms),
             restarts: 0,
         })
     }
 
     fn tick(&mut self, elapsed: Duration) {
-        self.elapsed += elapsed;
+        self.core.elapsed += elapsed;
         // Frames first: a window completed by now re-plans the agent before it steps.
         self.take_reactions();
         if self.running {
@@ -168,20 +202,20 @@ impl LearningSession {
     }
 
     fn take_reactions(&mut self) {
-        let frames = self.capture.poll(self.elapsed.as_secs_f64());
-        let restarts = self.capture.source_status(self.elapsed).restarts;
+        let frames = self.core.capture.poll(self.core.elapsed.as_secs_f64());
+        let restarts = self.source_status().restarts;
         if restarts != self.restarts {
             self.restarts = restarts;
             self.run.restart_reactions();
         }
-        if let Some(clock) = self.capture.source_status(self.elapsed).clock {
+        if let Some(clock) = self.source_status().clock {
             self.run.set_clock_offset(clock.offset_s);
         }
         // The observer is OpenFace's first face; rows of anyone else in view are not theirs.
         for frame in frames.iter().filter(|frame| frame.face_id == 0) {
             if let Err(error) = self.run.push_frame(frame) {
-                self.capture.record(Err(SessionError::Invalid {
-                    file: self.capture.dir().to_owned(),
+                self.core.capture.record(Err(SessionError::Invalid {
+                    file: self.core.capture.dir().to_owned(),
                     problem: format!(
                         "online learning stopped: {}",
                         crate::report::one_line(&error)
@@ -193,19 +227,19 @@ impl LearningSession {
     }
 
     fn show_next(&mut self) {
-        let t = self.elapsed.as_secs_f64();
+        let t = self.core.elapsed.as_secs_f64();
         let Some(seen) = self.run.step(t) else { return };
         let index = self.run.blocks().len() - 1;
-        if let Some(step) = self.run.timeline_step(index, Some(self.started_unix_ms)) {
-            let written = self.capture.recorder().step(&step);
-            self.capture.record(written);
+        if let Some(step) = self.run.timeline_step(index, Some(self.core.started_unix_ms)) {
+            let written = self.core.capture.recorder().step(&step);
+            self.core.capture.record(written);
         }
         for event in seen {
-            self.capture.tell(event);
+            self.core.capture.tell(event);
         }
         if self.run.is_done() {
             self.running = false;
-            self.finished_at = Some(self.elapsed);
+            self.core.finish_showing();
         }
     }
 
@@ -220,11 +254,28 @@ impl LearningSession {
         self.run.log().last()
     }
 
+    /// What the Live view shows now.
+    pub fn learning_snapshot(&self) -> LearningSnapshot<'_> {
+        let belief = self.run.learner().belief();
+        let probabilities = belief.probabilities();
+        LearningSnapshot {
+            live: self.snapshot(),
+            belief: probabilities,
+            map: most_probable(&probabilities),
+            entropy: self.run.log().iter().map(|step| (step.t_s, step.entropy)).collect(),
+            latest: self.run.updates().last().copied(),
+            updates: self.run.updates().len(),
+            rule: belief.rule(),
+            elapsed_s: self.core.elapsed.as_secs_f64(),
+            dir: self.core.capture.dir(),
+        }
+    }
+
     fn episode_snapshot(&self) -> EpisodeSnapshot<'_> {
         let blocks = self.run.blocks();
         // The run always holds the initial field.
         let block = &blocks[blocks.len() - 1];
-        let rewards = self.capture.meta().rewards.unwrap_or(EpisodeConfig::STUDY.rewards);
+        let rewards = self.core.capture.meta().rewards.unwrap_or(EpisodeConfig::STUDY.rewards);
         let taken = ObjectKind::ALL
             .into_iter()
             .find(|&k| block.reward != 0 && rewards.reward(k) == block.reward);
@@ -251,7 +302,7 @@ impl LearningSession {
     }
 
     fn last_block(&self) -> usize {
-        self.capture.meta().step_limit as usize
+        self.core.capture.meta().step_limit as usize
     }
 
     /// Stops the source and finalises the session: `complete` when the whole episode
@@ -265,7 +316,7 @@ impl LearningSession {
         let last = self.run.log().last().cloned();
         let updates = self.run.updates().len();
         let final_belief = self.run.learner().belief().probabilities();
-        let Captured { dir, frames, faces_note, .. } = self.capture.finish(status, end)?;
+        let Captured { dir, frames, faces_note, .. } = self.core.capture.finish(status, end)?;
         Ok(LearningFinished {
             dir: dir.clone(),
             status,
@@ -283,11 +334,21 @@ impl LearningSession {
     }
 }
 
+/// The index of the largest probability, unless another one ties it.
+pub fn most_probable(probabilities: &[f64; RANKING_COUNT]) -> Option<usize> {
+    let (best, &largest) = probabilities.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let tied = probabilities.iter().filter(|&&p| (largest - p).abs() < 1e-12).count();
+    (tied == 1).then_some(best)
+}
+
 impl LiveRun for LearningSession {
-    fn update(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
+    fn core(&self) -> &LiveCore {
+        &self.core
+    }
+    fn core_mut(&mut self) -> &mut LiveCore {
+        &mut self.core
+    }
+    fn act(&mut self, action: Action) {
         match action {
             Action::TogglePlay => {
                 self.running = !self.running && !self.run.is_done() && self.failure().is_none();
@@ -296,46 +357,13 @@ impl LiveRun for LearningSession {
             _ => {}
         }
     }
-
-    fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveSnapshot {
-            episode: ShownSnapshot::Robotaxi(self.episode_snapshot()),
-            session: self.capture.meta().id.as_str(),
-            source: self.source_status(),
-            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
-            help: self.controls.help_shown(),
-        }
+    fn shown(&self) -> ShownSnapshot<'_> {
+        ShownSnapshot::Robotaxi(self.episode_snapshot())
     }
-
-    fn elapsed(&self) -> Duration {
-        self.elapsed
-    }
-
     fn position(&self) -> (usize, usize) {
         (self.run.blocks().len() - 1, self.last_block())
     }
-
     fn total(&self) -> i64 {
         self.run.total()
-    }
-
-    fn is_complete(&self) -> bool {
-        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
-    }
-
-    fn should_quit(&self) -> bool {
-        self.controls.should_quit()
-    }
-
-    fn failure(&self) -> Option<&str> {
-        self.capture.failure()
-    }
-
-    fn source_status(&self) -> SourceStatus<'_> {
-        self.capture.source_status(self.elapsed)
-    }
-
-    fn dir(&self) -> &std::path::Path {
-        self.capture.dir()
     }
 }

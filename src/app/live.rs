@@ -134,13 +134,48 @@ pub struct Finished {
     pub faces_note: Option<String>,
 }
 
-/// What recording a session asks of it, whatever it shows: the record command's loop
-/// and the study drive Robotaxi and robot sessions alike through this.
+/// What every live run keeps beside what it shows: the session folder being written
+/// with its reaction source, the session clock (the sum of the ticks), when the
+/// episode ended and how long reactions are recorded after it, and help and quit.
+#[derive(Debug)]
+pub struct LiveCore {
+    pub capture: Capture,
+    pub controls: Controls,
+    pub elapsed: Duration,
+    pub finished_at: Option<Duration>,
+    pub tail: Duration,
+    pub started_unix_ms: u64,
+}
+
+impl LiveCore {
+    /// A run recording into `capture`, its clock at 0, started at `started_unix_ms`.
+    pub fn new(capture: Capture, tail: Duration, started_unix_ms: u64) -> Self {
+        Self {
+            capture,
+            controls: Controls::default(),
+            elapsed: Duration::ZERO,
+            finished_at: None,
+            tail,
+            started_unix_ms,
+        }
+    }
+
+    /// Marks the episode shown to the end now.
+    pub fn finish_showing(&mut self) {
+        self.finished_at = Some(self.elapsed);
+    }
+}
+
+/// What recording a session asks of it, whatever it shows: the record command's loop,
+/// the study and the Live view drive Robotaxi and robot sessions alike through this.
+/// A run supplies what it shows; the rest comes from its [`LiveCore`].
 pub trait LiveRun {
-    fn update(&mut self, action: Action);
-    fn snapshot(&self) -> LiveSnapshot<'_>;
-    /// The session clock.
-    fn elapsed(&self) -> Duration;
+    fn core(&self) -> &LiveCore;
+    fn core_mut(&mut self) -> &mut LiveCore;
+    /// Handles an action other than help and quit.
+    fn act(&mut self, action: Action);
+    /// What is on screen.
+    fn shown(&self) -> ShownSnapshot<'_>;
     /// The step (or sample) on screen and the last one.
     fn position(&self) -> (usize, usize);
     /// What [`LiveRun::position`] counts.
@@ -149,20 +184,56 @@ pub trait LiveRun {
     }
     /// The return so far.
     fn total(&self) -> i64;
+
+    fn update(&mut self, action: Action) {
+        if !self.core_mut().controls.apply(action) {
+            self.act(action);
+        }
+    }
+    /// What the live view shows now.
+    fn snapshot(&self) -> LiveSnapshot<'_> {
+        let core = self.core();
+        LiveSnapshot {
+            episode: self.shown(),
+            session: core.capture.meta().id.as_str(),
+            source: self.source_status(),
+            recording: recording_state(self.failure(), core.finished_at, core.tail, core.elapsed),
+            help: core.controls.help_shown(),
+        }
+    }
+    /// The session clock.
+    fn elapsed(&self) -> Duration {
+        self.core().elapsed
+    }
     /// Shown to the end and the reactions after it recorded.
-    fn is_complete(&self) -> bool;
-    fn should_quit(&self) -> bool;
+    fn is_complete(&self) -> bool {
+        let core = self.core();
+        core.finished_at.is_some_and(|at| core.elapsed >= at + core.tail)
+    }
+    fn should_quit(&self) -> bool {
+        self.core().controls.should_quit()
+    }
     /// Why recording stopped, if writing failed.
-    fn failure(&self) -> Option<&str>;
-    fn source_status(&self) -> SourceStatus<'_>;
-    fn dir(&self) -> &std::path::Path;
+    fn failure(&self) -> Option<&str> {
+        self.core().capture.failure()
+    }
+    fn source_status(&self) -> SourceStatus<'_> {
+        let core = self.core();
+        core.capture.source_status(core.elapsed)
+    }
+    fn dir(&self) -> &std::path::Path {
+        self.core().capture.dir()
+    }
 }
 
 impl LiveRun for LiveSession {
-    fn update(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
+    fn core(&self) -> &LiveCore {
+        &self.core
+    }
+    fn core_mut(&mut self) -> &mut LiveCore {
+        &mut self.core
+    }
+    fn act(&mut self, action: Action) {
         match action {
             Action::TogglePlay => {
                 self.running = !self.running && !self.episode_over() && self.failure().is_none();
@@ -175,18 +246,8 @@ impl LiveRun for LiveSession {
             _ => {}
         }
     }
-    /// What the live view shows now.
-    fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveSnapshot {
-            episode: ShownSnapshot::Robotaxi(self.episode_snapshot()),
-            session: self.capture.meta().id.as_str(),
-            source: self.source_status(),
-            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
-            help: self.controls.help_shown(),
-        }
-    }
-    fn elapsed(&self) -> Duration {
-        self.elapsed
+    fn shown(&self) -> ShownSnapshot<'_> {
+        ShownSnapshot::Robotaxi(self.episode_snapshot())
     }
     fn position(&self) -> (usize, usize) {
         (self.shown, self.last_block())
@@ -194,28 +255,12 @@ impl LiveRun for LiveSession {
     fn total(&self) -> i64 {
         self.total
     }
-    fn is_complete(&self) -> bool {
-        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
-    }
-    fn should_quit(&self) -> bool {
-        self.controls.should_quit()
-    }
-    fn failure(&self) -> Option<&str> {
-        self.capture.failure()
-    }
-    fn source_status(&self) -> SourceStatus<'_> {
-        self.capture.source_status(self.elapsed)
-    }
-    fn dir(&self) -> &std::path::Path {
-        self.capture.dir()
-    }
 }
 
 /// A session being shown and recorded.
 #[derive(Debug)]
 pub struct LiveSession {
     title: String,
-    capture: Capture,
     episode: Feed,
     /// Per block: what the observer is told when it is shown (times in blocks).
     /// A driven episode's cues are added as its steps are taken.
@@ -227,13 +272,8 @@ pub struct LiveSession {
     /// Time between steps at that pace.
     period: Duration,
     running: bool,
-    /// The session clock: the sum of the ticks.
-    elapsed: Duration,
     since_step: Duration,
-    finished_at: Option<Duration>,
-    tail: Duration,
-    started_unix_ms: u64,
-    controls: Controls,
+    core: LiveCore,
 }
 
 impl LiveSession {
@@ -265,7 +305,6 @@ impl LiveSession {
         let running = !setup.episode.is_driven();
         let session = Self {
             title,
-            capture,
             episode: setup.episode,
             cues,
             shown: 0,
@@ -273,19 +312,15 @@ impl LiveSession {
             steps_per_second: setup.steps_per_second,
             period,
             running,
-            elapsed: Duration::ZERO,
             since_step: Duration::ZERO,
-            finished_at: None,
-            tail: setup.tail,
-            started_unix_ms,
-            controls: Controls::default(),
+            core: LiveCore::new(capture, setup.tail, started_unix_ms),
         };
         session.tell_observer(0);
         Ok(session)
     }
 
     fn tick(&mut self, elapsed: Duration) {
-        self.elapsed += elapsed;
+        self.core.elapsed += elapsed;
         if self.running {
             self.since_step += elapsed;
             while self.since_step >= self.period && !self.episode_over() && self.failure().is_none()
@@ -294,7 +329,7 @@ impl LiveSession {
                 self.show(self.shown + 1);
             }
         }
-        self.capture.poll(self.elapsed.as_secs_f64());
+        self.core.capture.poll(self.core.elapsed.as_secs_f64());
         self.stop_on_failure();
     }
 
@@ -307,7 +342,7 @@ impl LiveSession {
     }
 
     fn show(&mut self, index: usize) {
-        let t = self.elapsed.as_secs_f64();
+        let t = self.core.elapsed.as_secs_f64();
         if self.episode.is_driven() {
             self.episode.reach(index);
             let recording = &self.episode.shown().recording;
@@ -316,27 +351,27 @@ impl LiveSession {
             }
         }
         let shown = self.episode.shown();
-        let Some(step) = shown.timeline_step_at(index, t, Some(self.started_unix_ms)) else {
+        let Some(step) = shown.timeline_step_at(index, t, Some(self.core.started_unix_ms)) else {
             return;
         };
-        let written = self.capture.recorder().step(&step);
-        self.capture.record(written);
+        let written = self.core.capture.recorder().step(&step);
+        self.core.capture.record(written);
         self.stop_on_failure();
         self.shown = index;
         self.total += i64::from(step.reward);
         self.tell_observer(index);
         if self.episode_over() {
             self.running = false;
-            self.finished_at = Some(self.elapsed);
+            self.core.finish_showing();
         }
     }
 
     /// Sends the simulated observer what block `index` shows, timed now.
     fn tell_observer(&self, index: usize) {
         let kinds = self.cues.get(index).map_or(&[][..], Vec::as_slice);
-        let now = self.elapsed.as_secs_f64();
+        let now = self.core.elapsed.as_secs_f64();
         for event in shown_events(kinds, index, now, self.steps_per_second) {
-            self.capture.tell(event);
+            self.core.capture.tell(event);
         }
     }
 
@@ -348,7 +383,7 @@ impl LiveSession {
     }
 
     pub fn help_shown(&self) -> bool {
-        self.controls.help_shown()
+        self.core.controls.help_shown()
     }
 
     pub fn is_running(&self) -> bool {
@@ -407,7 +442,7 @@ impl LiveSession {
         };
         let summary = Summary::of(&shown, shown.episode_config().rewards);
         let end = EndNote { reason: reason.to_owned(), steps: summary.steps, total: summary.total };
-        let Captured { dir, frames, clock, faces_note } = self.capture.finish(status, end)?;
+        let Captured { dir, frames, clock, faces_note } = self.core.capture.finish(status, end)?;
         Ok(Finished { dir, status, summary, frames, clock, faces_note })
     }
 }

@@ -11,11 +11,7 @@ use std::time::{Duration, Instant};
 
 use super::action::Action;
 use super::capture::{Capture, Captured, reaction_origin};
-use super::controls::Controls;
-use super::live::{
-    LiveRun, LiveSnapshot, ReactionPlan, ShownSnapshot, SourceStatus, recording_state,
-    session_base, unix_ms_now,
-};
+use super::live::{LiveCore, LiveRun, ReactionPlan, ShownSnapshot, session_base, unix_ms_now};
 use super::trajectory::Shown;
 use crate::session::format::{
     ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,
@@ -61,7 +57,6 @@ pub struct TrajectoryFinished {
 #[derive(Debug)]
 pub struct TrajectorySession {
     title: String,
-    capture: Capture,
     trajectory: Trajectory,
     table: Table,
     /// What the observer perceives, on the trajectory's clock.
@@ -71,12 +66,8 @@ pub struct TrajectorySession {
     /// The sample on screen.
     shown: usize,
     running: bool,
-    elapsed: Duration,
     since_sample: Duration,
-    finished_at: Option<Duration>,
-    tail: Duration,
-    started_unix_ms: u64,
-    controls: Controls,
+    core: LiveCore,
 }
 
 /// Time between samples.
@@ -121,26 +112,21 @@ impl TrajectorySession {
         let timeline = trajectory.timeline(&setup.table);
         let mut session = Self {
             title: format!("{} · {}", setup.participant, trajectory.id),
-            capture,
             trajectory,
             table: setup.table,
             timeline,
             told: 0,
             shown: 0,
             running: true,
-            elapsed: Duration::ZERO,
             since_sample: Duration::ZERO,
-            finished_at: None,
-            tail: setup.tail,
-            started_unix_ms,
-            controls: Controls::default(),
+            core: LiveCore::new(capture, setup.tail, started_unix_ms),
         };
         session.tell_observer();
         Ok(session)
     }
 
     fn tick(&mut self, elapsed: Duration) {
-        self.elapsed += elapsed;
+        self.core.elapsed += elapsed;
         if self.running {
             self.since_sample += elapsed;
             while self.since_sample >= PERIOD && !self.over() && self.failure().is_none() {
@@ -148,7 +134,7 @@ impl TrajectorySession {
                 self.show(self.shown + 1);
             }
         }
-        self.capture.poll(self.elapsed.as_secs_f64());
+        self.core.capture.poll(self.core.elapsed.as_secs_f64());
         if self.failure().is_some() {
             self.running = false;
         }
@@ -163,26 +149,26 @@ impl TrajectorySession {
     }
 
     fn show(&mut self, index: usize) {
-        let t_s = round_us(self.elapsed.as_secs_f64());
+        let t_s = round_us(self.core.elapsed.as_secs_f64());
         let line = ShownSample {
             sample: index,
             t_s,
-            unix_ms: Some(self.started_unix_ms + (t_s * 1000.0) as u64),
+            unix_ms: Some(self.core.started_unix_ms + (t_s * 1000.0) as u64),
         };
-        let written = self.capture.recorder().shown_sample(&line);
-        self.capture.record(written);
+        let written = self.core.capture.recorder().shown_sample(&line);
+        self.core.capture.record(written);
         self.shown = index;
         self.tell_observer();
         if self.over() {
             self.running = false;
-            self.finished_at = Some(self.elapsed);
+            self.core.finish_showing();
         }
     }
 
     /// Tells the observer the timeline's events up to the sample on screen, timed now.
     fn tell_observer(&mut self) {
         let shown_s = self.trajectory.samples[self.shown].time_s;
-        let now = self.elapsed.as_secs_f64();
+        let now = self.core.elapsed.as_secs_f64();
         while let Some(event) = self.timeline.events.get(self.told) {
             if event.time_s > shown_s + 0.5 / SAMPLE_HZ {
                 break;
@@ -193,7 +179,7 @@ impl TrajectorySession {
                 }
                 ref other => other.clone(),
             };
-            self.capture.tell(TimedEvent { time_s: now, kind });
+            self.core.capture.tell(TimedEvent { time_s: now, kind });
             self.told += 1;
         }
     }
@@ -218,16 +204,19 @@ impl TrajectorySession {
         let total = self.trajectory.return_at(self.trajectory.samples[self.shown].time_s);
         let samples = self.shown + 1;
         let end = EndNote { reason: reason.to_owned(), steps: samples, total: i64::from(total) };
-        let Captured { dir, frames, faces_note, .. } = self.capture.finish(status, end)?;
+        let Captured { dir, frames, faces_note, .. } = self.core.capture.finish(status, end)?;
         Ok(TrajectoryFinished { dir, status, samples, total, frames, faces_note })
     }
 }
 
 impl LiveRun for TrajectorySession {
-    fn update(&mut self, action: Action) {
-        if self.controls.apply(action) {
-            return;
-        }
+    fn core(&self) -> &LiveCore {
+        &self.core
+    }
+    fn core_mut(&mut self) -> &mut LiveCore {
+        &mut self.core
+    }
+    fn act(&mut self, action: Action) {
         match action {
             Action::TogglePlay => {
                 self.running = !self.running && !self.over() && self.failure().is_none();
@@ -236,18 +225,9 @@ impl LiveRun for TrajectorySession {
             _ => {}
         }
     }
-    fn snapshot(&self) -> LiveSnapshot<'_> {
+    fn shown(&self) -> ShownSnapshot<'_> {
         let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
-        LiveSnapshot {
-            episode: ShownSnapshot::Sorting(shown.at(self.shown, self.running, 1.0)),
-            session: self.capture.meta().id.as_str(),
-            source: self.source_status(),
-            recording: recording_state(self.failure(), self.finished_at, self.tail, self.elapsed),
-            help: self.controls.help_shown(),
-        }
-    }
-    fn elapsed(&self) -> Duration {
-        self.elapsed
+        ShownSnapshot::Sorting(shown.at(self.shown, self.running, 1.0))
     }
     fn position(&self) -> (usize, usize) {
         (self.shown, self.last())
@@ -257,21 +237,6 @@ impl LiveRun for TrajectorySession {
     }
     fn total(&self) -> i64 {
         i64::from(self.trajectory.return_at(self.trajectory.samples[self.shown].time_s))
-    }
-    fn is_complete(&self) -> bool {
-        self.finished_at.is_some_and(|at| self.elapsed >= at + self.tail)
-    }
-    fn should_quit(&self) -> bool {
-        self.controls.should_quit()
-    }
-    fn failure(&self) -> Option<&str> {
-        self.capture.failure()
-    }
-    fn source_status(&self) -> SourceStatus<'_> {
-        self.capture.source_status(self.elapsed)
-    }
-    fn dir(&self) -> &std::path::Path {
-        self.capture.dir()
     }
 }
 

@@ -2,7 +2,8 @@
 //!
 //! Keys go to the modal first (the help, while shown), then to the view on screen,
 //! then to the application's own table (views, help, quit); time passes only for the
-//! view on screen, so a practice drive waits while the person looks elsewhere.
+//! view on screen, so a practice drive waits while the person looks elsewhere, except
+//! for a live session, which records on whatever is shown.
 
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
@@ -11,6 +12,7 @@ use super::annotate::AnnotateState;
 use super::drive::DriveState;
 use super::evaluate::EvaluateState;
 use super::keymap::{self, Binding, HELP_SHOWN};
+use super::live_view::LiveState;
 use super::observe::ObserveState;
 use super::proxy::ProxyTest;
 use super::session_replay::SessionReplay;
@@ -30,6 +32,7 @@ pub struct Views {
     pub evaluate: EvaluateState,
     pub proxy: ProxyTest,
     pub annotate: AnnotateState,
+    pub live: LiveState,
 }
 
 /// The whole application's state.
@@ -64,6 +67,7 @@ impl App {
             ViewId::Evaluate => &views.evaluate,
             ViewId::Proxy => &views.proxy,
             ViewId::Annotate => &views.annotate,
+            ViewId::Live => &views.live,
         }
     }
 
@@ -78,6 +82,7 @@ impl App {
             ViewId::Evaluate => &mut views.evaluate,
             ViewId::Proxy => &mut views.proxy,
             ViewId::Annotate => &mut views.annotate,
+            ViewId::Live => &mut views.live,
         }
     }
 
@@ -118,6 +123,10 @@ impl App {
 
     /// Changes the state: the view on screen first, then the application.
     pub fn update(&mut self, action: Action) {
+        // A live session records whichever view is on screen.
+        if matches!(action, Action::Tick(_)) && self.active != ViewId::Live {
+            self.views.live.update(action);
+        }
         if self.help && action != Action::ToggleHelp && !matches!(action, Action::Tick(_)) {
             return;
         }
@@ -173,7 +182,7 @@ impl App {
 
     /// Whether the view on screen moves on its own.
     pub fn animating(&self) -> bool {
-        self.view(self.active).animating()
+        self.view(self.active).animating() || self.views.live.is_running()
     }
 
     /// The practice drive, for saving once the application has closed.
@@ -192,6 +201,8 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+    use crate::app::learning::{LearningSession, LearningSetup};
+    use crate::app::live::LiveRun as _;
     use crate::reactions::features::Stride;
     use crate::robotaxi::{Env, EpisodeConfig, MixedAgent, episode::play};
     use crate::session::Session;
@@ -220,7 +231,18 @@ mod tests {
             Stride::DEFAULT,
         );
         let annotate = AnnotateState::new(&session, false, Stride::DEFAULT);
-        App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy, annotate })
+        let live = crate::cli::app::bundled_live().unwrap();
+        App::new(Views {
+            observe,
+            replay,
+            sorting,
+            practice,
+            train,
+            evaluate,
+            proxy,
+            annotate,
+            live,
+        })
     }
 
     fn press(app: &mut App, code: KeyCode) {
@@ -273,6 +295,40 @@ mod tests {
         assert_eq!(app.views.replay.position().0, 6);
         assert_eq!(app.views.practice.snapshot().step, 6);
         assert!(app.views.observe.time_s().abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_live_session_asked_for_is_an_effect_and_keeps_time_on_any_view() {
+        let mut app = app();
+        press(&mut app, digit(ViewId::Live));
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.take_effects(), vec![Effect::StartLive]);
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.take_effects(), vec![], "asked once");
+        let dir = tempfile::tempdir().unwrap();
+        let setup = LearningSetup {
+            sessions_dir: dir.path().to_owned(),
+            ..app.views.live.take_setup().unwrap()
+        };
+        let session = LearningSession::start(setup, std::time::Instant::now()).unwrap();
+        app.views.live.started(Ok(session));
+        app.update(Action::ShowView(ViewId::Replay));
+        app.update(Action::Tick(Duration::from_secs(2)));
+        assert!(app.animating(), "a live session keeps the loop awake");
+        let session = app.views.live.session().unwrap();
+        assert!((session.elapsed().as_secs_f64() - 2.0).abs() < 1e-9);
+        assert_eq!(session.position().0, 2, "1.2 steps a second");
+        press(&mut app, digit(ViewId::Live));
+        press(&mut app, KeyCode::Char('c'));
+        let reason = crate::app::live_view::STOPPED.to_owned();
+        assert_eq!(app.take_effects(), vec![Effect::FinishLive { reason: reason.clone() }]);
+        let finished = app.views.live.take_session().unwrap().finish(&reason).unwrap();
+        app.views.live.finished(Ok(finished));
+        let saved = app.views.live.saved().unwrap();
+        let session = Session::open(&saved.dir).unwrap();
+        assert_eq!(session.meta.status, crate::session::format::Status::Aborted);
+        assert_eq!(session.meta.end.unwrap().reason, reason);
+        assert!(!app.animating());
     }
 
     #[test]

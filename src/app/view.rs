@@ -23,10 +23,12 @@ pub enum ViewId {
     Evaluate,
     /// Gestures and sentiments marked on a session's reaction stream.
     Annotate,
+    /// The belief-driven agent learning online from reactions as they stream in.
+    Live,
 }
 
 impl ViewId {
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 9] = [
         Self::Observe,
         Self::Replay,
         Self::Sorting,
@@ -35,6 +37,7 @@ impl ViewId {
         Self::Evaluate,
         Self::Proxy,
         Self::Annotate,
+        Self::Live,
     ];
 
     /// The name in the tab bar and the help.
@@ -48,6 +51,7 @@ impl ViewId {
             Self::Train => "Train",
             Self::Evaluate => "Evaluate",
             Self::Annotate => "Annotate",
+            Self::Live => "Live",
         }
     }
 
@@ -77,6 +81,7 @@ impl ViewId {
             Self::Evaluate => 'E',
             Self::Proxy => 'X',
             Self::Annotate => 'A',
+            Self::Live => 'L',
         }
     }
 
@@ -91,6 +96,7 @@ impl ViewId {
             Self::Train => "train",
             Self::Evaluate => "evaluate",
             Self::Annotate => "annotate",
+            Self::Live => "live",
         }
     }
 }

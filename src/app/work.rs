@@ -27,6 +27,11 @@ pub enum Effect {
     /// Replace the session's `annotations.json` (atomically), reporting
     /// [`Message::AnnotationsSaved`].
     SaveAnnotations { dir: PathBuf, annotations: Annotations },
+    /// Start the Live view's session (its folder, its reaction source), handing it
+    /// back to the view.
+    StartLive,
+    /// Finalise the Live view's running session, ended for `reason`.
+    FinishLive { reason: String },
 }
 
 /// What background work reports.

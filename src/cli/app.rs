@@ -3,6 +3,7 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
+use std::time::Instant;
 
 use anyhow::{Context, Result};
 use crossterm::event::{KeyEvent, MouseEvent};
@@ -13,6 +14,8 @@ use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
 use crate::app::drive::DriveState;
 use crate::app::evaluate::{self, EvaluatePlan, EvaluateState, RobotSessions};
+use crate::app::learning::LearningSession;
+use crate::app::live_view::LiveState;
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::proxy::ProxyTest;
 use crate::app::session_replay::SessionReplay;
@@ -101,8 +104,19 @@ pub fn replay(session_dir: &std::path::Path) -> Result<SessionReplay> {
 
 /// The application as it opens without arguments: a bundled session observed and
 /// replayed with the bundled checkpoint, the first built-in robot trajectory, a
-/// practice field on seed 0.
+/// practice field on seed 0, a live session ready to start with the simulated observer.
 pub fn start() -> Result<App> {
+    start_with_live(bundled_live()?)
+}
+
+/// The Live view as the application opens it: Enter starts a session of the bundled
+/// checkpoint and the simulated observer, recorded into `sessions-recorded/`.
+pub fn bundled_live() -> Result<LiveState> {
+    Ok(LiveState::new(super::live::app_setup()?))
+}
+
+/// The application as [`start`] opens it, its Live view on `live`.
+pub fn start_with_live(live: LiveState) -> Result<App> {
     let (trajectory, table) = first_trajectory()?;
     let session = open_session(&in_repository(BUNDLED_SESSION))?;
     let (mapping, stride) = mapping_of(&session)?;
@@ -120,7 +134,17 @@ pub fn start() -> Result<App> {
     );
     let train = TrainState::new(bundled_training(), train::VIEW_SEARCH_TRIALS);
     let evaluate = EvaluateState::new(bundled_evaluation());
-    Ok(App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy, annotate }))
+    Ok(App::new(Views {
+        observe,
+        replay,
+        sorting,
+        practice,
+        train,
+        evaluate,
+        proxy,
+        annotate,
+        live,
+    }))
 }
 
 /// What the Evaluate view evaluates by default: the bundled run on the bundled sessions,
@@ -162,13 +186,23 @@ pub fn open(mut app: App, view: ViewId, look: &super::ThemeArgs) -> Result<(App,
     let theme = look.load()?;
     super::require_terminal(None)?;
     app.update(Action::ShowView(view));
-    let mut screen = AppScreen { app, theme, mouse: look.mouse, training: None, evaluation: None };
-    let ending = terminal::run(&mut screen).context("running the terminal application")?;
+    let mut screen = AppScreen {
+        app,
+        theme,
+        mouse: look.mouse,
+        training: None,
+        evaluation: None,
+        last_tick: Instant::now(),
+    };
+    let ended = terminal::run(&mut screen);
     // A training still going stops at its next epoch; what it finished stays saved.
     for cancel in screen.training.iter().chain(&screen.evaluation) {
         cancel.store(true, Ordering::Relaxed);
     }
-    Ok((screen.app, ending))
+    let mut app = screen.app;
+    super::live::finish_on_exit(&mut app.views.live, &ended);
+    let ending = ended.context("running the terminal application")?;
+    Ok((app, ending))
 }
 
 /// Appends a proxy-test answer entered at `unix_ms` to the session in `dir`; says where,
@@ -213,6 +247,9 @@ struct AppScreen {
     training: Option<Arc<AtomicBool>>,
     /// The cancel flag of the evaluation running in the background.
     evaluation: Option<Arc<AtomicBool>>,
+    /// When the event loop last measured a tick: a live session started now counts
+    /// its clock from there, so its ticks add up to the time since its start.
+    last_tick: Instant,
 }
 
 impl AppScreen {
@@ -248,6 +285,20 @@ impl AppScreen {
             Effect::SaveAnnotations { dir, annotations } => {
                 let outcome = save_annotations(&dir, &annotations);
                 self.app.receive(Message::AnnotationsSaved(outcome));
+            }
+            Effect::StartLive => {
+                if let Some(setup) = self.app.views.live.take_setup() {
+                    let started = LearningSession::start(setup, self.last_tick)
+                        .map_err(|error| crate::report::one_line(&error));
+                    self.app.views.live.started(started);
+                }
+            }
+            Effect::FinishLive { reason } => {
+                if let Some(session) = self.app.views.live.take_session() {
+                    let finished =
+                        session.finish(&reason).map_err(|error| crate::report::one_line(&error));
+                    self.app.views.live.finished(finished);
+                }
             }
             Effect::CancelTraining => cancel(self.training.as_deref()),
             Effect::CancelEvaluation => cancel(self.evaluation.as_deref()),
@@ -286,6 +337,9 @@ impl Screen for AppScreen {
     }
 
     fn update(&mut self, action: Action) {
+        if let Action::Tick(_) = action {
+            self.last_tick = Instant::now();
+        }
         self.app.update(action);
     }
 

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
-use clap::Args;
+use anyhow::{Context, Result, bail};
+use clap::{Args, FromArgMatches};
 
 use super::ThemeArgs;
 use super::mapping::open_checkpoint;
@@ -17,13 +17,16 @@ use super::session::{
     RecordReactions, check_recording, end_reason, note_other_faces, reaction_plan, run_live,
 };
 use crate::app::learning::{LearningFinished, LearningSession, LearningSetup};
-use crate::app::live::DEFAULT_TAIL;
-use crate::inference::{TRUE_RANKING, UpdateRule};
+use crate::app::live::{DEFAULT_TAIL, session_base};
+use crate::app::live_view::{LiveStage, LiveState};
+use crate::app::view::ViewId;
+use crate::inference::UpdateRule;
 use crate::mapping::checkpoint::BUNDLED_PATH;
 use crate::online::Learner;
 use crate::robotaxi::agents::REFERENCE_SAMPLE_SHARE;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::robotaxi::{EpisodeConfig, RewardMapping};
+use crate::session::name;
 use crate::terminal::Signals;
 
 /// Arguments of `empathic live`.
@@ -79,9 +82,58 @@ pub struct LiveArgs {
     reactions: RecordReactions,
 }
 
-/// Runs one online-learning episode and says what was saved.
+/// Where the application's Live view records when it was opened without `live`.
+pub const APP_SESSIONS: &str = "sessions-recorded";
+/// The participant the application's Live view records as.
+const APP_PARTICIPANT: &str = "app";
+
+/// Runs one online-learning episode (in the application's Live view, or headless) and
+/// says what was saved.
 pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     check_recording(args.tail, &args.reactions, args.headless)?;
+    name::check("participant", &args.participant).context("--participant")?;
+    session_base(args.name.as_deref(), &args.participant, "online").context("--name")?;
+    let (setup, origin) = setup(args)?;
+    say(&format!("mapping: {origin}; belief update: {}", setup.learner.belief().rule()));
+    if !args.headless {
+        let app = super::app::start_with_live(LiveState::starting_at_once(setup))?;
+        let (app, ending) = super::app::open(app, ViewId::Live, theme)?;
+        if let LiveStage::Failed(problem) = app.views.live.stage() {
+            bail!("{problem}");
+        }
+        return Ok(ending.exit_code());
+    }
+    // Watched before the session starts, so no signal is missed.
+    let signals = Signals::watch().context("installing the signal handlers")?;
+    let start = Instant::now();
+    let live = LearningSession::start(setup, start)
+        .with_context(|| format!("starting a session in {}", args.out.display()))?;
+    let (live, ended) = run_live(live, start, &signals, true, theme)?;
+    let reason = end_reason(&live, &ended);
+    let finished = live.finish(reason)?;
+    note_other_faces(finished.faces_note.as_deref());
+    let ending = ended.context("running the progress lines")?;
+    say(&saved_line(&finished));
+    Ok(ending.exit_code())
+}
+
+/// What the application's Live view starts with Enter: `empathic live`'s defaults
+/// (the bundled checkpoint, the simulated observer) into [`APP_SESSIONS`].
+pub fn app_setup() -> Result<LearningSetup> {
+    let command = LiveArgs::augment_args(clap::Command::new("live"));
+    let matches = command.try_get_matches_from([
+        "live",
+        "--participant",
+        APP_PARTICIPANT,
+        "--out",
+        APP_SESSIONS,
+    ])?;
+    Ok(setup(&LiveArgs::from_arg_matches(&matches)?)?.0)
+}
+
+/// The session `args` describe, its mapping loaded and checked; and where the mapping
+/// came from (its checkpoint's origin).
+fn setup(args: &LiveArgs) -> Result<(LearningSetup, String)> {
     let (checkpoint, stride) = open_checkpoint(args.model.as_deref(), args.stride)?;
     let model = args.model.as_ref().map_or_else(
         || format!("{BUNDLED_PATH} (bundled with empathic)"),
@@ -90,8 +142,6 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let rule = UpdateRule::tempered(args.beta).context("--beta")?;
     let learner =
         Learner::new(checkpoint.net()?, stride, rule).with_context(|| format!("using {model}"))?;
-    // Watched before the session starts, so no signal is missed.
-    let signals = Signals::watch().context("installing the signal handlers")?;
     let setup = LearningSetup {
         sessions_dir: args.out.clone(),
         name: args.name.clone(),
@@ -107,34 +157,33 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         sample_share: args.sample_share,
         tail: Duration::from_secs_f64(args.tail),
     };
-    say(&format!("mapping: {}; belief update: {rule}", checkpoint.meta.origin));
-    let start = Instant::now();
-    let live = LearningSession::start(setup, start)
-        .with_context(|| format!("starting a session in {}", args.out.display()))?;
-    let (live, ended) = run_live(live, start, &signals, args.headless, theme)?;
-    let reason = end_reason(&live, &ended);
-    let finished = live.finish(reason)?;
-    note_other_faces(finished.faces_note.as_deref());
-    let ending = ended.context("running the terminal view")?;
-    say(&saved_line(&finished));
-    Ok(ending.exit_code())
+    Ok((setup, checkpoint.meta.origin))
+}
+
+/// Finalises the Live view's session still running when the application closed (or
+/// says where the one it finished was saved); `ended` is how the application ended.
+pub fn finish_on_exit(live: &mut LiveState, ended: &std::io::Result<crate::terminal::Ending>) {
+    if let Some(session) = live.take_session() {
+        let reason = end_reason(&session, ended);
+        let finished = session.finish(reason);
+        match &finished {
+            Ok(finished) => {
+                note_other_faces(finished.faces_note.as_deref());
+                say(&saved_line(finished));
+            }
+            Err(error) => say(&format!("the live session was not finalised: {error}")),
+        }
+        live.finished(finished.map_err(|error| crate::report::one_line(&error)));
+    } else if let Some(finished) = live.saved() {
+        say(&saved_line(finished));
+    }
 }
 
 fn saved_line(finished: &LearningFinished) -> String {
     let belief: Vec<String> = finished.final_belief.iter().map(|p| format!("{p:.3}")).collect();
-    let map = finished.last.map;
     format!(
-        "saved {}: {}, {} steps, return {:+}, {} reaction frames, {} pickups learned from; \
-         at the last step entropy {:.3}, MAP ranking {map} (tau {:+.2} against the truth, \
-         ranking {TRUE_RANKING}); belief after the tail [{}] over rankings {}",
-        finished.dir.display(),
-        finished.status.name(),
-        finished.steps,
-        finished.total,
-        finished.frames,
-        finished.updates,
-        finished.last.entropy,
-        finished.last.map_tau,
+        "saved {}; belief after the tail [{}] over rankings {}",
+        finished.summary(),
         belief.join(", "),
         rankings(),
     )

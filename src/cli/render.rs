@@ -23,8 +23,8 @@ use crate::ui::shell::AppView;
 /// Arguments of `empathic render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// The view: observe, replay, sorting, practice, train or evaluate (as they open,
-    /// before a run), proxy (the masked replay, colours from seed 0, asking for the
+    /// The view: observe, replay, sorting, practice, train, evaluate or live (as they
+    /// open, before a run), proxy (the masked replay, colours from seed 0, asking for the
     /// proxy id), or annotate (a session's reaction stream and its marks).
     #[arg(long, value_name = "VIEW", value_parser = parse_view)]
     view: ViewId,
@@ -112,6 +112,7 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
             app.views.sorting = TrajectoryPlayback::new(name, shown.trajectory, shown.table);
         }
         (ViewId::Practice, _) => bail!("--session: the practice view drives a new episode"),
+        (ViewId::Live, _) => bail!("--session: the Live view records a new session"),
         (ViewId::Evaluate, _) => {
             bail!("--session: the Evaluate view evaluates a train run (Enter in the application)")
         }

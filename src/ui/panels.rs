@@ -11,7 +11,7 @@ use super::robotaxi::object_symbol;
 use super::series::{Bar, Bars, Series, TimeSeries};
 use super::theme::Theme;
 use crate::app::observe::{PLOT_SPAN_S, PanelsSnapshot};
-use crate::inference::UpdateRule;
+use crate::inference::{RANKING_COUNT, UpdateRule};
 use crate::reactions::trace::Points;
 use crate::robotaxi::ObjectKind;
 use crate::robotaxi::planner::RewardMapping;
@@ -125,19 +125,10 @@ impl Panels<'_> {
         }
         .render(spectrum, buf);
         self.confidence_plot(confidence, buf);
-        let max_entropy = (RewardMapping::RANKINGS.len() as f64).ln();
-        let mut points = vec![(s.span.end.min(0.0), max_entropy)];
+        let mut points = vec![(s.span.end.min(0.0), max_entropy())];
         points.extend(s.taken.iter().map(|p| (p.ready_s, p.entropy)));
-        points.push((s.span.end, points.last().map_or(max_entropy, |p| p.1)));
-        let series = vec![Series { name: "entropy", points: &points, style: theme.plot_a }];
-        TimeSeries {
-            title: "Belief entropy (nats)",
-            series,
-            x_bounds: [points[0].0, s.span.end.max(points[0].0 + 1.0)],
-            y_bounds: [0.0, max_entropy],
-            theme,
-        }
-        .render(entropy, buf);
+        points.push((s.span.end, points.last().map_or(max_entropy(), |p| p.1)));
+        entropy_plot(&points, theme).render(entropy, buf);
     }
 
     fn mapping(&self, area: Rect, buf: &mut Buffer) {
@@ -154,18 +145,7 @@ impl Panels<'_> {
                 buf,
             );
         };
-        let best = argmax(&latest.probabilities.map(f64::from));
-        let bars = CLASSES
-            .iter()
-            .zip(latest.probabilities)
-            .enumerate()
-            .map(|(class, (label, p))| Bar {
-                label: (*label).to_owned(),
-                value: f64::from(p),
-                style: if class == 2 { theme.positive } else { theme.negative },
-                marked: class == best,
-            })
-            .collect();
+        let bars = class_bars(latest.probabilities.map(f64::from), theme);
         let object = latest.event.object.map_or("?", ObjectKind::name);
         let title = format!("Mapping · {object} {:+}", latest.event.value);
         Bars { title: &title, bars, theme }.render(area, buf);
@@ -178,21 +158,10 @@ impl Panels<'_> {
             return self.note("Posterior", s.unmapped, area, buf);
         };
         let latest = s.taken.last();
-        let uniform = 1.0 / RewardMapping::RANKINGS.len() as f64;
-        let bars = RewardMapping::RANKINGS
-            .iter()
-            .enumerate()
-            .map(|(index, &ranking)| Bar {
-                label: ranking_label(ranking),
-                value: latest.map_or(uniform, |p| p.posterior[index]),
-                style: theme.value,
-                marked: latest.is_some_and(|p| p.map == index),
-            })
-            .collect();
-        let rule = match mapping.rule {
-            UpdateRule::Tempered { beta } => format!("beta {beta}"),
-            UpdateRule::AuthorsOnline => "exp(P)".to_owned(),
-        };
+        let uniform = [1.0 / RANKING_COUNT as f64; RANKING_COUNT];
+        let posterior = latest.map_or(&uniform, |p| &p.posterior);
+        let bars = posterior_bars(posterior, latest.map(|p| p.map), theme);
+        let rule = rule_label(mapping.rule);
         let events = latest.map_or(0, |_| s.taken.len());
         let title = format!("Posterior · {events} events · {rule}");
         Bars { title: &title, bars, theme }.render(area, buf);
@@ -235,6 +204,68 @@ impl Panels<'_> {
             .block(block)
             .wrap(Wrap { trim: true })
             .render(area, buf);
+    }
+}
+
+/// The largest entropy a belief over the six rankings has (the uniform one's), nats.
+pub fn max_entropy() -> f64 {
+    (RANKING_COUNT as f64).ln()
+}
+
+/// Bars of the mapping's `[P(-5), P(-1), P(+6)]` for one window, the likeliest marked.
+pub fn class_bars(probabilities: [f64; 3], theme: &Theme) -> Vec<Bar> {
+    let best = argmax(&probabilities);
+    CLASSES
+        .iter()
+        .zip(probabilities)
+        .enumerate()
+        .map(|(class, (label, p))| Bar {
+            label: (*label).to_owned(),
+            value: p,
+            style: if class == 2 { theme.positive } else { theme.negative },
+            marked: class == best,
+        })
+        .collect()
+}
+
+/// Bars of a belief over the six rankings, each labelled by its three object symbols,
+/// the MAP one (if known) marked.
+pub fn posterior_bars(
+    posterior: &[f64; RANKING_COUNT],
+    map: Option<usize>,
+    theme: &Theme,
+) -> Vec<Bar> {
+    RewardMapping::RANKINGS
+        .iter()
+        .zip(posterior)
+        .enumerate()
+        .map(|(index, (&ranking, &value))| Bar {
+            label: ranking_label(ranking),
+            value,
+            style: theme.value,
+            marked: map == Some(index),
+        })
+        .collect()
+}
+
+/// How a belief update rule is named in a panel's title.
+pub fn rule_label(rule: UpdateRule) -> String {
+    match rule {
+        UpdateRule::Tempered { beta } => format!("beta {beta}"),
+        UpdateRule::AuthorsOnline => "exp(P)".to_owned(),
+    }
+}
+
+/// The belief's entropy over time (`(seconds, nats)` points), from 0 to [`max_entropy`].
+pub fn entropy_plot<'a>(points: &'a [(f64, f64)], theme: &'a Theme) -> TimeSeries<'a> {
+    let start = points.first().map_or(0.0, |p| p.0);
+    let end = points.last().map_or(0.0, |p| p.0).max(start + 1.0);
+    TimeSeries {
+        title: "Belief entropy (nats)",
+        series: vec![Series { name: "entropy", points, style: theme.plot_a }],
+        x_bounds: [start, end],
+        y_bounds: [0.0, max_entropy()],
+        theme,
     }
 }
 

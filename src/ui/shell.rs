@@ -12,6 +12,7 @@ use ratatui::widgets::{Paragraph, Widget};
 use super::annotate::{self, AnnotateView};
 use super::episode::{self, EpisodeView};
 use super::evaluate::{self, EvaluateView};
+use super::learning::{self, LearningView, LiveShown};
 use super::observe::{self, ObserveView};
 use super::proxy::{self, ProxyView};
 use super::replay::{self, ReplayView};
@@ -37,6 +38,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
         ViewId::Train => train::MIN_SIZE,
         ViewId::Evaluate => evaluate::MIN_SIZE,
         ViewId::Annotate => annotate::MIN_SIZE,
+        ViewId::Live => learning::MIN_SIZE,
     };
     (width, height + CHROME_ROWS)
 }
@@ -151,6 +153,9 @@ impl AppView<'_> {
             ViewId::Evaluate => EvaluateView { state: &views.evaluate, theme }.render(area, buf),
             ViewId::Annotate => {
                 AnnotateView { snapshot: views.annotate.snapshot(), theme }.render(area, buf);
+            }
+            ViewId::Live => {
+                LearningView { shown: LiveShown::of(&views.live), theme }.render(area, buf);
             }
         }
     }

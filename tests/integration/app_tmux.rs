@@ -95,6 +95,7 @@ fn switch_every_view_help_resize_storm_and_quit() {
         ("p", "proxy  p"),
         ("Enter", "Which colour pays most?"),
         ("8", "reactions only"),
+        ("9", "Enter starts a live session"),
         ("1", "Posterior"),
     ];
     for (key, shown) in views {

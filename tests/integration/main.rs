@@ -21,6 +21,7 @@ mod cli_study;
 mod cli_train;
 mod evaluate_view;
 mod features_fixtures;
+mod learning_view;
 mod live_session;
 mod live_source;
 mod live_view;

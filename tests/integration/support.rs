@@ -147,8 +147,18 @@ pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     }
     let evaluate = empathic::app::evaluate::EvaluateState::new(evaluation_plan());
     let annotate = annotated(&session);
-    let mut app =
-        App::new(Views { observe, replay, sorting, practice, train, evaluate, proxy, annotate });
+    let live = empathic::cli::app::bundled_live().unwrap();
+    let mut app = App::new(Views {
+        observe,
+        replay,
+        sorting,
+        practice,
+        train,
+        evaluate,
+        proxy,
+        annotate,
+        live,
+    });
     app.update(Action::ShowView(view));
     app
 }

@@ -162,8 +162,13 @@ fn finalised(dir: &Path, reason: &str, steps: usize) -> Session {
 /// Starts `record` into `sessions` and waits for a few recorded steps; returns the
 /// session folder and the lines its timeline had then.
 fn recording(sessions: &Path) -> (OnPty, PathBuf, usize) {
+    recording_with("record", sessions)
+}
+
+/// Starts `command` (`record` or `live`) into `sessions` as [`recording`] does.
+fn recording_with(command: &str, sessions: &Path) -> (OnPty, PathBuf, usize) {
     let out = sessions.to_str().unwrap();
-    let mut pty = OnPty::start(&["record", "--participant", "p1", "--out", out, "--pace", "10"]);
+    let mut pty = OnPty::start(&[command, "--participant", "p1", "--out", out, "--pace", "10"]);
     pty.wait_for("three steps recorded", |_| {
         session_dirs(sessions).first().is_some_and(|dir| timeline_lines(dir) >= 4)
     });
@@ -180,6 +185,18 @@ fn a_recording_whose_terminal_closes_is_finalised_as_a_hangup() {
     assert_eq!(pty.exit_status().code(), Some(129));
     let session = finalised(&dir, "hangup", lines - 1);
     assert!(session.frame_count() > 0, "the simulated observer's reactions are kept");
+}
+
+#[test]
+fn a_live_session_whose_terminal_closes_is_finalised_as_a_hangup() {
+    let sessions = tempfile::tempdir().unwrap();
+    let (mut pty, dir, lines) = recording_with("live", sessions.path());
+    pty.wait_for("the Live view", |pty| pty.shows("Posterior · ") && pty.shows("REC"));
+    pty.close();
+    assert_eq!(pty.exit_status().code(), Some(129));
+    let session = finalised(&dir, "hangup", lines - 1);
+    assert!(session.frame_count() > 0, "the simulated observer's reactions are kept");
+    assert!(session.steps.iter().all(|step| step.belief.is_some()), "learned online");
 }
 
 #[test]

@@ -1,0 +1,240 @@
+//! The Live view: the belief-driven agent's field, the belief it drives from, its
+//! entropy over the session, what the mapping read in the latest pickup's window, and
+//! the status of the reaction source and the recording.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::Style;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
+
+use super::live::{LiveStatus, STATUS_ROWS};
+use super::panels::{class_bars, entropy_plot, max_entropy, posterior_bars, rule_label};
+use super::robotaxi::{self, FieldWidget};
+use super::series::Bars;
+use super::theme::Theme;
+use crate::app::learning::{LearningFinished, LearningSnapshot, most_probable};
+use crate::app::live::ShownSnapshot;
+use crate::app::live_view::{LivePlan, LiveStage, LiveState};
+use crate::inference::RANKING_COUNT;
+
+/// The smallest area the view is drawn in.
+pub const MIN_SIZE: (u16, u16) = (80, 22);
+/// Rows of the posterior panel (six bars) and of the mapping panel (three).
+const POSTERIOR_ROWS: u16 = RANKING_COUNT as u16 + 2;
+const MAPPING_ROWS: u16 = 3 + 2;
+/// From this height on the field is drawn large.
+const LARGE_FROM: u16 = 40;
+
+/// What the view shows of the Live view's state.
+#[derive(Debug, Clone)]
+#[expect(clippy::large_enum_variant, reason = "made once per frame and drawn, never stored")]
+pub enum LiveShown<'a> {
+    /// Not started: what Enter starts.
+    Ready(&'a LivePlan),
+    /// Asked to start or to finish: the runtime is at it.
+    Busy(&'a LivePlan, &'static str),
+    Running(LearningSnapshot<'a>),
+    /// Saved, with the entropy of every step it showed.
+    Saved(&'a LearningFinished, &'a [(f64, f64)]),
+    Failed(&'a LivePlan, &'a str),
+}
+
+impl<'a> LiveShown<'a> {
+    pub fn of(state: &'a LiveState) -> Self {
+        let plan = state.plan();
+        match state.stage() {
+            LiveStage::Ready => Self::Ready(plan),
+            LiveStage::Starting => Self::Busy(plan, "starting the session"),
+            LiveStage::Finishing => Self::Busy(plan, "saving the session"),
+            LiveStage::Running(session) => Self::Running(session.learning_snapshot()),
+            LiveStage::Saved(finished) => Self::Saved(finished, state.entropy_history()),
+            LiveStage::Failed(problem) => Self::Failed(plan, problem),
+        }
+    }
+}
+
+/// Draws the Live view.
+///
+/// ```text
+/// ┌ Live · step 12/200 · return +6 ┐┌ Posterior · 3 pickups · beta 1 ┐
+/// │ the field (large from 40 rows) ││ six bars, the MAP one marked   │
+/// │                                │└────────────────────────────────┘
+/// │                                │┌ Mapping · latest pickup ───────┐
+/// └────────────────────────────────┘└────────────────────────────────┘
+/// ┌ Belief entropy (nats) ──────────────────────────────────────────┐
+/// └─────────────────────────────────────────────────────────────────┘
+///  ● REC session folder · source (simulated sources marked)
+///  fps · last frame · tracked · bad lines · clock offset
+/// ```
+pub struct LearningView<'a> {
+    pub shown: LiveShown<'a>,
+    pub theme: &'a Theme,
+}
+
+/// Where each panel goes.
+struct Areas {
+    /// The field, or the text said instead of it.
+    field: Rect,
+    posterior: Rect,
+    mapping: Rect,
+    /// Below the mapping, when the field is taller than the two.
+    figures: Rect,
+    entropy: Rect,
+    status: Rect,
+}
+
+impl Areas {
+    /// The panels' places; `text` gives the field's place to text (half the width).
+    fn of(area: Rect, text: bool) -> Self {
+        let field =
+            if area.height >= LARGE_FROM { robotaxi::LARGE_SIZE } else { robotaxi::MIN_SIZE };
+        let top_rows = (field.1 + 2).max(POSTERIOR_ROWS + MAPPING_ROWS);
+        let [top, entropy, status] = Layout::vertical([
+            Constraint::Length(top_rows),
+            Constraint::Min(0),
+            Constraint::Length(STATUS_ROWS),
+        ])
+        .areas(area);
+        let left = if text { Constraint::Percentage(50) } else { Constraint::Length(field.0 + 2) };
+        let [field, right] = Layout::horizontal([left, Constraint::Min(0)]).areas(top);
+        let [posterior, mapping, figures] = Layout::vertical([
+            Constraint::Length(POSTERIOR_ROWS),
+            Constraint::Length(MAPPING_ROWS),
+            Constraint::Min(0),
+        ])
+        .areas(right);
+        Self { field, posterior, mapping, figures, entropy, status }
+    }
+}
+
+impl Widget for LearningView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let areas = Areas::of(area, !matches!(self.shown, LiveShown::Running(_)));
+        let theme = self.theme;
+        match &self.shown {
+            LiveShown::Running(snapshot) => self.running(snapshot, &areas, buf),
+            LiveShown::Saved(finished, entropy) => self.saved(finished, entropy, &areas, buf),
+            LiveShown::Ready(plan) => self.waiting(plan, &plan_text(plan), theme.text, &areas, buf),
+            LiveShown::Busy(plan, doing) => {
+                self.waiting(plan, &format!("{doing} ..."), theme.dim, &areas, buf);
+            }
+            LiveShown::Failed(plan, problem) => {
+                self.waiting(plan, problem, theme.warning, &areas, buf);
+            }
+        }
+    }
+}
+
+impl LearningView<'_> {
+    fn running(&self, snapshot: &LearningSnapshot<'_>, areas: &Areas, buf: &mut Buffer) {
+        let theme = self.theme;
+        if let ShownSnapshot::Robotaxi(episode) = &snapshot.live.episode {
+            let title = Line::from(vec![
+                Span::styled(" Live ", theme.title),
+                Span::styled(
+                    format!(
+                        "· step {}/{} · return {:+} ",
+                        episode.step, episode.last, episode.total
+                    ),
+                    theme.dim,
+                ),
+            ]);
+            let block = Block::bordered().border_style(theme.border).title(title);
+            let inner = block.inner(areas.field);
+            block.render(areas.field, buf);
+            FieldWidget { field: episode.field, theme, mask: None }.render(inner, buf);
+        }
+        let title =
+            format!("Posterior · {} pickups · {}", snapshot.updates, rule_label(snapshot.rule));
+        Bars { title: &title, bars: posterior_bars(&snapshot.belief, snapshot.map, theme), theme }
+            .render(areas.posterior, buf);
+        match snapshot.latest {
+            Some(latest) => {
+                let title = format!("Mapping · {} at step {}", latest.kind.name(), latest.step);
+                Bars { title: &title, bars: class_bars(latest.probabilities, theme), theme }
+                    .render(areas.mapping, buf);
+            }
+            None => {
+                note(" Mapping ", "no pickup read yet", theme.dim, theme)
+                    .render(areas.mapping, buf);
+            }
+        }
+        if areas.figures.height >= 3 {
+            let text = format!(
+                "session clock {:.1} s · {} pickups learned from · recording into {}",
+                snapshot.elapsed_s,
+                snapshot.updates,
+                snapshot.dir.display()
+            );
+            note(" Session ", &text, theme.text, theme).render(areas.figures, buf);
+        }
+        entropy_plot(&snapshot.entropy, theme).render(areas.entropy, buf);
+        let live = &snapshot.live;
+        let folder = snapshot.dir.display().to_string();
+        LiveStatus { session: &folder, source: live.source, recording: live.recording, theme }
+            .render(areas.status, buf);
+    }
+
+    fn saved(
+        &self,
+        finished: &LearningFinished,
+        entropy: &[(f64, f64)],
+        areas: &Areas,
+        buf: &mut Buffer,
+    ) {
+        let theme = self.theme;
+        note(" Live · saved ", &format!("{}. q leaves.", finished.summary()), theme.text, theme)
+            .render(areas.field, buf);
+        let title = format!("Belief after the tail · {} pickups", finished.updates);
+        let bars =
+            posterior_bars(&finished.final_belief, most_probable(&finished.final_belief), theme);
+        Bars { title: &title, bars, theme }.render(areas.posterior, buf);
+        note(" Mapping ", "the session is saved", theme.dim, theme).render(areas.mapping, buf);
+        entropy_plot(entropy, theme).render(areas.entropy, buf);
+        let line = Line::from(vec![
+            Span::styled(" ■ saved ", theme.positive),
+            Span::styled(finished.dir.display().to_string(), theme.value),
+            Span::styled(format!(" · {}", finished.status.name()), theme.dim),
+        ]);
+        Paragraph::new(line).render(areas.status, buf);
+    }
+
+    fn waiting(&self, plan: &LivePlan, text: &str, style: Style, areas: &Areas, buf: &mut Buffer) {
+        let theme = self.theme;
+        note(" Live · belief-driven agent ", text, style, theme).render(areas.field, buf);
+        let uniform = [1.0 / RANKING_COUNT as f64; RANKING_COUNT];
+        Bars { title: "Posterior · prior", bars: posterior_bars(&uniform, None, theme), theme }
+            .render(areas.posterior, buf);
+        note(" Mapping ", "no pickup read yet", theme.dim, theme).render(areas.mapping, buf);
+        entropy_plot(&[(0.0, max_entropy())], theme).render(areas.entropy, buf);
+        let mut spans = vec![Span::styled(format!(" {}", plan.source), theme.text)];
+        if plan.simulated {
+            spans.push(Span::styled(" SIMULATED ", theme.simulated));
+        }
+        spans.push(Span::styled(" · not recording yet", theme.dim));
+        Paragraph::new(Line::from(spans)).render(areas.status, buf);
+    }
+}
+
+/// What Enter starts.
+fn plan_text(plan: &LivePlan) -> String {
+    format!(
+        "Enter starts a live session: the belief-driven agent drives Robotaxi ({} steps at \
+         {} a second) from the belief the mapping {} builds of the reactions of {}. It is \
+         recorded as participant {} into a new folder in {}.",
+        plan.steps,
+        plan.steps_per_second,
+        plan.model,
+        plan.source,
+        plan.participant,
+        plan.sessions_dir.display(),
+    )
+}
+
+/// A titled box of wrapped text.
+fn note<'a>(title: &'a str, text: &str, style: Style, theme: &'a Theme) -> Paragraph<'a> {
+    let block =
+        Block::bordered().border_style(theme.border).title(Span::styled(title, theme.title));
+    Paragraph::new(Span::styled(text.to_owned(), style)).block(block).wrap(Wrap { trim: true })
+}

@@ -1,0 +1,172 @@
+//! The Live view (the belief-driven agent learning online) drawn from fixed states: a
+//! session running with the simulated observer, one saved, and `render --view live`.
+
+use std::path::Path;
+use std::time::Duration;
+
+use empathic::app::episode::{EpisodeSnapshot, Playback};
+use empathic::app::learning::{LearningFinished, LearningSnapshot};
+use empathic::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
+use empathic::inference::UpdateRule;
+use empathic::online::{BeliefUpdate, OnlineStep};
+use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
+use empathic::session::clock::ClockEstimate;
+use empathic::session::format::Status;
+use empathic::ui::learning::{LearningView, LiveShown};
+use empathic::ui::theme::{ColorMode, Theme};
+use insta::assert_snapshot;
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+
+use crate::support::{self, empathic, stdout};
+
+fn theme() -> Theme {
+    Theme::load(None, ColorMode::TrueColor).unwrap()
+}
+
+fn recording() -> Recording {
+    Recording::read(&support::reference("recordings/episode_2.record")).unwrap()
+}
+
+const SOURCE: SourceStatus<'static> = SourceStatus {
+    label: "simulated observer, person 0 (seed 0, paper-like)",
+    simulated: true,
+    frames: 1204,
+    fps: 30.0,
+    since_last_frame: Some(Duration::from_millis(20)),
+    tracking: Some(0.98),
+    bad_lines: 0,
+    clock: Some(ClockEstimate { offset_s: 0.003, spread_s: 0.001, samples: 40 }),
+    restarts: 0,
+    face: 0,
+    other_faces: 0,
+    missing_file: None,
+    problem: None,
+};
+
+/// Step 13 of episode 2 shown 11.7 s in, three pickups read, the belief leaning to
+/// the passenger-first rankings.
+fn running(recording: &Recording) -> LearningSnapshot<'_> {
+    let step = &recording.steps[13];
+    let episode = EpisodeSnapshot {
+        title: "p7 · online-seed0 · learning online",
+        field: &step.field,
+        step: 13,
+        last: 200,
+        reward: step.reward,
+        total: 5,
+        taken: None,
+        policy_target: Some(ObjectKind::Passenger),
+        rewards: RewardConfig::STUDY,
+        playback: Playback::Playing { steps_per_second: 1.2 },
+    };
+    let live = LiveSnapshot {
+        episode: ShownSnapshot::Robotaxi(episode),
+        session: "p7-online-seed0",
+        source: SOURCE,
+        recording: RecordingState::Recording,
+        help: false,
+    };
+    let entropy = [1.792, 1.792, 1.61, 1.61, 1.35, 1.2, 1.2, 0.98, 0.98, 0.9, 0.9, 0.85, 0.85, 0.8];
+    LearningSnapshot {
+        live,
+        belief: [0.46, 0.31, 0.08, 0.05, 0.06, 0.04],
+        map: Some(0),
+        entropy: entropy.iter().enumerate().map(|(i, &e)| (i as f64 / 1.2, e)).collect(),
+        latest: Some(BeliefUpdate {
+            step: 9,
+            kind: ObjectKind::Passenger,
+            probabilities: [0.07, 0.18, 0.75],
+            anchor_frame: 310,
+        }),
+        updates: 3,
+        rule: UpdateRule::BAYES,
+        elapsed_s: 11.7,
+        dir: Path::new("sessions-recorded/p7-online-seed0"),
+    }
+}
+
+fn saved() -> LearningFinished {
+    let belief = [0.81, 0.12, 0.02, 0.01, 0.03, 0.01];
+    LearningFinished {
+        dir: "sessions-recorded/p7-online-seed0".into(),
+        status: Status::Complete,
+        steps: 200,
+        total: 23,
+        frames: 7310,
+        faces_note: None,
+        last: OnlineStep {
+            step: 200,
+            t_s: 166.7,
+            reward: 0,
+            total: 23,
+            belief,
+            entropy: 0.69,
+            map: 0,
+            map_tau: 1.0,
+            events: 14,
+        },
+        updates: 15,
+        final_belief: belief,
+    }
+}
+
+fn draw(shown: LiveShown<'_>, theme: &Theme, width: u16, height: u16) -> Terminal<TestBackend> {
+    let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
+    let view = LearningView { shown, theme };
+    terminal.draw(|frame| frame.render_widget(view, frame.area())).unwrap();
+    terminal
+}
+
+#[test]
+fn a_running_session_at_80x24_and_160x48() {
+    let theme = theme();
+    let recording = recording();
+    for (width, height) in [(80, 22), (160, 46)] {
+        let shown = LiveShown::Running(running(&recording));
+        let name = format!("running_{width}x{}", height + 2);
+        assert_snapshot!(name, draw(shown, &theme, width, height).backend());
+    }
+}
+
+#[test]
+fn a_saved_session_at_80x24() {
+    let theme = theme();
+    let finished = saved();
+    let entropy = [(0.0, 1.792), (50.0, 1.1), (166.7, 0.69)];
+    let shown = LiveShown::Saved(&finished, &entropy);
+    assert_snapshot!(draw(shown, &theme, 80, 22).backend());
+}
+
+#[test]
+fn the_map_ranking_and_the_simulated_source_are_marked_in_their_roles() {
+    let theme = theme();
+    let recording = recording();
+    let terminal = draw(LiveShown::Running(running(&recording)), &theme, 160, 46);
+    let buffer = terminal.backend().buffer();
+    let cells: Vec<_> =
+        (0..buffer.area.height).flat_map(|y| (0..buffer.area.width).map(move |x| (x, y))).collect();
+    let markers: Vec<_> = cells.iter().filter(|&&(x, y)| buffer[(x, y)].symbol() == "◀").collect();
+    assert_eq!(markers.len(), 2, "the MAP ranking and the likeliest class");
+    for &&(x, y) in &markers {
+        assert_eq!(buffer[(x, y)].style().fg, theme.posterior_map.fg);
+    }
+    let text = terminal.backend().to_string();
+    assert!(text.contains("simulated observer") && text.contains("● REC"), "{text}");
+    let simulated = cells.iter().any(|&(x, y)| buffer[(x, y)].style().fg == theme.simulated.fg);
+    assert!(simulated, "{text}");
+}
+
+#[test]
+fn render_draws_the_live_view_ready_to_start() {
+    let output = empathic(&["render", "--view", "live", "--size", "80x24"]);
+    let frame = stdout(&output);
+    assert!(output.status.success(), "{frame}");
+    assert!(frame.contains("Enter starts a live session"), "{frame}");
+    assert!(frame.contains("SIMULATED") && frame.contains("sessions-recorded"), "{frame}");
+    let session = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
+    let args = ["render", "--view", "live", "--session", session.to_str().unwrap()];
+    let refused = empathic(&args);
+    assert_eq!(refused.status.code(), Some(2), "{}", support::stderr(&refused));
+    assert!(support::stderr(&refused).contains("records a new session"));
+}
