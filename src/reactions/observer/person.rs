@@ -197,12 +197,15 @@ struct Ranges {
 
 impl Ranges {
     fn of(difficulty: Difficulty) -> Self {
+        // Calibrated (README, "eval paper") so that a mapping trained on 17 such persons
+        // reaches a mean holdout tau inside OBSERVER.md's 0.2-0.4 band on average over
+        // seeds: 0.343 over population seeds 0-7, against 0.539 over seeds 0-3 before.
         let paper_like = Self {
-            unreadable: 0.25,
-            faint: Span(0.2, 0.4),
+            unreadable: 0.4,
+            faint: Span(0.0, 0.1),
             expressiveness: Span(0.5, 1.3),
-            react: Span(0.25, 0.8),
-            magnitude_effect: Span(0.0, 0.25),
+            react: Span(0.2, 0.6),
+            magnitude_effect: Span(0.0, 0.15),
             latency_mean_s: Span(1.0, 1.8),
             latency_sd_s: Span(0.4, 0.9),
             anticipation: Span(0.1, 0.4),
