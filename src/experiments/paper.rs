@@ -429,7 +429,7 @@ pub fn paper_report(outcome: &PaperOutcome, command: &str) -> String {
     for counts in &outcome.online {
         let _ = writeln!(
             md,
-            "| H2: online learning, the {} agent ([report]({ONLINE_DIR}/report.md)) | {} | {} |",
+            "| H2: online learning, agent `{}` ([report]({ONLINE_DIR}/report.md)) | {} | {} |",
             counts.agent,
             online_text(&counts.summary),
             paper_online_text()

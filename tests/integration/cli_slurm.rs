@@ -115,6 +115,10 @@ const PAPER: &[&str] = &[
     "1",
     "--prior-repetitions",
     "1",
+    "--repetitions",
+    "1",
+    "--online-trials",
+    "1",
 ];
 
 fn eval_paper(extra: &[&str]) -> std::process::Output {

@@ -47,8 +47,8 @@ pub struct PaperArgs {
     /// Epochs per model, under the authors' schedule (theirs: 100).
     #[arg(long, value_name = "N", default_value_t = 100)]
     epochs: usize,
-    /// Final models per cohort (the paper: 4).
-    #[arg(long, value_name = "R", default_value_t = 1)]
+    /// Final models per cohort; each subject's tau is the mean over them (the paper: 4).
+    #[arg(long, value_name = "R", default_value_t = 4)]
     repetitions: usize,
     /// Repetitions of each prior's draws (the paper: 100).
     #[arg(long, value_name = "N", default_value_t = 100)]

@@ -197,9 +197,9 @@ struct Ranges {
 
 impl Ranges {
     fn of(difficulty: Difficulty) -> Self {
-        // Calibrated (README, "eval paper") so that a mapping trained on 17 such persons
-        // reaches a mean holdout tau inside OBSERVER.md's 0.2-0.4 band on average over
-        // seeds: 0.343 over population seeds 0-7, against 0.539 over seeds 0-3 before.
+        // Calibrated (README, "eval paper") so that mappings trained on 17 such persons
+        // reach a mean holdout tau inside OBSERVER.md's 0.2-0.4 band on average over
+        // seeds: 0.348 over eval paper's seeds 0-5, against 0.539 (seeds 0-3) before.
         let paper_like = Self {
             unreadable: 0.4,
             faint: Span(0.0, 0.1),
