@@ -144,7 +144,7 @@ fn objective(
     let mut total = if hp.target.classes().is_some() {
         let classes: Vec<u32> = batch.iter().map(|s| s.label.class().unwrap() as u32).collect();
         let classes = Tensor::new(classes.as_slice(), &dev).unwrap();
-        let log_probs = candle_nn::ops::log_softmax(&logits, D::Minus1).unwrap();
+        let log_probs = candle_nn::ops::log_softmax(logits, D::Minus1).unwrap();
         let mut total = candle_nn::loss::nll(&log_probs, &classes).unwrap();
         if hp.target == Target::Reward && weights.lambda1 > 0.0 {
             let negative = log_probs.narrow(1, 0, 2).unwrap().log_sum_exp(D::Minus1).unwrap();
