@@ -38,20 +38,25 @@ fn training(c: &mut Criterion) {
     group.bench_function("step_batch8", |b| {
         b.iter(|| trainer.step(black_box(&batch)).expect("a step runs"));
     });
-    // Two trials at once, one per core: the search's way of using both cores.
-    group.throughput(Throughput::Elements(16));
+    // Two trials at once, one per core: the search's way of using both cores. Each side
+    // trains a run of steps, as a trial does, so the figure is not the cost of waking a
+    // pool thread for every single step.
+    group.throughput(Throughput::Elements(2 * 8 * STEPS_PER_TRIAL_RUN));
     let mut first = Trainer::new(&hp, 2).expect("the paper's set builds");
     let mut second = Trainer::new(&hp, 3).expect("the paper's set builds");
+    let run = |trainer: &mut Trainer| {
+        for _ in 0..STEPS_PER_TRIAL_RUN {
+            trainer.step(black_box(&batch)).expect("a step runs");
+        }
+    };
     group.bench_function("two_trials_in_parallel_batch8", |b| {
-        b.iter(|| {
-            rayon::join(
-                || first.step(black_box(&batch)).expect("a step runs"),
-                || second.step(black_box(&batch)).expect("a step runs"),
-            )
-        });
+        b.iter(|| rayon::join(|| run(&mut first), || run(&mut second)));
     });
     group.finish();
 }
+
+/// Steps each trial trains between two joins in the two-trial benchmark.
+const STEPS_PER_TRIAL_RUN: u64 = 50;
 
 fn inference(c: &mut Criterion) {
     let hp = HyperParams::paper();
