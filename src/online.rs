@@ -24,7 +24,7 @@ pub enum OnlineAgent {
     /// The principled loop: each pickup's complete window updates the belief, and the
     /// agent re-chooses its ranking at once.
     Principled,
-    /// The authors' online agent ([`OnlineRun::authors`], [`Learner::authors`]).
+    /// The authors' online agent ([`OnlineRun::new`] with it, [`Learner::authors`]).
     Authors,
 }
 

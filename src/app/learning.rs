@@ -14,7 +14,7 @@ use super::live::{
     unix_ms_now,
 };
 use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
-use crate::online::{BeliefUpdate, Learner, OnlineRun, OnlineStep};
+use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
 use crate::session::format::{ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339};
 use crate::session::plan::ShownEpisode;
@@ -131,11 +131,18 @@ impl LearningSession {
             setup.learner.belief().rule(),
             setup.sample_share * 100.0
         );
-        let run = OnlineRun::new(setup.config, setup.seed, setup.sample_share, setup.learner, 0.0)
-            .map_err(|error| SessionError::Invalid {
-                file: setup.model.clone().into(),
-                problem: crate::report::one_line(&error),
-            })?;
+        let run = OnlineRun::new(
+            OnlineAgent::Principled,
+            setup.config,
+            setup.seed,
+            setup.sample_share,
+            setup.learner,
+            0.0,
+        )
+        .map_err(|error| SessionError::Invalid {
+            file: setup.model.clone().into(),
+            problem: crate::report::one_line(&error),
+        })?;
         let shown = ShownEpisode {
             id: format!("online-seed{}", setup.seed),
             origin: EpisodeOrigin::Online {

@@ -6,8 +6,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::OnlineError;
 use super::learner::{BeliefUpdate, Learner};
+use super::{OnlineAgent, OnlineError};
 use crate::inference::{RANKING_COUNT, TRUE_RANKING, ranking_tau};
 use crate::reactions::openface::Frame;
 use crate::robotaxi::agents::{Agent, AuthorsOnlineAgent, BeliefDrivenAgent, BeliefError};
@@ -100,38 +100,28 @@ pub struct OnlineRun {
 
 impl OnlineRun {
     /// Episode `seed` (`seeded_rngs(seed, 0)`: the fields the random baseline of the
-    /// same seed sees), the agent sampling the belief for `sample_share` of its choices;
-    /// logs the initial field as shown at `t_s`.
+    /// same seed sees), driven by `agent` sampling the belief for `sample_share` of its
+    /// choices; logs the initial field as shown at `t_s`. The authors' agent (with
+    /// [`Learner::authors`]) notices each pickup one step late, the game then stands still
+    /// [`AUTHORS_PAUSE_S`] (see [`OnlineRun::take_pause`]) and the detector is read at its
+    /// end.
     pub fn new(
+        agent: OnlineAgent,
         config: EpisodeConfig,
         seed: u64,
         sample_share: f64,
         learner: Learner,
         t_s: f64,
     ) -> Result<Self, OnlineError> {
-        let agent_rng = seeded_rngs(seed, 0).1;
-        let agent = Driver::Principled(BeliefDrivenAgent::new(sample_share, agent_rng)?);
-        Ok(Self::start(config, seed, agent, learner, t_s))
-    }
-
-    /// As [`OnlineRun::new`], driven by the authors' online agent with
-    /// [`Learner::authors`]: each pickup is noticed one step late, the game then stands
-    /// still [`AUTHORS_PAUSE_S`] (see [`OnlineRun::take_pause`]) and the detector is read
-    /// at its end.
-    pub fn authors(
-        config: EpisodeConfig,
-        seed: u64,
-        sample_share: f64,
-        learner: Learner,
-        t_s: f64,
-    ) -> Result<Self, OnlineError> {
-        let agent_rng = seeded_rngs(seed, 0).1;
-        let agent = Driver::Authors(AuthorsOnlineAgent::new(sample_share, agent_rng)?);
-        Ok(Self::start(config, seed, agent, learner, t_s))
-    }
-
-    fn start(config: EpisodeConfig, seed: u64, agent: Driver, learner: Learner, t_s: f64) -> Self {
-        let env_rng = seeded_rngs(seed, 0).0;
+        let (env_rng, agent_rng) = seeded_rngs(seed, 0);
+        let agent = match agent {
+            OnlineAgent::Principled => {
+                Driver::Principled(BeliefDrivenAgent::new(sample_share, agent_rng)?)
+            }
+            OnlineAgent::Authors => {
+                Driver::Authors(AuthorsOnlineAgent::new(sample_share, agent_rng)?)
+            }
+        };
         let runner = EpisodeRunner::new(Env::new(config, env_rng), ActionLog::new(agent));
         let mut map_rng = ChaCha8Rng::seed_from_u64(seed);
         map_rng.set_stream(RANKING_COUNT as u64);
@@ -145,7 +135,7 @@ impl OnlineRun {
             pause_s: 0.0,
         };
         run.log_step(0, t_s);
-        run
+        Ok(run)
     }
 
     /// Seconds the game stands still before the next step (taken once): the authors'
@@ -288,7 +278,15 @@ mod tests {
         let learner =
             Learner::new(untrained_net(4), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
         let config = EpisodeConfig { steps: 60, ..EpisodeConfig::STUDY };
-        let mut run = OnlineRun::new(config, 9, REFERENCE_SAMPLE_SHARE, learner, 0.0).unwrap();
+        let mut run = OnlineRun::new(
+            OnlineAgent::Principled,
+            config,
+            9,
+            REFERENCE_SAMPLE_SHARE,
+            learner,
+            0.0,
+        )
+        .unwrap();
         run.set_clock_offset(0.0);
         let mut frames = 0_u64;
         let mut step = 0;
@@ -320,7 +318,9 @@ mod tests {
     fn the_authors_agent_notices_a_pickup_a_step_late_and_pauses() {
         let learner = Learner::authors(untrained_net(5), Stride::new(1).unwrap()).unwrap();
         let config = EpisodeConfig { steps: 80, ..EpisodeConfig::STUDY };
-        let mut run = OnlineRun::authors(config, 9, REFERENCE_SAMPLE_SHARE, learner, 0.0).unwrap();
+        let mut run =
+            OnlineRun::new(OnlineAgent::Authors, config, 9, REFERENCE_SAMPLE_SHARE, learner, 0.0)
+                .unwrap();
         run.set_clock_offset(0.0);
         let (mut t, mut frames) = (0.0, 0_u64);
         let mut pauses = Vec::new();

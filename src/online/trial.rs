@@ -135,16 +135,11 @@ fn run_trial(
     let episode_seed = settings.seed.wrapping_add(index as u64);
     let stride = Stride::new(settings.stride).map_err(|e| OnlineError::Settings(e.to_string()))?;
     let (config, share) = (settings.config, settings.sample_share);
-    let mut run = match settings.agent {
-        OnlineAgent::Principled => {
-            let learner = Learner::new(net.clone(), stride, settings.rule)?;
-            OnlineRun::new(config, episode_seed, share, learner, 0.0)?
-        }
-        OnlineAgent::Authors => {
-            let learner = Learner::authors(net.clone(), stride)?;
-            OnlineRun::authors(config, episode_seed, share, learner, 0.0)?
-        }
+    let learner = match settings.agent {
+        OnlineAgent::Principled => Learner::new(net.clone(), stride, settings.rule)?,
+        OnlineAgent::Authors => Learner::authors(net.clone(), stride)?,
     };
+    let mut run = OnlineRun::new(settings.agent, config, episode_seed, share, learner, 0.0)?;
     // The simulated observer's clock starts with the episode.
     run.set_clock_offset(0.0);
     let person = settings.population.person(index);
