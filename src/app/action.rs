@@ -30,7 +30,7 @@ pub enum Action {
     Steer(Heading),
     /// Go on / accept what is shown (Enter).
     Confirm,
-    /// Refuse what is asked (n).
+    /// Refuse what is asked (n), or leave a prompt (Esc).
     Decline,
     /// Move a selection up or down a list.
     SelectPrevious,

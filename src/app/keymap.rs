@@ -86,11 +86,17 @@ pub const REPLAY_EVENTS: &[Binding] = &[
     bind(&[KeyCode::Char('N')], Action::PreviousEvent, "previous event", false),
 ];
 
-/// Typing a proxy id (letters and digits are typed, not looked up).
+/// Typing a proxy id (letters and digits are typed, not looked up, so `q` and the view
+/// keys do not work until Esc leaves the prompt).
 pub const PROXY_NAME: &[Binding] = &[
     bind(&[KeyCode::Enter], Action::Confirm, "start the test", true),
     bind(&[KeyCode::Backspace], Action::Erase, "erase", true),
+    bind(&[KeyCode::Esc], Action::Decline, "leave the prompt", true),
 ];
+
+/// The proxy id prompt left: the keys are keys again until Enter takes it up.
+pub const PROXY_PROMPT_LEFT: &[Binding] =
+    &[bind(&[KeyCode::Enter], Action::Confirm, "type the proxy id", true)];
 
 /// Ranking the proxy test's colours, most rewarding first.
 pub const PROXY_RANK: &[Binding] = &[
@@ -303,6 +309,8 @@ mod tests {
     #[test]
     fn view_keys_leave_the_application_keys_alone() {
         let global = global();
+        let prompt_keys = PROXY_NAME.iter().filter(|b| b.action != Action::Decline);
+        let prompt: Vec<Binding> = prompt_keys.copied().collect();
         for table in [
             OBSERVE,
             REPLAY,
@@ -310,7 +318,9 @@ mod tests {
             TRAJECTORY,
             DRIVE,
             PROXY_RANK,
-            PROXY_NAME,
+            // Esc leaves a prompt rather than the application (the prompt types `q`).
+            &prompt,
+            PROXY_PROMPT_LEFT,
             ANNOTATE_PLAYBACK,
             ANNOTATE,
             TRAIN,
@@ -332,6 +342,7 @@ mod tests {
             REPLAY,
             REPLAY_EVENTS,
             PROXY_NAME,
+            PROXY_PROMPT_LEFT,
             PROXY_RANK,
             TRAJECTORY,
             DRIVE,

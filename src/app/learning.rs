@@ -67,15 +67,15 @@ impl LearningFinished {
     pub fn summary(&self) -> String {
         let last = &self.last;
         format!(
-            "{}: {}, {} steps, return {:+}, {} reaction frames, {} pickups learned from; at \
-             the last step entropy {:.3}, MAP ranking {} (tau {:+.2} against the truth, \
-             ranking {TRUE_RANKING})",
+            "{}: {}, {} steps, return {:+}, {} reaction frames, {} learned from; at the last \
+             step entropy {:.3}, MAP ranking {} (tau {:+.2} against the truth, ranking \
+             {TRUE_RANKING})",
             self.dir.display(),
             self.status.name(),
             self.steps,
             self.total,
             self.frames,
-            self.updates,
+            crate::report::counted(self.updates, "pickup", "pickups"),
             last.entropy,
             last.map,
             last.map_tau,

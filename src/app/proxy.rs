@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use super::action::Action;
 use super::episode::EpisodeSnapshot;
-use super::keymap::{Binding, PROXY_NAME, PROXY_RANK, REPLAY};
+use super::keymap::{Binding, PROXY_NAME, PROXY_PROMPT_LEFT, PROXY_RANK, REPLAY};
 use super::observe::{PanelsSnapshot, ReactionPanels};
 use super::replay::ReplayState;
 use super::view::{Outcome, View};
@@ -26,6 +26,9 @@ const HIDDEN: &str = "hidden in the proxy test";
 pub enum Stage {
     /// The person types their proxy id.
     Naming,
+    /// The prompt was left (Esc): the keys switch views and quit again; Enter takes the
+    /// prompt up again.
+    PromptLeft,
     /// Watching and ranking.
     Ranking,
     /// The answer went to the runtime to be stored.
@@ -137,8 +140,17 @@ impl ProxyTest {
                 Ok(()) => self.stage = Stage::Ranking,
                 Err(error) => self.problem = Some(error.to_string()),
             },
+            Action::Decline => self.stage = Stage::PromptLeft,
             _ => return Outcome::Ignored,
         }
+        Outcome::Used
+    }
+
+    fn take_up_the_prompt(&mut self, action: Action) -> Outcome {
+        if action != Action::Confirm {
+            return Outcome::Ignored;
+        }
+        self.stage = Stage::Naming;
         Outcome::Used
     }
 
@@ -178,6 +190,7 @@ impl View for ProxyTest {
     fn keys(&self) -> Vec<Binding> {
         match self.stage {
             Stage::Naming => PROXY_NAME.to_vec(),
+            Stage::PromptLeft => PROXY_PROMPT_LEFT.to_vec(),
             Stage::Ranking => {
                 let mut keys: Vec<Binding> = REPLAY.to_vec();
                 keys.extend(PROXY_RANK.iter().map(|&binding| {
@@ -200,6 +213,7 @@ impl View for ProxyTest {
         }
         match self.stage {
             Stage::Naming => self.name(action),
+            Stage::PromptLeft => self.take_up_the_prompt(action),
             Stage::Ranking => self.rank(action),
             Stage::Saving | Stage::Done(_) => self.replay.update(action),
         }
@@ -260,6 +274,18 @@ mod tests {
         test.update(Action::Confirm);
         assert_eq!(*test.stage(), Stage::Ranking);
         assert!(!test.accepts_text() && test.proxy() == "p01");
+    }
+
+    #[test]
+    fn esc_leaves_the_prompt_keeping_what_was_typed_and_enter_takes_it_up() {
+        let mut test = test(None, false);
+        test.update(Action::Type('a'));
+        assert_eq!(test.update(Action::Decline), Outcome::Used);
+        assert_eq!(*test.stage(), Stage::PromptLeft);
+        assert!(!test.accepts_text());
+        assert_eq!(test.update(Action::Quit), Outcome::Ignored, "q leaves the application");
+        test.update(Action::Confirm);
+        assert!(test.accepts_text() && test.proxy() == "a");
     }
 
     #[test]

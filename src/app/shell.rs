@@ -35,6 +35,14 @@ pub struct Views {
     pub live: LiveState,
 }
 
+/// The character a key types into a text field, if it types one.
+fn typed(code: KeyCode) -> Option<char> {
+    match code {
+        KeyCode::Char(c) if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') => Some(c),
+        _ => None,
+    }
+}
+
 /// The whole application's state.
 #[derive(Debug)]
 pub struct App {
@@ -88,26 +96,32 @@ impl App {
 
     /// The keys that work now, in the order they are looked up.
     pub fn keys(&self) -> Vec<Binding> {
-        if self.help {
-            return HELP_SHOWN.to_vec();
-        }
-        let mut keys = self.view(self.active).keys();
-        keys.extend(keymap::global());
+        if self.help { HELP_SHOWN.to_vec() } else { self.view_keys() }
+    }
+
+    /// The keys of the view on screen, then the application's that reach past it: one
+    /// whose every key the view takes, or types as text, is left out.
+    pub fn view_keys(&self) -> Vec<Binding> {
+        let view = self.view(self.active);
+        let mut keys = view.keys();
+        let taken = |code: &KeyCode| {
+            (view.accepts_text() && typed(*code).is_some())
+                || keys.iter().any(|binding| binding.keys.contains(code))
+        };
+        let global: Vec<Binding> = keymap::global()
+            .into_iter()
+            .filter(|binding| !binding.keys.iter().all(taken))
+            .collect();
+        keys.extend(global);
         keys
     }
 
     /// The action a key asks for now, if any; a view taking text gets letters and
     /// digits as typed characters.
     pub fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        let typed = match key.code {
-            KeyCode::Char(c) if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') => {
-                Some(c)
-            }
-            _ => None,
-        };
         let plain = !key.modifiers.intersects(KeyModifiers::CONTROL | KeyModifiers::ALT);
         if let Some(c) =
-            typed.filter(|_| plain && !self.help && self.view(self.active).accepts_text())
+            typed(key.code).filter(|_| plain && !self.help && self.view(self.active).accepts_text())
         {
             return Some(Action::Type(c));
         }
@@ -193,56 +207,17 @@ impl App {
 
 #[cfg(test)]
 mod tests {
-    use std::path::Path;
     use std::time::Duration;
 
     use crossterm::event::{KeyCode, KeyModifiers};
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
 
     use super::*;
     use crate::app::learning::{LearningSession, LearningSetup};
     use crate::app::live::LiveRun as _;
-    use crate::reactions::features::Stride;
-    use crate::robotaxi::{Env, EpisodeConfig, MixedAgent, episode::play};
     use crate::session::Session;
-    use crate::sorting::builtin::builtin;
-    use crate::sorting::table::Table;
 
     fn app() -> App {
-        let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1));
-        let recording = play(env, MixedAgent::new(ChaCha8Rng::seed_from_u64(2)));
-        let replay = SessionReplay::recording("test", recording);
-        let trajectory = builtin().unwrap().remove(0);
-        let sorting = TrajectoryPlayback::new("test", trajectory.clone(), Table::standard());
-        let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(3));
-        let practice = DriveState::new("practice", env, 1.2);
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
-        let session = Session::open(&dir).unwrap();
-        let observe =
-            ObserveState::new(&session, None, trajectory, Table::standard(), Stride::DEFAULT);
-        let train = TrainState::new(crate::cli::app::bundled_training(), 2);
-        let evaluate = EvaluateState::new(crate::cli::app::bundled_evaluation());
-        let proxy = ProxyTest::new(
-            &session,
-            crate::experiments::Masking::seeded(1),
-            None,
-            false,
-            Stride::DEFAULT,
-        );
-        let annotate = AnnotateState::new(&session, false, Stride::DEFAULT);
-        let live = crate::cli::app::bundled_live().unwrap();
-        App::new(Views {
-            observe,
-            replay,
-            sorting,
-            practice,
-            train,
-            evaluate,
-            proxy,
-            annotate,
-            live,
-        })
+        crate::cli::app::start().unwrap()
     }
 
     fn press(app: &mut App, code: KeyCode) {
@@ -329,6 +304,26 @@ mod tests {
         assert_eq!(session.meta.status, crate::session::format::Status::Aborted);
         assert_eq!(session.meta.end.unwrap().reason, reason);
         assert!(!app.animating());
+    }
+
+    #[test]
+    fn the_proxy_prompt_types_the_view_keys_until_esc_leaves_it() {
+        let mut app = app();
+        press(&mut app, digit(ViewId::Proxy));
+        for c in ['1', 'q', 'O'] {
+            press(&mut app, KeyCode::Char(c));
+        }
+        assert_eq!(app.views.proxy.proxy(), "1qO");
+        assert!(app.active() == ViewId::Proxy && !app.should_quit());
+        let keys = app.keys();
+        let esc = keys.iter().find(|b| b.keys.contains(&KeyCode::Esc));
+        assert_eq!(esc.map(|b| b.help), Some("leave the prompt"));
+        let typed_away = |b: &&Binding| matches!(b.action, Action::Quit | Action::ShowView(_));
+        assert_eq!(keys.iter().find(typed_away).map(|b| b.help), None, "not listed while typed");
+        press(&mut app, KeyCode::Esc);
+        assert!(!app.should_quit());
+        press(&mut app, digit(ViewId::Observe));
+        assert_eq!(app.active(), ViewId::Observe);
     }
 
     #[test]

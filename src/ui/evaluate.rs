@@ -223,10 +223,10 @@ impl EvaluateView<'_> {
         if let Some(start) = state.start() {
             spans.push(Span::styled(
                 format!(
-                    " · {} · {} · {} model(s), {} holdout events · ",
+                    " · {} · {} · {}, {} holdout events · ",
                     start.run.display(),
                     start.rule,
-                    start.models,
+                    crate::report::counted(start.models, "model", "models"),
                     start.pool
                 ),
                 theme.dim,

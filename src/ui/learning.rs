@@ -17,6 +17,7 @@ use crate::app::learning::{LearningFinished, LearningSnapshot, most_probable};
 use crate::app::live::ShownSnapshot;
 use crate::app::live_view::{LivePlan, LiveStage, LiveState};
 use crate::inference::RANKING_COUNT;
+use crate::report::counted;
 
 /// The smallest area the view is drawn in.
 pub const MIN_SIZE: (u16, u16) = (80, 22);
@@ -145,8 +146,11 @@ impl LearningView<'_> {
             block.render(areas.field, buf);
             FieldWidget { field: episode.field, theme, mask: None }.render(inner, buf);
         }
-        let title =
-            format!("Posterior · {} pickups · {}", snapshot.updates, rule_label(snapshot.rule));
+        let title = format!(
+            "Posterior · {} · {}",
+            counted(snapshot.updates, "pickup", "pickups"),
+            rule_label(snapshot.rule)
+        );
         Bars { title: &title, bars: posterior_bars(&snapshot.belief, snapshot.map, theme), theme }
             .render(areas.posterior, buf);
         match snapshot.latest {
@@ -162,9 +166,9 @@ impl LearningView<'_> {
         }
         if areas.figures.height >= 3 {
             let text = format!(
-                "session clock {:.1} s · {} pickups learned from · recording into {}",
+                "session clock {:.1} s · {} learned from · recording into {}",
                 snapshot.elapsed_s,
-                snapshot.updates,
+                counted(snapshot.updates, "pickup", "pickups"),
                 snapshot.dir.display()
             );
             note(" Session ", &text, theme.text, theme).render(areas.figures, buf);
@@ -186,7 +190,8 @@ impl LearningView<'_> {
         let theme = self.theme;
         note(" Live · saved ", &format!("{}. q leaves.", finished.summary()), theme.text, theme)
             .render(areas.field, buf);
-        let title = format!("Belief after the tail · {} pickups", finished.updates);
+        let title =
+            format!("Belief after the tail · {}", counted(finished.updates, "pickup", "pickups"));
         let bars =
             posterior_bars(&finished.final_belief, most_probable(&finished.final_belief), theme);
         Bars { title: &title, bars, theme }.render(areas.posterior, buf);

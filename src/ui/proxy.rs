@@ -109,6 +109,9 @@ impl ProxyView<'_> {
                 lines.push(Line::styled("Type your proxy id, then Enter:", theme.text));
                 lines.push(Line::styled(format!("{}▏", state.proxy()), theme.value));
             }
+            Stage::PromptLeft => {
+                lines.push(Line::styled("Enter to type your proxy id.", theme.text));
+            }
             Stage::Ranking | Stage::Saving => {
                 lines.push(Line::styled(
                     "Which colour pays most? Press the colours, most rewarding first:",
@@ -128,7 +131,7 @@ impl ProxyView<'_> {
                 lines.push(Line::styled(text, style));
             }
         }
-        if !state.stores() && *state.stage() != Stage::Naming {
+        if !state.stores() && !matches!(state.stage(), Stage::Naming | Stage::PromptLeft) {
             lines.push(Line::styled("practice: answers are scored, not stored", theme.dim));
         }
         if let Some(problem) = state.problem() {

@@ -120,8 +120,7 @@ impl Widget for AppView<'_> {
                 .areas(area);
         self.tab_bar(tabs, buf);
         self.view(active, body, buf);
-        let mut keys = self.app.view(active).keys();
-        keys.extend(crate::app::keymap::global());
+        let keys = self.app.view_keys();
         HintLine { table: &keys, theme: self.theme }.render(hints, buf);
         if self.app.help_shown() {
             let title = format!("{} keys", active.title());

@@ -290,8 +290,10 @@ fn protocol_text(settings: &RunSettings) -> String {
     let patience =
         settings.patience.map_or_else(|| "no early stop".to_owned(), |p| format!("patience {p}"));
     format!(
-        "{search}, {} epochs, {} final model(s), seed {}, {patience}",
-        settings.max_epochs, settings.repetitions, settings.seed
+        "{search}, {} epochs, {}, seed {}, {patience}",
+        settings.max_epochs,
+        counted(settings.repetitions, "final model", "final models"),
+        settings.seed
     )
 }
 

@@ -139,6 +139,22 @@ fn a_saved_session_at_80x24() {
 }
 
 #[test]
+fn one_pickup_is_said_in_the_singular() {
+    let theme = theme();
+    let recording = recording();
+    let running = LearningSnapshot { updates: 1, ..running(&recording) };
+    let text = draw(LiveShown::Running(running), &theme, 160, 46).backend().to_string();
+    assert!(
+        text.contains("Posterior · 1 pickup · ") && text.contains("1 pickup learned"),
+        "{text}"
+    );
+    let finished = LearningFinished { updates: 1, ..saved() };
+    let shown = LiveShown::Saved(&finished, &[(0.0, 1.792)]);
+    let text = draw(shown, &theme, 160, 46).backend().to_string();
+    assert!(text.contains("tail · 1 pickup ") && text.contains("1 pickup learned"), "{text}");
+}
+
+#[test]
 fn the_map_ranking_and_the_simulated_source_are_marked_in_their_roles() {
     let theme = theme();
     let recording = recording();

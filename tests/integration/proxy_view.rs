@@ -133,6 +133,25 @@ fn a_bad_proxy_id_is_refused_with_the_reason() {
 }
 
 #[test]
+fn the_hint_and_the_help_say_esc_leaves_the_id_prompt() {
+    let out = tempfile::tempdir().unwrap();
+    let mut app = test_app(&support::copied_session("sim-00-mixed-seed2020", out.path(), &[]), 1);
+    let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
+    let hint = text.lines().last().unwrap_or_default();
+    assert!(hint.contains("Esc leave the prompt") && !hint.contains("quit"), "{text}");
+    press(&mut app, KeyCode::Char('?'));
+    let help = draw_app(&app, &theme(), 80, 24).backend().to_string();
+    assert!(help.contains("leave the prompt") && !help.contains("Observe"), "{help}");
+    press(&mut app, KeyCode::Esc);
+    press(&mut app, KeyCode::Esc);
+    assert_eq!(*app.views.proxy.stage(), Stage::PromptLeft);
+    let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
+    assert!(text.contains("Enter to type your proxy id"), "{text}");
+    press(&mut app, KeyCode::Char('1'));
+    assert!(app.active() == ViewId::ALL[0] && !app.should_quit());
+}
+
+#[test]
 fn ranking_at_80x24_and_160x48() {
     let app = app_on(ViewId::Proxy);
     assert_snapshot!("ranking_80x24", draw_app(&app, &theme(), 80, 24).backend());

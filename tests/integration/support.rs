@@ -93,72 +93,47 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
     out
 }
 
-/// The application at fixed states: the bundled session `sim-00-mixed-seed2020` observed
-/// at 20 s with the bundled checkpoint beside `recycle-can`, and replayed at step 13, the
-/// bundled `can-then-cup` trajectory at 5.5 s, a practice field on seed 0, its proxy test
-/// at step 13 (colours from seed 5, proxy `ann`, violet ranked first), annotated at 20 s
-/// (a smile from 14 s to 16.5 s, a nod opened at 18 s, not stored); on `view`.
+/// The application as it opens (the bundled session `sim-00-mixed-seed2020` observed and
+/// replayed with the bundled checkpoint, the built-in `recycle-can` trajectory, a
+/// practice field on seed 0) at fixed states: observed at 20 s and replayed at step 13,
+/// the bundled `can-then-cup` trajectory at 5.5 s, its proxy test at step 13 (colours
+/// from seed 5, proxy `ann`, violet ranked first), annotated at 20 s (a smile from 14 s
+/// to 16.5 s, a nod opened at 18 s, not stored), training and evaluating with paths that
+/// draw the same everywhere; on `view`.
 pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
     use empathic::app::action::Action;
-    use empathic::app::drive::DriveState;
-    use empathic::app::observe::{MappingTrace, ObserveState};
-    use empathic::app::session_replay::SessionReplay;
-    use empathic::app::shell::{App, Views};
     use empathic::app::trajectory::TrajectoryPlayback;
     use empathic::app::view::View as _;
-    use empathic::inference::UpdateRule;
-    use empathic::mapping::checkpoint::Checkpoint;
     use empathic::reactions::features::Stride;
-    use empathic::robotaxi::{Env, EpisodeConfig, episode};
     use empathic::session::Session;
     use empathic::sorting::table::Table;
     use empathic::sorting::trajectory::Trajectory;
 
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let session = Session::open(&root.join("sessions/sim-00-mixed-seed2020")).unwrap();
-    let net = Checkpoint::bundled().unwrap().net().unwrap();
-    let mapping =
-        MappingTrace::of("final_0", &net, &session, Stride::DEFAULT, UpdateRule::BAYES).unwrap();
+    let mut app = empathic::cli::app::start().unwrap();
+    let views = &mut app.views;
+    views.replay.seek(13);
+    views.observe.seek_time(20.0);
     let sorting_dir = root.join("sessions/sorting");
     let table = Table::read(&sorting_dir.join("table.json")).unwrap();
-    let robot = Trajectory::read(&sorting_dir.join("recycle-can.csv")).unwrap();
-    let mut replay = SessionReplay::of(&session, Some(mapping.clone()), Stride::DEFAULT);
-    replay.seek(13);
-    let mut observe =
-        ObserveState::new(&session, Some(mapping), robot, table.clone(), Stride::DEFAULT);
-    observe.seek_time(20.0);
     let trajectory = Trajectory::read(&sorting_dir.join("can-then-cup.csv")).unwrap();
-    let mut sorting = TrajectoryPlayback::new("can-then-cup", trajectory, table);
-    sorting.seek_time(5.5);
-    let (env_rng, _) = episode::seeded_rngs(0, 0);
-    let env = Env::new(EpisodeConfig::STUDY, env_rng);
-    let practice = DriveState::new("practice, seed 0", env, 1.2);
-    let train = empathic::app::train::TrainState::new(training_plan(), 4);
-    let mut proxy = empathic::app::proxy::ProxyTest::new(
+    views.sorting = TrajectoryPlayback::new("can-then-cup", trajectory, table);
+    views.sorting.seek_time(5.5);
+    views.train = empathic::app::train::TrainState::new(training_plan(), 4);
+    views.proxy = empathic::app::proxy::ProxyTest::new(
         &session,
         empathic::experiments::Masking::seeded(5),
         Some("ann".to_owned()),
         false,
         Stride::DEFAULT,
     );
-    proxy.update(Action::Rank(empathic::session::format::MaskColour::Violet));
+    views.proxy.update(Action::Rank(empathic::session::format::MaskColour::Violet));
     for _ in 0..13 {
-        proxy.update(Action::StepForward);
+        views.proxy.update(Action::StepForward);
     }
-    let evaluate = empathic::app::evaluate::EvaluateState::new(evaluation_plan());
-    let annotate = annotated(&session);
-    let live = empathic::cli::app::bundled_live().unwrap();
-    let mut app = App::new(Views {
-        observe,
-        replay,
-        sorting,
-        practice,
-        train,
-        evaluate,
-        proxy,
-        annotate,
-        live,
-    });
+    views.evaluate = empathic::app::evaluate::EvaluateState::new(evaluation_plan());
+    views.annotate = annotated(&session);
     app.update(Action::ShowView(view));
     app
 }
