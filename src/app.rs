@@ -4,16 +4,17 @@
 //! - [`annotate`]: gestures and sentiments marked on a session's reaction stream.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
 //! - [`controls`]: help and quit, the same in every view.
-//! - [`drive`]: a person driving with the arrow keys (practice).
 //! - [`evaluate`]: the paper's experiments on a run, computed in the background.
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`learning`]: a live online-learning session: the belief-driven agent learning from
 //!   reactions as they stream in.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
 //! - [`live_view`]: the Live view: a live learning session started, running, saved.
+//! - [`practice`]: the Practice view: a person drives with the arrow keys, recorded.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`proxy`]: the human proxy test: a masked replay, a ranking of its colours.
 //! - [`replay`]: a Robotaxi replay.
+//! - [`session_slot`]: a session a view records, from its setup to what was saved.
 //! - [`session_replay`]: any recorded session replayed, with its event timeline.
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
@@ -26,7 +27,6 @@ pub mod annotate;
 pub mod capture;
 pub mod controls;
 pub mod cursor;
-pub mod drive;
 pub mod episode;
 pub mod evaluate;
 pub mod keymap;
@@ -35,9 +35,11 @@ pub mod live;
 pub mod live_trajectory;
 pub mod live_view;
 pub mod observe;
+pub mod practice;
 pub mod proxy;
 pub mod replay;
 pub mod session_replay;
+pub mod session_slot;
 pub mod shell;
 pub mod study;
 pub mod train;

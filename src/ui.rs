@@ -9,6 +9,7 @@
 //! - [`live`]: a live session: the episode and the status of source and recording.
 //! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
 //! - [`panels`]: a recorded session's reaction, mapping and belief panels.
+//! - [`practice`]: the Practice view (the driven episode and its recording).
 //! - [`proxy`]: the proxy test (masked field, ranking, reaction stream).
 //! - [`replay`]: the Replay view (any session, with its event timeline).
 //! - [`series`]: reusable panels: a time series and labelled bars.
@@ -27,6 +28,7 @@ pub mod learning;
 pub mod live;
 pub mod observe;
 pub mod panels;
+pub mod practice;
 pub mod proxy;
 pub mod replay;
 pub mod robotaxi;

@@ -153,8 +153,15 @@ pub const EVALUATE: &[Binding] = &[
     bind(&[KeyCode::Char('c')], Action::Cancel, "cancel", true),
 ];
 
-/// The keys of a driven (practice) episode.
-pub const DRIVE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE];
+/// The keys of the Practice view: drive, pause, stop and save.
+pub const DRIVE: &[Binding] = &[
+    NORTH,
+    EAST,
+    SOUTH,
+    WEST,
+    PAUSE,
+    bind(&[KeyCode::Char('c')], Action::Cancel, "stop and save", true),
+];
 
 /// The application's keys in every view, after the view's own; the view digits are
 /// added from [`ViewId::ALL`] by [`global`].

@@ -455,6 +455,23 @@ pub fn step_period(steps_per_second: f64) -> Result<Duration, SessionError> {
         .ok_or(SessionError::BadPace(steps_per_second))
 }
 
+/// Why a run ends by itself now, if it does: shown and recorded to the end, or writing
+/// failed.
+pub fn self_ending(run: &impl LiveRun) -> Option<&'static str> {
+    if run.is_complete() {
+        Some(COMPLETED)
+    } else if run.failure().is_some() {
+        Some(RECORDING_FAILED)
+    } else {
+        None
+    }
+}
+
+/// Why a session ended when it was shown to the end and its tail recorded.
+pub const COMPLETED: &str = "completed";
+/// Why a session ended when writing it failed.
+pub const RECORDING_FAILED: &str = "recording failed";
+
 /// Where a recording stands: failed, in the tail after the episode, done, or going.
 pub fn recording_state(
     failure: Option<&str>,

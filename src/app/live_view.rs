@@ -3,10 +3,8 @@
 //! as it happens), before it starts, while it runs and once it is saved.
 //!
 //! Starting and finishing create and finalise a session folder, so they are effects
-//! ([`Effect::StartLive`], [`Effect::FinishLive`]) the runtime performs: it takes the
-//! setup out with [`LiveState::take_setup`], starts the session at the moment its clock
-//! reads 0 and hands it back with [`LiveState::started`]; finishing takes it out with
-//! [`LiveState::take_session`] and reports with [`LiveState::finished`].
+//! ([`Effect::StartLive`], [`Effect::FinishLive`]) the runtime performs, through the
+//! view's [`SessionSlot`].
 
 use std::path::PathBuf;
 
@@ -14,15 +12,14 @@ use super::action::Action;
 use super::capture::reaction_origin;
 use super::keymap::{Binding, LIVE_VIEW};
 use super::learning::{LearningFinished, LearningSession, LearningSetup};
-use super::live::LiveRun;
+use super::live::{LiveRun, self_ending};
+use super::session_slot::{SessionSlot, SlotStage};
 use super::view::{Outcome, View};
 use super::work::Effect;
 use crate::session::format::ReactionOrigin;
 
 /// Why a live session ended when the person stopped it with its key.
 pub const STOPPED: &str = "stopped by the user";
-/// Why a live session ended when it was shown to the end and its tail recorded.
-pub const COMPLETED: &str = "completed";
 
 /// What a live session will be, as shown before it starts.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,27 +51,13 @@ impl LivePlan {
 }
 
 /// Where the Live view's session stands.
-#[derive(Debug)]
-pub enum LiveStage {
-    /// Not started: Enter starts it.
-    Ready,
-    /// Asked to start; the runtime is starting it.
-    Starting,
-    Running(Box<LearningSession>),
-    /// Asked to finish; the runtime is finalising it.
-    Finishing,
-    /// Saved (the folder, how it ended, the belief it reached).
-    Saved(Box<LearningFinished>),
-    /// It could not start, or could not be finalised: why.
-    Failed(String),
-}
+pub type LiveStage = SlotStage<LearningSession, LearningFinished>;
 
 /// The Live view: one live session, started by a key or at once.
 #[derive(Debug)]
 pub struct LiveState {
     plan: LivePlan,
-    setup: Option<LearningSetup>,
-    stage: LiveStage,
+    slot: SessionSlot<LearningSetup, LearningSession, LearningFinished>,
     /// The entropy of every step shown, kept once the session is handed over to finish.
     history: Vec<(f64, f64)>,
     effects: Vec<Effect>,
@@ -85,8 +68,7 @@ impl LiveState {
     pub fn new(setup: LearningSetup) -> Self {
         Self {
             plan: LivePlan::of(&setup),
-            setup: Some(setup),
-            stage: LiveStage::Ready,
+            slot: SessionSlot::new(setup),
             history: Vec::new(),
             effects: Vec::new(),
         }
@@ -104,15 +86,12 @@ impl LiveState {
     }
 
     pub fn stage(&self) -> &LiveStage {
-        &self.stage
+        self.slot.stage()
     }
 
     /// The session running, if one is.
     pub fn session(&self) -> Option<&LearningSession> {
-        match &self.stage {
-            LiveStage::Running(session) => Some(session),
-            _ => None,
-        }
+        self.slot.running()
     }
 
     pub fn is_running(&self) -> bool {
@@ -122,38 +101,25 @@ impl LiveState {
     /// The setup to start the session with, once (the runtime's side of
     /// [`Effect::StartLive`]).
     pub fn take_setup(&mut self) -> Option<LearningSetup> {
-        self.setup.take()
+        self.slot.take_setup()
     }
 
     /// The session the runtime started, or why it could not.
     pub fn started(&mut self, session: Result<LearningSession, String>) {
-        self.stage = match session {
-            Ok(session) => LiveStage::Running(Box::new(session)),
-            Err(problem) => LiveStage::Failed(format!("the live session did not start: {problem}")),
-        };
+        self.slot.started(session);
     }
 
     /// The running session, to be finalised (the runtime's side of
     /// [`Effect::FinishLive`], and of leaving the application).
     pub fn take_session(&mut self) -> Option<LearningSession> {
-        match std::mem::replace(&mut self.stage, LiveStage::Finishing) {
-            LiveStage::Running(session) => {
-                self.history = session.learning_snapshot().entropy;
-                Some(*session)
-            }
-            other => {
-                self.stage = other;
-                None
-            }
-        }
+        let session = self.slot.take_running()?;
+        self.history = session.learning_snapshot().entropy;
+        Some(session)
     }
 
     /// How finalising the session went.
     pub fn finished(&mut self, finished: Result<LearningFinished, String>) {
-        self.stage = match finished {
-            Ok(finished) => LiveStage::Saved(Box::new(finished)),
-            Err(problem) => LiveStage::Failed(format!("the session was not finalised: {problem}")),
-        };
+        self.slot.finished(finished);
     }
 
     /// The belief's entropy at every step of the session handed over to finish.
@@ -163,15 +129,11 @@ impl LiveState {
 
     /// The saved session, once it is.
     pub fn saved(&self) -> Option<&LearningFinished> {
-        match &self.stage {
-            LiveStage::Saved(finished) => Some(finished),
-            _ => None,
-        }
+        self.slot.saved()
     }
 
     fn start(&mut self) {
-        if self.setup.is_some() && matches!(self.stage, LiveStage::Ready) {
-            self.stage = LiveStage::Starting;
+        if self.slot.ask_start() {
             self.effects.push(Effect::StartLive);
         }
     }
@@ -179,22 +141,11 @@ impl LiveState {
     fn finish(&mut self, reason: &str) {
         self.effects.push(Effect::FinishLive { reason: reason.to_owned() });
     }
-
-    /// Why the running session should end now, if it should.
-    fn ending(session: &LearningSession) -> Option<&'static str> {
-        if session.is_complete() {
-            Some(COMPLETED)
-        } else if session.failure().is_some() {
-            Some("recording failed")
-        } else {
-            None
-        }
-    }
 }
 
 impl View for LiveState {
     fn keys(&self) -> Vec<Binding> {
-        let ready = matches!(self.stage, LiveStage::Ready) && self.setup.is_some();
+        let ready = self.slot.is_ready();
         let running = self.is_running();
         LIVE_VIEW
             .iter()
@@ -206,16 +157,16 @@ impl View for LiveState {
 
     fn update(&mut self, action: Action) -> Outcome {
         let finishing = self.effects.iter().any(|e| matches!(e, Effect::FinishLive { .. }));
-        let ending = match (&mut self.stage, action) {
-            (LiveStage::Ready, Action::Start) => {
-                self.start();
-                return Outcome::Used;
-            }
-            (LiveStage::Running(session), Action::TogglePlay | Action::Tick(_)) => {
+        if action == Action::Start && matches!(self.slot.stage(), LiveStage::Ready) {
+            self.start();
+            return Outcome::Used;
+        }
+        let ending = match (self.slot.running_mut(), action) {
+            (Some(session), Action::TogglePlay | Action::Tick(_)) => {
                 session.update(action);
-                Self::ending(session)
+                self_ending(session)
             }
-            (LiveStage::Running(_), Action::Cancel) => Some(STOPPED),
+            (Some(_), Action::Cancel) => Some(STOPPED),
             (_, Action::Tick(_)) => None,
             _ => return Outcome::Ignored,
         };

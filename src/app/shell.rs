@@ -2,18 +2,19 @@
 //!
 //! Keys go to the modal first (the help, while shown), then to the view on screen,
 //! then to the application's own table (views, help, quit); time passes only for the
-//! view on screen, so a practice drive waits while the person looks elsewhere, except
-//! for a live session, which records on whatever is shown.
+//! view on screen, except for the views that record (Live and Practice), whose sessions
+//! record on whatever is shown (a practice drive pauses while the person looks
+//! elsewhere).
 
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
 use super::annotate::AnnotateState;
-use super::drive::DriveState;
 use super::evaluate::EvaluateState;
 use super::keymap::{self, Binding, HELP_SHOWN};
 use super::live_view::LiveState;
 use super::observe::ObserveState;
+use super::practice::PracticeState;
 use super::proxy::ProxyTest;
 use super::session_replay::SessionReplay;
 use super::train::TrainState;
@@ -21,13 +22,16 @@ use super::trajectory::TrajectoryPlayback;
 use super::view::{Outcome, View, ViewId};
 use super::work::{Effect, Message};
 
+/// The views whose sessions record whichever view is on screen.
+const RECORDING: [ViewId; 2] = [ViewId::Live, ViewId::Practice];
+
 /// The state of every view.
 #[derive(Debug)]
 pub struct Views {
     pub observe: ObserveState,
     pub replay: SessionReplay,
     pub sorting: TrajectoryPlayback,
-    pub practice: DriveState,
+    pub practice: PracticeState,
     pub train: TrainState,
     pub evaluate: EvaluateState,
     pub proxy: ProxyTest,
@@ -137,9 +141,12 @@ impl App {
 
     /// Changes the state: the view on screen first, then the application.
     pub fn update(&mut self, action: Action) {
-        // A live session records whichever view is on screen.
-        if matches!(action, Action::Tick(_)) && self.active != ViewId::Live {
-            self.views.live.update(action);
+        if matches!(action, Action::Tick(_)) {
+            for view in RECORDING {
+                if view != self.active {
+                    self.view_mut(view).update(action);
+                }
+            }
         }
         if self.help && action != Action::ToggleHelp && !matches!(action, Action::Tick(_)) {
             return;
@@ -150,12 +157,20 @@ impl App {
         match action {
             Action::ToggleHelp => self.help = !self.help,
             Action::Quit => self.quit = true,
-            Action::ShowView(view) => self.active = view,
-            Action::NextView => self.active = self.active.next(),
-            Action::PreviousView => self.active = self.active.previous(),
+            Action::ShowView(view) => self.show(view),
+            Action::NextView => self.show(self.active.next()),
+            Action::PreviousView => self.show(self.active.previous()),
             Action::OpenInEvaluate => self.evaluate_training(),
             _ => {}
         }
+    }
+
+    /// Puts `view` on screen; a practice drive left pauses.
+    fn show(&mut self, view: ViewId) {
+        if self.active == ViewId::Practice && view != ViewId::Practice {
+            self.views.practice.pause();
+        }
+        self.active = view;
     }
 
     /// Evaluates the run the Train view finished, on the sessions it trained on (unless
@@ -196,12 +211,7 @@ impl App {
 
     /// Whether the view on screen moves on its own.
     pub fn animating(&self) -> bool {
-        self.view(self.active).animating() || self.views.live.is_running()
-    }
-
-    /// The practice drive, for saving once the application has closed.
-    pub fn into_practice(self) -> DriveState {
-        self.views.practice
+        self.view(self.active).animating() || RECORDING.iter().any(|&v| self.view(v).animating())
     }
 }
 
@@ -264,12 +274,36 @@ mod tests {
         press(&mut app, KeyCode::Char(' '));
         app.update(Action::Tick(Duration::from_secs(5)));
         assert_eq!(app.views.replay.position().0, 6, "1.2 steps a second");
-        app.update(Action::ShowView(ViewId::Practice));
-        press(&mut app, KeyCode::Up);
+        app.update(Action::ShowView(ViewId::Observe));
         app.update(Action::Tick(Duration::from_secs(5)));
         assert_eq!(app.views.replay.position().0, 6);
-        assert_eq!(app.views.practice.snapshot().step, 6);
         assert!(app.views.observe.time_s().abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_practice_drive_starts_with_its_first_key_and_pauses_on_another_view() {
+        let mut app = app();
+        press(&mut app, digit(ViewId::Practice));
+        app.update(Action::Tick(Duration::from_secs(5)));
+        assert_eq!(app.take_effects(), vec![], "nothing is recorded before a key");
+        press(&mut app, KeyCode::Up);
+        assert_eq!(app.take_effects(), vec![Effect::StartPractice]);
+        let dir = tempfile::tempdir().unwrap();
+        let setup = crate::app::live::LiveSetup {
+            sessions_dir: dir.path().to_owned(),
+            ..app.views.practice.take_setup().unwrap()
+        };
+        let session = crate::app::live::LiveSession::start(setup, std::time::Instant::now());
+        app.views.practice.started(Ok(session.unwrap()));
+        app.update(Action::Tick(Duration::from_secs(5)));
+        let position = |app: &App| app.views.practice.session().unwrap().position().0;
+        assert_eq!(position(&app), 6, "the first key drives, at 1.2 steps a second");
+        app.update(Action::ShowView(ViewId::Replay));
+        app.update(Action::Tick(Duration::from_secs(5)));
+        assert_eq!(position(&app), 6, "the drive waits while the person looks elsewhere");
+        let session = app.views.practice.session().unwrap();
+        assert!((session.elapsed().as_secs_f64() - 10.0).abs() < 1e-9, "it records meanwhile");
+        assert!(app.animating());
     }
 
     #[test]

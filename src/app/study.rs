@@ -14,7 +14,7 @@ use super::episode::Playback;
 use super::keymap::{
     Binding, CONFIRM, STUDY_DONE, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH,
 };
-use super::live::{LiveRun, LiveSession, LiveSnapshot, ShownSnapshot};
+use super::live::{COMPLETED, LiveRun, LiveSession, LiveSnapshot, ShownSnapshot};
 use super::live_trajectory::TrajectorySession;
 use crate::session::format::Status as SessionStatus;
 use crate::study::ledger::Entry;
@@ -80,11 +80,7 @@ impl StudyEpisode for TrajectorySession {
 /// tail, since a study run again repeats any episode it did not finish (an episode cut
 /// in its tail saved as complete would be a second complete session of it).
 fn ending(complete: bool, stopped: &str) -> (SessionStatus, &str) {
-    if complete {
-        (SessionStatus::Complete, "completed")
-    } else {
-        (SessionStatus::Aborted, stopped)
-    }
+    if complete { (SessionStatus::Complete, COMPLETED) } else { (SessionStatus::Aborted, stopped) }
 }
 
 /// Why an episode stopped when the participant or experimenter aborted the study.

@@ -32,6 +32,10 @@ pub enum Effect {
     StartLive,
     /// Finalise the Live view's running session, ended for `reason`.
     FinishLive { reason: String },
+    /// Start the Practice view's session, handing it back to the view.
+    StartPractice,
+    /// Finalise the Practice view's session, ended for `reason`.
+    FinishPractice { reason: String },
 }
 
 /// What background work reports.

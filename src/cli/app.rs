@@ -12,11 +12,12 @@ use ratatui::layout::Rect;
 
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
-use crate::app::drive::DriveState;
 use crate::app::evaluate::{self, EvaluatePlan, EvaluateState, RobotSessions};
 use crate::app::learning::LearningSession;
+use crate::app::live::LiveSession;
 use crate::app::live_view::LiveState;
 use crate::app::observe::{MappingTrace, ObserveState};
+use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
 use crate::app::session_replay::SessionReplay;
 use crate::app::shell::{App, Views};
@@ -30,8 +31,7 @@ use crate::mapping::checkpoint::{BUNDLED_NAME, BUNDLED_PATH, Checkpoint};
 use crate::mapping::config::Target;
 use crate::mapping::run::RunSettings;
 use crate::reactions::features::Stride;
-use crate::robotaxi::episode::{self, STUDY_STEPS_PER_SECOND};
-use crate::robotaxi::{Env, EpisodeConfig};
+use crate::robotaxi::EpisodeConfig;
 use crate::session::Session;
 use crate::session::format::Task;
 use crate::sorting::builtin::builtin;
@@ -104,9 +104,10 @@ pub fn replay(session_dir: &std::path::Path) -> Result<SessionReplay> {
 
 /// The application as it opens without arguments: a bundled session observed and
 /// replayed with the bundled checkpoint, the first built-in robot trajectory, a
-/// practice field on seed 0, a live session ready to start with the simulated observer.
+/// practice drive on seed 0 and a live session, each ready to record with the
+/// simulated observer.
 pub fn start() -> Result<App> {
-    start_with_live(bundled_live()?)
+    start_with(bundled_live()?, bundled_practice()?)
 }
 
 /// The Live view as the application opens it: Enter starts a session of the bundled
@@ -115,8 +116,15 @@ pub fn bundled_live() -> Result<LiveState> {
     Ok(LiveState::new(super::live::app_setup()?))
 }
 
-/// The application as [`start`] opens it, its Live view on `live`.
-pub fn start_with_live(live: LiveState) -> Result<App> {
+/// The Practice view as the application opens it: `robotaxi drive`'s defaults (the
+/// field of seed 0, the simulated observer) recorded into `sessions-recorded/`.
+pub fn bundled_practice() -> Result<PracticeState> {
+    Ok(PracticeState::new(super::robotaxi::app_practice()?))
+}
+
+/// The application as [`start`] opens it, its Live view on `live` and its Practice
+/// view on `practice`.
+pub fn start_with(live: LiveState, practice: PracticeState) -> Result<App> {
     let (trajectory, table) = first_trajectory()?;
     let session = open_session(&in_repository(BUNDLED_SESSION))?;
     let (mapping, stride) = mapping_of(&session)?;
@@ -126,12 +134,6 @@ pub fn start_with_live(live: LiveState) -> Result<App> {
     let observe =
         ObserveState::new(&session, Some(mapping), trajectory.clone(), table.clone(), stride);
     let sorting = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
-    let (env_rng, _) = episode::seeded_rngs(START_SEED, 0);
-    let practice = DriveState::new(
-        format!("practice, seed {START_SEED}"),
-        Env::new(EpisodeConfig::STUDY, env_rng),
-        STUDY_STEPS_PER_SECOND,
-    );
     let train = TrainState::new(bundled_training(), train::VIEW_SEARCH_TRIALS);
     let evaluate = EvaluateState::new(bundled_evaluation());
     Ok(App::new(Views {
@@ -201,6 +203,7 @@ pub fn open(mut app: App, view: ViewId, look: &super::ThemeArgs) -> Result<(App,
     }
     let mut app = screen.app;
     super::live::finish_on_exit(&mut app.views.live, &ended);
+    super::robotaxi::finish_practice_on_exit(&mut app.views.practice, &ended);
     let ending = ended.context("running the terminal application")?;
     Ok((app, ending))
 }
@@ -298,6 +301,20 @@ impl AppScreen {
                     let finished =
                         session.finish(&reason).map_err(|error| crate::report::one_line(&error));
                     self.app.views.live.finished(finished);
+                }
+            }
+            Effect::StartPractice => {
+                if let Some(setup) = self.app.views.practice.take_setup() {
+                    let started = LiveSession::start(setup, self.last_tick)
+                        .map_err(|error| crate::report::one_line(&error));
+                    self.app.views.practice.started(started);
+                }
+            }
+            Effect::FinishPractice { reason } => {
+                if let Some(session) = self.app.views.practice.take_session() {
+                    let finished =
+                        session.finish(&reason).map_err(|error| crate::report::one_line(&error));
+                    self.app.views.practice.finished(finished);
                 }
             }
             Effect::CancelTraining => cancel(self.training.as_deref()),

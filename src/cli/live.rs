@@ -84,8 +84,8 @@ pub struct LiveArgs {
 
 /// Where the application's Live view records when it was opened without `live`.
 pub const APP_SESSIONS: &str = "sessions-recorded";
-/// The participant the application's Live view records as.
-const APP_PARTICIPANT: &str = "app";
+/// The participant the application's Live and Practice views record as.
+pub const APP_PARTICIPANT: &str = "app";
 
 /// Runs one online-learning episode (in the application's Live view, or headless) and
 /// says what was saved.
@@ -96,7 +96,8 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let (setup, origin) = setup(args)?;
     say(&format!("mapping: {origin}; belief update: {}", setup.learner.belief().rule()));
     if !args.headless {
-        let app = super::app::start_with_live(LiveState::starting_at_once(setup))?;
+        let live = LiveState::starting_at_once(setup);
+        let app = super::app::start_with(live, super::app::bundled_practice()?)?;
         let (app, ending) = super::app::open(app, ViewId::Live, theme)?;
         if let LiveStage::Failed(problem) = app.views.live.stage() {
             bail!("{problem}");

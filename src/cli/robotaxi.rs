@@ -3,14 +3,20 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, FromArgMatches, Subcommand, ValueEnum};
 use serde::Serialize;
 
+use super::live::{APP_PARTICIPANT, APP_SESSIONS};
+use super::session::{
+    RecordReactions, check_reactions, end_reason, note_other_faces, reaction_plan, saved_line,
+};
 use super::{ThemeArgs, say, show, write_new_file};
 use crate::app::action::Action;
-use crate::app::drive::DriveState;
+use crate::app::live::{DEFAULT_TAIL, LiveSetup, session_base};
+use crate::app::practice::{PracticeStage, PracticeState};
 use crate::app::session_replay::SessionReplay;
 use crate::app::view::{View as _, ViewId};
 use crate::robotaxi::episode::{self, Summary};
@@ -22,6 +28,8 @@ use crate::robotaxi::{
     Agent, Env, EpisodeConfig, MixedAgent, ObjectKind, PseudoOptimalAgent, RandomAgent, Recording,
     RewardConfig,
 };
+use crate::session::plan::Feed;
+use crate::session::{Session, export, name};
 use crate::ui::replay::ReplayView;
 
 #[derive(Debug, Args)]
@@ -53,9 +61,23 @@ struct DriveArgs {
     /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
     #[arg(long)]
     pilot: bool,
-    /// Save the driven episode as a legacy `.record` file (never overwritten).
+    /// The participant's id (letters, digits, `-`, `_`, `.`).
+    #[arg(long, value_name = "ID", default_value = APP_PARTICIPANT)]
+    participant: String,
+    /// The sessions folder the drive is recorded into (created if needed).
+    #[arg(long, value_name = "DIR", default_value = APP_SESSIONS)]
+    out: PathBuf,
+    /// The session's name [default: <participant>-practice-seed<S>]; `-2`, ... when taken.
+    #[arg(long)]
+    name: Option<String>,
+    /// Seconds reactions are still recorded after the last step.
+    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TAIL.as_secs_f64())]
+    tail: f64,
+    /// Also save the driven episode as a legacy `.record` file (never overwritten).
     #[arg(long, value_name = "FILE")]
     export_record: Option<PathBuf>,
+    #[command(flatten)]
+    reactions: RecordReactions,
 }
 
 #[derive(Debug, Args)]
@@ -541,33 +563,89 @@ fn replay(args: &ReplayArgs, look: &ThemeArgs) -> Result<ExitCode> {
     Ok(ending.exit_code())
 }
 
+/// Drives a practice episode in the application's Practice view, recorded as a
+/// session from the first key; says what was saved.
 fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     if let Some(path) = &args.export_record {
         if path.exists() {
             bail!("{} exists; recordings are never overwritten", path.display());
         }
     }
-    let config = if args.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY };
-    let (env_rng, _) = episode::seeded_rngs(args.seed, 0);
-    let state = DriveState::new(
-        format!("practice, seed {}", args.seed),
-        Env::new(config, env_rng),
-        args.pace,
-    );
-    let mut app = super::app::start()?;
-    app.views.practice = state;
+    let practice = PracticeState::new(practice_setup(args)?);
+    let app = super::app::start_with(super::app::bundled_live()?, practice)?;
     let (app, ending) = super::app::open(app, ViewId::Practice, theme)?;
-    let recording = app.into_practice().into_recording();
-    let summary = Summary::of(&recording, config.rewards);
-    let [p, r, c] = summary.pickups;
     // Printed with `say`: after a hangup there is no terminal to print to.
-    say(&format!(
-        "drove {} of {} steps: return {:+}; {p} passengers, {r} roadblocks, {c} parked cars",
-        summary.steps, recording.step_limit, summary.total
-    ));
-    if let Some(path) = &args.export_record {
-        write_new_file(path, recording.to_legacy_text().as_bytes())?;
-        say(&format!("saved {}", path.display()));
+    match app.views.practice.stage() {
+        PracticeStage::Saved(finished) => {
+            let [p, r, c] = finished.summary.pickups;
+            say(&format!(
+                "drove {} of {} steps: return {:+}; {p} passengers, {r} roadblocks, {c} parked cars",
+                finished.summary.steps,
+                args.config().steps,
+                finished.summary.total
+            ));
+            if let Some(path) = &args.export_record {
+                let session = Session::open(&finished.dir)?;
+                write_new_file(path, export::record_text(&session).as_bytes())?;
+                say(&format!("saved {}", path.display()));
+            }
+        }
+        PracticeStage::Failed(problem) => bail!("{problem}"),
+        _ => say("not driven: nothing was recorded"),
     }
     Ok(ending.exit_code())
+}
+
+impl DriveArgs {
+    fn config(&self) -> EpisodeConfig {
+        if self.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY }
+    }
+}
+
+/// The practice session `args` describe, checked.
+fn practice_setup(args: &DriveArgs) -> Result<LiveSetup> {
+    check_reactions(args.tail, &args.reactions)?;
+    name::check("participant", &args.participant).context("--participant")?;
+    let episode = Feed::drive(args.seed, args.config());
+    session_base(args.name.as_deref(), &args.participant, &episode.shown().id).context("--name")?;
+    Ok(LiveSetup {
+        sessions_dir: args.out.clone(),
+        name: args.name.clone(),
+        participant: args.participant.clone(),
+        condition: "practice".to_owned(),
+        notes: String::new(),
+        episode,
+        steps_per_second: args.pace,
+        reactions: reaction_plan(&args.reactions),
+        tail: Duration::from_secs_f64(args.tail),
+    })
+}
+
+/// What the application's Practice view records: `robotaxi drive`'s defaults.
+pub fn app_practice() -> Result<LiveSetup> {
+    let command = DriveArgs::augment_args(clap::Command::new("drive"));
+    let matches = command.try_get_matches_from(["drive"])?;
+    practice_setup(&DriveArgs::from_arg_matches(&matches)?)
+}
+
+/// Finalises the practice session still recording when the application closed (or
+/// says where the one it finished was saved); `ended` is how the application ended.
+pub fn finish_practice_on_exit(
+    practice: &mut PracticeState,
+    ended: &std::io::Result<crate::terminal::Ending>,
+) {
+    if let Some(session) = practice.take_session() {
+        let reason = end_reason(&session, ended);
+        let finished = session.finish(reason);
+        match &finished {
+            Ok(finished) => {
+                note_other_faces(finished.faces_note.as_deref());
+                say(&saved_line(finished));
+            }
+            Err(error) => say(&format!("the practice session was not finalised: {error}")),
+        }
+        practice.finished(finished.map_err(|error| crate::report::one_line(&error)));
+    } else if let Some(finished) = practice.saved() {
+        say(&saved_line(finished));
+    }
 }

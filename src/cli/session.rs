@@ -14,7 +14,9 @@ use super::robotaxi::{AgentChoice, parse_pace};
 use super::{ThemeArgs, say, show, write_new_file};
 use crate::app::action::Action;
 use crate::app::keymap::{self, LIVE};
-use crate::app::live::{DEFAULT_TAIL, Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan};
+use crate::app::live::{
+    DEFAULT_TAIL, Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan, self_ending,
+};
 use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use crate::reactions::features::Stride;
 use crate::reactions::observer::{Difficulty, Population};
@@ -388,20 +390,35 @@ struct Saved {
     frames: u64,
 }
 
-/// What a recording needs before it starts: a tail of 0 to 600 s, a followed file that
-/// exists (unless waiting for it was asked), and a terminal unless `headless`.
+/// What a recording needs before it starts: a tail of 0 to 600 s, a terminal unless
+/// `headless`, and a followed file that exists (unless waiting for it was asked).
 pub(super) fn check_recording(
     tail: f64,
     reactions: &RecordReactions,
     headless: bool,
 ) -> Result<()> {
+    check_tail(tail)?;
+    if !headless {
+        super::require_terminal(Some("--headless"))?;
+    }
+    check_follow(reactions)
+}
+
+/// A recording's tail and reactions, as [`check_recording`] checks them.
+pub(super) fn check_reactions(tail: f64, reactions: &RecordReactions) -> Result<()> {
+    check_tail(tail)?;
+    check_follow(reactions)
+}
+
+fn check_tail(tail: f64) -> Result<()> {
     anyhow::ensure!(
         tail.is_finite() && (0.0..=600.0).contains(&tail),
         "--tail must be between 0 and 600 seconds (got {tail})"
     );
-    if !headless {
-        super::require_terminal(Some("--headless"))?;
-    }
+    Ok(())
+}
+
+fn check_follow(reactions: &RecordReactions) -> Result<()> {
     if let Some(path) = &reactions.follow {
         if !reactions.wait_for_file && !path.exists() {
             bail!(
@@ -527,16 +544,12 @@ pub(super) fn run_live<L: LiveRun>(
 
 /// Why a session's recording ended, as stored in it.
 pub(super) fn end_reason(live: &impl LiveRun, ended: &std::io::Result<Ending>) -> &'static str {
-    if live.is_complete() {
-        "completed"
-    } else if live.failure().is_some() {
-        "recording failed"
-    } else {
+    self_ending(live).unwrap_or_else(|| {
         ended.as_ref().map_or("the terminal view failed", |ending| ending.reason())
-    }
+    })
 }
 
-fn saved_line(finished: &Finished) -> String {
+pub(super) fn saved_line(finished: &Finished) -> String {
     let clock = finished.clock.map_or_else(
         || "no clock estimate".to_owned(),
         |c| format!("clock offset {:+.3} s ± {:.3} s", c.offset_s, c.spread_s),

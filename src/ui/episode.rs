@@ -8,7 +8,6 @@ use ratatui::widgets::{Block, Paragraph, Widget};
 use super::robotaxi::{self, FieldWidget, object_style, object_symbol};
 use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
-use crate::app::drive::DriveState;
 use crate::app::episode::{EpisodeSnapshot, Playback};
 use crate::app::keymap::Binding;
 use crate::app::replay::ReplayState;
@@ -80,11 +79,6 @@ impl Widget for EpisodeView<'_> {
 impl<'a> EpisodeView<'a> {
     /// The view of a replay (the application draws its keys).
     pub fn replay(state: &'a ReplayState, theme: &'a Theme) -> Self {
-        Self { snapshot: state.snapshot(), keys: &[], help: None, theme }
-    }
-
-    /// The view of a driven episode (the application draws its keys).
-    pub fn drive(state: &'a DriveState, theme: &'a Theme) -> Self {
         Self { snapshot: state.snapshot(), keys: &[], help: None, theme }
     }
 }

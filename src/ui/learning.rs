@@ -238,7 +238,12 @@ fn plan_text(plan: &LivePlan) -> String {
 }
 
 /// A titled box of wrapped text.
-fn note<'a>(title: &'a str, text: &str, style: Style, theme: &'a Theme) -> Paragraph<'a> {
+pub(super) fn note<'a>(
+    title: &'a str,
+    text: &str,
+    style: Style,
+    theme: &'a Theme,
+) -> Paragraph<'a> {
     let block =
         Block::bordered().border_style(theme.border).title(Span::styled(title, theme.title));
     Paragraph::new(Span::styled(text.to_owned(), style)).block(block).wrap(Wrap { trim: true })

@@ -10,10 +10,10 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget};
 
 use super::annotate::{self, AnnotateView};
-use super::episode::{self, EpisodeView};
 use super::evaluate::{self, EvaluateView};
 use super::learning::{self, LearningView, LiveShown};
 use super::observe::{self, ObserveView};
+use super::practice::{self, PracticeShown, PracticeView};
 use super::proxy::{self, ProxyView};
 use super::replay::{self, ReplayView};
 use super::theme::Theme;
@@ -33,7 +33,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
         ViewId::Observe => observe::MIN_SIZE,
         ViewId::Replay => replay::MIN_SIZE,
         ViewId::Proxy => proxy::MIN_SIZE,
-        ViewId::Practice => episode::MIN_SIZE,
+        ViewId::Practice => practice::MIN_SIZE,
         ViewId::Sorting => trajectory::MIN_SIZE,
         ViewId::Train => train::MIN_SIZE,
         ViewId::Evaluate => evaluate::MIN_SIZE,
@@ -146,7 +146,9 @@ impl AppView<'_> {
             ViewId::Replay => {
                 ReplayView { snapshot: views.replay.snapshot(), theme }.render(area, buf);
             }
-            ViewId::Practice => EpisodeView::drive(&views.practice, theme).render(area, buf),
+            ViewId::Practice => {
+                PracticeView { shown: PracticeShown::of(&views.practice), theme }.render(area, buf);
+            }
             ViewId::Sorting => TrajectoryView::playback(&views.sorting, theme).render(area, buf),
             ViewId::Train => TrainView { state: &views.train, theme }.render(area, buf),
             ViewId::Evaluate => EvaluateView { state: &views.evaluate, theme }.render(area, buf),

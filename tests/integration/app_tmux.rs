@@ -87,7 +87,7 @@ fn switch_every_view_help_resize_storm_and_quit() {
     let views = [
         ("2", "Episode"),
         ("3", "From above"),
-        ("4", "practice, seed 0"),
+        ("4", "practice-seed0"),
         ("5", "Enter trains"),
         ("6", "Enter evaluates"),
         // The proxy test asks for an id first: letters and digits are typed, not keys.

@@ -33,6 +33,7 @@ mod mapping_training;
 mod observer_information;
 mod online_learning;
 mod openface_variants;
+mod practice_view;
 mod proxy_view;
 mod readme_examples;
 mod recording_variants;

@@ -200,6 +200,27 @@ fn a_live_session_whose_terminal_closes_is_finalised_as_a_hangup() {
 }
 
 #[test]
+fn a_practice_drive_whose_terminal_closes_is_finalised_as_a_hangup() {
+    let sessions = tempfile::tempdir().unwrap();
+    let out = sessions.path().to_str().unwrap();
+    let mut pty = OnPty::start(&["robotaxi", "drive", "--out", out, "--pace", "10"]);
+    pty.wait_for("the Practice view", |pty| pty.shows("starts the drive"));
+    assert!(session_dirs(sessions.path()).is_empty(), "nothing is written before a key");
+    pty.type_keys("d");
+    pty.wait_for("three steps driven", |_| {
+        session_dirs(sessions.path()).first().is_some_and(|dir| timeline_lines(dir) >= 4)
+    });
+    let dir = session_dirs(sessions.path()).remove(0);
+    let lines = timeline_lines(&dir);
+    pty.close();
+    assert_eq!(pty.exit_status().code(), Some(129));
+    let session = finalised(&dir, "hangup", lines - 1);
+    assert_eq!(session.meta.condition, "practice");
+    let origin = empathic::session::format::EpisodeOrigin::Driven { seed: 0, steps: 200 };
+    assert_eq!(session.meta.episode_origin, origin);
+}
+
+#[test]
 fn sighup_with_the_terminal_still_open_finalises_and_restores_it() {
     let sessions = tempfile::tempdir().unwrap();
     let (mut pty, dir, lines) = recording(sessions.path());

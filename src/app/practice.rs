@@ -1,0 +1,202 @@
+//! The Practice view's state: a person drives Robotaxi with the arrow keys (the study's
+//! practice episode), recorded as a session like any other while the reactions stream in.
+//!
+//! Nothing is written before the first arrow key (or space): that key asks the runtime
+//! to start the session ([`Effect::StartPractice`]) and is passed on to it once it runs,
+//! so the drive starts with it. The session keeps recording whichever view is shown, but
+//! the drive pauses when the person looks at another view. When the episode and the
+//! reactions after it are recorded, or `c` is pressed, the view asks for the session to
+//! be finalised ([`Effect::FinishPractice`]).
+
+use std::path::PathBuf;
+
+use super::action::Action;
+use super::capture::reaction_origin;
+use super::episode::{EpisodeSnapshot, Playback};
+use super::keymap::{Binding, DRIVE};
+use super::live::{Finished, LiveRun, LiveSession, LiveSetup, self_ending};
+use super::live_view::STOPPED;
+use super::session_slot::{SessionSlot, SlotStage};
+use super::view::{Outcome, View};
+use super::work::Effect;
+use crate::robotaxi::Recording;
+use crate::session::format::ReactionOrigin;
+
+/// Where a practice drive will be recorded, as shown before it starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PracticePlan {
+    /// The sessions folder it is written into.
+    pub sessions_dir: PathBuf,
+    pub participant: String,
+    /// Where the reactions come from (a simulated source says so).
+    pub source: String,
+    pub simulated: bool,
+}
+
+/// Where the practice session stands.
+pub type PracticeStage = SlotStage<LiveSession, Finished>;
+
+/// The Practice view: one driven episode, recorded from its first key.
+#[derive(Debug)]
+pub struct PracticeState {
+    plan: PracticePlan,
+    title: String,
+    /// The field the drive starts on, shown before it starts.
+    preview: Recording,
+    steps_per_second: f64,
+    slot: SessionSlot<LiveSetup, LiveSession, Finished>,
+    /// The key that asked for the session, passed on once it runs.
+    first_key: Option<Action>,
+    effects: Vec<Effect>,
+}
+
+impl PracticeState {
+    /// A practice drive of `setup` (its episode driven), started by the first key.
+    pub fn new(setup: LiveSetup) -> Self {
+        let origin = reaction_origin(&setup.reactions);
+        let shown = setup.episode.shown();
+        Self {
+            plan: PracticePlan {
+                sessions_dir: setup.sessions_dir.clone(),
+                participant: setup.participant.clone(),
+                source: origin.label(),
+                simulated: matches!(origin, ReactionOrigin::Simulated { .. }),
+            },
+            title: format!("{} · {}", setup.participant, shown.id),
+            preview: shown.recording.clone(),
+            steps_per_second: setup.steps_per_second,
+            slot: SessionSlot::new(setup),
+            first_key: None,
+            effects: Vec::new(),
+        }
+    }
+
+    pub fn plan(&self) -> &PracticePlan {
+        &self.plan
+    }
+
+    pub fn stage(&self) -> &PracticeStage {
+        self.slot.stage()
+    }
+
+    /// The session being recorded, if one is.
+    pub fn session(&self) -> Option<&LiveSession> {
+        self.slot.running()
+    }
+
+    pub fn is_recording(&self) -> bool {
+        self.session().is_some()
+    }
+
+    /// The setup to start the session with, once (the runtime's side of
+    /// [`Effect::StartPractice`]).
+    pub fn take_setup(&mut self) -> Option<LiveSetup> {
+        self.slot.take_setup()
+    }
+
+    /// The session the runtime started (the key that asked for it passed on), or why
+    /// it could not.
+    pub fn started(&mut self, session: Result<LiveSession, String>) {
+        self.slot.started(session);
+        if let (Some(session), Some(key)) = (self.slot.running_mut(), self.first_key.take()) {
+            session.update(key);
+        }
+    }
+
+    /// The running session, to be finalised (the runtime's side of
+    /// [`Effect::FinishPractice`], and of leaving the application).
+    pub fn take_session(&mut self) -> Option<LiveSession> {
+        self.slot.take_running()
+    }
+
+    /// How finalising the session went.
+    pub fn finished(&mut self, finished: Result<Finished, String>) {
+        self.slot.finished(finished);
+    }
+
+    /// The saved session, once it is.
+    pub fn saved(&self) -> Option<&Finished> {
+        self.slot.saved()
+    }
+
+    /// Stops the bus while the person looks elsewhere (the recording goes on).
+    pub fn pause(&mut self) {
+        if let Some(session) = self.slot.running_mut() {
+            if session.is_running() {
+                session.update(Action::TogglePlay);
+            }
+        }
+    }
+
+    /// The field the drive starts on, before it starts.
+    pub fn preview(&self) -> EpisodeSnapshot<'_> {
+        let recording = &self.preview;
+        // `LiveSetup`'s driven episode always holds its initial field.
+        let first = &recording.steps[0];
+        EpisodeSnapshot {
+            title: &self.title,
+            field: &first.field,
+            step: 0,
+            last: recording.step_limit as usize,
+            reward: 0,
+            total: 0,
+            taken: None,
+            policy_target: None,
+            rewards: recording.episode_config().rewards,
+            playback: Playback::Paused { steps_per_second: self.steps_per_second },
+        }
+    }
+
+    fn finish(&mut self, reason: &str) {
+        if !self.effects.iter().any(|e| matches!(e, Effect::FinishPractice { .. })) {
+            self.effects.push(Effect::FinishPractice { reason: reason.to_owned() });
+        }
+    }
+}
+
+impl View for PracticeState {
+    fn keys(&self) -> Vec<Binding> {
+        let ready = self.slot.is_ready();
+        let driving = self.session().is_some_and(|s| s.position().0 < s.position().1);
+        let recording = self.is_recording();
+        DRIVE
+            .iter()
+            .map(|&binding| {
+                binding.when(match binding.action {
+                    Action::Cancel => recording,
+                    _ => ready || driving,
+                })
+            })
+            .collect()
+    }
+
+    fn update(&mut self, action: Action) -> Outcome {
+        let starts = matches!(action, Action::Steer(_) | Action::TogglePlay);
+        if starts && self.slot.ask_start() {
+            self.first_key = Some(action);
+            self.effects.push(Effect::StartPractice);
+            return Outcome::Used;
+        }
+        let ending = match (self.slot.running_mut(), action) {
+            (Some(session), Action::Steer(_) | Action::TogglePlay | Action::Tick(_)) => {
+                session.update(action);
+                self_ending(session)
+            }
+            (Some(_), Action::Cancel) => Some(STOPPED),
+            (_, Action::Tick(_)) => None,
+            _ => return Outcome::Ignored,
+        };
+        if let Some(reason) = ending {
+            self.finish(reason);
+        }
+        Outcome::Used
+    }
+
+    fn animating(&self) -> bool {
+        self.is_recording()
+    }
+
+    fn take_effects(&mut self) -> Vec<Effect> {
+        std::mem::take(&mut self.effects)
+    }
+}

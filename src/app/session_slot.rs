@@ -1,0 +1,141 @@
+//! A session a view records: its setup until it starts, the running session, then what
+//! was saved (or why nothing was).
+//!
+//! Starting and finalising touch files, so the view asks for them as effects and the
+//! runtime performs them: it takes the setup out with [`SessionSlot::take_setup`] and
+//! hands the started session back with [`SessionSlot::started`]; finishing takes the
+//! session out with [`SessionSlot::take_running`] and reports with
+//! [`SessionSlot::finished`].
+
+/// Where a view's session stands.
+#[derive(Debug)]
+pub enum SlotStage<Run, Saved> {
+    /// Not started: the view's key starts it.
+    Ready,
+    /// Asked to start; the runtime is starting it.
+    Starting,
+    Running(Box<Run>),
+    /// Asked to finish; the runtime is finalising it.
+    Finishing,
+    Saved(Box<Saved>),
+    /// It could not start, or could not be finalised: why.
+    Failed(String),
+}
+
+/// One session of a view, from its setup to what was saved.
+#[derive(Debug)]
+pub struct SessionSlot<Setup, Run, Saved> {
+    setup: Option<Setup>,
+    stage: SlotStage<Run, Saved>,
+}
+
+impl<Setup, Run, Saved> SessionSlot<Setup, Run, Saved> {
+    /// A session not started yet.
+    pub fn new(setup: Setup) -> Self {
+        Self { setup: Some(setup), stage: SlotStage::Ready }
+    }
+
+    pub fn stage(&self) -> &SlotStage<Run, Saved> {
+        &self.stage
+    }
+
+    /// Whether the session can be asked to start.
+    pub fn is_ready(&self) -> bool {
+        self.setup.is_some() && matches!(self.stage, SlotStage::Ready)
+    }
+
+    /// Marks the session asked to start; false when it is not ready (asked already).
+    pub fn ask_start(&mut self) -> bool {
+        let ready = self.is_ready();
+        if ready {
+            self.stage = SlotStage::Starting;
+        }
+        ready
+    }
+
+    /// The setup to start the session with, once.
+    pub fn take_setup(&mut self) -> Option<Setup> {
+        self.setup.take()
+    }
+
+    /// The session the runtime started, or why it could not.
+    pub fn started(&mut self, run: Result<Run, String>) {
+        self.stage = match run {
+            Ok(run) => SlotStage::Running(Box::new(run)),
+            Err(problem) => SlotStage::Failed(format!("the session did not start: {problem}")),
+        };
+    }
+
+    /// The session running, if one is.
+    pub fn running(&self) -> Option<&Run> {
+        match &self.stage {
+            SlotStage::Running(run) => Some(run),
+            _ => None,
+        }
+    }
+
+    pub fn running_mut(&mut self) -> Option<&mut Run> {
+        match &mut self.stage {
+            SlotStage::Running(run) => Some(run),
+            _ => None,
+        }
+    }
+
+    /// The running session, to be finalised.
+    pub fn take_running(&mut self) -> Option<Run> {
+        match std::mem::replace(&mut self.stage, SlotStage::Finishing) {
+            SlotStage::Running(run) => Some(*run),
+            other => {
+                self.stage = other;
+                None
+            }
+        }
+    }
+
+    /// How finalising the session went.
+    pub fn finished(&mut self, saved: Result<Saved, String>) {
+        self.stage = match saved {
+            Ok(saved) => SlotStage::Saved(Box::new(saved)),
+            Err(problem) => SlotStage::Failed(format!("the session was not finalised: {problem}")),
+        };
+    }
+
+    /// What was saved, once it is.
+    pub fn saved(&self) -> Option<&Saved> {
+        match &self.stage {
+            SlotStage::Saved(saved) => Some(saved),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_session_starts_once_runs_and_is_saved() {
+        let mut slot: SessionSlot<&str, u32, String> = SessionSlot::new("setup");
+        assert!(slot.ask_start());
+        assert!(!slot.ask_start(), "asked once");
+        assert_eq!(slot.take_setup(), Some("setup"));
+        slot.started(Ok(7));
+        assert_eq!(slot.running(), Some(&7));
+        assert_eq!(slot.take_running(), Some(7));
+        assert!(matches!(slot.stage(), SlotStage::Finishing));
+        assert_eq!(slot.take_running(), None, "taken once");
+        slot.finished(Ok("saved".to_owned()));
+        assert_eq!(slot.saved().map(String::as_str), Some("saved"));
+    }
+
+    #[test]
+    fn failures_say_which_step_failed() {
+        let mut slot: SessionSlot<(), u32, ()> = SessionSlot::new(());
+        slot.started(Err("no room".to_owned()));
+        assert!(
+            matches!(slot.stage(), SlotStage::Failed(p) if p == "the session did not start: no room")
+        );
+        assert_eq!(slot.take_running(), None);
+        assert!(!slot.is_ready());
+    }
+}

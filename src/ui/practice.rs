@@ -1,0 +1,140 @@
+//! The Practice view: the episode the person drives, and where it is recorded.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::Style;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Paragraph, Widget};
+
+use super::episode::EpisodeView;
+use super::learning::note;
+use super::live::{LiveStatus, STATUS_ROWS, ShownView};
+use super::theme::Theme;
+use crate::app::episode::EpisodeSnapshot;
+use crate::app::live::{Finished, LiveRun as _, LiveSnapshot};
+use crate::app::practice::{PracticePlan, PracticeStage, PracticeState};
+
+/// The smallest area the view is drawn in: a live session's.
+pub const MIN_SIZE: (u16, u16) = super::live::MIN_SIZE;
+
+/// Draws the Practice view.
+///
+/// ```text
+/// ┌ Robotaxi · participant · practice-seedS ┐┌ Episode ┐
+/// │ the field (the initial one until the    ││ figures │
+/// │ first key)                              │├ Legend ─┤
+/// └─────────────────────────────────────────┘└─────────┘
+///  ● REC session folder · source (simulated sources marked), or what starts it
+///  fps · last frame · tracked · bad lines · clock offset, or where it records
+/// ```
+pub struct PracticeView<'a> {
+    pub shown: PracticeShown<'a>,
+    pub theme: &'a Theme,
+}
+
+/// What the view shows of the Practice view's state.
+#[derive(Debug, Clone)]
+#[expect(clippy::large_enum_variant, reason = "made once per frame and drawn, never stored")]
+pub enum PracticeShown<'a> {
+    /// Not started (or starting): the field it starts on, and where it will record.
+    Ready(EpisodeSnapshot<'a>, &'a PracticePlan),
+    /// Being driven and recorded into the folder.
+    Running(LiveSnapshot<'a>, String),
+    /// Asked to finish: the runtime is saving it.
+    Saving(&'a PracticePlan),
+    Saved(&'a Finished),
+    Failed(&'a PracticePlan, &'a str),
+}
+
+impl<'a> PracticeShown<'a> {
+    pub fn of(state: &'a PracticeState) -> Self {
+        let plan = state.plan();
+        match state.stage() {
+            PracticeStage::Ready | PracticeStage::Starting => Self::Ready(state.preview(), plan),
+            PracticeStage::Running(session) => {
+                let folder = session.dir().display().to_string();
+                Self::Running(session.snapshot(), folder)
+            }
+            PracticeStage::Finishing => Self::Saving(plan),
+            PracticeStage::Saved(finished) => Self::Saved(finished),
+            PracticeStage::Failed(problem) => Self::Failed(plan, problem),
+        }
+    }
+}
+
+impl Widget for PracticeView<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let [episode, status] =
+            Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
+        let theme = self.theme;
+        match self.shown {
+            PracticeShown::Ready(snapshot, plan) => {
+                EpisodeView { snapshot, keys: &[], help: None, theme }.render(episode, buf);
+                let what = "an arrow key or space starts the drive";
+                self.plan_lines(plan, what, theme.dim).render(status, buf);
+            }
+            PracticeShown::Running(snapshot, folder) => {
+                ShownView { shown: snapshot.episode, keys: &[], help: None, theme }
+                    .render(episode, buf);
+                let (source, recording) = (snapshot.source, snapshot.recording);
+                LiveStatus { session: &folder, source, recording, theme }.render(status, buf);
+            }
+            PracticeShown::Saving(plan) => {
+                note(" Practice ", "saving the session ...", theme.dim, theme).render(episode, buf);
+                self.plan_lines(plan, "saving", theme.dim).render(status, buf);
+            }
+            PracticeShown::Saved(finished) => {
+                note(" Practice · saved ", &saved_text(finished), theme.text, theme)
+                    .render(episode, buf);
+                let line = Line::from(vec![
+                    Span::styled(" ■ saved ", theme.positive),
+                    Span::styled(finished.dir.display().to_string(), theme.value),
+                    Span::styled(format!(" · {}", finished.status.name()), theme.dim),
+                ]);
+                Paragraph::new(line).render(status, buf);
+            }
+            PracticeShown::Failed(plan, problem) => {
+                note(" Practice ", problem, theme.warning, theme).render(episode, buf);
+                self.plan_lines(plan, "not recorded", theme.warning).render(status, buf);
+            }
+        }
+    }
+}
+
+impl PracticeView<'_> {
+    /// Where the drive is recorded, with the reaction source, and `what` of it now.
+    fn plan_lines(&self, plan: &PracticePlan, what: &str, style: Style) -> Paragraph<'static> {
+        let theme = self.theme;
+        let first = Line::from(vec![
+            Span::styled(" ○ not recording yet", theme.dim),
+            Span::styled(format!(" · {what}"), style),
+        ]);
+        let mut second = vec![Span::raw(" ")];
+        if plan.simulated {
+            second.push(Span::styled("SIMULATED", theme.simulated));
+            second.push(Span::raw(" "));
+        }
+        second.push(Span::styled(
+            format!(
+                "into {} as {} · {}",
+                plan.sessions_dir.display(),
+                plan.participant,
+                plan.source
+            ),
+            theme.text,
+        ));
+        Paragraph::new(vec![first, Line::from(second)])
+    }
+}
+
+/// What the saved session holds.
+fn saved_text(finished: &Finished) -> String {
+    format!(
+        "{}: {}, {} steps, return {:+}, {} reaction frames. q leaves.",
+        finished.dir.display(),
+        finished.status.name(),
+        finished.summary.steps,
+        finished.summary.total,
+        finished.frames
+    )
+}
