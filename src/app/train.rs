@@ -12,7 +12,7 @@ use super::work::Effect;
 use crate::mapping::MappingError;
 use crate::mapping::config::HyperParams;
 use crate::mapping::run::{
-    Prepared, RunSettings, RunSpec, RunSummary, execute, paper_hyper_params, prepare,
+    FinishedRun, Prepared, RunSettings, RunSpec, RunSummary, execute, paper_hyper_params, prepare,
 };
 use crate::mapping::search::TrialResult;
 use crate::mapping::train::{EpochLosses, JobId, Monitor, TrainEvent};
@@ -179,6 +179,81 @@ impl TrainState {
             summary: None,
             effects: Vec::new(),
         }
+    }
+
+    /// The view as it showed the finished `run` in `out` at its end or, `after` an
+    /// epoch, as it stood then: every model's curves cut after that epoch, a model's kept
+    /// epoch announced once it had trained its last, and the run finished once all had.
+    pub fn of_finished(
+        plan: TrainPlan,
+        search_trials: usize,
+        out: &Path,
+        run: &FinishedRun,
+        after: Option<usize>,
+    ) -> Self {
+        let reached = |epoch: usize| after.is_none_or(|after| epoch <= after);
+        let settings = &run.spec.settings;
+        let participants = participants(&run.spec);
+        let mut state = Self { phase: Phase::Starting, ..Self::new(plan, search_trials) };
+        state.receive(TrainMessage::Started(Box::new(RunStart {
+            out: out.to_owned(),
+            data: run.spec.data.statement(),
+            simulated: run.spec.data.simulated(),
+            sessions: run.spec.episodes.len(),
+            participants,
+            settings: settings.clone(),
+            hyper_params: settings
+                .search_trials
+                .is_none()
+                .then(|| run.summary.hyper_params.clone()),
+            models: model_count(settings, participants),
+            notes: Vec::new(),
+        })));
+        for row in run.curves.iter().filter(|row| reached(row.losses.epoch)) {
+            let job = row.job.clone();
+            let max_epochs = settings.max_epochs;
+            state.receive(TrainMessage::Progress(TrainEvent::Epoch {
+                job,
+                max_epochs,
+                losses: row.losses,
+            }));
+        }
+        let mut all_done = true;
+        for row in run.curves.iter().filter(|row| row.kept) {
+            let last = run
+                .curves
+                .iter()
+                .filter(|other| other.job == row.job)
+                .map(|r| r.losses.epoch)
+                .max();
+            if last.is_some_and(reached) {
+                let job = row.job.clone();
+                let done = TrainEvent::ModelDone {
+                    job,
+                    best: row.losses,
+                    baseline: None,
+                    test_baseline: None,
+                };
+                state.receive(TrainMessage::Progress(done));
+            } else {
+                all_done = false;
+            }
+        }
+        for trial in &run.trials {
+            let last = trial
+                .folds
+                .iter()
+                .filter_map(|fold| fold.record.curves.last())
+                .map(|l| l.epoch)
+                .max();
+            if last.is_some_and(reached) {
+                state.receive(TrainMessage::Progress(TrainEvent::TrialDone(trial.clone())));
+            }
+        }
+        if all_done {
+            state.receive(TrainMessage::Finished(Box::new(run.summary.clone())));
+        }
+        state
     }
 
     pub fn plan(&self) -> &TrainPlan {
@@ -378,8 +453,7 @@ fn train_plan(
         OutFolder::FirstFreeIn(dir) => first_free(dir),
     };
     let prepared = prepare(&out, &spec)?;
-    let subjects: std::collections::BTreeSet<&str> =
-        spec.episodes.iter().map(|key| key.subject.as_str()).collect();
+    let participants = participants(&spec);
     let settings = &spec.settings;
     let hyper_params =
         if settings.search_trials.is_some() { None } else { Some(paper_hyper_params(settings)?) };
@@ -388,10 +462,10 @@ fn train_plan(
         data: cohort.provenance.statement(),
         simulated: cohort.provenance.simulated(),
         sessions: spec.episodes.len(),
-        participants: subjects.len(),
+        participants,
         settings: settings.clone(),
         hyper_params,
-        models: settings.search_trials.unwrap_or(0) * subjects.len() + settings.repetitions,
+        models: model_count(settings, participants),
         notes,
     })));
     if let Prepared::Finished(summary) = prepared {
@@ -400,6 +474,18 @@ fn train_plan(
     let sink = |event: TrainEvent| send(TrainMessage::Progress(event));
     let monitor = Monitor::new(&sink, Some(cancel));
     execute(&cohort, &spec, &out, &monitor)
+}
+
+/// The participants a run's sessions come from.
+fn participants(spec: &RunSpec) -> usize {
+    let subjects: std::collections::BTreeSet<&str> =
+        spec.episodes.iter().map(|key| key.subject.as_str()).collect();
+    subjects.len()
+}
+
+/// Models a run trains: a model per trial and participant fold, then the finals.
+fn model_count(settings: &RunSettings, participants: usize) -> usize {
+    settings.search_trials.unwrap_or(0) * participants + settings.repetitions
 }
 
 /// `dir/train-N` for the first N from 1 that is not taken.

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -10,11 +11,15 @@ use super::ThemeArgs;
 use super::robotaxi::parse_size;
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
+use crate::app::evaluate::{Stage as EvaluateStage, run_evaluation};
 use crate::app::proxy::ProxyTest;
 use crate::app::shell::App;
+use crate::app::train::TrainState;
 use crate::app::trajectory::TrajectoryPlayback;
+use crate::app::view::View as _;
 use crate::app::view::ViewId;
 use crate::experiments::Masking;
+use crate::mapping::run::{CURVES_FILE, FinishedRun};
 use crate::reactions::features::Stride;
 use crate::session::Session;
 use crate::session::format::Task;
@@ -28,13 +33,19 @@ pub struct RenderArgs {
     /// proxy id), or annotate (a session's reaction stream and its marks).
     #[arg(long, value_name = "VIEW", value_parser = parse_view)]
     view: ViewId,
-    /// A session folder to show (observe: a Robotaxi session; replay: any session;
-    /// sorting: a robot sorting session; annotate: any session with reactions)
+    /// A folder to show (observe: a Robotaxi session; replay: any session; sorting: a
+    /// robot sorting session; annotate: any session with reactions; train: a finished
+    /// `train` run; evaluate: a finished run, evaluated here as the view's Enter does,
+    /// H3's SIMULATED robot cohort written once into runs/robot-cohort-seed0)
     /// [default: what the application opens with].
     #[arg(long, value_name = "DIR")]
     session: Option<PathBuf>,
+    /// The sessions the run given to evaluate was trained on [default: the bundled ones].
+    #[arg(long, value_name = "DIR")]
+    sessions: Vec<PathBuf>,
     /// The moment shown: a step (`12`) or seconds (`7.5s`; annotate: seconds on the
-    /// reaction clock) [default: the start].
+    /// reaction clock; train: the epoch after which the run is shown) [default: the
+    /// start; train: the end].
     #[arg(long, value_name = "STEP|SECONDSs", value_parser = parse_moment)]
     at: Option<Moment>,
     /// Size of the frame.
@@ -47,6 +58,16 @@ pub struct RenderArgs {
 enum Moment {
     Step(usize),
     Seconds(f64),
+}
+
+impl std::fmt::Display for Moment {
+    /// As it is given: `12` or `7.5s`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Step(step) => write!(f, "{step}"),
+            Self::Seconds(seconds) => write!(f, "{seconds}s"),
+        }
+    }
 }
 
 fn parse_view(text: &str) -> Result<ViewId, String> {
@@ -73,11 +94,20 @@ fn parse_moment(text: &str) -> Result<Moment, String> {
 pub fn run(args: &RenderArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let theme = theme.load()?;
     let mut app = super::app::start()?;
-    if let Some(dir) = &args.session {
-        load_session(&mut app, args.view, dir)?;
+    if !args.sessions.is_empty() && args.view != ViewId::Evaluate {
+        bail!("--sessions: only the Evaluate view evaluates a run on sessions");
     }
-    if let Some(moment) = args.at {
-        seek(&mut app, args.view, moment)?;
+    match args.view {
+        ViewId::Train => show_training(&mut app, args)?,
+        ViewId::Evaluate => show_evaluation(&mut app, args)?,
+        view => {
+            if let Some(dir) = &args.session {
+                load_session(&mut app, view, dir)?;
+            }
+            if let Some(moment) = args.at {
+                seek(&mut app, view, moment)?;
+            }
+        }
     }
     app.update(Action::ShowView(args.view));
     let (width, height) = args.size;
@@ -113,13 +143,6 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
         }
         (ViewId::Practice, _) => bail!("--session: the practice view drives a new episode"),
         (ViewId::Live, _) => bail!("--session: the Live view records a new session"),
-        (ViewId::Evaluate, _) => {
-            bail!("--session: the Evaluate view evaluates a train run (Enter in the application)")
-        }
-        (ViewId::Train, _) => bail!(
-            "--session: the Train view trains on sessions folders (empathic train --view \
-             --sessions DIR --out RUN)"
-        ),
         (view, task) => {
             bail!("--session {}: a {task:?} session has no {} view", dir.display(), view.slug())
         }
@@ -151,7 +174,71 @@ fn seek(app: &mut App, view: ViewId, moment: Moment) -> Result<()> {
         (ViewId::Annotate, Moment::Step(step)) => bail!(
             "--at {step}: the Annotate view has no steps; give reaction-clock seconds ({step}s)"
         ),
-        (view, moment) => bail!("--at {moment:?} does not apply to the {} view", view.slug()),
+        (view, moment) => bail!("--at {moment} does not apply to the {} view", view.slug()),
+    }
+    Ok(())
+}
+
+/// The Train view on the finished run `--session`, at its end or after epoch `--at`.
+fn show_training(app: &mut App, args: &RenderArgs) -> Result<()> {
+    let Some(dir) = &args.session else {
+        if args.at.is_some() {
+            bail!("--at: give the finished run to show with --session RUN");
+        }
+        return Ok(());
+    };
+    let run = FinishedRun::read(dir).with_context(|| format!("--session {}", dir.display()))?;
+    let after = match args.at {
+        None => None,
+        Some(Moment::Step(epoch)) => {
+            let last = run.curves.iter().map(|row| row.losses.epoch).max().unwrap_or_default();
+            if epoch > last {
+                bail!(
+                    "--at {epoch}: the run's models trained {last} epochs at most ({})",
+                    dir.join(CURVES_FILE).display()
+                );
+            }
+            Some(epoch)
+        }
+        Some(Moment::Seconds(s)) => {
+            bail!("--at {s}s: the Train view is shown after an epoch (--at 12), not at a time")
+        }
+    };
+    let train = &app.views.train;
+    let (plan, trials) = (train.plan().clone(), train.search_trials());
+    app.views.train = TrainState::of_finished(plan, trials, dir, &run, after);
+    Ok(())
+}
+
+/// The Evaluate view on the run `--session` evaluated on `--sessions`, computed here by
+/// the view's own worker; an evaluation is one result, so it has no moment.
+fn show_evaluation(app: &mut App, args: &RenderArgs) -> Result<()> {
+    if let Some(moment) = args.at {
+        bail!("--at {moment}: the Evaluate view shows a whole evaluation, not a moment of one");
+    }
+    let Some(dir) = &args.session else {
+        if !args.sessions.is_empty() {
+            bail!("--sessions: give the run to evaluate with --session RUN");
+        }
+        return Ok(());
+    };
+    let evaluate = &mut app.views.evaluate;
+    let sessions =
+        if args.sessions.is_empty() { &evaluate.plan().sessions } else { &args.sessions };
+    let plan = evaluate.plan().of_run(dir, sessions);
+    let (sender, messages) = std::sync::mpsc::channel();
+    let send = move |message| {
+        // The receiver lives until every message is taken in below.
+        let _ = sender.send(message);
+    };
+    run_evaluation(&plan, &send, &AtomicBool::new(false));
+    evaluate.begin(plan);
+    evaluate.take_effects();
+    for message in messages.try_iter() {
+        evaluate.receive(message);
+    }
+    if let EvaluateStage::Failed(error) = evaluate.stage() {
+        bail!("--session {}: {error}", dir.display());
     }
     Ok(())
 }

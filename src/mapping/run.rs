@@ -23,8 +23,11 @@ use super::checkpoint::FORMAT_VERSION;
 use super::config::{Ablation, HyperParams, RawHyperParams, Target};
 use super::dataset::{Cohort, EpisodeKey, Provenance};
 use super::loss::{LossUsed, LossWeights};
-use super::search::{FinalModel, SearchOutcome, SearchSettings, SearchSpace, search, train_final};
-use super::train::{Monitor, TrainingRecord};
+use super::search::{
+    FinalModel, SearchOutcome, SearchSettings, SearchSpace, TrialResult, recorded_trials, search,
+    train_final,
+};
+use super::train::{EpochLosses, JobId, Monitor, TrainingRecord};
 
 pub const RUN_FILE: &str = "run.json";
 pub const SEARCH_FILE: &str = "search.jsonl";
@@ -496,4 +499,140 @@ fn curves_csv(outcome: Option<&SearchOutcome>, models: &[FinalModel]) -> String 
         }
     }
     out
+}
+
+/// One row of `curves.csv`: a model's losses after an epoch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurveRow {
+    pub job: JobId,
+    pub losses: EpochLosses,
+    /// Whether this epoch's weights are the ones kept.
+    pub kept: bool,
+}
+
+/// A finished run as its folder holds it: what it is, every model's losses per epoch,
+/// the search's trials (none without a search) and the summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinishedRun {
+    pub spec: RunSpec,
+    pub curves: Vec<CurveRow>,
+    pub trials: Vec<TrialResult>,
+    pub summary: RunSummary,
+}
+
+impl FinishedRun {
+    /// Reads the run in `out`; a folder without `run.json`, or without `summary.json` (a
+    /// run not finished), is refused.
+    pub fn read(out: &Path) -> Result<Self, MappingError> {
+        let run_file = out.join(RUN_FILE);
+        if !run_file.is_file() {
+            return Err(file_error(out, "holds no training run (no run.json)"));
+        }
+        let summary_file = out.join(SUMMARY_FILE);
+        if !summary_file.is_file() {
+            return Err(file_error(out, "the run has not finished (no summary.json)"));
+        }
+        Ok(Self {
+            spec: read_json(&run_file)?,
+            curves: read_curves(&out.join(CURVES_FILE))?,
+            trials: recorded_trials(&out.join(SEARCH_FILE))?,
+            summary: read_json(&summary_file)?,
+        })
+    }
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, MappingError> {
+    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+    serde_json::from_str(&text).map_err(|e| file_error(path, e.to_string()))
+}
+
+/// The rows of a `curves.csv` as [`curves_csv`] writes them.
+pub fn read_curves(path: &Path) -> Result<Vec<CurveRow>, MappingError> {
+    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+    let mut lines = text.lines();
+    if lines.next() != Some(CURVES_HEADER) {
+        return Err(file_error(path, format!("line 1: the header is not `{CURVES_HEADER}`")));
+    }
+    lines
+        .enumerate()
+        .map(|(index, line)| {
+            curve_row(line)
+                .map_err(|message| file_error(path, format!("line {}: {message}", index + 2)))
+        })
+        .collect()
+}
+
+fn curve_row(line: &str) -> Result<CurveRow, String> {
+    let fields: Vec<&str> = line.split(',').collect();
+    let names: Vec<&str> = CURVES_HEADER.split(',').collect();
+    let [phase, trial, fold, repetition, epoch, train, test, validation, _, _, kept] =
+        fields.as_slice()
+    else {
+        return Err(format!("{} fields, not the header's {}", fields.len(), names.len()));
+    };
+    let whole = |name: &str, text: &str| {
+        text.parse::<usize>().map_err(|_| format!("`{name}` {text:?} is not a whole number"))
+    };
+    let optional_whole =
+        |name: &str, text: &str| (!text.is_empty()).then(|| whole(name, text)).transpose();
+    let loss = |name: &str, text: &str| {
+        (!text.is_empty())
+            .then(|| text.parse::<f64>().map_err(|_| format!("`{name}` {text:?} is not a number")))
+            .transpose()
+    };
+    let job = match *phase {
+        "search" => JobId {
+            trial: Some(whole("trial", trial)?),
+            fold: (!fold.is_empty()).then(|| (*fold).to_owned()),
+            repetition: None,
+        },
+        "final" => {
+            JobId { trial: None, fold: None, repetition: optional_whole("repetition", repetition)? }
+        }
+        other => return Err(format!("`phase` {other:?} is neither search nor final")),
+    };
+    let kept = match *kept {
+        "1" => true,
+        "0" => false,
+        other => return Err(format!("`kept` {other:?} is neither 0 nor 1")),
+    };
+    let losses = EpochLosses {
+        epoch: whole("epoch", epoch)?,
+        train: loss("train", train)?,
+        test: loss("test", test)?,
+        validation: loss("validation", validation)?,
+    };
+    Ok(CurveRow { job, losses, kept })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bundled_runs_curves_read_back_with_the_kept_epoch_of_its_summary() {
+        let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bundled-cohort");
+        let run = FinishedRun::read(&out).unwrap();
+        assert_eq!(run.curves.len(), run.spec.settings.max_epochs + 1);
+        let kept: Vec<usize> =
+            run.curves.iter().filter(|row| row.kept).map(|row| row.losses.epoch).collect();
+        assert_eq!(kept, [run.summary.final_models[0].best_epoch]);
+        assert!(run.curves.iter().all(|row| row.job.repetition == Some(0)));
+        assert!(run.trials.is_empty());
+    }
+
+    #[test]
+    fn a_bad_curves_row_names_its_line_and_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(CURVES_FILE);
+        let rows = format!("{CURVES_HEADER}\nfinal,,,0,0,,1.2,1.0,1.2,1.0,0\nfinal,,,0,x,,,,,,0\n");
+        std::fs::write(&path, rows).unwrap();
+        let error = read_curves(&path).unwrap_err().to_string();
+        assert!(error.contains("curves.csv") && error.contains("line 3: `epoch` \"x\""), "{error}");
+        std::fs::write(&path, "epoch,loss\n").unwrap();
+        let error = read_curves(&path).unwrap_err().to_string();
+        assert!(error.contains("line 1: the header"), "{error}");
+        let error = FinishedRun::read(dir.path()).unwrap_err().to_string();
+        assert!(error.contains("no run.json"), "{error}");
+    }
 }

@@ -436,13 +436,7 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> MappingError + '_ {
 /// The finished trials of an existing results file (none if it does not exist). A torn
 /// last line (an interrupted write) is dropped; any other bad line is an error.
 fn read_results(path: &Path, header: &SearchHeader) -> Result<Vec<TrialResult>, MappingError> {
-    let file = match File::open(path) {
-        Ok(file) => file,
-        Err(err) if err.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(err) => return Err(io_error(path)(err)),
-    };
-    let lines: Vec<String> =
-        BufReader::new(file).lines().collect::<Result<_, _>>().map_err(io_error(path))?;
+    let lines = results_lines(path)?;
     let Some(first) = lines.first() else {
         return Ok(Vec::new());
     };
@@ -451,6 +445,26 @@ fn read_results(path: &Path, header: &SearchHeader) -> Result<Vec<TrialResult>, 
     if found != *header {
         return Err(results_error(path, "line 1: the file belongs to another search (seed, stride, space or cohort differ); choose another --out".to_owned()));
     }
+    trials_after_header(path, &lines)
+}
+
+/// The finished trials a run's results file records, read as [`read_results`] reads
+/// them but for showing the run, so its header is not checked against a search.
+pub fn recorded_trials(path: &Path) -> Result<Vec<TrialResult>, MappingError> {
+    trials_after_header(path, &results_lines(path)?)
+}
+
+/// The lines of a results file, none if it does not exist.
+fn results_lines(path: &Path) -> Result<Vec<String>, MappingError> {
+    match File::open(path) {
+        Ok(file) => BufReader::new(file).lines().collect::<Result<_, _>>().map_err(io_error(path)),
+        Err(err) if err.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(err) => Err(io_error(path)(err)),
+    }
+}
+
+/// The trials on the lines after the header; a torn last line is dropped.
+fn trials_after_header(path: &Path, lines: &[String]) -> Result<Vec<TrialResult>, MappingError> {
     let mut trials = Vec::new();
     for (index, line) in lines.iter().enumerate().skip(1) {
         match serde_json::from_str::<TrialResult>(line) {

@@ -111,3 +111,35 @@ fn key(c: char) -> crossterm::event::KeyEvent {
         crossterm::event::KeyModifiers::NONE,
     )
 }
+
+#[test]
+fn render_evaluates_a_run_on_its_sessions_and_refuses_a_moment() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let run = dir.path().join("run");
+    std::fs::create_dir(&run).unwrap();
+    for entry in std::fs::read_dir(root.join("models/bundled-cohort")).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), run.join(entry.file_name())).unwrap();
+    }
+    let sessions = root.join("sessions");
+    let args = ["render", "--view", "evaluate", "--session", "run", "--size", "80x24"];
+    let given = ["--sessions", sessions.to_str().unwrap()];
+    let output = crate::support::empathic_in(dir.path(), &[&args[..], &given].concat());
+    assert!(output.status.success(), "{}", crate::support::stderr(&output));
+    let frame = crate::support::stdout(&output);
+    assert!(frame.contains("done · run") && frame.contains("H3 · tau"), "{frame}");
+    assert!(
+        dir.path().join("runs/robot-cohort-seed0").is_dir(),
+        "H3's cohort, as the view keeps it"
+    );
+    assert_snapshot!("render_bundled_run_80x24", frame);
+    let at = crate::support::empathic_in(dir.path(), &[&args[..], &["--at", "3"]].concat());
+    assert_eq!(at.status.code(), Some(2));
+    assert!(crate::support::stderr(&at).contains("--at 3: the Evaluate view shows a whole"));
+    let none = crate::support::empathic_in(
+        dir.path(),
+        &["render", "--view", "evaluate", "--session", "nowhere"],
+    );
+    assert!(crate::support::stderr(&none).contains("nowhere"), "{}", crate::support::stderr(&none));
+}

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc;
 
-use crate::support::{app_on, draw_app, style_runs, training_plan};
+use crate::support::{self, app_on, draw_app, style_runs, training_plan};
 use empathic::app::action::Action;
 use empathic::app::shell::App;
 use empathic::app::train::{Phase, RunStart, TrainMessage, run_training};
@@ -162,4 +162,29 @@ fn a_tiny_real_training_through_the_worker_ends_in_a_run_folder() {
     assert_eq!(curves.len(), 3, "the untrained network and 2 epochs");
     let text = draw_app(&app, &theme(), 160, 48).backend().to_string();
     assert!(text.contains("finished") && text.contains("final 0"), "{text}");
+}
+
+#[test]
+fn render_draws_a_finished_run_at_its_end_and_after_an_epoch() {
+    let run = ["render", "--view", "train", "--session", "models/bundled-cohort"];
+    let end = support::empathic(&[&run[..], &["--size", "80x24"]].concat());
+    assert!(end.status.success(), "{}", support::stderr(&end));
+    let frame = support::stdout(&end);
+    assert!(frame.contains("finished") && frame.contains("100/100 epochs"), "{frame}");
+    assert_snapshot!("render_bundled_run_80x24", frame);
+    let after = support::empathic(&[&run[..], &["--at", "10", "--size", "160x48"]].concat());
+    assert!(after.status.success(), "{}", support::stderr(&after));
+    let frame = support::stdout(&after);
+    assert!(frame.contains("10/100 epochs") && !frame.contains("kept epoch 96"), "{frame}");
+    assert_snapshot!("render_bundled_run_after_epoch_10_160x48", frame);
+    for (at, said) in [
+        ("101", "trained 100 epochs at most (models/bundled-cohort/curves.csv)"),
+        ("3.5s", "after an epoch"),
+    ] {
+        let refused = support::empathic(&[&run[..], &["--at", at]].concat());
+        assert_eq!(refused.status.code(), Some(2), "{at}");
+        assert!(support::stderr(&refused).contains(said), "{}", support::stderr(&refused));
+    }
+    let not_a_run = support::empathic(&["render", "--view", "train", "--session", "sessions"]);
+    assert!(support::stderr(&not_a_run).contains("sessions: holds no training run (no run.json)"));
 }
