@@ -1,7 +1,7 @@
 //! The application shell over every view: a snapshot matrix of sizes, switching, the
 //! help, and tiny terminals.
 
-use crate::support::{app_on, draw_app};
+use crate::support::{app_on, draw_app, style_runs};
 
 use empathic::app::action::Action;
 use empathic::app::view::ViewId;
@@ -147,4 +147,16 @@ fn with_the_mouse_a_tab_click_shows_its_view_and_the_wheel_steps() {
     }
     let tiny = Rect::new(0, 0, 20, 6);
     assert_eq!(mouse_action(&app_on(ViewId::Observe), &theme, click(3), tiny), None);
+}
+
+/// The styles that carry meaning, by theme role: Observe's MAP ranking, likeliest class
+/// and SIMULATED source; the proxy test's mask colours.
+#[test]
+fn styles_of_observe_and_the_proxy_test() {
+    let theme = theme();
+    for (view, width, height) in [(ViewId::Observe, 160, 48), (ViewId::Proxy, 80, 24)] {
+        let terminal = draw_app(&app_on(view), &theme, width, height);
+        let name = format!("{}_styles_{width}x{height}", view.slug());
+        assert_snapshot!(name, style_runs(terminal.backend().buffer(), &theme));
+    }
 }
