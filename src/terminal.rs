@@ -2,9 +2,11 @@
 //! exit and on panic (ratatui's hook); the clock is read here and handed to state as
 //! ticks.
 //!
-//! Input and background work arrive on one channel ([`Event`]): a thread reads the
-//! terminal and sends what it reads; the loop waits on the channel, so it sleeps
-//! while nothing happens and wakes at once for a key.
+//! Input, background work and termination signals arrive on one channel ([`Event`]):
+//! a thread reads the terminal and sends what it reads, another sends a wake-up when
+//! a signal arrives. The loop sleeps on the channel until something arrives (with a
+//! timeout only while the screen animates), and draws only after what may have
+//! changed the screen, so a still screen costs no CPU.
 //!
 //! Every terminal command goes through [`run`], and so ends the same way: when the
 //! view quits, when SIGINT, SIGTERM or SIGHUP arrives, or when the terminal goes away
@@ -26,8 +28,10 @@ use std::time::{Duration, Instant};
 use crossterm::event::{
     self, DisableMouseCapture, EnableMouseCapture, KeyEvent, KeyEventKind, MouseEvent,
 };
-use ratatui::Frame;
+use ratatui::backend::Backend;
 use ratatui::layout::Rect;
+use ratatui::{Frame, Terminal};
+use signal_hook::consts::SIGWINCH;
 
 pub use self::ending::{Ending, Signals};
 use self::input::{TerminalInput, Wait};
@@ -41,7 +45,8 @@ pub trait Screen {
     fn update(&mut self, action: Action);
     fn draw(&self, frame: &mut Frame);
     fn should_quit(&self) -> bool;
-    /// Whether time matters now (playback running): ticks come faster then.
+    /// Whether time matters now (playback running): the loop ticks it then; a screen
+    /// that is not animating sleeps until an event and sees no time pass.
     fn animating(&self) -> bool;
     /// Takes in what background work reported.
     fn receive(&mut self, _message: Message) {}
@@ -70,11 +75,12 @@ pub enum Event {
     InputFailed,
     /// Background work (a training) reported.
     Message(Message),
+    /// A termination signal arrived (what it asks is read from [`Signals`]).
+    Signal,
 }
 
-/// How often the loop wakes while animating, and while idle.
+/// How often the loop wakes while animating.
 const ANIMATING_POLL: Duration = Duration::from_millis(40);
-const IDLE_POLL: Duration = Duration::from_millis(250);
 /// How long the input thread waits for the terminal before checking it should stop.
 const INPUT_POLL: Duration = Duration::from_millis(100);
 /// How long crossterm may take to turn bytes already waiting into events.
@@ -96,9 +102,11 @@ pub fn run(screen: &mut dyn Screen) -> io::Result<Ending> {
     let (sender, events) = mpsc::channel();
     let stop = Arc::new(AtomicBool::new(false));
     let work = sender.clone();
+    let woken = SignalWake::spawn(sender.clone())?;
     let reader = Worker::spawn("terminal input", read_input(input, sender, Arc::clone(&stop)))?;
     let ending = event_loop(&mut terminal, screen, (&work, &events), &signals);
     stop.store(true, Ordering::Relaxed);
+    woken.stop();
     reader.finish_within(STOP_WAIT);
     if let Ok(restoring) = Worker::spawn("terminal restore", move || restore(terminal, mouse)) {
         restoring.finish_within(STOP_WAIT);
@@ -153,13 +161,16 @@ fn read_events() -> Vec<Event> {
     }
 }
 
-fn event_loop(
-    terminal: &mut ratatui::DefaultTerminal,
+/// Draws `screen`, then sleeps until an event (or, while it animates, the next tick)
+/// and hands it over, until the screen quits, a signal arrives or the terminal goes.
+fn event_loop<B: Backend>(
+    terminal: &mut Terminal<B>,
     screen: &mut dyn Screen,
     (work, events): (&Sender<Event>, &Receiver<Event>),
     signals: &Signals,
 ) -> Ending {
     let mut last_tick = Instant::now();
+    let mut changed = true;
     loop {
         screen.perform(work);
         if let Some(ending) = signals.received() {
@@ -168,34 +179,58 @@ fn event_loop(
         if screen.should_quit() {
             return Ending::Quit;
         }
-        if terminal.draw(|frame| screen.draw(frame)).is_err() {
+        if changed && terminal.draw(|frame| screen.draw(frame)).is_err() {
             return Ending::Hangup;
         }
-        let timeout = if screen.animating() { ANIMATING_POLL } else { IDLE_POLL };
-        match events.recv_timeout(timeout) {
-            Ok(Event::Key(key)) => {
-                if let Some(action) = screen.action_for(key) {
-                    screen.update(action);
-                }
-            }
-            Ok(Event::Mouse(mouse)) => {
-                let area = terminal.size().map(|size| Rect::new(0, 0, size.width, size.height));
-                if let Some(action) =
-                    area.ok().and_then(|area| screen.action_for_mouse(mouse, area))
-                {
-                    screen.update(action);
-                }
-            }
-            Ok(Event::Message(message)) => screen.receive(message),
-            Ok(Event::Resize) | Err(RecvTimeoutError::Timeout) => {}
-            Ok(Event::InputFailed) | Err(RecvTimeoutError::Disconnected) => {
-                return Ending::Hangup;
-            }
-        }
+        let animating = screen.animating();
+        let event = if animating {
+            events.recv_timeout(ANIMATING_POLL)
+        } else {
+            events.recv().map_err(|_| RecvTimeoutError::Disconnected)
+        };
+        changed = match event {
+            Ok(event) => match hand_over(terminal, screen, event) {
+                Some(changed) => changed,
+                None => return Ending::Hangup,
+            },
+            Err(RecvTimeoutError::Timeout) => false,
+            Err(RecvTimeoutError::Disconnected) => return Ending::Hangup,
+        };
         let now = Instant::now();
-        screen.update(Action::Tick(now - last_tick));
+        // A still screen's clock stands: the time it slept does not pass for it.
+        let elapsed = if animating { now - last_tick } else { Duration::ZERO };
+        screen.update(Action::Tick(elapsed));
         last_tick = now;
+        changed |= animating;
     }
+}
+
+/// Hands `event` to `screen`; says whether the screen may have changed, or `None` when
+/// the terminal went away.
+fn hand_over<B: Backend>(
+    terminal: &Terminal<B>,
+    screen: &mut dyn Screen,
+    event: Event,
+) -> Option<bool> {
+    let action = match event {
+        Event::Key(key) => screen.action_for(key),
+        Event::Mouse(mouse) => {
+            let area = terminal.size().map(|size| Rect::new(0, 0, size.width, size.height));
+            area.ok().and_then(|area| screen.action_for_mouse(mouse, area))
+        }
+        Event::Message(message) => {
+            screen.receive(message);
+            return Some(true);
+        }
+        Event::Resize => return Some(true),
+        Event::Signal => return Some(false),
+        Event::InputFailed => return None,
+    };
+    let used = action.is_some();
+    if let Some(action) = action {
+        screen.update(action);
+    }
+    Some(used)
 }
 
 /// Shows the cursor, stops the mouse reports if they were asked for, and leaves raw mode
@@ -212,6 +247,37 @@ fn restore(mut terminal: ratatui::DefaultTerminal, mouse: bool) {
         std::mem::forget(terminal);
     }
     let _ = ratatui::try_restore();
+}
+
+/// A thread that wakes the sleeping loop for a signal: [`Event::Signal`] for a
+/// termination signal (which [`Signals`] records), [`Event::Resize`] for SIGWINCH (the
+/// terminal changed size, with no input to tell the input thread).
+struct SignalWake {
+    handle: signal_hook::iterator::Handle,
+    worker: Worker,
+}
+
+impl SignalWake {
+    fn spawn(sender: Sender<Event>) -> io::Result<Self> {
+        let mut signals = signal_hook::iterator::Signals::new(ending::TERMINATION)?;
+        signals.add_signal(SIGWINCH)?;
+        let handle = signals.handle();
+        let worker = Worker::spawn("signal wake", move || {
+            for signal in signals.forever() {
+                let event = if signal == SIGWINCH { Event::Resize } else { Event::Signal };
+                if sender.send(event).is_err() {
+                    return;
+                }
+            }
+        })?;
+        Ok(Self { handle, worker })
+    }
+
+    /// Stops the thread (and with it the wake-ups' signal handlers).
+    fn stop(self) {
+        self.handle.close();
+        self.worker.finish_within(STOP_WAIT);
+    }
 }
 
 /// A thread whose end can be waited for with a time limit.
@@ -238,5 +304,96 @@ impl Worker {
         if self.done.recv_timeout(wait) == Err(RecvTimeoutError::Disconnected) {
             let _ = self.handle.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::cell::Cell;
+
+    use crossterm::event::{KeyCode, KeyModifiers};
+    use ratatui::backend::TestBackend;
+
+    use super::*;
+
+    /// A screen that counts its frames and records the ticks it is given.
+    #[derive(Default)]
+    struct Still {
+        frames: Cell<usize>,
+        ticks: Vec<Duration>,
+        quit: bool,
+    }
+
+    impl Screen for Still {
+        fn action_for(&self, key: KeyEvent) -> Option<Action> {
+            match key.code {
+                KeyCode::Char(' ') => Some(Action::TogglePlay),
+                KeyCode::Char('q') => Some(Action::Quit),
+                _ => None,
+            }
+        }
+
+        fn update(&mut self, action: Action) {
+            match action {
+                Action::Tick(elapsed) => self.ticks.push(elapsed),
+                Action::Quit => self.quit = true,
+                _ => {}
+            }
+        }
+
+        fn draw(&self, _frame: &mut Frame) {
+            self.frames.set(self.frames.get() + 1);
+        }
+
+        fn should_quit(&self) -> bool {
+            self.quit
+        }
+
+        fn animating(&self) -> bool {
+            false
+        }
+    }
+
+    fn key(c: char) -> Event {
+        Event::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE))
+    }
+
+    #[test]
+    fn a_still_screen_is_drawn_only_after_what_may_change_it_and_sees_no_time_pass() {
+        let mut terminal = Terminal::new(TestBackend::new(20, 5)).unwrap();
+        let mut screen = Still::default();
+        let (sender, events) = mpsc::channel();
+        for event in [key('x'), key(' '), Event::Signal, Event::Resize, key('x'), key('q')] {
+            sender.send(event).unwrap();
+        }
+        let ending =
+            event_loop(&mut terminal, &mut screen, (&sender, &events), &Signals::unwatched());
+        assert_eq!(ending, Ending::Quit);
+        assert_eq!(screen.frames.get(), 3, "the first frame, after the space and the resize");
+        assert_eq!(screen.ticks, vec![Duration::ZERO; 6], "a still tick after each event");
+    }
+
+    #[test]
+    fn the_terminal_going_away_ends_a_sleeping_loop() {
+        let mut terminal = Terminal::new(TestBackend::new(20, 5)).unwrap();
+        let mut screen = Still::default();
+        let (sender, events) = mpsc::channel();
+        sender.send(Event::InputFailed).unwrap();
+        let ending =
+            event_loop(&mut terminal, &mut screen, (&sender, &events), &Signals::unwatched());
+        assert_eq!(ending, Ending::Hangup);
+    }
+
+    #[test]
+    fn a_termination_signal_or_a_resize_wakes_the_loop() {
+        let (sender, events) = mpsc::channel();
+        let woken = SignalWake::spawn(sender).unwrap();
+        signal_hook::low_level::raise(signal_hook::consts::SIGHUP).unwrap();
+        let woke = events.recv_timeout(Duration::from_secs(10));
+        signal_hook::low_level::raise(SIGWINCH).unwrap();
+        let resized = events.recv_timeout(Duration::from_secs(10));
+        woken.stop();
+        assert!(matches!(woke, Ok(Event::Signal)), "{woke:?}");
+        assert!(matches!(resized, Ok(Event::Resize)), "{resized:?}");
     }
 }

@@ -58,6 +58,9 @@ impl Ending {
     }
 }
 
+/// The signals that end a command.
+pub(super) const TERMINATION: [i32; 3] = [SIGINT, SIGTERM, SIGHUP];
+
 /// The termination signals (SIGINT, SIGTERM, SIGHUP), caught for the whole process
 /// so that every command ends through its own loop and finalises what it records.
 #[derive(Debug, Clone)]
@@ -74,10 +77,16 @@ impl Signals {
             return Ok(signals.clone());
         }
         let last = Arc::new(AtomicUsize::new(0));
-        for signal in [SIGINT, SIGTERM, SIGHUP] {
+        for signal in TERMINATION {
             signal_hook::flag::register_usize(signal, Arc::clone(&last), signal as usize)?;
         }
         Ok(WATCHED.get_or_init(|| Self { last }).clone())
+    }
+
+    /// A record no signal reaches, for tests of what reads it.
+    #[cfg(test)]
+    pub(super) fn unwatched() -> Self {
+        Self { last: Arc::new(AtomicUsize::new(0)) }
     }
 
     /// How the most recent signal asks the command to end, if one arrived.
