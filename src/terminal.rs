@@ -1,6 +1,7 @@
 //! Running a view in the terminal: raw mode and the alternate screen, restored on
-//! exit and on panic (ratatui's hook); the clock is read here and handed to state as
-//! ticks.
+//! exit and on panic (ratatui's hook), and the mouse reports, stopped on exit and on
+//! panic (our hook, chained with ratatui's); the clock is read here and handed to
+//! state as ticks.
 //!
 //! Input, background work and termination signals arrive on one channel ([`Event`]):
 //! a thread reads the terminal and sends what it reads, another sends a wake-up when
@@ -20,6 +21,7 @@ mod input;
 
 use std::io;
 use std::sync::Arc;
+use std::sync::Once;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::thread;
@@ -95,9 +97,8 @@ pub fn run(screen: &mut dyn Screen) -> io::Result<Ending> {
     let signals = Signals::watch()?;
     let input = TerminalInput::open()?;
     let mut terminal = ratatui::try_init()?;
-    let mouse = screen.mouse();
-    if mouse {
-        crossterm::execute!(io::stdout(), EnableMouseCapture)?;
+    if screen.mouse() {
+        report_mouse()?;
     }
     let (sender, events) = mpsc::channel();
     let stop = Arc::new(AtomicBool::new(false));
@@ -108,7 +109,7 @@ pub fn run(screen: &mut dyn Screen) -> io::Result<Ending> {
     stop.store(true, Ordering::Relaxed);
     woken.stop();
     reader.finish_within(STOP_WAIT);
-    if let Ok(restoring) = Worker::spawn("terminal restore", move || restore(terminal, mouse)) {
+    if let Ok(restoring) = Worker::spawn("terminal restore", move || restore(terminal)) {
         restoring.finish_within(STOP_WAIT);
     }
     Ok(ending)
@@ -233,12 +234,43 @@ fn hand_over<B: Backend>(
     Some(used)
 }
 
+/// Whether the terminal was asked to report the mouse and not yet told to stop.
+static MOUSE_REPORTED: AtomicBool = AtomicBool::new(false);
+
+/// Asks the terminal to report the mouse. A panic from then on stops the reports
+/// before ratatui's hook restores the rest (that hook knows nothing of the mouse, and
+/// a shell left receiving mouse reports prints garbage at every click).
+fn report_mouse() -> io::Result<()> {
+    stop_mouse_reports_on_panic();
+    MOUSE_REPORTED.store(true, Ordering::SeqCst);
+    crossterm::execute!(io::stdout(), EnableMouseCapture)
+}
+
+/// Chains a panic hook (once per process) that stops the mouse reports, then runs the
+/// hooks installed before it.
+fn stop_mouse_reports_on_panic() {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| {
+        let earlier = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let _ = stop_mouse_reports(&mut io::stdout());
+            earlier(info);
+        }));
+    });
+}
+
+/// Tells the terminal on `out` to stop reporting the mouse, if it was asked to.
+fn stop_mouse_reports(out: &mut impl io::Write) -> io::Result<()> {
+    if MOUSE_REPORTED.swap(false, Ordering::SeqCst) {
+        crossterm::execute!(out, DisableMouseCapture)?;
+    }
+    Ok(())
+}
+
 /// Shows the cursor, stops the mouse reports if they were asked for, and leaves raw mode
 /// and the alternate screen.
-fn restore(mut terminal: ratatui::DefaultTerminal, mouse: bool) {
-    if mouse {
-        let _ = crossterm::execute!(io::stdout(), DisableMouseCapture);
-    }
+fn restore(mut terminal: ratatui::DefaultTerminal) {
+    let _ = stop_mouse_reports(&mut io::stdout());
     if terminal.show_cursor().is_ok() {
         drop(terminal);
     } else {
@@ -395,5 +427,26 @@ mod tests {
         woken.stop();
         assert!(matches!(woke, Ok(Event::Signal)), "{woke:?}");
         assert!(matches!(resized, Ok(Event::Resize)), "{resized:?}");
+    }
+
+    #[test]
+    fn the_mouse_reports_are_stopped_once_when_they_were_asked_for_and_on_a_panic() {
+        let mut stop = Vec::new();
+        crossterm::execute!(stop, DisableMouseCapture).unwrap();
+        assert!(String::from_utf8_lossy(&stop).contains("\x1b[?1000l"), "{stop:?}");
+        let mut out = Vec::new();
+        stop_mouse_reports(&mut out).unwrap();
+        assert!(out.is_empty(), "never asked for");
+        MOUSE_REPORTED.store(true, Ordering::SeqCst);
+        stop_mouse_reports(&mut out).unwrap();
+        assert_eq!(out, stop);
+        stop_mouse_reports(&mut out).unwrap();
+        assert_eq!(out, stop, "stopped once");
+        stop_mouse_reports_on_panic();
+        MOUSE_REPORTED.store(true, Ordering::SeqCst);
+        let panicked: thread::Result<()> =
+            std::panic::catch_unwind(|| panic!("a panic while the mouse is reported"));
+        assert!(panicked.is_err());
+        assert!(!MOUSE_REPORTED.load(Ordering::SeqCst), "the panic hook stopped the reports");
     }
 }
