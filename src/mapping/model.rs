@@ -47,7 +47,7 @@ const BN_EPS: f32 = 1e-5;
 const BN_MOMENTUM: f64 = 0.1;
 
 /// A batch of windows split into the network's two inputs.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct NetInput {
     batch: usize,
     /// `(batch, frames x 35)` FAU values, row-major, frame 0 first, before clamping.
@@ -96,8 +96,17 @@ impl NetInput {
 
     /// The inputs of a batch of samples.
     pub fn from_samples(samples: &[&Sample], window: Window) -> Result<Self, MappingError> {
-        let mut fau = Vec::with_capacity(samples.len() * window.fau_inputs());
-        let mut head = Vec::with_capacity(samples.len() * window.head_inputs());
+        let mut input = Self::default();
+        input.set_samples(samples, window)?;
+        Ok(input)
+    }
+
+    /// Makes these the inputs of a batch of samples, in the buffers already held.
+    fn set_samples(&mut self, samples: &[&Sample], window: Window) -> Result<(), MappingError> {
+        self.fau.clear();
+        self.head.clear();
+        self.fau.reserve(samples.len() * window.fau_inputs());
+        self.head.reserve(samples.len() * window.head_inputs());
         for sample in samples {
             if sample.fau.len() != window.fau_inputs() || sample.head.len() != window.head_inputs()
             {
@@ -106,10 +115,11 @@ impl NetInput {
                     found: sample.fau.len() + sample.head.len(),
                 });
             }
-            fau.extend_from_slice(&sample.fau);
-            head.extend_from_slice(&sample.head);
+            self.fau.extend_from_slice(&sample.fau);
+            self.head.extend_from_slice(&sample.head);
         }
-        Ok(Self { batch: samples.len(), fau, head })
+        self.batch = samples.len();
+        Ok(())
     }
 
     pub fn batch_size(&self) -> usize {
@@ -163,10 +173,9 @@ pub fn probabilities(output: &NetOutput) -> Vec<[f32; CLASSES]> {
         .collect()
 }
 
-/// How training mode treats a batch: its targets, the objective's weights, and the
-/// random stream the dropout masks are drawn from.
+/// How training mode treats a batch (its inputs are in the [`Workspace`]): its targets,
+/// the objective's weights, and the random stream the dropout masks are drawn from.
 struct TrainingBatch<'a> {
-    input: &'a NetInput,
     targets: &'a Targets,
     weights: LossWeights,
     rng: &'a mut ChaCha8Rng,
@@ -216,12 +225,12 @@ impl Linear {
         self.weight.start..self.bias.end
     }
 
-    /// `y = x W^T + b` for a batch `x`.
+    /// `y = x W^T + b` for a batch `x`, in `y`'s buffer.
     #[inline(always)]
-    fn forward<S: Simd>(&self, simd: S, params: &[f32], x: &[f32]) -> Vec<f32> {
-        let mut y = vec![0.0; x.len() / self.inputs().max(1) * self.outputs()];
-        affine(simd, x, self.weight(params), self.bias(params), &mut y);
-        y
+    fn forward<S: Simd>(&self, simd: S, params: &[f32], x: &[f32], y: &mut Vec<f32>) {
+        y.clear();
+        y.resize(x.len() / self.inputs().max(1) * self.outputs(), 0.0);
+        affine(simd, x, self.weight(params), self.bias(params), y);
     }
 
     /// Sets this layer's gradients in `grads` from `dL/dy`, adding `dL/dx` to `dx` if given.
@@ -363,18 +372,51 @@ pub(crate) fn varmap_from(
     Ok(varmap)
 }
 
-/// What a block's training-mode forward pass keeps for the backward pass.
+/// What a block's training-mode forward pass keeps for the backward pass (its input is
+/// in [`Workspace::activations`]).
+#[derive(Debug, Clone, Default)]
 struct Kept {
-    /// The block's input.
-    input: Vec<f32>,
-    /// The normalised pre-activations `(z - mean) / sqrt(var + eps)`.
+    /// The pre-activations `z`, then normalised in place: `(z - mean) / sqrt(var + eps)`.
     normalised: Vec<f32>,
+    /// The batch mean and biased variance of `z` per feature.
+    mean: Vec<f32>,
+    var: Vec<f32>,
     /// `1 / sqrt(var + eps)` per feature.
     inv_std: Vec<f32>,
     /// BatchNorm's output (the LeakyReLU's input, and the auxiliary head's for the first).
     normed: Vec<f32>,
     /// The dropout mask (0 or `1 / keep`); empty without dropout.
     mask: Vec<f32>,
+}
+
+/// The encoders' buffers: the clamped and centred FAU values and each encoder's output.
+#[derive(Debug, Clone, Default)]
+struct Embedding {
+    fau: Vec<f32>,
+    fau_out: Vec<f32>,
+    head_out: Vec<f32>,
+}
+
+/// Every buffer of a training pass, held by a trainer from step to step: each is sized by
+/// the first batch and reused after, so a step allocates none of them (it allocated and
+/// zeroed a gradient the size of the parameters and some 70 smaller buffers before).
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    input: NetInput,
+    embedding: Embedding,
+    /// The input of every hidden block, then the output head's.
+    activations: Vec<Vec<f32>>,
+    blocks: Vec<Kept>,
+    aux: Vec<f32>,
+    logits: Vec<f32>,
+    /// Laid out as the parameters; only the `trained` ranges hold this step's values.
+    grads: Vec<f32>,
+    trained: Vec<Range<usize>>,
+    /// `dL/dh` of the layer being undone, and of its input.
+    d_h: Vec<f32>,
+    d_input: Vec<f32>,
+    /// One encoder's columns of `dL/dh`.
+    d_embedding: Vec<f32>,
 }
 
 impl ReactionNet {
@@ -509,19 +551,28 @@ impl ReactionNet {
         weights: LossWeights,
         rng: &mut ChaCha8Rng,
     ) -> Result<Backprop, MappingError> {
-        self.training_pass(batch, weights, rng, None)
+        let mut work = Workspace::default();
+        let objective = self.training_pass(batch, weights, rng, None, &mut work)?;
+        let output = NetOutput {
+            logits: work.logits,
+            outputs: self.out.outputs(),
+            aux: work.aux,
+            aux_width: self.fc_rec.outputs(),
+        };
+        Ok(Backprop { output, objective, grads: work.grads, trained: work.trained })
     }
 
     /// One Adam step on `batch` (as [`Self::backprop`], then the update in the same
-    /// pass); returns the objective.
+    /// pass) in the buffers of `work`; returns the objective.
     pub(super) fn train_step(
         &mut self,
         batch: &[&Sample],
         weights: LossWeights,
         rng: &mut ChaCha8Rng,
         adam: &mut Adam,
+        work: &mut Workspace,
     ) -> Result<f32, MappingError> {
-        Ok(self.training_pass(batch, weights, rng, Some(adam))?.objective.total)
+        Ok(self.training_pass(batch, weights, rng, Some(adam), work)?.total)
     }
 
     fn training_pass(
@@ -530,12 +581,13 @@ impl ReactionNet {
         weights: LossWeights,
         rng: &mut ChaCha8Rng,
         adam: Option<&mut Adam>,
-    ) -> Result<Backprop, MappingError> {
-        let input = NetInput::from_samples(batch, self.window)?;
+        work: &mut Workspace,
+    ) -> Result<Objective, MappingError> {
+        work.input.set_samples(batch, self.window)?;
         let targets = Targets::of(batch, self.target, self.window.aux_outputs())?;
         let arch = self.arch;
-        let batch = TrainingBatch { input: &input, targets: &targets, weights, rng };
-        Ok(arch.dispatch(TrainPass { net: self, batch, adam }))
+        let batch = TrainingBatch { targets: &targets, weights, rng };
+        Ok(arch.dispatch(TrainPass { net: self, batch, adam, work }))
     }
 
     /// The gradient of tensor `name` in `pass`; `None` for a tensor that got none (see
@@ -573,41 +625,53 @@ impl ReactionNet {
         }
     }
 
-    /// The clamped and centred FAU values and the two encoders' outputs side by side; an
-    /// ablated input's embedding is a constant zero.
+    /// The clamped and centred FAU values and each encoder's output in `embedding`, and
+    /// the two outputs side by side in `joined`; an ablated input's embedding is a
+    /// constant zero.
     #[inline(always)]
-    fn embed<S: Simd>(&self, simd: S, input: &NetInput) -> (Vec<f32>, Vec<f32>) {
-        let fau: Vec<f32> = input.fau.iter().map(|v| v.clamp(0.0, 1.0) - 0.5).collect();
+    fn embed<S: Simd>(
+        &self,
+        simd: S,
+        input: &NetInput,
+        embedding: &mut Embedding,
+        joined: &mut Vec<f32>,
+    ) {
+        let Embedding { fau, fau_out, head_out } = embedding;
+        fau.clear();
+        fau.extend(input.fau.iter().map(|v| v.clamp(0.0, 1.0) - 0.5));
         let (fau_width, head_width) = (self.facs_input.outputs(), self.pose_input.outputs());
         // Plain branches, not a closure: a closure may not be inlined into the dispatched
         // pass, and outside it the vector instructions are not enabled.
-        let fau_embedding = if self.inputs == Inputs::HeadOnly {
-            vec![0.0; input.batch * fau_width]
+        if self.inputs == Inputs::HeadOnly {
+            fau_out.clear();
+            fau_out.resize(input.batch * fau_width, 0.0);
         } else {
-            self.facs_input.forward(simd, &self.params, &fau)
-        };
-        let head_embedding = if self.inputs == Inputs::FauOnly {
-            vec![0.0; input.batch * head_width]
+            self.facs_input.forward(simd, &self.params, fau, fau_out);
+        }
+        if self.inputs == Inputs::FauOnly {
+            head_out.clear();
+            head_out.resize(input.batch * head_width, 0.0);
         } else {
-            self.pose_input.forward(simd, &self.params, &input.head)
-        };
-        let mut joined = Vec::with_capacity(input.batch * (fau_width + head_width));
-        for (f, h) in fau_embedding
-            .chunks_exact(fau_width.max(1))
-            .zip(head_embedding.chunks_exact(head_width.max(1)))
+            self.pose_input.forward(simd, &self.params, &input.head, head_out);
+        }
+        joined.clear();
+        joined.reserve(input.batch * (fau_width + head_width));
+        for (f, h) in
+            fau_out.chunks_exact(fau_width.max(1)).zip(head_out.chunks_exact(head_width.max(1)))
         {
             joined.extend_from_slice(f);
             joined.extend_from_slice(h);
         }
-        (fau, joined)
     }
 
     #[inline(always)]
     fn eval<S: Simd>(&self, simd: S, input: &NetInput, with_aux: bool) -> NetOutput {
-        let (_, mut h) = self.embed(simd, input);
+        let mut h = Vec::new();
+        self.embed(simd, input, &mut Embedding::default(), &mut h);
         let mut aux = Vec::new();
+        let mut z = Vec::new();
         for (i, block) in self.hidden.iter().enumerate() {
-            let mut z = block.linear.forward(simd, &self.params, &h);
+            block.linear.forward(simd, &self.params, &h, &mut z);
             let (mean, var) = (
                 &self.running[block.running_mean.clone()],
                 &self.running[block.running_var.clone()],
@@ -624,22 +688,25 @@ impl ReactionNet {
                 }
             }
             if i == 0 && with_aux {
-                aux = self.fc_rec.forward(simd, &self.params, &z);
+                self.fc_rec.forward(simd, &self.params, &z, &mut aux);
             }
             for value in &mut z {
                 *value = value.max(*value * LEAKY_SLOPE);
             }
-            h = z;
+            std::mem::swap(&mut h, &mut z);
         }
+        let mut logits = Vec::new();
+        self.out.forward(simd, &self.params, &h, &mut logits);
         NetOutput {
-            logits: self.out.forward(simd, &self.params, &h),
+            logits,
             outputs: self.out.outputs(),
             aux_width: if with_aux { self.fc_rec.outputs() } else { 0 },
             aux,
         }
     }
 
-    /// Training mode, forward then backward; with `adam`, the update as well.
+    /// Training mode, forward then backward, in the buffers of `work`; with `adam`, the
+    /// update as well.
     #[inline(always)]
     #[expect(
         clippy::too_many_lines,
@@ -650,32 +717,39 @@ impl ReactionNet {
         simd: S,
         batch: TrainingBatch<'_>,
         adam: Option<&mut Adam>,
-    ) -> Backprop {
-        let TrainingBatch { input, targets, weights, rng } = batch;
-        let rows = input.batch;
-        let (fau, mut h) = self.embed(simd, input);
-        let mut kept = Vec::with_capacity(self.hidden.len());
-        let mut aux = Vec::new();
+        work: &mut Workspace,
+    ) -> Objective {
+        let TrainingBatch { targets, weights, rng } = batch;
+        let rows = work.input.batch;
+        let depth = self.hidden.len();
+        work.activations.resize_with(depth + 1, Vec::new);
+        work.blocks.resize_with(depth, Kept::default);
+        self.embed(simd, &work.input, &mut work.embedding, &mut work.activations[0]);
+        work.aux.clear();
         let keep = 1.0 - self.dropout;
         let dropout = (self.dropout > 0.0).then(|| Bernoulli::new(keep).ok()).flatten();
         let unbiased = rows as f64 / (rows.max(2) - 1) as f64;
-        for (i, block) in self.hidden.iter().enumerate() {
-            let z = block.linear.forward(simd, &self.params, &h);
+        for (i, (block, kept)) in self.hidden.iter().zip(&mut work.blocks).enumerate() {
+            let (inputs, outputs) = work.activations.split_at_mut(i + 1);
+            let next = &mut outputs[0];
+            block.linear.forward(simd, &self.params, &inputs[i], &mut kept.normalised);
             let width = block.scale.len();
-            let (mean, var) = batch_statistics(&z, width);
+            batch_statistics(&kept.normalised, width, &mut kept.mean, &mut kept.var);
             let running_mean = &mut self.running[block.running_mean.clone()];
-            for (r, m) in running_mean.iter_mut().zip(&mean) {
+            for (r, m) in running_mean.iter_mut().zip(&kept.mean) {
                 *r = *r * (1.0 - BN_MOMENTUM) as f32 + m * BN_MOMENTUM as f32;
             }
             let running_var = &mut self.running[block.running_var.clone()];
-            for (r, v) in running_var.iter_mut().zip(&var) {
+            for (r, v) in running_var.iter_mut().zip(&kept.var) {
                 *r = *r * (1.0 - BN_MOMENTUM) as f32 + v * (BN_MOMENTUM * unbiased) as f32;
             }
-            let inv_std: Vec<f32> = var.iter().map(|v| 1.0 / (v + BN_EPS).sqrt()).collect();
+            kept.inv_std.clear();
+            kept.inv_std.extend(kept.var.iter().map(|v| 1.0 / (v + BN_EPS).sqrt()));
             let (scale, shift) =
                 (&self.params[block.scale.clone()], &self.params[block.shift.clone()]);
-            let mut normalised = z;
-            let mut normed = vec![0.0; normalised.len()];
+            let Kept { normalised, mean, inv_std, normed, mask, .. } = kept;
+            normed.clear();
+            normed.resize(normalised.len(), 0.0);
             for (x_row, n_row) in
                 normalised.chunks_exact_mut(width.max(1)).zip(normed.chunks_exact_mut(width.max(1)))
             {
@@ -685,36 +759,42 @@ impl ReactionNet {
                 }
             }
             if i == 0 {
-                aux = self.fc_rec.forward(simd, &self.params, &normed);
+                self.fc_rec.forward(simd, &self.params, normed, &mut work.aux);
             }
-            let mut next: Vec<f32> = normed.iter().map(|v| v.max(v * LEAKY_SLOPE)).collect();
-            let mask: Vec<f32> = match dropout {
-                Some(draw) => {
-                    let kept_scale = (1.0 / keep) as f32;
-                    next.iter().map(|_| if rng.sample(draw) { kept_scale } else { 0.0 }).collect()
-                }
-                None => Vec::new(),
-            };
-            for (value, m) in next.iter_mut().zip(&mask) {
+            next.clear();
+            next.extend(normed.iter().map(|v| v.max(v * LEAKY_SLOPE)));
+            mask.clear();
+            if let Some(draw) = dropout {
+                let kept_scale = (1.0 / keep) as f32;
+                mask.extend(next.iter().map(|_| if rng.sample(draw) { kept_scale } else { 0.0 }));
+            }
+            for (value, m) in next.iter_mut().zip(mask.iter()) {
                 *value *= m;
             }
-            kept.push(Kept {
-                input: std::mem::replace(&mut h, next),
-                normalised,
-                inv_std,
-                normed,
-                mask,
-            });
         }
-        let logits = self.out.forward(simd, &self.params, &h);
-        let objective = objective(&logits, &aux, targets, weights, self.target);
+        self.out.forward(simd, &self.params, &work.activations[depth], &mut work.logits);
+        let objective = objective(&work.logits, &work.aux, targets, weights, self.target);
 
         let params = &self.params;
-        let mut grads = vec![0.0f32; params.len()];
-        let mut trained = vec![self.out.all()];
-        let mut d_h = vec![0.0f32; h.len()];
-        self.out.backward(simd, params, &h, &objective.d_logits, &mut grads, Some(&mut d_h));
-        for (i, (block, kept)) in self.hidden.iter().zip(&kept).enumerate().rev() {
+        let Workspace {
+            input,
+            embedding,
+            activations,
+            blocks,
+            grads,
+            trained,
+            d_h,
+            d_input,
+            d_embedding,
+            ..
+        } = work;
+        grads.resize(params.len(), 0.0);
+        trained.clear();
+        trained.push(self.out.all());
+        d_h.clear();
+        d_h.resize(activations[depth].len(), 0.0);
+        self.out.backward(simd, params, &activations[depth], &objective.d_logits, grads, Some(d_h));
+        for (i, (block, kept)) in self.hidden.iter().zip(blocks.iter()).enumerate().rev() {
             for (d, n) in d_h.iter_mut().zip(&kept.normed) {
                 *d *= if *n > 0.0 { 1.0 } else { LEAKY_SLOPE };
             }
@@ -724,67 +804,70 @@ impl ReactionNet {
             if i == 0
                 && let Some(d_aux) = &objective.d_aux
             {
-                self.fc_rec.backward(simd, params, &kept.normed, d_aux, &mut grads, Some(&mut d_h));
+                self.fc_rec.backward(simd, params, &kept.normed, d_aux, grads, Some(d_h));
                 trained.push(self.fc_rec.all());
             }
-            norm_backward(block, params, kept, &mut d_h, &mut grads);
+            norm_backward(block, params, kept, d_h, grads);
             trained.push(block.scale.start..block.shift.end);
-            let mut d_input = vec![0.0f32; kept.input.len()];
-            block.linear.backward(simd, params, &kept.input, &d_h, &mut grads, Some(&mut d_input));
+            d_input.clear();
+            d_input.resize(activations[i].len(), 0.0);
+            block.linear.backward(simd, params, &activations[i], d_h, grads, Some(d_input));
             trained.push(block.linear.all());
-            d_h = d_input;
+            std::mem::swap(d_h, d_input);
         }
         let fau_width = self.facs_input.outputs();
         let joined = fau_width + self.pose_input.outputs();
-        let columns = |range: Range<usize>| -> Vec<f32> {
-            d_h.chunks_exact(joined.max(1)).flat_map(|row| row[range.clone()].to_vec()).collect()
-        };
         if self.inputs != Inputs::HeadOnly {
-            let grad = columns(0..fau_width);
-            self.facs_input.backward(simd, params, &fau, &grad, &mut grads, None);
+            columns(d_h, joined, 0..fau_width, d_embedding);
+            self.facs_input.backward(simd, params, &embedding.fau, d_embedding, grads, None);
             trained.push(self.facs_input.all());
         }
         if self.inputs != Inputs::FauOnly {
-            let grad = columns(fau_width..joined);
-            self.pose_input.backward(simd, params, &input.head, &grad, &mut grads, None);
+            columns(d_h, joined, fau_width..joined, d_embedding);
+            self.pose_input.backward(simd, params, &input.head, d_embedding, grads, None);
             trained.push(self.pose_input.all());
         }
         if let Some(adam) = adam {
-            adam.step(&mut self.params, &grads, &trained);
+            adam.step(&mut self.params, grads, trained);
         }
-        let output = NetOutput {
-            logits,
-            outputs: self.out.outputs(),
-            aux,
-            aux_width: self.fc_rec.outputs(),
-        };
-        Backprop { output, objective, grads, trained }
+        objective
     }
 }
 
-/// The batch mean and biased variance of every column of `z` (`rows x width`).
+/// The columns `range` of every row of `values` (`rows x width`), in `out`'s buffer.
 #[inline(always)]
-fn batch_statistics(z: &[f32], width: usize) -> (Vec<f32>, Vec<f32>) {
+fn columns(values: &[f32], width: usize, range: Range<usize>, out: &mut Vec<f32>) {
+    out.clear();
+    for row in values.chunks_exact(width.max(1)) {
+        out.extend_from_slice(&row[range.clone()]);
+    }
+}
+
+/// The batch mean and biased variance of every column of `z` (`rows x width`), in the
+/// buffers `mean` and `var`.
+#[inline(always)]
+fn batch_statistics(z: &[f32], width: usize, mean: &mut Vec<f32>, var: &mut Vec<f32>) {
     let rows = (z.len() / width.max(1)).max(1) as f32;
-    let mut mean = vec![0.0f32; width];
+    mean.clear();
+    mean.resize(width, 0.0);
     for row in z.chunks_exact(width.max(1)) {
         for (m, v) in mean.iter_mut().zip(row) {
             *m += v;
         }
     }
-    for m in &mut mean {
+    for m in mean.iter_mut() {
         *m /= rows;
     }
-    let mut var = vec![0.0f32; width];
+    var.clear();
+    var.resize(width, 0.0);
     for row in z.chunks_exact(width.max(1)) {
-        for ((s, v), m) in var.iter_mut().zip(row).zip(&mean) {
+        for ((s, v), m) in var.iter_mut().zip(row).zip(mean.iter()) {
             *s += (v - m) * (v - m);
         }
     }
-    for s in &mut var {
+    for s in var.iter_mut() {
         *s /= rows;
     }
-    (mean, var)
 }
 
 /// BatchNorm's backward pass in training mode: sets the scale's and shift's gradients
@@ -835,14 +918,15 @@ struct TrainPass<'a> {
     net: &'a mut ReactionNet,
     batch: TrainingBatch<'a>,
     adam: Option<&'a mut Adam>,
+    work: &'a mut Workspace,
 }
 
 impl WithSimd for TrainPass<'_> {
-    type Output = Backprop;
+    type Output = Objective;
 
     #[inline(always)]
-    fn with_simd<S: Simd>(self, simd: S) -> Backprop {
-        self.net.train_pass(simd, self.batch, self.adam)
+    fn with_simd<S: Simd>(self, simd: S) -> Objective {
+        self.net.train_pass(simd, self.batch, self.adam, self.work)
     }
 }
 
@@ -936,7 +1020,7 @@ mod tests {
         let mut adam =
             Adam::new(trained.parameter_count(), super::super::optim::AdamConfig::with_lr(0.01));
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        trained.train_step(&refs, weights, &mut rng, &mut adam).unwrap();
+        trained.train_step(&refs, weights, &mut rng, &mut adam, &mut Workspace::default()).unwrap();
         let copy = ReactionNet::from_varmap(&hp, &trained.to_varmap().unwrap()).unwrap();
         for name in trained.tensor_names() {
             assert_eq!(trained.tensor(name), copy.tensor(name), "{name}");
@@ -966,7 +1050,7 @@ mod tests {
         );
         let mut adam =
             Adam::new(net.parameter_count(), super::super::optim::AdamConfig::with_lr(0.01));
-        net.train_step(&refs, weights, &mut rng, &mut adam).unwrap();
+        net.train_step(&refs, weights, &mut rng, &mut adam, &mut Workspace::default()).unwrap();
         for (name, moved) in
             [("pose_input.weight", false), ("fc_rec.weight", false), ("out.weight", true)]
         {

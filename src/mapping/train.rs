@@ -16,7 +16,7 @@ use super::config::{HyperParams, Target};
 use super::dataset::Label;
 use super::dataset::{RewardClass, Sample};
 use super::loss::{Labels, LossUsed, LossWeights, main_term_sum};
-use super::model::{NetInput, ReactionNet, init_varmap};
+use super::model::{NetInput, ReactionNet, Workspace, init_varmap};
 use super::optim::{Adam, AdamConfig};
 use super::protocol::{Split, SplitData};
 
@@ -211,10 +211,12 @@ pub fn train(
     Ok(Trained { varmap: net.to_varmap()?, net, record })
 }
 
-/// A network with its optimiser and random stream: one Adam step per batch.
+/// A network with its optimiser, random stream and training buffers: one Adam step per
+/// batch.
 pub struct Trainer {
     net: ReactionNet,
     optimizer: Adam,
+    work: Workspace,
     weights: LossWeights,
     batch_size: usize,
     target: Target,
@@ -233,6 +235,7 @@ impl Trainer {
         Ok(Self {
             net,
             optimizer,
+            work: Workspace::default(),
             weights,
             batch_size: hp.batch_size,
             target: hp.target,
@@ -248,7 +251,7 @@ impl Trainer {
 
     /// One optimisation step on `batch` (two or more samples); returns its loss.
     pub fn step(&mut self, batch: &[&Sample]) -> Result<f32, MappingError> {
-        self.net.train_step(batch, self.weights, &mut self.rng, &mut self.optimizer)
+        self.net.train_step(batch, self.weights, &mut self.rng, &mut self.optimizer, &mut self.work)
     }
 
     /// One pass over a balanced resample of `samples` (each once, shuffled, for a value
@@ -266,9 +269,10 @@ impl Trainer {
         // one batch, unless it is a lone sample, which BatchNorm cannot normalise.
         let full = order.len() / self.batch_size * self.batch_size;
         let used = if full == 0 { order.len() } else { full };
+        let mut batch = Vec::with_capacity(self.batch_size);
         for chunk in order[..used].chunks(self.batch_size).filter(|chunk| chunk.len() >= 2) {
-            let batch: Vec<&Sample> =
-                chunk.iter().filter_map(|&i| samples.get(i).copied()).collect();
+            batch.clear();
+            batch.extend(chunk.iter().filter_map(|&i| samples.get(i).copied()));
             sum += f64::from(self.step(&batch)?) * batch.len() as f64;
             count += batch.len();
         }
