@@ -200,7 +200,8 @@ pub struct SearchSettings {
 
 /// Runs (or resumes) a random search, appending each finished trial to `results`.
 ///
-/// Trials run in parallel on rayon's pool; each trial trains one model per subject fold.
+/// Trials run in parallel on rayon's pool; each trial trains one model per subject fold,
+/// the folds in parallel too.
 /// A `results` file that already exists must belong to the same search (seed, stride,
 /// space, holdout and folds); its finished trials are kept and skipped.
 pub fn search(
@@ -411,15 +412,22 @@ fn run_trial(
     let mut rng = stream_rng(settings.seed, Stream::Trial(trial));
     let hp = settings.space.draw(&mut rng)?;
     let set = cohort.samples(hp.window());
-    let mut folds = Vec::with_capacity(header.folds.len());
-    for split in &header.folds {
-        let seed = rng.random();
-        let data = split.apply(&set)?;
-        let job = JobId { trial: Some(trial), fold: split.target.clone(), repetition: None };
-        let trained = train(&hp, &data, split.clone(), seed, job, monitor)?;
-        let validation = trained.record.best().and_then(|best| best.validation).unwrap_or(f64::NAN);
-        folds.push(FoldResult { validation, record: trained.record });
-    }
+    // Seeds drawn in fold order before any fold runs, so the folds may run in any order
+    // (in parallel, filling a core a shorter trial left idle) with the same results.
+    let seeds: Vec<u64> = header.folds.iter().map(|_| rng.random()).collect();
+    let folds = header
+        .folds
+        .par_iter()
+        .zip(seeds)
+        .map(|(split, seed)| {
+            let data = split.apply(&set)?;
+            let job = JobId { trial: Some(trial), fold: split.target.clone(), repetition: None };
+            let trained = train(&hp, &data, split.clone(), seed, job, monitor)?;
+            let validation =
+                trained.record.best().and_then(|best| best.validation).unwrap_or(f64::NAN);
+            Ok(FoldResult { validation, record: trained.record })
+        })
+        .collect::<Result<Vec<_>, MappingError>>()?;
     let mean_validation =
         folds.iter().map(|f| f.validation).sum::<f64>() / folds.len().max(1) as f64;
     Ok(TrialResult { trial, hyper_params: hp, folds, mean_validation })
