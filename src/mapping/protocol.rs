@@ -101,7 +101,8 @@ fn by_subject(keys: &[EpisodeKey]) -> BTreeMap<&str, Vec<&EpisodeKey>> {
 
 fn too_few(subject: &str, episodes: usize, needed: usize) -> MappingError {
     MappingError::Protocol(format!(
-        "subject {subject} has {episodes} episode(s); this protocol needs at least {needed} per subject"
+        "subject {subject} has {}; this protocol needs at least {needed} per subject",
+        crate::report::counted(episodes, "episode", "episodes")
     ))
 }
 

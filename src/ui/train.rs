@@ -125,7 +125,8 @@ impl TrainView<'_> {
         let mut lines = vec![self.phase_line()];
         if let Some(start) = state.start() {
             let mut data = vec![Span::styled("data ", theme.dim)];
-            if start.simulated {
+            // A cohort's own statement already opens with the word; say it once.
+            if start.simulated && !start.data.starts_with("SIMULATED") {
                 data.push(Span::styled("SIMULATED ", theme.simulated));
             }
             data.push(Span::styled(start.data.clone(), theme.text));
