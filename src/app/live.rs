@@ -134,6 +134,21 @@ pub struct Finished {
     pub faces_note: Option<String>,
 }
 
+impl Finished {
+    /// Where it was saved and what it holds: `DIR: status, N steps, return +R, F reaction
+    /// frames`.
+    pub fn outline(&self) -> String {
+        format!(
+            "{}: {}, {} steps, return {:+}, {} reaction frames",
+            self.dir.display(),
+            self.status.name(),
+            self.summary.steps,
+            self.summary.total,
+            self.frames
+        )
+    }
+}
+
 /// What every live run keeps beside what it shows: the session folder being written
 /// with its reaction source, the session clock (the sum of the ticks), when the
 /// episode ended and how long reactions are recorded after it, and help and quit.

@@ -554,14 +554,7 @@ pub(super) fn saved_line(finished: &Finished) -> String {
         || "no clock estimate".to_owned(),
         |c| format!("clock offset {:+.3} s ± {:.3} s", c.offset_s, c.spread_s),
     );
-    format!(
-        "saved {}: {}, {} steps, return {:+}, {} reaction frames, {clock}",
-        finished.dir.display(),
-        finished.status.name(),
-        finished.summary.steps,
-        finished.summary.total,
-        finished.frames
-    )
+    format!("saved {}, {clock}", finished.outline())
 }
 
 /// Runs the session without a terminal, a progress line per second, until it is

@@ -129,12 +129,5 @@ impl PracticeView<'_> {
 
 /// What the saved session holds.
 fn saved_text(finished: &Finished) -> String {
-    format!(
-        "{}: {}, {} steps, return {:+}, {} reaction frames. q leaves.",
-        finished.dir.display(),
-        finished.status.name(),
-        finished.summary.steps,
-        finished.summary.total,
-        finished.frames
-    )
+    format!("{}. q leaves.", finished.outline())
 }
