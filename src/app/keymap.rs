@@ -161,6 +161,7 @@ pub const DRIVE: &[Binding] = &[
     WEST,
     PAUSE,
     bind(&[KeyCode::Char('c')], Action::Cancel, "stop and save", true),
+    bind(&[KeyCode::Enter], Action::Confirm, "drive again", false),
 ];
 
 /// The application's keys in every view, after the view's own; the view digits are

@@ -6,7 +6,8 @@
 //! so the drive starts with it. The session keeps recording whichever view is shown, but
 //! the drive pauses when the person looks at another view. When the episode and the
 //! reactions after it are recorded, or `c` is pressed, the view asks for the session to
-//! be finalised ([`Effect::FinishPractice`]).
+//! be finalised ([`Effect::FinishPractice`]). Once it is saved, Enter sets up another
+//! drive on the same field, recorded as a session of its own.
 
 use std::path::PathBuf;
 
@@ -14,7 +15,7 @@ use super::action::Action;
 use super::capture::reaction_origin;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::keymap::{Binding, DRIVE};
-use super::live::{Finished, LiveRun, LiveSession, LiveSetup, self_ending};
+use super::live::{Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan, self_ending};
 use super::live_view::STOPPED;
 use super::session_slot::{SessionSlot, SlotStage};
 use super::view::{Outcome, View};
@@ -44,7 +45,11 @@ pub struct PracticeState {
     /// The field the drive starts on, shown before it starts.
     preview: Recording,
     steps_per_second: f64,
+    /// What every drive of the view is set up from.
+    setup: LiveSetup,
     slot: SessionSlot<LiveSetup, LiveSession, Finished>,
+    /// The drives saved before the one in the slot, oldest first.
+    earlier: Vec<Finished>,
     /// The key that asked for the session, passed on once it runs.
     first_key: Option<Action>,
     effects: Vec<Effect>,
@@ -65,7 +70,9 @@ impl PracticeState {
             title: format!("{} · {}", setup.participant, shown.id),
             preview: shown.recording.clone(),
             steps_per_second: setup.steps_per_second,
-            slot: SessionSlot::new(setup),
+            slot: SessionSlot::new(setup.clone()),
+            setup,
+            earlier: Vec::new(),
             first_key: None,
             effects: Vec::new(),
         }
@@ -119,6 +126,24 @@ impl PracticeState {
         self.slot.saved()
     }
 
+    /// Every drive saved so far, oldest first (the one shown last).
+    pub fn drives(&self) -> impl Iterator<Item = &Finished> {
+        self.earlier.iter().chain(self.slot.saved())
+    }
+
+    /// Whether another drive can follow this one: it is over, and its reactions do not
+    /// come from standard input (which the first drive read to its end).
+    pub fn can_drive_again(&self) -> bool {
+        self.slot.is_over() && !matches!(self.setup.reactions, ReactionPlan::Stdin { .. })
+    }
+
+    /// Sets up another drive on the same field, the saved one kept in [`Self::drives`].
+    fn drive_again(&mut self) {
+        if let Ok(saved) = self.slot.again(self.setup.clone()) {
+            self.earlier.extend(saved);
+        }
+    }
+
     /// Stops the bus while the person looks elsewhere (the recording goes on).
     pub fn pause(&mut self) {
         if let Some(session) = self.slot.running_mut() {
@@ -164,6 +189,7 @@ impl View for PracticeState {
             .map(|&binding| {
                 binding.when(match binding.action {
                     Action::Cancel => recording,
+                    Action::Confirm => self.can_drive_again(),
                     _ => ready || driving,
                 })
             })
@@ -175,6 +201,10 @@ impl View for PracticeState {
         if starts && self.slot.ask_start() {
             self.first_key = Some(action);
             self.effects.push(Effect::StartPractice);
+            return Outcome::Used;
+        }
+        if action == Action::Confirm && self.can_drive_again() {
+            self.drive_again();
             return Outcome::Used;
         }
         let ending = match (self.slot.running_mut(), action) {

@@ -100,6 +100,24 @@ impl<Setup, Run, Saved> SessionSlot<Setup, Run, Saved> {
         };
     }
 
+    /// A new session from `setup` once this one is over (saved, or failed); returns
+    /// what this one saved. Nothing changes while a session is starting or running.
+    pub fn again(&mut self, setup: Setup) -> Result<Option<Saved>, Setup> {
+        if !self.is_over() {
+            return Err(setup);
+        }
+        self.setup = Some(setup);
+        Ok(match std::mem::replace(&mut self.stage, SlotStage::Ready) {
+            SlotStage::Saved(saved) => Some(*saved),
+            _ => None,
+        })
+    }
+
+    /// Whether the session is saved, or failed to start or to be finalised.
+    pub fn is_over(&self) -> bool {
+        matches!(self.stage, SlotStage::Saved(_) | SlotStage::Failed(_))
+    }
+
     /// What was saved, once it is.
     pub fn saved(&self) -> Option<&Saved> {
         match &self.stage {
@@ -126,6 +144,24 @@ mod tests {
         assert_eq!(slot.take_running(), None, "taken once");
         slot.finished(Ok("saved".to_owned()));
         assert_eq!(slot.saved().map(String::as_str), Some("saved"));
+    }
+
+    #[test]
+    fn a_new_session_follows_only_one_that_is_over() {
+        let mut slot: SessionSlot<&str, u32, String> = SessionSlot::new("first");
+        assert_eq!(slot.again("early"), Err("early"), "the first has not run");
+        slot.ask_start();
+        slot.started(Ok(1));
+        assert_eq!(slot.again("early"), Err("early"), "the first is running");
+        slot.take_running();
+        assert_eq!(slot.again("early"), Err("early"), "the first is being finalised");
+        slot.finished(Ok("first saved".to_owned()));
+        assert_eq!(slot.again("second"), Ok(Some("first saved".to_owned())));
+        assert!(slot.is_ready() && slot.saved().is_none());
+        assert_eq!(slot.take_setup(), Some("second"));
+        slot.started(Err("no room".to_owned()));
+        assert_eq!(slot.again("third"), Ok(None), "a failed start saved nothing");
+        assert!(slot.is_ready());
     }
 
     #[test]

@@ -73,7 +73,8 @@ struct DriveArgs {
     /// Seconds reactions are still recorded after the last step.
     #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TAIL.as_secs_f64())]
     tail: f64,
-    /// Also save the driven episode as a legacy `.record` file (never overwritten).
+    /// Also save the driven episode as a legacy `.record` file (never overwritten; the
+    /// last drive, when the person drove again).
     #[arg(long, value_name = "FILE")]
     export_record: Option<PathBuf>,
     #[command(flatten)]
@@ -575,23 +576,27 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let app = super::app::start_with(super::app::bundled_live()?, practice)?;
     let (app, ending) = super::app::open(app, ViewId::Practice, theme)?;
     // Printed with `say`: after a hangup there is no terminal to print to.
-    match app.views.practice.stage() {
-        PracticeStage::Saved(finished) => {
-            let [p, r, c] = finished.summary.pickups;
-            say(&format!(
-                "drove {} of {} steps: return {:+}; {p} passengers, {r} roadblocks, {c} parked cars",
-                finished.summary.steps,
-                args.config().steps,
-                finished.summary.total
-            ));
-            if let Some(path) = &args.export_record {
-                let session = Session::open(&finished.dir)?;
-                write_new_file(path, export::record_text(&session).as_bytes())?;
-                say(&format!("saved {}", path.display()));
-            }
+    let practice = &app.views.practice;
+    for finished in practice.drives() {
+        let [p, r, c] = finished.summary.pickups;
+        say(&format!(
+            "drove {} of {} steps: return {:+}; {p} passengers, {r} roadblocks, {c} parked cars",
+            finished.summary.steps,
+            args.config().steps,
+            finished.summary.total
+        ));
+    }
+    if let PracticeStage::Failed(problem) = practice.stage() {
+        bail!("{problem}");
+    }
+    match (practice.drives().last(), &args.export_record) {
+        (None, _) => say("not driven: nothing was recorded"),
+        (Some(last), Some(path)) => {
+            let session = Session::open(&last.dir)?;
+            write_new_file(path, export::record_text(&session).as_bytes())?;
+            say(&format!("saved {} (from {})", path.display(), last.dir.display()));
         }
-        PracticeStage::Failed(problem) => bail!("{problem}"),
-        _ => say("not driven: nothing was recorded"),
+        (Some(_), None) => {}
     }
     Ok(ending.exit_code())
 }
@@ -637,15 +642,16 @@ pub fn finish_practice_on_exit(
     if let Some(session) = practice.take_session() {
         let reason = end_reason(&session, ended);
         let finished = session.finish(reason);
-        match &finished {
-            Ok(finished) => {
-                note_other_faces(finished.faces_note.as_deref());
-                say(&saved_line(finished));
-            }
-            Err(error) => say(&format!("the practice session was not finalised: {error}")),
+        if let Ok(finished) = &finished {
+            note_other_faces(finished.faces_note.as_deref());
         }
+        let failure = finished.as_ref().err().map(ToString::to_string);
         practice.finished(finished.map_err(|error| crate::report::one_line(&error)));
-    } else if let Some(finished) = practice.saved() {
+        if let Some(error) = failure {
+            say(&format!("the practice session was not finalised: {error}"));
+        }
+    }
+    for finished in practice.drives() {
         say(&saved_line(finished));
     }
 }

@@ -42,7 +42,8 @@ pub enum PracticeShown<'a> {
     Running(LiveSnapshot<'a>, String),
     /// Asked to finish: the runtime is saving it.
     Saving(&'a PracticePlan),
-    Saved(&'a Finished),
+    /// Saved, and whether Enter drives again.
+    Saved(&'a Finished, bool),
     Failed(&'a PracticePlan, &'a str),
 }
 
@@ -56,7 +57,7 @@ impl<'a> PracticeShown<'a> {
                 Self::Running(session.snapshot(), folder)
             }
             PracticeStage::Finishing => Self::Saving(plan),
-            PracticeStage::Saved(finished) => Self::Saved(finished),
+            PracticeStage::Saved(finished) => Self::Saved(finished, state.can_drive_again()),
             PracticeStage::Failed(problem) => Self::Failed(plan, problem),
         }
     }
@@ -83,8 +84,8 @@ impl Widget for PracticeView<'_> {
                 note(" Practice ", "saving the session ...", theme.dim, theme).render(episode, buf);
                 self.plan_lines(plan, "saving", theme.dim).render(status, buf);
             }
-            PracticeShown::Saved(finished) => {
-                note(" Practice · saved ", &saved_text(finished), theme.text, theme)
+            PracticeShown::Saved(finished, again) => {
+                note(" Practice · saved ", &saved_text(finished, again), theme.text, theme)
                     .render(episode, buf);
                 let line = Line::from(vec![
                     Span::styled(" ■ saved ", theme.positive),
@@ -127,7 +128,8 @@ impl PracticeView<'_> {
     }
 }
 
-/// What the saved session holds.
-fn saved_text(finished: &Finished) -> String {
-    format!("{}. q leaves.", finished.outline())
+/// What the saved session holds, and what the person can do next.
+fn saved_text(finished: &Finished, again: bool) -> String {
+    let next = if again { "Enter drives again (a new session); q leaves" } else { "q leaves" };
+    format!("{}. {next}.", finished.outline())
 }

@@ -150,11 +150,19 @@ fn with_the_mouse_a_tab_click_shows_its_view_and_the_wheel_steps() {
 }
 
 /// The styles that carry meaning, by theme role: Observe's MAP ranking, likeliest class
-/// and SIMULATED source; the proxy test's mask colours.
+/// and SIMULATED source; the proxy test's mask colours; Annotate's open mark (a warning);
+/// the practice drive's SIMULATED source; the robot's can and other object (positive and
+/// negative), and its track.
 #[test]
-fn styles_of_observe_and_the_proxy_test() {
+fn styles_that_carry_meaning_in_each_view() {
     let theme = theme();
-    for (view, width, height) in [(ViewId::Observe, 160, 48), (ViewId::Proxy, 80, 24)] {
+    for (view, width, height) in [
+        (ViewId::Observe, 160, 48),
+        (ViewId::Proxy, 80, 24),
+        (ViewId::Annotate, 80, 24),
+        (ViewId::Practice, 80, 24),
+        (ViewId::Sorting, 80, 24),
+    ] {
         let terminal = draw_app(&app_on(view), &theme, width, height);
         let name = format!("{}_styles_{width}x{height}", view.slug());
         assert_snapshot!(name, style_runs(terminal.backend().buffer(), &theme));

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc;
 
-use crate::support::{app_on, draw_app, evaluation_plan};
+use crate::support::{app_on, draw_app, evaluation_plan, style_runs};
 use empathic::app::action::Action;
 use empathic::app::evaluate::{
     EvaluateMessage, EvaluateState, Part, RobotSessions, Stage, run_evaluation,
@@ -28,8 +28,11 @@ fn a_part_that_fails_says_why_and_the_others_wait() {
     assert!(matches!(app.take_effects().as_slice(), [Effect::Evaluate(_)]));
     let error = "no robot sorting session could be scored".to_owned();
     app.receive(Message::Evaluate(EvaluateMessage::PartFailed { part: Part::Robot, error }));
-    let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
+    let theme = theme();
+    let terminal = draw_app(&app, &theme, 80, 24);
+    let text = terminal.backend().to_string();
     assert!(text.contains("H3 failed: no robot") && text.contains("computing"), "{text}");
+    assert_snapshot!("part_failed_styles_80x24", style_runs(terminal.backend().buffer(), &theme));
     app.update(Action::Cancel);
     assert_eq!(app.take_effects(), vec![Effect::CancelEvaluation]);
 }
@@ -62,10 +65,13 @@ fn the_bundled_run_evaluated_through_the_worker() {
     assert_eq!(state.robot().unwrap().trajectories.len(), 8);
     assert_eq!(state.online().unwrap().trials.len(), 2);
     let theme = theme();
-    let text = draw_app(&app, &theme, 160, 48).backend().to_string();
+    let terminal = draw_app(&app, &theme, 160, 48);
+    let text = terminal.backend().to_string();
     for shown in ["Wilcoxon p", "sim-00", "Priors", "H3 · tau", "recycle-can", "H2", "SIMULATED"] {
         assert!(text.contains(shown), "{shown} missing: {text}");
     }
+    // The SIMULATED statement, tau bars by sign, the H3 ranking's marks.
+    assert_snapshot!("bundled_styles_160x48", style_runs(terminal.backend().buffer(), &theme));
     assert_snapshot!("bundled_80x24", draw_app(&app, &theme, 80, 24).backend());
     assert_snapshot!("bundled_160x48", text);
 }

@@ -103,7 +103,39 @@ fn stopping_a_practice_saves_it_aborted_and_its_keys_go_dim() {
     assert_eq!((finished.status, finished.summary.steps), (Status::Aborted, 6));
     let session = Session::open(&finished.dir).unwrap();
     assert_eq!(session.meta.end.unwrap().reason, "stopped by the user");
-    assert!(practice.keys().iter().all(|b| !b.enabled));
+    let enabled_now: Vec<Action> =
+        practice.keys().iter().filter(|b| b.enabled).map(|b| b.action).collect();
+    assert_eq!(enabled_now, vec![Action::Confirm], "only driving again is left");
+}
+
+#[test]
+fn after_a_saved_drive_enter_records_another_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut practice = empathic::cli::app::bundled_practice().unwrap();
+    practice.update(Action::Confirm);
+    assert!(practice.take_effects().is_empty(), "nothing to drive again before a drive");
+    for seconds in [2, 4] {
+        practice.update(Action::TogglePlay);
+        perform(&mut practice, dir.path());
+        practice.update(Action::Tick(Duration::from_secs(seconds)));
+        practice.update(Action::Cancel);
+        perform(&mut practice, dir.path());
+        practice.update(Action::Confirm);
+    }
+    let drives: Vec<&Finished> = practice.drives().collect();
+    let steps: Vec<usize> = drives.iter().map(|d| d.summary.steps).collect();
+    assert_eq!(steps, vec![2, 4], "both drives kept, oldest first");
+    assert_ne!(drives[0].dir, drives[1].dir);
+    for drive in drives {
+        let session = Session::open(&drive.dir).unwrap();
+        assert_eq!(
+            (session.meta.status, session.step_count()),
+            (Status::Aborted, drive.summary.steps)
+        );
+    }
+    assert!(practice.saved().is_none() && !practice.is_recording(), "a third is ready");
+    let field = practice.preview().field.clone();
+    assert_eq!(field, empathic::cli::app::bundled_practice().unwrap().preview().field.clone());
 }
 
 fn recording() -> Recording {
@@ -180,8 +212,24 @@ fn a_saved_drive_says_what_was_saved() {
         clock: None,
         faces_note: None,
     };
-    let terminal = draw(PracticeShown::Saved(&finished), 80, 24);
+    let terminal = draw(PracticeShown::Saved(&finished, true), 80, 24);
     let frame = terminal.backend().to_string();
     assert!(frame.contains("■ saved sessions-recorded/app-practice-seed0 · complete"), "{frame}");
     assert_snapshot!("saved_80x24", terminal.backend());
+    let theme = theme();
+    let styles = support::style_runs(terminal.backend().buffer(), &theme);
+    assert_snapshot!("saved_styles_80x24", styles);
+    let once = draw(PracticeShown::Saved(&finished, false), 80, 24).backend().to_string();
+    assert!(once.contains("complete, 200 steps, return +14, 6120") && !once.contains("Enter"));
+}
+
+#[test]
+fn a_drive_that_could_not_start_is_a_warning() {
+    let practice = empathic::cli::app::bundled_practice().unwrap();
+    let problem = "the session did not start: creating sessions-recorded: permission denied";
+    let terminal = draw(PracticeShown::Failed(practice.plan(), problem), 80, 24);
+    let frame = terminal.backend().to_string();
+    assert!(frame.contains("permission denied") && frame.contains("not recorded"), "{frame}");
+    let styles = support::style_runs(terminal.backend().buffer(), &theme());
+    assert_snapshot!("failed_styles_80x24", styles);
 }
