@@ -19,6 +19,7 @@ use crate::app::live::{DEFAULT_TAIL, LiveSetup, session_base};
 use crate::app::practice::{PracticeStage, PracticeState};
 use crate::app::session_replay::SessionReplay;
 use crate::app::view::{View as _, ViewId};
+use crate::report::counted;
 use crate::robotaxi::episode::{self, Summary};
 use crate::robotaxi::study_agent::{
     NoPolicy, Reproduction, STUDY_EPISODES, StudyAgentCheck, study_episodes,
@@ -516,10 +517,10 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
                 .to_string(),
         );
     } else {
-        let [p, r, c] = pickups;
         say(&format!(
-            "{} episodes: mean return {mean:+.2}; pickups: {p} passengers, {r} roadblocks, {c} parked cars",
-            totals.len()
+            "{}: mean return {mean:+.2}; pickups: {}",
+            counted(totals.len(), "episode", "episodes"),
+            pickups_text(pickups)
         ));
     }
     Ok(ExitCode::SUCCESS)
@@ -578,12 +579,12 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     // Printed with `say`: after a hangup there is no terminal to print to.
     let practice = &app.views.practice;
     for finished in practice.drives() {
-        let [p, r, c] = finished.summary.pickups;
         say(&format!(
-            "drove {} of {} steps: return {:+}; {p} passengers, {r} roadblocks, {c} parked cars",
+            "drove {} of {} steps: return {:+}; {}",
             finished.summary.steps,
             args.config().steps,
-            finished.summary.total
+            finished.summary.total,
+            pickups_text(finished.summary.pickups)
         ));
     }
     if let PracticeStage::Failed(problem) = practice.stage() {
@@ -599,6 +600,16 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         (Some(_), None) => {}
     }
     Ok(ending.exit_code())
+}
+
+/// Passengers, roadblocks and parked cars picked up, each counted in the singular for one.
+fn pickups_text([passengers, roadblocks, parked_cars]: [usize; 3]) -> String {
+    [
+        counted(passengers, "passenger", "passengers"),
+        counted(roadblocks, "roadblock", "roadblocks"),
+        counted(parked_cars, "parked car", "parked cars"),
+    ]
+    .join(", ")
 }
 
 impl DriveArgs {
@@ -653,5 +664,16 @@ pub fn finish_practice_on_exit(
     }
     for finished in practice.drives() {
         say(&saved_line(finished));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pickups_count_in_the_singular_for_one() {
+        assert_eq!(pickups_text([1, 0, 2]), "1 passenger, 0 roadblocks, 2 parked cars");
+        assert_eq!(pickups_text([3, 1, 1]), "3 passengers, 1 roadblock, 1 parked car");
     }
 }
