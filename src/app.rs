@@ -13,6 +13,7 @@
 //! - [`practice`]: the Practice view: a person drives with the arrow keys, recorded.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`proxy`]: the human proxy test: a masked replay, a ranking of its colours.
+//! - [`record`]: the record view: one session shown and recorded on the wall clock.
 //! - [`replay`]: a Robotaxi replay.
 //! - [`session_slot`]: a session a view records, from its setup to what was saved.
 //! - [`session_replay`]: any recorded session replayed, with its event timeline.
@@ -37,6 +38,7 @@ pub mod live_view;
 pub mod observe;
 pub mod practice;
 pub mod proxy;
+pub mod record;
 pub mod replay;
 pub mod session_replay;
 pub mod session_slot;

@@ -204,13 +204,13 @@ pub const HELP_SHOWN: &[Binding] = &[bind(
     true,
 )];
 
-/// The study's text screens (instructions, settlements, summary).
+/// The study's text screens (instructions, settlements, summary); help and quit are
+/// the application's (the study asks before a quit stops an episode).
 pub const STUDY_TEXT: &[Binding] =
-    &[bind(&[KeyCode::Enter], Action::Confirm, "continue", true), ABORT, HELP, QUIT];
+    &[bind(&[KeyCode::Enter], Action::Confirm, "continue", true), ABORT];
 
 /// The end of a study.
-pub const STUDY_DONE: &[Binding] =
-    &[bind(&[KeyCode::Enter], Action::Confirm, "leave", true), HELP, QUIT];
+pub const STUDY_DONE: &[Binding] = &[bind(&[KeyCode::Enter], Action::Confirm, "leave", true)];
 
 /// Choosing the vehicle to lease.
 pub const STUDY_LEASE: &[Binding] = &[
@@ -218,24 +218,23 @@ pub const STUDY_LEASE: &[Binding] = &[
     bind(&[KeyCode::Down, KeyCode::Char('j')], Action::SelectNext, "next", true),
     bind(&[KeyCode::Enter], Action::Confirm, "lease it", true),
     ABORT,
-    HELP,
-    QUIT,
 ];
 
 /// Watching an observed episode.
-pub const STUDY_WATCH: &[Binding] = &[PAUSE, ABORT, HELP, QUIT];
+pub const STUDY_WATCH: &[Binding] = &[PAUSE, ABORT];
 
 /// Driving the practice episode.
-pub const STUDY_PRACTICE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE, ABORT, HELP, QUIT];
+pub const STUDY_PRACTICE: &[Binding] = &[NORTH, EAST, SOUTH, WEST, PAUSE, ABORT];
 
-/// Answering "abort the study?".
+/// Answering "abort the study?" (`q` and Esc answer no rather than quit).
 pub const CONFIRM: &[Binding] = &[
     bind(&[KeyCode::Char('y'), KeyCode::Enter], Action::Confirm, "yes", true),
-    bind(&[KeyCode::Char('n'), KeyCode::Esc], Action::Decline, "no", true),
+    bind(&[KeyCode::Char('n'), KeyCode::Esc, KeyCode::Char('q')], Action::Decline, "no", true),
 ];
 
-/// The keys of a live session (recording).
-pub const LIVE: &[Binding] = &[PAUSE, HELP, Binding { help: "stop and save", ..QUIT }];
+/// The record view's keys: `q` (or Esc) leaves the application, and with it stops and
+/// saves the recording.
+pub const RECORD: &[Binding] = &[PAUSE, Binding { help: "stop and save", ..QUIT }];
 
 /// The Live view's keys: start the session, pause it, stop and save it.
 pub const LIVE_VIEW: &[Binding] = &[
@@ -354,7 +353,7 @@ mod tests {
             PROXY_RANK,
             TRAJECTORY,
             DRIVE,
-            LIVE,
+            RECORD,
             &[ANNOTATE_PLAYBACK, ANNOTATE].concat(),
             STUDY_TEXT,
             STUDY_DONE,

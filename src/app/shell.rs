@@ -5,6 +5,9 @@
 //! view on screen, except for the views that record (Live and Practice), whose sessions
 //! record on whatever is shown (a practice drive pauses while the person looks
 //! elsewhere).
+//!
+//! An application locked on one view (a study, a recording) shows only that view, with
+//! the keys that switch views off, and closes when the view is done.
 
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
@@ -16,7 +19,9 @@ use super::live_view::LiveState;
 use super::observe::ObserveState;
 use super::practice::PracticeState;
 use super::proxy::ProxyTest;
+use super::record::RecordRun;
 use super::session_replay::SessionReplay;
+use super::study::StudyState;
 use super::train::TrainState;
 use super::trajectory::TrajectoryPlayback;
 use super::view::{Outcome, View, ViewId};
@@ -39,6 +44,94 @@ pub struct Views {
     pub live: LiveState,
 }
 
+impl Views {
+    fn view_mut(&mut self, id: ViewId) -> &mut dyn View {
+        match id {
+            ViewId::Observe => &mut self.observe,
+            ViewId::Replay => &mut self.replay,
+            ViewId::Sorting => &mut self.sorting,
+            ViewId::Practice => &mut self.practice,
+            ViewId::Train => &mut self.train,
+            ViewId::Evaluate => &mut self.evaluate,
+            ViewId::Proxy => &mut self.proxy,
+            ViewId::Annotate => &mut self.annotate,
+            ViewId::Live => &mut self.live,
+        }
+    }
+}
+
+/// The one view an application is locked on, for a command that must not let the
+/// person wander: a participant in a study, a recording.
+#[expect(clippy::large_enum_variant, reason = "one per application, moved in and out once")]
+pub enum LockedView {
+    Study(StudyState),
+    Record(RecordRun),
+}
+
+impl LockedView {
+    /// The name in the tab bar and the help.
+    pub fn title(&self) -> &'static str {
+        match self {
+            Self::Study(_) => "Study",
+            Self::Record(_) => "Record",
+        }
+    }
+
+    fn view(&self) -> &dyn View {
+        match self {
+            Self::Study(study) => study,
+            Self::Record(record) => record,
+        }
+    }
+
+    fn view_mut(&mut self) -> &mut dyn View {
+        match self {
+            Self::Study(study) => study,
+            Self::Record(record) => record,
+        }
+    }
+}
+
+/// Each view an application can be locked on goes in as a [`LockedView`] and comes
+/// back out of it.
+macro_rules! locked_view {
+    ($variant:ident, $state:ty) => {
+        impl From<$state> for LockedView {
+            fn from(state: $state) -> Self {
+                Self::$variant(state)
+            }
+        }
+
+        impl TryFrom<LockedView> for $state {
+            type Error = LockedView;
+
+            fn try_from(view: LockedView) -> Result<Self, LockedView> {
+                match view {
+                    LockedView::$variant(state) => Ok(state),
+                    other => Err(other),
+                }
+            }
+        }
+    };
+}
+
+locked_view!(Study, StudyState);
+locked_view!(Record, RecordRun);
+
+impl std::fmt::Debug for LockedView {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple(self.title()).finish_non_exhaustive()
+    }
+}
+
+/// Whether an action switches views (off in a locked application).
+fn switches_view(action: Action) -> bool {
+    matches!(
+        action,
+        Action::ShowView(_) | Action::NextView | Action::PreviousView | Action::OpenInEvaluate
+    )
+}
+
 /// The character a key types into a text field, if it types one.
 fn typed(code: KeyCode) -> Option<char> {
     match code {
@@ -51,6 +144,7 @@ fn typed(code: KeyCode) -> Option<char> {
 #[derive(Debug)]
 pub struct App {
     active: ViewId,
+    locked: Option<LockedView>,
     help: bool,
     quit: bool,
     pub views: Views,
@@ -59,7 +153,27 @@ pub struct App {
 impl App {
     /// The application on its first view.
     pub fn new(views: Views) -> Self {
-        Self { active: ViewId::ALL[0], help: false, quit: false, views }
+        Self { active: ViewId::ALL[0], locked: None, help: false, quit: false, views }
+    }
+
+    /// This application locked on `view`: the only view it shows, until it is done.
+    pub fn locked_on(self, view: LockedView) -> Self {
+        Self { locked: Some(view), ..self }
+    }
+
+    /// The view the application is locked on, if it is.
+    pub fn locked(&self) -> Option<&LockedView> {
+        self.locked.as_ref()
+    }
+
+    /// The view the application was locked on, once it closed.
+    pub fn into_locked(self) -> Option<LockedView> {
+        self.locked
+    }
+
+    /// The name of the view on screen.
+    pub fn title(&self) -> &'static str {
+        self.locked.as_ref().map_or_else(|| self.active.title(), LockedView::title)
     }
 
     /// The view on screen.
@@ -83,18 +197,15 @@ impl App {
         }
     }
 
-    fn view_mut(&mut self, id: ViewId) -> &mut dyn View {
-        let views = &mut self.views;
-        match id {
-            ViewId::Observe => &mut views.observe,
-            ViewId::Replay => &mut views.replay,
-            ViewId::Sorting => &mut views.sorting,
-            ViewId::Practice => &mut views.practice,
-            ViewId::Train => &mut views.train,
-            ViewId::Evaluate => &mut views.evaluate,
-            ViewId::Proxy => &mut views.proxy,
-            ViewId::Annotate => &mut views.annotate,
-            ViewId::Live => &mut views.live,
+    /// The state of the view on screen.
+    fn on_screen(&self) -> &dyn View {
+        self.locked.as_ref().map_or_else(|| self.view(self.active), LockedView::view)
+    }
+
+    fn on_screen_mut(&mut self) -> &mut dyn View {
+        match &mut self.locked {
+            Some(locked) => locked.view_mut(),
+            None => self.views.view_mut(self.active),
         }
     }
 
@@ -104,17 +215,20 @@ impl App {
     }
 
     /// The keys of the view on screen, then the application's that reach past it: one
-    /// whose every key the view takes, or types as text, is left out.
+    /// whose every key the view takes, or types as text, is left out, and so are those
+    /// that switch views in a locked application.
     pub fn view_keys(&self) -> Vec<Binding> {
-        let view = self.view(self.active);
+        let view = self.on_screen();
         let mut keys = view.keys();
         let taken = |code: &KeyCode| {
             (view.accepts_text() && typed(*code).is_some())
                 || keys.iter().any(|binding| binding.keys.contains(code))
         };
+        let locked = self.locked.is_some();
         let global: Vec<Binding> = keymap::global()
             .into_iter()
             .filter(|binding| !binding.keys.iter().all(taken))
+            .filter(|binding| !(locked && switches_view(binding.action)))
             .collect();
         keys.extend(global);
         keys
@@ -125,7 +239,7 @@ impl App {
     pub fn action_for(&self, key: KeyEvent) -> Option<Action> {
         let plain = !key.modifiers.intersects(KeyModifiers::CONTROL | KeyModifiers::ALT);
         if let Some(c) =
-            typed(key.code).filter(|_| plain && !self.help && self.view(self.active).accepts_text())
+            typed(key.code).filter(|_| plain && !self.help && self.on_screen().accepts_text())
         {
             return Some(Action::Type(c));
         }
@@ -144,14 +258,17 @@ impl App {
         if matches!(action, Action::Tick(_)) {
             for view in RECORDING {
                 if view != self.active {
-                    self.view_mut(view).update(action);
+                    self.views.view_mut(view).update(action);
                 }
             }
         }
         if self.help && action != Action::ToggleHelp && !matches!(action, Action::Tick(_)) {
             return;
         }
-        if self.view_mut(self.active).update(action) == Outcome::Used {
+        if self.locked.is_some() && switches_view(action) {
+            return;
+        }
+        if self.on_screen_mut().update(action) == Outcome::Used {
             return;
         }
         match action {
@@ -198,20 +315,21 @@ impl App {
 
     /// The work the views asked for since the last call, for the runtime to perform.
     pub fn take_effects(&mut self) -> Vec<Effect> {
-        ViewId::ALL.into_iter().flat_map(|id| self.view_mut(id).take_effects()).collect()
+        ViewId::ALL.into_iter().flat_map(|id| self.views.view_mut(id).take_effects()).collect()
     }
 
     pub fn help_shown(&self) -> bool {
         self.help
     }
 
+    /// Whether the person left, or the view a locked application shows is done.
     pub fn should_quit(&self) -> bool {
-        self.quit
+        self.quit || self.locked.as_ref().is_some_and(|locked| locked.view().is_done())
     }
 
     /// Whether the view on screen moves on its own.
     pub fn animating(&self) -> bool {
-        self.view(self.active).animating() || RECORDING.iter().any(|&v| self.view(v).animating())
+        self.on_screen().animating() || RECORDING.iter().any(|&v| self.view(v).animating())
     }
 }
 
@@ -358,6 +476,43 @@ mod tests {
         assert!(!app.should_quit());
         press(&mut app, digit(ViewId::Observe));
         assert_eq!(app.active(), ViewId::Observe);
+    }
+
+    /// The application locked on the recording of a practice drive into `dir`.
+    fn locked_on_a_recording(dir: &std::path::Path) -> App {
+        let mut app = app();
+        let setup = crate::app::live::LiveSetup {
+            sessions_dir: dir.to_owned(),
+            ..app.views.practice.take_setup().unwrap()
+        };
+        let start = std::time::Instant::now();
+        let live = crate::app::live::LiveSession::start(setup, start).unwrap();
+        let run = RecordRun::Episode(crate::app::record::WallClocked::new(live, start));
+        app.locked_on(run.into())
+    }
+
+    #[test]
+    fn view_keys_do_nothing_in_a_locked_application_and_are_not_listed() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut app = locked_on_a_recording(dir.path());
+        let view_keys = keymap::global().into_iter().filter(|b| switches_view(b.action));
+        let codes: Vec<KeyCode> = view_keys.flat_map(|b| b.keys.iter().copied()).collect();
+        assert!(codes.contains(&KeyCode::Char('9')) && codes.contains(&KeyCode::Char('L')));
+        for &code in &codes {
+            press(&mut app, code);
+            assert_eq!(app.active(), ViewId::ALL[0], "{code:?} switched");
+        }
+        app.update(Action::ShowView(ViewId::Live));
+        assert_eq!((app.active(), app.title()), (ViewId::ALL[0], "Record"));
+        let listed: Vec<Action> = app.view_keys().iter().map(|b| b.action).collect();
+        assert_eq!(listed, [Action::TogglePlay, Action::Quit, Action::ToggleHelp]);
+        assert!(!app.should_quit());
+        press(&mut app, KeyCode::Char('?'));
+        assert!(app.help_shown());
+        press(&mut app, KeyCode::Char('q'));
+        assert!(!app.help_shown() && !app.should_quit(), "q closes the help first");
+        press(&mut app, KeyCode::Char('q'));
+        assert!(app.should_quit());
     }
 
     #[test]

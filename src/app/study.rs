@@ -9,13 +9,13 @@
 use std::path::PathBuf;
 
 use super::action::Action;
-use super::controls::Controls;
 use super::episode::Playback;
 use super::keymap::{
     Binding, CONFIRM, STUDY_DONE, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH,
 };
 use super::live::{COMPLETED, LiveRun, LiveSession, LiveSnapshot, ShownSnapshot};
 use super::live_trajectory::TrajectorySession;
+use super::view::{Outcome, View};
 use crate::session::format::Status as SessionStatus;
 use crate::study::ledger::Entry;
 use crate::study::progress::{Done, Progress, ProgressError, Status};
@@ -203,7 +203,8 @@ pub struct StudyState {
     paused_for_prompt: bool,
     /// The last problem (an episode that failed to start or save), shown until the next step.
     problem: Option<String>,
-    controls: Controls,
+    /// The participant left (the study is over, or they quit between episodes).
+    quit: bool,
 }
 
 impl StudyState {
@@ -231,7 +232,7 @@ impl StudyState {
             confirming_abort: false,
             paused_for_prompt: false,
             problem: None,
-            controls: Controls::default(),
+            quit: false,
         })
     }
 
@@ -244,11 +245,12 @@ impl StudyState {
             self.ask_abort();
             return;
         }
-        if matches!(action, Action::Quit) && self.episode_running() && !self.controls.help_shown() {
+        if matches!(action, Action::Quit) && self.episode_running() {
             self.ask_abort();
             return;
         }
-        if self.controls.apply(action) {
+        if matches!(action, Action::Quit) {
+            self.quit = true;
             return;
         }
         let stage = std::mem::replace(&mut self.stage, Stage::Summary);
@@ -300,7 +302,7 @@ impl StudyState {
                 }
             }
             (Stage::Summary | Stage::Aborted, Action::Confirm) => {
-                self.controls.apply(Action::Quit);
+                self.quit = true;
                 Stage::Summary
             }
             (stage, _) => stage,
@@ -547,12 +549,8 @@ impl StudyState {
         self.problem.as_deref()
     }
 
-    pub fn help_shown(&self) -> bool {
-        self.controls.help_shown()
-    }
-
     pub fn should_quit(&self) -> bool {
-        self.controls.should_quit()
+        self.quit
     }
 
     /// The keys that work now.
@@ -572,6 +570,30 @@ impl StudyState {
     /// Whether time matters now (an episode is running).
     pub fn animating(&self) -> bool {
         self.episode_running()
+    }
+}
+
+/// The study as the view an application is locked on: the help is the application's,
+/// the rest the study's, and the application closes when the participant leaves.
+impl View for StudyState {
+    fn keys(&self) -> Vec<Binding> {
+        StudyState::keys(self).to_vec()
+    }
+
+    fn update(&mut self, action: Action) -> Outcome {
+        if action == Action::ToggleHelp {
+            return Outcome::Ignored;
+        }
+        StudyState::update(self, action);
+        Outcome::Used
+    }
+
+    fn animating(&self) -> bool {
+        StudyState::animating(self)
+    }
+
+    fn is_done(&self) -> bool {
+        self.should_quit()
     }
 }
 
@@ -819,6 +841,22 @@ mod tests {
         assert!(matches!(resumed.stage(), Stage::Lease { episode: 1, .. }));
         assert_eq!(resumed.progress().episodes.len(), 1);
         assert!((resumed.balance() - state.balance()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn as_a_view_the_study_leaves_the_help_to_the_application_and_is_done_when_left() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut state, _) = study(dir.path());
+        let actions: Vec<Action> = View::keys(&state).iter().map(|b| b.action).collect();
+        assert_eq!(
+            actions,
+            [Action::Confirm, Action::Abort],
+            "help and quit are the application's"
+        );
+        assert_eq!(View::update(&mut state, Action::ToggleHelp), Outcome::Ignored);
+        assert!(!View::is_done(&state));
+        assert_eq!(View::update(&mut state, Action::Quit), Outcome::Used);
+        assert!(View::is_done(&state), "q between episodes leaves the study");
     }
 
     /// The step the running episode shows.

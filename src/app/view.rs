@@ -126,6 +126,10 @@ pub trait View {
     fn take_effects(&mut self) -> Vec<Effect> {
         Vec::new()
     }
+    /// Whether the view has nothing more to show (an application locked on it closes).
+    fn is_done(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]

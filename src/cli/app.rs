@@ -20,7 +20,7 @@ use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
 use crate::app::session_replay::SessionReplay;
-use crate::app::shell::{App, Views};
+use crate::app::shell::{App, LockedView, Views};
 use crate::app::train::{self, OutFolder, TrainPlan, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::ViewId;
@@ -188,10 +188,48 @@ pub fn open(mut app: App, view: ViewId, look: &super::ThemeArgs) -> Result<(App,
     let theme = look.load()?;
     super::require_terminal(None)?;
     app.update(Action::ShowView(view));
+    let (mut app, ended) = run(app, theme, look.mouse);
+    super::live::finish_on_exit(&mut app.views.live, &ended);
+    super::robotaxi::finish_practice_on_exit(&mut app.views.practice, &ended);
+    let ending = ended.context("running the terminal application")?;
+    Ok((app, ending))
+}
+
+/// The application about to be locked on one view, with everything that can fail
+/// checked first: a command starts recording only when nothing but the terminal itself
+/// can fail before the application runs.
+pub struct LockedStart {
+    app: App,
+    theme: Theme,
+    mouse: bool,
+}
+
+impl LockedStart {
+    pub fn new(look: &super::ThemeArgs) -> Result<Self> {
+        let theme = look.load()?;
+        super::require_terminal(None)?;
+        Ok(Self { app: start()?, theme, mouse: look.mouse })
+    }
+
+    /// Runs the application locked on `view` until the view is done, the person leaves
+    /// or the terminal goes away; returns the view and how the application ended (a
+    /// terminal that failed is said after the command finished what the view recorded).
+    pub fn open<V>(self, view: V) -> Result<(V, std::io::Result<Ending>)>
+    where
+        V: Into<LockedView> + TryFrom<LockedView>,
+    {
+        let (app, ended) = run(self.app.locked_on(view.into()), self.theme, self.mouse);
+        let view = app.into_locked().and_then(|view| V::try_from(view).ok());
+        Ok((view.context("the application lost the view it was locked on")?, ended))
+    }
+}
+
+/// Runs `app` in the terminal until it quits or the terminal goes away.
+fn run(app: App, theme: Theme, mouse: bool) -> (App, std::io::Result<Ending>) {
     let mut screen = AppScreen {
         app,
         theme,
-        mouse: look.mouse,
+        mouse,
         training: None,
         evaluation: None,
         last_tick: Instant::now(),
@@ -201,11 +239,7 @@ pub fn open(mut app: App, view: ViewId, look: &super::ThemeArgs) -> Result<(App,
     for cancel in screen.training.iter().chain(&screen.evaluation) {
         cancel.store(true, Ordering::Relaxed);
     }
-    let mut app = screen.app;
-    super::live::finish_on_exit(&mut app.views.live, &ended);
-    super::robotaxi::finish_practice_on_exit(&mut app.views.practice, &ended);
-    let ending = ended.context("running the terminal application")?;
-    Ok((app, ending))
+    (screen.app, ended)
 }
 
 /// Appends a proxy-test answer entered at `unix_ms` to the session in `dir`; says where,

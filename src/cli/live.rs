@@ -14,7 +14,8 @@ use super::mapping::open_checkpoint;
 use super::robotaxi::parse_pace;
 use super::say;
 use super::session::{
-    RecordReactions, check_recording, end_reason, note_other_faces, reaction_plan, run_live,
+    RecordReactions, announce, check_recording, end_reason, note_other_faces, reaction_plan,
+    run_headless,
 };
 use crate::app::learning::{LearningFinished, LearningSession, LearningSetup};
 use crate::app::live::{DEFAULT_TAIL, session_base};
@@ -107,13 +108,13 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     // Watched before the session starts, so no signal is missed.
     let signals = Signals::watch().context("installing the signal handlers")?;
     let start = Instant::now();
-    let live = LearningSession::start(setup, start)
+    let mut live = LearningSession::start(setup, start)
         .with_context(|| format!("starting a session in {}", args.out.display()))?;
-    let (live, ended) = run_live(live, start, &signals, true, theme)?;
-    let reason = end_reason(&live, &ended);
+    announce(&live);
+    let ending = run_headless(&mut live, start, &signals);
+    let reason = end_reason(&live, &Ok(ending));
     let finished = live.finish(reason)?;
     note_other_faces(finished.faces_note.as_deref());
-    let ending = ended.context("running the progress lines")?;
     say(&saved_line(&finished));
     Ok(ending.exit_code())
 }

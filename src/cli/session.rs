@@ -7,17 +7,16 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
-use crossterm::event::KeyEvent;
-use ratatui::Frame;
 
+use super::app::LockedStart;
 use super::robotaxi::{AgentChoice, parse_pace};
 use super::{ThemeArgs, say, show, write_new_file};
 use crate::app::action::Action;
-use crate::app::keymap::{self, LIVE};
 use crate::app::live::{
     DEFAULT_TAIL, Finished, LiveRun, LiveSession, LiveSetup, ReactionPlan, self_ending,
 };
 use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
+use crate::app::record::{RecordRun, WallClocked};
 use crate::reactions::features::Stride;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::reactions::windows::WindowSpec;
@@ -38,9 +37,7 @@ use crate::session::simulated::{
 use crate::session::{Session, export};
 use crate::sorting::{Table, Trajectory};
 use crate::study::protocol::StudyAgent;
-use crate::terminal::{self, Ending, Screen, Signals};
-use crate::ui::live::LiveView;
-use crate::ui::theme::Theme;
+use crate::terminal::{Ending, Signals};
 
 /// Arguments of `empathic session`.
 #[derive(Debug, Args)]
@@ -447,6 +444,12 @@ fn starting(args: &RecordArgs) -> String {
     format!("starting a session in {}", args.out.display())
 }
 
+/// The application to record in, unless `headless`: ready before the session starts,
+/// so that nothing but the terminal can fail once it has.
+fn locked_start(args: &RecordArgs, theme: &ThemeArgs) -> Result<Option<LockedStart>> {
+    (!args.headless).then(|| LockedStart::new(theme)).transpose()
+}
+
 /// Records a Robotaxi episode; returns what was saved, and how it ended.
 fn record_episode(
     args: &RecordArgs,
@@ -471,14 +474,10 @@ fn record_episode(
         reactions: reaction_plan(&args.reactions),
         tail: Duration::from_secs_f64(args.tail),
     };
+    let app = locked_start(args, theme)?;
     let start = Instant::now();
     let live = LiveSession::start(setup, start).with_context(|| starting(args))?;
-    let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
-    let reason = end_reason(&live, &ended);
-    let finished = live.finish(reason)?;
-    note_other_faces(finished.faces_note.as_deref());
-    let saved = Saved { line: saved_line(&finished), frames: finished.frames };
-    Ok((saved, ended.context("running the terminal view")?))
+    record_run(RecordRun::Episode(WallClocked::new(live, start)), start, signals, app)
 }
 
 /// Records a robot trajectory; returns what was saved, and how it ended.
@@ -501,45 +500,63 @@ fn record_trajectory(
         reactions: reaction_plan(&args.reactions),
         tail: Duration::from_secs_f64(args.tail),
     };
+    let app = locked_start(args, theme)?;
     let start = Instant::now();
     let live = TrajectorySession::start(setup, start).with_context(|| starting(args))?;
-    let (live, ended) = run_live(live, start, signals, args.headless, theme)?;
-    let reason = end_reason(&live, &ended);
-    let finished = live.finish(reason)?;
-    note_other_faces(finished.faces_note.as_deref());
-    let line = format!(
-        "saved {}: {}, {} samples, return {:+}, {} reaction frames",
-        finished.dir.display(),
-        finished.status.name(),
-        finished.samples,
-        finished.total,
-        finished.frames
-    );
-    let saved = Saved { line, frames: finished.frames };
+    record_run(RecordRun::Trajectory(WallClocked::new(live, start)), start, signals, app)
+}
+
+/// Shows and records a session started at `start` to its end, headless or in `app`
+/// locked on it, then finalises it; a terminal view that failed is reported after.
+fn record_run(
+    mut run: RecordRun,
+    start: Instant,
+    signals: &Signals,
+    app: Option<LockedStart>,
+) -> Result<(Saved, Ending)> {
+    announce(run.live());
+    let ended = match app {
+        None => Ok(run_headless(run.live_mut(), start, signals)),
+        Some(app) => {
+            let ended;
+            (run, ended) = app.open(run)?;
+            ended
+        }
+    };
+    let saved = finish_recording(run, &ended)?;
     Ok((saved, ended.context("running the terminal view")?))
 }
 
-/// A session shown to its end (or stopped) and how its run ended; a terminal view that
-/// could not start is reported after the session is finalised.
-pub(super) type Ran<L> = (L, std::io::Result<Ending>);
+/// Finalises a recording that ended as `ended` says; returns what it saved.
+fn finish_recording(run: RecordRun, ended: &std::io::Result<Ending>) -> Result<Saved> {
+    match run {
+        RecordRun::Episode(WallClocked { live, .. }) => {
+            let reason = end_reason(&live, ended);
+            let finished = live.finish(reason)?;
+            note_other_faces(finished.faces_note.as_deref());
+            Ok(Saved { line: saved_line(&finished), frames: finished.frames })
+        }
+        RecordRun::Trajectory(WallClocked { live, .. }) => {
+            let reason = end_reason(&live, ended);
+            let finished = live.finish(reason)?;
+            note_other_faces(finished.faces_note.as_deref());
+            let line = format!(
+                "saved {}: {}, {} samples, return {:+}, {} reaction frames",
+                finished.dir.display(),
+                finished.status.name(),
+                finished.samples,
+                finished.total,
+                finished.frames
+            );
+            Ok(Saved { line, frames: finished.frames })
+        }
+    }
+}
 
-/// Shows and records a started session to its end, headless or in the terminal.
-pub(super) fn run_live<L: LiveRun>(
-    mut live: L,
-    start: Instant,
-    signals: &Signals,
-    headless: bool,
-    theme: &ThemeArgs,
-) -> Result<Ran<L>> {
+/// Says where a recording is written and where its reactions come from.
+pub(super) fn announce(live: &(impl LiveRun + ?Sized)) {
     say(&format!("recording {}", live.dir().display()));
     say(&format!("reactions: {}", live.source_status().label));
-    if headless {
-        let ending = run_headless(&mut live, start, signals);
-        return Ok((live, Ok(ending)));
-    }
-    let mut screen = LiveScreen { clocked: WallClocked::new(live, start), theme: theme.load()? };
-    let ended = terminal::run(&mut screen);
-    Ok((screen.clocked.live, ended))
 }
 
 /// Why a session's recording ended, as stored in it.
@@ -559,7 +576,11 @@ pub(super) fn saved_line(finished: &Finished) -> String {
 
 /// Runs the session without a terminal, a progress line per second, until it is
 /// complete, recording fails or a signal arrives.
-fn run_headless(live: &mut impl LiveRun, start: Instant, signals: &Signals) -> Ending {
+pub(super) fn run_headless(
+    live: &mut (impl LiveRun + ?Sized),
+    start: Instant,
+    signals: &Signals,
+) -> Ending {
     let mut last = start;
     let mut next_report = 1.0;
     loop {
@@ -581,7 +602,7 @@ fn run_headless(live: &mut impl LiveRun, start: Instant, signals: &Signals) -> E
     }
 }
 
-fn progress_line(live: &impl LiveRun) -> String {
+fn progress_line(live: &(impl LiveRun + ?Sized)) -> String {
     let (step, last) = live.position();
     let source = live.source_status();
     let clock = source.clock.map_or_else(
@@ -610,59 +631,6 @@ fn progress_line(live: &impl LiveRun) -> String {
 pub(super) fn note_other_faces(note: Option<&str>) {
     if let Some(note) = note {
         super::warn(&format!("note: {note}"));
-    }
-}
-
-/// A live session ticked by the wall clock since its own start, so its steps and the
-/// reaction arrivals share one clock whenever in the event loop it began.
-pub(super) struct WallClocked<L> {
-    pub(super) live: L,
-    last_tick: Instant,
-}
-
-impl<L: LiveRun> WallClocked<L> {
-    /// `start` is the instant the session was started with.
-    pub(super) fn new(live: L, start: Instant) -> Self {
-        Self { live, last_tick: start }
-    }
-
-    pub(super) fn update(&mut self, action: Action) {
-        if let Action::Tick(_) = action {
-            let now = Instant::now();
-            self.live.update(Action::Tick(now - self.last_tick));
-            self.last_tick = now;
-        } else {
-            self.live.update(action);
-        }
-    }
-}
-
-/// A live session in the terminal.
-struct LiveScreen<L> {
-    clocked: WallClocked<L>,
-    theme: Theme,
-}
-
-impl<L: LiveRun> Screen for LiveScreen<L> {
-    fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        keymap::action_for(LIVE, key)
-    }
-
-    fn update(&mut self, action: Action) {
-        self.clocked.update(action);
-    }
-
-    fn draw(&self, frame: &mut Frame) {
-        let view = LiveView { snapshot: self.clocked.live.snapshot(), theme: &self.theme };
-        frame.render_widget(view, frame.area());
-    }
-
-    fn should_quit(&self) -> bool {
-        self.clocked.live.should_quit() || self.clocked.live.is_complete()
-    }
-
-    fn animating(&self) -> bool {
-        true
     }
 }
 

@@ -4,17 +4,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
-use clap::{Args, Subcommand};
-use crossterm::event::KeyEvent;
-use ratatui::Frame;
-
-use super::session::WallClocked;
+use super::app::LockedStart;
 use super::{ThemeArgs, say, warn};
 use crate::app::action::Action;
-use crate::app::keymap;
 use crate::app::live::{DEFAULT_TAIL, LiveRun, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
 use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
+use crate::app::record::WallClocked;
 use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpisode, StudyState};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
@@ -22,9 +17,9 @@ use crate::session::plan::{Feed, ShownEpisode};
 use crate::study::ledger::{dollars, signed_dollars};
 use crate::study::progress::{Progress, Status};
 use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
-use crate::terminal::{self, Ending, Screen};
-use crate::ui::study::StudyView;
-use crate::ui::theme::Theme;
+use crate::terminal::Ending;
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
 
 /// Arguments of `empathic study`.
 #[derive(Debug, Args)]
@@ -110,18 +105,17 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         reactions: reaction_plan(&args.reactions),
     };
     let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
-    let mut screen = StudyScreen { state, theme: theme.load()? };
-    let ended = terminal::run(&mut screen);
+    let (mut state, ended) = LockedStart::new(theme)?.open(state)?;
     // Leaving early (q, a signal, a dropped connection) keeps what was recorded and
     // saves the progress, so the same command resumes.
-    if !matches!(screen.state.stage(), Stage::Summary | Stage::Aborted) {
+    if !matches!(state.stage(), Stage::Summary | Stage::Aborted) {
         let reason = ended.as_ref().map_or("the terminal view failed", |e| e.reason());
-        screen.state.abort(reason);
+        state.abort(reason);
     }
     let ending = ended.context("running the terminal view")?;
-    print_summary(&screen.state, args);
+    print_summary(&state, args);
     // A study stopped before its end is no success to a script, however it was left.
-    if ending == Ending::Quit && screen.state.progress().status != Status::Complete {
+    if ending == Ending::Quit && state.progress().status != Status::Complete {
         return Ok(ExitCode::from(1));
     }
     Ok(ending.exit_code())
@@ -288,33 +282,5 @@ impl<L: StudyEpisode + LiveRun + 'static> StudyEpisode for WallClocked<L> {
 
     fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
         Box::new(self.live).finish(stopped)
-    }
-}
-
-/// The study in the terminal.
-struct StudyScreen {
-    state: StudyState,
-    theme: Theme,
-}
-
-impl Screen for StudyScreen {
-    fn action_for(&self, key: KeyEvent) -> Option<Action> {
-        keymap::action_for(self.state.keys(), key)
-    }
-
-    fn update(&mut self, action: Action) {
-        self.state.update(action);
-    }
-
-    fn draw(&self, frame: &mut Frame) {
-        frame.render_widget(StudyView { state: &self.state, theme: &self.theme }, frame.area());
-    }
-
-    fn should_quit(&self) -> bool {
-        self.state.should_quit()
-    }
-
-    fn animating(&self) -> bool {
-        self.state.animating()
     }
 }

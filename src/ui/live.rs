@@ -1,5 +1,5 @@
-//! The live-session view: the episode view with a status panel of the reaction source
-//! and the recording below it.
+//! The record view (a live session): the episode view with a status panel of the
+//! reaction source and the recording below it.
 
 use std::time::Duration;
 
@@ -12,7 +12,7 @@ use super::TooSmall;
 use super::episode::{self, EpisodeView};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
-use crate::app::keymap::{Binding, LIVE};
+use crate::app::keymap::Binding;
 use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
 
 /// The smallest terminal the view works in (a robot trajectory needs
@@ -28,7 +28,6 @@ const STALL: Duration = Duration::from_secs(1);
 /// ┌ Robotaxi · participant · episode ┐┌ Episode ──┐
 /// │            the field             ││ figures   │
 /// └──────────────────────────────────┘└───────────┘
-///  hint line (keys)
 ///  ● REC session · source (in the simulated style when simulated)
 ///  fps · last frame · tracked · bad lines · clock offset ± spread (or the error)
 /// ```
@@ -45,9 +44,9 @@ impl Widget for LiveView<'_> {
         }
         let [episode_area, status_area] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_HEIGHT)]).areas(area);
-        let LiveSnapshot { episode, session, source, recording, help } = self.snapshot;
-        let help = help.then_some("Live session keys");
-        ShownView { shown: episode, keys: LIVE, help, theme: self.theme }.render(episode_area, buf);
+        let LiveSnapshot { episode, session, source, recording, .. } = self.snapshot;
+        ShownView { shown: episode, keys: &[], help: None, theme: self.theme }
+            .render(episode_area, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
     }
 }

@@ -1,5 +1,6 @@
 //! The application's frame: the tab bar, the view on screen, the hint line, and the
-//! help overlay or the "terminal too small" notice, drawn once for every view.
+//! help overlay or the "terminal too small" notice, drawn once for every view (a locked
+//! application's tab bar names its one view).
 
 use std::ops::Range;
 
@@ -12,16 +13,18 @@ use ratatui::widgets::{Paragraph, Widget};
 use super::annotate::{self, AnnotateView};
 use super::evaluate::{self, EvaluateView};
 use super::learning::{self, LearningView, LiveShown};
+use super::live::{self, LiveView};
 use super::observe::{self, ObserveView};
 use super::practice::{self, PracticeShown, PracticeView};
 use super::proxy::{self, ProxyView};
 use super::replay::{self, ReplayView};
+use super::study::{self, StudyView};
 use super::theme::Theme;
 use super::train::{self, TrainView};
 use super::trajectory::{self, TrajectoryView};
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::action::Action;
-use crate::app::shell::App;
+use crate::app::shell::{App, LockedView};
 use crate::app::view::ViewId;
 
 /// Rows the shell takes from every view: the tab bar and the hint line.
@@ -43,10 +46,24 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
     (width, height + CHROME_ROWS)
 }
 
+/// The smallest terminal the application is drawn in now.
+fn needed(app: &App) -> (u16, u16) {
+    let Some(locked) = app.locked() else { return min_size(app.active()) };
+    let (width, height) = match locked {
+        LockedView::Study(_) => study::MIN_SIZE,
+        LockedView::Record(_) => live::MIN_SIZE,
+    };
+    (width, height + CHROME_ROWS)
+}
+
 /// The tab bar: every view's digit and title, and the columns each tab takes; when they
 /// do not all fit, the other views show their digit only, so the view on screen is
-/// always named.
+/// always named. A locked application's one view is named alone, with no tab to click.
 fn tabs(app: &App, theme: &Theme, width: u16) -> (Line<'static>, Vec<(ViewId, Range<u16>)>) {
+    if let Some(locked) = app.locked() {
+        let tab = Span::styled(format!(" {} ", locked.title()), theme.highlight);
+        return (Line::from(vec![Span::raw(" "), tab]), Vec::new());
+    }
     let build = |all_named: bool| {
         let mut spans = vec![Span::raw(" ")];
         let mut places = Vec::new();
@@ -74,7 +91,7 @@ fn tabs(app: &App, theme: &Theme, width: u16) -> (Line<'static>, Vec<(ViewId, Ra
 /// What a mouse event on the application drawn in `area` asks for: a left click on a
 /// tab shows its view, the wheel steps the cursor (nothing while the view does not fit).
 pub fn mouse_action(app: &App, theme: &Theme, mouse: MouseEvent, area: Rect) -> Option<Action> {
-    let needed = min_size(app.active());
+    let needed = needed(app);
     if area.width < needed.0 || area.height < needed.1 {
         return None;
     }
@@ -109,8 +126,7 @@ pub struct AppView<'a> {
 
 impl Widget for AppView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let active = self.app.active();
-        let needed = min_size(active);
+        let needed = needed(self.app);
         if area.width < needed.0 || area.height < needed.1 {
             TooSmall { needed, theme: self.theme }.render(area, buf);
             return;
@@ -119,11 +135,14 @@ impl Widget for AppView<'_> {
             Layout::vertical([Constraint::Length(1), Constraint::Min(0), Constraint::Length(1)])
                 .areas(area);
         self.tab_bar(tabs, buf);
-        self.view(active, body, buf);
+        match self.app.locked() {
+            Some(locked) => self.locked(locked, body, buf),
+            None => self.view(self.app.active(), body, buf),
+        }
         let keys = self.app.view_keys();
         HintLine { table: &keys, theme: self.theme }.render(hints, buf);
         if self.app.help_shown() {
-            let title = format!("{} keys", active.title());
+            let title = format!("{} keys", self.app.title());
             HelpOverlay { title: &title, table: &keys, theme: self.theme }.render(body, buf);
         }
     }
@@ -133,6 +152,16 @@ impl AppView<'_> {
     fn tab_bar(&self, area: Rect, buf: &mut Buffer) {
         let (line, _) = tabs(self.app, self.theme, area.width);
         Paragraph::new(line).render(area, buf);
+    }
+
+    fn locked(&self, locked: &LockedView, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        match locked {
+            LockedView::Study(state) => StudyView { state, theme }.render(area, buf),
+            LockedView::Record(run) => {
+                LiveView { snapshot: run.live().snapshot(), theme }.render(area, buf);
+            }
+        }
     }
 
     fn view(&self, view: ViewId, area: Rect, buf: &mut Buffer) {

@@ -6,16 +6,16 @@ use ratatui::layout::{Constraint, Flex, Layout, Rect};
 use ratatui::text::{Line, Span, Text};
 use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 
+use super::TooSmall;
 use super::episode::MIN_SIZE as EPISODE_MIN_SIZE;
 use super::live::{LiveStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
-use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::live::LiveSnapshot;
 use crate::app::study::{Resume, Stage, StudyEpisode, StudyState};
 use crate::study::ledger::{Entry, dollars, signed_dollars};
 
-/// The smallest terminal the study works in.
-pub const MIN_SIZE: (u16, u16) = (EPISODE_MIN_SIZE.0, EPISODE_MIN_SIZE.1 + STATUS_ROWS + 2);
+/// The smallest area the study is drawn in (with a row for a problem).
+pub const MIN_SIZE: (u16, u16) = (EPISODE_MIN_SIZE.0, EPISODE_MIN_SIZE.1 + STATUS_ROWS + 1);
 
 /// Draws a [`StudyState`].
 ///
@@ -25,8 +25,8 @@ pub const MIN_SIZE: (u16, u16) = (EPISODE_MIN_SIZE.0, EPISODE_MIN_SIZE.1 + STATU
 /// └────────────────────────────────────────────────────────┘
 ///  recording and reaction-source status (during episodes, 2 rows)
 ///  a problem, if any
-///  hint line (keys)
 /// ```
+/// (the application draws the keys and the help; the abort question is the study's).
 pub struct StudyView<'a> {
     pub state: &'a StudyState,
     pub theme: &'a Theme,
@@ -39,12 +39,8 @@ impl Widget for StudyView<'_> {
             return;
         }
         let problem_rows = u16::from(self.state.problem().is_some());
-        let [main, problem, hints] = Layout::vertical([
-            Constraint::Min(0),
-            Constraint::Length(problem_rows),
-            Constraint::Length(1),
-        ])
-        .areas(area);
+        let [main, problem] =
+            Layout::vertical([Constraint::Min(0), Constraint::Length(problem_rows)]).areas(area);
         match self.state.stage() {
             Stage::Practice(run)
             | Stage::Watching { run, .. }
@@ -57,12 +53,8 @@ impl Widget for StudyView<'_> {
             Paragraph::new(Span::styled(format!(" {message}"), self.theme.warning))
                 .render(problem, buf);
         }
-        HintLine { table: self.state.keys(), theme: self.theme }.render(hints, buf);
         if self.state.confirming_abort() {
             self.confirm_abort(area, buf);
-        } else if self.state.help_shown() {
-            HelpOverlay { title: "Study keys", table: self.state.keys(), theme: self.theme }
-                .render(area, buf);
         }
     }
 }
@@ -72,7 +64,6 @@ impl StudyView<'_> {
         let [view, status] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
         let LiveSnapshot { episode, session, source, recording, .. } = run.snapshot();
-        // The episode view's own hint line is replaced by the study's below.
         ShownView { shown: episode, keys: &[], help: None, theme: self.theme }.render(view, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status, buf);
     }

@@ -1,14 +1,24 @@
-//! Snapshots of the live-session view: the episode with the status of the reaction
-//! source and the recording, simulated sources labelled, stalls flagged.
+//! Snapshots of the record view: the episode with the status of the reaction source and
+//! the recording, simulated sources labelled, stalls flagged; and `empathic record`'s
+//! application locked on it.
 
 use crate::support;
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use empathic::app::episode::{EpisodeSnapshot, Playback};
-use empathic::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
+use empathic::app::live::{
+    LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan, RecordingState,
+    ShownSnapshot, SourceStatus,
+};
+use empathic::app::record::{RecordRun, WallClocked};
+use empathic::app::shell::App;
+use empathic::reactions::observer::{Difficulty, Population};
+use empathic::robotaxi::EpisodeConfig;
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
 use empathic::session::clock::ClockEstimate;
+use empathic::session::plan::ShownEpisode;
+use empathic::study::protocol::StudyAgent;
 use empathic::ui::live::{LiveView, MIN_SIZE};
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;
@@ -139,13 +149,6 @@ fn at_the_minimum_size_below_it_and_in_tiny_areas() {
 }
 
 #[test]
-fn the_help_lists_the_live_keys() {
-    let (recording, theme) = (recording(), theme());
-    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, true);
-    assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
-}
-
-#[test]
 fn styles_mark_simulated_sources_and_stalls() {
     let (recording, theme) = (recording(), theme());
     let s = snapshot(&recording, simulated_source(), RecordingState::Recording, false);
@@ -206,4 +209,58 @@ fn a_missing_followed_file_and_other_faces_are_said() {
     let s = snapshot(&recording, two_faces, RecordingState::Recording, false);
     let text = format!("{}", draw(LiveView { snapshot: s, theme: &theme }, 160, 40).backend());
     assert!(text.contains("face 1 (310 rows of other faces left out)"), "{text}");
+}
+
+/// The application locked on a recording into `dir` of the study agent's episode of
+/// seed 0, as `empathic record` opens it, 5 s into the episode.
+fn recording_in_the_application(dir: &std::path::Path) -> App {
+    let setup = LiveSetup {
+        sessions_dir: dir.to_owned(),
+        name: None,
+        participant: "p07".into(),
+        condition: "observe".into(),
+        notes: String::new(),
+        episode: ShownEpisode::play(StudyAgent::Mixed, 0, EpisodeConfig::STUDY).into(),
+        steps_per_second: 1.2,
+        reactions: ReactionPlan::Simulated {
+            population: Population::new(1, Difficulty::Easy),
+            person: 3,
+            session: 0,
+        },
+        tail: Duration::from_secs(4),
+    };
+    let start = Instant::now();
+    let mut live = LiveSession::start(setup, start).unwrap();
+    for _ in 0..10 {
+        live.update(empathic::app::action::Action::Tick(Duration::from_millis(500)));
+    }
+    let run = RecordRun::Episode(WallClocked::new(live, start));
+    empathic::cli::app::start().unwrap().locked_on(run.into())
+}
+
+#[test]
+fn the_recording_in_the_application_names_only_itself_at_80x24_and_160x48() {
+    let dir = tempfile::tempdir().unwrap();
+    let (app, theme) = (recording_in_the_application(dir.path()), theme());
+    for (name, width, height) in [("record_80x24", 80, 24), ("record_160x48", 160, 48)] {
+        let terminal = support::draw_app(&app, &theme, width, height);
+        assert_snapshot!(name, support::without_live_status(&terminal));
+        let text = terminal.backend().to_string();
+        assert!(text.contains("● REC p07-mixed-seed0 · simulated observer"), "{text}");
+    }
+}
+
+#[test]
+fn the_help_of_a_recording_lists_its_keys_and_no_views() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, theme) = (recording_in_the_application(dir.path()), theme());
+    app.update(empathic::app::action::Action::ToggleHelp);
+    let help = support::without_live_status(&support::draw_app(&app, &theme, 80, 24));
+    assert_snapshot!("record_help", help);
+    for shown in ["Record keys", "pause/go on", "stop and save", "help"] {
+        assert!(help.contains(shown), "{shown}: {help}");
+    }
+    for view in empathic::app::view::ViewId::ALL {
+        assert!(!help.contains(view.title()), "{view:?} is offered: {help}");
+    }
 }

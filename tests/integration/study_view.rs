@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use empathic::app::action::Action;
 use empathic::app::live::{LiveSession, LiveSetup, ReactionPlan};
 use empathic::app::live_trajectory::{TrajectorySession, TrajectorySetup};
+use empathic::app::shell::App;
 use empathic::app::study::{EpisodeError, EpisodeStarter, StudyEpisode, StudyState};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
@@ -16,6 +17,8 @@ use empathic::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
 use empathic::ui::study::{MIN_SIZE, StudyView};
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;
+
+use crate::support::{draw_app, without_live_status};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
@@ -172,5 +175,33 @@ fn below_the_minimum_size_it_says_so() {
     assert!(text.contains("Terminal too small"), "{text}");
     for (w, h) in [(0, 0), (1, 1), (3, 40), (120, 2)] {
         draw(&state, w, h);
+    }
+}
+
+/// The application locked on `state`, as `study run` opens it.
+fn locked(state: StudyState) -> App {
+    empathic::cli::app::start().unwrap().locked_on(state.into())
+}
+
+#[test]
+fn the_study_in_the_application_names_only_itself_at_80x24_and_160x48() {
+    let dir = tempfile::tempdir().unwrap();
+    let theme = Theme::load(None, ColorMode::TrueColor).unwrap();
+    let mut app = locked(study(dir.path()));
+    assert_snapshot!("locked_80x24", draw_app(&app, &theme, 80, 24).backend());
+    app.update(Action::Confirm);
+    assert_snapshot!("locked_lease_160x48", draw_app(&app, &theme, 160, 48).backend());
+    app.update(Action::Confirm);
+    for _ in 0..4 {
+        app.update(Action::Tick(Duration::from_millis(100)));
+    }
+    let watching = draw_app(&app, &theme, 160, 48);
+    assert_snapshot!("locked_watching_160x48", without_live_status(&watching));
+    assert!(watching.backend().to_string().contains("● REC p1-passenger-seed1"));
+    app.update(Action::ToggleHelp);
+    let help = without_live_status(&draw_app(&app, &theme, 80, 24));
+    assert_snapshot!("locked_help", help);
+    for view in empathic::app::view::ViewId::ALL {
+        assert!(!help.contains(view.title()), "{view:?} is offered: {help}");
     }
 }

@@ -176,6 +176,17 @@ pub fn draw_app(
     terminal
 }
 
+/// The text of the application drawn in `terminal`, the two status rows above its hint
+/// line left out: what they say depends on when a simulated observer's first frame
+/// arrives, in real time.
+pub fn without_live_status(terminal: &ratatui::Terminal<ratatui::backend::TestBackend>) -> String {
+    let text = terminal.backend().to_string();
+    let rows: Vec<&str> = text.lines().collect();
+    let status = rows.len().saturating_sub(3)..rows.len().saturating_sub(1);
+    let kept = rows.iter().enumerate().filter(|(row, _)| !status.contains(row));
+    kept.map(|(_, line)| *line).collect::<Vec<_>>().join("\n")
+}
+
 /// The Train view's default plan with paths that draw the same on every machine.
 pub fn training_plan() -> empathic::app::train::TrainPlan {
     use empathic::app::train::OutFolder;
