@@ -4,6 +4,7 @@
 //! - [`annotate`]: gestures and sentiments marked on a session's reaction stream.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
 //! - [`controls`]: help and quit, the same in every view.
+//! - [`focus`]: which panel of a view has the focus, and whether it is zoomed.
 //! - [`evaluate`]: the paper's experiments on a run, computed in the background.
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`learning`]: a live online-learning session: the belief-driven agent learning from
@@ -30,6 +31,7 @@ pub mod controls;
 pub mod cursor;
 pub mod episode;
 pub mod evaluate;
+pub mod focus;
 pub mod keymap;
 pub mod learning;
 pub mod live;

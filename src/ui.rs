@@ -2,6 +2,7 @@
 //!
 //! - [`theme`]: styles by role from `themes/*.toml`.
 //! - [`annotate`]: the Annotate view (channel marks over the reaction stream).
+//! - [`focus`]: the panel focus drawn (a heavy border, or the panel zoomed).
 //! - [`robotaxi`]: the Robotaxi field.
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
@@ -24,6 +25,7 @@
 pub mod annotate;
 pub mod episode;
 pub mod evaluate;
+pub mod focus;
 pub mod learning;
 pub mod live;
 pub mod observe;
@@ -47,7 +49,7 @@ use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 use crate::app::keymap::{Binding, key_label};
 use theme::Theme;
 
-/// One line of the most useful keys of a view.
+/// One line of the most useful keys of a view, as many as fit whole (the help lists all).
 pub struct HintLine<'a> {
     pub table: &'a [Binding],
     pub theme: &'a Theme,
@@ -56,11 +58,18 @@ pub struct HintLine<'a> {
 impl Widget for HintLine<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let mut spans = vec![Span::raw(" ")];
+        let mut width = 1;
         for binding in self.table.iter().filter(|b| b.hint) {
-            let keys: Vec<String> = binding.keys.iter().take(1).map(|&k| key_label(k)).collect();
+            let key = binding.keys.first().map_or_else(String::new, |&k| key_label(k));
+            let help = format!(" {}  ", binding.help);
+            let (key_width, help_width) = (Span::raw(&key).width(), Span::raw(&help).width());
+            if width + key_width + Span::raw(help.trim_end()).width() > usize::from(area.width) {
+                break;
+            }
+            width += key_width + help_width;
             let key_style = if binding.enabled { self.theme.key } else { self.theme.dim };
-            spans.push(Span::styled(keys.join("/"), key_style));
-            spans.push(Span::styled(format!(" {}  ", binding.help), self.theme.dim));
+            spans.push(Span::styled(key, key_style));
+            spans.push(Span::styled(help, self.theme.dim));
         }
         Paragraph::new(Line::from(spans)).render(area, buf);
     }
@@ -168,4 +177,21 @@ pub fn buffer_text(buf: &Buffer) -> String {
 
 fn unicode_width(symbol: &str) -> usize {
     ratatui::text::Span::raw(symbol).width()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::keymap::global;
+    use crate::ui::theme::ColorMode;
+
+    #[test]
+    fn the_hint_line_shows_only_the_keys_that_fit_whole() {
+        let theme = Theme::default_for(ColorMode::None);
+        let table = global();
+        let hints = |width| render_to_text(HintLine { table: &table, theme: &theme }, width, 1);
+        assert_eq!(hints(24), " ? help  q quit         \n");
+        assert_eq!(hints(25).trim_end(), " ? help  q quit", "'Tab next panel' needs 15");
+        assert!(hints(31).contains("Tab next panel"), "{}", hints(31));
+    }
 }

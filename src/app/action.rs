@@ -12,10 +12,13 @@ use crate::session::format::MaskColour;
 pub enum Action {
     Quit,
     ToggleHelp,
-    /// Switch the application to a view, or to the next or previous one.
+    /// Switch the application to a view.
     ShowView(ViewId),
-    NextView,
-    PreviousView,
+    /// Move the focus to the view's next or previous panel.
+    NextPanel,
+    PreviousPanel,
+    /// Draw the focused panel over the whole view, or put it back.
+    ToggleZoom,
     TogglePlay,
     StepForward,
     StepBack,

@@ -34,7 +34,7 @@ const fn bind(keys: &'static [KeyCode], action: Action, help: &'static str, hint
 
 /// `?` shows every key of the current view.
 const HELP: Binding = bind(&[KeyCode::Char('?')], Action::ToggleHelp, "help", true);
-/// `q` or Esc closes the help, or else leaves the view.
+/// `q` or Esc closes the help, or puts a zoomed panel back, or else leaves.
 const QUIT: Binding = bind(&[KeyCode::Char('q'), KeyCode::Esc], Action::Quit, "quit", true);
 
 const NORTH: Binding =
@@ -167,11 +167,18 @@ pub const DRIVE: &[Binding] = &[
 /// The application's keys in every view, after the view's own; the view digits are
 /// added from [`ViewId::ALL`] by [`global`].
 const GLOBAL: &[Binding] = &[
-    bind(&[KeyCode::Tab], Action::NextView, "next view", false),
-    bind(&[KeyCode::BackTab], Action::PreviousView, "previous view", false),
     HELP,
     QUIT,
+    bind(&[KeyCode::Tab], Action::NextPanel, "next panel", true),
+    bind(&[KeyCode::BackTab], Action::PreviousPanel, "previous panel", true),
+    ZOOM,
 ];
+
+/// `z` draws the focused panel over the whole view, and puts it back.
+const ZOOM: Binding = bind(&[KeyCode::Char('z')], Action::ToggleZoom, "zoom", true);
+
+/// What `q` and Esc say while a panel is zoomed: they put it back before they quit.
+pub const LEAVE_ZOOM: &str = "leave the zoom";
 
 /// The keys that choose each view of [`ViewId::ALL`]: its digit (`1` for the first) and
 /// its letter.
@@ -186,7 +193,7 @@ static VIEW_KEYS: [[KeyCode; 2]; ViewId::ALL.len()] = {
     keys
 };
 
-/// The application's keys: a digit and a letter per view, next and previous view, help
+/// The application's keys: a digit and a letter per view, the panel focus and zoom, help
 /// and quit.
 pub fn global() -> Vec<Binding> {
     let views = ViewId::ALL

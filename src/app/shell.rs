@@ -1,4 +1,5 @@
-//! The application: one state per view, the view on screen, and the help modal.
+//! The application: one state per view and its panel focus, the view on screen, and
+//! the help modal.
 //!
 //! Keys go to the modal first (the help, while shown), then to the view on screen,
 //! then to the application's own table (views, help, quit); time passes only for the
@@ -14,7 +15,8 @@ use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use super::action::Action;
 use super::annotate::AnnotateState;
 use super::evaluate::EvaluateState;
-use super::keymap::{self, Binding, HELP_SHOWN};
+use super::focus::Focus;
+use super::keymap::{self, Binding, HELP_SHOWN, LEAVE_ZOOM};
 use super::live_view::LiveState;
 use super::observe::ObserveState;
 use super::practice::PracticeState;
@@ -124,11 +126,16 @@ impl std::fmt::Debug for LockedView {
     }
 }
 
-/// Whether an action switches views (off in a locked application).
-fn switches_view(action: Action) -> bool {
+/// Whether an action switches views or moves the panel focus: off in a locked
+/// application, whose one view has no panels of its own to focus.
+fn off_when_locked(action: Action) -> bool {
     matches!(
         action,
-        Action::ShowView(_) | Action::NextView | Action::PreviousView | Action::OpenInEvaluate
+        Action::ShowView(_)
+            | Action::OpenInEvaluate
+            | Action::NextPanel
+            | Action::PreviousPanel
+            | Action::ToggleZoom
     )
 }
 
@@ -145,6 +152,8 @@ fn typed(code: KeyCode) -> Option<char> {
 pub struct App {
     active: ViewId,
     locked: Option<LockedView>,
+    /// Each view's focus, by its place in [`ViewId::ALL`]; a view keeps its own.
+    focus: [Focus; ViewId::ALL.len()],
     help: bool,
     quit: bool,
     pub views: Views,
@@ -153,7 +162,8 @@ pub struct App {
 impl App {
     /// The application on its first view.
     pub fn new(views: Views) -> Self {
-        Self { active: ViewId::ALL[0], locked: None, help: false, quit: false, views }
+        let focus = [Focus::default(); ViewId::ALL.len()];
+        Self { active: ViewId::ALL[0], locked: None, focus, help: false, quit: false, views }
     }
 
     /// This application locked on `view`: the only view it shows, until it is done.
@@ -179,6 +189,23 @@ impl App {
     /// The view on screen.
     pub fn active(&self) -> ViewId {
         self.active
+    }
+
+    /// Which panel of a view has the focus, and whether it is zoomed.
+    pub fn focus(&self, view: ViewId) -> Focus {
+        self.focus[view.index()]
+    }
+
+    /// The name of the focused panel of the view on screen (none in a locked application).
+    pub fn focused_panel(&self) -> Option<&'static str> {
+        let panels = self.active.panels();
+        self.locked.is_none().then(|| panels.get(self.focus(self.active).panel).copied()).flatten()
+    }
+
+    /// Changes the focus of the view on screen.
+    fn refocus(&mut self, change: impl FnOnce(Focus, usize) -> Focus) {
+        let focus = &mut self.focus[self.active.index()];
+        *focus = change(*focus, self.active.panels().len());
     }
 
     /// The state of a view.
@@ -216,7 +243,8 @@ impl App {
 
     /// The keys of the view on screen, then the application's that reach past it: one
     /// whose every key the view takes, or types as text, is left out, and so are those
-    /// that switch views in a locked application.
+    /// that switch views or move the panel focus in a locked application; while a panel
+    /// is zoomed, quitting puts it back first.
     pub fn view_keys(&self) -> Vec<Binding> {
         let view = self.on_screen();
         let mut keys = view.keys();
@@ -225,10 +253,15 @@ impl App {
                 || keys.iter().any(|binding| binding.keys.contains(code))
         };
         let locked = self.locked.is_some();
+        let zoomed = self.focus(self.active).zoomed;
         let global: Vec<Binding> = keymap::global()
             .into_iter()
             .filter(|binding| !binding.keys.iter().all(taken))
-            .filter(|binding| !(locked && switches_view(binding.action)))
+            .filter(|binding| !(locked && off_when_locked(binding.action)))
+            .map(|binding| match binding.action {
+                Action::Quit if zoomed => Binding { help: LEAVE_ZOOM, ..binding },
+                _ => binding,
+            })
             .collect();
         keys.extend(global);
         keys
@@ -265,7 +298,7 @@ impl App {
         if self.help && action != Action::ToggleHelp && !matches!(action, Action::Tick(_)) {
             return;
         }
-        if self.locked.is_some() && switches_view(action) {
+        if self.locked.is_some() && off_when_locked(action) {
             return;
         }
         if self.on_screen_mut().update(action) == Outcome::Used {
@@ -273,10 +306,12 @@ impl App {
         }
         match action {
             Action::ToggleHelp => self.help = !self.help,
+            Action::Quit if self.focus(self.active).zoomed => self.refocus(|f, _| f.zoom_toggled()),
             Action::Quit => self.quit = true,
             Action::ShowView(view) => self.show(view),
-            Action::NextView => self.show(self.active.next()),
-            Action::PreviousView => self.show(self.active.previous()),
+            Action::NextPanel => self.refocus(Focus::next),
+            Action::PreviousPanel => self.refocus(Focus::previous),
+            Action::ToggleZoom => self.refocus(|f, _| f.zoom_toggled()),
             Action::OpenInEvaluate => self.evaluate_training(),
             _ => {}
         }
@@ -358,15 +393,70 @@ mod tests {
     }
 
     #[test]
-    fn digits_and_tab_switch_views() {
+    fn digits_and_capitals_switch_views() {
         let mut app = app();
         let last = ViewId::ALL[ViewId::ALL.len() - 1];
         press(&mut app, digit(last));
         assert_eq!(app.active(), last);
+        press(&mut app, KeyCode::Char(ViewId::Train.letter()));
+        assert_eq!(app.active(), ViewId::Train);
+    }
+
+    #[test]
+    fn tab_moves_the_focus_of_the_view_on_screen_only() {
+        let mut app = app();
+        let panels = ViewId::Observe.panels().len();
         press(&mut app, KeyCode::Tab);
-        assert_eq!(app.active(), ViewId::ALL[0]);
+        press(&mut app, KeyCode::Tab);
+        assert_eq!(app.active(), ViewId::Observe, "Tab no longer switches views");
+        assert_eq!(app.focus(ViewId::Observe), Focus { panel: 2, zoomed: false });
         press(&mut app, KeyCode::BackTab);
-        assert_eq!(app.active(), last);
+        press(&mut app, KeyCode::BackTab);
+        press(&mut app, KeyCode::BackTab);
+        assert_eq!(app.focus(ViewId::Observe).panel, panels - 1, "the first wraps to the last");
+        press(&mut app, digit(ViewId::Train));
+        assert_eq!(app.focus(ViewId::Train), Focus::default(), "each view has its own");
+        press(&mut app, KeyCode::Tab);
+        press(&mut app, digit(ViewId::Observe));
+        assert_eq!(app.focus(ViewId::Observe).panel, panels - 1, "and keeps it");
+        assert_eq!(app.focus(ViewId::Train).panel, 1);
+    }
+
+    #[test]
+    fn z_zooms_the_focused_panel_and_q_puts_it_back_before_quitting() {
+        let mut app = app();
+        press(&mut app, KeyCode::Char('z'));
+        assert!(app.focus(ViewId::Observe).zoomed);
+        press(&mut app, KeyCode::Tab);
+        assert_eq!(
+            app.focus(ViewId::Observe),
+            Focus { panel: 1, zoomed: true },
+            "Tab stays zoomed"
+        );
+        let quit = |app: &App| {
+            let keys = app.keys();
+            keys.iter().find(|b| b.action == Action::Quit).map(|b| b.help)
+        };
+        assert_eq!(quit(&app), Some(LEAVE_ZOOM), "the help says what q does now");
+        press(&mut app, KeyCode::Char('q'));
+        assert!(!app.focus(ViewId::Observe).zoomed && !app.should_quit());
+        assert_eq!(quit(&app), Some("quit"));
+        press(&mut app, KeyCode::Char('z'));
+        press(&mut app, KeyCode::Esc);
+        assert!(!app.focus(ViewId::Observe).zoomed && !app.should_quit());
+        press(&mut app, KeyCode::Esc);
+        assert!(app.should_quit());
+    }
+
+    #[test]
+    fn the_proxy_prompt_types_z_and_tab_still_moves_the_focus() {
+        let mut app = app();
+        press(&mut app, digit(ViewId::Proxy));
+        press(&mut app, KeyCode::Char('z'));
+        assert_eq!(app.views.proxy.proxy(), "z");
+        assert!(!app.focus(ViewId::Proxy).zoomed);
+        press(&mut app, KeyCode::Tab);
+        assert_eq!(app.focus(ViewId::Proxy).panel, 1);
     }
 
     #[test]
@@ -495,12 +585,14 @@ mod tests {
     fn view_keys_do_nothing_in_a_locked_application_and_are_not_listed() {
         let dir = tempfile::tempdir().unwrap();
         let mut app = locked_on_a_recording(dir.path());
-        let view_keys = keymap::global().into_iter().filter(|b| switches_view(b.action));
+        let view_keys = keymap::global().into_iter().filter(|b| off_when_locked(b.action));
         let codes: Vec<KeyCode> = view_keys.flat_map(|b| b.keys.iter().copied()).collect();
         assert!(codes.contains(&KeyCode::Char('9')) && codes.contains(&KeyCode::Char('L')));
+        assert!(codes.contains(&KeyCode::Tab) && codes.contains(&KeyCode::Char('z')));
         for &code in &codes {
             press(&mut app, code);
             assert_eq!(app.active(), ViewId::ALL[0], "{code:?} switched");
+            assert_eq!(app.focus(ViewId::ALL[0]), Focus::default(), "{code:?} moved the focus");
         }
         app.update(Action::ShowView(ViewId::Live));
         assert_eq!((app.active(), app.title()), (ViewId::ALL[0], "Record"));

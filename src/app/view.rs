@@ -55,18 +55,55 @@ impl ViewId {
         }
     }
 
-    fn position(self) -> usize {
+    /// The view's place in [`Self::ALL`].
+    pub fn index(self) -> usize {
         Self::ALL.iter().position(|&v| v == self).unwrap_or_default()
     }
 
-    /// The view after this one, the last wrapping round to the first.
-    pub fn next(self) -> Self {
-        Self::ALL[(self.position() + 1) % Self::ALL.len()]
-    }
-
-    /// The view before this one, the first wrapping round to the last.
-    pub fn previous(self) -> Self {
-        Self::ALL[(self.position() + Self::ALL.len() - 1) % Self::ALL.len()]
+    /// The view's panels, named as the help says which has the focus, in the order Tab
+    /// moves the focus through them.
+    pub fn panels(self) -> &'static [&'static str] {
+        match self {
+            Self::Observe => &[
+                "Robotaxi",
+                "Robot sorting",
+                "AU intensity",
+                "Nod / shake energy",
+                "Mapping",
+                "Posterior",
+                "Head-motion spectrum",
+                "Tracking confidence",
+                "Belief entropy",
+            ],
+            Self::Replay => &[
+                "Playback",
+                "Events",
+                "AU intensity",
+                "Nod / shake energy",
+                "Mapping",
+                "Posterior",
+                "Head-motion spectrum",
+                "Tracking confidence",
+                "Belief entropy",
+            ],
+            Self::Sorting => &["From above", "From the side", "Figures"],
+            Self::Practice => &["Robotaxi", "Episode", "Legend"],
+            Self::Train => &["Loss", "Run", "Trials"],
+            Self::Evaluate => {
+                &["H1 · tau per subject", "H1 · tau against events", "Priors", "H3", "H2"]
+            }
+            Self::Proxy => &[
+                "Proxy test",
+                "Your ranking",
+                "AU intensity",
+                "Nod / shake energy",
+                "Tracking confidence",
+            ],
+            Self::Annotate => {
+                &["Annotate", "Marks", "AU intensity", "Nod / shake energy", "Tracking confidence"]
+            }
+            Self::Live => &["Live", "Posterior", "Mapping", "Belief entropy"],
+        }
     }
 
     /// The capital letter that shows the view, as its digit does (capitals, because the
@@ -137,12 +174,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn next_and_previous_go_round_every_view() {
-        let mut view = ViewId::ALL[0];
-        for expected in ViewId::ALL.iter().cycle().skip(1).take(ViewId::ALL.len()) {
-            view = view.next();
-            assert_eq!(view, *expected);
-            assert_eq!(view.previous().next(), view);
+    fn every_view_has_panels_with_distinct_names() {
+        for view in ViewId::ALL {
+            let panels = view.panels();
+            assert!(!panels.is_empty(), "{view:?}");
+            for (i, panel) in panels.iter().enumerate() {
+                assert!(!panels[i + 1..].contains(panel), "{view:?} names {panel} twice");
+            }
         }
     }
 

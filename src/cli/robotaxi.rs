@@ -554,7 +554,8 @@ fn replay(args: &ReplayArgs, look: &ThemeArgs) -> Result<ExitCode> {
         }
         state.seek(step);
         let (width, height) = args.size;
-        let view = ReplayView { snapshot: state.snapshot(), theme: &theme };
+        let focus = crate::app::focus::Focus::default();
+        let view = ReplayView { snapshot: state.snapshot(), focus, theme: &theme };
         show(&crate::ui::render_to_text(view, width, height));
         return Ok(ExitCode::SUCCESS);
     }

@@ -8,9 +8,11 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
-use super::panels::Panels;
+use super::focus::draw_panels;
+use super::panels::{Panels, SessionPanel};
 use super::theme::Theme;
 use crate::app::annotate::{AnnotateSnapshot, Saving};
+use crate::app::focus::Focus;
 use crate::app::keymap::{ANNOTATE, key_label};
 use crate::reactions::annotations::{CHANNELS, Channel};
 
@@ -34,8 +36,11 @@ const LABEL_WIDTH: usize = 27;
 /// └──────────────┘└────────────────────┘└─────────────────────┘
 ///  cursor · playback · saved · source
 /// ```
+///
+/// A zoomed panel takes all but the two status lines.
 pub struct AnnotateView<'a> {
     pub snapshot: AnnotateSnapshot<'a>,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -51,10 +56,21 @@ impl Widget for AnnotateView<'_> {
         let list_width = if area.width >= WIDE_FROM { LIST_WIDTH.1 } else { LIST_WIDTH.0 };
         let [timeline, list] =
             Layout::horizontal([Constraint::Min(0), Constraint::Length(list_width)]).areas(top);
-        self.timeline(timeline, buf);
-        self.list(list, buf);
         let panels = Panels { snapshot: &self.snapshot.panels, theme: self.theme };
-        panels.reactions_row(plots, buf);
+        let [aus, head, confidence] = Panels::reactions_row(plots);
+        let areas = [Some(timeline), Some(list), aus, head, confidence];
+        draw_panels(
+            Some(self.focus),
+            &areas,
+            top.union(plots),
+            self.theme,
+            buf,
+            |panel, at, buf| match panel {
+                0 => self.timeline(at, buf),
+                1 => self.list(at, buf),
+                _ => panels.draw_nth(&SessionPanel::REACTIONS, panel - 2, at, buf),
+            },
+        );
         Paragraph::new(self.status()).render(status, buf);
         Paragraph::new(Line::from(panels.source_spans())).render(source, buf);
     }

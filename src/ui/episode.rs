@@ -5,10 +5,12 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
+use super::focus::draw_panels;
 use super::robotaxi::{self, FieldWidget, object_style, object_symbol};
 use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::episode::{EpisodeSnapshot, Playback};
+use crate::app::focus::Focus;
 use crate::app::keymap::Binding;
 use crate::app::replay::ReplayState;
 use crate::robotaxi::ObjectKind;
@@ -35,6 +37,8 @@ pub struct EpisodeView<'a> {
     pub keys: &'a [Binding],
     /// The help overlay's title, when the help is shown.
     pub help: Option<&'a str>,
+    /// The focus over the field, the figures and the legend, in a view that has one.
+    pub focus: Option<Focus>,
     pub theme: &'a Theme,
 }
 
@@ -50,25 +54,22 @@ impl Widget for EpisodeView<'_> {
             Layout::vertical([Constraint::Min(0), Constraint::Length(hint_rows)]).areas(area);
         let [field_area, side] =
             Layout::horizontal([Constraint::Min(0), Constraint::Length(PANEL_WIDTH)]).areas(main);
-        let title = Line::from(vec![
-            Span::styled(" Robotaxi ", self.theme.title),
-            Span::styled(format!("· {} ", self.snapshot.title), self.theme.dim),
-        ]);
-        let block = Block::bordered().border_style(self.theme.border).title(title);
-        let inner = block.inner(field_area);
-        block.render(field_area, buf);
-        FieldWidget { field: self.snapshot.field, theme: self.theme, mask: None }
-            .render(inner, buf);
         let legend_height = ObjectKind::ALL.len() as u16 + 2;
-        if side.height >= FIGURES_HEIGHT + legend_height {
+        let (figures, legend) = if side.height >= FIGURES_HEIGHT + legend_height {
             let [figures, legend] =
                 Layout::vertical([Constraint::Min(0), Constraint::Length(legend_height)])
                     .areas(side);
-            self.figures(figures, buf);
-            self.legend(legend, buf);
+            (figures, Some(legend))
         } else {
-            self.figures(side, buf);
-        }
+            (side, None)
+        };
+        let areas = [Some(field_area), Some(figures), legend];
+        let draw = |panel, at, buf: &mut Buffer| match panel {
+            0 => self.field(at, buf),
+            1 => self.figures(at, buf),
+            _ => self.legend(at, buf),
+        };
+        draw_panels(self.focus, &areas, main, self.theme, buf, draw);
         HintLine { table: self.keys, theme: self.theme }.render(hints, buf);
         if let Some(title) = self.help {
             HelpOverlay { title, table: self.keys, theme: self.theme }.render(area, buf);
@@ -79,11 +80,23 @@ impl Widget for EpisodeView<'_> {
 impl<'a> EpisodeView<'a> {
     /// The view of a replay (the application draws its keys).
     pub fn replay(state: &'a ReplayState, theme: &'a Theme) -> Self {
-        Self { snapshot: state.snapshot(), keys: &[], help: None, theme }
+        Self { snapshot: state.snapshot(), keys: &[], help: None, focus: None, theme }
     }
 }
 
 impl EpisodeView<'_> {
+    fn field(&self, area: Rect, buf: &mut Buffer) {
+        let title = Line::from(vec![
+            Span::styled(" Robotaxi ", self.theme.title),
+            Span::styled(format!("· {} ", self.snapshot.title), self.theme.dim),
+        ]);
+        let block = Block::bordered().border_style(self.theme.border).title(title);
+        let inner = block.inner(area);
+        block.render(area, buf);
+        FieldWidget { field: self.snapshot.field, theme: self.theme, mask: None }
+            .render(inner, buf);
+    }
+
     fn figures(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let s = &self.snapshot;

@@ -8,9 +8,11 @@ use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
+use super::focus::draw_panels;
 use super::series::{Series, TimeSeries};
 use super::theme::Theme;
 use crate::app::evaluate::{EvaluateState, Part, RobotSessions, Stage};
+use crate::app::focus::Focus;
 use crate::reactions::trace::Points;
 
 /// The smallest area the view is drawn in.
@@ -27,8 +29,11 @@ const WIDE_TITLES: u16 = 48;
 /// └───────────────────────────────────┘└─────────────────────────────────┘
 ///  stage · SIMULATED data · rule · run
 /// ```
+///
+/// A zoomed panel takes all but the status.
 pub struct EvaluateView<'a> {
     pub state: &'a EvaluateState,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -42,11 +47,21 @@ impl Widget for EvaluateView<'_> {
         .areas(area);
         let [subjects, events, priors] = Layout::horizontal([Constraint::Fill(1); 3]).areas(first);
         let [robot, online] = Layout::horizontal([Constraint::Fill(1); 2]).areas(second);
-        self.subjects(subjects, buf);
-        self.tau_by_events(events, buf);
-        self.priors(priors, buf);
-        self.robot(robot, buf);
-        self.online(online, buf);
+        let areas = [subjects, events, priors, robot, online].map(Some);
+        draw_panels(
+            Some(self.focus),
+            &areas,
+            first.union(second),
+            self.theme,
+            buf,
+            |panel, at, buf| match panel {
+                0 => self.subjects(at, buf),
+                1 => self.tau_by_events(at, buf),
+                2 => self.priors(at, buf),
+                3 => self.robot(at, buf),
+                _ => self.online(at, buf),
+            },
+        );
         self.status(status, buf);
     }
 }

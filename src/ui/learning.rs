@@ -8,11 +8,13 @@ use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
+use super::focus::draw_panels;
 use super::live::{LiveStatus, STATUS_ROWS};
 use super::panels::{class_bars, entropy_plot, max_entropy, posterior_bars, rule_label};
 use super::robotaxi::{self, FieldWidget};
 use super::series::Bars;
 use super::theme::Theme;
+use crate::app::focus::Focus;
 use crate::app::learning::{LearningFinished, LearningSnapshot, most_probable};
 use crate::app::live::ShownSnapshot;
 use crate::app::live_view::{LivePlan, LiveStage, LiveState};
@@ -68,8 +70,11 @@ impl<'a> LiveShown<'a> {
 ///  ● REC session folder · source (simulated sources marked)
 ///  fps · last frame · tracked · bad lines · clock offset
 /// ```
+///
+/// A zoomed panel takes all but the status (and the session's figures).
 pub struct LearningView<'a> {
     pub shown: LiveShown<'a>,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -112,113 +117,161 @@ impl Areas {
 impl Widget for LearningView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let areas = Areas::of(area, !matches!(self.shown, LiveShown::Running(_)));
-        let theme = self.theme;
-        match &self.shown {
-            LiveShown::Running(snapshot) => self.running(snapshot, &areas, buf),
-            LiveShown::Saved(finished, entropy) => self.saved(finished, entropy, &areas, buf),
-            LiveShown::Ready(plan) => self.waiting(plan, &plan_text(plan), theme.text, &areas, buf),
-            LiveShown::Busy(plan, doing) => {
-                self.waiting(plan, &format!("{doing} ..."), theme.dim, &areas, buf);
-            }
-            LiveShown::Failed(plan, problem) => {
-                self.waiting(plan, problem, theme.warning, &areas, buf);
-            }
+        let panels = [areas.field, areas.posterior, areas.mapping, areas.entropy].map(Some);
+        let body = areas.field.union(areas.entropy);
+        draw_panels(
+            Some(self.focus),
+            &panels,
+            body,
+            self.theme,
+            buf,
+            |panel, at, buf| match panel {
+                0 => self.field(at, buf),
+                1 => self.posterior(at, buf),
+                2 => self.mapping(at, buf),
+                _ => self.entropy(at, buf),
+            },
+        );
+        if !self.focus.zoomed {
+            self.session(areas.figures, buf);
         }
+        self.status(areas.status, buf);
     }
 }
 
 impl LearningView<'_> {
-    fn running(&self, snapshot: &LearningSnapshot<'_>, areas: &Areas, buf: &mut Buffer) {
+    /// The agent's field, or what is said in its place before and after the session.
+    fn field(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
-        if let ShownSnapshot::Robotaxi(episode) = &snapshot.live.episode {
-            let title = Line::from(vec![
-                Span::styled(" Live ", theme.title),
-                Span::styled(
-                    format!(
-                        "· step {}/{} · return {:+} ",
-                        episode.step, episode.last, episode.total
-                    ),
-                    theme.dim,
+        let waiting = |text: &str, style| note(" Live · belief-driven agent ", text, style, theme);
+        match &self.shown {
+            LiveShown::Running(snapshot) => {
+                if let ShownSnapshot::Robotaxi(episode) = &snapshot.live.episode {
+                    let title = Line::from(vec![
+                        Span::styled(" Live ", theme.title),
+                        Span::styled(
+                            format!(
+                                "· step {}/{} · return {:+} ",
+                                episode.step, episode.last, episode.total
+                            ),
+                            theme.dim,
+                        ),
+                    ]);
+                    let block = Block::bordered().border_style(theme.border).title(title);
+                    let inner = block.inner(area);
+                    block.render(area, buf);
+                    FieldWidget { field: episode.field, theme, mask: None }.render(inner, buf);
+                }
+            }
+            LiveShown::Saved(finished, _) => {
+                let text = format!("{}. q leaves.", finished.summary());
+                note(" Live · saved ", &text, theme.text, theme).render(area, buf);
+            }
+            LiveShown::Ready(plan) => waiting(&plan_text(plan), theme.text).render(area, buf),
+            LiveShown::Busy(_, doing) => {
+                waiting(&format!("{doing} ..."), theme.dim).render(area, buf);
+            }
+            LiveShown::Failed(_, problem) => waiting(problem, theme.warning).render(area, buf),
+        }
+    }
+
+    fn posterior(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let (title, bars) = match &self.shown {
+            LiveShown::Running(snapshot) => (
+                format!(
+                    "Posterior · {} · {}",
+                    counted(snapshot.updates, "pickup", "pickups"),
+                    rule_label(snapshot.rule)
                 ),
-            ]);
-            let block = Block::bordered().border_style(theme.border).title(title);
-            let inner = block.inner(areas.field);
-            block.render(areas.field, buf);
-            FieldWidget { field: episode.field, theme, mask: None }.render(inner, buf);
-        }
-        let title = format!(
-            "Posterior · {} · {}",
-            counted(snapshot.updates, "pickup", "pickups"),
-            rule_label(snapshot.rule)
-        );
-        Bars { title: &title, bars: posterior_bars(&snapshot.belief, snapshot.map, theme), theme }
-            .render(areas.posterior, buf);
-        match snapshot.latest {
-            Some(latest) => {
-                let title = format!("Mapping · {} at step {}", latest.kind.name(), latest.step);
-                Bars { title: &title, bars: class_bars(latest.probabilities, theme), theme }
-                    .render(areas.mapping, buf);
+                posterior_bars(&snapshot.belief, snapshot.map, theme),
+            ),
+            LiveShown::Saved(finished, _) => (
+                format!(
+                    "Belief after the tail · {}",
+                    counted(finished.updates, "pickup", "pickups")
+                ),
+                posterior_bars(
+                    &finished.final_belief,
+                    most_probable(&finished.final_belief),
+                    theme,
+                ),
+            ),
+            _ => {
+                let uniform = [1.0 / RANKING_COUNT as f64; RANKING_COUNT];
+                ("Posterior · prior".to_owned(), posterior_bars(&uniform, None, theme))
             }
-            None => {
-                note(" Mapping ", "no pickup read yet", theme.dim, theme)
-                    .render(areas.mapping, buf);
-            }
-        }
-        if areas.figures.height >= 3 {
+        };
+        Bars { title: &title, bars, theme }.render(area, buf);
+    }
+
+    fn mapping(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let latest = match &self.shown {
+            LiveShown::Running(snapshot) => snapshot.latest,
+            _ => None,
+        };
+        let Some(latest) = latest else {
+            let text = match self.shown {
+                LiveShown::Saved(..) => "the session is saved",
+                _ => "no pickup read yet",
+            };
+            return note(" Mapping ", text, theme.dim, theme).render(area, buf);
+        };
+        let title = format!("Mapping · {} at step {}", latest.kind.name(), latest.step);
+        Bars { title: &title, bars: class_bars(latest.probabilities, theme), theme }
+            .render(area, buf);
+    }
+
+    fn entropy(&self, area: Rect, buf: &mut Buffer) {
+        let start = [(0.0, max_entropy())];
+        let points = match &self.shown {
+            LiveShown::Running(snapshot) => &snapshot.entropy[..],
+            LiveShown::Saved(_, entropy) => entropy,
+            _ => &start,
+        };
+        entropy_plot(points, self.theme).render(area, buf);
+    }
+
+    /// The session's clock and folder, where there is room below the mapping.
+    fn session(&self, area: Rect, buf: &mut Buffer) {
+        let LiveShown::Running(snapshot) = &self.shown else { return };
+        if area.height >= 3 {
             let text = format!(
                 "session clock {:.1} s · {} learned from · recording into {}",
                 snapshot.elapsed_s,
                 counted(snapshot.updates, "pickup", "pickups"),
                 snapshot.dir.display()
             );
-            note(" Session ", &text, theme.text, theme).render(areas.figures, buf);
+            note(" Session ", &text, self.theme.text, self.theme).render(area, buf);
         }
-        entropy_plot(&snapshot.entropy, theme).render(areas.entropy, buf);
-        let live = &snapshot.live;
-        let folder = snapshot.dir.display().to_string();
-        LiveStatus { session: &folder, source: live.source, recording: live.recording, theme }
-            .render(areas.status, buf);
     }
 
-    fn saved(
-        &self,
-        finished: &LearningFinished,
-        entropy: &[(f64, f64)],
-        areas: &Areas,
-        buf: &mut Buffer,
-    ) {
+    fn status(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
-        note(" Live · saved ", &format!("{}. q leaves.", finished.summary()), theme.text, theme)
-            .render(areas.field, buf);
-        let title =
-            format!("Belief after the tail · {}", counted(finished.updates, "pickup", "pickups"));
-        let bars =
-            posterior_bars(&finished.final_belief, most_probable(&finished.final_belief), theme);
-        Bars { title: &title, bars, theme }.render(areas.posterior, buf);
-        note(" Mapping ", "the session is saved", theme.dim, theme).render(areas.mapping, buf);
-        entropy_plot(entropy, theme).render(areas.entropy, buf);
-        let line = Line::from(vec![
-            Span::styled(" ■ saved ", theme.positive),
-            Span::styled(finished.dir.display().to_string(), theme.value),
-            Span::styled(format!(" · {}", finished.status.name()), theme.dim),
-        ]);
-        Paragraph::new(line).render(areas.status, buf);
-    }
-
-    fn waiting(&self, plan: &LivePlan, text: &str, style: Style, areas: &Areas, buf: &mut Buffer) {
-        let theme = self.theme;
-        note(" Live · belief-driven agent ", text, style, theme).render(areas.field, buf);
-        let uniform = [1.0 / RANKING_COUNT as f64; RANKING_COUNT];
-        Bars { title: "Posterior · prior", bars: posterior_bars(&uniform, None, theme), theme }
-            .render(areas.posterior, buf);
-        note(" Mapping ", "no pickup read yet", theme.dim, theme).render(areas.mapping, buf);
-        entropy_plot(&[(0.0, max_entropy())], theme).render(areas.entropy, buf);
+        let plan = match &self.shown {
+            LiveShown::Running(snapshot) => {
+                let live = &snapshot.live;
+                let folder = snapshot.dir.display().to_string();
+                let (source, recording) = (live.source, live.recording);
+                return LiveStatus { session: &folder, source, recording, theme }.render(area, buf);
+            }
+            LiveShown::Saved(finished, _) => {
+                let line = Line::from(vec![
+                    Span::styled(" ■ saved ", theme.positive),
+                    Span::styled(finished.dir.display().to_string(), theme.value),
+                    Span::styled(format!(" · {}", finished.status.name()), theme.dim),
+                ]);
+                return Paragraph::new(line).render(area, buf);
+            }
+            LiveShown::Ready(plan) | LiveShown::Busy(plan, _) | LiveShown::Failed(plan, _) => plan,
+        };
         let mut spans = vec![Span::styled(format!(" {}", plan.source), theme.text)];
         if plan.simulated {
             spans.push(Span::styled(" SIMULATED ", theme.simulated));
         }
         spans.push(Span::styled(" · not recording yet", theme.dim));
-        Paragraph::new(Line::from(spans)).render(areas.status, buf);
+        Paragraph::new(Line::from(spans)).render(area, buf);
     }
 }
 

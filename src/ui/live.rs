@@ -12,6 +12,7 @@ use super::TooSmall;
 use super::episode::{self, EpisodeView};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
+use crate::app::focus::Focus;
 use crate::app::keymap::Binding;
 use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
 
@@ -45,7 +46,7 @@ impl Widget for LiveView<'_> {
         let [episode_area, status_area] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_HEIGHT)]).areas(area);
         let LiveSnapshot { episode, session, source, recording, .. } = self.snapshot;
-        ShownView { shown: episode, keys: &[], help: None, theme: self.theme }
+        ShownView { shown: episode, keys: &[], help: None, focus: None, theme: self.theme }
             .render(episode_area, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
     }
@@ -56,18 +57,20 @@ pub struct ShownView<'a> {
     pub shown: ShownSnapshot<'a>,
     pub keys: &'a [Binding],
     pub help: Option<&'a str>,
+    /// The focus over the view's panels, in a view that has one.
+    pub focus: Option<Focus>,
     pub theme: &'a Theme,
 }
 
 impl Widget for ShownView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let Self { shown, keys, help, theme } = self;
+        let Self { shown, keys, help, focus, theme } = self;
         match shown {
             ShownSnapshot::Robotaxi(snapshot) => {
-                EpisodeView { snapshot, keys, help, theme }.render(area, buf);
+                EpisodeView { snapshot, keys, help, focus, theme }.render(area, buf);
             }
             ShownSnapshot::Sorting(snapshot) => {
-                TrajectoryView { snapshot, keys, help, theme }.render(area, buf);
+                TrajectoryView { snapshot, keys, help, focus, theme }.render(area, buf);
             }
         }
     }

@@ -6,10 +6,12 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
-use super::panels::Panels;
+use super::focus::draw_panels;
+use super::panels::{Panels, SessionPanel};
 use super::robotaxi::{self, FieldWidget};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
+use crate::app::focus::Focus;
 use crate::app::observe::ObserveSnapshot;
 
 /// The smallest area the view is drawn in.
@@ -31,8 +33,11 @@ const TWO_ROWS_FROM: u16 = 40;
 /// └───────────────┘└─────────────────────┘└─────────────────┘
 ///  source · fps · dropped · recording · clock offset · time · return
 /// ```
+///
+/// A zoomed panel, or one of the second row below 40 rows, takes all but the status.
 pub struct ObserveView<'a> {
     pub snapshot: ObserveSnapshot<'a>,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -46,8 +51,27 @@ impl Widget for ObserveView<'_> {
             Constraint::Length(1),
         ])
         .areas(area);
-        self.playbacks(playbacks, buf, two_rows);
-        self.panels().rows(plots, buf, two_rows);
+        let field_size = if two_rows { robotaxi::LARGE_SIZE } else { robotaxi::MIN_SIZE };
+        let [taxi, robot] =
+            Layout::horizontal([Constraint::Length(field_size.0 + 4), Constraint::Min(0)])
+                .areas(playbacks);
+        let [aus, head, mapping, posterior, spectrum, confidence, entropy] =
+            Panels::rows(plots, two_rows);
+        let areas =
+            [Some(taxi), Some(robot), aus, head, mapping, posterior, spectrum, confidence, entropy];
+        let panels = self.panels();
+        draw_panels(
+            Some(self.focus),
+            &areas,
+            playbacks.union(plots),
+            self.theme,
+            buf,
+            |panel, at, buf| match panel {
+                0 => self.taxi(at, buf),
+                1 => self.robot(at, buf),
+                _ => panels.draw_nth(&SessionPanel::ALL, panel - 2, at, buf),
+            },
+        );
         self.status(status, buf);
     }
 }
@@ -57,29 +81,31 @@ impl ObserveView<'_> {
         Panels { snapshot: &self.snapshot.panels, theme: self.theme }
     }
 
-    fn playbacks(&self, area: Rect, buf: &mut Buffer, large: bool) {
+    fn taxi(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let s = &self.snapshot;
-        let field_size = if large { robotaxi::LARGE_SIZE } else { robotaxi::MIN_SIZE };
-        let [taxi, robot] =
-            Layout::horizontal([Constraint::Length(field_size.0 + 4), Constraint::Min(0)])
-                .areas(area);
         let title = Line::from(vec![
             Span::styled(" Robotaxi ", theme.title),
             Span::styled(format!("· {} · step {}/{} ", s.title, s.step, s.last), theme.dim),
         ]);
         let block = Block::bordered().border_style(theme.border).title(title);
-        let inner = block.inner(taxi);
-        block.render(taxi, buf);
+        let inner = block.inner(area);
+        block.render(area, buf);
         FieldWidget { field: s.field, theme, mask: None }.render(inner, buf);
+    }
+
+    fn robot(&self, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let s = &self.snapshot;
         let title = Line::from(vec![
             Span::styled(" Robot sorting ", theme.title),
             Span::styled(format!("· {} ", s.robot.title), theme.dim),
         ]);
         let block = Block::bordered().border_style(theme.border).title(title);
-        let inner = block.inner(robot);
-        block.render(robot, buf);
-        let view = TrajectoryView { snapshot: s.robot.clone(), keys: &[], help: None, theme };
+        let inner = block.inner(area);
+        block.render(area, buf);
+        let view =
+            TrajectoryView { snapshot: s.robot.clone(), keys: &[], help: None, focus: None, theme };
         view.render_scene(inner, buf);
     }
 

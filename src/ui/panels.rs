@@ -19,6 +19,34 @@ use crate::robotaxi::planner::RewardMapping;
 /// The reward classes the mapping tells apart, in its output order.
 const CLASSES: [&str; 3] = ["-5", "-1", "+6"];
 
+/// A recorded session's panels, in the order of the views' panel lists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SessionPanel {
+    Aus,
+    Head,
+    Mapping,
+    Posterior,
+    Spectrum,
+    Confidence,
+    Entropy,
+}
+
+impl SessionPanel {
+    /// Every panel, the first row's four before the second row's three.
+    pub const ALL: [Self; 7] = [
+        Self::Aus,
+        Self::Head,
+        Self::Mapping,
+        Self::Posterior,
+        Self::Spectrum,
+        Self::Confidence,
+        Self::Entropy,
+    ];
+    /// The reaction stream alone: what a proxy test and the annotator show, the mapping
+    /// and the belief left out.
+    pub const REACTIONS: [Self; 3] = [Self::Aus, Self::Head, Self::Confidence];
+}
+
 /// The panels at one moment, drawn in one or two rows.
 ///
 /// ```text
@@ -31,26 +59,53 @@ pub struct Panels<'a> {
 }
 
 impl Panels<'_> {
-    /// The first row of panels, and below it the second when `two` holds.
-    pub fn rows(&self, area: Rect, buf: &mut Buffer, two: bool) {
-        if two {
-            let [first, second] =
-                Layout::vertical([Constraint::Percentage(50), Constraint::Percentage(50)])
-                    .areas(area);
-            self.first_row(first, buf);
-            self.second_row(second, buf);
+    /// Where [`SessionPanel::ALL`] go: the first row, and below it the second when `two`
+    /// holds (else its panels are not laid out).
+    pub fn rows(area: Rect, two: bool) -> [Option<Rect>; 7] {
+        let [first, second] = if two {
+            Layout::vertical([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(area)
         } else {
-            self.first_row(area, buf);
+            [area, Rect::default()]
+        };
+        let [aus, head, mapping, posterior] =
+            Layout::horizontal([Constraint::Fill(1); 4]).areas(first);
+        let [spectrum, confidence, entropy] =
+            Layout::horizontal([Constraint::Fill(1); 3]).areas(second);
+        let second = |area| Some(area).filter(|_| two);
+        [
+            Some(aus),
+            Some(head),
+            Some(mapping),
+            Some(posterior),
+            second(spectrum),
+            second(confidence),
+            second(entropy),
+        ]
+    }
+
+    /// Where [`SessionPanel::REACTIONS`] go: side by side.
+    pub fn reactions_row(area: Rect) -> [Option<Rect>; 3] {
+        Layout::horizontal([Constraint::Fill(1); 3]).areas::<3>(area).map(Some)
+    }
+
+    /// Draws the panel at `index` of `panels` (if there is one) into `area`.
+    pub fn draw_nth(&self, panels: &[SessionPanel], index: usize, area: Rect, buf: &mut Buffer) {
+        if let Some(&panel) = panels.get(index) {
+            self.draw(panel, area, buf);
         }
     }
 
-    pub fn first_row(&self, area: Rect, buf: &mut Buffer) {
-        let [aus, head, mapping, posterior] =
-            Layout::horizontal([Constraint::Fill(1); 4]).areas(area);
-        self.au_plot(aus, buf);
-        self.head_plot(head, buf);
-        self.mapping(mapping, buf);
-        self.posterior(posterior, buf);
+    /// Draws one panel into `area`.
+    pub fn draw(&self, panel: SessionPanel, area: Rect, buf: &mut Buffer) {
+        match panel {
+            SessionPanel::Aus => self.au_plot(area, buf),
+            SessionPanel::Head => self.head_plot(area, buf),
+            SessionPanel::Mapping => self.mapping(area, buf),
+            SessionPanel::Posterior => self.posterior(area, buf),
+            SessionPanel::Spectrum => self.spectrum(area, buf),
+            SessionPanel::Confidence => self.confidence_plot(area, buf),
+            SessionPanel::Entropy => self.entropy(area, buf),
+        }
     }
 
     fn au_plot(&self, area: Rect, buf: &mut Buffer) {
@@ -97,9 +152,7 @@ impl Panels<'_> {
         .render(area, buf);
     }
 
-    pub fn second_row(&self, area: Rect, buf: &mut Buffer) {
-        let [spectrum, confidence, entropy] =
-            Layout::horizontal([Constraint::Fill(1); 3]).areas(area);
+    fn spectrum(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let s = self.snapshot;
         let (nod, shake): (Points, Points) =
@@ -123,12 +176,15 @@ impl Panels<'_> {
             y_bounds: [low, high],
             theme,
         }
-        .render(spectrum, buf);
-        self.confidence_plot(confidence, buf);
+        .render(area, buf);
+    }
+
+    fn entropy(&self, area: Rect, buf: &mut Buffer) {
+        let s = self.snapshot;
         let mut points = vec![(s.span.end.min(0.0), max_entropy())];
         points.extend(s.taken.iter().map(|p| (p.ready_s, p.entropy)));
         points.push((s.span.end, points.last().map_or(max_entropy(), |p| p.1)));
-        entropy_plot(&points, theme).render(entropy, buf);
+        entropy_plot(&points, self.theme).render(area, buf);
     }
 
     fn mapping(&self, area: Rect, buf: &mut Buffer) {
@@ -165,15 +221,6 @@ impl Panels<'_> {
         let events = latest.map_or(0, |_| s.taken.len());
         let title = format!("Posterior · {events} events · {rule}");
         Bars { title: &title, bars, theme }.render(area, buf);
-    }
-
-    /// The reaction stream alone (AU intensity, nod and shake energy, tracking
-    /// confidence): what a proxy test shows, the mapping and the belief left out.
-    pub fn reactions_row(&self, area: Rect, buf: &mut Buffer) {
-        let [aus, head, confidence] = Layout::horizontal([Constraint::Fill(1); 3]).areas(area);
-        self.au_plot(aus, buf);
-        self.head_plot(head, buf);
-        self.confidence_plot(confidence, buf);
     }
 
     /// Where the reactions come from: source, fps, lines dropped, recording, offset.

@@ -7,10 +7,12 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget};
 
 use super::episode::EpisodeView;
+use super::focus::mark_focus;
 use super::learning::note;
 use super::live::{LiveStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use crate::app::episode::EpisodeSnapshot;
+use crate::app::focus::Focus;
 use crate::app::live::{Finished, LiveRun as _, LiveSnapshot};
 use crate::app::practice::{PracticePlan, PracticeStage, PracticeState};
 
@@ -27,8 +29,12 @@ pub const MIN_SIZE: (u16, u16) = super::live::MIN_SIZE;
 ///  ● REC session folder · source (simulated sources marked), or what starts it
 ///  fps · last frame · tracked · bad lines · clock offset, or where it records
 /// ```
+///
+/// A zoomed panel, or the legend where the figures leave it no room, takes all but the
+/// status; before and after the drive a note stands for every panel.
 pub struct PracticeView<'a> {
     pub shown: PracticeShown<'a>,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -70,23 +76,29 @@ impl Widget for PracticeView<'_> {
         let theme = self.theme;
         match self.shown {
             PracticeShown::Ready(snapshot, plan) => {
-                EpisodeView { snapshot, keys: &[], help: None, theme }.render(episode, buf);
+                let focus = Some(self.focus);
+                EpisodeView { snapshot, keys: &[], help: None, focus, theme }.render(episode, buf);
                 let what = "an arrow key or space starts the drive";
                 self.plan_lines(plan, what, theme.dim).render(status, buf);
             }
             PracticeShown::Running(snapshot, folder) => {
-                ShownView { shown: snapshot.episode, keys: &[], help: None, theme }
+                let focus = Some(self.focus);
+                ShownView { shown: snapshot.episode, keys: &[], help: None, focus, theme }
                     .render(episode, buf);
                 let (source, recording) = (snapshot.source, snapshot.recording);
                 LiveStatus { session: &folder, source, recording, theme }.render(status, buf);
             }
             PracticeShown::Saving(plan) => {
-                note(" Practice ", "saving the session ...", theme.dim, theme).render(episode, buf);
+                self.note(
+                    note(" Practice ", "saving the session ...", theme.dim, theme),
+                    episode,
+                    buf,
+                );
                 self.plan_lines(plan, "saving", theme.dim).render(status, buf);
             }
             PracticeShown::Saved(finished, again) => {
-                note(" Practice · saved ", &saved_text(finished, again), theme.text, theme)
-                    .render(episode, buf);
+                let text = saved_text(finished, again);
+                self.note(note(" Practice · saved ", &text, theme.text, theme), episode, buf);
                 let line = Line::from(vec![
                     Span::styled(" ■ saved ", theme.positive),
                     Span::styled(finished.dir.display().to_string(), theme.value),
@@ -95,7 +107,7 @@ impl Widget for PracticeView<'_> {
                 Paragraph::new(line).render(status, buf);
             }
             PracticeShown::Failed(plan, problem) => {
-                note(" Practice ", problem, theme.warning, theme).render(episode, buf);
+                self.note(note(" Practice ", problem, theme.warning, theme), episode, buf);
                 self.plan_lines(plan, "not recorded", theme.warning).render(status, buf);
             }
         }
@@ -103,6 +115,12 @@ impl Widget for PracticeView<'_> {
 }
 
 impl PracticeView<'_> {
+    /// A note in the place of every panel, focused.
+    fn note(&self, note: Paragraph<'_>, area: Rect, buf: &mut Buffer) {
+        note.render(area, buf);
+        mark_focus(area, self.theme, buf);
+    }
+
     /// Where the drive is recorded, with the reaction source, and `what` of it now.
     fn plan_lines(&self, plan: &PracticePlan, what: &str, style: Style) -> Paragraph<'static> {
         let theme = self.theme;

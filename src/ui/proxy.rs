@@ -8,9 +8,11 @@ use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
-use super::panels::Panels;
+use super::focus::draw_panels;
+use super::panels::{Panels, SessionPanel};
 use super::robotaxi::{self, FieldWidget, Mask};
 use super::theme::Theme;
+use crate::app::focus::Focus;
 use crate::app::proxy::{ProxyTest, Stage};
 use crate::robotaxi::ObjectKind;
 use crate::session::format::MaskColour;
@@ -33,8 +35,11 @@ const LARGE_FROM: u16 = 40;
 /// └──────────────┘└────────────────────┘└─────────────────────┘
 ///  source · fps · dropped · recording · clock offset
 /// ```
+///
+/// A zoomed panel takes all but the status.
 pub struct ProxyView<'a> {
     pub state: &'a ProxyTest,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -55,11 +60,22 @@ impl Widget for ProxyView<'_> {
                 .areas(area);
         let [field, side] =
             Layout::horizontal([Constraint::Min(0), Constraint::Length(SIDE_WIDTH)]).areas(top);
-        self.field(field, buf);
-        self.side(side, buf);
         let snapshot = self.state.panels();
         let panels = Panels { snapshot: &snapshot, theme: self.theme };
-        panels.reactions_row(plots, buf);
+        let [aus, head, confidence] = Panels::reactions_row(plots);
+        let areas = [Some(field), Some(side), aus, head, confidence];
+        draw_panels(
+            Some(self.focus),
+            &areas,
+            top.union(plots),
+            self.theme,
+            buf,
+            |panel, at, buf| match panel {
+                0 => self.field(at, buf),
+                1 => self.side(at, buf),
+                _ => panels.draw_nth(&SessionPanel::REACTIONS, panel - 2, at, buf),
+            },
+        );
         Paragraph::new(Line::from(panels.source_spans())).render(status, buf);
     }
 }

@@ -9,10 +9,12 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::episode::EpisodeView;
-use super::panels::Panels;
+use super::focus::draw_panels;
+use super::panels::{Panels, SessionPanel};
 use super::robotaxi::{self, object_style, object_symbol};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
+use crate::app::focus::Focus;
 use crate::app::session_replay::{Mark, MarkKind, ReplaySnapshot, Shown};
 use crate::robotaxi::ObjectKind;
 
@@ -36,8 +38,11 @@ const TIMELINE_ROWS: u16 = 3;
 /// └──────────────┘└─────────────┘└───────────┘└─────────────┘    from 40 rows on)
 ///  source · fps · dropped · recording · clock offset · time
 /// ```
+///
+/// A zoomed panel, or one of the second row below 40 rows, takes all but the status.
 pub struct ReplayView<'a> {
     pub snapshot: ReplaySnapshot<'a>,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -52,16 +57,33 @@ impl Widget for ReplayView<'_> {
             Constraint::Length(1),
         ])
         .areas(area);
-        self.playback(playback, buf);
-        Timeline {
-            marks: self.snapshot.marks,
-            index: self.snapshot.index,
-            last: self.snapshot.last,
-            theme: self.theme,
-        }
-        .render(timeline, buf);
+        let [aus, head, mapping, posterior, spectrum, confidence, entropy] =
+            Panels::rows(plots, two_rows);
+        let areas = [
+            Some(playback),
+            Some(timeline),
+            aus,
+            head,
+            mapping,
+            posterior,
+            spectrum,
+            confidence,
+            entropy,
+        ];
         let panels = Panels { snapshot: &self.snapshot.panels, theme: self.theme };
-        panels.rows(plots, buf, two_rows);
+        let body = playback.union(plots);
+        draw_panels(
+            Some(self.focus),
+            &areas,
+            body,
+            self.theme,
+            buf,
+            |panel, at, buf| match panel {
+                0 => self.playback(at, buf),
+                1 => self.timeline().render(at, buf),
+                _ => panels.draw_nth(&SessionPanel::ALL, panel - 2, at, buf),
+            },
+        );
         let mut spans = panels.source_spans();
         spans.push(Span::styled(format!(" · {:.1} s", self.snapshot.session_s), self.theme.dim));
         Paragraph::new(Line::from(spans)).render(status, buf);
@@ -69,6 +91,11 @@ impl Widget for ReplayView<'_> {
 }
 
 impl ReplayView<'_> {
+    fn timeline(&self) -> Timeline<'_> {
+        let s = &self.snapshot;
+        Timeline { marks: s.marks, index: s.index, last: s.last, theme: self.theme }
+    }
+
     fn playback(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         match self.snapshot.shown {
@@ -93,7 +120,8 @@ impl ReplayView<'_> {
                 let block = Block::bordered().border_style(theme.border).title(title);
                 let inner = block.inner(area);
                 block.render(area, buf);
-                TrajectoryView { snapshot, keys: &[], help: None, theme }.render_scene(inner, buf);
+                TrajectoryView { snapshot, keys: &[], help: None, focus: None, theme }
+                    .render_scene(inner, buf);
             }
         }
     }

@@ -142,7 +142,10 @@ impl Widget for AppView<'_> {
         let keys = self.app.view_keys();
         HintLine { table: &keys, theme: self.theme }.render(hints, buf);
         if self.app.help_shown() {
-            let title = format!("{} keys", self.app.title());
+            let title = match self.app.focused_panel() {
+                Some(panel) => format!("{} keys · {panel} focused", self.app.title()),
+                None => format!("{} keys", self.app.title()),
+            };
             HelpOverlay { title: &title, table: &keys, theme: self.theme }.render(body, buf);
         }
     }
@@ -167,25 +170,34 @@ impl AppView<'_> {
     fn view(&self, view: ViewId, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let views = &self.app.views;
+        let focus = self.app.focus(view);
         match view {
             ViewId::Observe => {
-                ObserveView { snapshot: views.observe.snapshot(), theme }.render(area, buf);
+                let snapshot = views.observe.snapshot();
+                ObserveView { snapshot, focus, theme }.render(area, buf);
             }
-            ViewId::Proxy => ProxyView { state: &views.proxy, theme }.render(area, buf),
+            ViewId::Proxy => ProxyView { state: &views.proxy, focus, theme }.render(area, buf),
             ViewId::Replay => {
-                ReplayView { snapshot: views.replay.snapshot(), theme }.render(area, buf);
+                ReplayView { snapshot: views.replay.snapshot(), focus, theme }.render(area, buf);
             }
             ViewId::Practice => {
-                PracticeView { shown: PracticeShown::of(&views.practice), theme }.render(area, buf);
+                let shown = PracticeShown::of(&views.practice);
+                PracticeView { shown, focus, theme }.render(area, buf);
             }
-            ViewId::Sorting => TrajectoryView::playback(&views.sorting, theme).render(area, buf),
-            ViewId::Train => TrainView { state: &views.train, theme }.render(area, buf),
-            ViewId::Evaluate => EvaluateView { state: &views.evaluate, theme }.render(area, buf),
+            ViewId::Sorting => {
+                let playback = TrajectoryView::playback(&views.sorting, theme);
+                TrajectoryView { focus: Some(focus), ..playback }.render(area, buf);
+            }
+            ViewId::Train => TrainView { state: &views.train, focus, theme }.render(area, buf),
+            ViewId::Evaluate => {
+                EvaluateView { state: &views.evaluate, focus, theme }.render(area, buf);
+            }
             ViewId::Annotate => {
-                AnnotateView { snapshot: views.annotate.snapshot(), theme }.render(area, buf);
+                let snapshot = views.annotate.snapshot();
+                AnnotateView { snapshot, focus, theme }.render(area, buf);
             }
             ViewId::Live => {
-                LearningView { shown: LiveShown::of(&views.live), theme }.render(area, buf);
+                LearningView { shown: LiveShown::of(&views.live), focus, theme }.render(area, buf);
             }
         }
     }

@@ -177,6 +177,7 @@ roles! {
     text: "Ordinary text.",
     dim: "Secondary text.",
     border: "Panel borders.",
+    focus: "The focused panel's border, drawn in heavy lines too (so it shows without colour).",
     title: "Panel titles.",
     key: "Key names in hints and help.",
     value: "Figures that matter (step, return).",
@@ -284,6 +285,17 @@ mod tests {
             assert_eq!((style.fg, style.bg), (None, None));
         }
         assert!(theme.title.add_modifier.contains(Modifier::BOLD));
+    }
+
+    #[test]
+    fn every_built_in_theme_sets_the_focus_apart_from_the_borders() {
+        for (name, text) in BUILT_IN {
+            assert!(text.contains("\nfocus = "), "{name} sets the focus role itself");
+            for mode in [ColorMode::TrueColor, ColorMode::None] {
+                let theme = Theme::load(Some(name), mode).unwrap();
+                assert_ne!(theme.focus, theme.border, "{name} {mode:?}");
+            }
+        }
     }
 
     #[test]

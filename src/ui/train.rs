@@ -7,8 +7,10 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
+use super::focus::draw_panels;
 use super::series::{Series, TimeSeries};
 use super::theme::Theme;
+use crate::app::focus::Focus;
 use crate::app::train::{ModelCurves, OutFolder, Phase, TrainState};
 use crate::mapping::config::HyperParams;
 use crate::mapping::run::RunSettings;
@@ -33,8 +35,12 @@ const TRIAL_ROWS: u16 = 12;
 /// └─────────────────────────────────────────────────────────────────────┘
 ///  ████████······ 12/25 epochs · 2 of 5 models · training
 /// ```
+///
+/// A zoomed panel takes all but the progress line; the trials, zoomed without a search,
+/// say how to start one.
 pub struct TrainView<'a> {
     pub state: &'a TrainState,
+    pub focus: Focus,
     pub theme: &'a Theme,
 }
 
@@ -55,11 +61,19 @@ impl Widget for TrainView<'_> {
         let run_width = if area.width >= WIDE_FROM { RUN_WIDTH.1 } else { RUN_WIDTH.0 };
         let [curves, run] =
             Layout::horizontal([Constraint::Min(0), Constraint::Length(run_width)]).areas(top);
-        self.curves(curves, buf);
-        self.run(run, buf);
-        if searching {
-            self.trials(trials, buf);
-        }
+        let areas = [Some(curves), Some(run), Some(trials).filter(|_| searching)];
+        draw_panels(
+            Some(self.focus),
+            &areas,
+            top.union(trials),
+            self.theme,
+            buf,
+            |panel, at, buf| match panel {
+                0 => self.curves(at, buf),
+                1 => self.run(at, buf),
+                _ => self.trials(at, buf),
+            },
+        );
         self.progress(progress, buf);
     }
 }
@@ -248,8 +262,10 @@ impl TrainView<'_> {
             }
             lines.push(Line::from(spans));
         }
-        let total = self.settings().search_trials.unwrap_or(0);
-        let title = format!(" Trials · {} of {total} done ", trials.len());
+        let title = match self.settings().search_trials {
+            Some(total) => format!(" Trials · {} of {total} done ", trials.len()),
+            None => " Trials · no random search: r runs one ".to_owned(),
+        };
         let block =
             Block::bordered().border_style(theme.border).title(Span::styled(title, theme.title));
         Paragraph::new(lines).block(block).render(area, buf);

@@ -9,8 +9,10 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::canvas::{Canvas, Context, Line as Segment, Rectangle};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
+use super::focus::draw_panels;
 use super::theme::Theme;
 use super::{HelpOverlay, HintLine, TooSmall};
+use crate::app::focus::Focus;
 use crate::app::keymap::Binding;
 use crate::app::trajectory::{TrajectoryPlayback, TrajectorySnapshot};
 use crate::sorting::arm::Vec3;
@@ -36,13 +38,16 @@ pub struct TrajectoryView<'a> {
     pub snapshot: TrajectorySnapshot<'a>,
     pub keys: &'a [Binding],
     pub help: Option<&'a str>,
+    /// The focus over the two projections and the figures, in a view that has one (a
+    /// zoomed panel takes the whole frame).
+    pub focus: Option<Focus>,
     pub theme: &'a Theme,
 }
 
 impl<'a> TrajectoryView<'a> {
     /// The view of a playback (the application draws its keys).
     pub fn playback(state: &'a TrajectoryPlayback, theme: &'a Theme) -> Self {
-        Self { snapshot: state.snapshot(), keys: &[], help: None, theme }
+        Self { snapshot: state.snapshot(), keys: &[], help: None, focus: None, theme }
     }
 }
 
@@ -64,8 +69,13 @@ impl Widget for TrajectoryView<'_> {
         block.render(main, buf);
         let [views, figures] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(FIGURES_HEIGHT)]).areas(inner);
-        self.render_scene(views, buf);
-        self.figures(figures, buf);
+        let [above, side] = Self::halves(views);
+        let areas = [Some(above), Some(side), Some(figures)];
+        draw_panels(self.focus, &areas, inner, self.theme, buf, |panel, at, buf| match panel {
+            0 => self.projection(Projection::Above, at, buf),
+            1 => self.projection(Projection::Side, at, buf),
+            _ => self.figures(at, buf),
+        });
         HintLine { table: self.keys, theme: self.theme }.render(hints, buf);
         if let Some(title) = self.help {
             HelpOverlay { title, table: self.keys, theme: self.theme }.render(area, buf);
@@ -120,11 +130,13 @@ fn object_style(theme: &Theme, kind: ObjectKind) -> Style {
 impl TrajectoryView<'_> {
     /// The arm and the table from above and from the side, halves of `area`.
     pub fn render_scene(&self, area: Rect, buf: &mut Buffer) {
-        let [above, side] =
-            Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)])
-                .areas(area);
+        let [above, side] = Self::halves(area);
         self.projection(Projection::Above, above, buf);
         self.projection(Projection::Side, side, buf);
+    }
+
+    fn halves(area: Rect) -> [Rect; 2] {
+        Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(area)
     }
 
     fn projection(&self, projection: Projection, area: Rect, buf: &mut Buffer) {

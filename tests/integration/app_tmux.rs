@@ -1,5 +1,5 @@
-//! The application in a real terminal: tmux runs it, the test types keys, resizes the
-//! window and reads the screen back (`capture-pane`). Skipped with a note when tmux is
+//! The application in a real terminal: tmux runs it, the test types keys (views, panel
+//! focus and zoom, help), resizes the window and reads the screen back (`capture-pane`). Skipped with a note when tmux is
 //! missing, unless `EMPATHIC_REQUIRE_TMUX` is set (`.ci/run` sets it after installing it).
 
 use std::process::{Command, Output};
@@ -60,7 +60,7 @@ fn tmux_present() -> bool {
 }
 
 #[test]
-fn switch_every_view_help_resize_storm_and_quit() {
+fn switch_every_view_focus_zoom_help_resize_storm_and_quit() {
     if !tmux_present() {
         assert!(std::env::var_os("EMPATHIC_REQUIRE_TMUX").is_none(), "tmux is required here");
         eprintln!("skipped: no tmux (install it to run the terminal test)");
@@ -102,6 +102,16 @@ fn switch_every_view_help_resize_storm_and_quit() {
         tmux.keys(&[key]);
         tmux.wait_for(shown);
     }
+    // Tab moves the focus (drawn heavy, also under NO_COLOR) and z zooms it; q puts the
+    // panel back before it quits.
+    tmux.keys(&["Tab", "Tab", "Tab", "Tab", "Tab", "BTab"]);
+    tmux.wait_for("┏ Mapping");
+    tmux.keys(&["z"]);
+    let zoomed = tmux.wait_for("q leave the zoom");
+    assert!(zoomed.contains("┏ Mapping") && !zoomed.contains("AU intensity"), "{zoomed}");
+    tmux.keys(&["q"]);
+    tmux.wait_for("AU intensity");
+    assert_eq!(tmux.pane("#{pane_dead}"), "0", "q left the zoom, not the application");
     tmux.keys(&["?"]);
     tmux.wait_for("Observe keys");
     tmux.keys(&["?"]);

@@ -5,6 +5,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use empathic::app::episode::{EpisodeSnapshot, Playback};
+use empathic::app::focus::Focus;
 use empathic::app::learning::{LearningFinished, LearningSnapshot};
 use empathic::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
 use empathic::inference::UpdateRule;
@@ -113,7 +114,7 @@ fn saved() -> LearningFinished {
 
 fn draw(shown: LiveShown<'_>, theme: &Theme, width: u16, height: u16) -> Terminal<TestBackend> {
     let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
-    let view = LearningView { shown, theme };
+    let view = LearningView { shown, focus: Focus::default(), theme };
     terminal.draw(|frame| frame.render_widget(view, frame.area())).unwrap();
     terminal
 }

@@ -7,6 +7,7 @@
 mod support;
 
 mod annotate_view;
+mod app_focus;
 mod app_shell;
 mod app_tmux;
 mod bundled_sessions;

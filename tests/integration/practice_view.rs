@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
+use empathic::app::focus::Focus;
 use empathic::app::live::{
     Finished, LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, RecordingState, ShownSnapshot,
     SourceStatus,
@@ -184,7 +185,7 @@ fn running(recording: &Recording) -> LiveSnapshot<'_> {
 fn draw(shown: PracticeShown<'_>, width: u16, height: u16) -> Terminal<TestBackend> {
     let theme = theme();
     let mut terminal = Terminal::new(TestBackend::new(width, height - 2)).unwrap();
-    let view = PracticeView { shown, theme: &theme };
+    let view = PracticeView { shown, focus: Focus::default(), theme: &theme };
     terminal.draw(|frame| frame.render_widget(view, frame.area())).unwrap();
     terminal
 }

@@ -103,6 +103,29 @@ fn a_final_model_training_draws_its_curves_and_the_kept_epoch() {
 }
 
 #[test]
+fn tab_focuses_the_run_and_z_zooms_the_curves() {
+    let mut app = started_app(None, 1);
+    let job = JobId { repetition: Some(0), ..JobId::default() };
+    for message in epochs(&job, 4) {
+        app.receive(message);
+    }
+    let theme = theme();
+    app.update(Action::NextPanel);
+    for (width, height) in [(80, 24), (160, 48)] {
+        let name = format!("run_focused_{width}x{height}");
+        assert_snapshot!(name, draw_app(&app, &theme, width, height).backend());
+    }
+    app.update(Action::PreviousPanel);
+    app.update(Action::ToggleZoom);
+    for (width, height) in [(80, 24), (160, 48)] {
+        let name = format!("curves_zoomed_{width}x{height}");
+        assert_snapshot!(name, draw_app(&app, &theme, width, height).backend());
+    }
+    let terminal = draw_app(&app, &theme, 80, 24);
+    assert_snapshot!("curves_zoomed_styles", style_runs(terminal.backend().buffer(), &theme));
+}
+
+#[test]
 fn a_search_lists_its_trials_as_they_finish_and_marks_the_best() {
     let mut app = started_app(Some(4), 4 * 3 + 1);
     let job = JobId { trial: Some(1), fold: Some("sim-01".to_owned()), repetition: None };
