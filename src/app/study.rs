@@ -548,36 +548,24 @@ impl StudyState {
     pub fn problem(&self) -> Option<&str> {
         self.problem.as_deref()
     }
-
-    pub fn should_quit(&self) -> bool {
-        self.quit
-    }
-
-    /// The keys that work now.
-    pub fn keys(&self) -> &'static [Binding] {
-        if self.confirming_abort {
-            return CONFIRM;
-        }
-        match self.stage {
-            Stage::Practice(_) => STUDY_PRACTICE,
-            Stage::Watching { .. } | Stage::WatchingRobot { .. } => STUDY_WATCH,
-            Stage::Lease { .. } => STUDY_LEASE,
-            Stage::Summary | Stage::Aborted => STUDY_DONE,
-            _ => STUDY_TEXT,
-        }
-    }
-
-    /// Whether time matters now (an episode is running).
-    pub fn animating(&self) -> bool {
-        self.episode_running()
-    }
 }
 
 /// The study as the view an application is locked on: the help is the application's,
 /// the rest the study's, and the application closes when the participant leaves.
 impl View for StudyState {
     fn keys(&self) -> Vec<Binding> {
-        StudyState::keys(self).to_vec()
+        let keys = if self.confirming_abort {
+            CONFIRM
+        } else {
+            match self.stage {
+                Stage::Practice(_) => STUDY_PRACTICE,
+                Stage::Watching { .. } | Stage::WatchingRobot { .. } => STUDY_WATCH,
+                Stage::Lease { .. } => STUDY_LEASE,
+                Stage::Summary | Stage::Aborted => STUDY_DONE,
+                _ => STUDY_TEXT,
+            }
+        };
+        keys.to_vec()
     }
 
     fn update(&mut self, action: Action) -> Outcome {
@@ -588,12 +576,13 @@ impl View for StudyState {
         Outcome::Used
     }
 
+    /// Time matters while an episode runs.
     fn animating(&self) -> bool {
-        StudyState::animating(self)
+        self.episode_running()
     }
 
     fn is_done(&self) -> bool {
-        self.should_quit()
+        self.quit
     }
 }
 
