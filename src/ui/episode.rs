@@ -1,17 +1,16 @@
-//! The Robotaxi episode view: the field beside the episode's figures, a hint line below.
+//! The Robotaxi episode view: the field beside the episode's figures.
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
+use super::TooSmall;
 use super::focus::draw_panels;
 use super::robotaxi::{self, FieldWidget, object_style, object_symbol};
 use super::theme::Theme;
-use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::episode::{EpisodeSnapshot, Playback};
 use crate::app::focus::Focus;
-use crate::app::keymap::Binding;
 use crate::app::replay::ReplayState;
 use crate::robotaxi::ObjectKind;
 
@@ -30,13 +29,9 @@ const FIGURES_HEIGHT: u16 = 9;
 /// │                             │├ Legend ─────────┤
 /// │                             ││ objects         │
 /// └─────────────────────────────┘└─────────────────┘
-///  hint line (keys)
 /// ```
 pub struct EpisodeView<'a> {
     pub snapshot: EpisodeSnapshot<'a>,
-    pub keys: &'a [Binding],
-    /// The help overlay's title, when the help is shown.
-    pub help: Option<&'a str>,
     /// The focus over the field, the figures and the legend, in a view that has one.
     pub focus: Option<Focus>,
     pub theme: &'a Theme,
@@ -48,12 +43,8 @@ impl Widget for EpisodeView<'_> {
             TooSmall { needed: MIN_SIZE, theme: self.theme }.render(area, buf);
             return;
         }
-        // Views that draw their own hints (a study) pass no keys and get the row back.
-        let hint_rows = u16::from(!self.keys.is_empty());
-        let [main, hints] =
-            Layout::vertical([Constraint::Min(0), Constraint::Length(hint_rows)]).areas(area);
         let [field_area, side] =
-            Layout::horizontal([Constraint::Min(0), Constraint::Length(PANEL_WIDTH)]).areas(main);
+            Layout::horizontal([Constraint::Min(0), Constraint::Length(PANEL_WIDTH)]).areas(area);
         let legend_height = ObjectKind::ALL.len() as u16 + 2;
         let (figures, legend) = if side.height >= FIGURES_HEIGHT + legend_height {
             let [figures, legend] =
@@ -69,18 +60,14 @@ impl Widget for EpisodeView<'_> {
             1 => self.figures(at, buf),
             _ => self.legend(at, buf),
         };
-        draw_panels(self.focus, &areas, main, self.theme, buf, draw);
-        HintLine { table: self.keys, theme: self.theme }.render(hints, buf);
-        if let Some(title) = self.help {
-            HelpOverlay { title, table: self.keys, theme: self.theme }.render(area, buf);
-        }
+        draw_panels(self.focus, &areas, area, self.theme, buf, draw);
     }
 }
 
 impl<'a> EpisodeView<'a> {
-    /// The view of a replay (the application draws its keys).
+    /// The view of a replay.
     pub fn replay(state: &'a ReplayState, theme: &'a Theme) -> Self {
-        Self { snapshot: state.snapshot(), keys: &[], help: None, focus: None, theme }
+        Self { snapshot: state.snapshot(), focus: None, theme }
     }
 }
 

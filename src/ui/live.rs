@@ -13,7 +13,6 @@ use super::episode::{self, EpisodeView};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
 use crate::app::focus::Focus;
-use crate::app::keymap::Binding;
 use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
 
 /// The smallest terminal the view works in (a robot trajectory needs
@@ -46,8 +45,7 @@ impl Widget for LiveView<'_> {
         let [episode_area, status_area] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_HEIGHT)]).areas(area);
         let LiveSnapshot { episode, session, source, recording, .. } = self.snapshot;
-        ShownView { shown: episode, keys: &[], help: None, focus: None, theme: self.theme }
-            .render(episode_area, buf);
+        ShownView { shown: episode, focus: None, theme: self.theme }.render(episode_area, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
     }
 }
@@ -55,8 +53,6 @@ impl Widget for LiveView<'_> {
 /// A Robotaxi episode or a robot trajectory, drawn by its own view.
 pub struct ShownView<'a> {
     pub shown: ShownSnapshot<'a>,
-    pub keys: &'a [Binding],
-    pub help: Option<&'a str>,
     /// The focus over the view's panels, in a view that has one.
     pub focus: Option<Focus>,
     pub theme: &'a Theme,
@@ -64,13 +60,13 @@ pub struct ShownView<'a> {
 
 impl Widget for ShownView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let Self { shown, keys, help, focus, theme } = self;
+        let Self { shown, focus, theme } = self;
         match shown {
             ShownSnapshot::Robotaxi(snapshot) => {
-                EpisodeView { snapshot, keys, help, focus, theme }.render(area, buf);
+                EpisodeView { snapshot, focus, theme }.render(area, buf);
             }
             ShownSnapshot::Sorting(snapshot) => {
-                TrajectoryView { snapshot, keys, help, focus, theme }.render(area, buf);
+                TrajectoryView { snapshot, focus, theme }.render(area, buf);
             }
         }
     }

@@ -104,8 +104,7 @@ impl ObserveView<'_> {
         let block = Block::bordered().border_style(theme.border).title(title);
         let inner = block.inner(area);
         block.render(area, buf);
-        let view =
-            TrajectoryView { snapshot: s.robot.clone(), keys: &[], help: None, focus: None, theme };
+        let view = TrajectoryView { snapshot: s.robot.clone(), focus: None, theme };
         view.render_scene(inner, buf);
     }
 

@@ -77,14 +77,13 @@ impl Widget for PracticeView<'_> {
         match self.shown {
             PracticeShown::Ready(snapshot, plan) => {
                 let focus = Some(self.focus);
-                EpisodeView { snapshot, keys: &[], help: None, focus, theme }.render(episode, buf);
+                EpisodeView { snapshot, focus, theme }.render(episode, buf);
                 let what = "an arrow key or space starts the drive";
                 self.plan_lines(plan, what, theme.dim).render(status, buf);
             }
             PracticeShown::Running(snapshot, folder) => {
                 let focus = Some(self.focus);
-                ShownView { shown: snapshot.episode, keys: &[], help: None, focus, theme }
-                    .render(episode, buf);
+                ShownView { shown: snapshot.episode, focus, theme }.render(episode, buf);
                 let (source, recording) = (snapshot.source, snapshot.recording);
                 LiveStatus { session: &folder, source, recording, theme }.render(status, buf);
             }

@@ -120,8 +120,7 @@ impl ReplayView<'_> {
                 let block = Block::bordered().border_style(theme.border).title(title);
                 let inner = block.inner(area);
                 block.render(area, buf);
-                TrajectoryView { snapshot, keys: &[], help: None, focus: None, theme }
-                    .render_scene(inner, buf);
+                TrajectoryView { snapshot, focus: None, theme }.render_scene(inner, buf);
             }
         }
     }

@@ -64,8 +64,7 @@ impl StudyView<'_> {
         let [view, status] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
         let LiveSnapshot { episode, session, source, recording, .. } = run.snapshot();
-        ShownView { shown: episode, keys: &[], help: None, focus: None, theme: self.theme }
-            .render(view, buf);
+        ShownView { shown: episode, focus: None, theme: self.theme }.render(view, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status, buf);
     }
 

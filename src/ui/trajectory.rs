@@ -9,11 +9,10 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::canvas::{Canvas, Context, Line as Segment, Rectangle};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
+use super::TooSmall;
 use super::focus::draw_panels;
 use super::theme::Theme;
-use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::focus::Focus;
-use crate::app::keymap::Binding;
 use crate::app::trajectory::{TrajectoryPlayback, TrajectorySnapshot};
 use crate::sorting::arm::Vec3;
 use crate::sorting::table::{ObjectKind, Table};
@@ -32,12 +31,9 @@ const FIGURES_HEIGHT: u16 = 5;
 /// │└──────────────────────────┘└──────────────────────────┘│
 /// │ time, playback, return / segment, holding / legend     │
 /// └────────────────────────────────────────────────────────┘
-///  hint line (keys)
 /// ```
 pub struct TrajectoryView<'a> {
     pub snapshot: TrajectorySnapshot<'a>,
-    pub keys: &'a [Binding],
-    pub help: Option<&'a str>,
     /// The focus over the two projections and the figures, in a view that has one (a
     /// zoomed panel takes the whole frame).
     pub focus: Option<Focus>,
@@ -45,9 +41,9 @@ pub struct TrajectoryView<'a> {
 }
 
 impl<'a> TrajectoryView<'a> {
-    /// The view of a playback (the application draws its keys).
+    /// The view of a playback.
     pub fn playback(state: &'a TrajectoryPlayback, theme: &'a Theme) -> Self {
-        Self { snapshot: state.snapshot(), keys: &[], help: None, focus: None, theme }
+        Self { snapshot: state.snapshot(), focus: None, theme }
     }
 }
 
@@ -57,16 +53,13 @@ impl Widget for TrajectoryView<'_> {
             TooSmall { needed: MIN_SIZE, theme: self.theme }.render(area, buf);
             return;
         }
-        let hint_rows = u16::from(!self.keys.is_empty());
-        let [main, hints] =
-            Layout::vertical([Constraint::Min(0), Constraint::Length(hint_rows)]).areas(area);
         let title = Line::from(vec![
             Span::styled(" Robot sorting ", self.theme.title),
             Span::styled(format!("· {} ", self.snapshot.title), self.theme.dim),
         ]);
         let block = Block::bordered().border_style(self.theme.border).title(title);
-        let inner = block.inner(main);
-        block.render(main, buf);
+        let inner = block.inner(area);
+        block.render(area, buf);
         let [views, figures] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(FIGURES_HEIGHT)]).areas(inner);
         let [above, side] = Self::halves(views);
@@ -76,10 +69,6 @@ impl Widget for TrajectoryView<'_> {
             1 => self.projection(Projection::Side, at, buf),
             _ => self.figures(at, buf),
         });
-        HintLine { table: self.keys, theme: self.theme }.render(hints, buf);
-        if let Some(title) = self.help {
-            HelpOverlay { title, table: self.keys, theme: self.theme }.render(area, buf);
-        }
     }
 }
 
