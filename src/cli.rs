@@ -27,8 +27,9 @@ use crate::ui::theme::{ColorMode, Theme};
 /// Learning from implicit human feedback: Robotaxi, robot sorting, reactions, the reaction
 /// mapping, sessions.
 ///
-/// Without a command, opens the application: a Robotaxi replay of the study agent, a
-/// robot trajectory and a practice drive, one view each (`?` lists the keys).
+/// Without a command, opens the application on the bundled sessions and the SIMULATED
+/// observer: Observe, Replay, Robot sorting, Practice, Train, Evaluate, Proxy test,
+/// Annotate and Live, one view each (`1`..`9` switch; `?` lists the keys).
 #[derive(Debug, Parser)]
 #[command(name = "empathic", version, about, long_about)]
 pub struct Cli {

@@ -9,9 +9,10 @@ use ratatui::widgets::Widget;
 use super::theme::Theme;
 use crate::robotaxi::field::{Cell, Field, Heading, ObjectKind, Point, SIDE};
 
-/// The smallest area the field fits in (cells of 2 x 1 characters).
+/// The smallest area the field fits in (cells of 2 x 1 characters); it is drawn as large
+/// as its area allows, in cells of 2k x k characters.
 pub const MIN_SIZE: (u16, u16) = (SIDE as u16 * 2, SIDE as u16);
-/// The area for the large field (cells of 4 x 2 characters).
+/// The area of the field in cells of 4 x 2 characters.
 pub const LARGE_SIZE: (u16, u16) = (SIDE as u16 * 4, SIDE as u16 * 2);
 
 /// How each object type is drawn instead of its own look (by [`ObjectKind::index`]):
@@ -72,13 +73,12 @@ impl FieldWidget<'_> {
 
 impl Widget for FieldWidget<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let (width, height) = if area.width >= LARGE_SIZE.0 && area.height >= LARGE_SIZE.1 {
-            (4, 2)
-        } else if area.width >= MIN_SIZE.0 && area.height >= MIN_SIZE.1 {
-            (2, 1)
-        } else {
+        // Cells twice as wide as tall look square in a terminal; the largest that fit.
+        let scale = (area.width / MIN_SIZE.0).min(area.height / MIN_SIZE.1);
+        if scale == 0 {
             return;
-        };
+        }
+        let (width, height) = (2 * scale, scale);
         let left = area.x + (area.width - SIDE as u16 * width) / 2;
         let top = area.y + (area.height - SIDE as u16 * height) / 2;
         for y in 0..SIDE {
@@ -95,5 +95,39 @@ impl Widget for FieldWidget<'_> {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use ratatui::buffer::Buffer;
+    use ratatui::layout::Rect;
+    use ratatui::widgets::Widget;
+
+    use super::*;
+    use crate::robotaxi::field::Bus;
+    use crate::ui::theme::ColorMode;
+
+    /// The columns of the first row holding a wall cell, drawn in an area of this size.
+    fn wall_columns(width: u16, height: u16) -> usize {
+        let theme = Theme::default_for(ColorMode::None);
+        let field = Field::new(Bus { head: Point::new(3, 3), heading: Heading::North });
+        let area = Rect::new(0, 0, width, height);
+        let mut buf = Buffer::empty(area);
+        FieldWidget { field: &field, theme: &theme, mask: None }.render(area, &mut buf);
+        (0..height)
+            .map(|y| (0..width).filter(|&x| buf[(x, y)].symbol() == "░").count())
+            .find(|&walls| walls > 0)
+            .unwrap_or(0)
+    }
+
+    #[test]
+    fn the_field_takes_the_largest_square_cells_that_fit() {
+        let side = usize::from(SIDE as u16);
+        assert_eq!(wall_columns(MIN_SIZE.0 - 1, MIN_SIZE.1), 0, "too small: nothing drawn");
+        assert_eq!(wall_columns(MIN_SIZE.0, MIN_SIZE.1), 2 * side);
+        assert_eq!(wall_columns(LARGE_SIZE.0, LARGE_SIZE.1 + 7), 4 * side);
+        assert_eq!(wall_columns(132, 44), 10 * side, "a whole pane at 160x48: cells of 10x5");
+        assert_eq!(wall_columns(200, 20), 4 * side, "the height limits it");
     }
 }
