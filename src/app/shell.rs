@@ -2,13 +2,14 @@
 //! the help modal.
 //!
 //! Keys go to the modal first (the help, while shown), then to the view on screen,
-//! then to the application's own table (views, help, quit); time passes only for the
-//! view on screen, except for the views that record (Live and Practice), whose sessions
-//! record on whatever is shown (a practice drive pauses while the person looks
-//! elsewhere).
+//! then to the application's own table (views, the panel focus and zoom, help, quit);
+//! time passes only for the view on screen, except for the views that record (Live and
+//! Practice), whose sessions record on whatever is shown (a practice drive pauses while
+//! the person looks elsewhere).
 //!
 //! An application locked on one view (a study, a recording) shows only that view, with
-//! the keys that switch views off, and closes when the view is done.
+//! the keys that switch views or move the panel focus off, and closes when the view is
+//! done.
 
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
