@@ -208,7 +208,12 @@ impl LockedStart {
     pub fn new(look: &super::ThemeArgs) -> Result<Self> {
         let theme = look.load()?;
         super::require_terminal(None)?;
-        Ok(Self { app: start()?, theme, mouse: look.mouse })
+        // The locked view is one of the application's, which opens its bundled views too.
+        let app = start().context(
+            "opening the application's bundled views (the clone's sessions/ folder, \
+             where empathic was built)",
+        )?;
+        Ok(Self { app, theme, mouse: look.mouse })
     }
 
     /// Runs the application locked on `view` until the view is done, the person leaves
