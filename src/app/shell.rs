@@ -48,6 +48,21 @@ pub struct Views {
 }
 
 impl Views {
+    /// The state of a view.
+    pub fn view(&self, id: ViewId) -> &dyn View {
+        match id {
+            ViewId::Observe => &self.observe,
+            ViewId::Replay => &self.replay,
+            ViewId::Sorting => &self.sorting,
+            ViewId::Practice => &self.practice,
+            ViewId::Train => &self.train,
+            ViewId::Evaluate => &self.evaluate,
+            ViewId::Proxy => &self.proxy,
+            ViewId::Annotate => &self.annotate,
+            ViewId::Live => &self.live,
+        }
+    }
+
     fn view_mut(&mut self, id: ViewId) -> &mut dyn View {
         match id {
             ViewId::Observe => &mut self.observe,
@@ -60,6 +75,103 @@ impl Views {
             ViewId::Annotate => &mut self.annotate,
             ViewId::Live => &mut self.live,
         }
+    }
+}
+
+/// What an application shows: its nine views ([`Views`]), or the one view it is locked
+/// on ([`LockedView`]), which needs none of the others.
+pub trait Shown {
+    /// Whether the application is locked on one view (no view or panel keys).
+    const LOCKED: bool;
+    /// The view on screen, `active` being the one chosen.
+    fn on_screen(&self, active: ViewId) -> &dyn View;
+    fn on_screen_mut(&mut self, active: ViewId) -> &mut dyn View;
+    /// The name of the view on screen.
+    fn title(&self, active: ViewId) -> &'static str;
+    /// Time passed for the views that go on while another is on screen.
+    fn tick_elsewhere(&mut self, active: ViewId, action: Action);
+    /// Whether a view not on screen moves on its own.
+    fn animating_elsewhere(&self) -> bool;
+    /// The view to show after `action` (a view key, or Train's run opened in Evaluate).
+    fn switch(&mut self, active: ViewId, action: Action) -> Option<ViewId>;
+    /// The work the views asked for since the last call.
+    fn take_effects(&mut self) -> Vec<Effect>;
+    /// Takes in what background work reported.
+    fn receive(&mut self, message: Message);
+    /// Whether the application closes on its own (its locked view is done).
+    fn done(&self) -> bool;
+}
+
+impl Shown for Views {
+    const LOCKED: bool = false;
+
+    fn on_screen(&self, active: ViewId) -> &dyn View {
+        self.view(active)
+    }
+
+    fn on_screen_mut(&mut self, active: ViewId) -> &mut dyn View {
+        self.view_mut(active)
+    }
+
+    fn title(&self, active: ViewId) -> &'static str {
+        active.title()
+    }
+
+    fn tick_elsewhere(&mut self, active: ViewId, action: Action) {
+        for view in RECORDING {
+            if view != active {
+                self.view_mut(view).update(action);
+            }
+        }
+    }
+
+    fn animating_elsewhere(&self) -> bool {
+        RECORDING.iter().any(|&view| self.view(view).animating())
+    }
+
+    fn switch(&mut self, active: ViewId, action: Action) -> Option<ViewId> {
+        match action {
+            Action::ShowView(view) => {
+                // A practice drive left pauses.
+                if active == ViewId::Practice && view != ViewId::Practice {
+                    self.practice.pause();
+                }
+                Some(view)
+            }
+            Action::OpenInEvaluate => self.evaluate_training(),
+            _ => None,
+        }
+    }
+
+    fn take_effects(&mut self) -> Vec<Effect> {
+        ViewId::ALL.into_iter().flat_map(|id| self.view_mut(id).take_effects()).collect()
+    }
+
+    fn receive(&mut self, message: Message) {
+        match message {
+            Message::Train(message) => self.train.receive(message),
+            Message::Evaluate(message) => self.evaluate.receive(message),
+            Message::ProxySaved(outcome) => self.proxy.saved(outcome),
+            Message::AnnotationsSaved(outcome) => self.annotate.saved(outcome),
+        }
+    }
+
+    fn done(&self) -> bool {
+        false
+    }
+}
+
+impl Views {
+    /// Evaluates the run the Train view finished, on the sessions it trained on (unless
+    /// an evaluation is still going: its messages would mix with the new one's), and
+    /// shows it.
+    fn evaluate_training(&mut self) -> Option<ViewId> {
+        let run = self.train.finished_run()?;
+        if !self.evaluate.is_running() {
+            let plan = self.evaluate.plan().of_run(run, &self.train.plan().sessions);
+            self.evaluate.begin(plan);
+        }
+        Some(ViewId::Evaluate)
     }
 }
 
@@ -121,6 +233,43 @@ macro_rules! locked_view {
 locked_view!(Study, StudyState);
 locked_view!(Record, RecordRun);
 
+impl Shown for LockedView {
+    const LOCKED: bool = true;
+
+    fn on_screen(&self, _: ViewId) -> &dyn View {
+        self.view()
+    }
+
+    fn on_screen_mut(&mut self, _: ViewId) -> &mut dyn View {
+        self.view_mut()
+    }
+
+    fn title(&self, _: ViewId) -> &'static str {
+        LockedView::title(self)
+    }
+
+    fn tick_elsewhere(&mut self, _: ViewId, _: Action) {}
+
+    fn animating_elsewhere(&self) -> bool {
+        false
+    }
+
+    fn switch(&mut self, _: ViewId, _: Action) -> Option<ViewId> {
+        None
+    }
+
+    fn take_effects(&mut self) -> Vec<Effect> {
+        self.view_mut().take_effects()
+    }
+
+    /// A locked view starts no background work, so nothing reports to it.
+    fn receive(&mut self, _: Message) {}
+
+    fn done(&self) -> bool {
+        self.view().is_done()
+    }
+}
+
 impl std::fmt::Debug for LockedView {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_tuple(self.title()).finish_non_exhaustive()
@@ -148,43 +297,42 @@ fn typed(code: KeyCode) -> Option<char> {
     }
 }
 
-/// The whole application's state.
+/// The whole application's state: the nine views, or (`App<LockedView>`) the one view it
+/// is locked on.
 #[derive(Debug)]
-pub struct App {
+pub struct App<S = Views> {
     active: ViewId,
-    locked: Option<LockedView>,
     /// Each view's focus, by its place in [`ViewId::ALL`]; a view keeps its own.
     focus: [Focus; ViewId::ALL.len()],
     help: bool,
     quit: bool,
-    pub views: Views,
+    pub views: S,
+}
+
+impl App<LockedView> {
+    /// An application locked on `view`: the only view it shows, until it is done.
+    pub fn locked_on(view: LockedView) -> Self {
+        Self::new(view)
+    }
 }
 
 impl App {
+    /// The state of a view.
+    pub fn view(&self, id: ViewId) -> &dyn View {
+        self.views.view(id)
+    }
+}
+
+impl<S: Shown> App<S> {
     /// The application on its first view.
-    pub fn new(views: Views) -> Self {
+    pub fn new(views: S) -> Self {
         let focus = [Focus::default(); ViewId::ALL.len()];
-        Self { active: ViewId::ALL[0], locked: None, focus, help: false, quit: false, views }
-    }
-
-    /// This application locked on `view`: the only view it shows, until it is done.
-    pub fn locked_on(self, view: LockedView) -> Self {
-        Self { locked: Some(view), ..self }
-    }
-
-    /// The view the application is locked on, if it is.
-    pub fn locked(&self) -> Option<&LockedView> {
-        self.locked.as_ref()
-    }
-
-    /// The view the application was locked on, once it closed.
-    pub fn into_locked(self) -> Option<LockedView> {
-        self.locked
+        Self { active: ViewId::ALL[0], focus, help: false, quit: false, views }
     }
 
     /// The name of the view on screen.
     pub fn title(&self) -> &'static str {
-        self.locked.as_ref().map_or_else(|| self.active.title(), LockedView::title)
+        self.views.title(self.active)
     }
 
     /// The view on screen.
@@ -200,7 +348,7 @@ impl App {
     /// The name of the focused panel of the view on screen (none in a locked application).
     pub fn focused_panel(&self) -> Option<&'static str> {
         let panels = self.active.panels();
-        self.locked.is_none().then(|| panels.get(self.focus(self.active).panel).copied()).flatten()
+        (!S::LOCKED).then(|| panels.get(self.focus(self.active).panel).copied()).flatten()
     }
 
     /// Changes the focus of the view on screen.
@@ -209,32 +357,13 @@ impl App {
         *focus = change(*focus, self.active.panels().len());
     }
 
-    /// The state of a view.
-    pub fn view(&self, id: ViewId) -> &dyn View {
-        let views = &self.views;
-        match id {
-            ViewId::Observe => &views.observe,
-            ViewId::Replay => &views.replay,
-            ViewId::Sorting => &views.sorting,
-            ViewId::Practice => &views.practice,
-            ViewId::Train => &views.train,
-            ViewId::Evaluate => &views.evaluate,
-            ViewId::Proxy => &views.proxy,
-            ViewId::Annotate => &views.annotate,
-            ViewId::Live => &views.live,
-        }
-    }
-
     /// The state of the view on screen.
     fn on_screen(&self) -> &dyn View {
-        self.locked.as_ref().map_or_else(|| self.view(self.active), LockedView::view)
+        self.views.on_screen(self.active)
     }
 
     fn on_screen_mut(&mut self) -> &mut dyn View {
-        match &mut self.locked {
-            Some(locked) => locked.view_mut(),
-            None => self.views.view_mut(self.active),
-        }
+        self.views.on_screen_mut(self.active)
     }
 
     /// The keys that work now, in the order they are looked up.
@@ -253,7 +382,7 @@ impl App {
             (view.accepts_text() && typed(*code).is_some())
                 || keys.iter().any(|binding| binding.keys.contains(code))
         };
-        let locked = self.locked.is_some();
+        let locked = S::LOCKED;
         let zoomed = self.focus(self.active).zoomed;
         let global: Vec<Binding> = keymap::global()
             .into_iter()
@@ -290,16 +419,12 @@ impl App {
     /// Changes the state: the view on screen first, then the application.
     pub fn update(&mut self, action: Action) {
         if matches!(action, Action::Tick(_)) {
-            for view in RECORDING {
-                if view != self.active {
-                    self.views.view_mut(view).update(action);
-                }
-            }
+            self.views.tick_elsewhere(self.active, action);
         }
         if self.help && action != Action::ToggleHelp && !matches!(action, Action::Tick(_)) {
             return;
         }
-        if self.locked.is_some() && off_when_locked(action) {
+        if S::LOCKED && off_when_locked(action) {
             return;
         }
         if self.on_screen_mut().update(action) == Outcome::Used {
@@ -309,49 +434,26 @@ impl App {
             Action::ToggleHelp => self.help = !self.help,
             Action::Quit if self.focus(self.active).zoomed => self.refocus(|f, _| f.zoom_toggled()),
             Action::Quit => self.quit = true,
-            Action::ShowView(view) => self.show(view),
+            Action::ShowView(_) | Action::OpenInEvaluate => {
+                if let Some(view) = self.views.switch(self.active, action) {
+                    self.active = view;
+                }
+            }
             Action::NextPanel => self.refocus(Focus::next),
             Action::PreviousPanel => self.refocus(Focus::previous),
             Action::ToggleZoom => self.refocus(|f, _| f.zoom_toggled()),
-            Action::OpenInEvaluate => self.evaluate_training(),
             _ => {}
-        }
-    }
-
-    /// Puts `view` on screen; a practice drive left pauses.
-    fn show(&mut self, view: ViewId) {
-        if self.active == ViewId::Practice && view != ViewId::Practice {
-            self.views.practice.pause();
-        }
-        self.active = view;
-    }
-
-    /// Evaluates the run the Train view finished, on the sessions it trained on (unless
-    /// an evaluation is still going: its messages would mix with the new one's).
-    fn evaluate_training(&mut self) {
-        let views = &mut self.views;
-        if let Some(run) = views.train.finished_run() {
-            if !views.evaluate.is_running() {
-                let plan = views.evaluate.plan().of_run(run, &views.train.plan().sessions);
-                views.evaluate.begin(plan);
-            }
-            self.active = ViewId::Evaluate;
         }
     }
 
     /// Takes in what background work reported (whichever view is on screen).
     pub fn receive(&mut self, message: Message) {
-        match message {
-            Message::Train(message) => self.views.train.receive(message),
-            Message::Evaluate(message) => self.views.evaluate.receive(message),
-            Message::ProxySaved(outcome) => self.views.proxy.saved(outcome),
-            Message::AnnotationsSaved(outcome) => self.views.annotate.saved(outcome),
-        }
+        self.views.receive(message);
     }
 
     /// The work the views asked for since the last call, for the runtime to perform.
     pub fn take_effects(&mut self) -> Vec<Effect> {
-        ViewId::ALL.into_iter().flat_map(|id| self.views.view_mut(id).take_effects()).collect()
+        self.views.take_effects()
     }
 
     pub fn help_shown(&self) -> bool {
@@ -360,12 +462,12 @@ impl App {
 
     /// Whether the person left, or the view a locked application shows is done.
     pub fn should_quit(&self) -> bool {
-        self.quit || self.locked.as_ref().is_some_and(|locked| locked.view().is_done())
+        self.quit || self.views.done()
     }
 
     /// Whether the view on screen moves on its own.
     pub fn animating(&self) -> bool {
-        self.on_screen().animating() || RECORDING.iter().any(|&v| self.view(v).animating())
+        self.on_screen().animating() || self.views.animating_elsewhere()
     }
 }
 
@@ -384,7 +486,7 @@ mod tests {
         crate::cli::app::start().unwrap()
     }
 
-    fn press(app: &mut App, code: KeyCode) {
+    fn press<S: Shown>(app: &mut App<S>, code: KeyCode) {
         app.press(KeyEvent::new(code, KeyModifiers::NONE));
     }
 
@@ -570,7 +672,7 @@ mod tests {
     }
 
     /// The application locked on the recording of a practice drive into `dir`.
-    fn locked_on_a_recording(dir: &std::path::Path) -> App {
+    fn locked_on_a_recording(dir: &std::path::Path) -> App<LockedView> {
         let mut app = app();
         let setup = crate::app::live::LiveSetup {
             sessions_dir: dir.to_owned(),
@@ -579,7 +681,7 @@ mod tests {
         let start = std::time::Instant::now();
         let live = crate::app::live::LiveSession::start(setup, start).unwrap();
         let run = RecordRun::Episode(crate::app::record::WallClocked::new(live, start));
-        app.locked_on(run.into())
+        App::locked_on(run.into())
     }
 
     #[test]

@@ -37,7 +37,7 @@ use crate::session::format::Task;
 use crate::sorting::builtin::builtin;
 use crate::sorting::table::Table;
 use crate::terminal::{self, Ending, Event, Screen};
-use crate::ui::shell::AppView;
+use crate::ui::shell::{AppView, Drawn};
 use crate::ui::theme::Theme;
 
 /// The seed of the episodes the application starts with.
@@ -199,7 +199,6 @@ pub fn open(mut app: App, view: ViewId, look: &super::ThemeArgs) -> Result<(App,
 /// checked first: a command starts recording only when nothing but the terminal itself
 /// can fail before the application runs.
 pub struct LockedStart {
-    app: App,
     theme: Theme,
     mouse: bool,
 }
@@ -208,12 +207,7 @@ impl LockedStart {
     pub fn new(look: &super::ThemeArgs) -> Result<Self> {
         let theme = look.load()?;
         super::require_terminal(None)?;
-        // The locked view is one of the application's, which opens its bundled views too.
-        let app = start().context(
-            "opening the application's bundled views (the clone's sessions/ folder, \
-             where empathic was built)",
-        )?;
-        Ok(Self { app, theme, mouse: look.mouse })
+        Ok(Self { theme, mouse: look.mouse })
     }
 
     /// Runs the application locked on `view` until the view is done, the person leaves
@@ -223,14 +217,14 @@ impl LockedStart {
     where
         V: Into<LockedView> + TryFrom<LockedView>,
     {
-        let (app, ended) = run(self.app.locked_on(view.into()), self.theme, self.mouse);
-        let view = app.into_locked().and_then(|view| V::try_from(view).ok());
+        let (app, ended) = run(App::locked_on(view.into()), self.theme, self.mouse);
+        let view = V::try_from(app.views).ok();
         Ok((view.context("the application lost the view it was locked on")?, ended))
     }
 }
 
 /// Runs `app` in the terminal until it quits or the terminal goes away.
-fn run(app: App, theme: Theme, mouse: bool) -> (App, std::io::Result<Ending>) {
+fn run<S: Performed>(app: App<S>, theme: Theme, mouse: bool) -> (App<S>, std::io::Result<Ending>) {
     let mut screen = AppScreen {
         app,
         theme,
@@ -280,8 +274,8 @@ pub fn clock_seed() -> u64 {
     unix_ms()
 }
 
-struct AppScreen {
-    app: App,
+struct AppScreen<S = Views> {
+    app: App<S>,
     theme: Theme,
     /// Whether the terminal reports the mouse (`--mouse`).
     mouse: bool,
@@ -292,6 +286,22 @@ struct AppScreen {
     /// When the event loop last measured a tick: a live session started now counts
     /// its clock from there, so its ticks add up to the time since its start.
     last_tick: Instant,
+}
+
+/// How the runtime performs the work an application's views ask for.
+trait Performed: Drawn {
+    fn perform(screen: &mut AppScreen<Self>, effect: Effect, events: &Sender<Event>);
+}
+
+/// A locked view asks for no background work ([`Effect`]s are the nine views').
+impl Performed for LockedView {
+    fn perform(_: &mut AppScreen<Self>, _: Effect, _: &Sender<Event>) {}
+}
+
+impl Performed for Views {
+    fn perform(screen: &mut AppScreen, effect: Effect, events: &Sender<Event>) {
+        screen.perform_effect(effect, events);
+    }
 }
 
 impl AppScreen {
@@ -387,7 +397,7 @@ fn cancel(flag: Option<&AtomicBool>) {
     }
 }
 
-impl Screen for AppScreen {
+impl<S: Performed> Screen for AppScreen<S> {
     fn action_for(&self, key: KeyEvent) -> Option<Action> {
         self.app.action_for(key)
     }
@@ -425,7 +435,7 @@ impl Screen for AppScreen {
 
     fn perform(&mut self, events: &Sender<Event>) {
         for effect in self.app.take_effects() {
-            self.perform_effect(effect, events);
+            S::perform(self, effect, events);
         }
     }
 }

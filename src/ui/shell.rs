@@ -24,7 +24,7 @@ use super::train::{self, TrainView};
 use super::trajectory::{self, TrajectoryView};
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::action::Action;
-use crate::app::shell::{App, LockedView};
+use crate::app::shell::{App, LockedView, Shown, Views};
 use crate::app::view::ViewId;
 
 /// Rows the shell takes from every view: the tab bar and the hint line.
@@ -46,24 +46,63 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
     (width, height + CHROME_ROWS)
 }
 
-/// The smallest terminal the application is drawn in now.
-fn needed(app: &App) -> (u16, u16) {
-    let Some(locked) = app.locked() else { return min_size(app.active()) };
-    let (width, height) = match locked {
-        LockedView::Study(_) => study::MIN_SIZE,
-        LockedView::Record(_) => live::MIN_SIZE,
-    };
-    (width, height + CHROME_ROWS)
+/// The tabs of an application and the columns each takes.
+type Tabs = (Line<'static>, Vec<(ViewId, Range<u16>)>);
+
+/// How an application's frame draws what it shows: its nine views, or the one view it is
+/// locked on.
+pub trait Drawn: Shown + Sized {
+    /// The smallest terminal the application is drawn in now.
+    fn needed(app: &App<Self>) -> (u16, u16);
+    /// The tab bar, and the columns each tab takes.
+    fn tabs(app: &App<Self>, theme: &Theme, width: u16) -> Tabs;
+    /// The view on screen.
+    fn draw(app: &App<Self>, theme: &Theme, area: Rect, buf: &mut Buffer);
+}
+
+impl Drawn for Views {
+    fn needed(app: &App) -> (u16, u16) {
+        min_size(app.active())
+    }
+
+    fn tabs(app: &App, theme: &Theme, width: u16) -> Tabs {
+        tabs(app, theme, width)
+    }
+
+    fn draw(app: &App, theme: &Theme, area: Rect, buf: &mut Buffer) {
+        draw_view(app, theme, area, buf);
+    }
+}
+
+/// A locked application's one view is named alone, with no tab to click.
+impl Drawn for LockedView {
+    fn needed(app: &App<Self>) -> (u16, u16) {
+        let (width, height) = match &app.views {
+            LockedView::Study(_) => study::MIN_SIZE,
+            LockedView::Record(_) => live::MIN_SIZE,
+        };
+        (width, height + CHROME_ROWS)
+    }
+
+    fn tabs(app: &App<Self>, theme: &Theme, _: u16) -> Tabs {
+        let tab = Span::styled(format!(" {} ", app.title()), theme.highlight);
+        (Line::from(vec![Span::raw(" "), tab]), Vec::new())
+    }
+
+    fn draw(app: &App<Self>, theme: &Theme, area: Rect, buf: &mut Buffer) {
+        match &app.views {
+            LockedView::Study(state) => StudyView { state, theme }.render(area, buf),
+            LockedView::Record(run) => {
+                LiveView { snapshot: run.live().snapshot(), theme }.render(area, buf);
+            }
+        }
+    }
 }
 
 /// The tab bar: every view's digit and title, and the columns each tab takes; when they
 /// do not all fit, the other views show their digit only, so the view on screen is
-/// always named. A locked application's one view is named alone, with no tab to click.
-fn tabs(app: &App, theme: &Theme, width: u16) -> (Line<'static>, Vec<(ViewId, Range<u16>)>) {
-    if let Some(locked) = app.locked() {
-        let tab = Span::styled(format!(" {} ", locked.title()), theme.highlight);
-        return (Line::from(vec![Span::raw(" "), tab]), Vec::new());
-    }
+/// always named.
+fn tabs(app: &App, theme: &Theme, width: u16) -> Tabs {
     let build = |all_named: bool| {
         let mut spans = vec![Span::raw(" ")];
         let mut places = Vec::new();
@@ -90,14 +129,19 @@ fn tabs(app: &App, theme: &Theme, width: u16) -> (Line<'static>, Vec<(ViewId, Ra
 
 /// What a mouse event on the application drawn in `area` asks for: a left click on a
 /// tab shows its view, the wheel steps the cursor (nothing while the view does not fit).
-pub fn mouse_action(app: &App, theme: &Theme, mouse: MouseEvent, area: Rect) -> Option<Action> {
-    let needed = needed(app);
+pub fn mouse_action<S: Drawn>(
+    app: &App<S>,
+    theme: &Theme,
+    mouse: MouseEvent,
+    area: Rect,
+) -> Option<Action> {
+    let needed = S::needed(app);
     if area.width < needed.0 || area.height < needed.1 {
         return None;
     }
     match mouse.kind {
         MouseEventKind::Down(MouseButton::Left) if mouse.row == area.y => {
-            let (_, places) = tabs(app, theme, area.width);
+            let (_, places) = S::tabs(app, theme, area.width);
             let column = mouse.column.saturating_sub(area.x);
             places
                 .into_iter()
@@ -119,14 +163,14 @@ pub fn mouse_action(app: &App, theme: &Theme, mouse: MouseEvent, area: Rect) -> 
 /// └─────────────────────────────────────────────┘
 ///  space play/pause  → step  ...  ? help  q quit   <- hint line, disabled keys dimmed
 /// ```
-pub struct AppView<'a> {
-    pub app: &'a App,
+pub struct AppView<'a, S = Views> {
+    pub app: &'a App<S>,
     pub theme: &'a Theme,
 }
 
-impl Widget for AppView<'_> {
+impl<S: Drawn> Widget for AppView<'_, S> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let needed = needed(self.app);
+        let needed = S::needed(self.app);
         if area.width < needed.0 || area.height < needed.1 {
             TooSmall { needed, theme: self.theme }.render(area, buf);
             return;
@@ -134,11 +178,9 @@ impl Widget for AppView<'_> {
         let [tabs, body, hints] =
             Layout::vertical([Constraint::Length(1), Constraint::Min(0), Constraint::Length(1)])
                 .areas(area);
-        self.tab_bar(tabs, buf);
-        match self.app.locked() {
-            Some(locked) => self.locked(locked, body, buf),
-            None => self.view(self.app.active(), body, buf),
-        }
+        let (line, _) = S::tabs(self.app, self.theme, tabs.width);
+        Paragraph::new(line).render(tabs, buf);
+        S::draw(self.app, self.theme, body, buf);
         let keys = self.app.view_keys();
         HintLine { table: &keys, theme: self.theme }.render(hints, buf);
         if self.app.help_shown() {
@@ -151,54 +193,38 @@ impl Widget for AppView<'_> {
     }
 }
 
-impl AppView<'_> {
-    fn tab_bar(&self, area: Rect, buf: &mut Buffer) {
-        let (line, _) = tabs(self.app, self.theme, area.width);
-        Paragraph::new(line).render(area, buf);
-    }
-
-    fn locked(&self, locked: &LockedView, area: Rect, buf: &mut Buffer) {
-        let theme = self.theme;
-        match locked {
-            LockedView::Study(state) => StudyView { state, theme }.render(area, buf),
-            LockedView::Record(run) => {
-                LiveView { snapshot: run.live().snapshot(), theme }.render(area, buf);
-            }
+/// The view on screen of the application's nine.
+fn draw_view(app: &App, theme: &Theme, area: Rect, buf: &mut Buffer) {
+    let view = app.active();
+    let views = &app.views;
+    let focus = app.focus(view);
+    match view {
+        ViewId::Observe => {
+            let snapshot = views.observe.snapshot();
+            ObserveView { snapshot, focus, theme }.render(area, buf);
         }
-    }
-
-    fn view(&self, view: ViewId, area: Rect, buf: &mut Buffer) {
-        let theme = self.theme;
-        let views = &self.app.views;
-        let focus = self.app.focus(view);
-        match view {
-            ViewId::Observe => {
-                let snapshot = views.observe.snapshot();
-                ObserveView { snapshot, focus, theme }.render(area, buf);
-            }
-            ViewId::Proxy => ProxyView { state: &views.proxy, focus, theme }.render(area, buf),
-            ViewId::Replay => {
-                ReplayView { snapshot: views.replay.snapshot(), focus, theme }.render(area, buf);
-            }
-            ViewId::Practice => {
-                let shown = PracticeShown::of(&views.practice);
-                PracticeView { shown, focus, theme }.render(area, buf);
-            }
-            ViewId::Sorting => {
-                let playback = TrajectoryView::playback(&views.sorting, theme);
-                TrajectoryView { focus: Some(focus), ..playback }.render(area, buf);
-            }
-            ViewId::Train => TrainView { state: &views.train, focus, theme }.render(area, buf),
-            ViewId::Evaluate => {
-                EvaluateView { state: &views.evaluate, focus, theme }.render(area, buf);
-            }
-            ViewId::Annotate => {
-                let snapshot = views.annotate.snapshot();
-                AnnotateView { snapshot, focus, theme }.render(area, buf);
-            }
-            ViewId::Live => {
-                LearningView { shown: LiveShown::of(&views.live), focus, theme }.render(area, buf);
-            }
+        ViewId::Proxy => ProxyView { state: &views.proxy, focus, theme }.render(area, buf),
+        ViewId::Replay => {
+            ReplayView { snapshot: views.replay.snapshot(), focus, theme }.render(area, buf);
+        }
+        ViewId::Practice => {
+            let shown = PracticeShown::of(&views.practice);
+            PracticeView { shown, focus, theme }.render(area, buf);
+        }
+        ViewId::Sorting => {
+            let playback = TrajectoryView::playback(&views.sorting, theme);
+            TrajectoryView { focus: Some(focus), ..playback }.render(area, buf);
+        }
+        ViewId::Train => TrainView { state: &views.train, focus, theme }.render(area, buf),
+        ViewId::Evaluate => {
+            EvaluateView { state: &views.evaluate, focus, theme }.render(area, buf);
+        }
+        ViewId::Annotate => {
+            let snapshot = views.annotate.snapshot();
+            AnnotateView { snapshot, focus, theme }.render(area, buf);
+        }
+        ViewId::Live => {
+            LearningView { shown: LiveShown::of(&views.live), focus, theme }.render(area, buf);
         }
     }
 }

@@ -12,7 +12,7 @@ use empathic::app::live::{
     ShownSnapshot, SourceStatus,
 };
 use empathic::app::record::{RecordRun, WallClocked};
-use empathic::app::shell::App;
+use empathic::app::shell::{App, LockedView};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
@@ -213,7 +213,7 @@ fn a_missing_followed_file_and_other_faces_are_said() {
 
 /// The application locked on a recording into `dir` of the study agent's episode of
 /// seed 0, as `empathic record` opens it, 5 s into the episode.
-fn recording_in_the_application(dir: &std::path::Path) -> App {
+fn recording_in_the_application(dir: &std::path::Path) -> App<LockedView> {
     let setup = LiveSetup {
         sessions_dir: dir.to_owned(),
         name: None,
@@ -235,7 +235,7 @@ fn recording_in_the_application(dir: &std::path::Path) -> App {
         live.update(empathic::app::action::Action::Tick(Duration::from_millis(500)));
     }
     let run = RecordRun::Episode(WallClocked::new(live, start));
-    empathic::cli::app::start().unwrap().locked_on(run.into())
+    empathic::app::shell::App::locked_on(run.into())
 }
 
 #[test]

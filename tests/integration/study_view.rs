@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use empathic::app::action::Action;
 use empathic::app::live::{LiveSession, LiveSetup, ReactionPlan};
 use empathic::app::live_trajectory::{TrajectorySession, TrajectorySetup};
-use empathic::app::shell::App;
+use empathic::app::shell::{App, LockedView};
 use empathic::app::study::{EpisodeError, EpisodeStarter, StudyEpisode, StudyState};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
@@ -179,8 +179,8 @@ fn below_the_minimum_size_it_says_so() {
 }
 
 /// The application locked on `state`, as `study run` opens it.
-fn locked(state: StudyState) -> App {
-    empathic::cli::app::start().unwrap().locked_on(state.into())
+fn locked(state: StudyState) -> App<LockedView> {
+    empathic::app::shell::App::locked_on(state.into())
 }
 
 #[test]

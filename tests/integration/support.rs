@@ -160,8 +160,8 @@ fn annotated(session: &empathic::session::Session) -> empathic::app::annotate::A
 }
 
 /// The application drawn into a test terminal of the given size.
-pub fn draw_app(
-    app: &empathic::app::shell::App,
+pub fn draw_app<S: empathic::ui::shell::Drawn>(
+    app: &empathic::app::shell::App<S>,
     theme: &Theme,
     width: u16,
     height: u16,
