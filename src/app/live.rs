@@ -118,7 +118,6 @@ pub struct LiveSnapshot<'a> {
     pub session: &'a str,
     pub source: SourceStatus<'a>,
     pub recording: RecordingState<'a>,
-    pub help: bool,
 }
 
 /// How a finished session turned out.
@@ -213,7 +212,6 @@ pub trait LiveRun {
             session: core.capture.meta().id.as_str(),
             source: self.source_status(),
             recording: recording_state(self.failure(), core.finished_at, core.tail, core.elapsed),
-            help: core.controls.help_shown(),
         }
     }
     /// The session clock.
@@ -395,10 +393,6 @@ impl LiveSession {
         if self.failure().is_some() {
             self.running = false;
         }
-    }
-
-    pub fn help_shown(&self) -> bool {
-        self.core.controls.help_shown()
     }
 
     pub fn is_running(&self) -> bool {

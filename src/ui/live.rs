@@ -44,7 +44,7 @@ impl Widget for LiveView<'_> {
         }
         let [episode_area, status_area] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_HEIGHT)]).areas(area);
-        let LiveSnapshot { episode, session, source, recording, .. } = self.snapshot;
+        let LiveSnapshot { episode, session, source, recording } = self.snapshot;
         ShownView { shown: episode, focus: None, theme: self.theme }.render(episode_area, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
     }

@@ -63,7 +63,7 @@ impl StudyView<'_> {
     fn episode(&self, run: &dyn StudyEpisode, area: Rect, buf: &mut Buffer) {
         let [view, status] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
-        let LiveSnapshot { episode, session, source, recording, .. } = run.snapshot();
+        let LiveSnapshot { episode, session, source, recording } = run.snapshot();
         ShownView { shown: episode, focus: None, theme: self.theme }.render(view, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status, buf);
     }

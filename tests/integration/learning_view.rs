@@ -66,7 +66,6 @@ fn running(recording: &Recording) -> LearningSnapshot<'_> {
         session: "p7-online-seed0",
         source: SOURCE,
         recording: RecordingState::Recording,
-        help: false,
     };
     let entropy = [1.792, 1.792, 1.61, 1.61, 1.35, 1.2, 1.2, 0.98, 0.98, 0.9, 0.9, 0.85, 0.85, 0.8];
     LearningSnapshot {

@@ -69,7 +69,6 @@ fn snapshot<'a>(
     recording: &'a Recording,
     source: SourceStatus<'a>,
     state: RecordingState<'a>,
-    help: bool,
 ) -> LiveSnapshot<'a> {
     let step = &recording.steps[13];
     let episode = EpisodeSnapshot {
@@ -85,7 +84,7 @@ fn snapshot<'a>(
         playback: Playback::Playing { steps_per_second: 1.2 },
     };
     let episode = ShownSnapshot::Robotaxi(episode);
-    LiveSnapshot { episode, session: "p07-episode_2", source, recording: state, help }
+    LiveSnapshot { episode, session: "p07-episode_2", source, recording: state }
 }
 
 fn draw(view: LiveView<'_>, width: u16, height: u16) -> Terminal<TestBackend> {
@@ -101,7 +100,7 @@ fn theme() -> Theme {
 #[test]
 fn a_simulated_source_recording_at_80x24() {
     let (recording, theme) = (recording(), theme());
-    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, false);
+    let s = snapshot(&recording, simulated_source(), RecordingState::Recording);
     assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
 }
 
@@ -109,7 +108,7 @@ fn a_simulated_source_recording_at_80x24() {
 fn a_stalled_source_in_the_tail_at_120x40() {
     let (recording, theme) = (recording(), theme());
     let tail = RecordingState::Tail { remaining: Duration::from_millis(2500) };
-    let s = snapshot(&recording, stalled_source(), tail, false);
+    let s = snapshot(&recording, stalled_source(), tail);
     assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 120, 40).backend());
 }
 
@@ -124,16 +123,16 @@ fn waiting_failed_and_saved_states() {
         ..stalled_source()
     };
     let failed = RecordingState::Failed("cannot write sessions/p07/timeline.jsonl: No space left");
-    let s = snapshot(&recording, waiting, failed, false);
+    let s = snapshot(&recording, waiting, failed);
     assert_snapshot!("failed", draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
-    let s = snapshot(&recording, simulated_source(), RecordingState::Done, false);
+    let s = snapshot(&recording, simulated_source(), RecordingState::Done);
     assert_snapshot!("saved", draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
 }
 
 #[test]
 fn at_the_minimum_size_below_it_and_in_tiny_areas() {
     let (recording, theme) = (recording(), theme());
-    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, false);
+    let s = snapshot(&recording, simulated_source(), RecordingState::Recording);
     let (width, height) = MIN_SIZE;
     assert_snapshot!(
         "minimum",
@@ -151,13 +150,13 @@ fn at_the_minimum_size_below_it_and_in_tiny_areas() {
 #[test]
 fn styles_mark_simulated_sources_and_stalls() {
     let (recording, theme) = (recording(), theme());
-    let s = snapshot(&recording, simulated_source(), RecordingState::Recording, false);
+    let s = snapshot(&recording, simulated_source(), RecordingState::Recording);
     let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
     let runs = support::style_runs(terminal.backend().buffer(), &theme);
     let status: Vec<&str> = runs.lines().skip(22).collect();
     assert_snapshot!("simulated_styles", status.join("\n"));
     assert!(status[0].contains("simulated"), "{status:?}");
-    let s = snapshot(&recording, stalled_source(), RecordingState::Recording, false);
+    let s = snapshot(&recording, stalled_source(), RecordingState::Recording);
     let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
     let runs = support::style_runs(terminal.backend().buffer(), &theme);
     let status: Vec<&str> = runs.lines().skip(22).collect();
@@ -183,7 +182,6 @@ fn a_robot_trajectory_recording_at_80x24() {
         session: "p07-wrong-then-can",
         source: simulated_source(),
         recording: RecordingState::Recording,
-        help: false,
     };
     let theme = theme();
     let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
@@ -202,11 +200,11 @@ fn a_missing_followed_file_and_other_faces_are_said() {
         missing_file: Some("webcam.csv"),
         ..stalled_source()
     };
-    let s = snapshot(&recording, missing, RecordingState::Recording, false);
+    let s = snapshot(&recording, missing, RecordingState::Recording);
     let text = format!("{}", draw(LiveView { snapshot: s, theme: &theme }, 160, 40).backend());
     assert!(text.contains("FILE MISSING: webcam.csv (waiting for OpenFace)"), "{text}");
     let two_faces = SourceStatus { face: 1, other_faces: 310, ..stalled_source() };
-    let s = snapshot(&recording, two_faces, RecordingState::Recording, false);
+    let s = snapshot(&recording, two_faces, RecordingState::Recording);
     let text = format!("{}", draw(LiveView { snapshot: s, theme: &theme }, 160, 40).backend());
     assert!(text.contains("face 1 (310 rows of other faces left out)"), "{text}");
 }

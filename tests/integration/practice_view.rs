@@ -176,7 +176,6 @@ fn running(recording: &Recording) -> LiveSnapshot<'_> {
             problem: None,
         },
         recording: RecordingState::Recording,
-        help: false,
     }
 }
 
