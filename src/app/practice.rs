@@ -20,7 +20,6 @@ use super::live_view::STOPPED;
 use super::session_slot::{SessionSlot, SlotStage};
 use super::view::{Outcome, View};
 use super::work::Effect;
-use crate::robotaxi::Recording;
 use crate::session::format::ReactionOrigin;
 
 /// Where a practice drive will be recorded, as shown before it starts.
@@ -42,10 +41,7 @@ pub type PracticeStage = SlotStage<LiveSession, Finished>;
 pub struct PracticeState {
     plan: PracticePlan,
     title: String,
-    /// The field the drive starts on, shown before it starts.
-    preview: Recording,
-    steps_per_second: f64,
-    /// What every drive of the view is set up from.
+    /// What every drive of the view is set up from (its field shown before it starts).
     setup: LiveSetup,
     slot: SessionSlot<LiveSetup, LiveSession, Finished>,
     /// The drives saved before the one in the slot, oldest first.
@@ -68,8 +64,6 @@ impl PracticeState {
                 simulated: matches!(origin, ReactionOrigin::Simulated { .. }),
             },
             title: format!("{} · {}", setup.participant, shown.id),
-            preview: shown.recording.clone(),
-            steps_per_second: setup.steps_per_second,
             slot: SessionSlot::new(setup.clone()),
             setup,
             earlier: Vec::new(),
@@ -155,7 +149,7 @@ impl PracticeState {
 
     /// The field the drive starts on, before it starts.
     pub fn preview(&self) -> EpisodeSnapshot<'_> {
-        let recording = &self.preview;
+        let recording = &self.setup.episode.shown().recording;
         // `LiveSetup`'s driven episode always holds its initial field.
         let first = &recording.steps[0];
         EpisodeSnapshot {
@@ -168,7 +162,7 @@ impl PracticeState {
             taken: None,
             policy_target: None,
             rewards: recording.episode_config().rewards,
-            playback: Playback::Paused { steps_per_second: self.steps_per_second },
+            playback: Playback::Paused { steps_per_second: self.setup.steps_per_second },
         }
     }
 
