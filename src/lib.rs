@@ -18,9 +18,11 @@
 //! - [`experiments`]: the paper's experiments (H3, the robot trajectory ranking).
 //! - [`app`]: application state, actions and key maps (no drawing).
 //! - [`ui`]: the views, drawn from state (no science).
+//! - [`bundled`]: the sessions and training run built into the binary, unpacked on first use.
 //! - [`cluster`]: job scripts for a Slurm cluster, their requests and submission.
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod app;
+pub mod bundled;
 pub mod cli;
 pub mod cluster;
 pub mod experiments;

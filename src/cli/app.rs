@@ -50,8 +50,8 @@ const VIEW_RUNS: &str = "runs";
 /// Where the Evaluate view keeps the SIMULATED robot cohort it ranks (written once).
 const VIEW_ROBOT_COHORT: &str = "runs/robot-cohort-seed0";
 
-fn in_repository(relative: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
+fn bundled(relative: &str) -> Result<std::path::PathBuf> {
+    Ok(crate::bundled::path(relative)?)
 }
 
 /// The first built-in robot trajectory on the standard table.
@@ -126,7 +126,7 @@ pub fn bundled_practice() -> Result<PracticeState> {
 /// view on `practice`.
 pub fn start_with(live: LiveState, practice: PracticeState) -> Result<App> {
     let (trajectory, table) = first_trajectory()?;
-    let session = open_session(&in_repository(BUNDLED_SESSION))?;
+    let session = open_session(&bundled(BUNDLED_SESSION)?)?;
     let (mapping, stride) = mapping_of(&session)?;
     let replay = SessionReplay::of(&session, Some(mapping.clone()), stride);
     let proxy = ProxyTest::new(&session, Masking::seeded(START_SEED), None, false, stride);
@@ -134,8 +134,8 @@ pub fn start_with(live: LiveState, practice: PracticeState) -> Result<App> {
     let observe =
         ObserveState::new(&session, Some(mapping), trajectory.clone(), table.clone(), stride);
     let sorting = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
-    let train = TrainState::new(bundled_training(), train::VIEW_SEARCH_TRIALS);
-    let evaluate = EvaluateState::new(bundled_evaluation());
+    let train = TrainState::new(bundled_training()?, train::VIEW_SEARCH_TRIALS);
+    let evaluate = EvaluateState::new(bundled_evaluation()?);
     Ok(App::new(Views {
         observe,
         replay,
@@ -151,10 +151,10 @@ pub fn start_with(live: LiveState, practice: PracticeState) -> Result<App> {
 
 /// What the Evaluate view evaluates by default: the bundled run on the bundled sessions,
 /// plain Bayes, H3 on a small SIMULATED robot cohort, H2 with a few SIMULATED persons.
-pub fn bundled_evaluation() -> EvaluatePlan {
-    EvaluatePlan {
-        run: in_repository(BUNDLED_PATH),
-        sessions: vec![in_repository(BUNDLED_SESSIONS)],
+pub fn bundled_evaluation() -> Result<EvaluatePlan> {
+    Ok(EvaluatePlan {
+        run: bundled(BUNDLED_PATH)?,
+        sessions: vec![bundled(BUNDLED_SESSIONS)?],
         rule: UpdateRule::BAYES,
         seed: 0,
         prior_repetitions: evaluate::PRIOR_REPETITIONS,
@@ -164,14 +164,14 @@ pub fn bundled_evaluation() -> EvaluatePlan {
         },
         online_trials: evaluate::ONLINE_TRIALS,
         online_steps: EpisodeConfig::STUDY.steps,
-    }
+    })
 }
 
 /// What the Train view trains by default: the bundled sessions, the paper's set, a few
 /// epochs and one final model, into the first free `runs/train-N`.
-pub fn bundled_training() -> TrainPlan {
-    TrainPlan {
-        sessions: vec![in_repository(BUNDLED_SESSIONS)],
+pub fn bundled_training() -> Result<TrainPlan> {
+    Ok(TrainPlan {
+        sessions: vec![bundled(BUNDLED_SESSIONS)?],
         stride: Stride::DEFAULT,
         settings: RunSettings {
             repetitions: 1,
@@ -179,7 +179,7 @@ pub fn bundled_training() -> TrainPlan {
             ..RunSettings::paper(Target::Reward, 0)
         },
         out: OutFolder::FirstFreeIn(std::path::PathBuf::from(VIEW_RUNS)),
-    }
+    })
 }
 
 /// Runs the application on `view`, looking and taking the mouse as `look` says, until

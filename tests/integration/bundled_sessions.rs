@@ -132,3 +132,45 @@ fn the_bundled_checkpoint_was_trained_on_these_sessions_as_they_are() {
     let bundled = Checkpoint::bundled().unwrap();
     assert_eq!(bundled.meta.data.as_ref(), Some(&recorded.data));
 }
+
+/// Whether this test may hide the clone from a process: a mount namespace needs root.
+fn can_hide_the_clone() -> bool {
+    std::process::Command::new("unshare")
+        .args(["--mount", "true"])
+        .output()
+        .is_ok_and(|output| output.status.success())
+}
+
+#[test]
+fn a_copied_binary_opens_observe_from_the_root_folder_with_the_clone_out_of_sight() {
+    if !can_hide_the_clone() {
+        let required = std::env::var("CI").is_ok_and(|ci| ci == "true");
+        assert!(!required, "`unshare --mount` (root) is required here to hide the clone");
+        eprintln!("skipped: hiding the clone needs `unshare --mount` (run as root)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let binary = dir.path().join("empathic");
+    std::fs::copy(env!("CARGO_BIN_EXE_empathic"), &binary).unwrap();
+    let (empty, home) = (dir.path().join("empty"), dir.path().join("home"));
+    std::fs::create_dir(&empty).unwrap();
+    // The clone the binary was built in is covered by an empty folder for this process
+    // alone; the binary then runs from `/`, as on a lab machine it was copied to.
+    let script = format!(
+        "mount --bind {} {} && cd / && exec {} render --view observe --size 80x24",
+        empty.display(),
+        env!("CARGO_MANIFEST_DIR"),
+        binary.display()
+    );
+    let output = std::process::Command::new("unshare")
+        .args(["--mount", "--propagation", "private", "sh", "-c", &script])
+        .env("HOME", &home)
+        .env_remove("XDG_CACHE_HOME")
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    let frame = stdout(&output);
+    assert!(frame.contains("Observe"), "{frame}");
+    assert!(frame.contains("SIMULATED"), "{frame}");
+    assert!(home.join(".cache/empathic").is_dir(), "the bundled data is unpacked in the cache");
+}

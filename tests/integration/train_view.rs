@@ -161,7 +161,7 @@ fn cancel_asks_the_worker_and_the_view_says_what_is_kept() {
 #[test]
 fn a_tiny_real_training_through_the_worker_ends_in_a_run_folder() {
     let dir = tempfile::tempdir().unwrap();
-    let mut plan = empathic::cli::app::bundled_training();
+    let mut plan = empathic::cli::app::bundled_training().unwrap();
     plan.settings.max_epochs = 2;
     plan.out = empathic::app::train::OutFolder::FirstFreeIn(dir.path().to_owned());
     let mut app = app_on(ViewId::Train);
