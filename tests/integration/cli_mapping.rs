@@ -19,18 +19,19 @@ fn parse(csv: &str) -> (String, Vec<Vec<f64>>) {
 
 #[test]
 fn predict_runs_the_reference_checkpoint_on_real_recordings() {
-    let pth = support::reference("best_model.pth");
+    let Some(reference) = support::authors_data() else { return };
+    let pth = reference.join("best_model.pth");
     for name in ["pyfeat_test", "facsvatar_demo"] {
-        let csv = support::reference(&format!("openface/{name}.csv"));
+        let csv = reference.join(format!("openface/{name}.csv"));
         let output =
             empathic(&["predict", "--checkpoint", pth.to_str().unwrap(), csv.to_str().unwrap()]);
         assert!(output.status.success(), "{}", stderr(&output));
         let (header, rows) = parse(&stdout(&output));
         assert_eq!(header, "frame,p_minus5,p_minus1,p_plus6");
         // Stride 1 (the reference's): one pooled frame per row, 12 frames of look-ahead.
-        let features = std::fs::read_to_string(support::reference(&format!(
-            "openface/{name}.features.stride1.csv"
-        )))
+        let features = std::fs::read_to_string(
+            reference.join(format!("openface/{name}.features.stride1.csv")),
+        )
         .unwrap();
         let pooled = values(&features);
         assert_eq!(rows.len(), pooled.len() - 12, "{name}");
@@ -53,12 +54,13 @@ fn predict_runs_the_reference_checkpoint_on_real_recordings() {
 
 #[test]
 fn predict_refuses_a_stride_the_checkpoint_was_not_trained_on() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("strided.safetensors");
-    let mut checkpoint = Checkpoint::import_pth(&support::reference("best_model.pth"), 0).unwrap();
+    let mut checkpoint = Checkpoint::import_pth(&reference.join("best_model.pth"), 0).unwrap();
     checkpoint.meta.feature_stride = Some(5);
     checkpoint.save(&path).unwrap();
-    let csv = support::reference("openface/pyfeat_test.csv");
+    let csv = reference.join("openface/pyfeat_test.csv");
     let output = empathic(&[
         "predict",
         "--checkpoint",
@@ -78,7 +80,7 @@ fn predict_refuses_a_stride_the_checkpoint_was_not_trained_on() {
     assert!(output.status.success(), "{}", stderr(&output));
     let (_, rows) = parse(&stdout(&output));
     let pooled = values(
-        &std::fs::read_to_string(support::reference("openface/pyfeat_test.features.stride5.csv"))
+        &std::fs::read_to_string(reference.join("openface/pyfeat_test.features.stride5.csv"))
             .unwrap(),
     );
     assert_eq!(rows.len(), pooled.len() - 12);
@@ -96,10 +98,11 @@ fn train_help_is_stable() {
 
 #[test]
 fn a_checkpoint_without_its_sidecar_says_what_is_missing() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
     let weights = dir.path().join("model.bin");
     std::fs::write(&weights, b"not weights").unwrap();
-    let csv = support::reference("openface/pyfeat_test.csv");
+    let csv = reference.join("openface/pyfeat_test.csv");
     let output =
         empathic(&["predict", "--checkpoint", weights.to_str().unwrap(), csv.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
@@ -113,9 +116,10 @@ fn a_checkpoint_without_its_sidecar_says_what_is_missing() {
 
 #[test]
 fn predict_mistakes_say_what_the_file_is_and_print_nothing() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let pth = support::reference("best_model.pth");
-    let csv = support::reference("openface/pyfeat_test.csv");
+    let pth = reference.join("best_model.pth");
+    let csv = reference.join("openface/pyfeat_test.csv");
     let sidecar = dir.path().join("final_0.json");
     std::fs::write(&sidecar, "{}").unwrap();
     let short = dir.path().join("short.csv");

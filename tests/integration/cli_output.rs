@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
-use crate::support::{empathic, reference, stderr};
+use crate::support::{self, empathic, stderr};
 
 /// Runs the binary with its standard output a pipe whose reading end is already closed,
 /// so its first write meets a broken pipe whatever the timing.
@@ -26,7 +26,8 @@ fn bundled(relative: &str) -> String {
 
 #[test]
 fn commands_printing_into_a_closed_pipe_do_not_panic() {
-    let record = reference("recordings/episode_2.record").display().to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let record = support::study_episode_file(dir.path(), 2).display().to_string();
     let trajectory = bundled("sessions/sorting/recycle-can.csv");
     let sessions = bundled("sessions");
     let commands: [&[&str]; 6] = [

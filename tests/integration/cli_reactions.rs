@@ -21,17 +21,18 @@ fn rows(csv: &str) -> Vec<Vec<f64>> {
 
 #[test]
 fn features_prints_the_fixture_values() {
+    let Some(reference) = support::authors_data() else { return };
     for stride in ["1", "5"] {
-        let csv = support::reference("openface/pyfeat_test.csv");
+        let csv = reference.join("openface/pyfeat_test.csv");
         let output = empathic(&["features", csv.to_str().unwrap(), "--stride", stride]);
         assert!(output.status.success(), "{}", stderr(&output));
         let text = stdout(&output);
         let (header, body) = text.split_once('\n').unwrap();
         assert!(header.starts_with("frame,AU01_c,"));
         assert_eq!(header.split(',').count(), 1 + FRAME_LEN);
-        let expected = std::fs::read_to_string(support::reference(&format!(
-            "openface/pyfeat_test.features.stride{stride}.csv"
-        )))
+        let expected = std::fs::read_to_string(
+            reference.join(format!("openface/pyfeat_test.features.stride{stride}.csv")),
+        )
         .unwrap();
         let (got, want) = (rows(body), rows(&expected));
         assert_eq!(got.len(), want.len());
@@ -52,7 +53,7 @@ fn features_errors_name_the_file() {
 }
 
 fn simulate(out: &Path, extra: &[&str]) -> Output {
-    let episode = support::reference("recordings/episode_0.record");
+    let episode = support::study_episode_file(out.parent().unwrap(), 0);
     let mut args = vec![
         "simulate",
         "observer",
@@ -141,8 +142,9 @@ fn help_is_stable() {
 
 #[test]
 fn a_file_of_two_faces_reads_one_face_and_says_how_many_rows_were_left_out() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let csv = support::reference("openface/pyfeat_test.csv");
+    let csv = reference.join("openface/pyfeat_test.csv");
     let doubled = dir.path().join("two-faces.csv");
     std::fs::write(&doubled, support::two_faces(&std::fs::read_to_string(&csv).unwrap())).unwrap();
     let one = empathic(&["features", csv.to_str().unwrap(), "--stride", "1"]);
@@ -160,7 +162,8 @@ fn a_file_of_two_faces_reads_one_face_and_says_how_many_rows_were_left_out() {
 
 #[test]
 fn features_on_a_record_says_it_is_an_episode_not_an_openface_csv() {
-    let record = support::reference("recordings/episode_2.record");
+    let dir = tempfile::tempdir().unwrap();
+    let record = support::study_episode_file(dir.path(), 2);
     let output = empathic(&["features", record.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     assert!(

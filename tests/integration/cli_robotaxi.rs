@@ -8,7 +8,8 @@ use support::{empathic, stdout};
 
 #[test]
 fn verify_passes_all_reference_episodes() {
-    let dir = support::reference("recordings");
+    let Some(reference) = support::authors_data() else { return };
+    let dir = reference.join("recordings");
     let mut files: Vec<String> = std::fs::read_dir(&dir)
         .expect("reference recordings")
         .map(|e| e.expect("entry").path().display().to_string())
@@ -26,8 +27,8 @@ fn verify_passes_all_reference_episodes() {
 
 #[test]
 fn verify_reports_the_step_of_a_corrupted_copy_and_fails() {
-    let original =
-        std::fs::read_to_string(support::reference("recordings/episode_2.record")).unwrap();
+    let Some(reference) = support::authors_data() else { return };
+    let original = std::fs::read_to_string(reference.join("recordings/episode_2.record")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("corrupt.record");
     std::fs::write(&path, original.replacen("R=6", "R=-5", 1)).unwrap();
@@ -121,7 +122,8 @@ fn same_seed_same_episodes() {
 
 #[test]
 fn replay_renders_a_step_as_text() {
-    let file = support::reference("recordings/episode_2.record");
+    let dir = tempfile::tempdir().unwrap();
+    let file = support::study_episode_file(dir.path(), 2);
     let output = empathic(&[
         "robotaxi",
         "replay",

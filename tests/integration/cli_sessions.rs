@@ -180,8 +180,9 @@ fn a_session_of_two_faces_reads_face_0_and_check_says_what_was_left_out() {
 
 #[test]
 fn record_reads_the_face_asked_for_and_keeps_every_line() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let single = std::fs::read_to_string(support::reference("openface/pyfeat_test.csv")).unwrap();
+    let single = std::fs::read_to_string(reference.join("openface/pyfeat_test.csv")).unwrap();
     let doubled_text = support::two_faces(&single);
     let out = dir.path().join("recorded");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_empathic"))

@@ -47,7 +47,7 @@ fn without_a_terminal_the_views_say_so_and_write_nothing() {
     let study = study_file(dir.path(), "[[episode]]\nagent = \"mixed\"\n");
     let sessions = dir.path().join("sessions");
     let sessions_arg = sessions.to_str().unwrap();
-    let record = support::reference("recordings/episode_2.record");
+    let record = support::study_episode_file(dir.path(), 2);
     let runs: [(&[&str], &str); 4] = [
         (&run_p1(&study, &sessions), "needs a terminal"),
         (

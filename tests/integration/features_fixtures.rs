@@ -1,18 +1,16 @@
 //! The feature pipeline against the reference fixtures: two real OpenFace CSVs and their
 //! expected pooled frames for strides 1 and 5, computed independently from FEATURES.md.
 
-use std::path::PathBuf;
+use std::path::Path;
+
+use crate::support;
 
 use empathic::reactions::features::{FRAME_LEN, PooledFrame, Stride, extract};
 use empathic::reactions::openface::read_csv;
 
-fn reference(name: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/openface")).join(name)
-}
-
 /// The expected rows: `frame` then the 89 values, no header.
-fn expected(name: &str) -> Vec<(u64, Vec<f64>)> {
-    let text = std::fs::read_to_string(reference(name)).expect("fixture is readable");
+fn expected(openface: &Path, name: &str) -> Vec<(u64, Vec<f64>)> {
+    let text = std::fs::read_to_string(openface.join(name)).expect("fixture is readable");
     text.lines()
         .filter(|l| !l.trim().is_empty())
         .map(|line| {
@@ -32,12 +30,13 @@ fn close(got: f64, want: f64) -> bool {
     (got - want).abs() <= 1e-6 * got.abs().max(want.abs()) + 1e-12
 }
 
-fn check(csv: &str, stride: usize, fixture: &str) {
-    let recording = read_csv(&reference(csv), 0).expect("fixture CSV reads");
+fn check(reference: &Path, csv: &str, stride: usize, fixture: &str) {
+    let openface = reference.join("openface");
+    let recording = read_csv(&openface.join(csv), 0).expect("fixture CSV reads");
     assert_eq!(recording.torn_final_line, None);
     let pooled: Vec<PooledFrame> =
         extract(&recording.frames, Stride::new(stride).expect("stride is positive"));
-    let want = expected(fixture);
+    let want = expected(&openface, fixture);
     assert_eq!(pooled.len(), want.len(), "{fixture}: pooled frame count");
     let mut worst = 0.0_f64;
     for (got, (frame, values)) in pooled.iter().zip(&want) {
@@ -54,20 +53,24 @@ fn check(csv: &str, stride: usize, fixture: &str) {
 
 #[test]
 fn facsvatar_stride_1() {
-    check("facsvatar_demo.csv", 1, "facsvatar_demo.features.stride1.csv");
+    let Some(reference) = support::authors_data() else { return };
+    check(&reference, "facsvatar_demo.csv", 1, "facsvatar_demo.features.stride1.csv");
 }
 
 #[test]
 fn facsvatar_stride_5() {
-    check("facsvatar_demo.csv", 5, "facsvatar_demo.features.stride5.csv");
+    let Some(reference) = support::authors_data() else { return };
+    check(&reference, "facsvatar_demo.csv", 5, "facsvatar_demo.features.stride5.csv");
 }
 
 #[test]
 fn pyfeat_stride_1() {
-    check("pyfeat_test.csv", 1, "pyfeat_test.features.stride1.csv");
+    let Some(reference) = support::authors_data() else { return };
+    check(&reference, "pyfeat_test.csv", 1, "pyfeat_test.features.stride1.csv");
 }
 
 #[test]
 fn pyfeat_stride_5() {
-    check("pyfeat_test.csv", 5, "pyfeat_test.features.stride5.csv");
+    let Some(reference) = support::authors_data() else { return };
+    check(&reference, "pyfeat_test.csv", 5, "pyfeat_test.features.stride5.csv");
 }

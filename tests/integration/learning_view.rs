@@ -26,7 +26,7 @@ fn theme() -> Theme {
 }
 
 fn recording() -> Recording {
-    Recording::read(&support::reference("recordings/episode_2.record")).unwrap()
+    support::study_episode(2)
 }
 
 const SOURCE: SourceStatus<'static> = SourceStatus {

@@ -26,7 +26,7 @@ use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 
 fn recording() -> Recording {
-    Recording::read(&support::reference("recordings/episode_2.record")).unwrap()
+    support::study_episode(2)
 }
 
 fn simulated_source() -> SourceStatus<'static> {

@@ -5,7 +5,7 @@
 //!
 //! Results here are on a simulated cohort (seed 3, difficulty easy), not the paper's.
 
-use std::path::Path;
+use crate::support;
 
 use empathic::mapping::config::{Inputs, RawHyperParams, Schedule, Target, Window};
 use empathic::mapping::dataset::{
@@ -17,11 +17,8 @@ use empathic::reactions::features::{Stride, extract};
 use empathic::reactions::observer::{Difficulty, Population, simulate};
 use empathic::reactions::openface::parse_csv;
 use empathic::robotaxi::episode::{STUDY_STEPS_PER_SECOND, observer_timeline, steady_step_times};
-use empathic::robotaxi::record::Recording;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-
-const REFERENCE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference");
 
 fn simulated_cohort(persons: usize, seed: u64) -> Cohort {
     let stride = Stride::new(5).unwrap();
@@ -30,8 +27,7 @@ fn simulated_cohort(persons: usize, seed: u64) -> Cohort {
         Population::new(seed, Difficulty::Easy).persons(persons).iter().enumerate()
     {
         for (session, episode) in [2, 37, 41].into_iter().enumerate() {
-            let path = Path::new(REFERENCE).join(format!("recordings/episode_{episode}.record"));
-            let recording = Recording::read(&path).unwrap();
+            let recording = support::study_episode(episode);
             let timeline = observer_timeline(
                 &recording,
                 &steady_step_times(recording.steps.len(), STUDY_STEPS_PER_SECOND),

@@ -254,7 +254,8 @@ fn reward(i: usize) -> Label {
 
 #[test]
 fn the_authors_checkpoint_trains_as_candle_autograd_says() {
-    let checkpoint = Checkpoint::import_pth(&support::reference("best_model.pth"), 0).unwrap();
+    let Some(reference) = support::authors_data() else { return };
+    let checkpoint = Checkpoint::import_pth(&reference.join("best_model.pth"), 0).unwrap();
     let hp = checkpoint.meta.hyper_params.clone();
     let net = checkpoint.net().unwrap();
     let batch = samples(hp.window(), 8, reward, |_| true);

@@ -3,13 +3,11 @@
 //! `best_model_fixtures.json` (shared reference data) holds five windows and the outputs
 //! of `best_model.pth` in PyTorch eval mode; its stated tolerance is 1e-5.
 
-use std::path::{Path, PathBuf};
+use crate::support;
 
 use empathic::mapping::checkpoint::Checkpoint;
 use empathic::mapping::model::{NetInput, probabilities};
 use serde::Deserialize;
-
-const REFERENCE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference");
 
 #[derive(Deserialize)]
 struct Fixtures {
@@ -25,10 +23,6 @@ struct Case {
     aux: Vec<f32>,
 }
 
-fn reference(name: &str) -> PathBuf {
-    Path::new(REFERENCE).join(name)
-}
-
 fn assert_close(what: &str, case: usize, got: &[f32], want: &[f32], tolerance: f64) {
     assert_eq!(got.len(), want.len(), "{what} length, case {case}");
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
@@ -39,11 +33,12 @@ fn assert_close(what: &str, case: usize, got: &[f32], want: &[f32], tolerance: f
 
 #[test]
 fn imported_reference_checkpoint_reproduces_the_fixtures() {
+    let Some(reference) = support::authors_data() else { return };
     let fixtures: Fixtures = serde_json::from_str(
-        &std::fs::read_to_string(reference("best_model_fixtures.json")).unwrap(),
+        &std::fs::read_to_string(reference.join("best_model_fixtures.json")).unwrap(),
     )
     .unwrap();
-    let checkpoint = Checkpoint::import_pth(&reference("best_model.pth"), 0).unwrap();
+    let checkpoint = Checkpoint::import_pth(&reference.join("best_model.pth"), 0).unwrap();
     let hp = &checkpoint.meta.hyper_params;
     assert_eq!(hp.widths(), [128, 128, 64, 8]);
     assert_eq!((hp.window().before, hp.window().after), (0, 12));
@@ -65,9 +60,10 @@ fn imported_reference_checkpoint_reproduces_the_fixtures() {
 
 #[test]
 fn native_checkpoint_round_trips_and_mismatches_name_the_tensor_or_setting() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("model.safetensors");
-    let checkpoint = Checkpoint::import_pth(&reference("best_model.pth"), 0).unwrap();
+    let checkpoint = Checkpoint::import_pth(&reference.join("best_model.pth"), 0).unwrap();
     checkpoint.save(&path).unwrap();
     let loaded = Checkpoint::load(&path).unwrap();
     let probe = vec![0.3f32; loaded.meta.hyper_params.window().values()];

@@ -5,13 +5,14 @@
 use empathic::session::Session;
 use empathic::session::format::{EpisodeOrigin, Status};
 
-use crate::support::{empathic, reference, stderr, stdout};
+use crate::support::{self, empathic, stderr, stdout};
 
 #[test]
 fn a_live_session_learns_and_replays_with_its_beliefs() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("sessions");
-    let model = reference("best_model.pth");
+    let model = reference.join("best_model.pth");
     let args = [
         "live",
         "--headless",

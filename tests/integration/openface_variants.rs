@@ -2,6 +2,8 @@
 //! run through the reader and the feature pipeline, plus a fuzz-style test over mutated
 //! inputs: no byte sequence may make the reader or the pipeline panic.
 
+use crate::support;
+
 use empathic::reactions::features::{PooledFrame, Stride, extract};
 use empathic::reactions::live::{LiveEvent, LiveSource};
 use empathic::reactions::openface::{AU_C, AU_R, POSE, parse_csv};
@@ -221,10 +223,9 @@ fn mutate(rng: &mut ChaCha8Rng, base: &[u8]) -> Vec<u8> {
 
 #[test]
 fn mutated_inputs_never_panic() {
+    let Some(reference) = support::authors_data() else { return };
     let small = csv(OPENFACE, 12, &[3, 4]).into_bytes();
-    let real_path =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/openface/facsvatar_demo.csv");
-    let real = std::fs::read(real_path).expect("fixture reads");
+    let real = std::fs::read(reference.join("openface/facsvatar_demo.csv")).expect("fixture reads");
     let real: Vec<u8> = real
         .split(|&b| b == b'\n')
         .take(8)

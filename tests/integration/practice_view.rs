@@ -140,7 +140,7 @@ fn after_a_saved_drive_enter_records_another_beside_it() {
 }
 
 fn recording() -> Recording {
-    Recording::read(&support::reference("recordings/episode_2.record")).unwrap()
+    support::study_episode(2)
 }
 
 /// Step 13 of episode 2 driven 11.7 s in, the simulated observer streaming.

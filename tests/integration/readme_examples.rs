@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::support::reference;
+use crate::support;
 
 /// The line after which the README's blocks are examples.
 const START: &str = "<!-- readme-test: the examples below run in order -->";
@@ -157,15 +157,15 @@ fn copy_tree(from: &Path, to: &Path) {
 
 /// A scratch folder shaped like a fresh clone with `../shared/reference` beside it, and a
 /// folder holding the binary under its name.
-fn fresh_clone(root: &Path) -> (PathBuf, PathBuf) {
+fn fresh_clone(root: &Path, reference: &Path) -> (PathBuf, PathBuf) {
     let repository = Path::new(env!("CARGO_MANIFEST_DIR"));
     let clone = root.join("empathic");
     for folder in ["sessions", "models", "themes"] {
         copy_tree(&repository.join(folder), &clone.join(folder));
     }
-    std::fs::copy(reference("openface/facsvatar_demo.csv"), clone.join("webcam.csv")).unwrap();
+    std::fs::copy(reference.join("openface/facsvatar_demo.csv"), clone.join("webcam.csv")).unwrap();
     std::fs::create_dir(root.join("shared")).unwrap();
-    std::os::unix::fs::symlink(reference(""), root.join("shared/reference")).unwrap();
+    std::os::unix::fs::symlink(reference, root.join("shared/reference")).unwrap();
     let bin = root.join("bin");
     std::fs::create_dir(&bin).unwrap();
     std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_empathic"), bin.join("empathic")).unwrap();
@@ -211,10 +211,11 @@ fn run(clone: &Path, bin: &Path, line: usize, command: &str) {
 
 #[test]
 fn the_readme_examples_run_in_order_in_a_fresh_clone() {
+    let Some(reference) = support::authors_data() else { return };
     let readme =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
     let root = tempfile::tempdir().unwrap();
-    let (clone, bin) = fresh_clone(root.path());
+    let (clone, bin) = fresh_clone(root.path(), &reference);
     let mut ran = 0;
     for block in blocks(&readme) {
         match block {

@@ -2,16 +2,18 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::support;
+
 use empathic::robotaxi::study_agent::{STUDY_EPISODES, StudyAgentCheck, study_episodes};
 use empathic::robotaxi::verify::{Rule, verify};
 use empathic::robotaxi::{EpisodeConfig, ObjectKind, Point, Recording};
 
-fn recordings_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/recordings")
+fn recordings_dir(reference: &Path) -> PathBuf {
+    reference.join("recordings")
 }
 
-fn reference_files() -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(recordings_dir())
+fn reference_files(reference: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(recordings_dir(reference))
         .expect("the reference recordings are beside the project")
         .map(|entry| entry.expect("a readable directory entry").path())
         .filter(|path| path.extension().is_some_and(|e| e == "record"))
@@ -22,7 +24,8 @@ fn reference_files() -> Vec<PathBuf> {
 
 #[test]
 fn all_reference_episodes_obey_the_rules() {
-    let files = reference_files();
+    let Some(reference) = support::authors_data() else { return };
+    let files = reference_files(&reference);
     assert_eq!(files.len(), 50);
     let mut transitions = 0;
     for path in &files {
@@ -37,9 +40,10 @@ fn all_reference_episodes_obey_the_rules() {
 
 #[test]
 fn the_watched_episodes_have_the_documented_returns() {
+    let Some(reference) = support::authors_data() else { return };
     let expected = [(2, -3), (37, -13), (41, 22), (31, 7), (30, -25), (46, 24)];
     for (episode, total) in expected {
-        let path = recordings_dir().join(format!("episode_{episode}.record"));
+        let path = recordings_dir(&reference).join(format!("episode_{episode}.record"));
         let recording = Recording::read(&path).unwrap();
         let sum: i64 = recording.steps.iter().map(|s| i64::from(s.reward)).sum();
         assert_eq!(sum, total, "episode {episode}");
@@ -48,7 +52,9 @@ fn the_watched_episodes_have_the_documented_returns() {
 
 #[test]
 fn a_corrupted_copy_is_caught_at_the_corrupted_step() {
-    let original = std::fs::read_to_string(recordings_dir().join("episode_2.record")).unwrap();
+    let Some(reference) = support::authors_data() else { return };
+    let original =
+        std::fs::read_to_string(recordings_dir(&reference).join("episode_2.record")).unwrap();
     let dir = tempfile::tempdir().unwrap();
 
     // Step 13 takes a passenger (+6); claim it paid +2.
@@ -84,16 +90,17 @@ fn a_corrupted_copy_is_caught_at_the_corrupted_step() {
     assert_eq!(first.line, 3 + 21 * 15, "{first}");
 }
 
-fn study_episode(n: usize) -> Recording {
-    Recording::read(&recordings_dir().join(format!("episode_{n}.record"))).unwrap()
+fn study_episode(reference: &Path, n: usize) -> Recording {
+    Recording::read(&recordings_dir(reference).join(format!("episode_{n}.record"))).unwrap()
 }
 
 #[test]
 fn one_study_agent_fed_the_episodes_in_order_reproduces_every_move() {
+    let Some(reference) = support::authors_data() else { return };
     let mut check = StudyAgentCheck::new();
     let (mut reproduced, mut moves) = (0, 0);
     for n in 0..STUDY_EPISODES {
-        let report = check.check(&study_episode(n)).unwrap();
+        let report = check.check(&study_episode(&reference, n)).unwrap();
         assert_eq!(report.misses, vec![], "episode {n}");
         reproduced += report.reproduced;
         moves += report.moves;
@@ -103,9 +110,10 @@ fn one_study_agent_fed_the_episodes_in_order_reproduces_every_move() {
 
 #[test]
 fn the_regenerated_study_run_is_the_recorded_one_block_for_block() {
+    let Some(reference) = support::authors_data() else { return };
     let ours = study_episodes(STUDY_EPISODES);
     for (n, episode) in ours.iter().enumerate() {
-        let theirs = study_episode(n);
+        let theirs = study_episode(&reference, n);
         assert_eq!(episode.step_limit, theirs.step_limit);
         assert_eq!(episode.steps.len(), theirs.steps.len(), "episode {n}");
         for (t, (a, b)) in episode.steps.iter().zip(&theirs.steps).enumerate() {

@@ -149,9 +149,10 @@ fn an_imported_trajectory_places_the_reactions_by_the_given_offset() {
 
 #[test]
 fn a_trajectory_import_refuses_step_times_and_names_a_bad_line() {
+    let Some(reference) = support::authors_data() else { return };
     let dir = tempfile::tempdir().unwrap();
     let file = bundled("recycle-can.csv");
-    let csv = support::reference("openface/pyfeat_test.csv");
+    let csv = reference.join("openface/pyfeat_test.csv");
     let out = dir.path().join("lab");
     let base = [
         "session",

@@ -20,7 +20,7 @@ const VIDEO_LEAD_S: f64 = 7.3;
 /// A simulated person watching reference episode 2 in a video that started
 /// [`VIDEO_LEAD_S`] before it: the CSV and annotations, written into `dir`.
 fn simulated_video(dir: &Path, step_times: &[f64]) -> (PathBuf, PathBuf) {
-    let recording = Recording::read(&support::reference("recordings/episode_2.record")).unwrap();
+    let recording = support::study_episode(2);
     let timeline = observer_timeline(&recording, step_times);
     let shifted = Timeline::new(
         timeline.duration_s + VIDEO_LEAD_S + 4.0,
@@ -50,7 +50,7 @@ fn simulated_video(dir: &Path, step_times: &[f64]) -> (PathBuf, PathBuf) {
 fn import(dir: &Path, offset_ms: &str, extra: &[&str]) -> Session {
     let (csv, annotations) = simulated_video(dir, &steady_step_times(201, 1.2));
     let out = dir.join(format!("sessions-{offset_ms}"));
-    let record = support::reference("recordings/episode_2.record");
+    let record = support::study_episode_file(dir, 2);
     let mut args = vec!["session", "import", "--participant", "p07", "--offset-ms", offset_ms];
     args.extend(["--record", record.to_str().unwrap(), "--openface", csv.to_str().unwrap()]);
     args.extend(["--annotations", annotations.to_str().unwrap(), "--out", out.to_str().unwrap()]);
@@ -103,7 +103,7 @@ fn an_import_with_a_known_offset_places_events_within_one_frame() {
 fn given_step_times_are_kept_and_bad_ones_name_the_line() {
     let dir = tempfile::tempdir().unwrap();
     // Reward steps stay on screen half a second longer, as in the study's playback.
-    let recording = Recording::read(&support::reference("recordings/episode_2.record")).unwrap();
+    let recording = support::study_episode(2);
     let mut times = vec![0.0];
     for step in &recording.steps[1..] {
         let hold = if step.reward != 0 { 0.5 } else { 0.0 };
@@ -113,7 +113,7 @@ fn given_step_times_are_kept_and_bad_ones_name_the_line() {
     let text = times.iter().map(f64::to_string).collect::<Vec<_>>().join("\n");
     std::fs::write(&file, format!("# shown at\n{text}\n")).unwrap();
     let (csv, _) = simulated_video(dir.path(), &times);
-    let record = support::reference("recordings/episode_2.record");
+    let record = support::study_episode_file(dir.path(), 2);
     let out = dir.path().join("sessions");
     let args = |times: &Path| {
         let mut args = vec!["session", "import", "--participant", "p1", "--offset-ms", "7300"];
@@ -172,7 +172,7 @@ fn exports_round_trip_to_record_and_write_features_and_windows() {
     let verified = empathic(&["robotaxi", "verify", record.to_str().unwrap()]);
     assert!(verified.status.success(), "{}", stdout(&verified));
     assert!(stdout(&verified).contains("200 transitions, 0 violations"));
-    let original = Recording::read(&support::reference("recordings/episode_2.record")).unwrap();
+    let original = support::study_episode(2);
     let back = Recording::read(&record).unwrap();
     let blocks = |r: &Recording| {
         r.steps
@@ -210,7 +210,7 @@ fn exports_round_trip_to_record_and_write_features_and_windows() {
 
 /// `session import` of reference episode 2 with the reactions `csv` into `out`.
 fn import_episode_2(csv: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let record = support::reference("recordings/episode_2.record");
+    let record = support::study_episode_file(csv.parent().unwrap(), 2);
     let mut args = vec!["session", "import", "--record", record.to_str().unwrap()];
     args.extend(["--openface", csv.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     args.extend(extra);

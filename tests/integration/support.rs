@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use empathic::ui::theme::Theme;
@@ -69,9 +70,66 @@ pub fn copied_session(name: &str, out: &Path, left_out: &[&str]) -> PathBuf {
     to
 }
 
-/// A file of the authors' reference data.
-pub fn reference(relative: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference").join(relative)
+/// The folder of the authors' reference data: `EMPATHIC_AUTHORS_DATA`, by default
+/// `../shared/reference` beside the clone.
+fn authors_data_folder() -> PathBuf {
+    std::env::var_os("EMPATHIC_AUTHORS_DATA").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference"),
+        PathBuf::from,
+    )
+}
+
+/// What a test calls first when it needs the authors' reference data, which a user's
+/// clone does not have: the data's folder, or `None` once the test is to be skipped.
+/// The first skip says, in one line, how many tests skip and how to provide the data;
+/// under `CI=true` or `EMPATHIC_REQUIRE_AUTHORS_DATA` a missing folder fails the test.
+pub fn authors_data() -> Option<PathBuf> {
+    static SKIPS_SAID: std::sync::Once = std::sync::Once::new();
+    let folder = authors_data_folder();
+    if folder.join("recordings").is_dir() {
+        return Some(folder);
+    }
+    let required = std::env::var("CI").is_ok_and(|ci| ci == "true")
+        || std::env::var_os("EMPATHIC_REQUIRE_AUTHORS_DATA").is_some();
+    assert!(!required, "the authors' data is required here and {} has none", folder.display());
+    SKIPS_SAID.call_once(|| {
+        // Straight to the process's stderr: the harness captures `eprintln!` of tests that pass.
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped {} tests that need the authors' data: {} has none (put the authors' \
+             reference data there, or point EMPATHIC_AUTHORS_DATA at it)",
+            tests_needing_authors_data(),
+            folder.display()
+        );
+    });
+    None
+}
+
+/// How many tests call [`authors_data`] (each calls it once, first), read from the test
+/// sources so that the count cannot drift from them.
+fn tests_needing_authors_data() -> usize {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/integration");
+    let call = concat!("support::authors_data", "() else");
+    std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|entry| std::fs::read_to_string(entry.ok()?.path()).ok())
+        .map(|source| source.matches(call).count())
+        .sum()
+}
+
+/// Episode `index` of the authors' study run, regenerated draw for draw from their seed
+/// (the same steps as their `episode_<index>.record`, which a user's clone does not have).
+pub fn study_episode(index: usize) -> empathic::robotaxi::Recording {
+    let mut run = empathic::robotaxi::study_agent::study_episodes(index + 1);
+    run.swap_remove(index)
+}
+
+/// [`study_episode`] written into `dir` as the authors named it, `episode_<index>.record`.
+pub fn study_episode_file(dir: &Path, index: usize) -> PathBuf {
+    let path = dir.join(format!("episode_{index}.record"));
+    std::fs::write(&path, study_episode(index).to_legacy_text()).unwrap();
+    path
 }
 
 /// Each row's runs of equally styled cells, named by theme role, for style snapshots.
