@@ -100,11 +100,11 @@ fn cohort_mistakes_are_explained() {
     assert_eq!(stdout(&output), "no sessions found (a session is a folder holding session.json)\n");
 }
 
-/// The JSON examples of the README's session format, in order.
+/// The JSON examples of the documented session format (docs/sessions.md), in order.
 fn readme_json_examples() -> Vec<String> {
-    let readme =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
-    let section = &readme[readme.find("### The session format").unwrap()..];
+    let page =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/sessions.md")).unwrap();
+    let section = &page[page.find("## The session format").unwrap()..];
     section
         .split("```json\n")
         .skip(1)

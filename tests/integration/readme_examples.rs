@@ -1,5 +1,6 @@
-//! The README's examples, run in order as a new user would on a fresh clone, so the README
-//! cannot drift from the tool. The rule, stated in the README above its examples: every
+//! The examples of the README and of the pages in docs/, run in order as a new user would
+//! on a fresh clone, so the documentation cannot drift from the tool. The rule, stated in
+//! the README's "Examples run as written": in each page of [`PAGES`], every
 //! ```` ```sh ```` block after the line [`START`] is run, command by command, in one
 //! scratch folder holding the clone's bundled data, with `../shared/reference` beside it
 //! and `webcam.csv` a copy of a real OpenFace CSV; `cargo run --release --` and `empathic`
@@ -14,7 +15,20 @@ use std::time::{Duration, Instant};
 
 use crate::support;
 
-/// The line after which the README's blocks are examples.
+/// The pages whose examples run, in this order (each may use what the ones before made).
+const PAGES: [&str; 10] = [
+    "README.md",
+    "docs/application.md",
+    "docs/robotaxi.md",
+    "docs/reactions.md",
+    "docs/mapping.md",
+    "docs/robot-sorting.md",
+    "docs/sessions.md",
+    "docs/experiments.md",
+    "docs/online.md",
+    "docs/benchmarks.md",
+];
+/// The line after which a page's blocks are examples.
 const START: &str = "<!-- readme-test: the examples below run in order -->";
 /// A command running longer than this is reported as hanging.
 const PATIENCE: Duration = Duration::from_secs(300);
@@ -35,22 +49,22 @@ enum Block {
 }
 
 /// The marker on `line` (1-based, for messages), if it is one.
-fn directive(text: &str, line: usize) -> Option<Directive> {
+fn directive(page: &str, text: &str, line: usize) -> Option<Directive> {
     let body = text.trim().strip_prefix("<!-- readme-test:")?.strip_suffix("-->")?.trim();
     let (what, _) = body
         .split_once('(')
         .filter(|(_, reason)| reason.trim_end().strip_suffix(')').is_some_and(|r| !r.is_empty()))
-        .unwrap_or_else(|| panic!("README line {line}: a readme-test marker needs a (reason)"));
+        .unwrap_or_else(|| panic!("{page} line {line}: a readme-test marker needs a (reason)"));
     Some(match what.trim().split_once(' ') {
         None if what.trim() == "skip" => Directive::Skip,
         Some(("append", args)) => Directive::Append(args.trim().to_owned()),
-        _ => panic!("README line {line}: unknown readme-test marker {text:?}"),
+        _ => panic!("{page} line {line}: unknown readme-test marker {text:?}"),
     })
 }
 
 /// The commands of a shell block: continuation lines joined, comments dropped, each
 /// naming the binary as `empathic`.
-fn commands(lines: &[(usize, &str)]) -> Vec<(usize, String)> {
+fn commands(page: &str, lines: &[(usize, &str)]) -> Vec<(usize, String)> {
     let mut commands = Vec::new();
     let mut pending: Option<(usize, String)> = None;
     for &(number, line) in lines {
@@ -73,43 +87,43 @@ fn commands(lines: &[(usize, &str)]) -> Vec<(usize, String)> {
             .or_else(|| text.starts_with("empathic ").then(|| text.to_owned()))
             .unwrap_or_else(|| {
                 panic!(
-                    "README line {first}: {text:?} is not an empathic command; mark its block \
+                    "{page} line {first}: {text:?} is not an empathic command; mark its block \
                      <!-- readme-test: skip (why) -->"
                 )
             });
         commands.push((first, command));
     }
-    assert!(pending.is_none(), "README: a shell block ends with a continued line");
+    assert!(pending.is_none(), "{page}: a shell block ends with a continued line");
     commands
 }
 
 /// The README's blocks after [`START`], in order.
-fn blocks(readme: &str) -> Vec<Block> {
+fn blocks(page: &str, readme: &str) -> Vec<Block> {
     let lines: Vec<(usize, &str)> = readme.lines().enumerate().map(|(i, l)| (i + 1, l)).collect();
     let start = lines
         .iter()
         .position(|(_, l)| l.trim() == START)
-        .unwrap_or_else(|| panic!("README: no line {START:?} before the examples"));
+        .unwrap_or_else(|| panic!("{page}: no line {START:?} before the examples"));
     let mut blocks = Vec::new();
     let mut marker = None;
     let mut index = start + 1;
     while index < lines.len() {
         let (number, line) = lines[index];
         index += 1;
-        if let Some(found) = directive(line, number) {
+        if let Some(found) = directive(page, line, number) {
             marker = Some((number, found));
             continue;
         }
         let Some(language) = line.strip_prefix("```") else {
             if let Some((marked, _)) = marker.as_ref().filter(|_| !line.trim().is_empty()) {
-                panic!("README line {marked}: a readme-test marker belongs just before a block");
+                panic!("{page} line {marked}: a readme-test marker belongs just before a block");
             }
             continue;
         };
         let end = lines[index..]
             .iter()
             .position(|(_, l)| l.starts_with("```"))
-            .unwrap_or_else(|| panic!("README line {number}: the block is never closed"))
+            .unwrap_or_else(|| panic!("{page} line {number}: the block is never closed"))
             + index;
         let body = &lines[index..end];
         index = end + 1;
@@ -117,16 +131,16 @@ fn blocks(readme: &str) -> Vec<Block> {
         match language.trim() {
             "sh" => blocks.push(Block::Shell {
                 directive: directive.unwrap_or(Directive::Run),
-                commands: commands(body),
+                commands: commands(page, body),
             }),
             "toml" => {
-                assert!(directive.is_none(), "README line {number}: toml blocks are not marked");
+                assert!(directive.is_none(), "{page} line {number}: toml blocks are not marked");
                 let name = body
                     .first()
                     .and_then(|(_, l)| l.strip_prefix("# "))
                     .and_then(|l| l.split_once(':'))
                     .map_or_else(
-                        || panic!("README line {number}: a toml block starts `# NAME: ...`"),
+                        || panic!("{page} line {number}: a toml block starts `# NAME: ...`"),
                         |(name, _)| name.trim().to_owned(),
                     );
                 let text = body.iter().flat_map(|(_, l)| [*l, "\n"]).collect();
@@ -134,7 +148,7 @@ fn blocks(readme: &str) -> Vec<Block> {
             }
             _ => assert!(
                 directive.is_none(),
-                "README line {number}: only sh blocks take a readme-test marker"
+                "{page} line {number}: only sh blocks take a readme-test marker"
             ),
         }
     }
@@ -172,9 +186,9 @@ fn fresh_clone(root: &Path, reference: &Path) -> (PathBuf, PathBuf) {
     (clone, bin)
 }
 
-/// Runs one README command in the clone with bash (globs, braces, redirections) and
-/// fails the test naming its README line unless it succeeds in time.
-fn run(clone: &Path, bin: &Path, line: usize, command: &str) {
+/// Runs one example command in the clone with bash (globs, braces, redirections) and
+/// fails the test naming its page and line unless it succeeds in time.
+fn run(clone: &Path, bin: &Path, page: &str, line: usize, command: &str) {
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
     let log_path = clone.parent().unwrap().join("command.log");
     let log = std::fs::File::create(&log_path).unwrap();
@@ -195,7 +209,7 @@ fn run(clone: &Path, bin: &Path, line: usize, command: &str) {
         }
         if started.elapsed() > PATIENCE {
             let _ = child.kill();
-            panic!("README line {line}: `{command}` still runs after {PATIENCE:?}");
+            panic!("{page} line {line}: `{command}` still runs after {PATIENCE:?}");
         }
         std::thread::sleep(Duration::from_millis(20));
     };
@@ -203,7 +217,7 @@ fn run(clone: &Path, bin: &Path, line: usize, command: &str) {
     let tail: Vec<&str> = said.lines().rev().take(20).collect();
     assert!(
         status.success(),
-        "README line {line}: `{command}` failed ({status}) in a fresh clone; fix the example or \
+        "{page} line {line}: `{command}` failed ({status}) in a fresh clone; fix the example or \
          mark its block <!-- readme-test: skip (why) -->:\n{}",
         tail.into_iter().rev().collect::<Vec<_>>().join("\n")
     );
@@ -212,39 +226,63 @@ fn run(clone: &Path, bin: &Path, line: usize, command: &str) {
 #[test]
 fn the_readme_examples_run_in_order_in_a_fresh_clone() {
     let Some(reference) = support::authors_data() else { return };
-    let readme =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
     let root = tempfile::tempdir().unwrap();
     let (clone, bin) = fresh_clone(root.path(), &reference);
     let mut ran = 0;
-    for block in blocks(&readme) {
-        match block {
-            Block::File { name, text } => {
-                let path = clone.join(&name);
-                std::fs::write(&path, &text).unwrap();
-                if name.starts_with("study") {
-                    empathic::study::protocol::Protocol::read(&path)
-                        .unwrap_or_else(|e| panic!("README's {name} as written: {e}"));
-                    let placeholder = text.lines().find(|line| {
-                        !line.trim_start().starts_with('#') && line.contains("\"...\"")
-                    });
-                    assert_eq!(placeholder, None, "README's {name} sets a literal \"...\"");
-                }
-            }
-            Block::Shell { directive: Directive::Skip, .. } => {}
-            Block::Shell { directive, commands } => {
-                for (line, command) in commands {
-                    let command = match &directive {
-                        Directive::Append(args) => format!("{command} {args}"),
-                        _ => command,
-                    };
-                    run(&clone, &bin, line, &command);
-                    ran += 1;
-                }
-            }
+    for page in PAGES {
+        let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(page))
+            .unwrap_or_else(|e| panic!("{page}: {e}"));
+        for block in blocks(page, &text) {
+            ran += run_block(&clone, &bin, page, block);
         }
     }
-    assert!(ran > 10, "only {ran} README commands ran");
+    assert!(ran > 10, "only {ran} example commands ran");
+}
+
+/// Runs one block of `page` in the clone (a file block is written), and says how many
+/// commands it ran.
+fn run_block(clone: &Path, bin: &Path, page: &str, block: Block) -> usize {
+    match block {
+        Block::File { name, text } => {
+            let path = clone.join(&name);
+            std::fs::write(&path, &text).unwrap();
+            if name.starts_with("study") {
+                empathic::study::protocol::Protocol::read(&path)
+                    .unwrap_or_else(|e| panic!("{page}'s {name} as written: {e}"));
+                let placeholder = text
+                    .lines()
+                    .find(|line| !line.trim_start().starts_with('#') && line.contains("\"...\""));
+                assert_eq!(placeholder, None, "{page}'s {name} sets a literal \"...\"");
+            }
+            0
+        }
+        Block::Shell { directive: Directive::Skip, .. } => 0,
+        Block::Shell { directive, commands } => {
+            for (line, command) in &commands {
+                let command = match &directive {
+                    Directive::Append(args) => format!("{command} {args}"),
+                    _ => command.clone(),
+                };
+                run(clone, bin, page, *line, &command);
+            }
+            commands.len()
+        }
+    }
+}
+
+#[test]
+fn every_page_of_docs_is_run_with_the_examples() {
+    let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
+    let mut pages: Vec<String> = std::fs::read_dir(docs)
+        .unwrap()
+        .map(|entry| format!("docs/{}", entry.unwrap().file_name().to_string_lossy()))
+        .filter(|name| name.ends_with(".md"))
+        .collect();
+    pages.sort();
+    let mut listed: Vec<String> =
+        PAGES.iter().filter(|p| p.starts_with("docs/")).map(|p| (*p).to_owned()).collect();
+    listed.sort();
+    assert_eq!(pages, listed, "a page of docs/ missing from PAGES (or listed but gone)");
 }
 
 #[test]
@@ -256,7 +294,7 @@ fn markers_and_commands_are_read_as_documented() {
          cargo run --release -- train --sessions s \\\n    --out r   # trailing\n\
          empathic features webcam.csv > f.csv\n```\n```toml\n# study.toml: a study\nname = \"x\"\n```\n"
     );
-    let blocks = blocks(&readme);
+    let blocks = blocks("README.md", &readme);
     assert_eq!(blocks.len(), 3);
     assert!(matches!(&blocks[0], Block::Shell { directive: Directive::Skip, .. }));
     let Block::Shell { directive, commands } = &blocks[1] else { panic!("{blocks:?}") };
@@ -274,11 +312,11 @@ fn markers_and_commands_are_read_as_documented() {
 #[test]
 #[should_panic(expected = "is not an empathic command")]
 fn an_unmarked_block_of_other_commands_fails() {
-    blocks(&format!("{START}\n```sh\ncargo bench\n```\n"));
+    blocks("README.md", &format!("{START}\n```sh\ncargo bench\n```\n"));
 }
 
 #[test]
 #[should_panic(expected = "needs a (reason)")]
 fn a_marker_without_a_reason_fails() {
-    blocks(&format!("{START}\n<!-- readme-test: skip -->\n```sh\nempathic x\n```\n"));
+    blocks("README.md", &format!("{START}\n<!-- readme-test: skip -->\n```sh\nempathic x\n```\n"));
 }
