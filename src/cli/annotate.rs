@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::ThemeArgs;
+use super::args::ThemeArgs;
 use crate::app::annotate::AnnotateState;
 use crate::app::view::ViewId;
 use crate::reactions::features::Stride;

@@ -10,6 +10,10 @@ use crossterm::event::{KeyEvent, MouseEvent};
 use ratatui::Frame;
 use ratatui::layout::Rect;
 
+use super::args::ThemeArgs;
+use super::console::require_terminal;
+use super::recording::{finish_live_on_exit, finish_practice_on_exit};
+use super::setup::{app_live_setup, app_practice_setup};
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
 use crate::app::evaluate::{self, EvaluatePlan, EvaluateState, RobotSessions};
@@ -113,13 +117,13 @@ pub fn start() -> Result<App> {
 /// The Live view as the application opens it: Enter starts a session of the bundled
 /// checkpoint and the simulated observer, recorded into `sessions-recorded/`.
 pub fn bundled_live() -> Result<LiveState> {
-    Ok(LiveState::new(super::live::app_setup()?))
+    Ok(LiveState::new(app_live_setup()?))
 }
 
 /// The Practice view as the application opens it: `robotaxi drive`'s defaults (the
 /// field of seed 0, the simulated observer) recorded into `sessions-recorded/`.
 pub fn bundled_practice() -> Result<PracticeState> {
-    Ok(PracticeState::new(super::robotaxi::app_practice()?))
+    Ok(PracticeState::new(app_practice_setup()?))
 }
 
 /// The application as [`start`] opens it, its Live view on `live` and its Practice
@@ -184,13 +188,13 @@ pub fn bundled_training() -> Result<TrainPlan> {
 
 /// Runs the application on `view`, looking and taking the mouse as `look` says, until
 /// the person leaves or the terminal goes away; returns its final state and how it ended.
-pub fn open(mut app: App, view: ViewId, look: &super::ThemeArgs) -> Result<(App, Ending)> {
+pub fn open(mut app: App, view: ViewId, look: &ThemeArgs) -> Result<(App, Ending)> {
     let theme = look.load()?;
-    super::require_terminal(None)?;
+    require_terminal(None)?;
     app.update(Action::ShowView(view));
     let (mut app, ended) = run(app, theme, look.mouse);
-    super::live::finish_on_exit(&mut app.views.live, &ended);
-    super::robotaxi::finish_practice_on_exit(&mut app.views.practice, &ended);
+    finish_live_on_exit(&mut app.views.live, &ended);
+    finish_practice_on_exit(&mut app.views.practice, &ended);
     let ending = ended.context("running the terminal application")?;
     Ok((app, ending))
 }
@@ -204,9 +208,9 @@ pub struct LockedStart {
 }
 
 impl LockedStart {
-    pub fn new(look: &super::ThemeArgs) -> Result<Self> {
+    pub fn new(look: &ThemeArgs) -> Result<Self> {
         let theme = look.load()?;
-        super::require_terminal(None)?;
+        require_terminal(None)?;
         Ok(Self { theme, mouse: look.mouse })
     }
 

@@ -5,6 +5,9 @@ use std::process::ExitCode;
 
 use clap::Args;
 
+use super::console::print_stdout;
+use super::inputs::read_openface;
+
 use crate::reactions::features::{FeatureExtractor, Stride, feature_names};
 
 /// Arguments of `empathic features`.
@@ -25,8 +28,8 @@ pub struct FeaturesArgs {
 pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
     let FeaturesArgs { file, stride, face } = args;
     let stride = Stride::new(stride)?;
-    let recording = super::read_openface(&file, face)?;
-    super::print_stdout("features", |out| {
+    let recording = read_openface(&file, face)?;
+    print_stdout("features", |out| {
         writeln!(out, "frame,{}", feature_names().join(","))?;
         let mut extractor = FeatureExtractor::new(stride);
         for pooled in recording.frames.iter().filter_map(|f| extractor.push(f)) {

@@ -4,7 +4,9 @@
 mod slurm;
 mod train;
 
-pub use train::{TrainArgs, train};
+pub use train::TrainArgs;
+
+use train::{OpenRun, run_settings, train_in_view};
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,13 +14,14 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::Args;
 
-use crate::mapping::checkpoint::{BUNDLED_PATH, Checkpoint};
+use super::args::ThemeArgs;
+use super::checkpoints::open_checkpoint;
+use super::console::print_stdout;
+use super::inputs::read_openface;
+
+use crate::mapping::config::Target;
 use crate::mapping::predict::{output_columns, predict_outputs};
 use crate::reactions::features::{Stride, extract};
-
-/// The reference's live detector pooled at every row; imported checkpoints record no
-/// stride, so theirs is assumed.
-const REFERENCE_STRIDE: usize = 1;
 
 /// Arguments of `empathic predict`.
 #[derive(Debug, Args)]
@@ -39,54 +42,13 @@ pub struct PredictArgs {
     pub face: u32,
 }
 
-/// Loads a checkpoint (native or the reference's `.pth`; `None`: the bundled one) and
-/// the stride its windows need: the one it records, which `asked` must match, or the
-/// reference's 1.
-pub(super) fn open_checkpoint(
-    path: Option<&std::path::Path>,
-    asked: Option<usize>,
-) -> anyhow::Result<(Checkpoint, Stride)> {
-    if let Some(asked) = asked {
-        Stride::new(asked)?;
-    }
-    let (checkpoint, name) = match path {
-        Some(path) => (load_checkpoint(path)?, path.display().to_string()),
-        None => (Checkpoint::bundled()?, format!("the bundled checkpoint {BUNDLED_PATH}")),
-    };
-    let stride = match (checkpoint.meta.feature_stride, asked) {
-        (Some(trained), Some(asked)) if trained != asked => bail!(
-            "--stride {asked} does not fit the checkpoint: setting `feature_stride` is {trained} in {name} \
-             (its windows span {trained}-row pooled frames)"
-        ),
-        (None, Some(asked)) if asked != REFERENCE_STRIDE => bail!(
-            "--stride {asked} does not fit {name}: the authors' checkpoint was trained on the live \
-             detector's pooled frames, one per row (stride {REFERENCE_STRIDE}); leave --stride out"
-        ),
-        (Some(trained), _) => trained,
-        (None, _) => REFERENCE_STRIDE,
-    };
-    Ok((checkpoint, Stride::new(stride)?))
-}
-
-fn load_checkpoint(path: &std::path::Path) -> anyhow::Result<Checkpoint> {
-    if path.extension().is_some_and(|ext| ext == "json") {
-        bail!(
-            "{} is a checkpoint's sidecar (its settings); give the weights, {}, and the \
-             sidecar is read beside them",
-            path.display(),
-            path.with_extension("safetensors").display()
-        );
-    }
-    Checkpoint::open(path).with_context(|| format!("loading the checkpoint {}", path.display()))
-}
-
 /// Prints `frame,p_minus5,p_minus1,p_plus6`, then one line per full window: the anchor's
 /// raw frame number and the three class probabilities (for a checkpoint of another
 /// target: its class probabilities, or its value, under its own column names).
 pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     let PredictArgs { checkpoint: path, file, stride, face } = args;
     let (checkpoint, stride) = open_checkpoint(Some(&path), stride)?;
-    let recording = super::read_openface(&file, face)?;
+    let recording = read_openface(&file, face)?;
     let net = checkpoint.net()?;
     let frames = extract(&recording.frames, stride);
     let window = net.window().frames();
@@ -101,7 +63,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let outputs = predict_outputs(&net, &frames)?;
-    super::print_stdout("predictions", |out| {
+    print_stdout("predictions", |out| {
         writeln!(out, "frame,{}", output_columns(net.target()).join(","))?;
         for output in &outputs {
             let values: Vec<String> = output.values.iter().map(f32::to_string).collect();
@@ -109,4 +71,34 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
         }
         Ok(())
     })
+}
+
+/// Trains under the protocol: opens the sessions, builds the cohort (reporting what is
+/// left out and why), then searches and trains the final models into `--out`,
+/// continuing an interrupted run of the same settings. With `--slurm` it writes the
+/// search as a job array instead, with `--trial` runs one trial of it, and `--resume`
+/// finishes such a run; `--view` trains in the application's Train view.
+pub fn train(args: &TrainArgs, theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
+    if let Some(run) = &args.resume {
+        return slurm::resume(run);
+    }
+    if args.output.view {
+        let settings = run_settings(&args.protocol, Target::from(args.data.target))?;
+        let stride = Stride::new(args.data.stride)?;
+        let out = args.output.out.clone().context("--out DIR is needed")?;
+        return train_in_view(&args.data, settings, stride, out, theme);
+    }
+    if let (Some(trial), Some(trials)) = (args.cluster.trial, args.protocol.search) {
+        if trial >= trials {
+            bail!("--trial {trial} is not in a search of {trials} trials (0 to {})", trials - 1);
+        }
+    }
+    let run = OpenRun::open(args)?;
+    if args.cluster.slurm {
+        return slurm::write_jobs(args, &run);
+    }
+    if let Some(trial) = args.cluster.trial {
+        return slurm::run_task(&run, trial);
+    }
+    run.train(args.output.json)
 }

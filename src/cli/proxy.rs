@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::ThemeArgs;
+use super::args::ThemeArgs;
 use crate::app::proxy::ProxyTest;
 use crate::app::view::ViewId;
 use crate::experiments::Masking;

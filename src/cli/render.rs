@@ -7,8 +7,8 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::ThemeArgs;
-use super::robotaxi::parse_size;
+use super::args::{ThemeArgs, parse_size};
+use super::console::print_stdout;
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
 use crate::app::evaluate::{Stage as EvaluateStage, run_evaluation};
@@ -112,7 +112,7 @@ pub fn run(args: &RenderArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     app.update(Action::ShowView(args.view));
     let (width, height) = args.size;
     let text = crate::ui::render_to_text(AppView { app: &app, theme: &theme }, width, height);
-    super::print_stdout("frame", |out| out.write_all(text.as_bytes()))
+    print_stdout("frame", |out| out.write_all(text.as_bytes()))
 }
 
 fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()> {

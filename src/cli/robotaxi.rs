@@ -3,19 +3,15 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, FromArgMatches, Subcommand, ValueEnum};
+use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
 
-use super::live::{APP_PARTICIPANT, APP_SESSIONS};
-use super::session::{
-    RecordReactions, check_reactions, end_reason, note_other_faces, reaction_plan, saved_line,
-};
-use super::{ThemeArgs, say, show, write_new_file};
+use super::args::{AgentChoice, ThemeArgs, parse_size};
+use super::console::{say, show, write_new_file};
+use super::setup::{DriveArgs, practice_setup};
 use crate::app::action::Action;
-use crate::app::live::{DEFAULT_TAIL, LiveSetup, session_base};
 use crate::app::practice::{PracticeStage, PracticeState};
 use crate::app::session_replay::SessionReplay;
 use crate::app::view::{View as _, ViewId};
@@ -29,8 +25,7 @@ use crate::robotaxi::{
     Agent, Env, EpisodeConfig, MixedAgent, ObjectKind, PseudoOptimalAgent, RandomAgent, Recording,
     RewardConfig,
 };
-use crate::session::plan::Feed;
-use crate::session::{Session, export, name};
+use crate::session::{Session, export};
 use crate::ui::replay::ReplayView;
 
 #[derive(Debug, Args)]
@@ -49,37 +44,6 @@ enum RobotaxiCommand {
     Replay(ReplayArgs),
     /// Drive the bus yourself with the arrow keys (the study's practice episode).
     Drive(DriveArgs),
-}
-
-#[derive(Debug, Args)]
-struct DriveArgs {
-    /// The random seed of the field: the same seed gives the same objects.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Steps per second (the study played 1.2).
-    #[arg(long, default_value_t = episode::STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
-    pace: f64,
-    /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
-    #[arg(long)]
-    pilot: bool,
-    /// The participant's id (letters, digits, `-`, `_`, `.`).
-    #[arg(long, value_name = "ID", default_value = APP_PARTICIPANT)]
-    participant: String,
-    /// The sessions folder the drive is recorded into (created if needed).
-    #[arg(long, value_name = "DIR", default_value = APP_SESSIONS)]
-    out: PathBuf,
-    /// The session's name [default: <participant>-practice-seed<S>]; `-2`, ... when taken.
-    #[arg(long)]
-    name: Option<String>,
-    /// Seconds reactions are still recorded after the last step.
-    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TAIL.as_secs_f64())]
-    tail: f64,
-    /// Also save the driven episode as a legacy `.record` file (never overwritten; the
-    /// last drive, when the person drove again).
-    #[arg(long, value_name = "FILE")]
-    export_record: Option<PathBuf>,
-    #[command(flatten)]
-    reactions: RecordReactions,
 }
 
 #[derive(Debug, Args)]
@@ -186,22 +150,6 @@ impl RewardsUsed {
     }
 }
 
-/// Which agent drives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum AgentChoice {
-    /// The study agent: three pseudo-optimal policies, switching with p = 0.1.
-    Mixed,
-    /// Always go for passengers.
-    Passenger,
-    /// Always go for roadblocks.
-    Roadblock,
-    /// Always go for parked cars.
-    ParkedCar,
-    /// A uniformly random action each step.
-    Random,
-}
-
 #[derive(Debug, Args)]
 struct EpisodeSource {
     /// Who drives.
@@ -256,21 +204,6 @@ pub fn run(args: RobotaxiArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         RobotaxiCommand::Replay(args) => replay(&args, theme),
         RobotaxiCommand::Drive(args) => drive(&args, theme),
     }
-}
-
-/// Parses `80x24`.
-pub fn parse_size(text: &str) -> Result<(u16, u16), String> {
-    let (w, h) =
-        text.split_once('x').ok_or_else(|| format!("{text:?} is not WIDTHxHEIGHT, e.g. 80x24"))?;
-    let number = |s: &str| s.parse::<u16>().map_err(|_| format!("{s:?} in {text:?} is not a size"));
-    Ok((number(w)?, number(h)?))
-}
-
-pub(super) fn parse_pace(text: &str) -> Result<f64, String> {
-    text.parse::<f64>()
-        .ok()
-        .filter(|p| p.is_finite() && (0.05..=50.0).contains(p))
-        .ok_or_else(|| format!("{text:?} is not a pace between 0.05 and 50 steps per second"))
 }
 
 #[derive(Serialize)]
@@ -611,61 +544,6 @@ fn pickups_text([passengers, roadblocks, parked_cars]: [usize; 3]) -> String {
         counted(parked_cars, "parked car", "parked cars"),
     ]
     .join(", ")
-}
-
-impl DriveArgs {
-    fn config(&self) -> EpisodeConfig {
-        if self.pilot { EpisodeConfig::PILOT } else { EpisodeConfig::STUDY }
-    }
-}
-
-/// The practice session `args` describe, checked.
-fn practice_setup(args: &DriveArgs) -> Result<LiveSetup> {
-    check_reactions(args.tail, &args.reactions)?;
-    name::check("participant", &args.participant).context("--participant")?;
-    let episode = Feed::drive(args.seed, args.config());
-    session_base(args.name.as_deref(), &args.participant, &episode.shown().id).context("--name")?;
-    Ok(LiveSetup {
-        sessions_dir: args.out.clone(),
-        name: args.name.clone(),
-        participant: args.participant.clone(),
-        condition: "practice".to_owned(),
-        notes: String::new(),
-        episode,
-        steps_per_second: args.pace,
-        reactions: reaction_plan(&args.reactions),
-        tail: Duration::from_secs_f64(args.tail),
-    })
-}
-
-/// What the application's Practice view records: `robotaxi drive`'s defaults.
-pub fn app_practice() -> Result<LiveSetup> {
-    let command = DriveArgs::augment_args(clap::Command::new("drive"));
-    let matches = command.try_get_matches_from(["drive"])?;
-    practice_setup(&DriveArgs::from_arg_matches(&matches)?)
-}
-
-/// Finalises the practice session still recording when the application closed (or
-/// says where the one it finished was saved); `ended` is how the application ended.
-pub fn finish_practice_on_exit(
-    practice: &mut PracticeState,
-    ended: &std::io::Result<crate::terminal::Ending>,
-) {
-    if let Some(session) = practice.take_session() {
-        let reason = end_reason(&session, ended);
-        let finished = session.finish(reason);
-        if let Ok(finished) = &finished {
-            note_other_faces(finished.faces_note.as_deref());
-        }
-        let failure = finished.as_ref().err().map(ToString::to_string);
-        practice.finished(finished.map_err(|error| crate::report::one_line(&error)));
-        if let Some(error) = failure {
-            say(&format!("the practice session was not finalised: {error}"));
-        }
-    }
-    for finished in practice.drives() {
-        say(&saved_line(finished));
-    }
 }
 
 #[cfg(test)]

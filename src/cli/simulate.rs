@@ -1,5 +1,7 @@
 //! `empathic simulate`: data from simulated participants.
 
+mod cohort;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -8,7 +10,8 @@ use clap::{Args, Subcommand};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::write_new_file;
+use super::console::write_new_file;
+use super::inputs::load_checked;
 use crate::reactions::observer::{Difficulty, FPS, Population, simulate};
 use crate::robotaxi::episode::{STUDY_STEPS_PER_SECOND, observer_timeline, steady_step_times};
 use crate::robotaxi::record::Recording;
@@ -26,7 +29,7 @@ pub enum SimulateCommand {
     /// Simulated persons watching an episode: OpenFace CSVs, annotations, parameters.
     Observer(ObserverArgs),
     /// A cohort of simulated persons watching episodes, written as ordinary sessions.
-    Cohort(super::session::CohortArgs),
+    Cohort(cohort::CohortArgs),
 }
 
 /// Arguments of `empathic simulate observer`.
@@ -83,7 +86,7 @@ struct Cohort {
 pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     match args.command {
         SimulateCommand::Observer(args) => observer(&args),
-        SimulateCommand::Cohort(args) => super::session::cohort(&args),
+        SimulateCommand::Cohort(args) => cohort::run(&args),
     }
 }
 
@@ -141,7 +144,7 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
 /// timeline file.
 fn episode_timeline(args: &ObserverArgs) -> anyhow::Result<Timeline> {
     if let Some(path) = &args.source.trajectory {
-        let (trajectory, table) = super::sorting::load_checked(path, None)?;
+        let (trajectory, table) = load_checked(path, None)?;
         return Ok(trajectory.timeline(&table));
     }
     if let Some(path) = &args.source.episode {

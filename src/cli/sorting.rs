@@ -7,19 +7,19 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
-use super::robotaxi::parse_size;
-use super::{ThemeArgs, say, show, write_new_file};
+use super::args::{ThemeArgs, parse_size};
+use super::console::{error_report, say, show, write_new_file};
+use super::inputs::load_checked;
 use crate::app::action::Action;
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::{View as _, ViewId};
+use crate::session::format::TABLE_FILE;
 use crate::sorting::builtin::builtin;
 use crate::sorting::table::Table;
-use crate::sorting::trajectory::{RobotEvent, Trajectory};
+use crate::sorting::trajectory::RobotEvent;
 use crate::ui::trajectory::TrajectoryView;
 
 /// The layout file trajectories are read with unless `--table` names another.
-pub const TABLE_FILE: &str = "table.json";
-
 #[derive(Debug, Args)]
 pub struct SortingArgs {
     #[command(subcommand)]
@@ -107,26 +107,6 @@ fn generate(out: &Path) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Reads a trajectory and its table, and checks one against the other.
-pub(super) fn load_checked(file: &Path, table: Option<&Path>) -> Result<(Trajectory, Table)> {
-    if file.extension().is_some_and(|ext| ext == "record") {
-        bail!(
-            "{} is a Robotaxi episode (.record), not a robot trajectory: the sorting commands \
-             read trajectory CSVs (time_s, q1..q7, gripper_m, attached, segment, ...), like \
-             those in sessions/sorting/",
-            file.display()
-        );
-    }
-    let table_path = match table {
-        Some(path) => path.to_owned(),
-        None => file.with_file_name(TABLE_FILE),
-    };
-    if table.is_none() && !table_path.exists() {
-        bail!("{}: no {TABLE_FILE} beside it; name the table with --table FILE", file.display());
-    }
-    Ok(crate::sorting::load_checked(file, &table_path)?)
-}
-
 fn check(args: &CheckArgs) -> ExitCode {
     let mut failed = 0;
     for file in &args.files {
@@ -145,7 +125,7 @@ fn check(args: &CheckArgs) -> ExitCode {
             }
             Err(error) => {
                 failed += 1;
-                say(&format!("{}: UNUSABLE: {}", file.display(), super::error_report(&error)));
+                say(&format!("{}: UNUSABLE: {}", file.display(), error_report(&error)));
             }
         }
     }

@@ -5,7 +5,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use super::app::LockedStart;
-use super::{ThemeArgs, say, warn};
+use super::args::ThemeArgs;
+use super::console::{require_terminal, say, warn};
 use crate::app::action::Action;
 use crate::app::live::{DEFAULT_TAIL, LiveRun, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan};
 use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
@@ -90,7 +91,7 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     );
     let protocol = Protocol::read(&args.study)?;
     crate::session::name::check("participant", &args.participant)?;
-    super::require_terminal(None)?;
+    require_terminal(None)?;
     std::fs::create_dir_all(&args.sessions)
         .with_context(|| format!("creating the sessions folder {}", args.sessions.display()))?;
     let progress_path = Progress::path(&args.sessions, &args.participant);

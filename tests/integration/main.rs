@@ -31,6 +31,7 @@ mod mapping_gradients;
 mod mapping_reference;
 mod mapping_statistics;
 mod mapping_training;
+mod module_map;
 mod observer_information;
 mod online_learning;
 mod openface_variants;

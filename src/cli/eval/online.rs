@@ -8,7 +8,8 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
-use super::robot::Models;
+use crate::cli::checkpoints::Models;
+use crate::cli::console::print_stdout;
 use crate::experiments::{
     OnlineEvaluation, OnlineSpec, novel_observers, online_experiment, online_report,
 };
@@ -113,7 +114,7 @@ pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
         }
         text
     };
-    super::super::print_stdout("result", |out| out.write_all(text.as_bytes()))
+    print_stdout("result", |out| out.write_all(text.as_bytes()))
 }
 
 /// The counts, one line per agent, after who watched.

@@ -9,9 +9,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use super::slurm::PaperCluster;
-
-use crate::cli::say;
+use crate::cli::console::say;
 use crate::experiments::Report;
 use crate::experiments::paper::{PaperSettings, paper_report, run_paper};
 use crate::mapping::config::Target;
@@ -59,18 +57,38 @@ pub struct PaperArgs {
     online_trials: u32,
     #[command(flatten)]
     #[serde(skip)]
-    cluster: PaperCluster,
+    pub(super) cluster: PaperCluster,
 }
 
-pub fn run(args: &PaperArgs) -> Result<ExitCode> {
-    if let Some(dir) = &args.cluster.resume {
-        return super::slurm::resume(dir, args.cluster.cohort);
-    }
-    let settings = settings_of(args)?;
-    if args.cluster.slurm {
-        return super::slurm::write_jobs(args, &args.cluster, &settings);
-    }
-    run_here(args, &settings)
+/// Spreading `eval paper` over a Slurm cluster.
+#[derive(Debug, Clone, Default, Args)]
+#[command(next_help_heading = "Cluster (Slurm)")]
+pub struct PaperCluster {
+    /// Write the two cohorts' trainings as a Slurm job array (OUT/slurm/cohorts.sbatch,
+    /// one task per cohort) and a final job that evaluates them and writes the report,
+    /// instead of running here. The cohorts are simulated here first.
+    #[arg(long, conflicts_with = "resume")]
+    pub slurm: bool,
+    /// Submit both jobs with sbatch and print their ids.
+    #[arg(long, requires = "slurm")]
+    pub submit: bool,
+    /// At most K array tasks running at once.
+    #[arg(long, value_name = "K", default_value_t = 2, requires = "slurm")]
+    pub parallel: usize,
+    /// The partition to submit to [default: the cluster's].
+    #[arg(long, value_name = "NAME", requires = "slurm")]
+    pub partition: Option<String>,
+    /// Continue the Slurm run in DIR with its recorded options: evaluate the trained
+    /// cohorts and write the report (what the final job runs).
+    #[arg(long, value_name = "DIR", conflicts_with_all = [
+        "seed", "json", "subjects", "episodes", "robot_subjects", "epochs", "repetitions",
+        "prior_repetitions", "online_trials",
+    ])]
+    pub resume: Option<PathBuf>,
+    /// With --resume: simulate and train cohort I alone (0: paper-like, 1: null), what
+    /// array task I runs.
+    #[arg(long, value_name = "I", requires = "resume")]
+    pub cohort: Option<usize>,
 }
 
 /// The experiments' settings the arguments give, checked.

@@ -5,15 +5,16 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 
+use crate::cli::checkpoints::Models;
+use crate::cli::console::{print_stdout, write_new_file};
 use crate::experiments::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
 use crate::mapping::checkpoint::Checkpoint;
 use crate::mapping::config::Target;
 use crate::mapping::dataset::Provenance;
-use crate::reactions::features::Stride;
 use crate::session::SessionSet;
 
 /// Arguments of `empathic eval robot`.
@@ -33,77 +34,6 @@ pub struct RobotArgs {
     /// overwritten).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-}
-
-/// The reference's live detector pooled at every row; imported checkpoints record no
-/// stride, so theirs is assumed.
-const REFERENCE_STRIDE: usize = 1;
-
-/// The mappings that score, and how to name them in a report.
-pub(crate) struct Models {
-    pub checkpoints: Vec<Checkpoint>,
-    pub stride: Stride,
-    pub description: String,
-}
-
-impl Models {
-    /// A run folder's final models, a checkpoint file, or the bundled checkpoint.
-    pub fn load(model: Option<&Path>) -> Result<Self> {
-        let Some(path) = model else {
-            let checkpoint = Checkpoint::bundled()?;
-            let stride = Stride::new(checkpoint.meta.feature_stride.unwrap_or(REFERENCE_STRIDE))?;
-            return Ok(Self {
-                checkpoints: vec![checkpoint],
-                stride,
-                description: format!(
-                    "the checkpoint bundled with empathic ({}), trained on the bundled \
-                     SIMULATED cohort by `{}`",
-                    crate::mapping::checkpoint::BUNDLED_PATH,
-                    crate::mapping::checkpoint::BUNDLED_COMMAND
-                ),
-            });
-        };
-        let files = if path.is_dir() { run_models(path)? } else { vec![path.to_owned()] };
-        let checkpoints = files
-            .iter()
-            .map(|file| {
-                Checkpoint::open(file).with_context(|| format!("loading {}", file.display()))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let strides: Vec<usize> =
-            checkpoints.iter().map(|c| c.meta.feature_stride.unwrap_or(REFERENCE_STRIDE)).collect();
-        if strides.iter().any(|&s| s != strides[0]) {
-            bail!("{}: its models were trained at different strides {strides:?}", path.display());
-        }
-        let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-        Ok(Self {
-            checkpoints,
-            stride: Stride::new(strides[0])?,
-            description: format!("{} model(s): {}", names.len(), names.join(", ")),
-        })
-    }
-}
-
-/// The final models `final_N.safetensors` of a `train` output folder, in order.
-fn run_models(dir: &Path) -> Result<Vec<PathBuf>> {
-    let entries = std::fs::read_dir(dir).with_context(|| format!("listing {}", dir.display()))?;
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(Result::ok)
-        .map(|entry| entry.path())
-        .filter(|path| {
-            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-            name.is_some_and(|n| n.starts_with("final_") && n.ends_with(".safetensors"))
-        })
-        .collect();
-    files.sort();
-    if files.is_empty() {
-        bail!(
-            "{} holds no final models (final_N.safetensors): give a finished `empathic train` \
-             output folder or a checkpoint file",
-            dir.display()
-        );
-    }
-    Ok(files)
 }
 
 /// What `--json` prints.
@@ -152,7 +82,7 @@ pub fn run(args: &RobotArgs) -> Result<ExitCode> {
         write_report(out, &markdown, &json_text, &figures)?;
     }
     let text = if args.json { json_text } else { markdown };
-    super::super::print_stdout("report", |out| out.write_all(text.as_bytes()))
+    print_stdout("report", |out| out.write_all(text.as_bytes()))
 }
 
 /// Writes `robot.md`, `robot.json` and the figures into `out`.
@@ -164,10 +94,10 @@ fn write_report(
 ) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     for (name, svg) in figures {
-        super::super::write_new_file(&out.join(name), svg.as_bytes())?;
+        write_new_file(&out.join(name), svg.as_bytes())?;
     }
-    super::super::write_new_file(&out.join("robot.md"), markdown.as_bytes())?;
-    super::super::write_new_file(&out.join("robot.json"), json.as_bytes())
+    write_new_file(&out.join("robot.md"), markdown.as_bytes())?;
+    write_new_file(&out.join("robot.json"), json.as_bytes())
 }
 
 /// The report; `figures` (file name, SVG) are linked from it, written beside it.

@@ -15,10 +15,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context as _, Result, bail};
-use clap::Args;
 use serde::{Deserialize, Serialize};
 
-use super::paper::{PaperArgs, run_here, settings_of};
+use super::paper::{PaperArgs, PaperCluster, run_here, settings_of};
 use crate::cluster::{self, ArrayAndGather, Job, TrainingWork};
 use crate::experiments::paper::{
     COHORTS, PaperSettings, simulate_paper_cohort, train_paper_cohort,
@@ -30,37 +29,6 @@ const COMMAND_FILE: &str = "command.json";
 const COHORTS_SCRIPT: &str = "cohorts.sbatch";
 const FINAL_SCRIPT: &str = "final.sbatch";
 const COHORTS_JOB: &str = "empathic-paper-cohorts";
-
-/// Spreading `eval paper` over a Slurm cluster.
-#[derive(Debug, Clone, Default, Args)]
-#[command(next_help_heading = "Cluster (Slurm)")]
-pub struct PaperCluster {
-    /// Write the two cohorts' trainings as a Slurm job array (OUT/slurm/cohorts.sbatch,
-    /// one task per cohort) and a final job that evaluates them and writes the report,
-    /// instead of running here. The cohorts are simulated here first.
-    #[arg(long, conflicts_with = "resume")]
-    pub slurm: bool,
-    /// Submit both jobs with sbatch and print their ids.
-    #[arg(long, requires = "slurm")]
-    pub submit: bool,
-    /// At most K array tasks running at once.
-    #[arg(long, value_name = "K", default_value_t = 2, requires = "slurm")]
-    pub parallel: usize,
-    /// The partition to submit to [default: the cluster's].
-    #[arg(long, value_name = "NAME", requires = "slurm")]
-    pub partition: Option<String>,
-    /// Continue the Slurm run in DIR with its recorded options: evaluate the trained
-    /// cohorts and write the report (what the final job runs).
-    #[arg(long, value_name = "DIR", conflicts_with_all = [
-        "seed", "json", "subjects", "episodes", "robot_subjects", "epochs", "repetitions",
-        "prior_repetitions", "online_trials",
-    ])]
-    pub resume: Option<PathBuf>,
-    /// With --resume: simulate and train cohort I alone (0: paper-like, 1: null), what
-    /// array task I runs.
-    #[arg(long, value_name = "I", requires = "resume")]
-    pub cohort: Option<usize>,
-}
 
 /// What the jobs run: the binary and the options of the run.
 #[derive(Debug, Serialize, Deserialize)]
@@ -127,7 +95,7 @@ pub(super) fn write_jobs(
         gather_script: dir.join(FINAL_SCRIPT),
     };
     let labels = ("cohorts", "the evaluation and report");
-    crate::cli::hand_to_slurm(&jobs, cluster.submit, labels, &out)
+    crate::cli::slurm::hand_to_slurm(&jobs, cluster.submit, labels, &out)
 }
 
 /// Trains cohort `cohort` (an array task), or evaluates the trained cohorts and writes
@@ -201,5 +169,5 @@ fn missing_cohorts(dir: &Path, missing: &[usize]) -> String {
 }
 
 fn note(text: &str) {
-    crate::cli::warn(text);
+    crate::cli::console::warn(text);
 }

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context as _, bail};
-use clap::{Args, Parser, ValueEnum};
+use clap::{Parser, ValueEnum};
 use serde::{Deserialize, Serialize};
 
 use super::train::{OpenRun, TrainArgs, cancelled, note};
@@ -28,29 +28,6 @@ const COMMAND_FILE: &str = "command.json";
 const SEARCH_SCRIPT: &str = "search.sbatch";
 const FINAL_SCRIPT: &str = "final.sbatch";
 const SEARCH_JOB: &str = "empathic-search";
-
-/// Spreading a search over a Slurm cluster.
-#[derive(Debug, Args)]
-#[command(next_help_heading = "Cluster (Slurm)")]
-pub struct ClusterArgs {
-    /// Write the search as a Slurm job array (RUN/slurm/search.sbatch, one task per
-    /// trial) and a final job that merges the trials and trains the final models,
-    /// instead of training here.
-    #[arg(long, requires = "search", conflicts_with = "view")]
-    pub slurm: bool,
-    /// Submit both jobs with sbatch and print their ids.
-    #[arg(long, requires = "slurm")]
-    pub submit: bool,
-    /// At most K array tasks running at once.
-    #[arg(long, value_name = "K", default_value_t = 16, requires = "slurm")]
-    pub parallel: usize,
-    /// The partition to submit to [default: the cluster's].
-    #[arg(long, value_name = "NAME", requires = "slurm")]
-    pub partition: Option<String>,
-    /// Run search trial I alone and save it in RUN/trials/ (what array task I runs).
-    #[arg(long, value_name = "I", requires = "search", conflicts_with_all = ["slurm", "view"])]
-    pub trial: Option<usize>,
-}
 
 /// What the jobs run: the binary and the options of the run, paths made absolute.
 #[derive(Debug, Serialize, Deserialize)]
@@ -116,7 +93,7 @@ pub(super) fn write_jobs(args: &TrainArgs, run: &OpenRun) -> anyhow::Result<Exit
         gather_script: dir.join(FINAL_SCRIPT),
     };
     let labels = ("search", "the merge and final models");
-    crate::cli::hand_to_slurm(&jobs, args.cluster.submit, labels, &out)
+    crate::cli::slurm::hand_to_slurm(&jobs, args.cluster.submit, labels, &out)
 }
 
 /// Runs one trial alone and saves it (an array task).

@@ -14,7 +14,6 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::slurm::{self, ClusterArgs};
 use crate::app::train::{OutFolder, TrainPlan, TrainState};
 use crate::app::view::ViewId;
 use crate::mapping::MappingError;
@@ -46,6 +45,29 @@ pub struct TrainArgs {
     pub output: OutputArgs,
     #[command(flatten)]
     pub cluster: ClusterArgs,
+}
+
+/// Spreading a search over a Slurm cluster.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Cluster (Slurm)")]
+pub struct ClusterArgs {
+    /// Write the search as a Slurm job array (RUN/slurm/search.sbatch, one task per
+    /// trial) and a final job that merges the trials and trains the final models,
+    /// instead of training here.
+    #[arg(long, requires = "search", conflicts_with = "view")]
+    pub slurm: bool,
+    /// Submit both jobs with sbatch and print their ids.
+    #[arg(long, requires = "slurm")]
+    pub submit: bool,
+    /// At most K array tasks running at once.
+    #[arg(long, value_name = "K", default_value_t = 16, requires = "slurm")]
+    pub parallel: usize,
+    /// The partition to submit to [default: the cluster's].
+    #[arg(long, value_name = "NAME", requires = "slurm")]
+    pub partition: Option<String>,
+    /// Run search trial I alone and save it in RUN/trials/ (what array task I runs).
+    #[arg(long, value_name = "I", requires = "search", conflicts_with_all = ["slurm", "view"])]
+    pub trial: Option<usize>,
 }
 
 /// Where results and progress go.
@@ -171,36 +193,6 @@ impl From<TargetArg> for Target {
     }
 }
 
-/// Trains under the protocol: opens the sessions, builds the cohort (reporting what is
-/// left out and why), then searches and trains the final models into `--out`,
-/// continuing an interrupted run of the same settings. With `--slurm` it writes the
-/// search as a job array instead, with `--trial` runs one trial of it, and `--resume`
-/// finishes such a run; `--view` trains in the application's Train view.
-pub fn train(args: &TrainArgs, theme: &crate::cli::ThemeArgs) -> anyhow::Result<ExitCode> {
-    if let Some(run) = &args.resume {
-        return slurm::resume(run);
-    }
-    if args.output.view {
-        let settings = run_settings(&args.protocol, Target::from(args.data.target))?;
-        let stride = Stride::new(args.data.stride)?;
-        let out = args.output.out.clone().context("--out DIR is needed")?;
-        return train_in_view(&args.data, settings, stride, out, theme);
-    }
-    if let (Some(trial), Some(trials)) = (args.cluster.trial, args.protocol.search) {
-        if trial >= trials {
-            bail!("--trial {trial} is not in a search of {trials} trials (0 to {})", trials - 1);
-        }
-    }
-    let run = OpenRun::open(args)?;
-    if args.cluster.slurm {
-        return slurm::write_jobs(args, &run);
-    }
-    if let Some(trial) = args.cluster.trial {
-        return slurm::run_task(&run, trial);
-    }
-    run.train(args.output.json)
-}
-
 /// A run's cohort and identity, its output folder prepared.
 pub(super) struct OpenRun {
     pub cohort: Cohort,
@@ -282,12 +274,12 @@ pub(super) fn cancelled(out: &std::path::Path) -> ExitCode {
 }
 
 /// Opens the application on the Train view, training the run at once.
-fn train_in_view(
+pub(super) fn train_in_view(
     data: &DataArgs,
     settings: RunSettings,
     stride: Stride,
     out: PathBuf,
-    theme: &crate::cli::ThemeArgs,
+    theme: &crate::cli::args::ThemeArgs,
 ) -> anyhow::Result<ExitCode> {
     if settings.target != Target::Reward {
         bail!("--view trains the reward target only; leave out --view for task statistics");
@@ -309,7 +301,7 @@ fn train_in_view(
     Ok(ending.exit_code())
 }
 
-fn run_settings(protocol: &ProtocolArgs, target: Target) -> anyhow::Result<RunSettings> {
+pub(super) fn run_settings(protocol: &ProtocolArgs, target: Target) -> anyhow::Result<RunSettings> {
     let paper = RunSettings::paper(target, protocol.seed);
     if protocol.repetitions == 0 {
         bail!("--repetitions 0 trains nothing; the paper trains 4 final models");

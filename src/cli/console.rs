@@ -1,0 +1,89 @@
+//! Standard output and error, files written once, and whether there is a terminal:
+//! how every command speaks and writes.
+
+use std::io::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+
+/// Prints a line on standard output (see [`show`]).
+pub(super) fn say(text: &str) {
+    show(&format!("{text}\n"));
+}
+
+/// Prints text on standard output, ignoring a closed one: a reader that stopped early
+/// (`| head -1`) or a terminal that is gone is no reason to panic or to stop the work.
+pub(super) fn show(text: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes());
+    let _ = out.flush();
+}
+
+/// Prints a line on standard error, ignoring a closed one (the terminal is gone).
+pub(super) fn warn(text: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
+}
+
+/// Writes a file that must not exist yet: results are never overwritten.
+pub(super) fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
+    let mut file =
+        std::fs::OpenOptions::new().write(true).create_new(true).open(path).with_context(|| {
+            format!("creating {} (existing files are never overwritten)", path.display())
+        })?;
+    file.write_all(contents).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Writes a command's output to standard output through a buffer; a reader that stops
+/// early (`| head`) is not an error. `what` names the output in error messages.
+pub(super) fn print_stdout(
+    what: &str,
+    write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> Result<ExitCode> {
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    match write(&mut out).and_then(|()| out.flush()) {
+        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        other => {
+            other.with_context(|| format!("cannot write the {what} to standard output"))?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Refuses to open a terminal view without a terminal (under a script, cron or a pipe),
+/// before anything is created; `instead` says how to run without one, where there is a
+/// way.
+pub(super) fn require_terminal(instead: Option<&str>) -> Result<()> {
+    use std::io::IsTerminal as _;
+    let input = std::io::stdin().is_terminal()
+        || std::fs::OpenOptions::new().read(true).write(true).open("/dev/tty").is_ok();
+    if input && std::io::stdout().is_terminal() {
+        return Ok(());
+    }
+    match instead {
+        Some(instead) => anyhow::bail!("needs a terminal; use {instead}"),
+        None => anyhow::bail!("needs a terminal (standard output is not one)"),
+    }
+}
+
+/// The error and its causes on one line (see [`crate::report::one_line`]).
+pub(crate) fn error_report(error: &anyhow::Error) -> String {
+    crate::report::one_line(error.as_ref())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_already_quoted_is_not_repeated() {
+        let io = std::io::Error::other("disk full");
+        let quoting = anyhow::Error::new(crate::mapping::MappingError::Io {
+            path: "a.json".into(),
+            source: io,
+        });
+        assert_eq!(error_report(&quoting.context("saving")), "saving: a.json: disk full");
+        let plain = anyhow::anyhow!("bad digit").context("reading x.record");
+        assert_eq!(error_report(&plain), "reading x.record: bad digit");
+    }
+}

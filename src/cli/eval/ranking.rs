@@ -1,0 +1,29 @@
+//! `empathic eval ranking` (H1): the reward ranking inferred from each subject's
+//! holdout reactions, against the truth.
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::Args;
+
+use super::shared::{BeliefArgs, ModelArgs, ReportArgs, open_run, write_ranking};
+use crate::experiments;
+
+/// Arguments of `empathic eval ranking`.
+#[derive(Debug, Args)]
+pub struct RankingArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub belief: BeliefArgs,
+    #[command(flatten)]
+    pub report: ReportArgs,
+}
+
+pub(super) fn run(args: &RankingArgs) -> Result<ExitCode> {
+    let rule = args.belief.rule()?;
+    let (run, cohort) = open_run(&args.model)?;
+    let report = experiments::rank_run(&run, &cohort, rule, args.belief.seed)?;
+    let title = "H1: reward ranking on holdout episodes";
+    write_ranking(&report, title, &args.report.out, args.report.json)
+}

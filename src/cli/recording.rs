@@ -1,0 +1,254 @@
+//! Recording a session from a command: where its reactions come from, what is checked
+//! before it starts, how it runs without a terminal, and what is said when it ends
+//! (also for the sessions the application's Live and Practice views leave running).
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Result, bail};
+use clap::Args;
+
+use super::console::{require_terminal, say, warn};
+use crate::app::action::Action;
+use crate::app::learning::LearningFinished;
+use crate::app::live::{Finished, LiveRun, ReactionPlan, self_ending};
+use crate::app::live_view::LiveState;
+use crate::app::practice::PracticeState;
+use crate::reactions::observer::{Difficulty, Population};
+use crate::robotaxi::RewardMapping;
+use crate::terminal::{Ending, Signals};
+
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Reactions (default: the simulated observer)")]
+#[command(group(clap::ArgGroup::new("openface").args(["follow", "stdin"])))]
+pub(super) struct RecordReactions {
+    /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "stdin")]
+    follow: Option<PathBuf>,
+    /// With --follow: record even though the file does not exist yet (OpenFace is
+    /// about to create it); without it, a missing file is an error.
+    #[arg(long, requires = "follow")]
+    wait_for_file: bool,
+    /// Read OpenFace lines from standard input.
+    #[arg(long)]
+    stdin: bool,
+    /// With --follow or --stdin: the face to read in output of several faces
+    /// (`face_id`; 0 is the first); the other faces' rows are recorded, not used.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "openface")]
+    face: u32,
+    /// Seed of the simulated population.
+    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    population_seed: u64,
+    /// easy, paper-like, or null (gestures independent of events).
+    #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with_all = ["follow", "stdin"])]
+    difficulty: Difficulty,
+    /// Which person of the population watches.
+    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    person: usize,
+    /// Which of the person's sessions this is (fresh randomness, same person).
+    #[arg(long, value_name = "K", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    observer_session: u64,
+}
+
+/// What a recording needs before it starts: a tail of 0 to 600 s, a terminal unless
+/// `headless`, and a followed file that exists (unless waiting for it was asked).
+pub(super) fn check_recording(
+    tail: f64,
+    reactions: &RecordReactions,
+    headless: bool,
+) -> Result<()> {
+    check_tail(tail)?;
+    if !headless {
+        require_terminal(Some("--headless"))?;
+    }
+    check_follow(reactions)
+}
+
+/// A recording's tail and reactions, as [`check_recording`] checks them.
+pub(super) fn check_reactions(tail: f64, reactions: &RecordReactions) -> Result<()> {
+    check_tail(tail)?;
+    check_follow(reactions)
+}
+
+fn check_tail(tail: f64) -> Result<()> {
+    anyhow::ensure!(
+        tail.is_finite() && (0.0..=600.0).contains(&tail),
+        "--tail must be between 0 and 600 seconds (got {tail})"
+    );
+    Ok(())
+}
+
+fn check_follow(reactions: &RecordReactions) -> Result<()> {
+    if let Some(path) = &reactions.follow {
+        if !reactions.wait_for_file && !path.exists() {
+            bail!(
+                "--follow {}: the file does not exist; start OpenFace first (FeatureExtraction \
+                 -device 0 -of FILE), or give --wait-for-file to wait for it",
+                path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
+    match (&reactions.follow, reactions.stdin) {
+        (Some(path), _) => ReactionPlan::Follow { path: path.clone(), face: reactions.face },
+        (None, true) => ReactionPlan::Stdin { face: reactions.face },
+        (None, false) => ReactionPlan::Simulated {
+            population: Population::new(reactions.population_seed, reactions.difficulty),
+            person: reactions.person,
+            session: reactions.observer_session,
+        },
+    }
+}
+
+/// Says where a recording is written and where its reactions come from.
+pub(super) fn announce(live: &(impl LiveRun + ?Sized)) {
+    say(&format!("recording {}", live.dir().display()));
+    say(&format!("reactions: {}", live.source_status().label));
+}
+
+/// Why a session's recording ended, as stored in it.
+pub(super) fn end_reason(live: &impl LiveRun, ended: &std::io::Result<Ending>) -> &'static str {
+    self_ending(live).unwrap_or_else(|| {
+        ended.as_ref().map_or("the terminal view failed", |ending| ending.reason())
+    })
+}
+
+pub(super) fn saved_line(finished: &Finished) -> String {
+    let clock = finished.clock.map_or_else(
+        || "no clock estimate".to_owned(),
+        |c| format!("clock offset {:+.3} s ± {:.3} s", c.offset_s, c.spread_s),
+    );
+    format!("saved {}, {clock}", finished.outline())
+}
+
+/// Runs the session without a terminal, a progress line per second, until it is
+/// complete, recording fails or a signal arrives.
+pub(super) fn run_headless(
+    live: &mut (impl LiveRun + ?Sized),
+    start: Instant,
+    signals: &Signals,
+) -> Ending {
+    let mut last = start;
+    let mut next_report = 1.0;
+    loop {
+        if let Some(ending) = signals.received() {
+            return ending;
+        }
+        if live.is_complete() || live.failure().is_some() {
+            return Ending::Quit;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+        let now = Instant::now();
+        live.update(Action::Tick(now - last));
+        last = now;
+        let t = live.elapsed().as_secs_f64();
+        if t >= next_report {
+            next_report = t.floor() + 1.0;
+            say(&progress_line(live));
+        }
+    }
+}
+
+fn progress_line(live: &(impl LiveRun + ?Sized)) -> String {
+    let (step, last) = live.position();
+    let source = live.source_status();
+    let clock = source.clock.map_or_else(
+        || "clock -".to_owned(),
+        |c| format!("clock {:+.3}±{:.3} s", c.offset_s, c.spread_s),
+    );
+    let missing = source
+        .missing_file
+        .map_or_else(String::new, |path| format!(" FILE MISSING: {path} (waiting for OpenFace)"));
+    let faces = match source.other_faces {
+        0 => String::new(),
+        n => format!(" face {} ({n} rows of other faces left out)", source.face),
+    };
+    format!(
+        "t={:.1}s {} {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}{faces}{missing}",
+        live.elapsed().as_secs_f64(),
+        live.unit(),
+        live.total(),
+        source.frames,
+        source.fps,
+        source.bad_lines
+    )
+}
+
+/// Says what a recording left out of output of several faces, once it ended.
+pub(super) fn note_other_faces(note: Option<&str>) {
+    if let Some(note) = note {
+        warn(&format!("note: {note}"));
+    }
+}
+
+/// Finalises the Live view's session still running when the application closed (or
+/// says where the one it finished was saved); `ended` is how the application ended.
+pub(super) fn finish_live_on_exit(
+    live: &mut LiveState,
+    ended: &std::io::Result<crate::terminal::Ending>,
+) {
+    if let Some(session) = live.take_session() {
+        let reason = end_reason(&session, ended);
+        let finished = session.finish(reason);
+        match &finished {
+            Ok(finished) => {
+                note_other_faces(finished.faces_note.as_deref());
+                say(&learned_line(finished));
+            }
+            Err(error) => say(&format!("the live session was not finalised: {error}")),
+        }
+        live.finished(finished.map_err(|error| crate::report::one_line(&error)));
+    } else if let Some(finished) = live.saved() {
+        say(&learned_line(finished));
+    }
+}
+
+pub(super) fn learned_line(finished: &LearningFinished) -> String {
+    let belief: Vec<String> = finished.final_belief.iter().map(|p| format!("{p:.3}")).collect();
+    format!(
+        "saved {}; belief after the tail [{}] over rankings {}",
+        finished.summary(),
+        belief.join(", "),
+        rankings(),
+    )
+}
+
+/// The rankings' values in order, e.g. `0 = (+6, -1, -5)` for (passenger, roadblock,
+/// parked car).
+fn rankings() -> String {
+    let names: Vec<String> = RewardMapping::RANKINGS
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let [p, r, c] = crate::robotaxi::ObjectKind::ALL.map(|k| m.value(k));
+            format!("{i} = ({p:+}, {r:+}, {c:+})")
+        })
+        .collect();
+    format!("{} (passenger, roadblock, parked car)", names.join("; "))
+}
+
+/// Finalises the practice session still recording when the application closed (or
+/// says where the one it finished was saved); `ended` is how the application ended.
+pub(super) fn finish_practice_on_exit(
+    practice: &mut PracticeState,
+    ended: &std::io::Result<crate::terminal::Ending>,
+) {
+    if let Some(session) = practice.take_session() {
+        let reason = end_reason(&session, ended);
+        let finished = session.finish(reason);
+        if let Ok(finished) = &finished {
+            note_other_faces(finished.faces_note.as_deref());
+        }
+        let failure = finished.as_ref().err().map(ToString::to_string);
+        practice.finished(finished.map_err(|error| crate::report::one_line(&error)));
+        if let Some(error) = failure {
+            say(&format!("the practice session was not finalised: {error}"));
+        }
+    }
+    for finished in practice.drives() {
+        say(&saved_line(finished));
+    }
+}
