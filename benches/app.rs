@@ -11,7 +11,7 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use empathic::app::action::Action;
 use empathic::app::shell::App;
-use empathic::app::view::ViewId;
+use empathic::app::view_id::ViewId;
 use empathic::ui::shell::AppView;
 use empathic::ui::theme::{ColorMode, Theme};
 use ratatui::backend::{CrosstermBackend, TestBackend};

@@ -21,7 +21,8 @@
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
 //! - [`train`]: a mapping trained in the background, its progress as messages.
-//! - [`view`]: the views ([`view::ViewId`]) and what the shell needs of each ([`view::View`]).
+//! - [`view`]: what the shell needs of each view ([`view::View`]).
+//! - [`view_id`]: which views exist ([`view_id::ViewId`]), their names and panels.
 //! - [`work`]: background work as values: effects asked for, messages reported.
 
 pub mod action;
@@ -49,4 +50,5 @@ pub mod study;
 pub mod train;
 pub mod trajectory;
 pub mod view;
+pub mod view_id;
 pub mod work;

@@ -104,7 +104,7 @@ enum Command {
 
 /// Opens the application as it starts without arguments.
 fn open_app(theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
-    let (_, ending) = app::open(app::start()?, crate::app::view::ViewId::ALL[0], theme)?;
+    let (_, ending) = app::open(app::start()?, crate::app::view_id::ViewId::ALL[0], theme)?;
     Ok(ending.exit_code())
 }
 

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use super::view::ViewId;
+use super::view_id::ViewId;
 use crate::reactions::annotations::Channel;
 use crate::robotaxi::Heading;
 use crate::session::format::MaskColour;

@@ -1,7 +1,7 @@
 //! Which panel of a view has the focus (Tab and Shift-Tab move it), and whether it is
 //! zoomed to the whole view.
 
-/// The focus over one view's panels ([`super::view::ViewId::panels`]).
+/// The focus over one view's panels ([`super::view_id::ViewId::panels`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Focus {
     /// The focused panel's place in the view's panel list.

@@ -4,7 +4,7 @@
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
-use super::view::ViewId;
+use super::view_id::ViewId;
 use crate::reactions::annotations::Channel;
 use crate::robotaxi::Heading;
 use crate::session::format::MaskColour;

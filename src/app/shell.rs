@@ -27,7 +27,8 @@ use super::session_replay::SessionReplay;
 use super::study::StudyState;
 use super::train::TrainState;
 use super::trajectory::TrajectoryPlayback;
-use super::view::{Outcome, View, ViewId};
+use super::view::{Outcome, View};
+use super::view_id::ViewId;
 use super::work::{Effect, Message};
 
 /// The views whose sessions record whichever view is on screen.

@@ -8,7 +8,7 @@ use clap::Args;
 
 use super::args::ThemeArgs;
 use crate::app::annotate::AnnotateState;
-use crate::app::view::ViewId;
+use crate::app::view_id::ViewId;
 use crate::reactions::features::Stride;
 use crate::session::Session;
 

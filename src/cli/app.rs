@@ -27,7 +27,7 @@ use crate::app::session_replay::SessionReplay;
 use crate::app::shell::{App, LockedView, Views};
 use crate::app::train::{self, OutFolder, TrainPlan, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
-use crate::app::view::ViewId;
+use crate::app::view_id::ViewId;
 use crate::app::work::{Effect, Message};
 use crate::experiments::Masking;
 use crate::inference::UpdateRule;

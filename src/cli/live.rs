@@ -16,7 +16,7 @@ use super::setup::{LiveArgs, live_setup};
 use crate::app::learning::LearningSession;
 use crate::app::live::session_base;
 use crate::app::live_view::{LiveStage, LiveState};
-use crate::app::view::ViewId;
+use crate::app::view_id::ViewId;
 use crate::session::name;
 use crate::terminal::Signals;
 

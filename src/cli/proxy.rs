@@ -8,7 +8,7 @@ use clap::Args;
 
 use super::args::ThemeArgs;
 use crate::app::proxy::ProxyTest;
-use crate::app::view::ViewId;
+use crate::app::view_id::ViewId;
 use crate::experiments::Masking;
 use crate::reactions::features::Stride;
 use crate::session::Session;

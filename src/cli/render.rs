@@ -17,7 +17,7 @@ use crate::app::shell::App;
 use crate::app::train::TrainState;
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view::View as _;
-use crate::app::view::ViewId;
+use crate::app::view_id::ViewId;
 use crate::experiments::Masking;
 use crate::mapping::run::{CURVES_FILE, FinishedRun};
 use crate::reactions::features::Stride;

@@ -14,7 +14,8 @@ use super::setup::{DriveArgs, practice_setup};
 use crate::app::action::Action;
 use crate::app::practice::{PracticeStage, PracticeState};
 use crate::app::session_replay::SessionReplay;
-use crate::app::view::{View as _, ViewId};
+use crate::app::view::View as _;
+use crate::app::view_id::ViewId;
 use crate::report::counted;
 use crate::robotaxi::episode::{self, Summary};
 use crate::robotaxi::study_agent::{

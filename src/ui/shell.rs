@@ -25,7 +25,7 @@ use super::trajectory::{self, TrajectoryView};
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::action::Action;
 use crate::app::shell::{App, LockedView, Shown, Views};
-use crate::app::view::ViewId;
+use crate::app::view_id::ViewId;
 
 /// Rows the shell takes from every view: the tab bar and the hint line.
 const CHROME_ROWS: u16 = 2;

@@ -10,7 +10,7 @@ use crate::support::{self, app_on, draw_app};
 use crossterm::event::{KeyCode, KeyEvent};
 use empathic::app::annotate::{AnnotateState, Saving};
 use empathic::app::shell::App;
-use empathic::app::view::ViewId;
+use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
 use empathic::mapping::config::{Target, Window};
 use empathic::mapping::loss::{LossUsed, LossWeights};

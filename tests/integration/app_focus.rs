@@ -7,7 +7,7 @@ use crate::support::{app_on, draw_app, style_runs};
 
 use empathic::app::action::Action;
 use empathic::app::shell::App;
-use empathic::app::view::ViewId;
+use empathic::app::view_id::ViewId;
 use empathic::ui::theme::{BUILT_IN, ColorMode, Theme};
 use insta::assert_snapshot;
 use ratatui::buffer::Buffer;

@@ -12,7 +12,7 @@ use empathic::app::evaluate::{
     EvaluateMessage, EvaluateState, Part, RobotSessions, Stage, run_evaluation,
 };
 use empathic::app::train::TrainMessage;
-use empathic::app::view::ViewId;
+use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;

@@ -258,7 +258,7 @@ fn the_help_of_a_recording_lists_its_keys_and_no_views() {
     for shown in ["Record keys", "pause/go on", "stop and save", "help"] {
         assert!(help.contains(shown), "{shown}: {help}");
     }
-    for view in empathic::app::view::ViewId::ALL {
+    for view in empathic::app::view_id::ViewId::ALL {
         assert!(!help.contains(view.title()), "{view:?} is offered: {help}");
     }
 }

@@ -8,7 +8,7 @@ use crate::support::{self, app_on, draw_app};
 use crossterm::event::{KeyCode, KeyEvent};
 use empathic::app::proxy::{ProxyTest, Stage};
 use empathic::app::shell::App;
-use empathic::app::view::ViewId;
+use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
 use empathic::experiments::Masking;
 use empathic::reactions::features::Stride;

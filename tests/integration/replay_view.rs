@@ -4,7 +4,7 @@
 use crate::support::{self, app_on, draw_app};
 
 use empathic::app::action::Action;
-use empathic::app::view::ViewId;
+use empathic::app::view_id::ViewId;
 use empathic::ui::shell::min_size;
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;

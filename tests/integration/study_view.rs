@@ -201,7 +201,7 @@ fn the_study_in_the_application_names_only_itself_at_80x24_and_160x48() {
     app.update(Action::ToggleHelp);
     let help = without_live_status(&draw_app(&app, &theme, 80, 24));
     assert_snapshot!("locked_help", help);
-    for view in empathic::app::view::ViewId::ALL {
+    for view in empathic::app::view_id::ViewId::ALL {
         assert!(!help.contains(view.title()), "{view:?} is offered: {help}");
     }
 }

@@ -158,7 +158,7 @@ pub fn style_runs(buf: &Buffer, theme: &Theme) -> String {
 /// from seed 5, proxy `ann`, violet ranked first), annotated at 20 s (a smile from 14 s
 /// to 16.5 s, a nod opened at 18 s, not stored), training and evaluating with paths that
 /// draw the same everywhere; on `view`.
-pub fn app_on(view: empathic::app::view::ViewId) -> empathic::app::shell::App {
+pub fn app_on(view: empathic::app::view_id::ViewId) -> empathic::app::shell::App {
     use empathic::app::action::Action;
     use empathic::app::trajectory::TrajectoryPlayback;
     use empathic::app::view::View as _;

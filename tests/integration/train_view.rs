@@ -9,7 +9,7 @@ use crate::support::{self, app_on, draw_app, style_runs, training_plan};
 use empathic::app::action::Action;
 use empathic::app::shell::App;
 use empathic::app::train::{Phase, RunStart, TrainMessage, run_training};
-use empathic::app::view::ViewId;
+use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
 use empathic::mapping::config::HyperParams;
 use empathic::mapping::search::TrialResult;

@@ -15,7 +15,7 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::app::train::{OutFolder, TrainPlan, TrainState};
-use crate::app::view::ViewId;
+use crate::app::view_id::ViewId;
 use crate::mapping::MappingError;
 use crate::mapping::config::{Ablation, Target};
 use crate::mapping::dataset::Cohort;
