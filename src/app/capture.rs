@@ -1,13 +1,14 @@
-//! The recording half of a live session, whatever it shows: the session folder, the
-//! reaction source (polled, never blocking), the clock alignment and the simulated
-//! observer's ear.
+//! The recording half of a live session, whatever it shows: where the reactions come
+//! from ([`ReactionPlan`]), the session folder, the reaction source (polled, never
+//! blocking) and how it is doing ([`SourceStatus`]), the clock alignment and the
+//! simulated observer's ear.
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Sender, channel};
 use std::time::{Duration, Instant};
 
-use super::live::{ReactionPlan, SourceStatus};
 use crate::reactions::annotations::Annotations;
+use crate::reactions::observer::Population;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
 use crate::reactions::openface::{Frame, other_faces_note};
 use crate::session::clock::{ClockEstimate, ClockEstimator};
@@ -15,6 +16,50 @@ use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, 
 use crate::session::recorder::save_annotations;
 use crate::session::{Recorder, SessionError};
 use crate::timeline::TimedEvent;
+
+/// Where the reactions come from.
+#[derive(Debug, Clone)]
+pub enum ReactionPlan {
+    /// A CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`); the rows of
+    /// `face` (`face_id`) are the reactions.
+    Follow { path: PathBuf, face: u32 },
+    /// OpenFace lines on standard input, the rows of `face` used.
+    Stdin { face: u32 },
+    /// The simulated observer, paced in real time.
+    Simulated { population: Population, person: usize, session: u64 },
+}
+
+impl ReactionPlan {
+    /// The face whose rows are the reactions (the simulated observer has one).
+    pub fn face(&self) -> u32 {
+        match self {
+            Self::Follow { face, .. } | Self::Stdin { face } => *face,
+            Self::Simulated { .. } => 0,
+        }
+    }
+}
+
+/// How the reaction source is doing, for the status line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SourceStatus<'a> {
+    pub label: &'a str,
+    pub simulated: bool,
+    pub frames: u64,
+    pub fps: f64,
+    pub since_last_frame: Option<Duration>,
+    pub tracking: Option<f64>,
+    pub bad_lines: u64,
+    pub clock: Option<ClockEstimate>,
+    /// Times the OpenFace output started over.
+    pub restarts: usize,
+    /// The face read and the rows of other faces left out (recorded, not used).
+    pub face: u32,
+    pub other_faces: u64,
+    /// The followed file, while it does not exist (waiting for OpenFace to create it).
+    pub missing_file: Option<&'a str>,
+    /// The source ended or failed: why.
+    pub problem: Option<&'a str>,
+}
 
 /// How often a clock-alignment sample is written.
 const CLOCK_SAMPLE_EVERY_S: f64 = 1.0;

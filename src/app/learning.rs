@@ -9,9 +9,9 @@ use std::time::{Duration, Instant};
 use super::action::Action;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
+use super::capture::ReactionPlan;
 use super::live::{
-    LiveCore, LiveRun, LiveSnapshot, ReactionPlan, ShownSnapshot, session_base, step_period,
-    unix_ms_now,
+    LiveCore, LiveRun, LiveSnapshot, ShownSnapshot, session_base, step_period, unix_ms_now,
 };
 use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
 use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};

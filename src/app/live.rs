@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use super::action::Action;
-use super::capture::{Capture, Captured, reaction_origin};
+use super::capture::{Capture, Captured, ReactionPlan, SourceStatus, reaction_origin};
 use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::trajectory::TrajectorySnapshot;
@@ -29,28 +29,6 @@ use crate::timeline::{EventKind, TimedEvent};
 /// Reactions last up to about 3.6 s after an event (paper Appx. D).
 pub const DEFAULT_TAIL: Duration = Duration::from_secs(4);
 
-/// Where the reactions come from.
-#[derive(Debug, Clone)]
-pub enum ReactionPlan {
-    /// A CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`); the rows of
-    /// `face` (`face_id`) are the reactions.
-    Follow { path: PathBuf, face: u32 },
-    /// OpenFace lines on standard input, the rows of `face` used.
-    Stdin { face: u32 },
-    /// The simulated observer, paced in real time.
-    Simulated { population: Population, person: usize, session: u64 },
-}
-
-impl ReactionPlan {
-    /// The face whose rows are the reactions (the simulated observer has one).
-    pub fn face(&self) -> u32 {
-        match self {
-            Self::Follow { face, .. } | Self::Stdin { face } => *face,
-            Self::Simulated { .. } => 0,
-        }
-    }
-}
-
 /// What a live session needs to start.
 #[derive(Debug, Clone)]
 pub struct LiveSetup {
@@ -66,28 +44,6 @@ pub struct LiveSetup {
     pub reactions: ReactionPlan,
     /// How long reactions are still recorded after the last step.
     pub tail: Duration,
-}
-
-/// How the reaction source is doing, for the status line.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SourceStatus<'a> {
-    pub label: &'a str,
-    pub simulated: bool,
-    pub frames: u64,
-    pub fps: f64,
-    pub since_last_frame: Option<Duration>,
-    pub tracking: Option<f64>,
-    pub bad_lines: u64,
-    pub clock: Option<ClockEstimate>,
-    /// Times the OpenFace output started over.
-    pub restarts: usize,
-    /// The face read and the rows of other faces left out (recorded, not used).
-    pub face: u32,
-    pub other_faces: u64,
-    /// The followed file, while it does not exist (waiting for OpenFace to create it).
-    pub missing_file: Option<&'a str>,
-    /// The source ended or failed: why.
-    pub problem: Option<&'a str>,
 }
 
 /// Where the recording stands.

@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 
 use super::action::Action;
 use super::capture::{Capture, Captured, reaction_origin};
-use super::live::{LiveCore, LiveRun, ReactionPlan, ShownSnapshot, session_base, unix_ms_now};
+use super::capture::ReactionPlan;
+use super::live::{LiveCore, LiveRun, ShownSnapshot, session_base, unix_ms_now};
 use super::trajectory::Shown;
 use crate::session::format::{
     ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,

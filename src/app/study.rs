@@ -596,7 +596,8 @@ mod tests {
     use std::time::Instant;
 
     use super::*;
-    use crate::app::live::{LiveSetup, ReactionPlan};
+    use crate::app::capture::ReactionPlan;
+    use crate::app::live::LiveSetup;
     use crate::app::live_trajectory::TrajectorySetup;
     use crate::reactions::observer::{Difficulty, Population};
     use crate::robotaxi::{EpisodeConfig, Heading};

@@ -13,7 +13,8 @@ use super::episode::{self, EpisodeView};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
 use crate::app::focus::Focus;
-use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot, SourceStatus};
+use crate::app::capture::SourceStatus;
+use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot};
 
 /// The smallest terminal the view works in (a robot trajectory needs
 /// [`super::trajectory::MIN_SIZE`] above the status, and says so when it has less).

@@ -6,7 +6,8 @@ use std::io::Write;
 use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
-use empathic::app::live::{LiveRun, LiveSession, LiveSetup, ReactionPlan, RecordingState};
+use empathic::app::capture::ReactionPlan;
+use empathic::app::live::{LiveRun, LiveSession, LiveSetup, RecordingState};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::reactions::openface::{CsvWriter, Frame};
 use empathic::robotaxi::EpisodeConfig;

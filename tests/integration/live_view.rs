@@ -7,9 +7,9 @@ use crate::support;
 use std::time::{Duration, Instant};
 
 use empathic::app::episode::{EpisodeSnapshot, Playback};
+use empathic::app::capture::{ReactionPlan, SourceStatus};
 use empathic::app::live::{
-    LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, ReactionPlan, RecordingState,
-    ShownSnapshot, SourceStatus,
+    LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, RecordingState, ShownSnapshot,
 };
 use empathic::app::record::{RecordRun, WallClocked};
 use empathic::app::shell::{App, LockedView};

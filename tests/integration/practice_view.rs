@@ -7,9 +7,9 @@ use std::time::{Duration, Instant};
 use empathic::app::action::Action;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::focus::Focus;
+use empathic::app::capture::SourceStatus;
 use empathic::app::live::{
     Finished, LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, RecordingState, ShownSnapshot,
-    SourceStatus,
 };
 use empathic::app::practice::PracticeState;
 use empathic::app::view::View as _;

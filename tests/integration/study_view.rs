@@ -5,7 +5,8 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
-use empathic::app::live::{LiveSession, LiveSetup, ReactionPlan};
+use empathic::app::capture::ReactionPlan;
+use empathic::app::live::{LiveSession, LiveSetup};
 use empathic::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use empathic::app::shell::{App, LockedView};
 use empathic::app::study::{EpisodeError, EpisodeStarter, StudyEpisode, StudyState};
