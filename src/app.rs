@@ -33,6 +33,7 @@ pub mod cursor;
 pub mod episode;
 pub mod evaluate;
 pub mod focus;
+pub mod jobs;
 pub mod keymap;
 pub mod learning;
 pub mod live;

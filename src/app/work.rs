@@ -5,8 +5,8 @@
 
 use std::path::PathBuf;
 
-use super::evaluate::{EvaluateMessage, EvaluatePlan};
-use super::train::{TrainMessage, TrainPlan};
+use super::jobs::evaluation::{EvaluateMessage, EvaluatePlan};
+use super::jobs::training::{TrainMessage, TrainPlan};
 use crate::reactions::annotations::Annotations;
 use crate::session::format::ProxyAnswer;
 

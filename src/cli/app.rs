@@ -16,7 +16,9 @@ use super::recording::{finish_live_on_exit, finish_practice_on_exit};
 use super::setup::{app_live_setup, app_practice_setup};
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
-use crate::app::evaluate::{self, EvaluatePlan, EvaluateState, RobotSessions};
+use crate::app::evaluate::{self, EvaluateState};
+use crate::app::jobs::evaluation::{self, EvaluatePlan, RobotSessions};
+use crate::app::jobs::training::{self, OutFolder, TrainPlan};
 use crate::app::learning::LearningSession;
 use crate::app::live::LiveSession;
 use crate::app::live_view::LiveState;
@@ -25,7 +27,7 @@ use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
 use crate::app::session_replay::SessionReplay;
 use crate::app::shell::{App, LockedView, Views};
-use crate::app::train::{self, OutFolder, TrainPlan, TrainState};
+use crate::app::train::{self, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view_id::ViewId;
 use crate::app::work::{Effect, Message};
@@ -313,11 +315,11 @@ impl AppScreen {
         match effect {
             Effect::Train(plan) => {
                 let started = spawn_work("training", events, move |send, cancel| {
-                    train::run_training(&plan, &|message| send(Message::Train(message)), cancel);
+                    training::run_training(&plan, &|message| send(Message::Train(message)), cancel);
                 });
                 match started {
                     Ok(cancel) => self.training = Some(cancel),
-                    Err(error) => self.app.receive(Message::Train(train::TrainMessage::Failed(
+                    Err(error) => self.app.receive(Message::Train(training::TrainMessage::Failed(
                         format!("starting a thread: {error}"),
                     ))),
                 }
@@ -325,12 +327,12 @@ impl AppScreen {
             Effect::Evaluate(plan) => {
                 let started = spawn_work("evaluation", events, move |send, cancel| {
                     let send = |message| send(Message::Evaluate(message));
-                    evaluate::run_evaluation(&plan, &send, cancel);
+                    evaluation::run_evaluation(&plan, &send, cancel);
                 });
                 match started {
                     Ok(cancel) => self.evaluation = Some(cancel),
                     Err(error) => self.app.receive(Message::Evaluate(
-                        evaluate::EvaluateMessage::Failed(format!("starting a thread: {error}")),
+                        evaluation::EvaluateMessage::Failed(format!("starting a thread: {error}")),
                     )),
                 }
             }

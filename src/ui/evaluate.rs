@@ -11,7 +11,8 @@ use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 use super::focus::draw_panels;
 use super::series::{Series, TimeSeries};
 use super::theme::Theme;
-use crate::app::evaluate::{EvaluateState, Part, RobotSessions, Stage};
+use crate::app::evaluate::{EvaluateState, Stage};
+use crate::app::jobs::evaluation::{Part, RobotSessions};
 use crate::app::focus::Focus;
 use crate::reactions::trace::Points;
 

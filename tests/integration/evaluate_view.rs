@@ -8,10 +8,9 @@ use std::sync::mpsc;
 
 use crate::support::{app_on, draw_app, evaluation_plan, style_runs};
 use empathic::app::action::Action;
-use empathic::app::evaluate::{
-    EvaluateMessage, EvaluateState, Part, RobotSessions, Stage, run_evaluation,
-};
-use empathic::app::train::TrainMessage;
+use empathic::app::evaluate::{EvaluateState, Stage};
+use empathic::app::jobs::evaluation::{EvaluateMessage, Part, RobotSessions, run_evaluation};
+use empathic::app::jobs::training::TrainMessage;
 use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
 use empathic::ui::theme::{ColorMode, Theme};
@@ -81,7 +80,7 @@ fn train_opens_evaluate_on_its_finished_run() {
     let mut app = app_on(ViewId::Train);
     assert_eq!(app.action_for(key('e')), None, "nothing to evaluate yet");
     app.update(Action::Start);
-    let start = empathic::app::train::RunStart {
+    let start = empathic::app::jobs::training::RunStart {
         out: PathBuf::from("runs/train-3"),
         data: "simulated".to_owned(),
         simulated: true,

@@ -1,5 +1,6 @@
 //! How the source is laid out: no import circle among the files of `src/cli` (a command
-//! never imports another command; what two share has a home below both).
+//! never imports another command; what two share has a home below both) or of
+//! `src/app` (views, their jobs, actions and keys each depend on what is below them).
 //!
 //! Read from the source text: every path a file names (`use`, or a call through
 //! `crate::`, `super::`, `self::` or one of its own child modules) is resolved to the
@@ -219,12 +220,18 @@ fn cycle(graph: &BTreeMap<Module, BTreeSet<Module>>) -> Option<Vec<Module>> {
 }
 
 fn assert_no_circle(root: &str) {
-    let graph = imports(&files_of(root));
-    // Every file but the root is used by another: else the reading missed its imports.
-    let named: BTreeSet<&Module> = graph.values().flatten().collect();
-    let unnamed: Vec<String> =
-        graph.keys().filter(|m| m.len() > 1 && !named.contains(m)).map(|m| m.join("::")).collect();
-    assert!(unnamed.is_empty(), "no file of src/{root} imports {unnamed:?}");
+    let files = files_of(root);
+    let graph = imports(&files);
+    // A file that imports from its tree has an edge: else the reading missed it.
+    for (module, text) in &files {
+        let code = code_of(text);
+        let imports_tree = code.contains("use super::") || code.contains(&format!("use crate::{root}::"));
+        assert!(
+            !imports_tree || !graph[module].is_empty(),
+            "{} imports from src/{root}, but no import was read",
+            module.join("::")
+        );
+    }
     if let Some(found) = cycle(&graph) {
         let names: Vec<String> = found.iter().map(|m| m.join("::")).collect();
         panic!("an import circle among the files of src/{root}: {}", names.join(" -> "));
@@ -234,6 +241,11 @@ fn assert_no_circle(root: &str) {
 #[test]
 fn no_import_circle_among_the_files_of_src_cli() {
     assert_no_circle("cli");
+}
+
+#[test]
+fn no_import_circle_among_the_files_of_src_app() {
+    assert_no_circle("app");
 }
 
 fn module(path: &str) -> Module {

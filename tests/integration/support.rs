@@ -246,8 +246,8 @@ pub fn without_live_status(terminal: &ratatui::Terminal<ratatui::backend::TestBa
 }
 
 /// The Train view's default plan with paths that draw the same on every machine.
-pub fn training_plan() -> empathic::app::train::TrainPlan {
-    use empathic::app::train::OutFolder;
+pub fn training_plan() -> empathic::app::jobs::training::TrainPlan {
+    use empathic::app::jobs::training::OutFolder;
     let mut plan = empathic::cli::app::bundled_training().unwrap();
     plan.sessions = vec![std::path::PathBuf::from("sessions")];
     plan.out = OutFolder::FirstFreeIn(std::path::PathBuf::from("runs"));
@@ -275,8 +275,8 @@ pub fn robot_session(out: &Path) -> PathBuf {
 }
 
 /// The Evaluate view's default plan with paths that draw the same on every machine.
-pub fn evaluation_plan() -> empathic::app::evaluate::EvaluatePlan {
-    use empathic::app::evaluate::RobotSessions;
+pub fn evaluation_plan() -> empathic::app::jobs::evaluation::EvaluatePlan {
+    use empathic::app::jobs::evaluation::RobotSessions;
     let mut plan = empathic::cli::app::bundled_evaluation().unwrap();
     plan.run = PathBuf::from("models/bundled-cohort");
     plan.sessions = vec![PathBuf::from("sessions")];

@@ -8,7 +8,8 @@ use std::sync::mpsc;
 use crate::support::{self, app_on, draw_app, style_runs, training_plan};
 use empathic::app::action::Action;
 use empathic::app::shell::App;
-use empathic::app::train::{Phase, RunStart, TrainMessage, run_training};
+use empathic::app::jobs::training::{RunStart, TrainMessage, run_training};
+use empathic::app::train::Phase;
 use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
 use empathic::mapping::config::HyperParams;
@@ -163,7 +164,7 @@ fn a_tiny_real_training_through_the_worker_ends_in_a_run_folder() {
     let dir = tempfile::tempdir().unwrap();
     let mut plan = empathic::cli::app::bundled_training().unwrap();
     plan.settings.max_epochs = 2;
-    plan.out = empathic::app::train::OutFolder::FirstFreeIn(dir.path().to_owned());
+    plan.out = empathic::app::jobs::training::OutFolder::FirstFreeIn(dir.path().to_owned());
     let mut app = app_on(ViewId::Train);
     app.views.train = empathic::app::train::TrainState::new(plan.clone(), 2);
     app.update(Action::Start);

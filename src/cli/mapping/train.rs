@@ -14,7 +14,8 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::app::train::{OutFolder, TrainPlan, TrainState};
+use crate::app::jobs::training::{OutFolder, TrainPlan};
+use crate::app::train::TrainState;
 use crate::app::view_id::ViewId;
 use crate::mapping::MappingError;
 use crate::mapping::config::{Ablation, Target};
