@@ -2,14 +2,18 @@
 //!
 //! - [`action`]: the action enum.
 //! - [`annotate`]: gestures and sentiments marked on a session's reaction stream.
+//! - [`capture`]: the recording half of a live session: reaction source, folder, clock.
+//! - [`cursor`]: a position in a recorded stream, moved by the keys of every playback.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
 //! - [`controls`]: help and quit, the same in every view.
 //! - [`focus`]: which panel of a view has the focus, and whether it is zoomed.
-//! - [`evaluate`]: the paper's experiments on a run, computed in the background.
+//! - [`evaluate`]: the Evaluate view: the paper's experiments on a run, part by part.
 //! - [`episode`]: the snapshot the Robotaxi views draw.
 //! - [`learning`]: a live online-learning session: the belief-driven agent learning from
 //!   reactions as they stream in.
+//! - [`jobs`]: background jobs (training, evaluation): their plans, messages and work.
 //! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
+//! - [`live_trajectory`]: a live session showing a robot trajectory instead.
 //! - [`live_view`]: the Live view: a live learning session started, running, saved.
 //! - [`practice`]: the Practice view: a person drives with the arrow keys, recorded.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
@@ -20,7 +24,8 @@
 //! - [`session_replay`]: any recorded session replayed, with its event timeline.
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
-//! - [`train`]: a mapping trained in the background, its progress as messages.
+//! - [`train`]: the Train view: a mapping trained in the background, its curves.
+//! - [`trajectory`]: a robot trajectory played back.
 //! - [`view`]: what the shell needs of each view ([`view::View`]).
 //! - [`view_id`]: which views exist ([`view_id::ViewId`]), their names and panels.
 //! - [`work`]: background work as values: effects asked for, messages reported.

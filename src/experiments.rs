@@ -4,6 +4,10 @@
 //! simulated observers) and H3 ([`robot`]: robot sorting trajectories ranked by the
 //! positivity of reactions). Each computes a result the command line prints and writes
 //! as a Markdown report.
+//!
+//! One file per experiment: `ranking` (H1, on the `holdout` evidence), `priors`, `proxy`,
+//! `null`, `online` (H2), [`robot`] (H3) and [`paper`] (all of them on simulated
+//! cohorts); `report` writes the Markdown with the `figure`s it links.
 
 mod figure;
 mod holdout;

@@ -15,9 +15,11 @@
 //! - [`stats`]: the significance tests of the experiments (Wilcoxon, sign, Kendall tau-b).
 //! - [`session`]: sessions recorded, imported, simulated and read back, surviving faults.
 //! - [`study`]: the study protocol (TOML) and the payout ledger.
-//! - [`experiments`]: the paper's experiments (H3, the robot trajectory ranking).
+//! - [`sorting`]: the robot sorting task: trajectories, their table, checks, returns.
+//! - [`report`]: text for people: an error and its causes on one line, counted nouns.
 //! - [`app`]: application state, actions and key maps (no drawing).
 //! - [`ui`]: the views, drawn from state (no science).
+//! - [`terminal`]: running a view in the terminal: one event channel, every ending.
 //! - [`bundled`]: the sessions and training run built into the binary, unpacked on first use.
 //! - [`cluster`]: job scripts for a Slurm cluster, their requests and submission.
 //! - [`cli`]: the command line (the only place that uses `anyhow`).

@@ -6,7 +6,7 @@
 //! frames it emits are cut into model [`windows`] around events. [`annotations`] turn
 //! gesture intervals into the 10 auxiliary channels; [`observer`] is a seeded model of a
 //! person that writes what OpenFace would; [`live`] follows a CSV as it is written;
-//! [`trace`] picks the channels the views plot.
+//! [`trace`] picks the channels the views plot. Errors name the file and line (`error`).
 
 pub mod annotations;
 pub mod features;

@@ -14,6 +14,7 @@
 //! - [`simulated`]: cohorts of simulated persons watching episodes.
 //! - [`export`]: legacy `.record`, feature and window CSVs.
 //! - [`check`]: what a set of sessions holds and whether it is usable.
+//! - `error`: what can go wrong, naming the session file and the remedy.
 
 pub mod check;
 pub mod clock;

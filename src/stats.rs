@@ -1,6 +1,7 @@
 //! The significance tests of the paper's experiments (spec: INFERENCE.md, statistics):
 //! the one-sided Wilcoxon signed-rank test, the exact binomial sign test and Kendall's
-//! tau-b with its independence test. Distributions come from statrs.
+//! tau-b with its independence test (`wilcoxon`, `sign`, `kendall`). Distributions come
+//! from statrs.
 
 mod kendall;
 mod sign;

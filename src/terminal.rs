@@ -15,6 +15,8 @@
 //! or ends, output that fails). The loop then returns at once with the [`Ending`],
 //! the input thread stopped and the terminal restored once without waiting on it, and
 //! the command finalises what it records and exits with [`Ending::exit_code`].
+//!
+//! `ending` says how a command ended; `input` waits for the terminal's input itself.
 
 mod ending;
 mod input;

@@ -17,6 +17,7 @@
 //! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
 //! - [`evaluate`]: the Evaluate view (H1, priors, H3, online learning).
 //! - [`train`]: the Train view (loss curves, the run, trials, progress).
+//! - [`trajectory`]: the Robot sorting view (the arm from above and the side, figures).
 //!
 //! Shared pieces live here: the hint line and help overlay built from a key table,
 //! the "terminal too small" notice, and rendering any widget to text for tests and

@@ -8,8 +8,8 @@ use std::sync::mpsc::{Sender, channel};
 use std::time::{Duration, Instant};
 
 use crate::reactions::annotations::Annotations;
-use crate::reactions::observer::Population;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
+use crate::reactions::observer::Population;
 use crate::reactions::openface::{Frame, other_faces_note};
 use crate::session::clock::{ClockEstimate, ClockEstimator};
 use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, Status, round_us};

@@ -5,14 +5,12 @@
 //! ranked by reactions) and H2's online-learning traces.
 
 use super::action::Action;
+use super::jobs::evaluation::{EvaluateMessage, EvaluatePlan, EvaluationStart, OnlineTraces, Part};
 use super::keymap::{self, Binding, EVALUATE};
 use super::view::{Outcome, View};
-use super::jobs::evaluation::{
-    EvaluateMessage, EvaluatePlan, EvaluationStart, OnlineTraces, Part,
-};
 use super::work::Effect;
-use crate::experiments::{PriorCurve, RankingOutcome};
 use crate::experiments::robot::RobotEvaluation;
+use crate::experiments::{PriorCurve, RankingOutcome};
 
 /// Simulated persons of the robot cohort H3 is computed on when none is given.
 pub const ROBOT_SUBJECTS: usize = 4;

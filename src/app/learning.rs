@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use super::action::Action;
+use super::capture::ReactionPlan;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
-use super::capture::ReactionPlan;
 use super::live::{
     LiveCore, LiveRun, LiveSnapshot, ShownSnapshot, session_base, step_period, unix_ms_now,
 };

@@ -10,8 +10,8 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use super::action::Action;
-use super::capture::{Capture, Captured, reaction_origin};
 use super::capture::ReactionPlan;
+use super::capture::{Capture, Captured, reaction_origin};
 use super::live::{LiveCore, LiveRun, ShownSnapshot, session_base, unix_ms_now};
 use super::trajectory::Shown;
 use crate::session::format::{

@@ -12,10 +12,10 @@
 use std::path::PathBuf;
 
 use super::action::Action;
+use super::capture::ReactionPlan;
 use super::capture::reaction_origin;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::keymap::{Binding, DRIVE};
-use super::capture::ReactionPlan;
 use super::live::{Finished, LiveRun, LiveSession, LiveSetup, self_ending};
 use super::live_view::STOPPED;
 use super::session_slot::{SessionSlot, SlotStage};

@@ -1,6 +1,10 @@
 //! `empathic eval <experiment>`: the paper's experiments. Each subcommand parses its
 //! arguments, runs the experiment in [`crate::experiments`], prints the result (one JSON
 //! object with `--json`) and writes its Markdown report.
+//!
+//! One file per experiment: `ranking` (H1), `priors`, `proxy`, `null`, `robot` (H3),
+//! `online` (H2) and `paper` (all of them; `slurm` spreads it over a cluster). What
+//! several take and give is in `shared`.
 
 mod null;
 mod online;

@@ -1,5 +1,6 @@
 //! `empathic predict` and `empathic train`: a reaction mapping run over an OpenFace CSV,
-//! and trained on sessions.
+//! and trained on sessions: here (`train`, its arguments and progress) or as a Slurm
+//! job array (`slurm`).
 
 mod slurm;
 mod train;

@@ -10,8 +10,8 @@ use clap::Args;
 
 use super::console::{require_terminal, say, warn};
 use crate::app::action::Action;
-use crate::app::learning::LearningFinished;
 use crate::app::capture::ReactionPlan;
+use crate::app::learning::LearningFinished;
 use crate::app::live::{Finished, LiveRun, self_ending};
 use crate::app::live_view::LiveState;
 use crate::app::practice::PracticeState;

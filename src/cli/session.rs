@@ -1,5 +1,6 @@
 //! `empathic session import|export|check`: bringing sessions in, writing them out in
-//! other formats, and checking them; one file per subcommand.
+//! other formats, and checking them; one file per subcommand (`import`, `export`,
+//! `check`).
 
 mod check;
 mod export;

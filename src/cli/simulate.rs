@@ -1,4 +1,5 @@
-//! `empathic simulate`: data from simulated participants.
+//! `empathic simulate`: data from simulated participants: an observer's OpenFace CSV
+//! here, a whole cohort of sessions in `cohort`.
 
 mod cohort;
 

@@ -7,6 +7,9 @@
 //! ([`simulate`]) and real-time pacing (the live source). The CSV carries the events
 //! only through the modelled gestures: timing, noise, blinks, drift and tracking
 //! losses are drawn from streams the events never touch.
+//!
+//! `person` holds the persons' parameters and the seeded population; `face` what OpenFace
+//! would measure of a face.
 
 mod face;
 mod person;

@@ -12,8 +12,8 @@ use super::focus::draw_panels;
 use super::series::{Series, TimeSeries};
 use super::theme::Theme;
 use crate::app::evaluate::{EvaluateState, Stage};
-use crate::app::jobs::evaluation::{Part, RobotSessions};
 use crate::app::focus::Focus;
+use crate::app::jobs::evaluation::{Part, RobotSessions};
 use crate::reactions::trace::Points;
 
 /// The smallest area the view is drawn in.

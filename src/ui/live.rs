@@ -12,8 +12,8 @@ use super::TooSmall;
 use super::episode::{self, EpisodeView};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
-use crate::app::focus::Focus;
 use crate::app::capture::SourceStatus;
+use crate::app::focus::Focus;
 use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot};
 
 /// The smallest terminal the view works in (a robot trajectory needs

@@ -4,10 +4,10 @@
 use std::path::Path;
 use std::time::Duration;
 
+use empathic::app::capture::SourceStatus;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::focus::Focus;
 use empathic::app::learning::{LearningFinished, LearningSnapshot};
-use empathic::app::capture::SourceStatus;
 use empathic::app::live::{LiveSnapshot, RecordingState, ShownSnapshot};
 use empathic::inference::UpdateRule;
 use empathic::online::{BeliefUpdate, OnlineStep};

@@ -6,8 +6,8 @@ use crate::support;
 
 use std::time::{Duration, Instant};
 
-use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::capture::{ReactionPlan, SourceStatus};
+use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::live::{
     LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, RecordingState, ShownSnapshot,
 };

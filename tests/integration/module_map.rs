@@ -225,7 +225,8 @@ fn assert_no_circle(root: &str) {
     // A file that imports from its tree has an edge: else the reading missed it.
     for (module, text) in &files {
         let code = code_of(text);
-        let imports_tree = code.contains("use super::") || code.contains(&format!("use crate::{root}::"));
+        let imports_tree =
+            code.contains("use super::") || code.contains(&format!("use crate::{root}::"));
         assert!(
             !imports_tree || !graph[module].is_empty(),
             "{} imports from src/{root}, but no import was read",
@@ -277,4 +278,57 @@ fn a_command_importing_another_is_a_circle_through_their_parent() {
     let graph = imports(&files);
     assert_eq!(graph[&module("cli::live")], [module("cli::say")].into());
     assert_eq!(cycle(&graph), None);
+}
+
+/// Every `.rs` file of `src` with a folder of child modules beside it, and `lib.rs`.
+fn parents() -> Vec<(String, String)> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut parents = vec![("lib.rs".to_owned(), read(&src.join("lib.rs")))];
+    let mut folders = vec![src.clone()];
+    while let Some(dir) = folders.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                folders.push(path);
+            } else if path.extension().is_some_and(|ext| ext == "rs")
+                && path.with_extension("").is_dir()
+            {
+                let name = path.strip_prefix(&src).unwrap().display().to_string();
+                parents.push((name, read(&path)));
+            }
+        }
+    }
+    parents.sort();
+    parents
+}
+
+#[test]
+fn every_module_is_in_its_parents_map() {
+    let mut missing = Vec::new();
+    for (file, text) in parents() {
+        let map: String = text.lines().filter(|line| line.starts_with("//!")).collect();
+        for child in children_of(&code_of(&text)) {
+            let named = map.contains(&format!("`{child}`")) || map.contains(&format!("`{child}::"));
+            if !named {
+                missing.push(format!("{file}: {child}"));
+            }
+        }
+    }
+    assert!(missing.is_empty(), "modules missing from their parent's doc map: {missing:?}");
+}
+
+#[test]
+fn every_top_module_is_in_the_readmes_layout() {
+    let readme = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"));
+    let layout = readme.split("## Layout").nth(1).expect("the README has a Layout section");
+    let layout = layout.split("\n## ").next().unwrap_or(layout);
+    let lib = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs"));
+    let missing: Vec<String> = children_of(&code_of(&lib))
+        .into_iter()
+        .filter(|name| {
+            !layout.contains(&format!("`src/{name}/`"))
+                && !layout.contains(&format!("`src/{name}.rs`"))
+        })
+        .collect();
+    assert!(missing.is_empty(), "modules of lib.rs missing from the README's layout: {missing:?}");
 }

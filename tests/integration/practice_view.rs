@@ -5,9 +5,9 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
+use empathic::app::capture::SourceStatus;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::focus::Focus;
-use empathic::app::capture::SourceStatus;
 use empathic::app::live::{
     Finished, LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, RecordingState, ShownSnapshot,
 };

@@ -7,8 +7,8 @@ use std::sync::mpsc;
 
 use crate::support::{self, app_on, draw_app, style_runs, training_plan};
 use empathic::app::action::Action;
-use empathic::app::shell::App;
 use empathic::app::jobs::training::{RunStart, TrainMessage, run_training};
+use empathic::app::shell::App;
 use empathic::app::train::Phase;
 use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
