@@ -136,8 +136,11 @@ fn simulate_observer_reads_a_timeline_file() {
 
 #[test]
 fn help_is_stable() {
-    insta::assert_snapshot!(stdout(&empathic(&["features", "--help"])));
-    insta::assert_snapshot!(stdout(&empathic(&["simulate", "observer", "--help"])));
+    insta::assert_snapshot!("features_help", stdout(&empathic(&["features", "--help"])));
+    insta::assert_snapshot!(
+        "simulate_observer_help",
+        stdout(&empathic(&["simulate", "observer", "--help"]))
+    );
 }
 
 #[test]

@@ -143,6 +143,6 @@ fn replay_renders_a_step_as_text() {
 
 #[test]
 fn help_is_stable() {
-    insta::assert_snapshot!(stdout(&empathic(&["robotaxi", "--help"])));
-    insta::assert_snapshot!(stdout(&empathic(&["robotaxi", "run", "--help"])));
+    insta::assert_snapshot!("robotaxi_help", stdout(&empathic(&["robotaxi", "--help"])));
+    insta::assert_snapshot!("robotaxi_run_help", stdout(&empathic(&["robotaxi", "run", "--help"])));
 }

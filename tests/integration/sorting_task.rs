@@ -127,8 +127,8 @@ fn below_the_minimum_size_it_says_so() {
 
 #[test]
 fn help_is_stable() {
-    assert_snapshot!(stdout(&empathic(&["sorting", "--help"])));
-    assert_snapshot!(stdout(&empathic(&["sorting", "play", "--help"])));
+    assert_snapshot!("sorting_help", stdout(&empathic(&["sorting", "--help"])));
+    assert_snapshot!("sorting_play_help", stdout(&empathic(&["sorting", "play", "--help"])));
 }
 
 #[test]
