@@ -18,11 +18,11 @@ use super::openface::{AU_C, AU_R, Frame};
 /// Values per pooled frame.
 pub const FRAME_LEN: usize = 89;
 /// Facial-action-unit values per frame (presences then intensities): `[0, 35)`.
-pub const FAU_LEN: usize = 35;
+pub const FAU_LEN: usize = AU_C.len() + AU_R.len();
 /// Head-motion values per frame: `[35, 89)`.
 pub const HEAD_LEN: usize = 54;
-/// Where the binarised intensities sit in a frame vector.
-const AU_R_RANGE: std::ops::Range<usize> = 18..35;
+/// Where the binarised intensities sit in a frame vector (after the presences).
+const AU_R_RANGE: std::ops::Range<usize> = AU_C.len()..FAU_LEN;
 /// Frames pooled into one model frame.
 const POOL: usize = 5;
 /// Tracked frames averaged into the baseline head pose.
@@ -157,8 +157,8 @@ impl FeatureExtractor {
         self.rows += 1;
         if frame.success {
             let slot = &mut self.pool[self.next];
-            slot[..18].copy_from_slice(&frame.au_c);
-            slot[18..FAU_LEN].copy_from_slice(&frame.au_r);
+            slot[..AU_C.len()].copy_from_slice(&frame.au_c);
+            slot[AU_R_RANGE].copy_from_slice(&frame.au_r);
             self.head.push(&frame.pose, &mut slot[FAU_LEN..]);
         } else if self.pooled > 0 {
             let newest = self.pool[(self.next + POOL - 1) % POOL];

@@ -26,6 +26,37 @@ pub const AU_R: [&str; 17] = [
     "AU14_r", "AU15_r", "AU17_r", "AU20_r", "AU23_r", "AU25_r", "AU26_r", "AU45_r",
 ];
 
+/// The place of action unit `name` (`"AU12"`) among the intensity columns [`AU_R`]. In
+/// a constant, a unit OpenFace measures no intensity of fails to compile.
+pub const fn au_r(name: &str) -> usize {
+    position(&AU_R, name)
+}
+
+/// The place of action unit `name` (`"AU45"`) among the presence columns [`AU_C`].
+pub const fn au_c(name: &str) -> usize {
+    position(&AU_C, name)
+}
+
+/// The place of the column `<name>_r` or `<name>_c` in `columns`.
+const fn position(columns: &[&str], name: &str) -> usize {
+    let name = name.as_bytes();
+    let mut i = 0;
+    while i < columns.len() {
+        let column = columns[i].as_bytes();
+        if column.len() == name.len() + 2 && column[name.len()] == b'_' {
+            let mut j = 0;
+            while j < name.len() && column[j] == name[j] {
+                j += 1;
+            }
+            if j == name.len() {
+                return i;
+            }
+        }
+        i += 1;
+    }
+    panic!("OpenFace has no such action unit column");
+}
+
 /// Head pose: translation in mm, then rotation in radians.
 pub const POSE: [&str; 6] = ["pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz"];
 

@@ -4,11 +4,12 @@
 use std::ops::Range;
 
 use super::features::{PooledFrame, SPECTRUM};
-use super::openface::Frame;
+use super::openface::{Frame, au_r};
 
 /// The action units plotted, with their place in [`super::openface::AU_R`]: smiling,
 /// frowning and the lip-corner pull-down that signal approval and disapproval.
-pub const PLOTTED_AUS: [(&str, usize); 3] = [("AU12", 8), ("AU04", 2), ("AU15", 10)];
+pub const PLOTTED_AUS: [(&str, usize); 3] =
+    [("AU12", au_r("AU12")), ("AU04", au_r("AU04")), ("AU15", au_r("AU15"))];
 
 /// Points of one channel, `(seconds on the reaction clock, value)`.
 pub type Points = Vec<(f64, f64)>;

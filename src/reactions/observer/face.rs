@@ -21,24 +21,29 @@ const NOISE_CORRELATION: f64 = 0.8;
 const TREMOR_MM: f64 = 0.4;
 const TREMOR_RAD: f64 = 0.003;
 
-/// Indices into the `AU_r` order (`openface::AU_R`).
+/// Places in the `AU_r` order ([`openface::AU_R`](crate::reactions::openface::AU_R)).
 mod au {
-    pub const AU01: usize = 0;
-    pub const AU02: usize = 1;
-    pub const AU04: usize = 2;
-    pub const AU05: usize = 3;
-    pub const AU06: usize = 4;
-    pub const AU07: usize = 5;
-    pub const AU09: usize = 6;
-    pub const AU10: usize = 7;
-    pub const AU12: usize = 8;
-    pub const AU14: usize = 9;
-    pub const AU15: usize = 10;
-    pub const AU17: usize = 11;
-    pub const AU23: usize = 13;
-    pub const AU25: usize = 14;
-    pub const AU26: usize = 15;
-    pub const AU45: usize = 16;
+    use crate::reactions::openface::{au_c, au_r};
+
+    pub const AU01: usize = au_r("AU01");
+    pub const AU02: usize = au_r("AU02");
+    pub const AU04: usize = au_r("AU04");
+    pub const AU05: usize = au_r("AU05");
+    pub const AU06: usize = au_r("AU06");
+    pub const AU07: usize = au_r("AU07");
+    pub const AU09: usize = au_r("AU09");
+    pub const AU10: usize = au_r("AU10");
+    pub const AU12: usize = au_r("AU12");
+    pub const AU14: usize = au_r("AU14");
+    pub const AU15: usize = au_r("AU15");
+    pub const AU17: usize = au_r("AU17");
+    pub const AU23: usize = au_r("AU23");
+    pub const AU25: usize = au_r("AU25");
+    pub const AU26: usize = au_r("AU26");
+    pub const AU45: usize = au_r("AU45");
+    /// Places in the `AU_c` order: lip suck (no intensity column) and blink.
+    pub const AU28_C: usize = au_c("AU28");
+    pub const AU45_C: usize = au_c("AU45");
 }
 
 /// The action units a gesture moves, with their share of its intensity (FACS: smiles
@@ -203,8 +208,8 @@ impl Face {
         let mut au_c = [0.0; 18];
         for (j, c) in au_c.iter_mut().enumerate() {
             let level = match j {
-                16 => lip_suck,
-                17 => au_r[au::AU45],
+                au::AU28_C => lip_suck,
+                au::AU45_C => au_r[au::AU45],
                 _ => au_r[j],
             };
             *c = if level + person.presence_noise * normal(rng) >= 1.0 { 1.0 } else { 0.0 };
