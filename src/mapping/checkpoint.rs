@@ -9,12 +9,11 @@ use candle_nn::VarMap;
 use serde::{Deserialize, Serialize};
 
 use super::MappingError;
-use super::config::{
-    ANNOTATION_CHANNELS, FAU_FEATURES, HEAD_FEATURES, HyperParams, RawHyperParams, Window,
-};
+use super::config::{ANNOTATION_CHANNELS, HyperParams, RawHyperParams, Window};
 use super::dataset::Provenance;
 use super::model::{ReactionNet, tensor_specs, varmap_from};
 use super::train::TrainingRecord;
+use crate::reactions::features::{FAU_LEN, HEAD_LEN};
 
 /// Version of the sidecar's layout; bumped when a field changes meaning.
 pub const FORMAT_VERSION: u32 = 1;
@@ -211,12 +210,12 @@ fn infer_hyper_params(
     };
     let (fau_embed, fau_inputs) = matrix("facs_input.weight")?;
     let (head_embed, _) = matrix("pose_input.weight")?;
-    if fau_inputs % FAU_FEATURES != 0 || fau_inputs / FAU_FEATURES <= before {
+    if fau_inputs % FAU_LEN != 0 || fau_inputs / FAU_LEN <= before {
         return Err(format!(
-            "tensor `facs_input.weight` has {fau_inputs} inputs: not a whole number of frames of {FAU_FEATURES} FAU values with more than {before} before the anchor"
+            "tensor `facs_input.weight` has {fau_inputs} inputs: not a whole number of frames of {FAU_LEN} FAU values with more than {before} before the anchor"
         ));
     }
-    let frames = fau_inputs / FAU_FEATURES;
+    let frames = fau_inputs / FAU_LEN;
     let mut widths = Vec::new();
     while let Ok((width, _)) = matrix(&format!("hidden.{}.weight", 4 * widths.len())) {
         widths.push(width);
@@ -228,7 +227,7 @@ fn infer_hyper_params(
         widths,
         ..RawHyperParams::paper()
     };
-    raw.check().map_err(|err| format!("the tensor shapes give invalid hyper-parameters: {err} (FAU {FAU_FEATURES}, head {HEAD_FEATURES}, annotation {ANNOTATION_CHANNELS} values per frame)"))
+    raw.check().map_err(|err| format!("the tensor shapes give invalid hyper-parameters: {err} (FAU {FAU_LEN}, head {HEAD_LEN}, annotation {ANNOTATION_CHANNELS} values per frame)"))
 }
 
 /// Checks that `tensors` holds exactly the network's tensors with the shapes `hp` needs,

@@ -7,9 +7,7 @@ use super::MappingError;
 use crate::robotaxi::statistics::TaskStatistic;
 
 pub use crate::reactions::annotations::CHANNELS as ANNOTATION_CHANNELS;
-pub use crate::reactions::features::{
-    FAU_LEN as FAU_FEATURES, FRAME_LEN as FRAME_FEATURES, HEAD_LEN as HEAD_FEATURES,
-};
+use crate::reactions::features::{FAU_LEN, FRAME_LEN, HEAD_LEN};
 /// The pooled frames a window spans around its anchor (`k` before, `l` after).
 pub use crate::reactions::windows::WindowSpec as Window;
 
@@ -90,12 +88,12 @@ impl TryFrom<String> for Target {
 impl Window {
     /// Length of the FAU input vector.
     pub fn fau_inputs(self) -> usize {
-        self.frames() * FAU_FEATURES
+        self.frames() * FAU_LEN
     }
 
     /// Length of the head-motion input vector.
     pub fn head_inputs(self) -> usize {
-        self.frames() * HEAD_FEATURES
+        self.frames() * HEAD_LEN
     }
 
     /// Length of the auxiliary output (annotation bits of every frame).
@@ -105,7 +103,7 @@ impl Window {
 
     /// Values in one flattened window (`frames x 89`).
     pub fn values(self) -> usize {
-        self.frames() * FRAME_FEATURES
+        self.frames() * FRAME_LEN
     }
 }
 

@@ -34,11 +34,12 @@ use rand::distr::Bernoulli;
 use rand_chacha::ChaCha8Rng;
 
 use super::MappingError;
-use super::config::{CLASSES, FAU_FEATURES, FRAME_FEATURES, HyperParams, Inputs, Target, Window};
+use super::config::{CLASSES, HyperParams, Inputs, Target, Window};
 use super::dataset::Sample;
 use super::dense::{affine, affine_backward};
 use super::loss::{LossWeights, Objective, Targets, objective, softmax};
 use super::optim::Adam;
+use crate::reactions::features::{FAU_LEN, FRAME_LEN};
 
 /// Slope of the LeakyReLU for negative inputs (PyTorch's default).
 const LEAKY_SLOPE: f32 = 0.01;
@@ -85,8 +86,8 @@ impl NetInput {
                     found: values.len(),
                 });
             }
-            for frame in values.chunks_exact(FRAME_FEATURES) {
-                let (au, motion) = frame.split_at(FAU_FEATURES);
+            for frame in values.chunks_exact(FRAME_LEN) {
+                let (au, motion) = frame.split_at(FAU_LEN);
                 fau.extend_from_slice(au);
                 head.extend_from_slice(motion);
             }

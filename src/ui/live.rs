@@ -18,8 +18,9 @@ use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot};
 
 /// The smallest terminal the view works in (a robot trajectory needs
 /// [`super::trajectory::MIN_SIZE`] above the status, and says so when it has less).
-pub const MIN_SIZE: (u16, u16) = (episode::MIN_SIZE.0, episode::MIN_SIZE.1 + STATUS_HEIGHT);
-const STATUS_HEIGHT: u16 = 2;
+pub const MIN_SIZE: (u16, u16) = (episode::MIN_SIZE.0, episode::MIN_SIZE.1 + STATUS_ROWS);
+/// Rows the status takes.
+pub const STATUS_ROWS: u16 = 2;
 /// A source silent for this long is flagged.
 const STALL: Duration = Duration::from_secs(1);
 
@@ -44,7 +45,7 @@ impl Widget for LiveView<'_> {
             return;
         }
         let [episode_area, status_area] =
-            Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_HEIGHT)]).areas(area);
+            Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
         let LiveSnapshot { episode, session, source, recording } = self.snapshot;
         ShownView { shown: episode, focus: None, theme: self.theme }.render(episode_area, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
@@ -81,9 +82,6 @@ pub struct LiveStatus<'a> {
     pub recording: RecordingState<'a>,
     pub theme: &'a Theme,
 }
-
-/// Rows the status takes.
-pub const STATUS_ROWS: u16 = STATUS_HEIGHT;
 
 impl Widget for LiveStatus<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
