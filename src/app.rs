@@ -5,7 +5,6 @@
 //! - [`capture`]: the recording half of a live session: reaction source, folder, clock.
 //! - [`cursor`]: a position in a recorded stream, moved by the keys of every playback.
 //! - [`keymap`]: key tables per view (also the source of help and hints).
-//! - [`controls`]: help and quit, the same in every view.
 //! - [`focus`]: which panel of a view has the focus, and whether it is zoomed.
 //! - [`evaluate`]: the Evaluate view: the paper's experiments on a run, part by part.
 //! - [`episode`]: the snapshot the Robotaxi views draw.
@@ -33,7 +32,6 @@
 pub mod action;
 pub mod annotate;
 pub mod capture;
-pub mod controls;
 pub mod cursor;
 pub mod episode;
 pub mod evaluate;

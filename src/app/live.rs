@@ -12,7 +12,6 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use super::action::Action;
 use super::capture::{Capture, Captured, ReactionPlan, SourceStatus, reaction_origin};
-use super::controls::Controls;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::trajectory::TrajectorySnapshot;
 use crate::reactions::observer::Population;
@@ -106,11 +105,10 @@ impl Finished {
 
 /// What every live run keeps beside what it shows: the session folder being written
 /// with its reaction source, the session clock (the sum of the ticks), when the
-/// episode ended and how long reactions are recorded after it, and help and quit.
+/// episode ended and how long reactions are recorded after it.
 #[derive(Debug)]
 pub struct LiveCore {
     pub capture: Capture,
-    pub controls: Controls,
     pub elapsed: Duration,
     pub finished_at: Option<Duration>,
     pub tail: Duration,
@@ -122,7 +120,6 @@ impl LiveCore {
     pub fn new(capture: Capture, tail: Duration, started_unix_ms: u64) -> Self {
         Self {
             capture,
-            controls: Controls::default(),
             elapsed: Duration::ZERO,
             finished_at: None,
             tail,
@@ -156,7 +153,8 @@ pub trait LiveRun {
     fn total(&self) -> i64;
 
     fn update(&mut self, action: Action) {
-        if !self.core_mut().controls.apply(action) {
+        // Help and quit are the application's: its shell takes them before any view.
+        if !matches!(action, Action::Quit | Action::ToggleHelp) {
             self.act(action);
         }
     }
@@ -178,9 +176,6 @@ pub trait LiveRun {
     fn is_complete(&self) -> bool {
         let core = self.core();
         core.finished_at.is_some_and(|at| core.elapsed >= at + core.tail)
-    }
-    fn should_quit(&self) -> bool {
-        self.core().controls.should_quit()
     }
     /// Why recording stopped, if writing failed.
     fn failure(&self) -> Option<&str> {

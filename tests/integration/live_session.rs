@@ -169,11 +169,6 @@ fn quitting_early_saves_an_aborted_session() {
     )
     .unwrap();
     live.update(Action::Tick(Duration::from_millis(120)));
-    live.update(Action::ToggleHelp);
-    live.update(Action::Quit);
-    assert!(!live.should_quit(), "q closes the help first");
-    live.update(Action::Quit);
-    assert!(live.should_quit());
     assert_eq!(live.source_status().since_last_frame, None);
     let finished = live.finish("stopped by the user").unwrap();
     assert_eq!(finished.status, Status::Aborted);

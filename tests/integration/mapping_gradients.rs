@@ -129,8 +129,8 @@ fn autograd(
     }
 }
 
-/// The objective of Sec. 5 with candle operations, as the network's objective was
-/// written before it was derived by hand.
+/// The objective of Sec. 5 with candle operations: the reference the hand-derived
+/// gradients are checked against.
 fn objective(
     hp: &HyperParams,
     batch: &[&Sample],

@@ -199,7 +199,7 @@ impl Ranges {
     fn of(difficulty: Difficulty) -> Self {
         // Calibrated (README, "eval paper") so that mappings trained on 17 such persons
         // reach a mean holdout tau inside OBSERVER.md's 0.2-0.4 band on average over
-        // seeds: 0.348 over eval paper's seeds 0-5, against 0.539 (seeds 0-3) before.
+        // seeds: 0.348 over eval paper's seeds 0-5.
         let paper_like = Self {
             unreadable: 0.4,
             faint: Span(0.0, 0.1),
