@@ -118,13 +118,7 @@ pub struct LiveCore {
 impl LiveCore {
     /// A run recording into `capture`, its clock at 0, started at `started_unix_ms`.
     pub fn new(capture: Capture, tail: Duration, started_unix_ms: u64) -> Self {
-        Self {
-            capture,
-            elapsed: Duration::ZERO,
-            finished_at: None,
-            tail,
-            started_unix_ms,
-        }
+        Self { capture, elapsed: Duration::ZERO, finished_at: None, tail, started_unix_ms }
     }
 
     /// Marks the episode shown to the end now.

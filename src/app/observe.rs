@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use super::action::Action;
 use super::cursor::Cursor;
 use super::keymap::{Binding, OBSERVE};
-use super::replay::ReplayState;
+use super::robotaxi_playback::RobotaxiPlayback;
 use super::trajectory::{Shown, TrajectorySnapshot};
 use super::view::{Outcome, View};
 use crate::inference::{Belief, RANKING_COUNT, UpdateRule};
@@ -229,7 +229,7 @@ impl ReactionPanels {
 /// A recorded session observed.
 #[derive(Debug, Clone)]
 pub struct ObserveState {
-    replay: ReplayState,
+    replay: RobotaxiPlayback,
     step_times: Vec<f64>,
     panels: ReactionPanels,
     robot_title: String,
@@ -268,7 +268,7 @@ impl ObserveState {
         let end_s = step_times.last().copied().unwrap_or_default();
         let last_tick = (end_s * TICKS_PER_S).ceil() as usize;
         Self {
-            replay: ReplayState::new(session.meta.id.clone(), recording),
+            replay: RobotaxiPlayback::new(session.meta.id.clone(), recording),
             step_times,
             panels,
             robot_title: robot.id.clone(),

@@ -9,7 +9,7 @@ use super::action::Action;
 use super::episode::EpisodeSnapshot;
 use super::keymap::{Binding, PROXY_NAME, PROXY_PROMPT_LEFT, PROXY_RANK, REPLAY};
 use super::observe::{PanelsSnapshot, ReactionPanels};
-use super::replay::ReplayState;
+use super::robotaxi_playback::RobotaxiPlayback;
 use super::view::{Outcome, View};
 use super::work::Effect;
 use crate::experiments::{Masking, answer_tau};
@@ -40,7 +40,7 @@ pub enum Stage {
 /// A proxy test of one session.
 #[derive(Debug, Clone)]
 pub struct ProxyTest {
-    replay: ReplayState,
+    replay: RobotaxiPlayback,
     times: Vec<f64>,
     panels: ReactionPanels,
     masking: Masking,
@@ -69,7 +69,7 @@ impl ProxyTest {
     ) -> Self {
         let stage = if proxy.is_some() { Stage::Ranking } else { Stage::Naming };
         Self {
-            replay: ReplayState::new(String::new(), session.recording()),
+            replay: RobotaxiPlayback::new(String::new(), session.recording()),
             times: session.step_times(),
             panels: ReactionPanels::of(session, None, HIDDEN, stride),
             masking,

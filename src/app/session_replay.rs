@@ -5,7 +5,7 @@
 use super::action::Action;
 use super::keymap::{Binding, REPLAY_EVENTS};
 use super::observe::{MappingTrace, NO_CHECKPOINT, PanelsSnapshot, ReactionPanels, shown_at};
-use super::replay::ReplayState;
+use super::robotaxi_playback::RobotaxiPlayback;
 use super::trajectory::TrajectoryPlayback;
 use super::view::{Outcome, View};
 use crate::reactions::features::Stride;
@@ -23,7 +23,7 @@ const NO_REACTIONS: &str = "no reactions recorded";
 /// What the replayed session showed.
 #[derive(Debug, Clone)]
 pub enum Shown {
-    Episode(ReplayState),
+    Episode(RobotaxiPlayback),
     Robot(TrajectoryPlayback),
 }
 
@@ -83,7 +83,7 @@ impl SessionReplay {
                 marks: robot_marks(&shown.trajectory, &shown.table),
             };
         }
-        let replay = ReplayState::new(title, session.recording());
+        let replay = RobotaxiPlayback::new(title, session.recording());
         let marks = episode_marks(&replay);
         let unmapped = if session.frame_count() == 0 { NO_REACTIONS } else { NO_CHECKPOINT };
         let panels = ReactionPanels::of(session, mapping, unmapped, stride);
@@ -93,7 +93,7 @@ impl SessionReplay {
     /// A bare Robotaxi recording (no reactions), its steps on the study's clock.
     pub fn recording(title: impl Into<String>, recording: Recording) -> Self {
         let times = (0..recording.steps.len()).map(|i| i as f64 / STUDY_STEPS_PER_SECOND).collect();
-        let replay = ReplayState::new(title, recording);
+        let replay = RobotaxiPlayback::new(title, recording);
         let marks = episode_marks(&replay);
         Self {
             shown: Shown::Episode(replay),
@@ -199,7 +199,7 @@ fn sample_times(shown: &ShownTrajectory) -> Vec<f64> {
 }
 
 /// The pickups of an episode, at the steps that reached them.
-fn episode_marks(replay: &ReplayState) -> Vec<Mark> {
+fn episode_marks(replay: &RobotaxiPlayback) -> Vec<Mark> {
     let rewards = replay.config().rewards;
     let mut shown = replay.clone();
     let (_, last) = replay.position();

@@ -11,7 +11,7 @@ use super::robotaxi::{self, FieldWidget, object_style, object_symbol};
 use super::theme::Theme;
 use crate::app::episode::{EpisodeSnapshot, Playback};
 use crate::app::focus::Focus;
-use crate::app::replay::ReplayState;
+use crate::app::robotaxi_playback::RobotaxiPlayback;
 use crate::robotaxi::ObjectKind;
 
 /// The smallest terminal the view works in.
@@ -66,7 +66,7 @@ impl Widget for EpisodeView<'_> {
 
 impl<'a> EpisodeView<'a> {
     /// The view of a replay.
-    pub fn replay(state: &'a ReplayState, theme: &'a Theme) -> Self {
+    pub fn replay(state: &'a RobotaxiPlayback, theme: &'a Theme) -> Self {
         Self { snapshot: state.snapshot(), focus: None, theme }
     }
 }

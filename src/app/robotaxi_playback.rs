@@ -1,4 +1,5 @@
-//! The state of a Robotaxi replay: which step is shown, playing or paused, how fast.
+//! A Robotaxi episode played back (in Observe, Proxy and Replay): which step is shown,
+//! playing or paused, how fast.
 
 use super::action::Action;
 use super::cursor::Cursor;
@@ -15,7 +16,7 @@ const STUDY_SPEED: usize = 2;
 
 /// A recorded episode being replayed.
 #[derive(Debug, Clone)]
-pub struct ReplayState {
+pub struct RobotaxiPlayback {
     title: String,
     recording: Recording,
     config: EpisodeConfig,
@@ -23,7 +24,7 @@ pub struct ReplayState {
     cursor: Cursor,
 }
 
-impl ReplayState {
+impl RobotaxiPlayback {
     /// Starts paused on the initial field at the study's pace.
     pub fn new(title: impl Into<String>, recording: Recording) -> Self {
         let config = recording.episode_config();
@@ -118,7 +119,7 @@ impl ReplayState {
     }
 }
 
-impl View for ReplayState {
+impl View for RobotaxiPlayback {
     fn keys(&self) -> Vec<Binding> {
         REPLAY.iter().map(|&binding| binding.when(self.cursor.can(binding.action))).collect()
     }
@@ -142,10 +143,10 @@ mod tests {
     use super::*;
     use crate::robotaxi::{Env, MixedAgent, episode::play};
 
-    fn state() -> ReplayState {
+    fn state() -> RobotaxiPlayback {
         let env = Env::new(EpisodeConfig::STUDY, ChaCha8Rng::seed_from_u64(1));
         let recording = play(env, MixedAgent::new(ChaCha8Rng::seed_from_u64(2)));
-        ReplayState::new("test", recording)
+        RobotaxiPlayback::new("test", recording)
     }
 
     #[test]
@@ -165,7 +166,7 @@ mod tests {
     #[test]
     fn keys_that_would_do_nothing_are_disabled() {
         let mut replay = state();
-        let enabled = |replay: &ReplayState, action| {
+        let enabled = |replay: &RobotaxiPlayback, action| {
             replay.keys().iter().any(|b| b.action == action && b.enabled)
         };
         assert!(!enabled(&replay, Action::StepBack) && enabled(&replay, Action::StepForward));
