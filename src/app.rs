@@ -19,8 +19,8 @@
 //! - [`proxy`]: the human proxy test: a masked replay, a ranking of its colours.
 //! - [`record`]: the record view: one session shown and recorded on the wall clock.
 //! - [`session_slot`]: a session a view records, from its setup to what was saved.
+//! - [`replay`]: the Replay view: any recorded session replayed, with its timeline.
 //! - [`robotaxi_playback`]: a Robotaxi episode played back (in Observe, Proxy, Replay).
-//! - [`session_replay`]: any recorded session replayed, with its event timeline.
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
 //! - [`train`]: the Train view: a mapping trained in the background, its curves.
@@ -46,8 +46,8 @@ pub mod observe;
 pub mod practice;
 pub mod proxy;
 pub mod record;
+pub mod replay;
 pub mod robotaxi_playback;
-pub mod session_replay;
 pub mod session_slot;
 pub mod shell;
 pub mod study;

@@ -23,7 +23,7 @@ use super::observe::ObserveState;
 use super::practice::PracticeState;
 use super::proxy::ProxyTest;
 use super::record::RecordRun;
-use super::session_replay::SessionReplay;
+use super::replay::ReplayState;
 use super::study::StudyState;
 use super::train::TrainState;
 use super::trajectory::TrajectoryPlayback;
@@ -38,7 +38,7 @@ const RECORDING: [ViewId; 2] = [ViewId::Live, ViewId::Practice];
 #[derive(Debug)]
 pub struct Views {
     pub observe: ObserveState,
-    pub replay: SessionReplay,
+    pub replay: ReplayState,
     pub sorting: TrajectoryPlayback,
     pub practice: PracticeState,
     pub train: TrainState,

@@ -25,7 +25,7 @@ use crate::app::live_view::LiveState;
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
-use crate::app::session_replay::SessionReplay;
+use crate::app::replay::ReplayState;
 use crate::app::shell::{App, LockedView, Views};
 use crate::app::train::{self, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
@@ -96,16 +96,16 @@ pub fn observe(
 
 /// Any session replayed: a Robotaxi one with the bundled checkpoint's reading of it, a
 /// robot one with its reactions.
-pub fn replay(session_dir: &std::path::Path) -> Result<SessionReplay> {
+pub fn replay(session_dir: &std::path::Path) -> Result<ReplayState> {
     let session = open_session(session_dir)?;
     for note in &session.recovered {
         eprintln!("note: {note}");
     }
     if session.meta.task == Task::Sorting || session.frame_count() == 0 {
-        return Ok(SessionReplay::of(&session, None, Stride::DEFAULT));
+        return Ok(ReplayState::of(&session, None, Stride::DEFAULT));
     }
     let (mapping, stride) = mapping_of(&session)?;
-    Ok(SessionReplay::of(&session, Some(mapping), stride))
+    Ok(ReplayState::of(&session, Some(mapping), stride))
 }
 
 /// The application as it opens without arguments: a bundled session observed and
@@ -134,7 +134,7 @@ pub fn start_with(live: LiveState, practice: PracticeState) -> Result<App> {
     let (trajectory, table) = first_trajectory()?;
     let session = open_session(&bundled(BUNDLED_SESSION)?)?;
     let (mapping, stride) = mapping_of(&session)?;
-    let replay = SessionReplay::of(&session, Some(mapping.clone()), stride);
+    let replay = ReplayState::of(&session, Some(mapping.clone()), stride);
     let proxy = ProxyTest::new(&session, Masking::seeded(START_SEED), None, false, stride);
     let annotate = AnnotateState::new(&session, false, stride);
     let observe =

@@ -13,7 +13,7 @@ use super::console::{say, show, write_new_file};
 use super::setup::{DriveArgs, practice_setup};
 use crate::app::action::Action;
 use crate::app::practice::{PracticeStage, PracticeState};
-use crate::app::session_replay::SessionReplay;
+use crate::app::replay::ReplayState;
 use crate::app::view::View as _;
 use crate::app::view_id::ViewId;
 use crate::report::counted;
@@ -470,7 +470,7 @@ fn replay(args: &ReplayArgs, look: &ThemeArgs) -> Result<ExitCode> {
             let name = path
                 .file_name()
                 .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
-            SessionReplay::recording(name, Recording::read(path)?)
+            ReplayState::recording(name, Recording::read(path)?)
         }
     } else {
         let agent = args
@@ -479,7 +479,7 @@ fn replay(args: &ReplayArgs, look: &ThemeArgs) -> Result<ExitCode> {
             .to_possible_value()
             .map_or_else(String::new, |v| v.get_name().to_owned());
         let title = format!("{agent} agent, seed {}", args.source.seed);
-        SessionReplay::recording(title, play_one(&args.source, 0))
+        ReplayState::recording(title, play_one(&args.source, 0))
     };
     if let Some(step) = args.render_step {
         let (_, last) = state.position();

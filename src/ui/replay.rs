@@ -15,7 +15,7 @@ use super::robotaxi::{self, object_style, object_symbol};
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
 use crate::app::focus::Focus;
-use crate::app::session_replay::{Mark, MarkKind, ReplaySnapshot, Shown};
+use crate::app::replay::{Mark, MarkKind, ReplaySnapshot, Replayed};
 use crate::robotaxi::ObjectKind;
 
 /// The smallest area the view is drawn in.
@@ -99,8 +99,8 @@ impl ReplayView<'_> {
     fn playback(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         match self.snapshot.shown {
-            Shown::Episode(replay) => EpisodeView::replay(replay, theme).render(area, buf),
-            Shown::Robot(playback) => {
+            Replayed::Episode(replay) => EpisodeView::replay(replay, theme).render(area, buf),
+            Replayed::Robot(playback) => {
                 let snapshot = playback.snapshot();
                 let playing = if snapshot.playing { "▶" } else { "❚❚" };
                 let title = Line::from(vec![

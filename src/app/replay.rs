@@ -22,7 +22,7 @@ const NO_REACTIONS: &str = "no reactions recorded";
 
 /// What the replayed session showed.
 #[derive(Debug, Clone)]
-pub enum Shown {
+pub enum Replayed {
     Episode(RobotaxiPlayback),
     Robot(TrajectoryPlayback),
 }
@@ -49,8 +49,8 @@ pub enum MarkKind {
 
 /// A session replayed.
 #[derive(Debug, Clone)]
-pub struct SessionReplay {
-    shown: Shown,
+pub struct ReplayState {
+    shown: Replayed,
     /// When each index was shown, session seconds.
     times: Vec<f64>,
     panels: ReactionPanels,
@@ -60,7 +60,7 @@ pub struct SessionReplay {
 /// What the Replay view shows at the moment on screen.
 #[derive(Debug, Clone)]
 pub struct ReplaySnapshot<'a> {
-    pub shown: &'a Shown,
+    pub shown: &'a Replayed,
     pub session_s: f64,
     pub index: usize,
     pub last: usize,
@@ -68,7 +68,7 @@ pub struct ReplaySnapshot<'a> {
     pub panels: PanelsSnapshot<'a>,
 }
 
-impl SessionReplay {
+impl ReplayState {
     /// A session of either task, with `mapping`'s reading of its reactions if any (a
     /// robot session has none: the belief ranks Robotaxi objects).
     pub fn of(session: &Session, mapping: Option<MappingTrace>, stride: Stride) -> Self {
@@ -77,7 +77,7 @@ impl SessionReplay {
             let playback =
                 TrajectoryPlayback::new(title, shown.trajectory.clone(), shown.table.clone());
             return Self {
-                shown: Shown::Robot(playback),
+                shown: Replayed::Robot(playback),
                 times: sample_times(shown),
                 panels: ReactionPanels::of(session, None, ROBOT_UNMAPPED, stride),
                 marks: robot_marks(&shown.trajectory, &shown.table),
@@ -87,7 +87,7 @@ impl SessionReplay {
         let marks = episode_marks(&replay);
         let unmapped = if session.frame_count() == 0 { NO_REACTIONS } else { NO_CHECKPOINT };
         let panels = ReactionPanels::of(session, mapping, unmapped, stride);
-        Self { shown: Shown::Episode(replay), times: session.step_times(), panels, marks }
+        Self { shown: Replayed::Episode(replay), times: session.step_times(), panels, marks }
     }
 
     /// A bare Robotaxi recording (no reactions), its steps on the study's clock.
@@ -96,7 +96,7 @@ impl SessionReplay {
         let replay = RobotaxiPlayback::new(title, recording);
         let marks = episode_marks(&replay);
         Self {
-            shown: Shown::Episode(replay),
+            shown: Replayed::Episode(replay),
             times,
             panels: ReactionPanels::none("a recording without reactions", NO_REACTIONS),
             marks,
@@ -105,23 +105,23 @@ impl SessionReplay {
 
     fn inner(&self) -> &dyn View {
         match &self.shown {
-            Shown::Episode(replay) => replay,
-            Shown::Robot(playback) => playback,
+            Replayed::Episode(replay) => replay,
+            Replayed::Robot(playback) => playback,
         }
     }
 
     fn inner_mut(&mut self) -> &mut dyn View {
         match &mut self.shown {
-            Shown::Episode(replay) => replay,
-            Shown::Robot(playback) => playback,
+            Replayed::Episode(replay) => replay,
+            Replayed::Robot(playback) => playback,
         }
     }
 
     /// The index on screen (a step or a sample) and the last one.
     pub fn position(&self) -> (usize, usize) {
         match &self.shown {
-            Shown::Episode(replay) => replay.position(),
-            Shown::Robot(playback) => {
+            Replayed::Episode(replay) => replay.position(),
+            Replayed::Robot(playback) => {
                 (playback.index(), playback.trajectory().samples.len().saturating_sub(1))
             }
         }
@@ -130,8 +130,8 @@ impl SessionReplay {
     /// Shows index `index` (clamped), pausing.
     pub fn seek(&mut self, index: usize) {
         match &mut self.shown {
-            Shown::Episode(replay) => replay.seek(index),
-            Shown::Robot(playback) => playback.seek(index),
+            Replayed::Episode(replay) => replay.seek(index),
+            Replayed::Robot(playback) => playback.seek(index),
         }
     }
 
@@ -149,7 +149,7 @@ impl SessionReplay {
         self.inner().animating()
     }
 
-    pub fn shown(&self) -> &Shown {
+    pub fn shown(&self) -> &Replayed {
         &self.shown
     }
 
@@ -237,7 +237,7 @@ fn robot_marks(
         .collect()
 }
 
-impl View for SessionReplay {
+impl View for ReplayState {
     fn keys(&self) -> Vec<Binding> {
         let mut keys = self.inner().keys();
         keys.extend(REPLAY_EVENTS.iter().map(|&binding| {
@@ -278,7 +278,7 @@ mod tests {
     #[test]
     fn a_robotaxi_session_marks_its_pickups_and_steps_between_them() {
         let session = bundled("sim-00-mixed-seed2020");
-        let mut replay = SessionReplay::of(&session, None, Stride::DEFAULT);
+        let mut replay = ReplayState::of(&session, None, Stride::DEFAULT);
         let events: Vec<usize> = session.reward_events().iter().map(|e| e.step).collect();
         let marked: Vec<usize> = replay.marks().iter().map(|m| m.index).collect();
         assert_eq!(marked, events);
@@ -296,9 +296,9 @@ mod tests {
     #[test]
     fn keys_for_events_that_do_not_exist_are_disabled() {
         let session = bundled("sim-00-mixed-seed2020");
-        let mut replay = SessionReplay::of(&session, None, Stride::DEFAULT);
+        let mut replay = ReplayState::of(&session, None, Stride::DEFAULT);
         let enabled =
-            |r: &SessionReplay, action| r.keys().iter().any(|b| b.action == action && b.enabled);
+            |r: &ReplayState, action| r.keys().iter().any(|b| b.action == action && b.enabled);
         assert!(enabled(&replay, Action::NextEvent) && !enabled(&replay, Action::PreviousEvent));
         replay.update(Action::Last);
         assert!(!enabled(&replay, Action::NextEvent) && enabled(&replay, Action::PreviousEvent));
@@ -307,7 +307,7 @@ mod tests {
     #[test]
     fn a_bare_recording_plays_on_the_study_clock() {
         let session = bundled("sim-00-mixed-seed2020");
-        let mut replay = SessionReplay::recording("test", session.recording());
+        let mut replay = ReplayState::recording("test", session.recording());
         replay.update(Action::TogglePlay);
         replay.update(Action::Tick(Duration::from_millis(2500)));
         assert_eq!(replay.position().0, 3);
