@@ -13,7 +13,7 @@ use super::action::Action;
 use super::capture::ReactionPlan;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::live::{LiveCore, LiveRun, ShownSnapshot, session_base, unix_ms_now};
-use super::trajectory::Shown;
+use super::trajectory::TrajectoryOnTable;
 use crate::session::format::{
     ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,
     round_us,
@@ -227,7 +227,11 @@ impl LiveRun for TrajectorySession {
         }
     }
     fn shown(&self) -> ShownSnapshot<'_> {
-        let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
+        let shown = TrajectoryOnTable {
+            title: &self.title,
+            trajectory: &self.trajectory,
+            table: &self.table,
+        };
         ShownSnapshot::Sorting(shown.at(self.shown, self.running, 1.0))
     }
     fn position(&self) -> (usize, usize) {

@@ -11,7 +11,7 @@ use super::action::Action;
 use super::cursor::Cursor;
 use super::keymap::{Binding, OBSERVE};
 use super::robotaxi_playback::RobotaxiPlayback;
-use super::trajectory::{Shown, TrajectorySnapshot};
+use super::trajectory::{TrajectoryOnTable, TrajectorySnapshot};
 use super::view::{Outcome, View};
 use crate::inference::{Belief, RANKING_COUNT, UpdateRule};
 use crate::mapping::MappingError;
@@ -304,7 +304,11 @@ impl ObserveState {
         let session_s = self.time_s();
         let duration = self.robot.duration_s();
         let robot_s = if duration > 0.0 { session_s % duration } else { 0.0 };
-        let shown = Shown { title: &self.robot_title, trajectory: &self.robot, table: &self.table };
+        let shown = TrajectoryOnTable {
+            title: &self.robot_title,
+            trajectory: &self.robot,
+            table: &self.table,
+        };
         let robot = shown.at(
             (robot_s * SAMPLE_HZ).round() as usize,
             self.cursor.is_playing(),

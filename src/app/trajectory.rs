@@ -41,13 +41,13 @@ pub struct TrajectorySnapshot<'a> {
 
 /// A trajectory on its table, under a title: what the view draws a moment of.
 #[derive(Debug, Clone, Copy)]
-pub struct Shown<'a> {
+pub struct TrajectoryOnTable<'a> {
     pub title: &'a str,
     pub trajectory: &'a Trajectory,
     pub table: &'a Table,
 }
 
-impl<'a> Shown<'a> {
+impl<'a> TrajectoryOnTable<'a> {
     /// The view of sample `index` (clamped), playing or not at `speed` x real time.
     pub fn at(self, index: usize, playing: bool, speed: f64) -> TrajectorySnapshot<'a> {
         let samples = &self.trajectory.samples;
@@ -107,7 +107,11 @@ impl TrajectoryPlayback {
     }
 
     pub fn snapshot(&self) -> TrajectorySnapshot<'_> {
-        let shown = Shown { title: &self.title, trajectory: &self.trajectory, table: &self.table };
+        let shown = TrajectoryOnTable {
+            title: &self.title,
+            trajectory: &self.trajectory,
+            table: &self.table,
+        };
         shown.at(self.cursor.index(), self.cursor.is_playing(), self.cursor.speed())
     }
 

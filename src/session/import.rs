@@ -10,7 +10,7 @@ use super::error::SessionError;
 use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, ShownSample, Status};
 use super::name;
 use super::plan::ShownEpisode;
-use super::recorder::{SessionParts, Shown, write_session};
+use super::recorder::{SessionParts, SessionShown, write_session};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::openface::{Recording, parse_face_csv};
 use crate::robotaxi::episode::{Summary, steady_step_times};
@@ -104,7 +104,7 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     let steps = episode.timeline_steps(&times, None);
     let base = name::derived(&[&spec.participant, &episode.id]);
     let parts = SessionParts {
-        shown: Shown::Steps(&steps),
+        shown: SessionShown::Steps(&steps),
         openface: Some(&csv),
         annotations: annotations.as_ref(),
     };
@@ -166,7 +166,7 @@ pub fn import_trajectory(
         )
     };
     let samples = ShownSample::steady(trajectory);
-    let shown = Shown::Trajectory { samples: &samples, trajectory, table: &spec.table };
+    let shown = SessionShown::Trajectory { samples: &samples, trajectory, table: &spec.table };
     let parts = SessionParts { shown, openface: Some(&csv), annotations: annotations.as_ref() };
     let base = name::derived(&[&spec.participant, &trajectory.id]);
     let dir = write_session(out, &base, meta, parts)?;

@@ -252,7 +252,7 @@ impl Recorder {
 /// A whole session's contents, for [`write_session`].
 #[derive(Debug, Clone, Copy)]
 pub struct SessionParts<'a> {
-    pub shown: Shown<'a>,
+    pub shown: SessionShown<'a>,
     /// The reaction CSV, written byte for byte.
     pub openface: Option<&'a [u8]>,
     pub annotations: Option<&'a Annotations>,
@@ -260,7 +260,7 @@ pub struct SessionParts<'a> {
 
 /// What a whole session showed, for [`SessionParts`].
 #[derive(Debug, Clone, Copy)]
-pub enum Shown<'a> {
+pub enum SessionShown<'a> {
     /// Robotaxi: the timeline's steps.
     Steps(&'a [TimelineStep]),
     /// Robot sorting: the samples as shown, and copies of the trajectory and its table.
@@ -278,8 +278,8 @@ pub fn write_session(
     let (id, dir) = name::claim(parent, base)?;
     meta.id = id;
     let timeline = match parts.shown {
-        Shown::Steps(steps) => jsonl(steps, &dir)?,
-        Shown::Trajectory { samples, trajectory, table } => {
+        SessionShown::Steps(steps) => jsonl(steps, &dir)?,
+        SessionShown::Trajectory { samples, trajectory, table } => {
             write_new(&dir.join(TRAJECTORY_FILE), trajectory.to_csv().as_bytes())?;
             write_new(&dir.join(TABLE_FILE), table.to_json().as_bytes())?;
             jsonl(samples, &dir)?
@@ -406,7 +406,8 @@ mod tests {
             )
         };
         let steps = shown.timeline_steps(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0], None);
-        let parts = SessionParts { shown: Shown::Steps(&steps), openface: None, annotations: None };
+        let parts =
+            SessionParts { shown: SessionShown::Steps(&steps), openface: None, annotations: None };
         write_session(parent, "p1-x", meta, parts).unwrap()
     }
 

@@ -18,7 +18,7 @@ use super::error::SessionError;
 use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, ShownSample, Status};
 use super::name;
 use super::plan::ShownEpisode;
-use super::recorder::{SessionParts, Shown, write_session};
+use super::recorder::{SessionParts, SessionShown, write_session};
 use crate::reactions::observer::{Population, simulate};
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::{Summary, observer_timeline, steady_step_times};
@@ -146,7 +146,7 @@ pub fn generate(spec: &CohortSpec, out: &Path) -> Result<Vec<PathBuf>, SessionEr
         .iter()
         .map(|(base, meta, steps, csv, annotations)| {
             let parts = SessionParts {
-                shown: Shown::Steps(steps),
+                shown: SessionShown::Steps(steps),
                 openface: Some(csv.as_bytes()),
                 annotations: Some(annotations),
             };
@@ -226,7 +226,8 @@ pub fn generate_robot(spec: &RobotCohortSpec, out: &Path) -> Result<Vec<PathBuf>
         .map(|(&(_, _, e), (base, meta, csv, annotations))| {
             let (trajectory, _) = &spec.trajectories[e];
             let samples = ShownSample::steady(trajectory);
-            let shown = Shown::Trajectory { samples: &samples, trajectory, table: &spec.table };
+            let shown =
+                SessionShown::Trajectory { samples: &samples, trajectory, table: &spec.table };
             let parts = SessionParts {
                 shown,
                 openface: Some(csv.as_bytes()),

@@ -172,7 +172,7 @@ fn a_robot_trajectory_recording_at_80x24() {
         &bundled.join("table.json"),
     )
     .unwrap();
-    let shown = empathic::app::trajectory::Shown {
+    let shown = empathic::app::trajectory::TrajectoryOnTable {
         title: "p07 · wrong-then-can",
         trajectory: &trajectory,
         table: &table,
