@@ -11,19 +11,19 @@
 //! - [`learning`]: a live online-learning session: the belief-driven agent learning from
 //!   reactions as they stream in.
 //! - [`jobs`]: background jobs (training, evaluation): their plans, messages and work.
-//! - [`live`]: a live session: an episode shown and recorded while reactions stream in.
-//! - [`live_trajectory`]: a live session showing a robot trajectory instead.
 //! - [`live_view`]: the Live view: a live learning session started, running, saved.
 //! - [`practice`]: the Practice view: a person drives with the arrow keys, recorded.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`proxy`]: the human proxy test: a masked replay, a ranking of its colours.
 //! - [`record`]: the record view: one session shown and recorded on the wall clock.
 //! - [`session_slot`]: a session a view records, from its setup to what was saved.
+//! - [`recording`]: a session recorded as it is shown, while reactions stream in.
 //! - [`replay`]: the Replay view: any recorded session replayed, with its timeline.
 //! - [`robotaxi_playback`]: a Robotaxi episode played back (in Observe, Proxy, Replay).
 //! - [`shell`]: the application: one state per view, the view on screen, the help.
 //! - [`study`]: a participant going through a study.
 //! - [`train`]: the Train view: a mapping trained in the background, its curves.
+//! - [`trajectory_recording`]: a session recorded showing a robot trajectory.
 //! - [`trajectory`]: a robot trajectory played back.
 //! - [`view`]: what the shell needs of each view ([`view::View`]).
 //! - [`view_id`]: which views exist ([`view_id::ViewId`]), their names and panels.
@@ -39,13 +39,12 @@ pub mod focus;
 pub mod jobs;
 pub mod keymap;
 pub mod learning;
-pub mod live;
-pub mod live_trajectory;
 pub mod live_view;
 pub mod observe;
 pub mod practice;
 pub mod proxy;
 pub mod record;
+pub mod recording;
 pub mod replay;
 pub mod robotaxi_playback;
 pub mod session_slot;
@@ -53,6 +52,7 @@ pub mod shell;
 pub mod study;
 pub mod train;
 pub mod trajectory;
+pub mod trajectory_recording;
 pub mod view;
 pub mod view_id;
 pub mod work;

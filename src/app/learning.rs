@@ -1,7 +1,7 @@
 //! A live online-learning session: the belief-driven agent drives Robotaxi at the
 //! study's pace while reactions stream in; every completed reaction window updates its
 //! belief before the next step, and each step is recorded with the belief it was shown
-//! under (the Robotaxi counterpart of [`super::live::LiveSession`] for stage 2).
+//! under (the Robotaxi counterpart of [`super::recording::RecordingSession`] for stage 2).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -10,8 +10,9 @@ use super::action::Action;
 use super::capture::ReactionPlan;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
-use super::live::{
-    LiveCore, LiveRun, LiveSnapshot, ShownSnapshot, session_base, step_period, unix_ms_now,
+use super::recording::{
+    RecordingCore, RecordingRun, RecordingSnapshot, ShownSnapshot, session_base, step_period,
+    unix_ms_now,
 };
 use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
 use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};
@@ -87,7 +88,7 @@ impl LearningFinished {
 #[derive(Debug, Clone)]
 pub struct LearningSnapshot<'a> {
     /// The field, the session's name, the reaction source and the recording.
-    pub live: LiveSnapshot<'a>,
+    pub live: RecordingSnapshot<'a>,
     /// The belief with every update that has arrived (the tail's included).
     pub belief: [f64; RANKING_COUNT],
     /// The most probable ranking, when one is (a tie marks none).
@@ -114,7 +115,7 @@ pub struct LearningSession {
     steps_per_second: f64,
     running: bool,
     since_step: Duration,
-    core: LiveCore,
+    core: RecordingCore,
     /// Restarts of the OpenFace output seen so far.
     restarts: usize,
 }
@@ -188,7 +189,7 @@ impl LearningSession {
             steps_per_second: setup.steps_per_second,
             running: true,
             since_step: Duration::ZERO,
-            core: LiveCore::new(capture, setup.tail, started_unix_ms),
+            core: RecordingCore::new(capture, setup.tail, started_unix_ms),
             restarts: 0,
         })
     }
@@ -348,11 +349,11 @@ pub fn most_probable(probabilities: &[f64; RANKING_COUNT]) -> Option<usize> {
     (tied == 1).then_some(best)
 }
 
-impl LiveRun for LearningSession {
-    fn core(&self) -> &LiveCore {
+impl RecordingRun for LearningSession {
+    fn core(&self) -> &RecordingCore {
         &self.core
     }
-    fn core_mut(&mut self) -> &mut LiveCore {
+    fn core_mut(&mut self) -> &mut RecordingCore {
         &mut self.core
     }
     fn act(&mut self, action: Action) {

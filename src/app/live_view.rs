@@ -12,7 +12,7 @@ use super::action::Action;
 use super::capture::reaction_origin;
 use super::keymap::{Binding, LIVE_VIEW};
 use super::learning::{LearningFinished, LearningSession, LearningSetup};
-use super::live::{LiveRun, self_ending};
+use super::recording::{RecordingRun, self_ending};
 use super::session_slot::{SessionSlot, SlotStage};
 use super::view::{Outcome, View};
 use super::work::Effect;

@@ -16,8 +16,8 @@ use super::capture::ReactionPlan;
 use super::capture::reaction_origin;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::keymap::{Binding, DRIVE};
-use super::live::{Finished, LiveRun, LiveSession, LiveSetup, self_ending};
 use super::live_view::STOPPED;
+use super::recording::{Finished, RecordingRun, RecordingSession, RecordingSetup, self_ending};
 use super::session_slot::{SessionSlot, SlotStage};
 use super::view::{Outcome, View};
 use super::work::Effect;
@@ -35,7 +35,7 @@ pub struct PracticePlan {
 }
 
 /// Where the practice session stands.
-pub type PracticeStage = SlotStage<LiveSession, Finished>;
+pub type PracticeStage = SlotStage<RecordingSession, Finished>;
 
 /// The Practice view: one driven episode, recorded from its first key.
 #[derive(Debug)]
@@ -43,8 +43,8 @@ pub struct PracticeState {
     plan: PracticePlan,
     title: String,
     /// What every drive of the view is set up from (its field shown before it starts).
-    setup: LiveSetup,
-    slot: SessionSlot<LiveSetup, LiveSession, Finished>,
+    setup: RecordingSetup,
+    slot: SessionSlot<RecordingSetup, RecordingSession, Finished>,
     /// The drives saved before the one in the slot, oldest first.
     earlier: Vec<Finished>,
     /// The key that asked for the session, passed on once it runs.
@@ -54,7 +54,7 @@ pub struct PracticeState {
 
 impl PracticeState {
     /// A practice drive of `setup` (its episode driven), started by the first key.
-    pub fn new(setup: LiveSetup) -> Self {
+    pub fn new(setup: RecordingSetup) -> Self {
         let origin = reaction_origin(&setup.reactions);
         let shown = setup.episode.shown();
         Self {
@@ -82,7 +82,7 @@ impl PracticeState {
     }
 
     /// The session being recorded, if one is.
-    pub fn session(&self) -> Option<&LiveSession> {
+    pub fn session(&self) -> Option<&RecordingSession> {
         self.slot.running()
     }
 
@@ -92,13 +92,13 @@ impl PracticeState {
 
     /// The setup to start the session with, once (the runtime's side of
     /// [`Effect::StartPractice`]).
-    pub fn take_setup(&mut self) -> Option<LiveSetup> {
+    pub fn take_setup(&mut self) -> Option<RecordingSetup> {
         self.slot.take_setup()
     }
 
     /// The session the runtime started (the key that asked for it passed on), or why
     /// it could not.
-    pub fn started(&mut self, session: Result<LiveSession, String>) {
+    pub fn started(&mut self, session: Result<RecordingSession, String>) {
         self.slot.started(session);
         if let (Some(session), Some(key)) = (self.slot.running_mut(), self.first_key.take()) {
             session.update(key);
@@ -107,7 +107,7 @@ impl PracticeState {
 
     /// The running session, to be finalised (the runtime's side of
     /// [`Effect::FinishPractice`], and of leaving the application).
-    pub fn take_session(&mut self) -> Option<LiveSession> {
+    pub fn take_session(&mut self) -> Option<RecordingSession> {
         self.slot.take_running()
     }
 
@@ -151,7 +151,7 @@ impl PracticeState {
     /// The field the drive starts on, before it starts.
     pub fn preview(&self) -> EpisodeSnapshot<'_> {
         let recording = &self.setup.episode.shown().recording;
-        // `LiveSetup`'s driven episode always holds its initial field.
+        // `RecordingSetup`'s driven episode always holds its initial field.
         let first = &recording.steps[0];
         EpisodeSnapshot {
             title: &self.title,

@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use super::action::Action;
 use super::keymap::{Binding, RECORD};
-use super::live::{LiveRun, LiveSession};
-use super::live_trajectory::TrajectorySession;
+use super::recording::{RecordingRun, RecordingSession};
+use super::trajectory_recording::TrajectorySession;
 use super::view::{Outcome, View};
 
 /// A live session ticked by the wall clock since its own start, so its steps and the
@@ -18,7 +18,7 @@ pub struct WallClocked<L> {
     last_tick: Instant,
 }
 
-impl<L: LiveRun> WallClocked<L> {
+impl<L: RecordingRun> WallClocked<L> {
     /// `start` is the instant the session was started with.
     pub fn new(live: L, start: Instant) -> Self {
         Self { live, last_tick: start }
@@ -38,13 +38,13 @@ impl<L: LiveRun> WallClocked<L> {
 /// What `empathic record` shows and records.
 #[derive(Debug)]
 pub enum RecordRun {
-    Episode(WallClocked<LiveSession>),
+    Episode(WallClocked<RecordingSession>),
     Trajectory(WallClocked<TrajectorySession>),
 }
 
 impl RecordRun {
     /// The session being recorded.
-    pub fn live(&self) -> &dyn LiveRun {
+    pub fn live(&self) -> &dyn RecordingRun {
         match self {
             Self::Episode(clocked) => &clocked.live,
             Self::Trajectory(clocked) => &clocked.live,
@@ -52,7 +52,7 @@ impl RecordRun {
     }
 
     /// The session being recorded, to drive it by other means than the view.
-    pub fn live_mut(&mut self) -> &mut dyn LiveRun {
+    pub fn live_mut(&mut self) -> &mut dyn RecordingRun {
         match self {
             Self::Episode(clocked) => &mut clocked.live,
             Self::Trajectory(clocked) => &mut clocked.live,

@@ -480,7 +480,7 @@ mod tests {
 
     use super::*;
     use crate::app::learning::{LearningSession, LearningSetup};
-    use crate::app::live::LiveRun as _;
+    use crate::app::recording::RecordingRun as _;
     use crate::session::Session;
 
     fn app() -> App {
@@ -601,11 +601,12 @@ mod tests {
         press(&mut app, KeyCode::Up);
         assert_eq!(app.take_effects(), vec![Effect::StartPractice]);
         let dir = tempfile::tempdir().unwrap();
-        let setup = crate::app::live::LiveSetup {
+        let setup = crate::app::recording::RecordingSetup {
             sessions_dir: dir.path().to_owned(),
             ..app.views.practice.take_setup().unwrap()
         };
-        let session = crate::app::live::LiveSession::start(setup, std::time::Instant::now());
+        let session =
+            crate::app::recording::RecordingSession::start(setup, std::time::Instant::now());
         app.views.practice.started(Ok(session.unwrap()));
         app.update(Action::Tick(Duration::from_secs(5)));
         let position = |app: &App| app.views.practice.session().unwrap().position().0;
@@ -675,12 +676,12 @@ mod tests {
     /// The application locked on the recording of a practice drive into `dir`.
     fn locked_on_a_recording(dir: &std::path::Path) -> App<LockedView> {
         let mut app = app();
-        let setup = crate::app::live::LiveSetup {
+        let setup = crate::app::recording::RecordingSetup {
             sessions_dir: dir.to_owned(),
             ..app.views.practice.take_setup().unwrap()
         };
         let start = std::time::Instant::now();
-        let live = crate::app::live::LiveSession::start(setup, start).unwrap();
+        let live = crate::app::recording::RecordingSession::start(setup, start).unwrap();
         let run = RecordRun::Episode(crate::app::record::WallClocked::new(live, start));
         App::locked_on(run.into())
     }

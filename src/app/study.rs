@@ -13,8 +13,10 @@ use super::episode::Playback;
 use super::keymap::{
     Binding, CONFIRM, STUDY_DONE, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH,
 };
-use super::live::{COMPLETED, LiveRun, LiveSession, LiveSnapshot, ShownSnapshot};
-use super::live_trajectory::TrajectorySession;
+use super::recording::{
+    COMPLETED, RecordingRun, RecordingSession, RecordingSnapshot, ShownSnapshot,
+};
+use super::trajectory_recording::TrajectorySession;
 use super::view::{Outcome, View};
 use crate::session::format::Status as SessionStatus;
 use crate::study::ledger::Entry;
@@ -28,7 +30,7 @@ pub type EpisodeError = Box<dyn std::error::Error + Send + Sync>;
 pub trait StudyEpisode {
     fn update(&mut self, action: Action);
     /// The episode, the reaction source and the recording, for the view.
-    fn snapshot(&self) -> LiveSnapshot<'_>;
+    fn snapshot(&self) -> RecordingSnapshot<'_>;
     /// The episode is over and its session recorded to the end.
     fn is_finished(&self) -> bool;
     /// Finalises the session: complete if the episode ran to its end, else aborted
@@ -36,13 +38,13 @@ pub trait StudyEpisode {
     fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError>;
 }
 
-impl StudyEpisode for LiveSession {
+impl StudyEpisode for RecordingSession {
     fn update(&mut self, action: Action) {
-        LiveRun::update(self, action);
+        RecordingRun::update(self, action);
     }
 
-    fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveRun::snapshot(self)
+    fn snapshot(&self) -> RecordingSnapshot<'_> {
+        RecordingRun::snapshot(self)
     }
 
     fn is_finished(&self) -> bool {
@@ -58,11 +60,11 @@ impl StudyEpisode for LiveSession {
 
 impl StudyEpisode for TrajectorySession {
     fn update(&mut self, action: Action) {
-        LiveRun::update(self, action);
+        RecordingRun::update(self, action);
     }
 
-    fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveRun::snapshot(self)
+    fn snapshot(&self) -> RecordingSnapshot<'_> {
+        RecordingRun::snapshot(self)
     }
 
     fn is_finished(&self) -> bool {
@@ -597,8 +599,8 @@ mod tests {
 
     use super::*;
     use crate::app::capture::ReactionPlan;
-    use crate::app::live::LiveSetup;
-    use crate::app::live_trajectory::TrajectorySetup;
+    use crate::app::recording::RecordingSetup;
+    use crate::app::trajectory_recording::TrajectorySetup;
     use crate::reactions::observer::{Difficulty, Population};
     use crate::robotaxi::{EpisodeConfig, Heading};
     use crate::session::Session;
@@ -620,7 +622,7 @@ mod tests {
         ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
             self.log.borrow_mut().push(format!("start {name}"));
             let population = Population::new(1, Difficulty::Easy);
-            let setup = LiveSetup {
+            let setup = RecordingSetup {
                 sessions_dir: self.dir.clone(),
                 name: Some(name),
                 participant: "p7".into(),
@@ -631,7 +633,7 @@ mod tests {
                 reactions: ReactionPlan::Simulated { population, person: 0, session: 0 },
                 tail: Duration::from_millis(200),
             };
-            Ok(Box::new(LiveSession::start(setup, Instant::now())?))
+            Ok(Box::new(RecordingSession::start(setup, Instant::now())?))
         }
     }
 

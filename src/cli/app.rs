@@ -20,11 +20,11 @@ use crate::app::evaluate::{self, EvaluateState};
 use crate::app::jobs::evaluation::{self, EvaluatePlan, RobotSessions};
 use crate::app::jobs::training::{self, OutFolder, TrainPlan};
 use crate::app::learning::LearningSession;
-use crate::app::live::LiveSession;
 use crate::app::live_view::LiveState;
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
+use crate::app::recording::RecordingSession;
 use crate::app::replay::ReplayState;
 use crate::app::shell::{App, LockedView, Views};
 use crate::app::train::{self, TrainState};
@@ -360,7 +360,7 @@ impl AppScreen {
             }
             Effect::StartPractice => {
                 if let Some(setup) = self.app.views.practice.take_setup() {
-                    let started = LiveSession::start(setup, self.last_tick)
+                    let started = RecordingSession::start(setup, self.last_tick)
                         .map_err(|error| crate::report::one_line(&error));
                     self.app.views.practice.started(started);
                 }

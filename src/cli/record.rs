@@ -17,9 +17,9 @@ use super::recording::{
     RecordReactions, announce, check_recording, end_reason, note_other_faces, reaction_plan,
     run_headless, saved_line,
 };
-use crate::app::live::{DEFAULT_TAIL, LiveSession, LiveSetup};
-use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use crate::app::record::{RecordRun, WallClocked};
+use crate::app::recording::{DEFAULT_TAIL, RecordingSession, RecordingSetup};
+use crate::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::session::plan::ShownEpisode;
@@ -144,7 +144,7 @@ fn record_episode(
         let config = EpisodeConfig { steps: args.episode.steps.unwrap_or(base.steps), ..base };
         ShownEpisode::play(study_agent(args.episode.agent), args.episode.seed, config)
     };
-    let setup = LiveSetup {
+    let setup = RecordingSetup {
         sessions_dir: args.out.clone(),
         name: args.name.clone(),
         participant: args.participant.clone(),
@@ -157,7 +157,7 @@ fn record_episode(
     };
     let app = locked_start(args, theme)?;
     let start = Instant::now();
-    let live = LiveSession::start(setup, start).with_context(|| starting(args))?;
+    let live = RecordingSession::start(setup, start).with_context(|| starting(args))?;
     record_run(RecordRun::Episode(WallClocked::new(live, start)), start, signals, app)
 }
 

@@ -12,9 +12,9 @@ use super::console::{require_terminal, say, warn};
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
 use crate::app::learning::LearningFinished;
-use crate::app::live::{Finished, LiveRun, self_ending};
 use crate::app::live_view::LiveState;
 use crate::app::practice::PracticeState;
+use crate::app::recording::{Finished, RecordingRun, self_ending};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::RewardMapping;
 use crate::terminal::{Ending, Signals};
@@ -105,13 +105,16 @@ pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
 }
 
 /// Says where a recording is written and where its reactions come from.
-pub(super) fn announce(live: &(impl LiveRun + ?Sized)) {
+pub(super) fn announce(live: &(impl RecordingRun + ?Sized)) {
     say(&format!("recording {}", live.dir().display()));
     say(&format!("reactions: {}", live.source_status().label));
 }
 
 /// Why a session's recording ended, as stored in it.
-pub(super) fn end_reason(live: &impl LiveRun, ended: &std::io::Result<Ending>) -> &'static str {
+pub(super) fn end_reason(
+    live: &impl RecordingRun,
+    ended: &std::io::Result<Ending>,
+) -> &'static str {
     self_ending(live).unwrap_or_else(|| {
         ended.as_ref().map_or("the terminal view failed", |ending| ending.reason())
     })
@@ -128,7 +131,7 @@ pub(super) fn saved_line(finished: &Finished) -> String {
 /// Runs the session without a terminal, a progress line per second, until it is
 /// complete, recording fails or a signal arrives.
 pub(super) fn run_headless(
-    live: &mut (impl LiveRun + ?Sized),
+    live: &mut (impl RecordingRun + ?Sized),
     start: Instant,
     signals: &Signals,
 ) -> Ending {
@@ -153,7 +156,7 @@ pub(super) fn run_headless(
     }
 }
 
-fn progress_line(live: &(impl LiveRun + ?Sized)) -> String {
+fn progress_line(live: &(impl RecordingRun + ?Sized)) -> String {
     let (step, last) = live.position();
     let source = live.source_status();
     let clock = source.clock.map_or_else(

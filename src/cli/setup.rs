@@ -12,7 +12,7 @@ use super::args::parse_pace;
 use super::checkpoints::open_checkpoint;
 use super::recording::{RecordReactions, check_reactions, reaction_plan};
 use crate::app::learning::LearningSetup;
-use crate::app::live::{DEFAULT_TAIL, LiveSetup, session_base};
+use crate::app::recording::{DEFAULT_TAIL, RecordingSetup, session_base};
 use crate::inference::UpdateRule;
 use crate::mapping::checkpoint::BUNDLED_PATH;
 use crate::online::Learner;
@@ -161,12 +161,12 @@ impl DriveArgs {
 }
 
 /// The practice session `args` describe, checked.
-pub(super) fn practice_setup(args: &DriveArgs) -> Result<LiveSetup> {
+pub(super) fn practice_setup(args: &DriveArgs) -> Result<RecordingSetup> {
     check_reactions(args.tail, &args.reactions)?;
     name::check("participant", &args.participant).context("--participant")?;
     let episode = Feed::drive(args.seed, args.config());
     session_base(args.name.as_deref(), &args.participant, &episode.shown().id).context("--name")?;
-    Ok(LiveSetup {
+    Ok(RecordingSetup {
         sessions_dir: args.out.clone(),
         name: args.name.clone(),
         participant: args.participant.clone(),
@@ -180,7 +180,7 @@ pub(super) fn practice_setup(args: &DriveArgs) -> Result<LiveSetup> {
 }
 
 /// What the application's Practice view records: `robotaxi drive`'s defaults.
-pub(super) fn app_practice_setup() -> Result<LiveSetup> {
+pub(super) fn app_practice_setup() -> Result<RecordingSetup> {
     let command = DriveArgs::augment_args(clap::Command::new("drive"));
     let matches = command.try_get_matches_from(["drive"])?;
     practice_setup(&DriveArgs::from_arg_matches(&matches)?)

@@ -9,10 +9,12 @@ use super::args::ThemeArgs;
 use super::console::{require_terminal, say, warn};
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
-use crate::app::live::{DEFAULT_TAIL, LiveRun, LiveSession, LiveSetup, LiveSnapshot};
-use crate::app::live_trajectory::{TrajectorySession, TrajectorySetup};
 use crate::app::record::WallClocked;
+use crate::app::recording::{
+    DEFAULT_TAIL, RecordingRun, RecordingSession, RecordingSetup, RecordingSnapshot,
+};
 use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpisode, StudyState};
+use crate::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
 use crate::session::plan::{Feed, ShownEpisode};
@@ -203,7 +205,7 @@ impl SessionStarter {
         observer_session: u64,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let reactions = self.reactions_for(observer_session);
-        let setup = LiveSetup {
+        let setup = RecordingSetup {
             sessions_dir: self.sessions_dir.clone(),
             name: Some(name),
             participant: self.participant.clone(),
@@ -215,7 +217,7 @@ impl SessionStarter {
             tail: self.tail,
         };
         let start = Instant::now();
-        Ok(Box::new(WallClocked::new(LiveSession::start(setup, start)?, start)))
+        Ok(Box::new(WallClocked::new(RecordingSession::start(setup, start)?, start)))
     }
 }
 
@@ -269,17 +271,17 @@ impl EpisodeStarter for SessionStarter {
     }
 }
 
-impl<L: StudyEpisode + LiveRun + 'static> StudyEpisode for WallClocked<L> {
+impl<L: StudyEpisode + RecordingRun + 'static> StudyEpisode for WallClocked<L> {
     fn update(&mut self, action: Action) {
         WallClocked::update(self, action);
     }
 
-    fn snapshot(&self) -> LiveSnapshot<'_> {
-        LiveRun::snapshot(&self.live)
+    fn snapshot(&self) -> RecordingSnapshot<'_> {
+        RecordingRun::snapshot(&self.live)
     }
 
     fn is_finished(&self) -> bool {
-        LiveRun::is_complete(&self.live)
+        RecordingRun::is_complete(&self.live)
     }
 
     fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {

@@ -16,8 +16,8 @@ use super::series::Bars;
 use super::theme::Theme;
 use crate::app::focus::Focus;
 use crate::app::learning::{LearningFinished, LearningSnapshot, most_probable};
-use crate::app::live::ShownSnapshot;
 use crate::app::live_view::{LivePlan, LiveStage, LiveState};
+use crate::app::recording::ShownSnapshot;
 use crate::inference::RANKING_COUNT;
 use crate::report::counted;
 

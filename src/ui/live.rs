@@ -14,7 +14,7 @@ use super::theme::Theme;
 use super::trajectory::TrajectoryView;
 use crate::app::capture::SourceStatus;
 use crate::app::focus::Focus;
-use crate::app::live::{LiveSnapshot, RecordingState, ShownSnapshot};
+use crate::app::recording::{RecordingSnapshot, RecordingState, ShownSnapshot};
 
 /// The smallest terminal the view works in (a robot trajectory needs
 /// [`super::trajectory::MIN_SIZE`] above the status, and says so when it has less).
@@ -34,7 +34,7 @@ const STALL: Duration = Duration::from_secs(1);
 ///  fps · last frame · tracked · bad lines · clock offset ± spread (or the error)
 /// ```
 pub struct LiveView<'a> {
-    pub snapshot: LiveSnapshot<'a>,
+    pub snapshot: RecordingSnapshot<'a>,
     pub theme: &'a Theme,
 }
 
@@ -46,7 +46,7 @@ impl Widget for LiveView<'_> {
         }
         let [episode_area, status_area] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
-        let LiveSnapshot { episode, session, source, recording } = self.snapshot;
+        let RecordingSnapshot { episode, session, source, recording } = self.snapshot;
         ShownView { shown: episode, focus: None, theme: self.theme }.render(episode_area, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
     }

@@ -13,8 +13,8 @@ use super::live::{LiveStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use crate::app::episode::EpisodeSnapshot;
 use crate::app::focus::Focus;
-use crate::app::live::{Finished, LiveRun as _, LiveSnapshot};
 use crate::app::practice::{PracticePlan, PracticeStage, PracticeState};
+use crate::app::recording::{Finished, RecordingRun as _, RecordingSnapshot};
 
 /// The smallest area the view is drawn in: a live session's.
 pub const MIN_SIZE: (u16, u16) = super::live::MIN_SIZE;
@@ -45,7 +45,7 @@ pub enum PracticeShown<'a> {
     /// Not started (or starting): the field it starts on, and where it will record.
     Ready(EpisodeSnapshot<'a>, &'a PracticePlan),
     /// Being driven and recorded into the folder.
-    Running(LiveSnapshot<'a>, String),
+    Running(RecordingSnapshot<'a>, String),
     /// Asked to finish: the runtime is saving it.
     Saving(&'a PracticePlan),
     /// Saved, and whether Enter drives again.

@@ -10,7 +10,7 @@ use super::TooSmall;
 use super::episode::MIN_SIZE as EPISODE_MIN_SIZE;
 use super::live::{LiveStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
-use crate::app::live::LiveSnapshot;
+use crate::app::recording::RecordingSnapshot;
 use crate::app::study::{Resume, Stage, StudyEpisode, StudyState};
 use crate::study::ledger::{Entry, dollars, signed_dollars};
 
@@ -63,7 +63,7 @@ impl StudyView<'_> {
     fn episode(&self, run: &dyn StudyEpisode, area: Rect, buf: &mut Buffer) {
         let [view, status] =
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
-        let LiveSnapshot { episode, session, source, recording } = run.snapshot();
+        let RecordingSnapshot { episode, session, source, recording } = run.snapshot();
         ShownView { shown: episode, focus: None, theme: self.theme }.render(view, buf);
         LiveStatus { session, source, recording, theme: self.theme }.render(status, buf);
     }

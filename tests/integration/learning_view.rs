@@ -8,7 +8,7 @@ use empathic::app::capture::SourceStatus;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::focus::Focus;
 use empathic::app::learning::{LearningFinished, LearningSnapshot};
-use empathic::app::live::{LiveSnapshot, RecordingState, ShownSnapshot};
+use empathic::app::recording::{RecordingSnapshot, RecordingState, ShownSnapshot};
 use empathic::inference::UpdateRule;
 use empathic::online::{BeliefUpdate, OnlineStep};
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
@@ -62,7 +62,7 @@ fn running(recording: &Recording) -> LearningSnapshot<'_> {
         rewards: RewardConfig::STUDY,
         playback: Playback::Playing { steps_per_second: 1.2 },
     };
-    let live = LiveSnapshot {
+    let live = RecordingSnapshot {
         episode: ShownSnapshot::Robotaxi(episode),
         session: "p7-online-seed0",
         source: SOURCE,

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
 use empathic::app::capture::ReactionPlan;
-use empathic::app::live::{LiveRun, LiveSession, LiveSetup, RecordingState};
+use empathic::app::recording::{RecordingRun, RecordingSession, RecordingSetup, RecordingState};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::reactions::openface::{CsvWriter, Frame};
 use empathic::robotaxi::EpisodeConfig;
@@ -32,8 +32,8 @@ fn frame(number: u64, timestamp: f64) -> Frame {
     }
 }
 
-fn setup(dir: &std::path::Path, reactions: ReactionPlan) -> LiveSetup {
-    LiveSetup {
+fn setup(dir: &std::path::Path, reactions: ReactionPlan) -> RecordingSetup {
+    RecordingSetup {
         sessions_dir: dir.join("sessions"),
         name: None,
         participant: "p1".to_owned(),
@@ -52,7 +52,7 @@ fn setup(dir: &std::path::Path, reactions: ReactionPlan) -> LiveSetup {
 }
 
 /// Ticks with real time until the session is complete.
-fn run(live: &mut LiveSession) {
+fn run(live: &mut RecordingSession) {
     let deadline = Instant::now() + Duration::from_secs(30);
     let mut last = Instant::now();
     while !live.is_complete() {
@@ -69,7 +69,7 @@ fn a_followed_csv_is_recorded_line_by_line_and_its_clock_recovered() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("webcam.csv");
     let start = Instant::now();
-    let mut live = LiveSession::start(
+    let mut live = RecordingSession::start(
         setup(dir.path(), ReactionPlan::Follow { path: csv.clone(), face: 0 }),
         start,
     )
@@ -137,7 +137,7 @@ fn pausing_holds_the_episode_while_reactions_keep_arriving() {
         person: 0,
         session: 0,
     };
-    let mut live = LiveSession::start(setup(dir.path(), plan), Instant::now()).unwrap();
+    let mut live = RecordingSession::start(setup(dir.path(), plan), Instant::now()).unwrap();
     live.update(Action::TogglePlay);
     let mut last = Instant::now();
     for _ in 0..30 {
@@ -163,7 +163,7 @@ fn pausing_holds_the_episode_while_reactions_keep_arriving() {
 fn quitting_early_saves_an_aborted_session() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("never-written.csv");
-    let mut live = LiveSession::start(
+    let mut live = RecordingSession::start(
         setup(dir.path(), ReactionPlan::Follow { path: csv, face: 0 }),
         Instant::now(),
     )
@@ -187,7 +187,7 @@ fn a_pace_that_cannot_step_is_refused_before_anything_is_written() {
     for pace in [0.0, -1.0, f64::NAN, 1e-300] {
         let mut bad = setup(dir.path(), ReactionPlan::Stdin { face: 0 });
         bad.steps_per_second = pace;
-        let error = LiveSession::start(bad, Instant::now()).unwrap_err().to_string();
+        let error = RecordingSession::start(bad, Instant::now()).unwrap_err().to_string();
         assert!(error.contains("pace must be a positive number"), "{pace}: {error}");
     }
     assert!(!dir.path().join("sessions").exists());
@@ -200,7 +200,7 @@ fn an_openface_restart_starts_a_new_segment_with_its_own_clock() {
     let start = Instant::now();
     let mut plan = setup(dir.path(), ReactionPlan::Follow { path: csv.clone(), face: 0 });
     plan.steps_per_second = 10.0;
-    let mut live = LiveSession::start(plan, start).unwrap();
+    let mut live = RecordingSession::start(plan, start).unwrap();
     let writer = std::thread::spawn(move || {
         // The first run stamps from 5 s before the session; the second starts at 0.
         for (run, lead, count) in [(1, CAPTURE_LEAD_S, 15), (2, 0.0, 15)] {
@@ -258,8 +258,8 @@ fn a_driven_session_waits_for_the_first_arrow_then_records_every_step() {
     let population = Population::new(4, Difficulty::Easy);
     let reactions = ReactionPlan::Simulated { population, person: 0, session: 0 };
     let config = EpisodeConfig { steps: 20, ..EpisodeConfig::STUDY };
-    let setup = LiveSetup { episode: Feed::drive(9, config), ..setup(dir.path(), reactions) };
-    let mut live = LiveSession::start(setup, Instant::now()).unwrap();
+    let setup = RecordingSetup { episode: Feed::drive(9, config), ..setup(dir.path(), reactions) };
+    let mut live = RecordingSession::start(setup, Instant::now()).unwrap();
     live.update(Action::Tick(Duration::from_secs(1)));
     assert_eq!(live.position(), (0, 20), "nothing moves before the first arrow key");
     assert!(!live.is_running());

@@ -8,10 +8,11 @@ use std::time::{Duration, Instant};
 
 use empathic::app::capture::{ReactionPlan, SourceStatus};
 use empathic::app::episode::{EpisodeSnapshot, Playback};
-use empathic::app::live::{
-    LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, RecordingState, ShownSnapshot,
-};
 use empathic::app::record::{RecordRun, WallClocked};
+use empathic::app::recording::{
+    RecordingRun as _, RecordingSession, RecordingSetup, RecordingSnapshot, RecordingState,
+    ShownSnapshot,
+};
 use empathic::app::shell::{App, LockedView};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
@@ -69,7 +70,7 @@ fn snapshot<'a>(
     recording: &'a Recording,
     source: SourceStatus<'a>,
     state: RecordingState<'a>,
-) -> LiveSnapshot<'a> {
+) -> RecordingSnapshot<'a> {
     let step = &recording.steps[13];
     let episode = EpisodeSnapshot {
         title: "p07 · episode_2",
@@ -84,7 +85,7 @@ fn snapshot<'a>(
         playback: Playback::Playing { steps_per_second: 1.2 },
     };
     let episode = ShownSnapshot::Robotaxi(episode);
-    LiveSnapshot { episode, session: "p07-episode_2", source, recording: state }
+    RecordingSnapshot { episode, session: "p07-episode_2", source, recording: state }
 }
 
 fn draw(view: LiveView<'_>, width: u16, height: u16) -> Terminal<TestBackend> {
@@ -177,7 +178,7 @@ fn a_robot_trajectory_recording_at_80x24() {
         trajectory: &trajectory,
         table: &table,
     };
-    let s = LiveSnapshot {
+    let s = RecordingSnapshot {
         episode: ShownSnapshot::Sorting(shown.at(160, true, 1.0)),
         session: "p07-wrong-then-can",
         source: simulated_source(),
@@ -212,7 +213,7 @@ fn a_missing_followed_file_and_other_faces_are_said() {
 /// The application locked on a recording into `dir` of the study agent's episode of
 /// seed 0, as `empathic record` opens it, 5 s into the episode.
 fn recording_in_the_application(dir: &std::path::Path) -> App<LockedView> {
-    let setup = LiveSetup {
+    let setup = RecordingSetup {
         sessions_dir: dir.to_owned(),
         name: None,
         participant: "p07".into(),
@@ -228,7 +229,7 @@ fn recording_in_the_application(dir: &std::path::Path) -> App<LockedView> {
         tail: Duration::from_secs(4),
     };
     let start = Instant::now();
-    let mut live = LiveSession::start(setup, start).unwrap();
+    let mut live = RecordingSession::start(setup, start).unwrap();
     for _ in 0..10 {
         live.update(empathic::app::action::Action::Tick(Duration::from_millis(500)));
     }

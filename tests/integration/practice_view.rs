@@ -8,10 +8,11 @@ use empathic::app::action::Action;
 use empathic::app::capture::SourceStatus;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::focus::Focus;
-use empathic::app::live::{
-    Finished, LiveRun as _, LiveSession, LiveSetup, LiveSnapshot, RecordingState, ShownSnapshot,
-};
 use empathic::app::practice::PracticeState;
+use empathic::app::recording::{
+    Finished, RecordingRun as _, RecordingSession, RecordingSetup, RecordingSnapshot,
+    RecordingState, ShownSnapshot,
+};
 use empathic::app::view::View as _;
 use empathic::app::work::Effect;
 use empathic::robotaxi::episode::Summary;
@@ -37,11 +38,11 @@ fn perform(practice: &mut PracticeState, sessions: &Path) {
     for effect in practice.take_effects() {
         match effect {
             Effect::StartPractice => {
-                let setup = LiveSetup {
+                let setup = RecordingSetup {
                     sessions_dir: sessions.to_owned(),
                     ..practice.take_setup().unwrap()
                 };
-                let started = LiveSession::start(setup, Instant::now());
+                let started = RecordingSession::start(setup, Instant::now());
                 practice.started(started.map_err(|e| e.to_string()));
             }
             Effect::FinishPractice { reason } => {
@@ -144,9 +145,9 @@ fn recording() -> Recording {
 }
 
 /// Step 13 of episode 2 driven 11.7 s in, the simulated observer streaming.
-fn running(recording: &Recording) -> LiveSnapshot<'_> {
+fn running(recording: &Recording) -> RecordingSnapshot<'_> {
     let step = &recording.steps[13];
-    LiveSnapshot {
+    RecordingSnapshot {
         episode: ShownSnapshot::Robotaxi(EpisodeSnapshot {
             title: "app · practice-seed0",
             field: &step.field,

@@ -6,10 +6,10 @@ use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
 use empathic::app::capture::ReactionPlan;
-use empathic::app::live::{LiveSession, LiveSetup};
-use empathic::app::live_trajectory::{TrajectorySession, TrajectorySetup};
+use empathic::app::recording::{RecordingSession, RecordingSetup};
 use empathic::app::shell::{App, LockedView};
 use empathic::app::study::{EpisodeError, EpisodeStarter, StudyEpisode, StudyState};
+use empathic::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
 use empathic::session::plan::{Feed, ShownEpisode};
@@ -41,7 +41,7 @@ struct Starter(std::path::PathBuf);
 
 impl Starter {
     fn start(&self, feed: Feed) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-        let setup = LiveSetup {
+        let setup = RecordingSetup {
             sessions_dir: self.0.clone(),
             name: None,
             participant: "p1".into(),
@@ -56,7 +56,7 @@ impl Starter {
             },
             tail: Duration::from_millis(100),
         };
-        Ok(Box::new(LiveSession::start(setup, Instant::now())?))
+        Ok(Box::new(RecordingSession::start(setup, Instant::now())?))
     }
 }
 

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use crate::app::live::DEFAULT_TAIL;
+use crate::app::recording::DEFAULT_TAIL;
 use crate::cli::args::parse_pace;
 use crate::cli::console::say;
 use crate::cli::inputs::load_checked;

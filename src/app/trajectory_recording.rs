@@ -1,6 +1,6 @@
 //! A live robot sorting session: a trajectory played at its 40 Hz while reactions
 //! stream in, everything recorded as it happens (the robot counterpart of
-//! [`super::live::LiveSession`]).
+//! [`super::recording::RecordingSession`]).
 //!
 //! The simulated observer is told each event of the trajectory's timeline (an arm
 //! heading for an object, an object landing in the bin, a change of plan) when the
@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use super::action::Action;
 use super::capture::ReactionPlan;
 use super::capture::{Capture, Captured, reaction_origin};
-use super::live::{LiveCore, LiveRun, ShownSnapshot, session_base, unix_ms_now};
+use super::recording::{RecordingCore, RecordingRun, ShownSnapshot, session_base, unix_ms_now};
 use super::trajectory::TrajectoryOnTable;
 use crate::session::format::{
     ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,
@@ -68,7 +68,7 @@ pub struct TrajectorySession {
     shown: usize,
     running: bool,
     since_sample: Duration,
-    core: LiveCore,
+    core: RecordingCore,
 }
 
 /// Time between samples.
@@ -120,7 +120,7 @@ impl TrajectorySession {
             shown: 0,
             running: true,
             since_sample: Duration::ZERO,
-            core: LiveCore::new(capture, setup.tail, started_unix_ms),
+            core: RecordingCore::new(capture, setup.tail, started_unix_ms),
         };
         session.tell_observer();
         Ok(session)
@@ -210,11 +210,11 @@ impl TrajectorySession {
     }
 }
 
-impl LiveRun for TrajectorySession {
-    fn core(&self) -> &LiveCore {
+impl RecordingRun for TrajectorySession {
+    fn core(&self) -> &RecordingCore {
         &self.core
     }
-    fn core_mut(&mut self) -> &mut LiveCore {
+    fn core_mut(&mut self) -> &mut RecordingCore {
         &mut self.core
     }
     fn act(&mut self, action: Action) {

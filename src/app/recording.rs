@@ -1,11 +1,11 @@
 //! A live session: an episode shown step by step at the study's pace while reactions
 //! stream in and everything is recorded as it happens.
 //!
-//! [`LiveSession`] is driven by [`Action`]s like every state: `Tick`s advance the
+//! [`RecordingSession`] is driven by [`Action`]s like every state: `Tick`s advance the
 //! episode and poll the reaction source (never blocking), space pauses, `q` quits. The
 //! simulated observer is told each event as it is shown (rewards, plan changes, and an
 //! approach before the object is reached), so it reacts to what it sees. The view draws
-//! [`LiveSession::snapshot`]; the caller ends with [`LiveSession::finish`].
+//! [`RecordingSession::snapshot`]; the caller ends with [`RecordingSession::finish`].
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -14,7 +14,6 @@ use super::action::Action;
 use super::capture::{Capture, Captured, ReactionPlan, SourceStatus, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
 use super::trajectory::TrajectorySnapshot;
-use crate::reactions::observer::Population;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::RecordedStep;
@@ -30,7 +29,7 @@ pub const DEFAULT_TAIL: Duration = Duration::from_secs(4);
 
 /// What a live session needs to start.
 #[derive(Debug, Clone)]
-pub struct LiveSetup {
+pub struct RecordingSetup {
     /// The sessions folder the session is written into.
     pub sessions_dir: PathBuf,
     /// The session's name; by default `<participant>-<episode>`.
@@ -68,7 +67,7 @@ pub enum ShownSnapshot<'a> {
 
 /// What the live view shows.
 #[derive(Debug, Clone)]
-pub struct LiveSnapshot<'a> {
+pub struct RecordingSnapshot<'a> {
     pub episode: ShownSnapshot<'a>,
     pub session: &'a str,
     pub source: SourceStatus<'a>,
@@ -107,7 +106,7 @@ impl Finished {
 /// with its reaction source, the session clock (the sum of the ticks), when the
 /// episode ended and how long reactions are recorded after it.
 #[derive(Debug)]
-pub struct LiveCore {
+pub struct RecordingCore {
     pub capture: Capture,
     pub elapsed: Duration,
     pub finished_at: Option<Duration>,
@@ -115,7 +114,7 @@ pub struct LiveCore {
     pub started_unix_ms: u64,
 }
 
-impl LiveCore {
+impl RecordingCore {
     /// A run recording into `capture`, its clock at 0, started at `started_unix_ms`.
     pub fn new(capture: Capture, tail: Duration, started_unix_ms: u64) -> Self {
         Self { capture, elapsed: Duration::ZERO, finished_at: None, tail, started_unix_ms }
@@ -129,17 +128,17 @@ impl LiveCore {
 
 /// What recording a session asks of it, whatever it shows: the record command's loop,
 /// the study and the Live view drive Robotaxi and robot sessions alike through this.
-/// A run supplies what it shows; the rest comes from its [`LiveCore`].
-pub trait LiveRun {
-    fn core(&self) -> &LiveCore;
-    fn core_mut(&mut self) -> &mut LiveCore;
+/// A run supplies what it shows; the rest comes from its [`RecordingCore`].
+pub trait RecordingRun {
+    fn core(&self) -> &RecordingCore;
+    fn core_mut(&mut self) -> &mut RecordingCore;
     /// Handles an action other than help and quit.
     fn act(&mut self, action: Action);
     /// What is on screen.
     fn shown(&self) -> ShownSnapshot<'_>;
     /// The step (or sample) on screen and the last one.
     fn position(&self) -> (usize, usize);
-    /// What [`LiveRun::position`] counts.
+    /// What [`RecordingRun::position`] counts.
     fn unit(&self) -> &'static str {
         "step"
     }
@@ -153,9 +152,9 @@ pub trait LiveRun {
         }
     }
     /// What the live view shows now.
-    fn snapshot(&self) -> LiveSnapshot<'_> {
+    fn snapshot(&self) -> RecordingSnapshot<'_> {
         let core = self.core();
-        LiveSnapshot {
+        RecordingSnapshot {
             episode: self.shown(),
             session: core.capture.meta().id.as_str(),
             source: self.source_status(),
@@ -184,11 +183,11 @@ pub trait LiveRun {
     }
 }
 
-impl LiveRun for LiveSession {
-    fn core(&self) -> &LiveCore {
+impl RecordingRun for RecordingSession {
+    fn core(&self) -> &RecordingCore {
         &self.core
     }
-    fn core_mut(&mut self) -> &mut LiveCore {
+    fn core_mut(&mut self) -> &mut RecordingCore {
         &mut self.core
     }
     fn act(&mut self, action: Action) {
@@ -217,7 +216,7 @@ impl LiveRun for LiveSession {
 
 /// A session being shown and recorded.
 #[derive(Debug)]
-pub struct LiveSession {
+pub struct RecordingSession {
     title: String,
     episode: Feed,
     /// Per block: what the observer is told when it is shown (times in blocks).
@@ -231,14 +230,14 @@ pub struct LiveSession {
     period: Duration,
     running: bool,
     since_step: Duration,
-    core: LiveCore,
+    core: RecordingCore,
 }
 
-impl LiveSession {
+impl RecordingSession {
     /// Creates the session folder, starts the reaction source and shows the initial
     /// field; `start` is the moment the session clock reads 0. The ticks must add up to
     /// the time since `start`, so steps and reaction arrivals share one clock.
-    pub fn start(setup: LiveSetup, start: Instant) -> Result<Self, SessionError> {
+    pub fn start(setup: RecordingSetup, start: Instant) -> Result<Self, SessionError> {
         name::check("participant", &setup.participant)?;
         let period = step_period(setup.steps_per_second)?;
         let shown = setup.episode.shown();
@@ -271,7 +270,7 @@ impl LiveSession {
             period,
             running,
             since_step: Duration::ZERO,
-            core: LiveCore::new(capture, setup.tail, started_unix_ms),
+            core: RecordingCore::new(capture, setup.tail, started_unix_ms),
         };
         session.tell_observer(0);
         Ok(session)
@@ -411,7 +410,7 @@ pub fn step_period(steps_per_second: f64) -> Result<Duration, SessionError> {
 
 /// Why a run ends by itself now, if it does: shown and recorded to the end, or writing
 /// failed.
-pub fn self_ending(run: &impl LiveRun) -> Option<&'static str> {
+pub fn self_ending(run: &impl RecordingRun) -> Option<&'static str> {
     if run.is_complete() {
         Some(COMPLETED)
     } else if run.failure().is_some() {
@@ -508,7 +507,11 @@ fn shown_events(
     })
 }
 
-fn session_meta(setup: &LiveSetup, reactions: ReactionOrigin, started_unix_ms: u64) -> SessionMeta {
+fn session_meta(
+    setup: &RecordingSetup,
+    reactions: ReactionOrigin,
+    started_unix_ms: u64,
+) -> SessionMeta {
     let clock = ClockSetting::Estimated { segments: Vec::new() };
     SessionMeta {
         condition: setup.condition.clone(),
