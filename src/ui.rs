@@ -7,11 +7,12 @@
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
 //! - [`learning`]: the Live view (the belief-driven agent, its belief, entropy, mapping).
-//! - [`live`]: a live session: the episode and the status of source and recording.
 //! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
 //! - [`panels`]: a recorded session's reaction, mapping and belief panels.
 //! - [`practice`]: the Practice view (the driven episode and its recording).
 //! - [`proxy`]: the proxy test (masked field, ranking, reaction stream).
+//! - [`record`]: a session being recorded: the episode, the source's and recording's
+//!   status (the Record view, and the status rows Practice and Study share).
 //! - [`replay`]: the Replay view (any session, with its event timeline).
 //! - [`series`]: reusable panels: a time series and labelled bars.
 //! - [`shell`]: the application's frame (tab bar, the view on screen, hints, help).
@@ -28,11 +29,11 @@ pub mod episode;
 pub mod evaluate;
 pub mod focus;
 pub mod learning;
-pub mod live;
 pub mod observe;
 pub mod panels;
 pub mod practice;
 pub mod proxy;
+pub mod record;
 pub mod replay;
 pub mod robotaxi;
 pub mod series;

@@ -9,8 +9,8 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
 use super::focus::draw_panels;
-use super::live::{LiveStatus, STATUS_ROWS};
 use super::panels::{class_bars, entropy_plot, max_entropy, posterior_bars, rule_label};
+use super::record::{RecordingStatus, STATUS_ROWS};
 use super::robotaxi::{self, FieldWidget};
 use super::series::Bars;
 use super::theme::Theme;
@@ -254,7 +254,8 @@ impl LearningView<'_> {
                 let live = &snapshot.live;
                 let folder = snapshot.dir.display().to_string();
                 let (source, recording) = (live.source, live.recording);
-                return LiveStatus { session: &folder, source, recording, theme }.render(area, buf);
+                return RecordingStatus { session: &folder, source, recording, theme }
+                    .render(area, buf);
             }
             LiveShown::Saved(finished, _) => {
                 let line = Line::from(vec![

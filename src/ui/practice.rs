@@ -9,7 +9,7 @@ use ratatui::widgets::{Paragraph, Widget};
 use super::episode::EpisodeView;
 use super::focus::mark_focus;
 use super::learning::note;
-use super::live::{LiveStatus, STATUS_ROWS, ShownView};
+use super::record::{RecordingStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use crate::app::episode::EpisodeSnapshot;
 use crate::app::focus::Focus;
@@ -17,7 +17,7 @@ use crate::app::practice::{PracticePlan, PracticeStage, PracticeState};
 use crate::app::recording::{Finished, RecordingRun as _, RecordingSnapshot};
 
 /// The smallest area the view is drawn in: a live session's.
-pub const MIN_SIZE: (u16, u16) = super::live::MIN_SIZE;
+pub const MIN_SIZE: (u16, u16) = super::record::MIN_SIZE;
 
 /// Draws the Practice view.
 ///
@@ -85,7 +85,7 @@ impl Widget for PracticeView<'_> {
                 let focus = Some(self.focus);
                 ShownView { shown: snapshot.episode, focus, theme }.render(episode, buf);
                 let (source, recording) = (snapshot.source, snapshot.recording);
-                LiveStatus { session: &folder, source, recording, theme }.render(status, buf);
+                RecordingStatus { session: &folder, source, recording, theme }.render(status, buf);
             }
             PracticeShown::Saving(plan) => {
                 self.note(

@@ -13,10 +13,10 @@ use ratatui::widgets::{Paragraph, Widget};
 use super::annotate::{self, AnnotateView};
 use super::evaluate::{self, EvaluateView};
 use super::learning::{self, LearningView, LiveShown};
-use super::live::{self, LiveView};
 use super::observe::{self, ObserveView};
 use super::practice::{self, PracticeShown, PracticeView};
 use super::proxy::{self, ProxyView};
+use super::record::{self, RecordView};
 use super::replay::{self, ReplayView};
 use super::study::{self, StudyView};
 use super::theme::Theme;
@@ -79,7 +79,7 @@ impl Drawn for LockedView {
     fn needed(app: &App<Self>) -> (u16, u16) {
         let (width, height) = match &app.views {
             LockedView::Study(_) => study::MIN_SIZE,
-            LockedView::Record(_) => live::MIN_SIZE,
+            LockedView::Record(_) => record::MIN_SIZE,
         };
         (width, height + CHROME_ROWS)
     }
@@ -93,7 +93,7 @@ impl Drawn for LockedView {
         match &app.views {
             LockedView::Study(state) => StudyView { state, theme }.render(area, buf),
             LockedView::Record(run) => {
-                LiveView { snapshot: run.live().snapshot(), theme }.render(area, buf);
+                RecordView { snapshot: run.live().snapshot(), theme }.render(area, buf);
             }
         }
     }

@@ -8,7 +8,7 @@ use ratatui::widgets::{Block, Clear, Paragraph, Widget, Wrap};
 
 use super::TooSmall;
 use super::episode::MIN_SIZE as EPISODE_MIN_SIZE;
-use super::live::{LiveStatus, STATUS_ROWS, ShownView};
+use super::record::{RecordingStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use crate::app::recording::RecordingSnapshot;
 use crate::app::study::{Resume, Stage, StudyEpisode, StudyState};
@@ -65,7 +65,7 @@ impl StudyView<'_> {
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
         let RecordingSnapshot { episode, session, source, recording } = run.snapshot();
         ShownView { shown: episode, focus: None, theme: self.theme }.render(view, buf);
-        LiveStatus { session, source, recording, theme: self.theme }.render(status, buf);
+        RecordingStatus { session, source, recording, theme: self.theme }.render(status, buf);
     }
 
     fn text_screen(&self, stage: &Stage, area: Rect, buf: &mut Buffer) {

@@ -20,7 +20,7 @@ use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
 use empathic::session::clock::ClockEstimate;
 use empathic::session::plan::ShownEpisode;
 use empathic::study::protocol::StudyAgent;
-use empathic::ui::live::{LiveView, MIN_SIZE};
+use empathic::ui::record::{MIN_SIZE, RecordView};
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;
 use ratatui::Terminal;
@@ -88,7 +88,7 @@ fn snapshot<'a>(
     RecordingSnapshot { episode, session: "p07-episode_2", source, recording: state }
 }
 
-fn draw(view: LiveView<'_>, width: u16, height: u16) -> Terminal<TestBackend> {
+fn draw(view: RecordView<'_>, width: u16, height: u16) -> Terminal<TestBackend> {
     let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
     terminal.draw(|frame| frame.render_widget(view, frame.area())).unwrap();
     terminal
@@ -102,7 +102,7 @@ fn theme() -> Theme {
 fn a_simulated_source_recording_at_80x24() {
     let (recording, theme) = (recording(), theme());
     let s = snapshot(&recording, simulated_source(), RecordingState::Recording);
-    assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
+    assert_snapshot!(draw(RecordView { snapshot: s, theme: &theme }, 80, 24).backend());
 }
 
 #[test]
@@ -110,7 +110,7 @@ fn a_stalled_source_in_the_tail_at_120x40() {
     let (recording, theme) = (recording(), theme());
     let tail = RecordingState::Tail { remaining: Duration::from_millis(2500) };
     let s = snapshot(&recording, stalled_source(), tail);
-    assert_snapshot!(draw(LiveView { snapshot: s, theme: &theme }, 120, 40).backend());
+    assert_snapshot!(draw(RecordView { snapshot: s, theme: &theme }, 120, 40).backend());
 }
 
 #[test]
@@ -125,9 +125,9 @@ fn waiting_failed_and_saved_states() {
     };
     let failed = RecordingState::Failed("cannot write sessions/p07/timeline.jsonl: No space left");
     let s = snapshot(&recording, waiting, failed);
-    assert_snapshot!("failed", draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
+    assert_snapshot!("failed", draw(RecordView { snapshot: s, theme: &theme }, 80, 24).backend());
     let s = snapshot(&recording, simulated_source(), RecordingState::Done);
-    assert_snapshot!("saved", draw(LiveView { snapshot: s, theme: &theme }, 80, 24).backend());
+    assert_snapshot!("saved", draw(RecordView { snapshot: s, theme: &theme }, 80, 24).backend());
 }
 
 #[test]
@@ -137,14 +137,14 @@ fn at_the_minimum_size_below_it_and_in_tiny_areas() {
     let (width, height) = MIN_SIZE;
     assert_snapshot!(
         "minimum",
-        draw(LiveView { snapshot: s.clone(), theme: &theme }, width, height).backend()
+        draw(RecordView { snapshot: s.clone(), theme: &theme }, width, height).backend()
     );
     assert_snapshot!(
         "too_small",
-        draw(LiveView { snapshot: s.clone(), theme: &theme }, width, height - 1).backend()
+        draw(RecordView { snapshot: s.clone(), theme: &theme }, width, height - 1).backend()
     );
     for (w, h) in [(1, 1), (0, 0), (3, 40), (200, 2)] {
-        draw(LiveView { snapshot: s.clone(), theme: &theme }, w, h);
+        draw(RecordView { snapshot: s.clone(), theme: &theme }, w, h);
     }
 }
 
@@ -152,13 +152,13 @@ fn at_the_minimum_size_below_it_and_in_tiny_areas() {
 fn styles_mark_simulated_sources_and_stalls() {
     let (recording, theme) = (recording(), theme());
     let s = snapshot(&recording, simulated_source(), RecordingState::Recording);
-    let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
+    let terminal = draw(RecordView { snapshot: s, theme: &theme }, 80, 24);
     let runs = support::style_runs(terminal.backend().buffer(), &theme);
     let status: Vec<&str> = runs.lines().skip(22).collect();
     assert_snapshot!("simulated_styles", status.join("\n"));
     assert!(status[0].contains("simulated"), "{status:?}");
     let s = snapshot(&recording, stalled_source(), RecordingState::Recording);
-    let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
+    let terminal = draw(RecordView { snapshot: s, theme: &theme }, 80, 24);
     let runs = support::style_runs(terminal.backend().buffer(), &theme);
     let status: Vec<&str> = runs.lines().skip(22).collect();
     assert!(status[1].contains("warning"), "a stall is a warning: {status:?}");
@@ -185,7 +185,7 @@ fn a_robot_trajectory_recording_at_80x24() {
         recording: RecordingState::Recording,
     };
     let theme = theme();
-    let terminal = draw(LiveView { snapshot: s, theme: &theme }, 80, 24);
+    let terminal = draw(RecordView { snapshot: s, theme: &theme }, 80, 24);
     let text = format!("{:?}", terminal.backend());
     assert!(text.contains("simulated observer"), "{text}");
     assert_snapshot!(terminal.backend());
@@ -202,11 +202,11 @@ fn a_missing_followed_file_and_other_faces_are_said() {
         ..stalled_source()
     };
     let s = snapshot(&recording, missing, RecordingState::Recording);
-    let text = format!("{}", draw(LiveView { snapshot: s, theme: &theme }, 160, 40).backend());
+    let text = format!("{}", draw(RecordView { snapshot: s, theme: &theme }, 160, 40).backend());
     assert!(text.contains("FILE MISSING: webcam.csv (waiting for OpenFace)"), "{text}");
     let two_faces = SourceStatus { face: 1, other_faces: 310, ..stalled_source() };
     let s = snapshot(&recording, two_faces, RecordingState::Recording);
-    let text = format!("{}", draw(LiveView { snapshot: s, theme: &theme }, 160, 40).backend());
+    let text = format!("{}", draw(RecordView { snapshot: s, theme: &theme }, 160, 40).backend());
     assert!(text.contains("face 1 (310 rows of other faces left out)"), "{text}");
 }
 

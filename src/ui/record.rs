@@ -33,12 +33,12 @@ const STALL: Duration = Duration::from_secs(1);
 ///  ● REC session · source (in the simulated style when simulated)
 ///  fps · last frame · tracked · bad lines · clock offset ± spread (or the error)
 /// ```
-pub struct LiveView<'a> {
+pub struct RecordView<'a> {
     pub snapshot: RecordingSnapshot<'a>,
     pub theme: &'a Theme,
 }
 
-impl Widget for LiveView<'_> {
+impl Widget for RecordView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
             TooSmall { needed: MIN_SIZE, theme: self.theme }.render(area, buf);
@@ -48,7 +48,7 @@ impl Widget for LiveView<'_> {
             Layout::vertical([Constraint::Min(0), Constraint::Length(STATUS_ROWS)]).areas(area);
         let RecordingSnapshot { episode, session, source, recording } = self.snapshot;
         ShownView { shown: episode, focus: None, theme: self.theme }.render(episode_area, buf);
-        LiveStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
+        RecordingStatus { session, source, recording, theme: self.theme }.render(status_area, buf);
     }
 }
 
@@ -76,14 +76,14 @@ impl Widget for ShownView<'_> {
 
 /// The two status lines of a live session: recording state and session, then how the
 /// reaction source is doing (or why recording failed).
-pub struct LiveStatus<'a> {
+pub struct RecordingStatus<'a> {
     pub session: &'a str,
     pub source: SourceStatus<'a>,
     pub recording: RecordingState<'a>,
     pub theme: &'a Theme,
 }
 
-impl Widget for LiveStatus<'_> {
+impl Widget for RecordingStatus<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let second = match self.recording {
             RecordingState::Failed(error) => {
@@ -96,7 +96,7 @@ impl Widget for LiveStatus<'_> {
     }
 }
 
-impl LiveStatus<'_> {
+impl RecordingStatus<'_> {
     fn recording_line(&self) -> Line<'static> {
         let theme = self.theme;
         let (mark, style) = match self.recording {
