@@ -11,7 +11,7 @@
 //! - [`learning`]: a live online-learning session: the belief-driven agent learning from
 //!   reactions as they stream in.
 //! - [`jobs`]: background jobs (training, evaluation): their plans, messages and work.
-//! - [`live_view`]: the Live view: a live learning session started, running, saved.
+//! - [`live`]: the Live view: a learning session started, running, saved.
 //! - [`practice`]: the Practice view: a person drives with the arrow keys, recorded.
 //! - [`observe`]: a session observed: both playbacks, reactions, mapping and belief.
 //! - [`proxy`]: the human proxy test: a masked replay, a ranking of its colours.
@@ -39,7 +39,7 @@ pub mod focus;
 pub mod jobs;
 pub mod keymap;
 pub mod learning;
-pub mod live_view;
+pub mod live;
 pub mod observe;
 pub mod practice;
 pub mod proxy;

@@ -6,7 +6,7 @@
 //! - [`robotaxi`]: the Robotaxi field.
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
-//! - [`learning`]: the Live view (the belief-driven agent, its belief, entropy, mapping).
+//! - [`live`]: the Live view (the belief-driven agent, its belief, entropy, mapping).
 //! - [`observe`]: the Observe view (playbacks, reaction plots, mapping, belief).
 //! - [`panels`]: a recorded session's reaction, mapping and belief panels.
 //! - [`practice`]: the Practice view (the driven episode and its recording).
@@ -28,7 +28,7 @@ pub mod annotate;
 pub mod episode;
 pub mod evaluate;
 pub mod focus;
-pub mod learning;
+pub mod live;
 pub mod observe;
 pub mod panels;
 pub mod practice;

@@ -16,7 +16,7 @@ use super::capture::ReactionPlan;
 use super::capture::reaction_origin;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::keymap::{Binding, DRIVE};
-use super::live_view::STOPPED;
+use super::live::STOPPED;
 use super::recording::{Finished, RecordingRun, RecordingSession, RecordingSetup, self_ending};
 use super::session_slot::{SessionSlot, SlotStage};
 use super::view::{Outcome, View};

@@ -18,7 +18,7 @@ use super::annotate::AnnotateState;
 use super::evaluate::EvaluateState;
 use super::focus::Focus;
 use super::keymap::{self, Binding, HELP_SHOWN, LEAVE_ZOOM};
-use super::live_view::LiveState;
+use super::live::LiveState;
 use super::observe::ObserveState;
 use super::practice::PracticeState;
 use super::proxy::ProxyTest;
@@ -642,7 +642,7 @@ mod tests {
         assert_eq!(session.position().0, 2, "1.2 steps a second");
         press(&mut app, digit(ViewId::Live));
         press(&mut app, KeyCode::Char('c'));
-        let reason = crate::app::live_view::STOPPED.to_owned();
+        let reason = crate::app::live::STOPPED.to_owned();
         assert_eq!(app.take_effects(), vec![Effect::FinishLive { reason: reason.clone() }]);
         let finished = app.views.live.take_session().unwrap().finish(&reason).unwrap();
         app.views.live.finished(Ok(finished));

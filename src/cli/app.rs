@@ -20,7 +20,7 @@ use crate::app::evaluate::{self, EvaluateState};
 use crate::app::jobs::evaluation::{self, EvaluatePlan, RobotSessions};
 use crate::app::jobs::training::{self, OutFolder, TrainPlan};
 use crate::app::learning::LearningSession;
-use crate::app::live_view::LiveState;
+use crate::app::live::LiveState;
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;

@@ -14,7 +14,7 @@ use super::recording::{
 };
 use super::setup::{LiveArgs, live_setup};
 use crate::app::learning::LearningSession;
-use crate::app::live_view::{LiveStage, LiveState};
+use crate::app::live::{LiveStage, LiveState};
 use crate::app::recording::session_base;
 use crate::app::view_id::ViewId;
 use crate::session::name;

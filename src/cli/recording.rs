@@ -12,7 +12,7 @@ use super::console::{require_terminal, say, warn};
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
 use crate::app::learning::LearningFinished;
-use crate::app::live_view::LiveState;
+use crate::app::live::LiveState;
 use crate::app::practice::PracticeState;
 use crate::app::recording::{Finished, RecordingRun, self_ending};
 use crate::reactions::observer::{Difficulty, Population};

@@ -8,7 +8,7 @@ use ratatui::widgets::{Paragraph, Widget};
 
 use super::episode::EpisodeView;
 use super::focus::mark_focus;
-use super::learning::note;
+use super::live::note;
 use super::record::{RecordingStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use crate::app::episode::EpisodeSnapshot;

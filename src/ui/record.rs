@@ -1,4 +1,4 @@
-//! The record view (a live session): the episode view with a status panel of the
+//! The Record view (a session being recorded): the episode view with a status panel of the
 //! reaction source and the recording below it.
 
 use std::time::Duration;

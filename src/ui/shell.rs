@@ -12,7 +12,7 @@ use ratatui::widgets::{Paragraph, Widget};
 
 use super::annotate::{self, AnnotateView};
 use super::evaluate::{self, EvaluateView};
-use super::learning::{self, LearningView, LiveShown};
+use super::live::{self, LiveShown, LiveView};
 use super::observe::{self, ObserveView};
 use super::practice::{self, PracticeShown, PracticeView};
 use super::proxy::{self, ProxyView};
@@ -41,7 +41,7 @@ pub fn min_size(view: ViewId) -> (u16, u16) {
         ViewId::Train => train::MIN_SIZE,
         ViewId::Evaluate => evaluate::MIN_SIZE,
         ViewId::Annotate => annotate::MIN_SIZE,
-        ViewId::Live => learning::MIN_SIZE,
+        ViewId::Live => live::MIN_SIZE,
     };
     (width, height + CHROME_ROWS)
 }
@@ -224,7 +224,7 @@ fn draw_view(app: &App, theme: &Theme, area: Rect, buf: &mut Buffer) {
             AnnotateView { snapshot, focus, theme }.render(area, buf);
         }
         ViewId::Live => {
-            LearningView { shown: LiveShown::of(&views.live), focus, theme }.render(area, buf);
+            LiveView { shown: LiveShown::of(&views.live), focus, theme }.render(area, buf);
         }
     }
 }

@@ -14,7 +14,7 @@ use empathic::online::{BeliefUpdate, OnlineStep};
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
 use empathic::session::clock::ClockEstimate;
 use empathic::session::format::Status;
-use empathic::ui::learning::{LearningView, LiveShown};
+use empathic::ui::live::{LiveShown, LiveView};
 use empathic::ui::theme::{ColorMode, Theme};
 use insta::assert_snapshot;
 use ratatui::Terminal;
@@ -114,7 +114,7 @@ fn saved() -> LearningFinished {
 
 fn draw(shown: LiveShown<'_>, theme: &Theme, width: u16, height: u16) -> Terminal<TestBackend> {
     let mut terminal = Terminal::new(TestBackend::new(width, height)).unwrap();
-    let view = LearningView { shown, focus: Focus::default(), theme };
+    let view = LiveView { shown, focus: Focus::default(), theme };
     terminal.draw(|frame| frame.render_widget(view, frame.area())).unwrap();
     terminal
 }

@@ -16,7 +16,7 @@ use super::series::Bars;
 use super::theme::Theme;
 use crate::app::focus::Focus;
 use crate::app::learning::{LearningFinished, LearningSnapshot, most_probable};
-use crate::app::live_view::{LivePlan, LiveStage, LiveState};
+use crate::app::live::{LivePlan, LiveStage, LiveState};
 use crate::app::recording::ShownSnapshot;
 use crate::inference::RANKING_COUNT;
 use crate::report::counted;
@@ -72,7 +72,7 @@ impl<'a> LiveShown<'a> {
 /// ```
 ///
 /// A zoomed panel takes all but the status (and the session's figures).
-pub struct LearningView<'a> {
+pub struct LiveView<'a> {
     pub shown: LiveShown<'a>,
     pub focus: Focus,
     pub theme: &'a Theme,
@@ -114,7 +114,7 @@ impl Areas {
     }
 }
 
-impl Widget for LearningView<'_> {
+impl Widget for LiveView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let areas = Areas::of(area, !matches!(self.shown, LiveShown::Running(_)));
         let panels = [areas.field, areas.posterior, areas.mapping, areas.entropy].map(Some);
@@ -139,7 +139,7 @@ impl Widget for LearningView<'_> {
     }
 }
 
-impl LearningView<'_> {
+impl LiveView<'_> {
     /// The agent's field, or what is said in its place before and after the session.
     fn field(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
