@@ -285,8 +285,8 @@ pub(crate) mod tests {
             face_id: 0,
             confidence: 0.98,
             success: true,
-            au_c: [smile.min(1.0); 18],
-            au_r: [smile; 17],
+            au_c: [smile.min(1.0); crate::reactions::openface::AU_C.len()],
+            au_r: [smile; crate::reactions::openface::AU_R.len()],
             pose: [0.0, 0.0, 500.0, 0.1 * smile, 0.0, 0.0],
         }
     }

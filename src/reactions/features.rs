@@ -16,7 +16,7 @@ use super::error::ReactionsError;
 use super::openface::{AU_C, AU_R, Frame};
 
 /// Values per pooled frame.
-pub const FRAME_LEN: usize = 89;
+pub const FRAME_LEN: usize = FAU_LEN + HEAD_LEN;
 /// Facial-action-unit values per frame (presences then intensities): `[0, 35)`.
 pub const FAU_LEN: usize = AU_C.len() + AU_R.len();
 /// Head-motion values per frame: `[35, 89)`.
@@ -311,8 +311,8 @@ mod tests {
             timestamp: frame as f64 / 30.0,
             confidence: 0.9,
             success: true,
-            au_c: [0.0; 18],
-            au_r: [0.0; 17],
+            au_c: [0.0; crate::reactions::openface::AU_C.len()],
+            au_r: [0.0; crate::reactions::openface::AU_R.len()],
             pose: [0.0, 0.0, 0.0, rx, ry, 0.0],
         }
     }

@@ -98,8 +98,8 @@ pub struct Frame {
     pub confidence: f64,
     /// Whether the face was tracked; untracked rows carry garbage values.
     pub success: bool,
-    pub au_c: [f64; 18],
-    pub au_r: [f64; 17],
+    pub au_c: [f64; AU_C.len()],
+    pub au_r: [f64; AU_R.len()],
     pub pose: [f64; 6],
 }
 
@@ -208,9 +208,9 @@ impl Columns {
         }
         let frame = frame_number(values[FRAME])
             .ok_or_else(|| LineProblem::BadFrameNumber { text: frame_text.to_owned() })?;
-        let mut au_c = [0.0; 18];
+        let mut au_c = [0.0; AU_C.len()];
         au_c.copy_from_slice(&values[FIRST_AU_C..FIRST_AU_R]);
-        let mut au_r = [0.0; 17];
+        let mut au_r = [0.0; AU_R.len()];
         au_r.copy_from_slice(&values[FIRST_AU_R..FIRST_POSE]);
         let mut pose = [0.0; 6];
         pose.copy_from_slice(&values[FIRST_POSE..NEEDED]);
@@ -584,8 +584,8 @@ mod tests {
             timestamp: 1.366_666,
             confidence: 0.976,
             success: true,
-            au_c: [1.0; 18],
-            au_r: [2.346; 17],
+            au_c: [1.0; AU_C.len()],
+            au_r: [2.346; AU_R.len()],
             pose: [-12.34, 5.0, 612.06, -0.0004, 0.1236, -0.05],
         };
         let mut text = String::new();

@@ -95,7 +95,7 @@ mod tests {
 
     fn frame(n: u64) -> Frame {
         let t = n as f64 / 30.0;
-        let mut au_r = [0.0; 17];
+        let mut au_r = [0.0; crate::reactions::openface::AU_R.len()];
         au_r[8] = t;
         let pose = [0.0, 0.0, 0.0, (t * 12.0).sin() * 0.2, 0.0, 0.0];
         Frame {
@@ -104,7 +104,7 @@ mod tests {
             timestamp: t,
             confidence: 0.9,
             success: n % 10 != 0,
-            au_c: [0.0; 18],
+            au_c: [0.0; crate::reactions::openface::AU_C.len()],
             au_r,
             pose,
         }

@@ -113,7 +113,7 @@ struct Blink {
 
 /// The measured face over time: everything but the gestures' scheduling.
 pub(super) struct Face {
-    noise: [f64; 17],
+    noise: [f64; crate::reactions::openface::AU_R.len()],
     drift: [f64; 6],
     blink: Option<Blink>,
     next_blink_s: f64,
@@ -124,7 +124,7 @@ pub(super) struct Face {
 impl Face {
     pub fn new(person: &Person, rng: &mut ChaCha8Rng) -> Self {
         let mut face = Self {
-            noise: [0.0; 17],
+            noise: [0.0; crate::reactions::openface::AU_R.len()],
             drift: [0.0; 6],
             blink: None,
             next_blink_s: 0.0,
@@ -200,12 +200,12 @@ impl Face {
                 APEX_INTENSITY * blink.amplitude * envelope(blink.onset_s, blink.duration_s, t);
         }
         let innovation = (1.0 - NOISE_CORRELATION * NOISE_CORRELATION).sqrt() * person.au_noise;
-        let mut au_r = [0.0; 17];
+        let mut au_r = [0.0; crate::reactions::openface::AU_R.len()];
         for ((r, noise), clean) in au_r.iter_mut().zip(&mut self.noise).zip(intensity) {
             *noise = NOISE_CORRELATION * *noise + innovation * normal(rng);
             *r = (clean + *noise).clamp(0.0, 5.0);
         }
-        let mut au_c = [0.0; 18];
+        let mut au_c = [0.0; crate::reactions::openface::AU_C.len()];
         for (j, c) in au_c.iter_mut().enumerate() {
             let level = match j {
                 au::AU28_C => lip_suck,
@@ -259,8 +259,8 @@ impl Face {
 fn lose_track(frame: &mut Frame, rng: &mut ChaCha8Rng) {
     frame.success = false;
     frame.confidence = rng.random_range(0.0..0.25);
-    frame.au_c = [0.0; 18];
-    frame.au_r = [0.0; 17];
+    frame.au_c = [0.0; crate::reactions::openface::AU_C.len()];
+    frame.au_r = [0.0; crate::reactions::openface::AU_R.len()];
     for (i, p) in frame.pose.iter_mut().enumerate() {
         *p = if i < 3 {
             rng.random_range(-3000.0..3000.0)

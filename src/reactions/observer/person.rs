@@ -116,7 +116,7 @@ pub struct Person {
     /// event reactions (0 at other levels).
     pub null_reactions_per_min: f64,
     /// Resting intensity of each AU (`AU_r` order).
-    pub au_rest: [f64; 17],
+    pub au_rest: [f64; crate::reactions::openface::AU_R.len()],
     /// Standard deviation of the intensity noise (temporally correlated).
     pub au_noise: f64,
     /// Standard deviation of the presence classifier's noise around `AU_r` = 1.
