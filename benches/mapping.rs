@@ -5,14 +5,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use empathic::mapping::config::{HyperParams, Window};
+use empathic::mapping::config::{HyperParams, WindowSpec};
 use empathic::mapping::dataset::{Label, RewardClass, Sample};
 use empathic::mapping::model::{NetInput, probabilities};
 use empathic::mapping::train::Trainer;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-fn samples(count: usize, window: Window) -> Vec<Sample> {
+fn samples(count: usize, window: WindowSpec) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     (0..count)
         .map(|i| Sample {

@@ -9,10 +9,11 @@ use candle_nn::VarMap;
 use serde::{Deserialize, Serialize};
 
 use super::MappingError;
-use super::config::{ANNOTATION_CHANNELS, HyperParams, RawHyperParams, Window};
+use super::config::{HyperParams, RawHyperParams, WindowSpec};
 use super::dataset::Provenance;
 use super::model::{ReactionNet, tensor_specs, varmap_from};
 use super::train::TrainingRecord;
+use crate::reactions::annotations;
 use crate::reactions::features::{FAU_LEN, HEAD_LEN};
 
 /// Version of the sidecar's layout; bumped when a field changes meaning.
@@ -221,13 +222,13 @@ fn infer_hyper_params(
         widths.push(width);
     }
     let raw = RawHyperParams {
-        window: Window { before, after: frames - 1 - before },
+        window: WindowSpec { before, after: frames - 1 - before },
         fau_embed,
         head_embed,
         widths,
         ..RawHyperParams::paper()
     };
-    raw.check().map_err(|err| format!("the tensor shapes give invalid hyper-parameters: {err} (FAU {FAU_LEN}, head {HEAD_LEN}, annotation {ANNOTATION_CHANNELS} values per frame)"))
+    raw.check().map_err(|err| format!("the tensor shapes give invalid hyper-parameters: {err} (FAU {FAU_LEN}, head {HEAD_LEN}, annotation {} values per frame)", annotations::CHANNELS))
 }
 
 /// Checks that `tensors` holds exactly the network's tensors with the shapes `hp` needs,

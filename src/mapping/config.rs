@@ -4,12 +4,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::MappingError;
+use crate::reactions::annotations;
+use crate::reactions::features::{FAU_LEN, FRAME_LEN, HEAD_LEN};
 use crate::robotaxi::statistics::TaskStatistic;
 
-pub use crate::reactions::annotations::CHANNELS as ANNOTATION_CHANNELS;
-use crate::reactions::features::{FAU_LEN, FRAME_LEN, HEAD_LEN};
 /// The pooled frames a window spans around its anchor (`k` before, `l` after).
-pub use crate::reactions::windows::WindowSpec as Window;
+pub use crate::reactions::windows::WindowSpec;
 
 /// Reward classes, in the order -5, -1, +6.
 pub const CLASSES: usize = 3;
@@ -85,7 +85,7 @@ impl TryFrom<String> for Target {
 }
 
 /// The network's input and output sizes for a window.
-impl Window {
+impl WindowSpec {
     /// Length of the FAU input vector.
     pub fn fau_inputs(self) -> usize {
         self.frames() * FAU_LEN
@@ -98,7 +98,7 @@ impl Window {
 
     /// Length of the auxiliary output (annotation bits of every frame).
     pub fn aux_outputs(self) -> usize {
-        self.frames() * ANNOTATION_CHANNELS
+        self.frames() * annotations::CHANNELS
     }
 
     /// Values in one flattened window (`frames x 89`).
@@ -191,7 +191,7 @@ impl Schedule {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawHyperParams {
-    pub window: Window,
+    pub window: WindowSpec,
     /// Width of the FAU encoder (`facs_input`).
     pub fau_embed: usize,
     /// Width of the head-motion encoder (`pose_input`).
@@ -240,7 +240,7 @@ impl HyperParams {
         &self.0
     }
 
-    pub fn window(&self) -> Window {
+    pub fn window(&self) -> WindowSpec {
         self.0.window
     }
 
@@ -299,7 +299,7 @@ impl RawHyperParams {
     /// The paper's best set, unchecked (see [`HyperParams::paper`]).
     pub fn paper() -> Self {
         Self {
-            window: Window::REFERENCE,
+            window: WindowSpec::REFERENCE,
             fau_embed: 64,
             head_embed: 32,
             widths: vec![128, 128, 64, 8],

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::config::{Target, Window};
+use super::config::{Target, WindowSpec};
 
 /// Episodes each participant needs: one holdout, one for validation or the test half,
 /// one for training (Appx. F.1).
@@ -112,7 +112,7 @@ pub struct EpisodeSamples {
 /// Samples of a cohort for one window.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampleSet {
-    pub window: Window,
+    pub window: WindowSpec,
     pub episodes: Vec<EpisodeSamples>,
 }
 
@@ -174,7 +174,7 @@ impl EpisodeFrames {
 
     /// One sample per event: the window around the pooled frame containing the event
     /// (FEATURES.md; edge windows repeat the first or last frame).
-    pub fn samples(&self, window: Window) -> EpisodeSamples {
+    pub fn samples(&self, window: WindowSpec) -> EpisodeSamples {
         let channels = self.annotations.as_ref().map(|a| a.channels(&self.frames));
         let mut samples = Vec::with_capacity(self.events.len());
         for event in &self.events {
@@ -312,7 +312,7 @@ impl Provenance {
 
 impl Cohort {
     /// Cuts every episode's samples for `window`.
-    pub fn samples(&self, window: Window) -> SampleSet {
+    pub fn samples(&self, window: WindowSpec) -> SampleSet {
         SampleSet {
             window,
             episodes: self.episodes.iter().map(|episode| episode.samples(window)).collect(),
@@ -412,7 +412,7 @@ mod tests {
 
     #[test]
     fn samples_follow_the_reactions_windows_and_drop_events_outside_the_recording() {
-        let set = episode().samples(Window { before: 1, after: 2 });
+        let set = episode().samples(WindowSpec { before: 1, after: 2 });
         assert_eq!(set.dropped_events, 1);
         let first: Vec<f32> = set.samples[0].fau.chunks(35).map(|f| f[0]).collect();
         // 0.7 s falls in frame 2's span (0.5, 1.0]: window frames 1, 2, 3, 4.

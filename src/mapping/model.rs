@@ -42,7 +42,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::MappingError;
-use super::config::{CLASSES, HyperParams, Inputs, Target, Window};
+use super::config::{CLASSES, HyperParams, Inputs, Target, WindowSpec};
 use super::dataset::Sample;
 use super::dense::{affine, affine_backward};
 use super::loss::softmax;
@@ -67,7 +67,7 @@ pub struct NetInput {
 impl NetInput {
     /// The inputs of `batch` windows of `window`'s size from their FAU and head-motion
     /// values (row-major, frame 0 first); lengths that do not fit are an error.
-    pub fn new(fau: Vec<f32>, head: Vec<f32>, window: Window) -> Result<Self, MappingError> {
+    pub fn new(fau: Vec<f32>, head: Vec<f32>, window: WindowSpec) -> Result<Self, MappingError> {
         let batch = fau.len() / window.fau_inputs().max(1);
         if fau.len() != batch * window.fau_inputs() || head.len() != batch * window.head_inputs() {
             return Err(MappingError::WindowSize {
@@ -81,7 +81,7 @@ impl NetInput {
     /// Splits flattened windows (`frames x 89` values each, frame-major) into the two inputs.
     pub fn from_windows<'a>(
         windows: impl ExactSizeIterator<Item = &'a [f32]>,
-        window: Window,
+        window: WindowSpec,
     ) -> Result<Self, MappingError> {
         let batch = windows.len();
         let mut fau = Vec::with_capacity(batch * window.fau_inputs());
@@ -103,14 +103,14 @@ impl NetInput {
     }
 
     /// The inputs of a batch of samples.
-    pub fn from_samples(samples: &[&Sample], window: Window) -> Result<Self, MappingError> {
+    pub fn from_samples(samples: &[&Sample], window: WindowSpec) -> Result<Self, MappingError> {
         let mut input = Self::default();
         input.set_samples(samples, window)?;
         Ok(input)
     }
 
     /// Makes these the inputs of a batch of samples, in the buffers already held.
-    fn set_samples(&mut self, samples: &[&Sample], window: Window) -> Result<(), MappingError> {
+    fn set_samples(&mut self, samples: &[&Sample], window: WindowSpec) -> Result<(), MappingError> {
         self.fau.clear();
         self.head.clear();
         self.fau.reserve(samples.len() * window.fau_inputs());
@@ -268,7 +268,7 @@ pub struct ReactionNet {
     out: Linear,
     fc_rec: Linear,
     dropout: f64,
-    window: Window,
+    window: WindowSpec,
     target: Target,
     inputs: Inputs,
     arch: Arch,
@@ -457,7 +457,7 @@ impl ReactionNet {
         }))
     }
 
-    pub fn window(&self) -> Window {
+    pub fn window(&self) -> WindowSpec {
         self.window
     }
 
@@ -511,7 +511,7 @@ mod tests {
 
     fn small(inputs: Inputs) -> HyperParams {
         let mut raw = super::super::config::RawHyperParams::paper();
-        raw.window = Window { before: 1, after: 2 };
+        raw.window = WindowSpec { before: 1, after: 2 };
         raw.widths = vec![16, 8];
         raw.fau_embed = 8;
         raw.head_embed = 4;
@@ -527,7 +527,7 @@ mod tests {
         .unwrap()
     }
 
-    fn samples(window: Window, annotated: bool) -> Vec<Sample> {
+    fn samples(window: WindowSpec, annotated: bool) -> Vec<Sample> {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         (0..4)
             .map(|i| Sample {

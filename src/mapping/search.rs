@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::MappingError;
 use super::checkpoint::{Checkpoint, CheckpointMeta, FORMAT_VERSION};
-use super::config::{HyperParams, Inputs, RawHyperParams, Schedule, Target, Window};
+use super::config::{HyperParams, Inputs, RawHyperParams, Schedule, Target, WindowSpec};
 use super::dataset::{Cohort, EpisodeKey, Provenance};
 use super::protocol::{Split, draw_holdout, final_split, search_folds};
 use super::train::{JobId, Monitor, TrainEvent, Trained, TrainingRecord, train};
@@ -104,7 +104,7 @@ impl SearchSpace {
         let pick_f64 = |rng: &mut ChaCha8Rng, list: &[f64], name: &str| {
             list.choose(rng).copied().ok_or_else(|| empty_list(name))
         };
-        let window = Window {
+        let window = WindowSpec {
             before: rng.random_range(0..=self.max_before),
             after: rng.random_range(0..=self.max_after),
         };

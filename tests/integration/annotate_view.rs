@@ -12,7 +12,7 @@ use empathic::app::annotate::{AnnotateState, Saving};
 use empathic::app::shell::App;
 use empathic::app::view_id::ViewId;
 use empathic::app::work::{Effect, Message};
-use empathic::mapping::config::{Target, Window};
+use empathic::mapping::config::{Target, WindowSpec};
 use empathic::mapping::loss::{LossUsed, LossWeights};
 use empathic::reactions::annotations::{Annotations, Channel, Interval};
 use empathic::reactions::features::Stride;
@@ -138,7 +138,7 @@ fn marks_typed_are_saved_with_the_old_ones_and_read_back() {
 fn training_takes_the_marks_as_auxiliary_targets() {
     let out = tempfile::tempdir().unwrap();
     let dir = copied_session(out.path());
-    let window = Window::REFERENCE;
+    let window = WindowSpec::REFERENCE;
     let weights = LossWeights { lambda1: 0.0, lambda2: 0.5 };
     let used = |dir: &Path| {
         let (cohort, _) =

@@ -99,7 +99,7 @@ fn the_bundled_cohort_feeds_the_mapping() {
     let keys = cohort.keys();
     assert_eq!(keys[0].subject, "sim-00");
     assert_eq!(keys[0].episode, "sim-00-mixed-seed2020");
-    let samples = cohort.samples(empathic::mapping::config::Window::REFERENCE);
+    let samples = cohort.samples(empathic::mapping::config::WindowSpec::REFERENCE);
     for episode in &samples.episodes {
         // Episode 2021 ends on a pickup: a late reaction to it has no frames.
         let ends_on_a_pickup = episode.key.episode.ends_with("seed2021");

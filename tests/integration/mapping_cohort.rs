@@ -7,7 +7,7 @@
 
 use crate::support;
 
-use empathic::mapping::config::{Inputs, RawHyperParams, Schedule, Target, Window};
+use empathic::mapping::config::{Inputs, RawHyperParams, Schedule, Target, WindowSpec};
 use empathic::mapping::dataset::{
     Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
 };
@@ -57,7 +57,7 @@ fn simulated_cohort(persons: usize, seed: u64) -> Cohort {
 fn a_small_run_on_a_simulated_cohort_beats_the_class_prior() {
     let cohort = simulated_cohort(4, 3);
     let hp = RawHyperParams {
-        window: Window { before: 0, after: 12 },
+        window: WindowSpec { before: 0, after: 12 },
         fau_embed: 32,
         head_embed: 16,
         widths: vec![64, 16],

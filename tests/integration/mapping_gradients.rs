@@ -17,7 +17,7 @@ use std::collections::HashMap;
 use candle_core::{D, Device, Tensor};
 use candle_nn::VarMap;
 use empathic::mapping::checkpoint::Checkpoint;
-use empathic::mapping::config::{HyperParams, Inputs, RawHyperParams, Target, Window};
+use empathic::mapping::config::{HyperParams, Inputs, RawHyperParams, Target, WindowSpec};
 use empathic::mapping::dataset::{Label, RewardClass, Sample};
 use empathic::mapping::loss::LossWeights;
 use empathic::mapping::model::{ReactionNet, init_varmap};
@@ -228,7 +228,7 @@ fn compare(hp: &HyperParams, mut net: ReactionNet, batch: &[Sample], weights: Lo
 }
 
 fn samples(
-    window: Window,
+    window: WindowSpec,
     count: usize,
     label: impl Fn(usize) -> Label,
     annotated: impl Fn(usize) -> bool,
@@ -264,7 +264,7 @@ fn the_authors_checkpoint_trains_as_candle_autograd_says() {
 
 fn fresh(edit: impl FnOnce(&mut RawHyperParams)) -> (HyperParams, ReactionNet) {
     let mut raw = RawHyperParams::paper();
-    raw.window = Window { before: 2, after: 3 };
+    raw.window = WindowSpec { before: 2, after: 3 };
     raw.widths = vec![24, 12, 6];
     raw.fau_embed = 16;
     raw.head_embed = 8;

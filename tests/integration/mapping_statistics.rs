@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use empathic::mapping::config::{RawHyperParams, Target, Window};
+use empathic::mapping::config::{RawHyperParams, Target, WindowSpec};
 use empathic::mapping::dataset::Label;
 use empathic::mapping::protocol::{draw_holdout, final_split};
 use empathic::mapping::train::{JobId, Monitor, TrainEvent, train};
@@ -70,7 +70,7 @@ fn a_value_target_starts_at_the_label_mean_and_reports_it_as_the_baseline() {
     let (cohort, _) =
         set.statistics_cohort(Stride::DEFAULT, Target::Statistic(TaskStatistic::QStar), &ROLLOUTS);
     let hp = RawHyperParams {
-        window: Window { before: 0, after: 6 },
+        window: WindowSpec { before: 0, after: 6 },
         fau_embed: 8,
         head_embed: 8,
         widths: vec![16, 8],

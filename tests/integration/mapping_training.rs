@@ -3,7 +3,7 @@
 
 use std::sync::Mutex;
 
-use empathic::mapping::config::{Inputs, RawHyperParams, Schedule, Target, Window};
+use empathic::mapping::config::{Inputs, RawHyperParams, Schedule, Target, WindowSpec};
 use empathic::mapping::dataset::{
     Cohort, EpisodeFrames, EpisodeKey, Label, LabelledEvent, Provenance, RewardClass,
 };
@@ -70,7 +70,7 @@ fn cohort(subjects: usize, seed: u64, signal: f64) -> Cohort {
 
 fn small_params() -> RawHyperParams {
     RawHyperParams {
-        window: Window { before: 0, after: 4 },
+        window: WindowSpec { before: 0, after: 4 },
         fau_embed: 8,
         head_embed: 8,
         widths: vec![16, 8],
