@@ -8,7 +8,7 @@ use std::sync::mpsc::{Sender, channel};
 use std::time::{Duration, Instant};
 
 use crate::reactions::annotations::Annotations;
-use crate::reactions::live::{LiveEvent, LiveSource, LiveStats};
+use crate::reactions::live::{LiveEvent, LiveSource, LiveStats, RestartCause};
 use crate::reactions::observer::Population;
 use crate::reactions::openface::{Frame, other_faces_note};
 use crate::session::clock::{ClockEstimate, ClockEstimator};
@@ -50,8 +50,11 @@ pub struct SourceStatus<'a> {
     pub tracking: Option<f64>,
     pub bad_lines: u64,
     pub clock: Option<ClockEstimate>,
-    /// Times the OpenFace output started over.
+    /// Times the OpenFace output started over, and why it last did.
     pub restarts: usize,
+    pub restart_cause: Option<RestartCause>,
+    /// OpenFace's rewrite of its file at the end (`-aus`), once seen.
+    pub rewrite: Option<RewriteSeen>,
     /// The face read and the rows of other faces left out (recorded, not used).
     pub face: u32,
     pub other_faces: u64,
@@ -59,6 +62,52 @@ pub struct SourceStatus<'a> {
     pub missing_file: Option<&'a str>,
     /// The source ended or failed: why.
     pub problem: Option<&'a str>,
+}
+
+/// What was seen of OpenFace rewriting its file (its `-aus` post-processing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RewriteSeen {
+    /// Its rows and whether it was complete, once handed over (when the source stopped).
+    pub final_rows: Option<(usize, bool)>,
+    /// The rows received live in the segment it rewrites.
+    pub live_rows: usize,
+}
+
+impl SourceStatus<'_> {
+    /// What the experimenter must know besides the rates: restarts, OpenFace's rewrite,
+    /// the source's problem. Shown by the views and the progress lines alike.
+    pub fn notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.restarts > 0 {
+            let cause =
+                self.restart_cause.map_or_else(String::new, |c| format!(" ({})", c.describe()));
+            notes.push(format!("restarted {}x: new segment{cause}", self.restarts));
+        }
+        if let Some(rewrite) = self.rewrite {
+            let state = match rewrite.final_rows {
+                None => "its final file is kept when the session ends".to_owned(),
+                Some((rows, true)) if rows > rewrite.live_rows => format!(
+                    "final file of {rows} rows kept ({} rows were rewritten before they were \
+                     read live: they are only in the final file)",
+                    rows - rewrite.live_rows
+                ),
+                Some((rows, true)) => format!("final file of {rows} rows kept"),
+                Some((rows, false)) => format!(
+                    "its rewrite was unfinished ({rows} of {} rows): no final file",
+                    rewrite.live_rows
+                ),
+            };
+            notes.push(format!(
+                "OpenFace rewrote its CSV (-aus post-processing): the {} live rows stay as \
+                 received, {state}",
+                rewrite.live_rows
+            ));
+        }
+        if let Some(problem) = self.problem {
+            notes.push(problem.to_owned());
+        }
+        notes
+    }
 }
 
 /// How often a clock-alignment sample is written.
@@ -77,6 +126,10 @@ pub struct Capture {
     clock: ClockEstimator,
     source_label: String,
     restarts: usize,
+    restart_cause: Option<RestartCause>,
+    rewrite: Option<RewriteSeen>,
+    /// Data lines received live in the current segment (bad ones included).
+    segment_rows: usize,
     /// The face whose rows are the reactions, and the rows of other faces seen.
     face: u32,
     other_faces: u64,
@@ -124,6 +177,9 @@ impl Capture {
             clock: ClockEstimator::default(),
             source_label,
             restarts: 0,
+            restart_cause: None,
+            rewrite: None,
+            segment_rows: 0,
             face: plan.face(),
             other_faces: 0,
             missing_file: None,
@@ -190,6 +246,9 @@ impl Capture {
     fn take_events(&mut self, events: Vec<LiveEvent>) -> Vec<Frame> {
         let mut frames = Vec::new();
         for event in events {
+            if matches!(event, LiveEvent::Frame { .. } | LiveEvent::BadLine { .. }) {
+                self.segment_rows += 1;
+            }
             if let LiveEvent::Frame { line, frame, arrived, .. } = &event {
                 if frame.face_id != self.face {
                     // Recorded as received, but not this person's reactions.
@@ -222,13 +281,31 @@ impl Capture {
                 LiveEvent::BadLine { line, arrived, .. } => {
                     self.recorder.bad_line(&line, arrival(arrived))
                 }
-                LiveEvent::Restarted { .. } => {
+                LiveEvent::Restarted { cause, .. } => {
                     // The frames before a restart belong to the old OpenFace run.
                     frames.clear();
                     self.clock.reset();
                     self.last_pair = None;
                     self.restarts += 1;
+                    self.restart_cause = Some(cause);
+                    self.segment_rows = 0;
                     self.recorder.restart_reactions()
+                }
+                LiveEvent::Rewrite { .. } => {
+                    self.rewrite =
+                        Some(RewriteSeen { final_rows: None, live_rows: self.segment_rows });
+                    Ok(())
+                }
+                LiveEvent::FinalFile(final_file) => {
+                    self.rewrite = Some(RewriteSeen {
+                        final_rows: Some((final_file.rows, final_file.complete)),
+                        live_rows: final_file.live_rows,
+                    });
+                    if final_file.complete {
+                        self.recorder.final_file(&final_file.bytes)
+                    } else {
+                        Ok(())
+                    }
                 }
                 LiveEvent::Ended { torn } => {
                     self.source_problem = Some(match torn {
@@ -285,6 +362,8 @@ impl Capture {
             bad_lines: self.stats.bad_lines(),
             clock: self.clock.estimate(),
             restarts: self.restarts,
+            restart_cause: self.restart_cause,
+            rewrite: self.rewrite,
             face: self.face,
             other_faces: self.other_faces,
             missing_file: self.missing_file.as_deref(),

@@ -170,8 +170,13 @@ fn progress_line(live: &(impl RecordingRun + ?Sized)) -> String {
         0 => String::new(),
         n => format!(" face {} ({n} rows of other faces left out)", source.face),
     };
+    let notes = source.notes().iter().fold(String::new(), |mut notes, note| {
+        notes.push_str("; ");
+        notes.push_str(note);
+        notes
+    });
     format!(
-        "t={:.1}s {} {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}{faces}{missing}",
+        "t={:.1}s {} {step}/{last} return {:+} frames {} ({:.1} fps) bad {} {clock}{faces}{missing}{notes}",
         live.elapsed().as_secs_f64(),
         live.unit(),
         live.total(),

@@ -14,6 +14,7 @@ use crate::reactions::features::PooledFrame;
 use crate::reactions::observer::Difficulty;
 use crate::reactions::windows::{self, event_frame};
 use crate::robotaxi::statistics::{RolloutSettings, TaskStatistic};
+use crate::session::format::ReactionRows;
 
 /// The reward classes, in the network's output order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -221,6 +222,10 @@ pub struct Provenance {
     pub rollouts: Option<RolloutSettings>,
     /// Every session used, in cohort order.
     pub sources: Vec<SessionSource>,
+    /// Which reaction rows the sessions gave: as received live (what the agent saw), or
+    /// OpenFace's final files. Absent in files written before the choice existed: live.
+    #[serde(default)]
+    pub reactions: ReactionRows,
 }
 
 /// A population of simulated persons (OBSERVER.md).
@@ -274,6 +279,7 @@ impl Provenance {
             target,
             rollouts,
             sources,
+            reactions: ReactionRows::Live,
         }
     }
 

@@ -19,10 +19,8 @@ pub enum ReactionsError {
     },
     #[error("{file}: no header line (the file is empty)")]
     NoHeader { file: String },
-    #[error(
-        "{file}: missing column `{column}` (OpenFace's FeatureExtraction writes it with -aus -pose)"
-    )]
-    MissingColumn { file: String, column: &'static str },
+    #[error("{file}: {}", missing_columns(missing))]
+    MissingColumns { file: String, missing: Vec<&'static str> },
     #[error("{file}: column `{column}` appears twice in the header")]
     DuplicateColumn { file: String, column: &'static str },
     #[error("{file}:{line}: {problem}")]
@@ -47,6 +45,55 @@ pub enum ReactionsError {
     NoSuchFace { file: String, face: u32, other_rows: usize },
     #[error("stride must be at least 1 (got {0})")]
     ZeroStride(usize),
+}
+
+/// Which needed columns a header lacks and which FeatureExtraction flags add them:
+/// "missing column `AU01_c` and 34 more AU columns (...)".
+fn missing_columns(missing: &[&'static str]) -> String {
+    let Some(&first) = missing.first() else {
+        return "no column is missing".to_owned();
+    };
+    let is_au = |c: &str| c.starts_with("AU");
+    let is_pose = |c: &str| c.starts_with("pose_");
+    let aus = missing.iter().filter(|c| is_au(c)).count();
+    let poses = missing.iter().filter(|c| is_pose(c)).count();
+    let others: Vec<&str> = missing.iter().copied().filter(|c| !is_au(c) && !is_pose(c)).collect();
+    let mut more_columns = Vec::new();
+    for (count, what, first_counted) in
+        [(aus, "AU columns", is_au(first)), (poses, "pose columns", is_pose(first))]
+    {
+        let count = count - usize::from(first_counted);
+        if count > 0 {
+            let more = if first_counted { " more" } else { "" };
+            more_columns.push(format!("{count}{more} {what}"));
+        }
+    }
+    let listed: Vec<String> =
+        others.iter().filter(|c| **c != first).map(|c| format!("`{c}`")).collect();
+    if !listed.is_empty() {
+        more_columns.push(listed.join(", "));
+    }
+    let mut flags = Vec::new();
+    if aus > 0 {
+        flags.push("the AU columns with -aus");
+    }
+    if poses > 0 {
+        flags.push("the pose columns with -pose");
+    }
+    let advice = if others.is_empty() {
+        format!("OpenFace's FeatureExtraction writes {}", flags.join(" and "))
+    } else {
+        "not an OpenFace FeatureExtraction CSV of a video or camera, which always has \
+         frame, timestamp, confidence and success; it writes the AU columns with -aus and \
+         the pose columns with -pose"
+            .to_owned()
+    };
+    let more = if more_columns.is_empty() {
+        String::new()
+    } else {
+        format!(" and {}", more_columns.join(", "))
+    };
+    format!("missing column `{first}`{more} ({advice})")
 }
 
 /// Why one CSV line could not be used.

@@ -6,11 +6,26 @@
 //! recorded file; a partial last line is held back until its line ending arrives, and
 //! a bad line is reported and skipped. [`LiveStats`] turns the events into what an
 //! experimenter watches: frames per second, time since the last frame, tracking rate.
+//!
+//! A followed file is watched (inotify, through `notify`; polling when that fails) and
+//! checked at every read: its identity (device and inode), its size, and the last
+//! [`CHECKED_TAIL`] bytes before the read offset, which must be what was read. A file
+//! that fails any check was replaced or rewritten, however short the rewrite and
+//! however late the reader looked. What follows is then told apart:
+//! - OpenFace's `-aus` post-processing, which truncates the file and writes every row
+//!   again with renormalised AU values (the same header, and a first row equal to the
+//!   live one in every column but the AU columns): a [`LiveEvent::Rewrite`]; its bytes
+//!   are never read as live rows, and are handed over whole as a
+//!   [`LiveEvent::FinalFile`] when the follower stops or the file is replaced again;
+//! - anything else (a new OpenFace run on the same path): a [`LiveEvent::Restarted`],
+//!   and the new file is read from its start as a new segment. A header line in the
+//!   middle of a stream (a new process writing into the same pipe) is a restart too.
 
 use std::collections::VecDeque;
 use std::fs::File;
 use std::io::Read;
-use std::path::PathBuf;
+use std::os::unix::fs::{FileExt, FileTypeExt, MetadataExt};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
@@ -22,8 +37,11 @@ use super::observer::{Observer, Person};
 use super::openface::{Columns, CsvWriter, Frame, TornLine};
 use crate::timeline::TimedEvent;
 
-/// How often a followed file is checked for new data.
+/// How often a followed file is checked for new data when no change woke the reader.
 pub const DEFAULT_POLL: Duration = Duration::from_millis(20);
+/// How many bytes before the read offset of a followed file are checked, at every
+/// read, to be the bytes that were read there.
+pub const CHECKED_TAIL: usize = 64 * 1024;
 /// How often (in observer seconds) the simulated source reports its annotations.
 const ANNOTATIONS_EVERY_S: f64 = 1.0;
 /// The span [`LiveStats`] measures rates over.
@@ -45,8 +63,16 @@ pub enum LiveEvent {
     Frame { line: String, line_number: usize, frame: Frame, arrived: Instant },
     /// A line that could not be used; it is skipped.
     BadLine { line: String, error: ReactionsError, arrived: Instant },
-    /// The followed file shrank (a new OpenFace run): reading starts over.
-    Restarted { arrived: Instant },
+    /// A new OpenFace run: the followed file was replaced by another, or a new header
+    /// came in the middle of the stream. Reading starts over in a new segment.
+    Restarted { arrived: Instant, cause: RestartCause },
+    /// OpenFace began rewriting the followed file from its start (its `-aus`
+    /// post-processing): the rows that follow are its final version of the rows
+    /// already received, never new live rows.
+    Rewrite { arrived: Instant },
+    /// OpenFace's rewritten file, byte for byte, as it stood when the follower stopped
+    /// (or when the file was replaced again).
+    FinalFile(FinalFile),
     /// The input ended (standard input closed, or the simulation's duration passed);
     /// a final line cut off mid-row is reported and dropped.
     Ended { torn: Option<TornLine> },
@@ -55,6 +81,39 @@ pub enum LiveEvent {
     /// The simulated observer's gestures so far, as an annotator would mark them (on
     /// the OpenFace clock); sent about once a second and when the simulation ends.
     Annotations(Annotations),
+}
+
+/// Why the reaction stream started over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RestartCause {
+    /// The followed file was truncated or replaced by one that is not a rewrite of it.
+    Replaced,
+    /// A header line arrived in the middle of the stream.
+    NewHeader,
+}
+
+impl RestartCause {
+    /// How a restart is named to users.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Replaced => "the file was replaced by a new OpenFace run",
+            Self::NewHeader => "a new header arrived mid-stream (a new OpenFace run)",
+        }
+    }
+}
+
+/// OpenFace's final (post-processed) version of a live segment's file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FinalFile {
+    /// The file's bytes, as OpenFace wrote them.
+    pub bytes: Vec<u8>,
+    /// Its data rows.
+    pub rows: usize,
+    /// The data lines received live in the segment it rewrites.
+    pub live_rows: usize,
+    /// Whether it ends with a line ending and has at least as many rows as were
+    /// received live: a rewrite still under way is not complete.
+    pub complete: bool,
 }
 
 /// A running live source; dropping it stops the reader.
@@ -183,8 +242,26 @@ struct LineReader {
     line_number: usize,
     /// Frames sent since the header.
     frames: usize,
+    /// The segment's header and first data line as received, to tell a rewrite of the
+    /// file from a new run; and its data lines so far (bad ones included).
+    header: Option<Vec<u8>>,
+    first_row: Option<Vec<u8>>,
+    rows: usize,
+    mode: Mode,
     /// Set once the receiver is gone or the source failed.
     closed: bool,
+}
+
+/// What the bytes coming in are.
+#[derive(Debug)]
+enum Mode {
+    /// Live rows.
+    Live,
+    /// The file was replaced or rewritten: its new bytes so far, until its header and
+    /// first row tell a rewrite from a new run.
+    Deciding(Vec<u8>),
+    /// OpenFace's rewrite of the segment: its bytes so far.
+    Rewrite(Vec<u8>),
 }
 
 impl LineReader {
@@ -196,6 +273,10 @@ impl LineReader {
             columns: None,
             line_number: 0,
             frames: 0,
+            header: None,
+            first_row: None,
+            rows: 0,
+            mode: Mode::Live,
             closed: false,
         }
     }
@@ -208,6 +289,17 @@ impl LineReader {
 
     /// Takes in newly arrived bytes.
     fn feed(&mut self, bytes: &[u8]) {
+        match &mut self.mode {
+            Mode::Live => self.feed_live(bytes),
+            Mode::Rewrite(kept) => kept.extend_from_slice(bytes),
+            Mode::Deciding(kept) => {
+                kept.extend_from_slice(bytes);
+                self.decide(false);
+            }
+        }
+    }
+
+    fn feed_live(&mut self, bytes: &[u8]) {
         self.pending.extend_from_slice(bytes);
         let Some(last_newline) = self.pending.iter().rposition(|&b| b == b'\n') else {
             return;
@@ -225,13 +317,18 @@ impl LineReader {
 
     /// Handles one complete line (its `\n` removed).
     fn line(&mut self, bytes: &[u8]) {
-        self.line_number += 1;
         let arrived = Instant::now();
-        // Kept as received, a CRLF's `\r` included: the recorded copy is the file.
-        let text = String::from_utf8_lossy(bytes).into_owned();
-        if text.trim().is_empty() {
+        if bytes.trim_ascii().is_empty() {
+            self.line_number += 1;
             return;
         }
+        if self.columns.is_some() && is_header(bytes) {
+            self.start_over();
+            self.send(LiveEvent::Restarted { arrived, cause: RestartCause::NewHeader });
+        }
+        self.line_number += 1;
+        // Kept as received, a CRLF's `\r` included: the recorded copy is the file.
+        let text = String::from_utf8_lossy(bytes).into_owned();
         match &self.columns {
             None => match std::str::from_utf8(bytes).map_err(|_| ReactionsError::Malformed {
                 file: self.name.clone(),
@@ -241,6 +338,7 @@ impl LineReader {
                 Ok(header) => match Columns::from_header(header, &self.name) {
                     Ok(columns) => {
                         self.columns = Some(columns);
+                        self.header = Some(bytes.to_vec());
                         self.send(LiveEvent::Header { line: text, arrived });
                     }
                     Err(error) => self.fail(error),
@@ -248,6 +346,10 @@ impl LineReader {
                 Err(error) => self.fail(error),
             },
             Some(columns) => {
+                self.rows += 1;
+                if self.first_row.is_none() {
+                    self.first_row = Some(bytes.to_vec());
+                }
                 let event = match columns.parse_bytes(bytes, self.line_number) {
                     Ok(frame) => {
                         self.frames += 1;
@@ -292,54 +394,291 @@ impl LineReader {
         }
     }
 
-    /// Forgets everything read: the file is being rewritten from its start.
-    fn restart(&mut self) {
+    /// Forgets the segment: what comes next is a new one.
+    fn start_over(&mut self) {
         self.pending.clear();
         self.columns = None;
         self.line_number = 0;
         self.frames = 0;
-        self.send(LiveEvent::Restarted { arrived: Instant::now() });
+        self.header = None;
+        self.first_row = None;
+        self.rows = 0;
+        self.mode = Mode::Live;
+    }
+
+    /// The followed file was replaced or rewritten from its start: its bytes from now on
+    /// are a rewrite or a new run, decided once its header and first row are in. A
+    /// partial line held back from the old file is dropped with it (its whole version
+    /// is in the rewrite).
+    fn replaced(&mut self) {
+        self.pending.clear();
+        if let Mode::Rewrite(kept) = std::mem::replace(&mut self.mode, Mode::Live) {
+            let final_file = self.final_file(kept);
+            self.send(LiveEvent::FinalFile(final_file));
+        }
+        self.mode = Mode::Deciding(Vec::new());
+    }
+
+    /// Decides what the replacing bytes are, once it can tell or when `at_end` (the
+    /// follower stops): a rewrite repeats the header, and its first row repeats the
+    /// live first row in every column but the AU columns without being the same line.
+    fn decide(&mut self, at_end: bool) {
+        let Mode::Deciding(kept) = &self.mode else { return };
+        let mut lines = kept.split(|&b| b == b'\n');
+        let complete_lines = kept.split(|&b| b == b'\n').count() - 1;
+        let header = lines.next().unwrap_or_default();
+        let first = lines.next().unwrap_or_default();
+        let same_header = self.header.as_deref().is_some_and(|h| trim_cr(h) == trim_cr(header));
+        let nothing_to_compare = self.header.is_none() || self.first_row.is_none();
+        let verdict = if nothing_to_compare || (complete_lines >= 1 && !same_header) {
+            Some(false)
+        } else if complete_lines >= 2 {
+            let live = self.first_row.as_deref().unwrap_or_default();
+            Some(rewrites_row(header, live, first))
+        } else if at_end {
+            // Only the header so far: a rewrite that had just begun, or nothing at all.
+            Some(same_header && !kept.is_empty())
+        } else {
+            None
+        };
+        let Some(rewrite) = verdict else { return };
+        let Mode::Deciding(kept) = std::mem::replace(&mut self.mode, Mode::Live) else {
+            return;
+        };
+        if rewrite {
+            self.mode = Mode::Rewrite(kept);
+            self.send(LiveEvent::Rewrite { arrived: Instant::now() });
+        } else {
+            self.start_over();
+            self.send(LiveEvent::Restarted {
+                arrived: Instant::now(),
+                cause: RestartCause::Replaced,
+            });
+            self.feed_live(&kept);
+        }
+    }
+
+    /// The follower stops: what was being decided is decided, and a rewrite is handed
+    /// over as it stands.
+    fn stop_following(&mut self) {
+        self.decide(true);
+        if let Mode::Rewrite(kept) = std::mem::replace(&mut self.mode, Mode::Live) {
+            let final_file = self.final_file(kept);
+            self.send(LiveEvent::FinalFile(final_file));
+        }
+    }
+
+    fn final_file(&self, bytes: Vec<u8>) -> FinalFile {
+        let rows = bytes
+            .split(|&b| b == b'\n')
+            .skip(1)
+            .filter(|line| !line.trim_ascii().is_empty())
+            .count();
+        let complete = bytes.ends_with(b"\n") && rows >= self.rows && rows > 0;
+        FinalFile { bytes, rows, live_rows: self.rows, complete }
     }
 }
 
-fn follow_file(path: &std::path::Path, poll: Duration, lines: &mut LineReader, stop: &AtomicBool) {
-    let mut file: Option<File> = None;
-    let mut position = 0_u64;
+/// Whether a line is an OpenFace header (its first field is `frame`, or `face` for
+/// images) rather than a data row.
+fn is_header(line: &[u8]) -> bool {
+    let first = line.split(|&b| b == b',').next().unwrap_or_default();
+    let first = first.strip_prefix("\u{feff}".as_bytes()).unwrap_or(first).trim_ascii();
+    first == b"frame" || first == b"face"
+}
+
+fn trim_cr(line: &[u8]) -> &[u8] {
+    line.strip_suffix(b"\r").unwrap_or(line)
+}
+
+/// Whether `rewritten` is OpenFace's rewrite of the row `live` under `header`: the same
+/// fields outside the AU columns (spaces aside), and not the same line.
+fn rewrites_row(header: &[u8], live: &[u8], rewritten: &[u8]) -> bool {
+    if trim_cr(live) == trim_cr(rewritten) {
+        return false;
+    }
+    let names: Vec<&[u8]> = header.split(|&b| b == b',').map(<[u8]>::trim_ascii).collect();
+    let live: Vec<&[u8]> = trim_cr(live).split(|&b| b == b',').map(<[u8]>::trim_ascii).collect();
+    let rewritten: Vec<&[u8]> =
+        trim_cr(rewritten).split(|&b| b == b',').map(<[u8]>::trim_ascii).collect();
+    live.len() == names.len()
+        && rewritten.len() == names.len()
+        && names
+            .iter()
+            .zip(live.iter().zip(&rewritten))
+            .all(|(name, (a, b))| name.starts_with(b"AU") || a == b)
+}
+
+/// Wakes the follower when the followed file's folder changes (inotify), or after the
+/// polling interval when no watcher could be set up.
+struct Wake {
+    watcher: Option<(notify::RecommendedWatcher, Receiver<()>)>,
+}
+
+impl Wake {
+    fn watch(path: &Path) -> Self {
+        use notify::Watcher as _;
+        let folder = match path.parent() {
+            Some(parent) if !parent.as_os_str().is_empty() => parent,
+            _ => Path::new("."),
+        };
+        let (sender, changes) = channel();
+        let watcher = notify::recommended_watcher(move |_: notify::Result<notify::Event>| {
+            let _ = sender.send(());
+        })
+        .and_then(|mut watcher| {
+            watcher.watch(folder, notify::RecursiveMode::NonRecursive).map(|()| watcher)
+        });
+        Self { watcher: watcher.ok().map(|w| (w, changes)) }
+    }
+
+    fn is_watching(&self) -> bool {
+        self.watcher.is_some()
+    }
+
+    /// Waits for a change, at most `poll`.
+    fn wait(&self, poll: Duration) {
+        match &self.watcher {
+            Some((_, changes)) => {
+                let _ = changes.recv_timeout(poll);
+                while changes.try_recv().is_ok() {}
+            }
+            None => std::thread::sleep(poll),
+        }
+    }
+}
+
+/// A followed regular file: where reading stands, and what was read just before.
+struct Followed {
+    file: File,
+    identity: (u64, u64),
+    position: u64,
+    /// The last bytes read, up to [`CHECKED_TAIL`], ending at `position`.
+    tail: Vec<u8>,
+    /// Size and change time at the last check, to skip checks when nothing changed.
+    seen: (u64, i64, i64),
+}
+
+/// What one look at a followed file found.
+enum Look {
+    Read(usize),
+    Nothing,
+    Replaced,
+}
+
+impl Followed {
+    fn new(file: File, metadata: &std::fs::Metadata) -> Self {
+        Self {
+            file,
+            identity: (metadata.dev(), metadata.ino()),
+            position: 0,
+            tail: Vec::new(),
+            seen: (u64::MAX, 0, 0),
+        }
+    }
+
+    /// Reads what was appended since the last look into `chunk`, after checking that
+    /// the file at `path` is still this one and that the bytes before the offset are
+    /// still those read.
+    fn look(&mut self, path: &Path, chunk: &mut [u8]) -> std::io::Result<Look> {
+        if let Ok(at_path) = std::fs::metadata(path) {
+            if (at_path.dev(), at_path.ino()) != self.identity {
+                return Ok(Look::Replaced);
+            }
+        }
+        let metadata = self.file.metadata()?;
+        if metadata.len() < self.position {
+            return Ok(Look::Replaced);
+        }
+        let seen = (metadata.len(), metadata.mtime(), metadata.mtime_nsec());
+        let n = match self.file.read_at(chunk, self.position) {
+            Ok(n) => n,
+            Err(error) if error.kind() == std::io::ErrorKind::Interrupted => 0,
+            Err(error) => return Err(error),
+        };
+        if n == 0 && seen == self.seen {
+            return Ok(Look::Nothing);
+        }
+        self.seen = seen;
+        if !self.tail.is_empty() {
+            let mut before = vec![0_u8; self.tail.len()];
+            let from = self.position - self.tail.len() as u64;
+            if self.file.read_exact_at(&mut before, from).is_err() || before != self.tail {
+                return Ok(Look::Replaced);
+            }
+        }
+        if n == 0 {
+            return Ok(Look::Nothing);
+        }
+        self.position += n as u64;
+        self.tail.extend_from_slice(&chunk[..n]);
+        let excess = self.tail.len().saturating_sub(CHECKED_TAIL);
+        self.tail.drain(..excess);
+        Ok(Look::Read(n))
+    }
+}
+
+fn follow_file(path: &Path, poll: Duration, lines: &mut LineReader, stop: &AtomicBool) {
+    let mut wake = Wake::watch(path);
+    let mut followed: Option<Followed> = None;
     let mut chunk = vec![0_u8; 1 << 16];
     let mut said_missing = false;
+    let read_error = |source| ReactionsError::Read { path: path.to_owned(), source };
     while !stop.load(Ordering::Relaxed) && !lines.closed {
-        let Some(open) = file.as_mut() else {
-            match File::open(path) {
-                Ok(opened) => {
-                    file = Some(opened);
+        let Some(open) = followed.as_mut() else {
+            match File::open(path).and_then(|f| f.metadata().map(|m| (f, m))) {
+                Ok((file, metadata)) if metadata.file_type().is_fifo() => {
+                    // A pipe has no start to go back to: it is read as a stream.
+                    read_stream(file, lines, stop);
+                    return;
+                }
+                Ok((file, metadata)) => {
+                    followed = Some(Followed::new(file, &metadata));
                     said_missing = false;
+                    if !wake.is_watching() {
+                        wake = Wake::watch(path);
+                    }
                 }
                 Err(error) if error.kind() == std::io::ErrorKind::NotFound => {
                     if !std::mem::replace(&mut said_missing, true) {
                         lines.send(LiveEvent::Missing { path: path.to_owned() });
                     }
-                    std::thread::sleep(poll);
+                    wake.wait(poll);
                 }
-                Err(source) => lines.fail(ReactionsError::Read { path: path.to_owned(), source }),
+                Err(source) => lines.fail(read_error(source)),
             }
             continue;
         };
-        match open.read(&mut chunk) {
-            // Shorter on disk than what was read: truncated in place or replaced by a
-            // new file (a new OpenFace run). Reopening the path covers both.
-            Ok(0) if std::fs::metadata(path).is_ok_and(|m| m.len() < position) => {
-                lines.restart();
-                position = 0;
-                file = None;
+        match open.look(path, &mut chunk) {
+            Ok(Look::Read(n)) => lines.feed(&chunk[..n]),
+            Ok(Look::Nothing) => wake.wait(poll),
+            Ok(Look::Replaced) => {
+                lines.replaced();
+                followed = None;
             }
-            Ok(0) => std::thread::sleep(poll),
-            Ok(n) => {
-                position += n as u64;
-                lines.feed(&chunk[..n]);
-            }
-            Err(error) if error.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(source) => lines.fail(ReactionsError::Read { path: path.to_owned(), source }),
+            Err(source) => lines.fail(read_error(source)),
         }
+    }
+    // Stopping: what is in the file now is taken in before the last word.
+    while let Some(open) = followed.as_mut() {
+        if lines.closed {
+            break;
+        }
+        match open.look(path, &mut chunk) {
+            Ok(Look::Read(n)) => lines.feed(&chunk[..n]),
+            Ok(Look::Replaced) => {
+                lines.replaced();
+                followed = File::open(path)
+                    .and_then(|f| f.metadata().map(|m| (f, m)))
+                    .ok()
+                    .filter(|(_, m)| m.is_file())
+                    .map(|(f, m)| Followed::new(f, &m));
+            }
+            Ok(Look::Nothing) | Err(_) => break,
+        }
+    }
+    if !lines.closed {
+        lines.stop_following();
     }
 }
 

@@ -141,11 +141,10 @@ impl Columns {
                 None => slots.push(UNUSED),
             }
         }
-        if let Some(missing) = (0..NEEDED).find(|&s| !found[s]) {
-            return Err(ReactionsError::MissingColumn {
-                file: source.to_owned(),
-                column: needed_name(missing),
-            });
+        let missing: Vec<&'static str> =
+            (0..NEEDED).filter(|&s| !found[s]).map(needed_name).collect();
+        if !missing.is_empty() {
+            return Err(ReactionsError::MissingColumns { file: source.to_owned(), missing });
         }
         Ok(Self { source: source.into(), slots, face_field })
     }
@@ -561,7 +560,32 @@ mod tests {
         let error = Columns::from_header(&text, "trimmed.csv").unwrap_err();
         assert_eq!(
             error.to_string(),
-            "trimmed.csv: missing column `AU12_r` (OpenFace's FeatureExtraction writes it with -aus -pose)"
+            "trimmed.csv: missing column `AU12_r` (OpenFace's FeatureExtraction writes the AU \
+             columns with -aus)"
+        );
+        let pose_only: String = header(", ", true)
+            .split(", ")
+            .filter(|name| !name.starts_with("AU") && *name != "success")
+            .collect::<Vec<_>>()
+            .join(", ");
+        let error = Columns::from_header(&pose_only, "p.csv").unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "p.csv: missing column `success` and 35 AU columns (not an OpenFace \
+             FeatureExtraction CSV of a video or camera, which always has frame, timestamp, \
+             confidence and success; it writes the AU columns with -aus and the pose columns \
+             with -pose)"
+        );
+        let aus_only: String = header(", ", true)
+            .split(", ")
+            .filter(|name| !name.starts_with("pose_") && !name.starts_with("AU0"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let error = Columns::from_header(&aus_only, "a.csv").unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "a.csv: missing column `AU01_c` and 13 more AU columns, 6 pose columns (OpenFace's \
+             FeatureExtraction writes the AU columns with -aus and the pose columns with -pose)"
         );
         let error = parse_csv(b"", "empty.csv").unwrap_err();
         assert_eq!(error.to_string(), "empty.csv: no header line (the file is empty)");

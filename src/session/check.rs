@@ -39,7 +39,7 @@ pub struct Found {
 }
 
 /// How one reaction segment is placed in time.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct SegmentClock {
     pub frames: usize,
     /// The face read (`face_id`) and the rows of other faces left out.
@@ -48,6 +48,10 @@ pub struct SegmentClock {
     pub method: &'static str,
     pub offset_s: Option<f64>,
     pub spread_s: Option<f64>,
+    /// OpenFace's final file of the segment (`-aus` post-processing) and its frames of
+    /// the session's face, when the recording kept one.
+    pub final_file: Option<String>,
+    pub final_frames: Option<usize>,
 }
 
 /// The outcome of checking sessions.
@@ -136,6 +140,9 @@ fn found(session: &Session) -> Found {
                     Alignment::Estimated(estimate) => ("estimated", Some(estimate.spread_s)),
                     Alignment::Unknown => ("unknown", None),
                 };
+                let final_file = s.final_rows.as_ref().map(|f| {
+                    f.file.file_name().map_or_else(String::new, |n| n.to_string_lossy().into())
+                });
                 SegmentClock {
                     frames: s.frames.len(),
                     face: session.meta.face,
@@ -143,6 +150,8 @@ fn found(session: &Session) -> Found {
                     method,
                     offset_s: s.alignment.offset_s(),
                     spread_s,
+                    final_file,
+                    final_frames: s.final_rows.as_ref().map(|f| f.frames.len()),
                 }
             })
             .collect(),
@@ -181,9 +190,16 @@ impl fmt::Display for Found {
                 0 => String::new(),
                 n => format!(" of face {} ({n} rows of other faces left out)", segment.face),
             };
+            let run = if i == 0 { "" } else { " (a new OpenFace run)" };
+            let final_file = match (&segment.final_file, segment.final_frames) {
+                (Some(file), Some(frames)) => {
+                    format!("; OpenFace's final file {file}: {frames} frames (renormalised AUs)")
+                }
+                _ => String::new(),
+            };
             writeln!(
                 f,
-                "  segment {}: {} frames{faces}, clock offset {offset}{spread} ({})",
+                "  segment {}{run}: {} frames{faces}, clock offset {offset}{spread} ({}){final_file}",
                 i + 1,
                 segment.frames,
                 segment.method

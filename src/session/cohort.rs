@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::data::TrainingEpisode;
 use super::error::SessionError;
 use super::format::{META_FILE, TIMELINE_FILE};
-use super::format::{ReactionOrigin, Status};
+use super::format::{ReactionOrigin, ReactionRows, Status};
 use super::open::Session;
 use crate::mapping::config::Target;
 use crate::mapping::dataset::{
@@ -32,6 +32,8 @@ pub struct SessionSet {
     /// Whether training takes aborted and never-finalised sessions too (each is then
     /// flagged in the provenance); by default they are left out.
     pub include_incomplete: bool,
+    /// Which reaction rows training uses ([`Self::use_reactions`]); live by default.
+    pub reactions: ReactionRows,
 }
 
 /// What training makes of one readable session.
@@ -75,6 +77,17 @@ impl SessionSet {
             }
         }
         Ok(set)
+    }
+
+    /// Chooses the reaction rows every session gives: with [`ReactionRows::Final`],
+    /// OpenFace's final files, and sessions without one are left out, saying so.
+    pub fn use_reactions(&mut self, rows: ReactionRows) {
+        self.reactions = rows;
+        if rows == ReactionRows::Final {
+            for session in &mut self.sessions {
+                session.use_final_rows();
+            }
+        }
     }
 
     /// The sessions of each participant, participants in name order.
@@ -207,7 +220,10 @@ impl SessionSet {
                 episode_frames(episode, events)
             })
             .collect();
-        let provenance = provenance(&used, &episodes, Target::Reward, None);
+        let provenance = Provenance {
+            reactions: self.reactions,
+            ..provenance(&used, &episodes, Target::Reward, None)
+        };
         (Cohort { stride: stride.rows(), episodes, provenance }, skipped)
     }
 
@@ -256,7 +272,10 @@ impl SessionSet {
             kept.push(episode_frames(episode, events));
             used.push((session, incomplete));
         }
-        let provenance = provenance(&used, &kept, target, Some(*rollouts));
+        let provenance = Provenance {
+            reactions: self.reactions,
+            ..provenance(&used, &kept, target, Some(*rollouts))
+        };
         (Cohort { stride: stride.rows(), episodes: kept, provenance }, skipped)
     }
 }

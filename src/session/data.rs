@@ -324,6 +324,18 @@ impl Session {
             )
         } else if self.frame_count() == 0 {
             Some("it has no reaction frames".to_owned())
+        } else if let Some(number) = self.missing_final_rows() {
+            Some(format!(
+                "its reaction segment {number} has no OpenFace final file (openface-final.csv: \
+                 OpenFace ran without -aus or was stopped before its rewrite); --reactions live \
+                 trains on the rows as received"
+            ))
+        } else if let Some((later, earlier)) = self.repeated_segment() {
+            Some(format!(
+                "its reaction segment {later} repeats the frames of segment {earlier} (OpenFace's \
+                 -aus rewrite of its file, or the same video again, read as a new run): they would be \
+                 counted twice"
+            ))
         } else {
             match self.coverage() {
                 None => Some(
@@ -339,6 +351,31 @@ impl Session {
                 Some(_) => None,
             }
         }
+    }
+
+    /// With the final rows chosen, the first segment (1-based) that has none.
+    fn missing_final_rows(&self) -> Option<usize> {
+        if self.reaction_rows != super::format::ReactionRows::Final {
+            return None;
+        }
+        self.segments.iter().position(|s| s.final_rows.is_none()).map(|i| i + 1)
+    }
+
+    /// A segment (1-based) whose frames repeat, frame number and timestamp, the start of
+    /// an earlier one's, and that earlier one: a file read twice, never a new run.
+    fn repeated_segment(&self) -> Option<(usize, usize)> {
+        let key = |f: &Frame| (f.frame, f.timestamp.to_bits());
+        for (later, segment) in self.segments.iter().enumerate().skip(1) {
+            for (earlier, before) in self.segments[..later].iter().enumerate() {
+                let repeats = !segment.frames.is_empty()
+                    && segment.frames.len() <= before.frames.len()
+                    && segment.frames.iter().zip(&before.frames).all(|(a, b)| key(a) == key(b));
+                if repeats {
+                    return Some((later + 1, earlier + 1));
+                }
+            }
+        }
+        None
     }
 
     /// The pooled frames, placed reward events and annotations training needs.

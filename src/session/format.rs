@@ -6,6 +6,9 @@
 //! openface.csv        the reaction lines exactly as received (an OpenFace CSV)
 //! arrivals.csv        line,arrival_s,kind for every line of openface.csv (live only)
 //! openface-2.csv ...  a new segment after the OpenFace output restarted (live only)
+//! openface-final.csv  OpenFace's own final version of a segment's file, byte for byte:
+//!                     with -aus it rewrites its CSV at the end with renormalised AU
+//!                     values (live only; openface-final-2.csv for segment 2, ...)
 //! clock.jsonl         clock-alignment samples, about one per second (live only)
 //! annotations.json    gesture intervals (the reactions module's format), optional
 //! proxy.jsonl         proxy-test answers, one per line, optional
@@ -49,6 +52,15 @@ pub const TOOL_VERSION: &str = concat!("empathic ", env!("CARGO_PKG_VERSION"));
 /// The reaction lines of segment `segment` (1-based).
 pub fn openface_file(segment: usize) -> String {
     if segment <= 1 { "openface.csv".to_owned() } else { format!("openface-{segment}.csv") }
+}
+
+/// OpenFace's final (post-processed) file of segment `segment`.
+pub fn openface_final_file(segment: usize) -> String {
+    if segment <= 1 {
+        "openface-final.csv".to_owned()
+    } else {
+        format!("openface-final-{segment}.csv")
+    }
 }
 
 /// The arrival times of segment `segment`'s lines.
@@ -254,6 +266,25 @@ impl ReactionOrigin {
                 )
             }
             Self::Imported { file } => format!("imported {file}"),
+        }
+    }
+}
+
+/// Which reaction rows of a session are used: the rows as received live (what the
+/// agent saw), or OpenFace's final file (its `-aus` rewrite, AU values renormalised).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReactionRows {
+    #[default]
+    Live,
+    Final,
+}
+
+impl ReactionRows {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Live => "live",
+            Self::Final => "final",
         }
     }
 }

@@ -9,12 +9,13 @@ use super::clock::{self, ClockEstimate};
 use super::error::{Recovery, SessionError};
 use super::format::{
     ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting,
-    FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample, Status,
-    TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, Task, TimelineStep, arrivals_file, openface_file,
+    FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, ReactionRows, SessionMeta,
+    ShownSample, Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, Task, TimelineStep,
+    arrivals_file, openface_file, openface_final_file,
 };
 use crate::reactions::ReactionsError;
 use crate::reactions::annotations::Annotations;
-use crate::reactions::openface::{Columns, Frame};
+use crate::reactions::openface::{Columns, Frame, parse_face_csv};
 use crate::sorting::table::TableError;
 use crate::sorting::trajectory::TrajectoryError;
 use crate::sorting::{Table, Trajectory};
@@ -36,6 +37,9 @@ pub struct Session {
     pub sorting: Option<ShownTrajectory>,
     /// What had to be repaired or left out, for the user to see.
     pub recovered: Vec<Recovery>,
+    /// Which rows `segments` hold: live (as opened) or OpenFace's final files
+    /// ([`Session::use_final_rows`]).
+    pub reaction_rows: ReactionRows,
 }
 
 /// What a robot sorting session showed.
@@ -68,6 +72,16 @@ pub struct ReactionSegment {
     /// Rows of faces other than the session's (`face_id`), kept in the file, left out here.
     pub other_faces: usize,
     pub alignment: Alignment,
+    /// OpenFace's final (post-processed) version of the segment's rows, when it wrote
+    /// one (`-aus`) and the recording kept it: the file and the session face's frames.
+    pub final_rows: Option<FinalRows>,
+}
+
+/// OpenFace's final file of a segment.
+#[derive(Debug, Clone)]
+pub struct FinalRows {
+    pub file: PathBuf,
+    pub frames: Vec<Frame>,
 }
 
 /// How a segment's timestamps map onto the session clock.
@@ -145,7 +159,31 @@ impl Session {
             proxy_answers,
             sorting,
             recovered,
+            reaction_rows: ReactionRows::Live,
         })
+    }
+
+    /// Puts OpenFace's final rows in place of the live rows of every segment that has a
+    /// final file (the clock alignment stays the live rows': the timestamps are the
+    /// same); segments without one keep theirs, and training then leaves the session
+    /// out ([`Session::untrainable`]).
+    pub fn use_final_rows(&mut self) {
+        self.reaction_rows = ReactionRows::Final;
+        for segment in &mut self.segments {
+            let Some(final_rows) = &segment.final_rows else { continue };
+            let arrived: std::collections::HashMap<u64, Option<f64>> = segment
+                .frames
+                .iter()
+                .zip(&segment.arrivals)
+                .map(|(frame, arrival)| (frame.frame, *arrival))
+                .collect();
+            segment.arrivals = final_rows
+                .frames
+                .iter()
+                .map(|f| arrived.get(&f.frame).copied().flatten())
+                .collect();
+            segment.frames = final_rows.frames.clone();
+        }
     }
 
     /// The session's name (its folder name).
@@ -379,6 +417,7 @@ fn read_segment(
         bad_lines: 0,
         other_faces: 0,
         alignment: Alignment::Unknown,
+        final_rows: read_final(dir, number, meta)?,
     };
     let mut last_line = 0;
     for (line, text, last_unterminated) in lines(&bytes) {
@@ -442,6 +481,22 @@ fn read_segment(
     }
     segment.alignment = alignment(meta, number, &segment);
     Ok(Some(segment))
+}
+
+/// Segment `number`'s final file, `None` when there is none.
+fn read_final(
+    dir: &Path,
+    number: usize,
+    meta: &SessionMeta,
+) -> Result<Option<FinalRows>, SessionError> {
+    let file = dir.join(openface_final_file(number));
+    let bytes = match std::fs::read(&file) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(SessionError::Read { path: file, source }),
+    };
+    let recording = parse_face_csv(&bytes, &file.display().to_string(), meta.face)?;
+    Ok(Some(FinalRows { file, frames: recording.frames }))
 }
 
 fn alignment(meta: &SessionMeta, number: usize, segment: &ReactionSegment) -> Alignment {

@@ -14,7 +14,8 @@ use super::error::SessionError;
 use super::format::{
     ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting, EndNote,
     LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample, Status, TABLE_FILE,
-    TIMELINE_FILE, TRAJECTORY_FILE, TimelineStep, arrivals_file, openface_file, round_us,
+    TIMELINE_FILE, TRAJECTORY_FILE, TimelineStep, arrivals_file, openface_file,
+    openface_final_file, round_us,
 };
 use super::name;
 use crate::reactions::annotations::Annotations;
@@ -187,6 +188,12 @@ impl Recorder {
         segment.csv.write(&bytes)?;
         let row = Arrival { line: segment.lines, arrival_s, kind }.to_row();
         segment.arrivals.write(row.as_bytes())
+    }
+
+    /// Writes OpenFace's final version of the current segment's file, byte for byte,
+    /// beside the live rows (`openface-final.csv`).
+    pub fn final_file(&mut self, bytes: &[u8]) -> Result<(), SessionError> {
+        write_new(&self.dir.join(openface_final_file(self.segments.max(1))), bytes)
     }
 
     /// The segment the next clock sample belongs to (1-based; 0 before any line).

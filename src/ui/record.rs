@@ -157,11 +157,8 @@ impl RecordingStatus<'_> {
                 theme.warning,
             ));
         }
-        if source.restarts > 0 {
-            spans.push(Span::styled(format!(" · restarted {}x", source.restarts), theme.warning));
-        }
-        if let Some(problem) = source.problem {
-            spans.push(Span::styled(format!(" · {problem}"), theme.warning));
+        for note in source.notes() {
+            spans.push(Span::styled(format!(" · {note}"), theme.warning));
         }
         Line::from(spans)
     }

@@ -40,6 +40,8 @@ const SOURCE: SourceStatus<'static> = SourceStatus {
     bad_lines: 0,
     clock: Some(ClockEstimate { offset_s: 0.003, spread_s: 0.001, samples: 40 }),
     restarts: 0,
+    restart_cause: None,
+    rewrite: None,
     face: 0,
     other_faces: 0,
     missing_file: None,

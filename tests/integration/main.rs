@@ -33,6 +33,7 @@ mod mapping_training;
 mod module_map;
 mod observer_information;
 mod online_learning;
+mod openface_double;
 mod openface_variants;
 mod practice_view;
 mod proxy_view;

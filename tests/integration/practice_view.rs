@@ -171,6 +171,8 @@ fn running(recording: &Recording) -> RecordingSnapshot<'_> {
             bad_lines: 0,
             clock: None,
             restarts: 0,
+            restart_cause: None,
+            rewrite: None,
             face: 0,
             other_faces: 0,
             missing_file: None,

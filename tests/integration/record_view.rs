@@ -14,6 +14,7 @@ use empathic::app::recording::{
     ShownSnapshot,
 };
 use empathic::app::shell::{App, LockedView};
+use empathic::reactions::live::RestartCause;
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
@@ -41,6 +42,8 @@ fn simulated_source() -> SourceStatus<'static> {
         bad_lines: 0,
         clock: Some(ClockEstimate { offset_s: 0.004, spread_s: 0.002, samples: 300 }),
         restarts: 0,
+        restart_cause: None,
+        rewrite: None,
         face: 0,
         other_faces: 0,
         missing_file: None,
@@ -59,6 +62,8 @@ fn stalled_source() -> SourceStatus<'static> {
         bad_lines: 2,
         clock: Some(ClockEstimate { offset_s: -12.503, spread_s: 0.018, samples: 300 }),
         restarts: 1,
+        restart_cause: Some(RestartCause::Replaced),
+        rewrite: None,
         face: 0,
         other_faces: 0,
         missing_file: None,

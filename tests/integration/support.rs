@@ -310,3 +310,9 @@ pub fn two_faces(csv: &str) -> String {
     }
     out
 }
+
+/// The 17 AU intensities of data row `row` (0-based) of an OpenFace CSV's text.
+pub fn openface_au_r(text: &str, row: usize) -> [f64; 17] {
+    let frames = empathic::reactions::openface::parse_csv(text.as_bytes(), "csv").unwrap().frames;
+    frames[row].au_r
+}

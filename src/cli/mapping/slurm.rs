@@ -216,6 +216,10 @@ fn recorded_options(args: &TrainArgs) -> anyhow::Result<Vec<String>> {
     if data.include_aborted {
         words.push("--include-aborted".to_owned());
     }
+    if data.reactions != super::train::ReactionsArg::Live {
+        words.push("--reactions".to_owned());
+        words.push(value_name(&data.reactions));
+    }
     Ok(words)
 }
 

@@ -27,6 +27,7 @@ use crate::robotaxi::statistics::{
     DEFAULT_HORIZON, DEFAULT_ROLLOUTS, RolloutSettings, TaskStatistic,
 };
 use crate::session::SessionSet;
+use crate::session::format::ReactionRows;
 
 /// Exit status of a run stopped by a signal (as a shell reports SIGINT).
 const CANCELLED: u8 = 130;
@@ -112,6 +113,27 @@ pub struct DataArgs {
     /// and the summary); by default only whole sessions are.
     #[arg(long)]
     pub include_aborted: bool,
+    /// Which reaction rows to train on: `live`, as received during the session (what
+    /// the agent saw), or `final`, OpenFace's own file after its -aus rewrite (AU values
+    /// renormalised; sessions without one are left out). Recorded in `run.json`.
+    #[arg(long, value_enum, default_value_t = ReactionsArg::Live)]
+    pub reactions: ReactionsArg,
+}
+
+/// The `--reactions` choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReactionsArg {
+    Live,
+    Final,
+}
+
+impl From<ReactionsArg> for ReactionRows {
+    fn from(arg: ReactionsArg) -> Self {
+        match arg {
+            ReactionsArg::Live => Self::Live,
+            ReactionsArg::Final => Self::Final,
+        }
+    }
 }
 
 /// How models are chosen and trained.
@@ -288,6 +310,9 @@ pub(super) fn train_in_view(
     if data.include_aborted {
         bail!("--view trains whole sessions only; leave out --view for --include-aborted");
     }
+    if data.reactions != ReactionsArg::Live {
+        bail!("--view trains on the live rows only; leave out --view for --reactions final");
+    }
     let plan =
         TrainPlan { sessions: data.sessions.clone(), stride, settings, out: OutFolder::Given(out) };
     let mut app = crate::cli::app::start()?;
@@ -342,6 +367,7 @@ fn load_cohort(
         );
     }
     set.include_incomplete = data.include_aborted;
+    set.use_reactions(data.reactions.into());
     let (cohort, skipped) = if target.statistic().is_some() {
         let spinner = spinner(&format!(
             "task statistics: {} rollouts of {} steps per value",
