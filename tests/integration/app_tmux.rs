@@ -133,3 +133,75 @@ fn switch_every_view_focus_zoom_help_resize_storm_and_quit() {
     // Its exit status is not checked: under a loaded machine it was once not 0 after q
     // with the cause not yet known (see the report of issue 9); q must still end it.
 }
+
+/// Whether process `pid` has ended: gone, or a zombie waiting to be reaped (orphans are
+/// reaped by the machine's init, which may take seconds that are not the program's).
+fn ended(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map_or(true, |stat| stat.rsplit(") ").next().is_some_and(|rest| rest.starts_with('Z')))
+}
+
+/// How long `pid` takes to end after `close` closes its window (a limit of 10 s).
+fn time_to_end(pid: u32, close: impl FnOnce()) -> Duration {
+    let start = Instant::now();
+    close();
+    while !ended(pid) && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    start.elapsed()
+}
+
+/// The pid of the one child of `parent` (the application a shell started).
+fn child_of(parent: &str) -> u32 {
+    let start = Instant::now();
+    loop {
+        let children = std::fs::read_to_string(format!("/proc/{parent}/task/{parent}/children"))
+            .unwrap_or_default();
+        if let Some(child) = children.split_whitespace().next() {
+            return child.parse().unwrap();
+        }
+        assert!(start.elapsed() < Duration::from_secs(20), "the shell started nothing");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_closed_window_ends_the_application_within_a_second_under_a_shell_or_alone() {
+    if !tmux_present() {
+        assert!(std::env::var_os("EMPATHIC_REQUIRE_TMUX").is_none(), "tmux is required here");
+        eprintln!("skipped: no tmux (install it to run the terminal test)");
+        return;
+    }
+    let binary = env!("CARGO_BIN_EXE_empathic");
+    let tmux =
+        |case: &str| Tmux { socket: format!("empathic-close-{case}-{}", std::process::id()) };
+    let open = |tmux: &Tmux, command: &[&str]| {
+        let mut args = vec!["new-session", "-d", "-s", "app", "-x", "120", "-y", "40"];
+        args.extend(command);
+        assert!(tmux.run(&args).status.success());
+        // A second session keeps the server up when the first is killed, as an
+        // experimenter's other windows do.
+        assert!(tmux.run(&["new-session", "-d", "-s", "other"]).status.success());
+    };
+
+    // The usual SSH case: the application started from an interactive shell, the tmux
+    // session killed; the kernel hangs up the shell, which passes SIGHUP on.
+    let shell = tmux("shell");
+    open(&shell, &["bash", "--norc", "--noprofile", "-i"]);
+    shell.keys(&[binary, "Enter"]);
+    shell.wait_for("Posterior");
+    let pid = child_of(&shell.pane("#{pane_pid}"));
+    let took =
+        time_to_end(pid, || assert!(shell.run(&["kill-session", "-t", "app"]).status.success()));
+    assert!(took < Duration::from_secs(1), "under a shell, kill-session: ended after {took:?}");
+
+    // The terminal closing with no signal to the application: the whole server killed.
+    let alone = tmux("alone");
+    open(&alone, &[binary]);
+    alone.wait_for("Posterior");
+    let pid: u32 = alone.pane("#{pane_pid}").parse().unwrap();
+    let took = time_to_end(pid, || {
+        let _ = alone.run(&["kill-server"]);
+    });
+    assert!(took < Duration::from_secs(1), "kill-server: ended after {took:?}");
+}
