@@ -275,8 +275,9 @@ fn every_page_of_docs_is_run_with_the_examples() {
     let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
     let mut pages: Vec<String> = std::fs::read_dir(docs)
         .unwrap()
-        .map(|entry| format!("docs/{}", entry.unwrap().file_name().to_string_lossy()))
-        .filter(|name| name.ends_with(".md"))
+        .map(|entry| entry.unwrap().path())
+        .filter(|path| path.extension().is_some_and(|e| e.eq_ignore_ascii_case("md")))
+        .map(|path| format!("docs/{}", path.file_name().unwrap().to_string_lossy()))
         .collect();
     pages.sort();
     let mut listed: Vec<String> =
