@@ -340,3 +340,166 @@ mod tests {
         assert_eq!(ColorMode::from_env(None, None), ColorMode::Indexed);
     }
 }
+
+/// Each built-in theme's text against its background reaches WCAG AA (4.5:1), and what
+/// is drawn but not read (borders, roads, plot lines) the 3:1 of non-text contrast, with
+/// the named colours as xterm draws them and the background the theme is made for.
+#[cfg(test)]
+mod contrast {
+    use super::*;
+
+    /// Roles drawn as characters someone reads.
+    const TEXT: [&str; 19] = [
+        "text",
+        "dim",
+        "focus",
+        "title",
+        "key",
+        "value",
+        "positive",
+        "negative",
+        "warning",
+        "highlight",
+        "simulated",
+        "posterior_map",
+        "passenger",
+        "roadblock",
+        "parked_car",
+        "bus_head",
+        "mask_blue",
+        "mask_orange",
+        "mask_violet",
+    ];
+
+    /// xterm's default palette for the 16 named colours.
+    fn ansi(index: u8) -> [u8; 3] {
+        const PALETTE: [[u8; 3]; 16] = [
+            [0x00, 0x00, 0x00],
+            [0xcd, 0x00, 0x00],
+            [0x00, 0xcd, 0x00],
+            [0xcd, 0xcd, 0x00],
+            [0x00, 0x00, 0xee],
+            [0xcd, 0x00, 0xcd],
+            [0x00, 0xcd, 0xcd],
+            [0xe5, 0xe5, 0xe5],
+            [0x7f, 0x7f, 0x7f],
+            [0xff, 0x00, 0x00],
+            [0x00, 0xff, 0x00],
+            [0xff, 0xff, 0x00],
+            [0x5c, 0x5c, 0xff],
+            [0xff, 0x00, 0xff],
+            [0x00, 0xff, 0xff],
+            [0xff, 0xff, 0xff],
+        ];
+        PALETTE[usize::from(index)]
+    }
+
+    /// An indexed colour as xterm draws it: the 16 named, the 6x6x6 cube, the greys.
+    fn indexed(index: u8) -> [u8; 3] {
+        match index {
+            0..=15 => ansi(index),
+            16..=231 => {
+                let level = |c: u8| if c == 0 { 0 } else { 55 + 40 * c };
+                let i = index - 16;
+                [level(i / 36), level(i / 6 % 6), level(i % 6)]
+            }
+            _ => [8 + 10 * (index - 232); 3],
+        }
+    }
+
+    fn rgb(color: Color) -> [u8; 3] {
+        match color {
+            Color::Rgb(r, g, b) => [r, g, b],
+            Color::Indexed(index) => indexed(index),
+            named => {
+                let order = [
+                    Color::Black,
+                    Color::Red,
+                    Color::Green,
+                    Color::Yellow,
+                    Color::Blue,
+                    Color::Magenta,
+                    Color::Cyan,
+                    Color::Gray,
+                    Color::DarkGray,
+                    Color::LightRed,
+                    Color::LightGreen,
+                    Color::LightYellow,
+                    Color::LightBlue,
+                    Color::LightMagenta,
+                    Color::LightCyan,
+                    Color::White,
+                ];
+                let index = order.iter().position(|&c| c == named).expect("a named colour");
+                ansi(index as u8)
+            }
+        }
+    }
+
+    /// WCAG 2's relative luminance.
+    fn luminance([r, g, b]: [u8; 3]) -> f64 {
+        let linear = |c: u8| {
+            let c = f64::from(c) / 255.0;
+            if c <= 0.039_28 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+        };
+        0.2126 * linear(r) + 0.7152 * linear(g) + 0.0722 * linear(b)
+    }
+
+    fn ratio(a: [u8; 3], b: [u8; 3]) -> f64 {
+        let (la, lb) = (luminance(a), luminance(b));
+        (la.max(lb) + 0.05) / (la.min(lb) + 0.05)
+    }
+
+    /// The colours a style's characters and their cell are drawn in on `background`
+    /// (a terminal's default foreground is the opposite of its background); dim text is
+    /// taken as drawn halfway to its background, as terminals draw it.
+    fn drawn(style: Style, background: [u8; 3]) -> ([u8; 3], [u8; 3]) {
+        let foreground = [255 - background[0], 255 - background[1], 255 - background[2]];
+        let mut fg = style.fg.map_or(foreground, rgb);
+        let mut bg = style.bg.map_or(background, rgb);
+        if style.add_modifier.contains(Modifier::REVERSED) {
+            std::mem::swap(&mut fg, &mut bg);
+        }
+        if style.add_modifier.contains(Modifier::DIM) {
+            fg = [0, 1, 2].map(|i| u8::midpoint(fg[i], bg[i]));
+        }
+        (fg, bg)
+    }
+
+    /// The background each built-in theme is made for.
+    fn background(name: &str) -> [u8; 3] {
+        if name == "light" { [0xff; 3] } else { [0x00; 3] }
+    }
+
+    #[test]
+    fn every_role_of_every_theme_stands_out_from_what_it_is_drawn_on() {
+        let mut failures = Vec::new();
+        for (name, _) in BUILT_IN {
+            for mode in [ColorMode::TrueColor, ColorMode::Indexed] {
+                let theme = Theme::load(Some(name), mode).unwrap();
+                for (role, style) in theme.roles() {
+                    let (fg, bg) = drawn(style, background(name));
+                    // A solid block (the bus's rear) is seen against the field.
+                    let contrast =
+                        if fg == bg { ratio(fg, background(name)) } else { ratio(fg, bg) };
+                    let needed = if TEXT.contains(&role) { 4.5 } else { 3.0 };
+                    if contrast < needed {
+                        failures.push(format!(
+                            "{name} ({mode:?}) {role}: {contrast:.2}:1 < {needed}:1"
+                        ));
+                    }
+                }
+            }
+        }
+        assert!(failures.is_empty(), "{}", failures.join("\n"));
+    }
+
+    #[test]
+    fn the_ratios_are_wcags() {
+        assert!((ratio([0; 3], [255; 3]) - 21.0).abs() < 1e-9);
+        // WebAIM's checker: #777777 on white is 4.48:1.
+        assert!((ratio([0x77; 3], [255; 3]) - 4.48).abs() < 0.01);
+        assert_eq!(indexed(196), [255, 0, 0]);
+        assert_eq!(indexed(244), [128, 128, 128]);
+    }
+}
