@@ -27,24 +27,55 @@ pub struct TimeSeries<'a> {
     pub theme: &'a Theme,
 }
 
+/// The markers that tell lines apart where colours cannot (no colour, or a theme that
+/// draws every line in one colour), with the symbol the title shows for each.
+const DISTINCT_MARKERS: [(Marker, &str); 3] =
+    [(Marker::Braille, "⠒"), (Marker::Dot, "•"), (Marker::Block, "█")];
+
+impl TimeSeries<'_> {
+    /// Whether every line has one colour (none, or the theme's only one), so that only
+    /// their markers can tell them apart.
+    fn colours_alike(&self) -> bool {
+        let mut colours = self.series.iter().map(|series| series.style.fg);
+        let first = colours.next();
+        self.series.len() > 1 && colours.all(|colour| Some(colour) == first)
+    }
+}
+
 impl Widget for TimeSeries<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
-        // The title names the lines in their own styles (a legend box would hide data).
+        let by_marker = self.colours_alike();
+        let marker = |index: usize| {
+            if by_marker {
+                DISTINCT_MARKERS[index % DISTINCT_MARKERS.len()]
+            } else {
+                (Marker::Braille, "")
+            }
+        };
+        // The title names the lines in their own styles (a legend box would hide data),
+        // each after its marker's symbol when the markers tell them apart.
         let mut title = vec![Span::styled(format!(" {} ", self.title), theme.title)];
         if self.series.len() > 1 {
-            for series in &self.series {
-                title.push(Span::styled(format!("{} ", series.name), series.style));
+            for (index, series) in self.series.iter().enumerate() {
+                let (_, symbol) = marker(index);
+                let name = if symbol.is_empty() {
+                    format!("{} ", series.name)
+                } else {
+                    format!("{symbol}{} ", series.name)
+                };
+                title.push(Span::styled(name, series.style));
             }
         }
         let block = Block::bordered().border_style(theme.border).title(Line::from(title));
         let datasets = self
             .series
             .iter()
-            .map(|series| {
+            .enumerate()
+            .map(|(index, series)| {
                 Dataset::default()
                     .name(series.name)
-                    .marker(Marker::Braille)
+                    .marker(marker(index).0)
                     .graph_type(GraphType::Line)
                     .style(series.style)
                     .data(series.points)
@@ -137,6 +168,33 @@ mod tests {
                 vec![Bar { label: "x".into(), value: 0.5, style: theme.value, marked: true }];
             render_to_text(Bars { title: "b", bars, theme: &theme }, width, height);
         }
+    }
+
+    #[test]
+    fn lines_of_one_colour_are_told_apart_by_their_markers() {
+        let rising = [(0.0, 0.0), (1.0, 2.0)];
+        let falling = [(0.0, 2.0), (1.0, 0.0)];
+        let draw = |theme: &Theme| {
+            let series = vec![
+                Series { name: "up", points: &rising, style: theme.plot_a },
+                Series { name: "down", points: &falling, style: theme.plot_b },
+            ];
+            let plot = TimeSeries {
+                title: "t",
+                series,
+                x_bounds: [0.0, 1.0],
+                y_bounds: [0.0, 2.0],
+                theme,
+            };
+            render_to_text(plot, 30, 8)
+        };
+        let plain = draw(&Theme::default_for(ColorMode::None));
+        assert!(plain.contains("⠒up") && plain.contains("•down"), "{plain}");
+        assert!(plain.contains('•'.to_string().repeat(2).as_str()), "the second line in dots");
+        let high_contrast = Theme::load(Some("high-contrast"), ColorMode::TrueColor).unwrap();
+        assert!(draw(&high_contrast).contains("•down"), "one colour for every line");
+        let coloured = draw(&Theme::default_for(ColorMode::TrueColor));
+        assert!(coloured.contains(" up down") && !coloured.contains('•'), "{coloured}");
     }
 
     #[test]
