@@ -22,6 +22,7 @@
 //! - [`terminal`]: running a view in the terminal: one event channel, every ending.
 //! - [`bundled`]: the sessions and training run built into the binary, unpacked on first use.
 //! - [`cluster`]: job scripts for a Slurm cluster, their requests and submission.
+//! - [`xdf`]: XDF 1.0 files (LabRecorder's format) written and read chunk by chunk.
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod app;
 pub mod bundled;
@@ -41,3 +42,4 @@ pub mod study;
 pub mod terminal;
 pub mod timeline;
 pub mod ui;
+pub mod xdf;
