@@ -12,7 +12,9 @@
 //! - [`clock`]: aligning OpenFace's clock with the session clock.
 //! - [`import`]: a session from a `.record` episode and an OpenFace CSV.
 //! - [`simulated`]: cohorts of simulated persons watching episodes.
+//! - [`markers`]: the game's events as markers (XDF files and the LSL outlet).
 //! - [`export`]: legacy `.record`, feature and window CSVs.
+//! - [`xdf`](mod@xdf): a session as one XDF file, and a LabRecorder file as a session.
 //! - [`check`]: what a set of sessions holds and whether it is usable.
 //! - `error`: what can go wrong, naming the session file and the remedy.
 
@@ -23,11 +25,13 @@ pub mod data;
 pub mod export;
 pub mod format;
 pub mod import;
+pub mod markers;
 pub mod name;
 pub mod open;
 pub mod plan;
 pub mod recorder;
 pub mod simulated;
+pub mod xdf;
 
 mod error;
 

@@ -43,6 +43,8 @@ pub enum SessionError {
     Invalid { file: PathBuf, problem: String },
     #[error("the pace must be a positive number of steps per second (got {0})")]
     BadPace(f64),
+    #[error("{}: {problem}", file.display())]
+    Xdf { file: PathBuf, problem: crate::xdf::XdfError },
     #[error(transparent)]
     Reactions(#[from] ReactionsError),
     #[error(transparent)]

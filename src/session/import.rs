@@ -10,7 +10,7 @@ use super::error::SessionError;
 use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, ShownSample, Status};
 use super::name;
 use super::plan::ShownEpisode;
-use super::recorder::{SessionParts, SessionShown, write_session};
+use super::recorder::{ReactionFiles, SessionParts, SessionShown, write_session};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::openface::{Recording, parse_face_csv};
 use crate::robotaxi::episode::{Summary, steady_step_times};
@@ -105,8 +105,9 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     let base = name::derived(&[&spec.participant, &episode.id]);
     let parts = SessionParts {
         shown: SessionShown::Steps(&steps),
-        openface: Some(&csv),
+        reactions: &[ReactionFiles::csv(&csv)],
         annotations: annotations.as_ref(),
+        extra_files: &[],
     };
     let dir = write_session(out, &base, meta, parts)?;
     Ok(Imported { dir, warnings })
@@ -167,7 +168,12 @@ pub fn import_trajectory(
     };
     let samples = ShownSample::steady(trajectory);
     let shown = SessionShown::Trajectory { samples: &samples, trajectory, table: &spec.table };
-    let parts = SessionParts { shown, openface: Some(&csv), annotations: annotations.as_ref() };
+    let parts = SessionParts {
+        shown,
+        reactions: &[ReactionFiles::csv(&csv)],
+        annotations: annotations.as_ref(),
+        extra_files: &[],
+    };
     let base = name::derived(&[&spec.participant, &trajectory.id]);
     let dir = write_session(out, &base, meta, parts)?;
     Ok(Imported { dir, warnings })

@@ -260,9 +260,26 @@ impl Recorder {
 #[derive(Debug, Clone, Copy)]
 pub struct SessionParts<'a> {
     pub shown: SessionShown<'a>,
-    /// The reaction CSV, written byte for byte.
-    pub openface: Option<&'a [u8]>,
+    /// The reaction segments (usually one, or none), written byte for byte.
+    pub reactions: &'a [ReactionFiles<'a>],
     pub annotations: Option<&'a Annotations>,
+    /// Other files kept in the session folder: `(name, contents)`.
+    pub extra_files: &'a [(&'a str, &'a [u8])],
+}
+
+/// One reaction segment of a whole session: its OpenFace CSV and, when the lines'
+/// arrival times are known, its `arrivals.csv` rows.
+#[derive(Debug, Clone, Copy)]
+pub struct ReactionFiles<'a> {
+    pub csv: &'a [u8],
+    pub arrivals: Option<&'a [u8]>,
+}
+
+impl<'a> ReactionFiles<'a> {
+    /// A segment without arrival times (imports, generated sessions).
+    pub fn csv(csv: &'a [u8]) -> Self {
+        Self { csv, arrivals: None }
+    }
 }
 
 /// What a whole session showed, for [`SessionParts`].
@@ -293,11 +310,17 @@ pub fn write_session(
         }
     };
     write_new(&dir.join(TIMELINE_FILE), &timeline)?;
-    if let Some(csv) = parts.openface {
-        write_new(&dir.join(openface_file(1)), csv)?;
+    for (index, segment) in parts.reactions.iter().enumerate() {
+        write_new(&dir.join(openface_file(index + 1)), segment.csv)?;
+        if let Some(arrivals) = segment.arrivals {
+            write_new(&dir.join(arrivals_file(index + 1)), arrivals)?;
+        }
     }
     if let Some(annotations) = parts.annotations {
         write_new(&dir.join(ANNOTATIONS_FILE), annotations.to_json().as_bytes())?;
+    }
+    for (name, contents) in parts.extra_files {
+        write_new(&dir.join(name), contents)?;
     }
     write_meta(&dir, &meta)?;
     Ok(dir)
@@ -413,8 +436,12 @@ mod tests {
             )
         };
         let steps = shown.timeline_steps(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0], None);
-        let parts =
-            SessionParts { shown: SessionShown::Steps(&steps), openface: None, annotations: None };
+        let parts = SessionParts {
+            shown: SessionShown::Steps(&steps),
+            reactions: &[],
+            annotations: None,
+            extra_files: &[],
+        };
         write_session(parent, "p1-x", meta, parts).unwrap()
     }
 

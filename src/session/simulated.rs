@@ -18,7 +18,7 @@ use super::error::SessionError;
 use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, ShownSample, Status};
 use super::name;
 use super::plan::ShownEpisode;
-use super::recorder::{SessionParts, SessionShown, write_session};
+use super::recorder::{ReactionFiles, SessionParts, SessionShown, write_session};
 use crate::reactions::observer::{Population, simulate};
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::{Summary, observer_timeline, steady_step_times};
@@ -147,8 +147,9 @@ pub fn generate(spec: &CohortSpec, out: &Path) -> Result<Vec<PathBuf>, SessionEr
         .map(|(base, meta, steps, csv, annotations)| {
             let parts = SessionParts {
                 shown: SessionShown::Steps(steps),
-                openface: Some(csv.as_bytes()),
+                reactions: &[ReactionFiles::csv(csv.as_bytes())],
                 annotations: Some(annotations),
+                extra_files: &[],
             };
             write_session(out, base, meta.clone(), parts)
         })
@@ -230,8 +231,9 @@ pub fn generate_robot(spec: &RobotCohortSpec, out: &Path) -> Result<Vec<PathBuf>
                 SessionShown::Trajectory { samples: &samples, trajectory, table: &spec.table };
             let parts = SessionParts {
                 shown,
-                openface: Some(csv.as_bytes()),
+                reactions: &[ReactionFiles::csv(csv.as_bytes())],
                 annotations: Some(annotations),
+                extra_files: &[],
             };
             write_session(out, base, meta.clone(), parts)
         })

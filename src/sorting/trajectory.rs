@@ -255,7 +255,7 @@ impl Trajectory {
     }
 
     /// The object let go at sample `index`, if any.
-    fn released_at(&self, index: usize) -> Option<&str> {
+    pub fn released_at(&self, index: usize) -> Option<&str> {
         let before = self.samples.get(index.checked_sub(1)?)?.attached.as_deref()?;
         (self.samples[index].attached.as_deref() != Some(before)).then_some(before)
     }

@@ -46,6 +46,7 @@ mod robot_cohorts;
 mod robotaxi_properties;
 mod session_faults;
 mod session_import;
+mod session_xdf;
 mod slurm_cluster;
 mod sorting_sessions;
 mod sorting_task;
