@@ -22,6 +22,7 @@
 //! - [`terminal`]: running a view in the terminal: one event channel, every ending.
 //! - [`bundled`]: the sessions and training run built into the binary, unpacked on first use.
 //! - [`cluster`]: job scripts for a Slurm cluster, their requests and submission.
+//! - [`lsl`]: the Lab Streaming Layer through liblsl, loaded at run time (outlets, inlets).
 //! - [`xdf`]: XDF 1.0 files (LabRecorder's format) written and read chunk by chunk.
 //! - [`cli`]: the command line (the only place that uses `anyhow`).
 pub mod app;
@@ -30,6 +31,7 @@ pub mod cli;
 pub mod cluster;
 pub mod experiments;
 pub mod inference;
+pub mod lsl;
 pub mod mapping;
 pub mod online;
 pub mod reactions;

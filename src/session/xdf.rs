@@ -219,10 +219,8 @@ fn source_rate(session: &Session) -> f64 {
 fn events_stream(session: &Session) -> Result<(StreamInfo, Vec<Sample>), SessionError> {
     let json_error =
         |e: serde_json::Error| SessionError::Write { path: session.dir.clone(), source: e.into() };
-    let mut info =
-        StreamInfo::new(EVENTS_STREAM, "Markers", ChannelFormat::String, 0.0).channel("event", "");
-    info.source_id = format!("empathic:{}:events", session.meta.id);
-    let mut acquisition = acquisition(&session.meta).map_err(json_error)?;
+    let mut info = events_info(&session.meta).map_err(json_error)?;
+    let mut acquisition = info.desc.children.pop().unwrap_or_else(|| Element::new("acquisition"));
     if let Some(annotations) = &session.annotations {
         acquisition = acquisition.with("annotations_json", annotations.to_json());
     }
@@ -240,6 +238,16 @@ fn events_stream(session: &Session) -> Result<(StreamInfo, Vec<Sample>), Session
         .map(|(t, marker)| sample(t, Values::Strings(vec![marker.to_text()])))
         .collect();
     Ok((info, samples))
+}
+
+/// The marker stream of a session of `meta`, as the XDF file and the LSL outlet
+/// describe it: one string channel, `desc/acquisition` stating the session's facts.
+pub fn events_info(meta: &SessionMeta) -> Result<StreamInfo, serde_json::Error> {
+    let mut info =
+        StreamInfo::new(EVENTS_STREAM, "Markers", ChannelFormat::String, 0.0).channel("event", "");
+    info.source_id = format!("empathic:{}:events", meta.id);
+    info.desc.children.push(acquisition(meta)?);
+    Ok(info)
 }
 
 /// `desc/acquisition` of a marker stream: the session's facts readable one by one, and

@@ -25,6 +25,7 @@ mod features_fixtures;
 mod live_session;
 mod live_source;
 mod live_view;
+mod lsl_loopback;
 mod mapping_cohort;
 mod mapping_gradients;
 mod mapping_reference;
