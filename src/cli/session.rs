@@ -21,9 +21,10 @@ pub struct SessionArgs {
 #[derive(Debug, Subcommand)]
 enum SessionCommand {
     /// Make a session from a `.record` episode (or a robot trajectory) and a separately
-    /// recorded OpenFace CSV.
+    /// recorded OpenFace CSV, or from an XDF file (LabRecorder's, or one we exported).
     Import(import::ImportArgs),
-    /// Write a session's episode as `.record`, or its features or windows as CSV.
+    /// Write a session's episode as `.record`, its features or windows as CSV, or the
+    /// whole session as XDF.
     Export(export::ExportArgs),
     /// Check sessions (session folders or sessions folders) and say what they hold.
     Check(check::CheckArgs),

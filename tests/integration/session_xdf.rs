@@ -465,3 +465,42 @@ fn online_session(parent: &Path) -> PathBuf {
     empathic::session::recorder::write_session(parent, "online", source.meta.clone(), parts)
         .unwrap()
 }
+
+#[test]
+fn session_export_and_import_take_xdf_files_on_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("s.xdf");
+    let session = bundled("sim-01-mixed-seed2020");
+    let output = empathic(&[
+        "session",
+        "export",
+        session.to_str().unwrap(),
+        "--xdf",
+        file.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(support::stdout(&output).contains("wrote"));
+    let out = dir.path().join("lab");
+    let import = |extra: &[&str]| {
+        let mut args = vec!["session", "import", "--xdf", file.to_str().unwrap()];
+        args.extend(["--out", out.to_str().unwrap()]);
+        args.extend(extra);
+        empathic(&args)
+    };
+    let output = import(&[]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let said = support::stdout(&output);
+    assert!(said.contains("imported") && said.contains("sim-01-mixed-seed2020"), "{said}");
+    let output = import(&["--stream", "Nothing"]);
+    assert!(!output.status.success());
+    assert!(
+        stderr(&output).contains("no stream is named or typed \"Nothing\""),
+        "{}",
+        stderr(&output)
+    );
+    let output = import(&["--participant", "p1"]);
+    assert!(!output.status.success());
+    assert!(stderr(&output).contains("cannot be used with"), "{}", stderr(&output));
+    let check = empathic(&["session", "check", out.to_str().unwrap()]);
+    assert!(check.status.success(), "{}{}", support::stdout(&check), stderr(&check));
+}

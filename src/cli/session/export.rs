@@ -1,5 +1,5 @@
-//! `empathic session export`: a session's episode as `.record`, or its features or
-//! windows as CSV.
+//! `empathic session export`: a session's episode as `.record`, its features or windows
+//! as CSV, or the whole session as XDF.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -10,6 +10,7 @@ use clap::Args;
 use crate::cli::console::{say, write_new_file};
 use crate::reactions::features::Stride;
 use crate::reactions::windows::WindowSpec;
+use crate::session::xdf as session_xdf;
 use crate::session::{Session, export};
 
 #[derive(Debug, Args)]
@@ -41,6 +42,10 @@ struct ExportOutputs {
     /// The model input window around each reward event as CSV.
     #[arg(long, value_name = "FILE.csv")]
     windows: Option<PathBuf>,
+    /// The whole session as one XDF file (pyxdf, MNE-Python and EEGLAB read it): its
+    /// OpenFace frames, events, robot trajectory and beliefs as streams.
+    #[arg(long, value_name = "FILE.xdf")]
+    xdf: Option<PathBuf>,
 }
 
 pub(super) fn run(args: &ExportArgs) -> Result<ExitCode> {
@@ -63,6 +68,10 @@ pub(super) fn run(args: &ExportArgs) -> Result<ExitCode> {
     }
     if let Some(path) = &args.outputs.features {
         write_new_file(path, export::features_csv(&session, stride).as_bytes())?;
+        say(&format!("wrote {}", path.display()));
+    }
+    if let Some(path) = &args.outputs.xdf {
+        write_new_file(path, &session_xdf::export(&session)?)?;
         say(&format!("wrote {}", path.display()));
     }
     if let Some(path) = &args.outputs.windows {

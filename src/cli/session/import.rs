@@ -1,5 +1,5 @@
 //! `empathic session import`: a session made from a `.record` episode (or a robot
-//! trajectory) and a separately recorded OpenFace CSV.
+//! trajectory) and a separately recorded OpenFace CSV, or from an XDF file.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -15,6 +15,7 @@ use crate::session::import::{
     ImportSpec, Imported, StepTimes, TrajectoryImportSpec, import, import_trajectory,
     read_step_times,
 };
+use crate::session::xdf::{self as session_xdf, XdfImportSpec};
 
 #[derive(Debug, Args)]
 pub(super) struct ImportArgs {
@@ -24,8 +25,12 @@ pub(super) struct ImportArgs {
     #[arg(long, value_name = "FILE", requires = "trajectory")]
     table: Option<PathBuf>,
     /// The OpenFace CSV of the person watching it.
-    #[arg(long, value_name = "FILE.csv")]
-    openface: PathBuf,
+    #[arg(long, value_name = "FILE.csv", required_unless_present = "xdf", conflicts_with = "xdf")]
+    openface: Option<PathBuf>,
+    /// With --xdf: the stream to take where the file has several candidates, by name or
+    /// type (the OpenFace stream, or empathic's marker stream); may be repeated.
+    #[arg(long, value_name = "NAME", requires = "xdf")]
+    stream: Vec<String>,
     /// OpenFace's timestamp, in ms, when the episode's first step (or the trajectory's
     /// first sample) was shown: how far into the video it starts; negative if the video
     /// started later.
@@ -36,9 +41,9 @@ pub(super) struct ImportArgs {
     face: u32,
     #[command(flatten)]
     times: StepTimesArgs,
-    /// The participant's id (letters, digits, `-`, `_`, `.`).
-    #[arg(long, value_name = "ID")]
-    participant: String,
+    /// The participant's id (letters, digits, `-`, `_`, `.`); an XDF file names its own.
+    #[arg(long, value_name = "ID", required_unless_present = "xdf", conflicts_with = "xdf")]
+    participant: Option<String>,
     /// Gesture annotations of the reactions (`annotations.json` format).
     #[arg(long, value_name = "FILE.json")]
     annotations: Option<PathBuf>,
@@ -63,6 +68,11 @@ struct ImportedEpisode {
     /// A robot sorting trajectory, shown at its 40 Hz from its first sample.
     #[arg(long, value_name = "FILE.csv")]
     trajectory: Option<PathBuf>,
+    /// A whole session in an XDF file: LabRecorder's, with an OpenFace stream and
+    /// empathic's marker stream (`--lsl`), or one `session export --xdf` wrote. Other
+    /// streams are kept untouched in the session's extra.xdf.
+    #[arg(long, value_name = "FILE.xdf")]
+    xdf: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -78,16 +88,45 @@ struct StepTimesArgs {
 
 pub(super) fn run(args: &ImportArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.offset_ms.is_finite(), "--offset-ms must be a number of milliseconds");
+    if let Some(file) = &args.shown.xdf {
+        return import_xdf_session(args, file);
+    }
     let imported = match (&args.shown.record, &args.shown.trajectory) {
         (_, Some(file)) => import_robot_session(args, file)?,
         (Some(record), None) => import_robotaxi_session(args, record)?,
-        (None, None) => bail!("give the episode with --record or --trajectory"),
+        (None, None) => bail!("give the episode with --record, --trajectory or --xdf"),
     };
     for warning in &imported.warnings {
         eprintln!("warning: {warning}");
     }
     say(&format!("imported {}", imported.dir.display()));
     Ok(ExitCode::SUCCESS)
+}
+
+fn import_xdf_session(args: &ImportArgs, file: &Path) -> Result<ExitCode> {
+    let spec = XdfImportSpec { file: file.to_owned(), streams: args.stream.clone() };
+    let imported = session_xdf::import(&spec, &args.out)
+        .with_context(|| format!("importing {} into {}", file.display(), args.out.display()))?;
+    for warning in &imported.warnings {
+        eprintln!("warning: {warning}");
+    }
+    say(&format!("imported {}", imported.dir.display()));
+    if !imported.extra.is_empty() {
+        say(&format!(
+            "other streams kept in {}: {}",
+            imported.dir.join(session_xdf::EXTRA_FILE).display(),
+            imported.extra.join(", ")
+        ));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The reactions and participant a CSV import needs (clap requires them without --xdf).
+fn csv_import(args: &ImportArgs) -> Result<(PathBuf, String)> {
+    let (Some(openface), Some(participant)) = (&args.openface, &args.participant) else {
+        bail!("--openface and --participant are needed with --record or --trajectory");
+    };
+    Ok((openface.clone(), participant.clone()))
 }
 
 fn import_robotaxi_session(args: &ImportArgs, record: &Path) -> Result<Imported> {
@@ -97,13 +136,14 @@ fn import_robotaxi_session(args: &ImportArgs, record: &Path) -> Result<Imported>
             StepTimes::Steady { steps_per_second: rate.unwrap_or(STUDY_STEPS_PER_SECOND) }
         }
     };
+    let (openface, participant) = csv_import(args)?;
     let spec = ImportSpec {
         record: record.to_owned(),
-        openface: args.openface.clone(),
+        openface,
         face: args.face,
         episode_start_s: args.offset_ms / 1000.0,
         step_times,
-        participant: args.participant.clone(),
+        participant,
         annotations: args.annotations.clone(),
         condition: args.condition.clone(),
         notes: args.notes.clone(),
@@ -114,14 +154,15 @@ fn import_robotaxi_session(args: &ImportArgs, record: &Path) -> Result<Imported>
 
 fn import_robot_session(args: &ImportArgs, file: &Path) -> Result<Imported> {
     let (trajectory, table) = load_checked(file, args.table.as_deref())?;
+    let (openface, participant) = csv_import(args)?;
     let spec = TrajectoryImportSpec {
         trajectory,
         table,
         file: file.to_owned(),
-        openface: args.openface.clone(),
+        openface,
         face: args.face,
         trajectory_start_s: args.offset_ms / 1000.0,
-        participant: args.participant.clone(),
+        participant,
         annotations: args.annotations.clone(),
         condition: args.condition.clone(),
         notes: args.notes.clone(),
