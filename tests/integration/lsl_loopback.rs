@@ -113,23 +113,23 @@ fn markers_of_an_episode_reach_a_pylsl_inlet_within_5_ms() {
             std::thread::sleep(Duration::from_millis(10));
         }
         // The episode replayed ten times faster than it was shown: each marker pushed
-        // when its step is due, stamped then.
+        // when its step is due, stamped with LSL's clock at that moment.
         let zero = lsl.local_clock() + 0.5;
-        let mut due = Vec::new();
+        let mut pushed = Vec::new();
         for (t_s, marker) in &markers {
-            let at = zero + t_s / 10.0;
-            while lsl.local_clock() < at {
+            while lsl.local_clock() < zero + t_s / 10.0 {
                 std::thread::sleep(Duration::from_micros(200));
             }
-            outlet.push_strings(&[&marker.to_text()], lsl.local_clock()).unwrap();
-            due.push(at);
+            let stamp = lsl.local_clock();
+            outlet.push_strings(&[&marker.to_text()], stamp).unwrap();
+            pushed.push(stamp);
         }
         let mut worst: f64 = 0.0;
-        for ((_, marker), at) in markers.iter().zip(&due) {
+        for ((_, marker), at) in markers.iter().zip(&pushed) {
             let line = lines.next().unwrap().unwrap();
             let (stamp, text, arrived): (f64, String, f64) = serde_json::from_str(&line).unwrap();
             assert_eq!(text, marker.to_text());
-            assert!((stamp - at).abs() < 0.005, "stamped {stamp}, due {at}");
+            assert!((stamp - at).abs() < 1e-9, "stamped {stamp}, pushed at {at}");
             worst = worst.max(arrived - at);
         }
         assert!(worst < 0.005, "a marker arrived {:.2} ms after its step", worst * 1000.0);
