@@ -6,6 +6,8 @@
 //!
 //! Streams are described with the XDF module's [`StreamInfo`], so an outlet states the
 //! same channels and `desc` as the exported file's stream of the same name.
+//!
+//! - `ffi`: liblsl's C API, the crate's one module with unsafe code.
 
 mod ffi;
 

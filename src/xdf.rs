@@ -18,6 +18,7 @@
 //! - [`write`](mod@write): writing a file chunk by chunk.
 //! - [`read`](mod@read): reading a whole file, every broken chunk named with its offset.
 //! - [`clock`]: clock offsets applied to time stamps as pyxdf applies them.
+//! - `error`: what is wrong with a file, naming the chunk and its byte offset.
 
 pub mod clock;
 pub mod read;

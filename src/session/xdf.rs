@@ -27,7 +27,9 @@ use super::format::{
 use super::markers::{Marker, session_markers};
 use super::name;
 use super::open::{Alignment, Session};
-use super::recorder::{ReactionFiles, SessionParts, SessionShown, append_proxy_answer, write_session};
+use super::recorder::{
+    ReactionFiles, SessionParts, SessionShown, append_proxy_answer, write_session,
+};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::openface::{AU_C, AU_R, Frame, POSE, parse_face_csv};
 use crate::report::counted;
@@ -368,7 +370,7 @@ pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionEr
         spec,
         markers_missing,
         "marker stream of empathic's events \
-        (empathic-events, from `--lsl` or `session export --xdf`)",
+        (empathic-events, as `session export --xdf` writes it)",
     )
     .map_err(&invalid)?;
     let marker_error = |index: usize, problem: String| {
@@ -430,7 +432,9 @@ pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionEr
     let extra_files: Vec<(&str, &[u8])> =
         extra_bytes.as_deref().map(|b| (EXTRA_FILE, b)).into_iter().collect();
     let shown = match &trajectory {
-        Some((_, trajectory, table, samples)) => SessionShown::Trajectory { samples, trajectory, table },
+        Some((_, trajectory, table, samples)) => {
+            SessionShown::Trajectory { samples, trajectory, table }
+        }
         None => SessionShown::Steps(&steps),
     };
     let parts = SessionParts {
@@ -652,7 +656,7 @@ fn session_meta(markers: &XdfStream) -> Result<SessionMeta, String> {
     let text = markers.info.desc.text_at("acquisition/session_json").ok_or_else(|| {
         format!(
             "stream {} has no desc/acquisition/session_json (the session's facts, which \
-             empathic's outlet and export write)",
+             `session export --xdf` and the events_info of an LSL outlet write)",
             markers.info.name
         )
     })?;

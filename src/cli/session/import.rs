@@ -68,8 +68,8 @@ struct ImportedEpisode {
     /// A robot sorting trajectory, shown at its 40 Hz from its first sample.
     #[arg(long, value_name = "FILE.csv")]
     trajectory: Option<PathBuf>,
-    /// A whole session in an XDF file: LabRecorder's, with an OpenFace stream and
-    /// empathic's marker stream (`--lsl`), or one `session export --xdf` wrote. Other
+    /// A whole session in an XDF file: one `session export --xdf` wrote, or LabRecorder's
+    /// with an OpenFace stream and empathic's marker stream (empathic-events). Other
     /// streams are kept untouched in the session's extra.xdf.
     #[arg(long, value_name = "FILE.xdf")]
     xdf: Option<PathBuf>,
