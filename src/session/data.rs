@@ -8,7 +8,7 @@
 
 use serde::Serialize;
 
-use super::format::{EpisodeOrigin, Status, Task};
+use super::format::{EpisodeOrigin, META_FILE, Status, TIMELINE_FILE, Task};
 use super::open::{ReactionSegment, Session};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
@@ -234,6 +234,23 @@ impl Session {
         Some(Coverage::of(shown, &spans))
     }
 
+    /// Why a session that says it was shown whole is not whole on disk: it holds fewer
+    /// steps than `session.json` records (its timeline lost its end).
+    fn lost_steps(&self) -> Option<String> {
+        if self.meta.status != Status::Complete {
+            return None;
+        }
+        let stated = self.meta.end.as_ref().map_or(self.meta.step_limit as usize, |end| end.steps);
+        let held = self.step_count();
+        let what = if self.meta.task == Task::Sorting { "samples" } else { "steps" };
+        (held < stated).then(|| {
+            format!(
+                "{META_FILE} says the whole episode was shown ({stated} {what}) but {TIMELINE_FILE} \
+                 holds {held}: the rest of the timeline is lost"
+            )
+        })
+    }
+
     /// Why training leaves the session out by default though it could use it: it was
     /// aborted, or never finalised.
     pub fn incomplete(&self) -> Option<String> {
@@ -315,7 +332,11 @@ impl Session {
 
     /// Why the session cannot be trained on, if it cannot.
     pub fn untrainable(&self) -> Option<String> {
-        if self.meta.task == Task::Sorting {
+        if let Some(lost) = self.lost_steps() {
+            Some(lost)
+        } else if let Some(file) = &self.missing_reactions {
+            Some(format!("its reaction file {} is missing", file.display()))
+        } else if self.meta.task == Task::Sorting {
             Some(SORTING_UNTRAINABLE.to_owned())
         } else if matches!(self.meta.episode_origin, EpisodeOrigin::Driven { .. }) {
             Some(

@@ -9,9 +9,9 @@ use super::clock::{self, ClockEstimate};
 use super::error::{Recovery, SessionError};
 use super::format::{
     ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting,
-    FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, ReactionRows, SessionMeta,
-    ShownSample, Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, Task, TimelineStep,
-    arrivals_file, openface_file, openface_final_file,
+    FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, ReactionOrigin, ReactionRows,
+    SessionMeta, ShownSample, Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, Task,
+    TimelineStep, arrivals_file, openface_file, openface_final_file,
 };
 use crate::reactions::ReactionsError;
 use crate::reactions::annotations::Annotations;
@@ -40,6 +40,10 @@ pub struct Session {
     /// Which rows `segments` hold: live (as opened) or OpenFace's final files
     /// ([`Session::use_final_rows`]).
     pub reaction_rows: ReactionRows,
+    /// A reaction file the session should hold and does not (deleted or never copied):
+    /// its arrival times are there without it, or reactions written whole (imported,
+    /// simulated) have no file at all.
+    pub missing_reactions: Option<PathBuf>,
 }
 
 /// What a robot sorting session showed.
@@ -136,6 +140,7 @@ impl Session {
         while let Some(segment) = read_segment(dir, segments.len() + 1, &meta, &mut recovered)? {
             segments.push(segment);
         }
+        let missing_reactions = missing_reactions(dir, segments.len(), &meta);
         let clock_samples =
             read_optional_jsonl(&dir.join(CLOCK_FILE), "clock samples", &mut recovered)?;
         let annotations = read_annotations(&dir.join(ANNOTATIONS_FILE))?;
@@ -160,6 +165,7 @@ impl Session {
             sorting,
             recovered,
             reaction_rows: ReactionRows::Live,
+            missing_reactions,
         })
     }
 
@@ -497,6 +503,19 @@ fn read_final(
     };
     let recording = parse_face_csv(&bytes, &file.display().to_string(), meta.face)?;
     Ok(Some(FinalRows { file, frames: recording.frames }))
+}
+
+/// The reaction file after the `read` segments read, if the session should hold it: its
+/// arrival times are there, or it is the first and the reactions were written whole
+/// (imported or simulated) rather than as they arrived.
+fn missing_reactions(dir: &Path, read: usize, meta: &SessionMeta) -> Option<PathBuf> {
+    let next = read + 1;
+    let written_whole = matches!(
+        meta.reactions,
+        ReactionOrigin::Imported { .. } | ReactionOrigin::Simulated { live: false, .. }
+    );
+    (dir.join(arrivals_file(next)).exists() || (read == 0 && written_whole))
+        .then(|| dir.join(openface_file(next)))
 }
 
 fn alignment(meta: &SessionMeta, number: usize, segment: &ReactionSegment) -> Alignment {

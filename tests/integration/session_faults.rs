@@ -346,3 +346,62 @@ fn following_a_missing_file_is_an_error_unless_waiting_and_no_frames_is_said_and
     let said = format!("FILE MISSING: {} (waiting for OpenFace)", missing.display());
     assert!(progress.contains(&said), "{text}");
 }
+
+/// `session check` on one session folder: its exit status and what it printed.
+fn check(dir: &Path) -> (Option<i32>, String) {
+    let output = empathic(&["session", "check", dir.to_str().unwrap()]);
+    (output.status.code(), support::stdout(&output))
+}
+
+#[test]
+fn a_complete_session_whose_timeline_lost_its_end_is_not_usable() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = support::copied_session("sim-00-mixed-seed2020", dir.path(), &[]);
+    let timeline = session.join("timeline.jsonl");
+    let text = std::fs::read_to_string(&timeline).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    // Cut at a line's end (21 lines: the initial field and 20 of the 40 steps), then
+    // mid-line too, as a copy that stopped part-way leaves it.
+    for cut in [lines[..21].join("\n") + "\n", lines[..21].join("\n") + "\n{\"step\":21,"] {
+        std::fs::write(&timeline, cut).unwrap();
+        let (code, text) = check(&session);
+        assert_eq!(code, Some(1), "{text}");
+        assert!(text.contains("steps 20/40"), "{text}");
+        assert!(
+            text.contains(
+                "not usable for training: session.json says the whole episode was shown (40 \
+                 steps) but timeline.jsonl holds 20: the rest of the timeline is lost"
+            ),
+            "{text}"
+        );
+        assert!(text.ends_with("1 readable (0 usable for training, 1 not), 0 unreadable\n"));
+    }
+}
+
+#[test]
+fn a_deleted_reaction_file_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    // Written whole (simulated): the session has no openface.csv at all.
+    let simulated = support::copied_session("sim-00-mixed-seed2020", dir.path(), &["openface.csv"]);
+    let (code, text) = check(&simulated);
+    assert_eq!(code, Some(1), "{text}");
+    let named = format!(
+        "not usable for training: its reaction file {} is missing",
+        simulated.join("openface.csv").display()
+    );
+    assert!(text.contains(&named), "{text}");
+    // Recorded live: its arrival times are still there.
+    let live = cut_off_session(dir.path());
+    std::fs::remove_file(live.join("openface.csv")).unwrap();
+    let session = Session::open(&live).unwrap();
+    assert_eq!(session.missing_reactions, Some(live.join("openface.csv")));
+    assert_eq!(
+        session.untrainable(),
+        Some(format!("its reaction file {} is missing", live.join("openface.csv").display()))
+    );
+    // A live recording that no line reached has no reaction file, and none is missing.
+    std::fs::remove_file(live.join("arrivals.csv")).unwrap();
+    let session = Session::open(&live).unwrap();
+    assert_eq!(session.missing_reactions, None);
+    assert_eq!(session.untrainable().as_deref(), Some("it has no reaction frames"));
+}
