@@ -363,6 +363,42 @@ impl Cohort {
         Ok(notes)
     }
 
+    /// Leaves out the episodes with fewer pooled frames than a window of `frames` takes:
+    /// every window around their events would be mostly the repeated first or last frame
+    /// (padding). Says which, with their frame counts.
+    pub fn leave_out_shorter_than(&mut self, frames: usize) -> Vec<String> {
+        let stride = self.stride;
+        let short = |episode: &EpisodeFrames| episode.frames.len() < frames;
+        let notes = self
+            .episodes
+            .iter()
+            .filter(|episode| short(episode))
+            .map(|episode| {
+                format!(
+                    "left out: participant {}, session {}: {} pooled frames at stride {stride}, \
+                     fewer than the {frames} of a window (its windows would be padding; a \
+                     smaller --stride pools fewer rows per frame)",
+                    episode.key.subject,
+                    episode.key.episode,
+                    episode.frames.len()
+                )
+            })
+            .collect();
+        let kept: Vec<EpisodeKey> =
+            self.episodes.iter().filter(|e| !short(e)).map(|e| e.key.clone()).collect();
+        self.episodes.retain(|episode| !short(episode));
+        let provenance = std::mem::take(&mut self.provenance);
+        let sources = provenance
+            .sources
+            .into_iter()
+            .filter(|source| {
+                kept.iter().any(|k| k.subject == source.participant && k.episode == source.session)
+            })
+            .collect();
+        self.provenance = Provenance::of(sources, provenance.target, provenance.rollouts);
+        notes
+    }
+
     /// Keeps only the subjects for which `keep` holds, provenance included.
     pub fn retain_subjects(&mut self, keep: impl Fn(&str) -> bool) {
         self.episodes.retain(|episode| keep(&episode.key.subject));
@@ -476,6 +512,38 @@ mod tests {
         assert!(!cohort.provenance.simulated() && cohort.provenance.populations.is_empty());
         // Six frames half a second apart: two per second.
         assert!((cohort.pooled_rate().unwrap() - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn episodes_shorter_than_a_window_are_left_out_with_their_provenance() {
+        // Cohort keys name the session an episode was shown in.
+        let mut long = episode();
+        long.key.episode = "s1-e1".into();
+        let mut short = episode();
+        short.key = EpisodeKey { subject: "s2".into(), episode: "s2-e1".into() };
+        short.frames.truncate(3);
+        let mut cohort = Cohort {
+            stride: 5,
+            episodes: vec![long, short],
+            provenance: Provenance::of(
+                vec![source("s1", None), source("s2", None)],
+                Target::Reward,
+                None,
+            ),
+        };
+        let notes = cohort.leave_out_shorter_than(4);
+        assert_eq!(
+            notes,
+            [
+                "left out: participant s2, session s2-e1: 3 pooled frames at stride 5, fewer than the \
+              4 of a window (its windows would be padding; a smaller --stride pools fewer rows \
+              per frame)"
+            ]
+        );
+        assert_eq!(cohort.episodes.len(), 1);
+        assert_eq!(cohort.provenance.sources.len(), 1);
+        assert_eq!(cohort.provenance.sources[0].participant, "s1");
+        assert!(cohort.leave_out_shorter_than(6).is_empty(), "6 frames fill a window of 6");
     }
 
     #[test]

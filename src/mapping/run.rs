@@ -298,6 +298,47 @@ pub fn prepare(out: &Path, spec: &RunSpec) -> Result<Prepared, MappingError> {
     Ok(Prepared::Fresh)
 }
 
+/// Checks the run's settings and fits the cohort to them, before anything is written:
+/// leaves out the episodes too short for the run's largest window, then the participants
+/// left with too few episodes for the protocol. The notes say who was left out and why.
+pub fn fit_cohort(
+    cohort: &mut Cohort,
+    settings: &RunSettings,
+) -> Result<Vec<String>, MappingError> {
+    if settings.repetitions == 0 {
+        return Err(MappingError::BadSetting {
+            setting: "repetitions",
+            value: "0".to_owned(),
+            expected: "at least 1",
+        });
+    }
+    // The search draws sets with the same epochs and patience: this checks them too.
+    let paper = paper_hyper_params(settings)?;
+    let frames = match search_settings(cohort, settings) {
+        Some(search) => {
+            if search.trials == 0 {
+                return Err(MappingError::BadSetting {
+                    setting: "search_trials",
+                    value: "0".to_owned(),
+                    expected: "at least 1, or absent",
+                });
+            }
+            search.space.max_before + search.space.max_after + 1
+        }
+        None => paper.window().frames(),
+    };
+    let mut notes = cohort.leave_out_shorter_than(frames);
+    if cohort.episodes.is_empty() {
+        return Err(MappingError::Protocol(format!(
+            "no session has the {frames} pooled frames of a window at stride {}: use a smaller \
+             --stride",
+            cohort.stride
+        )));
+    }
+    notes.extend(cohort.keep_complete_participants()?);
+    Ok(notes)
+}
+
 /// The hyper-parameters of the paper's best set for these settings, ablated if asked.
 pub fn paper_hyper_params(settings: &RunSettings) -> Result<HyperParams, MappingError> {
     let raw = RawHyperParams {

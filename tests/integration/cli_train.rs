@@ -461,3 +461,38 @@ fn practice_drives_and_never_finalised_sessions_are_left_out_and_named() {
         .collect();
     assert!(!used.contains(&"sim-01-mixed-seed2021") && !used.contains(&"sim-02-mixed-seed2021"));
 }
+
+#[test]
+fn settings_are_checked_before_anything_is_written_so_the_corrected_command_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let output = train(&out, &["--epochs", "0"]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("`max_epochs` is 0, expected at least 1"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!out.exists(), "nothing written for a refused run");
+    let output = train(&out, &["--epochs", "1", "--repetitions", "1"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+}
+
+#[test]
+fn a_stride_that_leaves_no_full_window_is_refused_not_trained_on_padding() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    // 40 steps at 1.2 steps/s: about 1,000 rows at 30 Hz, one pooled frame at stride 1000
+    // (a window of the paper's set takes 13).
+    let output = train(&out, &["--stride", "1000", "--epochs", "1"]);
+    assert_eq!(output.status.code(), Some(2));
+    let text = stderr(&output);
+    assert!(
+        text.contains(
+            "no session has the 13 pooled frames of a window at stride 1000: use a \
+                       smaller --stride"
+        ),
+        "{text}"
+    );
+    assert!(!out.exists(), "nothing written for a refused run");
+}

@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use crate::mapping::MappingError;
 use crate::mapping::config::HyperParams;
 use crate::mapping::run::{
-    Prepared, RunSettings, RunSpec, RunSummary, execute, paper_hyper_params, prepare,
+    Prepared, RunSettings, RunSpec, RunSummary, execute, fit_cohort, paper_hyper_params, prepare,
 };
 use crate::mapping::train::{Monitor, TrainEvent};
 use crate::reactions::features::Stride;
@@ -103,7 +103,7 @@ fn train_plan(
             paths_text(&plan.sessions)
         )));
     }
-    notes.extend(cohort.keep_complete_participants()?);
+    notes.extend(fit_cohort(&mut cohort, &plan.settings)?);
     let spec = RunSpec::new(&cohort, plan.settings.clone());
     let out = match &plan.out {
         OutFolder::Given(dir) => dir.clone(),

@@ -20,7 +20,9 @@ use crate::app::view_id::ViewId;
 use crate::mapping::MappingError;
 use crate::mapping::config::{Ablation, Target};
 use crate::mapping::dataset::Cohort;
-use crate::mapping::run::{Prepared, RunSettings, RunSpec, RunSummary, execute, prepare};
+use crate::mapping::run::{
+    Prepared, RunSettings, RunSpec, RunSummary, execute, fit_cohort, prepare,
+};
 use crate::mapping::train::{EpochLosses, JobId, Monitor, TrainEvent};
 use crate::reactions::features::Stride;
 use crate::robotaxi::statistics::{
@@ -236,7 +238,9 @@ impl OpenRun {
         let rollouts =
             RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
         let mut cohort = load_cohort(data, stride, target, &rollouts)?;
-        keep_complete_participants(&mut cohort)?;
+        for line in fit_cohort(&mut cohort, &settings)? {
+            note(&line);
+        }
         let spec = RunSpec::new(&cohort, settings);
         // Registered only now: until here nothing is written, so a signal may simply end it.
         let cancel = Arc::new(AtomicBool::new(false));
@@ -394,14 +398,6 @@ fn load_cohort(
         );
     }
     Ok(cohort)
-}
-
-/// Leaves out participants with too few usable sessions for the protocol, naming them.
-fn keep_complete_participants(cohort: &mut Cohort) -> anyhow::Result<()> {
-    for line in cohort.keep_complete_participants()? {
-        note(&line);
-    }
-    Ok(())
 }
 
 /// A message for the person running the command (standard error).
