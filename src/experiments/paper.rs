@@ -15,8 +15,10 @@ use serde::Serialize;
 
 use super::null::{NULL_ALPHA, null_verdict, simulate_and_train, simulate_cohort};
 use super::online::{OnlineSpec, PAPER_ONLINE, novel_observers, online_experiment, online_report};
-use super::priors::{PriorCurve, PriorSettings, prior_curves};
-use super::report::{RankingReport, Report, priors_report, rank_run, ranking_report};
+use super::priors::{PAPER_STATEMENT, PriorCurve, PriorSettings, prior_curves, recoveries};
+use super::report::{
+    RankingReport, Report, priors_report, priors_tables, rank_run, ranking_report,
+};
 use super::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
 use super::{Evidence, ExperimentError, TrainedRun, holdout_evidence};
 use crate::inference::UpdateRule;
@@ -405,17 +407,16 @@ pub fn paper_report(outcome: &PaperOutcome, command: &str) -> String {
         p_text(null.wilcoxon_p),
         outcome.null.conclusion.as_deref().unwrap_or_default()
     );
-    for curve in &outcome.priors {
-        if let Some(last) = curve.points.last() {
-            let _ = writeln!(
-                md,
-                "| Appx. I, prior {} ([report]({PRIORS_DIR}/report.md)) | after {} events: MAP \
-                 tau {:.3}, KL {:.3} | the belief recovers from misleading priors as events \
-                 accumulate |",
-                curve.prior.name, last.events, last.mean_tau, last.mean_kl
-            );
-        }
-    }
+    let (recovered, misleading, hardest) = recoveries(&outcome.priors);
+    let _ = writeln!(
+        md,
+        "| Appx. I: {} priors, {} pooled events ([report]({PRIORS_DIR}/report.md), tables below) \
+         | {recovered} of {misleading} misleading priors recover; the hardest is {} | \
+         {PAPER_STATEMENT} |",
+        outcome.priors.len(),
+        outcome.prior_pool,
+        hardest.map_or("none", |c| c.prior.name.as_str())
+    );
     let r = &outcome.robot;
     let _ = writeln!(
         md,
@@ -435,9 +436,10 @@ pub fn paper_report(outcome: &PaperOutcome, command: &str) -> String {
             paper_online_text()
         );
     }
+    let _ = writeln!(md, "\n## Appx. I: the prior curves\n\n{}", priors_tables(&outcome.priors));
     let _ = writeln!(
         md,
-        "\n## Data\n\n- H1: {}\n- Null: {}\n- H3: {}\n- H2: {}",
+        "## Data\n\n- H1: {}\n- Null: {}\n- H3: {}\n- H2: {}",
         outcome.h1.data, outcome.null.data, outcome.robot_data, outcome.online_observers
     );
     md

@@ -77,6 +77,78 @@ pub struct PriorCurve {
     pub points: Vec<CurvePoint>,
 }
 
+/// What Appx. I states of its curves, beside which ours are reported.
+pub const PAPER_STATEMENT: &str = "4 of the 6 priors recover the true ranking after enough \
+     events; P(second best) = 0.9 is the hardest to recover from";
+
+/// The name of the prior that favours no ranking.
+const UNIFORM: &str = "uniform";
+
+/// Mean taus this close to 1 count as every repetition's MAP ranking being the truth.
+const TRUE_TAU: f64 = 1.0 - 1e-9;
+
+impl PriorCurve {
+    /// Whether the prior favours a ranking (every prior but the uniform one).
+    pub fn misleading(&self) -> bool {
+        self.prior.name != UNIFORM
+    }
+
+    /// The point after `events` events, if the curve reaches that far.
+    pub fn at(&self, events: usize) -> Option<&CurvePoint> {
+        self.points.iter().find(|point| point.events == events)
+    }
+
+    /// From how many events on every repetition's MAP ranking is the true one, to the
+    /// end of the curve; `None` when it is not by the end.
+    pub fn recovered_from(&self) -> Option<usize> {
+        let last_wrong = self.points.iter().rposition(|point| point.mean_tau < TRUE_TAU);
+        match last_wrong {
+            None => self.points.first().map(|point| point.events),
+            Some(index) => self.points.get(index + 1).map(|point| point.events),
+        }
+    }
+
+    /// The point of lowest KL from the soft truth: the belief is closest to it there,
+    /// and grows surer than the soft truth after.
+    pub fn closest(&self) -> Option<&CurvePoint> {
+        self.points.iter().min_by(|a, b| a.mean_kl.total_cmp(&b.mean_kl))
+    }
+}
+
+/// Of the misleading priors, how many recover, and the hardest to recover from: the
+/// one that recovers last, or of those that do not, the one whose MAP tau ends lowest.
+pub fn recoveries(curves: &[PriorCurve]) -> (usize, usize, Option<&PriorCurve>) {
+    let misleading: Vec<&PriorCurve> = curves.iter().filter(|c| c.misleading()).collect();
+    let recovered = misleading.iter().filter(|c| c.recovered_from().is_some()).count();
+    let last_tau = |curve: &PriorCurve| curve.points.last().map_or(f64::NAN, |p| p.mean_tau);
+    let hardest = misleading.iter().copied().max_by(|a, b| {
+        let events = |c: &PriorCurve| c.recovered_from().unwrap_or(usize::MAX);
+        events(a).cmp(&events(b)).then(last_tau(b).total_cmp(&last_tau(a)))
+    });
+    (recovered, misleading.len(), hardest)
+}
+
+/// The event counts a report reads the curves at: 0, 10, 20, 50, 100, 200, 500, 1000,
+/// ... while below `last`, then `last`.
+pub fn reported_counts(last: usize) -> Vec<usize> {
+    let mut counts = vec![0];
+    let mut decade = 10;
+    'decades: loop {
+        for step in [1, 2, 5] {
+            let count = step * decade;
+            if count >= last {
+                break 'decades;
+            }
+            counts.push(count);
+        }
+        decade *= 10;
+    }
+    if last > 0 {
+        counts.push(last);
+    }
+    counts
+}
+
 /// Runs every prior of [`paper_priors`] on `pool`; repetition r of every prior draws the
 /// same events, so the curves differ by prior alone.
 pub fn prior_curves(
@@ -166,6 +238,46 @@ mod tests {
                 [priors[5].probabilities.iter().position(|&p| (p - 0.5).abs() < 1e-12).unwrap()],
             RewardMapping::new(6, -5, -1)
         );
+    }
+
+    fn curve(name: &str, taus: &[f64]) -> PriorCurve {
+        let points = taus
+            .iter()
+            .enumerate()
+            .map(|(events, &mean_tau)| CurvePoint {
+                events,
+                mean_tau,
+                mean_kl: (events as f64 - 2.0).abs(),
+            })
+            .collect();
+        PriorCurve { prior: Prior { name: name.to_owned(), probabilities: [0.0; 6] }, points }
+    }
+
+    #[test]
+    fn recovery_is_when_every_repetition_stays_on_the_truth_to_the_end() {
+        let quick = curve("P(best) = 0.9", &[1.0, 1.0, 1.0, 1.0]);
+        let late = curve("P(worst) = 0.5", &[-1.0, 1.0, 0.5, 1.0]);
+        let never = curve("P(second best) = 0.9", &[1.0 / 3.0, 1.0 / 3.0, 0.6, 0.8]);
+        let lower = curve("P(second best) = 0.5", &[1.0 / 3.0, 1.0 / 3.0, 0.6, 0.9]);
+        assert_eq!(quick.recovered_from(), Some(0));
+        assert_eq!(late.recovered_from(), Some(3), "it left the truth at 2 events");
+        assert_eq!(never.recovered_from(), None);
+        assert_eq!(quick.closest().map(|p| p.events), Some(2));
+        assert_eq!(late.at(3).map(|p| p.mean_tau), Some(1.0));
+        assert!(late.at(4).is_none());
+        let uniform = curve("uniform", &[0.0, 0.0, 0.0, 0.0]);
+        let curves = [uniform, quick, late, lower, never];
+        let (recovered, of, hardest) = recoveries(&curves);
+        assert_eq!((recovered, of), (2, 4), "the uniform prior is not a misleading one");
+        assert_eq!(hardest.map(|c| c.prior.name.as_str()), Some("P(second best) = 0.9"));
+    }
+
+    #[test]
+    fn reported_counts_step_1_2_5_per_decade_and_end_at_the_last() {
+        assert_eq!(reported_counts(3236), [0, 10, 20, 50, 100, 200, 500, 1000, 2000, 3236]);
+        assert_eq!(reported_counts(200), [0, 10, 20, 50, 100, 200]);
+        assert_eq!(reported_counts(7), [0, 7]);
+        assert_eq!(reported_counts(0), [0]);
     }
 
     #[test]

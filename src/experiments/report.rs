@@ -9,7 +9,9 @@ use serde::Serialize;
 
 use super::figure::{self, Series};
 use super::holdout::holdout_evidence;
-use super::priors::{PriorCurve, PriorSettings, curves_csv};
+use super::priors::{
+    CurvePoint, PAPER_STATEMENT, PriorCurve, PriorSettings, curves_csv, recoveries, reported_counts,
+};
 use super::proxy::ProxyOutcome;
 use super::ranking::RankingOutcome;
 use super::ranking::rank_holdouts;
@@ -239,19 +241,7 @@ pub fn priors_report(
         md,
         "![tau](prior_tau.svg)\n\n![KL](prior_kl.svg)\n\nCurves: [priors.csv](priors.csv)\n"
     );
-    let _ = writeln!(
-        md,
-        "| prior | tau at 0 | tau at the end | KL at 0 | KL at the end |\n|---|---|---|---|---|"
-    );
-    for curve in curves {
-        if let (Some(first), Some(last)) = (curve.points.first(), curve.points.last()) {
-            let _ = writeln!(
-                md,
-                "| {} | {:.3} | {:.3} | {:.3} | {:.3} |",
-                curve.prior.name, first.mean_tau, last.mean_tau, first.mean_kl, last.mean_kl
-            );
-        }
-    }
+    md.push_str(&priors_tables(curves));
     Ok(Report {
         markdown: md,
         files: vec![
@@ -260,6 +250,63 @@ pub fn priors_report(
             ("prior_kl.svg".to_owned(), kl),
         ],
     })
+}
+
+/// The prior curves read at [`reported_counts`] of events, MAP tau then KL, with when
+/// each prior recovers and where its belief is closest to the soft truth; then how many
+/// misleading priors recover beside what the paper states.
+pub fn priors_tables(curves: &[PriorCurve]) -> String {
+    let last = curves.iter().filter_map(|c| c.points.last()).map(|p| p.events).max();
+    let counts = reported_counts(last.unwrap_or(0));
+    let header: Vec<String> = counts.iter().map(ToString::to_string).collect();
+    let mut md = String::new();
+    for (what, value) in [
+        ("mean MAP tau", (|p| p.mean_tau) as fn(&CurvePoint) -> f64),
+        ("mean KL(soft truth || belief), nats", |p| p.mean_kl),
+    ] {
+        let _ = writeln!(
+            md,
+            "{what} after 0 to {} events:\n\n| prior | {} | recovered from |\n|---|{}---|",
+            last.unwrap_or(0),
+            header.join(" | "),
+            "---|".repeat(counts.len())
+        );
+        for curve in curves {
+            let cells: Vec<String> = counts
+                .iter()
+                .map(|&n| {
+                    curve.at(n).map_or_else(|| "-".to_owned(), |p| format!("{:.3}", value(p)))
+                })
+                .collect();
+            let recovered = curve
+                .recovered_from()
+                .map_or_else(|| "not by the end".to_owned(), |n| format!("{n} events"));
+            let _ = writeln!(md, "| {} | {} | {recovered} |", curve.prior.name, cells.join(" | "));
+        }
+        md.push('\n');
+    }
+    for curve in curves {
+        if let Some(closest) = curve.closest() {
+            let _ = writeln!(
+                md,
+                "- {}: closest to the soft truth after {} events (KL {:.3})",
+                curve.prior.name, closest.events, closest.mean_kl
+            );
+        }
+    }
+    let (recovered, misleading, hardest) = recoveries(curves);
+    let hardest = hardest.map_or_else(|| "none".to_owned(), |c| c.prior.name.clone());
+    let _ = writeln!(
+        md,
+        "\nRecovered means every repetition's MAP ranking is the true one from that count to \
+         the end. {recovered} of the {misleading} misleading priors recover; the hardest to \
+         recover from is {hardest}. The paper: {PAPER_STATEMENT}. KL falls while the belief \
+         moves toward the truth and rises once it is surer of the true ranking than the soft \
+         truth exp(lambda tau)/Z is (a certain belief is infinitely far from it), so a large KL \
+         after many events is a confident belief, not a wrong one. The source of the paper \
+         holds no image of its figure, so the counts above were chosen to span the curves."
+    );
+    md
 }
 
 /// The proxy test's report: mean tau per proxy.
@@ -295,5 +342,42 @@ mod tests {
         assert_eq!(std::fs::read_to_string(dir.path().join("a.csv")).unwrap(), "x\n");
         let err = report.write(dir.path()).unwrap_err().to_string();
         assert!(err.contains("a.csv") && err.contains("never overwritten"), "{err}");
+    }
+
+    #[test]
+    fn the_prior_tables_read_the_curves_at_the_counts_and_say_what_the_paper_states() {
+        use crate::experiments::holdout::Evidence;
+        use crate::experiments::priors::prior_curves;
+        use crate::robotaxi::field::ObjectKind;
+        // Evidence for the truth at every event, weak enough that a prior of 0.9 on a
+        // wrong ranking takes a few events to overturn.
+        let pool: Vec<Evidence> = (0..30)
+            .map(|i| match i % 3 {
+                0 => Evidence { kind: ObjectKind::Passenger, probabilities: [0.3, 0.3, 0.4] },
+                1 => Evidence { kind: ObjectKind::Roadblock, probabilities: [0.3, 0.4, 0.3] },
+                _ => Evidence { kind: ObjectKind::ParkedCar, probabilities: [0.4, 0.3, 0.3] },
+            })
+            .collect();
+        let settings = PriorSettings {
+            rule: UpdateRule::BAYES,
+            lambda: 1.0,
+            repetitions: 3,
+            max_events: 30,
+            seed: 4,
+        };
+        let curves = prior_curves(&pool, &settings).unwrap();
+        let md = priors_tables(&curves);
+        assert!(md.contains("mean MAP tau after 0 to 30 events:\n\n| prior | 0 | 10 | 20 | 30 |"));
+        assert!(md.contains("| P(worst) = 0.9 | -1.000 |"), "{md}");
+        assert!(
+            md.contains("| P(best) = 0.9 | 1.000 | 1.000 | 1.000 | 1.000 | 0 events |"),
+            "{md}"
+        );
+        assert!(md.contains("mean KL(soft truth || belief), nats after 0 to 30 events"), "{md}");
+        assert!(md.contains("closest to the soft truth after"), "{md}");
+        assert!(
+            md.contains("of the 6 misleading priors recover; the hardest to recover from is P(")
+        );
+        assert!(md.contains(PAPER_STATEMENT), "{md}");
     }
 }
