@@ -466,6 +466,20 @@ fn summarise(
             model.unseen_classes.join(", ")
         ));
     }
+    let test_every = hyper_params.schedule.test_every;
+    for model in final_models.iter().filter(|m| m.best_epoch == 0) {
+        let why = if hyper_params.max_epochs <= test_every {
+            format!(
+                "the schedule scores the test loss every {test_every} epochs from epoch 0, so \
+                 of {} epochs only the untrained network was scored: train {} or more",
+                hyper_params.max_epochs,
+                test_every + 1
+            )
+        } else {
+            "no trained epoch scored a lower test loss than the untrained network".to_owned()
+        };
+        warnings.push(format!("{}: kept epoch 0, the UNTRAINED network: {why}", model.checkpoint));
+    }
     for source in &cohort.provenance.sources {
         if let Some(reason) = &source.incomplete {
             warnings.push(format!(

@@ -476,6 +476,16 @@ fn settings_are_checked_before_anything_is_written_so_the_corrected_command_runs
     assert!(!out.exists(), "nothing written for a refused run");
     let output = train(&out, &["--epochs", "1", "--repetitions", "1"]);
     assert!(output.status.success(), "{}", stderr(&output));
+    // One epoch scores only the untrained network: the summary says so on stdout.
+    assert!(
+        stdout(&output).contains(
+            "warning: final_0.safetensors: kept epoch 0, the UNTRAINED network: the schedule \
+             scores the test loss every 2 epochs from epoch 0, so of 1 epochs only the untrained \
+             network was scored: train 3 or more"
+        ),
+        "{}",
+        stdout(&output)
+    );
 }
 
 #[test]
