@@ -18,6 +18,7 @@
 //! - `inputs`: OpenFace CSVs and robot trajectories read for a command;
 //! - `slurm`: handing job arrays to Slurm;
 //! - `args`: arguments and parsers several commands take;
+//! - `numbers`: every count's bounds, seeds, and negative numbers taken as values;
 //! - `console`: standard output and error, files written once, the terminal.
 
 mod annotate;
@@ -30,6 +31,7 @@ mod features;
 mod inputs;
 mod live;
 mod mapping;
+mod numbers;
 mod proxy;
 mod record;
 mod recording;
@@ -44,7 +46,7 @@ mod study;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory as _, FromArgMatches as _, Parser, Subcommand};
 
 use args::ThemeArgs;
 use console::{error_report, warn};
@@ -110,7 +112,8 @@ fn open_app(theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
 
 /// Runs the command line and returns the process's exit status.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = numbers::negative_numbers_are_values(Cli::command()).get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|error| error.exit());
     let outcome = match cli.command {
         Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
         Some(Command::Features(args)) => features::run(args),

@@ -7,6 +7,7 @@ use clap::Args;
 
 use super::console::print_stdout;
 use super::inputs::read_openface;
+use super::numbers;
 
 use crate::reactions::features::{FeatureExtractor, Stride, feature_names};
 
@@ -16,10 +17,11 @@ pub struct FeaturesArgs {
     /// OpenFace FeatureExtraction CSV (full output or a `-aus -pose` run).
     pub file: PathBuf,
     /// Emit a pooled frame every S data rows (1 = the reference live detector).
-    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
+    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows(),
+          value_parser = numbers::count(1_usize, 1000))]
     pub stride: usize,
     /// The face to read in files of several faces (`face_id`; 0 is the first).
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = numbers::count(0_u32, 1000))]
     pub face: u32,
 }
 
@@ -29,10 +31,21 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
     let FeaturesArgs { file, stride, face } = args;
     let stride = Stride::new(stride)?;
     let recording = read_openface(&file, face)?;
+    let mut extractor = FeatureExtractor::new(stride);
+    let pooled: Vec<_> = recording.frames.iter().filter_map(|f| extractor.push(f)).collect();
+    if pooled.is_empty() {
+        let why = match recording.frames.len() {
+            0 => format!("no data row of face {face} after the header"),
+            rows => format!(
+                "none of its {} of face {face} was tracked (`success` 0)",
+                crate::report::counted(rows, "row", "rows")
+            ),
+        };
+        anyhow::bail!("{}: no feature frame to write: {why}", file.display());
+    }
     print_stdout("features", |out| {
         writeln!(out, "frame,{}", feature_names().join(","))?;
-        let mut extractor = FeatureExtractor::new(stride);
-        for pooled in recording.frames.iter().filter_map(|f| extractor.push(f)) {
+        for pooled in &pooled {
             write!(out, "{}", pooled.frame)?;
             for value in pooled.values {
                 write!(out, ",{value}")?;

@@ -19,6 +19,7 @@ use super::args::ThemeArgs;
 use super::checkpoints::open_checkpoint;
 use super::console::print_stdout;
 use super::inputs::read_openface;
+use super::numbers;
 
 use crate::mapping::config::Target;
 use crate::mapping::predict::{output_columns, predict_outputs};
@@ -36,10 +37,10 @@ pub struct PredictArgs {
     pub file: PathBuf,
     /// Pool every S data rows; must match the checkpoint's stride when it records one
     /// (default: the checkpoint's, or 1 for the reference checkpoint).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = numbers::count(1_usize, 1000))]
     pub stride: Option<usize>,
     /// The face to read in files of several faces (`face_id`; 0 is the first).
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = numbers::count(0_u32, 1000))]
     pub face: u32,
 }
 
@@ -84,7 +85,7 @@ pub fn train(args: &TrainArgs, theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
         return slurm::resume(run);
     }
     if args.output.view {
-        let settings = run_settings(&args.protocol, Target::from(args.data.target))?;
+        let settings = run_settings(&args.protocol, Target::from(args.data.target));
         let stride = Stride::new(args.data.stride)?;
         let out = args.output.out.clone().context("--out DIR is needed")?;
         return train_in_view(&args.data, settings, stride, out, theme);

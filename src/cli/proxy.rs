@@ -7,6 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use super::args::ThemeArgs;
+use super::numbers;
 use crate::app::proxy::ProxyTest;
 use crate::app::view_id::ViewId;
 use crate::experiments::Masking;
@@ -26,7 +27,7 @@ pub struct ProxyTestArgs {
     proxy: Option<String>,
     /// Seed of the colours standing for the object types [default: drawn from the
     /// clock]; the colours are stored with the answer.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = numbers::seed)]
     seed: Option<u64>,
 }
 

@@ -13,6 +13,7 @@ use super::app::LockedStart;
 use super::args::{AgentChoice, ThemeArgs, parse_pace};
 use super::console::say;
 use super::inputs::load_checked;
+use super::numbers;
 use super::recording::{
     RecordReactions, announce, check_recording, end_reason, note_other_faces, reaction_plan,
     run_headless, saved_line,
@@ -75,10 +76,10 @@ struct RecordEpisode {
     #[arg(long, value_enum, default_value_t = AgentChoice::Mixed)]
     agent: AgentChoice,
     /// The agent's seed (the same as `robotaxi run --seed S`'s first episode).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Steps of the agent's episode [default: 200, the study's].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    #[arg(long, value_name = "N", value_parser = numbers::count(1_u32, 10_000))]
     steps: Option<u32>,
     /// The pilot's settings (400 steps, +2 per passenger).
     #[arg(long)]

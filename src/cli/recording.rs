@@ -9,6 +9,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use super::console::{require_terminal, say, warn};
+use super::numbers;
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
 use crate::app::learning::LearningFinished;
@@ -35,19 +36,23 @@ pub(super) struct RecordReactions {
     stdin: bool,
     /// With --follow or --stdin: the face to read in output of several faces
     /// (`face_id`; 0 is the first); the other faces' rows are recorded, not used.
-    #[arg(long, value_name = "N", default_value_t = 0, requires = "openface")]
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "openface",
+          value_parser = numbers::count(0_u32, 1000))]
     face: u32,
     /// Seed of the simulated population.
-    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with_all = ["follow", "stdin"],
+          value_parser = numbers::seed)]
     population_seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
     #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with_all = ["follow", "stdin"])]
     difficulty: Difficulty,
     /// Which person of the population watches.
-    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with_all = ["follow", "stdin"],
+          value_parser = numbers::count(0_usize, 999))]
     person: usize,
     /// Which of the person's sessions this is (fresh randomness, same person).
-    #[arg(long, value_name = "K", default_value_t = 0, conflicts_with_all = ["follow", "stdin"])]
+    #[arg(long, value_name = "K", default_value_t = 0, conflicts_with_all = ["follow", "stdin"],
+          value_parser = numbers::count(0_u64, 1_000_000))]
     observer_session: u64,
 }
 

@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use super::args::{AgentChoice, ThemeArgs, parse_size};
 use super::console::{say, show, write_new_file};
+use super::numbers;
 use super::setup::{DriveArgs, practice_setup};
 use crate::app::action::Action;
 use crate::app::practice::{PracticeStage, PracticeState};
@@ -157,7 +158,7 @@ struct EpisodeSource {
     #[arg(long, value_enum, default_value_t = AgentChoice::Mixed)]
     agent: AgentChoice,
     /// The random seed: the same seed gives the same episodes.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
     #[arg(long)]
@@ -169,7 +170,7 @@ struct RunArgs {
     #[command(flatten)]
     source: EpisodeSource,
     /// How many episodes one agent plays, in a row [default: 1, or 50 with --study].
-    #[arg(long)]
+    #[arg(long, value_parser = numbers::count(1_u32, 10_000))]
     episodes: Option<u32>,
     /// The authors' study run, draw for draw from their seed: its first 50 episodes are
     /// the study's recordings (with --export-record: `episode_<i>.record`).
@@ -191,7 +192,7 @@ pub struct ReplayArgs {
     #[command(flatten)]
     source: EpisodeSource,
     /// Print the frame at this step as text instead of opening the terminal view.
-    #[arg(long, value_name = "STEP")]
+    #[arg(long, value_name = "STEP", value_parser = numbers::count(0_usize, 10_000))]
     render_step: Option<usize>,
     /// Size of the printed frame.
     #[arg(long, value_name = "WxH", default_value = "80x24", value_parser = parse_size)]

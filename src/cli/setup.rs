@@ -10,6 +10,7 @@ use clap::{Args, FromArgMatches};
 
 use super::args::parse_pace;
 use super::checkpoints::open_checkpoint;
+use super::numbers;
 use super::recording::{RecordReactions, check_reactions, reaction_plan};
 use crate::app::learning::LearningSetup;
 use crate::app::recording::{DEFAULT_TAIL, RecordingSetup, session_base};
@@ -42,7 +43,7 @@ pub struct LiveArgs {
     #[arg(long, value_name = "FILE")]
     model: Option<PathBuf>,
     /// Pool every S OpenFace rows [default: the checkpoint's, 1 for the reference's].
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = numbers::count(1_usize, 1000))]
     stride: Option<usize>,
     /// Tempering exponent of the belief update: P(m) ∝ P(m) · P(m(q) | x)^beta.
     #[arg(long, value_name = "B", default_value_t = 1.0)]
@@ -52,11 +53,11 @@ pub struct LiveArgs {
     #[arg(long, value_name = "P", default_value_t = REFERENCE_SAMPLE_SHARE)]
     sample_share: f64,
     /// The episode's fields: those of `robotaxi run --seed S`'s first episode.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Steps of the episode.
     #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps,
-          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+          value_parser = numbers::count(1_u32, 10_000))]
     steps: u32,
     /// Steps per second (the study showed about 1.2).
     #[arg(long, value_name = "R", default_value_t = STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
@@ -126,7 +127,7 @@ pub(super) fn live_setup(args: &LiveArgs) -> Result<(LearningSetup, String)> {
 #[derive(Debug, Args)]
 pub(super) struct DriveArgs {
     /// The random seed of the field: the same seed gives the same objects.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Steps per second (the study played 1.2).
     #[arg(long, default_value_t = episode::STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]

@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use super::console::write_new_file;
 use super::inputs::load_checked;
+use super::numbers;
 use crate::reactions::observer::{Difficulty, FPS, Population, simulate};
 use crate::robotaxi::episode::{STUDY_STEPS_PER_SECOND, observer_timeline, steady_step_times};
 use crate::robotaxi::record::Recording;
@@ -42,16 +43,18 @@ pub struct ObserverArgs {
     #[arg(long, value_name = "RATE", default_value_t = STUDY_STEPS_PER_SECOND)]
     pub steps_per_second: f64,
     /// Seed of the population the persons are drawn from.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = numbers::seed)]
     pub seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
     #[arg(long, value_name = "D", default_value = "paper-like")]
     pub difficulty: Difficulty,
     /// How many persons of the population watch (persons 0..N).
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(long, value_name = "N", default_value_t = 1,
+          value_parser = numbers::count(1_usize, 1000))]
     pub persons: usize,
     /// Which of each person's sessions this is (fresh randomness, same person).
-    #[arg(long, value_name = "K", default_value_t = 0)]
+    #[arg(long, value_name = "K", default_value_t = 0,
+          value_parser = numbers::count(0_u64, 1_000_000))]
     pub session: u64,
     /// Output folder (created; must not already hold a cohort).
     #[arg(long, value_name = "DIR")]

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use super::app::LockedStart;
 use super::args::ThemeArgs;
 use super::console::{require_terminal, say, warn};
+use super::numbers;
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
 use crate::app::record::WallClocked;
@@ -67,16 +68,19 @@ struct StudyReactions {
     follow: Option<PathBuf>,
     /// With --follow: the face to read in output of several faces (`face_id`; 0 is
     /// the first); the other faces' rows are recorded, not used.
-    #[arg(long, value_name = "N", default_value_t = 0, requires = "follow")]
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "follow",
+          value_parser = numbers::count(0_u32, 1000))]
     face: u32,
     /// Seed of the simulated population.
-    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with = "follow")]
+    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with = "follow",
+          value_parser = numbers::seed)]
     population_seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
     #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with = "follow")]
     difficulty: Difficulty,
     /// Which person of the population watches.
-    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with = "follow")]
+    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with = "follow",
+          value_parser = numbers::count(0_usize, 999))]
     person: usize,
 }
 

@@ -47,3 +47,48 @@ fn commands_printing_into_a_closed_pipe_do_not_panic() {
         assert_eq!(closed.status.code(), whole.status.code(), "{args:?}: {message}");
     }
 }
+
+#[test]
+fn counts_are_bounded_and_negative_numbers_get_a_plain_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["robotaxi", "run", "--episodes", "1000000000"],
+            "invalid value '1000000000' for '--episodes <EPISODES>': expected a whole number \
+             from 1 to 10000",
+        ),
+        (
+            &["simulate", "cohort", "--subjects", "1000000000", "--seed", "1", "--out", out],
+            "invalid value '1000000000' for '--subjects <N>': expected a whole number from 1 \
+             to 1000",
+        ),
+        (
+            &["train", "--sessions", "sessions", "--out", out, "--epochs", "-5"],
+            "invalid value '-5' for '--epochs <N>': expected a whole number from 1 to 10000",
+        ),
+        (
+            &["train", "--sessions", "sessions", "--out", out, "--patience", "0"],
+            "invalid value '0' for '--patience <N>': expected a whole number from 1 to 10000",
+        ),
+        (
+            &["robotaxi", "run", "--episodes", "0"],
+            "invalid value '0' for '--episodes <EPISODES>': expected a whole number from 1 to \
+             10000",
+        ),
+        (
+            &["robotaxi", "run", "--seed", "-1"],
+            "invalid value '-1' for '--seed <SEED>': expected a seed: a whole number from 0 to \
+             18446744073709551615",
+        ),
+    ];
+    for (args, said) in cases {
+        let output = empathic(args);
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
+        let text = stderr(&output);
+        assert!(text.starts_with(&format!("error: {said}\n")), "{args:?}: {text}");
+        assert!(!text.contains("-- -"), "no tip to write `-- -5`: {text}");
+    }
+    assert!(!Path::new(out).exists(), "nothing written");
+}

@@ -49,7 +49,44 @@ fn features_errors_name_the_file() {
     assert!(stderr(&output).starts_with("error: cannot read /nonexistent/webcam.csv: "));
     let output = empathic(&["features", "x.csv", "--stride", "0"]);
     assert_eq!(output.status.code(), Some(2));
-    assert!(stderr(&output).contains("stride must be at least 1"), "{}", stderr(&output));
+    let refusal = "invalid value '0' for '--stride <S>': expected a whole number from 1 to 1000";
+    assert!(stderr(&output).contains(refusal), "{}", stderr(&output));
+}
+
+#[test]
+fn features_on_a_file_without_a_feature_frame_says_why_and_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled = concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/sim-00-mixed-seed2020/openface.csv");
+    let csv = std::fs::read_to_string(bundled).unwrap();
+    let header = csv.lines().next().unwrap();
+    let only_header = dir.path().join("header.csv");
+    std::fs::write(&only_header, format!("{header}\n")).unwrap();
+    let output = empathic(&["features", only_header.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    assert_eq!(stdout(&output), "", "no header line without frames");
+    let said = format!(
+        "error: {}: no feature frame to write: no data row of face 0 after the header\n",
+        only_header.display()
+    );
+    assert_eq!(stderr(&output), said);
+    // Rows that OpenFace could not track (`success` 0) pool into nothing either.
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    let success = columns.iter().position(|&c| c == "success").unwrap();
+    let mut untracked = vec![header.to_owned()];
+    for row in csv.lines().skip(1).take(3) {
+        let mut cells: Vec<String> = row.split(',').map(str::to_owned).collect();
+        cells[success] = "0".to_owned();
+        untracked.push(cells.join(","));
+    }
+    let file = dir.path().join("untracked.csv");
+    std::fs::write(&file, untracked.join("\n") + "\n").unwrap();
+    let output = empathic(&["features", file.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("none of its 3 rows of face 0 was tracked (`success` 0)"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 fn simulate(out: &Path, extra: &[&str]) -> Output {

@@ -89,7 +89,8 @@ fn cohort_mistakes_are_explained() {
         empathic(&args)
     };
     let output = cohort(&["--played", "0"]);
-    assert!(stderr(&output).contains("--played must be at least 1"), "{}", stderr(&output));
+    let refusal = "invalid value '0' for '--played <E>': expected a whole number from 1 to 1000";
+    assert!(stderr(&output).contains(refusal), "{}", stderr(&output));
     let output = cohort(&["--episodes", "99", "--recordings", dir.path().to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("episode_99.record"), "{}", stderr(&output));

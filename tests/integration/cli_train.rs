@@ -257,7 +257,7 @@ fn sigint_stops_training_cleanly_and_says_how_to_continue() {
     let sessions = bundled();
     let mut child = Command::new(env!("CARGO_BIN_EXE_empathic"))
         .args(["train", "--sessions", sessions.to_str().unwrap()])
-        .args(["--out", out.to_str().unwrap(), "--epochs", "100000", "--patience", "0"])
+        .args(["--out", out.to_str().unwrap(), "--epochs", "10000"])
         .args(["--repetitions", "1", "--json"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -4,10 +4,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 
 use super::shared::{BeliefArgs, write_ranking};
+use crate::cli::numbers;
 use crate::experiments::{self, NullSettings};
 use crate::mapping::config::Target;
 use crate::mapping::run::RunSettings;
@@ -18,22 +19,26 @@ use crate::reactions::features::Stride;
 #[derive(Debug, Args)]
 pub struct NullArgs {
     /// Simulated persons (each watches 3 episodes, as in the study).
-    #[arg(long, value_name = "N", default_value_t = 17)]
+    #[arg(long, value_name = "N", default_value_t = 17,
+          value_parser = numbers::count(1_usize, 1000))]
     pub subjects: usize,
     /// Fresh study-agent episodes the persons watch (person i: episodes i, i+1, i+2).
-    #[arg(long, value_name = "E", default_value_t = 6)]
+    #[arg(long, value_name = "E", default_value_t = 6,
+          value_parser = numbers::count(3_usize, 1000))]
     pub episodes: usize,
     /// Steps per episode.
-    #[arg(long, value_name = "N", default_value_t = 200)]
+    #[arg(long, value_name = "N", default_value_t = 200,
+          value_parser = numbers::count(1_u32, 10_000))]
     pub steps: u32,
     /// Epochs per model [default: 100, the authors' schedule].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = numbers::count(1_usize, 10_000))]
     pub epochs: Option<usize>,
     /// Final models.
-    #[arg(long, value_name = "R", default_value_t = 4)]
+    #[arg(long, value_name = "R", default_value_t = 4, value_parser = numbers::count(1_usize, 100))]
     pub repetitions: usize,
     /// Raw OpenFace rows per pooled frame.
-    #[arg(long, value_name = "ROWS", default_value_t = Stride::DEFAULT.rows())]
+    #[arg(long, value_name = "ROWS", default_value_t = Stride::DEFAULT.rows(),
+          value_parser = numbers::count(1_usize, 1000))]
     pub stride: usize,
     #[command(flatten)]
     pub belief: BeliefArgs,
@@ -48,9 +53,6 @@ pub struct NullArgs {
 
 pub(super) fn run(args: &NullArgs) -> Result<ExitCode> {
     let rule = args.belief.rule()?;
-    if args.subjects == 0 || args.episodes == 0 || args.repetitions == 0 {
-        bail!("--subjects, --episodes and --repetitions must each be at least 1");
-    }
     let mut training = RunSettings::paper(Target::Reward, args.belief.seed);
     training.repetitions = args.repetitions;
     if let Some(epochs) = args.epochs {

@@ -10,6 +10,7 @@ use clap::{Args, ValueEnum};
 
 use crate::cli::checkpoints::Models;
 use crate::cli::console::print_stdout;
+use crate::cli::numbers;
 use crate::experiments::{
     OnlineEvaluation, OnlineSpec, novel_observers, online_experiment, online_report,
 };
@@ -28,14 +29,14 @@ pub struct OnlineArgs {
     model: Option<PathBuf>,
     /// Trials: person i of the observers watches trial i.
     #[arg(long, value_name = "N", default_value_t = 10,
-          value_parser = clap::value_parser!(u32).range(1..=1000))]
+          value_parser = numbers::count(1_u32, 1000))]
     trials: u32,
     /// Trial i plays the fields of episode seed S + i (those of `robotaxi run --seed`).
-    #[arg(long, value_name = "S", default_value_t = 0)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Seed of the observers' simulated population [default: one above the largest seed
     /// of the populations the mapping was trained on]; a training population is refused.
-    #[arg(long, value_name = "P")]
+    #[arg(long, value_name = "P", value_parser = numbers::seed)]
     observer_seed: Option<u64>,
     /// The observers' difficulty [default: the training data's, else paper-like].
     #[arg(long, value_name = "D")]
@@ -50,7 +51,7 @@ pub struct OnlineArgs {
     beta: f64,
     /// Steps per episode.
     #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps,
-          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+          value_parser = numbers::count(1_u32, 10_000))]
     steps: u32,
     /// Print the result as one JSON object (counts, per-trial results, settings).
     #[arg(long)]

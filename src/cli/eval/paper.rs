@@ -4,12 +4,13 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
 use crate::cli::console::say;
+use crate::cli::numbers;
 use crate::experiments::Report;
 use crate::experiments::paper::{PaperSettings, paper_report, run_paper};
 use crate::mapping::config::Target;
@@ -27,33 +28,37 @@ pub struct PaperArgs {
     #[arg(long, value_name = "DIR", default_value = "paper-report")]
     pub(super) out: PathBuf,
     /// Seeds the populations, the trainings, the tie-breaks and the draws.
-    #[arg(long, value_name = "S", default_value_t = 0)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Print the result as one JSON object.
     #[arg(long)]
     json: bool,
     /// Persons of each Robotaxi cohort (the study: 17).
-    #[arg(long, value_name = "N", default_value_t = 17)]
+    #[arg(long, value_name = "N", default_value_t = 17,
+          value_parser = numbers::count(2_usize, 1000))]
     subjects: usize,
     /// Study episodes the persons watch, 3 each (person i: episodes i, i+1, i+2).
     #[arg(long, value_name = "E", default_value_t = 20,
-          value_parser = clap::value_parser!(u32).range(3..=50))]
+          value_parser = numbers::count(3_u32, 50))]
     episodes: u32,
     /// Robot observers (the study: 14).
-    #[arg(long, value_name = "N", default_value_t = 14)]
+    #[arg(long, value_name = "N", default_value_t = 14,
+          value_parser = numbers::count(1_usize, 1000))]
     robot_subjects: usize,
     /// Epochs per model, under the authors' schedule (theirs: 100).
-    #[arg(long, value_name = "N", default_value_t = 100)]
+    #[arg(long, value_name = "N", default_value_t = 100,
+          value_parser = numbers::count(1_usize, 10_000))]
     epochs: usize,
     /// Final models per cohort; each subject's tau is the mean over them (the paper: 4).
-    #[arg(long, value_name = "R", default_value_t = 4)]
+    #[arg(long, value_name = "R", default_value_t = 4, value_parser = numbers::count(1_usize, 100))]
     repetitions: usize,
     /// Repetitions of each prior's draws (the paper: 100).
-    #[arg(long, value_name = "N", default_value_t = 100)]
+    #[arg(long, value_name = "N", default_value_t = 100,
+          value_parser = numbers::count(1_usize, 10_000))]
     prior_repetitions: usize,
     /// H2's online trials per agent, one novel observer each (the paper: 10).
     #[arg(long, value_name = "N", default_value_t = 10,
-          value_parser = clap::value_parser!(u32).range(1..))]
+          value_parser = numbers::count(1_u32, 1000))]
     online_trials: u32,
     #[command(flatten)]
     #[serde(skip)]
@@ -73,7 +78,8 @@ pub struct PaperCluster {
     #[arg(long, requires = "slurm")]
     pub submit: bool,
     /// At most K array tasks running at once.
-    #[arg(long, value_name = "K", default_value_t = 2, requires = "slurm")]
+    #[arg(long, value_name = "K", default_value_t = 2, requires = "slurm",
+          value_parser = numbers::count(1_usize, 10_000))]
     pub parallel: usize,
     /// The partition to submit to [default: the cluster's].
     #[arg(long, value_name = "NAME", requires = "slurm")]
@@ -87,21 +93,12 @@ pub struct PaperCluster {
     pub resume: Option<PathBuf>,
     /// With --resume: simulate and train cohort I alone (0: paper-like, 1: null), what
     /// array task I runs.
-    #[arg(long, value_name = "I", requires = "resume")]
+    #[arg(long, value_name = "I", requires = "resume", value_parser = numbers::count(0_usize, 1))]
     pub cohort: Option<usize>,
 }
 
 /// The experiments' settings the arguments give, checked.
 pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
-    if args.subjects < 2 || args.robot_subjects == 0 || args.repetitions == 0 || args.epochs == 0 {
-        bail!(
-            "--subjects must be at least 2, and --robot-subjects, --repetitions and --epochs \
-             at least 1"
-        );
-    }
-    if args.prior_repetitions == 0 {
-        bail!("--prior-repetitions 0 draws nothing; the paper repeats 100 times");
-    }
     let training = RunSettings {
         repetitions: args.repetitions,
         max_epochs: args.epochs,

@@ -8,6 +8,7 @@ use clap::Args;
 
 use super::shared::{BeliefArgs, ModelArgs, ReportArgs, open_run};
 use crate::cli::console::say;
+use crate::cli::numbers;
 use crate::experiments::{self, PriorSettings, holdout_evidence, prior_curves, priors_report};
 
 /// Arguments of `empathic eval priors`.
@@ -21,10 +22,11 @@ pub struct PriorsArgs {
     #[arg(long, value_name = "L", default_value_t = 1.0)]
     pub lambda: f64,
     /// Repetitions of each prior's draws (the paper: 100).
-    #[arg(long, value_name = "N", default_value_t = 100)]
+    #[arg(long, value_name = "N", default_value_t = 100,
+          value_parser = numbers::count(1_usize, 10_000))]
     pub repetitions: usize,
     /// Most events drawn per repetition [default: the whole pool].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = numbers::count(1_usize, 1_000_000))]
     pub max_events: Option<usize>,
     #[command(flatten)]
     pub report: ReportArgs,
@@ -34,9 +36,6 @@ pub(super) fn run(args: &PriorsArgs) -> Result<ExitCode> {
     let rule = args.belief.rule()?;
     if !args.lambda.is_finite() {
         bail!("--lambda must be a finite number, got {}", args.lambda);
-    }
-    if args.repetitions == 0 {
-        bail!("--repetitions 0 draws nothing; the paper repeats 100 times");
     }
     let (run, cohort) = open_run(&args.model)?;
     let evidence = holdout_evidence(&run.models, &cohort).context("running the final models")?;

@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
 use crate::cli::console::say;
+use crate::cli::numbers;
 use crate::experiments::{RankingReport, TrainedRun, ranking_report};
 use crate::inference::UpdateRule;
 use crate::mapping::dataset::Cohort;
@@ -36,7 +37,7 @@ pub struct BeliefArgs {
     #[arg(long, value_enum)]
     pub rule: Option<RuleArg>,
     /// Seed of the MAP tie-breaks (and of the draws, where there are any).
-    #[arg(long, value_name = "S", default_value_t = 0)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     pub seed: u64,
 }
 

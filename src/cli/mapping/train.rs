@@ -17,6 +17,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::app::jobs::training::{OutFolder, TrainPlan};
 use crate::app::train::TrainState;
 use crate::app::view_id::ViewId;
+use crate::cli::numbers;
 use crate::mapping::MappingError;
 use crate::mapping::config::{Ablation, Target};
 use crate::mapping::dataset::Cohort;
@@ -64,13 +65,15 @@ pub struct ClusterArgs {
     #[arg(long, requires = "slurm")]
     pub submit: bool,
     /// At most K array tasks running at once.
-    #[arg(long, value_name = "K", default_value_t = 16, requires = "slurm")]
+    #[arg(long, value_name = "K", default_value_t = 16, requires = "slurm",
+          value_parser = numbers::count(1_usize, 10_000))]
     pub parallel: usize,
     /// The partition to submit to [default: the cluster's].
     #[arg(long, value_name = "NAME", requires = "slurm")]
     pub partition: Option<String>,
     /// Run search trial I alone and save it in RUN/trials/ (what array task I runs).
-    #[arg(long, value_name = "I", requires = "search", conflicts_with_all = ["slurm", "view"])]
+    #[arg(long, value_name = "I", requires = "search", conflicts_with_all = ["slurm", "view"],
+          value_parser = numbers::count(0_usize, 9_999))]
     pub trial: Option<usize>,
 }
 
@@ -99,17 +102,20 @@ pub struct DataArgs {
     #[arg(long, value_name = "DIR", num_args = 1.., required_unless_present = "resume")]
     pub sessions: Vec<PathBuf>,
     /// Pool every S raw OpenFace rows into one model frame.
-    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
+    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows(),
+          value_parser = numbers::count(1_usize, 1000))]
     pub stride: usize,
     /// What to predict: the reward class of each event (the paper's mapping), or a task
     /// statistic of every step (Appx. J, preliminary: the paper found them to overfit).
     #[arg(long, value_enum, default_value_t = TargetArg::Reward)]
     pub target: TargetArg,
     /// Monte Carlo rollouts per task-statistic value.
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_ROLLOUTS)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_ROLLOUTS,
+          value_parser = numbers::count(1_usize, 10_000))]
     pub rollouts: usize,
     /// Steps per rollout (discount 0.95).
-    #[arg(long, value_name = "STEPS", default_value_t = DEFAULT_HORIZON)]
+    #[arg(long, value_name = "STEPS", default_value_t = DEFAULT_HORIZON,
+          value_parser = numbers::count(1_usize, 10_000))]
     pub horizon: usize,
     /// Train on aborted and never-finalised sessions too (each is flagged in `run.json`
     /// and the summary); by default only whole sessions are.
@@ -144,20 +150,20 @@ impl From<ReactionsArg> for ReactionRows {
 pub struct ProtocolArgs {
     /// Random search over N hyper-parameter sets (per-participant folds) before the
     /// final models; without it, the paper's best set.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = numbers::count(1_usize, 10_000))]
     pub search: Option<usize>,
     /// Seed of the holdout, the splits, every initialisation, the search and the rollouts.
-    #[arg(long, value_name = "S", default_value_t = 0)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     pub seed: u64,
     /// Final models, each with its own test half and seed.
-    #[arg(long, value_name = "R", default_value_t = 4)]
+    #[arg(long, value_name = "R", default_value_t = 4, value_parser = numbers::count(1_usize, 100))]
     pub repetitions: usize,
     /// Most epochs per model [default: 100].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = numbers::count(1_usize, 10_000))]
     pub epochs: Option<usize>,
-    /// Stop after N epochs without a lower test loss, an option: the authors trained
-    /// every epoch, as the default does.
-    #[arg(long, value_name = "N")]
+    /// Stop after N epochs (1 or more) without a lower test loss, an option: the
+    /// authors trained every epoch, as the default does.
+    #[arg(long, value_name = "N", value_parser = numbers::count(1_usize, 10_000))]
     pub patience: Option<usize>,
     /// Train an ablation of Appx. F.3 of the paper's set (not with --search).
     #[arg(long, value_enum, conflicts_with = "search")]
@@ -233,7 +239,7 @@ impl OpenRun {
         let TrainArgs { data, protocol, output, .. } = args;
         let out = output.out.clone().context("--out DIR is needed")?;
         let target = Target::from(data.target);
-        let settings = run_settings(protocol, target)?;
+        let settings = run_settings(protocol, target);
         let stride = Stride::new(data.stride)?;
         let rollouts =
             RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
@@ -331,26 +337,16 @@ pub(super) fn train_in_view(
     Ok(ending.exit_code())
 }
 
-pub(super) fn run_settings(protocol: &ProtocolArgs, target: Target) -> anyhow::Result<RunSettings> {
+pub(super) fn run_settings(protocol: &ProtocolArgs, target: Target) -> RunSettings {
     let paper = RunSettings::paper(target, protocol.seed);
-    if protocol.repetitions == 0 {
-        bail!("--repetitions 0 trains nothing; the paper trains 4 final models");
-    }
-    if protocol.search == Some(0) {
-        bail!("--search 0 searches nothing; leave it out to train the paper's best set");
-    }
-    Ok(RunSettings {
+    RunSettings {
         search_trials: protocol.search,
         repetitions: protocol.repetitions,
         max_epochs: protocol.epochs.unwrap_or(paper.max_epochs),
-        patience: match protocol.patience {
-            Some(0) => None,
-            Some(patience) => Some(patience),
-            None => paper.patience,
-        },
+        patience: protocol.patience.or(paper.patience),
         ablation: protocol.ablation.map(Ablation::from),
         ..paper
-    })
+    }
 }
 
 /// Reads the sessions and builds the cohort for `target`, saying what was left out.

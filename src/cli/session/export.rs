@@ -8,6 +8,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use crate::cli::console::{say, write_new_file};
+use crate::cli::numbers;
 use crate::reactions::features::Stride;
 use crate::reactions::windows::WindowSpec;
 use crate::session::xdf as session_xdf;
@@ -20,13 +21,16 @@ pub(super) struct ExportArgs {
     #[command(flatten)]
     outputs: ExportOutputs,
     /// Emit a pooled frame every S data rows (features and windows).
-    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows())]
+    #[arg(long, value_name = "S", default_value_t = Stride::DEFAULT.rows(),
+          value_parser = numbers::count(1_usize, 1000))]
     stride: usize,
     /// Pooled frames before the anchor in each window (k).
-    #[arg(long, value_name = "K", default_value_t = WindowSpec::REFERENCE.before)]
+    #[arg(long, value_name = "K", default_value_t = WindowSpec::REFERENCE.before,
+          value_parser = numbers::count(0_usize, 1000))]
     window_before: usize,
     /// Pooled frames after the anchor in each window (l).
-    #[arg(long, value_name = "L", default_value_t = WindowSpec::REFERENCE.after)]
+    #[arg(long, value_name = "L", default_value_t = WindowSpec::REFERENCE.after,
+          value_parser = numbers::count(0_usize, 1000))]
     window_after: usize,
 }
 

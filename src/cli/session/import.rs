@@ -10,6 +10,7 @@ use clap::Args;
 use crate::cli::args::parse_pace;
 use crate::cli::console::say;
 use crate::cli::inputs::load_checked;
+use crate::cli::numbers;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::session::import::{
     ImportSpec, Imported, StepTimes, TrajectoryImportSpec, import, import_trajectory,
@@ -37,7 +38,7 @@ pub(super) struct ImportArgs {
     #[arg(long, value_name = "N", default_value_t = 0.0, allow_negative_numbers = true)]
     offset_ms: f64,
     /// The face to read in files of several faces (`face_id`; 0 is the first).
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = numbers::count(0_u32, 1000))]
     face: u32,
     #[command(flatten)]
     times: StepTimesArgs,

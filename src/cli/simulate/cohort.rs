@@ -11,6 +11,7 @@ use crate::app::recording::DEFAULT_TAIL;
 use crate::cli::args::parse_pace;
 use crate::cli::console::say;
 use crate::cli::inputs::load_checked;
+use crate::cli::numbers;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::report::counted;
 use crate::robotaxi::EpisodeConfig;
@@ -29,7 +30,7 @@ pub struct CohortArgs {
     #[arg(long, value_enum, default_value_t = CohortTask::Robotaxi)]
     task: CohortTask,
     /// How many simulated persons (persons 0..N of the population).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = numbers::count(1_usize, 1000))]
     subjects: usize,
     /// With `--task sorting`: a folder of trajectory files (`*.csv`, with its
     /// `table.json`) [default: the eight built-in trajectories, as in sessions/sorting/].
@@ -37,27 +38,30 @@ pub struct CohortArgs {
     trajectories: Option<PathBuf>,
     /// Study episodes by number [default: 2,37,41,31,30,46, the paper's], regenerated
     /// from the authors' seed (`robotaxi run --agent mixed --study`).
-    #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "played")]
+    #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with = "played",
+          value_parser = numbers::count(0_u32, 999))]
     episodes: Vec<u32>,
     /// Read the episodes from `episode_<n>.record` files in this folder instead.
     #[arg(long, value_name = "DIR", conflicts_with = "played")]
     recordings: Option<PathBuf>,
     /// Instead of reference episodes: E fresh episodes of the study agent, episode e
     /// played from seed `--agent-seed + e`.
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", value_parser = numbers::count(1_usize, 1000))]
     played: Option<usize>,
     /// The first seed of the played episodes.
-    #[arg(long, value_name = "S", default_value_t = 0, requires = "played")]
+    #[arg(long, value_name = "S", default_value_t = 0, requires = "played",
+          value_parser = numbers::seed)]
     agent_seed: u64,
     /// Steps of each played episode.
-    #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps, requires = "played")]
+    #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps, requires = "played",
+          value_parser = numbers::count(1_u32, 10_000))]
     steps: u32,
     /// Episodes (or trajectories) each person watches: person i watches list entries
     /// i, i+1, ... (cyclic) [default: 3 episodes, or 7 trajectories, as in the study].
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", value_parser = numbers::count(1_usize, 1000))]
     per_person: Option<usize>,
     /// Seed of the population the persons are drawn from.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = numbers::seed)]
     seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
     #[arg(long, value_name = "D", default_value = "paper-like")]
@@ -79,8 +83,6 @@ enum CohortTask {
 
 /// Generates a simulated cohort as ordinary sessions.
 pub(super) fn run(args: &CohortArgs) -> Result<ExitCode> {
-    anyhow::ensure!(args.subjects > 0, "--subjects must be at least 1");
-    anyhow::ensure!(args.per_person != Some(0), "--per-person must be at least 1");
     let population = Population::new(args.seed, args.difficulty);
     let written = match args.task {
         CohortTask::Robotaxi => robotaxi_cohort(args, population)?,
@@ -100,7 +102,6 @@ pub(super) fn run(args: &CohortArgs) -> Result<ExitCode> {
 fn robotaxi_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
     anyhow::ensure!(args.trajectories.is_none(), "--trajectories needs --task sorting");
     let episodes = match args.played {
-        Some(0) => bail!("--played must be at least 1"),
         Some(count) => EpisodeChoice::Played { count, seed: args.agent_seed, steps: args.steps },
         None => {
             let numbers = if args.episodes.is_empty() {
