@@ -150,8 +150,35 @@ impl Protocol {
         let text = std::fs::read_to_string(path)
             .map_err(|source| ProtocolError::Io { path: path.to_owned(), source })?;
         let base = path.parent().unwrap_or(Path::new("."));
-        Self::parse(&text, base)
-            .map_err(|message| ProtocolError::Invalid { path: path.to_owned(), message })
+        let invalid = |message| ProtocolError::Invalid { path: path.to_owned(), message };
+        let protocol = Self::parse(&text, base).map_err(invalid)?;
+        protocol.check_recordings().map_err(invalid)?;
+        Ok(protocol)
+    }
+
+    /// Reads every recorded episode now, so that a study does not stop at a missing or
+    /// broken file when the participant reaches it; names each one that cannot be used.
+    fn check_recordings(&self) -> Result<(), String> {
+        let problems: Vec<String> = self
+            .episodes
+            .iter()
+            .enumerate()
+            .filter_map(|(index, plan)| match plan {
+                EpisodePlan::Recorded { path } => crate::robotaxi::record::Recording::read(path)
+                    .err()
+                    .map(|error| format!("episode {}: {error}", index + 1)),
+                EpisodePlan::Agent { .. } => None,
+            })
+            .collect();
+        match problems.as_slice() {
+            [] => Ok(()),
+            [one] => Err(one.clone()),
+            many => Err(format!(
+                "{} of its episodes cannot be used:\n  {}",
+                many.len(),
+                many.join("\n  ")
+            )),
+        }
     }
 
     /// Parses and checks study text; relative episode paths are taken from `base`.

@@ -31,6 +31,28 @@ fn a_bad_study_file_is_refused_naming_the_file_and_field() {
 }
 
 #[test]
+fn every_missing_episode_file_is_named_before_the_study_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    support::study_episode_file(dir.path(), 2);
+    let study = study_file(
+        dir.path(),
+        "[[episode]]\nrecord = \"episode_2.record\"\n[[episode]]\nrecord = \"gone.record\"\n\
+         [[episode]]\nagent = \"mixed\"\n[[episode]]\nrecord = \"also-gone.record\"\n",
+    );
+    let sessions = dir.path().join("sessions");
+    let output = support::empathic(&run_p1(&study, &sessions));
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = support::stderr(&output);
+    let first = stderr.lines().next().unwrap();
+    assert!(first.ends_with("study.toml: 2 of its episodes cannot be used:"), "{stderr}");
+    for (number, file) in [(2, "gone.record"), (4, "also-gone.record")] {
+        let named = format!("  episode {number}: {}", dir.path().join(file).display());
+        assert!(stderr.contains(&named), "{named}: {stderr}");
+    }
+    assert!(!sessions.exists(), "nothing is created for a study that cannot run");
+}
+
+#[test]
 fn a_bad_participant_id_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let study = study_file(dir.path(), "[[episode]]\nagent = \"mixed\"\n");
