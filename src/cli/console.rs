@@ -25,6 +25,30 @@ pub(super) fn warn(text: &str) {
     let _ = writeln!(std::io::stderr().lock(), "{text}");
 }
 
+/// Refuses an output folder that holds data of another kind: a session, a folder of
+/// sessions, or a training run. What a command writes never lands among them.
+pub(super) fn check_out_folder(out: &Path) -> Result<()> {
+    let holds = |dir: &Path, file: &str| dir.join(file).is_file();
+    let kind = if holds(out, "session.json") {
+        Some("a session (it holds session.json)")
+    } else if holds(out, "run.json") {
+        Some("a training run (it holds run.json)")
+    } else {
+        let entries = std::fs::read_dir(out).into_iter().flatten().flatten();
+        entries
+            .map(|entry| entry.path())
+            .any(|dir| dir.is_dir() && holds(&dir, "session.json"))
+            .then_some("a sessions folder (its folders hold session.json)")
+    };
+    match kind {
+        Some(kind) => anyhow::bail!(
+            "--out {} is {kind}: choose another folder, results never go among them",
+            out.display()
+        ),
+        None => Ok(()),
+    }
+}
+
 /// Writes a file that must not exist yet: results are never overwritten.
 pub(super) fn write_new_file(path: &Path, contents: &[u8]) -> Result<()> {
     let mut file =

@@ -12,7 +12,7 @@ use super::console::print_stdout;
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
 use crate::app::evaluate::Stage as EvaluateStage;
-use crate::app::jobs::evaluation::run_evaluation;
+use crate::app::jobs::evaluation::{RobotSessions, run_evaluation};
 use crate::app::proxy::ProxyTest;
 use crate::app::shell::App;
 use crate::app::train::TrainState;
@@ -37,10 +37,14 @@ pub struct RenderArgs {
     /// A folder to show (observe: a Robotaxi session; replay: any session; sorting: a
     /// robot sorting session; annotate: any session with reactions; train: a finished
     /// `train` run; evaluate: a finished run, evaluated here as the view's Enter does,
-    /// H3's SIMULATED robot cohort written once into runs/robot-cohort-seed0)
-    /// [default: what the application opens with].
+    /// H3's SIMULATED robot cohort written once into --out) [default: what the
+    /// application opens with].
     #[arg(long, value_name = "DIR")]
     session: Option<PathBuf>,
+    /// With --view evaluate --session: the folder H3's SIMULATED robot cohort is written
+    /// into (once; reused when it is there).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     /// The sessions the run given to evaluate was trained on [default: the bundled ones].
     #[arg(long, value_name = "DIR")]
     sessions: Vec<PathBuf>,
@@ -97,6 +101,9 @@ pub fn run(args: &RenderArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let mut app = super::app::start()?;
     if !args.sessions.is_empty() && args.view != ViewId::Evaluate {
         bail!("--sessions: only the Evaluate view evaluates a run on sessions");
+    }
+    if args.out.is_some() && args.view != ViewId::Evaluate {
+        bail!("--out: only the Evaluate view writes anything (H3's SIMULATED robot cohort)");
     }
     match args.view {
         ViewId::Train => show_training(&mut app, args)?,
@@ -223,10 +230,20 @@ fn show_evaluation(app: &mut App, args: &RenderArgs) -> Result<()> {
         }
         return Ok(());
     };
+    let Some(out) = &args.out else {
+        bail!(
+            "--view evaluate --session {} writes H3's SIMULATED robot cohort: give the folder \
+             for it with --out DIR (written once, reused when it is there)",
+            dir.display()
+        );
+    };
     let evaluate = &mut app.views.evaluate;
     let sessions =
         if args.sessions.is_empty() { &evaluate.plan().sessions } else { &args.sessions };
-    let plan = evaluate.plan().of_run(dir, sessions);
+    let mut plan = evaluate.plan().of_run(dir, sessions);
+    if let RobotSessions::Simulated { dir, .. } = &mut plan.robot {
+        dir.clone_from(out);
+    }
     let (sender, messages) = std::sync::mpsc::channel();
     let send = move |message| {
         // The receiver lives until every message is taken in below.

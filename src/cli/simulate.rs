@@ -11,7 +11,8 @@ use clap::{Args, Subcommand};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::console::write_new_file;
+use super::console::check_out_folder;
+use super::console::{say, write_new_file};
 use super::inputs::load_checked;
 use super::numbers;
 use crate::reactions::observer::{Difficulty, FPS, Population, simulate};
@@ -95,6 +96,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
+    check_out_folder(&args.out)?;
     let timeline = episode_timeline(args)?;
     let population = Population::new(args.seed, args.difficulty);
     let persons = population.persons(args.persons);
@@ -133,14 +135,15 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
             serde_json::to_string_pretty(person)?.as_bytes(),
         )?;
     }
-    eprintln!(
+    // On standard output, as `simulate cohort` says what it wrote.
+    say(&format!(
         "simulated {} {} person(s) (population seed {}) watching {:.0} s: {}",
         args.persons,
         args.difficulty,
         args.seed,
         timeline.duration_s,
         args.out.display()
-    );
+    ));
     Ok(ExitCode::SUCCESS)
 }
 

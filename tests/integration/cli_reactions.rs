@@ -56,7 +56,8 @@ fn features_errors_name_the_file() {
 #[test]
 fn features_on_a_file_without_a_feature_frame_says_why_and_fails() {
     let dir = tempfile::tempdir().unwrap();
-    let bundled = concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/sim-00-mixed-seed2020/openface.csv");
+    let bundled =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/sim-00-mixed-seed2020/openface.csv");
     let csv = std::fs::read_to_string(bundled).unwrap();
     let header = csv.lines().next().unwrap();
     let only_header = dir.path().join("header.csv");
@@ -101,6 +102,53 @@ fn simulate(out: &Path, extra: &[&str]) -> Output {
     ];
     args.extend(extra);
     empathic(&args)
+}
+
+#[test]
+fn simulations_say_what_they_wrote_on_stdout_and_refuse_folders_of_other_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = simulate(&dir.path().join("sim"), &["--seed", "1"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stdout(&output).starts_with("simulated 1 paper-like person(s) (population seed 1)"));
+    assert_eq!(stderr(&output), "");
+    let run = dir.path().join("run");
+    std::fs::create_dir(&run).unwrap();
+    std::fs::write(run.join("run.json"), "{}").unwrap();
+    let output = simulate(&run, &["--seed", "1"]);
+    assert_eq!(output.status.code(), Some(2));
+    let refusal = format!("--out {} is a training run (it holds run.json)", run.display());
+    assert!(stderr(&output).contains(&refusal), "{}", stderr(&output));
+
+    let sessions = dir.path().join("sessions");
+    std::fs::create_dir(&sessions).unwrap();
+    support::copied_session("sim-00-mixed-seed2020", &sessions, &[]);
+    let cohort = |out: &Path| {
+        let out = out.to_str().unwrap();
+        let args =
+            ["--subjects", "1", "--played", "3", "--steps", "5", "--seed", "2", "--out", out];
+        empathic(&[&["simulate", "cohort"][..], &args].concat())
+    };
+    let output = cohort(&sessions);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("exists and is not empty"), "{}", stderr(&output));
+    assert_eq!(std::fs::read_dir(&sessions).unwrap().count(), 1, "nothing added");
+    let output = cohort(&dir.path().join("fresh"));
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stdout(&output).starts_with("wrote 3 SIMULATED sessions of 1 person"),
+        "{}",
+        stdout(&output)
+    );
+
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = root.join("models/bundled-cohort");
+    let args = ["eval", "ranking", "--model", model.to_str().unwrap()];
+    let given = ["--sessions", sessions.to_str().unwrap(), "--out", sessions.to_str().unwrap()];
+    let output = empathic(&[&args[..], &given].concat());
+    assert_eq!(output.status.code(), Some(2));
+    let refusal = format!("--out {} is a sessions folder", sessions.display());
+    assert!(stderr(&output).contains(&refusal), "{}", stderr(&output));
+    assert!(!sessions.join("report.md").exists());
 }
 
 #[test]

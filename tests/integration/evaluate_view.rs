@@ -130,6 +130,13 @@ fn render_evaluates_a_run_on_its_sessions_and_refuses_a_moment() {
     let sessions = root.join("sessions");
     let args = ["render", "--view", "evaluate", "--session", "run", "--size", "80x24"];
     let given = ["--sessions", sessions.to_str().unwrap()];
+    // H3's cohort is written where --out says, never into the current folder unasked.
+    let unasked = crate::support::empathic_in(dir.path(), &[&args[..], &given].concat());
+    assert_eq!(unasked.status.code(), Some(2));
+    let said = crate::support::stderr(&unasked);
+    assert!(said.contains("give the folder for it with --out DIR"), "{said}");
+    assert!(!dir.path().join("runs").exists(), "nothing written unasked");
+    let given = [&given[..], &["--out", "runs/robot-cohort-seed0"]].concat();
     let output = crate::support::empathic_in(dir.path(), &[&args[..], &given].concat());
     assert!(output.status.success(), "{}", crate::support::stderr(&output));
     let frame = crate::support::stdout(&output);

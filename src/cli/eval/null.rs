@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use super::shared::{BeliefArgs, write_ranking};
+use crate::cli::console::check_out_folder;
 use crate::cli::numbers;
 use crate::experiments::{self, NullSettings};
 use crate::mapping::config::Target;
@@ -52,6 +53,7 @@ pub struct NullArgs {
 }
 
 pub(super) fn run(args: &NullArgs) -> Result<ExitCode> {
+    check_out_folder(&args.out)?;
     let rule = args.belief.rule()?;
     let mut training = RunSettings::paper(Target::Reward, args.belief.seed);
     training.repetitions = args.repetitions;

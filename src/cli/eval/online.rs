@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
 use crate::cli::checkpoints::Models;
-use crate::cli::console::print_stdout;
+use crate::cli::console::{check_out_folder, print_stdout};
 use crate::cli::numbers;
 use crate::experiments::{
     OnlineEvaluation, OnlineSpec, novel_observers, online_experiment, online_report,
@@ -81,6 +81,9 @@ impl AgentArg {
 }
 
 pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
+    if let Some(out) = &args.out {
+        check_out_folder(out)?;
+    }
     let models = Models::load(args.model.as_deref())?;
     let Some(checkpoint) = models.checkpoints.first() else {
         anyhow::bail!("{}: no model to run", models.description);

@@ -9,7 +9,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use crate::cli::console::say;
+use crate::cli::console::{check_out_folder, say};
 use crate::cli::numbers;
 use crate::experiments::Report;
 use crate::experiments::paper::{PaperSettings, paper_report, run_paper};
@@ -93,7 +93,7 @@ pub struct PaperCluster {
     pub resume: Option<PathBuf>,
     /// With --resume: simulate and train cohort I alone (0: paper-like, 1: null), what
     /// array task I runs.
-    #[arg(long, value_name = "I", requires = "resume", value_parser = numbers::count(0_usize, 1))]
+    #[arg(long, value_name = "I", requires = "resume", value_parser = numbers::count(0_usize, 1000))]
     pub cohort: Option<usize>,
 }
 
@@ -121,6 +121,7 @@ pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
 /// Runs every experiment here (the cohorts a cluster trained already are only opened)
 /// and writes the report.
 pub(super) fn run_here(args: &PaperArgs, settings: &PaperSettings) -> Result<ExitCode> {
+    check_out_folder(&args.out)?;
     let bar = ProgressBar::new(2 * (args.repetitions * args.epochs) as u64);
     bar.set_style(
         ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} epochs {msg}")

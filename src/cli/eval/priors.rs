@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use super::shared::{BeliefArgs, ModelArgs, ReportArgs, open_run};
-use crate::cli::console::say;
+use crate::cli::console::{check_out_folder, say};
 use crate::cli::numbers;
 use crate::experiments::{self, PriorSettings, holdout_evidence, prior_curves, priors_report};
 
@@ -33,6 +33,7 @@ pub struct PriorsArgs {
 }
 
 pub(super) fn run(args: &PriorsArgs) -> Result<ExitCode> {
+    check_out_folder(&args.report.out)?;
     let rule = args.belief.rule()?;
     if !args.lambda.is_finite() {
         bail!("--lambda must be a finite number, got {}", args.lambda);

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use super::shared::ReportArgs;
-use crate::cli::console::say;
+use crate::cli::console::{check_out_folder, say};
 use crate::experiments::{proxy_report, score_proxies};
 use crate::session::{Session, SessionSet};
 
@@ -23,6 +23,7 @@ pub struct ProxyArgs {
 }
 
 pub(super) fn run(args: &ProxyArgs) -> Result<ExitCode> {
+    check_out_folder(&args.report.out)?;
     let set = SessionSet::open(&args.sessions).context("reading the sessions")?;
     for unusable in &set.unusable {
         eprintln!(

@@ -7,6 +7,7 @@ use anyhow::Result;
 use clap::Args;
 
 use super::shared::{BeliefArgs, ModelArgs, ReportArgs, open_run, write_ranking};
+use crate::cli::console::check_out_folder;
 use crate::experiments;
 
 /// Arguments of `empathic eval ranking`.
@@ -21,6 +22,7 @@ pub struct RankingArgs {
 }
 
 pub(super) fn run(args: &RankingArgs) -> Result<ExitCode> {
+    check_out_folder(&args.report.out)?;
     let rule = args.belief.rule()?;
     let (run, cohort) = open_run(&args.model)?;
     let report = experiments::rank_run(&run, &cohort, rule, args.belief.seed)?;

@@ -10,7 +10,7 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::cli::checkpoints::Models;
-use crate::cli::console::{print_stdout, write_new_file};
+use crate::cli::console::{check_out_folder, print_stdout, write_new_file};
 use crate::experiments::robot::{self, PAPER_P, PAPER_TAU, RobotEvaluation, Scorer, evaluate};
 use crate::mapping::checkpoint::Checkpoint;
 use crate::mapping::config::Target;
@@ -55,6 +55,9 @@ struct Paper {
 }
 
 pub fn run(args: &RobotArgs) -> Result<ExitCode> {
+    if let Some(out) = &args.out {
+        check_out_folder(out)?;
+    }
     let models = Models::load(args.model.as_deref())?;
     let set = SessionSet::open(&args.sessions)?;
     let nets = models.checkpoints.iter().map(Checkpoint::net).collect::<Result<Vec<_>, _>>()?;

@@ -69,7 +69,7 @@ pub struct CohortArgs {
     /// The pace the episodes are shown at.
     #[arg(long, value_name = "R", default_value_t = STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
     steps_per_second: f64,
-    /// The sessions folder to write (created if needed).
+    /// The sessions folder to write (new or empty).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
 }
@@ -83,6 +83,13 @@ enum CohortTask {
 
 /// Generates a simulated cohort as ordinary sessions.
 pub(super) fn run(args: &CohortArgs) -> Result<ExitCode> {
+    if std::fs::read_dir(&args.out).is_ok_and(|mut entries| entries.next().is_some()) {
+        bail!(
+            "--out {} exists and is not empty: a cohort is written into a new or empty folder \
+             (another cohort's persons would share its participant ids)",
+            args.out.display()
+        );
+    }
     let population = Population::new(args.seed, args.difficulty);
     let written = match args.task {
         CohortTask::Robotaxi => robotaxi_cohort(args, population)?,
