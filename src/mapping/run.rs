@@ -665,6 +665,27 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_cohort_is_fitted_only_to_valid_settings() {
+        let mut cohort =
+            Cohort { stride: 5, episodes: Vec::new(), provenance: Provenance::default() };
+        let paper = RunSettings::paper(Target::Reward, 0);
+        for (settings, setting) in [
+            (RunSettings { max_epochs: 0, ..paper.clone() }, "max_epochs"),
+            (RunSettings { patience: Some(0), ..paper.clone() }, "patience"),
+            (RunSettings { repetitions: 0, ..paper.clone() }, "repetitions"),
+            (RunSettings { search_trials: Some(0), ..paper.clone() }, "search_trials"),
+        ] {
+            let error = fit_cohort(&mut cohort, &settings).unwrap_err();
+            assert!(
+                matches!(error, MappingError::BadSetting { setting: named, .. } if named == setting),
+                "{error}"
+            );
+        }
+        let error = fit_cohort(&mut cohort, &paper).unwrap_err().to_string();
+        assert!(error.contains("no session has the 13 pooled frames of a window"), "{error}");
+    }
+
+    #[test]
     fn the_bundled_runs_curves_read_back_with_the_kept_epoch_of_its_summary() {
         let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bundled-cohort");
         let run = FinishedRun::read(&out).unwrap();

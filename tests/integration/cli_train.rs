@@ -468,11 +468,8 @@ fn settings_are_checked_before_anything_is_written_so_the_corrected_command_runs
     let out = dir.path().join("run");
     let output = train(&out, &["--epochs", "0"]);
     assert_eq!(output.status.code(), Some(2));
-    assert!(
-        stderr(&output).contains("`max_epochs` is 0, expected at least 1"),
-        "{}",
-        stderr(&output)
-    );
+    let refusal = "invalid value '0' for '--epochs <N>': expected a whole number from 1 to 10000";
+    assert!(stderr(&output).contains(refusal), "{}", stderr(&output));
     assert!(!out.exists(), "nothing written for a refused run");
     let output = train(&out, &["--epochs", "1", "--repetitions", "1"]);
     assert!(output.status.success(), "{}", stderr(&output));
@@ -505,4 +502,25 @@ fn a_stride_that_leaves_no_full_window_is_refused_not_trained_on_padding() {
         "{text}"
     );
     assert!(!out.exists(), "nothing written for a refused run");
+}
+
+#[test]
+fn when_no_session_is_usable_the_error_comes_first_and_each_reason_after_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let sessions = copy_bundled(dir.path());
+    for entry in std::fs::read_dir(&sessions).unwrap() {
+        let _ = std::fs::remove_file(entry.unwrap().path().join("openface.csv"));
+    }
+    let output = train_on(&sessions, &dir.path().join("run"), &[]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    let lines: Vec<&str> = message.lines().collect();
+    assert_eq!(
+        lines[0], "error: no session is usable for training (9 left out, each below with why):",
+        "{message}"
+    );
+    assert_eq!(lines.len(), 10, "{message}");
+    assert!(lines[1..].iter().all(|l| l.starts_with("  ")), "{message}");
+    let missing = lines.iter().filter(|l| l.contains("openface.csv is missing")).count();
+    assert_eq!(missing, 9, "{message}");
 }

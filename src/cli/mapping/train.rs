@@ -379,6 +379,15 @@ fn load_cohort(
     } else {
         set.mapping_cohort(stride)
     };
+    if cohort.episodes.is_empty() {
+        // The error first, then each session with why: the one line that matters is not
+        // buried under a hundred others.
+        bail!(
+            "no session is usable for training ({} left out, each below with why):\n  {}",
+            skipped.len(),
+            skipped.join("\n  ")
+        );
+    }
     for reason in &skipped {
         note(&format!("left out: {reason}"));
     }
@@ -386,12 +395,6 @@ fn load_cohort(
         if let Some(reason) = &source.incomplete {
             note(&format!("included (--include-aborted): session {}: {reason}", source.session));
         }
-    }
-    if cohort.episodes.is_empty() {
-        bail!(
-            "no session is usable for training ({} left out, each named above with why)",
-            skipped.len()
-        );
     }
     Ok(cohort)
 }
