@@ -93,8 +93,32 @@ fn check_follow(reactions: &RecordReactions) -> Result<()> {
                 path.display()
             );
         }
+        if let Some(idle) = finished_file(path) {
+            warn(&format!(
+                "warning: --follow {}: nothing was written to it for {idle} s and it already \
+                 holds data: if OpenFace has finished it, its lines arrive at once and the \
+                 session gets no live reactions (unusable: `session check` says so); follow \
+                 the file while FeatureExtraction writes it",
+                path.display()
+            ));
+        }
     }
     Ok(())
+}
+
+/// A file is taken for one OpenFace has finished when it holds more than a header and
+/// was last written this long ago (OpenFace writes every frame as it comes, 30 a second).
+const FINISHED_AFTER_S: u64 = 5;
+
+/// How many whole seconds ago `path` was last written, when it holds more than a header
+/// line and that is at least [`FINISHED_AFTER_S`] ago.
+fn finished_file(path: &std::path::Path) -> Option<u64> {
+    let metadata = std::fs::metadata(path).ok()?;
+    let idle = metadata.modified().ok()?.elapsed().ok()?.as_secs();
+    let mut head = [0_u8; 1 << 16];
+    let read = std::io::Read::read(&mut std::fs::File::open(path).ok()?, &mut head).ok()?;
+    let lines = head[..read].iter().filter(|&&b| b == b'\n').count();
+    (idle >= FINISHED_AFTER_S && lines > 1).then_some(idle)
 }
 
 pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {

@@ -20,6 +20,10 @@ use crate::robotaxi::{Action, ObjectKind};
 use crate::study::protocol::StudyAgent;
 use crate::timeline::Timeline;
 
+/// How much later than the least delayed line of its segment a reaction line may arrive
+/// and still count as arrived live (OpenFace writes each frame as it is captured).
+const LIVE_DELAY_S: f64 = 1.0;
+
 /// Why robot sorting sessions are not training data.
 const SORTING_UNTRAINABLE: &str = "it is a robot sorting session: the mapping trains on Robotaxi \
      sessions (the paper tests it on the robot task)";
@@ -251,6 +255,52 @@ impl Session {
         })
     }
 
+    /// Why a recording's reactions say nothing about its episode though they have arrival
+    /// times: they did not arrive as they were captured but were already written (a
+    /// finished OpenFace file followed, or piped in) and came at once, so only the last
+    /// moment of them arrived live. Frames count as live when they arrived within
+    /// [`LIVE_DELAY_S`] of the least delayed one of their segment.
+    fn not_live(&self) -> Option<String> {
+        let episode_s = self.steps.last()?.t_s - self.steps.first()?.t_s;
+        let (mut frames, mut live_s, mut stamped_s) = (0, 0.0, 0.0);
+        let (mut first_arrival, mut last_arrival) = (f64::INFINITY, f64::NEG_INFINITY);
+        for segment in &self.segments {
+            let pairs: Vec<(f64, f64)> = segment
+                .frames
+                .iter()
+                .zip(&segment.arrivals)
+                .filter_map(|(frame, arrival)| Some(((*arrival)?, frame.timestamp)))
+                .collect();
+            let Some(offset) = pairs.iter().map(|(a, t)| a - t).min_by(f64::total_cmp) else {
+                continue;
+            };
+            let span = |times: &mut dyn Iterator<Item = f64>| {
+                let (low, high) = times
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), t| (l.min(t), h.max(t)));
+                (high - low).max(0.0)
+            };
+            live_s += span(
+                &mut pairs.iter().filter(|(a, t)| a - t - offset <= LIVE_DELAY_S).map(|p| p.1),
+            );
+            stamped_s += span(&mut pairs.iter().map(|p| p.1));
+            for &(arrival, _) in &pairs {
+                first_arrival = first_arrival.min(arrival);
+                last_arrival = last_arrival.max(arrival);
+            }
+            frames += pairs.len();
+        }
+        let too_little = frames > 0 && episode_s > 4.0 * LIVE_DELAY_S && live_s < episode_s / 4.0;
+        too_little.then(|| {
+            format!(
+                "its reactions did not arrive as they were captured: {frames} frames ({stamped_s:.1} \
+                 s of OpenFace time) came within {:.1} s, {live_s:.1} s of them live, of a \
+                 {episode_s:.1} s episode (the lines were written before the recording began: \
+                 record while OpenFace writes them)",
+                last_arrival - first_arrival
+            )
+        })
+    }
+
     /// Why training leaves the session out by default though it could use it: it was
     /// aborted, or never finalised.
     pub fn incomplete(&self) -> Option<String> {
@@ -336,6 +386,8 @@ impl Session {
             Some(lost)
         } else if let Some(file) = &self.missing_reactions {
             Some(format!("its reaction file {} is missing", file.display()))
+        } else if let Some(late) = self.not_live() {
+            Some(late)
         } else if self.meta.task == Task::Sorting {
             Some(SORTING_UNTRAINABLE.to_owned())
         } else if matches!(self.meta.episode_origin, EpisodeOrigin::Driven { .. }) {

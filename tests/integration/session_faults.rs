@@ -405,3 +405,49 @@ fn a_deleted_reaction_file_is_named() {
     assert_eq!(session.missing_reactions, None);
     assert_eq!(session.untrainable().as_deref(), Some("it has no reaction frames"));
 }
+
+#[test]
+fn following_a_finished_file_warns_at_once_and_the_session_is_unusable() {
+    let dir = tempfile::tempdir().unwrap();
+    let finished = dir.path().join("webcam.csv");
+    let bundled =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/sim-00-mixed-seed2020/openface.csv");
+    std::fs::copy(bundled, &finished).unwrap();
+    let a_minute_ago = std::time::SystemTime::now() - Duration::from_secs(60);
+    std::fs::File::options()
+        .write(true)
+        .open(&finished)
+        .unwrap()
+        .set_modified(a_minute_ago)
+        .unwrap();
+    let out = dir.path().join("sessions");
+    let output = empathic(&[
+        "record",
+        "--participant",
+        "p1",
+        "--out",
+        out.to_str().unwrap(),
+        "--headless",
+        "--steps",
+        "16",
+        "--pace",
+        "2",
+        "--tail",
+        "0",
+        "--follow",
+        finished.to_str().unwrap(),
+    ]);
+    let warning = stderr(&output);
+    assert!(warning.starts_with("warning: --follow "), "said at once: {warning}");
+    assert!(warning.contains("the session gets no live reactions"), "{warning}");
+    let session = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    let check = empathic(&["session", "check", session.to_str().unwrap()]);
+    assert_eq!(check.status.code(), Some(1));
+    let text = support::stdout(&check);
+    assert!(
+        text.contains(
+            "not usable for training: its reactions did not arrive as they were captured"
+        ) || text.contains("not usable for training: it has no reaction frames"),
+        "{text}"
+    );
+}
