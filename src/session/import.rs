@@ -85,6 +85,8 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     let span = (on_reaction_clock(first_shown), last_shown);
     warnings.extend(check_coverage(&spec.openface, &parsed, shown, span, "first step")?);
     let annotations = read_annotations(spec.annotations.as_deref())?;
+    warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), &parsed));
+    warnings.extend(watched_before(out, &spec.participant, &episode.id));
     let summary = Summary::of(&episode.recording, episode.recording.episode_config().rewards);
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
     let clock = ClockSetting::Given { offset_s: first_shown - spec.episode_start_s };
@@ -146,6 +148,8 @@ pub fn import_trajectory(
     let span = (start, start + trajectory.duration_s());
     warnings.extend(check_coverage(&spec.openface, &parsed, shown, span, "first sample")?);
     let annotations = read_annotations(spec.annotations.as_deref())?;
+    warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), &parsed));
+    warnings.extend(watched_before(out, &spec.participant, &trajectory.id));
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
     let clock = ClockSetting::Given { offset_s: -spec.trajectory_start_s };
     let meta = SessionMeta {
@@ -227,6 +231,49 @@ fn check_coverage(
             openface.display()
         )
     }))
+}
+
+/// Warns when annotations do not belong to these reactions: intervals (on OpenFace's
+/// clock) outside the frames' time span, as another session's annotations would be.
+fn annotations_misfit(
+    path: Option<&Path>,
+    annotations: Option<&Annotations>,
+    parsed: &Recording,
+) -> Option<String> {
+    let (path, annotations) = (path?, annotations?);
+    let (first, last) = (parsed.frames.first()?.timestamp, parsed.frames.last()?.timestamp);
+    let outside = annotations
+        .intervals
+        .iter()
+        .filter(|interval| interval.offset_s < first || interval.onset_s > last)
+        .count();
+    (outside > 0).then(|| {
+        format!(
+            "{}: {outside} of its {} intervals lie outside these reactions ({first:.1} s to \
+             {last:.1} s on OpenFace's clock): are they another session's annotations?",
+            path.display(),
+            annotations.intervals.len()
+        )
+    })
+}
+
+/// Warns when the sessions folder `out` already holds a session of `participant`
+/// watching `episode`: training uses only one of the two.
+fn watched_before(out: &Path, participant: &str, episode: &str) -> Option<String> {
+    let entries = std::fs::read_dir(out).ok()?;
+    let earlier = entries.flatten().find(|entry| {
+        std::fs::read_to_string(entry.path().join(super::format::META_FILE))
+            .ok()
+            .and_then(|text| serde_json::from_str::<SessionMeta>(&text).ok())
+            .is_some_and(|meta| meta.participant == participant && meta.episode == episode)
+    })?;
+    Some(format!(
+        "participant {participant} already has a session of episode {episode} in {} ({}): \
+         training uses only one of them (the same person and episode never go to two roles of \
+         a split)",
+        out.display(),
+        earlier.file_name().to_string_lossy()
+    ))
 }
 
 fn read_annotations(path: Option<&Path>) -> Result<Option<Annotations>, SessionError> {

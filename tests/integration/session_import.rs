@@ -285,3 +285,46 @@ fn import_reads_the_face_asked_for_and_keeps_every_line() {
     let copy = std::fs::read(out.join("p1-episode_2/openface.csv")).unwrap();
     assert_eq!(copy, std::fs::read(&doubled).unwrap(), "both faces' rows are kept in the copy");
 }
+
+#[test]
+fn importing_another_sessions_annotations_or_the_same_episode_twice_is_said() {
+    use empathic::reactions::annotations::Annotations;
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, annotations) = simulated_video(dir.path(), &steady_step_times(201, 1.2));
+    // Another session's annotations: on a video whose clock is 1000 s further on.
+    let text = std::fs::read_to_string(&annotations).unwrap();
+    let mut other = Annotations::from_json(&text, "annotations.json").unwrap();
+    for interval in &mut other.intervals {
+        interval.onset_s += 1000.0;
+        interval.offset_s += 1000.0;
+    }
+    let others = dir.path().join("other-annotations.json");
+    std::fs::write(&others, other.to_json()).unwrap();
+    let out = dir.path().join("out");
+    let import = |extra: &[&str]| {
+        let args = [&["--participant", "p07", "--offset-ms", "7300"][..], extra].concat();
+        import_episode_2(&csv, &out, &args)
+    };
+    let output = import(&["--annotations", others.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let said = stderr(&output);
+    let misfit = format!(
+        "warning: {}: {n} of its {n} intervals lie outside these reactions",
+        others.display(),
+        n = other.intervals.len()
+    );
+    assert!(said.contains(&misfit), "{said}");
+    assert!(said.contains("are they another session's annotations?"), "{said}");
+
+    let output = import(&["--annotations", annotations.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let said = stderr(&output);
+    assert!(!said.contains("intervals lie outside"), "its own annotations fit: {said}");
+    let twice = format!(
+        "warning: participant p07 already has a session of episode episode_2 in {} \
+         (p07-episode_2): training uses only one of them",
+        out.display()
+    );
+    assert!(said.contains(&twice), "{said}");
+    assert_eq!(stdout(&output), format!("imported {}\n", out.join("p07-episode_2-2").display()));
+}
