@@ -27,7 +27,11 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     name::check("participant", &args.participant).context("--participant")?;
     session_base(args.name.as_deref(), &args.participant, "online").context("--name")?;
     let (setup, origin) = live_setup(args)?;
-    say(&format!("mapping: {origin}; belief update: {}", setup.learner.belief().rule()));
+    say(&format!(
+        "mapping: {}, {origin}; belief update: {}",
+        setup.model,
+        setup.learner.belief().rule()
+    ));
     if !args.headless {
         let live = LiveState::starting_at_once(setup);
         let app = super::app::start_with(live, super::app::bundled_practice()?)?;

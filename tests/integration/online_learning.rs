@@ -65,3 +65,17 @@ fn a_live_session_learns_and_replays_with_its_beliefs() {
     assert!(replay.status.success(), "{}", stderr(&replay));
     assert!(stdout(&replay).contains("40"), "{}", stdout(&replay));
 }
+
+#[test]
+fn live_without_a_model_says_it_uses_the_bundled_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sessions");
+    let args = ["live", "--headless", "--participant", "p1", "--steps", "3", "--pace", "20"];
+    let output = empathic(&[&args[..], &["--tail", "0", "--out", out.to_str().unwrap()]].concat());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let first = stdout(&output).lines().next().unwrap_or_default().to_owned();
+    assert!(
+        first.starts_with("mapping: models/bundled-cohort (bundled with empathic), "),
+        "{first}"
+    );
+}
