@@ -30,7 +30,7 @@ use crate::terminal::{Ending, Signals};
 /// Arguments of `empathic record`.
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// The participant's id (letters, digits, `-`, `_`, `.`).
+    /// The participant's id (ASCII letters, digits, `-`, `_`, `.`).
     #[arg(long, value_name = "ID")]
     participant: String,
     /// The sessions folder to record into (created if needed).

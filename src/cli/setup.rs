@@ -31,7 +31,7 @@ pub const APP_PARTICIPANT: &str = "app";
 /// Arguments of `empathic live`.
 #[derive(Debug, Args)]
 pub struct LiveArgs {
-    /// The participant's id (letters, digits, `-`, `_`, `.`).
+    /// The participant's id (ASCII letters, digits, `-`, `_`, `.`).
     #[arg(long, value_name = "ID")]
     pub(super) participant: String,
     /// The sessions folder to record into (created if needed).
@@ -135,7 +135,7 @@ pub(super) struct DriveArgs {
     /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
     #[arg(long)]
     pilot: bool,
-    /// The participant's id (letters, digits, `-`, `_`, `.`).
+    /// The participant's id (ASCII letters, digits, `-`, `_`, `.`).
     #[arg(long, value_name = "ID", default_value = APP_PARTICIPANT)]
     participant: String,
     /// The sessions folder the drive is recorded into (created if needed).

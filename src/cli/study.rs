@@ -44,7 +44,7 @@ enum StudyCommand {
 struct RunArgs {
     /// The study file (TOML; see the README).
     study: PathBuf,
-    /// The participant's id (letters, digits, `-`, `_`, `.`); running again with the
+    /// The participant's id (ASCII letters, digits, `-`, `_`, `.`); running again with the
     /// same id resumes at the next episode.
     #[arg(long, value_name = "ID")]
     participant: String,

@@ -35,7 +35,10 @@ pub fn check(what: &'static str, name: &str) -> Result<(), SessionError> {
         return Err(bad("it is longer than 100 characters"));
     }
     if !name.chars().all(allowed) {
-        return Err(bad("it may only contain letters, digits, `-`, `_` and `.`"));
+        return Err(bad(
+            "it may only contain ASCII letters and digits, `-`, `_` and `.` (no accents, spaces \
+             or other scripts)",
+        ));
     }
     Ok(())
 }
@@ -110,8 +113,12 @@ mod tests {
         assert!(reason("a..b").contains("`..`"));
         assert!(reason(".hidden").contains("starts with `.`"));
         assert!(reason(&"x".repeat(101)).contains("longer than 100"));
-        assert!(reason("p 07").contains("letters, digits"));
-        assert!(reason("p\u{0}").contains("letters, digits"));
+        assert!(reason("p 07").contains("letters and digits"));
+        assert!(reason("p\u{0}").contains("ASCII letters and digits"));
+        assert!(
+            reason("josé").contains("ASCII letters and digits"),
+            "an accent is refused, said so"
+        );
         assert_eq!(
             reason("a/b"),
             "bad session name \"a/b\": it contains a path separator; a name is one folder, not a path"

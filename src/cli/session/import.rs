@@ -42,7 +42,7 @@ pub(super) struct ImportArgs {
     face: u32,
     #[command(flatten)]
     times: StepTimesArgs,
-    /// The participant's id (letters, digits, `-`, `_`, `.`); an XDF file names its own.
+    /// The participant's id (ASCII letters, digits, `-`, `_`, `.`); an XDF file names its own.
     #[arg(long, value_name = "ID", required_unless_present = "xdf", conflicts_with = "xdf")]
     participant: Option<String>,
     /// Gesture annotations of the reactions (`annotations.json` format).
