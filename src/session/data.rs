@@ -382,19 +382,21 @@ impl Session {
 
     /// Why the session cannot be trained on, if it cannot.
     pub fn untrainable(&self) -> Option<String> {
-        if let Some(lost) = self.lost_steps() {
-            Some(lost)
-        } else if let Some(file) = &self.missing_reactions {
-            Some(format!("its reaction file {} is missing", file.display()))
-        } else if let Some(late) = self.not_live() {
-            Some(late)
-        } else if self.meta.task == Task::Sorting {
+        // What the session is comes first: a robot session or a practice drive is never
+        // training data, whatever its data hold.
+        if self.meta.task == Task::Sorting {
             Some(SORTING_UNTRAINABLE.to_owned())
         } else if matches!(self.meta.episode_origin, EpisodeOrigin::Driven { .. }) {
             Some(
                 "it is a practice drive: reactions to one's own driving are not training data"
                     .to_owned(),
             )
+        } else if let Some(lost) = self.lost_steps() {
+            Some(lost)
+        } else if let Some(file) = &self.missing_reactions {
+            Some(format!("its reaction file {} is missing", file.display()))
+        } else if let Some(late) = self.not_live() {
+            Some(late)
         } else if self.frame_count() == 0 {
             Some("it has no reaction frames".to_owned())
         } else if let Some(number) = self.missing_final_rows() {
