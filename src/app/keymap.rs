@@ -87,15 +87,15 @@ pub const REPLAY_EVENTS: &[Binding] = &[
 ];
 
 /// Typing a proxy id (letters and digits are typed, not looked up, so `q` and the view
-/// keys do not work until Esc leaves the prompt).
+/// keys do not work until Esc leaves the prompt; it opens on Enter only).
 pub const PROXY_NAME: &[Binding] = &[
     bind(&[KeyCode::Enter], Action::Confirm, "start the test", true),
     bind(&[KeyCode::Backspace], Action::Erase, "erase", true),
     bind(&[KeyCode::Esc], Action::Decline, "leave the prompt", true),
 ];
 
-/// The proxy id prompt left: the keys are keys again until Enter takes it up.
-pub const PROXY_PROMPT_LEFT: &[Binding] =
+/// No proxy id yet and its prompt closed: the keys are keys until Enter opens it.
+pub const PROXY_UNNAMED: &[Binding] =
     &[bind(&[KeyCode::Enter], Action::Confirm, "type the proxy id", true)];
 
 /// Ranking the proxy test's colours, most rewarding first.
@@ -334,7 +334,7 @@ mod tests {
             PROXY_RANK,
             // Esc leaves a prompt rather than the application (the prompt types `q`).
             &prompt,
-            PROXY_PROMPT_LEFT,
+            PROXY_UNNAMED,
             ANNOTATE_PLAYBACK,
             ANNOTATE,
             TRAIN,
@@ -356,7 +356,7 @@ mod tests {
             REPLAY,
             REPLAY_EVENTS,
             PROXY_NAME,
-            PROXY_PROMPT_LEFT,
+            PROXY_UNNAMED,
             PROXY_RANK,
             TRAJECTORY,
             DRIVE,

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use super::action::Action;
 use super::episode::EpisodeSnapshot;
-use super::keymap::{Binding, PROXY_NAME, PROXY_PROMPT_LEFT, PROXY_RANK, REPLAY};
+use super::keymap::{Binding, PROXY_NAME, PROXY_RANK, PROXY_UNNAMED, REPLAY};
 use super::observe::{PanelsSnapshot, ReactionPanels};
 use super::robotaxi_playback::RobotaxiPlayback;
 use super::view::{Outcome, View};
@@ -24,11 +24,11 @@ const HIDDEN: &str = "hidden in the proxy test";
 /// Where the test is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stage {
-    /// The person types their proxy id.
+    /// No id yet and the prompt closed (as the test opens, or after Esc): the keys
+    /// switch views and quit; Enter opens the prompt.
+    Unnamed,
+    /// The prompt is open: the person types their proxy id.
     Naming,
-    /// The prompt was left (Esc): the keys switch views and quit again; Enter takes the
-    /// prompt up again.
-    PromptLeft,
     /// Watching and ranking.
     Ranking,
     /// The answer went to the runtime to be stored.
@@ -58,8 +58,8 @@ pub struct ProxyTest {
 }
 
 impl ProxyTest {
-    /// The test of `session` under `masking`, as `proxy` (asked for first when `None`);
-    /// answers are appended to the session's `proxy.jsonl` when `store` holds.
+    /// The test of `session` under `masking`, as `proxy` (when `None`, Enter opens a
+    /// prompt for it, so that the keys stay keys until then); answers are appended to the session's `proxy.jsonl` when `store` holds.
     pub fn new(
         session: &Session,
         masking: Masking,
@@ -67,7 +67,7 @@ impl ProxyTest {
         store: bool,
         stride: Stride,
     ) -> Self {
-        let stage = if proxy.is_some() { Stage::Ranking } else { Stage::Naming };
+        let stage = if proxy.is_some() { Stage::Ranking } else { Stage::Unnamed };
         Self {
             replay: RobotaxiPlayback::new(String::new(), session.recording()),
             times: session.step_times(),
@@ -140,13 +140,13 @@ impl ProxyTest {
                 Ok(()) => self.stage = Stage::Ranking,
                 Err(error) => self.problem = Some(error.to_string()),
             },
-            Action::Decline => self.stage = Stage::PromptLeft,
+            Action::Decline => self.stage = Stage::Unnamed,
             _ => return Outcome::Ignored,
         }
         Outcome::Used
     }
 
-    fn take_up_the_prompt(&mut self, action: Action) -> Outcome {
+    fn open_the_prompt(&mut self, action: Action) -> Outcome {
         if action != Action::Confirm {
             return Outcome::Ignored;
         }
@@ -190,7 +190,7 @@ impl View for ProxyTest {
     fn keys(&self) -> Vec<Binding> {
         match self.stage {
             Stage::Naming => PROXY_NAME.to_vec(),
-            Stage::PromptLeft => PROXY_PROMPT_LEFT.to_vec(),
+            Stage::Unnamed => PROXY_UNNAMED.to_vec(),
             Stage::Ranking => {
                 let mut keys: Vec<Binding> = REPLAY.to_vec();
                 keys.extend(PROXY_RANK.iter().map(|&binding| {
@@ -213,7 +213,7 @@ impl View for ProxyTest {
         }
         match self.stage {
             Stage::Naming => self.name(action),
-            Stage::PromptLeft => self.take_up_the_prompt(action),
+            Stage::Unnamed => self.open_the_prompt(action),
             Stage::Ranking => self.rank(action),
             Stage::Saving | Stage::Done(_) => self.replay.update(action),
         }
@@ -256,8 +256,23 @@ mod tests {
     }
 
     #[test]
+    fn the_keys_stay_keys_until_enter_opens_the_id_prompt() {
+        let mut test = test(None, false);
+        assert_eq!(*test.stage(), Stage::Unnamed);
+        assert!(!test.accepts_text(), "digits switch views, `q` quits");
+        for action in [Action::Quit, Action::Type('8'), Action::ToggleHelp] {
+            assert_eq!(test.update(action), Outcome::Ignored, "{action:?}");
+        }
+        assert!(enabled(&test, Action::Confirm));
+        assert_eq!(test.update(Action::Confirm), Outcome::Used);
+        assert_eq!(*test.stage(), Stage::Naming);
+        assert!(test.accepts_text() && test.proxy().is_empty());
+    }
+
+    #[test]
     fn the_id_is_typed_and_checked_first() {
         let mut test = test(None, false);
+        test.update(Action::Confirm);
         assert!(test.accepts_text());
         for c in "../x".chars() {
             test.update(Action::Type(c));
@@ -279,9 +294,10 @@ mod tests {
     #[test]
     fn esc_leaves_the_prompt_keeping_what_was_typed_and_enter_takes_it_up() {
         let mut test = test(None, false);
+        test.update(Action::Confirm);
         test.update(Action::Type('a'));
         assert_eq!(test.update(Action::Decline), Outcome::Used);
-        assert_eq!(*test.stage(), Stage::PromptLeft);
+        assert_eq!(*test.stage(), Stage::Unnamed);
         assert!(!test.accepts_text());
         assert_eq!(test.update(Action::Quit), Outcome::Ignored, "q leaves the application");
         test.update(Action::Confirm);

@@ -556,6 +556,7 @@ mod tests {
     fn the_proxy_prompt_types_z_and_tab_still_moves_the_focus() {
         let mut app = app();
         press(&mut app, digit(ViewId::Proxy));
+        press(&mut app, KeyCode::Enter);
         press(&mut app, KeyCode::Char('z'));
         assert_eq!(app.views.proxy.proxy(), "z");
         assert!(!app.focus(ViewId::Proxy).zoomed);
@@ -654,9 +655,27 @@ mod tests {
     }
 
     #[test]
+    fn the_proxy_test_opens_with_its_keys_as_keys_and_enter_opens_the_prompt() {
+        let mut app = app();
+        press(&mut app, digit(ViewId::Proxy));
+        press(&mut app, digit(ViewId::Annotate));
+        assert_eq!(app.active(), ViewId::Annotate, "the digit switched views");
+        press(&mut app, digit(ViewId::Proxy));
+        press(&mut app, KeyCode::Char('q'));
+        assert!(app.should_quit(), "q quits before the prompt is opened");
+        let mut app = self::app();
+        press(&mut app, digit(ViewId::Proxy));
+        press(&mut app, KeyCode::Enter);
+        press(&mut app, KeyCode::Char('8'));
+        assert_eq!(app.views.proxy.proxy(), "8");
+        assert_eq!(app.active(), ViewId::Proxy);
+    }
+
+    #[test]
     fn the_proxy_prompt_types_the_view_keys_until_esc_leaves_it() {
         let mut app = app();
         press(&mut app, digit(ViewId::Proxy));
+        press(&mut app, KeyCode::Enter);
         for c in ['1', 'q', 'O'] {
             press(&mut app, KeyCode::Char(c));
         }

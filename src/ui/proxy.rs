@@ -125,7 +125,7 @@ impl ProxyView<'_> {
                 lines.push(Line::styled("Type your proxy id, then Enter:", theme.text));
                 lines.push(Line::styled(format!("{}▏", state.proxy()), theme.value));
             }
-            Stage::PromptLeft => {
+            Stage::Unnamed => {
                 lines.push(Line::styled("Enter to type your proxy id.", theme.text));
             }
             Stage::Ranking | Stage::Saving => {
@@ -147,7 +147,7 @@ impl ProxyView<'_> {
                 lines.push(Line::styled(text, style));
             }
         }
-        if !state.stores() && !matches!(state.stage(), Stage::Naming | Stage::PromptLeft) {
+        if !state.stores() && !matches!(state.stage(), Stage::Naming | Stage::Unnamed) {
             lines.push(Line::styled("practice: answers are scored, not stored", theme.dim));
         }
         if let Some(problem) = state.problem() {

@@ -90,8 +90,10 @@ fn switch_every_view_focus_zoom_help_resize_storm_and_quit() {
         ("4", "practice-seed0"),
         ("5", "Enter trains"),
         ("6", "Enter evaluates"),
-        // The proxy test asks for an id first: letters and digits are typed, not keys.
-        ("7", "Type your proxy id"),
+        // The proxy test opens its id prompt on Enter; there letters and digits are
+        // typed, not keys.
+        ("7", "Enter to type your proxy id"),
+        ("Enter", "Type your proxy id"),
         ("p", "proxy  p"),
         ("Enter", "Which colour pays most?"),
         ("8", "reactions only"),

@@ -25,9 +25,10 @@ fn press(app: &mut App, code: KeyCode) {
     app.press(KeyEvent::from(code));
 }
 
-/// Types `id`, ranks the colours of `order` and submits, then stores what the view
+/// Opens the id prompt, types `id`, ranks the colours of `order` and submits, then stores what the view
 /// asked to store as the runtime does.
 fn take_the_test(app: &mut App, id: &str, order: [ObjectKind; 3]) {
+    press(app, KeyCode::Enter);
     for c in id.chars() {
         press(app, KeyCode::Char(c));
     }
@@ -122,6 +123,7 @@ fn a_bad_proxy_id_is_refused_with_the_reason() {
     let out = tempfile::tempdir().unwrap();
     let mut app = test_app(&support::copied_session("sim-00-mixed-seed2020", out.path(), &[]), 1);
     press(&mut app, KeyCode::Enter);
+    press(&mut app, KeyCode::Enter);
     assert_eq!(*app.views.proxy.stage(), Stage::Naming);
     let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
     assert!(text.contains("it is empty"), "{text}");
@@ -138,13 +140,18 @@ fn the_hint_and_the_help_say_esc_leaves_the_id_prompt() {
     let mut app = test_app(&support::copied_session("sim-00-mixed-seed2020", out.path(), &[]), 1);
     let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
     let hint = text.lines().last().unwrap_or_default();
+    assert!(hint.contains("Enter type the proxy id") && hint.contains("q quit"), "{text}");
+    assert!(text.contains("Enter to type your proxy id"), "{text}");
+    press(&mut app, KeyCode::Enter);
+    let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
+    let hint = text.lines().last().unwrap_or_default();
     assert!(hint.contains("Esc leave the prompt") && !hint.contains("quit"), "{text}");
     press(&mut app, KeyCode::Char('?'));
     let help = draw_app(&app, &theme(), 80, 24).backend().to_string();
     assert!(help.contains("leave the prompt") && !help.contains("Observe"), "{help}");
     press(&mut app, KeyCode::Esc);
     press(&mut app, KeyCode::Esc);
-    assert_eq!(*app.views.proxy.stage(), Stage::PromptLeft);
+    assert_eq!(*app.views.proxy.stage(), Stage::Unnamed);
     let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
     assert!(text.contains("Enter to type your proxy id"), "{text}");
     press(&mut app, KeyCode::Char('1'));
