@@ -14,6 +14,7 @@
 //! - `app`: the application's views as it opens, and running it (free or locked);
 //! - `setup`: the sessions `live` and `robotaxi drive` start, and the views' defaults;
 //! - `recording`: a session's reactions, checks, headless run and final lines;
+//! - `lsl`: `--lsl`, the sessions recorded published on LSL outlets;
 //! - `checkpoints`: reaction mappings opened from files;
 //! - `inputs`: OpenFace CSVs and robot trajectories read for a command;
 //! - `slurm`: handing job arrays to Slurm;
@@ -30,6 +31,7 @@ mod eval;
 mod features;
 mod inputs;
 mod live;
+mod lsl;
 mod mapping;
 mod numbers;
 mod proxy;
@@ -64,6 +66,9 @@ pub struct Cli {
     command: Option<Command>,
     #[command(flatten)]
     theme: ThemeArgs,
+    /// The Live view's sessions (without a command).
+    #[command(flatten)]
+    lsl: lsl::LslArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -104,9 +109,16 @@ enum Command {
     Render(render::RenderArgs),
 }
 
-/// Opens the application as it starts without arguments.
-fn open_app(theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
-    let (_, ending) = app::open(app::start()?, crate::app::view_id::ViewId::ALL[0], theme)?;
+/// Opens the application as it starts without arguments, its Live view's sessions
+/// published as `lsl` asks.
+fn open_app(theme: &ThemeArgs, lsl: &lsl::LslArgs) -> anyhow::Result<ExitCode> {
+    let app = if lsl.lsl {
+        let live = crate::app::live::LiveState::new(setup::app_live_setup(lsl)?);
+        app::start_with(live, app::bundled_practice()?)?
+    } else {
+        app::start()?
+    };
+    let (_, ending) = app::open(app, crate::app::view_id::ViewId::ALL[0], theme)?;
     Ok(ending.exit_code())
 }
 
@@ -114,6 +126,13 @@ fn open_app(theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
 pub fn main() -> ExitCode {
     let matches = numbers::negative_numbers_are_values(Cli::command()).get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|error| error.exit());
+    if cli.lsl.lsl && cli.command.is_some() {
+        warn(
+            "error: --lsl goes after the command it is for (`empathic record --lsl ...`); \
+              before one, it is for the application's Live view",
+        );
+        return ExitCode::from(2);
+    }
     let outcome = match cli.command {
         Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
         Some(Command::Features(args)) => features::run(args),
@@ -129,7 +148,7 @@ pub fn main() -> ExitCode {
         Some(Command::Render(args)) => render::run(&args, &cli.theme),
         Some(Command::ProxyTest(args)) => proxy::run(&args, &cli.theme),
         Some(Command::Annotate(args)) => annotate::run(&args, &cli.theme),
-        None => open_app(&cli.theme),
+        None => open_app(&cli.theme, &cli.lsl),
     };
     match outcome {
         Ok(code) => code,

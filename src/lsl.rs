@@ -31,7 +31,11 @@ pub enum LslError {
          {LIBRARY_VARIABLE} to the library file"
     )]
     NotFound { tried: String },
-    #[error("{}: {problem}", path.display())]
+    #[error(
+        "{}: {problem}; {LIBRARY_VARIABLE} must name liblsl's library file (unset, liblsl is \
+         looked for elsewhere: `pip install pylsl` brings it)",
+        path.display()
+    )]
     Load { path: PathBuf, problem: String },
     #[error("LSL stream {stream:?}: {problem}")]
     Stream { stream: String, problem: String },

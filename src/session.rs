@@ -13,6 +13,7 @@
 //! - [`import`]: a session from a `.record` episode and an OpenFace CSV.
 //! - [`simulated`]: cohorts of simulated persons watching episodes.
 //! - [`markers`]: the game's events as markers (XDF files and the LSL outlet).
+//! - [`outlets`]: the sessions a command records, published live on LSL (`--lsl`).
 //! - [`export`]: legacy `.record`, feature and window CSVs.
 //! - [`xdf`](mod@xdf): a session as one XDF file, and a LabRecorder file as a session.
 //! - [`check`]: what a set of sessions holds and whether it is usable.
@@ -28,6 +29,7 @@ pub mod import;
 pub mod markers;
 pub mod name;
 pub mod open;
+pub mod outlets;
 pub mod plan;
 pub mod recorder;
 pub mod simulated;

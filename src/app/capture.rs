@@ -13,8 +13,10 @@ use crate::reactions::observer::Population;
 use crate::reactions::openface::{Frame, other_faces_note};
 use crate::session::clock::{ClockEstimate, ClockEstimator};
 use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, Status, round_us};
+use crate::session::outlets::{Outlets, Publisher};
 use crate::session::recorder::save_annotations;
 use crate::session::{Recorder, SessionError};
+use crate::sorting::Trajectory;
 use crate::timeline::TimedEvent;
 
 /// Where the reactions come from.
@@ -189,6 +191,13 @@ impl Capture {
             failure: None,
             annotations: None,
         })
+    }
+
+    /// Publishes the session on `outlets` from now on (`trajectory`: the one a robot
+    /// session shows, for its release markers).
+    pub fn publish(&mut self, outlets: &Outlets, trajectory: Option<Trajectory>) {
+        let publisher = Publisher::new(outlets, self.recorder.meta(), self.start, trajectory);
+        self.recorder.publish(publisher);
     }
 
     /// Where the timeline and the copies of what is shown are written.

@@ -18,6 +18,7 @@ use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
 use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
 use crate::session::format::{ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339};
+use crate::session::outlets::Outlets;
 use crate::session::plan::ShownEpisode;
 use crate::session::{SessionError, name};
 
@@ -43,6 +44,8 @@ pub struct LearningSetup {
     pub sample_share: f64,
     /// How long reactions are still taken (and recorded) after the last step.
     pub tail: Duration,
+    /// The LSL outlets the session is published on as it happens (`--lsl`).
+    pub outlets: Option<Outlets>,
 }
 
 /// How a finished learning session turned out.
@@ -118,6 +121,8 @@ pub struct LearningSession {
     core: RecordingCore,
     /// Restarts of the OpenFace output seen so far.
     restarts: usize,
+    /// Pickups taken into the belief that were published.
+    published: usize,
 }
 
 impl LearningSession {
@@ -177,6 +182,9 @@ impl LearningSession {
         };
         let mut capture =
             Capture::start(&setup.sessions_dir, &base, meta, &setup.reactions, start)?;
+        if let Some(outlets) = &setup.outlets {
+            capture.publish(outlets, None);
+        }
         if let Some(step) = run.timeline_step(0, Some(started_unix_ms)) {
             capture.recorder().step(&step)?;
         }
@@ -191,6 +199,7 @@ impl LearningSession {
             since_step: Duration::ZERO,
             core: RecordingCore::new(capture, setup.tail, started_unix_ms),
             restarts: 0,
+            published: 0,
         })
     }
 
@@ -232,6 +241,13 @@ impl LearningSession {
                 return;
             }
         }
+        let now = self.core.elapsed.as_secs_f64();
+        for update in self.run.updates().iter().skip(self.published) {
+            let published =
+                self.core.capture.recorder().belief_update(now, update.step, update.probabilities);
+            self.core.capture.record(published);
+        }
+        self.published = self.run.updates().len();
     }
 
     fn show_next(&mut self) {

@@ -20,6 +20,7 @@ use crate::robotaxi::record::RecordedStep;
 use crate::robotaxi::{ObjectKind, Recording};
 use crate::session::clock::ClockEstimate;
 use crate::session::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, rfc3339};
+use crate::session::outlets::Outlets;
 use crate::session::plan::Feed;
 use crate::session::{SessionError, name};
 use crate::timeline::{EventKind, TimedEvent};
@@ -42,6 +43,8 @@ pub struct RecordingSetup {
     pub reactions: ReactionPlan,
     /// How long reactions are still recorded after the last step.
     pub tail: Duration,
+    /// The LSL outlets the session is published on as it happens (`--lsl`).
+    pub outlets: Option<Outlets>,
 }
 
 /// Where the recording stands.
@@ -252,6 +255,9 @@ impl RecordingSession {
         let meta = session_meta(&setup, reaction_origin(&setup.reactions), started_unix_ms);
         let mut capture =
             Capture::start(&setup.sessions_dir, &base, meta, &setup.reactions, start)?;
+        if let Some(outlets) = &setup.outlets {
+            capture.publish(outlets, None);
+        }
         if let Some(step) = shown.timeline_step_at(0, 0.0, Some(started_unix_ms)) {
             capture.recorder().step(&step)?;
         }

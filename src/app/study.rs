@@ -632,6 +632,7 @@ mod tests {
                 steps_per_second: 10.0,
                 reactions: ReactionPlan::Simulated { population, person: 0, session: 0 },
                 tail: Duration::from_millis(200),
+                outlets: None,
             };
             Ok(Box::new(RecordingSession::start(setup, Instant::now())?))
         }
@@ -678,6 +679,7 @@ mod tests {
                     session: 9,
                 },
                 tail: Duration::from_millis(200),
+                outlets: None,
             };
             Ok(Box::new(TrajectorySession::start(setup, Instant::now())?))
         }

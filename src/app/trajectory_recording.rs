@@ -18,6 +18,7 @@ use crate::session::format::{
     ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,
     round_us,
 };
+use crate::session::outlets::Outlets;
 use crate::session::{SessionError, name};
 use crate::sorting::trajectory::SAMPLE_HZ;
 use crate::sorting::{Table, Trajectory};
@@ -39,6 +40,8 @@ pub struct TrajectorySetup {
     pub reactions: ReactionPlan,
     /// How long reactions are still recorded after the last sample.
     pub tail: Duration,
+    /// The LSL outlets the session is published on as it happens (`--lsl`).
+    pub outlets: Option<Outlets>,
 }
 
 /// How a finished robot sorting session turned out.
@@ -105,6 +108,9 @@ impl TrajectorySession {
         };
         let mut capture =
             Capture::start(&setup.sessions_dir, &base, meta, &setup.reactions, start)?;
+        if let Some(outlets) = &setup.outlets {
+            capture.publish(outlets, Some(trajectory.clone()));
+        }
         capture.recorder().add_file(TRAJECTORY_FILE, trajectory.to_csv().as_bytes())?;
         capture.recorder().add_file(TABLE_FILE, setup.table.to_json().as_bytes())?;
         let first = ShownSample { sample: 0, t_s: 0.0, unix_ms: Some(started_unix_ms) };
@@ -267,6 +273,7 @@ mod tests {
                 session: 0,
             },
             tail: Duration::from_millis(100),
+            outlets: None,
         };
         TrajectorySession::start(setup, Instant::now()).unwrap()
     }

@@ -12,6 +12,7 @@ use ratatui::layout::Rect;
 
 use super::args::ThemeArgs;
 use super::console::require_terminal;
+use super::lsl::LslArgs;
 use super::recording::{finish_live_on_exit, finish_practice_on_exit};
 use super::setup::{app_live_setup, app_practice_setup};
 use crate::app::action::Action;
@@ -119,7 +120,7 @@ pub fn start() -> Result<App> {
 /// The Live view as the application opens it: Enter starts a session of the bundled
 /// checkpoint and the simulated observer, recorded into `sessions-recorded/`.
 pub fn bundled_live() -> Result<LiveState> {
-    Ok(LiveState::new(app_live_setup()?))
+    Ok(LiveState::new(app_live_setup(&LslArgs::default())?))
 }
 
 /// The Practice view as the application opens it: `robotaxi drive`'s defaults (the

@@ -13,6 +13,7 @@ use super::app::LockedStart;
 use super::args::{AgentChoice, ThemeArgs, parse_pace};
 use super::console::say;
 use super::inputs::load_checked;
+use super::lsl::LslArgs;
 use super::numbers;
 use super::recording::{
     RecordReactions, announce, check_recording, end_reason, note_other_faces, reaction_plan,
@@ -23,6 +24,7 @@ use crate::app::recording::{DEFAULT_TAIL, RecordingSession, RecordingSetup};
 use crate::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
+use crate::session::outlets::Outlets;
 use crate::session::plan::ShownEpisode;
 use crate::study::protocol::StudyAgent;
 use crate::terminal::{Ending, Signals};
@@ -58,6 +60,8 @@ pub struct RecordArgs {
     episode: RecordEpisode,
     #[command(flatten)]
     reactions: RecordReactions,
+    #[command(flatten)]
+    lsl: LslArgs,
 }
 
 #[derive(Debug, Args)]
@@ -99,11 +103,12 @@ fn study_agent(choice: AgentChoice) -> StudyAgent {
 /// Records one observed episode.
 pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     check_recording(args.tail, &args.reactions, args.headless)?;
+    let outlets = args.lsl.open(&args.participant, false)?;
     // Watched before the session starts, so no signal is missed.
     let signals = Signals::watch().context("installing the signal handlers")?;
     let (saved, ending) = match &args.episode.trajectory {
-        Some(file) => record_trajectory(args, file, &signals, theme)?,
-        None => record_episode(args, &signals, theme)?,
+        Some(file) => record_trajectory(args, file, outlets, &signals, theme)?,
+        None => record_episode(args, outlets, &signals, theme)?,
     };
     say(&saved.line);
     if saved.frames == 0 {
@@ -135,6 +140,7 @@ fn locked_start(args: &RecordArgs, theme: &ThemeArgs) -> Result<Option<LockedSta
 /// Records a Robotaxi episode; returns what was saved, and how it ended.
 fn record_episode(
     args: &RecordArgs,
+    outlets: Option<Outlets>,
     signals: &Signals,
     theme: &ThemeArgs,
 ) -> Result<(Saved, Ending)> {
@@ -155,6 +161,7 @@ fn record_episode(
         steps_per_second: args.pace,
         reactions: reaction_plan(&args.reactions),
         tail: Duration::from_secs_f64(args.tail),
+        outlets,
     };
     let app = locked_start(args, theme)?;
     let start = Instant::now();
@@ -166,6 +173,7 @@ fn record_episode(
 fn record_trajectory(
     args: &RecordArgs,
     file: &Path,
+    outlets: Option<Outlets>,
     signals: &Signals,
     theme: &ThemeArgs,
 ) -> Result<(Saved, Ending)> {
@@ -181,6 +189,7 @@ fn record_trajectory(
         file: file.to_owned(),
         reactions: reaction_plan(&args.reactions),
         tail: Duration::from_secs_f64(args.tail),
+        outlets,
     };
     let app = locked_start(args, theme)?;
     let start = Instant::now();

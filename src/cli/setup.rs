@@ -10,6 +10,7 @@ use clap::{Args, FromArgMatches};
 
 use super::args::parse_pace;
 use super::checkpoints::open_checkpoint;
+use super::lsl::LslArgs;
 use super::numbers;
 use super::recording::{RecordReactions, check_reactions, reaction_plan};
 use crate::app::learning::LearningSetup;
@@ -79,11 +80,14 @@ pub struct LiveArgs {
     pub(super) headless: bool,
     #[command(flatten)]
     pub(super) reactions: RecordReactions,
+    #[command(flatten)]
+    pub(super) lsl: LslArgs,
 }
 
 /// What the application's Live view starts with Enter: `empathic live`'s defaults
-/// (the bundled checkpoint, the simulated observer) into [`APP_SESSIONS`].
-pub(super) fn app_live_setup() -> Result<LearningSetup> {
+/// (the bundled checkpoint, the simulated observer) into [`APP_SESSIONS`], published
+/// as `lsl` asks.
+pub(super) fn app_live_setup(lsl: &LslArgs) -> Result<LearningSetup> {
     let command = LiveArgs::augment_args(clap::Command::new("live"));
     let matches = command.try_get_matches_from([
         "live",
@@ -92,7 +96,8 @@ pub(super) fn app_live_setup() -> Result<LearningSetup> {
         "--out",
         APP_SESSIONS,
     ])?;
-    Ok(live_setup(&LiveArgs::from_arg_matches(&matches)?)?.0)
+    let args = LiveArgs { lsl: lsl.clone(), ..LiveArgs::from_arg_matches(&matches)? };
+    Ok(live_setup(&args)?.0)
 }
 
 /// The session `args` describe, its mapping loaded and checked; and where the mapping
@@ -120,6 +125,7 @@ pub(super) fn live_setup(args: &LiveArgs) -> Result<(LearningSetup, String)> {
         model,
         sample_share: args.sample_share,
         tail: Duration::from_secs_f64(args.tail),
+        outlets: args.lsl.open(&args.participant, true)?,
     };
     Ok((setup, checkpoint.meta.origin))
 }
@@ -177,6 +183,7 @@ pub(super) fn practice_setup(args: &DriveArgs) -> Result<RecordingSetup> {
         steps_per_second: args.pace,
         reactions: reaction_plan(&args.reactions),
         tail: Duration::from_secs_f64(args.tail),
+        outlets: None,
     })
 }
 

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use super::app::LockedStart;
 use super::args::ThemeArgs;
 use super::console::{require_terminal, say, warn};
+use super::lsl::LslArgs;
 use super::numbers;
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
@@ -18,6 +19,7 @@ use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpis
 use crate::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
+use crate::session::outlets::Outlets;
 use crate::session::plan::{Feed, ShownEpisode};
 use crate::study::ledger::{dollars, signed_dollars};
 use crate::study::progress::{Progress, Status};
@@ -56,6 +58,8 @@ struct RunArgs {
     tail: f64,
     #[command(flatten)]
     reactions: StudyReactions,
+    #[command(flatten)]
+    lsl: LslArgs,
 }
 
 #[derive(Debug, Args)]
@@ -99,6 +103,7 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     let protocol = Protocol::read(&args.study)?;
     crate::session::name::check("participant", &args.participant)?;
     require_terminal(None)?;
+    let outlets = args.lsl.open(&args.participant, false)?;
     std::fs::create_dir_all(&args.sessions)
         .with_context(|| format!("creating the sessions folder {}", args.sessions.display()))?;
     let progress_path = Progress::path(&args.sessions, &args.participant);
@@ -111,6 +116,7 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         pace: protocol.steps_per_second,
         tail: Duration::from_secs_f64(args.tail),
         reactions: reaction_plan(&args.reactions),
+        outlets,
     };
     let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
     let (mut state, ended) = LockedStart::new(theme)?.open(state)?;
@@ -185,6 +191,7 @@ struct SessionStarter {
     pace: f64,
     tail: Duration,
     reactions: ReactionPlan,
+    outlets: Option<Outlets>,
 }
 
 impl SessionStarter {
@@ -219,6 +226,7 @@ impl SessionStarter {
             steps_per_second: self.pace,
             reactions,
             tail: self.tail,
+            outlets: self.outlets.clone(),
         };
         let start = Instant::now();
         Ok(Box::new(WallClocked::new(RecordingSession::start(setup, start)?, start)))
@@ -269,6 +277,7 @@ impl EpisodeStarter for SessionStarter {
             file,
             reactions: self.reactions_for(self.episodes as u64 + 1 + index as u64),
             tail: self.tail,
+            outlets: self.outlets.clone(),
         };
         let start = Instant::now();
         Ok(Box::new(WallClocked::new(TrajectorySession::start(setup, start)?, start)))

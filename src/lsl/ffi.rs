@@ -233,9 +233,11 @@ pub struct Outlet {
     channels: usize,
 }
 
-// SAFETY: liblsl's outlets may be used from any thread (its documentation: "all
-// functions of an outlet are thread-safe").
+// SAFETY: liblsl's outlets may be used from any thread, also at once (its
+// documentation: "all functions of an outlet are thread-safe").
 unsafe impl Send for Outlet {}
+// SAFETY: as for Send.
+unsafe impl Sync for Outlet {}
 
 impl Outlet {
     pub fn new(info: &Info, channels: usize) -> Result<Self, String> {

@@ -49,6 +49,8 @@ pub enum SessionError {
     Reactions(#[from] ReactionsError),
     #[error(transparent)]
     Record(#[from] RecordError),
+    #[error("publishing on LSL: {0}")]
+    Lsl(#[from] crate::lsl::LslError),
 }
 
 /// Something the reader had to repair or leave out, to be shown to the user.

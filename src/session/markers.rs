@@ -12,14 +12,20 @@
 //! ```
 //! A `step` marker is the timeline line of that step (`timeline.jsonl`), so the episode
 //! can be rebuilt from the markers alone; pickups, respawns and releases are read from
-//! the steps for analysts and are not needed to rebuild it.
+//! the steps for analysts and are not needed to rebuild it. `episode_start` also holds
+//! the session's `session.json` as it was when the episode started (`session`), so a
+//! LabRecorder file of a live outlet holds everything an import needs.
+//!
+//! [`MarkerTrack`] makes the markers as the episode is shown (the live outlet) and
+//! [`session_markers`] from a recorded session (the XDF file), the same way.
 
 use serde::{Deserialize, Serialize};
 
-use super::format::{EndNote, SessionMeta, Status, Task, TimelineStep};
+use super::format::{EndNote, SessionMeta, ShownSample, Status, Task, TimelineStep};
 use super::open::Session;
 use crate::robotaxi::field::SIDE;
 use crate::robotaxi::{ObjectKind, Point, RewardConfig};
+use crate::sorting::Trajectory;
 
 /// One event of the episode.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,7 +33,14 @@ use crate::robotaxi::{ObjectKind, Point, RewardConfig};
 pub enum Marker {
     /// The episode starts being shown, at session time `t_s` (how an XDF file's time
     /// stamps are put back on the session clock).
-    EpisodeStart { t_s: f64, task: Task, episode: String, participant: String },
+    EpisodeStart {
+        t_s: f64,
+        task: Task,
+        episode: String,
+        participant: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        session: Option<Box<SessionMeta>>,
+    },
     /// A step shown (step 0: the initial field).
     Step(TimelineStep),
     /// The bus reached an object.
@@ -64,6 +77,7 @@ impl Marker {
             task: meta.task,
             episode: meta.episode.clone(),
             participant: meta.participant.clone(),
+            session: Some(Box::new(meta.clone())),
         }
     }
 
@@ -106,37 +120,90 @@ pub fn step_markers(
     markers
 }
 
+/// The markers of an episode as it is shown, each with its time on the session clock:
+/// `episode_start` with the first step or sample, then each step's or each release's.
+#[derive(Debug, Clone)]
+pub struct MarkerTrack {
+    start: Marker,
+    rewards: RewardConfig,
+    started: bool,
+    previous: Option<TimelineStep>,
+    /// The time of the last step or sample shown.
+    last_s: f64,
+}
+
+impl MarkerTrack {
+    /// The markers of the episode of the session `meta` describes.
+    pub fn new(meta: &SessionMeta) -> Self {
+        Self {
+            start: Marker::start(meta, 0.0),
+            rewards: meta.robotaxi_rewards(),
+            started: false,
+            previous: None,
+            last_s: 0.0,
+        }
+    }
+
+    /// The start marker at `t_s` when nothing was shown before.
+    fn begin(&mut self, t_s: f64, markers: &mut Vec<(f64, Marker)>) {
+        self.last_s = t_s;
+        if self.started {
+            return;
+        }
+        self.started = true;
+        if let Marker::EpisodeStart { t_s: start, .. } = &mut self.start {
+            *start = t_s;
+        }
+        markers.push((t_s, self.start.clone()));
+    }
+
+    /// The markers of a Robotaxi step shown.
+    pub fn step(&mut self, step: &TimelineStep) -> Vec<(f64, Marker)> {
+        let mut markers = Vec::new();
+        self.begin(step.t_s, &mut markers);
+        let shown = step_markers(self.previous.as_ref(), step, &self.rewards);
+        markers.extend(shown.into_iter().map(|m| (step.t_s, m)));
+        self.previous = Some(step.clone());
+        markers
+    }
+
+    /// The markers of a sample of `trajectory` shown: a release where the robot lets go.
+    pub fn sample(&mut self, shown: &ShownSample, trajectory: &Trajectory) -> Vec<(f64, Marker)> {
+        let mut markers = Vec::new();
+        self.begin(shown.t_s, &mut markers);
+        if let Some(object) = trajectory.released_at(shown.sample) {
+            let reward = trajectory.samples[shown.sample].reward;
+            let object = object.to_owned();
+            markers.push((shown.t_s, Marker::Release { sample: shown.sample, object, reward }));
+        }
+        markers
+    }
+
+    /// The marker closing the episode, at the last step or sample shown; none when
+    /// nothing was.
+    pub fn end(&self, status: Status, end: &EndNote) -> Option<(f64, Marker)> {
+        self.started.then(|| (self.last_s, Marker::end(status, end)))
+    }
+}
+
 /// Every marker of a session with its time on the session clock, in time order.
 pub fn session_markers(session: &Session) -> Vec<(f64, Marker)> {
+    let mut track = MarkerTrack::new(&session.meta);
     let mut markers = Vec::new();
-    let first = match &session.sorting {
-        Some(sorting) => sorting.shown.first().map(|s| s.t_s),
-        None => session.steps.first().map(|s| s.t_s),
-    };
-    let Some(first) = first else { return markers };
-    markers.push((first, Marker::start(&session.meta, first)));
-    let mut last = first;
-    if let Some(sorting) = &session.sorting {
-        for shown in &sorting.shown {
-            last = shown.t_s;
-            if let Some(object) = sorting.trajectory.released_at(shown.sample) {
-                let reward = sorting.trajectory.samples[shown.sample].reward;
-                let object = object.to_owned();
-                markers.push((shown.t_s, Marker::Release { sample: shown.sample, object, reward }));
+    match &session.sorting {
+        Some(sorting) => {
+            for shown in &sorting.shown {
+                markers.extend(track.sample(shown, &sorting.trajectory));
             }
         }
-    } else {
-        let rewards = session.meta.robotaxi_rewards();
-        let mut previous = None;
-        for step in &session.steps {
-            last = step.t_s;
-            markers
-                .extend(step_markers(previous, step, &rewards).into_iter().map(|m| (step.t_s, m)));
-            previous = Some(step);
+        None => {
+            for step in &session.steps {
+                markers.extend(track.step(step));
+            }
         }
     }
     if let Some(end) = &session.meta.end {
-        markers.push((last, Marker::end(session.meta.status, end)));
+        markers.extend(track.end(session.meta.status, end));
     }
     markers
 }

@@ -18,6 +18,7 @@ use super::format::{
     openface_final_file, round_us,
 };
 use super::name;
+use super::outlets::Publisher;
 use crate::reactions::annotations::Annotations;
 use crate::sorting::{Table, Trajectory};
 
@@ -38,6 +39,8 @@ pub struct Recorder {
     /// `(arrival, timestamp)` of every frame, per segment, for the final estimate.
     pairs: Vec<Vec<(f64, f64)>>,
     last_sync: Instant,
+    /// Where the session is published live, when it is (`--lsl`).
+    publisher: Option<Publisher>,
 }
 
 #[derive(Debug)]
@@ -97,6 +100,7 @@ impl Recorder {
             segments: 0,
             pairs: Vec::new(),
             last_sync: Instant::now(),
+            publisher: None,
         })
     }
 
@@ -109,14 +113,41 @@ impl Recorder {
         &self.meta
     }
 
-    /// Appends one step of the timeline.
-    pub fn step(&mut self, step: &TimelineStep) -> Result<(), SessionError> {
-        self.timeline_line(step)
+    /// Publishes what is recorded from now on through `publisher` as it happens.
+    pub fn publish(&mut self, publisher: Publisher) {
+        self.publisher = Some(publisher);
     }
 
-    /// Appends one sample of a robot trajectory as it was shown.
+    /// Appends one step of the timeline (and publishes it).
+    pub fn step(&mut self, step: &TimelineStep) -> Result<(), SessionError> {
+        self.timeline_line(step)?;
+        if let Some(publisher) = &mut self.publisher {
+            publisher.step(step)?;
+        }
+        Ok(())
+    }
+
+    /// Appends one sample of a robot trajectory as it was shown (and publishes it).
     pub fn shown_sample(&mut self, sample: &ShownSample) -> Result<(), SessionError> {
-        self.timeline_line(sample)
+        self.timeline_line(sample)?;
+        if let Some(publisher) = &mut self.publisher {
+            publisher.sample(sample)?;
+        }
+        Ok(())
+    }
+
+    /// A pickup at `step` taken into the belief at session time `t_s`, with the
+    /// mapping's `[P(-5), P(-1), P(+6)]` on its window: published.
+    pub fn belief_update(
+        &mut self,
+        t_s: f64,
+        step: usize,
+        probabilities: [f64; 3],
+    ) -> Result<(), SessionError> {
+        if let Some(publisher) = &self.publisher {
+            publisher.update(t_s, step, probabilities)?;
+        }
+        Ok(())
     }
 
     fn timeline_line(&mut self, item: &impl serde::Serialize) -> Result<(), SessionError> {
@@ -252,6 +283,10 @@ impl Recorder {
         self.meta.status = status;
         self.meta.end = Some(end);
         write_meta(&self.dir, &self.meta)?;
+        // Published once the session is safe on disk.
+        if let (Some(publisher), Some(end)) = (&self.publisher, &self.meta.end) {
+            publisher.end(status, end)?;
+        }
         Ok(self.dir)
     }
 }

@@ -42,6 +42,9 @@ pub const OPENFACE_STREAM: &str = "OpenFace";
 pub const EVENTS_STREAM: &str = "empathic-events";
 pub const TRAJECTORY_STREAM: &str = "empathic-trajectory";
 pub const BELIEF_STREAM: &str = "empathic-belief";
+pub const MAPPING_STREAM: &str = "empathic-mapping";
+/// The mapping's classes, in the order of its outputs.
+const MAPPING_CLASSES: [&str; 3] = ["P(-5)", "P(-1)", "P(+6)"];
 /// The file an import keeps the other streams of a LabRecorder file in.
 pub const EXTRA_FILE: &str = "extra.xdf";
 /// Seconds between the ClockOffset chunks of an exported stream.
@@ -242,19 +245,37 @@ fn events_stream(session: &Session) -> Result<(StreamInfo, Vec<Sample>), Session
     Ok((info, samples))
 }
 
-/// The marker stream of a session of `meta`, as the XDF file and the LSL outlet
-/// describe it: one string channel, `desc/acquisition` stating the session's facts.
+/// The marker stream of a session of `meta` as its XDF file describes it: one string
+/// channel, `desc/acquisition` stating the session's facts.
 pub fn events_info(meta: &SessionMeta) -> Result<StreamInfo, serde_json::Error> {
-    let mut info =
-        StreamInfo::new(EVENTS_STREAM, "Markers", ChannelFormat::String, 0.0).channel("event", "");
-    info.source_id = format!("empathic:{}:events", meta.id);
+    let mut info = events_header(format!("empathic:{}:events", meta.id));
     info.desc.children.push(acquisition(meta)?);
     Ok(info)
 }
 
+/// The marker stream of the LSL outlet a command opens for all the sessions it records
+/// (`--lsl`): named for `participant`, stating the software; each `episode_start`
+/// marker holds its session's facts.
+pub fn live_events_info(participant: &str) -> StreamInfo {
+    let mut info = events_header(format!("empathic:{participant}:events"));
+    info.desc.children.push(
+        Element::new("acquisition")
+            .with("software", super::format::TOOL_VERSION)
+            .with("participant", participant),
+    );
+    info
+}
+
+fn events_header(source_id: String) -> StreamInfo {
+    let mut info =
+        StreamInfo::new(EVENTS_STREAM, "Markers", ChannelFormat::String, 0.0).channel("event", "");
+    info.source_id = source_id;
+    info
+}
+
 /// `desc/acquisition` of a marker stream: the session's facts readable one by one, and
 /// `session.json` whole for importing.
-pub fn acquisition(meta: &SessionMeta) -> Result<Element, serde_json::Error> {
+fn acquisition(meta: &SessionMeta) -> Result<Element, serde_json::Error> {
     Ok(Element::new("acquisition")
         .with("software", super::format::TOOL_VERSION)
         .with("session", &meta.id)
@@ -309,23 +330,43 @@ fn belief_stream(session: &Session) -> Option<(StreamInfo, Vec<Sample>)> {
     let samples: Vec<Sample> = session
         .steps
         .iter()
-        .filter_map(|step| {
-            let belief = step.belief?;
-            let mut values = belief.to_vec();
-            values.push(step.entropy.unwrap_or(f64::NAN));
-            Some(sample(step.t_s, Values::Numeric(values)))
-        })
+        .filter_map(|step| Some(sample(step.t_s, Values::Numeric(belief_values(step)?))))
         .collect();
     if samples.is_empty() {
         return None;
     }
+    Some((belief_info(format!("empathic:{}:belief", session.meta.id)), samples))
+}
+
+/// A step's values in the belief stream, when it was shown under a belief.
+pub fn belief_values(step: &TimelineStep) -> Option<Vec<f64>> {
+    let mut values = step.belief?.to_vec();
+    values.push(step.entropy.unwrap_or(f64::NAN));
+    Some(values)
+}
+
+/// The belief stream: the probability of each of the six rankings and the entropy.
+pub fn belief_info(source_id: String) -> StreamInfo {
     let mut info = RewardMapping::RANKINGS.iter().fold(
         StreamInfo::new(BELIEF_STREAM, "Belief", ChannelFormat::Double64, 0.0),
         |info, &ranking| info.channel(&ranking_label(ranking), "probability"),
     );
     info = info.channel("entropy", "nats");
-    info.source_id = format!("empathic:{}:belief", session.meta.id);
-    Some((info, samples))
+    info.source_id = source_id;
+    info
+}
+
+/// The mapping's stream: at each pickup taken into the belief, its step and the
+/// mapping's class probabilities on its reaction window.
+pub fn mapping_info(source_id: String) -> StreamInfo {
+    let mut info =
+        StreamInfo::new(MAPPING_STREAM, "ClassProbabilities", ChannelFormat::Double64, 0.0)
+            .channel("step", "");
+    for class in MAPPING_CLASSES {
+        info = info.channel(class, "probability");
+    }
+    info.source_id = source_id;
+    info
 }
 
 /// What to import from an XDF file.
@@ -376,8 +417,8 @@ pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionEr
     let marker_error = |index: usize, problem: String| {
         invalid(format!("sample {} of stream {}: {problem}", index + 1, markers.info.name))
     };
-    let mut meta = session_meta(markers).map_err(&invalid)?;
     let parsed = parsed_markers(markers).map_err(|(i, p)| marker_error(i, p))?;
+    let mut meta = session_meta(markers, &parsed).map_err(&invalid)?;
     let zero = parsed
         .iter()
         .find_map(|(stamp, m)| match m {
@@ -651,15 +692,23 @@ fn markers_missing(stream: &XdfStream) -> Option<String> {
     (!ours).then(|| "none of its markers is one of empathic's events".to_owned())
 }
 
-/// The session's `session.json` from the marker stream's `desc/acquisition`.
-fn session_meta(markers: &XdfStream) -> Result<SessionMeta, String> {
-    let text = markers.info.desc.text_at("acquisition/session_json").ok_or_else(|| {
-        format!(
-            "stream {} has no desc/acquisition/session_json (the session's facts, which \
-             `session export --xdf` and the events_info of an LSL outlet write)",
-            markers.info.name
-        )
-    })?;
+/// The session's `session.json` from the marker stream's `desc/acquisition` (an
+/// exported file), or else from its `episode_start` marker (a live outlet's).
+fn session_meta(markers: &XdfStream, parsed: &[(f64, Marker)]) -> Result<SessionMeta, String> {
+    let Some(text) = markers.info.desc.text_at("acquisition/session_json") else {
+        let started = parsed.iter().find_map(|(_, m)| match m {
+            Marker::EpisodeStart { session, .. } => Some(session.as_deref()),
+            _ => None,
+        });
+        return started.flatten().cloned().ok_or_else(|| {
+            format!(
+                "stream {} has no desc/acquisition/session_json and its episode_start \
+                 marker no session (the session's facts, which `session export --xdf` \
+                 and empathic's LSL outlet write)",
+                markers.info.name
+            )
+        });
+    };
     serde_json::from_str(text)
         .map_err(|e| format!("stream {}: desc/acquisition/session_json: {e}", markers.info.name))
 }

@@ -48,6 +48,7 @@ fn setup(dir: &std::path::Path, reactions: ReactionPlan) -> RecordingSetup {
         steps_per_second: 20.0,
         reactions,
         tail: Duration::from_millis(300),
+        outlets: None,
     }
 }
 

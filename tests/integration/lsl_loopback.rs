@@ -14,15 +14,14 @@ use std::time::{Duration, Instant};
 
 use empathic::lsl::Lsl;
 use empathic::session::Session;
-use empathic::session::markers::session_markers;
+use empathic::session::format::{SessionMeta, Status};
+use empathic::session::markers::{Marker, session_markers};
+
+use crate::support;
+use crate::terminal_hangup::OnPty;
 
 /// Set inside the namespace, where the test body runs.
 const INSIDE: &str = "EMPATHIC_LSL_TEST_NAMESPACE";
-
-/// liblsl's configuration for the tests: discovery on this machine only, over IPv4.
-const API_CONFIG: &str = "[ports]\nIPv6 = disable\n\n[multicast]\nResolveScope = machine\n\
-    MachineAddresses = {127.0.0.1}\nLinkAddresses = {}\nSiteAddresses = {}\n\
-    OrganizationAddresses = {}\nGlobalAddresses = {}\n";
 
 fn python_script(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python").join(name)
@@ -67,9 +66,8 @@ fn in_own_network(test: &str, body: impl FnOnce()) {
     if let Some(why) = missing() {
         return cannot_run(&why);
     }
-    let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("lsl_api.cfg");
-    std::fs::write(&config, API_CONFIG).unwrap();
+    // liblsl's configuration: discovery on this machine only, over IPv4.
+    let config = python_script("lsl_api.cfg");
     let output = Command::new("unshare")
         .args(["--net", "--", "sh", "-c", "ip link set lo up && exec \"$@\"", "sh"])
         .arg(std::env::current_exe().unwrap())
@@ -91,53 +89,248 @@ fn in_own_network(test: &str, body: impl FnOnce()) {
     eprintln!("{said}");
 }
 
-#[test]
-fn markers_of_an_episode_reach_a_pylsl_inlet_within_5_ms() {
-    in_own_network("lsl_loopback::markers_of_an_episode_reach_a_pylsl_inlet_within_5_ms", || {
-        let lsl = Lsl::load().unwrap();
-        let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
-        let session = Session::open(&folder).unwrap();
-        let markers = session_markers(&session);
-        let info = empathic::session::xdf::events_info(&session.meta).unwrap();
-        let outlet = lsl.outlet(&info).unwrap();
-        let mut inlet = Command::new("python3")
-            .arg(python_script("lsl_markers_inlet.py"))
-            .args(["empathic-events", &markers.len().to_string(), "30"])
+/// A pylsl inlet on the named streams (`lsl_inlet.py`), ready once it is connected.
+struct PylslInlet {
+    child: std::process::Child,
+    lines: std::io::Lines<BufReader<std::process::ChildStdout>>,
+}
+
+impl PylslInlet {
+    /// Receives `names` (markers first) until `ends` episodes ended.
+    fn start(ends: usize, names: &[&str]) -> Self {
+        let mut child = Command::new("python3")
+            .arg(python_script("lsl_inlet.py"))
+            .args(["60", &ends.to_string()])
+            .args(names)
             .stdout(Stdio::piped())
             .spawn()
             .unwrap();
-        let mut lines = BufReader::new(inlet.stdout.take().unwrap()).lines();
-        assert_eq!(lines.next().unwrap().unwrap(), "ready");
-        let waited = Instant::now();
-        while !outlet.has_consumers() && waited.elapsed() < Duration::from_secs(10) {
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        // The episode replayed ten times faster than it was shown: each marker pushed
-        // when its step is due, stamped with LSL's clock at that moment.
-        let zero = lsl.local_clock() + 0.5;
-        let mut pushed = Vec::new();
-        for (t_s, marker) in &markers {
-            while lsl.local_clock() < zero + t_s / 10.0 {
-                std::thread::sleep(Duration::from_micros(200));
+        let lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        Self { child, lines }
+    }
+
+    /// Every sample received, by stream: (stamp, values), in the order they came.
+    fn received(mut self) -> Vec<(String, f64, serde_json::Value)> {
+        let mut samples = Vec::new();
+        for line in self.lines.by_ref() {
+            let line = line.unwrap();
+            if line == "ready" || line.contains("time_correction") {
+                continue;
             }
-            let stamp = lsl.local_clock();
-            outlet.push_strings(&[&marker.to_text()], stamp).unwrap();
-            pushed.push(stamp);
+            let (name, stamp, values, _): (String, f64, serde_json::Value, f64) =
+                serde_json::from_str(&line).unwrap_or_else(|e| panic!("{line}: {e}"));
+            samples.push((name, stamp, values));
         }
-        let mut worst: f64 = 0.0;
-        for ((_, marker), at) in markers.iter().zip(&pushed) {
-            let line = lines.next().unwrap().unwrap();
-            let (stamp, text, arrived): (f64, String, f64) = serde_json::from_str(&line).unwrap();
-            assert_eq!(text, marker.to_text());
-            assert!((stamp - at).abs() < 1e-9, "stamped {stamp}, pushed at {at}");
-            worst = worst.max(arrived - at);
+        assert!(self.child.wait().unwrap().success(), "the inlet saw every episode end");
+        samples
+    }
+}
+
+/// The samples of stream `name`.
+fn of<'a>(
+    samples: &'a [(String, f64, serde_json::Value)],
+    name: &'a str,
+) -> impl Iterator<Item = (f64, &'a serde_json::Value)> + 'a {
+    samples.iter().filter(move |s| s.0 == name).map(|s| (s.1, &s.2))
+}
+
+/// Checks that the markers received are every marker of the recorded `session`, in
+/// order, with their content, each stamped at its time on the session clock; returns
+/// LSL's clock when the session's read 0.
+fn assert_published(markers: &[(f64, String)], session: &Session) -> f64 {
+    let expected = session_markers(session);
+    let texts: Vec<&str> = markers.iter().map(|m| m.1.as_str()).collect();
+    assert_eq!(markers.len(), expected.len(), "{texts:#?}");
+    let zero = markers[0].0 - expected[0].0;
+    for ((stamp, text), (t_s, marker)) in markers.iter().zip(&expected) {
+        let mut got = Marker::parse(text).unwrap();
+        // The session's facts as they were at its start.
+        if let Marker::EpisodeStart { session: Some(meta), .. } = &mut got {
+            assert_eq!(meta.id, session.meta.id);
+            assert_eq!(meta.status, Status::Recording);
+            let Marker::EpisodeStart { session: Some(now), .. } = marker else { panic!() };
+            **meta = SessionMeta {
+                status: now.status,
+                end: now.end.clone(),
+                clock: now.clock.clone(),
+                ..(**meta).clone()
+            };
         }
-        assert!(worst < 0.005, "a marker arrived {:.2} ms after its step", worst * 1000.0);
-        let tail = lines.next().unwrap().unwrap();
-        assert!(tail.contains("time_correction"), "{tail}");
-        assert!(inlet.wait().unwrap().success());
-        println!("{} markers, the latest {:.3} ms after its step", markers.len(), worst * 1000.0);
+        assert_eq!(got, *marker);
+        assert!((stamp - zero - t_s).abs() < 1e-6, "{text} stamped {stamp}, due {}", zero + t_s);
+    }
+    zero
+}
+
+/// The one session recorded in `out`.
+fn recorded(out: &Path) -> Session {
+    let dirs: Vec<PathBuf> =
+        std::fs::read_dir(out).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    Session::open(&dirs[0]).unwrap()
+}
+
+fn markers_of(samples: &[(String, f64, serde_json::Value)]) -> Vec<(f64, String)> {
+    of(samples, "empathic-events").map(|(t, v)| (t, v[0].as_str().unwrap().to_owned())).collect()
+}
+
+#[test]
+fn record_lsl_publishes_every_marker_of_its_episode_as_it_is_shown() {
+    in_own_network(
+        "lsl_loopback::record_lsl_publishes_every_marker_of_its_episode_as_it_is_shown",
+        || {
+            let dir = tempfile::tempdir().unwrap();
+            let out = dir.path().join("lab");
+            let inlet = PylslInlet::start(1, &["empathic-events"]);
+            let output = support::empathic(&[
+                "record",
+                "--participant",
+                "p1",
+                "--out",
+                out.to_str().unwrap(),
+                "--headless",
+                "--pace",
+                "20",
+                "--steps",
+                "40",
+                "--tail",
+                "0",
+                "--lsl",
+                "--lsl-wait",
+                "30",
+            ]);
+            let said = support::stdout(&output);
+            assert!(output.status.success(), "{said}{}", support::stderr(&output));
+            assert!(said.contains("LSL: publishing empathic-events (liblsl 1."), "{said}");
+            assert!(said.contains("LSL: a consumer is connected"), "{said}");
+            let samples = inlet.received();
+            let session = recorded(&out);
+            assert_published(&markers_of(&samples), &session);
+            assert!(samples.iter().all(|s| s.0 == "empathic-events"));
+        },
+    );
+}
+
+#[test]
+fn live_lsl_publishes_the_markers_the_belief_and_the_mapping() {
+    in_own_network(
+        "lsl_loopback::live_lsl_publishes_the_markers_the_belief_and_the_mapping",
+        || {
+            let dir = tempfile::tempdir().unwrap();
+            let out = dir.path().join("lab");
+            let names = ["empathic-events", "empathic-belief", "empathic-mapping"];
+            let inlet = PylslInlet::start(1, &names);
+            let output = support::empathic(&[
+                "live",
+                "--participant",
+                "p1",
+                "--out",
+                out.to_str().unwrap(),
+                "--headless",
+                "--pace",
+                "20",
+                "--steps",
+                "60",
+                "--tail",
+                "1",
+                "--lsl",
+                "--lsl-wait",
+                "30",
+                "--difficulty",
+                "easy",
+            ]);
+            let said = support::stdout(&output);
+            assert!(output.status.success(), "{said}{}", support::stderr(&output));
+            assert!(
+                said.contains("LSL: publishing empathic-events, empathic-belief, empathic-mapping"),
+                "{said}"
+            );
+            let samples = inlet.received();
+            let session = recorded(&out);
+            let zero = assert_published(&markers_of(&samples), &session);
+            // The belief each step was shown under, as the timeline holds it.
+            let beliefs: Vec<(f64, Vec<f64>)> = of(&samples, "empathic-belief")
+                .map(|(t, v)| (t, serde_json::from_value(v.clone()).unwrap()))
+                .collect();
+            let steps: Vec<_> = session.steps.iter().filter(|s| s.belief.is_some()).collect();
+            assert_eq!(beliefs.len(), steps.len());
+            for ((stamp, values), step) in beliefs.iter().zip(&steps) {
+                assert_eq!(values[..6], step.belief.unwrap());
+                assert!((values[6] - step.entropy.unwrap()).abs() < 1e-12);
+                assert!((stamp - zero - step.t_s).abs() < 1e-6);
+            }
+            // Each pickup the belief took in: its step, and class probabilities.
+            let pickups: Vec<usize> = session_markers(&session)
+                .iter()
+                .filter_map(|(_, m)| match m {
+                    Marker::Pickup { step, .. } => Some(*step),
+                    _ => None,
+                })
+                .collect();
+            let updates: Vec<Vec<f64>> = of(&samples, "empathic-mapping")
+                .map(|(_, v)| serde_json::from_value(v.clone()).unwrap())
+                .collect();
+            assert!(
+                !updates.is_empty() && updates.len() <= pickups.len(),
+                "{updates:?} {pickups:?}"
+            );
+            for update in &updates {
+                assert!(pickups.contains(&(update[0] as usize)), "{update:?} {pickups:?}");
+                assert!((update[1..].iter().sum::<f64>() - 1.0).abs() < 1e-5, "{update:?}");
+            }
+        },
+    );
+}
+
+#[test]
+fn study_run_lsl_publishes_every_marker_of_its_episode() {
+    in_own_network("lsl_loopback::study_run_lsl_publishes_every_marker_of_its_episode", || {
+        let dir = tempfile::tempdir().unwrap();
+        let study = dir.path().join("study.toml");
+        std::fs::write(
+            &study,
+            "name = \"LSL study\"\nsteps = 30\nsteps_per_second = 20\nvehicles = [\"bus\"]\n\
+             [practice]\nenabled = false\n[[episode]]\nagent = \"passenger\"\n",
+        )
+        .unwrap();
+        let sessions = dir.path().join("sessions");
+        let inlet = PylslInlet::start(1, &["empathic-events"]);
+        let mut pty = OnPty::start(&[
+            "study",
+            "run",
+            study.to_str().unwrap(),
+            "--participant",
+            "p1",
+            "--sessions",
+            sessions.to_str().unwrap(),
+            "--tail",
+            "0",
+            "--lsl",
+            "--lsl-wait",
+            "30",
+        ]);
+        pty.wait_for("the instructions", |pty| pty.shows("Instructions"));
+        // Past the instructions, then lease the vehicle: the episode runs.
+        pty.type_keys("\r\r");
+        // Received aside: the view must be read meanwhile, or it waits on its terminal.
+        let receiving = std::thread::spawn(move || inlet.received());
+        pty.wait_for("the episode recorded", |_| {
+            recorded_named(&sessions, "p1-01-").is_some_and(|s| s.meta.status == Status::Complete)
+        });
+        let samples = receiving.join().unwrap();
+        pty.close();
+        let session = recorded_named(&sessions, "p1-01-").unwrap();
+        assert_published(&markers_of(&samples), &session);
     });
+}
+
+/// The session in `sessions` whose name starts with `prefix`, once it can be read.
+fn recorded_named(sessions: &Path, prefix: &str) -> Option<Session> {
+    let dir = std::fs::read_dir(sessions)
+        .ok()?
+        .map(|e| e.unwrap().path())
+        .find(|p| p.is_dir() && p.file_name().unwrap().to_string_lossy().starts_with(prefix))?;
+    Session::open(&dir).ok()
 }
 
 #[test]
@@ -182,4 +375,26 @@ fn an_inlet_receives_every_openface_row_a_pylsl_outlet_pushed() {
             assert!(outlet.wait().unwrap().success());
         },
     );
+}
+
+#[test]
+fn without_liblsl_lsl_fails_before_recording_anything_saying_what_to_install() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lab");
+    let out = out.to_str().unwrap();
+    let commands: [&[&str]; 2] = [
+        &["record", "--participant", "p1", "--out", out, "--headless", "--lsl"],
+        &["live", "--participant", "p1", "--out", out, "--headless", "--lsl"],
+    ];
+    for args in commands {
+        let output = Command::new(env!("CARGO_BIN_EXE_empathic"))
+            .args(args)
+            .env("EMPATHIC_LIBLSL", dir.path().join("liblsl.so"))
+            .output()
+            .unwrap();
+        let stderr = support::stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("--lsl") && stderr.contains("pip install pylsl"), "{stderr}");
+        assert!(!Path::new(out).exists(), "{args:?} created {out}");
+    }
 }

@@ -232,6 +232,7 @@ fn recording_in_the_application(dir: &std::path::Path) -> App<LockedView> {
             session: 0,
         },
         tail: Duration::from_secs(4),
+        outlets: None,
     };
     let start = Instant::now();
     let mut live = RecordingSession::start(setup, start).unwrap();

@@ -15,9 +15,9 @@ use empathic::robotaxi::episode::{observer_timeline, steady_step_times};
 use empathic::session::format::{
     ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, openface_file,
 };
-use empathic::session::markers::session_markers;
+use empathic::session::markers::{Marker, session_markers};
 use empathic::session::plan::ShownEpisode;
-use empathic::session::xdf::{self as session_xdf, XdfImportSpec, acquisition};
+use empathic::session::xdf::{self as session_xdf, XdfImportSpec};
 use empathic::session::{Recorder, Session};
 use empathic::study::protocol::StudyAgent;
 use empathic::xdf::{ChannelFormat, Element, Sample, StreamInfo, Values, XdfWriter};
@@ -157,7 +157,7 @@ fn lsl_info(info: &StreamInfo, name: &str, uid: &str) -> StreamInfo {
 /// `session` as LabRecorder records it beside empathic's `--lsl` outlet: an OpenFace
 /// bridge on another computer (every column of the CSV but `face_id`, double64, stamps
 /// on that computer's clock, ClockOffset chunks every 5 s), the `empathic-events`
-/// outlet (its description as the outlet states it when the session starts), and an
+/// outlet (its `episode_start` marker holding the session's facts at its start), and an
 /// 8-channel EEG amplifier at 250 Hz; `openface_streams` bridges of the same face.
 fn labrecorder_file(session: &Session, openface_streams: usize) -> Vec<u8> {
     let header = Element::new("info").with("datetime", "2026-03-01T14:05:09+0000");
@@ -181,15 +181,17 @@ fn labrecorder_file(session: &Session, openface_streams: usize) -> Vec<u8> {
             }
         })
         .collect();
-    let mut meta = session.meta.clone();
-    meta.status = Status::Recording;
-    meta.end = None;
-    let mut events = StreamInfo::new("empathic-events", "Markers", ChannelFormat::String, 0.0)
-        .channel("event", "");
-    events.desc.children.push(acquisition(&meta).unwrap());
+    let events = session_xdf::live_events_info(&session.meta.participant);
     let markers: Vec<Sample> = session_markers(session)
         .into_iter()
-        .map(|(t, m)| Sample { stamp: LSL_ZERO_S + t, values: Values::Strings(vec![m.to_text()]) })
+        .map(|(t, mut m)| {
+            // The session's facts as the outlet has them when the episode starts.
+            if let Marker::EpisodeStart { session: Some(meta), .. } = &mut m {
+                meta.status = Status::Recording;
+                meta.end = None;
+            }
+            Sample { stamp: LSL_ZERO_S + t, values: Values::Strings(vec![m.to_text()]) }
+        })
         .collect();
     let eeg = (1..=8)
         .fold(StreamInfo::new("ActiChamp", "EEG", ChannelFormat::Float32, 250.0), |info, i| {

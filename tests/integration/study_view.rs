@@ -55,6 +55,7 @@ impl Starter {
                 session: 0,
             },
             tail: Duration::from_millis(100),
+            outlets: None,
         };
         Ok(Box::new(RecordingSession::start(setup, Instant::now())?))
     }
@@ -94,6 +95,7 @@ impl EpisodeStarter for Starter {
                 session: 3,
             },
             tail: Duration::from_millis(100),
+            outlets: None,
         };
         Ok(Box::new(TrajectorySession::start(setup, Instant::now())?))
     }

@@ -27,7 +27,7 @@ const EXIT_TIMEOUT: Duration = Duration::from_secs(2);
 const POLL: Duration = Duration::from_millis(10);
 
 /// A command running on a pseudo-terminal of its own.
-struct OnPty {
+pub(crate) struct OnPty {
     master: Option<OwnedFd>,
     child: Child,
     /// Everything the command drew.
@@ -37,7 +37,7 @@ struct OnPty {
 impl OnPty {
     /// Starts the binary with `args` in a new session whose controlling terminal is a
     /// fresh 100x40 pseudo-terminal.
-    fn start(args: &[&str]) -> Self {
+    pub(crate) fn start(args: &[&str]) -> Self {
         let master = openpt(OpenptFlags::RDWR | OpenptFlags::NOCTTY | OpenptFlags::CLOEXEC)
             .expect("a pseudo-terminal");
         grantpt(&master).unwrap();
@@ -72,13 +72,13 @@ impl OnPty {
     }
 
     /// Types `keys` on the terminal.
-    fn type_keys(&mut self, keys: &str) {
+    pub(crate) fn type_keys(&mut self, keys: &str) {
         let master = self.master.as_ref().expect("the terminal is open");
         rustix::io::write(master, keys.as_bytes()).unwrap();
     }
 
     /// Waits until `ready` holds, reading the terminal meanwhile.
-    fn wait_for(&mut self, what: &str, mut ready: impl FnMut(&Self) -> bool) {
+    pub(crate) fn wait_for(&mut self, what: &str, mut ready: impl FnMut(&Self) -> bool) {
         let deadline = Instant::now() + START_TIMEOUT;
         loop {
             self.drain();
@@ -92,12 +92,12 @@ impl OnPty {
     }
 
     /// Whether the command has drawn `text`.
-    fn shows(&self, text: &str) -> bool {
+    pub(crate) fn shows(&self, text: &str) -> bool {
         String::from_utf8_lossy(&self.screen).contains(text)
     }
 
     /// Closes the terminal, as a dropped SSH connection or `tmux kill-session` does.
-    fn close(&mut self) {
+    pub(crate) fn close(&mut self) {
         self.master = None;
     }
 
@@ -108,7 +108,7 @@ impl OnPty {
     }
 
     /// The command's exit status, which must come within [`EXIT_TIMEOUT`].
-    fn exit_status(&mut self) -> ExitStatus {
+    pub(crate) fn exit_status(&mut self) -> ExitStatus {
         let deadline = Instant::now() + EXIT_TIMEOUT;
         loop {
             self.drain();
