@@ -3,6 +3,7 @@
 //! - [`theme`]: styles by role from `themes/*.toml`.
 //! - [`annotate`]: the Annotate view (channel marks over the reaction stream).
 //! - [`focus`]: the panel focus drawn (a heavy border, or the panel zoomed).
+//! - [`fit`]: a line of parts kept by rank when it is too narrow (status lines, titles).
 //! - [`robotaxi`]: the Robotaxi field.
 //! - [`study`]: the study's screens.
 //! - [`episode`]: a Robotaxi episode with its figures (replay, live, driving).
@@ -27,6 +28,7 @@
 pub mod annotate;
 pub mod episode;
 pub mod evaluate;
+pub mod fit;
 pub mod focus;
 pub mod live;
 pub mod observe;

@@ -63,6 +63,9 @@ pub struct LearningFinished {
     /// Pickups taken into the belief, the tail's included.
     pub updates: usize,
     pub final_belief: [f64; 6],
+    /// The entropy of the final belief, nats.
+    pub final_entropy: f64,
+    pub rule: UpdateRule,
 }
 
 impl LearningFinished {
@@ -339,7 +342,9 @@ impl LearningSession {
         let end = EndNote { reason: reason.to_owned(), steps, total };
         let last = self.run.log().last().cloned();
         let updates = self.run.updates().len();
-        let final_belief = self.run.learner().belief().probabilities();
+        let belief = self.run.learner().belief();
+        let (final_belief, final_entropy, rule) =
+            (belief.probabilities(), belief.entropy(), belief.rule());
         let Captured { dir, frames, faces_note, .. } = self.core.capture.finish(status, end)?;
         Ok(LearningFinished {
             dir: dir.clone(),
@@ -354,6 +359,8 @@ impl LearningSession {
             })?,
             updates,
             final_belief,
+            final_entropy,
+            rule,
         })
     }
 }

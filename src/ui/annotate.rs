@@ -8,6 +8,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
+use super::fit::fit;
 use super::focus::draw_panels;
 use super::panels::{Panels, SessionPanel};
 use super::theme::Theme;
@@ -72,7 +73,7 @@ impl Widget for AnnotateView<'_> {
             },
         );
         Paragraph::new(self.status()).render(status, buf);
-        Paragraph::new(Line::from(panels.source_spans())).render(source, buf);
+        Paragraph::new(fit(&panels.source_parts(), usize::from(source.width))).render(source, buf);
     }
 }
 

@@ -15,7 +15,7 @@ use crate::app::robotaxi_playback::RobotaxiPlayback;
 use crate::robotaxi::ObjectKind;
 
 /// The smallest terminal the view works in.
-pub const MIN_SIZE: (u16, u16) = (robotaxi::MIN_SIZE.0 + 2 + PANEL_WIDTH, robotaxi::MIN_SIZE.1 + 3);
+pub const MIN_SIZE: (u16, u16) = (robotaxi::MIN_SIZE.0 + 2 + PANEL_WIDTH, robotaxi::MIN_SIZE.1 + 2);
 const PANEL_WIDTH: u16 = 26;
 /// Rows the episode figures need, borders included.
 const FIGURES_HEIGHT: u16 = 9;

@@ -18,6 +18,8 @@ use crate::reactions::trace::Points;
 
 /// The smallest area the view is drawn in.
 pub const MIN_SIZE: (u16, u16) = (60, 16);
+/// Rows the first row of panels keeps (a plot of a few rows) when H3 takes more.
+const FIRST_ROW_MIN: u16 = 8;
 /// Panels this wide name their statistics in full.
 const WIDE_TITLES: u16 = 48;
 
@@ -40,9 +42,15 @@ pub struct EvaluateView<'a> {
 
 impl Widget for EvaluateView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
+        // The second row takes half, or more to list every H3 trajectory (with its
+        // header and borders) while the first keeps room for its plots.
+        let trajectories = self.state.robot().map_or(0, |robot| robot.trajectories.len());
+        let body = area.height.saturating_sub(1);
+        let second_rows =
+            (body / 2).max(trajectories as u16 + 3).min(body.saturating_sub(FIRST_ROW_MIN));
         let [first, second, status] = Layout::vertical([
-            Constraint::Percentage(50),
             Constraint::Fill(1),
+            Constraint::Length(second_rows),
             Constraint::Length(1),
         ])
         .areas(area);
@@ -159,8 +167,10 @@ impl EvaluateView<'_> {
         let block = titled(&title, theme);
         let inner = block.inner(area);
         block.render(area, buf);
+        let names = robot.trajectories.iter().map(|t| t.name.chars().count());
+        let name = names.chain([10]).max().unwrap_or_default();
         let mut lines = vec![Line::from(Span::styled(
-            format!("{:<20} {:>6} {:>8} {:>8}", "trajectory", "return", "score", "persons"),
+            format!("{:<name$}{:>6}{:>7}{:>8}", "trajectory", "return", "score", "persons"),
             theme.dim,
         ))];
         for trajectory in &robot.trajectories {
@@ -170,10 +180,10 @@ impl EvaluateView<'_> {
                 std::cmp::Ordering::Equal => theme.text,
             };
             lines.push(Line::from(vec![
-                Span::styled(format!("{:<20} ", trajectory.name), theme.text),
+                Span::styled(format!("{:<name$}", trajectory.name), theme.text),
                 Span::styled(format!("{:>+6}", trajectory.total), style),
                 Span::styled(
-                    format!(" {:>8.3} {:>8}", trajectory.score, trajectory.subjects),
+                    format!("{:>7.3}{:>8}", trajectory.score, trajectory.subjects),
                     theme.value,
                 ),
             ]));
@@ -213,6 +223,7 @@ impl EvaluateView<'_> {
         let max_entropy = (crate::inference::RANKING_COUNT as f64).ln();
         TimeSeries {
             title: &title,
+            notes: Vec::new(),
             series,
             x_bounds: [0.0, last],
             y_bounds: [0.0, max_entropy],
@@ -266,7 +277,14 @@ impl EvaluateView<'_> {
 /// Tau (`-1..=1`) against the number of events, from none to the most drawn.
 fn tau_chart<'a>(title: &'a str, series: Vec<Series<'a>>, theme: &'a Theme) -> TimeSeries<'a> {
     let last = series.iter().flat_map(|s| s.points).map(|p| p.0).fold(1.0, f64::max);
-    TimeSeries { title, series, x_bounds: [0.0, last], y_bounds: [-1.0, 1.0], theme }
+    TimeSeries {
+        title,
+        notes: Vec::new(),
+        series,
+        x_bounds: [0.0, last],
+        y_bounds: [-1.0, 1.0],
+        theme,
+    }
 }
 
 fn titled<'a>(title: &str, theme: &Theme) -> Block<'a> {

@@ -9,7 +9,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
 use super::focus::draw_panels;
-use super::panels::{class_bars, entropy_plot, max_entropy, posterior_bars, rule_label};
+use super::panels::{belief_notes, class_bars, entropy_plot, max_entropy, posterior_bars};
 use super::record::{RecordingStatus, STATUS_ROWS};
 use super::robotaxi::{self, FieldWidget};
 use super::series::Bars;
@@ -177,32 +177,34 @@ impl LiveView<'_> {
 
     fn posterior(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
-        let (title, bars) = match &self.shown {
-            LiveShown::Running(snapshot) => (
-                format!(
-                    "Posterior · {} · {}",
-                    counted(snapshot.updates, "pickup", "pickups"),
-                    rule_label(snapshot.rule)
-                ),
-                posterior_bars(&snapshot.belief, snapshot.map, theme),
-            ),
-            LiveShown::Saved(finished, _) => (
-                format!(
-                    "Belief after the tail · {}",
-                    counted(finished.updates, "pickup", "pickups")
-                ),
-                posterior_bars(
-                    &finished.final_belief,
-                    most_probable(&finished.final_belief),
-                    theme,
-                ),
-            ),
+        let (title, notes, bars) = match &self.shown {
+            LiveShown::Running(snapshot) => {
+                let entropy = snapshot.entropy.last().map_or_else(max_entropy, |p| p.1);
+                let pickups = counted(snapshot.updates, "pickup", "pickups");
+                (
+                    "Posterior",
+                    belief_notes(entropy, &pickups, snapshot.rule, theme),
+                    posterior_bars(&snapshot.belief, snapshot.map, theme),
+                )
+            }
+            LiveShown::Saved(finished, _) => {
+                let pickups = counted(finished.updates, "pickup", "pickups");
+                (
+                    "Belief after the tail",
+                    belief_notes(finished.final_entropy, &pickups, finished.rule, theme),
+                    posterior_bars(
+                        &finished.final_belief,
+                        most_probable(&finished.final_belief),
+                        theme,
+                    ),
+                )
+            }
             _ => {
                 let uniform = [1.0 / RANKING_COUNT as f64; RANKING_COUNT];
-                ("Posterior · prior".to_owned(), posterior_bars(&uniform, None, theme))
+                ("Posterior · prior", Vec::new(), posterior_bars(&uniform, None, theme))
             }
         };
-        Bars { title: &title, bars, theme }.render(area, buf);
+        Bars { title, notes, bars, theme }.render(area, buf);
     }
 
     fn mapping(&self, area: Rect, buf: &mut Buffer) {
@@ -219,8 +221,8 @@ impl LiveView<'_> {
             return note(" Mapping ", text, theme.dim, theme).render(area, buf);
         };
         let title = format!("Mapping · {} at step {}", latest.kind.name(), latest.step);
-        Bars { title: &title, bars: class_bars(latest.probabilities, theme), theme }
-            .render(area, buf);
+        let bars = class_bars(latest.probabilities, theme);
+        Bars { title: &title, notes: Vec::new(), bars, theme }.render(area, buf);
     }
 
     fn entropy(&self, area: Rect, buf: &mut Buffer) {

@@ -6,6 +6,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
+use super::fit::{Part, Rank, fit};
 use super::focus::draw_panels;
 use super::panels::{Panels, SessionPanel};
 use super::robotaxi::{self, FieldWidget};
@@ -108,14 +109,13 @@ impl ObserveView<'_> {
         view.render_scene(inner, buf);
     }
 
+    /// The source's status, then the clock, play state, speed and return (kept first).
     fn status(&self, area: Rect, buf: &mut Buffer) {
         let s = &self.snapshot;
         let playing = if s.playing { "▶" } else { "❚❚" };
-        let mut spans = self.panels().source_spans();
-        spans.push(Span::styled(
-            format!(" · {playing} {:.1} s x{} · return {:+}", s.session_s, s.speed, s.total),
-            self.theme.dim,
-        ));
-        Paragraph::new(Line::from(spans)).render(area, buf);
+        let mut parts = self.panels().source_parts();
+        let text = format!(" · {playing} {:.1} s x{} · return {:+}", s.session_s, s.speed, s.total);
+        parts.push(Part::one(Rank::High, Span::styled(text, self.theme.dim)));
+        Paragraph::new(fit(&parts, usize::from(area.width))).render(area, buf);
     }
 }

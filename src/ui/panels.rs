@@ -7,12 +7,14 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::Span;
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
+use super::fit::{Part, Rank};
 use super::robotaxi::object_symbol;
 use super::series::{Bar, Bars, Series, TimeSeries};
 use super::theme::Theme;
 use crate::app::observe::{PLOT_SPAN_S, PanelsSnapshot};
 use crate::inference::{RANKING_COUNT, UpdateRule};
 use crate::reactions::trace::Points;
+use crate::report::counted;
 use crate::robotaxi::ObjectKind;
 use crate::robotaxi::planner::RewardMapping;
 
@@ -118,9 +120,11 @@ impl Panels<'_> {
             .zip(styles)
             .map(|((name, points), style)| Series { name, points, style })
             .collect();
-        let title = format!("AU intensity · last {PLOT_SPAN_S:.0} s");
+        let span =
+            Part::one(Rank::Low, Span::styled(format!(" · last {PLOT_SPAN_S:.0} s"), theme.dim));
         let x_bounds = [s.span.start, s.span.end];
-        TimeSeries { title: &title, series, x_bounds, y_bounds: [0.0, 5.0], theme }
+        let notes = vec![span];
+        TimeSeries { title: "AU intensity", notes, series, x_bounds, y_bounds: [0.0, 5.0], theme }
             .render(area, buf);
     }
 
@@ -134,8 +138,15 @@ impl Panels<'_> {
         ];
         let high = nod.iter().chain(shake).map(|p| p.1).fold(0.1, f64::max);
         let x_bounds = [s.span.start, s.span.end];
-        TimeSeries { title: "Nod / shake energy", series, x_bounds, y_bounds: [0.0, high], theme }
-            .render(area, buf);
+        TimeSeries {
+            title: "Nod / shake energy",
+            notes: Vec::new(),
+            series,
+            x_bounds,
+            y_bounds: [0.0, high],
+            theme,
+        }
+        .render(area, buf);
     }
 
     fn confidence_plot(&self, area: Rect, buf: &mut Buffer) {
@@ -144,6 +155,7 @@ impl Panels<'_> {
             vec![Series { name: "confidence", points: &s.confidence, style: self.theme.plot_c }];
         TimeSeries {
             title: "Tracking confidence",
+            notes: Vec::new(),
             series,
             x_bounds: [s.span.start, s.span.end],
             y_bounds: [0.0, 1.0],
@@ -171,6 +183,7 @@ impl Panels<'_> {
         ];
         TimeSeries {
             title: "Head-motion spectrum (bin)",
+            notes: Vec::new(),
             series,
             x_bounds: [1.0, bins],
             y_bounds: [low, high],
@@ -204,7 +217,7 @@ impl Panels<'_> {
         let bars = class_bars(latest.probabilities.map(f64::from), theme);
         let object = latest.event.object.map_or("?", ObjectKind::name);
         let title = format!("Mapping · {object} {:+}", latest.event.value);
-        Bars { title: &title, bars, theme }.render(area, buf);
+        Bars { title: &title, notes: Vec::new(), bars, theme }.render(area, buf);
     }
 
     fn posterior(&self, area: Rect, buf: &mut Buffer) {
@@ -217,30 +230,35 @@ impl Panels<'_> {
         let uniform = [1.0 / RANKING_COUNT as f64; RANKING_COUNT];
         let posterior = latest.map_or(&uniform, |p| &p.posterior);
         let bars = posterior_bars(posterior, latest.map(|p| p.map), theme);
-        let rule = rule_label(mapping.rule);
+        let entropy = latest.map_or_else(max_entropy, |p| p.entropy);
         let events = latest.map_or(0, |_| s.taken.len());
-        let title = format!("Posterior · {events} events · {rule}");
-        Bars { title: &title, bars, theme }.render(area, buf);
+        let notes = belief_notes(entropy, &counted(events, "event", "events"), mapping.rule, theme);
+        Bars { title: "Posterior", notes, bars, theme }.render(area, buf);
     }
 
-    /// Where the reactions come from: source, fps, lines dropped, recording, offset.
-    pub fn source_spans(&self) -> Vec<Span<'static>> {
+    /// Where the reactions come from, as parts of a status line: source (cut first, but
+    /// SIMULATED kept), fps, lines dropped, recording, clock offset.
+    pub fn source_parts(&self) -> Vec<Part<'static>> {
         let theme = self.theme;
         let source = self.snapshot.source;
-        let mut spans = vec![Span::styled(format!(" {}", source.label), theme.text)];
+        let mut parts = vec![
+            Part::one(Rank::Middle, Span::styled(format!(" {}", source.label), theme.text))
+                .cuttable(),
+        ];
         if source.simulated {
-            spans.push(Span::styled(" SIMULATED ", theme.simulated));
+            parts.push(Part::one(Rank::High, Span::styled(" SIMULATED ", theme.simulated)));
         }
         let offset = source.offset_s.map_or_else(|| "unknown".to_owned(), |o| format!("{o:+.2} s"));
         let recording = if source.recording { "recording" } else { "not recording" };
-        spans.push(Span::styled(
-            format!(
-                " · {:.1} fps · {} dropped · {recording} · clock offset {offset}",
-                source.fps, source.dropped
-            ),
-            theme.dim,
-        ));
-        spans
+        let dropped = if source.dropped > 0 { Rank::Middle } else { Rank::Low };
+        let dim = |rank, text: String| Part::one(rank, Span::styled(text, theme.dim));
+        parts.extend([
+            dim(Rank::Low, format!(" · {:.1} fps", source.fps)),
+            dim(dropped, format!(" · {} dropped", source.dropped)),
+            dim(Rank::Middle, format!(" · {recording}")),
+            dim(Rank::Low, format!(" · clock offset {offset}")),
+        ]);
+        parts
     }
 
     fn note(&self, title: &str, text: &str, area: Rect, buf: &mut Buffer) {
@@ -303,12 +321,28 @@ pub fn rule_label(rule: UpdateRule) -> String {
     }
 }
 
+/// What a posterior's title says after its name: the entropy (`H`, nats; kept while
+/// anything is), the evidence it has seen, and the update rule.
+pub fn belief_notes(
+    entropy: f64,
+    evidence: &str,
+    rule: UpdateRule,
+    theme: &Theme,
+) -> Vec<Part<'static>> {
+    vec![
+        Part::one(Rank::High, Span::styled(format!(" · H {entropy:.2}"), theme.value)),
+        Part::one(Rank::Middle, Span::styled(format!(" · {evidence}"), theme.title)),
+        Part::one(Rank::Low, Span::styled(format!(" · {}", rule_label(rule)), theme.title)),
+    ]
+}
+
 /// The belief's entropy over time (`(seconds, nats)` points), from 0 to [`max_entropy`].
 pub fn entropy_plot<'a>(points: &'a [(f64, f64)], theme: &'a Theme) -> TimeSeries<'a> {
     let start = points.first().map_or(0.0, |p| p.0);
     let end = points.last().map_or(0.0, |p| p.0).max(start + 1.0);
     TimeSeries {
         title: "Belief entropy (nats)",
+        notes: Vec::new(),
         series: vec![Series { name: "entropy", points, style: theme.plot_a }],
         x_bounds: [start, end],
         y_bounds: [0.0, max_entropy()],

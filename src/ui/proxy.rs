@@ -8,6 +8,7 @@ use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
+use super::fit::fit;
 use super::focus::draw_panels;
 use super::panels::{Panels, SessionPanel};
 use super::robotaxi::{self, FieldWidget, Mask};
@@ -76,7 +77,7 @@ impl Widget for ProxyView<'_> {
                 _ => panels.draw_nth(&SessionPanel::REACTIONS, panel - 2, at, buf),
             },
         );
-        Paragraph::new(Line::from(panels.source_spans())).render(status, buf);
+        Paragraph::new(fit(&panels.source_parts(), usize::from(status.width))).render(status, buf);
     }
 }
 

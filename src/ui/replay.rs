@@ -9,6 +9,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::episode::EpisodeView;
+use super::fit::{Part, Rank, fit};
 use super::focus::draw_panels;
 use super::panels::{Panels, SessionPanel};
 use super::robotaxi::{self, object_style, object_symbol};
@@ -20,8 +21,9 @@ use crate::robotaxi::ObjectKind;
 
 /// The smallest area the view is drawn in.
 pub const MIN_SIZE: (u16, u16) = (80, 22);
-/// Rows of the playback, small and large; the rest goes to the timeline and panels.
-const PLAYBACK_ROWS: (u16, u16) = (robotaxi::MIN_SIZE.1 + 3, robotaxi::LARGE_SIZE.1 + 2);
+/// Rows of the playback, small and large; the rest goes to the timeline and panels (at
+/// 80x24 the posterior's six bars just fit).
+const PLAYBACK_ROWS: (u16, u16) = (robotaxi::MIN_SIZE.1 + 2, robotaxi::LARGE_SIZE.1 + 2);
 /// From this height on, the large playback and a second row of panels.
 const TWO_ROWS_FROM: u16 = 40;
 const TIMELINE_ROWS: u16 = 3;
@@ -84,9 +86,10 @@ impl Widget for ReplayView<'_> {
                 _ => panels.draw_nth(&SessionPanel::ALL, panel - 2, at, buf),
             },
         );
-        let mut spans = panels.source_spans();
-        spans.push(Span::styled(format!(" · {:.1} s", self.snapshot.session_s), self.theme.dim));
-        Paragraph::new(Line::from(spans)).render(status, buf);
+        let mut parts = panels.source_parts();
+        let time = Span::styled(format!(" · {:.1} s", self.snapshot.session_s), self.theme.dim);
+        parts.push(Part::one(Rank::High, time));
+        Paragraph::new(fit(&parts, usize::from(status.width))).render(status, buf);
     }
 }
 

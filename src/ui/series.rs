@@ -8,6 +8,7 @@ use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Axis, Block, Chart, Dataset, GraphType, Paragraph, Widget};
 
+use super::fit::{Part, Rank, fit};
 use super::theme::Theme;
 
 /// One line of a time series.
@@ -21,6 +22,8 @@ pub struct Series<'a> {
 /// the plot does not jump as data scroll by.
 pub struct TimeSeries<'a> {
     pub title: &'a str,
+    /// What the title says after the lines' names (see [`panel_block`]).
+    pub notes: Vec<Part<'a>>,
     pub series: Vec<Series<'a>>,
     pub x_bounds: [f64; 2],
     pub y_bounds: [f64; 2],
@@ -55,19 +58,16 @@ impl Widget for TimeSeries<'_> {
         };
         // The title names the lines in their own styles (a legend box would hide data),
         // each after its marker's symbol when the markers tell them apart.
-        let mut title = vec![Span::styled(format!(" {} ", self.title), theme.title)];
+        let mut notes = Vec::new();
         if self.series.len() > 1 {
             for (index, series) in self.series.iter().enumerate() {
                 let (_, symbol) = marker(index);
-                let name = if symbol.is_empty() {
-                    format!("{} ", series.name)
-                } else {
-                    format!("{symbol}{} ", series.name)
-                };
-                title.push(Span::styled(name, series.style));
+                let name = format!(" {symbol}{}", series.name);
+                notes.push(Part::one(Rank::High, Span::styled(name, series.style)));
             }
         }
-        let block = Block::bordered().border_style(theme.border).title(Line::from(title));
+        notes.extend(self.notes.iter().cloned());
+        let block = panel_block(self.title, notes, area.width, theme);
         let datasets = self
             .series
             .iter()
@@ -109,6 +109,8 @@ pub struct Bar {
 /// Horizontal bars, one a row: label, bar, value.
 pub struct Bars<'a> {
     pub title: &'a str,
+    /// What the title says after the name (see [`panel_block`]).
+    pub notes: Vec<Part<'a>>,
     pub bars: Vec<Bar>,
     pub theme: &'a Theme,
 }
@@ -116,9 +118,7 @@ pub struct Bars<'a> {
 impl Widget for Bars<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
-        let block = Block::bordered()
-            .border_style(theme.border)
-            .title(Span::styled(format!(" {} ", self.title), theme.title));
+        let block = panel_block(self.title, self.notes, area.width, theme);
         let inner = block.inner(area);
         block.render(area, buf);
         let label_width = self.bars.iter().map(|b| b.label.chars().count()).max().unwrap_or(0);
@@ -144,6 +144,37 @@ impl Widget for Bars<'_> {
     }
 }
 
+/// A panel's box `width` columns wide: its title on the top border followed by its
+/// notes when they all fit there; else the title alone on top (cut with `…` if it must)
+/// and the notes on the bottom border, as many as fit by rank.
+pub fn panel_block<'a>(title: &str, notes: Vec<Part<'a>>, width: u16, theme: &Theme) -> Block<'a> {
+    let room = usize::from(width.saturating_sub(2));
+    let name = Part::one(Rank::High, Span::styled(format!(" {title}"), theme.title)).cuttable();
+    let mut top = vec![name];
+    let all = notes.iter().chain(&top).map(|p| Line::from(p.spans.clone()).width()).sum::<usize>();
+    let block = Block::bordered().border_style(theme.border);
+    if all < room {
+        top.extend(notes);
+        top.push(Part::one(Rank::High, Span::raw(" ")));
+        return block.title(fit(&top, room));
+    }
+    top.push(Part::one(Rank::Low, Span::raw(" ")));
+    let block = block.title(fit(&top, room));
+    let mut bottom = fit(&notes, room.saturating_sub(2));
+    // The notes begin with their separator from what went before: on a border of their
+    // own, the first one's goes.
+    if let Some(first) = bottom.spans.first_mut() {
+        let text = first.content.trim_start_matches([' ', '·']).to_owned();
+        first.content = text.into();
+    }
+    if bottom.width() == 0 {
+        return block;
+    }
+    bottom.spans.insert(0, Span::raw(" "));
+    bottom.spans.push(Span::raw(" "));
+    block.title_bottom(bottom)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,6 +189,7 @@ mod tests {
             let series = vec![Series { name: "a", points: &points, style: theme.plot_a }];
             let plot = TimeSeries {
                 title: "t",
+                notes: Vec::new(),
                 series,
                 x_bounds: [0.0, 1.0],
                 y_bounds: [0.0, 2.0],
@@ -166,7 +198,11 @@ mod tests {
             render_to_text(plot, width, height);
             let bars =
                 vec![Bar { label: "x".into(), value: 0.5, style: theme.value, marked: true }];
-            render_to_text(Bars { title: "b", bars, theme: &theme }, width, height);
+            render_to_text(
+                Bars { title: "b", notes: Vec::new(), bars, theme: &theme },
+                width,
+                height,
+            );
         }
     }
 
@@ -181,6 +217,7 @@ mod tests {
             ];
             let plot = TimeSeries {
                 title: "t",
+                notes: Vec::new(),
                 series,
                 x_bounds: [0.0, 1.0],
                 y_bounds: [0.0, 2.0],
@@ -204,7 +241,8 @@ mod tests {
             Bar { label: "a".into(), value: 0.25, style: theme.value, marked: false },
             Bar { label: "b".into(), value: 1.0, style: theme.value, marked: true },
         ];
-        let text = render_to_text(Bars { title: "b", bars, theme: &theme }, 30, 4);
+        let text =
+            render_to_text(Bars { title: "b", notes: Vec::new(), bars, theme: &theme }, 30, 4);
         let rows: Vec<&str> = text.lines().collect();
         assert_eq!(rows[1].matches('█').count(), 5, "{text}");
         assert_eq!(rows[2].matches('█').count(), 19, "the inner width less label and value");

@@ -88,10 +88,14 @@ impl StudyView<'_> {
             .title_top(balance.right_aligned());
         let inner = block.inner(area);
         block.render(area, buf);
-        let text = self.stage_text(stage);
-        Paragraph::new(text)
-            .wrap(Wrap { trim: false })
-            .render(inner.inner(ratatui::layout::Margin::new(2, 1)), buf);
+        // The last line says what to press: it keeps the bottom row, so that a text
+        // longer than the screen loses its end, never the way on.
+        let mut lines = self.stage_text(stage).lines;
+        let prompt = lines.pop().unwrap_or_default();
+        let [body, prompt_row] = Layout::vertical([Constraint::Min(0), Constraint::Length(1)])
+            .areas(inner.inner(ratatui::layout::Margin::new(2, 1)));
+        Paragraph::new(lines).wrap(Wrap { trim: false }).render(body, buf);
+        Paragraph::new(prompt).render(prompt_row, buf);
     }
 
     fn stage_text(&self, stage: &Stage) -> Text<'static> {

@@ -126,6 +126,7 @@ impl TrainView<'_> {
         let title = curves_title(model);
         TimeSeries {
             title: &title,
+            notes: Vec::new(),
             series,
             x_bounds: [0.0, model.max_epochs.max(1) as f64],
             y_bounds: [0.0, high],

@@ -111,6 +111,8 @@ fn saved() -> LearningFinished {
         },
         updates: 15,
         final_belief: belief,
+        final_entropy: 0.66,
+        rule: UpdateRule::BAYES,
     }
 }
 
@@ -148,13 +150,16 @@ fn one_pickup_is_said_in_the_singular() {
     let running = LearningSnapshot { updates: 1, ..running(&recording) };
     let text = draw(LiveShown::Running(running), &theme, 160, 46).backend().to_string();
     assert!(
-        text.contains("Posterior · 1 pickup · ") && text.contains("1 pickup learned"),
+        text.contains("Posterior · H 0.80 · 1 pickup · ") && text.contains("1 pickup learned"),
         "{text}"
     );
     let finished = LearningFinished { updates: 1, ..saved() };
     let shown = LiveShown::Saved(&finished, &[(0.0, 1.792)]);
     let text = draw(shown, &theme, 160, 46).backend().to_string();
-    assert!(text.contains("tail · 1 pickup ") && text.contains("1 pickup learned"), "{text}");
+    assert!(
+        text.contains("tail · H 0.66 · 1 pickup ") && text.contains("1 pickup learned"),
+        "{text}"
+    );
 }
 
 #[test]
