@@ -11,7 +11,7 @@ use crate::reactions::annotations::Annotations;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats, RestartCause};
 use crate::reactions::observer::Population;
 use crate::reactions::openface::{Frame, other_faces_note};
-use crate::session::clock::{ClockEstimate, ClockEstimator};
+use crate::session::clock::{ClockEstimate, ClockEstimator, SPREAD_WARNING_S, spread_warning};
 use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, Status, round_us};
 use crate::session::outlets::{Outlets, Publisher};
 use crate::session::recorder::save_annotations;
@@ -80,6 +80,9 @@ impl SourceStatus<'_> {
     /// the source's problem. Shown by the views and the progress lines alike.
     pub fn notes(&self) -> Vec<String> {
         let mut notes = Vec::new();
+        if let Some(clock) = self.clock.filter(|c| c.spread_s > SPREAD_WARNING_S) {
+            notes.push(spread_warning(clock.spread_s));
+        }
         if self.restarts > 0 {
             let cause =
                 self.restart_cause.map_or_else(String::new, |c| format!(" ({})", c.describe()));
@@ -435,5 +438,42 @@ pub fn reaction_origin(plan: &ReactionPlan) -> ReactionOrigin {
             session: *session,
             parameters: Box::new(population.person(*person)),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn notes_warn_of_a_wide_clock_spread_and_say_what_openface_did() {
+        let status = SourceStatus {
+            label: "OpenFace cam.csv",
+            simulated: false,
+            frames: 10,
+            fps: 30.0,
+            since_last_frame: None,
+            tracking: None,
+            bad_lines: 0,
+            clock: Some(ClockEstimate { offset_s: 1.0, spread_s: 0.8, samples: 10 }),
+            restarts: 1,
+            restart_cause: Some(RestartCause::Replaced),
+            rewrite: Some(RewriteSeen { final_rows: Some((12, true)), live_rows: 10 }),
+            face: 0,
+            other_faces: 0,
+            missing_file: None,
+            problem: None,
+        };
+        let notes = status.notes();
+        assert!(notes[0].starts_with("CLOCK SPREAD 0.80 s > 0.5 s"), "{notes:?}");
+        assert!(notes[1].contains("the file was replaced by a new OpenFace run"), "{notes:?}");
+        assert!(notes[2].contains("2 rows were rewritten before they were read live"), "{notes:?}");
+        let calm = SourceStatus {
+            clock: Some(ClockEstimate { offset_s: 1.0, spread_s: 0.02, samples: 10 }),
+            restarts: 0,
+            rewrite: None,
+            ..status
+        };
+        assert!(calm.notes().is_empty());
     }
 }

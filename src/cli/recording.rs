@@ -86,6 +86,17 @@ fn check_tail(tail: f64) -> Result<()> {
 
 fn check_follow(reactions: &RecordReactions) -> Result<()> {
     if let Some(path) = &reactions.follow {
+        let fifo = std::fs::metadata(path)
+            .is_ok_and(|m| std::os::unix::fs::FileTypeExt::is_fifo(&m.file_type()));
+        if fifo {
+            bail!(
+                "--follow {}: a named pipe cannot be followed: the features need OpenFace's \
+                 -aus, and with -aus OpenFace ends by reading its CSV back to rewrite it, which \
+                 blocks for ever on a pipe; let OpenFace write a regular file, or pipe it into \
+                 --stdin",
+                path.display()
+            );
+        }
         if !reactions.wait_for_file && !path.exists() {
             bail!(
                 "--follow {}: the file does not exist; start OpenFace first (FeatureExtraction \

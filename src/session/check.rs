@@ -191,6 +191,10 @@ impl fmt::Display for Found {
                 n => format!(" of face {} ({n} rows of other faces left out)", segment.face),
             };
             let run = if i == 0 { "" } else { " (a new OpenFace run)" };
+            let warning = segment
+                .spread_s
+                .filter(|&s| s > super::clock::SPREAD_WARNING_S)
+                .map_or_else(String::new, |s| format!("; {}", super::clock::spread_warning(s)));
             let final_file = match (&segment.final_file, segment.final_frames) {
                 (Some(file), Some(frames)) => {
                     format!("; OpenFace's final file {file}: {frames} frames (renormalised AUs)")
@@ -199,7 +203,7 @@ impl fmt::Display for Found {
             };
             writeln!(
                 f,
-                "  segment {}{run}: {} frames{faces}, clock offset {offset}{spread} ({}){final_file}",
+                "  segment {}{run}: {} frames{faces}, clock offset {offset}{spread} ({}){warning}{final_file}",
                 i + 1,
                 segment.frames,
                 segment.method

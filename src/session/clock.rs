@@ -13,8 +13,21 @@ use serde::{Deserialize, Serialize};
 
 use super::format::round_us;
 
+/// A spread (median minus minimum of arrival minus timestamp) above this is a warning
+/// in the views, the progress lines and `session check`: frames that arrive that late
+/// and unevenly place reactions less precisely than a gesture lasts.
+pub const SPREAD_WARNING_S: f64 = 0.5;
+
 /// The sliding window of the live estimate, in seconds of arrival time.
 pub const WINDOW_S: f64 = 10.0;
+
+/// The warning for a clock-offset spread above [`SPREAD_WARNING_S`].
+pub fn spread_warning(spread_s: f64) -> String {
+    format!(
+        "CLOCK SPREAD {spread_s:.2} s > {SPREAD_WARNING_S} s: frames arrive late and unevenly \
+         (a loaded machine, a buffering camera), so reactions are placed less precisely"
+    )
+}
 
 /// An offset estimate: session time minus reaction time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -356,3 +356,18 @@ fn record_keeps_the_live_rows_and_openface_s_final_file_beside_them() {
     let reason = set.sessions[0].untrainable().unwrap_or_default();
     assert!(reason.contains("no OpenFace final file"), "{reason}");
 }
+
+#[test]
+fn a_named_pipe_is_refused_before_recording_with_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("pipe.csv");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let out = dir.path().join("sessions");
+    let mut args = vec!["record", "--headless", "--participant", "p1", "--out"];
+    args.extend([out.to_str().unwrap(), "--follow", fifo.to_str().unwrap()]);
+    let output = crate::support::empathic(&args);
+    assert!(!output.status.success());
+    let said = crate::support::stderr(&output);
+    assert!(said.contains("a named pipe cannot be followed") && said.contains("-aus"), "{said}");
+    assert!(!out.exists(), "nothing is recorded");
+}
