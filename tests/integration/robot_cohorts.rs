@@ -115,7 +115,7 @@ fn an_imported_trajectory_places_the_reactions_by_the_given_offset() {
         "import",
         "--trajectory",
         file.to_str().unwrap(),
-        "--openface",
+        "--openface-csv",
         csv.to_str().unwrap(),
         "--offset-ms",
         "2500",
@@ -157,7 +157,7 @@ fn a_trajectory_import_refuses_step_times_and_names_a_bad_line() {
     let base = [
         "session",
         "import",
-        "--openface",
+        "--openface-csv",
         csv.to_str().unwrap(),
         "--participant",
         "lab1",

@@ -52,7 +52,7 @@ fn import(dir: &Path, offset_ms: &str, extra: &[&str]) -> Session {
     let out = dir.join(format!("sessions-{offset_ms}"));
     let record = support::study_episode_file(dir, 2);
     let mut args = vec!["session", "import", "--participant", "p07", "--offset-ms", offset_ms];
-    args.extend(["--record", record.to_str().unwrap(), "--openface", csv.to_str().unwrap()]);
+    args.extend(["--record", record.to_str().unwrap(), "--openface-csv", csv.to_str().unwrap()]);
     args.extend(["--annotations", annotations.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     args.extend(extra);
     let output = empathic(&args);
@@ -117,7 +117,12 @@ fn given_step_times_are_kept_and_bad_ones_name_the_line() {
     let out = dir.path().join("sessions");
     let args = |times: &Path| {
         let mut args = vec!["session", "import", "--participant", "p1", "--offset-ms", "7300"];
-        args.extend(["--record", record.to_str().unwrap(), "--openface", csv.to_str().unwrap()]);
+        args.extend([
+            "--record",
+            record.to_str().unwrap(),
+            "--openface-csv",
+            csv.to_str().unwrap(),
+        ]);
         args.extend(["--step-times", times.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         args.iter().map(|s| (*s).to_owned()).collect::<Vec<String>>()
     };
@@ -212,7 +217,7 @@ fn exports_round_trip_to_record_and_write_features_and_windows() {
 fn import_episode_2(csv: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     let record = support::study_episode_file(csv.parent().unwrap(), 2);
     let mut args = vec!["session", "import", "--record", record.to_str().unwrap()];
-    args.extend(["--openface", csv.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    args.extend(["--openface-csv", csv.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     args.extend(extra);
     empathic(&args)
 }

@@ -25,8 +25,14 @@ pub(super) struct ImportArgs {
     /// The trajectory's table [default: `table.json` beside it].
     #[arg(long, value_name = "FILE", requires = "trajectory")]
     table: Option<PathBuf>,
-    /// The OpenFace CSV of the person watching it.
-    #[arg(long, value_name = "FILE.csv", required_unless_present = "xdf", conflicts_with = "xdf")]
+    /// The OpenFace CSV of the person watching it (recorded separately; `record
+    /// --openface` is OpenFace's program, started by empathic).
+    #[arg(
+        long = "openface-csv",
+        value_name = "FILE.csv",
+        required_unless_present = "xdf",
+        conflicts_with = "xdf"
+    )]
     openface: Option<PathBuf>,
     /// With --xdf: the stream to take where the file has several candidates, by name or
     /// type (the OpenFace stream, or empathic's marker stream); may be repeated.
@@ -125,7 +131,7 @@ fn import_xdf_session(args: &ImportArgs, file: &Path) -> Result<ExitCode> {
 /// The reactions and participant a CSV import needs (clap requires them without --xdf).
 fn csv_import(args: &ImportArgs) -> Result<(PathBuf, String)> {
     let (Some(openface), Some(participant)) = (&args.openface, &args.participant) else {
-        bail!("--openface and --participant are needed with --record or --trajectory");
+        bail!("--openface-csv and --participant are needed with --record or --trajectory");
     };
     Ok((openface.clone(), participant.clone()))
 }
