@@ -15,6 +15,7 @@
 //! - `setup`: the sessions `live` and `robotaxi drive` start, and the views' defaults;
 //! - `recording`: a session's reactions, checks, headless run and final lines;
 //! - `lsl`: `--lsl`, the sessions recorded published on LSL outlets;
+//! - `openface`: OpenFace started by a command (`--openface`, `--camera`, `--video`);
 //! - `checkpoints`: reaction mappings opened from files;
 //! - `inputs`: OpenFace CSVs and robot trajectories read for a command;
 //! - `slurm`: handing job arrays to Slurm;
@@ -34,6 +35,7 @@ mod live;
 mod lsl;
 mod mapping;
 mod numbers;
+mod openface;
 mod proxy;
 mod record;
 mod recording;
@@ -61,6 +63,7 @@ use console::{error_report, warn};
 /// Annotate and Live, one view each (`1`..`9` switch; `?` lists the keys).
 #[derive(Debug, Parser)]
 #[command(name = "empathic", version, about, long_about)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -69,6 +72,10 @@ pub struct Cli {
     /// The Live view's sessions (without a command).
     #[command(flatten)]
     lsl: lsl::LslArgs,
+    /// The application's Live and Practice views record the reactions of this OpenFace
+    /// (else the simulated observer).
+    #[command(flatten, next_help_heading = "OpenFace for the Live and Practice views")]
+    openface: openface::OpenFaceArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -109,16 +116,16 @@ enum Command {
     Render(render::RenderArgs),
 }
 
-/// Opens the application as it starts without arguments, its Live view's sessions
-/// published as `lsl` asks.
-fn open_app(theme: &ThemeArgs, lsl: &lsl::LslArgs) -> anyhow::Result<ExitCode> {
-    let app = if lsl.lsl {
-        let live = crate::app::live::LiveState::new(setup::app_live_setup(lsl)?);
-        app::start_with(live, app::bundled_practice()?)?
-    } else {
-        app::start()?
-    };
-    let (_, ending) = app::open(app, crate::app::view_id::ViewId::ALL[0], theme)?;
+/// Opens the application as it starts without arguments, its Live and Practice views
+/// recording the OpenFace `started` names (else the simulated observer), the Live view's
+/// sessions published as `lsl` asks.
+fn open_app(
+    started: &openface::OpenFaceArgs,
+    lsl: &lsl::LslArgs,
+    theme: &ThemeArgs,
+) -> anyhow::Result<ExitCode> {
+    let start = app::start_on(started, lsl)?;
+    let (_, ending) = app::open(start, crate::app::view_id::ViewId::ALL[0], theme)?;
     Ok(ending.exit_code())
 }
 
@@ -148,7 +155,7 @@ pub fn main() -> ExitCode {
         Some(Command::Render(args)) => render::run(&args, &cli.theme),
         Some(Command::ProxyTest(args)) => proxy::run(&args, &cli.theme),
         Some(Command::Annotate(args)) => annotate::run(&args, &cli.theme),
-        None => open_app(&cli.theme, &cli.lsl),
+        None => open_app(&cli.openface, &cli.lsl, &cli.theme),
     };
     match outcome {
         Ok(code) => code,

@@ -11,8 +11,13 @@ use crate::reactions::annotations::Annotations;
 use crate::reactions::live::{LiveEvent, LiveSource, LiveStats, RestartCause};
 use crate::reactions::observer::Population;
 use crate::reactions::openface::{Frame, other_faces_note};
+use crate::reactions::process::{
+    self, OpenFaceChild, OpenFaceInput, OpenFaceLaunch, OpenFaceState, VIDEO_END_WAIT,
+};
 use crate::session::clock::{ClockEstimate, ClockEstimator, SPREAD_WARNING_S, spread_warning};
-use crate::session::format::{ClockSample, EndNote, ReactionOrigin, SessionMeta, Status, round_us};
+use crate::session::format::{
+    ClockSample, ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, round_us,
+};
 use crate::session::outlets::{Outlets, Publisher};
 use crate::session::recorder::save_annotations;
 use crate::session::{Recorder, SessionError};
@@ -27,6 +32,9 @@ pub enum ReactionPlan {
     Follow { path: PathBuf, face: u32 },
     /// OpenFace lines on standard input, the rows of `face` used.
     Stdin { face: u32 },
+    /// OpenFace started by the session ([`crate::reactions::process`]), writing into the
+    /// session folder, its CSV followed; the rows of `face` used.
+    Started { launch: OpenFaceLaunch, face: u32 },
     /// The simulated observer, paced in real time.
     Simulated { population: Population, person: usize, session: u64 },
 }
@@ -35,7 +43,7 @@ impl ReactionPlan {
     /// The face whose rows are the reactions (the simulated observer has one).
     pub fn face(&self) -> u32 {
         match self {
-            Self::Follow { face, .. } | Self::Stdin { face } => *face,
+            Self::Follow { face, .. } | Self::Stdin { face } | Self::Started { face, .. } => *face,
             Self::Simulated { .. } => 0,
         }
     }
@@ -64,6 +72,11 @@ pub struct SourceStatus<'a> {
     pub missing_file: Option<&'a str>,
     /// The source ended or failed: why.
     pub problem: Option<&'a str>,
+    /// The OpenFace the session started, where it stands (`None` for other sources).
+    pub openface: Option<&'a str>,
+    /// For a video: its frame rate from OpenFace's timestamps (`fps` above is the rate
+    /// OpenFace processes it at).
+    pub video_fps: Option<f64>,
 }
 
 /// What was seen of OpenFace rewriting its file (its `-aus` post-processing).
@@ -80,7 +93,16 @@ impl SourceStatus<'_> {
     /// the source's problem. Shown by the views and the progress lines alike.
     pub fn notes(&self) -> Vec<String> {
         let mut notes = Vec::new();
-        if let Some(clock) = self.clock.filter(|c| c.spread_s > SPREAD_WARNING_S) {
+        if let Some(openface) = self.openface {
+            notes.push(format!("OpenFace {openface}"));
+        }
+        if let Some(video_fps) = self.video_fps {
+            notes.push(format!(
+                "video {video_fps:.1} fps, processed at {:.1} fps: the timeline is the video's \
+                 time",
+                self.fps
+            ));
+        } else if let Some(clock) = self.clock.filter(|c| c.spread_s > SPREAD_WARNING_S) {
             notes.push(spread_warning(clock.spread_s));
         }
         if self.restarts > 0 {
@@ -146,6 +168,65 @@ pub struct Capture {
     failure: Option<String>,
     /// The simulated observer's latest gesture marks, saved with the session.
     annotations: Option<Annotations>,
+    /// The OpenFace the session started, and where it stands, for the views.
+    openface: Option<StartedOpenFace>,
+    /// For a video: its time placed on the session clock.
+    video: Option<VideoTime>,
+}
+
+/// An OpenFace the session started, as last seen.
+#[derive(Debug)]
+struct StartedOpenFace {
+    child: OpenFaceChild,
+    shown: String,
+    /// It ended by itself (not stopped by the session).
+    exited: bool,
+}
+
+/// A video's time on the session clock: its first frame is placed when it arrived (the
+/// episode waits for it), each later one by its timestamp; the rate is its timestamps'.
+#[derive(Debug, Default)]
+struct VideoTime {
+    offset_s: Option<f64>,
+    /// Timestamps of the frames that arrived in the last [`VIDEO_FPS_WINDOW`].
+    recent: std::collections::VecDeque<(Instant, f64)>,
+}
+
+/// Over how much arrival time a video's own frame rate is measured.
+const VIDEO_FPS_WINDOW: Duration = Duration::from_secs(2);
+
+impl VideoTime {
+    /// Notes a frame; returns the offset when it is the first.
+    fn push(&mut self, arrival_s: f64, arrived: Instant, timestamp_s: f64) -> Option<f64> {
+        self.recent.push_back((arrived, timestamp_s));
+        while self
+            .recent
+            .front()
+            .is_some_and(|(at, _)| arrived.saturating_duration_since(*at) > VIDEO_FPS_WINDOW)
+        {
+            self.recent.pop_front();
+        }
+        if self.offset_s.is_some() {
+            return None;
+        }
+        self.offset_s = Some(arrival_s - timestamp_s);
+        self.offset_s
+    }
+
+    fn estimate(&self, frames: u64) -> Option<ClockEstimate> {
+        let offset_s = self.offset_s?;
+        Some(ClockEstimate {
+            offset_s,
+            spread_s: 0.0,
+            samples: usize::try_from(frames).unwrap_or(usize::MAX),
+        })
+    }
+
+    fn fps(&self) -> Option<f64> {
+        let (first, last) = (self.recent.front()?, self.recent.back()?);
+        let span = last.1 - first.1;
+        (self.recent.len() > 1 && span > 0.0).then(|| (self.recent.len() - 1) as f64 / span)
+    }
 }
 
 /// What finishing a capture leaves.
@@ -170,9 +251,29 @@ impl Capture {
         start: Instant,
     ) -> Result<Self, SessionError> {
         meta.face = plan.face();
+        let launch = match plan {
+            ReactionPlan::Started { launch, .. } => {
+                process::check(launch)?;
+                Some(launch)
+            }
+            _ => None,
+        };
+        let video = launch.is_some_and(|l| matches!(l.input, OpenFaceInput::Video(_)));
+        if video {
+            // Video time is the timeline: the offset is fixed by the first frame.
+            meta.clock = ClockSetting::Given { offset_s: 0.0 };
+        }
         let source_label = meta.reactions.label();
-        let recorder = Recorder::create(sessions_dir, base, meta)?;
-        let (source, observer) = start_source(plan);
+        let mut recorder = Recorder::create(sessions_dir, base, meta)?;
+        let openface = match launch.map(|launch| start_openface(launch, &mut recorder)) {
+            Some(Err(error)) => {
+                recorder.discard();
+                return Err(error);
+            }
+            Some(Ok(started)) => Some(started),
+            None => None,
+        };
+        let (source, observer) = start_source(plan, recorder.dir());
         Ok(Self {
             recorder,
             start,
@@ -193,6 +294,8 @@ impl Capture {
             next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
             failure: None,
             annotations: None,
+            openface,
+            video: video.then(VideoTime::default),
         })
     }
 
@@ -249,6 +352,7 @@ impl Capture {
             None => Vec::new(),
         };
         self.sample_clock(now_s);
+        self.watch_openface(now_s);
         let flushed = self.recorder.flush();
         self.record(flushed);
         frames
@@ -284,6 +388,12 @@ impl Capture {
                 }
                 LiveEvent::Frame { line, frame, arrived, .. } => {
                     let a = arrival(arrived);
+                    if let Some(video) = &mut self.video {
+                        if let Some(offset_s) = video.push(a, arrived, frame.timestamp) {
+                            let set = self.recorder.set_clock_offset(offset_s);
+                            self.record(set);
+                        }
+                    }
                     self.clock.push(a, frame.timestamp);
                     self.last_pair = Some((a, frame.timestamp));
                     let written = self.recorder.frame(&line, a, frame.timestamp);
@@ -340,8 +450,54 @@ impl Capture {
         frames
     }
 
+    /// Whether the episode waits: the OpenFace the session started has not delivered
+    /// its first row yet (it loads its models, opens its input).
+    pub fn holding(&self) -> bool {
+        self.openface.as_ref().is_some_and(|o| !o.exited)
+            && self.stats.frames() == 0
+            && self.failure.is_none()
+    }
+
+    /// Whether nothing more is to come from the OpenFace the session started once the
+    /// episode has been shown and its tail recorded `waited` ago: a video run ends by
+    /// itself (and rewrites its file), awaited up to [`VIDEO_END_WAIT`]; a camera runs
+    /// until stopped.
+    pub fn settled(&self, waited: Duration) -> bool {
+        self.openface
+            .as_ref()
+            .is_none_or(|o| o.exited || !o.child.reads_video() || waited >= VIDEO_END_WAIT)
+    }
+
+    /// Notes where the OpenFace the session started stands; one that ends before its
+    /// first row fails the session.
+    fn watch_openface(&mut self, now_s: f64) {
+        let frames = self.stats.frames();
+        let tracking = self.stats.success_rate(self.start + Duration::from_secs_f64(now_s));
+        let Some(started) = &mut self.openface else { return };
+        started.shown = match started.child.state() {
+            OpenFaceState::Starting => "starting (loading its models, opening its input)".into(),
+            OpenFaceState::Running if frames == 0 => "started, no row yet".into(),
+            OpenFaceState::Running if tracking.is_some_and(|rate| rate < 0.5) => {
+                "LOST THE FACE (most recent frames not tracked)".into()
+            }
+            OpenFaceState::Running => "tracking".into(),
+            OpenFaceState::Exited { how, last_lines } => {
+                started.exited = true;
+                if frames == 0 && self.failure.is_none() {
+                    let error = SessionError::OpenFaceEnded {
+                        how: how.clone(),
+                        last_lines: last_lines.clone(),
+                    };
+                    self.failure = Some(error.to_string());
+                }
+                let last = last_lines.last().map_or_else(String::new, |l| format!(": {l}"));
+                format!("{how}{last}")
+            }
+        };
+    }
+
     fn sample_clock(&mut self, now_s: f64) {
-        if now_s < self.next_clock_sample_s {
+        if self.video.is_some() || now_s < self.next_clock_sample_s {
             return;
         }
         self.next_clock_sample_s = now_s + CLOCK_SAMPLE_EVERY_S;
@@ -372,7 +528,10 @@ impl Capture {
             since_last_frame: self.stats.since_last_frame(now),
             tracking: self.stats.success_rate(now),
             bad_lines: self.stats.bad_lines(),
-            clock: self.clock.estimate(),
+            clock: match &self.video {
+                Some(video) => video.estimate(self.stats.frames()),
+                None => self.clock.estimate(),
+            },
             restarts: self.restarts,
             restart_cause: self.restart_cause,
             rewrite: self.rewrite,
@@ -380,6 +539,8 @@ impl Capture {
             other_faces: self.other_faces,
             missing_file: self.missing_file.as_deref(),
             problem: self.source_problem.as_deref(),
+            openface: self.openface.as_ref().map(|o| o.shown.as_str()),
+            video_fps: self.video.as_ref().and_then(VideoTime::fps),
         }
     }
 
@@ -391,6 +552,11 @@ impl Capture {
             let _ = self.take_events(events);
         }
         self.observer = None;
+        if let Some(started) = &mut self.openface {
+            started.child.stop();
+            let stopped = self.recorder.set_openface(started.child.record());
+            self.record(stopped);
+        }
         if let Some(source) = self.source.take() {
             let last = source.close(CLOSE_WAIT);
             let _ = self.take_events(last);
@@ -402,7 +568,14 @@ impl Capture {
             usize::try_from(frames).unwrap_or(usize::MAX),
             usize::try_from(self.other_faces).unwrap_or(usize::MAX),
         );
-        let clock = self.recorder.clock_estimates().first().copied();
+        if let Some(error) = self.openface.as_ref().and_then(|o| o.ended_before_a_row(frames)) {
+            self.recorder.discard();
+            return Err(error);
+        }
+        let clock = match &self.video {
+            Some(video) => video.estimate(frames),
+            None => self.recorder.clock_estimates().first().copied(),
+        };
         let dir = self.recorder.finish(status, end, None)?;
         if let Some(annotations) = &self.annotations {
             save_annotations(&dir, annotations)?;
@@ -411,10 +584,37 @@ impl Capture {
     }
 }
 
-fn start_source(plan: &ReactionPlan) -> (LiveSource, Option<Sender<TimedEvent>>) {
+/// Starts `launch` writing into the session folder, named in `session.json`.
+fn start_openface(
+    launch: &OpenFaceLaunch,
+    recorder: &mut Recorder,
+) -> Result<StartedOpenFace, SessionError> {
+    let child = OpenFaceChild::start(launch, recorder.dir())?;
+    recorder.set_openface(child.record())?;
+    Ok(StartedOpenFace { child, shown: "starting".to_owned(), exited: false })
+}
+
+impl StartedOpenFace {
+    /// The error of a session whose OpenFace ended by itself before its first row.
+    fn ended_before_a_row(&self, frames: u64) -> Option<SessionError> {
+        if frames > 0 || !self.exited {
+            return None;
+        }
+        let record = self.child.record();
+        Some(SessionError::OpenFaceEnded {
+            how: record.ended.unwrap_or_else(|| "ended".to_owned()),
+            last_lines: self.child.last_lines(),
+        })
+    }
+}
+
+/// Starts following what `plan` names; the OpenFace a session starts writes into the
+/// session folder `dir`.
+fn start_source(plan: &ReactionPlan, dir: &Path) -> (LiveSource, Option<Sender<TimedEvent>>) {
     match plan {
         ReactionPlan::Follow { path, .. } => (LiveSource::follow(path.clone()), None),
         ReactionPlan::Stdin { .. } => (LiveSource::stdin(), None),
+        ReactionPlan::Started { .. } => (LiveSource::follow(OpenFaceChild::output(dir)), None),
         ReactionPlan::Simulated { population, person, session } => {
             let (sender, receiver) = channel();
             let person = population.person(*person);
@@ -430,6 +630,9 @@ pub fn reaction_origin(plan: &ReactionPlan) -> ReactionOrigin {
             ReactionOrigin::Followed { file: path.display().to_string() }
         }
         ReactionPlan::Stdin { .. } => ReactionOrigin::Stdin,
+        ReactionPlan::Started { launch, .. } => {
+            ReactionOrigin::Started { input: launch.input.describe() }
+        }
         ReactionPlan::Simulated { population, person, session } => ReactionOrigin::Simulated {
             live: true,
             population_seed: population.seed,
@@ -463,6 +666,8 @@ mod tests {
             other_faces: 0,
             missing_file: None,
             problem: None,
+            openface: None,
+            video_fps: None,
         };
         let notes = status.notes();
         assert!(notes[0].starts_with("CLOCK SPREAD 0.80 s > 0.5 s"), "{notes:?}");

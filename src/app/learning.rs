@@ -210,7 +210,7 @@ impl LearningSession {
         self.core.elapsed += elapsed;
         // Frames first: a window completed by now re-plans the agent before it steps.
         self.take_reactions();
-        if self.running {
+        if self.running && !self.core.capture.holding() {
             self.since_step += elapsed;
             while self.since_step >= self.period && !self.run.is_done() && self.failure().is_none()
             {

@@ -14,6 +14,7 @@ use super::action::Action;
 use super::capture::{Capture, Captured, ReactionPlan, SourceStatus, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
 use super::trajectory::TrajectorySnapshot;
+use crate::reactions::process::VIDEO_END_WAIT;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::RecordedStep;
@@ -53,6 +54,11 @@ pub enum RecordingState<'a> {
     Recording,
     /// The episode is over; reactions are recorded a little longer.
     Tail {
+        remaining: Duration,
+    },
+    /// The episode and its tail are recorded; the OpenFace the session started is
+    /// finishing its video (and rewriting its file), awaited a little longer.
+    OpenFaceFinishing {
         remaining: Duration,
     },
     /// Everything is recorded; the session can be finished.
@@ -127,6 +133,12 @@ impl RecordingCore {
     pub fn finish_showing(&mut self) {
         self.finished_at = Some(self.elapsed);
     }
+
+    /// How long ago the tail after the episode ended, once it has.
+    fn past_tail(&self) -> Option<Duration> {
+        let end = self.finished_at? + self.tail;
+        self.elapsed.checked_sub(end)
+    }
 }
 
 /// What recording a session asks of it, whatever it shows: the record command's loop,
@@ -161,7 +173,7 @@ pub trait RecordingRun {
             episode: self.shown(),
             session: core.capture.meta().id.as_str(),
             source: self.source_status(),
-            recording: recording_state(self.failure(), core.finished_at, core.tail, core.elapsed),
+            recording: recording_state(self.failure(), core),
         }
     }
     /// The session clock.
@@ -171,7 +183,7 @@ pub trait RecordingRun {
     /// Shown to the end and the reactions after it recorded.
     fn is_complete(&self) -> bool {
         let core = self.core();
-        core.finished_at.is_some_and(|at| core.elapsed >= at + core.tail)
+        core.past_tail().is_some_and(|waited| core.capture.settled(waited))
     }
     /// Why recording stopped, if writing failed.
     fn failure(&self) -> Option<&str> {
@@ -284,7 +296,7 @@ impl RecordingSession {
 
     fn tick(&mut self, elapsed: Duration) {
         self.core.elapsed += elapsed;
-        if self.running {
+        if self.running && !self.core.capture.holding() {
             self.since_step += elapsed;
             while self.since_step >= self.period && !self.episode_over() && self.failure().is_none()
             {
@@ -432,19 +444,17 @@ pub const COMPLETED: &str = "completed";
 pub const RECORDING_FAILED: &str = "recording failed";
 
 /// Where a recording stands: failed, in the tail after the episode, done, or going.
-pub fn recording_state(
-    failure: Option<&str>,
-    finished_at: Option<Duration>,
-    tail: Duration,
-    elapsed: Duration,
-) -> RecordingState<'_> {
+pub fn recording_state<'a>(failure: Option<&'a str>, core: &RecordingCore) -> RecordingState<'a> {
     if let Some(failure) = failure {
-        RecordingState::Failed(failure)
-    } else if let Some(at) = finished_at {
-        let remaining = (at + tail).saturating_sub(elapsed);
-        if remaining.is_zero() { RecordingState::Done } else { RecordingState::Tail { remaining } }
-    } else {
-        RecordingState::Recording
+        return RecordingState::Failed(failure);
+    }
+    let Some(at) = core.finished_at else { return RecordingState::Recording };
+    match core.past_tail() {
+        None => RecordingState::Tail { remaining: (at + core.tail).saturating_sub(core.elapsed) },
+        Some(waited) if !core.capture.settled(waited) => {
+            RecordingState::OpenFaceFinishing { remaining: VIDEO_END_WAIT.saturating_sub(waited) }
+        }
+        Some(_) => RecordingState::Done,
     }
 }
 

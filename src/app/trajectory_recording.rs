@@ -134,7 +134,7 @@ impl TrajectorySession {
 
     fn tick(&mut self, elapsed: Duration) {
         self.core.elapsed += elapsed;
-        if self.running {
+        if self.running && !self.core.capture.holding() {
             self.since_sample += elapsed;
             while self.since_sample >= PERIOD && !self.over() && self.failure().is_none() {
                 self.since_sample -= PERIOD;

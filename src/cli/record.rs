@@ -159,7 +159,7 @@ fn record_episode(
         notes: args.notes.clone(),
         episode: episode.into(),
         steps_per_second: args.pace,
-        reactions: reaction_plan(&args.reactions),
+        reactions: reaction_plan(&args.reactions)?,
         tail: Duration::from_secs_f64(args.tail),
         outlets,
     };
@@ -187,7 +187,7 @@ fn record_trajectory(
         trajectory,
         table,
         file: file.to_owned(),
-        reactions: reaction_plan(&args.reactions),
+        reactions: reaction_plan(&args.reactions)?,
         tail: Duration::from_secs_f64(args.tail),
         outlets,
     };

@@ -10,6 +10,7 @@ use clap::Args;
 
 use super::console::{require_terminal, say, warn};
 use super::numbers;
+use super::openface::OpenFaceArgs;
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
 use crate::app::learning::LearningFinished;
@@ -22,38 +23,55 @@ use crate::terminal::{Ending, Signals};
 
 #[derive(Debug, Args)]
 #[command(next_help_heading = "Reactions (default: the simulated observer)")]
-#[command(group(clap::ArgGroup::new("openface").args(["follow", "stdin"])))]
+#[command(group(clap::ArgGroup::new("reaction_source").multiple(true)
+    .args(["follow", "stdin", "openface", "camera", "video"])))]
 pub(super) struct RecordReactions {
-    /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`).
-    #[arg(long, value_name = "FILE.csv", conflicts_with = "stdin")]
+    #[command(flatten)]
+    started: OpenFaceArgs,
+    /// Follow the CSV an OpenFace started by hand is writing (`FeatureExtraction
+    /// -device 0 -aus -pose -of FILE`).
+    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["stdin", "openface", "camera", "video"])]
     follow: Option<PathBuf>,
     /// With --follow: record even though the file does not exist yet (OpenFace is
     /// about to create it); without it, a missing file is an error.
     #[arg(long, requires = "follow")]
     wait_for_file: bool,
     /// Read OpenFace lines from standard input.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["openface", "camera", "video"])]
     stdin: bool,
-    /// With --follow or --stdin: the face to read in output of several faces
+    /// With OpenFace's output: the face to read in output of several faces
     /// (`face_id`; 0 is the first); the other faces' rows are recorded, not used.
-    #[arg(long, value_name = "N", default_value_t = 0, requires = "openface",
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "reaction_source",
           value_parser = numbers::count(0_u32, 1000))]
     face: u32,
     /// Seed of the simulated population.
-    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with_all = ["follow", "stdin"],
+    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with = "reaction_source",
           value_parser = numbers::seed)]
     population_seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
-    #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with_all = ["follow", "stdin"])]
+    #[arg(
+        long,
+        value_name = "D",
+        default_value = "paper-like",
+        conflicts_with = "reaction_source"
+    )]
     difficulty: Difficulty,
     /// Which person of the population watches.
-    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with_all = ["follow", "stdin"],
+    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with = "reaction_source",
           value_parser = numbers::count(0_usize, 999))]
     person: usize,
     /// Which of the person's sessions this is (fresh randomness, same person).
-    #[arg(long, value_name = "K", default_value_t = 0, conflicts_with_all = ["follow", "stdin"],
+    #[arg(long, value_name = "K", default_value_t = 0, conflicts_with = "reaction_source",
           value_parser = numbers::count(0_u64, 1_000_000))]
     observer_session: u64,
+}
+
+impl RecordReactions {
+    /// Takes the reactions from OpenFace started as `started` says (the application's
+    /// Live and Practice views take the command line's).
+    pub(super) fn start_openface(&mut self, started: OpenFaceArgs) {
+        self.started = started;
+    }
 }
 
 /// What a recording needs before it starts: a tail of 0 to 600 s, a terminal unless
@@ -85,6 +103,7 @@ fn check_tail(tail: f64) -> Result<()> {
 }
 
 fn check_follow(reactions: &RecordReactions) -> Result<()> {
+    reactions.started.launch()?;
     if let Some(path) = &reactions.follow {
         let fifo = std::fs::metadata(path)
             .is_ok_and(|m| std::os::unix::fs::FileTypeExt::is_fifo(&m.file_type()));
@@ -132,16 +151,20 @@ fn finished_file(path: &std::path::Path) -> Option<u64> {
     (idle >= FINISHED_AFTER_S && lines > 1).then_some(idle)
 }
 
-pub(super) fn reaction_plan(reactions: &RecordReactions) -> ReactionPlan {
-    match (&reactions.follow, reactions.stdin) {
-        (Some(path), _) => ReactionPlan::Follow { path: path.clone(), face: reactions.face },
-        (None, true) => ReactionPlan::Stdin { face: reactions.face },
+pub(super) fn reaction_plan(reactions: &RecordReactions) -> Result<ReactionPlan> {
+    let face = reactions.face;
+    if let Some(launch) = reactions.started.launch()? {
+        return Ok(ReactionPlan::Started { launch, face });
+    }
+    Ok(match (&reactions.follow, reactions.stdin) {
+        (Some(path), _) => ReactionPlan::Follow { path: path.clone(), face },
+        (None, true) => ReactionPlan::Stdin { face },
         (None, false) => ReactionPlan::Simulated {
             population: Population::new(reactions.population_seed, reactions.difficulty),
             person: reactions.person,
             session: reactions.observer_session,
         },
-    }
+    })
 }
 
 /// Says where a recording is written and where its reactions come from.

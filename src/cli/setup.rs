@@ -12,6 +12,7 @@ use super::args::parse_pace;
 use super::checkpoints::open_checkpoint;
 use super::lsl::LslArgs;
 use super::numbers;
+use super::openface::OpenFaceArgs;
 use super::recording::{RecordReactions, check_reactions, reaction_plan};
 use crate::app::learning::LearningSetup;
 use crate::app::recording::{DEFAULT_TAIL, RecordingSetup, session_base};
@@ -85,9 +86,9 @@ pub struct LiveArgs {
 }
 
 /// What the application's Live view starts with Enter: `empathic live`'s defaults
-/// (the bundled checkpoint, the simulated observer) into [`APP_SESSIONS`], published
-/// as `lsl` asks.
-pub(super) fn app_live_setup(lsl: &LslArgs) -> Result<LearningSetup> {
+/// (the bundled checkpoint, the simulated observer unless OpenFace is `started`) into
+/// [`APP_SESSIONS`], published as `lsl` asks.
+pub(super) fn app_live_setup(started: &OpenFaceArgs, lsl: &LslArgs) -> Result<LearningSetup> {
     let command = LiveArgs::augment_args(clap::Command::new("live"));
     let matches = command.try_get_matches_from([
         "live",
@@ -96,7 +97,8 @@ pub(super) fn app_live_setup(lsl: &LslArgs) -> Result<LearningSetup> {
         "--out",
         APP_SESSIONS,
     ])?;
-    let args = LiveArgs { lsl: lsl.clone(), ..LiveArgs::from_arg_matches(&matches)? };
+    let mut args = LiveArgs { lsl: lsl.clone(), ..LiveArgs::from_arg_matches(&matches)? };
+    args.reactions.start_openface(started.clone());
     Ok(live_setup(&args)?.0)
 }
 
@@ -120,7 +122,7 @@ pub(super) fn live_setup(args: &LiveArgs) -> Result<(LearningSetup, String)> {
         seed: args.seed,
         config: EpisodeConfig { steps: args.steps, ..EpisodeConfig::STUDY },
         steps_per_second: args.pace,
-        reactions: reaction_plan(&args.reactions),
+        reactions: reaction_plan(&args.reactions)?,
         learner,
         model,
         sample_share: args.sample_share,
@@ -181,15 +183,18 @@ pub(super) fn practice_setup(args: &DriveArgs) -> Result<RecordingSetup> {
         notes: String::new(),
         episode,
         steps_per_second: args.pace,
-        reactions: reaction_plan(&args.reactions),
+        reactions: reaction_plan(&args.reactions)?,
         tail: Duration::from_secs_f64(args.tail),
         outlets: None,
     })
 }
 
-/// What the application's Practice view records: `robotaxi drive`'s defaults.
-pub(super) fn app_practice_setup() -> Result<RecordingSetup> {
+/// What the application's Practice view records: `robotaxi drive`'s defaults, its
+/// reactions from OpenFace when `started` names it.
+pub(super) fn app_practice_setup(started: &OpenFaceArgs) -> Result<RecordingSetup> {
     let command = DriveArgs::augment_args(clap::Command::new("drive"));
     let matches = command.try_get_matches_from(["drive"])?;
-    practice_setup(&DriveArgs::from_arg_matches(&matches)?)
+    let mut args = DriveArgs::from_arg_matches(&matches)?;
+    args.reactions.start_openface(started.clone());
+    practice_setup(&args)
 }

@@ -9,6 +9,7 @@ use super::args::ThemeArgs;
 use super::console::{require_terminal, say, warn};
 use super::lsl::LslArgs;
 use super::numbers;
+use super::openface::OpenFaceArgs;
 use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
 use crate::app::record::WallClocked;
@@ -23,7 +24,7 @@ use crate::session::outlets::Outlets;
 use crate::session::plan::{Feed, ShownEpisode};
 use crate::study::ledger::{dollars, signed_dollars};
 use crate::study::progress::{Progress, Status};
-use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
+use crate::study::protocol::{EpisodePlan, OpenFaceTable, Protocol, TrajectoryPlan};
 use crate::terminal::Ending;
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
@@ -64,26 +65,33 @@ struct RunArgs {
 
 #[derive(Debug, Args)]
 #[command(next_help_heading = "Reactions (default: the simulated observer)")]
+#[command(group(clap::ArgGroup::new("reaction_source").multiple(true)
+    .args(["follow", "openface", "camera", "video"])))]
 struct StudyReactions {
-    /// Follow the CSV OpenFace is writing (`FeatureExtraction -device 0 -of FILE`);
-    /// each episode's session records the file from its start, and the clock offset
-    /// is estimated from the lines that arrive during the episode.
-    #[arg(long, value_name = "FILE.csv")]
+    /// OpenFace started by empathic for each episode's session (and stopped at its
+    /// end); the study file's `[openface]` table gives the same, these flags win.
+    #[command(flatten)]
+    started: OpenFaceArgs,
+    /// Follow the CSV an OpenFace started by hand is writing (`FeatureExtraction
+    /// -device 0 -aus -pose -of FILE`); each episode's session records the file from
+    /// its start, and the clock offset is estimated from the lines that arrive during
+    /// the episode.
+    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["openface", "camera", "video"])]
     follow: Option<PathBuf>,
-    /// With --follow: the face to read in output of several faces (`face_id`; 0 is
-    /// the first); the other faces' rows are recorded, not used.
-    #[arg(long, value_name = "N", default_value_t = 0, requires = "follow",
+    /// With OpenFace's output: the face to read in output of several faces (`face_id`;
+    /// 0 is the first); the other faces' rows are recorded, not used.
+    #[arg(long, value_name = "N", default_value_t = 0,
           value_parser = numbers::count(0_u32, 1000))]
     face: u32,
     /// Seed of the simulated population.
-    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with = "follow",
+    #[arg(long, value_name = "S", default_value_t = 0, conflicts_with = "reaction_source",
           value_parser = numbers::seed)]
     population_seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
     #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with = "follow")]
     difficulty: Difficulty,
     /// Which person of the population watches.
-    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with = "follow",
+    #[arg(long, value_name = "I", default_value_t = 0, conflicts_with = "reaction_source",
           value_parser = numbers::count(0_usize, 999))]
     person: usize,
 }
@@ -115,7 +123,7 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         config: protocol.config,
         pace: protocol.steps_per_second,
         tail: Duration::from_secs_f64(args.tail),
-        reactions: reaction_plan(&args.reactions),
+        reactions: reaction_plan(&args.reactions, protocol.openface.as_ref())?,
         outlets,
     };
     let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
@@ -135,15 +143,33 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     Ok(ending.exit_code())
 }
 
-fn reaction_plan(reactions: &StudyReactions) -> ReactionPlan {
-    match &reactions.follow {
-        Some(path) => ReactionPlan::Follow { path: path.clone(), face: reactions.face },
-        None => ReactionPlan::Simulated {
-            population: Population::new(reactions.population_seed, reactions.difficulty),
-            person: reactions.person,
-            session: 0,
+/// The study's reactions: what the command line names, else the study file's
+/// `[openface]`, else the simulated observer.
+fn reaction_plan(
+    reactions: &StudyReactions,
+    table: Option<&OpenFaceTable>,
+) -> Result<ReactionPlan> {
+    let face = reactions.face;
+    let named = &reactions.started;
+    let started = match table {
+        Some(table) if named.camera.is_none() && named.video.is_none() => OpenFaceArgs {
+            openface: named.openface.clone().or_else(|| table.binary.clone()),
+            camera: table.camera,
+            video: table.video.clone(),
         },
+        _ => named.clone(),
+    };
+    if let Some(path) = &reactions.follow {
+        return Ok(ReactionPlan::Follow { path: path.clone(), face });
     }
+    if let Some(launch) = started.launch()? {
+        return Ok(ReactionPlan::Started { launch, face });
+    }
+    Ok(ReactionPlan::Simulated {
+        population: Population::new(reactions.population_seed, reactions.difficulty),
+        person: reactions.person,
+        session: 0,
+    })
 }
 
 fn print_summary(state: &StudyState, args: &RunArgs) {

@@ -25,7 +25,9 @@ pub const WINDOW_S: f64 = 10.0;
 pub fn spread_warning(spread_s: f64) -> String {
     format!(
         "CLOCK SPREAD {spread_s:.2} s > {SPREAD_WARNING_S} s: frames arrive late and unevenly \
-         (a loaded machine, a buffering camera), so reactions are placed less precisely"
+         (OpenFace's 8 KB output buffer filled by short rows, or a loaded machine), so \
+         reactions reach the agent late; OpenFace started by empathic (--openface) writes \
+         rows long enough to arrive within a few frames"
     )
 }
 

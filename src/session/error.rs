@@ -51,6 +51,14 @@ pub enum SessionError {
     Record(#[from] RecordError),
     #[error("publishing on LSL: {0}")]
     Lsl(#[from] crate::lsl::LslError),
+    #[error(transparent)]
+    OpenFace(#[from] crate::reactions::process::ProcessError),
+    #[error(
+        "OpenFace {how} before its first row, so nothing was recorded (the session folder was \
+         removed); its last lines: {}",
+        if last_lines.is_empty() { "none".to_owned() } else { last_lines.join(" | ") }
+    )]
+    OpenFaceEnded { how: String, last_lines: Vec<String> },
 }
 
 /// Something the reader had to repair or leave out, to be shown to the user.

@@ -36,6 +36,7 @@ use crate::study::protocol::StudyAgent;
 
 use super::clock::ClockEstimate;
 use super::plan::ShownEpisode;
+use crate::reactions::process::OpenFaceRecord;
 
 /// The session format version this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
@@ -106,6 +107,10 @@ pub struct SessionMeta {
     /// How the session ended, once it has.
     pub end: Option<EndNote>,
     pub clock: ClockSetting,
+    /// The OpenFace the session started itself (`--openface`): its path, version,
+    /// arguments, SHA-256 and how it ended.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub openface: Option<OpenFaceRecord>,
 }
 
 #[expect(
@@ -184,6 +189,7 @@ impl SessionMeta {
             reactions,
             face: 0,
             tool_version: TOOL_VERSION.to_owned(),
+            openface: None,
             started_at: None,
             started_unix_ms: None,
             rewards: watched.rewards,
@@ -240,6 +246,9 @@ pub enum ReactionOrigin {
     Followed { file: String },
     /// OpenFace lines on standard input.
     Stdin,
+    /// OpenFace's FeatureExtraction started by the session on `input` (`camera N` or
+    /// `video FILE`), its CSV followed; `session.json`'s `openface` says which.
+    Started { input: String },
     /// The simulated observer: `person` of the population (seed, difficulty), in its
     /// `session`-th session; `live` when paced in real time during a recording.
     Simulated {
@@ -260,6 +269,7 @@ impl ReactionOrigin {
         match self {
             Self::Followed { file } => format!("OpenFace {file}"),
             Self::Stdin => "OpenFace on standard input".to_owned(),
+            Self::Started { input } => format!("OpenFace (started by empathic) on {input}"),
             Self::Simulated { population_seed, difficulty, person, .. } => {
                 format!(
                     "simulated observer, person {person} (seed {population_seed}, {difficulty})"

@@ -20,6 +20,7 @@ use super::format::{
 use super::name;
 use super::outlets::Publisher;
 use crate::reactions::annotations::Annotations;
+use crate::reactions::process::OpenFaceRecord;
 use crate::sorting::{Table, Trajectory};
 
 /// Data is synced to disk at least this often while recording.
@@ -116,6 +117,20 @@ impl Recorder {
     /// Publishes what is recorded from now on through `publisher` as it happens.
     pub fn publish(&mut self, publisher: Publisher) {
         self.publisher = Some(publisher);
+    }
+
+    /// Notes the OpenFace the session started, in `session.json` at once: a session cut
+    /// short still names it.
+    pub fn set_openface(&mut self, record: OpenFaceRecord) -> Result<(), SessionError> {
+        self.meta.openface = Some(record);
+        write_meta(&self.dir, &self.meta)
+    }
+
+    /// Sets a known clock offset (a video's time placed on the session clock), in
+    /// `session.json` at once.
+    pub fn set_clock_offset(&mut self, offset_s: f64) -> Result<(), SessionError> {
+        self.meta.clock = ClockSetting::Given { offset_s: round_us(offset_s) };
+        write_meta(&self.dir, &self.meta)
     }
 
     /// Appends one step of the timeline (and publishes it).
@@ -263,6 +278,14 @@ impl Recorder {
     /// The clock offset of each reaction segment so far, over all its lines.
     pub fn clock_estimates(&self) -> Vec<clock::ClockEstimate> {
         self.pairs.iter().filter_map(|p| clock::estimate(p.iter().copied())).collect()
+    }
+
+    /// Removes the session folder this recorder created, for a session that recorded
+    /// nothing (its OpenFace ended before its first row).
+    pub fn discard(self) {
+        let dir = self.dir.clone();
+        drop(self);
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     /// Finalises the session: syncs the data, adds the annotations if any, and rewrites

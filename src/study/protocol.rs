@@ -34,6 +34,25 @@ struct RawProtocol {
     trajectories: Vec<RawTrajectory>,
     steps_per_second: Option<f64>,
     steps: Option<u32>,
+    openface: Option<RawOpenFace>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOpenFace {
+    binary: Option<PathBuf>,
+    camera: Option<u32>,
+    video: Option<PathBuf>,
+}
+
+/// The OpenFace a study starts for each of its sessions: FeatureExtraction (`binary`,
+/// else the command's `--openface` or `$EMPATHIC_OPENFACE`) on a camera or a video.
+/// Paths are relative to the study file's folder.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct OpenFaceTable {
+    pub binary: Option<PathBuf>,
+    pub camera: Option<u32>,
+    pub video: Option<PathBuf>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -113,6 +132,8 @@ pub struct Protocol {
     pub trajectories: Vec<TrajectoryPlan>,
     pub steps_per_second: f64,
     pub config: EpisodeConfig,
+    /// The OpenFace to start for each session (`[openface]`), if the study names one.
+    pub openface: Option<OpenFaceTable>,
 }
 
 /// The paper's instructions to participants (Appx. B.3), used when a study gives none.
@@ -253,6 +274,7 @@ impl RawProtocol {
         if !(1..=10_000).contains(&steps) {
             return Err(format!("steps = {steps} must be between 1 and 10000"));
         }
+        let openface = self.openface.map(|raw| raw.check(base)).transpose()?;
         let practice = self.practice.unwrap_or(RawPractice { seed: None, enabled: None });
         let practice_seed = practice.enabled.unwrap_or(true).then_some(practice.seed.unwrap_or(0));
         Ok(Protocol {
@@ -265,7 +287,24 @@ impl RawProtocol {
             trajectories,
             steps_per_second,
             config: EpisodeConfig { steps, ..EpisodeConfig::STUDY },
+            openface,
         })
+    }
+}
+
+impl RawOpenFace {
+    fn check(self, base: &Path) -> Result<OpenFaceTable, String> {
+        match (self.camera, &self.video) {
+            (Some(_), Some(_)) => Err("[openface] names both camera and video: choose one".into()),
+            (None, None) => Err("[openface] needs camera = N (0 is the first camera) or \
+                                 video = \"FILE\""
+                .into()),
+            _ => Ok(OpenFaceTable {
+                binary: self.binary.map(|b| base.join(b)),
+                camera: self.camera,
+                video: self.video.map(|v| base.join(v)),
+            }),
+        }
     }
 }
 

@@ -104,6 +104,13 @@ impl RecordingStatus<'_> {
             RecordingState::Tail { remaining } => {
                 (format!("● REC +{:.0} s", remaining.as_secs_f64().ceil()), theme.negative)
             }
+            RecordingState::OpenFaceFinishing { remaining } => (
+                format!(
+                    "● REC OpenFace finishing its video (≤{:.0} s)",
+                    remaining.as_secs_f64().ceil()
+                ),
+                theme.negative,
+            ),
             RecordingState::Done => ("■ saved".to_owned(), theme.positive),
             RecordingState::Failed(_) => ("✖ NOT RECORDING".to_owned(), theme.warning),
         };

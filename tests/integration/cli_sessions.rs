@@ -220,7 +220,8 @@ fn record_reads_the_face_asked_for_and_keeps_every_line() {
         "--out",
         simulated.to_str().unwrap(),
     ]);
-    assert_eq!(output.status.code(), Some(2), "--face needs --follow or --stdin");
-    assert!(stderr(&output).contains("<--follow <FILE.csv>|--stdin>"), "{}", stderr(&output));
+    assert_eq!(output.status.code(), Some(2), "--face needs OpenFace's output");
+    let said = stderr(&output);
+    assert!(said.contains("<--follow <FILE.csv>|--stdin|--openface <FILE>|"), "{said}");
     assert!(!simulated.exists(), "nothing written");
 }

@@ -46,6 +46,8 @@ const SOURCE: SourceStatus<'static> = SourceStatus {
     other_faces: 0,
     missing_file: None,
     problem: None,
+    openface: None,
+    video_fps: None,
 };
 
 /// Step 13 of episode 2 shown 11.7 s in, three pickups read, the belief leaning to

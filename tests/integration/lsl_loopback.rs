@@ -17,8 +17,8 @@ use empathic::session::Session;
 use empathic::session::format::{SessionMeta, Status};
 use empathic::session::markers::{Marker, session_markers};
 
+use crate::on_pty::OnPty;
 use crate::support;
-use crate::terminal_hangup::OnPty;
 
 /// Set inside the namespace, where the test body runs.
 const INSIDE: &str = "EMPATHIC_LSL_TEST_NAMESPACE";

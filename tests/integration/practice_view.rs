@@ -177,6 +177,8 @@ fn running(recording: &Recording) -> RecordingSnapshot<'_> {
             other_faces: 0,
             missing_file: None,
             problem: None,
+            openface: None,
+            video_fps: None,
         },
         recording: RecordingState::Recording,
     }

@@ -48,6 +48,8 @@ fn simulated_source() -> SourceStatus<'static> {
         other_faces: 0,
         missing_file: None,
         problem: None,
+        openface: None,
+        video_fps: None,
     }
 }
 
@@ -68,6 +70,8 @@ fn stalled_source() -> SourceStatus<'static> {
         other_faces: 0,
         missing_file: None,
         problem: None,
+        openface: None,
+        video_fps: None,
     }
 }
 

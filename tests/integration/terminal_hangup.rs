@@ -3,144 +3,14 @@
 //! closed (its master side), or the command is sent SIGHUP with the terminal still
 //! there, or SIGTERM after the terminal is gone.
 
-use std::fs::File;
-use std::os::fd::OwnedFd;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus};
-use std::time::{Duration, Instant};
 
 use empathic::session::Session;
 use empathic::session::format::Status;
-use rustix::fs::{OFlags, fcntl_setfl};
-use rustix::pty::{OpenptFlags, grantpt, openpt, ptsname, unlockpt};
-use rustix::termios::{Winsize, tcsetwinsize};
 
+use crate::on_pty::{OnPty, session_dirs, timeline_lines};
 use crate::support;
-
-/// How long a command may take to start doing what a test waits for (a loaded CI
-/// machine builds and runs other tests meanwhile).
-const START_TIMEOUT: Duration = Duration::from_secs(30);
-/// How long a command may take to exit once its terminal is gone (the 1 s,
-/// with room for a loaded machine).
-const EXIT_TIMEOUT: Duration = Duration::from_secs(2);
-const POLL: Duration = Duration::from_millis(10);
-
-/// A command running on a pseudo-terminal of its own.
-pub(crate) struct OnPty {
-    master: Option<OwnedFd>,
-    child: Child,
-    /// Everything the command drew.
-    screen: Vec<u8>,
-}
-
-impl OnPty {
-    /// Starts the binary with `args` in a new session whose controlling terminal is a
-    /// fresh 100x40 pseudo-terminal.
-    pub(crate) fn start(args: &[&str]) -> Self {
-        let master = openpt(OpenptFlags::RDWR | OpenptFlags::NOCTTY | OpenptFlags::CLOEXEC)
-            .expect("a pseudo-terminal");
-        grantpt(&master).unwrap();
-        unlockpt(&master).unwrap();
-        let name = ptsname(&master, Vec::new()).unwrap();
-        let size = Winsize { ws_row: 40, ws_col: 100, ws_xpixel: 0, ws_ypixel: 0 };
-        tcsetwinsize(&master, size).unwrap();
-        fcntl_setfl(&master, OFlags::NONBLOCK).unwrap();
-        let terminal = File::options().read(true).write(true).open(name.to_str().unwrap()).unwrap();
-        // `setsid --ctty` makes the terminal the controlling one, so closing it sends
-        // SIGHUP as a dropped connection does; it execs the binary, same process.
-        let child = Command::new("setsid")
-            .arg("--ctty")
-            .arg(env!("CARGO_BIN_EXE_empathic"))
-            .args(args)
-            .env("TERM", "xterm-256color")
-            .stdin(terminal.try_clone().unwrap())
-            .stdout(terminal.try_clone().unwrap())
-            .stderr(terminal)
-            .spawn()
-            .expect("setsid (util-linux) runs");
-        Self { master: Some(master), child, screen: Vec::new() }
-    }
-
-    /// Reads what the command drew, so it never waits on a full terminal.
-    fn drain(&mut self) {
-        let Some(master) = &self.master else { return };
-        let mut buffer = [0u8; 16 * 1024];
-        while let Ok(read @ 1..) = rustix::io::read(master, &mut buffer) {
-            self.screen.extend_from_slice(&buffer[..read]);
-        }
-    }
-
-    /// Types `keys` on the terminal.
-    pub(crate) fn type_keys(&mut self, keys: &str) {
-        let master = self.master.as_ref().expect("the terminal is open");
-        rustix::io::write(master, keys.as_bytes()).unwrap();
-    }
-
-    /// Waits until `ready` holds, reading the terminal meanwhile.
-    pub(crate) fn wait_for(&mut self, what: &str, mut ready: impl FnMut(&Self) -> bool) {
-        let deadline = Instant::now() + START_TIMEOUT;
-        loop {
-            self.drain();
-            if ready(self) {
-                return;
-            }
-            assert!(self.child.try_wait().unwrap().is_none(), "the command ended before {what}");
-            assert!(Instant::now() < deadline, "{what} did not happen");
-            std::thread::sleep(POLL);
-        }
-    }
-
-    /// Whether the command has drawn `text`.
-    pub(crate) fn shows(&self, text: &str) -> bool {
-        String::from_utf8_lossy(&self.screen).contains(text)
-    }
-
-    /// Closes the terminal, as a dropped SSH connection or `tmux kill-session` does.
-    pub(crate) fn close(&mut self) {
-        self.master = None;
-    }
-
-    fn signal(&self, name: &str) {
-        let mut kill = Command::new("kill");
-        kill.arg(format!("-{name}")).arg(self.child.id().to_string());
-        assert!(kill.status().unwrap().success());
-    }
-
-    /// The command's exit status, which must come within [`EXIT_TIMEOUT`].
-    pub(crate) fn exit_status(&mut self) -> ExitStatus {
-        let deadline = Instant::now() + EXIT_TIMEOUT;
-        loop {
-            self.drain();
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status;
-            }
-            assert!(Instant::now() < deadline, "still running {EXIT_TIMEOUT:?} later");
-            std::thread::sleep(POLL);
-        }
-    }
-}
-
-impl Drop for OnPty {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// The session folders inside `sessions`, by name.
-fn session_dirs(sessions: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir(sessions) else { return Vec::new() };
-    let mut dirs: Vec<PathBuf> =
-        entries.map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
-    dirs.sort();
-    dirs
-}
-
-/// Lines in a session's timeline so far.
-fn timeline_lines(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join("timeline.jsonl")).map_or(0, |t| t.lines().count())
-}
 
 /// Checks `dir` was finalised as stopped by `reason`, readable by `session check`,
 /// with nothing to recover, holding at least `steps` steps; returns the session.
