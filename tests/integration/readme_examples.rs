@@ -2,9 +2,10 @@
 //! on a fresh clone, so the documentation cannot drift from the tool. The rule, stated in
 //! the README's "Examples run as written": in each page of [`PAGES`], every
 //! ```` ```sh ```` block after the line [`START`] is run, command by command, in one
-//! scratch folder holding the clone's bundled data, with `../shared/reference` beside it
-//! and `webcam.csv` a copy of a real OpenFace CSV; `cargo run --release --` and `empathic`
-//! are the built binary. A block marked just before with `<!-- readme-test: skip (why) -->`
+//! scratch folder holding the clone's bundled data, with `../shared/reference` beside it,
+//! `webcam.csv` a copy of a real OpenFace CSV and `target/release/openface-double` the
+//! built OpenFace test double; `cargo run --release --` and `empathic` are the built
+//! binary. A block marked just before with `<!-- readme-test: skip (why) -->`
 //! is not run; one marked `<!-- readme-test: append ARGS (why) -->` runs its commands with
 //! ARGS added. A ```` ```toml ```` block whose first line is `# NAME: ...` is written to
 //! NAME (a study file is checked as `study run` reads it). Anything else fails the test.
@@ -183,6 +184,11 @@ fn fresh_clone(root: &Path, reference: &Path) -> (PathBuf, PathBuf) {
     let bin = root.join("bin");
     std::fs::create_dir(&bin).unwrap();
     std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_empathic"), bin.join("empathic")).unwrap();
+    // What `cargo build --release --bin openface-double` leaves in a clone.
+    let release = clone.join("target/release");
+    std::fs::create_dir_all(&release).unwrap();
+    let double = env!("CARGO_BIN_EXE_openface-double");
+    std::os::unix::fs::symlink(double, release.join("openface-double")).unwrap();
     (clone, bin)
 }
 
