@@ -32,6 +32,8 @@ pub struct EpisodeSnapshot<'a> {
     pub taken: Option<ObjectKind>,
     /// The favourite object of the active policy, when known.
     pub policy_target: Option<ObjectKind>,
+    /// The ranking a belief-driven agent follows (an index into the six rankings).
+    pub ranking: Option<usize>,
     pub rewards: RewardConfig,
     pub playback: Playback,
 }

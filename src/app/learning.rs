@@ -3,6 +3,7 @@
 //! belief before the next step, and each step is recorded with the belief it was shown
 //! under (the Robotaxi counterpart of [`super::recording::RecordingSession`] for stage 2).
 
+use std::ops::Range;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -10,12 +11,14 @@ use super::action::Action;
 use super::capture::ReactionPlan;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
+use super::observe::PLOT_SPAN_S;
 use super::recording::{
     RecordingCore, RecordingRun, RecordingSnapshot, ShownSnapshot, session_base, step_period,
     unix_ms_now,
 };
 use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
 use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};
+use crate::reactions::trace::{Points, ReactionTrace};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
 use crate::session::format::{ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339};
 use crate::session::outlets::Outlets;
@@ -70,13 +73,18 @@ pub struct LearningFinished {
 
 impl LearningFinished {
     /// Where it was saved and how it went: its status, steps, return, frames, pickups
-    /// learned from, and the last step's entropy and MAP ranking against the truth.
+    /// learned from, and the last step's entropy and MAP ranking against the truth, the
+    /// rankings named by their index.
     pub fn summary(&self) -> String {
+        self.summary_naming(|ranking| ranking.to_string())
+    }
+
+    /// [`LearningFinished::summary`] with each ranking named by `name` (given its index).
+    pub fn summary_naming(&self, name: impl Fn(usize) -> String) -> String {
         let last = &self.last;
         format!(
             "{}: {}, {} steps, return {:+}, {} reaction frames, {} learned from; at the last \
-             step entropy {:.3}, MAP ranking {} (tau {:+.2} against the truth, ranking \
-             {TRUE_RANKING})",
+             step entropy {:.3}, MAP ranking {} (tau {:+.2} against the truth, ranking {})",
             self.dir.display(),
             self.status.name(),
             self.steps,
@@ -84,8 +92,9 @@ impl LearningFinished {
             self.frames,
             crate::report::counted(self.updates, "pickup", "pickups"),
             last.entropy,
-            last.map,
+            name(last.map),
             last.map_tau,
+            name(TRUE_RANKING),
         )
     }
 }
@@ -97,8 +106,9 @@ pub struct LearningSnapshot<'a> {
     pub live: RecordingSnapshot<'a>,
     /// The belief with every update that has arrived (the tail's included).
     pub belief: [f64; RANKING_COUNT],
-    /// The most probable ranking, when one is (a tie marks none).
-    pub map: Option<usize>,
+    /// The most probable ranking; of rankings tied, the one the agent follows if it is
+    /// one of them (see [`map_shown`]).
+    pub map: usize,
     /// The belief's entropy as each step was shown: `(session seconds, nats)`.
     pub entropy: Vec<(f64, f64)>,
     /// The latest pickup taken into the belief, with its window's class probabilities.
@@ -106,6 +116,11 @@ pub struct LearningSnapshot<'a> {
     /// Pickups taken into the belief so far.
     pub updates: usize,
     pub rule: UpdateRule,
+    /// The reaction-clock span the AU and head-motion plots show, ending now.
+    pub span: Range<f64>,
+    pub aus: Vec<(&'static str, Points)>,
+    /// Nod and shake energy.
+    pub energy: [Points; 2],
     /// The session clock.
     pub elapsed_s: f64,
     /// Where the session is written.
@@ -126,6 +141,8 @@ pub struct LearningSession {
     restarts: usize,
     /// Pickups taken into the belief that were published.
     published: usize,
+    /// The reactions of the last seconds, for the plots.
+    trace: ReactionTrace,
 }
 
 impl LearningSession {
@@ -203,6 +220,7 @@ impl LearningSession {
             core: RecordingCore::new(capture, setup.tail, started_unix_ms),
             restarts: 0,
             published: 0,
+            trace: ReactionTrace::default(),
         })
     }
 
@@ -227,13 +245,15 @@ impl LearningSession {
         if restarts != self.restarts {
             self.restarts = restarts;
             self.run.restart_reactions();
+            self.trace = ReactionTrace::default();
         }
         if let Some(clock) = self.source_status().clock {
             self.run.set_clock_offset(clock.offset_s);
         }
         // The observer is OpenFace's first face; rows of anyone else in view are not theirs.
-        for frame in frames.iter().filter(|frame| frame.face_id == 0) {
-            if let Err(error) = self.run.push_frame(frame) {
+        for frame in frames.into_iter().filter(|frame| frame.face_id == 0) {
+            let pooled = self.run.learner().pooled_frames().len();
+            if let Err(error) = self.run.push_frame(&frame) {
                 self.core.capture.record(Err(SessionError::Invalid {
                     file: self.core.capture.dir().to_owned(),
                     problem: format!(
@@ -243,6 +263,8 @@ impl LearningSession {
                 }));
                 return;
             }
+            let completed = self.run.learner().pooled_frames().get(pooled).cloned();
+            self.trace.push(frame, completed, PLOT_SPAN_S);
         }
         let now = self.core.elapsed.as_secs_f64();
         for update in self.run.updates().iter().skip(self.published) {
@@ -285,15 +307,25 @@ impl LearningSession {
     pub fn learning_snapshot(&self) -> LearningSnapshot<'_> {
         let belief = self.run.learner().belief();
         let probabilities = belief.probabilities();
+        let elapsed_s = self.core.elapsed.as_secs_f64();
+        // Now on the reaction clock: the session clock less the offset, once known.
+        let now = match self.source_status().clock {
+            Some(clock) => elapsed_s - clock.offset_s,
+            None => self.trace.time_range().map_or(0.0, |(_, last)| last),
+        };
+        let span = now - PLOT_SPAN_S..now;
         LearningSnapshot {
             live: self.snapshot(),
             belief: probabilities,
-            map: most_probable(&probabilities),
+            map: map_shown(&probabilities, self.run.active_ranking()),
             entropy: self.run.log().iter().map(|step| (step.t_s, step.entropy)).collect(),
             latest: self.run.updates().last().copied(),
             updates: self.run.updates().len(),
             rule: belief.rule(),
-            elapsed_s: self.core.elapsed.as_secs_f64(),
+            aus: self.trace.plotted_aus(&span),
+            energy: self.trace.head_energy(span.clone()),
+            span,
+            elapsed_s,
             dir: self.core.capture.dir(),
         }
     }
@@ -323,6 +355,7 @@ impl LearningSession {
             total: self.run.total(),
             taken,
             policy_target: Some(RewardMapping::RANKINGS[self.run.active_ranking()].favourite()),
+            ranking: Some(self.run.active_ranking()),
             rewards,
             playback,
         }
@@ -365,11 +398,13 @@ impl LearningSession {
     }
 }
 
-/// The index of the largest probability, unless another one ties it.
-pub fn most_probable(probabilities: &[f64; RANKING_COUNT]) -> Option<usize> {
-    let (best, &largest) = probabilities.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
-    let tied = probabilities.iter().filter(|&&p| (largest - p).abs() < 1e-12).count();
-    (tied == 1).then_some(best)
+/// The ranking marked most probable: the one of the largest probability; of rankings
+/// tied for it, `preferred` (the one the agent follows) if it is one, else the first,
+/// so that a tie marks a ranking as the seeded tie-break of Observe does.
+pub fn map_shown(probabilities: &[f64; RANKING_COUNT], preferred: usize) -> usize {
+    let largest = probabilities.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let tied = |index: usize| probabilities.get(index).is_some_and(|&p| largest - p < 1e-12);
+    if tied(preferred) { preferred } else { (0..RANKING_COUNT).find(|&i| tied(i)).unwrap_or(0) }
 }
 
 impl RecordingRun for LearningSession {
@@ -396,5 +431,19 @@ impl RecordingRun for LearningSession {
     }
     fn total(&self) -> i64 {
         self.run.total()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tie_marks_the_ranking_followed_if_it_is_tied_else_the_first() {
+        let tied = [0.1, 0.3, 0.1, 0.3, 0.1, 0.1];
+        assert_eq!(map_shown(&tied, 3), 3);
+        assert_eq!(map_shown(&tied, 0), 1, "the agent follows a ranking not tied");
+        assert_eq!(map_shown(&[0.5, 0.1, 0.1, 0.1, 0.1, 0.1], 4), 0, "no tie");
+        assert_eq!(map_shown(&[1.0 / 6.0; 6], 5), 5);
     }
 }

@@ -147,10 +147,15 @@ impl View for LiveState {
     fn keys(&self) -> Vec<Binding> {
         let ready = self.slot.is_ready();
         let running = self.is_running();
+        // Once started, Enter starts nothing more: the hint line stops offering it.
         LIVE_VIEW
             .iter()
             .map(|&binding| {
-                binding.when(if binding.action == Action::Start { ready } else { running })
+                if binding.action == Action::Start {
+                    Binding { hint: ready, ..binding.when(ready) }
+                } else {
+                    binding.when(running)
+                }
             })
             .collect()
     }

@@ -18,7 +18,7 @@ use crate::mapping::MappingError;
 use crate::mapping::model::ReactionNet;
 use crate::mapping::predict::predict_events;
 use crate::reactions::features::Stride;
-use crate::reactions::trace::{PLOTTED_AUS, Points, ReactionTrace, Spectrum};
+use crate::reactions::trace::{Points, ReactionTrace, Spectrum};
 use crate::robotaxi::field::Field;
 use crate::session::Session;
 use crate::session::data::RewardEvent;
@@ -210,10 +210,7 @@ impl ReactionPanels {
             .as_ref()
             .map_or(&[][..], |m| &m.points[..m.points.partition_point(|p| p.ready_s <= now)]);
         PanelsSnapshot {
-            aus: PLOTTED_AUS
-                .iter()
-                .map(|&(name, au)| (name, self.trace.au_intensity(au, span.clone())))
-                .collect(),
+            aus: self.trace.plotted_aus(&span),
             energy: self.trace.head_energy(span.clone()),
             spectrum: self.trace.spectrum_at(now),
             confidence: self.trace.confidence(span.clone()),

@@ -162,6 +162,7 @@ impl PracticeState {
             total: 0,
             taken: None,
             policy_target: None,
+            ranking: None,
             rewards: recording.episode_config().rewards,
             playback: Playback::Paused { steps_per_second: self.setup.steps_per_second },
         }

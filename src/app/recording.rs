@@ -392,6 +392,7 @@ impl RecordingSession {
             total: self.total,
             taken,
             policy_target,
+            ranking: None,
             rewards,
             playback,
         }

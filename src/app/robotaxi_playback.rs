@@ -105,6 +105,7 @@ impl RobotaxiPlayback {
             total: self.return_so_far(),
             taken: self.taken(),
             policy_target: self.policy_target(),
+            ranking: None,
             rewards: self.config.rewards,
             playback,
         }

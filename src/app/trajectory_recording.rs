@@ -16,7 +16,7 @@ use super::recording::{RecordingCore, RecordingRun, ShownSnapshot, session_base,
 use super::trajectory::TrajectoryOnTable;
 use crate::session::format::{
     ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,
-    round_us,
+    round_us, unix_ms_at,
 };
 use crate::session::outlets::Outlets;
 use crate::session::{SessionError, name};
@@ -160,7 +160,7 @@ impl TrajectorySession {
         let line = ShownSample {
             sample: index,
             t_s,
-            unix_ms: Some(self.core.started_unix_ms + (t_s * 1000.0) as u64),
+            unix_ms: unix_ms_at(Some(self.core.started_unix_ms), t_s),
         };
         let written = self.core.capture.recorder().shown_sample(&line);
         self.core.capture.record(written);

@@ -99,7 +99,14 @@ impl ViewId {
             Self::Annotate => {
                 &["Annotate", "Marks", "AU intensity", "Nod / shake energy", "Tracking confidence"]
             }
-            Self::Live => &["Live", "Posterior", "Mapping", "Belief entropy"],
+            Self::Live => &[
+                "Live",
+                "Posterior",
+                "Mapping",
+                "AU intensity",
+                "Nod / shake energy",
+                "Belief entropy",
+            ],
         }
     }
 

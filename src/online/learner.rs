@@ -125,6 +125,11 @@ impl Learner {
         self.offset_s = None;
     }
 
+    /// The frames pooled so far (since the last restart), in time order.
+    pub fn pooled_frames(&self) -> &[PooledFrame] {
+        &self.frames
+    }
+
     /// Takes the next OpenFace row; returns the updates whose window it completed.
     pub fn push_frame(&mut self, frame: &Frame) -> Result<Vec<BeliefUpdate>, OnlineError> {
         if let Some(pooled) = self.extractor.push(frame) {

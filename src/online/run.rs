@@ -16,7 +16,7 @@ use crate::robotaxi::episode::{EpisodeRunner, seeded_rngs};
 use crate::robotaxi::field::Field;
 use crate::robotaxi::record::RecordedStep;
 use crate::robotaxi::{Env, EpisodeConfig, ObjectKind, RewardMapping};
-use crate::session::format::TimelineStep;
+use crate::session::format::{TimelineStep, unix_ms_at};
 use crate::session::plan::ActionLog;
 use crate::timeline::{EventKind, TimedEvent};
 
@@ -39,6 +39,8 @@ pub struct OnlineStep {
     pub map_tau: f64,
     /// Pickups taken into the belief so far.
     pub events: usize,
+    /// The ranking whose policy chose this step's move (none for the initial field).
+    pub following: Option<usize>,
 }
 
 /// How long the authors' game stood still once their agent noticed a pickup: a 0.5 s
@@ -134,7 +136,7 @@ impl OnlineRun {
             unnoticed: None,
             pause_s: 0.0,
         };
-        run.log_step(0, t_s);
+        run.log_step(0, t_s, None);
         Ok(run)
     }
 
@@ -168,7 +170,7 @@ impl OnlineRun {
                 self.unnoticed = taken.map(|kind| (index, kind));
             }
         }
-        self.log_step(index, t_s);
+        self.log_step(index, t_s, Some(self.active_ranking()));
         let kind = if reward != 0 {
             Some(EventKind::Reward { value: f64::from(reward) })
         } else {
@@ -199,19 +201,26 @@ impl OnlineRun {
         self.learner.set_clock_offset(offset_s);
     }
 
-    /// Block `index` as a session timeline line, with the belief it was shown under.
-    pub fn timeline_step(&self, index: usize, unix_ms: Option<u64>) -> Option<TimelineStep> {
+    /// Block `index` as a session timeline line, with the ranking that chose its move
+    /// and the belief it was shown under, in a session started at `started_unix_ms`.
+    pub fn timeline_step(
+        &self,
+        index: usize,
+        started_unix_ms: Option<u64>,
+    ) -> Option<TimelineStep> {
         let block = self.runner.recording().steps.get(index)?;
         let logged = self.log.get(index)?;
         let action = self.runner.agent().actions.get(index).copied().flatten();
+        let unix_ms = unix_ms_at(started_unix_ms, logged.t_s);
         Some(TimelineStep {
+            ranking: logged.following,
             belief: Some(logged.belief),
             entropy: Some(logged.entropy),
             ..TimelineStep::from_block(index, block, action, logged.t_s, unix_ms)
         })
     }
 
-    fn log_step(&mut self, step: usize, t_s: f64) {
+    fn log_step(&mut self, step: usize, t_s: f64, following: Option<usize>) {
         let belief = self.learner.belief();
         let map = belief.map_ranking(&mut self.map_rng);
         let reward = self.runner.recording().steps.last().map_or(0, |block| block.reward);
@@ -229,6 +238,7 @@ impl OnlineRun {
                 RewardMapping::RANKINGS[TRUE_RANKING],
             ),
             events: belief.events(),
+            following,
         });
     }
 
@@ -272,6 +282,27 @@ mod tests {
     use crate::online::learner::tests::{frame, untrained_net};
     use crate::reactions::features::Stride;
     use crate::robotaxi::agents::REFERENCE_SAMPLE_SHARE;
+
+    #[test]
+    fn timeline_lines_carry_the_ranking_followed_and_the_time_they_were_shown() {
+        let learner =
+            Learner::new(untrained_net(4), Stride::new(1).unwrap(), UpdateRule::BAYES).unwrap();
+        let config = EpisodeConfig { steps: 5, ..EpisodeConfig::STUDY };
+        let mut run =
+            OnlineRun::new(OnlineAgent::Principled, config, 9, 0.0, learner, 0.0).unwrap();
+        for step in 1..=5 {
+            run.step(f64::from(step) * 0.1);
+        }
+        let start = 1_700_000_000_000;
+        let lines: Vec<TimelineStep> =
+            (0..=5).map(|index| run.timeline_step(index, Some(start)).unwrap()).collect();
+        let times: Vec<u64> = lines.iter().map(|line| line.unix_ms.unwrap() - start).collect();
+        assert_eq!(times, [0, 100, 200, 300, 400, 500]);
+        assert_eq!(lines[0].ranking, None, "nothing chose the initial field");
+        assert_eq!(lines[5].ranking, Some(run.active_ranking()));
+        assert!(lines[1..].iter().all(|line| line.ranking.is_some_and(|r| r < RANKING_COUNT)));
+        assert_eq!(run.timeline_step(1, None).unwrap().unix_ms, None);
+    }
 
     #[test]
     fn updates_reach_the_log_and_the_agent_replans() {

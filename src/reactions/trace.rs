@@ -38,6 +38,19 @@ impl ReactionTrace {
         self.frames.is_empty()
     }
 
+    /// Adds a frame that arrived (and the pooled frame it completed, if any), letting go
+    /// of what is more than `keep_s` older: a live stream's plots. Frames come in time
+    /// order; a stream that starts over starts a new trace.
+    pub fn push(&mut self, frame: Frame, pooled: Option<PooledFrame>, keep_s: f64) {
+        let start = frame.timestamp - keep_s;
+        self.frames.push(frame);
+        self.pooled.extend(pooled);
+        let old = self.frames.partition_point(|f| f.timestamp < start);
+        self.frames.drain(..old);
+        let old = self.pooled.partition_point(|f| f.timestamp < start);
+        self.pooled.drain(..old);
+    }
+
     /// The first and last raw frame's reaction-clock seconds.
     pub fn time_range(&self) -> Option<(f64, f64)> {
         Some((self.frames.first()?.timestamp, self.frames.last()?.timestamp))
@@ -63,6 +76,11 @@ impl ReactionTrace {
             .filter(|f| f.success)
             .filter_map(|f| f.au_r.get(au).map(|&v| (f.timestamp, v)))
             .collect()
+    }
+
+    /// The intensities of [`PLOTTED_AUS`] in `span`, each with its name.
+    pub fn plotted_aus(&self, span: &Range<f64>) -> Vec<(&'static str, Points)> {
+        PLOTTED_AUS.iter().map(|&(name, au)| (name, self.au_intensity(au, span.clone()))).collect()
     }
 
     /// OpenFace's tracking confidence (0 to 1) in `span`.
@@ -114,6 +132,24 @@ mod tests {
         let frames: Vec<Frame> = (0..300).map(frame).collect();
         let pooled = extract(&frames, Stride::new(5).unwrap());
         ReactionTrace::new(frames, pooled)
+    }
+
+    #[test]
+    fn a_live_trace_keeps_only_its_last_seconds() {
+        let frames: Vec<Frame> = (0..300).map(frame).collect();
+        let pooled = extract(&frames, Stride::new(5).unwrap());
+        let mut live = ReactionTrace::default();
+        let mut pooled = pooled.into_iter().peekable();
+        for frame in frames {
+            let completed = pooled.next_if(|p| p.timestamp <= frame.timestamp);
+            live.push(frame, completed, 2.0);
+        }
+        let (first, last) = live.time_range().unwrap();
+        assert!((last - 299.0 / 30.0).abs() < 1e-9 && (last - first - 2.0).abs() < 0.04);
+        let before = live.plotted_aus(&(0.0..first - 0.01));
+        assert_eq!(before.iter().map(|au| au.1.len()).sum::<usize>(), 0, "let go of");
+        let energy = live.head_energy(first..last);
+        assert!(!energy[0].is_empty() && energy[0].iter().all(|p| p.0 >= first));
     }
 
     #[test]

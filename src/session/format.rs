@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use crate::reactions::observer::{Difficulty, Person};
 use crate::robotaxi::field::SIDE;
 use crate::robotaxi::record::RecordedStep;
-use crate::robotaxi::{Action, Field, Heading, ObjectKind, Point, RewardConfig};
+use crate::robotaxi::{Action, Field, Heading, ObjectKind, Point, RewardConfig, RewardMapping};
 use crate::sorting::Trajectory;
 use crate::sorting::trajectory::SAMPLE_HZ;
 use crate::study::protocol::StudyAgent;
@@ -367,6 +367,10 @@ pub struct TimelineStep {
     pub heading: Heading,
     /// The active pseudo-optimal policy (the legacy `Agent:` number).
     pub policy: Option<u8>,
+    /// Stage 2: the ranking whose policy chose this step's move (an index into the six
+    /// rankings; none for the initial field).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ranking: Option<usize>,
     /// Stage 2: the belief over the six rankings after this step's update.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub belief: Option<[f64; 6]>,
@@ -401,6 +405,7 @@ impl TimelineStep {
             wall: block.last_punched.map(|p| [p.x, p.y]),
             heading: block.heading,
             policy: block.policy,
+            ranking: None,
             belief: None,
             entropy: None,
         }
@@ -424,6 +429,9 @@ impl TimelineStep {
         let field = Field::from_grid(&grid).map_err(|e| format!("bad field: {e}"))?;
         if self.policy.is_some_and(|p| p > 2) {
             return Err(format!("policy {:?} is not 0, 1 or 2", self.policy));
+        }
+        if let Some(ranking) = self.ranking.filter(|&r| r >= RewardMapping::RANKINGS.len()) {
+            return Err(format!("ranking {ranking} is not one of the six (0 to 5)"));
         }
         Ok(RecordedStep {
             field,
@@ -588,6 +596,12 @@ impl ProxyAnswer {
 /// Rounds to microseconds, so times read well and stay exact enough for any frame rate.
 pub fn round_us(seconds: f64) -> f64 {
     (seconds * 1e6).round() / 1e6
+}
+
+/// The Unix time in milliseconds of session second `t_s`, in a session started at
+/// `started_unix_ms` (when known).
+pub fn unix_ms_at(started_unix_ms: Option<u64>, t_s: f64) -> Option<u64> {
+    started_unix_ms.map(|start| start.saturating_add((t_s.max(0.0) * 1000.0).round() as u64))
 }
 
 /// A Unix time in milliseconds as RFC 3339 UTC, e.g. `2026-03-01T14:05:09.123Z`.

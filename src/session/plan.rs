@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::error::SessionError;
-use super::format::{EpisodeOrigin, TimelineStep};
+use super::format::{EpisodeOrigin, TimelineStep, unix_ms_at};
 use crate::robotaxi::dynamics::resolve_move;
 use crate::robotaxi::episode::{self, EpisodeRunner};
 use crate::robotaxi::{
@@ -113,10 +113,8 @@ impl ShownEpisode {
         t_s: f64,
         started_unix_ms: Option<u64>,
     ) -> TimelineStep {
-        let unix_ms = started_unix_ms
-            .map(|start| start.saturating_add((t_s.max(0.0) * 1000.0).round() as u64));
         let action = self.actions.get(index).copied().flatten();
-        TimelineStep::from_block(index, block, action, t_s, unix_ms)
+        TimelineStep::from_block(index, block, action, t_s, unix_ms_at(started_unix_ms, t_s))
     }
 }
 

@@ -7,16 +7,18 @@ use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::TooSmall;
 use super::focus::draw_panels;
+use super::panels::ranking_label;
 use super::robotaxi::{self, FieldWidget, object_style, object_symbol};
 use super::theme::Theme;
 use crate::app::episode::{EpisodeSnapshot, Playback};
 use crate::app::focus::Focus;
 use crate::app::robotaxi_playback::RobotaxiPlayback;
-use crate::robotaxi::ObjectKind;
+use crate::robotaxi::{ObjectKind, RewardMapping};
 
 /// The smallest terminal the view works in.
 pub const MIN_SIZE: (u16, u16) = (robotaxi::MIN_SIZE.0 + 2 + PANEL_WIDTH, robotaxi::MIN_SIZE.1 + 2);
-const PANEL_WIDTH: u16 = 26;
+/// The width of the figures and the legend beside the field.
+pub const PANEL_WIDTH: u16 = 26;
 /// Rows the episode figures need, borders included.
 const FIGURES_HEIGHT: u16 = 9;
 
@@ -103,6 +105,10 @@ impl EpisodeView<'_> {
         ];
         if let Some(kind) = s.taken {
             lines.push(row("took", Span::styled(kind.name(), object_style(theme, kind))));
+        }
+        if let Some(&ranking) = s.ranking.and_then(|r| RewardMapping::RANKINGS.get(r)) {
+            let label = ranking_label(ranking);
+            lines.push(row("follows", Span::styled(label, theme.posterior_map)));
         }
         if let Some(target) = s.policy_target {
             lines

@@ -59,6 +59,20 @@ pub fn mark_focus(area: Rect, theme: &Theme, buf: &mut Buffer) {
     }
 }
 
+/// Redraws every box drawn in `area` (a group of panels focused as one) in heavy lines
+/// and the focus role: their seams too, so that no box of the group stays light. Only for
+/// groups whose contents draw no box lines.
+pub fn mark_focus_group(area: Rect, theme: &Theme, buf: &mut Buffer) {
+    let area = area.intersection(buf.area);
+    for position in area.positions() {
+        let cell = &mut buf[position];
+        if let Some(heavy) = heavy(cell.symbol()) {
+            cell.reset();
+            cell.set_symbol(heavy).set_style(theme.focus);
+        }
+    }
+}
+
 /// The heavy form of a light border line.
 fn heavy(symbol: &str) -> Option<&'static str> {
     Some(match symbol {
@@ -68,6 +82,11 @@ fn heavy(symbol: &str) -> Option<&'static str> {
         "┐" => "┓",
         "└" => "┗",
         "┘" => "┛",
+        "├" => "┣",
+        "┤" => "┫",
+        "┬" => "┳",
+        "┴" => "┻",
+        "┼" => "╋",
         _ => return None,
     })
 }
@@ -118,6 +137,16 @@ mod tests {
             Block::bordered().title(panel.to_string()).render(area, buf);
         });
         assert_eq!(buffer_text(&buf), "┌0─┐\n└──┘\n");
+    }
+
+    #[test]
+    fn a_group_focused_as_one_is_heavy_at_its_seams_too() {
+        let theme = Theme::default_for(ColorMode::None);
+        let mut buf = Buffer::empty(Rect::new(0, 0, 8, 2));
+        Block::bordered().render(Rect::new(0, 0, 4, 2), &mut buf);
+        Block::bordered().render(Rect::new(4, 0, 4, 2), &mut buf);
+        mark_focus_group(buf.area, &theme, &mut buf);
+        assert_eq!(buffer_text(&buf), "┏━━┓┏━━┓\n┗━━┛┗━━┛\n");
     }
 
     #[test]

@@ -8,18 +8,24 @@ use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
-use super::focus::draw_panels;
-use super::panels::{belief_notes, class_bars, entropy_plot, max_entropy, posterior_bars};
+use super::episode::{self, EpisodeView};
+use super::focus::{draw_panels, mark_focus_group};
+use super::panels::{
+    au_plot, belief_notes, class_bars, entropy_plot, head_plot, max_entropy, posterior_bars,
+    ranking_label,
+};
 use super::record::{RecordingStatus, STATUS_ROWS};
-use super::robotaxi::{self, FieldWidget};
+use super::robotaxi;
 use super::series::Bars;
 use super::theme::Theme;
 use crate::app::focus::Focus;
-use crate::app::learning::{LearningFinished, LearningSnapshot, most_probable};
+use crate::app::learning::{LearningFinished, LearningSnapshot, map_shown};
 use crate::app::live::{LivePlan, LiveStage, LiveState};
+use crate::app::observe::PLOT_SPAN_S;
 use crate::app::recording::ShownSnapshot;
 use crate::inference::RANKING_COUNT;
 use crate::report::counted;
+use crate::robotaxi::RewardMapping;
 
 /// The smallest area the view is drawn in.
 pub const MIN_SIZE: (u16, u16) = (80, 22);
@@ -60,18 +66,20 @@ impl<'a> LiveShown<'a> {
 /// Draws the Live view.
 ///
 /// ```text
-/// ┌ Live · step 12/200 · return +6 ┐┌ Posterior · 3 pickups · beta 1 ┐
-/// │ the field (large from 40 rows) ││ six bars, the MAP one marked   │
-/// │                                │└────────────────────────────────┘
-/// │                                │┌ Mapping · latest pickup ───────┐
-/// └────────────────────────────────┘└────────────────────────────────┘
-/// ┌ Belief entropy (nats) ──────────────────────────────────────────┐
-/// └─────────────────────────────────────────────────────────────────┘
+/// ┌ Robotaxi · session ┐┌ Episode ─────┐┌ Posterior · H 1.34 · 3 pickups · beta 1 ┐
+/// │ the field (large   ││ step, return,││ six bars, the MAP one marked            │
+/// │ from 40 rows)      ││ ranking      │└─────────────────────────────────────────┘
+/// │                    ││ followed,    │┌ Mapping · latest pickup ────────────────┐
+/// │                    ││ ▶ / ❚❚       │└─────────────────────────────────────────┘
+/// └────────────────────┘└──────────────┘ (the session's figures, when there is room)
+/// ┌ AU intensity ──────┐┌ Nod / shake energy ┐┌ Belief entropy (nats) ────────────┐
+/// └────────────────────┘└────────────────────┘└───────────────────────────────────┘
 ///  ● REC session folder · source (simulated sources marked)
 ///  fps · last frame · tracked · bad lines · clock offset
 /// ```
 ///
-/// A zoomed panel takes all but the status (and the session's figures).
+/// Before and after the session, text takes the playback's place. A zoomed panel takes
+/// all but the status (and the session's figures).
 pub struct LiveView<'a> {
     pub shown: LiveShown<'a>,
     pub focus: Focus,
@@ -80,45 +88,50 @@ pub struct LiveView<'a> {
 
 /// Where each panel goes.
 struct Areas {
-    /// The field, or the text said instead of it.
-    field: Rect,
+    /// The field and the episode's figures, or the text said instead of them.
+    playback: Rect,
     posterior: Rect,
     mapping: Rect,
-    /// Below the mapping, when the field is taller than the two.
+    /// Below the mapping, when the playback is taller than the two.
     figures: Rect,
+    aus: Rect,
+    head: Rect,
     entropy: Rect,
     status: Rect,
 }
 
 impl Areas {
-    /// The panels' places; `text` gives the field's place to text (half the width).
-    fn of(area: Rect, text: bool) -> Self {
-        let field =
-            if area.height >= LARGE_FROM { robotaxi::LARGE_SIZE } else { robotaxi::MIN_SIZE };
+    fn of(area: Rect) -> Self {
+        let large = area.height >= LARGE_FROM;
+        let field = if large { robotaxi::LARGE_SIZE } else { robotaxi::MIN_SIZE };
         let top_rows = (field.1 + 2).max(POSTERIOR_ROWS + MAPPING_ROWS);
-        let [top, entropy, status] = Layout::vertical([
+        let [top, plots, status] = Layout::vertical([
             Constraint::Length(top_rows),
             Constraint::Min(0),
             Constraint::Length(STATUS_ROWS),
         ])
         .areas(area);
-        let left = if text { Constraint::Percentage(50) } else { Constraint::Length(field.0 + 2) };
-        let [field, right] = Layout::horizontal([left, Constraint::Min(0)]).areas(top);
+        let playback_width = field.0 + 2 + episode::PANEL_WIDTH;
+        let [playback, right] =
+            Layout::horizontal([Constraint::Length(playback_width), Constraint::Min(0)]).areas(top);
         let [posterior, mapping, figures] = Layout::vertical([
             Constraint::Length(POSTERIOR_ROWS),
             Constraint::Length(MAPPING_ROWS),
             Constraint::Min(0),
         ])
         .areas(right);
-        Self { field, posterior, mapping, figures, entropy, status }
+        let [aus, head, entropy] = Layout::horizontal([Constraint::Fill(1); 3]).areas(plots);
+        Self { playback, posterior, mapping, figures, aus, head, entropy, status }
     }
 }
 
 impl Widget for LiveView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let areas = Areas::of(area, !matches!(self.shown, LiveShown::Running(_)));
-        let panels = [areas.field, areas.posterior, areas.mapping, areas.entropy].map(Some);
-        let body = areas.field.union(areas.entropy);
+        let areas = Areas::of(area);
+        let panels =
+            [areas.playback, areas.posterior, areas.mapping, areas.aus, areas.head, areas.entropy]
+                .map(Some);
+        let body = areas.playback.union(areas.entropy);
         draw_panels(
             Some(self.focus),
             &panels,
@@ -126,9 +139,11 @@ impl Widget for LiveView<'_> {
             self.theme,
             buf,
             |panel, at, buf| match panel {
-                0 => self.field(at, buf),
+                0 => self.playback(at, buf),
                 1 => self.posterior(at, buf),
                 2 => self.mapping(at, buf),
+                3 => self.aus(at, buf),
+                4 => self.head(at, buf),
                 _ => self.entropy(at, buf),
             },
         );
@@ -140,31 +155,27 @@ impl Widget for LiveView<'_> {
 }
 
 impl LiveView<'_> {
-    /// The agent's field, or what is said in its place before and after the session.
-    fn field(&self, area: Rect, buf: &mut Buffer) {
+    /// The agent's field beside the episode's figures, or what is said in their place
+    /// before and after the session.
+    fn playback(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let waiting = |text: &str, style| note(" Live · belief-driven agent ", text, style, theme);
         match &self.shown {
             LiveShown::Running(snapshot) => {
                 if let ShownSnapshot::Robotaxi(episode) = &snapshot.live.episode {
-                    let title = Line::from(vec![
-                        Span::styled(" Live ", theme.title),
-                        Span::styled(
-                            format!(
-                                "· step {}/{} · return {:+} ",
-                                episode.step, episode.last, episode.total
-                            ),
-                            theme.dim,
-                        ),
-                    ]);
-                    let block = Block::bordered().border_style(theme.border).title(title);
-                    let inner = block.inner(area);
-                    block.render(area, buf);
-                    FieldWidget { field: episode.field, theme, mask: None }.render(inner, buf);
+                    EpisodeView { snapshot: *episode, focus: None, theme }.render(area, buf);
+                    if self.focus.panel == 0 {
+                        mark_focus_group(area, theme, buf);
+                    }
                 }
             }
             LiveShown::Saved(finished, _) => {
-                let text = format!("{}. q leaves.", finished.summary());
+                let name = |ranking: usize| {
+                    RewardMapping::RANKINGS
+                        .get(ranking)
+                        .map_or_else(|| ranking.to_string(), |&r| ranking_label(r))
+                };
+                let text = format!("{}. q leaves.", finished.summary_naming(name));
                 note(" Live · saved ", &text, theme.text, theme).render(area, buf);
             }
             LiveShown::Ready(plan) => waiting(&plan_text(plan), theme.text).render(area, buf),
@@ -173,6 +184,26 @@ impl LiveView<'_> {
             }
             LiveShown::Failed(_, problem) => waiting(problem, theme.warning).render(area, buf),
         }
+    }
+
+    /// The AU intensities of the last seconds (none before and after the session).
+    fn aus(&self, area: Rect, buf: &mut Buffer) {
+        let none = Vec::new();
+        let (aus, span) = match &self.shown {
+            LiveShown::Running(snapshot) => (&snapshot.aus, snapshot.span.clone()),
+            _ => (&none, -PLOT_SPAN_S..0.0),
+        };
+        au_plot(aus, &span, self.theme).render(area, buf);
+    }
+
+    /// Nod and shake energy of the last seconds (none before and after the session).
+    fn head(&self, area: Rect, buf: &mut Buffer) {
+        let none = [Vec::new(), Vec::new()];
+        let (energy, span) = match &self.shown {
+            LiveShown::Running(snapshot) => (&snapshot.energy, snapshot.span.clone()),
+            _ => (&none, -PLOT_SPAN_S..0.0),
+        };
+        head_plot(energy, &span, self.theme).render(area, buf);
     }
 
     fn posterior(&self, area: Rect, buf: &mut Buffer) {
@@ -184,19 +215,16 @@ impl LiveView<'_> {
                 (
                     "Posterior",
                     belief_notes(entropy, &pickups, snapshot.rule, theme),
-                    posterior_bars(&snapshot.belief, snapshot.map, theme),
+                    posterior_bars(&snapshot.belief, Some(snapshot.map), theme),
                 )
             }
             LiveShown::Saved(finished, _) => {
                 let pickups = counted(finished.updates, "pickup", "pickups");
+                let map = map_shown(&finished.final_belief, finished.last.map);
                 (
                     "Belief after the tail",
                     belief_notes(finished.final_entropy, &pickups, finished.rule, theme),
-                    posterior_bars(
-                        &finished.final_belief,
-                        most_probable(&finished.final_belief),
-                        theme,
-                    ),
+                    posterior_bars(&finished.final_belief, Some(map), theme),
                 )
             }
             _ => {

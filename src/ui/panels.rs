@@ -2,6 +2,8 @@
 //! plots, the mapping's class probabilities for the latest event, the posterior over
 //! the six rankings and its entropy.
 
+use std::ops::Range;
+
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::Span;
@@ -111,42 +113,13 @@ impl Panels<'_> {
     }
 
     fn au_plot(&self, area: Rect, buf: &mut Buffer) {
-        let theme = self.theme;
         let s = self.snapshot;
-        let styles = [theme.plot_a, theme.plot_b, theme.plot_c];
-        let series = s
-            .aus
-            .iter()
-            .zip(styles)
-            .map(|((name, points), style)| Series { name, points, style })
-            .collect();
-        let span =
-            Part::one(Rank::Low, Span::styled(format!(" · last {PLOT_SPAN_S:.0} s"), theme.dim));
-        let x_bounds = [s.span.start, s.span.end];
-        let notes = vec![span];
-        TimeSeries { title: "AU intensity", notes, series, x_bounds, y_bounds: [0.0, 5.0], theme }
-            .render(area, buf);
+        au_plot(&s.aus, &s.span, self.theme).render(area, buf);
     }
 
     fn head_plot(&self, area: Rect, buf: &mut Buffer) {
-        let theme = self.theme;
         let s = self.snapshot;
-        let [nod, shake] = &s.energy;
-        let series = vec![
-            Series { name: "nod", points: nod, style: theme.plot_a },
-            Series { name: "shake", points: shake, style: theme.plot_b },
-        ];
-        let high = nod.iter().chain(shake).map(|p| p.1).fold(0.1, f64::max);
-        let x_bounds = [s.span.start, s.span.end];
-        TimeSeries {
-            title: "Nod / shake energy",
-            notes: Vec::new(),
-            series,
-            x_bounds,
-            y_bounds: [0.0, high],
-            theme,
-        }
-        .render(area, buf);
+        head_plot(&s.energy, &s.span, self.theme).render(area, buf);
     }
 
     fn confidence_plot(&self, area: Rect, buf: &mut Buffer) {
@@ -277,6 +250,52 @@ pub fn max_entropy() -> f64 {
     (RANKING_COUNT as f64).ln()
 }
 
+/// The plotted action units' intensities over `span` (reaction-clock seconds).
+pub fn au_plot<'a>(
+    aus: &'a [(&'static str, Points)],
+    span: &Range<f64>,
+    theme: &'a Theme,
+) -> TimeSeries<'a> {
+    let styles = [theme.plot_a, theme.plot_b, theme.plot_c];
+    let series = aus
+        .iter()
+        .zip(styles)
+        .map(|((name, points), style)| Series { name, points, style })
+        .collect();
+    let notes =
+        vec![Part::one(Rank::Low, Span::styled(format!(" · last {PLOT_SPAN_S:.0} s"), theme.dim))];
+    TimeSeries {
+        title: "AU intensity",
+        notes,
+        series,
+        x_bounds: [span.start, span.end],
+        y_bounds: [0.0, 5.0],
+        theme,
+    }
+}
+
+/// Nod and shake energy over `span` (reaction-clock seconds).
+pub fn head_plot<'a>(
+    energy: &'a [Points; 2],
+    span: &Range<f64>,
+    theme: &'a Theme,
+) -> TimeSeries<'a> {
+    let [nod, shake] = energy;
+    let series = vec![
+        Series { name: "nod", points: nod, style: theme.plot_a },
+        Series { name: "shake", points: shake, style: theme.plot_b },
+    ];
+    let high = nod.iter().chain(shake).map(|p| p.1).fold(0.1, f64::max);
+    TimeSeries {
+        title: "Nod / shake energy",
+        notes: Vec::new(),
+        series,
+        x_bounds: [span.start, span.end],
+        y_bounds: [0.0, high],
+        theme,
+    }
+}
+
 /// Bars of the mapping's `[P(-5), P(-1), P(+6)]` for one window, the likeliest marked.
 pub fn class_bars(probabilities: [f64; 3], theme: &Theme) -> Vec<Bar> {
     let best = argmax(&probabilities);
@@ -350,8 +369,8 @@ pub fn entropy_plot<'a>(points: &'a [(f64, f64)], theme: &'a Theme) -> TimeSerie
     }
 }
 
-/// The three object symbols, most rewarded first.
-fn ranking_label(ranking: RewardMapping) -> String {
+/// The three object symbols, most rewarded first: how the views name a ranking.
+pub fn ranking_label(ranking: RewardMapping) -> String {
     let mut kinds = ObjectKind::ALL;
     kinds.sort_by_key(|&kind| std::cmp::Reverse(ranking.value(kind)));
     kinds.iter().map(|&kind| object_symbol(kind)).collect()

@@ -4,11 +4,13 @@
 use std::path::Path;
 use std::time::Duration;
 
+use empathic::app::action::Action;
 use empathic::app::capture::SourceStatus;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::focus::Focus;
-use empathic::app::learning::{LearningFinished, LearningSnapshot};
+use empathic::app::learning::{LearningFinished, LearningSnapshot, map_shown};
 use empathic::app::recording::{RecordingSnapshot, RecordingState, ShownSnapshot};
+use empathic::app::view_id::ViewId;
 use empathic::inference::UpdateRule;
 use empathic::online::{BeliefUpdate, OnlineStep};
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
@@ -50,6 +52,16 @@ const SOURCE: SourceStatus<'static> = SourceStatus {
     video_fps: None,
 };
 
+/// A channel of the last 8 s sampled at 10 Hz: `height` above 0 in waves of phase `phase`.
+fn wave(phase: f64, height: f64) -> Vec<(f64, f64)> {
+    (0..=80)
+        .map(|i| {
+            let t = 3.7 + f64::from(i) / 10.0;
+            (t, height * (1.0 + (t + phase).sin()) / 2.0)
+        })
+        .collect()
+}
+
 /// Step 13 of episode 2 shown 11.7 s in, three pickups read, the belief leaning to
 /// the passenger-first rankings.
 fn running(recording: &Recording) -> LearningSnapshot<'_> {
@@ -63,6 +75,7 @@ fn running(recording: &Recording) -> LearningSnapshot<'_> {
         total: 5,
         taken: None,
         policy_target: Some(ObjectKind::Passenger),
+        ranking: Some(0),
         rewards: RewardConfig::STUDY,
         playback: Playback::Playing { steps_per_second: 1.2 },
     };
@@ -76,7 +89,7 @@ fn running(recording: &Recording) -> LearningSnapshot<'_> {
     LearningSnapshot {
         live,
         belief: [0.46, 0.31, 0.08, 0.05, 0.06, 0.04],
-        map: Some(0),
+        map: 0,
         entropy: entropy.iter().enumerate().map(|(i, &e)| (i as f64 / 1.2, e)).collect(),
         latest: Some(BeliefUpdate {
             step: 9,
@@ -86,6 +99,9 @@ fn running(recording: &Recording) -> LearningSnapshot<'_> {
         }),
         updates: 3,
         rule: UpdateRule::BAYES,
+        span: 3.7..11.7,
+        aus: vec![("AU12", wave(0.0, 2.0)), ("AU04", wave(1.0, 0.6)), ("AU15", wave(2.0, 0.3))],
+        energy: [wave(0.5, 0.4), wave(1.5, 0.1)],
         elapsed_s: 11.7,
         dir: Path::new("sessions-recorded/p7-online-seed0"),
     }
@@ -110,6 +126,7 @@ fn saved() -> LearningFinished {
             map: 0,
             map_tau: 1.0,
             events: 14,
+            following: Some(0),
         },
         updates: 15,
         final_belief: belief,
@@ -134,6 +151,45 @@ fn a_running_session_at_80x24_and_160x48() {
         let name = format!("running_{width}x{}", height + 2);
         assert_snapshot!(name, draw(shown, &theme, width, height).backend());
     }
+}
+
+#[test]
+fn the_episode_says_its_return_whole_the_ranking_followed_and_a_pause() {
+    let theme = theme();
+    let recording = recording();
+    let mut running = running(&recording);
+    let ShownSnapshot::Robotaxi(episode) = &mut running.live.episode else { unreachable!() };
+    (episode.step, episode.total, episode.ranking) = (130, 130, Some(3));
+    episode.playback = Playback::Paused { steps_per_second: 10.0 };
+    let text = draw(LiveShown::Running(running), &theme, 80, 22).backend().to_string();
+    assert!(text.contains("step    130 / 200") && text.contains("return  +130"), "{text}");
+    assert!(text.contains("follows ≡■☺") && text.contains("❚❚ paused  10 steps/s"), "{text}");
+}
+
+#[test]
+fn the_face_is_plotted_beside_the_entropy() {
+    let theme = theme();
+    let recording = recording();
+    for (width, height) in [(80, 22), (160, 46)] {
+        let text = draw(LiveShown::Running(running(&recording)), &theme, width, height)
+            .backend()
+            .to_string();
+        let plots = text.lines().find(|line| line.contains("AU intensity")).unwrap_or_default();
+        assert!(plots.contains("Nod / shake energy") && plots.contains("Belief entropy"), "{text}");
+    }
+}
+
+#[test]
+fn a_tie_marks_the_ranking_the_agent_follows() {
+    let theme = theme();
+    let recording = recording();
+    let tied = [0.3, 0.3, 0.1, 0.1, 0.1, 0.1];
+    let running =
+        LearningSnapshot { belief: tied, map: map_shown(&tied, 1), ..running(&recording) };
+    let text = draw(LiveShown::Running(running), &theme, 80, 22).backend().to_string();
+    let marked: Vec<&str> = text.lines().filter(|line| line.contains("0.30 ◀")).collect();
+    assert_eq!(marked.len(), 1, "{text}");
+    assert!(marked[0].contains("☺■≡"), "{text}");
 }
 
 #[test]
@@ -195,4 +251,21 @@ fn render_draws_the_live_view_ready_to_start() {
     let refused = empathic(&args);
     assert_eq!(refused.status.code(), Some(2), "{}", support::stderr(&refused));
     assert!(support::stderr(&refused).contains("records a new session"));
+}
+
+#[test]
+fn once_started_the_hint_no_longer_offers_to_start() {
+    let theme = theme();
+    let mut app = support::app_on(ViewId::Live);
+    let hint = |app: &_| {
+        let text = support::draw_app(app, &theme, 80, 24).backend().to_string();
+        text.lines().last().unwrap_or_default().to_owned()
+    };
+    assert!(hint(&app).contains("Enter start the live session"), "{}", hint(&app));
+    app.update(Action::Start);
+    assert!(
+        !hint(&app).contains("Enter") && hint(&app).contains("stop and save"),
+        "{}",
+        hint(&app)
+    );
 }

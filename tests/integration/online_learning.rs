@@ -79,3 +79,23 @@ fn live_without_a_model_says_it_uses_the_bundled_one() {
         "{first}"
     );
 }
+
+#[test]
+fn a_live_timeline_says_when_each_step_was_shown_and_the_ranking_it_followed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sessions");
+    let args = ["live", "--headless", "--participant", "p1", "--steps", "4", "--pace", "20"];
+    let output = empathic(&[&args[..], &["--tail", "0", "--out", out.to_str().unwrap()]].concat());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let folder = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    let session = Session::open(&folder).unwrap();
+    assert_eq!(session.steps.len(), 5);
+    let start = session.meta.started_unix_ms.unwrap();
+    for step in &session.steps {
+        let shown = step.unix_ms.unwrap() - start;
+        assert_eq!(shown, (step.t_s * 1000.0).round() as u64, "step {}", step.step);
+    }
+    assert!(session.steps.windows(2).all(|pair| pair[0].unix_ms < pair[1].unix_ms));
+    assert_eq!(session.steps[0].ranking, None, "nothing chose the initial field");
+    assert!(session.steps[1..].iter().all(|step| step.ranking.is_some_and(|r| r < 6)));
+}

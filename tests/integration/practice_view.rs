@@ -157,6 +157,7 @@ fn running(recording: &Recording) -> RecordingSnapshot<'_> {
             total: 5,
             taken: None,
             policy_target: None,
+            ranking: None,
             rewards: RewardConfig::STUDY,
             playback: Playback::Driving { steps_per_second: 1.2 },
         }),

@@ -90,6 +90,7 @@ fn snapshot<'a>(
         total: 5,
         taken: Some(ObjectKind::Passenger),
         policy_target: Some(ObjectKind::Passenger),
+        ranking: None,
         rewards: RewardConfig::STUDY,
         playback: Playback::Playing { steps_per_second: 1.2 },
     };
