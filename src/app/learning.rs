@@ -20,7 +20,9 @@ use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
 use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};
 use crate::reactions::trace::{Points, ReactionTrace};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
-use crate::session::format::{ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339};
+use crate::session::format::{
+    BeliefUpdateLine, ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339, round_us,
+};
 use crate::session::outlets::Outlets;
 use crate::session::plan::ShownEpisode;
 use crate::session::{SessionError, name};
@@ -139,8 +141,8 @@ pub struct LearningSession {
     core: RecordingCore,
     /// Restarts of the OpenFace output seen so far.
     restarts: usize,
-    /// Pickups taken into the belief that were published.
-    published: usize,
+    /// Pickups taken into the belief that were written.
+    written: usize,
     /// The reactions of the last seconds, for the plots.
     trace: ReactionTrace,
 }
@@ -219,7 +221,7 @@ impl LearningSession {
             since_step: Duration::ZERO,
             core: RecordingCore::new(capture, setup.tail, started_unix_ms),
             restarts: 0,
-            published: 0,
+            written: 0,
             trace: ReactionTrace::default(),
         })
     }
@@ -267,12 +269,16 @@ impl LearningSession {
             self.trace.push(frame, completed, PLOT_SPAN_S);
         }
         let now = self.core.elapsed.as_secs_f64();
-        for update in self.run.updates().iter().skip(self.published) {
-            let published =
-                self.core.capture.recorder().belief_update(now, update.step, update.probabilities);
-            self.core.capture.record(published);
+        for update in self.run.updates().iter().skip(self.written) {
+            let line = BeliefUpdateLine {
+                step: update.step,
+                t_s: round_us(now),
+                probabilities: update.probabilities,
+            };
+            let written = self.core.capture.recorder().belief_update(&line);
+            self.core.capture.record(written);
         }
-        self.published = self.run.updates().len();
+        self.written = self.run.updates().len();
     }
 
     fn show_next(&mut self) {

@@ -45,6 +45,7 @@ pub const TIMELINE_FILE: &str = "timeline.jsonl";
 pub const CLOCK_FILE: &str = "clock.jsonl";
 pub const ANNOTATIONS_FILE: &str = "annotations.json";
 pub const PROXY_FILE: &str = "proxy.jsonl";
+pub const UPDATES_FILE: &str = "updates.jsonl";
 pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 pub const TABLE_FILE: &str = "table.json";
 /// The tool that wrote a session, as stored in it.
@@ -539,6 +540,19 @@ pub struct ClockSample {
     pub timestamp_s: f64,
     pub offset_s: f64,
     pub spread_s: f64,
+}
+
+/// One line of `updates.jsonl`: a pickup taken into the belief of a session that
+/// learned online, with what the mapping read in its reaction window.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeliefUpdateLine {
+    /// The step of the pickup.
+    pub step: usize,
+    /// When it was taken into the belief (its window complete), on the session clock.
+    pub t_s: f64,
+    /// The mapping's `[P(-5), P(-1), P(+6)]` on its window.
+    pub probabilities: [f64; 3],
 }
 
 /// One line of `proxy.jsonl`: a proxy's ranking of the objects after a masked replay.

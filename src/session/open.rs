@@ -8,10 +8,10 @@ use serde::de::DeserializeOwned;
 use super::clock::{self, ClockEstimate};
 use super::error::{Recovery, SessionError};
 use super::format::{
-    ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting,
-    FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, ReactionOrigin, ReactionRows,
-    SessionMeta, ShownSample, Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, Task,
-    TimelineStep, arrivals_file, openface_file, openface_final_file,
+    ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, BeliefUpdateLine, CLOCK_FILE, ClockSample,
+    ClockSetting, FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, ReactionOrigin,
+    ReactionRows, SessionMeta, ShownSample, Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE,
+    Task, TimelineStep, UPDATES_FILE, arrivals_file, openface_file, openface_final_file,
 };
 use crate::reactions::ReactionsError;
 use crate::reactions::annotations::Annotations;
@@ -32,6 +32,8 @@ pub struct Session {
     pub clock_samples: Vec<ClockSample>,
     pub annotations: Option<Annotations>,
     pub proxy_answers: Vec<ProxyAnswer>,
+    /// A session that learned online: each pickup taken into the belief, in order.
+    pub updates: Vec<BeliefUpdateLine>,
     /// A robot sorting session's trajectory, table and samples shown (`steps` is then
     /// empty).
     pub sorting: Option<ShownTrajectory>,
@@ -154,6 +156,8 @@ impl Session {
                 problem: "the ranking must name each object once".to_owned(),
             });
         }
+        let updates =
+            read_optional_jsonl(&dir.join(UPDATES_FILE), "belief updates", &mut recovered)?;
         Ok(Self {
             dir: dir.to_owned(),
             meta,
@@ -162,6 +166,7 @@ impl Session {
             clock_samples,
             annotations,
             proxy_answers,
+            updates,
             sorting,
             recovered,
             reaction_rows: ReactionRows::Live,

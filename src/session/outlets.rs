@@ -18,9 +18,9 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use super::format::{EndNote, SessionMeta, ShownSample, Status, TimelineStep};
+use super::format::{BeliefUpdateLine, EndNote, SessionMeta, ShownSample, Status, TimelineStep};
 use super::markers::{Marker, MarkerTrack};
-use super::xdf::{belief_info, belief_values, live_events_info, mapping_info};
+use super::xdf::{belief_info, belief_values, live_events_info, mapping_info, mapping_values};
 use crate::lsl::{Lsl, LslError, Outlet};
 use crate::sorting::Trajectory;
 
@@ -141,13 +141,10 @@ impl Publisher {
         self.markers(&markers)
     }
 
-    /// A pickup at `step` taken into the belief at `t_s` with the mapping's
-    /// `[P(-5), P(-1), P(+6)]` on its window.
-    pub fn update(&self, t_s: f64, step: usize, probabilities: [f64; 3]) -> Result<(), LslError> {
+    /// A pickup taken into the belief, with what the mapping read in its window.
+    pub fn update(&self, update: &BeliefUpdateLine) -> Result<(), LslError> {
         let Some((_, mapping)) = &self.outlets.opened.learning else { return Ok(()) };
-        let mut values = vec![step as f64];
-        values.extend(probabilities);
-        mapping.push_numbers(&values, self.zero + t_s)
+        mapping.push_numbers(&mapping_values(update), self.zero + update.t_s)
     }
 
     /// The episode ended as `end` says.

@@ -12,10 +12,10 @@ use std::time::{Duration, Instant};
 use super::clock;
 use super::error::SessionError;
 use super::format::{
-    ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, CLOCK_FILE, ClockSample, ClockSetting, EndNote,
-    LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample, Status, TABLE_FILE,
-    TIMELINE_FILE, TRAJECTORY_FILE, TimelineStep, arrivals_file, openface_file,
-    openface_final_file, round_us,
+    ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, BeliefUpdateLine, CLOCK_FILE, ClockSample,
+    ClockSetting, EndNote, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, SessionMeta, ShownSample,
+    Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, TimelineStep, UPDATES_FILE, arrivals_file,
+    openface_file, openface_final_file, round_us,
 };
 use super::name;
 use super::outlets::Publisher;
@@ -40,6 +40,8 @@ pub struct Recorder {
     /// `(arrival, timestamp)` of every frame, per segment, for the final estimate.
     pairs: Vec<Vec<(f64, f64)>>,
     last_sync: Instant,
+    /// `updates.jsonl`, created with the first pickup taken into a belief.
+    updates: Option<Appender>,
     /// Where the session is published live, when it is (`--lsl`).
     publisher: Option<Publisher>,
 }
@@ -101,6 +103,7 @@ impl Recorder {
             segments: 0,
             pairs: Vec::new(),
             last_sync: Instant::now(),
+            updates: None,
             publisher: None,
         })
     }
@@ -151,16 +154,17 @@ impl Recorder {
         Ok(())
     }
 
-    /// A pickup at `step` taken into the belief at session time `t_s`, with the
-    /// mapping's `[P(-5), P(-1), P(+6)]` on its window: published.
-    pub fn belief_update(
-        &mut self,
-        t_s: f64,
-        step: usize,
-        probabilities: [f64; 3],
-    ) -> Result<(), SessionError> {
+    /// Appends a pickup taken into the belief (and publishes it).
+    pub fn belief_update(&mut self, update: &BeliefUpdateLine) -> Result<(), SessionError> {
+        let updates = match &mut self.updates {
+            Some(updates) => updates,
+            None => self.updates.insert(Appender::create(self.dir.join(UPDATES_FILE))?),
+        };
+        let mut line = serde_json::to_vec(update).map_err(|e| updates.error(e.into()))?;
+        line.push(b'\n');
+        updates.write(&line)?;
         if let Some(publisher) = &self.publisher {
-            publisher.update(t_s, step, probabilities)?;
+            publisher.update(update)?;
         }
         Ok(())
     }
@@ -268,6 +272,9 @@ impl Recorder {
     fn flush_all(&mut self, sync: bool) -> Result<(), SessionError> {
         self.timeline.flush(sync)?;
         self.clock.flush(sync)?;
+        if let Some(updates) = &mut self.updates {
+            updates.flush(sync)?;
+        }
         if let Some(segment) = &mut self.segment {
             segment.csv.flush(sync)?;
             segment.arrivals.flush(sync)?;

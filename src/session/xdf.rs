@@ -8,6 +8,8 @@
 //! stream 3 empathic-trajectory  robot sorting: the samples shown (joints, gripper, reward)
 //! stream 4 empathic-belief   the belief over the six rankings and its entropy after each
 //!                            update (sessions that learned online)
+//! stream 5 empathic-mapping  at each pickup taken into the belief, its step and the
+//!                            mapping's class probabilities (updates.jsonl)
 //! ```
 //! Every stream of a file we write is on the session clock, so its ClockOffset chunks
 //! (one per 5 s) say 0. Importing reads the OpenFace stream (found by its channel
@@ -21,8 +23,8 @@ use std::path::{Path, PathBuf};
 use super::clock;
 use super::error::SessionError;
 use super::format::{
-    ARRIVALS_HEADER, Arrival, ClockSetting, EndNote, LineKind, ProxyAnswer, ReactionOrigin,
-    SessionMeta, Status, Task, TimelineStep, round_us,
+    ARRIVALS_HEADER, Arrival, BeliefUpdateLine, ClockSetting, EndNote, LineKind, ProxyAnswer,
+    ReactionOrigin, SessionMeta, Status, Task, TimelineStep, UPDATES_FILE, round_us,
 };
 use super::markers::{Marker, session_markers};
 use super::name;
@@ -56,6 +58,7 @@ const OPENFACE_ID: u32 = 1;
 const EVENTS_ID: u32 = 2;
 const TRAJECTORY_ID: u32 = 3;
 const BELIEF_ID: u32 = 4;
+const MAPPING_ID: u32 = 5;
 
 /// The OpenFace columns a session keeps, in OpenFace's own order, with their units.
 pub fn openface_channels() -> Vec<(&'static str, &'static str)> {
@@ -126,6 +129,10 @@ pub fn export(session: &Session) -> Result<Vec<u8>, SessionError> {
     if let Some((info, samples)) = belief_stream(session) {
         writer.stream(BELIEF_ID, &info).map_err(write_error)?;
         streams.push((BELIEF_ID, samples));
+    }
+    if let Some((info, samples)) = mapping_stream(session) {
+        writer.stream(MAPPING_ID, &info).map_err(write_error)?;
+        streams.push((MAPPING_ID, samples));
     }
     for (id, samples) in &streams {
         writer.boundary().map_err(write_error)?;
@@ -356,6 +363,55 @@ pub fn belief_info(source_id: String) -> StreamInfo {
     info
 }
 
+/// What the mapping read at each pickup the belief took in, when the session has it.
+fn mapping_stream(session: &Session) -> Option<(StreamInfo, Vec<Sample>)> {
+    if session.updates.is_empty() {
+        return None;
+    }
+    let samples = session
+        .updates
+        .iter()
+        .map(|update| sample(update.t_s, Values::Numeric(mapping_values(update))))
+        .collect();
+    Some((mapping_info(format!("empathic:{}:mapping", session.meta.id)), samples))
+}
+
+/// An update's values in the mapping stream.
+pub fn mapping_values(update: &BeliefUpdateLine) -> Vec<f64> {
+    let mut values = vec![update.step as f64];
+    values.extend(update.probabilities);
+    values
+}
+
+/// The `updates.jsonl` of a mapping stream, its stamps put on the session clock; the
+/// error names the sample that is not an update.
+fn updates_file(stream: &XdfStream, session_time: impl Fn(f64) -> f64) -> Result<Vec<u8>, String> {
+    let mut stamps: Vec<f64> = stream.samples.iter().map(|s| s.stamp).collect();
+    xdf::clock::synchronize(&mut stamps, &stream.clock_offsets);
+    let mut lines = Vec::new();
+    for (index, (sample, stamp)) in stream.samples.iter().zip(stamps).enumerate() {
+        let update = match &sample.values {
+            Values::Numeric(v) if v.len() == 4 && v[0] >= 0.0 && v[0].fract() == 0.0 => {
+                BeliefUpdateLine {
+                    step: v[0] as usize,
+                    t_s: session_time(stamp),
+                    probabilities: [v[1], v[2], v[3]],
+                }
+            }
+            _ => {
+                return Err(format!(
+                    "sample {} of stream {MAPPING_STREAM} is not a step and three class \
+                     probabilities",
+                    index + 1
+                ));
+            }
+        };
+        lines.extend(serde_json::to_vec(&update).map_err(|e| e.to_string())?);
+        lines.push(b'\n');
+    }
+    Ok(lines)
+}
+
 /// The mapping's stream: at each pickup taken into the belief, its step and the
 /// mapping's class probabilities on its reaction window.
 pub fn mapping_info(source_id: String) -> StreamInfo {
@@ -443,10 +499,17 @@ pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionEr
     let trajectory = (meta.task == Task::Sorting)
         .then(|| sorting_parts(&file, session_time).map_err(&invalid))
         .transpose()?;
-    let kept: Vec<u32> = [Some(openface.id), Some(markers.id), trajectory.as_ref().map(|t| t.0)]
-        .into_iter()
-        .flatten()
-        .collect();
+    let mapping = file.streams.iter().find(|s| s.info.name == MAPPING_STREAM);
+    let updates = mapping.map(|s| updates_file(s, session_time)).transpose().map_err(&invalid)?;
+    let kept: Vec<u32> = [
+        Some(openface.id),
+        Some(markers.id),
+        trajectory.as_ref().map(|t| t.0),
+        mapping.map(|s| s.id),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let extra_streams: Vec<&XdfStream> = file
         .streams
         .iter()
@@ -470,8 +533,13 @@ pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionEr
         .iter()
         .map(|(csv, arrivals)| ReactionFiles { csv, arrivals: Some(arrivals) })
         .collect();
-    let extra_files: Vec<(&str, &[u8])> =
-        extra_bytes.as_deref().map(|b| (EXTRA_FILE, b)).into_iter().collect();
+    let extra_files: Vec<(&str, &[u8])> = [
+        extra_bytes.as_deref().map(|b| (EXTRA_FILE, b)),
+        updates.as_deref().map(|b| (UPDATES_FILE, b)),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let shown = match &trajectory {
         Some((_, trajectory, table, samples)) => {
             SessionShown::Trajectory { samples, trajectory, table }

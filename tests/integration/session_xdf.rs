@@ -13,7 +13,7 @@ use empathic::reactions::openface::parse_csv;
 use empathic::robotaxi::EpisodeConfig;
 use empathic::robotaxi::episode::{observer_timeline, steady_step_times};
 use empathic::session::format::{
-    ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, openface_file,
+    BeliefUpdateLine, ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status, openface_file,
 };
 use empathic::session::markers::{Marker, session_markers};
 use empathic::session::plan::ShownEpisode;
@@ -60,6 +60,7 @@ fn assert_same(original: &Session, back: &Session) {
     }
     assert_eq!(back.annotations, original.annotations);
     assert_eq!(back.proxy_answers, original.proxy_answers);
+    assert_eq!(back.updates, original.updates);
     match (&original.sorting, &back.sorting) {
         (Some(a), Some(b)) => {
             assert_eq!(b.trajectory, a.trajectory);
@@ -440,6 +441,12 @@ fn pyxdf_reads_every_stream_channel_label_and_sample_of_what_we_export() {
             assert_eq!(belief["labels"][6], "entropy");
             expected += 1;
         }
+        if !session.updates.is_empty() {
+            let mapping = stream("empathic-mapping").unwrap();
+            assert_eq!(mapping["samples"], session.updates.len());
+            assert_eq!(mapping["labels"], serde_json::json!(["step", "P(-5)", "P(-1)", "P(+6)"]));
+            expected += 1;
+        }
         assert_eq!(streams.len(), expected, "{}: {read}", session.id());
     }
 }
@@ -457,12 +464,20 @@ fn online_session(parent: &Path) -> PathBuf {
         step.entropy = Some(-belief.iter().map(|p| p * p.ln()).sum::<f64>());
         step.belief = Some(belief);
     }
+    // A pickup taken in 3 s after each reward, the mapping sure of its sign.
+    let mut updates = String::new();
+    for step in steps.iter().filter(|s| s.reward != 0) {
+        let probabilities = if step.reward > 0 { [0.1, 0.2, 0.7] } else { [0.6, 0.3, 0.1] };
+        let line = BeliefUpdateLine { step: step.step, t_s: step.t_s + 3.0, probabilities };
+        updates.push_str(&serde_json::to_string(&line).unwrap());
+        updates.push('\n');
+    }
     let csv = std::fs::read(source.dir.join(openface_file(1))).unwrap();
     let parts = empathic::session::recorder::SessionParts {
         shown: empathic::session::recorder::SessionShown::Steps(&steps),
         reactions: &[empathic::session::recorder::ReactionFiles::csv(&csv)],
         annotations: None,
-        extra_files: &[],
+        extra_files: &[("updates.jsonl", updates.as_bytes())],
     };
     empathic::session::recorder::write_session(parent, "online", source.meta.clone(), parts)
         .unwrap()
@@ -505,4 +520,38 @@ fn session_export_and_import_take_xdf_files_on_the_command_line() {
     assert!(stderr(&output).contains("cannot be used with"), "{}", stderr(&output));
     let check = empathic(&["session", "check", out.to_str().unwrap()]);
     assert!(check.status.success(), "{}{}", support::stdout(&check), stderr(&check));
+}
+
+#[test]
+fn a_live_learning_session_exports_its_updates_and_imports_back_equal() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lab");
+    let output = empathic(&[
+        "live",
+        "--participant",
+        "p1",
+        "--out",
+        out.to_str().unwrap(),
+        "--headless",
+        "--pace",
+        "20",
+        "--steps",
+        "60",
+        "--tail",
+        "1",
+        "--difficulty",
+        "easy",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let recorded = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    let session = Session::open(&recorded).unwrap();
+    assert!(!session.updates.is_empty(), "the belief took no pickup in");
+    let pickups: Vec<usize> =
+        session.steps.iter().filter(|s| s.reward != 0).map(|s| s.step).collect();
+    for update in &session.updates {
+        assert!(pickups.contains(&update.step), "{update:?} {pickups:?}");
+        assert!((update.probabilities.iter().sum::<f64>() - 1.0).abs() < 1e-5, "{update:?}");
+    }
+    let back = round_trip(&session, dir.path());
+    assert_same(&session, &back);
 }
