@@ -442,6 +442,31 @@ pub struct XdfImported {
     pub extra: Vec<String>,
 }
 
+/// The streams of `file` a session does not take in: all but `kept`, and, in a file
+/// empathic wrote, but the belief and trajectory streams that the session holds anyway
+/// (the timeline's beliefs, the trajectory file): they go to extra.xdf.
+fn extra_streams<'a>(file: &'a XdfFile, kept: &[u32]) -> Vec<&'a XdfStream> {
+    let ours = file.header.child("software").is_some_and(|s| s.text.starts_with("empathic"));
+    file.streams
+        .iter()
+        .filter(|s| !kept.contains(&s.id))
+        .filter(|s| !(ours && [BELIEF_STREAM, TRAJECTORY_STREAM].contains(&s.info.name.as_str())))
+        .collect()
+}
+
+/// Says in a session's `notes` which streams of its file `path` went to extra.xdf.
+fn note_extra(notes: &mut String, path: &Path, extra: &[String]) {
+    if extra.is_empty() {
+        return;
+    }
+    let sentence = format!(
+        "The other streams of {} are kept in {EXTRA_FILE}: {}.",
+        path.display(),
+        extra.join(", ")
+    );
+    *notes = if notes.is_empty() { sentence } else { format!("{notes} {sentence}") };
+}
+
 /// Imports the session in an XDF file into the sessions folder `out` (named after its
 /// participant and episode, `-2`, ... when taken).
 pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionError> {
@@ -495,39 +520,18 @@ pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionEr
     warnings
         .extend(settle_end(&mut meta, &parsed, &steps).map(|w| format!("{}: {w}", path.display())));
     let (annotations, proxy_answers) = answers_and_annotations(markers, path)?;
-    let ours = file.header.child("software").is_some_and(|s| s.text.starts_with("empathic"));
     let trajectory = (meta.task == Task::Sorting)
         .then(|| sorting_parts(&file, session_time).map_err(&invalid))
         .transpose()?;
     let mapping = file.streams.iter().find(|s| s.info.name == MAPPING_STREAM);
     let updates = mapping.map(|s| updates_file(s, session_time)).transpose().map_err(&invalid)?;
-    let kept: Vec<u32> = [
-        Some(openface.id),
-        Some(markers.id),
-        trajectory.as_ref().map(|t| t.0),
-        mapping.map(|s| s.id),
-    ]
-    .into_iter()
-    .flatten()
-    .collect();
-    let extra_streams: Vec<&XdfStream> = file
-        .streams
-        .iter()
-        .filter(|s| !kept.contains(&s.id))
-        .filter(|s| !(ours && [BELIEF_STREAM, TRAJECTORY_STREAM].contains(&s.info.name.as_str())))
-        .collect();
+    let kept = [openface.id, markers.id].into_iter().chain(trajectory.as_ref().map(|t| t.0));
+    let extra_streams =
+        extra_streams(&file, &kept.chain(mapping.map(|s| s.id)).collect::<Vec<_>>());
     let extra: Vec<String> = extra_streams.iter().map(|s| describe(s)).collect();
     let extra_bytes = (!extra_streams.is_empty())
         .then(|| file.subset(&bytes, &extra_streams.iter().map(|s| s.id).collect::<Vec<_>>()));
-    if !extra.is_empty() {
-        let sentence = format!(
-            "The other streams of {} are kept in {EXTRA_FILE}: {}.",
-            path.display(),
-            extra.join(", ")
-        );
-        meta.notes =
-            if meta.notes.is_empty() { sentence } else { format!("{} {sentence}", meta.notes) };
-    }
+    note_extra(&mut meta.notes, path, &extra);
 
     let reactions: Vec<ReactionFiles<'_>> = segments
         .iter()
