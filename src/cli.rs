@@ -76,6 +76,9 @@ pub struct Cli {
     /// (else the simulated observer).
     #[command(flatten, next_help_heading = "OpenFace for the Live and Practice views")]
     openface: openface::OpenFaceArgs,
+    /// The application's Live and Practice views take the reactions from this LSL stream.
+    #[command(flatten, next_help_heading = "OpenFace for the Live and Practice views")]
+    lsl_openface: lsl::LslOpenFaceArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -117,14 +120,15 @@ enum Command {
 }
 
 /// Opens the application as it starts without arguments, its Live and Practice views
-/// recording the OpenFace `started` names (else the simulated observer), the Live view's
-/// sessions published as `lsl` asks.
+/// recording the OpenFace `started` names or the LSL stream `lsl_openface` names (else
+/// the simulated observer), the Live view's sessions published as `lsl` asks.
 fn open_app(
     started: &openface::OpenFaceArgs,
+    lsl_openface: &lsl::LslOpenFaceArgs,
     lsl: &lsl::LslArgs,
     theme: &ThemeArgs,
 ) -> anyhow::Result<ExitCode> {
-    let start = app::start_on(started, lsl)?;
+    let start = app::start_on(started, lsl_openface, lsl)?;
     let (_, ending) = app::open(start, crate::app::view_id::ViewId::ALL[0], theme)?;
     Ok(ending.exit_code())
 }
@@ -155,7 +159,7 @@ pub fn main() -> ExitCode {
         Some(Command::Render(args)) => render::run(&args, &cli.theme),
         Some(Command::ProxyTest(args)) => proxy::run(&args, &cli.theme),
         Some(Command::Annotate(args)) => annotate::run(&args, &cli.theme),
-        None => open_app(&cli.openface, &cli.lsl, &cli.theme),
+        None => open_app(&cli.openface, &cli.lsl_openface, &cli.lsl, &cli.theme),
     };
     match outcome {
         Ok(code) => code,

@@ -124,7 +124,9 @@ impl Lsl {
         })
     }
 
-    /// Opens an inlet on the one stream named `name`, waiting up to `timeout` for it.
+    /// An inlet on the one stream named `name`, waiting up to `timeout` for it, with the
+    /// stream's full description; no data flows until [`Inlet::open`] (so an outlet
+    /// waiting for consumers does not count it as one before).
     pub fn inlet(&self, name: &str, timeout: Duration) -> Result<Inlet, LslError> {
         let error = |problem: String| LslError::Stream { stream: name.to_owned(), problem };
         let found =
@@ -145,8 +147,7 @@ impl Lsl {
                 sources: sources.join(", "),
             });
         }
-        let inlet =
-            ffi::Inlet::new(first, info.channel_count, timeout.as_secs_f64()).map_err(error)?;
+        let inlet = ffi::Inlet::new(first, info.channel_count).map_err(error)?;
         let full = inlet.full_info(timeout.as_secs_f64()).map_err(error)?;
         let info = parse_info(&full).map_err(error)?;
         Ok(Inlet { handle: inlet, info })
@@ -231,6 +232,12 @@ impl Inlet {
     /// The stream's description as its outlet states it.
     pub fn info(&self) -> &StreamInfo {
         &self.info
+    }
+
+    /// Connects the data feed, within `timeout`: what the outlet pushes from now on is
+    /// kept for [`Self::pull`].
+    pub fn open(&self, timeout: Duration) -> Result<(), LslError> {
+        self.handle.open(timeout.as_secs_f64()).map_err(|problem| self.error(problem))
     }
 
     /// The next sample within `timeout`: its stamp on the outlet's clock and its values;

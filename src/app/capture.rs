@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Sender, channel};
 use std::time::{Duration, Instant};
 
+use crate::lsl::Lsl;
 use crate::reactions::annotations::Annotations;
-use crate::reactions::live::{LiveEvent, LiveSource, LiveStats, RestartCause};
+use crate::reactions::live::{LiveEvent, LiveSource, LiveStats, LslSeen, RestartCause};
 use crate::reactions::observer::Population;
 use crate::reactions::openface::{Frame, other_faces_note};
 use crate::reactions::process::{
@@ -35,6 +36,9 @@ pub enum ReactionPlan {
     /// OpenFace started by the session ([`crate::reactions::process`]), writing into the
     /// session folder, its CSV followed; the rows of `face` used.
     Started { launch: OpenFaceLaunch, face: u32 },
+    /// OpenFace rows from the LSL stream named `stream` (`--lsl-openface`), the rows of
+    /// `face` used; each session opens its own inlet.
+    Lsl { lsl: Lsl, stream: String, face: u32 },
     /// The simulated observer, paced in real time.
     Simulated { population: Population, person: usize, session: u64 },
 }
@@ -43,7 +47,10 @@ impl ReactionPlan {
     /// The face whose rows are the reactions (the simulated observer has one).
     pub fn face(&self) -> u32 {
         match self {
-            Self::Follow { face, .. } | Self::Stdin { face } | Self::Started { face, .. } => *face,
+            Self::Follow { face, .. }
+            | Self::Stdin { face }
+            | Self::Started { face, .. }
+            | Self::Lsl { face, .. } => *face,
             Self::Simulated { .. } => 0,
         }
     }
@@ -70,6 +77,8 @@ pub struct SourceStatus<'a> {
     pub other_faces: u64,
     /// The followed file, while it does not exist (waiting for OpenFace to create it).
     pub missing_file: Option<&'a str>,
+    /// An LSL source: its clock correction and dropped rows.
+    pub lsl: Option<&'a LslSeen>,
     /// The source ended or failed: why.
     pub problem: Option<&'a str>,
     /// The OpenFace the session started, where it stands (`None` for other sources).
@@ -130,6 +139,9 @@ impl SourceStatus<'_> {
                 rewrite.live_rows
             ));
         }
+        if let Some(lsl) = self.lsl {
+            notes.push(lsl.describe());
+        }
         if let Some(problem) = self.problem {
             notes.push(problem.to_owned());
         }
@@ -162,6 +174,7 @@ pub struct Capture {
     other_faces: u64,
     /// The followed file, while it does not exist.
     missing_file: Option<String>,
+    lsl: Option<LslSeen>,
     source_problem: Option<String>,
     last_pair: Option<(f64, f64)>,
     next_clock_sample_s: f64,
@@ -289,6 +302,7 @@ impl Capture {
             face: plan.face(),
             other_faces: 0,
             missing_file: None,
+            lsl: None,
             source_problem: None,
             last_pair: None,
             next_clock_sample_s: CLOCK_SAMPLE_EVERY_S,
@@ -440,6 +454,10 @@ impl Capture {
                     self.annotations = Some(marks);
                     Ok(())
                 }
+                LiveEvent::Lsl(seen) => {
+                    self.lsl = Some(seen);
+                    Ok(())
+                }
                 LiveEvent::Failed(error) => {
                     self.source_problem = Some(format!("the source failed: {error}"));
                     Ok(())
@@ -538,6 +556,7 @@ impl Capture {
             face: self.face,
             other_faces: self.other_faces,
             missing_file: self.missing_file.as_deref(),
+            lsl: self.lsl.as_ref(),
             problem: self.source_problem.as_deref(),
             openface: self.openface.as_ref().map(|o| o.shown.as_str()),
             video_fps: self.video.as_ref().and_then(VideoTime::fps),
@@ -615,6 +634,9 @@ fn start_source(plan: &ReactionPlan, dir: &Path) -> (LiveSource, Option<Sender<T
         ReactionPlan::Follow { path, .. } => (LiveSource::follow(path.clone()), None),
         ReactionPlan::Stdin { .. } => (LiveSource::stdin(), None),
         ReactionPlan::Started { .. } => (LiveSource::follow(OpenFaceChild::output(dir)), None),
+        ReactionPlan::Lsl { lsl, stream, .. } => {
+            (LiveSource::lsl(lsl.clone(), stream.clone()), None)
+        }
         ReactionPlan::Simulated { population, person, session } => {
             let (sender, receiver) = channel();
             let person = population.person(*person);
@@ -633,6 +655,7 @@ pub fn reaction_origin(plan: &ReactionPlan) -> ReactionOrigin {
         ReactionPlan::Started { launch, .. } => {
             ReactionOrigin::Started { input: launch.input.describe() }
         }
+        ReactionPlan::Lsl { stream, .. } => ReactionOrigin::Lsl { stream: stream.clone() },
         ReactionPlan::Simulated { population, person, session } => ReactionOrigin::Simulated {
             live: true,
             population_seed: population.seed,
@@ -665,6 +688,7 @@ mod tests {
             face: 0,
             other_faces: 0,
             missing_file: None,
+            lsl: None,
             problem: None,
             openface: None,
             video_fps: None,
@@ -680,5 +704,39 @@ mod tests {
             ..status
         };
         assert!(calm.notes().is_empty());
+    }
+
+    #[test]
+    fn notes_say_an_lsl_stream_s_clock_correction_and_dropped_rows() {
+        let seen = LslSeen { stream: "OF".to_owned(), correction_s: None, dropped: 0 };
+        let measured = LslSeen { correction_s: Some(-0.000_012), dropped: 3, ..seen.clone() };
+        let status = |lsl| SourceStatus {
+            label: "OpenFace over LSL, stream OF",
+            simulated: false,
+            frames: 0,
+            fps: 0.0,
+            since_last_frame: None,
+            tracking: None,
+            bad_lines: 0,
+            clock: None,
+            restarts: 0,
+            restart_cause: None,
+            rewrite: None,
+            face: 0,
+            other_faces: 0,
+            missing_file: None,
+            lsl,
+            problem: None,
+            openface: None,
+            video_fps: None,
+        };
+        assert_eq!(
+            status(Some(&seen)).notes(),
+            ["LSL stream OF: clock offset not measured yet, 0 dropped"]
+        );
+        assert_eq!(
+            status(Some(&measured)).notes(),
+            ["LSL stream OF: clock offset -0.012 ms (LSL time_correction), 3 dropped"]
+        );
     }
 }

@@ -12,7 +12,7 @@ use ratatui::layout::Rect;
 
 use super::args::ThemeArgs;
 use super::console::require_terminal;
-use super::lsl::LslArgs;
+use super::lsl::{LslArgs, LslOpenFaceArgs};
 use super::openface::OpenFaceArgs;
 use super::recording::{finish_live_on_exit, finish_practice_on_exit};
 use super::setup::{app_live_setup, app_practice_setup};
@@ -119,23 +119,34 @@ pub fn start() -> Result<App> {
 }
 
 /// The application as [`start`] opens it, its Live and Practice views recording the
-/// reactions of the OpenFace `started` names, the Live view's sessions published as
-/// `lsl` asks.
-pub(super) fn start_on(started: &OpenFaceArgs, lsl: &LslArgs) -> Result<App> {
-    let live = LiveState::new(app_live_setup(started, lsl)?);
-    start_with(live, PracticeState::new(app_practice_setup(started)?))
+/// reactions of the OpenFace `started` names or of the LSL stream `lsl_openface` names,
+/// the Live view's sessions published as `lsl` asks.
+pub(super) fn start_on(
+    started: &OpenFaceArgs,
+    lsl_openface: &LslOpenFaceArgs,
+    lsl: &LslArgs,
+) -> Result<App> {
+    let live = LiveState::new(app_live_setup(started, lsl_openface, lsl)?);
+    start_with(live, PracticeState::new(app_practice_setup(started, lsl_openface)?))
 }
 
 /// The Live view as the application opens it: Enter starts a session of the bundled
 /// checkpoint and the simulated observer, recorded into `sessions-recorded/`.
 pub fn bundled_live() -> Result<LiveState> {
-    Ok(LiveState::new(app_live_setup(&OpenFaceArgs::default(), &LslArgs::default())?))
+    Ok(LiveState::new(app_live_setup(
+        &OpenFaceArgs::default(),
+        &LslOpenFaceArgs::default(),
+        &LslArgs::default(),
+    )?))
 }
 
 /// The Practice view as the application opens it: `robotaxi drive`'s defaults (the
 /// field of seed 0, the simulated observer) recorded into `sessions-recorded/`.
 pub fn bundled_practice() -> Result<PracticeState> {
-    Ok(PracticeState::new(app_practice_setup(&OpenFaceArgs::default())?))
+    Ok(PracticeState::new(app_practice_setup(
+        &OpenFaceArgs::default(),
+        &LslOpenFaceArgs::default(),
+    )?))
 }
 
 /// The application as [`start`] opens it, its Live view on `live` and its Practice

@@ -1,4 +1,5 @@
-//! `--lsl`: the sessions a command records, published on LSL outlets as they happen.
+//! `--lsl`: the sessions a command records, published on LSL outlets as they happen;
+//! `--lsl-openface`: their reactions taken from an LSL stream of OpenFace rows.
 
 use std::time::Duration;
 
@@ -6,7 +7,9 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use super::console::{say, warn};
+use crate::app::capture::ReactionPlan;
 use crate::lsl::Lsl;
+use crate::reactions::live::{LSL_TIMEOUT, lsl_openface_inlet};
 use crate::session::outlets::Outlets;
 use crate::session::xdf::EVENTS_STREAM;
 
@@ -23,6 +26,29 @@ pub(super) struct LslArgs {
     /// `empathic-events` before recording starts.
     #[arg(long, value_name = "S", requires = "lsl", value_parser = parse_wait)]
     lsl_wait: Option<f64>,
+}
+
+/// `--lsl-openface NAME`, where a command takes OpenFace's rows.
+#[derive(Debug, Clone, Default, Args)]
+pub(super) struct LslOpenFaceArgs {
+    /// Take OpenFace's rows from the LSL stream NAME (an OpenFace bridge's outlet whose
+    /// channel labels are OpenFace's column names) instead of a file: found within 10 s
+    /// on this machine or LSL's resolve scope, recorded into openface.csv as received,
+    /// on the clock of LSL's time stamps. Needs liblsl: `pip install pylsl` brings it.
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["openface", "camera", "video"])]
+    pub(super) lsl_openface: Option<String>,
+}
+
+impl LslOpenFaceArgs {
+    /// The reactions `--lsl-openface` asks for, the rows of `face` used: liblsl loaded,
+    /// the stream found and its channels checked, before anything is recorded.
+    pub(super) fn plan(&self, face: u32) -> Result<Option<ReactionPlan>> {
+        let Some(stream) = &self.lsl_openface else { return Ok(None) };
+        let lsl = Lsl::load().context("--lsl-openface")?;
+        lsl_openface_inlet(&lsl, stream, LSL_TIMEOUT)
+            .with_context(|| format!("--lsl-openface {stream}"))?;
+        Ok(Some(ReactionPlan::Lsl { lsl, stream: stream.clone(), face }))
+    }
 }
 
 fn parse_wait(text: &str) -> Result<f64, String> {

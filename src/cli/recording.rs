@@ -9,6 +9,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use super::console::{require_terminal, say, warn};
+use super::lsl::LslOpenFaceArgs;
 use super::numbers;
 use super::openface::OpenFaceArgs;
 use crate::app::action::Action;
@@ -24,21 +25,24 @@ use crate::terminal::{Ending, Signals};
 #[derive(Debug, Args)]
 #[command(next_help_heading = "Reactions (default: the simulated observer)")]
 #[command(group(clap::ArgGroup::new("reaction_source").multiple(true)
-    .args(["follow", "stdin", "openface", "camera", "video"])))]
+    .args(["follow", "stdin", "lsl_openface", "openface", "camera", "video"])))]
 pub(super) struct RecordReactions {
     #[command(flatten)]
     started: OpenFaceArgs,
     /// Follow the CSV an OpenFace started by hand is writing (`FeatureExtraction
     /// -device 0 -aus -pose -of FILE`).
-    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["stdin", "openface", "camera", "video"])]
+    #[arg(long, value_name = "FILE.csv",
+          conflicts_with_all = ["stdin", "lsl_openface", "openface", "camera", "video"])]
     follow: Option<PathBuf>,
     /// With --follow: record even though the file does not exist yet (OpenFace is
     /// about to create it); without it, a missing file is an error.
     #[arg(long, requires = "follow")]
     wait_for_file: bool,
     /// Read OpenFace lines from standard input.
-    #[arg(long, conflicts_with_all = ["openface", "camera", "video"])]
+    #[arg(long, conflicts_with_all = ["lsl_openface", "openface", "camera", "video"])]
     stdin: bool,
+    #[command(flatten)]
+    lsl: LslOpenFaceArgs,
     /// With OpenFace's output: the face to read in output of several faces
     /// (`face_id`; 0 is the first); the other faces' rows are recorded, not used.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "reaction_source",
@@ -71,6 +75,12 @@ impl RecordReactions {
     /// Live and Practice views take the command line's).
     pub(super) fn start_openface(&mut self, started: OpenFaceArgs) {
         self.started = started;
+    }
+
+    /// Takes the reactions from the LSL stream `lsl` names, if it names one (the
+    /// application's Live view takes the command line's).
+    pub(super) fn take_lsl_openface(&mut self, lsl: LslOpenFaceArgs) {
+        self.lsl = lsl;
     }
 }
 
@@ -151,10 +161,15 @@ fn finished_file(path: &std::path::Path) -> Option<u64> {
     (idle >= FINISHED_AFTER_S && lines > 1).then_some(idle)
 }
 
+/// Where `reactions` says the reactions come from: OpenFace started, an LSL stream
+/// (found and checked), a file, standard input or the simulated observer.
 pub(super) fn reaction_plan(reactions: &RecordReactions) -> Result<ReactionPlan> {
     let face = reactions.face;
     if let Some(launch) = reactions.started.launch()? {
         return Ok(ReactionPlan::Started { launch, face });
+    }
+    if let Some(plan) = reactions.lsl.plan(face)? {
+        return Ok(plan);
     }
     Ok(match (&reactions.follow, reactions.stdin) {
         (Some(path), _) => ReactionPlan::Follow { path: path.clone(), face },

@@ -10,7 +10,7 @@ use clap::{Args, FromArgMatches};
 
 use super::args::parse_pace;
 use super::checkpoints::open_checkpoint;
-use super::lsl::LslArgs;
+use super::lsl::{LslArgs, LslOpenFaceArgs};
 use super::numbers;
 use super::openface::OpenFaceArgs;
 use super::recording::{RecordReactions, check_reactions, reaction_plan};
@@ -86,9 +86,13 @@ pub struct LiveArgs {
 }
 
 /// What the application's Live view starts with Enter: `empathic live`'s defaults
-/// (the bundled checkpoint, the simulated observer unless OpenFace is `started`) into
-/// [`APP_SESSIONS`], published as `lsl` asks.
-pub(super) fn app_live_setup(started: &OpenFaceArgs, lsl: &LslArgs) -> Result<LearningSetup> {
+/// (the bundled checkpoint, the simulated observer unless OpenFace is `started` or
+/// `lsl_openface` names an LSL stream) into [`APP_SESSIONS`], published as `lsl` asks.
+pub(super) fn app_live_setup(
+    started: &OpenFaceArgs,
+    lsl_openface: &LslOpenFaceArgs,
+    lsl: &LslArgs,
+) -> Result<LearningSetup> {
     let command = LiveArgs::augment_args(clap::Command::new("live"));
     let matches = command.try_get_matches_from([
         "live",
@@ -99,6 +103,7 @@ pub(super) fn app_live_setup(started: &OpenFaceArgs, lsl: &LslArgs) -> Result<Le
     ])?;
     let mut args = LiveArgs { lsl: lsl.clone(), ..LiveArgs::from_arg_matches(&matches)? };
     args.reactions.start_openface(started.clone());
+    args.reactions.take_lsl_openface(lsl_openface.clone());
     Ok(live_setup(&args)?.0)
 }
 
@@ -190,11 +195,16 @@ pub(super) fn practice_setup(args: &DriveArgs) -> Result<RecordingSetup> {
 }
 
 /// What the application's Practice view records: `robotaxi drive`'s defaults, its
-/// reactions from OpenFace when `started` names it.
-pub(super) fn app_practice_setup(started: &OpenFaceArgs) -> Result<RecordingSetup> {
+/// reactions from OpenFace when `started` names it, or from the LSL stream
+/// `lsl_openface` names.
+pub(super) fn app_practice_setup(
+    started: &OpenFaceArgs,
+    lsl_openface: &LslOpenFaceArgs,
+) -> Result<RecordingSetup> {
     let command = DriveArgs::augment_args(clap::Command::new("drive"));
     let matches = command.try_get_matches_from(["drive"])?;
     let mut args = DriveArgs::from_arg_matches(&matches)?;
     args.reactions.start_openface(started.clone());
+    args.reactions.take_lsl_openface(lsl_openface.clone());
     practice_setup(&args)
 }

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use super::app::LockedStart;
 use super::args::ThemeArgs;
 use super::console::{require_terminal, say, warn};
-use super::lsl::LslArgs;
+use super::lsl::{LslArgs, LslOpenFaceArgs};
 use super::numbers;
 use super::openface::OpenFaceArgs;
 use crate::app::action::Action;
@@ -66,7 +66,7 @@ struct RunArgs {
 #[derive(Debug, Args)]
 #[command(next_help_heading = "Reactions (default: the simulated observer)")]
 #[command(group(clap::ArgGroup::new("reaction_source").multiple(true)
-    .args(["follow", "openface", "camera", "video"])))]
+    .args(["follow", "lsl_openface", "openface", "camera", "video"])))]
 struct StudyReactions {
     /// OpenFace started by empathic for each episode's session (and stopped at its
     /// end); the study file's `[openface]` table gives the same, these flags win.
@@ -76,8 +76,11 @@ struct StudyReactions {
     /// -device 0 -aus -pose -of FILE`); each episode's session records the file from
     /// its start, and the clock offset is estimated from the lines that arrive during
     /// the episode.
-    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["openface", "camera", "video"])]
+    #[arg(long, value_name = "FILE.csv",
+          conflicts_with_all = ["lsl_openface", "openface", "camera", "video"])]
     follow: Option<PathBuf>,
+    #[command(flatten)]
+    lsl: LslOpenFaceArgs,
     /// With OpenFace's output: the face to read in output of several faces (`face_id`;
     /// 0 is the first); the other faces' rows are recorded, not used.
     #[arg(long, value_name = "N", default_value_t = 0,
@@ -88,7 +91,12 @@ struct StudyReactions {
           value_parser = numbers::seed)]
     population_seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
-    #[arg(long, value_name = "D", default_value = "paper-like", conflicts_with = "follow")]
+    #[arg(
+        long,
+        value_name = "D",
+        default_value = "paper-like",
+        conflicts_with = "reaction_source"
+    )]
     difficulty: Difficulty,
     /// Which person of the population watches.
     #[arg(long, value_name = "I", default_value_t = 0, conflicts_with = "reaction_source",
@@ -161,6 +169,9 @@ fn reaction_plan(
     };
     if let Some(path) = &reactions.follow {
         return Ok(ReactionPlan::Follow { path: path.clone(), face });
+    }
+    if let Some(plan) = reactions.lsl.plan(face)? {
+        return Ok(plan);
     }
     if let Some(launch) = started.launch()? {
         return Ok(ReactionPlan::Started { launch, face });

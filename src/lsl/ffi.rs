@@ -340,20 +340,24 @@ pub struct Inlet {
 unsafe impl Send for Inlet {}
 
 impl Inlet {
-    /// Opens an inlet on a resolved stream of `channels` channels, buffering up to
-    /// 360 s, recovering when the outlet comes back.
-    pub fn new(info: &Info, channels: usize, timeout_s: f64) -> Result<Self, String> {
+    /// An inlet on a resolved stream of `channels` channels, buffering up to 360 s,
+    /// recovering when the outlet comes back; its data flows once [`Self::open`] or a
+    /// pull connected it.
+    pub fn new(info: &Info, channels: usize) -> Result<Self, String> {
         // SAFETY: a live streaminfo, which the inlet copies.
         let handle = unsafe { (info.library.functions.create_inlet)(info.handle, 360, 0, 1) };
         if handle.is_null() {
             return Err("liblsl could not create the inlet".to_owned());
         }
-        let inlet = Self { library: Arc::clone(&info.library), handle, channels };
+        Ok(Self { library: Arc::clone(&info.library), handle, channels })
+    }
+
+    /// Connects the data feed: samples pushed from now on are buffered for pulling.
+    pub fn open(&self, timeout_s: f64) -> Result<(), String> {
         let mut code = 0;
         // SAFETY: a live inlet and a place for the error code.
-        unsafe { (inlet.library.functions.open_stream)(inlet.handle, timeout_s, &raw mut code) };
-        check(code)?;
-        Ok(inlet)
+        unsafe { (self.library.functions.open_stream)(self.handle, timeout_s, &raw mut code) };
+        check(code)
     }
 
     /// The stream's full description as XML (with its `desc`).

@@ -45,6 +45,8 @@ pub enum ReactionsError {
     NoSuchFace { file: String, face: u32, other_rows: usize },
     #[error("stride must be at least 1 (got {0})")]
     ZeroStride(usize),
+    #[error(transparent)]
+    Lsl(#[from] crate::lsl::LslError),
 }
 
 /// Which needed columns a header lacks and which FeatureExtraction flags add them:

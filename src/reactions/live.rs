@@ -1,5 +1,5 @@
-//! Live reaction sources: a CSV that OpenFace is still writing, standard input, or the
-//! simulated observer paced in real time.
+//! Live reaction sources: a CSV that OpenFace is still writing, standard input, an LSL
+//! stream of OpenFace rows, or the simulated observer paced in real time.
 //!
 //! Each source reads on its own thread and sends [`LiveEvent`]s over a channel, so
 //! [`LiveSource::poll`] never blocks. Every line goes through the same parser as a
@@ -20,6 +20,12 @@
 //! - anything else (a new OpenFace run on the same path): a [`LiveEvent::Restarted`],
 //!   and the new file is read from its start as a new segment. A header line in the
 //!   middle of a stream (a new process writing into the same pipe) is a restart too.
+//!
+//! An LSL stream (an OpenFace bridge's outlet, `--lsl-openface`) has its channel labels
+//! as the header line and each sample as the CSV line it stands for; a row arrives when
+//! its outlet stamped it, put on this machine's clock by liblsl's `time_correction`, so
+//! the session's clock offset is LSL's. Rows missing between two received (a gap in
+//! `frame`) are counted as dropped.
 
 use std::collections::VecDeque;
 use std::fs::File;
@@ -34,8 +40,10 @@ use std::time::{Duration, Instant};
 use super::annotations::Annotations;
 use super::error::{LineProblem, ReactionsError};
 use super::observer::{Observer, Person};
-use super::openface::{Columns, CsvWriter, Frame, TornLine};
+use super::openface::{ChannelRows, Columns, CsvWriter, Frame, TornLine};
+use crate::lsl::{Inlet, Lsl, LslError};
 use crate::timeline::TimedEvent;
+use crate::xdf::ChannelFormat;
 
 /// How often a followed file is checked for new data when no change woke the reader.
 pub const DEFAULT_POLL: Duration = Duration::from_millis(20);
@@ -46,6 +54,13 @@ pub const CHECKED_TAIL: usize = 64 * 1024;
 const ANNOTATIONS_EVERY_S: f64 = 1.0;
 /// The span [`LiveStats`] measures rates over.
 const RATE_WINDOW: Duration = Duration::from_secs(2);
+/// How long an LSL source waits for its stream: to be found, to connect, for liblsl's
+/// first measurement of the clocks.
+pub const LSL_TIMEOUT: Duration = Duration::from_secs(10);
+/// How often an LSL source measures the clocks and reports how it is doing.
+const LSL_REPORT_EVERY: Duration = Duration::from_secs(1);
+/// How long one pull from an LSL inlet waits, so that stopping is seen.
+const LSL_PULL_WAIT: Duration = Duration::from_millis(20);
 
 /// What a live source reports.
 #[derive(Debug)]
@@ -81,6 +96,31 @@ pub enum LiveEvent {
     /// The simulated observer's gestures so far, as an annotator would mark them (on
     /// the OpenFace clock); sent about once a second and when the simulation ends.
     Annotations(Annotations),
+    /// An LSL source's clock correction and dropped rows so far.
+    Lsl(LslSeen),
+}
+
+/// How an LSL stream of OpenFace rows is doing; reported about once a second.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LslSeen {
+    /// The stream's name.
+    pub stream: String,
+    /// Seconds to add to the outlet's stamps to put them on this machine's LSL clock
+    /// (liblsl's `time_correction`); `None` until liblsl has measured it.
+    pub correction_s: Option<f64>,
+    /// Rows missing between rows received, by the gaps in their `frame` numbers.
+    pub dropped: u64,
+}
+
+impl LslSeen {
+    /// How it is named in the status.
+    pub fn describe(&self) -> String {
+        let clock = self.correction_s.map_or_else(
+            || "clock offset not measured yet".to_owned(),
+            |c| format!("clock offset {:+.3} ms (LSL time_correction)", c * 1000.0),
+        );
+        format!("LSL stream {}: {clock}, {} dropped", self.stream, self.dropped)
+    }
 }
 
 /// Why the reaction stream started over.
@@ -150,6 +190,14 @@ impl LiveSource {
     pub fn from_reader<R: Read + Send + 'static>(reader: R, name: &str) -> Self {
         Self::spawn(name.to_owned(), move |lines, stop| {
             read_stream(reader, lines, &stop);
+        })
+    }
+
+    /// OpenFace rows from the LSL stream named `stream` (see [`lsl_openface_inlet`]),
+    /// found within [`LSL_TIMEOUT`].
+    pub fn lsl(lsl: Lsl, stream: String) -> Self {
+        Self::spawn(lsl_source_name(&stream), move |lines, stop| {
+            pull_lsl(&lsl, &stream, lines, &stop);
         })
     }
 
@@ -315,9 +363,13 @@ impl LineReader {
         }
     }
 
-    /// Handles one complete line (its `\n` removed).
+    /// Handles one complete line (its `\n` removed), arrived now.
     fn line(&mut self, bytes: &[u8]) {
-        let arrived = Instant::now();
+        self.line_at(bytes, Instant::now());
+    }
+
+    /// Handles one complete line that arrived at `arrived`.
+    fn line_at(&mut self, bytes: &[u8], arrived: Instant) {
         if bytes.trim_ascii().is_empty() {
             self.line_number += 1;
             return;
@@ -696,6 +748,93 @@ fn read_stream<R: Read>(mut reader: R, lines: &mut LineReader, stop: &AtomicBool
         }
     }
     lines.end();
+}
+
+/// How an LSL stream is named as a source of reactions (in errors, as a file is).
+pub fn lsl_source_name(stream: &str) -> String {
+    format!("LSL stream {stream}")
+}
+
+/// An inlet on the LSL stream `stream`, found within `timeout`, checked to be a source
+/// of OpenFace rows: numbers, its channel labels OpenFace's column names, refused as a
+/// CSV with that header would be. Its data does not flow yet ([`Inlet::open`]). Also
+/// the header line its labels make.
+pub fn lsl_openface_inlet(
+    lsl: &Lsl,
+    stream: &str,
+    timeout: Duration,
+) -> Result<(Inlet, String), ReactionsError> {
+    let inlet = lsl.inlet(stream, timeout)?;
+    if inlet.info().format == ChannelFormat::String {
+        return Err(LslError::Stream {
+            stream: stream.to_owned(),
+            problem: "its channels are strings, not OpenFace's numbers".to_owned(),
+        }
+        .into());
+    }
+    let header = ChannelRows::header(&inlet.info().channel_labels());
+    Columns::from_header(&header, &lsl_source_name(stream))?;
+    Ok((inlet, header))
+}
+
+fn pull_lsl(lsl: &Lsl, stream: &str, lines: &mut LineReader, stop: &AtomicBool) {
+    let opened = lsl_openface_inlet(lsl, stream, LSL_TIMEOUT).and_then(|(inlet, header)| {
+        inlet.open(LSL_TIMEOUT)?;
+        Ok((inlet, header))
+    });
+    let (inlet, header) = match opened {
+        Ok(opened) => opened,
+        Err(error) => return lines.fail(error),
+    };
+    lines.line_at(header.as_bytes(), Instant::now());
+    let rows = ChannelRows { float32: inlet.info().format == ChannelFormat::Float32 };
+    let frame_channel = inlet.info().channel_labels().iter().position(|l| *l == "frame");
+    let mut seen = LslSeen { stream: stream.to_owned(), correction_s: None, dropped: 0 };
+    let mut last_frame: Option<f64> = None;
+    let mut next_report = Instant::now();
+    let mut text = String::new();
+    while !lines.closed {
+        // Stopping: what the inlet holds already is taken in, then the source ends.
+        let stopping = stop.load(Ordering::Relaxed);
+        if !stopping && Instant::now() >= next_report {
+            next_report = Instant::now() + LSL_REPORT_EVERY;
+            // The first measurement takes liblsl a few exchanges with the outlet (rows
+            // wait in the inlet meanwhile); later calls return its latest at once.
+            if let Ok(correction) = inlet.time_correction(LSL_TIMEOUT) {
+                seen.correction_s = Some(correction);
+            }
+            lines.send(LiveEvent::Lsl(seen.clone()));
+        }
+        match inlet.pull(if stopping { Duration::ZERO } else { LSL_PULL_WAIT }) {
+            Ok(Some((stamp, values))) => {
+                let frame = frame_channel.and_then(|c| values.get(c)).copied();
+                if let (Some(frame), Some(last)) = (frame, last_frame) {
+                    // Equal frames are several faces' rows, a smaller one a new run.
+                    if frame > last + 1.0 {
+                        seen.dropped += (frame - last - 1.0) as u64;
+                    }
+                }
+                last_frame = frame;
+                text.clear();
+                rows.write_row(&mut text, &values);
+                let arrived = instant_at(lsl, stamp + seen.correction_s.unwrap_or(0.0));
+                lines.line_at(text.as_bytes(), arrived);
+            }
+            Ok(None) if stopping => break,
+            Ok(None) => {}
+            Err(error) => return lines.fail(error.into()),
+        }
+    }
+    lines.send(LiveEvent::Lsl(seen));
+}
+
+/// The moment this machine's LSL clock read `stamp`.
+fn instant_at(lsl: &Lsl, stamp: f64) -> Instant {
+    let now = Instant::now();
+    let age = lsl.local_clock() - stamp;
+    let by = Duration::try_from_secs_f64(age.abs()).ok();
+    let at = if age >= 0.0 { by.and_then(|d| now.checked_sub(d)) } else { by.map(|d| now + d) };
+    at.unwrap_or(now)
 }
 
 fn pace_observer(

@@ -406,6 +406,38 @@ impl CsvWriter {
     }
 }
 
+/// OpenFace rows that come as numbers, one channel per column (an XDF or LSL stream
+/// whose channel labels are OpenFace's column names), written as the CSV lines they
+/// stand for, `", "` between fields as OpenFace writes them.
+#[derive(Debug, Clone, Copy)]
+pub struct ChannelRows {
+    /// The channels are float32: each value is written as the shortest text of that
+    /// float32 (`0.3`, not the `0.30000001192092896` of its f64).
+    pub float32: bool,
+}
+
+impl ChannelRows {
+    /// The header line of channels labelled `labels` (without a line ending).
+    pub fn header(labels: &[&str]) -> String {
+        labels.join(", ")
+    }
+
+    /// Appends the line of one sample's `values` (without a line ending).
+    pub fn write_row(self, out: &mut String, values: &[f64]) {
+        for (i, value) in values.iter().enumerate() {
+            if i > 0 {
+                out.push_str(", ");
+            }
+            // Writing to a String cannot fail.
+            if self.float32 {
+                let _ = write!(out, "{}", *value as f32);
+            } else {
+                let _ = write!(out, "{value}");
+            }
+        }
+    }
+}
+
 /// Appends `value` rounded to `decimals` places, as C's `%.Nf` prints it.
 ///
 /// Integer arithmetic instead of `format!` because the observer writes millions of

@@ -250,6 +250,8 @@ pub enum ReactionOrigin {
     /// OpenFace's FeatureExtraction started by the session on `input` (`camera N` or
     /// `video FILE`), its CSV followed; `session.json`'s `openface` says which.
     Started { input: String },
+    /// OpenFace rows from an LSL stream (an OpenFace bridge's outlet) named `stream`.
+    Lsl { stream: String },
     /// The simulated observer: `person` of the population (seed, difficulty), in its
     /// `session`-th session; `live` when paced in real time during a recording.
     Simulated {
@@ -271,6 +273,7 @@ impl ReactionOrigin {
             Self::Followed { file } => format!("OpenFace {file}"),
             Self::Stdin => "OpenFace on standard input".to_owned(),
             Self::Started { input } => format!("OpenFace (started by empathic) on {input}"),
+            Self::Lsl { stream } => format!("OpenFace over LSL, stream {stream}"),
             Self::Simulated { population_seed, difficulty, person, .. } => {
                 format!(
                     "simulated observer, person {person} (seed {population_seed}, {difficulty})"

@@ -17,7 +17,6 @@
 //! outlet, or of an exported session, applies the clock offsets as pyxdf does, and keeps
 //! the file's other streams untouched in `extra.xdf` beside the session.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::clock;
@@ -33,7 +32,7 @@ use super::recorder::{
     ReactionFiles, SessionParts, SessionShown, append_proxy_answer, write_session,
 };
 use crate::reactions::annotations::Annotations;
-use crate::reactions::openface::{AU_C, AU_R, Frame, POSE, parse_face_csv};
+use crate::reactions::openface::{AU_C, AU_R, ChannelRows, Frame, POSE, parse_face_csv};
 use crate::report::counted;
 use crate::robotaxi::planner::RewardMapping;
 use crate::xdf::{
@@ -819,7 +818,8 @@ fn reaction_segments(
     let timestamp = labels.iter().position(|l| *l == "timestamp").unwrap_or_default();
     let mut stamps: Vec<f64> = stream.samples.iter().map(|s| s.stamp).collect();
     xdf::clock::synchronize(&mut stamps, &stream.clock_offsets);
-    let header = labels.join(", ");
+    let header = ChannelRows::header(&labels);
+    let rows = ChannelRows { float32: stream.info.format == ChannelFormat::Float32 };
     // Each segment: its CSV text, its arrival rows, and how many lines it has.
     let mut segments: Vec<(String, String, usize)> = Vec::new();
     let mut previous = f64::NEG_INFINITY;
@@ -833,16 +833,7 @@ fn reaction_segments(
         }
         previous = t;
         let Some((csv, arrivals, lines)) = segments.last_mut() else { continue };
-        for (i, value) in values.iter().enumerate() {
-            if i > 0 {
-                csv.push_str(", ");
-            }
-            if stream.info.format == ChannelFormat::Float32 {
-                let _ = write!(csv, "{}", *value as f32);
-            } else {
-                let _ = write!(csv, "{value}");
-            }
-        }
+        rows.write_row(csv, values);
         csv.push('\n');
         *lines += 1;
         arrivals.push_str(&Arrival { line: *lines, arrival_s, kind: LineKind::Frame }.to_row());

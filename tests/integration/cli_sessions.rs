@@ -222,6 +222,9 @@ fn record_reads_the_face_asked_for_and_keeps_every_line() {
     ]);
     assert_eq!(output.status.code(), Some(2), "--face needs OpenFace's output");
     let said = stderr(&output);
-    assert!(said.contains("<--follow <FILE.csv>|--stdin|--openface <FILE>|"), "{said}");
+    assert!(
+        said.contains("<--follow <FILE.csv>|--stdin|--lsl-openface <NAME>|--openface <FILE>|"),
+        "{said}"
+    );
     assert!(!simulated.exists(), "nothing written");
 }

@@ -47,6 +47,7 @@ const SOURCE: SourceStatus<'static> = SourceStatus {
     face: 0,
     other_faces: 0,
     missing_file: None,
+    lsl: None,
     problem: None,
     openface: None,
     video_fps: None,

@@ -13,8 +13,9 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use empathic::lsl::Lsl;
+use empathic::reactions::openface::Columns;
 use empathic::session::Session;
-use empathic::session::format::{SessionMeta, Status};
+use empathic::session::format::{ReactionOrigin, SessionMeta, Status, openface_file};
 use empathic::session::markers::{Marker, session_markers};
 
 use crate::on_pty::OnPty;
@@ -353,6 +354,7 @@ fn an_inlet_receives_every_openface_row_a_pylsl_outlet_pushed() {
                 .spawn()
                 .unwrap();
             let inlet = lsl.inlet("OpenFace-bridge", Duration::from_secs(20)).unwrap();
+            inlet.open(Duration::from_secs(20)).unwrap();
             let labels: Vec<&str> = rows[0].split(',').map(str::trim).collect();
             assert_eq!(inlet.info().channel_labels(), labels);
             let mut received = Vec::new();
@@ -377,14 +379,144 @@ fn an_inlet_receives_every_openface_row_a_pylsl_outlet_pushed() {
     );
 }
 
+/// The first `rows` rows of a bundled session's OpenFace CSV, with its header, written
+/// to `dir`: the file and its lines.
+fn openface_rows(dir: &Path, rows: usize) -> (PathBuf, Vec<String>) {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
+    let csv = std::fs::read_to_string(folder.join("openface.csv")).unwrap();
+    let lines: Vec<String> = csv.lines().take(rows + 1).map(str::to_owned).collect();
+    let file = dir.join("rows.csv");
+    std::fs::write(&file, lines.join("\n") + "\n").unwrap();
+    (file, lines)
+}
+
+/// A pylsl outlet of OpenFace rows (`lsl_openface_outlet.py`) named `name`, pushing the
+/// rows of `file` at 100 a second once an inlet is connected.
+fn pylsl_outlet(name: &str, file: &Path) -> std::process::Child {
+    Command::new("python3")
+        .arg(python_script("lsl_openface_outlet.py"))
+        .args([name, file.to_str().unwrap(), "100", "30"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn fields(line: &str) -> Vec<f64> {
+    line.split(',').map(|v| v.trim().parse().unwrap()).collect()
+}
+
+#[test]
+fn record_lsl_openface_records_every_row_a_pylsl_outlet_pushed() {
+    in_own_network(
+        "lsl_loopback::record_lsl_openface_records_every_row_a_pylsl_outlet_pushed",
+        || {
+            let dir = tempfile::tempdir().unwrap();
+            let (file, lines) = openface_rows(dir.path(), 200);
+            let mut outlet = pylsl_outlet("OpenFace-bridge", &file);
+            let out = dir.path().join("lab");
+            let output = support::empathic(&[
+                "record",
+                "--participant",
+                "p1",
+                "--out",
+                out.to_str().unwrap(),
+                "--headless",
+                "--pace",
+                "20",
+                "--steps",
+                "100",
+                "--tail",
+                "1",
+                "--lsl-openface",
+                "OpenFace-bridge",
+            ]);
+            let said = support::stdout(&output);
+            assert!(output.status.success(), "{said}{}", support::stderr(&output));
+            let pushed =
+                BufReader::new(outlet.stdout.take().unwrap()).lines().next().unwrap().unwrap();
+            assert_eq!(pushed, "pushed 200");
+            assert!(outlet.wait().unwrap().success());
+            assert!(
+                said.contains("reactions: OpenFace over LSL, stream OpenFace-bridge"),
+                "{said}"
+            );
+            assert!(said.contains("LSL stream OpenFace-bridge: clock offset "), "{said}");
+            assert!(said.contains(", 0 dropped"), "{said}");
+            let session = recorded(&out);
+            assert_eq!(
+                session.meta.reactions,
+                ReactionOrigin::Lsl { stream: "OpenFace-bridge".to_owned() }
+            );
+            // Every row, in order, with its values; the header is the channel labels.
+            let csv = std::fs::read_to_string(session.dir.join(openface_file(1))).unwrap();
+            let recorded: Vec<&str> = csv.lines().collect();
+            let labels: Vec<&str> = lines[0].split(',').map(str::trim).collect();
+            assert_eq!(recorded[0], labels.join(", "));
+            assert_eq!(recorded.len(), lines.len(), "{} rows of 200 recorded", recorded.len() - 1);
+            for (got, sent) in recorded[1..].iter().zip(&lines[1..]) {
+                assert_eq!(fields(got), fields(sent));
+            }
+            assert_eq!(session.frame_count(), 200);
+        },
+    );
+}
+
+#[test]
+fn lsl_openface_refuses_a_missing_stream_and_one_without_openface_columns() {
+    in_own_network(
+        "lsl_loopback::lsl_openface_refuses_a_missing_stream_and_one_without_openface_columns",
+        || {
+            let dir = tempfile::tempdir().unwrap();
+            let out = dir.path().join("lab");
+            let record = |stream: &str| {
+                support::empathic(&[
+                    "record",
+                    "--participant",
+                    "p1",
+                    "--out",
+                    out.to_str().unwrap(),
+                    "--headless",
+                    "--lsl-openface",
+                    stream,
+                ])
+            };
+            let output = record("No-such-stream");
+            let stderr = support::stderr(&output);
+            assert_eq!(output.status.code(), Some(2), "{stderr}");
+            assert!(
+                stderr.contains(
+                    "--lsl-openface No-such-stream: no LSL stream named \"No-such-stream\" was \
+                     found within 10.0 s"
+                ),
+                "{stderr}"
+            );
+            // A bridge of a few columns only: refused as a CSV of that header is.
+            let header = "frame, face_id, timestamp, confidence, success";
+            let file = dir.path().join("few.csv");
+            std::fs::write(&file, format!("{header}\n1, 0, 0.033, 0.98, 1\n")).unwrap();
+            let mut outlet = pylsl_outlet("Few-columns", &file);
+            let output = record("Few-columns");
+            outlet.kill().unwrap();
+            outlet.wait().unwrap();
+            let stderr = support::stderr(&output);
+            assert_eq!(output.status.code(), Some(2), "{stderr}");
+            let csv_error = Columns::from_header(header, "LSL stream Few-columns").unwrap_err();
+            assert!(stderr.contains(&csv_error.to_string()), "{stderr}\nexpected: {csv_error}");
+            assert!(!out.exists(), "a refused stream recorded {}", out.display());
+        },
+    );
+}
+
 #[test]
 fn without_liblsl_lsl_fails_before_recording_anything_saying_what_to_install() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("lab");
     let out = out.to_str().unwrap();
-    let commands: [&[&str]; 2] = [
+    let commands: [&[&str]; 4] = [
         &["record", "--participant", "p1", "--out", out, "--headless", "--lsl"],
         &["live", "--participant", "p1", "--out", out, "--headless", "--lsl"],
+        &["record", "--participant", "p1", "--out", out, "--headless", "--lsl-openface", "OF"],
+        &["live", "--participant", "p1", "--out", out, "--headless", "--lsl-openface", "OF"],
     ];
     for args in commands {
         let output = Command::new(env!("CARGO_BIN_EXE_empathic"))
@@ -394,7 +526,8 @@ fn without_liblsl_lsl_fails_before_recording_anything_saying_what_to_install() {
             .unwrap();
         let stderr = support::stderr(&output);
         assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(stderr.contains("--lsl") && stderr.contains("pip install pylsl"), "{stderr}");
+        let flag = if args.contains(&"--lsl") { "--lsl:" } else { "--lsl-openface:" };
+        assert!(stderr.contains(flag) && stderr.contains("pip install pylsl"), "{stderr}");
         assert!(!Path::new(out).exists(), "{args:?} created {out}");
     }
 }

@@ -177,6 +177,7 @@ fn running(recording: &Recording) -> RecordingSnapshot<'_> {
             face: 0,
             other_faces: 0,
             missing_file: None,
+            lsl: None,
             problem: None,
             openface: None,
             video_fps: None,

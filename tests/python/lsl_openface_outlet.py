@@ -5,7 +5,7 @@ Usage: python3 lsl_openface_outlet.py NAME FILE.csv RATE_HZ TIMEOUT_S
 
 Opens an outlet NAME (type OpenFace, one double64 channel per column, labelled with the
 column names in desc/channels), waits up to TIMEOUT_S for an inlet, then pushes every
-row at RATE_HZ, stamped with pylsl.local_clock(), prints how many it pushed, and keeps
+row at RATE_HZ (kept to the clock), stamped with pylsl.local_clock(), prints how many it pushed, and keeps
 the outlet open a second longer.
 """
 
@@ -28,9 +28,11 @@ def main(name, path, rate, timeout):
     if not outlet.wait_for_consumers(timeout):
         print("no consumer", flush=True)
         return 1
-    for row in rows:
+    start = time.monotonic()
+    for i, row in enumerate(rows):
         outlet.push_sample(row, pylsl.local_clock())
-        time.sleep(1.0 / rate)
+        # Paced by the clock, not by sleeps that add up.
+        time.sleep(max(0.0, start + (i + 1) / rate - time.monotonic()))
     print(f"pushed {len(rows)}", flush=True)
     time.sleep(1.0)
     return 0
