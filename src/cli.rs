@@ -52,7 +52,7 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory as _, FromArgMatches as _, Parser, Subcommand};
 
-use args::ThemeArgs;
+use args::ViewArgs;
 use console::{error_report, warn};
 
 /// Learning from implicit human feedback: Robotaxi, robot sorting, reactions, the reaction
@@ -68,7 +68,7 @@ pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
     #[command(flatten)]
-    theme: ThemeArgs,
+    view: ViewArgs,
     /// The Live view's sessions (without a command).
     #[command(flatten)]
     lsl: lsl::LslArgs,
@@ -126,40 +126,53 @@ fn open_app(
     started: &openface::OpenFaceArgs,
     lsl_openface: &lsl::LslOpenFaceArgs,
     lsl: &lsl::LslArgs,
-    theme: &ThemeArgs,
+    view: &ViewArgs,
 ) -> anyhow::Result<ExitCode> {
     let start = app::start_on(started, lsl_openface, lsl)?;
-    let (_, ending) = app::open(start, crate::app::view_id::ViewId::ALL[0], theme)?;
+    let (_, ending) = app::open(start, crate::app::view_id::ViewId::ALL[0], view)?;
     Ok(ending.exit_code())
+}
+
+/// A flag of a command given before its name (`empathic --theme light record`) gets a tip
+/// saying where it goes: before any command, flags are the application's own.
+fn flag_after_its_command(mut error: clap::Error) -> clap::Error {
+    use clap::error::{ContextKind, ContextValue};
+    let flag = match error.get(ContextKind::PriorArg) {
+        Some(ContextValue::String(flag)) => flag.split(' ').next().unwrap_or_default().to_owned(),
+        _ => "--flag".to_owned(),
+    };
+    if let Some(ContextValue::String(command)) = error.get(ContextKind::InvalidSubcommand) {
+        let tip = format!(
+            "a command's flags go after its name (`empathic {command} {flag} ...`); before \
+             any command, flags are for the application"
+        );
+        error.insert(ContextKind::Suggested, ContextValue::StyledStrs(vec![tip.into()]));
+    }
+    error
 }
 
 /// Runs the command line and returns the process's exit status.
 pub fn main() -> ExitCode {
-    let matches = numbers::negative_numbers_are_values(Cli::command()).get_matches();
+    let matches = numbers::negative_numbers_are_values(Cli::command())
+        .try_get_matches()
+        .unwrap_or_else(|error| flag_after_its_command(error).exit());
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|error| error.exit());
-    if cli.lsl.lsl && cli.command.is_some() {
-        warn(
-            "error: --lsl goes after the command it is for (`empathic record --lsl ...`); \
-              before one, it is for the application's Live view",
-        );
-        return ExitCode::from(2);
-    }
     let outcome = match cli.command {
-        Some(Command::Robotaxi(args)) => robotaxi::run(args, &cli.theme),
+        Some(Command::Robotaxi(args)) => robotaxi::run(args),
         Some(Command::Features(args)) => features::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Predict(args)) => mapping::run(args),
-        Some(Command::Train(args)) => mapping::train(&args, &cli.theme),
+        Some(Command::Train(args)) => mapping::train(&args),
         Some(Command::Eval(args)) => eval::run(args),
-        Some(Command::Record(args)) => record::record(&args, &cli.theme),
-        Some(Command::Live(args)) => live::run(&args, &cli.theme),
+        Some(Command::Record(args)) => record::record(&args),
+        Some(Command::Live(args)) => live::run(&args),
         Some(Command::Session(args)) => session::run(args),
-        Some(Command::Study(args)) => study::run(args, &cli.theme),
-        Some(Command::Sorting(args)) => sorting::run(args, &cli.theme),
-        Some(Command::Render(args)) => render::run(&args, &cli.theme),
-        Some(Command::ProxyTest(args)) => proxy::run(&args, &cli.theme),
-        Some(Command::Annotate(args)) => annotate::run(&args, &cli.theme),
-        None => open_app(&cli.openface, &cli.lsl_openface, &cli.lsl, &cli.theme),
+        Some(Command::Study(args)) => study::run(args),
+        Some(Command::Sorting(args)) => sorting::run(args),
+        Some(Command::Render(args)) => render::run(&args),
+        Some(Command::ProxyTest(args)) => proxy::run(&args),
+        Some(Command::Annotate(args)) => annotate::run(&args),
+        None => open_app(&cli.openface, &cli.lsl_openface, &cli.lsl, &cli.view),
     };
     match outcome {
         Ok(code) => code,
@@ -167,5 +180,57 @@ pub fn main() -> ExitCode {
             warn(&format!("error: {}", error_report(&error)));
             ExitCode::from(2)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every command reachable from `command`, by the words that reach it (`"robotaxi run"`).
+    fn every_command(command: &clap::Command, path: &str) -> Vec<(String, clap::Command)> {
+        let mut found = vec![(path.to_owned(), command.clone())];
+        for sub in command.get_subcommands() {
+            let deeper = format!("{path} {}", sub.get_name()).trim().to_owned();
+            found.extend(every_command(sub, &deeper));
+        }
+        found
+    }
+
+    fn commands_taking(flag: &str) -> Vec<String> {
+        every_command(&Cli::command(), "")
+            .into_iter()
+            .filter(|(_, command)| command.get_arguments().any(|a| a.get_long() == Some(flag)))
+            .map(|(path, _)| path)
+            .collect()
+    }
+
+    #[test]
+    fn only_commands_that_draw_take_a_theme_and_only_views_the_mouse() {
+        let views = [
+            "",
+            "robotaxi replay",
+            "robotaxi drive",
+            "train",
+            "record",
+            "live",
+            "sorting play",
+            "study run",
+            "proxy-test",
+            "annotate",
+        ];
+        assert_eq!(commands_taking("mouse"), views);
+        let mut drawing = views.to_vec();
+        drawing.push("render");
+        assert_eq!(commands_taking("theme"), drawing);
+    }
+
+    #[test]
+    fn a_flag_before_its_command_is_refused_with_where_it_goes() {
+        let error = Cli::command().try_get_matches_from(["empathic", "--lsl", "record"]);
+        let text = flag_after_its_command(error.unwrap_err()).to_string();
+        assert!(
+            text.contains("tip: a command's flags go after its name (`empathic record --lsl ...`)")
+        );
     }
 }

@@ -10,7 +10,7 @@ use crossterm::event::{KeyEvent, MouseEvent};
 use ratatui::Frame;
 use ratatui::layout::Rect;
 
-use super::args::ThemeArgs;
+use super::args::ViewArgs;
 use super::console::require_terminal;
 use super::lsl::{LslArgs, LslOpenFaceArgs};
 use super::openface::OpenFaceArgs;
@@ -211,8 +211,8 @@ pub fn bundled_training() -> Result<TrainPlan> {
 
 /// Runs the application on `view`, looking and taking the mouse as `look` says, until
 /// the person leaves or the terminal goes away; returns its final state and how it ended.
-pub fn open(mut app: App, view: ViewId, look: &ThemeArgs) -> Result<(App, Ending)> {
-    let theme = look.load()?;
+pub fn open(mut app: App, view: ViewId, look: &ViewArgs) -> Result<(App, Ending)> {
+    let theme = look.theme.load()?;
     require_terminal(None)?;
     app.update(Action::ShowView(view));
     let (mut app, ended) = run(app, theme, look.mouse);
@@ -231,8 +231,8 @@ pub struct LockedStart {
 }
 
 impl LockedStart {
-    pub fn new(look: &ThemeArgs) -> Result<Self> {
-        let theme = look.load()?;
+    pub fn new(look: &ViewArgs) -> Result<Self> {
+        let theme = look.theme.load()?;
         require_terminal(None)?;
         Ok(Self { theme, mouse: look.mouse })
     }

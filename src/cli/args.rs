@@ -6,17 +6,12 @@ use serde::Serialize;
 
 use crate::ui::theme::{ColorMode, Theme};
 
-/// How the terminal views look, and whether they take the mouse.
+/// How a command that draws looks (the application, its views, a frame printed as text).
 #[derive(Debug, Args)]
 pub struct ThemeArgs {
     /// A built-in theme name or a theme .toml file (over the default theme).
-    // Listed last in every subcommand's help, however many subcommands precede it.
-    #[arg(long, value_name = "NAME|FILE", global = true, display_order = 1000)]
+    #[arg(long, value_name = "NAME|FILE", display_order = 1000)]
     theme: Option<String>,
-    /// Take the mouse in the terminal views: a click on the tab bar switches views, the
-    /// wheel moves the cursor (off by default, so the terminal's own selection works).
-    #[arg(long, global = true, display_order = 1001)]
-    pub(super) mouse: bool,
 }
 
 impl ThemeArgs {
@@ -27,6 +22,18 @@ impl ThemeArgs {
         );
         Ok(Theme::load(self.theme.as_deref(), mode)?)
     }
+}
+
+/// How a command that opens a terminal view looks, and whether it takes the mouse; only
+/// such commands take these, after the command's name (`empathic record --theme light`).
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    #[command(flatten)]
+    pub(super) theme: ThemeArgs,
+    /// Take the mouse in the terminal views: a click on the tab bar switches views, the
+    /// wheel moves the cursor (off by default, so the terminal's own selection works).
+    #[arg(long, display_order = 1001)]
+    pub(super) mouse: bool,
 }
 
 /// Parses `80x24`.

@@ -7,7 +7,6 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use super::args::ThemeArgs;
 use super::console::say;
 use super::recording::{
     announce, check_recording, end_reason, learned_line, note_other_faces, run_headless,
@@ -22,7 +21,7 @@ use crate::terminal::Signals;
 
 /// Runs one online-learning episode (in the application's Live view, or headless) and
 /// says what was saved.
-pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+pub fn run(args: &LiveArgs) -> Result<ExitCode> {
     check_recording(args.tail, &args.reactions, args.headless)?;
     name::check("participant", &args.participant).context("--participant")?;
     session_base(args.name.as_deref(), &args.participant, "online").context("--name")?;
@@ -35,7 +34,7 @@ pub fn run(args: &LiveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     if !args.headless {
         let live = LiveState::starting_at_once(setup);
         let app = super::app::start_with(live, super::app::bundled_practice()?)?;
-        let (app, ending) = super::app::open(app, ViewId::Live, theme)?;
+        let (app, ending) = super::app::open(app, ViewId::Live, &args.view)?;
         if let LiveStage::Failed(problem) = app.views.live.stage() {
             bail!("{problem}");
         }

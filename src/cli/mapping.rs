@@ -15,7 +15,6 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::Args;
 
-use super::args::ThemeArgs;
 use super::checkpoints::open_checkpoint;
 use super::console::print_stdout;
 use super::inputs::read_openface;
@@ -80,7 +79,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
 /// continuing an interrupted run of the same settings. With `--slurm` it writes the
 /// search as a job array instead, with `--trial` runs one trial of it, and `--resume`
 /// finishes such a run; `--view` trains in the application's Train view.
-pub fn train(args: &TrainArgs, theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
+pub fn train(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     if let Some(run) = &args.resume {
         return slurm::resume(run);
     }
@@ -88,7 +87,7 @@ pub fn train(args: &TrainArgs, theme: &ThemeArgs) -> anyhow::Result<ExitCode> {
         let settings = run_settings(&args.protocol, Target::from(args.data.target));
         let stride = Stride::new(args.data.stride)?;
         let out = args.output.out.clone().context("--out DIR is needed")?;
-        return train_in_view(&args.data, settings, stride, out, theme);
+        return train_in_view(&args.data, settings, stride, out, &args.view);
     }
     if let (Some(trial), Some(trials)) = (args.cluster.trial, args.protocol.search) {
         if trial >= trials {

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::args::ThemeArgs;
+use super::args::ViewArgs;
 use super::numbers;
 use crate::app::proxy::ProxyTest;
 use crate::app::view_id::ViewId;
@@ -19,6 +19,8 @@ use crate::session::name;
 /// Arguments of `empathic proxy-test`.
 #[derive(Debug, Args)]
 pub struct ProxyTestArgs {
+    #[command(flatten)]
+    pub(super) view: ViewArgs,
     /// The Robotaxi session replayed, masked; the answer is appended to its proxy.jsonl
     /// (`eval proxy` scores it).
     session: PathBuf,
@@ -31,7 +33,7 @@ pub struct ProxyTestArgs {
     seed: Option<u64>,
 }
 
-pub fn run(args: &ProxyTestArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+pub fn run(args: &ProxyTestArgs) -> Result<ExitCode> {
     if let Some(proxy) = &args.proxy {
         name::check("proxy id", proxy)?;
     }
@@ -45,6 +47,6 @@ pub fn run(args: &ProxyTestArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         ProxyTest::new(&session, Masking::seeded(seed), args.proxy.clone(), true, Stride::DEFAULT);
     let mut app = super::app::start()?;
     app.views.proxy = state;
-    let (_, ending) = super::app::open(app, ViewId::Proxy, theme)?;
+    let (_, ending) = super::app::open(app, ViewId::Proxy, &args.view)?;
     Ok(ending.exit_code())
 }

@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use super::app::LockedStart;
-use super::args::{AgentChoice, ThemeArgs, parse_pace};
+use super::args::{AgentChoice, ViewArgs, parse_pace};
 use super::console::say;
 use super::inputs::load_checked;
 use super::lsl::LslArgs;
@@ -32,6 +32,8 @@ use crate::terminal::{Ending, Signals};
 /// Arguments of `empathic record`.
 #[derive(Debug, Args)]
 pub struct RecordArgs {
+    #[command(flatten)]
+    pub(super) view: ViewArgs,
     /// The participant's id (ASCII letters, digits, `-`, `_`, `.`).
     #[arg(long, value_name = "ID")]
     participant: String,
@@ -101,14 +103,14 @@ fn study_agent(choice: AgentChoice) -> StudyAgent {
 }
 
 /// Records one observed episode.
-pub fn record(args: &RecordArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+pub fn record(args: &RecordArgs) -> Result<ExitCode> {
     check_recording(args.tail, &args.reactions, args.headless)?;
     let outlets = args.lsl.open(&args.participant, false)?;
     // Watched before the session starts, so no signal is missed.
     let signals = Signals::watch().context("installing the signal handlers")?;
     let (saved, ending) = match &args.episode.trajectory {
-        Some(file) => record_trajectory(args, file, outlets, &signals, theme)?,
-        None => record_episode(args, outlets, &signals, theme)?,
+        Some(file) => record_trajectory(args, file, outlets, &signals)?,
+        None => record_episode(args, outlets, &signals)?,
     };
     say(&saved.line);
     if saved.frames == 0 {
@@ -133,8 +135,8 @@ fn starting(args: &RecordArgs) -> String {
 
 /// The application to record in, unless `headless`: ready before the session starts,
 /// so that nothing but the terminal can fail once it has.
-fn locked_start(args: &RecordArgs, theme: &ThemeArgs) -> Result<Option<LockedStart>> {
-    (!args.headless).then(|| LockedStart::new(theme)).transpose()
+fn locked_start(args: &RecordArgs) -> Result<Option<LockedStart>> {
+    (!args.headless).then(|| LockedStart::new(&args.view)).transpose()
 }
 
 /// Records a Robotaxi episode; returns what was saved, and how it ended.
@@ -142,7 +144,6 @@ fn record_episode(
     args: &RecordArgs,
     outlets: Option<Outlets>,
     signals: &Signals,
-    theme: &ThemeArgs,
 ) -> Result<(Saved, Ending)> {
     let episode = if let Some(path) = &args.episode.record {
         ShownEpisode::load(path)?
@@ -163,7 +164,7 @@ fn record_episode(
         tail: Duration::from_secs_f64(args.tail),
         outlets,
     };
-    let app = locked_start(args, theme)?;
+    let app = locked_start(args)?;
     let start = Instant::now();
     let live = RecordingSession::start(setup, start).with_context(|| starting(args))?;
     record_run(RecordRun::Episode(WallClocked::new(live, start)), start, signals, app)
@@ -175,7 +176,6 @@ fn record_trajectory(
     file: &Path,
     outlets: Option<Outlets>,
     signals: &Signals,
-    theme: &ThemeArgs,
 ) -> Result<(Saved, Ending)> {
     let (trajectory, table) = load_checked(file, args.episode.table.as_deref())?;
     let setup = TrajectorySetup {
@@ -191,7 +191,7 @@ fn record_trajectory(
         tail: Duration::from_secs_f64(args.tail),
         outlets,
     };
-    let app = locked_start(args, theme)?;
+    let app = locked_start(args)?;
     let start = Instant::now();
     let live = TrajectorySession::start(setup, start).with_context(|| starting(args))?;
     record_run(RecordRun::Trajectory(WallClocked::new(live, start)), start, signals, app)

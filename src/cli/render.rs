@@ -29,6 +29,8 @@ use crate::ui::shell::AppView;
 /// Arguments of `empathic render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
+    #[command(flatten)]
+    pub(super) theme: ThemeArgs,
     /// The view: observe, replay, sorting, practice, train, evaluate or live (as they
     /// open, before a run), proxy (the masked replay, colours from seed 0, asking for the
     /// proxy id), or annotate (a session's reaction stream and its marks).
@@ -96,8 +98,8 @@ fn parse_moment(text: &str) -> Result<Moment, String> {
 }
 
 /// Prints the frame.
-pub fn run(args: &RenderArgs, theme: &ThemeArgs) -> Result<ExitCode> {
-    let theme = theme.load()?;
+pub fn run(args: &RenderArgs) -> Result<ExitCode> {
+    let theme = args.theme.load()?;
     let mut app = super::app::start()?;
     if !args.sessions.is_empty() && args.view != ViewId::Evaluate {
         bail!("--sessions: only the Evaluate view evaluates a run on sessions");

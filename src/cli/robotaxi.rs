@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
 
-use super::args::{AgentChoice, ThemeArgs, parse_size};
+use super::args::{AgentChoice, ViewArgs, parse_size};
 use super::console::{say, show, write_new_file};
 use super::numbers;
 use super::setup::{DriveArgs, practice_setup};
@@ -186,6 +186,8 @@ struct RunArgs {
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
+    #[command(flatten)]
+    pub(super) view: ViewArgs,
     /// A legacy `.record` file or a Robotaxi session folder; without one, an agent
     /// plays a fresh episode.
     file: Option<PathBuf>,
@@ -199,12 +201,12 @@ pub struct ReplayArgs {
     size: (u16, u16),
 }
 
-pub fn run(args: RobotaxiArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+pub fn run(args: RobotaxiArgs) -> Result<ExitCode> {
     match args.command {
         RobotaxiCommand::Verify(args) => verify_files(&args),
         RobotaxiCommand::Run(args) => run_episodes(&args),
-        RobotaxiCommand::Replay(args) => replay(&args, theme),
-        RobotaxiCommand::Drive(args) => drive(&args, theme),
+        RobotaxiCommand::Replay(args) => replay(&args),
+        RobotaxiCommand::Drive(args) => drive(&args),
     }
 }
 
@@ -462,8 +464,8 @@ fn run_episodes(args: &RunArgs) -> Result<ExitCode> {
 }
 
 /// Opens the application on a replay, or prints one frame.
-fn replay(args: &ReplayArgs, look: &ThemeArgs) -> Result<ExitCode> {
-    let theme = look.load()?;
+fn replay(args: &ReplayArgs) -> Result<ExitCode> {
+    let theme = args.view.theme.load()?;
     let mut state = if let Some(path) = &args.file {
         if path.is_dir() {
             super::app::replay(path)?
@@ -497,13 +499,13 @@ fn replay(args: &ReplayArgs, look: &ThemeArgs) -> Result<ExitCode> {
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
     app.views.replay = state;
-    let (_, ending) = super::app::open(app, ViewId::Replay, look)?;
+    let (_, ending) = super::app::open(app, ViewId::Replay, &args.view)?;
     Ok(ending.exit_code())
 }
 
 /// Drives a practice episode in the application's Practice view, recorded as a
 /// session from the first key; says what was saved.
-fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+fn drive(args: &DriveArgs) -> Result<ExitCode> {
     if let Some(path) = &args.export_record {
         if path.exists() {
             bail!("{} exists; recordings are never overwritten", path.display());
@@ -511,7 +513,7 @@ fn drive(args: &DriveArgs, theme: &ThemeArgs) -> Result<ExitCode> {
     }
     let practice = PracticeState::new(practice_setup(args)?);
     let app = super::app::start_with(super::app::bundled_live()?, practice)?;
-    let (app, ending) = super::app::open(app, ViewId::Practice, theme)?;
+    let (app, ending) = super::app::open(app, ViewId::Practice, &args.view)?;
     // Printed with `say`: after a hangup there is no terminal to print to.
     let practice = &app.views.practice;
     for finished in practice.drives() {

@@ -8,7 +8,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::{Args, FromArgMatches};
 
-use super::args::parse_pace;
+use super::args::{ViewArgs, parse_pace};
 use super::checkpoints::open_checkpoint;
 use super::lsl::{LslArgs, LslOpenFaceArgs};
 use super::numbers;
@@ -33,6 +33,8 @@ pub const APP_PARTICIPANT: &str = "app";
 /// Arguments of `empathic live`.
 #[derive(Debug, Args)]
 pub struct LiveArgs {
+    #[command(flatten)]
+    pub(super) view: ViewArgs,
     /// The participant's id (ASCII letters, digits, `-`, `_`, `.`).
     #[arg(long, value_name = "ID")]
     pub(super) participant: String,
@@ -139,6 +141,8 @@ pub(super) fn live_setup(args: &LiveArgs) -> Result<(LearningSetup, String)> {
 
 #[derive(Debug, Args)]
 pub(super) struct DriveArgs {
+    #[command(flatten)]
+    pub(super) view: ViewArgs,
     /// The random seed of the field: the same seed gives the same objects.
     #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,

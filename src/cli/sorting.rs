@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
-use super::args::{ThemeArgs, parse_size};
+use super::args::{ViewArgs, parse_size};
 use super::console::{error_report, say, show, write_new_file};
 use super::inputs::load_checked;
 use crate::app::action::Action;
@@ -64,6 +64,8 @@ struct CheckArgs {
 
 #[derive(Debug, Args)]
 struct PlayArgs {
+    #[command(flatten)]
+    pub(super) view: ViewArgs,
     /// A trajectory file.
     file: PathBuf,
     #[command(flatten)]
@@ -76,11 +78,11 @@ struct PlayArgs {
     size: (u16, u16),
 }
 
-pub fn run(args: SortingArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+pub fn run(args: SortingArgs) -> Result<ExitCode> {
     match args.command {
         SortingCommand::Generate(args) => generate(&args.out),
         SortingCommand::Check(args) => Ok(check(&args)),
-        SortingCommand::Play(args) => play(&args, theme),
+        SortingCommand::Play(args) => play(&args),
     }
 }
 
@@ -134,8 +136,8 @@ fn check(args: &CheckArgs) -> ExitCode {
     if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) }
 }
 
-fn play(args: &PlayArgs, look: &ThemeArgs) -> Result<ExitCode> {
-    let theme = look.load()?;
+fn play(args: &PlayArgs) -> Result<ExitCode> {
+    let theme = args.view.theme.load()?;
     let (trajectory, table) = load_checked(&args.file, args.table.table.as_deref())?;
     let mut state = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
     if let Some(time_s) = args.render_at {
@@ -153,6 +155,6 @@ fn play(args: &PlayArgs, look: &ThemeArgs) -> Result<ExitCode> {
     let _ = state.update(Action::TogglePlay);
     let mut app = super::app::start()?;
     app.views.sorting = state;
-    let (_, ending) = super::app::open(app, ViewId::Sorting, look)?;
+    let (_, ending) = super::app::open(app, ViewId::Sorting, &args.view)?;
     Ok(ending.exit_code())
 }

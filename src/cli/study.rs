@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use super::app::LockedStart;
-use super::args::ThemeArgs;
+use super::args::ViewArgs;
 use super::console::{require_terminal, say, warn};
 use super::lsl::{LslArgs, LslOpenFaceArgs};
 use super::numbers;
@@ -45,6 +45,8 @@ enum StudyCommand {
 
 #[derive(Debug, Args)]
 struct RunArgs {
+    #[command(flatten)]
+    pub(super) view: ViewArgs,
     /// The study file (TOML; see the README).
     study: PathBuf,
     /// The participant's id (ASCII letters, digits, `-`, `_`, `.`); running again with the
@@ -104,13 +106,13 @@ struct StudyReactions {
     person: usize,
 }
 
-pub fn run(args: StudyArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+pub fn run(args: StudyArgs) -> Result<ExitCode> {
     match args.command {
-        StudyCommand::Run(args) => run_study(&args, theme),
+        StudyCommand::Run(args) => run_study(&args),
     }
 }
 
-fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
+fn run_study(args: &RunArgs) -> Result<ExitCode> {
     anyhow::ensure!(
         args.tail.is_finite() && (0.0..=600.0).contains(&args.tail),
         "--tail must be between 0 and 600 seconds (got {})",
@@ -135,7 +137,7 @@ fn run_study(args: &RunArgs, theme: &ThemeArgs) -> Result<ExitCode> {
         outlets,
     };
     let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
-    let (mut state, ended) = LockedStart::new(theme)?.open(state)?;
+    let (mut state, ended) = LockedStart::new(&args.view)?.open(state)?;
     // Leaving early (q, a signal, a dropped connection) keeps what was recorded and
     // saves the progress, so the same command resumes.
     if !matches!(state.stage(), Stage::Summary | Stage::Aborted) {

@@ -38,6 +38,8 @@ const CANCELLED: u8 = 130;
 /// Arguments of `empathic train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
+    #[command(flatten)]
+    pub(super) view: crate::cli::args::ViewArgs,
     /// Continue the Slurm run in RUN: merge the trials its array tasks saved and train
     /// the final models (what its final job runs; the other options come from the run).
     #[arg(long, value_name = "RUN", exclusive = true)]
@@ -312,7 +314,7 @@ pub(super) fn train_in_view(
     settings: RunSettings,
     stride: Stride,
     out: PathBuf,
-    theme: &crate::cli::args::ThemeArgs,
+    view: &crate::cli::args::ViewArgs,
 ) -> anyhow::Result<ExitCode> {
     if settings.target != Target::Reward {
         bail!("--view trains the reward target only; leave out --view for task statistics");
@@ -330,7 +332,7 @@ pub(super) fn train_in_view(
         plan.settings.search_trials.unwrap_or(crate::app::train::VIEW_SEARCH_TRIALS);
     app.views.train = TrainState::new(plan.clone(), search_trials);
     app.views.train.begin(plan);
-    let (app, ending) = crate::cli::app::open(app, ViewId::Train, theme)?;
+    let (app, ending) = crate::cli::app::open(app, ViewId::Train, view)?;
     if let Some(dir) = app.views.train.finished_run() {
         note(&format!("saved in {}", dir.display()));
     }
