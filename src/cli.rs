@@ -64,6 +64,12 @@ use console::{error_report, warn};
 #[derive(Debug, Parser)]
 #[command(name = "empathic", version, about, long_about)]
 #[command(args_conflicts_with_subcommands = true)]
+#[command(
+    after_help = "Examples:\n  # The application on the bundled sessions and the SIMULATED observer.\n  empathic\n  \
+# Its Live and Practice views recording OpenFace on camera 0.\n  \
+empathic --openface FeatureExtraction --camera 0\n  # In the light theme, taking the mouse.\n  \
+empathic --theme light --mouse"
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -86,22 +92,37 @@ enum Command {
     /// The Robotaxi task: verify recordings, run agents, replay episodes.
     Robotaxi(robotaxi::RobotaxiArgs),
     /// Compute the model's pooled feature frames from an OpenFace CSV.
+    #[command(
+        after_help = "Examples:\n  # The pooled feature frames of an OpenFace CSV, every 5 rows.\n  empathic features webcam.csv --stride 5"
+    )]
     Features(features::FeaturesArgs),
     /// Generate data from simulated participants.
     Simulate(simulate::SimulateArgs),
     /// Run a reaction mapping over an OpenFace CSV: class probabilities per window.
+    #[command(
+        after_help = "Examples:\n  # The bundled cohort's model on an OpenFace CSV.\n  empathic predict --model models/bundled-cohort webcam.csv\n  # The authors' checkpoint.\n  empathic predict --model best_model.pth webcam.csv"
+    )]
     Predict(mapping::PredictArgs),
     /// Train a reaction mapping on sessions: search, final models, curves, summary.
     #[command(override_usage = "empathic train [OPTIONS] --sessions <DIR>... --out <DIR>\n       \
                                 empathic train --resume <RUN>")]
+    #[command(
+        after_help = "Examples:\n  # Train on the bundled sessions (5 epochs: a tiny run).\n  empathic train --sessions sessions --epochs 5 --out runs/bundled\n  # Watch it train in the Train view.\n  empathic train --sessions sessions --epochs 5 --out runs/watched --view\n  # Continue an interrupted run.\n  empathic train --resume runs/bundled"
+    )]
     Train(mapping::TrainArgs),
     /// Run one of the paper's experiments (H1 ranking, priors, proxies, null control, H2, H3)
     /// on trained mappings and sessions, with a Markdown report and SVG figures.
     Eval(eval::EvalArgs),
     /// Record one observed episode as a session (reactions live or simulated).
+    #[command(
+        after_help = "Examples:\n  # The study agent's episode, watched by the SIMULATED observer, in a terminal view.\n  empathic record --participant p01 --out first\n  # Start OpenFace on camera 0 and record what it sees.\n  empathic record --participant p07 --out lab --openface FeatureExtraction --camera 0\n  # Follow a CSV that OpenFace (started by hand) writes, without a view.\n  empathic record --participant p07 --out lab --follow webcam.csv --headless"
+    )]
     Record(record::RecordArgs),
     /// Online learning: the belief-driven agent drives Robotaxi and learns the reward
     /// ranking from the reactions as they come, recorded as a session.
+    #[command(
+        after_help = "Examples:\n  # Learn online from the SIMULATED observer.\n  empathic live --participant p01 --out lab\n  # From OpenFace on camera 0, published on LSL for LabRecorder.\n  empathic live --participant p07 --out lab --openface FeatureExtraction --camera 0 --lsl"
+    )]
     Live(setup::LiveArgs),
     /// Import, export and check sessions.
     Session(session::SessionArgs),
@@ -111,11 +132,20 @@ enum Command {
     Study(study::StudyArgs),
     /// The human proxy test on a session: a masked replay whose colours you rank; the
     /// answer is scored and appended to the session's proxy.jsonl.
+    #[command(
+        after_help = "Examples:\n  # Proxy p01 ranks the objects of a recorded session.\n  empathic proxy-test lab/p01-mixed-seed0 --proxy p01"
+    )]
     ProxyTest(proxy::ProxyTestArgs),
     /// Mark onsets and offsets of the 7 gestures and the 3 sentiments on a session's
     /// reaction stream (the episode is not shown); saved to its annotations.json.
+    #[command(
+        after_help = "Examples:\n  # Mark the gestures of a recorded session.\n  empathic annotate lab/p01-mixed-seed0"
+    )]
     Annotate(annotate::AnnotateArgs),
     /// Print one frame of a view as text (for bug reports and tests).
+    #[command(
+        after_help = "Examples:\n  # Observe at 20 s.\n  empathic render --view observe --at 20s\n  # A recorded session replayed at step 12, larger.\n  empathic render --view replay --session sessions/sim-01-mixed-seed2021 --at 12 --size 160x48"
+    )]
     Render(render::RenderArgs),
 }
 
@@ -223,6 +253,83 @@ mod tests {
         let mut drawing = views.to_vec();
         drawing.push("render");
         assert_eq!(commands_taking("theme"), drawing);
+    }
+
+    /// `--long`'s value placeholder and help in every command that takes it.
+    fn every_use_of(long: &str) -> Vec<(String, Option<String>, String)> {
+        let mut uses = Vec::new();
+        for (path, command) in every_command(&Cli::command(), "") {
+            for arg in command.get_arguments().filter(|a| a.get_long() == Some(long)) {
+                let value = arg.get_value_names().map(|names| names.join(" "));
+                let help = arg.get_help().map(ToString::to_string).unwrap_or_default();
+                uses.push((format!("empathic {path} --{long}"), value, help));
+            }
+        }
+        uses
+    }
+
+    #[test]
+    fn one_flag_and_one_placeholder_per_idea() {
+        let retired = ["subjects", "robot-subjects", "agent-seed", "observer-seed"];
+        for long in retired.into_iter().chain(["steps-per-second", "checkpoint"]) {
+            assert_eq!(every_use_of(long), [], "--{long} is retired");
+        }
+        let placeholders = [
+            ("seed", "S"),
+            ("population-seed", "S"),
+            ("pace", "R"),
+            ("persons", "N"),
+            ("size", "WxH"),
+            ("participant", "ID"),
+        ];
+        for (long, placeholder) in placeholders {
+            for (at, value, _) in every_use_of(long) {
+                assert_eq!(value.as_deref(), Some(placeholder), "{at}");
+            }
+        }
+        for (path, command) in every_command(&Cli::command(), "") {
+            let Some(seed) = command.get_arguments().find(|a| a.get_long() == Some("seed")) else {
+                continue;
+            };
+            let default: Vec<_> =
+                seed.get_default_values().iter().map(clap::builder::OsStr::to_os_string).collect();
+            let drawn = path == "proxy-test" && default.is_empty();
+            assert!(drawn || default == ["0"], "empathic {path} --seed defaults to {default:?}");
+        }
+        for (at, value, _) in every_use_of("model") {
+            assert!(matches!(value.as_deref(), Some("RUN" | "RUN|FILE")), "{at}: {value:?}");
+        }
+        for (at, _, help) in every_use_of("json") {
+            assert!(help.starts_with("Standard output as JSON instead of text"), "{at}: {help}");
+        }
+        let eval = Cli::command().find_subcommand("eval").cloned().unwrap();
+        for experiment in eval.get_subcommands().map(clap::Command::get_name) {
+            let error = Cli::command().try_get_matches_from(["empathic", "eval", experiment]);
+            let missing = error.unwrap_err().to_string();
+            assert!(missing.contains("--out <DIR>"), "eval {experiment}: {missing}");
+        }
+    }
+
+    #[test]
+    fn every_command_has_examples_and_each_parses() {
+        for (path, command) in every_command(&Cli::command(), "") {
+            if command.has_subcommands() && !path.is_empty() {
+                continue;
+            }
+            let help = command.get_after_help().map(ToString::to_string).unwrap_or_default();
+            assert!(help.starts_with("Examples:\n"), "empathic {path} has no examples");
+            let examples: Vec<&str> =
+                help.lines().filter_map(|line| line.strip_prefix("  empathic")).collect();
+            assert!(!examples.is_empty(), "empathic {path}: {help}");
+            for example in examples {
+                // clap wraps help at 100 columns; a wrapped example no longer runs as shown.
+                assert!(example.len() <= 90, "empathic{example} is too long to show unwrapped");
+                let words = std::iter::once("empathic").chain(example.split_whitespace());
+                let parsed = Cli::command().try_get_matches_from(words);
+                assert!(parsed.is_ok(), "empathic{example}: {}", parsed.unwrap_err());
+                assert!(example.trim_start().starts_with(&path), "empathic{example} under {path}");
+            }
+        }
     }
 
     #[test]

@@ -36,6 +36,10 @@ pub struct ViewArgs {
     pub(super) mouse: bool,
 }
 
+/// The size of a frame printed as text, for every command that prints one: the
+/// application's minimum.
+pub(super) const PRINTED_FRAME_SIZE: &str = "80x24";
+
 /// Parses `80x24`.
 pub(super) fn parse_size(text: &str) -> Result<(u16, u16), String> {
     let (w, h) =

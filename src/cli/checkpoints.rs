@@ -12,7 +12,8 @@ use crate::reactions::features::Stride;
 /// stride, so theirs is assumed.
 const REFERENCE_STRIDE: usize = 1;
 
-/// Loads a checkpoint (native or the reference's `.pth`; `None`: the bundled one) and
+/// Loads a checkpoint (native or the reference's `.pth`, or the first final model of a
+/// `train` output folder; `None`: the bundled one) and
 /// the stride its windows need: the one it records, which `asked` must match, or the
 /// reference's 1.
 pub(super) fn open_checkpoint(
@@ -23,6 +24,10 @@ pub(super) fn open_checkpoint(
         Stride::new(asked)?;
     }
     let (checkpoint, name) = match path {
+        Some(run) if run.is_dir() => {
+            let first = run_models(run)?.swap_remove(0);
+            (load_checkpoint(&first)?, first.display().to_string())
+        }
         Some(path) => (load_checkpoint(path)?, path.display().to_string()),
         None => (Checkpoint::bundled()?, format!("the bundled checkpoint {BUNDLED_PATH}")),
     };

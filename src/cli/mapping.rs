@@ -27,10 +27,11 @@ use crate::reactions::features::{Stride, extract};
 /// Arguments of `empathic predict`.
 #[derive(Debug, Args)]
 pub struct PredictArgs {
-    /// A native checkpoint (`.safetensors` with its `.json` sidecar) or the reference's
-    /// PyTorch `.pth` file.
-    #[arg(long, value_name = "FILE")]
-    pub checkpoint: PathBuf,
+    /// The reaction mapping: a `train` output folder (its first final model), a native
+    /// checkpoint (`.safetensors` with its `.json` sidecar) or the reference's PyTorch
+    /// `.pth` file.
+    #[arg(long, value_name = "RUN|FILE")]
+    pub model: PathBuf,
     /// OpenFace FeatureExtraction CSV.
     #[arg(value_name = "OPENFACE.csv")]
     pub file: PathBuf,
@@ -47,7 +48,7 @@ pub struct PredictArgs {
 /// raw frame number and the three class probabilities (for a checkpoint of another
 /// target: its class probabilities, or its value, under its own column names).
 pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
-    let PredictArgs { checkpoint: path, file, stride, face } = args;
+    let PredictArgs { model: path, file, stride, face } = args;
     let (checkpoint, stride) = open_checkpoint(Some(&path), stride)?;
     let recording = read_openface(&file, face)?;
     let net = checkpoint.net()?;

@@ -29,7 +29,7 @@ pub struct ProxyTestArgs {
     proxy: Option<String>,
     /// Seed of the colours standing for the object types [default: drawn from the
     /// clock]; the colours are stored with the answer.
-    #[arg(long, value_name = "N", value_parser = numbers::seed)]
+    #[arg(long, value_name = "S", value_parser = numbers::seed)]
     seed: Option<u64>,
 }
 

@@ -82,7 +82,7 @@ struct RecordEpisode {
     #[arg(long, value_enum, default_value_t = AgentChoice::Mixed)]
     agent: AgentChoice,
     /// The agent's seed (the same as `robotaxi run --seed S`'s first episode).
-    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Steps of the agent's episode [default: 200, the study's].
     #[arg(long, value_name = "N", value_parser = numbers::count(1_u32, 10_000))]

@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::args::{ThemeArgs, parse_size};
+use super::args::{PRINTED_FRAME_SIZE, ThemeArgs, parse_size};
 use super::console::print_stdout;
 use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
@@ -55,8 +55,8 @@ pub struct RenderArgs {
     /// start; train: the end].
     #[arg(long, value_name = "STEP|SECONDSs", value_parser = parse_moment)]
     at: Option<Moment>,
-    /// Size of the frame.
-    #[arg(long, value_name = "WxH", default_value = "160x48", value_parser = parse_size)]
+    /// Size of the printed frame.
+    #[arg(long, value_name = "WxH", default_value = PRINTED_FRAME_SIZE, value_parser = parse_size)]
     size: (u16, u16),
 }
 

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
 
-use super::args::{AgentChoice, ViewArgs, parse_size};
+use super::args::{AgentChoice, PRINTED_FRAME_SIZE, ViewArgs, parse_size};
 use super::console::{say, show, write_new_file};
 use super::numbers;
 use super::setup::{DriveArgs, practice_setup};
@@ -39,12 +39,24 @@ pub struct RobotaxiArgs {
 #[derive(Debug, Subcommand)]
 enum RobotaxiCommand {
     /// Check every transition of recorded episodes against the environment's rules.
+    #[command(
+        after_help = "Examples:\n  # Check recorded episodes, and that the study agent could have made their moves.\n  empathic robotaxi verify --agent mixed episode_0.record episode_1.record"
+    )]
     Verify(VerifyArgs),
     /// Play agents headless and summarise (optionally export legacy recordings).
+    #[command(
+        after_help = "Examples:\n  # The authors' study run, exported as .record files.\n  empathic robotaxi run --agent mixed --study --export-record episodes\n  # 100 random episodes, summarised as JSON.\n  empathic robotaxi run --agent random --episodes 100 --json"
+    )]
     Run(RunArgs),
     /// Replay an episode in the terminal.
+    #[command(
+        after_help = "Examples:\n  # Replay an episode in the terminal.\n  empathic robotaxi replay episodes/episode_2.record\n  # Print step 13 as text.\n  empathic robotaxi replay episodes/episode_2.record --render-step 13"
+    )]
     Replay(ReplayArgs),
     /// Drive the bus yourself with the arrow keys (the study's practice episode).
+    #[command(
+        after_help = "Examples:\n  # Drive the practice episode, recorded with the SIMULATED observer.\n  empathic robotaxi drive --participant p01 --out lab"
+    )]
     Drive(DriveArgs),
 }
 
@@ -63,7 +75,7 @@ struct VerifyArgs {
     /// by each step's `Agent:` reproduces.
     #[arg(long, value_enum)]
     agent: Option<CheckedAgent>,
-    /// One JSON object per file and a total, instead of text.
+    /// Standard output as JSON instead of text: one object per file, then the total.
     #[arg(long)]
     json: bool,
 }
@@ -158,7 +170,7 @@ struct EpisodeSource {
     #[arg(long, value_enum, default_value_t = AgentChoice::Mixed)]
     agent: AgentChoice,
     /// The random seed: the same seed gives the same episodes.
-    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
     #[arg(long)]
@@ -179,7 +191,7 @@ struct RunArgs {
     /// Write each episode as `<agent>-seed<S>-<i>.record` into this folder.
     #[arg(long, value_name = "DIR")]
     export_record: Option<PathBuf>,
-    /// JSON instead of text.
+    /// Standard output as JSON instead of text.
     #[arg(long)]
     json: bool,
 }
@@ -197,7 +209,7 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "STEP", value_parser = numbers::count(0_usize, 10_000))]
     render_step: Option<usize>,
     /// Size of the printed frame.
-    #[arg(long, value_name = "WxH", default_value = "80x24", value_parser = parse_size)]
+    #[arg(long, value_name = "WxH", default_value = PRINTED_FRAME_SIZE, value_parser = parse_size)]
     size: (u16, u16),
 }
 

@@ -41,10 +41,11 @@ pub struct LiveArgs {
     /// The sessions folder to record into (created if needed).
     #[arg(long, value_name = "DIR")]
     pub(super) out: PathBuf,
-    /// The reaction mapping: a native checkpoint (`.safetensors` with its `.json`
-    /// sidecar) or the reference's PyTorch `.pth` file [default: the checkpoint bundled
-    /// with empathic, trained on the bundled simulated cohort].
-    #[arg(long, value_name = "FILE")]
+    /// The reaction mapping: a `train` output folder (its first final model), a native
+    /// checkpoint (`.safetensors` with its `.json` sidecar) or the reference's PyTorch
+    /// `.pth` file [default: the checkpoint bundled with empathic, trained on the bundled
+    /// simulated cohort].
+    #[arg(long, value_name = "RUN|FILE")]
     model: Option<PathBuf>,
     /// Pool every S OpenFace rows [default: the checkpoint's, 1 for the reference's].
     #[arg(long, value_name = "S", value_parser = numbers::count(1_usize, 1000))]
@@ -57,7 +58,7 @@ pub struct LiveArgs {
     #[arg(long, value_name = "P", default_value_t = REFERENCE_SAMPLE_SHARE)]
     sample_share: f64,
     /// The episode's fields: those of `robotaxi run --seed S`'s first episode.
-    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Steps of the episode.
     #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps,
@@ -144,10 +145,10 @@ pub(super) struct DriveArgs {
     #[command(flatten)]
     pub(super) view: ViewArgs,
     /// The random seed of the field: the same seed gives the same objects.
-    #[arg(long, default_value_t = 0, value_parser = numbers::seed)]
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
     /// Steps per second (the study played 1.2).
-    #[arg(long, default_value_t = episode::STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
+    #[arg(long, value_name = "R", default_value_t = episode::STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
     pace: f64,
     /// The pilot's settings (400 steps, +2 per passenger) instead of the study's.
     #[arg(long)]

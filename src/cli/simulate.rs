@@ -11,6 +11,7 @@ use clap::{Args, Subcommand};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::args::parse_pace;
 use super::console::check_out_folder;
 use super::console::{say, write_new_file};
 use super::inputs::load_checked;
@@ -30,8 +31,14 @@ pub struct SimulateArgs {
 #[derive(Debug, Subcommand)]
 pub enum SimulateCommand {
     /// Simulated persons watching an episode: OpenFace CSVs, annotations, parameters.
+    #[command(
+        after_help = "Examples:\n  # 17 simulated persons watching a robot trajectory.\n  empathic simulate observer --trajectory sessions/sorting/wrong-then-can.csv --persons 17 --out obs"
+    )]
     Observer(ObserverArgs),
     /// A cohort of simulated persons watching episodes, written as ordinary sessions.
+    #[command(
+        after_help = "Examples:\n  # A cohort shaped like the study: 17 persons, 3 episodes each.\n  empathic simulate cohort --persons 17 --population-seed 1 --out cohort\n  # 14 persons watching the robot.\n  empathic simulate cohort --task sorting --persons 14 --out robot"
+    )]
     Cohort(cohort::CohortArgs),
 }
 
@@ -40,12 +47,12 @@ pub enum SimulateCommand {
 pub struct ObserverArgs {
     #[command(flatten)]
     pub source: EpisodeSource,
-    /// Pace of the shown episode, for `--episode`.
-    #[arg(long, value_name = "RATE", default_value_t = STUDY_STEPS_PER_SECOND)]
-    pub steps_per_second: f64,
+    /// Steps per second the episode is shown at, for `--episode`.
+    #[arg(long, value_name = "R", default_value_t = STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
+    pub pace: f64,
     /// Seed of the population the persons are drawn from.
-    #[arg(long, value_name = "S", value_parser = numbers::seed)]
-    pub seed: u64,
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
+    pub population_seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
     #[arg(long, value_name = "D", default_value = "paper-like")]
     pub difficulty: Difficulty,
@@ -98,7 +105,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
 fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
     check_out_folder(&args.out)?;
     let timeline = episode_timeline(args)?;
-    let population = Population::new(args.seed, args.difficulty);
+    let population = Population::new(args.population_seed, args.difficulty);
     let persons = population.persons(args.persons);
     let simulations: Vec<_> =
         persons.par_iter().map(|person| simulate(person, &timeline, args.session)).collect();
@@ -106,7 +113,7 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let cohort = Cohort {
         simulated: true,
-        population_seed: args.seed,
+        population_seed: args.population_seed,
         difficulty: args.difficulty,
         persons: args.persons,
         session: args.session,
@@ -140,7 +147,7 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
         "simulated {} {} person(s) (population seed {}) watching {:.0} s: {}",
         args.persons,
         args.difficulty,
-        args.seed,
+        args.population_seed,
         timeline.duration_s,
         args.out.display()
     ));
@@ -155,13 +162,8 @@ fn episode_timeline(args: &ObserverArgs) -> anyhow::Result<Timeline> {
         return Ok(trajectory.timeline(&table));
     }
     if let Some(path) = &args.source.episode {
-        anyhow::ensure!(
-            args.steps_per_second.is_finite() && args.steps_per_second > 0.0,
-            "--steps-per-second must be a positive number (got {})",
-            args.steps_per_second
-        );
         let recording = Recording::read(path)?;
-        let times = steady_step_times(recording.steps.len(), args.steps_per_second);
+        let times = steady_step_times(recording.steps.len(), args.pace);
         return Ok(observer_timeline(&recording, &times));
     }
     let path =

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
-use super::args::{ViewArgs, parse_size};
+use super::args::{PRINTED_FRAME_SIZE, ViewArgs, parse_size};
 use super::console::{error_report, say, show, write_new_file};
 use super::inputs::load_checked;
 use crate::app::action::Action;
@@ -30,10 +30,19 @@ pub struct SortingArgs {
 #[derive(Debug, Subcommand)]
 enum SortingCommand {
     /// Write the table layout and the eight built-in trajectories into a folder.
+    #[command(
+        after_help = "Examples:\n  # The table and the eight trajectories, to edit.\n  empathic sorting generate --out trajectories"
+    )]
     Generate(GenerateArgs),
     /// Check trajectory files against the rules and their table.
+    #[command(
+        after_help = "Examples:\n  # Check edited trajectories.\n  empathic sorting check trajectories/recycle-can.csv"
+    )]
     Check(CheckArgs),
     /// Play a trajectory back in the terminal.
+    #[command(
+        after_help = "Examples:\n  # Play a trajectory in the terminal.\n  empathic sorting play sessions/sorting/wrong-then-can.csv\n  # Print its frame at 6 s as text.\n  empathic sorting play sessions/sorting/wrong-then-can.csv --render-at 6"
+    )]
     Play(PlayArgs),
 }
 
@@ -74,7 +83,7 @@ struct PlayArgs {
     #[arg(long, value_name = "SECONDS")]
     render_at: Option<f64>,
     /// Size of the printed frame.
-    #[arg(long, value_name = "WxH", default_value = "80x24", value_parser = parse_size)]
+    #[arg(long, value_name = "WxH", default_value = PRINTED_FRAME_SIZE, value_parser = parse_size)]
     size: (u16, u16),
 }
 

@@ -40,6 +40,9 @@ pub struct StudyArgs {
 enum StudyCommand {
     /// Walk a participant through a study file: instructions, practice, leases,
     /// observed episodes (each recorded as a session) and the payout ledger.
+    #[command(
+        after_help = "Examples:\n  # Run a study file with participant p07, OpenFace as study.toml says.\n  empathic study run study.toml --participant p07\n  # The same, published on LSL.\n  empathic study run study.toml --participant p07 --lsl"
+    )]
     Run(RunArgs),
 }
 

@@ -85,7 +85,7 @@ pub fn novel_observers(
     if let Some(taken) = trained.iter().find(|p| p.seed == seed) {
         return Err(ExperimentError::Observers(format!(
             "population seed {seed} ({}) trained this mapping, so its persons are not novel \
-             observers; choose another --observer-seed",
+             observers; choose another --population-seed",
             taken.difficulty
         )));
     }

@@ -37,7 +37,7 @@ fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 #[test]
 fn the_bundled_cohort_regenerates_byte_for_byte() {
     let readme = std::fs::read_to_string(bundled().join("README.md")).unwrap();
-    let args = "simulate cohort --subjects 3 --played 3 --agent-seed 2020 \\\n    --steps 40 --seed 2020 --difficulty easy --out sessions";
+    let args = "simulate cohort --persons 3 --played 3 --seed 2020 --steps 40 \\\n    --population-seed 2020 --difficulty easy --out sessions";
     assert!(readme.contains(args), "the README gives the command this test runs");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("sessions");

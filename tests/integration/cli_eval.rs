@@ -133,7 +133,7 @@ fn proxy_answers_are_scored_per_proxy() {
 fn the_null_control_trains_on_simulated_null_reactions_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("null");
-    let args = ["eval", "null", "--subjects", "3", "--episodes", "3", "--steps", "40"];
+    let args = ["eval", "null", "--persons", "3", "--episodes", "3", "--steps", "40"];
     let extra = ["--epochs", "2", "--repetitions", "1", "--out", path(&out), "--json"];
     let json = run_json(&[&args[..], &extra[..]].concat());
     assert_eq!(json["subjects"].as_array().unwrap().len(), 3);
@@ -156,11 +156,11 @@ fn paper_runs_every_experiment_in_a_tiny_configuration_and_marks_it_simulated() 
         path(&out),
         "--seed",
         "3",
-        "--subjects",
+        "--persons",
         "3",
         "--episodes",
         "3",
-        "--robot-subjects",
+        "--robot-persons",
         "2",
         "--epochs",
         "2",
@@ -266,11 +266,13 @@ fn online_trials_of_novel_observers_are_counted_logged_and_reported() {
     for figure in ["online_entropy.svg", "online_tau.svg", "online_return.svg"] {
         assert!(std::fs::read_to_string(out.join(figure)).unwrap().starts_with("<svg"));
     }
-    // Seeded: the same trials again, printed rather than written.
-    let again = run_json(&[&args[..], &["--json"]].concat());
-    assert_eq!(again["report"], Value::Null);
+    // Seeded: the same trials again.
+    let again = dir.path().join("again");
+    let again = run_json(&[&args[..], &["--out", path(&again), "--json"]].concat());
     assert_eq!(again["runs"], json["runs"]);
-    let trained = empathic(&[&args[..], &["--observer-seed", "2020"]].concat());
+    let refused = dir.path().join("refused");
+    let trained =
+        empathic(&[&args[..], &["--population-seed", "2020", "--out", path(&refused)]].concat());
     assert_eq!(trained.status.code(), Some(2));
     assert!(stderr(&trained).contains("not novel"), "{}", stderr(&trained));
 }
@@ -294,7 +296,8 @@ fn the_authors_online_agent_runs_beside_the_principled_one_on_the_same_observers
         assert_eq!(p["episode_seed"], a["episode_seed"]);
         assert_eq!(p["random_return"], a["random_return"], "the same fields");
     }
-    let alone = run_json(&[&args[..], &["authors", "--json"]].concat());
+    let alone = dir.path().join("alone");
+    let alone = run_json(&[&args[..], &["authors", "--out", path(&alone), "--json"]].concat());
     assert_eq!(alone["runs"][0], json["runs"][1], "an agent's trials do not depend on the other's");
     let markdown = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(markdown.contains("| count | `principled` | `authors` |"), "{markdown}");

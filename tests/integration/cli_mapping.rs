@@ -24,7 +24,7 @@ fn predict_runs_the_reference_checkpoint_on_real_recordings() {
     for name in ["pyfeat_test", "facsvatar_demo"] {
         let csv = reference.join(format!("openface/{name}.csv"));
         let output =
-            empathic(&["predict", "--checkpoint", pth.to_str().unwrap(), csv.to_str().unwrap()]);
+            empathic(&["predict", "--model", pth.to_str().unwrap(), csv.to_str().unwrap()]);
         assert!(output.status.success(), "{}", stderr(&output));
         let (header, rows) = parse(&stdout(&output));
         assert_eq!(header, "frame,p_minus5,p_minus1,p_plus6");
@@ -63,7 +63,7 @@ fn predict_refuses_a_stride_the_checkpoint_was_not_trained_on() {
     let csv = reference.join("openface/pyfeat_test.csv");
     let output = empathic(&[
         "predict",
-        "--checkpoint",
+        "--model",
         path.to_str().unwrap(),
         csv.to_str().unwrap(),
         "--stride",
@@ -75,8 +75,7 @@ fn predict_refuses_a_stride_the_checkpoint_was_not_trained_on() {
         message.contains("feature_stride") && message.contains("strided.safetensors"),
         "{message}"
     );
-    let output =
-        empathic(&["predict", "--checkpoint", path.to_str().unwrap(), csv.to_str().unwrap()]);
+    let output = empathic(&["predict", "--model", path.to_str().unwrap(), csv.to_str().unwrap()]);
     assert!(output.status.success(), "{}", stderr(&output));
     let (_, rows) = parse(&stdout(&output));
     let pooled = values(
@@ -104,7 +103,7 @@ fn a_checkpoint_without_its_sidecar_says_what_is_missing() {
     std::fs::write(&weights, b"not weights").unwrap();
     let csv = reference.join("openface/pyfeat_test.csv");
     let output =
-        empathic(&["predict", "--checkpoint", weights.to_str().unwrap(), csv.to_str().unwrap()]);
+        empathic(&["predict", "--model", weights.to_str().unwrap(), csv.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     let message = stderr(&output);
     assert!(
@@ -128,19 +127,16 @@ fn predict_mistakes_say_what_the_file_is_and_print_nothing() {
     std::fs::write(&short, first_rows.join("\n") + "\n").unwrap();
     let cases: [(&[&str], &str); 4] = [
         (
-            &["--checkpoint", sidecar.to_str().unwrap(), csv.to_str().unwrap()],
+            &["--model", sidecar.to_str().unwrap(), csv.to_str().unwrap()],
             "final_0.json is a checkpoint's sidecar (its settings); give the weights",
         ),
+        (&["--model", pth.to_str().unwrap(), csv.to_str().unwrap(), "--stride", "0"], "stride"),
         (
-            &["--checkpoint", pth.to_str().unwrap(), csv.to_str().unwrap(), "--stride", "0"],
-            "stride",
-        ),
-        (
-            &["--checkpoint", pth.to_str().unwrap(), csv.to_str().unwrap(), "--stride", "5"],
+            &["--model", pth.to_str().unwrap(), csv.to_str().unwrap(), "--stride", "5"],
             "the authors' checkpoint was trained on the live detector's pooled frames, one per row (stride 1)",
         ),
         (
-            &["--checkpoint", pth.to_str().unwrap(), short.to_str().unwrap()],
+            &["--model", pth.to_str().unwrap(), short.to_str().unwrap()],
             "short.csv: 5 pooled frames at stride 1 (5 rows of face 0), fewer than the 13 frames",
         ),
     ];

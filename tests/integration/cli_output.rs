@@ -60,8 +60,8 @@ fn counts_are_bounded_and_negative_numbers_get_a_plain_message() {
              from 1 to 10000",
         ),
         (
-            &["simulate", "cohort", "--subjects", "1000000000", "--seed", "1", "--out", out],
-            "invalid value '1000000000' for '--subjects <N>': expected a whole number from 1 \
+            &["simulate", "cohort", "--persons", "1000000000", "--out", out],
+            "invalid value '1000000000' for '--persons <N>': expected a whole number from 1 \
              to 1000",
         ),
         (
@@ -79,7 +79,7 @@ fn counts_are_bounded_and_negative_numbers_get_a_plain_message() {
         ),
         (
             &["robotaxi", "run", "--seed", "-1"],
-            "invalid value '-1' for '--seed <SEED>': expected a seed: a whole number from 0 to \
+            "invalid value '-1' for '--seed <S>': expected a seed: a whole number from 0 to \
              18446744073709551615",
         ),
     ];

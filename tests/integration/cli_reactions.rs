@@ -107,14 +107,14 @@ fn simulate(out: &Path, extra: &[&str]) -> Output {
 #[test]
 fn simulations_say_what_they_wrote_on_stdout_and_refuse_folders_of_other_data() {
     let dir = tempfile::tempdir().unwrap();
-    let output = simulate(&dir.path().join("sim"), &["--seed", "1"]);
+    let output = simulate(&dir.path().join("sim"), &["--population-seed", "1"]);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(stdout(&output).starts_with("simulated 1 paper-like person(s) (population seed 1)"));
     assert_eq!(stderr(&output), "");
     let run = dir.path().join("run");
     std::fs::create_dir(&run).unwrap();
     std::fs::write(run.join("run.json"), "{}").unwrap();
-    let output = simulate(&run, &["--seed", "1"]);
+    let output = simulate(&run, &["--population-seed", "1"]);
     assert_eq!(output.status.code(), Some(2));
     let refusal = format!("--out {} is a training run (it holds run.json)", run.display());
     assert!(stderr(&output).contains(&refusal), "{}", stderr(&output));
@@ -124,8 +124,18 @@ fn simulations_say_what_they_wrote_on_stdout_and_refuse_folders_of_other_data() 
     support::copied_session("sim-00-mixed-seed2020", &sessions, &[]);
     let cohort = |out: &Path| {
         let out = out.to_str().unwrap();
-        let args =
-            ["--subjects", "1", "--played", "3", "--steps", "5", "--seed", "2", "--out", out];
+        let args = [
+            "--persons",
+            "1",
+            "--played",
+            "3",
+            "--steps",
+            "5",
+            "--population-seed",
+            "2",
+            "--out",
+            out,
+        ];
         empathic(&[&["simulate", "cohort"][..], &args].concat())
     };
     let output = cohort(&sessions);
@@ -155,7 +165,7 @@ fn simulations_say_what_they_wrote_on_stdout_and_refuse_folders_of_other_data() 
 fn simulate_observer_writes_csvs_annotations_and_parameters() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
-    let args = ["--seed", "5", "--persons", "2", "--difficulty", "easy"];
+    let args = ["--population-seed", "5", "--persons", "2", "--difficulty", "easy"];
     for out in [&a, &b] {
         let output = simulate(out, &args);
         assert!(output.status.success(), "{}", stderr(&output));
@@ -202,7 +212,7 @@ fn simulate_observer_reads_a_timeline_file() {
             "observer",
             "--timeline",
             timeline.to_str().unwrap(),
-            "--seed",
+            "--population-seed",
             "1",
             "--out",
             out.to_str().unwrap(),

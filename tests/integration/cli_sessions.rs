@@ -27,9 +27,9 @@ fn a_default_cohort_watches_the_papers_episodes_three_per_person() {
         &[
             "simulate",
             "cohort",
-            "--subjects",
+            "--persons",
             "2",
-            "--seed",
+            "--population-seed",
             "4",
             "--difficulty",
             "null",
@@ -83,7 +83,7 @@ fn cohort_mistakes_are_explained() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x");
     let cohort = |extra: &[&str]| {
-        let mut args = vec!["simulate", "cohort", "--subjects", "1", "--seed", "1"];
+        let mut args = vec!["simulate", "cohort", "--persons", "1", "--population-seed", "1"];
         args.extend(extra);
         args.extend(["--out", out.to_str().unwrap()]);
         empathic(&args)

@@ -105,11 +105,11 @@ fn a_trial_outside_the_search_and_a_folder_without_a_slurm_run_are_refused() {
 const PAPER: &[&str] = &[
     "--seed",
     "3",
-    "--subjects",
+    "--persons",
     "2",
     "--episodes",
     "3",
-    "--robot-subjects",
+    "--robot-persons",
     "1",
     "--epochs",
     "1",

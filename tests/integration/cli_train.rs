@@ -86,7 +86,7 @@ fn trains_the_paper_set_on_the_bundled_sessions_and_says_they_are_simulated() {
     let csv = bundled().join("sim-00-mixed-seed2020/openface.csv");
     let weights = out.join("final_0.safetensors");
     let predicted =
-        empathic(&["predict", "--checkpoint", weights.to_str().unwrap(), csv.to_str().unwrap()]);
+        empathic(&["predict", "--model", weights.to_str().unwrap(), csv.to_str().unwrap()]);
     assert!(predicted.status.success(), "{}", stderr(&predicted));
     assert!(stdout(&predicted).starts_with("frame,p_minus5,p_minus1,p_plus6\n"));
 
@@ -166,7 +166,7 @@ fn a_task_statistic_target_trains_against_the_label_mean_and_says_it_overfits_in
     let csv = bundled().join("sim-01-mixed-seed2021/openface.csv");
     let weights = out.join("final_0.safetensors");
     let predicted =
-        empathic(&["predict", "--checkpoint", weights.to_str().unwrap(), csv.to_str().unwrap()]);
+        empathic(&["predict", "--model", weights.to_str().unwrap(), csv.to_str().unwrap()]);
     assert!(predicted.status.success(), "{}", stderr(&predicted));
     assert!(stdout(&predicted).starts_with("frame,surprise\n"));
 

@@ -23,8 +23,8 @@ fn simulate_robot_cohort(
     seed: &str,
     extra: &[&str],
 ) -> std::process::Output {
-    let mut args = vec!["simulate", "cohort", "--task", "sorting", "--subjects", subjects];
-    args.extend(["--seed", seed, "--out", out.to_str().unwrap()]);
+    let mut args = vec!["simulate", "cohort", "--task", "sorting", "--persons", subjects];
+    args.extend(["--population-seed", seed, "--out", out.to_str().unwrap()]);
     args.extend(extra);
     empathic(&args)
 }
@@ -67,7 +67,7 @@ fn trajectory_cohorts_refuse_robotaxi_options() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("robot");
     let out = out.to_str().unwrap();
-    let common = ["simulate", "cohort", "--subjects", "1", "--seed", "1", "--out", out];
+    let common = ["simulate", "cohort", "--persons", "1", "--population-seed", "1", "--out", out];
     let output = empathic(&[&common[..], &["--task", "sorting", "--played", "2"]].concat());
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("not Robotaxi episodes"), "{}", stderr(&output));
@@ -164,9 +164,8 @@ fn a_trajectory_import_refuses_step_times_and_names_a_bad_line() {
         "--out",
         out.to_str().unwrap(),
     ];
-    let output = empathic(
-        &[&base[..], &["--trajectory", file.to_str().unwrap(), "--steps-per-second", "2"]].concat(),
-    );
+    let output =
+        empathic(&[&base[..], &["--trajectory", file.to_str().unwrap(), "--pace", "2"]].concat());
     assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
     let broken = dir.path().join("broken.csv");
     let text = std::fs::read_to_string(&file).unwrap();
@@ -246,7 +245,10 @@ fn eval_robot_ranks_the_eight_trajectories_with_the_bundled_model() {
 fn eval_robot_names_what_it_cannot_use() {
     let dir = tempfile::tempdir().unwrap();
     let robotaxi = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
-    let output = empathic(&["eval", "robot", "--sessions", robotaxi.to_str().unwrap()]);
+    let report = dir.path().join("report");
+    let report = report.to_str().unwrap();
+    let output =
+        empathic(&["eval", "robot", "--sessions", robotaxi.to_str().unwrap(), "--out", report]);
     assert_eq!(output.status.code(), Some(2));
     assert!(
         stderr(&output).contains("no robot sorting session could be scored")
@@ -263,6 +265,8 @@ fn eval_robot_names_what_it_cannot_use() {
         robotaxi.to_str().unwrap(),
         "--model",
         empty.to_str().unwrap(),
+        "--out",
+        report,
     ]);
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("holds no final models"), "{}", stderr(&output));

@@ -141,7 +141,7 @@ fn simulated_persons_watch_a_trajectory() {
         "observer",
         "--trajectory",
         file.to_str().unwrap(),
-        "--seed",
+        "--population-seed",
         "3",
         "--persons",
         "2",

@@ -144,7 +144,7 @@ tasks=$(find "$WORK/cluster/trials" -name 'trial-*.json' | wc -l)
 echo "$NAME: the search: 4 array tasks and the final job give the local run's search, final model, curves and summary"
 
 # eval paper likewise: one array task per cohort, then the evaluation and report.
-PAPER=(--seed 3 --subjects 2 --episodes 3 --robot-subjects 1 --epochs 1 --prior-repetitions 1
+PAPER=(--seed 3 --persons 2 --episodes 3 --robot-persons 1 --epochs 1 --prior-repetitions 1
     --repetitions 1 --online-trials 1)
 "$BIN" eval paper "${PAPER[@]}" --out "$WORK/paper-local" >/dev/null 2>"$WORK/paper-local.err" || { cat "$WORK/paper-local.err" >&2; fail "the local eval paper failed"; }
 "$BIN" eval paper "${PAPER[@]}" --out "$WORK/paper-cluster" --slurm --submit >"$WORK/paper-submit.out" 2>"$WORK/paper-submit.err" \

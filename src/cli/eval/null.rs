@@ -22,7 +22,7 @@ pub struct NullArgs {
     /// Simulated persons (each watches 3 episodes, as in the study).
     #[arg(long, value_name = "N", default_value_t = 17,
           value_parser = numbers::count(1_usize, 1000))]
-    pub subjects: usize,
+    pub persons: usize,
     /// Fresh study-agent episodes the persons watch (person i: episodes i, i+1, i+2).
     #[arg(long, value_name = "E", default_value_t = 6,
           value_parser = numbers::count(3_usize, 1000))]
@@ -47,7 +47,7 @@ pub struct NullArgs {
     /// interrupted run there is continued.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Print the result as one JSON object.
+    /// Standard output as JSON instead of text: the result as one object.
     #[arg(long)]
     pub json: bool,
 }
@@ -61,7 +61,7 @@ pub(super) fn run(args: &NullArgs) -> Result<ExitCode> {
         training.max_epochs = epochs;
     }
     let settings = NullSettings {
-        subjects: args.subjects,
+        subjects: args.persons,
         episodes: args.episodes,
         steps: args.steps,
         seed: args.belief.seed,

@@ -25,7 +25,7 @@ pub struct OnlineArgs {
     /// A `train` output folder (its first final model: the paper trained one mapping for
     /// H2) or one checkpoint file (ours or the authors' `.pth`) [default: the checkpoint
     /// bundled with empathic].
-    #[arg(long, value_name = "RUN_DIR|CHECKPOINT")]
+    #[arg(long, value_name = "RUN|FILE")]
     model: Option<PathBuf>,
     /// Trials: person i of the observers watches trial i.
     #[arg(long, value_name = "N", default_value_t = 10,
@@ -36,8 +36,8 @@ pub struct OnlineArgs {
     seed: u64,
     /// Seed of the observers' simulated population [default: one above the largest seed
     /// of the populations the mapping was trained on]; a training population is refused.
-    #[arg(long, value_name = "P", value_parser = numbers::seed)]
-    observer_seed: Option<u64>,
+    #[arg(long, value_name = "S", value_parser = numbers::seed)]
+    population_seed: Option<u64>,
     /// The observers' difficulty [default: the training data's, else paper-like].
     #[arg(long, value_name = "D")]
     difficulty: Option<Difficulty>,
@@ -53,13 +53,14 @@ pub struct OnlineArgs {
     #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps,
           value_parser = numbers::count(1_u32, 10_000))]
     steps: u32,
-    /// Print the result as one JSON object (counts, per-trial results, settings).
+    /// Standard output as JSON instead of text: the result as one object (counts,
+    /// per-trial results, settings).
     #[arg(long)]
     json: bool,
     /// Folder for report.md, its figures (SVG) and one CSV per trial (created; existing
-    /// reports are never overwritten). Without it nothing is written.
+    /// reports are never overwritten).
     #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
+    out: PathBuf,
 }
 
 /// The agents of `--agent`.
@@ -81,9 +82,7 @@ impl AgentArg {
 }
 
 pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
-    if let Some(out) = &args.out {
-        check_out_folder(out)?;
-    }
+    check_out_folder(&args.out)?;
     let models = Models::load(args.model.as_deref())?;
     let Some(checkpoint) = models.checkpoints.first() else {
         anyhow::bail!("{}: no model to run", models.description);
@@ -94,7 +93,7 @@ pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
         models.description.clone()
     };
     let observers =
-        novel_observers(checkpoint.meta.data.as_ref(), args.observer_seed, args.difficulty)?;
+        novel_observers(checkpoint.meta.data.as_ref(), args.population_seed, args.difficulty)?;
     let spec = OnlineSpec {
         agents: args.agent.agents(),
         rule: UpdateRule::tempered(args.beta).context("--beta")?,
@@ -103,19 +102,14 @@ pub fn run(args: &OnlineArgs) -> Result<ExitCode> {
     };
     let evaluation = online_experiment(checkpoint, models.stride.rows(), &model, &spec)
         .context("running the online trials")?;
-    let report = match &args.out {
-        Some(out) => Some(online_report(&evaluation)?.write(out)?),
-        None => None,
-    };
+    let report = online_report(&evaluation)?.write(&args.out)?;
     let text = if args.json {
         let mut value = serde_json::to_value(&evaluation).context("writing the result as JSON")?;
         value["report"] = serde_json::json!(report);
         format!("{value}\n")
     } else {
         let mut text = summary(&evaluation);
-        if let Some(path) = &report {
-            let _ = writeln!(text, "report: {}", path.display());
-        }
+        let _ = writeln!(text, "report: {}", report.display());
         text
     };
     print_stdout("result", |out| out.write_all(text.as_bytes()))

@@ -1,7 +1,7 @@
 //! `empathic eval paper`: every experiment on simulated cohorts shaped like the study,
 //! one report beside the paper's numbers.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -25,26 +25,28 @@ use crate::reactions::features::Stride;
 pub struct PaperArgs {
     /// Folder for the sessions, runs and reports (an interrupted run there is continued;
     /// reports already there are never overwritten).
-    #[arg(long, value_name = "DIR", default_value = "paper-report")]
-    pub(super) out: PathBuf,
+    #[arg(long, value_name = "DIR", required_unless_present = "resume")]
+    pub(super) out: Option<PathBuf>,
     /// Seeds the populations, the trainings, the tie-breaks and the draws.
     #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
     seed: u64,
-    /// Print the result as one JSON object.
+    /// Standard output as JSON instead of text: the result as one object.
     #[arg(long)]
     json: bool,
     /// Persons of each Robotaxi cohort (the study: 17).
     #[arg(long, value_name = "N", default_value_t = 17,
           value_parser = numbers::count(2_usize, 1000))]
-    subjects: usize,
+    #[serde(alias = "subjects")]
+    persons: usize,
     /// Study episodes the persons watch, 3 each (person i: episodes i, i+1, i+2).
     #[arg(long, value_name = "E", default_value_t = 20,
           value_parser = numbers::count(3_u32, 50))]
     episodes: u32,
-    /// Robot observers (the study: 14).
+    /// Persons watching the robot (the study: 14).
     #[arg(long, value_name = "N", default_value_t = 14,
           value_parser = numbers::count(1_usize, 1000))]
-    robot_subjects: usize,
+    #[serde(alias = "robot_subjects")]
+    robot_persons: usize,
     /// Epochs per model, under the authors' schedule (theirs: 100).
     #[arg(long, value_name = "N", default_value_t = 100,
           value_parser = numbers::count(1_usize, 10_000))]
@@ -87,7 +89,7 @@ pub struct PaperCluster {
     /// Continue the Slurm run in DIR with its recorded options: evaluate the trained
     /// cohorts and write the report (what the final job runs).
     #[arg(long, value_name = "DIR", conflicts_with_all = [
-        "seed", "json", "subjects", "episodes", "robot_subjects", "epochs", "repetitions",
+        "out", "seed", "json", "persons", "episodes", "robot_persons", "epochs", "repetitions",
         "prior_repetitions", "online_trials",
     ])]
     pub resume: Option<PathBuf>,
@@ -106,9 +108,9 @@ pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
     };
     let settings = PaperSettings {
         seed: args.seed,
-        subjects: args.subjects,
+        subjects: args.persons,
         episodes: args.episodes,
-        robot_subjects: args.robot_subjects,
+        robot_subjects: args.robot_persons,
         stride: Stride::DEFAULT,
         training,
         prior_repetitions: args.prior_repetitions,
@@ -120,8 +122,8 @@ pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
 
 /// Runs every experiment here (the cohorts a cluster trained already are only opened)
 /// and writes the report.
-pub(super) fn run_here(args: &PaperArgs, settings: &PaperSettings) -> Result<ExitCode> {
-    check_out_folder(&args.out)?;
+pub(super) fn run_here(args: &PaperArgs, out: &Path, settings: &PaperSettings) -> Result<ExitCode> {
+    check_out_folder(out)?;
     let bar = ProgressBar::new(2 * (args.repetitions * args.epochs) as u64);
     bar.set_style(
         ProgressStyle::with_template("[{elapsed_precise}] {bar:30} {pos}/{len} epochs {msg}")
@@ -134,16 +136,16 @@ pub(super) fn run_here(args: &PaperArgs, settings: &PaperSettings) -> Result<Exi
     };
     let stage = |what: &str| bar.set_message(what.to_owned());
     let monitor = Monitor::new(&sink, None);
-    let outcome = run_paper(settings, &args.out, &stage, &monitor)
-        .with_context(|| format!("running the paper's experiments in {}", args.out.display()))?;
+    let outcome = run_paper(settings, out, &stage, &monitor)
+        .with_context(|| format!("running the paper's experiments in {}", out.display()))?;
     bar.finish_and_clear();
-    let command = command_line(args);
+    let command = command_line(args, out);
     let json = serde_json::to_string_pretty(&outcome)? + "\n";
     let report = Report {
         markdown: paper_report(&outcome, &command),
         files: vec![("paper.json".to_owned(), json.clone())],
     };
-    let path = report.write(&args.out)?;
+    let path = report.write(out)?;
     if args.json {
         let mut value: serde_json::Value = serde_json::from_str(&json)?;
         value["report"] = serde_json::json!(path);
@@ -172,15 +174,15 @@ pub(super) fn run_here(args: &PaperArgs, settings: &PaperSettings) -> Result<Exi
 }
 
 /// The command that reproduces this run, every size spelt out.
-fn command_line(args: &PaperArgs) -> String {
+fn command_line(args: &PaperArgs, out: &Path) -> String {
     format!(
-        "empathic eval paper --out {} --seed {} --subjects {} --episodes {} --robot-subjects {} \
+        "empathic eval paper --out {} --seed {} --persons {} --episodes {} --robot-persons {} \
          --epochs {} --repetitions {} --prior-repetitions {} --online-trials {}",
-        args.out.display(),
+        out.display(),
         args.seed,
-        args.subjects,
+        args.persons,
         args.episodes,
-        args.robot_subjects,
+        args.robot_persons,
         args.epochs,
         args.repetitions,
         args.prior_repetitions,

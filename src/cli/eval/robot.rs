@@ -25,15 +25,15 @@ pub struct RobotArgs {
     sessions: Vec<PathBuf>,
     /// A `train` output folder (its final models, averaged), or one checkpoint file
     /// [default: the checkpoint bundled with empathic].
-    #[arg(long, value_name = "RUN_DIR")]
+    #[arg(long, value_name = "RUN|FILE")]
     model: Option<PathBuf>,
-    /// JSON on standard output instead of the Markdown report.
+    /// Standard output as JSON instead of text (the Markdown report).
     #[arg(long)]
     json: bool,
-    /// Also write the report and its JSON into this folder (created; files are never
+    /// Folder for robot.md, robot.json and the figures (created; files are never
     /// overwritten).
     #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
+    out: PathBuf,
 }
 
 /// What `--json` prints.
@@ -55,9 +55,7 @@ struct Paper {
 }
 
 pub fn run(args: &RobotArgs) -> Result<ExitCode> {
-    if let Some(out) = &args.out {
-        check_out_folder(out)?;
-    }
+    check_out_folder(&args.out)?;
     let models = Models::load(args.model.as_deref())?;
     let set = SessionSet::open(&args.sessions)?;
     let nets = models.checkpoints.iter().map(Checkpoint::net).collect::<Result<Vec<_>, _>>()?;
@@ -79,11 +77,9 @@ pub fn run(args: &RobotArgs) -> Result<ExitCode> {
         paper: Paper { tau: PAPER_TAU, p: PAPER_P },
     };
     let json_text = serde_json::to_string_pretty(&json)? + "\n";
-    let figures = if args.out.is_some() { robot::figures(&evaluation)? } else { Vec::new() };
+    let figures = robot::figures(&evaluation)?;
     let markdown = markdown(&json, &figures);
-    if let Some(out) = &args.out {
-        write_report(out, &markdown, &json_text, &figures)?;
-    }
+    write_report(&args.out, &markdown, &json_text, &figures)?;
     let text = if args.json { json_text } else { markdown };
     print_stdout("report", |out| out.write_all(text.as_bytes()))
 }

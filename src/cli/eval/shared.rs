@@ -19,7 +19,7 @@ use crate::session::SessionSet;
 #[derive(Debug, Args)]
 pub struct ModelArgs {
     /// A `train` output folder: its final models and the holdout episodes in run.json.
-    #[arg(long, value_name = "RUN_DIR")]
+    #[arg(long, value_name = "RUN")]
     pub model: PathBuf,
     /// The sessions (or sessions folders) the run was trained on.
     #[arg(long, value_name = "DIR", required = true, num_args = 1..)]
@@ -69,7 +69,7 @@ pub struct ReportArgs {
     /// overwritten).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Print the result as one JSON object.
+    /// Standard output as JSON instead of text: the result as one object.
     #[arg(long)]
     pub json: bool,
 }

@@ -41,15 +41,16 @@ struct Recorded {
 /// and with `--submit` submits them.
 pub(super) fn write_jobs(
     args: &PaperArgs,
+    out: &Path,
     cluster: &PaperCluster,
     settings: &PaperSettings,
 ) -> Result<ExitCode> {
-    let out = std::path::absolute(&args.out).context("making the output folder absolute")?;
+    let out = std::path::absolute(out).context("making the output folder absolute")?;
     let dir = out.join(SLURM_DIR);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let binary = std::env::current_exe().context("finding this program's path")?;
     let mut recorded = Recorded { binary: binary.clone(), paper: args.clone() };
-    recorded.paper.out.clone_from(&out);
+    recorded.paper.out = Some(out.clone());
     let command_path = dir.join(COMMAND_FILE);
     std::fs::write(&command_path, serde_json::to_string_pretty(&recorded)? + "\n")
         .with_context(|| format!("writing {}", command_path.display()))?;
@@ -113,19 +114,18 @@ pub(super) fn resume(dir: &Path, cohort: Option<usize>) -> Result<ExitCode> {
         format!("{}: not a recorded eval paper command", command_path.display())
     })?;
     // The folder given wins over the recorded one, so a run can move.
-    let mut args = recorded.paper;
-    dir.clone_into(&mut args.out);
+    let args = recorded.paper;
     let settings = settings_of(&args)?;
     if let Some(index) = cohort {
-        return train_cohort(&args.out, &settings, index);
+        return train_cohort(dir, &settings, index);
     }
     let missing: Vec<usize> = (0..COHORTS.len())
-        .filter(|&index| !args.out.join(COHORTS[index]).join("run").join(SUMMARY_FILE).is_file())
+        .filter(|&index| !dir.join(COHORTS[index]).join("run").join(SUMMARY_FILE).is_file())
         .collect();
     if !missing.is_empty() {
         bail!(missing_cohorts(dir, &missing));
     }
-    run_here(&args, &settings)
+    run_here(&args, dir, &settings)
 }
 
 fn train_cohort(out: &Path, settings: &PaperSettings, index: usize) -> Result<ExitCode> {

@@ -87,7 +87,7 @@ pub struct OutputArgs {
     /// are never overwritten.
     #[arg(long, value_name = "DIR", required_unless_present = "resume")]
     pub out: Option<PathBuf>,
-    /// Progress as JSON lines on standard output (one event per line, the summary last).
+    /// Standard output as JSON instead of text: one line per event, the summary last.
     #[arg(long, conflicts_with = "view")]
     pub json: bool,
     /// Train in the application's Train view (loss curves as they come, `c` cancels);

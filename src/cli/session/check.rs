@@ -15,7 +15,7 @@ pub(super) struct CheckArgs {
     /// Session folders or sessions folders.
     #[arg(required = true, value_name = "DIR")]
     dirs: Vec<PathBuf>,
-    /// JSON instead of text.
+    /// Standard output as JSON instead of text.
     #[arg(long)]
     json: bool,
 }

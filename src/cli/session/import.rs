@@ -85,9 +85,9 @@ struct ImportedEpisode {
 #[derive(Debug, Args)]
 #[group(multiple = false, conflicts_with = "trajectory")]
 struct StepTimesArgs {
-    /// The steady pace the episode was shown at [default: 1.2].
+    /// Steps per second the episode was shown at, steadily [default: 1.2].
     #[arg(long, value_name = "R", value_parser = parse_pace)]
-    steps_per_second: Option<f64>,
+    pace: Option<f64>,
     /// When each step was shown: one time in seconds per line, the initial field first.
     #[arg(long, value_name = "FILE")]
     step_times: Option<PathBuf>,
@@ -137,7 +137,7 @@ fn csv_import(args: &ImportArgs) -> Result<(PathBuf, String)> {
 }
 
 fn import_robotaxi_session(args: &ImportArgs, record: &Path) -> Result<Imported> {
-    let step_times = match (&args.times.step_times, args.times.steps_per_second) {
+    let step_times = match (&args.times.step_times, args.times.pace) {
         (Some(path), _) => StepTimes::Given(read_step_times(path)?),
         (None, rate) => {
             StepTimes::Steady { steps_per_second: rate.unwrap_or(STUDY_STEPS_PER_SECOND) }

@@ -31,7 +31,7 @@ pub struct CohortArgs {
     task: CohortTask,
     /// How many simulated persons (persons 0..N of the population).
     #[arg(long, value_name = "N", value_parser = numbers::count(1_usize, 1000))]
-    subjects: usize,
+    persons: usize,
     /// With `--task sorting`: a folder of trajectory files (`*.csv`, with its
     /// `table.json`) [default: the eight built-in trajectories, as in sessions/sorting/].
     #[arg(long, value_name = "DIR")]
@@ -45,13 +45,13 @@ pub struct CohortArgs {
     #[arg(long, value_name = "DIR", conflicts_with = "played")]
     recordings: Option<PathBuf>,
     /// Instead of reference episodes: E fresh episodes of the study agent, episode e
-    /// played from seed `--agent-seed + e`.
+    /// played from seed `--seed + e`.
     #[arg(long, value_name = "E", value_parser = numbers::count(1_usize, 1000))]
     played: Option<usize>,
     /// The first seed of the played episodes.
     #[arg(long, value_name = "S", default_value_t = 0, requires = "played",
           value_parser = numbers::seed)]
-    agent_seed: u64,
+    seed: u64,
     /// Steps of each played episode.
     #[arg(long, value_name = "N", default_value_t = EpisodeConfig::STUDY.steps, requires = "played",
           value_parser = numbers::count(1_u32, 10_000))]
@@ -61,14 +61,14 @@ pub struct CohortArgs {
     #[arg(long, value_name = "K", value_parser = numbers::count(1_usize, 1000))]
     per_person: Option<usize>,
     /// Seed of the population the persons are drawn from.
-    #[arg(long, value_name = "S", value_parser = numbers::seed)]
-    seed: u64,
+    #[arg(long, value_name = "S", default_value_t = 0, value_parser = numbers::seed)]
+    population_seed: u64,
     /// easy, paper-like, or null (gestures independent of events).
     #[arg(long, value_name = "D", default_value = "paper-like")]
     difficulty: Difficulty,
-    /// The pace the episodes are shown at.
+    /// Steps per second the episodes are shown at (the study showed about 1.2).
     #[arg(long, value_name = "R", default_value_t = STUDY_STEPS_PER_SECOND, value_parser = parse_pace)]
-    steps_per_second: f64,
+    pace: f64,
     /// The sessions folder to write (new or empty).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -90,7 +90,7 @@ pub(super) fn run(args: &CohortArgs) -> Result<ExitCode> {
             args.out.display()
         );
     }
-    let population = Population::new(args.seed, args.difficulty);
+    let population = Population::new(args.population_seed, args.difficulty);
     let written = match args.task {
         CohortTask::Robotaxi => robotaxi_cohort(args, population)?,
         CohortTask::Sorting => robot_cohort(args, population)?,
@@ -98,8 +98,8 @@ pub(super) fn run(args: &CohortArgs) -> Result<ExitCode> {
     say(&format!(
         "wrote {} of {} (population seed {}, {}) into {}",
         counted(written.len(), "SIMULATED session", "SIMULATED sessions"),
-        counted(args.subjects, "person", "persons"),
-        args.seed,
+        counted(args.persons, "person", "persons"),
+        args.population_seed,
         args.difficulty,
         args.out.display()
     ));
@@ -109,7 +109,7 @@ pub(super) fn run(args: &CohortArgs) -> Result<ExitCode> {
 fn robotaxi_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
     anyhow::ensure!(args.trajectories.is_none(), "--trajectories needs --task sorting");
     let episodes = match args.played {
-        Some(count) => EpisodeChoice::Played { count, seed: args.agent_seed, steps: args.steps },
+        Some(count) => EpisodeChoice::Played { count, seed: args.seed, steps: args.steps },
         None => {
             let numbers = if args.episodes.is_empty() {
                 PAPER_EPISODES.to_vec()
@@ -130,11 +130,11 @@ fn robotaxi_cohort(args: &CohortArgs, population: Population) -> Result<Vec<Path
         }
     };
     let spec = CohortSpec {
-        subjects: args.subjects,
+        subjects: args.persons,
         episodes,
         per_person: args.per_person.unwrap_or(EPISODES_PER_PERSON),
         population,
-        steps_per_second: args.steps_per_second,
+        steps_per_second: args.pace,
     };
     generate(&spec, &args.out)
         .with_context(|| format!("generating the cohort into {}", args.out.display()))
@@ -150,7 +150,7 @@ fn robot_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf
         None => (crate::sorting::builtin::builtin_named()?, Table::standard()),
     };
     let spec = RobotCohortSpec {
-        subjects: args.subjects,
+        subjects: args.persons,
         trajectories,
         table,
         per_person: args.per_person.unwrap_or(TRAJECTORIES_PER_PERSON),
