@@ -304,6 +304,11 @@ impl LearningSession {
         }
     }
 
+    /// Whether the episode waits (paused by its key; reactions are still taken).
+    pub fn is_paused(&self) -> bool {
+        !self.running && !self.run.is_done()
+    }
+
     /// The step on screen, with the belief it is shown under.
     pub fn current(&self) -> Option<&OnlineStep> {
         self.run.log().last()

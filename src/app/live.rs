@@ -14,7 +14,7 @@ use super::keymap::{Binding, LIVE_VIEW};
 use super::learning::{LearningFinished, LearningSession, LearningSetup};
 use super::recording::{RecordingRun, self_ending};
 use super::session_slot::{SessionSlot, SlotStage};
-use super::view::{Outcome, View};
+use super::view::{Outcome, Records, View};
 use super::work::Effect;
 use crate::session::format::ReactionOrigin;
 
@@ -183,6 +183,11 @@ impl View for LiveState {
 
     fn animating(&self) -> bool {
         self.is_running()
+    }
+
+    fn records(&self) -> Option<Records> {
+        let session = self.session()?;
+        Some(if session.is_paused() { Records::Paused } else { Records::Going })
     }
 
     fn take_effects(&mut self) -> Vec<Effect> {

@@ -111,8 +111,6 @@ pub struct Source {
     pub fps: f64,
     /// Lines dropped as unusable when they arrived.
     pub dropped: usize,
-    /// Whether this view records (a recorded session never does).
-    pub recording: bool,
 }
 
 /// The panels every view of a recorded session shows beside its playback: the
@@ -169,7 +167,6 @@ impl ReactionPanels {
             offset_s: session.offset_s(),
             fps,
             dropped: session.segments.iter().map(|s| s.bad_lines).sum(),
-            recording: false,
         };
         let trace = ReactionTrace::new(frames, session.pooled_frames(stride));
         Self { trace, source, mapping, unmapped }
@@ -177,14 +174,8 @@ impl ReactionPanels {
 
     /// No reactions at all (a bare episode recording), `label` and `unmapped` saying so.
     pub fn none(label: impl Into<String>, unmapped: &'static str) -> Self {
-        let source = Source {
-            label: label.into(),
-            simulated: false,
-            offset_s: None,
-            fps: 0.0,
-            dropped: 0,
-            recording: false,
-        };
+        let source =
+            Source { label: label.into(), simulated: false, offset_s: None, fps: 0.0, dropped: 0 };
         Self { trace: ReactionTrace::default(), source, mapping: None, unmapped }
     }
 

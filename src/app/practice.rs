@@ -19,7 +19,7 @@ use super::keymap::{Binding, DRIVE};
 use super::live::STOPPED;
 use super::recording::{Finished, RecordingRun, RecordingSession, RecordingSetup, self_ending};
 use super::session_slot::{SessionSlot, SlotStage};
-use super::view::{Outcome, View};
+use super::view::{Outcome, Records, View};
 use super::work::Effect;
 use crate::session::format::ReactionOrigin;
 
@@ -139,8 +139,11 @@ impl PracticeState {
         }
     }
 
-    /// Stops the bus while the person looks elsewhere (the recording goes on).
+    /// Stops the bus while the person looks elsewhere (the recording goes on). A drive
+    /// asked for and not started yet starts waiting: the key that asked for it is not
+    /// passed on, or the bus would drive while another view is shown.
     pub fn pause(&mut self) {
+        self.first_key = None;
         if let Some(session) = self.slot.running_mut() {
             if session.is_running() {
                 session.update(Action::TogglePlay);
@@ -220,6 +223,12 @@ impl View for PracticeState {
 
     fn animating(&self) -> bool {
         self.is_recording()
+    }
+
+    fn records(&self) -> Option<Records> {
+        let session = self.session()?;
+        let going = session.is_running() || session.position().0 >= session.position().1;
+        Some(if going { Records::Going } else { Records::Paused })
     }
 
     fn take_effects(&mut self) -> Vec<Effect> {

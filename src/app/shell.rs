@@ -27,7 +27,7 @@ use super::replay::ReplayState;
 use super::study::StudyState;
 use super::train::TrainState;
 use super::trajectory::TrajectoryPlayback;
-use super::view::{Outcome, View};
+use super::view::{Outcome, Records, View};
 use super::view_id::ViewId;
 use super::work::{Effect, Message};
 
@@ -93,6 +93,8 @@ pub trait Shown {
     fn tick_elsewhere(&mut self, active: ViewId, action: Action);
     /// Whether a view not on screen moves on its own.
     fn animating_elsewhere(&self) -> bool;
+    /// The views not on screen that record a session now, and how.
+    fn recording_elsewhere(&self, active: ViewId) -> Vec<(ViewId, Records)>;
     /// The view to show after `action` (a view key, or Train's run opened in Evaluate).
     fn switch(&mut self, active: ViewId, action: Action) -> Option<ViewId>;
     /// The work the views asked for since the last call.
@@ -128,6 +130,14 @@ impl Shown for Views {
 
     fn animating_elsewhere(&self) -> bool {
         RECORDING.iter().any(|&view| self.view(view).animating())
+    }
+
+    fn recording_elsewhere(&self, active: ViewId) -> Vec<(ViewId, Records)> {
+        RECORDING
+            .into_iter()
+            .filter(|&view| view != active)
+            .filter_map(|view| Some((view, self.view(view).records()?)))
+            .collect()
     }
 
     fn switch(&mut self, active: ViewId, action: Action) -> Option<ViewId> {
@@ -253,6 +263,10 @@ impl Shown for LockedView {
 
     fn animating_elsewhere(&self) -> bool {
         false
+    }
+
+    fn recording_elsewhere(&self, _: ViewId) -> Vec<(ViewId, Records)> {
+        Vec::new()
     }
 
     fn switch(&mut self, _: ViewId, _: Action) -> Option<ViewId> {
@@ -445,6 +459,11 @@ impl<S: Shown> App<S> {
             Action::ToggleZoom => self.refocus(|f, _| f.zoom_toggled()),
             _ => {}
         }
+    }
+
+    /// The views not on screen that record a session now, and how (the tab bar says so).
+    pub fn recording_elsewhere(&self) -> Vec<(ViewId, Records)> {
+        self.views.recording_elsewhere(self.active)
     }
 
     /// Takes in what background work reported (whichever view is on screen).

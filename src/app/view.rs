@@ -14,6 +14,15 @@ pub enum Outcome {
     Ignored,
 }
 
+/// What a view that records a session is doing, for the other views to tell of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Records {
+    /// The episode goes on.
+    Going,
+    /// The episode waits; the reactions are still recorded.
+    Paused,
+}
+
 /// What the application shell needs of a view's state (drawing is the UI's).
 pub trait View {
     /// The view's keys now, those that would do nothing disabled.
@@ -29,6 +38,11 @@ pub trait View {
     /// The work the last updates asked for, for the runtime to perform.
     fn take_effects(&mut self) -> Vec<Effect> {
         Vec::new()
+    }
+    /// Whether the view records a session now, and how (it goes on whichever view is on
+    /// screen).
+    fn records(&self) -> Option<Records> {
+        None
     }
     /// Whether the view has nothing more to show (an application locked on it closes).
     fn is_done(&self) -> bool {

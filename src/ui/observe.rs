@@ -32,7 +32,7 @@ const TWO_ROWS_FROM: u16 = 40;
 /// └──────────────┘└─────────────┘└───────────┘└─────────────┘
 /// ┌ Head spectrum ┐┌ Tracking confidence ┐┌ Entropy ────────┐   (40 rows and more)
 /// └───────────────┘└─────────────────────┘└─────────────────┘
-///  source · fps · dropped · recording · clock offset · time · return
+///  source · fps · dropped · clock offset · time · return
 /// ```
 ///
 /// A zoomed panel, or one of the second row below 40 rows, takes all but the status.

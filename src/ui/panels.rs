@@ -210,7 +210,9 @@ impl Panels<'_> {
     }
 
     /// Where the reactions come from, as parts of a status line: source (cut first, but
-    /// SIMULATED kept), fps, lines dropped, recording, clock offset.
+    /// SIMULATED kept), fps, lines dropped, clock offset. A recorded session is never
+    /// recorded again, so nothing is said of recording (a session recording behind the
+    /// view is said on the tab bar).
     pub fn source_parts(&self) -> Vec<Part<'static>> {
         let theme = self.theme;
         let source = self.snapshot.source;
@@ -222,13 +224,11 @@ impl Panels<'_> {
             parts.push(Part::one(Rank::High, Span::styled(" SIMULATED ", theme.simulated)));
         }
         let offset = source.offset_s.map_or_else(|| "unknown".to_owned(), |o| format!("{o:+.2} s"));
-        let recording = if source.recording { "recording" } else { "not recording" };
         let dropped = if source.dropped > 0 { Rank::Middle } else { Rank::Low };
         let dim = |rank, text: String| Part::one(rank, Span::styled(text, theme.dim));
         parts.extend([
             dim(Rank::Low, format!(" · {:.1} fps", source.fps)),
             dim(dropped, format!(" · {} dropped", source.dropped)),
-            dim(Rank::Middle, format!(" · {recording}")),
             dim(Rank::Low, format!(" · clock offset {offset}")),
         ]);
         parts

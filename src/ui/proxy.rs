@@ -34,7 +34,7 @@ const LARGE_FROM: u16 = 40;
 /// └───────────────────────────────────────┘└─────────────────────────┘
 /// ┌ AU intensity ┐┌ Nod / shake energy ┐┌ Tracking confidence ┐
 /// └──────────────┘└────────────────────┘└─────────────────────┘
-///  source · fps · dropped · recording · clock offset
+///  source · fps · dropped · clock offset
 /// ```
 ///
 /// A zoomed panel takes all but the status.

@@ -38,7 +38,7 @@ const TIMELINE_ROWS: u16 = 3;
 /// └────────────────────────────────────────────────────┘
 /// ┌ AU intensity ┐┌ Head motion ┐┌ Mapping ──┐┌ Posterior ──┐   (and a second row
 /// └──────────────┘└─────────────┘└───────────┘└─────────────┘    from 40 rows on)
-///  source · fps · dropped · recording · clock offset · time
+///  source · fps · dropped · clock offset · time
 /// ```
 ///
 /// A zoomed panel, or one of the second row below 40 rows, takes all but the status.

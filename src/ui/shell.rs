@@ -25,6 +25,7 @@ use super::trajectory::{self, TrajectoryView};
 use super::{HelpOverlay, HintLine, TooSmall};
 use crate::app::action::Action;
 use crate::app::shell::{App, LockedView, Shown, Views};
+use crate::app::view::Records;
 use crate::app::view_id::ViewId;
 
 /// Rows the shell takes from every view: the tab bar and the hint line.
@@ -101,8 +102,40 @@ impl Drawn for LockedView {
 
 /// The tab bar: every view's digit and title, and the columns each tab takes; when they
 /// do not all fit, the other views show their digit only, so the view on screen is
-/// always named.
+/// always named. A session recording behind the view on screen is said at its right
+/// end (`● REC Live`, `❚❚` when its episode waits), named while there is room.
 fn tabs(app: &App, theme: &Theme, width: u16) -> Tabs {
+    let recording = app.recording_elsewhere();
+    let note = |named: bool| {
+        let mut spans = Vec::new();
+        for &(view, records) in &recording {
+            spans.push(Span::styled(" ● REC", theme.negative));
+            if named {
+                spans.push(Span::styled(format!(" {}", view.title()), theme.text));
+            }
+            if records == Records::Paused {
+                spans.push(Span::styled(" ❚❚", theme.text));
+            }
+        }
+        spans.push(Span::raw(" "));
+        Line::from(spans)
+    };
+    if recording.is_empty() {
+        return view_tabs(app, theme, width);
+    }
+    // The tabs leave room for the short note at least.
+    let short = u16::try_from(note(false).width()).unwrap_or(u16::MAX);
+    let (mut line, places) = view_tabs(app, theme, width.saturating_sub(short));
+    let room = usize::from(width).saturating_sub(line.width());
+    if let Some(note) = [note(true), note(false)].into_iter().find(|note| note.width() <= room) {
+        line.spans.push(Span::raw(" ".repeat(room - note.width())));
+        line.spans.extend(note.spans);
+    }
+    (line, places)
+}
+
+/// The tab bar's tabs alone (see [`tabs`]).
+fn view_tabs(app: &App, theme: &Theme, width: u16) -> Tabs {
     let build = |all_named: bool| {
         let mut spans = vec![Span::raw(" ")];
         let mut places = Vec::new();

@@ -14,6 +14,7 @@ use empathic::app::recording::{
     RecordingState, ShownSnapshot,
 };
 use empathic::app::view::View as _;
+use empathic::app::view_id::ViewId;
 use empathic::app::work::Effect;
 use empathic::robotaxi::episode::Summary;
 use empathic::robotaxi::verify::verify;
@@ -239,4 +240,43 @@ fn a_drive_that_could_not_start_is_a_warning() {
     assert!(frame.contains("permission denied") && frame.contains("not recorded"), "{frame}");
     let styles = support::style_runs(terminal.backend().buffer(), &theme());
     assert_snapshot!("failed_styles_80x24", styles);
+}
+
+#[test]
+fn a_drive_asked_for_and_left_before_it_starts_waits_for_the_person() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut app = support::app_on(ViewId::Practice);
+    app.update(Action::TogglePlay);
+    // The person looks at Train before the runtime has started the session.
+    app.update(Action::ShowView(ViewId::Train));
+    perform(&mut app.views.practice, dir.path());
+    app.update(Action::Tick(Duration::from_secs(5)));
+    let session = app.views.practice.session().expect("recording");
+    assert_eq!(session.position().0, 0, "the bus waits while Train is shown");
+    app.update(Action::ShowView(ViewId::Practice));
+    app.update(Action::TogglePlay);
+    app.update(Action::Tick(Duration::from_secs(5)));
+    assert_eq!(app.views.practice.session().unwrap().position().0, 6, "and drives once back");
+}
+
+#[test]
+fn a_drive_recording_behind_another_view_is_said_on_the_tab_bar() {
+    let dir = tempfile::tempdir().unwrap();
+    let theme = theme();
+    let mut app = support::app_on(ViewId::Practice);
+    app.update(Action::TogglePlay);
+    perform(&mut app.views.practice, dir.path());
+    app.update(Action::Tick(Duration::from_secs(2)));
+    let tab_bar = |app: &_, width| {
+        let text = support::draw_app(app, &theme, width, 24).backend().to_string();
+        text.lines().next().unwrap_or_default().trim_matches('"').to_owned()
+    };
+    assert!(!tab_bar(&app, 160).contains("REC"), "the view on screen says it itself");
+    app.update(Action::ShowView(ViewId::Observe));
+    for width in [80, 160] {
+        let bar = tab_bar(&app, width);
+        assert!(bar.trim_end().ends_with("● REC Practice ❚❚"), "{bar}");
+    }
+    let observe = support::draw_app(&app, &theme, 80, 24).backend().to_string();
+    assert!(!observe.contains("recording"), "Observe records nothing: {observe}");
 }
