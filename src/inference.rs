@@ -12,5 +12,5 @@
 mod belief;
 mod ranking;
 
-pub use belief::{Belief, InferenceError, UpdateRule};
+pub use belief::{Belief, InferenceError, UpdateRule, map_preferring};
 pub use ranking::{RANKING_COUNT, TRUE_RANKING, class_of_value, predicted_class, ranking_tau};

@@ -16,7 +16,7 @@ use super::recording::{
     RecordingCore, RecordingRun, RecordingSnapshot, ShownSnapshot, session_base, step_period,
     unix_ms_now,
 };
-use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule};
+use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule, map_preferring};
 use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};
 use crate::reactions::trace::{Points, ReactionTrace};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
@@ -109,7 +109,7 @@ pub struct LearningSnapshot<'a> {
     /// The belief with every update that has arrived (the tail's included).
     pub belief: [f64; RANKING_COUNT],
     /// The most probable ranking; of rankings tied, the one the agent follows if it is
-    /// one of them (see [`map_shown`]).
+    /// one of them (see [`map_preferring`]).
     pub map: usize,
     /// The belief's entropy as each step was shown: `(session seconds, nats)`.
     pub entropy: Vec<(f64, f64)>,
@@ -328,7 +328,7 @@ impl LearningSession {
         LearningSnapshot {
             live: self.snapshot(),
             belief: probabilities,
-            map: map_shown(&probabilities, self.run.active_ranking()),
+            map: map_preferring(&probabilities, self.run.active_ranking()),
             entropy: self.run.log().iter().map(|step| (step.t_s, step.entropy)).collect(),
             latest: self.run.updates().last().copied(),
             updates: self.run.updates().len(),
@@ -409,15 +409,6 @@ impl LearningSession {
     }
 }
 
-/// The ranking marked most probable: the one of the largest probability; of rankings
-/// tied for it, `preferred` (the one the agent follows) if it is one, else the first,
-/// so that a tie marks a ranking as the seeded tie-break of Observe does.
-pub fn map_shown(probabilities: &[f64; RANKING_COUNT], preferred: usize) -> usize {
-    let largest = probabilities.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let tied = |index: usize| probabilities.get(index).is_some_and(|&p| largest - p < 1e-12);
-    if tied(preferred) { preferred } else { (0..RANKING_COUNT).find(|&i| tied(i)).unwrap_or(0) }
-}
-
 impl RecordingRun for LearningSession {
     fn core(&self) -> &RecordingCore {
         &self.core
@@ -442,19 +433,5 @@ impl RecordingRun for LearningSession {
     }
     fn total(&self) -> i64 {
         self.run.total()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_tie_marks_the_ranking_followed_if_it_is_tied_else_the_first() {
-        let tied = [0.1, 0.3, 0.1, 0.3, 0.1, 0.1];
-        assert_eq!(map_shown(&tied, 3), 3);
-        assert_eq!(map_shown(&tied, 0), 1, "the agent follows a ranking not tied");
-        assert_eq!(map_shown(&[0.5, 0.1, 0.1, 0.1, 0.1, 0.1], 4), 0, "no tie");
-        assert_eq!(map_shown(&[1.0 / 6.0; 6], 5), 5);
     }
 }

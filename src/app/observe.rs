@@ -13,7 +13,7 @@ use super::keymap::{Binding, OBSERVE};
 use super::robotaxi_playback::RobotaxiPlayback;
 use super::trajectory::{TrajectoryOnTable, TrajectorySnapshot};
 use super::view::{Outcome, View};
-use crate::inference::{Belief, RANKING_COUNT, UpdateRule};
+use crate::inference::{Belief, RANKING_COUNT, UpdateRule, map_preferring};
 use crate::mapping::MappingError;
 use crate::mapping::model::ReactionNet;
 use crate::mapping::predict::predict_events;
@@ -22,6 +22,7 @@ use crate::reactions::trace::{Points, ReactionTrace, Spectrum};
 use crate::robotaxi::field::Field;
 use crate::session::Session;
 use crate::session::data::RewardEvent;
+use crate::session::format::EpisodeOrigin;
 use crate::sorting::table::Table;
 use crate::sorting::trajectory::{SAMPLE_HZ, Trajectory};
 
@@ -38,8 +39,9 @@ pub const PLOT_SPAN_S: f64 = 8.0;
 #[derive(Debug, Clone, PartialEq)]
 pub struct BeliefPoint {
     pub event: RewardEvent,
-    /// The mapping's `[P(-5), P(-1), P(+6)]` for the event's window.
-    pub probabilities: [f32; 3],
+    /// The mapping's `[P(-5), P(-1), P(+6)]` for the event's window (`None` when a
+    /// session recorded the belief but not the mapping's reading).
+    pub probabilities: Option<[f32; 3]>,
     /// When the window after the event had been seen (reaction clock).
     pub ready_s: f64,
     /// The posterior over the six rankings after this event, its entropy and MAP.
@@ -88,7 +90,7 @@ impl MappingTrace {
                 .map_err(|error| MappingError::Protocol(error.to_string()))?;
             points.push(BeliefPoint {
                 event: *event,
-                probabilities: prediction.probabilities,
+                probabilities: Some(prediction.probabilities),
                 ready_s: prediction.ready_s,
                 posterior: belief.probabilities(),
                 entropy: belief.entropy(),
@@ -96,6 +98,38 @@ impl MappingTrace {
             });
         }
         Ok(Self { name: name.into(), rule, points })
+    }
+
+    /// The belief a session learning online recorded as each step was shown (`None` for
+    /// any other session): a point at every step whose belief moved, each taken for the
+    /// next pickup in order. The mapping's class probabilities were not recorded.
+    pub fn recorded(session: &Session) -> Option<Self> {
+        let EpisodeOrigin::Online { model, learning, .. } = &session.meta.episode_origin else {
+            return None;
+        };
+        let rule = UpdateRule::from_label(learning.split(';').next().unwrap_or_default())?;
+        let offset = session.offset_s().unwrap_or_default();
+        let mut events = session.reward_events().into_iter().filter(|e| e.object.is_some());
+        let mut before = [1.0 / RANKING_COUNT as f64; RANKING_COUNT];
+        let mut points = Vec::new();
+        for step in &session.steps {
+            let (Some(belief), Some(entropy)) = (step.belief, step.entropy) else { continue };
+            let moved = belief.iter().zip(&before).any(|(now, then)| (now - then).abs() > 1e-12);
+            if !moved {
+                continue;
+            }
+            let Some(event) = events.next() else { continue };
+            before = belief;
+            points.push(BeliefPoint {
+                event,
+                probabilities: None,
+                ready_s: step.t_s - offset,
+                posterior: belief,
+                entropy,
+                map: map_preferring(&belief, step.ranking.unwrap_or_default()),
+            });
+        }
+        Some(Self { name: format!("{model}, as recorded"), rule, points })
     }
 }
 

@@ -70,7 +70,8 @@ pub struct ReplaySnapshot<'a> {
 
 impl ReplayState {
     /// A session of either task, with `mapping`'s reading of its reactions if any (a
-    /// robot session has none: the belief ranks Robotaxi objects).
+    /// robot session has none: the belief ranks Robotaxi objects; one learning online
+    /// has the belief it recorded), played at the pace it was shown at.
     pub fn of(session: &Session, mapping: Option<MappingTrace>, stride: Stride) -> Self {
         let title = session.meta.id.clone();
         if let (Task::Sorting, Some(shown)) = (&session.meta.task, &session.sorting) {
@@ -83,9 +84,12 @@ impl ReplayState {
                 marks: robot_marks(&shown.trajectory, &shown.table),
             };
         }
-        let replay = RobotaxiPlayback::new(title, session.recording());
+        let pace = session.meta.steps_per_second.unwrap_or(STUDY_STEPS_PER_SECOND);
+        let replay = RobotaxiPlayback::at_pace(title, session.recording(), pace);
         let marks = episode_marks(&replay);
         let unmapped = if session.frame_count() == 0 { NO_REACTIONS } else { NO_CHECKPOINT };
+        // A session learning online shows the belief it recorded, not a mapping's.
+        let mapping = MappingTrace::recorded(session).or(mapping);
         let panels = ReactionPanels::of(session, mapping, unmapped, stride);
         Self { shown: Replayed::Episode(replay), times: session.step_times(), panels, marks }
     }

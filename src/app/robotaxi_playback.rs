@@ -6,13 +6,15 @@ use super::cursor::Cursor;
 use super::episode::{EpisodeSnapshot, Playback};
 use super::keymap::{Binding, REPLAY};
 use super::view::{Outcome, View};
+use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::robotaxi::planner::RewardMapping;
 use crate::robotaxi::record::{RecordedStep, Recording};
 use crate::robotaxi::{EpisodeConfig, ObjectKind};
 
-/// Playback speeds in steps per second; the study played at 1.2.
-pub const SPEEDS: [f64; 7] = [0.3, 0.6, 1.2, 2.4, 4.8, 9.6, 19.2];
-const STUDY_SPEED: usize = 2;
+/// Playback speeds as multiples of the pace the episode was shown at (the study's 1.2
+/// steps per second for a bare recording).
+const SPEEDS: [f64; 7] = [0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0];
+const OWN_PACE: usize = 2;
 
 /// A recorded episode being replayed.
 #[derive(Debug, Clone)]
@@ -21,12 +23,21 @@ pub struct RobotaxiPlayback {
     recording: Recording,
     config: EpisodeConfig,
     returns: Vec<i64>,
+    /// Steps per second it was shown at.
+    pace: f64,
     cursor: Cursor,
 }
 
 impl RobotaxiPlayback {
     /// Starts paused on the initial field at the study's pace.
     pub fn new(title: impl Into<String>, recording: Recording) -> Self {
+        Self::at_pace(title, recording, STUDY_STEPS_PER_SECOND)
+    }
+
+    /// Starts paused on the initial field at `pace` steps per second, the pace it was
+    /// shown at (the study's for a pace that is not a positive number).
+    pub fn at_pace(title: impl Into<String>, recording: Recording, pace: f64) -> Self {
+        let pace = if pace.is_finite() && pace > 0.0 { pace } else { STUDY_STEPS_PER_SECOND };
         let config = recording.episode_config();
         let last = recording.steps.len().saturating_sub(1);
         let returns = recording
@@ -42,7 +53,8 @@ impl RobotaxiPlayback {
             recording,
             config,
             returns,
-            cursor: Cursor::new(last, &SPEEDS, STUDY_SPEED, 1.0),
+            pace,
+            cursor: Cursor::new(last, &SPEEDS, OWN_PACE, pace),
         }
     }
 
@@ -116,7 +128,7 @@ impl RobotaxiPlayback {
     }
 
     pub fn steps_per_second(&self) -> f64 {
-        self.cursor.speed()
+        self.pace * self.cursor.speed()
     }
 }
 
@@ -206,10 +218,24 @@ mod tests {
         for _ in 0..20 {
             replay.update(Action::Slower);
         }
-        assert!((replay.steps_per_second() - SPEEDS[0]).abs() < 1e-12);
+        assert!((replay.steps_per_second() - 0.3).abs() < 1e-12);
         for _ in 0..20 {
             replay.update(Action::Faster);
         }
-        assert!((replay.steps_per_second() - SPEEDS[6]).abs() < 1e-12);
+        assert!((replay.steps_per_second() - 19.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_episode_plays_at_the_pace_it_was_shown_at() {
+        let recording = state().recording;
+        let mut replay = RobotaxiPlayback::at_pace("ten", recording.clone(), 10.0);
+        assert!((replay.steps_per_second() - 10.0).abs() < 1e-12);
+        replay.update(Action::TogglePlay);
+        replay.update(Action::Tick(std::time::Duration::from_millis(1050)));
+        assert_eq!(replay.position().0, 10, "ten steps a second");
+        replay.update(Action::Faster);
+        assert!((replay.steps_per_second() - 20.0).abs() < 1e-12);
+        let unusable = RobotaxiPlayback::at_pace("zero", recording, 0.0);
+        assert!((unusable.steps_per_second() - 1.2).abs() < 1e-12, "the study's pace");
     }
 }

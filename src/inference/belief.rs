@@ -73,6 +73,27 @@ impl fmt::Display for UpdateRule {
     }
 }
 
+impl UpdateRule {
+    /// The rule its [`Display`](fmt::Display) form names (how sessions state it).
+    pub fn from_label(label: &str) -> Option<Self> {
+        if label == Self::AuthorsOnline.to_string() {
+            return Some(Self::AuthorsOnline);
+        }
+        let beta = label.strip_prefix("tempered Bayes, beta = ")?.parse().ok()?;
+        Some(Self::Tempered { beta })
+    }
+}
+
+/// The ranking marked most probable: the one of the largest probability; of rankings
+/// tied for it, `preferred` (the one an agent follows) if it is one, else the first, so
+/// that a tie marks a ranking as a seeded tie-break does.
+pub fn map_preferring(probabilities: &[f64; RANKING_COUNT], preferred: usize) -> usize {
+    let largest = probabilities.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let tied =
+        |index: usize| probabilities.get(index).is_some_and(|&p| largest - p < TIE_TOLERANCE);
+    if tied(preferred) { preferred } else { (0..RANKING_COUNT).find(|&i| tied(i)).unwrap_or(0) }
+}
+
 /// Inputs a belief cannot take.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum InferenceError {
@@ -192,6 +213,25 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+
+    #[test]
+    fn rules_are_read_back_from_their_labels() {
+        for rule in
+            [UpdateRule::BAYES, UpdateRule::Tempered { beta: 0.5 }, UpdateRule::AuthorsOnline]
+        {
+            assert_eq!(UpdateRule::from_label(&rule.to_string()), Some(rule));
+        }
+        assert_eq!(UpdateRule::from_label("tempered Bayes, beta = x"), None);
+    }
+
+    #[test]
+    fn a_tie_marks_the_preferred_ranking_if_it_is_tied_else_the_first() {
+        let tied = [0.1, 0.3, 0.1, 0.3, 0.1, 0.1];
+        assert_eq!(map_preferring(&tied, 3), 3);
+        assert_eq!(map_preferring(&tied, 0), 1, "the preferred one is not tied");
+        assert_eq!(map_preferring(&[0.5, 0.1, 0.1, 0.1, 0.1, 0.1], 4), 0, "no tie");
+        assert_eq!(map_preferring(&[1.0 / 6.0; 6], 5), 5);
+    }
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-9

@@ -19,11 +19,12 @@ use super::robotaxi;
 use super::series::Bars;
 use super::theme::Theme;
 use crate::app::focus::Focus;
-use crate::app::learning::{LearningFinished, LearningSnapshot, map_shown};
+use crate::app::learning::{LearningFinished, LearningSnapshot};
 use crate::app::live::{LivePlan, LiveStage, LiveState};
 use crate::app::observe::PLOT_SPAN_S;
 use crate::app::recording::ShownSnapshot;
 use crate::inference::RANKING_COUNT;
+use crate::inference::map_preferring;
 use crate::report::counted;
 use crate::robotaxi::RewardMapping;
 
@@ -220,7 +221,7 @@ impl LiveView<'_> {
             }
             LiveShown::Saved(finished, _) => {
                 let pickups = counted(finished.updates, "pickup", "pickups");
-                let map = map_shown(&finished.final_belief, finished.last.map);
+                let map = map_preferring(&finished.final_belief, finished.last.map);
                 (
                     "Belief after the tail",
                     belief_notes(finished.final_entropy, &pickups, finished.rule, theme),

@@ -187,9 +187,13 @@ impl Panels<'_> {
                 buf,
             );
         };
-        let bars = class_bars(latest.probabilities.map(f64::from), theme);
         let object = latest.event.object.map_or("?", ObjectKind::name);
         let title = format!("Mapping · {object} {:+}", latest.event.value);
+        let Some(probabilities) = latest.probabilities else {
+            let text = "the session recorded the belief, not the mapping's reading";
+            return self.note(&title, text, area, buf);
+        };
+        let bars = class_bars(probabilities.map(f64::from), theme);
         Bars { title: &title, notes: Vec::new(), bars, theme }.render(area, buf);
     }
 

@@ -8,10 +8,11 @@ use empathic::app::action::Action;
 use empathic::app::capture::SourceStatus;
 use empathic::app::episode::{EpisodeSnapshot, Playback};
 use empathic::app::focus::Focus;
-use empathic::app::learning::{LearningFinished, LearningSnapshot, map_shown};
+use empathic::app::learning::{LearningFinished, LearningSnapshot};
 use empathic::app::recording::{RecordingSnapshot, RecordingState, ShownSnapshot};
 use empathic::app::view_id::ViewId;
 use empathic::inference::UpdateRule;
+use empathic::inference::map_preferring;
 use empathic::online::{BeliefUpdate, OnlineStep};
 use empathic::robotaxi::{ObjectKind, Recording, RewardConfig};
 use empathic::session::clock::ClockEstimate;
@@ -186,7 +187,7 @@ fn a_tie_marks_the_ranking_the_agent_follows() {
     let recording = recording();
     let tied = [0.3, 0.3, 0.1, 0.1, 0.1, 0.1];
     let running =
-        LearningSnapshot { belief: tied, map: map_shown(&tied, 1), ..running(&recording) };
+        LearningSnapshot { belief: tied, map: map_preferring(&tied, 1), ..running(&recording) };
     let text = draw(LiveShown::Running(running), &theme, 80, 22).backend().to_string();
     let marked: Vec<&str> = text.lines().filter(|line| line.contains("0.30 ◀")).collect();
     assert_eq!(marked.len(), 1, "{text}");

@@ -98,3 +98,31 @@ fn a_robot_sorting_session_replays_with_its_reactions_and_events() {
     let past = render(&session, "100000");
     assert_eq!(past.status.code(), Some(2), "{}", support::stderr(&past));
 }
+
+#[test]
+fn a_live_session_replays_with_the_belief_it_recorded_at_its_own_pace() {
+    use empathic::app::replay::{ReplayState, Replayed};
+    use empathic::reactions::features::Stride;
+    use empathic::session::Session;
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sessions");
+    let args = ["live", "--headless", "--participant", "p1", "--steps", "30", "--pace", "10"];
+    let output =
+        support::empathic(&[&args[..], &["--tail", "1", "--out", out.to_str().unwrap()]].concat());
+    assert!(output.status.success(), "{}", support::stderr(&output));
+    let folder = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    let session = Session::open(&folder).unwrap();
+    let mut replay = ReplayState::of(&session, None, Stride::new(1).unwrap());
+    let Replayed::Episode(playback) = replay.shown() else { panic!("a Robotaxi session") };
+    assert!((playback.steps_per_second() - 10.0).abs() < 1e-12, "the session's pace");
+    replay.seek(30);
+    let panels = replay.snapshot().panels;
+    let mapping = panels.mapping.expect("the recorded belief, with no checkpoint given");
+    assert!(mapping.name.ends_with("as recorded"), "{}", mapping.name);
+    let recorded = session.steps[30].belief.unwrap();
+    let latest = panels.taken.last().expect("the belief moved in 30 steps");
+    let apart = latest.posterior.iter().zip(recorded).map(|(a, b)| (a - b).abs());
+    assert!(apart.fold(0.0, f64::max) < 1e-9, "the belief the last step was shown under");
+    assert_eq!(latest.probabilities, None, "the mapping's reading was not recorded");
+}
