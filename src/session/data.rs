@@ -136,7 +136,8 @@ impl Session {
     }
 
     /// The episode as a legacy recording, with the closing statistics the reference
-    /// environment writes (action counts only when every action is known).
+    /// environment writes (action counts when every action is known, or the played
+    /// file's).
     pub fn recording(&self) -> Recording {
         let mut recording = Recording {
             step_limit: self.meta.step_limit,
@@ -144,25 +145,33 @@ impl Session {
             statistics: Vec::new(),
             statistics_line: None,
         };
-        let actions: Option<Vec<Action>> = self.steps.iter().skip(1).map(|s| s.action).collect();
-        recording.statistics = self.legacy_statistics(&recording, actions.as_deref());
+        recording.statistics = self.legacy_statistics(&recording, self.action_counts());
         recording
+    }
+
+    /// How often each action was taken, by action index, when it is known.
+    fn action_counts(&self) -> Option<[i64; 3]> {
+        let actions: Option<Vec<Action>> = self.steps.iter().skip(1).map(|s| s.action).collect();
+        match (actions, &self.meta.episode_origin) {
+            (Some(actions), _) => Some(
+                Action::ALL.map(|action| actions.iter().filter(|&&a| a == action).count() as i64),
+            ),
+            (None, EpisodeOrigin::Recorded { action_counts, .. }) => *action_counts,
+            (None, _) => None,
+        }
     }
 
     fn legacy_statistics(
         &self,
         recording: &Recording,
-        actions: Option<&[Action]>,
+        action_counts: Option<[i64; 3]>,
     ) -> Vec<(String, StatValue)> {
         let summary = Summary::of(recording, self.meta.robotaxi_rewards());
         let steps = recording.step_count() as i64;
         let int = |name: &str, v: i64| (name.to_owned(), StatValue::Int(v));
         let mut statistics = Vec::new();
-        if let Some(actions) = actions {
-            for action in Action::ALL {
-                let count = actions.iter().filter(|&&a| a == action).count() as i64;
-                statistics.push(int(&format!("action_counter_{}", action.index()), count));
-            }
+        for (index, count) in action_counts.iter().flatten().enumerate() {
+            statistics.push(int(&format!("action_counter_{index}"), *count));
         }
         let [passengers, roadblocks, parked_cars] = summary.pickups.map(|n| n as i64);
         let complete = recording.step_count() == self.meta.step_limit as usize;
@@ -365,7 +374,7 @@ impl Session {
             EpisodeOrigin::Recorded { .. } if self.steps.iter().all(|s| s.policy.is_some()) => {
                 Ok(Behaviour::Mixed)
             }
-            EpisodeOrigin::Recorded { file } => Err(format!(
+            EpisodeOrigin::Recorded { file, .. } => Err(format!(
                 "its episode ({file}) does not record the active policy of every step \
                  (`Agent:` lines), so the behaviour policy cannot be simulated"
             )),

@@ -225,8 +225,14 @@ pub enum Task {
 pub enum EpisodeOrigin {
     /// An agent played it with this seed (`robotaxi::episode::seeded_rngs(seed, 0)`).
     Agent { agent: StudyAgent, seed: u64, steps: u32 },
-    /// A legacy `.record` file was played back.
-    Recorded { file: String },
+    /// A legacy `.record` file was played back. `action_counts` are the file's
+    /// `action_counter_0..2`, kept because an action into a wall cannot be read off the
+    /// moves (absent when the file has none).
+    Recorded {
+        file: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        action_counts: Option<[i64; 3]>,
+    },
     /// Episode `episode` of the study's run, regenerated from the authors' seed.
     StudyRun { episode: u32 },
     /// A person drove it with the arrow keys on the field of this seed (practice).

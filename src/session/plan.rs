@@ -65,7 +65,12 @@ impl ShownEpisode {
         let id = path
             .file_stem()
             .map_or_else(|| "episode".to_owned(), |s| s.to_string_lossy().into_owned());
-        let origin = EpisodeOrigin::Recorded { file: path.display().to_string() };
+        let counts = [0, 1, 2].map(|i| recording.statistic(&format!("action_counter_{i}")));
+        let action_counts = match counts {
+            [Some(a), Some(b), Some(c)] => Some([a, b, c]),
+            _ => None,
+        };
+        let origin = EpisodeOrigin::Recorded { file: path.display().to_string(), action_counts };
         Ok(Self::recorded(id, origin, recording))
     }
 

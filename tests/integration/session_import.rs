@@ -188,7 +188,12 @@ fn exports_round_trip_to_record_and_write_features_and_windows() {
             .collect::<Vec<_>>()
     };
     assert_eq!(blocks(&back), blocks(&original));
+    let unknown = session.steps.iter().skip(1).filter(|s| s.action.is_none()).count();
+    assert!(unknown > 0, "some moves into walls, whose action only the file's counts tell");
     for name in [
+        "action_counter_0",
+        "action_counter_1",
+        "action_counter_2",
         "sum_episode_rewards",
         "good_fruits_eaten",
         "bad_fruits_eaten",
