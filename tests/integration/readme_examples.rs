@@ -227,6 +227,10 @@ fn run(clone: &Path, bin: &Path, page: &str, line: usize, command: &str) {
          mark its block <!-- readme-test: skip (why) -->:\n{}",
         tail.into_iter().rev().collect::<Vec<_>>().join("\n")
     );
+    assert!(
+        !said.contains("UNTRAINED"),
+        "{page} line {line}: `{command}` kept an untrained network; give it more --epochs:\n{said}"
+    );
 }
 
 #[test]
