@@ -296,20 +296,7 @@ fn study_run_lsl_publishes_every_marker_of_its_episode() {
         .unwrap();
         let sessions = dir.path().join("sessions");
         let inlet = PylslInlet::start(1, &["empathic-events"]);
-        let mut pty = OnPty::start(&[
-            "study",
-            "run",
-            study.to_str().unwrap(),
-            "--participant",
-            "p1",
-            "--sessions",
-            sessions.to_str().unwrap(),
-            "--tail",
-            "0",
-            "--lsl",
-            "--lsl-wait",
-            "30",
-        ]);
+        let mut pty = OnPty::study_run(&study, &sessions, &["--lsl", "--lsl-wait", "30"]);
         pty.wait_for("the instructions", |pty| pty.shows("Instructions"));
         // Past the instructions, then lease the vehicle: the episode runs.
         pty.type_keys("\r\r");

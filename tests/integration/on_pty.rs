@@ -34,6 +34,16 @@ impl OnPty {
         Self::launch(args, &[], None)
     }
 
+    /// `study run STUDY` for participant p1 into `sessions`, no tail after an episode,
+    /// with `extra` arguments.
+    pub fn study_run(study: &Path, sessions: &Path, extra: &[&str]) -> Self {
+        let (study, sessions) = (study.to_str().unwrap(), sessions.to_str().unwrap());
+        let mut args = vec!["study", "run", study, "--participant", "p1", "--sessions", sessions];
+        args.extend(["--tail", "0"]);
+        args.extend(extra);
+        Self::start(&args)
+    }
+
     /// [`OnPty::start`] in the folder `dir`, with environment variables `envs` set.
     pub fn start_in(dir: &Path, args: &[&str], envs: &[(&str, &str)]) -> Self {
         Self::launch(args, envs, Some(dir))

@@ -147,18 +147,7 @@ fn a_study_starts_the_openface_its_file_names_for_each_episode() {
     );
     std::fs::write(&study, toml).unwrap();
     let sessions = dir.path().join("sessions");
-    let args = [
-        "study",
-        "run",
-        study.to_str().unwrap(),
-        "--participant",
-        "p1",
-        "--sessions",
-        sessions.to_str().unwrap(),
-        "--tail",
-        "0",
-    ];
-    let mut pty = OnPty::start(&args);
+    let mut pty = OnPty::study_run(&study, &sessions, &[]);
     pty.wait_for("the instructions", |pty| pty.shows("Instructions"));
     pty.type_keys("\r\r");
     let first = |sessions: &Path| {

@@ -147,18 +147,7 @@ const STUDY: &str = "name = \"Hangup study\"\nsteps = 3\nsteps_per_second = 20\n
 
 /// Starts `study run` for p1 and waits for `screen` to show.
 fn study_run(study: &Path, sessions: &Path, screen: &str) -> OnPty {
-    let args = [
-        "study",
-        "run",
-        study.to_str().unwrap(),
-        "--participant",
-        "p1",
-        "--sessions",
-        sessions.to_str().unwrap(),
-        "--tail",
-        "0",
-    ];
-    let mut pty = OnPty::start(&args);
+    let mut pty = OnPty::study_run(study, sessions, &[]);
     pty.wait_for(screen, |pty| pty.shows(screen));
     pty
 }
