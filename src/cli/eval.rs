@@ -94,7 +94,7 @@ fn paper(args: &PaperArgs) -> Result<ExitCode> {
     let Some(out) = args.out.as_deref() else {
         anyhow::bail!("eval paper needs --out DIR, the folder for its sessions, runs and report");
     };
-    let settings = paper::settings_of(args)?;
+    let settings = paper::settings_of(args);
     if args.cluster.slurm {
         return slurm::write_jobs(args, out, &args.cluster, &settings);
     }

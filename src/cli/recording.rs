@@ -155,9 +155,16 @@ const FINISHED_AFTER_S: u64 = 5;
 fn finished_file(path: &std::path::Path) -> Option<u64> {
     let metadata = std::fs::metadata(path).ok()?;
     let idle = metadata.modified().ok()?.elapsed().ok()?.as_secs();
-    let mut head = [0_u8; 1 << 16];
-    let read = std::io::Read::read(&mut std::fs::File::open(path).ok()?, &mut head).ok()?;
-    let lines = head[..read].iter().filter(|&&b| b == b'\n').count();
+    let mut reader = std::io::BufReader::new(std::fs::File::open(path).ok()?);
+    let mut line = Vec::new();
+    let mut lines = 0;
+    while lines < 2 && std::io::BufRead::read_until(&mut reader, b'\n', &mut line).ok()? > 0 {
+        if !line.ends_with(b"\n") {
+            break;
+        }
+        lines += 1;
+        line.clear();
+    }
     (idle >= FINISHED_AFTER_S && lines > 1).then_some(idle)
 }
 

@@ -100,13 +100,13 @@ pub struct PaperCluster {
 }
 
 /// The experiments' settings the arguments give, checked.
-pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
+pub(super) fn settings_of(args: &PaperArgs) -> PaperSettings {
     let training = RunSettings {
         repetitions: args.repetitions,
         max_epochs: args.epochs,
         ..RunSettings::paper(Target::Reward, args.seed)
     };
-    let settings = PaperSettings {
+    PaperSettings {
         seed: args.seed,
         subjects: args.persons,
         episodes: args.episodes,
@@ -116,8 +116,7 @@ pub(super) fn settings_of(args: &PaperArgs) -> Result<PaperSettings> {
         prior_repetitions: args.prior_repetitions,
         online_trials: args.online_trials as usize,
         rule: crate::inference::UpdateRule::BAYES,
-    };
-    Ok(settings)
+    }
 }
 
 /// Runs every experiment here (the cohorts a cluster trained already are only opened)

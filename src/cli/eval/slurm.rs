@@ -115,7 +115,7 @@ pub(super) fn resume(dir: &Path, cohort: Option<usize>) -> Result<ExitCode> {
     })?;
     // The folder given wins over the recorded one, so a run can move.
     let args = recorded.paper;
-    let settings = settings_of(&args)?;
+    let settings = settings_of(&args);
     if let Some(index) = cohort {
         return train_cohort(dir, &settings, index);
     }

@@ -108,25 +108,21 @@ pub(super) fn run(args: &CohortArgs) -> Result<ExitCode> {
 
 fn robotaxi_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
     anyhow::ensure!(args.trajectories.is_none(), "--trajectories needs --task sorting");
-    let episodes = match args.played {
-        Some(count) => EpisodeChoice::Played { count, seed: args.seed, steps: args.steps },
-        None => {
-            let numbers = if args.episodes.is_empty() {
-                PAPER_EPISODES.to_vec()
-            } else {
-                args.episodes.clone()
-            };
-            if let Some(recordings) = &args.recordings {
-                EpisodeChoice::Recorded { numbers, recordings: recordings.clone() }
-            } else {
-                if let Some(n) = numbers.iter().find(|&&n| n as usize >= STUDY_EPISODES) {
-                    bail!(
-                        "episode {n} is not one of the study's {STUDY_EPISODES} (0 to {})",
-                        STUDY_EPISODES - 1
-                    );
-                }
-                EpisodeChoice::Study { numbers }
+    let episodes = if let Some(count) = args.played {
+        EpisodeChoice::Played { count, seed: args.seed, steps: args.steps }
+    } else {
+        let numbers =
+            if args.episodes.is_empty() { PAPER_EPISODES.to_vec() } else { args.episodes.clone() };
+        if let Some(recordings) = &args.recordings {
+            EpisodeChoice::Recorded { numbers, recordings: recordings.clone() }
+        } else {
+            if let Some(n) = numbers.iter().find(|&&n| n as usize >= STUDY_EPISODES) {
+                bail!(
+                    "episode {n} is not one of the study's {STUDY_EPISODES} (0 to {})",
+                    STUDY_EPISODES - 1
+                );
             }
+            EpisodeChoice::Study { numbers }
         }
     };
     let spec = CohortSpec {
