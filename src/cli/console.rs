@@ -64,13 +64,28 @@ pub(super) fn print_stdout(
     what: &str,
     write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
 ) -> Result<ExitCode> {
+    stream_stdout(what, |out| Ok(write(out)?))
+}
+
+/// [`print_stdout`] for output written while it is computed: an error of the
+/// computation (any but an I/O error of writing) ends the output, keeps what was written
+/// before it and is returned as it is.
+pub(super) fn stream_stdout(
+    what: &str,
+    write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>,
+) -> Result<ExitCode> {
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    match write(&mut out).and_then(|()| out.flush()) {
-        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
-        other => {
-            other.with_context(|| format!("cannot write the {what} to standard output"))?;
-            Ok(ExitCode::SUCCESS)
-        }
+    let written = write(&mut out);
+    let flushed = out.flush();
+    let error = match (written, flushed) {
+        (Ok(()), Ok(())) => return Ok(ExitCode::SUCCESS),
+        (Err(error), _) => error,
+        (Ok(()), Err(error)) => error.into(),
+    };
+    match error.downcast_ref::<std::io::Error>().map(std::io::Error::kind) {
+        Some(std::io::ErrorKind::BrokenPipe) => Ok(ExitCode::SUCCESS),
+        Some(_) => Err(error.context(format!("cannot write the {what} to standard output"))),
+        None => Err(error),
     }
 }
 

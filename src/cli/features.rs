@@ -5,11 +5,11 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use super::console::print_stdout;
-use super::inputs::read_openface;
+use super::console::stream_stdout;
+use super::inputs::{open_openface, warn_openface};
 use super::numbers;
 
-use crate::reactions::features::{FeatureExtractor, Stride, feature_names};
+use crate::reactions::features::{Stride, feature_names, pool};
 
 /// Arguments of `empathic features`.
 #[derive(Debug, Args)]
@@ -26,15 +26,18 @@ pub struct FeaturesArgs {
 }
 
 /// Writes a header, then per pooled frame the raw `frame` number and the 89 values at
-/// full precision.
+/// full precision, each as soon as its row is read.
 pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
     let FeaturesArgs { file, stride, face } = args;
     let stride = Stride::new(stride)?;
-    let recording = read_openface(&file, face)?;
-    let mut extractor = FeatureExtractor::new(stride);
-    let pooled: Vec<_> = recording.frames.iter().filter_map(|f| extractor.push(f)).collect();
-    if pooled.is_empty() {
-        let why = match recording.frames.len() {
+    let mut frames = open_openface(&file, face)?;
+    let mut pooled = pool(frames.by_ref(), stride);
+    // Nothing is written before the first pooled frame: a file without one, or with a
+    // mistake before it, leaves the output empty.
+    let Some(first) = pooled.next().transpose()? else {
+        drop(pooled);
+        warn_openface(&frames);
+        let why = match frames.kept() {
             0 => format!("no data row of face {face} after the header"),
             rows => format!(
                 "none of its {} of face {face} was tracked (`success` 0)",
@@ -42,10 +45,11 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
             ),
         };
         anyhow::bail!("{}: no feature frame to write: {why}", file.display());
-    }
-    print_stdout("features", |out| {
+    };
+    let written = stream_stdout("features", |out| {
         writeln!(out, "frame,{}", feature_names().join(","))?;
-        for pooled in &pooled {
+        for pooled in std::iter::once(Ok(first)).chain(pooled) {
+            let pooled = pooled?;
             write!(out, "{}", pooled.frame)?;
             for value in pooled.values {
                 write!(out, ",{value}")?;
@@ -53,5 +57,7 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
             writeln!(out)?;
         }
         Ok(())
-    })
+    })?;
+    warn_openface(&frames);
+    Ok(written)
 }

@@ -1,21 +1,21 @@
 //! The files several commands read: an OpenFace CSV, a robot trajectory with its
 //! table.
 
+use std::fs::File;
+use std::io::BufReader;
 use std::path::Path;
 
 use anyhow::{Result, bail};
 
+use crate::reactions::openface::FrameReader;
 use crate::session::format::TABLE_FILE;
 use crate::sorting::table::Table;
 use crate::sorting::trajectory::Trajectory;
 
-/// Reads the rows of one face of an OpenFace CSV for a command, warning about a torn last
-/// line and the rows of other faces left out; a Robotaxi `.record` given instead is
-/// named for what it is.
-pub(super) fn read_openface(
-    file: &Path,
-    face: u32,
-) -> Result<crate::reactions::openface::Recording> {
+/// Opens an OpenFace CSV for a command, reading its header; a Robotaxi `.record` given
+/// instead is named for what it is. Its rows are read as the command takes them;
+/// [`warn_openface`] then says what reading left out.
+pub(super) fn open_openface(file: &Path, face: u32) -> Result<FrameReader<BufReader<File>>> {
     if file.extension().is_some_and(|ext| ext == "record") {
         anyhow::bail!(
             "{} is a Robotaxi episode (.record), not an OpenFace CSV: this command reads \
@@ -23,14 +23,18 @@ pub(super) fn read_openface(
             file.display()
         );
     }
-    let recording = crate::reactions::openface::read_csv(file, face)?;
-    if let Some(torn) = &recording.torn_final_line {
+    Ok(FrameReader::open(file, face)?)
+}
+
+/// Warns about a torn last line and notes the rows of other faces left out, once the
+/// command has read an OpenFace CSV to its end.
+pub(super) fn warn_openface<R>(frames: &FrameReader<R>) {
+    if let Some(torn) = frames.torn_final_line() {
         eprintln!("warning: {torn}");
     }
-    if let Some(note) = recording.other_faces_note(&file.display().to_string()) {
+    if let Some(note) = frames.other_faces_note() {
         eprintln!("note: {note}");
     }
-    Ok(recording)
 }
 
 /// Reads a trajectory and its table, and checks one against the other.

@@ -16,13 +16,13 @@ use anyhow::{Context, bail};
 use clap::Args;
 
 use super::checkpoints::open_checkpoint;
-use super::console::print_stdout;
-use super::inputs::read_openface;
+use super::console::stream_stdout;
+use super::inputs::{open_openface, warn_openface};
 use super::numbers;
 
 use crate::mapping::config::Target;
-use crate::mapping::predict::{output_columns, predict_outputs};
-use crate::reactions::features::{Stride, extract};
+use crate::mapping::predict::{OutputStream, output_columns};
+use crate::reactions::features::{Stride, pool};
 
 /// Arguments of `empathic predict`.
 #[derive(Debug, Args)]
@@ -50,29 +50,36 @@ pub struct PredictArgs {
 pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     let PredictArgs { model: path, file, stride, face } = args;
     let (checkpoint, stride) = open_checkpoint(Some(&path), stride)?;
-    let recording = read_openface(&file, face)?;
+    let mut frames = open_openface(&file, face)?;
     let net = checkpoint.net()?;
-    let frames = extract(&recording.frames, stride);
-    let window = net.window().frames();
-    if frames.len() < window {
+    let pooled = pool(frames.by_ref(), stride).map(|frame| frame.map_err(anyhow::Error::from));
+    let mut outputs = OutputStream::new(&net, pooled);
+    // Nothing is written before the first output: a file too short for a window, or
+    // with a mistake before it, leaves the output empty.
+    let Some(first) = outputs.next().transpose()? else {
+        let pooled = outputs.frames_read();
+        drop(outputs);
+        warn_openface(&frames);
         bail!(
-            "{}: {} pooled frames at stride {} ({} rows of face {face}), fewer than the {window} \
+            "{}: {pooled} pooled frames at stride {} ({} rows of face {face}), fewer than the {} \
              frames of the checkpoint's window: no full window to predict",
             file.display(),
-            frames.len(),
             stride.rows(),
-            recording.frames.len()
+            frames.kept(),
+            net.window().frames()
         );
-    }
-    let outputs = predict_outputs(&net, &frames)?;
-    print_stdout("predictions", |out| {
+    };
+    let written = stream_stdout("predictions", |out| {
         writeln!(out, "frame,{}", output_columns(net.target()).join(","))?;
-        for output in &outputs {
+        for output in std::iter::once(Ok(first)).chain(outputs) {
+            let output = output?;
             let values: Vec<String> = output.values.iter().map(f32::to_string).collect();
             writeln!(out, "{},{}", output.frame, values.join(","))?;
         }
         Ok(())
-    })
+    })?;
+    warn_openface(&frames);
+    Ok(written)
 }
 
 /// Trains under the protocol: opens the sessions, builds the cohort (reporting what is

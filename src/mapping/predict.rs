@@ -1,6 +1,8 @@
 //! The mapping run over a recording's pooled frames: its output for every full window
 //! (the anchor, `k` frames before it and `l` after it all inside the recording).
 
+use std::collections::VecDeque;
+
 use super::MappingError;
 use super::config::{CLASSES, Target};
 use super::model::{NetInput, ReactionNet};
@@ -100,30 +102,124 @@ pub fn predict_outputs(
     net: &ReactionNet,
     frames: &[PooledFrame],
 ) -> Result<Vec<Output>, MappingError> {
-    let window = net.window();
-    let Some(last_anchor) = frames.len().checked_sub(window.after + 1) else {
-        return Ok(Vec::new());
-    };
-    let anchors: Vec<usize> = (window.before..=last_anchor).collect();
-    let mut outputs = Vec::with_capacity(anchors.len());
-    for chunk in anchors.chunks(CHUNK) {
-        let mut fau = Vec::with_capacity(chunk.len() * window.fau_inputs());
-        let mut head = Vec::with_capacity(chunk.len() * window.head_inputs());
-        for &anchor in chunk {
-            for frame in &frames[anchor - window.before..=anchor + window.after] {
-                fau.extend(frame.fau().iter().map(|&v| v as f32));
-                head.extend(frame.head().iter().map(|&v| v as f32));
+    OutputStream::new(net, frames.iter().cloned().map(Ok::<_, MappingError>)).collect()
+}
+
+/// The network's outputs as pooled frames arrive (from [`pool`](crate::reactions::features::pool)):
+/// memory holds one window of frames and one forward pass of windows, whatever the
+/// recording's length. It yields what [`predict_outputs`] returns, one output at a time;
+/// an error of the input or the network ends the outputs.
+pub struct OutputStream<'a, I> {
+    net: &'a ReactionNet,
+    frames: I,
+    /// The last frames read, up to one window of them.
+    recent: VecDeque<PooledFrame>,
+    /// Pooled frames read so far.
+    read: usize,
+    /// The windows waiting for the next forward pass: their anchors' frame numbers and
+    /// their inputs.
+    anchors: Vec<u64>,
+    fau: Vec<f32>,
+    head: Vec<f32>,
+    /// Outputs of the last forward pass not yet yielded.
+    ready: std::vec::IntoIter<Output>,
+    finished: bool,
+}
+
+impl<'a, I> OutputStream<'a, I> {
+    pub fn new(net: &'a ReactionNet, frames: I) -> Self {
+        let window = net.window();
+        Self {
+            net,
+            frames,
+            recent: VecDeque::with_capacity(window.frames()),
+            read: 0,
+            anchors: Vec::with_capacity(CHUNK),
+            fau: Vec::with_capacity(CHUNK * window.fau_inputs()),
+            head: Vec::with_capacity(CHUNK * window.head_inputs()),
+            ready: Vec::new().into_iter(),
+            finished: false,
+        }
+    }
+
+    /// Pooled frames read so far.
+    pub fn frames_read(&self) -> usize {
+        self.read
+    }
+
+    /// Takes the next frame; once a window is full, queues it for the forward pass.
+    fn take(&mut self, frame: PooledFrame) {
+        let window = self.net.window();
+        if self.recent.len() == window.frames() {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(frame);
+        self.read += 1;
+        if self.recent.len() == window.frames() {
+            self.anchors.push(self.recent[window.before].frame);
+            for frame in &self.recent {
+                self.fau.extend(frame.fau().iter().map(|&v| v as f32));
+                self.head.extend(frame.head().iter().map(|&v| v as f32));
             }
         }
-        let output = net.classify(&NetInput::new(fau, head, window)?)?;
-        let rows = if net.target().classes().is_some() {
+    }
+
+    /// One forward pass over the queued windows.
+    fn run(&mut self) -> Result<Vec<Output>, MappingError> {
+        let window = self.net.window();
+        let input = NetInput::new(
+            std::mem::replace(&mut self.fau, Vec::with_capacity(CHUNK * window.fau_inputs())),
+            std::mem::replace(&mut self.head, Vec::with_capacity(CHUNK * window.head_inputs())),
+            window,
+        )?;
+        let output = self.net.classify(&input)?;
+        let rows = if self.net.target().classes().is_some() {
             output.softmax_rows()
         } else {
             output.logit_rows().map(<[f32]>::to_vec).collect()
         };
-        for (&anchor, values) in chunk.iter().zip(rows) {
-            outputs.push(Output { frame: frames[anchor].frame, values });
+        Ok(self
+            .anchors
+            .drain(..)
+            .zip(rows)
+            .map(|(frame, values)| Output { frame, values })
+            .collect())
+    }
+}
+
+impl<I, E> Iterator for OutputStream<'_, I>
+where
+    I: Iterator<Item = Result<PooledFrame, E>>,
+    E: From<MappingError>,
+{
+    type Item = Result<Output, E>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        loop {
+            if let Some(output) = self.ready.next() {
+                return Some(Ok(output));
+            }
+            if self.finished {
+                return None;
+            }
+            match self.frames.next() {
+                Some(Ok(frame)) => self.take(frame),
+                Some(Err(error)) => {
+                    self.finished = true;
+                    return Some(Err(error));
+                }
+                None => self.finished = true,
+            }
+            let pass_due = self.anchors.len() == CHUNK || self.finished;
+            if pass_due && !self.anchors.is_empty() {
+                match self.run() {
+                    Ok(outputs) => self.ready = outputs.into_iter(),
+                    Err(error) => {
+                        self.finished = true;
+                        return Some(Err(error.into()));
+                    }
+                }
+            }
         }
     }
-    Ok(outputs)
 }

@@ -3,8 +3,9 @@
 //! 5 frames and emitted every `stride` rows.
 //!
 //! One [`FeatureExtractor`] serves recorded files, live input and the simulated observer:
-//! push frames in row order and collect what it emits.
+//! push frames in row order and collect what it emits, or [`pool`] them as they are read.
 
+use std::convert::Infallible;
 use std::fmt;
 use std::sync::Arc;
 
@@ -187,8 +188,37 @@ impl FeatureExtractor {
 
 /// Runs a whole recording through a fresh extractor.
 pub fn extract(frames: &[Frame], stride: Stride) -> Vec<PooledFrame> {
+    let Ok(pooled) =
+        pool(frames.iter().copied().map(Ok::<_, Infallible>), stride).collect::<Result<_, _>>();
+    pooled
+}
+
+/// Pools frames as they are read (from a [`FrameReader`](super::openface::FrameReader)):
+/// each pooled frame comes as soon as its row is in, so memory holds the pooling window,
+/// not the recording. An error of the input ends the frames.
+pub fn pool<E>(
+    frames: impl IntoIterator<Item = Result<Frame, E>>,
+    stride: Stride,
+) -> impl Iterator<Item = Result<PooledFrame, E>> {
     let mut extractor = FeatureExtractor::new(stride);
-    frames.iter().filter_map(|f| extractor.push(f)).collect()
+    let mut frames = frames.into_iter();
+    let mut failed = false;
+    std::iter::from_fn(move || {
+        while !failed {
+            match frames.next()? {
+                Ok(frame) => {
+                    if let Some(pooled) = extractor.push(&frame) {
+                        return Some(Ok(pooled));
+                    }
+                }
+                Err(error) => {
+                    failed = true;
+                    return Some(Err(error));
+                }
+            }
+        }
+        None
+    })
 }
 
 /// The head-motion state: baseline pose, rotation windows, nod/shake histories, spectra.

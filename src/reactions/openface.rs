@@ -1,5 +1,5 @@
-//! OpenFace 2.x FeatureExtraction CSV: the header's column map, one-line parsing, whole
-//! files, and the writer the simulated observer uses.
+//! OpenFace 2.x FeatureExtraction CSV: the header's column map, one-line parsing, files
+//! read a line at a time or whole, and the writer the simulated observer uses.
 //!
 //! Columns are found by name after trimming spaces, never by position, so full 714-column
 //! files, `-aus -pose` runs and files rewritten by other tools (`","` instead of `", "`,
@@ -8,6 +8,8 @@
 //! fields is still caught.
 
 use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -295,9 +297,7 @@ pub fn other_faces_note(source: &str, face: u32, kept: usize, other: usize) -> O
 
 /// Reads the rows of face `face` (`face_id`; 0 is the first face) of an OpenFace CSV.
 pub fn read_csv(path: &Path, face: u32) -> Result<Recording, ReactionsError> {
-    let bytes = std::fs::read(path)
-        .map_err(|source| ReactionsError::Read { path: path.to_owned(), source })?;
-    parse_face_csv(&bytes, &path.display().to_string(), face)
+    FrameReader::open(path, face)?.into_recording()
 }
 
 /// Parses a whole OpenFace CSV held in memory; `source` names it in errors.
@@ -312,56 +312,193 @@ pub fn parse_csv(bytes: &[u8], source: &str) -> Result<Recording, ReactionsError
 /// [`parse_csv`] keeping the rows of face `face`: one person's rows are the model's
 /// input, never two faces' rows read as consecutive frames (FEATURES.md).
 pub fn parse_face_csv(bytes: &[u8], source: &str, face: u32) -> Result<Recording, ReactionsError> {
-    let mut other_faces = 0;
-    let mut lines = bytes.split(|&b| b == b'\n').enumerate();
-    let header = lines
-        .by_ref()
-        .find(|(_, line)| !line.trim_ascii().is_empty())
-        .ok_or_else(|| ReactionsError::NoHeader { file: source.to_owned() })?;
-    let header_text = std::str::from_utf8(header.1).map_err(|_| ReactionsError::Malformed {
-        file: source.to_owned(),
-        line: header.0 + 1,
-        problem: LineProblem::NotUtf8,
-    })?;
-    let columns = Columns::from_header(header_text, source)?;
-    let ends_with_newline = bytes.last() == Some(&b'\n');
-    let line_count = bytes.split(|&b| b == b'\n').count();
-    let mut frames = Vec::with_capacity(bytes.len() / (columns.field_count() * 4).max(1));
-    for (index, line) in lines {
-        if line.trim_ascii().is_empty() {
-            continue;
-        }
-        let line_number = index + 1;
-        match columns.parse_bytes(line, line_number) {
-            Ok(frame) if frame.face_id != face => other_faces += 1,
-            Ok(frame) => frames.push(frame),
-            Err(ReactionsError::Malformed { problem, .. })
-                if !ends_with_newline && line_number == line_count =>
-            {
-                let rows_kept = frames.len();
-                return Ok(Recording {
-                    frames,
-                    face,
-                    other_faces,
-                    torn_final_line: Some(TornLine {
-                        file: source.to_owned(),
-                        line: line_number,
-                        rows_kept,
-                        problem,
-                    }),
-                });
+    FrameReader::new(bytes, source, face)?.into_recording()
+}
+
+/// The frames of one face of an OpenFace CSV, read a line at a time: memory holds one
+/// line, whatever the file's length.
+///
+/// It yields the rows of face `face` in order, then an error if there were rows of other
+/// faces only; after an error it yields nothing. Blank lines are skipped, and a malformed
+/// last line without a line ending (what a stopped writer leaves) ends the frames and is
+/// kept in [`FrameReader::torn_final_line`].
+#[derive(Debug)]
+pub struct FrameReader<R> {
+    input: R,
+    columns: Columns,
+    face: u32,
+    /// The current line, its buffer reused.
+    line: Vec<u8>,
+    /// 1-based number of the last line read.
+    line_number: usize,
+    kept: usize,
+    other_faces: usize,
+    torn_final_line: Option<TornLine>,
+    finished: bool,
+}
+
+impl FrameReader<BufReader<File>> {
+    /// Opens an OpenFace CSV file and reads its header.
+    pub fn open(path: &Path, face: u32) -> Result<Self, ReactionsError> {
+        let file = File::open(path)
+            .map_err(|source| ReactionsError::Read { path: path.to_owned(), source })?;
+        Self::new(BufReader::with_capacity(READ_BUFFER, file), &path.display().to_string(), face)
+    }
+}
+
+/// Bytes read from a file at a time: a few of OpenFace's 714-column lines.
+const READ_BUFFER: usize = 64 * 1024;
+
+impl<R: BufRead> FrameReader<R> {
+    /// Reads the header (the first line that is not blank); `source` names the input in
+    /// errors (a path, or `<stdin>`).
+    pub fn new(mut input: R, source: &str, face: u32) -> Result<Self, ReactionsError> {
+        let mut line = Vec::new();
+        let mut line_number = 0;
+        loop {
+            line.clear();
+            if read_line(&mut input, &mut line, source)? == 0 {
+                return Err(ReactionsError::NoHeader { file: source.to_owned() });
             }
-            Err(error) => return Err(error),
+            line_number += 1;
+            if !line.trim_ascii().is_empty() {
+                break;
+            }
+        }
+        let header =
+            std::str::from_utf8(without_newline(&line)).map_err(|_| ReactionsError::Malformed {
+                file: source.to_owned(),
+                line: line_number,
+                problem: LineProblem::NotUtf8,
+            })?;
+        let columns = Columns::from_header(header, source)?;
+        Ok(Self {
+            input,
+            columns,
+            face,
+            line,
+            line_number,
+            kept: 0,
+            other_faces: 0,
+            torn_final_line: None,
+            finished: false,
+        })
+    }
+
+    /// Reads the rest into a [`Recording`].
+    pub fn into_recording(mut self) -> Result<Recording, ReactionsError> {
+        let frames = self.by_ref().collect::<Result<Vec<_>, _>>()?;
+        Ok(Recording {
+            frames,
+            face: self.face,
+            other_faces: self.other_faces,
+            torn_final_line: self.torn_final_line,
+        })
+    }
+
+    /// The next frame of any face, `None` at the end of the input.
+    fn next_row(&mut self) -> Option<Result<Frame, ReactionsError>> {
+        loop {
+            self.line.clear();
+            match read_line(&mut self.input, &mut self.line, self.columns.source()) {
+                Ok(0) => return None,
+                Ok(_) => {}
+                Err(error) => return Some(Err(error)),
+            }
+            self.line_number += 1;
+            if self.line.trim_ascii().is_empty() {
+                continue;
+            }
+            let ends_line = self.line.last() == Some(&b'\n');
+            let text = without_newline(&self.line);
+            return match self.columns.parse_bytes(text, self.line_number) {
+                Err(ReactionsError::Malformed { problem, .. }) if !ends_line => {
+                    self.torn_final_line = Some(TornLine {
+                        file: self.columns.source().to_owned(),
+                        line: self.line_number,
+                        rows_kept: self.kept,
+                        problem,
+                    });
+                    None
+                }
+                parsed => Some(parsed),
+            };
         }
     }
-    if frames.is_empty() && other_faces > 0 {
-        return Err(ReactionsError::NoSuchFace {
-            file: source.to_owned(),
-            face,
-            other_rows: other_faces,
-        });
+}
+
+impl<R> FrameReader<R> {
+    /// The face whose rows are read.
+    pub fn face(&self) -> u32 {
+        self.face
     }
-    Ok(Recording { frames, face, other_faces, torn_final_line: None })
+
+    /// Rows of the face read so far.
+    pub fn kept(&self) -> usize {
+        self.kept
+    }
+
+    /// Rows of other faces left out so far.
+    pub fn other_faces(&self) -> usize {
+        self.other_faces
+    }
+
+    /// The final line dropped because it was cut off mid-row, once the end is reached.
+    pub fn torn_final_line(&self) -> Option<&TornLine> {
+        self.torn_final_line.as_ref()
+    }
+
+    /// What was left out of a file of several faces, for the user; `None` for one face.
+    pub fn other_faces_note(&self) -> Option<String> {
+        other_faces_note(self.columns.source(), self.face, self.kept, self.other_faces)
+    }
+}
+
+impl<R: BufRead> Iterator for FrameReader<R> {
+    type Item = Result<Frame, ReactionsError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while !self.finished {
+            match self.next_row() {
+                Some(Ok(frame)) if frame.face_id != self.face => self.other_faces += 1,
+                Some(Ok(frame)) => {
+                    self.kept += 1;
+                    return Some(Ok(frame));
+                }
+                Some(Err(error)) => {
+                    self.finished = true;
+                    return Some(Err(error));
+                }
+                None => {
+                    self.finished = true;
+                    let only_other_faces = self.kept == 0 && self.other_faces > 0;
+                    if only_other_faces && self.torn_final_line.is_none() {
+                        return Some(Err(ReactionsError::NoSuchFace {
+                            file: self.columns.source().to_owned(),
+                            face: self.face,
+                            other_rows: self.other_faces,
+                        }));
+                    }
+                }
+            }
+        }
+        None
+    }
+}
+
+/// Appends the next line, with its line ending if it has one; 0 at the end of the input.
+fn read_line(
+    input: &mut impl BufRead,
+    line: &mut Vec<u8>,
+    source: &str,
+) -> Result<usize, ReactionsError> {
+    input
+        .read_until(b'\n', line)
+        .map_err(|error| ReactionsError::Read { path: source.into(), source: error })
+}
+
+fn without_newline(line: &[u8]) -> &[u8] {
+    line.strip_suffix(b"\n").unwrap_or(line)
 }
 
 /// Writes frames as OpenFace's FeatureExtraction does with `-aus -pose`: `", "` between
@@ -574,6 +711,37 @@ mod tests {
         );
         let header_only = format!("{}\n", header(", ", true));
         assert!(parse_face_csv(header_only.as_bytes(), "w.csv", 2).unwrap().frames.is_empty());
+    }
+
+    #[test]
+    fn the_reader_yields_rows_as_it_reads_them_and_names_the_file_when_reading_fails() {
+        /// The first `good` bytes of `text`, then an I/O error.
+        struct Failing {
+            text: Vec<u8>,
+            good: usize,
+        }
+        impl std::io::Read for Failing {
+            fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+                if self.good == 0 {
+                    return Err(std::io::Error::other("device gone"));
+                }
+                let n = buf.len().min(self.good);
+                buf[..n].copy_from_slice(&self.text[..n]);
+                self.text.drain(..n);
+                self.good -= n;
+                Ok(n)
+            }
+        }
+        let first = row(", ", true, 1, 1, 0.0);
+        let text = format!("{}\n{first}\n{}\n", header(", ", true), row(", ", true, 2, 1, 0.0));
+        let good = text.find(&first).unwrap() + first.len() + 1;
+        let input = std::io::BufReader::with_capacity(16, Failing { text: text.into(), good });
+        let mut frames = FrameReader::new(input, "cam.csv", 0).unwrap();
+        assert_eq!(frames.next().unwrap().unwrap().frame, 1);
+        assert_eq!(frames.kept(), 1);
+        let error = frames.next().unwrap().unwrap_err();
+        assert_eq!(error.to_string(), "cannot read cam.csv");
+        assert!(frames.next().is_none(), "nothing after an error");
     }
 
     #[test]

@@ -53,6 +53,7 @@ mod session_xdf;
 mod slurm_cluster;
 mod sorting_sessions;
 mod sorting_task;
+mod streaming_output;
 mod study_view;
 mod terminal_hangup;
 mod train_view;

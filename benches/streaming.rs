@@ -1,0 +1,146 @@
+//! Long recordings at flat memory: `empathic features` and `empathic predict` on a full
+//! 714-column OpenFace CSV of 35,712 rows (about 150 MB, the size of issue 23's
+//! recording) and on one ten times longer, each run as a child process whose peak
+//! resident memory (`ru_maxrss`) and wall time are printed with its rows/s.
+//!
+//! The CSV is written by the OpenFace test double (`openface-double`, the real header
+//! and FeatureExtraction's precision); the long file repeats its rows ten times. Both
+//! stay in Cargo's temporary folder for the next run. `EMPATHIC_BASELINE=PATH` measures
+//! another build of `empathic` (main before a change) in the same run, beside this one.
+//!
+//! `cargo bench --bench streaming`
+
+use std::ffi::OsString;
+use std::fs::File;
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Rows of the recording measured in issue 23 (151 MB of real OpenFace 2.2 output).
+const ROWS: usize = 35_712;
+/// How many times longer the long file is.
+const LONGER: usize = 10;
+
+fn main() {
+    // `cargo bench` passes `--bench`; a filter, when given, picks commands by name.
+    let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("streaming");
+    std::fs::create_dir_all(&dir).expect("the bench folder is created");
+    let short = dir.join(format!("openface-{ROWS}.csv"));
+    let long = dir.join(format!("openface-{}.csv", ROWS * LONGER));
+    if !short.is_file() {
+        write_recording(&dir, &short);
+    }
+    if !long.is_file() {
+        repeat_rows(&short, &long, LONGER);
+    }
+    let checkpoint =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bundled-cohort/final_0.safetensors");
+    let mut builds = vec![("this build", PathBuf::from(env!("CARGO_BIN_EXE_empathic")))];
+    if let Some(baseline) = std::env::var_os("EMPATHIC_BASELINE") {
+        builds.insert(0, ("baseline", PathBuf::from(baseline)));
+    }
+    let commands: [(&str, Vec<OsString>); 2] = [
+        ("features --stride 5", vec!["features".into(), "--stride".into(), "5".into()]),
+        (
+            "predict (bundled model)",
+            vec!["predict".into(), "--model".into(), checkpoint.into_os_string()],
+        ),
+    ];
+    println!(
+        "{:<24} {:<11} {:>9} {:>9} {:>8} {:>12} {:>10}",
+        "command", "build", "rows", "MB", "s", "rows/s", "peak RSS"
+    );
+    for (name, args) in &commands {
+        if filter.as_deref().is_some_and(|f| !name.contains(f)) {
+            continue;
+        }
+        for (rows, file) in [(ROWS, &short), (ROWS * LONGER, &long)] {
+            let megabytes = std::fs::metadata(file).expect("the CSV exists").len() as f64 / 1e6;
+            for (build, binary) in &builds {
+                let run = measure(binary, args, file);
+                println!(
+                    "{name:<24} {build:<11} {rows:>9} {megabytes:>9.0} {:>8.2} {:>12.0} {:>6.1} MiB",
+                    run.wall.as_secs_f64(),
+                    rows as f64 / run.wall.as_secs_f64(),
+                    run.peak_rss_kib as f64 / 1024.0
+                );
+            }
+        }
+    }
+}
+
+/// What one run of a command took.
+struct Run {
+    wall: Duration,
+    /// The child's peak resident memory (`ru_maxrss`, KiB on Linux).
+    peak_rss_kib: i64,
+}
+
+/// Runs `binary args file` with its output thrown away and waits for it with `wait4`,
+/// which gives this one child's resource usage.
+fn measure(binary: &Path, args: &[OsString], file: &Path) -> Run {
+    let start = Instant::now();
+    #[expect(clippy::zombie_processes, reason = "reaped by wait4 below")]
+    let child = Command::new(binary)
+        .args(args)
+        .arg(file)
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("empathic starts");
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: `rusage` is plain data that wait4 fills in; `status` and `usage` outlive
+    // the call, and the child is reaped here, never through `child`.
+    #[expect(unsafe_code, reason = "wait4, the only call that gives one child's rusage")]
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        let waited = libc::wait4(pid, &raw mut status, 0, &raw mut usage);
+        assert_eq!(waited, pid, "wait4 reaps the child");
+        usage
+    };
+    let wall = start.elapsed();
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "{} failed",
+        binary.display()
+    );
+    Run { wall, peak_rss_kib: usage.ru_maxrss }
+}
+
+/// A full FeatureExtraction CSV of [`ROWS`] frames from the OpenFace test double.
+fn write_recording(dir: &Path, csv: &Path) {
+    let video = dir.join("video.avi");
+    std::fs::write(&video, b"not decoded: the double takes the frame count from its knob")
+        .expect("the stand-in video is written");
+    let status = Command::new(env!("CARGO_BIN_EXE_openface-double"))
+        .arg("-f")
+        .arg(&video)
+        .arg("-of")
+        .arg(csv)
+        .env("OPENFACE_DOUBLE_FRAMES", ROWS.to_string())
+        .env("OPENFACE_DOUBLE_POSTPROCESS_MS", "0")
+        .stdout(Stdio::null())
+        .status()
+        .expect("the OpenFace double runs");
+    assert!(status.success(), "the OpenFace double wrote {}", csv.display());
+}
+
+/// `from`'s header, then its data rows `times` times over.
+fn repeat_rows(from: &Path, to: &Path, times: usize) {
+    let mut out = BufWriter::new(File::create(to).expect("the long CSV is created"));
+    for pass in 0..times {
+        let mut lines = BufReader::new(File::open(from).expect("the CSV opens")).split(b'\n');
+        let header = lines.next().expect("a header").expect("the CSV reads");
+        if pass == 0 {
+            out.write_all(&header).and_then(|()| out.write_all(b"\n")).expect("written");
+        }
+        for line in lines {
+            let line = line.expect("the CSV reads");
+            out.write_all(&line).and_then(|()| out.write_all(b"\n")).expect("written");
+        }
+    }
+    out.flush().expect("the long CSV is written");
+}
