@@ -93,6 +93,8 @@ pub struct TrainState {
     shown: usize,
     chosen: bool,
     trials: Vec<TrialResult>,
+    /// Models a resumed run found already done (their epochs are not reported again).
+    resumed: usize,
     summary: Option<RunSummary>,
     effects: Vec<Effect>,
 }
@@ -109,6 +111,7 @@ impl TrainState {
             shown: 0,
             chosen: false,
             trials: Vec::new(),
+            resumed: 0,
             summary: None,
             effects: Vec::new(),
         }
@@ -231,12 +234,19 @@ impl TrainState {
         }
     }
 
-    /// Epochs trained and epochs the run trains (`None` until it has started).
+    /// Epochs trained and epochs the run trains (`None` until it has started); the
+    /// models a resumed run found done count whole.
     pub fn progress(&self) -> Option<(usize, usize)> {
         let start = self.start.as_ref()?;
         let total = start.models * start.settings.max_epochs;
-        let done = self.models.iter().map(ModelCurves::epochs_done).sum::<usize>();
+        let done = self.models.iter().map(ModelCurves::epochs_done).sum::<usize>()
+            + self.resumed * start.settings.max_epochs;
         Some((done.min(total), total))
+    }
+
+    /// Models done: trained to their end, or found done by a resumed run.
+    pub fn models_done(&self) -> usize {
+        self.models.iter().filter(|m| m.kept.is_some()).count() + self.resumed
     }
 
     fn running(&self) -> bool {
@@ -284,7 +294,12 @@ impl TrainState {
                 self.models[index].kept = Some(best);
             }
             TrainEvent::TrialDone(trial) => self.trials.push(trial),
-            TrainEvent::Resumed { .. } | TrainEvent::RepetitionsResumed { .. } => {}
+            // A trial trains one model per participant's fold.
+            TrainEvent::Resumed { done } => {
+                let folds = self.start.as_ref().map_or(0, |start| start.participants);
+                self.resumed += done.len() * folds;
+            }
+            TrainEvent::RepetitionsResumed { done } => self.resumed += done.len(),
         }
     }
 
@@ -383,8 +398,8 @@ mod tests {
         TrainMessage::Progress(TrainEvent::Epoch { job: job.clone(), max_epochs: 4, losses })
     }
 
-    fn started(state: &mut TrainState) {
-        state.receive(TrainMessage::Started(Box::new(RunStart {
+    fn start() -> RunStart {
+        RunStart {
             out: PathBuf::from("runs/train-1"),
             data: "simulated".to_owned(),
             simulated: true,
@@ -394,7 +409,11 @@ mod tests {
             hyper_params: Some(HyperParams::paper()),
             models: 1,
             notes: Vec::new(),
-        })));
+        }
+    }
+
+    fn started(state: &mut TrainState) {
+        state.receive(TrainMessage::Started(Box::new(start())));
     }
 
     #[test]
@@ -442,5 +461,21 @@ mod tests {
             test_baseline: None,
         }));
         assert_eq!(state.progress(), Some((4, 4)), "an early stop leaves nothing to wait for");
+    }
+
+    #[test]
+    fn models_a_resumed_run_found_done_count_in_its_progress() {
+        let mut state = TrainState::new(plan(), 3);
+        state.update(Action::Start);
+        state.receive(TrainMessage::Started(Box::new(RunStart {
+            settings: RunSettings { search_trials: Some(2), ..plan().settings },
+            models: 2 * 3 + 1,
+            ..start()
+        })));
+        // The search's first trial (3 folds) was done before the cancel.
+        state.receive(TrainMessage::Progress(TrainEvent::Resumed { done: vec![0] }));
+        assert_eq!((state.progress(), state.models_done()), (Some((12, 28)), 3));
+        state.receive(TrainMessage::Progress(TrainEvent::RepetitionsResumed { done: vec![0] }));
+        assert_eq!((state.progress(), state.models_done()), (Some((16, 28)), 4));
     }
 }

@@ -3,17 +3,18 @@
 //! traces, each as its part of the evaluation arrives, with a status line.
 
 use ratatui::buffer::Buffer;
-use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
-use super::focus::draw_panels;
+use super::focus::{draw_panels, mark_focus};
 use super::series::{Series, TimeSeries};
 use super::theme::Theme;
 use crate::app::evaluate::{EvaluateState, Stage};
 use crate::app::focus::Focus;
 use crate::app::jobs::evaluation::{Part, RobotSessions};
+use crate::online::OnlineSummary;
 use crate::reactions::trace::Points;
 
 /// The smallest area the view is drawn in.
@@ -28,8 +29,9 @@ const WIDE_TITLES: u16 = 48;
 /// ```text
 /// ┌ H1 · tau per subject ┐┌ H1 · tau against events ┐┌ Priors · MAP tau ┐
 /// └──────────────────────┘└─────────────────────────┘└──────────────────┘
-/// ┌ H3 · trajectories by reactions ───┐┌ H2 · online learning, entropy ──┐
-/// └───────────────────────────────────┘└─────────────────────────────────┘
+/// ┌ H3 · trajectories by reactions ───┐┌ H2 · entropy ──┐┌ H2 · return ──┐
+/// └───────────────────────────────────┘└────────────────┘└───────────────┘
+///                                       (one above the other when narrow)
 ///  stage · SIMULATED data · rule · run
 /// ```
 ///
@@ -197,6 +199,11 @@ impl EvaluateView<'_> {
             return self.pending("H2 · online learning", Part::Online, area, buf);
         };
         let summary = &online.summary;
+        // Entropy and returns side by side where there is room, else one above the other.
+        let split =
+            if area.width >= 2 * WIDE_TITLES { Direction::Horizontal } else { Direction::Vertical };
+        let [entropy_area, returns_area] =
+            Layout::default().direction(split).constraints([Constraint::Fill(1); 2]).areas(area);
         let styles = [theme.plot_a, theme.plot_b, theme.plot_c];
         let traces: Vec<(String, Points)> = online
             .trials
@@ -212,7 +219,7 @@ impl EvaluateView<'_> {
             .zip(styles.iter().cycle())
             .map(|((name, points), &style)| Series { name, points, style })
             .collect();
-        let title = if area.width >= WIDE_TITLES {
+        let title = if entropy_area.width >= WIDE_TITLES {
             format!(
                 "H2 · entropy per step · beat random {}/{} · converged {}",
                 summary.beat_random, summary.trials, summary.converged
@@ -227,6 +234,43 @@ impl EvaluateView<'_> {
             series,
             x_bounds: [0.0, last],
             y_bounds: [0.0, max_entropy],
+            theme,
+        }
+        .render(entropy_area, buf);
+        self.returns(summary, returns_area, buf);
+        if self.focus.panel == 4 {
+            mark_focus(entropy_area, theme, buf);
+            mark_focus(returns_area, theme, buf);
+        }
+    }
+
+    /// H2's mean return so far at each step, the belief-driven agent's against the
+    /// random policy's on the same fields.
+    fn returns(&self, summary: &OnlineSummary, area: Rect, buf: &mut Buffer) {
+        let theme = self.theme;
+        let by_step = |means: &[f64]| -> Points {
+            means.iter().enumerate().map(|(s, &r)| (s as f64, r)).collect()
+        };
+        let agent = by_step(&summary.mean_return_by_step);
+        let random = by_step(&summary.mean_random_return_by_step);
+        let values = agent.iter().chain(&random).map(|p| p.1);
+        let (low, high) =
+            values.fold((0.0_f64, 1.0_f64), |(low, high), v| (low.min(v), high.max(v)));
+        let last = agent.iter().chain(&random).map(|p| p.0).fold(1.0, f64::max);
+        let series = vec![
+            Series { name: "agent", points: &agent, style: theme.plot_a },
+            Series { name: "random", points: &random, style: theme.plot_b },
+        ];
+        let title = format!(
+            "H2 · return {:+.1} vs random {:+.1}",
+            summary.mean_return, summary.mean_random_return
+        );
+        TimeSeries {
+            title: &title,
+            notes: Vec::new(),
+            series,
+            x_bounds: [0.0, last],
+            y_bounds: [low, high],
             theme,
         }
         .render(area, buf);

@@ -17,8 +17,6 @@ use crate::app::observe::ObserveSnapshot;
 
 /// The smallest area the view is drawn in.
 pub const MIN_SIZE: (u16, u16) = (80, 22);
-/// Rows of the playbacks; the rest goes to the plots.
-const PLAYBACK_ROWS: (u16, u16) = (robotaxi::MIN_SIZE.1 + 2, robotaxi::LARGE_SIZE.1 + 2);
 /// From this height on, a second row of panels (spectrum, confidence, entropy).
 const TWO_ROWS_FROM: u16 = 40;
 
@@ -45,17 +43,18 @@ pub struct ObserveView<'a> {
 impl Widget for ObserveView<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
         let two_rows = area.height >= TWO_ROWS_FROM;
-        let playback_rows = if two_rows { PLAYBACK_ROWS.1 } else { PLAYBACK_ROWS.0 };
+        let scale = field_scale(area);
+        let (width, height) = robotaxi::MIN_SIZE;
         let [playbacks, plots, status] = Layout::vertical([
-            Constraint::Length(playback_rows),
+            Constraint::Length(height * scale + 2),
             Constraint::Min(0),
             Constraint::Length(1),
         ])
         .areas(area);
-        let field_size = if two_rows { robotaxi::LARGE_SIZE } else { robotaxi::MIN_SIZE };
-        let [taxi, robot] =
-            Layout::horizontal([Constraint::Length(field_size.0 + 4), Constraint::Min(0)])
-                .areas(playbacks);
+        // A field drawn larger than its smallest shares the row with the robot.
+        let taxi_width =
+            if scale > 1 { Constraint::Fill(1) } else { Constraint::Length(width + 4) };
+        let [taxi, robot] = Layout::horizontal([taxi_width, Constraint::Fill(1)]).areas(playbacks);
         let [aus, head, mapping, posterior, spectrum, confidence, entropy] =
             Panels::rows(plots, two_rows);
         let areas =
@@ -75,6 +74,15 @@ impl Widget for ObserveView<'_> {
         );
         self.status(status, buf);
     }
+}
+
+/// How many times its smallest the field is drawn: as large as half the width and three
+/// fifths of the height allow (the plots keep the rest), once at least.
+fn field_scale(area: Rect) -> u16 {
+    let (width, height) = robotaxi::MIN_SIZE;
+    let by_rows = (area.height.saturating_sub(1) * 3 / 5).saturating_sub(2) / height;
+    let by_columns = (area.width / 2).saturating_sub(4) / width;
+    by_rows.min(by_columns).max(1)
 }
 
 impl ObserveView<'_> {

@@ -10,7 +10,7 @@ use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::episode::EpisodeView;
 use super::fit::{Part, Rank, fit};
-use super::focus::draw_panels;
+use super::focus::{draw_panels, mark_focus_group};
 use super::panels::{Panels, SessionPanel};
 use super::robotaxi::{self, object_style, object_symbol};
 use super::theme::Theme;
@@ -102,7 +102,13 @@ impl ReplayView<'_> {
     fn playback(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         match self.snapshot.shown {
-            Replayed::Episode(replay) => EpisodeView::replay(replay, theme).render(area, buf),
+            Replayed::Episode(replay) => {
+                EpisodeView::replay(replay, theme).render(area, buf);
+                // The field, its figures and legend are one panel: all heavy when focused.
+                if self.focus.panel == 0 {
+                    mark_focus_group(area, theme, buf);
+                }
+            }
             Replayed::Robot(playback) => {
                 let snapshot = playback.snapshot();
                 let playing = if snapshot.playing { "▶" } else { "❚❚" };

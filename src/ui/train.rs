@@ -7,7 +7,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
-use super::focus::draw_panels;
+use super::focus::{draw_panels, mark_focus};
 use super::series::{Series, TimeSeries};
 use super::theme::Theme;
 use crate::app::focus::Focus;
@@ -29,8 +29,11 @@ const TRIAL_ROWS: u16 = 12;
 /// Draws the Train view.
 ///
 /// ```text
-/// ┌ Loss · final model 0 · kept epoch 3 ───────┐┌ Run ─────────────────┐
-/// │ train, test, validation per epoch          ││ state, data, settings │
+/// ┌ Training loss · final 0 · 3/5 · kept 3 ────┐┌ Run ─────────────────┐
+/// │ the training loss per epoch                ││ state, data, settings │
+/// └────────────────────────────────────────────┘│                      │
+/// ┌ Held-out loss · test, validation ──────────┐│                      │
+/// │ on a scale of their own, the kept epoch    ││                      │
 /// └────────────────────────────────────────────┘└──────────────────────┘
 /// ┌ Trials (random search) ──────────────────────────────────────────────┐  (a search)
 /// └─────────────────────────────────────────────────────────────────────┘
@@ -107,32 +110,25 @@ impl TrainView<'_> {
         let train = pick(|l| l.train);
         let test = pick(|l| l.test);
         let validation = pick(|l| l.validation);
-        let high =
-            train.iter().chain(&test).chain(&validation).map(|p| p.1).fold(0.1, f64::max) * 1.1;
-        let best = model.best_epoch();
-        let marker: Vec<(f64, f64)> =
-            best.map_or_else(Vec::new, |epoch| vec![(epoch as f64, 0.0), (epoch as f64, high)]);
-        let mut series = vec![
-            Series { name: "train", points: &train, style: theme.plot_a },
-            Series { name: "test", points: &test, style: theme.plot_b },
-        ];
+        let mut held_out = vec![Series { name: "test", points: &test, style: theme.plot_b }];
         if !validation.is_empty() {
-            series.push(Series { name: "validation", points: &validation, style: theme.plot_c });
+            held_out.push(Series { name: "validation", points: &validation, style: theme.plot_c });
         }
-        let marker_name = best.map_or_else(String::new, |epoch| format!("kept {epoch}"));
-        if !marker.is_empty() {
-            series.push(Series { name: &marker_name, points: &marker, style: theme.posterior_map });
-        }
+        // The held-out losses get a plot and a scale of their own: under the training
+        // loss's first epochs they would lie flat along the bottom.
+        let [upper, lower] = Layout::vertical([Constraint::Fill(1); 2]).areas(area);
         let title = curves_title(model);
-        TimeSeries {
-            title: &title,
-            notes: Vec::new(),
-            series,
-            x_bounds: [0.0, model.max_epochs.max(1) as f64],
-            y_bounds: [0.0, high],
-            theme,
+        let train = vec![Series { name: "train", points: &train, style: theme.plot_a }];
+        let best = model.best_epoch();
+        LossPlot { title: &title, series: train, best, max_epochs: model.max_epochs, theme }
+            .render(upper, buf);
+        let title = "Held-out loss";
+        LossPlot { title, series: held_out, best, max_epochs: model.max_epochs, theme }
+            .render(lower, buf);
+        if self.focus.panel == 0 {
+            mark_focus(upper, theme, buf);
+            mark_focus(lower, theme, buf);
         }
-        .render(area, buf);
     }
 
     fn run(&self, area: Rect, buf: &mut Buffer) {
@@ -182,8 +178,9 @@ impl TrainView<'_> {
         }
         if let Some(summary) = state.summary() {
             for model in &summary.final_models {
-                let baseline =
-                    model.holdout_baseline.map_or_else(String::new, |b| format!(" / {b:.4}"));
+                let baseline = model
+                    .holdout_baseline
+                    .map_or_else(String::new, |b| format!(" (baseline {b:.4})"));
                 let holdout = model.holdout.map_or_else(|| "-".to_owned(), |h| format!("{h:.4}"));
                 lines.push(pair(
                     &format!("final {}", model.repetition),
@@ -280,8 +277,7 @@ impl TrainView<'_> {
         };
         let width = usize::from(area.width / 4);
         let filled = (done * width).checked_div(total).unwrap_or(0);
-        let models = self.state.models();
-        let finished = models.iter().filter(|m| m.kept.is_some()).count();
+        let finished = self.state.models_done();
         let planned = self.state.start().map_or(0, |start| start.models);
         Paragraph::new(Line::from(vec![
             Span::raw(" "),
@@ -296,10 +292,52 @@ impl TrainView<'_> {
     }
 }
 
+/// Loss curves over the epochs, on a scale from their lowest to their highest value,
+/// the kept epoch marked.
+struct LossPlot<'a> {
+    title: &'a str,
+    series: Vec<Series<'a>>,
+    best: Option<usize>,
+    max_epochs: usize,
+    theme: &'a Theme,
+}
+
+impl Widget for LossPlot<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let values = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
+        let (low, high) = values
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(low, high), v| (low.min(v), high.max(v)));
+        let (low, high) = if low <= high { (low, high) } else { (0.0, 1.0) };
+        let pad = ((high - low) * 0.1).max(0.05);
+        let y_bounds = [(low - pad).max(0.0), high + pad];
+        let marker: Vec<(f64, f64)> = self.best.map_or_else(Vec::new, |epoch| {
+            vec![(epoch as f64, y_bounds[0]), (epoch as f64, y_bounds[1])]
+        });
+        let marker_name = self.best.map_or_else(String::new, |epoch| format!("kept {epoch}"));
+        let mut series = self.series;
+        if !marker.is_empty() {
+            series.push(Series {
+                name: &marker_name,
+                points: &marker,
+                style: self.theme.posterior_map,
+            });
+        }
+        TimeSeries {
+            title: self.title,
+            notes: Vec::new(),
+            series,
+            x_bounds: [0.0, self.max_epochs.max(1) as f64],
+            y_bounds,
+            theme: self.theme,
+        }
+        .render(area, buf);
+    }
+}
+
 fn curves_title(model: &ModelCurves) -> String {
     let epoch = model.curves.last().map_or(0, |losses| losses.epoch);
     let state = if model.kept.is_some() { " done" } else { "" };
-    format!("{} · {epoch}/{}{state}", model.name(), model.max_epochs)
+    format!("Training loss · {} · {epoch}/{}{state}", model.name(), model.max_epochs)
 }
 
 fn protocol_text(settings: &RunSettings) -> String {

@@ -168,3 +168,16 @@ fn styles_that_carry_meaning_in_each_view() {
         assert_snapshot!(name, style_runs(terminal.backend().buffer(), &theme));
     }
 }
+
+#[test]
+fn observe_gives_the_field_its_share_of_the_row_and_scales_it_to_its_pane() {
+    let app = app_on(ViewId::Observe);
+    for (width, height, walls) in [(120, 40, 32), (160, 48, 48)] {
+        let text = draw_app(&app, &theme(), width, height).backend().to_string();
+        let lines: Vec<Vec<char>> = text.lines().map(|line| line.chars().collect()).collect();
+        let pane_end = lines[1].iter().position(|&c| c == '┓').unwrap_or_default();
+        assert!(pane_end + 2 >= usize::from(width) / 2, "{text}");
+        let widest = lines.iter().map(|line| line.iter().filter(|&&c| c == '░').count()).max();
+        assert!(widest >= Some(walls), "{width}x{height}: {text}");
+    }
+}

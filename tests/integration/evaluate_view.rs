@@ -66,7 +66,8 @@ fn the_bundled_run_evaluated_through_the_worker() {
     let theme = theme();
     let terminal = draw_app(&app, &theme, 160, 48);
     let text = terminal.backend().to_string();
-    for shown in ["Wilcoxon p", "sim-00", "Priors", "H3 · tau", "recycle-can", "H2", "SIMULATED"] {
+    let shown = ["Wilcoxon p", "sim-00", "Priors", "H3 · tau", "recycle-can", "H2", "SIMULATED"];
+    for shown in shown.into_iter().chain(["H2 · return", "agent random"]) {
         assert!(text.contains(shown), "{shown} missing: {text}");
     }
     // The SIMULATED statement, tau bars by sign, the H3 ranking's marks.

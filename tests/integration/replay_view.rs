@@ -126,3 +126,15 @@ fn a_live_session_replays_with_the_belief_it_recorded_at_its_own_pace() {
     assert!(apart.fold(0.0, f64::max) < 1e-9, "the belief the last step was shown under");
     assert_eq!(latest.probabilities, None, "the mapping's reading was not recorded");
 }
+
+#[test]
+fn the_focused_playback_is_heavy_around_field_episode_and_legend_alike() {
+    let app = app_on(ViewId::Replay);
+    assert_eq!(app.focus(ViewId::Replay).panel, 0, "the playback has the focus");
+    for (width, height, rows) in [(80, 24, 10), (160, 48, 18)] {
+        let text = draw_app(&app, &theme(), width, height).backend().to_string();
+        let playback: Vec<&str> = text.lines().skip(1).take(rows).collect();
+        let light = playback.iter().any(|row| row.contains(['│', '─', '┌', '┐', '└', '┘']));
+        assert!(!light, "{}", playback.join("\n"));
+    }
+}

@@ -212,3 +212,30 @@ fn render_draws_a_finished_run_at_its_end_and_after_an_epoch() {
     let not_a_run = support::empathic(&["render", "--view", "train", "--session", "sessions"]);
     assert!(support::stderr(&not_a_run).contains("sessions: holds no training run (no run.json)"));
 }
+
+#[test]
+fn the_held_out_losses_are_drawn_on_a_scale_of_their_own() {
+    let mut app = started_app(None, 1);
+    let job = JobId { repetition: Some(0), ..JobId::default() };
+    for epoch in 0..=5 {
+        let e = epoch as f64;
+        let losses = EpochLosses {
+            epoch,
+            train: (epoch > 0).then_some(9.0 / e),
+            test: Some(1.3 - 0.04 * e),
+            validation: Some(1.25 - 0.03 * e),
+        };
+        let event = TrainEvent::Epoch { job: job.clone(), max_epochs: 5, losses };
+        app.receive(Message::Train(TrainMessage::Progress(event)));
+    }
+    let text = draw_app(&app, &theme(), 80, 24).backend().to_string();
+    let lines: Vec<&str> = text.lines().collect();
+    // The highest value of each plot is its first label.
+    let top_label = |title: &str| -> f64 {
+        let row = lines.iter().position(|line| line.contains(title)).unwrap();
+        let label = lines[row + 1].split(['│', '┃']).nth(1).unwrap_or_default();
+        label.trim().parse().unwrap_or_else(|_| panic!("{title}: {text}"))
+    };
+    assert!(top_label("Training loss") >= 9.0, "{text}");
+    assert!(top_label("Held-out loss") < 1.5, "not squashed under 9: {text}");
+}
