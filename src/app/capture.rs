@@ -57,7 +57,7 @@ impl ReactionPlan {
 }
 
 /// How the reaction source is doing, for the status line.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SourceStatus<'a> {
     pub label: &'a str,
     pub simulated: bool,
@@ -675,23 +675,13 @@ mod tests {
     fn notes_warn_of_a_wide_clock_spread_and_say_what_openface_did() {
         let status = SourceStatus {
             label: "OpenFace cam.csv",
-            simulated: false,
             frames: 10,
             fps: 30.0,
-            since_last_frame: None,
-            tracking: None,
-            bad_lines: 0,
             clock: Some(ClockEstimate { offset_s: 1.0, spread_s: 0.8, samples: 10 }),
             restarts: 1,
             restart_cause: Some(RestartCause::Replaced),
             rewrite: Some(RewriteSeen { final_rows: Some((12, true)), live_rows: 10 }),
-            face: 0,
-            other_faces: 0,
-            missing_file: None,
-            lsl: None,
-            problem: None,
-            openface: None,
-            video_fps: None,
+            ..SourceStatus::default()
         };
         let notes = status.notes();
         assert!(notes[0].starts_with("CLOCK SPREAD 0.80 s > 0.5 s"), "{notes:?}");
@@ -712,23 +702,8 @@ mod tests {
         let measured = LslSeen { correction_s: Some(-0.000_012), dropped: 3, ..seen.clone() };
         let status = |lsl| SourceStatus {
             label: "OpenFace over LSL, stream OF",
-            simulated: false,
-            frames: 0,
-            fps: 0.0,
-            since_last_frame: None,
-            tracking: None,
-            bad_lines: 0,
-            clock: None,
-            restarts: 0,
-            restart_cause: None,
-            rewrite: None,
-            face: 0,
-            other_faces: 0,
-            missing_file: None,
             lsl,
-            problem: None,
-            openface: None,
-            video_fps: None,
+            ..SourceStatus::default()
         };
         assert_eq!(
             status(Some(&seen)).notes(),

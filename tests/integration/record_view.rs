@@ -39,41 +39,21 @@ fn simulated_source() -> SourceStatus<'static> {
         fps: 30.0,
         since_last_frame: Some(Duration::from_millis(33)),
         tracking: Some(0.97),
-        bad_lines: 0,
         clock: Some(ClockEstimate { offset_s: 0.004, spread_s: 0.002, samples: 300 }),
-        restarts: 0,
-        restart_cause: None,
-        rewrite: None,
-        face: 0,
-        other_faces: 0,
-        missing_file: None,
-        lsl: None,
-        problem: None,
-        openface: None,
-        video_fps: None,
+        ..SourceStatus::default()
     }
 }
 
 fn stalled_source() -> SourceStatus<'static> {
     SourceStatus {
         label: "OpenFace webcam.csv",
-        simulated: false,
         frames: 4020,
-        fps: 0.0,
         since_last_frame: Some(Duration::from_millis(3200)),
-        tracking: None,
         bad_lines: 2,
         clock: Some(ClockEstimate { offset_s: -12.503, spread_s: 0.018, samples: 300 }),
         restarts: 1,
         restart_cause: Some(RestartCause::Replaced),
-        rewrite: None,
-        face: 0,
-        other_faces: 0,
-        missing_file: None,
-        lsl: None,
-        problem: None,
-        openface: None,
-        video_fps: None,
+        ..SourceStatus::default()
     }
 }
 
