@@ -85,7 +85,9 @@ impl ReplayState {
             };
         }
         let pace = session.meta.steps_per_second.unwrap_or(STUDY_STEPS_PER_SECOND);
-        let replay = RobotaxiPlayback::at_pace(title, session.recording(), pace);
+        let rankings = session.steps.iter().map(|step| step.ranking).collect();
+        let replay =
+            RobotaxiPlayback::at_pace(title, session.recording(), pace).following(rankings);
         let marks = episode_marks(&replay);
         let unmapped = if session.frame_count() == 0 { NO_REACTIONS } else { NO_CHECKPOINT };
         // A session learning online shows the belief it recorded, not a mapping's.

@@ -25,6 +25,8 @@ pub struct RobotaxiPlayback {
     returns: Vec<i64>,
     /// Steps per second it was shown at.
     pace: f64,
+    /// The ranking a belief-driven agent followed at each step, when it was recorded.
+    rankings: Vec<Option<usize>>,
     cursor: Cursor,
 }
 
@@ -54,8 +56,15 @@ impl RobotaxiPlayback {
             config,
             returns,
             pace,
+            rankings: Vec::new(),
             cursor: Cursor::new(last, &SPEEDS, OWN_PACE, pace),
         }
+    }
+
+    /// The same, showing at each step the ranking a belief-driven agent followed
+    /// (`rankings[step]`, none where it was not recorded).
+    pub fn following(self, rankings: Vec<Option<usize>>) -> Self {
+        Self { rankings, ..self }
     }
 
     /// Shows block `step`, pausing playback (clamped to the episode).
@@ -89,10 +98,19 @@ impl RobotaxiPlayback {
             .flatten()
     }
 
-    /// The active policy's favourite object, when the recording names the policy.
+    /// The active policy's favourite object, when the recording names the policy or the
+    /// ranking followed.
     pub fn policy_target(&self) -> Option<ObjectKind> {
-        let policy = usize::from(self.current().policy?);
-        RewardMapping::PSEUDO_OPTIMAL.get(policy).map(|m| m.favourite())
+        match self.current().policy {
+            Some(policy) => RewardMapping::PSEUDO_OPTIMAL.get(usize::from(policy)),
+            None => RewardMapping::RANKINGS.get(self.ranking()?),
+        }
+        .map(|m| m.favourite())
+    }
+
+    /// The ranking a belief-driven agent followed at the step on screen, when recorded.
+    pub fn ranking(&self) -> Option<usize> {
+        self.rankings.get(self.cursor.index()).copied().flatten()
     }
 
     pub fn config(&self) -> EpisodeConfig {
@@ -117,7 +135,7 @@ impl RobotaxiPlayback {
             total: self.return_so_far(),
             taken: self.taken(),
             policy_target: self.policy_target(),
-            ranking: None,
+            ranking: self.ranking(),
             rewards: self.config.rewards,
             playback,
         }

@@ -33,8 +33,9 @@ pub const MIN_SIZE: (u16, u16) = (80, 22);
 /// Rows of the posterior panel (six bars) and of the mapping panel (three).
 const POSTERIOR_ROWS: u16 = RANKING_COUNT as u16 + 2;
 const MAPPING_ROWS: u16 = 3 + 2;
-/// From this height on the field is drawn large.
-const LARGE_FROM: u16 = 40;
+/// The narrowest the posterior and mapping bars are drawn beside a larger field: wide
+/// enough for the posterior's title whole.
+const BARS_MIN_WIDTH: u16 = 56;
 
 /// What the view shows of the Live view's state.
 #[derive(Debug, Clone)]
@@ -68,8 +69,8 @@ impl<'a> LiveShown<'a> {
 ///
 /// ```text
 /// ┌ Robotaxi · session ┐┌ Episode ─────┐┌ Posterior · H 1.34 · 3 pickups · beta 1 ┐
-/// │ the field (large   ││ step, return,││ six bars, the MAP one marked            │
-/// │ from 40 rows)      ││ ranking      │└─────────────────────────────────────────┘
+/// │ the field, as large││ step, return,││ six bars, the MAP one marked            │
+/// │ as its share allows││ ranking      │└─────────────────────────────────────────┘
 /// │                    ││ followed,    │┌ Mapping · latest pickup ────────────────┐
 /// │                    ││ ▶ / ❚❚       │└─────────────────────────────────────────┘
 /// └────────────────────┘└──────────────┘ (the session's figures, when there is room)
@@ -103,8 +104,7 @@ struct Areas {
 
 impl Areas {
     fn of(area: Rect) -> Self {
-        let large = area.height >= LARGE_FROM;
-        let field = if large { robotaxi::LARGE_SIZE } else { robotaxi::MIN_SIZE };
+        let field = field_size(area);
         let top_rows = (field.1 + 2).max(POSTERIOR_ROWS + MAPPING_ROWS);
         let [top, plots, status] = Layout::vertical([
             Constraint::Length(top_rows),
@@ -124,6 +124,15 @@ impl Areas {
         let [aus, head, entropy] = Layout::horizontal([Constraint::Fill(1); 3]).areas(plots);
         Self { playback, posterior, mapping, figures, aus, head, entropy, status }
     }
+}
+
+/// The field's size: as large as three fifths of the height allow (the plots keep the
+/// rest) and the width beside the episode's figures and the bars.
+fn field_size(area: Rect) -> (u16, u16) {
+    let columns = area.width.saturating_sub(2 + episode::PANEL_WIDTH + BARS_MIN_WIDTH);
+    let rows = (area.height.saturating_sub(STATUS_ROWS) * 3 / 5).saturating_sub(2);
+    let scale = robotaxi::scale_within(columns, rows);
+    (robotaxi::MIN_SIZE.0 * scale, robotaxi::MIN_SIZE.1 * scale)
 }
 
 impl Widget for LiveView<'_> {
@@ -332,4 +341,18 @@ pub(super) fn note<'a>(
     let block =
         Block::bordered().border_style(theme.border).title(Span::styled(title, theme.title));
     Paragraph::new(Span::styled(text.to_owned(), style)).block(block).wrap(Wrap { trim: true })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_field_takes_its_share_of_larger_terminals() {
+        let size = |width, height| field_size(Rect::new(0, 0, width, height));
+        assert_eq!(size(80, 22), robotaxi::MIN_SIZE);
+        assert_eq!(size(120, 40), robotaxi::LARGE_SIZE);
+        assert_eq!(size(160, 46), (48, 24));
+        assert_eq!(size(100, 39), robotaxi::MIN_SIZE, "the bars keep their width");
+    }
 }

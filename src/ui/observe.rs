@@ -79,10 +79,8 @@ impl Widget for ObserveView<'_> {
 /// How many times its smallest the field is drawn: as large as half the width and three
 /// fifths of the height allow (the plots keep the rest), once at least.
 fn field_scale(area: Rect) -> u16 {
-    let (width, height) = robotaxi::MIN_SIZE;
-    let by_rows = (area.height.saturating_sub(1) * 3 / 5).saturating_sub(2) / height;
-    let by_columns = (area.width / 2).saturating_sub(4) / width;
-    by_rows.min(by_columns).max(1)
+    let rows = (area.height.saturating_sub(1) * 3 / 5).saturating_sub(2);
+    robotaxi::scale_within((area.width / 2).saturating_sub(4), rows)
 }
 
 impl ObserveView<'_> {

@@ -15,6 +15,12 @@ pub const MIN_SIZE: (u16, u16) = (SIDE as u16 * 2, SIDE as u16);
 /// The area of the field in cells of 4 x 2 characters.
 pub const LARGE_SIZE: (u16, u16) = (SIDE as u16 * 4, SIDE as u16 * 2);
 
+/// How many times its smallest the field is drawn in `columns` x `rows`: the largest
+/// that fits, once at least.
+pub fn scale_within(columns: u16, rows: u16) -> u16 {
+    (columns / MIN_SIZE.0).min(rows / MIN_SIZE.1).max(1)
+}
+
 /// How each object type is drawn instead of its own look (by [`ObjectKind::index`]):
 /// a proxy test's anonymous colours.
 pub type Mask = [(char, Style); 3];

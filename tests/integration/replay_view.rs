@@ -125,6 +125,12 @@ fn a_live_session_replays_with_the_belief_it_recorded_at_its_own_pace() {
     let apart = latest.posterior.iter().zip(recorded).map(|(a, b)| (a - b).abs());
     assert!(apart.fold(0.0, f64::max) < 1e-9, "the belief the last step was shown under");
     assert_eq!(latest.probabilities, None, "the mapping's reading was not recorded");
+    let Replayed::Episode(playback) = replay.shown() else { unreachable!("a Robotaxi session") };
+    let followed = session.steps[30].ranking.expect("a live step records the ranking followed");
+    assert_eq!(playback.snapshot().ranking, Some(followed));
+    let frame = render(&folder, "30");
+    assert!(frame.status.success(), "{}", support::stderr(&frame));
+    assert!(support::stdout(&frame).contains("follows"), "{}", support::stdout(&frame));
 }
 
 #[test]
