@@ -287,13 +287,14 @@ fn names_are_checked_and_sessions_never_overwritten() {
         "--pace",
         "50",
         "--tail",
-        "0",
+        "1",
     ];
     for _ in 0..2 {
         let mut all = args.to_vec();
         all.extend(["--out", out_arg]);
         let output = empathic(&all);
-        assert!(output.status.success(), "{}", stderr(&output));
+        let said = format!("{}{}", support::stdout(&output), stderr(&output));
+        assert!(output.status.success(), "{}: {said}", output.status);
     }
     let mut names: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
