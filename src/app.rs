@@ -25,6 +25,7 @@
 //! - [`train`]: the Train view: a mapping trained in the background, its curves.
 //! - [`trajectory_recording`]: a session recorded showing a robot trajectory.
 //! - [`trajectory`]: a robot trajectory played back.
+//! - [`trajectory_snapshot`]: the snapshot the robot-trajectory views draw.
 //! - [`view`]: what the shell needs of each view ([`view::View`]).
 //! - [`view_id`]: which views exist ([`view_id::ViewId`]), their names and panels.
 //! - [`work`]: background work as values: effects asked for, messages reported.
@@ -53,6 +54,7 @@ pub mod study;
 pub mod train;
 pub mod trajectory;
 pub mod trajectory_recording;
+pub mod trajectory_snapshot;
 pub mod view;
 pub mod view_id;
 pub mod work;

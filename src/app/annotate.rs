@@ -45,7 +45,7 @@ pub enum Saving {
 }
 
 /// A session's reaction stream being annotated.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct AnnotateState {
     title: String,
     panels: ReactionPanels,

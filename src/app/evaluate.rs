@@ -29,7 +29,7 @@ pub enum Stage {
 }
 
 /// The Evaluate view's state.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct EvaluateState {
     plan: EvaluatePlan,
     stage: Stage,
@@ -182,7 +182,8 @@ mod tests {
         let mut state = EvaluateState::new(plan());
         assert_eq!(state.update(Action::Cancel), Outcome::Ignored);
         state.update(Action::Start);
-        assert_eq!(state.take_effects(), vec![Effect::Evaluate(plan())]);
+        let effects = state.take_effects();
+        assert!(matches!(effects.as_slice(), [Effect::Evaluate(asked)] if *asked == plan()));
         assert_eq!(state.update(Action::Start), Outcome::Ignored);
         state.receive(EvaluateMessage::PartFailed { part: Part::Robot, error: "none".into() });
         state.receive(EvaluateMessage::Finished);

@@ -11,14 +11,13 @@ use super::action::Action;
 use super::capture::ReactionPlan;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
-use super::observe::PLOT_SPAN_S;
 use super::recording::{
     RecordingCore, RecordingRun, RecordingSnapshot, ShownSnapshot, session_base, step_period,
     unix_ms_now,
 };
 use crate::inference::{RANKING_COUNT, TRUE_RANKING, UpdateRule, map_preferring};
 use crate::online::{BeliefUpdate, Learner, OnlineAgent, OnlineRun, OnlineStep};
-use crate::reactions::trace::{Points, ReactionTrace};
+use crate::reactions::trace::{PLOT_SPAN_S, Points, ReactionTrace};
 use crate::robotaxi::{EpisodeConfig, ObjectKind, RewardMapping};
 use crate::session::format::{
     BeliefUpdateLine, ClockSetting, EndNote, EpisodeOrigin, SessionMeta, Status, rfc3339, round_us,

@@ -3,8 +3,8 @@
 //! as it happens), before it starts, while it runs and once it is saved.
 //!
 //! Starting and finishing create and finalise a session folder, so they are effects
-//! ([`Effect::StartLive`], [`Effect::FinishLive`]) the runtime performs, through the
-//! view's [`SessionSlot`].
+//! ([`Effect::StartLive`], [`Effect::FinishLive`]) the runtime performs, reporting back
+//! what the view's [`SessionSlot`] takes in.
 
 use std::path::PathBuf;
 
@@ -13,7 +13,7 @@ use super::capture::reaction_origin;
 use super::keymap::{Binding, LIVE_VIEW};
 use super::learning::{LearningFinished, LearningSession, LearningSetup};
 use super::recording::{RecordingRun, self_ending};
-use super::session_slot::{SessionSlot, SlotStage};
+use super::session_slot::{SessionMessage, SessionSlot, SlotStage};
 use super::view::{Outcome, Records, View};
 use super::work::Effect;
 use crate::session::format::ReactionOrigin;
@@ -98,28 +98,17 @@ impl LiveState {
         self.session().is_some()
     }
 
-    /// The setup to start the session with, once (the runtime's side of
-    /// [`Effect::StartLive`]).
-    pub fn take_setup(&mut self) -> Option<LearningSetup> {
-        self.slot.take_setup()
+    /// Takes in what the runtime reported of the session.
+    pub fn receive(&mut self, message: SessionMessage<LearningSession, LearningFinished>) {
+        self.slot.receive(message);
     }
 
-    /// The session the runtime started, or why it could not.
-    pub fn started(&mut self, session: Result<LearningSession, String>) {
-        self.slot.started(session);
-    }
-
-    /// The running session, to be finalised (the runtime's side of
-    /// [`Effect::FinishLive`], and of leaving the application).
+    /// The running session, to be finalised by the command the application left
+    /// running it.
     pub fn take_session(&mut self) -> Option<LearningSession> {
         let session = self.slot.take_running()?;
         self.history = session.learning_snapshot().entropy;
         Some(session)
-    }
-
-    /// How finalising the session went.
-    pub fn finished(&mut self, finished: Result<LearningFinished, String>) {
-        self.slot.finished(finished);
     }
 
     /// The belief's entropy at every step of the session handed over to finish.
@@ -133,13 +122,16 @@ impl LiveState {
     }
 
     fn start(&mut self) {
-        if self.slot.ask_start() {
-            self.effects.push(Effect::StartLive);
+        if let Some(setup) = self.slot.ask_start() {
+            self.effects.push(Effect::StartLive(Box::new(setup)));
         }
     }
 
     fn finish(&mut self, reason: &str) {
-        self.effects.push(Effect::FinishLive { reason: reason.to_owned() });
+        if let Some(session) = self.take_session() {
+            let reason = reason.to_owned();
+            self.effects.push(Effect::FinishLive { session: Box::new(session), reason });
+        }
     }
 }
 
@@ -161,7 +153,6 @@ impl View for LiveState {
     }
 
     fn update(&mut self, action: Action) -> Outcome {
-        let finishing = self.effects.iter().any(|e| matches!(e, Effect::FinishLive { .. }));
         if action == Action::Start && matches!(self.slot.stage(), LiveStage::Ready) {
             self.start();
             return Outcome::Used;
@@ -175,7 +166,7 @@ impl View for LiveState {
             (_, Action::Tick(_)) => None,
             _ => return Outcome::Ignored,
         };
-        if let Some(reason) = ending.filter(|_| !finishing) {
+        if let Some(reason) = ending {
             self.finish(reason);
         }
         Outcome::Used

@@ -11,14 +11,14 @@ use super::action::Action;
 use super::cursor::Cursor;
 use super::keymap::{Binding, OBSERVE};
 use super::robotaxi_playback::RobotaxiPlayback;
-use super::trajectory::{TrajectoryOnTable, TrajectorySnapshot};
+use super::trajectory_snapshot::{TrajectoryOnTable, TrajectorySnapshot};
 use super::view::{Outcome, View};
 use crate::inference::{Belief, RANKING_COUNT, UpdateRule, map_preferring};
 use crate::mapping::MappingError;
 use crate::mapping::model::ReactionNet;
 use crate::mapping::predict::predict_events;
 use crate::reactions::features::Stride;
-use crate::reactions::trace::{Points, ReactionTrace, Spectrum};
+use crate::reactions::trace::{PLOT_SPAN_S, Points, ReactionTrace, Spectrum};
 use crate::robotaxi::field::Field;
 use crate::session::Session;
 use crate::session::data::RewardEvent;
@@ -32,8 +32,6 @@ const REAL_TIME: usize = 2;
 /// The clock moves in tenths of a second; the step keys move one second.
 const TICKS_PER_S: f64 = 10.0;
 const STEP_TICKS: usize = 10;
-/// Seconds of reactions the plots show, up to the moment on screen.
-pub const PLOT_SPAN_S: f64 = 8.0;
 
 /// One event as the belief took it in.
 #[derive(Debug, Clone, PartialEq)]

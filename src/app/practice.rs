@@ -18,7 +18,7 @@ use super::episode::{EpisodeSnapshot, Playback};
 use super::keymap::{Binding, DRIVE};
 use super::live::STOPPED;
 use super::recording::{Finished, RecordingRun, RecordingSession, RecordingSetup, self_ending};
-use super::session_slot::{SessionSlot, SlotStage};
+use super::session_slot::{SessionMessage, SessionSlot, SlotStage};
 use super::view::{Outcome, Records, View};
 use super::work::Effect;
 use crate::session::format::ReactionOrigin;
@@ -90,30 +90,19 @@ impl PracticeState {
         self.session().is_some()
     }
 
-    /// The setup to start the session with, once (the runtime's side of
-    /// [`Effect::StartPractice`]).
-    pub fn take_setup(&mut self) -> Option<RecordingSetup> {
-        self.slot.take_setup()
-    }
-
-    /// The session the runtime started (the key that asked for it passed on), or why
-    /// it could not.
-    pub fn started(&mut self, session: Result<RecordingSession, String>) {
-        self.slot.started(session);
+    /// Takes in what the runtime reported of the session: one started is passed the
+    /// key that asked for it.
+    pub fn receive(&mut self, message: SessionMessage<RecordingSession, Finished>) {
+        self.slot.receive(message);
         if let (Some(session), Some(key)) = (self.slot.running_mut(), self.first_key.take()) {
             session.update(key);
         }
     }
 
-    /// The running session, to be finalised (the runtime's side of
-    /// [`Effect::FinishPractice`], and of leaving the application).
+    /// The running session, to be finalised by the command the application left
+    /// running it.
     pub fn take_session(&mut self) -> Option<RecordingSession> {
         self.slot.take_running()
-    }
-
-    /// How finalising the session went.
-    pub fn finished(&mut self, finished: Result<Finished, String>) {
-        self.slot.finished(finished);
     }
 
     /// The saved session, once it is.
@@ -172,8 +161,9 @@ impl PracticeState {
     }
 
     fn finish(&mut self, reason: &str) {
-        if !self.effects.iter().any(|e| matches!(e, Effect::FinishPractice { .. })) {
-            self.effects.push(Effect::FinishPractice { reason: reason.to_owned() });
+        if let Some(session) = self.slot.take_running() {
+            let reason = reason.to_owned();
+            self.effects.push(Effect::FinishPractice { session: Box::new(session), reason });
         }
     }
 }
@@ -197,9 +187,9 @@ impl View for PracticeState {
 
     fn update(&mut self, action: Action) -> Outcome {
         let starts = matches!(action, Action::Steer(_) | Action::TogglePlay);
-        if starts && self.slot.ask_start() {
+        if let Some(setup) = starts.then(|| self.slot.ask_start()).flatten() {
             self.first_key = Some(action);
-            self.effects.push(Effect::StartPractice);
+            self.effects.push(Effect::StartPractice(Box::new(setup)));
             return Outcome::Used;
         }
         if action == Action::Confirm && self.can_drive_again() {

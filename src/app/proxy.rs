@@ -38,7 +38,7 @@ pub enum Stage {
 }
 
 /// A proxy test of one session.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct ProxyTest {
     replay: RobotaxiPlayback,
     times: Vec<f64>,

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use super::action::Action;
 use super::capture::{Capture, Captured, ReactionPlan, SourceStatus, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
-use super::trajectory::TrajectorySnapshot;
+use super::trajectory_snapshot::TrajectorySnapshot;
 use crate::reactions::process::VIDEO_END_WAIT;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;

@@ -2,10 +2,18 @@
 //! was saved (or why nothing was).
 //!
 //! Starting and finalising touch files, so the view asks for them as effects and the
-//! runtime performs them: it takes the setup out with [`SessionSlot::take_setup`] and
-//! hands the started session back with [`SessionSlot::started`]; finishing takes the
-//! session out with [`SessionSlot::take_running`] and reports with
-//! [`SessionSlot::finished`].
+//! runtime performs them: the view hands the setup over with [`SessionSlot::ask_start`]
+//! and the running session with [`SessionSlot::take_running`], and the runtime reports
+//! back with a [`SessionMessage`] the view passes to [`SessionSlot::receive`].
+
+/// What the runtime reports of a session it was asked to start or to finalise.
+#[derive(Debug)]
+pub enum SessionMessage<Run, Saved> {
+    /// The session started, or why it could not.
+    Started(Result<Box<Run>, String>),
+    /// How finalising the session went.
+    Finished(Result<Box<Saved>, String>),
+}
 
 /// Where a view's session stands.
 #[derive(Debug)]
@@ -44,24 +52,27 @@ impl<Setup, Run, Saved> SessionSlot<Setup, Run, Saved> {
         self.setup.is_some() && matches!(self.stage, SlotStage::Ready)
     }
 
-    /// Marks the session asked to start; false when it is not ready (asked already).
-    pub fn ask_start(&mut self) -> bool {
-        let ready = self.is_ready();
-        if ready {
-            self.stage = SlotStage::Starting;
+    /// Marks the session asked to start: the setup to start it with, or none when it is
+    /// not ready (asked already).
+    pub fn ask_start(&mut self) -> Option<Setup> {
+        if !self.is_ready() {
+            return None;
         }
-        ready
-    }
-
-    /// The setup to start the session with, once.
-    pub fn take_setup(&mut self) -> Option<Setup> {
+        self.stage = SlotStage::Starting;
         self.setup.take()
     }
 
-    /// The session the runtime started, or why it could not.
-    pub fn started(&mut self, run: Result<Run, String>) {
+    /// Takes in what the runtime reported.
+    pub fn receive(&mut self, message: SessionMessage<Run, Saved>) {
+        match message {
+            SessionMessage::Started(run) => self.started(run),
+            SessionMessage::Finished(saved) => self.finished(saved),
+        }
+    }
+
+    fn started(&mut self, run: Result<Box<Run>, String>) {
         self.stage = match run {
-            Ok(run) => SlotStage::Running(Box::new(run)),
+            Ok(run) => SlotStage::Running(run),
             Err(problem) => SlotStage::Failed(format!("the session did not start: {problem}")),
         };
     }
@@ -81,7 +92,7 @@ impl<Setup, Run, Saved> SessionSlot<Setup, Run, Saved> {
         }
     }
 
-    /// The running session, to be finalised.
+    /// The running session, handed over to be finalised.
     pub fn take_running(&mut self) -> Option<Run> {
         match std::mem::replace(&mut self.stage, SlotStage::Finishing) {
             SlotStage::Running(run) => Some(*run),
@@ -92,10 +103,9 @@ impl<Setup, Run, Saved> SessionSlot<Setup, Run, Saved> {
         }
     }
 
-    /// How finalising the session went.
-    pub fn finished(&mut self, saved: Result<Saved, String>) {
+    fn finished(&mut self, saved: Result<Box<Saved>, String>) {
         self.stage = match saved {
-            Ok(saved) => SlotStage::Saved(Box::new(saved)),
+            Ok(saved) => SlotStage::Saved(saved),
             Err(problem) => SlotStage::Failed(format!("the session was not finalised: {problem}")),
         };
     }
@@ -134,15 +144,14 @@ mod tests {
     #[test]
     fn a_session_starts_once_runs_and_is_saved() {
         let mut slot: SessionSlot<&str, u32, String> = SessionSlot::new("setup");
-        assert!(slot.ask_start());
-        assert!(!slot.ask_start(), "asked once");
-        assert_eq!(slot.take_setup(), Some("setup"));
-        slot.started(Ok(7));
+        assert_eq!(slot.ask_start(), Some("setup"));
+        assert_eq!(slot.ask_start(), None, "asked once");
+        slot.receive(SessionMessage::Started(Ok(Box::new(7))));
         assert_eq!(slot.running(), Some(&7));
         assert_eq!(slot.take_running(), Some(7));
         assert!(matches!(slot.stage(), SlotStage::Finishing));
         assert_eq!(slot.take_running(), None, "taken once");
-        slot.finished(Ok("saved".to_owned()));
+        slot.receive(SessionMessage::Finished(Ok(Box::new("saved".to_owned()))));
         assert_eq!(slot.saved().map(String::as_str), Some("saved"));
     }
 
@@ -151,15 +160,15 @@ mod tests {
         let mut slot: SessionSlot<&str, u32, String> = SessionSlot::new("first");
         assert_eq!(slot.again("early"), Err("early"), "the first has not run");
         slot.ask_start();
-        slot.started(Ok(1));
+        slot.receive(SessionMessage::Started(Ok(Box::new(1))));
         assert_eq!(slot.again("early"), Err("early"), "the first is running");
         slot.take_running();
         assert_eq!(slot.again("early"), Err("early"), "the first is being finalised");
-        slot.finished(Ok("first saved".to_owned()));
+        slot.receive(SessionMessage::Finished(Ok(Box::new("first saved".to_owned()))));
         assert_eq!(slot.again("second"), Ok(Some("first saved".to_owned())));
         assert!(slot.is_ready() && slot.saved().is_none());
-        assert_eq!(slot.take_setup(), Some("second"));
-        slot.started(Err("no room".to_owned()));
+        assert_eq!(slot.ask_start(), Some("second"));
+        slot.receive(SessionMessage::Started(Err("no room".to_owned())));
         assert_eq!(slot.again("third"), Ok(None), "a failed start saved nothing");
         assert!(slot.is_ready());
     }
@@ -167,7 +176,8 @@ mod tests {
     #[test]
     fn failures_say_which_step_failed() {
         let mut slot: SessionSlot<(), u32, ()> = SessionSlot::new(());
-        slot.started(Err("no room".to_owned()));
+        slot.ask_start();
+        slot.receive(SessionMessage::Started(Err("no room".to_owned())));
         assert!(
             matches!(slot.stage(), SlotStage::Failed(p) if p == "the session did not start: no room")
         );

@@ -164,6 +164,8 @@ impl Shown for Views {
             Message::Evaluate(message) => self.evaluate.receive(message),
             Message::ProxySaved(outcome) => self.proxy.saved(outcome),
             Message::AnnotationsSaved(outcome) => self.annotate.saved(outcome),
+            Message::Live(message) => self.live.receive(message),
+            Message::Practice(message) => self.practice.receive(message),
         }
     }
 
@@ -499,7 +501,8 @@ mod tests {
 
     use super::*;
     use crate::app::learning::{LearningSession, LearningSetup};
-    use crate::app::recording::RecordingRun as _;
+    use crate::app::recording::{RecordingRun as _, RecordingSession, RecordingSetup};
+    use crate::app::session_slot::SessionMessage;
     use crate::session::Session;
 
     fn app() -> App {
@@ -612,22 +615,38 @@ mod tests {
         assert!(app.views.observe.time_s().abs() < 1e-12);
     }
 
+    /// Starts the session a view asked for, as the runtime does, in `dir`.
+    fn start_in(app: &mut App, dir: &std::path::Path) {
+        let mut effects = app.take_effects();
+        assert_eq!(effects.len(), 1, "{effects:?}");
+        let started = std::time::Instant::now();
+        match effects.remove(0) {
+            Effect::StartPractice(setup) => {
+                let setup = RecordingSetup { sessions_dir: dir.to_owned(), ..*setup };
+                let session = RecordingSession::start(setup, started)
+                    .map(Box::new)
+                    .map_err(|e| e.to_string());
+                app.receive(Message::Practice(SessionMessage::Started(session)));
+            }
+            Effect::StartLive(setup) => {
+                let setup = LearningSetup { sessions_dir: dir.to_owned(), ..*setup };
+                let session =
+                    LearningSession::start(setup, started).map(Box::new).map_err(|e| e.to_string());
+                app.receive(Message::Live(SessionMessage::Started(session)));
+            }
+            other => panic!("no session asked for: {other:?}"),
+        }
+    }
+
     #[test]
     fn a_practice_drive_starts_with_its_first_key_and_pauses_on_another_view() {
         let mut app = app();
         press(&mut app, digit(ViewId::Practice));
         app.update(Action::Tick(Duration::from_secs(5)));
-        assert_eq!(app.take_effects(), vec![], "nothing is recorded before a key");
+        assert!(app.take_effects().is_empty(), "nothing is recorded before a key");
         press(&mut app, KeyCode::Up);
-        assert_eq!(app.take_effects(), vec![Effect::StartPractice]);
         let dir = tempfile::tempdir().unwrap();
-        let setup = crate::app::recording::RecordingSetup {
-            sessions_dir: dir.path().to_owned(),
-            ..app.views.practice.take_setup().unwrap()
-        };
-        let session =
-            crate::app::recording::RecordingSession::start(setup, std::time::Instant::now());
-        app.views.practice.started(Ok(session.unwrap()));
+        start_in(&mut app, dir.path());
         app.update(Action::Tick(Duration::from_secs(5)));
         let position = |app: &App| app.views.practice.session().unwrap().position().0;
         assert_eq!(position(&app), 6, "the first key drives, at 1.2 steps a second");
@@ -644,16 +663,10 @@ mod tests {
         let mut app = app();
         press(&mut app, digit(ViewId::Live));
         press(&mut app, KeyCode::Enter);
-        assert_eq!(app.take_effects(), vec![Effect::StartLive]);
-        press(&mut app, KeyCode::Enter);
-        assert_eq!(app.take_effects(), vec![], "asked once");
         let dir = tempfile::tempdir().unwrap();
-        let setup = LearningSetup {
-            sessions_dir: dir.path().to_owned(),
-            ..app.views.live.take_setup().unwrap()
-        };
-        let session = LearningSession::start(setup, std::time::Instant::now()).unwrap();
-        app.views.live.started(Ok(session));
+        start_in(&mut app, dir.path());
+        press(&mut app, KeyCode::Enter);
+        assert!(app.take_effects().is_empty(), "asked once");
         app.update(Action::ShowView(ViewId::Replay));
         app.update(Action::Tick(Duration::from_secs(2)));
         assert!(app.animating(), "a live session keeps the loop awake");
@@ -662,10 +675,15 @@ mod tests {
         assert_eq!(session.position().0, 2, "1.2 steps a second");
         press(&mut app, digit(ViewId::Live));
         press(&mut app, KeyCode::Char('c'));
-        let reason = crate::app::live::STOPPED.to_owned();
-        assert_eq!(app.take_effects(), vec![Effect::FinishLive { reason: reason.clone() }]);
-        let finished = app.views.live.take_session().unwrap().finish(&reason).unwrap();
-        app.views.live.finished(Ok(finished));
+        let mut effects = app.take_effects();
+        let Some(Effect::FinishLive { session, reason }) = effects.pop() else {
+            panic!("the session is handed over to be finalised")
+        };
+        assert!(effects.is_empty());
+        assert_eq!(reason, crate::app::live::STOPPED);
+        assert!(app.views.live.session().is_none() && !app.animating());
+        let finished = session.finish(&reason).map(Box::new).map_err(|e| e.to_string());
+        app.receive(Message::Live(SessionMessage::Finished(finished)));
         let saved = app.views.live.saved().unwrap();
         let session = Session::open(&saved.dir).unwrap();
         assert_eq!(session.meta.status, crate::session::format::Status::Aborted);
@@ -714,12 +732,13 @@ mod tests {
     /// The application locked on the recording of a practice drive into `dir`.
     fn locked_on_a_recording(dir: &std::path::Path) -> App<LockedView> {
         let mut app = app();
-        let setup = crate::app::recording::RecordingSetup {
-            sessions_dir: dir.to_owned(),
-            ..app.views.practice.take_setup().unwrap()
-        };
+        app.update(Action::ShowView(ViewId::Practice));
+        press(&mut app, KeyCode::Up);
+        let effects = app.take_effects();
+        let [Effect::StartPractice(setup)] = effects.as_slice() else { panic!("{effects:?}") };
+        let setup = RecordingSetup { sessions_dir: dir.to_owned(), ..*setup.clone() };
         let start = std::time::Instant::now();
-        let live = crate::app::recording::RecordingSession::start(setup, start).unwrap();
+        let live = RecordingSession::start(setup, start).unwrap();
         let run = RecordRun::Episode(crate::app::record::WallClocked::new(live, start));
         App::locked_on(run.into())
     }

@@ -82,7 +82,7 @@ pub enum Phase {
 }
 
 /// The Train view's state.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct TrainState {
     plan: TrainPlan,
     search_trials: usize,
@@ -421,11 +421,12 @@ mod tests {
         let mut state = TrainState::new(plan(), 3);
         assert_eq!(state.update(Action::Cancel), Outcome::Ignored);
         assert_eq!(state.update(Action::Start), Outcome::Used);
-        assert_eq!(state.take_effects(), vec![Effect::Train(plan())]);
+        let effects = state.take_effects();
+        assert!(matches!(effects.as_slice(), [Effect::Train(asked)] if *asked == plan()));
         assert_eq!(state.update(Action::Start), Outcome::Ignored, "one run at a time");
         started(&mut state);
         assert_eq!(state.update(Action::Cancel), Outcome::Used);
-        assert_eq!(state.take_effects(), vec![Effect::CancelTraining]);
+        assert!(matches!(state.take_effects().as_slice(), [Effect::CancelTraining]));
         state.receive(TrainMessage::Cancelled);
         assert_eq!(state.phase(), &Phase::Cancelled);
         assert!(state.finished_run().is_none());

@@ -3,10 +3,10 @@
 use super::action::Action;
 use super::cursor::Cursor;
 use super::keymap::{Binding, TRAJECTORY};
+use super::trajectory_snapshot::{TrajectoryOnTable, TrajectorySnapshot};
 use super::view::{Outcome, View};
-use crate::sorting::arm::{self, Pose, Vec3};
 use crate::sorting::table::Table;
-use crate::sorting::trajectory::{Placement, SAMPLE_HZ, Sample, Trajectory};
+use crate::sorting::trajectory::{SAMPLE_HZ, Trajectory};
 
 /// Playback speeds as multiples of real time.
 pub const SPEEDS: [f64; 5] = [0.25, 0.5, 1.0, 2.0, 4.0];
@@ -21,50 +21,6 @@ pub struct TrajectoryPlayback {
     trajectory: Trajectory,
     table: Table,
     cursor: Cursor,
-}
-
-/// What the trajectory view shows.
-#[derive(Debug, Clone)]
-pub struct TrajectorySnapshot<'a> {
-    pub title: &'a str,
-    pub table: &'a Table,
-    pub sample: &'a Sample,
-    pub pose: Pose,
-    /// Every object's id, position and placement.
-    pub scene: Vec<(String, Vec3, Placement)>,
-    pub time_s: f64,
-    pub duration_s: f64,
-    pub total: i32,
-    pub playing: bool,
-    pub speed: f64,
-}
-
-/// A trajectory on its table, under a title: what the view draws a moment of.
-#[derive(Debug, Clone, Copy)]
-pub struct TrajectoryOnTable<'a> {
-    pub title: &'a str,
-    pub trajectory: &'a Trajectory,
-    pub table: &'a Table,
-}
-
-impl<'a> TrajectoryOnTable<'a> {
-    /// The view of sample `index` (clamped), playing or not at `speed` x real time.
-    pub fn at(self, index: usize, playing: bool, speed: f64) -> TrajectorySnapshot<'a> {
-        let samples = &self.trajectory.samples;
-        let sample = &samples[index.min(samples.len().saturating_sub(1))];
-        TrajectorySnapshot {
-            title: self.title,
-            table: self.table,
-            sample,
-            pose: arm::pose(&sample.joints),
-            scene: self.trajectory.scene_at(self.table, sample.time_s),
-            time_s: sample.time_s,
-            duration_s: self.trajectory.duration_s(),
-            total: self.trajectory.return_at(sample.time_s),
-            playing,
-            speed,
-        }
-    }
 }
 
 impl TrajectoryPlayback {

@@ -13,7 +13,7 @@ use super::action::Action;
 use super::capture::ReactionPlan;
 use super::capture::{Capture, Captured, reaction_origin};
 use super::recording::{RecordingCore, RecordingRun, ShownSnapshot, session_base, unix_ms_now};
-use super::trajectory::TrajectoryOnTable;
+use super::trajectory_snapshot::TrajectoryOnTable;
 use crate::session::format::{
     ClockSetting, EndNote, SessionMeta, ShownSample, Status, TABLE_FILE, TRAJECTORY_FILE, rfc3339,
     round_us, unix_ms_at,

@@ -7,11 +7,14 @@ use std::path::PathBuf;
 
 use super::jobs::evaluation::{EvaluateMessage, EvaluatePlan};
 use super::jobs::training::{TrainMessage, TrainPlan};
+use super::learning::{LearningFinished, LearningSession, LearningSetup};
+use super::recording::{Finished, RecordingSession, RecordingSetup};
+use super::session_slot::SessionMessage;
 use crate::reactions::annotations::Annotations;
 use crate::session::format::ProxyAnswer;
 
 /// Work a view asks for; the runtime performs it (threads, files), never the state.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug)]
 pub enum Effect {
     /// Train (or search) in the background, reporting [`Message::Train`].
     Train(TrainPlan),
@@ -27,19 +30,21 @@ pub enum Effect {
     /// Replace the session's `annotations.json` (atomically), reporting
     /// [`Message::AnnotationsSaved`].
     SaveAnnotations { dir: PathBuf, annotations: Annotations },
-    /// Start the Live view's session (its folder, its reaction source), handing it
-    /// back to the view.
-    StartLive,
-    /// Finalise the Live view's running session, ended for `reason`.
-    FinishLive { reason: String },
-    /// Start the Practice view's session, handing it back to the view.
-    StartPractice,
-    /// Finalise the Practice view's session, ended for `reason`.
-    FinishPractice { reason: String },
+    /// Start the Live view's session (its folder, its reaction source) on the loop's
+    /// clock, reporting [`Message::Live`].
+    StartLive(Box<LearningSetup>),
+    /// Finalise the Live view's session, ended for `reason`, reporting [`Message::Live`].
+    FinishLive { session: Box<LearningSession>, reason: String },
+    /// Start the Practice view's session on the loop's clock, reporting
+    /// [`Message::Practice`].
+    StartPractice(Box<RecordingSetup>),
+    /// Finalise the Practice view's session, ended for `reason`, reporting
+    /// [`Message::Practice`].
+    FinishPractice { session: Box<RecordingSession>, reason: String },
 }
 
 /// What background work reports.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub enum Message {
     Train(TrainMessage),
     Evaluate(EvaluateMessage),
@@ -47,4 +52,8 @@ pub enum Message {
     ProxySaved(Result<String, String>),
     /// The annotations were written (the file) or not (why).
     AnnotationsSaved(Result<String, String>),
+    /// The Live view's session started or was finalised.
+    Live(SessionMessage<LearningSession, LearningFinished>),
+    /// The Practice view's session started or was finalised.
+    Practice(SessionMessage<RecordingSession, Finished>),
 }

@@ -28,6 +28,7 @@ use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
 use crate::app::recording::RecordingSession;
 use crate::app::replay::ReplayState;
+use crate::app::session_slot::SessionMessage;
 use crate::app::shell::{App, LockedView, Views};
 use crate::app::train::{self, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
@@ -365,38 +366,32 @@ impl AppScreen {
                 let outcome = save_annotations(&dir, &annotations);
                 self.app.receive(Message::AnnotationsSaved(outcome));
             }
-            Effect::StartLive => {
-                if let Some(setup) = self.app.views.live.take_setup() {
-                    let started = LearningSession::start(setup, self.last_tick)
-                        .map_err(|error| crate::report::one_line(&error));
-                    self.app.views.live.started(started);
-                }
+            Effect::StartLive(setup) => {
+                let started = LearningSession::start(*setup, self.last_tick);
+                self.app.receive(Message::Live(SessionMessage::Started(reported(started))));
             }
-            Effect::FinishLive { reason } => {
-                if let Some(session) = self.app.views.live.take_session() {
-                    let finished =
-                        session.finish(&reason).map_err(|error| crate::report::one_line(&error));
-                    self.app.views.live.finished(finished);
-                }
+            Effect::FinishLive { session, reason } => {
+                let finished = reported(session.finish(&reason));
+                self.app.receive(Message::Live(SessionMessage::Finished(finished)));
             }
-            Effect::StartPractice => {
-                if let Some(setup) = self.app.views.practice.take_setup() {
-                    let started = RecordingSession::start(setup, self.last_tick)
-                        .map_err(|error| crate::report::one_line(&error));
-                    self.app.views.practice.started(started);
-                }
+            Effect::StartPractice(setup) => {
+                let started = RecordingSession::start(*setup, self.last_tick);
+                self.app.receive(Message::Practice(SessionMessage::Started(reported(started))));
             }
-            Effect::FinishPractice { reason } => {
-                if let Some(session) = self.app.views.practice.take_session() {
-                    let finished =
-                        session.finish(&reason).map_err(|error| crate::report::one_line(&error));
-                    self.app.views.practice.finished(finished);
-                }
+            Effect::FinishPractice { session, reason } => {
+                let finished = reported(session.finish(&reason));
+                self.app.receive(Message::Practice(SessionMessage::Finished(finished)));
             }
             Effect::CancelTraining => cancel(self.training.as_deref()),
             Effect::CancelEvaluation => cancel(self.evaluation.as_deref()),
         }
     }
+}
+
+/// A session started or finalised, as its view takes it in: the session, or why not
+/// in one line.
+fn reported<T>(result: Result<T, impl std::error::Error + 'static>) -> Result<Box<T>, String> {
+    result.map(Box::new).map_err(|error| crate::report::one_line(&error))
 }
 
 /// Runs `work` on a thread of its own, what it reports sent on the event channel;

@@ -18,6 +18,7 @@ use crate::app::learning::LearningFinished;
 use crate::app::live::LiveState;
 use crate::app::practice::PracticeState;
 use crate::app::recording::{Finished, RecordingRun, self_ending};
+use crate::app::session_slot::SessionMessage;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::RewardMapping;
 use crate::terminal::{Ending, Signals};
@@ -294,7 +295,8 @@ pub(super) fn finish_live_on_exit(
             }
             Err(error) => say(&format!("the live session was not finalised: {error}")),
         }
-        live.finished(finished.map_err(|error| crate::report::one_line(&error)));
+        let finished = finished.map(Box::new).map_err(|error| crate::report::one_line(&error));
+        live.receive(SessionMessage::Finished(finished));
     } else if let Some(finished) = live.saved() {
         say(&learned_line(finished));
     }
@@ -337,7 +339,8 @@ pub(super) fn finish_practice_on_exit(
             note_other_faces(finished.faces_note.as_deref());
         }
         let failure = finished.as_ref().err().map(ToString::to_string);
-        practice.finished(finished.map_err(|error| crate::report::one_line(&error)));
+        let finished = finished.map(Box::new).map_err(|error| crate::report::one_line(&error));
+        practice.receive(SessionMessage::Finished(finished));
         if let Some(error) = failure {
             say(&format!("the practice session was not finalised: {error}"));
         }

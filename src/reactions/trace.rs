@@ -11,6 +11,9 @@ use super::openface::{Frame, au_r};
 pub const PLOTTED_AUS: [(&str, usize); 3] =
     [("AU12", au_r("AU12")), ("AU04", au_r("AU04")), ("AU15", au_r("AU15"))];
 
+/// Seconds of reactions the plots show, up to the moment on screen.
+pub const PLOT_SPAN_S: f64 = 8.0;
+
 /// Points of one channel, `(seconds on the reaction clock, value)`.
 pub type Points = Vec<(f64, f64)>;
 

@@ -21,10 +21,10 @@ use super::theme::Theme;
 use crate::app::focus::Focus;
 use crate::app::learning::{LearningFinished, LearningSnapshot};
 use crate::app::live::{LivePlan, LiveStage, LiveState};
-use crate::app::observe::PLOT_SPAN_S;
 use crate::app::recording::ShownSnapshot;
 use crate::inference::RANKING_COUNT;
 use crate::inference::map_preferring;
+use crate::reactions::trace::PLOT_SPAN_S;
 use crate::report::counted;
 use crate::robotaxi::RewardMapping;
 

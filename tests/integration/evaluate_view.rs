@@ -33,7 +33,7 @@ fn a_part_that_fails_says_why_and_the_others_wait() {
     assert!(text.contains("H3 failed: no robot") && text.contains("computing"), "{text}");
     assert_snapshot!("part_failed_styles_80x24", style_runs(terminal.backend().buffer(), &theme));
     app.update(Action::Cancel);
-    assert_eq!(app.take_effects(), vec![Effect::CancelEvaluation]);
+    assert!(matches!(app.take_effects().as_slice(), [Effect::CancelEvaluation]));
 }
 
 #[test]

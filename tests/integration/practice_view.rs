@@ -13,6 +13,7 @@ use empathic::app::recording::{
     Finished, RecordingRun as _, RecordingSession, RecordingSetup, RecordingSnapshot,
     RecordingState, ShownSnapshot,
 };
+use empathic::app::session_slot::SessionMessage;
 use empathic::app::view::View as _;
 use empathic::app::view_id::ViewId;
 use empathic::app::work::Effect;
@@ -38,17 +39,16 @@ fn theme() -> Theme {
 fn perform(practice: &mut PracticeState, sessions: &Path) {
     for effect in practice.take_effects() {
         match effect {
-            Effect::StartPractice => {
-                let setup = RecordingSetup {
-                    sessions_dir: sessions.to_owned(),
-                    ..practice.take_setup().unwrap()
-                };
+            Effect::StartPractice(setup) => {
+                let setup = RecordingSetup { sessions_dir: sessions.to_owned(), ..*setup };
                 let started = RecordingSession::start(setup, Instant::now());
-                practice.started(started.map_err(|e| e.to_string()));
+                practice.receive(SessionMessage::Started(
+                    started.map(Box::new).map_err(|e| e.to_string()),
+                ));
             }
-            Effect::FinishPractice { reason } => {
-                let session = practice.take_session().unwrap();
-                practice.finished(session.finish(&reason).map_err(|e| e.to_string()));
+            Effect::FinishPractice { session, reason } => {
+                let finished = session.finish(&reason).map(Box::new).map_err(|e| e.to_string());
+                practice.receive(SessionMessage::Finished(finished));
             }
             other => panic!("the Practice view asked for {other:?}"),
         }

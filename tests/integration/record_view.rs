@@ -165,7 +165,7 @@ fn a_robot_trajectory_recording_at_80x24() {
         &bundled.join("table.json"),
     )
     .unwrap();
-    let shown = empathic::app::trajectory::TrajectoryOnTable {
+    let shown = empathic::app::trajectory_snapshot::TrajectoryOnTable {
         title: "p07 · wrong-then-can",
         trajectory: &trajectory,
         table: &table,

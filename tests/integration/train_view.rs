@@ -149,7 +149,7 @@ fn cancel_asks_the_worker_and_the_view_says_what_is_kept() {
     let mut app = started_app(None, 1);
     let _ = app.take_effects();
     app.update(Action::Cancel);
-    assert_eq!(app.take_effects(), vec![Effect::CancelTraining]);
+    assert!(matches!(app.take_effects().as_slice(), [Effect::CancelTraining]));
     app.update(Action::Cancel);
     assert!(app.take_effects().is_empty(), "asked once");
     app.receive(Message::Train(TrainMessage::Cancelled));
