@@ -79,6 +79,9 @@ pub enum Event {
     InputFailed,
     /// Background work (a training) reported.
     Message(Message),
+    /// A live session's reaction source has rows waiting: the tick that follows takes
+    /// them in (so a row reaches the belief and the screen without waiting for a timer).
+    Reactions,
     /// A termination signal arrived (what it asks is read from [`Signals`]).
     Signal,
 }
@@ -208,6 +211,16 @@ fn event_loop<B: Backend>(
     }
 }
 
+/// Runs `screen` on `terminal`, woken only by what is sent on `events` (no terminal
+/// input, no signals), until it quits: [`run`]'s loop on any backend, for benchmarks.
+pub fn run_on<B: Backend>(
+    terminal: &mut Terminal<B>,
+    screen: &mut dyn Screen,
+    (work, events): (&Sender<Event>, &Receiver<Event>),
+) -> Ending {
+    event_loop(terminal, screen, (work, events), &Signals::unwatched())
+}
+
 /// Hands `event` to `screen`; says whether the screen may have changed, or `None` when
 /// the terminal went away.
 fn hand_over<B: Backend>(
@@ -225,7 +238,7 @@ fn hand_over<B: Backend>(
             screen.receive(message);
             return Some(true);
         }
-        Event::Resize => return Some(true),
+        Event::Resize | Event::Reactions => return Some(true),
         Event::Signal => return Some(false),
         Event::InputFailed => return None,
     };
@@ -405,6 +418,19 @@ mod tests {
         assert_eq!(ending, Ending::Quit);
         assert_eq!(screen.frames.get(), 3, "the first frame, after the space and the resize");
         assert_eq!(screen.ticks, vec![Duration::ZERO; 6], "a still tick after each event");
+    }
+
+    #[test]
+    fn reactions_waiting_wake_a_sleeping_loop_for_a_tick_and_a_frame() {
+        let mut terminal = Terminal::new(TestBackend::new(20, 5)).unwrap();
+        let mut screen = Still::default();
+        let (sender, events) = mpsc::channel();
+        for event in [Event::Reactions, Event::Reactions, key('q')] {
+            sender.send(event).unwrap();
+        }
+        assert_eq!(run_on(&mut terminal, &mut screen, (&sender, &events)), Ending::Quit);
+        assert_eq!(screen.frames.get(), 3, "the first frame, then one after each");
+        assert_eq!(screen.ticks.len(), 3, "a tick after each event");
     }
 
     #[test]

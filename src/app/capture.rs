@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use crate::lsl::Lsl;
 use crate::reactions::annotations::Annotations;
-use crate::reactions::live::{LiveEvent, LiveSource, LiveStats, LslSeen, RestartCause};
+use crate::reactions::live::{LiveEvent, LiveSource, LiveStats, LslSeen, RestartCause, Wakeup};
 use crate::reactions::observer::Population;
 use crate::reactions::openface::{Frame, other_faces_note};
 use crate::reactions::process::{
@@ -352,6 +352,13 @@ impl Capture {
         if let Some(observer) = &self.observer {
             // A simulated source that has stopped no longer needs to know.
             let _ = observer.send(event);
+        }
+    }
+
+    /// Calls `wakeup` whenever the reaction source has sent something not yet polled.
+    pub fn wake_with(&self, wakeup: Wakeup) {
+        if let Some(source) = &self.source {
+            source.wake_with(wakeup);
         }
     }
 

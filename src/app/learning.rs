@@ -144,6 +144,8 @@ pub struct LearningSession {
     written: usize,
     /// The reactions of the last seconds, for the plots.
     trace: ReactionTrace,
+    /// The OpenFace frame number of the latest row taken into the belief.
+    latest_frame: Option<u64>,
 }
 
 impl LearningSession {
@@ -222,6 +224,7 @@ impl LearningSession {
             restarts: 0,
             written: 0,
             trace: ReactionTrace::default(),
+            latest_frame: None,
         })
     }
 
@@ -265,6 +268,7 @@ impl LearningSession {
                 return;
             }
             let completed = self.run.learner().pooled_frames().get(pooled).cloned();
+            self.latest_frame = Some(frame.frame);
             self.trace.push(frame, completed, PLOT_SPAN_S);
         }
         let now = self.core.elapsed.as_secs_f64();
@@ -301,6 +305,17 @@ impl LearningSession {
         if self.failure().is_some() {
             self.running = false;
         }
+    }
+
+    /// The OpenFace frame number (`frame`) of the latest row taken into the belief: the
+    /// belief and what is drawn from it hold every row up to it.
+    pub fn latest_frame(&self) -> Option<u64> {
+        self.latest_frame
+    }
+
+    /// Pickups taken into the belief so far: the updates it has had.
+    pub fn updates(&self) -> usize {
+        self.run.updates().len()
     }
 
     /// Whether the episode waits (paused by its key; reactions are still taken).

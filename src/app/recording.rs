@@ -14,6 +14,7 @@ use super::action::Action;
 use super::capture::{Capture, Captured, ReactionPlan, SourceStatus, reaction_origin};
 use super::episode::{EpisodeSnapshot, Playback};
 use super::trajectory_snapshot::TrajectorySnapshot;
+use crate::reactions::live::Wakeup;
 use crate::reactions::process::VIDEO_END_WAIT;
 use crate::robotaxi::episode::{Summary, observer_timeline};
 use crate::robotaxi::planner::RewardMapping;
@@ -159,6 +160,11 @@ pub trait RecordingRun {
     }
     /// The return so far.
     fn total(&self) -> i64;
+
+    /// Calls `wakeup` whenever reactions arrived that the next tick takes in.
+    fn wake_on_reactions(&self, wakeup: Wakeup) {
+        self.core().capture.wake_with(wakeup);
+    }
 
     fn update(&mut self, action: Action) {
         // Help and quit are the application's: its shell takes them before any view.

@@ -26,7 +26,7 @@ use crate::app::live::LiveState;
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
-use crate::app::recording::RecordingSession;
+use crate::app::recording::{RecordingRun, RecordingSession};
 use crate::app::replay::ReplayState;
 use crate::app::session_slot::SessionMessage;
 use crate::app::shell::{App, LockedView, Views};
@@ -40,6 +40,7 @@ use crate::mapping::checkpoint::{BUNDLED_NAME, BUNDLED_PATH, Checkpoint};
 use crate::mapping::config::Target;
 use crate::mapping::run::RunSettings;
 use crate::reactions::features::Stride;
+use crate::reactions::live::Wakeup;
 use crate::robotaxi::EpisodeConfig;
 use crate::session::Session;
 use crate::session::format::Task;
@@ -253,14 +254,7 @@ impl LockedStart {
 
 /// Runs `app` in the terminal until it quits or the terminal goes away.
 fn run<S: Performed>(app: App<S>, theme: Theme, mouse: bool) -> (App<S>, std::io::Result<Ending>) {
-    let mut screen = AppScreen {
-        app,
-        theme,
-        mouse,
-        training: None,
-        evaluation: None,
-        last_tick: Instant::now(),
-    };
+    let mut screen = AppScreen::of(app, theme, mouse);
     let ended = terminal::run(&mut screen);
     // A training still going stops at its next epoch; what it finished stays saved.
     for cancel in screen.training.iter().chain(&screen.evaluation) {
@@ -302,7 +296,9 @@ pub fn clock_seed() -> u64 {
     unix_ms()
 }
 
-struct AppScreen<S = Views> {
+/// The application as the event loop runs it: its state, its theme, and the work it
+/// started in the background.
+pub struct AppScreen<S = Views> {
     app: App<S>,
     theme: Theme,
     /// Whether the terminal reports the mouse (`--mouse`).
@@ -314,6 +310,24 @@ struct AppScreen<S = Views> {
     /// When the event loop last measured a tick: a live session started now counts
     /// its clock from there, so its ticks add up to the time since its start.
     last_tick: Instant,
+}
+
+impl<S> AppScreen<S> {
+    fn of(app: App<S>, theme: Theme, mouse: bool) -> Self {
+        Self { app, theme, mouse, training: None, evaluation: None, last_tick: Instant::now() }
+    }
+
+    pub fn app(&self) -> &App<S> {
+        &self.app
+    }
+}
+
+impl AppScreen {
+    /// The application drawn in `theme`, without the mouse, to run on any backend
+    /// ([`terminal::run_on`]).
+    pub fn new(app: App, theme: Theme) -> Self {
+        Self::of(app, theme, false)
+    }
 }
 
 /// How the runtime performs the work an application's views ask for.
@@ -368,6 +382,9 @@ impl AppScreen {
             }
             Effect::StartLive(setup) => {
                 let started = LearningSession::start(*setup, self.last_tick);
+                if let Ok(session) = &started {
+                    session.wake_on_reactions(wake_loop(events));
+                }
                 self.app.receive(Message::Live(SessionMessage::Started(reported(started))));
             }
             Effect::FinishLive { session, reason } => {
@@ -376,6 +393,9 @@ impl AppScreen {
             }
             Effect::StartPractice(setup) => {
                 let started = RecordingSession::start(*setup, self.last_tick);
+                if let Ok(session) = &started {
+                    session.wake_on_reactions(wake_loop(events));
+                }
                 self.app.receive(Message::Practice(SessionMessage::Started(reported(started))));
             }
             Effect::FinishPractice { session, reason } => {
@@ -392,6 +412,14 @@ impl AppScreen {
 /// in one line.
 fn reported<T>(result: Result<T, impl std::error::Error + 'static>) -> Result<Box<T>, String> {
     result.map(Box::new).map_err(|error| crate::report::one_line(&error))
+}
+
+/// Wakes the event loop for a session's reactions, so a tick takes them in at once.
+fn wake_loop(events: &Sender<Event>) -> Wakeup {
+    let events = events.clone();
+    Wakeup::new(move || {
+        let _ = events.send(Event::Reactions);
+    })
 }
 
 /// Runs `work` on a thread of its own, what it reports sent on the event channel;

@@ -19,6 +19,7 @@ use crate::app::live::LiveState;
 use crate::app::practice::PracticeState;
 use crate::app::recording::{Finished, RecordingRun, self_ending};
 use crate::app::session_slot::SessionMessage;
+use crate::reactions::live::Wakeup;
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::RewardMapping;
 use crate::terminal::{Ending, Signals};
@@ -214,6 +215,10 @@ pub(super) fn saved_line(finished: &Finished) -> String {
     format!("saved {}, {clock}", finished.outline())
 }
 
+/// How long a headless session sleeps at most between ticks: its steps' and its
+/// signals' granularity (reactions wake it at once).
+const HEADLESS_TICK: Duration = Duration::from_millis(20);
+
 /// Runs the session without a terminal, a progress line per second, until it is
 /// complete, recording fails or a signal arrives.
 pub(super) fn run_headless(
@@ -223,6 +228,10 @@ pub(super) fn run_headless(
 ) -> Ending {
     let mut last = start;
     let mut next_report = 1.0;
+    let (wake, reactions) = std::sync::mpsc::channel();
+    live.wake_on_reactions(Wakeup::new(move || {
+        let _ = wake.send(());
+    }));
     loop {
         if let Some(ending) = signals.received() {
             return ending;
@@ -230,7 +239,7 @@ pub(super) fn run_headless(
         if live.is_complete() || live.failure().is_some() {
             return Ending::Quit;
         }
-        std::thread::sleep(Duration::from_millis(20));
+        let _ = reactions.recv_timeout(HEADLESS_TICK);
         let now = Instant::now();
         live.update(Action::Tick(now - last));
         last = now;

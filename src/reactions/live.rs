@@ -2,7 +2,9 @@
 //! stream of OpenFace rows, or the simulated observer paced in real time.
 //!
 //! Each source reads on its own thread and sends [`LiveEvent`]s over a channel, so
-//! [`LiveSource::poll`] never blocks. Every line goes through the same parser as a
+//! [`LiveSource::poll`] never blocks; a [`Wakeup`] given to the source is called when
+//! events wait after a poll, so that its consumer sleeps until rows come instead of
+//! polling on a timer. Every line goes through the same parser as a
 //! recorded file; a partial last line is held back until its line ending arrives, and
 //! a bad line is reported and skipped. [`LiveStats`] turns the events into what an
 //! experimenter watches: frames per second, time since the last frame, tracking rate.
@@ -35,6 +37,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::sync::{Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use super::annotations::Annotations;
@@ -156,12 +159,58 @@ pub struct FinalFile {
     pub complete: bool,
 }
 
+/// How a live source tells its consumer that events are waiting: called on the
+/// source's thread, once for the events sent since the consumer last polled.
+#[derive(Clone)]
+pub struct Wakeup(Arc<dyn Fn() + Send + Sync>);
+
+impl Wakeup {
+    pub fn new(wake: impl Fn() + Send + Sync + 'static) -> Self {
+        Self(Arc::new(wake))
+    }
+
+    fn wake(&self) {
+        (self.0)();
+    }
+}
+
+impl std::fmt::Debug for Wakeup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Wakeup")
+    }
+}
+
+/// Whether events were sent since the consumer last polled, and whom to wake when the
+/// first of them is: one lock, so that a wakeup set late misses nothing.
+#[derive(Debug, Default)]
+struct Doorbell {
+    rung: bool,
+    wakeup: Option<Wakeup>,
+}
+
+impl Doorbell {
+    fn lock(bell: &Mutex<Self>) -> std::sync::MutexGuard<'_, Self> {
+        bell.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// The source sent an event.
+    fn ring(bell: &Mutex<Self>) {
+        let mut bell = Self::lock(bell);
+        if !std::mem::replace(&mut bell.rung, true) {
+            if let Some(wakeup) = &bell.wakeup {
+                wakeup.wake();
+            }
+        }
+    }
+}
+
 /// A running live source; dropping it stops the reader.
 #[derive(Debug)]
 pub struct LiveSource {
     name: String,
     events: Receiver<LiveEvent>,
     stop: Arc<AtomicBool>,
+    bell: Arc<Mutex<Doorbell>>,
     finished: bool,
 }
 
@@ -225,9 +274,20 @@ impl LiveSource {
         let (sender, events) = channel();
         let stop = Arc::new(AtomicBool::new(false));
         let thread_stop = Arc::clone(&stop);
-        let mut lines = LineReader::new(name.clone(), sender);
+        let bell = Arc::new(Mutex::new(Doorbell::default()));
+        let mut lines = LineReader::new(name.clone(), sender, Arc::clone(&bell));
         std::thread::spawn(move || body(&mut lines, thread_stop));
-        Self { name, events, stop, finished: false }
+        Self { name, events, stop, bell, finished: false }
+    }
+
+    /// Calls `wakeup` whenever events wait that were sent after the last
+    /// [`Self::poll`] (at once when some wait already).
+    pub fn wake_with(&self, wakeup: Wakeup) {
+        let mut bell = Doorbell::lock(&self.bell);
+        if bell.rung {
+            wakeup.wake();
+        }
+        bell.wakeup = Some(wakeup);
     }
 
     /// The source's name, as used in errors.
@@ -237,6 +297,8 @@ impl LiveSource {
 
     /// Everything reported since the last call; returns at once.
     pub fn poll(&mut self) -> Vec<LiveEvent> {
+        // Before taking the events: one sent from now on rings again.
+        Doorbell::lock(&self.bell).rung = false;
         let mut out = Vec::new();
         loop {
             match self.events.try_recv() {
@@ -284,6 +346,7 @@ impl Drop for LiveSource {
 struct LineReader {
     name: String,
     sender: Sender<LiveEvent>,
+    bell: Arc<Mutex<Doorbell>>,
     pending: Vec<u8>,
     columns: Option<Columns>,
     /// Lines seen so far (the header is line 1).
@@ -313,10 +376,11 @@ enum Mode {
 }
 
 impl LineReader {
-    fn new(name: String, sender: Sender<LiveEvent>) -> Self {
+    fn new(name: String, sender: Sender<LiveEvent>, bell: Arc<Mutex<Doorbell>>) -> Self {
         Self {
             name,
             sender,
+            bell,
             pending: Vec::new(),
             columns: None,
             line_number: 0,
@@ -332,6 +396,8 @@ impl LineReader {
     fn send(&mut self, event: LiveEvent) {
         if self.sender.send(event).is_err() {
             self.closed = true;
+        } else {
+            Doorbell::ring(&self.bell);
         }
     }
 

@@ -83,8 +83,7 @@ impl Signals {
         Ok(WATCHED.get_or_init(|| Self { last }).clone())
     }
 
-    /// A record no signal reaches, for tests of what reads it.
-    #[cfg(test)]
+    /// A record no signal reaches, for loops that take none ([`super::run_on`]).
     pub(super) fn unwatched() -> Self {
         Self { last: Arc::new(AtomicUsize::new(0)) }
     }

@@ -45,7 +45,11 @@
 //! - `OPENFACE_DOUBLE_LOST`: `FIRST-LAST`, frames in which the face is not tracked;
 //! - `OPENFACE_DOUBLE_CRASH_AFTER`: frames after which it aborts (a crash: its buffer
 //!   is lost, nothing is post-processed);
-//! - `OPENFACE_DOUBLE_DEVICES`: how many cameras exist (default 1).
+//! - `OPENFACE_DOUBLE_DEVICES`: how many cameras exist (default 1);
+//! - `OPENFACE_DOUBLE_WRITE_LOG`: a file where, at each write of the CSV, a line per
+//!   data row that write completes says `FRAME UNIX_NS`: the row's frame number and the
+//!   wall clock just before the write (for latency benchmarks; the real program keeps
+//!   no such log).
 
 use std::fmt::Write as _;
 use std::fs::File;
@@ -283,21 +287,46 @@ fn row(outputs: Outputs, frame: u64, timestamp: f64, tracked: bool) -> String {
 struct Buffered {
     file: File,
     buffer: Vec<u8>,
+    /// `OPENFACE_DOUBLE_WRITE_LOG`, and the frames whose line ends in the buffer.
+    log: Option<File>,
+    ended: Vec<u64>,
 }
 
 impl Buffered {
-    fn write(&mut self, bytes: &[u8]) {
-        for &byte in bytes {
+    fn new(file: File, log: Option<File>) -> Self {
+        Self { file, buffer: Vec::with_capacity(BUFFER), log, ended: Vec::new() }
+    }
+
+    /// Writes `bytes`, the whole line of data row `frame` when it is one.
+    fn write(&mut self, bytes: &[u8], frame: Option<u64>) {
+        for (i, &byte) in bytes.iter().enumerate() {
             self.buffer.push(byte);
+            if i + 1 == bytes.len() {
+                self.ended.extend(frame);
+            }
             if self.buffer.len() == BUFFER {
-                let _ = self.file.write_all(&self.buffer);
-                self.buffer.clear();
+                self.spill();
             }
         }
     }
 
-    fn close(mut self) {
+    /// Writes the buffer to the file, and to the log the rows it completes.
+    fn spill(&mut self) {
+        let at = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos());
         let _ = self.file.write_all(&self.buffer);
+        self.buffer.clear();
+        if let Some(log) = &mut self.log {
+            let mut lines = String::new();
+            for frame in self.ended.drain(..) {
+                let _ = writeln!(lines, "{frame} {at}");
+            }
+            let _ = log.write_all(lines.as_bytes());
+        }
+        self.ended.clear();
+    }
+
+    fn close(mut self) {
+        self.spill();
     }
 }
 
@@ -429,9 +458,10 @@ fn main() {
         say(&format!("Error: could not open the output file {}", path.display()));
         std::process::exit(1);
     };
-    let mut csv = Buffered { file, buffer: Vec::with_capacity(BUFFER) };
-    csv.write(header(args.outputs).as_bytes());
-    csv.write(b"\n");
+    let log = std::env::var_os("OPENFACE_DOUBLE_WRITE_LOG").and_then(|p| File::create(p).ok());
+    let mut csv = Buffered::new(file, log);
+    csv.write(header(args.outputs).as_bytes(), None);
+    csv.write(b"\n", None);
     say("Starting tracking");
 
     let speed = env_number("OPENFACE_DOUBLE_SPEED").unwrap_or(0.0);
@@ -454,7 +484,7 @@ fn main() {
         let tracked = !lost.is_some_and(|(a, b)| (a..=b).contains(&frame));
         let mut line = row(args.outputs, frame, timestamp, tracked);
         line.push('\n');
-        csv.write(line.as_bytes());
+        csv.write(line.as_bytes(), Some(frame));
         written.push(tracked);
         if let Some(total) = frames.filter(|_| !camera) {
             while reported <= 10 && frame * 10 >= total * reported {

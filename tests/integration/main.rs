@@ -40,6 +40,7 @@ mod openface_spawn;
 mod openface_variants;
 mod practice_view;
 mod proxy_view;
+mod reaction_wakeup;
 mod readme_examples;
 mod record_view;
 mod recording_variants;
