@@ -43,6 +43,7 @@ use empathic::app::learning::{LearningSession, LearningSetup};
 use empathic::app::live::LiveState;
 use empathic::app::view::View;
 use empathic::app::view_id::ViewId;
+use empathic::app::work::Effect;
 use empathic::cli::app::{AppScreen, bundled_live, bundled_practice, start_with};
 use empathic::terminal::{self, Event, Screen};
 use empathic::ui::theme::{ColorMode, Theme};
@@ -248,10 +249,13 @@ fn pseudo_terminal() -> File {
 fn live_app(csv: &Path, sessions: PathBuf) -> empathic::app::shell::App {
     let mut live = bundled_live().expect("the bundled checkpoint opens");
     live.update(Action::Start);
+    let Some(Effect::StartLive(setup)) = live.take_effects().pop() else {
+        panic!("Enter starts the Live view's session")
+    };
     let setup = LearningSetup {
         sessions_dir: sessions,
         reactions: ReactionPlan::Follow { path: csv.to_owned(), face: 0 },
-        ..live.take_setup().expect("the Live view's setup")
+        ..*setup
     };
     let practice = bundled_practice().expect("the Practice view's setup");
     let mut app =

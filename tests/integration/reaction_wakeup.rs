@@ -12,6 +12,7 @@ use empathic::app::capture::ReactionPlan;
 use empathic::app::learning::{LearningSession, LearningSetup};
 use empathic::app::recording::RecordingRun;
 use empathic::app::view::View;
+use empathic::app::work::Effect;
 use empathic::reactions::live::{LiveEvent, LiveSource, Wakeup};
 
 use crate::openface_double::{clip, double};
@@ -65,10 +66,13 @@ fn a_live_session_takes_the_rows_in_at_the_ticks_its_wakeup_asks_for() {
     let csv = dir.path().join("webcam.csv");
     let mut live = empathic::cli::app::bundled_live().unwrap();
     live.update(Action::Start);
+    let Some(Effect::StartLive(setup)) = live.take_effects().pop() else {
+        panic!("Enter starts the Live view's session")
+    };
     let setup = LearningSetup {
         sessions_dir: dir.path().join("sessions"),
         reactions: ReactionPlan::Follow { path: csv.clone(), face: 0 },
-        ..live.take_setup().unwrap()
+        ..*setup
     };
     let mut session = LearningSession::start(setup, std::time::Instant::now()).unwrap();
     let (wakeup, wakes) = counted_wakeup();
