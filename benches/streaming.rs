@@ -1,7 +1,10 @@
-//! Long recordings at flat memory: `empathic features` and `empathic predict` on a full
-//! 714-column OpenFace CSV of 35,712 rows (about 150 MB, the size of issue 23's
-//! recording) and on one ten times longer, each run as a child process whose peak
-//! resident memory (`ru_maxrss`) and wall time are printed with its rows/s.
+//! Long recordings at flat memory: `empathic features`, `predict`, `session import`,
+//! `session check` and `session export --windows` (train's dataset: the pooled frames
+//! and the windows around the reward events) on a full 714-column OpenFace CSV of 35,712
+//! rows (about 150 MB, the size of issue 23's recording) and on one ten times longer,
+//! each run as a child process whose peak resident memory (`ru_maxrss`) and wall time
+//! are printed with its rows/s. The sessions are the study's first episode imported
+//! with its 201 blocks spread over the whole CSV.
 //!
 //! The CSV is written by the OpenFace test double (`openface-double`, the real header
 //! and FeatureExtraction's precision); the long file repeats its rows ten times. Both
@@ -16,6 +19,8 @@ use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+use empathic::robotaxi::study_agent::study_episodes;
 
 /// Rows of the recording measured in issue 23 (151 MB of real OpenFace 2.2 output).
 const ROWS: usize = 35_712;
@@ -41,34 +46,83 @@ fn main() {
     if let Some(baseline) = std::env::var_os("EMPATHIC_BASELINE") {
         builds.insert(0, ("baseline", PathBuf::from(baseline)));
     }
-    let commands: [(&str, Vec<OsString>); 2] = [
-        ("features --stride 5", vec!["features".into(), "--stride".into(), "5".into()]),
-        (
-            "predict (bundled model)",
-            vec!["predict".into(), "--model".into(), checkpoint.into_os_string()],
-        ),
-    ];
+    let episode = dir.join("episode.record");
+    std::fs::write(&episode, study_episodes(1).swap_remove(0).to_legacy_text())
+        .expect("the episode is written");
     println!(
-        "{:<24} {:<11} {:>9} {:>9} {:>8} {:>12} {:>10}",
+        "{:<28} {:<11} {:>9} {:>9} {:>8} {:>12} {:>10}",
         "command", "build", "rows", "MB", "s", "rows/s", "peak RSS"
     );
-    for (name, args) in &commands {
-        if filter.as_deref().is_some_and(|f| !name.contains(f)) {
-            continue;
-        }
-        for (rows, file) in [(ROWS, &short), (ROWS * LONGER, &long)] {
-            let megabytes = std::fs::metadata(file).expect("the CSV exists").len() as f64 / 1e6;
+    for (rows, csv) in [(ROWS, &short), (ROWS * LONGER, &long)] {
+        let megabytes = std::fs::metadata(csv).expect("the CSV exists").len() as f64 / 1e6;
+        let session = imported_session(&dir, &episode, csv, rows);
+        let windows = dir.join("windows.csv");
+        let scratch = dir.join("import");
+        let commands: [(&str, Vec<OsString>); 5] = [
+            ("features --stride 5", args(&["features", "--stride", "5"], [csv.as_os_str()])),
+            (
+                "predict (bundled model)",
+                args(&["predict", "--model"], [checkpoint.as_os_str(), csv.as_os_str()]),
+            ),
+            ("session import", import_args(&episode, csv, rows, &scratch)),
+            ("session check", args(&["session", "check"], [session.as_os_str()])),
+            (
+                "session export --windows",
+                args(
+                    &["session", "export", "--windows"],
+                    [windows.as_os_str(), session.as_os_str()],
+                ),
+            ),
+        ];
+        for (name, args) in &commands {
+            if filter.as_deref().is_some_and(|f| !name.contains(f)) {
+                continue;
+            }
             for (build, binary) in &builds {
-                let run = measure(binary, args, file);
+                // Each run writes anew: the import's sessions folder, the windows file.
+                let _ = std::fs::remove_dir_all(&scratch);
+                let _ = std::fs::remove_file(&windows);
+                let run = measure(binary, args);
                 println!(
-                    "{name:<24} {build:<11} {rows:>9} {megabytes:>9.0} {:>8.2} {:>12.0} {:>6.1} MiB",
+                    "{name:<28} {build:<11} {rows:>9} {megabytes:>9.0} {:>8.2} {:>12.0} {:>6.1} MiB",
                     run.wall.as_secs_f64(),
                     rows as f64 / run.wall.as_secs_f64(),
                     run.peak_rss_kib as f64 / 1024.0
                 );
             }
         }
+        let _ = std::fs::remove_dir_all(&scratch);
     }
+}
+
+/// `words` then `paths`, as a command line.
+fn args<'a>(words: &[&str], paths: impl IntoIterator<Item = &'a std::ffi::OsStr>) -> Vec<OsString> {
+    words.iter().map(OsString::from).chain(paths.into_iter().map(OsString::from)).collect()
+}
+
+/// `session import` of `episode` watched over the whole of `csv` (`rows` frames at
+/// 30 Hz: the 201 blocks spread over it) into the sessions folder `out`.
+fn import_args(episode: &Path, csv: &Path, rows: usize, out: &Path) -> Vec<OsString> {
+    let pace = format!("{:.6}", 200.0 * 30.0 / rows as f64);
+    args(
+        &["session", "import", "--participant", "p1", "--pace", &pace, "--record"],
+        [episode.as_os_str()],
+    )
+    .into_iter()
+    .chain(args(&["--openface-csv"], [csv.as_os_str()]))
+    .chain(args(&["--out"], [out.as_os_str()]))
+    .collect()
+}
+
+/// The session `session import` makes of `csv` with this build, kept for the next run.
+fn imported_session(dir: &Path, episode: &Path, csv: &Path, rows: usize) -> PathBuf {
+    let out = dir.join(format!("sessions-{rows}"));
+    let session = out.join("p1-episode");
+    if !session.join("session.json").is_file() {
+        let _ = std::fs::remove_dir_all(&out);
+        measure(Path::new(env!("CARGO_BIN_EXE_empathic")), &import_args(episode, csv, rows, &out));
+    }
+    session
 }
 
 /// What one run of a command took.
@@ -78,14 +132,13 @@ struct Run {
     peak_rss_kib: i64,
 }
 
-/// Runs `binary args file` with its output thrown away and waits for it with `wait4`,
-/// which gives this one child's resource usage.
-fn measure(binary: &Path, args: &[OsString], file: &Path) -> Run {
+/// Runs `binary args` with its output thrown away and waits for it with `wait4`, which
+/// gives this one child's resource usage.
+fn measure(binary: &Path, args: &[OsString]) -> Run {
     let start = Instant::now();
     #[expect(clippy::zombie_processes, reason = "reaped by wait4 below")]
     let child = Command::new(binary)
         .args(args)
-        .arg(file)
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
         .spawn()

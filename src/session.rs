@@ -6,6 +6,7 @@
 //! - [`name`]: session and participant names; new folders, never overwriting.
 //! - [`recorder`]: appending and syncing while recording; writing whole sessions.
 //! - [`open`]: reading a session back, recovering what a crash cut off.
+//! - [`segment`]: one OpenFace run of a session, read a line at a time.
 //! - [`plan`]: the episode shown: a seeded agent played ahead, or a recording.
 //! - [`data`]: what replay, training and export read from a session.
 //! - [`cohort`]: many sessions at once, grouped by participant; the mapping's cohort.
@@ -32,6 +33,7 @@ pub mod open;
 pub mod outlets;
 pub mod plan;
 pub mod recorder;
+pub mod segment;
 pub mod simulated;
 pub mod xdf;
 
@@ -40,5 +42,6 @@ mod error;
 pub use cohort::SessionSet;
 pub use data::{RewardEvent, TrainingEpisode};
 pub use error::{Recovery, SessionError};
-pub use open::{Alignment, ReactionSegment, Session};
+pub use open::Session;
 pub use recorder::Recorder;
+pub use segment::{Alignment, ReactionSegment};

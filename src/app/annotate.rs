@@ -17,7 +17,7 @@ use super::view::{Outcome, View};
 use super::work::Effect;
 use crate::reactions::annotations::{Annotations, CHANNELS, Channel, Interval};
 use crate::reactions::features::Stride;
-use crate::session::Session;
+use crate::session::{Session, SessionError};
 
 /// Why the Annotate view shows no mapping: marks must come from the face alone.
 const HIDDEN: &str = "hidden while annotating";
@@ -85,13 +85,13 @@ pub struct AnnotateSnapshot<'a> {
 impl AnnotateState {
     /// The reactions `session` recorded, with the marks it already has; marks are saved
     /// into the session when `store` holds.
-    pub fn new(session: &Session, store: bool, stride: Stride) -> Self {
-        let panels = ReactionPanels::of(session, None, HIDDEN, stride);
+    pub fn new(session: &Session, store: bool, stride: Stride) -> Result<Self, SessionError> {
+        let panels = ReactionPanels::of(session, None, HIDDEN, stride)?;
         let (first_s, end_s) = panels.time_range().unwrap_or((0.0, 0.0));
         // On whole ticks of the reaction clock, so marks fall on round times.
         let start_s = (first_s * TICKS_PER_S).floor() / TICKS_PER_S;
         let last = ((end_s - start_s) * TICKS_PER_S).ceil() as usize;
-        Self {
+        Ok(Self {
             title: session.meta.id.clone(),
             panels,
             start_s,
@@ -103,7 +103,7 @@ impl AnnotateState {
             saving: if store { Saving::Unchanged } else { Saving::NotStored },
             problem: None,
             effects: Vec::new(),
-        }
+        })
     }
 
     /// Reaction-clock seconds at the cursor.
@@ -272,7 +272,8 @@ mod tests {
     /// A bundled session's stream, the simulated observer's own marks deleted.
     fn state(store: bool) -> AnnotateState {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
-        let mut state = AnnotateState::new(&Session::open(&dir).unwrap(), store, Stride::DEFAULT);
+        let mut state =
+            AnnotateState::new(&Session::open(&dir).unwrap(), store, Stride::DEFAULT).unwrap();
         assert!(!state.annotations().intervals.is_empty(), "the bundled marks are loaded");
         while enabled(&state, Action::Delete) {
             state.update(Action::Delete);

@@ -20,9 +20,9 @@ use crate::mapping::predict::predict_events;
 use crate::reactions::features::Stride;
 use crate::reactions::trace::{PLOT_SPAN_S, Points, ReactionTrace, Spectrum};
 use crate::robotaxi::field::Field;
-use crate::session::Session;
 use crate::session::data::RewardEvent;
 use crate::session::format::EpisodeOrigin;
+use crate::session::{Session, SessionError};
 use crate::sorting::table::Table;
 use crate::sorting::trajectory::{SAMPLE_HZ, Trajectory};
 
@@ -67,7 +67,10 @@ impl MappingTrace {
         stride: Stride,
         rule: UpdateRule,
     ) -> Result<Self, MappingError> {
-        let frames = session.pooled_frames(stride);
+        let frames = session.pooled_frames(stride).map_err(|error| MappingError::File {
+            path: session.dir.clone(),
+            message: crate::report::one_line(&error),
+        })?;
         let events: Vec<RewardEvent> =
             session.reward_events().into_iter().filter(|e| e.reaction_s.is_some()).collect();
         let times: Vec<f64> = events.iter().filter_map(|e| e.reaction_s).collect();
@@ -185,8 +188,8 @@ impl ReactionPanels {
         mapping: Option<MappingTrace>,
         unmapped: &'static str,
         stride: Stride,
-    ) -> Self {
-        let frames = session.placed_frames();
+    ) -> Result<Self, SessionError> {
+        let frames = session.placed_frames()?;
         let fps = match (frames.first(), frames.last()) {
             (Some(first), Some(last)) if last.timestamp > first.timestamp => {
                 (frames.len() - 1) as f64 / (last.timestamp - first.timestamp)
@@ -200,8 +203,8 @@ impl ReactionPanels {
             fps,
             dropped: session.segments.iter().map(|s| s.bad_lines).sum(),
         };
-        let trace = ReactionTrace::new(frames, session.pooled_frames(stride));
-        Self { trace, source, mapping, unmapped }
+        let trace = ReactionTrace::new(frames, session.pooled_frames(stride)?);
+        Ok(Self { trace, source, mapping, unmapped })
     }
 
     /// No reactions at all (a bare episode recording), `label` and `unmapped` saying so.
@@ -281,13 +284,13 @@ impl ObserveState {
         robot: Trajectory,
         table: Table,
         stride: Stride,
-    ) -> Self {
+    ) -> Result<Self, SessionError> {
         let recording = session.recording();
         let step_times = session.step_times();
-        let panels = ReactionPanels::of(session, mapping, NO_CHECKPOINT, stride);
+        let panels = ReactionPanels::of(session, mapping, NO_CHECKPOINT, stride)?;
         let end_s = step_times.last().copied().unwrap_or_default();
         let last_tick = (end_s * TICKS_PER_S).ceil() as usize;
-        Self {
+        Ok(Self {
             replay: RobotaxiPlayback::new(session.meta.id.clone(), recording),
             step_times,
             panels,
@@ -295,7 +298,7 @@ impl ObserveState {
             robot,
             table,
             cursor: Cursor::new(last_tick, &SPEEDS, REAL_TIME, TICKS_PER_S),
-        }
+        })
     }
 
     /// Session seconds on screen.
@@ -382,7 +385,7 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
         let session = Session::open(&dir).unwrap();
         let robot = builtin().unwrap().remove(0);
-        ObserveState::new(&session, None, robot, Table::standard(), Stride::DEFAULT)
+        ObserveState::new(&session, None, robot, Table::standard(), Stride::DEFAULT).unwrap()
     }
 
     #[test]

@@ -14,9 +14,9 @@ use super::view::{Outcome, View};
 use super::work::Effect;
 use crate::experiments::{Masking, answer_tau};
 use crate::reactions::features::Stride;
-use crate::session::Session;
 use crate::session::format::{MaskColour, ProxyAnswer};
 use crate::session::name::check;
+use crate::session::{Session, SessionError};
 
 /// Why the proxy test shows no mapping: it would name the rewards.
 const HIDDEN: &str = "hidden in the proxy test";
@@ -66,12 +66,12 @@ impl ProxyTest {
         proxy: Option<String>,
         store: bool,
         stride: Stride,
-    ) -> Self {
+    ) -> Result<Self, SessionError> {
         let stage = if proxy.is_some() { Stage::Ranking } else { Stage::Unnamed };
-        Self {
+        Ok(Self {
             replay: RobotaxiPlayback::new(String::new(), session.recording()),
             times: session.step_times(),
-            panels: ReactionPanels::of(session, None, HIDDEN, stride),
+            panels: ReactionPanels::of(session, None, HIDDEN, stride)?,
             masking,
             save_to: store.then(|| session.dir.clone()),
             proxy: proxy.unwrap_or_default(),
@@ -80,7 +80,7 @@ impl ProxyTest {
             answer: None,
             problem: None,
             effects: Vec::new(),
-        }
+        })
     }
 
     pub fn stage(&self) -> &Stage {
@@ -249,6 +249,7 @@ mod tests {
             store,
             Stride::DEFAULT,
         )
+        .unwrap()
     }
 
     fn enabled(test: &ProxyTest, action: Action) -> bool {

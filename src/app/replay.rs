@@ -11,9 +11,9 @@ use super::view::{Outcome, View};
 use crate::reactions::features::Stride;
 use crate::robotaxi::record::Recording;
 use crate::robotaxi::{ObjectKind, episode::STUDY_STEPS_PER_SECOND};
-use crate::session::Session;
 use crate::session::format::Task;
 use crate::session::open::ShownTrajectory;
+use crate::session::{Session, SessionError};
 use crate::sorting::trajectory::{RobotEvent, SAMPLE_HZ};
 
 /// Why a robot session has no mapping panel: the belief is over Robotaxi rankings.
@@ -72,17 +72,21 @@ impl ReplayState {
     /// A session of either task, with `mapping`'s reading of its reactions if any (a
     /// robot session has none: the belief ranks Robotaxi objects; one learning online
     /// has the belief it recorded), played at the pace it was shown at.
-    pub fn of(session: &Session, mapping: Option<MappingTrace>, stride: Stride) -> Self {
+    pub fn of(
+        session: &Session,
+        mapping: Option<MappingTrace>,
+        stride: Stride,
+    ) -> Result<Self, SessionError> {
         let title = session.meta.id.clone();
         if let (Task::Sorting, Some(shown)) = (&session.meta.task, &session.sorting) {
             let playback =
                 TrajectoryPlayback::new(title, shown.trajectory.clone(), shown.table.clone());
-            return Self {
+            return Ok(Self {
                 shown: Replayed::Robot(playback),
                 times: sample_times(shown),
-                panels: ReactionPanels::of(session, None, ROBOT_UNMAPPED, stride),
+                panels: ReactionPanels::of(session, None, ROBOT_UNMAPPED, stride)?,
                 marks: robot_marks(&shown.trajectory, &shown.table),
-            };
+            });
         }
         let pace = session.meta.steps_per_second.unwrap_or(STUDY_STEPS_PER_SECOND);
         let rankings = session.steps.iter().map(|step| step.ranking).collect();
@@ -92,8 +96,8 @@ impl ReplayState {
         let unmapped = if session.frame_count() == 0 { NO_REACTIONS } else { NO_CHECKPOINT };
         // A session learning online shows the belief it recorded, not a mapping's.
         let mapping = MappingTrace::recorded(session).or(mapping);
-        let panels = ReactionPanels::of(session, mapping, unmapped, stride);
-        Self { shown: Replayed::Episode(replay), times: session.step_times(), panels, marks }
+        let panels = ReactionPanels::of(session, mapping, unmapped, stride)?;
+        Ok(Self { shown: Replayed::Episode(replay), times: session.step_times(), panels, marks })
     }
 
     /// A bare Robotaxi recording (no reactions), its steps on the study's clock.
@@ -284,7 +288,7 @@ mod tests {
     #[test]
     fn a_robotaxi_session_marks_its_pickups_and_steps_between_them() {
         let session = bundled("sim-00-mixed-seed2020");
-        let mut replay = ReplayState::of(&session, None, Stride::DEFAULT);
+        let mut replay = ReplayState::of(&session, None, Stride::DEFAULT).unwrap();
         let events: Vec<usize> = session.reward_events().iter().map(|e| e.step).collect();
         let marked: Vec<usize> = replay.marks().iter().map(|m| m.index).collect();
         assert_eq!(marked, events);
@@ -302,7 +306,7 @@ mod tests {
     #[test]
     fn keys_for_events_that_do_not_exist_are_disabled() {
         let session = bundled("sim-00-mixed-seed2020");
-        let mut replay = ReplayState::of(&session, None, Stride::DEFAULT);
+        let mut replay = ReplayState::of(&session, None, Stride::DEFAULT).unwrap();
         let enabled =
             |r: &ReplayState, action| r.keys().iter().any(|b| b.action == action && b.enabled);
         assert!(enabled(&replay, Action::NextEvent) && !enabled(&replay, Action::PreviousEvent));

@@ -30,7 +30,7 @@ pub fn run(args: &AnnotateArgs) -> Result<ExitCode> {
         bail!("{}: the session recorded no reactions to annotate", args.session.display());
     }
     let mut app = super::app::start()?;
-    app.views.annotate = AnnotateState::new(&session, true, Stride::DEFAULT);
+    app.views.annotate = AnnotateState::new(&session, true, Stride::DEFAULT)?;
     let (_, ending) = super::app::open(app, ViewId::Annotate, &args.view)?;
     Ok(ending.exit_code())
 }

@@ -95,7 +95,7 @@ pub fn observe(
 ) -> Result<ObserveState> {
     let session = open_session(session_dir)?;
     let (mapping, stride) = mapping_of(&session)?;
-    Ok(ObserveState::new(&session, Some(mapping), robot, table, stride))
+    Ok(ObserveState::new(&session, Some(mapping), robot, table, stride)?)
 }
 
 /// Any session replayed: a Robotaxi one with the bundled checkpoint's reading of it, a
@@ -106,10 +106,10 @@ pub fn replay(session_dir: &std::path::Path) -> Result<ReplayState> {
         eprintln!("note: {note}");
     }
     if session.meta.task == Task::Sorting || session.frame_count() == 0 {
-        return Ok(ReplayState::of(&session, None, Stride::DEFAULT));
+        return Ok(ReplayState::of(&session, None, Stride::DEFAULT)?);
     }
     let (mapping, stride) = mapping_of(&session)?;
-    Ok(ReplayState::of(&session, Some(mapping), stride))
+    Ok(ReplayState::of(&session, Some(mapping), stride)?)
 }
 
 /// The application as it opens without arguments: a bundled session observed and
@@ -157,11 +157,11 @@ pub fn start_with(live: LiveState, practice: PracticeState) -> Result<App> {
     let (trajectory, table) = first_trajectory()?;
     let session = open_session(&bundled(BUNDLED_SESSION)?)?;
     let (mapping, stride) = mapping_of(&session)?;
-    let replay = ReplayState::of(&session, Some(mapping.clone()), stride);
-    let proxy = ProxyTest::new(&session, Masking::seeded(START_SEED), None, false, stride);
-    let annotate = AnnotateState::new(&session, false, stride);
+    let replay = ReplayState::of(&session, Some(mapping.clone()), stride)?;
+    let proxy = ProxyTest::new(&session, Masking::seeded(START_SEED), None, false, stride)?;
+    let annotate = AnnotateState::new(&session, false, stride)?;
     let observe =
-        ObserveState::new(&session, Some(mapping), trajectory.clone(), table.clone(), stride);
+        ObserveState::new(&session, Some(mapping), trajectory.clone(), table.clone(), stride)?;
     let sorting = TrajectoryPlayback::new(trajectory.id.clone(), trajectory, table);
     let train = TrainState::new(bundled_training()?, train::VIEW_SEARCH_TRIALS);
     let evaluate = EvaluateState::new(bundled_evaluation()?);

@@ -44,7 +44,7 @@ pub fn run(args: &ProxyTestArgs) -> Result<ExitCode> {
     }
     let seed = args.seed.unwrap_or_else(super::app::clock_seed);
     let state =
-        ProxyTest::new(&session, Masking::seeded(seed), args.proxy.clone(), true, Stride::DEFAULT);
+        ProxyTest::new(&session, Masking::seeded(seed), args.proxy.clone(), true, Stride::DEFAULT)?;
     let mut app = super::app::start()?;
     app.views.proxy = state;
     let (_, ending) = super::app::open(app, ViewId::Proxy, &args.view)?;

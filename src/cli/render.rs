@@ -136,13 +136,13 @@ fn load_session(app: &mut App, view: ViewId, dir: &std::path::Path) -> Result<()
         }
         (ViewId::Proxy, Task::Robotaxi) => {
             app.views.proxy =
-                ProxyTest::new(&session, Masking::seeded(0), None, false, Stride::DEFAULT);
+                ProxyTest::new(&session, Masking::seeded(0), None, false, Stride::DEFAULT)?;
         }
         (ViewId::Annotate, _) => {
             if session.frame_count() == 0 {
                 bail!("--session {}: the session recorded no reactions", dir.display());
             }
-            app.views.annotate = AnnotateState::new(&session, false, Stride::DEFAULT);
+            app.views.annotate = AnnotateState::new(&session, false, Stride::DEFAULT)?;
         }
         (ViewId::Replay, _) => {
             app.views.replay = super::app::replay(dir)?;

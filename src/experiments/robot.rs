@@ -155,7 +155,10 @@ impl Scorer<'_> {
             return Ok(Err(format!("{name}: its reactions cannot be placed in time")));
         };
         let (start, end) = (first.t_s - offset, last.t_s - offset);
-        let frames = session.pooled_frames(self.stride);
+        let frames = match session.pooled_frames(self.stride) {
+            Ok(frames) => frames,
+            Err(error) => return Ok(Err(format!("{name}: {}", crate::report::one_line(&error)))),
+        };
         let mut sums: BTreeMap<usize, (f64, usize)> = BTreeMap::new();
         for net in self.nets {
             let before = net.window().before;

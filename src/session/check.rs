@@ -8,7 +8,8 @@ use serde::Serialize;
 use super::cohort::{Selection, SessionSet};
 use super::error::SessionError;
 use super::format::{ShownSample, Task, TimelineStep};
-use super::open::{Alignment, Session};
+use super::open::Session;
+use super::segment::Alignment;
 use crate::report::counted;
 
 /// What one readable session holds.
@@ -144,14 +145,14 @@ fn found(session: &Session) -> Found {
                     f.file.file_name().map_or_else(String::new, |n| n.to_string_lossy().into())
                 });
                 SegmentClock {
-                    frames: s.frames.len(),
+                    frames: s.rows.frames,
                     face: session.meta.face,
                     other_faces: s.other_faces,
                     method,
                     offset_s: s.alignment.offset_s(),
                     spread_s,
                     final_file,
-                    final_frames: s.final_rows.as_ref().map(|f| f.frames.len()),
+                    final_frames: s.final_rows.as_ref().map(|f| f.rows.frames),
                 }
             })
             .collect(),

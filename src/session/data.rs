@@ -8,8 +8,10 @@
 
 use serde::Serialize;
 
+use super::error::SessionError;
 use super::format::{EpisodeOrigin, META_FILE, Status, TIMELINE_FILE, Task};
-use super::open::{ReactionSegment, Session};
+use super::open::Session;
+use super::segment::{LIVE_DELAY_S, ReactionSegment};
 use crate::reactions::annotations::Annotations;
 use crate::reactions::features::{FeatureExtractor, PooledFrame, Stride};
 use crate::reactions::openface::Frame;
@@ -19,10 +21,6 @@ use crate::robotaxi::statistics::Behaviour;
 use crate::robotaxi::{Action, ObjectKind};
 use crate::study::protocol::StudyAgent;
 use crate::timeline::Timeline;
-
-/// How much later than the least delayed line of its segment a reaction line may arrive
-/// and still count as arrived live (OpenFace writes each frame as it is captured).
-const LIVE_DELAY_S: f64 = 1.0;
 
 /// Why robot sorting sessions are not training data.
 const SORTING_UNTRAINABLE: &str = "it is a robot sorting session: the mapping trains on Robotaxi \
@@ -238,9 +236,8 @@ impl Session {
         let spans: Vec<(f64, f64)> = self
             .placed_segments()
             .filter_map(|(segment, shift)| {
-                let start = segment.frames.first()?.timestamp + shift;
-                let end = segment.frames.last()?.timestamp + shift;
-                Some((start, end))
+                let (start, end) = segment.rows.span()?;
+                Some((start + shift, end + shift))
             })
             .collect();
         let shown = self.steps.iter().skip(1).map(|step| (step.t_s - first, step.reward));
@@ -268,35 +265,18 @@ impl Session {
     /// times: they did not arrive as they were captured but were already written (a
     /// finished OpenFace file followed, or piped in) and came at once, so only the last
     /// moment of them arrived live. Frames count as live when they arrived within
-    /// [`LIVE_DELAY_S`] of the least delayed one of their segment.
+    /// [`LIVE_DELAY_S`] of the least delayed one of their
+    /// segment (the live rows', whichever rows are in use).
     fn not_live(&self) -> Option<String> {
         let episode_s = self.steps.last()?.t_s - self.steps.first()?.t_s;
         let (mut frames, mut live_s, mut stamped_s) = (0, 0.0, 0.0);
         let (mut first_arrival, mut last_arrival) = (f64::INFINITY, f64::NEG_INFINITY);
-        for segment in &self.segments {
-            let pairs: Vec<(f64, f64)> = segment
-                .frames
-                .iter()
-                .zip(&segment.arrivals)
-                .filter_map(|(frame, arrival)| Some(((*arrival)?, frame.timestamp)))
-                .collect();
-            let Some(offset) = pairs.iter().map(|(a, t)| a - t).min_by(f64::total_cmp) else {
-                continue;
-            };
-            let span = |times: &mut dyn Iterator<Item = f64>| {
-                let (low, high) = times
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), t| (l.min(t), h.max(t)));
-                (high - low).max(0.0)
-            };
-            live_s += span(
-                &mut pairs.iter().filter(|(a, t)| a - t - offset <= LIVE_DELAY_S).map(|p| p.1),
-            );
-            stamped_s += span(&mut pairs.iter().map(|p| p.1));
-            for &(arrival, _) in &pairs {
-                first_arrival = first_arrival.min(arrival);
-                last_arrival = last_arrival.max(arrival);
-            }
-            frames += pairs.len();
+        for arrived in self.segments.iter().filter_map(|s| s.arrived) {
+            live_s += arrived.live_s;
+            stamped_s += arrived.stamped_s;
+            first_arrival = first_arrival.min(arrived.first_arrival_s);
+            last_arrival = last_arrival.max(arrived.last_arrival_s);
+            frames += arrived.frames;
         }
         let too_little = frames > 0 && episode_s > 4.0 * LIVE_DELAY_S && live_s < episode_s / 4.0;
         too_little.then(|| {
@@ -332,30 +312,33 @@ impl Session {
             .filter_map(move |segment| Some((segment, segment.alignment.offset_s()? - first?)))
     }
 
-    /// Pooled feature frames of every placed segment, on the reaction clock. Each
-    /// segment is a fresh OpenFace run, so it gets a fresh extractor.
-    pub fn pooled_frames(&self, stride: Stride) -> Vec<PooledFrame> {
+    /// Pooled feature frames of every placed segment, on the reaction clock, read
+    /// again from the reaction files a line at a time. Each segment is a fresh OpenFace
+    /// run, so it gets a fresh extractor.
+    pub fn pooled_frames(&self, stride: Stride) -> Result<Vec<PooledFrame>, SessionError> {
         let mut pooled = Vec::new();
         for (segment, shift) in self.placed_segments() {
             let mut extractor = FeatureExtractor::new(stride);
-            pooled.extend(segment.frames.iter().filter_map(|f| extractor.push(f)).map(|mut p| {
-                p.timestamp += shift;
-                p
-            }));
+            for frame in segment.frames()? {
+                if let Some(mut frame) = extractor.push(&frame?) {
+                    frame.timestamp += shift;
+                    pooled.push(frame);
+                }
+            }
         }
-        pooled
+        Ok(pooled)
     }
 
     /// The OpenFace frames of every placed segment, on the reaction clock.
-    pub fn placed_frames(&self) -> Vec<Frame> {
-        self.placed_segments()
-            .flat_map(|(segment, shift)| {
-                segment
-                    .frames
-                    .iter()
-                    .map(move |&frame| Frame { timestamp: frame.timestamp + shift, ..frame })
-            })
-            .collect()
+    pub fn placed_frames(&self) -> Result<Vec<Frame>, SessionError> {
+        let mut placed = Vec::new();
+        for (segment, shift) in self.placed_segments() {
+            for frame in segment.frames()? {
+                let frame = frame?;
+                placed.push(Frame { timestamp: frame.timestamp + shift, ..frame });
+            }
+        }
+        Ok(placed)
     }
 
     /// The agent that drove the episode, as task-statistic rollouts simulate it: the
@@ -414,12 +397,20 @@ impl Session {
                  OpenFace ran without -aus or was stopped before its rewrite); --reactions live \
                  trains on the rows as received"
             ))
-        } else if let Some((later, earlier)) = self.repeated_segment() {
-            Some(format!(
-                "its reaction segment {later} repeats the frames of segment {earlier} (OpenFace's \
-                 -aus rewrite of its file, or the same video again, read as a new run): they would be \
-                 counted twice"
-            ))
+        } else if let Some(repeated) = self.repeated_segment().transpose() {
+            Some(match repeated {
+                Ok((later, earlier)) => format!(
+                    "its reaction segment {later} repeats the frames of segment {earlier} \
+                     (OpenFace's -aus rewrite of its file, or the same video again, read as a \
+                     new run): they would be counted twice"
+                ),
+                Err(error) => {
+                    format!(
+                        "its reactions cannot be read again: {}",
+                        crate::report::one_line(&error)
+                    )
+                }
+            })
         } else {
             match self.coverage() {
                 None => Some(
@@ -447,19 +438,30 @@ impl Session {
 
     /// A segment (1-based) whose frames repeat, frame number and timestamp, the start of
     /// an earlier one's, and that earlier one: a file read twice, never a new run.
-    fn repeated_segment(&self) -> Option<(usize, usize)> {
+    fn repeated_segment(&self) -> Result<Option<(usize, usize)>, SessionError> {
         let key = |f: &Frame| (f.frame, f.timestamp.to_bits());
         for (later, segment) in self.segments.iter().enumerate().skip(1) {
             for (earlier, before) in self.segments[..later].iter().enumerate() {
-                let repeats = !segment.frames.is_empty()
-                    && segment.frames.len() <= before.frames.len()
-                    && segment.frames.iter().zip(&before.frames).all(|(a, b)| key(a) == key(b));
+                if segment.rows.frames > before.rows.frames
+                    || !segment.rows.same_first(&before.rows)
+                {
+                    continue;
+                }
+                let mut earlier_frames = before.frames()?;
+                let mut repeats = true;
+                for frame in segment.frames()? {
+                    let earlier_frame = earlier_frames.next().transpose()?;
+                    if earlier_frame.map(|f| key(&f)) != Some(key(&frame?)) {
+                        repeats = false;
+                        break;
+                    }
+                }
                 if repeats {
-                    return Some((later + 1, earlier + 1));
+                    return Ok(Some((later + 1, earlier + 1)));
                 }
             }
         }
-        None
+        Ok(None)
     }
 
     /// The pooled frames, placed reward events and annotations training needs.
@@ -473,7 +475,7 @@ impl Session {
             episode: self.meta.episode.clone(),
             simulated: self.meta.simulated,
             stride,
-            frames: self.pooled_frames(stride),
+            frames: self.pooled_frames(stride).map_err(|error| crate::report::one_line(&error))?,
             events: self.reward_events(),
             annotations: self.annotations.clone(),
         })

@@ -70,6 +70,21 @@ pub struct Recovery {
     pub message: String,
 }
 
+impl Recovery {
+    /// The note for a dropped last line cut off mid-write, `kept` items of `what`
+    /// before it.
+    pub fn torn(file: &std::path::Path, line: usize, kept: usize, what: &str) -> Self {
+        Self {
+            file: file.to_owned(),
+            line,
+            message: format!(
+                "the last line was cut off mid-write (the recording stopped); dropped it and kept \
+                 the {kept} {what} before it"
+            ),
+        }
+    }
+}
+
 impl std::fmt::Display for Recovery {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.line == 0 {

@@ -3,6 +3,7 @@
 
 use std::fmt::Write as _;
 
+use super::error::SessionError;
 use super::open::Session;
 use crate::reactions::features::{FAU_LEN, HEAD_LEN, Stride, feature_names};
 use crate::reactions::windows::{WindowSpec, event_frame, window};
@@ -14,23 +15,27 @@ pub fn record_text(session: &Session) -> String {
 
 /// One row per pooled frame: the raw frame number, its time on the reaction clock and
 /// on the session clock, then the 89 values.
-pub fn features_csv(session: &Session, stride: Stride) -> String {
+pub fn features_csv(session: &Session, stride: Stride) -> Result<String, SessionError> {
     let offset = session.offset_s().unwrap_or(0.0);
     let mut out = format!("frame,reaction_s,session_s,{}\n", feature_names().join(","));
-    for frame in session.pooled_frames(stride) {
+    for frame in session.pooled_frames(stride)? {
         let _ = write!(out, "{},{},{}", frame.frame, frame.timestamp, frame.timestamp + offset);
         for value in frame.values {
             let _ = write!(out, ",{value}");
         }
         out.push('\n');
     }
-    out
+    Ok(out)
 }
 
 /// One row per reward event inside the reactions: where it lies, its reward and object,
 /// then the window's FAU part and head part, each flattened frame by frame.
-pub fn windows_csv(session: &Session, stride: Stride, spec: WindowSpec) -> String {
-    let frames = session.pooled_frames(stride);
+pub fn windows_csv(
+    session: &Session,
+    stride: Stride,
+    spec: WindowSpec,
+) -> Result<String, SessionError> {
+    let frames = session.pooled_frames(stride)?;
     let mut out = String::from("step,session_s,reaction_s,reward,object,anchor_frame");
     for i in 0..FAU_LEN * spec.frames() {
         let _ = write!(out, ",fau_{i}");
@@ -59,5 +64,5 @@ pub fn windows_csv(session: &Session, stride: Stride, spec: WindowSpec) -> Strin
         }
         out.push('\n');
     }
-    out
+    Ok(out)
 }

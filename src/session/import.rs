@@ -12,7 +12,7 @@ use super::name;
 use super::plan::ShownEpisode;
 use super::recorder::{ReactionFiles, SessionParts, SessionShown, write_session};
 use crate::reactions::annotations::Annotations;
-use crate::reactions::openface::{Recording, parse_face_csv};
+use crate::reactions::openface::FrameReader;
 use crate::robotaxi::episode::{Summary, steady_step_times};
 use crate::sorting::{Table, Trajectory};
 
@@ -73,7 +73,7 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
             ),
         });
     }
-    let (csv, parsed, mut warnings) = read_reactions(&spec.openface, spec.face)?;
+    let (frames, mut warnings) = read_reactions(&spec.openface, spec.face)?;
     let first_shown = times.first().copied().unwrap_or(0.0);
     let on_reaction_clock = |t: f64| t - first_shown + spec.episode_start_s;
     let shown = times
@@ -83,9 +83,9 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
         .map(|(&t, block)| (on_reaction_clock(t), block.reward));
     let last_shown = on_reaction_clock(times.last().copied().unwrap_or(first_shown));
     let span = (on_reaction_clock(first_shown), last_shown);
-    warnings.extend(check_coverage(&spec.openface, &parsed, shown, span, "first step")?);
+    warnings.extend(check_coverage(&spec.openface, frames, shown, span, "first step")?);
     let annotations = read_annotations(spec.annotations.as_deref())?;
-    warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), &parsed));
+    warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), frames));
     warnings.extend(watched_before(out, &spec.participant, &episode.id));
     let summary = Summary::of(&episode.recording, episode.recording.episode_config().rewards);
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
@@ -107,7 +107,7 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     let base = name::derived(&[&spec.participant, &episode.id]);
     let parts = SessionParts {
         shown: SessionShown::Steps(&steps),
-        reactions: &[ReactionFiles::csv(&csv)],
+        reactions: &[ReactionFiles::copy_of(&spec.openface)],
         annotations: annotations.as_ref(),
         extra_files: &[],
     };
@@ -141,14 +141,14 @@ pub fn import_trajectory(
     out: &Path,
 ) -> Result<Imported, SessionError> {
     name::check("participant", &spec.participant)?;
-    let (csv, parsed, mut warnings) = read_reactions(&spec.openface, spec.face)?;
+    let (frames, mut warnings) = read_reactions(&spec.openface, spec.face)?;
     let trajectory = &spec.trajectory;
     let start = spec.trajectory_start_s;
     let shown = trajectory.samples.iter().skip(1).map(|s| (s.time_s + start, s.reward));
     let span = (start, start + trajectory.duration_s());
-    warnings.extend(check_coverage(&spec.openface, &parsed, shown, span, "first sample")?);
+    warnings.extend(check_coverage(&spec.openface, frames, shown, span, "first sample")?);
     let annotations = read_annotations(spec.annotations.as_deref())?;
-    warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), &parsed));
+    warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), frames));
     warnings.extend(watched_before(out, &spec.participant, &trajectory.id));
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
     let clock = ClockSetting::Given { offset_s: -spec.trajectory_start_s };
@@ -174,7 +174,7 @@ pub fn import_trajectory(
     let shown = SessionShown::Trajectory { samples: &samples, trajectory, table: &spec.table };
     let parts = SessionParts {
         shown,
-        reactions: &[ReactionFiles::csv(&csv)],
+        reactions: &[ReactionFiles::copy_of(&spec.openface)],
         annotations: annotations.as_ref(),
         extra_files: &[],
     };
@@ -183,19 +183,23 @@ pub fn import_trajectory(
     Ok(Imported { dir, warnings })
 }
 
-/// The OpenFace CSV's bytes, parsed, and the warnings for a torn last line and for rows
-/// of other faces left out.
-fn read_reactions(
-    path: &Path,
-    face: u32,
-) -> Result<(Vec<u8>, Recording, Vec<String>), SessionError> {
-    let csv = std::fs::read(path)
-        .map_err(|source| SessionError::Read { path: path.to_owned(), source })?;
-    let parsed = parse_face_csv(&csv, &path.display().to_string(), face)?;
+/// The first and last timestamp of the rows read, `None` without rows.
+type FrameSpan = Option<(f64, f64)>;
+
+/// The span of the face's rows of an OpenFace CSV (read a line at a time: the file is
+/// copied into the session as it is, never held), and the warnings for a torn last line
+/// and for rows of other faces left out.
+fn read_reactions(path: &Path, face: u32) -> Result<(FrameSpan, Vec<String>), SessionError> {
+    let mut reader = FrameReader::open(path, face)?;
+    let mut span: FrameSpan = None;
+    for frame in reader.by_ref() {
+        let timestamp = frame?.timestamp;
+        span = Some((span.map_or(timestamp, |(first, _)| first), timestamp));
+    }
     let mut warnings: Vec<String> =
-        parsed.torn_final_line.iter().map(ToString::to_string).collect();
-    warnings.extend(parsed.other_faces_note(&path.display().to_string()));
-    Ok((csv, parsed, warnings))
+        reader.torn_final_line().iter().map(ToString::to_string).collect();
+    warnings.extend(reader.other_faces_note());
+    Ok((span, warnings))
 }
 
 /// Refuses reactions that overlap none of what was `shown` (each step or sample on the
@@ -203,13 +207,11 @@ fn read_reactions(
 /// only part of it is covered. `first` names what `--offset-ms` places.
 fn check_coverage(
     openface: &Path,
-    parsed: &Recording,
+    frames: FrameSpan,
     shown: impl IntoIterator<Item = (f64, i32)>,
     span: (f64, f64),
     first: &str,
 ) -> Result<Option<String>, SessionError> {
-    let frames =
-        parsed.frames.first().zip(parsed.frames.last()).map(|(a, b)| (a.timestamp, b.timestamp));
     let coverage = Coverage::of(shown, frames.as_slice());
     if coverage.is_none() {
         let (start, end) = frames.unwrap_or((0.0, 0.0));
@@ -234,14 +236,14 @@ fn check_coverage(
 }
 
 /// Warns when annotations do not belong to these reactions: intervals (on OpenFace's
-/// clock) outside the frames' time span, as another session's annotations would be.
+/// clock) outside the frames' time span (`frames`, first and last), as another
+/// session's annotations would be.
 fn annotations_misfit(
     path: Option<&Path>,
     annotations: Option<&Annotations>,
-    parsed: &Recording,
+    frames: FrameSpan,
 ) -> Option<String> {
-    let (path, annotations) = (path?, annotations?);
-    let (first, last) = (parsed.frames.first()?.timestamp, parsed.frames.last()?.timestamp);
+    let (path, annotations, (first, last)) = (path?, annotations?, frames?);
     let outside = annotations
         .intervals
         .iter()

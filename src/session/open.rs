@@ -5,17 +5,15 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 
-use super::clock::{self, ClockEstimate};
 use super::error::{Recovery, SessionError};
 use super::format::{
-    ANNOTATIONS_FILE, ARRIVALS_HEADER, Arrival, BeliefUpdateLine, CLOCK_FILE, ClockSample,
-    ClockSetting, FORMAT_VERSION, LineKind, META_FILE, PROXY_FILE, ProxyAnswer, ReactionOrigin,
-    ReactionRows, SessionMeta, ShownSample, Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE,
-    Task, TimelineStep, UPDATES_FILE, arrivals_file, openface_file, openface_final_file,
+    ANNOTATIONS_FILE, BeliefUpdateLine, CLOCK_FILE, ClockSample, ClockSetting, FORMAT_VERSION,
+    META_FILE, PROXY_FILE, ProxyAnswer, ReactionOrigin, ReactionRows, SessionMeta, ShownSample,
+    Status, TABLE_FILE, TIMELINE_FILE, TRAJECTORY_FILE, Task, TimelineStep, UPDATES_FILE,
+    arrivals_file, openface_file, openface_final_file,
 };
-use crate::reactions::ReactionsError;
+use super::segment::{Placing, ReactionSegment};
 use crate::reactions::annotations::Annotations;
-use crate::reactions::openface::{Columns, Frame, parse_face_csv};
 use crate::sorting::table::TableError;
 use crate::sorting::trajectory::TrajectoryError;
 use crate::sorting::{Table, Trajectory};
@@ -63,52 +61,6 @@ impl ShownTrajectory {
         self.shown.last().map_or(0, |last| {
             self.trajectory.samples[..=last.sample].iter().map(|s| s.reward).sum()
         })
-    }
-}
-
-/// The reaction lines of one OpenFace run.
-#[derive(Debug, Clone)]
-pub struct ReactionSegment {
-    pub file: PathBuf,
-    pub frames: Vec<Frame>,
-    /// When each frame arrived (session clock), for live recordings.
-    pub arrivals: Vec<Option<f64>>,
-    /// Lines marked unusable when they arrived.
-    pub bad_lines: usize,
-    /// Rows of faces other than the session's (`face_id`), kept in the file, left out here.
-    pub other_faces: usize,
-    pub alignment: Alignment,
-    /// OpenFace's final (post-processed) version of the segment's rows, when it wrote
-    /// one (`-aus`) and the recording kept it: the file and the session face's frames.
-    pub final_rows: Option<FinalRows>,
-}
-
-/// OpenFace's final file of a segment.
-#[derive(Debug, Clone)]
-pub struct FinalRows {
-    pub file: PathBuf,
-    pub frames: Vec<Frame>,
-}
-
-/// How a segment's timestamps map onto the session clock.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Alignment {
-    /// A known offset (import, generated session).
-    Given { offset_s: f64 },
-    /// Estimated from the arrival times.
-    Estimated(ClockEstimate),
-    /// No way to place the reactions (no arrival times and no given offset).
-    Unknown,
-}
-
-impl Alignment {
-    /// Session time minus reaction time, when known.
-    pub fn offset_s(self) -> Option<f64> {
-        match self {
-            Self::Given { offset_s } => Some(offset_s),
-            Self::Estimated(estimate) => Some(estimate.offset_s),
-            Self::Unknown => None,
-        }
     }
 }
 
@@ -181,19 +133,7 @@ impl Session {
     pub fn use_final_rows(&mut self) {
         self.reaction_rows = ReactionRows::Final;
         for segment in &mut self.segments {
-            let Some(final_rows) = &segment.final_rows else { continue };
-            let arrived: std::collections::HashMap<u64, Option<f64>> = segment
-                .frames
-                .iter()
-                .zip(&segment.arrivals)
-                .map(|(frame, arrival)| (frame.frame, *arrival))
-                .collect();
-            segment.arrivals = final_rows
-                .frames
-                .iter()
-                .map(|f| arrived.get(&f.frame).copied().flatten())
-                .collect();
-            segment.frames = final_rows.frames.clone();
+            segment.use_final_rows();
         }
     }
 
@@ -212,7 +152,7 @@ impl Session {
 
     /// All frames received, over every segment.
     pub fn frame_count(&self) -> usize {
-        self.segments.iter().map(|s| s.frames.len()).sum()
+        self.segments.iter().map(|s| s.rows.frames).sum()
     }
 
     /// The offset of the first segment: session time minus reaction time, which is
@@ -347,7 +287,7 @@ fn read_jsonl<T: DeserializeOwned>(
         match serde_json::from_slice(text) {
             Ok(item) => items.push((line, item)),
             Err(_) if last_unterminated => {
-                recovered.push(torn(path, line, items.len(), what));
+                recovered.push(Recovery::torn(path, line, items.len(), what));
             }
             Err(error) => {
                 return Err(SessionError::Corrupt {
@@ -372,18 +312,6 @@ fn read_optional_jsonl<T: DeserializeOwned>(
     Ok(read_jsonl(path, what, recovered)?.into_iter().map(|(_, item)| item).collect())
 }
 
-/// The note for a dropped, cut-off last line.
-fn torn(path: &Path, line: usize, kept: usize, what: &str) -> Recovery {
-    Recovery {
-        file: path.to_owned(),
-        line,
-        message: format!(
-            "the last line was cut off mid-write (the recording stopped); dropped it and kept \
-             the {kept} {what} before it"
-        ),
-    }
-}
-
 /// `(1-based line number, text without its line ending, whether it is the last line and
 /// has no line ending)` for every line of `bytes`.
 fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8], bool)> {
@@ -404,110 +332,26 @@ fn read_annotations(path: &Path) -> Result<Option<Annotations>, SessionError> {
     }
 }
 
-/// Reads segment `number`, `None` when it does not exist.
+/// Reads segment `number` once through, `None` when it does not exist.
 fn read_segment(
     dir: &Path,
     number: usize,
     meta: &SessionMeta,
     recovered: &mut Vec<Recovery>,
 ) -> Result<Option<ReactionSegment>, SessionError> {
-    let path = dir.join(openface_file(number));
-    let bytes = match std::fs::read(&path) {
-        Ok(bytes) => bytes,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(SessionError::Read { path, source }),
+    let placing = match &meta.clock {
+        ClockSetting::Given { offset_s } if number == 1 => Placing::Given { offset_s: *offset_s },
+        ClockSetting::Given { .. } => Placing::Unknown,
+        ClockSetting::Estimated { .. } => Placing::Estimated,
     };
-    let arrivals_path = dir.join(arrivals_file(number));
-    let arrivals = read_arrivals(&arrivals_path, recovered)?;
-    let source = path.display().to_string();
-    let mut columns: Option<Columns> = None;
-    let mut segment = ReactionSegment {
-        file: path.clone(),
-        frames: Vec::new(),
-        arrivals: Vec::new(),
-        bad_lines: 0,
-        other_faces: 0,
-        alignment: Alignment::Unknown,
-        final_rows: read_final(dir, number, meta)?,
-    };
-    let mut last_line = 0;
-    for (line, text, last_unterminated) in lines(&bytes) {
-        last_line = line;
-        if text.trim_ascii().is_empty() {
-            continue;
-        }
-        let arrival = arrivals.as_ref().and_then(|a| a.get(line - 1).copied().flatten());
-        match arrival.map(|a| a.kind) {
-            Some(LineKind::Bad) => {
-                segment.bad_lines += 1;
-                continue;
-            }
-            Some(LineKind::Header) if columns.is_some() => continue,
-            _ => {}
-        }
-        let Some(columns) = &columns else {
-            if last_unterminated {
-                recovered.push(torn(&path, line, 0, "frames"));
-                break;
-            }
-            let header = std::str::from_utf8(text).map_err(|_| SessionError::Corrupt {
-                file: path.clone(),
-                line,
-                problem: "the header line is not UTF-8 text".to_owned(),
-            })?;
-            columns = Some(Columns::from_header(header, &source)?);
-            continue;
-        };
-        match columns.parse_bytes(text, line) {
-            Ok(frame) if frame.face_id != meta.face => segment.other_faces += 1,
-            Ok(frame) => {
-                segment.frames.push(frame);
-                segment.arrivals.push(arrival.map(|a| a.arrival_s));
-            }
-            Err(ReactionsError::Malformed { .. }) if last_unterminated => {
-                recovered.push(torn(&path, line, segment.frames.len(), "frames"));
-            }
-            Err(error) => return Err(error.into()),
-        }
-    }
-    if let Some(arrivals) = &arrivals {
-        let missing = segment.arrivals.iter().filter(|a| a.is_none()).count();
-        if missing > 0 {
-            recovered.push(Recovery {
-                file: arrivals_path.clone(),
-                line: 0,
-                message: format!(
-                    "{missing} frames at the end have no arrival time (the recording stopped \
-                     between writing a line and its time); they are kept"
-                ),
-            });
-        }
-        if arrivals.len() > last_line {
-            recovered.push(Recovery {
-                file: arrivals_path,
-                line: last_line + 2,
-                message: "arrival times past the end of the reaction lines are ignored".to_owned(),
-            });
-        }
-    }
-    segment.alignment = alignment(meta, number, &segment);
-    Ok(Some(segment))
-}
-
-/// Segment `number`'s final file, `None` when there is none.
-fn read_final(
-    dir: &Path,
-    number: usize,
-    meta: &SessionMeta,
-) -> Result<Option<FinalRows>, SessionError> {
-    let file = dir.join(openface_final_file(number));
-    let bytes = match std::fs::read(&file) {
-        Ok(bytes) => bytes,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(SessionError::Read { path: file, source }),
-    };
-    let recording = parse_face_csv(&bytes, &file.display().to_string(), meta.face)?;
-    Ok(Some(FinalRows { file, frames: recording.frames }))
+    ReactionSegment::open(
+        &dir.join(openface_file(number)),
+        &dir.join(arrivals_file(number)),
+        &dir.join(openface_final_file(number)),
+        meta.face,
+        placing,
+        recovered,
+    )
 }
 
 /// The reaction file after the `read` segments read, if the session should hold it: its
@@ -521,63 +365,4 @@ fn missing_reactions(dir: &Path, read: usize, meta: &SessionMeta) -> Option<Path
     );
     (dir.join(arrivals_file(next)).exists() || (read == 0 && written_whole))
         .then(|| dir.join(openface_file(next)))
-}
-
-fn alignment(meta: &SessionMeta, number: usize, segment: &ReactionSegment) -> Alignment {
-    match &meta.clock {
-        ClockSetting::Given { offset_s } if number == 1 => Alignment::Given { offset_s: *offset_s },
-        ClockSetting::Given { .. } => Alignment::Unknown,
-        ClockSetting::Estimated { .. } => {
-            let pairs = segment
-                .frames
-                .iter()
-                .zip(&segment.arrivals)
-                .filter_map(|(frame, arrival)| arrival.map(|a| (a, frame.timestamp)));
-            clock::estimate(pairs).map_or(Alignment::Unknown, Alignment::Estimated)
-        }
-    }
-}
-
-/// The rows of `arrivals.csv` indexed by CSV line (line 1 at index 0), `None` when the
-/// session has no such file.
-fn read_arrivals(
-    path: &Path,
-    recovered: &mut Vec<Recovery>,
-) -> Result<Option<Vec<Option<Arrival>>>, SessionError> {
-    let bytes = match std::fs::read(path) {
-        Ok(bytes) => bytes,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(SessionError::Read { path: path.to_owned(), source }),
-    };
-    let mut rows: Vec<Option<Arrival>> = Vec::new();
-    let mut kept = 0;
-    for (line, text, last_unterminated) in lines(&bytes) {
-        let corrupt =
-            |problem: String| SessionError::Corrupt { file: path.to_owned(), line, problem };
-        let text = std::str::from_utf8(text).map_err(|_| corrupt("not UTF-8 text".to_owned()))?;
-        if line == 1 {
-            if text != ARRIVALS_HEADER && !last_unterminated {
-                return Err(corrupt(format!("expected the header `{ARRIVALS_HEADER}`")));
-            }
-            continue;
-        }
-        if text.trim().is_empty() {
-            continue;
-        }
-        match Arrival::parse(text) {
-            Ok(arrival) if arrival.line > 0 && arrival.line <= 100_000_000 => {
-                if rows.len() < arrival.line {
-                    rows.resize(arrival.line, None);
-                }
-                rows[arrival.line - 1] = Some(arrival);
-                kept += 1;
-            }
-            Ok(arrival) => {
-                return Err(corrupt(format!("line number {} is out of range", arrival.line)));
-            }
-            Err(_) if last_unterminated => recovered.push(torn(path, line, kept, "arrival times")),
-            Err(problem) => return Err(corrupt(problem)),
-        }
-    }
-    Ok(Some(rows))
 }

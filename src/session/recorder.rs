@@ -336,14 +336,27 @@ pub struct SessionParts<'a> {
 /// arrival times are known, its `arrivals.csv` rows.
 #[derive(Debug, Clone, Copy)]
 pub struct ReactionFiles<'a> {
-    pub csv: &'a [u8],
+    pub csv: Contents<'a>,
     pub arrivals: Option<&'a [u8]>,
 }
 
+/// What a file of a whole session holds: bytes in memory, or a copy of a file read a
+/// block at a time (an imported OpenFace CSV of any length).
+#[derive(Debug, Clone, Copy)]
+pub enum Contents<'a> {
+    Bytes(&'a [u8]),
+    CopyOf(&'a Path),
+}
+
 impl<'a> ReactionFiles<'a> {
-    /// A segment without arrival times (imports, generated sessions).
+    /// A segment without arrival times (generated sessions).
     pub fn csv(csv: &'a [u8]) -> Self {
-        Self { csv, arrivals: None }
+        Self { csv: Contents::Bytes(csv), arrivals: None }
+    }
+
+    /// A segment without arrival times copied from the file `csv` (imports).
+    pub fn copy_of(csv: &'a Path) -> Self {
+        Self { csv: Contents::CopyOf(csv), arrivals: None }
     }
 }
 
@@ -376,7 +389,11 @@ pub fn write_session(
     };
     write_new(&dir.join(TIMELINE_FILE), &timeline)?;
     for (index, segment) in parts.reactions.iter().enumerate() {
-        write_new(&dir.join(openface_file(index + 1)), segment.csv)?;
+        let path = dir.join(openface_file(index + 1));
+        match segment.csv {
+            Contents::Bytes(bytes) => write_new(&path, bytes)?,
+            Contents::CopyOf(from) => copy_new(from, &path)?,
+        }
         if let Some(arrivals) = segment.arrivals {
             write_new(&dir.join(arrivals_file(index + 1)), arrivals)?;
         }
@@ -464,6 +481,16 @@ fn write_new(path: &Path, contents: &[u8]) -> Result<(), SessionError> {
     let mut file = create_new(path)?;
     let error = |source| SessionError::Write { path: path.to_owned(), source };
     file.write_all(contents).map_err(error)?;
+    file.sync_data().map_err(error)
+}
+
+/// Copies `from` into the new file `to`, a block at a time, and syncs it.
+fn copy_new(from: &Path, to: &Path) -> Result<(), SessionError> {
+    let mut source =
+        File::open(from).map_err(|source| SessionError::Read { path: from.to_owned(), source })?;
+    let mut file = create_new(to)?;
+    let error = |source| SessionError::Write { path: to.to_owned(), source };
+    std::io::copy(&mut source, &mut file).map_err(error)?;
     file.sync_data().map_err(error)
 }
 

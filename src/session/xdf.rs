@@ -27,10 +27,11 @@ use super::format::{
 };
 use super::markers::{Marker, session_markers};
 use super::name;
-use super::open::{Alignment, Session};
+use super::open::Session;
 use super::recorder::{
-    ReactionFiles, SessionParts, SessionShown, append_proxy_answer, write_session,
+    Contents, ReactionFiles, SessionParts, SessionShown, append_proxy_answer, write_session,
 };
+use super::segment::Alignment;
 use crate::reactions::annotations::Annotations;
 use crate::reactions::openface::{AU_C, AU_R, ChannelRows, Frame, POSE, parse_face_csv};
 use crate::report::counted;
@@ -162,6 +163,7 @@ fn openface_stream(session: &Session) -> Result<Option<(StreamInfo, Vec<Sample>)
         return Ok(None);
     }
     let mut samples = Vec::with_capacity(session.frame_count());
+    let mut intervals = Vec::with_capacity(session.frame_count());
     let mut segments = Element::new("segments");
     for segment in &session.segments {
         let offset = segment.alignment.offset_s().ok_or_else(|| SessionError::Invalid {
@@ -184,20 +186,27 @@ fn openface_stream(session: &Session) -> Result<Option<(StreamInfo, Vec<Sample>)
                         .file_name()
                         .map_or(String::new(), |f| f.to_string_lossy().into_owned()),
                 )
-                .with("frames", segment.frames.len())
+                .with("frames", segment.rows.frames)
                 .with("bad_lines", segment.bad_lines)
                 .with("other_faces", segment.other_faces)
                 .with("clock_offset", offset)
                 .with("clock_method", method),
         );
-        samples.extend(
-            segment.frames.iter().map(|frame| {
-                sample(frame.timestamp + offset, Values::Numeric(frame_values(frame)))
-            }),
-        );
+        let mut previous: Option<f64> = None;
+        for frame in segment.frames()? {
+            let frame = frame?;
+            intervals.extend(previous.map(|p| frame.timestamp - p).filter(|dt| *dt > 0.0));
+            previous = Some(frame.timestamp);
+            samples.push(sample(frame.timestamp + offset, Values::Numeric(frame_values(&frame))));
+        }
     }
     let mut info = openface_channels().into_iter().fold(
-        StreamInfo::new(OPENFACE_STREAM, "OpenFace", ChannelFormat::Float32, source_rate(session)),
+        StreamInfo::new(
+            OPENFACE_STREAM,
+            "OpenFace",
+            ChannelFormat::Float32,
+            source_rate(intervals),
+        ),
         |info, (label, unit)| info.channel(label, unit),
     );
     info.source_id = format!("empathic:{}:openface", session.meta.id);
@@ -212,15 +221,9 @@ fn openface_stream(session: &Session) -> Result<Option<(StreamInfo, Vec<Sample>)
     Ok(Some((info, samples)))
 }
 
-/// The source's frame rate: one over the median interval between frames, to a
-/// thousandth of a hertz; 0 (irregular) with fewer than two frames.
-fn source_rate(session: &Session) -> f64 {
-    let mut intervals: Vec<f64> = session
-        .segments
-        .iter()
-        .flat_map(|s| s.frames.windows(2).map(|w| w[1].timestamp - w[0].timestamp))
-        .filter(|dt| *dt > 0.0)
-        .collect();
+/// The source's frame rate: one over the median of the positive `intervals` between
+/// frames of a segment, to a thousandth of a hertz; 0 (irregular) without any.
+fn source_rate(mut intervals: Vec<f64>) -> f64 {
     intervals.sort_by(f64::total_cmp);
     intervals.get(intervals.len() / 2).map_or(0.0, |dt| (1000.0 / dt).round() / 1000.0)
 }
@@ -534,7 +537,10 @@ pub fn import(spec: &XdfImportSpec, out: &Path) -> Result<XdfImported, SessionEr
 
     let reactions: Vec<ReactionFiles<'_>> = segments
         .iter()
-        .map(|(csv, arrivals)| ReactionFiles { csv, arrivals: Some(arrivals) })
+        .map(|(csv, arrivals)| ReactionFiles {
+            csv: Contents::Bytes(csv),
+            arrivals: Some(arrivals),
+        })
         .collect();
     let extra_files: Vec<(&str, &[u8])> = [
         extra_bytes.as_deref().map(|b| (EXTRA_FILE, b)),

@@ -50,7 +50,7 @@ fn perform(app: &mut App) -> usize {
 fn annotating(dir: &Path) -> App {
     let mut app = app_on(ViewId::Annotate);
     let session = Session::open(dir).unwrap();
-    app.views.annotate = AnnotateState::new(&session, true, Stride::DEFAULT);
+    app.views.annotate = AnnotateState::new(&session, true, Stride::DEFAULT).unwrap();
     app
 }
 

@@ -234,12 +234,12 @@ fn an_openface_restart_starts_a_new_segment_with_its_own_clock() {
     let finished = live.finish("completed").unwrap();
     let session = Session::open(&finished.dir).unwrap();
     assert_eq!(session.segments.len(), 2, "{:?}", session.recovered);
-    assert!(session.segments.iter().all(|s| s.frames.len() == 15));
+    assert!(session.segments.iter().all(|s| s.rows.frames == 15));
     let first = session.segments[0].alignment.offset_s().unwrap();
     let second = session.segments[1].alignment.offset_s().unwrap();
     assert!((first + CAPTURE_LEAD_S).abs() < 0.25, "{first}");
     assert!(second > 0.3, "the second run started after the session did: {second}");
-    let pooled = session.pooled_frames(empathic::reactions::features::Stride::LIVE);
+    let pooled = session.pooled_frames(empathic::reactions::features::Stride::LIVE).unwrap();
     assert_eq!(pooled.len(), 30);
     assert!(pooled.windows(2).all(|w| w[0].timestamp < w[1].timestamp), "one reaction clock");
     assert!(

@@ -342,8 +342,9 @@ fn record_keeps_the_live_rows_and_openface_s_final_file_beside_them() {
         let mut set = SessionSet::open(std::slice::from_ref(&session)).unwrap();
         set.use_reactions(rows);
         let opened = &set.sessions[0];
-        assert_eq!(opened.segments[0].frames.len(), 60);
-        let au_r = opened.segments[0].frames[10].au_r;
+        let frames = crate::support::segment_frames(&opened.segments[0]);
+        assert_eq!(frames.len(), 60);
+        let au_r = frames[10].au_r;
         let live_au_r = crate::support::openface_au_r(&live, 10);
         assert_eq!(au_r == live_au_r, rows == ReactionRows::Live, "{rows:?}");
         let (cohort, _) = set.mapping_cohort(stride);

@@ -49,7 +49,8 @@ fn take_the_test(app: &mut App, id: &str, order: [ObjectKind; 3]) {
 fn test_app(dir: &Path, seed: u64) -> App {
     let session = Session::open(dir).unwrap();
     let mut app = app_on(ViewId::Proxy);
-    app.views.proxy = ProxyTest::new(&session, Masking::seeded(seed), None, true, Stride::DEFAULT);
+    app.views.proxy =
+        ProxyTest::new(&session, Masking::seeded(seed), None, true, Stride::DEFAULT).unwrap();
     app
 }
 

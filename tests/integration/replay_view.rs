@@ -113,7 +113,7 @@ fn a_live_session_replays_with_the_belief_it_recorded_at_its_own_pace() {
     assert!(output.status.success(), "{}", support::stderr(&output));
     let folder = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
     let session = Session::open(&folder).unwrap();
-    let mut replay = ReplayState::of(&session, None, Stride::new(1).unwrap());
+    let mut replay = ReplayState::of(&session, None, Stride::new(1).unwrap()).unwrap();
     let Replayed::Episode(playback) = replay.shown() else { panic!("a Robotaxi session") };
     assert!((playback.steps_per_second() - 10.0).abs() < 1e-12, "the session's pace");
     replay.seek(30);

@@ -137,7 +137,7 @@ fn an_imported_trajectory_places_the_reactions_by_the_given_offset() {
     assert_eq!(sorting.total(), 2);
     assert!((session.offset_s().unwrap() + VIDEO_LEAD_S).abs() < 1e-9);
     let (reward_s, _) = seen.rewards().next().unwrap();
-    let frames = &session.segments[0].frames;
+    let frames = crate::support::segment_frames(&session.segments[0]);
     let on_reaction_clock = reward_s - session.offset_s().unwrap();
     assert!((on_reaction_clock - (reward_s + VIDEO_LEAD_S)).abs() < 1e-9);
     assert!(frames.iter().any(|f| (f.timestamp - on_reaction_clock).abs() < 0.02));

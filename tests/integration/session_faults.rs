@@ -108,7 +108,7 @@ fn torn_last_lines_are_dropped_with_a_note_naming_file_and_line() {
 
 #[test]
 fn a_corrupt_line_inside_a_file_is_reported_with_its_number() {
-    let cases: [(&str, usize, &str, &str); 4] = [
+    let cases: [(&str, usize, &str, &str); 5] = [
         (
             "timeline.jsonl",
             5,
@@ -117,6 +117,12 @@ fn a_corrupt_line_inside_a_file_is_reported_with_its_number() {
         ),
         ("openface.csv", 10, "10, 0, 0.3, oops", "openface.csv:10: column `confidence`"),
         ("arrivals.csv", 7, "6,0.5,maybe", "arrivals.csv:7: `maybe` is not header, frame or bad"),
+        (
+            "arrivals.csv",
+            7,
+            "4,0.5,frame",
+            "arrivals.csv:7: line number 4 after line 5 (arrival times are written in line order)",
+        ),
         ("timeline.jsonl", 3, "{\"step\":7}", "timeline.jsonl:3: not a valid line of steps"),
     ];
     for (file, line, text, expected) in cases {
@@ -218,7 +224,7 @@ fn a_recording_killed_with_sigkill_keeps_everything_up_to_the_last_second() {
         "{} < {reported_frames}",
         session.frame_count()
     );
-    let last_arrival = session.segments[0].arrivals.iter().flatten().copied().fold(0.0, f64::max);
+    let last_arrival = session.segments[0].arrived.unwrap().last_arrival_s;
     assert!(last_arrival >= t - 1.0, "reactions up to {last_arrival} s of {t} s");
     let last_step = session.steps.last().unwrap().t_s;
     assert!(last_step >= t - 1.0, "steps up to {last_step} s of {t} s");

@@ -66,7 +66,7 @@ fn import(dir: &Path, offset_ms: &str, extra: &[&str]) -> Session {
 /// on the reaction clock from when the simulated person actually saw them, at worst.
 fn worst_misplacement(session: &Session) -> (f64, usize) {
     let truth = steady_step_times(201, 1.2);
-    let frames = session.pooled_frames(Stride::LIVE);
+    let frames = session.pooled_frames(Stride::LIVE).unwrap();
     let (mut seconds, mut off_by): (f64, usize) = (0.0, 0);
     for event in session.reward_events() {
         let placed = event.reaction_s.unwrap();
@@ -207,7 +207,7 @@ fn exports_round_trip_to_record_and_write_features_and_windows() {
     let header = features.lines().next().unwrap();
     assert!(header.starts_with("frame,reaction_s,session_s,AU01_c,"));
     assert_eq!(header.split(',').count(), 3 + 89);
-    assert_eq!(features.lines().count() - 1, session.pooled_frames(Stride::DEFAULT).len());
+    assert_eq!(features.lines().count() - 1, session.pooled_frames(Stride::DEFAULT).unwrap().len());
     let windows = std::fs::read_to_string(windows).unwrap();
     let header = windows.lines().next().unwrap();
     assert_eq!(header.split(',').count(), 6 + 13 * 89);
@@ -291,7 +291,7 @@ fn import_reads_the_face_asked_for_and_keeps_every_line() {
     let imported = Session::open(&out.join("p1-episode_2")).unwrap();
     assert_eq!(imported.meta.face, 1);
     assert_eq!((imported.frame_count(), imported.segments[0].other_faces), (rows, rows));
-    assert!(imported.segments[0].frames.iter().all(|f| f.face_id == 1));
+    assert!(crate::support::segment_frames(&imported.segments[0]).iter().all(|f| f.face_id == 1));
     let copy = std::fs::read(out.join("p1-episode_2/openface.csv")).unwrap();
     assert_eq!(copy, std::fs::read(&doubled).unwrap(), "both faces' rows are kept in the copy");
 }

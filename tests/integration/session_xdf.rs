@@ -54,7 +54,7 @@ fn assert_same(original: &Session, back: &Session) {
     assert_eq!(back.steps, original.steps);
     assert_eq!(back.segments.len(), original.segments.len());
     for (a, b) in original.segments.iter().zip(&back.segments) {
-        assert_eq!(b.frames, a.frames);
+        assert_eq!(crate::support::segment_frames(b), crate::support::segment_frames(a));
         let (a, b) = (a.alignment.offset_s().unwrap(), b.alignment.offset_s().unwrap());
         assert!((a - b).abs() < 2e-6, "offset {a} became {b}");
     }
@@ -416,7 +416,7 @@ fn pyxdf_reads_every_stream_channel_label_and_sample_of_what_we_export() {
         assert_eq!(face["footer_samples"], session.frame_count());
         assert_eq!(face["values_shape"], serde_json::json!([session.frame_count(), labels.len()]));
         let first = &session.segments[0];
-        let stamp = first.frames[0].timestamp + first.alignment.offset_s().unwrap();
+        let stamp = first.rows.first.unwrap().1 + first.alignment.offset_s().unwrap();
         assert!((face["first"].as_f64().unwrap() - stamp).abs() < 1e-9, "{face}");
         let events = stream("empathic-events").unwrap();
         let markers = session_markers(&session);

@@ -1,7 +1,8 @@
-//! `empathic features` and `empathic predict` read their CSV a line at a time; what they
-//! print is byte for byte what the whole-file readers printed before. The digests below
-//! are the SHA-256 of the standard output of the build of main at 95f7627 (whole-file
-//! readers, where `--model` was still called `--checkpoint`), run as each case says
+//! `empathic features`, `predict`, `session check` and `session export` read their CSVs a
+//! line at a time; what they print is byte for byte what the whole-file readers printed
+//! before. The digests below are the SHA-256 of the standard output (or the files
+//! written) of the builds of main at 95f7627 (`features`, `predict`; `--model` was still
+//! called `--checkpoint`) and 4bc56af (the sessions), run as each case says
 //! (`empathic ARGS | sha256sum`).
 
 use std::path::{Path, PathBuf};
@@ -169,4 +170,133 @@ fn reference_recordings_print_what_the_whole_file_readers_printed() {
         let csv = reference.join(format!("openface/{name}.csv"));
         check_outputs(&csv, &reference.join("best_model.pth"), want);
     }
+}
+
+/// What `session check` (text and JSON) and `session export` (features, windows, XDF)
+/// wrote on the bundled sessions with the whole-file readers (main at 4bc56af, run in
+/// the crate's folder as each case says).
+const BUNDLED_CHECK: [&str; 2] = [
+    "2869c1873d8a444db60d894ecec5ca596979a92e4c526fc77811c8f98a3cd302",
+    "b957019c776142a987674b20096911125efb16f41e4c32b3f2c1d20b44fd23fb",
+];
+const BUNDLED_EXPORT: [&str; 3] = [
+    "377750befeb0458e4cbc505b83f63bcc31bfd141bedbae3c7cffafced4ef5177",
+    "f5efb46c58bc253948d5d22ad75650ecbb527657dd7793bb488eeb0bb6c53386",
+    "337d63b7055ba3abc224d3bbfe034249a1489a75c7438a4aa4ac2c91ab0ca112",
+];
+
+/// The same for [`live_session`]: arrival times with a spread, lines marked bad, a
+/// final file, OpenFace restarted once.
+const LIVE_CHECK: [&str; 2] = [
+    "9e5d63223e8d6dfca427bb429f6a54453565d87fe0cee3fc2cb91fc469ab44c0",
+    "6b662852782ebd4eaa7144ca6c0d79ff09cdf5bac2ad390ece2032af992ba114",
+];
+const LIVE_EXPORT: [&str; 3] = [
+    "cd390be92d49da031a7cfb297ca47e8d9781a24437ce46b13051fdad669a5d0e",
+    "b7d3169364cfc87837ad3b3c1d5b5e45470b50cb08a98923b47bd9599056a3b6",
+    "86edd9a99a19a4c7e1af0e286f17a3ac79c2d116c371a65108f4ab3fe0e168bf",
+];
+
+fn digest_in(dir: &Path, args: &[&str]) -> String {
+    let output = support::empathic_in(dir, args);
+    assert!(output.status.success(), "{args:?}: {}", stderr(&output));
+    format!("{:x}", Sha256::digest(&output.stdout))
+}
+
+fn file_digest(path: &Path) -> String {
+    format!("{:x}", Sha256::digest(std::fs::read(path).unwrap()))
+}
+
+/// `session check` of `sessions` and `session export` of `session` (folders named
+/// relative to `dir`) against the digests of what the whole-file readers wrote.
+fn check_session_outputs(
+    dir: &Path,
+    (sessions, session): (&str, &str),
+    check: [&str; 2],
+    export: [&str; 3],
+) {
+    for (json, want) in [false, true].into_iter().zip(check) {
+        let mut args = vec!["session", "check", sessions];
+        if json {
+            args.insert(2, "--json");
+        }
+        assert_eq!(digest_in(dir, &args), want, "{args:?}");
+    }
+    let out = tempfile::tempdir().unwrap();
+    let files = ["features.csv", "windows.csv", "session.xdf"].map(|f| out.path().join(f));
+    let [features, windows, xdf] = files.each_ref().map(|f| f.to_str().unwrap());
+    let args =
+        ["session", "export", session, "--features", features, "--windows", windows, "--xdf", xdf];
+    let output = support::empathic_in(dir, &args);
+    assert!(output.status.success(), "{args:?}: {}", stderr(&output));
+    for (file, want) in files.iter().zip(export) {
+        assert_eq!(file_digest(file), want, "{}", file.display());
+    }
+}
+
+#[test]
+fn session_check_and_export_print_what_the_whole_file_readers_printed() {
+    let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let names = ("sessions", "sessions/sim-00-mixed-seed2020");
+    check_session_outputs(crate_dir, names, BUNDLED_CHECK, BUNDLED_EXPORT);
+}
+
+/// A live recording as `record` writes it, in `parent/live` (a fixed place, so that
+/// another build can be run on it): 40 steps at 2 steps/s watched by a simulated
+/// person, lines arriving 5 to 83 ms late, every 37th marked bad, OpenFace's final
+/// file of the first run, and a second run after OpenFace restarted.
+fn live_session(parent: &Path) -> PathBuf {
+    use empathic::reactions::observer::{Difficulty, Population, simulate};
+    use empathic::reactions::openface::parse_csv;
+    use empathic::robotaxi::EpisodeConfig;
+    use empathic::robotaxi::episode::{observer_timeline, steady_step_times};
+    use empathic::session::Recorder;
+    use empathic::session::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, Status};
+    use empathic::session::plan::ShownEpisode;
+    use empathic::study::protocol::StudyAgent;
+
+    let folder = parent.join("live");
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    let config = EpisodeConfig { steps: 40, ..EpisodeConfig::STUDY };
+    let shown = ShownEpisode::play(StudyAgent::Mixed, 1, config);
+    let clock = ClockSetting::Estimated { segments: Vec::new() };
+    let meta = SessionMeta::new("p1", &shown, ReactionOrigin::Stdin, clock);
+    let mut recorder = Recorder::create(&folder, "p1-e1", meta).unwrap();
+    let times = steady_step_times(shown.recording.steps.len(), 2.0);
+    for step in shown.timeline_steps(&times, None) {
+        recorder.step(&step).unwrap();
+    }
+    let person = Population::new(1, Difficulty::Easy).person(0);
+    let csv = simulate(&person, &observer_timeline(&shown.recording, &times), 0).csv;
+    let frames = parse_csv(csv.as_bytes(), "sim").unwrap().frames;
+    let half = frames.len() / 2;
+    for (run, offset_s) in [(0, -3.0), (1, 7.5)] {
+        let mut lines = csv.lines();
+        recorder.header(lines.next().unwrap(), 0.0).unwrap();
+        let rows = lines.zip(&frames).enumerate().skip(run * half).take(half + run * half);
+        for (i, (line, frame)) in rows {
+            let latency_s = 0.005 + 0.013 * (i % 7) as f64;
+            let arrival = frame.timestamp + offset_s + latency_s;
+            if i % 37 == 0 {
+                recorder.bad_line(line, arrival).unwrap();
+            } else {
+                recorder.frame(line, arrival, frame.timestamp).unwrap();
+            }
+        }
+        if run == 0 {
+            recorder.final_file(csv.as_bytes()).unwrap();
+            recorder.restart_reactions().unwrap();
+        }
+    }
+    let end = EndNote { reason: "finished".to_owned(), steps: 40, total: 0 };
+    recorder.finish(Status::Complete, end, None).unwrap();
+    folder
+}
+
+#[test]
+fn a_live_session_checks_and_exports_as_with_the_whole_file_readers() {
+    let parent = Path::new(env!("CARGO_TARGET_TMPDIR")).join("streaming-output");
+    let folder = live_session(&parent);
+    check_session_outputs(&folder, ("p1-e1", "p1-e1"), LIVE_CHECK, LIVE_EXPORT);
 }

@@ -28,6 +28,13 @@ fn roles_of(theme: &Theme, style: Style) -> String {
     if names.is_empty() { format!("{style:?}") } else { names.join("|") }
 }
 
+/// The frames of a session's reaction segment, read from its file.
+pub fn segment_frames(
+    segment: &empathic::session::ReactionSegment,
+) -> Vec<empathic::reactions::openface::Frame> {
+    segment.frames().unwrap().collect::<Result<_, _>>().unwrap()
+}
+
 /// Runs the built binary with `args`.
 pub fn empathic(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_empathic"))
@@ -185,7 +192,8 @@ pub fn app_on(view: empathic::app::view_id::ViewId) -> empathic::app::shell::App
         Some("ann".to_owned()),
         false,
         Stride::DEFAULT,
-    );
+    )
+    .unwrap();
     views.proxy.update(Action::Rank(empathic::session::format::MaskColour::Violet));
     for _ in 0..13 {
         views.proxy.update(Action::StepForward);
@@ -206,7 +214,8 @@ fn annotated(session: &empathic::session::Session) -> empathic::app::annotate::A
         session,
         false,
         empathic::reactions::features::Stride::DEFAULT,
-    );
+    )
+    .unwrap();
     for (time, channel) in
         [(14.0, Channel::Smile), (16.5, Channel::Smile), (18.0, Channel::HeadNod)]
     {

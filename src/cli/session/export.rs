@@ -71,7 +71,7 @@ pub(super) fn run(args: &ExportArgs) -> Result<ExitCode> {
         say(&format!("wrote {}", path.display()));
     }
     if let Some(path) = &args.outputs.features {
-        write_new_file(path, export::features_csv(&session, stride).as_bytes())?;
+        write_new_file(path, export::features_csv(&session, stride)?.as_bytes())?;
         say(&format!("wrote {}", path.display()));
     }
     if let Some(path) = &args.outputs.xdf {
@@ -80,7 +80,7 @@ pub(super) fn run(args: &ExportArgs) -> Result<ExitCode> {
     }
     if let Some(path) = &args.outputs.windows {
         let spec = WindowSpec { before: args.window_before, after: args.window_after };
-        write_new_file(path, export::windows_csv(&session, stride, spec).as_bytes())?;
+        write_new_file(path, export::windows_csv(&session, stride, spec)?.as_bytes())?;
         say(&format!("wrote {}", path.display()));
     }
     Ok(ExitCode::SUCCESS)
