@@ -9,10 +9,11 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
 
 use super::episode::{self, EpisodeView};
+use super::fit::{Part, Rank, fit};
 use super::focus::{draw_panels, mark_focus_group};
 use super::panels::{
     au_plot, belief_notes, class_bars, entropy_plot, head_plot, max_entropy, posterior_bars,
-    ranking_label,
+    ranking_label, simulated_mark,
 };
 use super::record::{RecordingStatus, STATUS_ROWS};
 use super::robotaxi;
@@ -307,12 +308,15 @@ impl LiveView<'_> {
             }
             LiveShown::Ready(plan) | LiveShown::Busy(plan, _) | LiveShown::Failed(plan, _) => plan,
         };
-        let mut spans = vec![Span::styled(format!(" {}", plan.source), theme.text)];
+        let mut parts = vec![
+            Part::one(Rank::Middle, Span::styled(format!(" {}", plan.source), theme.text))
+                .cuttable(),
+        ];
         if plan.simulated {
-            spans.push(Span::styled(" SIMULATED ", theme.simulated));
+            parts.push(simulated_mark(theme));
         }
-        spans.push(Span::styled(" · not recording yet", theme.dim));
-        Paragraph::new(Line::from(spans)).render(area, buf);
+        parts.push(Part::one(Rank::High, Span::styled(" · not recording yet", theme.dim)));
+        Paragraph::new(fit(&parts, usize::from(area.width))).render(area, buf);
     }
 }
 

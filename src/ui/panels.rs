@@ -249,6 +249,11 @@ impl Panels<'_> {
     }
 }
 
+/// A simulated source's mark on a status line, kept at any width.
+pub fn simulated_mark(theme: &Theme) -> Part<'static> {
+    Part::new(Rank::High, vec![Span::raw(" "), Span::styled("SIMULATED", theme.simulated)])
+}
+
 /// The largest entropy a belief over the six rankings has (the uniform one's), nats.
 pub fn max_entropy() -> f64 {
     (RANKING_COUNT as f64).ln()

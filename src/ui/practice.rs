@@ -7,8 +7,10 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget};
 
 use super::episode::EpisodeView;
+use super::fit::{Part, Rank, fit};
 use super::focus::mark_focus;
 use super::live::note;
+use super::panels::simulated_mark;
 use super::record::{RecordingStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
 use crate::app::episode::EpisodeSnapshot;
@@ -79,7 +81,7 @@ impl Widget for PracticeView<'_> {
                 let focus = Some(self.focus);
                 EpisodeView { snapshot, focus, theme }.render(episode, buf);
                 let what = "an arrow key or space starts the drive";
-                self.plan_lines(plan, what, theme.dim).render(status, buf);
+                self.plan_lines(plan, what, theme.dim, status.width).render(status, buf);
             }
             PracticeShown::Running(snapshot, folder) => {
                 let focus = Some(self.focus);
@@ -93,7 +95,7 @@ impl Widget for PracticeView<'_> {
                     episode,
                     buf,
                 );
-                self.plan_lines(plan, "saving", theme.dim).render(status, buf);
+                self.plan_lines(plan, "saving", theme.dim, status.width).render(status, buf);
             }
             PracticeShown::Saved(finished, again) => {
                 let text = saved_text(finished, again);
@@ -107,7 +109,8 @@ impl Widget for PracticeView<'_> {
             }
             PracticeShown::Failed(plan, problem) => {
                 self.note(note(" Practice ", problem, theme.warning, theme), episode, buf);
-                self.plan_lines(plan, "not recorded", theme.warning).render(status, buf);
+                self.plan_lines(plan, "not recorded", theme.warning, status.width)
+                    .render(status, buf);
             }
         }
     }
@@ -120,28 +123,31 @@ impl PracticeView<'_> {
         mark_focus(area, self.theme, buf);
     }
 
-    /// Where the drive is recorded, with the reaction source, and `what` of it now.
-    fn plan_lines(&self, plan: &PracticePlan, what: &str, style: Style) -> Paragraph<'static> {
-        let theme = self.theme;
-        let first = Line::from(vec![
-            Span::styled(" ○ not recording yet", theme.dim),
-            Span::styled(format!(" · {what}"), style),
-        ]);
-        let mut second = vec![Span::raw(" ")];
+    /// Where the drive is recorded, with the reaction source, and `what` of it now, in
+    /// `width` columns.
+    fn plan_lines(
+        &self,
+        plan: &PracticePlan,
+        what: &str,
+        style: Style,
+        width: u16,
+    ) -> Paragraph<'static> {
+        let (theme, width) = (self.theme, usize::from(width));
+        let first = [
+            Part::one(Rank::High, Span::styled(" ○ not recording yet", theme.dim)),
+            Part::one(Rank::Middle, Span::styled(format!(" · {what}"), style)).cuttable(),
+        ];
+        let mut second = Vec::new();
         if plan.simulated {
-            second.push(Span::styled("SIMULATED", theme.simulated));
-            second.push(Span::raw(" "));
+            second.push(simulated_mark(theme));
         }
-        second.push(Span::styled(
-            format!(
-                "into {} as {} · {}",
-                plan.sessions_dir.display(),
-                plan.participant,
-                plan.source
-            ),
-            theme.text,
-        ));
-        Paragraph::new(vec![first, Line::from(second)])
+        let into = format!(" into {} as {}", plan.sessions_dir.display(), plan.participant);
+        second.extend([
+            Part::one(Rank::Middle, Span::styled(into, theme.text)).cuttable(),
+            Part::one(Rank::Low, Span::styled(format!(" · {}", plan.source), theme.text))
+                .cuttable(),
+        ]);
+        Paragraph::new(vec![fit(&first, width), fit(&second, width)])
     }
 }
 

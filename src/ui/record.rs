@@ -5,11 +5,13 @@ use std::time::Duration;
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
-use ratatui::text::{Line, Span};
+use ratatui::text::Span;
 use ratatui::widgets::{Paragraph, Widget};
 
 use super::TooSmall;
 use super::episode::{self, EpisodeView};
+use super::fit::{Part, Rank, fit};
+use super::panels::simulated_mark;
 use super::theme::Theme;
 use super::trajectory::TrajectoryView;
 use crate::app::capture::SourceStatus;
@@ -85,19 +87,25 @@ pub struct RecordingStatus<'a> {
 
 impl Widget for RecordingStatus<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
+        let width = usize::from(area.width);
         let second = match self.recording {
             RecordingState::Failed(error) => {
-                Line::from(Span::styled(format!(" {error}"), self.theme.warning))
+                vec![
+                    Part::one(Rank::High, Span::styled(format!(" {error}"), self.theme.warning))
+                        .cuttable(),
+                ]
             }
-            _ => self.source_line(self.source),
+            _ => self.source_parts(),
         };
-        let lines = vec![self.recording_line(), second];
+        let lines = vec![fit(&self.recording_parts(), width), fit(&second, width)];
         Paragraph::new(lines).render(area, buf);
     }
 }
 
 impl RecordingStatus<'_> {
-    fn recording_line(&self) -> Line<'static> {
+    /// Whether it records, into which folder, from which source: the mark and a
+    /// simulated source's label are kept at any width, the source's label is cut first.
+    fn recording_parts(&self) -> Vec<Part<'static>> {
         let theme = self.theme;
         let (mark, style) = match self.recording {
             RecordingState::Recording => ("● REC".to_owned(), theme.negative),
@@ -116,18 +124,30 @@ impl RecordingStatus<'_> {
         };
         let source = self.source;
         let label_style = if source.simulated { theme.simulated } else { theme.text };
-        Line::from(vec![
-            Span::raw(" "),
-            Span::styled(mark, style),
-            Span::styled(format!(" {} ", self.session), theme.value),
-            Span::styled("· ", theme.dim),
-            Span::styled(source.label.to_owned(), label_style),
-        ])
+        let mut parts = vec![
+            Part::new(Rank::High, vec![Span::raw(" "), Span::styled(mark, style)]),
+            Part::one(Rank::Middle, Span::styled(format!(" {}", self.session), theme.value))
+                .cuttable(),
+            Part::new(
+                Rank::Low,
+                vec![
+                    Span::styled(" · ", theme.dim),
+                    Span::styled(source.label.to_owned(), label_style),
+                ],
+            )
+            .cuttable(),
+        ];
+        if source.simulated {
+            parts.push(simulated_mark(theme));
+        }
+        parts
     }
 
-    fn source_line(&self, source: SourceStatus<'_>) -> Line<'static> {
+    /// How the reaction source is doing: a stall, bad lines and the notes come before
+    /// the rates.
+    fn source_parts(&self) -> Vec<Part<'static>> {
         let theme = self.theme;
-        let mut spans = vec![Span::raw(" ")];
+        let source = self.source;
         let stalled = match (source.missing_file, source.since_last_frame) {
             (Some(path), _) => Some(format!("FILE MISSING: {path} (waiting for OpenFace)")),
             (None, None) => Some("waiting for the first frame".to_owned()),
@@ -136,37 +156,54 @@ impl RecordingStatus<'_> {
             }
             (None, Some(_)) => None,
         };
-        match (stalled, source.since_last_frame) {
-            (Some(stalled), _) => spans.push(Span::styled(stalled, theme.warning)),
-            (None, since) => {
-                spans.push(Span::styled(format!("{:.1} fps", source.fps), theme.value));
-                let since = since.unwrap_or_default().as_secs_f64();
-                spans.push(Span::styled(format!(" · last {since:.2} s"), theme.text));
+        let text = |rank, text: String| Part::one(rank, Span::styled(text, theme.text));
+        let mut parts = match (stalled, source.since_last_frame) {
+            (Some(stalled), _) => {
+                vec![
+                    Part::one(Rank::High, Span::styled(format!(" {stalled}"), theme.warning))
+                        .cuttable(),
+                ]
             }
-        }
+            (None, since) => {
+                let since = since.unwrap_or_default().as_secs_f64();
+                vec![
+                    Part::one(
+                        Rank::High,
+                        Span::styled(format!(" {:.1} fps", source.fps), theme.value),
+                    ),
+                    text(Rank::Low, format!(" · last {since:.2} s")),
+                ]
+            }
+        };
         let tracked =
             source.tracking.map_or_else(|| "-".to_owned(), |r| format!("{:.0}%", r * 100.0));
-        spans.push(Span::styled(format!(" · tracked {tracked}"), theme.text));
-        let bad_style = if source.bad_lines > 0 { theme.warning } else { theme.text };
-        spans.push(Span::styled(" · ", theme.text));
-        spans.push(Span::styled(format!("bad lines {}", source.bad_lines), bad_style));
+        parts.push(text(Rank::Middle, format!(" · tracked {tracked}")));
+        let (bad_rank, bad_style) = if source.bad_lines > 0 {
+            (Rank::High, theme.warning)
+        } else {
+            (Rank::Low, theme.text)
+        };
+        parts.push(Part::new(
+            bad_rank,
+            vec![
+                Span::styled(" · ", theme.text),
+                Span::styled(format!("bad lines {}", source.bad_lines), bad_style),
+            ],
+        ));
         let clock = source.clock.map_or_else(
             || "clock -".to_owned(),
             |c| format!("clock {:+.3} ± {:.3} s", c.offset_s, c.spread_s),
         );
-        spans.push(Span::styled(format!(" · {clock}"), theme.text));
+        parts.push(text(Rank::Middle, format!(" · {clock}")));
+        let warning =
+            |text: String| Part::one(Rank::High, Span::styled(text, theme.warning)).cuttable();
         if source.other_faces > 0 {
-            spans.push(Span::styled(
-                format!(
-                    " · face {} ({} rows of other faces left out)",
-                    source.face, source.other_faces
-                ),
-                theme.warning,
-            ));
+            parts.push(warning(format!(
+                " · face {} ({} rows of other faces left out)",
+                source.face, source.other_faces
+            )));
         }
-        for note in source.notes() {
-            spans.push(Span::styled(format!(" · {note}"), theme.warning));
-        }
-        Line::from(spans)
+        parts.extend(source.notes().into_iter().map(|note| warning(format!(" · {note}"))));
+        parts
     }
 }

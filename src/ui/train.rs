@@ -134,7 +134,9 @@ impl TrainView<'_> {
     fn run(&self, area: Rect, buf: &mut Buffer) {
         let theme = self.theme;
         let state = self.state;
+        // The results first: a small panel cuts its last lines.
         let mut lines = vec![self.phase_line()];
+        lines.extend(self.result_lines());
         if let Some(start) = state.start() {
             let mut data = vec![Span::styled("data ", theme.dim)];
             // A cohort's own statement already opens with the word; say it once.
@@ -176,32 +178,37 @@ impl TrainView<'_> {
         } else if self.settings().search_trials.is_some() {
             lines.push(Line::from(Span::styled("  the search chooses the final set", theme.dim)));
         }
-        if let Some(summary) = state.summary() {
-            for model in &summary.final_models {
-                let baseline = model
-                    .holdout_baseline
-                    .map_or_else(String::new, |b| format!(" (baseline {b:.4})"));
-                let holdout = model.holdout.map_or_else(|| "-".to_owned(), |h| format!("{h:.4}"));
-                lines.push(pair(
-                    &format!("final {}", model.repetition),
-                    &format!(
-                        "kept epoch {}, test {:.4}, holdout {holdout}{baseline}",
-                        model.best_epoch, model.test
-                    ),
-                    theme.positive,
-                    theme,
-                ));
-            }
-            for warning in &summary.warnings {
-                lines.push(Line::from(Span::styled(warning.clone(), theme.warning)));
-            }
-        }
         for note in state.start().map_or(&[][..], |start| &start.notes[..]) {
             lines.push(Line::from(Span::styled(note.clone(), theme.dim)));
         }
         let block =
             Block::bordered().border_style(theme.border).title(Span::styled(" Run ", theme.title));
         Paragraph::new(lines).wrap(Wrap { trim: true }).block(block).render(area, buf);
+    }
+
+    /// Each final model's figures, and the summary's warnings.
+    fn result_lines(&self) -> Vec<Line<'static>> {
+        let theme = self.theme;
+        let mut lines = Vec::new();
+        let Some(summary) = self.state.summary() else { return lines };
+        for model in &summary.final_models {
+            let baseline =
+                model.holdout_baseline.map_or_else(String::new, |b| format!(" (baseline {b:.4})"));
+            let holdout = model.holdout.map_or_else(|| "-".to_owned(), |h| format!("{h:.4}"));
+            lines.push(pair(
+                &format!("final {}", model.repetition),
+                &format!(
+                    "kept epoch {}, test {:.4}, holdout {holdout}{baseline}",
+                    model.best_epoch, model.test
+                ),
+                theme.positive,
+                theme,
+            ));
+        }
+        for warning in &summary.warnings {
+            lines.push(Line::from(Span::styled(warning.clone(), theme.warning)));
+        }
+        lines
     }
 
     fn phase_line(&self) -> Line<'static> {

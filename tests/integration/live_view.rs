@@ -151,7 +151,10 @@ fn a_running_session_at_80x24_and_160x48() {
     for (width, height) in [(80, 22), (160, 46)] {
         let shown = LiveShown::Running(running(&recording));
         let name = format!("running_{width}x{}", height + 2);
-        assert_snapshot!(name, draw(shown, &theme, width, height).backend());
+        let terminal = draw(shown, &theme, width, height);
+        let status = terminal.backend().to_string().lines().nth_back(1).unwrap().to_owned();
+        assert!(status.contains("● REC") && status.contains("SIMULATED"), "{status}");
+        assert_snapshot!(name, terminal.backend());
     }
 }
 
@@ -248,6 +251,7 @@ fn render_draws_the_live_view_ready_to_start() {
     assert!(output.status.success(), "{frame}");
     assert!(frame.contains("Enter starts a live session"), "{frame}");
     assert!(frame.contains("SIMULATED") && frame.contains("sessions-recorded"), "{frame}");
+    assert!(frame.contains("SIMULATED · not recording yet"), "kept whole at 80x24: {frame}");
     let session = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/sim-00-mixed-seed2020");
     let args = ["render", "--view", "live", "--session", session.to_str().unwrap()];
     let refused = empathic(&args);

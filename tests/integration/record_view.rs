@@ -94,7 +94,10 @@ fn theme() -> Theme {
 fn a_simulated_source_recording_at_80x24() {
     let (recording, theme) = (recording(), theme());
     let s = snapshot(&recording, simulated_source(), RecordingState::Recording);
-    assert_snapshot!(draw(RecordView { snapshot: s, theme: &theme }, 80, 24).backend());
+    let terminal = draw(RecordView { snapshot: s, theme: &theme }, 80, 24);
+    let text = terminal.backend().to_string();
+    assert!(text.contains("easy) SIMULATED"), "said beside the source: {text}");
+    assert_snapshot!(terminal.backend());
 }
 
 #[test]

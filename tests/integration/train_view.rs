@@ -195,6 +195,7 @@ fn render_draws_a_finished_run_at_its_end_and_after_an_epoch() {
     assert!(end.status.success(), "{}", support::stderr(&end));
     let frame = support::stdout(&end);
     assert!(frame.contains("finished") && frame.contains("100/100 epochs"), "{frame}");
+    assert!(frame.contains("(baseline") && frame.contains("1.2057)"), "results first: {frame}");
     assert_snapshot!("render_bundled_run_80x24", frame);
     let after = support::empathic(&[&run[..], &["--at", "10", "--size", "160x48"]].concat());
     assert!(after.status.success(), "{}", support::stderr(&after));
