@@ -2,7 +2,7 @@
 //! on a fresh clone, so the documentation cannot drift from the tool. The rule, stated in
 //! the README's "Examples run as written": in each page of [`PAGES`], every
 //! ```` ```sh ```` block after the line [`START`] is run, command by command, in one
-//! scratch folder holding the clone's bundled data, with `../shared/reference` beside it,
+//! scratch folder holding the clone's bundled data, the authors' data as `authors/`,
 //! `webcam.csv` a copy of a real OpenFace CSV and `target/release/openface-double` the
 //! built OpenFace test double; `cargo run --release --` and `empathic` are the built
 //! binary. A block marked just before with `<!-- readme-test: skip (why) -->`
@@ -170,8 +170,8 @@ fn copy_tree(from: &Path, to: &Path) {
     }
 }
 
-/// A scratch folder shaped like a fresh clone with `../shared/reference` beside it, and a
-/// folder holding the binary under its name.
+/// A scratch folder shaped like a fresh clone, with the authors' data as `authors/` in it,
+/// and a folder holding the binary under its name.
 fn fresh_clone(root: &Path, reference: &Path) -> (PathBuf, PathBuf) {
     let repository = Path::new(env!("CARGO_MANIFEST_DIR"));
     let clone = root.join("empathic");
@@ -179,8 +179,7 @@ fn fresh_clone(root: &Path, reference: &Path) -> (PathBuf, PathBuf) {
         copy_tree(&repository.join(folder), &clone.join(folder));
     }
     std::fs::copy(reference.join("openface/facsvatar_demo.csv"), clone.join("webcam.csv")).unwrap();
-    std::fs::create_dir(root.join("shared")).unwrap();
-    std::os::unix::fs::symlink(reference, root.join("shared/reference")).unwrap();
+    std::os::unix::fs::symlink(reference, clone.join("authors")).unwrap();
     let bin = root.join("bin");
     std::fs::create_dir(&bin).unwrap();
     std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_empathic"), bin.join("empathic")).unwrap();
@@ -294,6 +293,35 @@ fn every_page_of_docs_is_run_with_the_examples() {
         PAGES.iter().filter(|p| p.starts_with("docs/")).map(|p| (*p).to_owned()).collect();
     listed.sort();
     assert_eq!(pages, listed, "a page of docs/ missing from PAGES (or listed but gone)");
+}
+
+#[test]
+fn the_readme_is_short_lists_its_sections_and_states_the_sizes_the_views_need() {
+    use empathic::app::view_id::ViewId;
+    use empathic::ui::shell::min_size;
+
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let lines = readme.lines().count();
+    assert!(lines <= 400, "the README is {lines} lines; the reference belongs in docs/");
+    for heading in readme.lines().filter_map(|l| l.strip_prefix("## ")) {
+        if heading == "Contents" {
+            continue;
+        }
+        let anchor = heading.to_lowercase().replace(' ', "-");
+        let entry = format!("- [{heading}](#{anchor})");
+        assert!(readme.contains(&entry), "the contents list lacks {entry}");
+    }
+    let largest = |views: &[ViewId]| {
+        views.iter().map(|&v| min_size(v)).fold((0, 0), |(w, h), (vw, vh)| (w.max(vw), h.max(vh)))
+    };
+    let said = |(width, height): (u16, u16), what: &str| {
+        let size = format!("{width}x{height}");
+        assert!(readme.contains(&size), "the README should say {what} needs {size}");
+    };
+    said(largest(&ViewId::ALL), "the application");
+    said(largest(&[ViewId::Sorting, ViewId::Train, ViewId::Evaluate]), "Sorting, Train, Evaluate");
+    said(min_size(ViewId::Practice), "Practice (and record)");
 }
 
 #[test]
