@@ -275,3 +275,33 @@ fn once_started_the_hint_no_longer_offers_to_start() {
         hint(&app)
     );
 }
+
+#[test]
+fn a_live_session_behind_another_view_is_said_on_the_tab_bar() {
+    use empathic::app::learning::{LearningSession, LearningSetup};
+    use empathic::app::session_slot::SessionMessage;
+    use empathic::app::work::{Effect, Message};
+
+    let dir = tempfile::tempdir().unwrap();
+    let theme = theme();
+    let mut app = support::app_on(ViewId::Live);
+    app.update(Action::Start);
+    for effect in app.take_effects() {
+        let Effect::StartLive(setup) = effect else { panic!("the Live view asked for {effect:?}") };
+        let setup = LearningSetup { sessions_dir: dir.path().to_owned(), ..*setup };
+        let started = LearningSession::start(setup, std::time::Instant::now());
+        let started = started.map(Box::new).map_err(|e| e.to_string());
+        app.receive(Message::Live(SessionMessage::Started(started)));
+    }
+    app.update(Action::Tick(Duration::from_secs(1)));
+    let tab_bar = |app: &_, width| {
+        let text = support::draw_app(app, &theme, width, 24).backend().to_string();
+        text.lines().next().unwrap_or_default().trim_matches('"').to_owned()
+    };
+    assert!(!tab_bar(&app, 160).contains("REC"), "the view on screen says it itself");
+    app.update(Action::ShowView(ViewId::Observe));
+    for width in [80, 160] {
+        let bar = tab_bar(&app, width);
+        assert!(bar.trim_end().ends_with("● REC Live"), "{bar}");
+    }
+}
