@@ -4,6 +4,8 @@
 //!
 //! - [`training`]: a reaction mapping trained (or searched for) into a run folder.
 //! - [`evaluation`]: the paper's experiments on a trained run, part by part.
+//! - [`study_episodes`]: a study's episodes started and finalised, its progress saved.
 
 pub mod evaluation;
+pub mod study_episodes;
 pub mod training;

@@ -166,6 +166,7 @@ impl Shown for Views {
             Message::AnnotationsSaved(outcome) => self.annotate.saved(outcome),
             Message::Live(message) => self.live.receive(message),
             Message::Practice(message) => self.practice.receive(message),
+            Message::Study(_) => {}
         }
     }
 
@@ -220,32 +221,6 @@ impl LockedView {
     }
 }
 
-/// Each view an application can be locked on goes in as a [`LockedView`] and comes
-/// back out of it.
-macro_rules! locked_view {
-    ($variant:ident, $state:ty) => {
-        impl From<$state> for LockedView {
-            fn from(state: $state) -> Self {
-                Self::$variant(state)
-            }
-        }
-
-        impl TryFrom<LockedView> for $state {
-            type Error = LockedView;
-
-            fn try_from(view: LockedView) -> Result<Self, LockedView> {
-                match view {
-                    LockedView::$variant(state) => Ok(state),
-                    other => Err(other),
-                }
-            }
-        }
-    };
-}
-
-locked_view!(Study, StudyState);
-locked_view!(Record, RecordRun);
-
 impl Shown for LockedView {
     const LOCKED: bool = true;
 
@@ -279,8 +254,12 @@ impl Shown for LockedView {
         self.view_mut().take_effects()
     }
 
-    /// A locked view starts no background work, so nothing reports to it.
-    fn receive(&mut self, _: Message) {}
+    /// Only a study asks for work of its own (its episodes, its progress).
+    fn receive(&mut self, message: Message) {
+        if let (Self::Study(study), Message::Study(message)) = (self, message) {
+            study.receive(message);
+        }
+    }
 
     fn done(&self) -> bool {
         self.view().is_done()
@@ -739,8 +718,7 @@ mod tests {
         let setup = RecordingSetup { sessions_dir: dir.to_owned(), ..*setup.clone() };
         let start = std::time::Instant::now();
         let live = RecordingSession::start(setup, start).unwrap();
-        let run = RecordRun::Episode(crate::app::record::WallClocked::new(live, start));
-        App::locked_on(run.into())
+        App::locked_on(LockedView::Record(RecordRun::Episode(live)))
     }
 
     #[test]

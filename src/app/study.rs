@@ -3,122 +3,44 @@
 //! lease, the episode, and its settlement on the payout ledger; a summary at the end.
 //!
 //! Progress is saved after every episode, so an aborted or interrupted study resumes at
-//! the next episode with its ledger. Episodes themselves (and their sessions) come from
-//! an [`EpisodeStarter`], so this flow does not know how reactions are recorded.
+//! the next episode with its ledger. Starting an episode, finalising its session and
+//! saving the progress touch files, so the study asks for them as effects
+//! ([`StudyEffect`]) and takes in what the runtime reports ([`StudyState::receive`]).
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use super::action::Action;
 use super::episode::Playback;
+use super::jobs::study_episodes::{
+    EpisodeAsk, EpisodeStarter, Recorded, StudyEffect, StudyEpisode, StudyMessage, perform,
+};
 use super::keymap::{
     Binding, CONFIRM, STUDY_DONE, STUDY_LEASE, STUDY_PRACTICE, STUDY_TEXT, STUDY_WATCH,
 };
-use super::recording::{
-    COMPLETED, RecordingRun, RecordingSession, RecordingSnapshot, ShownSnapshot,
-};
-use super::trajectory_recording::TrajectorySession;
+use super::recording::ShownSnapshot;
 use super::view::{Outcome, View};
-use crate::session::format::Status as SessionStatus;
+use super::work::Effect;
 use crate::study::ledger::Entry;
 use crate::study::progress::{Done, Progress, ProgressError, Status};
-use crate::study::protocol::{EpisodePlan, Protocol, TrajectoryPlan};
-
-/// Why an episode could not start or be saved.
-pub type EpisodeError = Box<dyn std::error::Error + Send + Sync>;
-
-/// An episode shown during the study (practice or observed), recorded as a session.
-pub trait StudyEpisode {
-    fn update(&mut self, action: Action);
-    /// The episode, the reaction source and the recording, for the view.
-    fn snapshot(&self) -> RecordingSnapshot<'_>;
-    /// The episode is over and its session recorded to the end.
-    fn is_finished(&self) -> bool;
-    /// Finalises the session: complete if the episode ran to its end, else aborted
-    /// because of `stopped`.
-    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError>;
-}
-
-impl StudyEpisode for RecordingSession {
-    fn update(&mut self, action: Action) {
-        RecordingRun::update(self, action);
-    }
-
-    fn snapshot(&self) -> RecordingSnapshot<'_> {
-        RecordingRun::snapshot(self)
-    }
-
-    fn is_finished(&self) -> bool {
-        self.is_complete()
-    }
-
-    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
-        let (status, reason) = ending(self.is_complete(), stopped);
-        let finished = self.finish_as(status, reason)?;
-        Ok(Recorded::of(&finished.dir, finished.summary.total))
-    }
-}
-
-impl StudyEpisode for TrajectorySession {
-    fn update(&mut self, action: Action) {
-        RecordingRun::update(self, action);
-    }
-
-    fn snapshot(&self) -> RecordingSnapshot<'_> {
-        RecordingRun::snapshot(self)
-    }
-
-    fn is_finished(&self) -> bool {
-        self.is_complete()
-    }
-
-    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
-        let (status, reason) = ending(self.is_complete(), stopped);
-        let finished = self.finish_as(status, reason)?;
-        Ok(Recorded::of(&finished.dir, i64::from(finished.total)))
-    }
-}
-
-/// How a study episode's session ends: complete only when recorded to the end of its
-/// tail, since a study run again repeats any episode it did not finish (an episode cut
-/// in its tail saved as complete would be a second complete session of it).
-fn ending(complete: bool, stopped: &str) -> (SessionStatus, &str) {
-    if complete { (SessionStatus::Complete, COMPLETED) } else { (SessionStatus::Aborted, stopped) }
-}
+use crate::study::protocol::Protocol;
 
 /// Why an episode stopped when the participant or experimenter aborted the study.
 const ABORTED: &str = "the study was aborted";
 
-/// A finalised episode.
+/// Which of the study's episodes a stage waits on.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Recorded {
-    pub session: String,
-    pub points: i64,
-}
-
-impl Recorded {
-    /// The session in `dir` (named by its folder), earning `points`.
-    fn of(dir: &std::path::Path, points: i64) -> Self {
-        let session =
-            dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        Self { session, points }
-    }
-}
-
-/// Starts the study's episodes, each as a new session.
-pub trait EpisodeStarter {
-    fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError>;
-    fn observed(
-        &mut self,
-        index: usize,
-        plan: &EpisodePlan,
-        vehicle: &str,
-    ) -> Result<Box<dyn StudyEpisode>, EpisodeError>;
-    /// Robot trajectory `index` of the study.
-    fn trajectory(
-        &mut self,
-        index: usize,
-        plan: &TrajectoryPlan,
-    ) -> Result<Box<dyn StudyEpisode>, EpisodeError>;
+pub enum Waited {
+    Practice,
+    /// Observed episode `episode`, leased with vehicle `selected`.
+    Episode {
+        episode: usize,
+        selected: usize,
+        vehicle: String,
+    },
+    Robot {
+        trajectory: usize,
+    },
 }
 
 /// Where the participant is.
@@ -149,6 +71,10 @@ pub enum Stage {
         trajectory: usize,
         run: Box<dyn StudyEpisode>,
     },
+    /// An episode asked to start; the runtime is starting it.
+    Starting(Waited),
+    /// An episode over, its session handed over to be finalised.
+    Saving(Waited),
     Summary,
     Aborted,
 }
@@ -198,7 +124,6 @@ pub struct StudyState {
     protocol: Protocol,
     progress: Progress,
     progress_path: PathBuf,
-    starter: Box<dyn EpisodeStarter>,
     stage: Stage,
     confirming_abort: bool,
     /// The abort prompt paused the running episode, so declining plays it on.
@@ -207,6 +132,7 @@ pub struct StudyState {
     problem: Option<String>,
     /// The participant left (the study is over, or they quit between episodes).
     quit: bool,
+    effects: Vec<StudyEffect>,
 }
 
 impl StudyState {
@@ -215,7 +141,6 @@ impl StudyState {
         protocol: Protocol,
         participant: &str,
         progress_path: PathBuf,
-        starter: Box<dyn EpisodeStarter>,
     ) -> Result<Self, ProgressError> {
         let mut progress = Progress::load_or_new(&progress_path, &protocol.name, participant)?;
         progress.status = Status::InProgress;
@@ -229,16 +154,19 @@ impl StudyState {
             protocol,
             progress,
             progress_path,
-            starter,
             stage,
             confirming_abort: false,
             paused_for_prompt: false,
             problem: None,
             quit: false,
+            effects: Vec::new(),
         })
     }
 
     pub fn update(&mut self, action: Action) {
+        if matches!(self.stage, Stage::Starting(_) | Stage::Saving(_)) {
+            return;
+        }
         if self.confirming_abort {
             self.answer_abort(action);
             return;
@@ -265,10 +193,17 @@ impl StudyState {
                 Some(_) => Stage::PracticeIntro,
                 None => self.lease(0),
             },
-            (Stage::PracticeIntro, Action::Confirm) => self.start_practice(),
+            (Stage::PracticeIntro, Action::Confirm) => {
+                let seed = self.protocol.practice_seed.unwrap_or_default();
+                self.start(EpisodeAsk::Practice { seed }, Waited::Practice)
+            }
             (Stage::Practice(mut run), action) => {
                 run.update(action);
-                if run.is_finished() { self.end_practice(run) } else { Stage::Practice(run) }
+                if run.is_finished() {
+                    self.finish(run, Waited::Practice)
+                } else {
+                    Stage::Practice(run)
+                }
             }
             (Stage::PracticeDone { .. }, Action::Confirm) => {
                 self.lease(self.progress.next_episode())
@@ -286,7 +221,7 @@ impl StudyState {
             (Stage::Watching { episode, vehicle, mut run }, action) => {
                 run.update(action);
                 if run.is_finished() {
-                    self.end_episode(episode, vehicle, run)
+                    self.finish(run, Waited::Episode { episode, selected: 0, vehicle })
                 } else {
                     Stage::Watching { episode, vehicle, run }
                 }
@@ -298,7 +233,7 @@ impl StudyState {
             (Stage::WatchingRobot { trajectory, mut run }, action) => {
                 run.update(action);
                 if run.is_finished() {
-                    self.end_trajectory(trajectory, run)
+                    self.finish(run, Waited::Robot { trajectory })
                 } else {
                     Stage::WatchingRobot { trajectory, run }
                 }
@@ -308,6 +243,46 @@ impl StudyState {
                 Stage::Summary
             }
             (stage, _) => stage,
+        }
+    }
+
+    /// Takes in what the runtime reported of the work the study asked for.
+    pub fn receive(&mut self, message: StudyMessage) {
+        let stage = std::mem::replace(&mut self.stage, Stage::Summary);
+        self.stage = match (stage, message) {
+            (Stage::Starting(waited), StudyMessage::Started(started)) => {
+                self.started(waited, started)
+            }
+            (Stage::Saving(waited), StudyMessage::Finished(recorded)) => {
+                self.saved(waited, recorded)
+            }
+            // An episode started after the study moved on (aborted) is not shown.
+            (stage, StudyMessage::Started(Ok(run))) => {
+                self.effects.push(StudyEffect::Finish { episode: run, reason: ABORTED.into() });
+                stage
+            }
+            (stage, StudyMessage::Finished(Err(e))) => {
+                self.problem =
+                    Some(format!("the aborted episode's session could not be finalised: {e}"));
+                stage
+            }
+            (stage, StudyMessage::ProgressSaved(Err(e))) => {
+                self.problem = Some(e);
+                stage
+            }
+            (stage, _) => stage,
+        };
+    }
+
+    /// Performs the work the study asked for as the runtime does, until none is left,
+    /// episodes started by `starter` at `now`: for a command finishing the study after
+    /// its application closed.
+    pub fn perform_pending(&mut self, starter: &mut dyn EpisodeStarter, now: Instant) {
+        while !self.effects.is_empty() {
+            for effect in std::mem::take(&mut self.effects) {
+                let message = perform(effect, starter, now);
+                self.receive(message);
+            }
         }
     }
 
@@ -370,10 +345,7 @@ impl StudyState {
             Stage::Practice(run)
             | Stage::Watching { run, .. }
             | Stage::WatchingRobot { run, .. } => {
-                if let Err(e) = run.finish(reason) {
-                    self.problem =
-                        Some(format!("the aborted episode's session could not be finalised: {e}"));
-                }
+                self.effects.push(StudyEffect::Finish { episode: run, reason: reason.to_owned() });
             }
             Stage::Summary => {
                 self.stage = Stage::Summary;
@@ -405,16 +377,52 @@ impl StudyState {
         }
     }
 
+    fn start_episode(&mut self, episode: usize, selected: usize) -> Stage {
+        let vehicle = self.protocol.vehicles.get(selected).cloned().unwrap_or_default();
+        let Some(plan) = self.protocol.episodes.get(episode).cloned() else {
+            return self.lease(episode);
+        };
+        let ask = EpisodeAsk::Observed { index: episode, plan, vehicle: vehicle.clone() };
+        self.start(ask, Waited::Episode { episode, selected, vehicle })
+    }
+
     fn start_trajectory(&mut self, trajectory: usize) -> Stage {
         let Some(plan) = self.protocol.trajectories.get(trajectory).cloned() else {
             return self.next_trajectory();
         };
-        match self.starter.trajectory(trajectory, &plan) {
-            Ok(run) => {
+        self.start(EpisodeAsk::Trajectory { index: trajectory, plan }, Waited::Robot { trajectory })
+    }
+
+    /// Asks for `ask` to start; the stage waits on it.
+    fn start(&mut self, ask: EpisodeAsk, waited: Waited) -> Stage {
+        self.effects.push(StudyEffect::Start(ask));
+        Stage::Starting(waited)
+    }
+
+    /// The episode `waited` on started (it is shown), or why not (its intro again).
+    fn started(&mut self, waited: Waited, started: Result<Box<dyn StudyEpisode>, String>) -> Stage {
+        match (waited, started) {
+            (Waited::Practice, Ok(run)) => {
+                self.problem = None;
+                Stage::Practice(run)
+            }
+            (Waited::Episode { episode, vehicle, .. }, Ok(run)) => {
+                self.problem = None;
+                Stage::Watching { episode, vehicle, run }
+            }
+            (Waited::Robot { trajectory }, Ok(run)) => {
                 self.problem = None;
                 Stage::WatchingRobot { trajectory, run }
             }
-            Err(e) => {
+            (Waited::Practice, Err(e)) => {
+                self.problem = Some(format!("the practice episode could not start: {e}"));
+                Stage::PracticeIntro
+            }
+            (Waited::Episode { episode, selected, .. }, Err(e)) => {
+                self.problem = Some(format!("episode {} could not start: {e}", episode + 1));
+                Stage::Lease { episode, selected }
+            }
+            (Waited::Robot { trajectory }, Err(e)) => {
                 self.problem =
                     Some(format!("robot trajectory {} could not start: {e}", trajectory + 1));
                 Stage::RobotIntro { trajectory }
@@ -422,14 +430,44 @@ impl StudyState {
         }
     }
 
-    fn end_trajectory(&mut self, trajectory: usize, run: Box<dyn StudyEpisode>) -> Stage {
-        match run.finish(ABORTED) {
-            Ok(recorded) => {
+    /// Hands the episode that ended over to be finalised; the stage waits on it.
+    fn finish(&mut self, run: Box<dyn StudyEpisode>, waited: Waited) -> Stage {
+        self.effects.push(StudyEffect::Finish { episode: run, reason: ABORTED.to_owned() });
+        Stage::Saving(waited)
+    }
+
+    /// The episode `waited` on was finalised (it counts), or why not.
+    fn saved(&mut self, waited: Waited, recorded: Result<Recorded, String>) -> Stage {
+        match (waited, recorded) {
+            (Waited::Practice, Ok(recorded)) => {
+                self.progress.practice = Some(recorded.session);
+                self.save();
+                Stage::PracticeDone { points: recorded.points }
+            }
+            (Waited::Practice, Err(e)) => {
+                self.problem = Some(format!("the practice session could not be saved: {e}"));
+                Stage::PracticeDone { points: 0 }
+            }
+            (Waited::Episode { episode, vehicle, .. }, Ok(recorded)) => {
+                let done =
+                    Done { episode, session: recorded.session, vehicle, points: recorded.points };
+                let entry = self.progress.settle(done, self.protocol.payout);
+                self.save();
+                Stage::Settled { entry }
+            }
+            (Waited::Episode { episode, .. }, Err(e)) => {
+                self.problem =
+                    Some(format!("episode {}'s session could not be saved: {e}", episode + 1));
+                self.progress.status = Status::Aborted;
+                self.save();
+                Stage::Aborted
+            }
+            (Waited::Robot { .. }, Ok(recorded)) => {
                 self.progress.trajectories.push(recorded.session);
                 self.save();
                 self.next_trajectory()
             }
-            Err(e) => {
+            (Waited::Robot { trajectory }, Err(e)) => {
                 self.problem = Some(format!(
                     "robot trajectory {}'s session could not be saved: {e}",
                     trajectory + 1
@@ -441,79 +479,10 @@ impl StudyState {
         }
     }
 
-    fn start_practice(&mut self) -> Stage {
-        let seed = self.protocol.practice_seed.unwrap_or_default();
-        match self.starter.practice(seed) {
-            Ok(run) => {
-                self.problem = None;
-                Stage::Practice(run)
-            }
-            Err(e) => {
-                self.problem = Some(format!("the practice episode could not start: {e}"));
-                Stage::PracticeIntro
-            }
-        }
-    }
-
-    fn end_practice(&mut self, run: Box<dyn StudyEpisode>) -> Stage {
-        match run.finish(ABORTED) {
-            Ok(recorded) => {
-                self.progress.practice = Some(recorded.session);
-                self.save();
-                Stage::PracticeDone { points: recorded.points }
-            }
-            Err(e) => {
-                self.problem = Some(format!("the practice session could not be saved: {e}"));
-                Stage::PracticeDone { points: 0 }
-            }
-        }
-    }
-
-    fn start_episode(&mut self, episode: usize, selected: usize) -> Stage {
-        let vehicle = self.protocol.vehicles.get(selected).cloned().unwrap_or_default();
-        let Some(plan) = self.protocol.episodes.get(episode).cloned() else {
-            return self.lease(episode);
-        };
-        match self.starter.observed(episode, &plan, &vehicle) {
-            Ok(run) => {
-                self.problem = None;
-                Stage::Watching { episode, vehicle, run }
-            }
-            Err(e) => {
-                self.problem = Some(format!("episode {} could not start: {e}", episode + 1));
-                Stage::Lease { episode, selected }
-            }
-        }
-    }
-
-    fn end_episode(
-        &mut self,
-        episode: usize,
-        vehicle: String,
-        run: Box<dyn StudyEpisode>,
-    ) -> Stage {
-        match run.finish(ABORTED) {
-            Ok(recorded) => {
-                let done =
-                    Done { episode, session: recorded.session, vehicle, points: recorded.points };
-                let entry = self.progress.settle(done, self.protocol.payout);
-                self.save();
-                Stage::Settled { entry }
-            }
-            Err(e) => {
-                self.problem =
-                    Some(format!("episode {}'s session could not be saved: {e}", episode + 1));
-                self.progress.status = Status::Aborted;
-                self.save();
-                Stage::Aborted
-            }
-        }
-    }
-
+    /// Asks for the progress to be saved as it is now.
     fn save(&mut self) {
-        if let Err(e) = self.progress.save(&self.progress_path) {
-            self.problem = Some(e.to_string());
-        }
+        let progress = Box::new(self.progress.clone());
+        self.effects.push(StudyEffect::SaveProgress { path: self.progress_path.clone(), progress });
     }
 
     fn episode_running(&self) -> bool {
@@ -583,6 +552,10 @@ impl View for StudyState {
         self.episode_running()
     }
 
+    fn take_effects(&mut self) -> Vec<Effect> {
+        self.effects.drain(..).map(Effect::Study).collect()
+    }
+
     fn is_done(&self) -> bool {
         self.quit
     }
@@ -599,13 +572,17 @@ mod tests {
 
     use super::*;
     use crate::app::capture::ReactionPlan;
+    use crate::app::jobs::study_episodes::EpisodeError;
+    use crate::app::recording::RecordingSession;
     use crate::app::recording::RecordingSetup;
+    use crate::app::trajectory_recording::TrajectorySession;
     use crate::app::trajectory_recording::TrajectorySetup;
     use crate::reactions::observer::{Difficulty, Population};
     use crate::robotaxi::{EpisodeConfig, Heading};
     use crate::session::Session;
     use crate::session::format::Status as SessionStatus;
     use crate::session::plan::{Feed, ShownEpisode};
+    use crate::study::protocol::{EpisodePlan, TrajectoryPlan};
 
     /// Starts real live sessions (simulated observer) in a temporary folder, logging
     /// what the flow asked for.
@@ -619,6 +596,7 @@ mod tests {
             &self,
             name: String,
             episode: Feed,
+            start: Instant,
         ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
             self.log.borrow_mut().push(format!("start {name}"));
             let population = Population::new(1, Difficulty::Easy);
@@ -634,19 +612,24 @@ mod tests {
                 tail: Duration::from_millis(200),
                 outlets: None,
             };
-            Ok(Box::new(RecordingSession::start(setup, Instant::now())?))
+            Ok(Box::new(RecordingSession::start(setup, start)?))
         }
     }
 
     impl EpisodeStarter for Starter {
-        fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-            self.start("p7-practice".into(), Feed::drive(seed, config()))
+        fn practice(
+            &mut self,
+            seed: u64,
+            start: Instant,
+        ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+            self.start("p7-practice".into(), Feed::drive(seed, config()), start)
         }
         fn observed(
             &mut self,
             index: usize,
             plan: &EpisodePlan,
             vehicle: &str,
+            start: Instant,
         ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
             let EpisodePlan::Agent { agent, seed } = plan else {
                 panic!("the test study plays agents")
@@ -654,12 +637,14 @@ mod tests {
             self.start(
                 format!("p7-episode{index}-{vehicle}"),
                 ShownEpisode::play(*agent, *seed, config()).into(),
+                start,
             )
         }
         fn trajectory(
             &mut self,
             index: usize,
             plan: &TrajectoryPlan,
+            start: Instant,
         ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
             let name = format!("p7-robot{index}");
             self.log.borrow_mut().push(format!("start {name}"));
@@ -681,7 +666,44 @@ mod tests {
                 tail: Duration::from_millis(200),
                 outlets: None,
             };
-            Ok(Box::new(TrajectorySession::start(setup, Instant::now())?))
+            Ok(Box::new(TrajectorySession::start(setup, start)?))
+        }
+    }
+
+    /// A study and the starter its work is performed with, as the runtime does after
+    /// every update.
+    struct Driven {
+        state: StudyState,
+        starter: Starter,
+    }
+
+    impl Driven {
+        fn new(protocol: Protocol, path: PathBuf, starter: Starter) -> Self {
+            Self { state: StudyState::new(protocol, "p7", path).unwrap(), starter }
+        }
+
+        fn update(&mut self, action: Action) {
+            self.state.update(action);
+            self.state.perform_pending(&mut self.starter, Instant::now());
+        }
+
+        fn abort(&mut self, reason: &str) {
+            self.state.abort(reason);
+            self.state.perform_pending(&mut self.starter, Instant::now());
+        }
+    }
+
+    impl std::ops::Deref for Driven {
+        type Target = StudyState;
+
+        fn deref(&self) -> &StudyState {
+            &self.state
+        }
+    }
+
+    impl std::ops::DerefMut for Driven {
+        fn deref_mut(&mut self) -> &mut StudyState {
+            &mut self.state
         }
     }
 
@@ -708,8 +730,7 @@ mod tests {
         let path = Progress::path(dir.path(), "p7");
         let log = Rc::new(RefCell::new(Vec::new()));
         let starter = Starter { dir: dir.path().to_owned(), log: Rc::clone(&log) };
-        let mut state =
-            StudyState::new(protocol.clone(), "p7", path.clone(), Box::new(starter)).unwrap();
+        let mut state = Driven::new(protocol.clone(), path.clone(), starter);
         state.update(Action::Confirm);
         state.update(Action::Confirm);
         run_to_end(&mut state);
@@ -733,7 +754,7 @@ mod tests {
         drop(state);
 
         let starter = Starter { dir: dir.path().to_owned(), log: Rc::clone(&log) };
-        let mut resumed = StudyState::new(protocol, "p7", path, Box::new(starter)).unwrap();
+        let mut resumed = Driven::new(protocol, path, starter);
         assert!(matches!(resumed.stage(), Stage::RobotIntro { trajectory: 1 }));
         resumed.update(Action::Confirm);
         run_to_end(&mut resumed);
@@ -749,17 +770,16 @@ mod tests {
     const STUDY: &str = "name = \"test study\"\nvehicles = [\"bus\", \"van\"]\n\
         [[episode]]\nagent = \"mixed\"\n[[episode]]\nagent = \"random\"\n";
 
-    fn study(dir: &Path) -> (StudyState, Rc<RefCell<Vec<String>>>) {
+    fn study(dir: &Path) -> (Driven, Rc<RefCell<Vec<String>>>) {
         let log = Rc::new(RefCell::new(Vec::new()));
         let protocol = Protocol::parse(STUDY, Path::new(".")).unwrap();
         let path = Progress::path(dir, "p7");
         let starter = Starter { dir: dir.to_owned(), log: Rc::clone(&log) };
-        let state = StudyState::new(protocol, "p7", path, Box::new(starter)).unwrap();
-        (state, log)
+        (Driven::new(protocol, path, starter), log)
     }
 
     /// Runs the current episode to its end (a driven one waits for a first key).
-    fn run_to_end(state: &mut StudyState) {
+    fn run_to_end(state: &mut Driven) {
         state.update(Action::Steer(Heading::North));
         for _ in 0..20 {
             state.update(Action::Tick(Duration::from_millis(100)));
@@ -841,16 +861,16 @@ mod tests {
     fn as_a_view_the_study_leaves_the_help_to_the_application_and_is_done_when_left() {
         let dir = tempfile::tempdir().unwrap();
         let (mut state, _) = study(dir.path());
-        let actions: Vec<Action> = View::keys(&state).iter().map(|b| b.action).collect();
+        let actions: Vec<Action> = View::keys(&*state).iter().map(|b| b.action).collect();
         assert_eq!(
             actions,
             [Action::Confirm, Action::Abort],
             "help and quit are the application's"
         );
-        assert_eq!(View::update(&mut state, Action::ToggleHelp), Outcome::Ignored);
-        assert!(!View::is_done(&state));
-        assert_eq!(View::update(&mut state, Action::Quit), Outcome::Used);
-        assert!(View::is_done(&state), "q between episodes leaves the study");
+        assert_eq!(View::update(&mut *state, Action::ToggleHelp), Outcome::Ignored);
+        assert!(!View::is_done(&*state));
+        assert_eq!(View::update(&mut *state, Action::Quit), Outcome::Used);
+        assert!(View::is_done(&*state), "q between episodes leaves the study");
     }
 
     /// The step the running episode shows.
@@ -863,7 +883,7 @@ mod tests {
     }
 
     /// From the instructions through the practice drive, to its end.
-    fn through_practice(state: &mut StudyState) {
+    fn through_practice(state: &mut Driven) {
         state.update(Action::Confirm);
         state.update(Action::Confirm);
         run_to_end(state);

@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 
 use super::jobs::evaluation::{EvaluateMessage, EvaluatePlan};
+use super::jobs::study_episodes::{StudyEffect, StudyMessage};
 use super::jobs::training::{TrainMessage, TrainPlan};
 use super::learning::{LearningFinished, LearningSession, LearningSetup};
 use super::recording::{Finished, RecordingSession, RecordingSetup};
@@ -41,6 +42,9 @@ pub enum Effect {
     /// Finalise the Practice view's session, ended for `reason`, reporting
     /// [`Message::Practice`].
     FinishPractice { session: Box<RecordingSession>, reason: String },
+    /// A study's episode started or finalised, or its progress saved, reporting
+    /// [`Message::Study`].
+    Study(StudyEffect),
 }
 
 /// What background work reports.
@@ -56,4 +60,5 @@ pub enum Message {
     Live(SessionMessage<LearningSession, LearningFinished>),
     /// The Practice view's session started or was finalised.
     Practice(SessionMessage<RecordingSession, Finished>),
+    Study(StudyMessage),
 }

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use crossterm::event::{KeyEvent, MouseEvent};
 use ratatui::Frame;
 use ratatui::layout::Rect;
@@ -20,16 +20,19 @@ use crate::app::action::Action;
 use crate::app::annotate::AnnotateState;
 use crate::app::evaluate::{self, EvaluateState};
 use crate::app::jobs::evaluation::{self, EvaluatePlan, RobotSessions};
+use crate::app::jobs::study_episodes::{self, EpisodeStarter};
 use crate::app::jobs::training::{self, OutFolder, TrainPlan};
 use crate::app::learning::LearningSession;
 use crate::app::live::LiveState;
 use crate::app::observe::{MappingTrace, ObserveState};
 use crate::app::practice::PracticeState;
 use crate::app::proxy::ProxyTest;
+use crate::app::record::RecordRun;
 use crate::app::recording::{RecordingRun, RecordingSession};
 use crate::app::replay::ReplayState;
 use crate::app::session_slot::SessionMessage;
 use crate::app::shell::{App, LockedView, Views};
+use crate::app::study::StudyState;
 use crate::app::train::{self, TrainState};
 use crate::app::trajectory::TrajectoryPlayback;
 use crate::app::view_id::ViewId;
@@ -217,7 +220,9 @@ pub fn open(mut app: App, view: ViewId, look: &ViewArgs) -> Result<(App, Ending)
     let theme = look.theme.load()?;
     require_terminal(None)?;
     app.update(Action::ShowView(view));
-    let (mut app, ended) = run(app, theme, look.mouse);
+    let mut screen = AppScreen::of(app, theme, look.mouse);
+    let ended = run(&mut screen);
+    let mut app = screen.app;
     finish_live_on_exit(&mut app.views.live, &ended);
     finish_practice_on_exit(&mut app.views.practice, &ended);
     let ending = ended.context("running the terminal application")?;
@@ -239,28 +244,52 @@ impl LockedStart {
         Ok(Self { theme, mouse: look.mouse })
     }
 
-    /// Runs the application locked on `view` until the view is done, the person leaves
-    /// or the terminal goes away; returns the view and how the application ended (a
-    /// terminal that failed is said after the command finished what the view recorded).
-    pub fn open<V>(self, view: V) -> Result<(V, std::io::Result<Ending>)>
-    where
-        V: Into<LockedView> + TryFrom<LockedView>,
-    {
-        let (app, ended) = run(App::locked_on(view.into()), self.theme, self.mouse);
-        let view = V::try_from(app.views).ok();
-        Ok((view.context("the application lost the view it was locked on")?, ended))
+    /// Runs the application locked on `recording`, whose session's clock
+    /// started at `started`, until it is recorded to its end, the person leaves or the
+    /// terminal goes away; returns it and how the application ended (a terminal that
+    /// failed is said after the command finished what it recorded).
+    pub fn open_recording(
+        self,
+        recording: RecordRun,
+        started: Instant,
+    ) -> Result<(RecordRun, std::io::Result<Ending>)> {
+        let app = App::locked_on(LockedView::Record(recording));
+        let mut screen = AppScreen::of(app, self.theme, self.mouse);
+        screen.clock_since = Some(started);
+        let ended = run(&mut screen);
+        match screen.app.views {
+            LockedView::Record(recording) => Ok((recording, ended)),
+            LockedView::Study(_) => bail!("the application lost the recording it was locked on"),
+        }
+    }
+
+    /// Runs the application locked on `study`, its episodes started by `starter`, until
+    /// the participant leaves or the terminal goes away; returns it, its starter (for
+    /// what it leaves to finish) and how the application ended.
+    pub fn open_study(
+        self,
+        study: StudyState,
+        starter: Box<dyn EpisodeStarter>,
+    ) -> Result<(StudyState, Box<dyn EpisodeStarter>, std::io::Result<Ending>)> {
+        let app = App::locked_on(LockedView::Study(study));
+        let mut screen = AppScreen::of(app, self.theme, self.mouse);
+        screen.starter = Some(starter);
+        let ended = run(&mut screen);
+        match (screen.app.views, screen.starter) {
+            (LockedView::Study(study), Some(starter)) => Ok((study, starter, ended)),
+            _ => bail!("the application lost the study it was locked on"),
+        }
     }
 }
 
-/// Runs `app` in the terminal until it quits or the terminal goes away.
-fn run<S: Performed>(app: App<S>, theme: Theme, mouse: bool) -> (App<S>, std::io::Result<Ending>) {
-    let mut screen = AppScreen::of(app, theme, mouse);
-    let ended = terminal::run(&mut screen);
+/// Runs `screen` in the terminal until it quits or the terminal goes away.
+fn run<S: Performed>(screen: &mut AppScreen<S>) -> std::io::Result<Ending> {
+    let ended = terminal::run(screen);
     // A training still going stops at its next epoch; what it finished stays saved.
     for cancel in screen.training.iter().chain(&screen.evaluation) {
         cancel.store(true, Ordering::Relaxed);
     }
-    (screen.app, ended)
+    ended
 }
 
 /// Appends a proxy-test answer entered at `unix_ms` to the session in `dir`; says where,
@@ -307,14 +336,28 @@ pub struct AppScreen<S = Views> {
     training: Option<Arc<AtomicBool>>,
     /// The cancel flag of the evaluation running in the background.
     evaluation: Option<Arc<AtomicBool>>,
-    /// When the event loop last measured a tick: a live session started now counts
-    /// its clock from there, so its ticks add up to the time since its start.
+    /// When the event loop last measured a tick: a session started now counts its clock
+    /// from there, so its ticks add up to the time since its start.
     last_tick: Instant,
+    /// When the clock of a session started before the application began: the first
+    /// tick counts from there.
+    clock_since: Option<Instant>,
+    /// What starts a study's episodes, in an application locked on a study.
+    starter: Option<Box<dyn EpisodeStarter>>,
 }
 
 impl<S> AppScreen<S> {
     fn of(app: App<S>, theme: Theme, mouse: bool) -> Self {
-        Self { app, theme, mouse, training: None, evaluation: None, last_tick: Instant::now() }
+        Self {
+            app,
+            theme,
+            mouse,
+            training: None,
+            evaluation: None,
+            last_tick: Instant::now(),
+            clock_since: None,
+            starter: None,
+        }
     }
 
     pub fn app(&self) -> &App<S> {
@@ -335,9 +378,15 @@ trait Performed: Drawn {
     fn perform(screen: &mut AppScreen<Self>, effect: Effect, events: &Sender<Event>);
 }
 
-/// A locked view asks for no background work ([`Effect`]s are the nine views').
+/// Of the views an application is locked on, only a study asks for work (its episodes
+/// started and finalised, its progress saved), performed at once with its starter.
 impl Performed for LockedView {
-    fn perform(_: &mut AppScreen<Self>, _: Effect, _: &Sender<Event>) {}
+    fn perform(screen: &mut AppScreen<Self>, effect: Effect, _: &Sender<Event>) {
+        if let (Effect::Study(effect), Some(starter)) = (effect, screen.starter.as_deref_mut()) {
+            let message = study_episodes::perform(effect, starter, screen.last_tick);
+            screen.app.receive(Message::Study(message));
+        }
+    }
 }
 
 impl Performed for Views {
@@ -402,6 +451,8 @@ impl AppScreen {
                 let finished = reported(session.finish(&reason));
                 self.app.receive(Message::Practice(SessionMessage::Finished(finished)));
             }
+            // None of the nine views runs a study.
+            Effect::Study(_) => {}
             Effect::CancelTraining => cancel(self.training.as_deref()),
             Effect::CancelEvaluation => cancel(self.evaluation.as_deref()),
         }
@@ -453,9 +504,15 @@ impl<S: Performed> Screen for AppScreen<S> {
     }
 
     fn update(&mut self, action: Action) {
-        if let Action::Tick(_) = action {
-            self.last_tick = Instant::now();
-        }
+        let action = match action {
+            Action::Tick(elapsed) => {
+                let now = Instant::now();
+                let elapsed = self.clock_since.take().map_or(elapsed, |since| now - since);
+                self.last_tick = now;
+                Action::Tick(elapsed)
+            }
+            other => other,
+        };
         self.app.update(action);
     }
 
@@ -483,9 +540,17 @@ impl<S: Performed> Screen for AppScreen<S> {
         self.app.receive(message);
     }
 
+    /// Work reported at once may ask for more (a study's episode saved, then its
+    /// progress): all of it is done before the next frame.
     fn perform(&mut self, events: &Sender<Event>) {
-        for effect in self.app.take_effects() {
-            S::perform(self, effect, events);
+        loop {
+            let effects = self.app.take_effects();
+            if effects.is_empty() {
+                return;
+            }
+            for effect in effects {
+                S::perform(self, effect, events);
+            }
         }
     }
 }

@@ -19,7 +19,7 @@ use super::recording::{
     RecordReactions, announce, check_recording, end_reason, note_other_faces, reaction_plan,
     run_headless, saved_line,
 };
-use crate::app::record::{RecordRun, WallClocked};
+use crate::app::record::RecordRun;
 use crate::app::recording::{DEFAULT_TAIL, RecordingSession, RecordingSetup};
 use crate::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
 use crate::robotaxi::EpisodeConfig;
@@ -167,7 +167,7 @@ fn record_episode(
     let app = locked_start(args)?;
     let start = Instant::now();
     let live = RecordingSession::start(setup, start).with_context(|| starting(args))?;
-    record_run(RecordRun::Episode(WallClocked::new(live, start)), start, signals, app)
+    record_run(RecordRun::Episode(live), start, signals, app)
 }
 
 /// Records a robot trajectory; returns what was saved, and how it ended.
@@ -194,7 +194,7 @@ fn record_trajectory(
     let app = locked_start(args)?;
     let start = Instant::now();
     let live = TrajectorySession::start(setup, start).with_context(|| starting(args))?;
-    record_run(RecordRun::Trajectory(WallClocked::new(live, start)), start, signals, app)
+    record_run(RecordRun::Trajectory(live), start, signals, app)
 }
 
 /// Shows and records a session started at `start` to its end, headless or in `app`
@@ -210,7 +210,7 @@ fn record_run(
         None => Ok(run_headless(run.live_mut(), start, signals)),
         Some(app) => {
             let ended;
-            (run, ended) = app.open(run)?;
+            (run, ended) = app.open_recording(run, start)?;
             ended
         }
     };
@@ -221,13 +221,13 @@ fn record_run(
 /// Finalises a recording that ended as `ended` says; returns what it saved.
 fn finish_recording(run: RecordRun, ended: &std::io::Result<Ending>) -> Result<Saved> {
     match run {
-        RecordRun::Episode(WallClocked { live, .. }) => {
+        RecordRun::Episode(live) => {
             let reason = end_reason(&live, ended);
             let finished = live.finish(reason)?;
             note_other_faces(finished.faces_note.as_deref());
             Ok(Saved { line: saved_line(&finished), frames: finished.frames })
         }
-        RecordRun::Trajectory(WallClocked { live, .. }) => {
+        RecordRun::Trajectory(live) => {
             let reason = end_reason(&live, ended);
             let finished = live.finish(reason)?;
             note_other_faces(finished.faces_note.as_deref());

@@ -10,13 +10,10 @@ use super::console::{require_terminal, say, warn};
 use super::lsl::{LslArgs, LslOpenFaceArgs};
 use super::numbers;
 use super::openface::OpenFaceArgs;
-use crate::app::action::Action;
 use crate::app::capture::ReactionPlan;
-use crate::app::record::WallClocked;
-use crate::app::recording::{
-    DEFAULT_TAIL, RecordingRun, RecordingSession, RecordingSetup, RecordingSnapshot,
-};
-use crate::app::study::{EpisodeError, EpisodeStarter, Recorded, Stage, StudyEpisode, StudyState};
+use crate::app::jobs::study_episodes::{EpisodeError, EpisodeStarter, StudyEpisode};
+use crate::app::recording::{DEFAULT_TAIL, RecordingSession, RecordingSetup};
+use crate::app::study::{Stage, StudyState};
 use crate::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
 use crate::reactions::observer::{Difficulty, Population};
 use crate::robotaxi::EpisodeConfig;
@@ -139,14 +136,16 @@ fn run_study(args: &RunArgs) -> Result<ExitCode> {
         reactions: reaction_plan(&args.reactions, protocol.openface.as_ref())?,
         outlets,
     };
-    let state = StudyState::new(protocol, &args.participant, progress_path, Box::new(starter))?;
-    let (mut state, ended) = LockedStart::new(&args.view)?.open(state)?;
+    let state = StudyState::new(protocol, &args.participant, progress_path)?;
+    let (mut state, mut starter, ended) =
+        LockedStart::new(&args.view)?.open_study(state, Box::new(starter))?;
     // Leaving early (q, a signal, a dropped connection) keeps what was recorded and
     // saves the progress, so the same command resumes.
     if !matches!(state.stage(), Stage::Summary | Stage::Aborted) {
         let reason = ended.as_ref().map_or("the terminal view failed", |e| e.reason());
         state.abort(reason);
     }
+    state.perform_pending(starter.as_mut(), Instant::now());
     let ending = ended.context("running the terminal view")?;
     print_summary(&state, args);
     // A study stopped before its end is no success to a script, however it was left.
@@ -256,6 +255,7 @@ impl SessionStarter {
         notes: String,
         episode: Feed,
         observer_session: u64,
+        start: Instant,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let reactions = self.reactions_for(observer_session);
         let setup = RecordingSetup {
@@ -270,16 +270,19 @@ impl SessionStarter {
             tail: self.tail,
             outlets: self.outlets.clone(),
         };
-        let start = Instant::now();
-        Ok(Box::new(WallClocked::new(RecordingSession::start(setup, start)?, start)))
+        Ok(Box::new(RecordingSession::start(setup, start)?))
     }
 }
 
 impl EpisodeStarter for SessionStarter {
-    fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+    fn practice(
+        &mut self,
+        seed: u64,
+        start: Instant,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let name = format!("{}-practice", self.participant);
         let notes = format!("study {:?}: the practice drive", self.study);
-        self.start(name, "practice", notes, Feed::drive(seed, self.config), 0)
+        self.start(name, "practice", notes, Feed::drive(seed, self.config), 0, start)
     }
 
     fn observed(
@@ -287,6 +290,7 @@ impl EpisodeStarter for SessionStarter {
         index: usize,
         plan: &EpisodePlan,
         vehicle: &str,
+        start: Instant,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let shown = ShownEpisode::from_plan(plan, self.config)?;
         let name = format!("{}-{:02}-{}", self.participant, index + 1, shown.id);
@@ -296,13 +300,14 @@ impl EpisodeStarter for SessionStarter {
             index + 1,
             self.episodes
         );
-        self.start(name, "observe", notes, shown.into(), index as u64 + 1)
+        self.start(name, "observe", notes, shown.into(), index as u64 + 1, start)
     }
 
     fn trajectory(
         &mut self,
         index: usize,
         plan: &TrajectoryPlan,
+        start: Instant,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let TrajectoryPlan { file, trajectory, table } = plan.clone();
         let name = format!("{}-robot-{:02}-{}", self.participant, index + 1, trajectory.id);
@@ -321,25 +326,6 @@ impl EpisodeStarter for SessionStarter {
             tail: self.tail,
             outlets: self.outlets.clone(),
         };
-        let start = Instant::now();
-        Ok(Box::new(WallClocked::new(TrajectorySession::start(setup, start)?, start)))
-    }
-}
-
-impl<L: StudyEpisode + RecordingRun + 'static> StudyEpisode for WallClocked<L> {
-    fn update(&mut self, action: Action) {
-        WallClocked::update(self, action);
-    }
-
-    fn snapshot(&self) -> RecordingSnapshot<'_> {
-        RecordingRun::snapshot(&self.live)
-    }
-
-    fn is_finished(&self) -> bool {
-        RecordingRun::is_complete(&self.live)
-    }
-
-    fn finish(self: Box<Self>, stopped: &str) -> Result<Recorded, EpisodeError> {
-        Box::new(self.live).finish(stopped)
+        Ok(Box::new(TrajectorySession::start(setup, start)?))
     }
 }

@@ -10,8 +10,9 @@ use super::TooSmall;
 use super::episode::MIN_SIZE as EPISODE_MIN_SIZE;
 use super::record::{RecordingStatus, STATUS_ROWS, ShownView};
 use super::theme::Theme;
+use crate::app::jobs::study_episodes::StudyEpisode;
 use crate::app::recording::RecordingSnapshot;
-use crate::app::study::{Resume, Stage, StudyEpisode, StudyState};
+use crate::app::study::{Resume, Stage, StudyState};
 use crate::study::ledger::{Entry, dollars, signed_dollars};
 
 /// The smallest area the study is drawn in (with a row for a problem).
@@ -157,6 +158,8 @@ impl StudyView<'_> {
             Stage::Summary | Stage::Aborted => {
                 self.summary_lines(matches!(stage, Stage::Aborted), &mut lines);
             }
+            Stage::Starting(_) => lines.push(plain("Starting the session...".into())),
+            Stage::Saving(_) => lines.push(plain("Saving the session...".into())),
             Stage::Practice(_) | Stage::Watching { .. } | Stage::WatchingRobot { .. } => {}
         }
         Text::from(lines)

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use empathic::app::capture::{ReactionPlan, SourceStatus};
 use empathic::app::episode::{EpisodeSnapshot, Playback};
-use empathic::app::record::{RecordRun, WallClocked};
+use empathic::app::record::RecordRun;
 use empathic::app::recording::{
     RecordingRun as _, RecordingSession, RecordingSetup, RecordingSnapshot, RecordingState,
     ShownSnapshot,
@@ -229,8 +229,7 @@ fn recording_in_the_application(dir: &std::path::Path) -> App<LockedView> {
     for _ in 0..10 {
         live.update(empathic::app::action::Action::Tick(Duration::from_millis(500)));
     }
-    let run = RecordRun::Episode(WallClocked::new(live, start));
-    empathic::app::shell::App::locked_on(run.into())
+    App::locked_on(LockedView::Record(RecordRun::Episode(live)))
 }
 
 #[test]

@@ -6,10 +6,12 @@ use std::time::{Duration, Instant};
 
 use empathic::app::action::Action;
 use empathic::app::capture::ReactionPlan;
+use empathic::app::jobs::study_episodes::{self, EpisodeError, EpisodeStarter, StudyEpisode};
 use empathic::app::recording::{RecordingSession, RecordingSetup};
 use empathic::app::shell::{App, LockedView};
-use empathic::app::study::{EpisodeError, EpisodeStarter, StudyEpisode, StudyState};
+use empathic::app::study::StudyState;
 use empathic::app::trajectory_recording::{TrajectorySession, TrajectorySetup};
+use empathic::app::work::{Effect, Message};
 use empathic::reactions::observer::{Difficulty, Population};
 use empathic::robotaxi::EpisodeConfig;
 use empathic::session::plan::{Feed, ShownEpisode};
@@ -40,7 +42,7 @@ seed = 2
 struct Starter(std::path::PathBuf);
 
 impl Starter {
-    fn start(&self, feed: Feed) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+    fn start(&self, feed: Feed, start: Instant) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let setup = RecordingSetup {
             sessions_dir: self.0.clone(),
             name: None,
@@ -57,27 +59,33 @@ impl Starter {
             tail: Duration::from_millis(100),
             outlets: None,
         };
-        Ok(Box::new(RecordingSession::start(setup, Instant::now())?))
+        Ok(Box::new(RecordingSession::start(setup, start)?))
     }
 }
 
 impl EpisodeStarter for Starter {
-    fn practice(&mut self, seed: u64) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
-        self.start(Feed::drive(seed, EpisodeConfig { steps: 10, ..EpisodeConfig::STUDY }))
+    fn practice(
+        &mut self,
+        seed: u64,
+        start: Instant,
+    ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
+        self.start(Feed::drive(seed, EpisodeConfig { steps: 10, ..EpisodeConfig::STUDY }), start)
     }
     fn observed(
         &mut self,
         _index: usize,
         plan: &EpisodePlan,
         _vehicle: &str,
+        start: Instant,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let config = EpisodeConfig { steps: 10, ..EpisodeConfig::STUDY };
-        self.start(ShownEpisode::from_plan(plan, config)?.into())
+        self.start(ShownEpisode::from_plan(plan, config)?.into(), start)
     }
     fn trajectory(
         &mut self,
         _index: usize,
         plan: &TrajectoryPlan,
+        start: Instant,
     ) -> Result<Box<dyn StudyEpisode>, EpisodeError> {
         let TrajectoryPlan { file, trajectory, table } = plan.clone();
         let setup = TrajectorySetup {
@@ -97,14 +105,40 @@ impl EpisodeStarter for Starter {
             tail: Duration::from_millis(100),
             outlets: None,
         };
-        Ok(Box::new(TrajectorySession::start(setup, Instant::now())?))
+        Ok(Box::new(TrajectorySession::start(setup, start)?))
     }
 }
 
-fn study(dir: &Path) -> StudyState {
-    let protocol = Protocol::parse(STUDY, Path::new(".")).unwrap();
-    let progress = Progress::path(dir, "p1");
-    StudyState::new(protocol, "p1", progress, Box::new(Starter(dir.to_owned()))).unwrap()
+/// A study and the starter its work is performed with, as the runtime does after every
+/// update.
+struct Driven {
+    state: StudyState,
+    starter: Starter,
+}
+
+impl Driven {
+    fn update(&mut self, action: Action) {
+        self.state.update(action);
+        self.state.perform_pending(&mut self.starter, Instant::now());
+    }
+}
+
+impl std::ops::Deref for Driven {
+    type Target = StudyState;
+
+    fn deref(&self) -> &StudyState {
+        &self.state
+    }
+}
+
+fn study_of(text: &str, dir: &Path) -> Driven {
+    let protocol = Protocol::parse(text, Path::new(".")).unwrap();
+    let state = StudyState::new(protocol, "p1", Progress::path(dir, "p1")).unwrap();
+    Driven { state, starter: Starter(dir.to_owned()) }
+}
+
+fn study(dir: &Path) -> Driven {
+    study_of(STUDY, dir)
 }
 
 fn draw(state: &StudyState, width: u16, height: u16) -> Terminal<TestBackend> {
@@ -114,7 +148,7 @@ fn draw(state: &StudyState, width: u16, height: u16) -> Terminal<TestBackend> {
     terminal
 }
 
-fn watch_to_the_end(state: &mut StudyState) {
+fn watch_to_the_end(state: &mut Driven) {
     for _ in 0..20 {
         state.update(Action::Tick(Duration::from_millis(100)));
     }
@@ -149,10 +183,7 @@ fn a_robot_trajectory_after_the_episodes() {
         "name = \"Robot study\"\nvehicles = [\"bus\"]\n[practice]\nenabled = false\n\
          [[episode]]\nagent = \"passenger\"\n[[trajectory]]\nfile = {bundled:?}\n"
     );
-    let protocol = Protocol::parse(&text, Path::new(".")).unwrap();
-    let progress = Progress::path(dir.path(), "p1");
-    let starter = Box::new(Starter(dir.path().to_owned()));
-    let mut state = StudyState::new(protocol, "p1", progress, starter).unwrap();
+    let mut state = study_of(&text, dir.path());
     state.update(Action::Confirm);
     state.update(Action::Confirm);
     watch_to_the_end(&mut state);
@@ -181,22 +212,38 @@ fn below_the_minimum_size_it_says_so() {
     }
 }
 
-/// The application locked on `state`, as `study run` opens it.
-fn locked(state: StudyState) -> App<LockedView> {
-    empathic::app::shell::App::locked_on(state.into())
+/// The application locked on `study`, as `study run` opens it, and its starter.
+fn locked(study: Driven) -> (App<LockedView>, Starter) {
+    (App::locked_on(LockedView::Study(study.state)), study.starter)
+}
+
+/// Updates the application and performs the work it asks for, as the runtime does.
+fn update(app: &mut App<LockedView>, starter: &mut Starter, action: Action) {
+    app.update(action);
+    loop {
+        let effects = app.take_effects();
+        if effects.is_empty() {
+            return;
+        }
+        for effect in effects {
+            let Effect::Study(effect) = effect else { panic!("{effect:?}") };
+            let message = study_episodes::perform(effect, starter, Instant::now());
+            app.receive(Message::Study(message));
+        }
+    }
 }
 
 #[test]
 fn the_study_in_the_application_names_only_itself_at_80x24_and_160x48() {
     let dir = tempfile::tempdir().unwrap();
     let theme = Theme::load(None, ColorMode::TrueColor).unwrap();
-    let mut app = locked(study(dir.path()));
+    let (mut app, mut starter) = locked(study(dir.path()));
     assert_snapshot!("locked_80x24", draw_app(&app, &theme, 80, 24).backend());
-    app.update(Action::Confirm);
+    update(&mut app, &mut starter, Action::Confirm);
     assert_snapshot!("locked_lease_160x48", draw_app(&app, &theme, 160, 48).backend());
-    app.update(Action::Confirm);
+    update(&mut app, &mut starter, Action::Confirm);
     for _ in 0..4 {
-        app.update(Action::Tick(Duration::from_millis(100)));
+        update(&mut app, &mut starter, Action::Tick(Duration::from_millis(100)));
     }
     let watching = draw_app(&app, &theme, 160, 48);
     assert_snapshot!("locked_watching_160x48", without_live_status(&watching));
