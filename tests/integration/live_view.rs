@@ -294,10 +294,7 @@ fn a_live_session_behind_another_view_is_said_on_the_tab_bar() {
         app.receive(Message::Live(SessionMessage::Started(started)));
     }
     app.update(Action::Tick(Duration::from_secs(1)));
-    let tab_bar = |app: &_, width| {
-        let text = support::draw_app(app, &theme, width, 24).backend().to_string();
-        text.lines().next().unwrap_or_default().trim_matches('"').to_owned()
-    };
+    let tab_bar = |app: &_, width| support::tab_bar(app, &theme, width);
     assert!(!tab_bar(&app, 160).contains("REC"), "the view on screen says it itself");
     app.update(Action::ShowView(ViewId::Observe));
     for width in [80, 160] {

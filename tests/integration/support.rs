@@ -226,6 +226,12 @@ fn annotated(session: &empathic::session::Session) -> empathic::app::annotate::A
     annotate
 }
 
+/// The tab bar of the application drawn `width` columns wide.
+pub fn tab_bar(app: &empathic::app::shell::App, theme: &Theme, width: u16) -> String {
+    let text = draw_app(app, theme, width, 24).backend().to_string();
+    text.lines().next().unwrap_or_default().trim_matches('"').to_owned()
+}
+
 /// The application drawn into a test terminal of the given size.
 pub fn draw_app<S: empathic::ui::shell::Drawn>(
     app: &empathic::app::shell::App<S>,
