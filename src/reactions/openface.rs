@@ -71,8 +71,13 @@ const FIRST_AU_R: usize = FIRST_AU_C + AU_C.len();
 const FIRST_POSE: usize = FIRST_AU_R + AU_R.len();
 /// How many columns the pipeline reads.
 const NEEDED: usize = FIRST_POSE + POSE.len();
-/// Marks a field the pipeline does not read.
-const UNUSED: u8 = u8::MAX;
+/// What a field the pipeline reads holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wanted {
+    /// The needed column of this slot (slots follow the order of [`Frame`]'s fields).
+    Slot(usize),
+    FaceId,
+}
 
 /// The name of needed column `slot` (slots follow the order of [`Frame`]'s fields).
 fn needed_name(slot: usize) -> &'static str {
@@ -109,10 +114,11 @@ pub struct Frame {
 #[derive(Debug, Clone)]
 pub struct Columns {
     source: Arc<str>,
-    /// For every field of a row, the needed slot it fills, or [`UNUSED`].
-    slots: Vec<u8>,
-    /// The position of `face_id` in a row, if the file has it.
-    face_field: Option<usize>,
+    /// The fields read, by their position in a row, in row order; the others are only
+    /// counted.
+    wanted: Vec<(usize, Wanted)>,
+    /// How many fields every row has.
+    fields: usize,
 }
 
 impl Columns {
@@ -120,13 +126,16 @@ impl Columns {
     pub fn from_header(line: &str, source: &str) -> Result<Self, ReactionsError> {
         let line = line.strip_prefix('\u{feff}').unwrap_or(line);
         let line = line.trim_end_matches(['\r', '\n']);
-        let mut slots = Vec::new();
+        let mut wanted = Vec::new();
         let mut found = [false; NEEDED];
-        let mut face_field = None;
+        let mut fields = 0;
         for (position, name) in line.split(',').enumerate() {
+            fields += 1;
             let name = name.trim_matches([' ', '\t']);
             if name == "face_id" {
-                face_field = Some(position);
+                // The last `face_id` column counts, as a dictionary of the names would.
+                wanted.retain(|&(_, w)| w != Wanted::FaceId);
+                wanted.push((position, Wanted::FaceId));
             }
             let slot = (0..NEEDED).find(|&s| needed_name(s) == name);
             match slot {
@@ -138,9 +147,9 @@ impl Columns {
                 }
                 Some(s) => {
                     found[s] = true;
-                    slots.push(s as u8);
+                    wanted.push((position, Wanted::Slot(s)));
                 }
-                None => slots.push(UNUSED),
+                None => {}
             }
         }
         let missing: Vec<&'static str> =
@@ -148,7 +157,7 @@ impl Columns {
         if !missing.is_empty() {
             return Err(ReactionsError::MissingColumns { file: source.to_owned(), missing });
         }
-        Ok(Self { source: source.into(), slots, face_field })
+        Ok(Self { source: source.into(), wanted, fields })
     }
 
     /// The name of the file these columns came from, as used in errors.
@@ -158,7 +167,7 @@ impl Columns {
 
     /// How many fields every row must have.
     pub fn field_count(&self) -> usize {
-        self.slots.len()
+        self.fields
     }
 
     /// Parses one data line (with or without its line ending); `line_number` is 1-based
@@ -179,33 +188,42 @@ impl Columns {
         ReactionsError::Malformed { file: self.source.to_string(), line, problem }
     }
 
+    /// Reads the wanted fields, skipping the others a block of bytes at a time (a full
+    /// OpenFace row has 714 fields, the pipeline reads 42 of them).
     fn parse_fields(&self, line: &str) -> Result<Frame, LineProblem> {
+        let bytes = line.as_bytes();
+        let wrong_count = || LineProblem::FieldCount {
+            expected: self.fields,
+            found: count_commas(bytes) + 1,
+        };
         let mut values = [0.0; NEEDED];
         let mut frame_text = "";
         let mut face_id = 0;
-        let mut count = 0;
-        for field in line.split(',') {
-            if Some(count) == self.face_field {
-                let text = field.trim_matches([' ', '\t']);
-                face_id = text.parse().map_err(|_| LineProblem::NotANumber {
-                    column: "face_id",
-                    text: text.chars().take(40).collect(),
-                })?;
-            }
-            if let Some(&slot) = self.slots.get(count) {
-                if slot != UNUSED {
-                    let slot = usize::from(slot);
-                    let text = field.trim_matches([' ', '\t']);
+        // The field at `position` starts at byte `start`.
+        let (mut position, mut start) = (0, 0);
+        for &(field, wanted) in &self.wanted {
+            start = skip_fields(bytes, start, field - position).ok_or_else(wrong_count)?;
+            position = field;
+            let end = bytes[start..].iter().position(|&b| b == b',').map_or(bytes.len(), |n| start + n);
+            // Commas are ASCII, so `start` and `end` are character boundaries.
+            let text = line[start..end].trim_matches([' ', '\t']);
+            match wanted {
+                Wanted::FaceId => {
+                    face_id = text.parse().map_err(|_| LineProblem::NotANumber {
+                        column: "face_id",
+                        text: text.chars().take(40).collect(),
+                    })?;
+                }
+                Wanted::Slot(slot) => {
                     if slot == FRAME {
                         frame_text = text;
                     }
                     values[slot] = parse_number(text, needed_name(slot))?;
                 }
             }
-            count += 1;
         }
-        if count != self.slots.len() {
-            return Err(LineProblem::FieldCount { expected: self.slots.len(), found: count });
+        if position + 1 + count_commas(&bytes[start..]) != self.fields {
+            return Err(wrong_count());
         }
         let frame = frame_number(values[FRAME])
             .ok_or_else(|| LineProblem::BadFrameNumber { text: frame_text.to_owned() })?;
@@ -227,6 +245,32 @@ impl Columns {
             pose,
         })
     }
+}
+
+/// The start of the field `skip` fields after the one starting at byte `start`, `None`
+/// when the line ends first. Whole blocks of bytes are passed over by their comma count,
+/// which the compiler turns into vector instructions.
+fn skip_fields(bytes: &[u8], mut start: usize, mut skip: usize) -> Option<usize> {
+    const BLOCK: usize = 32;
+    while skip > 0 {
+        let rest = bytes.get(start..)?;
+        if rest.len() >= BLOCK {
+            let commas = count_commas(&rest[..BLOCK]);
+            if commas < skip {
+                skip -= commas;
+                start += BLOCK;
+                continue;
+            }
+        }
+        let comma = rest.iter().position(|&b| b == b',')?;
+        start += comma + 1;
+        skip -= 1;
+    }
+    Some(start)
+}
+
+fn count_commas(bytes: &[u8]) -> usize {
+    bytes.iter().filter(|&&b| b == b',').count()
 }
 
 fn parse_number(text: &str, column: &'static str) -> Result<f64, LineProblem> {
