@@ -14,6 +14,7 @@
 //! `cargo bench --bench streaming`
 
 use std::ffi::OsString;
+use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -49,43 +50,63 @@ fn main() {
     let episode = dir.join("episode.record");
     std::fs::write(&episode, study_episodes(1).swap_remove(0).to_legacy_text())
         .expect("the episode is written");
+    // The numpy implementation of `features` (bench/features_numpy.py), on the same file.
+    let numpy = numpy_available().then(|| ("numpy", PathBuf::from("python3")));
+    if numpy.is_none() {
+        println!("(numpy comparison left out: `python3 -c 'import numpy'` fails)");
+    }
     println!(
-        "{:<28} {:<11} {:>9} {:>9} {:>8} {:>12} {:>10}",
-        "command", "build", "rows", "MB", "s", "rows/s", "peak RSS"
+        "{:<28} {:<11} {:>9} {:>9} {:>8} {:>8} {:>12} {:>10}",
+        "command", "build", "rows", "MB", "s", "CPU s", "rows/s", "peak RSS"
     );
     for (rows, csv) in [(ROWS, &short), (ROWS * LONGER, &long)] {
         let megabytes = std::fs::metadata(csv).expect("the CSV exists").len() as f64 / 1e6;
-        let session = imported_session(&dir, &episode, csv, rows);
+        let session = imported_session(&dir, &builds[0].1, &episode, csv, rows);
         let windows = dir.join("windows.csv");
         let scratch = dir.join("import");
         let commands: [(&str, Vec<OsString>); 5] = [
-            ("features --stride 5", args(&["features", "--stride", "5"], [csv.as_os_str()])),
+            (
+                "features --stride 5",
+                command_line(&["features", "--stride", "5"], [csv.as_os_str()]),
+            ),
             (
                 "predict (bundled model)",
-                args(&["predict", "--model"], [checkpoint.as_os_str(), csv.as_os_str()]),
+                command_line(&["predict", "--model"], [checkpoint.as_os_str(), csv.as_os_str()]),
             ),
             ("session import", import_args(&episode, csv, rows, &scratch)),
-            ("session check", args(&["session", "check"], [session.as_os_str()])),
+            ("session check", command_line(&["session", "check"], [session.as_os_str()])),
             (
                 "session export --windows",
-                args(
+                command_line(
                     &["session", "export", "--windows"],
                     [windows.as_os_str(), session.as_os_str()],
                 ),
             ),
         ];
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/features_numpy.py");
+        let numpy_args = command_line(&[], [script.as_os_str(), csv.as_os_str()])
+            .into_iter()
+            .chain(command_line(&["--stride", "5", "--quiet"], []))
+            .collect::<Vec<_>>();
         for (name, args) in &commands {
             if filter.as_deref().is_some_and(|f| !name.contains(f)) {
                 continue;
             }
-            for (build, binary) in &builds {
+            // numpy on the short file only: the comparison (the long one takes minutes).
+            let numpy_run = (name.starts_with("features") && rows == ROWS)
+                .then_some(numpy.as_ref())
+                .flatten()
+                .map(|(build, python)| (*build, python, &numpy_args));
+            let runs = builds.iter().map(|(build, binary)| (*build, binary, args)).chain(numpy_run);
+            for (build, binary, args) in runs {
                 // Each run writes anew: the import's sessions folder, the windows file.
                 let _ = std::fs::remove_dir_all(&scratch);
                 let _ = std::fs::remove_file(&windows);
                 let run = measure(binary, args);
                 println!(
-                    "{name:<28} {build:<11} {rows:>9} {megabytes:>9.0} {:>8.2} {:>12.0} {:>6.1} MiB",
+                    "{name:<28} {build:<11} {rows:>9} {megabytes:>9.0} {:>8.2} {:>8.2} {:>12.0} {:>6.1} MiB",
                     run.wall.as_secs_f64(),
+                    run.cpu.as_secs_f64(),
                     rows as f64 / run.wall.as_secs_f64(),
                     run.peak_rss_kib as f64 / 1024.0
                 );
@@ -95,32 +116,50 @@ fn main() {
     }
 }
 
+/// Whether `python3` can import numpy.
+fn numpy_available() -> bool {
+    Command::new("python3")
+        .args(["-c", "import numpy"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|status| status.success())
+}
+
 /// `words` then `paths`, as a command line.
-fn args<'a>(words: &[&str], paths: impl IntoIterator<Item = &'a std::ffi::OsStr>) -> Vec<OsString> {
+fn command_line<'a>(
+    words: &[&str],
+    paths: impl IntoIterator<Item = &'a std::ffi::OsStr>,
+) -> Vec<OsString> {
     words.iter().map(OsString::from).chain(paths.into_iter().map(OsString::from)).collect()
 }
 
 /// `session import` of `episode` watched over the whole of `csv` (`rows` frames at
-/// 30 Hz: the 201 blocks spread over it) into the sessions folder `out`.
+/// 30 Hz: the 201 blocks spread evenly over it, their times in a `--step-times` file,
+/// which every build reads) into the sessions folder `out`.
 fn import_args(episode: &Path, csv: &Path, rows: usize, out: &Path) -> Vec<OsString> {
-    let pace = format!("{:.6}", 200.0 * 30.0 / rows as f64);
-    args(
-        &["session", "import", "--participant", "p1", "--pace", &pace, "--record"],
-        [episode.as_os_str()],
-    )
-    .into_iter()
-    .chain(args(&["--openface-csv"], [csv.as_os_str()]))
-    .chain(args(&["--out"], [out.as_os_str()]))
-    .collect()
+    let times = csv.with_extension("step-times");
+    let step_s = rows as f64 / 30.0 / 200.0;
+    let text = (0..=200).fold(String::new(), |mut text, i| {
+        let _ = writeln!(text, "{:.6}", f64::from(i) * step_s);
+        text
+    });
+    std::fs::write(&times, text).expect("the step times are written");
+    command_line(&["session", "import", "--participant", "p1", "--record"], [episode.as_os_str()])
+        .into_iter()
+        .chain(command_line(&["--step-times"], [times.as_os_str()]))
+        .chain(command_line(&["--openface-csv"], [csv.as_os_str()]))
+        .chain(command_line(&["--out"], [out.as_os_str()]))
+        .collect()
 }
 
-/// The session `session import` makes of `csv` with this build, kept for the next run.
-fn imported_session(dir: &Path, episode: &Path, csv: &Path, rows: usize) -> PathBuf {
+/// The session `session import` makes of `csv` with `binary` (the first build: an older
+/// one may not read what a newer one writes), kept for the next run.
+fn imported_session(dir: &Path, binary: &Path, episode: &Path, csv: &Path, rows: usize) -> PathBuf {
     let out = dir.join(format!("sessions-{rows}"));
     let session = out.join("p1-episode");
     if !session.join("session.json").is_file() {
         let _ = std::fs::remove_dir_all(&out);
-        measure(Path::new(env!("CARGO_BIN_EXE_empathic")), &import_args(episode, csv, rows, &out));
+        measure(binary, &import_args(episode, csv, rows, &out));
     }
     session
 }
@@ -128,6 +167,9 @@ fn imported_session(dir: &Path, episode: &Path, csv: &Path, rows: usize) -> Path
 /// What one run of a command took.
 struct Run {
     wall: Duration,
+    /// The child's time on a CPU (user and system): on a loaded machine, steadier than
+    /// the wall time.
+    cpu: Duration,
     /// The child's peak resident memory (`ru_maxrss`, KiB on Linux).
     peak_rss_kib: i64,
 }
@@ -160,7 +202,12 @@ fn measure(binary: &Path, args: &[OsString]) -> Run {
         "{} failed",
         binary.display()
     );
-    Run { wall, peak_rss_kib: usage.ru_maxrss }
+    let seconds = |t: libc::timeval| {
+        Duration::from_secs(t.tv_sec.unsigned_abs())
+            + Duration::from_micros(t.tv_usec.unsigned_abs())
+    };
+    let cpu = seconds(usage.ru_utime) + seconds(usage.ru_stime);
+    Run { wall, cpu, peak_rss_kib: usage.ru_maxrss }
 }
 
 /// A full FeatureExtraction CSV of [`ROWS`] frames from the OpenFace test double.

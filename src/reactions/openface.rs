@@ -189,13 +189,11 @@ impl Columns {
     }
 
     /// Reads the wanted fields, skipping the others a block of bytes at a time (a full
-    /// OpenFace row has 714 fields, the pipeline reads 42 of them).
+    /// OpenFace row has 714 fields, the pipeline reads 46 of them).
     fn parse_fields(&self, line: &str) -> Result<Frame, LineProblem> {
         let bytes = line.as_bytes();
-        let wrong_count = || LineProblem::FieldCount {
-            expected: self.fields,
-            found: count_commas(bytes) + 1,
-        };
+        let wrong_count =
+            || LineProblem::FieldCount { expected: self.fields, found: count_commas(bytes) + 1 };
         let mut values = [0.0; NEEDED];
         let mut frame_text = "";
         let mut face_id = 0;
@@ -204,7 +202,8 @@ impl Columns {
         for &(field, wanted) in &self.wanted {
             start = skip_fields(bytes, start, field - position).ok_or_else(wrong_count)?;
             position = field;
-            let end = bytes[start..].iter().position(|&b| b == b',').map_or(bytes.len(), |n| start + n);
+            let end =
+                bytes[start..].iter().position(|&b| b == b',').map_or(bytes.len(), |n| start + n);
             // Commas are ASCII, so `start` and `end` are character boundaries.
             let text = line[start..end].trim_matches([' ', '\t']);
             match wanted {
@@ -269,6 +268,7 @@ fn skip_fields(bytes: &[u8], mut start: usize, mut skip: usize) -> Option<usize>
     Some(start)
 }
 
+#[expect(clippy::naive_bytecount, reason = "the compiler vectorises it; no crate for one loop")]
 fn count_commas(bytes: &[u8]) -> usize {
     bytes.iter().filter(|&&b| b == b',').count()
 }

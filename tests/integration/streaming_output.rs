@@ -1,9 +1,9 @@
 //! `empathic features`, `predict`, `session check` and `session export` read their CSVs a
 //! line at a time; what they print is byte for byte what the whole-file readers printed
 //! before. The digests below are the SHA-256 of the standard output (or the files
-//! written) of the builds of main at 95f7627 (`features`, `predict`; `--model` was still
-//! called `--checkpoint`) and 4bc56af (the sessions), run as each case says
-//! (`empathic ARGS | sha256sum`).
+//! written) of the build of main at 95f7627 (whole-file readers, where `--model` was
+//! still called `--checkpoint`; its session readers are main's until b59a313), run as
+//! each case says (`empathic ARGS | sha256sum`).
 
 use std::path::{Path, PathBuf};
 
@@ -173,8 +173,8 @@ fn reference_recordings_print_what_the_whole_file_readers_printed() {
 }
 
 /// What `session check` (text and JSON) and `session export` (features, windows, XDF)
-/// wrote on the bundled sessions with the whole-file readers (main at 4bc56af, run in
-/// the crate's folder as each case says).
+/// wrote on the bundled sessions with the whole-file readers (run in the crate's folder
+/// as each case says).
 const BUNDLED_CHECK: [&str; 2] = [
     "2869c1873d8a444db60d894ecec5ca596979a92e4c526fc77811c8f98a3cd302",
     "b957019c776142a987674b20096911125efb16f41e4c32b3f2c1d20b44fd23fb",
