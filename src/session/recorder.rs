@@ -7,6 +7,8 @@
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use super::clock;
@@ -23,7 +25,8 @@ use crate::reactions::annotations::Annotations;
 use crate::reactions::process::OpenFaceRecord;
 use crate::sorting::{Table, Trajectory};
 
-/// Data is synced to disk at least this often while recording.
+/// Data is synced to disk at least this often while recording (as often as the disk
+/// allows, when a sync takes longer).
 pub const SYNC_INTERVAL: Duration = Duration::from_millis(500);
 
 /// A session being recorded.
@@ -40,6 +43,7 @@ pub struct Recorder {
     /// `(arrival, timestamp)` of every frame, per segment, for the final estimate.
     pairs: Vec<Vec<(f64, f64)>>,
     last_sync: Instant,
+    syncer: Syncer,
     /// `updates.jsonl`, created with the first pickup taken into a belief.
     updates: Option<Appender>,
     /// Where the session is published live, when it is (`--lsl`).
@@ -58,12 +62,22 @@ struct Segment {
 struct Appender {
     path: PathBuf,
     out: BufWriter<File>,
+    /// The same open file, for the [`Syncer`].
+    synced: Arc<File>,
 }
 
 impl Appender {
     fn create(path: PathBuf) -> Result<Self, SessionError> {
         let file = create_new(&path)?;
-        Ok(Self { path, out: BufWriter::new(file) })
+        let synced = Arc::new(
+            file.try_clone()
+                .map_err(|source| SessionError::Write { path: path.clone(), source })?,
+        );
+        Ok(Self { path, out: BufWriter::new(file), synced })
+    }
+
+    fn to_sync(&self) -> (PathBuf, Arc<File>) {
+        (self.path.clone(), Arc::clone(&self.synced))
     }
 
     fn write(&mut self, text: &[u8]) -> Result<(), SessionError> {
@@ -83,6 +97,51 @@ impl Appender {
     }
 }
 
+/// Files to sync, with their paths for the error.
+type SyncBatch = Vec<(PathBuf, Arc<File>)>;
+
+/// Syncs a session's data files to disk on a thread of its own, so that waiting for the
+/// disk (tens of milliseconds on a busy machine) never holds up the loop that records,
+/// and with it the belief and the screen. One batch syncs while at most one waits; the
+/// first failure is kept for the next flush to report.
+#[derive(Debug)]
+struct Syncer {
+    batches: SyncSender<SyncBatch>,
+    failure: Arc<Mutex<Option<SessionError>>>,
+}
+
+impl Syncer {
+    fn spawn(dir: &Path) -> Result<Self, SessionError> {
+        let (batches, to_sync) = sync_channel::<SyncBatch>(1);
+        let failure = Arc::new(Mutex::new(None));
+        let failed = Arc::clone(&failure);
+        std::thread::Builder::new()
+            .name("session sync".to_owned())
+            .spawn(move || {
+                for batch in to_sync {
+                    for (path, file) in batch {
+                        if let Err(source) = file.sync_data() {
+                            let mut failed = failed.lock().unwrap_or_else(PoisonError::into_inner);
+                            failed.get_or_insert(SessionError::Write { path, source });
+                        }
+                    }
+                }
+            })
+            .map_err(|source| SessionError::Write { path: dir.to_owned(), source })?;
+        Ok(Self { batches, failure })
+    }
+
+    /// Hands `batch` over to be synced; false when the previous one still waits.
+    fn sync(&self, batch: SyncBatch) -> bool {
+        !matches!(self.batches.try_send(batch), Err(TrySendError::Full(_)))
+    }
+
+    /// The first sync that failed, once.
+    fn failure(&self) -> Option<SessionError> {
+        self.failure.lock().unwrap_or_else(PoisonError::into_inner).take()
+    }
+}
+
 impl Recorder {
     /// Starts a session named `base` (or `base-2`, ... when taken) inside the sessions
     /// folder `parent`, with `meta` as its metadata (`id` and `status` are set here).
@@ -94,6 +153,7 @@ impl Recorder {
         let timeline = Appender::create(dir.join(TIMELINE_FILE))?;
         let clock = Appender::create(dir.join(CLOCK_FILE))?;
         sync_dir(&dir);
+        let syncer = Syncer::spawn(&dir)?;
         Ok(Self {
             dir,
             meta,
@@ -103,6 +163,7 @@ impl Recorder {
             segments: 0,
             pairs: Vec::new(),
             last_sync: Instant::now(),
+            syncer,
             updates: None,
             publisher: None,
         })
@@ -258,15 +319,27 @@ impl Recorder {
         self.clock.write(&line)
     }
 
-    /// Hands everything written to the system, and syncs it to disk when the last sync
-    /// is [`SYNC_INTERVAL`] ago.
+    /// Hands everything written to the system, and has it synced to disk (without
+    /// waiting) when the last sync is [`SYNC_INTERVAL`] ago; reports a sync that failed.
     pub fn flush(&mut self) -> Result<(), SessionError> {
-        let sync = self.last_sync.elapsed() >= SYNC_INTERVAL;
-        self.flush_all(sync)?;
-        if sync {
+        if let Some(error) = self.syncer.failure() {
+            return Err(error);
+        }
+        self.flush_all(false)?;
+        if self.last_sync.elapsed() >= SYNC_INTERVAL && self.syncer.sync(self.to_sync()) {
             self.last_sync = Instant::now();
         }
         Ok(())
+    }
+
+    /// The data files, for the [`Syncer`].
+    fn to_sync(&self) -> SyncBatch {
+        let mut files = vec![self.timeline.to_sync(), self.clock.to_sync()];
+        files.extend(self.updates.as_ref().map(Appender::to_sync));
+        if let Some(segment) = &self.segment {
+            files.extend([segment.csv.to_sync(), segment.arrivals.to_sync()]);
+        }
+        files
     }
 
     fn flush_all(&mut self, sync: bool) -> Result<(), SessionError> {
@@ -303,6 +376,9 @@ impl Recorder {
         end: EndNote,
         annotations: Option<&Annotations>,
     ) -> Result<PathBuf, SessionError> {
+        if let Some(error) = self.syncer.failure() {
+            return Err(error);
+        }
         self.flush_all(true)?;
         if let Some(annotations) = annotations {
             write_new(&self.dir.join(ANNOTATIONS_FILE), annotations.to_json().as_bytes())?;
