@@ -23,9 +23,10 @@
 //! belief, under one frame (33 ms) to the screen.
 //!
 //! Runs: a camera at 30 frames a second with every column (FeatureExtraction's default
-//! output, about 5 KB a row: a write every one or two rows), the same with `-aus -pose`
-//! (what a session starts OpenFace with: about 250 bytes a row, a write every ~33 rows),
-//! and a video written as fast as the double can (a backlog the loop must catch up on).
+//! output, about 5 KB a row: a write every one or two rows), with what a session starts
+//! OpenFace with (`-aus -pose -gaze -2Dfp`, about 1.5 KB a row: a write every few rows),
+//! with `-aus -pose` alone (about 250 bytes a row: a write a second), and a video of the
+//! session's columns written as fast as the double can (a backlog the loop catches up on).
 
 use std::cell::RefCell;
 use std::fs::File;
@@ -45,6 +46,7 @@ use empathic::app::view::View;
 use empathic::app::view_id::ViewId;
 use empathic::app::work::Effect;
 use empathic::cli::app::{AppScreen, bundled_live, bundled_practice, start_with};
+use empathic::reactions::process::{FEATURE_FLAGS, LATENCY_FLAGS};
 use empathic::terminal::{self, Event, Screen};
 use empathic::ui::theme::{ColorMode, Theme};
 use ratatui::backend::CrosstermBackend;
@@ -60,26 +62,59 @@ const STALLED: Duration = Duration::from_secs(60);
 /// One run of the double.
 struct Run {
     name: &'static str,
-    /// Arguments after the input.
-    outputs: &'static [&'static str],
+    columns: Columns,
     camera: bool,
     frames: u64,
     /// Frames a second (the camera's), or 0: as fast as it can.
     fps: u32,
 }
 
-const RUNS: [Run; 3] = [
-    Run { name: "camera 30 fps, every column", outputs: &[], camera: true, frames: 900, fps: 30 },
+/// Which columns the double writes.
+#[derive(Clone, Copy)]
+enum Columns {
+    /// FeatureExtraction's default: all of them.
+    Every,
+    /// What a session starts OpenFace with.
+    Session,
+    /// What the features read, alone.
+    Features,
+}
+
+impl Columns {
+    fn flags(self) -> Vec<&'static str> {
+        match self {
+            Self::Every => Vec::new(),
+            Self::Session => FEATURE_FLAGS.iter().chain(&LATENCY_FLAGS).copied().collect(),
+            Self::Features => FEATURE_FLAGS.to_vec(),
+        }
+    }
+}
+
+const RUNS: [Run; 4] = [
     Run {
-        name: "camera 30 fps, -aus -pose",
-        outputs: &["-aus", "-pose"],
+        name: "camera 30 fps, every column",
+        columns: Columns::Every,
         camera: true,
         frames: 900,
         fps: 30,
     },
     Run {
-        name: "video as fast as it can, -aus -pose",
-        outputs: &["-aus", "-pose"],
+        name: "camera 30 fps, -aus -pose -gaze -2Dfp",
+        columns: Columns::Session,
+        camera: true,
+        frames: 900,
+        fps: 30,
+    },
+    Run {
+        name: "camera 30 fps, -aus -pose",
+        columns: Columns::Features,
+        camera: true,
+        frames: 900,
+        fps: 30,
+    },
+    Run {
+        name: "video as fast as it can, -aus -pose -gaze -2Dfp",
+        columns: Columns::Session,
         camera: false,
         frames: 6000,
         fps: 0,
@@ -212,7 +247,7 @@ fn double(run: &Run, dir: &Path, csv: &Path, log: &Path) -> Command {
         command.arg("-f").arg(video).env("OPENFACE_DOUBLE_SPEED", run.fps.to_string());
     }
     command
-        .args(run.outputs)
+        .args(run.columns.flags())
         .arg("-of")
         .arg(csv)
         .env("OPENFACE_DOUBLE_FRAMES", run.frames.to_string())
