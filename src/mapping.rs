@@ -48,10 +48,63 @@ pub enum MappingError {
     Episode { subject: String, episode: String, message: String },
     #[error("{0}")]
     Protocol(String),
+    /// No participant has the usable sessions the protocol needs; `usable` holds each
+    /// participant's count, in name order.
+    #[error(
+        "no participant has the {needed} usable sessions the protocol needs ({})",
+        short_of_sessions(.usable)
+    )]
+    TooFewSessions { needed: usize, usable: Vec<(String, usize)> },
     #[error("training was cancelled")]
     Cancelled,
     #[error("a lock was poisoned by a panicking thread")]
     Poisoned,
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
+}
+
+/// Participants named under an error before "and N more": the line stays about a
+/// terminal's width however many there are.
+const LISTED_PARTICIPANTS: usize = 4;
+
+impl MappingError {
+    /// Lines that explain the error below its one line (none for most errors).
+    pub fn details(&self) -> Vec<String> {
+        match self {
+            Self::TooFewSessions { usable, .. } => {
+                let each: Vec<String> = usable.iter().map(|(p, n)| format!("{p}: {n}")).collect();
+                vec![
+                    "per participant: one session held out, one for validation or the test half, \
+                     one for training"
+                        .to_owned(),
+                    format!(
+                        "usable sessions per participant: {}",
+                        crate::report::first_of(&each, LISTED_PARTICIPANTS)
+                    ),
+                ]
+            }
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// How many participants have how many usable sessions, most first ("200 have 2, 50
+/// have 1"): a line of bounded length however many participants there are.
+fn short_of_sessions(usable: &[(String, usize)]) -> String {
+    let mut by_count = std::collections::BTreeMap::<usize, usize>::new();
+    for (_, sessions) in usable {
+        *by_count.entry(*sessions).or_default() += 1;
+    }
+    if by_count.is_empty() {
+        return "none has a usable session".to_owned();
+    }
+    let groups: Vec<String> = by_count
+        .iter()
+        .rev()
+        .map(|(sessions, participants)| {
+            let verb = if *participants == 1 { "has" } else { "have" };
+            format!("{participants} {verb} {sessions}")
+        })
+        .collect();
+    groups.join(", ")
 }

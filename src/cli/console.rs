@@ -105,6 +105,50 @@ pub(super) fn require_terminal(instead: Option<&str>) -> Result<()> {
     }
 }
 
+/// Lines on what a command left out of its input, held back until it is known whether
+/// the command goes on: said when it does, put under its error when it fails, so that
+/// the error's one line comes first and is never buried under a hundred others.
+#[derive(Debug, Default)]
+pub(super) struct LeftOut(Vec<String>);
+
+impl LeftOut {
+    pub fn new(lines: Vec<String>) -> Self {
+        Self(lines)
+    }
+
+    pub fn extend(&mut self, lines: impl IntoIterator<Item = String>) {
+        self.0.extend(lines);
+    }
+
+    /// Says the lines on standard error: the command goes on.
+    pub fn say(self) {
+        for line in self.0 {
+            warn(&line);
+        }
+    }
+
+    /// `error` on its one line, then `details` and these lines under it, indented.
+    pub fn under(self, error: impl Into<anyhow::Error>, details: Vec<String>) -> anyhow::Error {
+        let error = error.into();
+        let lines: Vec<String> = details.into_iter().chain(self.0).collect();
+        if lines.is_empty() {
+            return error;
+        }
+        anyhow::anyhow!("{}\n  {}", error_report(&error), lines.join("\n  "))
+    }
+
+    /// `result`'s value, the lines said; or its error with the lines under it.
+    pub fn after<T, E: Into<anyhow::Error>>(self, result: Result<T, E>) -> Result<T> {
+        match result {
+            Ok(value) => {
+                self.say();
+                Ok(value)
+            }
+            Err(error) => Err(self.under(error, Vec::new())),
+        }
+    }
+}
+
 /// The error and its causes on one line (see [`crate::report::one_line`]).
 pub(crate) fn error_report(error: &anyhow::Error) -> String {
     crate::report::one_line(error.as_ref())
@@ -124,5 +168,17 @@ mod tests {
         assert_eq!(error_report(&quoting.context("saving")), "saving: a.json: disk full");
         let plain = anyhow::anyhow!("bad digit").context("reading x.record");
         assert_eq!(error_report(&plain), "reading x.record: bad digit");
+    }
+
+    #[test]
+    fn what_was_left_out_goes_under_the_error_it_explains() {
+        let left_out = LeftOut::new(vec!["left out: a".to_owned(), "left out: b".to_owned()]);
+        let error = anyhow::anyhow!("too few").context("training");
+        let message = error_report(&left_out.under(error, vec!["needs 3".to_owned()]));
+        assert_eq!(message, "training: too few\n  needs 3\n  left out: a\n  left out: b");
+        let alone = LeftOut::default().under(anyhow::anyhow!("too few"), Vec::new());
+        assert_eq!(error_report(&alone), "too few");
+        let kept: Result<u8> = LeftOut::default().after(Ok::<u8, anyhow::Error>(3));
+        assert_eq!(kept.unwrap(), 3);
     }
 }

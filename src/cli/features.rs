@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::Args;
 
 use super::console::stream_stdout;
-use super::inputs::{open_openface, warn_openface};
+use super::inputs::{open_openface, openface_left_out, warn_openface};
 use super::numbers;
 
 use crate::reactions::features::{Stride, feature_names, pool};
@@ -36,7 +36,7 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
     // mistake before it, leaves the output empty.
     let Some(first) = pooled.next().transpose()? else {
         drop(pooled);
-        warn_openface(&frames);
+        let left_out = openface_left_out(&frames);
         let why = match frames.kept() {
             0 => format!("no data row of face {face} after the header"),
             rows => format!(
@@ -44,7 +44,8 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<ExitCode> {
                 crate::report::counted(rows, "row", "rows")
             ),
         };
-        anyhow::bail!("{}: no feature frame to write: {why}", file.display());
+        let none = anyhow::anyhow!("{}: no feature frame to write: {why}", file.display());
+        return Err(left_out.under(none, Vec::new()));
     };
     let written = stream_stdout("features", |out| {
         writeln!(out, "frame,{}", feature_names().join(","))?;

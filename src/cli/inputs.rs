@@ -7,6 +7,7 @@ use std::path::Path;
 
 use anyhow::{Result, bail};
 
+use super::console::LeftOut;
 use crate::reactions::openface::FrameReader;
 use crate::session::format::TABLE_FILE;
 use crate::sorting::table::Table;
@@ -29,12 +30,14 @@ pub(super) fn open_openface(file: &Path, face: u32) -> Result<FrameReader<BufRea
 /// Warns about a torn last line and notes the rows of other faces left out, once the
 /// command has read an OpenFace CSV to its end.
 pub(super) fn warn_openface<R>(frames: &FrameReader<R>) {
-    if let Some(torn) = frames.torn_final_line() {
-        eprintln!("warning: {torn}");
-    }
-    if let Some(note) = frames.other_faces_note() {
-        eprintln!("note: {note}");
-    }
+    openface_left_out(frames).say();
+}
+
+/// What [`warn_openface`] says, held back to go under an error about the same file.
+pub(super) fn openface_left_out<R>(frames: &FrameReader<R>) -> LeftOut {
+    let torn = frames.torn_final_line().map(|torn| format!("warning: {torn}"));
+    let faces = frames.other_faces_note().map(|note| format!("note: {note}"));
+    LeftOut::new(torn.into_iter().chain(faces).collect())
 }
 
 /// Reads a trajectory and its table, and checks one against the other.

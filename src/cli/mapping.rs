@@ -17,7 +17,7 @@ use clap::Args;
 
 use super::checkpoints::open_checkpoint;
 use super::console::stream_stdout;
-use super::inputs::{open_openface, warn_openface};
+use super::inputs::{open_openface, openface_left_out, warn_openface};
 use super::numbers;
 
 use crate::mapping::config::Target;
@@ -59,8 +59,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
     let Some(first) = outputs.next().transpose()? else {
         let pooled = outputs.frames_read();
         drop(outputs);
-        warn_openface(&frames);
-        bail!(
+        let too_short = anyhow::anyhow!(
             "{}: {pooled} pooled frames at stride {} ({} rows of face {face}), fewer than the {} \
              frames of the checkpoint's window: no full window to predict",
             file.display(),
@@ -68,6 +67,7 @@ pub fn run(args: PredictArgs) -> anyhow::Result<ExitCode> {
             frames.kept(),
             net.window().frames()
         );
+        return Err(openface_left_out(&frames).under(too_short, Vec::new()));
     };
     let written = stream_stdout("predictions", |out| {
         writeln!(out, "frame,{}", output_columns(net.target()).join(","))?;

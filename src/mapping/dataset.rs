@@ -350,13 +350,10 @@ impl Cohort {
             })
             .collect();
         if short.len() == counts.len() {
-            let found: Vec<String> = counts.iter().map(|(p, n)| format!("{p}: {n}")).collect();
-            return Err(super::MappingError::Protocol(format!(
-                "no participant has the {EPISODES_PER_PARTICIPANT} usable sessions the protocol \
-                 needs (one holdout, one for validation or the test half, one for training); \
-                 usable sessions per participant: {}",
-                if found.is_empty() { "none".to_owned() } else { found.join(", ") }
-            )));
+            return Err(super::MappingError::TooFewSessions {
+                needed: EPISODES_PER_PARTICIPANT,
+                usable: counts.into_iter().collect(),
+            });
         }
         let short: Vec<String> = short.into_iter().map(|(p, _)| p.clone()).collect();
         self.retain_subjects(|subject| !short.iter().any(|s| s == subject));
@@ -544,6 +541,36 @@ mod tests {
         assert_eq!(cohort.provenance.sources.len(), 1);
         assert_eq!(cohort.provenance.sources[0].participant, "s1");
         assert!(cohort.leave_out_shorter_than(6).is_empty(), "6 frames fill a window of 6");
+    }
+
+    #[test]
+    fn too_few_sessions_for_many_participants_is_said_in_lines_of_bounded_length() {
+        let episodes: Vec<EpisodeFrames> = (0..250)
+            .flat_map(|person| {
+                let sessions = if person < 200 { 2 } else { 1 };
+                (0..sessions).map(move |session| {
+                    let mut episode = episode();
+                    let subject = format!("sim-{person:03}");
+                    episode.key = EpisodeKey { episode: format!("{subject}-e{session}"), subject };
+                    episode
+                })
+            })
+            .collect();
+        let mut cohort = Cohort { stride: 5, episodes, provenance: Provenance::default() };
+        let error = cohort.keep_complete_participants().unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "no participant has the 3 usable sessions the protocol needs (200 have 2, 50 have 1)"
+        );
+        let details = error.details();
+        assert_eq!(
+            details[1],
+            "usable sessions per participant: sim-000: 2, sim-001: 2, sim-002: 2, sim-003: 2 \
+             and 246 more"
+        );
+        for line in std::iter::once(error.to_string()).chain(details) {
+            assert!(line.chars().count() <= 100, "{} characters: {line}", line.chars().count());
+        }
     }
 
     #[test]

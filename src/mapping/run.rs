@@ -300,11 +300,13 @@ pub fn prepare(out: &Path, spec: &RunSpec) -> Result<Prepared, MappingError> {
 
 /// Checks the run's settings and fits the cohort to them, before anything is written:
 /// leaves out the episodes too short for the run's largest window, then the participants
-/// left with too few episodes for the protocol. The notes say who was left out and why.
+/// left with too few episodes for the protocol. `notes` gets a line for each left out,
+/// saying why, also when what is left cannot be trained (they explain the error).
 pub fn fit_cohort(
     cohort: &mut Cohort,
     settings: &RunSettings,
-) -> Result<Vec<String>, MappingError> {
+    notes: &mut Vec<String>,
+) -> Result<(), MappingError> {
     if settings.repetitions == 0 {
         return Err(MappingError::BadSetting {
             setting: "repetitions",
@@ -327,7 +329,7 @@ pub fn fit_cohort(
         }
         None => paper.window().frames(),
     };
-    let mut notes = cohort.leave_out_shorter_than(frames);
+    notes.extend(cohort.leave_out_shorter_than(frames));
     if cohort.episodes.is_empty() {
         return Err(MappingError::Protocol(format!(
             "no session has the {frames} pooled frames of a window at stride {}: use a smaller \
@@ -336,7 +338,7 @@ pub fn fit_cohort(
         )));
     }
     notes.extend(cohort.keep_complete_participants()?);
-    Ok(notes)
+    Ok(())
 }
 
 /// The hyper-parameters of the paper's best set for these settings, ablated if asked.
@@ -675,13 +677,13 @@ mod tests {
             (RunSettings { repetitions: 0, ..paper.clone() }, "repetitions"),
             (RunSettings { search_trials: Some(0), ..paper.clone() }, "search_trials"),
         ] {
-            let error = fit_cohort(&mut cohort, &settings).unwrap_err();
+            let error = fit_cohort(&mut cohort, &settings, &mut Vec::new()).unwrap_err();
             assert!(
                 matches!(error, MappingError::BadSetting { setting: named, .. } if named == setting),
                 "{error}"
             );
         }
-        let error = fit_cohort(&mut cohort, &paper).unwrap_err().to_string();
+        let error = fit_cohort(&mut cohort, &paper, &mut Vec::new()).unwrap_err().to_string();
         assert!(error.contains("no session has the 13 pooled frames of a window"), "{error}");
     }
 

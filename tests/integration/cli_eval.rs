@@ -117,16 +117,34 @@ fn proxy_answers_are_scored_per_proxy() {
     // ann: the truth (1); bob: passenger and roadblock swapped (1/3).
     assert!((json["mean_tau"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12);
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("| bob | 1 |"));
+    // Sessions without answers, one of them unusable: the error comes first, then the
+    // session left out.
+    let sessions = dir.path().join("sessions");
+    for name in ["sim-00-mixed-seed2020", "sim-00-mixed-seed2021"] {
+        std::fs::create_dir_all(sessions.join(name)).unwrap();
+        for entry in std::fs::read_dir(bundled().join(name)).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), sessions.join(name).join(entry.file_name())).unwrap();
+        }
+    }
+    std::fs::write(sessions.join("sim-00-mixed-seed2021/timeline.jsonl"), "oops\n").unwrap();
     let none = empathic(&[
         "eval",
         "proxy",
         "--sessions",
-        path(&bundled()),
+        path(&sessions),
         "--out",
         path(&dir.path().join("x")),
     ]);
     assert_eq!(none.status.code(), Some(2));
-    assert!(stderr(&none).contains("proxy"), "{}", stderr(&none));
+    let message = stderr(&none);
+    let lines: Vec<&str> = message.lines().collect();
+    assert_eq!(
+        lines[0], "error: no proxy answers (proxy.jsonl) in the 1 session read",
+        "{message}"
+    );
+    assert!(lines[1].starts_with("  left out: ") && lines[1].contains("timeline.jsonl:1"));
+    assert_eq!(lines.len(), 2, "{message}");
 }
 
 #[test]

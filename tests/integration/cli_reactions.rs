@@ -88,6 +88,17 @@ fn features_on_a_file_without_a_feature_frame_says_why_and_fails() {
         "{}",
         stderr(&output)
     );
+    // A row cut off mid-line is dropped with a warning, said under the error it explains.
+    let torn = dir.path().join("torn.csv");
+    let row = csv.lines().nth(1).unwrap();
+    std::fs::write(&torn, format!("{header}\n{}", &row[..row.len() / 2])).unwrap();
+    let output = empathic(&["features", torn.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    let lines: Vec<&str> = message.lines().collect();
+    assert!(lines[0].starts_with("error: ") && lines[0].ends_with("after the header"), "{message}");
+    assert!(lines[1].starts_with("  warning: ") && lines[1].contains("torn.csv:2"), "{message}");
+    assert_eq!(lines.len(), 2, "{message}");
 }
 
 fn simulate(out: &Path, extra: &[&str]) -> Output {

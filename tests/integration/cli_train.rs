@@ -245,8 +245,15 @@ fn unusable_sessions_are_named_and_too_few_left_is_an_error_saying_what_is_neede
     let output = train_on(&sessions, &out, &[]);
     assert_eq!(output.status.code(), Some(2));
     let message = stderr(&output);
-    assert!(message.contains("no participant has the 3 usable sessions"), "{message}");
-    assert!(message.contains("sim-00: 2, sim-01: 2, sim-02: 2"), "{message}");
+    let lines: Vec<&str> = message.lines().collect();
+    assert_eq!(
+        lines[0], "error: no participant has the 3 usable sessions the protocol needs (3 have 2)",
+        "the error's one line comes first: {message}"
+    );
+    assert!(lines[1..].iter().all(|l| l.starts_with("  ")), "details after: {message}");
+    assert!(message.contains("  usable sessions per participant: sim-00: 2, sim-01: 2, sim-02: 2"));
+    let left_out = lines.iter().filter(|l| l.starts_with("  left out: ")).count();
+    assert_eq!(left_out, 3, "{message}");
     assert!(!out.exists(), "nothing is written when nothing can be trained");
 }
 

@@ -103,7 +103,7 @@ fn train_plan(
             paths_text(&plan.sessions)
         )));
     }
-    notes.extend(fit_cohort(&mut cohort, &plan.settings)?);
+    fit_cohort(&mut cohort, &plan.settings, &mut notes)?;
     let spec = RunSpec::new(&cohort, plan.settings.clone());
     let out = match &plan.out {
         OutFolder::Given(dir) => dir.clone(),

@@ -9,7 +9,11 @@ use clap::Args;
 use super::shared::{BeliefArgs, ModelArgs, ReportArgs, open_run};
 use crate::cli::console::{check_out_folder, say};
 use crate::cli::numbers;
-use crate::experiments::{self, PriorSettings, holdout_evidence, prior_curves, priors_report};
+use crate::experiments::{
+    self, PriorCurve, PriorSettings, TrainedRun, holdout_evidence, prior_curves, priors_report,
+};
+use crate::inference::UpdateRule;
+use crate::mapping::dataset::Cohort;
 
 /// Arguments of `empathic eval priors`.
 #[derive(Debug, Args)]
@@ -38,25 +42,15 @@ pub(super) fn run(args: &PriorsArgs) -> Result<ExitCode> {
     if !args.lambda.is_finite() {
         bail!("--lambda must be a finite number, got {}", args.lambda);
     }
-    let (run, cohort) = open_run(&args.model)?;
-    let evidence = holdout_evidence(&run.models, &cohort).context("running the final models")?;
-    let pool: Vec<experiments::Evidence> =
-        evidence.iter().flat_map(|episode| episode.events.iter().copied()).collect();
-    let settings = PriorSettings {
-        rule,
-        lambda: args.lambda,
-        repetitions: args.repetitions,
-        max_events: args.max_events.unwrap_or(pool.len()).min(pool.len()),
-        seed: args.belief.seed,
-    };
-    let curves = prior_curves(&pool, &settings)?;
+    let (run, cohort, left_out) = open_run(&args.model)?;
+    let (pool, settings, curves) = left_out.after(prior_study(args, rule, &run, &cohort))?;
     let data = cohort.provenance.statement();
-    let report = priors_report(&curves, &settings, &data, pool.len())?;
+    let report = priors_report(&curves, &settings, &data, pool)?;
     let path = report.write(&args.report.out)?;
     if args.report.json {
         let json = serde_json::json!({
             "curves": curves, "settings": settings, "beta": rule.beta(), "rule": rule.to_string(),
-            "pool": pool.len(), "simulated": cohort.provenance.simulated(), "data": data,
+            "pool": pool, "simulated": cohort.provenance.simulated(), "data": data,
             "report": path,
         });
         say(&json.to_string());
@@ -73,4 +67,26 @@ pub(super) fn run(args: &PriorsArgs) -> Result<ExitCode> {
         say(&format!("report: {}", path.display()));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The curves of every prior from the run's holdout evidence, with the pool's size and
+/// the settings they were drawn with.
+fn prior_study(
+    args: &PriorsArgs,
+    rule: UpdateRule,
+    run: &TrainedRun,
+    cohort: &Cohort,
+) -> Result<(usize, PriorSettings, Vec<PriorCurve>)> {
+    let evidence = holdout_evidence(&run.models, cohort).context("running the final models")?;
+    let pool: Vec<experiments::Evidence> =
+        evidence.iter().flat_map(|episode| episode.events.iter().copied()).collect();
+    let settings = PriorSettings {
+        rule,
+        lambda: args.lambda,
+        repetitions: args.repetitions,
+        max_events: args.max_events.unwrap_or(pool.len()).min(pool.len()),
+        seed: args.belief.seed,
+    };
+    let curves = prior_curves(&pool, &settings)?;
+    Ok((pool.len(), settings, curves))
 }

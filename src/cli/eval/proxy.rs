@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow};
 use clap::Args;
 
 use super::shared::ReportArgs;
-use crate::cli::console::{check_out_folder, say};
+use crate::cli::console::{LeftOut, check_out_folder, say};
 use crate::experiments::{proxy_report, score_proxies};
 use crate::session::{Session, SessionSet};
 
@@ -25,18 +25,23 @@ pub struct ProxyArgs {
 pub(super) fn run(args: &ProxyArgs) -> Result<ExitCode> {
     check_out_folder(&args.report.out)?;
     let set = SessionSet::open(&args.sessions).context("reading the sessions")?;
-    for unusable in &set.unusable {
-        eprintln!(
-            "left out: {}: {}",
-            unusable.dir.display(),
-            crate::report::one_line(&unusable.error)
-        );
-    }
+    let left_out = LeftOut::new(
+        set.unusable
+            .iter()
+            .map(|unusable| {
+                let reason = crate::report::one_line(&unusable.error);
+                format!("left out: {}: {reason}", unusable.dir.display())
+            })
+            .collect(),
+    );
     let sessions: Vec<&Session> = set.sessions.iter().collect();
     let outcome = score_proxies(sessions.iter().flat_map(|s| &s.proxy_answers));
     if outcome.answers == 0 {
-        bail!("none of the {} sessions holds proxy answers (proxy.jsonl)", sessions.len());
+        let read = crate::report::counted(sessions.len(), "session", "sessions");
+        let none = anyhow!("no proxy answers (proxy.jsonl) in the {read} read");
+        return Err(left_out.under(none, Vec::new()));
     }
+    left_out.say();
     let path = proxy_report(&outcome, sessions.len()).write(&args.report.out)?;
     if args.report.json {
         say(&serde_json::json!({ "proxies": outcome.proxies, "mean_tau": outcome.mean_tau, "answers": outcome.answers, "report": path }).to_string());

@@ -24,8 +24,8 @@ pub struct RankingArgs {
 pub(super) fn run(args: &RankingArgs) -> Result<ExitCode> {
     check_out_folder(&args.report.out)?;
     let rule = args.belief.rule()?;
-    let (run, cohort) = open_run(&args.model)?;
-    let report = experiments::rank_run(&run, &cohort, rule, args.belief.seed)?;
+    let (run, cohort, left_out) = open_run(&args.model)?;
+    let report = left_out.after(experiments::rank_run(&run, &cohort, rule, args.belief.seed))?;
     let title = "H1: reward ranking on holdout episodes";
     write_ranking(&report, title, &args.report.out, args.report.json)
 }

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
-use crate::cli::console::say;
+use crate::cli::console::{LeftOut, say};
 use crate::cli::numbers;
 use crate::experiments::{RankingReport, TrainedRun, ranking_report};
 use crate::inference::UpdateRule;
@@ -74,17 +74,16 @@ pub struct ReportArgs {
     pub json: bool,
 }
 
-/// Opens the run and rebuilds its cohort from the sessions, at the run's stride.
-pub(super) fn open_run(args: &ModelArgs) -> Result<(TrainedRun, Cohort)> {
+/// Opens the run and rebuilds its cohort from the sessions, at the run's stride, with
+/// the sessions left out.
+pub(super) fn open_run(args: &ModelArgs) -> Result<(TrainedRun, Cohort, LeftOut)> {
     let run = TrainedRun::open(&args.model)?;
     let stride = Stride::new(run.spec.stride)
         .with_context(|| format!("{}: the run's stride", args.model.display()))?;
     let set = SessionSet::open(&args.sessions).context("reading the sessions")?;
     let (cohort, skipped) = set.mapping_cohort(stride);
-    for reason in &skipped {
-        eprintln!("left out: {reason}");
-    }
-    Ok((run, cohort))
+    let left_out = LeftOut::new(skipped.iter().map(|r| format!("left out: {r}")).collect());
+    Ok((run, cohort, left_out))
 }
 
 pub(super) fn write_ranking(

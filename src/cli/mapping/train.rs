@@ -17,6 +17,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::app::jobs::training::{OutFolder, TrainPlan};
 use crate::app::train::TrainState;
 use crate::app::view_id::ViewId;
+use crate::cli::console::LeftOut;
 use crate::cli::numbers;
 use crate::mapping::MappingError;
 use crate::mapping::config::{Ablation, Target};
@@ -245,9 +246,13 @@ impl OpenRun {
         let stride = Stride::new(data.stride)?;
         let rollouts =
             RolloutSettings { rollouts: data.rollouts, horizon: data.horizon, seed: protocol.seed };
-        let mut cohort = load_cohort(data, stride, target, &rollouts)?;
-        for line in fit_cohort(&mut cohort, &settings)? {
-            note(&line);
+        let (mut cohort, mut left_out) = load_cohort(data, stride, target, &rollouts)?;
+        let mut notes = Vec::new();
+        let fitted = fit_cohort(&mut cohort, &settings, &mut notes);
+        left_out.extend(notes);
+        if let Err(error) = fitted {
+            let details = error.details();
+            return Err(left_out.under(error, details));
         }
         let spec = RunSpec::new(&cohort, settings);
         // Registered only now: until here nothing is written, so a signal may simply end it.
@@ -260,6 +265,7 @@ impl OpenRun {
         }
         let prepared = prepare(&out, &spec)
             .with_context(|| format!("preparing the output folder {}", out.display()))?;
+        left_out.say();
         let participants: BTreeSet<&String> = spec.episodes.iter().map(|k| &k.subject).collect();
         note(&format!(
             "training on {} of {}: {}",
@@ -351,13 +357,13 @@ pub(super) fn run_settings(protocol: &ProtocolArgs, target: Target) -> RunSettin
     }
 }
 
-/// Reads the sessions and builds the cohort for `target`, saying what was left out.
+/// Reads the sessions and builds the cohort for `target`, with what was left out.
 fn load_cohort(
     data: &DataArgs,
     stride: Stride,
     target: Target,
     rollouts: &RolloutSettings,
-) -> anyhow::Result<Cohort> {
+) -> anyhow::Result<(Cohort, LeftOut)> {
     let paths = &data.sessions;
     let mut set = SessionSet::open(paths).context("reading the sessions")?;
     if set.sessions.is_empty() && set.unusable.is_empty() {
@@ -390,15 +396,12 @@ fn load_cohort(
             skipped.join("\n  ")
         );
     }
-    for reason in &skipped {
-        note(&format!("left out: {reason}"));
-    }
-    for source in &cohort.provenance.sources {
-        if let Some(reason) = &source.incomplete {
-            note(&format!("included (--include-aborted): session {}: {reason}", source.session));
-        }
-    }
-    Ok(cohort)
+    let mut left_out = LeftOut::new(skipped.iter().map(|r| format!("left out: {r}")).collect());
+    left_out.extend(cohort.provenance.sources.iter().filter_map(|source| {
+        let reason = source.incomplete.as_ref()?;
+        Some(format!("included (--include-aborted): session {}: {reason}", source.session))
+    }));
+    Ok((cohort, left_out))
 }
 
 /// A message for the person running the command (standard error).
