@@ -16,7 +16,7 @@ use super::console::check_out_folder;
 use super::console::{say, write_new_file};
 use super::inputs::load_checked;
 use super::numbers;
-use crate::reactions::observer::{Difficulty, FPS, Population, simulate};
+use crate::reactions::observer::{Difficulty, FPS, Population, check_simulation_size, simulate};
 use crate::robotaxi::episode::{STUDY_STEPS_PER_SECOND, observer_timeline, steady_step_times};
 use crate::robotaxi::record::Recording;
 use crate::timeline::Timeline;
@@ -105,6 +105,10 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
 fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
     check_out_folder(&args.out)?;
     let timeline = episode_timeline(args)?;
+    check_simulation_size(vec![timeline.duration_s; args.persons]).map_err(|too_much| {
+        let pace = if args.source.episode.is_some() { " or a faster --pace" } else { "" };
+        anyhow::anyhow!("{too_much}: ask for fewer --persons, a shorter episode{pace}")
+    })?;
     let population = Population::new(args.population_seed, args.difficulty);
     let persons = population.persons(args.persons);
     let simulations: Vec<_> =

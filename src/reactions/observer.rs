@@ -28,6 +28,15 @@ use crate::timeline::{EventKind, TimedEvent, Timeline};
 
 /// Frames per second of the simulated camera.
 pub const FPS: f64 = 30.0;
+/// The most reaction frames one command simulates: 3.6 million, 33 hours of a face at
+/// [`FPS`]. Simulated reactions are held in memory as OpenFace text (about 300 bytes a
+/// frame) until they are written, a cohort's all at once, so this keeps a command under
+/// a gigabyte (90 sessions of 1000 s, 2.7 million frames, peak at 510 MB and write
+/// 430 MB). A two-hour session is 216,000 frames; 1000 persons watching three 40-step
+/// episodes at the study's pace are about 3 million.
+pub const MAX_SIMULATED_FRAMES: f64 = 3.6e6;
+/// Bytes of OpenFace text a simulated frame takes, about.
+const BYTES_PER_FRAME: usize = 300;
 /// Earliest a reaction starts before the event it anticipates (paper Appx. D).
 const MAX_ANTICIPATION_S: f64 = 2.8;
 /// Half-width of the capture-time jitter on timestamps.
@@ -420,9 +429,8 @@ pub struct Simulation {
 /// machine allows.
 pub fn simulate(person: &Person, timeline: &Timeline, session: u64) -> Simulation {
     let mut observer = Observer::new(person, session);
-    let frame_count = (timeline.duration_s.max(0.0) * FPS) as usize + 1;
-    // About 300 bytes per row.
-    let mut csv = String::with_capacity(300 * frame_count + 1000);
+    let frame_count = frames_of(timeline.duration_s).min(MAX_SIMULATED_FRAMES) as usize;
+    let mut csv = String::with_capacity(BYTES_PER_FRAME * frame_count + 1000);
     CsvWriter.write_header(&mut csv);
     let mut events = timeline.events.iter().peekable();
     while observer.next_time() <= timeline.duration_s {
@@ -435,10 +443,76 @@ pub fn simulate(person: &Person, timeline: &Timeline, session: u64) -> Simulatio
     Simulation { csv, annotations: observer.annotations() }
 }
 
+/// The frames [`simulate`] makes of a timeline lasting `duration_s` (infinite for an
+/// infinite one).
+pub fn frames_of(duration_s: f64) -> f64 {
+    duration_s.max(0.0) * FPS + 1.0
+}
+
+/// Sessions whose simulated reactions would be more than one command makes
+/// ([`MAX_SIMULATED_FRAMES`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{} lasting {} in all would be {:.1} million simulated reaction frames ({FPS} a second); \
+     one command simulates at most {:.1} million ({}: they are held in memory as OpenFace \
+     text, about {BYTES_PER_FRAME} bytes a frame, until written)",
+    crate::report::counted(*.sessions, "session", "sessions"),
+    duration_text(*.seconds),
+    .frames / 1e6,
+    MAX_SIMULATED_FRAMES / 1e6,
+    duration_text(MAX_SIMULATED_FRAMES / FPS)
+)]
+pub struct TooMuchToSimulate {
+    pub sessions: usize,
+    pub seconds: f64,
+    pub frames: f64,
+}
+
+/// Refuses sessions lasting `durations_s` (one each) whose reactions together would be
+/// more than [`MAX_SIMULATED_FRAMES`], before any is simulated.
+pub fn check_simulation_size(
+    durations_s: impl IntoIterator<Item = f64>,
+) -> Result<(), TooMuchToSimulate> {
+    let (sessions, seconds, frames) = durations_s
+        .into_iter()
+        .fold((0, 0.0, 0.0), |(n, s, f), d| (n + 1, s + d.max(0.0), f + frames_of(d)));
+    if frames > MAX_SIMULATED_FRAMES {
+        return Err(TooMuchToSimulate { sessions, seconds, frames });
+    }
+    Ok(())
+}
+
+/// Seconds as a person reads them: seconds, minutes or hours.
+fn duration_text(seconds: f64) -> String {
+    if seconds < 120.0 {
+        format!("{seconds:.0} s")
+    } else if seconds < 7200.0 {
+        format!("{:.0} minutes", seconds / 60.0)
+    } else {
+        format!("{:.1} hours", seconds / 3600.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::reactions::openface::parse_csv;
+
+    #[test]
+    fn what_one_command_simulates_is_bounded_in_frames_and_a_two_hour_session_fits() {
+        assert_eq!(check_simulation_size([7200.0]), Ok(()));
+        assert_eq!(check_simulation_size(vec![40.0 / 1.2; 3000]), Ok(()));
+        // `simulate cohort --persons 1 --played 1 --steps 10000 --pace 0.05`.
+        let error = check_simulation_size([10_000.0 / 0.05]).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "1 session lasting 55.6 hours in all would be 6.0 million simulated reaction frames \
+             (30 a second); one command simulates at most 3.6 million (33.3 hours: they are \
+             held in memory as OpenFace text, about 300 bytes a frame, until written)"
+        );
+        let endless = check_simulation_size([f64::INFINITY]).unwrap_err();
+        assert!(endless.frames.is_infinite(), "{endless}");
+    }
 
     #[test]
     fn each_gesture_is_marked_by_the_channel_of_its_name() {

@@ -48,6 +48,8 @@ pub enum SessionError {
     #[error(transparent)]
     Reactions(#[from] ReactionsError),
     #[error(transparent)]
+    TooMuchToSimulate(#[from] crate::reactions::observer::TooMuchToSimulate),
+    #[error(transparent)]
     Record(#[from] RecordError),
     #[error("publishing on LSL: {0}")]
     Lsl(#[from] crate::lsl::LslError),

@@ -19,7 +19,7 @@ use super::format::{ClockSetting, EndNote, ReactionOrigin, SessionMeta, ShownSam
 use super::name;
 use super::plan::ShownEpisode;
 use super::recorder::{ReactionFiles, SessionParts, SessionShown, write_session};
-use crate::reactions::observer::{Population, simulate};
+use crate::reactions::observer::{Population, check_simulation_size, simulate};
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::{Summary, observer_timeline, steady_step_times};
 use crate::robotaxi::study_agent::study_episodes;
@@ -103,6 +103,8 @@ pub fn generate(spec: &CohortSpec, out: &Path) -> Result<Vec<PathBuf>, SessionEr
         .enumerate()
         .flat_map(|(person, list)| list.iter().enumerate().map(move |(j, &e)| (person, j, e)))
         .collect();
+    let shown_s = |e: usize| (shown[e].recording.steps.len().saturating_sub(1)) as f64;
+    check_simulation_size(jobs.iter().map(|&(_, _, e)| shown_s(e) / spec.steps_per_second))?;
     let sessions: Vec<(String, SessionMeta, Vec<_>, String, _)> = jobs
         .par_iter()
         .map(|&(index, slot, e)| {
@@ -185,6 +187,8 @@ pub fn generate_robot(spec: &RobotCohortSpec, out: &Path) -> Result<Vec<PathBuf>
         .enumerate()
         .flat_map(|(person, list)| list.iter().enumerate().map(move |(j, &e)| (person, j, e)))
         .collect();
+    let shown_s = |e: usize| spec.trajectories[e].0.duration_s() + spec.tail_s;
+    check_simulation_size(jobs.iter().map(|&(_, _, e)| shown_s(e)))?;
     let sessions: Vec<(String, SessionMeta, String, _)> = jobs
         .par_iter()
         .map(|&(index, slot, e)| {

@@ -92,3 +92,52 @@ fn counts_are_bounded_and_negative_numbers_get_a_plain_message() {
     }
     assert!(!Path::new(out).exists(), "nothing written");
 }
+
+#[test]
+fn what_a_simulation_would_make_is_bounded_as_a_product_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    // Each count within its bounds, together 55.6 hours of one face.
+    let output = empathic(&[
+        "simulate",
+        "cohort",
+        "--persons",
+        "1",
+        "--played",
+        "1",
+        "--steps",
+        "10000",
+        "--pace",
+        "0.05",
+        "--out",
+        out,
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert_eq!(
+        stderr(&output),
+        "error: 1 session lasting 55.6 hours in all would be 6.0 million simulated reaction \
+         frames (30 a second); one command simulates at most 3.6 million (33.3 hours: they are \
+         held in memory as OpenFace text, about 300 bytes a frame, until written): ask for \
+         fewer --persons, fewer episodes each (--per-person), shorter ones (--steps) or a \
+         faster --pace\n"
+    );
+    // A timeline of a year, for 2 persons.
+    let year = dir.path().join("year.json");
+    std::fs::write(&year, r#"{"duration_s": 31536000.0, "events": []}"#).unwrap();
+    let output = empathic(&[
+        "simulate",
+        "observer",
+        "--timeline",
+        year.to_str().unwrap(),
+        "--persons",
+        "2",
+        "--out",
+        out,
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    let said = stderr(&output);
+    assert!(said.starts_with("error: 2 sessions lasting 17520.0 hours in all"), "{said}");
+    assert!(said.ends_with("ask for fewer --persons, a shorter episode\n"), "{said}");
+    assert!(!Path::new(out).exists(), "nothing written");
+}

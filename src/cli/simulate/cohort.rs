@@ -17,6 +17,7 @@ use crate::report::counted;
 use crate::robotaxi::EpisodeConfig;
 use crate::robotaxi::episode::STUDY_STEPS_PER_SECOND;
 use crate::robotaxi::study_agent::STUDY_EPISODES;
+use crate::session::SessionError;
 use crate::session::simulated::{
     CohortSpec, EPISODES_PER_PERSON, EpisodeChoice, PAPER_EPISODES, RobotCohortSpec,
     TRAJECTORIES_PER_PERSON, generate, generate_robot,
@@ -132,8 +133,14 @@ fn robotaxi_cohort(args: &CohortArgs, population: Population) -> Result<Vec<Path
         population,
         steps_per_second: args.pace,
     };
-    generate(&spec, &args.out)
-        .with_context(|| format!("generating the cohort into {}", args.out.display()))
+    generate(&spec, &args.out).map_err(|error| match error {
+        SessionError::TooMuchToSimulate(too_much) => anyhow::anyhow!(
+            "{too_much}: ask for fewer --persons, fewer episodes each (--per-person), shorter \
+             ones (--steps) or a faster --pace"
+        ),
+        other => anyhow::Error::new(other)
+            .context(format!("generating the cohort into {}", args.out.display())),
+    })
 }
 
 fn robot_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf>> {
@@ -153,8 +160,13 @@ fn robot_cohort(args: &CohortArgs, population: Population) -> Result<Vec<PathBuf
         population,
         tail_s: DEFAULT_TAIL.as_secs_f64(),
     };
-    generate_robot(&spec, &args.out)
-        .with_context(|| format!("generating the robot cohort into {}", args.out.display()))
+    generate_robot(&spec, &args.out).map_err(|error| match error {
+        SessionError::TooMuchToSimulate(too_much) => anyhow::anyhow!(
+            "{too_much}: ask for fewer --persons or fewer trajectories each (--per-person)"
+        ),
+        other => anyhow::Error::new(other)
+            .context(format!("generating the robot cohort into {}", args.out.display())),
+    })
 }
 
 /// Every trajectory file (`*.csv`) of `dir`, in name order, checked against the folder's
