@@ -265,8 +265,11 @@ impl Session {
     /// times: they did not arrive as they were captured but were already written (a
     /// finished OpenFace file followed, or piped in) and came at once, so only the last
     /// moment of them arrived live. Frames count as live when they arrived within
-    /// [`LIVE_DELAY_S`] of the least delayed one of their
-    /// segment (the live rows', whichever rows are in use).
+    /// [`LIVE_DELAY_S`] of the least delayed one of their segment (the live rows',
+    /// whichever rows are in use). An episode too short to tell live from late that way
+    /// ([`LIVE_DELAY_S`] is a second) is told by the frames' arrivals: those of a file
+    /// already written came in a burst, in a fraction of both the episode and the
+    /// OpenFace time they stamp.
     fn not_live(&self) -> Option<String> {
         let episode_s = self.steps.last()?.t_s - self.steps.first()?.t_s;
         let (mut frames, mut live_s, mut stamped_s) = (0, 0.0, 0.0);
@@ -278,14 +281,15 @@ impl Session {
             last_arrival = last_arrival.max(arrived.last_arrival_s);
             frames += arrived.frames;
         }
+        let arrived_s = last_arrival - first_arrival;
         let too_little = frames > 0 && episode_s > 4.0 * LIVE_DELAY_S && live_s < episode_s / 4.0;
-        too_little.then(|| {
+        let at_once = frames > 0 && arrived_s < episode_s / 4.0 && arrived_s < stamped_s / 4.0;
+        (too_little || at_once).then(|| {
             format!(
                 "its reactions did not arrive as they were captured: {frames} frames ({stamped_s:.1} \
-                 s of OpenFace time) came within {:.1} s, {live_s:.1} s of them live, of a \
-                 {episode_s:.1} s episode (the lines were written before the recording began: \
-                 record while OpenFace writes them)",
-                last_arrival - first_arrival
+                 s of OpenFace time) came within {arrived_s:.1} s, {live_s:.1} s of them live, of \
+                 a {episode_s:.1} s episode (the lines were written before the recording began: \
+                 record while OpenFace writes them)"
             )
         })
     }

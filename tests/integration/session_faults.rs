@@ -458,3 +458,63 @@ fn following_a_finished_file_warns_at_once_and_the_session_is_unusable() {
         "{text}"
     );
 }
+
+/// `command` (`record` or `live`) following a copy of a bundled OpenFace file finished a
+/// minute ago, headless, for `steps` at `pace`: what it said and the session's check.
+fn follow_finished(command: &str, steps: &str, pace: &str) -> (String, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let finished = dir.path().join("webcam.csv");
+    let bundled =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/sessions/sim-00-mixed-seed2020/openface.csv");
+    std::fs::copy(bundled, &finished).unwrap();
+    let a_minute_ago = std::time::SystemTime::now() - Duration::from_secs(60);
+    let file = std::fs::File::options().write(true).open(&finished).unwrap();
+    file.set_modified(a_minute_ago).unwrap();
+    let out = dir.path().join("sessions");
+    let output = empathic(&[
+        command,
+        "--participant",
+        "p1",
+        "--out",
+        out.to_str().unwrap(),
+        "--headless",
+        "--steps",
+        steps,
+        "--pace",
+        pace,
+        "--tail",
+        "0",
+        "--follow",
+        finished.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let session = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    let check = empathic(&["session", "check", session.to_str().unwrap()]);
+    assert_eq!(check.status.code(), Some(1), "{}", support::stdout(&check));
+    (stderr(&output), support::stdout(&check))
+}
+
+#[test]
+fn following_a_finished_file_through_an_episode_of_a_second_is_unusable_for_that_reason() {
+    let (warning, check) = follow_finished("record", "20", "20");
+    assert!(warning.starts_with("warning: --follow "), "said at once: {warning}");
+    assert!(
+        check.contains(
+            "not usable for training: its reactions did not arrive as they were captured"
+        ),
+        "not the clock offset: {check}"
+    );
+}
+
+#[test]
+fn live_following_a_finished_file_warns_at_once_and_the_session_is_unusable() {
+    let (warning, check) = follow_finished("live", "8", "2");
+    assert!(warning.starts_with("warning: --follow "), "said at once: {warning}");
+    assert!(warning.contains("the session gets no live reactions"), "{warning}");
+    assert!(
+        check.contains(
+            "not usable for training: its reactions did not arrive as they were captured"
+        ),
+        "{check}"
+    );
+}
