@@ -86,6 +86,9 @@ pub fn import(spec: &ImportSpec, out: &Path) -> Result<Imported, SessionError> {
     warnings.extend(check_coverage(&spec.openface, frames, shown, span, "first step")?);
     let annotations = read_annotations(spec.annotations.as_deref())?;
     warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), frames));
+    warnings.extend(spec.annotations.as_deref().and_then(|annotations| {
+        annotations_of_another_session(annotations, &spec.openface, &spec.participant)
+    }));
     warnings.extend(watched_before(out, &spec.participant, &episode.id));
     let summary = Summary::of(&episode.recording, episode.recording.episode_config().rewards);
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
@@ -149,6 +152,9 @@ pub fn import_trajectory(
     warnings.extend(check_coverage(&spec.openface, frames, shown, span, "first sample")?);
     let annotations = read_annotations(spec.annotations.as_deref())?;
     warnings.extend(annotations_misfit(spec.annotations.as_deref(), annotations.as_ref(), frames));
+    warnings.extend(spec.annotations.as_deref().and_then(|annotations| {
+        annotations_of_another_session(annotations, &spec.openface, &spec.participant)
+    }));
     warnings.extend(watched_before(out, &spec.participant, &trajectory.id));
     let reactions = ReactionOrigin::Imported { file: spec.openface.display().to_string() };
     let clock = ClockSetting::Given { offset_s: -spec.trajectory_start_s };
@@ -259,14 +265,54 @@ fn annotations_misfit(
     })
 }
 
+/// Warns when the annotations file lies in a session's folder (beside its
+/// `session.json`) but the reactions are another's: the session whose folder holds the
+/// OpenFace CSV, or, for a CSV outside any session, another participant. Annotations
+/// name no session themselves; where they lie does.
+fn annotations_of_another_session(
+    annotations: &Path,
+    openface: &Path,
+    participant: &str,
+) -> Option<String> {
+    let theirs = session_beside(annotations)?;
+    let reactions = session_beside(openface);
+    let mismatch = match &reactions {
+        Some(reactions) if reactions.id != theirs.id => {
+            format!("the reactions {} are session {}'s", openface.display(), reactions.id)
+        }
+        None if theirs.participant != participant => {
+            format!("they are imported for participant {participant}")
+        }
+        _ => return None,
+    };
+    Some(format!(
+        "{}: these are the annotations of session {} (participant {}, episode {}: its \
+         folder's {}) but {mismatch}: are they another session's annotations?",
+        annotations.display(),
+        theirs.id,
+        theirs.participant,
+        theirs.episode,
+        super::format::META_FILE
+    ))
+}
+
+/// The session whose folder holds `file`, if it lies in one.
+fn session_beside(file: &Path) -> Option<SessionMeta> {
+    read_meta(&file.parent()?.join(super::format::META_FILE))
+}
+
+/// A `session.json`, if it is one.
+fn read_meta(path: &Path) -> Option<SessionMeta> {
+    let text = std::fs::read_to_string(path).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
 /// Warns when the sessions folder `out` already holds a session of `participant`
 /// watching `episode`: training uses only one of the two.
 fn watched_before(out: &Path, participant: &str, episode: &str) -> Option<String> {
     let entries = std::fs::read_dir(out).ok()?;
     let earlier = entries.flatten().find(|entry| {
-        std::fs::read_to_string(entry.path().join(super::format::META_FILE))
-            .ok()
-            .and_then(|text| serde_json::from_str::<SessionMeta>(&text).ok())
+        read_meta(&entry.path().join(super::format::META_FILE))
             .is_some_and(|meta| meta.participant == participant && meta.episode == episode)
     })?;
     Some(format!(

@@ -338,3 +338,63 @@ fn importing_another_sessions_annotations_or_the_same_episode_twice_is_said() {
     assert!(said.contains(&twice), "{said}");
     assert_eq!(stdout(&output), format!("imported {}\n", out.join("p07-episode_2-2").display()));
 }
+
+#[test]
+fn annotations_from_another_sessions_folder_are_said_though_their_times_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let (own, other) =
+        (bundled.join("sim-00-mixed-seed2020"), bundled.join("sim-01-mixed-seed2021"));
+    let record = dir.path().join("sim-00.record");
+    let export = empathic(&[
+        "session",
+        "export",
+        own.to_str().unwrap(),
+        "--record",
+        record.to_str().unwrap(),
+    ]);
+    assert!(export.status.success(), "{}", stderr(&export));
+    let import = |csv: &Path, annotations: &Path, out: &str| {
+        empathic(&[
+            "session",
+            "import",
+            "--record",
+            record.to_str().unwrap(),
+            "--openface-csv",
+            csv.to_str().unwrap(),
+            "--participant",
+            "sim-00",
+            "--annotations",
+            annotations.to_str().unwrap(),
+            "--out",
+            dir.path().join(out).to_str().unwrap(),
+        ])
+    };
+    // sim-01's annotations span the same 33 s as sim-00's reactions.
+    let output = import(&own.join("openface.csv"), &other.join("annotations.json"), "a");
+    assert!(output.status.success(), "{}", stderr(&output));
+    let said = stderr(&output);
+    assert!(!said.contains("intervals lie outside"), "their times fit: {said}");
+    let another = format!(
+        "warning: {}: these are the annotations of session sim-01-mixed-seed2021 (participant \
+         sim-01, episode mixed-seed2021: its folder's session.json) but the reactions {} are \
+         session sim-00-mixed-seed2020's: are they another session's annotations?",
+        other.join("annotations.json").display(),
+        own.join("openface.csv").display()
+    );
+    assert!(said.contains(&another), "{said}");
+
+    let output = import(&own.join("openface.csv"), &own.join("annotations.json"), "b");
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(!stderr(&output).contains("annotations of session"), "{}", stderr(&output));
+
+    // Reactions outside any session: the participant tells.
+    let video = dir.path().join("video.csv");
+    std::fs::copy(own.join("openface.csv"), &video).unwrap();
+    let output = import(&video, &other.join("annotations.json"), "c");
+    assert!(output.status.success(), "{}", stderr(&output));
+    let said = stderr(&output);
+    assert!(said.contains("but they are imported for participant sim-00"), "{said}");
+    let output = import(&video, &own.join("annotations.json"), "d");
+    assert!(!stderr(&output).contains("annotations of session"), "{}", stderr(&output));
+}
