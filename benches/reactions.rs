@@ -114,10 +114,24 @@ fn pooling(c: &mut Criterion) {
     group.finish();
 }
 
+/// The observer's figures watch a study recording of the authors' reference data (in
+/// `../shared/reference`, or where `EMPATHIC_AUTHORS_DATA` points), which a user's clone
+/// does not have: without it they are skipped, saying so.
 fn observer(c: &mut Criterion) {
-    let path =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/reference/recordings/episode_0.record");
-    let recording = Recording::read(std::path::Path::new(path)).expect("study recording reads");
+    let folder = std::env::var_os("EMPATHIC_AUTHORS_DATA").map_or_else(
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference"),
+        std::path::PathBuf::from,
+    );
+    let path = folder.join("recordings/episode_0.record");
+    if !path.is_file() {
+        eprintln!(
+            "skipped the observer figures: {} is absent (the authors' reference data; \
+             EMPATHIC_AUTHORS_DATA points at it)",
+            path.display()
+        );
+        return;
+    }
+    let recording = Recording::read(&path).expect("study recording reads");
     let times = steady_step_times(recording.steps.len(), STUDY_STEPS_PER_SECOND);
     let timeline = observer_timeline(&recording, &times);
     let persons = Population::new(2020, Difficulty::PaperLike).persons(17);

@@ -44,7 +44,11 @@ pub(super) const PRINTED_FRAME_SIZE: &str = "80x24";
 pub(super) fn parse_size(text: &str) -> Result<(u16, u16), String> {
     let (w, h) =
         text.split_once('x').ok_or_else(|| format!("{text:?} is not WIDTHxHEIGHT, e.g. 80x24"))?;
-    let number = |s: &str| s.parse::<u16>().map_err(|_| format!("{s:?} in {text:?} is not a size"));
+    let number = |s: &str| {
+        s.parse::<u16>().map_err(|_| {
+            format!("{s:?} in {text:?} is not a size: WIDTHxHEIGHT in whole cells, e.g. 80x24")
+        })
+    };
     Ok((number(w)?, number(h)?))
 }
 

@@ -7,11 +7,17 @@ use std::str::FromStr;
 
 /// Lets every option that takes a value take a negative number as that value (clap
 /// otherwise reads `--epochs -5` as an unknown option `-5` and suggests `-- -5`), so that
-/// the value's parser says what is wrong with it.
+/// the value's parser says what is wrong with it. A size (`WxH`) is two numbers, not
+/// one, so it takes any value beginning with `-` (`--size -80x24`).
 pub(super) fn negative_numbers_are_values(command: clap::Command) -> clap::Command {
     command
         .mut_args(|arg| {
-            if arg.get_action().takes_values() { arg.allow_negative_numbers(true) } else { arg }
+            let size = arg.get_value_names().is_some_and(|names| names == ["WxH"]);
+            match arg.get_action().takes_values() {
+                true if size => arg.allow_hyphen_values(true),
+                true => arg.allow_negative_numbers(true),
+                false => arg,
+            }
         })
         .mut_subcommands(negative_numbers_are_values)
 }
@@ -109,5 +115,9 @@ mod tests {
                 assert!(huge.contains(bounds), "{words:?}: {huge}");
             }
         }
+        let size: Vec<String> = ["render", "--size"].map(str::to_owned).to_vec();
+        let negative = refusal(&size, "-80x24");
+        assert!(negative.contains("\"-80\" in \"-80x24\" is not a size"), "{negative}");
+        assert!(!negative.contains("unexpected argument"), "{negative}");
     }
 }

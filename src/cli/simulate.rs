@@ -17,6 +17,7 @@ use super::console::{say, write_new_file};
 use super::inputs::load_checked;
 use super::numbers;
 use crate::reactions::observer::{Difficulty, FPS, Population, check_simulation_size, simulate};
+use crate::report::counted;
 use crate::robotaxi::episode::{STUDY_STEPS_PER_SECOND, observer_timeline, steady_step_times};
 use crate::robotaxi::record::Recording;
 use crate::timeline::Timeline;
@@ -148,9 +149,12 @@ fn observer(args: &ObserverArgs) -> anyhow::Result<ExitCode> {
     }
     // On standard output, as `simulate cohort` says what it wrote.
     say(&format!(
-        "simulated {} {} person(s) (population seed {}) watching {:.0} s: {}",
-        args.persons,
-        args.difficulty,
+        "simulated {} (population seed {}) watching {:.0} s: {}",
+        counted(
+            args.persons,
+            &format!("{} person", args.difficulty),
+            &format!("{} persons", args.difficulty)
+        ),
         args.population_seed,
         timeline.duration_s,
         args.out.display()

@@ -6,6 +6,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
 use super::TooSmall;
+use super::fit::{Part, Rank, fit};
 use super::focus::draw_panels;
 use super::panels::ranking_label;
 use super::robotaxi::{self, FieldWidget, object_style, object_symbol};
@@ -75,15 +76,24 @@ impl<'a> EpisodeView<'a> {
 
 impl EpisodeView<'_> {
     fn field(&self, area: Rect, buf: &mut Buffer) {
-        let title = Line::from(vec![
-            Span::styled(" Robotaxi ", self.theme.title),
-            Span::styled(format!("· {} ", self.snapshot.title), self.theme.dim),
-        ]);
+        let title = fit(&self.field_title(), usize::from(area.width.saturating_sub(2)));
         let block = Block::bordered().border_style(self.theme.border).title(title);
         let inner = block.inner(area);
         block.render(area, buf);
         FieldWidget { field: self.snapshot.field, theme: self.theme, mask: None }
             .render(inner, buf);
+    }
+
+    /// " Robotaxi · participant · episode · ...": the pieces of the title that fit, the
+    /// first cut short if need be, the later ones dropped whole (never a dangling " · ").
+    fn field_title(&self) -> Vec<Part<'static>> {
+        let mut parts = vec![Part::one(Rank::High, Span::styled(" Robotaxi ", self.theme.title))];
+        let pieces = self.snapshot.title.split(" · ").filter(|piece| !piece.is_empty());
+        for (index, piece) in pieces.enumerate() {
+            let part = Part::one(Rank::Low, Span::styled(format!("· {piece} "), self.theme.dim));
+            parts.push(if index == 0 { part.cuttable() } else { part });
+        }
+        parts
     }
 
     fn figures(&self, area: Rect, buf: &mut Buffer) {

@@ -120,8 +120,10 @@ fn simulations_say_what_they_wrote_on_stdout_and_refuse_folders_of_other_data() 
     let dir = tempfile::tempdir().unwrap();
     let output = simulate(&dir.path().join("sim"), &["--population-seed", "1"]);
     assert!(output.status.success(), "{}", stderr(&output));
-    assert!(stdout(&output).starts_with("simulated 1 paper-like person(s) (population seed 1)"));
+    assert!(stdout(&output).starts_with("simulated 1 paper-like person (population seed 1)"));
     assert_eq!(stderr(&output), "");
+    let two = simulate(&dir.path().join("two"), &["--persons", "2"]);
+    assert!(stdout(&two).starts_with("simulated 2 paper-like persons (population seed 0)"));
     let run = dir.path().join("run");
     std::fs::create_dir(&run).unwrap();
     std::fs::write(run.join("run.json"), "{}").unwrap();
